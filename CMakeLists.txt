@@ -1,0 +1,117 @@
+cmake_minimum_required(VERSION 3.25)
+# C is required: CapnProto's CMake config probes libatomic with a C compiler.
+project(shapedb VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(BUILD_SHARED_LIBS "Build libshapedb as a shared library" ON)
+option(SHAPEDB_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(SHAPEDB_BUILD_BENCH "Build the benchmarks under bench/" ON)
+set(SHAPEDB_SANITIZE "" CACHE STRING "Sanitizer: address, thread or undefined (empty for none)")
+
+if(SHAPEDB_SANITIZE)
+  if(NOT SHAPEDB_SANITIZE MATCHES "^(address|thread|undefined)$")
+    message(FATAL_ERROR "SHAPEDB_SANITIZE must be address, thread or undefined, not '${SHAPEDB_SANITIZE}'")
+  endif()
+  add_compile_options(-fsanitize=${SHAPEDB_SANITIZE} -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=${SHAPEDB_SANITIZE})
+  if(SHAPEDB_SANITIZE STREQUAL "undefined")
+    add_compile_options(-fno-sanitize-recover=undefined)
+  endif()
+endif()
+
+include(GNUInstallDirs)
+
+find_package(RocksDB 7 REQUIRED CONFIG)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(CapnProto REQUIRED CONFIG)
+find_package(TBB REQUIRED CONFIG)
+find_package(CLI11 REQUIRED CONFIG)
+find_package(nlohmann_json REQUIRED CONFIG)
+find_package(Threads REQUIRED)
+
+# Warnings for our own targets only (generated Cap'n Proto code is not ours to fix).
+set(SHAPEDB_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wconversion -Wno-sign-conversion)
+
+# ---- the library ----------------------------------------------------------
+add_library(shapedb)
+add_library(shapedb::shapedb ALIAS shapedb)
+set_target_properties(shapedb PROPERTIES
+  VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
+  OUTPUT_NAME shapedb)
+target_compile_options(shapedb PRIVATE ${SHAPEDB_WARNINGS})
+# Catch missing symbols when the library is linked, not when a consumer is.
+if(BUILD_SHARED_LIBS AND NOT SHAPEDB_SANITIZE)
+  target_link_options(shapedb PRIVATE -Wl,--no-undefined)
+endif()
+target_include_directories(shapedb
+  PUBLIC
+    $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/api/include>
+    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
+  PRIVATE
+    ${CMAKE_CURRENT_SOURCE_DIR}
+    ${CMAKE_CURRENT_BINARY_DIR}/generated)
+# The rocksdb shared library: Debian's static archive is not built for linking into a .so.
+if(TARGET RocksDB::rocksdb-shared AND BUILD_SHARED_LIBS)
+  set(SHAPEDB_ROCKSDB RocksDB::rocksdb-shared)
+else()
+  set(SHAPEDB_ROCKSDB RocksDB::rocksdb)
+endif()
+target_link_libraries(shapedb
+  PUBLIC Eigen3::Eigen
+  PRIVATE ${SHAPEDB_ROCKSDB} CapnProto::capnp TBB::tbb Threads::Threads)
+
+target_compile_definitions(shapedb PRIVATE SHAPEDB_VERSION_STRING="${PROJECT_VERSION}")
+# Cap'n Proto code is generated here (custom commands must live in the target's directory)
+# into the build tree, where only storage/ includes it.
+set(CAPNPC_SRC_PREFIX ${CMAKE_CURRENT_SOURCE_DIR}/storage/schema)
+set(CAPNPC_OUTPUT_DIR ${CMAKE_CURRENT_BINARY_DIR}/generated/storage/schema)
+file(MAKE_DIRECTORY ${CAPNPC_OUTPUT_DIR})
+capnp_generate_cpp(SHAPEDB_CAPNP_SRCS SHAPEDB_CAPNP_HDRS storage/schema/records.capnp)
+target_sources(shapedb PRIVATE ${SHAPEDB_CAPNP_SRCS})
+add_subdirectory(api)
+add_subdirectory(engine)
+add_subdirectory(storage)
+add_subdirectory(index)
+
+# ---- the command line -----------------------------------------------------
+add_executable(shapedb_cli)
+set_target_properties(shapedb_cli PROPERTIES OUTPUT_NAME shapedb)
+target_compile_options(shapedb_cli PRIVATE ${SHAPEDB_WARNINGS})
+target_link_libraries(shapedb_cli PRIVATE shapedb CLI11::CLI11 nlohmann_json::nlohmann_json)
+add_subdirectory(cli)
+
+# ---- tests and benchmarks -------------------------------------------------
+if(SHAPEDB_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(SHAPEDB_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()
+
+# ---- installation: headers, library, CMake package and pkg-config ----------
+include(CMakePackageConfigHelpers)
+install(TARGETS shapedb shapedb_cli EXPORT shapedbTargets
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY api/include/shapedb DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT shapedbTargets NAMESPACE shapedb::
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/shapedb)
+configure_package_config_file(cmake/shapedbConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/shapedbConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/shapedb)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/shapedbConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/shapedbConfig.cmake
+  ${CMAKE_CURRENT_BINARY_DIR}/shapedbConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/shapedb)
+configure_file(cmake/shapedb.pc.in ${CMAKE_CURRENT_BINARY_DIR}/shapedb.pc @ONLY)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/shapedb.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)

@@ -1,0 +1,5 @@
+target_sources(shapedb PRIVATE
+  database.cc
+  database_import.cc
+  status.cc
+)

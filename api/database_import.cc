@@ -1,0 +1,127 @@
+// Bulk import of a classified collection: models are located and parsed in parallel, then
+// committed in groups, each group one atomic batch.
+#include <filesystem>
+#include <optional>
+
+#include <tbb/global_control.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include "api/database_impl.h"
+
+namespace shapedb {
+namespace {
+
+namespace fs = std::filesystem;
+
+// Where the benchmark layout and simpler flat layouts put model `id`.
+std::optional<std::string> LocateModel(const fs::path& dir, const std::string& id) {
+  std::vector<fs::path> candidates;
+  const bool numeric = !id.empty() && std::all_of(id.begin(), id.end(), [](char c) { return c >= '0' && c <= '9'; });
+  const std::string stem = "m" + id;
+  if (numeric && id.size() < 18) {
+    const std::string bucket = std::to_string(std::stoll(id) / 100);
+    candidates.push_back(dir / "db" / bucket / stem / (stem + ".off"));
+    candidates.push_back(dir / bucket / stem / (stem + ".off"));
+  }
+  for (const char* ext : {".off", ".ply", ".obj", ".stl"}) {
+    candidates.push_back(dir / stem / (stem + ext));
+    candidates.push_back(dir / (stem + ext));
+    candidates.push_back(dir / (id + ext));
+  }
+  std::error_code ec;
+  for (const fs::path& p : candidates) {
+    if (fs::is_regular_file(p, ec)) return p.string();
+  }
+  return std::nullopt;
+}
+
+}  // namespace
+
+Result<ImportReport> DatabaseImpl::ImportCollection(const std::string& cla_path, const std::string& model_dir,
+                                                    const ImportOptions& options) {
+  SHAPEDB_ASSIGN_OR_RETURN(Classification cla, ReadClassificationFile(cla_path));
+  std::error_code ec;
+  if (!fs::is_directory(model_dir, ec)) return Status::NotFound(model_dir + ": no such directory");
+
+  // Merge the .cla's hierarchy into the stored one first, so every mesh's class exists.
+  {
+    std::lock_guard<std::mutex> lock(write_mu_);
+    SHAPEDB_ASSIGN_OR_RETURN(std::uint32_t order, NextClassOrder());
+    storage::Store::Batch batch;
+    for (const ClassNode& c : cla.classes) {
+      SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::ClassRecord> existing, store_->ReadClass(nullptr, c.name));
+      if (existing && existing->parent == c.parent) continue;
+      batch.PutClass(storage::ClassRecord{c.name, c.parent, existing ? existing->order : order++});
+    }
+    if (!batch.empty()) SHAPEDB_RETURN_IF_ERROR(store_->Write(batch, false));
+  }
+
+  struct Job {
+    std::string model, class_name, path;
+  };
+  std::vector<Job> jobs;
+  ImportReport report;
+  for (const ClassNode& c : cla.classes) {
+    for (const std::string& model : c.models) {
+      if (options.skip_existing) {
+        SHAPEDB_ASSIGN_OR_RETURN(std::optional<MeshId> a, store_->LookupName(nullptr, "m" + model));
+        SHAPEDB_ASSIGN_OR_RETURN(std::optional<MeshId> b, store_->LookupName(nullptr, model));
+        if (a || b) {
+          ++report.skipped_existing;
+          continue;
+        }
+      }
+      std::optional<std::string> path = LocateModel(model_dir, model);
+      if (!path) {
+        report.failures.emplace_back(model, "no file for model " + model + " under " + model_dir);
+        continue;
+      }
+      jobs.push_back(Job{model, c.name, *path});
+    }
+  }
+
+  const std::uint64_t total = jobs.size();
+  if (options.progress && !options.progress(0, total)) return Status::Cancelled("import cancelled");
+  tbb::task_arena arena(options.threads > 0 ? options.threads : tbb::task_arena::automatic);
+  constexpr std::size_t kGroup = 16;
+  for (std::size_t start = 0; start < jobs.size(); start += kGroup) {
+    const std::size_t end = std::min(jobs.size(), start + kGroup);
+    std::vector<std::optional<Result<PreparedMesh>>> prepared(end - start);
+    arena.execute([&] {
+      tbb::parallel_for(start, end, [&](std::size_t i) {
+        const Job& job = jobs[i];
+        Result<ImportedMesh> imported = ReadMeshFile(job.path, options_.read);
+        if (!imported.ok()) {
+          prepared[i - start] = imported.status();
+          return;
+        }
+        InsertOptions o;
+        o.name = fs::path(job.path).stem().string();
+        o.class_name = job.class_name;
+        o.source_path = job.path;
+        prepared[i - start] = Prepare(std::move(imported->mesh), imported->info.dropped_degenerate, &imported->info, o);
+      });
+    });
+    std::vector<PreparedMesh> ready;
+    for (std::size_t i = start; i < end; ++i) {
+      Result<PreparedMesh>& r = *prepared[i - start];
+      if (r.ok()) ready.push_back(std::move(r).value());
+      else report.failures.emplace_back(jobs[i].model, r.status().ToString());
+    }
+    if (!ready.empty()) {
+      const std::size_t n = ready.size();
+      Result<std::vector<MeshId>> ids = CommitMeshes(std::move(ready), false);
+      if (!ids.ok()) return ids.status();
+      report.inserted += n;
+    }
+    if (options.progress && !options.progress(end, total)) {
+      return Status::Cancelled("import cancelled after " + std::to_string(end) + " of " + std::to_string(total) +
+                               " models (every committed model is complete; rerun to continue)");
+    }
+  }
+  if (options.sync) SHAPEDB_RETURN_IF_ERROR(store_->SyncWal());
+  return report;
+}
+
+}  // namespace shapedb

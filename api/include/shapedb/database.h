@@ -1,0 +1,124 @@
+// shapedb::Database: a persistent, classified collection of meshes in one directory.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include "shapedb/classification.h"
+#include "shapedb/mesh.h"
+#include "shapedb/options.h"
+#include "shapedb/status.h"
+
+namespace shapedb {
+
+// Identifies a stored mesh; ids increase with every insert and are never reused.
+using MeshId = std::uint64_t;
+
+// Everything stored about a mesh except its geometry.
+struct MeshInfo {
+  MeshId id = 0;
+  std::string name;         // unique within the database, e.g. "m1231"
+  std::string source_path;  // the file it came from; empty for an in-memory mesh
+  std::string class_name;   // leaf class; empty when unclassified
+  MeshStats stats;
+  std::uint64_t vertex_count = 0;
+  std::uint64_t triangle_count = 0;
+  std::uint64_t dropped_degenerate = 0;  // degenerate triangles dropped on import
+  std::string source_format;             // "off", "ply-binary", ..., or "memory"
+  std::int64_t inserted_unix_ms = 0;
+};
+
+// A class of the stored classification.
+struct ClassInfo {
+  std::string name;
+  std::string parent;               // empty for a top-level class
+  std::uint64_t member_count = 0;   // meshes whose leaf class this is
+};
+
+// What ImportClassification did.
+struct ClassificationReport {
+  std::uint64_t classified = 0;              // meshes that now have a class
+  std::uint64_t unclassified = 0;            // stored meshes the classification does not name
+  std::vector<std::string> missing_models;   // model ids of the .cla with no stored mesh
+};
+
+// What ImportCollection did.
+struct ImportReport {
+  std::uint64_t inserted = 0;
+  std::uint64_t skipped_existing = 0;
+  // (model id, error) for every model that could not be found or read; nothing of it is stored.
+  std::vector<std::pair<std::string, std::string>> failures;
+};
+
+// What Check found.
+struct CheckReport {
+  std::uint64_t meshes = 0;
+  std::uint64_t classes = 0;
+  std::uint64_t records = 0;           // records decoded, over all column families
+  std::vector<std::string> problems;   // empty when the store is consistent
+};
+
+class Database {
+ public:
+  // Opens (or, per options, creates) the database in directory `path`, opening every column
+  // family together.
+  [[nodiscard]] static Result<std::unique_ptr<Database>> Open(const std::string& path,
+                                                              const Options& options = {});
+
+  virtual ~Database() = default;
+  Database(const Database&) = delete;
+  Database& operator=(const Database&) = delete;
+
+  // Validates mesh (dropping degenerate triangles), computes its statistics and stores it
+  // in one atomic write; on any failure nothing is stored.
+  [[nodiscard]] virtual Result<MeshId> Insert(const Mesh& mesh, const InsertOptions& options) = 0;
+  // Reads a mesh file (ReadMeshFile) and inserts it; the name defaults to the file's stem.
+  [[nodiscard]] virtual Result<MeshId> InsertFile(const std::string& path,
+                                                  const InsertOptions& options = {}) = 0;
+  // Removes a mesh and everything stored for it in one atomic write; NotFound if absent.
+  [[nodiscard]] virtual Status Remove(MeshId id, const WriteOptions& options = {}) = 0;
+  // Changes a mesh's class (empty to unclassify), creating an unknown class at top level.
+  [[nodiscard]] virtual Status SetClass(MeshId id, std::string_view class_name,
+                                        const WriteOptions& options = {}) = 0;
+
+  // The stored record of a mesh; NotFound if absent.
+  [[nodiscard]] virtual Result<MeshInfo> Get(MeshId id) const = 0;
+  // The stored geometry of a mesh; NotFound if absent.
+  [[nodiscard]] virtual Result<Mesh> GetGeometry(MeshId id) const = 0;
+  // The id of the mesh with this name; NotFound if none.
+  [[nodiscard]] virtual Result<MeshId> FindByName(std::string_view name) const = 0;
+  // Every stored mesh in id order, read from one snapshot.
+  [[nodiscard]] virtual Result<std::vector<MeshInfo>> List() const = 0;
+  // The stored classes in classification order, with member counts from one snapshot.
+  [[nodiscard]] virtual Result<std::vector<ClassInfo>> Classes() const = 0;
+  // The stored classification as a .cla structure; model ids are mesh names with a leading
+  // "m" removed when the rest is a number (so "m1231" is model 1231, as in the benchmark).
+  [[nodiscard]] virtual Result<Classification> GetClassification() const = 0;
+
+  // Replaces the stored classification with cla in one atomic write. A model id X names the
+  // stored mesh called X or mX; stored meshes it does not name become unclassified.
+  [[nodiscard]] virtual Result<ClassificationReport> ImportClassification(
+      const Classification& cla, const WriteOptions& options = {}) = 0;
+  // Inserts every model of a .cla from model_dir (the benchmark layout
+  // db/<id/100>/m<id>/m<id>.off, or m<id>.off directly inside) with its class, and adds the
+  // .cla's classes; each mesh is wholly stored or not at all.
+  [[nodiscard]] virtual Result<ImportReport> ImportCollection(const std::string& cla_path,
+                                                              const std::string& model_dir,
+                                                              const ImportOptions& options = {}) = 0;
+
+  // Verifies that every record decodes and that no record is orphaned or missing across
+  // column families; Corruption (with report->problems filled) if anything is wrong.
+  [[nodiscard]] virtual Status Check(CheckReport* report = nullptr) const = 0;
+
+  // The directory this database lives in.
+  [[nodiscard]] virtual const std::string& path() const = 0;
+
+ protected:
+  Database() = default;
+};
+
+}  // namespace shapedb

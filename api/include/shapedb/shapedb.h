@@ -1,0 +1,10 @@
+// Umbrella header: the whole public API of shapedb.
+#pragma once
+
+#include "shapedb/classification.h"
+#include "shapedb/database.h"
+#include "shapedb/generator.h"
+#include "shapedb/mesh.h"
+#include "shapedb/options.h"
+#include "shapedb/status.h"
+#include "shapedb/version.h"

@@ -1,0 +1,6 @@
+target_sources(shapedb_cli PRIVATE
+  main.cc
+  commands.cc
+  cmd_demo.cc
+)
+target_include_directories(shapedb_cli PRIVATE ${CMAKE_SOURCE_DIR})

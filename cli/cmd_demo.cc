@@ -1,0 +1,108 @@
+// shapedb demo: generates the procedural set into a fresh database and shows what was stored.
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include "cli/commands.h"
+#include "cli/progress.h"
+
+namespace shapedb::cli {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr const char* kMarker = ".shapedb-demo";
+
+class DemoCommand : public Command {
+ public:
+  CLI::App* Register(CLI::App& app) override {
+    CLI::App* c = app.add_subcommand("demo", "Generate a classified procedural collection into a fresh database and show it");
+    c->add_option("--out", out_, "Demo folder (models/ and db/ inside; recreated on every run)");
+    c->add_option("--per-class", per_class_, "Models per class")->check(CLI::Range(1, 1000));
+    c->add_option("--seed", seed_, "Random seed");
+    return c;
+  }
+
+  int Run(const Context&) override {
+    std::error_code ec;
+    const fs::path out(out_);
+    if (fs::exists(out, ec)) {
+      // Only a folder an earlier demo made is ever deleted.
+      if (!fs::exists(out / kMarker, ec) && !fs::is_empty(out, ec)) {
+        return Fail(Status::FailedPrecondition(out_ + " exists and was not made by 'shapedb demo'; choose another --out"));
+      }
+      fs::remove_all(out, ec);
+      if (ec) return Fail(Status::IOError(out_ + ": cannot remove: " + ec.message()));
+    }
+    fs::create_directories(out, ec);
+    if (ec) return Fail(Status::IOError(out_ + ": cannot create: " + ec.message()));
+    std::ofstream(out / kMarker) << "made by shapedb demo\n";
+
+    ProceduralOptions po;
+    po.seed = seed_;
+    po.models_per_class = per_class_;
+    const std::string models = (out / "models").string();
+    std::printf("1. generating %d models per class of %zu procedural classes into %s\n", per_class_,
+                ProceduralClasses().size(), models.c_str());
+    Result<Classification> cla = WriteProceduralSet(models, po);
+    if (!cla.ok()) return Fail(cla.status());
+
+    const std::string db_path = (out / "db").string();
+    Options o;
+    o.error_if_exists = true;
+    Result<std::unique_ptr<Database>> db = Database::Open(db_path, o);
+    if (!db.ok()) return Fail(db.status());
+    std::printf("2. importing them into a fresh database in %s\n", db_path.c_str());
+    ProgressBar bar("importing");
+    ImportOptions io;
+    io.progress = [&](std::uint64_t done, std::uint64_t total) {
+      bar.Update(done, total);
+      return true;
+    };
+    Result<ImportReport> report = (*db)->ImportCollection(models + "/procedural.cla", models, io);
+    bar.Finish();
+    if (!report.ok()) return Fail(report.status());
+    if (!report->failures.empty()) return Fail(Status::Internal("procedural models failed to import: " + report->failures[0].second));
+
+    std::printf("3. stored classification:\n");
+    Result<std::vector<ClassInfo>> classes = (*db)->Classes();
+    if (!classes.ok()) return Fail(classes.status());
+    std::printf("   %-12s %-12s %s\n", "class", "parent", "meshes");
+    for (const ClassInfo& c : *classes) {
+      std::printf("   %-12s %-12s %llu\n", c.name.c_str(), c.parent.empty() ? "-" : c.parent.c_str(),
+                  static_cast<unsigned long long>(c.member_count));
+    }
+    Result<std::vector<MeshInfo>> meshes = (*db)->List();
+    if (!meshes.ok()) return Fail(meshes.status());
+    std::printf("4. %zu meshes stored; the first of each class:\n", meshes->size());
+    std::printf("   %4s %-6s %-9s %8s %9s %9s %8s\n", "id", "name", "class", "vertices", "triangles", "area", "radius");
+    std::string last;
+    std::uint64_t triangles = 0;
+    for (const MeshInfo& m : *meshes) {
+      triangles += m.triangle_count;
+      if (m.class_name == last) continue;
+      last = m.class_name;
+      std::printf("   %4llu %-6s %-9s %8llu %9llu %9.3f %8.3f\n", static_cast<unsigned long long>(m.id), m.name.c_str(),
+                  m.class_name.c_str(), static_cast<unsigned long long>(m.vertex_count),
+                  static_cast<unsigned long long>(m.triangle_count), m.stats.area, m.stats.radius);
+    }
+    CheckReport check;
+    if (Status s = (*db)->Check(&check); !s.ok()) return Fail(s);
+    std::printf("5. check: ok (%llu meshes, %llu triangles, %llu records verified)\n",
+                static_cast<unsigned long long>(check.meshes), static_cast<unsigned long long>(triangles),
+                static_cast<unsigned long long>(check.records));
+    std::printf("\nTry: shapedb --db %s list\n     shapedb --db %s show m1\n", db_path.c_str(), db_path.c_str());
+    return 0;
+  }
+
+ private:
+  std::string out_ = "shapedb-demo";
+  int per_class_ = 8;
+  std::uint64_t seed_ = 42;
+};
+
+}  // namespace
+
+std::unique_ptr<Command> MakeDemoCommand() { return std::make_unique<DemoCommand>(); }
+
+}  // namespace shapedb::cli

@@ -1,0 +1,114 @@
+// Entry points of mesh import: reading the file, choosing the format, dispatching.
+#include <algorithm>
+#include <cctype>
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+
+#include "engine/mesh/readers.h"
+
+namespace shapedb {
+
+const char* MeshFormatName(MeshFormat format) {
+  switch (format) {
+    case MeshFormat::kOff: return "off";
+    case MeshFormat::kObj: return "obj";
+    case MeshFormat::kPlyAscii: return "ply-ascii";
+    case MeshFormat::kPlyBinary: return "ply-binary";
+    case MeshFormat::kStlAscii: return "stl-ascii";
+    case MeshFormat::kStlBinary: return "stl-binary";
+    case MeshFormat::kUnknown: break;
+  }
+  return "unknown";
+}
+
+namespace engine {
+
+MeshFormat FormatFromExtension(std::string_view path) {
+  std::string ext = std::filesystem::path(path).extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  if (ext == ".off") return MeshFormat::kOff;
+  if (ext == ".obj") return MeshFormat::kObj;
+  if (ext == ".ply") return MeshFormat::kPlyBinary;
+  if (ext == ".stl") return MeshFormat::kStlBinary;
+  return MeshFormat::kUnknown;
+}
+
+MeshFormat SniffFormat(std::string_view bytes) {
+  const std::size_t p = bytes.find_first_not_of(" \t\r\n");
+  if (p == std::string_view::npos) return MeshFormat::kUnknown;
+  const std::string_view head = bytes.substr(p, 64);
+  if (head.starts_with("ply")) return MeshFormat::kPlyBinary;
+  const std::string_view first = head.substr(0, head.find_first_of(" \t\r\n"));
+  if (first.ends_with("OFF")) return MeshFormat::kOff;
+  if (head.starts_with("solid")) return MeshFormat::kStlAscii;
+  if (bytes.size() >= 84) {
+    std::uint32_t count = 0;
+    std::memcpy(&count, bytes.data() + 80, 4);
+    if (84 + 50ull * count == bytes.size()) return MeshFormat::kStlBinary;
+  }
+  if (head.starts_with("v ") || head.starts_with("#") || head.starts_with("o ") ||
+      head.starts_with("g ") || head.starts_with("mtllib")) {
+    return MeshFormat::kObj;
+  }
+  return MeshFormat::kUnknown;
+}
+
+}  // namespace engine
+
+Result<ImportedMesh> ParseMesh(std::string_view bytes, std::string_view source, MeshFormat format,
+                               const ReadMeshOptions& options) {
+  if (format == MeshFormat::kUnknown) format = engine::SniffFormat(bytes);
+  switch (format) {
+    case MeshFormat::kOff: return engine::ReadOff(bytes, source, options);
+    case MeshFormat::kObj: return engine::ReadObj(bytes, source, options);
+    case MeshFormat::kPlyAscii:
+    case MeshFormat::kPlyBinary: return engine::ReadPly(bytes, source, options);
+    case MeshFormat::kStlAscii:
+    case MeshFormat::kStlBinary: return engine::ReadStl(bytes, source, options);
+    case MeshFormat::kUnknown: break;
+  }
+  return Status::InvalidArgument(std::string(source) +
+                                 ": unknown mesh format (expected OFF, OBJ, PLY or STL)");
+}
+
+Result<ImportedMesh> ReadMeshFile(const std::string& path, const ReadMeshOptions& options) {
+  std::error_code ec;
+  const auto status = std::filesystem::status(path, ec);
+  if (ec || !std::filesystem::exists(status)) {
+    return Status::NotFound(path + ": no such file");
+  }
+  if (!std::filesystem::is_regular_file(status)) {
+    return Status::InvalidArgument(path + ": not a regular file");
+  }
+  MeshFormat format = options.format;
+  if (format == MeshFormat::kUnknown) format = engine::FormatFromExtension(path);
+  const std::string ext = std::filesystem::path(path).extension().string();
+  const auto size = std::filesystem::file_size(path, ec);
+  if (ec) return Status::IOError(path + ": cannot read size: " + ec.message());
+  if (size > options.max_file_bytes) {
+    return Status::InvalidArgument(path + ": file of " + std::to_string(size) +
+                                   " bytes exceeds the limit of " +
+                                   std::to_string(options.max_file_bytes));
+  }
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return Status::IOError(path + ": cannot open: " + std::strerror(errno));
+  std::string bytes(size, '\0');
+  in.read(bytes.data(), static_cast<std::streamsize>(size));
+  if (static_cast<std::uint64_t>(in.gcount()) != size) {
+    return Status::IOError(path + ": read " + std::to_string(in.gcount()) + " of " +
+                           std::to_string(size) + " bytes");
+  }
+  if (format == MeshFormat::kUnknown) {
+    format = engine::SniffFormat(bytes);
+    if (format == MeshFormat::kUnknown) {
+      return Status::InvalidArgument(path + ": unknown mesh format (extension '" + ext +
+                                     "'; expected .off, .obj, .ply or .stl)");
+    }
+  }
+  return ParseMesh(bytes, path, format, options);
+}
+
+}  // namespace shapedb

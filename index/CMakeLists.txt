@@ -1,0 +1,1 @@
+# In-memory indexes (cover trees, R-lists) arrive with the dynamic-database issue.

@@ -1,0 +1,14 @@
+#!/usr/bin/env bash
+# Installs every Debian 12 package shapedb needs to build, test and benchmark.
+set -euo pipefail
+SUDO=""
+if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update
+$SUDO apt-get install -y --no-install-recommends \
+  build-essential cmake pkg-config zstd tar \
+  librocksdb-dev libeigen3-dev libflann-dev liblz4-dev \
+  libcapnp-dev capnproto libopenmesh-dev \
+  libgtest-dev libgmock-dev libbenchmark-dev \
+  libcli11-dev nlohmann-json3-dev libfftw3-dev libtbb-dev \
+  libspdlog-dev libfmt-dev libpng-dev

@@ -1,0 +1,5 @@
+target_sources(shapedb PRIVATE
+  codec.cc
+  store.cc
+  store_check.cc
+)

@@ -1,0 +1,65 @@
+# shapedb's stored records. Rules: explicit ordinals; new fields only at higher ordinals;
+# every record carries schemaVersion, the version of the code that wrote it; a reader refuses
+# records newer than it understands. Keys are not here: see storage/keys.h.
+@0xf14224818a72a85c;
+
+using Cxx = import "/capnp/c++.capnp";
+$Cxx.namespace("shapedb::storage::schema");
+
+# The version written into every record by this code.
+const currentSchemaVersion :UInt16 = 1;
+
+struct Vec3 {
+  x @0 :Float64;
+  y @1 :Float64;
+  z @2 :Float64;
+}
+
+# Column family "meta", key "db": one per database.
+struct DatabaseMeta {
+  schemaVersion @0 :UInt16;
+  format @1 :Text;              # always "shapedb"
+  nextMeshId @2 :UInt64;        # ids below this have been handed out; never reused
+  createdUnixMs @3 :Int64;
+  libraryVersion @4 :Text;      # version of the library that created the database
+}
+
+struct MeshStats {
+  area @0 :Float64;
+  center @1 :Vec3;              # area-weighted centre of mass of the surface
+  radius @2 :Float64;           # largest distance from center to the surface
+  axes @3 :List(Float64);       # 3x3 principal axes, column-major, decreasing variance
+  axisVariances @4 :Vec3;
+  bboxMin @5 :Vec3;
+  bboxMax @6 :Vec3;
+}
+
+# Column family "meshes", key = mesh id (8 bytes big-endian).
+struct MeshRecord {
+  schemaVersion @0 :UInt16;
+  id @1 :UInt64;
+  name @2 :Text;                # unique; also the key of column family "names"
+  sourcePath @3 :Text;          # the file it was imported from, empty for in-memory meshes
+  className @4 :Text;           # leaf class; empty when unclassified
+  stats @5 :MeshStats;
+  vertexCount @6 :UInt64;
+  triangleCount @7 :UInt64;
+  droppedDegenerate @8 :UInt64; # degenerate triangles dropped on import
+  sourceFormat @9 :Text;        # "off", "ply-binary", ... or "memory"
+  insertedUnixMs @10 :Int64;
+}
+
+# Column family "geometry", key = mesh id.
+struct GeometryRecord {
+  schemaVersion @0 :UInt16;
+  vertices @1 :List(Float64);   # x, y, z per vertex
+  triangles @2 :List(UInt32);   # 3 vertex indices per triangle
+}
+
+# Column family "classes", key = class name.
+struct ClassRecord {
+  schemaVersion @0 :UInt16;
+  name @1 :Text;
+  parent @2 :Text;              # empty for a top-level class
+  order @3 :UInt32;             # position in the classification, for writing it back in order
+}

@@ -1,0 +1,291 @@
+#include "storage/store.h"
+
+#include <chrono>
+#include <filesystem>
+
+#include <rocksdb/db.h>
+#include <rocksdb/options.h>
+#include <rocksdb/slice.h>
+#include <rocksdb/table.h>
+#include <rocksdb/write_batch.h>
+
+#include "shapedb/version.h"
+#include "storage/rocks_status.h"
+
+namespace shapedb::storage {
+namespace {
+
+rocksdb::Slice ToSlice(std::string_view s) { return rocksdb::Slice(s.data(), s.size()); }
+
+rocksdb::ColumnFamilyOptions FamilyOptions() {
+  rocksdb::ColumnFamilyOptions cf;
+  // Geometry and descriptors are large and compress; zstd on the bottom level where most
+  // data ends up, lz4 above it for cheap writes.
+  cf.compression = rocksdb::kLZ4Compression;
+  cf.bottommost_compression = rocksdb::kZSTD;
+  rocksdb::BlockBasedTableOptions table;
+  table.block_size = 16 * 1024;
+  cf.table_factory.reset(rocksdb::NewBlockBasedTableFactory(table));
+  return cf;
+}
+
+rocksdb::DBOptions DatabaseOptions(const StoreOptions& options) {
+  rocksdb::DBOptions db;
+  db.create_if_missing = options.create_if_missing;
+  db.error_if_exists = options.error_if_exists;
+  db.create_missing_column_families = true;
+  db.paranoid_checks = true;
+  // Recover up to the last record that is intact; a torn tail from a crash is dropped, and
+  // only acknowledged-then-synced data is promised to survive a power loss.
+  db.wal_recovery_mode = rocksdb::WALRecoveryMode::kPointInTimeRecovery;
+  db.info_log_level = rocksdb::InfoLogLevel::WARN_LEVEL;
+  db.keep_log_file_num = 3;
+  db.max_background_jobs = 2;
+  return db;
+}
+
+std::int64_t NowUnixMs() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+}  // namespace
+
+Store::Snapshot::~Snapshot() { db_->ReleaseSnapshot(snap_); }
+
+Store::Batch::Batch() = default;
+Store::Batch::~Batch() = default;
+Store::Batch::Batch(Batch&&) noexcept = default;
+Store::Batch& Store::Batch::operator=(Batch&&) noexcept = default;
+
+void Store::Batch::Put(Family family, std::string_view key, std::string_view value) {
+  bytes_ += key.size() + value.size();
+  ops_.push_back(Op{family, std::string(key), std::string(value)});
+}
+void Store::Batch::Delete(Family family, std::string_view key) {
+  bytes_ += key.size();
+  ops_.push_back(Op{family, std::string(key), std::nullopt});
+}
+std::size_t Store::Batch::size_bytes() const { return bytes_; }
+bool Store::Batch::empty() const { return ops_.empty(); }
+
+void Store::Batch::PutMeta(const DatabaseMeta& meta) { Put(Family::kMeta, kMetaKey, EncodeMeta(meta)); }
+void Store::Batch::PutMesh(const MeshInfo& info) { Put(Family::kMeshes, MeshKey(info.id), EncodeMesh(info)); }
+void Store::Batch::DeleteMesh(MeshId id) { Delete(Family::kMeshes, MeshKey(id)); }
+void Store::Batch::PutGeometry(MeshId id, const Mesh& mesh) {
+  Put(Family::kGeometry, MeshKey(id), EncodeGeometry(mesh));
+}
+void Store::Batch::DeleteGeometry(MeshId id) { Delete(Family::kGeometry, MeshKey(id)); }
+void Store::Batch::PutName(std::string_view name, MeshId id) { Put(Family::kNames, name, MeshKey(id)); }
+void Store::Batch::DeleteName(std::string_view name) { Delete(Family::kNames, name); }
+void Store::Batch::PutClass(const ClassRecord& record) {
+  Put(Family::kClasses, record.name, EncodeClass(record));
+}
+void Store::Batch::DeleteClass(std::string_view name) { Delete(Family::kClasses, name); }
+void Store::Batch::PutMember(std::string_view class_name, MeshId id) {
+  Put(Family::kMembers, MemberKey(class_name, id), {});
+}
+void Store::Batch::DeleteMember(std::string_view class_name, MeshId id) {
+  Delete(Family::kMembers, MemberKey(class_name, id));
+}
+
+Result<std::unique_ptr<Store>> Store::Open(const std::string& path, const StoreOptions& options) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const bool existed = fs::exists(fs::path(path) / "CURRENT", ec);
+  if (!existed && !options.create_if_missing) {
+    return Status::NotFound(path + ": no shapedb database here (run 'shapedb init' first)");
+  }
+  if (existed && options.error_if_exists) {
+    return Status::AlreadyExists(path + ": a database already exists here");
+  }
+  if (!existed) {
+    fs::create_directories(path, ec);
+    if (ec) return Status::IOError(path + ": cannot create directory: " + ec.message());
+  }
+
+  const rocksdb::DBOptions db_options = DatabaseOptions(options);
+  std::vector<std::string> names;
+  for (int f = 0; f < static_cast<int>(Family::kCount); ++f) names.emplace_back(kFamilyNames[f]);
+  if (existed) {
+    std::vector<std::string> on_disk;
+    SHAPEDB_RETURN_IF_ERROR(
+        FromRocks(rocksdb::DB::ListColumnFamilies(db_options, path, &on_disk), path));
+    for (const std::string& n : on_disk) {
+      if (n != rocksdb::kDefaultColumnFamilyName &&
+          std::find(names.begin(), names.end(), n) == names.end()) {
+        names.push_back(n);
+      }
+    }
+  }
+  std::vector<rocksdb::ColumnFamilyDescriptor> descriptors;
+  descriptors.emplace_back(rocksdb::kDefaultColumnFamilyName, FamilyOptions());
+  for (const std::string& n : names) descriptors.emplace_back(n, FamilyOptions());
+
+  std::vector<rocksdb::ColumnFamilyHandle*> handles;
+  rocksdb::DB* raw = nullptr;
+  SHAPEDB_RETURN_IF_ERROR(
+      FromRocks(rocksdb::DB::Open(db_options, path, descriptors, &handles, &raw), path));
+  std::unique_ptr<Store> store(new Store());
+  store->path_ = path;
+  store->db_.reset(raw);
+  // handles[0] is the default family, which shapedb does not use.
+  store->db_->DestroyColumnFamilyHandle(handles[0]);
+  store->handles_.assign(handles.begin() + 1, handles.end());
+
+  Result<std::optional<std::string>> meta = store->GetRaw(nullptr, Family::kMeta, kMetaKey);
+  if (!meta.ok()) return meta.status();
+  if (!meta->has_value()) {
+    if (existed) {
+      return Status::Corruption(path + ": not a shapedb database (the meta record is missing)");
+    }
+    DatabaseMeta m;
+    m.schema_version = CurrentSchemaVersion();
+    m.format = "shapedb";
+    m.next_mesh_id = 1;
+    m.created_unix_ms = NowUnixMs();
+    m.library_version = Version();
+    Batch b;
+    b.PutMeta(m);
+    SHAPEDB_RETURN_IF_ERROR(store->Write(b, /*sync=*/true));
+  } else {
+    Result<DatabaseMeta> m = DecodeMeta(**meta);
+    if (!m.ok()) return m.status().WithContext(path);
+    if (m->format != "shapedb") {
+      return Status::Corruption(path + ": not a shapedb database (format '" + m->format + "')");
+    }
+  }
+  return store;
+}
+
+Store::~Store() {
+  if (!db_) return;
+  for (rocksdb::ColumnFamilyHandle* h : handles_) db_->DestroyColumnFamilyHandle(h);
+  handles_.clear();
+  (void)db_->Close();
+}
+
+std::unique_ptr<Store::Snapshot> Store::GetSnapshot() const {
+  return std::unique_ptr<Snapshot>(new Snapshot(db_.get(), db_->GetSnapshot()));
+}
+
+Result<std::optional<std::string>> Store::GetRaw(const Snapshot* snap, Family family,
+                                                 std::string_view key) const {
+  rocksdb::ReadOptions ro;
+  ro.verify_checksums = true;
+  if (snap) ro.snapshot = snap->snap_;
+  rocksdb::PinnableSlice value;
+  const rocksdb::Status s = db_->Get(ro, handles_[static_cast<std::size_t>(family)], ToSlice(key), &value);
+  if (s.IsNotFound()) return std::optional<std::string>();
+  SHAPEDB_RETURN_IF_ERROR(FromRocks(s, path_));
+  return std::optional<std::string>(value.ToString());
+}
+
+Result<DatabaseMeta> Store::ReadMeta(const Snapshot* snap) const {
+  SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> raw, GetRaw(snap, Family::kMeta, kMetaKey));
+  if (!raw) return Status::Corruption(path_ + ": the meta record is missing");
+  return DecodeMeta(*raw);
+}
+
+Result<MeshInfo> Store::ReadMesh(const Snapshot* snap, MeshId id) const {
+  SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> raw, GetRaw(snap, Family::kMeshes, MeshKey(id)));
+  if (!raw) return Status::NotFound("no mesh with id " + std::to_string(id));
+  Result<MeshInfo> info = DecodeMesh(*raw);
+  if (!info.ok()) return info.status().WithContext("mesh " + std::to_string(id));
+  return info;
+}
+
+Result<Mesh> Store::ReadGeometry(const Snapshot* snap, MeshId id) const {
+  SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> raw, GetRaw(snap, Family::kGeometry, MeshKey(id)));
+  if (!raw) return Status::NotFound("no geometry for mesh " + std::to_string(id));
+  Result<Mesh> mesh = DecodeGeometry(*raw);
+  if (!mesh.ok()) return mesh.status().WithContext("mesh " + std::to_string(id));
+  return mesh;
+}
+
+Result<std::optional<MeshId>> Store::LookupName(const Snapshot* snap, std::string_view name) const {
+  SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> raw, GetRaw(snap, Family::kNames, name));
+  if (!raw) return std::optional<MeshId>();
+  MeshId id = 0;
+  if (!ParseMeshKey(*raw, &id)) {
+    return Status::Corruption("name entry '" + std::string(name) + "' is not an 8-byte mesh id");
+  }
+  return std::optional<MeshId>(id);
+}
+
+Result<std::optional<ClassRecord>> Store::ReadClass(const Snapshot* snap, std::string_view name) const {
+  SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> raw, GetRaw(snap, Family::kClasses, name));
+  if (!raw) return std::optional<ClassRecord>();
+  Result<ClassRecord> rec = DecodeClass(*raw);
+  if (!rec.ok()) return rec.status().WithContext("class '" + std::string(name) + "'");
+  return std::optional<ClassRecord>(std::move(rec).value());
+}
+
+Status Store::ForEachRaw(const Snapshot* snap, Family family,
+                         const std::function<Status(std::string_view, std::string_view)>& fn) const {
+  rocksdb::ReadOptions ro;
+  ro.verify_checksums = true;
+  if (snap) ro.snapshot = snap->snap_;
+  std::unique_ptr<rocksdb::Iterator> it(db_->NewIterator(ro, handles_[static_cast<std::size_t>(family)]));
+  for (it->SeekToFirst(); it->Valid(); it->Next()) {
+    SHAPEDB_RETURN_IF_ERROR(fn(std::string_view(it->key().data(), it->key().size()),
+                               std::string_view(it->value().data(), it->value().size())));
+  }
+  return FromRocks(it->status(), path_);
+}
+
+Status Store::ForEachMesh(const Snapshot* snap, const std::function<Status(const MeshInfo&)>& fn) const {
+  return ForEachRaw(snap, Family::kMeshes, [&](std::string_view key, std::string_view value) {
+    Result<MeshInfo> info = DecodeMesh(value);
+    if (!info.ok()) {
+      MeshId id = 0;
+      return info.status().WithContext(ParseMeshKey(key, &id) ? "mesh " + std::to_string(id) : "mesh key");
+    }
+    return fn(*info);
+  });
+}
+
+Status Store::ForEachClass(const Snapshot* snap, const std::function<Status(const ClassRecord&)>& fn) const {
+  return ForEachRaw(snap, Family::kClasses, [&](std::string_view key, std::string_view value) {
+    Result<ClassRecord> rec = DecodeClass(value);
+    if (!rec.ok()) return rec.status().WithContext("class '" + std::string(key) + "'");
+    return fn(*rec);
+  });
+}
+
+Status Store::ForEachMember(const Snapshot* snap, std::string_view class_name,
+                            const std::function<Status(MeshId)>& fn) const {
+  rocksdb::ReadOptions ro;
+  ro.verify_checksums = true;
+  if (snap) ro.snapshot = snap->snap_;
+  const std::string prefix = MemberPrefix(class_name);
+  std::unique_ptr<rocksdb::Iterator> it(
+      db_->NewIterator(ro, handles_[static_cast<std::size_t>(Family::kMembers)]));
+  for (it->Seek(ToSlice(prefix)); it->Valid() && it->key().starts_with(ToSlice(prefix)); it->Next()) {
+    std::string cls;
+    MeshId id = 0;
+    if (!ParseMemberKey(std::string_view(it->key().data(), it->key().size()), &cls, &id)) {
+      return Status::Corruption("malformed member key in class '" + std::string(class_name) + "'");
+    }
+    SHAPEDB_RETURN_IF_ERROR(fn(id));
+  }
+  return FromRocks(it->status(), path_);
+}
+
+Status Store::Write(const Batch& batch, bool sync) {
+  rocksdb::WriteBatch wb;
+  for (const Batch::Op& op : batch.ops_) {
+    rocksdb::ColumnFamilyHandle* h = handles_[static_cast<std::size_t>(op.family)];
+    const rocksdb::Status s =
+        op.value ? wb.Put(h, ToSlice(op.key), ToSlice(*op.value)) : wb.Delete(h, ToSlice(op.key));
+    SHAPEDB_RETURN_IF_ERROR(FromRocks(s, path_));
+  }
+  rocksdb::WriteOptions wo;
+  wo.sync = sync;
+  return FromRocks(db_->Write(wo, &wb), path_);
+}
+
+Status Store::SyncWal() { return FromRocks(db_->SyncWAL(), path_); }
+
+}  // namespace shapedb::storage

@@ -1,0 +1,140 @@
+// The RocksDB store: one directory, all column families opened together, typed records,
+// atomic batches across families and snapshot reads. RocksDB's options are fixed here.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include "shapedb/database.h"
+#include "storage/codec.h"
+#include "storage/keys.h"
+
+namespace rocksdb {
+class DB;
+class ColumnFamilyHandle;
+class Snapshot;
+class WriteBatch;
+}  // namespace rocksdb
+
+namespace shapedb::storage {
+
+struct StoreOptions {
+  bool create_if_missing = true;  // create the directory and its families if absent
+  bool error_if_exists = false;   // fail with AlreadyExists if a database is there
+};
+
+class Store {
+ public:
+  // A consistent, read-only view of the store at one moment; released on destruction.
+  class Snapshot {
+   public:
+    ~Snapshot();
+    Snapshot(const Snapshot&) = delete;
+    Snapshot& operator=(const Snapshot&) = delete;
+
+   private:
+    friend class Store;
+    Snapshot(rocksdb::DB* db, const rocksdb::Snapshot* snap) : db_(db), snap_(snap) {}
+    rocksdb::DB* db_;
+    const rocksdb::Snapshot* snap_;
+  };
+
+  // A set of changes across column families, applied all together or not at all.
+  class Batch {
+   public:
+    Batch();
+    ~Batch();
+    Batch(Batch&&) noexcept;
+    Batch& operator=(Batch&&) noexcept;
+
+    void PutMeta(const DatabaseMeta& meta);
+    void PutMesh(const MeshInfo& info);
+    void DeleteMesh(MeshId id);
+    void PutGeometry(MeshId id, const Mesh& mesh);
+    void DeleteGeometry(MeshId id);
+    void PutName(std::string_view name, MeshId id);
+    void DeleteName(std::string_view name);
+    void PutClass(const ClassRecord& record);
+    void DeleteClass(std::string_view name);
+    void PutMember(std::string_view class_name, MeshId id);
+    void DeleteMember(std::string_view class_name, MeshId id);
+    // Raw access for later record kinds and for tests.
+    void Put(Family family, std::string_view key, std::string_view value);
+    void Delete(Family family, std::string_view key);
+
+    [[nodiscard]] std::size_t size_bytes() const;
+    [[nodiscard]] bool empty() const;
+
+   private:
+    friend class Store;
+    struct Op {
+      Family family;
+      std::string key;
+      std::optional<std::string> value;  // nullopt: delete
+    };
+    std::vector<Op> ops_;
+    std::size_t bytes_ = 0;
+  };
+
+  // Opens the store in `path`, creating it (and its meta record) when allowed.
+  [[nodiscard]] static Result<std::unique_ptr<Store>> Open(const std::string& path,
+                                                           const StoreOptions& options);
+  ~Store();
+  Store(const Store&) = delete;
+  Store& operator=(const Store&) = delete;
+
+  [[nodiscard]] std::unique_ptr<Snapshot> GetSnapshot() const;
+
+  // Reads at `snap`, or at the latest state when snap is null.
+  [[nodiscard]] Result<DatabaseMeta> ReadMeta(const Snapshot* snap) const;
+  [[nodiscard]] Result<MeshInfo> ReadMesh(const Snapshot* snap, MeshId id) const;
+  [[nodiscard]] Result<Mesh> ReadGeometry(const Snapshot* snap, MeshId id) const;
+  // The id stored under a name, or nullopt.
+  [[nodiscard]] Result<std::optional<MeshId>> LookupName(const Snapshot* snap,
+                                                         std::string_view name) const;
+  [[nodiscard]] Result<std::optional<ClassRecord>> ReadClass(const Snapshot* snap,
+                                                             std::string_view name) const;
+  // Calls fn for every mesh record in id order; stops at the first non-OK status.
+  [[nodiscard]] Status ForEachMesh(const Snapshot* snap,
+                                   const std::function<Status(const MeshInfo&)>& fn) const;
+  // Calls fn for every class record (in name order).
+  [[nodiscard]] Status ForEachClass(const Snapshot* snap,
+                                    const std::function<Status(const ClassRecord&)>& fn) const;
+  // Calls fn for every mesh listed as a member of class_name, in id order.
+  [[nodiscard]] Status ForEachMember(const Snapshot* snap, std::string_view class_name,
+                                     const std::function<Status(MeshId)>& fn) const;
+  // Calls fn(key, value) for every raw entry of a family, in key order.
+  [[nodiscard]] Status ForEachRaw(
+      const Snapshot* snap, Family family,
+      const std::function<Status(std::string_view, std::string_view)>& fn) const;
+
+  // Applies batch atomically; with sync, waits for the WAL to reach stable storage.
+  [[nodiscard]] Status Write(const Batch& batch, bool sync);
+
+  // Waits until everything written so far is on stable storage.
+  [[nodiscard]] Status SyncWal();
+
+  // Decodes every record and cross-checks the families (store_check.cc).
+  [[nodiscard]] Status Check(CheckReport* report) const;
+
+  [[nodiscard]] const std::string& path() const { return path_; }
+
+ private:
+  Store() = default;
+  [[nodiscard]] Result<std::optional<std::string>> GetRaw(const Snapshot* snap, Family family,
+                                                          std::string_view key) const;
+
+  std::string path_;
+  std::unique_ptr<rocksdb::DB> db_;
+  // Indexed by Family; extra families found on disk (written by a newer version) are kept
+  // open after them, since RocksDB requires every existing family to be opened.
+  std::vector<rocksdb::ColumnFamilyHandle*> handles_;
+};
+
+}  // namespace shapedb::storage

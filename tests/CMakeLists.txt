@@ -1,0 +1,51 @@
+find_package(GTest REQUIRED CONFIG)
+find_package(OpenMesh REQUIRED CONFIG)
+include(GoogleTest)
+
+# Where the tests find the benchmark's data; tests that need it skip when it is absent.
+get_filename_component(SHAPEDB_SHARED_DIR "${CMAKE_SOURCE_DIR}/../shared" ABSOLUTE)
+set(SHAPEDB_TEST_DEFINES
+  SHAPEDB_SHARED_DIR="${SHAPEDB_SHARED_DIR}"
+  SHAPEDB_CLI_PATH="$<TARGET_FILE:shapedb_cli>")
+
+function(shapedb_test name)
+  add_executable(${name} ${ARGN})
+  target_compile_options(${name} PRIVATE ${SHAPEDB_WARNINGS})
+  target_include_directories(${name} PRIVATE ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
+  target_compile_definitions(${name} PRIVATE ${SHAPEDB_TEST_DEFINES})
+  target_link_libraries(${name} PRIVATE shapedb GTest::gtest_main GTest::gmock ${SHAPEDB_ROCKSDB}
+                        CapnProto::capnp TBB::tbb)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endfunction()
+
+shapedb_test(engine_tests
+  engine/mesh/text_scanner_test.cc
+  engine/mesh/mesh_io_test.cc
+  engine/mesh/mesh_errors_test.cc
+  engine/mesh/mesh_stats_test.cc
+  engine/classification/classification_test.cc
+  engine/generator/procedural_test.cc
+  engine/psb_mini_test.cc
+  engine/openmesh_oracle_test.cc)
+target_link_libraries(engine_tests PRIVATE OpenMeshCore)
+
+shapedb_test(storage_tests
+  storage/codec_test.cc
+  storage/store_test.cc)
+
+shapedb_test(api_tests
+  api/database_test.cc
+  api/database_model_test.cc
+  api/database_concurrency_test.cc
+  api/check_damage_test.cc)
+
+shapedb_test(cli_tests cli/cli_test.cc)
+add_dependencies(cli_tests shapedb_cli)
+
+# Installs the package into a scratch prefix and builds a consumer against it.
+add_test(NAME install_consumer
+  COMMAND ${CMAKE_COMMAND}
+    -DSOURCE_DIR=${CMAKE_SOURCE_DIR} -DBINARY_DIR=${CMAKE_BINARY_DIR}
+    -DWORK_DIR=${CMAKE_BINARY_DIR}/install-test
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/install/run_install_test.cmake)
+set_tests_properties(install_consumer PROPERTIES TIMEOUT 600)
