@@ -40,25 +40,35 @@ void MeshAssembler::AddBox(const Eigen::Vector3d& center, const Eigen::Vector3d&
 void MeshAssembler::AddFrustum(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1, double r0,
                                double r1, int segments, bool caps) {
   const Eigen::Matrix3d f = FrameAlong(p1 - p0);
-  const int base0 = static_cast<int>(verts_.size());
-  for (int ring = 0; ring < 2; ++ring) {
-    const double r = ring == 0 ? r0 : r1;
-    const Eigen::Vector3d& c = ring == 0 ? p0 : p1;
+  // A zero radius is a cone's apex: one vertex, not a ring of coincident ones (which would
+  // only make degenerate triangles).
+  const auto ring = [&](const Eigen::Vector3d& c, double r) {
+    const int first = static_cast<int>(verts_.size());
+    if (r == 0) {
+      AddVertex(c);
+      return first;
+    }
     for (int s = 0; s < segments; ++s) {
       const double a = 2 * std::numbers::pi * s / segments;
       AddVertex(c + r * (std::cos(a) * f.col(0) + std::sin(a) * f.col(1)));
     }
-  }
+    return first;
+  };
+  const int b0 = ring(p0, r0), b1 = ring(p1, r1);
+  const auto at = [&](int base, double r, int s) { return r == 0 ? base : base + (s % segments); };
   for (int s = 0; s < segments; ++s) {
-    const int n = (s + 1) % segments;
-    AddQuad(base0 + s, base0 + n, base0 + segments + n, base0 + segments + s);
+    const int a0 = at(b0, r0, s), a1 = at(b0, r0, s + 1), c0 = at(b1, r1, s), c1 = at(b1, r1, s + 1);
+    if (r0 != 0) AddTriangle(a0, a1, c1);
+    if (r1 != 0) AddTriangle(a0, c1, c0);
   }
   if (!caps) return;
-  const int c0 = AddVertex(p0), c1 = AddVertex(p1);
-  for (int s = 0; s < segments; ++s) {
-    const int n = (s + 1) % segments;
-    AddTriangle(c0, base0 + n, base0 + s);
-    AddTriangle(c1, base0 + segments + s, base0 + segments + n);
+  if (r0 != 0) {
+    const int c = AddVertex(p0);
+    for (int s = 0; s < segments; ++s) AddTriangle(c, at(b0, r0, s + 1), at(b0, r0, s));
+  }
+  if (r1 != 0) {
+    const int c = AddVertex(p1);
+    for (int s = 0; s < segments; ++s) AddTriangle(c, at(b1, r1, s), at(b1, r1, s + 1));
   }
 }
 

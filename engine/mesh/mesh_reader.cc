@@ -43,7 +43,9 @@ MeshFormat SniffFormat(std::string_view bytes) {
   if (head.starts_with("ply")) return MeshFormat::kPlyBinary;
   const std::string_view first = head.substr(0, head.find_first_of(" \t\r\n"));
   if (first.ends_with("OFF")) return MeshFormat::kOff;
-  if (head.starts_with("solid")) return MeshFormat::kStlAscii;
+  std::string lower(head.substr(0, 5));
+  for (char& c : lower) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  if (lower == "solid") return MeshFormat::kStlAscii;
   if (bytes.size() >= 84) {
     std::uint32_t count = 0;
     std::memcpy(&count, bytes.data() + 80, 4);

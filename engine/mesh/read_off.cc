@@ -42,7 +42,7 @@ Result<ImportedMesh> ReadOff(std::string_view bytes, std::string_view source,
   if (!ParseInt(count, &nv)) return in.Error("vertex count is not an integer");
   const auto max = static_cast<std::int64_t>(options.max_elements);
   if (nv < 0 || nv > max) {
-    return in.Error("vertex count " + std::to_string(nv) + " is out of range [0, " +
+    return in.Error("vertex count is " + std::to_string(nv) + ", out of range [0, " +
                     std::to_string(max) + "]");
   }
   SHAPEDB_RETURN_IF_ERROR(in.ReadInt(&nf, 0, max, "face count", /*same_line=*/true));
@@ -55,7 +55,8 @@ Result<ImportedMesh> ReadOff(std::string_view bytes, std::string_view source,
   if (needed > static_cast<double>(in.remaining())) {
     return in.Error("header declares " + std::to_string(nv) + " vertices and " +
                     std::to_string(nf) + " faces, more than the remaining " +
-                    std::to_string(in.remaining()) + " bytes of the file can hold");
+                    std::to_string(in.remaining()) +
+                    " bytes of the file can hold (truncated file or wrong counts)");
   }
   in.SkipLine();
 

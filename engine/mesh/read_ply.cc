@@ -187,6 +187,9 @@ Result<ImportedMesh> ReadPly(std::string_view bytes, std::string_view source,
       else if (f == "binary_little_endian") enc = Encoding::kLittle;
       else if (f == "binary_big_endian") enc = Encoding::kBig;
       else return in.Error("unknown PLY format '" + std::string(f) + "'");
+      if (const std::string_view version = in.Next(true); version != "1.0") {
+        return in.Error("unsupported PLY version '" + std::string(version) + "' (expected 1.0)");
+      }
       have_format = true;
     } else if (keyword == "element") {
       Element e;

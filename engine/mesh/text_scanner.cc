@@ -101,7 +101,7 @@ Status TextScanner::Missing(const std::string& what, bool same_line) const {
 
 Status TextScanner::OutOfRange(const std::string& what, std::int64_t v, std::int64_t lo,
                                std::int64_t hi) const {
-  return Error(what + " " + std::to_string(v) + " is out of range [" + std::to_string(lo) + ", " +
+  return Error(what + " is " + std::to_string(v) + ", out of range [" + std::to_string(lo) + ", " +
                std::to_string(hi) + "]");
 }
 
