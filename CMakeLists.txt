@@ -37,7 +37,8 @@ find_package(nlohmann_json REQUIRED CONFIG)
 find_package(Threads REQUIRED)
 
 # Warnings for our own targets only (generated Cap'n Proto code is not ours to fix).
-set(SHAPEDB_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wconversion -Wno-sign-conversion)
+set(SHAPEDB_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wconversion -Wno-sign-conversion
+  -Wno-missing-field-initializers)  # designated initializers of Options structs rely on defaults
 
 # ---- the library ----------------------------------------------------------
 add_library(shapedb)
@@ -113,5 +114,6 @@ write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/shapedbConfigVersio
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/shapedbConfig.cmake
   ${CMAKE_CURRENT_BINARY_DIR}/shapedbConfigVersion.cmake
   DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/shapedb)
+file(RELATIVE_PATH SHAPEDB_PC_RELATIVE_PREFIX "${CMAKE_INSTALL_FULL_LIBDIR}/pkgconfig" "${CMAKE_INSTALL_PREFIX}")
 configure_file(cmake/shapedb.pc.in ${CMAKE_CURRENT_BINARY_DIR}/shapedb.pc @ONLY)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/shapedb.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)

@@ -161,6 +161,10 @@ Result<std::unique_ptr<Store>> Store::Open(const std::string& path, const StoreO
 
 Store::~Store() {
   if (!db_) return;
+  // Flushing on close turns the write-ahead log into compressed tables, so a closed
+  // database holds its data once, not twice; failure is harmless (the WAL replays).
+  rocksdb::FlushOptions flush;
+  (void)db_->Flush(flush, handles_);
   for (rocksdb::ColumnFamilyHandle* h : handles_) db_->DestroyColumnFamilyHandle(h);
   handles_.clear();
   (void)db_->Close();

@@ -10,7 +10,8 @@ set(SHAPEDB_TEST_DEFINES
 
 function(shapedb_test name)
   add_executable(${name} ${ARGN})
-  target_compile_options(${name} PRIVATE ${SHAPEDB_WARNINGS})
+  # GCC 12 reports false -Wrestrict/-Wmaybe-uninitialized inside libstdc++ at -O2 in tests.
+  target_compile_options(${name} PRIVATE ${SHAPEDB_WARNINGS} -Wno-restrict -Wno-maybe-uninitialized)
   target_include_directories(${name} PRIVATE ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
   target_compile_definitions(${name} PRIVATE ${SHAPEDB_TEST_DEFINES})
   target_link_libraries(${name} PRIVATE shapedb GTest::gtest_main GTest::gmock ${SHAPEDB_ROCKSDB}
@@ -34,6 +35,7 @@ shapedb_test(storage_tests
   storage/store_test.cc)
 
 shapedb_test(api_tests
+  api/status_test.cc
   api/database_test.cc
   api/database_model_test.cc
   api/database_concurrency_test.cc

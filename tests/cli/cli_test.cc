@@ -1,1 +1,121 @@
+// The shapedb command line, run as a real process.
+#include <sys/wait.h>
+
+#include <nlohmann/json.hpp>
+
 #include <gtest/gtest.h>
+
+#include "tests/test_util.h"
+
+namespace shapedb {
+namespace {
+
+struct CliRun {
+  int rc = -1;
+  std::string out, err;
+};
+
+class CliTest : public ::testing::Test {
+ protected:
+  CliRun Cli(const std::string& args, const std::string& env = "") {
+    const std::string out = dir_.File("stdout"), err = dir_.File("stderr");
+    const std::string cmd = "cd '" + dir_.path().string() + "' && " + env + " '" + SHAPEDB_CLI_PATH + "' " + args +
+                            " > '" + out + "' 2> '" + err + "'";
+    const int status = std::system(cmd.c_str());
+    CliRun r;
+    r.rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    r.out = testing::ReadFile(out);
+    r.err = testing::ReadFile(err);
+    return r;
+  }
+  testing::TempDir dir_;
+};
+
+TEST_F(CliTest, InitInsertListShowRemove) {
+  ASSERT_OK(WriteMeshFile(dir_.File("m1231.off"), testing::UnitCube()));
+  ASSERT_OK(WriteMeshFile(dir_.File("cone.ply"), GenerateShape("lamp", 1).value(), MeshFormat::kPlyBinary));
+  CliRun r = Cli("--db db init");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(Cli("--db db init").rc, 1) << "a second init must fail";
+  r = Cli("insert m1231.off cone.ply --class thing --db db");  // --db after the subcommand
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_NE(r.out.find("inserted m1231 as id 1"), std::string::npos) << r.out;
+  r = Cli("list --json", "SHAPEDB_DB=db");  // database from the environment
+  ASSERT_EQ(r.rc, 0) << r.err;
+  const nlohmann::json list = nlohmann::json::parse(r.out);
+  ASSERT_TRUE(list.is_array());
+  ASSERT_EQ(list.size(), 2u);
+  EXPECT_EQ(list[0]["id"], 1);
+  EXPECT_EQ(list[0]["name"], "m1231");
+  EXPECT_EQ(list[0]["class"], "thing");
+  EXPECT_EQ(list[1]["name"], "cone");
+  EXPECT_EQ(list[1]["source_format"], "ply-binary");
+  r = Cli("--db db show m1231 --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  const nlohmann::json show = nlohmann::json::parse(r.out);
+  EXPECT_DOUBLE_EQ(show["area"].get<double>(), 6.0);
+  EXPECT_EQ(show["triangles"], 12);
+  r = Cli("--db db show 1");
+  EXPECT_NE(r.out.find("name         m1231"), std::string::npos) << r.out;
+  EXPECT_EQ(Cli("--db db export m1231 out.obj").rc, 0);
+  Result<ImportedMesh> exported = ReadMeshFile(dir_.File("out.obj"));
+  ASSERT_TRUE(exported.ok());
+  EXPECT_EQ(exported->mesh.V, testing::UnitCube().V);
+  EXPECT_EQ(Cli("--db db remove 1").rc, 0);
+  r = Cli("--db db show 1");
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_NE(r.err.find("NotFound"), std::string::npos);
+  r = Cli("--db db check --json");
+  ASSERT_EQ(r.rc, 0) << r.out << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["ok"], true);
+}
+
+TEST_F(CliTest, ExitCodesSeparateUsageErrorsFromFailures) {
+  EXPECT_EQ(Cli("").rc, 2);
+  EXPECT_EQ(Cli("frobnicate").rc, 2);
+  EXPECT_EQ(Cli("--db db insert").rc, 2);
+  EXPECT_EQ(Cli("--db db show").rc, 2);
+  EXPECT_EQ(Cli("--help").rc, 0);
+  EXPECT_EQ(Cli("--version").rc, 0);
+  // A database that does not exist is a failure, not a usage error.
+  CliRun r = Cli("--db nowhere list");
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_NE(r.err.find("shapedb init"), std::string::npos) << r.err;
+  ASSERT_EQ(Cli("--db db init").rc, 0);
+  testing::WriteFile(dir_.File("bad.off"), "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 9\n");
+  r = Cli("--db db insert bad.off");
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_NE(r.err.find("bad.off:6: vertex index 2 of face 0 is 9"), std::string::npos) << r.err;
+}
+
+TEST_F(CliTest, ImportClassesAndDemo) {
+  ASSERT_TRUE(WriteProceduralSet(dir_.File("models"), {.seed = 2, .models_per_class = 2}).ok());
+  ASSERT_EQ(Cli("--db db init").rc, 0);
+  CliRun r = Cli("--db db import models/procedural.cla models --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["inserted"], 16);
+  r = Cli("--db db classes --json --cla back.cla");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  const nlohmann::json classes = nlohmann::json::parse(r.out);
+  bool found_chair = false;
+  for (const auto& c : classes) found_chair |= c["name"] == "chair" && c["parent"] == "furniture" && c["members"] == 2;
+  EXPECT_TRUE(found_chair) << r.out;
+  EXPECT_EQ(testing::ReadFile(dir_.File("back.cla")), testing::ReadFile(dir_.File("models/procedural.cla")));
+  r = Cli("--db db set-class m1 table");
+  EXPECT_EQ(r.rc, 0) << r.err;
+  r = Cli("--db db list --class table --json");
+  EXPECT_EQ(nlohmann::json::parse(r.out).size(), 3u);
+
+  r = Cli("demo --out demo --per-class 2");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_NE(r.out.find("check: ok"), std::string::npos) << r.out;
+  // A second demo run recreates its own folder; a foreign folder is never deleted.
+  EXPECT_EQ(Cli("demo --out demo --per-class 2").rc, 0);
+  std::filesystem::create_directories(dir_.File("mine"));
+  testing::WriteFile(dir_.File("mine/keep.txt"), "x");
+  EXPECT_EQ(Cli("demo --out mine").rc, 1);
+  EXPECT_TRUE(std::filesystem::exists(dir_.File("mine/keep.txt")));
+}
+
+}  // namespace
+}  // namespace shapedb

@@ -1,1 +1,146 @@
+#include "storage/codec.h"
+
+#include <capnp/message.h>
+#include <capnp/serialize.h>
+
 #include <gtest/gtest.h>
+
+#include "engine/common/random.h"
+#include "storage/schema/records.capnp.h"
+#include "tests/test_util.h"
+
+namespace shapedb::storage {
+namespace {
+
+MeshInfo SampleInfo() {
+  MeshInfo m;
+  m.id = 258;
+  m.name = "m1231";
+  m.source_path = "/data/m1231.off";
+  m.class_name = "biplane";
+  m.stats = ComputeMeshStats(testing::UnitCube()).value();
+  m.stats.center = Eigen::Vector3d(1, 2, 3);
+  m.vertex_count = 8;
+  m.triangle_count = 12;
+  m.dropped_degenerate = 2;
+  m.source_format = "off";
+  m.inserted_unix_ms = 1234567;
+  return m;
+}
+
+TEST(CodecTest, MeshRecordRoundTrips) {
+  const MeshInfo m = SampleInfo();
+  Result<MeshInfo> back = DecodeMesh(EncodeMesh(m));
+  ASSERT_TRUE(back.ok()) << back.status().ToString();
+  EXPECT_EQ(back->id, m.id);
+  EXPECT_EQ(back->name, m.name);
+  EXPECT_EQ(back->source_path, m.source_path);
+  EXPECT_EQ(back->class_name, m.class_name);
+  EXPECT_EQ(back->stats.area, m.stats.area);
+  EXPECT_EQ(back->stats.center, m.stats.center);
+  EXPECT_EQ(back->stats.radius, m.stats.radius);
+  EXPECT_EQ(back->stats.axes, m.stats.axes);
+  EXPECT_EQ(back->stats.axis_variances, m.stats.axis_variances);
+  EXPECT_EQ(back->stats.bbox_min, m.stats.bbox_min);
+  EXPECT_EQ(back->stats.bbox_max, m.stats.bbox_max);
+  EXPECT_EQ(back->vertex_count, m.vertex_count);
+  EXPECT_EQ(back->triangle_count, m.triangle_count);
+  EXPECT_EQ(back->dropped_degenerate, m.dropped_degenerate);
+  EXPECT_EQ(back->source_format, m.source_format);
+  EXPECT_EQ(back->inserted_unix_ms, m.inserted_unix_ms);
+}
+
+TEST(CodecTest, GeometryMetaAndClassRoundTrip) {
+  const Mesh cube = testing::UnitCube();
+  Result<Mesh> g = DecodeGeometry(EncodeGeometry(cube));
+  ASSERT_TRUE(g.ok());
+  EXPECT_EQ(g->V, cube.V);
+  EXPECT_EQ(g->F, cube.F);
+  DatabaseMeta meta{CurrentSchemaVersion(), "shapedb", 77, 5, "0.1.0"};
+  Result<DatabaseMeta> mb = DecodeMeta(EncodeMeta(meta));
+  ASSERT_TRUE(mb.ok());
+  EXPECT_EQ(mb->next_mesh_id, 77u);
+  EXPECT_EQ(mb->format, "shapedb");
+  Result<ClassRecord> c = DecodeClass(EncodeClass({"biplane", "airplane", 3}));
+  ASSERT_TRUE(c.ok());
+  EXPECT_EQ(c->name, "biplane");
+  EXPECT_EQ(c->parent, "airplane");
+  EXPECT_EQ(c->order, 3u);
+}
+
+TEST(CodecTest, EveryRecordCarriesTheSchemaVersion) {
+  const std::string bytes = EncodeClass({"a", "", 0});
+  kj::Array<capnp::word> words = kj::heapArray<capnp::word>(bytes.size() / 8);
+  std::memcpy(words.begin(), bytes.data(), bytes.size());
+  capnp::FlatArrayMessageReader reader(words.asPtr());
+  EXPECT_EQ(reader.getRoot<schema::ClassRecord>().getSchemaVersion(), CurrentSchemaVersion());
+}
+
+TEST(CodecTest, NewerSchemaVersionIsNotSupported) {
+  capnp::MallocMessageBuilder message;
+  auto b = message.initRoot<schema::ClassRecord>();
+  b.setSchemaVersion(static_cast<std::uint16_t>(CurrentSchemaVersion() + 1));
+  b.setName("a");
+  const kj::Array<capnp::word> words = capnp::messageToFlatArray(message);
+  const std::string bytes(reinterpret_cast<const char*>(words.asBytes().begin()), words.asBytes().size());
+  EXPECT_EQ(DecodeClass(bytes).status().code(), Status::Code::kNotSupported);
+  capnp::MallocMessageBuilder empty;
+  empty.initRoot<schema::ClassRecord>();
+  const kj::Array<capnp::word> w2 = capnp::messageToFlatArray(empty);
+  EXPECT_TRUE(DecodeClass(std::string(reinterpret_cast<const char*>(w2.asBytes().begin()), w2.asBytes().size()))
+                  .status()
+                  .IsCorruption());
+}
+
+TEST(CodecTest, MalformedBytesAreCorruption) {
+  EXPECT_TRUE(DecodeMesh("").status().IsCorruption());
+  EXPECT_TRUE(DecodeMesh("abc").status().IsCorruption());
+  EXPECT_TRUE(DecodeMesh(std::string(16, '\xff')).status().IsCorruption());
+  const std::string good = EncodeMesh(SampleInfo());
+  EXPECT_TRUE(DecodeMesh(good.substr(0, good.size() - 8)).status().IsCorruption());
+  // A segment table claiming a huge segment.
+  std::string huge(16, '\0');
+  huge[4] = '\xff';
+  huge[5] = '\xff';
+  huge[6] = '\xff';
+  huge[7] = '\x7f';
+  EXPECT_TRUE(DecodeGeometry(huge).status().IsCorruption());
+}
+
+TEST(CodecTest, GeometryWithAnIndexBeyondItsVerticesIsCorruption) {
+  Mesh bad = testing::UnitCube();
+  bad.F(3, 1) = 8;
+  Result<Mesh> g = DecodeGeometry(EncodeGeometry(bad));
+  ASSERT_FALSE(g.ok());
+  EXPECT_TRUE(g.status().IsCorruption());
+  EXPECT_NE(g.status().message().find("triangle index 8 beyond its 8 vertices"), std::string::npos);
+}
+
+// Random damage to valid records never crashes a decoder: each either decodes or reports
+// Corruption/NotSupported.
+TEST(CodecTest, RandomDamageNeverCrashes) {
+  const std::vector<std::string> records = {EncodeMesh(SampleInfo()), EncodeGeometry(testing::UnitCube()),
+                                            EncodeClass({"biplane", "airplane", 3}),
+                                            EncodeMeta({1, "shapedb", 5, 6, "x"})};
+  engine::Rng rng(1);
+  int corrupted = 0;
+  for (int iter = 0; iter < 20000; ++iter) {
+    std::string bytes = records[static_cast<std::size_t>(iter) % records.size()];
+    const int flips = static_cast<int>(rng.UniformInt(1, 8));
+    for (int k = 0; k < flips; ++k) {
+      bytes[static_cast<std::size_t>(rng.UniformInt(0, static_cast<std::int64_t>(bytes.size()) - 1))] ^=
+          static_cast<char>(1 << rng.UniformInt(0, 7));
+    }
+    if (rng.Uniform() < 0.2) bytes.resize(static_cast<std::size_t>(rng.UniformInt(0, static_cast<std::int64_t>(bytes.size()))));
+    const Status statuses[] = {DecodeMesh(bytes).status(), DecodeGeometry(bytes).status(),
+                               DecodeClass(bytes).status(), DecodeMeta(bytes).status()};
+    for (const Status& s : statuses) {
+      EXPECT_TRUE(s.ok() || s.IsCorruption() || s.code() == Status::Code::kNotSupported) << s.ToString();
+      corrupted += s.IsCorruption() ? 1 : 0;
+    }
+  }
+  EXPECT_GT(corrupted, 1000);
+}
+
+}  // namespace
+}  // namespace shapedb::storage

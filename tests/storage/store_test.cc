@@ -1,1 +1,152 @@
+#include "storage/store.h"
+
+#include <rocksdb/db.h>
+
 #include <gtest/gtest.h>
+
+#include "tests/test_util.h"
+
+namespace shapedb::storage {
+namespace {
+
+using testing::TempDir;
+
+MeshInfo Info(MeshId id, const std::string& name) {
+  MeshInfo m;
+  m.id = id;
+  m.name = name;
+  m.vertex_count = 8;
+  m.triangle_count = 12;
+  return m;
+}
+
+TEST(StoreTest, FirstOpenCreatesEveryColumnFamilyAndTheMetaRecord) {
+  TempDir dir;
+  const std::string path = dir.File("db");
+  {
+    Result<std::unique_ptr<Store>> s = Store::Open(path, {});
+    ASSERT_TRUE(s.ok()) << s.status().ToString();
+    Result<DatabaseMeta> meta = (*s)->ReadMeta(nullptr);
+    ASSERT_TRUE(meta.ok());
+    EXPECT_EQ(meta->format, "shapedb");
+    EXPECT_EQ(meta->next_mesh_id, 1u);
+    EXPECT_EQ(meta->schema_version, CurrentSchemaVersion());
+  }
+  std::vector<std::string> families;
+  ASSERT_TRUE(rocksdb::DB::ListColumnFamilies(rocksdb::DBOptions(), path, &families).ok());
+  for (int f = 0; f < static_cast<int>(Family::kCount); ++f) {
+    EXPECT_NE(std::find(families.begin(), families.end(), kFamilyNames[f]), families.end()) << kFamilyNames[f];
+  }
+}
+
+TEST(StoreTest, OpenOptionsAreHonoured) {
+  TempDir dir;
+  StoreOptions no_create;
+  no_create.create_if_missing = false;
+  EXPECT_TRUE(Store::Open(dir.File("none"), no_create).status().IsNotFound());
+  ASSERT_TRUE(Store::Open(dir.File("db"), {}).ok());
+  StoreOptions exclusive;
+  exclusive.error_if_exists = true;
+  EXPECT_TRUE(Store::Open(dir.File("db"), exclusive).status().IsAlreadyExists());
+}
+
+TEST(StoreTest, ASecondOpenOfTheSameDirectoryIsRefused) {
+  TempDir dir;
+  Result<std::unique_ptr<Store>> first = Store::Open(dir.File("db"), {});
+  ASSERT_TRUE(first.ok());
+  Result<std::unique_ptr<Store>> second = Store::Open(dir.File("db"), {});
+  ASSERT_FALSE(second.ok());
+  EXPECT_EQ(second.status().code(), Status::Code::kFailedPrecondition) << second.status().ToString();
+}
+
+TEST(StoreTest, ARocksDbThatIsNotShapedbIsRefused) {
+  TempDir dir;
+  rocksdb::Options o;
+  o.create_if_missing = true;
+  rocksdb::DB* raw = nullptr;
+  ASSERT_TRUE(rocksdb::DB::Open(o, dir.File("other"), &raw).ok());
+  delete raw;
+  Result<std::unique_ptr<Store>> s = Store::Open(dir.File("other"), {});
+  ASSERT_FALSE(s.ok());
+  EXPECT_TRUE(s.status().IsCorruption()) << s.status().ToString();
+}
+
+TEST(StoreTest, BatchSpansFamiliesAndIsVisibleAllAtOnce) {
+  TempDir dir;
+  std::unique_ptr<Store> s = Store::Open(dir.File("db"), {}).value();
+  const auto before = s->GetSnapshot();
+  Store::Batch b;
+  b.PutMesh(Info(1, "a"));
+  b.PutGeometry(1, testing::UnitCube());
+  b.PutName("a", 1);
+  b.PutClass({"c", "", 0});
+  b.PutMember("c", 1);
+  ASSERT_OK(s->Write(b, true));
+  EXPECT_TRUE(s->ReadMesh(nullptr, 1).ok());
+  EXPECT_TRUE(s->ReadGeometry(nullptr, 1).ok());
+  EXPECT_EQ(*s->LookupName(nullptr, "a").value(), 1u);
+  EXPECT_TRUE(s->ReadClass(nullptr, "c").value().has_value());
+  // The snapshot taken before the write sees none of it.
+  EXPECT_TRUE(s->ReadMesh(before.get(), 1).status().IsNotFound());
+  EXPECT_TRUE(s->ReadGeometry(before.get(), 1).status().IsNotFound());
+  EXPECT_FALSE(s->LookupName(before.get(), "a").value().has_value());
+  EXPECT_FALSE(s->ReadClass(before.get(), "c").value().has_value());
+}
+
+TEST(StoreTest, KeysAreBigEndianSoScansComeOutInIdOrder) {
+  TempDir dir;
+  std::unique_ptr<Store> s = Store::Open(dir.File("db"), {}).value();
+  Store::Batch b;
+  const std::vector<MeshId> ids = {256, 1, 255, 65536, 2, 70000000000ull};
+  for (MeshId id : ids) b.PutMesh(Info(id, std::to_string(id)));
+  for (MeshId id : ids) b.PutMember("cls", id);
+  ASSERT_OK(s->Write(b, false));
+  std::vector<MeshId> seen;
+  ASSERT_OK(s->ForEachMesh(nullptr, [&](const MeshInfo& m) {
+    seen.push_back(m.id);
+    return Status::OK();
+  }));
+  std::vector<MeshId> sorted = ids;
+  std::sort(sorted.begin(), sorted.end());
+  EXPECT_EQ(seen, sorted);
+  seen.clear();
+  ASSERT_OK(s->ForEachMember(nullptr, "cls", [&](MeshId id) {
+    seen.push_back(id);
+    return Status::OK();
+  }));
+  EXPECT_EQ(seen, sorted);
+  EXPECT_EQ(MeshKey(0x0102030405060708ull), std::string("\x01\x02\x03\x04\x05\x06\x07\x08", 8));
+}
+
+TEST(StoreTest, MemberPrefixesDoNotCollide) {
+  TempDir dir;
+  std::unique_ptr<Store> s = Store::Open(dir.File("db"), {}).value();
+  Store::Batch b;
+  b.PutMember("car", 1);
+  b.PutMember("car_sports", 2);
+  b.PutMember("ca", 3);
+  ASSERT_OK(s->Write(b, false));
+  std::vector<MeshId> seen;
+  ASSERT_OK(s->ForEachMember(nullptr, "car", [&](MeshId id) {
+    seen.push_back(id);
+    return Status::OK();
+  }));
+  EXPECT_EQ(seen, std::vector<MeshId>{1});
+}
+
+TEST(StoreTest, DataSurvivesReopen) {
+  TempDir dir;
+  {
+    std::unique_ptr<Store> s = Store::Open(dir.File("db"), {}).value();
+    Store::Batch b;
+    b.PutMesh(Info(5, "x"));
+    b.PutGeometry(5, testing::UnitCube());
+    ASSERT_OK(s->Write(b, true));
+  }
+  std::unique_ptr<Store> s = Store::Open(dir.File("db"), {}).value();
+  EXPECT_EQ(s->ReadMesh(nullptr, 5).value().name, "x");
+  EXPECT_EQ(s->ReadGeometry(nullptr, 5).value().V, testing::UnitCube().V);
+}
+
+}  // namespace
+}  // namespace shapedb::storage

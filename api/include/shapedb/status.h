@@ -93,7 +93,8 @@ class [[nodiscard]] Result {
   // The value; calling these on a failed result is a programming error (asserts).
   [[nodiscard]] T& value() & { assert(ok()); return std::get<T>(v_); }
   [[nodiscard]] const T& value() const& { assert(ok()); return std::get<T>(v_); }
-  [[nodiscard]] T&& value() && { assert(ok()); return std::get<T>(std::move(v_)); }
+  // Taken by value from a temporary, so `for (auto& x : db->List().value())` cannot dangle.
+  [[nodiscard]] T value() && { assert(ok()); return std::get<T>(std::move(v_)); }
   T& operator*() & { return value(); }
   const T& operator*() const& { return value(); }
   T* operator->() { return &value(); }

@@ -1,0 +1,6 @@
+cmake_minimum_required(VERSION 3.16)
+project(shapedb_consumer LANGUAGES CXX)
+set(CMAKE_CXX_STANDARD 20)
+find_package(shapedb REQUIRED)
+add_executable(consumer consumer.cc)
+target_link_libraries(consumer PRIVATE shapedb::shapedb)
