@@ -44,10 +44,13 @@ shapedb_test(api_tests
 shapedb_test(cli_tests cli/cli_test.cc)
 add_dependencies(cli_tests shapedb_cli)
 
-# Installs the package into a scratch prefix and builds a consumer against it.
+# Installs the package into a scratch prefix and builds a consumer against it. Skipped in
+# sanitizer builds, whose library needs the sanitizer runtime linked into every program.
+if(NOT SHAPEDB_SANITIZE)
 add_test(NAME install_consumer
   COMMAND ${CMAKE_COMMAND}
     -DSOURCE_DIR=${CMAKE_SOURCE_DIR} -DBINARY_DIR=${CMAKE_BINARY_DIR}
     -DWORK_DIR=${CMAKE_BINARY_DIR}/install-test
     -P ${CMAKE_CURRENT_SOURCE_DIR}/install/run_install_test.cmake)
 set_tests_properties(install_consumer PROPERTIES TIMEOUT 600)
+endif()
