@@ -6,3 +6,4 @@ function(shapedb_bench name)
 endfunction()
 
 shapedb_bench(bench_import import_bench.cc)
+shapedb_bench(bench_describe describe_bench.cc)

@@ -8,6 +8,13 @@ target_sources(shapedb PRIVATE
   mesh/read_ply.cc
   mesh/read_stl.cc
   mesh/text_scanner.cc
+  descriptors/edt.cc
+  descriptors/gedt.cc
+  descriptors/global_descriptors.cc
+  descriptors/local_descriptors.cc
+  descriptors/region_descriptors.cc
+  descriptors/sampling.cc
+  descriptors/spherical_harmonics.cc
   classification/classification.cc
   generator/primitives.cc
   generator/procedural.cc

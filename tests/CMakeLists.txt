@@ -27,7 +27,11 @@ shapedb_test(engine_tests
   engine/classification/classification_test.cc
   engine/generator/procedural_test.cc
   engine/psb_mini_test.cc
-  engine/openmesh_oracle_test.cc)
+  engine/openmesh_oracle_test.cc
+  engine/descriptors/edt_test.cc
+  engine/descriptors/spherical_harmonics_test.cc
+  engine/descriptors/sampling_test.cc
+  engine/descriptors/descriptors_test.cc)
 target_link_libraries(engine_tests PRIVATE OpenMeshCore)
 
 shapedb_test(storage_tests

@@ -1,0 +1,11 @@
+#!/usr/bin/env bash
+# Unpacks the PSB training set into .data/psb (git-ignored) if needed and runs the descriptor bench.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+PSB=../shared/data/psb
+if [ ! -d .data/psb/db ]; then
+  mkdir -p .data/psb
+  zstd -dc "$PSB/train-db.tar.zst" | tar -x -C .data/psb
+fi
+[ -x build/bench/bench_describe ] || bash scripts/build.sh
+build/bench/bench_describe --cla "$PSB/cla/train.cla" --models .data/psb "$@"

@@ -1,0 +1,86 @@
+#include "engine/descriptors/gedt.h"
+
+#include <algorithm>
+#include <chrono>
+
+#include <tbb/parallel_for.h>
+
+#include "engine/descriptors/edt.h"
+
+namespace shapedb::engine {
+namespace {
+
+double Seconds(std::chrono::steady_clock::time_point since) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
+}
+
+}  // namespace
+
+float GedtGrid::SampleEdge(int ix, int iy, int iz, float tx, float ty, float tz) const {
+  const float c00 = At(ix, iy, iz) + tx * (At(ix + 1, iy, iz) - At(ix, iy, iz));
+  const float c10 = At(ix, iy + 1, iz) + tx * (At(ix + 1, iy + 1, iz) - At(ix, iy + 1, iz));
+  const float c01 = At(ix, iy, iz + 1) + tx * (At(ix + 1, iy, iz + 1) - At(ix, iy, iz + 1));
+  const float c11 = At(ix, iy + 1, iz + 1) + tx * (At(ix + 1, iy + 1, iz + 1) - At(ix, iy + 1, iz + 1));
+  const float c0 = c00 + ty * (c10 - c00), c1 = c01 + ty * (c11 - c01);
+  return c0 + tz * (c1 - c0);
+}
+
+GedtGrid ComputeGedt(const Mesh& mesh, double voxel, double sigma_voxels, int margin, GedtTiming* timing) {
+  auto start = std::chrono::steady_clock::now();
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(HUGE_VAL), hi = Eigen::Vector3d::Constant(-HUGE_VAL);
+  for (Eigen::Index f = 0; f < mesh.F.rows(); ++f) {
+    for (int k = 0; k < 3; ++k) {
+      lo = lo.cwiseMin(mesh.V.row(mesh.F(f, k)).transpose());
+      hi = hi.cwiseMax(mesh.V.row(mesh.F(f, k)).transpose());
+    }
+  }
+  GedtGrid g;
+  g.voxel = voxel;
+  g.origin = lo - Eigen::Vector3d::Constant(margin * voxel);
+  const Eigen::Vector3d extent = (hi - lo) / voxel;
+  g.nx = static_cast<int>(std::ceil(extent.x())) + 2 * margin + 1;
+  g.ny = static_cast<int>(std::ceil(extent.y())) + 2 * margin + 1;
+  g.nz = static_cast<int>(std::ceil(extent.z())) + 2 * margin + 1;
+  const std::size_t sx = static_cast<std::size_t>(g.nx), sxy = sx * static_cast<std::size_t>(g.ny);
+  g.values.assign(sxy * static_cast<std::size_t>(g.nz), kEdtInfinity);
+
+  // Rasterize: each triangle is covered by a barycentric lattice fine enough that
+  // neighbouring lattice points are at most half a voxel apart.
+  const auto mark = [&](const Eigen::Vector3d& p) {
+    const Eigen::Vector3d u = (p - g.origin) / voxel;
+    const auto x = static_cast<std::size_t>(std::lround(u.x())), y = static_cast<std::size_t>(std::lround(u.y())),
+               z = static_cast<std::size_t>(std::lround(u.z()));
+    g.values[z * sxy + y * sx + x] = 0.0f;
+  };
+  for (Eigen::Index f = 0; f < mesh.F.rows(); ++f) {
+    const Eigen::Vector3d a = mesh.V.row(mesh.F(f, 0)), b = mesh.V.row(mesh.F(f, 1)), c = mesh.V.row(mesh.F(f, 2));
+    const double longest = std::max({(b - a).norm(), (c - a).norm(), (c - b).norm()}) / voxel;
+    const int steps = std::max(1, static_cast<int>(std::ceil(2 * longest)));
+    for (int i = 0; i <= steps; ++i) {
+      for (int j = 0; i + j <= steps; ++j) {
+        const double u = static_cast<double>(i) / steps, v = static_cast<double>(j) / steps;
+        mark(a + u * (b - a) + v * (c - a));
+      }
+    }
+  }
+  if (timing) timing->rasterize += Seconds(start);
+
+  start = std::chrono::steady_clock::now();
+  SquaredDistance3D(g.values, sx, static_cast<std::size_t>(g.ny), static_cast<std::size_t>(g.nz));
+  if (timing) timing->edt += Seconds(start);
+
+  start = std::chrono::steady_clock::now();
+  const auto inv = static_cast<float>(-1.0 / (2.0 * sigma_voxels * sigma_voxels));
+  // Beyond 6 sigma the Gaussian is below 1e-7 of its peak: store an exact zero.
+  const auto cutoff = static_cast<float>(36.0 * sigma_voxels * sigma_voxels);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, g.values.size(), 1 << 16), [&](const auto& r) {
+    for (std::size_t i = r.begin(); i != r.end(); ++i) {
+      const float d2 = g.values[i];
+      g.values[i] = d2 < cutoff ? std::exp(d2 * inv) : 0.0f;
+    }
+  });
+  if (timing) timing->gaussian += Seconds(start);
+  return g;
+}
+
+}  // namespace shapedb::engine

@@ -1,0 +1,117 @@
+#include "engine/descriptors/region_descriptors.h"
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+
+#include <tbb/parallel_for.h>
+
+namespace shapedb::engine {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// Unit directions of the angular grid, in the transform's sample order.
+std::vector<Eigen::Vector3f> Directions(const SphericalHarmonicTransform& sht) {
+  const int n = 2 * sht.bandwidth();
+  std::vector<Eigen::Vector3f> d;
+  d.reserve(static_cast<std::size_t>(n * n));
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < n; ++j) {
+      const double t = sht.theta(i), p = sht.phi(j);
+      d.emplace_back(static_cast<float>(std::sin(t) * std::cos(p)), static_cast<float>(std::sin(t) * std::sin(p)),
+                     static_cast<float>(std::cos(t)));
+    }
+  }
+  return d;
+}
+
+void AddSeconds(std::atomic<double>* total, Clock::time_point since) {
+  const double s = std::chrono::duration<double>(Clock::now() - since).count();
+  double cur = total->load();
+  while (!total->compare_exchange_weak(cur, cur + s)) {
+  }
+}
+
+}  // namespace
+
+const SphericalHarmonicTransform& DefaultTransform() {
+  static const SphericalHarmonicTransform sht(kBandwidth);
+  return sht;
+}
+
+void DescribeRegions(const GedtGrid& grid, const std::vector<Eigen::Vector3d>& centers, DescriptorKinds kinds,
+                     RegionDescriptors* out, RegionTiming* timing) {
+  const SphericalHarmonicTransform& sht = DefaultTransform();
+  static const std::vector<Eigen::Vector3f> dirs = Directions(sht);
+  const auto regions = static_cast<Eigen::Index>(centers.size());
+  const int per_shell = sht.samples_per_function();
+  const int coeffs = sht.coefficient_count();
+  if (kinds.sd) out->sd.setZero(regions, kSdDim);
+  if (kinds.hsd) out->hsd.setZero(regions, kHsdDim);
+  if (kinds.fsd) out->fsd.setZero(regions, kFsdDim);
+  std::atomic<double> sampling{0}, transform{0};
+  constexpr Eigen::Index kChunk = 4;  // regions per batch of transforms
+  tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, regions, kChunk), [&](const auto& range) {
+    const Eigen::Index count = range.end() - range.begin();
+    auto start = Clock::now();
+    RowMatrixXf samples(count * kShellCount, per_shell);
+    for (Eigen::Index r = 0; r < count; ++r) {
+      const Eigen::Vector3d& c = centers[static_cast<std::size_t>(range.begin() + r)];
+      for (int s = 0; s < kShellCount; ++s) {
+        const double radius = s + 0.5;
+        float* row = samples.row(r * kShellCount + s).data();
+        for (int k = 0; k < per_shell; ++k) {
+          const Eigen::Vector3f& d = dirs[static_cast<std::size_t>(k)];
+          row[k] = grid.Sample(c.x() + radius * d.x(), c.y() + radius * d.y(), c.z() + radius * d.z());
+        }
+      }
+    }
+    AddSeconds(&sampling, start);
+    start = Clock::now();
+    RowMatrixXf re, im;
+    sht.Forward(samples, &re, &im);
+    const RowMatrixXf amp = (re.array().square() + im.array().square()).sqrt().matrix();
+    for (Eigen::Index r = 0; r < count; ++r) {
+      const Eigen::Index row = range.begin() + r;
+      // Amplitudes per (shell, l) and (shell, l, m), shells weighted by sqrt(area) ~ radius.
+      Eigen::Matrix<float, kShellCount, kBandwidth> hsd;
+      for (int s = 0; s < kShellCount; ++s) {
+        const float weight = static_cast<float>(s) + 0.5f;
+        const auto a = amp.row(r * kShellCount + s);
+        for (int l = 0; l < kBandwidth; ++l) {
+          double sum = static_cast<double>(a[PackedIndex(l, 0)]) * a[PackedIndex(l, 0)];
+          for (int m = 1; m <= l; ++m) sum += 2.0 * a[PackedIndex(l, m)] * a[PackedIndex(l, m)];
+          hsd(s, l) = weight * static_cast<float>(std::sqrt(sum));
+        }
+      }
+      const float norm = hsd.norm();
+      const float scale = norm > 0 ? 1.0f / norm : 0.0f;
+      for (int s = 0; s < kShellCount; ++s) {
+        const float weight = (static_cast<float>(s) + 0.5f) * scale;
+        if (kinds.sd) out->sd(row, s) = hsd(s, 0) * scale;
+        if (kinds.hsd) {
+          for (int l = 0; l < kBandwidth; ++l) out->hsd(row, s * kBandwidth + l) = hsd(s, l) * scale;
+        }
+        if (kinds.fsd) {
+          const auto a = amp.row(r * kShellCount + s);
+          for (int l = 0; l < kBandwidth; ++l) {
+            for (int m = 0; m <= l; ++m) {
+              // Each m > 0 entry stands for +m and -m, so the entries of a degree have the
+              // HSD value as their norm.
+              out->fsd(row, s * coeffs + PackedIndex(l, m)) =
+                  weight * a[PackedIndex(l, m)] * (m == 0 ? 1.0f : std::numbers::sqrt2_v<float>);
+            }
+          }
+        }
+      }
+    }
+    AddSeconds(&transform, start);
+  });
+  if (timing) {
+    timing->sampling += sampling.load();
+    timing->transform += transform.load();
+  }
+}
+
+}  // namespace shapedb::engine
