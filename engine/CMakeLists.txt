@@ -12,10 +12,12 @@ target_sources(shapedb PRIVATE
   descriptors/gedt.cc
   descriptors/global_descriptors.cc
   descriptors/local_descriptors.cc
+  descriptors/pca.cc
   descriptors/region_descriptors.cc
   descriptors/sampling.cc
   descriptors/spherical_harmonics.cc
   classification/classification.cc
+  eval/benchmark.cc
   generator/primitives.cc
   generator/procedural.cc
 )

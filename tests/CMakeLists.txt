@@ -31,7 +31,9 @@ shapedb_test(engine_tests
   engine/descriptors/edt_test.cc
   engine/descriptors/spherical_harmonics_test.cc
   engine/descriptors/sampling_test.cc
-  engine/descriptors/descriptors_test.cc)
+  engine/descriptors/descriptors_test.cc
+  engine/descriptors/pca_test.cc
+  engine/eval/benchmark_test.cc)
 target_link_libraries(engine_tests PRIVATE OpenMeshCore)
 
 shapedb_test(storage_tests
