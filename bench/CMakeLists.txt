@@ -7,3 +7,4 @@ endfunction()
 
 shapedb_bench(bench_import import_bench.cc)
 shapedb_bench(bench_describe describe_bench.cc)
+shapedb_bench(bench_global_baselines global_baselines_bench.cc)
