@@ -1,5 +1,6 @@
 target_sources(shapedb PRIVATE
   database.cc
+  database_descriptors.cc
   database_import.cc
   status.cc
 )

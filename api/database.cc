@@ -45,16 +45,24 @@ Result<std::unique_ptr<Database>> Database::Open(const std::string& path, const 
   so.error_if_exists = options.error_if_exists;
   SHAPEDB_ASSIGN_OR_RETURN(std::unique_ptr<storage::Store> store, storage::Store::Open(path, so));
   SHAPEDB_ASSIGN_OR_RETURN(storage::DatabaseMeta meta, store->ReadMeta(nullptr));
+  storage::DescriptorConfig config;
+  std::shared_ptr<const PcaSet> pca;
+  SHAPEDB_RETURN_IF_ERROR(DatabaseImpl::LoadDerivedState(store.get(), options, &config, &pca).WithContext(path));
   return std::unique_ptr<Database>(
-      new DatabaseImpl(path, options, std::move(store), meta.next_mesh_id));
+      new DatabaseImpl(path, options, std::move(store), meta.next_mesh_id, std::move(config), std::move(pca)));
 }
 
 DatabaseImpl::DatabaseImpl(std::string path, Options options, std::unique_ptr<storage::Store> store,
-                           MeshId next_id)
-    : path_(std::move(path)), options_(std::move(options)), store_(std::move(store)), next_id_(next_id) {}
+                           MeshId next_id, storage::DescriptorConfig config, std::shared_ptr<const PcaSet> pca)
+    : path_(std::move(path)),
+      options_(std::move(options)),
+      store_(std::move(store)),
+      config_(std::move(config)),
+      next_id_(next_id),
+      pca_(std::move(pca)) {}
 
 Result<PreparedMesh> DatabaseImpl::Prepare(Mesh mesh, std::uint64_t dropped, const ImportInfo* import,
-                                           const InsertOptions& options) {
+                                           const InsertOptions& options) const {
   PreparedMesh p;
   if (!options.name.empty()) SHAPEDB_RETURN_IF_ERROR(ValidateName(options.name, "mesh name"));
   if (!options.class_name.empty()) SHAPEDB_RETURN_IF_ERROR(ValidateName(options.class_name, "class name"));
@@ -66,6 +74,13 @@ Result<PreparedMesh> DatabaseImpl::Prepare(Mesh mesh, std::uint64_t dropped, con
   p.info.triangle_count = static_cast<std::uint64_t>(mesh.F.rows());
   p.info.dropped_degenerate = dropped;
   p.info.source_format = import ? MeshFormatName(import->format) : "memory";
+  DescriptorOptions describe = config_.options;
+  describe.sd = describe.hsd = describe.fsd = true;
+  SHAPEDB_ASSIGN_OR_RETURN(p.description, Describe(mesh, describe));
+  GlobalDescriptorOptions global;
+  global.seed = config_.options.seed;
+  global.sigma_voxels = config_.options.sigma_voxels;
+  SHAPEDB_ASSIGN_OR_RETURN(p.global, DescribeGlobal(mesh, global));
   p.mesh = std::move(mesh);
   return p;
 }
@@ -123,6 +138,7 @@ Result<std::vector<MeshId>> DatabaseImpl::CommitMeshes(std::vector<PreparedMesh>
   std::vector<std::string> names_in_batch, created_classes;
   MeshId next = next_id_;
   const std::int64_t now = NowUnixMs();
+  const std::shared_ptr<const PcaSet> bases = pca();
   for (PreparedMesh& p : meshes) {
     const MeshId id = next++;
     if (p.info.name.empty()) p.info.name = "mesh" + std::to_string(id);
@@ -139,6 +155,7 @@ Result<std::vector<MeshId>> DatabaseImpl::CommitMeshes(std::vector<PreparedMesh>
     batch.PutGeometry(id, p.mesh);
     batch.PutName(p.info.name, id);
     if (!p.info.class_name.empty()) batch.PutMember(p.info.class_name, id);
+    AddDescriptorRecords(&batch, id, p, bases.get());
     ids.push_back(id);
   }
   SHAPEDB_ASSIGN_OR_RETURN(storage::DatabaseMeta meta, store_->ReadMeta(nullptr));
@@ -157,6 +174,7 @@ Status DatabaseImpl::Remove(MeshId id, const WriteOptions& options) {
   batch.DeleteGeometry(id);
   batch.DeleteName(info.name);
   if (!info.class_name.empty()) batch.DeleteMember(info.class_name, id);
+  DeleteDescriptorRecords(&batch, id);
   return store_->Write(batch, options.sync);
 }
 

@@ -2,9 +2,11 @@
 // in one atomic batch (storage/). One writer at a time; readers use snapshots and never wait.
 #pragma once
 
+#include <map>
 #include <memory>
 #include <mutex>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "shapedb/database.h"
@@ -12,16 +14,31 @@
 
 namespace shapedb {
 
-// A mesh ready to commit: validated geometry and its record without an id yet.
+// A mesh ready to commit: validated geometry, its record without an id yet, and its
+// descriptors.
 struct PreparedMesh {
   Mesh mesh;
   MeshInfo info;
+  ShapeDescription description;
+  GlobalDescriptors global;
+};
+
+// The PCA bases of one generation, immutable once published.
+struct PcaSet {
+  storage::PcaState state;
+  // (type, scale index) -> basis.
+  std::map<std::pair<int, int>, storage::PcaRecord> bases;
+
+  [[nodiscard]] const storage::PcaRecord* Find(DescriptorType type, std::size_t scale) const {
+    const auto it = bases.find({static_cast<int>(type), static_cast<int>(scale)});
+    return it == bases.end() ? nullptr : &it->second;
+  }
 };
 
 class DatabaseImpl final : public Database {
  public:
-  DatabaseImpl(std::string path, Options options, std::unique_ptr<storage::Store> store,
-               MeshId next_id);
+  DatabaseImpl(std::string path, Options options, std::unique_ptr<storage::Store> store, MeshId next_id,
+               storage::DescriptorConfig config, std::shared_ptr<const PcaSet> pca);
 
   Result<MeshId> Insert(const Mesh& mesh, const InsertOptions& options) override;
   Result<MeshId> InsertFile(const std::string& path, const InsertOptions& options) override;
@@ -40,30 +57,52 @@ class DatabaseImpl final : public Database {
   Result<ImportReport> ImportCollection(const std::string& cla_path, const std::string& model_dir,
                                         const ImportOptions& options) override;
 
+  Result<StoredDescriptors> GetDescriptors(MeshId id) const override;
+  const DescriptorOptions& descriptor_config() const override { return config_.options; }
+  Result<PcaInfo> GetPcaInfo() const override;
+  Result<BuildReport> Build(const BuildOptions& options) override;
+  Result<std::vector<StorageItem>> MeshStorage(MeshId id) const override;
+
   Status Check(CheckReport* report) const override;
   const std::string& path() const override { return path_; }
 
+  // Reads the descriptor configuration and PCA bases of an opened store, writing the
+  // configuration from options when the database is new.
+  static Status LoadDerivedState(storage::Store* store, const Options& options, storage::DescriptorConfig* config,
+                                 std::shared_ptr<const PcaSet>* pca);
+
  private:
-  // Validates and measures a mesh outside the writer lock (the expensive part of an insert).
-  static Result<PreparedMesh> Prepare(Mesh mesh, std::uint64_t dropped, const ImportInfo* import,
-                                      const InsertOptions& options);
+  // Validates, measures and describes a mesh outside the writer lock (the expensive part).
+  Result<PreparedMesh> Prepare(Mesh mesh, std::uint64_t dropped, const ImportInfo* import,
+                               const InsertOptions& options) const;
   // Commits prepared meshes in one atomic batch, assigning consecutive ids; fails as a whole.
   Result<std::vector<MeshId>> CommitMeshes(std::vector<PreparedMesh> meshes, bool sync);
+  // Adds a mesh's samples and descriptors (compressed too when a complete basis exists).
+  void AddDescriptorRecords(storage::Store::Batch* batch, MeshId id, const PreparedMesh& p, const PcaSet* pca) const;
+  // Deletes every descriptor record a mesh may have.
+  void DeleteDescriptorRecords(storage::Store::Batch* batch, MeshId id) const;
   // Adds to batch a top-level class record for class_name if it does not exist yet.
   // Requires write_mu_.
   Status EnsureClass(storage::Store::Batch* batch, const std::string& class_name,
                      std::vector<std::string>* created);
   Result<std::uint32_t> NextClassOrder() const;
+  std::shared_ptr<const PcaSet> pca() const;
 
   const std::string path_;
   const Options options_;
   std::unique_ptr<storage::Store> store_;
+  const storage::DescriptorConfig config_;
   mutable std::mutex write_mu_;
   MeshId next_id_;  // guarded by write_mu_
+  mutable std::mutex pca_mu_;
+  std::shared_ptr<const PcaSet> pca_;  // guarded by pca_mu_; replaced whole, never mutated
 };
 
 // Names are unique keys and appear in .cla files, so they must be non-empty and free of
 // whitespace and control characters.
 [[nodiscard]] Status ValidateName(std::string_view name, const char* what);
+
+// Rounds every value to float16 and back: what a raw HSD becomes once stored.
+[[nodiscard]] DescriptorMatrix RoundToHalf(const DescriptorMatrix& m);
 
 }  // namespace shapedb

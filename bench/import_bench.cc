@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -33,7 +34,7 @@ double Median(std::vector<double> v) {
 
 int main(int argc, char** argv) {
   std::string cla, models, scratch = "build/bench-import-db";
-  int runs = 3, threads = 0;
+  int runs = 3, threads = 0, build = 0, points = 128;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i];
     if (a == "--cla") cla = argv[i + 1];
@@ -41,6 +42,8 @@ int main(int argc, char** argv) {
     else if (a == "--runs") runs = std::stoi(argv[i + 1]);
     else if (a == "--threads") threads = std::stoi(argv[i + 1]);
     else if (a == "--scratch") scratch = argv[i + 1];
+    else if (a == "--build") build = std::stoi(argv[i + 1]);
+    else if (a == "--points") points = std::stoi(argv[i + 1]);
   }
   if (cla.empty() || models.empty()) {
     std::fprintf(stderr, "usage: bench_import --cla F.cla --models DIR [--runs N] [--threads T] [--scratch DIR]\n");
@@ -51,10 +54,13 @@ int main(int argc, char** argv) {
   std::size_t failures = 0;
   for (int r = 0; r < runs; ++r) {
     fs::remove_all(scratch);
+    double import_seconds = 0;
     const auto start = std::chrono::steady_clock::now();
     shapedb::ImportReport report;
     {
-      shapedb::Result<std::unique_ptr<shapedb::Database>> db = shapedb::Database::Open(scratch);
+      shapedb::Options options;
+      options.descriptors.points = points;
+      shapedb::Result<std::unique_ptr<shapedb::Database>> db = shapedb::Database::Open(scratch, options);
       if (!db.ok()) {
         std::fprintf(stderr, "%s\n", db.status().ToString().c_str());
         return 1;
@@ -67,8 +73,32 @@ int main(int argc, char** argv) {
         return 1;
       }
       report = *rep;
+      import_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      if (build) {
+        const auto build_start = std::chrono::steady_clock::now();
+        shapedb::Result<shapedb::BuildReport> b = (*db)->Build();
+        if (!b.ok()) {
+          std::fprintf(stderr, "%s\n", b.status().ToString().c_str());
+          return 1;
+        }
+        std::printf("build: fit %.1f s, compress %.1f s (total %.1f s)\n", b->fit_seconds, b->compress_seconds,
+                    std::chrono::duration<double>(std::chrono::steady_clock::now() - build_start).count());
+      }
+      // Logical bytes per mesh, by kind of record.
+      std::map<std::string, double> kinds;
+      double total_bytes = 0;
+      const auto meshes = (*db)->List().value();
+      for (const auto& m : meshes) {
+        for (const auto& item : (*db)->MeshStorage(m.id).value()) {
+          kinds[item.what] += static_cast<double>(item.bytes);
+          total_bytes += static_cast<double>(item.bytes);
+        }
+      }
+      std::printf("logical storage per mesh: %.3f MB =", total_bytes / 1e6 / static_cast<double>(meshes.size()));
+      for (const auto& [what, bytes] : kinds) std::printf(" %s %.3f", what.c_str(), bytes / 1e6 / static_cast<double>(meshes.size()));
+      std::printf("\n");
     }  // closing flushes the memtables, so the size below is what stays on disk
-    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const double s = import_seconds;
     inserted = report.inserted;
     failures = report.failures.size();
     for (const auto& [model, error] : report.failures) std::fprintf(stderr, "failed: %s: %s\n", model.c_str(), error.c_str());

@@ -2,5 +2,6 @@ target_sources(shapedb_cli PRIVATE
   main.cc
   commands.cc
   cmd_demo.cc
+  cmd_describe.cc
 )
 target_include_directories(shapedb_cli PRIVATE ${CMAKE_SOURCE_DIR})

@@ -20,6 +20,7 @@ class DemoCommand : public Command {
     c->add_option("--out", out_, "Demo folder (models/ and db/ inside; recreated on every run)");
     c->add_option("--per-class", per_class_, "Models per class")->check(CLI::Range(1, 1000));
     c->add_option("--seed", seed_, "Random seed");
+    c->add_option("--points", points_, "Sample points per mesh")->check(CLI::Range(16, 4096));
     return c;
   }
 
@@ -50,6 +51,7 @@ class DemoCommand : public Command {
     const std::string db_path = (out / "db").string();
     Options o;
     o.error_if_exists = true;
+    o.descriptors.points = points_;
     Result<std::unique_ptr<Database>> db = Database::Open(db_path, o);
     if (!db.ok()) return Fail(db.status());
     std::printf("2. importing them into a fresh database in %s\n", db_path.c_str());
@@ -99,6 +101,7 @@ class DemoCommand : public Command {
   std::string out_ = "shapedb-demo";
   int per_class_ = 8;
   std::uint64_t seed_ = 42;
+  int points_ = 128;
 };
 
 }  // namespace

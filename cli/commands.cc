@@ -58,16 +58,28 @@ namespace {
 class InitCommand : public Command {
  public:
   CLI::App* Register(CLI::App& app) override {
-    return app.add_subcommand("init", "Create an empty database");
+    CLI::App* c = app.add_subcommand("init", "Create an empty database");
+    c->add_option("--points", points_, "Sample points per mesh (16 to 4096)")->check(CLI::Range(16, 4096));
+    c->add_option("--scale", scales_, "Region radius as a multiple of R (repeatable; default 0.25 0.5 1 2)");
+    c->add_option("--seed", seed_, "Sampling seed");
+    return c;
   }
   int Run(const Context& ctx) override {
     Options o;
     o.error_if_exists = true;
+    o.descriptors.points = points_;
+    o.descriptors.seed = seed_;
+    if (!scales_.empty()) o.descriptors.scales = scales_;
     Result<std::unique_ptr<Database>> db = Database::Open(ctx.db, o);
     if (!db.ok()) return Fail(db.status());
-    std::printf("created an empty database in %s\n", ctx.db.c_str());
+    std::printf("created an empty database in %s (%d points per mesh)\n", ctx.db.c_str(), points_);
     return 0;
   }
+
+ private:
+  int points_ = 128;
+  std::vector<double> scales_;
+  std::uint64_t seed_ = 0;
 };
 
 class InsertCommand : public Command {
@@ -255,8 +267,17 @@ class ShowCommand : public Command {
     if (!id.ok()) return Fail(id.status());
     Result<MeshInfo> m = (*db)->Get(*id);
     if (!m.ok()) return Fail(m.status());
+    Result<std::vector<StorageItem>> storage = (*db)->MeshStorage(*id);
+    if (!storage.ok()) return Fail(storage.status());
+    std::uint64_t total = 0;
+    for (const StorageItem& item : *storage) total += item.bytes;
     if (json_) {
-      PrintJson(ToJson(*m));
+      nlohmann::json j = ToJson(*m);
+      nlohmann::json st = nlohmann::json::object();
+      for (const StorageItem& item : *storage) st[item.what] = item.bytes;
+      st["total"] = total;
+      j["storage_bytes"] = st;
+      PrintJson(j);
       return 0;
     }
     const MeshStats& s = m->stats;
@@ -274,6 +295,9 @@ class ShowCommand : public Command {
     }
     std::printf("bbox         [%.6g %.6g %.6g] - [%.6g %.6g %.6g]\n", s.bbox_min.x(), s.bbox_min.y(), s.bbox_min.z(),
                 s.bbox_max.x(), s.bbox_max.y(), s.bbox_max.z());
+    std::printf("storage      %.1f KB:", static_cast<double>(total) / 1024.0);
+    for (const StorageItem& item : *storage) std::printf(" %s %.1f KB", item.what.c_str(), static_cast<double>(item.bytes) / 1024.0);
+    std::printf(" (before RocksDB compression)\n");
     return 0;
   }
 
@@ -395,6 +419,8 @@ std::vector<std::unique_ptr<Command>> MakeCommands() {
   c.push_back(std::make_unique<ClassesCommand>());
   c.push_back(std::make_unique<CheckCommand>());
   c.push_back(std::make_unique<ExportCommand>());
+  c.push_back(MakeDescribeCommand());
+  c.push_back(MakeBuildCommand());
   c.push_back(MakeDemoCommand());
   return c;
 }

@@ -29,6 +29,8 @@ class Command {
 [[nodiscard]] std::vector<std::unique_ptr<Command>> MakeCommands();
 // Commands defined in their own files.
 [[nodiscard]] std::unique_ptr<Command> MakeDemoCommand();
+[[nodiscard]] std::unique_ptr<Command> MakeDescribeCommand();
+[[nodiscard]] std::unique_ptr<Command> MakeBuildCommand();
 
 // Prints "shapedb: error: <status>" to stderr and returns exit code 1.
 int Fail(const Status& status);

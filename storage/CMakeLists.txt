@@ -1,5 +1,7 @@
 target_sources(shapedb PRIVATE
   codec.cc
+  descriptor_codec.cc
   store.cc
   store_check.cc
+  store_check_descriptors.cc
 )

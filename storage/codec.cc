@@ -2,60 +2,10 @@
 
 #include <cstring>
 
-#include <capnp/message.h>
-#include <capnp/serialize.h>
-#include <kj/exception.h>
-
-#include "storage/schema/records.capnp.h"
+#include "storage/capnp_util.h"
 
 namespace shapedb::storage {
 namespace {
-
-namespace sc = ::shapedb::storage::schema;
-
-std::string ToBytes(capnp::MessageBuilder& message) {
-  const kj::Array<capnp::word> words = capnp::messageToFlatArray(message);
-  const kj::ArrayPtr<const kj::byte> bytes = words.asBytes();
-  return std::string(reinterpret_cast<const char*>(bytes.begin()), bytes.size());
-}
-
-// Decodes `bytes` as a message with root T and hands its reader to `read`, bounding the work
-// a damaged or hostile message can cause; every kj exception becomes Corruption.
-template <typename T, typename Fn>
-Status Decode(std::string_view bytes, const char* what, Fn&& read) {
-  if (bytes.empty() || bytes.size() % sizeof(capnp::word) != 0) {
-    return Status::Corruption(std::string(what) + " record of " + std::to_string(bytes.size()) +
-                              " bytes is not a whole number of Cap'n Proto words");
-  }
-  // Copy into word-aligned memory: RocksDB values carry no alignment guarantee.
-  kj::Array<capnp::word> words = kj::heapArray<capnp::word>(bytes.size() / sizeof(capnp::word));
-  std::memcpy(words.begin(), bytes.data(), bytes.size());
-  capnp::ReaderOptions limits;
-  // A valid message is traversed about once; a damaged one with looping or overlapping
-  // pointers is cut off after twice its size.
-  limits.traversalLimitInWords = 2 * words.size() + 64;
-  limits.nestingLimit = 16;
-  Status status;
-  kj::Maybe<kj::Exception> error = kj::runCatchingExceptions([&] {
-    capnp::FlatArrayMessageReader message(words.asPtr(), limits);
-    const typename T::Reader root = message.getRoot<T>();
-    const std::uint16_t version = root.getSchemaVersion();
-    if (version == 0) {
-      status = Status::Corruption(std::string(what) + " record has no schema version");
-    } else if (version > sc::CURRENT_SCHEMA_VERSION) {
-      status = Status::NotSupported(std::string(what) + " record has schema version " +
-                                    std::to_string(version) + ", newer than this library's " +
-                                    std::to_string(sc::CURRENT_SCHEMA_VERSION));
-    } else {
-      status = read(root);
-    }
-  });
-  KJ_IF_MAYBE(e, error) {
-    return Status::Corruption(std::string(what) + " record does not decode: " +
-                              std::string(e->getDescription().cStr()));
-  }
-  return status;
-}
 
 void SetVec3(sc::Vec3::Builder b, const Eigen::Vector3d& v) {
   b.setX(v.x());
@@ -65,8 +15,7 @@ void SetVec3(sc::Vec3::Builder b, const Eigen::Vector3d& v) {
 
 Eigen::Vector3d GetVec3(sc::Vec3::Reader r) { return {r.getX(), r.getY(), r.getZ()}; }
 
-std::string Str(capnp::Text::Reader t) { return std::string(t.begin(), t.size()); }
-capnp::Text::Reader Text(const std::string& s) { return capnp::Text::Reader(s.c_str(), s.size()); }
+
 
 }  // namespace
 

@@ -68,6 +68,12 @@ void Store::Batch::Delete(Family family, std::string_view key) {
   ops_.push_back(Op{family, std::string(key), std::nullopt});
 }
 std::size_t Store::Batch::size_bytes() const { return bytes_; }
+void Store::Batch::Append(Batch&& other) {
+  bytes_ += other.bytes_;
+  for (Op& op : other.ops_) ops_.push_back(std::move(op));
+  other.ops_.clear();
+  other.bytes_ = 0;
+}
 bool Store::Batch::empty() const { return ops_.empty(); }
 
 void Store::Batch::PutMeta(const DatabaseMeta& meta) { Put(Family::kMeta, kMetaKey, EncodeMeta(meta)); }
@@ -88,6 +94,16 @@ void Store::Batch::PutMember(std::string_view class_name, MeshId id) {
 }
 void Store::Batch::DeleteMember(std::string_view class_name, MeshId id) {
   Delete(Family::kMembers, MemberKey(class_name, id));
+}
+
+void Store::Batch::PutSamples(MeshId id, const SampleRecord& samples) {
+  Put(Family::kSamples, MeshKey(id), EncodeSamples(samples));
+}
+void Store::Batch::PutDescriptor(DescriptorKind kind, std::uint8_t scale, MeshId id, const DescriptorBlock& block) {
+  Put(Family::kDescriptors, DescriptorKey(kind, scale, id), EncodeDescriptorBlock(block));
+}
+void Store::Batch::DeleteDescriptor(DescriptorKind kind, std::uint8_t scale, MeshId id) {
+  Delete(Family::kDescriptors, DescriptorKey(kind, scale, id));
 }
 
 Result<std::unique_ptr<Store>> Store::Open(const std::string& path, const StoreOptions& options) {
@@ -224,6 +240,47 @@ Result<std::optional<ClassRecord>> Store::ReadClass(const Snapshot* snap, std::s
   Result<ClassRecord> rec = DecodeClass(*raw);
   if (!rec.ok()) return rec.status().WithContext("class '" + std::string(name) + "'");
   return std::optional<ClassRecord>(std::move(rec).value());
+}
+
+Result<SampleRecord> Store::ReadSamples(const Snapshot* snap, MeshId id) const {
+  SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> raw, GetRaw(snap, Family::kSamples, MeshKey(id)));
+  if (!raw) return Status::NotFound("no samples for mesh " + std::to_string(id));
+  Result<SampleRecord> rec = DecodeSamples(*raw);
+  if (!rec.ok()) return rec.status().WithContext("samples of mesh " + std::to_string(id));
+  return rec;
+}
+
+Result<DescriptorBlock> Store::ReadDescriptor(const Snapshot* snap, DescriptorKind kind, std::uint8_t scale,
+                                              MeshId id) const {
+  SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> raw,
+                           GetRaw(snap, Family::kDescriptors, DescriptorKey(kind, scale, id)));
+  if (!raw) {
+    return Status::NotFound(std::string("no ") + KindName(kind) + " descriptors at scale index " +
+                            std::to_string(scale) + " for mesh " + std::to_string(id));
+  }
+  Result<DescriptorBlock> block = DecodeDescriptorBlock(*raw);
+  if (!block.ok()) return block.status().WithContext(std::string(KindName(kind)) + " of mesh " + std::to_string(id));
+  return block;
+}
+
+Status Store::ForEachDescriptor(const Snapshot* snap, DescriptorKind kind, std::uint8_t scale,
+                                const std::function<Status(MeshId, const DescriptorBlock&)>& fn) const {
+  rocksdb::ReadOptions ro;
+  ro.verify_checksums = true;
+  if (snap) ro.snapshot = snap->snap_;
+  const std::string prefix = DescriptorPrefix(kind, scale);
+  std::unique_ptr<rocksdb::Iterator> it(db_->NewIterator(ro, handles_[static_cast<std::size_t>(Family::kDescriptors)]));
+  for (it->Seek(ToSlice(prefix)); it->Valid() && it->key().starts_with(ToSlice(prefix)); it->Next()) {
+    std::uint8_t k = 0, s = 0;
+    MeshId id = 0;
+    if (!ParseDescriptorKey(std::string_view(it->key().data(), it->key().size()), &k, &s, &id)) {
+      return Status::Corruption("malformed descriptor key");
+    }
+    Result<DescriptorBlock> block = DecodeDescriptorBlock(std::string_view(it->value().data(), it->value().size()));
+    if (!block.ok()) return block.status().WithContext(std::string(KindName(kind)) + " of mesh " + std::to_string(id));
+    SHAPEDB_RETURN_IF_ERROR(fn(id, *block));
+  }
+  return FromRocks(it->status(), path_);
 }
 
 Status Store::ForEachRaw(const Snapshot* snap, Family family,

@@ -13,6 +13,7 @@
 
 #include "shapedb/database.h"
 #include "storage/codec.h"
+#include "storage/descriptor_codec.h"
 #include "storage/keys.h"
 
 namespace rocksdb {
@@ -64,9 +65,15 @@ class Store {
     void DeleteClass(std::string_view name);
     void PutMember(std::string_view class_name, MeshId id);
     void DeleteMember(std::string_view class_name, MeshId id);
+    void PutSamples(MeshId id, const SampleRecord& samples);
+    void PutDescriptor(DescriptorKind kind, std::uint8_t scale, MeshId id, const DescriptorBlock& block);
+    void DeleteDescriptor(DescriptorKind kind, std::uint8_t scale, MeshId id);
     // Raw access for later record kinds and for tests.
     void Put(Family family, std::string_view key, std::string_view value);
     void Delete(Family family, std::string_view key);
+
+    // Moves every change of other to the end of this batch.
+    void Append(Batch&& other);
 
     [[nodiscard]] std::size_t size_bytes() const;
     [[nodiscard]] bool empty() const;
@@ -100,6 +107,17 @@ class Store {
                                                          std::string_view name) const;
   [[nodiscard]] Result<std::optional<ClassRecord>> ReadClass(const Snapshot* snap,
                                                              std::string_view name) const;
+  [[nodiscard]] Result<SampleRecord> ReadSamples(const Snapshot* snap, MeshId id) const;
+  // NotFound if the mesh has no descriptor of this kind at this scale.
+  [[nodiscard]] Result<DescriptorBlock> ReadDescriptor(const Snapshot* snap, DescriptorKind kind, std::uint8_t scale,
+                                                       MeshId id) const;
+  // Calls fn(mesh id, block) for every descriptor of a kind at a scale, in mesh id order.
+  [[nodiscard]] Status ForEachDescriptor(const Snapshot* snap, DescriptorKind kind, std::uint8_t scale,
+                                         const std::function<Status(MeshId, const DescriptorBlock&)>& fn) const;
+  // A raw value, or nullopt when the key is absent.
+  [[nodiscard]] Result<std::optional<std::string>> Get(const Snapshot* snap, Family family, std::string_view key) const {
+    return GetRaw(snap, family, key);
+  }
   // Calls fn for every mesh record in id order; stops at the first non-OK status.
   [[nodiscard]] Status ForEachMesh(const Snapshot* snap,
                                    const std::function<Status(const MeshInfo&)>& fn) const;
@@ -129,6 +147,10 @@ class Store {
   Store() = default;
   [[nodiscard]] Result<std::optional<std::string>> GetRaw(const Snapshot* snap, Family family,
                                                           std::string_view key) const;
+  // The samples, descriptors and models families (store_check_descriptors.cc).
+  [[nodiscard]] Status CheckDescriptorFamilies(const Snapshot* snap, const std::vector<MeshId>& meshes,
+                                               const std::function<void(std::string)>& problem,
+                                               CheckReport* report) const;
 
   std::string path_;
   std::unique_ptr<rocksdb::DB> db_;

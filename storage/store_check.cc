@@ -1,4 +1,5 @@
 // Store::Check: every record decodes, and the families agree with one another.
+#include <algorithm>
 #include <map>
 #include <set>
 #include <unordered_map>
@@ -164,6 +165,11 @@ Status Store::Check(CheckReport* report) const {
       (void)problem(where + ": membership entry of class '" + info.class_name + "' is missing");
     }
   }
+
+  std::vector<MeshId> ids;
+  for (const auto& [id, info] : meshes) ids.push_back(id);
+  std::sort(ids.begin(), ids.end());
+  SHAPEDB_RETURN_IF_ERROR(CheckDescriptorFamilies(snap.get(), ids, [&](std::string p) { (void)problem(std::move(p)); }, &r));
 
   if (r.problems.empty()) return Status::OK();
   return Status::Corruption(std::to_string(r.problems.size()) + " problem(s) found, first: " +

@@ -65,6 +65,15 @@ inline Mesh UnitCube() {
   return m;
 }
 
+// Database options for tests: 16 sample points per mesh and no 0.25 scale (whose grid is 8
+// times the next one's) keep descriptor work small.
+inline Options FastOptions() {
+  Options o;
+  o.descriptors.points = 16;
+  o.descriptors.scales = {0.5, 1.0, 2.0};
+  return o;
+}
+
 // Where ../shared/data lives, or empty when it is absent (tests then skip).
 inline std::string SharedDataDir() {
   const std::string dir = std::string(SHAPEDB_SHARED_DIR) + "/data/psb";

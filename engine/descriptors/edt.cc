@@ -7,7 +7,7 @@
 
 namespace shapedb::engine {
 
-void SquaredDistance1D(float* f, std::size_t n, std::size_t stride, int* v, double* z, float* tmp) {
+void SquaredDistance1D(float* f, std::size_t n, std::size_t stride, int* v, double* z, float* tmp, float max_squared) {
   if (n == 0) return;
   // Lines without any site stay infinite; skipping them is both faster and avoids
   // intersecting parabolas of infinite height.
@@ -43,11 +43,12 @@ void SquaredDistance1D(float* f, std::size_t n, std::size_t stride, int* v, doub
     const auto q = static_cast<float>(qi);
     while (z[k + 1] < static_cast<double>(q)) ++k;
     const float d = q - static_cast<float>(v[k]);
-    f[qi * stride] = d * d + tmp[static_cast<std::size_t>(v[k])];
+    const float value = d * d + tmp[static_cast<std::size_t>(v[k])];
+    f[qi * stride] = value <= max_squared ? value : kEdtInfinity;
   }
 }
 
-void SquaredDistance3D(std::vector<float>& grid, std::size_t nx, std::size_t ny, std::size_t nz) {
+void SquaredDistance3D(std::vector<float>& grid, std::size_t nx, std::size_t ny, std::size_t nz, float max_squared) {
   const std::size_t longest = std::max({nx, ny, nz});
   struct Scratch {
     std::vector<int> v;
@@ -58,7 +59,7 @@ void SquaredDistance3D(std::vector<float>& grid, std::size_t nx, std::size_t ny,
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, lines, 64), [&](const tbb::blocked_range<std::size_t>& r) {
       Scratch s{std::vector<int>(longest), std::vector<double>(longest + 1), std::vector<float>(longest)};
       for (std::size_t line = r.begin(); line != r.end(); ++line) {
-        SquaredDistance1D(grid.data() + start_of(line), n, stride, s.v.data(), s.z.data(), s.tmp.data());
+        SquaredDistance1D(grid.data() + start_of(line), n, stride, s.v.data(), s.z.data(), s.tmp.data(), max_squared);
       }
     });
   };

@@ -1,6 +1,7 @@
 #include "engine/descriptors/gedt.h"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 
 #include <tbb/parallel_for.h>
@@ -45,34 +46,39 @@ GedtGrid ComputeGedt(const Mesh& mesh, double voxel, double sigma_voxels, int ma
   g.values.assign(sxy * static_cast<std::size_t>(g.nz), kEdtInfinity);
 
   // Rasterize: each triangle is covered by a barycentric lattice fine enough that
-  // neighbouring lattice points are at most half a voxel apart.
+  // neighbouring lattice points are at most half a voxel apart. Triangles run in parallel;
+  // they only ever store the same 0, through atomic_ref so that the overlap is no data race.
   const auto mark = [&](const Eigen::Vector3d& p) {
     const Eigen::Vector3d u = (p - g.origin) / voxel;
     const auto x = static_cast<std::size_t>(std::lround(u.x())), y = static_cast<std::size_t>(std::lround(u.y())),
                z = static_cast<std::size_t>(std::lround(u.z()));
-    g.values[z * sxy + y * sx + x] = 0.0f;
+    std::atomic_ref<float>(g.values[z * sxy + y * sx + x]).store(0.0f, std::memory_order_relaxed);
   };
-  for (Eigen::Index f = 0; f < mesh.F.rows(); ++f) {
-    const Eigen::Vector3d a = mesh.V.row(mesh.F(f, 0)), b = mesh.V.row(mesh.F(f, 1)), c = mesh.V.row(mesh.F(f, 2));
-    const double longest = std::max({(b - a).norm(), (c - a).norm(), (c - b).norm()}) / voxel;
-    const int steps = std::max(1, static_cast<int>(std::ceil(2 * longest)));
-    for (int i = 0; i <= steps; ++i) {
-      for (int j = 0; i + j <= steps; ++j) {
-        const double u = static_cast<double>(i) / steps, v = static_cast<double>(j) / steps;
-        mark(a + u * (b - a) + v * (c - a));
+  tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, mesh.F.rows(), 256), [&](const auto& range) {
+    for (Eigen::Index f = range.begin(); f != range.end(); ++f) {
+      const Eigen::Vector3d a = mesh.V.row(mesh.F(f, 0)), b = mesh.V.row(mesh.F(f, 1)), c = mesh.V.row(mesh.F(f, 2));
+      const double longest = std::max({(b - a).norm(), (c - a).norm(), (c - b).norm()}) / voxel;
+      // A triangle lies inside the grid, so its longest edge is below the grid diagonal.
+      const int steps = std::clamp(static_cast<int>(std::ceil(std::min(2 * longest, 1e6))), 1, 1000000);
+      const Eigen::Vector3d du = (b - a) / steps, dv = (c - a) / steps;
+      for (int i = 0; i <= steps; ++i) {
+        const Eigen::Vector3d row = a + static_cast<double>(i) * du;
+        const int last = steps - i;
+        for (int j = 0; j <= last; ++j) mark(row + static_cast<double>(j) * dv);
       }
     }
-  }
+  });
   if (timing) timing->rasterize += Seconds(start);
 
+  // Beyond 6 sigma the Gaussian is below 1e-7 of its peak: the distance transform need not
+  // be computed there, and an exact zero is stored.
+  const auto cutoff = static_cast<float>(36.0 * sigma_voxels * sigma_voxels);
   start = std::chrono::steady_clock::now();
-  SquaredDistance3D(g.values, sx, static_cast<std::size_t>(g.ny), static_cast<std::size_t>(g.nz));
+  SquaredDistance3D(g.values, sx, static_cast<std::size_t>(g.ny), static_cast<std::size_t>(g.nz), cutoff);
   if (timing) timing->edt += Seconds(start);
 
   start = std::chrono::steady_clock::now();
   const auto inv = static_cast<float>(-1.0 / (2.0 * sigma_voxels * sigma_voxels));
-  // Beyond 6 sigma the Gaussian is below 1e-7 of its peak: store an exact zero.
-  const auto cutoff = static_cast<float>(36.0 * sigma_voxels * sigma_voxels);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, g.values.size(), 1 << 16), [&](const auto& r) {
     for (std::size_t i = r.begin(); i != r.end(); ++i) {
       const float d2 = g.values[i];

@@ -63,3 +63,66 @@ struct ClassRecord {
   parent @2 :Text;              # empty for a top-level class
   order @3 :UInt32;             # position in the classification, for writing it back in order
 }
+
+# Column family "models", key "config/descriptors": how this database describes meshes,
+# fixed when the database is created.
+struct DescriptorConfig {
+  schemaVersion @0 :UInt16;
+  points @1 :UInt32;            # sample points per mesh
+  scales @2 :List(Float64);     # region radii as multiples of R
+  seed @3 :UInt64;              # combined with each mesh's geometry hash
+  sigmaVoxels @4 :Float64;      # GEDT Gaussian width; a voxel is the shell spacing
+  shells @5 :UInt16;            # 32
+  bandwidth @6 :UInt16;         # 16: degrees 0..15
+  normalization @7 :Text;       # "unit-l2-hsd": SD, HSD, FSD of a region divided by its HSD norm
+  pcaFraction @8 :Float64;      # fraction of dimensions PCA keeps (0.1)
+}
+
+# Column family "samples", key = mesh id.
+struct SampleRecord {
+  schemaVersion @0 :UInt16;
+  positions @1 :Data;           # float32 x, y, z per point, little-endian
+  normals @2 :Data;             # float32 unit normal per point
+  meanDistance @3 :Float64;     # RAVG
+  radius @4 :Float64;           # R
+}
+
+# Column family "descriptors", key = kind (1 byte), scale index (1 byte), mesh id (8 bytes).
+struct DescriptorRecord {
+  schemaVersion @0 :UInt16;
+  rows @1 :UInt32;
+  cols @2 :UInt32;
+  encoding @3 :Encoding;
+  data @4 :Data;                # row-major, little-endian
+  pcaGeneration @5 :UInt64;     # the PCA basis that compressed it; 0 when uncompressed
+
+  enum Encoding {
+    float32 @0;
+    float16 @1;
+  }
+}
+
+# Column family "models", key "pca/<type>/<scale index>".
+struct PcaRecord {
+  schemaVersion @0 :UInt16;
+  generation @1 :UInt64;
+  descriptorType @2 :UInt8;     # 0 SD, 1 HSD, 2 FSD
+  scaleIndex @3 :UInt8;
+  inputDim @4 :UInt32;
+  outputDim @5 :UInt32;
+  mean @6 :Data;                # float32 x inputDim
+  components @7 :Data;          # float32 outputDim x inputDim, row-major
+  variances @8 :Data;           # float32 x outputDim
+  totalVariance @9 :Float64;
+  fittedRows @10 :UInt64;       # descriptors the basis was fitted on
+  fittedMeshes @11 :UInt64;
+}
+
+# Column family "models", key "pca/state".
+struct PcaState {
+  schemaVersion @0 :UInt16;
+  generation @1 :UInt64;        # the current (or, while building, the next) basis
+  complete @2 :Bool;            # every mesh has descriptors compressed with this generation
+  startedUnixMs @3 :Int64;
+  completedUnixMs @4 :Int64;
+}

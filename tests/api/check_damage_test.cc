@@ -17,7 +17,7 @@ class CheckDamageTest : public ::testing::Test {
  protected:
   void SetUp() override {
     path_ = dir_.File("db");
-    auto db = Database::Open(path_).value();
+    auto db = Database::Open(path_, testing::FastOptions()).value();
     for (int i = 0; i < 4; ++i) {
       ASSERT_TRUE(db->Insert(GenerateShape("car", static_cast<std::uint64_t>(i)).value(),
                              {.name = "m" + std::to_string(i), .class_name = i < 2 ? "car" : "truck"})
@@ -36,7 +36,7 @@ class CheckDamageTest : public ::testing::Test {
       change(b);
       EXPECT_OK((*store)->Write(b, true));
     }
-    Result<std::unique_ptr<Database>> db = Database::Open(path_);
+    Result<std::unique_ptr<Database>> db = Database::Open(path_, testing::FastOptions());
     if (!db.ok()) return db.status();
     return (*db)->Check(report);
   }
@@ -112,7 +112,7 @@ TEST_F(CheckDamageTest, DamagedRecordsReadThroughTheApiGiveCorruptionNotACrash) 
     b.Put(Family::kGeometry, MeshKey(2), std::string(64, '\x00'));
     ASSERT_OK(store->Write(b, true));
   }
-  auto db = Database::Open(path_).value();
+  auto db = Database::Open(path_, testing::FastOptions()).value();
   EXPECT_TRUE(db->Get(1).status().IsCorruption());
   EXPECT_TRUE(db->GetGeometry(2).status().IsCorruption());
   EXPECT_TRUE(db->List().status().IsCorruption());

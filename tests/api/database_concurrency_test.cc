@@ -12,7 +12,7 @@ namespace {
 
 TEST(DatabaseConcurrencyTest, ReadersSeeConsistentSnapshotsWhileAWriterWorks) {
   testing::TempDir dir;
-  std::unique_ptr<Database> db = Database::Open(dir.File("db")).value();
+  std::unique_ptr<Database> db = Database::Open(dir.File("db"), testing::FastOptions()).value();
   // Mesh i is always GenerateShape(class i % 8, seed i), so readers know its vertex count.
   const std::vector<std::string> classes = ProceduralClasses();
   std::vector<Mesh> meshes;

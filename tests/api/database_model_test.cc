@@ -23,7 +23,7 @@ TEST_P(DatabaseModelTest, MatchesAnInMemoryModelAfterEveryStep) {
   engine::Rng rng(GetParam());
   std::map<MeshId, ModelMesh> model;
   MeshId next_id = 1;
-  std::unique_ptr<Database> db = Database::Open(path).value();
+  std::unique_ptr<Database> db = Database::Open(path, testing::FastOptions()).value();
   const std::vector<std::string> classes = ProceduralClasses();
   const std::vector<std::string> labels = {"", "alpha", "beta", "gamma"};
 
@@ -62,7 +62,7 @@ TEST_P(DatabaseModelTest, MatchesAnInMemoryModelAfterEveryStep) {
       it->second.class_name = cls;
     } else {  // reopen
       db.reset();
-      db = Database::Open(path).value();
+      db = Database::Open(path, testing::FastOptions()).value();
     }
 
     // Compare the whole database with the model.

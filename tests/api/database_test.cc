@@ -13,7 +13,7 @@ using testing::TempDir;
 using testing::UnitCube;
 
 std::unique_ptr<Database> OpenDb(const std::string& path) {
-  Result<std::unique_ptr<Database>> db = Database::Open(path);
+  Result<std::unique_ptr<Database>> db = Database::Open(path, testing::FastOptions());
   EXPECT_TRUE(db.ok()) << db.status().ToString();
   return db.ok() ? std::move(db).value() : nullptr;
 }

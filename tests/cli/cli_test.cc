@@ -106,15 +106,61 @@ TEST_F(CliTest, ImportClassesAndDemo) {
   r = Cli("--db db list --class table --json");
   EXPECT_EQ(nlohmann::json::parse(r.out).size(), 3u);
 
-  r = Cli("demo --out demo --per-class 2");
+  r = Cli("demo --out demo --per-class 2 --points 16");
   ASSERT_EQ(r.rc, 0) << r.err;
   EXPECT_NE(r.out.find("check: ok"), std::string::npos) << r.out;
   // A second demo run recreates its own folder; a foreign folder is never deleted.
-  EXPECT_EQ(Cli("demo --out demo --per-class 2").rc, 0);
+  EXPECT_EQ(Cli("demo --out demo --per-class 2 --points 16").rc, 0);
   std::filesystem::create_directories(dir_.File("mine"));
   testing::WriteFile(dir_.File("mine/keep.txt"), "x");
   EXPECT_EQ(Cli("demo --out mine").rc, 1);
   EXPECT_TRUE(std::filesystem::exists(dir_.File("mine/keep.txt")));
+}
+
+TEST_F(CliTest, DescribeAndBuild) {
+  ASSERT_OK(WriteMeshFile(dir_.File("chair.off"), GenerateShape("chair", 2).value()));
+  CliRun r = Cli("describe chair.off --points 16 --scale 0.5 --scale 2 --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  nlohmann::json j = nlohmann::json::parse(r.out);
+  ASSERT_EQ(j["points"].size(), 16u);
+  EXPECT_EQ(j["points"][0]["position"].size(), 3u);
+  EXPECT_EQ(j["points"][0]["normal"].size(), 3u);
+  for (const char* type : {"sd", "hsd", "fsd"}) {
+    for (const char* scale : {"0.5", "2.0"}) {
+      ASSERT_TRUE(j["descriptors"][type].contains(scale)) << type << " " << scale << ": " << j["descriptors"][type].dump().substr(0, 80);
+      ASSERT_EQ(j["descriptors"][type][scale].size(), 16u);
+    }
+  }
+  EXPECT_EQ(j["descriptors"]["sd"]["0.5"][0].size(), 32u);
+  EXPECT_EQ(j["descriptors"]["hsd"]["0.5"][0].size(), 512u);
+  EXPECT_EQ(j["descriptors"]["fsd"]["2.0"][3].size(), 4352u);
+  r = Cli("describe chair.off --type ghsd --type d2 --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["descriptors"]["ghsd"].size(), 512u);
+  EXPECT_EQ(j["descriptors"]["d2"].size(), 64u);
+  EXPECT_FALSE(j["descriptors"].contains("hsd"));
+  EXPECT_EQ(Cli("describe chair.off --type nope").rc, 2);
+  EXPECT_EQ(Cli("describe chair.off --points 8").rc, 2);
+  r = Cli("describe chair.off --points 16");
+  EXPECT_EQ(r.rc, 0);
+  EXPECT_NE(r.out.find("hsd    1.0       512"), std::string::npos) << r.out;
+
+  ASSERT_EQ(Cli("--db db init --points 16 --scale 1").rc, 0);
+  ASSERT_TRUE(WriteProceduralSet(dir_.File("models"), {.seed = 4, .models_per_class = 1}).ok());
+  ASSERT_EQ(Cli("--db db import models/procedural.cla models").rc, 0);
+  EXPECT_EQ(Cli("--db db build --json").rc, 0);
+  r = Cli("--db db build --json");  // a second build refits nothing it need not: generation 2 all the same
+  ASSERT_EQ(r.rc, 0) << r.err;
+  j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["pca_generation"], 2);
+  EXPECT_EQ(j["bases"].size(), 3u);
+  r = Cli("--db db show m1 --json");
+  ASSERT_EQ(r.rc, 0);
+  j = nlohmann::json::parse(r.out);
+  EXPECT_GT(j["storage_bytes"]["pca-hsd"].get<int>(), 0);
+  EXPECT_GT(j["storage_bytes"]["total"].get<int>(), j["storage_bytes"]["geometry"].get<int>());
+  EXPECT_EQ(Cli("--db db check").rc, 0);
 }
 
 }  // namespace

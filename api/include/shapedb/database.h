@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "shapedb/classification.h"
+#include "shapedb/descriptors.h"
 #include "shapedb/mesh.h"
 #include "shapedb/options.h"
 #include "shapedb/status.h"
@@ -52,6 +53,54 @@ struct ImportReport {
   std::uint64_t skipped_existing = 0;
   // (model id, error) for every model that could not be found or read; nothing of it is stored.
   std::vector<std::pair<std::string, std::string>> failures;
+};
+
+// The descriptors stored for a mesh.
+struct StoredDescriptors {
+  PointMatrix positions;     // #P by 3 sample points
+  PointMatrix normals;       // #P by 3 their unit normals
+  double mean_distance = 0;  // RAVG
+  double radius = 0;         // R
+  std::vector<double> scales;
+  std::vector<DescriptorMatrix> hsd;  // per scale, #P by 512, uncompressed (stored as float16)
+  std::vector<DescriptorMatrix> sd;   // per scale, #P by 32: the l = 0 columns of hsd
+  // Per type (index DescriptorType) and scale, #P by k PCA coordinates; empty until a build
+  // has completed.
+  std::vector<DescriptorMatrix> compressed[kDescriptorTypeCount];
+  std::uint64_t pca_generation = 0;   // the basis that compressed them; 0 when none
+  Eigen::VectorXf ghsd, d2, shells;   // global descriptors
+};
+
+// One fitted PCA basis.
+struct PcaBasisInfo {
+  DescriptorType type = DescriptorType::kHsd;
+  double scale = 0;
+  int input_dim = 0;
+  int output_dim = 0;
+  double explained_variance = 0;  // fraction of the total variance the kept components hold
+  std::uint64_t fitted_rows = 0;
+  std::uint64_t fitted_meshes = 0;
+};
+
+struct PcaInfo {
+  std::uint64_t generation = 0;  // 0: never built
+  bool complete = false;         // every mesh is compressed with this generation
+  std::vector<PcaBasisInfo> bases;
+};
+
+// What Build did.
+struct BuildReport {
+  std::uint64_t pca_generation = 0;
+  bool resumed = false;              // continued an interrupted build instead of refitting
+  std::uint64_t meshes_compressed = 0;
+  double fit_seconds = 0;
+  double compress_seconds = 0;
+};
+
+// Bytes stored for one mesh, per kind of record.
+struct StorageItem {
+  std::string what;     // "geometry", "samples", "raw-hsd", "pca-fsd", ...
+  std::uint64_t bytes = 0;
 };
 
 // What Check found.
@@ -109,6 +158,19 @@ class Database {
   [[nodiscard]] virtual Result<ImportReport> ImportCollection(const std::string& cla_path,
                                                               const std::string& model_dir,
                                                               const ImportOptions& options = {}) = 0;
+
+  // Everything stored about a mesh's descriptors, read from one snapshot.
+  [[nodiscard]] virtual Result<StoredDescriptors> GetDescriptors(MeshId id) const = 0;
+  // The descriptor configuration this database was created with.
+  [[nodiscard]] virtual const DescriptorOptions& descriptor_config() const = 0;
+  // The state of the PCA bases.
+  [[nodiscard]] virtual Result<PcaInfo> GetPcaInfo() const = 0;
+  // Fits PCA bases per scale and type on the stored meshes and compresses every mesh's
+  // descriptors with them. Resumable: an interrupted build continues where it stopped unless
+  // options.refit; holds the writer lock throughout (readers are not blocked).
+  [[nodiscard]] virtual Result<BuildReport> Build(const BuildOptions& options = {}) = 0;
+  // The bytes (keys and values) stored for a mesh, by kind of record.
+  [[nodiscard]] virtual Result<std::vector<StorageItem>> MeshStorage(MeshId id) const = 0;
 
   // Verifies that every record decodes and that no record is orphaned or missing across
   // column families; Corruption (with report->problems filled) if anything is wrong.

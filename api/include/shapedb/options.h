@@ -5,6 +5,7 @@
 #include <functional>
 #include <string>
 
+#include "shapedb/descriptors.h"
 #include "shapedb/mesh.h"
 
 namespace shapedb {
@@ -21,6 +22,9 @@ struct Options {
   bool error_if_exists = false;
   // Limits applied to every mesh file read through the database.
   ReadMeshOptions read;
+  // How meshes are described (points, scales, seed, GEDT sigma); used when the database is
+  // created and stored in it; an existing database keeps the configuration it was created with.
+  DescriptorOptions descriptors;
 };
 
 // How a single write is made durable.
@@ -52,6 +56,18 @@ struct ImportOptions {
   int threads = 0;
   // Sync the last write (and so everything before it) to stable storage.
   bool sync = true;
+};
+
+// A rebuild of the derived state of the database (today: the PCA bases and every mesh's
+// compressed descriptors).
+struct BuildOptions {
+  ProgressCallback progress;
+  // Fit new bases even when an interrupted build could be resumed.
+  bool refit = false;
+  // Descriptors (rows) the SD and HSD bases are fitted on, drawn evenly over the meshes.
+  int max_fit_rows = 32768;
+  // Rows the FSD bases are fitted on; FSDs are recomputed from the geometry for this.
+  int max_fsd_fit_rows = 8192;
 };
 
 }  // namespace shapedb

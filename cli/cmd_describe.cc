@@ -1,0 +1,171 @@
+// shapedb describe (descriptors of a mesh file, nothing stored) and shapedb build.
+#include <cstdio>
+#include <set>
+
+#include "cli/commands.h"
+#include "cli/progress.h"
+
+namespace shapedb::cli {
+namespace {
+
+// "0.25", "0.5", "1.0", "2.0": the shortest form, with at least one decimal.
+std::string ScaleName(double s) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", s);
+  std::string out = buf;
+  if (out.find_first_of(".e") == std::string::npos) out += ".0";
+  return out;
+}
+
+nlohmann::json Rows(const DescriptorMatrix& m) {
+  nlohmann::json rows = nlohmann::json::array();
+  for (Eigen::Index r = 0; r < m.rows(); ++r) {
+    rows.push_back(std::vector<float>(m.row(r).data(), m.row(r).data() + m.cols()));
+  }
+  return rows;
+}
+
+class DescribeCommand : public Command {
+ public:
+  CLI::App* Register(CLI::App& app) override {
+    CLI::App* c = app.add_subcommand("describe", "Compute the descriptors of a mesh file (nothing is stored)");
+    c->add_option("file", file_, "Mesh file")->required()->check(CLI::ExistingFile);
+    c->add_option("--points", points_, "Sample points (16 to 4096)")->check(CLI::Range(16, 4096));
+    c->add_option("--scale", scales_, "Region radius as a multiple of R (repeatable; default 0.25 0.5 1 2)");
+    c->add_option("--type", types_, "sd, hsd, fsd, ghsd, d2 or shells (repeatable; default sd hsd fsd)")
+        ->check(CLI::IsMember({"sd", "hsd", "fsd", "ghsd", "d2", "shells"}));
+    c->add_option("--seed", seed_, "Sampling seed (combined with the geometry)");
+    c->add_flag("--json", json_, "Print points and uncompressed descriptors as JSON");
+    return c;
+  }
+
+  int Run(const Context&) override {
+    Result<ImportedMesh> mesh = ReadMeshFile(file_);
+    if (!mesh.ok()) return Fail(mesh.status());
+    std::set<std::string> types(types_.begin(), types_.end());
+    if (types.empty()) types = {"sd", "hsd", "fsd"};
+    DescriptorOptions o;
+    o.points = points_;
+    o.seed = seed_;
+    if (!scales_.empty()) o.scales = scales_;
+    o.sd = types.contains("sd");
+    o.hsd = types.contains("hsd");
+    o.fsd = types.contains("fsd");
+    const bool local = o.sd || o.hsd || o.fsd;
+    const bool global = types.contains("ghsd") || types.contains("d2") || types.contains("shells");
+    Result<ShapeDescription> d = local ? Describe(mesh->mesh, o) : Result<ShapeDescription>(ShapeDescription{});
+    if (!d.ok()) return Fail(d.status());
+    Result<GlobalDescriptors> g = global ? DescribeGlobal(mesh->mesh, {.seed = seed_}) : Result<GlobalDescriptors>(GlobalDescriptors{});
+    if (!g.ok()) return Fail(g.status());
+
+    if (json_) {
+      nlohmann::json points = nlohmann::json::array();
+      for (Eigen::Index i = 0; i < d->positions.rows(); ++i) {
+        points.push_back({{"position", {d->positions(i, 0), d->positions(i, 1), d->positions(i, 2)}},
+                          {"normal", {d->normals(i, 0), d->normals(i, 1), d->normals(i, 2)}}});
+      }
+      nlohmann::json descriptors = nlohmann::json::object();
+      for (DescriptorType t : {DescriptorType::kSd, DescriptorType::kHsd, DescriptorType::kFsd}) {
+        if (!types.contains(DescriptorTypeName(t))) continue;
+        nlohmann::json per_scale = nlohmann::json::object();
+        for (std::size_t k = 0; k < d->scales.size(); ++k) per_scale[ScaleName(d->scales[k])] = Rows(d->Get(t, k));
+        descriptors[DescriptorTypeName(t)] = per_scale;
+      }
+      const auto vec = [](const Eigen::VectorXf& v) { return std::vector<float>(v.data(), v.data() + v.size()); };
+      if (types.contains("ghsd")) descriptors["ghsd"] = vec(g->ghsd);
+      if (types.contains("d2")) descriptors["d2"] = vec(g->d2);
+      if (types.contains("shells")) descriptors["shells"] = vec(g->shells);
+      nlohmann::json out = {{"file", file_}, {"points", points}, {"descriptors", descriptors}};
+      if (local) {
+        out["radius"] = d->radius;
+        out["mean_distance"] = d->mean_distance;
+      }
+      PrintJson(out);
+      return 0;
+    }
+    std::printf("%s: %lld vertices, %lld triangles\n", file_.c_str(), static_cast<long long>(mesh->mesh.V.rows()),
+                static_cast<long long>(mesh->mesh.F.rows()));
+    if (local) {
+      std::printf("%lld points, R %.6g, RAVG %.6g\n", static_cast<long long>(d->positions.rows()), d->radius, d->mean_distance);
+      std::printf("%-6s %-6s %6s %12s\n", "type", "scale", "dim", "mean norm");
+      for (DescriptorType t : {DescriptorType::kSd, DescriptorType::kHsd, DescriptorType::kFsd}) {
+        if (!types.contains(DescriptorTypeName(t))) continue;
+        for (std::size_t k = 0; k < d->scales.size(); ++k) {
+          const DescriptorMatrix& m = d->Get(t, k);
+          std::printf("%-6s %-6s %6lld %12.4f\n", DescriptorTypeName(t), ScaleName(d->scales[k]).c_str(),
+                      static_cast<long long>(m.cols()), m.rowwise().norm().mean());
+        }
+      }
+      const DescribeTiming& tm = d->timing;
+      std::printf("time %.3f s (rasterize %.3f, EDT %.3f, Gaussian %.3f, sampling %.3f cpu, transform %.3f cpu)\n", tm.total,
+                  tm.rasterize, tm.edt, tm.gaussian, tm.sampling, tm.transform);
+    }
+    if (global) std::printf("global descriptors (GHSD 512, D2 64, Shells 64) in %.3f s\n", g->seconds);
+    return 0;
+  }
+
+ private:
+  std::string file_;
+  int points_ = 128;
+  std::vector<double> scales_;
+  std::vector<std::string> types_;
+  std::uint64_t seed_ = 0;
+  bool json_ = false;
+};
+
+class BuildCommand : public Command {
+ public:
+  CLI::App* Register(CLI::App& app) override {
+    CLI::App* c = app.add_subcommand("build", "Fit the PCA bases and compress every mesh's descriptors (resumable)");
+    c->add_flag("--refit", refit_, "Fit new bases even when an interrupted build could be resumed");
+    c->add_flag("--json", json_, "Print the report as JSON");
+    return c;
+  }
+  int Run(const Context& ctx) override {
+    Result<std::unique_ptr<Database>> db = OpenExisting(ctx);
+    if (!db.ok()) return Fail(db.status());
+    ProgressBar bar("compressing");
+    BuildOptions o;
+    o.refit = refit_;
+    o.progress = [&](std::uint64_t done, std::uint64_t total) {
+      bar.Update(done, total);
+      return true;
+    };
+    Result<BuildReport> r = (*db)->Build(o);
+    bar.Finish();
+    if (!r.ok()) return Fail(r.status());
+    Result<PcaInfo> info = (*db)->GetPcaInfo();
+    if (!info.ok()) return Fail(info.status());
+    if (json_) {
+      nlohmann::json bases = nlohmann::json::array();
+      for (const PcaBasisInfo& b : info->bases) {
+        bases.push_back({{"type", DescriptorTypeName(b.type)}, {"scale", b.scale}, {"input_dim", b.input_dim},
+                         {"output_dim", b.output_dim}, {"explained_variance", b.explained_variance},
+                         {"fitted_rows", b.fitted_rows}});
+      }
+      PrintJson({{"pca_generation", r->pca_generation}, {"resumed", r->resumed}, {"meshes_compressed", r->meshes_compressed},
+                 {"fit_seconds", r->fit_seconds}, {"compress_seconds", r->compress_seconds}, {"bases", bases}});
+      return 0;
+    }
+    std::printf("PCA generation %llu%s: fitted in %.1f s, %llu meshes compressed in %.1f s\n",
+                static_cast<unsigned long long>(r->pca_generation), r->resumed ? " (resumed)" : "", r->fit_seconds,
+                static_cast<unsigned long long>(r->meshes_compressed), r->compress_seconds);
+    std::printf("%-5s %-6s %6s -> %-5s %10s %8s\n", "type", "scale", "dim", "kept", "explained", "rows");
+    for (const PcaBasisInfo& b : info->bases) {
+      std::printf("%-5s %-6s %6d -> %-5d %9.1f%% %8llu\n", DescriptorTypeName(b.type), ScaleName(b.scale).c_str(), b.input_dim,
+                  b.output_dim, 100 * b.explained_variance, static_cast<unsigned long long>(b.fitted_rows));
+    }
+    return 0;
+  }
+
+ private:
+  bool refit_ = false;
+  bool json_ = false;
+};
+
+}  // namespace
+
+std::unique_ptr<Command> MakeDescribeCommand() { return std::make_unique<DescribeCommand>(); }
+std::unique_ptr<Command> MakeBuildCommand() { return std::make_unique<BuildCommand>(); }
+
+}  // namespace shapedb::cli
