@@ -13,6 +13,11 @@ endif()
 option(BUILD_SHARED_LIBS "Build libshapedb as a shared library" ON)
 option(SHAPEDB_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(SHAPEDB_BUILD_BENCH "Build the benchmarks under bench/" ON)
+# Compile everything for the build machine's CPU. Off by default: Eigen matrices cross the
+# public API and Eigen allocates them differently under AVX/AVX-512, so a consumer must then
+# be compiled with the same -march. The hot sampling loop is dispatched to AVX2/FMA at run
+# time either way.
+option(SHAPEDB_NATIVE "Compile for the build machine's CPU (-march=native)" OFF)
 set(SHAPEDB_SANITIZE "" CACHE STRING "Sanitizer: address, thread or undefined (empty for none)")
 
 if(SHAPEDB_SANITIZE)
@@ -23,6 +28,14 @@ if(SHAPEDB_SANITIZE)
   add_link_options(-fsanitize=${SHAPEDB_SANITIZE})
   if(SHAPEDB_SANITIZE STREQUAL "undefined")
     add_compile_options(-fno-sanitize-recover=undefined)
+  endif()
+endif()
+
+include(CheckCXXCompilerFlag)
+if(SHAPEDB_NATIVE)
+  check_cxx_compiler_flag(-march=native SHAPEDB_HAS_MARCH_NATIVE)
+  if(SHAPEDB_HAS_MARCH_NATIVE)
+    add_compile_options(-march=native)
   endif()
 endif()
 
@@ -38,7 +51,8 @@ find_package(Threads REQUIRED)
 
 # Warnings for our own targets only (generated Cap'n Proto code is not ours to fix).
 set(SHAPEDB_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wconversion -Wno-sign-conversion
-  -Wno-missing-field-initializers)  # designated initializers of Options structs rely on defaults
+  -Wno-missing-field-initializers  # designated initializers of Options structs rely on defaults
+  -Wno-maybe-uninitialized)        # GCC 12 reports false positives inside Eigen's AVX-512 code
 
 # ---- the library ----------------------------------------------------------
 add_library(shapedb)

@@ -88,9 +88,33 @@ class DemoCommand : public Command {
                   m.class_name.c_str(), static_cast<unsigned long long>(m.vertex_count),
                   static_cast<unsigned long long>(m.triangle_count), m.stats.area, m.stats.radius);
     }
+    std::printf("5. building the PCA bases (%d points x %zu scales per mesh) and compressing every mesh\n",
+                (*db)->descriptor_config().points, (*db)->descriptor_config().scales.size());
+    ProgressBar build_bar("building");
+    BuildOptions bo;
+    bo.progress = [&](std::uint64_t done, std::uint64_t total) {
+      build_bar.Update(done, total);
+      return true;
+    };
+    Result<BuildReport> built = (*db)->Build(bo);
+    build_bar.Finish();
+    if (!built.ok()) return Fail(built.status());
+    Result<PcaInfo> pca = (*db)->GetPcaInfo();
+    if (!pca.ok()) return Fail(pca.status());
+    for (const PcaBasisInfo& b : pca->bases) {
+      if (b.scale != 1.0) continue;
+      std::printf("   %s at scale 1: %d -> %d dimensions, %.1f%% of the variance kept\n", DescriptorTypeName(b.type), b.input_dim,
+                  b.output_dim, 100 * b.explained_variance);
+    }
+    Result<std::vector<StorageItem>> storage = (*db)->MeshStorage(meshes->front().id);
+    if (!storage.ok()) return Fail(storage.status());
+    std::uint64_t bytes = 0;
+    for (const StorageItem& item : *storage) bytes += item.bytes;
+    std::printf("   storage of %s: %.0f KB (geometry, samples, raw HSD, compressed SD/HSD/FSD, globals)\n",
+                meshes->front().name.c_str(), static_cast<double>(bytes) / 1024.0);
     CheckReport check;
     if (Status s = (*db)->Check(&check); !s.ok()) return Fail(s);
-    std::printf("5. check: ok (%llu meshes, %llu triangles, %llu records verified)\n",
+    std::printf("6. check: ok (%llu meshes, %llu triangles, %llu records verified)\n",
                 static_cast<unsigned long long>(check.meshes), static_cast<unsigned long long>(triangles),
                 static_cast<unsigned long long>(check.records));
     std::printf("\nTry: shapedb --db %s list\n     shapedb --db %s show m1\n", db_path.c_str(), db_path.c_str());

@@ -26,6 +26,21 @@ float GedtGrid::SampleEdge(int ix, int iy, int iz, float tx, float ty, float tz)
   return c0 + tz * (c1 - c0);
 }
 
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__)) && !defined(__SANITIZE_THREAD__)
+#define SHAPEDB_TARGET_CLONES __attribute__((target_clones("arch=haswell", "default")))
+#else
+#define SHAPEDB_TARGET_CLONES
+#endif
+
+SHAPEDB_TARGET_CLONES
+void SampleSphere(const GedtGrid& grid, const float* dirs, int count, const Eigen::Vector3d& center, double radius,
+                  float* out) {
+  const double cx = center.x(), cy = center.y(), cz = center.z();
+  for (int k = 0; k < count; ++k) {
+    out[k] = grid.Sample(cx + radius * dirs[3 * k], cy + radius * dirs[3 * k + 1], cz + radius * dirs[3 * k + 2]);
+  }
+}
+
 GedtGrid ComputeGedt(const Mesh& mesh, double voxel, double sigma_voxels, int margin, GedtTiming* timing) {
   auto start = std::chrono::steady_clock::now();
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(HUGE_VAL), hi = Eigen::Vector3d::Constant(-HUGE_VAL);

@@ -18,7 +18,7 @@ struct GedtGrid {
 
   // Trilinear interpolation at voxel coordinates (x, y, z); 0 outside the grid, where the
   // margin guarantees the function has fallen to nothing.
-  [[nodiscard]] float Sample(double x, double y, double z) const {
+  [[nodiscard]] [[gnu::always_inline]] inline float Sample(double x, double y, double z) const {
     const double fx = std::floor(x), fy = std::floor(y), fz = std::floor(z);
     const int ix = static_cast<int>(fx), iy = static_cast<int>(fy), iz = static_cast<int>(fz);
     const auto tx = static_cast<float>(x - fx), ty = static_cast<float>(y - fy), tz = static_cast<float>(z - fz);
@@ -43,6 +43,12 @@ struct GedtGrid {
  private:
   [[nodiscard]] float SampleEdge(int ix, int iy, int iz, float tx, float ty, float tz) const;
 };
+
+// out[k] = grid.Sample(center + radius * direction k) for the count unit directions in
+// dirs (x, y, z per direction, voxel coordinates). The innermost loop of the descriptors:
+// compiled twice and picked at run time, for AVX2 + FMA CPUs and for any x86-64.
+void SampleSphere(const GedtGrid& grid, const float* dirs, int count, const Eigen::Vector3d& center, double radius,
+                  float* out);
 
 // Time spent in each stage, in seconds, accumulated by the callers that want it.
 struct GedtTiming {

@@ -29,7 +29,7 @@ struct PcaModel {
 struct PcaOptions {
   int components = 0;             // k; must be in [1, min(#rows, d)]
   int oversampling = 16;          // extra random directions for the randomized method
-  int power_iterations = 2;       // passes that sharpen the randomized range
+  int power_iterations = 1;       // passes that sharpen the randomized range
   int exact_max_dim = 1024;       // dimensions up to this use the exact method
   std::uint64_t seed = 1;
 };

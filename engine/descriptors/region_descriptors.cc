@@ -11,16 +11,17 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-// Unit directions of the angular grid, in the transform's sample order.
-std::vector<Eigen::Vector3f> Directions(const SphericalHarmonicTransform& sht) {
+// Unit directions of the angular grid (x, y, z each), in the transform's sample order.
+std::vector<float> Directions(const SphericalHarmonicTransform& sht) {
   const int n = 2 * sht.bandwidth();
-  std::vector<Eigen::Vector3f> d;
-  d.reserve(static_cast<std::size_t>(n * n));
+  std::vector<float> d;
+  d.reserve(static_cast<std::size_t>(3 * n * n));
   for (int i = 0; i < n; ++i) {
     for (int j = 0; j < n; ++j) {
       const double t = sht.theta(i), p = sht.phi(j);
-      d.emplace_back(static_cast<float>(std::sin(t) * std::cos(p)), static_cast<float>(std::sin(t) * std::sin(p)),
-                     static_cast<float>(std::cos(t)));
+      d.push_back(static_cast<float>(std::sin(t) * std::cos(p)));
+      d.push_back(static_cast<float>(std::sin(t) * std::sin(p)));
+      d.push_back(static_cast<float>(std::cos(t)));
     }
   }
   return d;
@@ -43,7 +44,7 @@ const SphericalHarmonicTransform& DefaultTransform() {
 void DescribeRegions(const GedtGrid& grid, const std::vector<Eigen::Vector3d>& centers, DescriptorKinds kinds,
                      RegionDescriptors* out, RegionTiming* timing) {
   const SphericalHarmonicTransform& sht = DefaultTransform();
-  static const std::vector<Eigen::Vector3f> dirs = Directions(sht);
+  static const std::vector<float> dirs = Directions(sht);
   const auto regions = static_cast<Eigen::Index>(centers.size());
   const int per_shell = sht.samples_per_function();
   const int coeffs = sht.coefficient_count();
@@ -60,11 +61,7 @@ void DescribeRegions(const GedtGrid& grid, const std::vector<Eigen::Vector3d>& c
       const Eigen::Vector3d& c = centers[static_cast<std::size_t>(range.begin() + r)];
       for (int s = 0; s < kShellCount; ++s) {
         const double radius = s + 0.5;
-        float* row = samples.row(r * kShellCount + s).data();
-        for (int k = 0; k < per_shell; ++k) {
-          const Eigen::Vector3f& d = dirs[static_cast<std::size_t>(k)];
-          row[k] = grid.Sample(c.x() + radius * d.x(), c.y() + radius * d.y(), c.z() + radius * d.z());
-        }
+        SampleSphere(grid, dirs.data(), per_shell, c, radius, samples.row(r * kShellCount + s).data());
       }
     }
     AddSeconds(&sampling, start);
