@@ -19,9 +19,15 @@ struct GedtGrid {
   // Trilinear interpolation at voxel coordinates (x, y, z); 0 outside the grid, where the
   // margin guarantees the function has fallen to nothing.
   [[nodiscard]] [[gnu::always_inline]] inline float Sample(double x, double y, double z) const {
-    const double fx = std::floor(x), fy = std::floor(y), fz = std::floor(z);
-    const int ix = static_cast<int>(fx), iy = static_cast<int>(fy), iz = static_cast<int>(fz);
-    const auto tx = static_cast<float>(x - fx), ty = static_cast<float>(y - fy), tz = static_cast<float>(z - fz);
+    // floor by truncation and correction: std::floor is a library call without SSE4.1.
+    // Far-off coordinates are clamped first so the conversion cannot overflow.
+    const auto floor_int = [](double v) {
+      v = v < -1e6 ? -1e6 : (v > 1e6 ? 1e6 : v);
+      const int i = static_cast<int>(v);
+      return v < i ? i - 1 : i;
+    };
+    const int ix = floor_int(x), iy = floor_int(y), iz = floor_int(z);
+    const auto tx = static_cast<float>(x - ix), ty = static_cast<float>(y - iy), tz = static_cast<float>(z - iz);
     if (ix >= 0 && iy >= 0 && iz >= 0 && ix + 1 < nx && iy + 1 < ny && iz + 1 < nz) {
       const std::size_t sx = 1, sy = static_cast<std::size_t>(nx), sz = sy * static_cast<std::size_t>(ny);
       const float* p = values.data() + static_cast<std::size_t>(iz) * sz + static_cast<std::size_t>(iy) * sy + static_cast<std::size_t>(ix);
