@@ -16,6 +16,12 @@ target_sources(shapedb PRIVATE
   descriptors/region_descriptors.cc
   descriptors/sampling.cc
   descriptors/spherical_harmonics.cc
+  distinction/batch_distinction.cc
+  distinction/likelihood.cc
+  distinction/metrics.cc
+  distinction/rtd.cc
+  distinction/selection.cc
+  distinction/vertex_distinction.cc
   classification/classification.cc
   eval/benchmark.cc
   generator/primitives.cc

@@ -33,7 +33,8 @@ shapedb_test(engine_tests
   engine/descriptors/sampling_test.cc
   engine/descriptors/descriptors_test.cc
   engine/descriptors/pca_test.cc
-  engine/eval/benchmark_test.cc)
+  engine/eval/benchmark_test.cc
+  engine/distinction/distinction_test.cc)
 target_link_libraries(engine_tests PRIVATE OpenMeshCore)
 
 shapedb_test(storage_tests

@@ -137,22 +137,8 @@ std::string StlText(const Mesh& m, bool binary) {
   return s;
 }
 
-}  // namespace
-
-Status WriteMeshFile(const std::string& path, const Mesh& mesh, MeshFormat format) {
-  if (format == MeshFormat::kUnknown) format = engine::FormatFromExtension(path);
-  std::string bytes;
-  switch (format) {
-    case MeshFormat::kOff: bytes = OffText(mesh); break;
-    case MeshFormat::kObj: bytes = ObjText(mesh); break;
-    case MeshFormat::kPlyAscii: bytes = PlyText(mesh, false); break;
-    case MeshFormat::kPlyBinary: bytes = PlyText(mesh, true); break;
-    case MeshFormat::kStlAscii: bytes = StlText(mesh, false); break;
-    case MeshFormat::kStlBinary: bytes = StlText(mesh, true); break;
-    case MeshFormat::kUnknown:
-      return Status::InvalidArgument(path + ": cannot tell the mesh format from the extension (use .off, .obj, .ply or .stl)");
-  }
-  // Write beside the target and rename, so a reader never sees half a file.
+// Writes bytes beside the target and renames, so a reader never sees half a file.
+Status WriteAtomically(const std::string& path, const std::string& bytes) {
   const std::string tmp = path + ".tmp-shapedb";
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
@@ -172,6 +158,52 @@ Status WriteMeshFile(const std::string& path, const Mesh& mesh, MeshFormat forma
     return Status::IOError(path + ": cannot rename into place: " + ec.message());
   }
   return Status::OK();
+}
+
+}  // namespace
+
+namespace engine {
+
+Status WriteColoredPly(const std::string& path, const Mesh& m, const std::vector<std::array<std::uint8_t, 3>>& colors) {
+  if (colors.size() != static_cast<std::size_t>(m.V.rows())) {
+    return Status::InvalidArgument(path + ": " + std::to_string(colors.size()) + " colours for " + std::to_string(m.V.rows()) + " vertices");
+  }
+  std::string s = "ply\nformat binary_little_endian 1.0\ncomment distinction heat map written by shapedb\nelement vertex " +
+                  std::to_string(m.V.rows()) +
+                  "\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\nproperty uchar green\n"
+                  "property uchar blue\nelement face " +
+                  std::to_string(m.F.rows()) + "\nproperty list uchar int vertex_indices\nend_header\n";
+  for (Eigen::Index i = 0; i < m.V.rows(); ++i) {
+    for (int a = 0; a < 3; ++a) {
+      const auto v = static_cast<float>(m.V(i, a));
+      AppendRaw(&s, &v, 4);
+    }
+    AppendRaw(&s, colors[static_cast<std::size_t>(i)].data(), 3);
+  }
+  for (Eigen::Index f = 0; f < m.F.rows(); ++f) {
+    const unsigned char three = 3;
+    AppendRaw(&s, &three, 1);
+    AppendRaw(&s, m.F.row(f).data(), 12);
+  }
+  return WriteAtomically(path, s);
+}
+
+}  // namespace engine
+
+Status WriteMeshFile(const std::string& path, const Mesh& mesh, MeshFormat format) {
+  if (format == MeshFormat::kUnknown) format = engine::FormatFromExtension(path);
+  std::string bytes;
+  switch (format) {
+    case MeshFormat::kOff: bytes = OffText(mesh); break;
+    case MeshFormat::kObj: bytes = ObjText(mesh); break;
+    case MeshFormat::kPlyAscii: bytes = PlyText(mesh, false); break;
+    case MeshFormat::kPlyBinary: bytes = PlyText(mesh, true); break;
+    case MeshFormat::kStlAscii: bytes = StlText(mesh, false); break;
+    case MeshFormat::kStlBinary: bytes = StlText(mesh, true); break;
+    case MeshFormat::kUnknown:
+      return Status::InvalidArgument(path + ": cannot tell the mesh format from the extension (use .off, .obj, .ply or .stl)");
+  }
+  return WriteAtomically(path, bytes);
 }
 
 }  // namespace shapedb

@@ -1,7 +1,11 @@
 // The per-format mesh parsers behind shapedb::ParseMesh. Each takes the whole file image.
 #pragma once
 
+#include <array>
+#include <cstdint>
+#include <string>
 #include <string_view>
+#include <vector>
 
 #include "shapedb/mesh.h"
 
@@ -23,5 +27,9 @@ namespace shapedb::engine {
 [[nodiscard]] MeshFormat FormatFromExtension(std::string_view path);
 // The format recognized from the first bytes of a file, or kUnknown.
 [[nodiscard]] MeshFormat SniffFormat(std::string_view bytes);
+
+// Writes mesh as binary PLY with one RGB colour per vertex (#V colours).
+[[nodiscard]] Status WriteColoredPly(const std::string& path, const Mesh& mesh,
+                                     const std::vector<std::array<std::uint8_t, 3>>& colors);
 
 }  // namespace shapedb::engine

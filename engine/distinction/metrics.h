@@ -1,0 +1,43 @@
+// Retrieval metrics that turn a descriptor's ranked list of meshes into a distinction score
+// in [0, 1] (§4.1.3, §6.1.1). A list is described by the 1-based ranks at which meshes of the
+// query's class appear; with truncation R only ranks <= R are known, and every metric is
+// normalized by its full ideal value, so truncated scores approach the full ones from below.
+#pragma once
+
+#include <string_view>
+#include <vector>
+
+#include "shapedb/status.h"
+
+namespace shapedb::engine {
+
+enum class DistinctionMetric : unsigned char {
+  kNn = 0,       // 1 if the best match is relevant
+  kNn3,          // first three results weighted 1, 1/2, 1/3, over the ideal
+  kTopTen,       // relevant among the first ten, over min(10, C - 1)
+  kFirstTier,    // relevant among the first C - 1, over C - 1
+  kSecondTier,   // relevant among the first 2(C - 1), over C - 1
+  kEMeasure,     // 2PR / (P + R) over the first 32
+  kDcg,          // weights 1, 1/log2(i) (the benchmark's DCG)
+  kDcgX1,        // weights 1/i
+  kDcgX2,        // 1/i^2
+  kDcgX4,
+  kDcgX8,
+  kDcgX16,
+};
+inline constexpr int kDistinctionMetricCount = 12;
+
+// "nn", "nn3", "top10", "tier1", "tier2", "e", "dcg", "dcg-x1", ..., "dcg-x16".
+[[nodiscard]] const char* MetricName(DistinctionMetric m);
+[[nodiscard]] Result<DistinctionMetric> ParseMetric(std::string_view name);
+
+// Score of a list whose relevant results sit at `relevant_ranks` (1-based, ascending), for a
+// query whose class has `class_size` members (so C - 1 relevant meshes exist). Only ranks
+// <= truncation count (0: no truncation); normalization always uses the full ideal.
+[[nodiscard]] double ScoreRanks(DistinctionMetric metric, const std::vector<int>& relevant_ranks, int class_size,
+                                int truncation = 0);
+
+// Gain weight of rank i (1-based) for the DCG family; 0 for the others.
+[[nodiscard]] double DcgWeight(DistinctionMetric metric, int rank);
+
+}  // namespace shapedb::engine
