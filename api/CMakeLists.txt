@@ -1,6 +1,7 @@
 target_sources(shapedb PRIVATE
   database.cc
   database_descriptors.cc
+  database_distinction.cc
   database_import.cc
   status.cc
 )

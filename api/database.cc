@@ -161,6 +161,7 @@ Result<std::vector<MeshId>> DatabaseImpl::CommitMeshes(std::vector<PreparedMesh>
   SHAPEDB_ASSIGN_OR_RETURN(storage::DatabaseMeta meta, store_->ReadMeta(nullptr));
   meta.next_mesh_id = next;
   batch.PutMeta(meta);
+  SHAPEDB_RETURN_IF_ERROR(MarkDistinctionStale(&batch));
   SHAPEDB_RETURN_IF_ERROR(store_->Write(batch, sync));
   next_id_ = next;
   return ids;
@@ -175,6 +176,8 @@ Status DatabaseImpl::Remove(MeshId id, const WriteOptions& options) {
   batch.DeleteName(info.name);
   if (!info.class_name.empty()) batch.DeleteMember(info.class_name, id);
   DeleteDescriptorRecords(&batch, id);
+  DeleteDistinctionRecords(&batch, id);
+  SHAPEDB_RETURN_IF_ERROR(MarkDistinctionStale(&batch));
   return store_->Write(batch, options.sync);
 }
 
@@ -191,6 +194,7 @@ Status DatabaseImpl::SetClass(MeshId id, std::string_view class_name, const Writ
   if (!cls.empty()) batch.PutMember(cls, id);
   info.class_name = cls;
   batch.PutMesh(info);
+  SHAPEDB_RETURN_IF_ERROR(MarkDistinctionStale(&batch));
   return store_->Write(batch, options.sync);
 }
 
@@ -324,6 +328,7 @@ Result<ClassificationReport> DatabaseImpl::ImportClassification(const Classifica
     }
     return Status::OK();
   }));
+  SHAPEDB_RETURN_IF_ERROR(MarkDistinctionStale(&batch));
   SHAPEDB_RETURN_IF_ERROR(store_->Write(batch, options.sync));
   return report;
 }

@@ -235,7 +235,11 @@ Result<BuildReport> DatabaseImpl::Build(const BuildOptions& options) {
   fsd_only.sd = fsd_only.hsd = false;
   fsd_only.fsd = true;
 
-  if (resumable && !options.refit) {
+  if (current->state.complete && !options.refit) {
+    // The stored basis stays until an explicit refit: only meshes it has not compressed yet
+    // (none, normally: inserts compress with it) are compressed below.
+    *next = *current;
+  } else if (resumable && !options.refit) {
     *next = *current;
     report.resumed = true;
   } else {
@@ -359,17 +363,18 @@ Result<BuildReport> DatabaseImpl::Build(const BuildOptions& options) {
                                " meshes; run it again to resume");
     }
   }
-  auto finished = std::make_shared<PcaSet>(*next);
-  finished->state.complete = true;
-  finished->state.completed_unix_ms = NowUnixMs();
-  storage::Store::Batch last;
-  last.Put(storage::Family::kModels, storage::kPcaStateKey, storage::EncodePcaState(finished->state));
-  SHAPEDB_RETURN_IF_ERROR(store_->Write(last, true));
-  {
+  if (!next->state.complete) {
+    auto finished = std::make_shared<PcaSet>(*next);
+    finished->state.complete = true;
+    finished->state.completed_unix_ms = NowUnixMs();
+    storage::Store::Batch last;
+    last.Put(storage::Family::kModels, storage::kPcaStateKey, storage::EncodePcaState(finished->state));
+    SHAPEDB_RETURN_IF_ERROR(store_->Write(last, true));
     std::lock_guard<std::mutex> pl(pca_mu_);
     pca_ = finished;
   }
   report.compress_seconds = Since(compress_start);
+  SHAPEDB_RETURN_IF_ERROR(BuildDistinction(options, &report));
   return report;
 }
 

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "shapedb/database.h"
+#include "storage/distinction_codec.h"
 #include "storage/store.h"
 
 namespace shapedb {
@@ -62,6 +63,9 @@ class DatabaseImpl final : public Database {
   Result<PcaInfo> GetPcaInfo() const override;
   Result<BuildReport> Build(const BuildOptions& options) override;
   Result<std::vector<StorageItem>> MeshStorage(MeshId id) const override;
+  Result<MeshDistinction> GetDistinction(MeshId id) const override;
+  Result<DistinctionInfo> GetDistinctionInfo() const override;
+  Status ExportHeatmap(MeshId id, std::size_t scale, const std::string& path) const override;
 
   Status Check(CheckReport* report) const override;
   const std::string& path() const override { return path_; }
@@ -86,6 +90,14 @@ class DatabaseImpl final : public Database {
   Status EnsureClass(storage::Store::Batch* batch, const std::string& class_name,
                      std::vector<std::string>* created);
   Result<std::uint32_t> NextClassOrder() const;
+  // Distinction, RTDs, likelihood models, predictions and selections of every mesh from the
+  // current compressed HSDs (database_distinction.cc). Requires write_mu_.
+  Status BuildDistinction(const BuildOptions& options, BuildReport* report);
+  Result<std::optional<storage::DistinctionState>> ReadDistinctionState(const storage::Store::Snapshot* snap) const;
+  // Any change to the meshes or their classes makes stored distinction stale: clears the
+  // state's complete flag in the same batch. Requires write_mu_.
+  Status MarkDistinctionStale(storage::Store::Batch* batch) const;
+  void DeleteDistinctionRecords(storage::Store::Batch* batch, MeshId id) const;
   std::shared_ptr<const PcaSet> pca() const;
 
   const std::string path_;

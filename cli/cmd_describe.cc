@@ -117,7 +117,9 @@ class BuildCommand : public Command {
  public:
   CLI::App* Register(CLI::App& app) override {
     CLI::App* c = app.add_subcommand("build", "Fit the PCA bases and compress every mesh's descriptors (resumable)");
-    c->add_flag("--refit", refit_, "Fit new bases even when an interrupted build could be resumed");
+    c->add_flag("--refit", refit_, "Fit new PCA bases (otherwise the stored ones are kept, or an interrupted fit resumed)");
+    c->add_option("--metric", metric_, "Distinction metric: dcg, nn, nn3, top10, tier1, tier2, e, dcg-x1 ... dcg-x16");
+    c->add_option("--truncation", truncation_, "Score only the first R meshes of each retrieval list (0: exact)")->check(CLI::NonNegativeNumber);
     c->add_flag("--json", json_, "Print the report as JSON");
     return c;
   }
@@ -127,6 +129,8 @@ class BuildCommand : public Command {
     ProgressBar bar("compressing");
     BuildOptions o;
     o.refit = refit_;
+    o.distinction_metric = metric_;
+    o.truncation = truncation_;
     o.progress = [&](std::uint64_t done, std::uint64_t total) {
       bar.Update(done, total);
       return true;
@@ -144,12 +148,25 @@ class BuildCommand : public Command {
                          {"fitted_rows", b.fitted_rows}});
       }
       PrintJson({{"pca_generation", r->pca_generation}, {"resumed", r->resumed}, {"meshes_compressed", r->meshes_compressed},
-                 {"fit_seconds", r->fit_seconds}, {"compress_seconds", r->compress_seconds}, {"bases", bases}});
+                 {"fit_seconds", r->fit_seconds}, {"compress_seconds", r->compress_seconds}, {"bases", bases},
+                 {"distinction_generation", r->distinction_generation}, {"classified_meshes", r->classified_meshes},
+                 {"distinction_seconds", r->distinction_seconds}, {"model_seconds", r->model_seconds},
+                 {"write_seconds", r->write_seconds}});
       return 0;
     }
     std::printf("PCA generation %llu%s: fitted in %.1f s, %llu meshes compressed in %.1f s\n",
                 static_cast<unsigned long long>(r->pca_generation), r->resumed ? " (resumed)" : "", r->fit_seconds,
                 static_cast<unsigned long long>(r->meshes_compressed), r->compress_seconds);
+    if (r->distinction_generation > 0) {
+      std::printf("distinction generation %llu (%s, %s) of %llu classified meshes: lists and scores %.1f s, likelihood, "
+                  "prediction and selection %.1f s, written in %.1f s\n",
+                  static_cast<unsigned long long>(r->distinction_generation), metric_.c_str(),
+                  truncation_ > 0 ? ("first " + std::to_string(truncation_) + " meshes").c_str() : "exact",
+                  static_cast<unsigned long long>(r->classified_meshes), r->distinction_seconds, r->model_seconds, r->write_seconds);
+    } else {
+      std::printf("no distinction: the database has %llu classified meshes (2 are needed)\n",
+                  static_cast<unsigned long long>(r->classified_meshes));
+    }
     std::printf("%-5s %-6s %6s -> %-5s %10s %8s\n", "type", "scale", "dim", "kept", "explained", "rows");
     for (const PcaBasisInfo& b : info->bases) {
       std::printf("%-5s %-6s %6d -> %-5d %9.1f%% %8llu\n", DescriptorTypeName(b.type), ScaleName(b.scale).c_str(), b.input_dim,
@@ -161,6 +178,8 @@ class BuildCommand : public Command {
  private:
   bool refit_ = false;
   bool json_ = false;
+  std::string metric_ = "dcg";
+  int truncation_ = 0;
 };
 
 }  // namespace

@@ -384,9 +384,11 @@ class CheckCommand : public Command {
 class ExportCommand : public Command {
  public:
   CLI::App* Register(CLI::App& app) override {
-    CLI::App* c = app.add_subcommand("export", "Write a stored mesh to a file (.off .obj .ply .stl)");
+    CLI::App* c = app.add_subcommand("export", "Write a stored mesh to a file (.off .obj .ply .stl), or its distinction heat map");
     c->add_option("id", id_, "Mesh id or name")->required();
     c->add_option("file", file_, "Output file")->required();
+    c->add_flag("--heatmap", heatmap_, "Write a binary PLY coloured by distinction per vertex (red distinctive, blue not)");
+    c->add_option("--scale", scale_, "Scale of the heat map (default 1.0)");
     return c;
   }
   int Run(const Context& ctx) override {
@@ -394,6 +396,15 @@ class ExportCommand : public Command {
     if (!db.ok()) return Fail(db.status());
     Result<MeshId> id = ResolveMesh(**db, id_);
     if (!id.ok()) return Fail(id.status());
+    if (heatmap_) {
+      const std::vector<double>& scales = (*db)->descriptor_config().scales;
+      const auto it = std::find(scales.begin(), scales.end(), scale_);
+      if (it == scales.end()) return Fail(Status::InvalidArgument("the database has no scale " + std::to_string(scale_)));
+      if (Status s = (*db)->ExportHeatmap(*id, static_cast<std::size_t>(it - scales.begin()), file_); !s.ok()) return Fail(s);
+      std::printf("wrote the distinction heat map of mesh %llu at scale %g to %s\n", static_cast<unsigned long long>(*id), scale_,
+                  file_.c_str());
+      return 0;
+    }
     Result<Mesh> mesh = (*db)->GetGeometry(*id);
     if (!mesh.ok()) return Fail(mesh.status());
     if (Status s = WriteMeshFile(file_, *mesh); !s.ok()) return Fail(s);
@@ -403,6 +414,8 @@ class ExportCommand : public Command {
 
  private:
   std::string id_, file_;
+  bool heatmap_ = false;
+  double scale_ = 1.0;
 };
 
 }  // namespace

@@ -1,7 +1,9 @@
 target_sources(shapedb PRIVATE
   codec.cc
   descriptor_codec.cc
+  distinction_codec.cc
   store.cc
   store_check.cc
   store_check_descriptors.cc
+  store_check_distinction.cc
 )

@@ -147,6 +147,10 @@ class Store {
   Store() = default;
   [[nodiscard]] Result<std::optional<std::string>> GetRaw(const Snapshot* snap, Family family,
                                                           std::string_view key) const;
+  // The distinction, rtd and features families (store_check_distinction.cc).
+  [[nodiscard]] Status CheckDistinctionFamilies(const Snapshot* snap, const std::vector<MeshId>& meshes,
+                                                const std::function<void(std::string)>& problem,
+                                                CheckReport* report) const;
   // The samples, descriptors and models families (store_check_descriptors.cc).
   [[nodiscard]] Status CheckDescriptorFamilies(const Snapshot* snap, const std::vector<MeshId>& meshes,
                                                const std::function<void(std::string)>& problem,

@@ -170,6 +170,7 @@ Status Store::Check(CheckReport* report) const {
   for (const auto& [id, info] : meshes) ids.push_back(id);
   std::sort(ids.begin(), ids.end());
   SHAPEDB_RETURN_IF_ERROR(CheckDescriptorFamilies(snap.get(), ids, [&](std::string p) { (void)problem(std::move(p)); }, &r));
+  SHAPEDB_RETURN_IF_ERROR(CheckDistinctionFamilies(snap.get(), ids, [&](std::string p) { (void)problem(std::move(p)); }, &r));
 
   if (r.problems.empty()) return Status::OK();
   return Status::Corruption(std::to_string(r.problems.size()) + " problem(s) found, first: " +

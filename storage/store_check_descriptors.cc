@@ -35,7 +35,9 @@ Status Store::CheckDescriptorFamilies(const Snapshot* snap, const std::vector<Me
   std::map<std::pair<int, int>, int> output_dim;  // (type, scale) -> k
   SHAPEDB_RETURN_IF_ERROR(ForEachRaw(snap, Family::kModels, [&](std::string_view key, std::string_view value) {
     const std::string k(key);
-    if (k == kDescriptorConfigKey) return Status::OK();
+    // Other records of this family (likelihood models, distinction state) are checked with
+    // the distinction families.
+    if (k == kDescriptorConfigKey || !k.starts_with("pca/")) return Status::OK();
     if (k == kPcaStateKey) {
       Result<PcaState> s = DecodePcaState(value);
       if (!s.ok()) problem("models['pca/state']: " + s.status().ToString());

@@ -47,6 +47,7 @@ shapedb_test(api_tests
   api/database_model_test.cc
   api/database_concurrency_test.cc
   api/database_descriptors_test.cc
+  api/database_distinction_test.cc
   api/check_damage_test.cc)
 
 shapedb_test(cli_tests cli/cli_test.cc)

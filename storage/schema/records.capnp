@@ -126,3 +126,56 @@ struct PcaState {
   startedUnixMs @3 :Int64;
   completedUnixMs @4 :Int64;
 }
+
+# Column family "distinction", key = scale index (1 byte), mesh id (8 bytes).
+struct DistinctionRecord {
+  schemaVersion @0 :UInt16;
+  generation @1 :UInt64;        # the distinction build that wrote it
+  scores @2 :Data;              # float32 per descriptor; NaN when the mesh is unclassified
+  likelihood @3 :Data;          # float32 log-likelihood per descriptor under the scale's Gaussian
+  predicted @4 :Data;           # float32 predicted distinction per descriptor
+}
+
+# Column family "rtd", key = scale index, mesh id.
+struct RtdRecord {
+  schemaVersion @0 :UInt16;
+  generation @1 :UInt64;
+  ranks @2 :List(UInt32);       # 1, 2, 4, ..., n
+  distances @3 :Data;           # float32, descriptors x ranks, row-major
+}
+
+# Column family "features", key = scale index, mesh id: the selected target features.
+struct FeatureRecord {
+  schemaVersion @0 :UInt16;
+  generation @1 :UInt64;
+  indices @2 :List(UInt16);     # descriptor indices in the order chosen
+  minLength @3 :Float64;        # the spacing used (0.3 RAVG)
+  byPrediction @4 :Bool;        # chosen by predicted distinction (unclassified mesh)
+}
+
+# Column family "models", key "likelihood/<scale index>".
+struct LikelihoodRecord {
+  schemaVersion @0 :UInt16;
+  generation @1 :UInt64;
+  dim @2 :UInt32;
+  mean @3 :Data;                # float64 x dim
+  covariance @4 :Data;          # float64 dim x dim, regularized
+  regularization @5 :Float64;
+  binEdges @6 :Data;            # float64: likelihood bin edges, ascending; below the first is the low tail
+  binMeans @7 :Data;            # float64: mean distinction per bin (edges + 1 bins, the first the tail)
+  binCounts @8 :Data;           # uint64 descriptors per bin
+}
+
+# Column family "models", key "distinction/state".
+struct DistinctionState {
+  schemaVersion @0 :UInt16;
+  generation @1 :UInt64;
+  complete @2 :Bool;            # every mesh has current records; cleared by any change to the meshes
+  metric @3 :Text;              # "dcg", ...
+  truncation @4 :UInt32;        # 0: exact over the full lists
+  descriptorType @5 :UInt8;     # descriptors the lists are built from (1: HSD)
+  pcaGeneration @6 :UInt64;
+  classifiedMeshes @7 :UInt64;
+  builtUnixMs @8 :Int64;
+  seconds @9 :Float64;          # time of the distinction computation
+}

@@ -150,7 +150,12 @@ TEST_F(CliTest, DescribeAndBuild) {
   ASSERT_TRUE(WriteProceduralSet(dir_.File("models"), {.seed = 4, .models_per_class = 1}).ok());
   ASSERT_EQ(Cli("--db db import models/procedural.cla models").rc, 0);
   EXPECT_EQ(Cli("--db db build --json").rc, 0);
-  r = Cli("--db db build --json");  // a second build refits nothing it need not: generation 2 all the same
+  r = Cli("--db db build --json");  // the stored basis stays until an explicit refit
+  ASSERT_EQ(r.rc, 0) << r.err;
+  j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["pca_generation"], 1);
+  EXPECT_EQ(j["meshes_compressed"], 0);
+  r = Cli("--db db build --refit --json");
   ASSERT_EQ(r.rc, 0) << r.err;
   j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["pca_generation"], 2);

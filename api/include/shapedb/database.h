@@ -95,6 +95,37 @@ struct BuildReport {
   std::uint64_t meshes_compressed = 0;
   double fit_seconds = 0;
   double compress_seconds = 0;
+  std::uint64_t distinction_generation = 0;
+  std::uint64_t classified_meshes = 0;
+  double distinction_seconds = 0;    // retrieval lists, scores and RTDs of every descriptor
+  double model_seconds = 0;          // likelihood models, predictions and selections
+  double write_seconds = 0;
+};
+
+// The distinction stored for a mesh, per scale.
+struct ScaleDistinction {
+  double scale = 0;
+  std::vector<float> scores;       // per descriptor; NaN when the mesh is unclassified
+  std::vector<float> likelihood;   // log-likelihood under the scale's Gaussian
+  std::vector<float> predicted;    // distinction predicted from likelihood (§7)
+  std::vector<int> selected;       // the mesh's selected features, in order of choice
+  bool selected_by_prediction = false;  // unclassified meshes select by predicted distinction
+  std::vector<int> rtd_ranks;      // 1, 2, 4, ..., n
+  DescriptorMatrix rtd;            // #P by ranks: distance at each rank of each descriptor's list
+};
+
+struct MeshDistinction {
+  std::uint64_t generation = 0;
+  std::vector<ScaleDistinction> scales;
+};
+
+struct DistinctionInfo {
+  std::uint64_t generation = 0;       // 0: never built
+  bool complete = false;              // current for every mesh (any change clears it)
+  std::string metric;                 // "dcg", ...
+  int truncation = 0;                 // 0: exact over full retrieval lists
+  std::uint64_t classified_meshes = 0;
+  double seconds = 0;                 // time of the last distinction computation
 };
 
 // Bytes stored for one mesh, per kind of record.
@@ -169,6 +200,14 @@ class Database {
   // descriptors with them. Resumable: an interrupted build continues where it stopped unless
   // options.refit; holds the writer lock throughout (readers are not blocked).
   [[nodiscard]] virtual Result<BuildReport> Build(const BuildOptions& options = {}) = 0;
+  // The distinction, likelihood, predictions, RTDs and selections of a mesh; NotFound until a
+  // build has computed them.
+  [[nodiscard]] virtual Result<MeshDistinction> GetDistinction(MeshId id) const = 0;
+  // The state of the last distinction build.
+  [[nodiscard]] virtual Result<DistinctionInfo> GetDistinctionInfo() const = 0;
+  // Writes a binary PLY of the mesh with per-vertex colours of its distinction at scale index
+  // `scale` (predicted distinction for an unclassified mesh): red distinctive, blue not.
+  [[nodiscard]] virtual Status ExportHeatmap(MeshId id, std::size_t scale, const std::string& path) const = 0;
   // The bytes (keys and values) stored for a mesh, by kind of record.
   [[nodiscard]] virtual Result<std::vector<StorageItem>> MeshStorage(MeshId id) const = 0;
 

@@ -68,6 +68,13 @@ struct BuildOptions {
   int max_fit_rows = 32768;
   // Rows the FSD bases are fitted on; FSDs are recomputed from the geometry for this.
   int max_fsd_fit_rows = 8192;
+  // Retrieval metric that scores distinction: dcg (default), nn, nn3, top10, tier1, tier2, e,
+  // dcg-x1, dcg-x2, dcg-x4, dcg-x8, dcg-x16.
+  std::string distinction_metric = "dcg";
+  // Score only the first R meshes of each retrieval list (0: the full list, exact).
+  int truncation = 0;
+  // Feature spacing for selection, as a multiple of the mesh's RAVG.
+  double min_length = 0.3;
 };
 
 }  // namespace shapedb

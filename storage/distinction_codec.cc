@@ -1,0 +1,189 @@
+#include "storage/distinction_codec.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "storage/capnp_util.h"
+#include "storage/keys.h"
+
+namespace shapedb::storage {
+namespace {
+
+template <typename T>
+bool ReadVector(capnp::Data::Reader data, std::vector<T>* out) {
+  if (data.size() % sizeof(T) != 0) return false;
+  out->resize(data.size() / sizeof(T));
+  return CopyBytes(data, out->data(), out->size());
+}
+
+}  // namespace
+
+std::string ScaleMeshKey(std::uint8_t scale, std::uint64_t mesh) {
+  std::string k(1, static_cast<char>(scale));
+  AppendBigEndian64(&k, mesh);
+  return k;
+}
+
+bool ParseScaleMeshKey(std::string_view key, std::uint8_t* scale, std::uint64_t* mesh) {
+  if (key.size() != 9) return false;
+  *scale = static_cast<std::uint8_t>(key[0]);
+  *mesh = ReadBigEndian64(key.substr(1));
+  return true;
+}
+
+std::string LikelihoodKey(std::uint8_t scale) { return "likelihood/" + std::to_string(scale); }
+
+double LikelihoodModel::Predict(double p) const {
+  if (bin_means.empty()) return 0.0;
+  const auto bin = static_cast<std::size_t>(std::upper_bound(bin_edges.begin(), bin_edges.end(), p) - bin_edges.begin());
+  return bin_means[std::min(bin, bin_means.size() - 1)];
+}
+
+std::string EncodeDistinction(const DistinctionRecord& r) {
+  capnp::MallocMessageBuilder message;
+  auto b = message.initRoot<sc::DistinctionRecord>();
+  b.setSchemaVersion(sc::CURRENT_SCHEMA_VERSION);
+  b.setGeneration(r.generation);
+  b.setScores(Bytes(r.scores.data(), r.scores.size()));
+  b.setLikelihood(Bytes(r.likelihood.data(), r.likelihood.size()));
+  b.setPredicted(Bytes(r.predicted.data(), r.predicted.size()));
+  return ToBytes(message);
+}
+
+Result<DistinctionRecord> DecodeDistinction(std::string_view bytes) {
+  DistinctionRecord r;
+  SHAPEDB_RETURN_IF_ERROR(Decode<sc::DistinctionRecord>(bytes, "distinction", [&](sc::DistinctionRecord::Reader in) {
+    r.generation = in.getGeneration();
+    if (!ReadVector(in.getScores(), &r.scores) || !ReadVector(in.getLikelihood(), &r.likelihood) ||
+        !ReadVector(in.getPredicted(), &r.predicted) || r.scores.size() != r.likelihood.size() ||
+        r.scores.size() != r.predicted.size()) {
+      return Status::Corruption("distinction record arrays are malformed or of different lengths");
+    }
+    return Status::OK();
+  }));
+  return r;
+}
+
+std::string EncodeRtd(const RtdRecord& r) {
+  capnp::MallocMessageBuilder message;
+  auto b = message.initRoot<sc::RtdRecord>();
+  b.setSchemaVersion(sc::CURRENT_SCHEMA_VERSION);
+  b.setGeneration(r.generation);
+  auto ranks = b.initRanks(static_cast<unsigned>(r.ranks.size()));
+  for (unsigned i = 0; i < ranks.size(); ++i) ranks.set(i, static_cast<std::uint32_t>(r.ranks[i]));
+  b.setDistances(Bytes(r.distances.data(), r.distances.size()));
+  return ToBytes(message);
+}
+
+Result<RtdRecord> DecodeRtd(std::string_view bytes) {
+  RtdRecord r;
+  SHAPEDB_RETURN_IF_ERROR(Decode<sc::RtdRecord>(bytes, "rtd", [&](sc::RtdRecord::Reader in) {
+    r.generation = in.getGeneration();
+    for (std::uint32_t v : in.getRanks()) r.ranks.push_back(static_cast<int>(v));
+    if (!ReadVector(in.getDistances(), &r.distances) || r.ranks.empty() || r.distances.size() % r.ranks.size() != 0) {
+      return Status::Corruption("rtd record distances do not fill whole rows of ranks");
+    }
+    for (std::size_t i = 1; i < r.ranks.size(); ++i) {
+      if (r.ranks[i] <= r.ranks[i - 1]) return Status::Corruption("rtd record ranks are not increasing");
+    }
+    return Status::OK();
+  }));
+  return r;
+}
+
+std::string EncodeFeatures(const FeatureRecord& r) {
+  capnp::MallocMessageBuilder message;
+  auto b = message.initRoot<sc::FeatureRecord>();
+  b.setSchemaVersion(sc::CURRENT_SCHEMA_VERSION);
+  b.setGeneration(r.generation);
+  auto idx = b.initIndices(static_cast<unsigned>(r.indices.size()));
+  for (unsigned i = 0; i < idx.size(); ++i) idx.set(i, static_cast<std::uint16_t>(r.indices[i]));
+  b.setMinLength(r.min_length);
+  b.setByPrediction(r.by_prediction);
+  return ToBytes(message);
+}
+
+Result<FeatureRecord> DecodeFeatures(std::string_view bytes) {
+  FeatureRecord r;
+  SHAPEDB_RETURN_IF_ERROR(Decode<sc::FeatureRecord>(bytes, "features", [&](sc::FeatureRecord::Reader in) {
+    r.generation = in.getGeneration();
+    for (std::uint16_t v : in.getIndices()) r.indices.push_back(v);
+    r.min_length = in.getMinLength();
+    r.by_prediction = in.getByPrediction();
+    return Status::OK();
+  }));
+  return r;
+}
+
+std::string EncodeLikelihood(const LikelihoodModel& m) {
+  const auto d = static_cast<std::size_t>(m.gaussian.mean.size());
+  capnp::MallocMessageBuilder message(static_cast<unsigned>(d * d + d + 256));
+  auto b = message.initRoot<sc::LikelihoodRecord>();
+  b.setSchemaVersion(sc::CURRENT_SCHEMA_VERSION);
+  b.setGeneration(m.generation);
+  b.setDim(static_cast<std::uint32_t>(d));
+  b.setMean(Bytes(m.gaussian.mean.data(), d));
+  b.setCovariance(Bytes(m.gaussian.covariance.data(), d * d));
+  b.setRegularization(m.gaussian.regularization);
+  b.setBinEdges(Bytes(m.bin_edges.data(), m.bin_edges.size()));
+  b.setBinMeans(Bytes(m.bin_means.data(), m.bin_means.size()));
+  b.setBinCounts(Bytes(m.bin_counts.data(), m.bin_counts.size()));
+  return ToBytes(message);
+}
+
+Result<LikelihoodModel> DecodeLikelihood(std::string_view bytes) {
+  LikelihoodModel m;
+  SHAPEDB_RETURN_IF_ERROR(Decode<sc::LikelihoodRecord>(bytes, "likelihood", [&](sc::LikelihoodRecord::Reader in) {
+    m.generation = in.getGeneration();
+    const std::uint32_t d = in.getDim();
+    if (d == 0 || d > 4096) return Status::Corruption("likelihood record has an impossible dimension");
+    m.gaussian.mean.resize(d);
+    m.gaussian.covariance.resize(d, d);
+    if (!CopyBytes(in.getMean(), m.gaussian.mean.data(), d) ||
+        !CopyBytes(in.getCovariance(), m.gaussian.covariance.data(), static_cast<std::size_t>(d) * d) ||
+        !ReadVector(in.getBinEdges(), &m.bin_edges) || !ReadVector(in.getBinMeans(), &m.bin_means) ||
+        !ReadVector(in.getBinCounts(), &m.bin_counts) || m.bin_means.size() != m.bin_edges.size() + 1 ||
+        m.bin_counts.size() != m.bin_means.size() || !std::is_sorted(m.bin_edges.begin(), m.bin_edges.end())) {
+      return Status::Corruption("likelihood record arrays are malformed");
+    }
+    m.gaussian.regularization = in.getRegularization();
+    if (Status s = engine::FinishGaussian(&m.gaussian); !s.ok()) return Status::Corruption("likelihood record: " + s.message());
+    return Status::OK();
+  }));
+  return m;
+}
+
+std::string EncodeDistinctionState(const DistinctionState& s) {
+  capnp::MallocMessageBuilder message;
+  auto b = message.initRoot<sc::DistinctionState>();
+  b.setSchemaVersion(sc::CURRENT_SCHEMA_VERSION);
+  b.setGeneration(s.generation);
+  b.setComplete(s.complete);
+  b.setMetric(Text(s.metric));
+  b.setTruncation(s.truncation);
+  b.setDescriptorType(s.descriptor_type);
+  b.setPcaGeneration(s.pca_generation);
+  b.setClassifiedMeshes(s.classified_meshes);
+  b.setBuiltUnixMs(s.built_unix_ms);
+  b.setSeconds(s.seconds);
+  return ToBytes(message);
+}
+
+Result<DistinctionState> DecodeDistinctionState(std::string_view bytes) {
+  DistinctionState s;
+  SHAPEDB_RETURN_IF_ERROR(Decode<sc::DistinctionState>(bytes, "distinction state", [&](sc::DistinctionState::Reader in) {
+    s.generation = in.getGeneration();
+    s.complete = in.getComplete();
+    s.metric = Str(in.getMetric());
+    s.truncation = in.getTruncation();
+    s.descriptor_type = in.getDescriptorType();
+    s.pca_generation = in.getPcaGeneration();
+    s.classified_meshes = in.getClassifiedMeshes();
+    s.built_unix_ms = in.getBuiltUnixMs();
+    s.seconds = in.getSeconds();
+    return Status::OK();
+  }));
+  return s;
+}
+
+}  // namespace shapedb::storage

@@ -1,0 +1,79 @@
+// Records of the analysis half: distinction scores, rank-to-difference mappings, selected
+// features, per-scale likelihood models with their distinction predictors, and the state of
+// the last distinction build.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "engine/distinction/likelihood.h"
+#include "shapedb/status.h"
+
+namespace shapedb::storage {
+
+// Key of per-(scale, mesh) records: scale index, then the mesh id big-endian.
+[[nodiscard]] std::string ScaleMeshKey(std::uint8_t scale, std::uint64_t mesh);
+[[nodiscard]] bool ParseScaleMeshKey(std::string_view key, std::uint8_t* scale, std::uint64_t* mesh);
+
+inline constexpr std::string_view kDistinctionStateKey = "distinction/state";
+[[nodiscard]] std::string LikelihoodKey(std::uint8_t scale);
+
+struct DistinctionRecord {
+  std::uint64_t generation = 0;
+  std::vector<float> scores;      // NaN for an unclassified mesh
+  std::vector<float> likelihood;
+  std::vector<float> predicted;
+};
+
+struct RtdRecord {
+  std::uint64_t generation = 0;
+  std::vector<int> ranks;
+  std::vector<float> distances;   // descriptors x ranks
+};
+
+struct FeatureRecord {
+  std::uint64_t generation = 0;
+  std::vector<int> indices;
+  double min_length = 0;
+  bool by_prediction = false;
+};
+
+// The Gaussian of a scale's descriptors and the histogram that predicts distinction from
+// likelihood (§7.1.2).
+struct LikelihoodModel {
+  std::uint64_t generation = 0;
+  engine::GaussianModel gaussian;
+  std::vector<double> bin_edges;   // ascending; the first bin holds everything below edges[0]
+  std::vector<double> bin_means;   // edges.size() + 1
+  std::vector<std::uint64_t> bin_counts;
+
+  // The predicted distinction of a descriptor with log-likelihood p.
+  [[nodiscard]] double Predict(double p) const;
+};
+
+struct DistinctionState {
+  std::uint64_t generation = 0;
+  bool complete = false;
+  std::string metric = "dcg";
+  std::uint32_t truncation = 0;
+  std::uint8_t descriptor_type = 1;
+  std::uint64_t pca_generation = 0;
+  std::uint64_t classified_meshes = 0;
+  std::int64_t built_unix_ms = 0;
+  double seconds = 0;
+};
+
+[[nodiscard]] std::string EncodeDistinction(const DistinctionRecord& r);
+[[nodiscard]] Result<DistinctionRecord> DecodeDistinction(std::string_view bytes);
+[[nodiscard]] std::string EncodeRtd(const RtdRecord& r);
+[[nodiscard]] Result<RtdRecord> DecodeRtd(std::string_view bytes);
+[[nodiscard]] std::string EncodeFeatures(const FeatureRecord& r);
+[[nodiscard]] Result<FeatureRecord> DecodeFeatures(std::string_view bytes);
+[[nodiscard]] std::string EncodeLikelihood(const LikelihoodModel& m);
+[[nodiscard]] Result<LikelihoodModel> DecodeLikelihood(std::string_view bytes);
+[[nodiscard]] std::string EncodeDistinctionState(const DistinctionState& s);
+[[nodiscard]] Result<DistinctionState> DecodeDistinctionState(std::string_view bytes);
+
+}  // namespace shapedb::storage
