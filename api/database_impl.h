@@ -66,6 +66,7 @@ class DatabaseImpl final : public Database {
   Result<MeshDistinction> GetDistinction(MeshId id) const override;
   Result<DistinctionInfo> GetDistinctionInfo() const override;
   Status ExportHeatmap(MeshId id, std::size_t scale, const std::string& path) const override;
+  Result<std::vector<float>> DistanceMatrix(const std::vector<MeshId>& meshes, std::string_view method) const override;
 
   Status Check(CheckReport* report) const override;
   const std::string& path() const override { return path_; }

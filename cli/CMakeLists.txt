@@ -3,5 +3,6 @@ target_sources(shapedb_cli PRIVATE
   commands.cc
   cmd_demo.cc
   cmd_describe.cc
+  cmd_eval.cc
 )
 target_include_directories(shapedb_cli PRIVATE ${CMAKE_SOURCE_DIR})

@@ -434,6 +434,7 @@ std::vector<std::unique_ptr<Command>> MakeCommands() {
   c.push_back(std::make_unique<ExportCommand>());
   c.push_back(MakeDescribeCommand());
   c.push_back(MakeBuildCommand());
+  c.push_back(MakeEvalCommand());
   c.push_back(MakeDemoCommand());
   return c;
 }

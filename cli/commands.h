@@ -31,6 +31,7 @@ class Command {
 [[nodiscard]] std::unique_ptr<Command> MakeDemoCommand();
 [[nodiscard]] std::unique_ptr<Command> MakeDescribeCommand();
 [[nodiscard]] std::unique_ptr<Command> MakeBuildCommand();
+[[nodiscard]] std::unique_ptr<Command> MakeEvalCommand();
 
 // Prints "shapedb: error: <status>" to stderr and returns exit code 1.
 int Fail(const Status& status);

@@ -24,6 +24,11 @@ target_sources(shapedb PRIVATE
   distinction/vertex_distinction.cc
   classification/classification.cc
   eval/benchmark.cc
+  eval/best_matches.cc
+  eval/image.cc
+  eval/matrix_io.cc
+  eval/precision_recall.cc
+  eval/render.cc
   generator/primitives.cc
   generator/procedural.cc
 )

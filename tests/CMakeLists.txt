@@ -6,7 +6,8 @@ include(GoogleTest)
 get_filename_component(SHAPEDB_SHARED_DIR "${CMAKE_SOURCE_DIR}/../shared" ABSOLUTE)
 set(SHAPEDB_TEST_DEFINES
   SHAPEDB_SHARED_DIR="${SHAPEDB_SHARED_DIR}"
-  SHAPEDB_CLI_PATH="$<TARGET_FILE:shapedb_cli>")
+  SHAPEDB_CLI_PATH="$<TARGET_FILE:shapedb_cli>"
+  SHAPEDB_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 function(shapedb_test name)
   add_executable(${name} ${ARGN})
@@ -34,6 +35,7 @@ shapedb_test(engine_tests
   engine/descriptors/descriptors_test.cc
   engine/descriptors/pca_test.cc
   engine/eval/benchmark_test.cc
+  engine/eval/eval_outputs_test.cc
   engine/distinction/distinction_test.cc)
 target_link_libraries(engine_tests PRIVATE OpenMeshCore)
 

@@ -5,17 +5,6 @@
 #include <numeric>
 
 namespace shapedb::engine {
-namespace {
-
-void Add(RetrievalScores* sum, const RetrievalScores& s, double w = 1) {
-  sum->nearest_neighbor += w * s.nearest_neighbor;
-  sum->first_tier += w * s.first_tier;
-  sum->second_tier += w * s.second_tier;
-  sum->e_measure += w * s.e_measure;
-  sum->dcg += w * s.dcg;
-}
-
-}  // namespace
 
 RetrievalScores ScoreRankedList(const std::vector<char>& relevant, int class_size) {
   RetrievalScores s;
@@ -54,6 +43,25 @@ std::vector<int> RankByDistance(const float* distances, int n, int query) {
   std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return distances[a] < distances[b]; });
   return order;
 }
+
+}  // namespace shapedb::engine
+
+namespace shapedb {
+
+using engine::RankByDistance;
+using engine::ScoreRankedList;
+
+namespace {
+
+void Add(RetrievalScores* sum, const RetrievalScores& s, double w = 1) {
+  sum->nearest_neighbor += w * s.nearest_neighbor;
+  sum->first_tier += w * s.first_tier;
+  sum->second_tier += w * s.second_tier;
+  sum->e_measure += w * s.e_measure;
+  sum->dcg += w * s.dcg;
+}
+
+}  // namespace
 
 Result<BenchmarkResult> EvaluateDistanceMatrix(const std::vector<float>& matrix, const Classification& cla) {
   const std::vector<std::string> models = cla.ModelOrder();
@@ -113,4 +121,4 @@ Result<BenchmarkResult> EvaluateDistanceMatrix(const std::vector<float>& matrix,
   return result;
 }
 
-}  // namespace shapedb::engine
+}  // namespace shapedb

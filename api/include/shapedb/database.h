@@ -208,6 +208,12 @@ class Database {
   // Writes a binary PLY of the mesh with per-vertex colours of its distinction at scale index
   // `scale` (predicted distinction for an unclassified mesh): red distinctive, blue not.
   [[nodiscard]] virtual Status ExportHeatmap(MeshId id, std::size_t scale, const std::string& path) const = 0;
+  // Distances between every pair of meshes under a matching method, row i being meshes[i] as
+  // the query (row-major, #meshes^2): "ghsd", "d2", "shells" (global descriptors, L2), or
+  // "local-l2" (each query descriptor's nearest target descriptor, summed, §7.2.3) with targets
+  // reduced by "-distinct", "-random" or "-likely" selections, at "@<scale>" (default 1.0).
+  [[nodiscard]] virtual Result<std::vector<float>> DistanceMatrix(const std::vector<MeshId>& meshes,
+                                                                  std::string_view method) const = 0;
   // The bytes (keys and values) stored for a mesh, by kind of record.
   [[nodiscard]] virtual Result<std::vector<StorageItem>> MeshStorage(MeshId id) const = 0;
 

@@ -4,6 +4,7 @@
 #include "shapedb/classification.h"
 #include "shapedb/database.h"
 #include "shapedb/descriptors.h"
+#include "shapedb/eval.h"
 #include "shapedb/generator.h"
 #include "shapedb/mesh.h"
 #include "shapedb/options.h"

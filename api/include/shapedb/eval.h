@@ -1,0 +1,82 @@
+// The Princeton Shape Benchmark's evaluation tools (§9.6): scores of a distance matrix exactly
+// as ../shared/data/psb/README.md defines them, .matrix files, precision-recall curves, tier
+// and distance images, thumbnails and best-match pages.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "shapedb/classification.h"
+#include "shapedb/mesh.h"
+#include "shapedb/status.h"
+
+namespace shapedb {
+
+struct RetrievalScores {
+  double nearest_neighbor = 0;  // 1 if the first result is relevant
+  double first_tier = 0;        // relevant among the first C - 1, over C - 1
+  double second_tier = 0;       // relevant among the first 2(C - 1), over C - 1
+  double e_measure = 0;         // 2 / (1/P + 1/R) over the first 32 results (0 without hits)
+  double dcg = 0;               // G_1 + sum_{i>=2} G_i / log2 i, over the ideal value
+};
+
+struct ModelScores {
+  std::string model;
+  std::string class_name;
+  RetrievalScores scores;
+};
+
+struct ClassScores {
+  std::string class_name;
+  int size = 0;
+  RetrievalScores mean;
+};
+
+struct BenchmarkResult {
+  std::vector<ModelScores> per_model;  // queries, in classification order
+  std::vector<ClassScores> per_class;  // classes that had queries
+  RetrievalScores micro;               // mean over queries
+  RetrievalScores macro;               // mean over classes of the class means
+};
+
+// Scores an N by N row-major matrix (entry i * N + j: distance from model i to model j, in
+// cla.ModelOrder() order): every model of a class with more than 2 members, not named "-1", is
+// a query; the others are ranked by distance, query excluded, ties by lower index.
+[[nodiscard]] Result<BenchmarkResult> EvaluateDistanceMatrix(const std::vector<float>& matrix,
+                                                             const Classification& cla);
+
+// N x N raw float32, native byte order, row-major.
+[[nodiscard]] Status WriteDistanceMatrix(const std::string& path, const std::vector<float>& matrix);
+[[nodiscard]] Result<std::vector<float>> ReadDistanceMatrix(const std::string& path, std::size_t n);
+
+struct PrCurve {
+  std::string label;
+  std::vector<double> recall;     // fixed levels, ascending
+  std::vector<double> precision;  // averaged precision at each level
+};
+
+// Precision at recall levels 1/levels ... 1, each query's curve linearly interpolated between
+// its hits and averaged over queries (micro) or over class means (macro).
+[[nodiscard]] Result<PrCurve> PrecisionRecall(const std::vector<float>& matrix, const Classification& cla,
+                                              const std::string& label, bool macro = false, int levels = 20);
+// "recall,<label>,..." then one row per level.
+[[nodiscard]] std::string PrCurvesCsv(const std::vector<PrCurve>& curves);
+// An SVG plot with axes, grid, legend and one curve per method.
+[[nodiscard]] std::string PrCurvesSvg(const std::vector<PrCurve>& curves, const std::string& title);
+
+// PNG of the tier image: black = the model or its nearest neighbour, red = first tier, blue =
+// second tier; classes separated by grey lines.
+[[nodiscard]] Status WriteTierImage(const std::string& path, const std::vector<float>& matrix,
+                                    const Classification& cla);
+// PNG of the distance image: darker = closer.
+[[nodiscard]] Status WriteDistanceImage(const std::string& path, const std::vector<float>& matrix,
+                                        const Classification& cla);
+// PNG thumbnail of a mesh (software rendering, size x size pixels).
+[[nodiscard]] Status WriteThumbnail(const std::string& path, const Mesh& mesh, int size = 128);
+// dir/index.html and dir/matches/<model>.html: each query framed green, its best matches framed
+// blue (same class) or red; thumbnails[i] is model i's image path relative to dir.
+[[nodiscard]] Status WriteBestMatchPages(const std::string& dir, const std::string& method,
+                                         const std::vector<float>& matrix, const Classification& cla,
+                                         const std::vector<std::string>& thumbnails, int top = 16);
+
+}  // namespace shapedb
