@@ -100,6 +100,7 @@ Status DatabaseImpl::BuildDistinction(const BuildOptions& options, BuildReport* 
   SHAPEDB_ASSIGN_OR_RETURN(const engine::DistinctionMetric metric, engine::ParseMetric(options.distinction_metric));
   if (options.truncation < 0) return Status::InvalidArgument("truncation must be 0 (exact) or a positive number of meshes");
   if (!(options.min_length >= 0)) return Status::InvalidArgument("min_length must be non-negative");
+  if (options.max_features < 0) return Status::InvalidArgument("max_features must be 0 (no limit) or positive");
   const auto start = Clock::now();
   std::vector<MeshInfo> meshes;
   SHAPEDB_RETURN_IF_ERROR(store_->ForEachMesh(nullptr, [&](const MeshInfo& m) {
@@ -206,7 +207,7 @@ Status DatabaseImpl::BuildDistinction(const BuildOptions& options, BuildReport* 
       f.generation = state.generation;
       f.min_length = options.min_length * samples[i].mean_distance;
       f.by_prediction = !labelled;
-      f.indices = engine::SelectSpread(samples[i].positions, priority, f.min_length);
+      f.indices = engine::SelectSpread(samples[i].positions, priority, f.min_length, options.max_features);
     });
     model_seconds += Since(t);
   }

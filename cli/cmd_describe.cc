@@ -119,6 +119,8 @@ class BuildCommand : public Command {
     CLI::App* c = app.add_subcommand("build", "Fit the PCA bases and compress every mesh's descriptors (resumable)");
     c->add_flag("--refit", refit_, "Fit new PCA bases (otherwise the stored ones are kept, or an interrupted fit resumed)");
     c->add_option("--metric", metric_, "Distinction metric: dcg, nn, nn3, top10, tier1, tier2, e, dcg-x1 ... dcg-x16");
+    c->add_option("--max-features", max_features_, "Selected features per mesh and scale (0: as the spacing allows)")
+        ->check(CLI::NonNegativeNumber);
     c->add_option("--truncation", truncation_, "Score only the first R meshes of each retrieval list (0: exact)")->check(CLI::NonNegativeNumber);
     c->add_flag("--json", json_, "Print the report as JSON");
     return c;
@@ -131,6 +133,7 @@ class BuildCommand : public Command {
     o.refit = refit_;
     o.distinction_metric = metric_;
     o.truncation = truncation_;
+    o.max_features = max_features_;
     o.progress = [&](std::uint64_t done, std::uint64_t total) {
       bar.Update(done, total);
       return true;
@@ -180,6 +183,7 @@ class BuildCommand : public Command {
   bool json_ = false;
   std::string metric_ = "dcg";
   int truncation_ = 0;
+  int max_features_ = 7;
 };
 
 }  // namespace

@@ -168,5 +168,44 @@ TEST_F(CliTest, DescribeAndBuild) {
   EXPECT_EQ(Cli("--db db check").rc, 0);
 }
 
+TEST_F(CliTest, EvalWritesTablesMatricesPlotsImagesAndPages) {
+  ASSERT_TRUE(WriteProceduralSet(dir_.File("models"), {.seed = 6, .models_per_class = 3}).ok());
+  ASSERT_EQ(Cli("--db db init --points 16 --scale 0.5 --scale 1").rc, 0);
+  std::filesystem::create_directories(dir_.File("out"));
+  CliRun r = Cli("--db db eval --cla models/procedural.cla --models models --method ghsd --method d2 --method shells "
+          "--method local-l2 --method local-l2-distinct@0.5 --method local-l2-random --method local-l2-likely "
+          "--matrix out/m.matrix --plot out/pr.svg --pr-csv out/pr.csv --tier-image out/tier.png "
+          "--distance-image out/dist.png --html out/html --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  const nlohmann::json table = nlohmann::json::parse(r.out);
+  ASSERT_EQ(table.size(), 7u);
+  double norm_sum = 0;
+  for (const auto& row : table) {
+    EXPECT_EQ(row["queries"], 24);
+    EXPECT_GE(row["dcg"].get<double>(), 0.0);
+    EXPECT_LE(row["dcg"].get<double>(), 1.0);
+    norm_sum += row["normalized_dcg"].get<double>();
+  }
+  EXPECT_NEAR(norm_sum, 0.0, 1e-9);  // normalized DCG averages to zero across methods
+  EXPECT_GT(table[0]["dcg"].get<double>(), 0.4);  // procedural classes are easy for GHSD
+  EXPECT_EQ(std::filesystem::file_size(dir_.File("out/m-ghsd.matrix")), 24u * 24u * 4u);
+  EXPECT_TRUE(std::filesystem::exists(dir_.File("out/m-local-l2-distinct_0.5.matrix")));
+  EXPECT_NE(testing::ReadFile(dir_.File("out/pr.svg")).find("<polyline"), std::string::npos);
+  EXPECT_EQ(testing::ReadFile(dir_.File("out/pr.csv")).rfind("recall,ghsd,d2,shells,local-l2,", 0), 0u);
+  EXPECT_TRUE(std::filesystem::exists(dir_.File("out/tier-shells.png")));
+  EXPECT_TRUE(std::filesystem::exists(dir_.File("out/dist-local-l2-likely.png")));
+  EXPECT_TRUE(std::filesystem::exists(dir_.File("out/html/index.html")));
+  EXPECT_TRUE(std::filesystem::exists(dir_.File("out/html/matches/1.html")));
+  EXPECT_TRUE(std::filesystem::exists(dir_.File("out/html/thumbs/1.png")));
+  // The heat map export and bad methods.
+  r = Cli("--db db export m1 out/heat.ply --heatmap --scale 0.5");
+  EXPECT_EQ(r.rc, 0) << r.err;
+  EXPECT_TRUE(ReadMeshFile(dir_.File("out/heat.ply")).ok());
+  EXPECT_EQ(Cli("--db db export m1 out/heat.ply --heatmap --scale 3").rc, 1);
+  r = Cli("--db db eval --cla models/procedural.cla --method nonsense");
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_NE(r.err.find("unknown method 'nonsense'"), std::string::npos) << r.err;
+}
+
 }  // namespace
 }  // namespace shapedb

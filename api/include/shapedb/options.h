@@ -75,6 +75,9 @@ struct BuildOptions {
   int truncation = 0;
   // Feature spacing for selection, as a multiple of the mesh's RAVG.
   double min_length = 0.3;
+  // At most this many features per mesh and scale (0: as many as the spacing allows). The
+  // spacing alone keeps ~45 of 128 on the PSB training set; 7 gives the dissertation's "~7".
+  int max_features = 7;
 };
 
 }  // namespace shapedb
