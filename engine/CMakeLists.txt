@@ -22,6 +22,8 @@ target_sources(shapedb PRIVATE
   distinction/rtd.cc
   distinction/selection.cc
   distinction/vertex_distinction.cc
+  pds/features.cc
+  pds/search.cc
   classification/classification.cc
   eval/benchmark.cc
   eval/best_matches.cc

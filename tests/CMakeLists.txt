@@ -36,7 +36,8 @@ shapedb_test(engine_tests
   engine/descriptors/pca_test.cc
   engine/eval/benchmark_test.cc
   engine/eval/eval_outputs_test.cc
-  engine/distinction/distinction_test.cc)
+  engine/distinction/distinction_test.cc
+  engine/pds/pds_test.cc)
 target_link_libraries(engine_tests PRIVATE OpenMeshCore)
 
 shapedb_test(storage_tests

@@ -1,0 +1,246 @@
+#include "engine/pds/search.h"
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <limits>
+#include <queue>
+
+namespace shapedb::engine {
+namespace {
+
+double Power(double x, double gamma) {
+  if (gamma == 2) return x * x;
+  if (gamma == 1) return x;
+  if (gamma == 4) {
+    const double x2 = x * x;
+    return x2 * x2;
+  }
+  return std::pow(x, gamma);
+}
+
+// One correspondence added to a prefix: a node of the match tree.
+struct Record {
+  int parent;   // record index of the prefix, -1 for the root
+  int index;    // correspondence index in the target's sorted list
+  int size;
+  double cost;
+};
+
+struct Entry {
+  double key;
+  int target;
+  int record;     // the match (real entry) or the prefix (generator); -1 for the root prefix
+  int next;       // generator: the correspondence index to try; -1 for a real match
+  bool operator>(const Entry& o) const {
+    if (key != o.key) return key > o.key;
+    if (target != o.target) return target > o.target;  // deterministic order on ties
+    if (record != o.record) return record > o.record;
+    return next > o.next;
+  }
+};
+
+}  // namespace
+
+double CorrespondenceCost(const PdsFeatures& q, int qi, const PdsFeatures& t, int ti, double distance, const PdsParams& p) {
+  const double c_radius = std::abs(q.radius_ratio[static_cast<std::size_t>(qi)] - t.radius_ratio[static_cast<std::size_t>(ti)]);
+  if (c_radius > p.max_radius) return -1;
+  const double c_normal = std::abs(q.radial_normal[static_cast<std::size_t>(qi)] - t.radial_normal[static_cast<std::size_t>(ti)]);
+  if (c_normal > p.max_normal) return -1;
+  double shape = 0;
+  if (p.use_rank) {
+    const double c_rank = q.rtd[static_cast<std::size_t>(qi)].Rank(distance) + t.rtd[static_cast<std::size_t>(ti)].Rank(distance);
+    if (p.max_rank > 0 && c_rank > p.max_rank) return -1;
+    shape = p.alpha_rank * Power(c_rank, p.gamma_rank);
+  } else {
+    shape = p.alpha_l2 * Power(distance, p.gamma_l2);
+  }
+  return shape + p.alpha_radius * Power(c_radius, p.gamma_radius) + p.alpha_normal * Power(c_normal, p.gamma_normal);
+}
+
+double ChordCost(const PdsFeatures& q, const PdsFeatures& t, const Correspondence& a, const Correspondence& b,
+                 const PdsParams& p) {
+  if (a.query == b.query || a.target == b.target) return -1;
+  const Eigen::Vector3d qa = q.positions.row(a.query), qb = q.positions.row(b.query);
+  const Eigen::Vector3d ta = t.positions.row(a.target), tb = t.positions.row(b.target);
+  const double lq = (qa - qb).norm(), lt = (ta - tb).norm();
+  if (lq < p.min_length * q.ravg || lt < p.min_length * t.ravg) return -1;
+  const double nq = lq / q.mean_chord, nt = lt / t.mean_chord;
+  const double c_length = std::abs(nq - nt) / std::max(nq, nt);
+  if (c_length > p.max_length) return -1;
+  const Eigen::Vector3d vq = (qb - qa) / lq, vt = (tb - ta) / lt;
+  const Eigen::Vector3d nqa = q.normals.row(a.query), nqb = q.normals.row(b.query);
+  const Eigen::Vector3d nta = t.normals.row(a.target), ntb = t.normals.row(b.target);
+  const double c_orient = std::abs(std::abs(nqa.dot(nqb)) - std::abs(nta.dot(ntb))) +
+                          std::abs(std::abs(vq.dot(nqa)) - std::abs(vt.dot(nta))) +
+                          std::abs(std::abs(vq.dot(nqb)) - std::abs(vt.dot(ntb)));
+  if (c_orient > p.max_orient) return -1;
+  return p.alpha_length * Power(c_length, p.gamma_length) + p.alpha_orient * Power(c_orient, p.gamma_orient);
+}
+
+std::vector<Correspondence> PlausibleCorrespondences(const PdsFeatures& query, const PdsFeatures& target,
+                                                     const PdsParams& params) {
+  std::vector<Correspondence> out;
+  if (query.size() == 0 || target.size() == 0) return out;
+  // Descriptor distances of every pair by one product; only pairs that pass the geometric
+  // thresholds use them.
+  const Eigen::MatrixXf g = query.descriptors * target.descriptors.transpose();
+  const Eigen::VectorXf qn = query.descriptors.rowwise().squaredNorm(), tn = target.descriptors.rowwise().squaredNorm();
+  for (int i = 0; i < query.size(); ++i) {
+    for (int j = 0; j < target.size(); ++j) {
+      const double d2 = std::max(0.0f, qn[i] + tn[j] - 2 * g(i, j));
+      const double cost = CorrespondenceCost(query, i, target, j, std::sqrt(d2), params);
+      if (cost >= 0) out.push_back(Correspondence{i, j, cost});
+    }
+  }
+  std::sort(out.begin(), out.end(), [](const Correspondence& a, const Correspondence& b) {
+    if (a.cost != b.cost) return a.cost < b.cost;
+    if (a.query != b.query) return a.query < b.query;
+    return a.target < b.target;
+  });
+  return out;
+}
+
+std::vector<TargetMatch> PriorityDrivenSearch(const PdsFeatures& query, const std::vector<const PdsFeatures*>& targets,
+                                              const PdsParams& params, PdsStats* stats) {
+  const int n = static_cast<int>(targets.size());
+  std::vector<TargetMatch> result(static_cast<std::size_t>(n));
+  std::vector<std::vector<Correspondence>> corr(static_cast<std::size_t>(n));
+  PdsStats local;
+  PdsStats& st = stats ? *stats : local;
+  std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> queue;
+  for (int t = 0; t < n; ++t) {
+    corr[static_cast<std::size_t>(t)] = PlausibleCorrespondences(query, *targets[static_cast<std::size_t>(t)], params);
+    st.correspondences += static_cast<std::int64_t>(corr[static_cast<std::size_t>(t)].size());
+    if (!corr[static_cast<std::size_t>(t)].empty()) queue.push(Entry{corr[static_cast<std::size_t>(t)][0].cost, t, -1, 0});
+  }
+  std::vector<Record> records;
+  std::vector<char> done(static_cast<std::size_t>(n), 0);
+  std::vector<int> best_partial(static_cast<std::size_t>(n), -1);  // deepest, then cheapest, record per target
+  // Upper bound: once c distinct targets have complete matches in the queue, the c-th smallest
+  // of their best complete costs bounds every match that can still enter the best c.
+  std::vector<double> complete_cost(static_cast<std::size_t>(n), std::numeric_limits<double>::infinity());
+  int with_complete = 0;
+  double upper = std::numeric_limits<double>::infinity();
+  const auto bound = [&] { return upper; };
+  const auto offer_complete = [&](int t, double cost) {
+    double& known = complete_cost[static_cast<std::size_t>(t)];
+    if (cost >= known) return;
+    if (std::isinf(known)) ++with_complete;
+    known = cost;
+    if (with_complete < params.c) return;
+    std::vector<double> finite;
+    finite.reserve(static_cast<std::size_t>(with_complete));
+    for (double v : complete_cost) {
+      if (!std::isinf(v)) finite.push_back(v);
+    }
+    std::nth_element(finite.begin(), finite.begin() + (params.c - 1), finite.end());
+    upper = finite[static_cast<std::size_t>(params.c - 1)];
+  };
+  const auto pairs_of = [&](int record, int t) {
+    std::vector<Correspondence> out;
+    for (int r = record; r >= 0; r = records[static_cast<std::size_t>(r)].parent) {
+      out.push_back(corr[static_cast<std::size_t>(t)][static_cast<std::size_t>(records[static_cast<std::size_t>(r)].index)]);
+    }
+    std::reverse(out.begin(), out.end());
+    return out;
+  };
+  int completes = 0;
+  while (!queue.empty() && completes < params.c) {
+    if (static_cast<std::int64_t>(queue.size()) > params.max_queue) break;
+    const Entry e = queue.top();
+    queue.pop();
+    ++st.pops;
+    const auto t = static_cast<std::size_t>(e.target);
+    if (done[t]) continue;
+    if (e.key > bound()) break;  // nothing left can enter the best c
+    const std::vector<Correspondence>& list = corr[t];
+    if (e.next < 0) {
+      const Record& m = records[static_cast<std::size_t>(e.record)];
+      if (m.size == params.k) {
+        done[t] = 1;
+        ++completes;
+        result[t] = TargetMatch{true, m.cost, m.size, pairs_of(e.record, e.target)};
+        continue;
+      }
+      if (m.index + 1 < static_cast<int>(list.size())) {
+        queue.push(Entry{m.cost + list[static_cast<std::size_t>(m.index + 1)].cost, e.target, e.record, m.index + 1});
+        ++st.pushes;
+      }
+      continue;
+    }
+    // A generator: try list[next] on the prefix, and queue the generator of the next index.
+    const double prefix_cost = e.record < 0 ? 0.0 : records[static_cast<std::size_t>(e.record)].cost;
+    const int prefix_size = e.record < 0 ? 0 : records[static_cast<std::size_t>(e.record)].size;
+    if (e.next + 1 < static_cast<int>(list.size())) {
+      queue.push(Entry{prefix_cost + list[static_cast<std::size_t>(e.next + 1)].cost, e.target, e.record, e.next + 1});
+      ++st.pushes;
+    }
+    const Correspondence& add = list[static_cast<std::size_t>(e.next)];
+    double cost = prefix_cost + add.cost;
+    bool ok = true;
+    for (int r = e.record; r >= 0 && ok; r = records[static_cast<std::size_t>(r)].parent) {
+      const double chord = ChordCost(query, *targets[t], list[static_cast<std::size_t>(records[static_cast<std::size_t>(r)].index)], add, params);
+      if (chord < 0) ok = false;
+      else cost += chord;
+    }
+    if (!ok || cost > bound()) continue;
+    records.push_back(Record{e.record, e.next, prefix_size + 1, cost});
+    const int id = static_cast<int>(records.size()) - 1;
+    const int best = best_partial[t];
+    if (best < 0 || records.back().size > records[static_cast<std::size_t>(best)].size ||
+        (records.back().size == records[static_cast<std::size_t>(best)].size && cost < records[static_cast<std::size_t>(best)].cost)) {
+      best_partial[t] = id;
+    }
+    if (records.back().size == params.k) offer_complete(e.target, cost);
+    queue.push(Entry{cost, e.target, id, -1});
+    ++st.pushes;
+  }
+  for (int t = 0; t < n; ++t) {
+    TargetMatch& r = result[static_cast<std::size_t>(t)];
+    if (r.complete || best_partial[static_cast<std::size_t>(t)] < 0) continue;
+    const Record& b = records[static_cast<std::size_t>(best_partial[static_cast<std::size_t>(t)])];
+    r = TargetMatch{false, b.cost, b.size, pairs_of(best_partial[static_cast<std::size_t>(t)], t)};
+  }
+  return result;
+}
+
+TargetMatch ExhaustiveBestMatch(const PdsFeatures& query, const PdsFeatures& target, const PdsParams& params) {
+  const std::vector<Correspondence> list = PlausibleCorrespondences(query, target, params);
+  TargetMatch best;
+  best.cost = std::numeric_limits<double>::infinity();
+  std::vector<int> chosen;
+  std::function<void(int, double)> recurse = [&](int from, double cost) {
+    if (static_cast<int>(chosen.size()) == params.k) {
+      if (cost < best.cost) {
+        best.complete = true;
+        best.cost = cost;
+        best.size = params.k;
+        best.pairs.clear();
+        for (int i : chosen) best.pairs.push_back(list[static_cast<std::size_t>(i)]);
+      }
+      return;
+    }
+    for (int j = from; j < static_cast<int>(list.size()); ++j) {
+      double c = cost + list[static_cast<std::size_t>(j)].cost;
+      bool ok = true;
+      for (int i : chosen) {
+        const double chord = ChordCost(query, target, list[static_cast<std::size_t>(i)], list[static_cast<std::size_t>(j)], params);
+        if (chord < 0) {
+          ok = false;
+          break;
+        }
+        c += chord;
+      }
+      if (!ok) continue;
+      chosen.push_back(j);
+      recurse(j + 1, c);
+      chosen.pop_back();
+    }
+  };
+  recurse(0, 0.0);
+  if (!best.complete) best.cost = 0;
+  return best;
+}
+
+}  // namespace shapedb::engine

@@ -1,0 +1,79 @@
+// Priority-driven search (§5.1, Figure 5.2): the optimal k-feature match between a query and
+// every target, found best-first through one priority queue over all targets.
+//
+// A match is a set of k feature correspondences; its cost is the sum of its correspondence
+// costs (alpha_rank C_rank^gamma_rank + alpha_radius C_radius^2 + alpha_normal C_normal^2) and
+// of the chord costs of its k(k-1)/2 pairs (alpha_length C_length^2 + alpha_orient C_orient^2).
+// Every term is non-negative, so a partial match's cost bounds all its extensions from below.
+// Correspondences of a target are sorted by cost and matches are enumerated as increasing
+// index sets through lazy "generator" entries (prefix, next index) keyed by the prefix's cost
+// plus that correspondence's cost — a lower bound on everything they can produce. The first
+// complete match popped for a target is therefore its optimum; the search stops after c.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "engine/pds/features.h"
+
+namespace shapedb::engine {
+
+struct PdsParams {
+  int k = 3;                // correspondences per complete match
+  int c = 1;                // complete matches (distinct targets) to find; the search stops then
+  double alpha_rank = 0.01, gamma_rank = 4;
+  double alpha_radius = 1, gamma_radius = 2;
+  double alpha_normal = 1, gamma_normal = 2;
+  double alpha_length = 1, gamma_length = 2;
+  double alpha_orient = 1, gamma_orient = 2;
+  double max_radius = 0.25, max_normal = 0.25, max_length = 0.25, max_orient = 0.25;
+  double max_rank = 0;      // threshold on C_rank (0: none)
+  double min_length = 0.3;  // features of one object at least this x its RAVG apart
+  bool use_rank = true;     // false: the L2 descriptor distance replaces C_rank (ablation R)
+  double alpha_l2 = 1, gamma_l2 = 1;
+  std::int64_t max_queue = 50'000'000;  // entries; beyond it the search gives up (Internal)
+};
+
+struct Correspondence {
+  int query = 0;   // feature index in the query's set
+  int target = 0;  // feature index in the target's set
+  double cost = 0;
+};
+
+struct TargetMatch {
+  bool complete = false;          // a k-feature match satisfying every threshold was found
+  double cost = 0;                // of the complete match, or of the best partial one
+  int size = 0;                   // correspondences in that match
+  std::vector<Correspondence> pairs;
+};
+
+struct PdsStats {
+  std::int64_t correspondences = 0;  // plausible pairwise correspondences created
+  std::int64_t pushes = 0;
+  std::int64_t pops = 0;
+};
+
+// The cost of one pairwise correspondence, or a negative value when a threshold rejects it
+// (cheapest terms are tested first). `distance` is the L2 distance of the descriptors.
+[[nodiscard]] double CorrespondenceCost(const PdsFeatures& q, int qi, const PdsFeatures& t, int ti, double distance,
+                                        const PdsParams& p);
+
+// The chord cost between correspondences a and b of one match, or negative when rejected
+// (lengths or orientations inconsistent, or features closer than min_length).
+[[nodiscard]] double ChordCost(const PdsFeatures& q, const PdsFeatures& t, const Correspondence& a,
+                               const Correspondence& b, const PdsParams& p);
+
+// All plausible correspondences between query and target, sorted by cost (ties by indices).
+[[nodiscard]] std::vector<Correspondence> PlausibleCorrespondences(const PdsFeatures& query, const PdsFeatures& target,
+                                                                   const PdsParams& params);
+
+// Priority-driven search of the query against every target; result[i] is target i's best match.
+// With c >= #targets every target gets its optimal complete match when one exists.
+[[nodiscard]] std::vector<TargetMatch> PriorityDrivenSearch(const PdsFeatures& query,
+                                                            const std::vector<const PdsFeatures*>& targets,
+                                                            const PdsParams& params, PdsStats* stats = nullptr);
+
+// The optimum by exhaustive enumeration of every k-subset of plausible correspondences, for tests.
+[[nodiscard]] TargetMatch ExhaustiveBestMatch(const PdsFeatures& query, const PdsFeatures& target, const PdsParams& params);
+
+}  // namespace shapedb::engine

@@ -1,0 +1,161 @@
+#include "engine/pds/search.h"
+
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "engine/common/random.h"
+
+namespace shapedb::engine {
+namespace {
+
+// A random object: n features on a unit-ish blob, random descriptors and RTDs.
+PdsFeatures RandomObject(Rng& rng, int n, int dim) {
+  PdsFeatures f;
+  f.positions.resize(n, 3);
+  f.normals.resize(n, 3);
+  f.descriptors.resize(n, dim);
+  for (int i = 0; i < n; ++i) {
+    Eigen::Vector3d p(rng.Normal(), rng.Normal(), rng.Normal()), nn(rng.Normal(), rng.Normal(), rng.Normal());
+    f.positions.row(i) = p.transpose();
+    f.normals.row(i) = nn.normalized().transpose();
+    for (int d = 0; d < dim; ++d) f.descriptors(i, d) = static_cast<float>(rng.Normal() * 0.3);
+    std::vector<float> sorted(12);
+    double acc = 0;
+    for (float& v : sorted) {
+      acc += rng.Uniform(0.05, 0.3);
+      v = static_cast<float>(acc);
+    }
+    f.rtd.push_back(RankToDifference::FromSorted(sorted.data(), 12));
+  }
+  f.ravg = 1.2;
+  f.mean_chord = MeanChordLength(f.positions);
+  f.Finish();
+  return f;
+}
+
+PdsParams Loose() {
+  PdsParams p;
+  // Loose thresholds so that random objects have many plausible matches to choose among.
+  p.max_radius = p.max_normal = 0.6;
+  p.max_length = 0.7;
+  p.max_orient = 1.5;
+  p.min_length = 0.1;
+  return p;
+}
+
+TEST(PdsCostTest, HandComputedCorrespondenceAndChordCosts) {
+  PdsFeatures q, t;
+  q.positions.resize(2, 3);
+  q.positions << 1, 0, 0, 0, 2, 0;
+  q.normals.resize(2, 3);
+  q.normals << 1, 0, 0, 0, 0, 1;
+  q.ravg = 1.0;
+  q.mean_chord = 2.0;
+  t = q;
+  t.positions << 1.1, 0, 0, 0, 2, 0;
+  t.normals << 0.8, 0.6, 0, 0, 0, 1;
+  std::vector<float> d = {0.1f, 0.2f, 0.4f};
+  q.rtd = {RankToDifference::FromSorted(d.data(), 3), RankToDifference::FromSorted(d.data(), 3)};
+  t.rtd = q.rtd;
+  q.Finish();
+  t.Finish();
+  PdsParams p;
+  p.max_radius = p.max_normal = 1;
+  p.max_length = p.max_orient = 2;
+  p.min_length = 0;
+  // C_radius = |1 - 1.1| = 0.1; C_normal = |1 - 0.8| = 0.2; D = 0.15 -> ranks 1.5 + 1.5 = 3.
+  const double c = CorrespondenceCost(q, 0, t, 0, 0.15, p);
+  EXPECT_NEAR(c, 0.01 * std::pow(3.0, 4) + 0.1 * 0.1 + 0.2 * 0.2, 1e-6);  // RTD distances are float
+  p.max_radius = 0.05;
+  EXPECT_LT(CorrespondenceCost(q, 0, t, 0, 0.15, p), 0);  // the radius threshold rejects it
+  p.max_radius = 1;
+  p.use_rank = false;
+  EXPECT_NEAR(CorrespondenceCost(q, 0, t, 0, 0.15, p), 0.15 + 0.01 + 0.04, 1e-12);
+  // Chord between correspondences (0,0) and (1,1): lengths sqrt(5)/2 vs sqrt(5.21)/2.
+  const double lq = std::sqrt(5.0) / 2, lt = std::sqrt(1.21 + 4) / 2;
+  const double c_length = std::abs(lq - lt) / std::max(lq, lt);
+  const Eigen::Vector3d vq = Eigen::Vector3d(-1, 2, 0).normalized(), vt = Eigen::Vector3d(-1.1, 2, 0).normalized();
+  const double c_orient = 0 + std::abs(std::abs(vq.x()) - std::abs(vt.dot(Eigen::Vector3d(0.8, 0.6, 0)))) + 0;
+  EXPECT_NEAR(ChordCost(q, t, {0, 0, 0}, {1, 1, 0}, p), c_length * c_length + c_orient * c_orient, 1e-12);
+  EXPECT_LT(ChordCost(q, t, {0, 0, 0}, {0, 1, 0}, p), 0);  // one query feature used twice
+  p.min_length = 10;
+  EXPECT_LT(ChordCost(q, t, {0, 0, 0}, {1, 1, 0}, p), 0);  // features closer than min_length
+}
+
+TEST(PdsOptimalityTest, EqualsExhaustiveSearchOnRandomInstances) {
+  Rng rng(12);
+  for (int trial = 0; trial < 25; ++trial) {
+    const int k = 1 + trial % 3;
+    PdsParams p = Loose();
+    p.k = k;
+    const PdsFeatures query = RandomObject(rng, 6, 4);
+    std::vector<PdsFeatures> objects;
+    for (int t = 0; t < 5; ++t) objects.push_back(RandomObject(rng, 5, 4));
+    std::vector<const PdsFeatures*> targets;
+    for (const PdsFeatures& o : objects) targets.push_back(&o);
+    p.c = static_cast<int>(targets.size());
+    const std::vector<TargetMatch> all = PriorityDrivenSearch(query, targets, p);
+    double best = INFINITY;
+    int best_target = -1;
+    for (int t = 0; t < 5; ++t) {
+      const TargetMatch ex = ExhaustiveBestMatch(query, objects[static_cast<std::size_t>(t)], p);
+      ASSERT_EQ(all[static_cast<std::size_t>(t)].complete, ex.complete) << "trial " << trial << " target " << t;
+      if (!ex.complete) continue;
+      EXPECT_NEAR(all[static_cast<std::size_t>(t)].cost, ex.cost, 1e-9) << "trial " << trial << " target " << t;
+      EXPECT_EQ(all[static_cast<std::size_t>(t)].pairs.size(), static_cast<std::size_t>(k));
+      if (ex.cost < best) {
+        best = ex.cost;
+        best_target = t;
+      }
+    }
+    // With c = 1 the search stops at the overall best target, which it has matched optimally.
+    p.c = 1;
+    const std::vector<TargetMatch> one = PriorityDrivenSearch(query, targets, p);
+    int complete = 0;
+    for (int t = 0; t < 5; ++t) {
+      if (!one[static_cast<std::size_t>(t)].complete) continue;
+      ++complete;
+      EXPECT_EQ(t, best_target);
+      EXPECT_NEAR(one[static_cast<std::size_t>(t)].cost, best, 1e-9);
+    }
+    EXPECT_EQ(complete, best_target >= 0 ? 1 : 0);
+  }
+}
+
+TEST(PdsOptimalityTest, DeterministicAndCompleteMatchesRespectTheRules) {
+  Rng rng(3);
+  const PdsFeatures query = RandomObject(rng, 20, 6);
+  std::vector<PdsFeatures> objects;
+  for (int t = 0; t < 8; ++t) objects.push_back(RandomObject(rng, 10, 6));
+  std::vector<const PdsFeatures*> targets;
+  for (const PdsFeatures& o : objects) targets.push_back(&o);
+  PdsParams p = Loose();
+  p.c = 8;
+  PdsStats stats;
+  const std::vector<TargetMatch> a = PriorityDrivenSearch(query, targets, p, &stats);
+  const std::vector<TargetMatch> b = PriorityDrivenSearch(query, targets, p);
+  EXPECT_GT(stats.correspondences, 0);
+  for (std::size_t t = 0; t < a.size(); ++t) {
+    EXPECT_EQ(a[t].cost, b[t].cost);
+    if (!a[t].complete) continue;
+    double sum = 0;
+    for (std::size_t i = 0; i < a[t].pairs.size(); ++i) {
+      sum += a[t].pairs[i].cost;
+      for (std::size_t j = i + 1; j < a[t].pairs.size(); ++j) {
+        const double chord = ChordCost(query, objects[t], a[t].pairs[i], a[t].pairs[j], p);
+        ASSERT_GE(chord, 0);
+        sum += chord;
+      }
+    }
+    EXPECT_NEAR(sum, a[t].cost, 1e-9);
+  }
+  // No correspondences at all: nothing complete, nothing crashes.
+  PdsFeatures empty;
+  empty.Finish();
+  const std::vector<TargetMatch> none = PriorityDrivenSearch(empty, targets, p);
+  for (const TargetMatch& m : none) EXPECT_FALSE(m.complete);
+}
+
+}  // namespace
+}  // namespace shapedb::engine
