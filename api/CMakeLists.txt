@@ -5,5 +5,7 @@ target_sources(shapedb PRIVATE
   database_eval.cc
   eval.cc
   database_import.cc
+  database_pds.cc
+  database_query.cc
   status.cc
 )

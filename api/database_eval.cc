@@ -1,6 +1,7 @@
 // Distance matrices of the matching methods that need no search: the global baselines and
 // local L2 matching (§7.2.3), with targets reduced to selections of their features.
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 
 #include <tbb/parallel_for.h>
@@ -47,13 +48,62 @@ Result<ParsedMethod> ParseMethod(std::string_view text) {
     return m;
   }
   return Status::InvalidArgument("unknown method '" + std::string(text) +
-                                 "' (ghsd, d2, shells, local-l2, local-l2-distinct, local-l2-random, local-l2-likely; "
-                                 "local methods take @scale, default 1.0)");
+                                 "' (ghsd, d2, shells, local-l2, local-l2-distinct, local-l2-random, local-l2-likely, "
+                                 "pds, pds-fast, pds-nodistinct, pds-l2, pds-scale1 and their combinations; local-l2 methods take "
+                                 "@scale, default 1.0)");
 }
 
 }  // namespace
 
+// "pds" with optional "-nodistinct", "-l2", "-scale1" in any combination (Table 5.2).
+std::optional<PdsVariant> ParsePds(std::string_view method) {
+  if (method.substr(0, 3) != "pds") return std::nullopt;
+  PdsVariant v;
+  std::string rest(method.substr(3));
+  while (!rest.empty()) {
+    if (rest.rfind("-nodistinct", 0) == 0) {
+      v.distinct = false;
+      rest = rest.substr(11);
+    } else if (rest.rfind("-l2", 0) == 0) {
+      v.params.use_rank = false;
+      rest = rest.substr(3);
+    } else if (rest.rfind("-fast", 0) == 0) {
+      v.fast_features = 16;
+      rest = rest.substr(5);
+    } else if (rest.rfind("-soft", 0) == 0) {
+      v.soft = true;
+      rest = rest.substr(5);
+    } else if (rest.rfind("-scale1", 0) == 0) {
+      v.scale_only = 1.0;
+      rest = rest.substr(7);
+    } else if (rest.rfind("-f", 0) == 0 && rest.size() > 2 && std::isdigit(static_cast<unsigned char>(rest[2]))) {
+      std::size_t used = 0;
+      v.max_features = std::stoi(rest.substr(2), &used);
+      rest = rest.substr(2 + used);
+    } else if (rest.rfind("-maxrank", 0) == 0) {
+      std::size_t used = 0;
+      try {
+        v.params.max_rank = std::stod(rest.substr(8), &used);
+      } catch (...) {
+        return std::nullopt;
+      }
+      rest = rest.substr(8 + used);
+    } else {
+      return std::nullopt;
+    }
+  }
+  return v;
+}
+
 Result<std::vector<float>> DatabaseImpl::DistanceMatrix(const std::vector<MeshId>& meshes, std::string_view method) const {
+  if (method.substr(0, 3) == "pds") {
+    const std::optional<PdsVariant> v = ParsePds(method);
+    if (!v) return Status::InvalidArgument("unknown method '" + std::string(method) + "' (pds with -fast, -nodistinct, -l2, -scale1, -f<features>, -maxrank<R>)");
+    const auto snap = store_->GetSnapshot();
+    SHAPEDB_ASSIGN_OR_RETURN(std::shared_ptr<const PdsIndex> index, LoadPdsIndex(snap.get()));
+    if (!index->complete) return Status::FailedPrecondition("distinction is stale: run build before evaluating pds");
+    return PdsDistanceMatrix(*index, meshes, *v);
+  }
   SHAPEDB_ASSIGN_OR_RETURN(const ParsedMethod m, ParseMethod(method));
   const auto snap = store_->GetSnapshot();
   const std::size_t n = meshes.size();

@@ -10,6 +10,8 @@
 #include <vector>
 
 #include "shapedb/database.h"
+#include "engine/distinction/batch_distinction.h"
+#include "engine/pds/search.h"
 #include "storage/distinction_codec.h"
 #include "storage/store.h"
 
@@ -35,6 +37,45 @@ struct PcaSet {
     return it == bases.end() ? nullptr : &it->second;
   }
 };
+
+// Feature sets for priority-driven search, read from one snapshot: per scale and mesh (in id
+// order) all sample points as a query and the selected ones as a target; null where a mesh
+// has no distinction yet.
+struct PdsIndex {
+  std::uint64_t generation = 0;
+  bool complete = false;
+  std::vector<double> scales;
+  std::vector<MeshInfo> meshes;
+  std::vector<std::vector<std::shared_ptr<const engine::PdsFeatures>>> full, selected;
+  // Per scale and mesh: the stored distinction (or predicted) scores and the spacing, so that
+  // an evaluation can reselect features with another cap.
+  std::vector<std::vector<std::vector<double>>> priority;
+  std::vector<std::vector<std::vector<double>>> predicted;
+  std::vector<std::vector<double>> min_length;
+  // Per scale: the likelihood model (predicts query distinction), and every classified mesh's
+  // full descriptors, the lists a new query's RTDs are measured against.
+  std::vector<storage::LikelihoodModel> likelihood;
+  std::vector<engine::DescriptorSet> classified;
+  std::uint64_t sequence = 0;  // the snapshot it was read from
+  [[nodiscard]] int Find(MeshId id) const;
+};
+
+// A PDS configuration of the evaluation: the base one and the ablations of Table 5.2.
+struct PdsVariant {
+  engine::PdsParams params;
+  bool distinct = true;    // targets reduced to their selected features
+  double scale_only = 0;   // > 0: match only at this scale (otherwise every scale, costs summed)
+  int fast_features = 0;   // > 0: query with only this many of its features per scale, the most
+                           // distinctive by predicted distinction (fast mode, §7)
+  bool soft = false;       // incomplete scales cost the query's worst complete match there plus
+                           // their partial cost, instead of ranking after every complete target
+  int max_features = -1;   // >= 0: reselect each target's features from its stored scores with
+                           // this cap (0: as many as the spacing allows); -1: the stored selection
+};
+
+// Leave-one-out PDS distances among meshes: row q ranks the others complete-first by cost.
+[[nodiscard]] Result<std::vector<float>> PdsDistanceMatrix(const PdsIndex& index, const std::vector<MeshId>& meshes,
+                                                           const PdsVariant& variant);
 
 class DatabaseImpl final : public Database {
  public:
@@ -67,6 +108,10 @@ class DatabaseImpl final : public Database {
   Result<DistinctionInfo> GetDistinctionInfo() const override;
   Status ExportHeatmap(MeshId id, std::size_t scale, const std::string& path) const override;
   Result<std::vector<float>> DistanceMatrix(const std::vector<MeshId>& meshes, std::string_view method) const override;
+  Result<QueryResult> Query(const Mesh& mesh, const QueryOptions& options) const override;
+  Result<QueryResult> QueryFile(const std::string& path, const QueryOptions& options) const override;
+  Result<QueryResult> QueryById(MeshId id, const QueryOptions& options) const override;
+  Result<ClassifyResult> Classify(const Mesh& mesh, const QueryOptions& options) const override;
 
   Status Check(CheckReport* report) const override;
   const std::string& path() const override { return path_; }
@@ -99,6 +144,12 @@ class DatabaseImpl final : public Database {
   // state's complete flag in the same batch. Requires write_mu_.
   Status MarkDistinctionStale(storage::Store::Batch* batch) const;
   void DeleteDistinctionRecords(storage::Store::Batch* batch, MeshId id) const;
+  Result<std::shared_ptr<const PdsIndex>> LoadPdsIndex(const storage::Store::Snapshot* snap) const;
+  // The index of the state `snap` shows, from the cache when nothing changed since it was read.
+  Result<std::shared_ptr<const PdsIndex>> PdsIndexAt(const storage::Store::Snapshot* snap) const;
+  // The search shared by Query and QueryById: query features per scale (all its points).
+  Result<QueryResult> Search(const PdsIndex& index, const std::vector<std::shared_ptr<const engine::PdsFeatures>>& query,
+                             const std::vector<std::vector<double>>& predicted, int exclude, const QueryOptions& options) const;
   std::shared_ptr<const PcaSet> pca() const;
 
   const std::string path_;
@@ -107,6 +158,8 @@ class DatabaseImpl final : public Database {
   const storage::DescriptorConfig config_;
   mutable std::mutex write_mu_;
   MeshId next_id_;  // guarded by write_mu_
+  mutable std::mutex index_mu_;
+  mutable std::shared_ptr<const PdsIndex> index_cache_;  // guarded by index_mu_
   mutable std::mutex pca_mu_;
   std::shared_ptr<const PcaSet> pca_;  // guarded by pca_mu_; replaced whole, never mutated
 };

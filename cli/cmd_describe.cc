@@ -183,7 +183,7 @@ class BuildCommand : public Command {
   bool json_ = false;
   std::string metric_ = "dcg";
   int truncation_ = 0;
-  int max_features_ = 7;
+  int max_features_ = 15;
 };
 
 }  // namespace

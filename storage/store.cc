@@ -53,6 +53,7 @@ std::int64_t NowUnixMs() {
 }  // namespace
 
 Store::Snapshot::~Snapshot() { db_->ReleaseSnapshot(snap_); }
+std::uint64_t Store::Snapshot::sequence() const { return snap_->GetSequenceNumber(); }
 
 Store::Batch::Batch() = default;
 Store::Batch::~Batch() = default;

@@ -37,6 +37,8 @@ class Store {
    public:
     ~Snapshot();
     Snapshot(const Snapshot&) = delete;
+    // RocksDB's sequence number of the snapshot: equal numbers mean identical data.
+    [[nodiscard]] std::uint64_t sequence() const;
     Snapshot& operator=(const Snapshot&) = delete;
 
    private:

@@ -91,6 +91,11 @@ Result<ShapeDescription> DescribeAt(const Mesh& mesh, const PointMatrix& positio
   d.mean_distance = sum / static_cast<double>(d.positions.rows());
   d.timing.normalize = Since(start);
   const engine::DescriptorKinds kinds{options.sd, options.hsd, options.fsd};
+  if (!kinds.sd && !kinds.hsd && !kinds.fsd) {
+    // Only the samples were asked for: no grid to build.
+    d.timing.total = Since(start);
+    return d;
+  }
   // Margin: regions reach past the surface, where the GEDT is ~0 beyond a few sigma.
   const int margin = static_cast<int>(std::ceil(4 * options.sigma_voxels)) + 2;
   for (double scale : options.scales) {

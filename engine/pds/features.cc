@@ -5,6 +5,10 @@
 namespace shapedb::engine {
 
 void PdsFeatures::Finish() {
+  if (source_index.size() != static_cast<std::size_t>(size())) {
+    source_index.resize(static_cast<std::size_t>(size()));
+    for (int i = 0; i < size(); ++i) source_index[static_cast<std::size_t>(i)] = i;
+  }
   radius_ratio.resize(static_cast<std::size_t>(size()));
   radial_normal.resize(static_cast<std::size_t>(size()));
   for (int i = 0; i < size(); ++i) {

@@ -137,6 +137,37 @@ std::vector<TargetMatch> PriorityDrivenSearch(const PdsFeatures& query, const st
     std::nth_element(finite.begin(), finite.begin() + (params.c - 1), finite.end());
     upper = finite[static_cast<std::size_t>(params.c - 1)];
   };
+  // Bounds from complete matches are compared with a little slack: the same match summed in
+  // another order may differ in the last bit, and must not be pruned against itself.
+  const auto above = [](double key, double limit) { return key > limit + 1e-9 * (1.0 + std::abs(limit)); };
+  // A quick greedy complete match per target bounds that target's search from the start: no
+  // entry costlier than a complete match the target is known to have can lead to its optimum,
+  // so the best-first search only explores what could beat it.
+  for (int t = 0; t < n; ++t) {
+    const std::vector<Correspondence>& list = corr[static_cast<std::size_t>(t)];
+    constexpr int kSeeds = 8;
+    for (int seed = 0; seed < std::min<int>(kSeeds, static_cast<int>(list.size())); ++seed) {
+      std::vector<int> chosen = {seed};
+      double cost = list[static_cast<std::size_t>(seed)].cost;
+      for (int j = seed + 1; j < static_cast<int>(list.size()) && static_cast<int>(chosen.size()) < params.k; ++j) {
+        double add = list[static_cast<std::size_t>(j)].cost;
+        bool ok = true;
+        for (int i : chosen) {
+          const double chord = ChordCost(query, *targets[static_cast<std::size_t>(t)], list[static_cast<std::size_t>(i)],
+                                         list[static_cast<std::size_t>(j)], params);
+          if (chord < 0) {
+            ok = false;
+            break;
+          }
+          add += chord;
+        }
+        if (!ok) continue;
+        chosen.push_back(j);
+        cost += add;
+      }
+      if (static_cast<int>(chosen.size()) == params.k) offer_complete(t, cost);
+    }
+  }
   const auto pairs_of = [&](int record, int t) {
     std::vector<Correspondence> out;
     for (int r = record; r >= 0; r = records[static_cast<std::size_t>(r)].parent) {
@@ -153,7 +184,8 @@ std::vector<TargetMatch> PriorityDrivenSearch(const PdsFeatures& query, const st
     ++st.pops;
     const auto t = static_cast<std::size_t>(e.target);
     if (done[t]) continue;
-    if (e.key > bound()) break;  // nothing left can enter the best c
+    if (above(e.key, bound())) break;  // nothing left can enter the best c
+    if (above(e.key, complete_cost[t])) continue;  // cannot beat a complete match this target has
     const std::vector<Correspondence>& list = corr[t];
     if (e.next < 0) {
       const Record& m = records[static_cast<std::size_t>(e.record)];
@@ -164,8 +196,11 @@ std::vector<TargetMatch> PriorityDrivenSearch(const PdsFeatures& query, const st
         continue;
       }
       if (m.index + 1 < static_cast<int>(list.size())) {
-        queue.push(Entry{m.cost + list[static_cast<std::size_t>(m.index + 1)].cost, e.target, e.record, m.index + 1});
-        ++st.pushes;
+        const double key = m.cost + list[static_cast<std::size_t>(m.index + 1)].cost;
+        if (!above(key, complete_cost[t])) {
+          queue.push(Entry{key, e.target, e.record, m.index + 1});
+          ++st.pushes;
+        }
       }
       continue;
     }
@@ -173,8 +208,11 @@ std::vector<TargetMatch> PriorityDrivenSearch(const PdsFeatures& query, const st
     const double prefix_cost = e.record < 0 ? 0.0 : records[static_cast<std::size_t>(e.record)].cost;
     const int prefix_size = e.record < 0 ? 0 : records[static_cast<std::size_t>(e.record)].size;
     if (e.next + 1 < static_cast<int>(list.size())) {
-      queue.push(Entry{prefix_cost + list[static_cast<std::size_t>(e.next + 1)].cost, e.target, e.record, e.next + 1});
-      ++st.pushes;
+      const double key = prefix_cost + list[static_cast<std::size_t>(e.next + 1)].cost;
+      if (!above(key, complete_cost[t])) {
+        queue.push(Entry{key, e.target, e.record, e.next + 1});
+        ++st.pushes;
+      }
     }
     const Correspondence& add = list[static_cast<std::size_t>(e.next)];
     double cost = prefix_cost + add.cost;
@@ -184,7 +222,7 @@ std::vector<TargetMatch> PriorityDrivenSearch(const PdsFeatures& query, const st
       if (chord < 0) ok = false;
       else cost += chord;
     }
-    if (!ok || cost > bound()) continue;
+    if (!ok || above(cost, bound()) || above(cost, complete_cost[t])) continue;
     records.push_back(Record{e.record, e.next, prefix_size + 1, cost});
     const int id = static_cast<int>(records.size()) - 1;
     const int best = best_partial[t];

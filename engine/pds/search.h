@@ -27,7 +27,11 @@ struct PdsParams {
   double alpha_length = 1, gamma_length = 2;
   double alpha_orient = 1, gamma_orient = 2;
   double max_radius = 0.25, max_normal = 0.25, max_length = 0.25, max_orient = 0.25;
-  double max_rank = 0;      // threshold on C_rank (0: none)
+  // Threshold on C_rank (0: none). A rank sum of 256 already costs 0.01 x 256^4 ~ 4e7, far
+  // beyond any match that competes for a list's front; without it the searches of targets that
+  // have no consistent match enumerate hopeless correspondences (measured: 28 s -> 0.7 s for
+  // 120 x 120 PSB queries, with equal or better lists).
+  double max_rank = 256;
   double min_length = 0.3;  // features of one object at least this x its RAVG apart
   bool use_rank = true;     // false: the L2 descriptor distance replaces C_rank (ablation R)
   double alpha_l2 = 1, gamma_l2 = 1;

@@ -128,6 +128,45 @@ struct DistinctionInfo {
   double seconds = 0;                 // time of the last distinction computation
 };
 
+// One feature correspondence of a match.
+struct MatchedPair {
+  double scale = 0;
+  int query_point = 0;                 // index among the query's sample points
+  int target_point = 0;                // index among the target's sample points
+  Eigen::Vector3d query_position = Eigen::Vector3d::Zero();
+  Eigen::Vector3d target_position = Eigen::Vector3d::Zero();
+  double cost = 0;                     // of the correspondence alone
+};
+
+struct QueryMatch {
+  MeshId id = 0;
+  std::string name;
+  std::string class_name;
+  double cost = 0;                     // summed over the scales matched
+  int complete_scales = 0;             // scales at which a complete k-feature match was found
+  std::vector<MatchedPair> pairs;
+};
+
+struct QueryResult {
+  std::vector<QueryMatch> matches;     // complete-first, then by cost
+  bool stale = false;                  // distinction is older than the last change (run build)
+  std::uint64_t targets = 0;           // meshes searched
+  double seconds = 0;                  // search time, query descriptors given
+  double describe_seconds = 0;         // describing the query (0 for a stored mesh)
+};
+
+struct ClassVote {
+  std::string class_name;
+  double score = 0;                    // share of the rank-weighted votes of the best matches
+};
+
+struct ClassifyResult {
+  std::string class_name;              // the predicted class (of the best match)
+  double score = 0;                    // its share of the votes
+  std::vector<ClassVote> classes;      // the top classes, best first
+  QueryResult query;
+};
+
 // Bytes stored for one mesh, per kind of record.
 struct StorageItem {
   std::string what;     // "geometry", "samples", "raw-hsd", "pca-fsd", ...
@@ -214,6 +253,16 @@ class Database {
   // reduced by "-distinct", "-random" or "-likely" selections, at "@<scale>" (default 1.0).
   [[nodiscard]] virtual Result<std::vector<float>> DistanceMatrix(const std::vector<MeshId>& meshes,
                                                                   std::string_view method) const = 0;
+  // The best matches of a mesh (validated and described like an insert, not stored) by
+  // priority-driven search against every stored mesh with distinction; the whole query sees
+  // one committed state of the database. FailedPrecondition before the first build.
+  [[nodiscard]] virtual Result<QueryResult> Query(const Mesh& mesh, const QueryOptions& options = {}) const = 0;
+  // Reads a mesh file (ReadMeshFile: bad files are refused with its errors) and queries it.
+  [[nodiscard]] virtual Result<QueryResult> QueryFile(const std::string& path, const QueryOptions& options = {}) const = 0;
+  // Queries with a stored mesh's own features (it is excluded from its results).
+  [[nodiscard]] virtual Result<QueryResult> QueryById(MeshId id, const QueryOptions& options = {}) const = 0;
+  // Predicts the class of a mesh from its best matches: rank-weighted votes of the top ones.
+  [[nodiscard]] virtual Result<ClassifyResult> Classify(const Mesh& mesh, const QueryOptions& options = {}) const = 0;
   // The bytes (keys and values) stored for a mesh, by kind of record.
   [[nodiscard]] virtual Result<std::vector<StorageItem>> MeshStorage(MeshId id) const = 0;
 

@@ -76,8 +76,27 @@ struct BuildOptions {
   // Feature spacing for selection, as a multiple of the mesh's RAVG.
   double min_length = 0.3;
   // At most this many features per mesh and scale (0: as many as the spacing allows). The
-  // spacing alone keeps ~45 of 128 on the PSB training set; 7 gives the dissertation's "~7".
-  int max_features = 7;
+  // spacing alone keeps ~45 of 128 on the PSB training set; the dissertation kept ~7; 15 gave
+  // the best priority-driven search there (leave-one-out DCG 65.7% against 62.7% with 7 and
+  // 63.1% with all ~45).
+  int max_features = 15;
+};
+
+// How a query is matched (priority-driven search, SPEC 2). Defaults are the base
+// configuration of §5.2 (with the measured max_rank and feature count of this database).
+struct QueryOptions {
+  int top = 10;                  // best matches to return (the search stops after this many)
+  int k = 3;                     // feature correspondences per complete match
+  std::vector<double> scales;    // scales to match at, costs summed; empty: all of the database's
+  bool fast = false;             // match only the query's most distinctive features by predicted
+                                 // distinction (§7) instead of all of them
+  int fast_features = 16;        // query features per scale in fast mode
+  bool use_rank = true;          // rank cost C_rank (false: L2 descriptor distance)
+  bool distinct = true;          // targets reduced to their selected features (false: all points)
+  double max_rank = 256;         // threshold on C_rank (0: none)
+  double alpha_rank = 0.01, gamma_rank = 4;
+  double max_radius = 0.25, max_normal = 0.25, max_length = 0.25, max_orientation = 0.25;
+  double min_length = 0.3;       // x RAVG between features of one object
 };
 
 }  // namespace shapedb
