@@ -4,5 +4,6 @@ target_sources(shapedb_cli PRIVATE
   cmd_demo.cc
   cmd_describe.cc
   cmd_eval.cc
+  cmd_query.cc
 )
 target_include_directories(shapedb_cli PRIVATE ${CMAKE_SOURCE_DIR})

@@ -112,12 +112,43 @@ class DemoCommand : public Command {
     for (const StorageItem& item : *storage) bytes += item.bytes;
     std::printf("   storage of %s: %.0f KB (geometry, samples, raw HSD, compressed SD/HSD/FSD, globals)\n",
                 meshes->front().name.c_str(), static_cast<double>(bytes) / 1024.0);
+    Result<DistinctionInfo> dinfo = (*db)->GetDistinctionInfo();
+    if (!dinfo.ok()) return Fail(dinfo.status());
+    std::printf("   distinction of %llu classified meshes (%s, exact) in %.1f s\n",
+                static_cast<unsigned long long>(dinfo->classified_meshes), dinfo->metric.c_str(), dinfo->seconds);
+
+    // A new shape, never stored: query the database with it and classify it.
+    const std::vector<std::string> kinds = ProceduralClasses();
+    const std::string truth = kinds[seed_ % kinds.size()];
+    Result<Mesh> fresh = GenerateShape(truth, seed_ * 7919 + 1);
+    if (!fresh.ok()) return Fail(fresh.status());
+    const std::string fresh_path = (out / "query.off").string();
+    if (Status s = WriteMeshFile(fresh_path, *fresh); !s.ok()) return Fail(s);
+    QueryOptions qo;
+    qo.top = 8;
+    Result<QueryResult> q = (*db)->QueryFile(fresh_path, qo);
+    if (!q.ok()) return Fail(q.status());
+    std::printf("6. query with a new %s (%s): %llu targets searched in %.3f s (describing it %.3f s)\n", truth.c_str(),
+                fresh_path.c_str(), static_cast<unsigned long long>(q->targets), q->seconds, q->describe_seconds);
+    for (std::size_t i = 0; i < q->matches.size(); ++i) {
+      const QueryMatch& m = q->matches[i];
+      std::printf("   %zu. %-5s %-9s cost %10.4f  complete at %d scales%s\n", i + 1, m.name.c_str(), m.class_name.c_str(), m.cost,
+                  m.complete_scales, m.class_name == truth ? "" : "   (other class)");
+    }
+    Result<ClassifyResult> c = (*db)->Classify(*fresh, qo);
+    if (!c.ok()) return Fail(c.status());
+    std::printf("7. classified as %s (score %.2f; truth: %s)\n", c->class_name.c_str(), c->score, truth.c_str());
+    const std::string page = (out / "results").string();
+    if (Status s = WriteQueryPage(page, *fresh, "shapedb demo: a new " + truth, *q, **db, truth); !s.ok()) return Fail(s);
+    std::printf("   results page: %s/index.html\n", page.c_str());
+
     CheckReport check;
     if (Status s = (*db)->Check(&check); !s.ok()) return Fail(s);
-    std::printf("6. check: ok (%llu meshes, %llu triangles, %llu records verified)\n",
+    std::printf("8. check: ok (%llu meshes, %llu triangles, %llu records verified)\n",
                 static_cast<unsigned long long>(check.meshes), static_cast<unsigned long long>(triangles),
                 static_cast<unsigned long long>(check.records));
-    std::printf("\nTry: shapedb --db %s list\n     shapedb --db %s show m1\n", db_path.c_str(), db_path.c_str());
+    std::printf("\nTry: shapedb --db %s list\n     shapedb --db %s query %s\n     shapedb --db %s export m1 heat.ply --heatmap\n",
+                db_path.c_str(), db_path.c_str(), fresh_path.c_str(), db_path.c_str());
     return 0;
   }
 

@@ -435,6 +435,8 @@ std::vector<std::unique_ptr<Command>> MakeCommands() {
   c.push_back(MakeDescribeCommand());
   c.push_back(MakeBuildCommand());
   c.push_back(MakeEvalCommand());
+  c.push_back(MakeQueryCommand());
+  c.push_back(MakeClassifyCommand());
   c.push_back(MakeDemoCommand());
   return c;
 }

@@ -32,6 +32,8 @@ class Command {
 [[nodiscard]] std::unique_ptr<Command> MakeDescribeCommand();
 [[nodiscard]] std::unique_ptr<Command> MakeBuildCommand();
 [[nodiscard]] std::unique_ptr<Command> MakeEvalCommand();
+[[nodiscard]] std::unique_ptr<Command> MakeQueryCommand();
+[[nodiscard]] std::unique_ptr<Command> MakeClassifyCommand();
 
 // Prints "shapedb: error: <status>" to stderr and returns exit code 1.
 int Fail(const Status& status);

@@ -51,6 +51,7 @@ shapedb_test(api_tests
   api/database_concurrency_test.cc
   api/database_descriptors_test.cc
   api/database_distinction_test.cc
+  api/database_query_test.cc
   api/check_damage_test.cc)
 
 shapedb_test(cli_tests cli/cli_test.cc)

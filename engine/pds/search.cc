@@ -48,10 +48,13 @@ double CorrespondenceCost(const PdsFeatures& q, int qi, const PdsFeatures& t, in
   const double c_normal = std::abs(q.radial_normal[static_cast<std::size_t>(qi)] - t.radial_normal[static_cast<std::size_t>(ti)]);
   if (c_normal > p.max_normal) return -1;
   double shape = 0;
-  if (p.use_rank) {
+  const bool have_rtd = !q.rtd.empty() && !t.rtd.empty();
+  if (p.use_rank || (p.max_rank > 0 && have_rtd)) {
+    // The rank threshold is a plausibility test for L2 costs too, so that the ablation only
+    // changes the cost, not which pairs are considered.
     const double c_rank = q.rtd[static_cast<std::size_t>(qi)].Rank(distance) + t.rtd[static_cast<std::size_t>(ti)].Rank(distance);
     if (p.max_rank > 0 && c_rank > p.max_rank) return -1;
-    shape = p.alpha_rank * Power(c_rank, p.gamma_rank);
+    shape = p.use_rank ? p.alpha_rank * Power(c_rank, p.gamma_rank) : p.alpha_l2 * Power(distance, p.gamma_l2);
   } else {
     shape = p.alpha_l2 * Power(distance, p.gamma_l2);
   }

@@ -207,5 +207,38 @@ TEST_F(CliTest, EvalWritesTablesMatricesPlotsImagesAndPages) {
   EXPECT_NE(r.err.find("unknown method 'nonsense'"), std::string::npos) << r.err;
 }
 
+TEST_F(CliTest, QueryAndClassify) {
+  ASSERT_TRUE(WriteProceduralSet(dir_.File("models"), {.seed = 8, .models_per_class = 3}).ok());
+  ASSERT_EQ(Cli("--db db init --points 16 --scale 0.5 --scale 1").rc, 0);
+  ASSERT_EQ(Cli("--db db import models/procedural.cla models").rc, 0);
+  EXPECT_EQ(Cli("--db db query models/db/0/m1/m1.off").rc, 1) << "no build yet";
+  ASSERT_EQ(Cli("--db db build").rc, 0);
+  CliRun r = Cli("--db db query models/db/0/m1/m1.off --top 3 --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  nlohmann::json j = nlohmann::json::parse(r.out);
+  ASSERT_EQ(j["matches"].size(), 3u);
+  EXPECT_EQ(j["matches"][0]["name"], "m1");  // a stored mesh's own file finds itself first
+  EXPECT_EQ(j["targets"], 24);
+  EXPECT_FALSE(j["matches"][0]["pairs"].empty());
+  r = Cli("--db db query --id m2 --top 4 --fast --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["targets"], 23);
+  for (const auto& m : j["matches"]) EXPECT_NE(m["name"], "m2");
+  EXPECT_EQ(Cli("--db db query").rc, 2);
+  EXPECT_EQ(Cli("--db db query a.off --id 1").rc, 2);
+  ASSERT_OK(WriteMeshFile(dir_.File("new.off"), GenerateShape("airplane", 4242).value()));
+  r = Cli("--db db classify new.off --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["class"], "airplane") << r.out;
+  EXPECT_GT(j["score"].get<double>(), 0.0);
+  r = Cli("--db db eval --cla models/procedural.cla --method pds --method pds-fast --method pds-scale1 --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j.size(), 3u);
+  EXPECT_GT(j[0]["dcg"].get<double>(), 0.5);
+}
+
 }  // namespace
 }  // namespace shapedb

@@ -79,4 +79,13 @@ struct PrCurve {
                                          const std::vector<float>& matrix, const Classification& cla,
                                          const std::vector<std::string>& thumbnails, int top = 16);
 
+class Database;
+struct QueryResult;
+
+// dir/index.html (and dir/thumbs/*.png): the query's thumbnail framed green and its matches in
+// rank order with cost, framed blue when of `expected_class` and red otherwise (grey when no
+// class is expected).
+[[nodiscard]] Status WriteQueryPage(const std::string& dir, const Mesh& query, const std::string& title,
+                                    const QueryResult& result, const Database& db, const std::string& expected_class = "");
+
 }  // namespace shapedb

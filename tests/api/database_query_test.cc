@@ -1,0 +1,183 @@
+// Queries by priority-driven search through the Database: results, classification, errors,
+// and snapshot isolation while a writer changes the database.
+#include <atomic>
+#include <filesystem>
+#include <set>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "tests/test_util.h"
+
+namespace shapedb {
+namespace {
+
+const std::vector<std::string> kClasses = {"chair", "table", "airplane", "mug"};
+
+class DatabaseQueryTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new testing::TempDir();
+    auto db = Database::Open(dir_->File("db"), testing::FastOptions()).value();
+    for (int i = 0; i < 16; ++i) {
+      const std::string& cls = kClasses[static_cast<std::size_t>(i) % 4];
+      ASSERT_TRUE(db->Insert(GenerateShape(cls, static_cast<std::uint64_t>(i)).value(), {.name = "m" + std::to_string(i), .class_name = cls}).ok());
+    }
+    ASSERT_TRUE(db->Build().ok());
+  }
+  static void TearDownTestSuite() {
+    delete dir_;
+    dir_ = nullptr;
+  }
+  // A private copy of the built database.
+  std::unique_ptr<Database> Copy(const std::string& name) {
+    const std::string path = local_.File(name);
+    std::filesystem::copy(dir_->File("db"), path, std::filesystem::copy_options::recursive);
+    return Database::Open(path, testing::FastOptions()).value();
+  }
+  static testing::TempDir* dir_;
+  testing::TempDir local_;
+};
+testing::TempDir* DatabaseQueryTest::dir_ = nullptr;
+
+TEST_F(DatabaseQueryTest, QueryByIdRanksTheOthersCompleteFirst) {
+  auto db = Copy("a");
+  QueryOptions o;
+  o.top = 15;
+  const QueryResult r = db->QueryById(1, o).value();
+  EXPECT_FALSE(r.stale);
+  EXPECT_EQ(r.targets, 15u);
+  ASSERT_EQ(r.matches.size(), 15u);
+  for (std::size_t i = 0; i < r.matches.size(); ++i) {
+    EXPECT_NE(r.matches[i].id, 1u);
+    if (i > 0) {
+      const QueryMatch& a = r.matches[i - 1];
+      const QueryMatch& b = r.matches[i];
+      EXPECT_TRUE(a.complete_scales > b.complete_scales || (a.complete_scales == b.complete_scales && a.cost <= b.cost));
+    }
+  }
+  // Pairs name real sample points of both meshes.
+  const StoredDescriptors q = db->GetDescriptors(1).value();
+  for (const MatchedPair& p : r.matches.front().pairs) {
+    EXPECT_LT((q.positions.row(p.query_point).transpose() - p.query_position).norm(), 1e-6);
+    const StoredDescriptors t = db->GetDescriptors(r.matches.front().id).value();
+    EXPECT_LT((t.positions.row(p.target_point).transpose() - p.target_position).norm(), 1e-6);
+  }
+  // Deterministic.
+  const QueryResult again = db->QueryById(1, o).value();
+  for (std::size_t i = 0; i < r.matches.size(); ++i) {
+    EXPECT_EQ(again.matches[i].id, r.matches[i].id);
+    EXPECT_EQ(again.matches[i].cost, r.matches[i].cost);
+  }
+}
+
+TEST_F(DatabaseQueryTest, AStoredMeshsGeometryFindsItselfFirstAndClassifiesRight) {
+  auto db = Copy("b");
+  const Mesh geometry = db->GetGeometry(6).value();
+  const QueryResult r = db->Query(geometry).value();
+  ASSERT_FALSE(r.matches.empty());
+  EXPECT_EQ(r.matches.front().id, 6u);
+  EXPECT_GT(r.describe_seconds, 0.0);
+  int right = 0;
+  for (std::size_t c = 0; c < kClasses.size(); ++c) {
+    const ClassifyResult cr = db->Classify(GenerateShape(kClasses[c], 1000 + c).value()).value();
+    right += cr.class_name == kClasses[c] ? 1 : 0;
+    EXPECT_GT(cr.score, 0.0);
+    EXPECT_LE(cr.score, 1.0);
+    EXPECT_FALSE(cr.classes.empty());
+  }
+  EXPECT_GE(right, 3) << "new shapes of 4 procedural classes";
+  QueryOptions fast;
+  fast.fast = true;
+  fast.fast_features = 4;
+  const QueryResult f = db->QueryById(2, fast).value();
+  for (const QueryMatch& m : f.matches) {
+    for (const MatchedPair& p : m.pairs) EXPECT_GE(p.query_point, 0);
+  }
+}
+
+TEST_F(DatabaseQueryTest, BadQueriesAreRefusedClearly) {
+  auto db = Copy("c");
+  Mesh bad = testing::UnitCube();
+  bad.V(0, 1) = std::nan("");
+  EXPECT_TRUE(db->Query(bad).status().IsInvalidArgument());
+  testing::WriteFile(local_.File("bad.off"), "OFF\n3 1 0\n0 0 0\n1 0 0\n");
+  const Status s = db->QueryFile(local_.File("bad.off")).status();
+  EXPECT_TRUE(s.IsInvalidArgument());
+  EXPECT_NE(s.message().find("bad.off:"), std::string::npos) << s.message();
+  EXPECT_TRUE(db->QueryById(999).status().IsNotFound());
+  QueryOptions o;
+  o.top = 0;
+  EXPECT_TRUE(db->QueryById(1, o).status().IsInvalidArgument());
+  o = QueryOptions{};
+  o.scales = {7.0};
+  EXPECT_TRUE(db->QueryById(1, o).status().IsInvalidArgument());
+  // An empty database, and one without classes, refuse rather than crash.
+  auto empty = Database::Open(local_.File("empty"), testing::FastOptions()).value();
+  EXPECT_EQ(empty->Query(testing::UnitCube()).status().code(), Status::Code::kFailedPrecondition);
+  auto unlabelled = Database::Open(local_.File("unlabelled"), testing::FastOptions()).value();
+  for (int i = 0; i < 3; ++i) ASSERT_TRUE(unlabelled->Insert(GenerateShape("mug", static_cast<std::uint64_t>(i)).value(), {}).ok());
+  ASSERT_TRUE(unlabelled->Build().ok());
+  EXPECT_EQ(unlabelled->Query(testing::UnitCube()).status().code(), Status::Code::kFailedPrecondition);
+}
+
+TEST_F(DatabaseQueryTest, QueriesSeeOneCommittedStateWhileAWriterWorks) {
+  // The writer's operations, replayed first on a copy to record every state's answer.
+  const auto ops = [](Database& db, int step) {
+    if (step % 2 == 0) {
+      ASSERT_OK(db.Remove(static_cast<MeshId>(2 + step)));  // a built mesh leaves the targets
+    } else {
+      ASSERT_TRUE(db.Insert(GenerateShape("lamp", static_cast<std::uint64_t>(step)).value(), {.name = "new" + std::to_string(step)}).ok());
+    }
+  };
+  constexpr int kSteps = 8;
+  QueryOptions o;
+  o.top = 5;
+  std::set<std::vector<MeshId>> states;
+  {
+    auto replay = Copy("replay");
+    const auto answer = [&] {
+      std::vector<MeshId> ids;
+      for (const QueryMatch& m : replay->QueryById(1, o).value().matches) ids.push_back(m.id);
+      return ids;
+    };
+    states.insert(answer());
+    for (int step = 0; step < kSteps; ++step) {
+      ops(*replay, step);
+      states.insert(answer());
+    }
+  }
+  auto db = Copy("live");
+  std::atomic<bool> done{false};
+  std::atomic<int> queries{0}, inconsistent{0}, stale{0};
+  std::vector<std::thread> readers;
+  for (int r = 0; r < 2; ++r) {
+    readers.emplace_back([&] {
+      while (!done.load()) {
+        Result<QueryResult> q = db->QueryById(1, o);
+        if (!q.ok()) {
+          ++inconsistent;
+          continue;
+        }
+        std::vector<MeshId> ids;
+        for (const QueryMatch& m : q->matches) ids.push_back(m.id);
+        if (!states.contains(ids)) ++inconsistent;
+        stale += q->stale ? 1 : 0;
+        ++queries;
+      }
+    });
+  }
+  for (int step = 0; step < kSteps; ++step) {
+    ops(*db, step);
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  done = true;
+  for (auto& t : readers) t.join();
+  EXPECT_EQ(inconsistent.load(), 0);
+  EXPECT_GT(queries.load(), 4);
+  EXPECT_GT(stale.load(), 0);
+  EXPECT_OK(db->Check());
+}
+
+}  // namespace
+}  // namespace shapedb
