@@ -13,6 +13,7 @@ endif()
 option(BUILD_SHARED_LIBS "Build libshapedb as a shared library" ON)
 option(SHAPEDB_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(SHAPEDB_BUILD_BENCH "Build the benchmarks under bench/" ON)
+option(SHAPEDB_FUZZ "Build the libFuzzer harnesses (clang; instruments everything for coverage, ASan and UBSan)" OFF)
 # Compile everything for the build machine's CPU. Off by default: Eigen matrices cross the
 # public API and Eigen allocates them differently under AVX/AVX-512, so a consumer must then
 # be compiled with the same -march. The hot sampling loop is dispatched to AVX2/FMA at run
@@ -29,6 +30,14 @@ if(SHAPEDB_SANITIZE)
   if(SHAPEDB_SANITIZE STREQUAL "undefined")
     add_compile_options(-fno-sanitize-recover=undefined)
   endif()
+endif()
+
+if(SHAPEDB_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "SHAPEDB_FUZZ needs clang (CC=clang CXX=clang++)")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
 endif()
 
 include(CheckCXXCompilerFlag)

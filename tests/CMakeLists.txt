@@ -54,6 +54,15 @@ shapedb_test(api_tests
   api/database_query_test.cc
   api/check_damage_test.cc)
 
+add_executable(crash_child crash/crash_child.cc)
+target_include_directories(crash_child PRIVATE ${CMAKE_SOURCE_DIR})
+target_link_libraries(crash_child PRIVATE shapedb)
+shapedb_test(crash_tests crash/kill_test.cc)
+target_compile_definitions(crash_tests PRIVATE SHAPEDB_CRASH_CHILD_PATH="$<TARGET_FILE:crash_child>")
+add_dependencies(crash_tests crash_child)
+
+shapedb_test(fuzz_corpus_tests fuzz/corpus_replay_test.cc fuzz/fuzz_targets.cc)
+
 shapedb_test(cli_tests cli/cli_test.cc)
 add_dependencies(cli_tests shapedb_cli)
 
@@ -66,4 +75,16 @@ add_test(NAME install_consumer
     -DWORK_DIR=${CMAKE_BINARY_DIR}/install-test
     -P ${CMAKE_CURRENT_SOURCE_DIR}/install/run_install_test.cmake)
 set_tests_properties(install_consumer PROPERTIES TIMEOUT 600)
+endif()
+
+# libFuzzer harnesses (clang only: configure with CC=clang CXX=clang++ -DSHAPEDB_FUZZ=ON, which
+# also instruments the library; see tests/fuzz/run_fuzzers.sh).
+if(SHAPEDB_FUZZ)
+  foreach(target mesh cla records)
+    add_executable(${target}_fuzzer fuzz/${target}_fuzzer.cc fuzz/fuzz_targets.cc)
+    target_include_directories(${target}_fuzzer PRIVATE ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
+    target_compile_options(${target}_fuzzer PRIVATE -fsanitize=fuzzer)
+    target_link_options(${target}_fuzzer PRIVATE -fsanitize=fuzzer)
+    target_link_libraries(${target}_fuzzer PRIVATE shapedb CapnProto::capnp)
+  endforeach()
 endif()

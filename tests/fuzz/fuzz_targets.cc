@@ -1,0 +1,67 @@
+#include "tests/fuzz/fuzz_targets.h"
+
+#include <cstdlib>
+#include <string_view>
+
+#include "shapedb/shapedb.h"
+#include "storage/codec.h"
+#include "storage/descriptor_codec.h"
+#include "storage/distinction_codec.h"
+
+namespace shapedb::fuzz {
+namespace {
+
+std::string_view View(const std::uint8_t* data, std::size_t size) {
+  return std::string_view(reinterpret_cast<const char*>(data), size);
+}
+
+// A result of a parser must be internally consistent; anything else is a bug worth a crash.
+void Require(bool condition) {
+  if (!condition) std::abort();
+}
+
+}  // namespace
+
+void MeshReaders(const std::uint8_t* data, std::size_t size) {
+  ReadMeshOptions o;
+  o.max_elements = 1 << 16;  // keeps hostile counts from costing the fuzzer time
+  for (MeshFormat f : {MeshFormat::kUnknown, MeshFormat::kOff, MeshFormat::kObj, MeshFormat::kPlyBinary, MeshFormat::kStlBinary}) {
+    Result<ImportedMesh> m = ParseMesh(View(data, size), "fuzz", f, o);
+    if (!m.ok()) continue;
+    const Mesh& mesh = m->mesh;
+    Require(mesh.V.rows() > 0 && mesh.F.rows() > 0);
+    for (Eigen::Index i = 0; i < mesh.F.size(); ++i) Require(mesh.F.data()[i] >= 0 && mesh.F.data()[i] < mesh.V.rows());
+    Require(mesh.V.allFinite());
+    Require(ComputeMeshStats(mesh).ok());
+  }
+}
+
+void Classification(const std::uint8_t* data, std::size_t size) {
+  Result<shapedb::Classification> c = ParseClassification(View(data, size), "fuzz");
+  if (!c.ok()) return;
+  Require(ValidateClassification(*c).ok());
+  Result<shapedb::Classification> back = ParseClassification(FormatClassification(*c), "again");
+  Require(back.ok() && FormatClassification(*back) == FormatClassification(*c));
+}
+
+void RecordDecoders(const std::uint8_t* data, std::size_t size) {
+  const std::string_view b = View(data, size);
+  (void)storage::DecodeMeta(b);
+  (void)storage::DecodeMesh(b);
+  if (Result<Mesh> g = storage::DecodeGeometry(b); g.ok()) {
+    for (Eigen::Index i = 0; i < g->F.size(); ++i) Require(g->F.data()[i] >= 0 && g->F.data()[i] < g->V.rows());
+  }
+  (void)storage::DecodeClass(b);
+  (void)storage::DecodeDescriptorConfig(b);
+  (void)storage::DecodeSamples(b);
+  (void)storage::DecodeDescriptorBlock(b);
+  (void)storage::DecodePca(b);
+  (void)storage::DecodePcaState(b);
+  (void)storage::DecodeDistinction(b);
+  (void)storage::DecodeRtd(b);
+  (void)storage::DecodeFeatures(b);
+  (void)storage::DecodeLikelihood(b);
+  (void)storage::DecodeDistinctionState(b);
+}
+
+}  // namespace shapedb::fuzz

@@ -1,0 +1,18 @@
+// Entry points shared by the libFuzzer harnesses (tests/fuzz/*_fuzzer.cc, built with clang
+// and -DSHAPEDB_FUZZ=ON) and by the corpus replay test of the normal run. Each must return
+// normally for every input: a crash, a sanitizer report or an exception is a bug.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+namespace shapedb::fuzz {
+
+// Every mesh reader (OFF, OBJ, PLY, STL and sniffing) on the bytes, with small element limits.
+void MeshReaders(const std::uint8_t* data, std::size_t size);
+// The .cla parser, and a round trip of whatever parses.
+void Classification(const std::uint8_t* data, std::size_t size);
+// Every Cap'n Proto record decoder of the store.
+void RecordDecoders(const std::uint8_t* data, std::size_t size);
+
+}  // namespace shapedb::fuzz
