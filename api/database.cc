@@ -40,9 +40,15 @@ Status ValidateName(std::string_view name, const char* what) {
 }
 
 Result<std::unique_ptr<Database>> Database::Open(const std::string& path, const Options& options) {
+  return DatabaseImpl::OpenOn(path, options, nullptr);
+}
+
+Result<std::unique_ptr<Database>> DatabaseImpl::OpenOn(const std::string& path, const Options& options,
+                                                       std::shared_ptr<rocksdb::Env> env) {
   storage::StoreOptions so;
   so.create_if_missing = options.create_if_missing;
   so.error_if_exists = options.error_if_exists;
+  so.env = std::move(env);
   SHAPEDB_ASSIGN_OR_RETURN(std::unique_ptr<storage::Store> store, storage::Store::Open(path, so));
   SHAPEDB_ASSIGN_OR_RETURN(storage::DatabaseMeta meta, store->ReadMeta(nullptr));
   storage::DescriptorConfig config;

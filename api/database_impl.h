@@ -79,6 +79,11 @@ struct PdsVariant {
 
 class DatabaseImpl final : public Database {
  public:
+  // Database::Open on a given RocksDB environment (null: the operating system's); the
+  // fault-injection tests open databases on a failing file system through it.
+  [[nodiscard]] static Result<std::unique_ptr<Database>> OpenOn(const std::string& path, const Options& options,
+                                                                std::shared_ptr<rocksdb::Env> env);
+
   DatabaseImpl(std::string path, Options options, std::unique_ptr<storage::Store> store, MeshId next_id,
                storage::DescriptorConfig config, std::shared_ptr<const PcaSet> pca);
 

@@ -4,6 +4,7 @@
 // dissertation, each mesh's mean distinction (and mean measure) is subtracted first.
 //
 //   build/bench/bench_distinction_correlations --db .data/psb.db
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -48,6 +49,8 @@ int main(int argc, char** argv) {
   }
   const std::vector<double> scales = (*db)->descriptor_config().scales;
   std::vector<Acc> distance(scales.size()), area(scales.size()), likelihood(scales.size());
+  std::vector<double> area_fraction(scales.size(), 0.0);  // mean share of the surface inside a region
+  std::size_t regions = 0;
   std::size_t meshes = 0;
   for (const shapedb::MeshInfo& m : (*db)->List().value()) {
     if (m.class_name.empty()) continue;
@@ -76,6 +79,8 @@ int main(int argc, char** argv) {
         std::size_t inside = 0;
         for (Eigen::Index q = 0; q < s.positions.rows(); ++q) inside += (s.positions.row(q) - d.positions.row(p)).squaredNorm() <= r2;
         ax.push_back(m.stats.area * static_cast<double>(inside) / static_cast<double>(s.positions.rows()));
+        area_fraction[k] += static_cast<double>(inside) / static_cast<double>(s.positions.rows());
+        if (k == 0) ++regions;
         lx.push_back(sc.likelihood[static_cast<std::size_t>(p)]);
       }
       distance[k].Add(dx, score);
@@ -84,9 +89,10 @@ int main(int argc, char** argv) {
     }
   }
   std::printf("correlation r of distinction with other measures (%zu classified meshes, per-mesh means removed)\n", meshes);
-  std::printf("%-8s %10s %12s %12s\n", "scale", "distance", "surface area", "likelihood");
+  std::printf("%-8s %10s %12s %12s %16s\n", "scale", "distance", "surface area", "likelihood", "area inside (%)");
   for (std::size_t k = 0; k < scales.size(); ++k) {
-    std::printf("%-8.2f %10.3f %12.3f %12.3f\n", scales[k], distance[k].r(), area[k].r(), likelihood[k].r());
+    std::printf("%-8.2f %10.3f %12.3f %12.3f %16.1f\n", scales[k], distance[k].r(), area[k].r(), likelihood[k].r(),
+                100.0 * area_fraction[k] / static_cast<double>(std::max<std::size_t>(regions, 1)));
   }
   std::printf("(dissertation, PSB, scale 1.0: distance -0.04, surface area 0.07, likelihood 0.04)\n");
   return 0;

@@ -1,1 +1,3 @@
-# In-memory indexes (cover trees, R-lists) arrive with the dynamic-database issue.
+target_sources(shapedb PRIVATE
+  brute_force_index.cc
+  cover_tree.cc)

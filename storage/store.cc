@@ -35,12 +35,15 @@ rocksdb::DBOptions DatabaseOptions(const StoreOptions& options) {
   db.error_if_exists = options.error_if_exists;
   db.create_missing_column_families = true;
   db.paranoid_checks = true;
-  // Recover up to the last record that is intact; a torn tail from a crash is dropped, and
-  // only acknowledged-then-synced data is promised to survive a power loss.
-  db.wal_recovery_mode = rocksdb::WALRecoveryMode::kPointInTimeRecovery;
+  // A record cut short at the end of the log is what a crash leaves and is dropped (it was
+  // never acknowledged, or never synced); a damaged record anywhere else is reported as
+  // Corruption instead of silently ending recovery there (point-in-time recovery would lose
+  // every acknowledged write after it without a word; the fault-injection tests check this).
+  db.wal_recovery_mode = rocksdb::WALRecoveryMode::kTolerateCorruptedTailRecords;
   db.info_log_level = rocksdb::InfoLogLevel::WARN_LEVEL;
   db.keep_log_file_num = 3;
   db.max_background_jobs = 2;
+  if (options.env) db.env = options.env.get();
   return db;
 }
 
@@ -146,6 +149,7 @@ Result<std::unique_ptr<Store>> Store::Open(const std::string& path, const StoreO
       FromRocks(rocksdb::DB::Open(db_options, path, descriptors, &handles, &raw), path));
   std::unique_ptr<Store> store(new Store());
   store->path_ = path;
+  store->env_ = options.env;
   store->db_.reset(raw);
   // handles[0] is the default family, which shapedb does not use.
   store->db_->DestroyColumnFamilyHandle(handles[0]);
@@ -179,9 +183,13 @@ Result<std::unique_ptr<Store>> Store::Open(const std::string& path, const StoreO
 Store::~Store() {
   if (!db_) return;
   // Flushing on close turns the write-ahead log into compressed tables, so a closed
-  // database holds its data once, not twice; failure is harmless (the WAL replays).
-  rocksdb::FlushOptions flush;
-  (void)db_->Flush(flush, handles_);
+  // database holds its data once, not twice; failure is harmless (the WAL replays). After a
+  // failed write, RocksDB's log writer is in an error state it must not be asked to use
+  // again, so the log is left to replay at the next open instead.
+  if (write_error_.ok()) {
+    rocksdb::FlushOptions flush;
+    (void)db_->Flush(flush, handles_);
+  }
   for (rocksdb::ColumnFamilyHandle* h : handles_) db_->DestroyColumnFamilyHandle(h);
   handles_.clear();
   (void)db_->Close();
@@ -345,9 +353,24 @@ Status Store::Write(const Batch& batch, bool sync) {
   }
   rocksdb::WriteOptions wo;
   wo.sync = sync;
-  return FromRocks(db_->Write(wo, &wb), path_);
+  std::lock_guard<std::mutex> lock(write_mu_);
+  SHAPEDB_RETURN_IF_ERROR(write_error_);
+  Status s = FromRocks(db_->Write(wo, &wb), path_);
+  if (!s.ok()) write_error_ = FailedWrite(s);
+  return s;
 }
 
-Status Store::SyncWal() { return FromRocks(db_->SyncWAL(), path_); }
+Status Store::SyncWal() {
+  std::lock_guard<std::mutex> lock(write_mu_);
+  SHAPEDB_RETURN_IF_ERROR(write_error_);
+  Status s = FromRocks(db_->SyncWAL(), path_);
+  if (!s.ok()) write_error_ = FailedWrite(s);
+  return s;
+}
+
+Status Store::FailedWrite(const Status& cause) const {
+  return Status::FailedPrecondition(path_ + ": an earlier write failed, so the database takes no more writes until it is reopened (" +
+                                    cause.message() + ")");
+}
 
 }  // namespace shapedb::storage

@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -18,6 +19,7 @@
 
 namespace rocksdb {
 class DB;
+class Env;
 class ColumnFamilyHandle;
 class Snapshot;
 class WriteBatch;
@@ -28,6 +30,9 @@ namespace shapedb::storage {
 struct StoreOptions {
   bool create_if_missing = true;  // create the directory and its families if absent
   bool error_if_exists = false;   // fail with AlreadyExists if a database is there
+  // The environment (file system) under the database; null is the operating system's. The
+  // fault-injection tests put a failing file system here; it must outlive the store.
+  std::shared_ptr<rocksdb::Env> env;
 };
 
 class Store {
@@ -158,7 +163,13 @@ class Store {
                                                const std::function<void(std::string)>& problem,
                                                CheckReport* report) const;
 
+  // The status every write returns once one failed (RocksDB's log writer cannot be reused).
+  [[nodiscard]] Status FailedWrite(const Status& cause) const;
+
   std::string path_;
+  std::mutex write_mu_;
+  Status write_error_;  // guarded by write_mu_; not OK once a write failed
+  std::shared_ptr<rocksdb::Env> env_;  // declared before db_: it must outlive the database
   std::unique_ptr<rocksdb::DB> db_;
   // Indexed by Family; extra families found on disk (written by a newer version) are kept
   // open after them, since RocksDB requires every existing family to be opened.

@@ -52,7 +52,12 @@ shapedb_test(api_tests
   api/database_descriptors_test.cc
   api/database_distinction_test.cc
   api/database_query_test.cc
-  api/check_damage_test.cc)
+  api/check_damage_test.cc
+  tsan_environment.cc)
+
+shapedb_test(index_tests index/nearest_index_test.cc)
+
+shapedb_test(fault_injection_tests api/fault_injection_test.cc storage/fault_fs.cc)
 
 add_executable(crash_child crash/crash_child.cc)
 target_include_directories(crash_child PRIVATE ${CMAKE_SOURCE_DIR})

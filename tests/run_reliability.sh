@@ -1,0 +1,58 @@
+#!/usr/bin/env bash
+# The reliability checks beyond the normal test run (issue 7), each printing its figures:
+#   tsan   - the concurrency tests (readers during a writer) under ThreadSanitizer
+#   fuzz   - every libFuzzer harness (clang, ASan + UBSan) for FUZZ_SECONDS each, seeded
+#            from tests/fuzz/corpus; new crashes are written to build-fuzz/crashes
+#   kill   - the SIGKILL test with KILLS kills
+#   faults - the fault-injection scenarios with FAULT_ROUNDS rounds per kind
+# Short forms run in CI (.ci/run); the long forms are the same with bigger numbers:
+#   KILLS=500 FAULT_ROUNDS=60 FUZZ_SECONDS=600 bash tests/run_reliability.sh all
+set -euo pipefail
+cd "$(dirname "$0")/.."
+WHAT=${1:-all}
+FUZZ_SECONDS=${FUZZ_SECONDS:-60}
+KILLS=${KILLS:-100}
+FAULT_ROUNDS=${FAULT_ROUNDS:-10}
+JOBS=${JOBS:-2}
+
+want() { [ "$WHAT" = all ] || [ "$WHAT" = "$1" ]; }
+
+if want tsan; then
+  cmake -S . -B build-tsan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSHAPEDB_SANITIZE=thread -DSHAPEDB_BUILD_BENCH=OFF >/dev/null
+  cmake --build build-tsan -j"$JOBS" --target api_tests
+  start=$(date +%s)
+  # TBB's scheduler is not instrumented; the tests pin it to one thread under TSan (see
+  # tests/tsan_environment.cc), so every reported race is between our own threads.
+  TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 report_signal_unsafe=0" \
+    build-tsan/tests/api_tests --gtest_filter='*Concurrency*:*WhileAWriterWorks*' --gtest_repeat="${TSAN_REPEAT:-3}"
+  echo "[tsan] concurrency tests x${TSAN_REPEAT:-3}: $(( $(date +%s) - start )) s, 0 reports (a report fails the run)"
+fi
+
+if want fuzz; then
+  CC=clang CXX=clang++ cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSHAPEDB_FUZZ=ON \
+    -DSHAPEDB_BUILD_BENCH=OFF -DSHAPEDB_BUILD_TESTS=ON >/dev/null
+  cmake --build build-fuzz -j"$JOBS" --target mesh_fuzzer cla_fuzzer records_fuzzer
+  mkdir -p build-fuzz/crashes
+  for target in mesh cla records; do
+    work=build-fuzz/corpus-$target
+    mkdir -p "$work"
+    UBSAN_OPTIONS=halt_on_error=1 ASAN_OPTIONS=detect_leaks=1 \
+      build-fuzz/tests/${target}_fuzzer "$work" tests/fuzz/corpus/$target -max_total_time="$FUZZ_SECONDS" \
+      -rss_limit_mb=2048 -max_len=65536 -artifact_prefix=build-fuzz/crashes/$target- -print_final_stats=1 2>&1 \
+      | grep -E "stat::number_of_executed_units|stat::new_units_added|ERROR|SUMMARY|Done" || true
+    if ls build-fuzz/crashes/$target-* >/dev/null 2>&1; then
+      echo "[fuzz] $target: crashing inputs in build-fuzz/crashes" >&2
+      exit 1
+    fi
+  done
+fi
+
+if want kill; then
+  [ -x build/tests/crash_tests ] || bash scripts/build.sh
+  SHAPEDB_KILLS=$KILLS build/tests/crash_tests
+fi
+
+if want faults; then
+  [ -x build/tests/fault_injection_tests ] || bash scripts/build.sh
+  SHAPEDB_FAULT_ROUNDS=$FAULT_ROUNDS build/tests/fault_injection_tests
+fi
