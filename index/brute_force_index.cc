@@ -1,6 +1,7 @@
 // The brute-force twin of the cover tree: the oracle its tests compare against, and the
 // baseline of its benchmark.
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <map>
 #include <unordered_map>
@@ -26,6 +27,7 @@ class BruteForceIndex final : public NearestIndex {
 
   int dimension() const override { return d_; }
   std::size_t size() const override { return labels_.size(); }
+  std::uint64_t distance_evaluations() const override { return evaluations_.load(std::memory_order_relaxed); }
 
   Status Insert(Label label, const float* v) override {
     if (where_.contains(label)) return Status::AlreadyExists("descriptor already indexed");
@@ -72,6 +74,7 @@ class BruteForceIndex final : public NearestIndex {
                                           const MeshFilter& filter) const override {
     // Each mesh at its nearest descriptor, the lower point on a tie.
     std::unordered_map<std::uint64_t, MeshNeighbor> best;
+    evaluations_.fetch_add(labels_.size(), std::memory_order_relaxed);
     for (std::size_t i = 0; i < labels_.size(); ++i) {
       const Label& l = labels_[i];
       if (l.mesh == exclude || (filter && !filter(l.mesh))) continue;
@@ -90,6 +93,7 @@ class BruteForceIndex final : public NearestIndex {
 
  private:
   std::vector<Neighbor> All(const float* q) const {
+    evaluations_.fetch_add(labels_.size(), std::memory_order_relaxed);
     std::vector<Neighbor> all(labels_.size());
     for (std::size_t i = 0; i < labels_.size(); ++i) {
       all[i] = {Distance(q, &data_[i * static_cast<std::size_t>(d_)], d_), labels_[i]};
@@ -98,6 +102,7 @@ class BruteForceIndex final : public NearestIndex {
   }
 
   int d_;
+  mutable std::atomic<std::uint64_t> evaluations_{0};
   std::vector<Label> labels_;
   std::vector<float> data_;
   std::map<Label, std::size_t> where_;

@@ -7,9 +7,11 @@
 // Removal promotes one child into the removed node's place (most nodes are leaves, which
 // simply go), so it costs O(#children) and never rebuilds a subtree.
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <limits>
 #include <queue>
+#include <set>
 #include <unordered_map>
 #include <unordered_set>
 
@@ -18,7 +20,12 @@
 namespace shapedb::index {
 namespace {
 
-constexpr int kMinLevel = -64;  // identical descriptors stack as children here, not deeper
+// Covering radius base^level. The paper's base 2; on the PSB's compressed HSD a smaller base
+// (1.6, 1.3, 1.15, as in Izbicki and Shelton's faster cover trees) builds faster but answers
+// R-nearest-mesh queries 10-40 % slower (bench/index_bench.cc).
+constexpr double kBase = 2.0;
+constexpr double kInfinity = std::numeric_limits<double>::infinity();
+constexpr int kMinLevel = -200;  // identical descriptors stack as children here, not deeper
 
 struct LabelHash {
   std::size_t operator()(const Label& l) const { return std::hash<std::uint64_t>()(l.mesh * 0x9E3779B97F4A7C15ull ^ l.point); }
@@ -30,6 +37,8 @@ class CoverTree final : public NearestIndex {
 
   int dimension() const override { return d_; }
   std::size_t size() const override { return where_.size(); }
+  std::uint64_t distance_evaluations() const override { return evaluations_.load(std::memory_order_relaxed); }
+  void Optimize() override { Compact(); }
 
   Status Insert(Label label, const float* v) override {
     if (where_.contains(label)) return Status::AlreadyExists("descriptor already indexed");
@@ -38,6 +47,7 @@ class CoverTree final : public NearestIndex {
     }
     const int n = NewNode(label, v);
     Place(n);
+    if (where_.size() >= 1024 && where_.size() >= 2 * compacted_at_) Compact();
     return Status::OK();
   }
 
@@ -51,8 +61,8 @@ class CoverTree final : public NearestIndex {
     int replacement = -1;
     if (!node.children.empty()) {
       // The first child takes the node's place and level and adopts its siblings: each lies
-      // within 2 * 2^(level - 1) = 2^level of it, so covering still holds, and every former
-      // descendant x of the node has d(c, x) <= d(c, node) + max_dist(node).
+      // within 2 * base^(level - 1) <= base^level of it (base 2), so covering still holds,
+      // and every former descendant x of the node has d(c, x) <= d(c, node) + max_dist(node).
       replacement = node.children.front();
       Node& c = nodes_[replacement];
       c.level = node.level;
@@ -80,25 +90,34 @@ class CoverTree final : public NearestIndex {
   }
 
   std::vector<Neighbor> KNearest(const float* q, std::size_t k) const override {
-    std::vector<Neighbor> out;
-    if (k == 0) return out;
-    Walk(q, [&](const Neighbor& n) {
-      out.push_back(n);
-      return out.size() < k;
-    });
-    return out;
+    std::set<Neighbor> best;  // the k best so far
+    if (k == 0) return {};
+    Search(
+        q,
+        [&](int n, double d) {
+          if (best.size() == k && d > best.rbegin()->distance) return;
+          const Neighbor x{d, nodes_[n].label};
+          if (best.size() < k) {
+            best.insert(x);
+          } else if (x < *best.rbegin()) {
+            best.erase(std::prev(best.end()));
+            best.insert(x);
+          }
+        },
+        [&] { return best.size() < k ? kInfinity : best.rbegin()->distance; });
+    return {best.begin(), best.end()};
   }
 
   std::vector<Neighbor> Range(const float* q, double r) const override {
     std::vector<Neighbor> out;
     if (root_ < 0) return out;
-    std::vector<std::pair<int, double>> stack{{root_, Distance(q, Point(root_), d_)}};
+    std::vector<std::pair<int, double>> stack{{root_, QueryDistance(q, root_)}};
     while (!stack.empty()) {
       const auto [n, dn] = stack.back();
       stack.pop_back();
       if (dn <= r) out.push_back({dn, nodes_[n].label});
       for (int c : nodes_[n].children) {
-        const double dc = Distance(q, Point(c), d_);
+        const double dc = QueryDistance(q, c);
         if (LowerBound(dc, nodes_[c].max_dist) <= r) stack.emplace_back(c, dc);
       }
     }
@@ -108,18 +127,40 @@ class CoverTree final : public NearestIndex {
 
   std::vector<MeshNeighbor> NearestMeshes(const float* q, std::size_t r, std::uint64_t exclude,
                                           const MeshFilter& filter) const override {
-    std::vector<MeshNeighbor> out;
-    if (r == 0) return out;
-    std::unordered_set<std::uint64_t> seen;
-    Walk(q, [&](const Neighbor& n) {
-      const std::uint64_t m = n.label.mesh;
-      if (m == exclude || seen.contains(m)) return true;
-      seen.insert(m);
-      if (filter && !filter(m)) return true;
-      out.push_back({n.distance, m, n.label.point});
-      return out.size() < r;
-    });
-    return out;
+    if (r == 0) return {};
+    // The r best meshes so far, each at its best descriptor, and where each one is.
+    std::set<MeshNeighbor> top;
+    std::unordered_map<std::uint64_t, std::set<MeshNeighbor>::iterator> in_top;
+    std::unordered_map<std::uint64_t, bool> accepted;
+    Search(
+        q,
+        [&](int n, double d) {
+          // Beyond the r-th best mesh: it can neither enter nor improve any of the r.
+          if (top.size() == r && d > top.rbegin()->distance) return;
+          const Label& l = nodes_[n].label;
+          if (l.mesh == exclude) return;
+          if (filter) {
+            auto [it, fresh] = accepted.try_emplace(l.mesh, true);
+            if (fresh) it->second = filter(l.mesh);
+            if (!it->second) return;
+          }
+          const MeshNeighbor x{d, l.mesh, l.point};
+          if (auto it = in_top.find(l.mesh); it != in_top.end()) {
+            if (x < *it->second) {
+              top.erase(it->second);
+              it->second = top.insert(x).first;
+            }
+            return;
+          }
+          if (top.size() == r) {
+            if (!(x < *top.rbegin())) return;
+            in_top.erase(top.rbegin()->mesh);
+            top.erase(std::prev(top.end()));
+          }
+          in_top[l.mesh] = top.insert(x).first;
+        },
+        [&] { return top.size() < r ? kInfinity : top.rbegin()->distance; });
+    return {top.begin(), top.end()};
   }
 
  private:
@@ -159,7 +200,7 @@ class CoverTree final : public NearestIndex {
     free_.push_back(n);
   }
 
-  static double Cover(int level) { return std::ldexp(1.0, level); }
+  static double Cover(int level) { return std::pow(kBase, level); }
 
   // Puts a detached node into the tree.
   void Place(int p) {
@@ -198,45 +239,77 @@ class CoverTree final : public NearestIndex {
     nodes_[x].children.push_back(p);
   }
 
-  // Emits descriptors in (distance, label) order until `emit` returns false.
-  template <typename Emit>
-  void Walk(const float* q, Emit&& emit) const {
+  // Renumbers the nodes breadth first, so that every node's children, and their vectors, lie
+  // next to each other in memory: a query then reads the vectors it needs in runs instead of
+  // one cache miss each (on the PSB this alone makes queries ~2x faster). Amortized O(1) per
+  // insert: done whenever the tree has doubled.
+  void Compact() {
+    std::vector<int> order;
+    order.reserve(where_.size());
+    if (root_ >= 0) order.push_back(root_);
+    for (std::size_t i = 0; i < order.size(); ++i) {
+      for (int c : nodes_[order[i]].children) order.push_back(c);
+    }
+    std::vector<int> renumber(nodes_.size(), -1);
+    for (std::size_t i = 0; i < order.size(); ++i) renumber[order[i]] = static_cast<int>(i);
+    std::vector<Node> nodes(order.size());
+    std::vector<float> data(order.size() * static_cast<std::size_t>(d_));
+    for (std::size_t i = 0; i < order.size(); ++i) {
+      Node& n = nodes[i];
+      n = std::move(nodes_[order[i]]);
+      n.parent = n.parent < 0 ? -1 : renumber[n.parent];
+      for (int& c : n.children) c = renumber[c];
+      std::copy_n(Point(order[i]), d_, &data[i * static_cast<std::size_t>(d_)]);
+      where_[n.label] = static_cast<int>(i);
+    }
+    nodes_ = std::move(nodes);
+    data_ = std::move(data);
+    free_.clear();
+    root_ = order.empty() ? -1 : 0;
+    compacted_at_ = where_.size();
+  }
+
+  // Branch and bound: computes the distance of every node that may lie within bound() of q,
+  // calling visit(node, distance) on each; nodes are expanded nearest bound first, and a
+  // subtree is skipped once its lower bound exceeds bound(), which only ever shrinks. Ties at
+  // the bound are kept, so callers that sort by (distance, label) get exact answers.
+  template <typename Visit, typename Bound>
+  void Search(const float* q, Visit&& visit, Bound&& bound) const {
     if (root_ < 0) return;
-    // Entries: (key, kind, label, node). Nodes (kind 0) expand before points (kind 1) at an
-    // equal key, so a point is emitted only when nothing unexpanded can hold a closer or
-    // equally close, lower-labelled one.
     struct Entry {
-      double key;
-      int kind;
-      Label label;
+      double lower;
       int node;
-      bool operator>(const Entry& o) const {
-        if (key != o.key) return key > o.key;
-        if (kind != o.kind) return kind > o.kind;
-        return label > o.label;
-      }
+      bool operator>(const Entry& o) const { return lower > o.lower || (lower == o.lower && node > o.node); }
     };
     std::priority_queue<Entry, std::vector<Entry>, std::greater<>> heap;
-    const double dr = Distance(q, Point(root_), d_);
-    heap.push({dr, 1, nodes_[root_].label, root_});
-    if (!nodes_[root_].children.empty()) heap.push({LowerBound(dr, nodes_[root_].max_dist), 0, {}, root_});
+    const double dr = QueryDistance(q, root_);
+    visit(root_, dr);
+    if (!nodes_[root_].children.empty()) heap.push({LowerBound(dr, nodes_[root_].max_dist), root_});
     while (!heap.empty()) {
       const Entry e = heap.top();
       heap.pop();
-      if (e.kind == 1) {
-        if (!emit(Neighbor{e.key, e.label})) return;
-        continue;
-      }
+      if (e.lower > bound()) return;
       for (int c : nodes_[e.node].children) {
-        const double dc = Distance(q, Point(c), d_);
-        heap.push({dc, 1, nodes_[c].label, c});
-        if (!nodes_[c].children.empty()) heap.push({LowerBound(dc, nodes_[c].max_dist), 0, {}, c});
+        const double dc = QueryDistance(q, c);
+        visit(c, dc);
+        if (!nodes_[c].children.empty()) {
+          const double lower = LowerBound(dc, nodes_[c].max_dist);
+          if (lower <= bound()) heap.push({lower, c});
+        }
       }
     }
   }
 
+  // Distances computed by queries (not inserts), for the benchmarks.
+  double QueryDistance(const float* q, int n) const {
+    evaluations_.fetch_add(1, std::memory_order_relaxed);
+    return Distance(q, Point(n), d_);
+  }
+
   int d_;
   int root_ = -1;
+  mutable std::atomic<std::uint64_t> evaluations_{0};
+  std::size_t compacted_at_ = 0;  // size at the last Compact()
   std::vector<Node> nodes_;
   std::vector<float> data_;
   std::vector<int> free_;

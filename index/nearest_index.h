@@ -52,6 +52,10 @@ class NearestIndex {
   [[nodiscard]] virtual int dimension() const = 0;
   // Number of indexed descriptors.
   [[nodiscard]] virtual std::size_t size() const = 0;
+  // Reorganizes memory for faster queries (after a bulk load); answers do not change.
+  virtual void Optimize() {}
+  // Distances computed by queries so far (a measure of an index's work).
+  [[nodiscard]] virtual std::uint64_t distance_evaluations() const = 0;
   // Adds a descriptor of `dimension()` floats; fails with AlreadyExists if the label is indexed.
   [[nodiscard]] virtual Status Insert(Label label, const float* v) = 0;
   // Removes a descriptor; fails with NotFound if the label is not indexed.

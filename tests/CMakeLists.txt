@@ -55,7 +55,7 @@ shapedb_test(api_tests
   api/check_damage_test.cc
   tsan_environment.cc)
 
-shapedb_test(index_tests index/nearest_index_test.cc)
+shapedb_test(index_tests index/nearest_index_test.cc index/rlist_maintainer_test.cc)
 
 shapedb_test(fault_injection_tests api/fault_injection_test.cc storage/fault_fs.cc)
 

@@ -117,6 +117,7 @@ void RunModel(const Data& data, std::uint64_t seed) {
       in.erase(it);
     }
     ASSERT_NO_FATAL_FAILURE(ExpectSameAnswers(*tree, *brute, data, rng, 40));
+    if (step == 2) tree->Optimize();  // renumbered nodes answer the same
   }
   // Empty it completely, then refill: the root goes too.
   for (std::size_t i : in) ASSERT_OK(tree->Remove(data.labels[i]));

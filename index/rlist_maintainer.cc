@@ -1,0 +1,219 @@
+#include "index/rlist_maintainer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace shapedb::index {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+}  // namespace
+
+RListMaintainer::RListMaintainer(int dimension, RListOptions options)
+    : d_(dimension), options_(options), tree_(NewCoverTree(dimension)) {
+  if (options_.spare < 0) options_.spare = options_.r / 2;
+  options_.n = std::max(options_.n, options_.r);
+}
+
+std::pair<double, std::uint64_t> RListMaintainer::Threshold(const std::vector<MeshNeighbor>& list) const {
+  // A list shorter than R holds every other classified mesh, so any new one enters it.
+  if (static_cast<int>(list.size()) < options_.r) return {kInf, std::numeric_limits<std::uint64_t>::max()};
+  return {list.back().distance, list.back().mesh};
+}
+
+MeshNeighbor RListMaintainer::MeshDistance(const float* x, std::uint64_t mesh) const {
+  const MeshEntry& m = meshes_.at(mesh);
+  MeshNeighbor best{kInf, mesh, 0};
+  for (std::size_t p = 0; p < Rows(m); ++p) {
+    const double dist = Distance(x, &m.descriptors[p * static_cast<std::size_t>(d_)], d_);
+    if (dist < best.distance) best = {dist, mesh, static_cast<std::uint32_t>(p)};
+  }
+  return best;
+}
+
+double RListMaintainer::ComputeScore(Label label, const std::vector<MeshNeighbor>& list) const {
+  const int own = meshes_.at(label.mesh).class_id;
+  std::vector<int> ranks;
+  const std::size_t n = std::min(list.size(), static_cast<std::size_t>(options_.r));
+  for (std::size_t i = 0; i < n; ++i) {
+    if (meshes_.at(list[i].mesh).class_id == own) ranks.push_back(static_cast<int>(i) + 1);
+  }
+  return engine::ScoreRanks(options_.metric, ranks, class_size_.at(own), options_.r);
+}
+
+void RListMaintainer::SetList(Label label, std::vector<MeshNeighbor> list) {
+  auto it = lists_.find(label);
+  if (it != lists_.end()) {
+    by_threshold_.erase({Threshold(it->second), label});
+    for (const MeshNeighbor& e : it->second) dependents_[e.mesh].erase(label);
+    it->second = std::move(list);
+  } else {
+    it = lists_.emplace(label, std::move(list)).first;
+  }
+  for (const MeshNeighbor& e : it->second) dependents_[e.mesh].insert(label);
+  by_threshold_.insert({Threshold(it->second), label});
+}
+
+void RListMaintainer::Rescore(int class_id, RListChanges* changes) {
+  for (const auto& [id, m] : meshes_) {
+    if (m.class_id != class_id) continue;
+    for (std::size_t p = 0; p < Rows(m); ++p) changes->scores.insert({id, static_cast<std::uint32_t>(p)});
+  }
+  for (const Label& l : changes->lists) changes->scores.insert(l);
+  for (auto it = changes->scores.begin(); it != changes->scores.end();) {
+    const auto list = lists_.find(*it);
+    if (list == lists_.end()) {  // a removed mesh's own descriptor
+      it = changes->scores.erase(it);
+      continue;
+    }
+    scores_[*it] = ComputeScore(*it, list->second);
+    changes->meshes.insert(it->mesh);
+    ++it;
+  }
+}
+
+Status RListMaintainer::Insert(std::uint64_t mesh, int class_id, const std::vector<float>& descriptors,
+                               RListChanges* changes) {
+  if (meshes_.contains(mesh)) return Status::AlreadyExists("mesh " + std::to_string(mesh) + " is already indexed");
+  if (class_id < 0) return Status::InvalidArgument("only classified meshes take part in distinction");
+  if (descriptors.empty() || descriptors.size() % static_cast<std::size_t>(d_) != 0) {
+    return Status::InvalidArgument("descriptors must be a non-empty #P by " + std::to_string(d_) + " matrix");
+  }
+  if (!std::all_of(descriptors.begin(), descriptors.end(), [](float v) { return std::isfinite(v); })) {
+    return Status::InvalidArgument("descriptors have a non-finite component");
+  }
+  RListChanges local;
+  RListChanges& out = changes ? *changes : local;
+  const std::size_t rows = descriptors.size() / static_cast<std::size_t>(d_);
+  const auto limit = static_cast<std::size_t>(options_.r + options_.spare);
+
+  // Existing descriptors whose lists the new mesh may enter: those among the N nearest of
+  // some new descriptor y that it beats there, and every one whose threshold is at least the
+  // N-th neighbour's distance of some y (it could be entered from farther away, §6.2.4).
+  std::set<Label> candidates;
+  for (std::size_t j = 0; j < rows; ++j) {
+    const float* y = &descriptors[j * static_cast<std::size_t>(d_)];
+    const std::vector<Neighbor> near = tree_->KNearest(y, static_cast<std::size_t>(options_.n));
+    const double dn = near.size() == static_cast<std::size_t>(options_.n) ? near.back().distance : -kInf;
+    for (const Neighbor& x : near) {
+      if (std::pair{x.distance, mesh} < Threshold(lists_.at(x.label))) candidates.insert(x.label);
+    }
+    if (dn == -kInf) continue;  // every indexed descriptor was among the N nearest
+    for (const auto& [threshold, label] : by_threshold_) {
+      if (threshold.first < dn) break;
+      candidates.insert(label);
+    }
+  }
+  if (tree_->size() <= static_cast<std::size_t>(options_.n)) {
+    for (const auto& [label, list] : lists_) candidates.insert(label);
+  }
+
+  meshes_[mesh] = MeshEntry{class_id, descriptors};
+  ++class_size_[class_id];
+  for (const Label& x : candidates) {
+    const MeshNeighbor e = MeshDistance(&meshes_.at(x.mesh).descriptors[x.point * static_cast<std::size_t>(d_)], mesh);
+    const std::vector<MeshNeighbor>& old = lists_.at(x);
+    if (!(std::pair{e.distance, e.mesh} < Threshold(old))) continue;
+    std::vector<MeshNeighbor> list = old;
+    list.insert(std::upper_bound(list.begin(), list.end(), e), e);
+    if (list.size() > limit) list.pop_back();
+    SetList(x, std::move(list));
+    out.lists.insert(x);
+  }
+  // The new mesh's own lists, then its descriptors become searchable.
+  for (std::size_t j = 0; j < rows; ++j) {
+    const Label l{mesh, static_cast<std::uint32_t>(j)};
+    SetList(l, tree_->NearestMeshes(&descriptors[j * static_cast<std::size_t>(d_)], limit, mesh, nullptr));
+    out.lists.insert(l);
+  }
+  for (std::size_t j = 0; j < rows; ++j) {
+    SHAPEDB_RETURN_IF_ERROR(tree_->Insert({mesh, static_cast<std::uint32_t>(j)}, &descriptors[j * static_cast<std::size_t>(d_)]));
+  }
+  Rescore(class_id, &out);
+  return Status::OK();
+}
+
+Status RListMaintainer::Remove(std::uint64_t mesh, RListChanges* changes) {
+  const auto found = meshes_.find(mesh);
+  if (found == meshes_.end()) return Status::NotFound("mesh " + std::to_string(mesh) + " is not indexed");
+  RListChanges local;
+  RListChanges& out = changes ? *changes : local;
+  const int class_id = found->second.class_id;
+  const std::size_t rows = Rows(found->second);
+  for (std::size_t j = 0; j < rows; ++j) {
+    const Label l{mesh, static_cast<std::uint32_t>(j)};
+    SHAPEDB_RETURN_IF_ERROR(tree_->Remove(l));
+    auto it = lists_.find(l);
+    by_threshold_.erase({Threshold(it->second), l});
+    for (const MeshNeighbor& e : it->second) dependents_[e.mesh].erase(l);
+    lists_.erase(it);
+    scores_.erase(l);
+  }
+  meshes_.erase(found);
+  if (--class_size_[class_id] == 0) class_size_.erase(class_id);
+  const std::set<Label> dependents = std::move(dependents_[mesh]);
+  dependents_.erase(mesh);
+  const auto limit = static_cast<std::size_t>(options_.r + options_.spare);
+  const std::size_t others = meshes_.size() - 1;  // for a dependent: every mesh but its own
+  for (const Label& x : dependents) {
+    std::vector<MeshNeighbor> list = lists_.at(x);
+    list.erase(std::find_if(list.begin(), list.end(), [&](const MeshNeighbor& e) { return e.mesh == mesh; }));
+    if (static_cast<int>(list.size()) < options_.r && list.size() < others) {
+      // The spare entries are used up: search again.
+      list = tree_->NearestMeshes(&meshes_.at(x.mesh).descriptors[x.point * static_cast<std::size_t>(d_)], limit, x.mesh, nullptr);
+    }
+    SetList(x, std::move(list));
+    out.lists.insert(x);
+  }
+  if (class_size_.contains(class_id)) Rescore(class_id, &out);
+  for (const Label& l : out.lists) {
+    if (lists_.contains(l) && !out.scores.contains(l)) {
+      scores_[l] = ComputeScore(l, lists_.at(l));
+      out.scores.insert(l);
+      out.meshes.insert(l.mesh);
+    }
+  }
+  return Status::OK();
+}
+
+const std::vector<MeshNeighbor>* RListMaintainer::List(Label label) const {
+  const auto it = lists_.find(label);
+  return it == lists_.end() ? nullptr : &it->second;
+}
+
+double RListMaintainer::Score(Label label) const {
+  const auto it = scores_.find(label);
+  return it == scores_.end() ? std::nan("") : it->second;
+}
+
+RListMaintainer::Snapshot RListMaintainer::Export() const {
+  Snapshot s;
+  for (const auto& [label, list] : lists_) {
+    s.lists[label].assign(list.begin(), list.begin() + static_cast<std::ptrdiff_t>(std::min(list.size(), static_cast<std::size_t>(options_.r))));
+  }
+  s.scores = scores_;
+  return s;
+}
+
+RListMaintainer::Snapshot RListMaintainer::FromScratch() const {
+  Snapshot s;
+  for (const auto& [id, m] : meshes_) {
+    for (std::size_t p = 0; p < Rows(m); ++p) {
+      const Label l{id, static_cast<std::uint32_t>(p)};
+      const float* x = &m.descriptors[p * static_cast<std::size_t>(d_)];
+      std::vector<MeshNeighbor> all;
+      for (const auto& [other, unused] : meshes_) {
+        if (other != id) all.push_back(MeshDistance(x, other));
+      }
+      std::sort(all.begin(), all.end());
+      if (all.size() > static_cast<std::size_t>(options_.r)) all.resize(static_cast<std::size_t>(options_.r));
+      s.scores[l] = ComputeScore(l, all);
+      s.lists[l] = std::move(all);
+    }
+  }
+  return s;
+}
+
+}  // namespace shapedb::index

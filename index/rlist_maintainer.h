@@ -1,0 +1,93 @@
+// Exact maintenance of R-truncated distinction at one scale (dissertation §6.2, SPEC 3):
+// every descriptor of a classified mesh keeps its R-list, the R nearest other classified
+// meshes with the distance of their nearest descriptor, sorted by (distance, mesh), and its
+// truncated distinction score (the metric over the first R, normalized by the full ideal).
+// Internally a list holds the exact first L meshes for some R <= L <= R + spare (or all of
+// them when fewer exist); a removal that leaves fewer than R searches the cover tree again.
+// Inserting or removing a classified mesh updates exactly the lists it enters or leaves, and
+// rescored every descriptor whose class changed size; the result always equals a computation
+// from scratch on the same descriptors (RListMaintainer::FromScratch, the oracle).
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <set>
+#include <unordered_map>
+#include <vector>
+
+#include "engine/distinction/metrics.h"
+#include "index/nearest_index.h"
+
+namespace shapedb::index {
+
+struct RListOptions {
+  int r = 128;                 // meshes per list
+  int n = 256;                 // neighbours of a new descriptor examined directly (N >= R)
+  int spare = -1;              // extra entries kept beyond R, so that most removals only shorten
+                               // a list instead of searching again; < 0: R / 2
+  engine::DistinctionMetric metric = engine::DistinctionMetric::kDcg;
+};
+
+// What an insert or remove changed, for the caller to write and to measure.
+struct RListChanges {
+  std::set<Label> lists;   // descriptors whose R-list changed (the new mesh's own included)
+  std::set<Label> scores;  // descriptors whose score changed or was rescored
+  std::set<std::uint64_t> meshes;  // meshes owning any of them (their selections may change)
+};
+
+class RListMaintainer {
+ public:
+  RListMaintainer(int dimension, RListOptions options);
+
+  // Adds a classified mesh: its #P by dimension descriptors (row-major floats) and class.
+  [[nodiscard]] Status Insert(std::uint64_t mesh, int class_id, const std::vector<float>& descriptors,
+                              RListChanges* changes);
+  // Removes a mesh added before.
+  [[nodiscard]] Status Remove(std::uint64_t mesh, RListChanges* changes);
+
+  // The R-list and score of a descriptor; null / NaN when it is not indexed.
+  [[nodiscard]] const std::vector<MeshNeighbor>* List(Label label) const;
+  [[nodiscard]] double Score(Label label) const;
+  [[nodiscard]] std::size_t descriptor_count() const { return lists_.size(); }
+  [[nodiscard]] std::size_t mesh_count() const { return meshes_.size(); }
+  [[nodiscard]] const RListOptions& options() const { return options_; }
+
+  // Every list and score computed from nothing, by brute force, for the given meshes: the
+  // oracle the maintained state must equal.
+  struct Snapshot {
+    std::map<Label, std::vector<MeshNeighbor>> lists;
+    std::map<Label, double> scores;
+  };
+  [[nodiscard]] Snapshot Export() const;
+  [[nodiscard]] Snapshot FromScratch() const;
+
+ private:
+  struct MeshEntry {
+    int class_id = -1;
+    std::vector<float> descriptors;  // #P by d
+  };
+  [[nodiscard]] std::size_t Rows(const MeshEntry& m) const { return m.descriptors.size() / static_cast<std::size_t>(d_); }
+  // The list's threshold: (distance, mesh) of its last entry, or +inf while it is short.
+  [[nodiscard]] std::pair<double, std::uint64_t> Threshold(const std::vector<MeshNeighbor>& list) const;
+  void SetList(Label label, std::vector<MeshNeighbor> list);
+  [[nodiscard]] double ComputeScore(Label label, const std::vector<MeshNeighbor>& list) const;
+  // Distance from a descriptor to a mesh's nearest descriptor, and which one (lower point on ties).
+  [[nodiscard]] MeshNeighbor MeshDistance(const float* x, std::uint64_t mesh) const;
+  void Rescore(int class_id, RListChanges* changes);
+
+  int d_;
+  RListOptions options_;
+  std::unique_ptr<NearestIndex> tree_;
+  std::map<std::uint64_t, MeshEntry> meshes_;
+  std::map<int, int> class_size_;
+  std::map<Label, std::vector<MeshNeighbor>> lists_;
+  std::map<Label, double> scores_;
+  // Lists by threshold, largest first, so that the descriptors a far-away new one could still
+  // enter are found without a scan (§6.2.4).
+  std::set<std::pair<std::pair<double, std::uint64_t>, Label>, std::greater<>> by_threshold_;
+  // mesh -> descriptors whose lists hold it (removal refreshes exactly these).
+  std::unordered_map<std::uint64_t, std::set<Label>> dependents_;
+};
+
+}  // namespace shapedb::index
