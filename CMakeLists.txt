@@ -62,7 +62,7 @@ find_package(PNG REQUIRED)
 # Warnings for our own targets only (generated Cap'n Proto code is not ours to fix).
 set(SHAPEDB_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wconversion -Wno-sign-conversion
   -Wno-missing-field-initializers  # designated initializers of Options structs rely on defaults
-  -Wno-maybe-uninitialized)        # GCC 12 reports false positives inside Eigen's AVX-512 code
+  $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)  # GCC 12: false positives inside Eigen's AVX-512 code
 
 # ---- the library ----------------------------------------------------------
 add_library(shapedb)
@@ -72,7 +72,7 @@ set_target_properties(shapedb PROPERTIES
   OUTPUT_NAME shapedb)
 target_compile_options(shapedb PRIVATE ${SHAPEDB_WARNINGS})
 # Catch missing symbols when the library is linked, not when a consumer is.
-if(BUILD_SHARED_LIBS AND NOT SHAPEDB_SANITIZE)
+if(BUILD_SHARED_LIBS AND NOT SHAPEDB_SANITIZE AND NOT SHAPEDB_FUZZ)
   target_link_options(shapedb PRIVATE -Wl,--no-undefined)
 endif()
 target_include_directories(shapedb

@@ -2,9 +2,10 @@
 // (dissertation §6.2, Figure 6.3): the classified meshes minus 50 held back are inserted one by
 // one, then each held-back mesh is inserted and removed again. Prints, per R, the median and
 // p90 time per insert and per remove (in memory: descriptor computation and the store write
-// excluded) and the fraction of the database's descriptors whose R-list the insert changed.
+// excluded), the fraction of the database's descriptors whose R-list (first R entries) the
+// insert changed, and the fraction rescored (lists changed, or their class grew).
 //
-//   build/bench/bench_maintenance --db .data/psb.db [--scale 1.0] [--r 16,32,128] [--n 256] [--held 50]
+//   build/bench/bench_maintenance --db .data/psb.db [--scale 1.0] [--r 16,32,128] [--held 50]
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -32,13 +33,12 @@ double Quantile(std::vector<double> v, double q) {
 int main(int argc, char** argv) {
   std::string path = ".data/psb.db", rs = "16,32,128";
   double scale = 1.0;
-  int n = 256, held = 50;
+  int held = 50;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i];
     if (a == "--db") path = argv[i + 1];
     if (a == "--scale") scale = std::stod(argv[i + 1]);
     if (a == "--r") rs = argv[i + 1];
-    if (a == "--n") n = std::stoi(argv[i + 1]);
     if (a == "--held") held = std::stoi(argv[i + 1]);
   }
   shapedb::Options o;
@@ -82,16 +82,15 @@ int main(int argc, char** argv) {
   for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
   for (std::size_t i = order.size(); i > 1; --i) std::swap(order[i - 1], order[static_cast<std::size_t>(rng.UniformInt(0, static_cast<std::int64_t>(i) - 1))]);
   const std::vector<std::size_t> held_back(order.begin(), order.begin() + held), base(order.begin() + held, order.end());
-  std::printf("scale %g: %zu classified meshes, %zu held back, %d-dimensional descriptors, N = %d\n", scale, meshes.size(),
-              held_back.size(), d, n);
+  std::printf("scale %g: %zu classified meshes, %zu held back, %d-dimensional descriptors\n", scale, meshes.size(),
+              held_back.size(), d);
   std::printf("%5s %10s %10s %10s %10s %10s %12s %12s %10s\n", "R", "load s", "ins med s", "ins p90 s", "rem med s",
-              "rem p90 s", "lists chg %", "p90 chg %", "rescored %");
+              "rem p90 s", "R-lists chg %", "p90 chg %", "rescored %");
   std::stringstream list(rs);
   std::string item;
   while (std::getline(list, item, ',')) {
     shapedb::index::RListOptions ro;
     ro.r = std::stoi(item);
-    ro.n = n;
     shapedb::index::RListMaintainer m(d, ro);
     auto t0 = Clock::now();
     for (std::size_t i : base) (void)m.Insert(meshes[i].id, meshes[i].class_id, meshes[i].rows, nullptr);
@@ -108,7 +107,7 @@ int main(int argc, char** argv) {
         return 1;
       }
       const auto own = meshes[i].rows.size() / static_cast<std::size_t>(d);
-      changed.push_back(100.0 * static_cast<double>(c.lists.size() - own) / before);
+      changed.push_back(100.0 * static_cast<double>(c.prefixes.size() - own) / before);
       rescored.push_back(100.0 * static_cast<double>(c.scores.size() - own) / before);
       t0 = Clock::now();
       (void)m.Remove(meshes[i].id, nullptr);

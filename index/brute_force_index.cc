@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <unordered_map>
 
@@ -36,6 +37,7 @@ class BruteForceIndex final : public NearestIndex {
     }
     where_[label] = labels_.size();
     labels_.push_back(label);
+    weights_.push_back(-std::numeric_limits<double>::infinity());
     data_.insert(data_.end(), v, v + d_);
     return Status::OK();
   }
@@ -47,10 +49,12 @@ class BruteForceIndex final : public NearestIndex {
     where_.erase(it);
     if (i != last) {
       labels_[i] = labels_[last];
+      weights_[i] = weights_[last];
       std::copy_n(data_.begin() + static_cast<std::ptrdiff_t>(last * d_), d_, data_.begin() + static_cast<std::ptrdiff_t>(i * d_));
       where_[labels_[i]] = i;
     }
     labels_.pop_back();
+    weights_.pop_back();
     data_.resize(labels_.size() * static_cast<std::size_t>(d_));
     return Status::OK();
   }
@@ -68,6 +72,22 @@ class BruteForceIndex final : public NearestIndex {
     std::erase_if(all, [r](const Neighbor& n) { return n.distance > r; });
     std::sort(all.begin(), all.end());
     return all;
+  }
+
+  Status SetWeight(Label label, double weight) override {
+    const auto it = where_.find(label);
+    if (it == where_.end()) return Status::NotFound("descriptor not indexed");
+    weights_[it->second] = weight;
+    return Status::OK();
+  }
+
+  std::vector<Neighbor> ReverseRange(const float* q) const override {
+    std::vector<Neighbor> all = All(q), out;
+    for (std::size_t i = 0; i < all.size(); ++i) {
+      if (all[i].distance <= weights_[i]) out.push_back(all[i]);
+    }
+    std::sort(out.begin(), out.end());
+    return out;
   }
 
   std::vector<MeshNeighbor> NearestMeshes(const float* q, std::size_t r, std::uint64_t exclude,
@@ -104,6 +124,7 @@ class BruteForceIndex final : public NearestIndex {
   int d_;
   mutable std::atomic<std::uint64_t> evaluations_{0};
   std::vector<Label> labels_;
+  std::vector<double> weights_;
   std::vector<float> data_;
   std::map<Label, std::size_t> where_;
 };

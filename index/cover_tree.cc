@@ -72,6 +72,7 @@ class CoverTree final : public NearestIndex {
         const int sibling = node.children[i];
         nodes_[sibling].parent = replacement;
         c.children.push_back(sibling);
+        c.max_weight = std::max(c.max_weight, nodes_[sibling].max_weight);
       }
     }
     if (parent < 0) {
@@ -125,6 +126,48 @@ class CoverTree final : public NearestIndex {
     return out;
   }
 
+  Status SetWeight(Label label, double weight) override {
+    const auto it = where_.find(label);
+    if (it == where_.end()) return Status::NotFound("descriptor not indexed");
+    int n = it->second;
+    const double old = nodes_[n].weight;
+    nodes_[n].weight = weight;
+    if (weight >= old) {
+      // Raise the bounds on the way up until one already covers it.
+      for (; n >= 0 && nodes_[n].max_weight < weight; n = nodes_[n].parent) nodes_[n].max_weight = weight;
+      return Status::OK();
+    }
+    // Lowered: recompute bounds upwards while this subtree may have been what set them
+    // (a stale bound is still an upper bound, only a weaker one).
+    for (; n >= 0; n = nodes_[n].parent) {
+      double m = nodes_[n].weight;
+      for (int c : nodes_[n].children) m = std::max(m, nodes_[c].max_weight);
+      if (m == nodes_[n].max_weight) break;
+      const double was = nodes_[n].max_weight;
+      nodes_[n].max_weight = m;
+      if (nodes_[n].parent >= 0 && nodes_[nodes_[n].parent].max_weight != was) break;
+    }
+    return Status::OK();
+  }
+
+  std::vector<Neighbor> ReverseRange(const float* q) const override {
+    std::vector<Neighbor> out;
+    if (root_ < 0) return out;
+    std::vector<std::pair<int, double>> stack{{root_, QueryDistance(q, root_)}};
+    while (!stack.empty()) {
+      const auto [n, dn] = stack.back();
+      stack.pop_back();
+      if (dn <= nodes_[n].weight) out.push_back({dn, nodes_[n].label});
+      for (int c : nodes_[n].children) {
+        if (nodes_[c].max_weight == -kInfinity) continue;
+        const double dc = QueryDistance(q, c);
+        if (LowerBound(dc, nodes_[c].max_dist) <= nodes_[c].max_weight) stack.emplace_back(c, dc);
+      }
+    }
+    std::sort(out.begin(), out.end());
+    return out;
+  }
+
   std::vector<MeshNeighbor> NearestMeshes(const float* q, std::size_t r, std::uint64_t exclude,
                                           const MeshFilter& filter) const override {
     if (r == 0) return {};
@@ -169,6 +212,8 @@ class CoverTree final : public NearestIndex {
     int level = 0;
     int parent = -1;
     double max_dist = 0;  // >= the distance to every descendant
+    double weight = -kInfinity;   // the caller's reach of this descriptor (ReverseRange)
+    double max_weight = -kInfinity;  // >= the weight of this node and every descendant
     std::vector<int> children;
   };
 

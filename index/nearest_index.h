@@ -52,6 +52,12 @@ class NearestIndex {
   [[nodiscard]] virtual int dimension() const = 0;
   // Number of indexed descriptors.
   [[nodiscard]] virtual std::size_t size() const = 0;
+  // Sets a descriptor's weight, its reach for ReverseRange (initially -infinity: reaches
+  // nothing); fails with NotFound if the label is not indexed.
+  [[nodiscard]] virtual Status SetWeight(Label label, double weight) = 0;
+  // Every descriptor x with distance(q, x) <= weight(x), sorted: the descriptors that q falls
+  // within the reach of (with weights = R-list thresholds, the lists a new descriptor enters).
+  [[nodiscard]] virtual std::vector<Neighbor> ReverseRange(const float* q) const = 0;
   // Reorganizes memory for faster queries (after a bulk load); answers do not change.
   virtual void Optimize() {}
   // Distances computed by queries so far (a measure of an index's work).

@@ -14,7 +14,6 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 RListMaintainer::RListMaintainer(int dimension, RListOptions options)
     : d_(dimension), options_(options), tree_(NewCoverTree(dimension)) {
   if (options_.spare < 0) options_.spare = options_.r / 2;
-  options_.n = std::max(options_.n, options_.r);
 }
 
 std::pair<double, std::uint64_t> RListMaintainer::Threshold(const std::vector<MeshNeighbor>& list) const {
@@ -46,14 +45,13 @@ double RListMaintainer::ComputeScore(Label label, const std::vector<MeshNeighbor
 void RListMaintainer::SetList(Label label, std::vector<MeshNeighbor> list) {
   auto it = lists_.find(label);
   if (it != lists_.end()) {
-    by_threshold_.erase({Threshold(it->second), label});
     for (const MeshNeighbor& e : it->second) dependents_[e.mesh].erase(label);
     it->second = std::move(list);
   } else {
     it = lists_.emplace(label, std::move(list)).first;
   }
   for (const MeshNeighbor& e : it->second) dependents_[e.mesh].insert(label);
-  by_threshold_.insert({Threshold(it->second), label});
+  (void)tree_->SetWeight(label, Threshold(it->second).first);  // indexed: SetList follows Insert
 }
 
 void RListMaintainer::Rescore(int class_id, RListChanges* changes) {
@@ -89,25 +87,13 @@ Status RListMaintainer::Insert(std::uint64_t mesh, int class_id, const std::vect
   const std::size_t rows = descriptors.size() / static_cast<std::size_t>(d_);
   const auto limit = static_cast<std::size_t>(options_.r + options_.spare);
 
-  // Existing descriptors whose lists the new mesh may enter: those among the N nearest of
-  // some new descriptor y that it beats there, and every one whose threshold is at least the
-  // N-th neighbour's distance of some y (it could be entered from farther away, §6.2.4).
+  // Existing descriptors whose lists the new mesh may enter: those whose threshold some new
+  // descriptor falls within. Each list's threshold is its descriptor's weight in the tree,
+  // whose per-subtree bounds find them without a scan (our exact form of §6.2.4's N
+  // neighbours plus ordered index of Rdist).
   std::set<Label> candidates;
   for (std::size_t j = 0; j < rows; ++j) {
-    const float* y = &descriptors[j * static_cast<std::size_t>(d_)];
-    const std::vector<Neighbor> near = tree_->KNearest(y, static_cast<std::size_t>(options_.n));
-    const double dn = near.size() == static_cast<std::size_t>(options_.n) ? near.back().distance : -kInf;
-    for (const Neighbor& x : near) {
-      if (std::pair{x.distance, mesh} < Threshold(lists_.at(x.label))) candidates.insert(x.label);
-    }
-    if (dn == -kInf) continue;  // every indexed descriptor was among the N nearest
-    for (const auto& [threshold, label] : by_threshold_) {
-      if (threshold.first < dn) break;
-      candidates.insert(label);
-    }
-  }
-  if (tree_->size() <= static_cast<std::size_t>(options_.n)) {
-    for (const auto& [label, list] : lists_) candidates.insert(label);
+    for (const Neighbor& x : tree_->ReverseRange(&descriptors[j * static_cast<std::size_t>(d_)])) candidates.insert(x.label);
   }
 
   meshes_[mesh] = MeshEntry{class_id, descriptors};
@@ -117,19 +103,22 @@ Status RListMaintainer::Insert(std::uint64_t mesh, int class_id, const std::vect
     const std::vector<MeshNeighbor>& old = lists_.at(x);
     if (!(std::pair{e.distance, e.mesh} < Threshold(old))) continue;
     std::vector<MeshNeighbor> list = old;
-    list.insert(std::upper_bound(list.begin(), list.end(), e), e);
+    const auto at = std::upper_bound(list.begin(), list.end(), e);
+    if (at - list.begin() < options_.r) out.prefixes.insert(x);
+    list.insert(at, e);
     if (list.size() > limit) list.pop_back();
     SetList(x, std::move(list));
     out.lists.insert(x);
   }
-  // The new mesh's own lists, then its descriptors become searchable.
+  // The new descriptors become searchable, then get their own lists (which exclude them).
+  for (std::size_t j = 0; j < rows; ++j) {
+    SHAPEDB_RETURN_IF_ERROR(tree_->Insert({mesh, static_cast<std::uint32_t>(j)}, &descriptors[j * static_cast<std::size_t>(d_)]));
+  }
   for (std::size_t j = 0; j < rows; ++j) {
     const Label l{mesh, static_cast<std::uint32_t>(j)};
     SetList(l, tree_->NearestMeshes(&descriptors[j * static_cast<std::size_t>(d_)], limit, mesh, nullptr));
     out.lists.insert(l);
-  }
-  for (std::size_t j = 0; j < rows; ++j) {
-    SHAPEDB_RETURN_IF_ERROR(tree_->Insert({mesh, static_cast<std::uint32_t>(j)}, &descriptors[j * static_cast<std::size_t>(d_)]));
+    out.prefixes.insert(l);
   }
   Rescore(class_id, &out);
   return Status::OK();
@@ -146,7 +135,6 @@ Status RListMaintainer::Remove(std::uint64_t mesh, RListChanges* changes) {
     const Label l{mesh, static_cast<std::uint32_t>(j)};
     SHAPEDB_RETURN_IF_ERROR(tree_->Remove(l));
     auto it = lists_.find(l);
-    by_threshold_.erase({Threshold(it->second), l});
     for (const MeshNeighbor& e : it->second) dependents_[e.mesh].erase(l);
     lists_.erase(it);
     scores_.erase(l);
@@ -159,7 +147,9 @@ Status RListMaintainer::Remove(std::uint64_t mesh, RListChanges* changes) {
   const std::size_t others = meshes_.size() - 1;  // for a dependent: every mesh but its own
   for (const Label& x : dependents) {
     std::vector<MeshNeighbor> list = lists_.at(x);
-    list.erase(std::find_if(list.begin(), list.end(), [&](const MeshNeighbor& e) { return e.mesh == mesh; }));
+    const auto at = std::find_if(list.begin(), list.end(), [&](const MeshNeighbor& e) { return e.mesh == mesh; });
+    if (at - list.begin() < options_.r) out.prefixes.insert(x);
+    list.erase(at);
     if (static_cast<int>(list.size()) < options_.r && list.size() < others) {
       // The spare entries are used up: search again.
       list = tree_->NearestMeshes(&meshes_.at(x.mesh).descriptors[x.point * static_cast<std::size_t>(d_)], limit, x.mesh, nullptr);

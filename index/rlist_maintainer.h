@@ -23,7 +23,6 @@ namespace shapedb::index {
 
 struct RListOptions {
   int r = 128;                 // meshes per list
-  int n = 256;                 // neighbours of a new descriptor examined directly (N >= R)
   int spare = -1;              // extra entries kept beyond R, so that most removals only shorten
                                // a list instead of searching again; < 0: R / 2
   engine::DistinctionMetric metric = engine::DistinctionMetric::kDcg;
@@ -31,7 +30,8 @@ struct RListOptions {
 
 // What an insert or remove changed, for the caller to write and to measure.
 struct RListChanges {
-  std::set<Label> lists;   // descriptors whose R-list changed (the new mesh's own included)
+  std::set<Label> lists;   // descriptors whose list changed, spare entries included (and the new mesh's own)
+  std::set<Label> prefixes;  // of those, the ones whose first R entries (the R-list proper) changed
   std::set<Label> scores;  // descriptors whose score changed or was rescored
   std::set<std::uint64_t> meshes;  // meshes owning any of them (their selections may change)
 };
@@ -83,9 +83,6 @@ class RListMaintainer {
   std::map<int, int> class_size_;
   std::map<Label, std::vector<MeshNeighbor>> lists_;
   std::map<Label, double> scores_;
-  // Lists by threshold, largest first, so that the descriptors a far-away new one could still
-  // enter are found without a scan (§6.2.4).
-  std::set<std::pair<std::pair<double, std::uint64_t>, Label>, std::greater<>> by_threshold_;
   // mesh -> descriptors whose lists hold it (removal refreshes exactly these).
   std::unordered_map<std::uint64_t, std::set<Label>> dependents_;
 };

@@ -12,7 +12,7 @@ set(SHAPEDB_TEST_DEFINES
 function(shapedb_test name)
   add_executable(${name} ${ARGN})
   # GCC 12 reports false -Wrestrict/-Wmaybe-uninitialized inside libstdc++ at -O2 in tests.
-  target_compile_options(${name} PRIVATE ${SHAPEDB_WARNINGS} -Wno-restrict -Wno-maybe-uninitialized)
+  target_compile_options(${name} PRIVATE ${SHAPEDB_WARNINGS} "$<$<CXX_COMPILER_ID:GNU>:-Wno-restrict;-Wno-maybe-uninitialized>")
   target_include_directories(${name} PRIVATE ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
   target_compile_definitions(${name} PRIVATE ${SHAPEDB_TEST_DEFINES})
   target_link_libraries(${name} PRIVATE shapedb GTest::gtest_main GTest::gmock ${SHAPEDB_ROCKSDB}

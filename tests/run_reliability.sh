@@ -29,6 +29,10 @@ if want tsan; then
 fi
 
 if want fuzz; then
+  if ! command -v clang++ >/dev/null || [ ! -e /usr/lib/llvm-14/lib/clang/14.0.6/lib/linux/libclang_rt.fuzzer-x86_64.a ]; then
+    SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO=sudo
+    $SUDO apt-get update && DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y --no-install-recommends clang libclang-rt-14-dev
+  fi
   CC=clang CXX=clang++ cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSHAPEDB_FUZZ=ON \
     -DSHAPEDB_BUILD_BENCH=OFF -DSHAPEDB_BUILD_TESTS=ON >/dev/null
   cmake --build build-fuzz -j"$JOBS" --target mesh_fuzzer cla_fuzzer records_fuzzer

@@ -86,6 +86,7 @@ void ExpectSameAnswers(const NearestIndex& tree, const NearestIndex& brute, cons
     const std::uint64_t exclude = static_cast<std::uint64_t>(rng.UniformInt(0, 10));
     const std::size_t r = static_cast<std::size_t>(rng.UniformInt(1, 30));
     EXPECT_EQ(tree.NearestMeshes(q.data(), r, exclude, nullptr), brute.NearestMeshes(q.data(), r, exclude, nullptr));
+    EXPECT_EQ(tree.ReverseRange(q.data()), brute.ReverseRange(q.data())) << "query " << t;
     const MeshFilter odd = [](std::uint64_t m) { return m % 2 == 1; };
     EXPECT_EQ(tree.NearestMeshes(q.data(), r, exclude, odd), brute.NearestMeshes(q.data(), r, exclude, odd));
   }
@@ -115,6 +116,13 @@ void RunModel(const Data& data, std::uint64_t seed) {
       ASSERT_OK(brute->Remove(data.labels[*it]));
       out.insert(*it);
       in.erase(it);
+    }
+    // Weights (reaches) on a random half, raised and lowered.
+    for (std::size_t i : in) {
+      if (rng.Uniform() < 0.5) continue;
+      const double w = rng.Uniform(0, 8) * (data.d > 10 ? 3 : 1);
+      ASSERT_OK(tree->SetWeight(data.labels[i], w));
+      ASSERT_OK(brute->SetWeight(data.labels[i], w));
     }
     ASSERT_NO_FATAL_FAILURE(ExpectSameAnswers(*tree, *brute, data, rng, 40));
     if (step == 2) tree->Optimize();  // renumbered nodes answer the same

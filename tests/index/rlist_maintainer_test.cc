@@ -48,7 +48,7 @@ void ExpectEqualsFromScratch(const RListMaintainer& m, const std::string& where)
 }
 
 struct Case {
-  int r, n, spare;
+  int r, spare;
 };
 
 class RListMaintainerTest : public ::testing::TestWithParam<Case> {};
@@ -59,7 +59,6 @@ TEST_P(RListMaintainerTest, EqualsFromScratchAfterEveryInsertAndRemove) {
   const std::vector<MeshData> meshes = MakeMeshes(static_cast<std::uint64_t>(c.r * 7 + c.spare), 40, 6, d, 4);
   RListOptions o;
   o.r = c.r;
-  o.n = c.n;
   o.spare = c.spare;
   RListMaintainer m(d, o);
   engine::Rng rng(99);
@@ -72,8 +71,15 @@ TEST_P(RListMaintainerTest, EqualsFromScratchAfterEveryInsertAndRemove) {
       const auto k = static_cast<std::size_t>(rng.UniformInt(0, static_cast<std::int64_t>(out.size()) - 1));
       const std::uint64_t id = out[k];
       out.erase(out.begin() + static_cast<std::ptrdiff_t>(k));
+      const RListMaintainer::Snapshot before = m.Export();
       ASSERT_OK(m.Insert(id, meshes[id - 1].class_id, meshes[id - 1].descriptors, &changes));
       in.push_back(id);
+      // `prefixes` names exactly the R-lists that changed.
+      const RListMaintainer::Snapshot after = m.Export();
+      for (const auto& [label, list] : after.lists) {
+        const bool changed = !before.lists.contains(label) || before.lists.at(label) != list;
+        ASSERT_EQ(changed, changes.prefixes.contains(label)) << "step " << step;
+      }
     } else {
       const auto k = static_cast<std::size_t>(rng.UniformInt(0, static_cast<std::int64_t>(in.size()) - 1));
       const std::uint64_t id = in[k];
@@ -87,9 +93,9 @@ TEST_P(RListMaintainerTest, EqualsFromScratchAfterEveryInsertAndRemove) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Sizes, RListMaintainerTest,
-                         ::testing::Values(Case{4, 4, 0}, Case{4, 8, 2}, Case{8, 8, -1}, Case{16, 32, 8}, Case{64, 64, 0}),
+                         ::testing::Values(Case{1, 0}, Case{4, 0}, Case{4, 2}, Case{8, -1}, Case{16, 8}, Case{64, 0}),
                          [](const ::testing::TestParamInfo<Case>& p) {
-                           return "R" + std::to_string(p.param.r) + "N" + std::to_string(p.param.n) + "S" +
+                           return "R" + std::to_string(p.param.r) + "S" +
                                   std::to_string(p.param.spare < 0 ? 99 : p.param.spare);
                          });
 
