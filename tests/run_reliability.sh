@@ -36,7 +36,7 @@ if want fuzz; then
   CC=clang CXX=clang++ cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSHAPEDB_FUZZ=ON \
     -DSHAPEDB_BUILD_BENCH=OFF -DSHAPEDB_BUILD_TESTS=ON >/dev/null
   cmake --build build-fuzz -j"$JOBS" --target mesh_fuzzer cla_fuzzer records_fuzzer
-  mkdir -p build-fuzz/crashes
+  rm -rf build-fuzz/crashes && mkdir -p build-fuzz/crashes
   for target in mesh cla records; do
     work=build-fuzz/corpus-$target
     mkdir -p "$work"

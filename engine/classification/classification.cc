@@ -1,4 +1,5 @@
 // The .cla format of the Princeton Shape Benchmark (see ../shared/data/psb/README.md).
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 #include <fstream>
@@ -71,6 +72,18 @@ Status ValidateClassification(const Classification& cla) {
   return Status::OK();
 }
 
+namespace {
+
+// Whether a name holds a control character (which no .cla writer can round-trip).
+bool HasControl(std::string_view token) {
+  return std::any_of(token.begin(), token.end(), [](char c) {
+    const auto u = static_cast<unsigned char>(c);
+    return u < 32 || u == 127;
+  });
+}
+
+}  // namespace
+
 Result<Classification> ParseClassification(std::string_view text, std::string_view source) {
   engine::TextScanner in(text, source, /*comment=*/'\0');
   const std::string_view magic = in.Next();
@@ -101,6 +114,7 @@ Result<Classification> ParseClassification(std::string_view text, std::string_vi
       return in.Truncated("expected class " + std::to_string(k + 1) + " of " + std::to_string(num_classes));
     }
     if (node.name == "0") return in.Error("'0' cannot be a class name (it means 'no parent')");
+    if (HasControl(node.name)) return in.Error("class name contains a control character");
     if (!names.insert(node.name).second) return in.Error("duplicate class '" + node.name + "'");
     const std::string_view parent = in.Next(true);
     if (parent.empty()) return in.Error("class '" + node.name + "' has no parent field");
@@ -122,6 +136,7 @@ Result<Classification> ParseClassification(std::string_view text, std::string_vi
                             std::to_string(count) + " of class '" + node.name + "'");
       }
       if (!in.AtEndOfLine()) return in.Error("expected one model id per line in class '" + node.name + "'");
+      if (HasControl(id)) return in.Error("model id in class '" + node.name + "' contains a control character");
       if (!models.insert(std::string(id)).second) {
         return in.Error("model " + std::string(id) + " is listed in more than one class");
       }

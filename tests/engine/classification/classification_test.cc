@@ -69,7 +69,11 @@ INSTANTIATE_TEST_SUITE_P(
         BadCla{"trailing", "PSB 1\n1 1\na 0 1\n5\nextra\n", "bad.cla:5: unexpected data after the 1 classes"},
         BadCla{"two_ids_on_a_line", "PSB 1\n1 2\na 0 2\n5 6\n", "bad.cla:4: expected one model id per line"},
         BadCla{"zero_name", "PSB 1\n1 0\n0 0 0\n", "'0' cannot be a class name"},
-        BadCla{"absurd", "PSB 1\n99999999 99999999\n", "more than the file can hold"}),
+        BadCla{"absurd", "PSB 1\n99999999 99999999\n", "more than the file can hold"},
+        // Regressions found by the .cla fuzzer: ids with control characters (a NUL there made
+        // format-then-parse differ) are refused.
+        BadCla{"control_in_model_id", "PSB 1\n1 1\na 0 1\n\x01" "1\n", "bad.cla:4: model id in class 'a' contains a control character"},
+        BadCla{"control_in_class", "PSB 1\n1 0\na\x7f 0 0\n", "class name contains a control character"}),
     [](const auto& param_info) { return std::string(param_info.param.name); });
 
 TEST(ClassificationTest, ValidateCatchesWhatTheParserWouldRefuse) {
