@@ -77,7 +77,9 @@ capnp::Data::Reader Bytes(const T* data, std::size_t count) {
 template <typename T>
 bool CopyBytes(capnp::Data::Reader data, T* out, std::size_t count) {
   if (data.size() != count * sizeof(T)) return false;
-  std::memcpy(out, data.begin(), data.size());
+  // An empty field may have a null pointer, and memcpy with null is undefined even for 0
+  // bytes (found by the record fuzzer under UBSan).
+  if (count > 0) std::memcpy(out, data.begin(), data.size());
   return true;
 }
 

@@ -164,7 +164,14 @@ Result<DescriptorBlock> DecodeDescriptorBlock(std::string_view bytes) {
     const std::uint64_t n = rows * cols;
     d.pca_generation = r.getPcaGeneration();
     const auto data = r.getData();
-    if (n > (std::uint64_t{1} << 32)) return Status::Corruption("descriptor record is implausibly large");
+    // Sizes are checked against the bytes actually present before anything is allocated, so
+    // a damaged header cannot ask for gigabytes (or a 0 x 4e9 matrix that takes minutes to
+    // scan; both found by the record fuzzer).
+    if (rows > (std::uint64_t{1} << 24) || cols > (std::uint64_t{1} << 16)) {
+      return Status::Corruption("descriptor record is implausibly large");
+    }
+    const std::uint64_t width = r.getEncoding() == sc::DescriptorRecord::Encoding::FLOAT16 ? 2 : 4;
+    if (data.size() != n * width) return Status::Corruption("descriptor record data does not match rows x cols");
     d.values.resize(static_cast<Eigen::Index>(rows), static_cast<Eigen::Index>(cols));
     if (r.getEncoding() == sc::DescriptorRecord::Encoding::FLOAT16) {
       d.half = true;
@@ -210,6 +217,9 @@ Result<PcaRecord> DecodePca(std::string_view bytes) {
     p.scale_index = r.getScaleIndex();
     const std::uint32_t in = r.getInputDim(), out = r.getOutputDim();
     if (in == 0 || out == 0 || out > in || in > 100000) return Status::Corruption("pca record has impossible dimensions");
+    if (r.getComponents().size() != std::uint64_t{in} * out * sizeof(float)) {
+      return Status::Corruption("pca record arrays do not match its dimensions");
+    }
     p.model.mean.resize(in);
     p.model.components.resize(out, in);
     p.model.variances.resize(out);

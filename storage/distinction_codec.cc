@@ -137,6 +137,9 @@ Result<LikelihoodModel> DecodeLikelihood(std::string_view bytes) {
     m.generation = in.getGeneration();
     const std::uint32_t d = in.getDim();
     if (d == 0 || d > 4096) return Status::Corruption("likelihood record has an impossible dimension");
+    if (in.getCovariance().size() != std::uint64_t{d} * d * sizeof(m.gaussian.covariance(0, 0))) {
+      return Status::Corruption("likelihood record arrays are malformed");
+    }
     m.gaussian.mean.resize(d);
     m.gaussian.covariance.resize(d, d);
     if (!CopyBytes(in.getMean(), m.gaussian.mean.data(), d) ||

@@ -1,4 +1,6 @@
 #include "storage/codec.h"
+#include "storage/descriptor_codec.h"
+#include "storage/capnp_util.h"
 
 #include <capnp/message.h>
 #include <capnp/serialize.h>
@@ -114,6 +116,30 @@ TEST(CodecTest, GeometryWithAnIndexBeyondItsVerticesIsCorruption) {
   ASSERT_FALSE(g.ok());
   EXPECT_TRUE(g.status().IsCorruption());
   EXPECT_NE(g.status().message().find("triangle index 8 beyond its 8 vertices"), std::string::npos);
+}
+
+// Regressions found by the record fuzzer: a header's sizes are checked against the bytes
+// present before anything is allocated or scanned.
+TEST(CodecTest, AbsurdDescriptorAndPcaSizesAreCorruptionWithoutAllocating) {
+  {
+    capnp::MallocMessageBuilder m;
+    auto b = m.initRoot<schema::DescriptorRecord>();
+    b.setSchemaVersion(schema::CURRENT_SCHEMA_VERSION);
+    b.setRows(0);
+    b.setCols(0xFFFFFFFFu);  // a 0 x 4e9 matrix: once took minutes to check for NaN
+    EXPECT_TRUE(DecodeDescriptorBlock(ToBytes(m)).status().IsCorruption());
+    b.setRows(1u << 20);
+    b.setCols(4096);  // 16 GB of floats with no data behind them
+    EXPECT_TRUE(DecodeDescriptorBlock(ToBytes(m)).status().IsCorruption());
+  }
+  {
+    capnp::MallocMessageBuilder m;
+    auto b = m.initRoot<schema::PcaRecord>();
+    b.setSchemaVersion(schema::CURRENT_SCHEMA_VERSION);
+    b.setInputDim(100000);
+    b.setOutputDim(100000);  // 40 GB of components requested by 40 bytes
+    EXPECT_TRUE(DecodePca(ToBytes(m)).status().IsCorruption());
+  }
 }
 
 // Random damage to valid records never crashes a decoder: each either decodes or reports
