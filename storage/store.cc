@@ -147,6 +147,12 @@ Result<std::unique_ptr<Store>> Store::Open(const std::string& path, const StoreO
   rocksdb::DB* raw = nullptr;
   SHAPEDB_RETURN_IF_ERROR(
       FromRocks(rocksdb::DB::Open(db_options, path, descriptors, &handles, &raw), path));
+  bool empty = true;  // no record in any family: see the meta check below
+  for (rocksdb::ColumnFamilyHandle* h : handles) {
+    std::unique_ptr<rocksdb::Iterator> it(raw->NewIterator(rocksdb::ReadOptions(), h));
+    it->SeekToFirst();
+    if (it->Valid() || !it->status().ok()) empty = false;
+  }
   std::unique_ptr<Store> store(new Store());
   store->path_ = path;
   store->env_ = options.env;
@@ -159,7 +165,14 @@ Result<std::unique_ptr<Store>> Store::Open(const std::string& path, const StoreO
   if (!meta.ok()) return meta.status();
   if (!meta->has_value()) {
     if (existed) {
-      return Status::Corruption(path + ": not a shapedb database (the meta record is missing)");
+      // RocksDB's files without our meta record and without any record at all (default family
+      // included) are a creation killed before its first write (found by the kill tests):
+      // finish it when creating is allowed, else say there is no database yet. Anything
+      // else is damage, or another program's database.
+      if (!empty) return Status::Corruption(path + ": not a shapedb database (the meta record is missing)");
+      if (!options.create_if_missing) {
+        return Status::NotFound(path + ": no shapedb database here (its creation was interrupted; run 'shapedb init')");
+      }
     }
     DatabaseMeta m;
     m.schema_version = CurrentSchemaVersion();

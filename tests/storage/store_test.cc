@@ -65,10 +65,30 @@ TEST(StoreTest, ARocksDbThatIsNotShapedbIsRefused) {
   o.create_if_missing = true;
   rocksdb::DB* raw = nullptr;
   ASSERT_TRUE(rocksdb::DB::Open(o, dir.File("other"), &raw).ok());
+  ASSERT_TRUE(raw->Put(rocksdb::WriteOptions(), "key", "value").ok());
   delete raw;
   Result<std::unique_ptr<Store>> s = Store::Open(dir.File("other"), {});
   ASSERT_FALSE(s.ok());
   EXPECT_TRUE(s.status().IsCorruption()) << s.status().ToString();
+}
+
+// Regression (kill tests): a creation killed after RocksDB made its files but before the meta
+// record was written leaves an empty RocksDB; it is no database yet, and creating finishes it.
+TEST(StoreTest, AnInterruptedCreationIsFinishedNotCorruption) {
+  TempDir dir;
+  rocksdb::Options o;
+  o.create_if_missing = true;
+  rocksdb::DB* raw = nullptr;
+  ASSERT_TRUE(rocksdb::DB::Open(o, dir.File("db"), &raw).ok());
+  delete raw;
+  StoreOptions no_create;
+  no_create.create_if_missing = false;
+  Result<std::unique_ptr<Store>> absent = Store::Open(dir.File("db"), no_create);
+  ASSERT_FALSE(absent.ok());
+  EXPECT_TRUE(absent.status().IsNotFound()) << absent.status().ToString();
+  Result<std::unique_ptr<Store>> created = Store::Open(dir.File("db"), {});
+  ASSERT_TRUE(created.ok()) << created.status().ToString();
+  EXPECT_TRUE((*created)->ReadMeta(nullptr).ok());
 }
 
 TEST(StoreTest, BatchSpansFamiliesAndIsVisibleAllAtOnce) {
