@@ -3,6 +3,7 @@ target_sources(shapedb PRIVATE
   database_descriptors.cc
   database_distinction.cc
   database_eval.cc
+  database_maintenance.cc
   eval.cc
   database_import.cc
   database_pds.cc

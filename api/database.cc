@@ -167,8 +167,13 @@ Result<std::vector<MeshId>> DatabaseImpl::CommitMeshes(std::vector<PreparedMesh>
   SHAPEDB_ASSIGN_OR_RETURN(storage::DatabaseMeta meta, store_->ReadMeta(nullptr));
   meta.next_mesh_id = next;
   batch.PutMeta(meta);
-  SHAPEDB_RETURN_IF_ERROR(MarkDistinctionStale(&batch));
-  SHAPEDB_RETURN_IF_ERROR(store_->Write(batch, sync));
+  SHAPEDB_ASSIGN_OR_RETURN(MaintainedState* ms, Maintained());
+  if (ms != nullptr) {
+    SHAPEDB_RETURN_IF_ERROR(MaintainInsert(&batch, ms, meshes));
+  } else {
+    SHAPEDB_RETURN_IF_ERROR(MarkDistinctionStale(&batch));
+  }
+  SHAPEDB_RETURN_IF_ERROR(WriteMaintained(batch, sync, ms));
   next_id_ = next;
   return ids;
 }
@@ -183,8 +188,13 @@ Status DatabaseImpl::Remove(MeshId id, const WriteOptions& options) {
   if (!info.class_name.empty()) batch.DeleteMember(info.class_name, id);
   DeleteDescriptorRecords(&batch, id);
   DeleteDistinctionRecords(&batch, id);
-  SHAPEDB_RETURN_IF_ERROR(MarkDistinctionStale(&batch));
-  return store_->Write(batch, options.sync);
+  SHAPEDB_ASSIGN_OR_RETURN(MaintainedState* ms, Maintained());
+  if (ms != nullptr) {
+    SHAPEDB_RETURN_IF_ERROR(MaintainRemove(&batch, ms, info));
+  } else {
+    SHAPEDB_RETURN_IF_ERROR(MarkDistinctionStale(&batch));
+  }
+  return WriteMaintained(batch, options.sync, ms);
 }
 
 Status DatabaseImpl::SetClass(MeshId id, std::string_view class_name, const WriteOptions& options) {
@@ -198,10 +208,15 @@ Status DatabaseImpl::SetClass(MeshId id, std::string_view class_name, const Writ
   SHAPEDB_RETURN_IF_ERROR(EnsureClass(&batch, cls, &created));
   if (!info.class_name.empty()) batch.DeleteMember(info.class_name, id);
   if (!cls.empty()) batch.PutMember(cls, id);
+  SHAPEDB_ASSIGN_OR_RETURN(MaintainedState* ms, Maintained());
+  if (ms != nullptr) {
+    SHAPEDB_RETURN_IF_ERROR(MaintainSetClass(&batch, ms, info, cls));
+  } else {
+    SHAPEDB_RETURN_IF_ERROR(MarkDistinctionStale(&batch));
+  }
   info.class_name = cls;
   batch.PutMesh(info);
-  SHAPEDB_RETURN_IF_ERROR(MarkDistinctionStale(&batch));
-  return store_->Write(batch, options.sync);
+  return WriteMaintained(batch, options.sync, ms);
 }
 
 Result<MeshInfo> DatabaseImpl::Get(MeshId id) const { return store_->ReadMesh(nullptr, id); }
@@ -334,6 +349,9 @@ Result<ClassificationReport> DatabaseImpl::ImportClassification(const Classifica
     }
     return Status::OK();
   }));
+  // A whole new classification is not maintained incrementally: distinction is stale until
+  // the next build (which starts maintenance again when asked to).
+  maintained_.reset();
   SHAPEDB_RETURN_IF_ERROR(MarkDistinctionStale(&batch));
   SHAPEDB_RETURN_IF_ERROR(store_->Write(batch, options.sync));
   return report;

@@ -216,6 +216,8 @@ Result<BuildReport> DatabaseImpl::Build(const BuildOptions& options) {
     return Status::InvalidArgument("build needs at least 16 rows to fit each basis");
   }
   std::lock_guard<std::mutex> lock(write_mu_);
+  // A build may replace the descriptors the maintained lists were built on.
+  maintained_.reset();
   const auto fit_start = std::chrono::steady_clock::now();
   std::vector<MeshId> ids;
   SHAPEDB_RETURN_IF_ERROR(store_->ForEachMesh(nullptr, [&](const MeshInfo& m) {

@@ -96,17 +96,18 @@ void DatabaseImpl::DeleteDistinctionRecords(storage::Store::Batch* batch, MeshId
   }
 }
 
-Status DatabaseImpl::BuildDistinction(const BuildOptions& options, BuildReport* report) {
-  SHAPEDB_ASSIGN_OR_RETURN(const engine::DistinctionMetric metric, engine::ParseMetric(options.distinction_metric));
-  if (options.truncation < 0) return Status::InvalidArgument("truncation must be 0 (exact) or a positive number of meshes");
-  if (!(options.min_length >= 0)) return Status::InvalidArgument("min_length must be non-negative");
-  if (options.max_features < 0) return Status::InvalidArgument("max_features must be 0 (no limit) or positive");
-  const auto start = Clock::now();
-  std::vector<MeshInfo> meshes;
-  SHAPEDB_RETURN_IF_ERROR(store_->ForEachMesh(nullptr, [&](const MeshInfo& m) {
-    meshes.push_back(m);
+Result<ComputedDistinction> DatabaseImpl::ComputeDistinction(const storage::Store::Snapshot* snap,
+                                                             const storage::DistinctionState& state,
+                                                             const std::vector<storage::LikelihoodModel>* fixed_models,
+                                                             std::unique_ptr<MaintainedState>* maintainers) const {
+  SHAPEDB_ASSIGN_OR_RETURN(const engine::DistinctionMetric metric, engine::ParseMetric(state.metric));
+  ComputedDistinction out;
+  out.state = state;
+  SHAPEDB_RETURN_IF_ERROR(store_->ForEachMesh(snap, [&](const MeshInfo& m) {
+    out.meshes.push_back(m);
     return Status::OK();
   }));
+  const std::vector<MeshInfo>& meshes = out.meshes;
   std::map<std::string, int> class_index;
   std::vector<int> class_of_mesh;
   for (const MeshInfo& m : meshes) {
@@ -117,32 +118,36 @@ Status DatabaseImpl::BuildDistinction(const BuildOptions& options, BuildReport* 
     const auto [it, inserted] = class_index.emplace(m.class_name, static_cast<int>(class_index.size()));
     class_of_mesh.push_back(it->second);
   }
-  const auto classified = static_cast<std::uint64_t>(std::count_if(class_of_mesh.begin(), class_of_mesh.end(), [](int c) { return c >= 0; }));
-  report->classified_meshes = classified;
-  if (classified < 2) return Status::OK();  // nothing to measure distinction against
+  out.state.classified_meshes = static_cast<std::uint64_t>(std::count_if(class_of_mesh.begin(), class_of_mesh.end(), [](int c) { return c >= 0; }));
+  if (out.state.classified_meshes < 2) return out;  // nothing to measure distinction against
 
   std::vector<storage::SampleRecord> samples;
   for (const MeshInfo& m : meshes) {
-    SHAPEDB_ASSIGN_OR_RETURN(storage::SampleRecord s, store_->ReadSamples(nullptr, m.id));
+    SHAPEDB_ASSIGN_OR_RETURN(storage::SampleRecord s, store_->ReadSamples(snap, m.id));
     samples.push_back(std::move(s));
   }
-  SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DistinctionState> old_state, ReadDistinctionState(nullptr));
-  storage::DistinctionState state;
-  state.generation = (old_state ? old_state->generation : 0) + 1;
-  state.metric = engine::MetricName(metric);
-  state.truncation = static_cast<std::uint32_t>(options.truncation);
-  state.descriptor_type = static_cast<std::uint8_t>(DescriptorType::kHsd);
-  state.pca_generation = pca()->state.generation;
-  state.classified_meshes = classified;
-
   const std::size_t scales = config_.options.scales.size();
   const int points = config_.options.points;
+  const bool maintained = state.maintained;
+  auto ms = std::make_unique<MaintainedState>();
+  if (maintained) {
+    ms->state = out.state;
+    ms->class_ids = class_index;
+    for (std::size_t i = 0; i < meshes.size(); ++i) {
+      MaintainedState::MeshCache& c = ms->meshes[meshes[i].id];
+      c.positions = samples[i].positions;
+      c.mean_distance = samples[i].mean_distance;
+      c.classified = class_of_mesh[i] >= 0;
+      c.likelihood.resize(scales);
+      c.predicted.resize(scales);
+    }
+  }
   // Per scale and mesh: the records to write.
-  std::vector<std::vector<storage::DistinctionRecord>> dist(scales, std::vector<storage::DistinctionRecord>(meshes.size()));
-  std::vector<std::vector<storage::RtdRecord>> rtds(scales, std::vector<storage::RtdRecord>(meshes.size()));
-  std::vector<std::vector<storage::FeatureRecord>> features(scales, std::vector<storage::FeatureRecord>(meshes.size()));
-  std::vector<storage::LikelihoodModel> models(scales);
-  double distinction_seconds = 0, model_seconds = 0;
+  out.dist.assign(scales, std::vector<storage::DistinctionRecord>(meshes.size()));
+  out.rtds.assign(scales, std::vector<storage::RtdRecord>(meshes.size()));
+  out.features.assign(scales, std::vector<storage::FeatureRecord>(meshes.size()));
+  if (maintained) out.lists.assign(scales, std::vector<std::vector<storage::RListRecord>>(meshes.size()));
+  out.models.resize(scales);
   for (std::size_t k = 0; k < scales; ++k) {
     const auto scale = static_cast<std::uint8_t>(k);
     engine::DescriptorSet set;
@@ -150,7 +155,7 @@ Status DatabaseImpl::BuildDistinction(const BuildOptions& options, BuildReport* 
     set.class_of_mesh = class_of_mesh;
     set.first_row.push_back(0);
     for (std::size_t i = 0; i < meshes.size(); ++i) {
-      SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock b, store_->ReadDescriptor(nullptr, storage::DescriptorKind::kPcaHsd, scale, meshes[i].id));
+      SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock b, store_->ReadDescriptor(snap, storage::DescriptorKind::kPcaHsd, scale, meshes[i].id));
       if (set.features.cols() == 0) set.features.resize(set.features.rows(), b.values.cols());
       if (b.values.rows() != points || b.values.cols() != set.features.cols()) {
         return Status::Corruption("compressed HSD of mesh " + std::to_string(meshes[i].id) + " has the wrong shape");
@@ -159,42 +164,91 @@ Status DatabaseImpl::BuildDistinction(const BuildOptions& options, BuildReport* 
       set.first_row.push_back(static_cast<int>((i + 1) * static_cast<std::size_t>(points)));
     }
     auto t = Clock::now();
-    engine::BatchDistinctionOptions bo;
-    bo.metric = metric;
-    bo.truncation = options.truncation;
-    SHAPEDB_ASSIGN_OR_RETURN(engine::BatchDistinction bd, engine::ComputeBatchDistinction(set, bo));
-    distinction_seconds += Since(t);
+    const Eigen::Index rows = set.features.rows();
+    // Per row: the score (NaN for unclassified meshes) and, in exact mode, the RTD.
+    std::vector<float> score(static_cast<std::size_t>(rows), std::nanf(""));
+    engine::BatchDistinction bd;
+    if (maintained) {
+      index::RListOptions ro;
+      ro.r = static_cast<int>(state.truncation);
+      ro.metric = metric;
+      auto m = std::make_unique<index::RListMaintainer>(static_cast<int>(set.features.cols()), ro);
+      std::vector<index::RListMaintainer::BulkMesh> bulk;
+      for (std::size_t i = 0; i < meshes.size(); ++i) {
+        if (class_of_mesh[i] < 0) continue;
+        const float* first = set.features.row(static_cast<Eigen::Index>(i) * points).data();
+        bulk.push_back({meshes[i].id, class_of_mesh[i], std::vector<float>(first, first + static_cast<std::ptrdiff_t>(points) * set.features.cols())});
+      }
+      SHAPEDB_RETURN_IF_ERROR(m->BuildAll(std::move(bulk)));
+      for (std::size_t i = 0; i < meshes.size(); ++i) {
+        if (class_of_mesh[i] < 0) continue;
+        for (int p = 0; p < points; ++p) {
+          score[i * static_cast<std::size_t>(points) + static_cast<std::size_t>(p)] =
+              static_cast<float>(m->Score({meshes[i].id, static_cast<std::uint32_t>(p)}));
+        }
+      }
+      ms->scales.push_back(std::move(m));
+    } else {
+      engine::BatchDistinctionOptions bo;
+      bo.metric = metric;
+      bo.truncation = static_cast<int>(state.truncation);
+      SHAPEDB_ASSIGN_OR_RETURN(bd, engine::ComputeBatchDistinction(set, bo));
+      score = bd.score;
+    }
+    out.distinction_seconds += Since(t);
 
     t = Clock::now();
-    // The Gaussian of all descriptors at this scale (evenly subsampled when there are many).
-    const Eigen::Index rows = set.features.rows();
-    const Eigen::Index stride = std::max<Eigen::Index>(1, (rows + kMaxGaussianRows - 1) / kMaxGaussianRows);
-    engine::RowMatrixXf fit_rows((rows + stride - 1) / stride, set.features.cols());
-    for (Eigen::Index r = 0, o = 0; r < rows; r += stride, ++o) fit_rows.row(o) = set.features.row(r);
-    models[k].generation = state.generation;
-    SHAPEDB_ASSIGN_OR_RETURN(models[k].gaussian, engine::FitGaussian(fit_rows));
-    const Eigen::VectorXd like = models[k].gaussian.LogLikelihood(set.features);
-    std::vector<double> train_like, train_score;
-    for (Eigen::Index r = 0; r < rows; ++r) {
-      const float sc = bd.score[static_cast<std::size_t>(r)];
-      if (std::isnan(sc)) continue;
-      train_like.push_back(like[r]);
-      train_score.push_back(sc);
+    storage::LikelihoodModel& model = out.models[k];
+    if (fixed_models != nullptr) {
+      model = (*fixed_models)[k];
+    } else {
+      // The Gaussian of all descriptors at this scale (evenly subsampled when there are many).
+      const Eigen::Index stride = std::max<Eigen::Index>(1, (rows + kMaxGaussianRows - 1) / kMaxGaussianRows);
+      engine::RowMatrixXf fit_rows((rows + stride - 1) / stride, set.features.cols());
+      for (Eigen::Index r = 0, o = 0; r < rows; r += stride, ++o) fit_rows.row(o) = set.features.row(r);
+      model.generation = state.generation;
+      SHAPEDB_ASSIGN_OR_RETURN(model.gaussian, engine::FitGaussian(fit_rows));
     }
-    FitPredictor(train_like, train_score, &models[k]);
+    const Eigen::VectorXd like = model.gaussian.LogLikelihood(set.features);
+    if (fixed_models == nullptr) {
+      std::vector<double> train_like, train_score;
+      for (Eigen::Index r = 0; r < rows; ++r) {
+        const float sc = score[static_cast<std::size_t>(r)];
+        if (std::isnan(sc)) continue;
+        train_like.push_back(like[r]);
+        train_score.push_back(sc);
+      }
+      FitPredictor(train_like, train_score, &model);
+    }
     tbb::parallel_for(std::size_t{0}, meshes.size(), [&](std::size_t i) {
-      storage::DistinctionRecord& d = dist[k][i];
+      storage::DistinctionRecord& d = out.dist[k][i];
       d.generation = state.generation;
       std::vector<double> priority(static_cast<std::size_t>(points));
       const bool labelled = class_of_mesh[i] >= 0;
       for (int p = 0; p < points; ++p) {
         const std::size_t row = i * static_cast<std::size_t>(points) + static_cast<std::size_t>(p);
-        d.scores.push_back(bd.score[row]);
+        d.scores.push_back(score[row]);
         d.likelihood.push_back(static_cast<float>(like[static_cast<Eigen::Index>(row)]));
-        d.predicted.push_back(static_cast<float>(models[k].Predict(like[static_cast<Eigen::Index>(row)])));
-        priority[static_cast<std::size_t>(p)] = labelled ? bd.score[row] : d.predicted.back();
+        d.predicted.push_back(static_cast<float>(model.Predict(like[static_cast<Eigen::Index>(row)])));
+        priority[static_cast<std::size_t>(p)] = labelled ? score[row] : d.predicted.back();
       }
-      storage::RtdRecord& r = rtds[k][i];
+      if (maintained) {
+        // Records come from the one function incremental maintenance uses too.
+        MaintainedState::MeshCache& c = ms->meshes.at(meshes[i].id);
+        c.likelihood[k] = d.likelihood;
+        c.predicted[k] = d.predicted;
+        MeshScaleRecords r = MaintainedMeshRecords(*ms->scales[k], meshes[i].id, c, k, state, points);
+        out.dist[k][i] = std::move(r.dist);
+        out.rtds[k][i] = std::move(r.rtd);
+        out.features[k][i] = std::move(r.features);
+        if (labelled) {
+          for (int p = 0; p < points; ++p) {
+            out.lists[k][i].push_back(MaintainedList(*ms->scales[k], {meshes[i].id, static_cast<std::uint32_t>(p)}, state.generation));
+          }
+        }
+        return;
+      }
+      storage::RtdRecord& r = out.rtds[k][i];
       r.generation = state.generation;
       r.ranks = bd.rtd_ranks;
       if (labelled) {
@@ -203,26 +257,63 @@ Status DatabaseImpl::BuildDistinction(const BuildOptions& options, BuildReport* 
           r.distances.insert(r.distances.end(), row.begin(), row.end());
         }
       }
-      storage::FeatureRecord& f = features[k][i];
+      storage::FeatureRecord& f = out.features[k][i];
       f.generation = state.generation;
-      f.min_length = options.min_length * samples[i].mean_distance;
+      f.min_length = state.min_length * samples[i].mean_distance;
       f.by_prediction = !labelled;
-      f.indices = engine::SelectSpread(samples[i].positions, priority, f.min_length, options.max_features);
+      f.indices = engine::SelectSpread(samples[i].positions, priority, f.min_length, static_cast<int>(state.max_features));
     });
-    model_seconds += Since(t);
+    out.model_seconds += Since(t);
   }
-  report->distinction_seconds = distinction_seconds;
-  report->model_seconds = model_seconds;
-  state.seconds = distinction_seconds;
+  if (maintained) {
+    ms->models = out.models;
+    ms->state = out.state;
+    if (maintainers != nullptr) *maintainers = std::move(ms);
+  }
+  return out;
+}
 
-  // Write: the models and an incomplete state, the meshes in groups, then the complete state.
+Status DatabaseImpl::BuildDistinction(const BuildOptions& options, BuildReport* report) {
+  SHAPEDB_ASSIGN_OR_RETURN(const engine::DistinctionMetric metric, engine::ParseMetric(options.distinction_metric));
+  if (options.truncation < 0) return Status::InvalidArgument("truncation must be 0 (exact) or a positive number of meshes");
+  if (!(options.min_length >= 0)) return Status::InvalidArgument("min_length must be non-negative");
+  if (options.max_features < 0) return Status::InvalidArgument("max_features must be 0 (no limit) or positive");
+  SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DistinctionState> old_state, ReadDistinctionState(nullptr));
+  storage::DistinctionState state;
+  state.generation = (old_state ? old_state->generation : 0) + 1;
+  state.metric = engine::MetricName(metric);
+  state.truncation = static_cast<std::uint32_t>(options.maintained && options.truncation == 0 ? 128 : options.truncation);
+  state.maintained = options.maintained;
+  state.min_length = options.min_length;
+  state.max_features = static_cast<std::uint32_t>(options.max_features);
+  state.descriptor_type = static_cast<std::uint8_t>(DescriptorType::kHsd);
+  state.pca_generation = pca()->state.generation;
+  // The old in-memory state describes what this build replaces.
+  maintained_.reset();
+  std::unique_ptr<MaintainedState> ms;
+  SHAPEDB_ASSIGN_OR_RETURN(ComputedDistinction c, ComputeDistinction(nullptr, state, nullptr, &ms));
+  report->classified_meshes = c.state.classified_meshes;
+  if (c.state.classified_meshes < 2) return Status::OK();
+  state = c.state;
+  report->distinction_seconds = c.distinction_seconds;
+  report->model_seconds = c.model_seconds;
+  state.seconds = c.distinction_seconds;
+  const std::size_t scales = config_.options.scales.size();
+  const std::vector<MeshInfo>& meshes = c.meshes;
+
+  // Write: the models and an incomplete state (and, leaving a maintained mode or starting it
+  // again, no stale R-lists), the meshes in groups, then the complete state.
   const auto write_start = Clock::now();
   {
     storage::Store::Batch batch;
     for (std::size_t k = 0; k < scales; ++k) {
-      batch.Put(storage::Family::kModels, storage::LikelihoodKey(static_cast<std::uint8_t>(k)), storage::EncodeLikelihood(models[k]));
+      batch.Put(storage::Family::kModels, storage::LikelihoodKey(static_cast<std::uint8_t>(k)), storage::EncodeLikelihood(c.models[k]));
     }
     batch.Put(storage::Family::kModels, storage::kDistinctionStateKey, storage::EncodeDistinctionState(state));
+    SHAPEDB_RETURN_IF_ERROR(store_->ForEachRaw(nullptr, storage::Family::kReverse, [&](std::string_view key, std::string_view) {
+      batch.Delete(storage::Family::kReverse, key);
+      return Status::OK();
+    }));
     SHAPEDB_RETURN_IF_ERROR(store_->Write(batch, false));
   }
   constexpr std::size_t kGroup = 64;
@@ -231,9 +322,14 @@ Status DatabaseImpl::BuildDistinction(const BuildOptions& options, BuildReport* 
     for (std::size_t i = g; i < std::min(meshes.size(), g + kGroup); ++i) {
       for (std::size_t k = 0; k < scales; ++k) {
         const std::string key = storage::ScaleMeshKey(static_cast<std::uint8_t>(k), meshes[i].id);
-        batch.Put(storage::Family::kDistinction, key, storage::EncodeDistinction(dist[k][i]));
-        batch.Put(storage::Family::kRtd, key, storage::EncodeRtd(rtds[k][i]));
-        batch.Put(storage::Family::kFeatures, key, storage::EncodeFeatures(features[k][i]));
+        batch.Put(storage::Family::kDistinction, key, storage::EncodeDistinction(c.dist[k][i]));
+        batch.Put(storage::Family::kRtd, key, storage::EncodeRtd(c.rtds[k][i]));
+        batch.Put(storage::Family::kFeatures, key, storage::EncodeFeatures(c.features[k][i]));
+        if (!state.maintained) continue;
+        for (std::size_t p = 0; p < c.lists[k][i].size(); ++p) {
+          batch.Put(storage::Family::kReverse, storage::ScaleMeshPointKey(static_cast<std::uint8_t>(k), meshes[i].id, static_cast<std::uint32_t>(p)),
+                    storage::EncodeRList(c.lists[k][i][p]));
+        }
       }
     }
     SHAPEDB_RETURN_IF_ERROR(store_->Write(batch, false));
@@ -248,7 +344,11 @@ Status DatabaseImpl::BuildDistinction(const BuildOptions& options, BuildReport* 
   SHAPEDB_RETURN_IF_ERROR(store_->Write(last, true));
   report->write_seconds = Since(write_start);
   report->distinction_generation = state.generation;
-  (void)start;
+  if (ms) {
+    ms->state = state;
+    maintained_ = std::move(ms);
+    maintained_load_seconds_ = 0;
+  }
   return Status::OK();
 }
 
@@ -291,6 +391,8 @@ Result<DistinctionInfo> DatabaseImpl::GetDistinctionInfo() const {
   info.truncation = static_cast<int>(s->truncation);
   info.classified_meshes = s->classified_meshes;
   info.seconds = s->seconds;
+  info.maintained = s->maintained;
+  info.load_seconds = maintained_load_seconds_;
   return info;
 }
 

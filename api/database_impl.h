@@ -2,7 +2,9 @@
 // in one atomic batch (storage/). One writer at a time; readers use snapshots and never wait.
 #pragma once
 
+#include <atomic>
 #include <map>
+#include <set>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -14,6 +16,7 @@
 #include "engine/pds/search.h"
 #include "storage/distinction_codec.h"
 #include "storage/store.h"
+#include "index/rlist_maintainer.h"
 
 namespace shapedb {
 
@@ -59,6 +62,52 @@ struct PdsIndex {
   std::uint64_t sequence = 0;  // the snapshot it was read from
   [[nodiscard]] int Find(MeshId id) const;
 };
+
+// Everything a distinction build computes from one snapshot, before it is written (and what a
+// deep check compares the stored records with).
+struct ComputedDistinction {
+  storage::DistinctionState state;
+  std::vector<MeshInfo> meshes;                 // in id order
+  std::vector<storage::LikelihoodModel> models;  // per scale
+  // Per scale and mesh.
+  std::vector<std::vector<storage::DistinctionRecord>> dist;
+  std::vector<std::vector<storage::RtdRecord>> rtds;
+  std::vector<std::vector<storage::FeatureRecord>> features;
+  // Maintained: per scale, mesh and point the R-list (empty for unclassified meshes).
+  std::vector<std::vector<std::vector<storage::RListRecord>>> lists;
+  double distinction_seconds = 0, model_seconds = 0;
+};
+
+// Maintained distinction in memory (SPEC 3): per scale the R-list maintainer over the
+// classified meshes' compressed HSDs, and what reselecting a mesh's features needs.
+struct MaintainedState {
+  storage::DistinctionState state;
+  std::vector<storage::LikelihoodModel> models;
+  std::vector<std::unique_ptr<index::RListMaintainer>> scales;
+  std::map<std::string, int> class_ids;
+  struct MeshCache {
+    PointMatrix positions;
+    double mean_distance = 0;
+    std::vector<std::vector<float>> likelihood, predicted;  // per scale
+    bool classified = false;
+  };
+  std::map<MeshId, MeshCache> meshes;
+  int ClassId(const std::string& name) { return class_ids.emplace(name, static_cast<int>(class_ids.size())).first->second; }
+};
+
+// The records of one mesh at one scale in maintained mode: scores and RTD prefix from the
+// maintainer's lists (NaN scores and no RTD rows when unclassified), features selected by the
+// scores (or by predicted distinction).
+struct MeshScaleRecords {
+  storage::DistinctionRecord dist;
+  storage::RtdRecord rtd;
+  storage::FeatureRecord features;
+};
+[[nodiscard]] MeshScaleRecords MaintainedMeshRecords(const index::RListMaintainer& m, MeshId id,
+                                                     const MaintainedState::MeshCache& c, std::size_t scale,
+                                                     const storage::DistinctionState& state, int points);
+// A descriptor's stored R-list: the first R entries of its maintained list.
+[[nodiscard]] storage::RListRecord MaintainedList(const index::RListMaintainer& m, index::Label label, std::uint64_t generation);
 
 // A PDS configuration of the evaluation: the base one and the ablations of Table 5.2.
 struct PdsVariant {
@@ -119,6 +168,7 @@ class DatabaseImpl final : public Database {
   Result<ClassifyResult> Classify(const Mesh& mesh, const QueryOptions& options) const override;
 
   Status Check(CheckReport* report) const override;
+  Status CheckDeep(CheckReport* report) const override;
   const std::string& path() const override { return path_; }
 
   // Reads the descriptor configuration and PCA bases of an opened store, writing the
@@ -149,6 +199,29 @@ class DatabaseImpl final : public Database {
   // state's complete flag in the same batch. Requires write_mu_.
   Status MarkDistinctionStale(storage::Store::Batch* batch) const;
   void DeleteDistinctionRecords(storage::Store::Batch* batch, MeshId id) const;
+  // Every distinction record from the snapshot's compressed HSDs (database_distinction.cc), with
+  // the given state's metric, truncation, mode and selection parameters; `models` (per scale)
+  // are used as they are when given, otherwise fitted. When `maintainers` is given and the
+  // mode is maintained, it receives the in-memory state the records came from.
+  Result<ComputedDistinction> ComputeDistinction(const storage::Store::Snapshot* snap, const storage::DistinctionState& state,
+                                                 const std::vector<storage::LikelihoodModel>* models,
+                                                 std::unique_ptr<MaintainedState>* maintainers) const;
+  // Maintained distinction (database_maintenance.cc); all require write_mu_. The in-memory
+  // state when the database is maintained and complete (loaded from the store on first use),
+  // or null when it is not maintained.
+  Result<MaintainedState*> Maintained();
+  // Adds to `batch` the records of a mesh at one scale that differ from the stored ones.
+  Status PutMaintainedRecords(storage::Store::Batch* batch, MaintainedState* ms, std::size_t scale, MeshId id,
+                              const std::set<index::Label>& changed_lists) const;
+  // Maintenance of an insert (after ids are assigned), a removal and a class change: updates
+  // the in-memory state and adds every record it changed to `batch`. On failure the in-memory
+  // state is dropped (reloaded from the store at the next write).
+  Status MaintainInsert(storage::Store::Batch* batch, MaintainedState* ms, const std::vector<PreparedMesh>& meshes);
+  Status MaintainRemove(storage::Store::Batch* batch, MaintainedState* ms, const MeshInfo& info);
+  Status MaintainSetClass(storage::Store::Batch* batch, MaintainedState* ms, const MeshInfo& info, const std::string& cls);
+  // Writes a batch; when it carried maintenance (ms not null) and fails, drops the in-memory
+  // state, which then describes an uncommitted one.
+  Status WriteMaintained(const storage::Store::Batch& batch, bool sync, MaintainedState* ms);
   Result<std::shared_ptr<const PdsIndex>> LoadPdsIndex(const storage::Store::Snapshot* snap) const;
   // The index of the state `snap` shows, from the cache when nothing changed since it was read.
   Result<std::shared_ptr<const PdsIndex>> PdsIndexAt(const storage::Store::Snapshot* snap) const;
@@ -167,6 +240,8 @@ class DatabaseImpl final : public Database {
   mutable std::shared_ptr<const PdsIndex> index_cache_;  // guarded by index_mu_
   mutable std::mutex pca_mu_;
   std::shared_ptr<const PcaSet> pca_;  // guarded by pca_mu_; replaced whole, never mutated
+  std::unique_ptr<MaintainedState> maintained_;  // guarded by write_mu_
+  std::atomic<double> maintained_load_seconds_{0};
 };
 
 // Names are unique keys and appear in .cla files, so they must be non-empty and free of

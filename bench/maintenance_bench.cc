@@ -1,6 +1,6 @@
 // Exact R-list maintenance on one scale's compressed HSD descriptors of a built database
-// (dissertation §6.2, Figure 6.3): the classified meshes minus 50 held back are inserted one by
-// one, then each held-back mesh is inserted and removed again. Prints, per R, the median and
+// (dissertation §6.2, Figure 6.3): the classified meshes minus 50 held back are loaded at once
+// (BuildAll: cover tree, and exact lists from blocked matrix products), then each held-back mesh is inserted and removed again. Prints, per R, the median and
 // p90 time per insert and per remove (in memory: descriptor computation and the store write
 // excluded), the fraction of the database's descriptors whose R-list (first R entries) the
 // insert changed, and the fraction rescored (lists changed, or their class grew).
@@ -93,7 +93,12 @@ int main(int argc, char** argv) {
     ro.r = std::stoi(item);
     shapedb::index::RListMaintainer m(d, ro);
     auto t0 = Clock::now();
-    for (std::size_t i : base) (void)m.Insert(meshes[i].id, meshes[i].class_id, meshes[i].rows, nullptr);
+    std::vector<shapedb::index::RListMaintainer::BulkMesh> bulk;
+    for (std::size_t i : base) bulk.push_back({meshes[i].id, meshes[i].class_id, meshes[i].rows});
+    if (const shapedb::Status s = m.BuildAll(std::move(bulk)); !s.ok()) {
+      std::fprintf(stderr, "%s\n", s.ToString().c_str());
+      return 1;
+    }
     const double load = Since(t0);
     std::vector<double> t_ins, t_rem, changed, rescored;
     for (std::size_t i : held_back) {

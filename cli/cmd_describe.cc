@@ -122,6 +122,9 @@ class BuildCommand : public Command {
     c->add_option("--max-features", max_features_, "Selected features per mesh and scale (0: as the spacing allows)")
         ->check(CLI::NonNegativeNumber);
     c->add_option("--truncation", truncation_, "Score only the first R meshes of each retrieval list (0: exact)")->check(CLI::NonNegativeNumber);
+    c->add_flag("--maintained", maintained_,
+                "Keep R-truncated distinction (R = --truncation, 128 by default) exact through every later insert, "
+                "remove and reclassification; without it the database goes back to exact batch distinction");
     c->add_flag("--json", json_, "Print the report as JSON");
     return c;
   }
@@ -133,6 +136,7 @@ class BuildCommand : public Command {
     o.refit = refit_;
     o.distinction_metric = metric_;
     o.truncation = truncation_;
+    o.maintained = maintained_;
     o.max_features = max_features_;
     o.progress = [&](std::uint64_t done, std::uint64_t total) {
       bar.Update(done, total);
@@ -154,18 +158,19 @@ class BuildCommand : public Command {
                  {"fit_seconds", r->fit_seconds}, {"compress_seconds", r->compress_seconds}, {"bases", bases},
                  {"distinction_generation", r->distinction_generation}, {"classified_meshes", r->classified_meshes},
                  {"distinction_seconds", r->distinction_seconds}, {"model_seconds", r->model_seconds},
-                 {"write_seconds", r->write_seconds}});
+                 {"write_seconds", r->write_seconds}, {"maintained", maintained_}});
       return 0;
     }
     std::printf("PCA generation %llu%s: fitted in %.1f s, %llu meshes compressed in %.1f s\n",
                 static_cast<unsigned long long>(r->pca_generation), r->resumed ? " (resumed)" : "", r->fit_seconds,
                 static_cast<unsigned long long>(r->meshes_compressed), r->compress_seconds);
+    const int r_lists = maintained_ && truncation_ == 0 ? 128 : truncation_;
     if (r->distinction_generation > 0) {
-      std::printf("distinction generation %llu (%s, %s) of %llu classified meshes: lists and scores %.1f s, likelihood, "
+      std::printf("distinction generation %llu (%s, %s%s) of %llu classified meshes: lists and scores %.1f s, likelihood, "
                   "prediction and selection %.1f s, written in %.1f s\n",
                   static_cast<unsigned long long>(r->distinction_generation), metric_.c_str(),
-                  truncation_ > 0 ? ("first " + std::to_string(truncation_) + " meshes").c_str() : "exact",
-                  static_cast<unsigned long long>(r->classified_meshes), r->distinction_seconds, r->model_seconds, r->write_seconds);
+                  r_lists > 0 ? ("first " + std::to_string(r_lists) + " meshes").c_str() : "exact",
+                  maintained_ ? ", maintained" : "", static_cast<unsigned long long>(r->classified_meshes), r->distinction_seconds, r->model_seconds, r->write_seconds);
     } else {
       std::printf("no distinction: the database has %llu classified meshes (2 are needed)\n",
                   static_cast<unsigned long long>(r->classified_meshes));
@@ -183,6 +188,7 @@ class BuildCommand : public Command {
   bool json_ = false;
   std::string metric_ = "dcg";
   int truncation_ = 0;
+  bool maintained_ = false;
   int max_features_ = 15;
 };
 

@@ -353,13 +353,14 @@ class CheckCommand : public Command {
   CLI::App* Register(CLI::App& app) override {
     CLI::App* c = app.add_subcommand("check", "Verify every record and every cross-reference of the store");
     c->add_flag("--json", json_, "Print JSON");
+    c->add_flag("--deep", deep_, "Also recompute distinction from scratch and compare every stored list, score, RTD and selection");
     return c;
   }
   int Run(const Context& ctx) override {
     Result<std::unique_ptr<Database>> db = OpenExisting(ctx);
     if (!db.ok()) return Fail(db.status());
     CheckReport report;
-    const Status s = (*db)->Check(&report);
+    const Status s = deep_ ? (*db)->CheckDeep(&report) : (*db)->Check(&report);
     if (!s.ok() && !s.IsCorruption()) return Fail(s);
     if (json_) {
       PrintJson({{"ok", s.ok()},
@@ -379,6 +380,7 @@ class CheckCommand : public Command {
 
  private:
   bool json_ = false;
+  bool deep_ = false;
 };
 
 class ExportCommand : public Command {

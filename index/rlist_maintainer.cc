@@ -4,6 +4,8 @@
 #include <cmath>
 #include <limits>
 
+#include "index/exact_lists.h"
+
 namespace shapedb::index {
 namespace {
 
@@ -165,6 +167,79 @@ Status RListMaintainer::Remove(std::uint64_t mesh, RListChanges* changes) {
       out.meshes.insert(l.mesh);
     }
   }
+  return Status::OK();
+}
+
+Status RListMaintainer::IndexAll(std::vector<BulkMesh> meshes) {
+  if (!meshes_.empty()) return Status::FailedPrecondition("a bulk load needs an empty maintainer");
+  for (BulkMesh& m : meshes) {
+    if (m.class_id < 0) return Status::InvalidArgument("only classified meshes take part in distinction");
+    if (m.descriptors.empty() || m.descriptors.size() % static_cast<std::size_t>(d_) != 0) {
+      return Status::InvalidArgument("descriptors of mesh " + std::to_string(m.mesh) + " must be a non-empty #P by " + std::to_string(d_) + " matrix");
+    }
+    if (!std::all_of(m.descriptors.begin(), m.descriptors.end(), [](float v) { return std::isfinite(v); })) {
+      return Status::InvalidArgument("descriptors of mesh " + std::to_string(m.mesh) + " have a non-finite component");
+    }
+    if (!meshes_.emplace(m.mesh, MeshEntry{m.class_id, std::move(m.descriptors)}).second) {
+      return Status::InvalidArgument("mesh " + std::to_string(m.mesh) + " is given twice");
+    }
+    ++class_size_[m.class_id];
+  }
+  for (const auto& [id, m] : meshes_) {
+    for (std::size_t p = 0; p < Rows(m); ++p) {
+      SHAPEDB_RETURN_IF_ERROR(tree_->Insert({id, static_cast<std::uint32_t>(p)}, &m.descriptors[p * static_cast<std::size_t>(d_)]));
+    }
+  }
+  tree_->Optimize();
+  return Status::OK();
+}
+
+Status RListMaintainer::BuildAll(std::vector<BulkMesh> meshes) {
+  SHAPEDB_RETURN_IF_ERROR(IndexAll(std::move(meshes)));
+  std::vector<MeshRows> rows;
+  for (const auto& [id, m] : meshes_) rows.push_back({id, &m.descriptors});
+  std::vector<std::vector<MeshNeighbor>> lists =
+      ExactMeshLists(rows, d_, static_cast<std::size_t>(options_.r + options_.spare));
+  std::size_t i = 0;
+  for (const auto& [id, m] : meshes_) {
+    for (std::size_t p = 0; p < Rows(m); ++p, ++i) {
+      const Label l{id, static_cast<std::uint32_t>(p)};
+      scores_[l] = ComputeScore(l, lists[i]);
+      SetList(l, std::move(lists[i]));
+    }
+  }
+  return Status::OK();
+}
+
+Status RListMaintainer::LoadAll(std::vector<BulkMesh> meshes, const std::vector<std::vector<StoredEntry>>& lists) {
+  SHAPEDB_RETURN_IF_ERROR(IndexAll(std::move(meshes)));
+  const std::size_t want = std::min(static_cast<std::size_t>(options_.r), meshes_.size() - 1);
+  std::size_t i = 0;
+  for (const auto& [id, m] : meshes_) {
+    for (std::size_t p = 0; p < Rows(m); ++p, ++i) {
+      const Label l{id, static_cast<std::uint32_t>(p)};
+      const std::string where = "R-list of mesh " + std::to_string(id) + " point " + std::to_string(p);
+      if (i >= lists.size()) return Status::Corruption(where + " is missing");
+      if (lists[i].size() != want) {
+        return Status::Corruption(where + " has " + std::to_string(lists[i].size()) + " entries, not " + std::to_string(want));
+      }
+      std::vector<MeshNeighbor> list;
+      std::set<std::uint64_t> seen;
+      const float* x = &m.descriptors[p * static_cast<std::size_t>(d_)];
+      for (const auto& [mesh, point] : lists[i]) {
+        const auto it = meshes_.find(mesh);
+        if (it == meshes_.end() || mesh == id || point >= Rows(it->second) || !seen.insert(mesh).second) {
+          return Status::Corruption(where + " names mesh " + std::to_string(mesh) + " point " + std::to_string(point) +
+                                    ", which it cannot hold");
+        }
+        list.push_back({Distance(x, &it->second.descriptors[point * static_cast<std::size_t>(d_)], d_), mesh, point});
+        if (list.size() > 1 && !(list[list.size() - 2] < list.back())) return Status::Corruption(where + " is out of order");
+      }
+      scores_[l] = ComputeScore(l, list);
+      SetList(l, std::move(list));
+    }
+  }
+  if (i != lists.size()) return Status::Corruption("more R-lists than descriptors");
   return Status::OK();
 }
 

@@ -46,6 +46,24 @@ class RListMaintainer {
   // Removes a mesh added before.
   [[nodiscard]] Status Remove(std::uint64_t mesh, RListChanges* changes);
 
+  // One mesh of a bulk load: id, class (>= 0) and #P by dimension descriptors, row-major.
+  struct BulkMesh {
+    std::uint64_t mesh = 0;
+    int class_id = 0;
+    std::vector<float> descriptors;
+  };
+  // A stored list entry: the mesh and which of its descriptors is the nearest.
+  using StoredEntry = std::pair<std::uint64_t, std::uint32_t>;
+
+  // Replaces the whole state by the given meshes, every list computed from scratch (exact,
+  // by ExactMeshLists). Requires an empty maintainer.
+  [[nodiscard]] Status BuildAll(std::vector<BulkMesh> meshes);
+  // Replaces the whole state by the given meshes and their stored R-lists (one per descriptor,
+  // mesh by mesh and point by point, each its first min(R, meshes - 1) entries); distances
+  // are measured again, so the state equals the one that was stored. Requires an empty
+  // maintainer; fails with Corruption naming the descriptor when a list is malformed.
+  [[nodiscard]] Status LoadAll(std::vector<BulkMesh> meshes, const std::vector<std::vector<StoredEntry>>& lists);
+
   // The R-list and score of a descriptor; null / NaN when it is not indexed.
   [[nodiscard]] const std::vector<MeshNeighbor>* List(Label label) const;
   [[nodiscard]] double Score(Label label) const;
@@ -75,6 +93,8 @@ class RListMaintainer {
   // Distance from a descriptor to a mesh's nearest descriptor, and which one (lower point on ties).
   [[nodiscard]] MeshNeighbor MeshDistance(const float* x, std::uint64_t mesh) const;
   void Rescore(int class_id, RListChanges* changes);
+  // Indexes bulk meshes (the first step of BuildAll and LoadAll).
+  Status IndexAll(std::vector<BulkMesh> meshes);
 
   int d_;
   RListOptions options_;

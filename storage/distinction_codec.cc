@@ -31,6 +31,19 @@ bool ParseScaleMeshKey(std::string_view key, std::uint8_t* scale, std::uint64_t*
   return true;
 }
 
+std::string ScaleMeshPointKey(std::uint8_t scale, std::uint64_t mesh, std::uint32_t point) {
+  std::string k = ScaleMeshKey(scale, mesh);
+  k.push_back(static_cast<char>((point >> 8) & 0xff));
+  k.push_back(static_cast<char>(point & 0xff));
+  return k;
+}
+
+bool ParseScaleMeshPointKey(std::string_view key, std::uint8_t* scale, std::uint64_t* mesh, std::uint32_t* point) {
+  if (key.size() != 11 || !ParseScaleMeshKey(key.substr(0, 9), scale, mesh)) return false;
+  *point = (static_cast<std::uint32_t>(static_cast<unsigned char>(key[9])) << 8) | static_cast<unsigned char>(key[10]);
+  return true;
+}
+
 std::string LikelihoodKey(std::uint8_t scale) { return "likelihood/" + std::to_string(scale); }
 
 double LikelihoodModel::Predict(double p) const {
@@ -156,6 +169,37 @@ Result<LikelihoodModel> DecodeLikelihood(std::string_view bytes) {
   return m;
 }
 
+std::string EncodeRList(const RListRecord& r) {
+  capnp::MallocMessageBuilder message;
+  auto b = message.initRoot<sc::RListRecord>();
+  b.setSchemaVersion(sc::CURRENT_SCHEMA_VERSION);
+  b.setGeneration(r.generation);
+  std::vector<std::uint64_t> meshes;
+  std::vector<std::uint16_t> points;
+  for (const auto& [mesh, point] : r.list) {
+    meshes.push_back(mesh);
+    points.push_back(static_cast<std::uint16_t>(point));
+  }
+  b.setMeshes(Bytes(meshes.data(), meshes.size()));
+  b.setPoints(Bytes(points.data(), points.size()));
+  return ToBytes(message);
+}
+
+Result<RListRecord> DecodeRList(std::string_view bytes) {
+  RListRecord r;
+  SHAPEDB_RETURN_IF_ERROR(Decode<sc::RListRecord>(bytes, "r-list", [&](sc::RListRecord::Reader in) {
+    r.generation = in.getGeneration();
+    std::vector<std::uint64_t> meshes;
+    std::vector<std::uint16_t> points;
+    if (!ReadVector(in.getMeshes(), &meshes) || !ReadVector(in.getPoints(), &points) || meshes.size() != points.size()) {
+      return Status::Corruption("r-list record entries are malformed or of different lengths");
+    }
+    for (std::size_t i = 0; i < meshes.size(); ++i) r.list.emplace_back(meshes[i], points[i]);
+    return Status::OK();
+  }));
+  return r;
+}
+
 std::string EncodeDistinctionState(const DistinctionState& s) {
   capnp::MallocMessageBuilder message;
   auto b = message.initRoot<sc::DistinctionState>();
@@ -169,6 +213,9 @@ std::string EncodeDistinctionState(const DistinctionState& s) {
   b.setClassifiedMeshes(s.classified_meshes);
   b.setBuiltUnixMs(s.built_unix_ms);
   b.setSeconds(s.seconds);
+  b.setMaintained(s.maintained);
+  b.setMinLength(s.min_length);
+  b.setMaxFeatures(s.max_features);
   return ToBytes(message);
 }
 
@@ -184,6 +231,10 @@ Result<DistinctionState> DecodeDistinctionState(std::string_view bytes) {
     s.classified_meshes = in.getClassifiedMeshes();
     s.built_unix_ms = in.getBuiltUnixMs();
     s.seconds = in.getSeconds();
+    s.maintained = in.getMaintained();
+    s.min_length = in.getMinLength();
+    s.max_features = in.getMaxFeatures();
+    if (s.maintained && s.truncation == 0) return Status::Corruption("distinction state is maintained without a truncation R");
     return Status::OK();
   }));
   return s;

@@ -63,7 +63,19 @@ struct DistinctionState {
   std::uint64_t classified_meshes = 0;
   std::int64_t built_unix_ms = 0;
   double seconds = 0;
+  bool maintained = false;  // R-lists stored and maintained (truncation = R)
+  double min_length = 0.3;  // selection spacing, x RAVG (what maintenance reselects with)
+  std::uint32_t max_features = 15;
 };
+
+// The maintained R-list of one descriptor: (mesh, nearest point) of its first R meshes.
+struct RListRecord {
+  std::uint64_t generation = 0;
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> list;
+};
+// Key of a per-descriptor record: scale index, mesh id, point (big-endian).
+[[nodiscard]] std::string ScaleMeshPointKey(std::uint8_t scale, std::uint64_t mesh, std::uint32_t point);
+[[nodiscard]] bool ParseScaleMeshPointKey(std::string_view key, std::uint8_t* scale, std::uint64_t* mesh, std::uint32_t* point);
 
 [[nodiscard]] std::string EncodeDistinction(const DistinctionRecord& r);
 [[nodiscard]] Result<DistinctionRecord> DecodeDistinction(std::string_view bytes);
@@ -73,6 +85,8 @@ struct DistinctionState {
 [[nodiscard]] Result<FeatureRecord> DecodeFeatures(std::string_view bytes);
 [[nodiscard]] std::string EncodeLikelihood(const LikelihoodModel& m);
 [[nodiscard]] Result<LikelihoodModel> DecodeLikelihood(std::string_view bytes);
+[[nodiscard]] std::string EncodeRList(const RListRecord& r);
+[[nodiscard]] Result<RListRecord> DecodeRList(std::string_view bytes);
 [[nodiscard]] std::string EncodeDistinctionState(const DistinctionState& s);
 [[nodiscard]] Result<DistinctionState> DecodeDistinctionState(std::string_view bytes);
 

@@ -92,6 +92,34 @@ Status Store::CheckDistinctionFamilies(const Snapshot* snap, const std::vector<M
       return Status::OK();
     }));
   }
+  // Maintained R-lists: one per point, naming stored descriptors of other meshes.
+  SHAPEDB_RETURN_IF_ERROR(ForEachRaw(snap, Family::kReverse, [&](std::string_view key, std::string_view value) {
+    std::uint8_t scale = 0;
+    MeshId id = 0;
+    std::uint32_t point = 0;
+    if (!ParseScaleMeshPointKey(key, &scale, &id, &point)) {
+      problem("reverse: malformed key");
+      return Status::OK();
+    }
+    const std::string where = "reverse[scale " + std::to_string(scale) + ", mesh " + std::to_string(id) + ", point " + std::to_string(point) + "]";
+    ++report->records;
+    if (!exists(id)) problem(where + ": orphaned (no mesh record)");
+    if (scale >= scales || point >= points) problem(where + ": beyond the configuration's scales or points");
+    if (!state.maintained) problem(where + ": an R-list is stored but distinction is not maintained");
+    Result<RListRecord> r = DecodeRList(value);
+    if (!r.ok()) {
+      problem(where + ": " + r.status().ToString());
+      return Status::OK();
+    }
+    if (r->list.size() > state.truncation) problem(where + ": longer than R = " + std::to_string(state.truncation));
+    for (const auto& [mesh, p] : r->list) {
+      if (mesh == id || !exists(mesh) || p >= points) {
+        problem(where + ": entry (mesh " + std::to_string(mesh) + ", point " + std::to_string(p) + ") names no other stored descriptor");
+        break;
+      }
+    }
+    return Status::OK();
+  }));
   if (!state.complete) return Status::OK();
   for (MeshId id : meshes) {
     for (const Family3& f : families) {

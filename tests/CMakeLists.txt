@@ -52,6 +52,7 @@ shapedb_test(api_tests
   api/database_descriptors_test.cc
   api/database_distinction_test.cc
   api/database_query_test.cc
+  api/database_maintenance_test.cc
   api/check_damage_test.cc
   tsan_environment.cc)
 

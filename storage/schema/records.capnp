@@ -178,4 +178,19 @@ struct DistinctionState {
   classifiedMeshes @7 :UInt64;
   builtUnixMs @8 :Int64;
   seconds @9 :Float64;          # time of the distinction computation
+  maintained @10 :Bool;         # R-truncated lists (truncation = R) stored in "reverse" and kept
+                                # exact by every insert, remove and reclassification
+  minLength @11 :Float64;       # feature spacing of the selections, x RAVG
+  maxFeatures @12 :UInt32;      # feature cap of the selections (0: none)
+}
+
+# Column family "reverse", key = scale index (1 byte), mesh id (8), point (2, big-endian): the
+# maintained R-list of one descriptor of a classified mesh (maintained mode only), its first R
+# meshes by (distance, mesh); one record per descriptor, so that an insert rewrites only the
+# lists it changes.
+struct RListRecord {
+  schemaVersion @0 :UInt16;
+  generation @1 :UInt64;        # the distinction build the lists descend from
+  meshes @2 :Data;              # uint64 per entry
+  points @3 :Data;              # uint16 per entry: which descriptor of that mesh is the nearest
 }

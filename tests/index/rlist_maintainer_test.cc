@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "engine/common/random.h"
+#include "index/exact_lists.h"
 #include "index/rlist_maintainer.h"
 #include "tests/test_util.h"
 
@@ -98,6 +99,107 @@ INSTANTIATE_TEST_SUITE_P(Sizes, RListMaintainerTest,
                            return "R" + std::to_string(p.param.r) + "S" +
                                   std::to_string(p.param.spare < 0 ? 99 : p.param.spare);
                          });
+
+std::vector<RListMaintainer::BulkMesh> Bulk(const std::vector<MeshData>& meshes, std::size_t count) {
+  std::vector<RListMaintainer::BulkMesh> out;
+  for (std::size_t i = 0; i < count; ++i) out.push_back({i + 1, meshes[i].class_id, meshes[i].descriptors});
+  return out;
+}
+
+TEST(ExactMeshLists, EqualsTheCoverTreeIncludingTies) {
+  for (int d : {3, 51}) {
+    const std::vector<MeshData> meshes = MakeMeshes(static_cast<std::uint64_t>(d), 30, 9, d, 3);
+    std::vector<MeshRows> rows;
+    auto tree = NewCoverTree(d);
+    for (std::size_t i = 0; i < meshes.size(); ++i) {
+      rows.push_back({i + 1, &meshes[i].descriptors});
+      for (std::size_t p = 0; p < 9; ++p) ASSERT_OK(tree->Insert({i + 1, static_cast<std::uint32_t>(p)}, &meshes[i].descriptors[p * static_cast<std::size_t>(d)]));
+    }
+    for (std::size_t limit : {std::size_t{1}, std::size_t{7}, std::size_t{100}}) {
+      const auto lists = ExactMeshLists(rows, d, limit);
+      ASSERT_EQ(lists.size(), meshes.size() * 9);
+      for (std::size_t i = 0; i < meshes.size(); ++i) {
+        for (std::size_t p = 0; p < 9; ++p) {
+          const auto want = tree->NearestMeshes(&meshes[i].descriptors[p * static_cast<std::size_t>(d)], limit, i + 1, nullptr);
+          ASSERT_EQ(lists[i * 9 + p], want) << "d " << d << " limit " << limit << " mesh " << i + 1 << " point " << p;
+        }
+      }
+    }
+  }
+}
+
+TEST(RListMaintainer, BulkBuildAndStoredLoadEqualFromScratchAndStayExact) {
+  const int d = 5;
+  const std::vector<MeshData> meshes = MakeMeshes(17, 36, 7, d, 4);
+  RListOptions o;
+  o.r = 6;
+  RListMaintainer built(d, o);
+  ASSERT_OK(built.BuildAll(Bulk(meshes, 30)));
+  ASSERT_NO_FATAL_FAILURE(ExpectEqualsFromScratch(built, "after BuildAll"));
+
+  // What a database stores: the first R entries as (mesh, point).
+  const RListMaintainer::Snapshot stored = built.Export();
+  std::vector<std::vector<RListMaintainer::StoredEntry>> lists;
+  for (const auto& [label, list] : stored.lists) {
+    lists.emplace_back();
+    for (const MeshNeighbor& e : list) lists.back().emplace_back(e.mesh, e.point);
+  }
+  RListMaintainer loaded(d, o);
+  ASSERT_OK(loaded.LoadAll(Bulk(meshes, 30), lists));
+  const RListMaintainer::Snapshot again = loaded.Export();
+  EXPECT_EQ(again.lists, stored.lists);
+  EXPECT_EQ(again.scores, stored.scores);
+
+  // Both stay exact under further inserts and removes.
+  for (RListMaintainer* m : {&built, &loaded}) {
+    for (std::uint64_t id = 31; id <= 36; ++id) {
+      ASSERT_OK(m->Insert(id, meshes[id - 1].class_id, meshes[id - 1].descriptors, nullptr));
+      ASSERT_NO_FATAL_FAILURE(ExpectEqualsFromScratch(*m, "insert " + std::to_string(id)));
+    }
+    for (std::uint64_t id : {3u, 31u, 8u, 9u, 10u}) {
+      ASSERT_OK(m->Remove(id, nullptr));
+      ASSERT_NO_FATAL_FAILURE(ExpectEqualsFromScratch(*m, "remove " + std::to_string(id)));
+    }
+  }
+  EXPECT_EQ(built.Export().lists, loaded.Export().lists);
+}
+
+TEST(RListMaintainer, LoadRefusesMalformedStoredLists) {
+  const int d = 3;
+  const std::vector<MeshData> meshes = MakeMeshes(5, 6, 2, d, 2);
+  RListOptions o;
+  o.r = 2;
+  RListMaintainer built(d, o);
+  ASSERT_OK(built.BuildAll(Bulk(meshes, 6)));
+  std::vector<std::vector<RListMaintainer::StoredEntry>> good;
+  for (const auto& [label, list] : built.Export().lists) {
+    good.emplace_back();
+    for (const MeshNeighbor& e : list) good.back().emplace_back(e.mesh, e.point);
+  }
+  const auto refuses = [&](std::vector<std::vector<RListMaintainer::StoredEntry>> lists) {
+    RListMaintainer m(d, o);
+    return m.LoadAll(Bulk(meshes, 6), lists).IsCorruption();
+  };
+  auto bad = good;
+  bad[0][0].first = 99;  // unknown mesh
+  EXPECT_TRUE(refuses(bad));
+  bad = good;
+  bad[0][0].first = 1;  // its own mesh
+  EXPECT_TRUE(refuses(bad));
+  bad = good;
+  bad[0][0].second = 7;  // no such point
+  EXPECT_TRUE(refuses(bad));
+  bad = good;
+  std::swap(bad[0][0], bad[0][1]);  // out of order
+  EXPECT_TRUE(refuses(bad));
+  bad = good;
+  bad[0].pop_back();  // too short
+  EXPECT_TRUE(refuses(bad));
+  bad = good;
+  bad.pop_back();  // a list missing
+  EXPECT_TRUE(refuses(bad));
+  EXPECT_FALSE(refuses(good));
+}
 
 TEST(RListMaintainer, RefusesBadInput) {
   RListMaintainer m(3, {});

@@ -126,6 +126,10 @@ struct DistinctionInfo {
   int truncation = 0;                 // 0: exact over full retrieval lists
   std::uint64_t classified_meshes = 0;
   double seconds = 0;                 // time of the last distinction computation
+  bool maintained = false;            // R-truncated lists (R = truncation) kept exact by every
+                                      // insert, remove and reclassification (SPEC 3)
+  double load_seconds = 0;            // maintained: time this process took to rebuild the
+                                      // in-memory cover trees and lists from the store (0: not yet)
 };
 
 // One feature correspondence of a match.
@@ -269,6 +273,10 @@ class Database {
   // Verifies that every record decodes and that no record is orphaned or missing across
   // column families; Corruption (with report->problems filled) if anything is wrong.
   [[nodiscard]] virtual Status Check(CheckReport* report = nullptr) const = 0;
+  // Check, then recomputes the stored distinction from scratch on one snapshot and reports
+  // every record that differs: for a maintained database its R-lists, scores, RTD prefixes
+  // and selections must equal the from-scratch ones exactly. Slow (a full distinction).
+  [[nodiscard]] virtual Status CheckDeep(CheckReport* report = nullptr) const = 0;
 
   // The directory this database lives in.
   [[nodiscard]] virtual const std::string& path() const = 0;

@@ -73,6 +73,11 @@ struct BuildOptions {
   std::string distinction_metric = "dcg";
   // Score only the first R meshes of each retrieval list (0: the full list, exact).
   int truncation = 0;
+  // Keep R-truncated distinction live (SPEC 3): store every descriptor's R-list and update
+  // lists, scores, RTD prefixes and selections in the same atomic write as each later insert,
+  // remove or reclassification, instead of marking distinction stale. R = truncation (128
+  // when 0). A build without it switches the database back to exact batch distinction.
+  bool maintained = false;
   // Feature spacing for selection, as a multiple of the mesh's RAVG.
   double min_length = 0.3;
   // At most this many features per mesh and scale (0: as many as the spacing allows). The

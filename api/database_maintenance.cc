@@ -1,0 +1,351 @@
+// Maintained distinction (SPEC 3, dissertation chapter 6): a database built with
+// BuildOptions::maintained keeps every classified descriptor's R-list in the store and in
+// per-scale RListMaintainers, and every insert, remove and reclassification updates the lists,
+// scores, RTD prefixes and feature selections it changes in the same atomic write. The
+// in-memory state is rebuilt from the store at the first write after opening, and dropped
+// whenever a write fails, so it never describes anything but a committed state.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+
+#include "api/database_impl.h"
+#include "engine/distinction/rtd.h"
+#include "engine/distinction/selection.h"
+
+namespace shapedb {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double Since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+std::vector<float> Rows(const DescriptorMatrix& m) {
+  std::vector<float> out(static_cast<std::size_t>(m.size()));
+  for (Eigen::Index r = 0; r < m.rows(); ++r) {
+    for (Eigen::Index c = 0; c < m.cols(); ++c) out[static_cast<std::size_t>(r * m.cols() + c)] = m(r, c);
+  }
+  return out;
+}
+
+// Likelihood and predicted distinction of each row under a scale's stored model.
+void Predict(const storage::LikelihoodModel& model, const std::vector<float>& rows, int dim, std::vector<float>* likelihood,
+             std::vector<float>* predicted) {
+  const Eigen::Index n = static_cast<Eigen::Index>(rows.size()) / dim;
+  const engine::RowMatrixXf x = Eigen::Map<const engine::RowMatrixXf>(rows.data(), n, dim);
+  const Eigen::VectorXd like = model.gaussian.LogLikelihood(x);
+  likelihood->clear();
+  predicted->clear();
+  for (Eigen::Index r = 0; r < n; ++r) {
+    likelihood->push_back(static_cast<float>(like[r]));
+    predicted->push_back(static_cast<float>(model.Predict(like[r])));
+  }
+}
+
+// Adds a record when its encoding differs from what is stored (encodings are deterministic).
+Status PutIfChanged(const storage::Store& store, storage::Store::Batch* batch, storage::Family family, const std::string& key,
+                    const std::string& value) {
+  SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> old, store.Get(nullptr, family, key));
+  if (!old || *old != value) batch->Put(family, key, value);
+  return Status::OK();
+}
+
+}  // namespace
+
+storage::RListRecord MaintainedList(const index::RListMaintainer& m, index::Label label, std::uint64_t generation) {
+  storage::RListRecord r;
+  r.generation = generation;
+  const std::vector<index::MeshNeighbor>* list = m.List(label);
+  const std::size_t n = std::min(list->size(), static_cast<std::size_t>(m.options().r));
+  for (std::size_t i = 0; i < n; ++i) r.list.emplace_back((*list)[i].mesh, (*list)[i].point);
+  return r;
+}
+
+MeshScaleRecords MaintainedMeshRecords(const index::RListMaintainer& m, MeshId id, const MaintainedState::MeshCache& c,
+                                       std::size_t scale, const storage::DistinctionState& state, int points) {
+  MeshScaleRecords out;
+  out.dist.generation = out.rtd.generation = out.features.generation = state.generation;
+  out.dist.likelihood = c.likelihood[scale];
+  out.dist.predicted = c.predicted[scale];
+  // Every list of a state has the same length: min(R, classified meshes - 1).
+  const std::size_t others = m.mesh_count() - (c.classified ? 1 : 0);
+  const int length = static_cast<int>(std::min<std::size_t>(others, static_cast<std::size_t>(state.truncation)));
+  // An unclassified mesh has no lists; its ranks are fixed so that its records never depend
+  // on how many classified meshes there are.
+  out.rtd.ranks = engine::RtdRanks(c.classified ? std::max(1, length) : 1);
+  std::vector<double> priority(static_cast<std::size_t>(points));
+  for (int p = 0; p < points; ++p) {
+    const index::Label l{id, static_cast<std::uint32_t>(p)};
+    const float score = c.classified ? static_cast<float>(m.Score(l)) : std::nanf("");
+    out.dist.scores.push_back(score);
+    priority[static_cast<std::size_t>(p)] = c.classified ? score : c.predicted[scale][static_cast<std::size_t>(p)];
+    if (!c.classified || length == 0) continue;
+    const std::vector<index::MeshNeighbor>& list = *m.List(l);
+    for (int rank : out.rtd.ranks) out.rtd.distances.push_back(static_cast<float>(list[static_cast<std::size_t>(rank - 1)].distance));
+  }
+  out.features.min_length = state.min_length * c.mean_distance;
+  out.features.by_prediction = !c.classified;
+  out.features.indices = engine::SelectSpread(c.positions, priority, out.features.min_length, static_cast<int>(state.max_features));
+  return out;
+}
+
+Result<MaintainedState*> DatabaseImpl::Maintained() {
+  if (maintained_) return maintained_.get();
+  SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DistinctionState> state, ReadDistinctionState(nullptr));
+  if (!state || !state->maintained || !state->complete) return nullptr;
+  // Compressed descriptors of another PCA generation are not what the lists were built on.
+  const std::shared_ptr<const PcaSet> bases = pca();
+  if (!bases->state.complete || bases->state.generation != state->pca_generation) return nullptr;
+  const auto start = Clock::now();
+  const auto snap = store_->GetSnapshot();
+  auto ms = std::make_unique<MaintainedState>();
+  ms->state = *state;
+  const std::size_t scales = config_.options.scales.size();
+  const int points = config_.options.points;
+  for (std::size_t k = 0; k < scales; ++k) {
+    SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> raw, store_->Get(snap.get(), storage::Family::kModels, storage::LikelihoodKey(static_cast<std::uint8_t>(k))));
+    if (!raw) return Status::Corruption("maintained distinction has no likelihood model at scale index " + std::to_string(k));
+    SHAPEDB_ASSIGN_OR_RETURN(storage::LikelihoodModel model, storage::DecodeLikelihood(*raw));
+    ms->models.push_back(std::move(model));
+  }
+  std::vector<MeshInfo> meshes;
+  SHAPEDB_RETURN_IF_ERROR(store_->ForEachMesh(snap.get(), [&](const MeshInfo& m) {
+    meshes.push_back(m);
+    return Status::OK();
+  }));
+  for (const MeshInfo& m : meshes) {
+    MaintainedState::MeshCache& c = ms->meshes[m.id];
+    SHAPEDB_ASSIGN_OR_RETURN(storage::SampleRecord s, store_->ReadSamples(snap.get(), m.id));
+    c.positions = std::move(s.positions);
+    c.mean_distance = s.mean_distance;
+    c.classified = !m.class_name.empty();
+    if (c.classified) ms->ClassId(m.class_name);
+    for (std::size_t k = 0; k < scales; ++k) {
+      SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> raw, store_->Get(snap.get(), storage::Family::kDistinction, storage::ScaleMeshKey(static_cast<std::uint8_t>(k), m.id)));
+      if (!raw) return Status::Corruption("maintained distinction of mesh " + std::to_string(m.id) + " is missing");
+      SHAPEDB_ASSIGN_OR_RETURN(storage::DistinctionRecord d, storage::DecodeDistinction(*raw));
+      c.likelihood.push_back(std::move(d.likelihood));
+      c.predicted.push_back(std::move(d.predicted));
+    }
+  }
+  for (std::size_t k = 0; k < scales; ++k) {
+    const auto scale = static_cast<std::uint8_t>(k);
+    std::vector<index::RListMaintainer::BulkMesh> bulk;
+    std::vector<std::vector<index::RListMaintainer::StoredEntry>> lists;
+    int dim = 0;
+    // Bulk meshes in id order, as LoadAll expects the lists.
+    for (const MeshInfo& m : meshes) {
+      if (m.class_name.empty()) continue;
+      SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock b, store_->ReadDescriptor(snap.get(), storage::DescriptorKind::kPcaHsd, scale, m.id));
+      dim = static_cast<int>(b.values.cols());
+      bulk.push_back({m.id, ms->ClassId(m.class_name), Rows(b.values)});
+      for (int p = 0; p < points; ++p) {
+        const std::string key = storage::ScaleMeshPointKey(scale, m.id, static_cast<std::uint32_t>(p));
+        SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> raw, store_->Get(snap.get(), storage::Family::kReverse, key));
+        if (!raw) return Status::Corruption("R-list of mesh " + std::to_string(m.id) + " point " + std::to_string(p) + " is missing");
+        SHAPEDB_ASSIGN_OR_RETURN(storage::RListRecord r, storage::DecodeRList(*raw));
+        lists.push_back(std::move(r.list));
+      }
+    }
+    engine::DistinctionMetric metric = engine::DistinctionMetric::kDcg;
+    SHAPEDB_ASSIGN_OR_RETURN(metric, engine::ParseMetric(state->metric));
+    index::RListOptions ro;
+    ro.r = static_cast<int>(state->truncation);
+    ro.metric = metric;
+    auto m = std::make_unique<index::RListMaintainer>(std::max(dim, 1), ro);
+    SHAPEDB_RETURN_IF_ERROR(m->LoadAll(std::move(bulk), lists).WithContext("scale index " + std::to_string(k)));
+    ms->scales.push_back(std::move(m));
+  }
+  maintained_ = std::move(ms);
+  maintained_load_seconds_ = Since(start);
+  return maintained_.get();
+}
+
+Status DatabaseImpl::PutMaintainedRecords(storage::Store::Batch* batch, MaintainedState* ms, std::size_t scale, MeshId id,
+                                          const std::set<index::Label>& changed_lists) const {
+  const auto k = static_cast<std::uint8_t>(scale);
+  const int points = config_.options.points;
+  const MaintainedState::MeshCache& c = ms->meshes.at(id);
+  const MeshScaleRecords r = MaintainedMeshRecords(*ms->scales[scale], id, c, scale, ms->state, points);
+  const std::string key = storage::ScaleMeshKey(k, id);
+  SHAPEDB_RETURN_IF_ERROR(PutIfChanged(*store_, batch, storage::Family::kDistinction, key, storage::EncodeDistinction(r.dist)));
+  SHAPEDB_RETURN_IF_ERROR(PutIfChanged(*store_, batch, storage::Family::kRtd, key, storage::EncodeRtd(r.rtd)));
+  SHAPEDB_RETURN_IF_ERROR(PutIfChanged(*store_, batch, storage::Family::kFeatures, key, storage::EncodeFeatures(r.features)));
+  for (int p = 0; p < points; ++p) {
+    const index::Label l{id, static_cast<std::uint32_t>(p)};
+    const std::string list_key = storage::ScaleMeshPointKey(k, id, l.point);
+    if (!c.classified) {
+      batch->Delete(storage::Family::kReverse, list_key);
+    } else if (changed_lists.contains(l)) {
+      batch->Put(storage::Family::kReverse, list_key, storage::EncodeRList(MaintainedList(*ms->scales[scale], l, ms->state.generation)));
+    }
+  }
+  return Status::OK();
+}
+
+Status DatabaseImpl::MaintainInsert(storage::Store::Batch* batch, MaintainedState* ms, const std::vector<PreparedMesh>& meshes) {
+  const std::size_t scales = config_.options.scales.size();
+  const std::shared_ptr<const PcaSet> bases = pca();
+  std::vector<std::set<MeshId>> touched(scales);
+  std::vector<std::set<index::Label>> lists(scales);
+  const auto run = [&]() -> Status {
+    for (const PreparedMesh& p : meshes) {
+      MaintainedState::MeshCache& c = ms->meshes[p.info.id];
+      c.positions = p.description.positions;
+      c.mean_distance = p.description.mean_distance;
+      c.classified = !p.info.class_name.empty();
+      c.likelihood.resize(scales);
+      c.predicted.resize(scales);
+      for (std::size_t k = 0; k < scales; ++k) {
+        const storage::PcaRecord* basis = bases->Find(DescriptorType::kHsd, k);
+        if (basis == nullptr) return Status::FailedPrecondition("maintained distinction needs complete PCA bases");
+        // Exactly what AddDescriptorRecords stores as the compressed HSD.
+        const DescriptorMatrix compressed = basis->model.Project(RoundToHalf(p.description.hsd[k]));
+        const std::vector<float> rows = Rows(compressed);
+        Predict(ms->models[k], rows, static_cast<int>(compressed.cols()), &c.likelihood[k], &c.predicted[k]);
+        touched[k].insert(p.info.id);
+        if (!c.classified) continue;
+        index::RListChanges changes;
+        SHAPEDB_RETURN_IF_ERROR(ms->scales[k]->Insert(p.info.id, ms->ClassId(p.info.class_name), rows, &changes));
+        touched[k].insert(changes.meshes.begin(), changes.meshes.end());
+        lists[k].insert(changes.prefixes.begin(), changes.prefixes.end());
+      }
+    }
+    for (std::size_t k = 0; k < scales; ++k) {
+      for (MeshId id : touched[k]) SHAPEDB_RETURN_IF_ERROR(PutMaintainedRecords(batch, ms, k, id, lists[k]));
+    }
+    return Status::OK();
+  };
+  Status s = run();
+  if (!s.ok()) maintained_.reset();
+  return s;
+}
+
+Status DatabaseImpl::MaintainRemove(storage::Store::Batch* batch, MaintainedState* ms, const MeshInfo& info) {
+  const std::size_t scales = config_.options.scales.size();
+  const auto run = [&]() -> Status {
+    const auto found = ms->meshes.find(info.id);
+    if (found == ms->meshes.end()) return Status::Internal("mesh " + std::to_string(info.id) + " is not in the maintained state");
+    const bool classified = found->second.classified;
+    ms->meshes.erase(found);
+    for (std::size_t k = 0; k < scales; ++k) {
+      for (int p = 0; p < config_.options.points; ++p) {
+        batch->Delete(storage::Family::kReverse, storage::ScaleMeshPointKey(static_cast<std::uint8_t>(k), info.id, static_cast<std::uint32_t>(p)));
+      }
+      if (!classified) continue;
+      index::RListChanges changes;
+      SHAPEDB_RETURN_IF_ERROR(ms->scales[k]->Remove(info.id, &changes));
+      for (MeshId id : changes.meshes) SHAPEDB_RETURN_IF_ERROR(PutMaintainedRecords(batch, ms, k, id, changes.prefixes));
+    }
+    return Status::OK();
+  };
+  Status s = run();
+  if (!s.ok()) maintained_.reset();
+  return s;
+}
+
+Status DatabaseImpl::MaintainSetClass(storage::Store::Batch* batch, MaintainedState* ms, const MeshInfo& info, const std::string& cls) {
+  const std::size_t scales = config_.options.scales.size();
+  const auto run = [&]() -> Status {
+    const auto found = ms->meshes.find(info.id);
+    if (found == ms->meshes.end()) return Status::Internal("mesh " + std::to_string(info.id) + " is not in the maintained state");
+    MaintainedState::MeshCache& c = found->second;
+    const bool was = c.classified;
+    c.classified = !cls.empty();
+    for (std::size_t k = 0; k < scales; ++k) {
+      std::set<MeshId> touched{info.id};
+      std::set<index::Label> lists;
+      index::RListChanges removed, added;
+      if (was) {
+        SHAPEDB_RETURN_IF_ERROR(ms->scales[k]->Remove(info.id, &removed));
+        touched.insert(removed.meshes.begin(), removed.meshes.end());
+        lists.insert(removed.prefixes.begin(), removed.prefixes.end());
+      }
+      if (c.classified) {
+        SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock b, store_->ReadDescriptor(nullptr, storage::DescriptorKind::kPcaHsd, static_cast<std::uint8_t>(k), info.id));
+        SHAPEDB_RETURN_IF_ERROR(ms->scales[k]->Insert(info.id, ms->ClassId(cls), Rows(b.values), &added));
+        touched.insert(added.meshes.begin(), added.meshes.end());
+        lists.insert(added.prefixes.begin(), added.prefixes.end());
+      }
+      // The mesh gone from the lists of others still names them as dependents only
+      // through `removed`; meshes that disappeared from the maintainer are skipped.
+      for (MeshId id : touched) {
+        if (ms->meshes.contains(id)) SHAPEDB_RETURN_IF_ERROR(PutMaintainedRecords(batch, ms, k, id, lists));
+      }
+    }
+    return Status::OK();
+  };
+  Status s = run();
+  if (!s.ok()) maintained_.reset();
+  return s;
+}
+
+Status DatabaseImpl::WriteMaintained(const storage::Store::Batch& batch, bool sync, MaintainedState* ms) {
+  Status s = store_->Write(batch, sync);
+  if (!s.ok() && ms != nullptr) maintained_.reset();
+  return s;
+}
+
+Status DatabaseImpl::CheckDeep(CheckReport* report) const {
+  CheckReport local;
+  CheckReport& r = report ? *report : local;
+  Status s = Check(&r);
+  if (!s.ok() && !s.IsCorruption()) return s;
+  const auto snap = store_->GetSnapshot();
+  SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DistinctionState> state, ReadDistinctionState(snap.get()));
+  if (state && state->complete) {
+    const std::size_t scales = config_.options.scales.size();
+    std::vector<storage::LikelihoodModel> models;
+    bool have_models = true;
+    for (std::size_t k = 0; k < scales && have_models; ++k) {
+      SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> raw, store_->Get(snap.get(), storage::Family::kModels, storage::LikelihoodKey(static_cast<std::uint8_t>(k))));
+      Result<storage::LikelihoodModel> m = raw ? storage::DecodeLikelihood(*raw) : Result<storage::LikelihoodModel>(Status::NotFound(""));
+      have_models = m.ok();
+      if (m.ok()) models.push_back(std::move(m).value());
+    }
+    if (!have_models) {
+      r.problems.push_back("deep: likelihood models are missing or damaged; distinction cannot be recomputed");
+    } else {
+      SHAPEDB_ASSIGN_OR_RETURN(ComputedDistinction c, ComputeDistinction(snap.get(), *state, &models, nullptr));
+      if (c.dist.empty()) c.meshes.clear();  // fewer than two classified meshes: nothing to compare
+      const auto compare = [&](storage::Family family, const std::string& key, const std::string& want, const std::string& what) -> Status {
+        SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> got, store_->Get(snap.get(), family, key));
+        if (!got) {
+          r.problems.push_back("deep: " + what + " is missing");
+        } else if (*got != want) {
+          r.problems.push_back("deep: " + what + " differs from a computation from scratch");
+        }
+        return Status::OK();
+      };
+      std::size_t want_lists = 0, stored_lists = 0;
+      for (const auto& per_scale : c.lists) {
+        for (const auto& per_mesh : per_scale) want_lists += per_mesh.size();
+      }
+      SHAPEDB_RETURN_IF_ERROR(store_->ForEachRaw(snap.get(), storage::Family::kReverse, [&](std::string_view, std::string_view) {
+        ++stored_lists;
+        return Status::OK();
+      }));
+      if (want_lists != stored_lists) {
+        r.problems.push_back("deep: " + std::to_string(stored_lists) + " R-lists stored, " + std::to_string(want_lists) + " expected");
+      }
+      for (std::size_t k = 0; k < scales; ++k) {
+        for (std::size_t i = 0; i < c.meshes.size(); ++i) {
+          const MeshId id = c.meshes[i].id;
+          const std::string where = " of mesh " + std::to_string(id) + " at scale index " + std::to_string(k);
+          const std::string key = storage::ScaleMeshKey(static_cast<std::uint8_t>(k), id);
+          SHAPEDB_RETURN_IF_ERROR(compare(storage::Family::kDistinction, key, storage::EncodeDistinction(c.dist[k][i]), "distinction" + where));
+          SHAPEDB_RETURN_IF_ERROR(compare(storage::Family::kRtd, key, storage::EncodeRtd(c.rtds[k][i]), "RTD" + where));
+          SHAPEDB_RETURN_IF_ERROR(compare(storage::Family::kFeatures, key, storage::EncodeFeatures(c.features[k][i]), "feature selection" + where));
+          if (!state->maintained) continue;
+          for (std::size_t p = 0; p < c.lists[k][i].size(); ++p) {
+            SHAPEDB_RETURN_IF_ERROR(compare(storage::Family::kReverse, storage::ScaleMeshPointKey(static_cast<std::uint8_t>(k), id, static_cast<std::uint32_t>(p)),
+                                            storage::EncodeRList(c.lists[k][i][p]), "R-list of point " + std::to_string(p) + where));
+          }
+        }
+      }
+    }
+  }
+  if (r.problems.empty()) return Status::OK();
+  return Status::Corruption(std::to_string(r.problems.size()) + " problem(s) found, first: " + r.problems.front());
+}
+
+}  // namespace shapedb

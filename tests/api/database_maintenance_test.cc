@@ -1,0 +1,149 @@
+// Maintained distinction (SPEC 3): after a maintained build, every insert, remove,
+// reclassification and reopen leaves stored R-lists, scores, RTD prefixes and selections
+// exactly equal to a computation from scratch on the same meshes (CheckDeep), and equal to
+// what a new maintained build writes.
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "engine/common/random.h"
+#include "tests/test_util.h"
+
+namespace shapedb {
+namespace {
+
+// Every stored distinction field of every mesh, for comparing two states.
+std::map<MeshId, std::vector<ScaleDistinction>> AllDistinction(const Database& db) {
+  std::map<MeshId, std::vector<ScaleDistinction>> out;
+  for (const MeshInfo& m : db.List().value()) out[m.id] = db.GetDistinction(m.id).value().scales;
+  return out;
+}
+
+void ExpectSameDistinction(const std::map<MeshId, std::vector<ScaleDistinction>>& a,
+                           const std::map<MeshId, std::vector<ScaleDistinction>>& b) {
+  ASSERT_EQ(a.size(), b.size());
+  for (const auto& [id, scales] : a) {
+    const auto& other = b.at(id);
+    ASSERT_EQ(scales.size(), other.size());
+    for (std::size_t k = 0; k < scales.size(); ++k) {
+      const ScaleDistinction &x = scales[k], &y = other[k];
+      ASSERT_EQ(x.scores.size(), y.scores.size());
+      for (std::size_t p = 0; p < x.scores.size(); ++p) {
+        if (std::isnan(x.scores[p])) EXPECT_TRUE(std::isnan(y.scores[p])) << "mesh " << id;
+        else EXPECT_EQ(x.scores[p], y.scores[p]) << "mesh " << id << " scale " << k << " point " << p;
+      }
+      // A build refits the likelihood model, so selections by predicted distinction may move.
+      if (!x.selected_by_prediction) EXPECT_EQ(x.selected, y.selected) << "mesh " << id << " scale " << k;
+      EXPECT_EQ(x.rtd_ranks, y.rtd_ranks) << "mesh " << id << " scale " << k;
+      EXPECT_TRUE(x.rtd == y.rtd) << "mesh " << id << " scale " << k;
+      EXPECT_EQ(x.selected_by_prediction, y.selected_by_prediction);
+    }
+  }
+}
+
+class DatabaseMaintenanceTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    db_ = Database::Open(path(), testing::FastOptions()).value();
+    for (int i = 0; i < 12; ++i) {
+      ASSERT_TRUE(db_->Insert(Shape(i), {.name = "m" + std::to_string(i), .class_name = i == 11 ? "" : Class(i)}).ok());
+    }
+  }
+  std::string path() const { return dir_.File("db"); }
+  static std::string Class(int i) { return ProceduralClasses()[static_cast<std::size_t>(i) % 4]; }
+  static Mesh Shape(int i) { return GenerateShape(Class(i), static_cast<std::uint64_t>(i)).value(); }
+  void Reopen() {
+    db_.reset();
+    db_ = Database::Open(path(), testing::FastOptions()).value();
+  }
+  void ExpectExact(const std::string& where) {
+    CheckReport report;
+    const Status s = db_->CheckDeep(&report);
+    EXPECT_TRUE(s.ok()) << where << ": " << s.ToString();
+    const DistinctionInfo info = db_->GetDistinctionInfo().value();
+    EXPECT_TRUE(info.complete) << where;
+    EXPECT_TRUE(info.maintained) << where;
+  }
+  BuildOptions Maintained(int r) {
+    BuildOptions o;
+    o.maintained = true;
+    o.truncation = r;
+    return o;
+  }
+  testing::TempDir dir_;
+  std::unique_ptr<Database> db_;
+};
+
+TEST_F(DatabaseMaintenanceTest, RandomInsertsRemovesReclassificationsAndReopensStayExact) {
+  ASSERT_TRUE(db_->Build(Maintained(4)).ok());
+  const DistinctionInfo info = db_->GetDistinctionInfo().value();
+  EXPECT_TRUE(info.maintained);
+  EXPECT_EQ(info.truncation, 4);
+  ASSERT_NO_FATAL_FAILURE(ExpectExact("after the build"));
+
+  engine::Rng rng(2026);
+  int next_shape = 12;
+  for (int step = 0; step < 30; ++step) {
+    const std::vector<MeshInfo> meshes = db_->List().value();
+    const double u = rng.Uniform();
+    std::string what;
+    if (u < 0.35 || meshes.size() < 6) {
+      const int i = next_shape++;
+      const std::string cls = rng.Uniform() < 0.2 ? "" : Class(i);
+      ASSERT_TRUE(db_->Insert(Shape(i), {.name = "m" + std::to_string(i), .class_name = cls}).ok());
+      what = "insert of m" + std::to_string(i) + (cls.empty() ? " (unclassified)" : "");
+    } else if (u < 0.6) {
+      const MeshInfo& m = meshes[static_cast<std::size_t>(rng.UniformInt(0, static_cast<std::int64_t>(meshes.size()) - 1))];
+      ASSERT_TRUE(db_->Remove(m.id).ok());
+      what = "remove of " + m.name;
+    } else if (u < 0.85) {
+      const MeshInfo& m = meshes[static_cast<std::size_t>(rng.UniformInt(0, static_cast<std::int64_t>(meshes.size()) - 1))];
+      const double v = rng.Uniform();
+      const std::string cls = v < 0.25 ? "" : Class(static_cast<int>(rng.UniformInt(0, 3)));
+      ASSERT_TRUE(db_->SetClass(m.id, cls).ok());
+      what = "set-class of " + m.name + " to '" + cls + "'";
+    } else {
+      Reopen();
+      what = "reopen";
+    }
+    ASSERT_NO_FATAL_FAILURE(ExpectExact("step " + std::to_string(step) + ", " + what));
+  }
+  // A fresh maintained build of the same meshes writes the same lists, scores, RTDs and
+  // selections of classified meshes.
+  const auto maintained = AllDistinction(*db_);
+  ASSERT_TRUE(db_->Build(Maintained(4)).ok());
+  ASSERT_NO_FATAL_FAILURE(ExpectSameDistinction(maintained, AllDistinction(*db_)));
+}
+
+TEST_F(DatabaseMaintenanceTest, QueriesWorkAndExactBuildLeavesMaintenance) {
+  ASSERT_TRUE(db_->Build(Maintained(8)).ok());
+  ASSERT_TRUE(db_->Insert(Shape(12), {.name = "m12", .class_name = Class(12)}).ok());
+  Result<QueryResult> q = db_->QueryById(db_->FindByName("m12").value(), {});
+  ASSERT_TRUE(q.ok()) << q.status().ToString();
+  EXPECT_FALSE(q->matches.empty());
+  // A build without `maintained` goes back to exact batch distinction and drops the R-lists
+  // (Check reports any R-list left in a database that is not maintained).
+  ASSERT_TRUE(db_->Build().ok());
+  EXPECT_FALSE(db_->GetDistinctionInfo().value().maintained);
+  EXPECT_TRUE(db_->CheckDeep().ok());
+  // Back in exact mode an insert makes distinction stale again.
+  ASSERT_TRUE(db_->Insert(Shape(13), {.name = "m13", .class_name = Class(13)}).ok());
+  EXPECT_FALSE(db_->GetDistinctionInfo().value().complete);
+  EXPECT_TRUE(db_->CheckDeep().ok());
+}
+
+TEST_F(DatabaseMaintenanceTest, ARListLongerThanTheMeshesAllowKeepsEveryOtherMesh) {
+  // R beyond the number of meshes: every list holds all other classified meshes, and
+  // removals down to two classified meshes stay exact.
+  ASSERT_TRUE(db_->Build(Maintained(64)).ok());
+  ASSERT_NO_FATAL_FAILURE(ExpectExact("after the build"));
+  std::vector<MeshInfo> meshes = db_->List().value();
+  while (meshes.size() > 3) {
+    ASSERT_TRUE(db_->Remove(meshes.front().id).ok());
+    meshes = db_->List().value();
+    ASSERT_NO_FATAL_FAILURE(ExpectExact("with " + std::to_string(meshes.size()) + " meshes"));
+  }
+}
+
+}  // namespace
+}  // namespace shapedb
