@@ -1,4 +1,5 @@
-// The worker of the kill tests: runs random inserts, removes, reclassifications and builds on
+// The worker of the kill tests: runs random inserts, removes, reclassifications and builds (exact
+// or maintained) on
 // a database, logging each operation as pending before it starts and acknowledged after the
 // library returned OK, in a log file outside the database. The parent kills it at random.
 //
@@ -58,14 +59,19 @@ int main(int argc, char** argv) {
       const shapedb::MeshInfo& victim = (*listed)[static_cast<std::size_t>(rng.UniformInt(0, static_cast<std::int64_t>(listed->size()) - 1))];
       Log(log, "P remove " + victim.name);
       if (!(*db)->Remove(victim.id).ok()) return 7;
-    } else if (r < 0.95) {
+    } else if (r < 0.9) {
       const shapedb::MeshInfo& m = (*listed)[static_cast<std::size_t>(rng.UniformInt(0, static_cast<std::int64_t>(listed->size()) - 1))];
       const std::string cls = classes[rng.UniformInt(0, 2)];
       Log(log, "P class " + m.name + " " + cls);
       if (!(*db)->SetClass(m.id, cls).ok()) return 8;
     } else {
+      // Most builds switch to maintained distinction (R = 4), so that later inserts,
+      // removes and reclassifications carry incremental maintenance in their writes.
+      shapedb::BuildOptions bo;
+      bo.maintained = rng.Uniform() < 0.7;
+      bo.truncation = bo.maintained ? 4 : 0;
       Log(log, "P build");
-      if (!(*db)->Build().ok()) return 9;
+      if (!(*db)->Build(bo).ok()) return 9;
     }
     Log(log, "A");
   }

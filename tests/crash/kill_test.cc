@@ -1,6 +1,7 @@
 // Kill tests: a child process works on a database through the library and is killed with
-// SIGKILL at random moments; after each kill the database must open, pass its full check,
-// hold every acknowledged operation and either all or nothing of the one in flight.
+// SIGKILL at random moments; after each kill the database must open, pass its deep check
+// (stored distinction, maintained or exact, equal to a computation from scratch), hold every
+// acknowledged operation and either all or nothing of the one in flight.
 // SHAPEDB_KILLS sets the number of kills (default 25; the long form runs hundreds).
 #include <signal.h>
 #include <sys/wait.h>
@@ -57,7 +58,7 @@ TEST(KillTest, EveryAcknowledgedOperationSurvivesSigkill) {
   testing::TempDir dir;
   const std::string db = dir.File("db"), log = dir.File("ops.log");
   engine::Rng rng(2024);
-  int inflight_applied = 0, inflight_absent = 0, acked_total = 0;
+  int inflight_applied = 0, inflight_absent = 0, acked_total = 0, maintained_rounds = 0;
   std::size_t verified_before = 0;  // log entries already counted in earlier rounds
   for (int round = 0; round < kills; ++round) {
     const pid_t pid = fork();
@@ -67,7 +68,9 @@ TEST(KillTest, EveryAcknowledgedOperationSurvivesSigkill) {
       execl(SHAPEDB_CRASH_CHILD_PATH, "crash_child", db.c_str(), log.c_str(), seed.c_str(), "1000", static_cast<char*>(nullptr));
       _exit(127);
     }
-    std::this_thread::sleep_for(std::chrono::milliseconds(rng.UniformInt(80, 600)));
+    // Most kills come early; every fifth round runs long enough for builds to finish and for
+    // maintained inserts, removes and reclassifications to follow them.
+    std::this_thread::sleep_for(std::chrono::milliseconds(round % 5 == 4 ? rng.UniformInt(1500, 4000) : rng.UniformInt(80, 600)));
     kill(pid, SIGKILL);
     int status = 0;
     waitpid(pid, &status, 0);
@@ -95,8 +98,11 @@ TEST(KillTest, EveryAcknowledgedOperationSurvivesSigkill) {
     if (!opened.ok() && opened.status().IsNotFound()) continue;  // killed before the first open finished
     ASSERT_TRUE(opened.ok()) << "round " << round << ": " << opened.status().ToString();
     CheckReport report;
-    const Status check = (*opened)->Check(&report);
+    // Deep: stored distinction, maintained or exact, must equal a computation from scratch.
+    const Status check = (*opened)->CheckDeep(&report);
     ASSERT_TRUE(check.ok()) << "round " << round << ": " << check.ToString();
+    const DistinctionInfo dinfo = (*opened)->GetDistinctionInfo().value();
+    if (dinfo.maintained && dinfo.complete) ++maintained_rounds;
     std::map<std::string, std::string> actual;
     for (const MeshInfo& m : (*opened)->List().value()) actual[m.name] = m.class_name;
     if (pending && pending->kind != "build") {
@@ -132,8 +138,9 @@ TEST(KillTest, EveryAcknowledgedOperationSurvivesSigkill) {
   if (!meshes.empty()) {
     EXPECT_TRUE(final_db->QueryById(meshes.front().id).ok());
   }
-  std::printf("[kill test] %d kills, %d acknowledged operations verified, in-flight operation applied %d times, absent %d times\n",
-              kills, acked_total, inflight_applied, inflight_absent);
+  std::printf("[kill test] %d kills, %d acknowledged operations verified, in-flight operation applied %d times, absent %d times; "
+              "%d kills found maintained distinction complete (and deep-checked it)\n",
+              kills, acked_total, inflight_applied, inflight_absent, maintained_rounds);
 }
 
 }  // namespace
