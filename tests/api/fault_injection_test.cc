@@ -76,10 +76,19 @@ class Scenario {
       log_.push_back({op, true});
       synced_prefix_ = log_.size();
     }
-    ASSERT_TRUE(db_->Build().ok());
+    ASSERT_TRUE(db_->Build(MaintainedBuild(true)).ok());
     log_.push_back({Op{Op::kBuild, "", "", false}, true});
     db_.reset();
     ASSERT_TRUE(Run(Op{Op::kReopen, "", "", false}).ok());
+  }
+
+  // Most builds keep distinction maintained (R = 3), so that the failing writes carry
+  // incremental maintenance; the others switch back to exact batch distinction.
+  static BuildOptions MaintainedBuild(bool maintained) {
+    BuildOptions o;
+    o.maintained = maintained;
+    o.truncation = maintained ? 3 : 0;
+    return o;
   }
 
   Op RandomOp() {
@@ -143,7 +152,7 @@ class Scenario {
         return db_->SetClass(*id, op.cls, w);
       }
       case Op::kBuild:
-        return db_->Build().status();
+        return db_->Build(MaintainedBuild(rng_.Uniform() < 0.7)).status();
       case Op::kReopen:
         break;
     }
@@ -254,7 +263,8 @@ std::optional<State> Reopen(const std::string& path, bool damage_expected, std::
     return std::nullopt;
   }
   CheckReport report;
-  const Status check = (*db)->Check(&report);
+  // Deep: stored distinction (maintained or exact) must equal a computation from scratch.
+  const Status check = (*db)->CheckDeep(&report);
   if (!check.ok()) {
     *why = check.ToString();
     EXPECT_TRUE(damage_expected && check.IsCorruption()) << "check failed: " << *why;
