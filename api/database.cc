@@ -139,6 +139,8 @@ Status DatabaseImpl::EnsureClass(storage::Store::Batch* batch, const std::string
 
 Result<std::vector<MeshId>> DatabaseImpl::CommitMeshes(std::vector<PreparedMesh> meshes, bool sync) {
   std::lock_guard<std::mutex> lock(write_mu_);
+  const auto start = std::chrono::steady_clock::now();
+  last_write_ = {};
   storage::Store::Batch batch;
   std::vector<MeshId> ids;
   std::vector<std::string> names_in_batch, created_classes;
@@ -175,11 +177,14 @@ Result<std::vector<MeshId>> DatabaseImpl::CommitMeshes(std::vector<PreparedMesh>
   }
   SHAPEDB_RETURN_IF_ERROR(WriteMaintained(batch, sync, ms));
   next_id_ = next;
+  last_write_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return ids;
 }
 
 Status DatabaseImpl::Remove(MeshId id, const WriteOptions& options) {
   std::lock_guard<std::mutex> lock(write_mu_);
+  const auto start = std::chrono::steady_clock::now();
+  last_write_ = {};
   SHAPEDB_ASSIGN_OR_RETURN(MeshInfo info, store_->ReadMesh(nullptr, id));
   storage::Store::Batch batch;
   batch.DeleteMesh(id);
@@ -194,13 +199,17 @@ Status DatabaseImpl::Remove(MeshId id, const WriteOptions& options) {
   } else {
     SHAPEDB_RETURN_IF_ERROR(MarkDistinctionStale(&batch));
   }
-  return WriteMaintained(batch, options.sync, ms);
+  SHAPEDB_RETURN_IF_ERROR(WriteMaintained(batch, options.sync, ms));
+  last_write_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return Status::OK();
 }
 
 Status DatabaseImpl::SetClass(MeshId id, std::string_view class_name, const WriteOptions& options) {
   const std::string cls(class_name);
   if (!cls.empty()) SHAPEDB_RETURN_IF_ERROR(ValidateName(cls, "class name"));
   std::lock_guard<std::mutex> lock(write_mu_);
+  const auto start = std::chrono::steady_clock::now();
+  last_write_ = {};
   SHAPEDB_ASSIGN_OR_RETURN(MeshInfo info, store_->ReadMesh(nullptr, id));
   if (info.class_name == cls) return Status::OK();
   storage::Store::Batch batch;
@@ -216,7 +225,9 @@ Status DatabaseImpl::SetClass(MeshId id, std::string_view class_name, const Writ
   }
   info.class_name = cls;
   batch.PutMesh(info);
-  return WriteMaintained(batch, options.sync, ms);
+  SHAPEDB_RETURN_IF_ERROR(WriteMaintained(batch, options.sync, ms));
+  last_write_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return Status::OK();
 }
 
 Result<MeshInfo> DatabaseImpl::Get(MeshId id) const { return store_->ReadMesh(nullptr, id); }

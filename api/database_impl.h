@@ -171,6 +171,19 @@ class DatabaseImpl final : public Database {
   Status CheckDeep(CheckReport* report) const override;
   const std::string& path() const override { return path_; }
 
+  // What the last insert, remove or reclassification cost under the writer lock (descriptor
+  // computation excluded), for benches: seconds to commit, and the maintained R-lists it
+  // changed and distinction records it rewrote (0 when distinction is not maintained).
+  struct WriteStats {
+    double seconds = 0;
+    std::uint64_t lists_changed = 0;
+    std::uint64_t records_written = 0;
+  };
+  [[nodiscard]] WriteStats last_write() const {
+    std::lock_guard<std::mutex> lock(write_mu_);
+    return last_write_;
+  }
+
   // Reads the descriptor configuration and PCA bases of an opened store, writing the
   // configuration from options when the database is new.
   static Status LoadDerivedState(storage::Store* store, const Options& options, storage::DescriptorConfig* config,
@@ -212,7 +225,7 @@ class DatabaseImpl final : public Database {
   Result<MaintainedState*> Maintained();
   // Adds to `batch` the records of a mesh at one scale that differ from the stored ones.
   Status PutMaintainedRecords(storage::Store::Batch* batch, MaintainedState* ms, std::size_t scale, MeshId id,
-                              const std::set<index::Label>& changed_lists) const;
+                              const std::set<index::Label>& changed_lists);
   // Maintenance of an insert (after ids are assigned), a removal and a class change: updates
   // the in-memory state and adds every record it changed to `batch`. On failure the in-memory
   // state is dropped (reloaded from the store at the next write).
@@ -241,6 +254,7 @@ class DatabaseImpl final : public Database {
   mutable std::mutex pca_mu_;
   std::shared_ptr<const PcaSet> pca_;  // guarded by pca_mu_; replaced whole, never mutated
   std::unique_ptr<MaintainedState> maintained_;  // guarded by write_mu_
+  WriteStats last_write_;                        // guarded by write_mu_
   std::atomic<double> maintained_load_seconds_{0};
 };
 

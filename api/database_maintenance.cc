@@ -43,9 +43,12 @@ void Predict(const storage::LikelihoodModel& model, const std::vector<float>& ro
 
 // Adds a record when its encoding differs from what is stored (encodings are deterministic).
 Status PutIfChanged(const storage::Store& store, storage::Store::Batch* batch, storage::Family family, const std::string& key,
-                    const std::string& value) {
+                    const std::string& value, std::uint64_t* written) {
   SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> old, store.Get(nullptr, family, key));
-  if (!old || *old != value) batch->Put(family, key, value);
+  if (!old || *old != value) {
+    batch->Put(family, key, value);
+    ++*written;
+  }
   return Status::OK();
 }
 
@@ -161,15 +164,15 @@ Result<MaintainedState*> DatabaseImpl::Maintained() {
 }
 
 Status DatabaseImpl::PutMaintainedRecords(storage::Store::Batch* batch, MaintainedState* ms, std::size_t scale, MeshId id,
-                                          const std::set<index::Label>& changed_lists) const {
+                                          const std::set<index::Label>& changed_lists) {
   const auto k = static_cast<std::uint8_t>(scale);
   const int points = config_.options.points;
   const MaintainedState::MeshCache& c = ms->meshes.at(id);
   const MeshScaleRecords r = MaintainedMeshRecords(*ms->scales[scale], id, c, scale, ms->state, points);
   const std::string key = storage::ScaleMeshKey(k, id);
-  SHAPEDB_RETURN_IF_ERROR(PutIfChanged(*store_, batch, storage::Family::kDistinction, key, storage::EncodeDistinction(r.dist)));
-  SHAPEDB_RETURN_IF_ERROR(PutIfChanged(*store_, batch, storage::Family::kRtd, key, storage::EncodeRtd(r.rtd)));
-  SHAPEDB_RETURN_IF_ERROR(PutIfChanged(*store_, batch, storage::Family::kFeatures, key, storage::EncodeFeatures(r.features)));
+  SHAPEDB_RETURN_IF_ERROR(PutIfChanged(*store_, batch, storage::Family::kDistinction, key, storage::EncodeDistinction(r.dist), &last_write_.records_written));
+  SHAPEDB_RETURN_IF_ERROR(PutIfChanged(*store_, batch, storage::Family::kRtd, key, storage::EncodeRtd(r.rtd), &last_write_.records_written));
+  SHAPEDB_RETURN_IF_ERROR(PutIfChanged(*store_, batch, storage::Family::kFeatures, key, storage::EncodeFeatures(r.features), &last_write_.records_written));
   for (int p = 0; p < points; ++p) {
     const index::Label l{id, static_cast<std::uint32_t>(p)};
     const std::string list_key = storage::ScaleMeshPointKey(k, id, l.point);
@@ -177,6 +180,7 @@ Status DatabaseImpl::PutMaintainedRecords(storage::Store::Batch* batch, Maintain
       batch->Delete(storage::Family::kReverse, list_key);
     } else if (changed_lists.contains(l)) {
       batch->Put(storage::Family::kReverse, list_key, storage::EncodeRList(MaintainedList(*ms->scales[scale], l, ms->state.generation)));
+      ++last_write_.lists_changed;
     }
   }
   return Status::OK();

@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
-# Table 6.2: leave-one-out DCG of priority-driven search on the PSB training set when
-# distinction is scored over only the first R meshes of each retrieval list (the maintained
-# form), for R = 16, 32, 64, 128, next to exact distinction, in one run. Each R rebuilds
-# the distinction of .data/psb.db; the last (exact) build leaves the database as it was.
+# Table 6.2: leave-one-out DCG of priority-driven search on the PSB training set with the
+# maintained form of distinction (scores over the first R meshes of each retrieval list, RTD
+# prefixes up to rank R: what a live database keeps), for R = 16, 32, 64, 128, next to exact
+# distinction, in one run. Each R rebuilds the distinction of .data/psb.db (build
+# --maintained); the last (exact) build leaves the database as it was.
 #   bash bench/run_truncation_table.sh [R ...]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -13,7 +14,8 @@ CLA=../shared/data/psb/cla/train.cla
 RS=${*:-16 32 64 128}
 OUT=$(mktemp -d)
 for R in $RS 0; do
-  build/shapedb --db "$DB" build --truncation "$R" --json > "$OUT/build_$R.json"
+  if [ "$R" = 0 ]; then MODE=""; else MODE="--maintained"; fi
+  build/shapedb --db "$DB" build $MODE --truncation "$R" --json > "$OUT/build_$R.json"
   build/shapedb --db "$DB" eval --cla "$CLA" --method pds --json > "$OUT/eval_$R.json"
 done
 python3 - "$OUT" $RS 0 <<'PY'
@@ -22,7 +24,7 @@ out = sys.argv[1]
 print("%-18s %6s %7s %7s %6s %6s" % ("distinction", "NN", "1-Tier", "2-Tier", "E", "DCG"))
 for r in sys.argv[2:]:
     s = json.load(open(f"{out}/eval_{r}.json"))[0]
-    name = "exact" if r == "0" else f"R = {r}"
+    name = "exact" if r == "0" else f"maintained R = {r}"
     print("%-18s %6.1f %7.1f %7.1f %6.1f %6.1f" % (name, 100*s["nn"], 100*s["first_tier"], 100*s["second_tier"],
                                                  100*s["e_measure"], 100*s["dcg"]))
 PY

@@ -1,0 +1,116 @@
+// Maintained distinction end to end (SPEC 3, dissertation Figure 6.3) on a database built with
+// `shapedb build --maintained [--truncation R]`: 50 held-back classified meshes are removed,
+// then each is inserted back into the others and removed again through the Database API.
+// Prints the rebuild of the in-memory cover trees and lists at the first write after opening,
+// and per insert and per remove the median and p90 time under the writer lock (maintenance of
+// every scale plus the atomic store write; descriptor computation excluded), the fraction of
+// the database's descriptors whose stored R-list the insert changed, and the distinction
+// records it rewrote. The held-back meshes are inserted again at the end (with new ids).
+//
+//   build/bench/bench_db_maintenance --db DB [--held 50] [--seed 2006]
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "api/database_impl.h"
+#include "engine/common/random.h"
+#include "shapedb/shapedb.h"
+
+namespace {
+
+double Quantile(std::vector<double> v, double q) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))];
+}
+
+int Fail(const shapedb::Status& s) {
+  std::fprintf(stderr, "%s\n", s.ToString().c_str());
+  return 1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string path = ".data/psb-maintained.db";
+  int held = 50;
+  std::uint64_t seed = 2006;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string a = argv[i];
+    if (a == "--db") path = argv[i + 1];
+    if (a == "--held") held = std::stoi(argv[i + 1]);
+    if (a == "--seed") seed = std::stoull(argv[i + 1]);
+  }
+  shapedb::Options o;
+  o.create_if_missing = false;
+  auto opened = shapedb::Database::Open(path, o);
+  if (!opened.ok()) return Fail(opened.status());
+  auto* db = dynamic_cast<shapedb::DatabaseImpl*>(opened->get());
+  const shapedb::DistinctionInfo info = db->GetDistinctionInfo().value();
+  if (!info.maintained || !info.complete) {
+    std::fprintf(stderr, "%s is not maintained (run: shapedb --db %s build --maintained)\n", path.c_str(), path.c_str());
+    return 1;
+  }
+  struct Held {
+    std::string name, cls;
+    shapedb::Mesh mesh;
+  };
+  std::vector<shapedb::MeshInfo> classified;
+  for (const shapedb::MeshInfo& m : db->List().value()) {
+    if (!m.class_name.empty()) classified.push_back(m);
+  }
+  shapedb::engine::Rng rng(seed);
+  for (std::size_t i = classified.size(); i > 1; --i) {
+    std::swap(classified[i - 1], classified[static_cast<std::size_t>(rng.UniformInt(0, static_cast<std::int64_t>(i) - 1))]);
+  }
+  held = std::min<int>(held, static_cast<int>(classified.size()) - 2);
+  std::vector<Held> back;
+  for (int i = 0; i < held; ++i) {
+    const shapedb::MeshInfo& m = classified[static_cast<std::size_t>(i)];
+    back.push_back({m.name, m.class_name, db->GetGeometry(m.id).value()});
+  }
+  const std::size_t scales = db->descriptor_config().scales.size();
+  const auto points = static_cast<std::size_t>(db->descriptor_config().points);
+  std::printf("%s: %zu classified meshes, R = %d, %zu scales x %zu points; %d held back\n", path.c_str(), classified.size(),
+              info.truncation, scales, points, held);
+  std::vector<double> t_first_removes;
+  for (int i = 0; i < held; ++i) {
+    if (shapedb::Status s = db->Remove(classified[static_cast<std::size_t>(i)].id); !s.ok()) return Fail(s);
+    if (i == 0) {
+      std::printf("first write after open: in-memory cover trees and R-lists rebuilt from the store in %.1f s\n",
+                  db->GetDistinctionInfo().value().load_seconds);
+    } else {
+      t_first_removes.push_back(db->last_write().seconds);
+    }
+  }
+  const double others = static_cast<double>(classified.size() - static_cast<std::size_t>(held)) * static_cast<double>(points * scales);
+  std::vector<double> t_ins, t_rem, changed, records;
+  for (const Held& h : back) {
+    shapedb::InsertOptions io;
+    io.name = h.name;
+    io.class_name = h.cls;
+    shapedb::Result<shapedb::MeshId> id = db->Insert(h.mesh, io);
+    if (!id.ok()) return Fail(id.status());
+    const shapedb::DatabaseImpl::WriteStats w = db->last_write();
+    t_ins.push_back(w.seconds);
+    changed.push_back(100.0 * static_cast<double>(w.lists_changed - points * scales) / others);
+    records.push_back(static_cast<double>(w.records_written));
+    if (shapedb::Status s = db->Remove(*id); !s.ok()) return Fail(s);
+    t_rem.push_back(db->last_write().seconds);
+    std::fflush(stdout);
+  }
+  std::printf("insert: median %.3f s, p90 %.3f s; R-lists changed median %.2f%%, p90 %.2f%% of the other meshes' descriptors; "
+              "distinction records rewritten median %.0f\n",
+              Quantile(t_ins, 0.5), Quantile(t_ins, 0.9), Quantile(changed, 0.5), Quantile(changed, 0.9), Quantile(records, 0.5));
+  std::printf("remove: median %.3f s, p90 %.3f s (removes from the full database: median %.3f s)\n", Quantile(t_rem, 0.5),
+              Quantile(t_rem, 0.9), Quantile(t_first_removes, 0.5));
+  for (const Held& h : back) {
+    shapedb::InsertOptions io;
+    io.name = h.name;
+    io.class_name = h.cls;
+    if (shapedb::Result<shapedb::MeshId> id = db->Insert(h.mesh, io); !id.ok()) return Fail(id.status());
+  }
+  return 0;
+}
