@@ -223,9 +223,10 @@ class DatabaseImpl final : public Database {
   // state when the database is maintained and complete (loaded from the store on first use),
   // or null when it is not maintained.
   Result<MaintainedState*> Maintained();
-  // Adds to `batch` the records of a mesh at one scale that differ from the stored ones.
-  Status PutMaintainedRecords(storage::Store::Batch* batch, MaintainedState* ms, std::size_t scale, MeshId id,
-                              const std::set<index::Label>& changed_lists);
+  // Adds to `batch` the records of the given meshes (those still present) at one scale that
+  // differ from the stored ones, and the R-lists named in changed_lists.
+  Status PutMaintainedRecords(storage::Store::Batch* batch, MaintainedState* ms, std::size_t scale,
+                              const std::set<MeshId>& meshes, const std::set<index::Label>& changed_lists);
   // Maintenance of an insert (after ids are assigned), a removal and a class change: updates
   // the in-memory state and adds every record it changed to `batch`. On failure the in-memory
   // state is dropped (reloaded from the store at the next write).

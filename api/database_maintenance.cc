@@ -9,6 +9,8 @@
 #include <cmath>
 #include <cstring>
 
+#include <tbb/parallel_for.h>
+
 #include "api/database_impl.h"
 #include "engine/distinction/rtd.h"
 #include "engine/distinction/selection.h"
@@ -163,24 +165,50 @@ Result<MaintainedState*> DatabaseImpl::Maintained() {
   return maintained_.get();
 }
 
-Status DatabaseImpl::PutMaintainedRecords(storage::Store::Batch* batch, MaintainedState* ms, std::size_t scale, MeshId id,
-                                          const std::set<index::Label>& changed_lists) {
+Status DatabaseImpl::PutMaintainedRecords(storage::Store::Batch* batch, MaintainedState* ms, std::size_t scale,
+                                          const std::set<MeshId>& meshes, const std::set<index::Label>& changed_lists) {
   const auto k = static_cast<std::uint8_t>(scale);
   const int points = config_.options.points;
-  const MaintainedState::MeshCache& c = ms->meshes.at(id);
-  const MeshScaleRecords r = MaintainedMeshRecords(*ms->scales[scale], id, c, scale, ms->state, points);
-  const std::string key = storage::ScaleMeshKey(k, id);
-  SHAPEDB_RETURN_IF_ERROR(PutIfChanged(*store_, batch, storage::Family::kDistinction, key, storage::EncodeDistinction(r.dist), &last_write_.records_written));
-  SHAPEDB_RETURN_IF_ERROR(PutIfChanged(*store_, batch, storage::Family::kRtd, key, storage::EncodeRtd(r.rtd), &last_write_.records_written));
-  SHAPEDB_RETURN_IF_ERROR(PutIfChanged(*store_, batch, storage::Family::kFeatures, key, storage::EncodeFeatures(r.features), &last_write_.records_written));
-  for (int p = 0; p < points; ++p) {
-    const index::Label l{id, static_cast<std::uint32_t>(p)};
-    const std::string list_key = storage::ScaleMeshPointKey(k, id, l.point);
-    if (!c.classified) {
-      batch->Delete(storage::Family::kReverse, list_key);
-    } else if (changed_lists.contains(l)) {
-      batch->Put(storage::Family::kReverse, list_key, storage::EncodeRList(MaintainedList(*ms->scales[scale], l, ms->state.generation)));
-      ++last_write_.lists_changed;
+  std::vector<MeshId> ids;
+  for (MeshId id : meshes) {
+    if (ms->meshes.contains(id)) ids.push_back(id);
+  }
+  // Records are computed and encoded in parallel (reads only), then added in order.
+  struct Encoded {
+    std::string dist, rtd, features;
+    std::vector<std::pair<std::string, std::string>> lists;  // key, value ("" deletes)
+  };
+  std::vector<Encoded> encoded(ids.size());
+  tbb::parallel_for(std::size_t{0}, ids.size(), [&](std::size_t i) {
+    const MeshId id = ids[i];
+    const MaintainedState::MeshCache& c = ms->meshes.at(id);
+    const MeshScaleRecords r = MaintainedMeshRecords(*ms->scales[scale], id, c, scale, ms->state, points);
+    Encoded& e = encoded[i];
+    e.dist = storage::EncodeDistinction(r.dist);
+    e.rtd = storage::EncodeRtd(r.rtd);
+    e.features = storage::EncodeFeatures(r.features);
+    for (int p = 0; p < points; ++p) {
+      const index::Label l{id, static_cast<std::uint32_t>(p)};
+      const std::string list_key = storage::ScaleMeshPointKey(k, id, l.point);
+      if (!c.classified) {
+        e.lists.emplace_back(list_key, std::string());
+      } else if (changed_lists.contains(l)) {
+        e.lists.emplace_back(list_key, storage::EncodeRList(MaintainedList(*ms->scales[scale], l, ms->state.generation)));
+      }
+    }
+  });
+  for (std::size_t i = 0; i < ids.size(); ++i) {
+    const std::string key = storage::ScaleMeshKey(k, ids[i]);
+    SHAPEDB_RETURN_IF_ERROR(PutIfChanged(*store_, batch, storage::Family::kDistinction, key, encoded[i].dist, &last_write_.records_written));
+    SHAPEDB_RETURN_IF_ERROR(PutIfChanged(*store_, batch, storage::Family::kRtd, key, encoded[i].rtd, &last_write_.records_written));
+    SHAPEDB_RETURN_IF_ERROR(PutIfChanged(*store_, batch, storage::Family::kFeatures, key, encoded[i].features, &last_write_.records_written));
+    for (const auto& [list_key, value] : encoded[i].lists) {
+      if (value.empty()) {
+        batch->Delete(storage::Family::kReverse, list_key);
+      } else {
+        batch->Put(storage::Family::kReverse, list_key, value);
+        ++last_write_.lists_changed;
+      }
     }
   }
   return Status::OK();
@@ -199,24 +227,31 @@ Status DatabaseImpl::MaintainInsert(storage::Store::Batch* batch, MaintainedStat
       c.classified = !p.info.class_name.empty();
       c.likelihood.resize(scales);
       c.predicted.resize(scales);
+      const int class_id = c.classified ? ms->ClassId(p.info.class_name) : -1;
+      std::vector<std::vector<float>> rows(scales);
       for (std::size_t k = 0; k < scales; ++k) {
         const storage::PcaRecord* basis = bases->Find(DescriptorType::kHsd, k);
         if (basis == nullptr) return Status::FailedPrecondition("maintained distinction needs complete PCA bases");
         // Exactly what AddDescriptorRecords stores as the compressed HSD.
         const DescriptorMatrix compressed = basis->model.Project(RoundToHalf(p.description.hsd[k]));
-        const std::vector<float> rows = Rows(compressed);
-        Predict(ms->models[k], rows, static_cast<int>(compressed.cols()), &c.likelihood[k], &c.predicted[k]);
+        rows[k] = Rows(compressed);
+        Predict(ms->models[k], rows[k], static_cast<int>(compressed.cols()), &c.likelihood[k], &c.predicted[k]);
         touched[k].insert(p.info.id);
-        if (!c.classified) continue;
-        index::RListChanges changes;
-        SHAPEDB_RETURN_IF_ERROR(ms->scales[k]->Insert(p.info.id, ms->ClassId(p.info.class_name), rows, &changes));
-        touched[k].insert(changes.meshes.begin(), changes.meshes.end());
-        lists[k].insert(changes.prefixes.begin(), changes.prefixes.end());
+      }
+      if (!c.classified) continue;
+      // The scales are independent: maintain them in parallel.
+      std::vector<index::RListChanges> changes(scales);
+      std::vector<Status> status(scales);
+      tbb::parallel_for(std::size_t{0}, scales, [&](std::size_t k) {
+        status[k] = ms->scales[k]->Insert(p.info.id, class_id, rows[k], &changes[k]);
+      });
+      for (std::size_t k = 0; k < scales; ++k) {
+        SHAPEDB_RETURN_IF_ERROR(status[k]);
+        touched[k].insert(changes[k].meshes.begin(), changes[k].meshes.end());
+        lists[k].insert(changes[k].prefixes.begin(), changes[k].prefixes.end());
       }
     }
-    for (std::size_t k = 0; k < scales; ++k) {
-      for (MeshId id : touched[k]) SHAPEDB_RETURN_IF_ERROR(PutMaintainedRecords(batch, ms, k, id, lists[k]));
-    }
+    for (std::size_t k = 0; k < scales; ++k) SHAPEDB_RETURN_IF_ERROR(PutMaintainedRecords(batch, ms, k, touched[k], lists[k]));
     return Status::OK();
   };
   Status s = run();
@@ -235,10 +270,14 @@ Status DatabaseImpl::MaintainRemove(storage::Store::Batch* batch, MaintainedStat
       for (int p = 0; p < config_.options.points; ++p) {
         batch->Delete(storage::Family::kReverse, storage::ScaleMeshPointKey(static_cast<std::uint8_t>(k), info.id, static_cast<std::uint32_t>(p)));
       }
-      if (!classified) continue;
-      index::RListChanges changes;
-      SHAPEDB_RETURN_IF_ERROR(ms->scales[k]->Remove(info.id, &changes));
-      for (MeshId id : changes.meshes) SHAPEDB_RETURN_IF_ERROR(PutMaintainedRecords(batch, ms, k, id, changes.prefixes));
+    }
+    if (!classified) return Status::OK();
+    std::vector<index::RListChanges> changes(scales);
+    std::vector<Status> status(scales);
+    tbb::parallel_for(std::size_t{0}, scales, [&](std::size_t k) { status[k] = ms->scales[k]->Remove(info.id, &changes[k]); });
+    for (std::size_t k = 0; k < scales; ++k) {
+      SHAPEDB_RETURN_IF_ERROR(status[k]);
+      SHAPEDB_RETURN_IF_ERROR(PutMaintainedRecords(batch, ms, k, changes[k].meshes, changes[k].prefixes));
     }
     return Status::OK();
   };
@@ -272,9 +311,7 @@ Status DatabaseImpl::MaintainSetClass(storage::Store::Batch* batch, MaintainedSt
       }
       // The mesh gone from the lists of others still names them as dependents only
       // through `removed`; meshes that disappeared from the maintainer are skipped.
-      for (MeshId id : touched) {
-        if (ms->meshes.contains(id)) SHAPEDB_RETURN_IF_ERROR(PutMaintainedRecords(batch, ms, k, id, lists));
-      }
+      SHAPEDB_RETURN_IF_ERROR(PutMaintainedRecords(batch, ms, k, touched, lists));
     }
     return Status::OK();
   };

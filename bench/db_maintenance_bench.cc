@@ -47,7 +47,8 @@ int main(int argc, char** argv) {
   o.create_if_missing = false;
   auto opened = shapedb::Database::Open(path, o);
   if (!opened.ok()) return Fail(opened.status());
-  auto* db = dynamic_cast<shapedb::DatabaseImpl*>(opened->get());
+  shapedb::Database* db = opened->get();  // calls through the public interface (its defaults)
+  auto* impl = dynamic_cast<shapedb::DatabaseImpl*>(db);
   const shapedb::DistinctionInfo info = db->GetDistinctionInfo().value();
   if (!info.maintained || !info.complete) {
     std::fprintf(stderr, "%s is not maintained (run: shapedb --db %s build --maintained)\n", path.c_str(), path.c_str());
@@ -82,7 +83,7 @@ int main(int argc, char** argv) {
       std::printf("first write after open: in-memory cover trees and R-lists rebuilt from the store in %.1f s\n",
                   db->GetDistinctionInfo().value().load_seconds);
     } else {
-      t_first_removes.push_back(db->last_write().seconds);
+      t_first_removes.push_back(impl->last_write().seconds);
     }
   }
   const double others = static_cast<double>(classified.size() - static_cast<std::size_t>(held)) * static_cast<double>(points * scales);
@@ -93,12 +94,12 @@ int main(int argc, char** argv) {
     io.class_name = h.cls;
     shapedb::Result<shapedb::MeshId> id = db->Insert(h.mesh, io);
     if (!id.ok()) return Fail(id.status());
-    const shapedb::DatabaseImpl::WriteStats w = db->last_write();
+    const shapedb::DatabaseImpl::WriteStats w = impl->last_write();
     t_ins.push_back(w.seconds);
     changed.push_back(100.0 * static_cast<double>(w.lists_changed - points * scales) / others);
     records.push_back(static_cast<double>(w.records_written));
     if (shapedb::Status s = db->Remove(*id); !s.ok()) return Fail(s);
-    t_rem.push_back(db->last_write().seconds);
+    t_rem.push_back(impl->last_write().seconds);
     std::fflush(stdout);
   }
   std::printf("insert: median %.3f s, p90 %.3f s; R-lists changed median %.2f%%, p90 %.2f%% of the other meshes' descriptors; "

@@ -5,7 +5,11 @@
 // excluded), the fraction of the database's descriptors whose R-list (first R entries) the
 // insert changed, and the fraction rescored (lists changed, or their class grew).
 //
+// Lists an insert enters are found by a blocked product over all descriptors ("scan", the
+// default) or by the cover tree's reverse-range search ("tree"); both run by default.
+//
 //   build/bench/bench_maintenance --db .data/psb.db [--scale 1.0] [--r 16,32,128] [--held 50]
+//                                 [--candidates scan|tree|both]
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -34,12 +38,14 @@ int main(int argc, char** argv) {
   std::string path = ".data/psb.db", rs = "16,32,128";
   double scale = 1.0;
   int held = 50;
+  std::string candidates = "both";  // scan, tree or both (one after the other, same run)
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i];
     if (a == "--db") path = argv[i + 1];
     if (a == "--scale") scale = std::stod(argv[i + 1]);
     if (a == "--r") rs = argv[i + 1];
     if (a == "--held") held = std::stoi(argv[i + 1]);
+    if (a == "--candidates") candidates = argv[i + 1];
   }
   shapedb::Options o;
   o.create_if_missing = false;
@@ -84,13 +90,21 @@ int main(int argc, char** argv) {
   const std::vector<std::size_t> held_back(order.begin(), order.begin() + held), base(order.begin() + held, order.end());
   std::printf("scale %g: %zu classified meshes, %zu held back, %d-dimensional descriptors\n", scale, meshes.size(),
               held_back.size(), d);
-  std::printf("%5s %10s %10s %10s %10s %10s %12s %12s %10s\n", "R", "load s", "ins med s", "ins p90 s", "rem med s",
+  std::printf("%5s %6s %10s %10s %10s %10s %10s %12s %12s %10s\n", "R", "find", "load s", "ins med s", "ins p90 s", "rem med s",
               "rem p90 s", "R-lists chg %", "p90 chg %", "rescored %");
   std::stringstream list(rs);
   std::string item;
+  std::vector<bool> modes;
+  if (candidates != "tree") modes.push_back(true);
+  if (candidates != "scan") modes.push_back(false);
+  std::vector<std::pair<int, bool>> runs;
   while (std::getline(list, item, ',')) {
+    for (bool scan : modes) runs.emplace_back(std::stoi(item), scan);
+  }
+  for (const auto& [r, scan] : runs) {
     shapedb::index::RListOptions ro;
-    ro.r = std::stoi(item);
+    ro.r = r;
+    ro.scan_candidates = scan;
     shapedb::index::RListMaintainer m(d, ro);
     auto t0 = Clock::now();
     std::vector<shapedb::index::RListMaintainer::BulkMesh> bulk;
@@ -118,7 +132,7 @@ int main(int argc, char** argv) {
       (void)m.Remove(meshes[i].id, nullptr);
       t_rem.push_back(Since(t0));
     }
-    std::printf("%5d %10.1f %10.3f %10.3f %10.3f %10.3f %12.2f %12.2f %10.2f\n", ro.r, load, Quantile(t_ins, 0.5),
+    std::printf("%5d %6s %10.1f %10.3f %10.3f %10.3f %10.3f %12.2f %12.2f %10.2f\n", ro.r, scan ? "scan" : "tree", load, Quantile(t_ins, 0.5),
                 Quantile(t_ins, 0.9), Quantile(t_rem, 0.5), Quantile(t_rem, 0.9), Quantile(changed, 0.5),
                 Quantile(changed, 0.9), Quantile(rescored, 0.5));
     std::fflush(stdout);

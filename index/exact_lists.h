@@ -24,4 +24,10 @@ struct MeshRows {
 [[nodiscard]] std::vector<std::vector<MeshNeighbor>> ExactMeshLists(const std::vector<MeshRows>& meshes, int dimension,
                                                                     std::size_t limit);
 
+// The same for arbitrary query rows (#Q by d, row-major): each one's min(limit, meshes not
+// `exclude`) nearest meshes other than `exclude`.
+[[nodiscard]] std::vector<std::vector<MeshNeighbor>> ExactMeshListsOf(const std::vector<float>& queries, std::uint64_t exclude,
+                                                                      const std::vector<MeshRows>& meshes, int dimension,
+                                                                      std::size_t limit);
+
 }  // namespace shapedb::index

@@ -89,36 +89,71 @@ Status RListMaintainer::Insert(std::uint64_t mesh, int class_id, const std::vect
   const std::size_t rows = descriptors.size() / static_cast<std::size_t>(d_);
   const auto limit = static_cast<std::size_t>(options_.r + options_.spare);
 
-  // Existing descriptors whose lists the new mesh may enter: those whose threshold some new
-  // descriptor falls within. Each list's threshold is its descriptor's weight in the tree,
-  // whose per-subtree bounds find them without a scan (our exact form of §6.2.4's N
-  // neighbours plus ordered index of Rdist).
-  std::set<Label> candidates;
-  for (std::size_t j = 0; j < rows; ++j) {
-    for (const Neighbor& x : tree_->ReverseRange(&descriptors[j * static_cast<std::size_t>(d_)])) candidates.insert(x.label);
+  // Existing descriptors whose lists the new mesh may enter (options_.scan_candidates says how
+  // they are found); each enters if its distance to the new mesh beats its list's threshold.
+  std::vector<std::pair<Label, MeshNeighbor>> candidates;  // with their distance to the new mesh
+  if (options_.scan_candidates) {
+    // Every existing descriptor's exact distance to the new mesh, by one blocked product.
+    std::vector<float> existing;
+    std::vector<Label> labels;
+    existing.reserve(lists_.size() * static_cast<std::size_t>(d_));
+    for (const auto& [id, m] : meshes_) {
+      existing.insert(existing.end(), m.descriptors.begin(), m.descriptors.end());
+      for (std::size_t p = 0; p < Rows(m); ++p) labels.push_back({id, static_cast<std::uint32_t>(p)});
+    }
+    const std::vector<MeshRows> target{{mesh, &descriptors}};
+    const std::vector<std::vector<MeshNeighbor>> to_new =
+        ExactMeshListsOf(existing, std::numeric_limits<std::uint64_t>::max(), target, d_, 1);
+    for (std::size_t i = 0; i < labels.size(); ++i) candidates.emplace_back(labels[i], to_new[i].front());
+  } else {
+    std::set<Label> reached;
+    for (std::size_t j = 0; j < rows; ++j) {
+      for (const Neighbor& x : tree_->ReverseRange(&descriptors[j * static_cast<std::size_t>(d_)])) reached.insert(x.label);
+    }
+    for (const Label& x : reached) {
+      const float* v = &meshes_.at(x.mesh).descriptors[x.point * static_cast<std::size_t>(d_)];
+      MeshNeighbor best{kInf, mesh, 0};
+      for (std::size_t p = 0; p < rows; ++p) {
+        const double dist = Distance(v, &descriptors[p * static_cast<std::size_t>(d_)], d_);
+        if (dist < best.distance) best = {dist, mesh, static_cast<std::uint32_t>(p)};
+      }
+      candidates.emplace_back(x, best);
+    }
   }
 
   meshes_[mesh] = MeshEntry{class_id, descriptors};
   ++class_size_[class_id];
-  for (const Label& x : candidates) {
-    const MeshNeighbor e = MeshDistance(&meshes_.at(x.mesh).descriptors[x.point * static_cast<std::size_t>(d_)], mesh);
-    const std::vector<MeshNeighbor>& old = lists_.at(x);
-    if (!(std::pair{e.distance, e.mesh} < Threshold(old))) continue;
-    std::vector<MeshNeighbor> list = old;
+  std::set<Label>& entered = dependents_[mesh];
+  for (const auto& [x, e] : candidates) {
+    std::vector<MeshNeighbor>& list = lists_.at(x);
+    if (!(std::pair{e.distance, e.mesh} < Threshold(list))) continue;
+    // In place, with the dependents index updated by the difference alone (the new mesh in,
+    // at most the old last entry out): rewriting whole lists dominated inserts at R = 128.
     const auto at = std::upper_bound(list.begin(), list.end(), e);
     if (at - list.begin() < options_.r) out.prefixes.insert(x);
     list.insert(at, e);
-    if (list.size() > limit) list.pop_back();
-    SetList(x, std::move(list));
+    entered.insert(x);
+    if (list.size() > limit) {
+      dependents_[list.back().mesh].erase(x);
+      list.pop_back();
+    }
+    (void)tree_->SetWeight(x, Threshold(list).first);
     out.lists.insert(x);
   }
   // The new descriptors become searchable, then get their own lists (which exclude them).
   for (std::size_t j = 0; j < rows; ++j) {
     SHAPEDB_RETURN_IF_ERROR(tree_->Insert({mesh, static_cast<std::uint32_t>(j)}, &descriptors[j * static_cast<std::size_t>(d_)]));
   }
+  // Its own lists by one blocked matrix product over every mesh: a tree search per descriptor
+  // costs nearly as much as a scan here (high intrinsic dimension), and the product is exact
+  // in the same sense (ExactMeshListsOf).
+  std::vector<MeshRows> all;
+  all.reserve(meshes_.size());
+  for (const auto& [id, m] : meshes_) all.push_back({id, &m.descriptors});
+  std::vector<std::vector<MeshNeighbor>> own = ExactMeshListsOf(descriptors, mesh, all, d_, limit);
   for (std::size_t j = 0; j < rows; ++j) {
     const Label l{mesh, static_cast<std::uint32_t>(j)};
-    SetList(l, tree_->NearestMeshes(&descriptors[j * static_cast<std::size_t>(d_)], limit, mesh, nullptr));
+    SetList(l, std::move(own[j]));
     out.lists.insert(l);
     out.prefixes.insert(l);
   }
@@ -148,15 +183,16 @@ Status RListMaintainer::Remove(std::uint64_t mesh, RListChanges* changes) {
   const auto limit = static_cast<std::size_t>(options_.r + options_.spare);
   const std::size_t others = meshes_.size() - 1;  // for a dependent: every mesh but its own
   for (const Label& x : dependents) {
-    std::vector<MeshNeighbor> list = lists_.at(x);
+    std::vector<MeshNeighbor>& list = lists_.at(x);
     const auto at = std::find_if(list.begin(), list.end(), [&](const MeshNeighbor& e) { return e.mesh == mesh; });
     if (at - list.begin() < options_.r) out.prefixes.insert(x);
-    list.erase(at);
+    list.erase(at);  // the removed mesh's dependents entry is gone already
     if (static_cast<int>(list.size()) < options_.r && list.size() < others) {
       // The spare entries are used up: search again.
-      list = tree_->NearestMeshes(&meshes_.at(x.mesh).descriptors[x.point * static_cast<std::size_t>(d_)], limit, x.mesh, nullptr);
+      SetList(x, tree_->NearestMeshes(&meshes_.at(x.mesh).descriptors[x.point * static_cast<std::size_t>(d_)], limit, x.mesh, nullptr));
+    } else {
+      (void)tree_->SetWeight(x, Threshold(list).first);
     }
-    SetList(x, std::move(list));
     out.lists.insert(x);
   }
   if (class_size_.contains(class_id)) Rescore(class_id, &out);

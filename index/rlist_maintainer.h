@@ -26,6 +26,11 @@ struct RListOptions {
   int spare = -1;              // extra entries kept beyond R, so that most removals only shorten
                                // a list instead of searching again; < 0: R / 2
   engine::DistinctionMetric metric = engine::DistinctionMetric::kDcg;
+  // How an insert finds the lists the new mesh enters: true, every existing descriptor's
+  // distance to the new mesh by one blocked matrix product (exact, and on the PSB's 51-d
+  // descriptors much faster); false, the cover tree's reverse-range search with each list's
+  // threshold as its weight (our exact form of §6.2.4's N neighbours and index of Rdist).
+  bool scan_candidates = true;
 };
 
 // What an insert or remove changed, for the caller to write and to measure.

@@ -62,6 +62,7 @@ void RecordDecoders(const std::uint8_t* data, std::size_t size) {
   (void)storage::DecodeFeatures(b);
   (void)storage::DecodeLikelihood(b);
   (void)storage::DecodeDistinctionState(b);
+  (void)storage::DecodeRList(b);
 }
 
 }  // namespace shapedb::fuzz

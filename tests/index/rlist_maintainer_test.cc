@@ -50,6 +50,7 @@ void ExpectEqualsFromScratch(const RListMaintainer& m, const std::string& where)
 
 struct Case {
   int r, spare;
+  bool scan = true;  // candidates by a full product (true) or the tree's reverse range (false)
 };
 
 class RListMaintainerTest : public ::testing::TestWithParam<Case> {};
@@ -61,6 +62,7 @@ TEST_P(RListMaintainerTest, EqualsFromScratchAfterEveryInsertAndRemove) {
   RListOptions o;
   o.r = c.r;
   o.spare = c.spare;
+  o.scan_candidates = c.scan;
   RListMaintainer m(d, o);
   engine::Rng rng(99);
   std::vector<std::uint64_t> in, out;
@@ -94,10 +96,11 @@ TEST_P(RListMaintainerTest, EqualsFromScratchAfterEveryInsertAndRemove) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Sizes, RListMaintainerTest,
-                         ::testing::Values(Case{1, 0}, Case{4, 0}, Case{4, 2}, Case{8, -1}, Case{16, 8}, Case{64, 0}),
+                         ::testing::Values(Case{1, 0}, Case{4, 0}, Case{4, 2}, Case{8, -1}, Case{16, 8}, Case{64, 0},
+                                           Case{1, 0, false}, Case{4, 2, false}, Case{8, -1, false}, Case{64, 0, false}),
                          [](const ::testing::TestParamInfo<Case>& p) {
                            return "R" + std::to_string(p.param.r) + "S" +
-                                  std::to_string(p.param.spare < 0 ? 99 : p.param.spare);
+                                  std::to_string(p.param.spare < 0 ? 99 : p.param.spare) + (p.param.scan ? "Scan" : "Tree");
                          });
 
 std::vector<RListMaintainer::BulkMesh> Bulk(const std::vector<MeshData>& meshes, std::size_t count) {

@@ -1,5 +1,6 @@
 #include "storage/codec.h"
 #include "storage/descriptor_codec.h"
+#include "storage/distinction_codec.h"
 #include "storage/capnp_util.h"
 
 #include <capnp/message.h>
@@ -144,6 +145,56 @@ TEST(CodecTest, AbsurdDescriptorAndPcaSizesAreCorruptionWithoutAllocating) {
 
 // Random damage to valid records never crashes a decoder: each either decodes or reports
 // Corruption/NotSupported.
+TEST(CodecTest, RListRecordAndMaintainedStateRoundTrip) {
+  storage::RListRecord r;
+  r.generation = 7;
+  r.list = {{3, 0}, {1ull << 40, 65535}, {9, 12}};
+  const Result<storage::RListRecord> back = storage::DecodeRList(storage::EncodeRList(r));
+  ASSERT_TRUE(back.ok()) << back.status().ToString();
+  EXPECT_EQ(back->generation, 7u);
+  EXPECT_EQ(back->list, r.list);
+  EXPECT_TRUE(storage::DecodeRList(storage::EncodeRList({})).ok());
+
+  std::uint8_t scale = 0;
+  std::uint64_t mesh = 0;
+  std::uint32_t point = 0;
+  ASSERT_TRUE(storage::ParseScaleMeshPointKey(storage::ScaleMeshPointKey(3, 1234567, 300), &scale, &mesh, &point));
+  EXPECT_EQ(scale, 3);
+  EXPECT_EQ(mesh, 1234567u);
+  EXPECT_EQ(point, 300u);
+  EXPECT_FALSE(storage::ParseScaleMeshPointKey(storage::ScaleMeshKey(3, 1), &scale, &mesh, &point));
+  // Per-descriptor keys of one mesh sort by point, after the mesh's per-mesh key.
+  EXPECT_LT(storage::ScaleMeshPointKey(0, 5, 2), storage::ScaleMeshPointKey(0, 5, 256));
+  EXPECT_LT(storage::ScaleMeshPointKey(0, 5, 255), storage::ScaleMeshPointKey(0, 6, 0));
+
+  storage::DistinctionState s;
+  s.maintained = true;
+  s.truncation = 32;
+  s.min_length = 0.25;
+  s.max_features = 9;
+  const Result<storage::DistinctionState> sb = storage::DecodeDistinctionState(storage::EncodeDistinctionState(s));
+  ASSERT_TRUE(sb.ok());
+  EXPECT_TRUE(sb->maintained);
+  EXPECT_EQ(sb->truncation, 32u);
+  EXPECT_EQ(sb->min_length, 0.25);
+  EXPECT_EQ(sb->max_features, 9u);
+  s.truncation = 0;  // maintained lists need an R
+  EXPECT_TRUE(storage::DecodeDistinctionState(storage::EncodeDistinctionState(s)).status().IsCorruption());
+}
+
+TEST(CodecTest, RListEntriesOfDifferentLengthsAreCorruption) {
+  capnp::MallocMessageBuilder message;
+  auto b = message.initRoot<schema::RListRecord>();
+  b.setSchemaVersion(static_cast<std::uint16_t>(CurrentSchemaVersion()));
+  const std::uint64_t meshes[2] = {1, 2};
+  const std::uint16_t points[1] = {0};
+  b.setMeshes(capnp::Data::Reader(reinterpret_cast<const capnp::byte*>(meshes), sizeof(meshes)));
+  b.setPoints(capnp::Data::Reader(reinterpret_cast<const capnp::byte*>(points), sizeof(points)));
+  const kj::Array<capnp::word> words = capnp::messageToFlatArray(message);
+  const std::string bytes(reinterpret_cast<const char*>(words.begin()), words.size() * sizeof(capnp::word));
+  EXPECT_TRUE(storage::DecodeRList(bytes).status().IsCorruption());
+}
+
 TEST(CodecTest, RandomDamageNeverCrashes) {
   const std::vector<std::string> records = {EncodeMesh(SampleInfo()), EncodeGeometry(testing::UnitCube()),
                                             EncodeClass({"biplane", "airplane", 3}),
