@@ -59,9 +59,7 @@ Status PutIfChanged(const storage::Store& store, storage::Store::Batch* batch, s
 storage::RListRecord MaintainedList(const index::RListMaintainer& m, index::Label label, std::uint64_t generation) {
   storage::RListRecord r;
   r.generation = generation;
-  const std::vector<index::MeshNeighbor>* list = m.List(label);
-  const std::size_t n = std::min(list->size(), static_cast<std::size_t>(m.options().r));
-  for (std::size_t i = 0; i < n; ++i) r.list.emplace_back((*list)[i].mesh, (*list)[i].point);
+  for (const index::MeshNeighbor& e : *m.List(label)) r.list.emplace_back(e.mesh, e.point);
   return r;
 }
 
@@ -248,7 +246,7 @@ Status DatabaseImpl::MaintainInsert(storage::Store::Batch* batch, MaintainedStat
       for (std::size_t k = 0; k < scales; ++k) {
         SHAPEDB_RETURN_IF_ERROR(status[k]);
         touched[k].insert(changes[k].meshes.begin(), changes[k].meshes.end());
-        lists[k].insert(changes[k].prefixes.begin(), changes[k].prefixes.end());
+        lists[k].insert(changes[k].lists.begin(), changes[k].lists.end());
       }
     }
     for (std::size_t k = 0; k < scales; ++k) SHAPEDB_RETURN_IF_ERROR(PutMaintainedRecords(batch, ms, k, touched[k], lists[k]));
@@ -277,7 +275,7 @@ Status DatabaseImpl::MaintainRemove(storage::Store::Batch* batch, MaintainedStat
     tbb::parallel_for(std::size_t{0}, scales, [&](std::size_t k) { status[k] = ms->scales[k]->Remove(info.id, &changes[k]); });
     for (std::size_t k = 0; k < scales; ++k) {
       SHAPEDB_RETURN_IF_ERROR(status[k]);
-      SHAPEDB_RETURN_IF_ERROR(PutMaintainedRecords(batch, ms, k, changes[k].meshes, changes[k].prefixes));
+      SHAPEDB_RETURN_IF_ERROR(PutMaintainedRecords(batch, ms, k, changes[k].meshes, changes[k].lists));
     }
     return Status::OK();
   };
@@ -301,13 +299,13 @@ Status DatabaseImpl::MaintainSetClass(storage::Store::Batch* batch, MaintainedSt
       if (was) {
         SHAPEDB_RETURN_IF_ERROR(ms->scales[k]->Remove(info.id, &removed));
         touched.insert(removed.meshes.begin(), removed.meshes.end());
-        lists.insert(removed.prefixes.begin(), removed.prefixes.end());
+        lists.insert(removed.lists.begin(), removed.lists.end());
       }
       if (c.classified) {
         SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock b, store_->ReadDescriptor(nullptr, storage::DescriptorKind::kPcaHsd, static_cast<std::uint8_t>(k), info.id));
         SHAPEDB_RETURN_IF_ERROR(ms->scales[k]->Insert(info.id, ms->ClassId(cls), Rows(b.values), &added));
         touched.insert(added.meshes.begin(), added.meshes.end());
-        lists.insert(added.prefixes.begin(), added.prefixes.end());
+        lists.insert(added.lists.begin(), added.lists.end());
       }
       // The mesh gone from the lists of others still names them as dependents only
       // through `removed`; meshes that disappeared from the maintainer are skipped.
@@ -377,9 +375,25 @@ Status DatabaseImpl::CheckDeep(CheckReport* report) const {
           SHAPEDB_RETURN_IF_ERROR(compare(storage::Family::kRtd, key, storage::EncodeRtd(c.rtds[k][i]), "RTD" + where));
           SHAPEDB_RETURN_IF_ERROR(compare(storage::Family::kFeatures, key, storage::EncodeFeatures(c.features[k][i]), "feature selection" + where));
           if (!state->maintained) continue;
+          // A stored list holds the exact first L meshes for some min(R, n) <= L <= R + spare
+          // (spare entries spare most removals a search): it must be a prefix of the
+          // from-scratch list, which holds R + spare.
+          const std::size_t others = static_cast<std::size_t>(c.state.classified_meshes) - 1;
+          const std::size_t at_least = std::min<std::size_t>(state->truncation, others);
           for (std::size_t p = 0; p < c.lists[k][i].size(); ++p) {
-            SHAPEDB_RETURN_IF_ERROR(compare(storage::Family::kReverse, storage::ScaleMeshPointKey(static_cast<std::uint8_t>(k), id, static_cast<std::uint32_t>(p)),
-                                            storage::EncodeRList(c.lists[k][i][p]), "R-list of point " + std::to_string(p) + where));
+            const std::string what = "R-list of point " + std::to_string(p) + where;
+            SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> raw, store_->Get(snap.get(), storage::Family::kReverse,
+                                                                                 storage::ScaleMeshPointKey(static_cast<std::uint8_t>(k), id, static_cast<std::uint32_t>(p))));
+            if (!raw) {
+              r.problems.push_back("deep: " + what + " is missing");
+              continue;
+            }
+            Result<storage::RListRecord> got = storage::DecodeRList(*raw);
+            const auto& want = c.lists[k][i][p].list;
+            if (!got.ok() || got->list.size() < at_least || got->list.size() > want.size() ||
+                !std::equal(got->list.begin(), got->list.end(), want.begin()) || got->generation != c.lists[k][i][p].generation) {
+              r.problems.push_back("deep: " + what + " differs from a computation from scratch");
+            }
           }
         }
       }

@@ -47,12 +47,10 @@ double RListMaintainer::ComputeScore(Label label, const std::vector<MeshNeighbor
 void RListMaintainer::SetList(Label label, std::vector<MeshNeighbor> list) {
   auto it = lists_.find(label);
   if (it != lists_.end()) {
-    for (const MeshNeighbor& e : it->second) dependents_[e.mesh].erase(label);
     it->second = std::move(list);
   } else {
     it = lists_.emplace(label, std::move(list)).first;
   }
-  for (const MeshNeighbor& e : it->second) dependents_[e.mesh].insert(label);
   (void)tree_->SetWeight(label, Threshold(it->second).first);  // indexed: SetList follows Insert
 }
 
@@ -123,20 +121,14 @@ Status RListMaintainer::Insert(std::uint64_t mesh, int class_id, const std::vect
 
   meshes_[mesh] = MeshEntry{class_id, descriptors};
   ++class_size_[class_id];
-  std::set<Label>& entered = dependents_[mesh];
   for (const auto& [x, e] : candidates) {
     std::vector<MeshNeighbor>& list = lists_.at(x);
     if (!(std::pair{e.distance, e.mesh} < Threshold(list))) continue;
-    // In place, with the dependents index updated by the difference alone (the new mesh in,
-    // at most the old last entry out): rewriting whole lists dominated inserts at R = 128.
+    // In place: copying whole lists dominated inserts at R = 128.
     const auto at = std::upper_bound(list.begin(), list.end(), e);
     if (at - list.begin() < options_.r) out.prefixes.insert(x);
     list.insert(at, e);
-    entered.insert(x);
-    if (list.size() > limit) {
-      dependents_[list.back().mesh].erase(x);
-      list.pop_back();
-    }
+    if (list.size() > limit) list.pop_back();
     (void)tree_->SetWeight(x, Threshold(list).first);
     out.lists.insert(x);
   }
@@ -172,21 +164,30 @@ Status RListMaintainer::Remove(std::uint64_t mesh, RListChanges* changes) {
     const Label l{mesh, static_cast<std::uint32_t>(j)};
     SHAPEDB_RETURN_IF_ERROR(tree_->Remove(l));
     auto it = lists_.find(l);
-    for (const MeshNeighbor& e : it->second) dependents_[e.mesh].erase(l);
     lists_.erase(it);
     scores_.erase(l);
   }
   meshes_.erase(found);
   if (--class_size_[class_id] == 0) class_size_.erase(class_id);
-  const std::set<Label> dependents = std::move(dependents_[mesh]);
-  dependents_.erase(mesh);
+  // The lists that hold the mesh, by one pass over all lists: an inverted index mesh ->
+  // dependents cost more memory than the lists themselves (22 million set nodes per scale at
+  // R = 128 on the PSB training set) to save a pass of a few tens of milliseconds.
+  std::vector<Label> dependents;
+  for (const auto& [label, list] : lists_) {
+    for (const MeshNeighbor& e : list) {
+      if (e.mesh == mesh) {
+        dependents.push_back(label);
+        break;
+      }
+    }
+  }
   const auto limit = static_cast<std::size_t>(options_.r + options_.spare);
   const std::size_t others = meshes_.size() - 1;  // for a dependent: every mesh but its own
   for (const Label& x : dependents) {
     std::vector<MeshNeighbor>& list = lists_.at(x);
     const auto at = std::find_if(list.begin(), list.end(), [&](const MeshNeighbor& e) { return e.mesh == mesh; });
     if (at - list.begin() < options_.r) out.prefixes.insert(x);
-    list.erase(at);  // the removed mesh's dependents entry is gone already
+    list.erase(at);
     if (static_cast<int>(list.size()) < options_.r && list.size() < others) {
       // The spare entries are used up: search again.
       SetList(x, tree_->NearestMeshes(&meshes_.at(x.mesh).descriptors[x.point * static_cast<std::size_t>(d_)], limit, x.mesh, nullptr));
@@ -249,15 +250,18 @@ Status RListMaintainer::BuildAll(std::vector<BulkMesh> meshes) {
 
 Status RListMaintainer::LoadAll(std::vector<BulkMesh> meshes, const std::vector<std::vector<StoredEntry>>& lists) {
   SHAPEDB_RETURN_IF_ERROR(IndexAll(std::move(meshes)));
+  // A stored list is the exact first L meshes, min(R, others) <= L <= R + spare.
   const std::size_t want = std::min(static_cast<std::size_t>(options_.r), meshes_.size() - 1);
+  const auto limit = static_cast<std::size_t>(options_.r + options_.spare);
   std::size_t i = 0;
   for (const auto& [id, m] : meshes_) {
     for (std::size_t p = 0; p < Rows(m); ++p, ++i) {
       const Label l{id, static_cast<std::uint32_t>(p)};
       const std::string where = "R-list of mesh " + std::to_string(id) + " point " + std::to_string(p);
       if (i >= lists.size()) return Status::Corruption(where + " is missing");
-      if (lists[i].size() != want) {
-        return Status::Corruption(where + " has " + std::to_string(lists[i].size()) + " entries, not " + std::to_string(want));
+      if (lists[i].size() < want || lists[i].size() > limit) {
+        return Status::Corruption(where + " has " + std::to_string(lists[i].size()) + " entries, not " + std::to_string(want) +
+                                  " to " + std::to_string(limit));
       }
       std::vector<MeshNeighbor> list;
       std::set<std::uint64_t> seen;

@@ -63,13 +63,15 @@ class RListMaintainer {
   // Replaces the whole state by the given meshes, every list computed from scratch (exact,
   // by ExactMeshLists). Requires an empty maintainer.
   [[nodiscard]] Status BuildAll(std::vector<BulkMesh> meshes);
-  // Replaces the whole state by the given meshes and their stored R-lists (one per descriptor,
-  // mesh by mesh and point by point, each its first min(R, meshes - 1) entries); distances
-  // are measured again, so the state equals the one that was stored. Requires an empty
-  // maintainer; fails with Corruption naming the descriptor when a list is malformed.
+  // Replaces the whole state by the given meshes and their stored lists (one per descriptor,
+  // mesh by mesh and point by point, each its exact first L entries, min(R, meshes - 1) <= L
+  // <= R + spare, as List returns them); distances are measured again, so the state equals
+  // the one that was stored. Requires an empty maintainer; fails with Corruption naming the
+  // descriptor when a list is malformed.
   [[nodiscard]] Status LoadAll(std::vector<BulkMesh> meshes, const std::vector<std::vector<StoredEntry>>& lists);
 
-  // The R-list and score of a descriptor; null / NaN when it is not indexed.
+  // The list of a descriptor (its exact first L meshes, R <= L <= R + spare, or all other
+  // meshes when fewer) and its score; null / NaN when it is not indexed.
   [[nodiscard]] const std::vector<MeshNeighbor>* List(Label label) const;
   [[nodiscard]] double Score(Label label) const;
   [[nodiscard]] std::size_t descriptor_count() const { return lists_.size(); }
@@ -108,8 +110,6 @@ class RListMaintainer {
   std::map<int, int> class_size_;
   std::map<Label, std::vector<MeshNeighbor>> lists_;
   std::map<Label, double> scores_;
-  // mesh -> descriptors whose lists hold it (removal refreshes exactly these).
-  std::unordered_map<std::uint64_t, std::set<Label>> dependents_;
 };
 
 }  // namespace shapedb::index

@@ -68,7 +68,8 @@ struct DistinctionState {
   std::uint32_t max_features = 15;
 };
 
-// The maintained R-list of one descriptor: (mesh, nearest point) of its first R meshes.
+// The maintained list of one descriptor: (mesh, nearest point) of its exact first L meshes,
+// R <= L <= R + R/2 (or every other mesh when fewer).
 struct RListRecord {
   std::uint64_t generation = 0;
   std::vector<std::pair<std::uint64_t, std::uint32_t>> list;

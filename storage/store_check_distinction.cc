@@ -111,7 +111,10 @@ Status Store::CheckDistinctionFamilies(const Snapshot* snap, const std::vector<M
       problem(where + ": " + r.status().ToString());
       return Status::OK();
     }
-    if (r->list.size() > state.truncation) problem(where + ": longer than R = " + std::to_string(state.truncation));
+    // Lists keep up to R / 2 spare entries beyond R.
+    if (r->list.size() > state.truncation + state.truncation / 2) {
+      problem(where + ": longer than R + R / 2 = " + std::to_string(state.truncation + state.truncation / 2));
+    }
     for (const auto& [mesh, p] : r->list) {
       if (mesh == id || !exists(mesh) || p >= points) {
         problem(where + ": entry (mesh " + std::to_string(mesh) + ", point " + std::to_string(p) + ") names no other stored descriptor");

@@ -185,9 +185,10 @@ struct DistinctionState {
 }
 
 # Column family "reverse", key = scale index (1 byte), mesh id (8), point (2, big-endian): the
-# maintained R-list of one descriptor of a classified mesh (maintained mode only), its first R
-# meshes by (distance, mesh); one record per descriptor, so that an insert rewrites only the
-# lists it changes.
+# maintained R-list of one descriptor of a classified mesh (maintained mode only): its exact
+# first L meshes by (distance, mesh), R <= L <= R + R/2 (the spare entries let most removals
+# shorten a list instead of searching again), or every other mesh when fewer; one record per
+# descriptor, so that an insert rewrites only the lists it changes.
 struct RListRecord {
   schemaVersion @0 :UInt16;
   generation @1 :UInt64;        # the distinction build the lists descend from

@@ -153,8 +153,19 @@ TEST(RListMaintainer, BulkBuildAndStoredLoadEqualFromScratchAndStayExact) {
   EXPECT_EQ(again.lists, stored.lists);
   EXPECT_EQ(again.scores, stored.scores);
 
-  // Both stay exact under further inserts and removes.
-  for (RListMaintainer* m : {&built, &loaded}) {
+  // Stored with their spare entries (what a database keeps), the lists load back the same.
+  std::vector<std::vector<RListMaintainer::StoredEntry>> full;
+  for (const auto& [label, list] : stored.lists) {
+    full.emplace_back();
+    for (const MeshNeighbor& e : *built.List(label)) full.back().emplace_back(e.mesh, e.point);
+    ASSERT_GT(full.back().size(), static_cast<std::size_t>(o.r));  // BuildAll keeps R + R/2
+  }
+  RListMaintainer with_spare(d, o);
+  ASSERT_OK(with_spare.LoadAll(Bulk(meshes, 30), full));
+  EXPECT_EQ(with_spare.Export().lists, stored.lists);
+
+  // All stay exact under further inserts and removes.
+  for (RListMaintainer* m : {&built, &loaded, &with_spare}) {
     for (std::uint64_t id = 31; id <= 36; ++id) {
       ASSERT_OK(m->Insert(id, meshes[id - 1].class_id, meshes[id - 1].descriptors, nullptr));
       ASSERT_NO_FATAL_FAILURE(ExpectEqualsFromScratch(*m, "insert " + std::to_string(id)));
@@ -197,6 +208,9 @@ TEST(RListMaintainer, LoadRefusesMalformedStoredLists) {
   EXPECT_TRUE(refuses(bad));
   bad = good;
   bad[0].pop_back();  // too short
+  EXPECT_TRUE(refuses(bad));
+  bad = good;
+  bad[0].insert(bad[0].end(), {{2, 0}, {3, 0}, {4, 0}, {5, 0}});  // longer than R + spare
   EXPECT_TRUE(refuses(bad));
   bad = good;
   bad.pop_back();  // a list missing
