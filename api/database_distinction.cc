@@ -93,6 +93,10 @@ void DatabaseImpl::DeleteDistinctionRecords(storage::Store::Batch* batch, MeshId
     batch->Delete(storage::Family::kDistinction, key);
     batch->Delete(storage::Family::kRtd, key);
     batch->Delete(storage::Family::kFeatures, key);
+    // Its maintained lists too, also when distinction is stale and nothing else is updated.
+    for (int p = 0; p < config_.options.points; ++p) {
+      batch->Delete(storage::Family::kReverse, storage::ScaleMeshPointKey(static_cast<std::uint8_t>(k), id, static_cast<std::uint32_t>(p)));
+    }
   }
 }
 

@@ -64,11 +64,7 @@ int main(int argc, char** argv) {
     for (const std::string& candidate : {models[i], "m" + models[i]}) {
       if ((*db)->FindByName(candidate).ok()) names[i] = candidate;
     }
-    if (names[i].empty()) {
-      std::fprintf(stderr, "model %s is not in the database\n", models[i].c_str());
-      return 1;
-    }
-    model_of[names[i]] = i;
+    if (!names[i].empty()) model_of[names[i]] = i;
   }
   // Queries: models of classes the benchmark scores (more than 2 members, not "-1").
   const shapedb::Result<shapedb::BenchmarkResult> all = shapedb::EvaluateDistanceMatrix(std::vector<float>(n * n, 0), *cla);
@@ -76,9 +72,13 @@ int main(int argc, char** argv) {
   std::vector<std::size_t> queries;
   for (const shapedb::ModelScores& m : all->per_model) {
     for (std::size_t i = 0; i < n; ++i) {
-      if (models[i] == m.model) queries.push_back(i);
+      if (models[i] == m.model && !names[i].empty()) queries.push_back(i);
     }
   }
+  // Models of the classification missing from the database are no queries and rank last in
+  // both runs alike (they still count as relevant), so the two columns stay comparable.
+  const std::size_t missing = n - model_of.size();
+  if (missing > 0) std::printf("%zu models of the classification are not in the database\n", missing);
   shapedb::engine::Rng rng(seed);
   for (std::size_t i = queries.size(); i > 1; --i) {
     std::swap(queries[i - 1], queries[static_cast<std::size_t>(rng.UniformInt(0, static_cast<std::int64_t>(i) - 1))]);

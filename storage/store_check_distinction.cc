@@ -115,8 +115,11 @@ Status Store::CheckDistinctionFamilies(const Snapshot* snap, const std::vector<M
     if (r->list.size() > state.truncation + state.truncation / 2) {
       problem(where + ": longer than R + R / 2 = " + std::to_string(state.truncation + state.truncation / 2));
     }
+    // Lists are current only while maintained distinction is complete: after an interrupted
+    // build or a change that made distinction stale they may name removed meshes, and the
+    // next build replaces them.
     for (const auto& [mesh, p] : r->list) {
-      if (mesh == id || !exists(mesh) || p >= points) {
+      if (mesh == id || p >= points || (state.complete && !exists(mesh))) {
         problem(where + ": entry (mesh " + std::to_string(mesh) + ", point " + std::to_string(p) + ") names no other stored descriptor");
         break;
       }

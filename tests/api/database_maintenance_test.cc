@@ -132,6 +132,26 @@ TEST_F(DatabaseMaintenanceTest, QueriesWorkAndExactBuildLeavesMaintenance) {
   EXPECT_TRUE(db_->CheckDeep().ok());
 }
 
+// Regression (found by the kill test): after an interrupted maintained build, lists are stale;
+// removing a mesh then must neither leave its own lists behind nor make the others' lists,
+// which may name it, count as corruption. The next build replaces them.
+TEST_F(DatabaseMaintenanceTest, RemovalAfterAnInterruptedMaintainedBuildKeepsTheStoreConsistent) {
+  ASSERT_TRUE(db_->Build(Maintained(4)).ok());
+  BuildOptions cancelled = Maintained(4);
+  int calls = 0;
+  cancelled.progress = [&](std::uint64_t, std::uint64_t) { return ++calls < 2; };  // stop while writing distinction
+  EXPECT_TRUE(db_->Build(cancelled).status().IsCancelled());
+  EXPECT_FALSE(db_->GetDistinctionInfo().value().complete);
+  const std::vector<MeshInfo> meshes = db_->List().value();
+  ASSERT_TRUE(db_->Remove(meshes[2].id).ok());
+  ASSERT_TRUE(db_->SetClass(meshes[3].id, "").ok());
+  CheckReport report;
+  EXPECT_TRUE(db_->CheckDeep(&report).ok()) << (report.problems.empty() ? "" : report.problems.front());
+  Reopen();
+  ASSERT_TRUE(db_->Build(Maintained(4)).ok());
+  ASSERT_NO_FATAL_FAILURE(ExpectExact("after the next build"));
+}
+
 TEST_F(DatabaseMaintenanceTest, ARListLongerThanTheMeshesAllowKeepsEveryOtherMesh) {
   // R beyond the number of meshes: every list holds all other classified meshes, and
   // removals down to two classified meshes stay exact.
