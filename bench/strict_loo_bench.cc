@@ -5,7 +5,7 @@
 // / E / DCG of the strict run next to the usual leave-one-out (the query excluded from the
 // ranking only, QueryById) over the same queries, and the time per step.
 //
-//   build/bench/bench_strict_loo --db DB --cla F.cla [--sample 100] [--seed 7]
+//   build/bench/bench_strict_loo --db DB --cla F.cla [--sample 100] [--seed 7] [--top 100]
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -36,6 +36,7 @@ int Fail(const shapedb::Status& s) {
 int main(int argc, char** argv) {
   std::string path, cla_path;
   int sample = 100;
+  int top = 100;  // ranks asked of each query; the rest rank after them, by model order
   std::uint64_t seed = 7;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i];
@@ -43,6 +44,7 @@ int main(int argc, char** argv) {
     if (a == "--cla") cla_path = argv[i + 1];
     if (a == "--sample") sample = std::stoi(argv[i + 1]);
     if (a == "--seed") seed = std::stoull(argv[i + 1]);
+    if (a == "--top") top = std::stoi(argv[i + 1]);
   }
   shapedb::Options o;
   o.create_if_missing = false;
@@ -88,7 +90,10 @@ int main(int argc, char** argv) {
               info.maintained ? "maintained" : "exact", info.truncation);
 
   shapedb::QueryOptions qo;
-  qo.top = static_cast<int>(n);  // the whole ranked list
+  // A full ranked list (top = all) makes the search complete a match with every target, many
+  // times slower; the scores need the first ranks (tiers: 2(C - 1) <= 100 here, E: 32), and
+  // the same cut applies to both columns.
+  qo.top = std::min(top, static_cast<int>(n));
   // Row i of each matrix: the rank at which model i's query returned every other model.
   std::vector<float> strict(n * n, 1e30f), usual(n * n, 1e30f);
   const auto fill = [&](std::vector<float>* m, std::size_t row, const shapedb::QueryResult& r) {
