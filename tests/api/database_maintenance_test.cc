@@ -29,11 +29,16 @@ void ExpectSameDistinction(const std::map<MeshId, std::vector<ScaleDistinction>>
       const ScaleDistinction &x = scales[k], &y = other[k];
       ASSERT_EQ(x.scores.size(), y.scores.size());
       for (std::size_t p = 0; p < x.scores.size(); ++p) {
-        if (std::isnan(x.scores[p])) EXPECT_TRUE(std::isnan(y.scores[p])) << "mesh " << id;
-        else EXPECT_EQ(x.scores[p], y.scores[p]) << "mesh " << id << " scale " << k << " point " << p;
+        if (std::isnan(x.scores[p])) {
+          EXPECT_TRUE(std::isnan(y.scores[p])) << "mesh " << id;
+        } else {
+          EXPECT_EQ(x.scores[p], y.scores[p]) << "mesh " << id << " scale " << k << " point " << p;
+        }
       }
       // A build refits the likelihood model, so selections by predicted distinction may move.
-      if (!x.selected_by_prediction) EXPECT_EQ(x.selected, y.selected) << "mesh " << id << " scale " << k;
+      if (!x.selected_by_prediction) {
+        EXPECT_EQ(x.selected, y.selected) << "mesh " << id << " scale " << k;
+      }
       EXPECT_EQ(x.rtd_ranks, y.rtd_ranks) << "mesh " << id << " scale " << k;
       EXPECT_TRUE(x.rtd == y.rtd) << "mesh " << id << " scale " << k;
       EXPECT_EQ(x.selected_by_prediction, y.selected_by_prediction);
