@@ -4,8 +4,8 @@
 
 #include <atomic>
 #include <map>
-#include <set>
 #include <memory>
+#include <set>
 #include <mutex>
 #include <string>
 #include <utility>
@@ -106,7 +106,7 @@ struct MeshScaleRecords {
 [[nodiscard]] MeshScaleRecords MaintainedMeshRecords(const index::RListMaintainer& m, MeshId id,
                                                      const MaintainedState::MeshCache& c, std::size_t scale,
                                                      const storage::DistinctionState& state, int points);
-// A descriptor's stored R-list: the first R entries of its maintained list.
+// A descriptor's stored list: its whole maintained list (R to R + R/2 entries).
 [[nodiscard]] storage::RListRecord MaintainedList(const index::RListMaintainer& m, index::Label label, std::uint64_t generation);
 
 // A PDS configuration of the evaluation: the base one and the ablations of Table 5.2.

@@ -7,7 +7,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstring>
 
 #include <tbb/parallel_for.h>
 
@@ -21,13 +20,8 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double Since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
-std::vector<float> Rows(const DescriptorMatrix& m) {
-  std::vector<float> out(static_cast<std::size_t>(m.size()));
-  for (Eigen::Index r = 0; r < m.rows(); ++r) {
-    for (Eigen::Index c = 0; c < m.cols(); ++c) out[static_cast<std::size_t>(r * m.cols() + c)] = m(r, c);
-  }
-  return out;
-}
+// A row-major matrix as the flat #P by d rows the maintainers take.
+std::vector<float> Rows(const DescriptorMatrix& m) { return std::vector<float>(m.data(), m.data() + m.size()); }
 
 // Likelihood and predicted distinction of each row under a scale's stored model.
 void Predict(const storage::LikelihoodModel& model, const std::vector<float>& rows, int dim, std::vector<float>* likelihood,
@@ -263,12 +257,7 @@ Status DatabaseImpl::MaintainRemove(storage::Store::Batch* batch, MaintainedStat
     const auto found = ms->meshes.find(info.id);
     if (found == ms->meshes.end()) return Status::Internal("mesh " + std::to_string(info.id) + " is not in the maintained state");
     const bool classified = found->second.classified;
-    ms->meshes.erase(found);
-    for (std::size_t k = 0; k < scales; ++k) {
-      for (int p = 0; p < config_.options.points; ++p) {
-        batch->Delete(storage::Family::kReverse, storage::ScaleMeshPointKey(static_cast<std::uint8_t>(k), info.id, static_cast<std::uint32_t>(p)));
-      }
-    }
+    ms->meshes.erase(found);  // its own records, lists included, go with DeleteDistinctionRecords
     if (!classified) return Status::OK();
     std::vector<index::RListChanges> changes(scales);
     std::vector<Status> status(scales);

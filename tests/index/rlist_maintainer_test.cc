@@ -109,6 +109,17 @@ std::vector<RListMaintainer::BulkMesh> Bulk(const std::vector<MeshData>& meshes,
   return out;
 }
 
+// Lists as a database stores them, (mesh, point) per entry, in label order: the first R
+// entries of each (Export) or, with spare, the whole maintained list.
+std::vector<std::vector<RListMaintainer::StoredEntry>> Stored(const RListMaintainer& m, bool with_spare) {
+  std::vector<std::vector<RListMaintainer::StoredEntry>> out;
+  for (const auto& [label, list] : m.Export().lists) {
+    out.emplace_back();
+    for (const MeshNeighbor& e : with_spare ? *m.List(label) : list) out.back().emplace_back(e.mesh, e.point);
+  }
+  return out;
+}
+
 TEST(ExactMeshLists, EqualsTheCoverTreeIncludingTies) {
   for (int d : {3, 51}) {
     const std::vector<MeshData> meshes = MakeMeshes(static_cast<std::uint64_t>(d), 30, 9, d, 3);
@@ -140,26 +151,17 @@ TEST(RListMaintainer, BulkBuildAndStoredLoadEqualFromScratchAndStayExact) {
   ASSERT_OK(built.BuildAll(Bulk(meshes, 30)));
   ASSERT_NO_FATAL_FAILURE(ExpectEqualsFromScratch(built, "after BuildAll"));
 
-  // What a database stores: the first R entries as (mesh, point).
+  // Stored as their first R entries.
   const RListMaintainer::Snapshot stored = built.Export();
-  std::vector<std::vector<RListMaintainer::StoredEntry>> lists;
-  for (const auto& [label, list] : stored.lists) {
-    lists.emplace_back();
-    for (const MeshNeighbor& e : list) lists.back().emplace_back(e.mesh, e.point);
-  }
   RListMaintainer loaded(d, o);
-  ASSERT_OK(loaded.LoadAll(Bulk(meshes, 30), lists));
+  ASSERT_OK(loaded.LoadAll(Bulk(meshes, 30), Stored(built, false)));
   const RListMaintainer::Snapshot again = loaded.Export();
   EXPECT_EQ(again.lists, stored.lists);
   EXPECT_EQ(again.scores, stored.scores);
 
   // Stored with their spare entries (what a database keeps), the lists load back the same.
-  std::vector<std::vector<RListMaintainer::StoredEntry>> full;
-  for (const auto& [label, list] : stored.lists) {
-    full.emplace_back();
-    for (const MeshNeighbor& e : *built.List(label)) full.back().emplace_back(e.mesh, e.point);
-    ASSERT_GT(full.back().size(), static_cast<std::size_t>(o.r));  // BuildAll keeps R + R/2
-  }
+  const std::vector<std::vector<RListMaintainer::StoredEntry>> full = Stored(built, true);
+  for (const auto& list : full) ASSERT_GT(list.size(), static_cast<std::size_t>(o.r));  // BuildAll keeps R + R/2
   RListMaintainer with_spare(d, o);
   ASSERT_OK(with_spare.LoadAll(Bulk(meshes, 30), full));
   EXPECT_EQ(with_spare.Export().lists, stored.lists);
@@ -185,11 +187,7 @@ TEST(RListMaintainer, LoadRefusesMalformedStoredLists) {
   o.r = 2;
   RListMaintainer built(d, o);
   ASSERT_OK(built.BuildAll(Bulk(meshes, 6)));
-  std::vector<std::vector<RListMaintainer::StoredEntry>> good;
-  for (const auto& [label, list] : built.Export().lists) {
-    good.emplace_back();
-    for (const MeshNeighbor& e : list) good.back().emplace_back(e.mesh, e.point);
-  }
+  const std::vector<std::vector<RListMaintainer::StoredEntry>> good = Stored(built, false);
   const auto refuses = [&](std::vector<std::vector<RListMaintainer::StoredEntry>> lists) {
     RListMaintainer m(d, o);
     return m.LoadAll(Bulk(meshes, 6), lists).IsCorruption();
