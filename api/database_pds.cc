@@ -36,6 +36,10 @@ Result<std::shared_ptr<const PdsIndex>> DatabaseImpl::LoadPdsIndex(const storage
     index->predicted[k].resize(index->meshes.size());
     index->min_length[k].resize(index->meshes.size());
   }
+  // A classified mesh's lists rank the other classified meshes; a stored mapping that ends
+  // before them is a maintained prefix, and its tail is extrapolated.
+  const auto classified_meshes = static_cast<int>(std::count_if(index->meshes.begin(), index->meshes.end(),
+                                                                [](const MeshInfo& m) { return !m.class_name.empty(); }));
   std::vector<Status> failures(index->meshes.size());
   tbb::parallel_for(std::size_t{0}, index->meshes.size(), [&](std::size_t i) {
     const MeshInfo& m = index->meshes[i];
@@ -81,7 +85,7 @@ Result<std::shared_ptr<const PdsIndex>> DatabaseImpl::LoadPdsIndex(const storage
       if (r->distances.size() == cols * static_cast<std::size_t>(all.positions.rows())) {
         for (Eigen::Index p = 0; p < all.positions.rows(); ++p) {
           const float* row = r->distances.data() + static_cast<std::size_t>(p) * cols;
-          all.rtd.emplace_back(r->ranks, std::vector<float>(row, row + cols));
+          all.rtd.emplace_back(r->ranks, std::vector<float>(row, row + cols), m.class_name.empty() ? 0 : classified_meshes - 1);
         }
       } else {
         // An unclassified mesh has no retrieval lists of its own: it can be a target of rank

@@ -1,6 +1,7 @@
 #include "engine/distinction/rtd.h"
 
 #include <algorithm>
+#include <cmath>
 
 namespace shapedb::engine {
 
@@ -19,6 +20,37 @@ RankToDifference RankToDifference::FromSorted(const float* sorted, int n) {
   return out;
 }
 
+namespace {
+
+// Least-squares slope of ln(rank) over ln(distance) through the stored points whose rank is
+// at least `from` (0 when the points do not determine one).
+double PowerLawSlope(const std::vector<int>& ranks, const std::vector<float>& distances, int from) {
+  double sx = 0, sy = 0, sxx = 0, sxy = 0;
+  int n = 0;
+  for (std::size_t i = 0; i < ranks.size(); ++i) {
+    if (ranks[i] < from || !(distances[i] > 0)) continue;
+    const double x = std::log(static_cast<double>(distances[i])), y = std::log(static_cast<double>(ranks[i]));
+    sx += x, sy += y, sxx += x * x, sxy += x * y, ++n;
+  }
+  const double den = n * sxx - sx * sx;
+  if (n < 2 || !(den > 0)) return 0;
+  return (n * sxy - sx * sy) / den;
+}
+
+}  // namespace
+
+RankToDifference::RankToDifference(std::vector<int> ranks, std::vector<float> distances, int others)
+    : ranks_(std::move(ranks)), distances_(std::move(distances)) {
+  if (ranks_.empty() || distances_.size() != ranks_.size() || others <= ranks_.back()) return;
+  tail_limit_ = others;
+  // Fitted through the last two stored ranks, L/2 and L: on the PSB training set that
+  // predicts the ranks 2L .. n best (bench/rtd_tail_bench.cc: median error a factor 1.2 at
+  // L = 128, against 1.3 for a fit over ranks >= L/8 and 4 for no tail). Without a usable fit - all distances equal, or a prefix of one rank - the
+  // tail is a step to `others`, as steep as the data allow.
+  const double slope = PowerLawSlope(ranks_, distances_, std::max(1, ranks_.back() / 2));
+  tail_exponent_ = slope > 0 ? std::min(slope, kMaxTailExponent) : kMaxTailExponent;
+}
+
 double RankToDifference::Rank(double d) const {
   if (distances_.empty()) return 0.0;
   if (d <= 0) return 0.0;
@@ -26,7 +58,12 @@ double RankToDifference::Rank(double d) const {
   // always brackets d.
   const auto it = std::lower_bound(distances_.begin(), distances_.end(), d,
                                    [](float stored, double value) { return static_cast<double>(stored) < value; });
-  if (it == distances_.end()) return ranks_.back();
+  if (it == distances_.end()) {
+    const double last_r = ranks_.back(), last_d = distances_.back();
+    if (tail_exponent_ <= 0) return last_r;
+    if (!(last_d > 0)) return tail_limit_;
+    return std::min(tail_limit_, last_r * std::pow(d / last_d, tail_exponent_));
+  }
   const auto i = static_cast<std::size_t>(it - distances_.begin());
   const double hi_d = distances_[i], hi_r = ranks_[i];
   const double lo_d = i == 0 ? 0.0 : distances_[i - 1], lo_r = i == 0 ? 0.0 : ranks_[i - 1];

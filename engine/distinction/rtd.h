@@ -14,24 +14,36 @@ namespace shapedb::engine {
 
 class RankToDifference {
  public:
+  // The steepest tail: at d = 1.1 d_L it already passes 400 L.
+  static constexpr double kMaxTailExponent = 64;
+
   RankToDifference() = default;
   // From the n distances of a retrieval list sorted ascending.
   static RankToDifference FromSorted(const float* sorted, int n);
-  // From stored values: ranks as RtdRanks(n), one non-decreasing distance per rank.
-  RankToDifference(std::vector<int> ranks, std::vector<float> distances)
-      : ranks_(std::move(ranks)), distances_(std::move(distances)) {}
+  // From stored values: ranks as RtdRanks(L), one non-decreasing distance per rank. When the
+  // list ranks `others` > L meshes (a maintained, R-truncated prefix), distances beyond the
+  // L-th are extrapolated (see Rank); otherwise the mapping is the whole list.
+  RankToDifference(std::vector<int> ranks, std::vector<float> distances, int others = 0);
 
   // Where distance d falls: 0 at d = 0, linear up to rank 1 at the best match's distance,
-  // linear between stored ranks, and n for anything beyond the worst match.
+  // linear between stored ranks, and the last rank for anything beyond the worst match - or,
+  // for a prefix of a longer list, L (d / d_L)^m capped at `others`, where m is the power-law
+  // exponent fitted to the prefix (the number of meshes within distance d of a descriptor
+  // grows like d^m): without that tail every distance beyond the prefix maps to L, C_rank
+  // saturates and the rank threshold of priority-driven search rejects nothing.
   [[nodiscard]] double Rank(double d) const;
 
   [[nodiscard]] const std::vector<int>& ranks() const { return ranks_; }
   [[nodiscard]] const std::vector<float>& distances() const { return distances_; }
   [[nodiscard]] bool empty() const { return distances_.empty(); }
+  // The exponent of the extrapolated tail (0: the mapping is the whole list).
+  [[nodiscard]] double tail_exponent() const { return tail_exponent_; }
 
  private:
   std::vector<int> ranks_;
   std::vector<float> distances_;
+  double tail_exponent_ = 0;  // > 0 only for a prefix of a longer list
+  double tail_limit_ = 0;     // the number of meshes the whole list ranks
 };
 
 }  // namespace shapedb::engine

@@ -170,5 +170,26 @@ TEST_F(DatabaseMaintenanceTest, ARListLongerThanTheMeshesAllowKeepsEveryOtherMes
   }
 }
 
+// Regression: maintained RTDs are prefixes up to rank R. Without an extrapolated tail every
+// distance beyond the R-th mesh mapped to rank R, so no correspondence could cost more than
+// alpha_rank (2R)^4 plus the capped geometric terms, the rank threshold rejected nothing and
+// queries compared everything with everything (86 s per PSB query at R = 128).
+TEST_F(DatabaseMaintenanceTest, RtdPrefixesRankDistancesBeyondR) {
+  constexpr int r = 2;
+  ASSERT_TRUE(db_->Build(Maintained(r)).ok());
+  QueryOptions o;
+  o.max_rank = 0;  // no threshold: see the costs the rank term gives
+  Result<QueryResult> q = db_->QueryById(db_->FindByName("m0").value(), o);
+  ASSERT_TRUE(q.ok()) << q.status().ToString();
+  double worst = 0;
+  for (const QueryMatch& m : q->matches) {
+    for (const MatchedPair& p : m.pairs) worst = std::max(worst, p.cost);
+  }
+  const double saturated = 0.01 * std::pow(2.0 * r, 4) + 2 * 0.25 * 0.25;
+  EXPECT_GT(worst, saturated);
+  const double whole = 0.01 * std::pow(2.0 * 10, 4) + 2 * 0.25 * 0.25;  // 11 classified meshes
+  EXPECT_LE(worst, whole);
+}
+
 }  // namespace
 }  // namespace shapedb

@@ -93,6 +93,43 @@ TEST(RtdTest, RanksAndMonotoneInterpolation) {
   }
 }
 
+// A maintained prefix (ranks up to L of a longer list) extrapolates beyond the L-th distance:
+// exactly, when the list follows a power law; continuously and monotonically; capped at the
+// length of the whole list. A whole list keeps its step to n.
+TEST(RtdTest, PrefixOfALongerListExtrapolatesAPowerLawTail) {
+  constexpr int n = 900, m = 12;  // rank i at distance i^(1/m): the tail exponent is m
+  std::vector<float> sorted(n);
+  for (int i = 0; i < n; ++i) sorted[static_cast<std::size_t>(i)] = static_cast<float>(std::pow(i + 1.0, 1.0 / m));
+  for (int L : {16, 32, 128}) {
+    const std::vector<int> ranks = RtdRanks(L);
+    std::vector<float> prefix;
+    for (int r : ranks) prefix.push_back(sorted[static_cast<std::size_t>(r - 1)]);
+    const RankToDifference closed(ranks, prefix);
+    const RankToDifference open(ranks, prefix, n);
+    EXPECT_EQ(closed.tail_exponent(), 0.0);
+    EXPECT_NEAR(open.tail_exponent(), m, 1e-3 * m);
+    EXPECT_DOUBLE_EQ(closed.Rank(sorted[n - 1]), L);  // no tail: saturates at L
+    for (int t : {2 * L, 4 * L, 600}) EXPECT_NEAR(open.Rank(sorted[static_cast<std::size_t>(t - 1)]), t, 1e-2 * t) << L << " " << t;
+    EXPECT_DOUBLE_EQ(open.Rank(100.0), n);             // capped at the whole list's length
+    EXPECT_NEAR(open.Rank(prefix.back()), L, 1e-9);    // continuous at the last stored rank
+    double last = -1;
+    for (double d = 0; d < 2.0; d += 0.001) {
+      const double r = open.Rank(d);
+      EXPECT_GE(r, last);
+      EXPECT_EQ(r, closed.Rank(d) > L - 1e-9 ? r : closed.Rank(d));  // identical within the prefix
+      last = r;
+    }
+  }
+  // A list as long as it ranks is whole: no tail. Equal distances give no fit: a step to n.
+  const std::vector<int> r8 = RtdRanks(8);
+  EXPECT_EQ(RankToDifference(r8, {1, 2, 3, 4}, 8).tail_exponent(), 0.0);
+  const RankToDifference flat(r8, {1, 1, 1, 1}, 50);
+  EXPECT_EQ(flat.tail_exponent(), RankToDifference::kMaxTailExponent);
+  EXPECT_DOUBLE_EQ(flat.Rank(1.5), 50.0);
+  const RankToDifference zero(r8, {0, 0, 0, 0}, 50);
+  EXPECT_DOUBLE_EQ(zero.Rank(0.5), 50.0);
+}
+
 DescriptorSet RandomSet(int meshes, int rows_per_mesh, int dim, int classes, std::uint64_t seed) {
   Rng rng(seed);
   DescriptorSet s;
