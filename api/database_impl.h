@@ -178,6 +178,10 @@ class DatabaseImpl final : public Database {
     double seconds = 0;
     std::uint64_t lists_changed = 0;
     std::uint64_t records_written = 0;
+    double maintain_seconds = 0;  // of those, updating the in-memory lists and scores
+    double records_seconds = 0;   // computing, encoding and comparing the changed records
+    double commit_seconds = 0;    // the atomic store write
+    std::uint64_t batch_bytes = 0;
   };
   [[nodiscard]] WriteStats last_write() const {
     std::lock_guard<std::mutex> lock(write_mu_);
@@ -224,7 +228,8 @@ class DatabaseImpl final : public Database {
   // or null when it is not maintained.
   Result<MaintainedState*> Maintained();
   // Adds to `batch` the records of the given meshes (those still present) at one scale that
-  // differ from the stored ones, and the R-lists named in changed_lists.
+  // differ from the stored ones, and the R-lists named in changed_lists (those whose first R
+  // entries changed: only those are stored).
   Status PutMaintainedRecords(storage::Store::Batch* batch, MaintainedState* ms, std::size_t scale,
                               const std::set<MeshId>& meshes, const std::set<index::Label>& changed_lists);
   // Maintenance of an insert (after ids are assigned), a removal and a class change: updates

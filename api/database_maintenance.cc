@@ -53,7 +53,10 @@ Status PutIfChanged(const storage::Store& store, storage::Store::Batch* batch, s
 storage::RListRecord MaintainedList(const index::RListMaintainer& m, index::Label label, std::uint64_t generation) {
   storage::RListRecord r;
   r.generation = generation;
-  for (const index::MeshNeighbor& e : *m.List(label)) r.list.emplace_back(e.mesh, e.point);
+  // The first R entries only: the spare ones stay in memory (see RListRecord).
+  const std::vector<index::MeshNeighbor>& list = *m.List(label);
+  const std::size_t n = std::min(list.size(), static_cast<std::size_t>(m.options().r));
+  for (std::size_t i = 0; i < n; ++i) r.list.emplace_back(list[i].mesh, list[i].point);
   return r;
 }
 
@@ -234,16 +237,20 @@ Status DatabaseImpl::MaintainInsert(storage::Store::Batch* batch, MaintainedStat
       // The scales are independent: maintain them in parallel.
       std::vector<index::RListChanges> changes(scales);
       std::vector<Status> status(scales);
+      const auto t0 = Clock::now();
       tbb::parallel_for(std::size_t{0}, scales, [&](std::size_t k) {
         status[k] = ms->scales[k]->Insert(p.info.id, class_id, rows[k], &changes[k]);
       });
+      last_write_.maintain_seconds += Since(t0);
       for (std::size_t k = 0; k < scales; ++k) {
         SHAPEDB_RETURN_IF_ERROR(status[k]);
         touched[k].insert(changes[k].meshes.begin(), changes[k].meshes.end());
-        lists[k].insert(changes[k].lists.begin(), changes[k].lists.end());
+        lists[k].insert(changes[k].prefixes.begin(), changes[k].prefixes.end());
       }
     }
+    const auto t0 = Clock::now();
     for (std::size_t k = 0; k < scales; ++k) SHAPEDB_RETURN_IF_ERROR(PutMaintainedRecords(batch, ms, k, touched[k], lists[k]));
+    last_write_.records_seconds += Since(t0);
     return Status::OK();
   };
   Status s = run();
@@ -261,11 +268,15 @@ Status DatabaseImpl::MaintainRemove(storage::Store::Batch* batch, MaintainedStat
     if (!classified) return Status::OK();
     std::vector<index::RListChanges> changes(scales);
     std::vector<Status> status(scales);
+    auto t0 = Clock::now();
     tbb::parallel_for(std::size_t{0}, scales, [&](std::size_t k) { status[k] = ms->scales[k]->Remove(info.id, &changes[k]); });
+    last_write_.maintain_seconds += Since(t0);
+    t0 = Clock::now();
     for (std::size_t k = 0; k < scales; ++k) {
       SHAPEDB_RETURN_IF_ERROR(status[k]);
-      SHAPEDB_RETURN_IF_ERROR(PutMaintainedRecords(batch, ms, k, changes[k].meshes, changes[k].lists));
+      SHAPEDB_RETURN_IF_ERROR(PutMaintainedRecords(batch, ms, k, changes[k].meshes, changes[k].prefixes));
     }
+    last_write_.records_seconds += Since(t0);
     return Status::OK();
   };
   Status s = run();
@@ -288,13 +299,13 @@ Status DatabaseImpl::MaintainSetClass(storage::Store::Batch* batch, MaintainedSt
       if (was) {
         SHAPEDB_RETURN_IF_ERROR(ms->scales[k]->Remove(info.id, &removed));
         touched.insert(removed.meshes.begin(), removed.meshes.end());
-        lists.insert(removed.lists.begin(), removed.lists.end());
+        lists.insert(removed.prefixes.begin(), removed.prefixes.end());
       }
       if (c.classified) {
         SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock b, store_->ReadDescriptor(nullptr, storage::DescriptorKind::kPcaHsd, static_cast<std::uint8_t>(k), info.id));
         SHAPEDB_RETURN_IF_ERROR(ms->scales[k]->Insert(info.id, ms->ClassId(cls), Rows(b.values), &added));
         touched.insert(added.meshes.begin(), added.meshes.end());
-        lists.insert(added.lists.begin(), added.lists.end());
+        lists.insert(added.prefixes.begin(), added.prefixes.end());
       }
       // The mesh gone from the lists of others still names them as dependents only
       // through `removed`; meshes that disappeared from the maintainer are skipped.
@@ -308,7 +319,10 @@ Status DatabaseImpl::MaintainSetClass(storage::Store::Batch* batch, MaintainedSt
 }
 
 Status DatabaseImpl::WriteMaintained(const storage::Store::Batch& batch, bool sync, MaintainedState* ms) {
+  const auto t0 = Clock::now();
   Status s = store_->Write(batch, sync);
+  last_write_.commit_seconds = Since(t0);
+  last_write_.batch_bytes = batch.size_bytes();
   if (!s.ok() && ms != nullptr) maintained_.reset();
   return s;
 }

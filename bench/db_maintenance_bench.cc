@@ -87,7 +87,7 @@ int main(int argc, char** argv) {
     }
   }
   const double others = static_cast<double>(classified.size() - static_cast<std::size_t>(held)) * static_cast<double>(points * scales);
-  std::vector<double> t_ins, t_rem, changed, records;
+  std::vector<double> t_ins, t_rem, changed, records, maintain, encode, commit, mbytes, rem_maintain, rem_encode, rem_commit;
   for (const Held& h : back) {
     shapedb::InsertOptions io;
     io.name = h.name;
@@ -98,8 +98,16 @@ int main(int argc, char** argv) {
     t_ins.push_back(w.seconds);
     changed.push_back(100.0 * static_cast<double>(w.lists_changed - points * scales) / others);
     records.push_back(static_cast<double>(w.records_written));
+    maintain.push_back(w.maintain_seconds);
+    encode.push_back(w.records_seconds);
+    commit.push_back(w.commit_seconds);
+    mbytes.push_back(static_cast<double>(w.batch_bytes) / 1e6);
     if (shapedb::Status s = db->Remove(*id); !s.ok()) return Fail(s);
-    t_rem.push_back(impl->last_write().seconds);
+    const shapedb::DatabaseImpl::WriteStats r = impl->last_write();
+    t_rem.push_back(r.seconds);
+    rem_maintain.push_back(r.maintain_seconds);
+    rem_encode.push_back(r.records_seconds);
+    rem_commit.push_back(r.commit_seconds);
     std::fflush(stdout);
   }
   std::printf("insert: median %.3f s, p90 %.3f s; R-lists changed median %.2f%%, p90 %.2f%% of the other meshes' descriptors; "
@@ -107,6 +115,11 @@ int main(int argc, char** argv) {
               Quantile(t_ins, 0.5), Quantile(t_ins, 0.9), Quantile(changed, 0.5), Quantile(changed, 0.9), Quantile(records, 0.5));
   std::printf("remove: median %.3f s, p90 %.3f s (removes from the full database: median %.3f s)\n", Quantile(t_rem, 0.5),
               Quantile(t_rem, 0.9), Quantile(t_first_removes, 0.5));
+  std::printf("insert parts, median s: lists and scores in memory %.3f, records computed and compared %.3f, store write %.3f; "
+              "batch %.1f MB\n",
+              Quantile(maintain, 0.5), Quantile(encode, 0.5), Quantile(commit, 0.5), Quantile(mbytes, 0.5));
+  std::printf("remove parts, median s: lists and scores in memory %.3f, records computed and compared %.3f, store write %.3f\n",
+              Quantile(rem_maintain, 0.5), Quantile(rem_encode, 0.5), Quantile(rem_commit, 0.5));
   for (const Held& h : back) {
     shapedb::InsertOptions io;
     io.name = h.name;

@@ -169,19 +169,42 @@ Result<LikelihoodModel> DecodeLikelihood(std::string_view bytes) {
   return m;
 }
 
+namespace {
+
+void PutVarint(std::uint64_t v, std::string* out) {
+  while (v >= 0x80) {
+    out->push_back(static_cast<char>((v & 0x7f) | 0x80));
+    v >>= 7;
+  }
+  out->push_back(static_cast<char>(v));
+}
+
+// Reads one varint of at most 10 bytes from [*p, end); false when truncated or too long.
+bool GetVarint(const std::uint8_t** p, const std::uint8_t* end, std::uint64_t* v) {
+  *v = 0;
+  for (int shift = 0; shift < 64 && *p < end; shift += 7) {
+    const std::uint8_t byte = *(*p)++;
+    if (shift == 63 && byte > 1) return false;  // beyond 64 bits
+    *v |= static_cast<std::uint64_t>(byte & 0x7f) << shift;
+    if ((byte & 0x80) == 0) return true;
+  }
+  return false;
+}
+
+}  // namespace
+
 std::string EncodeRList(const RListRecord& r) {
   capnp::MallocMessageBuilder message;
   auto b = message.initRoot<sc::RListRecord>();
   b.setSchemaVersion(sc::CURRENT_SCHEMA_VERSION);
   b.setGeneration(r.generation);
-  std::vector<std::uint64_t> meshes;
-  std::vector<std::uint16_t> points;
+  std::string packed;
+  packed.reserve(r.list.size() * 4);
   for (const auto& [mesh, point] : r.list) {
-    meshes.push_back(mesh);
-    points.push_back(static_cast<std::uint16_t>(point));
+    PutVarint(mesh, &packed);
+    PutVarint(point, &packed);
   }
-  b.setMeshes(Bytes(meshes.data(), meshes.size()));
-  b.setPoints(Bytes(points.data(), points.size()));
+  b.setPacked(capnp::Data::Reader(reinterpret_cast<const capnp::byte*>(packed.data()), packed.size()));
   return ToBytes(message);
 }
 
@@ -194,7 +217,18 @@ Result<RListRecord> DecodeRList(std::string_view bytes) {
     if (!ReadVector(in.getMeshes(), &meshes) || !ReadVector(in.getPoints(), &points) || meshes.size() != points.size()) {
       return Status::Corruption("r-list record entries are malformed or of different lengths");
     }
+    const capnp::Data::Reader packed = in.getPacked();
+    if (packed.size() > 0 && !meshes.empty()) return Status::Corruption("r-list record holds both encodings of its entries");
     for (std::size_t i = 0; i < meshes.size(); ++i) r.list.emplace_back(meshes[i], points[i]);
+    const std::uint8_t* p = packed.begin();
+    while (p < packed.end()) {
+      std::uint64_t mesh = 0, point = 0;
+      if (!GetVarint(&p, packed.end(), &mesh) || !GetVarint(&p, packed.end(), &point)) {
+        return Status::Corruption("r-list record entry " + std::to_string(r.list.size()) + " is truncated or overlong");
+      }
+      if (point > 0xffff) return Status::Corruption("r-list record entry " + std::to_string(r.list.size()) + " names point " + std::to_string(point));
+      r.list.emplace_back(mesh, static_cast<std::uint32_t>(point));
+    }
     return Status::OK();
   }));
   return r;

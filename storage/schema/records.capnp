@@ -186,12 +186,17 @@ struct DistinctionState {
 
 # Column family "reverse", key = scale index (1 byte), mesh id (8), point (2, big-endian): the
 # maintained R-list of one descriptor of a classified mesh (maintained mode only): its exact
-# first L meshes by (distance, mesh), R <= L <= R + R/2 (the spare entries let most removals
-# shorten a list instead of searching again), or every other mesh when fewer; one record per
-# descriptor, so that an insert rewrites only the lists it changes.
+# first L meshes by (distance, mesh), R <= L <= R + R/2, or every other mesh when fewer. This
+# code writes L = R: the spare entries the maintainer keeps in memory (they let most removals
+# shorten a list instead of searching again) are not stored, so a change among them alone
+# writes nothing. One record per descriptor, so that an insert rewrites only the lists whose
+# first R entries it changes.
 struct RListRecord {
   schemaVersion @0 :UInt16;
   generation @1 :UInt64;        # the distinction build the lists descend from
-  meshes @2 :Data;              # uint64 per entry
+  meshes @2 :Data;              # uint64 per entry (first encoding; empty when `packed` is used)
   points @3 :Data;              # uint16 per entry: which descriptor of that mesh is the nearest
+  packed @4 :Data;              # the entries as LEB128 varints, mesh then point: about 3 bytes
+                                # an entry instead of 10, and an insert rewrites thousands of
+                                # lists (what this code writes; readers accept both encodings)
 }

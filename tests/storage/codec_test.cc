@@ -148,7 +148,7 @@ TEST(CodecTest, AbsurdDescriptorAndPcaSizesAreCorruptionWithoutAllocating) {
 TEST(CodecTest, RListRecordAndMaintainedStateRoundTrip) {
   storage::RListRecord r;
   r.generation = 7;
-  r.list = {{3, 0}, {1ull << 40, 65535}, {9, 12}};
+  r.list = {{3, 0}, {1ull << 40, 65535}, {9, 12}, {~0ull, 127}, {127, 128}};
   const Result<storage::RListRecord> back = storage::DecodeRList(storage::EncodeRList(r));
   ASSERT_TRUE(back.ok()) << back.status().ToString();
   EXPECT_EQ(back->generation, 7u);
@@ -193,6 +193,39 @@ TEST(CodecTest, RListEntriesOfDifferentLengthsAreCorruption) {
   const kj::Array<capnp::word> words = capnp::messageToFlatArray(message);
   const std::string bytes(reinterpret_cast<const char*>(words.begin()), words.size() * sizeof(capnp::word));
   EXPECT_TRUE(storage::DecodeRList(bytes).status().IsCorruption());
+}
+
+namespace {
+std::string RawRList(const std::vector<std::uint64_t>& meshes, const std::vector<std::uint16_t>& points, const std::string& packed) {
+  capnp::MallocMessageBuilder message;
+  auto b = message.initRoot<schema::RListRecord>();
+  b.setSchemaVersion(static_cast<std::uint16_t>(CurrentSchemaVersion()));
+  b.setMeshes(capnp::Data::Reader(reinterpret_cast<const capnp::byte*>(meshes.data()), meshes.size() * 8));
+  b.setPoints(capnp::Data::Reader(reinterpret_cast<const capnp::byte*>(points.data()), points.size() * 2));
+  b.setPacked(capnp::Data::Reader(reinterpret_cast<const capnp::byte*>(packed.data()), packed.size()));
+  const kj::Array<capnp::word> words = capnp::messageToFlatArray(message);
+  return std::string(reinterpret_cast<const char*>(words.begin()), words.size() * sizeof(capnp::word));
+}
+}  // namespace
+
+// Lists are written packed (varints, ~3 bytes an entry for a PSB-sized database); records of
+// the first encoding (u64 meshes, u16 points) still read; damaged varints are corruption.
+TEST(CodecTest, RListPackedEntriesAreCompactAndCheckedAndTheFirstEncodingStillReads) {
+  storage::RListRecord r;
+  for (std::uint32_t i = 0; i < 128; ++i) r.list.emplace_back(1000 + 7 * i, i % 128);
+  EXPECT_LT(storage::EncodeRList(r).size(), 128u * 3 + 64);
+  const Result<storage::RListRecord> old = storage::DecodeRList(RawRList({5, 6}, {1, 300}, ""));
+  ASSERT_TRUE(old.ok()) << old.status().ToString();
+  EXPECT_EQ(old->list, (std::vector<std::pair<std::uint64_t, std::uint32_t>>{{5, 1}, {6, 300}}));
+  EXPECT_TRUE(storage::DecodeRList(RawRList({5}, {1}, std::string("\x05\x01", 2))).status().IsCorruption());  // both
+  EXPECT_TRUE(storage::DecodeRList(RawRList({}, {}, std::string("\x05", 1))).status().IsCorruption());  // no point
+  EXPECT_TRUE(storage::DecodeRList(RawRList({}, {}, std::string("\x05\x80", 2))).status().IsCorruption());  // truncated
+  EXPECT_TRUE(storage::DecodeRList(RawRList({}, {}, std::string("\x05\x80\x80\x04", 4))).status().IsCorruption());  // point 65536
+  EXPECT_TRUE(storage::DecodeRList(RawRList({}, {}, std::string(11, '\xff') + "\x01\x01")).status().IsCorruption());  // overlong
+  EXPECT_TRUE(storage::DecodeRList(RawRList({}, {}, std::string(9, '\xff') + "\x02\x01")).status().IsCorruption());  // > 64 bits
+  const Result<storage::RListRecord> max = storage::DecodeRList(RawRList({}, {}, std::string(9, '\xff') + std::string("\x01\x00", 2)));
+  ASSERT_TRUE(max.ok()) << max.status().ToString();
+  EXPECT_EQ(max->list.front().first, ~0ull);
 }
 
 TEST(CodecTest, RandomDamageNeverCrashes) {
