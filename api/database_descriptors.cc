@@ -47,6 +47,19 @@ DescriptorMatrix RoundToHalf(const DescriptorMatrix& m) {
   return out;
 }
 
+Result<DescriptorMatrix> StoredCompression(const storage::PcaRecord& basis, DescriptorType t, const ShapeDescription& d,
+                                           std::size_t k) {
+  const std::vector<DescriptorMatrix>& input = t == DescriptorType::kFsd ? d.fsd : d.hsd;
+  if (k >= input.size() || input[k].size() == 0) {
+    return Status::FailedPrecondition(std::string("the mesh has no ") + (t == DescriptorType::kFsd ? "FSD" : "HSD") +
+                                      " descriptors at scale index " + std::to_string(k));
+  }
+  const DescriptorMatrix hsd = t == DescriptorType::kFsd ? DescriptorMatrix() : RoundToHalf(input[k]);
+  const DescriptorMatrix in = t == DescriptorType::kSd ? SdOfHsd(hsd) : t == DescriptorType::kHsd ? hsd : input[k];
+  const DescriptorMatrix out = basis.model.Project(in);
+  return StoredAsHalf(t) ? RoundToHalf(out) : out;
+}
+
 Status DatabaseImpl::LoadDerivedState(storage::Store* store, const Options& options, storage::DescriptorConfig* config,
                                       std::shared_ptr<const PcaSet>* pca) {
   SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> raw,

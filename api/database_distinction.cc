@@ -133,6 +133,7 @@ Result<ComputedDistinction> DatabaseImpl::ComputeDistinction(const storage::Stor
   const std::size_t scales = config_.options.scales.size();
   const int points = config_.options.points;
   const bool maintained = state.maintained;
+  const storage::DescriptorKind kind = storage::PcaKind(static_cast<DescriptorType>(state.descriptor_type));
   auto ms = std::make_unique<MaintainedState>();
   if (maintained) {
     ms->state = out.state;
@@ -159,10 +160,10 @@ Result<ComputedDistinction> DatabaseImpl::ComputeDistinction(const storage::Stor
     set.class_of_mesh = class_of_mesh;
     set.first_row.push_back(0);
     for (std::size_t i = 0; i < meshes.size(); ++i) {
-      SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock b, store_->ReadDescriptor(snap, storage::DescriptorKind::kPcaHsd, scale, meshes[i].id));
+      SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock b, store_->ReadDescriptor(snap, kind, scale, meshes[i].id));
       if (set.features.cols() == 0) set.features.resize(set.features.rows(), b.values.cols());
       if (b.values.rows() != points || b.values.cols() != set.features.cols()) {
-        return Status::Corruption("compressed HSD of mesh " + std::to_string(meshes[i].id) + " has the wrong shape");
+        return Status::Corruption(std::string("compressed ") + storage::KindName(kind) + " of mesh " + std::to_string(meshes[i].id) + " has the wrong shape");
       }
       set.features.middleRows(static_cast<Eigen::Index>(i) * points, points) = b.values;
       set.first_row.push_back(static_cast<int>((i + 1) * static_cast<std::size_t>(points)));
@@ -290,7 +291,13 @@ Status DatabaseImpl::BuildDistinction(const BuildOptions& options, BuildReport* 
   state.maintained = options.maintained;
   state.min_length = options.min_length;
   state.max_features = static_cast<std::uint32_t>(options.max_features);
-  state.descriptor_type = static_cast<std::uint8_t>(DescriptorType::kHsd);
+  if (options.descriptor != DescriptorType::kHsd && options.descriptor != DescriptorType::kFsd) {
+    return Status::InvalidArgument("distinction is computed on HSD or FSD descriptors");
+  }
+  if (options.descriptor == DescriptorType::kFsd && !config_.options.fsd) {
+    return Status::FailedPrecondition("this database does not describe FSDs (created with fsd = false)");
+  }
+  state.descriptor_type = static_cast<std::uint8_t>(options.descriptor);
   state.pca_generation = pca()->state.generation;
   // The old in-memory state describes what this build replaces.
   maintained_.reset();
@@ -396,6 +403,7 @@ Result<DistinctionInfo> DatabaseImpl::GetDistinctionInfo() const {
   info.classified_meshes = s->classified_meshes;
   info.seconds = s->seconds;
   info.maintained = s->maintained;
+  info.descriptor = static_cast<DescriptorType>(s->descriptor_type);
   info.load_seconds = maintained_load_seconds_;
   return info;
 }

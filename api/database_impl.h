@@ -46,6 +46,7 @@ struct PcaSet {
 // has no distinction yet.
 struct PdsIndex {
   std::uint64_t generation = 0;
+  DescriptorType descriptor = DescriptorType::kHsd;  // the distinction state's
   bool complete = false;
   std::vector<double> scales;
   std::vector<MeshInfo> meshes;
@@ -93,6 +94,8 @@ struct MaintainedState {
   };
   std::map<MeshId, MeshCache> meshes;
   int ClassId(const std::string& name) { return class_ids.emplace(name, static_cast<int>(class_ids.size())).first->second; }
+  [[nodiscard]] DescriptorType descriptor() const { return static_cast<DescriptorType>(state.descriptor_type); }
+  [[nodiscard]] storage::DescriptorKind kind() const { return storage::PcaKind(descriptor()); }
 };
 
 // The records of one mesh at one scale in maintained mode: scores and RTD prefix from the
@@ -270,5 +273,10 @@ class DatabaseImpl final : public Database {
 
 // Rounds every value to float16 and back: what a raw HSD becomes once stored.
 [[nodiscard]] DescriptorMatrix RoundToHalf(const DescriptorMatrix& m);
+// Scale k's compressed descriptors of type t of a described mesh, bit for bit what an insert
+// stores (#P by the basis's output dimension): the input rounded as stored (HSD), the output
+// rounded when stored as float16 (FSD). Needs d's descriptors of that type.
+[[nodiscard]] Result<DescriptorMatrix> StoredCompression(const storage::PcaRecord& basis, DescriptorType t, const ShapeDescription& d,
+                                                         std::size_t k);
 
 }  // namespace shapedb

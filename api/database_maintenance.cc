@@ -135,7 +135,7 @@ Result<MaintainedState*> DatabaseImpl::Maintained() {
     // Bulk meshes in id order, as LoadAll expects the lists.
     for (const MeshInfo& m : meshes) {
       if (m.class_name.empty()) continue;
-      SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock b, store_->ReadDescriptor(snap.get(), storage::DescriptorKind::kPcaHsd, scale, m.id));
+      SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock b, store_->ReadDescriptor(snap.get(), ms->kind(), scale, m.id));
       dim = static_cast<int>(b.values.cols());
       bulk.push_back({m.id, ms->ClassId(m.class_name), Rows(b.values)});
       for (int p = 0; p < points; ++p) {
@@ -225,10 +225,11 @@ Status DatabaseImpl::MaintainInsert(storage::Store::Batch* batch, MaintainedStat
       const int class_id = c.classified ? ms->ClassId(p.info.class_name) : -1;
       std::vector<std::vector<float>> rows(scales);
       for (std::size_t k = 0; k < scales; ++k) {
-        const storage::PcaRecord* basis = bases->Find(DescriptorType::kHsd, k);
+        const DescriptorType type = ms->descriptor();
+        const storage::PcaRecord* basis = bases->Find(type, k);
         if (basis == nullptr) return Status::FailedPrecondition("maintained distinction needs complete PCA bases");
-        // Exactly what AddDescriptorRecords stores as the compressed HSD.
-        const DescriptorMatrix compressed = basis->model.Project(RoundToHalf(p.description.hsd[k]));
+        // Exactly what AddDescriptorRecords stores as the compressed descriptors.
+        SHAPEDB_ASSIGN_OR_RETURN(const DescriptorMatrix compressed, StoredCompression(*basis, type, p.description, k));
         rows[k] = Rows(compressed);
         Predict(ms->models[k], rows[k], static_cast<int>(compressed.cols()), &c.likelihood[k], &c.predicted[k]);
         touched[k].insert(p.info.id);
@@ -302,7 +303,7 @@ Status DatabaseImpl::MaintainSetClass(storage::Store::Batch* batch, MaintainedSt
         lists.insert(removed.prefixes.begin(), removed.prefixes.end());
       }
       if (c.classified) {
-        SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock b, store_->ReadDescriptor(nullptr, storage::DescriptorKind::kPcaHsd, static_cast<std::uint8_t>(k), info.id));
+        SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock b, store_->ReadDescriptor(nullptr, ms->kind(), static_cast<std::uint8_t>(k), info.id));
         SHAPEDB_RETURN_IF_ERROR(ms->scales[k]->Insert(info.id, ms->ClassId(cls), Rows(b.values), &added));
         touched.insert(added.meshes.begin(), added.meshes.end());
         lists.insert(added.prefixes.begin(), added.prefixes.end());

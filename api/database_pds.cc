@@ -16,6 +16,8 @@ Result<std::shared_ptr<const PdsIndex>> DatabaseImpl::LoadPdsIndex(const storage
   if (!state || state->generation == 0) return Status::FailedPrecondition("priority-driven search needs distinction: run build first");
   auto index = std::make_shared<PdsIndex>();
   index->complete = state->complete;
+  index->descriptor = static_cast<DescriptorType>(state->descriptor_type);
+  const storage::DescriptorKind kind = storage::PcaKind(index->descriptor);
   index->generation = state->generation;
   const std::size_t scales = config_.options.scales.size();
   index->scales = config_.options.scales;
@@ -55,7 +57,7 @@ Result<std::shared_ptr<const PdsIndex>> DatabaseImpl::LoadPdsIndex(const storage
       Result<std::optional<std::string>> rtd = store_->Get(snap, storage::Family::kRtd, key);
       Result<std::optional<std::string>> features = store_->Get(snap, storage::Family::kFeatures, key);
       Result<std::optional<std::string>> distinction = store_->Get(snap, storage::Family::kDistinction, key);
-      Result<storage::DescriptorBlock> desc = store_->ReadDescriptor(snap, storage::DescriptorKind::kPcaHsd, scale, m.id);
+      Result<storage::DescriptorBlock> desc = store_->ReadDescriptor(snap, kind, scale, m.id);
       if (!rtd.ok() || !features.ok() || !desc.ok() || !distinction.ok()) {
         failures[i] = !rtd.ok() ? rtd.status() : !features.ok() ? features.status() : !desc.ok() ? desc.status() : distinction.status();
         return;

@@ -170,20 +170,21 @@ Result<QueryResult> DatabaseImpl::Query(const Mesh& mesh, const QueryOptions& op
   const std::shared_ptr<const PcaSet> bases = pca();
   if (!bases->state.complete) return Status::FailedPrecondition("queries need compressed descriptors: run build first");
   DescriptorOptions describe = config_.options;
-  describe.sd = describe.fsd = false;
-  describe.hsd = true;
+  describe.sd = false;
+  describe.hsd = index->descriptor == DescriptorType::kHsd;
+  describe.fsd = index->descriptor == DescriptorType::kFsd;
   SHAPEDB_ASSIGN_OR_RETURN(const ShapeDescription d, Describe(copy, describe));
   SHAPEDB_ASSIGN_OR_RETURN(const MeshStats stats, ComputeMeshStats(copy));
   const double chord = engine::MeanChordLength(d.positions);
   std::vector<std::shared_ptr<const engine::PdsFeatures>> query(index->scales.size());
   std::vector<std::vector<double>> predicted(index->scales.size());
   for (std::size_t k = 0; k < index->scales.size(); ++k) {
-    const storage::PcaRecord* basis = bases->Find(DescriptorType::kHsd, k);
-    if (basis == nullptr) return Status::FailedPrecondition("the HSD basis of a scale is missing: run build");
+    const storage::PcaRecord* basis = bases->Find(index->descriptor, k);
+    if (basis == nullptr) return Status::FailedPrecondition("the PCA basis of a scale is missing: run build");
     auto f = std::make_shared<engine::PdsFeatures>();
     f->positions = d.positions;
     f->normals = d.normals;
-    f->descriptors = basis->model.Project(RoundToHalf(d.hsd[k]));  // as a stored mesh's would be
+    SHAPEDB_ASSIGN_OR_RETURN(f->descriptors, StoredCompression(*basis, index->descriptor, d, k));  // as a stored mesh's would be
     f->ravg = d.mean_distance;
     f->mean_chord = chord;
     f->center = stats.center;

@@ -125,6 +125,8 @@ class BuildCommand : public Command {
     c->add_flag("--maintained", maintained_,
                 "Keep R-truncated distinction (R = --truncation, 128 by default) exact through every later insert, "
                 "remove and reclassification; without it the database goes back to exact batch distinction");
+    c->add_option("--descriptor", descriptor_, "Descriptors distinction and priority-driven search use: hsd (default) or fsd")
+        ->check(CLI::IsMember({"hsd", "fsd"}));
     c->add_flag("--json", json_, "Print the report as JSON");
     return c;
   }
@@ -138,6 +140,7 @@ class BuildCommand : public Command {
     o.truncation = truncation_;
     o.maintained = maintained_;
     o.max_features = max_features_;
+    o.descriptor = descriptor_ == "fsd" ? DescriptorType::kFsd : DescriptorType::kHsd;
     o.progress = [&](std::uint64_t done, std::uint64_t total) {
       bar.Update(done, total);
       return true;
@@ -158,7 +161,7 @@ class BuildCommand : public Command {
                  {"fit_seconds", r->fit_seconds}, {"compress_seconds", r->compress_seconds}, {"bases", bases},
                  {"distinction_generation", r->distinction_generation}, {"classified_meshes", r->classified_meshes},
                  {"distinction_seconds", r->distinction_seconds}, {"model_seconds", r->model_seconds},
-                 {"write_seconds", r->write_seconds}, {"maintained", maintained_}});
+                 {"write_seconds", r->write_seconds}, {"maintained", maintained_}, {"descriptor", descriptor_}});
       return 0;
     }
     std::printf("PCA generation %llu%s: fitted in %.1f s, %llu meshes compressed in %.1f s\n",
@@ -166,9 +169,9 @@ class BuildCommand : public Command {
                 static_cast<unsigned long long>(r->meshes_compressed), r->compress_seconds);
     const int r_lists = maintained_ && truncation_ == 0 ? 128 : truncation_;
     if (r->distinction_generation > 0) {
-      std::printf("distinction generation %llu (%s, %s%s) of %llu classified meshes: lists and scores %.1f s, likelihood, "
+      std::printf("distinction generation %llu (%s on %s, %s%s) of %llu classified meshes: lists and scores %.1f s, likelihood, "
                   "prediction and selection %.1f s, written in %.1f s\n",
-                  static_cast<unsigned long long>(r->distinction_generation), metric_.c_str(),
+                  static_cast<unsigned long long>(r->distinction_generation), metric_.c_str(), descriptor_.c_str(),
                   r_lists > 0 ? ("first " + std::to_string(r_lists) + " meshes").c_str() : "exact",
                   maintained_ ? ", maintained" : "", static_cast<unsigned long long>(r->classified_meshes), r->distinction_seconds, r->model_seconds, r->write_seconds);
     } else {
@@ -190,6 +193,7 @@ class BuildCommand : public Command {
   int truncation_ = 0;
   bool maintained_ = false;
   int max_features_ = 15;
+  std::string descriptor_ = "hsd";
 };
 
 }  // namespace

@@ -269,6 +269,9 @@ Result<DistinctionState> DecodeDistinctionState(std::string_view bytes) {
     s.min_length = in.getMinLength();
     s.max_features = in.getMaxFeatures();
     if (s.maintained && s.truncation == 0) return Status::Corruption("distinction state is maintained without a truncation R");
+    if (s.descriptor_type != 1 && s.descriptor_type != 2) {
+      return Status::Corruption("distinction state names descriptor type " + std::to_string(s.descriptor_type) + " (1 HSD or 2 FSD)");
+    }
     return Status::OK();
   }));
   return s;

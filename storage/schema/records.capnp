@@ -173,7 +173,7 @@ struct DistinctionState {
   complete @2 :Bool;            # every mesh has current records; cleared by any change to the meshes
   metric @3 :Text;              # "dcg", ...
   truncation @4 :UInt32;        # 0: exact over the full lists
-  descriptorType @5 :UInt8;     # descriptors the lists are built from (1: HSD)
+  descriptorType @5 :UInt8;     # descriptors the lists are built from (1: HSD, 2: FSD)
   pcaGeneration @6 :UInt64;
   classifiedMeshes @7 :UInt64;
   builtUnixMs @8 :Int64;

@@ -191,5 +191,43 @@ TEST_F(DatabaseMaintenanceTest, RtdPrefixesRankDistancesBeyondR) {
   EXPECT_LE(worst, whole);
 }
 
+// Distinction, RTDs, selections and priority-driven search on FSDs (the dissertation's best
+// descriptor): exact and maintained builds record the type, inserts in maintained mode
+// compress the new mesh exactly as the store does (FSDs are stored as float16), and queries
+// by id and from geometry use the same descriptors.
+TEST_F(DatabaseMaintenanceTest, FsdDistinctionExactAndMaintained) {
+  BuildOptions exact;
+  exact.descriptor = DescriptorType::kFsd;
+  ASSERT_TRUE(db_->Build(exact).ok());
+  DistinctionInfo info = db_->GetDistinctionInfo().value();
+  EXPECT_EQ(info.descriptor, DescriptorType::kFsd);
+  EXPECT_TRUE(db_->CheckDeep().ok());
+  const MeshId m0 = db_->FindByName("m0").value();
+  Result<QueryResult> by_id = db_->QueryById(m0, {});
+  ASSERT_TRUE(by_id.ok()) << by_id.status().ToString();
+  ASSERT_FALSE(by_id->matches.empty());
+  Result<QueryResult> by_mesh = db_->Query(Shape(0), {});
+  ASSERT_TRUE(by_mesh.ok()) << by_mesh.status().ToString();
+  ASSERT_FALSE(by_mesh->matches.empty());
+  EXPECT_EQ(by_mesh->matches.front().id, m0);  // the same shape, described again
+
+  BuildOptions maintained = Maintained(4);
+  maintained.descriptor = DescriptorType::kFsd;
+  ASSERT_TRUE(db_->Build(maintained).ok());
+  ASSERT_NO_FATAL_FAILURE(ExpectExact("after the FSD maintained build"));
+  EXPECT_EQ(db_->GetDistinctionInfo().value().descriptor, DescriptorType::kFsd);
+  ASSERT_TRUE(db_->Insert(Shape(12), {.name = "m12", .class_name = Class(12)}).ok());
+  ASSERT_NO_FATAL_FAILURE(ExpectExact("after an insert"));
+  ASSERT_TRUE(db_->SetClass(db_->FindByName("m3").value(), Class(5)).ok());
+  ASSERT_NO_FATAL_FAILURE(ExpectExact("after a reclassification"));
+  Reopen();
+  ASSERT_TRUE(db_->Remove(db_->FindByName("m12").value()).ok());
+  ASSERT_NO_FATAL_FAILURE(ExpectExact("after a reopen and a removal"));
+  // Back to HSD.
+  ASSERT_TRUE(db_->Build().ok());
+  EXPECT_EQ(db_->GetDistinctionInfo().value().descriptor, DescriptorType::kHsd);
+  EXPECT_TRUE(db_->CheckDeep().ok());
+}
+
 }  // namespace
 }  // namespace shapedb

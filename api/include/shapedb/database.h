@@ -126,6 +126,7 @@ struct DistinctionInfo {
   int truncation = 0;                 // 0: exact over full retrieval lists
   std::uint64_t classified_meshes = 0;
   double seconds = 0;                 // time of the last distinction computation
+  DescriptorType descriptor = DescriptorType::kHsd;  // what distinction and PDS are computed on
   bool maintained = false;            // R-truncated lists (R = truncation) kept exact by every
                                       // insert, remove and reclassification (SPEC 3)
   double load_seconds = 0;            // maintained: time this process took to rebuild the

@@ -85,6 +85,10 @@ struct BuildOptions {
   // the best priority-driven search there (leave-one-out DCG 65.7% against 62.7% with 7 and
   // 63.1% with all ~45).
   int max_features = 15;
+  // Descriptors that distinction, RTDs and priority-driven search use: kHsd (the base
+  // configuration) or kFsd (the dissertation's best, ~10x the dimensions and time; needs
+  // databases that describe FSDs, the default).
+  DescriptorType descriptor = DescriptorType::kHsd;
 };
 
 // How a query is matched (priority-driven search, SPEC 2). Defaults are the base
