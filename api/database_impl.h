@@ -231,8 +231,7 @@ class DatabaseImpl final : public Database {
   // or null when it is not maintained.
   Result<MaintainedState*> Maintained();
   // Adds to `batch` the records of the given meshes (those still present) at one scale that
-  // differ from the stored ones, and the R-lists named in changed_lists (those whose first R
-  // entries changed: only those are stored).
+  // differ from the stored ones, and the R-lists named in changed_lists.
   Status PutMaintainedRecords(storage::Store::Batch* batch, MaintainedState* ms, std::size_t scale,
                               const std::set<MeshId>& meshes, const std::set<index::Label>& changed_lists);
   // Maintenance of an insert (after ids are assigned), a removal and a class change: updates

@@ -53,10 +53,10 @@ Status PutIfChanged(const storage::Store& store, storage::Store::Batch* batch, s
 storage::RListRecord MaintainedList(const index::RListMaintainer& m, index::Label label, std::uint64_t generation) {
   storage::RListRecord r;
   r.generation = generation;
-  // The first R entries only: the spare ones stay in memory (see RListRecord).
-  const std::vector<index::MeshNeighbor>& list = *m.List(label);
-  const std::size_t n = std::min(list.size(), static_cast<std::size_t>(m.options().r));
-  for (std::size_t i = 0; i < n; ++i) r.list.emplace_back(list[i].mesh, list[i].point);
+  // Spare entries included: without them, the first removals after a reopen would search
+  // again for every list they shorten below R (a cover-tree search each, minutes per removal
+  // on the PSB set at R = 128).
+  for (const index::MeshNeighbor& e : *m.List(label)) r.list.emplace_back(e.mesh, e.point);
   return r;
 }
 
@@ -246,7 +246,7 @@ Status DatabaseImpl::MaintainInsert(storage::Store::Batch* batch, MaintainedStat
       for (std::size_t k = 0; k < scales; ++k) {
         SHAPEDB_RETURN_IF_ERROR(status[k]);
         touched[k].insert(changes[k].meshes.begin(), changes[k].meshes.end());
-        lists[k].insert(changes[k].prefixes.begin(), changes[k].prefixes.end());
+        lists[k].insert(changes[k].lists.begin(), changes[k].lists.end());
       }
     }
     const auto t0 = Clock::now();
@@ -275,7 +275,7 @@ Status DatabaseImpl::MaintainRemove(storage::Store::Batch* batch, MaintainedStat
     t0 = Clock::now();
     for (std::size_t k = 0; k < scales; ++k) {
       SHAPEDB_RETURN_IF_ERROR(status[k]);
-      SHAPEDB_RETURN_IF_ERROR(PutMaintainedRecords(batch, ms, k, changes[k].meshes, changes[k].prefixes));
+      SHAPEDB_RETURN_IF_ERROR(PutMaintainedRecords(batch, ms, k, changes[k].meshes, changes[k].lists));
     }
     last_write_.records_seconds += Since(t0);
     return Status::OK();
@@ -300,13 +300,13 @@ Status DatabaseImpl::MaintainSetClass(storage::Store::Batch* batch, MaintainedSt
       if (was) {
         SHAPEDB_RETURN_IF_ERROR(ms->scales[k]->Remove(info.id, &removed));
         touched.insert(removed.meshes.begin(), removed.meshes.end());
-        lists.insert(removed.prefixes.begin(), removed.prefixes.end());
+        lists.insert(removed.lists.begin(), removed.lists.end());
       }
       if (c.classified) {
         SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock b, store_->ReadDescriptor(nullptr, ms->kind(), static_cast<std::uint8_t>(k), info.id));
         SHAPEDB_RETURN_IF_ERROR(ms->scales[k]->Insert(info.id, ms->ClassId(cls), Rows(b.values), &added));
         touched.insert(added.meshes.begin(), added.meshes.end());
-        lists.insert(added.prefixes.begin(), added.prefixes.end());
+        lists.insert(added.lists.begin(), added.lists.end());
       }
       // The mesh gone from the lists of others still names them as dependents only
       // through `removed`; meshes that disappeared from the maintainer are skipped.

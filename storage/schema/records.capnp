@@ -186,11 +186,9 @@ struct DistinctionState {
 
 # Column family "reverse", key = scale index (1 byte), mesh id (8), point (2, big-endian): the
 # maintained R-list of one descriptor of a classified mesh (maintained mode only): its exact
-# first L meshes by (distance, mesh), R <= L <= R + R/2, or every other mesh when fewer. This
-# code writes L = R: the spare entries the maintainer keeps in memory (they let most removals
-# shorten a list instead of searching again) are not stored, so a change among them alone
-# writes nothing. One record per descriptor, so that an insert rewrites only the lists whose
-# first R entries it changes.
+# first L meshes by (distance, mesh), R <= L <= R + R/2 (the spare entries let most removals
+# shorten a list instead of searching again, also right after a reopen), or every other mesh
+# when fewer; one record per descriptor, so that an insert rewrites only the lists it changes.
 struct RListRecord {
   schemaVersion @0 :UInt16;
   generation @1 :UInt64;        # the distinction build the lists descend from
