@@ -35,11 +35,11 @@ MeshNeighbor RListMaintainer::MeshDistance(const float* x, std::uint64_t mesh) c
 }
 
 double RListMaintainer::ComputeScore(Label label, const std::vector<MeshNeighbor>& list) const {
-  const int own = meshes_.at(label.mesh).class_id;
+  const int own = class_of_.at(label.mesh);
   std::vector<int> ranks;
   const std::size_t n = std::min(list.size(), static_cast<std::size_t>(options_.r));
   for (std::size_t i = 0; i < n; ++i) {
-    if (meshes_.at(list[i].mesh).class_id == own) ranks.push_back(static_cast<int>(i) + 1);
+    if (class_of_.at(list[i].mesh) == own) ranks.push_back(static_cast<int>(i) + 1);
   }
   return engine::ScoreRanks(options_.metric, ranks, class_size_.at(own), options_.r);
 }
@@ -120,6 +120,7 @@ Status RListMaintainer::Insert(std::uint64_t mesh, int class_id, const std::vect
   }
 
   meshes_[mesh] = MeshEntry{class_id, descriptors};
+  class_of_[mesh] = class_id;
   ++class_size_[class_id];
   for (const auto& [x, e] : candidates) {
     std::vector<MeshNeighbor>& list = lists_.at(x);
@@ -168,6 +169,7 @@ Status RListMaintainer::Remove(std::uint64_t mesh, RListChanges* changes) {
     scores_.erase(l);
   }
   meshes_.erase(found);
+  class_of_.erase(mesh);
   if (--class_size_[class_id] == 0) class_size_.erase(class_id);
   // The lists that hold the mesh, by one pass over all lists: an inverted index mesh ->
   // dependents cost more memory than the lists themselves (22 million set nodes per scale at
@@ -217,6 +219,7 @@ Status RListMaintainer::IndexAll(std::vector<BulkMesh> meshes) {
     if (!std::all_of(m.descriptors.begin(), m.descriptors.end(), [](float v) { return std::isfinite(v); })) {
       return Status::InvalidArgument("descriptors of mesh " + std::to_string(m.mesh) + " have a non-finite component");
     }
+    class_of_[m.mesh] = m.class_id;
     if (!meshes_.emplace(m.mesh, MeshEntry{m.class_id, std::move(m.descriptors)}).second) {
       return Status::InvalidArgument("mesh " + std::to_string(m.mesh) + " is given twice");
     }

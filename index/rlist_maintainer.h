@@ -107,6 +107,10 @@ class RListMaintainer {
   RListOptions options_;
   std::unique_ptr<NearestIndex> tree_;
   std::map<std::uint64_t, MeshEntry> meshes_;
+  // Each mesh's class, hashed: scoring a list looks up every entry's class (R lookups per
+  // score, tens of thousands of scores per insert), which the ordered map made a large part
+  // of an insert.
+  std::unordered_map<std::uint64_t, int> class_of_;
   std::map<int, int> class_size_;
   std::map<Label, std::vector<MeshNeighbor>> lists_;
   std::map<Label, double> scores_;
