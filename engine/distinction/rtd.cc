@@ -45,8 +45,9 @@ RankToDifference::RankToDifference(std::vector<int> ranks, std::vector<float> di
   tail_limit_ = others;
   // Fitted through the last two stored ranks, L/2 and L: on the PSB training set that
   // predicts the ranks 2L .. n best (bench/rtd_tail_bench.cc: median error a factor 1.2 at
-  // L = 128, against 1.3 for a fit over ranks >= L/8 and 4 for no tail). Without a usable fit - all distances equal, or a prefix of one rank - the
-  // tail is a step to `others`, as steep as the data allow.
+  // L = 128, against 1.3 for a fit over ranks >= L/8 and 4 for no tail). Without a usable
+  // fit (all distances equal, or a prefix of one rank) the tail is a step to `others`, as
+  // steep as the data allow.
   const double slope = PowerLawSlope(ranks_, distances_, std::max(1, ranks_.back() / 2));
   tail_exponent_ = slope > 0 ? std::min(slope, kMaxTailExponent) : kMaxTailExponent;
 }
