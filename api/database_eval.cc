@@ -68,8 +68,18 @@ std::optional<PdsVariant> ParsePds(std::string_view method) {
       v.params.use_rank = false;
       rest = rest.substr(3);
     } else if (rest.rfind("-fast", 0) == 0) {
+      // -fast: the default 16 query features per scale; -fast<N>: N of them.
+      std::size_t used = 0;
       v.fast_features = 16;
-      rest = rest.substr(5);
+      if (rest.size() > 5 && std::isdigit(static_cast<unsigned char>(rest[5]))) {
+        try {
+          v.fast_features = std::stoi(rest.substr(5), &used);
+        } catch (...) {
+          return std::nullopt;
+        }
+        if (v.fast_features < 1) return std::nullopt;
+      }
+      rest = rest.substr(5 + used);
     } else if (rest.rfind("-soft", 0) == 0) {
       v.soft = true;
       rest = rest.substr(5);
@@ -98,7 +108,7 @@ std::optional<PdsVariant> ParsePds(std::string_view method) {
 Result<std::vector<float>> DatabaseImpl::DistanceMatrix(const std::vector<MeshId>& meshes, std::string_view method) const {
   if (method.substr(0, 3) == "pds") {
     const std::optional<PdsVariant> v = ParsePds(method);
-    if (!v) return Status::InvalidArgument("unknown method '" + std::string(method) + "' (pds with -fast, -nodistinct, -l2, -scale1, -f<features>, -maxrank<R>)");
+    if (!v) return Status::InvalidArgument("unknown method '" + std::string(method) + "' (pds with -fast[<N>], -nodistinct, -l2, -scale1, -f<features>, -maxrank<R>)");
     const auto snap = store_->GetSnapshot();
     SHAPEDB_ASSIGN_OR_RETURN(std::shared_ptr<const PdsIndex> index, LoadPdsIndex(snap.get()));
     if (!index->complete) return Status::FailedPrecondition("distinction is stale: run build before evaluating pds");

@@ -233,11 +233,14 @@ TEST_F(CliTest, QueryAndClassify) {
   j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["class"], "airplane") << r.out;
   EXPECT_GT(j["score"].get<double>(), 0.0);
-  r = Cli("--db db eval --cla models/procedural.cla --method pds --method pds-fast --method pds-scale1 --json");
+  r = Cli("--db db eval --cla models/procedural.cla --method pds --method pds-fast --method pds-scale1 --method pds-fast4 --json");
   ASSERT_EQ(r.rc, 0) << r.err;
   j = nlohmann::json::parse(r.out);
-  EXPECT_EQ(j.size(), 3u);
+  EXPECT_EQ(j.size(), 4u);
   EXPECT_GT(j[0]["dcg"].get<double>(), 0.5);
+  r = Cli("--db db eval --cla models/procedural.cla --method pds-fast0 --json");
+  EXPECT_NE(r.rc, 0);
+  EXPECT_NE(r.err.find("pds-fast0"), std::string::npos) << r.err;
 }
 
 }  // namespace
