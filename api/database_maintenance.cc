@@ -37,17 +37,6 @@ void Predict(const storage::LikelihoodModel& model, const std::vector<float>& ro
   }
 }
 
-// Adds a record when its encoding differs from what is stored (encodings are deterministic).
-Status PutIfChanged(const storage::Store& store, storage::Store::Batch* batch, storage::Family family, const std::string& key,
-                    const std::string& value, std::uint64_t* written) {
-  SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> old, store.Get(nullptr, family, key));
-  if (!old || *old != value) {
-    batch->Put(family, key, value);
-    ++*written;
-  }
-  return Status::OK();
-}
-
 }  // namespace
 
 storage::RListRecord MaintainedList(const index::RListMaintainer& m, index::Label label, std::uint64_t generation) {
@@ -160,50 +149,105 @@ Result<MaintainedState*> DatabaseImpl::Maintained() {
   return maintained_.get();
 }
 
+void DatabaseImpl::ScaleChanges::Add(index::RListChanges&& c) {
+  meshes.insert(c.meshes.begin(), c.meshes.end());
+  lists.insert(c.lists.begin(), c.lists.end());
+  replaced.insert(c.replaced.begin(), c.replaced.end());
+  splices.insert(splices.end(), std::make_move_iterator(c.splices.begin()), std::make_move_iterator(c.splices.end()));
+}
+
 Status DatabaseImpl::PutMaintainedRecords(storage::Store::Batch* batch, MaintainedState* ms, std::size_t scale,
-                                          const std::set<MeshId>& meshes, const std::set<index::Label>& changed_lists) {
+                                          const ScaleChanges& changes) {
   const auto k = static_cast<std::uint8_t>(scale);
   const int points = config_.options.points;
   std::vector<MeshId> ids;
-  for (MeshId id : meshes) {
+  for (MeshId id : changes.meshes) {
     if (ms->meshes.contains(id)) ids.push_back(id);
   }
-  // Records are computed and encoded in parallel (reads only), then added in order.
+  // Each list's edits in the order they were made, found by label.
+  std::vector<const index::RListChanges::Splice*> splices;
+  splices.reserve(changes.splices.size());
+  for (const auto& e : changes.splices) splices.push_back(&e);
+  std::stable_sort(splices.begin(), splices.end(), [](const auto* a, const auto* b) { return a->label < b->label; });
+  // Records are computed, encoded and compared with the stored ones in parallel (reads
+  // only), then added in order.
   struct Encoded {
-    std::string dist, rtd, features;
-    std::vector<std::pair<std::string, std::string>> lists;  // key, value ("" deletes)
+    std::optional<std::string> dist, rtd, features;  // nullopt: unchanged
+    struct List {
+      std::string key, value;
+      enum { kPut, kMerge, kDelete } op;
+    };
+    std::vector<List> lists;
+    Status status;
   };
   std::vector<Encoded> encoded(ids.size());
+  const auto changed = [&](storage::Family family, const std::string& key, std::string value, std::optional<std::string>* out) -> Status {
+    SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> old, store_->Get(nullptr, family, key));
+    if (!old || *old != value) *out = std::move(value);
+    return Status::OK();
+  };
   tbb::parallel_for(std::size_t{0}, ids.size(), [&](std::size_t i) {
     const MeshId id = ids[i];
     const MaintainedState::MeshCache& c = ms->meshes.at(id);
     const MeshScaleRecords r = MaintainedMeshRecords(*ms->scales[scale], id, c, scale, ms->state, points);
     Encoded& e = encoded[i];
-    e.dist = storage::EncodeDistinction(r.dist);
-    e.rtd = storage::EncodeRtd(r.rtd);
-    e.features = storage::EncodeFeatures(r.features);
+    const std::string key = storage::ScaleMeshKey(k, id);
+    e.status = changed(storage::Family::kDistinction, key, storage::EncodeDistinction(r.dist), &e.dist);
+    if (e.status.ok()) e.status = changed(storage::Family::kRtd, key, storage::EncodeRtd(r.rtd), &e.rtd);
+    if (e.status.ok()) e.status = changed(storage::Family::kFeatures, key, storage::EncodeFeatures(r.features), &e.features);
     for (int p = 0; p < points; ++p) {
       const index::Label l{id, static_cast<std::uint32_t>(p)};
-      const std::string list_key = storage::ScaleMeshPointKey(k, id, l.point);
+      std::string list_key = storage::ScaleMeshPointKey(k, id, l.point);
       if (!c.classified) {
-        e.lists.emplace_back(list_key, std::string());
-      } else if (changed_lists.contains(l)) {
-        e.lists.emplace_back(list_key, storage::EncodeRList(MaintainedList(*ms->scales[scale], l, ms->state.generation)));
+        e.lists.push_back({std::move(list_key), std::string(), Encoded::List::kDelete});
+        continue;
+      }
+      if (!changes.lists.contains(l)) continue;
+      using Splice = index::RListChanges::Splice;
+      const auto first = std::lower_bound(splices.begin(), splices.end(), l, [](const Splice* a, const index::Label& b) { return a->label < b; });
+      const auto last = std::upper_bound(first, splices.end(), l, [](const index::Label& a, const Splice* b) { return a < b->label; });
+      if (changes.replaced.contains(l) || first == last) {
+        e.lists.push_back({std::move(list_key), storage::EncodeRList(MaintainedList(*ms->scales[scale], l, ms->state.generation)),
+                           Encoded::List::kPut});
+        continue;
+      }
+      for (auto it = first; it != last; ++it) {
+        const index::RListChanges::Splice& sp = **it;
+        storage::RListEdit edit;
+        edit.generation = ms->state.generation;
+        edit.position = sp.position;
+        edit.erase = sp.erase;
+        if (sp.inserted) edit.inserted.emplace_back(sp.inserted->mesh, sp.inserted->point);
+        edit.length = sp.length;
+        e.lists.push_back({list_key, storage::EncodeRListEdit(edit), Encoded::List::kMerge});
       }
     }
   });
   for (std::size_t i = 0; i < ids.size(); ++i) {
+    Encoded& e = encoded[i];
+    SHAPEDB_RETURN_IF_ERROR(e.status);
     const std::string key = storage::ScaleMeshKey(k, ids[i]);
-    SHAPEDB_RETURN_IF_ERROR(PutIfChanged(*store_, batch, storage::Family::kDistinction, key, encoded[i].dist, &last_write_.records_written));
-    SHAPEDB_RETURN_IF_ERROR(PutIfChanged(*store_, batch, storage::Family::kRtd, key, encoded[i].rtd, &last_write_.records_written));
-    SHAPEDB_RETURN_IF_ERROR(PutIfChanged(*store_, batch, storage::Family::kFeatures, key, encoded[i].features, &last_write_.records_written));
-    for (const auto& [list_key, value] : encoded[i].lists) {
-      if (value.empty()) {
-        batch->Delete(storage::Family::kReverse, list_key);
-      } else {
-        batch->Put(storage::Family::kReverse, list_key, value);
-        ++last_write_.lists_changed;
+    for (auto [family, value] : {std::pair{storage::Family::kDistinction, &e.dist}, std::pair{storage::Family::kRtd, &e.rtd},
+                                 std::pair{storage::Family::kFeatures, &e.features}}) {
+      if (!*value) continue;
+      batch->Put(family, key, **value);
+      ++last_write_.records_written;
+    }
+    std::string last_key;
+    for (const Encoded::List& l : e.lists) {
+      switch (l.op) {
+        case Encoded::List::kDelete:
+          batch->Delete(storage::Family::kReverse, l.key);
+          continue;
+        case Encoded::List::kPut:
+          batch->Put(storage::Family::kReverse, l.key, l.value);
+          break;
+        case Encoded::List::kMerge:
+          batch->Merge(storage::Family::kReverse, l.key, l.value);
+          break;
       }
+      if (l.key != last_key) ++last_write_.lists_changed;  // a list, not an edit
+      last_key = l.key;
     }
   }
   return Status::OK();
@@ -212,8 +256,7 @@ Status DatabaseImpl::PutMaintainedRecords(storage::Store::Batch* batch, Maintain
 Status DatabaseImpl::MaintainInsert(storage::Store::Batch* batch, MaintainedState* ms, const std::vector<PreparedMesh>& meshes) {
   const std::size_t scales = config_.options.scales.size();
   const std::shared_ptr<const PcaSet> bases = pca();
-  std::vector<std::set<MeshId>> touched(scales);
-  std::vector<std::set<index::Label>> lists(scales);
+  std::vector<ScaleChanges> touched(scales);
   const auto run = [&]() -> Status {
     for (const PreparedMesh& p : meshes) {
       MaintainedState::MeshCache& c = ms->meshes[p.info.id];
@@ -232,7 +275,7 @@ Status DatabaseImpl::MaintainInsert(storage::Store::Batch* batch, MaintainedStat
         SHAPEDB_ASSIGN_OR_RETURN(const DescriptorMatrix compressed, StoredCompression(*basis, type, p.description, k));
         rows[k] = Rows(compressed);
         Predict(ms->models[k], rows[k], static_cast<int>(compressed.cols()), &c.likelihood[k], &c.predicted[k]);
-        touched[k].insert(p.info.id);
+        touched[k].meshes.insert(p.info.id);
       }
       if (!c.classified) continue;
       // The scales are independent: maintain them in parallel.
@@ -245,12 +288,11 @@ Status DatabaseImpl::MaintainInsert(storage::Store::Batch* batch, MaintainedStat
       last_write_.maintain_seconds += Since(t0);
       for (std::size_t k = 0; k < scales; ++k) {
         SHAPEDB_RETURN_IF_ERROR(status[k]);
-        touched[k].insert(changes[k].meshes.begin(), changes[k].meshes.end());
-        lists[k].insert(changes[k].lists.begin(), changes[k].lists.end());
+        touched[k].Add(std::move(changes[k]));
       }
     }
     const auto t0 = Clock::now();
-    for (std::size_t k = 0; k < scales; ++k) SHAPEDB_RETURN_IF_ERROR(PutMaintainedRecords(batch, ms, k, touched[k], lists[k]));
+    for (std::size_t k = 0; k < scales; ++k) SHAPEDB_RETURN_IF_ERROR(PutMaintainedRecords(batch, ms, k, touched[k]));
     last_write_.records_seconds += Since(t0);
     return Status::OK();
   };
@@ -275,7 +317,9 @@ Status DatabaseImpl::MaintainRemove(storage::Store::Batch* batch, MaintainedStat
     t0 = Clock::now();
     for (std::size_t k = 0; k < scales; ++k) {
       SHAPEDB_RETURN_IF_ERROR(status[k]);
-      SHAPEDB_RETURN_IF_ERROR(PutMaintainedRecords(batch, ms, k, changes[k].meshes, changes[k].lists));
+      ScaleChanges c;
+      c.Add(std::move(changes[k]));
+      SHAPEDB_RETURN_IF_ERROR(PutMaintainedRecords(batch, ms, k, c));
     }
     last_write_.records_seconds += Since(t0);
     return Status::OK();
@@ -294,23 +338,22 @@ Status DatabaseImpl::MaintainSetClass(storage::Store::Batch* batch, MaintainedSt
     const bool was = c.classified;
     c.classified = !cls.empty();
     for (std::size_t k = 0; k < scales; ++k) {
-      std::set<MeshId> touched{info.id};
-      std::set<index::Label> lists;
-      index::RListChanges removed, added;
+      ScaleChanges touched;
+      touched.meshes.insert(info.id);
       if (was) {
+        index::RListChanges removed;
         SHAPEDB_RETURN_IF_ERROR(ms->scales[k]->Remove(info.id, &removed));
-        touched.insert(removed.meshes.begin(), removed.meshes.end());
-        lists.insert(removed.lists.begin(), removed.lists.end());
+        touched.Add(std::move(removed));
       }
       if (c.classified) {
+        index::RListChanges added;
         SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock b, store_->ReadDescriptor(nullptr, ms->kind(), static_cast<std::uint8_t>(k), info.id));
         SHAPEDB_RETURN_IF_ERROR(ms->scales[k]->Insert(info.id, ms->ClassId(cls), Rows(b.values), &added));
-        touched.insert(added.meshes.begin(), added.meshes.end());
-        lists.insert(added.lists.begin(), added.lists.end());
+        touched.Add(std::move(added));
       }
       // The mesh gone from the lists of others still names them as dependents only
       // through `removed`; meshes that disappeared from the maintainer are skipped.
-      SHAPEDB_RETURN_IF_ERROR(PutMaintainedRecords(batch, ms, k, touched, lists));
+      SHAPEDB_RETURN_IF_ERROR(PutMaintainedRecords(batch, ms, k, touched));
     }
     return Status::OK();
   };

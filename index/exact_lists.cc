@@ -4,6 +4,7 @@
 #include <limits>
 
 #include <Eigen/Core>
+#include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
 namespace shapedb::index {
@@ -122,6 +123,71 @@ std::vector<std::vector<MeshNeighbor>> ExactMeshListsOf(const std::vector<float>
     ListsOfBlock(t, meshes, q, qn, q0, q1, [&](Eigen::Index) { return exclude; }, limit, dimension, &lists);
   });
   return lists;
+}
+
+CrossLists ExactCrossLists(const std::vector<float>& rows, std::uint64_t mesh, const std::vector<MeshRows>& meshes,
+                           int dimension, std::size_t limit) {
+  const int d = dimension;
+  const double bound = RoundingBound(d);
+  const auto q = static_cast<Eigen::Index>(rows.size() / static_cast<std::size_t>(d));
+  const Eigen::Map<const RowMatrix> y(rows.data(), q, d);
+  const Eigen::VectorXf yn = y.rowwise().squaredNorm();
+  const float y_max = q > 0 ? yn.maxCoeff() : 0.0f;
+  std::vector<std::size_t> first{0};
+  for (const MeshRows& m : meshes) first.push_back(first.back() + m.rows->size() / static_cast<std::size_t>(d));
+  CrossLists out;
+  out.to_new.assign(first.back(), MeshNeighbor{std::numeric_limits<double>::infinity(), mesh, 0});
+  if (q == 0) return out;
+  // found[j * meshes + m]: new row j's nearest row of mesh m.
+  std::vector<MeshNeighbor> found(static_cast<std::size_t>(q) * meshes.size());
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, meshes.size(), 16), [&](const tbb::blocked_range<std::size_t>& range) {
+    RowMatrix d2;
+    Eigen::VectorXf xn;
+    for (std::size_t m = range.begin(); m != range.end(); ++m) {
+      const auto n = static_cast<Eigen::Index>(first[m + 1] - first[m]);
+      const Eigen::Map<const RowMatrix> x(meshes[m].rows->data(), n, d);
+      xn = x.rowwise().squaredNorm();
+      const float x_max = n > 0 ? xn.maxCoeff() : 0.0f;
+      d2.noalias() = -2.0f * (x * y.transpose());  // n by q
+      d2.colwise() += xn;
+      d2.rowwise() += yn.transpose();
+      // Existing row i to the new mesh: its nearest new row (the lower one on ties).
+      for (Eigen::Index i = 0; i < n; ++i) {
+        const float* row = d2.row(i).data();
+        const float lo = *std::min_element(row, row + q);
+        const double band = static_cast<double>(lo) + bound * (static_cast<double>(xn[i]) + y_max);
+        MeshNeighbor best{std::numeric_limits<double>::infinity(), mesh, 0};
+        for (Eigen::Index j = 0; j < q; ++j) {
+          if (static_cast<double>(row[j]) > band) continue;
+          const double dist = Distance(x.row(i).data(), y.row(j).data(), d);
+          if (dist < best.distance) best = {dist, mesh, static_cast<std::uint32_t>(j)};
+        }
+        out.to_new[first[m] + static_cast<std::size_t>(i)] = best;
+      }
+      // New row j to mesh m: its nearest row of m (the lower point on ties).
+      const Eigen::VectorXf lo = d2.colwise().minCoeff().transpose();
+      for (Eigen::Index j = 0; j < q; ++j) {
+        const double band = static_cast<double>(lo[j]) + bound * (static_cast<double>(yn[j]) + x_max);
+        MeshNeighbor best{std::numeric_limits<double>::infinity(), meshes[m].mesh, 0};
+        for (Eigen::Index i = 0; i < n; ++i) {
+          if (static_cast<double>(d2(i, j)) > band) continue;
+          const double dist = Distance(y.row(j).data(), x.row(i).data(), d);
+          if (dist < best.distance) best = {dist, meshes[m].mesh, static_cast<std::uint32_t>(i)};
+        }
+        found[static_cast<std::size_t>(j) * meshes.size() + m] = best;
+      }
+    }
+  });
+  out.own.resize(static_cast<std::size_t>(q));
+  const std::size_t keep = std::min(limit, meshes.size());
+  tbb::parallel_for(Eigen::Index{0}, q, [&](Eigen::Index j) {
+    const auto begin = found.begin() + static_cast<std::ptrdiff_t>(static_cast<std::size_t>(j) * meshes.size());
+    std::vector<MeshNeighbor> f(begin, begin + static_cast<std::ptrdiff_t>(meshes.size()));
+    std::partial_sort(f.begin(), f.begin() + static_cast<std::ptrdiff_t>(keep), f.end());
+    f.resize(keep);
+    out.own[static_cast<std::size_t>(j)] = std::move(f);
+  });
+  return out;
 }
 
 }  // namespace shapedb::index

@@ -30,4 +30,17 @@ struct MeshRows {
                                                                       const std::vector<MeshRows>& meshes, int dimension,
                                                                       std::size_t limit);
 
+// What an insert needs, from one product between the new mesh's rows and every existing mesh
+// (half the work of two ExactMeshListsOf calls, and parallel over the existing meshes):
+// each existing row's distance to the new mesh, and each new row's list of existing meshes.
+struct CrossLists {
+  std::vector<MeshNeighbor> to_new;            // per existing row (mesh by mesh, point by point): its
+                                               // nearest new row, as ExactMeshListsOf gives it
+  std::vector<std::vector<MeshNeighbor>> own;  // per new row: its min(limit, #meshes) nearest meshes
+};
+// `rows` (#Q by d, row-major) are the descriptors of mesh `mesh`, which `meshes` must not hold;
+// both parts equal ExactMeshListsOf's answers (same distances, same ties).
+[[nodiscard]] CrossLists ExactCrossLists(const std::vector<float>& rows, std::uint64_t mesh, const std::vector<MeshRows>& meshes,
+                                         int dimension, std::size_t limit);
+
 }  // namespace shapedb::index

@@ -4,6 +4,9 @@
 #include <cmath>
 #include <limits>
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 #include "index/exact_lists.h"
 
 namespace shapedb::index {
@@ -60,16 +63,24 @@ void RListMaintainer::Rescore(int class_id, RListChanges* changes) {
     for (std::size_t p = 0; p < Rows(m); ++p) changes->scores.insert({id, static_cast<std::uint32_t>(p)});
   }
   for (const Label& l : changes->lists) changes->scores.insert(l);
+  std::vector<std::pair<Label, const std::vector<MeshNeighbor>*>> todo;
+  todo.reserve(changes->scores.size());
   for (auto it = changes->scores.begin(); it != changes->scores.end();) {
     const auto list = lists_.find(*it);
     if (list == lists_.end()) {  // a removed mesh's own descriptor
       it = changes->scores.erase(it);
       continue;
     }
-    scores_[*it] = ComputeScore(*it, list->second);
+    todo.emplace_back(*it, &list->second);
     changes->meshes.insert(it->mesh);
     ++it;
   }
+  // Scores read only the lists and classes: computed in parallel, stored in order.
+  std::vector<double> scores(todo.size());
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, todo.size(), 256), [&](const tbb::blocked_range<std::size_t>& range) {
+    for (std::size_t i = range.begin(); i != range.end(); ++i) scores[i] = ComputeScore(todo[i].first, *todo[i].second);
+  });
+  for (std::size_t i = 0; i < todo.size(); ++i) scores_[todo[i].first] = scores[i];
 }
 
 Status RListMaintainer::Insert(std::uint64_t mesh, int class_id, const std::vector<float>& descriptors,
@@ -88,21 +99,22 @@ Status RListMaintainer::Insert(std::uint64_t mesh, int class_id, const std::vect
   const auto limit = static_cast<std::size_t>(options_.r + options_.spare);
 
   // Existing descriptors whose lists the new mesh may enter (options_.scan_candidates says how
-  // they are found); each enters if its distance to the new mesh beats its list's threshold.
-  std::vector<std::pair<Label, MeshNeighbor>> candidates;  // with their distance to the new mesh
+  // they are found), each with its distance to the new mesh; it enters if that beats the
+  // list's threshold. With the scan, one product also gives the new mesh's own lists: a tree
+  // search per descriptor costs nearly as much as a scan here (high intrinsic dimension).
+  std::vector<std::pair<decltype(lists_)::iterator, MeshNeighbor>> candidates;
+  std::vector<std::vector<MeshNeighbor>> own;
+  std::vector<MeshRows> existing;
+  existing.reserve(meshes_.size());
+  for (const auto& [id, m] : meshes_) existing.push_back({id, &m.descriptors});
   if (options_.scan_candidates) {
-    // Every existing descriptor's exact distance to the new mesh, by one blocked product.
-    std::vector<float> existing;
-    std::vector<Label> labels;
-    existing.reserve(lists_.size() * static_cast<std::size_t>(d_));
-    for (const auto& [id, m] : meshes_) {
-      existing.insert(existing.end(), m.descriptors.begin(), m.descriptors.end());
-      for (std::size_t p = 0; p < Rows(m); ++p) labels.push_back({id, static_cast<std::uint32_t>(p)});
+    CrossLists cross = ExactCrossLists(descriptors, mesh, existing, d_, limit);
+    // lists_ holds exactly the existing descriptors, in the same (mesh, point) order.
+    auto list = lists_.begin();
+    for (const MeshNeighbor& e : cross.to_new) {
+      candidates.emplace_back(list++, e);
     }
-    const std::vector<MeshRows> target{{mesh, &descriptors}};
-    const std::vector<std::vector<MeshNeighbor>> to_new =
-        ExactMeshListsOf(existing, std::numeric_limits<std::uint64_t>::max(), target, d_, 1);
-    for (std::size_t i = 0; i < labels.size(); ++i) candidates.emplace_back(labels[i], to_new[i].front());
+    own = std::move(cross.own);
   } else {
     std::set<Label> reached;
     for (std::size_t j = 0; j < rows; ++j) {
@@ -115,40 +127,38 @@ Status RListMaintainer::Insert(std::uint64_t mesh, int class_id, const std::vect
         const double dist = Distance(v, &descriptors[p * static_cast<std::size_t>(d_)], d_);
         if (dist < best.distance) best = {dist, mesh, static_cast<std::uint32_t>(p)};
       }
-      candidates.emplace_back(x, best);
+      candidates.emplace_back(lists_.find(x), best);
     }
+    own = ExactMeshListsOf(descriptors, mesh, existing, d_, limit);
   }
 
-  meshes_[mesh] = MeshEntry{class_id, descriptors};
-  class_of_[mesh] = class_id;
-  ++class_size_[class_id];
-  for (const auto& [x, e] : candidates) {
-    std::vector<MeshNeighbor>& list = lists_.at(x);
+  for (const auto& [it, e] : candidates) {
+    const Label& x = it->first;
+    std::vector<MeshNeighbor>& list = it->second;
     if (!(std::pair{e.distance, e.mesh} < Threshold(list))) continue;
     // In place: copying whole lists dominated inserts at R = 128.
     const auto at = std::upper_bound(list.begin(), list.end(), e);
-    if (at - list.begin() < options_.r) out.prefixes.insert(x);
+    const auto position = static_cast<std::uint32_t>(at - list.begin());
+    if (position < static_cast<std::uint32_t>(options_.r)) out.prefixes.insert(x);
     list.insert(at, e);
     if (list.size() > limit) list.pop_back();
     (void)tree_->SetWeight(x, Threshold(list).first);
     out.lists.insert(x);
+    out.splices.push_back({x, position, 0, e, static_cast<std::uint32_t>(list.size())});
   }
+  meshes_[mesh] = MeshEntry{class_id, descriptors};
+  class_of_[mesh] = class_id;
+  ++class_size_[class_id];
   // The new descriptors become searchable, then get their own lists (which exclude them).
   for (std::size_t j = 0; j < rows; ++j) {
     SHAPEDB_RETURN_IF_ERROR(tree_->Insert({mesh, static_cast<std::uint32_t>(j)}, &descriptors[j * static_cast<std::size_t>(d_)]));
   }
-  // Its own lists by one blocked matrix product over every mesh: a tree search per descriptor
-  // costs nearly as much as a scan here (high intrinsic dimension), and the product is exact
-  // in the same sense (ExactMeshListsOf).
-  std::vector<MeshRows> all;
-  all.reserve(meshes_.size());
-  for (const auto& [id, m] : meshes_) all.push_back({id, &m.descriptors});
-  std::vector<std::vector<MeshNeighbor>> own = ExactMeshListsOf(descriptors, mesh, all, d_, limit);
   for (std::size_t j = 0; j < rows; ++j) {
     const Label l{mesh, static_cast<std::uint32_t>(j)};
     SetList(l, std::move(own[j]));
     out.lists.insert(l);
     out.prefixes.insert(l);
+    out.replaced.insert(l);
   }
   Rescore(class_id, &out);
   return Status::OK();
@@ -174,38 +184,41 @@ Status RListMaintainer::Remove(std::uint64_t mesh, RListChanges* changes) {
   // The lists that hold the mesh, by one pass over all lists: an inverted index mesh ->
   // dependents cost more memory than the lists themselves (22 million set nodes per scale at
   // R = 128 on the PSB training set) to save a pass of a few tens of milliseconds.
-  std::vector<Label> dependents;
-  for (const auto& [label, list] : lists_) {
-    for (const MeshNeighbor& e : list) {
-      if (e.mesh == mesh) {
-        dependents.push_back(label);
-        break;
-      }
+  std::vector<decltype(lists_)::iterator> all;
+  all.reserve(lists_.size());
+  for (auto it = lists_.begin(); it != lists_.end(); ++it) all.push_back(it);
+  std::vector<char> holds(all.size(), 0);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, all.size(), 1024), [&](const tbb::blocked_range<std::size_t>& range) {
+    for (std::size_t i = range.begin(); i != range.end(); ++i) {
+      const std::vector<MeshNeighbor>& list = all[i]->second;
+      holds[i] = std::any_of(list.begin(), list.end(), [&](const MeshNeighbor& e) { return e.mesh == mesh; }) ? 1 : 0;
     }
+  });
+  std::vector<decltype(lists_)::iterator> dependents;
+  for (std::size_t i = 0; i < all.size(); ++i) {
+    if (holds[i]) dependents.push_back(all[i]);
   }
   const auto limit = static_cast<std::size_t>(options_.r + options_.spare);
   const std::size_t others = meshes_.size() - 1;  // for a dependent: every mesh but its own
-  for (const Label& x : dependents) {
-    std::vector<MeshNeighbor>& list = lists_.at(x);
+  for (const auto& dependent : dependents) {
+    const Label& x = dependent->first;
+    std::vector<MeshNeighbor>& list = dependent->second;
     const auto at = std::find_if(list.begin(), list.end(), [&](const MeshNeighbor& e) { return e.mesh == mesh; });
-    if (at - list.begin() < options_.r) out.prefixes.insert(x);
+    const auto position = static_cast<std::uint32_t>(at - list.begin());
+    if (position < static_cast<std::uint32_t>(options_.r)) out.prefixes.insert(x);
     list.erase(at);
+    out.splices.push_back({x, position, 1, std::nullopt, static_cast<std::uint32_t>(list.size())});
     if (static_cast<int>(list.size()) < options_.r && list.size() < others) {
       // The spare entries are used up: search again.
       SetList(x, tree_->NearestMeshes(&meshes_.at(x.mesh).descriptors[x.point * static_cast<std::size_t>(d_)], limit, x.mesh, nullptr));
+      out.replaced.insert(x);
     } else {
       (void)tree_->SetWeight(x, Threshold(list).first);
     }
     out.lists.insert(x);
   }
-  if (class_size_.contains(class_id)) Rescore(class_id, &out);
-  for (const Label& l : out.lists) {
-    if (lists_.contains(l) && !out.scores.contains(l)) {
-      scores_[l] = ComputeScore(l, lists_.at(l));
-      out.scores.insert(l);
-      out.meshes.insert(l.mesh);
-    }
-  }
+  // The class that shrank is rescored whole; every changed list in any case.
+  Rescore(class_size_.contains(class_id) ? class_id : -1, &out);
   return Status::OK();
 }
 

@@ -12,6 +12,7 @@
 #include <cstdint>
 #include <map>
 #include <memory>
+#include <optional>
 #include <set>
 #include <unordered_map>
 #include <vector>
@@ -39,6 +40,19 @@ struct RListChanges {
   std::set<Label> prefixes;  // of those, the ones whose first R entries (the R-list proper) changed
   std::set<Label> scores;  // descriptors whose score changed or was rescored
   std::set<std::uint64_t> meshes;  // meshes owning any of them (their selections may change)
+  // How the lists changed, so that a store can write small edits instead of whole lists: a
+  // list in `replaced` got new contents wholesale (a new mesh's own list, or a search again);
+  // every other list in `lists` became what applying its splices, in order, to its previous
+  // contents gives: (list[0, position) ++ inserted ++ list[position + erase, end))[0, length).
+  struct Splice {
+    Label label;
+    std::uint32_t position = 0;
+    std::uint32_t erase = 0;
+    std::optional<MeshNeighbor> inserted;
+    std::uint32_t length = 0;
+  };
+  std::vector<Splice> splices;
+  std::set<Label> replaced;
 };
 
 class RListMaintainer {
@@ -99,6 +113,7 @@ class RListMaintainer {
   [[nodiscard]] double ComputeScore(Label label, const std::vector<MeshNeighbor>& list) const;
   // Distance from a descriptor to a mesh's nearest descriptor, and which one (lower point on ties).
   [[nodiscard]] MeshNeighbor MeshDistance(const float* x, std::uint64_t mesh) const;
+  // Rescores every descriptor of class_id (none for -1) and of every list in changes->lists.
   void Rescore(int class_id, RListChanges* changes);
   // Indexes bulk meshes (the first step of BuildAll and LoadAll).
   Status IndexAll(std::vector<BulkMesh> meshes);

@@ -6,4 +6,5 @@ target_sources(shapedb PRIVATE
   store_check.cc
   store_check_descriptors.cc
   store_check_distinction.cc
+  rlist_merge.cc
 )

@@ -191,6 +191,32 @@ bool GetVarint(const std::uint8_t** p, const std::uint8_t* end, std::uint64_t* v
   return false;
 }
 
+// R-list entries as LEB128 varints, mesh then point.
+std::string PackEntries(const std::vector<std::pair<std::uint64_t, std::uint32_t>>& entries) {
+  std::string packed;
+  packed.reserve(entries.size() * 4);
+  for (const auto& [mesh, point] : entries) {
+    PutVarint(mesh, &packed);
+    PutVarint(point, &packed);
+  }
+  return packed;
+}
+
+Status UnpackEntries(capnp::Data::Reader packed, const char* what, std::vector<std::pair<std::uint64_t, std::uint32_t>>* out) {
+  const std::uint8_t* p = packed.begin();
+  std::size_t i = 0;
+  while (p < packed.end()) {
+    std::uint64_t mesh = 0, point = 0;
+    if (!GetVarint(&p, packed.end(), &mesh) || !GetVarint(&p, packed.end(), &point)) {
+      return Status::Corruption(std::string(what) + " entry " + std::to_string(i) + " is truncated or overlong");
+    }
+    if (point > 0xffff) return Status::Corruption(std::string(what) + " entry " + std::to_string(i) + " names point " + std::to_string(point));
+    out->emplace_back(mesh, static_cast<std::uint32_t>(point));
+    ++i;
+  }
+  return Status::OK();
+}
+
 }  // namespace
 
 std::string EncodeRList(const RListRecord& r) {
@@ -198,17 +224,15 @@ std::string EncodeRList(const RListRecord& r) {
   auto b = message.initRoot<sc::RListRecord>();
   b.setSchemaVersion(sc::CURRENT_SCHEMA_VERSION);
   b.setGeneration(r.generation);
-  std::string packed;
-  packed.reserve(r.list.size() * 4);
-  for (const auto& [mesh, point] : r.list) {
-    PutVarint(mesh, &packed);
-    PutVarint(point, &packed);
-  }
+  const std::string packed = PackEntries(r.list);
   b.setPacked(capnp::Data::Reader(reinterpret_cast<const capnp::byte*>(packed.data()), packed.size()));
   return ToBytes(message);
 }
 
 Result<RListRecord> DecodeRList(std::string_view bytes) {
+  if (bytes.starts_with(kFailedRListMerge)) {
+    return Status::Corruption("r-list edits did not apply: " + std::string(bytes.substr(kFailedRListMerge.size())));
+  }
   RListRecord r;
   SHAPEDB_RETURN_IF_ERROR(Decode<sc::RListRecord>(bytes, "r-list", [&](sc::RListRecord::Reader in) {
     r.generation = in.getGeneration();
@@ -220,18 +244,55 @@ Result<RListRecord> DecodeRList(std::string_view bytes) {
     const capnp::Data::Reader packed = in.getPacked();
     if (packed.size() > 0 && !meshes.empty()) return Status::Corruption("r-list record holds both encodings of its entries");
     for (std::size_t i = 0; i < meshes.size(); ++i) r.list.emplace_back(meshes[i], points[i]);
-    const std::uint8_t* p = packed.begin();
-    while (p < packed.end()) {
-      std::uint64_t mesh = 0, point = 0;
-      if (!GetVarint(&p, packed.end(), &mesh) || !GetVarint(&p, packed.end(), &point)) {
-        return Status::Corruption("r-list record entry " + std::to_string(r.list.size()) + " is truncated or overlong");
-      }
-      if (point > 0xffff) return Status::Corruption("r-list record entry " + std::to_string(r.list.size()) + " names point " + std::to_string(point));
-      r.list.emplace_back(mesh, static_cast<std::uint32_t>(point));
-    }
-    return Status::OK();
+    return UnpackEntries(packed, "r-list record", &r.list);
   }));
   return r;
+}
+
+std::string EncodeRListEdit(const RListEdit& e) {
+  capnp::MallocMessageBuilder message;
+  auto b = message.initRoot<sc::RListEdit>();
+  b.setSchemaVersion(sc::CURRENT_SCHEMA_VERSION);
+  b.setGeneration(e.generation);
+  b.setPosition(e.position);
+  b.setErase(e.erase);
+  const std::string packed = PackEntries(e.inserted);
+  b.setInserted(capnp::Data::Reader(reinterpret_cast<const capnp::byte*>(packed.data()), packed.size()));
+  b.setLength(e.length);
+  return ToBytes(message);
+}
+
+Result<RListEdit> DecodeRListEdit(std::string_view bytes) {
+  RListEdit e;
+  SHAPEDB_RETURN_IF_ERROR(Decode<sc::RListEdit>(bytes, "r-list edit", [&](sc::RListEdit::Reader in) {
+    e.generation = in.getGeneration();
+    e.position = in.getPosition();
+    e.erase = in.getErase();
+    e.length = in.getLength();
+    return UnpackEntries(in.getInserted(), "r-list edit", &e.inserted);
+  }));
+  return e;
+}
+
+Status ApplyRListEdit(const RListEdit& edit, RListRecord* list) {
+  auto& entries = list->list;
+  if (edit.generation != list->generation) {
+    return Status::Corruption("r-list edit of generation " + std::to_string(edit.generation) + " applied to a list of generation " +
+                              std::to_string(list->generation));
+  }
+  // In 64 bits: position + erase cannot wrap.
+  if (std::uint64_t{edit.position} + edit.erase > entries.size()) {
+    return Status::Corruption("r-list edit erases entries " + std::to_string(edit.position) + " to " +
+                              std::to_string(std::uint64_t{edit.position} + edit.erase) + " of a list of " + std::to_string(entries.size()));
+  }
+  const std::size_t after = entries.size() - edit.erase + edit.inserted.size();
+  if (edit.length > after) {
+    return Status::Corruption("r-list edit keeps " + std::to_string(edit.length) + " entries of " + std::to_string(after));
+  }
+  const auto at = entries.begin() + edit.position;
+  entries.insert(entries.erase(at, at + edit.erase), edit.inserted.begin(), edit.inserted.end());
+  entries.resize(edit.length);
+  return Status::OK();
 }
 
 std::string EncodeDistinctionState(const DistinctionState& s) {

@@ -74,6 +74,19 @@ struct RListRecord {
   std::uint64_t generation = 0;
   std::vector<std::pair<std::uint64_t, std::uint32_t>> list;
 };
+// An edit of a stored R-list (a merge operand of the "reverse" family, schema RListEdit):
+// entries = (entries[0, position) ++ inserted ++ entries[position + erase, end))[0, length).
+struct RListEdit {
+  std::uint64_t generation = 0;  // the list's generation, which it must match
+  std::uint32_t position = 0;
+  std::uint32_t erase = 0;
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> inserted;
+  std::uint32_t length = 0;
+};
+// What the merge operator stores in place of a list its edits do not fit, followed by why;
+// DecodeRList reports it as Corruption (a failed merge would stop RocksDB's compactions).
+inline constexpr std::string_view kFailedRListMerge = "!shapedb: ";
+
 // Key of a per-descriptor record: scale index, mesh id, point (big-endian).
 [[nodiscard]] std::string ScaleMeshPointKey(std::uint8_t scale, std::uint64_t mesh, std::uint32_t point);
 [[nodiscard]] bool ParseScaleMeshPointKey(std::string_view key, std::uint8_t* scale, std::uint64_t* mesh, std::uint32_t* point);
@@ -88,6 +101,11 @@ struct RListRecord {
 [[nodiscard]] Result<LikelihoodModel> DecodeLikelihood(std::string_view bytes);
 [[nodiscard]] std::string EncodeRList(const RListRecord& r);
 [[nodiscard]] Result<RListRecord> DecodeRList(std::string_view bytes);
+[[nodiscard]] std::string EncodeRListEdit(const RListEdit& e);
+[[nodiscard]] Result<RListEdit> DecodeRListEdit(std::string_view bytes);
+// Applies an edit to a list; Corruption naming what does not fit (generation, the erased
+// range, the length kept), and the list unchanged, when it does not apply.
+[[nodiscard]] Status ApplyRListEdit(const RListEdit& edit, RListRecord* list);
 [[nodiscard]] std::string EncodeDistinctionState(const DistinctionState& s);
 [[nodiscard]] Result<DistinctionState> DecodeDistinctionState(std::string_view bytes);
 

@@ -10,6 +10,7 @@
 #include <rocksdb/write_batch.h>
 
 #include "shapedb/version.h"
+#include "storage/rlist_merge.h"
 #include "storage/rocks_status.h"
 
 namespace shapedb::storage {
@@ -17,8 +18,10 @@ namespace {
 
 rocksdb::Slice ToSlice(std::string_view s) { return rocksdb::Slice(s.data(), s.size()); }
 
-rocksdb::ColumnFamilyOptions FamilyOptions() {
+rocksdb::ColumnFamilyOptions FamilyOptions(std::string_view name) {
   rocksdb::ColumnFamilyOptions cf;
+  // Maintained R-lists are written as edits (RListEdit) folded in by this operator.
+  if (name == FamilyName(Family::kReverse)) cf.merge_operator = NewRListMergeOperator();
   // Geometry and descriptors are large and compress; zstd on the bottom level where most
   // data ends up, lz4 above it for cheap writes.
   cf.compression = rocksdb::kLZ4Compression;
@@ -70,6 +73,10 @@ void Store::Batch::Put(Family family, std::string_view key, std::string_view val
 void Store::Batch::Delete(Family family, std::string_view key) {
   bytes_ += key.size();
   ops_.push_back(Op{family, std::string(key), std::nullopt});
+}
+void Store::Batch::Merge(Family family, std::string_view key, std::string_view operand) {
+  bytes_ += key.size() + operand.size();
+  ops_.push_back(Op{family, std::string(key), std::string(operand), /*merge=*/true});
 }
 std::size_t Store::Batch::size_bytes() const { return bytes_; }
 void Store::Batch::Append(Batch&& other) {
@@ -140,8 +147,8 @@ Result<std::unique_ptr<Store>> Store::Open(const std::string& path, const StoreO
     }
   }
   std::vector<rocksdb::ColumnFamilyDescriptor> descriptors;
-  descriptors.emplace_back(rocksdb::kDefaultColumnFamilyName, FamilyOptions());
-  for (const std::string& n : names) descriptors.emplace_back(n, FamilyOptions());
+  descriptors.emplace_back(rocksdb::kDefaultColumnFamilyName, FamilyOptions(rocksdb::kDefaultColumnFamilyName));
+  for (const std::string& n : names) descriptors.emplace_back(n, FamilyOptions(n));
 
   std::vector<rocksdb::ColumnFamilyHandle*> handles;
   rocksdb::DB* raw = nullptr;
@@ -360,8 +367,9 @@ Status Store::Write(const Batch& batch, bool sync) {
   rocksdb::WriteBatch wb;
   for (const Batch::Op& op : batch.ops_) {
     rocksdb::ColumnFamilyHandle* h = handles_[static_cast<std::size_t>(op.family)];
-    const rocksdb::Status s =
-        op.value ? wb.Put(h, ToSlice(op.key), ToSlice(*op.value)) : wb.Delete(h, ToSlice(op.key));
+    const rocksdb::Status s = !op.value ? wb.Delete(h, ToSlice(op.key))
+                              : op.merge ? wb.Merge(h, ToSlice(op.key), ToSlice(*op.value))
+                                         : wb.Put(h, ToSlice(op.key), ToSlice(*op.value));
     SHAPEDB_RETURN_IF_ERROR(FromRocks(s, path_));
   }
   rocksdb::WriteOptions wo;

@@ -78,6 +78,8 @@ class Store {
     // Raw access for later record kinds and for tests.
     void Put(Family family, std::string_view key, std::string_view value);
     void Delete(Family family, std::string_view key);
+    // A merge operand for the family's merge operator (only "reverse" has one: RListEdit).
+    void Merge(Family family, std::string_view key, std::string_view operand);
 
     // Moves every change of other to the end of this batch.
     void Append(Batch&& other);
@@ -91,6 +93,7 @@ class Store {
       Family family;
       std::string key;
       std::optional<std::string> value;  // nullopt: delete
+      bool merge = false;                // value is a merge operand
     };
     std::vector<Op> ops_;
     std::size_t bytes_ = 0;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <vector>
 
 namespace shapedb::engine {
 namespace {
@@ -28,6 +29,24 @@ int PowerOf(DistinctionMetric m) {
   }
 }
 
+// DCG weights 1 / log2(rank) and their running sums (the ideal DCG of a class of size j + 1),
+// computed once in the same order ScoreRanks would: scoring sums up to a class size of them
+// per list, and a maintained insert rescores tens of thousands of lists.
+struct DcgTable {
+  static constexpr int kSize = 4096;
+  std::vector<double> weight, ideal;
+  DcgTable() : weight(kSize + 1, 0.0), ideal(kSize + 1, 0.0) {
+    for (int rank = 1; rank <= kSize; ++rank) {
+      weight[static_cast<std::size_t>(rank)] = rank <= 1 ? 1.0 : 1.0 / std::log2(static_cast<double>(rank));
+      ideal[static_cast<std::size_t>(rank)] = ideal[static_cast<std::size_t>(rank) - 1] + weight[static_cast<std::size_t>(rank)];
+    }
+  }
+};
+const DcgTable& Dcg() {
+  static const DcgTable table;
+  return table;
+}
+
 }  // namespace
 
 const char* MetricName(DistinctionMetric m) {
@@ -47,7 +66,10 @@ Result<DistinctionMetric> ParseMetric(std::string_view name) {
 
 double DcgWeight(DistinctionMetric metric, int rank) {
   if (rank <= 1) return metric == DistinctionMetric::kDcg || PowerOf(metric) > 0 ? 1.0 : 0.0;
-  if (metric == DistinctionMetric::kDcg) return 1.0 / std::log2(static_cast<double>(rank));
+  if (metric == DistinctionMetric::kDcg) {
+    if (rank <= DcgTable::kSize) return Dcg().weight[static_cast<std::size_t>(rank)];
+    return 1.0 / std::log2(static_cast<double>(rank));
+  }
   const int p = PowerOf(metric);
   return p > 0 ? std::pow(static_cast<double>(rank), -p) : 0.0;
 }
@@ -92,7 +114,11 @@ double ScoreRanks(DistinctionMetric metric, const std::vector<int>& relevant_ran
   for (int rank : relevant_ranks) {
     if (rank <= limit) got += DcgWeight(metric, rank);
   }
-  for (int j = 1; j <= r; ++j) ideal += DcgWeight(metric, j);
+  if (metric == DistinctionMetric::kDcg && r <= DcgTable::kSize) {
+    ideal = Dcg().ideal[static_cast<std::size_t>(r)];
+  } else {
+    for (int j = 1; j <= r; ++j) ideal += DcgWeight(metric, j);
+  }
   return got / ideal;
 }
 

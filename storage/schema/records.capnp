@@ -198,3 +198,18 @@ struct RListRecord {
                                 # an entry instead of 10, and an insert rewrites thousands of
                                 # lists (what this code writes; readers accept both encodings)
 }
+
+# An edit of one maintained R-list, written as a RocksDB merge operand on the list's "reverse"
+# key instead of the whole list: an insert or removal changes tens of thousands of lists by one
+# entry each, and writing them whole made one insert's batch ~80 MB at R = 128 on the PSB set.
+# The store's merge operator applies edits in order to the stored RListRecord:
+#   entries = (entries[0, position) ++ inserted ++ entries[position + erase, end))[0, length)
+# An edit that does not fit its list (or has no list under it) makes the read report Corruption.
+struct RListEdit {
+  schemaVersion @0 :UInt16;
+  generation @1 :UInt64;        # must equal the list's generation
+  position @2 :UInt32;          # where entries are erased and inserted
+  erase @3 :UInt32;             # entries of the list removed at position
+  inserted @4 :Data;            # entries inserted at position, packed as RListRecord.packed
+  length @5 :UInt32;            # entries the list keeps afterwards (at most what it then has)
+}

@@ -62,6 +62,10 @@ void RecordDecoders(const std::uint8_t* data, std::size_t size) {
   (void)storage::DecodeFeatures(b);
   (void)storage::DecodeLikelihood(b);
   (void)storage::DecodeDistinctionState(b);
+  if (Result<storage::RListEdit> e = storage::DecodeRListEdit(b); e.ok()) {
+    storage::RListRecord list{e->generation, {{1, 0}, {2, 1}, {3, 2}}};
+    if (storage::ApplyRListEdit(*e, &list).ok()) Require(list.list.size() == e->length);
+  }
   (void)storage::DecodeRList(b);
 }
 

@@ -1,5 +1,7 @@
 // The maintained R-lists and scores equal a from-scratch computation after every step of
 // random insert and remove sequences (exact, ties included), for several R and spare sizes.
+#include <map>
+
 #include <gtest/gtest.h>
 
 #include "engine/common/random.h"
@@ -48,6 +50,43 @@ void ExpectEqualsFromScratch(const RListMaintainer& m, const std::string& where)
   }
 }
 
+// Every list with its spare entries, as a store keeps it.
+std::map<Label, std::vector<MeshNeighbor>> FullLists(const RListMaintainer& m) {
+  std::map<Label, std::vector<MeshNeighbor>> out;
+  for (const auto& [label, unused] : m.Export().lists) out[label] = *m.List(label);
+  return out;
+}
+
+// The changes describe the step exactly: every list whose contents changed is in `lists`, and
+// each one not `replaced` is what its splices, applied in order, make of its previous contents
+// (what a store that writes edits instead of whole lists relies on).
+void ExpectSplicesReproduce(const std::map<Label, std::vector<MeshNeighbor>>& before,
+                            const std::map<Label, std::vector<MeshNeighbor>>& after, const RListChanges& changes,
+                            const std::string& where) {
+  for (const auto& [label, list] : after) {
+    const bool changed = !before.contains(label) || before.at(label) != list;
+    if (changed) ASSERT_TRUE(changes.lists.contains(label)) << where << ": mesh " << label.mesh << " point " << label.point;
+  }
+  for (const RListChanges::Splice& sp : changes.splices) ASSERT_TRUE(changes.lists.contains(sp.label)) << where;
+  for (const Label& label : changes.lists) {
+    if (!after.contains(label) || changes.replaced.contains(label)) continue;
+    ASSERT_TRUE(before.contains(label)) << where << ": a new list must be replaced";
+    std::vector<MeshNeighbor> list = before.at(label);
+    int applied = 0;
+    for (const RListChanges::Splice& sp : changes.splices) {
+      if (sp.label != label) continue;
+      ASSERT_LE(sp.position + sp.erase, list.size()) << where;
+      list.erase(list.begin() + sp.position, list.begin() + sp.position + sp.erase);
+      if (sp.inserted) list.insert(list.begin() + sp.position, *sp.inserted);
+      ASSERT_LE(sp.length, list.size()) << where;
+      list.resize(sp.length);
+      ++applied;
+    }
+    EXPECT_GT(applied, 0) << where << ": mesh " << label.mesh << " point " << label.point;
+    ASSERT_EQ(list, after.at(label)) << where << ": splices of mesh " << label.mesh << " point " << label.point;
+  }
+}
+
 struct Case {
   int r, spare;
   bool scan = true;  // candidates by a full product (true) or the tree's reverse range (false)
@@ -70,6 +109,7 @@ TEST_P(RListMaintainerTest, EqualsFromScratchAfterEveryInsertAndRemove) {
   for (int step = 0; step < 90; ++step) {
     const bool insert = !out.empty() && (in.size() < 3 || rng.Uniform() < 0.6);
     RListChanges changes;
+    const std::map<Label, std::vector<MeshNeighbor>> full_before = FullLists(m);
     if (insert) {
       const auto k = static_cast<std::size_t>(rng.UniformInt(0, static_cast<std::int64_t>(out.size()) - 1));
       const std::uint64_t id = out[k];
@@ -90,6 +130,7 @@ TEST_P(RListMaintainerTest, EqualsFromScratchAfterEveryInsertAndRemove) {
       ASSERT_OK(m.Remove(id, &changes));
       out.push_back(id);
     }
+    ASSERT_NO_FATAL_FAILURE(ExpectSplicesReproduce(full_before, FullLists(m), changes, "step " + std::to_string(step)));
     ASSERT_NO_FATAL_FAILURE(ExpectEqualsFromScratch(m, "step " + std::to_string(step) + (insert ? " (insert)" : " (remove)")));
   }
   EXPECT_EQ(m.mesh_count(), in.size());
@@ -139,6 +180,34 @@ TEST(ExactMeshLists, EqualsTheCoverTreeIncludingTies) {
         }
       }
     }
+  }
+}
+
+// The fused product of an insert gives both directions exactly as ExactMeshListsOf does:
+// every existing row's nearest new row, and every new row's list of existing meshes (ties,
+// from the rounded coordinates, included); meshes of different sizes, an empty set of them.
+TEST(ExactMeshLists, CrossListsEqualBothDirectionsOfExactMeshListsOf) {
+  for (int d : {3, 51}) {
+    std::vector<MeshData> meshes = MakeMeshes(static_cast<std::uint64_t>(d) + 5, 25, 9, d, 3);
+    for (std::size_t i = 0; i < meshes.size(); i += 4) meshes[i].descriptors.resize(static_cast<std::size_t>(d) * (1 + i % 7));
+    const std::vector<float>& fresh = meshes.back().descriptors;
+    const std::uint64_t fresh_id = meshes.size();
+    std::vector<MeshRows> existing;
+    for (std::size_t i = 0; i + 1 < meshes.size(); ++i) existing.push_back({i + 1, &meshes[i].descriptors});
+    const std::vector<MeshRows> target{{fresh_id, &fresh}};
+    for (std::size_t limit : {std::size_t{1}, std::size_t{5}, std::size_t{100}}) {
+      const CrossLists cross = ExactCrossLists(fresh, fresh_id, existing, d, limit);
+      ASSERT_EQ(cross.own, ExactMeshListsOf(fresh, fresh_id, existing, d, limit)) << "d " << d << " limit " << limit;
+      std::vector<float> all;
+      for (const MeshRows& m : existing) all.insert(all.end(), m.rows->begin(), m.rows->end());
+      const auto to_new = ExactMeshListsOf(all, 0, target, d, 1);
+      ASSERT_EQ(cross.to_new.size(), to_new.size());
+      for (std::size_t i = 0; i < to_new.size(); ++i) ASSERT_EQ(cross.to_new[i], to_new[i].front()) << "d " << d << " row " << i;
+    }
+    const CrossLists none = ExactCrossLists(fresh, fresh_id, {}, d, 10);
+    EXPECT_TRUE(none.to_new.empty());
+    ASSERT_EQ(none.own.size(), fresh.size() / static_cast<std::size_t>(d));
+    EXPECT_TRUE(none.own.front().empty());
   }
 }
 

@@ -228,6 +228,57 @@ TEST(CodecTest, RListPackedEntriesAreCompactAndCheckedAndTheFirstEncodingStillRe
   EXPECT_EQ(max->list.front().first, ~0ull);
 }
 
+// An R-list edit (the merge operand maintained writes use) round-trips, applies as its schema
+// comment says, and one that does not fit its list is Corruption and leaves the list alone.
+TEST(CodecTest, RListEditsRoundTripApplyAndRefuseWhatDoesNotFit) {
+  RListEdit e;
+  e.generation = 4;
+  e.position = 2;
+  e.erase = 1;
+  e.inserted = {{77, 3}, {1ull << 50, 65535}};
+  e.length = 5;
+  const Result<RListEdit> back = DecodeRListEdit(EncodeRListEdit(e));
+  ASSERT_TRUE(back.ok()) << back.status().ToString();
+  EXPECT_EQ(back->generation, 4u);
+  EXPECT_EQ(back->position, 2u);
+  EXPECT_EQ(back->erase, 1u);
+  EXPECT_EQ(back->inserted, e.inserted);
+  EXPECT_EQ(back->length, 5u);
+  RListEdit one;  // what an insert writes: one entry in, the list cut to its spare limit
+  one.inserted = {{900, 17}};
+  one.position = 60;
+  one.length = 192;
+  EXPECT_LT(EncodeRListEdit(one).size(), 64u);
+
+  const RListRecord base{4, {{1, 0}, {2, 0}, {3, 0}, {4, 0}, {5, 0}}};
+  RListRecord list = base;
+  ASSERT_TRUE(ApplyRListEdit(e, &list).ok());
+  EXPECT_EQ(list.list, (std::vector<std::pair<std::uint64_t, std::uint32_t>>{{1, 0}, {2, 0}, {77, 3}, {1ull << 50, 65535}, {4, 0}}));
+  EXPECT_EQ(list.generation, 4u);
+  RListEdit erase_last{4, 4, 1, {}, 4};
+  list = base;
+  ASSERT_TRUE(ApplyRListEdit(erase_last, &list).ok());
+  EXPECT_EQ(list.list.size(), 4u);
+  EXPECT_EQ(list.list.back().first, 4u);
+
+  const RListEdit bad[] = {
+      {5, 0, 0, {}, 5},               // another generation
+      {4, 5, 1, {}, 4},               // erases past the end
+      {4, 4, 0xffffffffu, {}, 0},     // erase count that would wrap in 32 bits
+      {4, 0, 0, {{9, 9}}, 7},         // keeps more than it has
+  };
+  for (const RListEdit& b : bad) {
+    list = base;
+    const Status s = ApplyRListEdit(b, &list);
+    EXPECT_TRUE(s.IsCorruption()) << s.ToString();
+    EXPECT_EQ(list.list, base.list);
+  }
+  EXPECT_TRUE(DecodeRListEdit("").status().IsCorruption());
+  const Result<RListRecord> failed = DecodeRList(std::string(kFailedRListMerge) + "edit 3: no list");
+  EXPECT_TRUE(failed.status().IsCorruption());
+  EXPECT_NE(failed.status().message().find("edit 3: no list"), std::string::npos) << failed.status().ToString();
+}
+
 TEST(CodecTest, RandomDamageNeverCrashes) {
   const std::vector<std::string> records = {EncodeMesh(SampleInfo()), EncodeGeometry(testing::UnitCube()),
                                             EncodeClass({"biplane", "airplane", 3}),

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include "storage/distinction_codec.h"
 #include "tests/test_util.h"
 
 namespace shapedb::storage {
@@ -111,6 +112,58 @@ TEST(StoreTest, BatchSpansFamiliesAndIsVisibleAllAtOnce) {
   EXPECT_TRUE(s->ReadGeometry(before.get(), 1).status().IsNotFound());
   EXPECT_FALSE(s->LookupName(before.get(), "a").value().has_value());
   EXPECT_FALSE(s->ReadClass(before.get(), "c").value().has_value());
+}
+
+// Maintained R-lists are written as edits (merge operands) on top of a whole list; reads,
+// scans and reopens see the edited list, and an edit with no list under it makes that one
+// read Corruption (with why) without stopping later writes or compactions.
+TEST(StoreTest, RListEditsMergeIntoTheStoredListAcrossReopens) {
+  TempDir dir;
+  const std::string key = ScaleMeshPointKey(1, 7, 3);
+  const std::string orphan = ScaleMeshPointKey(1, 8, 0);
+  const auto read = [&](Store& s, const std::string& k) -> Result<RListRecord> {
+    SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> raw, s.Get(nullptr, Family::kReverse, k));
+    if (!raw) return Status::NotFound("no list");
+    return DecodeRList(*raw);
+  };
+  using Entries = std::vector<std::pair<std::uint64_t, std::uint32_t>>;
+  {
+    std::unique_ptr<Store> s = Store::Open(dir.File("db"), {}).value();
+    Store::Batch b;
+    b.Put(Family::kReverse, key, EncodeRList({2, {{1, 0}, {2, 0}, {3, 0}}}));
+    b.Merge(Family::kReverse, key, EncodeRListEdit({2, 1, 0, {{9, 4}}, 3}));  // in at 1, cut to 3
+    ASSERT_OK(s->Write(b, true));
+    const auto before = s->GetSnapshot();
+    Store::Batch c;
+    c.Merge(Family::kReverse, key, EncodeRListEdit({2, 0, 1, {}, 2}));  // first entry out
+    c.Merge(Family::kReverse, orphan, EncodeRListEdit({2, 0, 0, {{5, 5}}, 1}));
+    ASSERT_OK(s->Write(c, true));
+    EXPECT_EQ(read(*s, key).value().list, (Entries{{9, 4}, {2, 0}}));
+    // A snapshot before the second batch sees the first edit only.
+    const std::optional<std::string> old = s->Get(before.get(), Family::kReverse, key).value();
+    ASSERT_TRUE(old.has_value());
+    EXPECT_EQ(DecodeRList(*old).value().list, (Entries{{1, 0}, {9, 4}, {2, 0}}));
+    const Status orphaned = read(*s, orphan).status();
+    EXPECT_TRUE(orphaned.IsCorruption()) << orphaned.ToString();
+    EXPECT_NE(orphaned.message().find("no list"), std::string::npos) << orphaned.ToString();
+    int scanned = 0;
+    ASSERT_OK(s->ForEachRaw(nullptr, Family::kReverse, [&](std::string_view k, std::string_view v) {
+      if (k == key) EXPECT_EQ(DecodeRList(v).value().list, (Entries{{9, 4}, {2, 0}}));
+      ++scanned;
+      return Status::OK();
+    }));
+    EXPECT_EQ(scanned, 2);
+  }
+  // Closing flushed the operands into tables; they still apply, and writes go on.
+  std::unique_ptr<Store> s = Store::Open(dir.File("db"), {}).value();
+  EXPECT_EQ(read(*s, key).value().list, (Entries{{9, 4}, {2, 0}}));
+  EXPECT_TRUE(read(*s, orphan).status().IsCorruption());
+  Store::Batch d;
+  d.Merge(Family::kReverse, key, EncodeRListEdit({2, 2, 0, {{4, 1}}, 3}));
+  d.Delete(Family::kReverse, orphan);
+  ASSERT_OK(s->Write(d, true));
+  EXPECT_EQ(read(*s, key).value().list, (Entries{{9, 4}, {2, 0}, {4, 1}}));
+  EXPECT_TRUE(read(*s, orphan).status().IsNotFound());
 }
 
 TEST(StoreTest, KeysAreBigEndianSoScansComeOutInIdOrder) {

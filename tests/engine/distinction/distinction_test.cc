@@ -35,6 +35,20 @@ TEST(MetricsTest, HandComputedValues) {
   EXPECT_EQ(ScoreRanks(DistinctionMetric::kDcg, {}, 1), 0.0);  // a class of one has nothing relevant
 }
 
+// DCG scores come from a table of weights and ideal sums (maintained inserts rescore tens of
+// thousands of lists); they equal the sums written out, bit for bit, on both sides of the
+// table's end.
+TEST(MetricsTest, TabulatedDcgEqualsTheSumsWrittenOut) {
+  for (int c : {2, 3, 17, 128, 4096, 4097, 4098, 5000}) {
+    std::vector<int> ranks;
+    for (int rank = 1; rank <= 2 * c + 3; rank += 1 + rank % 5) ranks.push_back(rank);
+    double got = 0, ideal = 0;
+    for (int rank : ranks) got += rank <= 1 ? 1.0 : 1.0 / std::log2(static_cast<double>(rank));
+    for (int j = 1; j <= c - 1; ++j) ideal += j <= 1 ? 1.0 : 1.0 / std::log2(static_cast<double>(j));
+    EXPECT_EQ(ScoreRanks(DistinctionMetric::kDcg, ranks, c), got / ideal) << "class size " << c;
+  }
+}
+
 TEST(MetricsTest, AgreeWithTheBenchmarkScorer) {
   Rng rng(5);
   for (int trial = 0; trial < 200; ++trial) {
