@@ -87,6 +87,7 @@ Result<PreparedMesh> DatabaseImpl::Prepare(Mesh mesh, std::uint64_t dropped, con
   global.seed = config_.options.seed;
   global.sigma_voxels = config_.options.sigma_voxels;
   SHAPEDB_ASSIGN_OR_RETURN(p.global, DescribeGlobal(mesh, global));
+  SHAPEDB_RETURN_IF_ERROR(Compress(&p, pca().get()));
   p.mesh = std::move(mesh);
   return p;
 }
@@ -163,6 +164,7 @@ Result<std::vector<MeshId>> DatabaseImpl::CommitMeshes(std::vector<PreparedMesh>
     batch.PutGeometry(id, p.mesh);
     batch.PutName(p.info.name, id);
     if (!p.info.class_name.empty()) batch.PutMember(p.info.class_name, id);
+    SHAPEDB_RETURN_IF_ERROR(Compress(&p, bases.get()));  // only when the bases changed since Prepare
     AddDescriptorRecords(&batch, id, p, bases.get());
     ids.push_back(id);
   }

@@ -103,23 +103,43 @@ std::shared_ptr<const PcaSet> DatabaseImpl::pca() const {
   return pca_;
 }
 
+Status DatabaseImpl::Compress(PreparedMesh* p, const PcaSet* pca) const {
+  const bool complete = pca != nullptr && pca->state.complete;
+  if (!complete) {
+    p->compressed.clear();
+    p->compressed_generation.reset();
+    return Status::OK();
+  }
+  if (p->compressed_generation == pca->state.generation) return Status::OK();
+  p->compressed.clear();
+  for (std::size_t k = 0; k < p->description.scales.size(); ++k) {
+    for (DescriptorType t : kTypes) {
+      const storage::PcaRecord* basis = pca->Find(t, k);
+      if (basis == nullptr) continue;
+      SHAPEDB_ASSIGN_OR_RETURN(DescriptorMatrix c, StoredCompression(*basis, t, p->description, k));
+      p->compressed[{static_cast<int>(t), static_cast<int>(k)}] = std::move(c);
+    }
+  }
+  p->compressed_generation = pca->state.generation;
+  return Status::OK();
+}
+
 void DatabaseImpl::AddDescriptorRecords(storage::Store::Batch* batch, MeshId id, const PreparedMesh& p,
                                         const PcaSet* pca) const {
   const ShapeDescription& d = p.description;
   batch->PutSamples(id, storage::SampleRecord{d.positions, d.normals, d.mean_distance, d.radius});
-  const bool compress = pca != nullptr && pca->state.complete;
+  // Compress() ran with these bases (CommitMeshes sees to it).
+  const bool compress = pca != nullptr && pca->state.complete && p.compressed_generation == pca->state.generation;
   for (std::size_t k = 0; k < d.scales.size(); ++k) {
     const auto scale = static_cast<std::uint8_t>(k);
     // What the store keeps is float16; compress exactly that, so a later rebuild from the
     // stored values reproduces these coordinates bit for bit.
-    const DescriptorMatrix hsd = RoundToHalf(d.hsd[k]);
-    batch->PutDescriptor(DescriptorKind::kRawHsd, scale, id, {hsd, true, 0});
+    batch->PutDescriptor(DescriptorKind::kRawHsd, scale, id, {RoundToHalf(d.hsd[k]), true, 0});
     if (!compress) continue;
     for (DescriptorType t : kTypes) {
-      const storage::PcaRecord* basis = pca->Find(t, k);
-      if (basis == nullptr) continue;
-      const DescriptorMatrix input = t == DescriptorType::kSd ? SdOfHsd(hsd) : t == DescriptorType::kHsd ? hsd : d.fsd[k];
-      batch->PutDescriptor(storage::PcaKind(t), scale, id, {basis->model.Project(input), StoredAsHalf(t), pca->state.generation});
+      const auto c = p.compressed.find({static_cast<int>(t), static_cast<int>(k)});
+      if (c == p.compressed.end()) continue;
+      batch->PutDescriptor(storage::PcaKind(t), scale, id, {c->second, StoredAsHalf(t), pca->state.generation});
     }
   }
   batch->PutDescriptor(DescriptorKind::kGhsd, 0, id, {Row(p.global.ghsd), false, 0});

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <atomic>
+#include <array>
 #include <map>
 #include <memory>
 #include <set>
@@ -27,6 +28,11 @@ struct PreparedMesh {
   MeshInfo info;
   ShapeDescription description;
   GlobalDescriptors global;
+  // The compressed descriptors exactly as the store keeps them (StoredCompression), by
+  // (descriptor type, scale index), computed with the PCA bases of `compressed_generation`
+  // while preparing, outside the writer lock; recomputed at commit if the bases changed.
+  std::map<std::pair<int, int>, DescriptorMatrix> compressed;
+  std::optional<std::uint64_t> compressed_generation;  // nullopt: not compressed
 };
 
 // The PCA bases of one generation, immutable once published.
@@ -91,6 +97,10 @@ struct MaintainedState {
     double mean_distance = 0;
     std::vector<std::vector<float>> likelihood, predicted;  // per scale
     bool classified = false;
+    // Per scale, the stored encodings of the distinction, RTD and feature records once a
+    // write has read or written them: later writes compare against these instead of reading
+    // thousands of records back (nullopt: not known, read the store).
+    std::vector<std::array<std::optional<std::string>, 3>> stored;
   };
   std::map<MeshId, MeshCache> meshes;
   int ClassId(const std::string& name) { return class_ids.emplace(name, static_cast<int>(class_ids.size())).first->second; }
@@ -196,14 +206,20 @@ class DatabaseImpl final : public Database {
   static Status LoadDerivedState(storage::Store* store, const Options& options, storage::DescriptorConfig* config,
                                  std::shared_ptr<const PcaSet>* pca);
 
- private:
-  // Validates, measures and describes a mesh outside the writer lock (the expensive part).
+  // The two halves of every insert, public so that tests can run writes between them.
+  // Validates, measures, describes and compresses a mesh outside the writer lock (the
+  // expensive part).
   Result<PreparedMesh> Prepare(Mesh mesh, std::uint64_t dropped, const ImportInfo* import,
                                const InsertOptions& options) const;
   // Commits prepared meshes in one atomic batch, assigning consecutive ids; fails as a whole.
   Result<std::vector<MeshId>> CommitMeshes(std::vector<PreparedMesh> meshes, bool sync);
+
+ private:
   // Adds a mesh's samples and descriptors (compressed too when a complete basis exists).
   void AddDescriptorRecords(storage::Store::Batch* batch, MeshId id, const PreparedMesh& p, const PcaSet* pca) const;
+  // Fills p->compressed for every basis of a complete PCA set (clears it otherwise), unless it
+  // was already computed with this generation.
+  Status Compress(PreparedMesh* p, const PcaSet* pca) const;
   // Deletes every descriptor record a mesh may have.
   void DeleteDescriptorRecords(storage::Store::Batch* batch, MeshId id) const;
   // Adds to batch a top-level class record for class_name if it does not exist yet.

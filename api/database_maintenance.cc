@@ -169,8 +169,8 @@ Status DatabaseImpl::PutMaintainedRecords(storage::Store::Batch* batch, Maintain
   splices.reserve(changes.splices.size());
   for (const auto& e : changes.splices) splices.push_back(&e);
   std::stable_sort(splices.begin(), splices.end(), [](const auto* a, const auto* b) { return a->label < b->label; });
-  // Records are computed, encoded and compared with the stored ones in parallel (reads
-  // only), then added in order.
+  // Records are computed, encoded and compared with the stored ones in parallel (each task
+  // reads the store and writes only its own mesh's cache), then added in order.
   struct Encoded {
     std::optional<std::string> dist, rtd, features;  // nullopt: unchanged
     struct List {
@@ -181,20 +181,36 @@ Status DatabaseImpl::PutMaintainedRecords(storage::Store::Batch* batch, Maintain
     Status status;
   };
   std::vector<Encoded> encoded(ids.size());
-  const auto changed = [&](storage::Family family, const std::string& key, std::string value, std::optional<std::string>* out) -> Status {
-    SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> old, store_->Get(nullptr, family, key));
-    if (!old || *old != value) *out = std::move(value);
+  // Whether a record differs from the stored one (by the mesh's cached encodings when known,
+  // else read back); out receives it when it does, and the cache what is stored after the write.
+  const auto changed = [&](storage::Family family, const std::string& key, std::string value, std::optional<std::string>* cached,
+                           std::optional<std::string>* out) -> Status {
+    if (!*cached) {
+      SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> old, store_->Get(nullptr, family, key));
+      if (!old) {
+        *cached = value;
+        *out = std::move(value);
+        return Status::OK();
+      }
+      *cached = std::move(old);
+    }
+    if (**cached != value) {
+      *cached = value;
+      *out = std::move(value);
+    }
     return Status::OK();
   };
   tbb::parallel_for(std::size_t{0}, ids.size(), [&](std::size_t i) {
     const MeshId id = ids[i];
-    const MaintainedState::MeshCache& c = ms->meshes.at(id);
+    MaintainedState::MeshCache& c = ms->meshes.at(id);  // each task its own mesh
     const MeshScaleRecords r = MaintainedMeshRecords(*ms->scales[scale], id, c, scale, ms->state, points);
     Encoded& e = encoded[i];
     const std::string key = storage::ScaleMeshKey(k, id);
-    e.status = changed(storage::Family::kDistinction, key, storage::EncodeDistinction(r.dist), &e.dist);
-    if (e.status.ok()) e.status = changed(storage::Family::kRtd, key, storage::EncodeRtd(r.rtd), &e.rtd);
-    if (e.status.ok()) e.status = changed(storage::Family::kFeatures, key, storage::EncodeFeatures(r.features), &e.features);
+    if (c.stored.size() <= scale) c.stored.resize(scale + 1);
+    auto& cached = c.stored[scale];
+    e.status = changed(storage::Family::kDistinction, key, storage::EncodeDistinction(r.dist), &cached[0], &e.dist);
+    if (e.status.ok()) e.status = changed(storage::Family::kRtd, key, storage::EncodeRtd(r.rtd), &cached[1], &e.rtd);
+    if (e.status.ok()) e.status = changed(storage::Family::kFeatures, key, storage::EncodeFeatures(r.features), &cached[2], &e.features);
     for (int p = 0; p < points; ++p) {
       const index::Label l{id, static_cast<std::uint32_t>(p)};
       std::string list_key = storage::ScaleMeshPointKey(k, id, l.point);
@@ -268,11 +284,12 @@ Status DatabaseImpl::MaintainInsert(storage::Store::Batch* batch, MaintainedStat
       const int class_id = c.classified ? ms->ClassId(p.info.class_name) : -1;
       std::vector<std::vector<float>> rows(scales);
       for (std::size_t k = 0; k < scales; ++k) {
-        const DescriptorType type = ms->descriptor();
-        const storage::PcaRecord* basis = bases->Find(type, k);
-        if (basis == nullptr) return Status::FailedPrecondition("maintained distinction needs complete PCA bases");
-        // Exactly what AddDescriptorRecords stores as the compressed descriptors.
-        SHAPEDB_ASSIGN_OR_RETURN(const DescriptorMatrix compressed, StoredCompression(*basis, type, p.description, k));
+        // Exactly the compressed descriptors AddDescriptorRecords stores.
+        const auto found = p.compressed.find({static_cast<int>(ms->descriptor()), static_cast<int>(k)});
+        if (p.compressed_generation != bases->state.generation || found == p.compressed.end()) {
+          return Status::FailedPrecondition("maintained distinction needs complete PCA bases");
+        }
+        const DescriptorMatrix& compressed = found->second;
         rows[k] = Rows(compressed);
         Predict(ms->models[k], rows[k], static_cast<int>(compressed.cols()), &c.likelihood[k], &c.predicted[k]);
         touched[k].meshes.insert(p.info.id);

@@ -27,6 +27,19 @@ std::pair<double, std::uint64_t> RListMaintainer::Threshold(const std::vector<Me
   return {list.back().distance, list.back().mesh};
 }
 
+void RListMaintainer::SetClassOf(std::uint64_t mesh, int class_id) {
+  if (mesh >= kDenseIds) {
+    if (class_id < 0) {
+      class_of_.erase(mesh);
+    } else {
+      class_of_[mesh] = class_id;
+    }
+    return;
+  }
+  if (mesh >= dense_class_.size()) dense_class_.resize(mesh + 1, -1);
+  dense_class_[mesh] = class_id;
+}
+
 MeshNeighbor RListMaintainer::MeshDistance(const float* x, std::uint64_t mesh) const {
   const MeshEntry& m = meshes_.at(mesh);
   MeshNeighbor best{kInf, mesh, 0};
@@ -38,11 +51,11 @@ MeshNeighbor RListMaintainer::MeshDistance(const float* x, std::uint64_t mesh) c
 }
 
 double RListMaintainer::ComputeScore(Label label, const std::vector<MeshNeighbor>& list) const {
-  const int own = class_of_.at(label.mesh);
+  const int own = ClassOf(label.mesh);
   std::vector<int> ranks;
   const std::size_t n = std::min(list.size(), static_cast<std::size_t>(options_.r));
   for (std::size_t i = 0; i < n; ++i) {
-    if (class_of_.at(list[i].mesh) == own) ranks.push_back(static_cast<int>(i) + 1);
+    if (ClassOf(list[i].mesh) == own) ranks.push_back(static_cast<int>(i) + 1);
   }
   return engine::ScoreRanks(options_.metric, ranks, class_size_.at(own), options_.r);
 }
@@ -147,7 +160,7 @@ Status RListMaintainer::Insert(std::uint64_t mesh, int class_id, const std::vect
     out.splices.push_back({x, position, 0, e, static_cast<std::uint32_t>(list.size())});
   }
   meshes_[mesh] = MeshEntry{class_id, descriptors};
-  class_of_[mesh] = class_id;
+  SetClassOf(mesh, class_id);
   ++class_size_[class_id];
   // The new descriptors become searchable, then get their own lists (which exclude them).
   for (std::size_t j = 0; j < rows; ++j) {
@@ -179,7 +192,7 @@ Status RListMaintainer::Remove(std::uint64_t mesh, RListChanges* changes) {
     scores_.erase(l);
   }
   meshes_.erase(found);
-  class_of_.erase(mesh);
+  SetClassOf(mesh, -1);
   if (--class_size_[class_id] == 0) class_size_.erase(class_id);
   // The lists that hold the mesh, by one pass over all lists: an inverted index mesh ->
   // dependents cost more memory than the lists themselves (22 million set nodes per scale at
@@ -232,7 +245,7 @@ Status RListMaintainer::IndexAll(std::vector<BulkMesh> meshes) {
     if (!std::all_of(m.descriptors.begin(), m.descriptors.end(), [](float v) { return std::isfinite(v); })) {
       return Status::InvalidArgument("descriptors of mesh " + std::to_string(m.mesh) + " have a non-finite component");
     }
-    class_of_[m.mesh] = m.class_id;
+    SetClassOf(m.mesh, m.class_id);
     if (!meshes_.emplace(m.mesh, MeshEntry{m.class_id, std::move(m.descriptors)}).second) {
       return Status::InvalidArgument("mesh " + std::to_string(m.mesh) + " is given twice");
     }

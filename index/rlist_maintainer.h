@@ -122,9 +122,15 @@ class RListMaintainer {
   RListOptions options_;
   std::unique_ptr<NearestIndex> tree_;
   std::map<std::uint64_t, MeshEntry> meshes_;
-  // Each mesh's class, hashed: scoring a list looks up every entry's class (R lookups per
-  // score, tens of thousands of scores per insert), which the ordered map made a large part
-  // of an insert.
+  // Each mesh's class: scoring a list looks up every entry's class (R lookups per score, tens
+  // of thousands of scores per insert), so ids below kDenseIds (every id a database assigns
+  // in practice) are looked up in a flat array, and only larger ones in a hash map.
+  static constexpr std::uint64_t kDenseIds = std::uint64_t{1} << 22;
+  [[nodiscard]] int ClassOf(std::uint64_t mesh) const {
+    return mesh < kDenseIds ? dense_class_[mesh] : class_of_.at(mesh);
+  }
+  void SetClassOf(std::uint64_t mesh, int class_id);  // class_id -1: forget it
+  std::vector<int> dense_class_;  // by id, -1 where none
   std::unordered_map<std::uint64_t, int> class_of_;
   std::map<int, int> class_size_;
   std::map<Label, std::vector<MeshNeighbor>> lists_;

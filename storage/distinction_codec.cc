@@ -217,14 +217,19 @@ Status UnpackEntries(capnp::Data::Reader packed, const char* what, std::vector<s
   return Status::OK();
 }
 
+// A first segment that holds the whole small message (root, struct, its Data field): the
+// default of 1,024 zeroed words cost more than the encoding itself, hundreds of thousands of
+// times per maintained write.
+capnp::uint SegmentFor(std::size_t data_bytes) { return static_cast<capnp::uint>(16 + data_bytes / 8); }
+
 }  // namespace
 
 std::string EncodeRList(const RListRecord& r) {
-  capnp::MallocMessageBuilder message;
+  const std::string packed = PackEntries(r.list);
+  capnp::MallocMessageBuilder message(SegmentFor(packed.size()));
   auto b = message.initRoot<sc::RListRecord>();
   b.setSchemaVersion(sc::CURRENT_SCHEMA_VERSION);
   b.setGeneration(r.generation);
-  const std::string packed = PackEntries(r.list);
   b.setPacked(capnp::Data::Reader(reinterpret_cast<const capnp::byte*>(packed.data()), packed.size()));
   return ToBytes(message);
 }
@@ -250,13 +255,13 @@ Result<RListRecord> DecodeRList(std::string_view bytes) {
 }
 
 std::string EncodeRListEdit(const RListEdit& e) {
-  capnp::MallocMessageBuilder message;
+  const std::string packed = PackEntries(e.inserted);
+  capnp::MallocMessageBuilder message(SegmentFor(packed.size()));
   auto b = message.initRoot<sc::RListEdit>();
   b.setSchemaVersion(sc::CURRENT_SCHEMA_VERSION);
   b.setGeneration(e.generation);
   b.setPosition(e.position);
   b.setErase(e.erase);
-  const std::string packed = PackEntries(e.inserted);
   b.setInserted(capnp::Data::Reader(reinterpret_cast<const capnp::byte*>(packed.data()), packed.size()));
   b.setLength(e.length);
   return ToBytes(message);

@@ -115,6 +115,44 @@ TEST(DatabaseDescriptorsTest, InsertAfterBuildCompressesExactlyAsTheBuildWould) 
   EXPECT_OK(db->Check());
 }
 
+// A mesh is compressed while it is prepared, outside the writer lock; when the bases change
+// before it is committed (a refit in between), the commit compresses it again with the new
+// ones, so its stored coordinates are what the new bases give.
+TEST(DatabaseDescriptorsTest, AMeshPreparedBeforeARefitIsCompressedWithTheNewBases) {
+  testing::TempDir dir;
+  auto db = OpenDb(dir.File("db"));
+  InsertSome(*db, 8);
+  ASSERT_TRUE(db->Build().ok());
+  auto* impl = dynamic_cast<DatabaseImpl*>(db.get());
+  ASSERT_NE(impl, nullptr);
+  const std::string cls = ProceduralClasses().front();
+  Result<PreparedMesh> p = impl->Prepare(GenerateShape(cls, 77).value(), 0, nullptr, {.name = "late", .class_name = cls});
+  ASSERT_TRUE(p.ok()) << p.status().ToString();
+  EXPECT_EQ(p->compressed_generation, std::optional<std::uint64_t>(1));
+  EXPECT_FALSE(p->compressed.empty());
+  BuildOptions refit;
+  refit.refit = true;
+  ASSERT_EQ(db->Build(refit).value().pca_generation, 2u);
+  std::vector<PreparedMesh> one;
+  one.push_back(std::move(p).value());
+  const Result<std::vector<MeshId>> ids = impl->CommitMeshes(std::move(one), false);
+  ASSERT_TRUE(ids.ok()) << ids.status().ToString();
+  const StoredDescriptors s = db->GetDescriptors(ids->front()).value();
+  EXPECT_EQ(s.pca_generation, 2u);
+  EXPECT_OK(db->Check());
+  db.reset();
+  auto raw = storage::Store::Open(dir.File("db"), {}).value();
+  for (std::uint8_t k = 0; k < 3; ++k) {
+    const auto rec = raw->Get(nullptr, storage::Family::kModels, storage::PcaKey(DescriptorType::kHsd, k)).value();
+    ASSERT_TRUE(rec.has_value());
+    const storage::PcaRecord basis = storage::DecodePca(*rec).value();
+    ASSERT_EQ(basis.generation, 2u);
+    const storage::DescriptorBlock hsd = raw->ReadDescriptor(nullptr, storage::DescriptorKind::kRawHsd, k, ids->front()).value();
+    const storage::DescriptorBlock stored = raw->ReadDescriptor(nullptr, storage::DescriptorKind::kPcaHsd, k, ids->front()).value();
+    EXPECT_EQ(stored.values, basis.model.Project(hsd.values)) << "scale " << int(k);
+  }
+}
+
 TEST(DatabaseDescriptorsTest, InterruptedBuildResumesAndTheStoreStaysConsistent) {
   testing::TempDir dir;
   const std::string path = dir.File("db");

@@ -285,6 +285,23 @@ TEST(RListMaintainer, LoadRefusesMalformedStoredLists) {
   EXPECT_FALSE(refuses(good));
 }
 
+// Classes of small ids are looked up in a flat array and of large ones in a hash map; both
+// kinds in one maintainer score exactly as from scratch, through inserts and removes.
+TEST(RListMaintainer, SmallAndHugeMeshIdsScoreTheSame) {
+  const int d = 5;
+  const std::vector<MeshData> meshes = MakeMeshes(31, 16, 4, d, 3);
+  RListOptions o;
+  o.r = 6;
+  RListMaintainer m(d, o);
+  const auto id_of = [](std::size_t i) { return i % 2 == 0 ? std::uint64_t{i + 1} : (std::uint64_t{1} << 40) + i; };
+  for (std::size_t i = 0; i < meshes.size(); ++i) ASSERT_OK(m.Insert(id_of(i), meshes[i].class_id, meshes[i].descriptors, nullptr));
+  ASSERT_NO_FATAL_FAILURE(ExpectEqualsFromScratch(m, "after inserts"));
+  for (std::size_t i = 0; i < meshes.size(); i += 3) ASSERT_OK(m.Remove(id_of(i), nullptr));
+  ASSERT_NO_FATAL_FAILURE(ExpectEqualsFromScratch(m, "after removes"));
+  ASSERT_OK(m.Insert(id_of(0), meshes[0].class_id, meshes[0].descriptors, nullptr));
+  ASSERT_NO_FATAL_FAILURE(ExpectEqualsFromScratch(m, "after a reinsert"));
+}
+
 TEST(RListMaintainer, RefusesBadInput) {
   RListMaintainer m(3, {});
   EXPECT_TRUE(m.Insert(1, -1, {1, 2, 3}, nullptr).IsInvalidArgument());
