@@ -325,6 +325,19 @@ Status Store::ForEachRaw(const Snapshot* snap, Family family,
   return FromRocks(it->status(), path_);
 }
 
+Status Store::ForEachRawWithPrefix(const Snapshot* snap, Family family, std::string_view prefix,
+                                   const std::function<Status(std::string_view, std::string_view)>& fn) const {
+  rocksdb::ReadOptions ro;
+  ro.verify_checksums = true;
+  if (snap) ro.snapshot = snap->snap_;
+  std::unique_ptr<rocksdb::Iterator> it(db_->NewIterator(ro, handles_[static_cast<std::size_t>(family)]));
+  for (it->Seek(ToSlice(prefix)); it->Valid() && it->key().starts_with(ToSlice(prefix)); it->Next()) {
+    SHAPEDB_RETURN_IF_ERROR(fn(std::string_view(it->key().data(), it->key().size()),
+                               std::string_view(it->value().data(), it->value().size())));
+  }
+  return FromRocks(it->status(), path_);
+}
+
 Status Store::ForEachMesh(const Snapshot* snap, const std::function<Status(const MeshInfo&)>& fn) const {
   return ForEachRaw(snap, Family::kMeshes, [&](std::string_view key, std::string_view value) {
     Result<MeshInfo> info = DecodeMesh(value);

@@ -142,6 +142,11 @@ class Store {
       const Snapshot* snap, Family family,
       const std::function<Status(std::string_view, std::string_view)>& fn) const;
 
+  // The same for the entries whose key starts with prefix (one seek, then in key order).
+  [[nodiscard]] Status ForEachRawWithPrefix(
+      const Snapshot* snap, Family family, std::string_view prefix,
+      const std::function<Status(std::string_view, std::string_view)>& fn) const;
+
   // Applies batch atomically; with sync, waits for the WAL to reach stable storage.
   [[nodiscard]] Status Write(const Batch& batch, bool sync);
 

@@ -1,0 +1,98 @@
+// Query latency on a built database (issue 5): for a sample of stored classified meshes,
+// QueryById with the base configuration (the query's descriptors already computed: its stored
+// ones), and in fast mode with 16 and 64 query features per scale; then end to end from the
+// meshes' source files (QueryFile: read, validate, describe, compress, search). Prints the
+// median and p90 in milliseconds and the descriptor type distinction runs on. The first query
+// builds the in-memory feature index of the snapshot and is reported apart.
+//
+//   build/bench/bench_query_latency --db DB [--sample 50] [--files 20] [--seed 5]
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "engine/common/random.h"
+#include "shapedb/shapedb.h"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double Ms(Clock::time_point t) { return 1e3 * std::chrono::duration<double>(Clock::now() - t).count(); }
+double Quantile(std::vector<double> v, double q) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))];
+}
+int Fail(const shapedb::Status& s) {
+  std::fprintf(stderr, "%s\n", s.ToString().c_str());
+  return 1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string path = ".data/psb.db";
+  int sample = 50, files = 20;
+  std::uint64_t seed = 5;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string a = argv[i];
+    if (a == "--db") path = argv[i + 1];
+    if (a == "--sample") sample = std::stoi(argv[i + 1]);
+    if (a == "--files") files = std::stoi(argv[i + 1]);
+    if (a == "--seed") seed = std::stoull(argv[i + 1]);
+  }
+  shapedb::Options o;
+  o.create_if_missing = false;
+  auto db = shapedb::Database::Open(path, o);
+  if (!db.ok()) return Fail(db.status());
+  const shapedb::DistinctionInfo info = (*db)->GetDistinctionInfo().value();
+  if (!info.complete) {
+    std::fprintf(stderr, "%s has no complete distinction (run shapedb build)\n", path.c_str());
+    return 1;
+  }
+  std::vector<shapedb::MeshInfo> classified;
+  for (const shapedb::MeshInfo& m : (*db)->List().value()) {
+    if (!m.class_name.empty()) classified.push_back(m);
+  }
+  shapedb::engine::Rng rng(seed);
+  for (std::size_t i = classified.size(); i > 1; --i) {
+    std::swap(classified[i - 1], classified[static_cast<std::size_t>(rng.UniformInt(0, static_cast<std::int64_t>(i) - 1))]);
+  }
+  classified.resize(std::min(classified.size(), static_cast<std::size_t>(std::max(sample, files))));
+  std::printf("%s: %s distinction, %zu meshes sampled\n", path.c_str(), shapedb::DescriptorTypeName(info.descriptor), classified.size());
+
+  auto start = Clock::now();
+  if (auto r = (*db)->QueryById(classified.front().id); !r.ok()) return Fail(r.status());
+  std::printf("first query (builds the feature index): %.0f ms\n", Ms(start));
+
+  struct Mode {
+    const char* name;
+    shapedb::QueryOptions options;
+  };
+  std::vector<Mode> modes{{"pds (all features)", {}}, {"fast, 64 features", {}}, {"fast, 16 features", {}}};
+  modes[1].options.fast = modes[2].options.fast = true;
+  modes[1].options.fast_features = 64;
+  modes[2].options.fast_features = 16;
+  std::printf("%-24s %10s %10s\n", "query by id", "median ms", "p90 ms");
+  for (const Mode& mode : modes) {
+    std::vector<double> ms;
+    for (int i = 0; i < sample && i < static_cast<int>(classified.size()); ++i) {
+      start = Clock::now();
+      if (auto r = (*db)->QueryById(classified[static_cast<std::size_t>(i)].id, mode.options); !r.ok()) return Fail(r.status());
+      ms.push_back(Ms(start));
+    }
+    std::printf("%-24s %10.1f %10.1f\n", mode.name, Quantile(ms, 0.5), Quantile(ms, 0.9));
+  }
+  std::vector<double> ms;
+  for (const shapedb::MeshInfo& m : classified) {
+    if (static_cast<int>(ms.size()) >= files) break;
+    if (m.source_path.empty() || !std::filesystem::exists(m.source_path)) continue;
+    start = Clock::now();
+    if (auto r = (*db)->QueryFile(m.source_path); !r.ok()) return Fail(r.status());
+    ms.push_back(Ms(start));
+  }
+  std::printf("%-24s %10.1f %10.1f   (%zu files)\n", "from the file, pds", Quantile(ms, 0.5), Quantile(ms, 0.9), ms.size());
+  return 0;
+}
