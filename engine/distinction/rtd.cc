@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace shapedb::engine {
 
@@ -70,6 +71,21 @@ double RankToDifference::Rank(double d) const {
   const double lo_d = i == 0 ? 0.0 : distances_[i - 1], lo_r = i == 0 ? 0.0 : ranks_[i - 1];
   if (hi_d <= lo_d) return hi_r;
   return std::clamp(lo_r + (hi_r - lo_r) * (d - lo_d) / (hi_d - lo_d), lo_r, hi_r);
+}
+
+double RankToDifference::ReachWithin(double rank) const {
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  if (distances_.empty()) return kInf;
+  // Beyond the first stored distance whose rank exceeds `rank`, Rank is at least that rank
+  // (it is non-decreasing, and the tail starts at the last stored rank).
+  for (std::size_t i = 0; i < ranks_.size(); ++i) {
+    if (ranks_[i] > rank) return distances_[i];
+  }
+  const double last_r = ranks_.back(), last_d = distances_.back();
+  if (tail_exponent_ <= 0 || tail_limit_ <= rank) return kInf;
+  if (!(last_d > 0)) return last_d;
+  // Where the tail reaches `rank`, widened far beyond pow's rounding.
+  return last_d * std::pow(rank / last_r, 1.0 / tail_exponent_) * (1 + 1e-9);
 }
 
 }  // namespace shapedb::engine

@@ -33,6 +33,11 @@ class RankToDifference {
   // saturates and the rank threshold of priority-driven search rejects nothing.
   [[nodiscard]] double Rank(double d) const;
 
+  // A distance beyond which Rank exceeds `rank` (+infinity when it never does): a cheap
+  // necessary test for a rank threshold, which priority-driven search applies to millions of
+  // feature pairs per query before computing any rank.
+  [[nodiscard]] double ReachWithin(double rank) const;
+
   [[nodiscard]] const std::vector<int>& ranks() const { return ranks_; }
   [[nodiscard]] const std::vector<float>& distances() const { return distances_; }
   [[nodiscard]] bool empty() const { return distances_.empty(); }

@@ -81,18 +81,41 @@ double ChordCost(const PdsFeatures& q, const PdsFeatures& t, const Correspondenc
   return p.alpha_length * Power(c_length, p.gamma_length) + p.alpha_orient * Power(c_orient, p.gamma_orient);
 }
 
+std::vector<double> RankReach(const PdsFeatures& features, const PdsParams& params) {
+  std::vector<double> reach(static_cast<std::size_t>(features.size()), std::numeric_limits<double>::infinity());
+  if (params.max_rank <= 0 || features.rtd.empty()) return reach;
+  for (int i = 0; i < features.size(); ++i) reach[static_cast<std::size_t>(i)] = features.rtd[static_cast<std::size_t>(i)].ReachWithin(params.max_rank);
+  return reach;
+}
+
 std::vector<Correspondence> PlausibleCorrespondences(const PdsFeatures& query, const PdsFeatures& target,
                                                      const PdsParams& params) {
+  return PlausibleCorrespondences(query, target, params, RankReach(query, params));
+}
+
+std::vector<Correspondence> PlausibleCorrespondences(const PdsFeatures& query, const PdsFeatures& target,
+                                                     const PdsParams& params, const std::vector<double>& query_reach) {
   std::vector<Correspondence> out;
   if (query.size() == 0 || target.size() == 0) return out;
   // Descriptor distances of every pair by one product; only pairs that pass the geometric
   // thresholds use them.
   const Eigen::MatrixXf g = query.descriptors * target.descriptors.transpose();
   const Eigen::VectorXf qn = query.descriptors.rowwise().squaredNorm(), tn = target.descriptors.rowwise().squaredNorm();
+  // With a rank threshold, a pair whose distance is beyond either feature's reach (where its
+  // RTD alone passes the threshold) cannot be plausible: rejected before any rank is computed,
+  // like the cheap radius and normal tests. CorrespondenceCost decides every other pair.
+  const bool rank_threshold = params.max_rank > 0 && !query.rtd.empty() && !target.rtd.empty();
+  const std::vector<double> none(static_cast<std::size_t>(query.size()), std::numeric_limits<double>::infinity());
+  const std::vector<double>& q_reach = rank_threshold ? query_reach : none;
+  const std::vector<double> t_reach = rank_threshold ? RankReach(target, params) : std::vector<double>(static_cast<std::size_t>(target.size()), std::numeric_limits<double>::infinity());
   for (int i = 0; i < query.size(); ++i) {
+    const double q_radius = query.radius_ratio[static_cast<std::size_t>(i)], q_normal = query.radial_normal[static_cast<std::size_t>(i)];
     for (int j = 0; j < target.size(); ++j) {
-      const double d2 = std::max(0.0f, qn[i] + tn[j] - 2 * g(i, j));
-      const double cost = CorrespondenceCost(query, i, target, j, std::sqrt(d2), params);
+      if (std::abs(q_radius - target.radius_ratio[static_cast<std::size_t>(j)]) > params.max_radius) continue;
+      if (std::abs(q_normal - target.radial_normal[static_cast<std::size_t>(j)]) > params.max_normal) continue;
+      const double distance = std::sqrt(static_cast<double>(std::max(0.0f, qn[i] + tn[j] - 2 * g(i, j))));
+      if (distance > q_reach[static_cast<std::size_t>(i)] || distance > t_reach[static_cast<std::size_t>(j)]) continue;
+      const double cost = CorrespondenceCost(query, i, target, j, distance, params);
       if (cost >= 0) out.push_back(Correspondence{i, j, cost});
     }
   }
@@ -112,8 +135,9 @@ std::vector<TargetMatch> PriorityDrivenSearch(const PdsFeatures& query, const st
   PdsStats local;
   PdsStats& st = stats ? *stats : local;
   std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> queue;
+  const std::vector<double> query_reach = RankReach(query, params);
   for (int t = 0; t < n; ++t) {
-    corr[static_cast<std::size_t>(t)] = PlausibleCorrespondences(query, *targets[static_cast<std::size_t>(t)], params);
+    corr[static_cast<std::size_t>(t)] = PlausibleCorrespondences(query, *targets[static_cast<std::size_t>(t)], params, query_reach);
     st.correspondences += static_cast<std::int64_t>(corr[static_cast<std::size_t>(t)].size());
     if (!corr[static_cast<std::size_t>(t)].empty()) queue.push(Entry{corr[static_cast<std::size_t>(t)][0].cost, t, -1, 0});
   }

@@ -70,6 +70,11 @@ struct PdsStats {
 // All plausible correspondences between query and target, sorted by cost (ties by indices).
 [[nodiscard]] std::vector<Correspondence> PlausibleCorrespondences(const PdsFeatures& query, const PdsFeatures& target,
                                                                    const PdsParams& params);
+// Each feature's rank reach under params.max_rank (RankToDifference::ReachWithin; +infinity
+// without a threshold or RTDs), and the same search given the query's, computed once per query.
+[[nodiscard]] std::vector<double> RankReach(const PdsFeatures& features, const PdsParams& params);
+[[nodiscard]] std::vector<Correspondence> PlausibleCorrespondences(const PdsFeatures& query, const PdsFeatures& target,
+                                                                   const PdsParams& params, const std::vector<double>& query_reach);
 
 // Priority-driven search of the query against every target; result[i] is target i's best match.
 // With c >= #targets every target gets its optimal complete match when one exists.

@@ -1,6 +1,8 @@
 #include "engine/pds/search.h"
 
+#include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -81,6 +83,71 @@ TEST(PdsCostTest, HandComputedCorrespondenceAndChordCosts) {
   EXPECT_LT(ChordCost(q, t, {0, 0, 0}, {0, 1, 0}, p), 0);  // one query feature used twice
   p.min_length = 10;
   EXPECT_LT(ChordCost(q, t, {0, 0, 0}, {1, 1, 0}, p), 0);  // features closer than min_length
+}
+
+// PlausibleCorrespondences rejects pairs beyond either feature's rank reach before computing
+// ranks; its answer equals CorrespondenceCost applied to every pair, for whole-list RTDs and
+// for prefixes with an extrapolated tail, at thresholds that reject many or few pairs.
+TEST(PdsCostTest, PlausibleCorrespondencesEqualEveryPairThroughTheCost) {
+  Rng rng(17);
+  for (int round = 0; round < 12; ++round) {
+    PdsFeatures q = RandomObject(rng, 20, 6), t = RandomObject(rng, 15, 6);
+    if (round % 2 == 1) {  // maintained prefixes of longer lists: Rank extrapolates a tail
+      for (PdsFeatures* f : {&q, &t}) {
+        for (RankToDifference& r : f->rtd) {
+          std::vector<float> d;
+          for (int i = 0; i < 5; ++i) d.push_back(static_cast<float>(0.1 * (i + 1) * (1 + rng.Uniform())));
+          std::sort(d.begin(), d.end());
+          r = RankToDifference(RtdRanks(16), {d[0], d[1], d[2], d[3], d[4]}, 300);
+        }
+      }
+    }
+    PdsParams p = Loose();
+    p.max_rank = std::vector<double>{3, 8, 20, 64, 256, 0}[static_cast<std::size_t>(round % 6)];
+    p.use_rank = round % 3 != 2;
+    // The oracle: every pair through CorrespondenceCost, at the distances the search uses.
+    const Eigen::MatrixXf g = q.descriptors * t.descriptors.transpose();
+    const Eigen::VectorXf qn = q.descriptors.rowwise().squaredNorm(), tn = t.descriptors.rowwise().squaredNorm();
+    std::vector<Correspondence> want;
+    for (int i = 0; i < q.size(); ++i) {
+      for (int j = 0; j < t.size(); ++j) {
+        const double d2 = std::max(0.0f, qn[i] + tn[j] - 2 * g(i, j));
+        const double cost = CorrespondenceCost(q, i, t, j, std::sqrt(d2), p);
+        if (cost >= 0) want.push_back({i, j, cost});
+      }
+    }
+    std::sort(want.begin(), want.end(), [](const Correspondence& a, const Correspondence& b) {
+      if (a.cost != b.cost) return a.cost < b.cost;
+      return a.query != b.query ? a.query < b.query : a.target < b.target;
+    });
+    const std::vector<Correspondence> got = PlausibleCorrespondences(q, t, p);
+    ASSERT_EQ(got.size(), want.size()) << "round " << round;
+    for (std::size_t k = 0; k < want.size(); ++k) {
+      EXPECT_EQ(got[k].query, want[k].query);
+      EXPECT_EQ(got[k].target, want[k].target);
+      EXPECT_EQ(got[k].cost, want[k].cost);
+    }
+    if (p.max_rank == 8) EXPECT_LT(got.size(), static_cast<std::size_t>(q.size() * t.size()));
+  }
+}
+
+// ReachWithin bounds where Rank passes a threshold: everything beyond ranks higher.
+TEST(PdsCostTest, RankReachBoundsTheRankThreshold) {
+  Rng rng(3);
+  const RankToDifference whole = RankToDifference::FromSorted(std::vector<float>{0.1f, 0.2f, 0.4f, 0.5f, 0.9f}.data(), 5);
+  const RankToDifference prefix(RtdRanks(8), {0.1f, 0.15f, 0.3f, 0.45f}, 500);
+  for (const RankToDifference* r : {&whole, &prefix}) {
+    for (double threshold : {0.5, 1.0, 3.0, 7.9, 8.0, 100.0, 499.0, 500.0, 1e6}) {
+      const double reach = r->ReachWithin(threshold);
+      for (int s = 0; s < 2000; ++s) {
+        const double d = rng.Uniform(0, 5);
+        if (d > reach) EXPECT_GT(r->Rank(d), threshold) << "d " << d << " reach " << reach;
+      }
+    }
+  }
+  EXPECT_TRUE(std::isinf(whole.ReachWithin(5)));   // the whole list never ranks past its length
+  EXPECT_TRUE(std::isinf(prefix.ReachWithin(500)));  // nor a tail past its cap
+  EXPECT_FALSE(std::isinf(prefix.ReachWithin(100)));
 }
 
 TEST(PdsOptimalityTest, EqualsExhaustiveSearchOnRandomInstances) {
