@@ -123,6 +123,7 @@ Status RListMaintainer::Insert(std::uint64_t mesh, int class_id, const std::vect
   if (options_.scan_candidates) {
     CrossLists cross = ExactCrossLists(descriptors, mesh, existing, d_, limit);
     // lists_ holds exactly the existing descriptors, in the same (mesh, point) order.
+    if (cross.to_new.size() != lists_.size()) return Status::Internal("R-lists and indexed descriptors differ in number");
     auto list = lists_.begin();
     for (const MeshNeighbor& e : cross.to_new) {
       candidates.emplace_back(list++, e);
