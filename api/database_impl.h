@@ -246,17 +246,11 @@ class DatabaseImpl final : public Database {
   // state when the database is maintained and complete (loaded from the store on first use),
   // or null when it is not maintained.
   Result<MaintainedState*> Maintained();
-  // What one write's maintainer calls changed at one scale, gathered in order.
-  struct ScaleChanges {
-    std::set<MeshId> meshes;  // whose distinction records may have changed
-    std::set<index::Label> lists;
-    std::set<index::Label> replaced;  // of those, the ones written whole
-    std::vector<index::RListChanges::Splice> splices;  // the others' edits, in order
-    void Add(index::RListChanges&& c);
-  };
-  // Adds to `batch` the records of the given meshes (those still present) at one scale that
+  // Adds to `batch` the records at one scale of changes.meshes (those still present) that
   // differ from the stored ones, and the changed R-lists: whole when replaced, else as edits.
-  Status PutMaintainedRecords(storage::Store::Batch* batch, MaintainedState* ms, std::size_t scale, const ScaleChanges& changes);
+  // `changes` gathers, in order, everything one write's maintainer calls changed there.
+  Status PutMaintainedRecords(storage::Store::Batch* batch, MaintainedState* ms, std::size_t scale,
+                              const index::RListChanges& changes);
   // Maintenance of an insert (after ids are assigned), a removal and a class change: updates
   // the in-memory state and adds every record it changed to `batch`. On failure the in-memory
   // state is dropped (reloaded from the store at the next write).

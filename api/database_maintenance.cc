@@ -167,15 +167,8 @@ Result<MaintainedState*> DatabaseImpl::Maintained() {
   return maintained_.get();
 }
 
-void DatabaseImpl::ScaleChanges::Add(index::RListChanges&& c) {
-  meshes.insert(c.meshes.begin(), c.meshes.end());
-  lists.insert(c.lists.begin(), c.lists.end());
-  replaced.insert(c.replaced.begin(), c.replaced.end());
-  splices.insert(splices.end(), std::make_move_iterator(c.splices.begin()), std::make_move_iterator(c.splices.end()));
-}
-
 Status DatabaseImpl::PutMaintainedRecords(storage::Store::Batch* batch, MaintainedState* ms, std::size_t scale,
-                                          const ScaleChanges& changes) {
+                                          const index::RListChanges& changes) {
   const auto k = static_cast<std::uint8_t>(scale);
   const int points = config_.options.points;
   std::vector<MeshId> ids;
@@ -290,7 +283,7 @@ Status DatabaseImpl::PutMaintainedRecords(storage::Store::Batch* batch, Maintain
 Status DatabaseImpl::MaintainInsert(storage::Store::Batch* batch, MaintainedState* ms, const std::vector<PreparedMesh>& meshes) {
   const std::size_t scales = config_.options.scales.size();
   const std::shared_ptr<const PcaSet> bases = pca();
-  std::vector<ScaleChanges> touched(scales);
+  std::vector<index::RListChanges> touched(scales);
   const auto run = [&]() -> Status {
     for (const PreparedMesh& p : meshes) {
       MaintainedState::MeshCache& c = ms->meshes[p.info.id];
@@ -323,7 +316,7 @@ Status DatabaseImpl::MaintainInsert(storage::Store::Batch* batch, MaintainedStat
       last_write_.maintain_seconds += Since(t0);
       for (std::size_t k = 0; k < scales; ++k) {
         SHAPEDB_RETURN_IF_ERROR(status[k]);
-        touched[k].Add(std::move(changes[k]));
+        touched[k].Append(std::move(changes[k]));
       }
     }
     const auto t0 = Clock::now();
@@ -352,9 +345,7 @@ Status DatabaseImpl::MaintainRemove(storage::Store::Batch* batch, MaintainedStat
     t0 = Clock::now();
     for (std::size_t k = 0; k < scales; ++k) {
       SHAPEDB_RETURN_IF_ERROR(status[k]);
-      ScaleChanges c;
-      c.Add(std::move(changes[k]));
-      SHAPEDB_RETURN_IF_ERROR(PutMaintainedRecords(batch, ms, k, c));
+      SHAPEDB_RETURN_IF_ERROR(PutMaintainedRecords(batch, ms, k, changes[k]));
     }
     last_write_.records_seconds += Since(t0);
     return Status::OK();
@@ -373,18 +364,18 @@ Status DatabaseImpl::MaintainSetClass(storage::Store::Batch* batch, MaintainedSt
     const bool was = c.classified;
     c.classified = !cls.empty();
     for (std::size_t k = 0; k < scales; ++k) {
-      ScaleChanges touched;
+      index::RListChanges touched;
       touched.meshes.insert(info.id);
       if (was) {
         index::RListChanges removed;
         SHAPEDB_RETURN_IF_ERROR(ms->scales[k]->Remove(info.id, &removed));
-        touched.Add(std::move(removed));
+        touched.Append(std::move(removed));
       }
       if (c.classified) {
         index::RListChanges added;
         SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock b, store_->ReadDescriptor(nullptr, ms->kind(), static_cast<std::uint8_t>(k), info.id));
         SHAPEDB_RETURN_IF_ERROR(ms->scales[k]->Insert(info.id, ms->ClassId(cls), Rows(b.values), &added));
-        touched.Add(std::move(added));
+        touched.Append(std::move(added));
       }
       // The mesh gone from the lists of others still names them as dependents only
       // through `removed`; meshes that disappeared from the maintainer are skipped.

@@ -14,22 +14,15 @@
 #include <string>
 #include <vector>
 
+#include "bench/bench_util.h"
 #include "api/database_impl.h"
 #include "engine/common/random.h"
 #include "shapedb/shapedb.h"
 
 namespace {
 
-double Quantile(std::vector<double> v, double q) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))];
-}
-
-int Fail(const shapedb::Status& s) {
-  std::fprintf(stderr, "%s\n", s.ToString().c_str());
-  return 1;
-}
+using shapedb::bench::Fail;
+using shapedb::bench::Quantile;
 
 }  // namespace
 

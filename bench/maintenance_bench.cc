@@ -18,19 +18,16 @@
 #include <string>
 #include <vector>
 
+#include "bench/bench_util.h"
 #include "engine/common/random.h"
 #include "index/rlist_maintainer.h"
 #include "shapedb/shapedb.h"
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double Since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
-double Quantile(std::vector<double> v, double q) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))];
-}
+using shapedb::bench::Clock;
+using shapedb::bench::Quantile;
+using shapedb::bench::Since;
 
 }  // namespace
 

@@ -13,22 +13,16 @@
 #include <string>
 #include <vector>
 
+#include "bench/bench_util.h"
 #include "engine/common/random.h"
 #include "shapedb/shapedb.h"
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double Ms(Clock::time_point t) { return 1e3 * std::chrono::duration<double>(Clock::now() - t).count(); }
-double Quantile(std::vector<double> v, double q) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))];
-}
-int Fail(const shapedb::Status& s) {
-  std::fprintf(stderr, "%s\n", s.ToString().c_str());
-  return 1;
-}
+using shapedb::bench::Clock;
+using shapedb::bench::Fail;
+using shapedb::bench::Quantile;
+double Ms(Clock::time_point t) { return 1e3 * shapedb::bench::Since(t); }
 
 }  // namespace
 

@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "bench/bench_util.h"
 #include "engine/common/random.h"
 #include "engine/distinction/rtd.h"
 #include "index/exact_lists.h"
@@ -25,11 +26,7 @@
 
 namespace {
 
-double Quantile(std::vector<double> v, double q) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))];
-}
+using shapedb::bench::Quantile;
 
 // Least-squares slope of ln(rank) over ln(distance) through the stored points with rank >= from.
 double Slope(const std::vector<int>& ranks, const std::vector<float>& dist, int from) {

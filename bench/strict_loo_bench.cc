@@ -14,22 +14,16 @@
 #include <string>
 #include <vector>
 
+#include "bench/bench_util.h"
 #include "engine/common/random.h"
 #include "shapedb/shapedb.h"
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double Since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
-double Median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
-int Fail(const shapedb::Status& s) {
-  std::fprintf(stderr, "%s\n", s.ToString().c_str());
-  return 1;
-}
+using shapedb::bench::Clock;
+using shapedb::bench::Fail;
+using shapedb::bench::Since;
+double Median(std::vector<double> v) { return shapedb::bench::Quantile(std::move(v), 0.5); }
 
 }  // namespace
 

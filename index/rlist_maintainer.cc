@@ -16,6 +16,16 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 
 }  // namespace
 
+void RListChanges::Append(RListChanges&& other) {
+  lists.merge(other.lists);
+  prefixes.merge(other.prefixes);
+  scores.merge(other.scores);
+  meshes.merge(other.meshes);
+  replaced.merge(other.replaced);
+  splices.insert(splices.end(), std::make_move_iterator(other.splices.begin()), std::make_move_iterator(other.splices.end()));
+  other = RListChanges();
+}
+
 RListMaintainer::RListMaintainer(int dimension, RListOptions options)
     : d_(dimension), options_(options), tree_(NewCoverTree(dimension)) {
   if (options_.spare < 0) options_.spare = options_.r / 2;
@@ -28,14 +38,7 @@ std::pair<double, std::uint64_t> RListMaintainer::Threshold(const std::vector<Me
 }
 
 void RListMaintainer::SetClassOf(std::uint64_t mesh, int class_id) {
-  if (mesh >= kDenseIds) {
-    if (class_id < 0) {
-      class_of_.erase(mesh);
-    } else {
-      class_of_[mesh] = class_id;
-    }
-    return;
-  }
+  if (mesh >= kDenseIds) return;  // looked up in meshes_
   if (mesh >= dense_class_.size()) dense_class_.resize(mesh + 1, -1);
   dense_class_[mesh] = class_id;
 }

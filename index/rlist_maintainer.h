@@ -14,7 +14,6 @@
 #include <memory>
 #include <optional>
 #include <set>
-#include <unordered_map>
 #include <vector>
 
 #include "engine/distinction/metrics.h"
@@ -53,6 +52,9 @@ struct RListChanges {
   };
   std::vector<Splice> splices;
   std::set<Label> replaced;
+
+  // Adds a later call's changes (splices after these ones), emptying other.
+  void Append(RListChanges&& other);
 };
 
 class RListMaintainer {
@@ -124,14 +126,13 @@ class RListMaintainer {
   std::map<std::uint64_t, MeshEntry> meshes_;
   // Each mesh's class: scoring a list looks up every entry's class (R lookups per score, tens
   // of thousands of scores per insert), so ids below kDenseIds (every id a database assigns
-  // in practice) are looked up in a flat array, and only larger ones in a hash map.
+  // in practice) are mirrored in a flat array; larger ones are looked up in meshes_.
   static constexpr std::uint64_t kDenseIds = std::uint64_t{1} << 22;
   [[nodiscard]] int ClassOf(std::uint64_t mesh) const {
-    return mesh < kDenseIds ? dense_class_[mesh] : class_of_.at(mesh);
+    return mesh < kDenseIds ? dense_class_[mesh] : meshes_.at(mesh).class_id;
   }
   void SetClassOf(std::uint64_t mesh, int class_id);  // class_id -1: forget it
   std::vector<int> dense_class_;  // by id, -1 where none
-  std::unordered_map<std::uint64_t, int> class_of_;
   std::map<int, int> class_size_;
   std::map<Label, std::vector<MeshNeighbor>> lists_;
   std::map<Label, double> scores_;

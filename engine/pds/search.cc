@@ -105,16 +105,14 @@ std::vector<Correspondence> PlausibleCorrespondences(const PdsFeatures& query, c
   // RTD alone passes the threshold) cannot be plausible: rejected before any rank is computed,
   // like the cheap radius and normal tests. CorrespondenceCost decides every other pair.
   const bool rank_threshold = params.max_rank > 0 && !query.rtd.empty() && !target.rtd.empty();
-  const std::vector<double> none(static_cast<std::size_t>(query.size()), std::numeric_limits<double>::infinity());
-  const std::vector<double>& q_reach = rank_threshold ? query_reach : none;
-  const std::vector<double> t_reach = rank_threshold ? RankReach(target, params) : std::vector<double>(static_cast<std::size_t>(target.size()), std::numeric_limits<double>::infinity());
+  const std::vector<double> t_reach = RankReach(target, params);
   for (int i = 0; i < query.size(); ++i) {
     const double q_radius = query.radius_ratio[static_cast<std::size_t>(i)], q_normal = query.radial_normal[static_cast<std::size_t>(i)];
     for (int j = 0; j < target.size(); ++j) {
       if (std::abs(q_radius - target.radius_ratio[static_cast<std::size_t>(j)]) > params.max_radius) continue;
       if (std::abs(q_normal - target.radial_normal[static_cast<std::size_t>(j)]) > params.max_normal) continue;
       const double distance = std::sqrt(static_cast<double>(std::max(0.0f, qn[i] + tn[j] - 2 * g(i, j))));
-      if (distance > q_reach[static_cast<std::size_t>(i)] || distance > t_reach[static_cast<std::size_t>(j)]) continue;
+      if (rank_threshold && (distance > query_reach[static_cast<std::size_t>(i)] || distance > t_reach[static_cast<std::size_t>(j)])) continue;
       const double cost = CorrespondenceCost(query, i, target, j, distance, params);
       if (cost >= 0) out.push_back(Correspondence{i, j, cost});
     }

@@ -71,7 +71,8 @@ struct PdsStats {
 [[nodiscard]] std::vector<Correspondence> PlausibleCorrespondences(const PdsFeatures& query, const PdsFeatures& target,
                                                                    const PdsParams& params);
 // Each feature's rank reach under params.max_rank (RankToDifference::ReachWithin; +infinity
-// without a threshold or RTDs), and the same search given the query's, computed once per query.
+// without a threshold or RTDs), and the same search given the query's (one per query feature),
+// computed once per query.
 [[nodiscard]] std::vector<double> RankReach(const PdsFeatures& features, const PdsParams& params);
 [[nodiscard]] std::vector<Correspondence> PlausibleCorrespondences(const PdsFeatures& query, const PdsFeatures& target,
                                                                    const PdsParams& params, const std::vector<double>& query_reach);

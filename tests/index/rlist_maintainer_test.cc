@@ -65,7 +65,9 @@ void ExpectSplicesReproduce(const std::map<Label, std::vector<MeshNeighbor>>& be
                             const std::string& where) {
   for (const auto& [label, list] : after) {
     const bool changed = !before.contains(label) || before.at(label) != list;
-    if (changed) ASSERT_TRUE(changes.lists.contains(label)) << where << ": mesh " << label.mesh << " point " << label.point;
+    if (changed) {
+      ASSERT_TRUE(changes.lists.contains(label)) << where << ": mesh " << label.mesh << " point " << label.point;
+    }
   }
   for (const RListChanges::Splice& sp : changes.splices) ASSERT_TRUE(changes.lists.contains(sp.label)) << where;
   for (const Label& label : changes.lists) {
@@ -285,21 +287,38 @@ TEST(RListMaintainer, LoadRefusesMalformedStoredLists) {
   EXPECT_FALSE(refuses(good));
 }
 
-// Classes of small ids are looked up in a flat array and of large ones in a hash map; both
-// kinds in one maintainer score exactly as from scratch, through inserts and removes.
-TEST(RListMaintainer, SmallAndHugeMeshIdsScoreTheSame) {
+// Classes of small ids are looked up in a flat array and of huge ones in the mesh map: the
+// same meshes under huge ids (same order, so the same ties) get the same lists and scores as
+// under small ids, through inserts and removes.
+TEST(RListMaintainer, HugeMeshIdsScoreAsSmallOnes) {
   const int d = 5;
   const std::vector<MeshData> meshes = MakeMeshes(31, 16, 4, d, 3);
   RListOptions o;
   o.r = 6;
-  RListMaintainer m(d, o);
-  const auto id_of = [](std::size_t i) { return i % 2 == 0 ? std::uint64_t{i + 1} : (std::uint64_t{1} << 40) + i; };
-  for (std::size_t i = 0; i < meshes.size(); ++i) ASSERT_OK(m.Insert(id_of(i), meshes[i].class_id, meshes[i].descriptors, nullptr));
-  ASSERT_NO_FATAL_FAILURE(ExpectEqualsFromScratch(m, "after inserts"));
-  for (std::size_t i = 0; i < meshes.size(); i += 3) ASSERT_OK(m.Remove(id_of(i), nullptr));
-  ASSERT_NO_FATAL_FAILURE(ExpectEqualsFromScratch(m, "after removes"));
-  ASSERT_OK(m.Insert(id_of(0), meshes[0].class_id, meshes[0].descriptors, nullptr));
-  ASSERT_NO_FATAL_FAILURE(ExpectEqualsFromScratch(m, "after a reinsert"));
+  RListMaintainer small(d, o), huge(d, o);
+  const std::uint64_t offset = std::uint64_t{1} << 40;
+  const auto expect_same = [&](const std::string& where) {
+    const RListMaintainer::Snapshot a = small.Export(), b = huge.Export();
+    ASSERT_EQ(a.scores.size(), b.scores.size()) << where;
+    for (const auto& [label, score] : a.scores) {
+      const Label big{label.mesh + offset, label.point};
+      ASSERT_TRUE(b.scores.contains(big)) << where;
+      EXPECT_EQ(b.scores.at(big), score) << where << ": mesh " << label.mesh << " point " << label.point;
+      ASSERT_EQ(b.lists.at(big).size(), a.lists.at(label).size()) << where;
+      for (std::size_t i = 0; i < a.lists.at(label).size(); ++i) EXPECT_EQ(b.lists.at(big)[i].mesh, a.lists.at(label)[i].mesh + offset);
+    }
+    ASSERT_NO_FATAL_FAILURE(ExpectEqualsFromScratch(huge, where));
+  };
+  for (std::size_t i = 0; i < meshes.size(); ++i) {
+    ASSERT_OK(small.Insert(i + 1, meshes[i].class_id, meshes[i].descriptors, nullptr));
+    ASSERT_OK(huge.Insert(i + 1 + offset, meshes[i].class_id, meshes[i].descriptors, nullptr));
+  }
+  ASSERT_NO_FATAL_FAILURE(expect_same("after inserts"));
+  for (std::size_t i = 0; i < meshes.size(); i += 3) {
+    ASSERT_OK(small.Remove(i + 1, nullptr));
+    ASSERT_OK(huge.Remove(i + 1 + offset, nullptr));
+  }
+  ASSERT_NO_FATAL_FAILURE(expect_same("after removes"));
 }
 
 TEST(RListMaintainer, RefusesBadInput) {

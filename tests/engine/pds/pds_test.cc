@@ -127,7 +127,9 @@ TEST(PdsCostTest, PlausibleCorrespondencesEqualEveryPairThroughTheCost) {
       EXPECT_EQ(got[k].target, want[k].target);
       EXPECT_EQ(got[k].cost, want[k].cost);
     }
-    if (p.max_rank == 8) EXPECT_LT(got.size(), static_cast<std::size_t>(q.size() * t.size()));
+    if (p.max_rank == 8) {
+      EXPECT_LT(got.size(), static_cast<std::size_t>(q.size() * t.size()));
+    }
   }
 }
 
@@ -141,7 +143,9 @@ TEST(PdsCostTest, RankReachBoundsTheRankThreshold) {
       const double reach = r->ReachWithin(threshold);
       for (int s = 0; s < 2000; ++s) {
         const double d = rng.Uniform(0, 5);
-        if (d > reach) EXPECT_GT(r->Rank(d), threshold) << "d " << d << " reach " << reach;
+        if (d > reach) {
+          EXPECT_GT(r->Rank(d), threshold) << "d " << d << " reach " << reach;
+        }
       }
     }
   }
