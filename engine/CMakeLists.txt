@@ -22,6 +22,7 @@ target_sources(shapedb PRIVATE
   distinction/rtd.cc
   distinction/selection.cc
   distinction/vertex_distinction.cc
+  pds/descriptor_distance.cc
   pds/features.cc
   pds/search.cc
   classification/classification.cc
@@ -34,3 +35,7 @@ target_sources(shapedb PRIVATE
   generator/primitives.cc
   generator/procedural.cc
 )
+
+# The PDS descriptor distance is defined to the bit (engine/pds/descriptor_distance.h): no
+# fused multiply-adds, whatever -march a build uses.
+set_source_files_properties(pds/descriptor_distance.cc pds/search.cc TARGET_DIRECTORY shapedb PROPERTIES COMPILE_OPTIONS -ffp-contract=off)

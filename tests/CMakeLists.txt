@@ -37,6 +37,7 @@ shapedb_test(engine_tests
   engine/eval/benchmark_test.cc
   engine/eval/eval_outputs_test.cc
   engine/distinction/distinction_test.cc
+  engine/pds/descriptor_distance_test.cc
   engine/pds/pds_test.cc)
 target_link_libraries(engine_tests PRIVATE OpenMeshCore)
 

@@ -78,9 +78,9 @@ double RankToDifference::ReachWithin(double rank) const {
   if (distances_.empty()) return kInf;
   // Beyond the first stored distance whose rank exceeds `rank`, Rank is at least that rank
   // (it is non-decreasing, and the tail starts at the last stored rank).
-  for (std::size_t i = 0; i < ranks_.size(); ++i) {
-    if (ranks_[i] > rank) return distances_[i];
-  }
+  const auto first = std::upper_bound(ranks_.begin(), ranks_.end(), rank,
+                                      [](double value, int stored) { return value < static_cast<double>(stored); });
+  if (first != ranks_.end()) return distances_[static_cast<std::size_t>(first - ranks_.begin())];
   const double last_r = ranks_.back(), last_d = distances_.back();
   if (tail_exponent_ <= 0 || tail_limit_ <= rank) return kInf;
   if (!(last_d > 0)) return last_d;

@@ -6,6 +6,8 @@
 #include <limits>
 #include <queue>
 
+#include "engine/pds/descriptor_distance.h"
+
 namespace shapedb::engine {
 namespace {
 
@@ -93,35 +95,103 @@ std::vector<Correspondence> PlausibleCorrespondences(const PdsFeatures& query, c
   return PlausibleCorrespondences(query, target, params, RankReach(query, params));
 }
 
-std::vector<Correspondence> PlausibleCorrespondences(const PdsFeatures& query, const PdsFeatures& target,
-                                                     const PdsParams& params, const std::vector<double>& query_reach) {
-  std::vector<Correspondence> out;
-  if (query.size() == 0 || target.size() == 0) return out;
-  // Descriptor distances of every pair by one product; only pairs that pass the geometric
-  // thresholds use them.
-  const Eigen::MatrixXf g = query.descriptors * target.descriptors.transpose();
-  const Eigen::VectorXf qn = query.descriptors.rowwise().squaredNorm(), tn = target.descriptors.rowwise().squaredNorm();
-  // With a rank threshold, a pair whose distance is beyond either feature's reach (where its
-  // RTD alone passes the threshold) cannot be plausible: rejected before any rank is computed,
-  // like the cheap radius and normal tests. CorrespondenceCost decides every other pair.
-  const bool rank_threshold = params.max_rank > 0 && !query.rtd.empty() && !target.rtd.empty();
-  const std::vector<double> t_reach = RankReach(target, params);
+namespace {
+
+// What a search computes once per query rather than once per target.
+struct QueryTerms {
+  const PdsFeatures* features = nullptr;
+  const std::vector<double>* reach = nullptr;  // RankReach of the query
+  // The query's features with a finite radius ratio, ascending by it (ties by index), and
+  // those ratios: for a target feature, the features that pass the radius test then form one
+  // contiguous run. The rest (non-finite ratios) are tested one by one.
+  std::vector<int> by_radius;
+  std::vector<double> sorted_radius;
+  std::vector<int> irregular;
+};
+
+QueryTerms TermsOf(const PdsFeatures& query, const std::vector<double>& reach) {
+  QueryTerms q;
+  q.features = &query;
+  q.reach = &reach;
   for (int i = 0; i < query.size(); ++i) {
-    const double q_radius = query.radius_ratio[static_cast<std::size_t>(i)], q_normal = query.radial_normal[static_cast<std::size_t>(i)];
-    for (int j = 0; j < target.size(); ++j) {
-      if (std::abs(q_radius - target.radius_ratio[static_cast<std::size_t>(j)]) > params.max_radius) continue;
-      if (std::abs(q_normal - target.radial_normal[static_cast<std::size_t>(j)]) > params.max_normal) continue;
-      const double distance = std::sqrt(static_cast<double>(std::max(0.0f, qn[i] + tn[j] - 2 * g(i, j))));
-      if (rank_threshold && (distance > query_reach[static_cast<std::size_t>(i)] || distance > t_reach[static_cast<std::size_t>(j)])) continue;
-      const double cost = CorrespondenceCost(query, i, target, j, distance, params);
-      if (cost >= 0) out.push_back(Correspondence{i, j, cost});
+    (std::isfinite(query.radius_ratio[static_cast<std::size_t>(i)]) ? q.by_radius : q.irregular).push_back(i);
+  }
+  std::sort(q.by_radius.begin(), q.by_radius.end(), [&](int a, int b) {
+    const double ra = query.radius_ratio[static_cast<std::size_t>(a)], rb = query.radius_ratio[static_cast<std::size_t>(b)];
+    return ra != rb ? ra < rb : a < b;
+  });
+  for (int i : q.by_radius) q.sorted_radius.push_back(query.radius_ratio[static_cast<std::size_t>(i)]);
+  return q;
+}
+
+// Appends the plausible correspondences of q and `target` to `out`, unsorted. Pairs are
+// tested in the order of their cost's terms, cheapest first, and each test is the one
+// CorrespondenceCost makes, so the result is exactly the pairs it accepts:
+// - The radius test |r_q - r_t| > max_radius: q - r_t rounds monotonically in q, so the
+//   query features that pass it are one run of the radius-sorted order, found by bisection.
+// - The normal test, per feature of that run.
+// - The rank reach: a pair whose distance is beyond either feature's reach (where its RTD
+//   alone passes the rank threshold) cannot be plausible. The distance stops early once a
+//   prefix of its components is beyond the nearer reach.
+// - CorrespondenceCost decides the rest.
+void AppendPlausible(const QueryTerms& q, const PdsFeatures& target, const PdsParams& params,
+                     std::vector<Correspondence>& out) {
+  const PdsFeatures& query = *q.features;
+  const int nt = target.size();
+  const auto d = static_cast<int>(query.descriptors.cols());
+  if (query.size() == 0 || nt == 0 || target.descriptors.cols() != d) return;
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  const bool rank_threshold = params.max_rank > 0 && !query.rtd.empty() && !target.rtd.empty();
+  const double max_radius = params.max_radius, max_normal = params.max_normal;
+  const auto try_pair = [&](int i, int j, double t_normal, double t_reach) {
+    if (std::abs(query.radial_normal[static_cast<std::size_t>(i)] - t_normal) > max_normal) return;
+    const double q_reach = rank_threshold ? (*q.reach)[static_cast<std::size_t>(i)] : kInf;
+    const double nearer = std::min(q_reach, t_reach);
+    // Stop only where the distance is certainly beyond: a margin far above sqrt's rounding.
+    const double limit = nearer * nearer * (1 + 1e-12);
+    float squared = 0;
+    if (!SquaredDistanceWithin(query.descriptors.row(i).data(), target.descriptors.row(j).data(), d, limit, &squared)) return;
+    const double distance = std::sqrt(static_cast<double>(squared));
+    if (rank_threshold && (distance > q_reach || distance > t_reach)) return;
+    const double cost = CorrespondenceCost(query, i, target, j, distance, params);
+    if (cost >= 0) out.push_back(Correspondence{i, j, cost});
+  };
+  for (int j = 0; j < nt; ++j) {
+    const double t_radius = target.radius_ratio[static_cast<std::size_t>(j)];
+    const double t_normal = target.radial_normal[static_cast<std::size_t>(j)];
+    const double t_reach = rank_threshold ? target.rtd[static_cast<std::size_t>(j)].ReachWithin(params.max_rank) : kInf;
+    if (!std::isfinite(t_radius) || std::isnan(max_radius)) {
+      for (int i = 0; i < query.size(); ++i) {
+        if (!(std::abs(query.radius_ratio[static_cast<std::size_t>(i)] - t_radius) > max_radius)) try_pair(i, j, t_normal, t_reach);
+      }
+      continue;
+    }
+    const auto first = std::partition_point(q.sorted_radius.begin(), q.sorted_radius.end(),
+                                            [&](double r) { return r - t_radius < -max_radius; });
+    const auto last = std::partition_point(first, q.sorted_radius.end(), [&](double r) { return r - t_radius <= max_radius; });
+    for (auto it = first; it != last; ++it) try_pair(q.by_radius[static_cast<std::size_t>(it - q.sorted_radius.begin())], j, t_normal, t_reach);
+    for (int i : q.irregular) {
+      if (!(std::abs(query.radius_ratio[static_cast<std::size_t>(i)] - t_radius) > max_radius)) try_pair(i, j, t_normal, t_reach);
     }
   }
-  std::sort(out.begin(), out.end(), [](const Correspondence& a, const Correspondence& b) {
+}
+
+void SortByCost(std::vector<Correspondence>& list) {
+  std::sort(list.begin(), list.end(), [](const Correspondence& a, const Correspondence& b) {
     if (a.cost != b.cost) return a.cost < b.cost;
     if (a.query != b.query) return a.query < b.query;
     return a.target < b.target;
   });
+}
+
+}  // namespace
+
+std::vector<Correspondence> PlausibleCorrespondences(const PdsFeatures& query, const PdsFeatures& target,
+                                                     const PdsParams& params, const std::vector<double>& query_reach) {
+  const QueryTerms q = TermsOf(query, query_reach);
+  std::vector<Correspondence> out;
+  AppendPlausible(q, target, params, out);
+  SortByCost(out);
   return out;
 }
 
@@ -134,8 +204,10 @@ std::vector<TargetMatch> PriorityDrivenSearch(const PdsFeatures& query, const st
   PdsStats& st = stats ? *stats : local;
   std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> queue;
   const std::vector<double> query_reach = RankReach(query, params);
+  const QueryTerms terms = TermsOf(query, query_reach);
   for (int t = 0; t < n; ++t) {
-    corr[static_cast<std::size_t>(t)] = PlausibleCorrespondences(query, *targets[static_cast<std::size_t>(t)], params, query_reach);
+    AppendPlausible(terms, *targets[static_cast<std::size_t>(t)], params, corr[static_cast<std::size_t>(t)]);
+    SortByCost(corr[static_cast<std::size_t>(t)]);
     st.correspondences += static_cast<std::int64_t>(corr[static_cast<std::size_t>(t)].size());
     if (!corr[static_cast<std::size_t>(t)].empty()) queue.push(Entry{corr[static_cast<std::size_t>(t)][0].cost, t, -1, 0});
   }

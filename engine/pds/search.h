@@ -67,7 +67,8 @@ struct PdsStats {
 [[nodiscard]] double ChordCost(const PdsFeatures& q, const PdsFeatures& t, const Correspondence& a,
                                const Correspondence& b, const PdsParams& p);
 
-// All plausible correspondences between query and target, sorted by cost (ties by indices).
+// All plausible correspondences between query and target, sorted by cost (ties by indices),
+// at the distances DescriptorDistance gives (engine/pds/descriptor_distance.h).
 [[nodiscard]] std::vector<Correspondence> PlausibleCorrespondences(const PdsFeatures& query, const PdsFeatures& target,
                                                                    const PdsParams& params);
 // Each feature's rank reach under params.max_rank (RankToDifference::ReachWithin; +infinity

@@ -2,11 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <vector>
 
 #include <gtest/gtest.h>
 
 #include "engine/common/random.h"
+#include "engine/pds/descriptor_distance.h"
 
 namespace shapedb::engine {
 namespace {
@@ -90,8 +92,20 @@ TEST(PdsCostTest, HandComputedCorrespondenceAndChordCosts) {
 // for prefixes with an extrapolated tail, at thresholds that reject many or few pairs.
 TEST(PdsCostTest, PlausibleCorrespondencesEqualEveryPairThroughTheCost) {
   Rng rng(17);
-  for (int round = 0; round < 12; ++round) {
-    PdsFeatures q = RandomObject(rng, 20, 6), t = RandomObject(rng, 15, 6);
+  for (int round = 0; round < 36; ++round) {
+    // Short descriptors, and long ones whose distances can stop early at a reach.
+    const int dim = std::vector<int>{6, 37, 51}[static_cast<std::size_t>(round / 12)];
+    PdsFeatures q = RandomObject(rng, 20, dim), t = RandomObject(rng, 15, dim);
+    if (round % 4 == 3) {  // equal radius ratios and a non-finite one take the other paths
+      q.positions.row(3) = q.positions.row(2);
+      q.positions.row(4) = q.positions.row(2);
+      t.positions.row(5) = q.positions.row(2);
+      q.ravg = t.ravg = 1.2;
+      q.Finish();
+      t.Finish();
+      q.radius_ratio[7] = std::numeric_limits<double>::quiet_NaN();
+      if (round % 8 == 7) t.radius_ratio[1] = std::numeric_limits<double>::infinity();
+    }
     if (round % 2 == 1) {  // maintained prefixes of longer lists: Rank extrapolates a tail
       for (PdsFeatures* f : {&q, &t}) {
         for (RankToDifference& r : f->rtd) {
@@ -106,13 +120,12 @@ TEST(PdsCostTest, PlausibleCorrespondencesEqualEveryPairThroughTheCost) {
     p.max_rank = std::vector<double>{3, 8, 20, 64, 256, 0}[static_cast<std::size_t>(round % 6)];
     p.use_rank = round % 3 != 2;
     // The oracle: every pair through CorrespondenceCost, at the distances the search uses.
-    const Eigen::MatrixXf g = q.descriptors * t.descriptors.transpose();
-    const Eigen::VectorXf qn = q.descriptors.rowwise().squaredNorm(), tn = t.descriptors.rowwise().squaredNorm();
     std::vector<Correspondence> want;
     for (int i = 0; i < q.size(); ++i) {
       for (int j = 0; j < t.size(); ++j) {
-        const double d2 = std::max(0.0f, qn[i] + tn[j] - 2 * g(i, j));
-        const double cost = CorrespondenceCost(q, i, t, j, std::sqrt(d2), p);
+        const double distance = DescriptorDistance(q.descriptors.row(i).data(), t.descriptors.row(j).data(),
+                                                   static_cast<int>(q.descriptors.cols()));
+        const double cost = CorrespondenceCost(q, i, t, j, distance, p);
         if (cost >= 0) want.push_back({i, j, cost});
       }
     }
