@@ -178,31 +178,38 @@ Result<QueryResult> DatabaseImpl::Query(const Mesh& mesh, const QueryOptions& op
   const double chord = engine::MeanChordLength(d.positions);
   std::vector<std::shared_ptr<const engine::PdsFeatures>> query(index->scales.size());
   std::vector<std::vector<double>> predicted(index->scales.size());
-  for (std::size_t k = 0; k < index->scales.size(); ++k) {
-    const storage::PcaRecord* basis = bases->Find(index->descriptor, k);
-    if (basis == nullptr) return Status::FailedPrecondition("the PCA basis of a scale is missing: run build");
-    auto f = std::make_shared<engine::PdsFeatures>();
-    f->positions = d.positions;
-    f->normals = d.normals;
-    SHAPEDB_ASSIGN_OR_RETURN(f->descriptors, StoredCompression(*basis, index->descriptor, d, k));  // as a stored mesh's would be
-    f->ravg = d.mean_distance;
-    f->mean_chord = chord;
-    f->center = stats.center;
-    // The query's own retrieval lists, against every classified mesh.
-    const engine::DescriptorSet& set = index->classified[k];
-    if (set.mesh_count() == 0) return Status::FailedPrecondition("the database has no classified mesh to rank against");
-    const engine::RowMatrixXf dist = engine::MinDistanceToMeshes(set, f->descriptors, false);
-    std::vector<float> sorted(static_cast<std::size_t>(dist.cols()));
-    for (Eigen::Index p = 0; p < dist.rows(); ++p) {
-      for (Eigen::Index m = 0; m < dist.cols(); ++m) sorted[static_cast<std::size_t>(m)] = dist(p, m);
-      std::sort(sorted.begin(), sorted.end());
-      f->rtd.push_back(engine::RankToDifference::FromSorted(sorted.data(), static_cast<int>(sorted.size())));
-    }
-    f->Finish();
-    const Eigen::VectorXd like = index->likelihood[k].gaussian.LogLikelihood(f->descriptors);
-    for (Eigen::Index p = 0; p < like.size(); ++p) predicted[k].push_back(index->likelihood[k].Predict(like[p]));
-    query[k] = std::move(f);
-  }
+  // The scales are independent: compress and rank the query's descriptors at each in parallel
+  // (the retrieval lists against every classified descriptor are most of a query from a file).
+  std::vector<Status> failures(index->scales.size());
+  tbb::parallel_for(std::size_t{0}, index->scales.size(), [&](std::size_t k) {
+    failures[k] = [&]() -> Status {
+      const storage::PcaRecord* basis = bases->Find(index->descriptor, k);
+      if (basis == nullptr) return Status::FailedPrecondition("the PCA basis of a scale is missing: run build");
+      auto f = std::make_shared<engine::PdsFeatures>();
+      f->positions = d.positions;
+      f->normals = d.normals;
+      SHAPEDB_ASSIGN_OR_RETURN(f->descriptors, StoredCompression(*basis, index->descriptor, d, k));  // as a stored mesh's would be
+      f->ravg = d.mean_distance;
+      f->mean_chord = chord;
+      f->center = stats.center;
+      // The query's own retrieval lists, against every classified mesh.
+      const engine::DescriptorSet& set = index->classified[k];
+      if (set.mesh_count() == 0) return Status::FailedPrecondition("the database has no classified mesh to rank against");
+      const engine::RowMatrixXf dist = engine::MinDistanceToMeshes(set, f->descriptors, false);
+      std::vector<float> sorted(static_cast<std::size_t>(dist.cols()));
+      for (Eigen::Index p = 0; p < dist.rows(); ++p) {
+        for (Eigen::Index m = 0; m < dist.cols(); ++m) sorted[static_cast<std::size_t>(m)] = dist(p, m);
+        std::sort(sorted.begin(), sorted.end());
+        f->rtd.push_back(engine::RankToDifference::FromSorted(sorted.data(), static_cast<int>(sorted.size())));
+      }
+      f->Finish();
+      const Eigen::VectorXd like = index->likelihood[k].gaussian.LogLikelihood(f->descriptors);
+      for (Eigen::Index p = 0; p < like.size(); ++p) predicted[k].push_back(index->likelihood[k].Predict(like[p]));
+      query[k] = std::move(f);
+      return Status::OK();
+    }();
+  });
+  for (const Status& s : failures) SHAPEDB_RETURN_IF_ERROR(s);
   const double describe_seconds = Since(start);
   SHAPEDB_ASSIGN_OR_RETURN(QueryResult r, Search(*index, query, predicted, -1, options));
   r.describe_seconds = describe_seconds;

@@ -79,14 +79,18 @@ int main(int argc, char** argv) {
     }
     std::printf("%-24s %10.1f %10.1f\n", mode.name, Quantile(ms, 0.5), Quantile(ms, 0.9));
   }
-  std::vector<double> ms;
+  std::vector<double> ms, describe_ms;
   for (const shapedb::MeshInfo& m : classified) {
     if (static_cast<int>(ms.size()) >= files) break;
     if (m.source_path.empty() || !std::filesystem::exists(m.source_path)) continue;
     start = Clock::now();
-    if (auto r = (*db)->QueryFile(m.source_path); !r.ok()) return Fail(r.status());
+    auto r = (*db)->QueryFile(m.source_path);
+    if (!r.ok()) return Fail(r.status());
     ms.push_back(Ms(start));
+    describe_ms.push_back(1000 * r->describe_seconds);
   }
   std::printf("%-24s %10.1f %10.1f   (%zu files)\n", "from the file, pds", Quantile(ms, 0.5), Quantile(ms, 0.9), ms.size());
+  std::printf("%-24s %10.1f %10.1f   (read, describe, compress, RTDs)\n", "  of which describing", Quantile(describe_ms, 0.5),
+              Quantile(describe_ms, 0.9));
   return 0;
 }
