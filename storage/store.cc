@@ -196,6 +196,16 @@ Result<std::unique_ptr<Store>> Store::Open(const std::string& path, const StoreO
     if (m->format != "shapedb") {
       return Status::Corruption(path + ": not a shapedb database (format '" + m->format + "')");
     }
+    if (m->schema_version < CurrentSchemaVersion()) {
+      // Records of older versions stay readable, but this library may write what older ones
+      // cannot read (version 2: R-list edits as merge operands). Marking the database with
+      // the current version on open makes an older library refuse it with a clear error
+      // instead of failing on the first list it reads.
+      m->schema_version = CurrentSchemaVersion();
+      Batch b;
+      b.PutMeta(*m);
+      SHAPEDB_RETURN_IF_ERROR(store->Write(b, /*sync=*/true));
+    }
   }
   return store;
 }

@@ -6,8 +6,12 @@
 using Cxx = import "/capnp/c++.capnp";
 $Cxx.namespace("shapedb::storage::schema");
 
-# The version written into every record by this code.
-const currentSchemaVersion :UInt16 = 1;
+# The version written into every record by this code. A record or database of a higher
+# version is refused (NotSupported).
+#   1: the first release.
+#   2: R-lists in family `reverse` may carry RListEdit merge operands, which libraries of
+#      version 1 cannot read ("merge operator not initialized").
+const currentSchemaVersion :UInt16 = 2;
 
 struct Vec3 {
   x @0 :Float64;

@@ -1,10 +1,15 @@
 #include "storage/store.h"
 
+#include <capnp/message.h>
+#include <capnp/serialize.h>
 #include <rocksdb/db.h>
 
 #include <gtest/gtest.h>
 
+#include "storage/codec.h"
 #include "storage/distinction_codec.h"
+#include "storage/keys.h"
+#include "storage/schema/records.capnp.h"
 #include "tests/test_util.h"
 
 namespace shapedb::storage {
@@ -38,6 +43,49 @@ TEST(StoreTest, FirstOpenCreatesEveryColumnFamilyAndTheMetaRecord) {
   for (int f = 0; f < static_cast<int>(Family::kCount); ++f) {
     EXPECT_NE(std::find(families.begin(), families.end(), kFamilyNames[f]), families.end()) << kFamilyNames[f];
   }
+}
+
+std::string MetaOfVersion(std::uint16_t version) {
+  capnp::MallocMessageBuilder message;
+  auto b = message.initRoot<schema::DatabaseMeta>();
+  b.setSchemaVersion(version);
+  b.setFormat("shapedb");
+  b.setNextMeshId(9);
+  const kj::Array<capnp::word> words = capnp::messageToFlatArray(message);
+  return std::string(reinterpret_cast<const char*>(words.asBytes().begin()), words.asBytes().size());
+}
+
+// A database of an older schema version opens and is marked with the current one, so that
+// older libraries refuse it once this one may have written what they cannot read; a newer
+// one is refused.
+TEST(StoreTest, OpenMarksOlderDatabasesWithTheCurrentSchemaVersionAndRefusesNewerOnes) {
+  TempDir dir;
+  const std::string path = dir.File("db");
+  ASSERT_GE(CurrentSchemaVersion(), 2);
+  {
+    Result<std::unique_ptr<Store>> s = Store::Open(path, {});
+    ASSERT_TRUE(s.ok());
+    Store::Batch b;
+    b.Put(Family::kMeta, kMetaKey, MetaOfVersion(1));
+    ASSERT_TRUE((*s)->Write(b, true).ok());
+    Result<DatabaseMeta> meta = (*s)->ReadMeta(nullptr);
+    ASSERT_TRUE(meta.ok());
+    EXPECT_EQ(meta->schema_version, 1);
+  }
+  {
+    Result<std::unique_ptr<Store>> s = Store::Open(path, {});
+    ASSERT_TRUE(s.ok()) << s.status().ToString();
+    Result<DatabaseMeta> meta = (*s)->ReadMeta(nullptr);
+    ASSERT_TRUE(meta.ok());
+    EXPECT_EQ(meta->schema_version, CurrentSchemaVersion());
+    EXPECT_EQ(meta->next_mesh_id, 9u);  // nothing else changed
+    Store::Batch b;
+    b.Put(Family::kMeta, kMetaKey, MetaOfVersion(static_cast<std::uint16_t>(CurrentSchemaVersion() + 1)));
+    ASSERT_TRUE((*s)->Write(b, true).ok());
+  }
+  const Status refused = Store::Open(path, {}).status();
+  EXPECT_EQ(refused.code(), Status::Code::kNotSupported) << refused.ToString();
+  EXPECT_NE(refused.ToString().find("newer than this library"), std::string::npos) << refused.ToString();
 }
 
 TEST(StoreTest, OpenOptionsAreHonoured) {
@@ -148,7 +196,9 @@ TEST(StoreTest, RListEditsMergeIntoTheStoredListAcrossReopens) {
     EXPECT_NE(orphaned.message().find("no list"), std::string::npos) << orphaned.ToString();
     int scanned = 0;
     ASSERT_OK(s->ForEachRaw(nullptr, Family::kReverse, [&](std::string_view k, std::string_view v) {
-      if (k == key) EXPECT_EQ(DecodeRList(v).value().list, (Entries{{9, 4}, {2, 0}}));
+      if (k == key) {
+        EXPECT_EQ(DecodeRList(v).value().list, (Entries{{9, 4}, {2, 0}}));
+      }
       ++scanned;
       return Status::OK();
     }));
