@@ -116,52 +116,65 @@ Result<MaintainedState*> DatabaseImpl::Maintained() {
       c.predicted.push_back(std::move(d.predicted));
     }
   }
-  for (std::size_t k = 0; k < scales; ++k) {
-    const auto scale = static_cast<std::uint8_t>(k);
-    std::vector<index::RListMaintainer::BulkMesh> bulk;
-    int dim = 0;
-    // Bulk meshes in id order, as LoadAll expects the lists.
-    std::map<MeshId, std::size_t> ordinal;  // classified mesh -> its place in bulk
-    for (const MeshInfo& m : meshes) {
-      if (m.class_name.empty()) continue;
-      SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock b, store_->ReadDescriptor(snap.get(), ms->kind(), scale, m.id));
-      dim = static_cast<int>(b.values.cols());
-      ordinal[m.id] = bulk.size();
-      bulk.push_back({m.id, ms->ClassId(m.class_name), Rows(b.values)});
-    }
-    // The scale's lists by one scan in key order (mesh, then point): point reads would each
-    // fold the list's pending edits separately.
-    std::vector<std::vector<index::RListMaintainer::StoredEntry>> lists(bulk.size() * static_cast<std::size_t>(points));
-    std::vector<char> found(lists.size(), 0);
-    SHAPEDB_RETURN_IF_ERROR(store_->ForEachRawWithPrefix(snap.get(), storage::Family::kReverse, std::string(1, static_cast<char>(scale)),
-                                                         [&](std::string_view key, std::string_view value) -> Status {
-      std::uint8_t s = 0;
-      std::uint64_t id = 0;
-      std::uint32_t p = 0;
-      const auto at = storage::ParseScaleMeshPointKey(key, &s, &id, &p) ? ordinal.find(id) : ordinal.end();
-      if (at == ordinal.end() || p >= static_cast<std::uint32_t>(points)) return Status::OK();  // not a list LoadAll takes
-      Result<storage::RListRecord> r = storage::DecodeRList(value);
-      if (!r.ok()) return r.status().WithContext("R-list of mesh " + std::to_string(id) + " point " + std::to_string(p));
-      const std::size_t i = at->second * static_cast<std::size_t>(points) + p;
-      lists[i] = std::move(r->list);
-      found[i] = 1;
-      return Status::OK();
-    }));
-    for (std::size_t i = 0; i < found.size(); ++i) {
-      if (!found[i]) {
-        return Status::Corruption("R-list of mesh " + std::to_string(bulk[i / static_cast<std::size_t>(points)].mesh) + " point " +
-                                  std::to_string(i % static_cast<std::size_t>(points)) + " is missing");
-      }
-    }
-    engine::DistinctionMetric metric = engine::DistinctionMetric::kDcg;
-    SHAPEDB_ASSIGN_OR_RETURN(metric, engine::ParseMetric(state->metric));
-    index::RListOptions ro;
-    ro.r = static_cast<int>(state->truncation);
-    ro.metric = metric;
-    auto m = std::make_unique<index::RListMaintainer>(std::max(dim, 1), ro);
-    SHAPEDB_RETURN_IF_ERROR(m->LoadAll(std::move(bulk), lists).WithContext("scale index " + std::to_string(k)));
-    ms->scales.push_back(std::move(m));
+  engine::DistinctionMetric metric = engine::DistinctionMetric::kDcg;
+  SHAPEDB_ASSIGN_OR_RETURN(metric, engine::ParseMetric(state->metric));
+  // Bulk meshes in id order, as LoadAll expects the lists; the same at every scale.
+  std::vector<std::pair<MeshId, int>> classified;  // mesh, class id
+  std::map<MeshId, std::size_t> ordinal;           // classified mesh -> its place in bulk
+  for (const MeshInfo& m : meshes) {
+    if (m.class_name.empty()) continue;
+    ordinal[m.id] = classified.size();
+    classified.emplace_back(m.id, ms->ClassId(m.class_name));
   }
+  // The scales are independent (their own descriptors, lists and cover tree): loaded in
+  // parallel.
+  std::vector<std::unique_ptr<index::RListMaintainer>> loaded(scales);
+  std::vector<Status> failures(scales);
+  tbb::parallel_for(std::size_t{0}, scales, [&](std::size_t k) {
+    failures[k] = [&]() -> Status {
+      const auto scale = static_cast<std::uint8_t>(k);
+      std::vector<index::RListMaintainer::BulkMesh> bulk;
+      int dim = 0;
+      for (const auto& [id, class_id] : classified) {
+        SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock b, store_->ReadDescriptor(snap.get(), ms->kind(), scale, id));
+        dim = static_cast<int>(b.values.cols());
+        bulk.push_back({id, class_id, Rows(b.values)});
+      }
+      // The scale's lists by one scan in key order (mesh, then point): point reads would each
+      // fold the list's pending edits separately.
+      std::vector<std::vector<index::RListMaintainer::StoredEntry>> lists(bulk.size() * static_cast<std::size_t>(points));
+      std::vector<char> found(lists.size(), 0);
+      SHAPEDB_RETURN_IF_ERROR(store_->ForEachRawWithPrefix(snap.get(), storage::Family::kReverse, std::string(1, static_cast<char>(scale)),
+                                                           [&](std::string_view key, std::string_view value) -> Status {
+        std::uint8_t s = 0;
+        std::uint64_t id = 0;
+        std::uint32_t p = 0;
+        const auto at = storage::ParseScaleMeshPointKey(key, &s, &id, &p) ? ordinal.find(id) : ordinal.end();
+        if (at == ordinal.end() || p >= static_cast<std::uint32_t>(points)) return Status::OK();  // not a list LoadAll takes
+        Result<storage::RListRecord> r = storage::DecodeRList(value);
+        if (!r.ok()) return r.status().WithContext("R-list of mesh " + std::to_string(id) + " point " + std::to_string(p));
+        const std::size_t i = at->second * static_cast<std::size_t>(points) + p;
+        lists[i] = std::move(r->list);
+        found[i] = 1;
+        return Status::OK();
+      }));
+      for (std::size_t i = 0; i < found.size(); ++i) {
+        if (!found[i]) {
+          return Status::Corruption("R-list of mesh " + std::to_string(bulk[i / static_cast<std::size_t>(points)].mesh) + " point " +
+                                    std::to_string(i % static_cast<std::size_t>(points)) + " is missing");
+        }
+      }
+      index::RListOptions ro;
+      ro.r = static_cast<int>(state->truncation);
+      ro.metric = metric;
+      auto m = std::make_unique<index::RListMaintainer>(std::max(dim, 1), ro);
+      SHAPEDB_RETURN_IF_ERROR(m->LoadAll(std::move(bulk), lists).WithContext("scale index " + std::to_string(k)));
+      loaded[k] = std::move(m);
+      return Status::OK();
+    }();
+  });
+  for (const Status& s : failures) SHAPEDB_RETURN_IF_ERROR(s);
+  for (auto& m : loaded) ms->scales.push_back(std::move(m));
   maintained_ = std::move(ms);
   maintained_load_seconds_ = Since(start);
   return maintained_.get();

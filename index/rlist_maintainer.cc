@@ -287,26 +287,33 @@ Status RListMaintainer::LoadAll(std::vector<BulkMesh> meshes, const std::vector<
   const std::size_t want = std::min(static_cast<std::size_t>(options_.r), meshes_.size() - 1);
   const auto limit = static_cast<std::size_t>(options_.r + options_.spare);
   std::size_t i = 0;
+  std::vector<std::uint64_t> named;  // the list's meshes, sorted to find repeats
   for (const auto& [id, m] : meshes_) {
     for (std::size_t p = 0; p < Rows(m); ++p, ++i) {
       const Label l{id, static_cast<std::uint32_t>(p)};
-      const std::string where = "R-list of mesh " + std::to_string(id) + " point " + std::to_string(p);
-      if (i >= lists.size()) return Status::Corruption(where + " is missing");
+      const auto where = [&] { return "R-list of mesh " + std::to_string(id) + " point " + std::to_string(p); };
+      if (i >= lists.size()) return Status::Corruption(where() + " is missing");
       if (lists[i].size() < want || lists[i].size() > limit) {
-        return Status::Corruption(where + " has " + std::to_string(lists[i].size()) + " entries, not " + std::to_string(want) +
+        return Status::Corruption(where() + " has " + std::to_string(lists[i].size()) + " entries, not " + std::to_string(want) +
                                   " to " + std::to_string(limit));
       }
+      named.clear();
+      for (const auto& entry : lists[i]) named.push_back(entry.first);
+      std::sort(named.begin(), named.end());
+      if (const auto twice = std::adjacent_find(named.begin(), named.end()); twice != named.end()) {
+        return Status::Corruption(where() + " names mesh " + std::to_string(*twice) + " twice");
+      }
       std::vector<MeshNeighbor> list;
-      std::set<std::uint64_t> seen;
+      list.reserve(lists[i].size());
       const float* x = &m.descriptors[p * static_cast<std::size_t>(d_)];
       for (const auto& [mesh, point] : lists[i]) {
         const auto it = meshes_.find(mesh);
-        if (it == meshes_.end() || mesh == id || point >= Rows(it->second) || !seen.insert(mesh).second) {
-          return Status::Corruption(where + " names mesh " + std::to_string(mesh) + " point " + std::to_string(point) +
+        if (it == meshes_.end() || mesh == id || point >= Rows(it->second)) {
+          return Status::Corruption(where() + " names mesh " + std::to_string(mesh) + " point " + std::to_string(point) +
                                     ", which it cannot hold");
         }
         list.push_back({Distance(x, &it->second.descriptors[point * static_cast<std::size_t>(d_)], d_), mesh, point});
-        if (list.size() > 1 && !(list[list.size() - 2] < list.back())) return Status::Corruption(where + " is out of order");
+        if (list.size() > 1 && !(list[list.size() - 2] < list.back())) return Status::Corruption(where() + " is out of order");
       }
       scores_[l] = ComputeScore(l, list);
       SetList(l, std::move(list));

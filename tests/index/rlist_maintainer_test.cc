@@ -276,6 +276,14 @@ TEST(RListMaintainer, LoadRefusesMalformedStoredLists) {
   std::swap(bad[0][0], bad[0][1]);  // out of order
   EXPECT_TRUE(refuses(bad));
   bad = good;
+  bad[0][1] = {bad[0][0].first, bad[0][0].second == 0 ? 1u : 0u};  // one mesh twice
+  {
+    RListMaintainer m(d, o);
+    const Status twice = m.LoadAll(Bulk(meshes, 6), bad);
+    EXPECT_TRUE(twice.IsCorruption());
+    EXPECT_NE(twice.message().find("twice"), std::string::npos) << twice.ToString();
+  }
+  bad = good;
   bad[0].pop_back();  // too short
   EXPECT_TRUE(refuses(bad));
   bad = good;
