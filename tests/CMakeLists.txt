@@ -40,6 +40,8 @@ shapedb_test(engine_tests
   engine/pds/descriptor_distance_test.cc
   engine/pds/pds_test.cc)
 target_link_libraries(engine_tests PRIVATE OpenMeshCore)
+# They compute the bit-defined PDS descriptor distance as the engine does (engine/CMakeLists.txt).
+set_source_files_properties(engine/pds/descriptor_distance_test.cc engine/pds/pds_test.cc PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 
 shapedb_test(storage_tests
   storage/codec_test.cc

@@ -1,8 +1,9 @@
 // The descriptor distance of priority-driven search, defined to the bit so that a vectorized
 // loop, an early exit and a test oracle all agree: squared component differences summed in
 // float in four lanes, lane l taking the components k = l (mod 4) in increasing order, the
-// lanes then added as (l0 + l1) + (l2 + l3). Files that use it are compiled with
-// -ffp-contract=off, so no build contracts the sums into fused multiply-adds.
+// lanes then added as (l0 + l1) + (l2 + l3). Every file that computes it (the engine's and the
+// tests') is compiled with -ffp-contract=off, so no -march contracts the sums into fused
+// multiply-adds.
 #pragma once
 
 #include <cstring>
