@@ -291,7 +291,8 @@ Status RListMaintainer::LoadAll(std::vector<BulkMesh> meshes, const std::vector<
   for (const auto& [id, m] : meshes_) {
     for (std::size_t p = 0; p < Rows(m); ++p, ++i) {
       const Label l{id, static_cast<std::uint32_t>(p)};
-      const auto where = [&] { return "R-list of mesh " + std::to_string(id) + " point " + std::to_string(p); };
+      const std::uint64_t mesh_id = id;  // clang 14 cannot capture a structured binding
+      const auto where = [&] { return "R-list of mesh " + std::to_string(mesh_id) + " point " + std::to_string(p); };
       if (i >= lists.size()) return Status::Corruption(where() + " is missing");
       if (lists[i].size() < want || lists[i].size() > limit) {
         return Status::Corruption(where() + " has " + std::to_string(lists[i].size()) + " entries, not " + std::to_string(want) +
