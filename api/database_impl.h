@@ -101,6 +101,9 @@ struct MaintainedState {
     // write has read or written them: later writes compare against these instead of reading
     // thousands of records back (nullopt: not known, read the store).
     std::vector<std::array<std::optional<std::string>, 3>> stored;
+    // Per scale, the list length the cached RTD encoding was made with (-1: none): an RTD
+    // record changes only with that length or with the first R entries of one of its lists.
+    std::vector<int> rtd_length;
   };
   std::map<MeshId, MeshCache> meshes;
   int ClassId(const std::string& name) { return class_ids.emplace(name, static_cast<int>(class_ids.size())).first->second; }
@@ -110,15 +113,21 @@ struct MaintainedState {
 
 // The records of one mesh at one scale in maintained mode: scores and RTD prefix from the
 // maintainer's lists (NaN scores and no RTD rows when unclassified), features selected by the
-// scores (or by predicted distinction).
+// scores (or by predicted distinction). Without with_rtd the RTD record is left empty (its
+// reads of every list's first R entries are most of the cost) and rtd_length says what it
+// would be made with.
 struct MeshScaleRecords {
   storage::DistinctionRecord dist;
   storage::RtdRecord rtd;
   storage::FeatureRecord features;
+  int rtd_length = 0;
 };
 [[nodiscard]] MeshScaleRecords MaintainedMeshRecords(const index::RListMaintainer& m, MeshId id,
                                                      const MaintainedState::MeshCache& c, std::size_t scale,
-                                                     const storage::DistinctionState& state, int points);
+                                                     const storage::DistinctionState& state, int points, bool with_rtd = true);
+// The number of first-list distances the mesh's RTD record keeps (its last rank).
+[[nodiscard]] int MaintainedRtdLength(const index::RListMaintainer& m, const MaintainedState::MeshCache& c,
+                                      const storage::DistinctionState& state);
 // A descriptor's stored list: its whole maintained list (R to R + R/2 entries).
 [[nodiscard]] storage::RListRecord MaintainedList(const index::RListMaintainer& m, index::Label label, std::uint64_t generation);
 

@@ -49,25 +49,38 @@ storage::RListRecord MaintainedList(const index::RListMaintainer& m, index::Labe
   return r;
 }
 
+namespace {
+
+// Every list of a state has the same length: min(R, classified meshes - 1).
+int ListLength(const index::RListMaintainer& m, const MaintainedState::MeshCache& c, const storage::DistinctionState& state) {
+  const std::size_t others = m.mesh_count() - (c.classified ? 1 : 0);
+  return static_cast<int>(std::min<std::size_t>(others, static_cast<std::size_t>(state.truncation)));
+}
+
+}  // namespace
+
+int MaintainedRtdLength(const index::RListMaintainer& m, const MaintainedState::MeshCache& c, const storage::DistinctionState& state) {
+  // An unclassified mesh has no lists; its ranks are fixed so that its records never depend
+  // on how many classified meshes there are.
+  return c.classified ? std::max(1, ListLength(m, c, state)) : 1;
+}
+
 MeshScaleRecords MaintainedMeshRecords(const index::RListMaintainer& m, MeshId id, const MaintainedState::MeshCache& c,
-                                       std::size_t scale, const storage::DistinctionState& state, int points) {
+                                       std::size_t scale, const storage::DistinctionState& state, int points, bool with_rtd) {
   MeshScaleRecords out;
   out.dist.generation = out.rtd.generation = out.features.generation = state.generation;
   out.dist.likelihood = c.likelihood[scale];
   out.dist.predicted = c.predicted[scale];
-  // Every list of a state has the same length: min(R, classified meshes - 1).
-  const std::size_t others = m.mesh_count() - (c.classified ? 1 : 0);
-  const int length = static_cast<int>(std::min<std::size_t>(others, static_cast<std::size_t>(state.truncation)));
-  // An unclassified mesh has no lists; its ranks are fixed so that its records never depend
-  // on how many classified meshes there are.
-  out.rtd.ranks = engine::RtdRanks(c.classified ? std::max(1, length) : 1);
+  const int length = ListLength(m, c, state);
+  out.rtd_length = MaintainedRtdLength(m, c, state);
+  if (with_rtd) out.rtd.ranks = engine::RtdRanks(out.rtd_length);
   std::vector<double> priority(static_cast<std::size_t>(points));
   for (int p = 0; p < points; ++p) {
     const index::Label l{id, static_cast<std::uint32_t>(p)};
     const float score = c.classified ? static_cast<float>(m.Score(l)) : std::nanf("");
     out.dist.scores.push_back(score);
     priority[static_cast<std::size_t>(p)] = c.classified ? score : c.predicted[scale][static_cast<std::size_t>(p)];
-    if (!c.classified || length == 0) continue;
+    if (!with_rtd || !c.classified || length == 0) continue;
     const std::vector<index::MeshNeighbor>& list = *m.List(l);
     for (int rank : out.rtd.ranks) out.rtd.distances.push_back(static_cast<float>(list[static_cast<std::size_t>(rank - 1)].distance));
   }
@@ -227,13 +240,22 @@ Status DatabaseImpl::PutMaintainedRecords(storage::Store::Batch* batch, Maintain
   tbb::parallel_for(std::size_t{0}, ids.size(), [&](std::size_t i) {
     const MeshId id = ids[i];
     MaintainedState::MeshCache& c = ms->meshes.at(id);  // each task its own mesh
-    const MeshScaleRecords r = MaintainedMeshRecords(*ms->scales[scale], id, c, scale, ms->state, points);
+    if (c.stored.size() <= scale) c.stored.resize(scale + 1);
+    if (c.rtd_length.size() <= scale) c.rtd_length.resize(scale + 1, -1);
+    auto& cached = c.stored[scale];
+    // The RTD record is known unchanged when its cached form was made with the same length
+    // and none of the mesh's lists changed in its first R entries.
+    const auto prefix = changes.prefixes.lower_bound(index::Label{id, 0});
+    const bool rtd_may_change = !cached[1] || (prefix != changes.prefixes.end() && prefix->mesh == id) ||
+                                c.rtd_length[scale] != MaintainedRtdLength(*ms->scales[scale], c, ms->state);
+    const MeshScaleRecords r = MaintainedMeshRecords(*ms->scales[scale], id, c, scale, ms->state, points, rtd_may_change);
     Encoded& e = encoded[i];
     const std::string key = storage::ScaleMeshKey(k, id);
-    if (c.stored.size() <= scale) c.stored.resize(scale + 1);
-    auto& cached = c.stored[scale];
     e.status = changed(storage::Family::kDistinction, key, storage::EncodeDistinction(r.dist), &cached[0], &e.dist);
-    if (e.status.ok()) e.status = changed(storage::Family::kRtd, key, storage::EncodeRtd(r.rtd), &cached[1], &e.rtd);
+    if (e.status.ok() && rtd_may_change) {
+      e.status = changed(storage::Family::kRtd, key, storage::EncodeRtd(r.rtd), &cached[1], &e.rtd);
+      c.rtd_length[scale] = r.rtd_length;
+    }
     if (e.status.ok()) e.status = changed(storage::Family::kFeatures, key, storage::EncodeFeatures(r.features), &cached[2], &e.features);
     for (int p = 0; p < points; ++p) {
       const index::Label l{id, static_cast<std::uint32_t>(p)};

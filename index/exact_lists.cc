@@ -126,7 +126,7 @@ std::vector<std::vector<MeshNeighbor>> ExactMeshListsOf(const std::vector<float>
 }
 
 CrossLists ExactCrossLists(const std::vector<float>& rows, std::uint64_t mesh, const std::vector<MeshRows>& meshes,
-                           int dimension, std::size_t limit) {
+                           int dimension, std::size_t limit, const std::vector<double>* cutoffs) {
   const int d = dimension;
   const double bound = RoundingBound(d);
   const auto q = static_cast<Eigen::Index>(rows.size() / static_cast<std::size_t>(d));
@@ -135,6 +135,7 @@ CrossLists ExactCrossLists(const std::vector<float>& rows, std::uint64_t mesh, c
   const float y_max = q > 0 ? yn.maxCoeff() : 0.0f;
   std::vector<std::size_t> first{0};
   for (const MeshRows& m : meshes) first.push_back(first.back() + m.rows->size() / static_cast<std::size_t>(d));
+  if (cutoffs != nullptr && cutoffs->size() != first.back()) cutoffs = nullptr;  // not one per row: unused
   CrossLists out;
   out.to_new.assign(first.back(), MeshNeighbor{std::numeric_limits<double>::infinity(), mesh, 0});
   if (q == 0) return out;
@@ -142,7 +143,7 @@ CrossLists ExactCrossLists(const std::vector<float>& rows, std::uint64_t mesh, c
   std::vector<MeshNeighbor> found(static_cast<std::size_t>(q) * meshes.size());
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, meshes.size(), 16), [&](const tbb::blocked_range<std::size_t>& range) {
     RowMatrix d2;
-    Eigen::VectorXf xn;
+    Eigen::VectorXf xn, row_lo;
     for (std::size_t m = range.begin(); m != range.end(); ++m) {
       const auto n = static_cast<Eigen::Index>(first[m + 1] - first[m]);
       const Eigen::Map<const RowMatrix> x(meshes[m].rows->data(), n, d);
@@ -152,11 +153,22 @@ CrossLists ExactCrossLists(const std::vector<float>& rows, std::uint64_t mesh, c
       d2.colwise() += xn;
       d2.rowwise() += yn.transpose();
       // Existing row i to the new mesh: its nearest new row (the lower one on ties).
+      row_lo = d2.rowwise().minCoeff();  // vectorized, unlike a loop over each row
       for (Eigen::Index i = 0; i < n; ++i) {
         const float* row = d2.row(i).data();
-        const float lo = *std::min_element(row, row + q);
-        const double band = static_cast<double>(lo) + bound * (static_cast<double>(xn[i]) + y_max);
+        const float lo = row_lo[i];
+        const double slack = bound * (static_cast<double>(xn[i]) + y_max);
         MeshNeighbor best{std::numeric_limits<double>::infinity(), mesh, 0};
+        if (cutoffs != nullptr) {
+          // Every exact squared distance is at least lo - slack / 10 (slack is ten times the
+          // rounding bound); the factor covers the rounding of the squares and of sqrt.
+          const double cut = (*cutoffs)[first[m] + static_cast<std::size_t>(i)];
+          if (static_cast<double>(lo) - slack > cut * cut * (1.0 + 1e-9)) {
+            out.to_new[first[m] + static_cast<std::size_t>(i)] = best;
+            continue;
+          }
+        }
+        const double band = static_cast<double>(lo) + slack;
         for (Eigen::Index j = 0; j < q; ++j) {
           if (static_cast<double>(row[j]) > band) continue;
           const double dist = Distance(x.row(i).data(), y.row(j).data(), d);

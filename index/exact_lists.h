@@ -39,8 +39,11 @@ struct CrossLists {
   std::vector<std::vector<MeshNeighbor>> own;  // per new row: its min(limit, #meshes) nearest meshes
 };
 // `rows` (#Q by d, row-major) are the descriptors of mesh `mesh`, which `meshes` must not hold;
-// both parts equal ExactMeshListsOf's answers (same distances, same ties).
+// both parts equal ExactMeshListsOf's answers (same distances, same ties), except that with
+// `cutoffs` (one distance per existing row, in to_new's order) an existing row whose distance
+// to the new mesh is certainly above its cutoff gets distance +inf in to_new: an insert only
+// needs the rows the new mesh can enter the list of, and measuring the others exactly costs.
 [[nodiscard]] CrossLists ExactCrossLists(const std::vector<float>& rows, std::uint64_t mesh, const std::vector<MeshRows>& meshes,
-                                         int dimension, std::size_t limit);
+                                         int dimension, std::size_t limit, const std::vector<double>* cutoffs = nullptr);
 
 }  // namespace shapedb::index

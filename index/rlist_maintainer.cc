@@ -63,14 +63,24 @@ double RListMaintainer::ComputeScore(Label label, const std::vector<MeshNeighbor
   return engine::ScoreRanks(options_.metric, ranks, class_size_.at(own), options_.r);
 }
 
-void RListMaintainer::SetList(Label label, std::vector<MeshNeighbor> list) {
-  auto it = lists_.find(label);
-  if (it != lists_.end()) {
-    it->second = std::move(list);
-  } else {
-    it = lists_.emplace(label, std::move(list)).first;
+void RListMaintainer::SetList(Label label, MeshEntry* entry, std::vector<MeshNeighbor> list) {
+  entry->lists[label.point] = std::move(list);
+  ListChanged(label, entry);
+}
+
+void RListMaintainer::ListChanged(Label label, MeshEntry* entry) {
+  const double limit = Threshold(entry->lists[label.point]).first;
+  entry->limits[label.point] = limit;
+  (void)tree_->SetWeight(label, limit);  // indexed: lists exist only for indexed descriptors
+}
+
+std::vector<std::pair<Label, RListMaintainer::MeshEntry*>> RListMaintainer::AllLists() {
+  std::vector<std::pair<Label, MeshEntry*>> all;
+  all.reserve(descriptor_count_);
+  for (auto& [id, m] : meshes_) {
+    for (std::size_t p = 0; p < m.lists.size(); ++p) all.emplace_back(Label{id, static_cast<std::uint32_t>(p)}, &m);
   }
-  (void)tree_->SetWeight(label, Threshold(it->second).first);  // indexed: SetList follows Insert
+  return all;
 }
 
 void RListMaintainer::Rescore(int class_id, RListChanges* changes) {
@@ -79,24 +89,34 @@ void RListMaintainer::Rescore(int class_id, RListChanges* changes) {
     for (std::size_t p = 0; p < Rows(m); ++p) changes->scores.insert({id, static_cast<std::uint32_t>(p)});
   }
   for (const Label& l : changes->lists) changes->scores.insert(l);
-  std::vector<std::pair<Label, const std::vector<MeshNeighbor>*>> todo;
+  struct Todo {
+    Label label;
+    const std::vector<MeshNeighbor>* list;
+    double* score;
+  };
+  std::vector<Todo> todo;
   todo.reserve(changes->scores.size());
+  // The labels come in (mesh, point) order: one mesh lookup per run of its points.
+  MeshEntry* entry = nullptr;
+  std::uint64_t entry_id = 0;
   for (auto it = changes->scores.begin(); it != changes->scores.end();) {
-    const auto list = lists_.find(*it);
-    if (list == lists_.end()) {  // a removed mesh's own descriptor
+    if (entry == nullptr || entry_id != it->mesh) {
+      const auto found = meshes_.find(it->mesh);
+      entry = found == meshes_.end() ? nullptr : &found->second;
+      entry_id = it->mesh;
+    }
+    if (entry == nullptr || it->point >= entry->lists.size()) {  // a removed mesh's own descriptor
       it = changes->scores.erase(it);
       continue;
     }
-    todo.emplace_back(*it, &list->second);
-    changes->meshes.insert(it->mesh);
+    if (todo.empty() || todo.back().label.mesh != it->mesh) changes->meshes.insert(it->mesh);
+    todo.push_back({*it, &entry->lists[it->point], &entry->scores[it->point]});
     ++it;
   }
-  // Scores read only the lists and classes: computed in parallel, stored in order.
-  std::vector<double> scores(todo.size());
+  // Scores read only the lists and classes, and each task writes its own: in parallel.
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, todo.size(), 256), [&](const tbb::blocked_range<std::size_t>& range) {
-    for (std::size_t i = range.begin(); i != range.end(); ++i) scores[i] = ComputeScore(todo[i].first, *todo[i].second);
+    for (std::size_t i = range.begin(); i != range.end(); ++i) *todo[i].score = ComputeScore(todo[i].label, *todo[i].list);
   });
-  for (std::size_t i = 0; i < todo.size(); ++i) scores_[todo[i].first] = scores[i];
 }
 
 Status RListMaintainer::Insert(std::uint64_t mesh, int class_id, const std::vector<float>& descriptors,
@@ -118,18 +138,31 @@ Status RListMaintainer::Insert(std::uint64_t mesh, int class_id, const std::vect
   // they are found), each with its distance to the new mesh; it enters if that beats the
   // list's threshold. With the scan, one product also gives the new mesh's own lists: a tree
   // search per descriptor costs nearly as much as a scan here (high intrinsic dimension).
-  std::vector<std::pair<decltype(lists_)::iterator, MeshNeighbor>> candidates;
+  struct Candidate {
+    Label label;
+    MeshEntry* entry;
+    MeshNeighbor nearest;  // the new mesh's nearest descriptor to it
+  };
+  std::vector<Candidate> candidates;
   std::vector<std::vector<MeshNeighbor>> own;
   std::vector<MeshRows> existing;
   existing.reserve(meshes_.size());
-  for (const auto& [id, m] : meshes_) existing.push_back({id, &m.descriptors});
+  std::vector<double> cutoffs;  // every existing descriptor's limit, in (mesh, point) order
+  cutoffs.reserve(descriptor_count_);
+  for (const auto& [id, m] : meshes_) {
+    existing.push_back({id, &m.descriptors});
+    cutoffs.insert(cutoffs.end(), m.limits.begin(), m.limits.end());
+  }
   if (options_.scan_candidates) {
-    CrossLists cross = ExactCrossLists(descriptors, mesh, existing, d_, limit);
-    // lists_ holds exactly the existing descriptors, in the same (mesh, point) order.
-    if (cross.to_new.size() != lists_.size()) return Status::Internal("R-lists and indexed descriptors differ in number");
-    auto list = lists_.begin();
-    for (const MeshNeighbor& e : cross.to_new) {
-      candidates.emplace_back(list++, e);
+    CrossLists cross = ExactCrossLists(descriptors, mesh, existing, d_, limit, &cutoffs);
+    if (cross.to_new.size() != descriptor_count_) return Status::Internal("R-lists and indexed descriptors differ in number");
+    // to_new runs over the existing descriptors in (mesh, point) order; only those within
+    // their limit can take the new mesh.
+    std::size_t i = 0;
+    for (auto& [id, m] : meshes_) {
+      for (std::size_t p = 0; p < m.lists.size(); ++p, ++i) {
+        if (cross.to_new[i].distance <= m.limits[p]) candidates.push_back({{id, static_cast<std::uint32_t>(p)}, &m, cross.to_new[i]});
+      }
     }
     own = std::move(cross.own);
   } else {
@@ -144,14 +177,15 @@ Status RListMaintainer::Insert(std::uint64_t mesh, int class_id, const std::vect
         const double dist = Distance(v, &descriptors[p * static_cast<std::size_t>(d_)], d_);
         if (dist < best.distance) best = {dist, mesh, static_cast<std::uint32_t>(p)};
       }
-      candidates.emplace_back(lists_.find(x), best);
+      candidates.push_back({x, &meshes_.at(x.mesh), best});
     }
     own = ExactMeshListsOf(descriptors, mesh, existing, d_, limit);
   }
 
-  for (const auto& [it, e] : candidates) {
-    const Label& x = it->first;
-    std::vector<MeshNeighbor>& list = it->second;
+  for (const Candidate& c : candidates) {
+    const Label& x = c.label;
+    const MeshNeighbor& e = c.nearest;
+    std::vector<MeshNeighbor>& list = c.entry->lists[x.point];
     if (!(std::pair{e.distance, e.mesh} < Threshold(list))) continue;
     // In place: copying whole lists dominated inserts at R = 128.
     const auto at = std::upper_bound(list.begin(), list.end(), e);
@@ -159,11 +193,14 @@ Status RListMaintainer::Insert(std::uint64_t mesh, int class_id, const std::vect
     if (position < static_cast<std::uint32_t>(options_.r)) out.prefixes.insert(x);
     list.insert(at, e);
     if (list.size() > limit) list.pop_back();
-    (void)tree_->SetWeight(x, Threshold(list).first);
+    ListChanged(x, c.entry);
     out.lists.insert(x);
     out.splices.push_back({x, position, 0, e, static_cast<std::uint32_t>(list.size())});
   }
-  meshes_[mesh] = MeshEntry{class_id, descriptors};
+  MeshEntry& added = meshes_[mesh];
+  added = MeshEntry{class_id, descriptors, std::vector<std::vector<MeshNeighbor>>(rows), std::vector<double>(rows, std::nan("")),
+                    std::vector<double>(rows, kInf)};
+  descriptor_count_ += rows;
   SetClassOf(mesh, class_id);
   ++class_size_[class_id];
   // The new descriptors become searchable, then get their own lists (which exclude them).
@@ -172,7 +209,7 @@ Status RListMaintainer::Insert(std::uint64_t mesh, int class_id, const std::vect
   }
   for (std::size_t j = 0; j < rows; ++j) {
     const Label l{mesh, static_cast<std::uint32_t>(j)};
-    SetList(l, std::move(own[j]));
+    SetList(l, &added, std::move(own[j]));
     out.lists.insert(l);
     out.prefixes.insert(l);
     out.replaced.insert(l);
@@ -188,38 +225,32 @@ Status RListMaintainer::Remove(std::uint64_t mesh, RListChanges* changes) {
   RListChanges& out = changes ? *changes : local;
   const int class_id = found->second.class_id;
   const std::size_t rows = Rows(found->second);
-  for (std::size_t j = 0; j < rows; ++j) {
-    const Label l{mesh, static_cast<std::uint32_t>(j)};
-    SHAPEDB_RETURN_IF_ERROR(tree_->Remove(l));
-    auto it = lists_.find(l);
-    lists_.erase(it);
-    scores_.erase(l);
-  }
+  for (std::size_t j = 0; j < rows; ++j) SHAPEDB_RETURN_IF_ERROR(tree_->Remove({mesh, static_cast<std::uint32_t>(j)}));
+  descriptor_count_ -= rows;
   meshes_.erase(found);
   SetClassOf(mesh, -1);
   if (--class_size_[class_id] == 0) class_size_.erase(class_id);
   // The lists that hold the mesh, by one pass over all lists: an inverted index mesh ->
   // dependents cost more memory than the lists themselves (22 million set nodes per scale at
   // R = 128 on the PSB training set) to save a pass of a few tens of milliseconds.
-  std::vector<decltype(lists_)::iterator> all;
-  all.reserve(lists_.size());
-  for (auto it = lists_.begin(); it != lists_.end(); ++it) all.push_back(it);
+  const auto all = AllLists();
   std::vector<char> holds(all.size(), 0);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, all.size(), 1024), [&](const tbb::blocked_range<std::size_t>& range) {
     for (std::size_t i = range.begin(); i != range.end(); ++i) {
-      const std::vector<MeshNeighbor>& list = all[i]->second;
+      const std::vector<MeshNeighbor>& list = all[i].second->lists[all[i].first.point];
       holds[i] = std::any_of(list.begin(), list.end(), [&](const MeshNeighbor& e) { return e.mesh == mesh; }) ? 1 : 0;
     }
   });
-  std::vector<decltype(lists_)::iterator> dependents;
+  std::vector<std::pair<Label, MeshEntry*>> dependents;
   for (std::size_t i = 0; i < all.size(); ++i) {
     if (holds[i]) dependents.push_back(all[i]);
   }
   const auto limit = static_cast<std::size_t>(options_.r + options_.spare);
   const std::size_t others = meshes_.size() - 1;  // for a dependent: every mesh but its own
   for (const auto& dependent : dependents) {
-    const Label& x = dependent->first;
-    std::vector<MeshNeighbor>& list = dependent->second;
+    const Label& x = dependent.first;
+    MeshEntry& owner = *dependent.second;
+    std::vector<MeshNeighbor>& list = owner.lists[x.point];
     const auto at = std::find_if(list.begin(), list.end(), [&](const MeshNeighbor& e) { return e.mesh == mesh; });
     const auto position = static_cast<std::uint32_t>(at - list.begin());
     if (position < static_cast<std::uint32_t>(options_.r)) out.prefixes.insert(x);
@@ -227,10 +258,10 @@ Status RListMaintainer::Remove(std::uint64_t mesh, RListChanges* changes) {
     out.splices.push_back({x, position, 1, std::nullopt, static_cast<std::uint32_t>(list.size())});
     if (static_cast<int>(list.size()) < options_.r && list.size() < others) {
       // The spare entries are used up: search again.
-      SetList(x, tree_->NearestMeshes(&meshes_.at(x.mesh).descriptors[x.point * static_cast<std::size_t>(d_)], limit, x.mesh, nullptr));
+      SetList(x, &owner, tree_->NearestMeshes(&owner.descriptors[x.point * static_cast<std::size_t>(d_)], limit, x.mesh, nullptr));
       out.replaced.insert(x);
     } else {
-      (void)tree_->SetWeight(x, Threshold(list).first);
+      ListChanged(x, &owner);
     }
     out.lists.insert(x);
   }
@@ -250,9 +281,13 @@ Status RListMaintainer::IndexAll(std::vector<BulkMesh> meshes) {
       return Status::InvalidArgument("descriptors of mesh " + std::to_string(m.mesh) + " have a non-finite component");
     }
     SetClassOf(m.mesh, m.class_id);
-    if (!meshes_.emplace(m.mesh, MeshEntry{m.class_id, std::move(m.descriptors)}).second) {
+    const std::size_t rows = m.descriptors.size() / static_cast<std::size_t>(d_);
+    MeshEntry entry{m.class_id, std::move(m.descriptors), std::vector<std::vector<MeshNeighbor>>(rows),
+                    std::vector<double>(rows, std::nan("")), std::vector<double>(rows, kInf)};
+    if (!meshes_.emplace(m.mesh, std::move(entry)).second) {
       return Status::InvalidArgument("mesh " + std::to_string(m.mesh) + " is given twice");
     }
+    descriptor_count_ += rows;
     ++class_size_[m.class_id];
   }
   for (const auto& [id, m] : meshes_) {
@@ -271,11 +306,11 @@ Status RListMaintainer::BuildAll(std::vector<BulkMesh> meshes) {
   std::vector<std::vector<MeshNeighbor>> lists =
       ExactMeshLists(rows, d_, static_cast<std::size_t>(options_.r + options_.spare));
   std::size_t i = 0;
-  for (const auto& [id, m] : meshes_) {
+  for (auto& [id, m] : meshes_) {
     for (std::size_t p = 0; p < Rows(m); ++p, ++i) {
       const Label l{id, static_cast<std::uint32_t>(p)};
-      scores_[l] = ComputeScore(l, lists[i]);
-      SetList(l, std::move(lists[i]));
+      m.scores[p] = ComputeScore(l, lists[i]);
+      SetList(l, &m, std::move(lists[i]));
     }
   }
   return Status::OK();
@@ -288,7 +323,7 @@ Status RListMaintainer::LoadAll(std::vector<BulkMesh> meshes, const std::vector<
   const auto limit = static_cast<std::size_t>(options_.r + options_.spare);
   std::size_t i = 0;
   std::vector<std::uint64_t> named;  // the list's meshes, sorted to find repeats
-  for (const auto& [id, m] : meshes_) {
+  for (auto& [id, m] : meshes_) {
     for (std::size_t p = 0; p < Rows(m); ++p, ++i) {
       const Label l{id, static_cast<std::uint32_t>(p)};
       const std::uint64_t mesh_id = id;  // clang 14 cannot capture a structured binding
@@ -316,8 +351,8 @@ Status RListMaintainer::LoadAll(std::vector<BulkMesh> meshes, const std::vector<
         list.push_back({Distance(x, &it->second.descriptors[point * static_cast<std::size_t>(d_)], d_), mesh, point});
         if (list.size() > 1 && !(list[list.size() - 2] < list.back())) return Status::Corruption(where() + " is out of order");
       }
-      scores_[l] = ComputeScore(l, list);
-      SetList(l, std::move(list));
+      m.scores[p] = ComputeScore(l, list);
+      SetList(l, &m, std::move(list));
     }
   }
   if (i != lists.size()) return Status::Corruption("more R-lists than descriptors");
@@ -325,21 +360,25 @@ Status RListMaintainer::LoadAll(std::vector<BulkMesh> meshes, const std::vector<
 }
 
 const std::vector<MeshNeighbor>* RListMaintainer::List(Label label) const {
-  const auto it = lists_.find(label);
-  return it == lists_.end() ? nullptr : &it->second;
+  const auto it = meshes_.find(label.mesh);
+  return it == meshes_.end() || label.point >= it->second.lists.size() ? nullptr : &it->second.lists[label.point];
 }
 
 double RListMaintainer::Score(Label label) const {
-  const auto it = scores_.find(label);
-  return it == scores_.end() ? std::nan("") : it->second;
+  const auto it = meshes_.find(label.mesh);
+  return it == meshes_.end() || label.point >= it->second.scores.size() ? std::nan("") : it->second.scores[label.point];
 }
 
 RListMaintainer::Snapshot RListMaintainer::Export() const {
   Snapshot s;
-  for (const auto& [label, list] : lists_) {
-    s.lists[label].assign(list.begin(), list.begin() + static_cast<std::ptrdiff_t>(std::min(list.size(), static_cast<std::size_t>(options_.r))));
+  for (const auto& [id, m] : meshes_) {
+    for (std::size_t p = 0; p < m.lists.size(); ++p) {
+      const Label l{id, static_cast<std::uint32_t>(p)};
+      const std::vector<MeshNeighbor>& list = m.lists[p];
+      s.lists[l].assign(list.begin(), list.begin() + static_cast<std::ptrdiff_t>(std::min(list.size(), static_cast<std::size_t>(options_.r))));
+      s.scores[l] = m.scores[p];
+    }
   }
-  s.scores = scores_;
   return s;
 }
 

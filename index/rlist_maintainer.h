@@ -90,7 +90,7 @@ class RListMaintainer {
   // meshes when fewer) and its score; null / NaN when it is not indexed.
   [[nodiscard]] const std::vector<MeshNeighbor>* List(Label label) const;
   [[nodiscard]] double Score(Label label) const;
-  [[nodiscard]] std::size_t descriptor_count() const { return lists_.size(); }
+  [[nodiscard]] std::size_t descriptor_count() const { return descriptor_count_; }
   [[nodiscard]] std::size_t mesh_count() const { return meshes_.size(); }
   [[nodiscard]] const RListOptions& options() const { return options_; }
 
@@ -104,19 +104,30 @@ class RListMaintainer {
   [[nodiscard]] Snapshot FromScratch() const;
 
  private:
+  // A mesh with its descriptors' lists and scores, by point: an insert or remove visits
+  // every list and rescores tens of thousands, so they live beside their mesh instead of in
+  // one map over all descriptors (whose node walks and lookups cost a third of a write).
   struct MeshEntry {
     int class_id = -1;
-    std::vector<float> descriptors;  // #P by d
+    std::vector<float> descriptors;               // #P by d
+    std::vector<std::vector<MeshNeighbor>> lists;  // #P
+    std::vector<double> scores;                    // #P
+    std::vector<double> limits;                    // #P: Threshold(list).distance, what an insert
+                                                   // reads for every descriptor before its list
   };
   [[nodiscard]] std::size_t Rows(const MeshEntry& m) const { return m.descriptors.size() / static_cast<std::size_t>(d_); }
   // The list's threshold: (distance, mesh) of its last entry, or +inf while it is short.
   [[nodiscard]] std::pair<double, std::uint64_t> Threshold(const std::vector<MeshNeighbor>& list) const;
-  void SetList(Label label, std::vector<MeshNeighbor> list);
+  void SetList(Label label, MeshEntry* entry, std::vector<MeshNeighbor> list);
+  // After the list of label (of entry) changed: its limit and its weight in the tree.
+  void ListChanged(Label label, MeshEntry* entry);
   [[nodiscard]] double ComputeScore(Label label, const std::vector<MeshNeighbor>& list) const;
   // Distance from a descriptor to a mesh's nearest descriptor, and which one (lower point on ties).
   [[nodiscard]] MeshNeighbor MeshDistance(const float* x, std::uint64_t mesh) const;
   // Rescores every descriptor of class_id (none for -1) and of every list in changes->lists.
   void Rescore(int class_id, RListChanges* changes);
+  // Every indexed descriptor's label and list, in (mesh, point) order.
+  [[nodiscard]] std::vector<std::pair<Label, MeshEntry*>> AllLists();
   // Indexes bulk meshes (the first step of BuildAll and LoadAll).
   Status IndexAll(std::vector<BulkMesh> meshes);
 
@@ -134,8 +145,7 @@ class RListMaintainer {
   void SetClassOf(std::uint64_t mesh, int class_id);  // class_id -1: forget it
   std::vector<int> dense_class_;  // by id, -1 where none
   std::map<int, int> class_size_;
-  std::map<Label, std::vector<MeshNeighbor>> lists_;
-  std::map<Label, double> scores_;
+  std::size_t descriptor_count_ = 0;
 };
 
 }  // namespace shapedb::index

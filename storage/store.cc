@@ -5,6 +5,7 @@
 
 #include <rocksdb/db.h>
 #include <rocksdb/options.h>
+#include <rocksdb/perf_level.h>
 #include <rocksdb/slice.h>
 #include <rocksdb/table.h>
 #include <rocksdb/write_batch.h>
@@ -397,6 +398,9 @@ Status Store::Write(const Batch& batch, bool sync) {
   }
   rocksdb::WriteOptions wo;
   wo.sync = sync;
+  // RocksDB counts every key comparison of a write in thread-local perf counters unless told
+  // not to; nothing here reads them, and a maintained write inserts 10^5 keys.
+  rocksdb::SetPerfLevel(rocksdb::PerfLevel::kDisable);
   std::lock_guard<std::mutex> lock(write_mu_);
   SHAPEDB_RETURN_IF_ERROR(write_error_);
   Status s = FromRocks(db_->Write(wo, &wb), path_);

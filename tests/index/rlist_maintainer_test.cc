@@ -213,6 +213,49 @@ TEST(ExactMeshLists, CrossListsEqualBothDirectionsOfExactMeshListsOf) {
   }
 }
 
+// With cutoffs, every existing row within its cutoff (at it included, and an infinite one)
+// gets exactly the same nearest new row as without; a row beyond it gets that or +inf, and
+// most rows far beyond theirs get +inf. Cutoffs at the exact distances test the margin.
+TEST(ExactMeshLists, CrossListsWithCutoffsAreExactWithinThem) {
+  for (int d : {3, 51}) {
+    const std::vector<MeshData> meshes = MakeMeshes(static_cast<std::uint64_t>(d) + 11, 20, 9, d, 3);
+    const std::vector<float>& fresh = meshes.back().descriptors;
+    const std::uint64_t fresh_id = meshes.size();
+    std::vector<MeshRows> existing;
+    for (std::size_t i = 0; i + 1 < meshes.size(); ++i) existing.push_back({i + 1, &meshes[i].descriptors});
+    const CrossLists plain = ExactCrossLists(fresh, fresh_id, existing, d, 5);
+    engine::Rng rng(static_cast<std::uint64_t>(d));
+    std::vector<double> cutoffs;
+    for (std::size_t i = 0; i < plain.to_new.size(); ++i) {
+      const double exact = plain.to_new[i].distance;
+      switch (i % 4) {
+        case 0: cutoffs.push_back(exact); break;  // exactly at it
+        case 1: cutoffs.push_back(std::numeric_limits<double>::infinity()); break;
+        case 2: cutoffs.push_back(exact * rng.Uniform(1.0, 2.0)); break;  // above it
+        default: cutoffs.push_back(exact * rng.Uniform(0.0, 0.5)); break;  // far below it
+      }
+    }
+    const CrossLists cut = ExactCrossLists(fresh, fresh_id, existing, d, 5, &cutoffs);
+    ASSERT_EQ(cut.own, plain.own);
+    ASSERT_EQ(cut.to_new.size(), plain.to_new.size());
+    std::size_t skipped = 0, beyond = 0;
+    for (std::size_t i = 0; i < plain.to_new.size(); ++i) {
+      if (plain.to_new[i].distance <= cutoffs[i]) {
+        ASSERT_EQ(cut.to_new[i], plain.to_new[i]) << "d " << d << " row " << i;
+        continue;
+      }
+      ++beyond;
+      if (cut.to_new[i].distance == std::numeric_limits<double>::infinity()) {
+        ++skipped;
+      } else {
+        ASSERT_EQ(cut.to_new[i], plain.to_new[i]) << "d " << d << " row " << i;
+      }
+    }
+    EXPECT_GT(beyond, 0u);
+    EXPECT_GT(skipped, beyond / 2) << "d " << d;
+  }
+}
+
 TEST(RListMaintainer, BulkBuildAndStoredLoadEqualFromScratchAndStayExact) {
   const int d = 5;
   const std::vector<MeshData> meshes = MakeMeshes(17, 36, 7, d, 4);
