@@ -101,8 +101,11 @@ struct MaintainedState {
     // write has read or written them: later writes compare against these instead of reading
     // thousands of records back (nullopt: not known, read the store).
     std::vector<std::array<std::optional<std::string>, 3>> stored;
-    // Per scale, the list length the cached RTD encoding was made with (-1: none): an RTD
-    // record changes only with that length or with the first R entries of one of its lists.
+    // Per scale, the RTD distances (#P by ranks) of the cached RTD encoding and the last rank
+    // they were made with (-1: none). A row changes only with the first R entries of its
+    // list, so a write recomputes only those rows: reading every list's ranks of every
+    // touched mesh was most of the time of computing its records.
+    std::vector<std::vector<float>> rtd_rows;
     std::vector<int> rtd_length;
   };
   std::map<MeshId, MeshCache> meshes;
@@ -113,9 +116,8 @@ struct MaintainedState {
 
 // The records of one mesh at one scale in maintained mode: scores and RTD prefix from the
 // maintainer's lists (NaN scores and no RTD rows when unclassified), features selected by the
-// scores (or by predicted distinction). Without with_rtd the RTD record is left empty (its
-// reads of every list's first R entries are most of the cost) and rtd_length says what it
-// would be made with.
+// scores (or by predicted distinction). Without with_rtd the RTD record is left empty and
+// rtd_length says what it would be made with.
 struct MeshScaleRecords {
   storage::DistinctionRecord dist;
   storage::RtdRecord rtd;
@@ -125,7 +127,10 @@ struct MeshScaleRecords {
 [[nodiscard]] MeshScaleRecords MaintainedMeshRecords(const index::RListMaintainer& m, MeshId id,
                                                      const MaintainedState::MeshCache& c, std::size_t scale,
                                                      const storage::DistinctionState& state, int points, bool with_rtd = true);
-// The number of first-list distances the mesh's RTD record keeps (its last rank).
+// Every list of a state has the same length: min(R, classified meshes - 1).
+[[nodiscard]] int MaintainedListLength(const index::RListMaintainer& m, const MaintainedState::MeshCache& c,
+                                       const storage::DistinctionState& state);
+// The last rank of the mesh's RTD record.
 [[nodiscard]] int MaintainedRtdLength(const index::RListMaintainer& m, const MaintainedState::MeshCache& c,
                                       const storage::DistinctionState& state);
 // A descriptor's stored list: its whole maintained list (R to R + R/2 entries).

@@ -49,20 +49,15 @@ storage::RListRecord MaintainedList(const index::RListMaintainer& m, index::Labe
   return r;
 }
 
-namespace {
-
-// Every list of a state has the same length: min(R, classified meshes - 1).
-int ListLength(const index::RListMaintainer& m, const MaintainedState::MeshCache& c, const storage::DistinctionState& state) {
+int MaintainedListLength(const index::RListMaintainer& m, const MaintainedState::MeshCache& c, const storage::DistinctionState& state) {
   const std::size_t others = m.mesh_count() - (c.classified ? 1 : 0);
   return static_cast<int>(std::min<std::size_t>(others, static_cast<std::size_t>(state.truncation)));
 }
 
-}  // namespace
-
 int MaintainedRtdLength(const index::RListMaintainer& m, const MaintainedState::MeshCache& c, const storage::DistinctionState& state) {
   // An unclassified mesh has no lists; its ranks are fixed so that its records never depend
   // on how many classified meshes there are.
-  return c.classified ? std::max(1, ListLength(m, c, state)) : 1;
+  return c.classified ? std::max(1, MaintainedListLength(m, c, state)) : 1;
 }
 
 MeshScaleRecords MaintainedMeshRecords(const index::RListMaintainer& m, MeshId id, const MaintainedState::MeshCache& c,
@@ -71,7 +66,7 @@ MeshScaleRecords MaintainedMeshRecords(const index::RListMaintainer& m, MeshId i
   out.dist.generation = out.rtd.generation = out.features.generation = state.generation;
   out.dist.likelihood = c.likelihood[scale];
   out.dist.predicted = c.predicted[scale];
-  const int length = ListLength(m, c, state);
+  const int length = MaintainedListLength(m, c, state);
   out.rtd_length = MaintainedRtdLength(m, c, state);
   if (with_rtd) out.rtd.ranks = engine::RtdRanks(out.rtd_length);
   std::vector<double> priority(static_cast<std::size_t>(points));
@@ -242,20 +237,40 @@ Status DatabaseImpl::PutMaintainedRecords(storage::Store::Batch* batch, Maintain
     MaintainedState::MeshCache& c = ms->meshes.at(id);  // each task its own mesh
     if (c.stored.size() <= scale) c.stored.resize(scale + 1);
     if (c.rtd_length.size() <= scale) c.rtd_length.resize(scale + 1, -1);
+    if (c.rtd_rows.size() <= scale) c.rtd_rows.resize(scale + 1);
     auto& cached = c.stored[scale];
-    // The RTD record is known unchanged when its cached form was made with the same length
-    // and none of the mesh's lists changed in its first R entries.
-    const auto prefix = changes.prefixes.lower_bound(index::Label{id, 0});
-    const bool rtd_may_change = !cached[1] || (prefix != changes.prefixes.end() && prefix->mesh == id) ||
-                                c.rtd_length[scale] != MaintainedRtdLength(*ms->scales[scale], c, ms->state);
-    const MeshScaleRecords r = MaintainedMeshRecords(*ms->scales[scale], id, c, scale, ms->state, points, rtd_may_change);
+    const index::RListMaintainer& m = *ms->scales[scale];
+    MeshScaleRecords r = MaintainedMeshRecords(m, id, c, scale, ms->state, points, /*with_rtd=*/false);
+    // The RTD rows, as MaintainedMeshRecords makes them: from the cache where the encoding
+    // it mirrors is known and the length is the same, refreshing the rows whose first R
+    // entries changed; all of them otherwise.
+    r.rtd.ranks = engine::RtdRanks(r.rtd_length);
+    std::vector<float>& rows = c.rtd_rows[scale];
+    const std::size_t width = r.rtd.ranks.size();
+    const auto refresh = [&](std::uint32_t p) {
+      const std::vector<index::MeshNeighbor>& list = *m.List({id, p});
+      for (std::size_t j = 0; j < width; ++j) {
+        rows[p * width + j] = static_cast<float>(list[static_cast<std::size_t>(r.rtd.ranks[j] - 1)].distance);
+      }
+    };
+    if (c.classified && MaintainedListLength(m, c, ms->state) > 0) {
+      if (cached[1] && c.rtd_length[scale] == r.rtd_length && rows.size() == static_cast<std::size_t>(points) * width) {
+        for (auto it = changes.prefixes.lower_bound(index::Label{id, 0}); it != changes.prefixes.end() && it->mesh == id; ++it) {
+          if (it->point < static_cast<std::uint32_t>(points)) refresh(it->point);
+        }
+      } else {
+        rows.assign(static_cast<std::size_t>(points) * width, 0.0f);
+        for (int p = 0; p < points; ++p) refresh(static_cast<std::uint32_t>(p));
+      }
+      r.rtd.distances = rows;
+    } else {
+      rows.clear();
+    }
+    c.rtd_length[scale] = r.rtd_length;
     Encoded& e = encoded[i];
     const std::string key = storage::ScaleMeshKey(k, id);
     e.status = changed(storage::Family::kDistinction, key, storage::EncodeDistinction(r.dist), &cached[0], &e.dist);
-    if (e.status.ok() && rtd_may_change) {
-      e.status = changed(storage::Family::kRtd, key, storage::EncodeRtd(r.rtd), &cached[1], &e.rtd);
-      c.rtd_length[scale] = r.rtd_length;
-    }
+    if (e.status.ok()) e.status = changed(storage::Family::kRtd, key, storage::EncodeRtd(r.rtd), &cached[1], &e.rtd);
     if (e.status.ok()) e.status = changed(storage::Family::kFeatures, key, storage::EncodeFeatures(r.features), &cached[2], &e.features);
     for (int p = 0; p < points; ++p) {
       const index::Label l{id, static_cast<std::uint32_t>(p)};

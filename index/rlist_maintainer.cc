@@ -88,7 +88,15 @@ void RListMaintainer::Rescore(int class_id, RListChanges* changes) {
     if (m.class_id != class_id) continue;
     for (std::size_t p = 0; p < Rows(m); ++p) changes->scores.insert({id, static_cast<std::uint32_t>(p)});
   }
-  for (const Label& l : changes->lists) changes->scores.insert(l);
+  // A score reads a list's first R entries only: a list that changed beyond them (in its
+  // spare entries) keeps its score, unless its class changed size (rescored above).
+  for (const Label& l : changes->prefixes) changes->scores.insert(l);
+  // Its owner still has a list to write.
+  std::optional<std::uint64_t> last;
+  for (const Label& l : changes->lists) {
+    if (l.mesh != last && meshes_.contains(l.mesh)) changes->meshes.insert(l.mesh);
+    last = l.mesh;
+  }
   struct Todo {
     Label label;
     const std::vector<MeshNeighbor>* list;

@@ -5,7 +5,7 @@
 // Internally a list holds the exact first L meshes for some R <= L <= R + spare (or all of
 // them when fewer exist); a removal that leaves fewer than R searches the cover tree again.
 // Inserting or removing a classified mesh updates exactly the lists it enters or leaves, and
-// rescored every descriptor whose class changed size; the result always equals a computation
+// rescores those whose first R entries changed and every descriptor whose class changed size; the result always equals a computation
 // from scratch on the same descriptors (RListMaintainer::FromScratch, the oracle).
 #pragma once
 
@@ -37,8 +37,9 @@ struct RListOptions {
 struct RListChanges {
   std::set<Label> lists;   // descriptors whose list changed, spare entries included (and the new mesh's own)
   std::set<Label> prefixes;  // of those, the ones whose first R entries (the R-list proper) changed
-  std::set<Label> scores;  // descriptors whose score changed or was rescored
-  std::set<std::uint64_t> meshes;  // meshes owning any of them (their selections may change)
+  std::set<Label> scores;  // descriptors whose score may have changed and was recomputed: the
+                           // prefixes, and every descriptor of a class that changed size
+  std::set<std::uint64_t> meshes;  // meshes owning any of these (selections and lists to write)
   // How the lists changed, so that a store can write small edits instead of whole lists: a
   // list in `replaced` got new contents wholesale (a new mesh's own list, or a search again);
   // every other list in `lists` became what applying its splices, in order, to its previous
