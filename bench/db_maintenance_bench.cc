@@ -7,7 +7,9 @@
 // the database's descriptors whose stored R-list the insert changed, and the distinction
 // records it rewrote. The held-back meshes are inserted again at the end (with new ids).
 //
-//   build/bench/bench_db_maintenance --db DB [--held 50] [--seed 2006]
+// With --each 1 every insert and remove is printed too (seconds; in memory, records, store).
+//
+//   build/bench/bench_db_maintenance --db DB [--held 50] [--seed 2006] [--each 0|1]
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -30,11 +32,13 @@ int main(int argc, char** argv) {
   std::string path = ".data/psb-maintained.db";
   int held = 50;
   std::uint64_t seed = 2006;
+  bool each = false;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i];
     if (a == "--db") path = argv[i + 1];
     if (a == "--held") held = std::stoi(argv[i + 1]);
     if (a == "--seed") seed = std::stoull(argv[i + 1]);
+    if (a == "--each") each = std::string(argv[i + 1]) != "0";
   }
   shapedb::Options o;
   o.create_if_missing = false;
@@ -101,6 +105,11 @@ int main(int argc, char** argv) {
     rem_maintain.push_back(r.maintain_seconds);
     rem_encode.push_back(r.records_seconds);
     rem_commit.push_back(r.commit_seconds);
+    if (each) {
+      std::printf("  %-12s insert %.3f s (%.3f + %.3f + %.3f), lists changed %.2f%%, %.1f MB; remove %.3f s (%.3f + %.3f + %.3f)\n",
+                  h.name.c_str(), w.seconds, w.maintain_seconds, w.records_seconds, w.commit_seconds, changed.back(), mbytes.back(),
+                  r.seconds, r.maintain_seconds, r.records_seconds, r.commit_seconds);
+    }
     std::fflush(stdout);
   }
   std::printf("insert: median %.3f s, p90 %.3f s; R-lists changed median %.2f%%, p90 %.2f%% of the other meshes' descriptors; "
