@@ -55,7 +55,9 @@ MeshNeighbor RListMaintainer::MeshDistance(const float* x, std::uint64_t mesh) c
 
 double RListMaintainer::ComputeScore(Label label, const std::vector<MeshNeighbor>& list) const {
   const int own = ClassOf(label.mesh);
-  std::vector<int> ranks;
+  // Reused per thread: tens of thousands of scores per write, each would grow its own.
+  thread_local std::vector<int> ranks;
+  ranks.clear();
   const std::size_t n = std::min(list.size(), static_cast<std::size_t>(options_.r));
   for (std::size_t i = 0; i < n; ++i) {
     if (ClassOf(list[i].mesh) == own) ranks.push_back(static_cast<int>(i) + 1);
@@ -71,7 +73,8 @@ void RListMaintainer::SetList(Label label, MeshEntry* entry, std::vector<MeshNei
 void RListMaintainer::ListChanged(Label label, MeshEntry* entry) {
   const double limit = Threshold(entry->lists[label.point]).first;
   entry->limits[label.point] = limit;
-  (void)tree_->SetWeight(label, limit);  // indexed: lists exist only for indexed descriptors
+  // Only the reverse-range search reads the tree's weights; a scan reads the limits.
+  if (!options_.scan_candidates) (void)tree_->SetWeight(label, limit);  // indexed: lists exist only for indexed descriptors
 }
 
 std::vector<std::pair<Label, RListMaintainer::MeshEntry*>> RListMaintainer::AllLists() {

@@ -120,7 +120,8 @@ class RListMaintainer {
   // The list's threshold: (distance, mesh) of its last entry, or +inf while it is short.
   [[nodiscard]] std::pair<double, std::uint64_t> Threshold(const std::vector<MeshNeighbor>& list) const;
   void SetList(Label label, MeshEntry* entry, std::vector<MeshNeighbor> list);
-  // After the list of label (of entry) changed: its limit and its weight in the tree.
+  // After the list of label (of entry) changed: its limit, and its weight in the tree when
+  // inserts search the tree (scan_candidates false).
   void ListChanged(Label label, MeshEntry* entry);
   [[nodiscard]] double ComputeScore(Label label, const std::vector<MeshNeighbor>& list) const;
   // Distance from a descriptor to a mesh's nearest descriptor, and which one (lower point on ties).
