@@ -80,9 +80,6 @@ std::optional<PdsVariant> ParsePds(std::string_view method) {
         if (v.fast_features < 1) return std::nullopt;
       }
       rest = rest.substr(5 + used);
-    } else if (rest.rfind("-soft", 0) == 0) {
-      v.soft = true;
-      rest = rest.substr(5);
     } else if (rest.rfind("-scale1", 0) == 0) {
       v.scale_only = 1.0;
       rest = rest.substr(7);

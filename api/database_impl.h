@@ -143,13 +143,12 @@ struct PdsVariant {
   double scale_only = 0;   // > 0: match only at this scale (otherwise every scale, costs summed)
   int fast_features = 0;   // > 0: query with only this many of its features per scale, the most
                            // distinctive by predicted distinction (fast mode, §7)
-  bool soft = false;       // incomplete scales cost the query's worst complete match there plus
-                           // their partial cost, instead of ranking after every complete target
   int max_features = -1;   // >= 0: reselect each target's features from its stored scores with
                            // this cap (0: as many as the spacing allows); -1: the stored selection
 };
 
-// Leave-one-out PDS distances among meshes: row q ranks the others complete-first by cost.
+// Leave-one-out PDS distances among meshes: row q holds each other mesh's position (1 = best)
+// in q's ranked list, as Database::Query orders it (engine/pds/ranking.h); the diagonal is 0.
 [[nodiscard]] Result<std::vector<float>> PdsDistanceMatrix(const PdsIndex& index, const std::vector<MeshId>& meshes,
                                                            const PdsVariant& variant);
 

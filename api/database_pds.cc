@@ -7,6 +7,7 @@
 
 #include "api/database_impl.h"
 #include "engine/distinction/selection.h"
+#include "engine/pds/ranking.h"
 #include "engine/pds/search.h"
 
 namespace shapedb {
@@ -173,13 +174,12 @@ Result<std::vector<float>> PdsDistanceMatrix(const PdsIndex& index, const std::v
       }
     }
   }
-  // Per query, per target: complete scales and summed cost; ranks complete-first.
-  std::vector<Status> failures(n);
+  // Per query, every target's tally over the scales. Row q holds each target's position in q's
+  // ranked list (1 = best; engine/pds/ranking.h) rather than a cost, since the order is
+  // lexicographic and float costs of 1e8 would not keep it.
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1), [&](const tbb::blocked_range<std::size_t>& range) {
     for (std::size_t qi = range.begin(); qi != range.end(); ++qi) {
-      std::vector<int> complete(n, 0);
-      std::vector<double> cost(n, 0.0);
-      std::vector<double> soft(n, 0.0);
+      std::vector<engine::TargetTally> tallies(n);
       for (std::size_t k : scales) {
         std::vector<const engine::PdsFeatures*> targets;
         std::vector<std::size_t> which;
@@ -201,29 +201,15 @@ Result<std::vector<float>> PdsDistanceMatrix(const PdsIndex& index, const std::v
           query = &fast;
         }
         const std::vector<engine::TargetMatch> r = engine::PriorityDrivenSearch(*query, targets, p);
-        double worst = 0;
-        for (const engine::TargetMatch& m : r) {
-          if (m.complete) worst = std::max(worst, m.cost);
-        }
-        for (std::size_t i = 0; i < r.size(); ++i) {
-          complete[which[i]] += r[i].complete ? 1 : 0;
-          cost[which[i]] += r[i].cost;  // of the complete match, or of the best partial one
-          soft[which[i]] += r[i].complete ? r[i].cost : worst + r[i].cost;
-        }
+        for (std::size_t i = 0; i < r.size(); ++i) engine::AddToTally(r[i], &tallies[which[i]]);
       }
-      // Distances that order targets by (complete scales desc, summed cost asc): each scale
-      // without a complete match adds a step larger than any summed cost.
-      double max_cost = 0;
-      for (std::size_t t = 0; t < n; ++t) max_cost = std::max(max_cost, cost[t]);
-      const double step = max_cost + 1.0;
-      for (std::size_t t = 0; t < n; ++t) {
-        if (t == qi) continue;
-        const int missing = static_cast<int>(scales.size()) - complete[t];
-        out[qi * n + t] = static_cast<float>(v.soft ? soft[t] : cost[t] + step * missing);
-      }
+      // The query itself ranks last, out of the way of the tie order of the others.
+      tallies[qi].matched = -1;
+      const std::vector<std::size_t> order = engine::RankTargets(tallies);
+      for (std::size_t r = 0; r + 1 < n; ++r) out[qi * n + order[r]] = static_cast<float>(r + 1);
+      out[qi * n + qi] = 0.0f;
     }
   });
-  for (const Status& s : failures) SHAPEDB_RETURN_IF_ERROR(s);
   return out;
 }
 

@@ -9,6 +9,7 @@
 
 #include "api/database_impl.h"
 #include "engine/distinction/selection.h"
+#include "engine/pds/ranking.h"
 
 namespace shapedb {
 namespace {
@@ -68,8 +69,9 @@ Result<QueryResult> DatabaseImpl::Search(const PdsIndex& index,
   if (targets.empty()) return result;
   engine::PdsParams params = ParamsOf(options);
   const int top = std::min<int>(options.top, static_cast<int>(targets.size()));
-  // Per scale the top matches, exactly; then the exact cost at the other scales of every
-  // candidate that was in some scale's top, so that summed costs compare like with like.
+  // Every target's best match at every scale, so that each is placed exactly by its tally
+  // (engine/pds/ranking.h); the order of the targets without complete matches, most of them,
+  // depends on the depth of their partial matches, which only a search to the end gives.
   std::vector<std::vector<engine::TargetMatch>> per_scale(scales.size());
   std::vector<std::shared_ptr<const engine::PdsFeatures>> query_used(scales.size());
   for (std::size_t s = 0; s < scales.size(); ++s) {
@@ -86,49 +88,19 @@ Result<QueryResult> DatabaseImpl::Search(const PdsIndex& index,
     std::vector<const engine::PdsFeatures*> t;
     for (std::size_t i : targets) t.push_back(options.distinct ? index.selected[k][i].get() : index.full[k][i].get());
     engine::PdsParams p = params;
-    p.c = top;
+    p.c = static_cast<int>(t.size());
     per_scale[s] = engine::PriorityDrivenSearch(*query_used[s], t, p);
   });
-  std::vector<char> candidate(targets.size(), 0);
+  // Targets are in id order, so ties go to the lower id.
+  std::vector<engine::TargetTally> tallies(targets.size());
   for (const auto& r : per_scale) {
-    for (std::size_t i = 0; i < r.size(); ++i) {
-      if (r[i].complete) candidate[i] = 1;
-    }
+    for (std::size_t i = 0; i < r.size(); ++i) engine::AddToTally(r[i], &tallies[i]);
   }
-  tbb::parallel_for(std::size_t{0}, targets.size(), [&](std::size_t i) {
-    if (!candidate[i]) return;
-    for (std::size_t s = 0; s < scales.size(); ++s) {
-      if (per_scale[s][i].complete) continue;
-      const std::size_t k = scales[s];
-      engine::PdsParams p = params;
-      p.c = 1;
-      const engine::PdsFeatures* t = options.distinct ? index.selected[k][targets[i]].get() : index.full[k][targets[i]].get();
-      per_scale[s][i] = engine::PriorityDrivenSearch(*query_used[s], {t}, p).front();
-    }
-  });
-  struct Ranked {
-    std::size_t i;
-    int complete;
-    double cost;
-  };
-  std::vector<Ranked> ranked;
-  for (std::size_t i = 0; i < targets.size(); ++i) {
-    Ranked r{i, 0, 0};
-    for (const auto& s : per_scale) {
-      r.complete += s[i].complete ? 1 : 0;
-      r.cost += s[i].cost;
-    }
-    ranked.push_back(r);
-  }
-  std::sort(ranked.begin(), ranked.end(), [&](const Ranked& a, const Ranked& b) {
-    if (a.complete != b.complete) return a.complete > b.complete;
-    if (a.cost != b.cost) return a.cost < b.cost;
-    return index.meshes[targets[a.i]].id < index.meshes[targets[b.i]].id;
-  });
+  const std::vector<std::size_t> order = engine::RankTargets(tallies);
   for (int r = 0; r < top; ++r) {
-    const std::size_t i = ranked[static_cast<std::size_t>(r)].i;
+    const std::size_t i = order[static_cast<std::size_t>(r)];
     const MeshInfo& m = index.meshes[targets[i]];
-    QueryMatch match{m.id, m.name, m.class_name, ranked[static_cast<std::size_t>(r)].cost, ranked[static_cast<std::size_t>(r)].complete, {}};
+    QueryMatch match{m.id, m.name, m.class_name, tallies[i].cost, tallies[i].matched, tallies[i].complete, {}};
     for (std::size_t s = 0; s < scales.size(); ++s) {
       const std::size_t k = scales[s];
       const engine::PdsFeatures& t = options.distinct ? *index.selected[k][targets[i]] : *index.full[k][targets[i]];

@@ -24,6 +24,7 @@ target_sources(shapedb PRIVATE
   distinction/vertex_distinction.cc
   pds/descriptor_distance.cc
   pds/features.cc
+  pds/ranking.cc
   pds/search.cc
   classification/classification.cc
   eval/benchmark.cc

@@ -38,10 +38,11 @@ shapedb_test(engine_tests
   engine/eval/eval_outputs_test.cc
   engine/distinction/distinction_test.cc
   engine/pds/descriptor_distance_test.cc
-  engine/pds/pds_test.cc)
+  engine/pds/pds_test.cc
+  engine/pds/ranking_test.cc)
 target_link_libraries(engine_tests PRIVATE OpenMeshCore)
 # They compute the bit-defined PDS descriptor distance as the engine does (engine/CMakeLists.txt).
-set_source_files_properties(engine/pds/descriptor_distance_test.cc engine/pds/pds_test.cc PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+set_source_files_properties(engine/pds/descriptor_distance_test.cc engine/pds/pds_test.cc engine/pds/ranking_test.cc PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 
 shapedb_test(storage_tests
   storage/codec_test.cc

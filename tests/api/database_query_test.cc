@@ -1,5 +1,6 @@
 // Queries by priority-driven search through the Database: results, classification, errors,
 // and snapshot isolation while a writer changes the database.
+#include <algorithm>
 #include <atomic>
 #include <filesystem>
 #include <set>
@@ -40,7 +41,7 @@ class DatabaseQueryTest : public ::testing::Test {
 };
 testing::TempDir* DatabaseQueryTest::dir_ = nullptr;
 
-TEST_F(DatabaseQueryTest, QueryByIdRanksTheOthersCompleteFirst) {
+TEST_F(DatabaseQueryTest, QueryByIdRanksByCorrespondencesThenCostAsTheMatrixDoes) {
   auto db = Copy("a");
   QueryOptions o;
   o.top = 15;
@@ -53,8 +54,21 @@ TEST_F(DatabaseQueryTest, QueryByIdRanksTheOthersCompleteFirst) {
     if (i > 0) {
       const QueryMatch& a = r.matches[i - 1];
       const QueryMatch& b = r.matches[i];
-      EXPECT_TRUE(a.complete_scales > b.complete_scales || (a.complete_scales == b.complete_scales && a.cost <= b.cost));
+      EXPECT_TRUE(a.matched > b.matched || (a.matched == b.matched && a.cost <= b.cost));
     }
+    // A complete scale holds k correspondences, a partial one fewer.
+    EXPECT_GE(r.matches[i].matched, o.k * r.matches[i].complete_scales);
+    EXPECT_LE(r.matches[i].matched, o.k * r.matches[i].complete_scales + (o.k - 1) * (3 - r.matches[i].complete_scales));  // 3 scales
+  }
+  // The leave-one-out matrix ranks the others exactly as the query does (the whole list: the
+  // order beyond the complete matches is most of what the benchmark scores).
+  std::vector<MeshId> ids;
+  for (const MeshInfo& m : db->List().value()) ids.push_back(m.id);
+  const std::vector<float> matrix = db->DistanceMatrix(ids, "pds").value();
+  const std::size_t row = static_cast<std::size_t>(std::find(ids.begin(), ids.end(), MeshId{1}) - ids.begin());
+  for (std::size_t i = 0; i < r.matches.size(); ++i) {
+    const std::size_t col = static_cast<std::size_t>(std::find(ids.begin(), ids.end(), r.matches[i].id) - ids.begin());
+    EXPECT_EQ(matrix[row * ids.size() + col], static_cast<float>(i + 1)) << "match " << i;
   }
   // Pairs name real sample points of both meshes.
   const StoredDescriptors q = db->GetDescriptors(1).value();

@@ -147,13 +147,16 @@ struct QueryMatch {
   MeshId id = 0;
   std::string name;
   std::string class_name;
-  double cost = 0;                     // summed over the scales matched
+  double cost = 0;                     // of the best match at each scale searched, summed
+  int matched = 0;                     // feature correspondences of those matches, summed (k
+                                       // at each complete scale, fewer where only part matched)
   int complete_scales = 0;             // scales at which a complete k-feature match was found
   std::vector<MatchedPair> pairs;
 };
 
 struct QueryResult {
-  std::vector<QueryMatch> matches;     // complete-first, then by cost
+  std::vector<QueryMatch> matches;     // most correspondences matched first, then lowest cost,
+                                       // then lowest id
   bool stale = false;                  // distinction is older than the last change (run build)
   std::uint64_t targets = 0;           // meshes searched
   double seconds = 0;                  // search time, query descriptors given
@@ -255,7 +258,9 @@ class Database {
   // Distances between every pair of meshes under a matching method, row i being meshes[i] as
   // the query (row-major, #meshes^2): "ghsd", "d2", "shells" (global descriptors, L2), or
   // "local-l2" (each query descriptor's nearest target descriptor, summed, §7.2.3) with targets
-  // reduced by "-distinct", "-random" or "-likely" selections, at "@<scale>" (default 1.0).
+  // reduced by "-distinct", "-random" or "-likely" selections, at "@<scale>" (default 1.0);
+  // or "pds" and its variants, whose row i holds each other mesh's position (1 = best) in the
+  // list that Query would rank for meshes[i] among `meshes`.
   [[nodiscard]] virtual Result<std::vector<float>> DistanceMatrix(const std::vector<MeshId>& meshes,
                                                                   std::string_view method) const = 0;
   // The best matches of a mesh (validated and described like an insert, not stored) by
