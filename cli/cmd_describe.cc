@@ -35,6 +35,8 @@ class DescribeCommand : public Command {
     c->add_option("--type", types_, "sd, hsd, fsd, ghsd, d2 or shells (repeatable; default sd hsd fsd)")
         ->check(CLI::IsMember({"sd", "hsd", "fsd", "ghsd", "d2", "shells"}));
     c->add_option("--seed", seed_, "Sampling seed (combined with the geometry)");
+    c->add_option("--frame", frame_, "Axes of the spherical grids: principal-axes (default) or grid (the file's own)")
+        ->check(CLI::IsMember({"principal-axes", "grid"}));
     c->add_flag("--json", json_, "Print points and uncompressed descriptors as JSON");
     return c;
   }
@@ -47,6 +49,7 @@ class DescribeCommand : public Command {
     DescriptorOptions o;
     o.points = points_;
     o.seed = seed_;
+    o.frame = frame_ == "grid" ? DescriptorFrame::kGrid : DescriptorFrame::kPrincipalAxes;
     if (!scales_.empty()) o.scales = scales_;
     o.sd = types.contains("sd");
     o.hsd = types.contains("hsd");
@@ -110,6 +113,7 @@ class DescribeCommand : public Command {
   std::vector<double> scales_;
   std::vector<std::string> types_;
   std::uint64_t seed_ = 0;
+  std::string frame_ = "principal-axes";
   bool json_ = false;
 };
 

@@ -62,6 +62,8 @@ class InitCommand : public Command {
     c->add_option("--points", points_, "Sample points per mesh (16 to 4096)")->check(CLI::Range(16, 4096));
     c->add_option("--scale", scales_, "Region radius as a multiple of R (repeatable; default 0.25 0.5 1 2)");
     c->add_option("--seed", seed_, "Sampling seed");
+    c->add_option("--frame", frame_, "Axes of the spherical grids: principal-axes (default) or grid (the file's own)")
+        ->check(CLI::IsMember({"principal-axes", "grid"}));
     return c;
   }
   int Run(const Context& ctx) override {
@@ -70,6 +72,7 @@ class InitCommand : public Command {
     o.descriptors.points = points_;
     o.descriptors.seed = seed_;
     if (!scales_.empty()) o.descriptors.scales = scales_;
+    o.descriptors.frame = frame_ == "grid" ? DescriptorFrame::kGrid : DescriptorFrame::kPrincipalAxes;
     Result<std::unique_ptr<Database>> db = Database::Open(ctx.db, o);
     if (!db.ok()) return Fail(db.status());
     std::printf("created an empty database in %s (%d points per mesh)\n", ctx.db.c_str(), points_);
@@ -80,6 +83,7 @@ class InitCommand : public Command {
   int points_ = 128;
   std::vector<double> scales_;
   std::uint64_t seed_ = 0;
+  std::string frame_ = "principal-axes";
 };
 
 class InsertCommand : public Command {

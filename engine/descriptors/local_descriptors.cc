@@ -55,6 +55,9 @@ Status ValidateDescriptorOptions(const DescriptorOptions& o) {
   if (!(o.sigma_voxels >= 0.5 && o.sigma_voxels <= 16)) {
     return Status::InvalidArgument("GEDT sigma must be in [0.5, 16] voxels");
   }
+  if (o.frame != DescriptorFrame::kGrid && o.frame != DescriptorFrame::kPrincipalAxes) {
+    return Status::InvalidArgument("unknown descriptor frame " + std::to_string(static_cast<int>(o.frame)));
+  }
   return Status::OK();
 }
 
@@ -98,6 +101,10 @@ Result<ShapeDescription> DescribeAt(const Mesh& mesh, const PointMatrix& positio
   }
   // Margin: regions reach past the surface, where the GEDT is ~0 beyond a few sigma.
   const int margin = static_cast<int>(std::ceil(4 * options.sigma_voxels)) + 2;
+  // Principal axes: x, y = the second and third, pole = the first (a cyclic order, so still a
+  // rotation). The sign of each axis does not matter: |a_lm| is unchanged by z -> -z.
+  Eigen::Matrix3d axes = Eigen::Matrix3d::Identity();
+  if (options.frame == DescriptorFrame::kPrincipalAxes) axes << stats.axes.col(1), stats.axes.col(2), stats.axes.col(0);
   for (double scale : options.scales) {
     // The voxel is the shell spacing of this scale, so every scale sees its regions at the
     // same resolution (32 voxels of radius) and sigma means the same thing at every scale.
@@ -113,7 +120,7 @@ Result<ShapeDescription> DescribeAt(const Mesh& mesh, const PointMatrix& positio
     }
     engine::RegionDescriptors rd;
     engine::RegionTiming rt;
-    engine::DescribeRegions(grid, centers, kinds, &rd, &rt);
+    engine::DescribeRegions(grid, centers, kinds, &rd, &rt, axes);
     d.timing.sampling += rt.sampling;
     d.timing.transform += rt.transform;
     d.sd.push_back(std::move(rd.sd));

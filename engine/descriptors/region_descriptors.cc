@@ -42,9 +42,18 @@ const SphericalHarmonicTransform& DefaultTransform() {
 }
 
 void DescribeRegions(const GedtGrid& grid, const std::vector<Eigen::Vector3d>& centers, DescriptorKinds kinds,
-                     RegionDescriptors* out, RegionTiming* timing) {
+                     RegionDescriptors* out, RegionTiming* timing, const Eigen::Matrix3d& axes) {
   const SphericalHarmonicTransform& sht = DefaultTransform();
-  static const std::vector<float> dirs = Directions(sht);
+  static const std::vector<float> canonical = Directions(sht);
+  std::vector<float> rotated;
+  if (axes != Eigen::Matrix3d::Identity()) {
+    rotated.resize(canonical.size());
+    for (std::size_t i = 0; i < canonical.size(); i += 3) {
+      const Eigen::Vector3d d = axes * Eigen::Vector3d(canonical[i], canonical[i + 1], canonical[i + 2]);
+      for (int c = 0; c < 3; ++c) rotated[i + static_cast<std::size_t>(c)] = static_cast<float>(d[c]);
+    }
+  }
+  const std::vector<float>& dirs = rotated.empty() ? canonical : rotated;
   const auto regions = static_cast<Eigen::Index>(centers.size());
   const int per_shell = sht.samples_per_function();
   const int coeffs = sht.coefficient_count();

@@ -37,8 +37,10 @@ struct RegionTiming {
 // The shared transform for bandwidth kBandwidth, built once (thread-safe static).
 [[nodiscard]] const SphericalHarmonicTransform& DefaultTransform();
 
-// Describes the regions centred at `centers` (voxel coordinates of grid), in parallel.
+// Describes the regions centred at `centers` (voxel coordinates of grid), in parallel. `axes`
+// is a 3 by 3 rotation whose columns are the grid's x, y and z (the pole) in grid coordinates.
 void DescribeRegions(const GedtGrid& grid, const std::vector<Eigen::Vector3d>& centers, DescriptorKinds kinds,
-                     RegionDescriptors* out, RegionTiming* timing = nullptr);
+                     RegionDescriptors* out, RegionTiming* timing = nullptr,
+                     const Eigen::Matrix3d& axes = Eigen::Matrix3d::Identity());
 
 }  // namespace shapedb::engine

@@ -80,6 +80,8 @@ struct DescriptorConfig {
   bandwidth @6 :UInt16;         # 16: degrees 0..15
   normalization @7 :Text;       # "unit-l2-hsd": SD, HSD, FSD of a region divided by its HSD norm
   pcaFraction @8 :Float64;      # fraction of dimensions PCA keeps (0.1)
+  frame @9 :Text;               # axes of the spherical grids: "grid" (also when empty, as
+                                # databases written before it read) or "principal-axes"
 }
 
 # Column family "samples", key = mesh id.

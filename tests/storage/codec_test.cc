@@ -95,6 +95,37 @@ TEST(CodecTest, NewerSchemaVersionIsNotSupported) {
                   .IsCorruption());
 }
 
+TEST(CodecTest, DescriptorConfigKeepsItsFrameAndOldConfigsReadAsGrid) {
+  for (DescriptorFrame frame : {DescriptorFrame::kGrid, DescriptorFrame::kPrincipalAxes}) {
+    DescriptorConfig c;
+    c.options.frame = frame;
+    c.options.points = 64;
+    const DescriptorConfig back = DecodeDescriptorConfig(EncodeDescriptorConfig(c)).value();
+    EXPECT_EQ(back.options.frame, frame);
+    EXPECT_EQ(back.options.points, 64);
+  }
+  // A config written before the frame existed has no frame: its descriptors were computed on
+  // the file's own axes.
+  const auto written = [](const char* frame) {
+    capnp::MallocMessageBuilder message;
+    auto b = message.initRoot<schema::DescriptorConfig>();
+    b.setSchemaVersion(static_cast<std::uint16_t>(CurrentSchemaVersion()));
+    b.setPoints(128);
+    b.initScales(1).set(0, 1.0);
+    b.setSigmaVoxels(2.0);
+    b.setShells(32);
+    b.setBandwidth(16);
+    if (frame != nullptr) b.setFrame(frame);
+    const kj::Array<capnp::word> words = capnp::messageToFlatArray(message);
+    return std::string(reinterpret_cast<const char*>(words.asBytes().begin()), words.asBytes().size());
+  };
+  EXPECT_EQ(DecodeDescriptorConfig(written(nullptr)).value().options.frame, DescriptorFrame::kGrid);
+  EXPECT_EQ(DecodeDescriptorConfig(written("principal-axes")).value().options.frame, DescriptorFrame::kPrincipalAxes);
+  const Status unknown = DecodeDescriptorConfig(written("diagonal")).status();
+  EXPECT_EQ(unknown.code(), Status::Code::kNotSupported);
+  EXPECT_NE(unknown.message().find("diagonal"), std::string::npos);
+}
+
 TEST(CodecTest, MalformedBytesAreCorruption) {
   EXPECT_TRUE(DecodeMesh("").status().IsCorruption());
   EXPECT_TRUE(DecodeMesh("abc").status().IsCorruption());

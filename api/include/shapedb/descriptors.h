@@ -28,6 +28,14 @@ using DescriptorMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Ei
 // #P by 3 matrix of points (or unit normals).
 using PointMatrix = Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>;
 
+// The axes of every region's spherical grids. SD and HSD do not depend on them (up to
+// sampling); the FSD is invariant only to rotations about the grid's pole.
+enum class DescriptorFrame : std::uint8_t {
+  kGrid = 0,           // the mesh's own x, y, z (pole = z), as the mesh file gives them
+  kPrincipalAxes = 1,  // the mesh's principal axes, the pole along the first (largest variance),
+                       // so every mesh's FSDs share a reference direction
+};
+
 struct DescriptorOptions {
   // Sample points (region centres) per mesh, 16 to 4096.
   int points = 128;
@@ -37,6 +45,8 @@ struct DescriptorOptions {
   std::uint64_t seed = 0;
   // Gaussian width of the GEDT in voxels; a voxel is the shell spacing of the scale.
   double sigma_voxels = 2.8284271247461903;  // sqrt(8)
+  // Axes of the spherical grids. Databases created before this option read back as kGrid.
+  DescriptorFrame frame = DescriptorFrame::kPrincipalAxes;
   // Which types to compute.
   bool sd = true;
   bool hsd = true;

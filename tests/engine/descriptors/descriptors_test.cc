@@ -114,6 +114,41 @@ TEST(DescriptorsTest, RotationAndTranslationInvariant) {
   }
 }
 
+// FSDs are invariant only to rotations about the grid's pole: on the principal axes a rotated
+// mesh's FSDs are its own, while on the file's axes they are not.
+TEST(DescriptorsTest, FsdOnPrincipalAxesIsRotationInvariant) {
+  engine::Rng rng(21);
+  int grid_worse = 0;
+  for (const char* cls : {"airplane", "chair", "lamp"}) {
+    const Mesh m = GenerateShape(cls, 4, false).value();
+    const Mesh other = GenerateShape(std::string(cls) == "airplane" ? "car" : "airplane", 9, false).value();
+    Eigen::Quaterniond q(rng.Normal(), rng.Normal(), rng.Normal(), rng.Normal());
+    q.normalize();
+    const Eigen::Matrix3d rot = q.toRotationMatrix();
+    const Eigen::Vector3d shift(rng.Uniform(-3, 3), rng.Uniform(-3, 3), rng.Uniform(-3, 3));
+    const Mesh moved = Transformed(m, rot, 1.0, shift);
+    for (DescriptorFrame frame : {DescriptorFrame::kPrincipalAxes, DescriptorFrame::kGrid}) {
+      DescriptorOptions o = Small();
+      o.frame = frame;
+      const ShapeDescription d = Describe(m, o).value();
+      const ShapeDescription dm =
+          DescribeAt(moved, TransformPoints(d.positions, rot, 1.0, shift), TransformPoints(d.normals, rot, 1.0, Eigen::Vector3d::Zero()), o).value();
+      const ShapeDescription dother = Describe(other, o).value();
+      for (std::size_t k = 0; k < 4; ++k) {
+        const double same = MeanRowDistance(d.fsd[k], dm.fsd[k]);
+        const double different = MeanCrossDistance(d.fsd[k], dother.fsd[k]);
+        if (frame == DescriptorFrame::kPrincipalAxes) {
+          EXPECT_LT(same, 0.25 * different) << cls << " scale " << d.scales[k];
+        } else if (same > 0.25 * different) {
+          ++grid_worse;
+        }
+      }
+    }
+  }
+  // The frame is what makes the difference: on the file's axes most scales fail the same bound.
+  EXPECT_GE(grid_worse, 6);
+}
+
 TEST(DescriptorsTest, ScaleInvariantAfterNormalization) {
   const Mesh m = GenerateShape("bottle", 6, false).value();
   const ShapeDescription d = Describe(m, Small()).value();
