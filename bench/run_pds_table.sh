@@ -3,18 +3,18 @@
 # with HSD (base configuration, §5.2), its Table 5.2 ablations (no distinctive target
 # features, L2 instead of the rank cost, scale 1.0 only), fast mode and GHSD, all from one
 # HSD build; then PDS with FSD after an FSD build. The last step rebuilds HSD distinction,
-# leaving .data/psb.db as it was.
-#   bash bench/run_pds_table.sh
+# leaving the database as it was.
+#   bash bench/run_pds_table.sh [DB]     (default .data/psb.db)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-DB=.data/psb.db
+DB=${1:-.data/psb.db}
 CLA=../shared/data/psb/cla/train.cla
 [ -d "$DB" ] || { echo "build the PSB database first: bash bench/run_psb_eval.sh" >&2; exit 1; }
 [ -x build/shapedb ] || bash scripts/build.sh
 OUT=$(mktemp -d)
 build/shapedb --db "$DB" build --json > "$OUT/build_hsd.json"
 build/shapedb --db "$DB" eval --cla "$CLA" --method pds --method pds-nodistinct --method pds-l2 --method pds-scale1 \
-  --method pds-fast --method ghsd --json > "$OUT/eval_hsd.json"
+  --method pds-fast --method pds-fast64 --method ghsd --json > "$OUT/eval_hsd.json"
 build/shapedb --db "$DB" build --descriptor fsd --json > "$OUT/build_fsd.json"
 build/shapedb --db "$DB" eval --cla "$CLA" --method pds --json > "$OUT/eval_fsd.json"
 build/shapedb --db "$DB" build --json > /dev/null

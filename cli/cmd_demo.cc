@@ -132,8 +132,8 @@ class DemoCommand : public Command {
                 fresh_path.c_str(), static_cast<unsigned long long>(q->targets), q->seconds, q->describe_seconds);
     for (std::size_t i = 0; i < q->matches.size(); ++i) {
       const QueryMatch& m = q->matches[i];
-      std::printf("   %zu. %-5s %-9s cost %10.4f  complete at %d scales%s\n", i + 1, m.name.c_str(), m.class_name.c_str(), m.cost,
-                  m.complete_scales, m.class_name == truth ? "" : "   (other class)");
+      std::printf("   %zu. %-5s %-9s %2d correspondences, complete at %d scales, cost %10.4f%s\n", i + 1, m.name.c_str(),
+                  m.class_name.c_str(), m.matched, m.complete_scales, m.cost, m.class_name == truth ? "" : "   (other class)");
     }
     Result<ClassifyResult> c = (*db)->Classify(*fresh, qo);
     if (!c.ok()) return Fail(c.status());

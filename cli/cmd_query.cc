@@ -20,6 +20,7 @@ nlohmann::json MatchJson(const QueryMatch& m) {
           {"name", m.name},
           {"class", m.class_name.empty() ? nlohmann::json(nullptr) : nlohmann::json(m.class_name)},
           {"cost", m.cost},
+          {"matched", m.matched},
           {"complete_scales", m.complete_scales},
           {"pairs", pairs}};
 }
@@ -66,11 +67,11 @@ class QueryCommand : public Command {
       return 0;
     }
     if (r->stale) std::fprintf(stderr, "shapedb: note: distinction is stale (meshes changed since the last build)\n");
-    std::printf("%4s %8s  %-16s %-20s %14s %8s\n", "rank", "id", "name", "class", "cost", "scales");
+    std::printf("%4s %8s  %-16s %-20s %8s %8s %14s\n", "rank", "id", "name", "class", "matched", "complete", "cost");
     for (std::size_t i = 0; i < r->matches.size(); ++i) {
       const QueryMatch& m = r->matches[i];
-      std::printf("%4zu %8llu  %-16s %-20s %14.4f %8d\n", i + 1, static_cast<unsigned long long>(m.id), m.name.c_str(),
-                  m.class_name.empty() ? "-" : m.class_name.c_str(), m.cost, m.complete_scales);
+      std::printf("%4zu %8llu  %-16s %-20s %8d %8d %14.4f\n", i + 1, static_cast<unsigned long long>(m.id), m.name.c_str(),
+                  m.class_name.empty() ? "-" : m.class_name.c_str(), m.matched, m.complete_scales, m.cost);
     }
     std::printf("%llu targets searched in %.3f s (describing the query %.3f s)\n", static_cast<unsigned long long>(r->targets),
                 r->seconds, r->describe_seconds);

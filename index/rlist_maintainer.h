@@ -5,8 +5,9 @@
 // Internally a list holds the exact first L meshes for some R <= L <= R + spare (or all of
 // them when fewer exist); a removal that leaves fewer than R searches the cover tree again.
 // Inserting or removing a classified mesh updates exactly the lists it enters or leaves, and
-// rescores those whose first R entries changed and every descriptor whose class changed size; the result always equals a computation
-// from scratch on the same descriptors (RListMaintainer::FromScratch, the oracle).
+// rescores those whose first R entries changed and every descriptor whose class changed size;
+// the result always equals a computation from scratch on the same descriptors
+// (RListMaintainer::FromScratch, the oracle).
 #pragma once
 
 #include <cstdint>
@@ -126,7 +127,8 @@ class RListMaintainer {
   [[nodiscard]] double ComputeScore(Label label, const std::vector<MeshNeighbor>& list) const;
   // Distance from a descriptor to a mesh's nearest descriptor, and which one (lower point on ties).
   [[nodiscard]] MeshNeighbor MeshDistance(const float* x, std::uint64_t mesh) const;
-  // Rescores every descriptor of class_id (none for -1) and of every list in changes->lists.
+  // Rescores every descriptor of class_id (none for -1) and every one in changes->prefixes
+  // (lists whose first R entries changed); a change beyond R leaves a score as it was.
   void Rescore(int class_id, RListChanges* changes);
   // Every indexed descriptor's label and list, in (mesh, point) order.
   [[nodiscard]] std::vector<std::pair<Label, MeshEntry*>> AllLists();

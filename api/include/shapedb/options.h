@@ -94,7 +94,8 @@ struct BuildOptions {
 // How a query is matched (priority-driven search, SPEC 2). Defaults are the base
 // configuration of §5.2 (with the measured max_rank and feature count of this database).
 struct QueryOptions {
-  int top = 10;                  // best matches to return (the search stops after this many)
+  int top = 10;                  // best matches to return (every target is searched, so that
+                                 // the order of these is exact)
   int k = 3;                     // feature correspondences per complete match
   std::vector<double> scales;    // scales to match at, costs summed; empty: all of the database's
   bool fast = false;             // match only the query's most distinctive features by predicted
