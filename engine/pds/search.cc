@@ -343,19 +343,18 @@ std::vector<TargetMatch> PriorityDrivenSearch(const PdsFeatures& query, const st
 TargetMatch ExhaustiveBestMatch(const PdsFeatures& query, const PdsFeatures& target, const PdsParams& params) {
   const std::vector<Correspondence> list = PlausibleCorrespondences(query, target, params);
   TargetMatch best;
-  best.cost = std::numeric_limits<double>::infinity();
   std::vector<int> chosen;
+  // The deepest match, the cheapest of that depth: a complete one when any exists.
   std::function<void(int, double)> recurse = [&](int from, double cost) {
-    if (static_cast<int>(chosen.size()) == params.k) {
-      if (cost < best.cost) {
-        best.complete = true;
-        best.cost = cost;
-        best.size = params.k;
-        best.pairs.clear();
-        for (int i : chosen) best.pairs.push_back(list[static_cast<std::size_t>(i)]);
-      }
-      return;
+    const int size = static_cast<int>(chosen.size());
+    if (size > 0 && (size > best.size || (size == best.size && cost < best.cost))) {
+      best.complete = size == params.k;
+      best.cost = cost;
+      best.size = size;
+      best.pairs.clear();
+      for (int i : chosen) best.pairs.push_back(list[static_cast<std::size_t>(i)]);
     }
+    if (size == params.k) return;
     for (int j = from; j < static_cast<int>(list.size()); ++j) {
       double c = cost + list[static_cast<std::size_t>(j)].cost;
       bool ok = true;
@@ -374,7 +373,6 @@ TargetMatch ExhaustiveBestMatch(const PdsFeatures& query, const PdsFeatures& tar
     }
   };
   recurse(0, 0.0);
-  if (!best.complete) best.cost = 0;
   return best;
 }
 

@@ -84,7 +84,9 @@ struct PdsStats {
                                                             const std::vector<const PdsFeatures*>& targets,
                                                             const PdsParams& params, PdsStats* stats = nullptr);
 
-// The optimum by exhaustive enumeration of every k-subset of plausible correspondences, for tests.
+// What PriorityDrivenSearch gives a target, by exhaustive enumeration of every subset of
+// plausible correspondences, for tests: the optimal complete match when one exists, else the
+// deepest partial match, the cheapest of that depth (size 0, cost 0 when there is none).
 [[nodiscard]] TargetMatch ExhaustiveBestMatch(const PdsFeatures& query, const PdsFeatures& target, const PdsParams& params);
 
 }  // namespace shapedb::engine

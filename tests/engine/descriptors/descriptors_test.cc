@@ -1,6 +1,7 @@
 // Properties of the local and global descriptors: nesting and lower bounds, normalization,
 // rotation and scale invariance, determinism.
 #include <cmath>
+#include <utility>
 
 #include <Eigen/Geometry>
 #include <gtest/gtest.h>
@@ -24,6 +25,13 @@ Mesh Transformed(const Mesh& m, const Eigen::Matrix3d& rot, double scale, const 
   Mesh out = m;
   for (Eigen::Index i = 0; i < m.V.rows(); ++i) out.V.row(i) = (scale * rot * m.V.row(i).transpose() + shift).transpose();
   return out;
+}
+
+// A uniformly random rotation and a shift within [-3, 3]^3.
+std::pair<Eigen::Matrix3d, Eigen::Vector3d> RandomRigidMotion(engine::Rng& rng) {
+  Eigen::Quaterniond q(rng.Normal(), rng.Normal(), rng.Normal(), rng.Normal());
+  q.normalize();
+  return {q.toRotationMatrix(), Eigen::Vector3d(rng.Uniform(-3, 3), rng.Uniform(-3, 3), rng.Uniform(-3, 3))};
 }
 
 PointMatrix TransformPoints(const PointMatrix& p, const Eigen::Matrix3d& rot, double scale, const Eigen::Vector3d& shift) {
@@ -93,10 +101,7 @@ TEST(DescriptorsTest, RotationAndTranslationInvariant) {
   for (const char* cls : {"airplane", "chair", "table"}) {
     const Mesh m = GenerateShape(cls, 4, false).value();
     const Mesh other = GenerateShape(std::string(cls) == "airplane" ? "car" : "airplane", 9, false).value();
-    Eigen::Quaterniond q(rng.Normal(), rng.Normal(), rng.Normal(), rng.Normal());
-    q.normalize();
-    const Eigen::Matrix3d rot = q.toRotationMatrix();
-    const Eigen::Vector3d shift(rng.Uniform(-3, 3), rng.Uniform(-3, 3), rng.Uniform(-3, 3));
+    const auto [rot, shift] = RandomRigidMotion(rng);
     const ShapeDescription d = Describe(m, Small()).value();
     const Mesh moved = Transformed(m, rot, 1.0, shift);
     const ShapeDescription dm =
@@ -122,10 +127,7 @@ TEST(DescriptorsTest, FsdOnPrincipalAxesIsRotationInvariant) {
   for (const char* cls : {"airplane", "chair", "lamp"}) {
     const Mesh m = GenerateShape(cls, 4, false).value();
     const Mesh other = GenerateShape(std::string(cls) == "airplane" ? "car" : "airplane", 9, false).value();
-    Eigen::Quaterniond q(rng.Normal(), rng.Normal(), rng.Normal(), rng.Normal());
-    q.normalize();
-    const Eigen::Matrix3d rot = q.toRotationMatrix();
-    const Eigen::Vector3d shift(rng.Uniform(-3, 3), rng.Uniform(-3, 3), rng.Uniform(-3, 3));
+    const auto [rot, shift] = RandomRigidMotion(rng);
     const Mesh moved = Transformed(m, rot, 1.0, shift);
     for (DescriptorFrame frame : {DescriptorFrame::kPrincipalAxes, DescriptorFrame::kGrid}) {
       DescriptorOptions o = Small();

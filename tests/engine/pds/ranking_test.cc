@@ -1,16 +1,17 @@
 #include "engine/pds/ranking.h"
 
 #include <algorithm>
-#include <functional>
-#include <limits>
 #include <vector>
 
 #include <gtest/gtest.h>
 
 #include "engine/common/random.h"
+#include "tests/engine/pds/pds_test_util.h"
 
 namespace shapedb::engine {
 namespace {
+
+using testing::RandomObject;
 
 TargetTally Tally(int matched, double cost) {
   TargetTally t;
@@ -60,68 +61,9 @@ TEST(RankingTest, TiesKeepTheirOrder) {
   EXPECT_EQ(RankTargets(t), (std::vector<std::size_t>{1, 3, 0, 2, 4}));
 }
 
+
 // The ranking relies on each incomplete target's best match being its deepest plausible
-// partial match, the cheapest of that depth. Checked against enumeration of every subset.
-PdsFeatures RandomObject(Rng& rng, int n, int dim) {
-  PdsFeatures f;
-  f.positions.resize(n, 3);
-  f.normals.resize(n, 3);
-  f.descriptors.resize(n, dim);
-  for (int i = 0; i < n; ++i) {
-    Eigen::Vector3d p(rng.Normal(), rng.Normal(), rng.Normal()), nn(rng.Normal(), rng.Normal(), rng.Normal());
-    f.positions.row(i) = p.transpose();
-    f.normals.row(i) = nn.normalized().transpose();
-    for (int d = 0; d < dim; ++d) f.descriptors(i, d) = static_cast<float>(rng.Normal() * 0.3);
-    std::vector<float> sorted(12);
-    double acc = 0;
-    for (float& v : sorted) {
-      acc += rng.Uniform(0.05, 0.3);
-      v = static_cast<float>(acc);
-    }
-    f.rtd.push_back(RankToDifference::FromSorted(sorted.data(), 12));
-  }
-  f.ravg = 1.2;
-  f.mean_chord = MeanChordLength(f.positions);
-  f.Finish();
-  return f;
-}
-
-struct Deepest {
-  int size = 0;
-  double cost = 0;
-};
-
-Deepest DeepestByEnumeration(const PdsFeatures& query, const PdsFeatures& target, const PdsParams& p) {
-  const std::vector<Correspondence> list = PlausibleCorrespondences(query, target, p);
-  Deepest best;
-  best.cost = std::numeric_limits<double>::infinity();
-  if (list.empty()) return Deepest{};
-  std::vector<int> chosen;
-  std::function<void(int, double)> recurse = [&](int from, double cost) {
-    const int size = static_cast<int>(chosen.size());
-    if (size > best.size || (size == best.size && cost < best.cost)) best = Deepest{size, cost};
-    if (size == p.k) return;
-    for (int j = from; j < static_cast<int>(list.size()); ++j) {
-      double c = cost + list[static_cast<std::size_t>(j)].cost;
-      bool ok = true;
-      for (int i : chosen) {
-        const double chord = ChordCost(query, target, list[static_cast<std::size_t>(i)], list[static_cast<std::size_t>(j)], p);
-        if (chord < 0) {
-          ok = false;
-          break;
-        }
-        c += chord;
-      }
-      if (!ok) continue;
-      chosen.push_back(j);
-      recurse(j + 1, c);
-      chosen.pop_back();
-    }
-  };
-  recurse(0, 0.0);
-  return best;
-}
-
+// partial match, the cheapest of that depth: checked against enumeration of every subset.
 TEST(RankingTest, IncompleteTargetsCarryTheirDeepestCheapestPartialMatch) {
   Rng rng(41);
   int partial = 0, complete = 0, nothing = 0;
@@ -147,9 +89,10 @@ TEST(RankingTest, IncompleteTargetsCarryTheirDeepestCheapestPartialMatch) {
     p.c = static_cast<int>(targets.size());
     const std::vector<TargetMatch> found = PriorityDrivenSearch(query, targets, p);
     for (std::size_t t = 0; t < objects.size(); ++t) {
-      const Deepest want = DeepestByEnumeration(query, objects[t], p);
+      const TargetMatch want = ExhaustiveBestMatch(query, objects[t], p);
       ASSERT_EQ(found[t].size, want.size) << "trial " << trial << " target " << t;
-      ASSERT_EQ(found[t].complete, want.size == p.k);
+      ASSERT_EQ(found[t].complete, want.complete);
+      ASSERT_EQ(want.complete, want.size == p.k);
       if (want.size > 0) {
         EXPECT_NEAR(found[t].cost, want.cost, 1e-9 * (1 + want.cost)) << "trial " << trial << " target " << t;
       }
