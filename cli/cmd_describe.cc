@@ -49,7 +49,7 @@ class DescribeCommand : public Command {
     DescriptorOptions o;
     o.points = points_;
     o.seed = seed_;
-    o.frame = frame_ == "grid" ? DescriptorFrame::kGrid : DescriptorFrame::kPrincipalAxes;
+    o.frame = *ParseDescriptorFrame(frame_);  // CLI11 checked the name
     if (!scales_.empty()) o.scales = scales_;
     o.sd = types.contains("sd");
     o.hsd = types.contains("hsd");

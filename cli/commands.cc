@@ -72,7 +72,7 @@ class InitCommand : public Command {
     o.descriptors.points = points_;
     o.descriptors.seed = seed_;
     if (!scales_.empty()) o.descriptors.scales = scales_;
-    o.descriptors.frame = frame_ == "grid" ? DescriptorFrame::kGrid : DescriptorFrame::kPrincipalAxes;
+    o.descriptors.frame = *ParseDescriptorFrame(frame_);  // CLI11 checked the name
     Result<std::unique_ptr<Database>> db = Database::Open(ctx.db, o);
     if (!db.ok()) return Fail(db.status());
     std::printf("created an empty database in %s (%d points per mesh)\n", ctx.db.c_str(), points_);

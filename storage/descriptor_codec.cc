@@ -69,7 +69,7 @@ std::string EncodeDescriptorConfig(const DescriptorConfig& c) {
   b.setBandwidth(16);
   b.setNormalization(Text(c.normalization));
   b.setPcaFraction(c.pca_fraction);
-  b.setFrame(c.options.frame == DescriptorFrame::kPrincipalAxes ? "principal-axes" : "grid");
+  b.setFrame(DescriptorFrameName(c.options.frame));
   return ToBytes(message);
 }
 
@@ -83,14 +83,11 @@ Result<DescriptorConfig> DecodeDescriptorConfig(std::string_view bytes) {
     c.options.sigma_voxels = r.getSigmaVoxels();
     c.normalization = Str(r.getNormalization());
     c.pca_fraction = r.getPcaFraction();
+    // Configs written before the field have none: their grids were on the file's axes.
     const std::string frame = Str(r.getFrame());
-    if (frame.empty() || frame == "grid") {
-      c.options.frame = DescriptorFrame::kGrid;
-    } else if (frame == "principal-axes") {
-      c.options.frame = DescriptorFrame::kPrincipalAxes;
-    } else {
-      return Status::NotSupported("descriptor config names the frame '" + frame + "'; this library knows grid and principal-axes");
-    }
+    const std::optional<DescriptorFrame> parsed = frame.empty() ? DescriptorFrame::kGrid : ParseDescriptorFrame(frame);
+    if (!parsed) return Status::NotSupported("descriptor config names the frame '" + frame + "'; this library knows grid and principal-axes");
+    c.options.frame = *parsed;
     if (r.getShells() != 32 || r.getBandwidth() != 16) {
       return Status::NotSupported("descriptor config asks for " + std::to_string(r.getShells()) + " shells and bandwidth " +
                                   std::to_string(r.getBandwidth()) + "; this library computes 32 and 16");

@@ -26,6 +26,16 @@ const char* DescriptorTypeName(DescriptorType type) {
   return "?";
 }
 
+const char* DescriptorFrameName(DescriptorFrame frame) {
+  return frame == DescriptorFrame::kPrincipalAxes ? "principal-axes" : "grid";
+}
+
+std::optional<DescriptorFrame> ParseDescriptorFrame(std::string_view name) {
+  if (name == "grid") return DescriptorFrame::kGrid;
+  if (name == "principal-axes") return DescriptorFrame::kPrincipalAxes;
+  return std::nullopt;
+}
+
 int DescriptorDimension(DescriptorType type) {
   switch (type) {
     case DescriptorType::kSd: return engine::kSdDim;

@@ -2,6 +2,8 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
+#include <string_view>
 #include <string>
 #include <vector>
 
@@ -35,6 +37,11 @@ enum class DescriptorFrame : std::uint8_t {
   kPrincipalAxes = 1,  // the mesh's principal axes, the pole along the first (largest variance),
                        // so every mesh's FSDs share a reference direction
 };
+
+// "grid" or "principal-axes", the names the descriptor config and the command line use.
+[[nodiscard]] const char* DescriptorFrameName(DescriptorFrame frame);
+// The frame a name denotes, or nullopt for an unknown name.
+[[nodiscard]] std::optional<DescriptorFrame> ParseDescriptorFrame(std::string_view name);
 
 struct DescriptorOptions {
   // Sample points (region centres) per mesh, 16 to 4096.
