@@ -10,8 +10,7 @@ namespace shapedb {
 namespace {
 
 std::int64_t NowUnixMs() {
-  return std::chrono::duration_cast<std::chrono::milliseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
+  return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
       .count();
 }
 
@@ -58,8 +57,8 @@ Result<std::unique_ptr<Database>> DatabaseImpl::OpenOn(const std::string& path, 
       new DatabaseImpl(path, options, std::move(store), meta.next_mesh_id, std::move(config), std::move(pca)));
 }
 
-DatabaseImpl::DatabaseImpl(std::string path, Options options, std::unique_ptr<storage::Store> store,
-                           MeshId next_id, storage::DescriptorConfig config, std::shared_ptr<const PcaSet> pca)
+DatabaseImpl::DatabaseImpl(std::string path, Options options, std::unique_ptr<storage::Store> store, MeshId next_id,
+                           storage::DescriptorConfig config, std::shared_ptr<const PcaSet> pca)
     : path_(std::move(path)),
       options_(std::move(options)),
       store_(std::move(store)),
@@ -109,8 +108,8 @@ Result<MeshId> DatabaseImpl::InsertFile(const std::string& path, const InsertOpt
   if (o.name.empty()) o.name = std::filesystem::path(path).stem().string();
   if (o.source_path.empty()) o.source_path = path;
   SHAPEDB_RETURN_IF_ERROR(ValidateName(o.name, "mesh name").WithContext(path));
-  SHAPEDB_ASSIGN_OR_RETURN(PreparedMesh p, Prepare(std::move(imported.mesh), imported.info.dropped_degenerate,
-                                                   &imported.info, o));
+  SHAPEDB_ASSIGN_OR_RETURN(PreparedMesh p,
+                           Prepare(std::move(imported.mesh), imported.info.dropped_degenerate, &imported.info, o));
   std::vector<PreparedMesh> one;
   one.push_back(std::move(p));
   SHAPEDB_ASSIGN_OR_RETURN(std::vector<MeshId> ids, CommitMeshes(std::move(one), o.write.sync));
@@ -171,7 +170,7 @@ Result<std::vector<MeshId>> DatabaseImpl::CommitMeshes(std::vector<PreparedMesh>
   SHAPEDB_ASSIGN_OR_RETURN(storage::DatabaseMeta meta, store_->ReadMeta(nullptr));
   meta.next_mesh_id = next;
   batch.PutMeta(meta);
-  SHAPEDB_ASSIGN_OR_RETURN(MaintainedState* ms, Maintained());
+  SHAPEDB_ASSIGN_OR_RETURN(MaintainedState * ms, Maintained());
   if (ms != nullptr) {
     SHAPEDB_RETURN_IF_ERROR(MaintainInsert(&batch, ms, meshes));
   } else {
@@ -195,7 +194,7 @@ Status DatabaseImpl::Remove(MeshId id, const WriteOptions& options) {
   if (!info.class_name.empty()) batch.DeleteMember(info.class_name, id);
   DeleteDescriptorRecords(&batch, id);
   DeleteDistinctionRecords(&batch, id);
-  SHAPEDB_ASSIGN_OR_RETURN(MaintainedState* ms, Maintained());
+  SHAPEDB_ASSIGN_OR_RETURN(MaintainedState * ms, Maintained());
   if (ms != nullptr) {
     SHAPEDB_RETURN_IF_ERROR(MaintainRemove(&batch, ms, info));
   } else {
@@ -219,7 +218,7 @@ Status DatabaseImpl::SetClass(MeshId id, std::string_view class_name, const Writ
   SHAPEDB_RETURN_IF_ERROR(EnsureClass(&batch, cls, &created));
   if (!info.class_name.empty()) batch.DeleteMember(info.class_name, id);
   if (!cls.empty()) batch.PutMember(cls, id);
-  SHAPEDB_ASSIGN_OR_RETURN(MaintainedState* ms, Maintained());
+  SHAPEDB_ASSIGN_OR_RETURN(MaintainedState * ms, Maintained());
   if (ms != nullptr) {
     SHAPEDB_RETURN_IF_ERROR(MaintainSetClass(&batch, ms, info, cls));
   } else {
@@ -268,8 +267,7 @@ Result<std::vector<ClassInfo>> DatabaseImpl::Classes() const {
     ordered.emplace_back(c.order, std::move(info));
     return Status::OK();
   }));
-  std::stable_sort(ordered.begin(), ordered.end(),
-                   [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::stable_sort(ordered.begin(), ordered.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
   std::vector<ClassInfo> out;
   for (auto& [order, info] : ordered) out.push_back(std::move(info));
   return out;
@@ -288,8 +286,7 @@ Result<Classification> DatabaseImpl::GetClassification() const {
     ordered.emplace_back(c.order, std::move(node));
     return Status::OK();
   }));
-  std::stable_sort(ordered.begin(), ordered.end(),
-                   [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::stable_sort(ordered.begin(), ordered.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
   Classification cla;
   for (auto& [order, node] : ordered) cla.classes.push_back(std::move(node));
   // Parents must precede children in a .cla; stored orders normally guarantee it, but a class
@@ -301,8 +298,8 @@ Result<Classification> DatabaseImpl::GetClassification() const {
     for (std::size_t i = 0; i < cla.classes.size(); ++i) {
       if (placed[i]) continue;
       const std::string& parent = cla.classes[i].parent;
-      if (parent.empty() || std::any_of(sorted.begin(), sorted.end(),
-                                        [&](const ClassNode& n) { return n.name == parent; })) {
+      if (parent.empty() ||
+          std::any_of(sorted.begin(), sorted.end(), [&](const ClassNode& n) { return n.name == parent; })) {
         sorted.push_back(cla.classes[i]);
         placed[i] = true;
       }
@@ -314,21 +311,21 @@ Result<Classification> DatabaseImpl::GetClassification() const {
 }
 
 Result<ClassificationReport> DatabaseImpl::ImportClassification(const Classification& cla,
-                                                                 const WriteOptions& options) {
+                                                                const WriteOptions& options) {
   SHAPEDB_RETURN_IF_ERROR(ValidateClassification(cla));
   std::lock_guard<std::mutex> lock(write_mu_);
   storage::Store::Batch batch;
   // Drop the old hierarchy and memberships wholesale; the batch rewrites them.
-  SHAPEDB_RETURN_IF_ERROR(store_->ForEachRaw(nullptr, storage::Family::kClasses,
-                                             [&](std::string_view key, std::string_view) {
-                                               batch.Delete(storage::Family::kClasses, key);
-                                               return Status::OK();
-                                             }));
-  SHAPEDB_RETURN_IF_ERROR(store_->ForEachRaw(nullptr, storage::Family::kMembers,
-                                             [&](std::string_view key, std::string_view) {
-                                               batch.Delete(storage::Family::kMembers, key);
-                                               return Status::OK();
-                                             }));
+  SHAPEDB_RETURN_IF_ERROR(
+      store_->ForEachRaw(nullptr, storage::Family::kClasses, [&](std::string_view key, std::string_view) {
+        batch.Delete(storage::Family::kClasses, key);
+        return Status::OK();
+      }));
+  SHAPEDB_RETURN_IF_ERROR(
+      store_->ForEachRaw(nullptr, storage::Family::kMembers, [&](std::string_view key, std::string_view) {
+        batch.Delete(storage::Family::kMembers, key);
+        return Status::OK();
+      }));
   for (std::size_t i = 0; i < cla.classes.size(); ++i) {
     batch.PutClass(storage::ClassRecord{cla.classes[i].name, cla.classes[i].parent, static_cast<std::uint32_t>(i)});
   }
@@ -350,7 +347,8 @@ Result<ClassificationReport> DatabaseImpl::ImportClassification(const Classifica
   SHAPEDB_RETURN_IF_ERROR(store_->ForEachMesh(nullptr, [&](const MeshInfo& m) {
     const auto it = new_class.find(m.id);
     const std::string cls = it == new_class.end() ? std::string() : it->second;
-    if (cls.empty()) ++report.unclassified;
+    if (cls.empty())
+      ++report.unclassified;
     else {
       ++report.classified;
       batch.PutMember(cls, m.id);

@@ -18,7 +18,8 @@ constexpr DescriptorType kTypes[] = {DescriptorType::kSd, DescriptorType::kHsd, 
 constexpr DescriptorKind kGlobalKinds[] = {DescriptorKind::kGhsd, DescriptorKind::kD2, DescriptorKind::kShells};
 
 std::int64_t NowUnixMs() {
-  return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch()).count();
+  return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
+      .count();
 }
 
 double Since(std::chrono::steady_clock::time_point t) {
@@ -81,13 +82,15 @@ Status DatabaseImpl::LoadDerivedState(storage::Store* store, const Options& opti
     SHAPEDB_RETURN_IF_ERROR(store->Write(b, true));
   }
   auto set = std::make_shared<PcaSet>();
-  SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> state, store->Get(nullptr, storage::Family::kModels, storage::kPcaStateKey));
+  SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> state,
+                           store->Get(nullptr, storage::Family::kModels, storage::kPcaStateKey));
   if (state) {
     SHAPEDB_ASSIGN_OR_RETURN(set->state, storage::DecodePcaState(*state));
     for (DescriptorType t : kTypes) {
       for (std::size_t k = 0; k < config->options.scales.size(); ++k) {
-        SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> rec,
-                                 store->Get(nullptr, storage::Family::kModels, storage::PcaKey(t, static_cast<std::uint8_t>(k))));
+        SHAPEDB_ASSIGN_OR_RETURN(
+            std::optional<std::string> rec,
+            store->Get(nullptr, storage::Family::kModels, storage::PcaKey(t, static_cast<std::uint8_t>(k))));
         if (!rec) continue;
         SHAPEDB_ASSIGN_OR_RETURN(storage::PcaRecord r, storage::DecodePca(*rec));
         set->bases.emplace(std::make_pair(static_cast<int>(t), static_cast<int>(k)), std::move(r));
@@ -168,13 +171,15 @@ Result<StoredDescriptors> DatabaseImpl::GetDescriptors(MeshId id) const {
   out.radius = samples.radius;
   out.scales = config_.options.scales;
   storage::PcaState state;
-  SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> raw_state, store_->Get(snap.get(), storage::Family::kModels, storage::kPcaStateKey));
+  SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> raw_state,
+                           store_->Get(snap.get(), storage::Family::kModels, storage::kPcaStateKey));
   if (raw_state) {
     SHAPEDB_ASSIGN_OR_RETURN(state, storage::DecodePcaState(*raw_state));
   }
   for (std::size_t k = 0; k < out.scales.size(); ++k) {
     const auto scale = static_cast<std::uint8_t>(k);
-    SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock hsd, store_->ReadDescriptor(snap.get(), DescriptorKind::kRawHsd, scale, id));
+    SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock hsd,
+                             store_->ReadDescriptor(snap.get(), DescriptorKind::kRawHsd, scale, id));
     out.sd.push_back(SdOfHsd(hsd.values));
     out.hsd.push_back(std::move(hsd.values));
     if (!state.complete) continue;
@@ -185,9 +190,11 @@ Result<StoredDescriptors> DatabaseImpl::GetDescriptors(MeshId id) const {
     }
   }
   if (state.complete) out.pca_generation = state.generation;
-  SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock ghsd, store_->ReadDescriptor(snap.get(), DescriptorKind::kGhsd, 0, id));
+  SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock ghsd,
+                           store_->ReadDescriptor(snap.get(), DescriptorKind::kGhsd, 0, id));
   SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock d2, store_->ReadDescriptor(snap.get(), DescriptorKind::kD2, 0, id));
-  SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock shells, store_->ReadDescriptor(snap.get(), DescriptorKind::kShells, 0, id));
+  SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock shells,
+                           store_->ReadDescriptor(snap.get(), DescriptorKind::kShells, 0, id));
   out.ghsd = ghsd.values.row(0).transpose();
   out.d2 = d2.values.row(0).transpose();
   out.shells = shells.values.row(0).transpose();
@@ -227,15 +234,18 @@ Result<std::vector<StorageItem>> DatabaseImpl::MeshStorage(MeshId id) const {
   };
   SHAPEDB_RETURN_IF_ERROR(add("record", storage::Family::kMeshes, storage::MeshKey(id)));
   SHAPEDB_RETURN_IF_ERROR(add("record", storage::Family::kNames, info.name));
-  if (!info.class_name.empty()) SHAPEDB_RETURN_IF_ERROR(add("record", storage::Family::kMembers, storage::MemberKey(info.class_name, id)));
+  if (!info.class_name.empty())
+    SHAPEDB_RETURN_IF_ERROR(add("record", storage::Family::kMembers, storage::MemberKey(info.class_name, id)));
   SHAPEDB_RETURN_IF_ERROR(add("geometry", storage::Family::kGeometry, storage::MeshKey(id)));
   SHAPEDB_RETURN_IF_ERROR(add("samples", storage::Family::kSamples, storage::MeshKey(id)));
   for (std::size_t k = 0; k < config_.options.scales.size(); ++k) {
     const auto scale = static_cast<std::uint8_t>(k);
-    SHAPEDB_RETURN_IF_ERROR(add("raw-hsd", storage::Family::kDescriptors, storage::DescriptorKey(DescriptorKind::kRawHsd, scale, id)));
+    SHAPEDB_RETURN_IF_ERROR(
+        add("raw-hsd", storage::Family::kDescriptors, storage::DescriptorKey(DescriptorKind::kRawHsd, scale, id)));
     for (DescriptorType t : kTypes) {
       const DescriptorKind kind = storage::PcaKind(t);
-      SHAPEDB_RETURN_IF_ERROR(add(storage::KindName(kind), storage::Family::kDescriptors, storage::DescriptorKey(kind, scale, id)));
+      SHAPEDB_RETURN_IF_ERROR(
+          add(storage::KindName(kind), storage::Family::kDescriptors, storage::DescriptorKey(kind, scale, id)));
     }
   }
   for (DescriptorKind g : kGlobalKinds) {
@@ -257,7 +267,8 @@ Result<BuildReport> DatabaseImpl::Build(const BuildOptions& options) {
     ids.push_back(m.id);
     return Status::OK();
   }));
-  if (ids.size() < 2) return Status::FailedPrecondition("build needs at least 2 meshes, the database has " + std::to_string(ids.size()));
+  if (ids.size() < 2)
+    return Status::FailedPrecondition("build needs at least 2 meshes, the database has " + std::to_string(ids.size()));
   const std::size_t scales = config_.options.scales.size();
   const int points = config_.options.points;
   const std::shared_ptr<const PcaSet> current = pca();
@@ -283,22 +294,26 @@ Result<BuildReport> DatabaseImpl::Build(const BuildOptions& options) {
     next->state.started_unix_ms = NowUnixMs();
     // Evenly spread meshes to fit on: all of them when their rows fit the budget.
     const auto pick = [&](int max_rows) {
-      const std::size_t want = std::min(ids.size(), std::max<std::size_t>(2, static_cast<std::size_t>((max_rows + points - 1) / points)));
+      const std::size_t want =
+          std::min(ids.size(), std::max<std::size_t>(2, static_cast<std::size_t>((max_rows + points - 1) / points)));
       std::vector<MeshId> chosen;
       for (std::size_t i = 0; i < want; ++i) chosen.push_back(ids[i * ids.size() / want]);
       return chosen;
     };
     const std::vector<MeshId> hsd_meshes = pick(options.max_fit_rows), fsd_meshes = pick(options.max_fsd_fit_rows);
     std::vector<DescriptorMatrix> hsd_rows(scales), fsd_rows(scales);
-    for (std::size_t k = 0; k < scales; ++k) hsd_rows[k].resize(static_cast<Eigen::Index>(hsd_meshes.size()) * points, 512);
+    for (std::size_t k = 0; k < scales; ++k)
+      hsd_rows[k].resize(static_cast<Eigen::Index>(hsd_meshes.size()) * points, 512);
     for (std::size_t i = 0; i < hsd_meshes.size(); ++i) {
       for (std::size_t k = 0; k < scales; ++k) {
-        SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock b,
-                                 store_->ReadDescriptor(nullptr, DescriptorKind::kRawHsd, static_cast<std::uint8_t>(k), hsd_meshes[i]));
+        SHAPEDB_ASSIGN_OR_RETURN(
+            storage::DescriptorBlock b,
+            store_->ReadDescriptor(nullptr, DescriptorKind::kRawHsd, static_cast<std::uint8_t>(k), hsd_meshes[i]));
         hsd_rows[k].middleRows(static_cast<Eigen::Index>(i) * points, points) = b.values;
       }
     }
-    for (std::size_t k = 0; k < scales; ++k) fsd_rows[k].resize(static_cast<Eigen::Index>(fsd_meshes.size()) * points, 4352);
+    for (std::size_t k = 0; k < scales; ++k)
+      fsd_rows[k].resize(static_cast<Eigen::Index>(fsd_meshes.size()) * points, 4352);
     std::vector<Status> failures(fsd_meshes.size());
     tbb::parallel_for(std::size_t{0}, fsd_meshes.size(), [&](std::size_t i) {
       Result<Mesh> mesh = store_->ReadGeometry(nullptr, fsd_meshes[i]);
@@ -307,14 +322,17 @@ Result<BuildReport> DatabaseImpl::Build(const BuildOptions& options) {
         failures[i] = d.status();
         return;
       }
-      for (std::size_t k = 0; k < scales; ++k) fsd_rows[k].middleRows(static_cast<Eigen::Index>(i) * points, points) = d->fsd[k];
+      for (std::size_t k = 0; k < scales; ++k)
+        fsd_rows[k].middleRows(static_cast<Eigen::Index>(i) * points, points) = d->fsd[k];
     });
     for (const Status& s : failures) SHAPEDB_RETURN_IF_ERROR(s);
     storage::Store::Batch batch;
     for (std::size_t k = 0; k < scales; ++k) {
       const DescriptorMatrix sd_rows = SdOfHsd(hsd_rows[k]);
       for (DescriptorType t : kTypes) {
-        const DescriptorMatrix& data = t == DescriptorType::kSd ? sd_rows : t == DescriptorType::kHsd ? hsd_rows[k] : fsd_rows[k];
+        const DescriptorMatrix& data = t == DescriptorType::kSd    ? sd_rows
+                                       : t == DescriptorType::kHsd ? hsd_rows[k]
+                                                                   : fsd_rows[k];
         engine::PcaOptions po;
         po.components = engine::DefaultPcaComponents(DescriptorDimension(t));
         po.components = std::min<int>(po.components, static_cast<int>(data.rows()));
@@ -378,7 +396,9 @@ Result<BuildReport> DatabaseImpl::Build(const BuildOptions& options) {
         }
         for (DescriptorType t : kTypes) {
           const engine::PcaModel& model = next->Find(t, k)->model;
-          const DescriptorMatrix input = t == DescriptorType::kSd ? SdOfHsd(hsd->values) : t == DescriptorType::kHsd ? hsd->values : d->fsd[k];
+          const DescriptorMatrix input = t == DescriptorType::kSd    ? SdOfHsd(hsd->values)
+                                         : t == DescriptorType::kHsd ? hsd->values
+                                                                     : d->fsd[k];
           b.PutDescriptor(storage::PcaKind(t), scale, id, {model.Project(input), StoredAsHalf(t), generation});
         }
       }

@@ -23,7 +23,8 @@ using Clock = std::chrono::steady_clock;
 double Since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
 std::int64_t NowUnixMs() {
-  return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch()).count();
+  return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
+      .count();
 }
 
 constexpr int kPredictionBins = 20;
@@ -32,7 +33,8 @@ constexpr Eigen::Index kMaxGaussianRows = 65536;
 
 // The histogram of mean distinction per likelihood bin (§7.1.2): regular bins from the 5%
 // quantile of likelihood to its maximum, and one bin for the long low tail below.
-void FitPredictor(const std::vector<double>& likelihood, const std::vector<double>& score, storage::LikelihoodModel* m) {
+void FitPredictor(const std::vector<double>& likelihood, const std::vector<double>& score,
+                  storage::LikelihoodModel* m) {
   std::vector<double> sorted = likelihood;
   std::sort(sorted.begin(), sorted.end());
   const double lo = sorted[static_cast<std::size_t>(kTailQuantile * static_cast<double>(sorted.size() - 1))];
@@ -42,8 +44,8 @@ void FitPredictor(const std::vector<double>& likelihood, const std::vector<doubl
   std::vector<double> sum(m->bin_edges.size() + 1, 0.0);
   m->bin_counts.assign(m->bin_edges.size() + 1, 0);
   for (std::size_t i = 0; i < likelihood.size(); ++i) {
-    const auto bin = static_cast<std::size_t>(std::upper_bound(m->bin_edges.begin(), m->bin_edges.end(), likelihood[i]) -
-                                              m->bin_edges.begin());
+    const auto bin = static_cast<std::size_t>(
+        std::upper_bound(m->bin_edges.begin(), m->bin_edges.end(), likelihood[i]) - m->bin_edges.begin());
     sum[bin] += score[i];
     ++m->bin_counts[bin];
   }
@@ -72,8 +74,10 @@ void FitPredictor(const std::vector<double>& likelihood, const std::vector<doubl
 
 }  // namespace
 
-Result<std::optional<storage::DistinctionState>> DatabaseImpl::ReadDistinctionState(const storage::Store::Snapshot* snap) const {
-  SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> raw, store_->Get(snap, storage::Family::kModels, storage::kDistinctionStateKey));
+Result<std::optional<storage::DistinctionState>> DatabaseImpl::ReadDistinctionState(
+    const storage::Store::Snapshot* snap) const {
+  SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> raw,
+                           store_->Get(snap, storage::Family::kModels, storage::kDistinctionStateKey));
   if (!raw) return std::optional<storage::DistinctionState>();
   SHAPEDB_ASSIGN_OR_RETURN(storage::DistinctionState s, storage::DecodeDistinctionState(*raw));
   return std::optional<storage::DistinctionState>(std::move(s));
@@ -95,7 +99,8 @@ void DatabaseImpl::DeleteDistinctionRecords(storage::Store::Batch* batch, MeshId
     batch->Delete(storage::Family::kFeatures, key);
     // Its maintained lists too, also when distinction is stale and nothing else is updated.
     for (int p = 0; p < config_.options.points; ++p) {
-      batch->Delete(storage::Family::kReverse, storage::ScaleMeshPointKey(static_cast<std::uint8_t>(k), id, static_cast<std::uint32_t>(p)));
+      batch->Delete(storage::Family::kReverse,
+                    storage::ScaleMeshPointKey(static_cast<std::uint8_t>(k), id, static_cast<std::uint32_t>(p)));
     }
   }
 }
@@ -122,7 +127,8 @@ Result<ComputedDistinction> DatabaseImpl::ComputeDistinction(const storage::Stor
     const auto [it, inserted] = class_index.emplace(m.class_name, static_cast<int>(class_index.size()));
     class_of_mesh.push_back(it->second);
   }
-  out.state.classified_meshes = static_cast<std::uint64_t>(std::count_if(class_of_mesh.begin(), class_of_mesh.end(), [](int c) { return c >= 0; }));
+  out.state.classified_meshes = static_cast<std::uint64_t>(
+      std::count_if(class_of_mesh.begin(), class_of_mesh.end(), [](int c) { return c >= 0; }));
   if (out.state.classified_meshes < 2) return out;  // nothing to measure distinction against
 
   std::vector<storage::SampleRecord> samples;
@@ -163,7 +169,8 @@ Result<ComputedDistinction> DatabaseImpl::ComputeDistinction(const storage::Stor
       SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock b, store_->ReadDescriptor(snap, kind, scale, meshes[i].id));
       if (set.features.cols() == 0) set.features.resize(set.features.rows(), b.values.cols());
       if (b.values.rows() != points || b.values.cols() != set.features.cols()) {
-        return Status::Corruption(std::string("compressed ") + storage::KindName(kind) + " of mesh " + std::to_string(meshes[i].id) + " has the wrong shape");
+        return Status::Corruption(std::string("compressed ") + storage::KindName(kind) + " of mesh " +
+                                  std::to_string(meshes[i].id) + " has the wrong shape");
       }
       set.features.middleRows(static_cast<Eigen::Index>(i) * points, points) = b.values;
       set.first_row.push_back(static_cast<int>((i + 1) * static_cast<std::size_t>(points)));
@@ -182,7 +189,8 @@ Result<ComputedDistinction> DatabaseImpl::ComputeDistinction(const storage::Stor
       for (std::size_t i = 0; i < meshes.size(); ++i) {
         if (class_of_mesh[i] < 0) continue;
         const float* first = set.features.row(static_cast<Eigen::Index>(i) * points).data();
-        bulk.push_back({meshes[i].id, class_of_mesh[i], std::vector<float>(first, first + static_cast<std::ptrdiff_t>(points) * set.features.cols())});
+        bulk.push_back({meshes[i].id, class_of_mesh[i],
+                        std::vector<float>(first, first + static_cast<std::ptrdiff_t>(points) * set.features.cols())});
       }
       SHAPEDB_RETURN_IF_ERROR(m->BuildAll(std::move(bulk)));
       for (std::size_t i = 0; i < meshes.size(); ++i) {
@@ -248,7 +256,8 @@ Result<ComputedDistinction> DatabaseImpl::ComputeDistinction(const storage::Stor
         out.features[k][i] = std::move(r.features);
         if (labelled) {
           for (int p = 0; p < points; ++p) {
-            out.lists[k][i].push_back(MaintainedList(*ms->scales[k], {meshes[i].id, static_cast<std::uint32_t>(p)}, state.generation));
+            out.lists[k][i].push_back(
+                MaintainedList(*ms->scales[k], {meshes[i].id, static_cast<std::uint32_t>(p)}, state.generation));
           }
         }
         return;
@@ -266,7 +275,8 @@ Result<ComputedDistinction> DatabaseImpl::ComputeDistinction(const storage::Stor
       f.generation = state.generation;
       f.min_length = state.min_length * samples[i].mean_distance;
       f.by_prediction = !labelled;
-      f.indices = engine::SelectSpread(samples[i].positions, priority, f.min_length, static_cast<int>(state.max_features));
+      f.indices =
+          engine::SelectSpread(samples[i].positions, priority, f.min_length, static_cast<int>(state.max_features));
     });
     out.model_seconds += Since(t);
   }
@@ -280,14 +290,16 @@ Result<ComputedDistinction> DatabaseImpl::ComputeDistinction(const storage::Stor
 
 Status DatabaseImpl::BuildDistinction(const BuildOptions& options, BuildReport* report) {
   SHAPEDB_ASSIGN_OR_RETURN(const engine::DistinctionMetric metric, engine::ParseMetric(options.distinction_metric));
-  if (options.truncation < 0) return Status::InvalidArgument("truncation must be 0 (exact) or a positive number of meshes");
+  if (options.truncation < 0)
+    return Status::InvalidArgument("truncation must be 0 (exact) or a positive number of meshes");
   if (!(options.min_length >= 0)) return Status::InvalidArgument("min_length must be non-negative");
   if (options.max_features < 0) return Status::InvalidArgument("max_features must be 0 (no limit) or positive");
   SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DistinctionState> old_state, ReadDistinctionState(nullptr));
   storage::DistinctionState state;
   state.generation = (old_state ? old_state->generation : 0) + 1;
   state.metric = engine::MetricName(metric);
-  state.truncation = static_cast<std::uint32_t>(options.maintained && options.truncation == 0 ? 128 : options.truncation);
+  state.truncation =
+      static_cast<std::uint32_t>(options.maintained && options.truncation == 0 ? 128 : options.truncation);
   state.maintained = options.maintained;
   state.min_length = options.min_length;
   state.max_features = static_cast<std::uint32_t>(options.max_features);
@@ -318,13 +330,15 @@ Status DatabaseImpl::BuildDistinction(const BuildOptions& options, BuildReport* 
   {
     storage::Store::Batch batch;
     for (std::size_t k = 0; k < scales; ++k) {
-      batch.Put(storage::Family::kModels, storage::LikelihoodKey(static_cast<std::uint8_t>(k)), storage::EncodeLikelihood(c.models[k]));
+      batch.Put(storage::Family::kModels, storage::LikelihoodKey(static_cast<std::uint8_t>(k)),
+                storage::EncodeLikelihood(c.models[k]));
     }
     batch.Put(storage::Family::kModels, storage::kDistinctionStateKey, storage::EncodeDistinctionState(state));
-    SHAPEDB_RETURN_IF_ERROR(store_->ForEachRaw(nullptr, storage::Family::kReverse, [&](std::string_view key, std::string_view) {
-      batch.Delete(storage::Family::kReverse, key);
-      return Status::OK();
-    }));
+    SHAPEDB_RETURN_IF_ERROR(
+        store_->ForEachRaw(nullptr, storage::Family::kReverse, [&](std::string_view key, std::string_view) {
+          batch.Delete(storage::Family::kReverse, key);
+          return Status::OK();
+        }));
     SHAPEDB_RETURN_IF_ERROR(store_->Write(batch, false));
   }
   constexpr std::size_t kGroup = 64;
@@ -338,8 +352,10 @@ Status DatabaseImpl::BuildDistinction(const BuildOptions& options, BuildReport* 
         batch.Put(storage::Family::kFeatures, key, storage::EncodeFeatures(c.features[k][i]));
         if (!state.maintained) continue;
         for (std::size_t p = 0; p < c.lists[k][i].size(); ++p) {
-          batch.Put(storage::Family::kReverse, storage::ScaleMeshPointKey(static_cast<std::uint8_t>(k), meshes[i].id, static_cast<std::uint32_t>(p)),
-                    storage::EncodeRList(c.lists[k][i][p]));
+          batch.Put(
+              storage::Family::kReverse,
+              storage::ScaleMeshPointKey(static_cast<std::uint8_t>(k), meshes[i].id, static_cast<std::uint32_t>(p)),
+              storage::EncodeRList(c.lists[k][i][p]));
         }
       }
     }
@@ -385,7 +401,8 @@ Result<MeshDistinction> DatabaseImpl::GetDistinction(MeshId id) const {
     s.selected_by_prediction = fr.by_prediction;
     s.rtd_ranks = rr.ranks;
     const auto cols = static_cast<Eigen::Index>(rr.ranks.size());
-    s.rtd = Eigen::Map<const DescriptorMatrix>(rr.distances.data(), static_cast<Eigen::Index>(rr.distances.size()) / cols, cols);
+    s.rtd = Eigen::Map<const DescriptorMatrix>(rr.distances.data(),
+                                               static_cast<Eigen::Index>(rr.distances.size()) / cols, cols);
     out.generation = dr.generation;
     out.scales.push_back(std::move(s));
   }

@@ -15,8 +15,8 @@ namespace shapedb {
 namespace {
 
 struct ParsedMethod {
-  std::string base;      // ghsd, d2, shells, local-l2
-  std::string targets;   // all, distinct, random, likely
+  std::string base;     // ghsd, d2, shells, local-l2
+  std::string targets;  // all, distinct, random, likely
   double scale = 1.0;
 };
 
@@ -47,10 +47,11 @@ Result<ParsedMethod> ParseMethod(std::string_view text) {
     m.targets = "all";
     return m;
   }
-  return Status::InvalidArgument("unknown method '" + std::string(text) +
-                                 "' (ghsd, d2, shells, local-l2, local-l2-distinct, local-l2-random, local-l2-likely, "
-                                 "pds, pds-fast, pds-nodistinct, pds-l2, pds-scale1 and their combinations; local-l2 methods take "
-                                 "@scale, default 1.0)");
+  return Status::InvalidArgument(
+      "unknown method '" + std::string(text) +
+      "' (ghsd, d2, shells, local-l2, local-l2-distinct, local-l2-random, local-l2-likely, "
+      "pds, pds-fast, pds-nodistinct, pds-l2, pds-scale1 and their combinations; local-l2 methods take "
+      "@scale, default 1.0)");
 }
 
 }  // namespace
@@ -102,10 +103,13 @@ std::optional<PdsVariant> ParsePds(std::string_view method) {
   return v;
 }
 
-Result<std::vector<float>> DatabaseImpl::DistanceMatrix(const std::vector<MeshId>& meshes, std::string_view method) const {
+Result<std::vector<float>> DatabaseImpl::DistanceMatrix(const std::vector<MeshId>& meshes,
+                                                        std::string_view method) const {
   if (method.substr(0, 3) == "pds") {
     const std::optional<PdsVariant> v = ParsePds(method);
-    if (!v) return Status::InvalidArgument("unknown method '" + std::string(method) + "' (pds with -fast[<N>], -nodistinct, -l2, -scale1, -f<features>, -maxrank<R>)");
+    if (!v)
+      return Status::InvalidArgument("unknown method '" + std::string(method) +
+                                     "' (pds with -fast[<N>], -nodistinct, -l2, -scale1, -f<features>, -maxrank<R>)");
     const auto snap = store_->GetSnapshot();
     SHAPEDB_ASSIGN_OR_RETURN(std::shared_ptr<const PdsIndex> index, LoadPdsIndex(snap.get()));
     if (!index->complete) return Status::FailedPrecondition("distinction is stale: run build before evaluating pds");
@@ -132,13 +136,17 @@ Result<std::vector<float>> DatabaseImpl::DistanceMatrix(const std::vector<MeshId
 
   const std::vector<double>& scales = config_.options.scales;
   const auto it = std::find(scales.begin(), scales.end(), m.scale);
-  if (it == scales.end()) return Status::InvalidArgument("method '" + std::string(method) + "': the database has no scale " + std::to_string(m.scale));
+  if (it == scales.end())
+    return Status::InvalidArgument("method '" + std::string(method) + "': the database has no scale " +
+                                   std::to_string(m.scale));
   const auto scale = static_cast<std::uint8_t>(it - scales.begin());
-  if (!pca()->state.complete) return Status::FailedPrecondition("local methods need compressed descriptors: run build first");
+  if (!pca()->state.complete)
+    return Status::FailedPrecondition("local methods need compressed descriptors: run build first");
   if (m.targets != "all") {
     SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DistinctionState> state, ReadDistinctionState(snap.get()));
     if (!state || !state->complete) {
-      return Status::FailedPrecondition("method '" + std::string(method) + "' needs current distinction: run build first");
+      return Status::FailedPrecondition("method '" + std::string(method) +
+                                        "' needs current distinction: run build first");
     }
   }
   const int points = config_.options.points;
@@ -148,7 +156,8 @@ Result<std::vector<float>> DatabaseImpl::DistanceMatrix(const std::vector<MeshId
   targets.first_row.push_back(0);
   std::vector<std::vector<int>> target_rows(n);
   for (std::size_t i = 0; i < n; ++i) {
-    SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock b, store_->ReadDescriptor(snap.get(), storage::DescriptorKind::kPcaHsd, scale, meshes[i]));
+    SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock b,
+                             store_->ReadDescriptor(snap.get(), storage::DescriptorKind::kPcaHsd, scale, meshes[i]));
     if (all.cols() == 0) all.resize(all.rows(), b.values.cols());
     all.middleRows(static_cast<Eigen::Index>(i) * points, points) = b.values;
     std::vector<int>& rows = target_rows[i];
@@ -158,7 +167,8 @@ Result<std::vector<float>> DatabaseImpl::DistanceMatrix(const std::vector<MeshId
     } else {
       const std::string key = storage::ScaleMeshKey(scale, meshes[i]);
       SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> f, store_->Get(snap.get(), storage::Family::kFeatures, key));
-      SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> d, store_->Get(snap.get(), storage::Family::kDistinction, key));
+      SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> d,
+                               store_->Get(snap.get(), storage::Family::kDistinction, key));
       if (!f || !d) return Status::NotFound("mesh " + std::to_string(meshes[i]) + " has no selected features");
       SHAPEDB_ASSIGN_OR_RETURN(storage::FeatureRecord fr, storage::DecodeFeatures(*f));
       if (m.targets == "distinct") {
@@ -188,7 +198,8 @@ Result<std::vector<float>> DatabaseImpl::DistanceMatrix(const std::vector<MeshId
   }
   // Row q: for each of q's descriptors its nearest target descriptor in every mesh, summed.
   tbb::parallel_for(std::size_t{0}, n, [&](std::size_t q) {
-    const engine::RowMatrixXf d = engine::MinDistanceToMeshes(targets, all.middleRows(static_cast<Eigen::Index>(q) * points, points), false);
+    const engine::RowMatrixXf d =
+        engine::MinDistanceToMeshes(targets, all.middleRows(static_cast<Eigen::Index>(q) * points, points), false);
     const Eigen::VectorXf sums = d.colwise().sum().transpose();
     for (std::size_t j = 0; j < n; ++j) out[q * n + j] = j == q ? 0.0f : sums[static_cast<Eigen::Index>(j)];
   });

@@ -2,22 +2,22 @@
 // in one atomic batch (storage/). One writer at a time; readers use snapshots and never wait.
 #pragma once
 
-#include <atomic>
 #include <array>
+#include <atomic>
 #include <map>
 #include <memory>
-#include <set>
 #include <mutex>
+#include <set>
 #include <string>
 #include <utility>
 #include <vector>
 
-#include "shapedb/database.h"
 #include "engine/distinction/batch_distinction.h"
 #include "engine/pds/search.h"
+#include "index/rlist_maintainer.h"
+#include "shapedb/database.h"
 #include "storage/distinction_codec.h"
 #include "storage/store.h"
-#include "index/rlist_maintainer.h"
 
 namespace shapedb {
 
@@ -74,7 +74,7 @@ struct PdsIndex {
 // deep check compares the stored records with).
 struct ComputedDistinction {
   storage::DistinctionState state;
-  std::vector<MeshInfo> meshes;                 // in id order
+  std::vector<MeshInfo> meshes;                  // in id order
   std::vector<storage::LikelihoodModel> models;  // per scale
   // Per scale and mesh.
   std::vector<std::vector<storage::DistinctionRecord>> dist;
@@ -109,7 +109,9 @@ struct MaintainedState {
     std::vector<int> rtd_length;
   };
   std::map<MeshId, MeshCache> meshes;
-  int ClassId(const std::string& name) { return class_ids.emplace(name, static_cast<int>(class_ids.size())).first->second; }
+  int ClassId(const std::string& name) {
+    return class_ids.emplace(name, static_cast<int>(class_ids.size())).first->second;
+  }
   [[nodiscard]] DescriptorType descriptor() const { return static_cast<DescriptorType>(state.descriptor_type); }
   [[nodiscard]] storage::DescriptorKind kind() const { return storage::PcaKind(descriptor()); }
 };
@@ -126,7 +128,8 @@ struct MeshScaleRecords {
 };
 [[nodiscard]] MeshScaleRecords MaintainedMeshRecords(const index::RListMaintainer& m, MeshId id,
                                                      const MaintainedState::MeshCache& c, std::size_t scale,
-                                                     const storage::DistinctionState& state, int points, bool with_rtd = true);
+                                                     const storage::DistinctionState& state, int points,
+                                                     bool with_rtd = true);
 // Every list of a state has the same length: min(R, classified meshes - 1).
 [[nodiscard]] int MaintainedListLength(const index::RListMaintainer& m, const MaintainedState::MeshCache& c,
                                        const storage::DistinctionState& state);
@@ -134,17 +137,18 @@ struct MeshScaleRecords {
 [[nodiscard]] int MaintainedRtdLength(const index::RListMaintainer& m, const MaintainedState::MeshCache& c,
                                       const storage::DistinctionState& state);
 // A descriptor's stored list: its whole maintained list (R to R + R/2 entries).
-[[nodiscard]] storage::RListRecord MaintainedList(const index::RListMaintainer& m, index::Label label, std::uint64_t generation);
+[[nodiscard]] storage::RListRecord MaintainedList(const index::RListMaintainer& m, index::Label label,
+                                                  std::uint64_t generation);
 
 // A PDS configuration of the evaluation: the base one and the ablations of Table 5.2.
 struct PdsVariant {
   engine::PdsParams params;
-  bool distinct = true;    // targets reduced to their selected features
-  double scale_only = 0;   // > 0: match only at this scale (otherwise every scale, costs summed)
-  int fast_features = 0;   // > 0: query with only this many of its features per scale, the most
-                           // distinctive by predicted distinction (fast mode, §7)
-  int max_features = -1;   // >= 0: reselect each target's features from its stored scores with
-                           // this cap (0: as many as the spacing allows); -1: the stored selection
+  bool distinct = true;   // targets reduced to their selected features
+  double scale_only = 0;  // > 0: match only at this scale (otherwise every scale, costs summed)
+  int fast_features = 0;  // > 0: query with only this many of its features per scale, the most
+                          // distinctive by predicted distinction (fast mode, §7)
+  int max_features = -1;  // >= 0: reselect each target's features from its stored scores with
+                          // this cap (0: as many as the spacing allows); -1: the stored selection
 };
 
 // Leave-one-out PDS distances among meshes: row q holds each other mesh's position (1 = best)
@@ -174,8 +178,7 @@ class DatabaseImpl final : public Database {
   Result<std::vector<ClassInfo>> Classes() const override;
   Result<Classification> GetClassification() const override;
 
-  Result<ClassificationReport> ImportClassification(const Classification& cla,
-                                                    const WriteOptions& options) override;
+  Result<ClassificationReport> ImportClassification(const Classification& cla, const WriteOptions& options) override;
   Result<ImportReport> ImportCollection(const std::string& cla_path, const std::string& model_dir,
                                         const ImportOptions& options) override;
 
@@ -237,8 +240,7 @@ class DatabaseImpl final : public Database {
   void DeleteDescriptorRecords(storage::Store::Batch* batch, MeshId id) const;
   // Adds to batch a top-level class record for class_name if it does not exist yet.
   // Requires write_mu_.
-  Status EnsureClass(storage::Store::Batch* batch, const std::string& class_name,
-                     std::vector<std::string>* created);
+  Status EnsureClass(storage::Store::Batch* batch, const std::string& class_name, std::vector<std::string>* created);
   Result<std::uint32_t> NextClassOrder() const;
   // Distinction, RTDs, likelihood models, predictions and selections of every mesh from the
   // current compressed HSDs (database_distinction.cc). Requires write_mu_.
@@ -252,7 +254,8 @@ class DatabaseImpl final : public Database {
   // the given state's metric, truncation, mode and selection parameters; `models` (per scale)
   // are used as they are when given, otherwise fitted. When `maintainers` is given and the
   // mode is maintained, it receives the in-memory state the records came from.
-  Result<ComputedDistinction> ComputeDistinction(const storage::Store::Snapshot* snap, const storage::DistinctionState& state,
+  Result<ComputedDistinction> ComputeDistinction(const storage::Store::Snapshot* snap,
+                                                 const storage::DistinctionState& state,
                                                  const std::vector<storage::LikelihoodModel>* models,
                                                  std::unique_ptr<MaintainedState>* maintainers) const;
   // Maintained distinction (database_maintenance.cc); all require write_mu_. The in-memory
@@ -269,7 +272,8 @@ class DatabaseImpl final : public Database {
   // state is dropped (reloaded from the store at the next write).
   Status MaintainInsert(storage::Store::Batch* batch, MaintainedState* ms, const std::vector<PreparedMesh>& meshes);
   Status MaintainRemove(storage::Store::Batch* batch, MaintainedState* ms, const MeshInfo& info);
-  Status MaintainSetClass(storage::Store::Batch* batch, MaintainedState* ms, const MeshInfo& info, const std::string& cls);
+  Status MaintainSetClass(storage::Store::Batch* batch, MaintainedState* ms, const MeshInfo& info,
+                          const std::string& cls);
   // Writes a batch; when it carried maintenance (ms not null) and fails, drops the in-memory
   // state, which then describes an uncommitted one.
   Status WriteMaintained(const storage::Store::Batch& batch, bool sync, MaintainedState* ms);
@@ -277,8 +281,10 @@ class DatabaseImpl final : public Database {
   // The index of the state `snap` shows, from the cache when nothing changed since it was read.
   Result<std::shared_ptr<const PdsIndex>> PdsIndexAt(const storage::Store::Snapshot* snap) const;
   // The search shared by Query and QueryById: query features per scale (all its points).
-  Result<QueryResult> Search(const PdsIndex& index, const std::vector<std::shared_ptr<const engine::PdsFeatures>>& query,
-                             const std::vector<std::vector<double>>& predicted, int exclude, const QueryOptions& options) const;
+  Result<QueryResult> Search(const PdsIndex& index,
+                             const std::vector<std::shared_ptr<const engine::PdsFeatures>>& query,
+                             const std::vector<std::vector<double>>& predicted, int exclude,
+                             const QueryOptions& options) const;
   std::shared_ptr<const PcaSet> pca() const;
 
   const std::string path_;
@@ -290,7 +296,7 @@ class DatabaseImpl final : public Database {
   mutable std::mutex index_mu_;
   mutable std::shared_ptr<const PdsIndex> index_cache_;  // guarded by index_mu_
   mutable std::mutex pca_mu_;
-  std::shared_ptr<const PcaSet> pca_;  // guarded by pca_mu_; replaced whole, never mutated
+  std::shared_ptr<const PcaSet> pca_;            // guarded by pca_mu_; replaced whole, never mutated
   std::unique_ptr<MaintainedState> maintained_;  // guarded by write_mu_
   WriteStats last_write_;                        // guarded by write_mu_
   std::atomic<double> maintained_load_seconds_{0};
@@ -305,7 +311,7 @@ class DatabaseImpl final : public Database {
 // Scale k's compressed descriptors of type t of a described mesh, bit for bit what an insert
 // stores (#P by the basis's output dimension): the input rounded as stored (HSD), the output
 // rounded when stored as float16 (FSD). Needs d's descriptors of that type.
-[[nodiscard]] Result<DescriptorMatrix> StoredCompression(const storage::PcaRecord& basis, DescriptorType t, const ShapeDescription& d,
-                                                         std::size_t k);
+[[nodiscard]] Result<DescriptorMatrix> StoredCompression(const storage::PcaRecord& basis, DescriptorType t,
+                                                         const ShapeDescription& d, std::size_t k);
 
 }  // namespace shapedb

@@ -106,8 +106,10 @@ Result<ImportReport> DatabaseImpl::ImportCollection(const std::string& cla_path,
     std::vector<PreparedMesh> ready;
     for (std::size_t i = start; i < end; ++i) {
       Result<PreparedMesh>& r = *prepared[i - start];
-      if (r.ok()) ready.push_back(std::move(r).value());
-      else report.failures.emplace_back(jobs[i].model, r.status().ToString());
+      if (r.ok())
+        ready.push_back(std::move(r).value());
+      else
+        report.failures.emplace_back(jobs[i].model, r.status().ToString());
     }
     if (!ready.empty()) {
       const std::size_t n = ready.size();

@@ -24,8 +24,8 @@ double Since(Clock::time_point t) { return std::chrono::duration<double>(Clock::
 std::vector<float> Rows(const DescriptorMatrix& m) { return std::vector<float>(m.data(), m.data() + m.size()); }
 
 // Likelihood and predicted distinction of each row under a scale's stored model.
-void Predict(const storage::LikelihoodModel& model, const std::vector<float>& rows, int dim, std::vector<float>* likelihood,
-             std::vector<float>* predicted) {
+void Predict(const storage::LikelihoodModel& model, const std::vector<float>& rows, int dim,
+             std::vector<float>* likelihood, std::vector<float>* predicted) {
   const Eigen::Index n = static_cast<Eigen::Index>(rows.size()) / dim;
   const engine::RowMatrixXf x = Eigen::Map<const engine::RowMatrixXf>(rows.data(), n, dim);
   const Eigen::VectorXd like = model.gaussian.LogLikelihood(x);
@@ -49,19 +49,22 @@ storage::RListRecord MaintainedList(const index::RListMaintainer& m, index::Labe
   return r;
 }
 
-int MaintainedListLength(const index::RListMaintainer& m, const MaintainedState::MeshCache& c, const storage::DistinctionState& state) {
+int MaintainedListLength(const index::RListMaintainer& m, const MaintainedState::MeshCache& c,
+                         const storage::DistinctionState& state) {
   const std::size_t others = m.mesh_count() - (c.classified ? 1 : 0);
   return static_cast<int>(std::min<std::size_t>(others, static_cast<std::size_t>(state.truncation)));
 }
 
-int MaintainedRtdLength(const index::RListMaintainer& m, const MaintainedState::MeshCache& c, const storage::DistinctionState& state) {
+int MaintainedRtdLength(const index::RListMaintainer& m, const MaintainedState::MeshCache& c,
+                        const storage::DistinctionState& state) {
   // An unclassified mesh has no lists; its ranks are fixed so that its records never depend
   // on how many classified meshes there are.
   return c.classified ? std::max(1, MaintainedListLength(m, c, state)) : 1;
 }
 
 MeshScaleRecords MaintainedMeshRecords(const index::RListMaintainer& m, MeshId id, const MaintainedState::MeshCache& c,
-                                       std::size_t scale, const storage::DistinctionState& state, int points, bool with_rtd) {
+                                       std::size_t scale, const storage::DistinctionState& state, int points,
+                                       bool with_rtd) {
   MeshScaleRecords out;
   out.dist.generation = out.rtd.generation = out.features.generation = state.generation;
   out.dist.likelihood = c.likelihood[scale];
@@ -77,11 +80,13 @@ MeshScaleRecords MaintainedMeshRecords(const index::RListMaintainer& m, MeshId i
     priority[static_cast<std::size_t>(p)] = c.classified ? score : c.predicted[scale][static_cast<std::size_t>(p)];
     if (!with_rtd || !c.classified || length == 0) continue;
     const std::vector<index::MeshNeighbor>& list = *m.List(l);
-    for (int rank : out.rtd.ranks) out.rtd.distances.push_back(static_cast<float>(list[static_cast<std::size_t>(rank - 1)].distance));
+    for (int rank : out.rtd.ranks)
+      out.rtd.distances.push_back(static_cast<float>(list[static_cast<std::size_t>(rank - 1)].distance));
   }
   out.features.min_length = state.min_length * c.mean_distance;
   out.features.by_prediction = !c.classified;
-  out.features.indices = engine::SelectSpread(c.positions, priority, out.features.min_length, static_cast<int>(state.max_features));
+  out.features.indices =
+      engine::SelectSpread(c.positions, priority, out.features.min_length, static_cast<int>(state.max_features));
   return out;
 }
 
@@ -99,8 +104,11 @@ Result<MaintainedState*> DatabaseImpl::Maintained() {
   const std::size_t scales = config_.options.scales.size();
   const int points = config_.options.points;
   for (std::size_t k = 0; k < scales; ++k) {
-    SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> raw, store_->Get(snap.get(), storage::Family::kModels, storage::LikelihoodKey(static_cast<std::uint8_t>(k))));
-    if (!raw) return Status::Corruption("maintained distinction has no likelihood model at scale index " + std::to_string(k));
+    SHAPEDB_ASSIGN_OR_RETURN(
+        std::optional<std::string> raw,
+        store_->Get(snap.get(), storage::Family::kModels, storage::LikelihoodKey(static_cast<std::uint8_t>(k))));
+    if (!raw)
+      return Status::Corruption("maintained distinction has no likelihood model at scale index " + std::to_string(k));
     SHAPEDB_ASSIGN_OR_RETURN(storage::LikelihoodModel model, storage::DecodeLikelihood(*raw));
     ms->models.push_back(std::move(model));
   }
@@ -117,7 +125,9 @@ Result<MaintainedState*> DatabaseImpl::Maintained() {
     c.classified = !m.class_name.empty();
     if (c.classified) ms->ClassId(m.class_name);
     for (std::size_t k = 0; k < scales; ++k) {
-      SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> raw, store_->Get(snap.get(), storage::Family::kDistinction, storage::ScaleMeshKey(static_cast<std::uint8_t>(k), m.id)));
+      SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> raw,
+                               store_->Get(snap.get(), storage::Family::kDistinction,
+                                           storage::ScaleMeshKey(static_cast<std::uint8_t>(k), m.id)));
       if (!raw) return Status::Corruption("maintained distinction of mesh " + std::to_string(m.id) + " is missing");
       SHAPEDB_ASSIGN_OR_RETURN(storage::DistinctionRecord d, storage::DecodeDistinction(*raw));
       c.likelihood.push_back(std::move(d.likelihood));
@@ -150,25 +160,30 @@ Result<MaintainedState*> DatabaseImpl::Maintained() {
       }
       // The scale's lists by one scan in key order (mesh, then point): point reads would each
       // fold the list's pending edits separately.
-      std::vector<std::vector<index::RListMaintainer::StoredEntry>> lists(bulk.size() * static_cast<std::size_t>(points));
+      std::vector<std::vector<index::RListMaintainer::StoredEntry>> lists(bulk.size() *
+                                                                          static_cast<std::size_t>(points));
       std::vector<char> found(lists.size(), 0);
-      SHAPEDB_RETURN_IF_ERROR(store_->ForEachRawWithPrefix(snap.get(), storage::Family::kReverse, std::string(1, static_cast<char>(scale)),
-                                                           [&](std::string_view key, std::string_view value) -> Status {
-        std::uint8_t s = 0;
-        std::uint64_t id = 0;
-        std::uint32_t p = 0;
-        const auto at = storage::ParseScaleMeshPointKey(key, &s, &id, &p) ? ordinal.find(id) : ordinal.end();
-        if (at == ordinal.end() || p >= static_cast<std::uint32_t>(points)) return Status::OK();  // not a list LoadAll takes
-        Result<storage::RListRecord> r = storage::DecodeRList(value);
-        if (!r.ok()) return r.status().WithContext("R-list of mesh " + std::to_string(id) + " point " + std::to_string(p));
-        const std::size_t i = at->second * static_cast<std::size_t>(points) + p;
-        lists[i] = std::move(r->list);
-        found[i] = 1;
-        return Status::OK();
-      }));
+      SHAPEDB_RETURN_IF_ERROR(store_->ForEachRawWithPrefix(
+          snap.get(), storage::Family::kReverse, std::string(1, static_cast<char>(scale)),
+          [&](std::string_view key, std::string_view value) -> Status {
+            std::uint8_t s = 0;
+            std::uint64_t id = 0;
+            std::uint32_t p = 0;
+            const auto at = storage::ParseScaleMeshPointKey(key, &s, &id, &p) ? ordinal.find(id) : ordinal.end();
+            if (at == ordinal.end() || p >= static_cast<std::uint32_t>(points))
+              return Status::OK();  // not a list LoadAll takes
+            Result<storage::RListRecord> r = storage::DecodeRList(value);
+            if (!r.ok())
+              return r.status().WithContext("R-list of mesh " + std::to_string(id) + " point " + std::to_string(p));
+            const std::size_t i = at->second * static_cast<std::size_t>(points) + p;
+            lists[i] = std::move(r->list);
+            found[i] = 1;
+            return Status::OK();
+          }));
       for (std::size_t i = 0; i < found.size(); ++i) {
         if (!found[i]) {
-          return Status::Corruption("R-list of mesh " + std::to_string(bulk[i / static_cast<std::size_t>(points)].mesh) + " point " +
+          return Status::Corruption("R-list of mesh " +
+                                    std::to_string(bulk[i / static_cast<std::size_t>(points)].mesh) + " point " +
                                     std::to_string(i % static_cast<std::size_t>(points)) + " is missing");
         }
       }
@@ -215,8 +230,8 @@ Status DatabaseImpl::PutMaintainedRecords(storage::Store::Batch* batch, Maintain
   std::vector<Encoded> encoded(ids.size());
   // Whether a record differs from the stored one (by the mesh's cached encodings when known,
   // else read back); out receives it when it does, and the cache what is stored after the write.
-  const auto changed = [&](storage::Family family, const std::string& key, std::string value, std::optional<std::string>* cached,
-                           std::optional<std::string>* out) -> Status {
+  const auto changed = [&](storage::Family family, const std::string& key, std::string value,
+                           std::optional<std::string>* cached, std::optional<std::string>* out) -> Status {
     if (!*cached) {
       SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> old, store_->Get(nullptr, family, key));
       if (!old) {
@@ -255,7 +270,8 @@ Status DatabaseImpl::PutMaintainedRecords(storage::Store::Batch* batch, Maintain
     };
     if (c.classified && MaintainedListLength(m, c, ms->state) > 0) {
       if (cached[1] && c.rtd_length[scale] == r.rtd_length && rows.size() == static_cast<std::size_t>(points) * width) {
-        for (auto it = changes.prefixes.lower_bound(index::Label{id, 0}); it != changes.prefixes.end() && it->mesh == id; ++it) {
+        for (auto it = changes.prefixes.lower_bound(index::Label{id, 0});
+             it != changes.prefixes.end() && it->mesh == id; ++it) {
           if (it->point < static_cast<std::uint32_t>(points)) refresh(it->point);
         }
       } else {
@@ -271,7 +287,8 @@ Status DatabaseImpl::PutMaintainedRecords(storage::Store::Batch* batch, Maintain
     const std::string key = storage::ScaleMeshKey(k, id);
     e.status = changed(storage::Family::kDistinction, key, storage::EncodeDistinction(r.dist), &cached[0], &e.dist);
     if (e.status.ok()) e.status = changed(storage::Family::kRtd, key, storage::EncodeRtd(r.rtd), &cached[1], &e.rtd);
-    if (e.status.ok()) e.status = changed(storage::Family::kFeatures, key, storage::EncodeFeatures(r.features), &cached[2], &e.features);
+    if (e.status.ok())
+      e.status = changed(storage::Family::kFeatures, key, storage::EncodeFeatures(r.features), &cached[2], &e.features);
     for (int p = 0; p < points; ++p) {
       const index::Label l{id, static_cast<std::uint32_t>(p)};
       std::string list_key = storage::ScaleMeshPointKey(k, id, l.point);
@@ -281,10 +298,13 @@ Status DatabaseImpl::PutMaintainedRecords(storage::Store::Batch* batch, Maintain
       }
       if (!changes.lists.contains(l)) continue;
       using Splice = index::RListChanges::Splice;
-      const auto first = std::lower_bound(splices.begin(), splices.end(), l, [](const Splice* a, const index::Label& b) { return a->label < b; });
-      const auto last = std::upper_bound(first, splices.end(), l, [](const index::Label& a, const Splice* b) { return a < b->label; });
+      const auto first = std::lower_bound(splices.begin(), splices.end(), l,
+                                          [](const Splice* a, const index::Label& b) { return a->label < b; });
+      const auto last = std::upper_bound(first, splices.end(), l,
+                                         [](const index::Label& a, const Splice* b) { return a < b->label; });
       if (changes.replaced.contains(l) || first == last) {
-        e.lists.push_back({std::move(list_key), storage::EncodeRList(MaintainedList(*ms->scales[scale], l, ms->state.generation)),
+        e.lists.push_back({std::move(list_key),
+                           storage::EncodeRList(MaintainedList(*ms->scales[scale], l, ms->state.generation)),
                            Encoded::List::kPut});
         continue;
       }
@@ -304,8 +324,9 @@ Status DatabaseImpl::PutMaintainedRecords(storage::Store::Batch* batch, Maintain
     Encoded& e = encoded[i];
     SHAPEDB_RETURN_IF_ERROR(e.status);
     const std::string key = storage::ScaleMeshKey(k, ids[i]);
-    for (auto [family, value] : {std::pair{storage::Family::kDistinction, &e.dist}, std::pair{storage::Family::kRtd, &e.rtd},
-                                 std::pair{storage::Family::kFeatures, &e.features}}) {
+    for (auto [family, value] :
+         {std::pair{storage::Family::kDistinction, &e.dist}, std::pair{storage::Family::kRtd, &e.rtd},
+          std::pair{storage::Family::kFeatures, &e.features}}) {
       if (!*value) continue;
       batch->Put(family, key, **value);
       ++last_write_.records_written;
@@ -313,15 +334,9 @@ Status DatabaseImpl::PutMaintainedRecords(storage::Store::Batch* batch, Maintain
     std::string last_key;
     for (const Encoded::List& l : e.lists) {
       switch (l.op) {
-        case Encoded::List::kDelete:
-          batch->Delete(storage::Family::kReverse, l.key);
-          continue;
-        case Encoded::List::kPut:
-          batch->Put(storage::Family::kReverse, l.key, l.value);
-          break;
-        case Encoded::List::kMerge:
-          batch->Merge(storage::Family::kReverse, l.key, l.value);
-          break;
+        case Encoded::List::kDelete: batch->Delete(storage::Family::kReverse, l.key); continue;
+        case Encoded::List::kPut: batch->Put(storage::Family::kReverse, l.key, l.value); break;
+        case Encoded::List::kMerge: batch->Merge(storage::Family::kReverse, l.key, l.value); break;
       }
       if (l.key != last_key) ++last_write_.lists_changed;  // a list, not an edit
       last_key = l.key;
@@ -330,7 +345,8 @@ Status DatabaseImpl::PutMaintainedRecords(storage::Store::Batch* batch, Maintain
   return Status::OK();
 }
 
-Status DatabaseImpl::MaintainInsert(storage::Store::Batch* batch, MaintainedState* ms, const std::vector<PreparedMesh>& meshes) {
+Status DatabaseImpl::MaintainInsert(storage::Store::Batch* batch, MaintainedState* ms,
+                                    const std::vector<PreparedMesh>& meshes) {
   const std::size_t scales = config_.options.scales.size();
   const std::shared_ptr<const PcaSet> bases = pca();
   std::vector<index::RListChanges> touched(scales);
@@ -383,14 +399,16 @@ Status DatabaseImpl::MaintainRemove(storage::Store::Batch* batch, MaintainedStat
   const std::size_t scales = config_.options.scales.size();
   const auto run = [&]() -> Status {
     const auto found = ms->meshes.find(info.id);
-    if (found == ms->meshes.end()) return Status::Internal("mesh " + std::to_string(info.id) + " is not in the maintained state");
+    if (found == ms->meshes.end())
+      return Status::Internal("mesh " + std::to_string(info.id) + " is not in the maintained state");
     const bool classified = found->second.classified;
     ms->meshes.erase(found);  // its own records, lists included, go with DeleteDistinctionRecords
     if (!classified) return Status::OK();
     std::vector<index::RListChanges> changes(scales);
     std::vector<Status> status(scales);
     auto t0 = Clock::now();
-    tbb::parallel_for(std::size_t{0}, scales, [&](std::size_t k) { status[k] = ms->scales[k]->Remove(info.id, &changes[k]); });
+    tbb::parallel_for(std::size_t{0}, scales,
+                      [&](std::size_t k) { status[k] = ms->scales[k]->Remove(info.id, &changes[k]); });
     last_write_.maintain_seconds += Since(t0);
     t0 = Clock::now();
     for (std::size_t k = 0; k < scales; ++k) {
@@ -405,11 +423,13 @@ Status DatabaseImpl::MaintainRemove(storage::Store::Batch* batch, MaintainedStat
   return s;
 }
 
-Status DatabaseImpl::MaintainSetClass(storage::Store::Batch* batch, MaintainedState* ms, const MeshInfo& info, const std::string& cls) {
+Status DatabaseImpl::MaintainSetClass(storage::Store::Batch* batch, MaintainedState* ms, const MeshInfo& info,
+                                      const std::string& cls) {
   const std::size_t scales = config_.options.scales.size();
   const auto run = [&]() -> Status {
     const auto found = ms->meshes.find(info.id);
-    if (found == ms->meshes.end()) return Status::Internal("mesh " + std::to_string(info.id) + " is not in the maintained state");
+    if (found == ms->meshes.end())
+      return Status::Internal("mesh " + std::to_string(info.id) + " is not in the maintained state");
     MaintainedState::MeshCache& c = found->second;
     const bool was = c.classified;
     c.classified = !cls.empty();
@@ -423,7 +443,8 @@ Status DatabaseImpl::MaintainSetClass(storage::Store::Batch* batch, MaintainedSt
       }
       if (c.classified) {
         index::RListChanges added;
-        SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock b, store_->ReadDescriptor(nullptr, ms->kind(), static_cast<std::uint8_t>(k), info.id));
+        SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock b,
+                                 store_->ReadDescriptor(nullptr, ms->kind(), static_cast<std::uint8_t>(k), info.id));
         SHAPEDB_RETURN_IF_ERROR(ms->scales[k]->Insert(info.id, ms->ClassId(cls), Rows(b.values), &added));
         touched.Append(std::move(added));
       }
@@ -459,8 +480,11 @@ Status DatabaseImpl::CheckDeep(CheckReport* report) const {
     std::vector<storage::LikelihoodModel> models;
     bool have_models = true;
     for (std::size_t k = 0; k < scales && have_models; ++k) {
-      SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> raw, store_->Get(snap.get(), storage::Family::kModels, storage::LikelihoodKey(static_cast<std::uint8_t>(k))));
-      Result<storage::LikelihoodModel> m = raw ? storage::DecodeLikelihood(*raw) : Result<storage::LikelihoodModel>(Status::NotFound(""));
+      SHAPEDB_ASSIGN_OR_RETURN(
+          std::optional<std::string> raw,
+          store_->Get(snap.get(), storage::Family::kModels, storage::LikelihoodKey(static_cast<std::uint8_t>(k))));
+      Result<storage::LikelihoodModel> m =
+          raw ? storage::DecodeLikelihood(*raw) : Result<storage::LikelihoodModel>(Status::NotFound(""));
       have_models = m.ok();
       if (m.ok()) models.push_back(std::move(m).value());
     }
@@ -469,7 +493,8 @@ Status DatabaseImpl::CheckDeep(CheckReport* report) const {
     } else {
       SHAPEDB_ASSIGN_OR_RETURN(ComputedDistinction c, ComputeDistinction(snap.get(), *state, &models, nullptr));
       if (c.dist.empty()) c.meshes.clear();  // fewer than two classified meshes: nothing to compare
-      const auto compare = [&](storage::Family family, const std::string& key, const std::string& want, const std::string& what) -> Status {
+      const auto compare = [&](storage::Family family, const std::string& key, const std::string& want,
+                               const std::string& what) -> Status {
         SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> got, store_->Get(snap.get(), family, key));
         if (!got) {
           r.problems.push_back("deep: " + what + " is missing");
@@ -482,21 +507,25 @@ Status DatabaseImpl::CheckDeep(CheckReport* report) const {
       for (const auto& per_scale : c.lists) {
         for (const auto& per_mesh : per_scale) want_lists += per_mesh.size();
       }
-      SHAPEDB_RETURN_IF_ERROR(store_->ForEachRaw(snap.get(), storage::Family::kReverse, [&](std::string_view, std::string_view) {
-        ++stored_lists;
-        return Status::OK();
-      }));
+      SHAPEDB_RETURN_IF_ERROR(
+          store_->ForEachRaw(snap.get(), storage::Family::kReverse, [&](std::string_view, std::string_view) {
+            ++stored_lists;
+            return Status::OK();
+          }));
       if (want_lists != stored_lists) {
-        r.problems.push_back("deep: " + std::to_string(stored_lists) + " R-lists stored, " + std::to_string(want_lists) + " expected");
+        r.problems.push_back("deep: " + std::to_string(stored_lists) + " R-lists stored, " +
+                             std::to_string(want_lists) + " expected");
       }
       for (std::size_t k = 0; k < scales; ++k) {
         for (std::size_t i = 0; i < c.meshes.size(); ++i) {
           const MeshId id = c.meshes[i].id;
           const std::string where = " of mesh " + std::to_string(id) + " at scale index " + std::to_string(k);
           const std::string key = storage::ScaleMeshKey(static_cast<std::uint8_t>(k), id);
-          SHAPEDB_RETURN_IF_ERROR(compare(storage::Family::kDistinction, key, storage::EncodeDistinction(c.dist[k][i]), "distinction" + where));
+          SHAPEDB_RETURN_IF_ERROR(compare(storage::Family::kDistinction, key, storage::EncodeDistinction(c.dist[k][i]),
+                                          "distinction" + where));
           SHAPEDB_RETURN_IF_ERROR(compare(storage::Family::kRtd, key, storage::EncodeRtd(c.rtds[k][i]), "RTD" + where));
-          SHAPEDB_RETURN_IF_ERROR(compare(storage::Family::kFeatures, key, storage::EncodeFeatures(c.features[k][i]), "feature selection" + where));
+          SHAPEDB_RETURN_IF_ERROR(compare(storage::Family::kFeatures, key, storage::EncodeFeatures(c.features[k][i]),
+                                          "feature selection" + where));
           if (!state->maintained) continue;
           // A stored list holds the exact first L meshes for some min(R, n) <= L <= R + spare
           // (spare entries spare most removals a search): it must be a prefix of the
@@ -505,8 +534,10 @@ Status DatabaseImpl::CheckDeep(CheckReport* report) const {
           const std::size_t at_least = std::min<std::size_t>(state->truncation, others);
           for (std::size_t p = 0; p < c.lists[k][i].size(); ++p) {
             const std::string what = "R-list of point " + std::to_string(p) + where;
-            SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> raw, store_->Get(snap.get(), storage::Family::kReverse,
-                                                                                 storage::ScaleMeshPointKey(static_cast<std::uint8_t>(k), id, static_cast<std::uint32_t>(p))));
+            SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> raw,
+                                     store_->Get(snap.get(), storage::Family::kReverse,
+                                                 storage::ScaleMeshPointKey(static_cast<std::uint8_t>(k), id,
+                                                                            static_cast<std::uint32_t>(p))));
             if (!raw) {
               r.problems.push_back("deep: " + what + " is missing");
               continue;
@@ -514,7 +545,8 @@ Status DatabaseImpl::CheckDeep(CheckReport* report) const {
             Result<storage::RListRecord> got = storage::DecodeRList(*raw);
             const auto& want = c.lists[k][i][p].list;
             if (!got.ok() || got->list.size() < at_least || got->list.size() > want.size() ||
-                !std::equal(got->list.begin(), got->list.end(), want.begin()) || got->generation != c.lists[k][i][p].generation) {
+                !std::equal(got->list.begin(), got->list.end(), want.begin()) ||
+                got->generation != c.lists[k][i][p].generation) {
               r.problems.push_back("deep: " + what + " differs from a computation from scratch");
             }
           }

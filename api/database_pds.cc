@@ -14,7 +14,8 @@ namespace shapedb {
 
 Result<std::shared_ptr<const PdsIndex>> DatabaseImpl::LoadPdsIndex(const storage::Store::Snapshot* snap) const {
   SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DistinctionState> state, ReadDistinctionState(snap));
-  if (!state || state->generation == 0) return Status::FailedPrecondition("priority-driven search needs distinction: run build first");
+  if (!state || state->generation == 0)
+    return Status::FailedPrecondition("priority-driven search needs distinction: run build first");
   auto index = std::make_shared<PdsIndex>();
   index->complete = state->complete;
   index->descriptor = static_cast<DescriptorType>(state->descriptor_type);
@@ -41,8 +42,8 @@ Result<std::shared_ptr<const PdsIndex>> DatabaseImpl::LoadPdsIndex(const storage
   }
   // A classified mesh's lists rank the other classified meshes; a stored mapping that ends
   // before them is a maintained prefix, and its tail is extrapolated.
-  const auto classified_meshes = static_cast<int>(std::count_if(index->meshes.begin(), index->meshes.end(),
-                                                                [](const MeshInfo& m) { return !m.class_name.empty(); }));
+  const auto classified_meshes = static_cast<int>(std::count_if(
+      index->meshes.begin(), index->meshes.end(), [](const MeshInfo& m) { return !m.class_name.empty(); }));
   std::vector<Status> failures(index->meshes.size());
   tbb::parallel_for(std::size_t{0}, index->meshes.size(), [&](std::size_t i) {
     const MeshInfo& m = index->meshes[i];
@@ -60,10 +61,14 @@ Result<std::shared_ptr<const PdsIndex>> DatabaseImpl::LoadPdsIndex(const storage
       Result<std::optional<std::string>> distinction = store_->Get(snap, storage::Family::kDistinction, key);
       Result<storage::DescriptorBlock> desc = store_->ReadDescriptor(snap, kind, scale, m.id);
       if (!rtd.ok() || !features.ok() || !desc.ok() || !distinction.ok()) {
-        failures[i] = !rtd.ok() ? rtd.status() : !features.ok() ? features.status() : !desc.ok() ? desc.status() : distinction.status();
+        failures[i] = !rtd.ok()        ? rtd.status()
+                      : !features.ok() ? features.status()
+                      : !desc.ok()     ? desc.status()
+                                       : distinction.status();
         return;
       }
-      if (!rtd->has_value() || !features->has_value() || !distinction->has_value()) continue;  // inserted after the last build
+      if (!rtd->has_value() || !features->has_value() || !distinction->has_value())
+        continue;  // inserted after the last build
       Result<storage::RtdRecord> r = storage::DecodeRtd(**rtd);
       Result<storage::FeatureRecord> f = storage::DecodeFeatures(**features);
       Result<storage::DistinctionRecord> d = storage::DecodeDistinction(**distinction);
@@ -88,13 +93,15 @@ Result<std::shared_ptr<const PdsIndex>> DatabaseImpl::LoadPdsIndex(const storage
       if (r->distances.size() == cols * static_cast<std::size_t>(all.positions.rows())) {
         for (Eigen::Index p = 0; p < all.positions.rows(); ++p) {
           const float* row = r->distances.data() + static_cast<std::size_t>(p) * cols;
-          all.rtd.emplace_back(r->ranks, std::vector<float>(row, row + cols), m.class_name.empty() ? 0 : classified_meshes - 1);
+          all.rtd.emplace_back(r->ranks, std::vector<float>(row, row + cols),
+                               m.class_name.empty() ? 0 : classified_meshes - 1);
         }
       } else {
         // An unclassified mesh has no retrieval lists of its own: it can be a target of rank
         // costs only through the query's mapping, so give it a neutral one (its query's RTD
         // then carries C_rank alone).
-        all.rtd.assign(static_cast<std::size_t>(all.positions.rows()), engine::RankToDifference(r->ranks, std::vector<float>(cols, 0.0f)));
+        all.rtd.assign(static_cast<std::size_t>(all.positions.rows()),
+                       engine::RankToDifference(r->ranks, std::vector<float>(cols, 0.0f)));
       }
       all.Finish();
       index->selected[k][i] = std::make_shared<engine::PdsFeatures>(engine::SubsetFeatures(all, f->indices));
@@ -105,7 +112,9 @@ Result<std::shared_ptr<const PdsIndex>> DatabaseImpl::LoadPdsIndex(const storage
   index->likelihood.resize(scales);
   index->classified.resize(scales);
   for (std::size_t k = 0; k < scales; ++k) {
-    SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> raw, store_->Get(snap, storage::Family::kModels, storage::LikelihoodKey(static_cast<std::uint8_t>(k))));
+    SHAPEDB_ASSIGN_OR_RETURN(
+        std::optional<std::string> raw,
+        store_->Get(snap, storage::Family::kModels, storage::LikelihoodKey(static_cast<std::uint8_t>(k))));
     if (!raw) return Status::FailedPrecondition("the likelihood models are missing: run build");
     SHAPEDB_ASSIGN_OR_RETURN(index->likelihood[k], storage::DecodeLikelihood(*raw));
     engine::DescriptorSet& set = index->classified[k];
@@ -128,7 +137,8 @@ Result<std::shared_ptr<const PdsIndex>> DatabaseImpl::LoadPdsIndex(const storage
 }
 
 int PdsIndex::Find(MeshId id) const {
-  const auto it = std::lower_bound(meshes.begin(), meshes.end(), id, [](const MeshInfo& m, MeshId v) { return m.id < v; });
+  const auto it =
+      std::lower_bound(meshes.begin(), meshes.end(), id, [](const MeshInfo& m, MeshId v) { return m.id < v; });
   return it != meshes.end() && it->id == id ? static_cast<int>(it - meshes.begin()) : -1;
 }
 
@@ -143,10 +153,12 @@ Result<std::shared_ptr<const PdsIndex>> DatabaseImpl::PdsIndexAt(const storage::
   return index;
 }
 
-Result<std::vector<float>> PdsDistanceMatrix(const PdsIndex& index, const std::vector<MeshId>& meshes, const PdsVariant& v) {
+Result<std::vector<float>> PdsDistanceMatrix(const PdsIndex& index, const std::vector<MeshId>& meshes,
+                                             const PdsVariant& v) {
   std::vector<std::size_t> pos;
   for (MeshId id : meshes) {
-    const auto it = std::find_if(index.meshes.begin(), index.meshes.end(), [&](const MeshInfo& m) { return m.id == id; });
+    const auto it =
+        std::find_if(index.meshes.begin(), index.meshes.end(), [&](const MeshInfo& m) { return m.id == id; });
     if (it == index.meshes.end()) return Status::NotFound("mesh " + std::to_string(id) + " is not in the database");
     pos.push_back(static_cast<std::size_t>(it - index.meshes.begin()));
   }
@@ -157,7 +169,9 @@ Result<std::vector<float>> PdsDistanceMatrix(const PdsIndex& index, const std::v
   if (scales.empty()) return Status::InvalidArgument("the database has no scale " + std::to_string(v.scale_only));
   for (std::size_t k : scales) {
     for (std::size_t p : pos) {
-      if (!index.full[k][p]) return Status::FailedPrecondition("mesh " + std::to_string(index.meshes[p].id) + " has no distinction: run build");
+      if (!index.full[k][p])
+        return Status::FailedPrecondition("mesh " + std::to_string(index.meshes[p].id) +
+                                          " has no distinction: run build");
     }
   }
   const std::size_t n = meshes.size();
@@ -169,7 +183,8 @@ Result<std::vector<float>> PdsDistanceMatrix(const PdsIndex& index, const std::v
       reselected[k].resize(n);
       for (std::size_t t = 0; t < n; ++t) {
         const engine::PdsFeatures& all = *index.full[k][pos[t]];
-        const std::vector<int> rows = engine::SelectSpread(all.positions, index.priority[k][pos[t]], index.min_length[k][pos[t]], v.max_features);
+        const std::vector<int> rows =
+            engine::SelectSpread(all.positions, index.priority[k][pos[t]], index.min_length[k][pos[t]], v.max_features);
         reselected[k][t] = std::make_shared<engine::PdsFeatures>(engine::SubsetFeatures(all, rows));
       }
     }

@@ -50,7 +50,8 @@ Result<QueryResult> DatabaseImpl::Search(const PdsIndex& index,
   const auto start = Clock::now();
   std::vector<std::size_t> scales;
   for (std::size_t k = 0; k < index.scales.size(); ++k) {
-    if (options.scales.empty() || std::find(options.scales.begin(), options.scales.end(), index.scales[k]) != options.scales.end()) {
+    if (options.scales.empty() ||
+        std::find(options.scales.begin(), options.scales.end(), index.scales[k]) != options.scales.end()) {
       scales.push_back(k);
     }
   }
@@ -78,7 +79,8 @@ Result<QueryResult> DatabaseImpl::Search(const PdsIndex& index,
     const std::size_t k = scales[s];
     std::shared_ptr<const engine::PdsFeatures> q = query[k];
     if (options.fast) {
-      const std::vector<int> rows = engine::SelectSpread(q->positions, predicted[k], options.min_length * q->ravg, options.fast_features);
+      const std::vector<int> rows =
+          engine::SelectSpread(q->positions, predicted[k], options.min_length * q->ravg, options.fast_features);
       q = std::make_shared<engine::PdsFeatures>(engine::SubsetFeatures(*q, rows));
     }
     query_used[s] = q;
@@ -105,9 +107,10 @@ Result<QueryResult> DatabaseImpl::Search(const PdsIndex& index,
       const std::size_t k = scales[s];
       const engine::PdsFeatures& t = options.distinct ? *index.selected[k][targets[i]] : *index.full[k][targets[i]];
       for (const engine::Correspondence& c : per_scale[s][i].pairs) {
-        match.pairs.push_back(MatchedPair{index.scales[k], query_used[s]->source_index[static_cast<std::size_t>(c.query)],
-                                          t.source_index[static_cast<std::size_t>(c.target)], query_used[s]->positions.row(c.query).transpose(),
-                                          t.positions.row(c.target).transpose(), c.cost});
+        match.pairs.push_back(MatchedPair{
+            index.scales[k], query_used[s]->source_index[static_cast<std::size_t>(c.query)],
+            t.source_index[static_cast<std::size_t>(c.target)], query_used[s]->positions.row(c.query).transpose(),
+            t.positions.row(c.target).transpose(), c.cost});
       }
     }
     result.matches.push_back(std::move(match));
@@ -126,7 +129,8 @@ Result<QueryResult> DatabaseImpl::QueryById(MeshId id, const QueryOptions& optio
   std::vector<std::vector<double>> predicted(index->scales.size());
   for (std::size_t k = 0; k < index->scales.size(); ++k) {
     query[k] = index->full[k][static_cast<std::size_t>(pos)];
-    if (!query[k]) return Status::FailedPrecondition("mesh " + std::to_string(id) + " has no distinction yet: run build");
+    if (!query[k])
+      return Status::FailedPrecondition("mesh " + std::to_string(id) + " has no distinction yet: run build");
     predicted[k] = index->predicted[k][static_cast<std::size_t>(pos)];
   }
   return Search(*index, query, predicted, pos, options);
@@ -160,13 +164,15 @@ Result<QueryResult> DatabaseImpl::Query(const Mesh& mesh, const QueryOptions& op
       auto f = std::make_shared<engine::PdsFeatures>();
       f->positions = d.positions;
       f->normals = d.normals;
-      SHAPEDB_ASSIGN_OR_RETURN(f->descriptors, StoredCompression(*basis, index->descriptor, d, k));  // as a stored mesh's would be
+      SHAPEDB_ASSIGN_OR_RETURN(f->descriptors,
+                               StoredCompression(*basis, index->descriptor, d, k));  // as a stored mesh's would be
       f->ravg = d.mean_distance;
       f->mean_chord = chord;
       f->center = stats.center;
       // The query's own retrieval lists, against every classified mesh.
       const engine::DescriptorSet& set = index->classified[k];
-      if (set.mesh_count() == 0) return Status::FailedPrecondition("the database has no classified mesh to rank against");
+      if (set.mesh_count() == 0)
+        return Status::FailedPrecondition("the database has no classified mesh to rank against");
       const engine::RowMatrixXf dist = engine::MinDistanceToMeshes(set, f->descriptors, false);
       std::vector<float> sorted(static_cast<std::size_t>(dist.cols()));
       for (Eigen::Index p = 0; p < dist.rows(); ++p) {
@@ -206,7 +212,8 @@ Result<ClassifyResult> DatabaseImpl::Classify(const Mesh& mesh, const QueryOptio
   }
   if (votes.empty()) return Status::FailedPrecondition("no classified mesh matched the query");
   for (const auto& [name, v] : votes) out.classes.push_back(ClassVote{name, v / total});
-  std::stable_sort(out.classes.begin(), out.classes.end(), [](const ClassVote& a, const ClassVote& b) { return a.score > b.score; });
+  std::stable_sort(out.classes.begin(), out.classes.end(),
+                   [](const ClassVote& a, const ClassVote& b) { return a.score > b.score; });
   out.class_name = out.classes.front().class_name;
   out.score = out.classes.front().score;
   out.query = std::move(q);

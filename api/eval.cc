@@ -1,9 +1,9 @@
 // Image writers of the public evaluation API, on top of the engine's images and renderer.
-#include "engine/eval/image.h"
-#include "engine/eval/render.h"
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include "engine/eval/image.h"
+#include "engine/eval/render.h"
 
 #include "shapedb/database.h"
 #include "shapedb/eval.h"
@@ -41,7 +41,8 @@ Status WriteQueryPage(const std::string& dir, const Mesh& query, const std::stri
                      "</title><style>body{font-family:sans-serif;margin:20px} .cell{display:inline-block;margin:6px;"
                      "text-align:center;font-size:12px;vertical-align:top} .cell img{border:4px solid #999;width:128px;"
                      "height:128px} .query{border-color:#2ca02c!important} .hit{border-color:#1f77b4!important}"
-                     " .miss{border-color:#d62728!important}</style></head><body><h1>" + esc(title) + "</h1>\n";
+                     " .miss{border-color:#d62728!important}</style></head><body><h1>" +
+                     esc(title) + "</h1>\n";
   html += "<div class=\"cell\"><img class=\"query\" src=\"thumbs/query.png\"><br>query</div><br>\n";
   char buf[128];
   for (std::size_t r = 0; r < result.matches.size(); ++r) {
@@ -51,8 +52,8 @@ Status WriteQueryPage(const std::string& dir, const Mesh& query, const std::stri
     SHAPEDB_RETURN_IF_ERROR(WriteThumbnail((fs::path(dir) / thumb).string(), geometry));
     const char* frame = expected_class.empty() ? "" : m.class_name == expected_class ? "hit" : "miss";
     std::snprintf(buf, sizeof buf, "%zu. cost %.4g", r + 1, m.cost);
-    html += "<div class=\"cell\"><img class=\"" + std::string(frame) + "\" src=\"" + esc(thumb) + "\"><br>" + buf + "<br>" +
-            esc(m.name) + " (" + esc(m.class_name.empty() ? "-" : m.class_name) + ")</div>\n";
+    html += "<div class=\"cell\"><img class=\"" + std::string(frame) + "\" src=\"" + esc(thumb) + "\"><br>" + buf +
+            "<br>" + esc(m.name) + " (" + esc(m.class_name.empty() ? "-" : m.class_name) + ")</div>\n";
   }
   html += "</body></html>\n";
   std::ofstream out(fs::path(dir) / "index.html", std::ios::binary | std::ios::trunc);

@@ -7,8 +7,7 @@ namespace shapedb {
 Status::Status(Code code, std::string_view msg)
     : state_(code == Code::kOk ? nullptr : std::make_unique<State>(State{code, std::string(msg)})) {}
 
-Status::Status(const Status& other)
-    : state_(other.state_ ? std::make_unique<State>(*other.state_) : nullptr) {}
+Status::Status(const Status& other) : state_(other.state_ ? std::make_unique<State>(*other.state_) : nullptr) {}
 
 Status& Status::operator=(const Status& other) {
   if (this != &other) state_ = other.state_ ? std::make_unique<State>(*other.state_) : nullptr;

@@ -16,8 +16,8 @@
 #include <string>
 #include <vector>
 
-#include "bench/bench_util.h"
 #include "api/database_impl.h"
+#include "bench/bench_util.h"
 #include "engine/common/random.h"
 #include "shapedb/shapedb.h"
 
@@ -48,7 +48,8 @@ int main(int argc, char** argv) {
   auto* impl = dynamic_cast<shapedb::DatabaseImpl*>(db);
   const shapedb::DistinctionInfo info = db->GetDistinctionInfo().value();
   if (!info.maintained || !info.complete) {
-    std::fprintf(stderr, "%s is not maintained (run: shapedb --db %s build --maintained)\n", path.c_str(), path.c_str());
+    std::fprintf(stderr, "%s is not maintained (run: shapedb --db %s build --maintained)\n", path.c_str(),
+                 path.c_str());
     return 1;
   }
   struct Held {
@@ -61,7 +62,8 @@ int main(int argc, char** argv) {
   }
   shapedb::engine::Rng rng(seed);
   for (std::size_t i = classified.size(); i > 1; --i) {
-    std::swap(classified[i - 1], classified[static_cast<std::size_t>(rng.UniformInt(0, static_cast<std::int64_t>(i) - 1))]);
+    std::swap(classified[i - 1],
+              classified[static_cast<std::size_t>(rng.UniformInt(0, static_cast<std::int64_t>(i) - 1))]);
   }
   held = std::min<int>(held, static_cast<int>(classified.size()) - 2);
   std::vector<Held> back;
@@ -71,8 +73,8 @@ int main(int argc, char** argv) {
   }
   const std::size_t scales = db->descriptor_config().scales.size();
   const auto points = static_cast<std::size_t>(db->descriptor_config().points);
-  std::printf("%s: %zu classified meshes, R = %d, %zu scales x %zu points; %d held back\n", path.c_str(), classified.size(),
-              info.truncation, scales, points, held);
+  std::printf("%s: %zu classified meshes, R = %d, %zu scales x %zu points; %d held back\n", path.c_str(),
+              classified.size(), info.truncation, scales, points, held);
   std::vector<double> t_first_removes;
   for (int i = 0; i < held; ++i) {
     if (shapedb::Status s = db->Remove(classified[static_cast<std::size_t>(i)].id); !s.ok()) return Fail(s);
@@ -83,8 +85,10 @@ int main(int argc, char** argv) {
       t_first_removes.push_back(impl->last_write().seconds);
     }
   }
-  const double others = static_cast<double>(classified.size() - static_cast<std::size_t>(held)) * static_cast<double>(points * scales);
-  std::vector<double> t_ins, t_rem, changed, records, maintain, encode, commit, mbytes, rem_maintain, rem_encode, rem_commit;
+  const double others =
+      static_cast<double>(classified.size() - static_cast<std::size_t>(held)) * static_cast<double>(points * scales);
+  std::vector<double> t_ins, t_rem, changed, records, maintain, encode, commit, mbytes, rem_maintain, rem_encode,
+      rem_commit;
   for (const Held& h : back) {
     shapedb::InsertOptions io;
     io.name = h.name;
@@ -106,22 +110,28 @@ int main(int argc, char** argv) {
     rem_encode.push_back(r.records_seconds);
     rem_commit.push_back(r.commit_seconds);
     if (each) {
-      std::printf("  %-12s insert %.3f s (%.3f + %.3f + %.3f), lists changed %.2f%%, %.1f MB; remove %.3f s (%.3f + %.3f + %.3f)\n",
-                  h.name.c_str(), w.seconds, w.maintain_seconds, w.records_seconds, w.commit_seconds, changed.back(), mbytes.back(),
-                  r.seconds, r.maintain_seconds, r.records_seconds, r.commit_seconds);
+      std::printf(
+          "  %-12s insert %.3f s (%.3f + %.3f + %.3f), lists changed %.2f%%, %.1f MB; remove %.3f s (%.3f + %.3f + "
+          "%.3f)\n",
+          h.name.c_str(), w.seconds, w.maintain_seconds, w.records_seconds, w.commit_seconds, changed.back(),
+          mbytes.back(), r.seconds, r.maintain_seconds, r.records_seconds, r.commit_seconds);
     }
     std::fflush(stdout);
   }
-  std::printf("insert: median %.3f s, p90 %.3f s; R-lists changed median %.2f%%, p90 %.2f%% of the other meshes' descriptors; "
-              "distinction records rewritten median %.0f\n",
-              Quantile(t_ins, 0.5), Quantile(t_ins, 0.9), Quantile(changed, 0.5), Quantile(changed, 0.9), Quantile(records, 0.5));
-  std::printf("remove: median %.3f s, p90 %.3f s (removes from the full database: median %.3f s)\n", Quantile(t_rem, 0.5),
-              Quantile(t_rem, 0.9), Quantile(t_first_removes, 0.5));
-  std::printf("insert parts, median s: lists and scores in memory %.3f, records computed and compared %.3f, store write %.3f; "
-              "batch %.1f MB\n",
-              Quantile(maintain, 0.5), Quantile(encode, 0.5), Quantile(commit, 0.5), Quantile(mbytes, 0.5));
-  std::printf("remove parts, median s: lists and scores in memory %.3f, records computed and compared %.3f, store write %.3f\n",
-              Quantile(rem_maintain, 0.5), Quantile(rem_encode, 0.5), Quantile(rem_commit, 0.5));
+  std::printf(
+      "insert: median %.3f s, p90 %.3f s; R-lists changed median %.2f%%, p90 %.2f%% of the other meshes' descriptors; "
+      "distinction records rewritten median %.0f\n",
+      Quantile(t_ins, 0.5), Quantile(t_ins, 0.9), Quantile(changed, 0.5), Quantile(changed, 0.9),
+      Quantile(records, 0.5));
+  std::printf("remove: median %.3f s, p90 %.3f s (removes from the full database: median %.3f s)\n",
+              Quantile(t_rem, 0.5), Quantile(t_rem, 0.9), Quantile(t_first_removes, 0.5));
+  std::printf(
+      "insert parts, median s: lists and scores in memory %.3f, records computed and compared %.3f, store write %.3f; "
+      "batch %.1f MB\n",
+      Quantile(maintain, 0.5), Quantile(encode, 0.5), Quantile(commit, 0.5), Quantile(mbytes, 0.5));
+  std::printf(
+      "remove parts, median s: lists and scores in memory %.3f, records computed and compared %.3f, store write %.3f\n",
+      Quantile(rem_maintain, 0.5), Quantile(rem_encode, 0.5), Quantile(rem_commit, 0.5));
   for (const Held& h : back) {
     shapedb::InsertOptions io;
     io.name = h.name;

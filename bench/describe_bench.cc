@@ -39,11 +39,16 @@ int main(int argc, char** argv) {
   int limit = 0, points = 128, global = 1;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i];
-    if (a == "--cla") cla_path = argv[i + 1];
-    else if (a == "--models") models = argv[i + 1];
-    else if (a == "--limit") limit = std::stoi(argv[i + 1]);
-    else if (a == "--points") points = std::stoi(argv[i + 1]);
-    else if (a == "--global") global = std::stoi(argv[i + 1]);
+    if (a == "--cla")
+      cla_path = argv[i + 1];
+    else if (a == "--models")
+      models = argv[i + 1];
+    else if (a == "--limit")
+      limit = std::stoi(argv[i + 1]);
+    else if (a == "--points")
+      points = std::stoi(argv[i + 1]);
+    else if (a == "--global")
+      global = std::stoi(argv[i + 1]);
   }
   if (cla_path.empty() || models.empty()) {
     std::fprintf(stderr, "usage: bench_describe --cla F.cla --models DIR [--limit N] [--points N] [--global 0|1]\n");
@@ -58,7 +63,8 @@ int main(int argc, char** argv) {
   if (limit > 0 && static_cast<std::size_t>(limit) < ids.size()) {
     // An evenly spread subset, so every class is represented.
     std::vector<std::string> subset;
-    for (int k = 0; k < limit; ++k) subset.push_back(ids[static_cast<std::size_t>(k) * ids.size() / static_cast<std::size_t>(limit)]);
+    for (int k = 0; k < limit; ++k)
+      subset.push_back(ids[static_cast<std::size_t>(k) * ids.size() / static_cast<std::size_t>(limit)]);
     ids = subset;
   }
   shapedb::DescriptorOptions o;

@@ -77,7 +77,8 @@ int main(int argc, char** argv) {
         score.push_back(sc.scores[static_cast<std::size_t>(p)]);
         dx.push_back((d.positions.row(p).transpose() - m.stats.center).norm());
         std::size_t inside = 0;
-        for (Eigen::Index q = 0; q < s.positions.rows(); ++q) inside += (s.positions.row(q) - d.positions.row(p)).squaredNorm() <= r2;
+        for (Eigen::Index q = 0; q < s.positions.rows(); ++q)
+          inside += (s.positions.row(q) - d.positions.row(p)).squaredNorm() <= r2;
         ax.push_back(m.stats.area * static_cast<double>(inside) / static_cast<double>(s.positions.rows()));
         area_fraction[k] += static_cast<double>(inside) / static_cast<double>(s.positions.rows());
         if (k == 0) ++regions;
@@ -88,7 +89,8 @@ int main(int argc, char** argv) {
       likelihood[k].Add(lx, score);
     }
   }
-  std::printf("correlation r of distinction with other measures (%zu classified meshes, per-mesh means removed)\n", meshes);
+  std::printf("correlation r of distinction with other measures (%zu classified meshes, per-mesh means removed)\n",
+              meshes);
   std::printf("%-8s %10s %12s %12s %16s\n", "scale", "distance", "surface area", "likelihood", "area inside (%)");
   for (std::size_t k = 0; k < scales.size(); ++k) {
     std::printf("%-8.2f %10.3f %12.3f %12.3f %16.1f\n", scales[k], distance[k].r(), area[k].r(), likelihood[k].r(),

@@ -39,8 +39,10 @@ int main(int argc, char** argv) {
   std::string cla_path, models;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i];
-    if (a == "--cla") cla_path = argv[i + 1];
-    else if (a == "--models") models = argv[i + 1];
+    if (a == "--cla")
+      cla_path = argv[i + 1];
+    else if (a == "--models")
+      models = argv[i + 1];
   }
   if (cla_path.empty() || models.empty()) {
     std::fprintf(stderr, "usage: bench_global_baselines --cla F.cla --models DIR\n");
@@ -80,7 +82,10 @@ int main(int argc, char** argv) {
     std::vector<Eigen::VectorXf> rows;
     for (const auto& d : g) rows.push_back(method == 0 ? d.ghsd : method == 1 ? d.d2 : d.shells);
     const shapedb::engine::BenchmarkResult r = shapedb::engine::EvaluateDistanceMatrix(L2Matrix(rows), cla).value();
-    std::printf("%-8s %7.1f %7.1f %7.1f %7.1f %7.1f   macro DCG %.1f\n", method == 0 ? "GHSD" : method == 1 ? "D2" : "Shells",
+    std::printf("%-8s %7.1f %7.1f %7.1f %7.1f %7.1f   macro DCG %.1f\n",
+                method == 0   ? "GHSD"
+                : method == 1 ? "D2"
+                              : "Shells",
                 100 * r.micro.nearest_neighbor, 100 * r.micro.first_tier, 100 * r.micro.second_tier,
                 100 * r.micro.e_measure, 100 * r.micro.dcg, 100 * r.macro.dcg);
   }

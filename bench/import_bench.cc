@@ -37,13 +37,20 @@ int main(int argc, char** argv) {
   int runs = 3, threads = 0, build = 0, points = 128;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i];
-    if (a == "--cla") cla = argv[i + 1];
-    else if (a == "--models") models = argv[i + 1];
-    else if (a == "--runs") runs = std::stoi(argv[i + 1]);
-    else if (a == "--threads") threads = std::stoi(argv[i + 1]);
-    else if (a == "--scratch") scratch = argv[i + 1];
-    else if (a == "--build") build = std::stoi(argv[i + 1]);
-    else if (a == "--points") points = std::stoi(argv[i + 1]);
+    if (a == "--cla")
+      cla = argv[i + 1];
+    else if (a == "--models")
+      models = argv[i + 1];
+    else if (a == "--runs")
+      runs = std::stoi(argv[i + 1]);
+    else if (a == "--threads")
+      threads = std::stoi(argv[i + 1]);
+    else if (a == "--scratch")
+      scratch = argv[i + 1];
+    else if (a == "--build")
+      build = std::stoi(argv[i + 1]);
+    else if (a == "--points")
+      points = std::stoi(argv[i + 1]);
   }
   if (cla.empty() || models.empty()) {
     std::fprintf(stderr, "usage: bench_import --cla F.cla --models DIR [--runs N] [--threads T] [--scratch DIR]\n");
@@ -95,16 +102,19 @@ int main(int argc, char** argv) {
         }
       }
       std::printf("logical storage per mesh: %.3f MB =", total_bytes / 1e6 / static_cast<double>(meshes.size()));
-      for (const auto& [what, bytes] : kinds) std::printf(" %s %.3f", what.c_str(), bytes / 1e6 / static_cast<double>(meshes.size()));
+      for (const auto& [what, bytes] : kinds)
+        std::printf(" %s %.3f", what.c_str(), bytes / 1e6 / static_cast<double>(meshes.size()));
       std::printf("\n");
     }  // closing flushes the memtables, so the size below is what stays on disk
     const double s = import_seconds;
     inserted = report.inserted;
     failures = report.failures.size();
-    for (const auto& [model, error] : report.failures) std::fprintf(stderr, "failed: %s: %s\n", model.c_str(), error.c_str());
+    for (const auto& [model, error] : report.failures)
+      std::fprintf(stderr, "failed: %s: %s\n", model.c_str(), error.c_str());
     seconds.push_back(s);
     per_second.push_back(static_cast<double>(report.inserted) / s);
-    mb_per_mesh.push_back(static_cast<double>(DirectoryBytes(scratch)) / 1e6 / static_cast<double>(std::max<std::uint64_t>(1, report.inserted)));
+    mb_per_mesh.push_back(static_cast<double>(DirectoryBytes(scratch)) / 1e6 /
+                          static_cast<double>(std::max<std::uint64_t>(1, report.inserted)));
     std::printf("run %d: %llu models in %.2f s = %.0f models/s, %.3f MB on disk per mesh\n", r + 1,
                 static_cast<unsigned long long>(report.inserted), s, per_second.back(), mb_per_mesh.back());
   }

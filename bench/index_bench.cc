@@ -34,9 +34,10 @@ double P90(std::vector<double> v) {
 
 // FLANN's answer to "the r nearest meshes other than `exclude`": k-nearest descriptors with k
 // doubled until r distinct meshes are among them.
-std::vector<shapedb::index::MeshNeighbor> FlannNearestMeshes(flann::Index<flann::L2<float>>& index, const float* q, int d,
-                                                             const std::vector<shapedb::index::Label>& labels, std::size_t r,
-                                                             std::uint64_t exclude, const flann::SearchParams& params) {
+std::vector<shapedb::index::MeshNeighbor> FlannNearestMeshes(flann::Index<flann::L2<float>>& index, const float* q,
+                                                             int d, const std::vector<shapedb::index::Label>& labels,
+                                                             std::size_t r, std::uint64_t exclude,
+                                                             const flann::SearchParams& params) {
   for (std::size_t k = 4 * r;; k *= 2) {
     k = std::min(k, labels.size());
     flann::Matrix<float> query(const_cast<float*>(q), 1, static_cast<std::size_t>(d));
@@ -100,7 +101,8 @@ int main(int argc, char** argv) {
     }
   }
   const std::size_t n = labels.size();
-  std::printf("%zu descriptors of %d dimensions at scale %g; R = %zu nearest meshes; %d queries\n", n, d, scale, r, queries);
+  std::printf("%zu descriptors of %d dimensions at scale %g; R = %zu nearest meshes; %d queries\n", n, d, scale, r,
+              queries);
 
   auto tree = shapedb::index::NewCoverTree(d);
   auto brute = shapedb::index::NewBruteForceIndex(d);
@@ -123,7 +125,7 @@ int main(int argc, char** argv) {
   std::vector<double> t_tree, t_brute, t_kd, t_rkd;
   int mismatches = 0, kd_mismatches = 0;
   double rkd_recall = 0;
-  std::vector<double> inside;  // share of all descriptors closer than the R-th mesh
+  std::vector<double> inside;     // share of all descriptors closer than the R-th mesh
   std::vector<double> evaluated;  // share of all descriptors whose distance the cover tree computed
   flann::SearchParams exact_params(flann::FLANN_CHECKS_UNLIMITED, 0.0f);
   flann::SearchParams approx_params(4096);
@@ -146,7 +148,8 @@ int main(int argc, char** argv) {
     const auto e = FlannNearestMeshes(random_kd, q, d, labels, r, own, approx_params);
     t_rkd.push_back(Since(t0));
     mismatches += a != b;
-    if (!b.empty()) inside.push_back(static_cast<double>(brute->Range(q, b.back().distance).size()) / static_cast<double>(n));
+    if (!b.empty())
+      inside.push_back(static_cast<double>(brute->Range(q, b.back().distance).size()) / static_cast<double>(n));
     std::unordered_set<std::uint64_t> truth, kd_meshes;
     for (const auto& x : b) truth.insert(x.mesh);
     for (const auto& x : c) kd_meshes.insert(x.mesh);
@@ -160,24 +163,27 @@ int main(int argc, char** argv) {
   std::printf("%-34s %10.2f %10.2f %9.2fx %12.2f\n", "brute force (exact)", 1e3 * base, 1e3 * P90(t_brute), 1.0, 0.0);
   std::printf("%-34s %10.2f %10.2f %9.2fx %12.2f\n", "cover tree (exact)", 1e3 * Median(t_tree), 1e3 * P90(t_tree),
               base / Median(t_tree), tree_build);
-  std::printf("%-34s %10.2f %10.2f %9.2fx %12.2f\n", "FLANN single kd-tree (exact)", 1e3 * Median(t_kd), 1e3 * P90(t_kd),
-              base / Median(t_kd), kd_build);
+  std::printf("%-34s %10.2f %10.2f %9.2fx %12.2f\n", "FLANN single kd-tree (exact)", 1e3 * Median(t_kd),
+              1e3 * P90(t_kd), base / Median(t_kd), kd_build);
   std::printf("%-34s %10.2f %10.2f %9.2fx %12.2f\n", "FLANN 4 random kd-trees, 4096 checks", 1e3 * Median(t_rkd),
               1e3 * P90(t_rkd), base / Median(t_rkd), rkd_build);
-  std::printf("cover tree answers differing from brute force: %d of %d; exact kd-tree mesh sets differing: %d; "
-              "randomized kd-tree recall of the R meshes: %.3f\n",
-              mismatches, queries, kd_mismatches, rkd_recall / queries);
+  std::printf(
+      "cover tree answers differing from brute force: %d of %d; exact kd-tree mesh sets differing: %d; "
+      "randomized kd-tree recall of the R meshes: %.3f\n",
+      mismatches, queries, kd_mismatches, rkd_recall / queries);
 
-  std::printf("descriptors within the R-th nearest mesh's distance (each one any exact search must rule in or out "
-              "individually unless a whole subtree lies beyond it): median %.1f %%, p90 %.1f %% of the %zu\n",
-              100 * Median(inside), 100 * P90(inside), n);
+  std::printf(
+      "descriptors within the R-th nearest mesh's distance (each one any exact search must rule in or out "
+      "individually unless a whole subtree lies beyond it): median %.1f %%, p90 %.1f %% of the %zu\n",
+      100 * Median(inside), 100 * P90(inside), n);
   std::printf("descriptors whose distance the cover tree computed per query: median %.1f %%, p90 %.1f %%\n",
               100 * Median(evaluated), 100 * P90(evaluated));
 
   // Insert and remove one mesh's descriptors, for meshes picked at random.
   std::vector<double> t_remove, t_insert;
   for (int t = 0; t < 50; ++t) {
-    const std::uint64_t mesh = labels[static_cast<std::size_t>(rng.UniformInt(0, static_cast<std::int64_t>(n) - 1))].mesh;
+    const std::uint64_t mesh =
+        labels[static_cast<std::size_t>(rng.UniformInt(0, static_cast<std::int64_t>(n) - 1))].mesh;
     std::vector<std::size_t> rows;
     for (std::size_t i = 0; i < n; ++i) {
       if (labels[i].mesh == mesh) rows.push_back(i);

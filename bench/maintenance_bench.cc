@@ -1,9 +1,9 @@
 // Exact R-list maintenance on one scale's compressed HSD descriptors of a built database
 // (dissertation §6.2, Figure 6.3): the classified meshes minus 50 held back are loaded at once
-// (BuildAll: cover tree, and exact lists from blocked matrix products), then each held-back mesh is inserted and removed again. Prints, per R, the median and
-// p90 time per insert and per remove (in memory: descriptor computation and the store write
-// excluded), the fraction of the database's descriptors whose R-list (first R entries) the
-// insert changed, and the fraction rescored (lists changed, or their class grew).
+// (BuildAll: cover tree, and exact lists from blocked matrix products), then each held-back mesh is inserted and
+// removed again. Prints, per R, the median and p90 time per insert and per remove (in memory: descriptor computation
+// and the store write excluded), the fraction of the database's descriptors whose R-list (first R entries) the insert
+// changed, and the fraction rescored (lists changed, or their class grew).
 //
 // Lists an insert enters are found by a blocked product over all descriptors ("scan", the
 // default) or by the cover tree's reverse-range search ("tree"); both run by default.
@@ -83,12 +83,14 @@ int main(int argc, char** argv) {
   shapedb::engine::Rng rng(2006);
   std::vector<std::size_t> order(meshes.size());
   for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
-  for (std::size_t i = order.size(); i > 1; --i) std::swap(order[i - 1], order[static_cast<std::size_t>(rng.UniformInt(0, static_cast<std::int64_t>(i) - 1))]);
-  const std::vector<std::size_t> held_back(order.begin(), order.begin() + held), base(order.begin() + held, order.end());
+  for (std::size_t i = order.size(); i > 1; --i)
+    std::swap(order[i - 1], order[static_cast<std::size_t>(rng.UniformInt(0, static_cast<std::int64_t>(i) - 1))]);
+  const std::vector<std::size_t> held_back(order.begin(), order.begin() + held),
+      base(order.begin() + held, order.end());
   std::printf("scale %g: %zu classified meshes, %zu held back, %d-dimensional descriptors\n", scale, meshes.size(),
               held_back.size(), d);
-  std::printf("%5s %6s %10s %10s %10s %10s %10s %12s %12s %10s\n", "R", "find", "load s", "ins med s", "ins p90 s", "rem med s",
-              "rem p90 s", "R-lists chg %", "p90 chg %", "rescored %");
+  std::printf("%5s %6s %10s %10s %10s %10s %10s %12s %12s %10s\n", "R", "find", "load s", "ins med s", "ins p90 s",
+              "rem med s", "rem p90 s", "R-lists chg %", "p90 chg %", "rescored %");
   std::stringstream list(rs);
   std::string item;
   std::vector<bool> modes;
@@ -129,9 +131,9 @@ int main(int argc, char** argv) {
       (void)m.Remove(meshes[i].id, nullptr);
       t_rem.push_back(Since(t0));
     }
-    std::printf("%5d %6s %10.1f %10.3f %10.3f %10.3f %10.3f %12.2f %12.2f %10.2f\n", ro.r, scan ? "scan" : "tree", load, Quantile(t_ins, 0.5),
-                Quantile(t_ins, 0.9), Quantile(t_rem, 0.5), Quantile(t_rem, 0.9), Quantile(changed, 0.5),
-                Quantile(changed, 0.9), Quantile(rescored, 0.5));
+    std::printf("%5d %6s %10.1f %10.3f %10.3f %10.3f %10.3f %12.2f %12.2f %10.2f\n", ro.r, scan ? "scan" : "tree", load,
+                Quantile(t_ins, 0.5), Quantile(t_ins, 0.9), Quantile(t_rem, 0.5), Quantile(t_rem, 0.9),
+                Quantile(changed, 0.5), Quantile(changed, 0.9), Quantile(rescored, 0.5));
     std::fflush(stdout);
   }
   return 0;

@@ -52,10 +52,12 @@ int main(int argc, char** argv) {
   }
   shapedb::engine::Rng rng(seed);
   for (std::size_t i = classified.size(); i > 1; --i) {
-    std::swap(classified[i - 1], classified[static_cast<std::size_t>(rng.UniformInt(0, static_cast<std::int64_t>(i) - 1))]);
+    std::swap(classified[i - 1],
+              classified[static_cast<std::size_t>(rng.UniformInt(0, static_cast<std::int64_t>(i) - 1))]);
   }
   classified.resize(std::min(classified.size(), static_cast<std::size_t>(std::max(sample, files))));
-  std::printf("%s: %s distinction, %zu meshes sampled\n", path.c_str(), shapedb::DescriptorTypeName(info.descriptor), classified.size());
+  std::printf("%s: %s distinction, %zu meshes sampled\n", path.c_str(), shapedb::DescriptorTypeName(info.descriptor),
+              classified.size());
 
   auto start = Clock::now();
   if (auto r = (*db)->QueryById(classified.front().id); !r.ok()) return Fail(r.status());
@@ -74,7 +76,8 @@ int main(int argc, char** argv) {
     std::vector<double> ms;
     for (int i = 0; i < sample && i < static_cast<int>(classified.size()); ++i) {
       start = Clock::now();
-      if (auto r = (*db)->QueryById(classified[static_cast<std::size_t>(i)].id, mode.options); !r.ok()) return Fail(r.status());
+      if (auto r = (*db)->QueryById(classified[static_cast<std::size_t>(i)].id, mode.options); !r.ok())
+        return Fail(r.status());
       ms.push_back(Ms(start));
     }
     std::printf("%-24s %10.1f %10.1f\n", mode.name, Quantile(ms, 0.5), Quantile(ms, 0.9));
@@ -89,8 +92,9 @@ int main(int argc, char** argv) {
     ms.push_back(Ms(start));
     describe_ms.push_back(1000 * r->describe_seconds);
   }
-  std::printf("%-24s %10.1f %10.1f   (%zu files)\n", "from the file, pds", Quantile(ms, 0.5), Quantile(ms, 0.9), ms.size());
-  std::printf("%-24s %10.1f %10.1f   (read, describe, compress, RTDs)\n", "  of which describing", Quantile(describe_ms, 0.5),
-              Quantile(describe_ms, 0.9));
+  std::printf("%-24s %10.1f %10.1f   (%zu files)\n", "from the file, pds", Quantile(ms, 0.5), Quantile(ms, 0.9),
+              ms.size());
+  std::printf("%-24s %10.1f %10.1f   (read, describe, compress, RTDs)\n", "  of which describing",
+              Quantile(describe_ms, 0.5), Quantile(describe_ms, 0.9));
   return 0;
 }

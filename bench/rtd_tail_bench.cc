@@ -96,7 +96,8 @@ int main(int argc, char** argv) {
     const auto i = static_cast<std::size_t>(rng.UniformInt(0, static_cast<std::int64_t>(ids.size()) - 1));
     const auto p = static_cast<std::size_t>(rng.UniformInt(0, static_cast<std::int64_t>(rows[i].size() / d) - 1));
     auto& q = queries_of[i];
-    q.insert(q.end(), rows[i].begin() + static_cast<std::ptrdiff_t>(p * d), rows[i].begin() + static_cast<std::ptrdiff_t>((p + 1) * d));
+    q.insert(q.end(), rows[i].begin() + static_cast<std::ptrdiff_t>(p * d),
+             rows[i].begin() + static_cast<std::ptrdiff_t>((p + 1) * d));
   }
   std::vector<std::vector<float>> lists;  // sorted distances to every other mesh
   for (const auto& [i, q] : queries_of) {
@@ -107,9 +108,11 @@ int main(int argc, char** argv) {
     }
   }
   const int n = static_cast<int>(lists.front().size());
-  std::printf("scale %g: %zu classified meshes, %zu sampled descriptors, %d-d, lists of %d\n", scale, ids.size(), lists.size(), d, n);
+  std::printf("scale %g: %zu classified meshes, %zu sampled descriptors, %d-d, lists of %d\n", scale, ids.size(),
+              lists.size(), d, n);
   std::printf("error |log2(predicted rank / true rank)| at true ranks 2R .. n, median / p90\n");
-  std::printf("%5s %16s %16s %16s %16s %16s\n", "R", "saturated", "fit last 2", "fit >= R/8", "fit all", "RankToDifference");
+  std::printf("%5s %16s %16s %16s %16s %16s\n", "R", "saturated", "fit last 2", "fit >= R/8", "fit all",
+              "RankToDifference");
   std::stringstream list(rs);
   std::string item;
   while (std::getline(list, item, ',')) {
@@ -121,14 +124,18 @@ int main(int argc, char** argv) {
       std::vector<float> prefix;
       for (int x : ranks) prefix.push_back(full[static_cast<std::size_t>(x - 1)]);
       const shapedb::engine::RankToDifference rtd(ranks, prefix, n);
-      const double slopes[3] = {Slope(ranks, prefix, r / 2), Slope(ranks, prefix, std::max(1, r / 8)), Slope(ranks, prefix, 1)};
+      const double slopes[3] = {Slope(ranks, prefix, r / 2), Slope(ranks, prefix, std::max(1, r / 8)),
+                                Slope(ranks, prefix, 1)};
       for (int t = 2 * r;; t = std::min(2 * t, n)) {
         const double dt = full[static_cast<std::size_t>(t - 1)];
-        const auto e = [&](double pred) { return std::fabs(std::log2(std::clamp(pred, 1.0, static_cast<double>(n)) / t)); };
+        const auto e = [&](double pred) {
+          return std::fabs(std::log2(std::clamp(pred, 1.0, static_cast<double>(n)) / t));
+        };
         err[0].push_back(e(r));
         for (int f = 0; f < 3; ++f) {
           const double m = slopes[f];
-          err[1 + static_cast<std::size_t>(f)].push_back(e(m > 0 && prefix.back() > 0 ? r * std::pow(dt / prefix.back(), m) : n));
+          err[1 + static_cast<std::size_t>(f)].push_back(
+              e(m > 0 && prefix.back() > 0 ? r * std::pow(dt / prefix.back(), m) : n));
         }
         err[4].push_back(e(rtd.Rank(dt)));
         if (t == n) break;

@@ -63,7 +63,8 @@ int main(int argc, char** argv) {
     if (!names[i].empty()) model_of[names[i]] = i;
   }
   // Queries: models of classes the benchmark scores (more than 2 members, not "-1").
-  const shapedb::Result<shapedb::BenchmarkResult> all = shapedb::EvaluateDistanceMatrix(std::vector<float>(n * n, 0), *cla);
+  const shapedb::Result<shapedb::BenchmarkResult> all =
+      shapedb::EvaluateDistanceMatrix(std::vector<float>(n * n, 0), *cla);
   if (!all.ok()) return Fail(all.status());
   std::vector<std::size_t> queries;
   for (const shapedb::ModelScores& m : all->per_model) {
@@ -132,7 +133,8 @@ int main(int argc, char** argv) {
     return s;
   }();
   std::printf("%-26s %6s %7s %7s %6s %6s\n", "leave-one-out", "NN", "1-Tier", "2-Tier", "E", "DCG");
-  for (const auto& [label, matrix] : {std::pair{"usual (query excluded)", &usual}, std::pair{"strict (removed, reinserted)", &strict}}) {
+  for (const auto& [label, matrix] :
+       {std::pair{"usual (query excluded)", &usual}, std::pair{"strict (removed, reinserted)", &strict}}) {
     const shapedb::Result<shapedb::BenchmarkResult> b = shapedb::EvaluateDistanceMatrix(*matrix, *cla);
     if (!b.ok()) return Fail(b.status());
     shapedb::RetrievalScores sum;
@@ -147,11 +149,12 @@ int main(int argc, char** argv) {
       ++count;
     }
     const double c = std::max(1, count);
-    std::printf("%-26s %6.1f %7.1f %7.1f %6.1f %6.1f\n", label, 100 * sum.nearest_neighbor / c, 100 * sum.first_tier / c,
-                100 * sum.second_tier / c, 100 * sum.e_measure / c, 100 * sum.dcg / c);
+    std::printf("%-26s %6.1f %7.1f %7.1f %6.1f %6.1f\n", label, 100 * sum.nearest_neighbor / c,
+                100 * sum.first_tier / c, 100 * sum.second_tier / c, 100 * sum.e_measure / c, 100 * sum.dcg / c);
   }
-  std::printf("median seconds: query by id %.3f; strict: remove %.3f, query from geometry %.3f (describe included), "
-              "insert back %.3f (describe included)\n",
-              Median(t_usual), Median(t_remove), Median(t_query), Median(t_insert));
+  std::printf(
+      "median seconds: query by id %.3f; strict: remove %.3f, query from geometry %.3f (describe included), "
+      "insert back %.3f (describe included)\n",
+      Median(t_usual), Median(t_remove), Median(t_query), Median(t_insert));
   return 0;
 }

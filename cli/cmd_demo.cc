@@ -16,7 +16,8 @@ constexpr const char* kMarker = ".shapedb-demo";
 class DemoCommand : public Command {
  public:
   CLI::App* Register(CLI::App& app) override {
-    CLI::App* c = app.add_subcommand("demo", "Generate a classified procedural collection into a fresh database and show it");
+    CLI::App* c =
+        app.add_subcommand("demo", "Generate a classified procedural collection into a fresh database and show it");
     c->add_option("--out", out_, "Demo folder (models/ and db/ inside; recreated on every run)");
     c->add_option("--per-class", per_class_, "Models per class")->check(CLI::Range(1, 1000));
     c->add_option("--seed", seed_, "Random seed");
@@ -30,7 +31,8 @@ class DemoCommand : public Command {
     if (fs::exists(out, ec)) {
       // Only a folder an earlier demo made is ever deleted.
       if (!fs::exists(out / kMarker, ec) && !fs::is_empty(out, ec)) {
-        return Fail(Status::FailedPrecondition(out_ + " exists and was not made by 'shapedb demo'; choose another --out"));
+        return Fail(
+            Status::FailedPrecondition(out_ + " exists and was not made by 'shapedb demo'; choose another --out"));
       }
       fs::remove_all(out, ec);
       if (ec) return Fail(Status::IOError(out_ + ": cannot remove: " + ec.message()));
@@ -64,7 +66,8 @@ class DemoCommand : public Command {
     Result<ImportReport> report = (*db)->ImportCollection(models + "/procedural.cla", models, io);
     bar.Finish();
     if (!report.ok()) return Fail(report.status());
-    if (!report->failures.empty()) return Fail(Status::Internal("procedural models failed to import: " + report->failures[0].second));
+    if (!report->failures.empty())
+      return Fail(Status::Internal("procedural models failed to import: " + report->failures[0].second));
 
     std::printf("3. stored classification:\n");
     Result<std::vector<ClassInfo>> classes = (*db)->Classes();
@@ -103,8 +106,8 @@ class DemoCommand : public Command {
     if (!pca.ok()) return Fail(pca.status());
     for (const PcaBasisInfo& b : pca->bases) {
       if (b.scale != 1.0) continue;
-      std::printf("   %s at scale 1: %d -> %d dimensions, %.1f%% of the variance kept\n", DescriptorTypeName(b.type), b.input_dim,
-                  b.output_dim, 100 * b.explained_variance);
+      std::printf("   %s at scale 1: %d -> %d dimensions, %.1f%% of the variance kept\n", DescriptorTypeName(b.type),
+                  b.input_dim, b.output_dim, 100 * b.explained_variance);
     }
     Result<std::vector<StorageItem>> storage = (*db)->MeshStorage(meshes->front().id);
     if (!storage.ok()) return Fail(storage.status());
@@ -132,14 +135,16 @@ class DemoCommand : public Command {
                 fresh_path.c_str(), static_cast<unsigned long long>(q->targets), q->seconds, q->describe_seconds);
     for (std::size_t i = 0; i < q->matches.size(); ++i) {
       const QueryMatch& m = q->matches[i];
-      std::printf("   %zu. %-5s %-9s %2d correspondences, complete at %d scales, cost %10.4f%s\n", i + 1, m.name.c_str(),
-                  m.class_name.c_str(), m.matched, m.complete_scales, m.cost, m.class_name == truth ? "" : "   (other class)");
+      std::printf("   %zu. %-5s %-9s %2d correspondences, complete at %d scales, cost %10.4f%s\n", i + 1,
+                  m.name.c_str(), m.class_name.c_str(), m.matched, m.complete_scales, m.cost,
+                  m.class_name == truth ? "" : "   (other class)");
     }
     Result<ClassifyResult> c = (*db)->Classify(*fresh, qo);
     if (!c.ok()) return Fail(c.status());
     std::printf("7. classified as %s (score %.2f; truth: %s)\n", c->class_name.c_str(), c->score, truth.c_str());
     const std::string page = (out / "results").string();
-    if (Status s = WriteQueryPage(page, *fresh, "shapedb demo: a new " + truth, *q, **db, truth); !s.ok()) return Fail(s);
+    if (Status s = WriteQueryPage(page, *fresh, "shapedb demo: a new " + truth, *q, **db, truth); !s.ok())
+      return Fail(s);
     std::printf("   results page: %s/index.html\n", page.c_str());
 
     CheckReport check;
@@ -147,8 +152,10 @@ class DemoCommand : public Command {
     std::printf("8. check: ok (%llu meshes, %llu triangles, %llu records verified)\n",
                 static_cast<unsigned long long>(check.meshes), static_cast<unsigned long long>(triangles),
                 static_cast<unsigned long long>(check.records));
-    std::printf("\nTry: shapedb --db %s list\n     shapedb --db %s query %s\n     shapedb --db %s export m1 heat.ply --heatmap\n",
-                db_path.c_str(), db_path.c_str(), fresh_path.c_str(), db_path.c_str());
+    std::printf(
+        "\nTry: shapedb --db %s list\n     shapedb --db %s query %s\n     shapedb --db %s export m1 heat.ply "
+        "--heatmap\n",
+        db_path.c_str(), db_path.c_str(), fresh_path.c_str(), db_path.c_str());
     return 0;
   }
 

@@ -58,7 +58,8 @@ class DescribeCommand : public Command {
     const bool global = types.contains("ghsd") || types.contains("d2") || types.contains("shells");
     Result<ShapeDescription> d = local ? Describe(mesh->mesh, o) : Result<ShapeDescription>(ShapeDescription{});
     if (!d.ok()) return Fail(d.status());
-    Result<GlobalDescriptors> g = global ? DescribeGlobal(mesh->mesh, {.seed = seed_}) : Result<GlobalDescriptors>(GlobalDescriptors{});
+    Result<GlobalDescriptors> g =
+        global ? DescribeGlobal(mesh->mesh, {.seed = seed_}) : Result<GlobalDescriptors>(GlobalDescriptors{});
     if (!g.ok()) return Fail(g.status());
 
     if (json_) {
@@ -89,7 +90,8 @@ class DescribeCommand : public Command {
     std::printf("%s: %lld vertices, %lld triangles\n", file_.c_str(), static_cast<long long>(mesh->mesh.V.rows()),
                 static_cast<long long>(mesh->mesh.F.rows()));
     if (local) {
-      std::printf("%lld points, R %.6g, RAVG %.6g\n", static_cast<long long>(d->positions.rows()), d->radius, d->mean_distance);
+      std::printf("%lld points, R %.6g, RAVG %.6g\n", static_cast<long long>(d->positions.rows()), d->radius,
+                  d->mean_distance);
       std::printf("%-6s %-6s %6s %12s\n", "type", "scale", "dim", "mean norm");
       for (DescriptorType t : {DescriptorType::kSd, DescriptorType::kHsd, DescriptorType::kFsd}) {
         if (!types.contains(DescriptorTypeName(t))) continue;
@@ -100,8 +102,8 @@ class DescribeCommand : public Command {
         }
       }
       const DescribeTiming& tm = d->timing;
-      std::printf("time %.3f s (rasterize %.3f, EDT %.3f, Gaussian %.3f, sampling %.3f cpu, transform %.3f cpu)\n", tm.total,
-                  tm.rasterize, tm.edt, tm.gaussian, tm.sampling, tm.transform);
+      std::printf("time %.3f s (rasterize %.3f, EDT %.3f, Gaussian %.3f, sampling %.3f cpu, transform %.3f cpu)\n",
+                  tm.total, tm.rasterize, tm.edt, tm.gaussian, tm.sampling, tm.transform);
     }
     if (global) std::printf("global descriptors (GHSD 512, D2 64, Shells 64) in %.3f s\n", g->seconds);
     return 0;
@@ -121,15 +123,18 @@ class BuildCommand : public Command {
  public:
   CLI::App* Register(CLI::App& app) override {
     CLI::App* c = app.add_subcommand("build", "Fit the PCA bases and compress every mesh's descriptors (resumable)");
-    c->add_flag("--refit", refit_, "Fit new PCA bases (otherwise the stored ones are kept, or an interrupted fit resumed)");
+    c->add_flag("--refit", refit_,
+                "Fit new PCA bases (otherwise the stored ones are kept, or an interrupted fit resumed)");
     c->add_option("--metric", metric_, "Distinction metric: dcg, nn, nn3, top10, tier1, tier2, e, dcg-x1 ... dcg-x16");
     c->add_option("--max-features", max_features_, "Selected features per mesh and scale (0: as the spacing allows)")
         ->check(CLI::NonNegativeNumber);
-    c->add_option("--truncation", truncation_, "Score only the first R meshes of each retrieval list (0: exact)")->check(CLI::NonNegativeNumber);
+    c->add_option("--truncation", truncation_, "Score only the first R meshes of each retrieval list (0: exact)")
+        ->check(CLI::NonNegativeNumber);
     c->add_flag("--maintained", maintained_,
                 "Keep R-truncated distinction (R = --truncation, 128 by default) exact through every later insert, "
                 "remove and reclassification; without it the database goes back to exact batch distinction");
-    c->add_option("--descriptor", descriptor_, "Descriptors distinction and priority-driven search use: hsd (default) or fsd")
+    c->add_option("--descriptor", descriptor_,
+                  "Descriptors distinction and priority-driven search use: hsd (default) or fsd")
         ->check(CLI::IsMember({"hsd", "fsd"}));
     c->add_flag("--json", json_, "Print the report as JSON");
     return c;
@@ -157,15 +162,26 @@ class BuildCommand : public Command {
     if (json_) {
       nlohmann::json bases = nlohmann::json::array();
       for (const PcaBasisInfo& b : info->bases) {
-        bases.push_back({{"type", DescriptorTypeName(b.type)}, {"scale", b.scale}, {"input_dim", b.input_dim},
-                         {"output_dim", b.output_dim}, {"explained_variance", b.explained_variance},
+        bases.push_back({{"type", DescriptorTypeName(b.type)},
+                         {"scale", b.scale},
+                         {"input_dim", b.input_dim},
+                         {"output_dim", b.output_dim},
+                         {"explained_variance", b.explained_variance},
                          {"fitted_rows", b.fitted_rows}});
       }
-      PrintJson({{"pca_generation", r->pca_generation}, {"resumed", r->resumed}, {"meshes_compressed", r->meshes_compressed},
-                 {"fit_seconds", r->fit_seconds}, {"compress_seconds", r->compress_seconds}, {"bases", bases},
-                 {"distinction_generation", r->distinction_generation}, {"classified_meshes", r->classified_meshes},
-                 {"distinction_seconds", r->distinction_seconds}, {"model_seconds", r->model_seconds},
-                 {"write_seconds", r->write_seconds}, {"maintained", maintained_}, {"descriptor", descriptor_}});
+      PrintJson({{"pca_generation", r->pca_generation},
+                 {"resumed", r->resumed},
+                 {"meshes_compressed", r->meshes_compressed},
+                 {"fit_seconds", r->fit_seconds},
+                 {"compress_seconds", r->compress_seconds},
+                 {"bases", bases},
+                 {"distinction_generation", r->distinction_generation},
+                 {"classified_meshes", r->classified_meshes},
+                 {"distinction_seconds", r->distinction_seconds},
+                 {"model_seconds", r->model_seconds},
+                 {"write_seconds", r->write_seconds},
+                 {"maintained", maintained_},
+                 {"descriptor", descriptor_}});
       return 0;
     }
     std::printf("PCA generation %llu%s: fitted in %.1f s, %llu meshes compressed in %.1f s\n",
@@ -173,19 +189,23 @@ class BuildCommand : public Command {
                 static_cast<unsigned long long>(r->meshes_compressed), r->compress_seconds);
     const int r_lists = maintained_ && truncation_ == 0 ? 128 : truncation_;
     if (r->distinction_generation > 0) {
-      std::printf("distinction generation %llu (%s on %s, %s%s) of %llu classified meshes: lists and scores %.1f s, likelihood, "
-                  "prediction and selection %.1f s, written in %.1f s\n",
-                  static_cast<unsigned long long>(r->distinction_generation), metric_.c_str(), descriptor_.c_str(),
-                  r_lists > 0 ? ("first " + std::to_string(r_lists) + " meshes").c_str() : "exact",
-                  maintained_ ? ", maintained" : "", static_cast<unsigned long long>(r->classified_meshes), r->distinction_seconds, r->model_seconds, r->write_seconds);
+      std::printf(
+          "distinction generation %llu (%s on %s, %s%s) of %llu classified meshes: lists and scores %.1f s, "
+          "likelihood, "
+          "prediction and selection %.1f s, written in %.1f s\n",
+          static_cast<unsigned long long>(r->distinction_generation), metric_.c_str(), descriptor_.c_str(),
+          r_lists > 0 ? ("first " + std::to_string(r_lists) + " meshes").c_str() : "exact",
+          maintained_ ? ", maintained" : "", static_cast<unsigned long long>(r->classified_meshes),
+          r->distinction_seconds, r->model_seconds, r->write_seconds);
     } else {
       std::printf("no distinction: the database has %llu classified meshes (2 are needed)\n",
                   static_cast<unsigned long long>(r->classified_meshes));
     }
     std::printf("%-5s %-6s %6s -> %-5s %10s %8s\n", "type", "scale", "dim", "kept", "explained", "rows");
     for (const PcaBasisInfo& b : info->bases) {
-      std::printf("%-5s %-6s %6d -> %-5d %9.1f%% %8llu\n", DescriptorTypeName(b.type), ScaleName(b.scale).c_str(), b.input_dim,
-                  b.output_dim, 100 * b.explained_variance, static_cast<unsigned long long>(b.fitted_rows));
+      std::printf("%-5s %-6s %6d -> %-5d %9.1f%% %8llu\n", DescriptorTypeName(b.type), ScaleName(b.scale).c_str(),
+                  b.input_dim, b.output_dim, 100 * b.explained_variance,
+                  static_cast<unsigned long long>(b.fitted_rows));
     }
     return 0;
   }

@@ -24,7 +24,9 @@ std::string PerMethod(const std::string& path, const std::string& method, bool s
   return (p.parent_path() / (p.stem().string() + "-" + safe + p.extension().string())).string();
 }
 
-bool IsLocal(const std::string& method) { return method.rfind("ghsd", 0) != 0 && method.rfind("d2", 0) != 0 && method.rfind("shells", 0) != 0; }
+bool IsLocal(const std::string& method) {
+  return method.rfind("ghsd", 0) != 0 && method.rfind("d2", 0) != 0 && method.rfind("shells", 0) != 0;
+}
 
 Status WriteTextFile(const std::string& path, const std::string& text) {
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
@@ -36,7 +38,9 @@ class EvalCommand : public Command {
  public:
   CLI::App* Register(CLI::App& app) override {
     CLI::App* c = app.add_subcommand("eval", "Leave-one-out evaluation of matching methods on a classified collection");
-    c->add_option("--cla", cla_, "Classification (.cla) of the evaluated models, in matrix order")->required()->check(CLI::ExistingFile);
+    c->add_option("--cla", cla_, "Classification (.cla) of the evaluated models, in matrix order")
+        ->required()
+        ->check(CLI::ExistingFile);
     c->add_option("--models", models_, "Import the models from this folder first (skipping those already stored)")
         ->check(CLI::ExistingDirectory);
     c->add_option("--method", methods_,
@@ -59,7 +63,9 @@ class EvalCommand : public Command {
     Options o;
     o.create_if_missing = !models_.empty();
     Result<std::unique_ptr<Database>> opened = Database::Open(ctx.db, o);
-    if (!opened.ok()) return Fail(opened.status().IsNotFound() ? Status::NotFound(opened.status().message() + " (or pass --models DIR)") : opened.status());
+    if (!opened.ok())
+      return Fail(opened.status().IsNotFound() ? Status::NotFound(opened.status().message() + " (or pass --models DIR)")
+                                               : opened.status());
     Database& db = **opened;
     if (!models_.empty()) {
       ProgressBar bar("importing");
@@ -71,14 +77,16 @@ class EvalCommand : public Command {
       Result<ImportReport> r = db.ImportCollection(cla_, models_, io);
       bar.Finish();
       if (!r.ok()) return Fail(r.status());
-      if (!r->failures.empty()) return Fail(Status::InvalidArgument("model " + r->failures[0].first + ": " + r->failures[0].second));
+      if (!r->failures.empty())
+        return Fail(Status::InvalidArgument("model " + r->failures[0].first + ": " + r->failures[0].second));
     }
     Result<Classification> stored = db.GetClassification();
     if (!stored.ok()) return Fail(stored.status());
     if (FormatClassification(*stored) != FormatClassification(*cla)) {
       Result<ClassificationReport> r = db.ImportClassification(*cla);
       if (!r.ok()) return Fail(r.status());
-      if (!r->missing_models.empty()) return Fail(Status::NotFound("model " + r->missing_models[0] + " of " + cla_ + " is not stored"));
+      if (!r->missing_models.empty())
+        return Fail(Status::NotFound("model " + r->missing_models[0] + " of " + cla_ + " is not stored"));
     }
     std::vector<MeshId> ids;
     for (const std::string& model : cla->ModelOrder()) {
@@ -137,7 +145,8 @@ class EvalCommand : public Command {
         if (Status s = WriteTierImage(PerMethod(tier_, r.method, several), r.matrix, *cla); !s.ok()) return Fail(s);
       }
       if (!distance_.empty()) {
-        if (Status s = WriteDistanceImage(PerMethod(distance_, r.method, several), r.matrix, *cla); !s.ok()) return Fail(s);
+        if (Status s = WriteDistanceImage(PerMethod(distance_, r.method, several), r.matrix, *cla); !s.ok())
+          return Fail(s);
       }
       if (!plot_.empty() || !pr_csv_.empty()) {
         Result<PrCurve> c = PrecisionRecall(r.matrix, *cla, r.method);
@@ -146,7 +155,10 @@ class EvalCommand : public Command {
       }
     }
     if (!plot_.empty()) {
-      if (Status s = WriteTextFile(plot_, PrCurvesSvg(curves, "Precision-recall, " + fs::path(cla_).filename().string())); !s.ok()) return Fail(s);
+      if (Status s =
+              WriteTextFile(plot_, PrCurvesSvg(curves, "Precision-recall, " + fs::path(cla_).filename().string()));
+          !s.ok())
+        return Fail(s);
     }
     if (!pr_csv_.empty()) {
       if (Status s = WriteTextFile(pr_csv_, PrCurvesCsv(curves)); !s.ok()) return Fail(s);
@@ -163,7 +175,8 @@ class EvalCommand : public Command {
         if (Status s = WriteThumbnail((fs::path(html_) / rel).string(), *mesh); !s.ok()) return Fail(s);
         thumbs.push_back(rel);
       }
-      if (Status s = WriteBestMatchPages(html_, rows.front().method, rows.front().matrix, *cla, thumbs); !s.ok()) return Fail(s);
+      if (Status s = WriteBestMatchPages(html_, rows.front().method, rows.front().matrix, *cla, thumbs); !s.ok())
+        return Fail(s);
     }
 
     if (json_) {
@@ -184,13 +197,15 @@ class EvalCommand : public Command {
       PrintJson(out);
       return 0;
     }
-    std::printf("%zu models, %zu queries (leave-one-out; micro-averaged %%)\n", ids.size(), rows.front().result.per_model.size());
-    std::printf("%-22s %6s %7s %7s %6s %6s %8s %9s %8s\n", "method", "NN", "1-Tier", "2-Tier", "E", "DCG", "macroDCG", "normDCG", "seconds");
+    std::printf("%zu models, %zu queries (leave-one-out; micro-averaged %%)\n", ids.size(),
+                rows.front().result.per_model.size());
+    std::printf("%-22s %6s %7s %7s %6s %6s %8s %9s %8s\n", "method", "NN", "1-Tier", "2-Tier", "E", "DCG", "macroDCG",
+                "normDCG", "seconds");
     for (const Row& r : rows) {
       const auto& s = r.result.micro;
-      std::printf("%-22s %6.1f %7.1f %7.1f %6.1f %6.1f %8.1f %+9.3f %8.1f\n", r.method.c_str(), 100 * s.nearest_neighbor,
-                  100 * s.first_tier, 100 * s.second_tier, 100 * s.e_measure, 100 * s.dcg, 100 * r.result.macro.dcg,
-                  s.dcg / mean_dcg - 1, r.seconds);
+      std::printf("%-22s %6.1f %7.1f %7.1f %6.1f %6.1f %8.1f %+9.3f %8.1f\n", r.method.c_str(),
+                  100 * s.nearest_neighbor, 100 * s.first_tier, 100 * s.second_tier, 100 * s.e_measure, 100 * s.dcg,
+                  100 * r.result.macro.dcg, s.dcg / mean_dcg - 1, r.seconds);
     }
     return 0;
   }

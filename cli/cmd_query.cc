@@ -30,7 +30,8 @@ void AddQueryOptions(CLI::App* c, QueryOptions* o) {
   c->add_option("--k", o->k, "Feature correspondences per match")->check(CLI::Range(1, 16));
   c->add_option("--scales", o->scales, "Scales to match at (default: all of the database's)");
   c->add_flag("--fast", o->fast, "Match only the query's most distinctive features (predicted distinction)");
-  c->add_option("--fast-features", o->fast_features, "Query features per scale in fast mode")->check(CLI::PositiveNumber);
+  c->add_option("--fast-features", o->fast_features, "Query features per scale in fast mode")
+      ->check(CLI::PositiveNumber);
 }
 
 class QueryCommand : public Command {
@@ -62,7 +63,10 @@ class QueryCommand : public Command {
     if (json_) {
       nlohmann::json matches = nlohmann::json::array();
       for (const QueryMatch& m : r->matches) matches.push_back(MatchJson(m));
-      PrintJson({{"matches", matches}, {"stale", r->stale}, {"targets", r->targets}, {"seconds", r->seconds},
+      PrintJson({{"matches", matches},
+                 {"stale", r->stale},
+                 {"targets", r->targets},
+                 {"seconds", r->seconds},
                  {"describe_seconds", r->describe_seconds}});
       return 0;
     }
@@ -70,11 +74,12 @@ class QueryCommand : public Command {
     std::printf("%4s %8s  %-16s %-20s %8s %8s %14s\n", "rank", "id", "name", "class", "matched", "complete", "cost");
     for (std::size_t i = 0; i < r->matches.size(); ++i) {
       const QueryMatch& m = r->matches[i];
-      std::printf("%4zu %8llu  %-16s %-20s %8d %8d %14.4f\n", i + 1, static_cast<unsigned long long>(m.id), m.name.c_str(),
-                  m.class_name.empty() ? "-" : m.class_name.c_str(), m.matched, m.complete_scales, m.cost);
+      std::printf("%4zu %8llu  %-16s %-20s %8d %8d %14.4f\n", i + 1, static_cast<unsigned long long>(m.id),
+                  m.name.c_str(), m.class_name.empty() ? "-" : m.class_name.c_str(), m.matched, m.complete_scales,
+                  m.cost);
     }
-    std::printf("%llu targets searched in %.3f s (describing the query %.3f s)\n", static_cast<unsigned long long>(r->targets),
-                r->seconds, r->describe_seconds);
+    std::printf("%llu targets searched in %.3f s (describing the query %.3f s)\n",
+                static_cast<unsigned long long>(r->targets), r->seconds, r->describe_seconds);
     return 0;
   }
 

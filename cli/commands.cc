@@ -156,15 +156,16 @@ class ImportCommand : public Command {
     Result<ImportReport> r = (*db)->ImportCollection(cla_, dir_, o);
     bar.Finish();
     if (!r.ok()) return Fail(r.status());
-    for (const auto& [model, error] : r->failures) std::fprintf(stderr, "shapedb: model %s: %s\n", model.c_str(), error.c_str());
+    for (const auto& [model, error] : r->failures)
+      std::fprintf(stderr, "shapedb: model %s: %s\n", model.c_str(), error.c_str());
     if (json_) {
       nlohmann::json failures = nlohmann::json::array();
       for (const auto& [model, error] : r->failures) failures.push_back({{"model", model}, {"error", error}});
       PrintJson({{"inserted", r->inserted}, {"skipped_existing", r->skipped_existing}, {"failures", failures}});
     } else {
       std::printf("imported %llu models (%llu already present, %zu failed)\n",
-                  static_cast<unsigned long long>(r->inserted),
-                  static_cast<unsigned long long>(r->skipped_existing), r->failures.size());
+                  static_cast<unsigned long long>(r->inserted), static_cast<unsigned long long>(r->skipped_existing),
+                  r->failures.size());
     }
     return r->failures.empty() ? 0 : 1;
   }
@@ -243,8 +244,8 @@ class ListCommand : public Command {
         out.push_back(ToJson(m));
       } else {
         std::printf("%8llu  %-24s %-24s %10llu %10llu\n", static_cast<unsigned long long>(m.id), m.name.c_str(),
-                    m.class_name.empty() ? "-" : m.class_name.c_str(),
-                    static_cast<unsigned long long>(m.vertex_count), static_cast<unsigned long long>(m.triangle_count));
+                    m.class_name.empty() ? "-" : m.class_name.c_str(), static_cast<unsigned long long>(m.vertex_count),
+                    static_cast<unsigned long long>(m.triangle_count));
       }
     }
     if (json_) PrintJson(out);
@@ -300,7 +301,8 @@ class ShowCommand : public Command {
     std::printf("bbox         [%.6g %.6g %.6g] - [%.6g %.6g %.6g]\n", s.bbox_min.x(), s.bbox_min.y(), s.bbox_min.z(),
                 s.bbox_max.x(), s.bbox_max.y(), s.bbox_max.z());
     std::printf("storage      %.1f KB:", static_cast<double>(total) / 1024.0);
-    for (const StorageItem& item : *storage) std::printf(" %s %.1f KB", item.what.c_str(), static_cast<double>(item.bytes) / 1024.0);
+    for (const StorageItem& item : *storage)
+      std::printf(" %s %.1f KB", item.what.c_str(), static_cast<double>(item.bytes) / 1024.0);
     std::printf(" (before RocksDB compression)\n");
     return 0;
   }
@@ -357,7 +359,8 @@ class CheckCommand : public Command {
   CLI::App* Register(CLI::App& app) override {
     CLI::App* c = app.add_subcommand("check", "Verify every record and every cross-reference of the store");
     c->add_flag("--json", json_, "Print JSON");
-    c->add_flag("--deep", deep_, "Also recompute distinction from scratch and compare every stored list, score, RTD and selection");
+    c->add_flag("--deep", deep_,
+                "Also recompute distinction from scratch and compare every stored list, score, RTD and selection");
     return c;
   }
   int Run(const Context& ctx) override {
@@ -390,10 +393,12 @@ class CheckCommand : public Command {
 class ExportCommand : public Command {
  public:
   CLI::App* Register(CLI::App& app) override {
-    CLI::App* c = app.add_subcommand("export", "Write a stored mesh to a file (.off .obj .ply .stl), or its distinction heat map");
+    CLI::App* c = app.add_subcommand(
+        "export", "Write a stored mesh to a file (.off .obj .ply .stl), or its distinction heat map");
     c->add_option("id", id_, "Mesh id or name")->required();
     c->add_option("file", file_, "Output file")->required();
-    c->add_flag("--heatmap", heatmap_, "Write a binary PLY coloured by distinction per vertex (red distinctive, blue not)");
+    c->add_flag("--heatmap", heatmap_,
+                "Write a binary PLY coloured by distinction per vertex (red distinctive, blue not)");
     c->add_option("--scale", scale_, "Scale of the heat map (default 1.0)");
     return c;
   }
@@ -405,10 +410,12 @@ class ExportCommand : public Command {
     if (heatmap_) {
       const std::vector<double>& scales = (*db)->descriptor_config().scales;
       const auto it = std::find(scales.begin(), scales.end(), scale_);
-      if (it == scales.end()) return Fail(Status::InvalidArgument("the database has no scale " + std::to_string(scale_)));
-      if (Status s = (*db)->ExportHeatmap(*id, static_cast<std::size_t>(it - scales.begin()), file_); !s.ok()) return Fail(s);
-      std::printf("wrote the distinction heat map of mesh %llu at scale %g to %s\n", static_cast<unsigned long long>(*id), scale_,
-                  file_.c_str());
+      if (it == scales.end())
+        return Fail(Status::InvalidArgument("the database has no scale " + std::to_string(scale_)));
+      if (Status s = (*db)->ExportHeatmap(*id, static_cast<std::size_t>(it - scales.begin()), file_); !s.ok())
+        return Fail(s);
+      std::printf("wrote the distinction heat map of mesh %llu at scale %g to %s\n",
+                  static_cast<unsigned long long>(*id), scale_, file_.c_str());
       return 0;
     }
     Result<Mesh> mesh = (*db)->GetGeometry(*id);

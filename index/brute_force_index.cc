@@ -50,7 +50,8 @@ class BruteForceIndex final : public NearestIndex {
     if (i != last) {
       labels_[i] = labels_[last];
       weights_[i] = weights_[last];
-      std::copy_n(data_.begin() + static_cast<std::ptrdiff_t>(last * d_), d_, data_.begin() + static_cast<std::ptrdiff_t>(i * d_));
+      std::copy_n(data_.begin() + static_cast<std::ptrdiff_t>(last * d_), d_,
+                  data_.begin() + static_cast<std::ptrdiff_t>(i * d_));
       where_[labels_[i]] = i;
     }
     labels_.pop_back();

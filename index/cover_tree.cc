@@ -28,7 +28,9 @@ constexpr double kInfinity = std::numeric_limits<double>::infinity();
 constexpr int kMinLevel = -200;  // identical descriptors stack as children here, not deeper
 
 struct LabelHash {
-  std::size_t operator()(const Label& l) const { return std::hash<std::uint64_t>()(l.mesh * 0x9E3779B97F4A7C15ull ^ l.point); }
+  std::size_t operator()(const Label& l) const {
+    return std::hash<std::uint64_t>()(l.mesh * 0x9E3779B97F4A7C15ull ^ l.point);
+  }
 };
 
 class CoverTree final : public NearestIndex {
@@ -211,8 +213,8 @@ class CoverTree final : public NearestIndex {
     Label label;
     int level = 0;
     int parent = -1;
-    double max_dist = 0;  // >= the distance to every descendant
-    double weight = -kInfinity;   // the caller's reach of this descriptor (ReverseRange)
+    double max_dist = 0;             // >= the distance to every descendant
+    double weight = -kInfinity;      // the caller's reach of this descriptor (ReverseRange)
     double max_weight = -kInfinity;  // >= the weight of this node and every descendant
     std::vector<int> children;
   };

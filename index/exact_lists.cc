@@ -3,9 +3,9 @@
 #include <algorithm>
 #include <limits>
 
-#include <Eigen/Core>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <Eigen/Core>
 
 namespace shapedb::index {
 namespace {
@@ -29,7 +29,8 @@ struct Targets {
 
 Targets Gather(const std::vector<MeshRows>& meshes, int d) {
   Targets t;
-  for (const MeshRows& m : meshes) t.first.push_back(t.first.back() + static_cast<Eigen::Index>(m.rows->size() / static_cast<std::size_t>(d)));
+  for (const MeshRows& m : meshes)
+    t.first.push_back(t.first.back() + static_cast<Eigen::Index>(m.rows->size() / static_cast<std::size_t>(d)));
   t.all.resize(t.first.back(), d);
   for (std::size_t i = 0; i < meshes.size(); ++i) {
     t.all.middleRows(t.first[i], t.first[i + 1] - t.first[i]) =
@@ -45,9 +46,9 @@ Targets Gather(const std::vector<MeshRows>& meshes, int d) {
 
 // Lists of the query rows [q0, q1) of `queries`, row r excluding mesh exclude(r).
 template <typename Exclude>
-void ListsOfBlock(const Targets& t, const std::vector<MeshRows>& meshes, const RowMatrix& queries, const Eigen::VectorXf& qnorms,
-                  Eigen::Index q0, Eigen::Index q1, const Exclude& exclude, std::size_t keep, int d,
-                  std::vector<std::vector<MeshNeighbor>>* lists) {
+void ListsOfBlock(const Targets& t, const std::vector<MeshRows>& meshes, const RowMatrix& queries,
+                  const Eigen::VectorXf& qnorms, Eigen::Index q0, Eigen::Index q1, const Exclude& exclude,
+                  std::size_t keep, int d, std::vector<std::vector<MeshNeighbor>>* lists) {
   const double bound = RoundingBound(d);
   const auto block = queries.middleRows(q0, q1 - q0);
   std::vector<std::vector<MeshNeighbor>> found(static_cast<std::size_t>(q1 - q0));
@@ -104,14 +105,16 @@ std::vector<std::vector<MeshNeighbor>> ExactMeshLists(const std::vector<MeshRows
   const Eigen::Index blocks = (total + kQueryBlock - 1) / kQueryBlock;
   tbb::parallel_for(Eigen::Index{0}, blocks, [&](Eigen::Index b) {
     const Eigen::Index q0 = b * kQueryBlock, q1 = std::min(total, q0 + kQueryBlock);
-    ListsOfBlock(t, meshes, t.all, t.norms, q0, q1, [&](Eigen::Index r) { return mesh_of_row[static_cast<std::size_t>(r)]; },
-                 limit, dimension, &lists);
+    ListsOfBlock(
+        t, meshes, t.all, t.norms, q0, q1, [&](Eigen::Index r) { return mesh_of_row[static_cast<std::size_t>(r)]; },
+        limit, dimension, &lists);
   });
   return lists;
 }
 
 std::vector<std::vector<MeshNeighbor>> ExactMeshListsOf(const std::vector<float>& queries, std::uint64_t exclude,
-                                                        const std::vector<MeshRows>& meshes, int dimension, std::size_t limit) {
+                                                        const std::vector<MeshRows>& meshes, int dimension,
+                                                        std::size_t limit) {
   const Targets t = Gather(meshes, dimension);
   const auto count = static_cast<Eigen::Index>(queries.size() / static_cast<std::size_t>(dimension));
   const RowMatrix q = Eigen::Map<const RowMatrix>(queries.data(), count, dimension);
@@ -120,7 +123,8 @@ std::vector<std::vector<MeshNeighbor>> ExactMeshListsOf(const std::vector<float>
   const Eigen::Index blocks = (count + kQueryBlock - 1) / kQueryBlock;
   tbb::parallel_for(Eigen::Index{0}, blocks, [&](Eigen::Index b) {
     const Eigen::Index q0 = b * kQueryBlock, q1 = std::min(count, q0 + kQueryBlock);
-    ListsOfBlock(t, meshes, q, qn, q0, q1, [&](Eigen::Index) { return exclude; }, limit, dimension, &lists);
+    ListsOfBlock(
+        t, meshes, q, qn, q0, q1, [&](Eigen::Index) { return exclude; }, limit, dimension, &lists);
   });
   return lists;
 }
@@ -141,55 +145,56 @@ CrossLists ExactCrossLists(const std::vector<float>& rows, std::uint64_t mesh, c
   if (q == 0) return out;
   // found[j * meshes + m]: new row j's nearest row of mesh m.
   std::vector<MeshNeighbor> found(static_cast<std::size_t>(q) * meshes.size());
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, meshes.size(), 16), [&](const tbb::blocked_range<std::size_t>& range) {
-    RowMatrix d2;
-    Eigen::VectorXf xn, row_lo;
-    for (std::size_t m = range.begin(); m != range.end(); ++m) {
-      const auto n = static_cast<Eigen::Index>(first[m + 1] - first[m]);
-      const Eigen::Map<const RowMatrix> x(meshes[m].rows->data(), n, d);
-      xn = x.rowwise().squaredNorm();
-      const float x_max = n > 0 ? xn.maxCoeff() : 0.0f;
-      d2.noalias() = -2.0f * (x * y.transpose());  // n by q
-      d2.colwise() += xn;
-      d2.rowwise() += yn.transpose();
-      // Existing row i to the new mesh: its nearest new row (the lower one on ties).
-      row_lo = d2.rowwise().minCoeff();  // vectorized, unlike a loop over each row
-      for (Eigen::Index i = 0; i < n; ++i) {
-        const float* row = d2.row(i).data();
-        const float lo = row_lo[i];
-        const double slack = bound * (static_cast<double>(xn[i]) + y_max);
-        MeshNeighbor best{std::numeric_limits<double>::infinity(), mesh, 0};
-        if (cutoffs != nullptr) {
-          // Every exact squared distance is at least lo - slack / 10 (slack is ten times the
-          // rounding bound); the factor covers the rounding of the squares and of sqrt.
-          const double cut = (*cutoffs)[first[m] + static_cast<std::size_t>(i)];
-          if (static_cast<double>(lo) - slack > cut * cut * (1.0 + 1e-9)) {
-            out.to_new[first[m] + static_cast<std::size_t>(i)] = best;
-            continue;
-          }
-        }
-        const double band = static_cast<double>(lo) + slack;
-        for (Eigen::Index j = 0; j < q; ++j) {
-          if (static_cast<double>(row[j]) > band) continue;
-          const double dist = Distance(x.row(i).data(), y.row(j).data(), d);
-          if (dist < best.distance) best = {dist, mesh, static_cast<std::uint32_t>(j)};
-        }
-        out.to_new[first[m] + static_cast<std::size_t>(i)] = best;
-      }
-      // New row j to mesh m: its nearest row of m (the lower point on ties).
-      const Eigen::VectorXf lo = d2.colwise().minCoeff().transpose();
-      for (Eigen::Index j = 0; j < q; ++j) {
-        const double band = static_cast<double>(lo[j]) + bound * (static_cast<double>(yn[j]) + x_max);
-        MeshNeighbor best{std::numeric_limits<double>::infinity(), meshes[m].mesh, 0};
-        for (Eigen::Index i = 0; i < n; ++i) {
-          if (static_cast<double>(d2(i, j)) > band) continue;
-          const double dist = Distance(y.row(j).data(), x.row(i).data(), d);
-          if (dist < best.distance) best = {dist, meshes[m].mesh, static_cast<std::uint32_t>(i)};
-        }
-        found[static_cast<std::size_t>(j) * meshes.size() + m] = best;
-      }
-    }
-  });
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, meshes.size(), 16),
+                    [&](const tbb::blocked_range<std::size_t>& range) {
+                      RowMatrix d2;
+                      Eigen::VectorXf xn, row_lo;
+                      for (std::size_t m = range.begin(); m != range.end(); ++m) {
+                        const auto n = static_cast<Eigen::Index>(first[m + 1] - first[m]);
+                        const Eigen::Map<const RowMatrix> x(meshes[m].rows->data(), n, d);
+                        xn = x.rowwise().squaredNorm();
+                        const float x_max = n > 0 ? xn.maxCoeff() : 0.0f;
+                        d2.noalias() = -2.0f * (x * y.transpose());  // n by q
+                        d2.colwise() += xn;
+                        d2.rowwise() += yn.transpose();
+                        // Existing row i to the new mesh: its nearest new row (the lower one on ties).
+                        row_lo = d2.rowwise().minCoeff();  // vectorized, unlike a loop over each row
+                        for (Eigen::Index i = 0; i < n; ++i) {
+                          const float* row = d2.row(i).data();
+                          const float lo = row_lo[i];
+                          const double slack = bound * (static_cast<double>(xn[i]) + y_max);
+                          MeshNeighbor best{std::numeric_limits<double>::infinity(), mesh, 0};
+                          if (cutoffs != nullptr) {
+                            // Every exact squared distance is at least lo - slack / 10 (slack is ten times the
+                            // rounding bound); the factor covers the rounding of the squares and of sqrt.
+                            const double cut = (*cutoffs)[first[m] + static_cast<std::size_t>(i)];
+                            if (static_cast<double>(lo) - slack > cut * cut * (1.0 + 1e-9)) {
+                              out.to_new[first[m] + static_cast<std::size_t>(i)] = best;
+                              continue;
+                            }
+                          }
+                          const double band = static_cast<double>(lo) + slack;
+                          for (Eigen::Index j = 0; j < q; ++j) {
+                            if (static_cast<double>(row[j]) > band) continue;
+                            const double dist = Distance(x.row(i).data(), y.row(j).data(), d);
+                            if (dist < best.distance) best = {dist, mesh, static_cast<std::uint32_t>(j)};
+                          }
+                          out.to_new[first[m] + static_cast<std::size_t>(i)] = best;
+                        }
+                        // New row j to mesh m: its nearest row of m (the lower point on ties).
+                        const Eigen::VectorXf lo = d2.colwise().minCoeff().transpose();
+                        for (Eigen::Index j = 0; j < q; ++j) {
+                          const double band = static_cast<double>(lo[j]) + bound * (static_cast<double>(yn[j]) + x_max);
+                          MeshNeighbor best{std::numeric_limits<double>::infinity(), meshes[m].mesh, 0};
+                          for (Eigen::Index i = 0; i < n; ++i) {
+                            if (static_cast<double>(d2(i, j)) > band) continue;
+                            const double dist = Distance(y.row(j).data(), x.row(i).data(), d);
+                            if (dist < best.distance) best = {dist, meshes[m].mesh, static_cast<std::uint32_t>(i)};
+                          }
+                          found[static_cast<std::size_t>(j) * meshes.size() + m] = best;
+                        }
+                      }
+                    });
   out.own.resize(static_cast<std::size_t>(q));
   const std::size_t keep = std::min(limit, meshes.size());
   tbb::parallel_for(Eigen::Index{0}, q, [&](Eigen::Index j) {

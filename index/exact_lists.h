@@ -26,9 +26,10 @@ struct MeshRows {
 
 // The same for arbitrary query rows (#Q by d, row-major): each one's min(limit, meshes not
 // `exclude`) nearest meshes other than `exclude`.
-[[nodiscard]] std::vector<std::vector<MeshNeighbor>> ExactMeshListsOf(const std::vector<float>& queries, std::uint64_t exclude,
-                                                                      const std::vector<MeshRows>& meshes, int dimension,
-                                                                      std::size_t limit);
+[[nodiscard]] std::vector<std::vector<MeshNeighbor>> ExactMeshListsOf(const std::vector<float>& queries,
+                                                                      std::uint64_t exclude,
+                                                                      const std::vector<MeshRows>& meshes,
+                                                                      int dimension, std::size_t limit);
 
 // What an insert needs, from one product between the new mesh's rows and every existing mesh
 // (half the work of two ExactMeshListsOf calls, and parallel over the existing meshes):
@@ -43,7 +44,8 @@ struct CrossLists {
 // `cutoffs` (one distance per existing row, in to_new's order) an existing row whose distance
 // to the new mesh is certainly above its cutoff gets distance +inf in to_new: an insert only
 // needs the rows the new mesh can enter the list of, and measuring the others exactly costs.
-[[nodiscard]] CrossLists ExactCrossLists(const std::vector<float>& rows, std::uint64_t mesh, const std::vector<MeshRows>& meshes,
-                                         int dimension, std::size_t limit, const std::vector<double>* cutoffs = nullptr);
+[[nodiscard]] CrossLists ExactCrossLists(const std::vector<float>& rows, std::uint64_t mesh,
+                                         const std::vector<MeshRows>& meshes, int dimension, std::size_t limit,
+                                         const std::vector<double>* cutoffs = nullptr);
 
 }  // namespace shapedb::index

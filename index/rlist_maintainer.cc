@@ -22,7 +22,8 @@ void RListChanges::Append(RListChanges&& other) {
   scores.merge(other.scores);
   meshes.merge(other.meshes);
   replaced.merge(other.replaced);
-  splices.insert(splices.end(), std::make_move_iterator(other.splices.begin()), std::make_move_iterator(other.splices.end()));
+  splices.insert(splices.end(), std::make_move_iterator(other.splices.begin()),
+                 std::make_move_iterator(other.splices.end()));
   other = RListChanges();
 }
 
@@ -74,7 +75,8 @@ void RListMaintainer::ListChanged(Label label, MeshEntry* entry) {
   const double limit = Threshold(entry->lists[label.point]).first;
   entry->limits[label.point] = limit;
   // Only the reverse-range search reads the tree's weights; a scan reads the limits.
-  if (!options_.scan_candidates) (void)tree_->SetWeight(label, limit);  // indexed: lists exist only for indexed descriptors
+  if (!options_.scan_candidates)
+    (void)tree_->SetWeight(label, limit);  // indexed: lists exist only for indexed descriptors
 }
 
 std::vector<std::pair<Label, RListMaintainer::MeshEntry*>> RListMaintainer::AllLists() {
@@ -125,9 +127,11 @@ void RListMaintainer::Rescore(int class_id, RListChanges* changes) {
     ++it;
   }
   // Scores read only the lists and classes, and each task writes its own: in parallel.
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, todo.size(), 256), [&](const tbb::blocked_range<std::size_t>& range) {
-    for (std::size_t i = range.begin(); i != range.end(); ++i) *todo[i].score = ComputeScore(todo[i].label, *todo[i].list);
-  });
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, todo.size(), 256),
+                    [&](const tbb::blocked_range<std::size_t>& range) {
+                      for (std::size_t i = range.begin(); i != range.end(); ++i)
+                        *todo[i].score = ComputeScore(todo[i].label, *todo[i].list);
+                    });
 }
 
 Status RListMaintainer::Insert(std::uint64_t mesh, int class_id, const std::vector<float>& descriptors,
@@ -166,20 +170,23 @@ Status RListMaintainer::Insert(std::uint64_t mesh, int class_id, const std::vect
   }
   if (options_.scan_candidates) {
     CrossLists cross = ExactCrossLists(descriptors, mesh, existing, d_, limit, &cutoffs);
-    if (cross.to_new.size() != descriptor_count_) return Status::Internal("R-lists and indexed descriptors differ in number");
+    if (cross.to_new.size() != descriptor_count_)
+      return Status::Internal("R-lists and indexed descriptors differ in number");
     // to_new runs over the existing descriptors in (mesh, point) order; only those within
     // their limit can take the new mesh.
     std::size_t i = 0;
     for (auto& [id, m] : meshes_) {
       for (std::size_t p = 0; p < m.lists.size(); ++p, ++i) {
-        if (cross.to_new[i].distance <= m.limits[p]) candidates.push_back({{id, static_cast<std::uint32_t>(p)}, &m, cross.to_new[i]});
+        if (cross.to_new[i].distance <= m.limits[p])
+          candidates.push_back({{id, static_cast<std::uint32_t>(p)}, &m, cross.to_new[i]});
       }
     }
     own = std::move(cross.own);
   } else {
     std::set<Label> reached;
     for (std::size_t j = 0; j < rows; ++j) {
-      for (const Neighbor& x : tree_->ReverseRange(&descriptors[j * static_cast<std::size_t>(d_)])) reached.insert(x.label);
+      for (const Neighbor& x : tree_->ReverseRange(&descriptors[j * static_cast<std::size_t>(d_)]))
+        reached.insert(x.label);
     }
     for (const Label& x : reached) {
       const float* v = &meshes_.at(x.mesh).descriptors[x.point * static_cast<std::size_t>(d_)];
@@ -209,14 +216,15 @@ Status RListMaintainer::Insert(std::uint64_t mesh, int class_id, const std::vect
     out.splices.push_back({x, position, 0, e, static_cast<std::uint32_t>(list.size())});
   }
   MeshEntry& added = meshes_[mesh];
-  added = MeshEntry{class_id, descriptors, std::vector<std::vector<MeshNeighbor>>(rows), std::vector<double>(rows, std::nan("")),
-                    std::vector<double>(rows, kInf)};
+  added = MeshEntry{class_id, descriptors, std::vector<std::vector<MeshNeighbor>>(rows),
+                    std::vector<double>(rows, std::nan("")), std::vector<double>(rows, kInf)};
   descriptor_count_ += rows;
   SetClassOf(mesh, class_id);
   ++class_size_[class_id];
   // The new descriptors become searchable, then get their own lists (which exclude them).
   for (std::size_t j = 0; j < rows; ++j) {
-    SHAPEDB_RETURN_IF_ERROR(tree_->Insert({mesh, static_cast<std::uint32_t>(j)}, &descriptors[j * static_cast<std::size_t>(d_)]));
+    SHAPEDB_RETURN_IF_ERROR(
+        tree_->Insert({mesh, static_cast<std::uint32_t>(j)}, &descriptors[j * static_cast<std::size_t>(d_)]));
   }
   for (std::size_t j = 0; j < rows; ++j) {
     const Label l{mesh, static_cast<std::uint32_t>(j)};
@@ -246,12 +254,14 @@ Status RListMaintainer::Remove(std::uint64_t mesh, RListChanges* changes) {
   // R = 128 on the PSB training set) to save a pass of a few tens of milliseconds.
   const auto all = AllLists();
   std::vector<char> holds(all.size(), 0);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, all.size(), 1024), [&](const tbb::blocked_range<std::size_t>& range) {
-    for (std::size_t i = range.begin(); i != range.end(); ++i) {
-      const std::vector<MeshNeighbor>& list = all[i].second->lists[all[i].first.point];
-      holds[i] = std::any_of(list.begin(), list.end(), [&](const MeshNeighbor& e) { return e.mesh == mesh; }) ? 1 : 0;
-    }
-  });
+  tbb::parallel_for(
+      tbb::blocked_range<std::size_t>(0, all.size(), 1024), [&](const tbb::blocked_range<std::size_t>& range) {
+        for (std::size_t i = range.begin(); i != range.end(); ++i) {
+          const std::vector<MeshNeighbor>& list = all[i].second->lists[all[i].first.point];
+          holds[i] =
+              std::any_of(list.begin(), list.end(), [&](const MeshNeighbor& e) { return e.mesh == mesh; }) ? 1 : 0;
+        }
+      });
   std::vector<std::pair<Label, MeshEntry*>> dependents;
   for (std::size_t i = 0; i < all.size(); ++i) {
     if (holds[i]) dependents.push_back(all[i]);
@@ -269,7 +279,8 @@ Status RListMaintainer::Remove(std::uint64_t mesh, RListChanges* changes) {
     out.splices.push_back({x, position, 1, std::nullopt, static_cast<std::uint32_t>(list.size())});
     if (static_cast<int>(list.size()) < options_.r && list.size() < others) {
       // The spare entries are used up: search again.
-      SetList(x, &owner, tree_->NearestMeshes(&owner.descriptors[x.point * static_cast<std::size_t>(d_)], limit, x.mesh, nullptr));
+      SetList(x, &owner,
+              tree_->NearestMeshes(&owner.descriptors[x.point * static_cast<std::size_t>(d_)], limit, x.mesh, nullptr));
       out.replaced.insert(x);
     } else {
       ListChanged(x, &owner);
@@ -286,7 +297,8 @@ Status RListMaintainer::IndexAll(std::vector<BulkMesh> meshes) {
   for (BulkMesh& m : meshes) {
     if (m.class_id < 0) return Status::InvalidArgument("only classified meshes take part in distinction");
     if (m.descriptors.empty() || m.descriptors.size() % static_cast<std::size_t>(d_) != 0) {
-      return Status::InvalidArgument("descriptors of mesh " + std::to_string(m.mesh) + " must be a non-empty #P by " + std::to_string(d_) + " matrix");
+      return Status::InvalidArgument("descriptors of mesh " + std::to_string(m.mesh) + " must be a non-empty #P by " +
+                                     std::to_string(d_) + " matrix");
     }
     if (!std::all_of(m.descriptors.begin(), m.descriptors.end(), [](float v) { return std::isfinite(v); })) {
       return Status::InvalidArgument("descriptors of mesh " + std::to_string(m.mesh) + " have a non-finite component");
@@ -303,7 +315,8 @@ Status RListMaintainer::IndexAll(std::vector<BulkMesh> meshes) {
   }
   for (const auto& [id, m] : meshes_) {
     for (std::size_t p = 0; p < Rows(m); ++p) {
-      SHAPEDB_RETURN_IF_ERROR(tree_->Insert({id, static_cast<std::uint32_t>(p)}, &m.descriptors[p * static_cast<std::size_t>(d_)]));
+      SHAPEDB_RETURN_IF_ERROR(
+          tree_->Insert({id, static_cast<std::uint32_t>(p)}, &m.descriptors[p * static_cast<std::size_t>(d_)]));
     }
   }
   tree_->Optimize();
@@ -341,8 +354,8 @@ Status RListMaintainer::LoadAll(std::vector<BulkMesh> meshes, const std::vector<
       const auto where = [&] { return "R-list of mesh " + std::to_string(mesh_id) + " point " + std::to_string(p); };
       if (i >= lists.size()) return Status::Corruption(where() + " is missing");
       if (lists[i].size() < want || lists[i].size() > limit) {
-        return Status::Corruption(where() + " has " + std::to_string(lists[i].size()) + " entries, not " + std::to_string(want) +
-                                  " to " + std::to_string(limit));
+        return Status::Corruption(where() + " has " + std::to_string(lists[i].size()) + " entries, not " +
+                                  std::to_string(want) + " to " + std::to_string(limit));
       }
       named.clear();
       for (const auto& entry : lists[i]) named.push_back(entry.first);
@@ -356,11 +369,12 @@ Status RListMaintainer::LoadAll(std::vector<BulkMesh> meshes, const std::vector<
       for (const auto& [mesh, point] : lists[i]) {
         const auto it = meshes_.find(mesh);
         if (it == meshes_.end() || mesh == id || point >= Rows(it->second)) {
-          return Status::Corruption(where() + " names mesh " + std::to_string(mesh) + " point " + std::to_string(point) +
-                                    ", which it cannot hold");
+          return Status::Corruption(where() + " names mesh " + std::to_string(mesh) + " point " +
+                                    std::to_string(point) + ", which it cannot hold");
         }
         list.push_back({Distance(x, &it->second.descriptors[point * static_cast<std::size_t>(d_)], d_), mesh, point});
-        if (list.size() > 1 && !(list[list.size() - 2] < list.back())) return Status::Corruption(where() + " is out of order");
+        if (list.size() > 1 && !(list[list.size() - 2] < list.back()))
+          return Status::Corruption(where() + " is out of order");
       }
       m.scores[p] = ComputeScore(l, list);
       SetList(l, &m, std::move(list));
@@ -386,7 +400,8 @@ RListMaintainer::Snapshot RListMaintainer::Export() const {
     for (std::size_t p = 0; p < m.lists.size(); ++p) {
       const Label l{id, static_cast<std::uint32_t>(p)};
       const std::vector<MeshNeighbor>& list = m.lists[p];
-      s.lists[l].assign(list.begin(), list.begin() + static_cast<std::ptrdiff_t>(std::min(list.size(), static_cast<std::size_t>(options_.r))));
+      s.lists[l].assign(list.begin(), list.begin() + static_cast<std::ptrdiff_t>(
+                                                         std::min(list.size(), static_cast<std::size_t>(options_.r))));
       s.scores[l] = m.scores[p];
     }
   }

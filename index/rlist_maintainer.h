@@ -23,9 +23,9 @@
 namespace shapedb::index {
 
 struct RListOptions {
-  int r = 128;                 // meshes per list
-  int spare = -1;              // extra entries kept beyond R, so that most removals only shorten
-                               // a list instead of searching again; < 0: R / 2
+  int r = 128;     // meshes per list
+  int spare = -1;  // extra entries kept beyond R, so that most removals only shorten
+                   // a list instead of searching again; < 0: R / 2
   engine::DistinctionMetric metric = engine::DistinctionMetric::kDcg;
   // How an insert finds the lists the new mesh enters: true, every existing descriptor's
   // distance to the new mesh by one blocked matrix product (exact, and on the PSB's 51-d
@@ -36,10 +36,10 @@ struct RListOptions {
 
 // What an insert or remove changed, for the caller to write and to measure.
 struct RListChanges {
-  std::set<Label> lists;   // descriptors whose list changed, spare entries included (and the new mesh's own)
-  std::set<Label> prefixes;  // of those, the ones whose first R entries (the R-list proper) changed
-  std::set<Label> scores;  // descriptors whose score may have changed and was recomputed: the
-                           // prefixes, and every descriptor of a class that changed size
+  std::set<Label> lists;           // descriptors whose list changed, spare entries included (and the new mesh's own)
+  std::set<Label> prefixes;        // of those, the ones whose first R entries (the R-list proper) changed
+  std::set<Label> scores;          // descriptors whose score may have changed and was recomputed: the
+                                   // prefixes, and every descriptor of a class that changed size
   std::set<std::uint64_t> meshes;  // meshes owning any of these (selections and lists to write)
   // How the lists changed, so that a store can write small edits instead of whole lists: a
   // list in `replaced` got new contents wholesale (a new mesh's own list, or a search again);
@@ -111,13 +111,15 @@ class RListMaintainer {
   // one map over all descriptors (whose node walks and lookups cost a third of a write).
   struct MeshEntry {
     int class_id = -1;
-    std::vector<float> descriptors;               // #P by d
+    std::vector<float> descriptors;                // #P by d
     std::vector<std::vector<MeshNeighbor>> lists;  // #P
     std::vector<double> scores;                    // #P
     std::vector<double> limits;                    // #P: Threshold(list).distance, what an insert
                                                    // reads for every descriptor before its list
   };
-  [[nodiscard]] std::size_t Rows(const MeshEntry& m) const { return m.descriptors.size() / static_cast<std::size_t>(d_); }
+  [[nodiscard]] std::size_t Rows(const MeshEntry& m) const {
+    return m.descriptors.size() / static_cast<std::size_t>(d_);
+  }
   // The list's threshold: (distance, mesh) of its last entry, or +inf while it is short.
   [[nodiscard]] std::pair<double, std::uint64_t> Threshold(const std::vector<MeshNeighbor>& list) const;
   void SetList(Label label, MeshEntry* entry, std::vector<MeshNeighbor> list);
@@ -147,7 +149,7 @@ class RListMaintainer {
     return mesh < kDenseIds ? dense_class_[mesh] : meshes_.at(mesh).class_id;
   }
   void SetClassOf(std::uint64_t mesh, int class_id);  // class_id -1: forget it
-  std::vector<int> dense_class_;  // by id, -1 where none
+  std::vector<int> dense_class_;                      // by id, -1 where none
   std::map<int, int> class_size_;
   std::size_t descriptor_count_ = 0;
 };

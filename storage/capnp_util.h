@@ -48,20 +48,18 @@ Status Decode(std::string_view bytes, const char* what, Fn&& read) {
     if (version == 0) {
       status = Status::Corruption(std::string(what) + " record has no schema version");
     } else if (version > sc::CURRENT_SCHEMA_VERSION) {
-      status = Status::NotSupported(std::string(what) + " record has schema version " +
-                                    std::to_string(version) + ", newer than this library's " +
-                                    std::to_string(sc::CURRENT_SCHEMA_VERSION));
+      status = Status::NotSupported(std::string(what) + " record has schema version " + std::to_string(version) +
+                                    ", newer than this library's " + std::to_string(sc::CURRENT_SCHEMA_VERSION));
     } else {
       status = read(root);
     }
   });
-  KJ_IF_MAYBE(e, error) {
-    return Status::Corruption(std::string(what) + " record does not decode: " +
-                              std::string(e->getDescription().cStr()));
+  KJ_IF_MAYBE (e, error) {
+    return Status::Corruption(std::string(what) +
+                              " record does not decode: " + std::string(e->getDescription().cStr()));
   }
   return status;
 }
-
 
 inline std::string Str(capnp::Text::Reader t) { return std::string(t.begin(), t.size()); }
 inline capnp::Text::Reader Text(const std::string& s) { return capnp::Text::Reader(s.c_str(), s.size()); }

@@ -15,8 +15,6 @@ void SetVec3(sc::Vec3::Builder b, const Eigen::Vector3d& v) {
 
 Eigen::Vector3d GetVec3(sc::Vec3::Reader r) { return {r.getX(), r.getY(), r.getZ()}; }
 
-
-
 }  // namespace
 
 std::uint16_t CurrentSchemaVersion() { return sc::CURRENT_SCHEMA_VERSION; }
@@ -83,8 +81,8 @@ Result<MeshInfo> DecodeMesh(std::string_view bytes) {
     out.stats.radius = s.getRadius();
     const auto axes = s.getAxes();
     if (axes.size() != 9) {
-      return Status::Corruption("mesh record " + std::to_string(out.id) + " has " +
-                                std::to_string(axes.size()) + " axis entries, not 9");
+      return Status::Corruption("mesh record " + std::to_string(out.id) + " has " + std::to_string(axes.size()) +
+                                " axis entries, not 9");
     }
     for (unsigned i = 0; i < 9; ++i) out.stats.axes.data()[i] = axes[i];
     out.stats.axis_variances = GetVec3(s.getAxisVariances());
@@ -129,8 +127,8 @@ Result<Mesh> DecodeGeometry(std::string_view bytes) {
     for (unsigned i = 0; i < t.size(); ++i) {
       const std::uint32_t idx = t[i];
       if (idx >= v.size() / 3) {
-        return Status::Corruption("geometry record has triangle index " + std::to_string(idx) +
-                                  " beyond its " + std::to_string(v.size() / 3) + " vertices");
+        return Status::Corruption("geometry record has triangle index " + std::to_string(idx) + " beyond its " +
+                                  std::to_string(v.size() / 3) + " vertices");
       }
       out.F.data()[i] = static_cast<std::int32_t>(idx);
     }

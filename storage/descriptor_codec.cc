@@ -5,9 +5,7 @@
 
 namespace shapedb::storage {
 
-bool IsKnownKind(std::uint8_t kind) {
-  return kind <= 3 || (kind >= 16 && kind <= 18);
-}
+bool IsKnownKind(std::uint8_t kind) { return kind <= 3 || (kind >= 16 && kind <= 18); }
 
 DescriptorKind PcaKind(DescriptorType type) {
   switch (type) {
@@ -86,13 +84,17 @@ Result<DescriptorConfig> DecodeDescriptorConfig(std::string_view bytes) {
     // Configs written before the field have none: their grids were on the file's axes.
     const std::string frame = Str(r.getFrame());
     const std::optional<DescriptorFrame> parsed = frame.empty() ? DescriptorFrame::kGrid : ParseDescriptorFrame(frame);
-    if (!parsed) return Status::NotSupported("descriptor config names the frame '" + frame + "'; this library knows grid and principal-axes");
+    if (!parsed)
+      return Status::NotSupported("descriptor config names the frame '" + frame +
+                                  "'; this library knows grid and principal-axes");
     c.options.frame = *parsed;
     if (r.getShells() != 32 || r.getBandwidth() != 16) {
-      return Status::NotSupported("descriptor config asks for " + std::to_string(r.getShells()) + " shells and bandwidth " +
-                                  std::to_string(r.getBandwidth()) + "; this library computes 32 and 16");
+      return Status::NotSupported("descriptor config asks for " + std::to_string(r.getShells()) +
+                                  " shells and bandwidth " + std::to_string(r.getBandwidth()) +
+                                  "; this library computes 32 and 16");
     }
-    if (Status s = ValidateDescriptorOptions(c.options); !s.ok()) return Status::Corruption("descriptor config: " + s.message());
+    if (Status s = ValidateDescriptorOptions(c.options); !s.ok())
+      return Status::Corruption("descriptor config: " + s.message());
     return Status::OK();
   }));
   return c;
@@ -185,7 +187,8 @@ Result<DescriptorBlock> DecodeDescriptorBlock(std::string_view bytes) {
       if (!CopyBytes(data, h.data(), n)) return Status::Corruption("descriptor record data does not match rows x cols");
       for (std::size_t i = 0; i < n; ++i) d.values.data()[i] = static_cast<float>(h[i]);
     } else if (r.getEncoding() == sc::DescriptorRecord::Encoding::FLOAT32) {
-      if (!CopyBytes(data, d.values.data(), n)) return Status::Corruption("descriptor record data does not match rows x cols");
+      if (!CopyBytes(data, d.values.data(), n))
+        return Status::Corruption("descriptor record data does not match rows x cols");
     } else {
       return Status::Corruption("descriptor record has an unknown encoding");
     }
@@ -222,7 +225,8 @@ Result<PcaRecord> DecodePca(std::string_view bytes) {
     p.type = static_cast<DescriptorType>(r.getDescriptorType());
     p.scale_index = r.getScaleIndex();
     const std::uint32_t in = r.getInputDim(), out = r.getOutputDim();
-    if (in == 0 || out == 0 || out > in || in > 100000) return Status::Corruption("pca record has impossible dimensions");
+    if (in == 0 || out == 0 || out > in || in > 100000)
+      return Status::Corruption("pca record has impossible dimensions");
     if (r.getComponents().size() != std::uint64_t{in} * out * sizeof(float)) {
       return Status::Corruption("pca record arrays do not match its dimensions");
     }

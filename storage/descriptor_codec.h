@@ -32,7 +32,8 @@ enum class DescriptorKind : std::uint8_t {
 // yields every mesh in id order.
 [[nodiscard]] std::string DescriptorKey(DescriptorKind kind, std::uint8_t scale, std::uint64_t mesh);
 [[nodiscard]] std::string DescriptorPrefix(DescriptorKind kind, std::uint8_t scale);
-[[nodiscard]] bool ParseDescriptorKey(std::string_view key, std::uint8_t* kind, std::uint8_t* scale, std::uint64_t* mesh);
+[[nodiscard]] bool ParseDescriptorKey(std::string_view key, std::uint8_t* kind, std::uint8_t* scale,
+                                      std::uint64_t* mesh);
 
 inline constexpr std::string_view kDescriptorConfigKey = "config/descriptors";
 inline constexpr std::string_view kPcaStateKey = "pca/state";
@@ -53,7 +54,7 @@ struct SampleRecord {
 
 struct DescriptorBlock {
   DescriptorMatrix values;
-  bool half = false;              // stored as float16
+  bool half = false;  // stored as float16
   std::uint64_t pca_generation = 0;
 };
 

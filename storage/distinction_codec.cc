@@ -48,7 +48,8 @@ std::string LikelihoodKey(std::uint8_t scale) { return "likelihood/" + std::to_s
 
 double LikelihoodModel::Predict(double p) const {
   if (bin_means.empty()) return 0.0;
-  const auto bin = static_cast<std::size_t>(std::upper_bound(bin_edges.begin(), bin_edges.end(), p) - bin_edges.begin());
+  const auto bin =
+      static_cast<std::size_t>(std::upper_bound(bin_edges.begin(), bin_edges.end(), p) - bin_edges.begin());
   return bin_means[std::min(bin, bin_means.size() - 1)];
 }
 
@@ -163,7 +164,8 @@ Result<LikelihoodModel> DecodeLikelihood(std::string_view bytes) {
       return Status::Corruption("likelihood record arrays are malformed");
     }
     m.gaussian.regularization = in.getRegularization();
-    if (Status s = engine::FinishGaussian(&m.gaussian); !s.ok()) return Status::Corruption("likelihood record: " + s.message());
+    if (Status s = engine::FinishGaussian(&m.gaussian); !s.ok())
+      return Status::Corruption("likelihood record: " + s.message());
     return Status::OK();
   }));
   return m;
@@ -202,7 +204,8 @@ std::string PackEntries(const std::vector<std::pair<std::uint64_t, std::uint32_t
   return packed;
 }
 
-Status UnpackEntries(capnp::Data::Reader packed, const char* what, std::vector<std::pair<std::uint64_t, std::uint32_t>>* out) {
+Status UnpackEntries(capnp::Data::Reader packed, const char* what,
+                     std::vector<std::pair<std::uint64_t, std::uint32_t>>* out) {
   const std::uint8_t* p = packed.begin();
   std::size_t i = 0;
   while (p < packed.end()) {
@@ -210,7 +213,9 @@ Status UnpackEntries(capnp::Data::Reader packed, const char* what, std::vector<s
     if (!GetVarint(&p, packed.end(), &mesh) || !GetVarint(&p, packed.end(), &point)) {
       return Status::Corruption(std::string(what) + " entry " + std::to_string(i) + " is truncated or overlong");
     }
-    if (point > 0xffff) return Status::Corruption(std::string(what) + " entry " + std::to_string(i) + " names point " + std::to_string(point));
+    if (point > 0xffff)
+      return Status::Corruption(std::string(what) + " entry " + std::to_string(i) + " names point " +
+                                std::to_string(point));
     out->emplace_back(mesh, static_cast<std::uint32_t>(point));
     ++i;
   }
@@ -243,11 +248,13 @@ Result<RListRecord> DecodeRList(std::string_view bytes) {
     r.generation = in.getGeneration();
     std::vector<std::uint64_t> meshes;
     std::vector<std::uint16_t> points;
-    if (!ReadVector(in.getMeshes(), &meshes) || !ReadVector(in.getPoints(), &points) || meshes.size() != points.size()) {
+    if (!ReadVector(in.getMeshes(), &meshes) || !ReadVector(in.getPoints(), &points) ||
+        meshes.size() != points.size()) {
       return Status::Corruption("r-list record entries are malformed or of different lengths");
     }
     const capnp::Data::Reader packed = in.getPacked();
-    if (packed.size() > 0 && !meshes.empty()) return Status::Corruption("r-list record holds both encodings of its entries");
+    if (packed.size() > 0 && !meshes.empty())
+      return Status::Corruption("r-list record holds both encodings of its entries");
     for (std::size_t i = 0; i < meshes.size(); ++i) r.list.emplace_back(meshes[i], points[i]);
     return UnpackEntries(packed, "r-list record", &r.list);
   }));
@@ -282,17 +289,19 @@ Result<RListEdit> DecodeRListEdit(std::string_view bytes) {
 Status ApplyRListEdit(const RListEdit& edit, RListRecord* list) {
   auto& entries = list->list;
   if (edit.generation != list->generation) {
-    return Status::Corruption("r-list edit of generation " + std::to_string(edit.generation) + " applied to a list of generation " +
-                              std::to_string(list->generation));
+    return Status::Corruption("r-list edit of generation " + std::to_string(edit.generation) +
+                              " applied to a list of generation " + std::to_string(list->generation));
   }
   // In 64 bits: position + erase cannot wrap.
   if (std::uint64_t{edit.position} + edit.erase > entries.size()) {
     return Status::Corruption("r-list edit erases entries " + std::to_string(edit.position) + " to " +
-                              std::to_string(std::uint64_t{edit.position} + edit.erase) + " of a list of " + std::to_string(entries.size()));
+                              std::to_string(std::uint64_t{edit.position} + edit.erase) + " of a list of " +
+                              std::to_string(entries.size()));
   }
   const std::size_t after = entries.size() - edit.erase + edit.inserted.size();
   if (edit.length > after) {
-    return Status::Corruption("r-list edit keeps " + std::to_string(edit.length) + " entries of " + std::to_string(after));
+    return Status::Corruption("r-list edit keeps " + std::to_string(edit.length) + " entries of " +
+                              std::to_string(after));
   }
   const auto at = entries.begin() + edit.position;
   entries.insert(entries.erase(at, at + edit.erase), edit.inserted.begin(), edit.inserted.end());
@@ -321,25 +330,28 @@ std::string EncodeDistinctionState(const DistinctionState& s) {
 
 Result<DistinctionState> DecodeDistinctionState(std::string_view bytes) {
   DistinctionState s;
-  SHAPEDB_RETURN_IF_ERROR(Decode<sc::DistinctionState>(bytes, "distinction state", [&](sc::DistinctionState::Reader in) {
-    s.generation = in.getGeneration();
-    s.complete = in.getComplete();
-    s.metric = Str(in.getMetric());
-    s.truncation = in.getTruncation();
-    s.descriptor_type = in.getDescriptorType();
-    s.pca_generation = in.getPcaGeneration();
-    s.classified_meshes = in.getClassifiedMeshes();
-    s.built_unix_ms = in.getBuiltUnixMs();
-    s.seconds = in.getSeconds();
-    s.maintained = in.getMaintained();
-    s.min_length = in.getMinLength();
-    s.max_features = in.getMaxFeatures();
-    if (s.maintained && s.truncation == 0) return Status::Corruption("distinction state is maintained without a truncation R");
-    if (s.descriptor_type != 1 && s.descriptor_type != 2) {
-      return Status::Corruption("distinction state names descriptor type " + std::to_string(s.descriptor_type) + " (1 HSD or 2 FSD)");
-    }
-    return Status::OK();
-  }));
+  SHAPEDB_RETURN_IF_ERROR(
+      Decode<sc::DistinctionState>(bytes, "distinction state", [&](sc::DistinctionState::Reader in) {
+        s.generation = in.getGeneration();
+        s.complete = in.getComplete();
+        s.metric = Str(in.getMetric());
+        s.truncation = in.getTruncation();
+        s.descriptor_type = in.getDescriptorType();
+        s.pca_generation = in.getPcaGeneration();
+        s.classified_meshes = in.getClassifiedMeshes();
+        s.built_unix_ms = in.getBuiltUnixMs();
+        s.seconds = in.getSeconds();
+        s.maintained = in.getMaintained();
+        s.min_length = in.getMinLength();
+        s.max_features = in.getMaxFeatures();
+        if (s.maintained && s.truncation == 0)
+          return Status::Corruption("distinction state is maintained without a truncation R");
+        if (s.descriptor_type != 1 && s.descriptor_type != 2) {
+          return Status::Corruption("distinction state names descriptor type " + std::to_string(s.descriptor_type) +
+                                    " (1 HSD or 2 FSD)");
+        }
+        return Status::OK();
+      }));
   return s;
 }
 

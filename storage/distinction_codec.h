@@ -22,7 +22,7 @@ inline constexpr std::string_view kDistinctionStateKey = "distinction/state";
 
 struct DistinctionRecord {
   std::uint64_t generation = 0;
-  std::vector<float> scores;      // NaN for an unclassified mesh
+  std::vector<float> scores;  // NaN for an unclassified mesh
   std::vector<float> likelihood;
   std::vector<float> predicted;
 };
@@ -30,7 +30,7 @@ struct DistinctionRecord {
 struct RtdRecord {
   std::uint64_t generation = 0;
   std::vector<int> ranks;
-  std::vector<float> distances;   // descriptors x ranks
+  std::vector<float> distances;  // descriptors x ranks
 };
 
 struct FeatureRecord {
@@ -45,8 +45,8 @@ struct FeatureRecord {
 struct LikelihoodModel {
   std::uint64_t generation = 0;
   engine::GaussianModel gaussian;
-  std::vector<double> bin_edges;   // ascending; the first bin holds everything below edges[0]
-  std::vector<double> bin_means;   // edges.size() + 1
+  std::vector<double> bin_edges;  // ascending; the first bin holds everything below edges[0]
+  std::vector<double> bin_means;  // edges.size() + 1
   std::vector<std::uint64_t> bin_counts;
 
   // The predicted distinction of a descriptor with log-likelihood p.
@@ -89,7 +89,8 @@ inline constexpr std::string_view kFailedRListMerge = "!shapedb: ";
 
 // Key of a per-descriptor record: scale index, mesh id, point (big-endian).
 [[nodiscard]] std::string ScaleMeshPointKey(std::uint8_t scale, std::uint64_t mesh, std::uint32_t point);
-[[nodiscard]] bool ParseScaleMeshPointKey(std::string_view key, std::uint8_t* scale, std::uint64_t* mesh, std::uint32_t* point);
+[[nodiscard]] bool ParseScaleMeshPointKey(std::string_view key, std::uint8_t* scale, std::uint64_t* mesh,
+                                          std::uint32_t* point);
 
 [[nodiscard]] std::string EncodeDistinction(const DistinctionRecord& r);
 [[nodiscard]] Result<DistinctionRecord> DecodeDistinction(std::string_view bytes);

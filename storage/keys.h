@@ -26,9 +26,9 @@ enum class Family : int {
   kCount
 };
 
-inline constexpr const char* kFamilyNames[] = {
-    "meta", "meshes", "geometry", "names", "classes", "members", "samples",
-    "descriptors", "rtd", "distinction", "features", "reverse", "models"};
+inline constexpr const char* kFamilyNames[] = {"meta",     "meshes",  "geometry",    "names", "classes",
+                                               "members",  "samples", "descriptors", "rtd",   "distinction",
+                                               "features", "reverse", "models"};
 static_assert(sizeof(kFamilyNames) / sizeof(kFamilyNames[0]) == static_cast<int>(Family::kCount));
 
 [[nodiscard]] inline const char* FamilyName(Family f) { return kFamilyNames[static_cast<int>(f)]; }
@@ -70,8 +70,7 @@ inline void AppendBigEndian64(std::string* out, std::uint64_t v) {
   return k;
 }
 
-[[nodiscard]] inline bool ParseMemberKey(std::string_view key, std::string* class_name,
-                                         std::uint64_t* id) {
+[[nodiscard]] inline bool ParseMemberKey(std::string_view key, std::string* class_name, std::uint64_t* id) {
   if (key.size() < 10 || key[key.size() - 9] != '\0') return false;
   *class_name = std::string(key.substr(0, key.size() - 9));
   if (class_name->find('\0') != std::string::npos) return false;

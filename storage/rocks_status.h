@@ -19,8 +19,7 @@ namespace shapedb::storage {
   if (s.IsIOError()) {
     // RocksDB reports a database held by another process as an IO error on its LOCK file.
     if (s.ToString().find("LOCK") != std::string::npos) {
-      return Status::FailedPrecondition(context + ": the database is in use by another process (" +
-                                        s.ToString() + ")");
+      return Status::FailedPrecondition(context + ": the database is in use by another process (" + s.ToString() + ")");
     }
     return Status::IOError(msg);
   }

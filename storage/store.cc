@@ -52,8 +52,7 @@ rocksdb::DBOptions DatabaseOptions(const StoreOptions& options) {
 }
 
 std::int64_t NowUnixMs() {
-  return std::chrono::duration_cast<std::chrono::milliseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
+  return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
       .count();
 }
 
@@ -97,9 +96,7 @@ void Store::Batch::PutGeometry(MeshId id, const Mesh& mesh) {
 void Store::Batch::DeleteGeometry(MeshId id) { Delete(Family::kGeometry, MeshKey(id)); }
 void Store::Batch::PutName(std::string_view name, MeshId id) { Put(Family::kNames, name, MeshKey(id)); }
 void Store::Batch::DeleteName(std::string_view name) { Delete(Family::kNames, name); }
-void Store::Batch::PutClass(const ClassRecord& record) {
-  Put(Family::kClasses, record.name, EncodeClass(record));
-}
+void Store::Batch::PutClass(const ClassRecord& record) { Put(Family::kClasses, record.name, EncodeClass(record)); }
 void Store::Batch::DeleteClass(std::string_view name) { Delete(Family::kClasses, name); }
 void Store::Batch::PutMember(std::string_view class_name, MeshId id) {
   Put(Family::kMembers, MemberKey(class_name, id), {});
@@ -138,11 +135,9 @@ Result<std::unique_ptr<Store>> Store::Open(const std::string& path, const StoreO
   for (int f = 0; f < static_cast<int>(Family::kCount); ++f) names.emplace_back(kFamilyNames[f]);
   if (existed) {
     std::vector<std::string> on_disk;
-    SHAPEDB_RETURN_IF_ERROR(
-        FromRocks(rocksdb::DB::ListColumnFamilies(db_options, path, &on_disk), path));
+    SHAPEDB_RETURN_IF_ERROR(FromRocks(rocksdb::DB::ListColumnFamilies(db_options, path, &on_disk), path));
     for (const std::string& n : on_disk) {
-      if (n != rocksdb::kDefaultColumnFamilyName &&
-          std::find(names.begin(), names.end(), n) == names.end()) {
+      if (n != rocksdb::kDefaultColumnFamilyName && std::find(names.begin(), names.end(), n) == names.end()) {
         names.push_back(n);
       }
     }
@@ -153,8 +148,7 @@ Result<std::unique_ptr<Store>> Store::Open(const std::string& path, const StoreO
 
   std::vector<rocksdb::ColumnFamilyHandle*> handles;
   rocksdb::DB* raw = nullptr;
-  SHAPEDB_RETURN_IF_ERROR(
-      FromRocks(rocksdb::DB::Open(db_options, path, descriptors, &handles, &raw), path));
+  SHAPEDB_RETURN_IF_ERROR(FromRocks(rocksdb::DB::Open(db_options, path, descriptors, &handles, &raw), path));
   bool empty = true;  // no record in any family: see the meta check below
   for (rocksdb::ColumnFamilyHandle* h : handles) {
     std::unique_ptr<rocksdb::Iterator> it(raw->NewIterator(rocksdb::ReadOptions(), h));
@@ -230,8 +224,7 @@ std::unique_ptr<Store::Snapshot> Store::GetSnapshot() const {
   return std::unique_ptr<Snapshot>(new Snapshot(db_.get(), db_->GetSnapshot()));
 }
 
-Result<std::optional<std::string>> Store::GetRaw(const Snapshot* snap, Family family,
-                                                 std::string_view key) const {
+Result<std::optional<std::string>> Store::GetRaw(const Snapshot* snap, Family family, std::string_view key) const {
   rocksdb::ReadOptions ro;
   ro.verify_checksums = true;
   if (snap) ro.snapshot = snap->snap_;
@@ -374,8 +367,7 @@ Status Store::ForEachMember(const Snapshot* snap, std::string_view class_name,
   ro.verify_checksums = true;
   if (snap) ro.snapshot = snap->snap_;
   const std::string prefix = MemberPrefix(class_name);
-  std::unique_ptr<rocksdb::Iterator> it(
-      db_->NewIterator(ro, handles_[static_cast<std::size_t>(Family::kMembers)]));
+  std::unique_ptr<rocksdb::Iterator> it(db_->NewIterator(ro, handles_[static_cast<std::size_t>(Family::kMembers)]));
   for (it->Seek(ToSlice(prefix)); it->Valid() && it->key().starts_with(ToSlice(prefix)); it->Next()) {
     std::string cls;
     MeshId id = 0;
@@ -391,7 +383,7 @@ Status Store::Write(const Batch& batch, bool sync) {
   rocksdb::WriteBatch wb;
   for (const Batch::Op& op : batch.ops_) {
     rocksdb::ColumnFamilyHandle* h = handles_[static_cast<std::size_t>(op.family)];
-    const rocksdb::Status s = !op.value ? wb.Delete(h, ToSlice(op.key))
+    const rocksdb::Status s = !op.value  ? wb.Delete(h, ToSlice(op.key))
                               : op.merge ? wb.Merge(h, ToSlice(op.key), ToSlice(*op.value))
                                          : wb.Put(h, ToSlice(op.key), ToSlice(*op.value));
     SHAPEDB_RETURN_IF_ERROR(FromRocks(s, path_));
@@ -417,8 +409,9 @@ Status Store::SyncWal() {
 }
 
 Status Store::FailedWrite(const Status& cause) const {
-  return Status::FailedPrecondition(path_ + ": an earlier write failed, so the database takes no more writes until it is reopened (" +
-                                    cause.message() + ")");
+  return Status::FailedPrecondition(
+      path_ + ": an earlier write failed, so the database takes no more writes until it is reopened (" +
+      cause.message() + ")");
 }
 
 }  // namespace shapedb::storage

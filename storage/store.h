@@ -100,8 +100,7 @@ class Store {
   };
 
   // Opens the store in `path`, creating it (and its meta record) when allowed.
-  [[nodiscard]] static Result<std::unique_ptr<Store>> Open(const std::string& path,
-                                                           const StoreOptions& options);
+  [[nodiscard]] static Result<std::unique_ptr<Store>> Open(const std::string& path, const StoreOptions& options);
   ~Store();
   Store(const Store&) = delete;
   Store& operator=(const Store&) = delete;
@@ -113,10 +112,8 @@ class Store {
   [[nodiscard]] Result<MeshInfo> ReadMesh(const Snapshot* snap, MeshId id) const;
   [[nodiscard]] Result<Mesh> ReadGeometry(const Snapshot* snap, MeshId id) const;
   // The id stored under a name, or nullopt.
-  [[nodiscard]] Result<std::optional<MeshId>> LookupName(const Snapshot* snap,
-                                                         std::string_view name) const;
-  [[nodiscard]] Result<std::optional<ClassRecord>> ReadClass(const Snapshot* snap,
-                                                             std::string_view name) const;
+  [[nodiscard]] Result<std::optional<MeshId>> LookupName(const Snapshot* snap, std::string_view name) const;
+  [[nodiscard]] Result<std::optional<ClassRecord>> ReadClass(const Snapshot* snap, std::string_view name) const;
   [[nodiscard]] Result<SampleRecord> ReadSamples(const Snapshot* snap, MeshId id) const;
   // NotFound if the mesh has no descriptor of this kind at this scale.
   [[nodiscard]] Result<DescriptorBlock> ReadDescriptor(const Snapshot* snap, DescriptorKind kind, std::uint8_t scale,
@@ -125,27 +122,24 @@ class Store {
   [[nodiscard]] Status ForEachDescriptor(const Snapshot* snap, DescriptorKind kind, std::uint8_t scale,
                                          const std::function<Status(MeshId, const DescriptorBlock&)>& fn) const;
   // A raw value, or nullopt when the key is absent.
-  [[nodiscard]] Result<std::optional<std::string>> Get(const Snapshot* snap, Family family, std::string_view key) const {
+  [[nodiscard]] Result<std::optional<std::string>> Get(const Snapshot* snap, Family family,
+                                                       std::string_view key) const {
     return GetRaw(snap, family, key);
   }
   // Calls fn for every mesh record in id order; stops at the first non-OK status.
-  [[nodiscard]] Status ForEachMesh(const Snapshot* snap,
-                                   const std::function<Status(const MeshInfo&)>& fn) const;
+  [[nodiscard]] Status ForEachMesh(const Snapshot* snap, const std::function<Status(const MeshInfo&)>& fn) const;
   // Calls fn for every class record (in name order).
-  [[nodiscard]] Status ForEachClass(const Snapshot* snap,
-                                    const std::function<Status(const ClassRecord&)>& fn) const;
+  [[nodiscard]] Status ForEachClass(const Snapshot* snap, const std::function<Status(const ClassRecord&)>& fn) const;
   // Calls fn for every mesh listed as a member of class_name, in id order.
   [[nodiscard]] Status ForEachMember(const Snapshot* snap, std::string_view class_name,
                                      const std::function<Status(MeshId)>& fn) const;
   // Calls fn(key, value) for every raw entry of a family, in key order.
-  [[nodiscard]] Status ForEachRaw(
-      const Snapshot* snap, Family family,
-      const std::function<Status(std::string_view, std::string_view)>& fn) const;
+  [[nodiscard]] Status ForEachRaw(const Snapshot* snap, Family family,
+                                  const std::function<Status(std::string_view, std::string_view)>& fn) const;
 
   // The same for the entries whose key starts with prefix (one seek, then in key order).
-  [[nodiscard]] Status ForEachRawWithPrefix(
-      const Snapshot* snap, Family family, std::string_view prefix,
-      const std::function<Status(std::string_view, std::string_view)>& fn) const;
+  [[nodiscard]] Status ForEachRawWithPrefix(const Snapshot* snap, Family family, std::string_view prefix,
+                                            const std::function<Status(std::string_view, std::string_view)>& fn) const;
 
   // Applies batch atomically; with sync, waits for the WAL to reach stable storage.
   [[nodiscard]] Status Write(const Batch& batch, bool sync);
@@ -176,7 +170,7 @@ class Store {
 
   std::string path_;
   std::mutex write_mu_;
-  Status write_error_;  // guarded by write_mu_; not OK once a write failed
+  Status write_error_;                 // guarded by write_mu_; not OK once a write failed
   std::shared_ptr<rocksdb::Env> env_;  // declared before db_: it must outlive the database
   std::unique_ptr<rocksdb::DB> db_;
   // Indexed by Family; extra families found on disk (written by a newer version) are kept

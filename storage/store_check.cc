@@ -114,8 +114,7 @@ Status Store::Check(CheckReport* report) const {
           static_cast<std::uint64_t>(mesh->F.rows()) != it->second.triangle_count) {
         (void)problem(where + ": " + std::to_string(mesh->V.rows()) + " vertices and " +
                       std::to_string(mesh->F.rows()) + " triangles, but the mesh record says " +
-                      std::to_string(it->second.vertex_count) + " and " +
-                      std::to_string(it->second.triangle_count));
+                      std::to_string(it->second.vertex_count) + " and " + std::to_string(it->second.triangle_count));
       }
       return Status::OK();
     });
@@ -130,7 +129,8 @@ Status Store::Check(CheckReport* report) const {
       ++r.records;
       const auto it = meshes.find(id);
       if (it == meshes.end()) return problem(where + ": orphaned (mesh " + std::to_string(id) + " does not exist)");
-      if (it->second.name != key) return problem(where + ": mesh " + std::to_string(id) + " is named '" + it->second.name + "'");
+      if (it->second.name != key)
+        return problem(where + ": mesh " + std::to_string(id) + " is named '" + it->second.name + "'");
       name_of.emplace(id, std::string(key));
       return Status::OK();
     });
@@ -169,12 +169,13 @@ Status Store::Check(CheckReport* report) const {
   std::vector<MeshId> ids;
   for (const auto& [id, info] : meshes) ids.push_back(id);
   std::sort(ids.begin(), ids.end());
-  SHAPEDB_RETURN_IF_ERROR(CheckDescriptorFamilies(snap.get(), ids, [&](std::string p) { (void)problem(std::move(p)); }, &r));
-  SHAPEDB_RETURN_IF_ERROR(CheckDistinctionFamilies(snap.get(), ids, [&](std::string p) { (void)problem(std::move(p)); }, &r));
+  SHAPEDB_RETURN_IF_ERROR(CheckDescriptorFamilies(
+      snap.get(), ids, [&](std::string p) { (void)problem(std::move(p)); }, &r));
+  SHAPEDB_RETURN_IF_ERROR(CheckDistinctionFamilies(
+      snap.get(), ids, [&](std::string p) { (void)problem(std::move(p)); }, &r));
 
   if (r.problems.empty()) return Status::OK();
-  return Status::Corruption(std::to_string(r.problems.size()) + " problem(s) found, first: " +
-                            r.problems.front());
+  return Status::Corruption(std::to_string(r.problems.size()) + " problem(s) found, first: " + r.problems.front());
 }
 
 }  // namespace shapedb::storage

@@ -40,8 +40,10 @@ Status Store::CheckDescriptorFamilies(const Snapshot* snap, const std::vector<Me
     if (k == kDescriptorConfigKey || !k.starts_with("pca/")) return Status::OK();
     if (k == kPcaStateKey) {
       Result<PcaState> s = DecodePcaState(value);
-      if (!s.ok()) problem("models['pca/state']: " + s.status().ToString());
-      else state = *s;
+      if (!s.ok())
+        problem("models['pca/state']: " + s.status().ToString());
+      else
+        state = *s;
       ++report->records;
       return Status::OK();
     }
@@ -83,7 +85,8 @@ Status Store::CheckDescriptorFamilies(const Snapshot* snap, const std::vector<Me
     ++report->records;
     if (!exists(id)) problem(where + ": orphaned (no mesh record)");
     if (s->positions.rows() != points) {
-      problem(where + ": " + std::to_string(s->positions.rows()) + " points, the configuration says " + std::to_string(points));
+      problem(where + ": " + std::to_string(s->positions.rows()) + " points, the configuration says " +
+              std::to_string(points));
     }
     with_samples.insert(id);
     return Status::OK();
@@ -99,7 +102,8 @@ Status Store::CheckDescriptorFamilies(const Snapshot* snap, const std::vector<Me
       return Status::OK();
     }
     const auto k = static_cast<DescriptorKind>(kind);
-    const std::string where = std::string("descriptors[") + KindName(k) + ", scale " + std::to_string(scale) + ", mesh " + std::to_string(id) + "]";
+    const std::string where = std::string("descriptors[") + KindName(k) + ", scale " + std::to_string(scale) +
+                              ", mesh " + std::to_string(id) + "]";
     Result<DescriptorBlock> b = DecodeDescriptorBlock(value);
     if (!b.ok()) {
       problem(where + ": " + b.status().ToString());
@@ -136,8 +140,8 @@ Status Store::CheckDescriptorFamilies(const Snapshot* snap, const std::vector<Me
     }
     if (!scale_ok) problem(where + ": scale index beyond the configuration's " + std::to_string(scales));
     if (b->values.rows() != rows || b->values.cols() != cols) {
-      problem(where + ": " + std::to_string(b->values.rows()) + " x " + std::to_string(b->values.cols()) + ", expected " +
-              std::to_string(rows) + " x " + std::to_string(cols));
+      problem(where + ": " + std::to_string(b->values.rows()) + " x " + std::to_string(b->values.cols()) +
+              ", expected " + std::to_string(rows) + " x " + std::to_string(cols));
     }
     present[id].insert({kind, scale});
     return Status::OK();
@@ -156,7 +160,8 @@ Status Store::CheckDescriptorFamilies(const Snapshot* snap, const std::vector<Me
       for (int t = 0; t < kDescriptorTypeCount; ++t) {
         const int kind = static_cast<int>(PcaKind(static_cast<DescriptorType>(t)));
         if (!have.contains({kind, scale})) {
-          problem(where + ": " + KindName(static_cast<DescriptorKind>(kind)) + " at scale index " + std::to_string(s) + " is missing");
+          problem(where + ": " + KindName(static_cast<DescriptorKind>(kind)) + " at scale index " + std::to_string(s) +
+                  " is missing");
         }
       }
     }

@@ -24,12 +24,15 @@ Status Store::CheckDistinctionFamilies(const Snapshot* snap, const std::vector<M
   SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> raw_state, GetRaw(snap, Family::kModels, kDistinctionStateKey));
   if (raw_state) {
     Result<DistinctionState> s = DecodeDistinctionState(*raw_state);
-    if (!s.ok()) problem("models['distinction/state']: " + s.status().ToString());
-    else state = *s;
+    if (!s.ok())
+      problem("models['distinction/state']: " + s.status().ToString());
+    else
+      state = *s;
     ++report->records;
   }
   for (std::size_t k = 0; k < scales; ++k) {
-    SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> raw, GetRaw(snap, Family::kModels, LikelihoodKey(static_cast<std::uint8_t>(k))));
+    SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> raw,
+                             GetRaw(snap, Family::kModels, LikelihoodKey(static_cast<std::uint8_t>(k))));
     if (!raw) {
       if (state.complete) problem("models: likelihood model of scale index " + std::to_string(k) + " is missing");
       continue;
@@ -43,7 +46,8 @@ Status Store::CheckDistinctionFamilies(const Snapshot* snap, const std::vector<M
     Family family;
     const char* name;
   };
-  const Family3 families[] = {{Family::kDistinction, "distinction"}, {Family::kRtd, "rtd"}, {Family::kFeatures, "features"}};
+  const Family3 families[] = {
+      {Family::kDistinction, "distinction"}, {Family::kRtd, "rtd"}, {Family::kFeatures, "features"}};
   std::map<int, std::set<std::pair<MeshId, int>>> present;  // family -> (mesh, scale) of current generation
   for (const Family3& f : families) {
     SHAPEDB_RETURN_IF_ERROR(ForEachRaw(snap, f.family, [&](std::string_view key, std::string_view value) {
@@ -53,7 +57,8 @@ Status Store::CheckDistinctionFamilies(const Snapshot* snap, const std::vector<M
         problem(std::string(f.name) + ": malformed key");
         return Status::OK();
       }
-      const std::string where = std::string(f.name) + "[scale " + std::to_string(scale) + ", mesh " + std::to_string(id) + "]";
+      const std::string where =
+          std::string(f.name) + "[scale " + std::to_string(scale) + ", mesh " + std::to_string(id) + "]";
       if (!exists(id)) problem(where + ": orphaned (no mesh record)");
       if (scale >= scales) problem(where + ": scale index beyond the configuration's " + std::to_string(scales));
       std::uint64_t generation = 0;
@@ -87,7 +92,8 @@ Status Store::CheckDistinctionFamilies(const Snapshot* snap, const std::vector<M
         }
       }
       ++report->records;
-      if (!shape_problem.empty()) problem(where + ": " + shape_problem + " do not fit " + std::to_string(points) + " points");
+      if (!shape_problem.empty())
+        problem(where + ": " + shape_problem + " do not fit " + std::to_string(points) + " points");
       if (generation == state.generation) present[static_cast<int>(f.family)].insert({id, scale});
       return Status::OK();
     }));
@@ -101,7 +107,8 @@ Status Store::CheckDistinctionFamilies(const Snapshot* snap, const std::vector<M
       problem("reverse: malformed key");
       return Status::OK();
     }
-    const std::string where = "reverse[scale " + std::to_string(scale) + ", mesh " + std::to_string(id) + ", point " + std::to_string(point) + "]";
+    const std::string where = "reverse[scale " + std::to_string(scale) + ", mesh " + std::to_string(id) + ", point " +
+                              std::to_string(point) + "]";
     ++report->records;
     if (!exists(id)) problem(where + ": orphaned (no mesh record)");
     if (scale >= scales || point >= points) problem(where + ": beyond the configuration's scales or points");
@@ -120,7 +127,8 @@ Status Store::CheckDistinctionFamilies(const Snapshot* snap, const std::vector<M
     // next build replaces them.
     for (const auto& [mesh, p] : r->list) {
       if (mesh == id || p >= points || (state.complete && !exists(mesh))) {
-        problem(where + ": entry (mesh " + std::to_string(mesh) + ", point " + std::to_string(p) + ") names no other stored descriptor");
+        problem(where + ": entry (mesh " + std::to_string(mesh) + ", point " + std::to_string(p) +
+                ") names no other stored descriptor");
         break;
       }
     }
@@ -131,8 +139,8 @@ Status Store::CheckDistinctionFamilies(const Snapshot* snap, const std::vector<M
     for (const Family3& f : families) {
       for (std::size_t k = 0; k < scales; ++k) {
         if (!present[static_cast<int>(f.family)].contains({id, static_cast<int>(k)})) {
-          problem("meshes[" + std::to_string(id) + "]: " + f.name + " of generation " + std::to_string(state.generation) +
-                  " at scale index " + std::to_string(k) + " is missing");
+          problem("meshes[" + std::to_string(id) + "]: " + f.name + " of generation " +
+                  std::to_string(state.generation) + " at scale index " + std::to_string(k) + " is missing");
         }
       }
     }

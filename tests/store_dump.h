@@ -22,11 +22,11 @@ inline StoreDump DumpStore(const std::string& path) {
   if (!store.ok()) return dump;
   for (int f = 0; f < static_cast<int>(storage::Family::kCount); ++f) {
     auto& family = dump[storage::kFamilyNames[f]];
-    const Status s = (*store)->ForEachRaw(nullptr, static_cast<storage::Family>(f),
-                                          [&](std::string_view k, std::string_view v) {
-                                            family.emplace(std::string(k), std::string(v));
-                                            return Status::OK();
-                                          });
+    const Status s =
+        (*store)->ForEachRaw(nullptr, static_cast<storage::Family>(f), [&](std::string_view k, std::string_view v) {
+          family.emplace(std::string(k), std::string(v));
+          return Status::OK();
+        });
     EXPECT_TRUE(s.ok()) << s.ToString();
   }
   return dump;

@@ -60,8 +60,7 @@ inline Mesh UnitCube() {
     m.V.row(i) << ((i & 1) ? 0.5 : -0.5), ((i & 2) ? 0.5 : -0.5), ((i & 4) ? 0.5 : -0.5);
   }
   m.F.resize(12, 3);
-  m.F << 0, 2, 3, 0, 3, 1, 4, 5, 7, 4, 7, 6, 0, 1, 5, 0, 5, 4, 2, 6, 7, 2, 7, 3, 0, 4, 6, 0, 6, 2, 1, 3, 7, 1,
-      7, 5;
+  m.F << 0, 2, 3, 0, 3, 1, 4, 5, 7, 4, 7, 6, 0, 1, 5, 0, 5, 4, 2, 6, 7, 2, 7, 3, 0, 4, 6, 0, 6, 2, 1, 3, 7, 1, 7, 5;
   return m;
 }
 
@@ -80,19 +79,19 @@ inline std::string SharedDataDir() {
   return std::filesystem::is_directory(dir) ? dir : std::string();
 }
 
-#define SHAPEDB_SKIP_WITHOUT_PSB(dir)                                                        \
-  const std::string dir = ::shapedb::testing::SharedDataDir();                                \
+#define SHAPEDB_SKIP_WITHOUT_PSB(dir)                          \
+  const std::string dir = ::shapedb::testing::SharedDataDir(); \
   if (dir.empty()) GTEST_SKIP() << "../shared/data/psb is absent: skipping a test on the PSB data"
 
-#define ASSERT_OK(expr)                                          \
-  do {                                                           \
-    const ::shapedb::Status _st = (expr);                        \
-    ASSERT_TRUE(_st.ok()) << _st.ToString();                     \
+#define ASSERT_OK(expr)                      \
+  do {                                       \
+    const ::shapedb::Status _st = (expr);    \
+    ASSERT_TRUE(_st.ok()) << _st.ToString(); \
   } while (0)
-#define EXPECT_OK(expr)                                          \
-  do {                                                           \
-    const ::shapedb::Status _st = (expr);                        \
-    EXPECT_TRUE(_st.ok()) << _st.ToString();                     \
+#define EXPECT_OK(expr)                      \
+  do {                                       \
+    const ::shapedb::Status _st = (expr);    \
+    EXPECT_TRUE(_st.ok()) << _st.ToString(); \
   } while (0)
 
 }  // namespace shapedb::testing

@@ -100,8 +100,8 @@ Result<Classification> ParseClassification(std::string_view text, std::string_vi
   // Each class needs at least "a 0 0\n" and each model "1\n"; refuse counts the text cannot hold.
   if (6.0 * static_cast<double>(num_classes) + 2.0 * static_cast<double>(num_models) >
       static_cast<double>(in.remaining()) + 1) {
-    return in.Error("header declares " + std::to_string(num_classes) + " classes and " +
-                    std::to_string(num_models) + " models, more than the file can hold");
+    return in.Error("header declares " + std::to_string(num_classes) + " classes and " + std::to_string(num_models) +
+                    " models, more than the file can hold");
   }
   Classification cla;
   cla.classes.reserve(static_cast<std::size_t>(num_classes));
@@ -126,14 +126,14 @@ Result<Classification> ParseClassification(std::string_view text, std::string_vi
       node.parent = std::string(parent);
     }
     std::int64_t count = 0;
-    SHAPEDB_RETURN_IF_ERROR(in.ReadInt(&count, 0, num_models - seen_models,
-                                       "model count of class '" + node.name + "'", true));
+    SHAPEDB_RETURN_IF_ERROR(
+        in.ReadInt(&count, 0, num_models - seen_models, "model count of class '" + node.name + "'", true));
     node.models.reserve(static_cast<std::size_t>(count));
     for (std::int64_t m = 0; m < count; ++m) {
       const std::string_view id = in.Next();
       if (id.empty()) {
-        return in.Truncated("expected model " + std::to_string(m + 1) + " of " +
-                            std::to_string(count) + " of class '" + node.name + "'");
+        return in.Truncated("expected model " + std::to_string(m + 1) + " of " + std::to_string(count) + " of class '" +
+                            node.name + "'");
       }
       if (!in.AtEndOfLine()) return in.Error("expected one model id per line in class '" + node.name + "'");
       if (HasControl(id)) return in.Error("model id in class '" + node.name + "' contains a control character");
@@ -151,8 +151,7 @@ Result<Classification> ParseClassification(std::string_view text, std::string_vi
   }
   if (!in.AtEnd()) {
     (void)in.Next();
-    return in.Error("unexpected data after the " + std::to_string(num_classes) +
-                    " classes declared in the header");
+    return in.Error("unexpected data after the " + std::to_string(num_classes) + " classes declared in the header");
   }
   return cla;
 }
@@ -167,11 +166,9 @@ Result<Classification> ReadClassificationFile(const std::string& path) {
 }
 
 std::string FormatClassification(const Classification& cla) {
-  std::string s = "PSB 1\n" + std::to_string(cla.classes.size()) + " " +
-                  std::to_string(cla.model_count()) + "\n";
+  std::string s = "PSB 1\n" + std::to_string(cla.classes.size()) + " " + std::to_string(cla.model_count()) + "\n";
   for (const ClassNode& c : cla.classes) {
-    s += "\n" + c.name + " " + (c.parent.empty() ? "0" : c.parent) + " " +
-         std::to_string(c.models.size()) + "\n";
+    s += "\n" + c.name + " " + (c.parent.empty() ? "0" : c.parent) + " " + std::to_string(c.models.size()) + "\n";
     for (const std::string& m : c.models) s += m + "\n";
   }
   return s;

@@ -12,8 +12,8 @@ namespace shapedb::engine {
 
 struct GedtGrid {
   Eigen::Vector3d origin = Eigen::Vector3d::Zero();  // world position of the centre of voxel (0, 0, 0)
-  double voxel = 1;                                   // voxel edge length in world units
-  int nx = 0, ny = 0, nz = 0;                         // grid size; x varies fastest in `values`
+  double voxel = 1;                                  // voxel edge length in world units
+  int nx = 0, ny = 0, nz = 0;                        // grid size; x varies fastest in `values`
   std::vector<float> values;
 
   // Trilinear interpolation at voxel coordinates (x, y, z); 0 outside the grid, where the
@@ -30,7 +30,8 @@ struct GedtGrid {
     const auto tx = static_cast<float>(x - ix), ty = static_cast<float>(y - iy), tz = static_cast<float>(z - iz);
     if (ix >= 0 && iy >= 0 && iz >= 0 && ix + 1 < nx && iy + 1 < ny && iz + 1 < nz) {
       const std::size_t sx = 1, sy = static_cast<std::size_t>(nx), sz = sy * static_cast<std::size_t>(ny);
-      const float* p = values.data() + static_cast<std::size_t>(iz) * sz + static_cast<std::size_t>(iy) * sy + static_cast<std::size_t>(ix);
+      const float* p = values.data() + static_cast<std::size_t>(iz) * sz + static_cast<std::size_t>(iy) * sy +
+                       static_cast<std::size_t>(ix);
       const float c00 = p[0] + tx * (p[sx] - p[0]);
       const float c10 = p[sy] + tx * (p[sy + sx] - p[sy]);
       const float c01 = p[sz] + tx * (p[sz + sx] - p[sz]);
@@ -43,7 +44,8 @@ struct GedtGrid {
   [[nodiscard]] float At(int x, int y, int z) const {
     if (x < 0 || y < 0 || z < 0 || x >= nx || y >= ny || z >= nz) return 0.0f;
     return values[(static_cast<std::size_t>(z) * static_cast<std::size_t>(ny) + static_cast<std::size_t>(y)) *
-                      static_cast<std::size_t>(nx) + static_cast<std::size_t>(x)];
+                      static_cast<std::size_t>(nx) +
+                  static_cast<std::size_t>(x)];
   }
 
  private:

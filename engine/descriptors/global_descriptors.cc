@@ -36,7 +36,8 @@ Result<GlobalDescriptors> DescribeGlobal(const Mesh& mesh, const GlobalDescripto
     const int margin = static_cast<int>(std::ceil(4 * options.sigma_voxels)) + 2;
     const engine::GedtGrid grid = engine::ComputeGedt(mesh, voxel, options.sigma_voxels, margin);
     engine::RegionDescriptors rd;
-    engine::DescribeRegions(grid, {(stats.center - grid.origin) / voxel}, {.sd = false, .hsd = true, .fsd = false}, &rd);
+    engine::DescribeRegions(grid, {(stats.center - grid.origin) / voxel}, {.sd = false, .hsd = true, .fsd = false},
+                            &rd);
     g.ghsd = rd.hsd.row(0).transpose();
   }
 
@@ -56,7 +57,8 @@ Result<GlobalDescriptors> DescribeGlobal(const Mesh& mesh, const GlobalDescripto
   g.d2 = Eigen::VectorXf::Zero(kHistogramBins);
   engine::Rng rng(seed + 1);
   for (int k = 0; k < options.d2_pairs; ++k) {
-    const auto i = static_cast<Eigen::Index>(rng.UniformInt(0, n - 1)), j = static_cast<Eigen::Index>(rng.UniformInt(0, n - 1));
+    const auto i = static_cast<Eigen::Index>(rng.UniformInt(0, n - 1)),
+               j = static_cast<Eigen::Index>(rng.UniformInt(0, n - 1));
     g.d2[bin((samples.positions.row(i) - samples.positions.row(j)).norm())] += 1;
   }
   NormalizeL2(&g.ghsd);

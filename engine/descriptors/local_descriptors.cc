@@ -2,10 +2,10 @@
 #include <chrono>
 #include <cmath>
 
+#include "engine/common/random.h"
 #include "engine/descriptors/gedt.h"
 #include "engine/descriptors/region_descriptors.h"
 #include "engine/descriptors/sampling.h"
-#include "engine/common/random.h"
 #include "shapedb/descriptors.h"
 
 namespace shapedb {
@@ -60,7 +60,8 @@ Status ValidateDescriptorOptions(const DescriptorOptions& o) {
   }
   if (o.scales.empty()) return Status::InvalidArgument("at least one descriptor scale is needed");
   for (double s : o.scales) {
-    if (!(s > 0 && s <= 8)) return Status::InvalidArgument("descriptor scale " + std::to_string(s) + " is not in (0, 8]");
+    if (!(s > 0 && s <= 8))
+      return Status::InvalidArgument("descriptor scale " + std::to_string(s) + " is not in (0, 8]");
   }
   if (!(o.sigma_voxels >= 0.5 && o.sigma_voxels <= 16)) {
     return Status::InvalidArgument("GEDT sigma must be in [0.5, 16] voxels");

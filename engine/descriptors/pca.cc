@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
-#include <Eigen/Dense>
 #include <tbb/parallel_for.h>
+#include <Eigen/Dense>
 #include <vector>
 
 #include "engine/common/random.h"
@@ -81,8 +81,8 @@ Result<PcaModel> FitPca(const Eigen::Ref<const RowMatrixXf>& data, const PcaOpti
   const Eigen::MatrixXd centered = data.cast<double>().rowwise() - mean.transpose();
   model.total_variance = centered.squaredNorm() / static_cast<double>(n - 1);
 
-  Eigen::MatrixXd basis;    // d by k, columns orthonormal
-  Eigen::VectorXd values;   // k
+  Eigen::MatrixXd basis;   // d by k, columns orthonormal
+  Eigen::VectorXd values;  // k
   if (d <= options.exact_max_dim) {
     Eigen::MatrixXd cov = Eigen::MatrixXd::Zero(d, d);
     cov.selfadjointView<Eigen::Lower>().rankUpdate(centered.transpose(), 1.0 / static_cast<double>(n - 1));

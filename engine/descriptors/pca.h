@@ -13,10 +13,10 @@
 namespace shapedb::engine {
 
 struct PcaModel {
-  Eigen::VectorXf mean;        // d
-  RowMatrixXf components;      // k by d, orthonormal rows in order of decreasing variance
-  Eigen::VectorXf variances;   // k: variance of the data along each component
-  double total_variance = 0;   // sum of the variances along all d dimensions
+  Eigen::VectorXf mean;       // d
+  RowMatrixXf components;     // k by d, orthonormal rows in order of decreasing variance
+  Eigen::VectorXf variances;  // k: variance of the data along each component
+  double total_variance = 0;  // sum of the variances along all d dimensions
 
   [[nodiscard]] int input_dim() const { return static_cast<int>(mean.size()); }
   [[nodiscard]] int output_dim() const { return static_cast<int>(components.rows()); }
@@ -27,10 +27,10 @@ struct PcaModel {
 };
 
 struct PcaOptions {
-  int components = 0;             // k; must be in [1, min(#rows, d)]
-  int oversampling = 16;          // extra random directions for the randomized method
-  int power_iterations = 1;       // passes that sharpen the randomized range
-  int exact_max_dim = 1024;       // dimensions up to this use the exact method
+  int components = 0;        // k; must be in [1, min(#rows, d)]
+  int oversampling = 16;     // extra random directions for the randomized method
+  int power_iterations = 1;  // passes that sharpen the randomized range
+  int exact_max_dim = 1024;  // dimensions up to this use the exact method
   std::uint64_t seed = 1;
 };
 

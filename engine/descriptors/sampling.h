@@ -12,7 +12,7 @@ namespace shapedb::engine {
 struct SurfaceSamples {
   Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> positions;  // #P by 3 points
   Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> normals;    // #P by 3 unit normals of their triangles
-  std::vector<std::int32_t> triangles;                                   // #P triangle index of each point
+  std::vector<std::int32_t> triangles;                                  // #P triangle index of each point
 };
 
 // Draws n points from mesh (#V by 3 V, #F by 3 F, every triangle of positive area).

@@ -38,7 +38,7 @@ class SphericalHarmonicTransform {
 
  private:
   int b_;
-  RowMatrixXf dft_;                   // 2B by 2B: columns cos(m phi_j) for m < B, then -sin(m phi_j)
+  RowMatrixXf dft_;                    // 2B by 2B: columns cos(m phi_j) for m < B, then -sin(m phi_j)
   std::vector<RowMatrixXf> legendre_;  // per m: 2B rings by (B - m) degrees, weights folded in
 };
 

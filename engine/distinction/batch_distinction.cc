@@ -95,11 +95,13 @@ Result<BatchDistinction> ComputeBatchDistinction(const DescriptorSet& set, const
       sorted.resize(list.size());
       for (std::size_t i = 0; i < list.size(); ++i) {
         sorted[i] = list[i].first;
-        if (set.class_of_mesh[static_cast<std::size_t>(list[i].second)] == cls) relevant.push_back(static_cast<int>(i) + 1);
+        if (set.class_of_mesh[static_cast<std::size_t>(list[i].second)] == cls)
+          relevant.push_back(static_cast<int>(i) + 1);
       }
       out.score[static_cast<std::size_t>(r)] = static_cast<float>(
           ScoreRanks(options.metric, relevant, class_size[static_cast<std::size_t>(cls)], options.truncation));
-      out.rtd[static_cast<std::size_t>(r)] = RankToDifference::FromSorted(sorted.data(), static_cast<int>(sorted.size())).distances();
+      out.rtd[static_cast<std::size_t>(r)] =
+          RankToDifference::FromSorted(sorted.data(), static_cast<int>(sorted.size())).distances();
     }
   });
   return out;

@@ -18,17 +18,17 @@ namespace shapedb::engine {
 // The descriptors of all meshes at one scale: rows of mesh m are rows [first_row[m],
 // first_row[m + 1]) of features.
 struct DescriptorSet {
-  RowMatrixXf features;             // #descriptors by d
-  std::vector<int> first_row;       // #meshes + 1 offsets
-  std::vector<int> class_of_mesh;   // class index per mesh; -1 when unclassified
+  RowMatrixXf features;            // #descriptors by d
+  std::vector<int> first_row;      // #meshes + 1 offsets
+  std::vector<int> class_of_mesh;  // class index per mesh; -1 when unclassified
   [[nodiscard]] int mesh_count() const { return static_cast<int>(first_row.size()) - 1; }
 };
 
 struct BatchDistinctionOptions {
   DistinctionMetric metric = DistinctionMetric::kDcg;
-  int truncation = 0;          // score only the first R meshes (0: the full list)
-  int query_block = 256;       // descriptors per block of the distance computation
-  int target_block = 8192;     // target descriptor rows per block (whole meshes)
+  int truncation = 0;       // score only the first R meshes (0: the full list)
+  int query_block = 256;    // descriptors per block of the distance computation
+  int target_block = 8192;  // target descriptor rows per block (whole meshes)
 };
 
 struct BatchDistinction {
@@ -38,7 +38,7 @@ struct BatchDistinction {
   // unclassified meshes.
   std::vector<std::vector<float>> rtd;
   std::vector<int> rtd_ranks;
-  int other_meshes = 0;        // n: classified meshes minus one
+  int other_meshes = 0;  // n: classified meshes minus one
 };
 
 // Computes distinction for every row of a classified mesh. The lists hold only classified

@@ -12,10 +12,18 @@ struct Named {
   const char* name;
 };
 constexpr Named kNames[] = {
-    {DistinctionMetric::kNn, "nn"},          {DistinctionMetric::kNn3, "nn3"},         {DistinctionMetric::kTopTen, "top10"},
-    {DistinctionMetric::kFirstTier, "tier1"}, {DistinctionMetric::kSecondTier, "tier2"}, {DistinctionMetric::kEMeasure, "e"},
-    {DistinctionMetric::kDcg, "dcg"},        {DistinctionMetric::kDcgX1, "dcg-x1"},    {DistinctionMetric::kDcgX2, "dcg-x2"},
-    {DistinctionMetric::kDcgX4, "dcg-x4"},   {DistinctionMetric::kDcgX8, "dcg-x8"},    {DistinctionMetric::kDcgX16, "dcg-x16"},
+    {DistinctionMetric::kNn, "nn"},
+    {DistinctionMetric::kNn3, "nn3"},
+    {DistinctionMetric::kTopTen, "top10"},
+    {DistinctionMetric::kFirstTier, "tier1"},
+    {DistinctionMetric::kSecondTier, "tier2"},
+    {DistinctionMetric::kEMeasure, "e"},
+    {DistinctionMetric::kDcg, "dcg"},
+    {DistinctionMetric::kDcgX1, "dcg-x1"},
+    {DistinctionMetric::kDcgX2, "dcg-x2"},
+    {DistinctionMetric::kDcgX4, "dcg-x4"},
+    {DistinctionMetric::kDcgX8, "dcg-x8"},
+    {DistinctionMetric::kDcgX16, "dcg-x16"},
 };
 
 int PowerOf(DistinctionMetric m) {
@@ -38,7 +46,8 @@ struct DcgTable {
   DcgTable() : weight(kSize + 1, 0.0), ideal(kSize + 1, 0.0) {
     for (int rank = 1; rank <= kSize; ++rank) {
       weight[static_cast<std::size_t>(rank)] = rank <= 1 ? 1.0 : 1.0 / std::log2(static_cast<double>(rank));
-      ideal[static_cast<std::size_t>(rank)] = ideal[static_cast<std::size_t>(rank) - 1] + weight[static_cast<std::size_t>(rank)];
+      ideal[static_cast<std::size_t>(rank)] =
+          ideal[static_cast<std::size_t>(rank) - 1] + weight[static_cast<std::size_t>(rank)];
     }
   }
 };

@@ -12,15 +12,15 @@
 namespace shapedb::engine {
 
 enum class DistinctionMetric : unsigned char {
-  kNn = 0,       // 1 if the best match is relevant
-  kNn3,          // first three results weighted 1, 1/2, 1/3, over the ideal
-  kTopTen,       // relevant among the first ten, over min(10, C - 1)
-  kFirstTier,    // relevant among the first C - 1, over C - 1
-  kSecondTier,   // relevant among the first 2(C - 1), over C - 1
-  kEMeasure,     // 2PR / (P + R) over the first 32
-  kDcg,          // weights 1, 1/log2(i) (the benchmark's DCG)
-  kDcgX1,        // weights 1/i
-  kDcgX2,        // 1/i^2
+  kNn = 0,      // 1 if the best match is relevant
+  kNn3,         // first three results weighted 1, 1/2, 1/3, over the ideal
+  kTopTen,      // relevant among the first ten, over min(10, C - 1)
+  kFirstTier,   // relevant among the first C - 1, over C - 1
+  kSecondTier,  // relevant among the first 2(C - 1), over C - 1
+  kEMeasure,    // 2PR / (P + R) over the first 32
+  kDcg,         // weights 1, 1/log2(i) (the benchmark's DCG)
+  kDcgX1,       // weights 1/i
+  kDcgX2,       // 1/i^2
   kDcgX4,
   kDcgX8,
   kDcgX16,

@@ -67,14 +67,15 @@ Result<BenchmarkResult> EvaluateDistanceMatrix(const std::vector<float>& matrix,
   const std::vector<std::string> models = cla.ModelOrder();
   const auto n = static_cast<int>(models.size());
   if (matrix.size() != static_cast<std::size_t>(n) * static_cast<std::size_t>(n)) {
-    return Status::InvalidArgument("distance matrix has " + std::to_string(matrix.size()) + " entries; the classification has " +
-                                   std::to_string(n) + " models, so " + std::to_string(static_cast<std::size_t>(n) * static_cast<std::size_t>(n)) +
+    return Status::InvalidArgument("distance matrix has " + std::to_string(matrix.size()) +
+                                   " entries; the classification has " + std::to_string(n) + " models, so " +
+                                   std::to_string(static_cast<std::size_t>(n) * static_cast<std::size_t>(n)) +
                                    " were expected");
   }
   for (std::size_t i = 0; i < matrix.size(); ++i) {
     if (!(matrix[i] >= 0)) {
-      return Status::InvalidArgument("distance matrix entry (" + std::to_string(i / static_cast<std::size_t>(n)) + ", " +
-                                     std::to_string(i % static_cast<std::size_t>(n)) + ") is negative or NaN");
+      return Status::InvalidArgument("distance matrix entry (" + std::to_string(i / static_cast<std::size_t>(n)) +
+                                     ", " + std::to_string(i % static_cast<std::size_t>(n)) + ") is negative or NaN");
     }
   }
   std::vector<int> class_of(static_cast<std::size_t>(n));
@@ -82,7 +83,8 @@ Result<BenchmarkResult> EvaluateDistanceMatrix(const std::vector<float>& matrix,
   {
     int idx = 0;
     for (std::size_t c = 0; c < cla.classes.size(); ++c) {
-      for (std::size_t m = 0; m < cla.classes[c].models.size(); ++m) class_of[static_cast<std::size_t>(idx++)] = static_cast<int>(c);
+      for (std::size_t m = 0; m < cla.classes[c].models.size(); ++m)
+        class_of[static_cast<std::size_t>(idx++)] = static_cast<int>(c);
       class_size[c] = static_cast<int>(cla.classes[c].models.size());
     }
   }
@@ -93,8 +95,10 @@ Result<BenchmarkResult> EvaluateDistanceMatrix(const std::vector<float>& matrix,
   for (int q = 0; q < n; ++q) {
     const auto c = static_cast<std::size_t>(class_of[static_cast<std::size_t>(q)]);
     if (class_size[c] <= 2 || cla.classes[c].name == "-1") continue;
-    const std::vector<int> order = RankByDistance(matrix.data() + static_cast<std::size_t>(q) * static_cast<std::size_t>(n), n, q);
-    for (std::size_t i = 0; i < order.size(); ++i) relevant[i] = class_of[static_cast<std::size_t>(order[i])] == static_cast<int>(c);
+    const std::vector<int> order =
+        RankByDistance(matrix.data() + static_cast<std::size_t>(q) * static_cast<std::size_t>(n), n, q);
+    for (std::size_t i = 0; i < order.size(); ++i)
+      relevant[i] = class_of[static_cast<std::size_t>(order[i])] == static_cast<int>(c);
     ModelScores ms{models[static_cast<std::size_t>(q)], cla.classes[c].name, ScoreRankedList(relevant, class_size[c])};
     Add(&class_sum[c], ms.scores);
     ++class_queries[c];

@@ -12,9 +12,9 @@ namespace {
 
 // Pixel coordinate of model index i when a separator line precedes every class but the first.
 struct Layout {
-  std::vector<int> class_of;   // per model
-  std::vector<int> position;   // per model, pixel coordinate
-  std::vector<int> separators; // pixel coordinates of the grey lines
+  std::vector<int> class_of;    // per model
+  std::vector<int> position;    // per model, pixel coordinate
+  std::vector<int> separators;  // pixel coordinates of the grey lines
   int size = 0;
 };
 
@@ -73,7 +73,8 @@ Result<RgbImage> ReadPng(const std::string& path) {
   png_image png;
   std::memset(&png, 0, sizeof png);
   png.version = PNG_IMAGE_VERSION;
-  if (!png_image_begin_read_from_file(&png, path.c_str())) return Status::InvalidArgument(path + ": not a PNG: " + png.message);
+  if (!png_image_begin_read_from_file(&png, path.c_str()))
+    return Status::InvalidArgument(path + ": not a PNG: " + png.message);
   png.format = PNG_FORMAT_RGB;
   RgbImage img(static_cast<int>(png.width), static_cast<int>(png.height));
   if (!png_image_finish_read(&png, nullptr, img.rgb.data(), 0, nullptr)) {
@@ -92,14 +93,18 @@ Result<RgbImage> TierImage(const std::vector<float>& matrix, const Classificatio
   for (int q = 0; q < n; ++q) {
     const int c = l.class_of[static_cast<std::size_t>(q)];
     const int tier = static_cast<int>(cla.classes[static_cast<std::size_t>(c)].models.size()) - 1;
-    const std::vector<int> order = RankByDistance(matrix.data() + static_cast<std::size_t>(q) * static_cast<std::size_t>(n), n, q);
+    const std::vector<int> order =
+        RankByDistance(matrix.data() + static_cast<std::size_t>(q) * static_cast<std::size_t>(n), n, q);
     const int y = l.position[static_cast<std::size_t>(q)];
     img.Set(l.position[static_cast<std::size_t>(q)], y, 0, 0, 0);
     for (std::size_t i = 0; i < order.size() && static_cast<int>(i) < 2 * tier; ++i) {
       const int x = l.position[static_cast<std::size_t>(order[i])];
-      if (i == 0) img.Set(x, y, 0, 0, 0);
-      else if (static_cast<int>(i) < tier) img.Set(x, y, 220, 0, 0);
-      else img.Set(x, y, 0, 0, 220);
+      if (i == 0)
+        img.Set(x, y, 0, 0, 0);
+      else if (static_cast<int>(i) < tier)
+        img.Set(x, y, 220, 0, 0);
+      else
+        img.Set(x, y, 0, 0, 220);
     }
   }
   DrawSeparators(l, &img);
@@ -114,7 +119,8 @@ Result<RgbImage> DistanceImage(const std::vector<float>& matrix, const Classific
   RgbImage img(l.size, l.size);
   for (int i = 0; i < n; ++i) {
     for (int j = 0; j < n; ++j) {
-      const auto v = static_cast<std::uint8_t>(std::clamp(255.0f * matrix[static_cast<std::size_t>(i) * n + j] / top, 0.0f, 255.0f));
+      const auto v = static_cast<std::uint8_t>(
+          std::clamp(255.0f * matrix[static_cast<std::size_t>(i) * n + j] / top, 0.0f, 255.0f));
       img.Set(l.position[static_cast<std::size_t>(j)], l.position[static_cast<std::size_t>(i)], v, v, v);
     }
   }

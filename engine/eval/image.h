@@ -15,7 +15,8 @@ struct RgbImage {
   std::vector<std::uint8_t> rgb;  // row-major, 3 bytes per pixel
 
   RgbImage() = default;
-  RgbImage(int w, int h, std::uint8_t fill = 255) : width(w), height(h), rgb(static_cast<std::size_t>(w) * h * 3, fill) {}
+  RgbImage(int w, int h, std::uint8_t fill = 255)
+      : width(w), height(h), rgb(static_cast<std::size_t>(w) * h * 3, fill) {}
   void Set(int x, int y, std::uint8_t r, std::uint8_t g, std::uint8_t b) {
     std::uint8_t* p = &rgb[(static_cast<std::size_t>(y) * width + x) * 3];
     p[0] = r;

@@ -14,7 +14,8 @@ Result<PrCurve> PrecisionRecall(const std::vector<float>& matrix, const Classifi
   const std::vector<std::string> models = cla.ModelOrder();
   const auto n = static_cast<int>(models.size());
   if (matrix.size() != static_cast<std::size_t>(n) * static_cast<std::size_t>(n)) {
-    return Status::InvalidArgument("distance matrix size does not match the classification's " + std::to_string(n) + " models");
+    return Status::InvalidArgument("distance matrix size does not match the classification's " + std::to_string(n) +
+                                   " models");
   }
   std::vector<int> class_of;
   for (std::size_t c = 0; c < cla.classes.size(); ++c) {
@@ -23,7 +24,8 @@ Result<PrCurve> PrecisionRecall(const std::vector<float>& matrix, const Classifi
   PrCurve curve;
   curve.label = label;
   for (int l = 1; l <= levels; ++l) curve.recall.push_back(static_cast<double>(l) / levels);
-  std::vector<std::vector<double>> class_sum(cla.classes.size(), std::vector<double>(static_cast<std::size_t>(levels), 0.0));
+  std::vector<std::vector<double>> class_sum(cla.classes.size(),
+                                             std::vector<double>(static_cast<std::size_t>(levels), 0.0));
   std::vector<int> class_queries(cla.classes.size(), 0);
   std::vector<double> sum(static_cast<std::size_t>(levels), 0.0);
   int queries = 0;
@@ -32,7 +34,8 @@ Result<PrCurve> PrecisionRecall(const std::vector<float>& matrix, const Classifi
     const int size = static_cast<int>(cla.classes[c].models.size());
     if (size <= 2 || cla.classes[c].name == "-1") continue;
     const int relevant = size - 1;
-    const std::vector<int> order = RankByDistance(matrix.data() + static_cast<std::size_t>(q) * static_cast<std::size_t>(n), n, q);
+    const std::vector<int> order =
+        RankByDistance(matrix.data() + static_cast<std::size_t>(q) * static_cast<std::size_t>(n), n, q);
     std::vector<double> rec, prec;
     int hits = 0;
     for (std::size_t i = 0; i < order.size() && hits < relevant; ++i) {
@@ -60,7 +63,8 @@ Result<PrCurve> PrecisionRecall(const std::vector<float>& matrix, const Classifi
   if (queries == 0) return Status::InvalidArgument("no class has more than 2 models");
   curve.precision.assign(static_cast<std::size_t>(levels), 0.0);
   if (!macro) {
-    for (int l = 0; l < levels; ++l) curve.precision[static_cast<std::size_t>(l)] = sum[static_cast<std::size_t>(l)] / queries;
+    for (int l = 0; l < levels; ++l)
+      curve.precision[static_cast<std::size_t>(l)] = sum[static_cast<std::size_t>(l)] / queries;
     return curve;
   }
   int classes = 0;
@@ -102,12 +106,17 @@ std::string PrCurvesSvg(const std::vector<PrCurve>& curves, const std::string& t
   const auto y = [&](double p) { return kTop + (1 - p) * kPlotH; };
   char buf[256];
   std::string s = "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n";
-  std::snprintf(buf, sizeof buf, "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"%d\" height=\"%d\" viewBox=\"0 0 %d %d\">\n", kW, kH, kW, kH);
+  std::snprintf(buf, sizeof buf,
+                "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"%d\" height=\"%d\" viewBox=\"0 0 %d %d\">\n", kW, kH,
+                kW, kH);
   s += buf;
   s += "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n";
   std::string escaped;
-  for (char ch : title) escaped += ch == '<' ? std::string("&lt;") : ch == '&' ? std::string("&amp;") : std::string(1, ch);
-  std::snprintf(buf, sizeof buf, "<text x=\"%d\" y=\"24\" font-family=\"sans-serif\" font-size=\"16\" text-anchor=\"middle\">", kLeft + kPlotW / 2);
+  for (char ch : title)
+    escaped += ch == '<' ? std::string("&lt;") : ch == '&' ? std::string("&amp;") : std::string(1, ch);
+  std::snprintf(buf, sizeof buf,
+                "<text x=\"%d\" y=\"24\" font-family=\"sans-serif\" font-size=\"16\" text-anchor=\"middle\">",
+                kLeft + kPlotW / 2);
   s += buf + escaped + "</text>\n";
   // Grid and ticks every 0.1.
   for (int i = 0; i <= 10; ++i) {
@@ -117,19 +126,25 @@ std::string PrCurvesSvg(const std::vector<PrCurve>& curves, const std::string& t
                   "<line x1=\"%d\" y1=\"%.1f\" x2=\"%d\" y2=\"%.1f\" stroke=\"#e0e0e0\"/>\n",
                   x(v), kTop, x(v), kTop + kPlotH, kLeft, y(v), kLeft + kPlotW, y(v));
     s += buf;
-    std::snprintf(buf, sizeof buf,
-                  "<text x=\"%.1f\" y=\"%d\" font-family=\"sans-serif\" font-size=\"11\" text-anchor=\"middle\">%.1f</text>\n"
-                  "<text x=\"%d\" y=\"%.1f\" font-family=\"sans-serif\" font-size=\"11\" text-anchor=\"end\">%.1f</text>\n",
-                  x(v), kTop + kPlotH + 16, v, kLeft - 6, y(v) + 4, v);
+    std::snprintf(
+        buf, sizeof buf,
+        "<text x=\"%.1f\" y=\"%d\" font-family=\"sans-serif\" font-size=\"11\" text-anchor=\"middle\">%.1f</text>\n"
+        "<text x=\"%d\" y=\"%.1f\" font-family=\"sans-serif\" font-size=\"11\" text-anchor=\"end\">%.1f</text>\n",
+        x(v), kTop + kPlotH + 16, v, kLeft - 6, y(v) + 4, v);
     s += buf;
   }
-  std::snprintf(buf, sizeof buf, "<rect x=\"%d\" y=\"%d\" width=\"%d\" height=\"%d\" fill=\"none\" stroke=\"black\"/>\n", kLeft, kTop, kPlotW, kPlotH);
+  std::snprintf(buf, sizeof buf,
+                "<rect x=\"%d\" y=\"%d\" width=\"%d\" height=\"%d\" fill=\"none\" stroke=\"black\"/>\n", kLeft, kTop,
+                kPlotW, kPlotH);
   s += buf;
-  std::snprintf(buf, sizeof buf, "<text x=\"%d\" y=\"%d\" font-family=\"sans-serif\" font-size=\"13\" text-anchor=\"middle\">Recall</text>\n",
-                kLeft + kPlotW / 2, kH - 20);
+  std::snprintf(
+      buf, sizeof buf,
+      "<text x=\"%d\" y=\"%d\" font-family=\"sans-serif\" font-size=\"13\" text-anchor=\"middle\">Recall</text>\n",
+      kLeft + kPlotW / 2, kH - 20);
   s += buf;
   std::snprintf(buf, sizeof buf,
-                "<text x=\"18\" y=\"%d\" font-family=\"sans-serif\" font-size=\"13\" text-anchor=\"middle\" transform=\"rotate(-90 18 %d)\">Precision</text>\n",
+                "<text x=\"18\" y=\"%d\" font-family=\"sans-serif\" font-size=\"13\" text-anchor=\"middle\" "
+                "transform=\"rotate(-90 18 %d)\">Precision</text>\n",
                 kTop + kPlotH / 2, kTop + kPlotH / 2);
   s += buf;
   for (std::size_t c = 0; c < curves.size(); ++c) {
@@ -146,7 +161,8 @@ std::string PrCurvesSvg(const std::vector<PrCurve>& curves, const std::string& t
                   "<text x=\"%d\" y=\"%d\" font-family=\"sans-serif\" font-size=\"12\">",
                   kLeft + kPlotW + 12, ly, kLeft + kPlotW + 36, ly, color, kLeft + kPlotW + 42, ly + 4);
     s += buf;
-    for (char ch : curves[c].label) s += ch == '<' ? std::string("&lt;") : ch == '&' ? std::string("&amp;") : std::string(1, ch);
+    for (char ch : curves[c].label)
+      s += ch == '<' ? std::string("&lt;") : ch == '&' ? std::string("&amp;") : std::string(1, ch);
     s += "</text>\n";
   }
   s += "</svg>\n";

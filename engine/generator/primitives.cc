@@ -7,8 +7,7 @@ namespace shapedb::engine {
 
 Eigen::Matrix3d FrameAlong(const Eigen::Vector3d& axis) {
   const Eigen::Vector3d w = axis.normalized();
-  const Eigen::Vector3d helper =
-      std::abs(w.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
+  const Eigen::Vector3d helper = std::abs(w.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
   const Eigen::Vector3d u = w.cross(helper).normalized();
   const Eigen::Vector3d v = w.cross(u);
   Eigen::Matrix3d f;
@@ -37,8 +36,8 @@ void MeshAssembler::AddBox(const Eigen::Vector3d& center, const Eigen::Vector3d&
   AddQuad(v[1], v[3], v[7], v[5]);  // +x
 }
 
-void MeshAssembler::AddFrustum(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1, double r0,
-                               double r1, int segments, bool caps) {
+void MeshAssembler::AddFrustum(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1, double r0, double r1, int segments,
+                               bool caps) {
   const Eigen::Matrix3d f = FrameAlong(p1 - p0);
   // A zero radius is a cone's apex: one vertex, not a ring of coincident ones (which would
   // only make degenerate triangles).
@@ -80,8 +79,7 @@ void MeshAssembler::AddEllipsoid(const Eigen::Vector3d& center, const Eigen::Vec
     const double theta = std::numbers::pi * i / stacks;
     for (int j = 0; j < slices; ++j) {
       const double phi = 2 * std::numbers::pi * j / slices;
-      const Eigen::Vector3d unit(std::sin(theta) * std::cos(phi), std::sin(theta) * std::sin(phi),
-                                 std::cos(theta));
+      const Eigen::Vector3d unit(std::sin(theta) * std::cos(phi), std::sin(theta) * std::sin(phi), std::cos(theta));
       AddVertex(center + rotation * unit.cwiseProduct(radii));
     }
   }
@@ -96,8 +94,8 @@ void MeshAssembler::AddEllipsoid(const Eigen::Vector3d& center, const Eigen::Vec
   }
 }
 
-void MeshAssembler::AddTorus(const Eigen::Vector3d& center, const Eigen::Vector3d& axis, double R,
-                             double r, int ring_segments, int tube_segments) {
+void MeshAssembler::AddTorus(const Eigen::Vector3d& center, const Eigen::Vector3d& axis, double R, double r,
+                             int ring_segments, int tube_segments) {
   const Eigen::Matrix3d f = FrameAlong(axis);
   const int first = static_cast<int>(verts_.size());
   for (int i = 0; i < ring_segments; ++i) {
@@ -108,17 +106,14 @@ void MeshAssembler::AddTorus(const Eigen::Vector3d& center, const Eigen::Vector3
       AddVertex(center + (R + r * std::cos(b)) * dir + r * std::sin(b) * f.col(2));
     }
   }
-  const auto at = [&](int i, int j) {
-    return first + (i % ring_segments) * tube_segments + (j % tube_segments);
-  };
+  const auto at = [&](int i, int j) { return first + (i % ring_segments) * tube_segments + (j % tube_segments); };
   for (int i = 0; i < ring_segments; ++i) {
     for (int j = 0; j < tube_segments; ++j) AddQuad(at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
   }
 }
 
-void MeshAssembler::AddTorusArc(const Eigen::Vector3d& center, const Eigen::Vector3d& u,
-                                const Eigen::Vector3d& v, double R, double r, double a0, double a1,
-                                int ring_segments, int tube_segments) {
+void MeshAssembler::AddTorusArc(const Eigen::Vector3d& center, const Eigen::Vector3d& u, const Eigen::Vector3d& v,
+                                double R, double r, double a0, double a1, int ring_segments, int tube_segments) {
   const Eigen::Vector3d w = u.cross(v).normalized();
   const int first = static_cast<int>(verts_.size());
   for (int i = 0; i <= ring_segments; ++i) {
@@ -135,8 +130,7 @@ void MeshAssembler::AddTorusArc(const Eigen::Vector3d& center, const Eigen::Vect
   }
 }
 
-void MeshAssembler::Transform(const Eigen::Matrix3d& rotation, double scale,
-                              const Eigen::Vector3d& translation) {
+void MeshAssembler::Transform(const Eigen::Matrix3d& rotation, double scale, const Eigen::Vector3d& translation) {
   for (Eigen::Vector3d& p : verts_) p = scale * (rotation * p) + translation;
 }
 

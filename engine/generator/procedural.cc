@@ -20,8 +20,10 @@ void Chair(Rng& r, MeshAssembler& m) {
   m.AddBox(V3(0, 0, h), V3(w / 2, d / 2, t / 2));
   for (int i = 0; i < 4; ++i) {
     const double x = (i & 1 ? 1 : -1) * (w / 2 - leg), y = (i & 2 ? 1 : -1) * (d / 2 - leg);
-    if (r.Uniform() < 0.5) m.AddBox(V3(x, y, h / 2), V3(leg, leg, h / 2));
-    else m.AddFrustum(V3(x, y, 0), V3(x, y, h), leg, leg, 12);
+    if (r.Uniform() < 0.5)
+      m.AddBox(V3(x, y, h / 2), V3(leg, leg, h / 2));
+    else
+      m.AddFrustum(V3(x, y, 0), V3(x, y, h), leg, leg, 12);
   }
   const double back = r.Uniform(0.8, 1.3);
   const double lean = r.Uniform(0.0, 0.25);
@@ -71,16 +73,16 @@ void Table(Rng& r, MeshAssembler& m) {
 // Fuselage, swept wings, tail fin, stabilizers, optional engines.
 void Airplane(Rng& r, MeshAssembler& m) {
   const double len = r.Uniform(3.0, 4.0), rad = r.Uniform(0.18, 0.28);
-  m.AddEllipsoid(V3::Zero(), V3(rad, rad, len / 2), Eigen::AngleAxisd(std::numbers::pi / 2, V3::UnitY()).toRotationMatrix(),
-                 10, 20);
+  m.AddEllipsoid(V3::Zero(), V3(rad, rad, len / 2),
+                 Eigen::AngleAxisd(std::numbers::pi / 2, V3::UnitY()).toRotationMatrix(), 10, 20);
   const double span = r.Uniform(1.4, 2.2), chord = r.Uniform(0.4, 0.7), sweep = r.Uniform(0.0, 0.6);
   const double wx = r.Uniform(-0.3, 0.2) * len / 2;
   for (int s = -1; s <= 1; s += 2) {
     const Eigen::Matrix3d rot = Eigen::AngleAxisd(s * sweep, V3::UnitZ()).toRotationMatrix();
     m.AddBox(V3(wx, 0, 0) + rot * V3(0, s * span / 2, 0), V3(chord / 2, span / 2, 0.03), rot);
     if (r.Uniform() < 0.6) {
-      m.AddFrustum(V3(wx + chord * 0.6, s * span * 0.35, -0.15), V3(wx - chord * 0.4, s * span * 0.35, -0.15),
-                   0.09, 0.08, 14);
+      m.AddFrustum(V3(wx + chord * 0.6, s * span * 0.35, -0.15), V3(wx - chord * 0.4, s * span * 0.35, -0.15), 0.09,
+                   0.08, 14);
     }
     m.AddBox(V3(-len / 2 + 0.25, s * 0.35, 0.05), V3(0.18, 0.35, 0.02));
   }
@@ -139,8 +141,8 @@ void Bottle(Rng& r, MeshAssembler& m) {
   m.AddFrustum(V3(0, 0, 0), V3(0, 0, body), rad, rad, 28);
   m.AddFrustum(V3(0, 0, body), V3(0, 0, body + shoulder), rad, neck_r, 28, false);
   m.AddFrustum(V3(0, 0, body + shoulder), V3(0, 0, body + shoulder + neck), neck_r, neck_r, 16);
-  m.AddFrustum(V3(0, 0, body + shoulder + neck), V3(0, 0, body + shoulder + neck + 0.08), neck_r * 1.2,
-               neck_r * 1.2, 16);
+  m.AddFrustum(V3(0, 0, body + shoulder + neck), V3(0, 0, body + shoulder + neck + 0.08), neck_r * 1.2, neck_r * 1.2,
+               16);
 }
 
 // A trunk with a round crown of blobs or a conifer's stacked cones.

@@ -6,8 +6,7 @@
 
 namespace shapedb::engine {
 
-bool IsDegenerateTriangle(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
-                          const Eigen::Vector3d& c) {
+bool IsDegenerateTriangle(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
   const Eigen::Vector3d ab = b - a, ac = c - a, bc = c - b;
   const double twice_area = ab.cross(ac).norm();
   const double longest2 = std::max({ab.squaredNorm(), ac.squaredNorm(), bc.squaredNorm()});
@@ -41,8 +40,7 @@ Result<ImportedMesh> MeshBuilder::Finish(MeshFormat format) {
     const std::int32_t* tri = &triangles_[3 * t];
     bool degenerate = tri[0] == tri[1] || tri[1] == tri[2] || tri[0] == tri[2];
     if (!degenerate) {
-      degenerate = IsDegenerateTriangle(out.mesh.V.row(tri[0]).transpose(),
-                                        out.mesh.V.row(tri[1]).transpose(),
+      degenerate = IsDegenerateTriangle(out.mesh.V.row(tri[0]).transpose(), out.mesh.V.row(tri[1]).transpose(),
                                         out.mesh.V.row(tri[2]).transpose());
     }
     if (degenerate) continue;
@@ -54,8 +52,7 @@ Result<ImportedMesh> MeshBuilder::Finish(MeshFormat format) {
   if (kept == 0) {
     return Status::InvalidArgument(
         source_ + (nt == 0 ? ": empty mesh: the file has no faces"
-                           : ": zero-area mesh: all " + std::to_string(nt) +
-                                 " triangles are degenerate"));
+                           : ": zero-area mesh: all " + std::to_string(nt) + " triangles are degenerate"));
   }
   out.mesh.F = Eigen::Map<const Triangles>(triangles_.data(), static_cast<Eigen::Index>(kept), 3);
   std::vector<std::int32_t>().swap(triangles_);

@@ -13,8 +13,7 @@
 namespace shapedb::engine {
 
 // True when triangle (a, b, c) has a repeated vertex or no area to machine precision.
-[[nodiscard]] bool IsDegenerateTriangle(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
-                                        const Eigen::Vector3d& c);
+[[nodiscard]] bool IsDegenerateTriangle(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c);
 
 class MeshBuilder {
  public:

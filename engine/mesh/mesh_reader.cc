@@ -51,8 +51,8 @@ MeshFormat SniffFormat(std::string_view bytes) {
     std::memcpy(&count, bytes.data() + 80, 4);
     if (84 + 50ull * count == bytes.size()) return MeshFormat::kStlBinary;
   }
-  if (head.starts_with("v ") || head.starts_with("#") || head.starts_with("o ") ||
-      head.starts_with("g ") || head.starts_with("mtllib")) {
+  if (head.starts_with("v ") || head.starts_with("#") || head.starts_with("o ") || head.starts_with("g ") ||
+      head.starts_with("mtllib")) {
     return MeshFormat::kObj;
   }
   return MeshFormat::kUnknown;
@@ -72,8 +72,7 @@ Result<ImportedMesh> ParseMesh(std::string_view bytes, std::string_view source, 
     case MeshFormat::kStlBinary: return engine::ReadStl(bytes, source, options);
     case MeshFormat::kUnknown: break;
   }
-  return Status::InvalidArgument(std::string(source) +
-                                 ": unknown mesh format (expected OFF, OBJ, PLY or STL)");
+  return Status::InvalidArgument(std::string(source) + ": unknown mesh format (expected OFF, OBJ, PLY or STL)");
 }
 
 Result<ImportedMesh> ReadMeshFile(const std::string& path, const ReadMeshOptions& options) {
@@ -91,8 +90,7 @@ Result<ImportedMesh> ReadMeshFile(const std::string& path, const ReadMeshOptions
   const auto size = std::filesystem::file_size(path, ec);
   if (ec) return Status::IOError(path + ": cannot read size: " + ec.message());
   if (size > options.max_file_bytes) {
-    return Status::InvalidArgument(path + ": file of " + std::to_string(size) +
-                                   " bytes exceeds the limit of " +
+    return Status::InvalidArgument(path + ": file of " + std::to_string(size) + " bytes exceeds the limit of " +
                                    std::to_string(options.max_file_bytes));
   }
   std::ifstream in(path, std::ios::binary);
@@ -100,8 +98,7 @@ Result<ImportedMesh> ReadMeshFile(const std::string& path, const ReadMeshOptions
   std::string bytes(size, '\0');
   in.read(bytes.data(), static_cast<std::streamsize>(size));
   if (static_cast<std::uint64_t>(in.gcount()) != size) {
-    return Status::IOError(path + ": read " + std::to_string(in.gcount()) + " of " +
-                           std::to_string(size) + " bytes");
+    return Status::IOError(path + ": read " + std::to_string(in.gcount()) + " of " + std::to_string(size) + " bytes");
   }
   if (format == MeshFormat::kUnknown) {
     format = engine::SniffFormat(bytes);

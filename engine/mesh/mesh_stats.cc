@@ -28,14 +28,13 @@ Result<std::uint64_t> ValidateMesh(Mesh& mesh, std::string_view source) {
     for (int k = 0; k < 3; ++k) {
       if (mesh.F(f, k) < 0 || mesh.F(f, k) >= nv) {
         return Status::InvalidArgument(src + ": triangle " + std::to_string(f) + " has vertex index " +
-                                       std::to_string(mesh.F(f, k)) + ", out of range [0, " +
-                                       std::to_string(nv - 1) + "]");
+                                       std::to_string(mesh.F(f, k)) + ", out of range [0, " + std::to_string(nv - 1) +
+                                       "]");
       }
     }
     const auto a = mesh.F(f, 0), b = mesh.F(f, 1), c = mesh.F(f, 2);
     if (a == b || b == c || a == c ||
-        engine::IsDegenerateTriangle(mesh.V.row(a).transpose(), mesh.V.row(b).transpose(),
-                                     mesh.V.row(c).transpose())) {
+        engine::IsDegenerateTriangle(mesh.V.row(a).transpose(), mesh.V.row(b).transpose(), mesh.V.row(c).transpose())) {
       continue;
     }
     mesh.F.row(kept++) = mesh.F.row(f);
@@ -55,9 +54,7 @@ Result<MeshStats> ComputeMeshStats(const Mesh& mesh) {
   }
   MeshStats s;
   Eigen::Vector3d weighted = Eigen::Vector3d::Zero();
-  const auto corner = [&](Eigen::Index f, int k) -> Eigen::Vector3d {
-    return mesh.V.row(mesh.F(f, k)).transpose();
-  };
+  const auto corner = [&](Eigen::Index f, int k) -> Eigen::Vector3d { return mesh.V.row(mesh.F(f, k)).transpose(); };
   for (Eigen::Index f = 0; f < mesh.F.rows(); ++f) {
     const Eigen::Vector3d a = corner(f, 0), b = corner(f, 1), c = corner(f, 2);
     const double area = 0.5 * (b - a).cross(c - a).norm();
@@ -75,12 +72,10 @@ Result<MeshStats> ComputeMeshStats(const Mesh& mesh) {
   s.bbox_max = Eigen::Vector3d::Constant(-HUGE_VAL);
   double r2 = 0;
   for (Eigen::Index f = 0; f < mesh.F.rows(); ++f) {
-    const Eigen::Vector3d a = corner(f, 0) - s.center, b = corner(f, 1) - s.center,
-                          c = corner(f, 2) - s.center;
+    const Eigen::Vector3d a = corner(f, 0) - s.center, b = corner(f, 1) - s.center, c = corner(f, 2) - s.center;
     const double area = 0.5 * (b - a).cross(c - a).norm();
     const Eigen::Vector3d sum = a + b + c;
-    moment += (area / 12.0) * (a * a.transpose() + b * b.transpose() + c * c.transpose() +
-                               sum * sum.transpose());
+    moment += (area / 12.0) * (a * a.transpose() + b * b.transpose() + c * c.transpose() + sum * sum.transpose());
     for (const Eigen::Vector3d* p : {&a, &b, &c}) {
       // The farthest point of a triangle from any point is one of its corners.
       r2 = std::max(r2, p->squaredNorm());

@@ -20,9 +20,7 @@ void AppendNumber(std::string* out, double v) {
   out->append(buf, r.ptr);
 }
 
-void AppendRaw(std::string* out, const void* p, std::size_t n) {
-  out->append(static_cast<const char*>(p), n);
-}
+void AppendRaw(std::string* out, const void* p, std::size_t n) { out->append(static_cast<const char*>(p), n); }
 
 std::string OffText(const Mesh& m) {
   std::string s = "OFF\n" + std::to_string(m.V.rows()) + " " + std::to_string(m.F.rows()) + " 0\n";
@@ -34,8 +32,7 @@ std::string OffText(const Mesh& m) {
     s += '\n';
   }
   for (Eigen::Index f = 0; f < m.F.rows(); ++f) {
-    s += "3 " + std::to_string(m.F(f, 0)) + " " + std::to_string(m.F(f, 1)) + " " +
-         std::to_string(m.F(f, 2)) + "\n";
+    s += "3 " + std::to_string(m.F(f, 0)) + " " + std::to_string(m.F(f, 1)) + " " + std::to_string(m.F(f, 2)) + "\n";
   }
   return s;
 }
@@ -61,8 +58,8 @@ std::string PlyText(const Mesh& m, bool binary) {
   std::string s = "ply\nformat ";
   s += binary ? "binary_little_endian" : "ascii";
   s += " 1.0\ncomment written by shapedb\nelement vertex " + std::to_string(m.V.rows()) +
-       "\nproperty double x\nproperty double y\nproperty double z\nelement face " +
-       std::to_string(m.F.rows()) + "\nproperty list uchar int vertex_indices\nend_header\n";
+       "\nproperty double x\nproperty double y\nproperty double z\nelement face " + std::to_string(m.F.rows()) +
+       "\nproperty list uchar int vertex_indices\nend_header\n";
   static_assert(std::endian::native == std::endian::little, "binary writers assume little-endian");
   for (Eigen::Index i = 0; i < m.V.rows(); ++i) {
     for (int a = 0; a < 3; ++a) {
@@ -82,8 +79,7 @@ std::string PlyText(const Mesh& m, bool binary) {
       AppendRaw(&s, &three, 1);
       AppendRaw(&s, m.F.row(f).data(), 12);
     } else {
-      s += "3 " + std::to_string(m.F(f, 0)) + " " + std::to_string(m.F(f, 1)) + " " +
-           std::to_string(m.F(f, 2)) + "\n";
+      s += "3 " + std::to_string(m.F(f, 0)) + " " + std::to_string(m.F(f, 1)) + " " + std::to_string(m.F(f, 2)) + "\n";
     }
   }
   return s;
@@ -166,13 +162,15 @@ namespace engine {
 
 Status WriteColoredPly(const std::string& path, const Mesh& m, const std::vector<std::array<std::uint8_t, 3>>& colors) {
   if (colors.size() != static_cast<std::size_t>(m.V.rows())) {
-    return Status::InvalidArgument(path + ": " + std::to_string(colors.size()) + " colours for " + std::to_string(m.V.rows()) + " vertices");
+    return Status::InvalidArgument(path + ": " + std::to_string(colors.size()) + " colours for " +
+                                   std::to_string(m.V.rows()) + " vertices");
   }
-  std::string s = "ply\nformat binary_little_endian 1.0\ncomment distinction heat map written by shapedb\nelement vertex " +
-                  std::to_string(m.V.rows()) +
-                  "\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\nproperty uchar green\n"
-                  "property uchar blue\nelement face " +
-                  std::to_string(m.F.rows()) + "\nproperty list uchar int vertex_indices\nend_header\n";
+  std::string s =
+      "ply\nformat binary_little_endian 1.0\ncomment distinction heat map written by shapedb\nelement vertex " +
+      std::to_string(m.V.rows()) +
+      "\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\nproperty uchar green\n"
+      "property uchar blue\nelement face " +
+      std::to_string(m.F.rows()) + "\nproperty list uchar int vertex_indices\nend_header\n";
   for (Eigen::Index i = 0; i < m.V.rows(); ++i) {
     for (int a = 0; a < 3; ++a) {
       const auto v = static_cast<float>(m.V(i, a));
@@ -201,7 +199,8 @@ Status WriteMeshFile(const std::string& path, const Mesh& mesh, MeshFormat forma
     case MeshFormat::kStlAscii: bytes = StlText(mesh, false); break;
     case MeshFormat::kStlBinary: bytes = StlText(mesh, true); break;
     case MeshFormat::kUnknown:
-      return Status::InvalidArgument(path + ": cannot tell the mesh format from the extension (use .off, .obj, .ply or .stl)");
+      return Status::InvalidArgument(path +
+                                     ": cannot tell the mesh format from the extension (use .off, .obj, .ply or .stl)");
   }
   return WriteAtomically(path, bytes);
 }

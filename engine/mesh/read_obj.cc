@@ -9,8 +9,7 @@
 
 namespace shapedb::engine {
 
-Result<ImportedMesh> ReadObj(std::string_view bytes, std::string_view source,
-                             const ReadMeshOptions& options) {
+Result<ImportedMesh> ReadObj(std::string_view bytes, std::string_view source, const ReadMeshOptions& options) {
   TextScanner in(bytes, source);
   MeshBuilder builder(source);
   std::vector<std::int32_t> polygon;
@@ -27,8 +26,7 @@ Result<ImportedMesh> ReadObj(std::string_view bytes, std::string_view source,
       static constexpr const char* kAxis[3] = {"x", "y", "z"};
       for (int a = 0; a < 3; ++a) {
         SHAPEDB_RETURN_IF_ERROR(in.ReadDouble(
-            &xyz[a],
-            [&] { return std::string(kAxis[a]) + " of vertex " + std::to_string(builder.vertex_count() + 1); },
+            &xyz[a], [&] { return std::string(kAxis[a]) + " of vertex " + std::to_string(builder.vertex_count() + 1); },
             /*same_line=*/true));
       }
       if (static_cast<std::int64_t>(builder.vertex_count()) >= max_elements) {
@@ -48,16 +46,14 @@ Result<ImportedMesh> ReadObj(std::string_view bytes, std::string_view source,
         if (idx < 0) {
           idx += nv;  // -1 is the last vertex defined so far
           if (idx < 0) {
-            return in.Error("face " + std::to_string(faces + 1) + " refers to vertex " +
-                            std::string(head) + " before the first vertex (" +
-                            std::to_string(nv) + " defined so far)");
+            return in.Error("face " + std::to_string(faces + 1) + " refers to vertex " + std::string(head) +
+                            " before the first vertex (" + std::to_string(nv) + " defined so far)");
           }
         } else {
           idx -= 1;
         }
         if (idx > std::numeric_limits<std::int32_t>::max() - 1) {
-          return in.Error("face " + std::to_string(faces + 1) + " vertex index " +
-                          std::string(head) + " is too large");
+          return in.Error("face " + std::to_string(faces + 1) + " vertex index " + std::string(head) + " is too large");
         }
         if (idx > max_index) {
           max_index = idx;
@@ -66,8 +62,8 @@ Result<ImportedMesh> ReadObj(std::string_view bytes, std::string_view source,
         polygon.push_back(static_cast<std::int32_t>(idx));
       }
       if (polygon.size() < 3) {
-        return in.Error("face " + std::to_string(faces + 1) + " has " +
-                        std::to_string(polygon.size()) + " vertices; a face needs at least 3");
+        return in.Error("face " + std::to_string(faces + 1) + " has " + std::to_string(polygon.size()) +
+                        " vertices; a face needs at least 3");
       }
       ++faces;
       builder.AddPolygon(polygon);
@@ -77,9 +73,8 @@ Result<ImportedMesh> ReadObj(std::string_view bytes, std::string_view source,
     in.SkipLine();
   }
   if (max_index >= static_cast<std::int64_t>(builder.vertex_count())) {
-    return Status::InvalidArgument(std::string(source) + ":" + std::to_string(max_index_line) +
-                                   ": vertex index " + std::to_string(max_index + 1) +
-                                   " is out of range: the file defines " +
+    return Status::InvalidArgument(std::string(source) + ":" + std::to_string(max_index_line) + ": vertex index " +
+                                   std::to_string(max_index + 1) + " is out of range: the file defines " +
                                    std::to_string(builder.vertex_count()) + " vertices");
   }
   return builder.Finish(MeshFormat::kObj);

@@ -22,8 +22,7 @@ bool IsPlainOffKeyword(std::string_view k) {
 
 }  // namespace
 
-Result<ImportedMesh> ReadOff(std::string_view bytes, std::string_view source,
-                             const ReadMeshOptions& options) {
+Result<ImportedMesh> ReadOff(std::string_view bytes, std::string_view source, const ReadMeshOptions& options) {
   TextScanner in(bytes, source);
   const std::string_view keyword = in.Next();
   if (keyword.empty()) return in.Truncated("expected the OFF header");
@@ -42,20 +41,18 @@ Result<ImportedMesh> ReadOff(std::string_view bytes, std::string_view source,
   if (!ParseInt(count, &nv)) return in.Error("vertex count is not an integer");
   const auto max = static_cast<std::int64_t>(options.max_elements);
   if (nv < 0 || nv > max) {
-    return in.Error("vertex count is " + std::to_string(nv) + ", out of range [0, " +
-                    std::to_string(max) + "]");
+    return in.Error("vertex count is " + std::to_string(nv) + ", out of range [0, " + std::to_string(max) + "]");
   }
   SHAPEDB_RETURN_IF_ERROR(in.ReadInt(&nf, 0, max, "face count", /*same_line=*/true));
   if (!in.AtEndOfLine()) {
-    SHAPEDB_RETURN_IF_ERROR(in.ReadInt(&ne, 0, std::numeric_limits<std::int64_t>::max(),
-                                       "edge count", /*same_line=*/true));
+    SHAPEDB_RETURN_IF_ERROR(
+        in.ReadInt(&ne, 0, std::numeric_limits<std::int64_t>::max(), "edge count", /*same_line=*/true));
   }
   // Smallest possible text: "0 0 0\n" per vertex and "3 0 1 2\n" per face.
   const double needed = 6.0 * static_cast<double>(nv) + 8.0 * static_cast<double>(nf) - 1;
   if (needed > static_cast<double>(in.remaining())) {
-    return in.Error("header declares " + std::to_string(nv) + " vertices and " +
-                    std::to_string(nf) + " faces, more than the remaining " +
-                    std::to_string(in.remaining()) +
+    return in.Error("header declares " + std::to_string(nv) + " vertices and " + std::to_string(nf) +
+                    " faces, more than the remaining " + std::to_string(in.remaining()) +
                     " bytes of the file can hold (truncated file or wrong counts)");
   }
   in.SkipLine();
@@ -68,8 +65,7 @@ Result<ImportedMesh> ReadOff(std::string_view bytes, std::string_view source,
     static constexpr const char* kAxis[3] = {"x", "y", "z"};
     for (int a = 0; a < 3; ++a) {
       if (a == 0 && in.AtEnd()) {
-        return in.Truncated("expected vertex " + std::to_string(i) + " of " +
-                            std::to_string(nv));
+        return in.Truncated("expected vertex " + std::to_string(i) + " of " + std::to_string(nv));
       }
       SHAPEDB_RETURN_IF_ERROR(in.ReadDouble(
           &xyz[a], [&] { return std::string(kAxis[a]) + " of vertex " + std::to_string(i); },
@@ -84,14 +80,13 @@ Result<ImportedMesh> ReadOff(std::string_view bytes, std::string_view source,
       return in.Truncated("expected face " + std::to_string(f) + " of " + std::to_string(nf));
     }
     std::int64_t n = 0;
-    SHAPEDB_RETURN_IF_ERROR(in.ReadInt(&n, 3, std::max<std::int64_t>(3, nv),
-                                       [&] { return "vertex count of face " + std::to_string(f); }));
+    SHAPEDB_RETURN_IF_ERROR(
+        in.ReadInt(&n, 3, std::max<std::int64_t>(3, nv), [&] { return "vertex count of face " + std::to_string(f); }));
     polygon.resize(static_cast<std::size_t>(n));
     for (std::int64_t k = 0; k < n; ++k) {
       std::int64_t idx = 0;
       SHAPEDB_RETURN_IF_ERROR(in.ReadInt(
-          &idx, 0, nv - 1,
-          [&] { return "vertex index " + std::to_string(k) + " of face " + std::to_string(f); },
+          &idx, 0, nv - 1, [&] { return "vertex index " + std::to_string(k) + " of face " + std::to_string(f); },
           /*same_line=*/true));
       polygon[static_cast<std::size_t>(k)] = static_cast<std::int32_t>(idx);
     }

@@ -17,14 +17,15 @@ namespace {
 enum class Type : unsigned char { kInt8, kUInt8, kInt16, kUInt16, kInt32, kUInt32, kFloat32, kFloat64 };
 
 bool ParseType(std::string_view name, Type* t) {
-  struct Entry { const char* name; Type type; };
+  struct Entry {
+    const char* name;
+    Type type;
+  };
   static constexpr Entry kTypes[] = {
-      {"char", Type::kInt8},    {"int8", Type::kInt8},       {"uchar", Type::kUInt8},
-      {"uint8", Type::kUInt8},  {"short", Type::kInt16},     {"int16", Type::kInt16},
-      {"ushort", Type::kUInt16}, {"uint16", Type::kUInt16},  {"int", Type::kInt32},
-      {"int32", Type::kInt32},  {"uint", Type::kUInt32},     {"uint32", Type::kUInt32},
-      {"float", Type::kFloat32}, {"float32", Type::kFloat32}, {"double", Type::kFloat64},
-      {"float64", Type::kFloat64}};
+      {"char", Type::kInt8},     {"int8", Type::kInt8},       {"uchar", Type::kUInt8},    {"uint8", Type::kUInt8},
+      {"short", Type::kInt16},   {"int16", Type::kInt16},     {"ushort", Type::kUInt16},  {"uint16", Type::kUInt16},
+      {"int", Type::kInt32},     {"int32", Type::kInt32},     {"uint", Type::kUInt32},    {"uint32", Type::kUInt32},
+      {"float", Type::kFloat32}, {"float32", Type::kFloat32}, {"double", Type::kFloat64}, {"float64", Type::kFloat64}};
   for (const Entry& e : kTypes) {
     if (name == e.name) {
       *t = e.type;
@@ -36,9 +37,13 @@ bool ParseType(std::string_view name, Type* t) {
 
 std::size_t SizeOf(Type t) {
   switch (t) {
-    case Type::kInt8: case Type::kUInt8: return 1;
-    case Type::kInt16: case Type::kUInt16: return 2;
-    case Type::kInt32: case Type::kUInt32: case Type::kFloat32: return 4;
+    case Type::kInt8:
+    case Type::kUInt8: return 1;
+    case Type::kInt16:
+    case Type::kUInt16: return 2;
+    case Type::kInt32:
+    case Type::kUInt32:
+    case Type::kFloat32: return 4;
     case Type::kFloat64: return 8;
   }
   return 1;
@@ -65,8 +70,7 @@ enum class Encoding : unsigned char { kAscii, kLittle, kBig };
 // Bounds-checked reader of binary values; every read fails cleanly past the end.
 class BinaryCursor {
  public:
-  BinaryCursor(std::string_view data, std::size_t offset, bool swap)
-      : data_(data), pos_(offset), swap_(swap) {}
+  BinaryCursor(std::string_view data, std::size_t offset, bool swap) : data_(data), pos_(offset), swap_(swap) {}
   bool Read(Type t, double* out) {
     const std::size_t n = SizeOf(t);
     if (data_.size() - pos_ < n) return false;
@@ -77,14 +81,49 @@ class BinaryCursor {
       for (std::size_t i = 0; i < n / 2; ++i) std::swap(b[i], b[n - 1 - i]);
     }
     switch (t) {
-      case Type::kInt8: { std::int8_t v; std::memcpy(&v, b, 1); *out = v; break; }
+      case Type::kInt8: {
+        std::int8_t v;
+        std::memcpy(&v, b, 1);
+        *out = v;
+        break;
+      }
       case Type::kUInt8: *out = b[0]; break;
-      case Type::kInt16: { std::int16_t v; std::memcpy(&v, b, 2); *out = v; break; }
-      case Type::kUInt16: { std::uint16_t v; std::memcpy(&v, b, 2); *out = v; break; }
-      case Type::kInt32: { std::int32_t v; std::memcpy(&v, b, 4); *out = v; break; }
-      case Type::kUInt32: { std::uint32_t v; std::memcpy(&v, b, 4); *out = v; break; }
-      case Type::kFloat32: { float v; std::memcpy(&v, b, 4); *out = v; break; }
-      case Type::kFloat64: { double v; std::memcpy(&v, b, 8); *out = v; break; }
+      case Type::kInt16: {
+        std::int16_t v;
+        std::memcpy(&v, b, 2);
+        *out = v;
+        break;
+      }
+      case Type::kUInt16: {
+        std::uint16_t v;
+        std::memcpy(&v, b, 2);
+        *out = v;
+        break;
+      }
+      case Type::kInt32: {
+        std::int32_t v;
+        std::memcpy(&v, b, 4);
+        *out = v;
+        break;
+      }
+      case Type::kUInt32: {
+        std::uint32_t v;
+        std::memcpy(&v, b, 4);
+        *out = v;
+        break;
+      }
+      case Type::kFloat32: {
+        float v;
+        std::memcpy(&v, b, 4);
+        *out = v;
+        break;
+      }
+      case Type::kFloat64: {
+        double v;
+        std::memcpy(&v, b, 8);
+        *out = v;
+        break;
+      }
     }
     return true;
   }
@@ -100,13 +139,11 @@ class BinaryCursor {
 // Reads one value of the body, ASCII or binary, with errors naming element, item and byte.
 class BodyReader {
  public:
-  BodyReader(std::string_view bytes, std::string_view source, TextScanner* text,
-             Encoding enc, std::size_t data_offset)
+  BodyReader(std::string_view bytes, std::string_view source, TextScanner* text, Encoding enc, std::size_t data_offset)
       : source_(source),
         text_(text),
         enc_(enc),
-        bin_(bytes, data_offset,
-             (enc == Encoding::kBig) == (std::endian::native == std::endian::little)) {}
+        bin_(bytes, data_offset, (enc == Encoding::kBig) == (std::endian::native == std::endian::little)) {}
 
   // Reads one value; `describe` names it, and is called only to build an error message.
   template <typename Describe>
@@ -133,8 +170,7 @@ class BodyReader {
 
   Status Error(const std::string& what) const {
     if (enc_ == Encoding::kAscii) return text_->Error(what);
-    return Status::InvalidArgument(source_ + ": byte " + std::to_string(bin_.position()) + ": " +
-                                   what);
+    return Status::InvalidArgument(source_ + ": byte " + std::to_string(bin_.position()) + ": " + what);
   }
 
   // Fails unless the body ends exactly after the last element.
@@ -145,8 +181,7 @@ class BodyReader {
       return text_->Error("unexpected data after the last element: the counts do not match the file");
     }
     if (bin_.remaining() == 0) return Status::OK();
-    return Error(std::to_string(bin_.remaining()) +
-                 " bytes after the last element: the counts do not match the file");
+    return Error(std::to_string(bin_.remaining()) + " bytes after the last element: the counts do not match the file");
   }
 
   [[nodiscard]] std::size_t remaining() const {
@@ -162,8 +197,7 @@ class BodyReader {
 
 }  // namespace
 
-Result<ImportedMesh> ReadPly(std::string_view bytes, std::string_view source,
-                             const ReadMeshOptions& options) {
+Result<ImportedMesh> ReadPly(std::string_view bytes, std::string_view source, const ReadMeshOptions& options) {
   TextScanner in(bytes, source, /*comment=*/'\0');
   if (in.Next() != "ply" || !in.AtEndOfLine()) {
     return in.Error("not a PLY file: the first line must be 'ply'");
@@ -183,10 +217,14 @@ Result<ImportedMesh> ReadPly(std::string_view bytes, std::string_view source,
     }
     if (keyword == "format") {
       const std::string_view f = in.Next(true);
-      if (f == "ascii") enc = Encoding::kAscii;
-      else if (f == "binary_little_endian") enc = Encoding::kLittle;
-      else if (f == "binary_big_endian") enc = Encoding::kBig;
-      else return in.Error("unknown PLY format '" + std::string(f) + "'");
+      if (f == "ascii")
+        enc = Encoding::kAscii;
+      else if (f == "binary_little_endian")
+        enc = Encoding::kLittle;
+      else if (f == "binary_big_endian")
+        enc = Encoding::kBig;
+      else
+        return in.Error("unknown PLY format '" + std::string(f) + "'");
       if (const std::string_view version = in.Next(true); version != "1.0") {
         return in.Error("unsupported PLY version '" + std::string(version) + "' (expected 1.0)");
       }
@@ -196,8 +234,7 @@ Result<ImportedMesh> ReadPly(std::string_view bytes, std::string_view source,
       e.name = std::string(in.Next(true));
       e.header_line = in.line();
       if (e.name.empty()) return in.Error("element without a name");
-      SHAPEDB_RETURN_IF_ERROR(in.ReadInt(&e.count, 0, max_elements,
-                                         "count of element '" + e.name + "'", true));
+      SHAPEDB_RETURN_IF_ERROR(in.ReadInt(&e.count, 0, max_elements, "count of element '" + e.name + "'", true));
       elements.push_back(std::move(e));
     } else if (keyword == "property") {
       if (elements.empty()) return in.Error("property before any element");
@@ -234,10 +271,9 @@ Result<ImportedMesh> ReadPly(std::string_view bytes, std::string_view source,
     }
     if (static_cast<double>(e.count) * static_cast<double>(min_bytes) >
         static_cast<double>(bytes.size() - data_offset) + 1) {
-      return Status::InvalidArgument(
-          std::string(source) + ":" + std::to_string(e.header_line) + ": element '" + e.name +
-          "' declares " + std::to_string(e.count) + " items, more than the " +
-          std::to_string(bytes.size() - data_offset) + " bytes of data can hold");
+      return Status::InvalidArgument(std::string(source) + ":" + std::to_string(e.header_line) + ": element '" +
+                                     e.name + "' declares " + std::to_string(e.count) + " items, more than the " +
+                                     std::to_string(bytes.size() - data_offset) + " bytes of data can hold");
     }
     if (e.name == "vertex") nv = e.count;
   }
@@ -270,9 +306,7 @@ Result<ImportedMesh> ReadPly(std::string_view bytes, std::string_view source,
     for (std::int64_t item = 0; item < e.count; ++item) {
       for (std::size_t i = 0; i < e.properties.size(); ++i) {
         const Property& p = e.properties[i];
-        const auto what = [&] {
-          return "property '" + p.name + "' of " + e.name + " " + std::to_string(item);
-        };
+        const auto what = [&] { return "property '" + p.name + "' of " + e.name + " " + std::to_string(item); };
         if (!p.is_list) {
           SHAPEDB_RETURN_IF_ERROR(body.Read(p.type, &values[i], what));
           continue;
@@ -281,24 +315,21 @@ Result<ImportedMesh> ReadPly(std::string_view bytes, std::string_view source,
         SHAPEDB_RETURN_IF_ERROR(body.Read(p.count_type, &count, [&] { return "list length of " + what(); }));
         const bool is_faces = static_cast<int>(i) == ilist;
         if (count < 0 || count > static_cast<double>(body.remaining())) {
-          return body.Error("list length " + std::to_string(static_cast<std::int64_t>(count)) +
-                            " of " + what() + " is impossible");
+          return body.Error("list length " + std::to_string(static_cast<std::int64_t>(count)) + " of " + what() +
+                            " is impossible");
         }
         if (is_faces && count < 3) {
           return body.Error("face " + std::to_string(item) + " has " +
-                            std::to_string(static_cast<std::int64_t>(count)) +
-                            " vertices; a face needs at least 3");
+                            std::to_string(static_cast<std::int64_t>(count)) + " vertices; a face needs at least 3");
         }
         if (is_faces) polygon.clear();
         for (std::int64_t k = 0; k < static_cast<std::int64_t>(count); ++k) {
           double v = 0;
-          SHAPEDB_RETURN_IF_ERROR(
-              body.Read(p.type, &v, [&] { return "item " + std::to_string(k) + " of " + what(); }));
+          SHAPEDB_RETURN_IF_ERROR(body.Read(p.type, &v, [&] { return "item " + std::to_string(k) + " of " + what(); }));
           if (!is_faces) continue;
           if (!(v >= 0 && v < static_cast<double>(nv)) || v != std::floor(v)) {
-            return body.Error("vertex index " + std::to_string(k) + " of face " +
-                              std::to_string(item) + " is " + std::to_string(v) +
-                              ", out of range [0, " + std::to_string(nv - 1) + "]");
+            return body.Error("vertex index " + std::to_string(k) + " of face " + std::to_string(item) + " is " +
+                              std::to_string(v) + ", out of range [0, " + std::to_string(nv - 1) + "]");
           }
           polygon.push_back(static_cast<std::int32_t>(v));
         }
@@ -308,8 +339,8 @@ Result<ImportedMesh> ReadPly(std::string_view bytes, std::string_view source,
         const int axes[3] = {ix, iy, iz};
         for (int a = 0; a < 3; ++a) {
           if (!std::isfinite(values[static_cast<std::size_t>(axes[a])])) {
-            return body.Error(std::string(1, static_cast<char>('x' + a)) + " of vertex " +
-                              std::to_string(item) + " is not finite");
+            return body.Error(std::string(1, static_cast<char>('x' + a)) + " of vertex " + std::to_string(item) +
+                              " is not finite");
           }
         }
         builder.AddVertex(values[static_cast<std::size_t>(ix)], values[static_cast<std::size_t>(iy)],

@@ -50,8 +50,7 @@ std::uint32_t LoadLE32(const char* p) {
 }
 
 bool EqualsIgnoreCase(std::string_view a, std::string_view b) {
-  return a.size() == b.size() &&
-         std::equal(a.begin(), a.end(), b.begin(), [](char x, char y) {
+  return a.size() == b.size() && std::equal(a.begin(), a.end(), b.begin(), [](char x, char y) {
            return std::tolower(static_cast<unsigned char>(x)) == std::tolower(static_cast<unsigned char>(y));
          });
 }
@@ -61,25 +60,24 @@ bool StartsWithSolid(std::string_view bytes) {
   return p != std::string_view::npos && bytes.size() - p >= 5 && EqualsIgnoreCase(bytes.substr(p, 5), "solid");
 }
 
-Result<ImportedMesh> ReadBinaryStl(std::string_view bytes, std::string_view source,
-                                   const ReadMeshOptions& options) {
+Result<ImportedMesh> ReadBinaryStl(std::string_view bytes, std::string_view source, const ReadMeshOptions& options) {
   const std::string src(source);
   if (bytes.size() < 84) {
-    return Status::InvalidArgument(src + ": unexpected end of file: a binary STL needs an 84-byte header, the file has " +
+    return Status::InvalidArgument(src +
+                                   ": unexpected end of file: a binary STL needs an 84-byte header, the file has " +
                                    std::to_string(bytes.size()) + " bytes");
   }
   const std::uint32_t count = LoadLE32(bytes.data() + 80);
   const std::uint64_t needed = 84 + 50ull * count;
   if (count > options.max_elements || needed > bytes.size()) {
     return Status::InvalidArgument(src + ": byte 80: the header declares " + std::to_string(count) +
-                                   " facets, which need " + std::to_string(needed) +
-                                   " bytes, but the file has " + std::to_string(bytes.size()) +
-                                   " (truncated file or wrong count)");
+                                   " facets, which need " + std::to_string(needed) + " bytes, but the file has " +
+                                   std::to_string(bytes.size()) + " (truncated file or wrong count)");
   }
   if (needed < bytes.size()) {
     return Status::InvalidArgument(src + ": byte " + std::to_string(needed) + ": " +
-                                   std::to_string(bytes.size() - needed) + " bytes after the " +
-                                   std::to_string(count) + " facets the header declares: the count does not match the file");
+                                   std::to_string(bytes.size() - needed) + " bytes after the " + std::to_string(count) +
+                                   " facets the header declares: the count does not match the file");
   }
   MeshBuilder builder(source);
   builder.ReserveTriangles(count);
@@ -94,9 +92,8 @@ Result<ImportedMesh> ReadBinaryStl(std::string_view bytes, std::string_view sour
       for (int a = 0; a < 3; ++a) {
         if (!std::isfinite(xyz[a])) {
           return Status::InvalidArgument(src + ": byte " + std::to_string(84 + 50ull * f + 12 + 12 * c + 4 * a) +
-                                         ": coordinate " + std::string(1, static_cast<char>('x' + a)) +
-                                         " of corner " + std::to_string(c) + " of facet " +
-                                         std::to_string(f) + " is not finite");
+                                         ": coordinate " + std::string(1, static_cast<char>('x' + a)) + " of corner " +
+                                         std::to_string(c) + " of facet " + std::to_string(f) + " is not finite");
         }
       }
       tri[c] = welder.Add(xyz[0], xyz[1], xyz[2]);
@@ -106,8 +103,7 @@ Result<ImportedMesh> ReadBinaryStl(std::string_view bytes, std::string_view sour
   return builder.Finish(MeshFormat::kStlBinary);
 }
 
-Result<ImportedMesh> ReadAsciiStl(std::string_view bytes, std::string_view source,
-                                  const ReadMeshOptions& options) {
+Result<ImportedMesh> ReadAsciiStl(std::string_view bytes, std::string_view source, const ReadMeshOptions& options) {
   TextScanner in(bytes, source, /*comment=*/'\0');
   MeshBuilder builder(source);
   VertexWelder welder(&builder);
@@ -179,8 +175,7 @@ Result<ImportedMesh> ReadAsciiStl(std::string_view bytes, std::string_view sourc
 
 }  // namespace
 
-Result<ImportedMesh> ReadStl(std::string_view bytes, std::string_view source,
-                             const ReadMeshOptions& options) {
+Result<ImportedMesh> ReadStl(std::string_view bytes, std::string_view source, const ReadMeshOptions& options) {
   // "solid" also starts many binary files' free-form headers; the size formula decides.
   if (bytes.size() >= 84) {
     const std::uint32_t count = LoadLE32(bytes.data() + 80);

@@ -59,8 +59,7 @@ std::string_view TextScanner::Next(bool same_line) {
   token_line_ = line_;
   if (pos_ >= text_.size() || text_[pos_] == '\n') return {};
   const std::size_t start = pos_;
-  while (pos_ < text_.size() && !IsSpace(text_[pos_]) &&
-         !(comment_ != '\0' && text_[pos_] == comment_)) {
+  while (pos_ < text_.size() && !IsSpace(text_[pos_]) && !(comment_ != '\0' && text_[pos_] == comment_)) {
     ++pos_;
   }
   return text_.substr(start, pos_ - start);
@@ -85,8 +84,7 @@ bool TextScanner::AtEndOfLine() {
 }
 
 Status TextScanner::Error(std::string_view what) const {
-  return Status::InvalidArgument(source_ + ":" + std::to_string(token_line_) + ": " +
-                                 std::string(what));
+  return Status::InvalidArgument(source_ + ":" + std::to_string(token_line_) + ": " + std::string(what));
 }
 
 Status TextScanner::Truncated(std::string_view what) const {
@@ -99,10 +97,9 @@ Status TextScanner::Missing(const std::string& what, bool same_line) const {
   return Truncated("expected " + what);
 }
 
-Status TextScanner::OutOfRange(const std::string& what, std::int64_t v, std::int64_t lo,
-                               std::int64_t hi) const {
-  return Error(what + " is " + std::to_string(v) + ", out of range [" + std::to_string(lo) + ", " +
-               std::to_string(hi) + "]");
+Status TextScanner::OutOfRange(const std::string& what, std::int64_t v, std::int64_t lo, std::int64_t hi) const {
+  return Error(what + " is " + std::to_string(v) + ", out of range [" + std::to_string(lo) + ", " + std::to_string(hi) +
+               "]");
 }
 
 }  // namespace shapedb::engine

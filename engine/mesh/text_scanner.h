@@ -55,8 +55,8 @@ class TextScanner {
   }
   // Reads an integer in [lo, hi].
   template <std::invocable Describe>
-  [[nodiscard]] Status ReadInt(std::int64_t* out, std::int64_t lo, std::int64_t hi,
-                               const Describe& describe, bool same_line = false) {
+  [[nodiscard]] Status ReadInt(std::int64_t* out, std::int64_t lo, std::int64_t hi, const Describe& describe,
+                               bool same_line = false) {
     const std::string_view tok = Next(same_line);
     if (tok.empty()) return Missing(describe(), same_line);
     if (!ParseInt(tok, out)) return Error(describe() + " is not an integer: " + Quote(tok));
@@ -64,11 +64,13 @@ class TextScanner {
     return Status::OK();
   }
   [[nodiscard]] Status ReadDouble(double* out, std::string_view what, bool same_line = false) {
-    return ReadDouble(out, [what] { return std::string(what); }, same_line);
+    return ReadDouble(
+        out, [what] { return std::string(what); }, same_line);
   }
-  [[nodiscard]] Status ReadInt(std::int64_t* out, std::int64_t lo, std::int64_t hi,
-                               std::string_view what, bool same_line = false) {
-    return ReadInt(out, lo, hi, [what] { return std::string(what); }, same_line);
+  [[nodiscard]] Status ReadInt(std::int64_t* out, std::int64_t lo, std::int64_t hi, std::string_view what,
+                               bool same_line = false) {
+    return ReadInt(
+        out, lo, hi, [what] { return std::string(what); }, same_line);
   }
 
   // A token quoted for an error message, shortened and with control characters masked.
@@ -77,8 +79,7 @@ class TextScanner {
  private:
   void SkipSpaceAndComments(bool same_line);
   [[nodiscard]] Status Missing(const std::string& what, bool same_line) const;
-  [[nodiscard]] Status OutOfRange(const std::string& what, std::int64_t v, std::int64_t lo,
-                                  std::int64_t hi) const;
+  [[nodiscard]] Status OutOfRange(const std::string& what, std::int64_t v, std::int64_t lo, std::int64_t hi) const;
 
   std::string_view text_;
   std::string source_;
@@ -87,6 +88,5 @@ class TextScanner {
   std::size_t line_ = 1;        // line of pos_
   std::size_t token_line_ = 1;  // line of the last token
 };
-
 
 }  // namespace shapedb::engine

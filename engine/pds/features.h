@@ -12,14 +12,14 @@
 namespace shapedb::engine {
 
 struct PdsFeatures {
-  PointMatrix positions;            // #F by 3
-  PointMatrix normals;              // #F by 3, unit (sign arbitrary)
-  RowMatrixXf descriptors;          // #F by d (PCA coordinates)
+  PointMatrix positions;              // #F by 3
+  PointMatrix normals;                // #F by 3, unit (sign arbitrary)
+  RowMatrixXf descriptors;            // #F by d (PCA coordinates)
   std::vector<RankToDifference> rtd;  // #F mappings (may be empty when rank costs are off)
-  std::vector<int> source_index;    // #F: index of each feature among the object's sample points
-                                    // (Finish() numbers them 0.. when left empty)
-  double ravg = 1;                  // mean distance of the object's sample points to its centre
-  double mean_chord = 1;            // mean distance between pairs of its sample points
+  std::vector<int> source_index;      // #F: index of each feature among the object's sample points
+                                      // (Finish() numbers them 0.. when left empty)
+  double ravg = 1;                    // mean distance of the object's sample points to its centre
+  double mean_chord = 1;              // mean distance between pairs of its sample points
   Eigen::Vector3d center = Eigen::Vector3d::Zero();
 
   // Derived per feature by Finish(): R / RAVG and |r_hat . n|.

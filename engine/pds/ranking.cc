@@ -19,7 +19,8 @@ bool RanksBefore(const TargetTally& a, const TargetTally& b) {
 std::vector<std::size_t> RankTargets(const std::vector<TargetTally>& tallies) {
   std::vector<std::size_t> order(tallies.size());
   std::iota(order.begin(), order.end(), std::size_t{0});
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return RanksBefore(tallies[a], tallies[b]); });
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return RanksBefore(tallies[a], tallies[b]); });
   return order;
 }
 

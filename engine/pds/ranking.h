@@ -19,9 +19,9 @@
 namespace shapedb::engine {
 
 struct TargetTally {
-  int matched = 0;    // correspondences of the best match at each scale, summed over scales
-  int complete = 0;   // scales with a complete k-feature match
-  double cost = 0;    // costs of those matches, summed over scales
+  int matched = 0;   // correspondences of the best match at each scale, summed over scales
+  int complete = 0;  // scales with a complete k-feature match
+  double cost = 0;   // costs of those matches, summed over scales
 };
 
 // Adds one scale's best match of the target to its tally.

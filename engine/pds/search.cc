@@ -23,8 +23,8 @@ double Power(double x, double gamma) {
 
 // One correspondence added to a prefix: a node of the match tree.
 struct Record {
-  int parent;   // record index of the prefix, -1 for the root
-  int index;    // correspondence index in the target's sorted list
+  int parent;  // record index of the prefix, -1 for the root
+  int index;   // correspondence index in the target's sorted list
   int size;
   double cost;
 };
@@ -32,8 +32,8 @@ struct Record {
 struct Entry {
   double key;
   int target;
-  int record;     // the match (real entry) or the prefix (generator); -1 for the root prefix
-  int next;       // generator: the correspondence index to try; -1 for a real match
+  int record;  // the match (real entry) or the prefix (generator); -1 for the root prefix
+  int next;    // generator: the correspondence index to try; -1 for a real match
   bool operator>(const Entry& o) const {
     if (key != o.key) return key > o.key;
     if (target != o.target) return target > o.target;  // deterministic order on ties
@@ -44,17 +44,21 @@ struct Entry {
 
 }  // namespace
 
-double CorrespondenceCost(const PdsFeatures& q, int qi, const PdsFeatures& t, int ti, double distance, const PdsParams& p) {
-  const double c_radius = std::abs(q.radius_ratio[static_cast<std::size_t>(qi)] - t.radius_ratio[static_cast<std::size_t>(ti)]);
+double CorrespondenceCost(const PdsFeatures& q, int qi, const PdsFeatures& t, int ti, double distance,
+                          const PdsParams& p) {
+  const double c_radius =
+      std::abs(q.radius_ratio[static_cast<std::size_t>(qi)] - t.radius_ratio[static_cast<std::size_t>(ti)]);
   if (c_radius > p.max_radius) return -1;
-  const double c_normal = std::abs(q.radial_normal[static_cast<std::size_t>(qi)] - t.radial_normal[static_cast<std::size_t>(ti)]);
+  const double c_normal =
+      std::abs(q.radial_normal[static_cast<std::size_t>(qi)] - t.radial_normal[static_cast<std::size_t>(ti)]);
   if (c_normal > p.max_normal) return -1;
   double shape = 0;
   const bool have_rtd = !q.rtd.empty() && !t.rtd.empty();
   if (p.use_rank || (p.max_rank > 0 && have_rtd)) {
     // The rank threshold is a plausibility test for L2 costs too, so that the ablation only
     // changes the cost, not which pairs are considered.
-    const double c_rank = q.rtd[static_cast<std::size_t>(qi)].Rank(distance) + t.rtd[static_cast<std::size_t>(ti)].Rank(distance);
+    const double c_rank =
+        q.rtd[static_cast<std::size_t>(qi)].Rank(distance) + t.rtd[static_cast<std::size_t>(ti)].Rank(distance);
     if (p.max_rank > 0 && c_rank > p.max_rank) return -1;
     shape = p.use_rank ? p.alpha_rank * Power(c_rank, p.gamma_rank) : p.alpha_l2 * Power(distance, p.gamma_l2);
   } else {
@@ -86,7 +90,8 @@ double ChordCost(const PdsFeatures& q, const PdsFeatures& t, const Correspondenc
 std::vector<double> RankReach(const PdsFeatures& features, const PdsParams& params) {
   std::vector<double> reach(static_cast<std::size_t>(features.size()), std::numeric_limits<double>::infinity());
   if (params.max_rank <= 0 || features.rtd.empty()) return reach;
-  for (int i = 0; i < features.size(); ++i) reach[static_cast<std::size_t>(i)] = features.rtd[static_cast<std::size_t>(i)].ReachWithin(params.max_rank);
+  for (int i = 0; i < features.size(); ++i)
+    reach[static_cast<std::size_t>(i)] = features.rtd[static_cast<std::size_t>(i)].ReachWithin(params.max_rank);
   return reach;
 }
 
@@ -117,7 +122,8 @@ QueryTerms TermsOf(const PdsFeatures& query, const std::vector<double>& reach) {
     (std::isfinite(query.radius_ratio[static_cast<std::size_t>(i)]) ? q.by_radius : q.irregular).push_back(i);
   }
   std::sort(q.by_radius.begin(), q.by_radius.end(), [&](int a, int b) {
-    const double ra = query.radius_ratio[static_cast<std::size_t>(a)], rb = query.radius_ratio[static_cast<std::size_t>(b)];
+    const double ra = query.radius_ratio[static_cast<std::size_t>(a)],
+                 rb = query.radius_ratio[static_cast<std::size_t>(b)];
     return ra != rb ? ra < rb : a < b;
   });
   for (int i : q.by_radius) q.sorted_radius.push_back(query.radius_ratio[static_cast<std::size_t>(i)]);
@@ -150,7 +156,8 @@ void AppendPlausible(const QueryTerms& q, const PdsFeatures& target, const PdsPa
     // Stop only where the distance is certainly beyond: a margin far above sqrt's rounding.
     const double limit = nearer * nearer * (1 + 1e-12);
     float squared = 0;
-    if (!SquaredDistanceWithin(query.descriptors.row(i).data(), target.descriptors.row(j).data(), d, limit, &squared)) return;
+    if (!SquaredDistanceWithin(query.descriptors.row(i).data(), target.descriptors.row(j).data(), d, limit, &squared))
+      return;
     const double distance = std::sqrt(static_cast<double>(squared));
     if (rank_threshold && (distance > q_reach || distance > t_reach)) return;
     const double cost = CorrespondenceCost(query, i, target, j, distance, params);
@@ -162,16 +169,20 @@ void AppendPlausible(const QueryTerms& q, const PdsFeatures& target, const PdsPa
     const double t_reach = rank_threshold ? target.rtd[static_cast<std::size_t>(j)].ReachWithin(params.max_rank) : kInf;
     if (!std::isfinite(t_radius) || std::isnan(max_radius)) {
       for (int i = 0; i < query.size(); ++i) {
-        if (!(std::abs(query.radius_ratio[static_cast<std::size_t>(i)] - t_radius) > max_radius)) try_pair(i, j, t_normal, t_reach);
+        if (!(std::abs(query.radius_ratio[static_cast<std::size_t>(i)] - t_radius) > max_radius))
+          try_pair(i, j, t_normal, t_reach);
       }
       continue;
     }
     const auto first = std::partition_point(q.sorted_radius.begin(), q.sorted_radius.end(),
                                             [&](double r) { return r - t_radius < -max_radius; });
-    const auto last = std::partition_point(first, q.sorted_radius.end(), [&](double r) { return r - t_radius <= max_radius; });
-    for (auto it = first; it != last; ++it) try_pair(q.by_radius[static_cast<std::size_t>(it - q.sorted_radius.begin())], j, t_normal, t_reach);
+    const auto last =
+        std::partition_point(first, q.sorted_radius.end(), [&](double r) { return r - t_radius <= max_radius; });
+    for (auto it = first; it != last; ++it)
+      try_pair(q.by_radius[static_cast<std::size_t>(it - q.sorted_radius.begin())], j, t_normal, t_reach);
     for (int i : q.irregular) {
-      if (!(std::abs(query.radius_ratio[static_cast<std::size_t>(i)] - t_radius) > max_radius)) try_pair(i, j, t_normal, t_reach);
+      if (!(std::abs(query.radius_ratio[static_cast<std::size_t>(i)] - t_radius) > max_radius))
+        try_pair(i, j, t_normal, t_reach);
     }
   }
 }
@@ -209,7 +220,8 @@ std::vector<TargetMatch> PriorityDrivenSearch(const PdsFeatures& query, const st
     AppendPlausible(terms, *targets[static_cast<std::size_t>(t)], params, corr[static_cast<std::size_t>(t)]);
     SortByCost(corr[static_cast<std::size_t>(t)]);
     st.correspondences += static_cast<std::int64_t>(corr[static_cast<std::size_t>(t)].size());
-    if (!corr[static_cast<std::size_t>(t)].empty()) queue.push(Entry{corr[static_cast<std::size_t>(t)][0].cost, t, -1, 0});
+    if (!corr[static_cast<std::size_t>(t)].empty())
+      queue.push(Entry{corr[static_cast<std::size_t>(t)][0].cost, t, -1, 0});
   }
   std::vector<Record> records;
   std::vector<char> done(static_cast<std::size_t>(n), 0);
@@ -250,8 +262,8 @@ std::vector<TargetMatch> PriorityDrivenSearch(const PdsFeatures& query, const st
         double add = list[static_cast<std::size_t>(j)].cost;
         bool ok = true;
         for (int i : chosen) {
-          const double chord = ChordCost(query, *targets[static_cast<std::size_t>(t)], list[static_cast<std::size_t>(i)],
-                                         list[static_cast<std::size_t>(j)], params);
+          const double chord = ChordCost(query, *targets[static_cast<std::size_t>(t)],
+                                         list[static_cast<std::size_t>(i)], list[static_cast<std::size_t>(j)], params);
           if (chord < 0) {
             ok = false;
             break;
@@ -268,7 +280,8 @@ std::vector<TargetMatch> PriorityDrivenSearch(const PdsFeatures& query, const st
   const auto pairs_of = [&](int record, int t) {
     std::vector<Correspondence> out;
     for (int r = record; r >= 0; r = records[static_cast<std::size_t>(r)].parent) {
-      out.push_back(corr[static_cast<std::size_t>(t)][static_cast<std::size_t>(records[static_cast<std::size_t>(r)].index)]);
+      out.push_back(
+          corr[static_cast<std::size_t>(t)][static_cast<std::size_t>(records[static_cast<std::size_t>(r)].index)]);
     }
     std::reverse(out.begin(), out.end());
     return out;
@@ -281,7 +294,7 @@ std::vector<TargetMatch> PriorityDrivenSearch(const PdsFeatures& query, const st
     ++st.pops;
     const auto t = static_cast<std::size_t>(e.target);
     if (done[t]) continue;
-    if (above(e.key, bound())) break;  // nothing left can enter the best c
+    if (above(e.key, bound())) break;              // nothing left can enter the best c
     if (above(e.key, complete_cost[t])) continue;  // cannot beat a complete match this target has
     const std::vector<Correspondence>& list = corr[t];
     if (e.next < 0) {
@@ -315,16 +328,20 @@ std::vector<TargetMatch> PriorityDrivenSearch(const PdsFeatures& query, const st
     double cost = prefix_cost + add.cost;
     bool ok = true;
     for (int r = e.record; r >= 0 && ok; r = records[static_cast<std::size_t>(r)].parent) {
-      const double chord = ChordCost(query, *targets[t], list[static_cast<std::size_t>(records[static_cast<std::size_t>(r)].index)], add, params);
-      if (chord < 0) ok = false;
-      else cost += chord;
+      const double chord = ChordCost(
+          query, *targets[t], list[static_cast<std::size_t>(records[static_cast<std::size_t>(r)].index)], add, params);
+      if (chord < 0)
+        ok = false;
+      else
+        cost += chord;
     }
     if (!ok || above(cost, bound()) || above(cost, complete_cost[t])) continue;
     records.push_back(Record{e.record, e.next, prefix_size + 1, cost});
     const int id = static_cast<int>(records.size()) - 1;
     const int best = best_partial[t];
     if (best < 0 || records.back().size > records[static_cast<std::size_t>(best)].size ||
-        (records.back().size == records[static_cast<std::size_t>(best)].size && cost < records[static_cast<std::size_t>(best)].cost)) {
+        (records.back().size == records[static_cast<std::size_t>(best)].size &&
+         cost < records[static_cast<std::size_t>(best)].cost)) {
       best_partial[t] = id;
     }
     if (records.back().size == params.k) offer_complete(e.target, cost);
@@ -359,7 +376,8 @@ TargetMatch ExhaustiveBestMatch(const PdsFeatures& query, const PdsFeatures& tar
       double c = cost + list[static_cast<std::size_t>(j)].cost;
       bool ok = true;
       for (int i : chosen) {
-        const double chord = ChordCost(query, target, list[static_cast<std::size_t>(i)], list[static_cast<std::size_t>(j)], params);
+        const double chord =
+            ChordCost(query, target, list[static_cast<std::size_t>(i)], list[static_cast<std::size_t>(j)], params);
         if (chord < 0) {
           ok = false;
           break;

@@ -19,8 +19,8 @@
 namespace shapedb::engine {
 
 struct PdsParams {
-  int k = 3;                // correspondences per complete match
-  int c = 1;                // complete matches (distinct targets) to find; the search stops then
+  int k = 3;  // correspondences per complete match
+  int c = 1;  // complete matches (distinct targets) to find; the search stops then
   double alpha_rank = 0.01, gamma_rank = 4;
   double alpha_radius = 1, gamma_radius = 2;
   double alpha_normal = 1, gamma_normal = 2;
@@ -45,9 +45,9 @@ struct Correspondence {
 };
 
 struct TargetMatch {
-  bool complete = false;          // a k-feature match satisfying every threshold was found
-  double cost = 0;                // of the complete match, or of the best partial one
-  int size = 0;                   // correspondences in that match
+  bool complete = false;  // a k-feature match satisfying every threshold was found
+  double cost = 0;        // of the complete match, or of the best partial one
+  int size = 0;           // correspondences in that match
   std::vector<Correspondence> pairs;
 };
 
@@ -76,7 +76,8 @@ struct PdsStats {
 // computed once per query.
 [[nodiscard]] std::vector<double> RankReach(const PdsFeatures& features, const PdsParams& params);
 [[nodiscard]] std::vector<Correspondence> PlausibleCorrespondences(const PdsFeatures& query, const PdsFeatures& target,
-                                                                   const PdsParams& params, const std::vector<double>& query_reach);
+                                                                   const PdsParams& params,
+                                                                   const std::vector<double>& query_reach);
 
 // Priority-driven search of the query against every target; result[i] is target i's best match.
 // With c >= #targets every target gets its optimal complete match when one exists.
@@ -87,6 +88,7 @@ struct PdsStats {
 // What PriorityDrivenSearch gives a target, by exhaustive enumeration of every subset of
 // plausible correspondences, for tests: the optimal complete match when one exists, else the
 // deepest partial match, the cheapest of that depth (size 0, cost 0 when there is none).
-[[nodiscard]] TargetMatch ExhaustiveBestMatch(const PdsFeatures& query, const PdsFeatures& target, const PdsParams& params);
+[[nodiscard]] TargetMatch ExhaustiveBestMatch(const PdsFeatures& query, const PdsFeatures& target,
+                                              const PdsParams& params);
 
 }  // namespace shapedb::engine

@@ -47,8 +47,8 @@ class CheckDamageTest : public ::testing::Test {
     EXPECT_TRUE(s.IsCorruption()) << s.ToString();
     bool found = false;
     for (const std::string& p : report.problems) found |= p.find(expected) != std::string::npos;
-    EXPECT_TRUE(found) << "no problem mentions '" << expected << "'; first: "
-                       << (report.problems.empty() ? "(none)" : report.problems[0]);
+    EXPECT_TRUE(found) << "no problem mentions '" << expected
+                       << "'; first: " << (report.problems.empty() ? "(none)" : report.problems[0]);
   }
 
   testing::TempDir dir_;
@@ -132,14 +132,16 @@ TEST_F(CheckDamageTest, RandomBitFlipsInEveryRecordNeverCrash) {
   engine::Rng rng(3);
   int corruptions = 0;
   for (int iter = 0; iter < 60; ++iter) {
-    const auto& [family, kv] = records[static_cast<std::size_t>(rng.UniformInt(0, static_cast<std::int64_t>(records.size()) - 1))];
+    const auto& [family, kv] =
+        records[static_cast<std::size_t>(rng.UniformInt(0, static_cast<std::int64_t>(records.size()) - 1))];
     std::string value = kv.second;
     for (int k = 0; k < 3; ++k) {
       value[static_cast<std::size_t>(rng.UniformInt(0, static_cast<std::int64_t>(value.size()) - 1))] ^=
           static_cast<char>(1 << rng.UniformInt(0, 7));
     }
-    const auto f = static_cast<Family>(std::find(std::begin(storage::kFamilyNames), std::end(storage::kFamilyNames), family) -
-                                       std::begin(storage::kFamilyNames));
+    const auto f =
+        static_cast<Family>(std::find(std::begin(storage::kFamilyNames), std::end(storage::kFamilyNames), family) -
+                            std::begin(storage::kFamilyNames));
     CheckReport report;
     // Damaged meta makes Open itself fail with Corruption; any other record shows in Check.
     const Status s = Damage([&](auto& b) { b.Put(f, kv.first, value); }, &report);

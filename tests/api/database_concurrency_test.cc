@@ -16,7 +16,8 @@ TEST(DatabaseConcurrencyTest, ReadersSeeConsistentSnapshotsWhileAWriterWorks) {
   // Mesh i is always GenerateShape(class i % 8, seed i), so readers know its vertex count.
   const std::vector<std::string> classes = ProceduralClasses();
   std::vector<Mesh> meshes;
-  for (int i = 0; i < 64; ++i) meshes.push_back(GenerateShape(classes[static_cast<std::size_t>(i) % 8], static_cast<std::uint64_t>(i)).value());
+  for (int i = 0; i < 64; ++i)
+    meshes.push_back(GenerateShape(classes[static_cast<std::size_t>(i) % 8], static_cast<std::uint64_t>(i)).value());
 
   std::atomic<bool> done{false};
   std::atomic<int> reads{0}, failures{0};
@@ -43,7 +44,8 @@ TEST(DatabaseConcurrencyTest, ReadersSeeConsistentSnapshotsWhileAWriterWorks) {
             if (m.id <= last) ++failures;
             last = m.id;
             const int index = std::stoi(m.name.substr(1));
-            if (m.vertex_count != static_cast<std::uint64_t>(meshes[static_cast<std::size_t>(index)].V.rows())) ++failures;
+            if (m.vertex_count != static_cast<std::uint64_t>(meshes[static_cast<std::size_t>(index)].V.rows()))
+              ++failures;
             Result<Mesh> g = db->GetGeometry(m.id);
             // Removed since the listing: fine. Present: must be whole.
             if (g.ok() && g->V.rows() != meshes[static_cast<std::size_t>(index)].V.rows()) ++failures;
@@ -56,7 +58,10 @@ TEST(DatabaseConcurrencyTest, ReadersSeeConsistentSnapshotsWhileAWriterWorks) {
   }
   std::vector<MeshId> live;
   for (int i = 0; i < 64; ++i) {
-    const MeshId id = db->Insert(meshes[static_cast<std::size_t>(i)], {.name = "m" + std::to_string(i), .class_name = classes[static_cast<std::size_t>(i) % 8]}).value();
+    const MeshId id =
+        db->Insert(meshes[static_cast<std::size_t>(i)],
+                   {.name = "m" + std::to_string(i), .class_name = classes[static_cast<std::size_t>(i) % 8]})
+            .value();
     live.push_back(id);
     if (i % 3 == 2) {
       ASSERT_OK(db->Remove(live.front()));

@@ -11,13 +11,17 @@
 namespace shapedb {
 namespace {
 
-std::unique_ptr<Database> OpenDb(const std::string& path) { return Database::Open(path, testing::FastOptions()).value(); }
+std::unique_ptr<Database> OpenDb(const std::string& path) {
+  return Database::Open(path, testing::FastOptions()).value();
+}
 
 void InsertSome(Database& db, int n, int first = 0) {
   const std::vector<std::string> classes = ProceduralClasses();
   for (int i = first; i < first + n; ++i) {
     const std::string cls = classes[static_cast<std::size_t>(i) % classes.size()];
-    ASSERT_TRUE(db.Insert(GenerateShape(cls, static_cast<std::uint64_t>(i)).value(), {.name = "m" + std::to_string(i), .class_name = cls}).ok());
+    ASSERT_TRUE(db.Insert(GenerateShape(cls, static_cast<std::uint64_t>(i)).value(),
+                          {.name = "m" + std::to_string(i), .class_name = cls})
+                    .ok());
   }
 }
 
@@ -66,7 +70,9 @@ TEST(DatabaseDescriptorsTest, BuildFitsBasesAndCompressesEveryMesh) {
   EXPECT_TRUE(info.complete);
   ASSERT_EQ(info.bases.size(), 9u);
   for (const PcaBasisInfo& b : info.bases) {
-    const int want = b.type == DescriptorType::kSd ? 3 : b.type == DescriptorType::kHsd ? 51 : 160;  // FSD: capped by 10 x 16 rows
+    const int want = b.type == DescriptorType::kSd    ? 3
+                     : b.type == DescriptorType::kHsd ? 51
+                                                      : 160;  // FSD: capped by 10 x 16 rows
     EXPECT_EQ(b.output_dim, want) << DescriptorTypeName(b.type);
     EXPECT_GT(b.explained_variance, 0.5);
     EXPECT_LE(b.explained_variance, 1.0 + 1e-4);
@@ -102,8 +108,10 @@ TEST(DatabaseDescriptorsTest, InsertAfterBuildCompressesExactlyAsTheBuildWould) 
       const auto rec = raw->Get(nullptr, storage::Family::kModels, storage::PcaKey(DescriptorType::kHsd, k)).value();
       ASSERT_TRUE(rec.has_value());
       const storage::PcaRecord basis = storage::DecodePca(*rec).value();
-      const storage::DescriptorBlock hsd = raw->ReadDescriptor(nullptr, storage::DescriptorKind::kRawHsd, k, late).value();
-      const storage::DescriptorBlock stored = raw->ReadDescriptor(nullptr, storage::DescriptorKind::kPcaHsd, k, late).value();
+      const storage::DescriptorBlock hsd =
+          raw->ReadDescriptor(nullptr, storage::DescriptorKind::kRawHsd, k, late).value();
+      const storage::DescriptorBlock stored =
+          raw->ReadDescriptor(nullptr, storage::DescriptorKind::kPcaHsd, k, late).value();
       EXPECT_EQ(stored.values, basis.model.Project(hsd.values)) << "scale " << int(k);
     }
   }
@@ -126,7 +134,8 @@ TEST(DatabaseDescriptorsTest, AMeshPreparedBeforeARefitIsCompressedWithTheNewBas
   auto* impl = dynamic_cast<DatabaseImpl*>(db.get());
   ASSERT_NE(impl, nullptr);
   const std::string cls = ProceduralClasses().front();
-  Result<PreparedMesh> p = impl->Prepare(GenerateShape(cls, 77).value(), 0, nullptr, {.name = "late", .class_name = cls});
+  Result<PreparedMesh> p =
+      impl->Prepare(GenerateShape(cls, 77).value(), 0, nullptr, {.name = "late", .class_name = cls});
   ASSERT_TRUE(p.ok()) << p.status().ToString();
   EXPECT_EQ(p->compressed_generation, std::optional<std::uint64_t>(1));
   EXPECT_FALSE(p->compressed.empty());
@@ -147,8 +156,10 @@ TEST(DatabaseDescriptorsTest, AMeshPreparedBeforeARefitIsCompressedWithTheNewBas
     ASSERT_TRUE(rec.has_value());
     const storage::PcaRecord basis = storage::DecodePca(*rec).value();
     ASSERT_EQ(basis.generation, 2u);
-    const storage::DescriptorBlock hsd = raw->ReadDescriptor(nullptr, storage::DescriptorKind::kRawHsd, k, ids->front()).value();
-    const storage::DescriptorBlock stored = raw->ReadDescriptor(nullptr, storage::DescriptorKind::kPcaHsd, k, ids->front()).value();
+    const storage::DescriptorBlock hsd =
+        raw->ReadDescriptor(nullptr, storage::DescriptorKind::kRawHsd, k, ids->front()).value();
+    const storage::DescriptorBlock stored =
+        raw->ReadDescriptor(nullptr, storage::DescriptorKind::kPcaHsd, k, ids->front()).value();
     EXPECT_EQ(stored.values, basis.model.Project(hsd.values)) << "scale " << int(k);
   }
 }

@@ -18,7 +18,8 @@ class DatabaseDistinctionTest : public ::testing::Test {
     for (int i = 0; i < 16; ++i) {
       const std::string cls = classes[static_cast<std::size_t>(i) % 4];
       ASSERT_TRUE(db_->Insert(GenerateShape(cls, static_cast<std::uint64_t>(i)).value(),
-                              {.name = "m" + std::to_string(i), .class_name = i == 15 ? "" : cls}).ok());
+                              {.name = "m" + std::to_string(i), .class_name = i == 15 ? "" : cls})
+                      .ok());
     }
   }
   testing::TempDir dir_;
@@ -47,7 +48,8 @@ TEST_F(DatabaseDistinctionTest, BuildComputesExactDistinctionForEveryClassifiedD
       set.features.conservativeResize(at + c.rows(), c.cols());
       set.features.middleRows(at, c.rows()) = c;
       set.first_row.push_back(static_cast<int>(set.features.rows()));
-      set.class_of_mesh.push_back(m.class_name.empty() ? -1 : cls.emplace(m.class_name, static_cast<int>(cls.size())).first->second);
+      set.class_of_mesh.push_back(
+          m.class_name.empty() ? -1 : cls.emplace(m.class_name, static_cast<int>(cls.size())).first->second);
     }
     const engine::BatchDistinction expected = engine::ComputeBatchDistinction(set, {}).value();
     for (std::size_t i = 0; i < meshes.size(); ++i) {
@@ -79,7 +81,8 @@ TEST_F(DatabaseDistinctionTest, BuildComputesExactDistinctionForEveryClassifiedD
       const StoredDescriptors sd = db_->GetDescriptors(meshes[i].id).value();
       for (std::size_t a = 0; a < s.selected.size(); ++a) {
         for (std::size_t b = a + 1; b < s.selected.size(); ++b) {
-          EXPECT_GE((sd.positions.row(s.selected[a]) - sd.positions.row(s.selected[b])).norm(), 0.3 * sd.mean_distance - 1e-9);
+          EXPECT_GE((sd.positions.row(s.selected[a]) - sd.positions.row(s.selected[b])).norm(),
+                    0.3 * sd.mean_distance - 1e-9);
         }
       }
     }

@@ -98,11 +98,13 @@ TEST_F(DatabaseMaintenanceTest, RandomInsertsRemovesReclassificationsAndReopensS
       ASSERT_TRUE(db_->Insert(Shape(i), {.name = "m" + std::to_string(i), .class_name = cls}).ok());
       what = "insert of m" + std::to_string(i) + (cls.empty() ? " (unclassified)" : "");
     } else if (u < 0.6) {
-      const MeshInfo& m = meshes[static_cast<std::size_t>(rng.UniformInt(0, static_cast<std::int64_t>(meshes.size()) - 1))];
+      const MeshInfo& m =
+          meshes[static_cast<std::size_t>(rng.UniformInt(0, static_cast<std::int64_t>(meshes.size()) - 1))];
       ASSERT_TRUE(db_->Remove(m.id).ok());
       what = "remove of " + m.name;
     } else if (u < 0.85) {
-      const MeshInfo& m = meshes[static_cast<std::size_t>(rng.UniformInt(0, static_cast<std::int64_t>(meshes.size()) - 1))];
+      const MeshInfo& m =
+          meshes[static_cast<std::size_t>(rng.UniformInt(0, static_cast<std::int64_t>(meshes.size()) - 1))];
       const double v = rng.Uniform();
       const std::string cls = v < 0.25 ? "" : Class(static_cast<int>(rng.UniformInt(0, 3)));
       ASSERT_TRUE(db_->SetClass(m.id, cls).ok());

@@ -22,7 +22,9 @@ class DatabaseQueryTest : public ::testing::Test {
     auto db = Database::Open(dir_->File("db"), testing::FastOptions()).value();
     for (int i = 0; i < 16; ++i) {
       const std::string& cls = kClasses[static_cast<std::size_t>(i) % 4];
-      ASSERT_TRUE(db->Insert(GenerateShape(cls, static_cast<std::uint64_t>(i)).value(), {.name = "m" + std::to_string(i), .class_name = cls}).ok());
+      ASSERT_TRUE(db->Insert(GenerateShape(cls, static_cast<std::uint64_t>(i)).value(),
+                             {.name = "m" + std::to_string(i), .class_name = cls})
+                      .ok());
     }
     ASSERT_TRUE(db->Build().ok());
   }
@@ -58,7 +60,8 @@ TEST_F(DatabaseQueryTest, QueryByIdRanksByCorrespondencesThenCostAsTheMatrixDoes
     }
     // A complete scale holds k correspondences, a partial one fewer.
     EXPECT_GE(r.matches[i].matched, o.k * r.matches[i].complete_scales);
-    EXPECT_LE(r.matches[i].matched, o.k * r.matches[i].complete_scales + (o.k - 1) * (3 - r.matches[i].complete_scales));  // 3 scales
+    EXPECT_LE(r.matches[i].matched,
+              o.k * r.matches[i].complete_scales + (o.k - 1) * (3 - r.matches[i].complete_scales));  // 3 scales
   }
   // The leave-one-out matrix ranks the others exactly as the query does (the whole list: the
   // order beyond the complete matches is most of what the benchmark scores).
@@ -130,7 +133,8 @@ TEST_F(DatabaseQueryTest, BadQueriesAreRefusedClearly) {
   auto empty = Database::Open(local_.File("empty"), testing::FastOptions()).value();
   EXPECT_EQ(empty->Query(testing::UnitCube()).status().code(), Status::Code::kFailedPrecondition);
   auto unlabelled = Database::Open(local_.File("unlabelled"), testing::FastOptions()).value();
-  for (int i = 0; i < 3; ++i) ASSERT_TRUE(unlabelled->Insert(GenerateShape("mug", static_cast<std::uint64_t>(i)).value(), {}).ok());
+  for (int i = 0; i < 3; ++i)
+    ASSERT_TRUE(unlabelled->Insert(GenerateShape("mug", static_cast<std::uint64_t>(i)).value(), {}).ok());
   ASSERT_TRUE(unlabelled->Build().ok());
   EXPECT_EQ(unlabelled->Query(testing::UnitCube()).status().code(), Status::Code::kFailedPrecondition);
 }
@@ -141,7 +145,9 @@ TEST_F(DatabaseQueryTest, QueriesSeeOneCommittedStateWhileAWriterWorks) {
     if (step % 2 == 0) {
       ASSERT_OK(db.Remove(static_cast<MeshId>(2 + step)));  // a built mesh leaves the targets
     } else {
-      ASSERT_TRUE(db.Insert(GenerateShape("lamp", static_cast<std::uint64_t>(step)).value(), {.name = "new" + std::to_string(step)}).ok());
+      ASSERT_TRUE(db.Insert(GenerateShape("lamp", static_cast<std::uint64_t>(step)).value(),
+                            {.name = "new" + std::to_string(step)})
+                      .ok());
     }
   };
   constexpr int kSteps = 8;

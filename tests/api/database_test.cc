@@ -164,7 +164,8 @@ TEST(DatabaseTest, ImportClassificationReplacesTheHierarchyAndMatchesBenchmarkId
   const MeshId b = db->Insert(UnitCube(), {.name = "plain"}).value();
   const MeshId c = db->Insert(UnitCube(), {.name = "m99", .class_name = "old"}).value();
   const Classification cla =
-      ParseClassification("PSB 1\n3 3\nfurniture 0 0\nchair furniture 2\n12\nplain\ntable furniture 1\n5\n", "t.cla").value();
+      ParseClassification("PSB 1\n3 3\nfurniture 0 0\nchair furniture 2\n12\nplain\ntable furniture 1\n5\n", "t.cla")
+          .value();
   Result<ClassificationReport> r = db->ImportClassification(cla);
   ASSERT_TRUE(r.ok()) << r.status().ToString();
   EXPECT_EQ(r->classified, 2u);

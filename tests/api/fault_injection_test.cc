@@ -151,10 +151,8 @@ class Scenario {
         if (!id.ok()) return id.status();
         return db_->SetClass(*id, op.cls, w);
       }
-      case Op::kBuild:
-        return db_->Build(MaintainedBuild(rng_.Uniform() < 0.7)).status();
-      case Op::kReopen:
-        break;
+      case Op::kBuild: return db_->Build(MaintainedBuild(rng_.Uniform() < 0.7)).status();
+      case Op::kReopen: break;
     }
     return Status::OK();
   }
@@ -172,7 +170,8 @@ class Scenario {
       } else {
         ++Totals().failed_ops[kind];
       }
-      Result<std::vector<MeshInfo>> listed = db_ ? db_->List() : Result<std::vector<MeshInfo>>(Status::FailedPrecondition("closed"));
+      Result<std::vector<MeshInfo>> listed =
+          db_ ? db_->List() : Result<std::vector<MeshInfo>>(Status::FailedPrecondition("closed"));
       if (listed.ok()) {
         EXPECT_TRUE(Possible(ToState(*listed))) << "a read during faults saw a state no operation sequence explains";
       }
@@ -301,7 +300,10 @@ TEST_P(FaultInjectionTest, FailedOperationsAreAllOrNothingAndNothingAcknowledged
     ASSERT_NO_FATAL_FAILURE(s.Setup());
     s.MarkBase();
     // Reads are far more frequent than the others; spread the trigger over the run.
-    const std::int64_t span = c.kind == FaultKind::kRead ? 150 : c.kind == FaultKind::kWrite ? 120 : c.kind == FaultKind::kRename ? 3 : 12;
+    const std::int64_t span = c.kind == FaultKind::kRead     ? 150
+                              : c.kind == FaultKind::kWrite  ? 120
+                              : c.kind == FaultKind::kRename ? 3
+                                                             : 12;
     s.fs().Arm(c.kind, static_cast<std::uint64_t>(s.rng().UniformInt(1, span)), c.forever);
     s.RunOps(8, label);
     s.Close();
@@ -313,7 +315,8 @@ TEST_P(FaultInjectionTest, FailedOperationsAreAllOrNothingAndNothingAcknowledged
     Totals().injected[label] += static_cast<int>(injected);
     if (!state || !s.Possible(*state)) {
       ++Totals().bad[label];
-      ADD_FAILURE() << label << " round " << round << ": after reopening, the state is not the acknowledged one (" << why << ")";
+      ADD_FAILURE() << label << " round " << round << ": after reopening, the state is not the acknowledged one ("
+                    << why << ")";
     }
   }
 }
@@ -324,7 +327,8 @@ INSTANTIATE_TEST_SUITE_P(Kinds, FaultInjectionTest,
                                            FaultCase{FaultKind::kRename, false}, FaultCase{FaultKind::kRename, true},
                                            FaultCase{FaultKind::kRead, false}, FaultCase{FaultKind::kRead, true}),
                          [](const ::testing::TestParamInfo<FaultCase>& p) {
-                           return std::string(testing::FaultKindName(p.param.kind)) + (p.param.forever ? "Forever" : "Once");
+                           return std::string(testing::FaultKindName(p.param.kind)) +
+                                  (p.param.forever ? "Forever" : "Once");
                          });
 
 TEST(FaultInjection, DiskFullFailsWritesAndLosesNothing) {
@@ -364,7 +368,8 @@ TEST(FaultInjection, PowerLossKeepsEverySyncedWriteAndAPrefixOfTheRest) {
     ++Totals().scenarios["power-loss"];
     if (!state || !s.PossibleAfterPowerLoss(*state)) {
       ++Totals().bad["power-loss"];
-      ADD_FAILURE() << "power loss, round " << round << ": a synced write was lost or the state is no prefix (" << why << ")";
+      ADD_FAILURE() << "power loss, round " << round << ": a synced write was lost or the state is no prefix (" << why
+                    << ")";
     }
   }
 }
@@ -443,7 +448,8 @@ TEST_P(DamagedFileTest, IsReportedOrHarmless) {
       ++reported;
       continue;
     }
-    const bool ok = *state == s.acked() || (d == Damage::kTruncateWal && s.PossibleAfterPowerLoss(*state, /*synced_survive=*/false));
+    const bool ok = *state == s.acked() ||
+                    (d == Damage::kTruncateWal && s.PossibleAfterPowerLoss(*state, /*synced_survive=*/false));
     if (ok) {
       ++harmless;
     } else {
@@ -452,11 +458,13 @@ TEST_P(DamagedFileTest, IsReportedOrHarmless) {
                     << "): the database opened and passed its check with a state that is not the acknowledged one";
     }
   }
-  std::printf("[fault injection] %s: %d reported as corruption, %d harmless\n", label[static_cast<int>(d)], reported, harmless);
+  std::printf("[fault injection] %s: %d reported as corruption, %d harmless\n", label[static_cast<int>(d)], reported,
+              harmless);
 }
 
 INSTANTIATE_TEST_SUITE_P(Files, DamagedFileTest,
-                         ::testing::Values(Damage::kFlipWal, Damage::kTruncateWal, Damage::kFlipTable, Damage::kTruncateTable),
+                         ::testing::Values(Damage::kFlipWal, Damage::kTruncateWal, Damage::kFlipTable,
+                                           Damage::kTruncateTable),
                          [](const ::testing::TestParamInfo<Damage>& p) { return DamageName(p.param); });
 
 // Prints the figures once every scenario ran.
@@ -464,8 +472,9 @@ class PrintTotals : public ::testing::Environment {
  public:
   void TearDown() override {
     for (const auto& [kind, n] : Totals().scenarios) {
-      std::printf("[fault injection] %-14s scenarios %4d  faults injected %5d  failed operations %4d  bad outcomes %d\n",
-                  kind.c_str(), n, Totals().injected[kind], Totals().failed_ops[kind], Totals().bad[kind]);
+      std::printf(
+          "[fault injection] %-14s scenarios %4d  faults injected %5d  failed operations %4d  bad outcomes %d\n",
+          kind.c_str(), n, Totals().injected[kind], Totals().failed_ops[kind], Totals().bad[kind]);
     }
   }
 };

@@ -127,7 +127,8 @@ TEST_F(CliTest, DescribeAndBuild) {
   EXPECT_EQ(j["points"][0]["normal"].size(), 3u);
   for (const char* type : {"sd", "hsd", "fsd"}) {
     for (const char* scale : {"0.5", "2.0"}) {
-      ASSERT_TRUE(j["descriptors"][type].contains(scale)) << type << " " << scale << ": " << j["descriptors"][type].dump().substr(0, 80);
+      ASSERT_TRUE(j["descriptors"][type].contains(scale))
+          << type << " " << scale << ": " << j["descriptors"][type].dump().substr(0, 80);
       ASSERT_EQ(j["descriptors"][type][scale].size(), 16u);
     }
   }
@@ -172,7 +173,8 @@ TEST_F(CliTest, EvalWritesTablesMatricesPlotsImagesAndPages) {
   ASSERT_TRUE(WriteProceduralSet(dir_.File("models"), {.seed = 6, .models_per_class = 3}).ok());
   ASSERT_EQ(Cli("--db db init --points 16 --scale 0.5 --scale 1").rc, 0);
   std::filesystem::create_directories(dir_.File("out"));
-  CliRun r = Cli("--db db eval --cla models/procedural.cla --models models --method ghsd --method d2 --method shells "
+  CliRun r =
+      Cli("--db db eval --cla models/procedural.cla --models models --method ghsd --method d2 --method shells "
           "--method local-l2 --method local-l2-distinct@0.5 --method local-l2-random --method local-l2-likely "
           "--matrix out/m.matrix --plot out/pr.svg --pr-csv out/pr.csv --tier-image out/tier.png "
           "--distance-image out/dist.png --html out/html --json");
@@ -186,7 +188,7 @@ TEST_F(CliTest, EvalWritesTablesMatricesPlotsImagesAndPages) {
     EXPECT_LE(row["dcg"].get<double>(), 1.0);
     norm_sum += row["normalized_dcg"].get<double>();
   }
-  EXPECT_NEAR(norm_sum, 0.0, 1e-9);  // normalized DCG averages to zero across methods
+  EXPECT_NEAR(norm_sum, 0.0, 1e-9);               // normalized DCG averages to zero across methods
   EXPECT_GT(table[0]["dcg"].get<double>(), 0.4);  // procedural classes are easy for GHSD
   EXPECT_EQ(std::filesystem::file_size(dir_.File("out/m-ghsd.matrix")), 24u * 24u * 4u);
   EXPECT_TRUE(std::filesystem::exists(dir_.File("out/m-local-l2-distinct_0.5.matrix")));
@@ -233,7 +235,9 @@ TEST_F(CliTest, QueryAndClassify) {
   j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["class"], "airplane") << r.out;
   EXPECT_GT(j["score"].get<double>(), 0.0);
-  r = Cli("--db db eval --cla models/procedural.cla --method pds --method pds-fast --method pds-scale1 --method pds-fast4 --json");
+  r =
+      Cli("--db db eval --cla models/procedural.cla --method pds --method pds-fast --method pds-scale1 --method "
+          "pds-fast4 --json");
   ASSERT_EQ(r.rc, 0) << r.err;
   j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j.size(), 4u);

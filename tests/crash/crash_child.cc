@@ -56,11 +56,13 @@ int main(int argc, char** argv) {
       io.write.sync = rng.Uniform() < 0.5;
       if (!(*db)->Insert(*mesh, io).ok()) return 6;
     } else if (r < 0.75) {
-      const shapedb::MeshInfo& victim = (*listed)[static_cast<std::size_t>(rng.UniformInt(0, static_cast<std::int64_t>(listed->size()) - 1))];
+      const shapedb::MeshInfo& victim =
+          (*listed)[static_cast<std::size_t>(rng.UniformInt(0, static_cast<std::int64_t>(listed->size()) - 1))];
       Log(log, "P remove " + victim.name);
       if (!(*db)->Remove(victim.id).ok()) return 7;
     } else if (r < 0.9) {
-      const shapedb::MeshInfo& m = (*listed)[static_cast<std::size_t>(rng.UniformInt(0, static_cast<std::int64_t>(listed->size()) - 1))];
+      const shapedb::MeshInfo& m =
+          (*listed)[static_cast<std::size_t>(rng.UniformInt(0, static_cast<std::int64_t>(listed->size()) - 1))];
       const std::string cls = classes[rng.UniformInt(0, 2)];
       Log(log, "P class " + m.name + " " + cls);
       if (!(*db)->SetClass(m.id, cls).ok()) return 8;

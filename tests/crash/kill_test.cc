@@ -65,12 +65,14 @@ TEST(KillTest, EveryAcknowledgedOperationSurvivesSigkill) {
     ASSERT_GE(pid, 0);
     if (pid == 0) {
       const std::string seed = std::to_string(round + 1);
-      execl(SHAPEDB_CRASH_CHILD_PATH, "crash_child", db.c_str(), log.c_str(), seed.c_str(), "1000", static_cast<char*>(nullptr));
+      execl(SHAPEDB_CRASH_CHILD_PATH, "crash_child", db.c_str(), log.c_str(), seed.c_str(), "1000",
+            static_cast<char*>(nullptr));
       _exit(127);
     }
     // Most kills come early; every fifth round runs long enough for builds to finish and for
     // maintained inserts, removes and reclassifications to follow them.
-    std::this_thread::sleep_for(std::chrono::milliseconds(round % 5 == 4 ? rng.UniformInt(1500, 4000) : rng.UniformInt(80, 600)));
+    std::this_thread::sleep_for(
+        std::chrono::milliseconds(round % 5 == 4 ? rng.UniformInt(1500, 4000) : rng.UniformInt(80, 600)));
     kill(pid, SIGKILL);
     int status = 0;
     waitpid(pid, &status, 0);
@@ -138,9 +140,11 @@ TEST(KillTest, EveryAcknowledgedOperationSurvivesSigkill) {
   if (!meshes.empty()) {
     EXPECT_TRUE(final_db->QueryById(meshes.front().id).ok());
   }
-  std::printf("[kill test] %d kills, %d acknowledged operations verified, in-flight operation applied %d times, absent %d times; "
-              "%d kills found maintained distinction complete (and deep-checked it)\n",
-              kills, acked_total, inflight_applied, inflight_absent, maintained_rounds);
+  std::printf(
+      "[kill test] %d kills, %d acknowledged operations verified, in-flight operation applied %d times, absent %d "
+      "times; "
+      "%d kills found maintained distinction complete (and deep-checked it)\n",
+      kills, acked_total, inflight_applied, inflight_absent, maintained_rounds);
 }
 
 }  // namespace

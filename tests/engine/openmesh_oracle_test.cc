@@ -19,8 +19,7 @@ using OMesh = OpenMesh::TriMesh_ArrayKernelT<>;
 
 Mesh Ellipsoid() {
   engine::MeshAssembler a;
-  a.AddEllipsoid(Eigen::Vector3d(0.1, -0.2, 0.3), Eigen::Vector3d(1.0, 0.6, 0.4),
-                 Eigen::Matrix3d::Identity(), 10, 16);
+  a.AddEllipsoid(Eigen::Vector3d(0.1, -0.2, 0.3), Eigen::Vector3d(1.0, 0.6, 0.4), Eigen::Matrix3d::Identity(), 10, 16);
   return a.Build();
 }
 
@@ -28,8 +27,8 @@ OMesh ToOpenMesh(const Mesh& m) {
   OMesh om;
   std::vector<OMesh::VertexHandle> vh;
   for (Eigen::Index i = 0; i < m.V.rows(); ++i) {
-    vh.push_back(om.add_vertex(OMesh::Point(static_cast<float>(m.V(i, 0)), static_cast<float>(m.V(i, 1)),
-                                            static_cast<float>(m.V(i, 2)))));
+    vh.push_back(om.add_vertex(
+        OMesh::Point(static_cast<float>(m.V(i, 0)), static_cast<float>(m.V(i, 1)), static_cast<float>(m.V(i, 2)))));
   }
   for (Eigen::Index f = 0; f < m.F.rows(); ++f) om.add_face(vh[m.F(f, 0)], vh[m.F(f, 1)], vh[m.F(f, 2)]);
   return om;
@@ -65,7 +64,8 @@ void ExpectSameFaces(const std::vector<std::vector<Eigen::Vector3d>>& a,
     ASSERT_EQ(a[f].size(), 3u);
     ASSERT_EQ(b[f].size(), 3u);
     for (const Eigen::Vector3d& p : a[f]) {
-      const bool found = std::any_of(b[f].begin(), b[f].end(), [&](const Eigen::Vector3d& q) { return (p - q).norm() < 1e-5; });
+      const bool found =
+          std::any_of(b[f].begin(), b[f].end(), [&](const Eigen::Vector3d& q) { return (p - q).norm() < 1e-5; });
       ASSERT_TRUE(found) << "face " << f << " corner " << p.transpose();
     }
   }
@@ -97,7 +97,7 @@ TEST_P(OpenMeshOracleTest, OpenMeshReadsWhatOurWriterWrites) {
   testing::TempDir dir;
   const std::string path = dir.File(GetParam().file);
   const std::string ext = std::filesystem::path(path).extension().string();
-  const MeshFormat format = ext == ".off" ? MeshFormat::kOff
+  const MeshFormat format = ext == ".off"   ? MeshFormat::kOff
                             : ext == ".obj" ? MeshFormat::kObj
                             : ext == ".ply" ? (GetParam().binary ? MeshFormat::kPlyBinary : MeshFormat::kPlyAscii)
                                             : (GetParam().binary ? MeshFormat::kStlBinary : MeshFormat::kStlAscii);

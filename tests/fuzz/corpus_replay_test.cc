@@ -15,7 +15,9 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string CorpusDir(const std::string& target) { return std::string(SHAPEDB_SOURCE_DIR) + "/tests/fuzz/corpus/" + target; }
+std::string CorpusDir(const std::string& target) {
+  return std::string(SHAPEDB_SOURCE_DIR) + "/tests/fuzz/corpus/" + target;
+}
 
 std::size_t Replay(const std::string& target, void (*entry)(const std::uint8_t*, std::size_t)) {
   std::size_t n = 0;
@@ -34,11 +36,14 @@ TEST(FuzzCorpusTest, RecordDecoders) { EXPECT_GE(Replay("records", fuzz::RecordD
 
 // Writes the binary seeds (binary meshes and one encoded record of every kind) when asked.
 TEST(FuzzCorpusTest, WriteBinarySeedsWhenAsked) {
-  if (std::getenv("SHAPEDB_WRITE_CORPUS") == nullptr) GTEST_SKIP() << "set SHAPEDB_WRITE_CORPUS=1 to regenerate the binary seeds";
+  if (std::getenv("SHAPEDB_WRITE_CORPUS") == nullptr)
+    GTEST_SKIP() << "set SHAPEDB_WRITE_CORPUS=1 to regenerate the binary seeds";
   const Mesh cube = testing::UnitCube();
   ASSERT_OK(WriteMeshFile(CorpusDir("mesh") + "/cube-binary.ply", cube, MeshFormat::kPlyBinary));
   ASSERT_OK(WriteMeshFile(CorpusDir("mesh") + "/cube-binary.stl", cube, MeshFormat::kStlBinary));
-  const auto put = [](const std::string& name, const std::string& bytes) { testing::WriteFile(CorpusDir("records") + "/" + name, bytes); };
+  const auto put = [](const std::string& name, const std::string& bytes) {
+    testing::WriteFile(CorpusDir("records") + "/" + name, bytes);
+  };
   MeshInfo info;
   info.id = 3;
   info.name = "m3";

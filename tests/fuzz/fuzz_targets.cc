@@ -25,7 +25,8 @@ void Require(bool condition) {
 void MeshReaders(const std::uint8_t* data, std::size_t size) {
   ReadMeshOptions o;
   o.max_elements = 1 << 16;  // keeps hostile counts from costing the fuzzer time
-  for (MeshFormat f : {MeshFormat::kUnknown, MeshFormat::kOff, MeshFormat::kObj, MeshFormat::kPlyBinary, MeshFormat::kStlBinary}) {
+  for (MeshFormat f :
+       {MeshFormat::kUnknown, MeshFormat::kOff, MeshFormat::kObj, MeshFormat::kPlyBinary, MeshFormat::kStlBinary}) {
     Result<ImportedMesh> m = ParseMesh(View(data, size), "fuzz", f, o);
     if (!m.ok()) continue;
     const Mesh& mesh = m->mesh;

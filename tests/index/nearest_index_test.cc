@@ -53,7 +53,8 @@ Data RealDescriptors() {
   o.sd = o.fsd = false;
   const std::vector<std::string> classes = ProceduralClasses();
   for (int m = 0; m < 24; ++m) {
-    const Mesh mesh = GenerateShape(classes[static_cast<std::size_t>(m) % classes.size()], static_cast<std::uint64_t>(m)).value();
+    const Mesh mesh =
+        GenerateShape(classes[static_cast<std::size_t>(m) % classes.size()], static_cast<std::uint64_t>(m)).value();
     const ShapeDescription s = Describe(mesh, o).value();
     const DescriptorMatrix& h = s.hsd[0];
     data.d = static_cast<int>(h.cols());
@@ -72,7 +73,8 @@ void ExpectSameAnswers(const NearestIndex& tree, const NearestIndex& brute, cons
   ASSERT_EQ(tree.size(), brute.size());
   for (int t = 0; t < queries; ++t) {
     // Queries: stored descriptors (distance-0 ties) and perturbed ones.
-    std::vector<float> q = data.vectors[static_cast<std::size_t>(rng.UniformInt(0, static_cast<std::int64_t>(data.vectors.size()) - 1))];
+    std::vector<float> q =
+        data.vectors[static_cast<std::size_t>(rng.UniformInt(0, static_cast<std::int64_t>(data.vectors.size()) - 1))];
     if (t % 2) {
       for (float& x : q) x += static_cast<float>(rng.Normal() * 0.5);
     }
@@ -131,9 +133,11 @@ void RunModel(const Data& data, std::uint64_t seed) {
   for (std::size_t i : in) ASSERT_OK(tree->Remove(data.labels[i]));
   EXPECT_EQ(tree->size(), 0u);
   EXPECT_TRUE(tree->KNearest(data.vectors[0].data(), 3).empty());
-  for (std::size_t i = 0; i < data.labels.size(); i += 3) ASSERT_OK(tree->Insert(data.labels[i], data.vectors[i].data()));
+  for (std::size_t i = 0; i < data.labels.size(); i += 3)
+    ASSERT_OK(tree->Insert(data.labels[i], data.vectors[i].data()));
   auto brute2 = NewBruteForceIndex(data.d);
-  for (std::size_t i = 0; i < data.labels.size(); i += 3) ASSERT_OK(brute2->Insert(data.labels[i], data.vectors[i].data()));
+  for (std::size_t i = 0; i < data.labels.size(); i += 3)
+    ASSERT_OK(brute2->Insert(data.labels[i], data.vectors[i].data()));
   ASSERT_NO_FATAL_FAILURE(ExpectSameAnswers(*tree, *brute2, data, rng, 40));
 }
 

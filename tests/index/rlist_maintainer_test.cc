@@ -21,7 +21,8 @@ struct MeshData {
 // coordinates are rounded so that equal distances occur.
 std::vector<MeshData> MakeMeshes(std::uint64_t seed, int meshes, int rows, int d, int classes) {
   engine::Rng rng(seed);
-  std::vector<std::vector<double>> centres(static_cast<std::size_t>(classes), std::vector<double>(static_cast<std::size_t>(d)));
+  std::vector<std::vector<double>> centres(static_cast<std::size_t>(classes),
+                                           std::vector<double>(static_cast<std::size_t>(d)));
   for (auto& c : centres) {
     for (double& x : c) x = rng.Normal() * 3;
   }
@@ -31,7 +32,8 @@ std::vector<MeshData> MakeMeshes(std::uint64_t seed, int meshes, int rows, int d
     md.class_id = static_cast<int>(rng.UniformInt(0, classes - 1));
     for (int p = 0; p < rows; ++p) {
       for (int i = 0; i < d; ++i) {
-        const double x = centres[static_cast<std::size_t>(md.class_id)][static_cast<std::size_t>(i)] + rng.Normal() * 1.5;
+        const double x =
+            centres[static_cast<std::size_t>(md.class_id)][static_cast<std::size_t>(i)] + rng.Normal() * 1.5;
         md.descriptors.push_back(static_cast<float>(rng.Uniform() < 0.25 ? std::round(x) : x));
       }
     }
@@ -46,7 +48,8 @@ void ExpectEqualsFromScratch(const RListMaintainer& m, const std::string& where)
   for (const auto& [label, list] : want.lists) {
     ASSERT_TRUE(got.lists.contains(label)) << where;
     ASSERT_EQ(got.lists.at(label), list) << where << ": R-list of mesh " << label.mesh << " point " << label.point;
-    ASSERT_EQ(got.scores.at(label), want.scores.at(label)) << where << ": score of mesh " << label.mesh << " point " << label.point;
+    ASSERT_EQ(got.scores.at(label), want.scores.at(label))
+        << where << ": score of mesh " << label.mesh << " point " << label.point;
   }
 }
 
@@ -133,17 +136,20 @@ TEST_P(RListMaintainerTest, EqualsFromScratchAfterEveryInsertAndRemove) {
       out.push_back(id);
     }
     ASSERT_NO_FATAL_FAILURE(ExpectSplicesReproduce(full_before, FullLists(m), changes, "step " + std::to_string(step)));
-    ASSERT_NO_FATAL_FAILURE(ExpectEqualsFromScratch(m, "step " + std::to_string(step) + (insert ? " (insert)" : " (remove)")));
+    ASSERT_NO_FATAL_FAILURE(
+        ExpectEqualsFromScratch(m, "step " + std::to_string(step) + (insert ? " (insert)" : " (remove)")));
   }
   EXPECT_EQ(m.mesh_count(), in.size());
 }
 
 INSTANTIATE_TEST_SUITE_P(Sizes, RListMaintainerTest,
                          ::testing::Values(Case{1, 0}, Case{4, 0}, Case{4, 2}, Case{8, -1}, Case{16, 8}, Case{64, 0},
-                                           Case{1, 0, false}, Case{4, 2, false}, Case{8, -1, false}, Case{64, 0, false}),
+                                           Case{1, 0, false}, Case{4, 2, false}, Case{8, -1, false},
+                                           Case{64, 0, false}),
                          [](const ::testing::TestParamInfo<Case>& p) {
                            return "R" + std::to_string(p.param.r) + "S" +
-                                  std::to_string(p.param.spare < 0 ? 99 : p.param.spare) + (p.param.scan ? "Scan" : "Tree");
+                                  std::to_string(p.param.spare < 0 ? 99 : p.param.spare) +
+                                  (p.param.scan ? "Scan" : "Tree");
                          });
 
 std::vector<RListMaintainer::BulkMesh> Bulk(const std::vector<MeshData>& meshes, std::size_t count) {
@@ -170,14 +176,17 @@ TEST(ExactMeshLists, EqualsTheCoverTreeIncludingTies) {
     auto tree = NewCoverTree(d);
     for (std::size_t i = 0; i < meshes.size(); ++i) {
       rows.push_back({i + 1, &meshes[i].descriptors});
-      for (std::size_t p = 0; p < 9; ++p) ASSERT_OK(tree->Insert({i + 1, static_cast<std::uint32_t>(p)}, &meshes[i].descriptors[p * static_cast<std::size_t>(d)]));
+      for (std::size_t p = 0; p < 9; ++p)
+        ASSERT_OK(tree->Insert({i + 1, static_cast<std::uint32_t>(p)},
+                               &meshes[i].descriptors[p * static_cast<std::size_t>(d)]));
     }
     for (std::size_t limit : {std::size_t{1}, std::size_t{7}, std::size_t{100}}) {
       const auto lists = ExactMeshLists(rows, d, limit);
       ASSERT_EQ(lists.size(), meshes.size() * 9);
       for (std::size_t i = 0; i < meshes.size(); ++i) {
         for (std::size_t p = 0; p < 9; ++p) {
-          const auto want = tree->NearestMeshes(&meshes[i].descriptors[p * static_cast<std::size_t>(d)], limit, i + 1, nullptr);
+          const auto want =
+              tree->NearestMeshes(&meshes[i].descriptors[p * static_cast<std::size_t>(d)], limit, i + 1, nullptr);
           ASSERT_EQ(lists[i * 9 + p], want) << "d " << d << " limit " << limit << " mesh " << i + 1 << " point " << p;
         }
       }
@@ -191,7 +200,8 @@ TEST(ExactMeshLists, EqualsTheCoverTreeIncludingTies) {
 TEST(ExactMeshLists, CrossListsEqualBothDirectionsOfExactMeshListsOf) {
   for (int d : {3, 51}) {
     std::vector<MeshData> meshes = MakeMeshes(static_cast<std::uint64_t>(d) + 5, 25, 9, d, 3);
-    for (std::size_t i = 0; i < meshes.size(); i += 4) meshes[i].descriptors.resize(static_cast<std::size_t>(d) * (1 + i % 7));
+    for (std::size_t i = 0; i < meshes.size(); i += 4)
+      meshes[i].descriptors.resize(static_cast<std::size_t>(d) * (1 + i % 7));
     const std::vector<float>& fresh = meshes.back().descriptors;
     const std::uint64_t fresh_id = meshes.size();
     std::vector<MeshRows> existing;
@@ -204,7 +214,8 @@ TEST(ExactMeshLists, CrossListsEqualBothDirectionsOfExactMeshListsOf) {
       for (const MeshRows& m : existing) all.insert(all.end(), m.rows->begin(), m.rows->end());
       const auto to_new = ExactMeshListsOf(all, 0, target, d, 1);
       ASSERT_EQ(cross.to_new.size(), to_new.size());
-      for (std::size_t i = 0; i < to_new.size(); ++i) ASSERT_EQ(cross.to_new[i], to_new[i].front()) << "d " << d << " row " << i;
+      for (std::size_t i = 0; i < to_new.size(); ++i)
+        ASSERT_EQ(cross.to_new[i], to_new[i].front()) << "d " << d << " row " << i;
     }
     const CrossLists none = ExactCrossLists(fresh, fresh_id, {}, d, 10);
     EXPECT_TRUE(none.to_new.empty());
@@ -231,7 +242,7 @@ TEST(ExactMeshLists, CrossListsWithCutoffsAreExactWithinThem) {
       switch (i % 4) {
         case 0: cutoffs.push_back(exact); break;  // exactly at it
         case 1: cutoffs.push_back(std::numeric_limits<double>::infinity()); break;
-        case 2: cutoffs.push_back(exact * rng.Uniform(1.0, 2.0)); break;  // above it
+        case 2: cutoffs.push_back(exact * rng.Uniform(1.0, 2.0)); break;   // above it
         default: cutoffs.push_back(exact * rng.Uniform(0.0, 0.5)); break;  // far below it
       }
     }
@@ -356,7 +367,8 @@ TEST(RListMaintainer, HugeMeshIdsScoreAsSmallOnes) {
       ASSERT_TRUE(b.scores.contains(big)) << where;
       EXPECT_EQ(b.scores.at(big), score) << where << ": mesh " << label.mesh << " point " << label.point;
       ASSERT_EQ(b.lists.at(big).size(), a.lists.at(label).size()) << where;
-      for (std::size_t i = 0; i < a.lists.at(label).size(); ++i) EXPECT_EQ(b.lists.at(big)[i].mesh, a.lists.at(label)[i].mesh + offset);
+      for (std::size_t i = 0; i < a.lists.at(label).size(); ++i)
+        EXPECT_EQ(b.lists.at(big)[i].mesh, a.lists.at(label)[i].mesh + offset);
     }
     ASSERT_NO_FATAL_FAILURE(ExpectEqualsFromScratch(huge, where));
   };

@@ -1,7 +1,7 @@
 #include "storage/codec.h"
+#include "storage/capnp_util.h"
 #include "storage/descriptor_codec.h"
 #include "storage/distinction_codec.h"
-#include "storage/capnp_util.h"
 
 #include <capnp/message.h>
 #include <capnp/serialize.h>
@@ -227,7 +227,8 @@ TEST(CodecTest, RListEntriesOfDifferentLengthsAreCorruption) {
 }
 
 namespace {
-std::string RawRList(const std::vector<std::uint64_t>& meshes, const std::vector<std::uint16_t>& points, const std::string& packed) {
+std::string RawRList(const std::vector<std::uint64_t>& meshes, const std::vector<std::uint16_t>& points,
+                     const std::string& packed) {
   capnp::MallocMessageBuilder message;
   auto b = message.initRoot<schema::RListRecord>();
   b.setSchemaVersion(static_cast<std::uint16_t>(CurrentSchemaVersion()));
@@ -249,12 +250,19 @@ TEST(CodecTest, RListPackedEntriesAreCompactAndCheckedAndTheFirstEncodingStillRe
   ASSERT_TRUE(old.ok()) << old.status().ToString();
   EXPECT_EQ(old->list, (std::vector<std::pair<std::uint64_t, std::uint32_t>>{{5, 1}, {6, 300}}));
   EXPECT_TRUE(storage::DecodeRList(RawRList({5}, {1}, std::string("\x05\x01", 2))).status().IsCorruption());  // both
-  EXPECT_TRUE(storage::DecodeRList(RawRList({}, {}, std::string("\x05", 1))).status().IsCorruption());  // no point
+  EXPECT_TRUE(storage::DecodeRList(RawRList({}, {}, std::string("\x05", 1))).status().IsCorruption());      // no point
   EXPECT_TRUE(storage::DecodeRList(RawRList({}, {}, std::string("\x05\x80", 2))).status().IsCorruption());  // truncated
-  EXPECT_TRUE(storage::DecodeRList(RawRList({}, {}, std::string("\x05\x80\x80\x04", 4))).status().IsCorruption());  // point 65536
-  EXPECT_TRUE(storage::DecodeRList(RawRList({}, {}, std::string(11, '\xff') + "\x01\x01")).status().IsCorruption());  // overlong
-  EXPECT_TRUE(storage::DecodeRList(RawRList({}, {}, std::string(9, '\xff') + "\x02\x01")).status().IsCorruption());  // > 64 bits
-  const Result<storage::RListRecord> max = storage::DecodeRList(RawRList({}, {}, std::string(9, '\xff') + std::string("\x01\x00", 2)));
+  EXPECT_TRUE(storage::DecodeRList(RawRList({}, {}, std::string("\x05\x80\x80\x04", 4)))
+                  .status()
+                  .IsCorruption());  // point 65536
+  EXPECT_TRUE(storage::DecodeRList(RawRList({}, {}, std::string(11, '\xff') + "\x01\x01"))
+                  .status()
+                  .IsCorruption());  // overlong
+  EXPECT_TRUE(storage::DecodeRList(RawRList({}, {}, std::string(9, '\xff') + "\x02\x01"))
+                  .status()
+                  .IsCorruption());  // > 64 bits
+  const Result<storage::RListRecord> max =
+      storage::DecodeRList(RawRList({}, {}, std::string(9, '\xff') + std::string("\x01\x00", 2)));
   ASSERT_TRUE(max.ok()) << max.status().ToString();
   EXPECT_EQ(max->list.front().first, ~0ull);
 }
@@ -284,7 +292,8 @@ TEST(CodecTest, RListEditsRoundTripApplyAndRefuseWhatDoesNotFit) {
   const RListRecord base{4, {{1, 0}, {2, 0}, {3, 0}, {4, 0}, {5, 0}}};
   RListRecord list = base;
   ASSERT_TRUE(ApplyRListEdit(e, &list).ok());
-  EXPECT_EQ(list.list, (std::vector<std::pair<std::uint64_t, std::uint32_t>>{{1, 0}, {2, 0}, {77, 3}, {1ull << 50, 65535}, {4, 0}}));
+  EXPECT_EQ(list.list, (std::vector<std::pair<std::uint64_t, std::uint32_t>>{
+                           {1, 0}, {2, 0}, {77, 3}, {1ull << 50, 65535}, {4, 0}}));
   EXPECT_EQ(list.generation, 4u);
   RListEdit erase_last{4, 4, 1, {}, 4};
   list = base;
@@ -293,10 +302,10 @@ TEST(CodecTest, RListEditsRoundTripApplyAndRefuseWhatDoesNotFit) {
   EXPECT_EQ(list.list.back().first, 4u);
 
   const RListEdit bad[] = {
-      {5, 0, 0, {}, 5},               // another generation
-      {4, 5, 1, {}, 4},               // erases past the end
-      {4, 4, 0xffffffffu, {}, 0},     // erase count that would wrap in 32 bits
-      {4, 0, 0, {{9, 9}}, 7},         // keeps more than it has
+      {5, 0, 0, {}, 5},            // another generation
+      {4, 5, 1, {}, 4},            // erases past the end
+      {4, 4, 0xffffffffu, {}, 0},  // erase count that would wrap in 32 bits
+      {4, 0, 0, {{9, 9}}, 7},      // keeps more than it has
   };
   for (const RListEdit& b : bad) {
     list = base;
@@ -323,9 +332,10 @@ TEST(CodecTest, RandomDamageNeverCrashes) {
       bytes[static_cast<std::size_t>(rng.UniformInt(0, static_cast<std::int64_t>(bytes.size()) - 1))] ^=
           static_cast<char>(1 << rng.UniformInt(0, 7));
     }
-    if (rng.Uniform() < 0.2) bytes.resize(static_cast<std::size_t>(rng.UniformInt(0, static_cast<std::int64_t>(bytes.size()))));
-    const Status statuses[] = {DecodeMesh(bytes).status(), DecodeGeometry(bytes).status(),
-                               DecodeClass(bytes).status(), DecodeMeta(bytes).status()};
+    if (rng.Uniform() < 0.2)
+      bytes.resize(static_cast<std::size_t>(rng.UniformInt(0, static_cast<std::int64_t>(bytes.size()))));
+    const Status statuses[] = {DecodeMesh(bytes).status(), DecodeGeometry(bytes).status(), DecodeClass(bytes).status(),
+                               DecodeMeta(bytes).status()};
     for (const Status& s : statuses) {
       EXPECT_TRUE(s.ok() || s.IsCorruption() || s.code() == Status::Code::kNotSupported) << s.ToString();
       corrupted += s.IsCorruption() ? 1 : 0;

@@ -10,7 +10,9 @@ using rocksdb::IOOptions;
 using rocksdb::IOStatus;
 using rocksdb::Slice;
 
-IOStatus Injected(FaultKind kind) { return IOStatus::IOError(std::string("injected ") + FaultKindName(kind) + " fault"); }
+IOStatus Injected(FaultKind kind) {
+  return IOStatus::IOError(std::string("injected ") + FaultKindName(kind) + " fault");
+}
 
 class FaultWritable final : public rocksdb::FSWritableFileOwnerWrapper {
  public:

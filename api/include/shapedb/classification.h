@@ -35,8 +35,7 @@ struct Classification {
 
 // Parses .cla text ("PSB 1", counts, classes); every defect is an InvalidArgument naming
 // `source` and the line: unknown parent, duplicate class or model, counts that do not match.
-[[nodiscard]] Result<Classification> ParseClassification(std::string_view text,
-                                                         std::string_view source);
+[[nodiscard]] Result<Classification> ParseClassification(std::string_view text, std::string_view source);
 // Reads and parses a .cla file.
 [[nodiscard]] Result<Classification> ReadClassificationFile(const std::string& path);
 // The .cla text of a classification, which ParseClassification reads back unchanged.

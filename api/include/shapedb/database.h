@@ -36,15 +36,15 @@ struct MeshInfo {
 // A class of the stored classification.
 struct ClassInfo {
   std::string name;
-  std::string parent;               // empty for a top-level class
-  std::uint64_t member_count = 0;   // meshes whose leaf class this is
+  std::string parent;              // empty for a top-level class
+  std::uint64_t member_count = 0;  // meshes whose leaf class this is
 };
 
 // What ImportClassification did.
 struct ClassificationReport {
-  std::uint64_t classified = 0;              // meshes that now have a class
-  std::uint64_t unclassified = 0;            // stored meshes the classification does not name
-  std::vector<std::string> missing_models;   // model ids of the .cla with no stored mesh
+  std::uint64_t classified = 0;             // meshes that now have a class
+  std::uint64_t unclassified = 0;           // stored meshes the classification does not name
+  std::vector<std::string> missing_models;  // model ids of the .cla with no stored mesh
 };
 
 // What ImportCollection did.
@@ -67,8 +67,8 @@ struct StoredDescriptors {
   // Per type (index DescriptorType) and scale, #P by k PCA coordinates; empty until a build
   // has completed.
   std::vector<DescriptorMatrix> compressed[kDescriptorTypeCount];
-  std::uint64_t pca_generation = 0;   // the basis that compressed them; 0 when none
-  Eigen::VectorXf ghsd, d2, shells;   // global descriptors
+  std::uint64_t pca_generation = 0;  // the basis that compressed them; 0 when none
+  Eigen::VectorXf ghsd, d2, shells;  // global descriptors
 };
 
 // One fitted PCA basis.
@@ -91,27 +91,27 @@ struct PcaInfo {
 // What Build did.
 struct BuildReport {
   std::uint64_t pca_generation = 0;
-  bool resumed = false;              // continued an interrupted build instead of refitting
+  bool resumed = false;  // continued an interrupted build instead of refitting
   std::uint64_t meshes_compressed = 0;
   double fit_seconds = 0;
   double compress_seconds = 0;
   std::uint64_t distinction_generation = 0;
   std::uint64_t classified_meshes = 0;
-  double distinction_seconds = 0;    // retrieval lists, scores and RTDs of every descriptor
-  double model_seconds = 0;          // likelihood models, predictions and selections
+  double distinction_seconds = 0;  // retrieval lists, scores and RTDs of every descriptor
+  double model_seconds = 0;        // likelihood models, predictions and selections
   double write_seconds = 0;
 };
 
 // The distinction stored for a mesh, per scale.
 struct ScaleDistinction {
   double scale = 0;
-  std::vector<float> scores;       // per descriptor; NaN when the mesh is unclassified
-  std::vector<float> likelihood;   // log-likelihood under the scale's Gaussian
-  std::vector<float> predicted;    // distinction predicted from likelihood (§7)
-  std::vector<int> selected;       // the mesh's selected features, in order of choice
+  std::vector<float> scores;            // per descriptor; NaN when the mesh is unclassified
+  std::vector<float> likelihood;        // log-likelihood under the scale's Gaussian
+  std::vector<float> predicted;         // distinction predicted from likelihood (§7)
+  std::vector<int> selected;            // the mesh's selected features, in order of choice
   bool selected_by_prediction = false;  // unclassified meshes select by predicted distinction
-  std::vector<int> rtd_ranks;      // 1, 2, 4, ..., n
-  DescriptorMatrix rtd;            // #P by ranks: distance at each rank of each descriptor's list
+  std::vector<int> rtd_ranks;           // 1, 2, 4, ..., n
+  DescriptorMatrix rtd;                 // #P by ranks: distance at each rank of each descriptor's list
 };
 
 struct MeshDistinction {
@@ -120,64 +120,64 @@ struct MeshDistinction {
 };
 
 struct DistinctionInfo {
-  std::uint64_t generation = 0;       // 0: never built
-  bool complete = false;              // current for every mesh (any change clears it)
-  std::string metric;                 // "dcg", ...
-  int truncation = 0;                 // 0: exact over full retrieval lists
+  std::uint64_t generation = 0;  // 0: never built
+  bool complete = false;         // current for every mesh (any change clears it)
+  std::string metric;            // "dcg", ...
+  int truncation = 0;            // 0: exact over full retrieval lists
   std::uint64_t classified_meshes = 0;
-  double seconds = 0;                 // time of the last distinction computation
+  double seconds = 0;                                // time of the last distinction computation
   DescriptorType descriptor = DescriptorType::kHsd;  // what distinction and PDS are computed on
-  bool maintained = false;            // R-truncated lists (R = truncation) kept exact by every
-                                      // insert, remove and reclassification (SPEC 3)
-  double load_seconds = 0;            // maintained: time this process took to rebuild the
-                                      // in-memory cover trees and lists from the store (0: not yet)
+  bool maintained = false;                           // R-truncated lists (R = truncation) kept exact by every
+                                                     // insert, remove and reclassification (SPEC 3)
+  double load_seconds = 0;                           // maintained: time this process took to rebuild the
+                                                     // in-memory cover trees and lists from the store (0: not yet)
 };
 
 // One feature correspondence of a match.
 struct MatchedPair {
   double scale = 0;
-  int query_point = 0;                 // index among the query's sample points
-  int target_point = 0;                // index among the target's sample points
+  int query_point = 0;   // index among the query's sample points
+  int target_point = 0;  // index among the target's sample points
   Eigen::Vector3d query_position = Eigen::Vector3d::Zero();
   Eigen::Vector3d target_position = Eigen::Vector3d::Zero();
-  double cost = 0;                     // of the correspondence alone
+  double cost = 0;  // of the correspondence alone
 };
 
 struct QueryMatch {
   MeshId id = 0;
   std::string name;
   std::string class_name;
-  double cost = 0;                     // of the best match at each scale searched, summed
-  int matched = 0;                     // feature correspondences of those matches, summed (k
-                                       // at each complete scale, fewer where only part matched)
-  int complete_scales = 0;             // scales at which a complete k-feature match was found
+  double cost = 0;          // of the best match at each scale searched, summed
+  int matched = 0;          // feature correspondences of those matches, summed (k
+                            // at each complete scale, fewer where only part matched)
+  int complete_scales = 0;  // scales at which a complete k-feature match was found
   std::vector<MatchedPair> pairs;
 };
 
 struct QueryResult {
-  std::vector<QueryMatch> matches;     // most correspondences matched first, then lowest cost,
-                                       // then lowest id
-  bool stale = false;                  // distinction is older than the last change (run build)
-  std::uint64_t targets = 0;           // meshes searched
-  double seconds = 0;                  // search time, query descriptors given
-  double describe_seconds = 0;         // describing the query (0 for a stored mesh)
+  std::vector<QueryMatch> matches;  // most correspondences matched first, then lowest cost,
+                                    // then lowest id
+  bool stale = false;               // distinction is older than the last change (run build)
+  std::uint64_t targets = 0;        // meshes searched
+  double seconds = 0;               // search time, query descriptors given
+  double describe_seconds = 0;      // describing the query (0 for a stored mesh)
 };
 
 struct ClassVote {
   std::string class_name;
-  double score = 0;                    // share of the rank-weighted votes of the best matches
+  double score = 0;  // share of the rank-weighted votes of the best matches
 };
 
 struct ClassifyResult {
-  std::string class_name;              // the predicted class (of the best match)
-  double score = 0;                    // its share of the votes
-  std::vector<ClassVote> classes;      // the top classes, best first
+  std::string class_name;          // the predicted class (of the best match)
+  double score = 0;                // its share of the votes
+  std::vector<ClassVote> classes;  // the top classes, best first
   QueryResult query;
 };
 
 // Bytes stored for one mesh, per kind of record.
 struct StorageItem {
-  std::string what;     // "geometry", "samples", "raw-hsd", "pca-fsd", ...
+  std::string what;  // "geometry", "samples", "raw-hsd", "pca-fsd", ...
   std::uint64_t bytes = 0;
 };
 
@@ -185,16 +185,15 @@ struct StorageItem {
 struct CheckReport {
   std::uint64_t meshes = 0;
   std::uint64_t classes = 0;
-  std::uint64_t records = 0;           // records decoded, over all column families
-  std::vector<std::string> problems;   // empty when the store is consistent
+  std::uint64_t records = 0;          // records decoded, over all column families
+  std::vector<std::string> problems;  // empty when the store is consistent
 };
 
 class Database {
  public:
   // Opens (or, per options, creates) the database in directory `path`, opening every column
   // family together.
-  [[nodiscard]] static Result<std::unique_ptr<Database>> Open(const std::string& path,
-                                                              const Options& options = {});
+  [[nodiscard]] static Result<std::unique_ptr<Database>> Open(const std::string& path, const Options& options = {});
 
   virtual ~Database() = default;
   Database(const Database&) = delete;
@@ -204,13 +203,11 @@ class Database {
   // in one atomic write; on any failure nothing is stored.
   [[nodiscard]] virtual Result<MeshId> Insert(const Mesh& mesh, const InsertOptions& options) = 0;
   // Reads a mesh file (ReadMeshFile) and inserts it; the name defaults to the file's stem.
-  [[nodiscard]] virtual Result<MeshId> InsertFile(const std::string& path,
-                                                  const InsertOptions& options = {}) = 0;
+  [[nodiscard]] virtual Result<MeshId> InsertFile(const std::string& path, const InsertOptions& options = {}) = 0;
   // Removes a mesh and everything stored for it in one atomic write; NotFound if absent.
   [[nodiscard]] virtual Status Remove(MeshId id, const WriteOptions& options = {}) = 0;
   // Changes a mesh's class (empty to unclassify), creating an unknown class at top level.
-  [[nodiscard]] virtual Status SetClass(MeshId id, std::string_view class_name,
-                                        const WriteOptions& options = {}) = 0;
+  [[nodiscard]] virtual Status SetClass(MeshId id, std::string_view class_name, const WriteOptions& options = {}) = 0;
 
   // The stored record of a mesh; NotFound if absent.
   [[nodiscard]] virtual Result<MeshInfo> Get(MeshId id) const = 0;
@@ -228,13 +225,12 @@ class Database {
 
   // Replaces the stored classification with cla in one atomic write. A model id X names the
   // stored mesh called X or mX; stored meshes it does not name become unclassified.
-  [[nodiscard]] virtual Result<ClassificationReport> ImportClassification(
-      const Classification& cla, const WriteOptions& options = {}) = 0;
+  [[nodiscard]] virtual Result<ClassificationReport> ImportClassification(const Classification& cla,
+                                                                          const WriteOptions& options = {}) = 0;
   // Inserts every model of a .cla from model_dir (the benchmark layout
   // db/<id/100>/m<id>/m<id>.off, or m<id>.off directly inside) with its class, and adds the
   // .cla's classes; each mesh is wholly stored or not at all.
-  [[nodiscard]] virtual Result<ImportReport> ImportCollection(const std::string& cla_path,
-                                                              const std::string& model_dir,
+  [[nodiscard]] virtual Result<ImportReport> ImportCollection(const std::string& cla_path, const std::string& model_dir,
                                                               const ImportOptions& options = {}) = 0;
 
   // Everything stored about a mesh's descriptors, read from one snapshot.
@@ -268,7 +264,8 @@ class Database {
   // one committed state of the database. FailedPrecondition before the first build.
   [[nodiscard]] virtual Result<QueryResult> Query(const Mesh& mesh, const QueryOptions& options = {}) const = 0;
   // Reads a mesh file (ReadMeshFile: bad files are refused with its errors) and queries it.
-  [[nodiscard]] virtual Result<QueryResult> QueryFile(const std::string& path, const QueryOptions& options = {}) const = 0;
+  [[nodiscard]] virtual Result<QueryResult> QueryFile(const std::string& path,
+                                                      const QueryOptions& options = {}) const = 0;
   // Queries with a stored mesh's own features (it is excluded from its results).
   [[nodiscard]] virtual Result<QueryResult> QueryById(MeshId id, const QueryOptions& options = {}) const = 0;
   // Predicts the class of a mesh from its best matches: rank-weighted votes of the top ones.

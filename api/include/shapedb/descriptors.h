@@ -3,8 +3,8 @@
 
 #include <cstdint>
 #include <optional>
-#include <string_view>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <Eigen/Core>
@@ -73,9 +73,9 @@ struct DescribeTiming {
 };
 
 struct ShapeDescription {
-  PointMatrix positions;   // #P by 3 sample points on the surface
-  PointMatrix normals;     // #P by 3 unit normals of the points' triangles (sign arbitrary)
-  double radius = 0;       // R of the mesh
+  PointMatrix positions;     // #P by 3 sample points on the surface
+  PointMatrix normals;       // #P by 3 unit normals of the points' triangles (sign arbitrary)
+  double radius = 0;         // R of the mesh
   double mean_distance = 0;  // RAVG: mean distance of the points to the centre of mass
   Eigen::Vector3d center = Eigen::Vector3d::Zero();
   std::vector<double> scales;
@@ -97,8 +97,7 @@ struct ShapeDescription {
 // Describes regions centred at given surface points instead of sampled ones (positions and
 // normals #P by 3; options.points is ignored). Describe is SampleSurface followed by this.
 [[nodiscard]] Result<ShapeDescription> DescribeAt(const Mesh& mesh, const PointMatrix& positions,
-                                                  const PointMatrix& normals,
-                                                  const DescriptorOptions& options = {});
+                                                  const PointMatrix& normals, const DescriptorOptions& options = {});
 
 // Global descriptors for baselines (§9.7.1), each of unit L2 norm, computed on the mesh
 // normalized to its centre of mass and, for D2 and Shells, scaled to a mean surface
@@ -111,10 +110,10 @@ struct GlobalDescriptors {
 };
 
 struct GlobalDescriptorOptions {
-  std::uint64_t seed = 0;                     // combined with the geometry hash
-  int surface_samples = 32768;                // points for D2 and Shells
-  int d2_pairs = 1 << 20;                     // random point pairs for D2
-  double sigma_voxels = 2.8284271247461903;   // GEDT width for GHSD
+  std::uint64_t seed = 0;                    // combined with the geometry hash
+  int surface_samples = 32768;               // points for D2 and Shells
+  int d2_pairs = 1 << 20;                    // random point pairs for D2
+  double sigma_voxels = 2.8284271247461903;  // GEDT width for GHSD
 };
 
 [[nodiscard]] Result<GlobalDescriptors> DescribeGlobal(const Mesh& mesh, const GlobalDescriptorOptions& options = {});

@@ -86,6 +86,7 @@ struct QueryResult;
 // rank order with cost, framed blue when of `expected_class` and red otherwise (grey when no
 // class is expected).
 [[nodiscard]] Status WriteQueryPage(const std::string& dir, const Mesh& query, const std::string& title,
-                                    const QueryResult& result, const Database& db, const std::string& expected_class = "");
+                                    const QueryResult& result, const Database& db,
+                                    const std::string& expected_class = "");
 
 }  // namespace shapedb

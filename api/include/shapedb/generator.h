@@ -14,10 +14,10 @@
 namespace shapedb {
 
 struct ProceduralOptions {
-  std::uint64_t seed = 42;        // the same seed gives bit-identical shapes on every platform
-  int models_per_class = 8;       // models generated for each leaf class
-  std::int64_t first_id = 1;      // model ids are first_id, first_id + 1, ... in class order
-  bool random_pose = true;        // apply a random rotation, scale and translation per model
+  std::uint64_t seed = 42;    // the same seed gives bit-identical shapes on every platform
+  int models_per_class = 8;   // models generated for each leaf class
+  std::int64_t first_id = 1;  // model ids are first_id, first_id + 1, ... in class order
+  bool random_pose = true;    // apply a random rotation, scale and translation per model
 };
 
 struct ProceduralModel {
@@ -35,15 +35,13 @@ struct ProceduralSet {
 [[nodiscard]] std::vector<std::string> ProceduralClasses();
 
 // One random shape of class_name; NotFound for an unknown class.
-[[nodiscard]] Result<Mesh> GenerateShape(std::string_view class_name, std::uint64_t seed,
-                                         bool random_pose = true);
+[[nodiscard]] Result<Mesh> GenerateShape(std::string_view class_name, std::uint64_t seed, bool random_pose = true);
 
 // models_per_class shapes of every class with their classification.
 [[nodiscard]] ProceduralSet GenerateProceduralSet(const ProceduralOptions& options = {});
 
 // Writes the set in the benchmark's layout, dir/db/<id/100>/m<id>/m<id>.off, plus
 // dir/procedural.cla; returns the classification written.
-[[nodiscard]] Result<Classification> WriteProceduralSet(const std::string& dir,
-                                                        const ProceduralOptions& options = {});
+[[nodiscard]] Result<Classification> WriteProceduralSet(const std::string& dir, const ProceduralOptions& options = {});
 
 }  // namespace shapedb

@@ -24,12 +24,12 @@ struct Mesh {
 // The mesh file formats shapedb reads and writes.
 enum class MeshFormat : unsigned char {
   kUnknown = 0,
-  kOff,         // Geometry Center OFF, ASCII
-  kObj,         // Wavefront OBJ, ASCII
-  kPlyAscii,    // Stanford PLY, ASCII
-  kPlyBinary,   // Stanford PLY, binary (little- or big-endian on read; little-endian on write)
-  kStlAscii,    // STL, ASCII
-  kStlBinary,   // STL, binary
+  kOff,        // Geometry Center OFF, ASCII
+  kObj,        // Wavefront OBJ, ASCII
+  kPlyAscii,   // Stanford PLY, ASCII
+  kPlyBinary,  // Stanford PLY, binary (little- or big-endian on read; little-endian on write)
+  kStlAscii,   // STL, ASCII
+  kStlBinary,  // STL, binary
 };
 
 // A short lowercase name of format: "off", "obj", "ply-ascii", ...
@@ -61,18 +61,15 @@ struct ReadMeshOptions {
 
 // Reads an OFF, OBJ, PLY or STL file into a triangle mesh: polygons are fan-triangulated,
 // degenerate triangles dropped and counted; any defect is an InvalidArgument naming file and line.
-[[nodiscard]] Result<ImportedMesh> ReadMeshFile(const std::string& path,
-                                                const ReadMeshOptions& options = {});
+[[nodiscard]] Result<ImportedMesh> ReadMeshFile(const std::string& path, const ReadMeshOptions& options = {});
 
 // Parses an in-memory file image exactly as ReadMeshFile would; `source` names it in errors.
-[[nodiscard]] Result<ImportedMesh> ParseMesh(std::string_view bytes, std::string_view source,
-                                             MeshFormat format,
+[[nodiscard]] Result<ImportedMesh> ParseMesh(std::string_view bytes, std::string_view source, MeshFormat format,
                                              const ReadMeshOptions& options = {});
 
 // Writes mesh to path in format (kUnknown picks it from the extension: .off .obj .ply .stl,
 // PLY and STL binary); coordinates are written with full double precision in ASCII formats.
-[[nodiscard]] Status WriteMeshFile(const std::string& path, const Mesh& mesh,
-                                   MeshFormat format = MeshFormat::kUnknown);
+[[nodiscard]] Status WriteMeshFile(const std::string& path, const Mesh& mesh, MeshFormat format = MeshFormat::kUnknown);
 
 // Checks that mesh is usable (finite coordinates, indices in range, positive area) and drops
 // degenerate triangles from it; returns how many were dropped; errors name `source`.
@@ -80,9 +77,9 @@ struct ReadMeshOptions {
 
 // Normalization statistics of a mesh surface (SPEC 1.2).
 struct MeshStats {
-  double area = 0;                             // total surface area
+  double area = 0;                                   // total surface area
   Eigen::Vector3d center = Eigen::Vector3d::Zero();  // area-weighted centre of mass of the surface
-  double radius = 0;                           // R: largest distance from center to the surface
+  double radius = 0;                                 // R: largest distance from center to the surface
   // 3 by 3 matrix whose columns are the principal axes (unit length, right-handed), in order
   // of decreasing variance of the surface about center.
   Eigen::Matrix3d axes = Eigen::Matrix3d::Identity();

@@ -94,19 +94,19 @@ struct BuildOptions {
 // How a query is matched (priority-driven search, SPEC 2). Defaults are the base
 // configuration of §5.2 (with the measured max_rank and feature count of this database).
 struct QueryOptions {
-  int top = 10;                  // best matches to return (every target is searched, so that
-                                 // the order of these is exact)
-  int k = 3;                     // feature correspondences per complete match
-  std::vector<double> scales;    // scales to match at, costs summed; empty: all of the database's
-  bool fast = false;             // match only the query's most distinctive features by predicted
-                                 // distinction (§7) instead of all of them
-  int fast_features = 16;        // query features per scale in fast mode
-  bool use_rank = true;          // rank cost C_rank (false: L2 descriptor distance)
-  bool distinct = true;          // targets reduced to their selected features (false: all points)
-  double max_rank = 256;         // threshold on C_rank (0: none)
+  int top = 10;                // best matches to return (every target is searched, so that
+                               // the order of these is exact)
+  int k = 3;                   // feature correspondences per complete match
+  std::vector<double> scales;  // scales to match at, costs summed; empty: all of the database's
+  bool fast = false;           // match only the query's most distinctive features by predicted
+                               // distinction (§7) instead of all of them
+  int fast_features = 16;      // query features per scale in fast mode
+  bool use_rank = true;        // rank cost C_rank (false: L2 descriptor distance)
+  bool distinct = true;        // targets reduced to their selected features (false: all points)
+  double max_rank = 256;       // threshold on C_rank (0: none)
   double alpha_rank = 0.01, gamma_rank = 4;
   double max_radius = 0.25, max_normal = 0.25, max_length = 0.25, max_orientation = 0.25;
-  double min_length = 0.3;       // x RAVG between features of one object
+  double min_length = 0.3;  // x RAVG between features of one object
 };
 
 }  // namespace shapedb

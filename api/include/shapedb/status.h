@@ -42,9 +42,7 @@ class [[nodiscard]] Status {
   static Status IOError(std::string_view msg) { return Status(Code::kIOError, msg); }
   static Status AlreadyExists(std::string_view msg) { return Status(Code::kAlreadyExists, msg); }
   static Status Cancelled(std::string_view msg) { return Status(Code::kCancelled, msg); }
-  static Status FailedPrecondition(std::string_view msg) {
-    return Status(Code::kFailedPrecondition, msg);
-  }
+  static Status FailedPrecondition(std::string_view msg) { return Status(Code::kFailedPrecondition, msg); }
   static Status NotSupported(std::string_view msg) { return Status(Code::kNotSupported, msg); }
   static Status Internal(std::string_view msg) { return Status(Code::kInternal, msg); }
 
@@ -91,10 +89,19 @@ class [[nodiscard]] Result {
   [[nodiscard]] Status status() const { return ok() ? Status::OK() : std::get<Status>(v_); }
 
   // The value; calling these on a failed result is a programming error (asserts).
-  [[nodiscard]] T& value() & { assert(ok()); return std::get<T>(v_); }
-  [[nodiscard]] const T& value() const& { assert(ok()); return std::get<T>(v_); }
+  [[nodiscard]] T& value() & {
+    assert(ok());
+    return std::get<T>(v_);
+  }
+  [[nodiscard]] const T& value() const& {
+    assert(ok());
+    return std::get<T>(v_);
+  }
   // Taken by value from a temporary, so `for (auto& x : db->List().value())` cannot dangle.
-  [[nodiscard]] T value() && { assert(ok()); return std::get<T>(std::move(v_)); }
+  [[nodiscard]] T value() && {
+    assert(ok());
+    return std::get<T>(std::move(v_));
+  }
   T& operator*() & { return value(); }
   const T& operator*() const& { return value(); }
   T* operator->() { return &value(); }
@@ -110,8 +117,7 @@ class [[nodiscard]] Result {
 #define SHAPEDB_CONCAT_(a, b) SHAPEDB_CONCAT_INNER_(a, b)
 
 // Propagates a non-OK Status from an expression to the caller.
-#define SHAPEDB_RETURN_IF_ERROR(expr) \
-  SHAPEDB_RETURN_IF_ERROR_IMPL_(SHAPEDB_CONCAT_(_shapedb_st, __COUNTER__), expr)
+#define SHAPEDB_RETURN_IF_ERROR(expr) SHAPEDB_RETURN_IF_ERROR_IMPL_(SHAPEDB_CONCAT_(_shapedb_st, __COUNTER__), expr)
 #define SHAPEDB_RETURN_IF_ERROR_IMPL_(tmp, expr) \
   do {                                           \
     ::shapedb::Status tmp = (expr);              \

@@ -60,10 +60,13 @@ INSTANTIATE_TEST_SUITE_P(
     ::testing::Values(
         BadCla{"magic", "PSX 1\n0 0\n", "bad.cla:1: not a .cla file"},
         BadCla{"version", "PSB 2\n0 0\n", "bad.cla:1: format version is 2"},
-        BadCla{"unknown_parent", "PSB 1\n1 1\nbiplane airplane 1\n5\n", "bad.cla:3: class 'biplane' has parent 'airplane', which is not defined before it"},
+        BadCla{"unknown_parent", "PSB 1\n1 1\nbiplane airplane 1\n5\n",
+               "bad.cla:3: class 'biplane' has parent 'airplane', which is not defined before it"},
         BadCla{"duplicate_class", "PSB 1\n2 0\na 0 0\na 0 0\n", "bad.cla:4: duplicate class 'a'"},
-        BadCla{"duplicate_model", "PSB 1\n2 2\na 0 1\n5\nb 0 1\n5\n", "bad.cla:6: model 5 is listed in more than one class"},
-        BadCla{"model_count_too_big", "PSB 1\n1 1\na 0 2\n5\n6\n", "bad.cla:3: model count of class 'a' is 2, out of range [0, 1]"},
+        BadCla{"duplicate_model", "PSB 1\n2 2\na 0 1\n5\nb 0 1\n5\n",
+               "bad.cla:6: model 5 is listed in more than one class"},
+        BadCla{"model_count_too_big", "PSB 1\n1 1\na 0 2\n5\n6\n",
+               "bad.cla:3: model count of class 'a' is 2, out of range [0, 1]"},
         BadCla{"too_few_models", "PSB 1\n1 3\na 0 2\n5\n6\n", "declares 3 models but the classes list 2"},
         BadCla{"truncated", "PSB 1\n2 1\nalpha 0 1\n5\n\n", "bad.cla:6: unexpected end of file: expected class 2 of 2"},
         BadCla{"trailing", "PSB 1\n1 1\na 0 1\n5\nextra\n", "bad.cla:5: unexpected data after the 1 classes"},
@@ -72,7 +75,10 @@ INSTANTIATE_TEST_SUITE_P(
         BadCla{"absurd", "PSB 1\n99999999 99999999\n", "more than the file can hold"},
         // Regressions found by the .cla fuzzer: ids with control characters (a NUL there made
         // format-then-parse differ) are refused.
-        BadCla{"control_in_model_id", "PSB 1\n1 1\na 0 1\n\x01" "1\n", "bad.cla:4: model id in class 'a' contains a control character"},
+        BadCla{"control_in_model_id",
+               "PSB 1\n1 1\na 0 1\n\x01"
+               "1\n",
+               "bad.cla:4: model id in class 'a' contains a control character"},
         BadCla{"control_in_class", "PSB 1\n1 0\na\x7f 0 0\n", "class name contains a control character"}),
     [](const auto& param_info) { return std::string(param_info.param.name); });
 

@@ -3,8 +3,8 @@
 #include <cmath>
 #include <utility>
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 
 #include "engine/common/random.h"
 #include "engine/descriptors/region_descriptors.h"
@@ -23,7 +23,8 @@ DescriptorOptions Small() {
 
 Mesh Transformed(const Mesh& m, const Eigen::Matrix3d& rot, double scale, const Eigen::Vector3d& shift) {
   Mesh out = m;
-  for (Eigen::Index i = 0; i < m.V.rows(); ++i) out.V.row(i) = (scale * rot * m.V.row(i).transpose() + shift).transpose();
+  for (Eigen::Index i = 0; i < m.V.rows(); ++i)
+    out.V.row(i) = (scale * rot * m.V.row(i).transpose() + shift).transpose();
   return out;
 }
 
@@ -34,15 +35,14 @@ std::pair<Eigen::Matrix3d, Eigen::Vector3d> RandomRigidMotion(engine::Rng& rng) 
   return {q.toRotationMatrix(), Eigen::Vector3d(rng.Uniform(-3, 3), rng.Uniform(-3, 3), rng.Uniform(-3, 3))};
 }
 
-PointMatrix TransformPoints(const PointMatrix& p, const Eigen::Matrix3d& rot, double scale, const Eigen::Vector3d& shift) {
+PointMatrix TransformPoints(const PointMatrix& p, const Eigen::Matrix3d& rot, double scale,
+                            const Eigen::Vector3d& shift) {
   PointMatrix out = p;
   for (Eigen::Index i = 0; i < p.rows(); ++i) out.row(i) = (scale * rot * p.row(i).transpose() + shift).transpose();
   return out;
 }
 
-double MeanRowDistance(const DescriptorMatrix& a, const DescriptorMatrix& b) {
-  return (a - b).rowwise().norm().mean();
-}
+double MeanRowDistance(const DescriptorMatrix& a, const DescriptorMatrix& b) { return (a - b).rowwise().norm().mean(); }
 
 // Mean distance from each row of a to every row of b.
 double MeanCrossDistance(const DescriptorMatrix& a, const DescriptorMatrix& b) {
@@ -68,7 +68,8 @@ TEST(DescriptorsTest, ShapesAndNestedTypes) {
         // SD is the l = 0 column of HSD; each FSD degree block has the HSD value as norm.
         EXPECT_NEAR(d->sd[k](r, s), d->hsd[k](r, s * 16), 1e-7);
         for (int l = 0; l < 16; ++l) {
-          EXPECT_NEAR(d->fsd[k].row(r).segment(s * 136 + l * (l + 1) / 2, l + 1).norm(), d->hsd[k](r, s * 16 + l), 1e-5);
+          EXPECT_NEAR(d->fsd[k].row(r).segment(s * 136 + l * (l + 1) / 2, l + 1).norm(), d->hsd[k](r, s * 16 + l),
+                      1e-5);
         }
       }
       EXPECT_GE(d->hsd[k].row(r).minCoeff(), 0.0f);
@@ -104,8 +105,9 @@ TEST(DescriptorsTest, RotationAndTranslationInvariant) {
     const auto [rot, shift] = RandomRigidMotion(rng);
     const ShapeDescription d = Describe(m, Small()).value();
     const Mesh moved = Transformed(m, rot, 1.0, shift);
-    const ShapeDescription dm =
-        DescribeAt(moved, TransformPoints(d.positions, rot, 1.0, shift), TransformPoints(d.normals, rot, 1.0, Eigen::Vector3d::Zero()), Small()).value();
+    const ShapeDescription dm = DescribeAt(moved, TransformPoints(d.positions, rot, 1.0, shift),
+                                           TransformPoints(d.normals, rot, 1.0, Eigen::Vector3d::Zero()), Small())
+                                    .value();
     const ShapeDescription dother = Describe(other, Small()).value();
     for (std::size_t k = 0; k < 4; ++k) {
       for (DescriptorType t : {DescriptorType::kSd, DescriptorType::kHsd}) {
@@ -133,8 +135,9 @@ TEST(DescriptorsTest, FsdOnPrincipalAxesIsRotationInvariant) {
       DescriptorOptions o = Small();
       o.frame = frame;
       const ShapeDescription d = Describe(m, o).value();
-      const ShapeDescription dm =
-          DescribeAt(moved, TransformPoints(d.positions, rot, 1.0, shift), TransformPoints(d.normals, rot, 1.0, Eigen::Vector3d::Zero()), o).value();
+      const ShapeDescription dm = DescribeAt(moved, TransformPoints(d.positions, rot, 1.0, shift),
+                                             TransformPoints(d.normals, rot, 1.0, Eigen::Vector3d::Zero()), o)
+                                      .value();
       const ShapeDescription dother = Describe(other, o).value();
       for (std::size_t k = 0; k < 4; ++k) {
         const double same = MeanRowDistance(d.fsd[k], dm.fsd[k]);
@@ -157,7 +160,9 @@ TEST(DescriptorsTest, ScaleInvariantAfterNormalization) {
   const Eigen::Vector3d shift(10, -2, 0.5);
   const double scale = 3.7;
   const Mesh big = Transformed(m, Eigen::Matrix3d::Identity(), scale, shift);
-  const ShapeDescription db = DescribeAt(big, TransformPoints(d.positions, Eigen::Matrix3d::Identity(), scale, shift), d.normals, Small()).value();
+  const ShapeDescription db =
+      DescribeAt(big, TransformPoints(d.positions, Eigen::Matrix3d::Identity(), scale, shift), d.normals, Small())
+          .value();
   EXPECT_NEAR(db.radius, scale * d.radius, 1e-9 * db.radius);
   EXPECT_NEAR(db.mean_distance, scale * d.mean_distance, 1e-9 * db.radius);
   for (std::size_t k = 0; k < 4; ++k) {
@@ -202,7 +207,8 @@ TEST(GlobalDescriptorsTest, UnitNormInvariantToRotationScaleAndTranslation) {
   const Eigen::Matrix3d rot = Eigen::AngleAxisd(1.1, Eigen::Vector3d(0.3, -1, 2).normalized()).toRotationMatrix();
   const Mesh moved = Transformed(m, rot, 2.5, Eigen::Vector3d(4, 4, -4));
   const Mesh other = GenerateShape("lamp", 3, false).value();
-  const GlobalDescriptors a = DescribeGlobal(m).value(), b = DescribeGlobal(moved).value(), c = DescribeGlobal(other).value();
+  const GlobalDescriptors a = DescribeGlobal(m).value(), b = DescribeGlobal(moved).value(),
+                          c = DescribeGlobal(other).value();
   EXPECT_EQ(a.ghsd.size(), 512);
   EXPECT_EQ(a.d2.size(), 64);
   EXPECT_EQ(a.shells.size(), 64);

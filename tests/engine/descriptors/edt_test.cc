@@ -18,7 +18,8 @@ std::vector<float> RandomSites(Rng& rng, std::size_t n, double density) {
 TEST(EdtTest, ExactAgainstBruteForceOnRandomGrids) {
   Rng rng(11);
   for (int trial = 0; trial < 40; ++trial) {
-    const std::size_t nx = static_cast<std::size_t>(rng.UniformInt(1, 13)), ny = static_cast<std::size_t>(rng.UniformInt(1, 11)),
+    const std::size_t nx = static_cast<std::size_t>(rng.UniformInt(1, 13)),
+                      ny = static_cast<std::size_t>(rng.UniformInt(1, 11)),
                       nz = static_cast<std::size_t>(rng.UniformInt(1, 9));
     const double density = trial % 4 == 0 ? 0.002 : rng.Uniform(0.01, 0.3);
     std::vector<float> grid = RandomSites(rng, nx * ny * nz, density);
@@ -38,7 +39,8 @@ TEST(EdtTest, NoSitesStaysInfiniteAndOneSiteGivesSquaredDistances) {
   for (int z = 0; z < 9; ++z) {
     for (int y = 0; y < 9; ++y) {
       for (int x = 0; x < 9; ++x) {
-        EXPECT_EQ(one[static_cast<std::size_t>((z * 9 + y) * 9 + x)], static_cast<float>((x - 4) * (x - 4) + (y - 4) * (y - 4) + (z - 4) * (z - 4)));
+        EXPECT_EQ(one[static_cast<std::size_t>((z * 9 + y) * 9 + x)],
+                  static_cast<float>((x - 4) * (x - 4) + (y - 4) * (y - 4) + (z - 4) * (z - 4)));
       }
     }
   }
@@ -51,7 +53,10 @@ TEST(EdtTest, OneDimensionalTransformOfASampledFunction) {
   for (std::size_t i = 0; i < f.size(); ++i) {
     float best = kEdtInfinity;
     for (std::size_t j = 0; j < f.size(); ++j) {
-      if (f[j] < kEdtInfinity) best = std::min(best, static_cast<float>((static_cast<double>(i) - static_cast<double>(j)) * (static_cast<double>(i) - static_cast<double>(j))) + f[j]);
+      if (f[j] < kEdtInfinity)
+        best = std::min(best, static_cast<float>((static_cast<double>(i) - static_cast<double>(j)) *
+                                                 (static_cast<double>(i) - static_cast<double>(j))) +
+                                  f[j]);
     }
     expected[i] = best;
   }

@@ -1,7 +1,7 @@
 #include "engine/descriptors/pca.h"
 
-#include <Eigen/QR>
 #include <gtest/gtest.h>
+#include <Eigen/QR>
 
 #include "engine/common/random.h"
 
@@ -15,7 +15,8 @@ RowMatrixXf LowRankData(int n, int d, int r, std::uint64_t seed, RowMatrixXf* di
   for (int j = 0; j < r; ++j) {
     for (int i = 0; i < d; ++i) basis(i, j) = rng.Normal();
   }
-  const Eigen::MatrixXd q = Eigen::HouseholderQR<Eigen::MatrixXd>(basis).householderQ() * Eigen::MatrixXd::Identity(d, r);
+  const Eigen::MatrixXd q =
+      Eigen::HouseholderQR<Eigen::MatrixXd>(basis).householderQ() * Eigen::MatrixXd::Identity(d, r);
   *directions = q.transpose().cast<float>();
   // Coefficients made exactly uncorrelated in the sample (centred, orthogonal columns), so
   // the sample covariance has the true directions as eigenvectors, up to the small noise.
@@ -24,7 +25,8 @@ RowMatrixXf LowRankData(int n, int d, int r, std::uint64_t seed, RowMatrixXf* di
     for (int j = 0; j < r; ++j) coef(s, j) = rng.Normal();
   }
   coef.rowwise() -= coef.colwise().mean();
-  const Eigen::MatrixXd cq = Eigen::HouseholderQR<Eigen::MatrixXd>(coef).householderQ() * Eigen::MatrixXd::Identity(n, r);
+  const Eigen::MatrixXd cq =
+      Eigen::HouseholderQR<Eigen::MatrixXd>(coef).householderQ() * Eigen::MatrixXd::Identity(n, r);
   RowMatrixXf x(n, d);
   for (int s = 0; s < n; ++s) {
     Eigen::VectorXd v = Eigen::VectorXd::Constant(d, 0.3);  // a mean offset

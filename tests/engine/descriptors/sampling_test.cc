@@ -2,8 +2,8 @@
 
 #include <cmath>
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 
 #include "tests/test_util.h"
 
@@ -57,7 +57,9 @@ TEST(SamplingTest, AreaUniformByChiSquare) {
   const int n = 37, seeds = 400;
   // Cells: each triangle split in two by the line u = v in barycentric terms (equal halves).
   std::vector<double> observed(10, 0), expected(10, 0);
-  for (int t = 0; t < 5; ++t) expected[static_cast<std::size_t>(2 * t)] = expected[static_cast<std::size_t>(2 * t + 1)] = 0.5 * TriangleArea(m, t) / total * n * seeds;
+  for (int t = 0; t < 5; ++t)
+    expected[static_cast<std::size_t>(2 * t)] = expected[static_cast<std::size_t>(2 * t + 1)] =
+        0.5 * TriangleArea(m, t) / total * n * seeds;
   for (int seed = 0; seed < seeds; ++seed) {
     const SurfaceSamples s = SampleSurface(m, n, static_cast<std::uint64_t>(seed));
     for (int i = 0; i < n; ++i) {

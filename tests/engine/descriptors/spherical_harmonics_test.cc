@@ -27,7 +27,8 @@ TEST(SphericalHarmonicsTest, RecoversEverySingleHarmonic) {
       for (int part = 0; part < (m == 0 ? 1 : 2); ++part) {
         // f = P_lm(cos t) cos(m p) (or sin): a_lm = 1 for m = 0, 1/2 (or -i/2) for m > 0.
         const RowMatrixXf s = Sample(sht, [&](double t, double p) {
-          return SphericalHarmonicTransform::NormalizedLegendre(l, m, std::cos(t)) * (part == 0 ? std::cos(m * p) : std::sin(m * p));
+          return SphericalHarmonicTransform::NormalizedLegendre(l, m, std::cos(t)) *
+                 (part == 0 ? std::cos(m * p) : std::sin(m * p));
         });
         RowMatrixXf re, im;
         sht.Forward(s, &re, &im);
@@ -36,12 +37,17 @@ TEST(SphericalHarmonicsTest, RecoversEverySingleHarmonic) {
             const int k = PackedIndex(l2, m2);
             double want_re = 0, want_im = 0;
             if (l2 == l && m2 == m) {
-              if (m == 0) want_re = 1;
-              else if (part == 0) want_re = 0.5;
-              else want_im = -0.5;
+              if (m == 0)
+                want_re = 1;
+              else if (part == 0)
+                want_re = 0.5;
+              else
+                want_im = -0.5;
             }
-            ASSERT_NEAR(re(0, k), want_re, 2e-5) << "l=" << l << " m=" << m << " part " << part << " at l2=" << l2 << " m2=" << m2;
-            ASSERT_NEAR(im(0, k), want_im, 2e-5) << "l=" << l << " m=" << m << " part " << part << " at l2=" << l2 << " m2=" << m2;
+            ASSERT_NEAR(re(0, k), want_re, 2e-5)
+                << "l=" << l << " m=" << m << " part " << part << " at l2=" << l2 << " m2=" << m2;
+            ASSERT_NEAR(im(0, k), want_im, 2e-5)
+                << "l=" << l << " m=" << m << " part " << part << " at l2=" << l2 << " m2=" << m2;
           }
         }
       }

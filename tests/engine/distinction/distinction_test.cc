@@ -94,7 +94,7 @@ TEST(RtdTest, RanksAndMonotoneInterpolation) {
   const RankToDifference rtd = RankToDifference::FromSorted(sorted.data(), 20);
   EXPECT_EQ(rtd.distances().size(), rtd.ranks().size());
   EXPECT_DOUBLE_EQ(rtd.Rank(0.0), 0.0);
-  EXPECT_NEAR(rtd.Rank(0.1), 1.0, 1e-6);   // the best match's distance is rank 1
+  EXPECT_NEAR(rtd.Rank(0.1), 1.0, 1e-6);  // the best match's distance is rank 1
   EXPECT_NEAR(rtd.Rank(0.05), 0.5, 1e-6);
   EXPECT_NEAR(rtd.Rank(0.4), 4.0, 1e-5);
   EXPECT_NEAR(rtd.Rank(0.6), 6.0, 1e-5);   // linear between ranks 4 and 8
@@ -123,9 +123,10 @@ TEST(RtdTest, PrefixOfALongerListExtrapolatesAPowerLawTail) {
     EXPECT_EQ(closed.tail_exponent(), 0.0);
     EXPECT_NEAR(open.tail_exponent(), m, 1e-3 * m);
     EXPECT_DOUBLE_EQ(closed.Rank(sorted[n - 1]), L);  // no tail: saturates at L
-    for (int t : {2 * L, 4 * L, 600}) EXPECT_NEAR(open.Rank(sorted[static_cast<std::size_t>(t - 1)]), t, 1e-2 * t) << L << " " << t;
-    EXPECT_DOUBLE_EQ(open.Rank(100.0), n);             // capped at the whole list's length
-    EXPECT_NEAR(open.Rank(prefix.back()), L, 1e-9);    // continuous at the last stored rank
+    for (int t : {2 * L, 4 * L, 600})
+      EXPECT_NEAR(open.Rank(sorted[static_cast<std::size_t>(t - 1)]), t, 1e-2 * t) << L << " " << t;
+    EXPECT_DOUBLE_EQ(open.Rank(100.0), n);           // capped at the whole list's length
+    EXPECT_NEAR(open.Rank(prefix.back()), L, 1e-9);  // continuous at the last stored rank
     double last = -1;
     for (double d = 0; d < 2.0; d += 0.001) {
       const double r = open.Rank(d);
@@ -165,7 +166,8 @@ TEST(BatchDistinctionTest, MatrixProductDistancesEqualANaiveLoop) {
         continue;
       }
       float best = INFINITY;
-      for (int r = s.first_row[m]; r < s.first_row[m + 1]; ++r) best = std::min(best, (s.features.row(q) - s.features.row(r)).norm());
+      for (int r = s.first_row[m]; r < s.first_row[m + 1]; ++r)
+        best = std::min(best, (s.features.row(q) - s.features.row(r)).norm());
       EXPECT_NEAR(d(q, m), best, 1e-5f * (1 + best));  // exact even for a descriptor's own mesh (0)
     }
   }
@@ -177,7 +179,8 @@ TEST(BatchDistinctionTest, ScoresMatchABruteForceRetrievalList) {
   const BatchDistinction b = ComputeBatchDistinction(s, {.query_block = 5, .target_block = 9}).value();
   EXPECT_EQ(b.other_meshes, 12);
   std::vector<int> class_size(4, 0);
-  for (int c : s.class_of_mesh) if (c >= 0) ++class_size[static_cast<std::size_t>(c)];
+  for (int c : s.class_of_mesh)
+    if (c >= 0) ++class_size[static_cast<std::size_t>(c)];
   for (Eigen::Index r = 0; r < s.features.rows(); ++r) {
     const int own = static_cast<int>(r / 4);
     if (own == 3) {
@@ -188,15 +191,20 @@ TEST(BatchDistinctionTest, ScoresMatchABruteForceRetrievalList) {
     for (int m = 0; m < 14; ++m) {
       if (m == own || m == 3) continue;
       float best = INFINITY;
-      for (int k = s.first_row[m]; k < s.first_row[m + 1]; ++k) best = std::min(best, (s.features.row(r) - s.features.row(k)).norm());
+      for (int k = s.first_row[m]; k < s.first_row[m + 1]; ++k)
+        best = std::min(best, (s.features.row(r) - s.features.row(k)).norm());
       list.emplace_back(best, m);
     }
     std::sort(list.begin(), list.end());
     std::vector<int> ranks;
     for (std::size_t i = 0; i < list.size(); ++i) {
-      if (s.class_of_mesh[static_cast<std::size_t>(list[i].second)] == s.class_of_mesh[static_cast<std::size_t>(own)]) ranks.push_back(static_cast<int>(i) + 1);
+      if (s.class_of_mesh[static_cast<std::size_t>(list[i].second)] == s.class_of_mesh[static_cast<std::size_t>(own)])
+        ranks.push_back(static_cast<int>(i) + 1);
     }
-    EXPECT_NEAR(b.score[static_cast<std::size_t>(r)], ScoreRanks(DistinctionMetric::kDcg, ranks, class_size[static_cast<std::size_t>(s.class_of_mesh[static_cast<std::size_t>(own)])]), 1e-5);
+    EXPECT_NEAR(b.score[static_cast<std::size_t>(r)],
+                ScoreRanks(DistinctionMetric::kDcg, ranks,
+                           class_size[static_cast<std::size_t>(s.class_of_mesh[static_cast<std::size_t>(own)])]),
+                1e-5);
     const std::vector<float>& rtd = b.rtd[static_cast<std::size_t>(r)];
     ASSERT_EQ(rtd.size(), b.rtd_ranks.size());
     for (std::size_t k = 0; k < rtd.size(); ++k) {
@@ -219,7 +227,8 @@ TEST(BatchDistinctionTest, SeparatedClassesAreFullyDistinctive) {
   }
   const BatchDistinction b = ComputeBatchDistinction(s, {}).value();
   for (float v : b.score) EXPECT_NEAR(v, 1.0f, 1e-6);
-  EXPECT_TRUE(ComputeBatchDistinction(RandomSet(1, 3, 2, 1, 1), {}).status().code() == Status::Code::kFailedPrecondition);
+  EXPECT_TRUE(ComputeBatchDistinction(RandomSet(1, 3, 2, 1, 1), {}).status().code() ==
+              Status::Code::kFailedPrecondition);
 }
 
 TEST(SelectionTest, RespectsMinlengthAndPriority) {
@@ -240,7 +249,9 @@ TEST(SelectionTest, RespectsMinlengthAndPriority) {
   for (int i = 0; i < 200; ++i) {
     if (std::find(kept.begin(), kept.end(), i) != kept.end()) continue;
     bool covered = false;
-    for (int k : kept) covered |= (p.row(i) - p.row(k)).norm() < 0.3 && prio[static_cast<std::size_t>(k)] >= prio[static_cast<std::size_t>(i)];
+    for (int k : kept)
+      covered |=
+          (p.row(i) - p.row(k)).norm() < 0.3 && prio[static_cast<std::size_t>(k)] >= prio[static_cast<std::size_t>(i)];
     EXPECT_TRUE(covered) << i;
   }
   EXPECT_EQ(SelectSpread(p, prio, 0.3, 2).size(), 2u);

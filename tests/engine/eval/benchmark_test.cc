@@ -14,9 +14,10 @@ TEST(ScoreRankedListTest, HandComputedList) {
   std::vector<char> rel = {1, 0, 1, 0, 0, 1, 0, 0, 0, 0};
   const RetrievalScores s = ScoreRankedList(rel, 4);
   EXPECT_DOUBLE_EQ(s.nearest_neighbor, 1.0);
-  EXPECT_DOUBLE_EQ(s.first_tier, 2.0 / 3.0);   // ranks 1..3 hold 2 hits
-  EXPECT_DOUBLE_EQ(s.second_tier, 1.0);        // ranks 1..6 hold all 3 hits
-  const double dcg = (1.0 + 1.0 / std::log2(3.0) + 1.0 / std::log2(6.0)) / (1.0 + 1.0 / std::log2(2.0) + 1.0 / std::log2(3.0));
+  EXPECT_DOUBLE_EQ(s.first_tier, 2.0 / 3.0);  // ranks 1..3 hold 2 hits
+  EXPECT_DOUBLE_EQ(s.second_tier, 1.0);       // ranks 1..6 hold all 3 hits
+  const double dcg =
+      (1.0 + 1.0 / std::log2(3.0) + 1.0 / std::log2(6.0)) / (1.0 + 1.0 / std::log2(2.0) + 1.0 / std::log2(3.0));
   EXPECT_DOUBLE_EQ(s.dcg, dcg);
   const double p = 3.0 / 32, r = 1.0;
   EXPECT_DOUBLE_EQ(s.e_measure, 2.0 / (1 / p + 1 / r));
@@ -38,7 +39,7 @@ Classification ThreeClasses() {
   Classification c;
   c.classes.push_back({"a", "", {"1", "2", "3"}});
   c.classes.push_back({"b", "", {"4", "5", "6", "7"}});
-  c.classes.push_back({"tiny", "", {"8", "9"}});   // 2 members: never a query
+  c.classes.push_back({"tiny", "", {"8", "9"}});        // 2 members: never a query
   c.classes.push_back({"-1", "", {"10", "11", "12"}});  // ignored as queries
   return c;
 }
@@ -51,7 +52,8 @@ TEST(EvaluateDistanceMatrixTest, PerfectMatrixScoresOne) {
   std::vector<float> m(static_cast<std::size_t>(n * n));
   for (int i = 0; i < n; ++i) {
     for (int j = 0; j < n; ++j) {
-      m[static_cast<std::size_t>(i * n + j)] = cls.at(order[static_cast<std::size_t>(i)]) == cls.at(order[static_cast<std::size_t>(j)]) ? 0.1f : 1.0f;
+      m[static_cast<std::size_t>(i * n + j)] =
+          cls.at(order[static_cast<std::size_t>(i)]) == cls.at(order[static_cast<std::size_t>(j)]) ? 0.1f : 1.0f;
     }
   }
   Result<BenchmarkResult> r = EvaluateDistanceMatrix(m, cla);

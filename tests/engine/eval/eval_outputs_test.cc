@@ -26,7 +26,8 @@ std::vector<float> SmallMatrix() {
   const int cls[7] = {0, 0, 0, 1, 1, 1, 1};
   for (int i = 0; i < n; ++i) {
     for (int j = 0; j < n; ++j) {
-      float d = cls[i] == cls[j] ? 1.0f + 0.1f * static_cast<float>(std::abs(i - j)) : 3.0f + 0.05f * static_cast<float>(i + j);
+      float d = cls[i] == cls[j] ? 1.0f + 0.1f * static_cast<float>(std::abs(i - j))
+                                 : 3.0f + 0.05f * static_cast<float>(i + j);
       if ((i == 2 && j >= 3) || (j == 2 && i >= 3)) d = 0.5f + 0.01f * static_cast<float>(i + j);
       m[static_cast<std::size_t>(i * n + j)] = i == j ? 0.0f : d;
     }
@@ -68,7 +69,8 @@ TEST(PrecisionRecallTest, PerfectAndKnownCurves) {
   // see only ties, broken by index, so their hits are at ranks 3, 4, 5, 6.
   EXPECT_EQ(c.recall, (std::vector<double>{0.25, 0.5, 0.75, 1.0}));
   const double others[4] = {1.0 / 3, 2.0 / 4, 3.0 / 5, 4.0 / 6};
-  for (int l = 0; l < 4; ++l) EXPECT_NEAR(c.precision[static_cast<std::size_t>(l)], (4 * others[l] + 1) / 5, 1e-12) << l;
+  for (int l = 0; l < 4; ++l)
+    EXPECT_NEAR(c.precision[static_cast<std::size_t>(l)], (4 * others[l] + 1) / 5, 1e-12) << l;
   const PrCurve c2 = PrecisionRecall(m, one, "c2", true, 4).value();  // one class: macro = micro
   EXPECT_EQ(c2.precision, c.precision);
   EXPECT_EQ(PrCurvesCsv({c, c2}).substr(0, 36), "recall,c,c2\n0.2500,0.466667,0.466667");
@@ -110,8 +112,8 @@ TEST(ThumbnailTest, RendersTheMeshInTheMiddleOnWhite) {
   const engine::RgbImage img = engine::RenderThumbnail(testing::UnitCube(), 64);
   ASSERT_EQ(img.width, 64);
   const auto at = [&](int x, int y) { return img.rgb[static_cast<std::size_t>((y * 64 + x) * 3)]; };
-  EXPECT_EQ(at(0, 0), 255);     // background corner
-  EXPECT_LT(at(32, 32), 255);   // the cube covers the centre
+  EXPECT_EQ(at(0, 0), 255);    // background corner
+  EXPECT_LT(at(32, 32), 255);  // the cube covers the centre
   testing::TempDir dir;
   ASSERT_OK(WriteThumbnail(dir.File("t.png"), GenerateShape("chair", 1).value()));
   EXPECT_EQ(engine::ReadPng(dir.File("t.png")).value().width, 128);
@@ -130,12 +132,14 @@ TEST(BestMatchPagesTest, FramesHitsBlueAndMissesRed) {
   const std::size_t first = page.find("1. ");
   ASSERT_NE(first, std::string::npos);
   EXPECT_NE(page.rfind("class=\"miss\"", first), std::string::npos);
-  EXPECT_TRUE(WriteBestMatchPages(dir.path().string(), "x", SmallMatrix(), SmallCla(), {"only-one"}).IsInvalidArgument());
+  EXPECT_TRUE(
+      WriteBestMatchPages(dir.path().string(), "x", SmallMatrix(), SmallCla(), {"only-one"}).IsInvalidArgument());
 }
 
 // Writes the golden files when asked, so that an intended change of the writers is one run.
 TEST(GoldenTest, WriteGoldenFilesWhenAsked) {
-  if (std::getenv("SHAPEDB_WRITE_GOLDEN") == nullptr) GTEST_SKIP() << "set SHAPEDB_WRITE_GOLDEN=1 to regenerate tests/golden";
+  if (std::getenv("SHAPEDB_WRITE_GOLDEN") == nullptr)
+    GTEST_SKIP() << "set SHAPEDB_WRITE_GOLDEN=1 to regenerate tests/golden";
   std::filesystem::create_directories(GoldenDir());
   ASSERT_OK(WriteTierImage(GoldenDir() + "/tier.png", SmallMatrix(), SmallCla()));
   ASSERT_OK(WriteDistanceImage(GoldenDir() + "/distance.png", SmallMatrix(), SmallCla()));

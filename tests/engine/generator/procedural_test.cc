@@ -46,7 +46,8 @@ TEST(ProceduralTest, EveryShapeIsAValidMeshWithPositiveArea) {
 
 TEST(ProceduralTest, WritesTheBenchmarkLayoutAndAClaFile) {
   testing::TempDir dir;
-  Result<Classification> cla = WriteProceduralSet(dir.path().string(), {.seed = 3, .models_per_class = 2, .first_id = 99});
+  Result<Classification> cla =
+      WriteProceduralSet(dir.path().string(), {.seed = 3, .models_per_class = 2, .first_id = 99});
   ASSERT_TRUE(cla.ok()) << cla.status().ToString();
   Result<Classification> back = ReadClassificationFile(dir.File("procedural.cla"));
   ASSERT_TRUE(back.ok()) << back.status().ToString();
@@ -54,7 +55,8 @@ TEST(ProceduralTest, WritesTheBenchmarkLayoutAndAClaFile) {
   EXPECT_EQ(back->ModelOrder().front(), "99");
   const ProceduralSet set = GenerateProceduralSet({.seed = 3, .models_per_class = 2, .first_id = 99});
   for (const ProceduralModel& m : set.models) {
-    const std::string path = dir.File("db/" + std::to_string(std::stoi(m.id) / 100) + "/m" + m.id + "/m" + m.id + ".off");
+    const std::string path =
+        dir.File("db/" + std::to_string(std::stoi(m.id) / 100) + "/m" + m.id + "/m" + m.id + ".off");
     Result<ImportedMesh> read = ReadMeshFile(path);
     ASSERT_TRUE(read.ok()) << read.status().ToString();
     EXPECT_EQ(read->mesh.V, m.mesh.V);

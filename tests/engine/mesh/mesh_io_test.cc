@@ -4,8 +4,8 @@
 #include <cstring>
 #include <map>
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 
 #include "engine/mesh/readers.h"
 #include "tests/test_util.h"
@@ -79,19 +79,18 @@ TEST_P(RoundTripTest, WriteThenReadGivesTheSameMesh) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    AllFormats, RoundTripTest,
-    ::testing::Values(FormatCase{".off", MeshFormat::kOff, true, false},
-                      FormatCase{".obj", MeshFormat::kObj, true, false},
-                      FormatCase{".ply", MeshFormat::kPlyAscii, true, false},
-                      FormatCase{".ply", MeshFormat::kPlyBinary, true, false},
-                      FormatCase{".stl", MeshFormat::kStlAscii, false, false},
-                      FormatCase{".stl", MeshFormat::kStlBinary, false, true}),
-    [](const auto& param_info) {
-      std::string n = MeshFormatName(param_info.param.format);
-      std::replace(n.begin(), n.end(), '-', '_');
-      return n;
-    });
+INSTANTIATE_TEST_SUITE_P(AllFormats, RoundTripTest,
+                         ::testing::Values(FormatCase{".off", MeshFormat::kOff, true, false},
+                                           FormatCase{".obj", MeshFormat::kObj, true, false},
+                                           FormatCase{".ply", MeshFormat::kPlyAscii, true, false},
+                                           FormatCase{".ply", MeshFormat::kPlyBinary, true, false},
+                                           FormatCase{".stl", MeshFormat::kStlAscii, false, false},
+                                           FormatCase{".stl", MeshFormat::kStlBinary, false, true}),
+                         [](const auto& param_info) {
+                           std::string n = MeshFormatName(param_info.param.format);
+                           std::replace(n.begin(), n.end(), '-', '_');
+                           return n;
+                         });
 
 TEST(OffReaderTest, FanTriangulatesPolygonsAndPreservesArea) {
   // A planar regular hexagon of side 1 and a unit square, as polygons.

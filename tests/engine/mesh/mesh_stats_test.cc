@@ -1,7 +1,7 @@
 #include <cmath>
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 
 #include "engine/common/random.h"
 #include "tests/test_util.h"
@@ -72,9 +72,13 @@ TEST(MeshStatsTest, CentreAndVarianceMatchMonteCarloOnTheSurface) {
   Eigen::Matrix3d second = Eigen::Matrix3d::Zero();
   const int n = 200000;
   for (int i = 0; i < n; ++i) {
-    const auto f = static_cast<Eigen::Index>(std::lower_bound(cumulative.begin(), cumulative.end(), rng.Uniform() * total) - cumulative.begin());
+    const auto f = static_cast<Eigen::Index>(
+        std::lower_bound(cumulative.begin(), cumulative.end(), rng.Uniform() * total) - cumulative.begin());
     double u = rng.Uniform(), v = rng.Uniform();
-    if (u + v > 1) { u = 1 - u; v = 1 - v; }
+    if (u + v > 1) {
+      u = 1 - u;
+      v = 1 - v;
+    }
     const Eigen::Vector3d a = m.V.row(m.F(f, 0)), b = m.V.row(m.F(f, 1)), c = m.V.row(m.F(f, 2));
     const Eigen::Vector3d p = a + u * (b - a) + v * (c - a);
     mean += p;
@@ -89,9 +93,7 @@ TEST(MeshStatsTest, CentreAndVarianceMatchMonteCarloOnTheSurface) {
   }
 }
 
-TEST(MeshStatsTest, EmptyMeshIsRefused) {
-  EXPECT_FALSE(ComputeMeshStats(Mesh{}).ok());
-}
+TEST(MeshStatsTest, EmptyMeshIsRefused) { EXPECT_FALSE(ComputeMeshStats(Mesh{}).ok()); }
 
 }  // namespace
 }  // namespace shapedb

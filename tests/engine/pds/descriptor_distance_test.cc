@@ -40,8 +40,9 @@ TEST(DescriptorDistanceTest, EqualsTheLaneDefinitionToTheBit) {
       EXPECT_EQ(DescriptorDistance(a.data(), b.data(), d), std::sqrt(static_cast<double>(want)));
       // And close to the exact distance.
       double exact = 0;
-      for (int k = 0; k < d; ++k) exact += (static_cast<double>(a[static_cast<std::size_t>(k)]) - b[static_cast<std::size_t>(k)]) *
-                                           (static_cast<double>(a[static_cast<std::size_t>(k)]) - b[static_cast<std::size_t>(k)]);
+      for (int k = 0; k < d; ++k)
+        exact += (static_cast<double>(a[static_cast<std::size_t>(k)]) - b[static_cast<std::size_t>(k)]) *
+                 (static_cast<double>(a[static_cast<std::size_t>(k)]) - b[static_cast<std::size_t>(k)]);
       EXPECT_NEAR(DescriptorDistance(a.data(), b.data(), d), std::sqrt(exact), 1e-5 * (1 + std::sqrt(exact)));
     }
   }

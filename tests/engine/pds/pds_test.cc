@@ -127,7 +127,8 @@ TEST(PdsCostTest, PlausibleCorrespondencesEqualEveryPairThroughTheCost) {
 // ReachWithin bounds where Rank passes a threshold: everything beyond ranks higher.
 TEST(PdsCostTest, RankReachBoundsTheRankThreshold) {
   Rng rng(3);
-  const RankToDifference whole = RankToDifference::FromSorted(std::vector<float>{0.1f, 0.2f, 0.4f, 0.5f, 0.9f}.data(), 5);
+  const RankToDifference whole =
+      RankToDifference::FromSorted(std::vector<float>{0.1f, 0.2f, 0.4f, 0.5f, 0.9f}.data(), 5);
   const RankToDifference prefix(RtdRanks(8), {0.1f, 0.15f, 0.3f, 0.45f}, 500);
   for (const RankToDifference* r : {&whole, &prefix}) {
     for (double threshold : {0.5, 1.0, 3.0, 7.9, 8.0, 100.0, 499.0, 500.0, 1e6}) {
@@ -140,7 +141,7 @@ TEST(PdsCostTest, RankReachBoundsTheRankThreshold) {
       }
     }
   }
-  EXPECT_TRUE(std::isinf(whole.ReachWithin(5)));   // the whole list never ranks past its length
+  EXPECT_TRUE(std::isinf(whole.ReachWithin(5)));     // the whole list never ranks past its length
   EXPECT_TRUE(std::isinf(prefix.ReachWithin(500)));  // nor a tail past its cap
   EXPECT_FALSE(std::isinf(prefix.ReachWithin(100)));
 }

@@ -61,7 +61,6 @@ TEST(RankingTest, TiesKeepTheirOrder) {
   EXPECT_EQ(RankTargets(t), (std::vector<std::size_t>{1, 3, 0, 2, 4}));
 }
 
-
 // The ranking relies on each incomplete target's best match being its deepest plausible
 // partial match, the cheapest of that depth: checked against enumeration of every subset.
 TEST(RankingTest, IncompleteTargetsCarryTheirDeepestCheapestPartialMatch) {
