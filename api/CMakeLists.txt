@@ -1,12 +1,15 @@
 target_sources(shapedb PRIVATE
+  checker.cc
   database.cc
-  database_descriptors.cc
-  database_distinction.cc
   database_eval.cc
-  database_maintenance.cc
-  eval.cc
   database_import.cc
-  database_pds.cc
   database_query.cc
+  database_write.cc
+  descriptor_build.cc
+  distinction_build.cc
+  eval.cc
+  eval_methods.cc
+  feature_index.cc
+  maintained_distinction.cc
   status.cc
 )

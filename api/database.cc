@@ -1,18 +1,15 @@
+// Database::Open and the reading half of the facade: records, classes, descriptors, PCA and
+// distinction state, heat maps, storage sizes and the checks.
 #include <algorithm>
-#include <chrono>
-#include <filesystem>
-#include <map>
-#include <unordered_map>
+#include <cmath>
 
 #include "api/database_impl.h"
+#include "api/descriptor_build.h"
+#include "engine/distinction/vertex_distinction.h"
+#include "engine/mesh/readers.h"
 
 namespace shapedb {
 namespace {
-
-std::int64_t NowUnixMs() {
-  return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
 
 // "m1231" -> "1231"; other names are their own model id.
 std::string ModelIdOfName(const std::string& name) {
@@ -39,11 +36,11 @@ Status ValidateName(std::string_view name, const char* what) {
 }
 
 Result<std::unique_ptr<Database>> Database::Open(const std::string& path, const Options& options) {
-  return DatabaseImpl::OpenOn(path, options, nullptr);
+  return DatabaseImpl::TEST_OpenOn(path, options, nullptr);
 }
 
-Result<std::unique_ptr<Database>> DatabaseImpl::OpenOn(const std::string& path, const Options& options,
-                                                       std::shared_ptr<rocksdb::Env> env) {
+Result<std::unique_ptr<Database>> DatabaseImpl::TEST_OpenOn(const std::string& path, const Options& options,
+                                                            std::shared_ptr<rocksdb::Env> env) {
   storage::StoreOptions so;
   so.create_if_missing = options.create_if_missing;
   so.error_if_exists = options.error_if_exists;
@@ -52,7 +49,7 @@ Result<std::unique_ptr<Database>> DatabaseImpl::OpenOn(const std::string& path, 
   SHAPEDB_ASSIGN_OR_RETURN(storage::DatabaseMeta meta, store->ReadMeta(nullptr));
   storage::DescriptorConfig config;
   std::shared_ptr<const PcaSet> pca;
-  SHAPEDB_RETURN_IF_ERROR(DatabaseImpl::LoadDerivedState(store.get(), options, &config, &pca).WithContext(path));
+  SHAPEDB_RETURN_IF_ERROR(LoadDescriptorState(store.get(), options, &config, &pca).WithContext(path));
   return std::unique_ptr<Database>(
       new DatabaseImpl(path, options, std::move(store), meta.next_mesh_id, std::move(config), std::move(pca)));
 }
@@ -63,172 +60,17 @@ DatabaseImpl::DatabaseImpl(std::string path, Options options, std::unique_ptr<st
       options_(std::move(options)),
       store_(std::move(store)),
       config_(std::move(config)),
+      pca_(std::move(pca)),
+      features_(store_.get(), &config_),
+      checker_(store_.get(), &config_),
       next_id_(next_id),
-      pca_(std::move(pca)) {}
+      maintained_(store_.get(), &config_) {}
 
-Result<PreparedMesh> DatabaseImpl::Prepare(Mesh mesh, std::uint64_t dropped, const ImportInfo* import,
-                                           const InsertOptions& options) const {
-  PreparedMesh p;
-  if (!options.name.empty()) SHAPEDB_RETURN_IF_ERROR(ValidateName(options.name, "mesh name"));
-  if (!options.class_name.empty()) SHAPEDB_RETURN_IF_ERROR(ValidateName(options.class_name, "class name"));
-  SHAPEDB_ASSIGN_OR_RETURN(p.info.stats, ComputeMeshStats(mesh));
-  p.info.name = options.name;
-  p.info.class_name = options.class_name;
-  p.info.source_path = options.source_path;
-  p.info.vertex_count = static_cast<std::uint64_t>(mesh.V.rows());
-  p.info.triangle_count = static_cast<std::uint64_t>(mesh.F.rows());
-  p.info.dropped_degenerate = dropped;
-  p.info.source_format = import ? MeshFormatName(import->format) : "memory";
-  DescriptorOptions describe = config_.options;
-  describe.sd = describe.hsd = describe.fsd = true;
-  SHAPEDB_ASSIGN_OR_RETURN(p.description, Describe(mesh, describe));
-  GlobalDescriptorOptions global;
-  global.seed = config_.options.seed;
-  global.sigma_voxels = config_.options.sigma_voxels;
-  SHAPEDB_ASSIGN_OR_RETURN(p.global, DescribeGlobal(mesh, global));
-  SHAPEDB_RETURN_IF_ERROR(Compress(&p, pca().get()));
-  p.mesh = std::move(mesh);
-  return p;
-}
+DatabaseImpl::~DatabaseImpl() = default;
 
-Result<MeshId> DatabaseImpl::Insert(const Mesh& mesh, const InsertOptions& options) {
-  Mesh copy = mesh;
-  SHAPEDB_ASSIGN_OR_RETURN(const std::uint64_t dropped,
-                           ValidateMesh(copy, options.name.empty() ? "mesh" : options.name));
-  SHAPEDB_ASSIGN_OR_RETURN(PreparedMesh p, Prepare(std::move(copy), dropped, nullptr, options));
-  std::vector<PreparedMesh> one;
-  one.push_back(std::move(p));
-  SHAPEDB_ASSIGN_OR_RETURN(std::vector<MeshId> ids, CommitMeshes(std::move(one), options.write.sync));
-  return ids.front();
-}
-
-Result<MeshId> DatabaseImpl::InsertFile(const std::string& path, const InsertOptions& options) {
-  SHAPEDB_ASSIGN_OR_RETURN(ImportedMesh imported, ReadMeshFile(path, options_.read));
-  InsertOptions o = options;
-  if (o.name.empty()) o.name = std::filesystem::path(path).stem().string();
-  if (o.source_path.empty()) o.source_path = path;
-  SHAPEDB_RETURN_IF_ERROR(ValidateName(o.name, "mesh name").WithContext(path));
-  SHAPEDB_ASSIGN_OR_RETURN(PreparedMesh p,
-                           Prepare(std::move(imported.mesh), imported.info.dropped_degenerate, &imported.info, o));
-  std::vector<PreparedMesh> one;
-  one.push_back(std::move(p));
-  SHAPEDB_ASSIGN_OR_RETURN(std::vector<MeshId> ids, CommitMeshes(std::move(one), o.write.sync));
-  return ids.front();
-}
-
-Result<std::uint32_t> DatabaseImpl::NextClassOrder() const {
-  std::uint32_t next = 0;
-  SHAPEDB_RETURN_IF_ERROR(store_->ForEachClass(nullptr, [&](const storage::ClassRecord& c) {
-    next = std::max(next, c.order + 1);
-    return Status::OK();
-  }));
-  return next;
-}
-
-Status DatabaseImpl::EnsureClass(storage::Store::Batch* batch, const std::string& class_name,
-                                 std::vector<std::string>* created) {
-  if (class_name.empty()) return Status::OK();
-  if (std::find(created->begin(), created->end(), class_name) != created->end()) return Status::OK();
-  SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::ClassRecord> existing, store_->ReadClass(nullptr, class_name));
-  if (existing) return Status::OK();
-  SHAPEDB_ASSIGN_OR_RETURN(std::uint32_t order, NextClassOrder());
-  batch->PutClass(storage::ClassRecord{class_name, "", order + static_cast<std::uint32_t>(created->size())});
-  created->push_back(class_name);
-  return Status::OK();
-}
-
-Result<std::vector<MeshId>> DatabaseImpl::CommitMeshes(std::vector<PreparedMesh> meshes, bool sync) {
+WriteStats DatabaseImpl::TEST_last_write() const {
   std::lock_guard<std::mutex> lock(write_mu_);
-  const auto start = std::chrono::steady_clock::now();
-  last_write_ = {};
-  storage::Store::Batch batch;
-  std::vector<MeshId> ids;
-  std::vector<std::string> names_in_batch, created_classes;
-  MeshId next = next_id_;
-  const std::int64_t now = NowUnixMs();
-  const std::shared_ptr<const PcaSet> bases = pca();
-  for (PreparedMesh& p : meshes) {
-    const MeshId id = next++;
-    if (p.info.name.empty()) p.info.name = "mesh" + std::to_string(id);
-    SHAPEDB_ASSIGN_OR_RETURN(std::optional<MeshId> taken, store_->LookupName(nullptr, p.info.name));
-    if (taken || std::find(names_in_batch.begin(), names_in_batch.end(), p.info.name) != names_in_batch.end()) {
-      return Status::AlreadyExists("a mesh named '" + p.info.name + "' already exists" +
-                                   (taken ? " (id " + std::to_string(*taken) + ")" : ""));
-    }
-    names_in_batch.push_back(p.info.name);
-    SHAPEDB_RETURN_IF_ERROR(EnsureClass(&batch, p.info.class_name, &created_classes));
-    p.info.id = id;
-    p.info.inserted_unix_ms = now;
-    batch.PutMesh(p.info);
-    batch.PutGeometry(id, p.mesh);
-    batch.PutName(p.info.name, id);
-    if (!p.info.class_name.empty()) batch.PutMember(p.info.class_name, id);
-    SHAPEDB_RETURN_IF_ERROR(Compress(&p, bases.get()));  // only when the bases changed since Prepare
-    AddDescriptorRecords(&batch, id, p, bases.get());
-    ids.push_back(id);
-  }
-  SHAPEDB_ASSIGN_OR_RETURN(storage::DatabaseMeta meta, store_->ReadMeta(nullptr));
-  meta.next_mesh_id = next;
-  batch.PutMeta(meta);
-  SHAPEDB_ASSIGN_OR_RETURN(MaintainedState * ms, Maintained());
-  if (ms != nullptr) {
-    SHAPEDB_RETURN_IF_ERROR(MaintainInsert(&batch, ms, meshes));
-  } else {
-    SHAPEDB_RETURN_IF_ERROR(MarkDistinctionStale(&batch));
-  }
-  SHAPEDB_RETURN_IF_ERROR(WriteMaintained(batch, sync, ms));
-  next_id_ = next;
-  last_write_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  return ids;
-}
-
-Status DatabaseImpl::Remove(MeshId id, const WriteOptions& options) {
-  std::lock_guard<std::mutex> lock(write_mu_);
-  const auto start = std::chrono::steady_clock::now();
-  last_write_ = {};
-  SHAPEDB_ASSIGN_OR_RETURN(MeshInfo info, store_->ReadMesh(nullptr, id));
-  storage::Store::Batch batch;
-  batch.DeleteMesh(id);
-  batch.DeleteGeometry(id);
-  batch.DeleteName(info.name);
-  if (!info.class_name.empty()) batch.DeleteMember(info.class_name, id);
-  DeleteDescriptorRecords(&batch, id);
-  DeleteDistinctionRecords(&batch, id);
-  SHAPEDB_ASSIGN_OR_RETURN(MaintainedState * ms, Maintained());
-  if (ms != nullptr) {
-    SHAPEDB_RETURN_IF_ERROR(MaintainRemove(&batch, ms, info));
-  } else {
-    SHAPEDB_RETURN_IF_ERROR(MarkDistinctionStale(&batch));
-  }
-  SHAPEDB_RETURN_IF_ERROR(WriteMaintained(batch, options.sync, ms));
-  last_write_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  return Status::OK();
-}
-
-Status DatabaseImpl::SetClass(MeshId id, std::string_view class_name, const WriteOptions& options) {
-  const std::string cls(class_name);
-  if (!cls.empty()) SHAPEDB_RETURN_IF_ERROR(ValidateName(cls, "class name"));
-  std::lock_guard<std::mutex> lock(write_mu_);
-  const auto start = std::chrono::steady_clock::now();
-  last_write_ = {};
-  SHAPEDB_ASSIGN_OR_RETURN(MeshInfo info, store_->ReadMesh(nullptr, id));
-  if (info.class_name == cls) return Status::OK();
-  storage::Store::Batch batch;
-  std::vector<std::string> created;
-  SHAPEDB_RETURN_IF_ERROR(EnsureClass(&batch, cls, &created));
-  if (!info.class_name.empty()) batch.DeleteMember(info.class_name, id);
-  if (!cls.empty()) batch.PutMember(cls, id);
-  SHAPEDB_ASSIGN_OR_RETURN(MaintainedState * ms, Maintained());
-  if (ms != nullptr) {
-    SHAPEDB_RETURN_IF_ERROR(MaintainSetClass(&batch, ms, info, cls));
-  } else {
-    SHAPEDB_RETURN_IF_ERROR(MarkDistinctionStale(&batch));
-  }
-  info.class_name = cls;
-  batch.PutMesh(info);
-  SHAPEDB_RETURN_IF_ERROR(WriteMaintained(batch, options.sync, ms));
-  last_write_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  return Status::OK();
+  return last_write_;
 }
 
 Result<MeshInfo> DatabaseImpl::Get(MeshId id) const { return store_->ReadMesh(nullptr, id); }
@@ -310,80 +152,142 @@ Result<Classification> DatabaseImpl::GetClassification() const {
   return cla;
 }
 
-Result<ClassificationReport> DatabaseImpl::ImportClassification(const Classification& cla,
-                                                                const WriteOptions& options) {
-  SHAPEDB_RETURN_IF_ERROR(ValidateClassification(cla));
-  std::lock_guard<std::mutex> lock(write_mu_);
-  storage::Store::Batch batch;
-  // Drop the old hierarchy and memberships wholesale; the batch rewrites them.
-  SHAPEDB_RETURN_IF_ERROR(
-      store_->ForEachRaw(nullptr, storage::Family::kClasses, [&](std::string_view key, std::string_view) {
-        batch.Delete(storage::Family::kClasses, key);
-        return Status::OK();
-      }));
-  SHAPEDB_RETURN_IF_ERROR(
-      store_->ForEachRaw(nullptr, storage::Family::kMembers, [&](std::string_view key, std::string_view) {
-        batch.Delete(storage::Family::kMembers, key);
-        return Status::OK();
-      }));
-  for (std::size_t i = 0; i < cla.classes.size(); ++i) {
-    batch.PutClass(storage::ClassRecord{cla.classes[i].name, cla.classes[i].parent, static_cast<std::uint32_t>(i)});
-  }
-  std::unordered_map<MeshId, std::string> new_class;
-  ClassificationReport report;
-  for (const ClassNode& c : cla.classes) {
-    for (const std::string& model : c.models) {
-      SHAPEDB_ASSIGN_OR_RETURN(std::optional<MeshId> id, store_->LookupName(nullptr, model));
-      if (!id) {
-        SHAPEDB_ASSIGN_OR_RETURN(id, store_->LookupName(nullptr, "m" + model));
-      }
-      if (!id) {
-        report.missing_models.push_back(model);
-        continue;
-      }
-      new_class[*id] = c.name;
+Result<StoredDescriptors> DatabaseImpl::GetDescriptors(MeshId id) const {
+  const auto snap = store_->GetSnapshot();
+  SHAPEDB_RETURN_IF_ERROR(store_->ReadMesh(snap.get(), id).status());
+  StoredDescriptors out;
+  SHAPEDB_ASSIGN_OR_RETURN(storage::SampleRecord samples, store_->ReadSamples(snap.get(), id));
+  out.positions = std::move(samples.positions);
+  out.normals = std::move(samples.normals);
+  out.mean_distance = samples.mean_distance;
+  out.radius = samples.radius;
+  out.scales = config_.options.scales;
+  SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::PcaState> stored_state, store_->ReadPcaState(snap.get()));
+  const storage::PcaState state = stored_state.value_or(storage::PcaState{});
+  for (std::size_t k = 0; k < out.scales.size(); ++k) {
+    const auto scale = static_cast<std::uint8_t>(k);
+    SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock hsd,
+                             store_->ReadDescriptor(snap.get(), storage::DescriptorKind::kRawHsd, scale, id));
+    out.sd.push_back(SdOfHsd(hsd.values));
+    out.hsd.push_back(std::move(hsd.values));
+    if (!state.complete) continue;
+    for (DescriptorType t : {DescriptorType::kSd, DescriptorType::kHsd, DescriptorType::kFsd}) {
+      SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock c,
+                               store_->ReadDescriptor(snap.get(), storage::PcaKind(t), scale, id));
+      out.compressed[static_cast<int>(t)].push_back(std::move(c.values));
     }
   }
-  SHAPEDB_RETURN_IF_ERROR(store_->ForEachMesh(nullptr, [&](const MeshInfo& m) {
-    const auto it = new_class.find(m.id);
-    const std::string cls = it == new_class.end() ? std::string() : it->second;
-    if (cls.empty())
-      ++report.unclassified;
-    else {
-      ++report.classified;
-      batch.PutMember(cls, m.id);
-    }
-    if (cls != m.class_name) {
-      MeshInfo updated = m;
-      updated.class_name = cls;
-      batch.PutMesh(updated);
-    }
-    return Status::OK();
-  }));
-  // A whole new classification is not maintained incrementally: distinction is stale until
-  // the next build (which starts maintenance again when asked to).
-  maintained_.reset();
-  SHAPEDB_RETURN_IF_ERROR(MarkDistinctionStale(&batch));
-  SHAPEDB_RETURN_IF_ERROR(store_->Write(batch, options.sync));
-  return report;
+  if (state.complete) out.pca_generation = state.generation;
+  const auto global = [&](storage::DescriptorKind kind) -> Result<Eigen::VectorXf> {
+    SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock b, store_->ReadDescriptor(snap.get(), kind, 0, id));
+    return Eigen::VectorXf(b.values.row(0).transpose());
+  };
+  SHAPEDB_ASSIGN_OR_RETURN(out.ghsd, global(storage::DescriptorKind::kGhsd));
+  SHAPEDB_ASSIGN_OR_RETURN(out.d2, global(storage::DescriptorKind::kD2));
+  SHAPEDB_ASSIGN_OR_RETURN(out.shells, global(storage::DescriptorKind::kShells));
+  return out;
 }
 
-Status DatabaseImpl::Check(CheckReport* report) const {
+Result<PcaInfo> DatabaseImpl::GetPcaInfo() const {
+  const std::shared_ptr<const PcaSet> set = pca_.Get();
+  PcaInfo info;
+  info.generation = set->state.generation;
+  info.complete = set->state.complete;
+  for (const auto& [key, rec] : set->bases) {
+    PcaBasisInfo b;
+    b.type = rec.type;
+    b.scale = config_.options.scales.at(rec.scale_index);
+    b.input_dim = rec.model.input_dim();
+    b.output_dim = rec.model.output_dim();
+    b.explained_variance = rec.model.total_variance > 0 ? rec.model.variances.sum() / rec.model.total_variance : 0;
+    b.fitted_rows = rec.fitted_rows;
+    b.fitted_meshes = rec.fitted_meshes;
+    info.bases.push_back(b);
+  }
+  return info;
+}
+
+Result<MeshDistinction> DatabaseImpl::GetDistinction(MeshId id) const {
+  const auto snap = store_->GetSnapshot();
+  SHAPEDB_RETURN_IF_ERROR(store_->ReadMesh(snap.get(), id).status());
+  MeshDistinction out;
+  for (std::size_t k = 0; k < config_.options.scales.size(); ++k) {
+    const auto scale = static_cast<std::uint8_t>(k);
+    SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DistinctionRecord> d,
+                             store_->ReadDistinction(snap.get(), scale, id));
+    SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::RtdRecord> r, store_->ReadRtd(snap.get(), scale, id));
+    SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::FeatureRecord> f, store_->ReadFeatures(snap.get(), scale, id));
+    if (!d || !r || !f) return Status::NotFound("mesh " + std::to_string(id) + " has no distinction yet (run build)");
+    ScaleDistinction s;
+    s.scale = config_.options.scales[k];
+    s.scores = std::move(d->scores);
+    s.likelihood = std::move(d->likelihood);
+    s.predicted = std::move(d->predicted);
+    s.selected = std::move(f->indices);
+    s.selected_by_prediction = f->by_prediction;
+    s.rtd_ranks = r->ranks;
+    const auto cols = static_cast<Eigen::Index>(r->ranks.size());
+    s.rtd = Eigen::Map<const DescriptorMatrix>(r->distances.data(),
+                                               static_cast<Eigen::Index>(r->distances.size()) / cols, cols);
+    out.generation = d->generation;
+    out.scales.push_back(std::move(s));
+  }
+  return out;
+}
+
+Result<DistinctionInfo> DatabaseImpl::GetDistinctionInfo() const {
+  DistinctionInfo info;
+  SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DistinctionState> s, store_->ReadDistinctionState(nullptr));
+  if (!s) return info;
+  info.generation = s->generation;
+  info.complete = s->complete;
+  info.metric = s->metric;
+  info.truncation = static_cast<int>(s->truncation);
+  info.classified_meshes = s->classified_meshes;
+  info.seconds = s->seconds;
+  info.maintained = s->maintained;
+  info.descriptor = static_cast<DescriptorType>(s->descriptor_type);
+  info.load_seconds = maintained_.load_seconds();
+  return info;
+}
+
+Status DatabaseImpl::ExportHeatmap(MeshId id, std::size_t scale, const std::string& path) const {
+  if (scale >= config_.options.scales.size()) {
+    return Status::InvalidArgument("scale index " + std::to_string(scale) + " beyond the database's " +
+                                   std::to_string(config_.options.scales.size()) + " scales");
+  }
+  SHAPEDB_ASSIGN_OR_RETURN(Mesh mesh, GetGeometry(id));
+  SHAPEDB_ASSIGN_OR_RETURN(MeshDistinction d, GetDistinction(id));
+  SHAPEDB_ASSIGN_OR_RETURN(StoredDescriptors s, GetDescriptors(id));
+  const ScaleDistinction& sd = d.scales[scale];
+  std::vector<float> scores = sd.scores;
+  for (std::size_t i = 0; i < scores.size(); ++i) {
+    if (std::isnan(scores[i])) scores[i] = sd.predicted[i];
+  }
+  const std::vector<double> per_vertex = engine::VertexDistinction(mesh, s.positions, scores, 0.1 * s.radius);
+  return engine::WriteColoredPly(path, mesh, engine::HeatColors(per_vertex));
+}
+
+Result<std::vector<StorageItem>> DatabaseImpl::MeshStorage(MeshId id) const {
+  const auto snap = store_->GetSnapshot();
+  SHAPEDB_ASSIGN_OR_RETURN(MeshInfo info, store_->ReadMesh(snap.get(), id));
+  return store_->MeshStorage(snap.get(), info, config_.options.scales.size());
+}
+
+Status DatabaseImpl::Check(CheckReport* report) const { return RunChecks(/*deep=*/false, report); }
+
+Status DatabaseImpl::CheckDeep(CheckReport* report) const { return RunChecks(/*deep=*/true, report); }
+
+Status DatabaseImpl::RunChecks(bool deep, CheckReport* report) const {
   CheckReport local;
   CheckReport& r = report ? *report : local;
-  Status s = store_->Check(&r);
-  if (!s.ok() && !s.IsCorruption()) return s;
-  // The in-memory id counter must never fall behind the store, or an id could be reused.
+  SHAPEDB_RETURN_IF_ERROR(checker_.CheckStore(&r));
   {
     std::lock_guard<std::mutex> lock(write_mu_);
-    Result<storage::DatabaseMeta> meta = store_->ReadMeta(nullptr);
-    if (meta.ok() && meta->next_mesh_id != next_id_) {
-      r.problems.push_back("meta: next mesh id " + std::to_string(meta->next_mesh_id) +
-                           " differs from the open database's " + std::to_string(next_id_));
-    }
+    SHAPEDB_RETURN_IF_ERROR(checker_.CheckIdCounter(next_id_, &r));
   }
-  if (r.problems.empty()) return Status::OK();
-  return Status::Corruption(std::to_string(r.problems.size()) + " problem(s) found, first: " + r.problems.front());
+  if (deep) SHAPEDB_RETURN_IF_ERROR(checker_.CheckDistinction(&r));
+  return Checker::Verdict(r);
 }
 
 }  // namespace shapedb

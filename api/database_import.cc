@@ -1,5 +1,6 @@
 // Bulk import of a classified collection: models are located and parsed in parallel, then
 // committed in groups, each group one atomic batch.
+#include <charconv>
 #include <filesystem>
 #include <optional>
 
@@ -20,7 +21,9 @@ std::optional<std::string> LocateModel(const fs::path& dir, const std::string& i
   const bool numeric = !id.empty() && std::all_of(id.begin(), id.end(), [](char c) { return c >= '0' && c <= '9'; });
   const std::string stem = "m" + id;
   if (numeric && id.size() < 18) {
-    const std::string bucket = std::to_string(std::stoll(id) / 100);
+    std::uint64_t number = 0;
+    std::from_chars(id.data(), id.data() + id.size(), number);  // all digits and < 10^17: cannot fail
+    const std::string bucket = std::to_string(number / 100);
     candidates.push_back(dir / "db" / bucket / stem / (stem + ".off"));
     candidates.push_back(dir / bucket / stem / (stem + ".off"));
   }
@@ -45,17 +48,7 @@ Result<ImportReport> DatabaseImpl::ImportCollection(const std::string& cla_path,
   if (!fs::is_directory(model_dir, ec)) return Status::NotFound(model_dir + ": no such directory");
 
   // Merge the .cla's hierarchy into the stored one first, so every mesh's class exists.
-  {
-    std::lock_guard<std::mutex> lock(write_mu_);
-    SHAPEDB_ASSIGN_OR_RETURN(std::uint32_t order, NextClassOrder());
-    storage::Store::Batch batch;
-    for (const ClassNode& c : cla.classes) {
-      SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::ClassRecord> existing, store_->ReadClass(nullptr, c.name));
-      if (existing && existing->parent == c.parent) continue;
-      batch.PutClass(storage::ClassRecord{c.name, c.parent, existing ? existing->order : order++});
-    }
-    if (!batch.empty()) SHAPEDB_RETURN_IF_ERROR(store_->Write(batch, false));
-  }
+  SHAPEDB_RETURN_IF_ERROR(MergeClasses(cla));
 
   struct Job {
     std::string model, class_name, path;

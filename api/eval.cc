@@ -2,6 +2,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include "engine/common/xml.h"
 #include "engine/eval/image.h"
 #include "engine/eval/render.h"
 
@@ -32,11 +33,7 @@ Status WriteQueryPage(const std::string& dir, const Mesh& query, const std::stri
   fs::create_directories(fs::path(dir) / "thumbs", ec);
   if (ec) return Status::IOError(dir + ": cannot create: " + ec.message());
   SHAPEDB_RETURN_IF_ERROR(WriteThumbnail((fs::path(dir) / "thumbs" / "query.png").string(), query));
-  const auto esc = [](const std::string& s) {
-    std::string o;
-    for (char c : s) o += c == '<' ? "&lt;" : c == '&' ? "&amp;" : std::string(1, c);
-    return o;
-  };
+  const auto esc = [](const std::string& s) { return engine::XmlEscape(s); };
   std::string html = "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>" + esc(title) +
                      "</title><style>body{font-family:sans-serif;margin:20px} .cell{display:inline-block;margin:6px;"
                      "text-align:center;font-size:12px;vertical-align:top} .cell img{border:4px solid #999;width:128px;"

@@ -82,7 +82,7 @@ int main(int argc, char** argv) {
       std::printf("first write after open: in-memory cover trees and R-lists rebuilt from the store in %.1f s\n",
                   db->GetDistinctionInfo().value().load_seconds);
     } else {
-      t_first_removes.push_back(impl->last_write().seconds);
+      t_first_removes.push_back(impl->TEST_last_write().seconds);
     }
   }
   const double others =
@@ -95,7 +95,7 @@ int main(int argc, char** argv) {
     io.class_name = h.cls;
     shapedb::Result<shapedb::MeshId> id = db->Insert(h.mesh, io);
     if (!id.ok()) return Fail(id.status());
-    const shapedb::DatabaseImpl::WriteStats w = impl->last_write();
+    const shapedb::WriteStats w = impl->TEST_last_write();
     t_ins.push_back(w.seconds);
     changed.push_back(100.0 * static_cast<double>(w.lists_changed - points * scales) / others);
     records.push_back(static_cast<double>(w.records_written));
@@ -104,7 +104,7 @@ int main(int argc, char** argv) {
     commit.push_back(w.commit_seconds);
     mbytes.push_back(static_cast<double>(w.batch_bytes) / 1e6);
     if (shapedb::Status s = db->Remove(*id); !s.ok()) return Fail(s);
-    const shapedb::DatabaseImpl::WriteStats r = impl->last_write();
+    const shapedb::WriteStats r = impl->TEST_last_write();
     t_rem.push_back(r.seconds);
     rem_maintain.push_back(r.maintain_seconds);
     rem_encode.push_back(r.records_seconds);

@@ -105,7 +105,10 @@ class DescribeCommand : public Command {
       std::printf("time %.3f s (rasterize %.3f, EDT %.3f, Gaussian %.3f, sampling %.3f cpu, transform %.3f cpu)\n",
                   tm.total, tm.rasterize, tm.edt, tm.gaussian, tm.sampling, tm.transform);
     }
-    if (global) std::printf("global descriptors (GHSD 512, D2 64, Shells 64) in %.3f s\n", g->seconds);
+    if (global) {
+      std::printf("global descriptors (GHSD %td, D2 %td, Shells %td) in %.3f s\n", g->ghsd.size(), g->d2.size(),
+                  g->shells.size(), g->seconds);
+    }
     return 0;
   }
 

@@ -44,8 +44,14 @@ class EvalCommand : public Command {
     c->add_option("--models", models_, "Import the models from this folder first (skipping those already stored)")
         ->check(CLI::ExistingDirectory);
     c->add_option("--method", methods_,
-                  "ghsd, d2, shells, local-l2, local-l2-distinct, local-l2-random, local-l2-likely; local methods take "
-                  "@scale (repeatable; default ghsd)");
+                  "Matching method, repeatable (default ghsd): ghsd, d2, shells; local-l2, local-l2-distinct, "
+                  "local-l2-random, local-l2-likely, at @SCALE (default 1.0); pds (priority-driven search) with any of "
+                  "-nodistinct (all target points), -l2 (L2 instead of the rank cost), -scale1 (scale 1.0 only), "
+                  "-fast[N] (N query features, default " +
+                      std::to_string(QueryOptions{}.fast_features) +
+                      "), -f<N> (targets reselected with at most N features), -maxrank<R> (rank threshold, default " +
+                      std::to_string(static_cast<int>(QueryOptions{}.max_rank)) +
+                      "), e.g. pds-fast64 or pds-l2-scale1");
     c->add_option("--matrix", matrix_, "Write each method's distance matrix (.matrix)");
     c->add_option("--plot", plot_, "Write the precision-recall curves as an SVG plot");
     c->add_option("--pr-csv", pr_csv_, "Write the precision-recall curves as CSV");

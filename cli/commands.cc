@@ -2,6 +2,7 @@
 #include "cli/commands.h"
 
 #include <algorithm>
+#include <charconv>
 #include <cstdio>
 #include <iostream>
 
@@ -21,9 +22,12 @@ Result<std::unique_ptr<Database>> OpenExisting(const Context& ctx) {
 }
 
 Result<MeshId> ResolveMesh(const Database& db, const std::string& id_or_name) {
-  if (!id_or_name.empty() && id_or_name.size() < 20 &&
+  if (!id_or_name.empty() &&
       std::all_of(id_or_name.begin(), id_or_name.end(), [](char c) { return c >= '0' && c <= '9'; })) {
-    return static_cast<MeshId>(std::stoull(id_or_name));
+    MeshId id = 0;
+    const auto [end, ec] = std::from_chars(id_or_name.data(), id_or_name.data() + id_or_name.size(), id);
+    if (ec != std::errc()) return Status::NotFound("no mesh with id " + id_or_name + " (beyond any id)");
+    return id;
   }
   return db.FindByName(id_or_name);
 }
@@ -51,7 +55,11 @@ nlohmann::json ToJson(const MeshInfo& m) {
   };
 }
 
-void PrintJson(const nlohmann::json& j) { std::cout << j.dump(2) << "\n"; }
+// Names and paths may hold bytes that are not UTF-8 (a name is any non-space bytes); they are
+// printed with U+FFFD in their place rather than making the JSON writer throw.
+void PrintJson(const nlohmann::json& j) {
+  std::cout << j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
+}
 
 namespace {
 

@@ -4,7 +4,9 @@
 
 #include <cstdio>
 #include <cstdlib>
+#include <exception>
 #include <iostream>
+#include <new>
 
 #include "cli/commands.h"
 
@@ -40,5 +42,14 @@ int main(int argc, char** argv) {
     return 2;
   }
   if (chosen == nullptr) return 2;
-  return chosen->Run(ctx);
+  // The library reports every failure as a Status; an exception here is a defect (or memory
+  // exhaustion), and still ends with a message and exit code 1 instead of an abort.
+  try {
+    return chosen->Run(ctx);
+  } catch (const std::bad_alloc&) {
+    std::fprintf(stderr, "shapedb: error: out of memory\n");
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "shapedb: error: internal error: %s\n", e.what());
+  }
+  return 1;
 }

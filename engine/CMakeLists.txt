@@ -26,6 +26,7 @@ target_sources(shapedb PRIVATE
   pds/features.cc
   pds/ranking.cc
   pds/search.cc
+  pds/settings.cc
   classification/classification.cc
   eval/benchmark.cc
   eval/best_matches.cc

@@ -6,5 +6,6 @@ target_sources(shapedb PRIVATE
   store_check.cc
   store_check_descriptors.cc
   store_check_distinction.cc
+  store_records.cc
   rlist_merge.cc
 )

@@ -6,7 +6,8 @@
 #include <string>
 #include <string_view>
 
-#include "shapedb/database.h"
+#include "shapedb/mesh.h"
+#include "shapedb/types.h"
 
 namespace shapedb::storage {
 

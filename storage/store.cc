@@ -1,6 +1,5 @@
 #include "storage/store.h"
 
-#include <chrono>
 #include <filesystem>
 
 #include <rocksdb/db.h>
@@ -10,6 +9,7 @@
 #include <rocksdb/table.h>
 #include <rocksdb/write_batch.h>
 
+#include "engine/common/stopwatch.h"
 #include "shapedb/version.h"
 #include "storage/rlist_merge.h"
 #include "storage/rocks_status.h"
@@ -49,11 +49,6 @@ rocksdb::DBOptions DatabaseOptions(const StoreOptions& options) {
   db.max_background_jobs = 2;
   if (options.env) db.env = options.env.get();
   return db;
-}
-
-std::int64_t NowUnixMs() {
-  return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
-      .count();
 }
 
 }  // namespace
@@ -180,7 +175,7 @@ Result<std::unique_ptr<Store>> Store::Open(const std::string& path, const StoreO
     m.schema_version = CurrentSchemaVersion();
     m.format = "shapedb";
     m.next_mesh_id = 1;
-    m.created_unix_ms = NowUnixMs();
+    m.created_unix_ms = engine::NowUnixMs();
     m.library_version = Version();
     Batch b;
     b.PutMeta(m);

@@ -1,5 +1,7 @@
 // The RocksDB store: one directory, all column families opened together, typed records,
-// atomic batches across families and snapshot reads. RocksDB's options are fixed here.
+// atomic batches across families and snapshot reads. RocksDB's options are fixed here, and so
+// is every key: callers read and write records by what they are (a mesh, the distinction of a
+// mesh at a scale, a descriptor's R-list, ...), never by family and key.
 #pragma once
 
 #include <cstdint>
@@ -12,9 +14,11 @@
 #include <utility>
 #include <vector>
 
-#include "shapedb/database.h"
+#include "shapedb/mesh.h"
+#include "shapedb/types.h"
 #include "storage/codec.h"
 #include "storage/descriptor_codec.h"
+#include "storage/distinction_codec.h"
 #include "storage/keys.h"
 
 namespace rocksdb {
@@ -26,6 +30,13 @@ class WriteBatch;
 }  // namespace rocksdb
 
 namespace shapedb::storage {
+
+// The records kept per (scale index, mesh) by a distinction build.
+enum class ScaleRecord : std::uint8_t {
+  kDistinction = 0,  // DistinctionRecord: scores, likelihood, predicted distinction
+  kRtd = 1,          // RtdRecord: each descriptor's rank-to-difference mapping
+  kFeatures = 2,     // FeatureRecord: the selected features
+};
 
 struct StoreOptions {
   bool create_if_missing = true;  // create the directory and its families if absent
@@ -73,9 +84,32 @@ class Store {
     void PutMember(std::string_view class_name, MeshId id);
     void DeleteMember(std::string_view class_name, MeshId id);
     void PutSamples(MeshId id, const SampleRecord& samples);
+    void DeleteSamples(MeshId id);
     void PutDescriptor(DescriptorKind kind, std::uint8_t scale, MeshId id, const DescriptorBlock& block);
     void DeleteDescriptor(DescriptorKind kind, std::uint8_t scale, MeshId id);
-    // Raw access for later record kinds and for tests.
+    void PutDescriptorConfig(const DescriptorConfig& config);
+    void PutPca(const PcaRecord& basis);  // under its type and scale index
+    void PutPcaState(const PcaState& state);
+
+    void PutDistinctionState(const DistinctionState& state);
+    void PutLikelihood(std::uint8_t scale, const LikelihoodModel& model);
+    void PutDistinction(std::uint8_t scale, MeshId id, const DistinctionRecord& record);
+    void PutRtd(std::uint8_t scale, MeshId id, const RtdRecord& record);
+    void PutFeatures(std::uint8_t scale, MeshId id, const FeatureRecord& record);
+    // A record already encoded (EncodeDistinction, EncodeRtd, EncodeFeatures by kind).
+    void PutScaleRecordBytes(ScaleRecord kind, std::uint8_t scale, MeshId id, std::string_view encoded);
+    // Deletes the distinction, RTD and feature records of a mesh at a scale, and the R-lists of
+    // its points 0 .. points - 1 there.
+    void DeleteScaleRecords(std::uint8_t scale, MeshId id, int points);
+
+    // R-lists of maintained distinction, per (scale index, mesh, point).
+    void PutRList(std::uint8_t scale, MeshId id, std::uint32_t point, const RListRecord& list);
+    void PutRListBytes(std::uint8_t scale, MeshId id, std::uint32_t point, std::string_view encoded);
+    // An edit (EncodeRListEdit) folded into the stored list by the merge operator.
+    void MergeRListEdit(std::uint8_t scale, MeshId id, std::uint32_t point, std::string_view encoded_edit);
+    void DeleteRList(std::uint8_t scale, MeshId id, std::uint32_t point);
+
+    // Raw access, for the store itself and for tests that damage records.
     void Put(Family family, std::string_view key, std::string_view value);
     void Delete(Family family, std::string_view key);
     // A merge operand for the family's merge operator (only "reverse" has one: RListEdit).
@@ -121,7 +155,55 @@ class Store {
   // Calls fn(mesh id, block) for every descriptor of a kind at a scale, in mesh id order.
   [[nodiscard]] Status ForEachDescriptor(const Snapshot* snap, DescriptorKind kind, std::uint8_t scale,
                                          const std::function<Status(MeshId, const DescriptorBlock&)>& fn) const;
-  // A raw value, or nullopt when the key is absent.
+  // Whether any mesh is stored.
+  [[nodiscard]] Result<bool> HasMeshes(const Snapshot* snap) const;
+
+  // The descriptor configuration and PCA state; nullopt before they are first written.
+  [[nodiscard]] Result<std::optional<DescriptorConfig>> ReadDescriptorConfig(const Snapshot* snap) const;
+  [[nodiscard]] Result<std::optional<PcaState>> ReadPcaState(const Snapshot* snap) const;
+  // The basis of a type at a scale index, or nullopt.
+  [[nodiscard]] Result<std::optional<PcaRecord>> ReadPca(const Snapshot* snap, DescriptorType type,
+                                                         std::uint8_t scale) const;
+
+  // The state of the last distinction build, or nullopt when there was none.
+  [[nodiscard]] Result<std::optional<DistinctionState>> ReadDistinctionState(const Snapshot* snap) const;
+  // The likelihood model of a scale index, or nullopt.
+  [[nodiscard]] Result<std::optional<LikelihoodModel>> ReadLikelihood(const Snapshot* snap, std::uint8_t scale) const;
+  // The models of scale indices 0 .. scales - 1; nullopt when any of them is missing.
+  [[nodiscard]] Result<std::optional<std::vector<LikelihoodModel>>> ReadLikelihoodModels(const Snapshot* snap,
+                                                                                         std::size_t scales) const;
+  // A mesh's records at a scale index; nullopt when absent (no distinction built since it
+  // was inserted).
+  [[nodiscard]] Result<std::optional<DistinctionRecord>> ReadDistinction(const Snapshot* snap, std::uint8_t scale,
+                                                                         MeshId id) const;
+  [[nodiscard]] Result<std::optional<RtdRecord>> ReadRtd(const Snapshot* snap, std::uint8_t scale, MeshId id) const;
+  [[nodiscard]] Result<std::optional<FeatureRecord>> ReadFeatures(const Snapshot* snap, std::uint8_t scale,
+                                                                  MeshId id) const;
+  // The stored encoding of one of those records, to compare with a fresh encoding.
+  [[nodiscard]] Result<std::optional<std::string>> ReadScaleRecordBytes(const Snapshot* snap, ScaleRecord kind,
+                                                                        std::uint8_t scale, MeshId id) const;
+
+  // A descriptor's R-list (its pending edits folded in), or nullopt.
+  [[nodiscard]] Result<std::optional<RListRecord>> ReadRList(const Snapshot* snap, std::uint8_t scale, MeshId id,
+                                                             std::uint32_t point) const;
+  // Calls fn(mesh, point, list) for every R-list stored at a scale index, in (mesh, point)
+  // order, by one scan; a list that does not decode is Corruption naming it.
+  [[nodiscard]] Status ForEachRList(const Snapshot* snap, std::uint8_t scale,
+                                    const std::function<Status(MeshId, std::uint32_t, RListRecord&&)>& fn) const;
+  // The number of R-lists stored, over every scale.
+  [[nodiscard]] Result<std::uint64_t> CountRLists(const Snapshot* snap) const;
+  // Adds to batch a delete of every stored R-list.
+  [[nodiscard]] Status DeleteEveryRList(Batch* batch) const;
+  // Adds to batch a delete of every class record and every membership.
+  [[nodiscard]] Status DeleteClassification(Batch* batch) const;
+
+  // The bytes (keys and values) stored for a mesh, by kind of record ("record", "geometry",
+  // "samples", "raw-hsd", "pca-sd", "pca-hsd", "pca-fsd", "global"); `scales` is the number of
+  // scale indices the database describes at.
+  [[nodiscard]] Result<std::vector<StorageItem>> MeshStorage(const Snapshot* snap, const MeshInfo& info,
+                                                             std::size_t scales) const;
+
+  // A raw value, or nullopt when the key is absent (for the store's checks and for tests).
   [[nodiscard]] Result<std::optional<std::string>> Get(const Snapshot* snap, Family family,
                                                        std::string_view key) const {
     return GetRaw(snap, family, key);

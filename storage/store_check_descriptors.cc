@@ -5,12 +5,16 @@
 #include <map>
 #include <set>
 
+#include "engine/descriptors/global_descriptors.h"
+#include "engine/descriptors/region_descriptors.h"
 #include "storage/store.h"
 
 namespace shapedb::storage {
 namespace {
 
-int GlobalDim(DescriptorKind kind) { return kind == DescriptorKind::kGhsd ? 512 : 64; }
+int GlobalDim(DescriptorKind kind) {
+  return kind == DescriptorKind::kGhsd ? engine::kHsdDim : engine::kGlobalHistogramBins;
+}
 
 }  // namespace
 
@@ -117,7 +121,7 @@ Status Store::CheckDescriptorFamilies(const Snapshot* snap, const std::vector<Me
     Eigen::Index rows = points, cols = 0;
     bool scale_ok = scale < scales;
     switch (k) {
-      case DescriptorKind::kRawHsd: cols = 512; break;
+      case DescriptorKind::kRawHsd: cols = engine::kHsdDim; break;
       case DescriptorKind::kPcaSd:
       case DescriptorKind::kPcaHsd:
       case DescriptorKind::kPcaFsd: {

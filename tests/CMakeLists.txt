@@ -39,7 +39,8 @@ shapedb_test(engine_tests
   engine/distinction/distinction_test.cc
   engine/pds/descriptor_distance_test.cc
   engine/pds/pds_test.cc
-  engine/pds/ranking_test.cc)
+  engine/pds/ranking_test.cc
+  engine/common/common_test.cc)
 target_link_libraries(engine_tests PRIVATE OpenMeshCore)
 # They compute the bit-defined PDS descriptor distance as the engine does (engine/CMakeLists.txt).
 set_source_files_properties(engine/pds/descriptor_distance_test.cc engine/pds/pds_test.cc engine/pds/ranking_test.cc PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
@@ -58,6 +59,10 @@ shapedb_test(api_tests
   api/database_query_test.cc
   api/database_maintenance_test.cc
   api/check_damage_test.cc
+  api/checker_test.cc
+  api/eval_methods_test.cc
+  api/feature_index_test.cc
+  api/maintained_distinction_test.cc
   tsan_environment.cc)
 
 shapedb_test(index_tests index/nearest_index_test.cc index/rlist_maintainer_test.cc)

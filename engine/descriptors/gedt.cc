@@ -2,20 +2,13 @@
 
 #include <algorithm>
 #include <atomic>
-#include <chrono>
 
 #include <tbb/parallel_for.h>
 
+#include "engine/common/stopwatch.h"
 #include "engine/descriptors/edt.h"
 
 namespace shapedb::engine {
-namespace {
-
-double Seconds(std::chrono::steady_clock::time_point since) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
-}
-
-}  // namespace
 
 float GedtGrid::SampleEdge(int ix, int iy, int iz, float tx, float ty, float tz) const {
   const float c00 = At(ix, iy, iz) + tx * (At(ix + 1, iy, iz) - At(ix, iy, iz));
@@ -42,7 +35,7 @@ void SampleSphere(const GedtGrid& grid, const float* dirs, int count, const Eige
 }
 
 GedtGrid ComputeGedt(const Mesh& mesh, double voxel, double sigma_voxels, int margin, GedtTiming* timing) {
-  auto start = std::chrono::steady_clock::now();
+  Stopwatch start;
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(HUGE_VAL), hi = Eigen::Vector3d::Constant(-HUGE_VAL);
   for (Eigen::Index f = 0; f < mesh.F.rows(); ++f) {
     for (int k = 0; k < 3; ++k) {
@@ -83,16 +76,14 @@ GedtGrid ComputeGedt(const Mesh& mesh, double voxel, double sigma_voxels, int ma
       }
     }
   });
-  if (timing) timing->rasterize += Seconds(start);
+  if (timing) timing->rasterize += start.Restart();
 
   // Beyond 6 sigma the Gaussian is below 1e-7 of its peak: the distance transform need not
   // be computed there, and an exact zero is stored.
   const auto cutoff = static_cast<float>(36.0 * sigma_voxels * sigma_voxels);
-  start = std::chrono::steady_clock::now();
   SquaredDistance3D(g.values, sx, static_cast<std::size_t>(g.ny), static_cast<std::size_t>(g.nz), cutoff);
-  if (timing) timing->edt += Seconds(start);
+  if (timing) timing->edt += start.Restart();
 
-  start = std::chrono::steady_clock::now();
   const auto inv = static_cast<float>(-1.0 / (2.0 * sigma_voxels * sigma_voxels));
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, g.values.size(), 1 << 16), [&](const auto& r) {
     for (std::size_t i = r.begin(); i != r.end(); ++i) {
@@ -100,7 +91,7 @@ GedtGrid ComputeGedt(const Mesh& mesh, double voxel, double sigma_voxels, int ma
       g.values[i] = d2 < cutoff ? std::exp(d2 * inv) : 0.0f;
     }
   });
-  if (timing) timing->gaussian += Seconds(start);
+  if (timing) timing->gaussian += start.Restart();
   return g;
 }
 

@@ -1,9 +1,10 @@
 // Global baselines of §9.7.1: GHSD (one HSD at the centre of mass), D2 and Shells.
-#include <chrono>
 #include <cmath>
 
 #include "engine/common/random.h"
+#include "engine/common/stopwatch.h"
 #include "engine/descriptors/gedt.h"
+#include "engine/descriptors/global_descriptors.h"
 #include "engine/descriptors/region_descriptors.h"
 #include "engine/descriptors/sampling.h"
 #include "shapedb/descriptors.h"
@@ -11,7 +12,7 @@
 namespace shapedb {
 namespace {
 
-constexpr int kHistogramBins = 64;
+constexpr int kHistogramBins = engine::kGlobalHistogramBins;
 constexpr double kHistogramRange = 2.0;  // bins cover [0, 2] after scaling to mean distance 0.5
 
 void NormalizeL2(Eigen::VectorXf* v) {
@@ -25,7 +26,7 @@ Result<GlobalDescriptors> DescribeGlobal(const Mesh& mesh, const GlobalDescripto
   if (options.surface_samples < 16 || options.d2_pairs < 16) {
     return Status::InvalidArgument("global descriptors need at least 16 samples and 16 pairs");
   }
-  const auto start = std::chrono::steady_clock::now();
+  const engine::Stopwatch start;
   SHAPEDB_ASSIGN_OR_RETURN(const MeshStats stats, ComputeMeshStats(mesh));
   GlobalDescriptors g;
   const std::uint64_t seed = engine::DeriveSeed(options.seed ^ 0x67686264ull, engine::GeometryHash(mesh));
@@ -64,7 +65,7 @@ Result<GlobalDescriptors> DescribeGlobal(const Mesh& mesh, const GlobalDescripto
   NormalizeL2(&g.ghsd);
   NormalizeL2(&g.d2);
   NormalizeL2(&g.shells);
-  g.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  g.seconds = start.Seconds();
   return g;
 }
 

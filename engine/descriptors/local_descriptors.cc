@@ -1,21 +1,14 @@
 // shapedb::Describe: sampling, one GEDT grid per scale, and region descriptors.
-#include <chrono>
 #include <cmath>
 
 #include "engine/common/random.h"
+#include "engine/common/stopwatch.h"
 #include "engine/descriptors/gedt.h"
 #include "engine/descriptors/region_descriptors.h"
 #include "engine/descriptors/sampling.h"
 #include "shapedb/descriptors.h"
 
 namespace shapedb {
-namespace {
-
-using Clock = std::chrono::steady_clock;
-
-double Since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
-
-}  // namespace
 
 const char* DescriptorTypeName(DescriptorType type) {
   switch (type) {
@@ -74,10 +67,10 @@ Status ValidateDescriptorOptions(const DescriptorOptions& o) {
 
 Result<ShapeDescription> Describe(const Mesh& mesh, const DescriptorOptions& options) {
   SHAPEDB_RETURN_IF_ERROR(ValidateDescriptorOptions(options));
-  const auto start = Clock::now();
+  const engine::Stopwatch start;
   const engine::SurfaceSamples samples =
       engine::SampleSurface(mesh, options.points, engine::DeriveSeed(options.seed, engine::GeometryHash(mesh)));
-  const double sampling = Since(start);
+  const double sampling = start.Seconds();
   SHAPEDB_ASSIGN_OR_RETURN(ShapeDescription d, DescribeAt(mesh, samples.positions, samples.normals, options));
   d.timing.normalize += sampling;
   d.timing.total += sampling;
@@ -92,7 +85,7 @@ Result<ShapeDescription> DescribeAt(const Mesh& mesh, const PointMatrix& positio
   if (positions.rows() == 0 || positions.rows() != normals.rows()) {
     return Status::InvalidArgument("DescribeAt needs as many normals as positions, and at least one point");
   }
-  const auto start = Clock::now();
+  const engine::Stopwatch start;
   ShapeDescription d;
   SHAPEDB_ASSIGN_OR_RETURN(const MeshStats stats, ComputeMeshStats(mesh));
   d.radius = stats.radius;
@@ -103,11 +96,11 @@ Result<ShapeDescription> DescribeAt(const Mesh& mesh, const PointMatrix& positio
   double sum = 0;
   for (Eigen::Index i = 0; i < d.positions.rows(); ++i) sum += (d.positions.row(i).transpose() - stats.center).norm();
   d.mean_distance = sum / static_cast<double>(d.positions.rows());
-  d.timing.normalize = Since(start);
+  d.timing.normalize = start.Seconds();
   const engine::DescriptorKinds kinds{options.sd, options.hsd, options.fsd};
   if (!kinds.sd && !kinds.hsd && !kinds.fsd) {
     // Only the samples were asked for: no grid to build.
-    d.timing.total = Since(start);
+    d.timing.total = start.Seconds();
     return d;
   }
   // Margin: regions reach past the surface, where the GEDT is ~0 beyond a few sigma.
@@ -138,7 +131,7 @@ Result<ShapeDescription> DescribeAt(const Mesh& mesh, const PointMatrix& positio
     d.hsd.push_back(std::move(rd.hsd));
     d.fsd.push_back(std::move(rd.fsd));
   }
-  d.timing.total = Since(start);
+  d.timing.total = start.Seconds();
   return d;
 }
 

@@ -4,26 +4,13 @@
 #include <filesystem>
 #include <fstream>
 
+#include "engine/common/xml.h"
 #include "engine/eval/benchmark.h"
 
 namespace shapedb {
 
 using engine::RankByDistance;
 namespace {
-
-std::string Escape(const std::string& s) {
-  std::string out;
-  for (char c : s) {
-    switch (c) {
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '&': out += "&amp;"; break;
-      case '"': out += "&quot;"; break;
-      default: out += c;
-    }
-  }
-  return out;
-}
 
 Status WriteText(const std::filesystem::path& path, const std::string& text) {
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
@@ -59,35 +46,39 @@ Status WriteBestMatchPages(const std::string& dir, const std::string& method, co
     for (std::size_t k = 0; k < c.models.size(); ++k) cls.push_back(c.name);
   }
   std::string index =
-      "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>shapedb best matches: " + Escape(method) + "</title>" +
-      kStyle + "</head><body><h1>Best matches: " + Escape(method) +
+      "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>shapedb best matches: " + engine::XmlEscape(method) +
+      "</title>" + kStyle + "</head><body><h1>Best matches: " + engine::XmlEscape(method) +
       "</h1><table><tr><th>query</th><th>class</th><th>nearest neighbour</th></tr>\n";
   char buf[256];
   for (int q = 0; q < n; ++q) {
     const std::vector<int> order =
         RankByDistance(matrix.data() + static_cast<std::size_t>(q) * static_cast<std::size_t>(n), n, q);
     const std::string& name = models[static_cast<std::size_t>(q)];
-    std::string page = "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>" + Escape(name) + "</title>" +
-                       kStyle + "</head><body><p><a href=\"../index.html\">all queries</a></p><h1>Query " +
-                       Escape(name) + " (" + Escape(cls[static_cast<std::size_t>(q)]) + "), " + Escape(method) +
-                       "</h1>\n";
-    page += "<div class=\"cell\"><img class=\"query\" src=\"../" + Escape(thumbnails[static_cast<std::size_t>(q)]) +
-            "\"><br>query<br>" + Escape(name) + "</div><br>\n";
+    std::string page = "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>" + engine::XmlEscape(name) +
+                       "</title>" + kStyle + "</head><body><p><a href=\"../index.html\">all queries</a></p><h1>Query " +
+                       engine::XmlEscape(name) + " (" + engine::XmlEscape(cls[static_cast<std::size_t>(q)]) + "), " +
+                       engine::XmlEscape(method) + "</h1>\n";
+    page += "<div class=\"cell\"><img class=\"query\" src=\"../" +
+            engine::XmlEscape(thumbnails[static_cast<std::size_t>(q)]) + "\"><br>query<br>" + engine::XmlEscape(name) +
+            "</div><br>\n";
     for (int r = 0; r < top && r < static_cast<int>(order.size()); ++r) {
       const int m = order[static_cast<std::size_t>(r)];
       const bool hit = cls[static_cast<std::size_t>(m)] == cls[static_cast<std::size_t>(q)];
       std::snprintf(buf, sizeof buf, "%d. %.4g", r + 1, matrix[static_cast<std::size_t>(q) * n + m]);
-      page += "<div class=\"cell\"><a href=\"" + Escape(models[static_cast<std::size_t>(m)]) + ".html\"><img class=\"" +
-              (hit ? "hit" : "miss") + "\" src=\"../" + Escape(thumbnails[static_cast<std::size_t>(m)]) +
-              "\"></a><br>" + buf + "<br>" + Escape(models[static_cast<std::size_t>(m)]) + " (" +
-              Escape(cls[static_cast<std::size_t>(m)]) + ")</div>\n";
+      page += "<div class=\"cell\"><a href=\"" + engine::XmlEscape(models[static_cast<std::size_t>(m)]) +
+              ".html\"><img class=\"" + (hit ? "hit" : "miss") + "\" src=\"../" +
+              engine::XmlEscape(thumbnails[static_cast<std::size_t>(m)]) + "\"></a><br>" + buf + "<br>" +
+              engine::XmlEscape(models[static_cast<std::size_t>(m)]) + " (" +
+              engine::XmlEscape(cls[static_cast<std::size_t>(m)]) + ")</div>\n";
     }
     page += "</body></html>\n";
     SHAPEDB_RETURN_IF_ERROR(WriteText(fs::path(dir) / "matches" / (name + ".html"), page));
     const bool nn = !order.empty() && cls[static_cast<std::size_t>(order[0])] == cls[static_cast<std::size_t>(q)];
-    index += "<tr><td><a href=\"matches/" + Escape(name) + ".html\">" + Escape(name) + "</a></td><td>" +
-             Escape(cls[static_cast<std::size_t>(q)]) + "</td><td" + (nn ? "" : " class=\"no\"") + ">" +
-             (order.empty() ? std::string("-") : Escape(models[static_cast<std::size_t>(order[0])])) + "</td></tr>\n";
+    index += "<tr><td><a href=\"matches/" + engine::XmlEscape(name) + ".html\">" + engine::XmlEscape(name) +
+             "</a></td><td>" + engine::XmlEscape(cls[static_cast<std::size_t>(q)]) + "</td><td" +
+             (nn ? "" : " class=\"no\"") + ">" +
+             (order.empty() ? std::string("-") : engine::XmlEscape(models[static_cast<std::size_t>(order[0])])) +
+             "</td></tr>\n";
   }
   index += "</table></body></html>\n";
   return WriteText(fs::path(dir) / "index.html", index);

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cstdio>
 
+#include "engine/common/xml.h"
 #include "engine/eval/benchmark.h"
 
 namespace shapedb {
@@ -111,9 +112,7 @@ std::string PrCurvesSvg(const std::vector<PrCurve>& curves, const std::string& t
                 kW, kH);
   s += buf;
   s += "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n";
-  std::string escaped;
-  for (char ch : title)
-    escaped += ch == '<' ? std::string("&lt;") : ch == '&' ? std::string("&amp;") : std::string(1, ch);
+  const std::string escaped = engine::XmlEscape(title);
   std::snprintf(buf, sizeof buf,
                 "<text x=\"%d\" y=\"24\" font-family=\"sans-serif\" font-size=\"16\" text-anchor=\"middle\">",
                 kLeft + kPlotW / 2);
@@ -161,8 +160,7 @@ std::string PrCurvesSvg(const std::vector<PrCurve>& curves, const std::string& t
                   "<text x=\"%d\" y=\"%d\" font-family=\"sans-serif\" font-size=\"12\">",
                   kLeft + kPlotW + 12, ly, kLeft + kPlotW + 36, ly, color, kLeft + kPlotW + 42, ly + 4);
     s += buf;
-    for (char ch : curves[c].label)
-      s += ch == '<' ? std::string("&lt;") : ch == '&' ? std::string("&amp;") : std::string(1, ch);
+    s += engine::XmlEscape(curves[c].label);
     s += "</text>\n";
   }
   s += "</svg>\n";

@@ -2,6 +2,11 @@
 
 #include <algorithm>
 #include <numeric>
+#include <sstream>
+
+#include <tbb/parallel_for.h>
+
+#include "engine/distinction/selection.h"
 
 namespace shapedb::engine {
 
@@ -22,6 +27,63 @@ std::vector<std::size_t> RankTargets(const std::vector<TargetTally>& tallies) {
   std::stable_sort(order.begin(), order.end(),
                    [&](std::size_t a, std::size_t b) { return RanksBefore(tallies[a], tallies[b]); });
   return order;
+}
+
+RankedTargets SearchAndRank(const std::vector<ScaleSearch>& scales, const PdsSettings& settings, std::size_t exclude) {
+  const std::size_t n = scales.empty() ? 0 : scales.front().targets.size();
+  RankedTargets out;
+  out.tallies.resize(n);
+  out.matches.assign(scales.size(), std::vector<TargetMatch>(n));
+  std::vector<std::size_t> searched;  // every target but the excluded one, in order
+  for (std::size_t t = 0; t < n; ++t) {
+    if (t != exclude) searched.push_back(t);
+  }
+  tbb::parallel_for(std::size_t{0}, scales.size(), [&](std::size_t s) {
+    const ScaleSearch& scale = scales[s];
+    const PdsFeatures* query = scale.query;
+    PdsFeatures fast;
+    std::vector<int> rows;  // fast mode: the query's features searched
+    if (settings.fast) {
+      rows = SelectSpread(query->positions, *scale.query_priority, settings.min_length * query->ravg,
+                          settings.fast_features);
+      fast = SubsetFeatures(*query, rows);
+      query = &fast;
+    }
+    std::vector<const PdsFeatures*> targets;
+    targets.reserve(searched.size());
+    for (std::size_t t : searched) targets.push_back(scale.targets[t]);
+    std::vector<TargetMatch> found = PriorityDrivenSearch(*query, targets, settings, static_cast<int>(targets.size()));
+    for (std::size_t i = 0; i < found.size(); ++i) {
+      if (settings.fast) {
+        for (Correspondence& c : found[i].pairs) c.query = rows[static_cast<std::size_t>(c.query)];
+      }
+      out.matches[s][searched[i]] = std::move(found[i]);
+    }
+  });
+  // Summed in the order of the scales, so that costs do not depend on scheduling.
+  std::vector<TargetTally> ranked(searched.size());
+  for (std::size_t s = 0; s < scales.size(); ++s) {
+    for (std::size_t i = 0; i < searched.size(); ++i) AddToTally(out.matches[s][searched[i]], &ranked[i]);
+  }
+  for (std::size_t i = 0; i < searched.size(); ++i) out.tallies[searched[i]] = ranked[i];
+  for (std::size_t i : RankTargets(ranked)) out.order.push_back(searched[i]);
+  return out;
+}
+
+Result<std::vector<std::size_t>> ScalesToSearch(const std::vector<double>& scales, const PdsSettings& settings) {
+  std::vector<std::size_t> out;
+  for (std::size_t k = 0; k < scales.size(); ++k) {
+    if (settings.scales.empty() ||
+        std::find(settings.scales.begin(), settings.scales.end(), scales[k]) != settings.scales.end()) {
+      out.push_back(k);
+    }
+  }
+  if (out.empty()) {
+    std::ostringstream have;
+    for (std::size_t k = 0; k < scales.size(); ++k) have << (k ? ", " : "") << scales[k];
+    return Status::InvalidArgument("none of the requested scales is one of the database's (" + have.str() + ")");
+  }
+  return out;
 }
 
 }  // namespace shapedb::engine

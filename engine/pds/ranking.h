@@ -1,9 +1,8 @@
 // How one target's per-scale matches place it in a query's ranked list (SPEC 2: targets with a
 // complete match first by cost, then the others), summed over the scales searched.
 //
-// Most targets have no complete match: on the PSB training set a query finds a complete
-// k-match at all four scales for ~4 of 903 targets, and at ~80 % of (target, scale) pairs no
-// correspondence passes the thresholds at all. The order of those targets is most of the list,
+// Most targets have no complete match (on the PSB training set, nearly all of them at most
+// scales: docs/benchmarks.md, "Ranking"). The order of those targets is most of the list,
 // so it must not depend on partial costs of different sizes, which are incomparable (a
 // two-correspondence partial costs more than a one-correspondence one, and "nothing found"
 // would cost 0). A target therefore ranks first by the feature correspondences its best
@@ -15,6 +14,7 @@
 #include <vector>
 
 #include "engine/pds/search.h"
+#include "engine/pds/settings.h"
 
 namespace shapedb::engine {
 
@@ -33,5 +33,44 @@ void AddToTally(const TargetMatch& match, TargetTally* tally);
 
 // Positions 0.. of `tallies` in ranked order, ties by position.
 [[nodiscard]] std::vector<std::size_t> RankTargets(const std::vector<TargetTally>& tallies);
+
+// One scale of a ranked search: the query's features there and each target's.
+struct ScaleSearch {
+  // Every sample point of the query at this scale, with descriptors and RTDs.
+  const PdsFeatures* query = nullptr;
+  // Per query feature, its predicted distinction: what fast mode keeps the highest of. Needed
+  // only in fast mode.
+  const std::vector<double>* query_priority = nullptr;
+  // Per target, the features it brings; the same targets, in the same order, at every scale.
+  std::vector<const PdsFeatures*> targets;
+};
+
+// A query's ranked list of targets.
+struct RankedTargets {
+  std::vector<TargetTally> tallies;  // per target, over the scales searched
+  std::vector<std::size_t> order;    // the targets best first, ties by position; the excluded one left out
+  // Per scale and target, the target's best match there. A correspondence's `query` is an
+  // index among all the query's features (in fast mode too), its `target` an index among the
+  // features the target brought.
+  std::vector<std::vector<TargetMatch>> matches;
+};
+
+// No target excluded.
+inline constexpr std::size_t kNoExclusion = static_cast<std::size_t>(-1);
+
+// The one ranking path of Database::Query and of the evaluation's matrices: priority-driven
+// search of the query against every target at each scale (in parallel over the scales), each
+// search run to the end so that every target's place is exact; per target the best matches
+// tallied over the scales in their order; the targets ranked (RankTargets). In fast mode only
+// the query's settings.fast_features features of highest predicted distinction, at least
+// settings.min_length x its RAVG apart, are searched. Target `exclude` (the query itself, when
+// it is one of the targets) is neither searched nor ranked.
+[[nodiscard]] RankedTargets SearchAndRank(const std::vector<ScaleSearch>& scales, const PdsSettings& settings,
+                                          std::size_t exclude = kNoExclusion);
+
+// The indices of the scales among `scales` (a database's) that settings.scales asks for (all
+// of them when it is empty); InvalidArgument when it asks for none of them.
+[[nodiscard]] Result<std::vector<std::size_t>> ScalesToSearch(const std::vector<double>& scales,
+                                                              const PdsSettings& settings);
 
 }  // namespace shapedb::engine

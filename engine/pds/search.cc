@@ -45,7 +45,7 @@ struct Entry {
 }  // namespace
 
 double CorrespondenceCost(const PdsFeatures& q, int qi, const PdsFeatures& t, int ti, double distance,
-                          const PdsParams& p) {
+                          const PdsSettings& p) {
   const double c_radius =
       std::abs(q.radius_ratio[static_cast<std::size_t>(qi)] - t.radius_ratio[static_cast<std::size_t>(ti)]);
   if (c_radius > p.max_radius) return -1;
@@ -68,7 +68,7 @@ double CorrespondenceCost(const PdsFeatures& q, int qi, const PdsFeatures& t, in
 }
 
 double ChordCost(const PdsFeatures& q, const PdsFeatures& t, const Correspondence& a, const Correspondence& b,
-                 const PdsParams& p) {
+                 const PdsSettings& p) {
   if (a.query == b.query || a.target == b.target) return -1;
   const Eigen::Vector3d qa = q.positions.row(a.query), qb = q.positions.row(b.query);
   const Eigen::Vector3d ta = t.positions.row(a.target), tb = t.positions.row(b.target);
@@ -83,11 +83,11 @@ double ChordCost(const PdsFeatures& q, const PdsFeatures& t, const Correspondenc
   const double c_orient = std::abs(std::abs(nqa.dot(nqb)) - std::abs(nta.dot(ntb))) +
                           std::abs(std::abs(vq.dot(nqa)) - std::abs(vt.dot(nta))) +
                           std::abs(std::abs(vq.dot(nqb)) - std::abs(vt.dot(ntb)));
-  if (c_orient > p.max_orient) return -1;
+  if (c_orient > p.max_orientation) return -1;
   return p.alpha_length * Power(c_length, p.gamma_length) + p.alpha_orient * Power(c_orient, p.gamma_orient);
 }
 
-std::vector<double> RankReach(const PdsFeatures& features, const PdsParams& params) {
+std::vector<double> RankReach(const PdsFeatures& features, const PdsSettings& params) {
   std::vector<double> reach(static_cast<std::size_t>(features.size()), std::numeric_limits<double>::infinity());
   if (params.max_rank <= 0 || features.rtd.empty()) return reach;
   for (int i = 0; i < features.size(); ++i)
@@ -96,7 +96,7 @@ std::vector<double> RankReach(const PdsFeatures& features, const PdsParams& para
 }
 
 std::vector<Correspondence> PlausibleCorrespondences(const PdsFeatures& query, const PdsFeatures& target,
-                                                     const PdsParams& params) {
+                                                     const PdsSettings& params) {
   return PlausibleCorrespondences(query, target, params, RankReach(query, params));
 }
 
@@ -140,7 +140,7 @@ QueryTerms TermsOf(const PdsFeatures& query, const std::vector<double>& reach) {
 //   alone passes the rank threshold) cannot be plausible. The distance stops early once a
 //   prefix of its components is beyond the nearer reach.
 // - CorrespondenceCost decides the rest.
-void AppendPlausible(const QueryTerms& q, const PdsFeatures& target, const PdsParams& params,
+void AppendPlausible(const QueryTerms& q, const PdsFeatures& target, const PdsSettings& params,
                      std::vector<Correspondence>& out) {
   const PdsFeatures& query = *q.features;
   const int nt = target.size();
@@ -198,7 +198,8 @@ void SortByCost(std::vector<Correspondence>& list) {
 }  // namespace
 
 std::vector<Correspondence> PlausibleCorrespondences(const PdsFeatures& query, const PdsFeatures& target,
-                                                     const PdsParams& params, const std::vector<double>& query_reach) {
+                                                     const PdsSettings& params,
+                                                     const std::vector<double>& query_reach) {
   const QueryTerms q = TermsOf(query, query_reach);
   std::vector<Correspondence> out;
   AppendPlausible(q, target, params, out);
@@ -207,8 +208,9 @@ std::vector<Correspondence> PlausibleCorrespondences(const PdsFeatures& query, c
 }
 
 std::vector<TargetMatch> PriorityDrivenSearch(const PdsFeatures& query, const std::vector<const PdsFeatures*>& targets,
-                                              const PdsParams& params, PdsStats* stats) {
+                                              const PdsSettings& params, int complete_matches, PdsStats* stats) {
   const int n = static_cast<int>(targets.size());
+  complete_matches = std::max(1, complete_matches);
   std::vector<TargetMatch> result(static_cast<std::size_t>(n));
   std::vector<std::vector<Correspondence>> corr(static_cast<std::size_t>(n));
   PdsStats local;
@@ -237,14 +239,14 @@ std::vector<TargetMatch> PriorityDrivenSearch(const PdsFeatures& query, const st
     if (cost >= known) return;
     if (std::isinf(known)) ++with_complete;
     known = cost;
-    if (with_complete < params.c) return;
+    if (with_complete < complete_matches) return;
     std::vector<double> finite;
     finite.reserve(static_cast<std::size_t>(with_complete));
     for (double v : complete_cost) {
       if (!std::isinf(v)) finite.push_back(v);
     }
-    std::nth_element(finite.begin(), finite.begin() + (params.c - 1), finite.end());
-    upper = finite[static_cast<std::size_t>(params.c - 1)];
+    std::nth_element(finite.begin(), finite.begin() + (complete_matches - 1), finite.end());
+    upper = finite[static_cast<std::size_t>(complete_matches - 1)];
   };
   // Bounds from complete matches are compared with a little slack: the same match summed in
   // another order may differ in the last bit, and must not be pruned against itself.
@@ -287,7 +289,7 @@ std::vector<TargetMatch> PriorityDrivenSearch(const PdsFeatures& query, const st
     return out;
   };
   int completes = 0;
-  while (!queue.empty() && completes < params.c) {
+  while (!queue.empty() && completes < complete_matches) {
     if (static_cast<std::int64_t>(queue.size()) > params.max_queue) break;
     const Entry e = queue.top();
     queue.pop();
@@ -357,7 +359,7 @@ std::vector<TargetMatch> PriorityDrivenSearch(const PdsFeatures& query, const st
   return result;
 }
 
-TargetMatch ExhaustiveBestMatch(const PdsFeatures& query, const PdsFeatures& target, const PdsParams& params) {
+TargetMatch ExhaustiveBestMatch(const PdsFeatures& query, const PdsFeatures& target, const PdsSettings& params) {
   const std::vector<Correspondence> list = PlausibleCorrespondences(query, target, params);
   TargetMatch best;
   std::vector<int> chosen;

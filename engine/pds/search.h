@@ -15,28 +15,9 @@
 #include <vector>
 
 #include "engine/pds/features.h"
+#include "engine/pds/settings.h"
 
 namespace shapedb::engine {
-
-struct PdsParams {
-  int k = 3;  // correspondences per complete match
-  int c = 1;  // complete matches (distinct targets) to find; the search stops then
-  double alpha_rank = 0.01, gamma_rank = 4;
-  double alpha_radius = 1, gamma_radius = 2;
-  double alpha_normal = 1, gamma_normal = 2;
-  double alpha_length = 1, gamma_length = 2;
-  double alpha_orient = 1, gamma_orient = 2;
-  double max_radius = 0.25, max_normal = 0.25, max_length = 0.25, max_orient = 0.25;
-  // Threshold on C_rank (0: none). A rank sum of 256 already costs 0.01 x 256^4 ~ 4e7, far
-  // beyond any match that competes for a list's front; without it the searches of targets that
-  // have no consistent match enumerate hopeless correspondences (measured: 28 s -> 0.7 s for
-  // 120 x 120 PSB queries, with equal or better lists).
-  double max_rank = 256;
-  double min_length = 0.3;  // features of one object at least this x its RAVG apart
-  bool use_rank = true;     // false: the L2 descriptor distance replaces C_rank (ablation R)
-  double alpha_l2 = 1, gamma_l2 = 1;
-  std::int64_t max_queue = 50'000'000;  // entries; beyond it the search gives up (Internal)
-};
 
 struct Correspondence {
   int query = 0;   // feature index in the query's set
@@ -60,35 +41,38 @@ struct PdsStats {
 // The cost of one pairwise correspondence, or a negative value when a threshold rejects it
 // (cheapest terms are tested first). `distance` is the L2 distance of the descriptors.
 [[nodiscard]] double CorrespondenceCost(const PdsFeatures& q, int qi, const PdsFeatures& t, int ti, double distance,
-                                        const PdsParams& p);
+                                        const PdsSettings& p);
 
 // The chord cost between correspondences a and b of one match, or negative when rejected
 // (lengths or orientations inconsistent, or features closer than min_length).
 [[nodiscard]] double ChordCost(const PdsFeatures& q, const PdsFeatures& t, const Correspondence& a,
-                               const Correspondence& b, const PdsParams& p);
+                               const Correspondence& b, const PdsSettings& p);
 
 // All plausible correspondences between query and target, sorted by cost (ties by indices),
 // at the distances DescriptorDistance gives (engine/pds/descriptor_distance.h).
 [[nodiscard]] std::vector<Correspondence> PlausibleCorrespondences(const PdsFeatures& query, const PdsFeatures& target,
-                                                                   const PdsParams& params);
+                                                                   const PdsSettings& params);
 // Each feature's rank reach under params.max_rank (RankToDifference::ReachWithin; +infinity
 // without a threshold or RTDs), and the same search given the query's (one per query feature),
 // computed once per query.
-[[nodiscard]] std::vector<double> RankReach(const PdsFeatures& features, const PdsParams& params);
+[[nodiscard]] std::vector<double> RankReach(const PdsFeatures& features, const PdsSettings& params);
 [[nodiscard]] std::vector<Correspondence> PlausibleCorrespondences(const PdsFeatures& query, const PdsFeatures& target,
-                                                                   const PdsParams& params,
+                                                                   const PdsSettings& params,
                                                                    const std::vector<double>& query_reach);
 
 // Priority-driven search of the query against every target; result[i] is target i's best match.
-// With c >= #targets every target gets its optimal complete match when one exists.
+// The search stops once `complete_matches` distinct targets have their optimal complete match;
+// with complete_matches >= #targets every target gets its optimal complete match when one
+// exists, and every other its deepest, cheapest partial match.
 [[nodiscard]] std::vector<TargetMatch> PriorityDrivenSearch(const PdsFeatures& query,
                                                             const std::vector<const PdsFeatures*>& targets,
-                                                            const PdsParams& params, PdsStats* stats = nullptr);
+                                                            const PdsSettings& params, int complete_matches,
+                                                            PdsStats* stats = nullptr);
 
 // What PriorityDrivenSearch gives a target, by exhaustive enumeration of every subset of
 // plausible correspondences, for tests: the optimal complete match when one exists, else the
 // deepest partial match, the cheapest of that depth (size 0, cost 0 when there is none).
 [[nodiscard]] TargetMatch ExhaustiveBestMatch(const PdsFeatures& query, const PdsFeatures& target,
-                                              const PdsParams& params);
+                                              const PdsSettings& params);
 
 }  // namespace shapedb::engine

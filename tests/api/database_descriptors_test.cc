@@ -2,9 +2,9 @@
 // consistent across inserts, removes, reopens and interrupted builds.
 #include <gtest/gtest.h>
 
-#include "api/database_impl.h"
 #include "engine/descriptors/pca.h"
 #include "storage/store.h"
+#include "tests/api/database_test_peer.h"
 #include "tests/store_dump.h"
 #include "tests/test_util.h"
 
@@ -135,7 +135,7 @@ TEST(DatabaseDescriptorsTest, AMeshPreparedBeforeARefitIsCompressedWithTheNewBas
   ASSERT_NE(impl, nullptr);
   const std::string cls = ProceduralClasses().front();
   Result<PreparedMesh> p =
-      impl->Prepare(GenerateShape(cls, 77).value(), 0, nullptr, {.name = "late", .class_name = cls});
+      DatabaseTestPeer::Prepare(*impl, GenerateShape(cls, 77).value(), {.name = "late", .class_name = cls});
   ASSERT_TRUE(p.ok()) << p.status().ToString();
   EXPECT_EQ(p->compressed_generation, std::optional<std::uint64_t>(1));
   EXPECT_FALSE(p->compressed.empty());
@@ -144,7 +144,7 @@ TEST(DatabaseDescriptorsTest, AMeshPreparedBeforeARefitIsCompressedWithTheNewBas
   ASSERT_EQ(db->Build(refit).value().pca_generation, 2u);
   std::vector<PreparedMesh> one;
   one.push_back(std::move(p).value());
-  const Result<std::vector<MeshId>> ids = impl->CommitMeshes(std::move(one), false);
+  const Result<std::vector<MeshId>> ids = DatabaseTestPeer::CommitMeshes(*impl, std::move(one));
   ASSERT_TRUE(ids.ok()) << ids.status().ToString();
   const StoredDescriptors s = db->GetDescriptors(ids->front()).value();
   EXPECT_EQ(s.pca_generation, 2u);

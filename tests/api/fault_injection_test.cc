@@ -66,7 +66,7 @@ class Scenario {
 
   // A database with a few classified meshes, built, opened on the fault file system.
   void Setup() {
-    auto db = DatabaseImpl::OpenOn(path(), testing::FastOptions(), env_);
+    auto db = DatabaseImpl::TEST_OpenOn(path(), testing::FastOptions(), env_);
     ASSERT_TRUE(db.ok()) << db.status().ToString();
     db_ = std::move(*db);
     for (int i = 0; i < 4; ++i) {
@@ -122,7 +122,7 @@ class Scenario {
       db_.reset();
       Options o = testing::FastOptions();
       o.create_if_missing = false;
-      Result<std::unique_ptr<Database>> db = DatabaseImpl::OpenOn(path(), o, env_);
+      Result<std::unique_ptr<Database>> db = DatabaseImpl::TEST_OpenOn(path(), o, env_);
       if (!db.ok()) return db.status();
       db_ = std::move(*db);
       return Status::OK();

@@ -245,6 +245,15 @@ TEST_F(CliTest, QueryAndClassify) {
   r = Cli("--db db eval --cla models/procedural.cla --method pds-fast0 --json");
   EXPECT_NE(r.rc, 0);
   EXPECT_NE(r.err.find("pds-fast0"), std::string::npos) << r.err;
+  // Regression: a number beyond int in a method name aborted the CLI (an uncaught
+  // std::out_of_range from std::stoi); it is a clear error now, exit code 1.
+  for (const char* method : {"pds-f99999999999", "pds-fast99999999999", "pds-maxrank1e999", "local-l2@1e999"}) {
+    r = Cli(std::string("--db db eval --cla models/procedural.cla --method ") + method);
+    EXPECT_EQ(r.rc, 1) << method << ": " << r.err;
+    EXPECT_NE(r.err.find(std::string("'") + method + "'"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("out of range"), std::string::npos) << r.err;
+    EXPECT_EQ(r.err.find("terminate"), std::string::npos) << r.err;
+  }
 }
 
 }  // namespace

@@ -271,5 +271,118 @@ TEST(StoreTest, DataSurvivesReopen) {
   EXPECT_EQ(s->ReadGeometry(nullptr, 5).value().V, testing::UnitCube().V);
 }
 
+// Every record kind has a typed read and write (api/ never builds a key): what is written
+// reads back equal, absent records read as nullopt, deletes remove exactly their own records.
+TEST(StoreTest, TypedRecordsRoundTripAndDeleteOnlyTheirOwn) {
+  TempDir dir;
+  std::unique_ptr<Store> s = Store::Open(dir.File("db"), {}).value();
+  EXPECT_FALSE(s->ReadDistinctionState(nullptr).value().has_value());
+  EXPECT_FALSE(s->ReadLikelihoodModels(nullptr, 2).value().has_value());
+  EXPECT_FALSE(s->ReadDescriptorConfig(nullptr).value().has_value());
+  EXPECT_FALSE(s->ReadPcaState(nullptr).value().has_value());
+  EXPECT_FALSE(s->HasMeshes(nullptr).value());
+
+  DistinctionState state;
+  state.generation = 7;
+  state.maintained = true;
+  state.truncation = 4;
+  LikelihoodModel model;
+  model.generation = 7;
+  engine::RowMatrixXf rows(4, 2);
+  rows << 0, 1, 1, 0, 2, 2, 0.5f, 0.25f;
+  model.gaussian = engine::FitGaussian(rows).value();
+  model.bin_edges = {0.5};
+  model.bin_means = {0.1, 0.9};
+  model.bin_counts = {3, 4};
+  DistinctionRecord d{7, {0.5f, 0.25f}, {-1.f, -2.f}, {0.4f, 0.3f}};
+  RtdRecord r{7, {1, 2}, {0.1f, 0.2f, 0.3f, 0.4f}};
+  FeatureRecord f{7, {1, 0}, 0.3, false};
+  RListRecord list{7, {{2, 1}, {3, 0}}};
+  PcaState pca{2, true, 5, 6};
+  Store::Batch b;
+  b.PutMesh(Info(1, "a"));
+  b.PutDistinctionState(state);
+  b.PutLikelihood(0, model);
+  b.PutLikelihood(1, model);
+  for (std::uint8_t k = 0; k < 2; ++k) {
+    b.PutDistinction(k, 1, d);
+    b.PutRtd(k, 1, r);
+    b.PutFeatures(k, 1, f);
+    for (std::uint32_t p = 0; p < 2; ++p) b.PutRList(k, 1, p, list);
+  }
+  b.PutRList(0, 9, 0, list);  // another mesh's list
+  b.PutPcaState(pca);
+  ASSERT_TRUE(s->Write(b, false).ok());
+
+  EXPECT_TRUE(s->HasMeshes(nullptr).value());
+  EXPECT_EQ(s->ReadDistinctionState(nullptr).value()->generation, 7u);
+  EXPECT_EQ(s->ReadLikelihoodModels(nullptr, 2).value()->size(), 2u);
+  EXPECT_FALSE(s->ReadLikelihoodModels(nullptr, 3).value().has_value()) << "scale index 2 has none";
+  EXPECT_EQ(s->ReadLikelihood(nullptr, 1).value()->bin_counts, model.bin_counts);
+  EXPECT_EQ(s->ReadDistinction(nullptr, 1, 1).value()->scores, d.scores);
+  EXPECT_EQ(s->ReadRtd(nullptr, 1, 1).value()->distances, r.distances);
+  EXPECT_EQ(s->ReadFeatures(nullptr, 1, 1).value()->indices, f.indices);
+  EXPECT_EQ(*s->ReadScaleRecordBytes(nullptr, ScaleRecord::kRtd, 0, 1).value(), EncodeRtd(r));
+  EXPECT_FALSE(s->ReadDistinction(nullptr, 0, 2).value().has_value());
+  EXPECT_EQ(s->ReadRList(nullptr, 1, 1, 1).value()->list, list.list);
+  EXPECT_EQ(s->ReadPcaState(nullptr).value()->generation, 2u);
+  EXPECT_EQ(s->CountRLists(nullptr).value(), 5u);
+  std::vector<std::pair<MeshId, std::uint32_t>> seen;
+  ASSERT_TRUE(s->ForEachRList(nullptr, 0, [&](MeshId id, std::uint32_t p, RListRecord&& l) {
+                 EXPECT_EQ(l.list, list.list);
+                 seen.emplace_back(id, p);
+                 return Status::OK();
+               }).ok());
+  EXPECT_EQ(seen, (std::vector<std::pair<MeshId, std::uint32_t>>{{1, 0}, {1, 1}, {9, 0}}));
+
+  // A mesh's scale records go with their lists; other meshes' and scales' stay.
+  Store::Batch del;
+  del.DeleteScaleRecords(0, 1, 2);
+  ASSERT_TRUE(s->Write(del, false).ok());
+  EXPECT_FALSE(s->ReadDistinction(nullptr, 0, 1).value().has_value());
+  EXPECT_FALSE(s->ReadFeatures(nullptr, 0, 1).value().has_value());
+  EXPECT_FALSE(s->ReadRList(nullptr, 0, 1, 0).value().has_value());
+  EXPECT_TRUE(s->ReadDistinction(nullptr, 1, 1).value().has_value());
+  EXPECT_TRUE(s->ReadRList(nullptr, 0, 9, 0).value().has_value());
+  EXPECT_EQ(s->CountRLists(nullptr).value(), 3u);
+  Store::Batch all;
+  ASSERT_TRUE(s->DeleteEveryRList(&all).ok());
+  ASSERT_TRUE(s->Write(all, false).ok());
+  EXPECT_EQ(s->CountRLists(nullptr).value(), 0u);
+
+  // A damaged record reads as Corruption naming it, not as absent.
+  Store::Batch bad;
+  bad.PutScaleRecordBytes(ScaleRecord::kDistinction, 1, 1, "not a record");
+  ASSERT_TRUE(s->Write(bad, false).ok());
+  const Result<std::optional<DistinctionRecord>> damaged = s->ReadDistinction(nullptr, 1, 1);
+  ASSERT_FALSE(damaged.ok());
+  EXPECT_TRUE(damaged.status().IsCorruption());
+  EXPECT_NE(damaged.status().message().find("distinction of mesh 1 at scale index 1"), std::string::npos)
+      << damaged.status().ToString();
+}
+
+TEST(StoreTest, DeleteClassificationDropsEveryClassAndMembershipOnly) {
+  TempDir dir;
+  std::unique_ptr<Store> s = Store::Open(dir.File("db"), {}).value();
+  Store::Batch b;
+  b.PutMesh(Info(1, "a"));
+  b.PutClass(ClassRecord{"chair", "", 0});
+  b.PutClass(ClassRecord{"table", "", 1});
+  b.PutMember("chair", 1);
+  ASSERT_TRUE(s->Write(b, false).ok());
+  Store::Batch del;
+  ASSERT_TRUE(s->DeleteClassification(&del).ok());
+  ASSERT_TRUE(s->Write(del, false).ok());
+  EXPECT_FALSE(s->ReadClass(nullptr, "chair").value().has_value());
+  EXPECT_FALSE(s->ReadClass(nullptr, "table").value().has_value());
+  int members = 0;
+  ASSERT_TRUE(s->ForEachMember(nullptr, "chair", [&](MeshId) {
+                 ++members;
+                 return Status::OK();
+               }).ok());
+  EXPECT_EQ(members, 0);
+  EXPECT_TRUE(s->ReadMesh(nullptr, 1).ok());
+}
+
 }  // namespace
 }  // namespace shapedb::storage

@@ -13,25 +13,9 @@
 #include "shapedb/mesh.h"
 #include "shapedb/options.h"
 #include "shapedb/status.h"
+#include "shapedb/types.h"
 
 namespace shapedb {
-
-// Identifies a stored mesh; ids increase with every insert and are never reused.
-using MeshId = std::uint64_t;
-
-// Everything stored about a mesh except its geometry.
-struct MeshInfo {
-  MeshId id = 0;
-  std::string name;         // unique within the database, e.g. "m1231"
-  std::string source_path;  // the file it came from; empty for an in-memory mesh
-  std::string class_name;   // leaf class; empty when unclassified
-  MeshStats stats;
-  std::uint64_t vertex_count = 0;
-  std::uint64_t triangle_count = 0;
-  std::uint64_t dropped_degenerate = 0;  // degenerate triangles dropped on import
-  std::string source_format;             // "off", "ply-binary", ..., or "memory"
-  std::int64_t inserted_unix_ms = 0;
-};
 
 // A class of the stored classification.
 struct ClassInfo {
@@ -175,20 +159,6 @@ struct ClassifyResult {
   QueryResult query;
 };
 
-// Bytes stored for one mesh, per kind of record.
-struct StorageItem {
-  std::string what;  // "geometry", "samples", "raw-hsd", "pca-fsd", ...
-  std::uint64_t bytes = 0;
-};
-
-// What Check found.
-struct CheckReport {
-  std::uint64_t meshes = 0;
-  std::uint64_t classes = 0;
-  std::uint64_t records = 0;          // records decoded, over all column families
-  std::vector<std::string> problems;  // empty when the store is consistent
-};
-
 class Database {
  public:
   // Opens (or, per options, creates) the database in directory `path`, opening every column
@@ -239,9 +209,13 @@ class Database {
   [[nodiscard]] virtual const DescriptorOptions& descriptor_config() const = 0;
   // The state of the PCA bases.
   [[nodiscard]] virtual Result<PcaInfo> GetPcaInfo() const = 0;
-  // Fits PCA bases per scale and type on the stored meshes and compresses every mesh's
-  // descriptors with them. Resumable: an interrupted build continues where it stopped unless
-  // options.refit; holds the writer lock throughout (readers are not blocked).
+  // Rebuilds the derived state: fits PCA bases per scale and type on the stored meshes and
+  // compresses every mesh's descriptors with them (the bases stay until options.refit), then
+  // computes distinction on the chosen descriptor type: every descriptor's retrieval list and
+  // score, RTDs, likelihood models with predicted distinction, and selected features (exact,
+  // or R-truncated and maintained by every later write when options.maintained). Resumable:
+  // an interrupted build continues where it stopped unless options.refit; holds the writer
+  // lock throughout (readers are not blocked).
   [[nodiscard]] virtual Result<BuildReport> Build(const BuildOptions& options = {}) = 0;
   // The distinction, likelihood, predictions, RTDs and selections of a mesh; NotFound until a
   // build has computed them.
@@ -255,8 +229,11 @@ class Database {
   // the query (row-major, #meshes^2): "ghsd", "d2", "shells" (global descriptors, L2), or
   // "local-l2" (each query descriptor's nearest target descriptor, summed, §7.2.3) with targets
   // reduced by "-distinct", "-random" or "-likely" selections, at "@<scale>" (default 1.0);
-  // or "pds" and its variants, whose row i holds each other mesh's position (1 = best) in the
-  // list that Query would rank for meshes[i] among `meshes`.
+  // or "pds" and its variants (suffixes -nodistinct, -l2, -scale1, -fast[<N>], -f<N>,
+  // -maxrank<R>: the QueryOptions distinct, use_rank, scales, fast and fast_features,
+  // max_target_features and max_rank), whose row i holds each other mesh's position (1 = best)
+  // in the list that Query would rank for meshes[i] among `meshes`. An unknown method, or a
+  // number out of range in one, is InvalidArgument naming it.
   [[nodiscard]] virtual Result<std::vector<float>> DistanceMatrix(const std::vector<MeshId>& meshes,
                                                                   std::string_view method) const = 0;
   // The best matches of a mesh (validated and described like an insert, not stored) by

@@ -58,9 +58,10 @@ struct ImportOptions {
   bool sync = true;
 };
 
-// A rebuild of the derived state of the database (today: the PCA bases and every mesh's
-// compressed descriptors).
+// A rebuild of the derived state of the database: the PCA bases and every mesh's compressed
+// descriptors, then distinction, RTDs, likelihood models and selected features.
 struct BuildOptions {
+  // Progress and cancellation, over the meshes compressed, then over those written.
   ProgressCallback progress;
   // Fit new bases even when an interrupted build could be resumed.
   bool refit = false;
@@ -78,12 +79,11 @@ struct BuildOptions {
   // remove or reclassification, instead of marking distinction stale. R = truncation (128
   // when 0). A build without it switches the database back to exact batch distinction.
   bool maintained = false;
-  // Feature spacing for selection, as a multiple of the mesh's RAVG.
+  // Feature spacing for selection, as a multiple of the mesh's RAVG (§5.1.2: 0.3).
   double min_length = 0.3;
-  // At most this many features per mesh and scale (0: as many as the spacing allows). The
-  // spacing alone keeps ~45 of 128 on the PSB training set; the dissertation kept ~7; 15 gave
-  // the best priority-driven search there (leave-one-out DCG 65.7% against 62.7% with 7 and
-  // 63.1% with all ~45).
+  // At most this many features per mesh and scale (0: as many as the spacing allows, ~45 of
+  // 128 on the PSB training set). Default 15: the best priority-driven search of the caps
+  // measured when it was chosen (docs/benchmarks.md, "Selection cap").
   int max_features = 15;
   // Descriptors that distinction, RTDs and priority-driven search use: kHsd (the base
   // configuration) or kFsd (the dissertation's best, ~10x the dimensions and time; needs
@@ -91,22 +91,50 @@ struct BuildOptions {
   DescriptorType descriptor = DescriptorType::kHsd;
 };
 
-// How a query is matched (priority-driven search, SPEC 2). Defaults are the base
-// configuration of §5.2 (with the measured max_rank and feature count of this database).
+// How a query is matched (priority-driven search, SPEC 2, §5.1). The defaults are the base
+// configuration of §5.2 except where a measurement on the PSB training set said otherwise
+// (max_rank); the evaluation's method names (Database::DistanceMatrix, "pds-...") set these
+// same fields. Every target is searched to the end, so the order of the results is exact.
 struct QueryOptions {
-  int top = 10;                // best matches to return (every target is searched, so that
-                               // the order of these is exact)
-  int k = 3;                   // feature correspondences per complete match
-  std::vector<double> scales;  // scales to match at, costs summed; empty: all of the database's
-  bool fast = false;           // match only the query's most distinctive features by predicted
-                               // distinction (§7) instead of all of them
-  int fast_features = 16;      // query features per scale in fast mode
-  bool use_rank = true;        // rank cost C_rank (false: L2 descriptor distance)
-  bool distinct = true;        // targets reduced to their selected features (false: all points)
-  double max_rank = 256;       // threshold on C_rank (0: none)
-  double alpha_rank = 0.01, gamma_rank = 4;
+  // Best matches to return. Default 10.
+  int top = 10;
+  // Feature correspondences of a complete match, 1 to 16. Default 3 (§5.2).
+  int k = 3;
+  // Scales to match at, their costs summed per target; empty (the default): every scale of
+  // the database. Scales the database does not have are ignored, but one must match.
+  std::vector<double> scales;
+  // Match only the query's fast_features most distinctive features per scale by predicted
+  // distinction (§7), spaced min_length x its RAVG, instead of all its sample points.
+  // Default off.
+  bool fast = false;
+  // Query features per scale in fast mode, at least 1. Default 16: a few times faster than
+  // all 128 for a small loss (docs/benchmarks.md, "Fast mode").
+  int fast_features = 16;
+  // The shape term of a correspondence: the rank cost alpha_rank x C_rank^gamma_rank (true,
+  // the default, §5.1.2), or the L2 descriptor distance (false: the ablation of Table 5.2).
+  bool use_rank = true;
+  // Targets bring their selected features (true, the default: §5.1's distinctive targets), or
+  // all their sample points (false: the ablation of Table 5.2).
+  bool distinct = true;
+  // -1 (the default): each target's stored selection. N >= 0: each target's features selected
+  // again from its stored scores with this cap (0: as many as the spacing allows), to compare
+  // caps without a rebuild.
+  int max_target_features = -1;
+  // Threshold on C_rank, the sum of both features' rank positions (0: none). Default 256: a
+  // rank sum of 256 already costs 0.01 x 256^4 ~ 4e7, far beyond any match that competes for
+  // a list's front, and without a threshold searches enumerate hopeless correspondences
+  // (docs/benchmarks.md, "Rank threshold").
+  double max_rank = 256;
+  // Weight and exponent of the rank cost. Defaults 0.01 and 4 (§5.2): the rank term then
+  // dominates the geometric terms, whose thresholds cap them at 0.25.
+  double alpha_rank = 0.01;
+  double gamma_rank = 4;
+  // Thresholds of the geometric terms (§5.1.3-5.1.4): radius ratio, radial normal, chord
+  // length and chord orientation differences. Defaults 0.25 (§5.2).
   double max_radius = 0.25, max_normal = 0.25, max_length = 0.25, max_orientation = 0.25;
-  double min_length = 0.3;  // x RAVG between features of one object
+  // Features of one match at least this x the object's RAVG apart, and the spacing of fast
+  // mode's query features. Default 0.3 (§5.2).
+  double min_length = 0.3;
 };
 
 }  // namespace shapedb

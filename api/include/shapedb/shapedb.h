@@ -9,4 +9,5 @@
 #include "shapedb/mesh.h"
 #include "shapedb/options.h"
 #include "shapedb/status.h"
+#include "shapedb/types.h"
 #include "shapedb/version.h"

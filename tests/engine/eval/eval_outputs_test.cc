@@ -104,7 +104,7 @@ TEST(GoldenTest, TierAndDistanceImagesMatchTheGoldenFiles) {
 TEST(GoldenTest, PrecisionRecallPlotMatchesTheGoldenFile) {
   PrCurve a{"method A", {0.5, 1.0}, {0.9, 0.4}}, b{"method <B>", {0.5, 1.0}, {0.7, 0.6}};
   const std::string svg = PrCurvesSvg({a, b}, "Precision-recall");
-  EXPECT_NE(svg.find("method &lt;B>"), std::string::npos);
+  EXPECT_NE(svg.find("method &lt;B&gt;"), std::string::npos);
   EXPECT_EQ(svg, testing::ReadFile(GoldenDir() + "/pr.svg")) << "regenerate with SHAPEDB_WRITE_GOLDEN=1";
 }
 

@@ -16,12 +16,12 @@ namespace {
 
 using testing::RandomObject;
 
-PdsParams Loose() {
-  PdsParams p;
+PdsSettings Loose() {
+  PdsSettings p;
   // Loose thresholds so that random objects have many plausible matches to choose among.
   p.max_radius = p.max_normal = 0.6;
   p.max_length = 0.7;
-  p.max_orient = 1.5;
+  p.max_orientation = 1.5;
   p.min_length = 0.1;
   return p;
 }
@@ -42,9 +42,9 @@ TEST(PdsCostTest, HandComputedCorrespondenceAndChordCosts) {
   t.rtd = q.rtd;
   q.Finish();
   t.Finish();
-  PdsParams p;
+  PdsSettings p;
   p.max_radius = p.max_normal = 1;
-  p.max_length = p.max_orient = 2;
+  p.max_length = p.max_orientation = 2;
   p.min_length = 0;
   // C_radius = |1 - 1.1| = 0.1; C_normal = |1 - 0.8| = 0.2; D = 0.15 -> ranks 1.5 + 1.5 = 3.
   const double c = CorrespondenceCost(q, 0, t, 0, 0.15, p);
@@ -94,7 +94,7 @@ TEST(PdsCostTest, PlausibleCorrespondencesEqualEveryPairThroughTheCost) {
         }
       }
     }
-    PdsParams p = Loose();
+    PdsSettings p = Loose();
     p.max_rank = std::vector<double>{3, 8, 20, 64, 256, 0}[static_cast<std::size_t>(round % 6)];
     p.use_rank = round % 3 != 2;
     // The oracle: every pair through CorrespondenceCost, at the distances the search uses.
@@ -150,15 +150,14 @@ TEST(PdsOptimalityTest, EqualsExhaustiveSearchOnRandomInstances) {
   Rng rng(12);
   for (int trial = 0; trial < 25; ++trial) {
     const int k = 1 + trial % 3;
-    PdsParams p = Loose();
+    PdsSettings p = Loose();
     p.k = k;
     const PdsFeatures query = RandomObject(rng, 6, 4);
     std::vector<PdsFeatures> objects;
     for (int t = 0; t < 5; ++t) objects.push_back(RandomObject(rng, 5, 4));
     std::vector<const PdsFeatures*> targets;
     for (const PdsFeatures& o : objects) targets.push_back(&o);
-    p.c = static_cast<int>(targets.size());
-    const std::vector<TargetMatch> all = PriorityDrivenSearch(query, targets, p);
+    const std::vector<TargetMatch> all = PriorityDrivenSearch(query, targets, p, static_cast<int>(targets.size()));
     double best = INFINITY;
     int best_target = -1;
     for (int t = 0; t < 5; ++t) {
@@ -173,8 +172,7 @@ TEST(PdsOptimalityTest, EqualsExhaustiveSearchOnRandomInstances) {
       }
     }
     // With c = 1 the search stops at the overall best target, which it has matched optimally.
-    p.c = 1;
-    const std::vector<TargetMatch> one = PriorityDrivenSearch(query, targets, p);
+    const std::vector<TargetMatch> one = PriorityDrivenSearch(query, targets, p, 1);
     int complete = 0;
     for (int t = 0; t < 5; ++t) {
       if (!one[static_cast<std::size_t>(t)].complete) continue;
@@ -193,11 +191,10 @@ TEST(PdsOptimalityTest, DeterministicAndCompleteMatchesRespectTheRules) {
   for (int t = 0; t < 8; ++t) objects.push_back(RandomObject(rng, 10, 6));
   std::vector<const PdsFeatures*> targets;
   for (const PdsFeatures& o : objects) targets.push_back(&o);
-  PdsParams p = Loose();
-  p.c = 8;
+  PdsSettings p = Loose();
   PdsStats stats;
-  const std::vector<TargetMatch> a = PriorityDrivenSearch(query, targets, p, &stats);
-  const std::vector<TargetMatch> b = PriorityDrivenSearch(query, targets, p);
+  const std::vector<TargetMatch> a = PriorityDrivenSearch(query, targets, p, 8, &stats);
+  const std::vector<TargetMatch> b = PriorityDrivenSearch(query, targets, p, 8);
   EXPECT_GT(stats.correspondences, 0);
   for (std::size_t t = 0; t < a.size(); ++t) {
     EXPECT_EQ(a[t].cost, b[t].cost);
@@ -216,7 +213,7 @@ TEST(PdsOptimalityTest, DeterministicAndCompleteMatchesRespectTheRules) {
   // No correspondences at all: nothing complete, nothing crashes.
   PdsFeatures empty;
   empty.Finish();
-  const std::vector<TargetMatch> none = PriorityDrivenSearch(empty, targets, p);
+  const std::vector<TargetMatch> none = PriorityDrivenSearch(empty, targets, p, 8);
   for (const TargetMatch& m : none) EXPECT_FALSE(m.complete);
 }
 

@@ -1,11 +1,15 @@
 #include "engine/pds/ranking.h"
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
 
 #include "engine/common/random.h"
+#include "engine/distinction/selection.h"
 #include "tests/engine/pds/pds_test_util.h"
 
 namespace shapedb::engine {
@@ -67,12 +71,12 @@ TEST(RankingTest, IncompleteTargetsCarryTheirDeepestCheapestPartialMatch) {
   Rng rng(41);
   int partial = 0, complete = 0, nothing = 0;
   for (int trial = 0; trial < 30; ++trial) {
-    PdsParams p;
+    PdsSettings p;
     p.k = 2 + trial % 3;
     // Tight enough that many targets stop short of k, loose enough that most find something.
     p.max_radius = p.max_normal = 0.45;
     p.max_length = 0.35;
-    p.max_orient = 0.6;
+    p.max_orientation = 0.6;
     p.min_length = 0.2;
     const PdsFeatures query = RandomObject(rng, 7, 3);
     std::vector<PdsFeatures> objects;
@@ -85,8 +89,7 @@ TEST(RankingTest, IncompleteTargetsCarryTheirDeepestCheapestPartialMatch) {
     objects.push_back(far);
     std::vector<const PdsFeatures*> targets;
     for (const PdsFeatures& o : objects) targets.push_back(&o);
-    p.c = static_cast<int>(targets.size());
-    const std::vector<TargetMatch> found = PriorityDrivenSearch(query, targets, p);
+    const std::vector<TargetMatch> found = PriorityDrivenSearch(query, targets, p, static_cast<int>(targets.size()));
     for (std::size_t t = 0; t < objects.size(); ++t) {
       const TargetMatch want = ExhaustiveBestMatch(query, objects[t], p);
       ASSERT_EQ(found[t].size, want.size) << "trial " << trial << " target " << t;
@@ -103,6 +106,186 @@ TEST(RankingTest, IncompleteTargetsCarryTheirDeepestCheapestPartialMatch) {
   EXPECT_GT(partial, 10);
   EXPECT_GT(complete, 10);
   EXPECT_GT(nothing, 0);
+}
+
+// A few random objects searched at two scales, loose enough that targets are complete,
+// partial and empty.
+struct TwoScales {
+  std::vector<PdsFeatures> query;                 // per scale
+  std::vector<std::vector<double>> priority;      // per scale, per query feature
+  std::vector<std::vector<PdsFeatures>> targets;  // per scale, per target
+  PdsSettings settings;
+
+  std::vector<ScaleSearch> Search() const {
+    std::vector<ScaleSearch> out(query.size());
+    for (std::size_t s = 0; s < query.size(); ++s) {
+      out[s].query = &query[s];
+      out[s].query_priority = &priority[s];
+      for (const PdsFeatures& t : targets[s]) out[s].targets.push_back(&t);
+    }
+    return out;
+  }
+};
+
+TwoScales RandomTwoScales(std::uint64_t seed, int n_targets) {
+  Rng rng(seed);
+  TwoScales x;
+  x.settings.k = 2;
+  x.settings.max_radius = x.settings.max_normal = 0.45;
+  x.settings.max_length = 0.4;
+  x.settings.max_orientation = 0.7;
+  x.settings.min_length = 0.2;
+  for (int s = 0; s < 2; ++s) {
+    x.query.push_back(RandomObject(rng, 12, 3));
+    std::vector<double> prio;
+    for (int i = 0; i < 12; ++i) prio.push_back(rng.Uniform());
+    x.priority.push_back(prio);
+    std::vector<PdsFeatures> targets;
+    for (int t = 0; t < n_targets; ++t) targets.push_back(RandomObject(rng, 6, 3));
+    x.targets.push_back(std::move(targets));
+  }
+  return x;
+}
+
+// SearchAndRank is the one ranking path of Query and the evaluation: it must be exactly the
+// per-scale searches to the end, tallied in scale order and ranked by RankTargets.
+TEST(SearchAndRankTest, EqualsPerScaleSearchesTalliedAndRanked) {
+  for (std::uint64_t seed = 1; seed <= 6; ++seed) {
+    const TwoScales x = RandomTwoScales(seed, 9);
+    const RankedTargets got = SearchAndRank(x.Search(), x.settings);
+    std::vector<TargetTally> want(9);
+    for (std::size_t s = 0; s < 2; ++s) {
+      std::vector<const PdsFeatures*> t;
+      for (const PdsFeatures& f : x.targets[s]) t.push_back(&f);
+      const std::vector<TargetMatch> m = PriorityDrivenSearch(x.query[s], t, x.settings, 9);
+      for (std::size_t i = 0; i < m.size(); ++i) {
+        AddToTally(m[i], &want[i]);
+        EXPECT_EQ(got.matches[s][i].cost, m[i].cost);
+        EXPECT_EQ(got.matches[s][i].size, m[i].size);
+      }
+    }
+    EXPECT_EQ(got.order, RankTargets(want)) << "seed " << seed;
+    for (std::size_t i = 0; i < want.size(); ++i) {
+      EXPECT_EQ(got.tallies[i].matched, want[i].matched);
+      EXPECT_EQ(got.tallies[i].cost, want[i].cost);
+    }
+  }
+}
+
+// Excluding a target (the query itself) is the same as leaving it out of the list.
+TEST(SearchAndRankTest, AnExcludedTargetIsNeitherSearchedNorRanked) {
+  const TwoScales x = RandomTwoScales(11, 8);
+  for (std::size_t excluded = 0; excluded < 8; ++excluded) {
+    const RankedTargets got = SearchAndRank(x.Search(), x.settings, excluded);
+    TwoScales without = x;
+    for (auto& t : without.targets) t.erase(t.begin() + static_cast<std::ptrdiff_t>(excluded));
+    const RankedTargets want = SearchAndRank(without.Search(), without.settings);
+    ASSERT_EQ(got.order.size(), 7u);
+    for (std::size_t r = 0; r < 7; ++r) {
+      const std::size_t w = want.order[r];
+      EXPECT_EQ(got.order[r], w < excluded ? w : w + 1) << "excluded " << excluded << " rank " << r;
+    }
+    EXPECT_EQ(got.tallies[excluded].matched, 0);
+    EXPECT_TRUE(got.matches[0][excluded].pairs.empty());
+  }
+}
+
+// Fast mode searches only the query's most distinctive features, spaced min_length x RAVG;
+// the correspondences it reports still index the query's full feature set.
+TEST(SearchAndRankTest, FastModeSearchesTheQuerysTopFeaturesAndReportsFullIndices) {
+  TwoScales x = RandomTwoScales(5, 7);
+  x.settings.fast = true;
+  x.settings.fast_features = 5;
+  const RankedTargets got = SearchAndRank(x.Search(), x.settings);
+  int pairs = 0;
+  for (std::size_t s = 0; s < 2; ++s) {
+    const std::vector<int> rows =
+        SelectSpread(x.query[s].positions, x.priority[s], x.settings.min_length * x.query[s].ravg, 5);
+    ASSERT_LE(rows.size(), 5u);
+    const PdsFeatures subset = SubsetFeatures(x.query[s], rows);
+    std::vector<const PdsFeatures*> t;
+    for (const PdsFeatures& f : x.targets[s]) t.push_back(&f);
+    const std::vector<TargetMatch> want = PriorityDrivenSearch(subset, t, x.settings, 7);
+    for (std::size_t i = 0; i < want.size(); ++i) {
+      ASSERT_EQ(got.matches[s][i].pairs.size(), want[i].pairs.size());
+      EXPECT_EQ(got.matches[s][i].cost, want[i].cost);
+      for (std::size_t j = 0; j < want[i].pairs.size(); ++j) {
+        EXPECT_EQ(got.matches[s][i].pairs[j].query, rows[static_cast<std::size_t>(want[i].pairs[j].query)]);
+        EXPECT_EQ(got.matches[s][i].pairs[j].target, want[i].pairs[j].target);
+        ++pairs;
+      }
+    }
+  }
+  EXPECT_GT(pairs, 0);
+}
+
+TEST(SearchAndRankTest, ScalesToSearchPicksTheRequestedOnesOrAll) {
+  PdsSettings s;
+  const std::vector<double> db = {0.25, 0.5, 1.0, 2.0};
+  EXPECT_EQ(ScalesToSearch(db, s).value(), (std::vector<std::size_t>{0, 1, 2, 3}));
+  s.scales = {2.0, 0.5, 3.0};  // 3.0 is not the database's: ignored
+  EXPECT_EQ(ScalesToSearch(db, s).value(), (std::vector<std::size_t>{1, 3}));
+  s.scales = {3.0};
+  const Result<std::vector<std::size_t>> none = ScalesToSearch(db, s);
+  ASSERT_FALSE(none.ok());
+  EXPECT_TRUE(none.status().IsInvalidArgument());
+  EXPECT_NE(none.status().message().find("0.25, 0.5, 1, 2"), std::string::npos) << none.status().ToString();
+}
+
+// Every public query option reaches the settings unchanged, and the fixed weights keep the
+// base configuration's values.
+TEST(PdsSettingsTest, SettingsOfCarriesEveryQueryOptionAndTheBaseWeights) {
+  // Every number a query sets, each given a value no default has.
+  double QueryOptions::*const reals[] = {
+      &QueryOptions::max_rank,   &QueryOptions::alpha_rank, &QueryOptions::gamma_rank,      &QueryOptions::max_radius,
+      &QueryOptions::max_normal, &QueryOptions::max_length, &QueryOptions::max_orientation, &QueryOptions::min_length};
+  int QueryOptions::*const ints[] = {&QueryOptions::top, &QueryOptions::k, &QueryOptions::fast_features,
+                                     &QueryOptions::max_target_features};
+  bool QueryOptions::*const flags[] = {&QueryOptions::fast, &QueryOptions::use_rank, &QueryOptions::distinct};
+  QueryOptions o;
+  double value = 0.125;
+  for (auto field : reals) o.*field = (value += 0.5);
+  int n = 2;
+  for (auto field : ints) o.*field = ++n;
+  for (auto field : flags) o.*field = !(o.*field);
+  o.scales = {0.5};
+  const PdsSettings s = SettingsOf(o);
+  for (auto field : reals) EXPECT_EQ(s.*field, o.*field);
+  for (auto field : ints) EXPECT_EQ(s.*field, o.*field);
+  for (auto field : flags) EXPECT_EQ(s.*field, o.*field);
+  EXPECT_EQ(s.scales, o.scales);
+  // The fixed weights keep the base configuration's values (§5.2).
+  EXPECT_EQ(s.alpha_radius, 1);
+  EXPECT_EQ(s.gamma_radius, 2);
+  EXPECT_EQ(s.alpha_orient, 1);
+  EXPECT_EQ(s.gamma_orient, 2);
+  EXPECT_TRUE(ValidateSettings(s).ok());
+}
+
+TEST(PdsSettingsTest, ValidateSettingsNamesTheFieldOutOfRange) {
+  const struct {
+    void (*change)(PdsSettings&);
+    const char* field;
+  } cases[] = {
+      {[](PdsSettings& s) { s.top = 0; }, "top"},
+      {[](PdsSettings& s) { s.k = 0; }, "k"},
+      {[](PdsSettings& s) { s.k = 17; }, "k"},
+      {[](PdsSettings& s) { s.fast = true, s.fast_features = 0; }, "fast_features"},
+      {[](PdsSettings& s) { s.max_target_features = -2; }, "max_target_features"},
+      {[](PdsSettings& s) { s.max_rank = -1; }, "max_rank"},
+      {[](PdsSettings& s) { s.max_radius = std::nan(""); }, "max_radius"},
+      {[](PdsSettings& s) { s.min_length = -0.1; }, "min_length"},
+  };
+  for (const auto& c : cases) {
+    PdsSettings s;
+    c.change(s);
+    const Status st = ValidateSettings(s);
+    EXPECT_TRUE(st.IsInvalidArgument()) << c.field;
+    EXPECT_NE(st.message().find(c.field), std::string::npos) << st.ToString();
+  }
+  PdsSettings s;
+  s.max_rank = std::numeric_limits<double>::infinity();  // no threshold at all is allowed
+  EXPECT_TRUE(ValidateSettings(s).ok());
 }
 
 }  // namespace

@@ -1,31 +1,18 @@
-// The analysis half of the Database: batch distinction, RTDs, likelihood models, predicted
-// distinction and feature selection, computed by Build and stored per mesh and scale.
+#include "api/distinction_build.h"
+
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <map>
-#include <numeric>
 
 #include <tbb/parallel_for.h>
 
-#include "api/database_impl.h"
+#include "engine/common/stopwatch.h"
 #include "engine/distinction/batch_distinction.h"
+#include "engine/distinction/metrics.h"
 #include "engine/distinction/selection.h"
-#include "engine/distinction/vertex_distinction.h"
-#include "engine/mesh/readers.h"
-#include "storage/distinction_codec.h"
 
 namespace shapedb {
 namespace {
-
-using Clock = std::chrono::steady_clock;
-
-double Since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
-
-std::int64_t NowUnixMs() {
-  return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
 
 constexpr int kPredictionBins = 20;
 constexpr double kTailQuantile = 0.05;
@@ -74,45 +61,15 @@ void FitPredictor(const std::vector<double>& likelihood, const std::vector<doubl
 
 }  // namespace
 
-Result<std::optional<storage::DistinctionState>> DatabaseImpl::ReadDistinctionState(
-    const storage::Store::Snapshot* snap) const {
-  SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> raw,
-                           store_->Get(snap, storage::Family::kModels, storage::kDistinctionStateKey));
-  if (!raw) return std::optional<storage::DistinctionState>();
-  SHAPEDB_ASSIGN_OR_RETURN(storage::DistinctionState s, storage::DecodeDistinctionState(*raw));
-  return std::optional<storage::DistinctionState>(std::move(s));
-}
-
-Status DatabaseImpl::MarkDistinctionStale(storage::Store::Batch* batch) const {
-  SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DistinctionState> state, ReadDistinctionState(nullptr));
-  if (!state || !state->complete) return Status::OK();
-  state->complete = false;
-  batch->Put(storage::Family::kModels, storage::kDistinctionStateKey, storage::EncodeDistinctionState(*state));
-  return Status::OK();
-}
-
-void DatabaseImpl::DeleteDistinctionRecords(storage::Store::Batch* batch, MeshId id) const {
-  for (std::size_t k = 0; k < config_.options.scales.size(); ++k) {
-    const std::string key = storage::ScaleMeshKey(static_cast<std::uint8_t>(k), id);
-    batch->Delete(storage::Family::kDistinction, key);
-    batch->Delete(storage::Family::kRtd, key);
-    batch->Delete(storage::Family::kFeatures, key);
-    // Its maintained lists too, also when distinction is stale and nothing else is updated.
-    for (int p = 0; p < config_.options.points; ++p) {
-      batch->Delete(storage::Family::kReverse,
-                    storage::ScaleMeshPointKey(static_cast<std::uint8_t>(k), id, static_cast<std::uint32_t>(p)));
-    }
-  }
-}
-
-Result<ComputedDistinction> DatabaseImpl::ComputeDistinction(const storage::Store::Snapshot* snap,
-                                                             const storage::DistinctionState& state,
-                                                             const std::vector<storage::LikelihoodModel>* fixed_models,
-                                                             std::unique_ptr<MaintainedState>* maintainers) const {
+Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, const storage::Store::Snapshot* snap,
+                                               const storage::DescriptorConfig& config,
+                                               const storage::DistinctionState& state,
+                                               const std::vector<storage::LikelihoodModel>* fixed_models,
+                                               std::unique_ptr<MaintainedState>* maintainers) {
   SHAPEDB_ASSIGN_OR_RETURN(const engine::DistinctionMetric metric, engine::ParseMetric(state.metric));
   ComputedDistinction out;
   out.state = state;
-  SHAPEDB_RETURN_IF_ERROR(store_->ForEachMesh(snap, [&](const MeshInfo& m) {
+  SHAPEDB_RETURN_IF_ERROR(store.ForEachMesh(snap, [&](const MeshInfo& m) {
     out.meshes.push_back(m);
     return Status::OK();
   }));
@@ -133,11 +90,11 @@ Result<ComputedDistinction> DatabaseImpl::ComputeDistinction(const storage::Stor
 
   std::vector<storage::SampleRecord> samples;
   for (const MeshInfo& m : meshes) {
-    SHAPEDB_ASSIGN_OR_RETURN(storage::SampleRecord s, store_->ReadSamples(snap, m.id));
+    SHAPEDB_ASSIGN_OR_RETURN(storage::SampleRecord s, store.ReadSamples(snap, m.id));
     samples.push_back(std::move(s));
   }
-  const std::size_t scales = config_.options.scales.size();
-  const int points = config_.options.points;
+  const std::size_t scales = config.options.scales.size();
+  const int points = config.options.points;
   const bool maintained = state.maintained;
   const storage::DescriptorKind kind = storage::PcaKind(static_cast<DescriptorType>(state.descriptor_type));
   auto ms = std::make_unique<MaintainedState>();
@@ -166,7 +123,7 @@ Result<ComputedDistinction> DatabaseImpl::ComputeDistinction(const storage::Stor
     set.class_of_mesh = class_of_mesh;
     set.first_row.push_back(0);
     for (std::size_t i = 0; i < meshes.size(); ++i) {
-      SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock b, store_->ReadDescriptor(snap, kind, scale, meshes[i].id));
+      SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock b, store.ReadDescriptor(snap, kind, scale, meshes[i].id));
       if (set.features.cols() == 0) set.features.resize(set.features.rows(), b.values.cols());
       if (b.values.rows() != points || b.values.cols() != set.features.cols()) {
         return Status::Corruption(std::string("compressed ") + storage::KindName(kind) + " of mesh " +
@@ -175,7 +132,7 @@ Result<ComputedDistinction> DatabaseImpl::ComputeDistinction(const storage::Stor
       set.features.middleRows(static_cast<Eigen::Index>(i) * points, points) = b.values;
       set.first_row.push_back(static_cast<int>((i + 1) * static_cast<std::size_t>(points)));
     }
-    auto t = Clock::now();
+    engine::Stopwatch t;
     const Eigen::Index rows = set.features.rows();
     // Per row: the score (NaN for unclassified meshes) and, in exact mode, the RTD.
     std::vector<float> score(static_cast<std::size_t>(rows), std::nanf(""));
@@ -208,9 +165,8 @@ Result<ComputedDistinction> DatabaseImpl::ComputeDistinction(const storage::Stor
       SHAPEDB_ASSIGN_OR_RETURN(bd, engine::ComputeBatchDistinction(set, bo));
       score = bd.score;
     }
-    out.distinction_seconds += Since(t);
+    out.distinction_seconds += t.Restart();
 
-    t = Clock::now();
     storage::LikelihoodModel& model = out.models[k];
     if (fixed_models != nullptr) {
       model = (*fixed_models)[k];
@@ -278,7 +234,7 @@ Result<ComputedDistinction> DatabaseImpl::ComputeDistinction(const storage::Stor
       f.indices =
           engine::SelectSpread(samples[i].positions, priority, f.min_length, static_cast<int>(state.max_features));
     });
-    out.model_seconds += Since(t);
+    out.model_seconds += t.Seconds();
   }
   if (maintained) {
     ms->models = out.models;
@@ -288,13 +244,22 @@ Result<ComputedDistinction> DatabaseImpl::ComputeDistinction(const storage::Stor
   return out;
 }
 
-Status DatabaseImpl::BuildDistinction(const BuildOptions& options, BuildReport* report) {
+Status BuildDistinction(storage::Store* store, const storage::DescriptorConfig& config, std::uint64_t pca_generation,
+                        const BuildOptions& options, BuildReport* report,
+                        std::unique_ptr<MaintainedState>* maintained) {
   SHAPEDB_ASSIGN_OR_RETURN(const engine::DistinctionMetric metric, engine::ParseMetric(options.distinction_metric));
-  if (options.truncation < 0)
+  if (options.truncation < 0) {
     return Status::InvalidArgument("truncation must be 0 (exact) or a positive number of meshes");
+  }
   if (!(options.min_length >= 0)) return Status::InvalidArgument("min_length must be non-negative");
   if (options.max_features < 0) return Status::InvalidArgument("max_features must be 0 (no limit) or positive");
-  SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DistinctionState> old_state, ReadDistinctionState(nullptr));
+  if (options.descriptor != DescriptorType::kHsd && options.descriptor != DescriptorType::kFsd) {
+    return Status::InvalidArgument("distinction is computed on HSD or FSD descriptors");
+  }
+  if (options.descriptor == DescriptorType::kFsd && !config.options.fsd) {
+    return Status::FailedPrecondition("this database does not describe FSDs (created with fsd = false)");
+  }
+  SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DistinctionState> old_state, store->ReadDistinctionState(nullptr));
   storage::DistinctionState state;
   state.generation = (old_state ? old_state->generation : 0) + 1;
   state.metric = engine::MetricName(metric);
@@ -303,143 +268,61 @@ Status DatabaseImpl::BuildDistinction(const BuildOptions& options, BuildReport* 
   state.maintained = options.maintained;
   state.min_length = options.min_length;
   state.max_features = static_cast<std::uint32_t>(options.max_features);
-  if (options.descriptor != DescriptorType::kHsd && options.descriptor != DescriptorType::kFsd) {
-    return Status::InvalidArgument("distinction is computed on HSD or FSD descriptors");
-  }
-  if (options.descriptor == DescriptorType::kFsd && !config_.options.fsd) {
-    return Status::FailedPrecondition("this database does not describe FSDs (created with fsd = false)");
-  }
   state.descriptor_type = static_cast<std::uint8_t>(options.descriptor);
-  state.pca_generation = pca()->state.generation;
-  // The old in-memory state describes what this build replaces.
-  maintained_.reset();
+  state.pca_generation = pca_generation;
   std::unique_ptr<MaintainedState> ms;
-  SHAPEDB_ASSIGN_OR_RETURN(ComputedDistinction c, ComputeDistinction(nullptr, state, nullptr, &ms));
+  SHAPEDB_ASSIGN_OR_RETURN(ComputedDistinction c, ComputeDistinction(*store, nullptr, config, state, nullptr, &ms));
   report->classified_meshes = c.state.classified_meshes;
   if (c.state.classified_meshes < 2) return Status::OK();
   state = c.state;
   report->distinction_seconds = c.distinction_seconds;
   report->model_seconds = c.model_seconds;
   state.seconds = c.distinction_seconds;
-  const std::size_t scales = config_.options.scales.size();
+  const std::size_t scales = config.options.scales.size();
   const std::vector<MeshInfo>& meshes = c.meshes;
 
   // Write: the models and an incomplete state (and, leaving a maintained mode or starting it
   // again, no stale R-lists), the meshes in groups, then the complete state.
-  const auto write_start = Clock::now();
+  const engine::Stopwatch write_time;
   {
     storage::Store::Batch batch;
-    for (std::size_t k = 0; k < scales; ++k) {
-      batch.Put(storage::Family::kModels, storage::LikelihoodKey(static_cast<std::uint8_t>(k)),
-                storage::EncodeLikelihood(c.models[k]));
-    }
-    batch.Put(storage::Family::kModels, storage::kDistinctionStateKey, storage::EncodeDistinctionState(state));
-    SHAPEDB_RETURN_IF_ERROR(
-        store_->ForEachRaw(nullptr, storage::Family::kReverse, [&](std::string_view key, std::string_view) {
-          batch.Delete(storage::Family::kReverse, key);
-          return Status::OK();
-        }));
-    SHAPEDB_RETURN_IF_ERROR(store_->Write(batch, false));
+    for (std::size_t k = 0; k < scales; ++k) batch.PutLikelihood(static_cast<std::uint8_t>(k), c.models[k]);
+    batch.PutDistinctionState(state);
+    SHAPEDB_RETURN_IF_ERROR(store->DeleteEveryRList(&batch));
+    SHAPEDB_RETURN_IF_ERROR(store->Write(batch, false));
   }
   constexpr std::size_t kGroup = 64;
   for (std::size_t g = 0; g < meshes.size(); g += kGroup) {
     storage::Store::Batch batch;
     for (std::size_t i = g; i < std::min(meshes.size(), g + kGroup); ++i) {
       for (std::size_t k = 0; k < scales; ++k) {
-        const std::string key = storage::ScaleMeshKey(static_cast<std::uint8_t>(k), meshes[i].id);
-        batch.Put(storage::Family::kDistinction, key, storage::EncodeDistinction(c.dist[k][i]));
-        batch.Put(storage::Family::kRtd, key, storage::EncodeRtd(c.rtds[k][i]));
-        batch.Put(storage::Family::kFeatures, key, storage::EncodeFeatures(c.features[k][i]));
+        const auto scale = static_cast<std::uint8_t>(k);
+        batch.PutDistinction(scale, meshes[i].id, c.dist[k][i]);
+        batch.PutRtd(scale, meshes[i].id, c.rtds[k][i]);
+        batch.PutFeatures(scale, meshes[i].id, c.features[k][i]);
         if (!state.maintained) continue;
         for (std::size_t p = 0; p < c.lists[k][i].size(); ++p) {
-          batch.Put(
-              storage::Family::kReverse,
-              storage::ScaleMeshPointKey(static_cast<std::uint8_t>(k), meshes[i].id, static_cast<std::uint32_t>(p)),
-              storage::EncodeRList(c.lists[k][i][p]));
+          batch.PutRList(scale, meshes[i].id, static_cast<std::uint32_t>(p), c.lists[k][i][p]);
         }
       }
     }
-    SHAPEDB_RETURN_IF_ERROR(store_->Write(batch, false));
+    SHAPEDB_RETURN_IF_ERROR(store->Write(batch, false));
     if (options.progress && !options.progress(std::min(meshes.size(), g + kGroup), meshes.size())) {
       return Status::Cancelled("build cancelled while writing distinction; run it again to finish");
     }
   }
   state.complete = true;
-  state.built_unix_ms = NowUnixMs();
+  state.built_unix_ms = engine::NowUnixMs();
   storage::Store::Batch last;
-  last.Put(storage::Family::kModels, storage::kDistinctionStateKey, storage::EncodeDistinctionState(state));
-  SHAPEDB_RETURN_IF_ERROR(store_->Write(last, true));
-  report->write_seconds = Since(write_start);
+  last.PutDistinctionState(state);
+  SHAPEDB_RETURN_IF_ERROR(store->Write(last, true));
+  report->write_seconds = write_time.Seconds();
   report->distinction_generation = state.generation;
   if (ms) {
     ms->state = state;
-    maintained_ = std::move(ms);
-    maintained_load_seconds_ = 0;
+    if (maintained != nullptr) *maintained = std::move(ms);
   }
   return Status::OK();
-}
-
-Result<MeshDistinction> DatabaseImpl::GetDistinction(MeshId id) const {
-  const auto snap = store_->GetSnapshot();
-  SHAPEDB_RETURN_IF_ERROR(store_->ReadMesh(snap.get(), id).status());
-  MeshDistinction out;
-  for (std::size_t k = 0; k < config_.options.scales.size(); ++k) {
-    const std::string key = storage::ScaleMeshKey(static_cast<std::uint8_t>(k), id);
-    SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> d, store_->Get(snap.get(), storage::Family::kDistinction, key));
-    SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> r, store_->Get(snap.get(), storage::Family::kRtd, key));
-    SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> f, store_->Get(snap.get(), storage::Family::kFeatures, key));
-    if (!d || !r || !f) return Status::NotFound("mesh " + std::to_string(id) + " has no distinction yet (run build)");
-    SHAPEDB_ASSIGN_OR_RETURN(storage::DistinctionRecord dr, storage::DecodeDistinction(*d));
-    SHAPEDB_ASSIGN_OR_RETURN(storage::RtdRecord rr, storage::DecodeRtd(*r));
-    SHAPEDB_ASSIGN_OR_RETURN(storage::FeatureRecord fr, storage::DecodeFeatures(*f));
-    ScaleDistinction s;
-    s.scale = config_.options.scales[k];
-    s.scores = std::move(dr.scores);
-    s.likelihood = std::move(dr.likelihood);
-    s.predicted = std::move(dr.predicted);
-    s.selected = std::move(fr.indices);
-    s.selected_by_prediction = fr.by_prediction;
-    s.rtd_ranks = rr.ranks;
-    const auto cols = static_cast<Eigen::Index>(rr.ranks.size());
-    s.rtd = Eigen::Map<const DescriptorMatrix>(rr.distances.data(),
-                                               static_cast<Eigen::Index>(rr.distances.size()) / cols, cols);
-    out.generation = dr.generation;
-    out.scales.push_back(std::move(s));
-  }
-  return out;
-}
-
-Result<DistinctionInfo> DatabaseImpl::GetDistinctionInfo() const {
-  DistinctionInfo info;
-  SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DistinctionState> s, ReadDistinctionState(nullptr));
-  if (!s) return info;
-  info.generation = s->generation;
-  info.complete = s->complete;
-  info.metric = s->metric;
-  info.truncation = static_cast<int>(s->truncation);
-  info.classified_meshes = s->classified_meshes;
-  info.seconds = s->seconds;
-  info.maintained = s->maintained;
-  info.descriptor = static_cast<DescriptorType>(s->descriptor_type);
-  info.load_seconds = maintained_load_seconds_;
-  return info;
-}
-
-Status DatabaseImpl::ExportHeatmap(MeshId id, std::size_t scale, const std::string& path) const {
-  if (scale >= config_.options.scales.size()) {
-    return Status::InvalidArgument("scale index " + std::to_string(scale) + " beyond the database's " +
-                                   std::to_string(config_.options.scales.size()) + " scales");
-  }
-  SHAPEDB_ASSIGN_OR_RETURN(Mesh mesh, GetGeometry(id));
-  SHAPEDB_ASSIGN_OR_RETURN(MeshDistinction d, GetDistinction(id));
-  SHAPEDB_ASSIGN_OR_RETURN(StoredDescriptors s, GetDescriptors(id));
-  const ScaleDistinction& sd = d.scales[scale];
-  std::vector<float> scores = sd.scores;
-  for (std::size_t i = 0; i < scores.size(); ++i) {
-    if (std::isnan(scores[i])) scores[i] = sd.predicted[i];
-  }
-  const std::vector<double> per_vertex = engine::VertexDistinction(mesh, s.positions, scores, 0.1 * s.radius);
-  return engine::WriteColoredPly(path, mesh, engine::HeatColors(per_vertex));
 }
 
 }  // namespace shapedb

@@ -1,0 +1,108 @@
+#include "api/checker.h"
+
+#include <algorithm>
+
+#include "api/distinction_build.h"
+
+namespace shapedb {
+
+Checker::Checker(const storage::Store* store, const storage::DescriptorConfig* config)
+    : store_(store), config_(config) {}
+
+Status Checker::CheckStore(CheckReport* report) const {
+  const Status s = store_->Check(report);
+  return s.ok() || s.IsCorruption() ? Status::OK() : s;
+}
+
+Status Checker::CheckIdCounter(MeshId next_id, CheckReport* report) const {
+  // The in-memory id counter must never fall behind the store, or an id could be reused.
+  Result<storage::DatabaseMeta> meta = store_->ReadMeta(nullptr);
+  if (meta.ok() && meta->next_mesh_id != next_id) {
+    report->problems.push_back("meta: next mesh id " + std::to_string(meta->next_mesh_id) +
+                               " differs from the open database's " + std::to_string(next_id));
+  }
+  return Status::OK();
+}
+
+Status Checker::CheckDistinction(CheckReport* report) const {
+  std::vector<std::string>& problems = report->problems;
+  const auto snap = store_->GetSnapshot();
+  SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DistinctionState> state, store_->ReadDistinctionState(snap.get()));
+  if (!state || !state->complete) return Status::OK();
+  const std::size_t scales = config_->options.scales.size();
+  Result<std::optional<std::vector<storage::LikelihoodModel>>> models =
+      store_->ReadLikelihoodModels(snap.get(), scales);
+  if (!models.ok() && !models.status().IsCorruption()) return models.status();
+  if (!models.ok() || !models->has_value()) {
+    problems.push_back("deep: likelihood models are missing or damaged; distinction cannot be recomputed");
+    return Status::OK();
+  }
+  SHAPEDB_ASSIGN_OR_RETURN(ComputedDistinction c,
+                           ComputeDistinction(*store_, snap.get(), *config_, *state, &**models, nullptr));
+  if (c.dist.empty()) c.meshes.clear();  // fewer than two classified meshes: nothing to compare
+  std::size_t want_lists = 0;
+  for (const auto& per_scale : c.lists) {
+    for (const auto& per_mesh : per_scale) want_lists += per_mesh.size();
+  }
+  SHAPEDB_ASSIGN_OR_RETURN(const std::uint64_t stored_lists, store_->CountRLists(snap.get()));
+  if (want_lists != stored_lists) {
+    problems.push_back("deep: " + std::to_string(stored_lists) + " R-lists stored, " + std::to_string(want_lists) +
+                       " expected");
+  }
+  for (std::size_t k = 0; k < scales; ++k) {
+    const auto scale = static_cast<std::uint8_t>(k);
+    for (std::size_t i = 0; i < c.meshes.size(); ++i) {
+      const MeshId id = c.meshes[i].id;
+      const std::string where = " of mesh " + std::to_string(id) + " at scale index " + std::to_string(k);
+      const struct {
+        storage::ScaleRecord kind;
+        std::string want;
+        const char* what;
+      } records[] = {
+          {storage::ScaleRecord::kDistinction, storage::EncodeDistinction(c.dist[k][i]), "distinction"},
+          {storage::ScaleRecord::kRtd, storage::EncodeRtd(c.rtds[k][i]), "RTD"},
+          {storage::ScaleRecord::kFeatures, storage::EncodeFeatures(c.features[k][i]), "feature selection"},
+      };
+      for (const auto& r : records) {
+        SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> got,
+                                 store_->ReadScaleRecordBytes(snap.get(), r.kind, scale, id));
+        if (!got) {
+          problems.push_back("deep: " + std::string(r.what) + where + " is missing");
+        } else if (*got != r.want) {
+          problems.push_back("deep: " + std::string(r.what) + where + " differs from a computation from scratch");
+        }
+      }
+      if (!state->maintained) continue;
+      // A stored list holds the exact first L meshes for some min(R, n) <= L <= R + spare
+      // (spare entries spare most removals a search): it must be a prefix of the
+      // from-scratch list, which holds R + spare.
+      const std::size_t others = static_cast<std::size_t>(c.state.classified_meshes) - 1;
+      const std::size_t at_least = std::min<std::size_t>(state->truncation, others);
+      for (std::size_t p = 0; p < c.lists[k][i].size(); ++p) {
+        const std::string what = "R-list of point " + std::to_string(p) + where;
+        Result<std::optional<storage::RListRecord>> got =
+            store_->ReadRList(snap.get(), scale, id, static_cast<std::uint32_t>(p));
+        if (!got.ok() && !got.status().IsCorruption()) return got.status();
+        if (got.ok() && !got->has_value()) {
+          problems.push_back("deep: " + what + " is missing");
+          continue;
+        }
+        const auto& want = c.lists[k][i][p].list;
+        if (!got.ok() || (*got)->list.size() < at_least || (*got)->list.size() > want.size() ||
+            !std::equal((*got)->list.begin(), (*got)->list.end(), want.begin()) ||
+            (*got)->generation != c.lists[k][i][p].generation) {
+          problems.push_back("deep: " + what + " differs from a computation from scratch");
+        }
+      }
+    }
+  }
+  return Status::OK();
+}
+
+Status Checker::Verdict(const CheckReport& report) {
+  if (report.problems.empty()) return Status::OK();
+  return Status::Corruption(std::to_string(report.problems.size()) +
+                            " problem(s) found, first: " + report.problems.front());
+}
+
+}  // namespace shapedb

@@ -1,0 +1,39 @@
+// The checker: Database::Check and CheckDeep side by side. Check decodes every record and
+// cross-checks the column families (storage/store_check*.cc) and the open database's id
+// counter; the deep check then recomputes distinction from scratch on one snapshot and
+// compares every stored distinction, RTD, feature and R-list record with it.
+//
+// Locking: a Checker only reads (snapshots and the store's thread-safe reads); CheckIdCounter
+// needs the writer lock held by its caller, so that no write runs between reading the stored
+// counter and the one given.
+#pragma once
+
+#include "shapedb/types.h"
+#include "storage/store.h"
+
+namespace shapedb {
+
+class Checker {
+ public:
+  // store and config must outlive this object.
+  Checker(const storage::Store* store, const storage::DescriptorConfig* config);
+
+  // Every record decodes, nothing is orphaned or missing; problems go to report. Returns an
+  // error only when the check itself could not run (an I/O error, not damage).
+  [[nodiscard]] Status CheckStore(CheckReport* report) const;
+  // The stored next mesh id equals the open database's: an id counter behind the store could
+  // reuse an id. Requires the writer lock.
+  [[nodiscard]] Status CheckIdCounter(MeshId next_id, CheckReport* report) const;
+  // When distinction is complete: every distinction, RTD and feature record, and in a
+  // maintained database every R-list, equals a computation from scratch on one snapshot.
+  [[nodiscard]] Status CheckDistinction(CheckReport* report) const;
+
+  // OK when report holds no problem, else Corruption counting them and naming the first.
+  [[nodiscard]] static Status Verdict(const CheckReport& report);
+
+ private:
+  const storage::Store* store_;
+  const storage::DescriptorConfig* config_;
+};
+
+}  // namespace shapedb

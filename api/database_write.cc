@@ -1,0 +1,303 @@
+// The write path: every mutation is staged into one atomic batch by the write helper, Write,
+// which also makes distinction follow it (maintained, or marked stale) and drops the maintained
+// state when a write that updated it fails; and Build, which holds the writer lock through its
+// resumable steps.
+#include <algorithm>
+#include <filesystem>
+#include <unordered_map>
+
+#include "api/database_impl.h"
+#include "api/descriptor_build.h"
+#include "api/distinction_build.h"
+#include "engine/common/stopwatch.h"
+
+namespace shapedb {
+
+Status DatabaseImpl::Write(bool sync, const std::function<Status(storage::Store::Batch*, MeshChange*)>& stage,
+                           const std::function<void()>& committed) {
+  std::lock_guard<std::mutex> lock(write_mu_);
+  const engine::Stopwatch time;
+  last_write_ = {};
+  storage::Store::Batch batch;
+  MeshChange change;
+  bool maintained_touched = false;
+  const auto run = [&]() -> Status {
+    SHAPEDB_RETURN_IF_ERROR(stage(&batch, &change));
+    if (change.kind == MeshChange::Kind::kNone) return Status::OK();
+    bool live = false;
+    if (change.kind == MeshChange::Kind::kReclassification) {
+      // A whole new classification is not maintained incrementally: distinction is stale
+      // until the next build (which starts maintenance again when asked to).
+      maintained_.Drop();
+    } else {
+      const std::shared_ptr<const PcaSet> bases = pca_.Get();
+      SHAPEDB_ASSIGN_OR_RETURN(live, maintained_.Ready(*bases));
+      if (live) {
+        maintained_touched = true;
+        switch (change.kind) {
+          case MeshChange::Kind::kInsert:
+            SHAPEDB_RETURN_IF_ERROR(maintained_.Insert(*change.inserted, *bases, &batch, &last_write_));
+            break;
+          case MeshChange::Kind::kRemove:
+            SHAPEDB_RETURN_IF_ERROR(maintained_.Remove(change.mesh, &batch, &last_write_));
+            break;
+          case MeshChange::Kind::kSetClass:
+            SHAPEDB_RETURN_IF_ERROR(maintained_.SetClass(change.mesh, change.class_name, &batch, &last_write_));
+            break;
+          default: break;
+        }
+      }
+    }
+    if (!live) {
+      // Any change to the meshes or their classes makes stored distinction stale.
+      SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DistinctionState> state, store_->ReadDistinctionState(nullptr));
+      if (state && state->complete) {
+        state->complete = false;
+        batch.PutDistinctionState(*state);
+      }
+    }
+    return Status::OK();
+  };
+  Status s = run();
+  if (s.ok() && !batch.empty()) {
+    const engine::Stopwatch commit;
+    s = store_->Write(batch, sync);
+    last_write_.commit_seconds = commit.Seconds();
+    last_write_.batch_bytes = batch.size_bytes();
+  }
+  if (s.ok() && committed) committed();
+  // The one place of the rule: an in-memory state a failed write updated describes a state
+  // that was never committed.
+  if (!s.ok() && maintained_touched) maintained_.Drop();
+  last_write_.seconds = time.Seconds();
+  return s;
+}
+
+Result<PreparedMesh> DatabaseImpl::Prepare(Mesh mesh, std::uint64_t dropped, const ImportInfo* import,
+                                           const InsertOptions& options) const {
+  PreparedMesh p;
+  if (!options.name.empty()) SHAPEDB_RETURN_IF_ERROR(ValidateName(options.name, "mesh name"));
+  if (!options.class_name.empty()) SHAPEDB_RETURN_IF_ERROR(ValidateName(options.class_name, "class name"));
+  SHAPEDB_ASSIGN_OR_RETURN(p.info.stats, ComputeMeshStats(mesh));
+  p.info.name = options.name;
+  p.info.class_name = options.class_name;
+  p.info.source_path = options.source_path;
+  p.info.vertex_count = static_cast<std::uint64_t>(mesh.V.rows());
+  p.info.triangle_count = static_cast<std::uint64_t>(mesh.F.rows());
+  p.info.dropped_degenerate = dropped;
+  p.info.source_format = import ? MeshFormatName(import->format) : "memory";
+  DescriptorOptions describe = config_.options;
+  describe.sd = describe.hsd = describe.fsd = true;
+  SHAPEDB_ASSIGN_OR_RETURN(p.description, Describe(mesh, describe));
+  GlobalDescriptorOptions global;
+  global.seed = config_.options.seed;
+  global.sigma_voxels = config_.options.sigma_voxels;
+  SHAPEDB_ASSIGN_OR_RETURN(p.global, DescribeGlobal(mesh, global));
+  SHAPEDB_RETURN_IF_ERROR(Compress(&p, pca_.Get().get()));
+  p.mesh = std::move(mesh);
+  return p;
+}
+
+Result<MeshId> DatabaseImpl::Insert(const Mesh& mesh, const InsertOptions& options) {
+  Mesh copy = mesh;
+  SHAPEDB_ASSIGN_OR_RETURN(const std::uint64_t dropped,
+                           ValidateMesh(copy, options.name.empty() ? "mesh" : options.name));
+  SHAPEDB_ASSIGN_OR_RETURN(PreparedMesh p, Prepare(std::move(copy), dropped, nullptr, options));
+  std::vector<PreparedMesh> one;
+  one.push_back(std::move(p));
+  SHAPEDB_ASSIGN_OR_RETURN(std::vector<MeshId> ids, CommitMeshes(std::move(one), options.write.sync));
+  return ids.front();
+}
+
+Result<MeshId> DatabaseImpl::InsertFile(const std::string& path, const InsertOptions& options) {
+  SHAPEDB_ASSIGN_OR_RETURN(ImportedMesh imported, ReadMeshFile(path, options_.read));
+  InsertOptions o = options;
+  if (o.name.empty()) o.name = std::filesystem::path(path).stem().string();
+  if (o.source_path.empty()) o.source_path = path;
+  SHAPEDB_RETURN_IF_ERROR(ValidateName(o.name, "mesh name").WithContext(path));
+  SHAPEDB_ASSIGN_OR_RETURN(PreparedMesh p,
+                           Prepare(std::move(imported.mesh), imported.info.dropped_degenerate, &imported.info, o));
+  std::vector<PreparedMesh> one;
+  one.push_back(std::move(p));
+  SHAPEDB_ASSIGN_OR_RETURN(std::vector<MeshId> ids, CommitMeshes(std::move(one), o.write.sync));
+  return ids.front();
+}
+
+Result<std::uint32_t> DatabaseImpl::NextClassOrder() const {
+  std::uint32_t next = 0;
+  SHAPEDB_RETURN_IF_ERROR(store_->ForEachClass(nullptr, [&](const storage::ClassRecord& c) {
+    next = std::max(next, c.order + 1);
+    return Status::OK();
+  }));
+  return next;
+}
+
+Status DatabaseImpl::EnsureClass(storage::Store::Batch* batch, const std::string& class_name,
+                                 std::vector<std::string>* created) {
+  if (class_name.empty()) return Status::OK();
+  if (std::find(created->begin(), created->end(), class_name) != created->end()) return Status::OK();
+  SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::ClassRecord> existing, store_->ReadClass(nullptr, class_name));
+  if (existing) return Status::OK();
+  SHAPEDB_ASSIGN_OR_RETURN(std::uint32_t order, NextClassOrder());
+  batch->PutClass(storage::ClassRecord{class_name, "", order + static_cast<std::uint32_t>(created->size())});
+  created->push_back(class_name);
+  return Status::OK();
+}
+
+Result<std::vector<MeshId>> DatabaseImpl::CommitMeshes(std::vector<PreparedMesh> meshes, bool sync) {
+  std::vector<MeshId> ids;
+  MeshId next = 0;
+  SHAPEDB_RETURN_IF_ERROR(Write(
+      sync,
+      [&](storage::Store::Batch* batch, MeshChange* change) -> Status {
+        std::vector<std::string> names_in_batch, created_classes;
+        next = next_id_;
+        const std::int64_t now = engine::NowUnixMs();
+        const std::shared_ptr<const PcaSet> bases = pca_.Get();
+        for (PreparedMesh& p : meshes) {
+          const MeshId id = next++;
+          if (p.info.name.empty()) p.info.name = "mesh" + std::to_string(id);
+          SHAPEDB_ASSIGN_OR_RETURN(std::optional<MeshId> taken, store_->LookupName(nullptr, p.info.name));
+          if (taken || std::find(names_in_batch.begin(), names_in_batch.end(), p.info.name) != names_in_batch.end()) {
+            return Status::AlreadyExists("a mesh named '" + p.info.name + "' already exists" +
+                                         (taken ? " (id " + std::to_string(*taken) + ")" : ""));
+          }
+          names_in_batch.push_back(p.info.name);
+          SHAPEDB_RETURN_IF_ERROR(EnsureClass(batch, p.info.class_name, &created_classes));
+          p.info.id = id;
+          p.info.inserted_unix_ms = now;
+          batch->PutMesh(p.info);
+          batch->PutGeometry(id, p.mesh);
+          batch->PutName(p.info.name, id);
+          if (!p.info.class_name.empty()) batch->PutMember(p.info.class_name, id);
+          SHAPEDB_RETURN_IF_ERROR(Compress(&p, bases.get()));  // only when the bases changed since Prepare
+          AddDescriptorRecords(batch, id, p, bases.get());
+          ids.push_back(id);
+        }
+        SHAPEDB_ASSIGN_OR_RETURN(storage::DatabaseMeta meta, store_->ReadMeta(nullptr));
+        meta.next_mesh_id = next;
+        batch->PutMeta(meta);
+        change->kind = MeshChange::Kind::kInsert;
+        change->inserted = &meshes;
+        return Status::OK();
+      },
+      /*committed=*/[&] { next_id_ = next; }));  // only a committed write takes the ids
+  return ids;
+}
+
+Status DatabaseImpl::Remove(MeshId id, const WriteOptions& options) {
+  return Write(options.sync, [&](storage::Store::Batch* batch, MeshChange* change) -> Status {
+    SHAPEDB_ASSIGN_OR_RETURN(MeshInfo info, store_->ReadMesh(nullptr, id));
+    batch->DeleteMesh(id);
+    batch->DeleteGeometry(id);
+    batch->DeleteName(info.name);
+    if (!info.class_name.empty()) batch->DeleteMember(info.class_name, id);
+    DeleteDescriptorRecords(batch, id, config_);
+    // Its distinction records and maintained lists too, also when distinction is stale and
+    // nothing else is updated.
+    for (std::size_t k = 0; k < config_.options.scales.size(); ++k) {
+      batch->DeleteScaleRecords(static_cast<std::uint8_t>(k), id, config_.options.points);
+    }
+    change->kind = MeshChange::Kind::kRemove;
+    change->mesh = std::move(info);
+    return Status::OK();
+  });
+}
+
+Status DatabaseImpl::SetClass(MeshId id, std::string_view class_name, const WriteOptions& options) {
+  const std::string cls(class_name);
+  if (!cls.empty()) SHAPEDB_RETURN_IF_ERROR(ValidateName(cls, "class name"));
+  return Write(options.sync, [&](storage::Store::Batch* batch, MeshChange* change) -> Status {
+    SHAPEDB_ASSIGN_OR_RETURN(MeshInfo info, store_->ReadMesh(nullptr, id));
+    if (info.class_name == cls) return Status::OK();  // nothing changes: an empty batch
+    std::vector<std::string> created;
+    SHAPEDB_RETURN_IF_ERROR(EnsureClass(batch, cls, &created));
+    if (!info.class_name.empty()) batch->DeleteMember(info.class_name, id);
+    if (!cls.empty()) batch->PutMember(cls, id);
+    MeshInfo updated = info;
+    updated.class_name = cls;
+    batch->PutMesh(updated);
+    change->kind = MeshChange::Kind::kSetClass;
+    change->mesh = std::move(info);
+    change->class_name = cls;
+    return Status::OK();
+  });
+}
+
+Result<ClassificationReport> DatabaseImpl::ImportClassification(const Classification& cla,
+                                                                const WriteOptions& options) {
+  SHAPEDB_RETURN_IF_ERROR(ValidateClassification(cla));
+  ClassificationReport report;
+  SHAPEDB_RETURN_IF_ERROR(Write(options.sync, [&](storage::Store::Batch* batch, MeshChange* change) -> Status {
+    report = {};
+    // Drop the old hierarchy and memberships wholesale; the batch rewrites them.
+    SHAPEDB_RETURN_IF_ERROR(store_->DeleteClassification(batch));
+    for (std::size_t i = 0; i < cla.classes.size(); ++i) {
+      batch->PutClass(storage::ClassRecord{cla.classes[i].name, cla.classes[i].parent, static_cast<std::uint32_t>(i)});
+    }
+    std::unordered_map<MeshId, std::string> new_class;
+    for (const ClassNode& c : cla.classes) {
+      for (const std::string& model : c.models) {
+        SHAPEDB_ASSIGN_OR_RETURN(std::optional<MeshId> id, store_->LookupName(nullptr, model));
+        if (!id) {
+          SHAPEDB_ASSIGN_OR_RETURN(id, store_->LookupName(nullptr, "m" + model));
+        }
+        if (!id) {
+          report.missing_models.push_back(model);
+          continue;
+        }
+        new_class[*id] = c.name;
+      }
+    }
+    SHAPEDB_RETURN_IF_ERROR(store_->ForEachMesh(nullptr, [&](const MeshInfo& m) {
+      const auto it = new_class.find(m.id);
+      const std::string cls = it == new_class.end() ? std::string() : it->second;
+      if (cls.empty()) {
+        ++report.unclassified;
+      } else {
+        ++report.classified;
+        batch->PutMember(cls, m.id);
+      }
+      if (cls != m.class_name) {
+        MeshInfo updated = m;
+        updated.class_name = cls;
+        batch->PutMesh(updated);
+      }
+      return Status::OK();
+    }));
+    change->kind = MeshChange::Kind::kReclassification;
+    return Status::OK();
+  }));
+  return report;
+}
+
+Status DatabaseImpl::MergeClasses(const Classification& cla) {
+  return Write(/*sync=*/false, [&](storage::Store::Batch* batch, MeshChange*) -> Status {
+    SHAPEDB_ASSIGN_OR_RETURN(std::uint32_t order, NextClassOrder());
+    for (const ClassNode& c : cla.classes) {
+      SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::ClassRecord> existing, store_->ReadClass(nullptr, c.name));
+      if (existing && existing->parent == c.parent) continue;
+      batch->PutClass(storage::ClassRecord{c.name, c.parent, existing ? existing->order : order++});
+    }
+    return Status::OK();  // classes alone: distinction is untouched
+  });
+}
+
+Result<BuildReport> DatabaseImpl::Build(const BuildOptions& options) {
+  if (options.max_fit_rows < 16 || options.max_fsd_fit_rows < 16) {
+    return Status::InvalidArgument("build needs at least 16 rows to fit each basis");
+  }
+  std::lock_guard<std::mutex> lock(write_mu_);
+  // A build may replace the descriptors the maintained lists were built on, and replaces the
+  // lists themselves.
+  maintained_.Drop();
+  BuildReport report;
+  SHAPEDB_RETURN_IF_ERROR(BuildPca(store_.get(), config_, &pca_, options, &report));
+  std::unique_ptr<MaintainedState> state;
+  SHAPEDB_RETURN_IF_ERROR(
+      BuildDistinction(store_.get(), config_, pca_.Get()->state.generation, options, &report, &state));
+  maintained_.Adopt(std::move(state));
+  return report;
+}
+
+}  // namespace shapedb

@@ -1,0 +1,310 @@
+#include "api/descriptor_build.h"
+
+#include <algorithm>
+#include <array>
+
+#include "engine/common/parallel.h"
+#include "engine/common/stopwatch.h"
+#include "engine/descriptors/pca.h"
+#include "engine/descriptors/region_descriptors.h"
+
+namespace shapedb {
+namespace {
+
+using storage::DescriptorKind;
+
+constexpr std::array<DescriptorType, 3> kTypes = {DescriptorType::kSd, DescriptorType::kHsd, DescriptorType::kFsd};
+constexpr std::array<DescriptorKind, 3> kGlobalKinds = {DescriptorKind::kGhsd, DescriptorKind::kD2,
+                                                        DescriptorKind::kShells};
+
+DescriptorMatrix Row(const Eigen::VectorXf& v) { return v.transpose(); }
+
+// Compressed FSDs (435 coordinates per region) are most of a mesh's bytes; float16 keeps
+// them to ~0.44 MB per mesh at a relative precision of 1e-3, far below descriptor noise.
+// The smaller SD and HSD coordinates stay float32.
+bool StoredAsHalf(DescriptorType t) { return t == DescriptorType::kFsd; }
+
+// Evenly spread meshes to fit a basis on: all of them when their rows fit the budget.
+std::vector<MeshId> PickFitMeshes(const std::vector<MeshId>& ids, int points, int max_rows) {
+  const std::size_t want =
+      std::min(ids.size(), std::max<std::size_t>(2, static_cast<std::size_t>((max_rows + points - 1) / points)));
+  std::vector<MeshId> chosen;
+  for (std::size_t i = 0; i < want; ++i) chosen.push_back(ids[i * ids.size() / want]);
+  return chosen;
+}
+
+// A new generation of bases fitted on the stored meshes `ids`, written with an incomplete
+// state (inserts store no compressed descriptors until the build completes).
+Result<std::shared_ptr<PcaSet>> FitBases(storage::Store* store, const storage::DescriptorConfig& config,
+                                         const PcaSet& current, const std::vector<MeshId>& ids,
+                                         const BuildOptions& options) {
+  const std::size_t scales = config.options.scales.size();
+  const int points = config.options.points;
+  auto next = std::make_shared<PcaSet>();
+  next->state.generation = current.state.generation + 1;
+  next->state.complete = false;
+  next->state.started_unix_ms = engine::NowUnixMs();
+  const std::vector<MeshId> hsd_meshes = PickFitMeshes(ids, points, options.max_fit_rows);
+  const std::vector<MeshId> fsd_meshes = PickFitMeshes(ids, points, options.max_fsd_fit_rows);
+  std::vector<DescriptorMatrix> hsd_rows(scales), fsd_rows(scales);
+  for (std::size_t k = 0; k < scales; ++k) {
+    hsd_rows[k].resize(static_cast<Eigen::Index>(hsd_meshes.size()) * points, engine::kHsdDim);
+  }
+  for (std::size_t i = 0; i < hsd_meshes.size(); ++i) {
+    for (std::size_t k = 0; k < scales; ++k) {
+      SHAPEDB_ASSIGN_OR_RETURN(
+          storage::DescriptorBlock b,
+          store->ReadDescriptor(nullptr, DescriptorKind::kRawHsd, static_cast<std::uint8_t>(k), hsd_meshes[i]));
+      hsd_rows[k].middleRows(static_cast<Eigen::Index>(i) * points, points) = b.values;
+    }
+  }
+  for (std::size_t k = 0; k < scales; ++k) {
+    fsd_rows[k].resize(static_cast<Eigen::Index>(fsd_meshes.size()) * points, engine::kFsdDim);
+  }
+  // FSDs are never stored raw: the fit rows are described again from the geometry.
+  DescriptorOptions fsd_only = config.options;
+  fsd_only.sd = fsd_only.hsd = false;
+  fsd_only.fsd = true;
+  SHAPEDB_RETURN_IF_ERROR(engine::ParallelForStatus(0, fsd_meshes.size(), [&](std::size_t i) -> Status {
+    SHAPEDB_ASSIGN_OR_RETURN(const Mesh mesh, store->ReadGeometry(nullptr, fsd_meshes[i]));
+    SHAPEDB_ASSIGN_OR_RETURN(const ShapeDescription d, Describe(mesh, fsd_only));
+    for (std::size_t k = 0; k < scales; ++k) {
+      fsd_rows[k].middleRows(static_cast<Eigen::Index>(i) * points, points) = d.fsd[k];
+    }
+    return Status::OK();
+  }));
+  storage::Store::Batch batch;
+  for (std::size_t k = 0; k < scales; ++k) {
+    const DescriptorMatrix sd_rows = SdOfHsd(hsd_rows[k]);
+    for (DescriptorType t : kTypes) {
+      const DescriptorMatrix& data = t == DescriptorType::kSd    ? sd_rows
+                                     : t == DescriptorType::kHsd ? hsd_rows[k]
+                                                                 : fsd_rows[k];
+      engine::PcaOptions po;
+      po.components = engine::DefaultPcaComponents(DescriptorDimension(t));
+      po.components = std::min<int>(po.components, static_cast<int>(data.rows()));
+      po.seed = next->state.generation * 31 + k * 3 + static_cast<std::uint64_t>(t);
+      SHAPEDB_ASSIGN_OR_RETURN(engine::PcaModel model, engine::FitPca(data, po));
+      storage::PcaRecord rec;
+      rec.generation = next->state.generation;
+      rec.type = t;
+      rec.scale_index = static_cast<std::uint8_t>(k);
+      rec.model = std::move(model);
+      rec.fitted_rows = static_cast<std::uint64_t>(data.rows());
+      rec.fitted_meshes = (t == DescriptorType::kFsd ? fsd_meshes : hsd_meshes).size();
+      batch.PutPca(rec);
+      next->bases.emplace(std::make_pair(static_cast<int>(t), static_cast<int>(k)), std::move(rec));
+    }
+  }
+  batch.PutPcaState(next->state);
+  SHAPEDB_RETURN_IF_ERROR(store->Write(batch, true));
+  return next;
+}
+
+}  // namespace
+
+DescriptorMatrix SdOfHsd(const DescriptorMatrix& hsd) {
+  DescriptorMatrix sd(hsd.rows(), engine::kSdDim);
+  for (int s = 0; s < engine::kShellCount; ++s) sd.col(s) = hsd.col(s * engine::kBandwidth);
+  return sd;
+}
+
+DescriptorMatrix RoundToHalf(const DescriptorMatrix& m) {
+  DescriptorMatrix out(m.rows(), m.cols());
+  for (Eigen::Index i = 0; i < m.size(); ++i) out.data()[i] = static_cast<float>(Eigen::half(m.data()[i]));
+  return out;
+}
+
+Result<DescriptorMatrix> StoredCompression(const storage::PcaRecord& basis, DescriptorType t, const ShapeDescription& d,
+                                           std::size_t k) {
+  const std::vector<DescriptorMatrix>& input = t == DescriptorType::kFsd ? d.fsd : d.hsd;
+  if (k >= input.size() || input[k].size() == 0) {
+    return Status::FailedPrecondition(std::string("the mesh has no ") + (t == DescriptorType::kFsd ? "FSD" : "HSD") +
+                                      " descriptors at scale index " + std::to_string(k));
+  }
+  const DescriptorMatrix hsd = t == DescriptorType::kFsd ? DescriptorMatrix() : RoundToHalf(input[k]);
+  const DescriptorMatrix in = t == DescriptorType::kSd ? SdOfHsd(hsd) : t == DescriptorType::kHsd ? hsd : input[k];
+  const DescriptorMatrix out = basis.model.Project(in);
+  return StoredAsHalf(t) ? RoundToHalf(out) : out;
+}
+
+Status Compress(PreparedMesh* p, const PcaSet* pca) {
+  const bool complete = pca != nullptr && pca->state.complete;
+  if (!complete) {
+    p->compressed.clear();
+    p->compressed_generation.reset();
+    return Status::OK();
+  }
+  if (p->compressed_generation == pca->state.generation) return Status::OK();
+  p->compressed.clear();
+  for (std::size_t k = 0; k < p->description.scales.size(); ++k) {
+    for (DescriptorType t : kTypes) {
+      const storage::PcaRecord* basis = pca->Find(t, k);
+      if (basis == nullptr) continue;
+      SHAPEDB_ASSIGN_OR_RETURN(DescriptorMatrix c, StoredCompression(*basis, t, p->description, k));
+      p->compressed[{static_cast<int>(t), static_cast<int>(k)}] = std::move(c);
+    }
+  }
+  p->compressed_generation = pca->state.generation;
+  return Status::OK();
+}
+
+void AddDescriptorRecords(storage::Store::Batch* batch, MeshId id, const PreparedMesh& p, const PcaSet* pca) {
+  const ShapeDescription& d = p.description;
+  batch->PutSamples(id, storage::SampleRecord{d.positions, d.normals, d.mean_distance, d.radius});
+  // Compress() ran with these bases (CommitMeshes sees to it).
+  const bool compress = pca != nullptr && pca->state.complete && p.compressed_generation == pca->state.generation;
+  for (std::size_t k = 0; k < d.scales.size(); ++k) {
+    const auto scale = static_cast<std::uint8_t>(k);
+    // What the store keeps is float16; compress exactly that, so a later rebuild from the
+    // stored values reproduces these coordinates bit for bit.
+    batch->PutDescriptor(DescriptorKind::kRawHsd, scale, id, {RoundToHalf(d.hsd[k]), true, 0});
+    if (!compress) continue;
+    for (DescriptorType t : kTypes) {
+      const auto c = p.compressed.find({static_cast<int>(t), static_cast<int>(k)});
+      if (c == p.compressed.end()) continue;
+      batch->PutDescriptor(storage::PcaKind(t), scale, id, {c->second, StoredAsHalf(t), pca->state.generation});
+    }
+  }
+  batch->PutDescriptor(DescriptorKind::kGhsd, 0, id, {Row(p.global.ghsd), false, 0});
+  batch->PutDescriptor(DescriptorKind::kD2, 0, id, {Row(p.global.d2), false, 0});
+  batch->PutDescriptor(DescriptorKind::kShells, 0, id, {Row(p.global.shells), false, 0});
+}
+
+void DeleteDescriptorRecords(storage::Store::Batch* batch, MeshId id, const storage::DescriptorConfig& config) {
+  batch->DeleteSamples(id);
+  for (std::size_t k = 0; k < config.options.scales.size(); ++k) {
+    const auto scale = static_cast<std::uint8_t>(k);
+    batch->DeleteDescriptor(DescriptorKind::kRawHsd, scale, id);
+    for (DescriptorType t : kTypes) batch->DeleteDescriptor(storage::PcaKind(t), scale, id);
+  }
+  for (DescriptorKind g : kGlobalKinds) batch->DeleteDescriptor(g, 0, id);
+}
+
+Status LoadDescriptorState(storage::Store* store, const Options& options, storage::DescriptorConfig* config,
+                           std::shared_ptr<const PcaSet>* pca) {
+  SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DescriptorConfig> stored, store->ReadDescriptorConfig(nullptr));
+  if (stored) {
+    *config = std::move(*stored);
+  } else {
+    SHAPEDB_ASSIGN_OR_RETURN(const bool has_meshes, store->HasMeshes(nullptr));
+    if (has_meshes) return Status::Corruption("the database holds meshes but no descriptor configuration");
+    SHAPEDB_RETURN_IF_ERROR(ValidateDescriptorOptions(options.descriptors));
+    config->options = options.descriptors;
+    storage::Store::Batch b;
+    b.PutDescriptorConfig(*config);
+    SHAPEDB_RETURN_IF_ERROR(store->Write(b, true));
+  }
+  auto set = std::make_shared<PcaSet>();
+  SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::PcaState> state, store->ReadPcaState(nullptr));
+  if (state) {
+    set->state = *state;
+    for (DescriptorType t : kTypes) {
+      for (std::size_t k = 0; k < config->options.scales.size(); ++k) {
+        SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::PcaRecord> r,
+                                 store->ReadPca(nullptr, t, static_cast<std::uint8_t>(k)));
+        if (r) set->bases.emplace(std::make_pair(static_cast<int>(t), static_cast<int>(k)), std::move(*r));
+      }
+    }
+  }
+  *pca = std::move(set);
+  return Status::OK();
+}
+
+Status BuildPca(storage::Store* store, const storage::DescriptorConfig& config, CurrentPca* pca,
+                const BuildOptions& options, BuildReport* report) {
+  const engine::Stopwatch fit_time;
+  std::vector<MeshId> ids;
+  SHAPEDB_RETURN_IF_ERROR(store->ForEachMesh(nullptr, [&](const MeshInfo& m) {
+    ids.push_back(m.id);
+    return Status::OK();
+  }));
+  if (ids.size() < 2) {
+    return Status::FailedPrecondition("build needs at least 2 meshes, the database has " + std::to_string(ids.size()));
+  }
+  const std::size_t scales = config.options.scales.size();
+  const std::shared_ptr<const PcaSet> current = pca->Get();
+  std::shared_ptr<const PcaSet> next;
+  bool resumable = !current->state.complete && current->state.generation > 0 &&
+                   current->bases.size() == static_cast<std::size_t>(kDescriptorTypeCount) * scales;
+  for (const auto& [key, rec] : current->bases) resumable = resumable && rec.generation == current->state.generation;
+  if (current->state.complete && !options.refit) {
+    // The stored basis stays until an explicit refit: only meshes it has not compressed yet
+    // (none, normally: inserts compress with it) are compressed below.
+    next = current;
+  } else if (resumable && !options.refit) {
+    next = current;
+    report->resumed = true;
+  } else {
+    SHAPEDB_ASSIGN_OR_RETURN(next, FitBases(store, config, *current, ids, options));
+    pca->Publish(next);  // incomplete: inserts store no compressed descriptors until the build ends
+  }
+  report->fit_seconds = fit_time.Seconds();
+  report->pca_generation = next->state.generation;
+
+  // Compress every mesh not yet compressed with this generation, a few meshes per batch.
+  const engine::Stopwatch compress_time;
+  const std::uint64_t generation = next->state.generation;
+  std::vector<MeshId> todo;
+  for (MeshId id : ids) {
+    Result<storage::DescriptorBlock> last =
+        store->ReadDescriptor(nullptr, DescriptorKind::kPcaFsd, static_cast<std::uint8_t>(scales - 1), id);
+    if (last.ok() && last->pca_generation == generation) continue;
+    if (!last.ok() && !last.status().IsNotFound()) return last.status();
+    todo.push_back(id);
+  }
+  const std::size_t total = ids.size();
+  std::size_t done = total - todo.size();
+  if (options.progress && !options.progress(done, total)) return Status::Cancelled("build cancelled");
+  DescriptorOptions fsd_only = config.options;
+  fsd_only.sd = fsd_only.hsd = false;
+  fsd_only.fsd = true;
+  constexpr std::size_t kGroup = 4;
+  for (std::size_t start = 0; start < todo.size(); start += kGroup) {
+    const std::size_t end = std::min(todo.size(), start + kGroup);
+    std::vector<storage::Store::Batch> parts(end - start);
+    SHAPEDB_RETURN_IF_ERROR(engine::ParallelForStatus(start, end, [&](std::size_t i) -> Status {
+      const MeshId id = todo[i];
+      Result<Mesh> mesh = store->ReadGeometry(nullptr, id);
+      Result<ShapeDescription> d = mesh.ok() ? Describe(*mesh, fsd_only) : Result<ShapeDescription>(mesh.status());
+      if (!d.ok()) return d.status().WithContext("mesh " + std::to_string(id));
+      storage::Store::Batch& b = parts[i - start];
+      for (std::size_t k = 0; k < scales; ++k) {
+        const auto scale = static_cast<std::uint8_t>(k);
+        SHAPEDB_ASSIGN_OR_RETURN(const storage::DescriptorBlock hsd,
+                                 store->ReadDescriptor(nullptr, DescriptorKind::kRawHsd, scale, id));
+        for (DescriptorType t : kTypes) {
+          const engine::PcaModel& model = next->Find(t, k)->model;
+          const DescriptorMatrix input = t == DescriptorType::kSd    ? SdOfHsd(hsd.values)
+                                         : t == DescriptorType::kHsd ? hsd.values
+                                                                     : d->fsd[k];
+          b.PutDescriptor(storage::PcaKind(t), scale, id, {model.Project(input), StoredAsHalf(t), generation});
+        }
+      }
+      return Status::OK();
+    }));
+    // The meshes of a group go into one atomic write.
+    storage::Store::Batch batch;
+    for (storage::Store::Batch& part : parts) batch.Append(std::move(part));
+    SHAPEDB_RETURN_IF_ERROR(store->Write(batch, false));
+    done += end - start;
+    report->meshes_compressed += end - start;
+    if (options.progress && !options.progress(done, total)) {
+      return Status::Cancelled("build cancelled after " + std::to_string(done) + " of " + std::to_string(total) +
+                               " meshes; run it again to resume");
+    }
+  }
+  if (!next->state.complete) {
+    auto finished = std::make_shared<PcaSet>(*next);
+    finished->state.complete = true;
+    finished->state.completed_unix_ms = engine::NowUnixMs();
+    storage::Store::Batch last;
+    last.PutPcaState(finished->state);
+    SHAPEDB_RETURN_IF_ERROR(store->Write(last, true));
+    pca->Publish(std::move(finished));
+  }
+  report->compress_seconds = compress_time.Seconds();
+  return Status::OK();
+}
+
+}  // namespace shapedb

@@ -1,0 +1,50 @@
+// Batch distinction (SPEC 1.6-1.9): every descriptor's retrieval list over the other classified
+// meshes (exact, or R-truncated and maintained), its score, RTD, the per-scale likelihood
+// models with their predictions, and every mesh's selected features, computed from one snapshot
+// (what Build writes, and what the deep check compares the stored records with).
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include "api/maintained_distinction.h"
+#include "shapedb/database.h"
+#include "storage/store.h"
+
+namespace shapedb {
+
+// Everything a distinction build computes from one snapshot, before it is written.
+struct ComputedDistinction {
+  storage::DistinctionState state;
+  std::vector<MeshInfo> meshes;                  // in id order
+  std::vector<storage::LikelihoodModel> models;  // per scale
+  // Per scale and mesh.
+  std::vector<std::vector<storage::DistinctionRecord>> dist;
+  std::vector<std::vector<storage::RtdRecord>> rtds;
+  std::vector<std::vector<storage::FeatureRecord>> features;
+  // Maintained: per scale, mesh and point the R-list (empty for unclassified meshes).
+  std::vector<std::vector<std::vector<storage::RListRecord>>> lists;
+  double distinction_seconds = 0, model_seconds = 0;
+};
+
+// Every distinction record from the snapshot's compressed descriptors (of state's type), with
+// the state's metric, truncation, mode and selection parameters. `models` (per scale) are used
+// as they are when given, otherwise fitted. When `maintained` is given and the mode is
+// maintained, it receives the in-memory state the records came from. With fewer than two
+// classified meshes nothing is computed (state.classified_meshes says how many there are).
+[[nodiscard]] Result<ComputedDistinction> ComputeDistinction(const storage::Store& store,
+                                                             const storage::Store::Snapshot* snap,
+                                                             const storage::DescriptorConfig& config,
+                                                             const storage::DistinctionState& state,
+                                                             const std::vector<storage::LikelihoodModel>* models,
+                                                             std::unique_ptr<MaintainedState>* maintained);
+
+// Build's second half: a new distinction generation on PCA generation `pca_generation`,
+// computed and written (models and an incomplete state first, then the meshes in groups, then
+// the complete state, so that an interrupted build leaves distinction stale, never mixed).
+// `maintained` receives the in-memory state of a maintained build. Requires the writer lock.
+[[nodiscard]] Status BuildDistinction(storage::Store* store, const storage::DescriptorConfig& config,
+                                      std::uint64_t pca_generation, const BuildOptions& options, BuildReport* report,
+                                      std::unique_ptr<MaintainedState>* maintained);
+
+}  // namespace shapedb

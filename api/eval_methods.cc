@@ -1,0 +1,131 @@
+#include "api/eval_methods.h"
+
+#include <charconv>
+#include <cmath>
+#include <limits>
+
+namespace shapedb {
+namespace {
+
+constexpr const char* kPdsSuffixes = "-nodistinct, -l2, -scale1, -fast[<N>], -f<N>, -maxrank<R>";
+
+Status Unknown(std::string_view name) {
+  return Status::InvalidArgument("unknown method '" + std::string(name) +
+                                 "' (ghsd, d2, shells, local-l2[-distinct|-random|-likely][@scale], or pds with any "
+                                 "of " +
+                                 kPdsSuffixes + ")");
+}
+
+// The digits at the front of text as an int in [lo, hi]; `used` gets how many characters
+// they took (0 when text does not start with a digit).
+Result<int> LeadingInt(std::string_view text, int lo, int hi, std::string_view method, const char* what,
+                       std::size_t* used) {
+  std::size_t digits = 0;
+  while (digits < text.size() && text[digits] >= '0' && text[digits] <= '9') ++digits;
+  *used = digits;
+  long long value = 0;
+  const auto [end, ec] = std::from_chars(text.data(), text.data() + digits, value);
+  if (digits == 0 || ec == std::errc::invalid_argument || end != text.data() + digits) {
+    return Status::InvalidArgument("method '" + std::string(method) + "': " + what + " needs a number");
+  }
+  if (ec == std::errc::result_out_of_range || value < lo || value > hi) {
+    return Status::InvalidArgument("method '" + std::string(method) + "': " + what + " " +
+                                   std::string(text.substr(0, digits)) + " is out of range (" + std::to_string(lo) +
+                                   " to " + std::to_string(hi) + ")");
+  }
+  return static_cast<int>(value);
+}
+
+// A whole non-negative, finite decimal number.
+Result<double> Number(std::string_view text, std::string_view method, const char* what) {
+  double value = 0;
+  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
+  if (text.empty() || ec == std::errc::invalid_argument || end != text.data() + text.size()) {
+    return Status::InvalidArgument("method '" + std::string(method) + "': " + what + " '" + std::string(text) +
+                                   "' is not a number");
+  }
+  if (ec == std::errc::result_out_of_range || !std::isfinite(value) || value < 0) {
+    return Status::InvalidArgument("method '" + std::string(method) + "': " + what + " '" + std::string(text) +
+                                   "' is out of range (a non-negative number)");
+  }
+  return value;
+}
+
+// The most features any setting may name: far above the sample points a database may have.
+constexpr int kMaxFeatures = 1 << 16;
+
+Result<QueryOptions> ParsePds(std::string_view name) {
+  QueryOptions o;
+  std::string_view rest = name.substr(3);
+  const auto take = [&](std::string_view prefix) {
+    if (rest.substr(0, prefix.size()) != prefix) return false;
+    rest.remove_prefix(prefix.size());
+    return true;
+  };
+  while (!rest.empty()) {
+    std::size_t used = 0;
+    if (take("-nodistinct")) {
+      o.distinct = false;
+    } else if (take("-l2")) {
+      o.use_rank = false;
+    } else if (take("-scale1")) {
+      o.scales = {1.0};
+    } else if (take("-fast")) {
+      // -fast: the default number of query features per scale; -fast<N>: N of them.
+      o.fast = true;
+      if (!rest.empty() && rest[0] >= '0' && rest[0] <= '9') {
+        SHAPEDB_ASSIGN_OR_RETURN(o.fast_features, LeadingInt(rest, 1, kMaxFeatures, name, "-fast", &used));
+        rest.remove_prefix(used);
+      }
+    } else if (take("-maxrank")) {
+      // The number runs to the next suffix.
+      const std::size_t end = rest.find('-');
+      SHAPEDB_ASSIGN_OR_RETURN(o.max_rank, Number(rest.substr(0, end), name, "-maxrank"));
+      rest.remove_prefix(end == std::string_view::npos ? rest.size() : end);
+    } else if (rest.size() > 2 && rest.substr(0, 2) == "-f" && rest[2] >= '0' && rest[2] <= '9') {
+      rest.remove_prefix(2);
+      SHAPEDB_ASSIGN_OR_RETURN(o.max_target_features, LeadingInt(rest, 0, kMaxFeatures, name, "-f", &used));
+      rest.remove_prefix(used);
+    } else {
+      const std::size_t next = rest.find('-', 1);
+      return Status::InvalidArgument("method '" + std::string(name) + "': unknown suffix '" +
+                                     std::string(rest.substr(0, next)) + "' (pds takes " + kPdsSuffixes + ")");
+    }
+  }
+  return o;
+}
+
+}  // namespace
+
+Result<MatchingMethod> ParseMatchingMethod(std::string_view name) {
+  MatchingMethod m;
+  if (name.substr(0, 3) == "pds") {
+    m.kind = MatchingMethod::Kind::kPds;
+    SHAPEDB_ASSIGN_OR_RETURN(m.pds, ParsePds(name));
+    return m;
+  }
+  std::string_view base = name;
+  if (const std::size_t at = name.find('@'); at != std::string_view::npos) {
+    base = name.substr(0, at);
+    SHAPEDB_ASSIGN_OR_RETURN(m.scale, Number(name.substr(at + 1), name, "the scale after '@'"));
+  }
+  if (base == "ghsd" || base == "d2" || base == "shells") {
+    if (base.size() != name.size()) return Unknown(name);  // global methods take no scale
+    m.global = std::string(base);
+    return m;
+  }
+  if (base == "local-l2") {
+    m.kind = MatchingMethod::Kind::kLocalL2;
+    return m;
+  }
+  for (const char* t : {"distinct", "random", "likely"}) {
+    if (base == std::string("local-l2-") + t) {
+      m.kind = MatchingMethod::Kind::kLocalL2;
+      m.targets = t;
+      return m;
+    }
+  }
+  return Unknown(name);
+}
+
+}  // namespace shapedb

@@ -1,0 +1,33 @@
+// The matching methods of Database::DistanceMatrix, parsed from their names (the names
+// `shapedb eval --method` takes). One definition of the grammar, with clear errors: an unknown
+// name, suffix or a number out of range is InvalidArgument naming the method.
+//
+//   ghsd | d2 | shells                         global descriptors, L2
+//   local-l2[-distinct|-random|-likely][@S]    §7.2.3 at scale S (default 1.0)
+//   pds{-nodistinct|-l2|-scale1|-fast[N]|-f<N>|-maxrank<R>}
+//                                              priority-driven search and its ablations: the
+//                                              QueryOptions distinct, use_rank, scales = {1},
+//                                              fast (+ fast_features), max_target_features,
+//                                              max_rank; suffixes in any order
+#pragma once
+
+#include <string>
+#include <string_view>
+
+#include "shapedb/options.h"
+#include "shapedb/status.h"
+
+namespace shapedb {
+
+struct MatchingMethod {
+  enum class Kind { kGlobal, kLocalL2, kPds };
+  Kind kind = Kind::kGlobal;
+  std::string global;           // kGlobal: "ghsd", "d2" or "shells"
+  std::string targets = "all";  // kLocalL2: "all", "distinct", "random" or "likely"
+  double scale = 1.0;           // kLocalL2: the scale matched at
+  QueryOptions pds;             // kPds: the query options the name sets (the rest default)
+};
+
+[[nodiscard]] Result<MatchingMethod> ParseMatchingMethod(std::string_view name);
+
+}  // namespace shapedb

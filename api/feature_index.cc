@@ -1,0 +1,216 @@
+#include "api/feature_index.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include "engine/common/parallel.h"
+#include "engine/distinction/selection.h"
+#include "engine/pds/ranking.h"
+
+namespace shapedb {
+namespace {
+
+// One mesh's features at one scale, or null (both) when it has no distinction there yet.
+struct MeshScaleFeatures {
+  std::shared_ptr<const engine::PdsFeatures> full, selected;
+  std::vector<double> priority, predicted;
+  double min_length = 0;
+};
+
+Result<MeshScaleFeatures> LoadMeshScale(const storage::Store& store, const storage::Store::Snapshot& snap,
+                                        const MeshInfo& m, const storage::SampleRecord& samples, double chord,
+                                        std::uint8_t scale, storage::DescriptorKind kind, int classified_meshes) {
+  MeshScaleFeatures out;
+  SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::RtdRecord> r, store.ReadRtd(&snap, scale, m.id));
+  SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::FeatureRecord> f, store.ReadFeatures(&snap, scale, m.id));
+  SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DistinctionRecord> d, store.ReadDistinction(&snap, scale, m.id));
+  SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock desc, store.ReadDescriptor(&snap, kind, scale, m.id));
+  if (!r || !f || !d) return out;  // inserted after the last build
+  for (std::size_t p = 0; p < d->scores.size(); ++p) {
+    out.priority.push_back(std::isnan(d->scores[p]) ? d->predicted[p] : d->scores[p]);
+    out.predicted.push_back(d->predicted[p]);
+  }
+  out.min_length = f->min_length;
+  engine::PdsFeatures all;
+  all.positions = samples.positions;
+  all.normals = samples.normals;
+  all.descriptors = std::move(desc.values);
+  all.ravg = samples.mean_distance;
+  all.mean_chord = chord;
+  all.center = m.stats.center;
+  const std::size_t cols = r->ranks.size();
+  if (r->distances.size() == cols * static_cast<std::size_t>(all.positions.rows())) {
+    // A classified mesh's lists rank the other classified meshes; a stored mapping that ends
+    // before them is a maintained prefix, and its tail is extrapolated.
+    for (Eigen::Index p = 0; p < all.positions.rows(); ++p) {
+      const float* row = r->distances.data() + static_cast<std::size_t>(p) * cols;
+      all.rtd.emplace_back(r->ranks, std::vector<float>(row, row + cols),
+                           m.class_name.empty() ? 0 : classified_meshes - 1);
+    }
+  } else {
+    // An unclassified mesh has no retrieval lists of its own: it can be a target of rank
+    // costs only through the query's mapping, so give it a neutral one (its query's RTD
+    // then carries C_rank alone).
+    all.rtd.assign(static_cast<std::size_t>(all.positions.rows()),
+                   engine::RankToDifference(r->ranks, std::vector<float>(cols, 0.0f)));
+  }
+  all.Finish();
+  out.selected = std::make_shared<engine::PdsFeatures>(engine::SubsetFeatures(all, f->indices));
+  out.full = std::make_shared<engine::PdsFeatures>(std::move(all));
+  return out;
+}
+
+}  // namespace
+
+int FeatureSets::Find(MeshId id) const {
+  const auto it =
+      std::lower_bound(meshes.begin(), meshes.end(), id, [](const MeshInfo& m, MeshId v) { return m.id < v; });
+  return it != meshes.end() && it->id == id ? static_cast<int>(it - meshes.begin()) : -1;
+}
+
+FeatureIndex::FeatureIndex(const storage::Store* store, const storage::DescriptorConfig* config)
+    : store_(store), config_(config) {}
+
+Result<std::shared_ptr<const FeatureSets>> FeatureIndex::At(const storage::Store::Snapshot& snap) const {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (cache_ && cache_->sequence == snap.sequence()) return cache_;
+  }
+  SHAPEDB_ASSIGN_OR_RETURN(std::shared_ptr<const FeatureSets> sets, Load(snap));
+  std::lock_guard<std::mutex> lock(mu_);
+  if (!cache_ || cache_->sequence < sets->sequence) cache_ = sets;
+  return sets;
+}
+
+Result<std::shared_ptr<const FeatureSets>> FeatureIndex::Load(const storage::Store::Snapshot& snap) const {
+  SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DistinctionState> state, store_->ReadDistinctionState(&snap));
+  if (!state || state->generation == 0) {
+    return Status::FailedPrecondition("priority-driven search needs distinction: run build first");
+  }
+  auto sets = std::make_shared<FeatureSets>();
+  sets->complete = state->complete;
+  sets->descriptor = static_cast<DescriptorType>(state->descriptor_type);
+  sets->generation = state->generation;
+  sets->sequence = snap.sequence();
+  const storage::DescriptorKind kind = storage::PcaKind(sets->descriptor);
+  const std::size_t scales = config_->options.scales.size();
+  sets->scales = config_->options.scales;
+  SHAPEDB_RETURN_IF_ERROR(store_->ForEachMesh(&snap, [&](const MeshInfo& m) {
+    sets->meshes.push_back(m);
+    return Status::OK();
+  }));
+  const std::size_t n = sets->meshes.size();
+  sets->full.assign(scales, std::vector<std::shared_ptr<const engine::PdsFeatures>>(n));
+  sets->selected.assign(scales, std::vector<std::shared_ptr<const engine::PdsFeatures>>(n));
+  sets->priority.assign(scales, std::vector<std::vector<double>>(n));
+  sets->predicted.assign(scales, std::vector<std::vector<double>>(n));
+  sets->min_length.assign(scales, std::vector<double>(n, 0.0));
+  const auto classified_meshes = static_cast<int>(
+      std::count_if(sets->meshes.begin(), sets->meshes.end(), [](const MeshInfo& m) { return !m.class_name.empty(); }));
+  SHAPEDB_RETURN_IF_ERROR(engine::ParallelForStatus(0, n, [&](std::size_t i) -> Status {
+    const MeshInfo& m = sets->meshes[i];
+    SHAPEDB_ASSIGN_OR_RETURN(const storage::SampleRecord samples, store_->ReadSamples(&snap, m.id));
+    const double chord = engine::MeanChordLength(samples.positions);
+    for (std::size_t k = 0; k < scales; ++k) {
+      SHAPEDB_ASSIGN_OR_RETURN(
+          MeshScaleFeatures f,
+          LoadMeshScale(*store_, snap, m, samples, chord, static_cast<std::uint8_t>(k), kind, classified_meshes));
+      if (!f.full) continue;
+      sets->full[k][i] = std::move(f.full);
+      sets->selected[k][i] = std::move(f.selected);
+      sets->priority[k][i] = std::move(f.priority);
+      sets->predicted[k][i] = std::move(f.predicted);
+      sets->min_length[k][i] = f.min_length;
+    }
+    return Status::OK();
+  }));
+  SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::vector<storage::LikelihoodModel>> models,
+                           store_->ReadLikelihoodModels(&snap, scales));
+  if (!models) return Status::FailedPrecondition("the likelihood models are missing: run build");
+  sets->likelihood = std::move(*models);
+  sets->classified.resize(scales);
+  for (std::size_t k = 0; k < scales; ++k) {
+    engine::DescriptorSet& set = sets->classified[k];
+    set.first_row.push_back(0);
+    Eigen::Index rows = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (sets->full[k][i] && !sets->meshes[i].class_name.empty()) rows += sets->full[k][i]->descriptors.rows();
+    }
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!sets->full[k][i] || sets->meshes[i].class_name.empty()) continue;
+      const engine::RowMatrixXf& d = sets->full[k][i]->descriptors;
+      if (set.features.size() == 0) set.features.resize(rows, d.cols());
+      set.features.middleRows(set.first_row.back(), d.rows()) = d;
+      set.first_row.push_back(set.first_row.back() + static_cast<int>(d.rows()));
+      set.class_of_mesh.push_back(0);
+    }
+  }
+  return std::shared_ptr<const FeatureSets>(std::move(sets));
+}
+
+TargetFeatures::TargetFeatures(const FeatureSets& sets, std::vector<std::size_t> targets,
+                               std::vector<std::size_t> scales, const engine::PdsSettings& settings)
+    : targets_(std::move(targets)), scales_(std::move(scales)) {
+  const bool reselect = settings.distinct && settings.max_target_features >= 0;
+  features_.resize(scales_.size());
+  for (std::size_t s = 0; s < scales_.size(); ++s) {
+    const std::size_t k = scales_[s];
+    features_[s].reserve(targets_.size());
+    for (std::size_t t : targets_) {
+      if (!settings.distinct) {
+        features_[s].push_back(sets.full[k][t].get());
+      } else if (!reselect) {
+        features_[s].push_back(sets.selected[k][t].get());
+      } else {
+        const engine::PdsFeatures& all = *sets.full[k][t];
+        const std::vector<int> rows = engine::SelectSpread(all.positions, sets.priority[k][t], sets.min_length[k][t],
+                                                           settings.max_target_features);
+        reselected_.push_back(std::make_unique<engine::PdsFeatures>(engine::SubsetFeatures(all, rows)));
+        features_[s].push_back(reselected_.back().get());
+      }
+    }
+  }
+}
+
+Result<std::vector<float>> PdsDistanceMatrix(const FeatureSets& sets, const std::vector<MeshId>& meshes,
+                                             const engine::PdsSettings& settings) {
+  SHAPEDB_RETURN_IF_ERROR(engine::ValidateSettings(settings));
+  std::vector<std::size_t> pos;
+  for (MeshId id : meshes) {
+    const int p = sets.Find(id);
+    if (p < 0) return Status::NotFound("mesh " + std::to_string(id) + " is not in the database");
+    pos.push_back(static_cast<std::size_t>(p));
+  }
+  SHAPEDB_ASSIGN_OR_RETURN(std::vector<std::size_t> scales, engine::ScalesToSearch(sets.scales, settings));
+  for (std::size_t k : scales) {
+    for (std::size_t p : pos) {
+      if (!sets.full[k][p]) {
+        return Status::FailedPrecondition("mesh " + std::to_string(sets.meshes[p].id) +
+                                          " has no distinction: run build");
+      }
+    }
+  }
+  const std::size_t n = meshes.size();
+  std::vector<float> out(n * n, 0.0f);
+  // Targets (reselected with another cap when the settings ask for one) once for every row.
+  const TargetFeatures targets(sets, pos, scales, settings);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1), [&](const tbb::blocked_range<std::size_t>& range) {
+    for (std::size_t qi = range.begin(); qi != range.end(); ++qi) {
+      std::vector<engine::ScaleSearch> search(scales.size());
+      for (std::size_t s = 0; s < scales.size(); ++s) {
+        search[s].query = sets.full[scales[s]][pos[qi]].get();
+        search[s].query_priority = &sets.predicted[scales[s]][pos[qi]];
+        search[s].targets = targets.AtScale(s);
+      }
+      const engine::RankedTargets ranked = engine::SearchAndRank(search, settings, qi);
+      for (std::size_t r = 0; r < ranked.order.size(); ++r) out[qi * n + ranked.order[r]] = static_cast<float>(r + 1);
+      out[qi * n + qi] = 0.0f;
+    }
+  });
+  return out;
+}
+
+}  // namespace shapedb

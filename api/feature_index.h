@@ -1,0 +1,102 @@
+// The feature index of priority-driven search: every mesh's features per scale, as a query
+// (all its sample points) and as a target (its selected ones), read from one snapshot, with
+// what a query from a file needs besides (the likelihood models, the classified descriptors its
+// own retrieval lists are measured against); and the target sets a search or an evaluation
+// takes from it.
+//
+// Locking: FeatureSets is immutable once loaded and shared between readers. FeatureIndex is
+// thread-safe; it caches the newest sets it loaded, so that queries on an unchanged database
+// share one.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <vector>
+
+#include "engine/distinction/batch_distinction.h"
+#include "engine/pds/features.h"
+#include "engine/pds/settings.h"
+#include "shapedb/types.h"
+#include "storage/store.h"
+
+namespace shapedb {
+
+// Feature sets for priority-driven search, read from one snapshot: per scale and mesh (in id
+// order) all sample points as a query and the selected ones as a target; null where a mesh has
+// no distinction yet.
+struct FeatureSets {
+  std::uint64_t generation = 0;
+  DescriptorType descriptor = DescriptorType::kHsd;  // what distinction was computed on
+  bool complete = false;                             // false: stale (a change since the last build)
+  std::vector<double> scales;
+  std::vector<MeshInfo> meshes;
+  std::vector<std::vector<std::shared_ptr<const engine::PdsFeatures>>> full, selected;
+  // Per scale and mesh: the distinction scores (predicted where unclassified) that selected the
+  // target features, the predicted ones (what fast mode ranks a query's features by), and the
+  // spacing of the selection, so that targets can be reselected with another cap.
+  std::vector<std::vector<std::vector<double>>> priority;
+  std::vector<std::vector<std::vector<double>>> predicted;
+  std::vector<std::vector<double>> min_length;
+  // Per scale: the likelihood model (predicts a new query's distinction), and every classified
+  // mesh's full descriptors, the lists a new query's RTDs are measured against.
+  std::vector<storage::LikelihoodModel> likelihood;
+  std::vector<engine::DescriptorSet> classified;
+  std::uint64_t sequence = 0;  // of the snapshot it was read from
+
+  // The position of a mesh in `meshes`, or -1.
+  [[nodiscard]] int Find(MeshId id) const;
+};
+
+class FeatureIndex {
+ public:
+  // store and config must outlive this object.
+  FeatureIndex(const storage::Store* store, const storage::DescriptorConfig* config);
+  FeatureIndex(const FeatureIndex&) = delete;
+  FeatureIndex& operator=(const FeatureIndex&) = delete;
+
+  // The feature sets of the state `snap` shows: the cached ones when nothing changed since they
+  // were read, else loaded (and cached when newer than the cache). FailedPrecondition before
+  // the first distinction build.
+  [[nodiscard]] Result<std::shared_ptr<const FeatureSets>> At(const storage::Store::Snapshot& snap) const;
+
+  // The feature sets of `snap`, read from the store (what At does on a miss).
+  [[nodiscard]] Result<std::shared_ptr<const FeatureSets>> Load(const storage::Store::Snapshot& snap) const;
+
+ private:
+  const storage::Store* store_;
+  const storage::DescriptorConfig* config_;
+  mutable std::mutex mu_;
+  mutable std::shared_ptr<const FeatureSets> cache_;  // guarded by mu_
+};
+
+// The features each of some meshes brings as a target, per scale, under the settings: its
+// stored selection, that selection made again with settings.max_target_features as the cap,
+// or all its points (settings.distinct false).
+class TargetFeatures {
+ public:
+  // `targets` are positions in sets.meshes, `scales` scale indices; every target must have
+  // features at every one of those scales. sets must outlive this object.
+  TargetFeatures(const FeatureSets& sets, std::vector<std::size_t> targets, std::vector<std::size_t> scales,
+                 const engine::PdsSettings& settings);
+
+  [[nodiscard]] const std::vector<std::size_t>& targets() const { return targets_; }
+  [[nodiscard]] const std::vector<std::size_t>& scales() const { return scales_; }
+  // Target t's (index into targets()) features at the s-th scale searched.
+  [[nodiscard]] const engine::PdsFeatures& At(std::size_t s, std::size_t t) const { return *features_[s][t]; }
+  [[nodiscard]] const std::vector<const engine::PdsFeatures*>& AtScale(std::size_t s) const { return features_[s]; }
+
+ private:
+  std::vector<std::size_t> targets_, scales_;
+  std::vector<std::vector<const engine::PdsFeatures*>> features_;  // per scale searched, per target
+  std::vector<std::unique_ptr<engine::PdsFeatures>> reselected_;   // what those point to when made here
+};
+
+// Leave-one-out PDS among meshes: row q holds each other mesh's position (1 = best) in the list
+// that Database::Query would rank for q among `meshes` (the same search, engine::SearchAndRank);
+// the diagonal is 0. Positions rather than costs: the order is lexicographic (correspondences
+// matched, then cost), which float costs of 1e8 would not keep.
+[[nodiscard]] Result<std::vector<float>> PdsDistanceMatrix(const FeatureSets& sets, const std::vector<MeshId>& meshes,
+                                                           const engine::PdsSettings& settings);
+
+}  // namespace shapedb

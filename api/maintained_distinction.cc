@@ -1,0 +1,422 @@
+#include "api/maintained_distinction.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "engine/common/parallel.h"
+#include "engine/common/stopwatch.h"
+#include "engine/distinction/rtd.h"
+#include "engine/distinction/selection.h"
+
+namespace shapedb {
+namespace {
+
+// A row-major matrix as the flat #P by d rows the maintainers take.
+std::vector<float> Rows(const DescriptorMatrix& m) { return std::vector<float>(m.data(), m.data() + m.size()); }
+
+// Likelihood and predicted distinction of each row under a scale's stored model.
+void Predict(const storage::LikelihoodModel& model, const std::vector<float>& rows, int dim,
+             std::vector<float>* likelihood, std::vector<float>* predicted) {
+  const Eigen::Index n = static_cast<Eigen::Index>(rows.size()) / dim;
+  const engine::RowMatrixXf x = Eigen::Map<const engine::RowMatrixXf>(rows.data(), n, dim);
+  const Eigen::VectorXd like = model.gaussian.LogLikelihood(x);
+  likelihood->clear();
+  predicted->clear();
+  for (Eigen::Index r = 0; r < n; ++r) {
+    likelihood->push_back(static_cast<float>(like[r]));
+    predicted->push_back(static_cast<float>(model.Predict(like[r])));
+  }
+}
+
+// Every list of a state has the same length: min(R, classified meshes - 1).
+int ListLength(const index::RListMaintainer& m, const MaintainedState::MeshCache& c,
+               const storage::DistinctionState& state) {
+  const std::size_t others = m.mesh_count() - (c.classified ? 1 : 0);
+  return static_cast<int>(std::min<std::size_t>(others, static_cast<std::size_t>(state.truncation)));
+}
+
+// The RTD row of one descriptor: its list's distance at each rank.
+void RtdRow(const std::vector<index::MeshNeighbor>& list, const std::vector<int>& ranks, float* row) {
+  for (std::size_t j = 0; j < ranks.size(); ++j) {
+    row[j] = static_cast<float>(list[static_cast<std::size_t>(ranks[j] - 1)].distance);
+  }
+}
+
+}  // namespace
+
+storage::RListRecord MaintainedList(const index::RListMaintainer& m, index::Label label, std::uint64_t generation) {
+  storage::RListRecord r;
+  r.generation = generation;
+  // Spare entries included: without them, the first removals after a reopen would search
+  // again for every list they shorten below R (a cover-tree search each, minutes per removal
+  // on the PSB set at R = 128).
+  for (const index::MeshNeighbor& e : *m.List(label)) r.list.emplace_back(e.mesh, e.point);
+  return r;
+}
+
+MeshScaleRecords MaintainedMeshRecords(const index::RListMaintainer& m, MeshId id, const MaintainedState::MeshCache& c,
+                                       std::size_t scale, const storage::DistinctionState& state, int points,
+                                       bool with_rtd) {
+  MeshScaleRecords out;
+  out.dist.generation = out.rtd.generation = out.features.generation = state.generation;
+  out.dist.likelihood = c.likelihood[scale];
+  out.dist.predicted = c.predicted[scale];
+  out.list_length = ListLength(m, c, state);
+  // An unclassified mesh has no lists; its ranks are fixed so that its records never depend
+  // on how many classified meshes there are.
+  out.rtd_length = c.classified ? std::max(1, out.list_length) : 1;
+  if (with_rtd) out.rtd.ranks = engine::RtdRanks(out.rtd_length);
+  const bool rows = with_rtd && c.classified && out.list_length > 0;
+  if (rows) out.rtd.distances.resize(static_cast<std::size_t>(points) * out.rtd.ranks.size());
+  std::vector<double> priority(static_cast<std::size_t>(points));
+  for (int p = 0; p < points; ++p) {
+    const index::Label l{id, static_cast<std::uint32_t>(p)};
+    const float score = c.classified ? static_cast<float>(m.Score(l)) : std::nanf("");
+    out.dist.scores.push_back(score);
+    priority[static_cast<std::size_t>(p)] = c.classified ? score : c.predicted[scale][static_cast<std::size_t>(p)];
+    if (rows) RtdRow(*m.List(l), out.rtd.ranks, &out.rtd.distances[static_cast<std::size_t>(p) * out.rtd.ranks.size()]);
+  }
+  out.features.min_length = state.min_length * c.mean_distance;
+  out.features.by_prediction = !c.classified;
+  out.features.indices =
+      engine::SelectSpread(c.positions, priority, out.features.min_length, static_cast<int>(state.max_features));
+  return out;
+}
+
+MaintainedDistinction::MaintainedDistinction(const storage::Store* store, const storage::DescriptorConfig* config)
+    : store_(store), config_(config) {}
+
+Result<bool> MaintainedDistinction::Ready(const PcaSet& bases) {
+  if (state_) return true;
+  SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DistinctionState> state, store_->ReadDistinctionState(nullptr));
+  if (!state || !state->maintained || !state->complete) return false;
+  // Compressed descriptors of another PCA generation are not what the lists were built on.
+  if (!bases.state.complete || bases.state.generation != state->pca_generation) return false;
+  SHAPEDB_RETURN_IF_ERROR(Load());
+  return true;
+}
+
+Status MaintainedDistinction::Load() {
+  const engine::Stopwatch time;
+  const auto snap = store_->GetSnapshot();
+  SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DistinctionState> state, store_->ReadDistinctionState(snap.get()));
+  if (!state) return Status::Corruption("maintained distinction has no state");
+  auto ms = std::make_unique<MaintainedState>();
+  ms->state = *state;
+  const std::size_t scales = config_->options.scales.size();
+  const int points = config_->options.points;
+  SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::vector<storage::LikelihoodModel>> models,
+                           store_->ReadLikelihoodModels(snap.get(), scales));
+  if (!models) return Status::Corruption("maintained distinction is missing a likelihood model");
+  ms->models = std::move(*models);
+  std::vector<MeshInfo> meshes;
+  SHAPEDB_RETURN_IF_ERROR(store_->ForEachMesh(snap.get(), [&](const MeshInfo& m) {
+    meshes.push_back(m);
+    return Status::OK();
+  }));
+  for (const MeshInfo& m : meshes) {
+    MaintainedState::MeshCache& c = ms->meshes[m.id];
+    SHAPEDB_ASSIGN_OR_RETURN(storage::SampleRecord s, store_->ReadSamples(snap.get(), m.id));
+    c.positions = std::move(s.positions);
+    c.mean_distance = s.mean_distance;
+    c.classified = !m.class_name.empty();
+    if (c.classified) ms->ClassId(m.class_name);
+    for (std::size_t k = 0; k < scales; ++k) {
+      SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DistinctionRecord> d,
+                               store_->ReadDistinction(snap.get(), static_cast<std::uint8_t>(k), m.id));
+      if (!d) return Status::Corruption("maintained distinction of mesh " + std::to_string(m.id) + " is missing");
+      c.likelihood.push_back(std::move(d->likelihood));
+      c.predicted.push_back(std::move(d->predicted));
+    }
+  }
+  SHAPEDB_ASSIGN_OR_RETURN(const engine::DistinctionMetric metric, engine::ParseMetric(state->metric));
+  // Bulk meshes in id order, as LoadAll expects the lists; the same at every scale.
+  std::vector<std::pair<MeshId, int>> classified;  // mesh, class id
+  std::map<MeshId, std::size_t> ordinal;           // classified mesh -> its place in bulk
+  for (const MeshInfo& m : meshes) {
+    if (m.class_name.empty()) continue;
+    ordinal[m.id] = classified.size();
+    classified.emplace_back(m.id, ms->ClassId(m.class_name));
+  }
+  // The scales are independent (their own descriptors, lists and cover tree): loaded in
+  // parallel.
+  std::vector<std::unique_ptr<index::RListMaintainer>> loaded(scales);
+  SHAPEDB_RETURN_IF_ERROR(engine::ParallelForStatus(0, scales, [&](std::size_t k) -> Status {
+    const auto scale = static_cast<std::uint8_t>(k);
+    std::vector<index::RListMaintainer::BulkMesh> bulk;
+    int dim = 0;
+    for (const auto& [id, class_id] : classified) {
+      SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock b, store_->ReadDescriptor(snap.get(), ms->kind(), scale, id));
+      dim = static_cast<int>(b.values.cols());
+      bulk.push_back({id, class_id, Rows(b.values)});
+    }
+    // The scale's lists by one scan in key order (mesh, then point): point reads would each
+    // fold the list's pending edits separately.
+    std::vector<std::vector<index::RListMaintainer::StoredEntry>> lists(bulk.size() * static_cast<std::size_t>(points));
+    std::vector<char> found(lists.size(), 0);
+    SHAPEDB_RETURN_IF_ERROR(
+        store_->ForEachRList(snap.get(), scale, [&](MeshId id, std::uint32_t p, storage::RListRecord&& r) -> Status {
+          const auto at = ordinal.find(id);
+          if (at == ordinal.end() || p >= static_cast<std::uint32_t>(points)) return Status::OK();  // not LoadAll's
+          const std::size_t i = at->second * static_cast<std::size_t>(points) + p;
+          lists[i] = std::move(r.list);
+          found[i] = 1;
+          return Status::OK();
+        }));
+    for (std::size_t i = 0; i < found.size(); ++i) {
+      if (!found[i]) {
+        return Status::Corruption("R-list of mesh " + std::to_string(bulk[i / static_cast<std::size_t>(points)].mesh) +
+                                  " point " + std::to_string(i % static_cast<std::size_t>(points)) + " is missing");
+      }
+    }
+    index::RListOptions ro;
+    ro.r = static_cast<int>(state->truncation);
+    ro.metric = metric;
+    auto m = std::make_unique<index::RListMaintainer>(std::max(dim, 1), ro);
+    SHAPEDB_RETURN_IF_ERROR(m->LoadAll(std::move(bulk), lists).WithContext("scale index " + std::to_string(k)));
+    loaded[k] = std::move(m);
+    return Status::OK();
+  }));
+  for (auto& m : loaded) ms->scales.push_back(std::move(m));
+  state_ = std::move(ms);
+  load_seconds_ = time.Seconds();
+  return Status::OK();
+}
+
+void MaintainedDistinction::Drop() { state_.reset(); }
+
+void MaintainedDistinction::Adopt(std::unique_ptr<MaintainedState> state) {
+  state_ = std::move(state);
+  load_seconds_ = 0;
+}
+
+Status MaintainedDistinction::PutRecords(std::size_t scale, const index::RListChanges& changes,
+                                         storage::Store::Batch* batch, WriteStats* stats) {
+  MaintainedState* ms = state_.get();
+  const auto k = static_cast<std::uint8_t>(scale);
+  const int points = config_->options.points;
+  std::vector<MeshId> ids;
+  for (MeshId id : changes.meshes) {
+    if (ms->meshes.contains(id)) ids.push_back(id);
+  }
+  // Each list's edits in the order they were made, found by label.
+  std::vector<const index::RListChanges::Splice*> splices;
+  splices.reserve(changes.splices.size());
+  for (const auto& e : changes.splices) splices.push_back(&e);
+  std::stable_sort(splices.begin(), splices.end(), [](const auto* a, const auto* b) { return a->label < b->label; });
+  // Records are computed, encoded and compared with the stored ones in parallel (each task
+  // reads the store and writes only its own mesh's cache), then added in order.
+  static constexpr storage::ScaleRecord kRecords[] = {storage::ScaleRecord::kDistinction, storage::ScaleRecord::kRtd,
+                                                      storage::ScaleRecord::kFeatures};
+  struct Encoded {
+    std::array<std::optional<std::string>, 3> records;  // by kRecords; nullopt: unchanged
+    struct List {
+      std::uint32_t point;
+      std::string value;
+      enum { kPut, kMerge, kDelete } op;
+    };
+    std::vector<List> lists;
+  };
+  std::vector<Encoded> encoded(ids.size());
+  // Whether a record differs from the stored one (by the mesh's cached encodings when known,
+  // else read back); out receives it when it does, and the cache what is stored after the write.
+  const auto changed = [&](storage::ScaleRecord kind, MeshId id, std::string value, std::optional<std::string>* cached,
+                           std::optional<std::string>* out) -> Status {
+    if (!*cached) {
+      SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> old, store_->ReadScaleRecordBytes(nullptr, kind, k, id));
+      if (!old) {
+        *cached = value;
+        *out = std::move(value);
+        return Status::OK();
+      }
+      *cached = std::move(old);
+    }
+    if (**cached != value) {
+      *cached = value;
+      *out = std::move(value);
+    }
+    return Status::OK();
+  };
+  SHAPEDB_RETURN_IF_ERROR(engine::ParallelForStatus(0, ids.size(), [&](std::size_t i) -> Status {
+    const MeshId id = ids[i];
+    MaintainedState::MeshCache& c = ms->meshes.at(id);  // each task its own mesh
+    if (c.stored.size() <= scale) c.stored.resize(scale + 1);
+    if (c.rtd_length.size() <= scale) c.rtd_length.resize(scale + 1, -1);
+    if (c.rtd_rows.size() <= scale) c.rtd_rows.resize(scale + 1);
+    auto& cached = c.stored[scale];
+    const index::RListMaintainer& m = *ms->scales[scale];
+    MeshScaleRecords r = MaintainedMeshRecords(m, id, c, scale, ms->state, points, /*with_rtd=*/false);
+    // The RTD rows, as MaintainedMeshRecords makes them: from the cache where the encoding
+    // it mirrors is known and the length is the same, refreshing the rows whose first R
+    // entries changed; all of them otherwise.
+    r.rtd.ranks = engine::RtdRanks(r.rtd_length);
+    std::vector<float>& rows = c.rtd_rows[scale];
+    const std::size_t width = r.rtd.ranks.size();
+    const auto refresh = [&](std::uint32_t p) { RtdRow(*m.List({id, p}), r.rtd.ranks, &rows[p * width]); };
+    if (c.classified && r.list_length > 0) {
+      if (cached[1] && c.rtd_length[scale] == r.rtd_length && rows.size() == static_cast<std::size_t>(points) * width) {
+        for (auto it = changes.prefixes.lower_bound(index::Label{id, 0});
+             it != changes.prefixes.end() && it->mesh == id; ++it) {
+          if (it->point < static_cast<std::uint32_t>(points)) refresh(it->point);
+        }
+      } else {
+        rows.assign(static_cast<std::size_t>(points) * width, 0.0f);
+        for (int p = 0; p < points; ++p) refresh(static_cast<std::uint32_t>(p));
+      }
+      r.rtd.distances = rows;
+    } else {
+      rows.clear();
+    }
+    c.rtd_length[scale] = r.rtd_length;
+    Encoded& e = encoded[i];
+    const std::string values[] = {storage::EncodeDistinction(r.dist), storage::EncodeRtd(r.rtd),
+                                  storage::EncodeFeatures(r.features)};
+    for (std::size_t j = 0; j < 3; ++j)
+      SHAPEDB_RETURN_IF_ERROR(changed(kRecords[j], id, values[j], &cached[j], &e.records[j]));
+    for (int p = 0; p < points; ++p) {
+      const index::Label l{id, static_cast<std::uint32_t>(p)};
+      if (!c.classified) {
+        e.lists.push_back({l.point, std::string(), Encoded::List::kDelete});
+        continue;
+      }
+      if (!changes.lists.contains(l)) continue;
+      using Splice = index::RListChanges::Splice;
+      const auto first = std::lower_bound(splices.begin(), splices.end(), l,
+                                          [](const Splice* a, const index::Label& b) { return a->label < b; });
+      const auto last = std::upper_bound(first, splices.end(), l,
+                                         [](const index::Label& a, const Splice* b) { return a < b->label; });
+      if (changes.replaced.contains(l) || first == last) {
+        e.lists.push_back(
+            {l.point, storage::EncodeRList(MaintainedList(m, l, ms->state.generation)), Encoded::List::kPut});
+        continue;
+      }
+      for (auto it = first; it != last; ++it) {
+        const Splice& sp = **it;
+        storage::RListEdit edit;
+        edit.generation = ms->state.generation;
+        edit.position = sp.position;
+        edit.erase = sp.erase;
+        if (sp.inserted) edit.inserted.emplace_back(sp.inserted->mesh, sp.inserted->point);
+        edit.length = sp.length;
+        e.lists.push_back({l.point, storage::EncodeRListEdit(edit), Encoded::List::kMerge});
+      }
+    }
+    return Status::OK();
+  }));
+  for (std::size_t i = 0; i < ids.size(); ++i) {
+    const Encoded& e = encoded[i];
+    for (std::size_t j = 0; j < 3; ++j) {
+      if (!e.records[j]) continue;
+      batch->PutScaleRecordBytes(kRecords[j], k, ids[i], *e.records[j]);
+      ++stats->records_written;
+    }
+    std::optional<std::uint32_t> last_point;
+    for (const Encoded::List& l : e.lists) {
+      switch (l.op) {
+        case Encoded::List::kDelete: batch->DeleteRList(k, ids[i], l.point); continue;
+        case Encoded::List::kPut: batch->PutRListBytes(k, ids[i], l.point, l.value); break;
+        case Encoded::List::kMerge: batch->MergeRListEdit(k, ids[i], l.point, l.value); break;
+      }
+      if (l.point != last_point) ++stats->lists_changed;  // a list, not an edit
+      last_point = l.point;
+    }
+  }
+  return Status::OK();
+}
+
+Status MaintainedDistinction::Insert(const std::vector<PreparedMesh>& meshes, const PcaSet& bases,
+                                     storage::Store::Batch* batch, WriteStats* stats) {
+  MaintainedState* ms = state_.get();
+  const std::size_t scales = config_->options.scales.size();
+  std::vector<index::RListChanges> touched(scales);
+  for (const PreparedMesh& p : meshes) {
+    MaintainedState::MeshCache& c = ms->meshes[p.info.id];
+    c.positions = p.description.positions;
+    c.mean_distance = p.description.mean_distance;
+    c.classified = !p.info.class_name.empty();
+    c.likelihood.resize(scales);
+    c.predicted.resize(scales);
+    const int class_id = c.classified ? ms->ClassId(p.info.class_name) : -1;
+    std::vector<std::vector<float>> rows(scales);
+    for (std::size_t k = 0; k < scales; ++k) {
+      // Exactly the compressed descriptors AddDescriptorRecords stores.
+      const auto found = p.compressed.find({static_cast<int>(ms->descriptor()), static_cast<int>(k)});
+      if (p.compressed_generation != bases.state.generation || found == p.compressed.end()) {
+        return Status::FailedPrecondition("maintained distinction needs complete PCA bases");
+      }
+      const DescriptorMatrix& compressed = found->second;
+      rows[k] = Rows(compressed);
+      Predict(ms->models[k], rows[k], static_cast<int>(compressed.cols()), &c.likelihood[k], &c.predicted[k]);
+      touched[k].meshes.insert(p.info.id);
+    }
+    if (!c.classified) continue;
+    // The scales are independent: maintain them in parallel.
+    std::vector<index::RListChanges> changes(scales);
+    const engine::Stopwatch time;
+    const Status s = engine::ParallelForStatus(
+        0, scales, [&](std::size_t k) { return ms->scales[k]->Insert(p.info.id, class_id, rows[k], &changes[k]); });
+    stats->maintain_seconds += time.Seconds();
+    SHAPEDB_RETURN_IF_ERROR(s);
+    for (std::size_t k = 0; k < scales; ++k) touched[k].Append(std::move(changes[k]));
+  }
+  const engine::Stopwatch time;
+  for (std::size_t k = 0; k < scales; ++k) SHAPEDB_RETURN_IF_ERROR(PutRecords(k, touched[k], batch, stats));
+  stats->records_seconds += time.Seconds();
+  return Status::OK();
+}
+
+Status MaintainedDistinction::Remove(const MeshInfo& info, storage::Store::Batch* batch, WriteStats* stats) {
+  MaintainedState* ms = state_.get();
+  const std::size_t scales = config_->options.scales.size();
+  const auto found = ms->meshes.find(info.id);
+  if (found == ms->meshes.end()) {
+    return Status::Internal("mesh " + std::to_string(info.id) + " is not in the maintained state");
+  }
+  const bool classified = found->second.classified;
+  ms->meshes.erase(found);  // its own records, lists included, are deleted by the caller
+  if (!classified) return Status::OK();
+  std::vector<index::RListChanges> changes(scales);
+  engine::Stopwatch time;
+  const Status s =
+      engine::ParallelForStatus(0, scales, [&](std::size_t k) { return ms->scales[k]->Remove(info.id, &changes[k]); });
+  stats->maintain_seconds += time.Restart();
+  SHAPEDB_RETURN_IF_ERROR(s);
+  for (std::size_t k = 0; k < scales; ++k) SHAPEDB_RETURN_IF_ERROR(PutRecords(k, changes[k], batch, stats));
+  stats->records_seconds += time.Seconds();
+  return Status::OK();
+}
+
+Status MaintainedDistinction::SetClass(const MeshInfo& info, const std::string& class_name,
+                                       storage::Store::Batch* batch, WriteStats* stats) {
+  MaintainedState* ms = state_.get();
+  const std::size_t scales = config_->options.scales.size();
+  const auto found = ms->meshes.find(info.id);
+  if (found == ms->meshes.end()) {
+    return Status::Internal("mesh " + std::to_string(info.id) + " is not in the maintained state");
+  }
+  MaintainedState::MeshCache& c = found->second;
+  const bool was = c.classified;
+  c.classified = !class_name.empty();
+  for (std::size_t k = 0; k < scales; ++k) {
+    index::RListChanges touched;
+    touched.meshes.insert(info.id);
+    if (was) {
+      index::RListChanges removed;
+      SHAPEDB_RETURN_IF_ERROR(ms->scales[k]->Remove(info.id, &removed));
+      touched.Append(std::move(removed));
+    }
+    if (c.classified) {
+      index::RListChanges added;
+      SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock b,
+                               store_->ReadDescriptor(nullptr, ms->kind(), static_cast<std::uint8_t>(k), info.id));
+      SHAPEDB_RETURN_IF_ERROR(ms->scales[k]->Insert(info.id, ms->ClassId(class_name), Rows(b.values), &added));
+      touched.Append(std::move(added));
+    }
+    // The mesh gone from the lists of others still names them as dependents only
+    // through `removed`; meshes that disappeared from the maintainer are skipped.
+    SHAPEDB_RETURN_IF_ERROR(PutRecords(k, touched, batch, stats));
+  }
+  return Status::OK();
+}
+
+}  // namespace shapedb

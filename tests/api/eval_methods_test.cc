@@ -1,0 +1,82 @@
+// The grammar of the evaluation's method names (api/eval_methods.h): every documented name
+// parses into the settings it stands for, and every bad one is a clear InvalidArgument that
+// names it, never an exception (regression: "pds-f99999999999" used to abort the CLI with an
+// uncaught std::out_of_range from std::stoi).
+#include "api/eval_methods.h"
+
+#include <string>
+
+#include <gtest/gtest.h>
+
+namespace shapedb {
+namespace {
+
+MatchingMethod Parse(const std::string& name) {
+  Result<MatchingMethod> m = ParseMatchingMethod(name);
+  EXPECT_TRUE(m.ok()) << name << ": " << m.status().ToString();
+  return m.ok() ? *m : MatchingMethod{};
+}
+
+TEST(EvalMethodsTest, GlobalAndLocalMethods) {
+  for (const char* g : {"ghsd", "d2", "shells"}) {
+    const MatchingMethod m = Parse(g);
+    EXPECT_EQ(m.kind, MatchingMethod::Kind::kGlobal);
+    EXPECT_EQ(m.global, g);
+  }
+  MatchingMethod m = Parse("local-l2");
+  EXPECT_EQ(m.kind, MatchingMethod::Kind::kLocalL2);
+  EXPECT_EQ(m.targets, "all");
+  EXPECT_EQ(m.scale, 1.0);
+  m = Parse("local-l2-distinct@0.5");
+  EXPECT_EQ(m.targets, "distinct");
+  EXPECT_EQ(m.scale, 0.5);
+  EXPECT_EQ(Parse("local-l2-random").targets, "random");
+  EXPECT_EQ(Parse("local-l2-likely@2").scale, 2.0);
+}
+
+TEST(EvalMethodsTest, PdsSuffixesSetTheQueryOptionsTheyName) {
+  const QueryOptions defaults;
+  MatchingMethod m = Parse("pds");
+  EXPECT_EQ(m.kind, MatchingMethod::Kind::kPds);
+  EXPECT_TRUE(m.pds.distinct);
+  EXPECT_TRUE(m.pds.use_rank);
+  EXPECT_FALSE(m.pds.fast);
+  EXPECT_TRUE(m.pds.scales.empty());
+  EXPECT_EQ(m.pds.max_target_features, -1);
+  EXPECT_EQ(m.pds.max_rank, defaults.max_rank);
+
+  m = Parse("pds-nodistinct-l2-scale1");
+  EXPECT_FALSE(m.pds.distinct);
+  EXPECT_FALSE(m.pds.use_rank);
+  EXPECT_EQ(m.pds.scales, std::vector<double>{1.0});
+
+  m = Parse("pds-fast");
+  EXPECT_TRUE(m.pds.fast);
+  EXPECT_EQ(m.pds.fast_features, defaults.fast_features);  // the one default, not a literal
+  m = Parse("pds-fast64-f10");
+  EXPECT_TRUE(m.pds.fast);
+  EXPECT_EQ(m.pds.fast_features, 64);
+  EXPECT_EQ(m.pds.max_target_features, 10);
+  m = Parse("pds-f0-maxrank128");
+  EXPECT_EQ(m.pds.max_target_features, 0);
+  EXPECT_EQ(m.pds.max_rank, 128);
+  m = Parse("pds-maxrank64.5-l2");
+  EXPECT_EQ(m.pds.max_rank, 64.5);
+  EXPECT_FALSE(m.pds.use_rank);
+}
+
+TEST(EvalMethodsTest, BadNamesAreInvalidArgumentNamingTheMethod) {
+  for (const char* name : {"pds-f99999999999", "pds-fast99999999999999999999", "pds-fast0", "pds-f-1", "pds-maxrank",
+                           "pds-maxrankx", "pds-maxrank1e999", "pds-bogus", "pds-l2-", "pdsx", "pds-fastx", "local-l2@",
+                           "local-l2@abc", "local-l2@-1", "ghsd@1", "nonsense", ""}) {
+    const Result<MatchingMethod> m = ParseMatchingMethod(name);
+    ASSERT_FALSE(m.ok()) << name;
+    EXPECT_TRUE(m.status().IsInvalidArgument()) << name << ": " << m.status().ToString();
+    EXPECT_NE(m.status().message().find("'" + std::string(name)), std::string::npos) << m.status().ToString();
+  }
+  const Result<MatchingMethod> big = ParseMatchingMethod("pds-f99999999999");
+  EXPECT_NE(big.status().message().find("out of range"), std::string::npos) << big.status().ToString();
+}
+
+}  // namespace
+}  // namespace shapedb

@@ -1,0 +1,125 @@
+// The feature index of priority-driven search (api/feature_index.h), on its own: what it
+// loads from a snapshot, when it serves its cache, and the target sets it gives a search.
+#include "api/feature_index.h"
+
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "tests/api/built_store.h"
+
+namespace shapedb {
+namespace {
+
+// A built store (exact unless asked) and a feature index over it.
+class FeatureIndexTest : public ::testing::Test {
+ protected:
+  void Build(bool maintained = false) {
+    b_ = testing::MakeBuiltStore(dir_.File("db"), maintained);
+    index_ = std::make_unique<FeatureIndex>(b_.store.get(), &b_.config);
+  }
+  testing::TempDir dir_;
+  testing::BuiltStore b_;
+  std::unique_ptr<FeatureIndex> index_;
+};
+
+TEST_F(FeatureIndexTest, LoadsEveryMeshsFeaturesFromOneSnapshot) {
+  Build();
+  const testing::BuiltStore& b = b_;
+  const FeatureIndex& index = *index_;
+  const auto snap = b.store->GetSnapshot();
+  const std::shared_ptr<const FeatureSets> sets = index.At(*snap).value();
+  ASSERT_EQ(sets->meshes.size(), 12u);
+  EXPECT_TRUE(sets->complete);
+  EXPECT_EQ(sets->sequence, snap->sequence());
+  EXPECT_EQ(sets->scales, b.config.options.scales);
+  for (std::size_t i = 1; i < sets->meshes.size(); ++i) EXPECT_LT(sets->meshes[i - 1].id, sets->meshes[i].id);
+  for (std::size_t k = 0; k < sets->scales.size(); ++k) {
+    std::size_t classified_rows = 0;
+    for (std::size_t i = 0; i < sets->meshes.size(); ++i) {
+      const MeshInfo& m = sets->meshes[i];
+      ASSERT_NE(sets->full[k][i], nullptr);
+      EXPECT_EQ(sets->full[k][i]->size(), b.config.options.points);
+      EXPECT_EQ(sets->Find(m.id), static_cast<int>(i));
+      // The target features are exactly the stored selection.
+      const storage::FeatureRecord f =
+          b.store->ReadFeatures(snap.get(), static_cast<std::uint8_t>(k), m.id).value().value();
+      EXPECT_EQ(sets->selected[k][i]->source_index, f.indices);
+      // Unclassified meshes are prioritised by predicted distinction.
+      const storage::DistinctionRecord d =
+          b.store->ReadDistinction(snap.get(), static_cast<std::uint8_t>(k), m.id).value().value();
+      for (std::size_t p = 0; p < d.scores.size(); ++p) {
+        EXPECT_EQ(sets->priority[k][i][p], m.class_name.empty() ? d.predicted[p] : d.scores[p]);
+        EXPECT_EQ(m.class_name.empty(), std::isnan(d.scores[p]));
+      }
+      if (!m.class_name.empty()) classified_rows += static_cast<std::size_t>(b.config.options.points);
+    }
+    // A new query's retrieval lists are measured against the classified meshes only.
+    EXPECT_EQ(static_cast<std::size_t>(sets->classified[k].features.rows()), classified_rows);
+    EXPECT_EQ(sets->classified[k].mesh_count(), 11);
+  }
+  EXPECT_EQ(sets->Find(999), -1);
+}
+
+TEST_F(FeatureIndexTest, ServesTheCacheUntilTheStoreChanges) {
+  Build();
+  testing::BuiltStore& b = b_;
+  const FeatureIndex& index = *index_;
+  const auto first = b.store->GetSnapshot();
+  const std::shared_ptr<const FeatureSets> a = index.At(*first).value();
+  EXPECT_EQ(index.At(*b.store->GetSnapshot()).value(), a) << "nothing changed: the same sets";
+  // Any write makes a new state.
+  storage::Store::Batch batch;
+  batch.PutDistinctionState(b.store->ReadDistinctionState(nullptr).value().value());
+  ASSERT_TRUE(b.store->Write(batch, false).ok());
+  const auto second = b.store->GetSnapshot();
+  const std::shared_ptr<const FeatureSets> c = index.At(*second).value();
+  EXPECT_NE(c, a);
+  EXPECT_EQ(c->sequence, second->sequence());
+  // An older snapshot is served from the store, and does not displace the newer cache.
+  const std::shared_ptr<const FeatureSets> old = index.At(*first).value();
+  EXPECT_NE(old, c);
+  EXPECT_EQ(old->sequence, first->sequence());
+  EXPECT_EQ(index.At(*second).value(), c);
+}
+
+TEST_F(FeatureIndexTest, NeedsABuild) {
+  std::unique_ptr<storage::Store> store = storage::Store::Open(dir_.File("bare"), {}).value();
+  const storage::DescriptorConfig config;
+  const FeatureIndex index(store.get(), &config);
+  const Result<std::shared_ptr<const FeatureSets>> sets = index.At(*store->GetSnapshot());
+  ASSERT_FALSE(sets.ok());
+  EXPECT_EQ(sets.status().code(), Status::Code::kFailedPrecondition) << sets.status().ToString();
+}
+
+// Reselecting the targets with the cap the build used reproduces the stored selection: the
+// evaluation's -f<N> variants compare caps on the same footing as the build's own.
+TEST_F(FeatureIndexTest, TargetsReselectedWithTheBuildsCapAreTheStoredSelection) {
+  Build(/*maintained=*/true);
+  const testing::BuiltStore& b = b_;
+  const FeatureIndex& index = *index_;
+  const std::shared_ptr<const FeatureSets> sets = index.At(*b.store->GetSnapshot()).value();
+  const storage::DistinctionState state = b.store->ReadDistinctionState(nullptr).value().value();
+  std::vector<std::size_t> targets(sets->meshes.size()), scales(sets->scales.size());
+  for (std::size_t i = 0; i < targets.size(); ++i) targets[i] = i;
+  for (std::size_t k = 0; k < scales.size(); ++k) scales[k] = k;
+  engine::PdsSettings stored, reselected, all, capped;
+  reselected.max_target_features = static_cast<int>(state.max_features);
+  all.distinct = false;
+  capped.max_target_features = 2;
+  const TargetFeatures s(*sets, targets, scales, stored), r(*sets, targets, scales, reselected),
+      a(*sets, targets, scales, all), c(*sets, targets, scales, capped);
+  for (std::size_t k = 0; k < scales.size(); ++k) {
+    for (std::size_t t = 0; t < targets.size(); ++t) {
+      EXPECT_EQ(&s.At(k, t), sets->selected[k][t].get());
+      EXPECT_EQ(&a.At(k, t), sets->full[k][t].get());
+      EXPECT_EQ(r.At(k, t).source_index, sets->selected[k][t]->source_index) << "scale " << k << " target " << t;
+      EXPECT_LE(c.At(k, t).size(), 2);
+      ASSERT_GE(c.At(k, t).size(), 1);
+      EXPECT_EQ(c.At(k, t).source_index.front(), sets->selected[k][t]->source_index.front());
+    }
+  }
+}
+
+}  // namespace
+}  // namespace shapedb
