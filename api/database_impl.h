@@ -6,7 +6,9 @@
 //   FeatureIndex            the feature sets of priority-driven search (feature_index.h)
 //   Checker                 Check and CheckDeep (checker.h)
 // and to the build steps BuildPca (descriptor_build.h) and BuildDistinction
-// (distinction_build.h). Every single-batch mutation goes through one write helper, Write.
+// (distinction_build.h). Every single-batch mutation (insert, import, remove, set-class,
+// classification) goes through one write helper, Write; Build, which writes in resumable
+// steps of many batches, holds the writer lock itself.
 //
 // Locking: one writer at a time (write_mu_, held by every mutation and by Build); readers use
 // snapshots and never wait for it.

@@ -125,7 +125,10 @@ class DescribeCommand : public Command {
 class BuildCommand : public Command {
  public:
   CLI::App* Register(CLI::App& app) override {
-    CLI::App* c = app.add_subcommand("build", "Fit the PCA bases and compress every mesh's descriptors (resumable)");
+    CLI::App* c = app.add_subcommand(
+        "build",
+        "Fit the PCA bases (kept unless --refit) and compress every mesh's descriptors, then compute distinction, "
+        "RTDs, likelihood models and selected features (resumable)");
     c->add_flag("--refit", refit_,
                 "Fit new PCA bases (otherwise the stored ones are kept, or an interrupted fit resumed)");
     c->add_option("--metric", metric_, "Distinction metric: dcg, nn, nn3, top10, tier1, tier2, e, dcg-x1 ... dcg-x16");
