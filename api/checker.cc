@@ -37,12 +37,12 @@ Status Checker::CheckDistinction(CheckReport* report) const {
     problems.push_back("deep: likelihood models are missing or damaged; distinction cannot be recomputed");
     return Status::OK();
   }
-  SHAPEDB_ASSIGN_OR_RETURN(ComputedDistinction c,
-                           ComputeDistinction(*store_, snap.get(), *config_, *state, &**models, nullptr));
+  SHAPEDB_ASSIGN_OR_RETURN(ComputedDistinction c, ComputeDistinction(*store_, snap.get(), *config_, *state, &**models));
   if (c.dist.empty()) c.meshes.clear();  // fewer than two classified meshes: nothing to compare
+  // Every classified mesh's descriptors have a list at every scale (maintained mode only).
   std::size_t want_lists = 0;
-  for (const auto& per_scale : c.lists) {
-    for (const auto& per_mesh : per_scale) want_lists += per_mesh.size();
+  if (c.maintained) {
+    for (const auto& m : c.maintained->scales) want_lists += m->descriptor_count();
   }
   SHAPEDB_ASSIGN_OR_RETURN(const std::uint64_t stored_lists, store_->CountRLists(snap.get()));
   if (want_lists != stored_lists) {
@@ -78,7 +78,9 @@ Status Checker::CheckDistinction(CheckReport* report) const {
       // from-scratch list, which holds R + spare.
       const std::size_t others = static_cast<std::size_t>(c.state.classified_meshes) - 1;
       const std::size_t at_least = std::min<std::size_t>(state->truncation, others);
-      for (std::size_t p = 0; p < c.lists[k][i].size(); ++p) {
+      const index::RListMaintainer& scratch = *c.maintained->scales[k];
+      for (std::uint32_t p = 0; p < static_cast<std::uint32_t>(config_->options.points); ++p) {
+        if (scratch.ListLength({id, p}) == 0) continue;  // unclassified: no list
         const std::string what = "R-list of point " + std::to_string(p) + where;
         Result<std::optional<storage::RListRecord>> got =
             store_->ReadRList(snap.get(), scale, id, static_cast<std::uint32_t>(p));
@@ -87,10 +89,10 @@ Status Checker::CheckDistinction(CheckReport* report) const {
           problems.push_back("deep: " + what + " is missing");
           continue;
         }
-        const auto& want = c.lists[k][i][p].list;
+        const std::vector<index::RListMaintainer::StoredEntry> want = scratch.StoredList({id, p});
         if (!got.ok() || (*got)->list.size() < at_least || (*got)->list.size() > want.size() ||
             !std::equal((*got)->list.begin(), (*got)->list.end(), want.begin()) ||
-            (*got)->generation != c.lists[k][i][p].generation) {
+            (*got)->generation != state->generation) {
           problems.push_back("deep: " + what + " differs from a computation from scratch");
         }
       }

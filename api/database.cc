@@ -73,6 +73,11 @@ WriteStats DatabaseImpl::TEST_last_write() const {
   return last_write_;
 }
 
+MaintainedDistinction::Memory DatabaseImpl::TEST_maintained_memory() const {
+  std::lock_guard<std::mutex> lock(write_mu_);
+  return maintained_.MemoryUse();
+}
+
 Result<MeshInfo> DatabaseImpl::Get(MeshId id) const { return store_->ReadMesh(nullptr, id); }
 
 Result<Mesh> DatabaseImpl::GetGeometry(MeshId id) const {

@@ -83,6 +83,8 @@ class DatabaseImpl final : public Database {
 
   // What the last insert, remove or reclassification cost, for benches.
   [[nodiscard]] WriteStats TEST_last_write() const;
+  // What the in-memory maintained state holds, for benches (zero when none is loaded).
+  [[nodiscard]] MaintainedDistinction::Memory TEST_maintained_memory() const;
 
  private:
   friend class DatabaseTestPeer;  // tests/api/database_test_peer.h

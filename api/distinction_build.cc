@@ -14,6 +14,10 @@
 namespace shapedb {
 namespace {
 
+// R of a maintained database when none is asked for: with 128 neighbours, distinction gives
+// retrieval results similar to the full lists' (dissertation Table 6.2).
+constexpr std::uint32_t kDefaultMaintainedR = 128;
+
 constexpr int kPredictionBins = 20;
 constexpr double kTailQuantile = 0.05;
 constexpr Eigen::Index kMaxGaussianRows = 65536;
@@ -64,8 +68,7 @@ void FitPredictor(const std::vector<double>& likelihood, const std::vector<doubl
 Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, const storage::Store::Snapshot* snap,
                                                const storage::DescriptorConfig& config,
                                                const storage::DistinctionState& state,
-                                               const std::vector<storage::LikelihoodModel>* fixed_models,
-                                               std::unique_ptr<MaintainedState>* maintainers) {
+                                               const std::vector<storage::LikelihoodModel>* fixed_models) {
   SHAPEDB_ASSIGN_OR_RETURN(const engine::DistinctionMetric metric, engine::ParseMetric(state.metric));
   ComputedDistinction out;
   out.state = state;
@@ -114,7 +117,6 @@ Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, cons
   out.dist.assign(scales, std::vector<storage::DistinctionRecord>(meshes.size()));
   out.rtds.assign(scales, std::vector<storage::RtdRecord>(meshes.size()));
   out.features.assign(scales, std::vector<storage::FeatureRecord>(meshes.size()));
-  if (maintained) out.lists.assign(scales, std::vector<std::vector<storage::RListRecord>>(meshes.size()));
   out.models.resize(scales);
   for (std::size_t k = 0; k < scales; ++k) {
     const auto scale = static_cast<std::uint8_t>(k);
@@ -210,12 +212,6 @@ Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, cons
         out.dist[k][i] = std::move(r.dist);
         out.rtds[k][i] = std::move(r.rtd);
         out.features[k][i] = std::move(r.features);
-        if (labelled) {
-          for (int p = 0; p < points; ++p) {
-            out.lists[k][i].push_back(
-                MaintainedList(*ms->scales[k], {meshes[i].id, static_cast<std::uint32_t>(p)}, state.generation));
-          }
-        }
         return;
       }
       storage::RtdRecord& r = out.rtds[k][i];
@@ -239,7 +235,7 @@ Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, cons
   if (maintained) {
     ms->models = out.models;
     ms->state = out.state;
-    if (maintainers != nullptr) *maintainers = std::move(ms);
+    out.maintained = std::move(ms);
   }
   return out;
 }
@@ -263,15 +259,22 @@ Status BuildDistinction(storage::Store* store, const storage::DescriptorConfig& 
   storage::DistinctionState state;
   state.generation = (old_state ? old_state->generation : 0) + 1;
   state.metric = engine::MetricName(metric);
-  state.truncation =
-      static_cast<std::uint32_t>(options.maintained && options.truncation == 0 ? 128 : options.truncation);
-  state.maintained = options.maintained;
+  // The mode and R: as asked, or the database's own; a database never built becomes live.
+  const bool keep = options.mode == BuildMode::kKeep && old_state.has_value();
+  state.maintained = options.mode == BuildMode::kMaintained || (options.mode == BuildMode::kKeep && !keep) ||
+                     (keep && old_state->maintained);
+  if (options.truncation > 0) {
+    state.truncation = static_cast<std::uint32_t>(options.truncation);
+  } else if (keep) {
+    state.truncation = old_state->truncation;
+  } else {
+    state.truncation = state.maintained ? kDefaultMaintainedR : 0;
+  }
   state.min_length = options.min_length;
   state.max_features = static_cast<std::uint32_t>(options.max_features);
   state.descriptor_type = static_cast<std::uint8_t>(options.descriptor);
   state.pca_generation = pca_generation;
-  std::unique_ptr<MaintainedState> ms;
-  SHAPEDB_ASSIGN_OR_RETURN(ComputedDistinction c, ComputeDistinction(*store, nullptr, config, state, nullptr, &ms));
+  SHAPEDB_ASSIGN_OR_RETURN(ComputedDistinction c, ComputeDistinction(*store, nullptr, config, state, nullptr));
   report->classified_meshes = c.state.classified_meshes;
   if (c.state.classified_meshes < 2) return Status::OK();
   state = c.state;
@@ -301,8 +304,10 @@ Status BuildDistinction(storage::Store* store, const storage::DescriptorConfig& 
         batch.PutRtd(scale, meshes[i].id, c.rtds[k][i]);
         batch.PutFeatures(scale, meshes[i].id, c.features[k][i]);
         if (!state.maintained) continue;
-        for (std::size_t p = 0; p < c.lists[k][i].size(); ++p) {
-          batch.PutRList(scale, meshes[i].id, static_cast<std::uint32_t>(p), c.lists[k][i][p]);
+        for (std::uint32_t p = 0; p < static_cast<std::uint32_t>(config.options.points); ++p) {
+          const index::Label l{meshes[i].id, p};
+          if (c.maintained->scales[k]->ListLength(l) == 0) continue;  // unclassified: no list
+          batch.PutRList(scale, meshes[i].id, p, MaintainedList(*c.maintained->scales[k], l, state.generation));
         }
       }
     }
@@ -318,9 +323,11 @@ Status BuildDistinction(storage::Store* store, const storage::DescriptorConfig& 
   SHAPEDB_RETURN_IF_ERROR(store->Write(last, true));
   report->write_seconds = write_time.Seconds();
   report->distinction_generation = state.generation;
-  if (ms) {
-    ms->state = state;
-    if (maintained != nullptr) *maintained = std::move(ms);
+  report->maintained = state.maintained;
+  report->truncation = static_cast<int>(state.truncation);
+  if (c.maintained) {
+    c.maintained->state = state;
+    if (maintained != nullptr) *maintained = std::move(c.maintained);
   }
   return Status::OK();
 }

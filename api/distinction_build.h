@@ -22,22 +22,21 @@ struct ComputedDistinction {
   std::vector<std::vector<storage::DistinctionRecord>> dist;
   std::vector<std::vector<storage::RtdRecord>> rtds;
   std::vector<std::vector<storage::FeatureRecord>> features;
-  // Maintained: per scale, mesh and point the R-list (empty for unclassified meshes).
-  std::vector<std::vector<std::vector<storage::RListRecord>>> lists;
+  // Maintained: the in-memory state the records came from, whose lists (MaintainedList) are
+  // the R-lists to store; null in exact mode.
+  std::unique_ptr<MaintainedState> maintained;
   double distinction_seconds = 0, model_seconds = 0;
 };
 
 // Every distinction record from the snapshot's compressed descriptors (of state's type), with
 // the state's metric, truncation, mode and selection parameters. `models` (per scale) are used
-// as they are when given, otherwise fitted. When `maintained` is given and the mode is
-// maintained, it receives the in-memory state the records came from. With fewer than two
-// classified meshes nothing is computed (state.classified_meshes says how many there are).
+// as they are when given, otherwise fitted. With fewer than two classified meshes nothing is
+// computed (state.classified_meshes says how many there are).
 [[nodiscard]] Result<ComputedDistinction> ComputeDistinction(const storage::Store& store,
                                                              const storage::Store::Snapshot* snap,
                                                              const storage::DescriptorConfig& config,
                                                              const storage::DistinctionState& state,
-                                                             const std::vector<storage::LikelihoodModel>* models,
-                                                             std::unique_ptr<MaintainedState>* maintained);
+                                                             const std::vector<storage::LikelihoodModel>* models);
 
 // Build's second half: a new distinction generation on PCA generation `pca_generation`,
 // computed and written (models and an incomplete state first, then the meshes in groups, then

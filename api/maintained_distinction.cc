@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <set>
 
 #include "engine/common/parallel.h"
 #include "engine/common/stopwatch.h"
@@ -36,9 +37,9 @@ int ListLength(const index::RListMaintainer& m, const MaintainedState::MeshCache
 }
 
 // The RTD row of one descriptor: its list's distance at each rank.
-void RtdRow(const std::vector<index::MeshNeighbor>& list, const std::vector<int>& ranks, float* row) {
+void RtdRow(const index::RListMaintainer& m, index::Label label, const std::vector<int>& ranks, float* row) {
   for (std::size_t j = 0; j < ranks.size(); ++j) {
-    row[j] = static_cast<float>(list[static_cast<std::size_t>(ranks[j] - 1)].distance);
+    row[j] = static_cast<float>(m.ListDistance(label, static_cast<std::size_t>(ranks[j] - 1)));
   }
 }
 
@@ -50,7 +51,7 @@ storage::RListRecord MaintainedList(const index::RListMaintainer& m, index::Labe
   // Spare entries included: without them, the first removals after a reopen would search
   // again for every list they shorten below R (a cover-tree search each, minutes per removal
   // on the PSB set at R = 128).
-  for (const index::MeshNeighbor& e : *m.List(label)) r.list.emplace_back(e.mesh, e.point);
+  r.list = m.StoredList(label);
   return r;
 }
 
@@ -74,7 +75,7 @@ MeshScaleRecords MaintainedMeshRecords(const index::RListMaintainer& m, MeshId i
     const float score = c.classified ? static_cast<float>(m.Score(l)) : std::nanf("");
     out.dist.scores.push_back(score);
     priority[static_cast<std::size_t>(p)] = c.classified ? score : c.predicted[scale][static_cast<std::size_t>(p)];
-    if (rows) RtdRow(*m.List(l), out.rtd.ranks, &out.rtd.distances[static_cast<std::size_t>(p) * out.rtd.ranks.size()]);
+    if (rows) RtdRow(m, l, out.rtd.ranks, &out.rtd.distances[static_cast<std::size_t>(p) * out.rtd.ranks.size()]);
   }
   out.features.min_length = state.min_length * c.mean_distance;
   out.features.by_prediction = !c.classified;
@@ -132,10 +133,10 @@ Status MaintainedDistinction::Load() {
   SHAPEDB_ASSIGN_OR_RETURN(const engine::DistinctionMetric metric, engine::ParseMetric(state->metric));
   // Bulk meshes in id order, as LoadAll expects the lists; the same at every scale.
   std::vector<std::pair<MeshId, int>> classified;  // mesh, class id
-  std::map<MeshId, std::size_t> ordinal;           // classified mesh -> its place in bulk
+  std::set<MeshId> classified_ids;
   for (const MeshInfo& m : meshes) {
     if (m.class_name.empty()) continue;
-    ordinal[m.id] = classified.size();
+    classified_ids.insert(m.id);
     classified.emplace_back(m.id, ms->ClassId(m.class_name));
   }
   // The scales are independent (their own descriptors, lists and cover tree): loaded in
@@ -150,30 +151,22 @@ Status MaintainedDistinction::Load() {
       dim = static_cast<int>(b.values.cols());
       bulk.push_back({id, class_id, Rows(b.values)});
     }
-    // The scale's lists by one scan in key order (mesh, then point): point reads would each
-    // fold the list's pending edits separately.
-    std::vector<std::vector<index::RListMaintainer::StoredEntry>> lists(bulk.size() * static_cast<std::size_t>(points));
-    std::vector<char> found(lists.size(), 0);
-    SHAPEDB_RETURN_IF_ERROR(
-        store_->ForEachRList(snap.get(), scale, [&](MeshId id, std::uint32_t p, storage::RListRecord&& r) -> Status {
-          const auto at = ordinal.find(id);
-          if (at == ordinal.end() || p >= static_cast<std::uint32_t>(points)) return Status::OK();  // not LoadAll's
-          const std::size_t i = at->second * static_cast<std::size_t>(points) + p;
-          lists[i] = std::move(r.list);
-          found[i] = 1;
-          return Status::OK();
-        }));
-    for (std::size_t i = 0; i < found.size(); ++i) {
-      if (!found[i]) {
-        return Status::Corruption("R-list of mesh " + std::to_string(bulk[i / static_cast<std::size_t>(points)].mesh) +
-                                  " point " + std::to_string(i % static_cast<std::size_t>(points)) + " is missing");
-      }
-    }
     index::RListOptions ro;
     ro.r = static_cast<int>(state->truncation);
     ro.metric = metric;
     auto m = std::make_unique<index::RListMaintainer>(std::max(dim, 1), ro);
-    SHAPEDB_RETURN_IF_ERROR(m->LoadAll(std::move(bulk), lists).WithContext("scale index " + std::to_string(k)));
+    const std::string where = "scale index " + std::to_string(k);
+    SHAPEDB_RETURN_IF_ERROR(m->BeginLoad(std::move(bulk)).WithContext(where));
+    // The scale's lists by one scan in key order (mesh, then point), each handed over as it is
+    // read: point reads would each fold the list's pending edits separately, and holding a
+    // whole scale's lists at once would double the state's memory.
+    SHAPEDB_RETURN_IF_ERROR(
+        store_->ForEachRList(snap.get(), scale, [&](MeshId id, std::uint32_t p, storage::RListRecord&& r) -> Status {
+          if (!classified_ids.contains(id) || p >= static_cast<std::uint32_t>(points))
+            return Status::OK();  // not loaded
+          return m->LoadList({id, p}, r.list).WithContext(where);
+        }));
+    SHAPEDB_RETURN_IF_ERROR(m->FinishLoad().WithContext(where));
     loaded[k] = std::move(m);
     return Status::OK();
   }));
@@ -184,6 +177,39 @@ Status MaintainedDistinction::Load() {
 }
 
 void MaintainedDistinction::Drop() { state_.reset(); }
+
+MaintainedDistinction::Memory MaintainedDistinction::MemoryUse() const {
+  Memory out;
+  if (!state_) return out;
+  for (const auto& m : state_->scales) {
+    const index::RListMaintainer::Memory u = m->MemoryUse();
+    out.lists += u.lists;
+    out.per_list += u.per_list;
+    out.descriptors += u.descriptors;
+    out.trees += u.tree;
+  }
+  const auto floats = [](const std::vector<std::vector<float>>& v) {
+    std::size_t n = v.capacity() * sizeof(std::vector<float>);
+    for (const auto& x : v) n += x.capacity() * sizeof(float);
+    return n;
+  };
+  for (const auto& [id, c] : state_->meshes) {
+    // A map node: the pair and about four pointers of bookkeeping.
+    out.meshes += sizeof(std::pair<const MeshId, MaintainedState::MeshCache>) + 4 * sizeof(void*) +
+                  static_cast<std::size_t>(c.positions.size()) * sizeof(double) + floats(c.likelihood) +
+                  floats(c.predicted);
+    for (const auto& per_scale : c.stored) {
+      for (const auto& encoded : per_scale) out.caches += encoded ? encoded->capacity() : 0;
+    }
+    out.caches += floats(c.rtd_rows) + c.rtd_length.capacity() * sizeof(int);
+  }
+  for (const storage::LikelihoodModel& m : state_->models) {
+    out.models += static_cast<std::size_t>(m.gaussian.covariance.size() + m.gaussian.inverse_chol.size() +
+                                           m.gaussian.mean.size()) *
+                  sizeof(double);
+  }
+  return out;
+}
 
 void MaintainedDistinction::Adopt(std::unique_ptr<MaintainedState> state) {
   state_ = std::move(state);
@@ -252,7 +278,7 @@ Status MaintainedDistinction::PutRecords(std::size_t scale, const index::RListCh
     r.rtd.ranks = engine::RtdRanks(r.rtd_length);
     std::vector<float>& rows = c.rtd_rows[scale];
     const std::size_t width = r.rtd.ranks.size();
-    const auto refresh = [&](std::uint32_t p) { RtdRow(*m.List({id, p}), r.rtd.ranks, &rows[p * width]); };
+    const auto refresh = [&](std::uint32_t p) { RtdRow(m, {id, p}, r.rtd.ranks, &rows[p * width]); };
     if (c.classified && r.list_length > 0) {
       if (cached[1] && c.rtd_length[scale] == r.rtd_length && rows.size() == static_cast<std::size_t>(points) * width) {
         for (auto it = changes.prefixes.lower_bound(index::Label{id, 0});

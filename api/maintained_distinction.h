@@ -124,6 +124,21 @@ class MaintainedDistinction {
   // The in-memory state, null when none is held.
   [[nodiscard]] const MaintainedState* state() const { return state_.get(); }
 
+  // Bytes the in-memory state holds, by structure (all scales together).
+  struct Memory {
+    std::size_t lists = 0;        // R-list entries
+    std::size_t per_list = 0;     // each list's length, score and limit
+    std::size_t descriptors = 0;  // the maintainers' copies of the compressed descriptors
+    std::size_t trees = 0;        // the cover trees
+    std::size_t meshes = 0;       // per mesh: sample points, likelihood and predicted distinction
+    std::size_t caches = 0;       // per mesh: stored record encodings and RTD rows kept for writes
+    std::size_t models = 0;       // the likelihood models
+    [[nodiscard]] std::size_t total() const {
+      return lists + per_list + descriptors + trees + meshes + caches + models;
+    }
+  };
+  [[nodiscard]] Memory MemoryUse() const;
+
  private:
   [[nodiscard]] Status Load();
   // Adds to batch the records at one scale of changes.meshes (those still present) that differ

@@ -14,7 +14,7 @@ CLA=../shared/data/psb/cla/train.cla
 RS=${*:-16 32 64 128}
 OUT=$(mktemp -d)
 for R in $RS 0; do
-  if [ "$R" = 0 ]; then MODE=""; else MODE="--maintained"; fi
+  if [ "$R" = 0 ]; then MODE="--exact"; else MODE="--maintained"; fi
   build/shapedb --db "$DB" build $MODE --truncation "$R" --json > "$OUT/build_$R.json"
   build/shapedb --db "$DB" eval --cla "$CLA" --method pds --json > "$OUT/eval_$R.json"
 done

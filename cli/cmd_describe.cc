@@ -134,11 +134,17 @@ class BuildCommand : public Command {
     c->add_option("--metric", metric_, "Distinction metric: dcg, nn, nn3, top10, tier1, tier2, e, dcg-x1 ... dcg-x16");
     c->add_option("--max-features", max_features_, "Selected features per mesh and scale (0: as the spacing allows)")
         ->check(CLI::NonNegativeNumber);
-    c->add_option("--truncation", truncation_, "Score only the first R meshes of each retrieval list (0: exact)")
+    c->add_option("--truncation", truncation_,
+                  "Score only the first R meshes of each retrieval list (default: the database's R when its mode is "
+                  "kept, 128 when maintained, the full lists when exact)")
         ->check(CLI::NonNegativeNumber);
-    c->add_flag("--maintained", maintained_,
-                "Keep R-truncated distinction (R = --truncation, 128 by default) exact through every later insert, "
-                "remove and reclassification; without it the database goes back to exact batch distinction");
+    CLI::Option* maintained =
+        c->add_flag("--maintained", maintained_,
+                    "Keep R-truncated distinction exact through every later insert, remove and reclassification, "
+                    "so every mesh is a query target from its insert on (the mode of a first build)");
+    c->add_flag("--exact", exact_,
+                "Exact batch distinction over full lists; later writes mark it stale until the next build")
+        ->excludes(maintained);
     c->add_option("--descriptor", descriptor_,
                   "Descriptors distinction and priority-driven search use: hsd (default) or fsd")
         ->check(CLI::IsMember({"hsd", "fsd"}));
@@ -153,7 +159,7 @@ class BuildCommand : public Command {
     o.refit = refit_;
     o.distinction_metric = metric_;
     o.truncation = truncation_;
-    o.maintained = maintained_;
+    o.mode = maintained_ ? BuildMode::kMaintained : exact_ ? BuildMode::kExact : BuildMode::kKeep;
     o.max_features = max_features_;
     o.descriptor = descriptor_ == "fsd" ? DescriptorType::kFsd : DescriptorType::kHsd;
     o.progress = [&](std::uint64_t done, std::uint64_t total) {
@@ -186,22 +192,22 @@ class BuildCommand : public Command {
                  {"distinction_seconds", r->distinction_seconds},
                  {"model_seconds", r->model_seconds},
                  {"write_seconds", r->write_seconds},
-                 {"maintained", maintained_},
+                 {"maintained", r->maintained},
+                 {"truncation", r->truncation},
                  {"descriptor", descriptor_}});
       return 0;
     }
     std::printf("PCA generation %llu%s: fitted in %.1f s, %llu meshes compressed in %.1f s\n",
                 static_cast<unsigned long long>(r->pca_generation), r->resumed ? " (resumed)" : "", r->fit_seconds,
                 static_cast<unsigned long long>(r->meshes_compressed), r->compress_seconds);
-    const int r_lists = maintained_ && truncation_ == 0 ? 128 : truncation_;
     if (r->distinction_generation > 0) {
       std::printf(
           "distinction generation %llu (%s on %s, %s%s) of %llu classified meshes: lists and scores %.1f s, "
           "likelihood, "
           "prediction and selection %.1f s, written in %.1f s\n",
           static_cast<unsigned long long>(r->distinction_generation), metric_.c_str(), descriptor_.c_str(),
-          r_lists > 0 ? ("first " + std::to_string(r_lists) + " meshes").c_str() : "exact",
-          maintained_ ? ", maintained" : "", static_cast<unsigned long long>(r->classified_meshes),
+          r->truncation > 0 ? ("first " + std::to_string(r->truncation) + " meshes").c_str() : "exact",
+          r->maintained ? ", maintained" : "", static_cast<unsigned long long>(r->classified_meshes),
           r->distinction_seconds, r->model_seconds, r->write_seconds);
     } else {
       std::printf("no distinction: the database has %llu classified meshes (2 are needed)\n",
@@ -222,6 +228,7 @@ class BuildCommand : public Command {
   std::string metric_ = "dcg";
   int truncation_ = 0;
   bool maintained_ = false;
+  bool exact_ = false;
   int max_features_ = 15;
   std::string descriptor_ = "hsd";
 };

@@ -131,6 +131,15 @@ class InsertCommand : public Command {
       }
       std::printf(")\n");
     }
+    // A mesh is a query target at once only where distinction is maintained.
+    Result<DistinctionInfo> state = (*db)->GetDistinctionInfo();
+    if (state.ok() && !state->maintained) {
+      std::fprintf(stderr, "shapedb: warning: %s\n",
+                   state->generation == 0
+                       ? "the database has no distinction yet: meshes become query targets at its first build"
+                       : "distinction is exact (built with --exact): inserted meshes are no query targets until "
+                         "the next build (build --maintained makes every insert searchable at once)");
+    }
     return rc;
   }
 

@@ -36,6 +36,7 @@ target_sources(shapedb PRIVATE
   eval/render.cc
   generator/primitives.cc
   generator/procedural.cc
+  generator/procedural_variants.cc
 )
 
 # The PDS descriptor distance is defined to the bit (engine/pds/descriptor_distance.h): no

@@ -112,6 +112,12 @@ class BruteForceIndex final : public NearestIndex {
     return out;
   }
 
+  std::size_t MemoryUse() const override {
+    // A map node holds the pair and three pointers and a colour.
+    return labels_.capacity() * sizeof(Label) + weights_.capacity() * sizeof(double) +
+           data_.capacity() * sizeof(float) + where_.size() * (sizeof(std::pair<const Label, std::size_t>) + 32);
+  }
+
  private:
   std::vector<Neighbor> All(const float* q) const {
     evaluations_.fetch_add(labels_.size(), std::memory_order_relaxed);

@@ -41,6 +41,15 @@ class CoverTree final : public NearestIndex {
   std::size_t size() const override { return where_.size(); }
   std::uint64_t distance_evaluations() const override { return evaluations_.load(std::memory_order_relaxed); }
   void Optimize() override { Compact(); }
+  std::size_t MemoryUse() const override {
+    std::size_t children = 0;
+    for (const Node& n : nodes_) children += n.children.capacity() * sizeof(int);
+    // An unordered_map node holds the pair and a next pointer; the table one pointer a bucket.
+    const std::size_t lookup =
+        where_.size() * (sizeof(std::pair<const Label, int>) + sizeof(void*)) + where_.bucket_count() * sizeof(void*);
+    return nodes_.capacity() * sizeof(Node) + children + data_.capacity() * sizeof(float) +
+           free_.capacity() * sizeof(int) + lookup;
+  }
 
   Status Insert(Label label, const float* v) override {
     if (where_.contains(label)) return Status::AlreadyExists("descriptor already indexed");

@@ -1,6 +1,7 @@
 #include "index/exact_lists.h"
 
 #include <algorithm>
+#include <functional>
 #include <limits>
 
 #include <tbb/blocked_range.h>
@@ -48,7 +49,7 @@ Targets Gather(const std::vector<MeshRows>& meshes, int d) {
 template <typename Exclude>
 void ListsOfBlock(const Targets& t, const std::vector<MeshRows>& meshes, const RowMatrix& queries,
                   const Eigen::VectorXf& qnorms, Eigen::Index q0, Eigen::Index q1, const Exclude& exclude,
-                  std::size_t keep, int d, std::vector<std::vector<MeshNeighbor>>* lists) {
+                  std::size_t keep, int d, const std::function<void(std::size_t, std::vector<MeshNeighbor>&)>& emit) {
   const double bound = RoundingBound(d);
   const auto block = queries.middleRows(q0, q1 - q0);
   std::vector<std::vector<MeshNeighbor>> found(static_cast<std::size_t>(q1 - q0));
@@ -87,28 +88,39 @@ void ListsOfBlock(const Targets& t, const std::vector<MeshRows>& meshes, const R
     const std::size_t k = std::min(keep, f.size());
     std::partial_sort(f.begin(), f.begin() + static_cast<std::ptrdiff_t>(k), f.end());
     f.resize(k);
-    (*lists)[static_cast<std::size_t>(q0 + r)] = std::move(f);
+    // A list keeps `keep` entries, not the capacity of every mesh it was chosen from (which
+    // made the lists of a database grow with the square of its meshes).
+    f.shrink_to_fit();
+    emit(static_cast<std::size_t>(q0 + r), f);
   }
 }
 
 }  // namespace
 
-std::vector<std::vector<MeshNeighbor>> ExactMeshLists(const std::vector<MeshRows>& meshes, int dimension,
-                                                      std::size_t limit) {
+void ExactMeshListsInto(const std::vector<MeshRows>& meshes, int dimension, std::size_t limit,
+                        const std::function<void(std::size_t row, const std::vector<MeshNeighbor>& list)>& emit) {
   const Targets t = Gather(meshes, dimension);
   const Eigen::Index total = t.first.back();
   std::vector<std::uint64_t> mesh_of_row(static_cast<std::size_t>(total));
   for (std::size_t i = 0; i < meshes.size(); ++i) {
     std::fill(mesh_of_row.begin() + t.first[i], mesh_of_row.begin() + t.first[i + 1], meshes[i].mesh);
   }
-  std::vector<std::vector<MeshNeighbor>> lists(static_cast<std::size_t>(total));
   const Eigen::Index blocks = (total + kQueryBlock - 1) / kQueryBlock;
   tbb::parallel_for(Eigen::Index{0}, blocks, [&](Eigen::Index b) {
     const Eigen::Index q0 = b * kQueryBlock, q1 = std::min(total, q0 + kQueryBlock);
     ListsOfBlock(
         t, meshes, t.all, t.norms, q0, q1, [&](Eigen::Index r) { return mesh_of_row[static_cast<std::size_t>(r)]; },
-        limit, dimension, &lists);
+        limit, dimension, [&](std::size_t row, std::vector<MeshNeighbor>& list) { emit(row, list); });
   });
+}
+
+std::vector<std::vector<MeshNeighbor>> ExactMeshLists(const std::vector<MeshRows>& meshes, int dimension,
+                                                      std::size_t limit) {
+  std::size_t total = 0;
+  for (const MeshRows& m : meshes) total += m.rows->size() / static_cast<std::size_t>(dimension);
+  std::vector<std::vector<MeshNeighbor>> lists(total);
+  ExactMeshListsInto(meshes, dimension, limit,
+                     [&](std::size_t row, const std::vector<MeshNeighbor>& list) { lists[row] = list; });
   return lists;
 }
 
@@ -124,7 +136,8 @@ std::vector<std::vector<MeshNeighbor>> ExactMeshListsOf(const std::vector<float>
   tbb::parallel_for(Eigen::Index{0}, blocks, [&](Eigen::Index b) {
     const Eigen::Index q0 = b * kQueryBlock, q1 = std::min(count, q0 + kQueryBlock);
     ListsOfBlock(
-        t, meshes, q, qn, q0, q1, [&](Eigen::Index) { return exclude; }, limit, dimension, &lists);
+        t, meshes, q, qn, q0, q1, [&](Eigen::Index) { return exclude; }, limit, dimension,
+        [&](std::size_t row, std::vector<MeshNeighbor>& list) { lists[row] = std::move(list); });
   });
   return lists;
 }

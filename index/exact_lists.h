@@ -6,6 +6,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 #include "index/nearest_index.h"
@@ -23,6 +24,12 @@ struct MeshRows {
 // point on ties), sorted by (distance, mesh). Uses all cores through TBB.
 [[nodiscard]] std::vector<std::vector<MeshNeighbor>> ExactMeshLists(const std::vector<MeshRows>& meshes, int dimension,
                                                                     std::size_t limit);
+
+// The same, each list handed to emit(row, list) as soon as it is computed instead of kept: from
+// TBB's worker threads, each row once, so emit must be safe to call concurrently for distinct
+// rows. The lists of a whole database are then never held at once.
+void ExactMeshListsInto(const std::vector<MeshRows>& meshes, int dimension, std::size_t limit,
+                        const std::function<void(std::size_t row, const std::vector<MeshNeighbor>& list)>& emit);
 
 // The same for arbitrary query rows (#Q by d, row-major): each one's min(limit, meshes not
 // `exclude`) nearest meshes other than `exclude`.

@@ -62,6 +62,9 @@ class NearestIndex {
   virtual void Optimize() {}
   // Distances computed by queries so far (a measure of an index's work).
   [[nodiscard]] virtual std::uint64_t distance_evaluations() const = 0;
+  // Bytes the index holds (its nodes, its copy of the vectors, its lookup tables), estimated
+  // from the capacities of its containers.
+  [[nodiscard]] virtual std::size_t MemoryUse() const = 0;
   // Adds a descriptor of `dimension()` floats; fails with AlreadyExists if the label is indexed.
   [[nodiscard]] virtual Status Insert(Label label, const float* v) = 0;
   // Removes a descriptor; fails with NotFound if the label is not indexed.

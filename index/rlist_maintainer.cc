@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 
 #include <tbb/blocked_range.h>
@@ -32,60 +33,64 @@ RListMaintainer::RListMaintainer(int dimension, RListOptions options)
   if (options_.spare < 0) options_.spare = options_.r / 2;
 }
 
-std::pair<double, std::uint64_t> RListMaintainer::Threshold(const std::vector<MeshNeighbor>& list) const {
+const RListMaintainer::MeshEntry* RListMaintainer::Find(std::uint64_t mesh) const {
+  const auto it = meshes_.find(mesh);
+  return it == meshes_.end() ? nullptr : &it->second;
+}
+
+MeshNeighbor RListMaintainer::EntryOf(const float* x, Slot s) const {
+  const MeshEntry& m = *by_ordinal_[s.mesh];
+  return {Distance(x, Row(m, s.point), d_), m.id, s.point};
+}
+
+std::pair<double, std::uint64_t> RListMaintainer::Threshold(const MeshEntry& m, std::size_t p) const {
   // A list shorter than R holds every other classified mesh, so any new one enters it.
-  if (static_cast<int>(list.size()) < options_.r) return {kInf, std::numeric_limits<std::uint64_t>::max()};
-  return {list.back().distance, list.back().mesh};
+  const std::uint32_t n = m.length[p];
+  if (static_cast<int>(n) < options_.r) return {kInf, std::numeric_limits<std::uint64_t>::max()};
+  return {m.limits[p], by_ordinal_[ListOf(m, p)[n - 1].mesh]->id};
 }
 
-void RListMaintainer::SetClassOf(std::uint64_t mesh, int class_id) {
-  if (mesh >= kDenseIds) return;  // looked up in meshes_
-  if (mesh >= dense_class_.size()) dense_class_.resize(mesh + 1, -1);
-  dense_class_[mesh] = class_id;
-}
-
-MeshNeighbor RListMaintainer::MeshDistance(const float* x, std::uint64_t mesh) const {
-  const MeshEntry& m = meshes_.at(mesh);
-  MeshNeighbor best{kInf, mesh, 0};
+MeshNeighbor RListMaintainer::MeshDistance(const float* x, const MeshEntry& m) const {
+  MeshNeighbor best{kInf, m.id, 0};
   for (std::size_t p = 0; p < Rows(m); ++p) {
-    const double dist = Distance(x, &m.descriptors[p * static_cast<std::size_t>(d_)], d_);
-    if (dist < best.distance) best = {dist, mesh, static_cast<std::uint32_t>(p)};
+    const double dist = Distance(x, Row(m, p), d_);
+    if (dist < best.distance) best = {dist, m.id, static_cast<std::uint32_t>(p)};
   }
   return best;
 }
 
-double RListMaintainer::ComputeScore(Label label, const std::vector<MeshNeighbor>& list) const {
-  const int own = ClassOf(label.mesh);
+double RListMaintainer::ComputeScore(const MeshEntry& m, std::size_t p) const {
   // Reused per thread: tens of thousands of scores per write, each would grow its own.
   thread_local std::vector<int> ranks;
   ranks.clear();
-  const std::size_t n = std::min(list.size(), static_cast<std::size_t>(options_.r));
+  const Slot* list = ListOf(m, p);
+  const std::size_t n = std::min<std::size_t>(m.length[p], static_cast<std::size_t>(options_.r));
   for (std::size_t i = 0; i < n; ++i) {
-    if (ClassOf(list[i].mesh) == own) ranks.push_back(static_cast<int>(i) + 1);
+    if (by_ordinal_[list[i].mesh]->class_id == m.class_id) ranks.push_back(static_cast<int>(i) + 1);
   }
-  return engine::ScoreRanks(options_.metric, ranks, class_size_.at(own), options_.r);
+  return engine::ScoreRanks(options_.metric, ranks, class_size_.at(m.class_id), options_.r);
 }
 
-void RListMaintainer::SetList(Label label, MeshEntry* entry, std::vector<MeshNeighbor> list) {
-  entry->lists[label.point] = std::move(list);
-  ListChanged(label, entry);
+void RListMaintainer::SetList(MeshEntry* m, std::size_t p, const std::vector<MeshNeighbor>& list) {
+  Slot* slots = ListOf(*m, p);
+  const std::size_t n = std::min(list.size(), capacity());
+  for (std::size_t i = 0; i < n; ++i) slots[i] = {meshes_.at(list[i].mesh).ordinal, list[i].point};
+  m->length[p] = static_cast<std::uint32_t>(n);
+  ListChanged(m, p);
 }
 
-void RListMaintainer::ListChanged(Label label, MeshEntry* entry) {
-  const double limit = Threshold(entry->lists[label.point]).first;
-  entry->limits[label.point] = limit;
+double RListMaintainer::LimitOf(const MeshEntry& m, std::size_t p) const {
+  const std::uint32_t n = m.length[p];
+  return static_cast<int>(n) < options_.r ? kInf : EntryOf(Row(m, p), ListOf(m, p)[n - 1]).distance;
+}
+
+void RListMaintainer::ListChanged(MeshEntry* m, std::size_t p) {
+  const double limit = LimitOf(*m, p);
+  m->limits[p] = limit;
   // Only the reverse-range search reads the tree's weights; a scan reads the limits.
-  if (!options_.scan_candidates)
-    (void)tree_->SetWeight(label, limit);  // indexed: lists exist only for indexed descriptors
-}
-
-std::vector<std::pair<Label, RListMaintainer::MeshEntry*>> RListMaintainer::AllLists() {
-  std::vector<std::pair<Label, MeshEntry*>> all;
-  all.reserve(descriptor_count_);
-  for (auto& [id, m] : meshes_) {
-    for (std::size_t p = 0; p < m.lists.size(); ++p) all.emplace_back(Label{id, static_cast<std::uint32_t>(p)}, &m);
+  if (!options_.scan_candidates) {
+    (void)tree_->SetWeight({m->id, static_cast<std::uint32_t>(p)}, limit);  // indexed: lists exist only for those
   }
-  return all;
 }
 
 void RListMaintainer::Rescore(int class_id, RListChanges* changes) {
@@ -103,9 +108,8 @@ void RListMaintainer::Rescore(int class_id, RListChanges* changes) {
     last = l.mesh;
   }
   struct Todo {
-    Label label;
-    const std::vector<MeshNeighbor>* list;
-    double* score;
+    MeshEntry* entry;
+    std::uint32_t point;
   };
   std::vector<Todo> todo;
   todo.reserve(changes->scores.size());
@@ -118,20 +122,45 @@ void RListMaintainer::Rescore(int class_id, RListChanges* changes) {
       entry = found == meshes_.end() ? nullptr : &found->second;
       entry_id = it->mesh;
     }
-    if (entry == nullptr || it->point >= entry->lists.size()) {  // a removed mesh's own descriptor
+    if (entry == nullptr || it->point >= Rows(*entry)) {  // a removed mesh's own descriptor
       it = changes->scores.erase(it);
       continue;
     }
-    if (todo.empty() || todo.back().label.mesh != it->mesh) changes->meshes.insert(it->mesh);
-    todo.push_back({*it, &entry->lists[it->point], &entry->scores[it->point]});
+    if (todo.empty() || todo.back().entry != entry) changes->meshes.insert(it->mesh);
+    todo.push_back({entry, it->point});
     ++it;
   }
   // Scores read only the lists and classes, and each task writes its own: in parallel.
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, todo.size(), 256),
                     [&](const tbb::blocked_range<std::size_t>& range) {
-                      for (std::size_t i = range.begin(); i != range.end(); ++i)
-                        *todo[i].score = ComputeScore(todo[i].label, *todo[i].list);
+                      for (std::size_t i = range.begin(); i != range.end(); ++i) {
+                        todo[i].entry->scores[todo[i].point] = ComputeScore(*todo[i].entry, todo[i].point);
+                      }
                     });
+}
+
+RListMaintainer::MeshEntry& RListMaintainer::AddEntry(std::uint64_t mesh, int class_id,
+                                                      std::vector<float> descriptors) {
+  const std::size_t rows = descriptors.size() / static_cast<std::size_t>(d_);
+  MeshEntry& m = meshes_[mesh];
+  m.id = mesh;
+  m.class_id = class_id;
+  m.descriptors = std::move(descriptors);
+  m.slots.assign(rows * capacity(), Slot{});
+  m.length.assign(rows, 0);
+  m.scores.assign(rows, std::nan(""));
+  m.limits.assign(rows, kInf);
+  if (free_ordinals_.empty()) {
+    m.ordinal = static_cast<std::uint32_t>(by_ordinal_.size());
+    by_ordinal_.push_back(&m);
+  } else {
+    m.ordinal = free_ordinals_.back();
+    free_ordinals_.pop_back();
+    by_ordinal_[m.ordinal] = &m;
+  }
+  descriptor_count_ += rows;
+  ++class_size_[class_id];
+  return m;
 }
 
 Status RListMaintainer::Insert(std::uint64_t mesh, int class_id, const std::vector<float>& descriptors,
@@ -144,18 +173,21 @@ Status RListMaintainer::Insert(std::uint64_t mesh, int class_id, const std::vect
   if (!std::all_of(descriptors.begin(), descriptors.end(), [](float v) { return std::isfinite(v); })) {
     return Status::InvalidArgument("descriptors have a non-finite component");
   }
+  if (by_ordinal_.size() >= std::numeric_limits<std::uint32_t>::max() && free_ordinals_.empty()) {
+    return Status::InvalidArgument("a maintainer holds at most 2^32 - 1 meshes");
+  }
   RListChanges local;
   RListChanges& out = changes ? *changes : local;
   const std::size_t rows = descriptors.size() / static_cast<std::size_t>(d_);
-  const auto limit = static_cast<std::size_t>(options_.r + options_.spare);
+  const std::size_t limit = capacity();
 
   // Existing descriptors whose lists the new mesh may enter (options_.scan_candidates says how
   // they are found), each with its distance to the new mesh; it enters if that beats the
   // list's threshold. With the scan, one product also gives the new mesh's own lists: a tree
   // search per descriptor costs nearly as much as a scan here (high intrinsic dimension).
   struct Candidate {
-    Label label;
     MeshEntry* entry;
+    std::uint32_t point;
     MeshNeighbor nearest;  // the new mesh's nearest descriptor to it
   };
   std::vector<Candidate> candidates;
@@ -170,65 +202,81 @@ Status RListMaintainer::Insert(std::uint64_t mesh, int class_id, const std::vect
   }
   if (options_.scan_candidates) {
     CrossLists cross = ExactCrossLists(descriptors, mesh, existing, d_, limit, &cutoffs);
-    if (cross.to_new.size() != descriptor_count_)
+    if (cross.to_new.size() != descriptor_count_) {
       return Status::Internal("R-lists and indexed descriptors differ in number");
+    }
     // to_new runs over the existing descriptors in (mesh, point) order; only those within
     // their limit can take the new mesh.
     std::size_t i = 0;
     for (auto& [id, m] : meshes_) {
-      for (std::size_t p = 0; p < m.lists.size(); ++p, ++i) {
-        if (cross.to_new[i].distance <= m.limits[p])
-          candidates.push_back({{id, static_cast<std::uint32_t>(p)}, &m, cross.to_new[i]});
+      for (std::size_t p = 0; p < Rows(m); ++p, ++i) {
+        if (cross.to_new[i].distance <= m.limits[p]) {
+          candidates.push_back({&m, static_cast<std::uint32_t>(p), cross.to_new[i]});
+        }
       }
     }
     own = std::move(cross.own);
   } else {
     std::set<Label> reached;
     for (std::size_t j = 0; j < rows; ++j) {
-      for (const Neighbor& x : tree_->ReverseRange(&descriptors[j * static_cast<std::size_t>(d_)]))
+      for (const index::Neighbor& x : tree_->ReverseRange(&descriptors[j * static_cast<std::size_t>(d_)])) {
         reached.insert(x.label);
+      }
     }
     for (const Label& x : reached) {
-      const float* v = &meshes_.at(x.mesh).descriptors[x.point * static_cast<std::size_t>(d_)];
+      MeshEntry& m = meshes_.at(x.mesh);
+      const float* v = Row(m, x.point);
       MeshNeighbor best{kInf, mesh, 0};
       for (std::size_t p = 0; p < rows; ++p) {
         const double dist = Distance(v, &descriptors[p * static_cast<std::size_t>(d_)], d_);
         if (dist < best.distance) best = {dist, mesh, static_cast<std::uint32_t>(p)};
       }
-      candidates.push_back({x, &meshes_.at(x.mesh), best});
+      candidates.push_back({&m, x.point, best});
     }
     own = ExactMeshListsOf(descriptors, mesh, existing, d_, limit);
   }
 
+  // The new mesh's ordinal is taken now, so that its entries can be written into the lists;
+  // its own lists come after.
+  MeshEntry& added = AddEntry(mesh, class_id, descriptors);
   for (const Candidate& c : candidates) {
-    const Label& x = c.label;
+    MeshEntry& m = *c.entry;
+    const std::size_t p = c.point;
     const MeshNeighbor& e = c.nearest;
-    std::vector<MeshNeighbor>& list = c.entry->lists[x.point];
-    if (!(std::pair{e.distance, e.mesh} < Threshold(list))) continue;
-    // In place: copying whole lists dominated inserts at R = 128.
-    const auto at = std::upper_bound(list.begin(), list.end(), e);
-    const auto position = static_cast<std::uint32_t>(at - list.begin());
-    if (position < static_cast<std::uint32_t>(options_.r)) out.prefixes.insert(x);
-    list.insert(at, e);
-    if (list.size() > limit) list.pop_back();
-    ListChanged(x, c.entry);
-    out.lists.insert(x);
-    out.splices.push_back({x, position, 0, e, static_cast<std::uint32_t>(list.size())});
+    if (!(std::pair{e.distance, e.mesh} < Threshold(m, p))) continue;
+    // The first entry the new one sorts before, by (distance, mesh, point), with distances
+    // measured again where the bisection looks.
+    Slot* list = ListOf(m, p);
+    const float* x = Row(m, p);
+    std::size_t lo = 0, hi = m.length[p];
+    while (lo < hi) {
+      const std::size_t mid = lo + (hi - lo) / 2;
+      if (e < EntryOf(x, list[mid])) {
+        hi = mid;
+      } else {
+        lo = mid + 1;
+      }
+    }
+    const auto position = static_cast<std::uint32_t>(lo);
+    if (position < static_cast<std::uint32_t>(options_.r)) out.prefixes.insert({m.id, c.point});
+    // In place, within the list's fixed run of slots (the last one falls off when full).
+    const std::size_t n = m.length[p];
+    const std::size_t moved = std::min(n, limit - 1) - position;
+    std::memmove(list + position + 1, list + position, moved * sizeof(Slot));
+    list[position] = {added.ordinal, e.point};
+    m.length[p] = static_cast<std::uint32_t>(std::min(n + 1, limit));
+    ListChanged(&m, p);
+    const Label x_label{m.id, c.point};
+    out.lists.insert(x_label);
+    out.splices.push_back({x_label, position, 0, e, m.length[p]});
   }
-  MeshEntry& added = meshes_[mesh];
-  added = MeshEntry{class_id, descriptors, std::vector<std::vector<MeshNeighbor>>(rows),
-                    std::vector<double>(rows, std::nan("")), std::vector<double>(rows, kInf)};
-  descriptor_count_ += rows;
-  SetClassOf(mesh, class_id);
-  ++class_size_[class_id];
   // The new descriptors become searchable, then get their own lists (which exclude them).
   for (std::size_t j = 0; j < rows; ++j) {
-    SHAPEDB_RETURN_IF_ERROR(
-        tree_->Insert({mesh, static_cast<std::uint32_t>(j)}, &descriptors[j * static_cast<std::size_t>(d_)]));
+    SHAPEDB_RETURN_IF_ERROR(tree_->Insert({mesh, static_cast<std::uint32_t>(j)}, Row(added, j)));
   }
   for (std::size_t j = 0; j < rows; ++j) {
     const Label l{mesh, static_cast<std::uint32_t>(j)};
-    SetList(l, &added, std::move(own[j]));
+    SetList(&added, j, own[j]);
     out.lists.insert(l);
     out.prefixes.insert(l);
     out.replaced.insert(l);
@@ -243,50 +291,63 @@ Status RListMaintainer::Remove(std::uint64_t mesh, RListChanges* changes) {
   RListChanges local;
   RListChanges& out = changes ? *changes : local;
   const int class_id = found->second.class_id;
+  const std::uint32_t ordinal = found->second.ordinal;
   const std::size_t rows = Rows(found->second);
   for (std::size_t j = 0; j < rows; ++j) SHAPEDB_RETURN_IF_ERROR(tree_->Remove({mesh, static_cast<std::uint32_t>(j)}));
   descriptor_count_ -= rows;
   meshes_.erase(found);
-  SetClassOf(mesh, -1);
+  by_ordinal_[ordinal] = nullptr;
   if (--class_size_[class_id] == 0) class_size_.erase(class_id);
   // The lists that hold the mesh, by one pass over all lists: an inverted index mesh ->
   // dependents cost more memory than the lists themselves (22 million set nodes per scale at
   // R = 128 on the PSB training set) to save a pass of a few tens of milliseconds.
-  const auto all = AllLists();
-  std::vector<char> holds(all.size(), 0);
-  tbb::parallel_for(
-      tbb::blocked_range<std::size_t>(0, all.size(), 1024), [&](const tbb::blocked_range<std::size_t>& range) {
-        for (std::size_t i = range.begin(); i != range.end(); ++i) {
-          const std::vector<MeshNeighbor>& list = all[i].second->lists[all[i].first.point];
-          holds[i] =
-              std::any_of(list.begin(), list.end(), [&](const MeshNeighbor& e) { return e.mesh == mesh; }) ? 1 : 0;
-        }
-      });
-  std::vector<std::pair<Label, MeshEntry*>> dependents;
-  for (std::size_t i = 0; i < all.size(); ++i) {
-    if (holds[i]) dependents.push_back(all[i]);
-  }
-  const auto limit = static_cast<std::size_t>(options_.r + options_.spare);
+  struct Dependent {
+    MeshEntry* entry;
+    std::uint32_t point;
+    std::uint32_t position;
+  };
+  std::vector<MeshEntry*> entries;
+  entries.reserve(meshes_.size());
+  for (auto& [id, m] : meshes_) entries.push_back(&m);
+  std::vector<std::vector<Dependent>> per_mesh(entries.size());
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, entries.size(), 8),
+                    [&](const tbb::blocked_range<std::size_t>& range) {
+                      for (std::size_t i = range.begin(); i != range.end(); ++i) {
+                        MeshEntry& m = *entries[i];
+                        for (std::size_t p = 0; p < Rows(m); ++p) {
+                          const Slot* list = ListOf(m, p);
+                          for (std::uint32_t k = 0; k < m.length[p]; ++k) {
+                            if (list[k].mesh != ordinal) continue;
+                            per_mesh[i].push_back({&m, static_cast<std::uint32_t>(p), k});
+                            break;
+                          }
+                        }
+                      }
+                    });
+  const std::size_t limit = capacity();
   const std::size_t others = meshes_.size() - 1;  // for a dependent: every mesh but its own
-  for (const auto& dependent : dependents) {
-    const Label& x = dependent.first;
-    MeshEntry& owner = *dependent.second;
-    std::vector<MeshNeighbor>& list = owner.lists[x.point];
-    const auto at = std::find_if(list.begin(), list.end(), [&](const MeshNeighbor& e) { return e.mesh == mesh; });
-    const auto position = static_cast<std::uint32_t>(at - list.begin());
-    if (position < static_cast<std::uint32_t>(options_.r)) out.prefixes.insert(x);
-    list.erase(at);
-    out.splices.push_back({x, position, 1, std::nullopt, static_cast<std::uint32_t>(list.size())});
-    if (static_cast<int>(list.size()) < options_.r && list.size() < others) {
-      // The spare entries are used up: search again.
-      SetList(x, &owner,
-              tree_->NearestMeshes(&owner.descriptors[x.point * static_cast<std::size_t>(d_)], limit, x.mesh, nullptr));
-      out.replaced.insert(x);
-    } else {
-      ListChanged(x, &owner);
+  for (const std::vector<Dependent>& dependents : per_mesh) {
+    for (const Dependent& dep : dependents) {
+      MeshEntry& owner = *dep.entry;
+      const std::size_t p = dep.point;
+      const Label x{owner.id, dep.point};
+      if (dep.position < static_cast<std::uint32_t>(options_.r)) out.prefixes.insert(x);
+      Slot* list = ListOf(owner, p);
+      std::memmove(list + dep.position, list + dep.position + 1, (owner.length[p] - dep.position - 1) * sizeof(Slot));
+      --owner.length[p];
+      out.splices.push_back({x, dep.position, 1, std::nullopt, owner.length[p]});
+      if (static_cast<int>(owner.length[p]) < options_.r && owner.length[p] < others) {
+        // The spare entries are used up: search again.
+        SetList(&owner, p, tree_->NearestMeshes(Row(owner, p), limit, x.mesh, nullptr));
+        out.replaced.insert(x);
+      } else {
+        ListChanged(&owner, p);
+      }
+      out.lists.insert(x);
     }
-    out.lists.insert(x);
   }
+  // The ordinal is free once no list names it.
+  free_ordinals_.push_back(ordinal);
   // The class that shrank is rescored whole; every changed list in any case.
   Rescore(class_size_.contains(class_id) ? class_id : -1, &out);
   return Status::OK();
@@ -303,20 +364,12 @@ Status RListMaintainer::IndexAll(std::vector<BulkMesh> meshes) {
     if (!std::all_of(m.descriptors.begin(), m.descriptors.end(), [](float v) { return std::isfinite(v); })) {
       return Status::InvalidArgument("descriptors of mesh " + std::to_string(m.mesh) + " have a non-finite component");
     }
-    SetClassOf(m.mesh, m.class_id);
-    const std::size_t rows = m.descriptors.size() / static_cast<std::size_t>(d_);
-    MeshEntry entry{m.class_id, std::move(m.descriptors), std::vector<std::vector<MeshNeighbor>>(rows),
-                    std::vector<double>(rows, std::nan("")), std::vector<double>(rows, kInf)};
-    if (!meshes_.emplace(m.mesh, std::move(entry)).second) {
-      return Status::InvalidArgument("mesh " + std::to_string(m.mesh) + " is given twice");
-    }
-    descriptor_count_ += rows;
-    ++class_size_[m.class_id];
+    if (meshes_.contains(m.mesh)) return Status::InvalidArgument("mesh " + std::to_string(m.mesh) + " is given twice");
+    AddEntry(m.mesh, m.class_id, std::move(m.descriptors));
   }
   for (const auto& [id, m] : meshes_) {
     for (std::size_t p = 0; p < Rows(m); ++p) {
-      SHAPEDB_RETURN_IF_ERROR(
-          tree_->Insert({id, static_cast<std::uint32_t>(p)}, &m.descriptors[p * static_cast<std::size_t>(d_)]));
+      SHAPEDB_RETURN_IF_ERROR(tree_->Insert({id, static_cast<std::uint32_t>(p)}, Row(m, p)));
     }
   }
   tree_->Optimize();
@@ -326,82 +379,190 @@ Status RListMaintainer::IndexAll(std::vector<BulkMesh> meshes) {
 Status RListMaintainer::BuildAll(std::vector<BulkMesh> meshes) {
   SHAPEDB_RETURN_IF_ERROR(IndexAll(std::move(meshes)));
   std::vector<MeshRows> rows;
-  for (const auto& [id, m] : meshes_) rows.push_back({id, &m.descriptors});
-  std::vector<std::vector<MeshNeighbor>> lists =
-      ExactMeshLists(rows, d_, static_cast<std::size_t>(options_.r + options_.spare));
-  std::size_t i = 0;
+  std::vector<std::pair<MeshEntry*, std::uint32_t>> list_of_row;  // the lists come mesh by mesh, point by point
+  list_of_row.reserve(descriptor_count_);
   for (auto& [id, m] : meshes_) {
-    for (std::size_t p = 0; p < Rows(m); ++p, ++i) {
-      const Label l{id, static_cast<std::uint32_t>(p)};
-      m.scores[p] = ComputeScore(l, lists[i]);
-      SetList(l, &m, std::move(lists[i]));
+    rows.push_back({id, &m.descriptors});
+    for (std::size_t p = 0; p < Rows(m); ++p) list_of_row.emplace_back(&m, static_cast<std::uint32_t>(p));
+  }
+  // Each list goes into its slots as soon as it is computed (from the worker threads; each
+  // row writes only its own list), so that the lists of a scale are never held twice.
+  ExactMeshListsInto(rows, d_, capacity(), [&](std::size_t row, const std::vector<MeshNeighbor>& list) {
+    auto [m, p] = list_of_row[row];
+    Slot* slots = ListOf(*m, p);
+    for (std::size_t i = 0; i < list.size(); ++i) slots[i] = {meshes_.at(list[i].mesh).ordinal, list[i].point};
+    m->length[p] = static_cast<std::uint32_t>(list.size());
+  });
+  FinishLists();
+  return Status::OK();
+}
+
+void RListMaintainer::FinishLists() {
+  std::vector<MeshEntry*> entries;
+  entries.reserve(meshes_.size());
+  for (auto& [id, m] : meshes_) entries.push_back(&m);
+  // Limits and scores read only lists and classes, each task writing its own mesh's.
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, entries.size(), 4),
+                    [&](const tbb::blocked_range<std::size_t>& range) {
+                      for (std::size_t i = range.begin(); i != range.end(); ++i) {
+                        MeshEntry& m = *entries[i];
+                        for (std::size_t p = 0; p < Rows(m); ++p) {
+                          m.limits[p] = LimitOf(m, p);
+                          m.scores[p] = ComputeScore(m, p);
+                        }
+                      }
+                    });
+  // The tree is not safe for concurrent writes.
+  if (!options_.scan_candidates) {
+    for (MeshEntry* m : entries) {
+      for (std::size_t p = 0; p < Rows(*m); ++p)
+        (void)tree_->SetWeight({m->id, static_cast<std::uint32_t>(p)}, m->limits[p]);
     }
   }
+}
+
+Status RListMaintainer::BeginLoad(std::vector<BulkMesh> meshes) {
+  SHAPEDB_RETURN_IF_ERROR(IndexAll(std::move(meshes)));
+  for (auto& [id, m] : meshes_) m.loaded.assign(Rows(m), 0);
+  loading_ = true;
+  return Status::OK();
+}
+
+Status RListMaintainer::LoadList(Label label, const std::vector<StoredEntry>& stored) {
+  const auto where = [&] {
+    return "R-list of mesh " + std::to_string(label.mesh) + " point " + std::to_string(label.point);
+  };
+  if (!loading_) return Status::FailedPrecondition("LoadList outside a load");
+  const auto found = meshes_.find(label.mesh);
+  if (found == meshes_.end() || label.point >= Rows(found->second)) {
+    return Status::Corruption(where() + " belongs to no indexed descriptor");
+  }
+  MeshEntry& m = found->second;
+  if (m.loaded[label.point]) return Status::Corruption(where() + " is given twice");
+  // A stored list is the exact first L meshes, min(R, others) <= L <= R + spare.
+  const std::size_t want = std::min(static_cast<std::size_t>(options_.r), meshes_.size() - 1);
+  if (stored.size() < want || stored.size() > capacity()) {
+    return Status::Corruption(where() + " has " + std::to_string(stored.size()) + " entries, not " +
+                              std::to_string(want) + " to " + std::to_string(capacity()));
+  }
+  // Reused per thread: the scales load in parallel, one list after another.
+  thread_local std::vector<std::uint64_t> named;  // the list's meshes, sorted to find repeats
+  named.clear();
+  for (const auto& entry : stored) named.push_back(entry.first);
+  std::sort(named.begin(), named.end());
+  if (const auto twice = std::adjacent_find(named.begin(), named.end()); twice != named.end()) {
+    return Status::Corruption(where() + " names mesh " + std::to_string(*twice) + " twice");
+  }
+  const float* x = Row(m, label.point);
+  Slot* slots = ListOf(m, label.point);
+  MeshNeighbor previous{};
+  for (std::size_t i = 0; i < stored.size(); ++i) {
+    const auto [mesh, point] = stored[i];
+    const MeshEntry* other = Find(mesh);
+    if (other == nullptr || mesh == label.mesh || point >= Rows(*other)) {
+      return Status::Corruption(where() + " names mesh " + std::to_string(mesh) + " point " + std::to_string(point) +
+                                ", which it cannot hold");
+    }
+    const MeshNeighbor e{Distance(x, Row(*other, point), d_), mesh, point};
+    if (i > 0 && !(previous < e)) return Status::Corruption(where() + " is out of order");
+    previous = e;
+    slots[i] = {other->ordinal, point};
+  }
+  m.length[label.point] = static_cast<std::uint32_t>(stored.size());
+  m.loaded[label.point] = 1;
+  return Status::OK();
+}
+
+Status RListMaintainer::FinishLoad() {
+  if (!loading_) return Status::FailedPrecondition("FinishLoad outside a load");
+  for (auto& [id, m] : meshes_) {
+    for (std::size_t p = 0; p < Rows(m); ++p) {
+      if (!m.loaded[p]) {
+        return Status::Corruption("R-list of mesh " + std::to_string(id) + " point " + std::to_string(p) +
+                                  " is missing");
+      }
+    }
+    m.loaded.clear();
+    m.loaded.shrink_to_fit();
+  }
+  loading_ = false;
+  FinishLists();
   return Status::OK();
 }
 
 Status RListMaintainer::LoadAll(std::vector<BulkMesh> meshes, const std::vector<std::vector<StoredEntry>>& lists) {
-  SHAPEDB_RETURN_IF_ERROR(IndexAll(std::move(meshes)));
-  // A stored list is the exact first L meshes, min(R, others) <= L <= R + spare.
-  const std::size_t want = std::min(static_cast<std::size_t>(options_.r), meshes_.size() - 1);
-  const auto limit = static_cast<std::size_t>(options_.r + options_.spare);
+  SHAPEDB_RETURN_IF_ERROR(BeginLoad(std::move(meshes)));
   std::size_t i = 0;
-  std::vector<std::uint64_t> named;  // the list's meshes, sorted to find repeats
-  for (auto& [id, m] : meshes_) {
+  for (const auto& [id, m] : meshes_) {
     for (std::size_t p = 0; p < Rows(m); ++p, ++i) {
-      const Label l{id, static_cast<std::uint32_t>(p)};
-      const std::uint64_t mesh_id = id;  // clang 14 cannot capture a structured binding
-      const auto where = [&] { return "R-list of mesh " + std::to_string(mesh_id) + " point " + std::to_string(p); };
-      if (i >= lists.size()) return Status::Corruption(where() + " is missing");
-      if (lists[i].size() < want || lists[i].size() > limit) {
-        return Status::Corruption(where() + " has " + std::to_string(lists[i].size()) + " entries, not " +
-                                  std::to_string(want) + " to " + std::to_string(limit));
+      if (i >= lists.size()) {
+        return Status::Corruption("R-list of mesh " + std::to_string(id) + " point " + std::to_string(p) +
+                                  " is missing");
       }
-      named.clear();
-      for (const auto& entry : lists[i]) named.push_back(entry.first);
-      std::sort(named.begin(), named.end());
-      if (const auto twice = std::adjacent_find(named.begin(), named.end()); twice != named.end()) {
-        return Status::Corruption(where() + " names mesh " + std::to_string(*twice) + " twice");
-      }
-      std::vector<MeshNeighbor> list;
-      list.reserve(lists[i].size());
-      const float* x = &m.descriptors[p * static_cast<std::size_t>(d_)];
-      for (const auto& [mesh, point] : lists[i]) {
-        const auto it = meshes_.find(mesh);
-        if (it == meshes_.end() || mesh == id || point >= Rows(it->second)) {
-          return Status::Corruption(where() + " names mesh " + std::to_string(mesh) + " point " +
-                                    std::to_string(point) + ", which it cannot hold");
-        }
-        list.push_back({Distance(x, &it->second.descriptors[point * static_cast<std::size_t>(d_)], d_), mesh, point});
-        if (list.size() > 1 && !(list[list.size() - 2] < list.back()))
-          return Status::Corruption(where() + " is out of order");
-      }
-      m.scores[p] = ComputeScore(l, list);
-      SetList(l, &m, std::move(list));
+      SHAPEDB_RETURN_IF_ERROR(LoadList({id, static_cast<std::uint32_t>(p)}, lists[i]));
     }
   }
   if (i != lists.size()) return Status::Corruption("more R-lists than descriptors");
-  return Status::OK();
+  return FinishLoad();
 }
 
-const std::vector<MeshNeighbor>* RListMaintainer::List(Label label) const {
-  const auto it = meshes_.find(label.mesh);
-  return it == meshes_.end() || label.point >= it->second.lists.size() ? nullptr : &it->second.lists[label.point];
+std::vector<MeshNeighbor> RListMaintainer::List(Label label) const {
+  std::vector<MeshNeighbor> out;
+  const MeshEntry* m = Find(label.mesh);
+  if (m == nullptr || label.point >= Rows(*m)) return out;
+  const Slot* list = ListOf(*m, label.point);
+  const float* x = Row(*m, label.point);
+  out.reserve(m->length[label.point]);
+  for (std::uint32_t i = 0; i < m->length[label.point]; ++i) out.push_back(EntryOf(x, list[i]));
+  return out;
+}
+
+std::vector<RListMaintainer::StoredEntry> RListMaintainer::StoredList(Label label) const {
+  std::vector<StoredEntry> out;
+  const MeshEntry* m = Find(label.mesh);
+  if (m == nullptr || label.point >= Rows(*m)) return out;
+  const Slot* list = ListOf(*m, label.point);
+  out.reserve(m->length[label.point]);
+  for (std::uint32_t i = 0; i < m->length[label.point]; ++i)
+    out.emplace_back(by_ordinal_[list[i].mesh]->id, list[i].point);
+  return out;
+}
+
+std::size_t RListMaintainer::ListLength(Label label) const {
+  const MeshEntry* m = Find(label.mesh);
+  return m == nullptr || label.point >= Rows(*m) ? 0 : m->length[label.point];
+}
+
+double RListMaintainer::ListDistance(Label label, std::size_t i) const {
+  const MeshEntry& m = *Find(label.mesh);
+  return EntryOf(Row(m, label.point), ListOf(m, label.point)[i]).distance;
 }
 
 double RListMaintainer::Score(Label label) const {
-  const auto it = meshes_.find(label.mesh);
-  return it == meshes_.end() || label.point >= it->second.scores.size() ? std::nan("") : it->second.scores[label.point];
+  const MeshEntry* m = Find(label.mesh);
+  return m == nullptr || label.point >= Rows(*m) ? std::nan("") : m->scores[label.point];
+}
+
+RListMaintainer::Memory RListMaintainer::MemoryUse() const {
+  Memory out;
+  for (const auto& [id, m] : meshes_) {
+    out.lists += m.slots.capacity() * sizeof(Slot);
+    out.descriptors += m.descriptors.capacity() * sizeof(float);
+    out.per_list +=
+        m.length.capacity() * sizeof(std::uint32_t) + (m.scores.capacity() + m.limits.capacity()) * sizeof(double);
+  }
+  out.tree = tree_->MemoryUse();
+  return out;
 }
 
 RListMaintainer::Snapshot RListMaintainer::Export() const {
   Snapshot s;
   for (const auto& [id, m] : meshes_) {
-    for (std::size_t p = 0; p < m.lists.size(); ++p) {
+    for (std::size_t p = 0; p < Rows(m); ++p) {
       const Label l{id, static_cast<std::uint32_t>(p)};
-      const std::vector<MeshNeighbor>& list = m.lists[p];
-      s.lists[l].assign(list.begin(), list.begin() + static_cast<std::ptrdiff_t>(
-                                                         std::min(list.size(), static_cast<std::size_t>(options_.r))));
+      std::vector<MeshNeighbor> list = List(l);
+      if (list.size() > static_cast<std::size_t>(options_.r)) list.resize(static_cast<std::size_t>(options_.r));
+      s.lists[l] = std::move(list);
       s.scores[l] = m.scores[p];
     }
   }
@@ -413,14 +574,18 @@ RListMaintainer::Snapshot RListMaintainer::FromScratch() const {
   for (const auto& [id, m] : meshes_) {
     for (std::size_t p = 0; p < Rows(m); ++p) {
       const Label l{id, static_cast<std::uint32_t>(p)};
-      const float* x = &m.descriptors[p * static_cast<std::size_t>(d_)];
       std::vector<MeshNeighbor> all;
-      for (const auto& [other, unused] : meshes_) {
-        if (other != id) all.push_back(MeshDistance(x, other));
+      for (const auto& [other, o] : meshes_) {
+        if (other != id) all.push_back(MeshDistance(Row(m, p), o));
       }
       std::sort(all.begin(), all.end());
       if (all.size() > static_cast<std::size_t>(options_.r)) all.resize(static_cast<std::size_t>(options_.r));
-      s.scores[l] = ComputeScore(l, all);
+      // The score of the list as the maintainer computes it: by the classes of its first R.
+      std::vector<int> ranks;
+      for (std::size_t i = 0; i < all.size(); ++i) {
+        if (meshes_.at(all[i].mesh).class_id == m.class_id) ranks.push_back(static_cast<int>(i) + 1);
+      }
+      s.scores[l] = engine::ScoreRanks(options_.metric, ranks, class_size_.at(m.class_id), options_.r);
       s.lists[l] = std::move(all);
     }
   }

@@ -4,6 +4,8 @@
 // truncated distinction score (the metric over the first R, normalized by the full ideal).
 // Internally a list holds the exact first L meshes for some R <= L <= R + spare (or all of
 // them when fewer exist); a removal that leaves fewer than R searches the cover tree again.
+// Memory: 8 bytes per list entry (R + spare slots per descriptor), plus the descriptors and
+// the cover tree; linear in the number of meshes.
 // Inserting or removing a classified mesh updates exactly the lists it enters or leaves, and
 // rescores those whose first R entries changed and every descriptor whose class changed size;
 // the result always equals a computation from scratch on the same descriptors
@@ -81,20 +83,40 @@ class RListMaintainer {
   // Replaces the whole state by the given meshes, every list computed from scratch (exact,
   // by ExactMeshLists). Requires an empty maintainer.
   [[nodiscard]] Status BuildAll(std::vector<BulkMesh> meshes);
-  // Replaces the whole state by the given meshes and their stored lists (one per descriptor,
-  // mesh by mesh and point by point, each its exact first L entries, min(R, meshes - 1) <= L
-  // <= R + spare, as List returns them); distances are measured again, so the state equals
-  // the one that was stored. Requires an empty maintainer; fails with Corruption naming the
-  // descriptor when a list is malformed.
+  // A load from stored lists, in three steps so that the lists need not all be in memory at
+  // once: BeginLoad indexes the meshes (requires an empty maintainer); LoadList takes each
+  // descriptor's stored list (its exact first L entries, min(R, meshes - 1) <= L <= R + spare,
+  // as StoredList gives them), in any order; FinishLoad checks that every descriptor got one.
+  // Distances are measured again, so the state equals the one that was stored; a malformed
+  // list is Corruption naming the descriptor.
+  [[nodiscard]] Status BeginLoad(std::vector<BulkMesh> meshes);
+  [[nodiscard]] Status LoadList(Label label, const std::vector<StoredEntry>& list);
+  [[nodiscard]] Status FinishLoad();
+  // The three steps with the lists of every descriptor, mesh by mesh and point by point.
   [[nodiscard]] Status LoadAll(std::vector<BulkMesh> meshes, const std::vector<std::vector<StoredEntry>>& lists);
 
-  // The list of a descriptor (its exact first L meshes, R <= L <= R + spare, or all other
-  // meshes when fewer) and its score; null / NaN when it is not indexed.
-  [[nodiscard]] const std::vector<MeshNeighbor>* List(Label label) const;
+  // The list of a descriptor: its exact first L meshes (R <= L <= R + spare, or all other
+  // meshes when fewer), each with the distance of its nearest descriptor; empty when the label
+  // is not indexed. Distances are not kept but measured again (index::Distance, as the list
+  // was ordered by), so materializing a whole list costs L distances.
+  [[nodiscard]] std::vector<MeshNeighbor> List(Label label) const;
+  // The same entries without distances, as a store keeps them.
+  [[nodiscard]] std::vector<StoredEntry> StoredList(Label label) const;
+  // Its length (0 when not indexed), and the distance of entry i (< length).
+  [[nodiscard]] std::size_t ListLength(Label label) const;
+  [[nodiscard]] double ListDistance(Label label, std::size_t i) const;
   [[nodiscard]] double Score(Label label) const;
   [[nodiscard]] std::size_t descriptor_count() const { return descriptor_count_; }
   [[nodiscard]] std::size_t mesh_count() const { return meshes_.size(); }
   [[nodiscard]] const RListOptions& options() const { return options_; }
+  // Bytes the state holds, by part (for the memory table of maintained distinction).
+  struct Memory {
+    std::size_t lists = 0;        // list entries (8 bytes each, R + spare slots per descriptor)
+    std::size_t descriptors = 0;  // the maintainer's copy of the descriptors
+    std::size_t per_list = 0;     // lengths, scores and limits
+    std::size_t tree = 0;         // the cover tree (its nodes and its copy of the descriptors)
+  };
+  [[nodiscard]] Memory MemoryUse() const;
 
   // Every list and score computed from nothing, by brute force, for the given meshes: the
   // oracle the maintained state must equal.
@@ -106,52 +128,73 @@ class RListMaintainer {
   [[nodiscard]] Snapshot FromScratch() const;
 
  private:
-  // A mesh with its descriptors' lists and scores, by point: an insert or remove visits
-  // every list and rescores tens of thousands, so they live beside their mesh instead of in
-  // one map over all descriptors (whose node walks and lookups cost a third of a write).
+  // A list entry: the mesh (by its ordinal in this maintainer) and its nearest point. No
+  // distance: it is measured again when needed (a handful per changed list), which keeps an
+  // entry at 8 bytes; the lists were 24-byte entries in vectors of growing capacity, most of
+  // the memory of maintained distinction.
+  struct Slot {
+    std::uint32_t mesh = 0;
+    std::uint32_t point = 0;
+  };
+  // A mesh with its descriptors' lists and scores, by point: lists live beside their mesh,
+  // each in a fixed run of R + spare slots of one array.
   struct MeshEntry {
+    std::uint64_t id = 0;
+    std::uint32_t ordinal = 0;
     int class_id = -1;
-    std::vector<float> descriptors;                // #P by d
-    std::vector<std::vector<MeshNeighbor>> lists;  // #P
-    std::vector<double> scores;                    // #P
-    std::vector<double> limits;                    // #P: Threshold(list).distance, what an insert
-                                                   // reads for every descriptor before its list
+    std::vector<float> descriptors;     // #P by d
+    std::vector<Slot> slots;            // #P by capacity
+    std::vector<std::uint32_t> length;  // #P
+    std::vector<double> scores;         // #P
+    std::vector<double> limits;         // #P: Threshold(list).distance, what an insert reads
+                                        // for every descriptor before its list
+    std::vector<char> loaded;           // #P during a load: whether LoadList gave the list
   };
   [[nodiscard]] std::size_t Rows(const MeshEntry& m) const {
     return m.descriptors.size() / static_cast<std::size_t>(d_);
   }
+  [[nodiscard]] std::size_t capacity() const { return static_cast<std::size_t>(options_.r + options_.spare); }
+  [[nodiscard]] const float* Row(const MeshEntry& m, std::size_t p) const {
+    return &m.descriptors[p * static_cast<std::size_t>(d_)];
+  }
+  [[nodiscard]] Slot* ListOf(MeshEntry& m, std::size_t p) const { return &m.slots[p * capacity()]; }
+  [[nodiscard]] const Slot* ListOf(const MeshEntry& m, std::size_t p) const { return &m.slots[p * capacity()]; }
+  // The entry a slot names, as a MeshNeighbor of descriptor x (its distance measured).
+  [[nodiscard]] MeshNeighbor EntryOf(const float* x, Slot s) const;
   // The list's threshold: (distance, mesh) of its last entry, or +inf while it is short.
-  [[nodiscard]] std::pair<double, std::uint64_t> Threshold(const std::vector<MeshNeighbor>& list) const;
-  void SetList(Label label, MeshEntry* entry, std::vector<MeshNeighbor> list);
-  // After the list of label (of entry) changed: its limit, and its weight in the tree when
-  // inserts search the tree (scan_candidates false).
-  void ListChanged(Label label, MeshEntry* entry);
-  [[nodiscard]] double ComputeScore(Label label, const std::vector<MeshNeighbor>& list) const;
+  [[nodiscard]] std::pair<double, std::uint64_t> Threshold(const MeshEntry& m, std::size_t p) const;
+  // Replaces a list by `list` (sorted, at most capacity entries).
+  void SetList(MeshEntry* m, std::size_t p, const std::vector<MeshNeighbor>& list);
+  // After the list of point p of m changed: its limit, and its weight in the tree when inserts
+  // search the tree (scan_candidates false).
+  void ListChanged(MeshEntry* m, std::size_t p);
+  // The distance of the last entry of a list of at least R entries, else +inf.
+  [[nodiscard]] double LimitOf(const MeshEntry& m, std::size_t p) const;
+  // After every list was written by a bulk step: every limit, score and tree weight.
+  void FinishLists();
+  [[nodiscard]] double ComputeScore(const MeshEntry& m, std::size_t p) const;
   // Distance from a descriptor to a mesh's nearest descriptor, and which one (lower point on ties).
-  [[nodiscard]] MeshNeighbor MeshDistance(const float* x, std::uint64_t mesh) const;
+  [[nodiscard]] MeshNeighbor MeshDistance(const float* x, const MeshEntry& mesh) const;
   // Rescores every descriptor of class_id (none for -1) and every one in changes->prefixes
   // (lists whose first R entries changed); a change beyond R leaves a score as it was.
   void Rescore(int class_id, RListChanges* changes);
-  // Every indexed descriptor's label and list, in (mesh, point) order.
-  [[nodiscard]] std::vector<std::pair<Label, MeshEntry*>> AllLists();
-  // Indexes bulk meshes (the first step of BuildAll and LoadAll).
+  // Indexes bulk meshes (the first step of BuildAll and of a load).
   Status IndexAll(std::vector<BulkMesh> meshes);
+  // Adds a mesh's entry (an ordinal, its class) without lists; it must not be indexed.
+  MeshEntry& AddEntry(std::uint64_t mesh, int class_id, std::vector<float> descriptors);
+  [[nodiscard]] const MeshEntry* Find(std::uint64_t mesh) const;
 
   int d_;
   RListOptions options_;
   std::unique_ptr<NearestIndex> tree_;
-  std::map<std::uint64_t, MeshEntry> meshes_;
-  // Each mesh's class: scoring a list looks up every entry's class (R lookups per score, tens
-  // of thousands of scores per insert), so ids below kDenseIds (every id a database assigns
-  // in practice) are mirrored in a flat array; larger ones are looked up in meshes_.
-  static constexpr std::uint64_t kDenseIds = std::uint64_t{1} << 22;
-  [[nodiscard]] int ClassOf(std::uint64_t mesh) const {
-    return mesh < kDenseIds ? dense_class_[mesh] : meshes_.at(mesh).class_id;
-  }
-  void SetClassOf(std::uint64_t mesh, int class_id);  // class_id -1: forget it
-  std::vector<int> dense_class_;                      // by id, -1 where none
+  std::map<std::uint64_t, MeshEntry> meshes_;  // by id: (mesh, point) order everywhere
+  // By ordinal: the entry (map nodes are stable) or null when the ordinal is free. Ordinals
+  // are reused: a removed mesh leaves no list that names it.
+  std::vector<const MeshEntry*> by_ordinal_;
+  std::vector<std::uint32_t> free_ordinals_;
   std::map<int, int> class_size_;
   std::size_t descriptor_count_ = 0;
+  bool loading_ = false;
 };
 
 }  // namespace shapedb::index

@@ -63,6 +63,7 @@ shapedb_test(api_tests
   api/eval_methods_test.cc
   api/feature_index_test.cc
   api/maintained_distinction_test.cc
+  api/database_live_test.cc
   tsan_environment.cc)
 
 shapedb_test(index_tests index/nearest_index_test.cc index/rlist_maintainer_test.cc)

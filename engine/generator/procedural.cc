@@ -1,9 +1,12 @@
 // Eight parametric classes (z is up, sizes in arbitrary units near 1).
+#include <algorithm>
 #include <filesystem>
+#include <iterator>
 #include <numbers>
 
 #include "engine/common/random.h"
 #include "engine/generator/primitives.h"
+#include "engine/generator/procedural_variants.h"
 #include "shapedb/generator.h"
 
 namespace shapedb {
@@ -169,11 +172,7 @@ void Tree(Rng& r, MeshAssembler& m) {
   }
 }
 
-struct ClassDef {
-  const char* name;
-  const char* parent;
-  void (*build)(Rng&, MeshAssembler&);
-};
+using ClassDef = engine::ProceduralClassDef;
 
 constexpr ClassDef kClasses[] = {
     {"chair", "furniture", Chair},   {"table", "furniture", Table},
@@ -189,16 +188,26 @@ Eigen::Matrix3d RandomRotation(Rng& r) {
   return q.toRotationMatrix();
 }
 
+// The first `count` classes: the base eight, then the variants.
+std::vector<ClassDef> ClassesUpTo(int count) {
+  std::vector<ClassDef> out(std::begin(kClasses), std::end(kClasses));
+  for (const ClassDef& c : engine::ProceduralVariantClasses()) out.push_back(c);
+  out.resize(std::min(out.size(), static_cast<std::size_t>(std::max(count, 0))));
+  return out;
+}
+
 }  // namespace
 
-std::vector<std::string> ProceduralClasses() {
+int ProceduralClassCount() { return static_cast<int>(std::size(kClasses) + engine::ProceduralVariantClasses().size()); }
+
+std::vector<std::string> ProceduralClasses(int count) {
   std::vector<std::string> out;
-  for (const ClassDef& c : kClasses) out.emplace_back(c.name);
+  for (const ClassDef& c : ClassesUpTo(count)) out.emplace_back(c.name);
   return out;
 }
 
 Result<Mesh> GenerateShape(std::string_view class_name, std::uint64_t seed, bool random_pose) {
-  for (const ClassDef& c : kClasses) {
+  for (const ClassDef& c : ClassesUpTo(ProceduralClassCount())) {
     if (class_name != c.name) continue;
     Rng r(seed);
     MeshAssembler m;
@@ -215,15 +224,16 @@ Result<Mesh> GenerateShape(std::string_view class_name, std::uint64_t seed, bool
 
 ProceduralSet GenerateProceduralSet(const ProceduralOptions& options) {
   ProceduralSet set;
+  const std::vector<ClassDef> classes = ClassesUpTo(options.classes);
   std::vector<std::string> parents;
-  for (const ClassDef& c : kClasses) {
+  for (const ClassDef& c : classes) {
     if (*c.parent && std::find(parents.begin(), parents.end(), c.parent) == parents.end()) {
       parents.emplace_back(c.parent);
       set.classification.classes.push_back(ClassNode{c.parent, "", {}});
     }
   }
   std::int64_t id = options.first_id;
-  for (const ClassDef& c : kClasses) {
+  for (const ClassDef& c : classes) {
     ClassNode node{c.name, c.parent, {}};
     for (int k = 0; k < options.models_per_class; ++k, ++id) {
       const std::uint64_t seed = engine::DeriveSeed(options.seed, static_cast<std::uint64_t>(id));
@@ -243,7 +253,8 @@ Result<Classification> WriteProceduralSet(const std::string& dir, const Procedur
   ProceduralSet set = GenerateProceduralSet(options);
   namespace fs = std::filesystem;
   for (const ProceduralModel& m : set.models) {
-    const fs::path folder = fs::path(dir) / "db" / std::to_string(std::stoll(m.id) / 100) / ("m" + m.id);
+    const fs::path folder =
+        fs::path(dir) / "db" / std::to_string(std::stoll(m.id) / 100) / ("m" + m.id);  // ids are ours
     std::error_code ec;
     fs::create_directories(folder, ec);
     if (ec) return Status::IOError(folder.string() + ": cannot create: " + ec.message());

@@ -31,7 +31,7 @@ inline BuiltStore MakeBuiltStore(const std::string& path, bool maintained) {
       EXPECT_TRUE(s.ok()) << s.ToString();
     }
     BuildOptions b;
-    b.maintained = maintained;
+    b.mode = maintained ? BuildMode::kMaintained : BuildMode::kExact;
     b.truncation = maintained ? 4 : 0;
     const Status s = db->Build(b).status();
     EXPECT_TRUE(s.ok()) << s.ToString();

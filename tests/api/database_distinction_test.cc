@@ -26,8 +26,15 @@ class DatabaseDistinctionTest : public ::testing::Test {
   std::unique_ptr<Database> db_;
 };
 
+// These tests are about exact batch distinction: their builds ask for it.
+BuildOptions Exact() {
+  BuildOptions o;
+  o.mode = BuildMode::kExact;
+  return o;
+}
+
 TEST_F(DatabaseDistinctionTest, BuildComputesExactDistinctionForEveryClassifiedDescriptor) {
-  Result<BuildReport> r = db_->Build();
+  Result<BuildReport> r = db_->Build(Exact());
   ASSERT_TRUE(r.ok()) << r.status().ToString();
   EXPECT_EQ(r->classified_meshes, 15u);
   EXPECT_EQ(r->distinction_generation, 1u);
@@ -91,11 +98,11 @@ TEST_F(DatabaseDistinctionTest, BuildComputesExactDistinctionForEveryClassifiedD
 }
 
 TEST_F(DatabaseDistinctionTest, ChangesMakeItStaleAndARebuildRefreshesIt) {
-  ASSERT_TRUE(db_->Build().ok());
+  ASSERT_TRUE(db_->Build(Exact()).ok());
   ASSERT_OK(db_->SetClass(1, "table"));
   EXPECT_FALSE(db_->GetDistinctionInfo().value().complete);
   EXPECT_OK(db_->Check());
-  ASSERT_TRUE(db_->Build().ok());
+  ASSERT_TRUE(db_->Build(Exact()).ok());
   EXPECT_TRUE(db_->GetDistinctionInfo().value().complete);
   EXPECT_EQ(db_->GetDistinctionInfo().value().generation, 2u);
   ASSERT_OK(db_->Remove(2));
@@ -104,13 +111,13 @@ TEST_F(DatabaseDistinctionTest, ChangesMakeItStaleAndARebuildRefreshesIt) {
   const MeshId fresh = db_->Insert(GenerateShape("mug", 99).value(), {.name = "late", .class_name = "mug"}).value();
   EXPECT_TRUE(db_->GetDistinction(fresh).status().IsNotFound());
   EXPECT_OK(db_->Check());
-  ASSERT_TRUE(db_->Build().ok());
+  ASSERT_TRUE(db_->Build(Exact()).ok());
   EXPECT_TRUE(db_->GetDistinction(fresh).ok());
   EXPECT_OK(db_->Check());
 }
 
 TEST_F(DatabaseDistinctionTest, TruncatedScoresNeverExceedExactOnes) {
-  ASSERT_TRUE(db_->Build().ok());
+  ASSERT_TRUE(db_->Build(Exact()).ok());
   const MeshDistinction exact = db_->GetDistinction(3).value();
   BuildOptions o;
   o.truncation = 4;

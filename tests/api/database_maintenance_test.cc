@@ -71,7 +71,7 @@ class DatabaseMaintenanceTest : public ::testing::Test {
   }
   BuildOptions Maintained(int r) {
     BuildOptions o;
-    o.maintained = true;
+    o.mode = BuildMode::kMaintained;
     o.truncation = r;
     return o;
   }
@@ -128,9 +128,11 @@ TEST_F(DatabaseMaintenanceTest, QueriesWorkAndExactBuildLeavesMaintenance) {
   Result<QueryResult> q = db_->QueryById(db_->FindByName("m12").value(), {});
   ASSERT_TRUE(q.ok()) << q.status().ToString();
   EXPECT_FALSE(q->matches.empty());
-  // A build without `maintained` goes back to exact batch distinction and drops the R-lists
-  // (Check reports any R-list left in a database that is not maintained).
-  ASSERT_TRUE(db_->Build().ok());
+  // An exact build goes back to exact batch distinction and drops the R-lists (Check reports
+  // any R-list left in a database that is not maintained).
+  BuildOptions exact;
+  exact.mode = BuildMode::kExact;
+  ASSERT_TRUE(db_->Build(exact).ok());
   EXPECT_FALSE(db_->GetDistinctionInfo().value().maintained);
   EXPECT_TRUE(db_->CheckDeep().ok());
   // Back in exact mode an insert makes distinction stale again.

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <filesystem>
+#include <functional>
 #include <set>
 #include <thread>
 
@@ -26,7 +27,10 @@ class DatabaseQueryTest : public ::testing::Test {
                              {.name = "m" + std::to_string(i), .class_name = cls})
                       .ok());
     }
-    ASSERT_TRUE(db->Build().ok());
+    // Exact: the concurrency test watches distinction go stale under the writer.
+    BuildOptions exact;
+    exact.mode = BuildMode::kExact;
+    ASSERT_TRUE(db->Build(exact).ok());
   }
   static void TearDownTestSuite() {
     delete dir_;
@@ -139,23 +143,37 @@ TEST_F(DatabaseQueryTest, BadQueriesAreRefusedClearly) {
   EXPECT_EQ(unlabelled->Query(testing::UnitCube()).status().code(), Status::Code::kFailedPrecondition);
 }
 
-TEST_F(DatabaseQueryTest, QueriesSeeOneCommittedStateWhileAWriterWorks) {
+// Readers running while a writer removes and inserts see, every one of them, the answer of
+// some committed state. In exact mode the writes make distinction stale (and inserted meshes
+// wait for a build); maintained, every write keeps it complete and each insert is a target
+// at once.
+void ExpectQueriesSeeCommittedStates(const std::function<std::unique_ptr<Database>(const std::string&)>& copy,
+                                     bool maintained) {
   // The writer's operations, replayed first on a copy to record every state's answer.
-  const auto ops = [](Database& db, int step) {
+  const auto ops = [maintained](Database& db, int step) {
     if (step % 2 == 0) {
       ASSERT_OK(db.Remove(static_cast<MeshId>(2 + step)));  // a built mesh leaves the targets
     } else {
       ASSERT_TRUE(db.Insert(GenerateShape("lamp", static_cast<std::uint64_t>(step)).value(),
-                            {.name = "new" + std::to_string(step)})
+                            {.name = "new" + std::to_string(step), .class_name = maintained ? "lamp" : std::string()})
                       .ok());
     }
+  };
+  const auto open = [&](const std::string& name) {
+    std::unique_ptr<Database> db = copy(name);
+    if (maintained) {
+      BuildOptions b;
+      b.mode = BuildMode::kMaintained;
+      EXPECT_TRUE(db->Build(b).ok());
+    }
+    return db;
   };
   constexpr int kSteps = 8;
   QueryOptions o;
   o.top = 5;
   std::set<std::vector<MeshId>> states;
   {
-    auto replay = Copy("replay");
+    auto replay = open("replay");
     const auto answer = [&] {
       std::vector<MeshId> ids;
       for (const QueryMatch& m : replay->QueryById(1, o).value().matches) ids.push_back(m.id);
@@ -167,7 +185,7 @@ TEST_F(DatabaseQueryTest, QueriesSeeOneCommittedStateWhileAWriterWorks) {
       states.insert(answer());
     }
   }
-  auto db = Copy("live");
+  auto db = open("live");
   std::atomic<bool> done{false};
   std::atomic<int> queries{0}, inconsistent{0}, stale{0};
   std::vector<std::thread> readers;
@@ -195,8 +213,23 @@ TEST_F(DatabaseQueryTest, QueriesSeeOneCommittedStateWhileAWriterWorks) {
   for (auto& t : readers) t.join();
   EXPECT_EQ(inconsistent.load(), 0);
   EXPECT_GT(queries.load(), 4);
-  EXPECT_GT(stale.load(), 0);
+  if (maintained) {
+    EXPECT_EQ(stale.load(), 0);
+    // Every inserted lamp is a target from its own write on.
+    EXPECT_GT(states.size(), 2u);
+  } else {
+    EXPECT_GT(stale.load(), 0);
+  }
   EXPECT_OK(db->Check());
+}
+
+TEST_F(DatabaseQueryTest, QueriesSeeOneCommittedStateWhileAWriterWorks) {
+  ExpectQueriesSeeCommittedStates([&](const std::string& name) { return Copy(name); }, /*maintained=*/false);
+}
+
+TEST_F(DatabaseQueryTest, MaintainedQueriesSeeOneCommittedStateWhileAWriterWorks) {
+  ExpectQueriesSeeCommittedStates([&](const std::string& name) { return Copy(name + "-maintained"); },
+                                  /*maintained=*/true);
 }
 
 }  // namespace

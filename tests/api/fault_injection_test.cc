@@ -86,7 +86,7 @@ class Scenario {
   // incremental maintenance; the others switch back to exact batch distinction.
   static BuildOptions MaintainedBuild(bool maintained) {
     BuildOptions o;
-    o.maintained = maintained;
+    o.mode = maintained ? BuildMode::kMaintained : BuildMode::kExact;
     o.truncation = maintained ? 3 : 0;
     return o;
   }

@@ -156,11 +156,28 @@ TEST_F(CliTest, DescribeAndBuild) {
   j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["pca_generation"], 1);
   EXPECT_EQ(j["meshes_compressed"], 0);
+  EXPECT_TRUE(j["maintained"].get<bool>()) << "a first build makes the database live";
+  EXPECT_EQ(j["truncation"], 128);
   r = Cli("--db db build --refit --json");
   ASSERT_EQ(r.rc, 0) << r.err;
   j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["pca_generation"], 2);
   EXPECT_EQ(j["bases"].size(), 3u);
+  EXPECT_TRUE(j["maintained"].get<bool>()) << "a plain build keeps the mode";
+  // An insert into a maintained database is searchable at once: no warning. Into an exact
+  // one it waits for the next build, and insert says so.
+  ASSERT_OK(WriteMeshFile(dir_.File("extra.off"), GenerateShape("mug", 31).value()));
+  r = Cli("--db db insert extra.off --class mug");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(r.err.find("warning"), std::string::npos) << r.err;
+  EXPECT_EQ(Cli("--db db build --exact --maintained").rc, 2) << "one mode or the other";
+  r = Cli("--db db build --exact --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_FALSE(nlohmann::json::parse(r.out)["maintained"].get<bool>());
+  ASSERT_OK(WriteMeshFile(dir_.File("extra2.off"), GenerateShape("mug", 32).value()));
+  r = Cli("--db db insert extra2.off --class mug");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_NE(r.err.find("warning: distinction is exact"), std::string::npos) << r.err;
   r = Cli("--db db show m1 --json");
   ASSERT_EQ(r.rc, 0);
   j = nlohmann::json::parse(r.out);

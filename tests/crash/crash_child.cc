@@ -70,8 +70,9 @@ int main(int argc, char** argv) {
       // Most builds switch to maintained distinction (R = 4), so that later inserts,
       // removes and reclassifications carry incremental maintenance in their writes.
       shapedb::BuildOptions bo;
-      bo.maintained = rng.Uniform() < 0.7;
-      bo.truncation = bo.maintained ? 4 : 0;
+      const bool maintained = rng.Uniform() < 0.7;
+      bo.mode = maintained ? shapedb::BuildMode::kMaintained : shapedb::BuildMode::kExact;
+      bo.truncation = maintained ? 4 : 0;
       Log(log, "P build");
       if (!(*db)->Build(bo).ok()) return 9;
     }

@@ -56,7 +56,7 @@ void ExpectEqualsFromScratch(const RListMaintainer& m, const std::string& where)
 // Every list with its spare entries, as a store keeps it.
 std::map<Label, std::vector<MeshNeighbor>> FullLists(const RListMaintainer& m) {
   std::map<Label, std::vector<MeshNeighbor>> out;
-  for (const auto& [label, unused] : m.Export().lists) out[label] = *m.List(label);
+  for (const auto& [label, unused] : m.Export().lists) out[label] = m.List(label);
   return out;
 }
 
@@ -164,7 +164,7 @@ std::vector<std::vector<RListMaintainer::StoredEntry>> Stored(const RListMaintai
   std::vector<std::vector<RListMaintainer::StoredEntry>> out;
   for (const auto& [label, list] : m.Export().lists) {
     out.emplace_back();
-    for (const MeshNeighbor& e : with_spare ? *m.List(label) : list) out.back().emplace_back(e.mesh, e.point);
+    for (const MeshNeighbor& e : with_spare ? m.List(label) : list) out.back().emplace_back(e.mesh, e.point);
   }
   return out;
 }

@@ -81,6 +81,8 @@ struct BuildReport {
   double compress_seconds = 0;
   std::uint64_t distinction_generation = 0;
   std::uint64_t classified_meshes = 0;
+  bool maintained = false;         // the mode the build left the database in
+  int truncation = 0;              // R of the lists it scored (0: full lists)
   double distinction_seconds = 0;  // retrieval lists, scores and RTDs of every descriptor
   double model_seconds = 0;        // likelihood models, predictions and selections
   double write_seconds = 0;
@@ -212,8 +214,9 @@ class Database {
   // Rebuilds the derived state: fits PCA bases per scale and type on the stored meshes and
   // compresses every mesh's descriptors with them (the bases stay until options.refit), then
   // computes distinction on the chosen descriptor type: every descriptor's retrieval list and
-  // score, RTDs, likelihood models with predicted distinction, and selected features (exact,
-  // or R-truncated and maintained by every later write when options.maintained). Resumable:
+  // score, RTDs, likelihood models with predicted distinction, and selected features: R-
+  // truncated and maintained by every later write (the mode of a database's first build, and
+  // kept by later ones), or exact until the next change (options.mode). Resumable:
   // an interrupted build continues where it stopped unless options.refit; holds the writer
   // lock throughout (readers are not blocked).
   [[nodiscard]] virtual Result<BuildReport> Build(const BuildOptions& options = {}) = 0;

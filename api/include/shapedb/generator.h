@@ -18,6 +18,10 @@ struct ProceduralOptions {
   int models_per_class = 8;   // models generated for each leaf class
   std::int64_t first_id = 1;  // model ids are first_id, first_id + 1, ... in class order
   bool random_pose = true;    // apply a random rotation, scale and translation per model
+  // Leaf classes generated: the base eight (chair ... tree), then variants of their families
+  // with parts of their own (stool, bench, ... , flower), up to ProceduralClassCount(). The
+  // default set, 8 classes, is the tests' and the demo's.
+  int classes = 8;
 };
 
 struct ProceduralModel {
@@ -31,8 +35,11 @@ struct ProceduralSet {
   std::vector<ProceduralModel> models;
 };
 
-// The leaf classes the generator knows, e.g. "chair", "airplane", "mug".
-[[nodiscard]] std::vector<std::string> ProceduralClasses();
+// How many leaf classes the generator knows (42).
+[[nodiscard]] int ProceduralClassCount();
+// The first `count` leaf classes in generation order: by default the base eight, e.g.
+// "chair", "airplane", "mug".
+[[nodiscard]] std::vector<std::string> ProceduralClasses(int count = 8);
 
 // One random shape of class_name; NotFound for an unknown class.
 [[nodiscard]] Result<Mesh> GenerateShape(std::string_view class_name, std::uint64_t seed, bool random_pose = true);

@@ -58,6 +58,20 @@ struct ImportOptions {
   bool sync = true;
 };
 
+// How a database's distinction follows the writes after a build (SPEC 3).
+enum class BuildMode : std::uint8_t {
+  // The database's current mode; a database never built becomes maintained. The default:
+  // a database is live from its first build on.
+  kKeep = 0,
+  // R-truncated distinction (BuildOptions::truncation, R = 128 by default), kept exact by
+  // every insert, remove and reclassification in the same atomic write: every mesh, classified
+  // or not, is a query target from the write that inserts it.
+  kMaintained = 1,
+  // Exact batch distinction over full retrieval lists: any change marks it stale, and meshes
+  // inserted since wait for the next build to become query targets.
+  kExact = 2,
+};
+
 // A rebuild of the derived state of the database: the PCA bases and every mesh's compressed
 // descriptors, then distinction, RTDs, likelihood models and selected features.
 struct BuildOptions {
@@ -72,13 +86,12 @@ struct BuildOptions {
   // Retrieval metric that scores distinction: dcg (default), nn, nn3, top10, tier1, tier2, e,
   // dcg-x1, dcg-x2, dcg-x4, dcg-x8, dcg-x16.
   std::string distinction_metric = "dcg";
-  // Score only the first R meshes of each retrieval list (0: the full list, exact).
+  // Maintained, exact, or (the default) whatever the database is; see BuildMode.
+  BuildMode mode = BuildMode::kKeep;
+  // R: score only the first R meshes of each retrieval list. 0 (the default): the mode's own
+  // R, that is the database's current R when its mode is kept, else 128 when maintained and
+  // the full lists when exact.
   int truncation = 0;
-  // Keep R-truncated distinction live (SPEC 3): store every descriptor's R-list and update
-  // lists, scores, RTD prefixes and selections in the same atomic write as each later insert,
-  // remove or reclassification, instead of marking distinction stale. R = truncation (128
-  // when 0). A build without it switches the database back to exact batch distinction.
-  bool maintained = false;
   // Feature spacing for selection, as a multiple of the mesh's RAVG (§5.1.2: 0.3).
   double min_length = 0.3;
   // At most this many features per mesh and scale (0: as many as the spacing allows, ~45 of

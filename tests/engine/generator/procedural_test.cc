@@ -1,7 +1,9 @@
+#include <map>
 #include <set>
 
 #include <gtest/gtest.h>
 
+#include "engine/descriptors/sampling.h"
 #include "tests/test_util.h"
 
 namespace shapedb {
@@ -62,6 +64,47 @@ TEST(ProceduralTest, WritesTheBenchmarkLayoutAndAClaFile) {
     EXPECT_EQ(read->mesh.V, m.mesh.V);
     EXPECT_EQ(read->mesh.F, m.mesh.F);
   }
+}
+
+// The geometry and classification of a set, folded into one number (FNV-1a over every mesh's
+// GeometryHash and the .cla text).
+std::uint64_t SetHash(const ProceduralSet& set) {
+  std::uint64_t h = 1469598103934665603ull;
+  for (const ProceduralModel& m : set.models) h = (h ^ engine::GeometryHash(m.mesh)) * 1099511628211ull;
+  for (char c : FormatClassification(set.classification)) h = (h ^ static_cast<unsigned char>(c)) * 1099511628211ull;
+  return h;
+}
+
+// The default set (the tests' and the demo's) is bit-identical to the one generated before
+// the generator learnt more classes: the hashes were computed with that generator (60f8929).
+TEST(ProceduralTest, TheDefaultSetIsBitIdenticalToTheEightClassGenerator) {
+  EXPECT_EQ(SetHash(GenerateProceduralSet({.models_per_class = 8})), 0x6754423369b8ce07ull);
+  EXPECT_EQ(SetHash(GenerateProceduralSet({.models_per_class = 2})), 0x0fe33ee9f8ce5514ull);
+  EXPECT_EQ(ProceduralClasses().size(), 8u);
+}
+
+// Larger collections take more classes: at least 32, each valid and deterministic, and the
+// first `classes` of the list are always the same.
+TEST(ProceduralTest, UpToFortyTwoClassesEachWithItsOwnStructure) {
+  ASSERT_GE(ProceduralClassCount(), 32);
+  const ProceduralSet set =
+      GenerateProceduralSet({.seed = 3, .models_per_class = 2, .classes = ProceduralClassCount()});
+  EXPECT_TRUE(ValidateClassification(set.classification).ok());
+  EXPECT_EQ(set.models.size(), 2u * static_cast<std::size_t>(ProceduralClassCount()));
+  const std::vector<std::string> names = ProceduralClasses(ProceduralClassCount());
+  EXPECT_EQ(std::set<std::string>(names.begin(), names.end()).size(), names.size());
+  std::set<std::string> seen;
+  for (const ProceduralModel& m : set.models) {
+    EXPECT_TRUE(ComputeMeshStats(m.mesh).ok()) << m.class_name;
+    EXPECT_GT(ComputeMeshStats(m.mesh).value().area, 0) << m.class_name;
+    seen.insert(m.class_name);
+    EXPECT_EQ(GenerateShape(m.class_name, 77).value().V, GenerateShape(m.class_name, 77).value().V);
+  }
+  EXPECT_EQ(seen.size(), names.size());
+  // The first `classes` of a larger set are the smaller set's classes.
+  const ProceduralSet small = GenerateProceduralSet({.seed = 3, .models_per_class = 2, .classes = 32});
+  EXPECT_EQ(small.models.size(), 64u);
+  for (std::size_t i = 0; i < small.models.size(); ++i) EXPECT_EQ(small.models[i].class_name, set.models[i].class_name);
 }
 
 }  // namespace
