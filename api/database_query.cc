@@ -18,28 +18,36 @@ Result<QueryResult> DatabaseImpl::Search(const FeatureSets& sets,
                                          const engine::PdsSettings& settings) const {
   const engine::Stopwatch time;
   SHAPEDB_ASSIGN_OR_RETURN(std::vector<std::size_t> scales, engine::ScalesToSearch(sets.scales, settings));
-  // Targets: every mesh with features at every requested scale.
-  std::vector<std::size_t> targets;
-  std::size_t excluded = engine::kNoExclusion;
+  // Eligible targets: every mesh with features at every requested scale but the query.
+  std::vector<std::size_t> eligible;
   for (std::size_t i = 0; i < sets.meshes.size(); ++i) {
-    bool ok = true;
+    bool ok = static_cast<int>(i) != exclude;
     for (std::size_t k : scales) ok = ok && sets.full[k][i] != nullptr;
-    if (!ok) continue;
-    if (static_cast<int>(i) == exclude) excluded = targets.size();
-    targets.push_back(i);
+    if (ok) eligible.push_back(i);
   }
   QueryResult result;
   result.stale = !sets.complete;
-  result.targets = targets.size() - (excluded == engine::kNoExclusion ? 0 : 1);
-  if (result.targets == 0) return result;
+  result.targets = eligible.size();
+  if (eligible.empty()) return result;
+  std::vector<const engine::PdsFeatures*> query_at(scales.size());
+  for (std::size_t s = 0; s < scales.size(); ++s) query_at[s] = query[scales[s]].get();
+  // The candidates, or every eligible target when exhaustive (then the top is exactly the
+  // one the evaluation's full ranking gives).
+  const std::vector<std::size_t> targets = SearchedTargets(sets, eligible, query_at, scales, settings);
+  result.candidates = targets.size();
   const TargetFeatures target_features(sets, targets, scales, settings);
   std::vector<engine::ScaleSearch> search(scales.size());
   for (std::size_t s = 0; s < scales.size(); ++s) {
-    search[s].query = query[scales[s]].get();
+    search[s].query = query_at[s];
     search[s].query_priority = &predicted[scales[s]];
     search[s].targets = target_features.AtScale(s);
   }
-  const engine::RankedTargets ranked = engine::SearchAndRank(search, settings, excluded);
+  // Only the best `top` are needed: targets are searched in the order of their bounds, until
+  // none can beat the top-th.
+  std::size_t searched = 0;
+  const engine::RankedTargets ranked =
+      engine::SearchTop(search, settings, static_cast<std::size_t>(settings.top), &searched);
+  result.searched = searched;
   const std::size_t top = std::min<std::size_t>(static_cast<std::size_t>(settings.top), ranked.order.size());
   for (std::size_t r = 0; r < top; ++r) {
     const std::size_t t = ranked.order[r];

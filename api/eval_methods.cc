@@ -7,7 +7,8 @@
 namespace shapedb {
 namespace {
 
-constexpr const char* kPdsSuffixes = "-nodistinct, -l2, -scale1, -fast[<N>], -f<N>, -maxrank<R>";
+constexpr const char* kPdsSuffixes =
+    "-nodistinct, -l2, -scale1, -fast[<N>], -f<N>, -maxrank<R>, -exhaustive, -c<N>, -cn<N>, -cp<N>";
 
 Status Unknown(std::string_view name) {
   return Status::InvalidArgument("unknown method '" + std::string(name) +
@@ -70,6 +71,20 @@ Result<QueryOptions> ParsePds(std::string_view name) {
       o.use_rank = false;
     } else if (take("-scale1")) {
       o.scales = {1.0};
+    } else if (take("-exhaustive")) {
+      o.exhaustive = true;
+    } else if (rest.size() > 3 && (rest.substr(0, 3) == "-cn" || rest.substr(0, 3) == "-cp") && rest[3] >= '0' &&
+               rest[3] <= '9') {
+      const bool neighbors = rest[2] == 'n';
+      rest.remove_prefix(3);
+      SHAPEDB_ASSIGN_OR_RETURN(
+          const int v, LeadingInt(rest, neighbors ? 1 : 0, kMaxFeatures, name, neighbors ? "-cn" : "-cp", &used));
+      (neighbors ? o.candidate_neighbors : o.candidate_probes) = v;
+      rest.remove_prefix(used);
+    } else if (rest.size() > 2 && rest.substr(0, 2) == "-c" && rest[2] >= '0' && rest[2] <= '9') {
+      rest.remove_prefix(2);
+      SHAPEDB_ASSIGN_OR_RETURN(o.candidates, LeadingInt(rest, 1, std::numeric_limits<int>::max(), name, "-c", &used));
+      rest.remove_prefix(used);
     } else if (take("-fast")) {
       // -fast: the default number of query features per scale; -fast<N>: N of them.
       o.fast = true;

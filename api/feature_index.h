@@ -17,6 +17,7 @@
 #include "engine/distinction/batch_distinction.h"
 #include "engine/pds/features.h"
 #include "engine/pds/settings.h"
+#include "index/candidate_index.h"
 #include "shapedb/types.h"
 #include "storage/store.h"
 
@@ -42,6 +43,9 @@ struct FeatureSets {
   // mesh's full descriptors, the lists a new query's RTDs are measured against.
   std::vector<storage::LikelihoodModel> likelihood;
   std::vector<engine::DescriptorSet> classified;
+  // Per scale, the candidate index over every mesh's selected features (owners are positions
+  // in `meshes`).
+  std::vector<std::unique_ptr<index::CandidateIndex>> candidates;
   std::uint64_t sequence = 0;  // of the snapshot it was read from
 
   // The position of a mesh in `meshes`, or -1.
@@ -92,8 +96,20 @@ class TargetFeatures {
   std::vector<std::unique_ptr<engine::PdsFeatures>> reselected_;   // what those point to when made here
 };
 
+// The targets priority-driven search runs on for a query: unless settings.exhaustive or there
+// are no more eligible targets than settings.candidates, the candidates the index proposes
+// among the `eligible` ones (positions in sets.meshes, ascending) for the query's features at
+// the scales searched; in position order. `votes` (if given) receives every position's vote.
+[[nodiscard]] std::vector<std::size_t> SearchedTargets(const FeatureSets& sets,
+                                                       const std::vector<std::size_t>& eligible,
+                                                       const std::vector<const engine::PdsFeatures*>& query,
+                                                       const std::vector<std::size_t>& scales,
+                                                       const engine::PdsSettings& settings,
+                                                       std::vector<double>* votes = nullptr);
+
 // Leave-one-out PDS among meshes: row q holds each other mesh's position (1 = best) in the list
-// that Database::Query would rank for q among `meshes` (the same search, engine::SearchAndRank);
+// that Database::Query would rank for q among `meshes` (the same candidates and the same
+// search, engine::SearchAndRank; the meshes that were no candidates follow, most votes first);
 // the diagonal is 0. Positions rather than costs: the order is lexicographic (correspondences
 // matched, then cost), which float costs of 1e8 would not keep.
 [[nodiscard]] Result<std::vector<float>> PdsDistanceMatrix(const FeatureSets& sets, const std::vector<MeshId>& meshes,

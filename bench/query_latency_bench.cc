@@ -1,6 +1,7 @@
-// Query latency on a built database (issue 5): for a sample of stored classified meshes,
+// Query latency on a built database (issues 5, 17): for a sample of stored classified meshes,
 // QueryById with the base configuration (the query's descriptors already computed: its stored
-// ones), and in fast mode with 16 and 64 query features per scale; then end to end from the
+// ones), exhaustive and with the candidate stage (the default), and in fast mode with 16 and
+// 64 query features per scale; then end to end from the
 // meshes' source files (QueryFile: read, validate, describe, compress, search). Prints the
 // median and p90 in milliseconds and the descriptor type distinction runs on. The first query
 // builds the in-memory feature index of the snapshot and is reported apart.
@@ -67,20 +68,24 @@ int main(int argc, char** argv) {
     const char* name;
     shapedb::QueryOptions options;
   };
-  std::vector<Mode> modes{{"pds (all features)", {}}, {"fast, 64 features", {}}, {"fast, 16 features", {}}};
-  modes[1].options.fast = modes[2].options.fast = true;
-  modes[1].options.fast_features = 64;
-  modes[2].options.fast_features = 16;
-  std::printf("%-24s %10s %10s\n", "query by id", "median ms", "p90 ms");
+  std::vector<Mode> modes{
+      {"pds, exhaustive", {}}, {"pds (candidates)", {}}, {"fast, 64 features", {}}, {"fast, 16 features", {}}};
+  modes[0].options.exhaustive = true;
+  modes[2].options.fast = modes[3].options.fast = true;
+  modes[2].options.fast_features = 64;
+  modes[3].options.fast_features = 16;
+  std::printf("%-24s %10s %10s %10s\n", "query by id", "median ms", "p90 ms", "candidates");
   for (const Mode& mode : modes) {
-    std::vector<double> ms;
+    std::vector<double> ms, searched;
     for (int i = 0; i < sample && i < static_cast<int>(classified.size()); ++i) {
       start = Clock::now();
-      if (auto r = (*db)->QueryById(classified[static_cast<std::size_t>(i)].id, mode.options); !r.ok())
-        return Fail(r.status());
+      auto r = (*db)->QueryById(classified[static_cast<std::size_t>(i)].id, mode.options);
+      if (!r.ok()) return Fail(r.status());
       ms.push_back(Ms(start));
+      searched.push_back(static_cast<double>(r->candidates));
     }
-    std::printf("%-24s %10.1f %10.1f\n", mode.name, Quantile(ms, 0.5), Quantile(ms, 0.9));
+    std::printf("%-24s %10.1f %10.1f %10.0f\n", mode.name, Quantile(ms, 0.5), Quantile(ms, 0.9),
+                Quantile(searched, 0.5));
   }
   std::vector<double> ms, describe_ms;
   for (const shapedb::MeshInfo& m : classified) {

@@ -32,6 +32,11 @@ void AddQueryOptions(CLI::App* c, QueryOptions* o) {
   c->add_flag("--fast", o->fast, "Match only the query's most distinctive features (predicted distinction)");
   c->add_option("--fast-features", o->fast_features, "Query features per scale in fast mode")
       ->check(CLI::PositiveNumber);
+  c->add_flag("--exhaustive", o->exhaustive,
+              "Search every target to the end instead of the candidates an index proposes");
+  c->add_option("--candidates", o->candidates,
+                "Targets the candidate stage proposes (default " + std::to_string(QueryOptions{}.candidates) + ")")
+      ->check(CLI::PositiveNumber);
 }
 
 class QueryCommand : public Command {
@@ -66,6 +71,8 @@ class QueryCommand : public Command {
       PrintJson({{"matches", matches},
                  {"stale", r->stale},
                  {"targets", r->targets},
+                 {"candidates", r->candidates},
+                 {"searched", r->searched},
                  {"seconds", r->seconds},
                  {"describe_seconds", r->describe_seconds}});
       return 0;
@@ -78,8 +85,9 @@ class QueryCommand : public Command {
                   m.name.c_str(), m.class_name.empty() ? "-" : m.class_name.c_str(), m.matched, m.complete_scales,
                   m.cost);
     }
-    std::printf("%llu targets searched in %.3f s (describing the query %.3f s)\n",
-                static_cast<unsigned long long>(r->targets), r->seconds, r->describe_seconds);
+    std::printf("%llu targets, %llu candidates, %llu searched in %.3f s (describing the query %.3f s)\n",
+                static_cast<unsigned long long>(r->targets), static_cast<unsigned long long>(r->candidates),
+                static_cast<unsigned long long>(r->searched), r->seconds, r->describe_seconds);
     return 0;
   }
 

@@ -64,9 +64,10 @@ shapedb_test(api_tests
   api/feature_index_test.cc
   api/maintained_distinction_test.cc
   api/database_live_test.cc
+  api/database_candidates_test.cc
   tsan_environment.cc)
 
-shapedb_test(index_tests index/nearest_index_test.cc index/rlist_maintainer_test.cc)
+shapedb_test(index_tests index/nearest_index_test.cc index/rlist_maintainer_test.cc index/candidate_index_test.cc)
 
 shapedb_test(fault_injection_tests api/fault_injection_test.cc storage/fault_fs.cc)
 

@@ -1,9 +1,11 @@
 #include "engine/pds/ranking.h"
 
 #include <algorithm>
+#include <cmath>
 #include <numeric>
 #include <sstream>
 
+#include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
 #include "engine/distinction/selection.h"
@@ -67,6 +69,83 @@ RankedTargets SearchAndRank(const std::vector<ScaleSearch>& scales, const PdsSet
   }
   for (std::size_t i = 0; i < searched.size(); ++i) out.tallies[searched[i]] = ranked[i];
   for (std::size_t i : RankTargets(ranked)) out.order.push_back(searched[i]);
+  return out;
+}
+
+RankedTargets SearchTop(const std::vector<ScaleSearch>& scales, const PdsSettings& settings, std::size_t top,
+                        std::size_t* searched) {
+  const std::size_t n = scales.empty() ? 0 : scales.front().targets.size();
+  RankedTargets out;
+  out.tallies.resize(n);
+  out.matches.assign(scales.size(), std::vector<TargetMatch>(n));
+  // The query's features searched at each scale (fast mode: its most distinctive ones), and
+  // what every search of them shares.
+  std::vector<PdsFeatures> fast(scales.size());
+  std::vector<std::vector<int>> rows(scales.size());
+  std::vector<const PdsFeatures*> query(scales.size());
+  std::vector<std::vector<double>> reach(scales.size());
+  for (std::size_t s = 0; s < scales.size(); ++s) {
+    query[s] = scales[s].query;
+    if (settings.fast) {
+      rows[s] = SelectSpread(query[s]->positions, *scales[s].query_priority, settings.min_length * query[s]->ravg,
+                             settings.fast_features);
+      fast[s] = SubsetFeatures(*query[s], rows[s]);
+      query[s] = &fast[s];
+    }
+    reach[s] = RankReach(*query[s], settings);
+  }
+  // Every target's bounds, summed over the scales in their order.
+  std::vector<MatchBound> bound(n);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4), [&](const tbb::blocked_range<std::size_t>& range) {
+    for (std::size_t t = range.begin(); t != range.end(); ++t) {
+      for (std::size_t s = 0; s < scales.size(); ++s) {
+        const MatchBound b = BoundMatch(*query[s], *scales[s].targets[t], settings, reach[s]);
+        bound[t].size += b.size;
+        bound[t].cost += b.cost;
+      }
+    }
+  });
+  std::vector<std::size_t> order(n);
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    if (bound[a].size != bound[b].size) return bound[a].size > bound[b].size;
+    if (bound[a].cost != bound[b].cost) return bound[a].cost < bound[b].cost;
+    return a < b;
+  });
+  // The targets found so far, ranked as RankTargets ranks them (ties by position).
+  const auto before = [&](std::size_t a, std::size_t b) {
+    if (RanksBefore(out.tallies[a], out.tallies[b])) return true;
+    if (RanksBefore(out.tallies[b], out.tallies[a])) return false;
+    return a < b;
+  };
+  std::vector<std::size_t> best;
+  std::size_t count = 0;
+  for (std::size_t t : order) {
+    if (top == 0) break;
+    if (best.size() >= top) {
+      // A target beats the top-th only with more correspondences, or as many (then each scale
+      // holds its bound, so its cost is at least the cost bound) at a lower or equal cost.
+      const TargetTally& last = out.tallies[best[top - 1]];
+      // (The slack covers sums of the same terms in another order.)
+      if (bound[t].size < last.matched ||
+          (bound[t].size == last.matched && bound[t].cost > last.cost + 1e-9 * (1 + std::abs(last.cost)))) {
+        break;
+      }
+    }
+    tbb::parallel_for(std::size_t{0}, scales.size(), [&](std::size_t s) {
+      std::vector<TargetMatch> found = PriorityDrivenSearch(*query[s], {scales[s].targets[t]}, settings, 1);
+      if (settings.fast) {
+        for (Correspondence& c : found[0].pairs) c.query = rows[s][static_cast<std::size_t>(c.query)];
+      }
+      out.matches[s][t] = std::move(found[0]);
+    });
+    for (std::size_t s = 0; s < scales.size(); ++s) AddToTally(out.matches[s][t], &out.tallies[t]);
+    ++count;
+    best.insert(std::upper_bound(best.begin(), best.end(), t, before), t);
+    if (best.size() > top) best.pop_back();
+  }
+  out.order = std::move(best);
+  if (searched != nullptr) *searched = count;
   return out;
 }
 

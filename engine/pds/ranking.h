@@ -68,6 +68,15 @@ inline constexpr std::size_t kNoExclusion = static_cast<std::size_t>(-1);
 [[nodiscard]] RankedTargets SearchAndRank(const std::vector<ScaleSearch>& scales, const PdsSettings& settings,
                                           std::size_t exclude = kNoExclusion);
 
+// The first `top` targets of SearchAndRank's list (ties included), found by searching only as
+// many targets as needed: every target's match is bounded first (BoundMatch: the most
+// correspondences it can hold, and for that many a least cost), then targets are searched one
+// by one in the order of their bounds until no bound can beat the top-th target found. The
+// returned tallies and matches are those of the targets searched; `searched` (if given)
+// receives how many there were.
+[[nodiscard]] RankedTargets SearchTop(const std::vector<ScaleSearch>& scales, const PdsSettings& settings,
+                                      std::size_t top, std::size_t* searched = nullptr);
+
 // The indices of the scales among `scales` (a database's) that settings.scales asks for (all
 // of them when it is empty); InvalidArgument when it asks for none of them.
 [[nodiscard]] Result<std::vector<std::size_t>> ScalesToSearch(const std::vector<double>& scales,

@@ -207,6 +207,28 @@ std::vector<Correspondence> PlausibleCorrespondences(const PdsFeatures& query, c
   return out;
 }
 
+MatchBound BoundMatch(const PdsFeatures& query, const PdsFeatures& target, const PdsSettings& params,
+                      const std::vector<double>& query_reach) {
+  const QueryTerms q = TermsOf(query, query_reach);
+  std::vector<Correspondence> plausible;
+  AppendPlausible(q, target, params, plausible);
+  // Each query feature's cheapest correspondence, then the k cheapest of those.
+  std::vector<double> cheapest(static_cast<std::size_t>(query.size()), std::numeric_limits<double>::infinity());
+  for (const Correspondence& c : plausible) {
+    double& v = cheapest[static_cast<std::size_t>(c.query)];
+    v = std::min(v, c.cost);
+  }
+  std::vector<double> costs;
+  for (double v : cheapest) {
+    if (std::isfinite(v)) costs.push_back(v);
+  }
+  MatchBound b;
+  b.size = std::min(params.k, static_cast<int>(costs.size()));
+  std::partial_sort(costs.begin(), costs.begin() + b.size, costs.end());
+  for (int i = 0; i < b.size; ++i) b.cost += costs[static_cast<std::size_t>(i)];
+  return b;
+}
+
 std::vector<TargetMatch> PriorityDrivenSearch(const PdsFeatures& query, const std::vector<const PdsFeatures*>& targets,
                                               const PdsSettings& params, int complete_matches, PdsStats* stats) {
   const int n = static_cast<int>(targets.size());

@@ -60,6 +60,19 @@ struct PdsStats {
                                                                    const PdsSettings& params,
                                                                    const std::vector<double>& query_reach);
 
+// Bounds on the best match between query and target, from their plausible correspondences
+// alone (no search): `size`, the most correspondences any match can hold, min(k, the query
+// features with at least one plausible correspondence; a match pairs distinct query
+// features); and `cost`, the sum of the `size` cheapest of those features' cheapest
+// correspondences, a lower bound on the cost of any match of that size (chords cost >= 0).
+struct MatchBound {
+  int size = 0;
+  double cost = 0;
+};
+// `query_reach` is RankReach(query, params).
+[[nodiscard]] MatchBound BoundMatch(const PdsFeatures& query, const PdsFeatures& target, const PdsSettings& params,
+                                    const std::vector<double>& query_reach);
+
 // Priority-driven search of the query against every target; result[i] is target i's best match.
 // The search stops once `complete_matches` distinct targets have their optimal complete match;
 // with complete_matches >= #targets every target gets its optimal complete match when one

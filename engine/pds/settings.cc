@@ -17,6 +17,9 @@ Status ValidateSettings(const PdsSettings& s) {
   if (s.fast && s.fast_features < 1) {
     return Status::InvalidArgument("fast_features must be at least 1, not " + std::to_string(s.fast_features));
   }
+  if (s.candidates < 1) return Status::InvalidArgument("query candidates must be at least 1");
+  if (s.candidate_neighbors < 1) return Status::InvalidArgument("query candidate_neighbors must be at least 1");
+  if (s.candidate_probes < 0) return Status::InvalidArgument("query candidate_probes must be at least 0");
   if (s.max_target_features < -1) {
     return Status::InvalidArgument("max_target_features must be -1 (the stored selection) or at least 0, not " +
                                    std::to_string(s.max_target_features));

@@ -63,12 +63,39 @@ TEST(EvalMethodsTest, PdsSuffixesSetTheQueryOptionsTheyName) {
   m = Parse("pds-maxrank64.5-l2");
   EXPECT_EQ(m.pds.max_rank, 64.5);
   EXPECT_FALSE(m.pds.use_rank);
+  // The candidate stage.
+  EXPECT_FALSE(Parse("pds").pds.exhaustive);
+  EXPECT_TRUE(Parse("pds-exhaustive").pds.exhaustive);
+  m = Parse("pds-c64-cn16-cp0");
+  EXPECT_EQ(m.pds.candidates, 64);
+  EXPECT_EQ(m.pds.candidate_neighbors, 16);
+  EXPECT_EQ(m.pds.candidate_probes, 0);
+  EXPECT_EQ(Parse("pds-cp3").pds.candidates, defaults.candidates);
 }
 
 TEST(EvalMethodsTest, BadNamesAreInvalidArgumentNamingTheMethod) {
-  for (const char* name : {"pds-f99999999999", "pds-fast99999999999999999999", "pds-fast0", "pds-f-1", "pds-maxrank",
-                           "pds-maxrankx", "pds-maxrank1e999", "pds-bogus", "pds-l2-", "pdsx", "pds-fastx", "local-l2@",
-                           "local-l2@abc", "local-l2@-1", "ghsd@1", "nonsense", ""}) {
+  for (const char* name : {"pds-f99999999999",
+                           "pds-fast99999999999999999999",
+                           "pds-fast0",
+                           "pds-f-1",
+                           "pds-maxrank",
+                           "pds-maxrankx",
+                           "pds-maxrank1e999",
+                           "pds-bogus",
+                           "pds-c0",
+                           "pds-cn0",
+                           "pds-c",
+                           "pds-cx",
+                           "pds-c99999999999",
+                           "pds-l2-",
+                           "pdsx",
+                           "pds-fastx",
+                           "local-l2@",
+                           "local-l2@abc",
+                           "local-l2@-1",
+                           "ghsd@1",
+                           "nonsense",
+                           ""}) {
     const Result<MatchingMethod> m = ParseMatchingMethod(name);
     ASSERT_FALSE(m.ok()) << name;
     EXPECT_TRUE(m.status().IsInvalidArgument()) << name << ": " << m.status().ToString();

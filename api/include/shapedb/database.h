@@ -144,7 +144,12 @@ struct QueryResult {
   std::vector<QueryMatch> matches;  // most correspondences matched first, then lowest cost,
                                     // then lowest id
   bool stale = false;               // distinction is older than the last change (run build)
-  std::uint64_t targets = 0;        // meshes searched
+  std::uint64_t targets = 0;        // meshes that could match (every one with distinction)
+  std::uint64_t candidates = 0;     // of those, the ones the candidate stage proposed (all of
+                                    // them when exhaustive), each bounded from its plausible
+                                    // correspondences
+  std::uint64_t searched = 0;       // of those, the ones priority-driven search ran on, in the
+                                    // order of their bounds until none could enter the top
   double seconds = 0;               // search time, query descriptors given
   double describe_seconds = 0;      // describing the query (0 for a stored mesh)
 };
@@ -233,8 +238,9 @@ class Database {
   // "local-l2" (each query descriptor's nearest target descriptor, summed, §7.2.3) with targets
   // reduced by "-distinct", "-random" or "-likely" selections, at "@<scale>" (default 1.0);
   // or "pds" and its variants (suffixes -nodistinct, -l2, -scale1, -fast[<N>], -f<N>,
-  // -maxrank<R>: the QueryOptions distinct, use_rank, scales, fast and fast_features,
-  // max_target_features and max_rank), whose row i holds each other mesh's position (1 = best)
+  // -maxrank<R>, -exhaustive, -c<N>, -cn<N>, -cp<N>: the QueryOptions distinct, use_rank,
+  // scales, fast and fast_features, max_target_features, max_rank, exhaustive, candidates,
+  // candidate_neighbors, candidate_probes), whose row i holds each other mesh's position (1 = best)
   // in the list that Query would rank for meshes[i] among `meshes`. An unknown method, or a
   // number out of range in one, is InvalidArgument naming it.
   [[nodiscard]] virtual Result<std::vector<float>> DistanceMatrix(const std::vector<MeshId>& meshes,

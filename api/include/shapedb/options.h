@@ -148,6 +148,18 @@ struct QueryOptions {
   // Features of one match at least this x the object's RAVG apart, and the spacing of fast
   // mode's query features. Default 0.3 (§5.2).
   double min_length = 0.3;
+
+  // Search every target to the end (true), or first take candidates from an index over the
+  // stored selected features and search only those (false, the default): each of the query's
+  // features votes for the `candidate_neighbors` targets owning its nearest stored features,
+  // and the `candidates` targets with the most votes are searched. With candidates at least
+  // the number of targets the two give the same list. Defaults chosen by measurement on the
+  // PSB training set (docs/benchmarks.md, "Candidate stage").
+  bool exhaustive = false;
+  int candidates = 96;
+  int candidate_neighbors = 32;
+  // Index groups each query feature looks into (0: all, the exact nearest features).
+  int candidate_probes = 8;
 };
 
 }  // namespace shapedb
