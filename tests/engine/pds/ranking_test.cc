@@ -288,5 +288,62 @@ TEST(PdsSettingsTest, ValidateSettingsNamesTheFieldOutOfRange) {
   EXPECT_TRUE(ValidateSettings(s).ok());
 }
 
+
+// SearchTop searches targets in the order of their bounds and stops early, yet its top is
+// exactly SearchAndRank's, ties included, and never more targets are searched than exist.
+TEST(SearchAndRankTest, SearchTopIsTheTopOfTheFullRanking) {
+  std::size_t searched_for_one = 0;
+  for (std::uint64_t seed = 1; seed <= 8; ++seed) {
+    TwoScales x = RandomTwoScales(seed, 12);
+    x.settings.fast = seed % 2 == 0;
+    x.settings.fast_features = 6;
+    const RankedTargets all = SearchAndRank(x.Search(), x.settings);
+    for (std::size_t top : {std::size_t{1}, std::size_t{3}, std::size_t{12}, std::size_t{20}}) {
+      std::size_t searched = 0;
+      const RankedTargets got = SearchTop(x.Search(), x.settings, top, &searched);
+      const std::size_t n = std::min<std::size_t>(top, 12);
+      ASSERT_EQ(got.order.size(), n) << "seed " << seed << " top " << top;
+      EXPECT_LE(searched, 12u);
+      if (top == 1) searched_for_one += searched;
+      for (std::size_t r = 0; r < n; ++r) {
+        const std::size_t t = all.order[r];
+        EXPECT_EQ(got.order[r], t) << "seed " << seed << " top " << top << " rank " << r;
+        EXPECT_EQ(got.tallies[t].matched, all.tallies[t].matched);
+        EXPECT_EQ(got.tallies[t].cost, all.tallies[t].cost);
+        for (std::size_t s = 0; s < 2; ++s) {
+          ASSERT_EQ(got.matches[s][t].pairs.size(), all.matches[s][t].pairs.size());
+          for (std::size_t p = 0; p < got.matches[s][t].pairs.size(); ++p) {
+            EXPECT_EQ(got.matches[s][t].pairs[p].query, all.matches[s][t].pairs[p].query);
+            EXPECT_EQ(got.matches[s][t].pairs[p].target, all.matches[s][t].pairs[p].target);
+          }
+        }
+      }
+    }
+  }
+  EXPECT_LT(searched_for_one, 8u * 12u) << "the bounds never stopped a search early";
+}
+
+// The bounds hold: no target's best match has more correspondences than BoundMatch allows, nor,
+// holding that many, less cost.
+TEST(SearchAndRankTest, BoundMatchBoundsEveryTargetsBestMatch) {
+  int tight = 0;
+  for (std::uint64_t seed = 1; seed <= 6; ++seed) {
+    const TwoScales x = RandomTwoScales(seed, 10);
+    for (std::size_t s = 0; s < 2; ++s) {
+      const std::vector<double> reach = RankReach(x.query[s], x.settings);
+      for (const PdsFeatures& t : x.targets[s]) {
+        const MatchBound b = BoundMatch(x.query[s], t, x.settings, reach);
+        const TargetMatch m = ExhaustiveBestMatch(x.query[s], t, x.settings);
+        EXPECT_LE(m.size, b.size);
+        if (m.size == b.size && b.size > 0) {
+          EXPECT_GE(m.cost, b.cost - 1e-9 * (1 + b.cost));
+          ++tight;
+        }
+      }
+    }
+  }
+  EXPECT_GT(tight, 20);
+}
+
 }  // namespace
 }  // namespace shapedb::engine
