@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <set>
 
 #include "engine/common/parallel.h"
@@ -283,7 +284,24 @@ Status MaintainedDistinction::PutRecords(std::size_t scale, const index::RListCh
       if (cached[1] && c.rtd_length[scale] == r.rtd_length && rows.size() == static_cast<std::size_t>(points) * width) {
         for (auto it = changes.prefixes.lower_bound(index::Label{id, 0});
              it != changes.prefixes.end() && it->mesh == id; ++it) {
-          if (it->point < static_cast<std::uint32_t>(points)) refresh(it->point);
+          if (it->point >= static_cast<std::uint32_t>(points)) continue;
+          // A list edited in place changed only from its first splice on: the ranks before it
+          // keep their distances, the others are measured again.
+          const index::Label l = *it;
+          std::uint32_t from = 0;
+          if (!changes.replaced.contains(l)) {
+            using Splice = index::RListChanges::Splice;
+            auto s = std::lower_bound(splices.begin(), splices.end(), l,
+                                      [](const Splice* a, const index::Label& b) { return a->label < b; });
+            from = std::numeric_limits<std::uint32_t>::max();
+            for (; s != splices.end() && (*s)->label == l; ++s) from = std::min(from, (*s)->position);
+            if (from == std::numeric_limits<std::uint32_t>::max()) from = 0;
+          }
+          for (std::size_t j = 0; j < width; ++j) {
+            const auto position = static_cast<std::size_t>(r.rtd.ranks[j] - 1);
+            if (position < from) continue;
+            rows[l.point * width + j] = static_cast<float>(m.ListDistance(l, position));
+          }
         }
       } else {
         rows.assign(static_cast<std::size_t>(points) * width, 0.0f);

@@ -74,18 +74,34 @@ int main(int argc, char** argv) {
   modes[2].options.fast = modes[3].options.fast = true;
   modes[2].options.fast_features = 64;
   modes[3].options.fast_features = 16;
-  std::printf("%-24s %10s %10s %10s\n", "query by id", "median ms", "p90 ms", "candidates");
-  for (const Mode& mode : modes) {
-    std::vector<double> ms, searched;
+  std::printf("%-24s %10s %10s %10s %10s\n", "query by id", "median ms", "p90 ms", "candidates", "searched");
+  std::vector<std::vector<shapedb::MeshId>> exhaustive_top;  // per sampled query, mode 0's top 10
+  for (std::size_t m = 0; m < modes.size(); ++m) {
+    std::vector<double> ms, candidates, searched, recall;
     for (int i = 0; i < sample && i < static_cast<int>(classified.size()); ++i) {
       start = Clock::now();
-      auto r = (*db)->QueryById(classified[static_cast<std::size_t>(i)].id, mode.options);
+      auto r = (*db)->QueryById(classified[static_cast<std::size_t>(i)].id, modes[m].options);
       if (!r.ok()) return Fail(r.status());
       ms.push_back(Ms(start));
-      searched.push_back(static_cast<double>(r->candidates));
+      candidates.push_back(static_cast<double>(r->candidates));
+      searched.push_back(static_cast<double>(r->searched));
+      std::vector<shapedb::MeshId> top;
+      for (const shapedb::QueryMatch& q : r->matches) top.push_back(q.id);
+      if (m == 0) {
+        exhaustive_top.push_back(top);
+      } else {
+        const std::vector<shapedb::MeshId>& want = exhaustive_top[static_cast<std::size_t>(i)];
+        std::size_t hits = 0;
+        for (shapedb::MeshId id : top) hits += std::count(want.begin(), want.end(), id);
+        recall.push_back(want.empty() ? 1.0 : static_cast<double>(hits) / static_cast<double>(want.size()));
+      }
     }
-    std::printf("%-24s %10.1f %10.1f %10.0f\n", mode.name, Quantile(ms, 0.5), Quantile(ms, 0.9),
-                Quantile(searched, 0.5));
+    double mean_recall = 0;
+    for (double v : recall) mean_recall += v / static_cast<double>(recall.size());
+    std::printf("%-24s %10.1f %10.1f %10.0f %10.0f", modes[m].name, Quantile(ms, 0.5), Quantile(ms, 0.9),
+                Quantile(candidates, 0.5), Quantile(searched, 0.5));
+    if (m > 0) std::printf("   recall@10 of the exhaustive top %.4f", mean_recall);
+    std::printf("\n");
   }
   std::vector<double> ms, describe_ms;
   for (const shapedb::MeshInfo& m : classified) {

@@ -7,6 +7,7 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <Eigen/Core>
 
 #include "index/exact_lists.h"
 
@@ -14,6 +15,8 @@ namespace shapedb::index {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
+// A slot keeps a point in 16 bits.
+constexpr std::size_t kMaxRows = 65536;
 
 }  // namespace
 
@@ -36,6 +39,24 @@ RListMaintainer::RListMaintainer(int dimension, RListOptions options)
 const RListMaintainer::MeshEntry* RListMaintainer::Find(std::uint64_t mesh) const {
   const auto it = meshes_.find(mesh);
   return it == meshes_.end() ? nullptr : &it->second;
+}
+
+RListMaintainer::Slot RListMaintainer::MakeSlot(std::uint32_t mesh, std::uint32_t point, double distance) {
+  const Eigen::half h(static_cast<float>(distance));
+  return {mesh, static_cast<std::uint16_t>(point), Eigen::numext::bit_cast<std::uint16_t>(h)};
+}
+
+bool RListMaintainer::SortsBefore(const MeshNeighbor& e, const float* x, Slot s) const {
+  // Rounding to float16 moves a normal value by at most 2^-11 of itself (2^-10 leaves room for
+  // the float rounding before it); below float16's smallest normal, or at +inf, the hint says
+  // nothing.
+  constexpr double kRelative = 0x1p-10, kSmallestNormal = 0x1p-14;
+  const auto h = static_cast<double>(static_cast<float>(Eigen::numext::bit_cast<Eigen::half>(s.hint)));
+  if (std::isfinite(h) && h >= kSmallestNormal) {
+    if (h * (1 - kRelative) > e.distance) return true;
+    if (h * (1 + kRelative) < e.distance) return false;
+  }
+  return e < EntryOf(x, s);
 }
 
 MeshNeighbor RListMaintainer::EntryOf(const float* x, Slot s) const {
@@ -74,7 +95,8 @@ double RListMaintainer::ComputeScore(const MeshEntry& m, std::size_t p) const {
 void RListMaintainer::SetList(MeshEntry* m, std::size_t p, const std::vector<MeshNeighbor>& list) {
   Slot* slots = ListOf(*m, p);
   const std::size_t n = std::min(list.size(), capacity());
-  for (std::size_t i = 0; i < n; ++i) slots[i] = {meshes_.at(list[i].mesh).ordinal, list[i].point};
+  for (std::size_t i = 0; i < n; ++i)
+    slots[i] = MakeSlot(meshes_.at(list[i].mesh).ordinal, list[i].point, list[i].distance);
   m->length[p] = static_cast<std::uint32_t>(n);
   ListChanged(m, p);
 }
@@ -179,6 +201,7 @@ Status RListMaintainer::Insert(std::uint64_t mesh, int class_id, const std::vect
   RListChanges local;
   RListChanges& out = changes ? *changes : local;
   const std::size_t rows = descriptors.size() / static_cast<std::size_t>(d_);
+  if (rows > kMaxRows) return Status::InvalidArgument("a mesh may have at most 65536 descriptors");
   const std::size_t limit = capacity();
 
   // Existing descriptors whose lists the new mesh may enter (options_.scan_candidates says how
@@ -251,7 +274,7 @@ Status RListMaintainer::Insert(std::uint64_t mesh, int class_id, const std::vect
     std::size_t lo = 0, hi = m.length[p];
     while (lo < hi) {
       const std::size_t mid = lo + (hi - lo) / 2;
-      if (e < EntryOf(x, list[mid])) {
+      if (SortsBefore(e, x, list[mid])) {
         hi = mid;
       } else {
         lo = mid + 1;
@@ -263,7 +286,7 @@ Status RListMaintainer::Insert(std::uint64_t mesh, int class_id, const std::vect
     const std::size_t n = m.length[p];
     const std::size_t moved = std::min(n, limit - 1) - position;
     std::memmove(list + position + 1, list + position, moved * sizeof(Slot));
-    list[position] = {added.ordinal, e.point};
+    list[position] = MakeSlot(added.ordinal, e.point, e.distance);
     m.length[p] = static_cast<std::uint32_t>(std::min(n + 1, limit));
     ListChanged(&m, p);
     const Label x_label{m.id, c.point};
@@ -365,6 +388,9 @@ Status RListMaintainer::IndexAll(std::vector<BulkMesh> meshes) {
       return Status::InvalidArgument("descriptors of mesh " + std::to_string(m.mesh) + " have a non-finite component");
     }
     if (meshes_.contains(m.mesh)) return Status::InvalidArgument("mesh " + std::to_string(m.mesh) + " is given twice");
+    if (m.descriptors.size() / static_cast<std::size_t>(d_) > kMaxRows) {
+      return Status::InvalidArgument("mesh " + std::to_string(m.mesh) + " has more than 65536 descriptors");
+    }
     AddEntry(m.mesh, m.class_id, std::move(m.descriptors));
   }
   for (const auto& [id, m] : meshes_) {
@@ -390,7 +416,9 @@ Status RListMaintainer::BuildAll(std::vector<BulkMesh> meshes) {
   ExactMeshListsInto(rows, d_, capacity(), [&](std::size_t row, const std::vector<MeshNeighbor>& list) {
     auto [m, p] = list_of_row[row];
     Slot* slots = ListOf(*m, p);
-    for (std::size_t i = 0; i < list.size(); ++i) slots[i] = {meshes_.at(list[i].mesh).ordinal, list[i].point};
+    for (std::size_t i = 0; i < list.size(); ++i) {
+      slots[i] = MakeSlot(meshes_.at(list[i].mesh).ordinal, list[i].point, list[i].distance);
+    }
     m->length[p] = static_cast<std::uint32_t>(list.size());
   });
   FinishLists();
@@ -466,7 +494,7 @@ Status RListMaintainer::LoadList(Label label, const std::vector<StoredEntry>& st
     const MeshNeighbor e{Distance(x, Row(*other, point), d_), mesh, point};
     if (i > 0 && !(previous < e)) return Status::Corruption(where() + " is out of order");
     previous = e;
-    slots[i] = {other->ordinal, point};
+    slots[i] = MakeSlot(other->ordinal, point, e.distance);
   }
   m.length[label.point] = static_cast<std::uint32_t>(stored.size());
   m.loaded[label.point] = 1;

@@ -128,14 +128,20 @@ class RListMaintainer {
   [[nodiscard]] Snapshot FromScratch() const;
 
  private:
-  // A list entry: the mesh (by its ordinal in this maintainer) and its nearest point. No
-  // distance: it is measured again when needed (a handful per changed list), which keeps an
-  // entry at 8 bytes; the lists were 24-byte entries in vectors of growing capacity, most of
-  // the memory of maintained distinction.
+  // A list entry: the mesh (by its ordinal in this maintainer), its nearest point, and its
+  // distance rounded to float16 as a hint. The exact distance is measured again where it is
+  // needed (limits, RTD rows); an insert's bisection decides on the hint wherever rounding
+  // cannot change the answer. 8 bytes: the lists were 24-byte entries in vectors of growing
+  // capacity, most of the memory of maintained distinction.
   struct Slot {
     std::uint32_t mesh = 0;
-    std::uint32_t point = 0;
+    std::uint16_t point = 0;
+    std::uint16_t hint = 0;  // float16 bits of the distance (+inf beyond its range)
   };
+  [[nodiscard]] static Slot MakeSlot(std::uint32_t mesh, std::uint32_t point, double distance);
+  // Whether e sorts before the entry of slot s in descriptor x's list, by (distance, mesh,
+  // point): on the hint when it decides, else by the distance measured again.
+  [[nodiscard]] bool SortsBefore(const MeshNeighbor& e, const float* x, Slot s) const;
   // A mesh with its descriptors' lists and scores, by point: lists live beside their mesh,
   // each in a fixed run of R + spare slots of one array.
   struct MeshEntry {
