@@ -213,9 +213,9 @@ std::vector<std::size_t> SearchedTargets(const FeatureSets& sets, const std::vec
     indexes.push_back(sets.candidates[scales[s]].get());
     index::CandidateQuery q;
     q.rows = &query[s]->descriptors;
-    // Votes only from stored features that pass the correspondence's first two tests: freeing
-    // the neighbours' places for features that can correspond raised the PSB training set's
-    // recall@10 from 97.4 % to 99.3 % at the same number of candidates.
+    // Votes only from stored features that pass the correspondence's first two tests: the
+    // neighbours' places go to features that can correspond (what raised the candidates'
+    // recall most; docs/benchmarks.md, "Candidate stage").
     q.radius_ratio = &query[s]->radius_ratio;
     q.radial_normal = &query[s]->radial_normal;
     q.max_radius = settings.max_radius;

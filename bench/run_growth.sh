@@ -9,17 +9,22 @@
 # log-log), and writes the curves to OUT/growth.svg (log-log, each figure relative to its value
 # at the smallest N). Takes about 45 minutes on the 2-core machine (about 3 hours with --long).
 #
-#   bash bench/run_growth.sh [--long] [--out DIR] [--sizes "N ..."]     (default OUT .data/growth)
+#   bash bench/run_growth.sh [--long] [--out DIR] [--sizes "N ..."] [--resume]  (default OUT .data/growth)
+#
+# --resume keeps the figures of every N already measured in OUT and an N's finished import, so an
+# interrupted run goes on where it stopped.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 SIZES="512 1024 2048"
 OUT=.data/growth
+RESUME=0
 while [ $# -gt 0 ]; do
   case "$1" in
     --long) SIZES="512 1024 2048 4096" ;;
     --out) OUT="$2"; shift ;;
     --sizes) SIZES="$2"; shift ;;  # e.g. "64 128", for trying the script out
-    *) echo "usage: bash bench/run_growth.sh [--long] [--out DIR] [--sizes 'N ...']" >&2; exit 2 ;;
+    --resume) RESUME=1 ;;
+    *) echo "usage: bash bench/run_growth.sh [--long] [--out DIR] [--sizes 'N ...'] [--resume]" >&2; exit 2 ;;
   esac
   shift
 done
@@ -30,11 +35,19 @@ for N in $SIZES; do
   PER=$((N / CLASSES))
   MODELS="$OUT/models-$N"
   DB="$OUT/db-$N"
+  if [ "$RESUME" = 1 ] && [ -s "$OUT/maintenance-$N.txt" ]; then
+    echo "== N = $N: measured before (--resume)" >&2
+    continue
+  fi
   echo "== N = $N ($CLASSES classes x $PER models)" >&2
-  rm -rf "$MODELS" "$DB"
-  build/bench/bench_generate --out "$MODELS" --classes "$CLASSES" --per-class "$PER" --seed 17 >&2
-  build/shapedb --db "$DB" init >&2
-  /usr/bin/time -f "%e %M" -o "$OUT/import-$N.time" build/shapedb --db "$DB" import "$MODELS/procedural.cla" "$MODELS" >&2
+  if [ "$RESUME" = 1 ] && [ -s "$OUT/import-$N.time" ] && [ -d "$DB" ]; then
+    echo "imported before (--resume)" >&2
+  else
+    rm -rf "$MODELS" "$DB"
+    build/bench/bench_generate --out "$MODELS" --classes "$CLASSES" --per-class "$PER" --seed 17 >&2
+    build/shapedb --db "$DB" init >&2
+    /usr/bin/time -f "%e %M" -o "$OUT/import-$N.time" build/shapedb --db "$DB" import "$MODELS/procedural.cla" "$MODELS" >&2
+  fi
   # The first build also fits the PCA bases and compresses every mesh; the builds timed after it
   # compute distinction alone (the bases are kept).
   /usr/bin/time -f "%e %M" -o "$OUT/first-$N.time" build/shapedb --db "$DB" build --exact --json > "$OUT/first-$N.json"
