@@ -6,7 +6,10 @@
 // median and p90 in milliseconds and the descriptor type distinction runs on. The first query
 // builds the in-memory feature index of the snapshot and is reported apart.
 //
-//   build/bench/bench_query_latency --db DB [--sample 50] [--files 20] [--seed 5]
+//   build/bench/bench_query_latency --db DB [--sample 50] [--files 20] [--seed 5] [--mode M]
+//
+// --mode exhaustive|candidates|fast64|fast16 times that mode alone (for profiling; recall needs
+// the exhaustive mode beside it).
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -31,12 +34,14 @@ int main(int argc, char** argv) {
   std::string path = ".data/psb.db";
   int sample = 50, files = 20;
   std::uint64_t seed = 5;
+  std::string only;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i];
     if (a == "--db") path = argv[i + 1];
     if (a == "--sample") sample = std::stoi(argv[i + 1]);
     if (a == "--files") files = std::stoi(argv[i + 1]);
     if (a == "--seed") seed = std::stoull(argv[i + 1]);
+    if (a == "--mode") only = argv[i + 1];
   }
   shapedb::Options o;
   o.create_if_missing = false;
@@ -65,15 +70,26 @@ int main(int argc, char** argv) {
   std::printf("first query (builds the feature index): %.0f ms\n", Ms(start));
 
   struct Mode {
+    const char* key;
     const char* name;
     shapedb::QueryOptions options;
   };
-  std::vector<Mode> modes{
-      {"pds, exhaustive", {}}, {"pds (candidates)", {}}, {"fast, 64 features", {}}, {"fast, 16 features", {}}};
+  std::vector<Mode> modes{{"exhaustive", "pds, exhaustive", {}},
+                          {"candidates", "pds (candidates)", {}},
+                          {"fast64", "fast, 64 features", {}},
+                          {"fast16", "fast, 16 features", {}}};
   modes[0].options.exhaustive = true;
   modes[2].options.fast = modes[3].options.fast = true;
   modes[2].options.fast_features = 64;
   modes[3].options.fast_features = 16;
+  if (!only.empty()) {
+    std::erase_if(modes, [&](const Mode& m) { return only != m.key; });
+    if (modes.empty()) {
+      std::fprintf(stderr, "--mode takes exhaustive, candidates, fast64 or fast16\n");
+      return 2;
+    }
+  }
+  const bool with_recall = std::string(modes.front().key) == "exhaustive";
   std::printf("%-24s %10s %10s %10s %10s\n", "query by id", "median ms", "p90 ms", "candidates", "searched");
   std::vector<std::vector<shapedb::MeshId>> exhaustive_top;  // per sampled query, mode 0's top 10
   for (std::size_t m = 0; m < modes.size(); ++m) {
@@ -87,6 +103,7 @@ int main(int argc, char** argv) {
       searched.push_back(static_cast<double>(r->searched));
       std::vector<shapedb::MeshId> top;
       for (const shapedb::QueryMatch& q : r->matches) top.push_back(q.id);
+      if (!with_recall) continue;
       if (m == 0) {
         exhaustive_top.push_back(top);
       } else {
@@ -100,7 +117,7 @@ int main(int argc, char** argv) {
     for (double v : recall) mean_recall += v / static_cast<double>(recall.size());
     std::printf("%-24s %10.1f %10.1f %10.0f %10.0f", modes[m].name, Quantile(ms, 0.5), Quantile(ms, 0.9),
                 Quantile(candidates, 0.5), Quantile(searched, 0.5));
-    if (m > 0) std::printf("   recall@10 of the exhaustive top %.4f", mean_recall);
+    if (m > 0 && with_recall) std::printf("   recall@10 of the exhaustive top %.4f", mean_recall);
     std::printf("\n");
   }
   std::vector<double> ms, describe_ms;
