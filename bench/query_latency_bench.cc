@@ -8,7 +8,11 @@
 //
 //   build/bench/bench_query_latency --db DB [--sample 50] [--files 20] [--seed 5] [--mode M]
 //
-// --mode exhaustive|candidates|fast64|fast16 times that mode alone (for profiling; recall needs
+// The candidates come from the inverted-file index probing 8 of its groups (the default); "every
+// group" probes all, a scan of every stored feature, which is the exact index the groups stand
+// in for.
+//
+// --mode exhaustive|candidates|scan|fast64|fast16 times that mode alone (for profiling; recall needs
 // the exhaustive mode beside it).
 #include <algorithm>
 #include <chrono>
@@ -76,16 +80,18 @@ int main(int argc, char** argv) {
   };
   std::vector<Mode> modes{{"exhaustive", "pds, exhaustive", {}},
                           {"candidates", "pds (candidates)", {}},
+                          {"scan", "pds, every group", {}},
                           {"fast64", "fast, 64 features", {}},
                           {"fast16", "fast, 16 features", {}}};
   modes[0].options.exhaustive = true;
-  modes[2].options.fast = modes[3].options.fast = true;
-  modes[2].options.fast_features = 64;
-  modes[3].options.fast_features = 16;
+  modes[2].options.candidate_probes = 0;  // every group
+  modes[3].options.fast = modes[4].options.fast = true;
+  modes[3].options.fast_features = 64;
+  modes[4].options.fast_features = 16;
   if (!only.empty()) {
     std::erase_if(modes, [&](const Mode& m) { return only != m.key; });
     if (modes.empty()) {
-      std::fprintf(stderr, "--mode takes exhaustive, candidates, fast64 or fast16\n");
+      std::fprintf(stderr, "--mode takes exhaustive, candidates, scan, fast64 or fast16\n");
       return 2;
     }
   }
