@@ -5,9 +5,10 @@
 # mesh, query latency by id (median, p90) exhaustive and with candidates (and the candidates'
 # recall@10 of the exhaustive top), and maintained insert and remove (median, p90, describing
 # excluded). The exact and maintained build times are of distinction alone (the first build,
-# which also fits PCA and compresses, is timed apart). Prints the table and each figure's growth exponent against N (least squares in
-# log-log), and writes the curves to OUT/growth.svg (log-log, each figure relative to its value
-# at the smallest N). Takes about 45 minutes on the 2-core machine (about 3 hours with --long).
+# which also fits PCA and compresses, is timed apart). Prints the table and each figure's growth
+# exponent against N (least squares in log-log), and writes the curves to OUT/growth.svg
+# (log-log, each figure relative to its value at the smallest N). Takes about 2 hours on the
+# 2-core machine (the builds at N = 2048 about 55 minutes; several hours with --long).
 #
 #   bash bench/run_growth.sh [--long] [--out DIR] [--sizes "N ..."] [--resume]  (default OUT .data/growth)
 #
@@ -55,6 +56,10 @@ for N in $SIZES; do
   /usr/bin/time -f "%e %M" -o "$OUT/maintained-$N.time" \
     build/shapedb --db "$DB" build --maintained --json > "$OUT/maintained-$N.json"
   du -sb "$DB" | cut -f1 > "$OUT/bytes-$N.txt"
+  # The builds leave RocksDB compactions that the next process to open the database runs beside
+  # its queries (at N = 2048 they doubled the candidates' median): a first pass lets them finish,
+  # the second is timed.
+  build/bench/bench_query_latency --db "$DB" --sample 50 --files 0 > "$OUT/latency-warmup-$N.txt"
   build/bench/bench_query_latency --db "$DB" --sample 50 --files 0 > "$OUT/latency-$N.txt"
   build/bench/bench_db_maintenance --db "$DB" --held 20 > "$OUT/maintenance-$N.txt"
   rm -rf "$MODELS"
@@ -96,10 +101,10 @@ def exponent(values):
     xs = [math.log(n) for n in sizes]; ys = [math.log(v) for v in values]
     mx, my = sum(xs) / len(xs), sum(ys) / len(ys)
     return sum((x - mx) * (y - my) for x, y in zip(xs, ys)) / sum((x - mx) ** 2 for x in xs)
-print("%-28s %4s " % ("figure", "unit") + " ".join("%10s" % f"N={n}" for n in sizes) + " %9s" % "exponent")
+print("%-32s %4s " % ("figure", "unit") + " ".join("%10s" % f"N={n}" for n in sizes) + " %9s" % "exponent")
 for name, (unit, values) in figures.items():
-    print("%-28s %4s " % (name, unit) + " ".join("%10.2f" % v for v in values) + " %9.2f" % exponent(values))
-print("%-28s %4s " % ("candidates recall@10", "") + " ".join("%10.4f" % r for r in recalls))
+    print("%-32s %4s " % (name, unit) + " ".join("%10.2f" % v for v in values) + " %9.2f" % exponent(values))
+print("%-32s %4s " % ("candidates recall@10", "") + " ".join("%10.4f" % r for r in recalls))
 # The plot: each figure relative to its value at the smallest N, log-log, with slopes 1 and 2.
 W, H, L, R, T, B = 760, 520, 70, 250, 30, 50
 lo_y = min(min(v) / v[0] for _, v in figures.values()); hi_y = max(max(v) / v[0] for _, v in figures.values())
