@@ -105,12 +105,54 @@ add_subdirectory(engine)
 add_subdirectory(storage)
 add_subdirectory(index)
 
-# ---- the command line -----------------------------------------------------
+# ---- front ends: shared JSON, the server, the command line -----------------
+# What the command line and the server print (JSON of the API's values), defined once.
+add_library(shapedb_frontend STATIC frontend/json.cc)
+target_compile_options(shapedb_frontend PRIVATE ${SHAPEDB_WARNINGS})
+target_include_directories(shapedb_frontend PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(shapedb_frontend PUBLIC shapedb nlohmann_json::nlohmann_json)
+
+# shapedb serve: routes over the public API behind cpp-httplib (Debian builds it as a library).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+add_library(shapedb_server STATIC server/routes.cc server/http_server.cc)
+target_compile_options(shapedb_server PRIVATE ${SHAPEDB_WARNINGS})
+target_link_libraries(shapedb_server PUBLIC shapedb_frontend PRIVATE PkgConfig::HTTPLIB Threads::Threads)
+
 add_executable(shapedb_cli)
 set_target_properties(shapedb_cli PROPERTIES OUTPUT_NAME shapedb)
 target_compile_options(shapedb_cli PRIVATE ${SHAPEDB_WARNINGS})
-target_link_libraries(shapedb_cli PRIVATE shapedb CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(shapedb_cli PRIVATE shapedb shapedb_frontend shapedb_server CLI11::CLI11
+                      nlohmann_json::nlohmann_json)
 add_subdirectory(cli)
+
+# The web page of shapedb serve, with three.js from npm (package.json; `npm ci`) bundled next
+# to it at build time: the page loads nothing from other sites.
+set(SHAPEDB_WEB_DIR ${CMAKE_BINARY_DIR}/web)
+set(SHAPEDB_THREE_DIR ${CMAKE_SOURCE_DIR}/node_modules/three)
+file(GLOB SHAPEDB_WEB_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/server/web/*)
+set(SHAPEDB_WEB_COMMANDS
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${SHAPEDB_WEB_DIR}
+  COMMAND ${CMAKE_COMMAND} -E copy_if_different ${SHAPEDB_WEB_SOURCES} ${SHAPEDB_WEB_DIR})
+if(EXISTS ${SHAPEDB_THREE_DIR}/build/three.module.js)
+  set(SHAPEDB_THREE_ADDONS ${SHAPEDB_THREE_DIR}/examples/jsm)
+  list(APPEND SHAPEDB_WEB_COMMANDS
+    COMMAND ${CMAKE_COMMAND} -E make_directory ${SHAPEDB_WEB_DIR}/vendor/three/addons/controls
+            ${SHAPEDB_WEB_DIR}/vendor/three/addons/loaders
+    COMMAND ${CMAKE_COMMAND} -E copy_if_different ${SHAPEDB_THREE_DIR}/build/three.module.js
+            ${SHAPEDB_THREE_DIR}/LICENSE ${SHAPEDB_WEB_DIR}/vendor/three/
+    COMMAND ${CMAKE_COMMAND} -E copy_if_different ${SHAPEDB_THREE_ADDONS}/controls/OrbitControls.js
+            ${SHAPEDB_WEB_DIR}/vendor/three/addons/controls/
+    COMMAND ${CMAKE_COMMAND} -E copy_if_different ${SHAPEDB_THREE_ADDONS}/loaders/PLYLoader.js
+            ${SHAPEDB_THREE_ADDONS}/loaders/STLLoader.js ${SHAPEDB_THREE_ADDONS}/loaders/OBJLoader.js
+            ${SHAPEDB_WEB_DIR}/vendor/three/addons/loaders/)
+else()
+  message(STATUS "three.js is not in node_modules (run npm ci): the web page's 3D viewer will be off")
+endif()
+add_custom_target(shapedb_web ALL ${SHAPEDB_WEB_COMMANDS} COMMENT "Copying the web page")
+add_dependencies(shapedb_cli shapedb_web)
+target_compile_definitions(shapedb_cli PRIVATE SHAPEDB_BUILD_WEB_DIR="${SHAPEDB_WEB_DIR}"
+                           SHAPEDB_INSTALL_WEB_DIR="${CMAKE_INSTALL_FULL_DATADIR}/shapedb/web")
 
 # ---- tests and benchmarks -------------------------------------------------
 if(SHAPEDB_BUILD_TESTS)
@@ -128,6 +170,7 @@ install(TARGETS shapedb shapedb_cli EXPORT shapedbTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(DIRECTORY api/include/shapedb DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(DIRECTORY ${SHAPEDB_WEB_DIR}/ DESTINATION ${CMAKE_INSTALL_DATADIR}/shapedb/web)
 install(EXPORT shapedbTargets NAMESPACE shapedb::
   DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/shapedb)
 configure_package_config_file(cmake/shapedbConfig.cmake.in

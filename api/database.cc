@@ -44,6 +44,8 @@ Result<std::unique_ptr<Database>> DatabaseImpl::TEST_OpenOn(const std::string& p
   storage::StoreOptions so;
   so.create_if_missing = options.create_if_missing;
   so.error_if_exists = options.error_if_exists;
+  so.read_only = options.read_only;
+  so.lock_wait_seconds = options.lock_wait_seconds;
   so.env = std::move(env);
   SHAPEDB_ASSIGN_OR_RETURN(std::unique_ptr<storage::Store> store, storage::Store::Open(path, so));
   SHAPEDB_ASSIGN_OR_RETURN(storage::DatabaseMeta meta, store->ReadMeta(nullptr));
@@ -67,6 +69,28 @@ DatabaseImpl::DatabaseImpl(std::string path, Options options, std::unique_ptr<st
       maintained_(store_.get(), &config_) {}
 
 DatabaseImpl::~DatabaseImpl() = default;
+
+Status DatabaseImpl::Writable() const {
+  if (!options_.read_only) return Status::OK();
+  return Status::NotSupported(path_ + ": opened read-only; writes go through the database's writer");
+}
+
+Status DatabaseImpl::Refresh() {
+  if (!options_.read_only) return Status::OK();
+  std::lock_guard<std::mutex> lock(refresh_mu_);
+  SHAPEDB_RETURN_IF_ERROR(store_->Refresh());
+  // A build by the writer may have fitted new PCA bases, which queries from geometry compress
+  // with; the feature index notices new data by itself (its cache is keyed by the sequence).
+  storage::DescriptorConfig config;
+  std::shared_ptr<const PcaSet> pca;
+  SHAPEDB_RETURN_IF_ERROR(LoadDescriptorState(store_.get(), options_, &config, &pca).WithContext(path_));
+  pca_.Publish(std::move(pca));
+  // The id counter the checks compare with the stored one.
+  SHAPEDB_ASSIGN_OR_RETURN(const storage::DatabaseMeta meta, store_->ReadMeta(nullptr));
+  std::lock_guard<std::mutex> write_lock(write_mu_);
+  next_id_ = meta.next_mesh_id;
+  return Status::OK();
+}
 
 WriteStats DatabaseImpl::TEST_last_write() const {
   std::lock_guard<std::mutex> lock(write_mu_);

@@ -73,6 +73,8 @@ class DatabaseImpl final : public Database {
   Status Check(CheckReport* report) const override;
   Status CheckDeep(CheckReport* report) const override;
   const std::string& path() const override { return path_; }
+  bool read_only() const override { return options_.read_only; }
+  Status Refresh() override;
 
   // Queries and evaluation (database_query.cc, database_eval.cc).
   Result<QueryResult> Query(const Mesh& mesh, const QueryOptions& options) const override;
@@ -119,6 +121,8 @@ class DatabaseImpl final : public Database {
   // never committed. The write's cost goes to last_write_.
   Status Write(bool sync, const std::function<Status(storage::Store::Batch*, MeshChange*)>& stage,
                const std::function<void()>& committed = nullptr);
+  // NotSupported on a read-only database (every mutation asks first, before any work).
+  [[nodiscard]] Status Writable() const;
   // Check (and with `deep`, CheckDeep): the checker's steps, the id counter's under the lock.
   Status RunChecks(bool deep, CheckReport* report) const;
   // Adds the classes of a .cla to the stored hierarchy (ImportCollection's first step).
@@ -139,10 +143,11 @@ class DatabaseImpl final : public Database {
   const Options options_;
   const std::unique_ptr<storage::Store> store_;
   const storage::DescriptorConfig config_;
-  CurrentPca pca_;
+  CurrentPca pca_;  // on a reader, published again by each Refresh
   FeatureIndex features_;
   Checker checker_;
   mutable std::mutex write_mu_;
+  std::mutex refresh_mu_;  // one Refresh at a time, so that PCA is published in order
   MeshId next_id_;                    // guarded by write_mu_
   MaintainedDistinction maintained_;  // guarded by write_mu_ (but its load_seconds)
   WriteStats last_write_;             // guarded by write_mu_

@@ -43,6 +43,7 @@ std::optional<std::string> LocateModel(const fs::path& dir, const std::string& i
 
 Result<ImportReport> DatabaseImpl::ImportCollection(const std::string& cla_path, const std::string& model_dir,
                                                     const ImportOptions& options) {
+  SHAPEDB_RETURN_IF_ERROR(Writable());
   SHAPEDB_ASSIGN_OR_RETURN(Classification cla, ReadClassificationFile(cla_path));
   std::error_code ec;
   if (!fs::is_directory(model_dir, ec)) return Status::NotFound(model_dir + ": no such directory");

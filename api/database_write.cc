@@ -15,6 +15,7 @@ namespace shapedb {
 
 Status DatabaseImpl::Write(bool sync, const std::function<Status(storage::Store::Batch*, MeshChange*)>& stage,
                            const std::function<void()>& committed) {
+  SHAPEDB_RETURN_IF_ERROR(Writable());
   std::lock_guard<std::mutex> lock(write_mu_);
   const engine::Stopwatch time;
   last_write_ = {};
@@ -99,6 +100,7 @@ Result<PreparedMesh> DatabaseImpl::Prepare(Mesh mesh, std::uint64_t dropped, con
 }
 
 Result<MeshId> DatabaseImpl::Insert(const Mesh& mesh, const InsertOptions& options) {
+  SHAPEDB_RETURN_IF_ERROR(Writable());
   Mesh copy = mesh;
   SHAPEDB_ASSIGN_OR_RETURN(const std::uint64_t dropped,
                            ValidateMesh(copy, options.name.empty() ? "mesh" : options.name));
@@ -110,6 +112,7 @@ Result<MeshId> DatabaseImpl::Insert(const Mesh& mesh, const InsertOptions& optio
 }
 
 Result<MeshId> DatabaseImpl::InsertFile(const std::string& path, const InsertOptions& options) {
+  SHAPEDB_RETURN_IF_ERROR(Writable());
   SHAPEDB_ASSIGN_OR_RETURN(ImportedMesh imported, ReadMeshFile(path, options_.read));
   InsertOptions o = options;
   if (o.name.empty()) o.name = std::filesystem::path(path).stem().string();
@@ -226,6 +229,7 @@ Status DatabaseImpl::SetClass(MeshId id, std::string_view class_name, const Writ
 
 Result<ClassificationReport> DatabaseImpl::ImportClassification(const Classification& cla,
                                                                 const WriteOptions& options) {
+  SHAPEDB_RETURN_IF_ERROR(Writable());
   SHAPEDB_RETURN_IF_ERROR(ValidateClassification(cla));
   ClassificationReport report;
   SHAPEDB_RETURN_IF_ERROR(Write(options.sync, [&](storage::Store::Batch* batch, MeshChange* change) -> Status {
@@ -284,6 +288,7 @@ Status DatabaseImpl::MergeClasses(const Classification& cla) {
 }
 
 Result<BuildReport> DatabaseImpl::Build(const BuildOptions& options) {
+  SHAPEDB_RETURN_IF_ERROR(Writable());
   if (options.max_fit_rows < 16 || options.max_fsd_fit_rows < 16) {
     return Status::InvalidArgument("build needs at least 16 rows to fit each basis");
   }

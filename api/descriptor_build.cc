@@ -183,9 +183,16 @@ void DeleteDescriptorRecords(storage::Store::Batch* batch, MeshId id, const stor
 
 Status LoadDescriptorState(storage::Store* store, const Options& options, storage::DescriptorConfig* config,
                            std::shared_ptr<const PcaSet>* pca) {
-  SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DescriptorConfig> stored, store->ReadDescriptorConfig(nullptr));
+  // One snapshot, so that a reader never pairs a PCA state with bases of another build.
+  const auto snap = store->GetSnapshot();
+  SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DescriptorConfig> stored, store->ReadDescriptorConfig(snap.get()));
   if (stored) {
     *config = std::move(*stored);
+  } else if (store->read_only()) {
+    // A database whose first writer has not written its configuration yet: the reader
+    // describes with the options it was given and writes nothing.
+    SHAPEDB_RETURN_IF_ERROR(ValidateDescriptorOptions(options.descriptors));
+    config->options = options.descriptors;
   } else {
     SHAPEDB_ASSIGN_OR_RETURN(const bool has_meshes, store->HasMeshes(nullptr));
     if (has_meshes) return Status::Corruption("the database holds meshes but no descriptor configuration");
@@ -196,13 +203,13 @@ Status LoadDescriptorState(storage::Store* store, const Options& options, storag
     SHAPEDB_RETURN_IF_ERROR(store->Write(b, true));
   }
   auto set = std::make_shared<PcaSet>();
-  SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::PcaState> state, store->ReadPcaState(nullptr));
+  SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::PcaState> state, store->ReadPcaState(snap.get()));
   if (state) {
     set->state = *state;
     for (DescriptorType t : kTypes) {
       for (std::size_t k = 0; k < config->options.scales.size(); ++k) {
         SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::PcaRecord> r,
-                                 store->ReadPca(nullptr, t, static_cast<std::uint8_t>(k)));
+                                 store->ReadPca(snap.get(), t, static_cast<std::uint8_t>(k)));
         if (r) set->bases.emplace(std::make_pair(static_cast<int>(t), static_cast<int>(k)), std::move(*r));
       }
     }

@@ -19,22 +19,25 @@ const std::string& Status::message() const noexcept {
   return state_ ? state_->message : kEmpty;
 }
 
+const char* Status::CodeName(Code code) noexcept {
+  switch (code) {
+    case Code::kOk: return "OK";
+    case Code::kNotFound: return "NotFound";
+    case Code::kCorruption: return "Corruption";
+    case Code::kInvalidArgument: return "InvalidArgument";
+    case Code::kIOError: return "IOError";
+    case Code::kAlreadyExists: return "AlreadyExists";
+    case Code::kCancelled: return "Cancelled";
+    case Code::kFailedPrecondition: return "FailedPrecondition";
+    case Code::kNotSupported: return "NotSupported";
+    case Code::kInternal: return "Internal";
+  }
+  return "Unknown";
+}
+
 std::string Status::ToString() const {
   if (ok()) return "OK";
-  const char* name = "Unknown";
-  switch (state_->code) {
-    case Code::kOk: name = "OK"; break;
-    case Code::kNotFound: name = "NotFound"; break;
-    case Code::kCorruption: name = "Corruption"; break;
-    case Code::kInvalidArgument: name = "InvalidArgument"; break;
-    case Code::kIOError: name = "IOError"; break;
-    case Code::kAlreadyExists: name = "AlreadyExists"; break;
-    case Code::kCancelled: name = "Cancelled"; break;
-    case Code::kFailedPrecondition: name = "FailedPrecondition"; break;
-    case Code::kNotSupported: name = "NotSupported"; break;
-    case Code::kInternal: name = "Internal"; break;
-  }
-  return std::string(name) + ": " + state_->message;
+  return std::string(CodeName(state_->code)) + ": " + state_->message;
 }
 
 Status Status::WithContext(std::string_view prefix) const {

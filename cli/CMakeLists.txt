@@ -5,5 +5,6 @@ target_sources(shapedb_cli PRIVATE
   cmd_describe.cc
   cmd_eval.cc
   cmd_query.cc
+  cmd_serve.cc
 )
 target_include_directories(shapedb_cli PRIVATE ${CMAKE_SOURCE_DIR})

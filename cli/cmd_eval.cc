@@ -67,7 +67,10 @@ class EvalCommand : public Command {
     if (!cla.ok()) return Fail(cla.status());
     if (methods_.empty()) methods_ = {"ghsd"};
     Options o;
+    // With --models the collection is imported first (a writer); otherwise eval only reads.
     o.create_if_missing = !models_.empty();
+    o.read_only = models_.empty();
+    o.lock_wait_seconds = ctx.wait_seconds;
     Result<std::unique_ptr<Database>> opened = Database::Open(ctx.db, o);
     if (!opened.ok())
       return Fail(opened.status().IsNotFound() ? Status::NotFound(opened.status().message() + " (or pass --models DIR)")

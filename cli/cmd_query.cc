@@ -6,25 +6,6 @@
 namespace shapedb::cli {
 namespace {
 
-nlohmann::json MatchJson(const QueryMatch& m) {
-  nlohmann::json pairs = nlohmann::json::array();
-  for (const MatchedPair& p : m.pairs) {
-    pairs.push_back({{"scale", p.scale},
-                     {"query_point", p.query_point},
-                     {"target_point", p.target_point},
-                     {"query_position", {p.query_position.x(), p.query_position.y(), p.query_position.z()}},
-                     {"target_position", {p.target_position.x(), p.target_position.y(), p.target_position.z()}},
-                     {"cost", p.cost}});
-  }
-  return {{"id", m.id},
-          {"name", m.name},
-          {"class", m.class_name.empty() ? nlohmann::json(nullptr) : nlohmann::json(m.class_name)},
-          {"cost", m.cost},
-          {"matched", m.matched},
-          {"complete_scales", m.complete_scales},
-          {"pairs", pairs}};
-}
-
 void AddQueryOptions(CLI::App* c, QueryOptions* o) {
   c->add_option("--top", o->top, "Best matches to return")->check(CLI::PositiveNumber);
   c->add_option("--k", o->k, "Feature correspondences per match")->check(CLI::Range(1, 16));
@@ -54,7 +35,7 @@ class QueryCommand : public Command {
       std::fprintf(stderr, "shapedb: give a mesh file or --id, not both\n");
       return 2;
     }
-    Result<std::unique_ptr<Database>> db = OpenExisting(ctx);
+    Result<std::unique_ptr<Database>> db = OpenReader(ctx);
     if (!db.ok()) return Fail(db.status());
     Result<QueryResult> r = Status::Internal("unset");
     if (!id_.empty()) {
@@ -66,15 +47,7 @@ class QueryCommand : public Command {
     }
     if (!r.ok()) return Fail(r.status());
     if (json_) {
-      nlohmann::json matches = nlohmann::json::array();
-      for (const QueryMatch& m : r->matches) matches.push_back(MatchJson(m));
-      PrintJson({{"matches", matches},
-                 {"stale", r->stale},
-                 {"targets", r->targets},
-                 {"candidates", r->candidates},
-                 {"searched", r->searched},
-                 {"seconds", r->seconds},
-                 {"describe_seconds", r->describe_seconds}});
+      PrintJson(frontend::QueryJson(*r));
       return 0;
     }
     if (r->stale) std::fprintf(stderr, "shapedb: note: distinction is stale (meshes changed since the last build)\n");
@@ -107,18 +80,14 @@ class ClassifyCommand : public Command {
     return c;
   }
   int Run(const Context& ctx) override {
-    Result<std::unique_ptr<Database>> db = OpenExisting(ctx);
+    Result<std::unique_ptr<Database>> db = OpenReader(ctx);
     if (!db.ok()) return Fail(db.status());
     Result<ImportedMesh> mesh = ReadMeshFile(file_);
     if (!mesh.ok()) return Fail(mesh.status());
     Result<ClassifyResult> r = (*db)->Classify(mesh->mesh, options_);
     if (!r.ok()) return Fail(r.status());
     if (json_) {
-      nlohmann::json classes = nlohmann::json::array();
-      for (const ClassVote& v : r->classes) classes.push_back({{"class", v.class_name}, {"score", v.score}});
-      nlohmann::json matches = nlohmann::json::array();
-      for (const QueryMatch& m : r->query.matches) matches.push_back(MatchJson(m));
-      PrintJson({{"class", r->class_name}, {"score", r->score}, {"classes", classes}, {"matches", matches}});
+      PrintJson(frontend::ClassifyJson(*r));
       return 0;
     }
     std::printf("%s: %s (score %.2f)\n", file_.c_str(), r->class_name.c_str(), r->score);

@@ -18,48 +18,19 @@ int Fail(const Status& status) {
 Result<std::unique_ptr<Database>> OpenExisting(const Context& ctx) {
   Options o;
   o.create_if_missing = false;
+  o.lock_wait_seconds = ctx.wait_seconds;
   return Database::Open(ctx.db, o);
 }
 
-Result<MeshId> ResolveMesh(const Database& db, const std::string& id_or_name) {
-  if (!id_or_name.empty() &&
-      std::all_of(id_or_name.begin(), id_or_name.end(), [](char c) { return c >= '0' && c <= '9'; })) {
-    MeshId id = 0;
-    const auto [end, ec] = std::from_chars(id_or_name.data(), id_or_name.data() + id_or_name.size(), id);
-    if (ec != std::errc()) return Status::NotFound("no mesh with id " + id_or_name + " (beyond any id)");
-    return id;
-  }
-  return db.FindByName(id_or_name);
+Result<std::unique_ptr<Database>> OpenReader(const Context& ctx) {
+  Options o;
+  o.create_if_missing = false;
+  o.read_only = true;
+  return Database::Open(ctx.db, o);
 }
 
-nlohmann::json ToJson(const MeshInfo& m) {
-  const auto vec = [](const Eigen::Vector3d& v) { return nlohmann::json::array({v.x(), v.y(), v.z()}); };
-  nlohmann::json axes = nlohmann::json::array();
-  for (int k = 0; k < 3; ++k) axes.push_back(vec(m.stats.axes.col(k)));
-  return {
-      {"id", m.id},
-      {"name", m.name},
-      {"class", m.class_name.empty() ? nlohmann::json(nullptr) : nlohmann::json(m.class_name)},
-      {"source_path", m.source_path},
-      {"source_format", m.source_format},
-      {"vertices", m.vertex_count},
-      {"triangles", m.triangle_count},
-      {"dropped_degenerate", m.dropped_degenerate},
-      {"area", m.stats.area},
-      {"center", vec(m.stats.center)},
-      {"radius", m.stats.radius},
-      {"axes", axes},
-      {"axis_variances", vec(m.stats.axis_variances)},
-      {"bbox", {{"min", vec(m.stats.bbox_min)}, {"max", vec(m.stats.bbox_max)}}},
-      {"inserted_unix_ms", m.inserted_unix_ms},
-  };
-}
-
-// Names and paths may hold bytes that are not UTF-8 (a name is any non-space bytes); they are
-// printed with U+FFFD in their place rather than making the JSON writer throw.
-void PrintJson(const nlohmann::json& j) {
-  std::cout << j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
-}
+// Names and paths may hold bytes that are not UTF-8; see frontend::Dump.
+void PrintJson(const nlohmann::json& j) { std::cout << frontend::Dump(j) << "\n"; }
 
 namespace {
 
@@ -249,7 +220,7 @@ class ListCommand : public Command {
     return c;
   }
   int Run(const Context& ctx) override {
-    Result<std::unique_ptr<Database>> db = OpenExisting(ctx);
+    Result<std::unique_ptr<Database>> db = OpenReader(ctx);
     if (!db.ok()) return Fail(db.status());
     Result<std::vector<MeshInfo>> all = (*db)->List();
     if (!all.ok()) return Fail(all.status());
@@ -258,7 +229,7 @@ class ListCommand : public Command {
     for (const MeshInfo& m : *all) {
       if (!class_.empty() && m.class_name != class_) continue;
       if (json_) {
-        out.push_back(ToJson(m));
+        out.push_back(frontend::MeshJson(m));
       } else {
         std::printf("%8llu  %-24s %-24s %10llu %10llu\n", static_cast<unsigned long long>(m.id), m.name.c_str(),
                     m.class_name.empty() ? "-" : m.class_name.c_str(), static_cast<unsigned long long>(m.vertex_count),
@@ -283,7 +254,7 @@ class ShowCommand : public Command {
     return c;
   }
   int Run(const Context& ctx) override {
-    Result<std::unique_ptr<Database>> db = OpenExisting(ctx);
+    Result<std::unique_ptr<Database>> db = OpenReader(ctx);
     if (!db.ok()) return Fail(db.status());
     Result<MeshId> id = ResolveMesh(**db, id_);
     if (!id.ok()) return Fail(id.status());
@@ -294,7 +265,7 @@ class ShowCommand : public Command {
     std::uint64_t total = 0;
     for (const StorageItem& item : *storage) total += item.bytes;
     if (json_) {
-      nlohmann::json j = ToJson(*m);
+      nlohmann::json j = frontend::MeshJson(*m);
       nlohmann::json st = nlohmann::json::object();
       for (const StorageItem& item : *storage) st[item.what] = item.bytes;
       st["total"] = total;
@@ -338,7 +309,7 @@ class ClassesCommand : public Command {
     return c;
   }
   int Run(const Context& ctx) override {
-    Result<std::unique_ptr<Database>> db = OpenExisting(ctx);
+    Result<std::unique_ptr<Database>> db = OpenReader(ctx);
     if (!db.ok()) return Fail(db.status());
     Result<std::vector<ClassInfo>> classes = (*db)->Classes();
     if (!classes.ok()) return Fail(classes.status());
@@ -351,18 +322,14 @@ class ClassesCommand : public Command {
         return Fail(Status::IOError(cla_out_ + ": cannot write"));
       }
     }
-    nlohmann::json out = nlohmann::json::array();
-    for (const ClassInfo& c : *classes) {
-      if (json_) {
-        out.push_back({{"name", c.name},
-                       {"parent", c.parent.empty() ? nlohmann::json(nullptr) : nlohmann::json(c.parent)},
-                       {"members", c.member_count}});
-      } else {
-        std::printf("%-28s %-20s %6llu\n", c.name.c_str(), c.parent.empty() ? "-" : c.parent.c_str(),
-                    static_cast<unsigned long long>(c.member_count));
-      }
+    if (json_) {
+      PrintJson(frontend::ClassesJson(*classes));
+      return 0;
     }
-    if (json_) PrintJson(out);
+    for (const ClassInfo& c : *classes) {
+      std::printf("%-28s %-20s %6llu\n", c.name.c_str(), c.parent.empty() ? "-" : c.parent.c_str(),
+                  static_cast<unsigned long long>(c.member_count));
+    }
     return 0;
   }
 
@@ -381,17 +348,13 @@ class CheckCommand : public Command {
     return c;
   }
   int Run(const Context& ctx) override {
-    Result<std::unique_ptr<Database>> db = OpenExisting(ctx);
+    Result<std::unique_ptr<Database>> db = OpenReader(ctx);
     if (!db.ok()) return Fail(db.status());
     CheckReport report;
     const Status s = deep_ ? (*db)->CheckDeep(&report) : (*db)->Check(&report);
     if (!s.ok() && !s.IsCorruption()) return Fail(s);
     if (json_) {
-      PrintJson({{"ok", s.ok()},
-                 {"meshes", report.meshes},
-                 {"classes", report.classes},
-                 {"records", report.records},
-                 {"problems", report.problems}});
+      PrintJson(frontend::CheckJson(s, report));
     } else if (s.ok()) {
       std::printf("ok: %llu meshes, %llu classes, %llu records verified\n",
                   static_cast<unsigned long long>(report.meshes), static_cast<unsigned long long>(report.classes),
@@ -420,7 +383,7 @@ class ExportCommand : public Command {
     return c;
   }
   int Run(const Context& ctx) override {
-    Result<std::unique_ptr<Database>> db = OpenExisting(ctx);
+    Result<std::unique_ptr<Database>> db = OpenReader(ctx);
     if (!db.ok()) return Fail(db.status());
     Result<MeshId> id = ResolveMesh(**db, id_);
     if (!id.ok()) return Fail(id.status());
@@ -467,6 +430,7 @@ std::vector<std::unique_ptr<Command>> MakeCommands() {
   c.push_back(MakeEvalCommand());
   c.push_back(MakeQueryCommand());
   c.push_back(MakeClassifyCommand());
+  c.push_back(MakeServeCommand());
   c.push_back(MakeDemoCommand());
   return c;
 }

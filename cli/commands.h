@@ -9,12 +9,14 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "frontend/json.h"
 #include "shapedb/shapedb.h"
 
 namespace shapedb::cli {
 
 struct Context {
-  std::string db;  // --db
+  std::string db;            // --db
+  double wait_seconds = 60;  // --wait: how long a writing command waits for another writer
 };
 
 class Command {
@@ -34,14 +36,18 @@ class Command {
 [[nodiscard]] std::unique_ptr<Command> MakeEvalCommand();
 [[nodiscard]] std::unique_ptr<Command> MakeQueryCommand();
 [[nodiscard]] std::unique_ptr<Command> MakeClassifyCommand();
+[[nodiscard]] std::unique_ptr<Command> MakeServeCommand();
 
 // Prints "shapedb: error: <status>" to stderr and returns exit code 1.
 int Fail(const Status& status);
-// Opens the database of --db, which must already exist.
+// Opens the database of --db, which must already exist, as its writer (waiting up to --wait
+// for another process's writer to finish).
 [[nodiscard]] Result<std::unique_ptr<Database>> OpenExisting(const Context& ctx);
-// A mesh named by its numeric id or by its name.
-[[nodiscard]] Result<MeshId> ResolveMesh(const Database& db, const std::string& id_or_name);
-[[nodiscard]] nlohmann::json ToJson(const MeshInfo& info);
+// Opens it as a reader beside any writer: reading commands neither wait for a writer nor block
+// it, and see the state committed when they open.
+[[nodiscard]] Result<std::unique_ptr<Database>> OpenReader(const Context& ctx);
+// A mesh named by its numeric id or by its name (the rule every front end shares).
+using frontend::ResolveMesh;
 // Prints j to stdout, indented.
 void PrintJson(const nlohmann::json& j);
 

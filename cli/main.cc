@@ -22,6 +22,10 @@ int main(int argc, char** argv) {
   const char* env = std::getenv("SHAPEDB_DB");
   ctx.db = env && *env ? env : "./shapedb.db";
   app.add_option("--db", ctx.db, "Database directory (default: $SHAPEDB_DB, else ./shapedb.db)");
+  app.add_option("--wait", ctx.wait_seconds,
+                 "Seconds a writing command waits for another process writing the same database (default 60); "
+                 "reading commands never wait")
+      ->check(CLI::NonNegativeNumber);
 
   std::vector<std::unique_ptr<Command>> commands = MakeCommands();
   Command* chosen = nullptr;

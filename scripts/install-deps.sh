@@ -11,4 +11,13 @@ $SUDO apt-get install -y --no-install-recommends \
   libcapnp-dev capnproto libopenmesh-dev \
   libgtest-dev libgmock-dev libbenchmark-dev \
   libcli11-dev nlohmann-json3-dev libfftw3-dev libtbb-dev \
-  libspdlog-dev libfmt-dev libpng-dev
+  libspdlog-dev libfmt-dev libpng-dev \
+  libcpp-httplib-dev chromium
+# The web page's three.js and its browser test's puppeteer-core, from package.json (Node 20
+# brings its own npm; without npm the page works without its 3D viewer and the browser test
+# is skipped).
+if command -v npm > /dev/null; then
+  (cd "$(dirname "$0")/.." && npm ci --no-audit --no-fund)
+else
+  echo "install-deps: npm not found: skipping three.js and puppeteer-core" >&2
+fi

@@ -1,6 +1,14 @@
 #include "storage/store.h"
 
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdlib>
 #include <filesystem>
+#include <fstream>
+#include <thread>
 
 #include <rocksdb/db.h>
 #include <rocksdb/options.h>
@@ -51,10 +59,40 @@ rocksdb::DBOptions DatabaseOptions(const StoreOptions& options) {
   return db;
 }
 
+// The process holding the writer's lock on a database (RocksDB locks LOCK with fcntl), or 0
+// when none or unknown: a lock held by this very process is not reported by F_GETLK.
+long LockHolder(const std::string& path) {
+  const int fd = ::open((std::filesystem::path(path) / "LOCK").c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return 0;
+  struct flock lock {};
+  lock.l_type = F_WRLCK;
+  lock.l_whence = SEEK_SET;
+  const int rc = ::fcntl(fd, F_GETLK, &lock);
+  ::close(fd);
+  return rc == 0 && lock.l_type != F_UNLCK ? static_cast<long>(lock.l_pid) : 0;
+}
+
+// "pid 123 (shapedb insert a.off)" from /proc, or "pid 123" where the command is unreadable.
+std::string DescribeProcess(long pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/cmdline", std::ios::binary);
+  std::string cmdline((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  while (!cmdline.empty() && cmdline.back() == '\0') cmdline.pop_back();
+  std::replace(cmdline.begin(), cmdline.end(), '\0', ' ');
+  // The program by its file name, not its full path.
+  const std::size_t space = std::min(cmdline.find(' '), cmdline.size());
+  cmdline = std::filesystem::path(cmdline.substr(0, space)).filename().string() + cmdline.substr(space);
+  if (cmdline.size() > 200) cmdline = cmdline.substr(0, 200) + "...";
+  const std::string base = "pid " + std::to_string(pid);
+  return cmdline.empty() ? base : base + " (" + cmdline + ")";
+}
+
+bool IsLockConflict(const rocksdb::Status& s) { return s.IsIOError() && s.ToString().find("LOCK") != std::string::npos; }
+
 }  // namespace
 
-Store::Snapshot::~Snapshot() { db_->ReleaseSnapshot(snap_); }
-std::uint64_t Store::Snapshot::sequence() const { return snap_->GetSequenceNumber(); }
+Store::Snapshot::~Snapshot() {
+  if (snap_) db_->ReleaseSnapshot(snap_);
+}
 
 Store::Batch::Batch() = default;
 Store::Batch::~Batch() = default;
@@ -114,7 +152,7 @@ Result<std::unique_ptr<Store>> Store::Open(const std::string& path, const StoreO
   namespace fs = std::filesystem;
   std::error_code ec;
   const bool existed = fs::exists(fs::path(path) / "CURRENT", ec);
-  if (!existed && !options.create_if_missing) {
+  if (!existed && (!options.create_if_missing || options.read_only)) {
     return Status::NotFound(path + ": no shapedb database here (run 'shapedb init' first)");
   }
   if (existed && options.error_if_exists) {
@@ -136,6 +174,14 @@ Result<std::unique_ptr<Store>> Store::Open(const std::string& path, const StoreO
         names.push_back(n);
       }
     }
+    // A reader creates nothing, so a database from before one of today's families existed
+    // must be opened once by a writer, which adds it.
+    for (const std::string& n : names) {
+      if (options.read_only && std::find(on_disk.begin(), on_disk.end(), n) == on_disk.end()) {
+        return Status::FailedPrecondition(path + ": written by an older shapedb (no '" + n +
+                                          "' records yet): open it once read-write to upgrade it");
+      }
+    }
   }
   std::vector<rocksdb::ColumnFamilyDescriptor> descriptors;
   descriptors.emplace_back(rocksdb::kDefaultColumnFamilyName, FamilyOptions(rocksdb::kDefaultColumnFamilyName));
@@ -143,14 +189,56 @@ Result<std::unique_ptr<Store>> Store::Open(const std::string& path, const StoreO
 
   std::vector<rocksdb::ColumnFamilyHandle*> handles;
   rocksdb::DB* raw = nullptr;
-  SHAPEDB_RETURN_IF_ERROR(FromRocks(rocksdb::DB::Open(db_options, path, descriptors, &handles, &raw), path));
+  std::unique_ptr<Store> store(new Store());
+  if (options.read_only) {
+    // A secondary instance tails the writer's MANIFEST and log; it needs a folder of its own
+    // for RocksDB's info log, which need not be on the database's (perhaps read-only) disk.
+    std::string dir = (fs::temp_directory_path(ec) / "shapedb-reader-XXXXXX").string();
+    if (ec || ::mkdtemp(dir.data()) == nullptr) {
+      return Status::IOError(path + ": cannot create a temporary folder for a reader");
+    }
+    store->secondary_dir_ = dir;
+    store->read_only_ = true;
+    rocksdb::DBOptions reader = db_options;
+    reader.create_if_missing = false;
+    reader.create_missing_column_families = false;
+    // Every table stays open, so the writer's compactions may delete files this reader's
+    // current state still reads.
+    reader.max_open_files = -1;
+    const rocksdb::Status s = rocksdb::DB::OpenAsSecondary(reader, path, dir, descriptors, &handles, &raw);
+    if (!s.ok()) {
+      fs::remove_all(dir, ec);
+      return FromRocks(s, path);
+    }
+  } else {
+  const auto deadline =
+      std::chrono::steady_clock::now() + std::chrono::duration<double>(std::max(0.0, options.lock_wait_seconds));
+  for (auto pause = std::chrono::milliseconds(20);; pause = std::min(pause * 2, std::chrono::milliseconds(500))) {
+    const rocksdb::Status s = rocksdb::DB::Open(db_options, path, descriptors, &handles, &raw);
+    if (!IsLockConflict(s)) {
+      SHAPEDB_RETURN_IF_ERROR(FromRocks(s, path));
+      break;
+    }
+    if (std::chrono::steady_clock::now() + pause > deadline) {
+      const long holder = LockHolder(path);
+      std::string who = holder > 0                                          ? DescribeProcess(holder)
+                        : s.ToString().find("current process") != std::string::npos ? "this process"
+                                                                                    : "another process";
+      std::string waited = options.lock_wait_seconds > 0
+                               ? "; waited " + std::to_string(static_cast<long long>(options.lock_wait_seconds)) + " s"
+                               : "";
+      return Status::FailedPrecondition(path + ": the database is in use by " + who + waited +
+                                        " (one writer at a time; readers open it read-only)");
+    }
+    std::this_thread::sleep_for(pause);
+  }
+  }
   bool empty = true;  // no record in any family: see the meta check below
   for (rocksdb::ColumnFamilyHandle* h : handles) {
     std::unique_ptr<rocksdb::Iterator> it(raw->NewIterator(rocksdb::ReadOptions(), h));
     it->SeekToFirst();
     if (it->Valid() || !it->status().ok()) empty = false;
   }
-  std::unique_ptr<Store> store(new Store());
   store->path_ = path;
   store->env_ = options.env;
   store->db_.reset(raw);
@@ -160,6 +248,16 @@ Result<std::unique_ptr<Store>> Store::Open(const std::string& path, const StoreO
 
   Result<std::optional<std::string>> meta = store->GetRaw(nullptr, Family::kMeta, kMetaKey);
   if (!meta.ok()) return meta.status();
+  if (store->read_only_) {
+    if (!meta->has_value()) {
+      return empty ? Status::NotFound(path + ": no shapedb database here (its creation was not finished)")
+                   : Status::Corruption(path + ": not a shapedb database (the meta record is missing)");
+    }
+    Result<DatabaseMeta> m = DecodeMeta(**meta);
+    if (!m.ok()) return m.status().WithContext(path);
+    if (m->format != "shapedb") return Status::Corruption(path + ": not a shapedb database (format '" + m->format + "')");
+    return store;
+  }
   if (!meta->has_value()) {
     if (existed) {
       // RocksDB's files without our meta record and without any record at all (default family
@@ -202,6 +300,15 @@ Result<std::unique_ptr<Store>> Store::Open(const std::string& path, const StoreO
 
 Store::~Store() {
   if (!db_) return;
+  if (read_only_) {
+    for (rocksdb::ColumnFamilyHandle* h : handles_) db_->DestroyColumnFamilyHandle(h);
+    handles_.clear();
+    (void)db_->Close();
+    db_.reset();
+    std::error_code ec;
+    std::filesystem::remove_all(secondary_dir_, ec);
+    return;
+  }
   // Flushing on close turns the write-ahead log into compressed tables, so a closed
   // database holds its data once, not twice; failure is harmless (the WAL replays). After a
   // failed write, RocksDB's log writer is in an error state it must not be asked to use
@@ -216,13 +323,36 @@ Store::~Store() {
 }
 
 std::unique_ptr<Store::Snapshot> Store::GetSnapshot() const {
-  return std::unique_ptr<Snapshot>(new Snapshot(db_.get(), db_->GetSnapshot()));
+  if (read_only_) {
+    std::shared_lock<std::shared_mutex> frozen(refresh_mu_);
+    const std::uint64_t sequence = db_->GetLatestSequenceNumber();
+    return std::unique_ptr<Snapshot>(new Snapshot(db_.get(), nullptr, sequence, std::move(frozen)));
+  }
+  const rocksdb::Snapshot* snap = db_->GetSnapshot();
+  return std::unique_ptr<Snapshot>(new Snapshot(db_.get(), snap, snap->GetSequenceNumber(), {}));
 }
 
-Result<std::optional<std::string>> Store::GetRaw(const Snapshot* snap, Family family, std::string_view key) const {
+Status Store::Refresh() {
+  if (!read_only_) return Status::OK();
+  std::unique_lock<std::shared_mutex> lock(refresh_mu_);
+  return FromRocks(db_->TryCatchUpWithPrimary(), path_ + ": catching up with the writer");
+}
+
+rocksdb::ReadOptions Store::ReadAt(const Snapshot* snap) const {
   rocksdb::ReadOptions ro;
   ro.verify_checksums = true;
   if (snap) ro.snapshot = snap->snap_;
+  return ro;
+}
+
+std::shared_lock<std::shared_mutex> Store::FreezeFor(const Snapshot* snap) const {
+  if (!read_only_ || snap != nullptr) return {};
+  return std::shared_lock<std::shared_mutex>(refresh_mu_);
+}
+
+Result<std::optional<std::string>> Store::GetRaw(const Snapshot* snap, Family family, std::string_view key) const {
+  const std::shared_lock<std::shared_mutex> frozen = FreezeFor(snap);
+  const rocksdb::ReadOptions ro = ReadAt(snap);
   rocksdb::PinnableSlice value;
   const rocksdb::Status s = db_->Get(ro, handles_[static_cast<std::size_t>(family)], ToSlice(key), &value);
   if (s.IsNotFound()) return std::optional<std::string>();
@@ -293,9 +423,8 @@ Result<DescriptorBlock> Store::ReadDescriptor(const Snapshot* snap, DescriptorKi
 
 Status Store::ForEachDescriptor(const Snapshot* snap, DescriptorKind kind, std::uint8_t scale,
                                 const std::function<Status(MeshId, const DescriptorBlock&)>& fn) const {
-  rocksdb::ReadOptions ro;
-  ro.verify_checksums = true;
-  if (snap) ro.snapshot = snap->snap_;
+  const std::shared_lock<std::shared_mutex> frozen = FreezeFor(snap);
+  const rocksdb::ReadOptions ro = ReadAt(snap);
   const std::string prefix = DescriptorPrefix(kind, scale);
   std::unique_ptr<rocksdb::Iterator> it(db_->NewIterator(ro, handles_[static_cast<std::size_t>(Family::kDescriptors)]));
   for (it->Seek(ToSlice(prefix)); it->Valid() && it->key().starts_with(ToSlice(prefix)); it->Next()) {
@@ -313,9 +442,8 @@ Status Store::ForEachDescriptor(const Snapshot* snap, DescriptorKind kind, std::
 
 Status Store::ForEachRaw(const Snapshot* snap, Family family,
                          const std::function<Status(std::string_view, std::string_view)>& fn) const {
-  rocksdb::ReadOptions ro;
-  ro.verify_checksums = true;
-  if (snap) ro.snapshot = snap->snap_;
+  const std::shared_lock<std::shared_mutex> frozen = FreezeFor(snap);
+  const rocksdb::ReadOptions ro = ReadAt(snap);
   std::unique_ptr<rocksdb::Iterator> it(db_->NewIterator(ro, handles_[static_cast<std::size_t>(family)]));
   for (it->SeekToFirst(); it->Valid(); it->Next()) {
     SHAPEDB_RETURN_IF_ERROR(fn(std::string_view(it->key().data(), it->key().size()),
@@ -326,9 +454,8 @@ Status Store::ForEachRaw(const Snapshot* snap, Family family,
 
 Status Store::ForEachRawWithPrefix(const Snapshot* snap, Family family, std::string_view prefix,
                                    const std::function<Status(std::string_view, std::string_view)>& fn) const {
-  rocksdb::ReadOptions ro;
-  ro.verify_checksums = true;
-  if (snap) ro.snapshot = snap->snap_;
+  const std::shared_lock<std::shared_mutex> frozen = FreezeFor(snap);
+  const rocksdb::ReadOptions ro = ReadAt(snap);
   std::unique_ptr<rocksdb::Iterator> it(db_->NewIterator(ro, handles_[static_cast<std::size_t>(family)]));
   for (it->Seek(ToSlice(prefix)); it->Valid() && it->key().starts_with(ToSlice(prefix)); it->Next()) {
     SHAPEDB_RETURN_IF_ERROR(fn(std::string_view(it->key().data(), it->key().size()),
@@ -358,9 +485,8 @@ Status Store::ForEachClass(const Snapshot* snap, const std::function<Status(cons
 
 Status Store::ForEachMember(const Snapshot* snap, std::string_view class_name,
                             const std::function<Status(MeshId)>& fn) const {
-  rocksdb::ReadOptions ro;
-  ro.verify_checksums = true;
-  if (snap) ro.snapshot = snap->snap_;
+  const std::shared_lock<std::shared_mutex> frozen = FreezeFor(snap);
+  const rocksdb::ReadOptions ro = ReadAt(snap);
   const std::string prefix = MemberPrefix(class_name);
   std::unique_ptr<rocksdb::Iterator> it(db_->NewIterator(ro, handles_[static_cast<std::size_t>(Family::kMembers)]));
   for (it->Seek(ToSlice(prefix)); it->Valid() && it->key().starts_with(ToSlice(prefix)); it->Next()) {
@@ -375,6 +501,7 @@ Status Store::ForEachMember(const Snapshot* snap, std::string_view class_name,
 }
 
 Status Store::Write(const Batch& batch, bool sync) {
+  if (read_only_) return Status::NotSupported(path_ + ": opened read-only (a reader beside the writer)");
   rocksdb::WriteBatch wb;
   for (const Batch::Op& op : batch.ops_) {
     rocksdb::ColumnFamilyHandle* h = handles_[static_cast<std::size_t>(op.family)];
@@ -396,6 +523,7 @@ Status Store::Write(const Batch& batch, bool sync) {
 }
 
 Status Store::SyncWal() {
+  if (read_only_) return Status::OK();
   std::lock_guard<std::mutex> lock(write_mu_);
   SHAPEDB_RETURN_IF_ERROR(write_error_);
   Status s = FromRocks(db_->SyncWAL(), path_);

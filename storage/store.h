@@ -9,6 +9,7 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <shared_mutex>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -23,6 +24,7 @@
 
 namespace rocksdb {
 class DB;
+struct ReadOptions;
 class Env;
 class ColumnFamilyHandle;
 class Snapshot;
@@ -41,6 +43,13 @@ enum class ScaleRecord : std::uint8_t {
 struct StoreOptions {
   bool create_if_missing = true;  // create the directory and its families if absent
   bool error_if_exists = false;   // fail with AlreadyExists if a database is there
+  // Open as a reader beside the writer (a RocksDB secondary instance): no lock is taken,
+  // nothing is written, and reads see the state at open until Refresh catches up with the
+  // writer's commits.
+  bool read_only = false;
+  // How long a writer waits for another process to release the database's lock before
+  // Open fails (0: fail at once).
+  double lock_wait_seconds = 0;
   // The environment (file system) under the database; null is the operating system's. The
   // fault-injection tests put a failing file system here; it must outlive the store.
   std::shared_ptr<rocksdb::Env> env;
@@ -48,20 +57,26 @@ struct StoreOptions {
 
 class Store {
  public:
-  // A consistent, read-only view of the store at one moment; released on destruction.
+  // A consistent, read-only view of the store at one moment; released on destruction. On a
+  // read-only store (RocksDB's secondary instances have no snapshots) it holds the store's
+  // state as of the last Refresh instead: Refresh waits until no such snapshot is held.
   class Snapshot {
    public:
     ~Snapshot();
     Snapshot(const Snapshot&) = delete;
     // RocksDB's sequence number of the snapshot: equal numbers mean identical data.
-    [[nodiscard]] std::uint64_t sequence() const;
+    [[nodiscard]] std::uint64_t sequence() const { return sequence_; }
     Snapshot& operator=(const Snapshot&) = delete;
 
    private:
     friend class Store;
-    Snapshot(rocksdb::DB* db, const rocksdb::Snapshot* snap) : db_(db), snap_(snap) {}
+    Snapshot(rocksdb::DB* db, const rocksdb::Snapshot* snap, std::uint64_t sequence,
+             std::shared_lock<std::shared_mutex> frozen)
+        : db_(db), snap_(snap), sequence_(sequence), frozen_(std::move(frozen)) {}
     rocksdb::DB* db_;
-    const rocksdb::Snapshot* snap_;
+    const rocksdb::Snapshot* snap_;  // null on a read-only store
+    std::uint64_t sequence_;
+    std::shared_lock<std::shared_mutex> frozen_;  // held on a read-only store
   };
 
   // A set of changes across column families, applied all together or not at all.
@@ -140,6 +155,11 @@ class Store {
   Store& operator=(const Store&) = delete;
 
   [[nodiscard]] std::unique_ptr<Snapshot> GetSnapshot() const;
+
+  // A read-only store catches up with the commits of the database's writer (whole batches
+  // only); OK and nothing to do on the writer's own store, which sees its writes at once.
+  [[nodiscard]] Status Refresh();
+  [[nodiscard]] bool read_only() const { return read_only_; }
 
   // Reads at `snap`, or at the latest state when snap is null.
   [[nodiscard]] Result<DatabaseMeta> ReadMeta(const Snapshot* snap) const;
@@ -249,8 +269,17 @@ class Store {
 
   // The status every write returns once one failed (RocksDB's log writer cannot be reused).
   [[nodiscard]] Status FailedWrite(const Status& cause) const;
+  // What a read at snap (null: the latest state) reads with, and, on a read-only store read
+  // without a snapshot, the lock that keeps Refresh from moving the state during the read.
+  [[nodiscard]] rocksdb::ReadOptions ReadAt(const Snapshot* snap) const;
+  [[nodiscard]] std::shared_lock<std::shared_mutex> FreezeFor(const Snapshot* snap) const;
 
   std::string path_;
+  bool read_only_ = false;
+  std::string secondary_dir_;  // a read-only store's own folder for RocksDB's logs, removed on close
+  // Held shared by every read of a read-only store and exclusively by Refresh, so that a
+  // read never sees a catch-up half applied.
+  mutable std::shared_mutex refresh_mu_;
   std::mutex write_mu_;
   Status write_error_;                 // guarded by write_mu_; not OK once a write failed
   std::shared_ptr<rocksdb::Env> env_;  // declared before db_: it must outlive the database

@@ -65,7 +65,14 @@ shapedb_test(api_tests
   api/maintained_distinction_test.cc
   api/database_live_test.cc
   api/database_candidates_test.cc
+  api/database_processes_test.cc
   tsan_environment.cc)
+# The other processes of the many-processes tests.
+add_executable(process_child api/process_child.cc)
+target_include_directories(process_child PRIVATE ${CMAKE_SOURCE_DIR})
+target_link_libraries(process_child PRIVATE shapedb)
+target_compile_definitions(api_tests PRIVATE SHAPEDB_PROCESS_CHILD_PATH="$<TARGET_FILE:process_child>")
+add_dependencies(api_tests process_child)
 
 shapedb_test(index_tests index/nearest_index_test.cc index/rlist_maintainer_test.cc index/candidate_index_test.cc)
 
@@ -78,10 +85,24 @@ shapedb_test(crash_tests crash/kill_test.cc)
 target_compile_definitions(crash_tests PRIVATE SHAPEDB_CRASH_CHILD_PATH="$<TARGET_FILE:crash_child>")
 add_dependencies(crash_tests crash_child)
 
-shapedb_test(fuzz_corpus_tests fuzz/corpus_replay_test.cc fuzz/fuzz_targets.cc)
+shapedb_test(fuzz_corpus_tests fuzz/corpus_replay_test.cc fuzz/fuzz_targets.cc fuzz/server_fuzz_target.cc)
+target_link_libraries(fuzz_corpus_tests PRIVATE shapedb_server)
+
+shapedb_test(server_tests server/server_test.cc)
+target_link_libraries(server_tests PRIVATE shapedb_server PkgConfig::HTTPLIB)
+
+# The web page in headless Chromium (tests/web/page_test.mjs; skipped without node,
+# puppeteer-core or chromium).
+find_program(SHAPEDB_NODE node)
+if(SHAPEDB_NODE)
+  add_test(NAME web_page COMMAND ${SHAPEDB_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/web/page_test.mjs
+           $<TARGET_FILE:shapedb_cli> ${CMAKE_BINARY_DIR}/web-test)
+  set_tests_properties(web_page PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
+endif()
 
 shapedb_test(cli_tests cli/cli_test.cc)
-add_dependencies(cli_tests shapedb_cli)
+add_dependencies(cli_tests shapedb_cli process_child)
+target_compile_definitions(cli_tests PRIVATE SHAPEDB_PROCESS_CHILD_PATH="$<TARGET_FILE:process_child>")
 
 # Installs the package into a scratch prefix and builds a consumer against it. Skipped in
 # sanitizer builds, whose library needs the sanitizer runtime linked into every program.
@@ -104,4 +125,9 @@ if(SHAPEDB_FUZZ)
     target_link_options(${target}_fuzzer PRIVATE -fsanitize=fuzzer)
     target_link_libraries(${target}_fuzzer PRIVATE shapedb CapnProto::capnp)
   endforeach()
+  add_executable(server_fuzzer fuzz/server_fuzzer.cc fuzz/server_fuzz_target.cc)
+  target_include_directories(server_fuzzer PRIVATE ${CMAKE_SOURCE_DIR})
+  target_compile_options(server_fuzzer PRIVATE -fsanitize=fuzzer)
+  target_link_options(server_fuzzer PRIVATE -fsanitize=fuzzer)
+  target_link_libraries(server_fuzzer PRIVATE shapedb shapedb_server)
 endif()

@@ -35,9 +35,9 @@ if want fuzz; then
   fi
   CC=clang CXX=clang++ cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSHAPEDB_FUZZ=ON \
     -DSHAPEDB_BUILD_BENCH=OFF -DSHAPEDB_BUILD_TESTS=ON >/dev/null
-  cmake --build build-fuzz -j"$JOBS" --target mesh_fuzzer cla_fuzzer records_fuzzer
+  cmake --build build-fuzz -j"$JOBS" --target mesh_fuzzer cla_fuzzer records_fuzzer server_fuzzer
   rm -rf build-fuzz/crashes && mkdir -p build-fuzz/crashes
-  for target in mesh cla records; do
+  for target in mesh cla records server; do
     work=build-fuzz/corpus-$target
     mkdir -p "$work"
     UBSAN_OPTIONS=halt_on_error=1 ASAN_OPTIONS=detect_leaks=1 \

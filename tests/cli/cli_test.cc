@@ -1,6 +1,10 @@
 // The shapedb command line, run as a real process.
 #include <sys/wait.h>
 
+#include <chrono>
+#include <filesystem>
+#include <thread>
+
 #include <nlohmann/json.hpp>
 
 #include <gtest/gtest.h>
@@ -271,6 +275,37 @@ TEST_F(CliTest, QueryAndClassify) {
     EXPECT_NE(r.err.find("out of range"), std::string::npos) << r.err;
     EXPECT_EQ(r.err.find("terminate"), std::string::npos) << r.err;
   }
+}
+
+// Reading commands open beside a writer in another process; writing ones wait for it (--wait)
+// and, when they give up, name it.
+TEST_F(CliTest, ReadersOpenBesideAWriterAndWritersWaitForIt) {
+  ASSERT_OK(WriteMeshFile(dir_.File("a.off"), testing::UnitCube()));
+  ASSERT_OK(WriteMeshFile(dir_.File("b.off"), GenerateShape("lamp", 2).value()));
+  ASSERT_EQ(Cli("--db db init").rc, 0);
+  ASSERT_EQ(Cli("--db db insert a.off").rc, 0);
+  const std::string ready = dir_.File("ready");
+  const std::string hold = "'" + std::string(SHAPEDB_PROCESS_CHILD_PATH) + "' hold '" + dir_.File("db") + "' '" +
+                           ready + "' 3 > /dev/null 2>&1 &";
+  ASSERT_EQ(std::system(hold.c_str()), 0);
+  for (int i = 0; i < 600 && !std::filesystem::exists(ready); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  ASSERT_TRUE(std::filesystem::exists(ready));
+  CliRun r = Cli("--db db list --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out).size(), 1u);
+  EXPECT_EQ(Cli("--db db show a").rc, 0);
+  EXPECT_EQ(Cli("--db db check").rc, 0);
+  r = Cli("--db db --wait 0 insert b.off");
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_NE(r.err.find("in use by pid"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("process_child hold"), std::string::npos) << r.err;
+  r = Cli("--db db --wait 60 insert b.off");
+  EXPECT_EQ(r.rc, 0) << r.err;
+  r = Cli("--db db list --json");
+  EXPECT_EQ(nlohmann::json::parse(r.out).size(), 2u);
+  EXPECT_EQ(Cli("--db db --wait -1 list").rc, 2);
 }
 
 }  // namespace

@@ -33,6 +33,7 @@ std::size_t Replay(const std::string& target, void (*entry)(const std::uint8_t*,
 TEST(FuzzCorpusTest, MeshReaders) { EXPECT_GE(Replay("mesh", fuzz::MeshReaders), 6u); }
 TEST(FuzzCorpusTest, Classification) { EXPECT_GE(Replay("cla", fuzz::Classification), 1u); }
 TEST(FuzzCorpusTest, RecordDecoders) { EXPECT_GE(Replay("records", fuzz::RecordDecoders), 8u); }
+TEST(FuzzCorpusTest, ServerRoutes) { EXPECT_GE(Replay("server", fuzz::ServerRoutes), 9u); }
 
 // Writes the binary seeds (binary meshes and one encoded record of every kind) when asked.
 TEST(FuzzCorpusTest, WriteBinarySeedsWhenAsked) {

@@ -14,5 +14,9 @@ void MeshReaders(const std::uint8_t* data, std::size_t size);
 void Classification(const std::uint8_t* data, std::size_t size);
 // Every Cap'n Proto record decoder of the store.
 void RecordDecoders(const std::uint8_t* data, std::size_t size);
+// The server's routes (server/routes.h) on one request decoded from the bytes, against a small
+// database made on the first call (server_fuzz_target.cc): "METHOD\nPATH?QUERY\nUPLOAD NAME\n"
+// and the upload's content; a first byte with its low bit set adds the writer's token.
+void ServerRoutes(const std::uint8_t* data, std::size_t size);
 
 }  // namespace shapedb::fuzz

@@ -269,6 +269,12 @@ class Database {
 
   // The directory this database lives in.
   [[nodiscard]] virtual const std::string& path() const = 0;
+  // Whether it was opened with Options::read_only.
+  [[nodiscard]] virtual bool read_only() const = 0;
+  // A read-only database catches up with the commits its writer made since the open or the
+  // last Refresh (whole writes only); reads already running finish on the state they began
+  // with. On the writer, which sees its own writes at once, OK and nothing to do.
+  [[nodiscard]] virtual Status Refresh() = 0;
 
  protected:
   Database() = default;

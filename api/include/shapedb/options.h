@@ -20,6 +20,16 @@ struct Options {
   bool create_if_missing = true;
   // Fail with AlreadyExists if a database is already there.
   bool error_if_exists = false;
+  // Open as a reader beside the database's one writer, which may be another process: no lock
+  // is taken and nothing can be written (writes are NotSupported). Reads see only committed
+  // states: the one at open, then the newest at each Database::Refresh. Needs an existing
+  // database. Default false: the opener is the writer.
+  bool read_only = false;
+  // How long the writer's open waits for another process holding the database to let go
+  // before failing with FailedPrecondition (naming the holder's pid where the system tells
+  // it). Default 0, fail at once; the CLI waits 60 s, since a writer's first write after its
+  // open may rebuild in-memory state for a while.
+  double lock_wait_seconds = 0;
   // Limits applied to every mesh file read through the database.
   ReadMeshOptions read;
   // How meshes are described (points, scales, seed, GEDT sigma); used when the database is

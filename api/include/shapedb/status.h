@@ -53,12 +53,17 @@ class [[nodiscard]] Status {
   [[nodiscard]] const std::string& message() const noexcept;
   // "OK" or "<Code name>: <message>", for logs and the command line.
   [[nodiscard]] std::string ToString() const;
+  // The name of a code as ToString writes it: "OK", "NotFound", "InvalidArgument", ...
+  [[nodiscard]] static const char* CodeName(Code code) noexcept;
 
   [[nodiscard]] bool IsNotFound() const noexcept { return code() == Code::kNotFound; }
   [[nodiscard]] bool IsCorruption() const noexcept { return code() == Code::kCorruption; }
   [[nodiscard]] bool IsInvalidArgument() const noexcept { return code() == Code::kInvalidArgument; }
   [[nodiscard]] bool IsAlreadyExists() const noexcept { return code() == Code::kAlreadyExists; }
   [[nodiscard]] bool IsCancelled() const noexcept { return code() == Code::kCancelled; }
+  [[nodiscard]] bool IsFailedPrecondition() const noexcept { return code() == Code::kFailedPrecondition; }
+  [[nodiscard]] bool IsNotSupported() const noexcept { return code() == Code::kNotSupported; }
+  [[nodiscard]] bool IsIOError() const noexcept { return code() == Code::kIOError; }
 
   // Returns a copy whose message is "<prefix>: <message>"; OK stays OK.
   [[nodiscard]] Status WithContext(std::string_view prefix) const;

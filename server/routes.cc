@@ -1,0 +1,570 @@
+#include "server/routes.h"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <charconv>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "frontend/json.h"
+
+namespace shapedb::server {
+namespace {
+
+using nlohmann::json;
+
+Response JsonResponse(const json& j, int status = 200) {
+  Response r;
+  r.status = status;
+  r.body = frontend::Dump(j, -1);
+  return r;
+}
+
+Response Error(const Status& status, int http = 0) {
+  return JsonResponse(frontend::ErrorJson(status), http ? http : HttpStatusOf(status));
+}
+
+std::string ReadWhole(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// The value of a parameter, or nullptr.
+const std::string* Param(const Request& r, const std::string& name) {
+  auto it = r.params.find(name);
+  return it == r.params.end() ? nullptr : &it->second;
+}
+
+Status ParseInt(const std::string& name, const std::string& text, int* out) {
+  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), *out);
+  if (ec != std::errc() || end != text.data() + text.size()) {
+    return Status::InvalidArgument("parameter " + name + ": '" + text + "' is not an integer in range");
+  }
+  return Status::OK();
+}
+
+Status ParseU64(const std::string& name, const std::string& text, std::uint64_t* out) {
+  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), *out);
+  if (ec != std::errc() || end != text.data() + text.size()) {
+    return Status::InvalidArgument("parameter " + name + ": '" + text + "' is not a non-negative integer in range");
+  }
+  return Status::OK();
+}
+
+Status ParseDouble(const std::string& name, const std::string& text, double* out) {
+  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), *out);
+  if (ec != std::errc() || end != text.data() + text.size() || !std::isfinite(*out)) {
+    return Status::InvalidArgument("parameter " + name + ": '" + text + "' is not a finite number");
+  }
+  return Status::OK();
+}
+
+Status ParseBool(const std::string& name, const std::string& text, bool* out) {
+  if (text == "true" || text == "1" || text.empty()) {
+    *out = true;
+  } else if (text == "false" || text == "0") {
+    *out = false;
+  } else {
+    return Status::InvalidArgument("parameter " + name + ": '" + text + "' is not true, false, 1 or 0");
+  }
+  return Status::OK();
+}
+
+// Every QueryOptions field, by its own name.
+Status ParseQueryOptions(const Request& r, QueryOptions* o) {
+  for (const auto& [name, value] : r.params) {
+    Status s;
+    if (name == "top") s = ParseInt(name, value, &o->top);
+    else if (name == "k") s = ParseInt(name, value, &o->k);
+    else if (name == "fast") s = ParseBool(name, value, &o->fast);
+    else if (name == "fast_features") s = ParseInt(name, value, &o->fast_features);
+    else if (name == "use_rank") s = ParseBool(name, value, &o->use_rank);
+    else if (name == "distinct") s = ParseBool(name, value, &o->distinct);
+    else if (name == "max_target_features") s = ParseInt(name, value, &o->max_target_features);
+    else if (name == "max_rank") s = ParseDouble(name, value, &o->max_rank);
+    else if (name == "alpha_rank") s = ParseDouble(name, value, &o->alpha_rank);
+    else if (name == "gamma_rank") s = ParseDouble(name, value, &o->gamma_rank);
+    else if (name == "max_radius") s = ParseDouble(name, value, &o->max_radius);
+    else if (name == "max_normal") s = ParseDouble(name, value, &o->max_normal);
+    else if (name == "max_length") s = ParseDouble(name, value, &o->max_length);
+    else if (name == "max_orientation") s = ParseDouble(name, value, &o->max_orientation);
+    else if (name == "min_length") s = ParseDouble(name, value, &o->min_length);
+    else if (name == "exhaustive") s = ParseBool(name, value, &o->exhaustive);
+    else if (name == "candidates") s = ParseInt(name, value, &o->candidates);
+    else if (name == "candidate_neighbors") s = ParseInt(name, value, &o->candidate_neighbors);
+    else if (name == "candidate_probes") s = ParseInt(name, value, &o->candidate_probes);
+    else if (name == "scales") {
+      o->scales.clear();
+      std::size_t start = 0;
+      while (start <= value.size()) {
+        const std::size_t comma = std::min(value.find(',', start), value.size());
+        double v = 0;
+        s = ParseDouble(name, value.substr(start, comma - start), &v);
+        if (!s.ok()) break;
+        o->scales.push_back(v);
+        start = comma + 1;
+      }
+    } else if (name != "id") {
+      s = Status::InvalidArgument("unknown query parameter '" + name + "'");
+    }
+    SHAPEDB_RETURN_IF_ERROR(s);
+  }
+  if (o->top < 1 || o->top > 10000) return Status::InvalidArgument("parameter top: must be 1 to 10000");
+  return Status::OK();
+}
+
+// A fixed-time comparison, so that the time a refusal takes tells nothing about the token.
+bool SameToken(const std::string& a, const std::string& b) {
+  unsigned char diff = a.size() == b.size() ? 0 : 1;
+  const std::size_t n = std::max(a.size(), b.size());
+  for (std::size_t i = 0; i < n; ++i) {
+    const unsigned char x = i < a.size() ? static_cast<unsigned char>(a[i]) : 0;
+    const unsigned char y = i < b.size() ? static_cast<unsigned char>(b[i]) : 0;
+    diff = static_cast<unsigned char>(diff | (x ^ y));
+  }
+  return diff == 0;
+}
+
+std::string Lower(std::string s) {
+  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return s;
+}
+
+const char* ContentTypeOf(const std::string& path) {
+  const std::string ext = Lower(std::filesystem::path(path).extension().string());
+  if (ext == ".html") return "text/html; charset=utf-8";
+  if (ext == ".js" || ext == ".mjs") return "text/javascript; charset=utf-8";
+  if (ext == ".css") return "text/css; charset=utf-8";
+  if (ext == ".png") return "image/png";
+  if (ext == ".svg") return "image/svg+xml";
+  if (ext == ".json") return "application/json";
+  return "application/octet-stream";
+}
+
+}  // namespace
+
+int HttpStatusOf(const Status& status) {
+  switch (status.code()) {
+    case Status::Code::kOk: return 200;
+    case Status::Code::kNotFound: return 404;
+    case Status::Code::kInvalidArgument: return 400;
+    case Status::Code::kAlreadyExists: return 409;
+    case Status::Code::kFailedPrecondition: return 409;
+    case Status::Code::kNotSupported: return 403;
+    case Status::Code::kCancelled: return 503;
+    case Status::Code::kCorruption:
+    case Status::Code::kIOError:
+    case Status::Code::kInternal: return 500;
+  }
+  return 500;
+}
+
+Routes::Routes(Database* db, ServerOptions options) : db_(db), options_(std::move(options)) {
+  std::error_code ec;
+  std::string dir = (std::filesystem::temp_directory_path(ec) / "shapedb-serve-XXXXXX").string();
+  if (!ec && ::mkdtemp(dir.data()) != nullptr) temp_dir_ = dir;
+  last_refresh_ = std::chrono::steady_clock::now();
+}
+
+Routes::~Routes() {
+  std::error_code ec;
+  if (!temp_dir_.empty()) std::filesystem::remove_all(temp_dir_, ec);
+}
+
+Response Routes::Handle(const Request& request) noexcept {
+  try {
+    return Dispatch(request);
+  } catch (const std::bad_alloc&) {
+    return Error(Status::Internal("out of memory"), 503);
+  } catch (const std::exception& e) {
+    return Error(Status::Internal(std::string("internal error: ") + e.what()));
+  } catch (...) {
+    return Error(Status::Internal("internal error"));
+  }
+}
+
+void Routes::MaybeRefresh() {
+  if (!db_->read_only()) return;
+  std::unique_lock<std::mutex> lock(refresh_mu_, std::try_to_lock);
+  if (!lock.owns_lock()) return;  // another request is catching up right now
+  const auto now = std::chrono::steady_clock::now();
+  if (now - last_refresh_ < std::chrono::duration<double>(options_.refresh_seconds)) return;
+  last_refresh_ = now;
+  (void)db_->Refresh();  // a failed catch-up keeps the last state; the next request retries
+}
+
+Status Routes::Authorize(const Request& r) const {
+  if (options_.read_only || db_->read_only()) {
+    return Status::NotSupported("this server is read-only (started with --read-only)");
+  }
+  if (options_.token.empty()) return Status::NotSupported("writes are off: start the server with --token-file");
+  auto it = r.headers.find("authorization");
+  const std::string prefix = "Bearer ";
+  if (it == r.headers.end() || it->second.compare(0, prefix.size(), prefix) != 0 ||
+      !SameToken(it->second.substr(prefix.size()), options_.token)) {
+    return Status::NotSupported("writes need the header 'Authorization: Bearer <token>' with the server's token");
+  }
+  return Status::OK();
+}
+
+Result<ImportedMesh> Routes::ReadUpload(const Request& r) const {
+  auto it = r.uploads.find("mesh");
+  if (it == r.uploads.end()) return Status::InvalidArgument("upload the mesh as the multipart/form-data field 'mesh'");
+  const Request::Upload& up = it->second;
+  if (up.content.size() > options_.max_upload_bytes) {
+    return Status::InvalidArgument("upload of " + std::to_string(up.content.size()) + " bytes exceeds the limit");
+  }
+  // Self-contained formats only, by the file name's extension; the name is never opened.
+  const std::string ext = Lower(std::filesystem::path(up.filename).extension().string());
+  ReadMeshOptions o;
+  o.max_file_bytes = options_.max_upload_bytes;
+  o.max_elements = options_.max_upload_elements;
+  if (ext == ".off") {
+    o.format = MeshFormat::kOff;
+  } else if (ext == ".obj") {
+    o.format = MeshFormat::kObj;
+  } else if (ext == ".ply" || ext == ".stl") {
+    o.format = MeshFormat::kUnknown;  // ASCII or binary, from the content
+  } else {
+    return Status::InvalidArgument("upload '" + up.filename + "': unsupported format '" + ext +
+                                   "' (upload .off, .obj, .ply or .stl)");
+  }
+  const std::string source = "upload " + std::filesystem::path(up.filename).filename().string();
+  return ParseMesh(up.content, source, o.format, o);
+}
+
+Result<std::string> Routes::TempBytes(const std::function<Status(const std::string&)>& write, const char* ext) {
+  if (temp_dir_.empty()) return Status::IOError("the server has no scratch folder");
+  const std::string path = temp_dir_ + "/t" + std::to_string(temp_counter_++) + ext;
+  Status s = write(path);
+  std::string bytes = s.ok() ? ReadWhole(path) : std::string();
+  std::error_code ec;
+  std::filesystem::remove(path, ec);
+  SHAPEDB_RETURN_IF_ERROR(s);
+  return bytes;
+}
+
+Response Routes::Dispatch(const Request& r) {
+  const std::string api = "/api/";
+  if (r.path.compare(0, api.size(), api) == 0) {
+    MaybeRefresh();
+    return Api(r, r.path.substr(api.size()));
+  }
+  if (r.method == "GET" || r.method == "HEAD") return Static(r);
+  return Error(Status::NotFound("no route " + r.method + " " + r.path), 404);
+}
+
+Response Routes::Static(const Request& r) const {
+  if (options_.web_root.empty()) {
+    return Error(Status::NotFound("no web page here (the server was started without one); the API is under /api/"));
+  }
+  // Only files named by a plain relative path under the web root; no '..', no hidden files.
+  std::string rel = r.path == "/" ? "index.html" : r.path.substr(1);
+  std::stringstream parts(rel);
+  for (std::string part; std::getline(parts, part, '/');) {
+    if (part.empty() || part[0] == '.' || part.find('\\') != std::string::npos) {
+      return Error(Status::NotFound("no file " + r.path), 404);
+    }
+  }
+  const std::filesystem::path file = std::filesystem::path(options_.web_root) / rel;
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(file, ec)) return Error(Status::NotFound("no file " + r.path), 404);
+  Response out;
+  out.content_type = ContentTypeOf(file.string());
+  out.body = ReadWhole(file.string());
+  return out;
+}
+
+Response Routes::Thumbnail(MeshId id, const Request& r) {
+  int size = 128;
+  if (const std::string* s = Param(r, "size")) {
+    const Status st = ParseInt("size", *s, &size);
+    if (!st.ok()) return Error(st);
+    if (size < 16 || size > 1024) return Error(Status::InvalidArgument("parameter size: must be 16 to 1024"));
+  }
+  Result<MeshInfo> info = db_->Get(id);
+  if (!info.ok()) return Error(info.status());
+  const std::string key = std::to_string(id) + "/" + std::to_string(size) + "/" + std::to_string(info->inserted_unix_ms);
+  {
+    std::lock_guard<std::mutex> lock(thumbnails_mu_);
+    auto it = thumbnails_.find(key);
+    if (it != thumbnails_.end()) {
+      Response out;
+      out.content_type = "image/png";
+      out.body = it->second;
+      return out;
+    }
+  }
+  Result<Mesh> mesh = db_->GetGeometry(id);
+  if (!mesh.ok()) return Error(mesh.status());
+  Result<std::string> png = TempBytes([&](const std::string& path) { return WriteThumbnail(path, *mesh, size); }, ".png");
+  if (!png.ok()) return Error(png.status());
+  {
+    std::lock_guard<std::mutex> lock(thumbnails_mu_);
+    if (thumbnails_.size() >= 4096) thumbnails_.clear();  // a bound, not a policy: renders are cheap
+    thumbnails_[key] = *png;
+  }
+  Response out;
+  out.content_type = "image/png";
+  out.body = std::move(*png);
+  return out;
+}
+
+Response Routes::Api(const Request& r, const std::string& rest) {
+  const bool get = r.method == "GET" || r.method == "HEAD";
+  // Split "meshes/12/geometry" into its parts.
+  std::vector<std::string> parts;
+  {
+    std::stringstream in(rest);
+    for (std::string p; std::getline(in, p, '/');) parts.push_back(p);
+  }
+  if (parts.empty()) return Error(Status::NotFound("no route " + r.path), 404);
+  const std::string& what = parts[0];
+
+  if (what == "status" && parts.size() == 1 && get) {
+    Result<std::vector<MeshInfo>> meshes = db_->List();
+    if (!meshes.ok()) return Error(meshes.status());
+    Result<std::vector<ClassInfo>> classes = db_->Classes();
+    if (!classes.ok()) return Error(classes.status());
+    Result<PcaInfo> pca = db_->GetPcaInfo();
+    if (!pca.ok()) return Error(pca.status());
+    Result<DistinctionInfo> distinction = db_->GetDistinctionInfo();
+    if (!distinction.ok()) return Error(distinction.status());
+    const DescriptorOptions& d = db_->descriptor_config();
+    std::uint64_t classified = 0;
+    for (const MeshInfo& m : *meshes) classified += m.class_name.empty() ? 0 : 1;
+    return JsonResponse({{"version", Version()},
+                         {"read_only", db_->read_only() || options_.read_only},
+                         {"writes", !(db_->read_only() || options_.read_only) && !options_.token.empty()},
+                         {"meshes", meshes->size()},
+                         {"classified", classified},
+                         {"classes", classes->size()},
+                         {"descriptors",
+                          {{"points", d.points},
+                           {"scales", d.scales},
+                           {"seed", d.seed},
+                           {"frame", DescriptorFrameName(d.frame)}}},
+                         {"pca", {{"generation", pca->generation}, {"complete", pca->complete}}},
+                         {"distinction", frontend::DistinctionInfoJson(*distinction)},
+                         {"limits",
+                          {{"max_upload_bytes", options_.max_upload_bytes},
+                           {"max_upload_elements", options_.max_upload_elements}}}});
+  }
+
+  if (what == "classes" && parts.size() == 1 && get) {
+    Result<std::vector<ClassInfo>> classes = db_->Classes();
+    if (!classes.ok()) return Error(classes.status());
+    return JsonResponse(frontend::ClassesJson(*classes));
+  }
+
+  if ((what == "query" || what == "classify") && parts.size() == 1 && (get || r.method == "POST")) {
+    QueryOptions o;
+    const Status parsed = ParseQueryOptions(r, &o);
+    if (!parsed.ok()) return Error(parsed);
+    const std::string* id_text = Param(r, "id");
+    if (id_text != nullptr) {
+      Result<MeshId> id = frontend::ResolveMesh(*db_, *id_text);
+      if (!id.ok()) return Error(id.status());
+      Result<MeshInfo> info = db_->Get(*id);
+      if (!info.ok()) return Error(info.status());
+      Result<QueryResult> q = db_->QueryById(*id, o);
+      if (!q.ok()) return Error(q.status());
+      json j = frontend::QueryJson(*q);
+      j["query"] = frontend::MeshSummaryJson(*info);
+      if (what == "classify") {
+        // Votes of the best matches, the same rule as Classify's, on the stored mesh's query.
+        Result<Mesh> mesh = db_->GetGeometry(*id);
+        if (!mesh.ok()) return Error(mesh.status());
+        Result<ClassifyResult> c = db_->Classify(*mesh, o);
+        if (!c.ok()) return Error(c.status());
+        j = frontend::ClassifyJson(*c);
+        j["query"] = frontend::MeshSummaryJson(*info);
+      }
+      return JsonResponse(j);
+    }
+    if (r.method != "POST") {
+      return Error(Status::InvalidArgument("give ?id=ID or NAME, or POST a mesh file as the multipart field 'mesh'"));
+    }
+    Result<ImportedMesh> mesh = ReadUpload(r);
+    if (!mesh.ok()) return Error(mesh.status());
+    Result<ClassifyResult> c = db_->Classify(mesh->mesh, o);
+    if (!c.ok()) return Error(c.status());
+    json j = frontend::ClassifyJson(*c);
+    j["query"] = {{"vertices", mesh->mesh.V.rows()}, {"triangles", mesh->mesh.F.rows()}};
+    return JsonResponse(j);
+  }
+
+  if (what != "meshes") return Error(Status::NotFound("no route " + r.method + " " + r.path), 404);
+
+  if (parts.size() == 1) {
+    if (get) {
+      std::uint64_t limit = 0, after = 0;
+      if (const std::string* s = Param(r, "limit")) {
+        const Status st = ParseU64("limit", *s, &limit);
+        if (!st.ok()) return Error(st);
+      }
+      if (const std::string* s = Param(r, "after")) {
+        const Status st = ParseU64("after", *s, &after);
+        if (!st.ok()) return Error(st);
+      }
+      const std::string* cls = Param(r, "class");
+      Result<std::vector<MeshInfo>> all = db_->List();
+      if (!all.ok()) return Error(all.status());
+      json out = json::array();
+      for (const MeshInfo& m : *all) {
+        if (m.id <= after || (cls != nullptr && m.class_name != *cls)) continue;
+        if (limit != 0 && out.size() >= limit) break;
+        out.push_back(frontend::MeshSummaryJson(m));
+      }
+      return JsonResponse(out);
+    }
+    if (r.method == "POST") {
+      const Status auth = Authorize(r);
+      if (!auth.ok()) return Error(auth);
+      Result<ImportedMesh> mesh = ReadUpload(r);
+      if (!mesh.ok()) return Error(mesh.status());
+      InsertOptions o;
+      if (const std::string* n = Param(r, "name")) o.name = *n;
+      if (const std::string* c = Param(r, "class")) o.class_name = *c;
+      if (o.name.empty()) o.name = std::filesystem::path(r.uploads.find("mesh")->second.filename).stem().string();
+      o.source_path = "upload:" + std::filesystem::path(r.uploads.find("mesh")->second.filename).filename().string();
+      o.write.sync = true;
+      Result<MeshId> id = db_->Insert(mesh->mesh, o);
+      if (!id.ok()) return Error(id.status());
+      Result<MeshInfo> info = db_->Get(*id);
+      if (!info.ok()) return Error(info.status());
+      return JsonResponse(frontend::MeshJson(*info), 201);
+    }
+    return Error(Status::NotFound("no route " + r.method + " " + r.path), 405);
+  }
+
+  Result<MeshId> id = frontend::ResolveMesh(*db_, parts[1]);
+  if (!id.ok()) return Error(id.status());
+  if (parts.size() == 2) {
+    if (get) {
+      Result<MeshInfo> info = db_->Get(*id);
+      if (!info.ok()) return Error(info.status());
+      return JsonResponse(frontend::MeshJson(*info));
+    }
+    if (r.method == "DELETE") {
+      const Status auth = Authorize(r);
+      if (!auth.ok()) return Error(auth);
+      WriteOptions w;
+      w.sync = true;
+      const Status s = db_->Remove(*id, w);
+      if (!s.ok()) return Error(s);
+      return JsonResponse({{"removed", *id}});
+    }
+    return Error(Status::NotFound("no route " + r.method + " " + r.path), 405);
+  }
+  if (parts.size() != 3) return Error(Status::NotFound("no route " + r.path), 404);
+  const std::string& sub = parts[2];
+
+  if (sub == "class" && (r.method == "PUT" || r.method == "POST")) {
+    const Status auth = Authorize(r);
+    if (!auth.ok()) return Error(auth);
+    const std::string* cls = Param(r, "class");
+    if (cls == nullptr) return Error(Status::InvalidArgument("give the field 'class' (empty to unclassify)"));
+    WriteOptions w;
+    w.sync = true;
+    const Status s = db_->SetClass(*id, *cls, w);
+    if (!s.ok()) return Error(s);
+    Result<MeshInfo> info = db_->Get(*id);
+    if (!info.ok()) return Error(info.status());
+    return JsonResponse(frontend::MeshJson(*info));
+  }
+  if (!get) return Error(Status::NotFound("no route " + r.method + " " + r.path), 405);
+
+  if (sub == "geometry") {
+    const std::string format = Param(r, "format") ? Lower(*Param(r, "format")) : "off";
+    if (format != "off" && format != "obj" && format != "ply" && format != "stl") {
+      return Error(Status::InvalidArgument("parameter format: '" + format + "' is not off, obj, ply or stl"));
+    }
+    Result<MeshInfo> info = db_->Get(*id);
+    if (!info.ok()) return Error(info.status());
+    Result<Mesh> mesh = db_->GetGeometry(*id);
+    if (!mesh.ok()) return Error(mesh.status());
+    Result<std::string> bytes =
+        TempBytes([&](const std::string& path) { return WriteMeshFile(path, *mesh); }, ("." + format).c_str());
+    if (!bytes.ok()) return Error(bytes.status());
+    Response out;
+    out.content_type = format == "off" || format == "obj" ? "text/plain; charset=utf-8" : "application/octet-stream";
+    out.body = std::move(*bytes);
+    out.download_name = info->name + "." + format;
+    return out;
+  }
+  if (sub == "heatmap") {
+    const std::vector<double>& scales = db_->descriptor_config().scales;
+    std::size_t index = std::find(scales.begin(), scales.end(), 1.0) - scales.begin();
+    if (index == scales.size()) index = 0;
+    if (const std::string* s = Param(r, "scale")) {
+      double scale = 0;
+      const Status st = ParseDouble("scale", *s, &scale);
+      if (!st.ok()) return Error(st);
+      index = std::find(scales.begin(), scales.end(), scale) - scales.begin();
+      if (index == scales.size()) {
+        std::string valid;
+        for (double v : scales) valid += (valid.empty() ? "" : ", ") + frontend::Dump(json(v), -1);
+        return Error(Status::InvalidArgument("parameter scale: the database has no scale " + *s + " (scales: " + valid +
+                                             ")"));
+      }
+    }
+    Result<std::string> bytes =
+        TempBytes([&](const std::string& path) { return db_->ExportHeatmap(*id, index, path); }, ".ply");
+    if (!bytes.ok()) return Error(bytes.status());
+    Response out;
+    out.content_type = "application/octet-stream";
+    out.body = std::move(*bytes);
+    return out;
+  }
+  if (sub == "thumbnail") return Thumbnail(*id, r);
+  if (sub == "descriptors") {
+    Result<StoredDescriptors> d = db_->GetDescriptors(*id);
+    if (!d.ok()) return Error(d.status());
+    json compressed = json::object();
+    for (int t = 0; t < kDescriptorTypeCount; ++t) {
+      json dims = json::array();
+      for (const DescriptorMatrix& m : d->compressed[t]) dims.push_back(m.cols());
+      compressed[DescriptorTypeName(static_cast<DescriptorType>(t))] = dims;
+    }
+    json hsd = json::array();
+    for (const DescriptorMatrix& m : d->hsd) hsd.push_back(m.cols());
+    return JsonResponse({{"points", d->positions.rows()},
+                         {"scales", d->scales},
+                         {"mean_distance", d->mean_distance},
+                         {"radius", d->radius},
+                         {"hsd_dimensions", hsd},
+                         {"compressed_dimensions", compressed},
+                         {"pca_generation", d->pca_generation},
+                         {"global_dimensions", {{"ghsd", d->ghsd.size()}, {"d2", d->d2.size()}, {"shells", d->shells.size()}}}});
+  }
+  if (sub == "distinction") {
+    Result<MeshDistinction> d = db_->GetDistinction(*id);
+    if (!d.ok()) return Error(d.status());
+    Result<StoredDescriptors> desc = db_->GetDescriptors(*id);
+    if (!desc.ok()) return Error(desc.status());
+    json points = json::array();
+    for (Eigen::Index p = 0; p < desc->positions.rows(); ++p) {
+      points.push_back({desc->positions(p, 0), desc->positions(p, 1), desc->positions(p, 2)});
+    }
+    json scales = json::array();
+    for (const ScaleDistinction& s : d->scales) {
+      json scores = json::array();
+      for (float v : s.scores) scores.push_back(std::isfinite(v) ? json(v) : json(nullptr));
+      scales.push_back({{"scale", s.scale},
+                        {"scores", scores},
+                        {"predicted", s.predicted},
+                        {"selected", s.selected},
+                        {"selected_by_prediction", s.selected_by_prediction}});
+    }
+    return JsonResponse({{"generation", d->generation}, {"points", points}, {"scales", scales}});
+  }
+  return Error(Status::NotFound("no route " + r.path), 404);
+}
+
+}  // namespace shapedb::server

@@ -1,0 +1,123 @@
+// The routes of `shapedb serve`: HTTP/JSON requests mapped onto the public API. Requests and
+// responses are plain structs, independent of the HTTP library, so that the tests and the
+// fuzzer call the routes directly; http_server.h puts them behind cpp-httplib.
+//
+// Routes (ids or names in {ref}: all digits is an id, as in the command line):
+//   GET    /api/status                          configuration, build and distinction state
+//   GET    /api/meshes?limit=L&after=ID&class=C  [{"id", "name", "class"}], in id order
+//   GET    /api/meshes/{ref}                    everything stored about a mesh
+//   GET    /api/meshes/{ref}/geometry?format=F  the mesh as off (default), obj, ply or stl
+//   GET    /api/meshes/{ref}/heatmap?scale=S    binary PLY coloured by distinction
+//   GET    /api/meshes/{ref}/thumbnail?size=N   PNG from the project's renderer
+//   GET    /api/meshes/{ref}/descriptors        what is stored: points, scales, dimensions
+//   GET    /api/meshes/{ref}/distinction        per scale: scores, predicted, selected
+//   GET    /api/classes                         [{"name", "parent", "members"}]
+//   GET    /api/query?id=REF&top=N&...          query by a stored mesh
+//   POST   /api/query?top=N&...                 query by an uploaded mesh (multipart "mesh"),
+//                                               with its predicted class
+//   GET    /api/classify?id=REF / POST /api/classify   the predicted class
+//   POST   /api/meshes                          insert (multipart "mesh", "name", "class")
+//   DELETE /api/meshes/{ref}                    remove
+//   PUT    /api/meshes/{ref}/class              set the class (form or query field "class";
+//                                               empty unclassifies)
+// Query routes take every QueryOptions field as a parameter of the same name (scales as a
+// comma-separated list, booleans as true/false/1/0). Writes need "Authorization: Bearer
+// TOKEN" and are refused on a read-only server. Errors are {"error": {"code", "message"}}
+// with the fitting HTTP status.
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+
+#include "shapedb/shapedb.h"
+
+namespace shapedb::server {
+
+struct ServerOptions {
+  // Address to listen on. Default loopback only: a server reachable from other machines is a
+  // choice the user makes by naming an address.
+  std::string bind = "127.0.0.1";
+  // Port; 0 takes a free ephemeral one (tests). Default 8080.
+  int port = 8080;
+  // Serve a read-only open of the database (a reader beside another process's writer):
+  // every write route answers 403. Default false: the server is the database's writer.
+  bool read_only = false;
+  // The bearer token writes must present; empty (the default) refuses every write.
+  std::string token;
+  // Largest request body (an upload) accepted, in bytes; larger ones get 413 before they are
+  // read. Default 64 MiB.
+  std::uint64_t max_upload_bytes = std::uint64_t{64} << 20;
+  // Largest vertex or face count an uploaded mesh may declare; larger ones get 413 before
+  // anything is allocated for them. Default 4 million.
+  std::uint64_t max_upload_elements = 4'000'000;
+  // Threads answering requests (each request runs on one). Default 8.
+  int threads = 8;
+  // A read-only server catches up with the writer's commits before a request when this many
+  // seconds passed since it last did. Default 1.
+  double refresh_seconds = 1.0;
+  // Folder of the web page's files, served at / (empty: no page, the API only).
+  std::string web_root;
+};
+
+struct Request {
+  std::string method;  // "GET", "POST", "PUT", "DELETE", ...
+  std::string path;    // without the query string, percent-decoded
+  std::multimap<std::string, std::string> params;   // query string and url-encoded form fields
+  std::map<std::string, std::string> headers;        // names in lower case
+  struct Upload {
+    std::string filename;
+    std::string content;
+  };
+  std::multimap<std::string, Upload> uploads;  // multipart/form-data fields
+  std::string body;
+};
+
+struct Response {
+  int status = 200;
+  std::string content_type = "application/json";
+  std::string body;
+  std::string download_name;  // set: sent as an attachment with this file name
+};
+
+class Routes {
+ public:
+  // db must outlive the routes; it is used from many threads at once (Database is thread-safe).
+  Routes(Database* db, ServerOptions options);
+  ~Routes();
+  Routes(const Routes&) = delete;
+  Routes& operator=(const Routes&) = delete;
+
+  // Answers one request; never throws, and leaves the database as it was on any error.
+  [[nodiscard]] Response Handle(const Request& request) noexcept;
+
+  [[nodiscard]] const ServerOptions& options() const { return options_; }
+
+ private:
+  Response Dispatch(const Request& request);
+  Response Api(const Request& request, const std::string& rest);
+  Response Static(const Request& request) const;
+  Status Authorize(const Request& request) const;
+  void MaybeRefresh();
+  Result<ImportedMesh> ReadUpload(const Request& request) const;
+  Result<std::string> TempBytes(const std::function<Status(const std::string&)>& write, const char* ext);
+  Response Thumbnail(MeshId id, const Request& request);
+
+  Database* db_;
+  const ServerOptions options_;
+  std::string temp_dir_;  // the server's own scratch folder (heat maps, downloads)
+  std::atomic<std::uint64_t> temp_counter_{0};
+  std::mutex refresh_mu_;
+  std::chrono::steady_clock::time_point last_refresh_;  // guarded by refresh_mu_
+  std::mutex thumbnails_mu_;
+  std::map<std::string, std::string> thumbnails_;  // (id, size, insert time) -> PNG; guarded
+};
+
+// The HTTP status of an error code.
+[[nodiscard]] int HttpStatusOf(const Status& status);
+
+}  // namespace shapedb::server

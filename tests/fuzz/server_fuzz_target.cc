@@ -1,0 +1,89 @@
+// ServerRoutes (fuzz_targets.h): the routes of shapedb serve on arbitrary requests.
+#include <unistd.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <memory>
+#include <string>
+
+#include "server/routes.h"
+#include "shapedb/shapedb.h"
+#include "tests/fuzz/fuzz_targets.h"
+
+namespace shapedb::fuzz {
+namespace {
+
+constexpr const char* kToken = "fuzz-token-0123456789";
+
+// A database of 6 procedural meshes, built (maintained), made once per process and removed at
+// exit; the routes answer on it.
+struct FuzzServer {
+  std::string dir;
+  std::unique_ptr<Database> db;
+  std::unique_ptr<server::Routes> routes;
+  FuzzServer() {
+    dir = (std::filesystem::temp_directory_path() / ("shapedb-fuzz-server-" + std::to_string(::getpid()))).string();
+    std::filesystem::remove_all(dir);
+    Options o;
+    o.descriptors.points = 16;
+    o.descriptors.scales = {0.5, 1.0};
+    db = Database::Open(dir, o).value();
+    const std::vector<std::string> shapes = ProceduralClasses();
+    for (int i = 0; i < 6; ++i) {
+      const std::string& cls = shapes[static_cast<std::size_t>(i) % 3];
+      (void)db->Insert(GenerateShape(cls, static_cast<std::uint64_t>(i)).value(),
+                       {.name = "m" + std::to_string(i), .class_name = cls});
+    }
+    (void)db->Build();
+    server::ServerOptions so;
+    so.token = kToken;
+    so.max_upload_bytes = 1 << 16;
+    so.max_upload_elements = 1 << 12;
+    routes = std::make_unique<server::Routes>(db.get(), so);
+  }
+  ~FuzzServer() {
+    routes.reset();
+    db.reset();
+    std::error_code ec;
+    std::filesystem::remove_all(dir, ec);
+  }
+};
+
+std::string Line(std::string_view* rest) {
+  const std::size_t n = rest->find('\n');
+  std::string line(rest->substr(0, n));
+  rest->remove_prefix(n == std::string_view::npos ? rest->size() : n + 1);
+  return line;
+}
+
+}  // namespace
+
+void ServerRoutes(const std::uint8_t* data, std::size_t size) {
+  static FuzzServer fuzz;  // made on the first call, closed and removed at exit
+  if (size == 0) return;
+  std::string_view rest(reinterpret_cast<const char*>(data) + 1, size - 1);
+  server::Request r;
+  r.method = Line(&rest);
+  std::string target = Line(&rest);
+  const std::size_t q = target.find('?');
+  r.path = target.substr(0, q);
+  if (q != std::string::npos) {
+    std::string_view query(target);
+    query.remove_prefix(q + 1);
+    while (!query.empty()) {
+      const std::size_t amp = std::min(query.find('&'), query.size());
+      const std::string_view pair = query.substr(0, amp);
+      const std::size_t eq = pair.find('=');
+      r.params.emplace(std::string(pair.substr(0, eq)),
+                       eq == std::string_view::npos ? std::string() : std::string(pair.substr(eq + 1)));
+      query.remove_prefix(std::min(amp + 1, query.size()));
+    }
+  }
+  const std::string upload = Line(&rest);
+  if (!upload.empty()) r.uploads.emplace("mesh", server::Request::Upload{upload, std::string(rest)});
+  if (data[0] & 1) r.headers["authorization"] = std::string("Bearer ") + kToken;
+  const server::Response response = fuzz.routes->Handle(r);
+  if (response.status < 100 || response.status > 599) std::abort();
+}
+
+}  // namespace shapedb::fuzz

@@ -1,0 +1,110 @@
+// The web search page of `shapedb serve` in headless Chromium (puppeteer-core, Debian's
+// chromium): load the page, upload a copy of a stored mesh, see a ranked grid whose first
+// result is that mesh, open the viewer, save a screenshot; then "find similar" and browsing.
+//
+//   node tests/web/page_test.mjs SHAPEDB_BINARY WORK_DIR
+//
+// Exit 0 passed, 1 failed, 77 skipped (no puppeteer-core or no chromium).
+import { execFileSync, spawn } from 'node:child_process';
+import fs from 'node:fs';
+import path from 'node:path';
+
+const [shapedb, work] = process.argv.slice(2);
+const chromium = ['/usr/bin/chromium', '/usr/bin/chromium-browser'].find((p) => fs.existsSync(p));
+let puppeteer;
+try {
+  puppeteer = (await import('puppeteer-core')).default;
+} catch {
+  console.log('SKIP: puppeteer-core is not installed (npm ci)');
+  process.exit(77);
+}
+if (!chromium) {
+  console.log('SKIP: chromium is not installed');
+  process.exit(77);
+}
+
+function fail(message) {
+  console.error('FAIL: ' + message);
+  process.exitCode = 1;
+  throw new Error(message);
+}
+
+fs.rmSync(work, { recursive: true, force: true });
+fs.mkdirSync(work, { recursive: true });
+// A small classified database of the project's own procedural shapes.
+execFileSync(shapedb, ['demo', '--out', path.join(work, 'demo'), '--per-class', '3', '--points', '32'],
+             { stdio: ['ignore', 'ignore', 'inherit'] });
+const db = path.join(work, 'demo', 'db');
+const stored = JSON.parse(execFileSync(shapedb, ['--db', db, 'list', '--json']).toString());
+const target = stored[4];
+const copy = path.join(work, `copy-of-${target.name}.off`);
+execFileSync(shapedb, ['--db', db, 'export', String(target.id), copy]);
+
+const server = spawn(shapedb, ['--db', db, 'serve', '--port', '0'], { stdio: ['ignore', 'pipe', 'inherit'] });
+const url = await new Promise((resolve, reject) => {
+  let out = '';
+  const timer = setTimeout(() => reject(new Error('the server did not start')), 60000);
+  server.stdout.on('data', (chunk) => {
+    out += chunk;
+    const m = out.match(/on (http:\/\/127\.0\.0\.1:\d+\/)/);
+    if (m) { clearTimeout(timer); resolve(m[1]); }
+  });
+  server.on('exit', (code) => reject(new Error('the server exited with ' + code)));
+});
+
+const browser = await puppeteer.launch({
+  executablePath: chromium,
+  headless: true,
+  args: ['--no-sandbox', '--enable-unsafe-swiftshader', '--use-angle=swiftshader', '--window-size=1280,1000'],
+});
+const errors = [];
+try {
+  const page = await browser.newPage();
+  await page.setViewport({ width: 1280, height: 1000 });
+  page.on('pageerror', (e) => errors.push(String(e)));
+  page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
+  page.on('response', (r) => { if (r.status() >= 400) errors.push(`HTTP ${r.status()} for ${r.url()}`); });
+  await page.goto(url, { waitUntil: 'networkidle0' });
+  await page.waitForSelector('#classes li button', { timeout: 30000 });
+  const status = await page.$eval('#status', (e) => e.textContent);
+  if (!status.includes(`${stored.length} meshes`)) fail(`status line '${status}'`);
+
+  // Upload a copy of a stored mesh: it is the first result, and the class is predicted.
+  const input = await page.$('#file');
+  await input.uploadFile(copy);
+  await page.waitForSelector('#results .card', { timeout: 60000 });
+  const first = await page.$eval('#results .card', (e) => e.dataset.name);
+  if (first !== target.name) fail(`first result '${first}', expected '${target.name}'`);
+  const info = await page.$eval('#query-info', (e) => e.textContent);
+  if (!info.includes(`predicted class ${target.class}`)) fail(`query line '${info}'`);
+  const cards = await page.$$eval('#results .card', (l) => l.length);
+  if (cards < 5) fail(`only ${cards} results`);
+  // Thumbnails are the server's PNGs and load.
+  await page.waitForFunction(() => [...document.querySelectorAll('#results img')].every((i) => i.complete && i.naturalWidth > 0),
+                             { timeout: 60000 });
+
+  // The viewer: the uploaded query and the first match side by side, with matched features.
+  await page.click('#results .card .view-match');
+  await page.waitForSelector('#viewer[data-ready="true"]', { timeout: 60000 });
+  const canvases = await page.$$eval('#viewer canvas', (l) => l.length);
+  if (canvases !== 2) fail(`${canvases} viewer canvases`);
+  await new Promise((r) => setTimeout(r, 500));
+  await page.screenshot({ path: path.join(work, 'page.png'), fullPage: true });
+
+  // Find similar on the second result, then browse a class.
+  const second = await page.$$eval('#results .card', (l) => l[1].dataset.name);
+  await page.evaluate(() => document.querySelectorAll('#results .card .similar')[1].click());
+  await page.waitForFunction((n) => document.querySelector('#results-title').textContent.includes(n), { timeout: 60000 }, second);
+  await page.click('#classes li button');
+  await page.waitForSelector('#browse .card', { timeout: 30000 });
+  if (errors.length) fail('page errors: ' + errors.join('; '));
+  console.log(`PASS: ${url}, first result ${first}, screenshot ${path.join(work, 'page.png')}`);
+} catch (e) {
+  if (!process.exitCode) {
+    console.error('FAIL: ' + e.message + (errors.length ? ' (page errors: ' + errors.join('; ') + ')' : ''));
+    process.exitCode = 1;
+  }
+} finally {
+  await browser.close();
+  server.kill('SIGTERM');
+}
