@@ -326,35 +326,7 @@ Response Routes::Api(const Request& r, const std::string& rest) {
   if (parts.empty()) return Error(Status::NotFound("no route " + r.path), 404);
   const std::string& what = parts[0];
 
-  if (what == "status" && parts.size() == 1 && get) {
-    Result<std::vector<MeshInfo>> meshes = db_->List();
-    if (!meshes.ok()) return Error(meshes.status());
-    Result<std::vector<ClassInfo>> classes = db_->Classes();
-    if (!classes.ok()) return Error(classes.status());
-    Result<PcaInfo> pca = db_->GetPcaInfo();
-    if (!pca.ok()) return Error(pca.status());
-    Result<DistinctionInfo> distinction = db_->GetDistinctionInfo();
-    if (!distinction.ok()) return Error(distinction.status());
-    const DescriptorOptions& d = db_->descriptor_config();
-    std::uint64_t classified = 0;
-    for (const MeshInfo& m : *meshes) classified += m.class_name.empty() ? 0 : 1;
-    return JsonResponse({{"version", Version()},
-                         {"read_only", db_->read_only() || options_.read_only},
-                         {"writes", !(db_->read_only() || options_.read_only) && !options_.token.empty()},
-                         {"meshes", meshes->size()},
-                         {"classified", classified},
-                         {"classes", classes->size()},
-                         {"descriptors",
-                          {{"points", d.points},
-                           {"scales", d.scales},
-                           {"seed", d.seed},
-                           {"frame", DescriptorFrameName(d.frame)}}},
-                         {"pca", {{"generation", pca->generation}, {"complete", pca->complete}}},
-                         {"distinction", frontend::DistinctionInfoJson(*distinction)},
-                         {"limits",
-                          {{"max_upload_bytes", options_.max_upload_bytes},
-                           {"max_upload_elements", options_.max_upload_elements}}}});
-  }
+  if (what == "status" && parts.size() == 1 && get) return StatusRoute();
 
   if (what == "classes" && parts.size() == 1 && get) {
     Result<std::vector<ClassInfo>> classes = db_->Classes();
@@ -363,83 +335,14 @@ Response Routes::Api(const Request& r, const std::string& rest) {
   }
 
   if ((what == "query" || what == "classify") && parts.size() == 1 && (get || r.method == "POST")) {
-    QueryOptions o;
-    const Status parsed = ParseQueryOptions(r, &o);
-    if (!parsed.ok()) return Error(parsed);
-    const std::string* id_text = Param(r, "id");
-    if (id_text != nullptr) {
-      Result<MeshId> id = frontend::ResolveMesh(*db_, *id_text);
-      if (!id.ok()) return Error(id.status());
-      Result<MeshInfo> info = db_->Get(*id);
-      if (!info.ok()) return Error(info.status());
-      Result<QueryResult> q = db_->QueryById(*id, o);
-      if (!q.ok()) return Error(q.status());
-      json j = frontend::QueryJson(*q);
-      j["query"] = frontend::MeshSummaryJson(*info);
-      if (what == "classify") {
-        // Votes of the best matches, the same rule as Classify's, on the stored mesh's query.
-        Result<Mesh> mesh = db_->GetGeometry(*id);
-        if (!mesh.ok()) return Error(mesh.status());
-        Result<ClassifyResult> c = db_->Classify(*mesh, o);
-        if (!c.ok()) return Error(c.status());
-        j = frontend::ClassifyJson(*c);
-        j["query"] = frontend::MeshSummaryJson(*info);
-      }
-      return JsonResponse(j);
-    }
-    if (r.method != "POST") {
-      return Error(Status::InvalidArgument("give ?id=ID or NAME, or POST a mesh file as the multipart field 'mesh'"));
-    }
-    Result<ImportedMesh> mesh = ReadUpload(r);
-    if (!mesh.ok()) return Error(mesh.status());
-    Result<ClassifyResult> c = db_->Classify(mesh->mesh, o);
-    if (!c.ok()) return Error(c.status());
-    json j = frontend::ClassifyJson(*c);
-    j["query"] = {{"vertices", mesh->mesh.V.rows()}, {"triangles", mesh->mesh.F.rows()}};
-    return JsonResponse(j);
+    return QueryRoute(r, what == "classify");
   }
 
   if (what != "meshes") return Error(Status::NotFound("no route " + r.method + " " + r.path), 404);
 
   if (parts.size() == 1) {
-    if (get) {
-      std::uint64_t limit = 0, after = 0;
-      if (const std::string* s = Param(r, "limit")) {
-        const Status st = ParseU64("limit", *s, &limit);
-        if (!st.ok()) return Error(st);
-      }
-      if (const std::string* s = Param(r, "after")) {
-        const Status st = ParseU64("after", *s, &after);
-        if (!st.ok()) return Error(st);
-      }
-      const std::string* cls = Param(r, "class");
-      Result<std::vector<MeshInfo>> all = db_->List();
-      if (!all.ok()) return Error(all.status());
-      json out = json::array();
-      for (const MeshInfo& m : *all) {
-        if (m.id <= after || (cls != nullptr && m.class_name != *cls)) continue;
-        if (limit != 0 && out.size() >= limit) break;
-        out.push_back(frontend::MeshSummaryJson(m));
-      }
-      return JsonResponse(out);
-    }
-    if (r.method == "POST") {
-      const Status auth = Authorize(r);
-      if (!auth.ok()) return Error(auth);
-      Result<ImportedMesh> mesh = ReadUpload(r);
-      if (!mesh.ok()) return Error(mesh.status());
-      InsertOptions o;
-      if (const std::string* n = Param(r, "name")) o.name = *n;
-      if (const std::string* c = Param(r, "class")) o.class_name = *c;
-      if (o.name.empty()) o.name = std::filesystem::path(r.uploads.find("mesh")->second.filename).stem().string();
-      o.source_path = "upload:" + std::filesystem::path(r.uploads.find("mesh")->second.filename).filename().string();
-      o.write.sync = true;
-      Result<MeshId> id = db_->Insert(mesh->mesh, o);
-      if (!id.ok()) return Error(id.status());
-      Result<MeshInfo> info = db_->Get(*id);
-      if (!info.ok()) return Error(info.status());
-      return JsonResponse(frontend::MeshJson(*info), 201);
-    }
+    if (get) return ListMeshes(r);
+    if (r.method == "POST") return InsertMesh(r);
     return Error(Status::NotFound("no route " + r.method + " " + r.path), 405);
   }
 
@@ -465,106 +368,223 @@ Response Routes::Api(const Request& r, const std::string& rest) {
   if (parts.size() != 3) return Error(Status::NotFound("no route " + r.path), 404);
   const std::string& sub = parts[2];
 
-  if (sub == "class" && (r.method == "PUT" || r.method == "POST")) {
-    const Status auth = Authorize(r);
-    if (!auth.ok()) return Error(auth);
-    const std::string* cls = Param(r, "class");
-    if (cls == nullptr) return Error(Status::InvalidArgument("give the field 'class' (empty to unclassify)"));
-    WriteOptions w;
-    w.sync = true;
-    const Status s = db_->SetClass(*id, *cls, w);
-    if (!s.ok()) return Error(s);
-    Result<MeshInfo> info = db_->Get(*id);
-    if (!info.ok()) return Error(info.status());
-    return JsonResponse(frontend::MeshJson(*info));
-  }
+  if (sub == "class" && (r.method == "PUT" || r.method == "POST")) return SetMeshClass(*id, r);
   if (!get) return Error(Status::NotFound("no route " + r.method + " " + r.path), 405);
 
-  if (sub == "geometry") {
-    const std::string format = Param(r, "format") ? Lower(*Param(r, "format")) : "off";
-    if (format != "off" && format != "obj" && format != "ply" && format != "stl") {
-      return Error(Status::InvalidArgument("parameter format: '" + format + "' is not off, obj, ply or stl"));
-    }
+  if (sub == "geometry") return Geometry(*id, r);
+  if (sub == "heatmap") return Heatmap(*id, r);
+  if (sub == "thumbnail") return Thumbnail(*id, r);
+  if (sub == "descriptors") return Descriptors(*id);
+  if (sub == "distinction") return Distinction(*id);
+  return Error(Status::NotFound("no route " + r.path), 404);
+}
+
+Response Routes::StatusRoute() {
+  Result<std::vector<MeshInfo>> meshes = db_->List();
+  if (!meshes.ok()) return Error(meshes.status());
+  Result<std::vector<ClassInfo>> classes = db_->Classes();
+  if (!classes.ok()) return Error(classes.status());
+  Result<PcaInfo> pca = db_->GetPcaInfo();
+  if (!pca.ok()) return Error(pca.status());
+  Result<DistinctionInfo> distinction = db_->GetDistinctionInfo();
+  if (!distinction.ok()) return Error(distinction.status());
+  const DescriptorOptions& d = db_->descriptor_config();
+  std::uint64_t classified = 0;
+  for (const MeshInfo& m : *meshes) classified += m.class_name.empty() ? 0 : 1;
+  return JsonResponse({{"version", Version()},
+                       {"read_only", db_->read_only() || options_.read_only},
+                       {"writes", !(db_->read_only() || options_.read_only) && !options_.token.empty()},
+                       {"meshes", meshes->size()},
+                       {"classified", classified},
+                       {"classes", classes->size()},
+                       {"descriptors",
+                        {{"points", d.points},
+                         {"scales", d.scales},
+                         {"seed", d.seed},
+                         {"frame", DescriptorFrameName(d.frame)}}},
+                       {"pca", {{"generation", pca->generation}, {"complete", pca->complete}}},
+                       {"distinction", frontend::DistinctionInfoJson(*distinction)},
+                       {"limits",
+                        {{"max_upload_bytes", options_.max_upload_bytes},
+                         {"max_upload_elements", options_.max_upload_elements}}}});
+}
+
+Response Routes::QueryRoute(const Request& r, bool classify) {
+  QueryOptions o;
+  const Status parsed = ParseQueryOptions(r, &o);
+  if (!parsed.ok()) return Error(parsed);
+  const std::string* id_text = Param(r, "id");
+  if (id_text != nullptr) {
+    Result<MeshId> id = frontend::ResolveMesh(*db_, *id_text);
+    if (!id.ok()) return Error(id.status());
     Result<MeshInfo> info = db_->Get(*id);
     if (!info.ok()) return Error(info.status());
-    Result<Mesh> mesh = db_->GetGeometry(*id);
-    if (!mesh.ok()) return Error(mesh.status());
-    Result<std::string> bytes =
-        TempBytes([&](const std::string& path) { return WriteMeshFile(path, *mesh); }, ("." + format).c_str());
-    if (!bytes.ok()) return Error(bytes.status());
-    Response out;
-    out.content_type = format == "off" || format == "obj" ? "text/plain; charset=utf-8" : "application/octet-stream";
-    out.body = std::move(*bytes);
-    out.download_name = info->name + "." + format;
-    return out;
-  }
-  if (sub == "heatmap") {
-    const std::vector<double>& scales = db_->descriptor_config().scales;
-    std::size_t index = std::find(scales.begin(), scales.end(), 1.0) - scales.begin();
-    if (index == scales.size()) index = 0;
-    if (const std::string* s = Param(r, "scale")) {
-      double scale = 0;
-      const Status st = ParseDouble("scale", *s, &scale);
-      if (!st.ok()) return Error(st);
-      index = std::find(scales.begin(), scales.end(), scale) - scales.begin();
-      if (index == scales.size()) {
-        std::string valid;
-        for (double v : scales) valid += (valid.empty() ? "" : ", ") + frontend::Dump(json(v), -1);
-        return Error(Status::InvalidArgument("parameter scale: the database has no scale " + *s + " (scales: " + valid +
-                                             ")"));
-      }
+    Result<QueryResult> q = db_->QueryById(*id, o);
+    if (!q.ok()) return Error(q.status());
+    json j = frontend::QueryJson(*q);
+    j["query"] = frontend::MeshSummaryJson(*info);
+    if (classify) {
+      // Votes of the best matches, the same rule as Classify's, on the stored mesh's query.
+      Result<Mesh> mesh = db_->GetGeometry(*id);
+      if (!mesh.ok()) return Error(mesh.status());
+      Result<ClassifyResult> c = db_->Classify(*mesh, o);
+      if (!c.ok()) return Error(c.status());
+      j = frontend::ClassifyJson(*c);
+      j["query"] = frontend::MeshSummaryJson(*info);
     }
-    Result<std::string> bytes =
-        TempBytes([&](const std::string& path) { return db_->ExportHeatmap(*id, index, path); }, ".ply");
-    if (!bytes.ok()) return Error(bytes.status());
-    Response out;
-    out.content_type = "application/octet-stream";
-    out.body = std::move(*bytes);
-    return out;
+    return JsonResponse(j);
   }
-  if (sub == "thumbnail") return Thumbnail(*id, r);
-  if (sub == "descriptors") {
-    Result<StoredDescriptors> d = db_->GetDescriptors(*id);
-    if (!d.ok()) return Error(d.status());
-    json compressed = json::object();
-    for (int t = 0; t < kDescriptorTypeCount; ++t) {
-      json dims = json::array();
-      for (const DescriptorMatrix& m : d->compressed[t]) dims.push_back(m.cols());
-      compressed[DescriptorTypeName(static_cast<DescriptorType>(t))] = dims;
-    }
-    json hsd = json::array();
-    for (const DescriptorMatrix& m : d->hsd) hsd.push_back(m.cols());
-    return JsonResponse({{"points", d->positions.rows()},
-                         {"scales", d->scales},
-                         {"mean_distance", d->mean_distance},
-                         {"radius", d->radius},
-                         {"hsd_dimensions", hsd},
-                         {"compressed_dimensions", compressed},
-                         {"pca_generation", d->pca_generation},
-                         {"global_dimensions", {{"ghsd", d->ghsd.size()}, {"d2", d->d2.size()}, {"shells", d->shells.size()}}}});
+  if (r.method != "POST") {
+    return Error(Status::InvalidArgument("give ?id=ID or NAME, or POST a mesh file as the multipart field 'mesh'"));
   }
-  if (sub == "distinction") {
-    Result<MeshDistinction> d = db_->GetDistinction(*id);
-    if (!d.ok()) return Error(d.status());
-    Result<StoredDescriptors> desc = db_->GetDescriptors(*id);
-    if (!desc.ok()) return Error(desc.status());
-    json points = json::array();
-    for (Eigen::Index p = 0; p < desc->positions.rows(); ++p) {
-      points.push_back({desc->positions(p, 0), desc->positions(p, 1), desc->positions(p, 2)});
-    }
-    json scales = json::array();
-    for (const ScaleDistinction& s : d->scales) {
-      json scores = json::array();
-      for (float v : s.scores) scores.push_back(std::isfinite(v) ? json(v) : json(nullptr));
-      scales.push_back({{"scale", s.scale},
-                        {"scores", scores},
-                        {"predicted", s.predicted},
-                        {"selected", s.selected},
-                        {"selected_by_prediction", s.selected_by_prediction}});
-    }
-    return JsonResponse({{"generation", d->generation}, {"points", points}, {"scales", scales}});
+  Result<ImportedMesh> mesh = ReadUpload(r);
+  if (!mesh.ok()) return Error(mesh.status());
+  Result<ClassifyResult> c = db_->Classify(mesh->mesh, o);
+  if (!c.ok()) return Error(c.status());
+  json j = frontend::ClassifyJson(*c);
+  j["query"] = {{"vertices", mesh->mesh.V.rows()}, {"triangles", mesh->mesh.F.rows()}};
+  return JsonResponse(j);
+}
+
+Response Routes::ListMeshes(const Request& r) {
+  std::uint64_t limit = 0, after = 0;
+  if (const std::string* s = Param(r, "limit")) {
+    const Status st = ParseU64("limit", *s, &limit);
+    if (!st.ok()) return Error(st);
   }
-  return Error(Status::NotFound("no route " + r.path), 404);
+  if (const std::string* s = Param(r, "after")) {
+    const Status st = ParseU64("after", *s, &after);
+    if (!st.ok()) return Error(st);
+  }
+  const std::string* cls = Param(r, "class");
+  Result<std::vector<MeshInfo>> all = db_->List();
+  if (!all.ok()) return Error(all.status());
+  json out = json::array();
+  for (const MeshInfo& m : *all) {
+    if (m.id <= after || (cls != nullptr && m.class_name != *cls)) continue;
+    if (limit != 0 && out.size() >= limit) break;
+    out.push_back(frontend::MeshSummaryJson(m));
+  }
+  return JsonResponse(out);
+}
+
+Response Routes::InsertMesh(const Request& r) {
+  const Status auth = Authorize(r);
+  if (!auth.ok()) return Error(auth);
+  Result<ImportedMesh> mesh = ReadUpload(r);
+  if (!mesh.ok()) return Error(mesh.status());
+  InsertOptions o;
+  if (const std::string* n = Param(r, "name")) o.name = *n;
+  if (const std::string* c = Param(r, "class")) o.class_name = *c;
+  if (o.name.empty()) o.name = std::filesystem::path(r.uploads.find("mesh")->second.filename).stem().string();
+  o.source_path = "upload:" + std::filesystem::path(r.uploads.find("mesh")->second.filename).filename().string();
+  o.write.sync = true;
+  Result<MeshId> id = db_->Insert(mesh->mesh, o);
+  if (!id.ok()) return Error(id.status());
+  Result<MeshInfo> info = db_->Get(*id);
+  if (!info.ok()) return Error(info.status());
+  return JsonResponse(frontend::MeshJson(*info), 201);
+}
+
+Response Routes::SetMeshClass(MeshId id, const Request& r) {
+  const Status auth = Authorize(r);
+  if (!auth.ok()) return Error(auth);
+  const std::string* cls = Param(r, "class");
+  if (cls == nullptr) return Error(Status::InvalidArgument("give the field 'class' (empty to unclassify)"));
+  WriteOptions w;
+  w.sync = true;
+  const Status s = db_->SetClass(id, *cls, w);
+  if (!s.ok()) return Error(s);
+  Result<MeshInfo> info = db_->Get(id);
+  if (!info.ok()) return Error(info.status());
+  return JsonResponse(frontend::MeshJson(*info));
+}
+
+Response Routes::Geometry(MeshId id, const Request& r) {
+  const std::string format = Param(r, "format") ? Lower(*Param(r, "format")) : "off";
+  if (format != "off" && format != "obj" && format != "ply" && format != "stl") {
+    return Error(Status::InvalidArgument("parameter format: '" + format + "' is not off, obj, ply or stl"));
+  }
+  Result<MeshInfo> info = db_->Get(id);
+  if (!info.ok()) return Error(info.status());
+  Result<Mesh> mesh = db_->GetGeometry(id);
+  if (!mesh.ok()) return Error(mesh.status());
+  Result<std::string> bytes =
+      TempBytes([&](const std::string& path) { return WriteMeshFile(path, *mesh); }, ("." + format).c_str());
+  if (!bytes.ok()) return Error(bytes.status());
+  Response out;
+  out.content_type = format == "off" || format == "obj" ? "text/plain; charset=utf-8" : "application/octet-stream";
+  out.body = std::move(*bytes);
+  out.download_name = info->name + "." + format;
+  return out;
+}
+
+Response Routes::Heatmap(MeshId id, const Request& r) {
+  const std::vector<double>& scales = db_->descriptor_config().scales;
+  std::size_t index = std::find(scales.begin(), scales.end(), 1.0) - scales.begin();
+  if (index == scales.size()) index = 0;
+  if (const std::string* s = Param(r, "scale")) {
+    double scale = 0;
+    const Status st = ParseDouble("scale", *s, &scale);
+    if (!st.ok()) return Error(st);
+    index = std::find(scales.begin(), scales.end(), scale) - scales.begin();
+    if (index == scales.size()) {
+      std::string valid;
+      for (double v : scales) valid += (valid.empty() ? "" : ", ") + frontend::Dump(json(v), -1);
+      return Error(Status::InvalidArgument("parameter scale: the database has no scale " + *s + " (scales: " + valid +
+                                           ")"));
+    }
+  }
+  Result<std::string> bytes =
+      TempBytes([&](const std::string& path) { return db_->ExportHeatmap(id, index, path); }, ".ply");
+  if (!bytes.ok()) return Error(bytes.status());
+  Response out;
+  out.content_type = "application/octet-stream";
+  out.body = std::move(*bytes);
+  return out;
+}
+
+Response Routes::Descriptors(MeshId id) {
+  Result<StoredDescriptors> d = db_->GetDescriptors(id);
+  if (!d.ok()) return Error(d.status());
+  json compressed = json::object();
+  for (int t = 0; t < kDescriptorTypeCount; ++t) {
+    json dims = json::array();
+    for (const DescriptorMatrix& m : d->compressed[t]) dims.push_back(m.cols());
+    compressed[DescriptorTypeName(static_cast<DescriptorType>(t))] = dims;
+  }
+  json hsd = json::array();
+  for (const DescriptorMatrix& m : d->hsd) hsd.push_back(m.cols());
+  return JsonResponse({{"points", d->positions.rows()},
+                       {"scales", d->scales},
+                       {"mean_distance", d->mean_distance},
+                       {"radius", d->radius},
+                       {"hsd_dimensions", hsd},
+                       {"compressed_dimensions", compressed},
+                       {"pca_generation", d->pca_generation},
+                       {"global_dimensions", {{"ghsd", d->ghsd.size()}, {"d2", d->d2.size()}, {"shells", d->shells.size()}}}});
+}
+
+Response Routes::Distinction(MeshId id) {
+  Result<MeshDistinction> d = db_->GetDistinction(id);
+  if (!d.ok()) return Error(d.status());
+  Result<StoredDescriptors> desc = db_->GetDescriptors(id);
+  if (!desc.ok()) return Error(desc.status());
+  json points = json::array();
+  for (Eigen::Index p = 0; p < desc->positions.rows(); ++p) {
+    points.push_back({desc->positions(p, 0), desc->positions(p, 1), desc->positions(p, 2)});
+  }
+  json scales = json::array();
+  for (const ScaleDistinction& s : d->scales) {
+    json scores = json::array();
+    for (float v : s.scores) scores.push_back(std::isfinite(v) ? json(v) : json(nullptr));
+    scales.push_back({{"scale", s.scale},
+                      {"scores", scores},
+                      {"predicted", s.predicted},
+                      {"selected", s.selected},
+                      {"selected_by_prediction", s.selected_by_prediction}});
+  }
+  return JsonResponse({{"generation", d->generation}, {"points", points}, {"scales", scales}});
 }
 
 }  // namespace shapedb::server

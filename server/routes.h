@@ -29,6 +29,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -99,13 +100,27 @@ class Routes {
 
  private:
   Response Dispatch(const Request& request);
+  // /api/...: picks the route by method and path.
   Response Api(const Request& request, const std::string& rest);
+  // The routes, one function each.
+  Response StatusRoute();
+  Response QueryRoute(const Request& request, bool classify);
+  Response ListMeshes(const Request& request);
+  Response InsertMesh(const Request& request);
+  Response SetMeshClass(MeshId id, const Request& request);
+  Response Geometry(MeshId id, const Request& request);
+  Response Heatmap(MeshId id, const Request& request);
+  Response Thumbnail(MeshId id, const Request& request);
+  Response Descriptors(MeshId id);
+  Response Distinction(MeshId id);
+  // Files of the web page under options_.web_root.
   Response Static(const Request& request) const;
   Status Authorize(const Request& request) const;
   void MaybeRefresh();
   Result<ImportedMesh> ReadUpload(const Request& request) const;
+  // What `write` writes to a file of the server's scratch folder, read back (the API's
+  // exports write files); the file is removed.
   Result<std::string> TempBytes(const std::function<Status(const std::string&)>& write, const char* ext);
-  Response Thumbnail(MeshId id, const Request& request);
 
   Database* db_;
   const ServerOptions options_;
