@@ -4,6 +4,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
 #include <fstream>
 #include <set>
@@ -137,6 +138,44 @@ TEST(DatabaseReadersTest, AReaderNeedsADatabase) {
   ro.read_only = true;
   EXPECT_TRUE(Database::Open(dir.File("none"), ro).status().IsNotFound());
   EXPECT_FALSE(std::filesystem::exists(dir.File("none")));
+}
+
+// Reader threads query a read-only open while another thread refreshes it and a writer
+// inserts: every answer is OK and the reader ends at the writer's state (run under TSan too).
+TEST(DatabaseReadersTest, ReadersQueryAndRefreshWhileAWriterWorks) {
+  testing::TempDir dir;
+  const std::string path = dir.File("db");
+  auto writer = Database::Open(path, Small()).value();
+  InsertSome(writer.get(), 8);
+  ASSERT_TRUE(writer->Build().ok());
+  Options ro = Small();
+  ro.read_only = true;
+  auto reader = Database::Open(path, ro).value();
+  const MeshId stable = reader->FindByName("m0").value();
+  std::atomic<bool> done{false};
+  std::atomic<int> failures{0}, queries{0};
+  std::vector<std::thread> threads;
+  for (int t = 0; t < 2; ++t) {
+    threads.emplace_back([&] {
+      while (!done.load()) {
+        if (!reader->QueryById(stable, {.top = 3}).ok() || !reader->List().ok()) ++failures;
+        ++queries;
+      }
+    });
+  }
+  threads.emplace_back([&] {
+    while (!done.load()) {
+      if (!reader->Refresh().ok()) ++failures;
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+  });
+  InsertSome(writer.get(), 4, 8);
+  while (queries.load() < 10) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  done = true;
+  for (std::thread& t : threads) t.join();
+  EXPECT_EQ(failures.load(), 0);
+  ASSERT_OK(reader->Refresh());
+  EXPECT_EQ(Names(*reader), Names(*writer));
 }
 
 TEST(DatabaseProcessesTest, AWriterWaitsForAnotherProcessThenNamesIt) {
