@@ -147,7 +147,7 @@ class DatabaseImpl final : public Database {
   FeatureIndex features_;
   Checker checker_;
   mutable std::mutex write_mu_;
-  std::mutex refresh_mu_;  // one Refresh at a time, so that PCA is published in order
+  std::mutex refresh_mu_;             // one Refresh at a time, so that PCA is published in order
   MeshId next_id_;                    // guarded by write_mu_
   MaintainedDistinction maintained_;  // guarded by write_mu_ (but its load_seconds)
   WriteStats last_write_;             // guarded by write_mu_

@@ -66,7 +66,8 @@ class ServeCommand : public Command {
     options_.max_upload_bytes = static_cast<std::uint64_t>(max_upload_mb_) << 20;
     options_.web_root = web_root_.empty() ? DefaultWebRoot() : web_root_;
     // SIGINT and SIGTERM are taken by one thread that stops the server, so that the database
-    // closes cleanly (blocked before the open: every thread started from here on, RocksDB's and the server's, inherits the blocked mask).
+    // closes cleanly (blocked before the open: every thread started from here on, RocksDB's and the server's, inherits
+    // the blocked mask).
     sigset_t stop_signals;
     sigemptyset(&stop_signals);
     sigaddset(&stop_signals, SIGINT);
@@ -79,8 +80,8 @@ class ServeCommand : public Command {
     server::HttpServer http(db->get(), options_);
     const Status bound = http.Bind();
     if (!bound.ok()) return Fail(bound);
-    std::printf("serving %s on http://%s:%d/ (%s%s); Ctrl-C stops\n", ctx.db.c_str(), options_.bind.c_str(), http.port(),
-                options_.read_only ? "read-only" : "the database's writer",
+    std::printf("serving %s on http://%s:%d/ (%s%s); Ctrl-C stops\n", ctx.db.c_str(), options_.bind.c_str(),
+                http.port(), options_.read_only ? "read-only" : "the database's writer",
                 options_.read_only || !options_.token.empty() ? "" : ", writes off without --token-file");
     std::fflush(stdout);
     std::thread stopper([&http, stop_signals] {

@@ -60,12 +60,8 @@ nlohmann::json MatchJson(const QueryMatch& m) {
                      {"target_position", Vec(p.target_position)},
                      {"cost", p.cost}});
   }
-  return {{"id", m.id},
-          {"name", m.name},
-          {"class", ClassOrNull(m.class_name)},
-          {"cost", m.cost},
-          {"matched", m.matched},
-          {"complete_scales", m.complete_scales},
+  return {{"id", m.id},     {"name", m.name},       {"class", ClassOrNull(m.class_name)},
+          {"cost", m.cost}, {"matched", m.matched}, {"complete_scales", m.complete_scales},
           {"pairs", pairs}};
 }
 

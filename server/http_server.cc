@@ -79,7 +79,9 @@ HttpServer::HttpServer(Database* db, ServerOptions options)
     }
     return httplib::Server::HandlerResponse::Unhandled;
   });
-  auto handle = [this](const httplib::Request& req, httplib::Response& res) { ToHttp(routes_.Handle(FromHttp(req)), &res); };
+  auto handle = [this](const httplib::Request& req, httplib::Response& res) {
+    ToHttp(routes_.Handle(FromHttp(req)), &res);
+  };
   http_->Get(".*", handle);
   http_->Post(".*", handle);
   http_->Put(".*", handle);
@@ -89,8 +91,9 @@ HttpServer::HttpServer(Database* db, ServerOptions options)
   http_->set_error_handler([](const httplib::Request&, httplib::Response& res) {
     if (!res.body.empty()) return;
     JsonError(&res, res.status,
-              res.status == 413 ? Status::InvalidArgument("request body exceeds the server's upload limit")
-                                : Status::InvalidArgument("malformed request (HTTP " + std::to_string(res.status) + ")"));
+              res.status == 413
+                  ? Status::InvalidArgument("request body exceeds the server's upload limit")
+                  : Status::InvalidArgument("malformed request (HTTP " + std::to_string(res.status) + ")"));
   });
   http_->set_exception_handler([](const httplib::Request&, httplib::Response& res, std::exception_ptr) {
     JsonError(&res, 500, Status::Internal("internal error"));

@@ -77,42 +77,59 @@ Status ParseBool(const std::string& name, const std::string& text, bool* out) {
 
 // Every QueryOptions field, by its own name.
 Status ParseQueryOptions(const Request& r, QueryOptions* o) {
+  static const std::pair<const char*, int QueryOptions::*> kInts[] = {
+      {"top", &QueryOptions::top},
+      {"k", &QueryOptions::k},
+      {"fast_features", &QueryOptions::fast_features},
+      {"max_target_features", &QueryOptions::max_target_features},
+      {"candidates", &QueryOptions::candidates},
+      {"candidate_neighbors", &QueryOptions::candidate_neighbors},
+      {"candidate_probes", &QueryOptions::candidate_probes}};
+  static const std::pair<const char*, double QueryOptions::*> kDoubles[] = {
+      {"max_rank", &QueryOptions::max_rank},
+      {"alpha_rank", &QueryOptions::alpha_rank},
+      {"gamma_rank", &QueryOptions::gamma_rank},
+      {"max_radius", &QueryOptions::max_radius},
+      {"max_normal", &QueryOptions::max_normal},
+      {"max_length", &QueryOptions::max_length},
+      {"max_orientation", &QueryOptions::max_orientation},
+      {"min_length", &QueryOptions::min_length}};
+  static const std::pair<const char*, bool QueryOptions::*> kBools[] = {{"fast", &QueryOptions::fast},
+                                                                        {"use_rank", &QueryOptions::use_rank},
+                                                                        {"distinct", &QueryOptions::distinct},
+                                                                        {"exhaustive", &QueryOptions::exhaustive}};
   for (const auto& [name, value] : r.params) {
-    Status s;
-    if (name == "top") s = ParseInt(name, value, &o->top);
-    else if (name == "k") s = ParseInt(name, value, &o->k);
-    else if (name == "fast") s = ParseBool(name, value, &o->fast);
-    else if (name == "fast_features") s = ParseInt(name, value, &o->fast_features);
-    else if (name == "use_rank") s = ParseBool(name, value, &o->use_rank);
-    else if (name == "distinct") s = ParseBool(name, value, &o->distinct);
-    else if (name == "max_target_features") s = ParseInt(name, value, &o->max_target_features);
-    else if (name == "max_rank") s = ParseDouble(name, value, &o->max_rank);
-    else if (name == "alpha_rank") s = ParseDouble(name, value, &o->alpha_rank);
-    else if (name == "gamma_rank") s = ParseDouble(name, value, &o->gamma_rank);
-    else if (name == "max_radius") s = ParseDouble(name, value, &o->max_radius);
-    else if (name == "max_normal") s = ParseDouble(name, value, &o->max_normal);
-    else if (name == "max_length") s = ParseDouble(name, value, &o->max_length);
-    else if (name == "max_orientation") s = ParseDouble(name, value, &o->max_orientation);
-    else if (name == "min_length") s = ParseDouble(name, value, &o->min_length);
-    else if (name == "exhaustive") s = ParseBool(name, value, &o->exhaustive);
-    else if (name == "candidates") s = ParseInt(name, value, &o->candidates);
-    else if (name == "candidate_neighbors") s = ParseInt(name, value, &o->candidate_neighbors);
-    else if (name == "candidate_probes") s = ParseInt(name, value, &o->candidate_probes);
-    else if (name == "scales") {
-      o->scales.clear();
-      std::size_t start = 0;
-      while (start <= value.size()) {
-        const std::size_t comma = std::min(value.find(',', start), value.size());
-        double v = 0;
-        s = ParseDouble(name, value.substr(start, comma - start), &v);
-        if (!s.ok()) break;
-        o->scales.push_back(v);
-        start = comma + 1;
+    if (name == "id") continue;
+    bool known = false;
+    for (const auto& [field, member] : kInts) {
+      if (name == field) {
+        SHAPEDB_RETURN_IF_ERROR(ParseInt(name, value, &(o->*member)));
+        known = true;
       }
-    } else if (name != "id") {
-      s = Status::InvalidArgument("unknown query parameter '" + name + "'");
     }
-    SHAPEDB_RETURN_IF_ERROR(s);
+    for (const auto& [field, member] : kDoubles) {
+      if (name == field) {
+        SHAPEDB_RETURN_IF_ERROR(ParseDouble(name, value, &(o->*member)));
+        known = true;
+      }
+    }
+    for (const auto& [field, member] : kBools) {
+      if (name == field) {
+        SHAPEDB_RETURN_IF_ERROR(ParseBool(name, value, &(o->*member)));
+        known = true;
+      }
+    }
+    if (name == "scales") {  // comma-separated
+      o->scales.clear();
+      std::stringstream in(value);
+      for (std::string item; std::getline(in, item, ',');) {
+        double v = 0;
+        SHAPEDB_RETURN_IF_ERROR(ParseDouble(name, item, &v));
+        o->scales.push_back(v);
+      }
+      known = true;
+    }
+    if (!known) return Status::InvalidArgument("unknown query parameter '" + name + "'");
   }
   if (o->top < 1 || o->top > 10000) return Status::InvalidArgument("parameter top: must be 1 to 10000");
   return Status::OK();
@@ -289,7 +306,8 @@ Response Routes::Thumbnail(MeshId id, const Request& r) {
   }
   Result<MeshInfo> info = db_->Get(id);
   if (!info.ok()) return Error(info.status());
-  const std::string key = std::to_string(id) + "/" + std::to_string(size) + "/" + std::to_string(info->inserted_unix_ms);
+  const std::string key =
+      std::to_string(id) + "/" + std::to_string(size) + "/" + std::to_string(info->inserted_unix_ms);
   {
     std::lock_guard<std::mutex> lock(thumbnails_mu_);
     auto it = thumbnails_.find(key);
@@ -302,7 +320,8 @@ Response Routes::Thumbnail(MeshId id, const Request& r) {
   }
   Result<Mesh> mesh = db_->GetGeometry(id);
   if (!mesh.ok()) return Error(mesh.status());
-  Result<std::string> png = TempBytes([&](const std::string& path) { return WriteThumbnail(path, *mesh, size); }, ".png");
+  Result<std::string> png =
+      TempBytes([&](const std::string& path) { return WriteThumbnail(path, *mesh, size); }, ".png");
   if (!png.ok()) return Error(png.status());
   {
     std::lock_guard<std::mutex> lock(thumbnails_mu_);
@@ -391,22 +410,19 @@ Response Routes::StatusRoute() {
   const DescriptorOptions& d = db_->descriptor_config();
   std::uint64_t classified = 0;
   for (const MeshInfo& m : *meshes) classified += m.class_name.empty() ? 0 : 1;
-  return JsonResponse({{"version", Version()},
-                       {"read_only", db_->read_only() || options_.read_only},
-                       {"writes", !(db_->read_only() || options_.read_only) && !options_.token.empty()},
-                       {"meshes", meshes->size()},
-                       {"classified", classified},
-                       {"classes", classes->size()},
-                       {"descriptors",
-                        {{"points", d.points},
-                         {"scales", d.scales},
-                         {"seed", d.seed},
-                         {"frame", DescriptorFrameName(d.frame)}}},
-                       {"pca", {{"generation", pca->generation}, {"complete", pca->complete}}},
-                       {"distinction", frontend::DistinctionInfoJson(*distinction)},
-                       {"limits",
-                        {{"max_upload_bytes", options_.max_upload_bytes},
-                         {"max_upload_elements", options_.max_upload_elements}}}});
+  return JsonResponse(
+      {{"version", Version()},
+       {"read_only", db_->read_only() || options_.read_only},
+       {"writes", !(db_->read_only() || options_.read_only) && !options_.token.empty()},
+       {"meshes", meshes->size()},
+       {"classified", classified},
+       {"classes", classes->size()},
+       {"descriptors",
+        {{"points", d.points}, {"scales", d.scales}, {"seed", d.seed}, {"frame", DescriptorFrameName(d.frame)}}},
+       {"pca", {{"generation", pca->generation}, {"complete", pca->complete}}},
+       {"distinction", frontend::DistinctionInfoJson(*distinction)},
+       {"limits",
+        {{"max_upload_bytes", options_.max_upload_bytes}, {"max_upload_elements", options_.max_upload_elements}}}});
 }
 
 Response Routes::QueryRoute(const Request& r, bool classify) {
@@ -531,8 +547,8 @@ Response Routes::Heatmap(MeshId id, const Request& r) {
     if (index == scales.size()) {
       std::string valid;
       for (double v : scales) valid += (valid.empty() ? "" : ", ") + frontend::Dump(json(v), -1);
-      return Error(Status::InvalidArgument("parameter scale: the database has no scale " + *s + " (scales: " + valid +
-                                           ")"));
+      return Error(
+          Status::InvalidArgument("parameter scale: the database has no scale " + *s + " (scales: " + valid + ")"));
     }
   }
   Result<std::string> bytes =
@@ -555,14 +571,15 @@ Response Routes::Descriptors(MeshId id) {
   }
   json hsd = json::array();
   for (const DescriptorMatrix& m : d->hsd) hsd.push_back(m.cols());
-  return JsonResponse({{"points", d->positions.rows()},
-                       {"scales", d->scales},
-                       {"mean_distance", d->mean_distance},
-                       {"radius", d->radius},
-                       {"hsd_dimensions", hsd},
-                       {"compressed_dimensions", compressed},
-                       {"pca_generation", d->pca_generation},
-                       {"global_dimensions", {{"ghsd", d->ghsd.size()}, {"d2", d->d2.size()}, {"shells", d->shells.size()}}}});
+  return JsonResponse(
+      {{"points", d->positions.rows()},
+       {"scales", d->scales},
+       {"mean_distance", d->mean_distance},
+       {"radius", d->radius},
+       {"hsd_dimensions", hsd},
+       {"compressed_dimensions", compressed},
+       {"pca_generation", d->pca_generation},
+       {"global_dimensions", {{"ghsd", d->ghsd.size()}, {"d2", d->d2.size()}, {"shells", d->shells.size()}}}});
 }
 
 Response Routes::Distinction(MeshId id) {

@@ -66,10 +66,10 @@ struct ServerOptions {
 };
 
 struct Request {
-  std::string method;  // "GET", "POST", "PUT", "DELETE", ...
-  std::string path;    // without the query string, percent-decoded
-  std::multimap<std::string, std::string> params;   // query string and url-encoded form fields
-  std::map<std::string, std::string> headers;        // names in lower case
+  std::string method;                              // "GET", "POST", "PUT", "DELETE", ...
+  std::string path;                                // without the query string, percent-decoded
+  std::multimap<std::string, std::string> params;  // query string and url-encoded form fields
+  std::map<std::string, std::string> headers;      // names in lower case
   struct Upload {
     std::string filename;
     std::string content;

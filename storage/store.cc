@@ -86,7 +86,9 @@ std::string DescribeProcess(long pid) {
   return cmdline.empty() ? base : base + " (" + cmdline + ")";
 }
 
-bool IsLockConflict(const rocksdb::Status& s) { return s.IsIOError() && s.ToString().find("LOCK") != std::string::npos; }
+bool IsLockConflict(const rocksdb::Status& s) {
+  return s.IsIOError() && s.ToString().find("LOCK") != std::string::npos;
+}
 
 }  // namespace
 
@@ -211,27 +213,28 @@ Result<std::unique_ptr<Store>> Store::Open(const std::string& path, const StoreO
       return FromRocks(s, path);
     }
   } else {
-  const auto deadline =
-      std::chrono::steady_clock::now() + std::chrono::duration<double>(std::max(0.0, options.lock_wait_seconds));
-  for (auto pause = std::chrono::milliseconds(20);; pause = std::min(pause * 2, std::chrono::milliseconds(500))) {
-    const rocksdb::Status s = rocksdb::DB::Open(db_options, path, descriptors, &handles, &raw);
-    if (!IsLockConflict(s)) {
-      SHAPEDB_RETURN_IF_ERROR(FromRocks(s, path));
-      break;
+    const auto deadline =
+        std::chrono::steady_clock::now() + std::chrono::duration<double>(std::max(0.0, options.lock_wait_seconds));
+    for (auto pause = std::chrono::milliseconds(20);; pause = std::min(pause * 2, std::chrono::milliseconds(500))) {
+      const rocksdb::Status s = rocksdb::DB::Open(db_options, path, descriptors, &handles, &raw);
+      if (!IsLockConflict(s)) {
+        SHAPEDB_RETURN_IF_ERROR(FromRocks(s, path));
+        break;
+      }
+      if (std::chrono::steady_clock::now() + pause > deadline) {
+        const long holder = LockHolder(path);
+        std::string who = holder > 0                                                  ? DescribeProcess(holder)
+                          : s.ToString().find("current process") != std::string::npos ? "this process"
+                                                                                      : "another process";
+        std::string waited =
+            options.lock_wait_seconds > 0
+                ? "; waited " + std::to_string(static_cast<long long>(options.lock_wait_seconds)) + " s"
+                : "";
+        return Status::FailedPrecondition(path + ": the database is in use by " + who + waited +
+                                          " (one writer at a time; readers open it read-only)");
+      }
+      std::this_thread::sleep_for(pause);
     }
-    if (std::chrono::steady_clock::now() + pause > deadline) {
-      const long holder = LockHolder(path);
-      std::string who = holder > 0                                          ? DescribeProcess(holder)
-                        : s.ToString().find("current process") != std::string::npos ? "this process"
-                                                                                    : "another process";
-      std::string waited = options.lock_wait_seconds > 0
-                               ? "; waited " + std::to_string(static_cast<long long>(options.lock_wait_seconds)) + " s"
-                               : "";
-      return Status::FailedPrecondition(path + ": the database is in use by " + who + waited +
-                                        " (one writer at a time; readers open it read-only)");
-    }
-    std::this_thread::sleep_for(pause);
-  }
   }
   bool empty = true;  // no record in any family: see the meta check below
   for (rocksdb::ColumnFamilyHandle* h : handles) {
@@ -255,7 +258,8 @@ Result<std::unique_ptr<Store>> Store::Open(const std::string& path, const StoreO
     }
     Result<DatabaseMeta> m = DecodeMeta(**meta);
     if (!m.ok()) return m.status().WithContext(path);
-    if (m->format != "shapedb") return Status::Corruption(path + ": not a shapedb database (format '" + m->format + "')");
+    if (m->format != "shapedb")
+      return Status::Corruption(path + ": not a shapedb database (format '" + m->format + "')");
     return store;
   }
   if (!meta->has_value()) {

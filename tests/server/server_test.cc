@@ -167,8 +167,10 @@ TEST_F(ServerTest, QueriesByIdAndByUpload) {
     EXPECT_TRUE(m.contains("cost") && m.contains("matched") && m.contains("class"));
   }
   // Every QueryOptions field is a parameter; bad values are 400 with the parameter named.
-  EXPECT_EQ(Json(client_->Get("/api/query?id=m3&top=2&k=2&exhaustive=true&fast=1&fast_features=8&scales=0.5,1"))["matches"].size(),
-            2u);
+  EXPECT_EQ(
+      Json(client_->Get("/api/query?id=m3&top=2&k=2&exhaustive=true&fast=1&fast_features=8&scales=0.5,1"))["matches"]
+          .size(),
+      2u);
   ExpectError(client_->Get("/api/query?id=m3&top=0"), 400, "InvalidArgument");
   httplib::Result bad = client_->Get("/api/query?id=m3&top=abc");
   ExpectError(bad, 400, "InvalidArgument");
@@ -209,7 +211,8 @@ TEST_F(ServerTest, WritesNeedTheTokenAndChangeTheDatabase) {
   // A second upload under the same name is refused and changes nothing.
   ExpectError(Upload("/api/meshes", "new.off", file, Auth()), 409, "AlreadyExists");
   // Set the class, remove, and the record is gone.
-  httplib::Result put = client_->Put("/api/meshes/new/class", Auth(), "class=other", "application/x-www-form-urlencoded");
+  httplib::Result put =
+      client_->Put("/api/meshes/new/class", Auth(), "class=other", "application/x-www-form-urlencoded");
   ASSERT_TRUE(put);
   EXPECT_EQ(put->status, 200) << put->body;
   EXPECT_EQ(json::parse(put->body)["class"], "other");
@@ -291,7 +294,8 @@ TEST_F(ServerTest, LoadOfConcurrentQueriesBesideWrites) {
         const std::string path = "/api/query?top=5&id=m" + std::to_string((c + i) % 12);
         const auto t0 = std::chrono::steady_clock::now();
         httplib::Result r = client.Get(path.c_str());
-        latencies[c].push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+        latencies[c].push_back(
+            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
         if (!r || r->status != 200) ++failures[c];
       }
     });
