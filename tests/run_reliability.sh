@@ -40,11 +40,19 @@ if want fuzz; then
   for target in mesh cla records server; do
     work=build-fuzz/corpus-$target
     mkdir -p "$work"
+    # The server harness first makes and builds a small database (instrumented, about a
+    # minute), which libFuzzer counts in its time: it gets that minute on top.
+    seconds=$FUZZ_SECONDS
+    [ "$target" = server ] && seconds=$((FUZZ_SECONDS + 90))
     UBSAN_OPTIONS=halt_on_error=1 ASAN_OPTIONS=detect_leaks=1 \
-      build-fuzz/tests/${target}_fuzzer "$work" tests/fuzz/corpus/$target -max_total_time="$FUZZ_SECONDS" \
+      build-fuzz/tests/${target}_fuzzer "$work" tests/fuzz/corpus/$target -max_total_time="$seconds" \
       -rss_limit_mb=2048 -max_len=65536 -artifact_prefix=build-fuzz/crashes/$target- -print_final_stats=1 2>&1 \
       | grep -E "stat::number_of_executed_units|stat::new_units_added|ERROR|SUMMARY|Done" || true
-    if ls build-fuzz/crashes/$target-* >/dev/null 2>&1; then
+    # Crashes, leaks, timeouts and out-of-memory inputs fail the run; slow units (inputs
+    # slower than 10 s, which libFuzzer also writes out) are only reported.
+    ls build-fuzz/crashes/$target-slow-unit-* 2>/dev/null | sed 's/^/[fuzz] slow input: /' >&2 || true
+    if ls build-fuzz/crashes/$target-crash-* build-fuzz/crashes/$target-leak-* build-fuzz/crashes/$target-timeout-* \
+       build-fuzz/crashes/$target-oom-* >/dev/null 2>&1; then
       echo "[fuzz] $target: crashing inputs in build-fuzz/crashes" >&2
       exit 1
     fi

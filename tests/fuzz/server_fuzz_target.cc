@@ -15,7 +15,7 @@ namespace {
 
 constexpr const char* kToken = "fuzz-token-0123456789";
 
-// A database of 6 procedural meshes, built (maintained), made once per process and removed at
+// A database of 4 procedural meshes in 2 classes, built (maintained), made once per process and removed at
 // exit; the routes answer on it.
 struct FuzzServer {
   std::string dir;
@@ -25,12 +25,15 @@ struct FuzzServer {
     dir = (std::filesystem::temp_directory_path() / ("shapedb-fuzz-server-" + std::to_string(::getpid()))).string();
     std::filesystem::remove_all(dir);
     Options o;
+    // One coarse scale: describing an uploaded query (a GEDT grid per scale) is the costly
+    // step, and under the sanitizers it decides how many requests a second are fuzzed.
     o.descriptors.points = 16;
-    o.descriptors.scales = {0.5, 1.0};
+    o.descriptors.scales = {2.0};
+    o.descriptors.fsd = false;
     db = Database::Open(dir, o).value();
     const std::vector<std::string> shapes = ProceduralClasses();
-    for (int i = 0; i < 6; ++i) {
-      const std::string& cls = shapes[static_cast<std::size_t>(i) % 3];
+    for (int i = 0; i < 4; ++i) {
+      const std::string& cls = shapes[static_cast<std::size_t>(i) % 2];
       (void)db->Insert(GenerateShape(cls, static_cast<std::uint64_t>(i)).value(),
                        {.name = "m" + std::to_string(i), .class_name = cls});
     }
