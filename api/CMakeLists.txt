@@ -1,4 +1,5 @@
 target_sources(shapedb PRIVATE
+  applications.cc
   checker.cc
   database.cc
   database_eval.cc
@@ -12,4 +13,5 @@ target_sources(shapedb PRIVATE
   feature_index.cc
   maintained_distinction.cc
   status.cc
+  surface_distinction.cc
 )

@@ -285,16 +285,9 @@ Status DatabaseImpl::ExportHeatmap(MeshId id, std::size_t scale, const std::stri
     return Status::InvalidArgument("scale index " + std::to_string(scale) + " beyond the database's " +
                                    std::to_string(config_.options.scales.size()) + " scales");
   }
-  SHAPEDB_ASSIGN_OR_RETURN(Mesh mesh, GetGeometry(id));
-  SHAPEDB_ASSIGN_OR_RETURN(MeshDistinction d, GetDistinction(id));
-  SHAPEDB_ASSIGN_OR_RETURN(StoredDescriptors s, GetDescriptors(id));
-  const ScaleDistinction& sd = d.scales[scale];
-  std::vector<float> scores = sd.scores;
-  for (std::size_t i = 0; i < scores.size(); ++i) {
-    if (std::isnan(scores[i])) scores[i] = sd.predicted[i];
-  }
-  const std::vector<double> per_vertex = engine::VertexDistinction(mesh, s.positions, scores, 0.1 * s.radius);
-  return engine::WriteColoredPly(path, mesh, engine::HeatColors(per_vertex));
+  SHAPEDB_ASSIGN_OR_RETURN(const Mesh mesh, GetGeometry(id));
+  SHAPEDB_ASSIGN_OR_RETURN(const SurfaceDistinction d, GetSurfaceDistinction(id, config_.options.scales[scale]));
+  return engine::WriteColoredPly(path, mesh, engine::HeatColors(d.vertex_scores));
 }
 
 Result<std::vector<StorageItem>> DatabaseImpl::MeshStorage(MeshId id) const {

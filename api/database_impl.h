@@ -69,6 +69,9 @@ class DatabaseImpl final : public Database {
   Result<MeshDistinction> GetDistinction(MeshId id) const override;
   Result<DistinctionInfo> GetDistinctionInfo() const override;
   Status ExportHeatmap(MeshId id, std::size_t scale, const std::string& path) const override;
+  // (surface_distinction.cc)
+  Result<SurfaceDistinction> GetSurfaceDistinction(MeshId id, double scale) const override;
+  Result<SurfaceDistinction> PredictSurfaceDistinction(const Mesh& mesh, double scale) const override;
   Result<std::vector<StorageItem>> MeshStorage(MeshId id) const override;
   Status Check(CheckReport* report) const override;
   Status CheckDeep(CheckReport* report) const override;
@@ -131,6 +134,8 @@ class DatabaseImpl final : public Database {
   // `created`, the classes this batch creates already). Requires write_mu_.
   Status EnsureClass(storage::Store::Batch* batch, const std::string& class_name, std::vector<std::string>* created);
   Result<std::uint32_t> NextClassOrder() const;
+  // The index of scale among the database's scales; InvalidArgument listing them otherwise.
+  Result<std::size_t> ScaleIndex(double scale) const;
 
   // The search shared by Query and QueryById: the query's features per scale (all its points)
   // and their predicted distinction, against every mesh with distinction but `exclude`.

@@ -430,6 +430,8 @@ std::vector<std::unique_ptr<Command>> MakeCommands() {
   c.push_back(MakeEvalCommand());
   c.push_back(MakeQueryCommand());
   c.push_back(MakeClassifyCommand());
+  c.push_back(MakeSimplifyCommand());
+  c.push_back(MakeIconCommand());
   c.push_back(MakeServeCommand());
   c.push_back(MakeDemoCommand());
   return c;

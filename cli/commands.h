@@ -37,6 +37,8 @@ class Command {
 [[nodiscard]] std::unique_ptr<Command> MakeQueryCommand();
 [[nodiscard]] std::unique_ptr<Command> MakeClassifyCommand();
 [[nodiscard]] std::unique_ptr<Command> MakeServeCommand();
+[[nodiscard]] std::unique_ptr<Command> MakeSimplifyCommand();
+[[nodiscard]] std::unique_ptr<Command> MakeIconCommand();
 
 // Prints "shapedb: error: <status>" to stderr and returns exit code 1.
 int Fail(const Status& status);

@@ -30,10 +30,13 @@ target_sources(shapedb PRIVATE
   classification/classification.cc
   eval/benchmark.cc
   eval/best_matches.cc
+  eval/icon.cc
   eval/image.cc
   eval/matrix_io.cc
   eval/precision_recall.cc
   eval/render.cc
+  simplify/half_edge_mesh.cc
+  simplify/simplify.cc
   generator/primitives.cc
   generator/procedural.cc
   generator/procedural_variants.cc

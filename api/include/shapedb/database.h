@@ -105,6 +105,17 @@ struct MeshDistinction {
   std::vector<ScaleDistinction> scales;
 };
 
+// Distinction over the surface of one mesh at one of the database's scales (§4.1.4).
+struct SurfaceDistinction {
+  double scale = 0;                   // the regions' radius as a multiple of R
+  double radius = 0;                  // R of the mesh
+  PointMatrix points;                 // #P by 3 sample points (the regions' centres)
+  std::vector<float> point_scores;    // #P: stored distinction, or predicted (§7) where none
+  bool predicted = false;             // the scores are predicted: an unclassified or unstored mesh
+  std::vector<double> vertex_scores;  // #V: the point scores' Gaussian-weighted mean at each
+                                      // vertex, sigma = 0.1 R
+};
+
 struct DistinctionInfo {
   std::uint64_t generation = 0;  // 0: never built
   bool complete = false;         // current for every mesh (any change clears it)
@@ -233,6 +244,13 @@ class Database {
   // Writes a binary PLY of the mesh with per-vertex colours of its distinction at scale index
   // `scale` (predicted distinction for an unclassified mesh): red distinctive, blue not.
   [[nodiscard]] virtual Status ExportHeatmap(MeshId id, std::size_t scale, const std::string& path) const = 0;
+  // The distinction of a stored mesh at `scale` (one of descriptor_config().scales) on its
+  // sample points and its vertices: NotFound until a build has computed it; InvalidArgument
+  // for another scale, naming the database's.
+  [[nodiscard]] virtual Result<SurfaceDistinction> GetSurfaceDistinction(MeshId id, double scale) const = 0;
+  // The same for a mesh that is not stored: validated and described as a query is, its
+  // distinction predicted from the likelihood models (§7). FailedPrecondition before a build.
+  [[nodiscard]] virtual Result<SurfaceDistinction> PredictSurfaceDistinction(const Mesh& mesh, double scale) const = 0;
   // Distances between every pair of meshes under a matching method, row i being meshes[i] as
   // the query (row-major, #meshes^2): "ghsd", "d2", "shells" (global descriptors, L2), or
   // "local-l2" (each query descriptor's nearest target descriptor, summed, §7.2.3) with targets

@@ -1,6 +1,7 @@
 // Umbrella header: the whole public API of shapedb.
 #pragma once
 
+#include "shapedb/applications.h"
 #include "shapedb/classification.h"
 #include "shapedb/database.h"
 #include "shapedb/descriptors.h"
