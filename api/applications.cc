@@ -51,7 +51,7 @@ Result<SimplifyResult> SimplifyMesh(const Mesh& mesh, const std::vector<double>&
     params.weighting = engine::QuadricWeighting::kDistinction;
     params.vertex_weights = engine::DistinctionWeights(vertex_distinction);
   }
-  SHAPEDB_ASSIGN_OR_RETURN(engine::SimplifiedMesh s, engine::SimplifyMesh(valid, params));
+  SHAPEDB_ASSIGN_OR_RETURN(engine::SimplifiedMesh s, engine::SimplifyByQuadrics(valid, params));
   SimplifyResult out;
   out.mesh = std::move(s.mesh);
   if (weighted) {
@@ -64,6 +64,8 @@ Result<SimplifyResult> SimplifyMesh(const Mesh& mesh, const std::vector<double>&
   r.output_vertices = s.stats.output_vertices;
   r.collapses = s.stats.collapses;
   r.split_vertices = s.stats.split_vertices;
+  r.relaxed_flip_guard = s.stats.relaxed_flip_guard;
+  r.freed_seams = s.stats.unlocked_seams;
   r.dropped_components = s.stats.dropped_components;
   r.dropped_faces = s.stats.dropped_faces;
   r.boundary_edges_before = s.stats.edges_before.boundary;

@@ -89,6 +89,8 @@ class SimplifyCommand : public Command {
                           {"vertices", p.output_vertices},
                           {"collapses", p.collapses},
                           {"split_vertices", p.split_vertices},
+                          {"relaxed_flip_guard", p.relaxed_flip_guard},
+                          {"freed_seams", p.freed_seams},
                           {"dropped_components", p.dropped_components},
                           {"dropped_faces", p.dropped_faces},
                           {"boundary_edges", {{"before", p.boundary_edges_before}, {"after", p.boundary_edges_after}}},
@@ -109,6 +111,10 @@ class SimplifyCommand : public Command {
                 : p.predicted ? "weighted by predicted distinction"
                               : "weighted by distinction",
                 out_.c_str());
+    if (p.relaxed_flip_guard || p.freed_seams) {
+      std::printf("note: to meet the target, collapses were allowed to turn faces by up to 170 degrees%s\n",
+                  p.freed_seams ? " and to move non-manifold seams" : "");
+    }
     if (p.dropped_components > 0) {
       std::printf("note: %llu pieces (%llu faces) that no collapse could shrink were dropped to meet the target\n",
                   static_cast<unsigned long long>(p.dropped_components),

@@ -36,12 +36,14 @@ shapedb_test(engine_tests
   engine/descriptors/pca_test.cc
   engine/eval/benchmark_test.cc
   engine/eval/eval_outputs_test.cc
+  engine/eval/icon_test.cc
+  engine/simplify/simplify_test.cc
   engine/distinction/distinction_test.cc
   engine/pds/descriptor_distance_test.cc
   engine/pds/pds_test.cc
   engine/pds/ranking_test.cc
   engine/common/common_test.cc)
-target_link_libraries(engine_tests PRIVATE OpenMeshCore)
+target_link_libraries(engine_tests PRIVATE OpenMeshTools OpenMeshCore)
 # They compute the bit-defined PDS descriptor distance as the engine does (engine/CMakeLists.txt).
 set_source_files_properties(engine/pds/descriptor_distance_test.cc engine/pds/pds_test.cc engine/pds/ranking_test.cc PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 
@@ -66,6 +68,7 @@ shapedb_test(api_tests
   api/database_live_test.cc
   api/database_candidates_test.cc
   api/database_processes_test.cc
+  api/applications_test.cc
   tsan_environment.cc)
 # The other processes of the many-processes tests.
 add_executable(process_child api/process_child.cc)

@@ -8,6 +8,8 @@
 // area-weighted quadrics, same priorities), which the tests use as the oracle.
 #pragma once
 
+#include <OpenMesh/Core/Utils/vector_cast.hh>
+#include <OpenMesh/Core/Utils/vector_traits.hh>
 #include <OpenMesh/Core/Geometry/QuadricT.hh>
 #include <OpenMesh/Tools/Decimater/ModBaseT.hh>
 

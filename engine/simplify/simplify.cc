@@ -5,6 +5,7 @@
 #include <OpenMesh/Tools/Decimater/ModQuadricT.hh>
 
 #include <algorithm>
+#include <functional>
 #include <cmath>
 #include <numeric>
 #include <string>
@@ -17,6 +18,11 @@ namespace shapedb::engine {
 namespace {
 
 using Decimater = OpenMesh::Decimater::DecimaterT<HalfEdgeMesh>;
+
+// The flip guard: a collapse may not turn a face's normal by more than this (OpenMesh's
+// default), or, in the fallback pass that must reach the target, by more than the relaxed one.
+constexpr float kFlipDegrees = 90.0f;
+constexpr float kRelaxedFlipDegrees = 170.0f;
 
 Status CheckParams(const Mesh& mesh, const SimplifyParams& p) {
   const auto faces = static_cast<std::size_t>(mesh.F.rows());
@@ -53,10 +59,13 @@ int Root(std::vector<int>& parent, int v) {
 }
 
 // Removes whole components, the least area x mean weight first, until at most target faces
-// remain (one component is always kept). Returns {components, faces} removed.
+// remain (one component is always kept). Components are connected through positions (the
+// input vertices `source` maps to), so that a piece joined to another only at a seam goes with
+// it and no edge is torn. Returns {components, faces} removed.
 std::pair<std::size_t, std::size_t> DropComponents(HalfEdgeMesh& om, OpenMesh::VPropHandleT<double> weight,
+                                                   const std::vector<int>& source, std::size_t sources,
                                                    std::size_t target) {
-  std::vector<int> parent(om.n_vertices());
+  std::vector<int> parent(sources);
   std::iota(parent.begin(), parent.end(), 0);
   std::size_t live = 0;
   for (const auto f : om.faces()) {
@@ -64,10 +73,11 @@ std::pair<std::size_t, std::size_t> DropComponents(HalfEdgeMesh& om, OpenMesh::V
     ++live;
     int first = -1;
     for (const auto v : om.fv_range(f)) {
+      const int s = source[static_cast<std::size_t>(v.idx())];
       if (first < 0) {
-        first = Root(parent, v.idx());
+        first = Root(parent, s);
       } else {
-        parent[static_cast<std::size_t>(Root(parent, v.idx()))] = first;
+        parent[static_cast<std::size_t>(Root(parent, s))] = first;
         first = Root(parent, first);
       }
     }
@@ -79,11 +89,11 @@ std::pair<std::size_t, std::size_t> DropComponents(HalfEdgeMesh& om, OpenMesh::V
     std::vector<HalfEdgeMesh::FaceHandle> faces;
   };
   std::vector<Component> components;
-  std::vector<int> slot(om.n_vertices(), -1);
+  std::vector<int> slot(sources, -1);
   for (const auto f : om.faces()) {
     if (om.status(f).deleted()) continue;
     const HalfEdgeMesh::VertexHandle v0 = *om.cfv_iter(f);
-    const int r = Root(parent, v0.idx());
+    const int r = Root(parent, source[static_cast<std::size_t>(v0.idx())]);
     if (slot[static_cast<std::size_t>(r)] < 0) {
       slot[static_cast<std::size_t>(r)] = static_cast<int>(components.size());
       components.push_back(Component{r, 0, {}});
@@ -147,9 +157,49 @@ Mesh WithoutDegenerateFaces(const Mesh& m, std::vector<int>* source) {
   return out;
 }
 
+std::size_t LiveFaces(const HalfEdgeMesh& om) {
+  std::size_t n = 0;
+  for (const auto f : om.faces()) n += !om.status(f).deleted();
+  return n;
+}
+
+// Collapses toward target with the seams locked and the flip guard at kFlipDegrees; while the
+// mesh stays above the target, relaxes the guard, then unlocks the seams (which may then tear:
+// the budget comes first). Returns the collapses made.
+template <class Module>
+std::size_t Decimate(HalfEdgeMesh& om, std::size_t target, const std::vector<HalfEdgeMesh::VertexHandle>& seams,
+                     bool* relaxed, bool* unlocked, const std::function<void(Module&)>& setup) {
+  Decimater decimater(om);
+  // The same guard for both weightings: no collapse may flip a face (OpenMesh's default of
+  // 90 degrees), so the comparison is of the error measure alone.
+  OpenMesh::Decimater::ModNormalFlippingT<HalfEdgeMesh>::Handle flipping;
+  decimater.add(flipping);
+  typename Module::Handle quadric;
+  decimater.add(quadric);
+  setup(decimater.module(quadric));
+  decimater.initialize();
+  decimater.module(flipping).set_max_normal_deviation(kFlipDegrees);
+  std::size_t collapses = decimater.decimate_to_faces(0, target);
+  // decimate_to_faces counts the faces deleted so far as present (until garbage collection,
+  // which would renumber the vertices): a later pass aims that much higher.
+  const auto again = [&] { return decimater.decimate_to_faces(0, target + (om.n_faces() - LiveFaces(om))); };
+  if (LiveFaces(om) > target) {
+    // Above the target: let collapses turn faces further, then free the seams.
+    decimater.module(flipping).set_max_normal_deviation(kRelaxedFlipDegrees);
+    *relaxed = true;
+    collapses += again();
+  }
+  if (LiveFaces(om) > target && !seams.empty()) {
+    for (const auto v : seams) om.status(v).set_locked(false);
+    *unlocked = true;
+    collapses += again();
+  }
+  return collapses;
+}
+
 }  // namespace
 
-Result<SimplifiedMesh> SimplifyMesh(const Mesh& mesh, const SimplifyParams& params) {
+Result<SimplifiedMesh> SimplifyByQuadrics(const Mesh& mesh, const SimplifyParams& params) {
   SHAPEDB_RETURN_IF_ERROR(CheckParams(mesh, params));
   const Stopwatch time;
   SimplifiedMesh out;
@@ -165,29 +215,31 @@ Result<SimplifiedMesh> SimplifyMesh(const Mesh& mesh, const SimplifyParams& para
     om.property(weight, v) =
         params.weighting == QuadricWeighting::kDistinction ? params.vertex_weights[static_cast<std::size_t>(s)] : 1.0;
   }
-  om.request_face_normals();
-  om.update_face_normals();
-  {
-    Decimater decimater(om);
-    // The same guard for both weightings: no collapse may flip a face (OpenMesh's default of
-    // 90 degrees), so the comparison is of the error measure alone.
-    OpenMesh::Decimater::ModNormalFlippingT<HalfEdgeMesh>::Handle flipping;
-    decimater.add(flipping);
-    if (params.weighting == QuadricWeighting::kDistinction) {
-      ModDistinctionQuadricT<HalfEdgeMesh>::Handle quadric;
-      decimater.add(quadric);
-      decimater.module(quadric).set_weights(weight);
-      decimater.initialize();
-      out.stats.collapses = decimater.decimate_to_faces(0, params.target_faces);
-    } else {
-      OpenMesh::Decimater::ModQuadricT<HalfEdgeMesh>::Handle quadric;
-      decimater.add(quadric);
-      decimater.module(quadric).unset_max_err();
-      decimater.initialize();
-      out.stats.collapses = decimater.decimate_to_faces(0, params.target_faces);
+  // Seams: where a vertex was copied to let non-manifold faces in, the original and its copies
+  // must stay where they are, so that they rejoin in the result; a collapse that moved one of
+  // them would tear a non-manifold edge into boundary.
+  std::vector<int> copies(static_cast<std::size_t>(mesh.V.rows()), 0);
+  for (int s : build.source_vertex) ++copies[static_cast<std::size_t>(s)];
+  std::vector<HalfEdgeMesh::VertexHandle> seams;
+  for (const auto v : om.vertices()) {
+    if (copies[static_cast<std::size_t>(build.source_vertex[static_cast<std::size_t>(v.idx())])] > 1) {
+      om.status(v).set_locked(true);
+      seams.push_back(v);
     }
   }
-  const auto [components, faces] = DropComponents(om, weight, params.target_faces);
+  om.request_face_normals();
+  om.update_face_normals();
+  if (params.weighting == QuadricWeighting::kDistinction) {
+    out.stats.collapses = Decimate<ModDistinctionQuadricT<HalfEdgeMesh>>(
+        om, params.target_faces, seams, &out.stats.relaxed_flip_guard, &out.stats.unlocked_seams,
+        [&](ModDistinctionQuadricT<HalfEdgeMesh>& m) { m.set_weights(weight); });
+  } else {
+    out.stats.collapses = Decimate<OpenMesh::Decimater::ModQuadricT<HalfEdgeMesh>>(
+        om, params.target_faces, seams, &out.stats.relaxed_flip_guard, &out.stats.unlocked_seams,
+        [](OpenMesh::Decimater::ModQuadricT<HalfEdgeMesh>& m) { m.unset_max_err(); });
+  }
+  const auto [components, faces] = DropComponents(om, weight, build.source_vertex,
+                                                  static_cast<std::size_t>(mesh.V.rows()), params.target_faces);
   out.stats.dropped_components = components;
   out.stats.dropped_faces = faces;
   std::vector<int> source;

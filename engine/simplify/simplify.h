@@ -30,6 +30,10 @@ struct SimplifyStats {
   std::size_t output_vertices = 0;
   std::size_t split_vertices = 0;      // vertex copies that let non-manifold faces in
   std::size_t collapses = 0;           // edge collapses made
+  bool relaxed_flip_guard = false;     // the 90-degree flip guard kept the mesh above the
+                                       // target, so a second pass allowed 170 degrees
+  bool unlocked_seams = false;         // the locked seams kept the mesh above the target, so
+                                       // they were freed to collapse too (and may have torn)
   std::size_t dropped_components = 0;  // whole pieces removed where collapses could not reach the
   std::size_t dropped_faces = 0;       // budget (isolated triangles, tiny closed parts), least
                                        // area x weight first
@@ -46,9 +50,12 @@ struct SimplifiedMesh {
 };
 
 // Simplifies mesh (#V by 3 V, #F by 3 F; any soup) to at most params.target_faces faces. The
-// result has no degenerate or repeated faces. InvalidArgument for a target below 4 or not below
+// vertices of non-manifold seams (those ToHalfEdgeMesh copied) do not move, so the seams come
+// back whole and no edge is torn open, unless only moving them reaches the target (then
+// stats.unlocked_seams). Whole pieces that still exceed it are dropped. The result has no
+// degenerate or repeated faces. InvalidArgument for a target below 4 or not below
 // the face count, or weights that are missing, of the wrong count, or not positive and finite.
-[[nodiscard]] Result<SimplifiedMesh> SimplifyMesh(const Mesh& mesh, const SimplifyParams& params);
+[[nodiscard]] Result<SimplifiedMesh> SimplifyByQuadrics(const Mesh& mesh, const SimplifyParams& params);
 
 // The share of vertices whose distinction is raised to the minimum (§8.1: "the lower 65%").
 inline constexpr double kFlattenedFraction = 0.65;

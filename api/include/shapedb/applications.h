@@ -36,7 +36,10 @@ struct SimplifyReport {
   std::uint64_t output_vertices = 0;
   std::uint64_t collapses = 0;           // edge collapses made
   std::uint64_t split_vertices = 0;      // vertex copies that let non-manifold faces in
-  std::uint64_t dropped_components = 0;  // whole pieces removed because no collapse could
+  bool relaxed_flip_guard = false;       // fallbacks taken, in order, while collapses could not
+  bool freed_seams = false;              // reach the target: faces may turn by up to 170 degrees
+                                         // (not 90); non-manifold seams may move (and tear)
+  std::uint64_t dropped_components = 0;  // whole pieces removed because still no collapse could
   std::uint64_t dropped_faces = 0;       // reach the target (least area x weight first)
   std::uint64_t boundary_edges_before = 0, boundary_edges_after = 0;  // welded by position
   std::uint64_t nonmanifold_edges_before = 0, nonmanifold_edges_after = 0;
