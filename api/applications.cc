@@ -41,9 +41,9 @@ Result<SimplifyResult> SimplifyMesh(const Mesh& mesh, const std::vector<double>&
   const bool weighted = options.weighting == SimplifyWeighting::kDistinction;
   if (weighted) {
     if (vertex_distinction.size() != static_cast<std::size_t>(valid.V.rows())) {
-      return Status::InvalidArgument("distinction weighting needs one score per vertex: " +
-                                     std::to_string(vertex_distinction.size()) + " for " +
-                                     std::to_string(valid.V.rows()) + " vertices");
+      return Status::InvalidArgument(
+          "distinction weighting needs one score per vertex: " + std::to_string(vertex_distinction.size()) + " for " +
+          std::to_string(valid.V.rows()) + " vertices");
     }
     for (double d : vertex_distinction) {
       if (!(d >= 0) || !std::isfinite(d)) return Status::InvalidArgument("vertex distinction must be finite and >= 0");
@@ -101,7 +101,8 @@ Status RenderIcon(const Mesh& mesh, const SurfaceDistinction* d, const std::stri
   std::vector<std::array<std::uint8_t, 3>> colors;
   if (options.heatmap) colors = engine::HeatColors(d->vertex_scores);
   const auto* colored = options.heatmap ? &colors : nullptr;
-  if (options.whole) return engine::WritePng(png_path, engine::RenderView(mesh, engine::FitView(mesh), options.size, colored));
+  if (options.whole)
+    return engine::WritePng(png_path, engine::RenderView(mesh, engine::FitView(mesh), options.size, colored));
   const auto best = std::max_element(d->point_scores.begin(), d->point_scores.end());
   if (best == d->point_scores.end()) return Status::FailedPrecondition("the mesh has no sample points");
   engine::SurfaceRegion region;

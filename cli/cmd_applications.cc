@@ -44,7 +44,8 @@ class SimplifyCommand : public Command {
  public:
   CLI::App* Register(CLI::App& app) override {
     CLI::App* c = app.add_subcommand(
-        "simplify", "Simplify a mesh by quadric edge collapse, sparing its distinctive regions (weighted by distinction)");
+        "simplify",
+        "Simplify a mesh by quadric edge collapse, sparing its distinctive regions (weighted by distinction)");
     c->add_option("mesh", mesh_, "A mesh file, or a stored mesh's id or name (an existing file wins)")->required();
     c->add_option("out", out_, "Output mesh file (.off .obj .ply .stl)")->required();
     CLI::Option* faces = c->add_option("--faces", options_.faces, "The most faces the result may have (at least 4)")
@@ -76,30 +77,30 @@ class SimplifyCommand : public Command {
     Result<NamedMesh> named = NameMesh(db.get(), mesh_);
     if (!named.ok()) return Fail(named.status());
     Result<SimplifyResult> r = named->stored ? Simplify(*db, named->id, options_)
-                               : db        ? Simplify(*db, named->mesh, options_)
-                                           : SimplifyMesh(named->mesh, {}, options_);
+                               : db          ? Simplify(*db, named->mesh, options_)
+                                             : SimplifyMesh(named->mesh, {}, options_);
     if (!r.ok()) return Fail(r.status());
     if (Status s = WriteMeshFile(out_, r->mesh); !s.ok()) return Fail(s);
     const SimplifyReport& p = r->report;
     const bool weighted = options_.weighting == SimplifyWeighting::kDistinction;
     if (json_) {
-      nlohmann::json j = {{"input_faces", p.input_faces},
-                          {"target_faces", p.target_faces},
-                          {"faces", p.output_faces},
-                          {"vertices", p.output_vertices},
-                          {"collapses", p.collapses},
-                          {"split_vertices", p.split_vertices},
-                          {"relaxed_flip_guard", p.relaxed_flip_guard},
-                          {"freed_seams", p.freed_seams},
-                          {"dropped_components", p.dropped_components},
-                          {"dropped_faces", p.dropped_faces},
-                          {"boundary_edges", {{"before", p.boundary_edges_before}, {"after", p.boundary_edges_after}}},
-                          {"nonmanifold_edges",
-                           {{"before", p.nonmanifold_edges_before}, {"after", p.nonmanifold_edges_after}}},
-                          {"weighting", weighted ? "distinction" : "none"},
-                          {"predicted", p.predicted},
-                          {"seconds", p.seconds},
-                          {"file", out_}};
+      nlohmann::json j = {
+          {"input_faces", p.input_faces},
+          {"target_faces", p.target_faces},
+          {"faces", p.output_faces},
+          {"vertices", p.output_vertices},
+          {"collapses", p.collapses},
+          {"split_vertices", p.split_vertices},
+          {"relaxed_flip_guard", p.relaxed_flip_guard},
+          {"freed_seams", p.freed_seams},
+          {"dropped_components", p.dropped_components},
+          {"dropped_faces", p.dropped_faces},
+          {"boundary_edges", {{"before", p.boundary_edges_before}, {"after", p.boundary_edges_after}}},
+          {"nonmanifold_edges", {{"before", p.nonmanifold_edges_before}, {"after", p.nonmanifold_edges_after}}},
+          {"weighting", weighted ? "distinction" : "none"},
+          {"predicted", p.predicted},
+          {"seconds", p.seconds},
+          {"file", out_}};
       if (weighted) j["scale"] = options_.scale;
       PrintJson(j);
       return 0;
@@ -107,7 +108,7 @@ class SimplifyCommand : public Command {
     std::printf("simplified %s: %llu -> %llu faces (target %llu) in %.3f s, %s; wrote %s\n", mesh_.c_str(),
                 static_cast<unsigned long long>(p.input_faces), static_cast<unsigned long long>(p.output_faces),
                 static_cast<unsigned long long>(p.target_faces), p.seconds,
-                !weighted      ? "plain quadrics"
+                !weighted     ? "plain quadrics"
                 : p.predicted ? "weighted by predicted distinction"
                               : "weighted by distinction",
                 out_.c_str());
@@ -137,7 +138,8 @@ class IconCommand : public Command {
     c->add_option("out", out_, "Output PNG file")->required();
     c->add_option("--size", options_.size, "Pixels on a side (default 256)")->check(CLI::Range(16, 4096));
     c->add_flag("--heatmap", options_.heatmap, "Colour the surface by distinction (red distinctive, blue not)");
-    c->add_flag("--whole", options_.whole, "The whole mesh (the thumbnail's view) instead of its most distinctive region");
+    c->add_flag("--whole", options_.whole,
+                "The whole mesh (the thumbnail's view) instead of its most distinctive region");
     c->add_option("--scale", options_.scale, "The scale whose most distinctive region is shown (default 0.25)");
     c->add_flag("--json", json_, "Print JSON");
     return c;

@@ -58,6 +58,10 @@ class EvalCommand : public Command {
     c->add_option("--tier-image", tier_, "Write each method's tier image (PNG)");
     c->add_option("--distance-image", distance_, "Write each method's distance image (PNG)");
     c->add_option("--html", html_, "Write best-match pages of the first method into this folder");
+    c->add_flag("--icons", icons_,
+                "On the best-match pages, show each model's most distinctive region (an icon) instead of the whole "
+                "model");
+    c->add_option("--icon-scale", icon_scale_, "The scale of the icons' regions (default 0.25)");
     c->add_flag("--json", json_, "Print the table as JSON");
     return c;
   }
@@ -181,7 +185,11 @@ class EvalCommand : public Command {
         Result<Mesh> mesh = db.GetGeometry(ids[i]);
         if (!mesh.ok()) return Fail(mesh.status());
         const std::string rel = "thumbs/" + order[i] + ".png";
-        if (Status s = WriteThumbnail((fs::path(html_) / rel).string(), *mesh); !s.ok()) return Fail(s);
+        const std::string path = (fs::path(html_) / rel).string();
+        if (Status s = icons_ ? WriteIcon(db, ids[i], path, {.size = 128, .scale = icon_scale_})
+                              : WriteThumbnail(path, *mesh);
+            !s.ok())
+          return Fail(s);
         thumbs.push_back(rel);
       }
       if (Status s = WriteBestMatchPages(html_, rows.front().method, rows.front().matrix, *cla, thumbs); !s.ok())
@@ -221,6 +229,8 @@ class EvalCommand : public Command {
 
  private:
   std::string cla_, models_, matrix_, plot_, pr_csv_, tier_, distance_, html_;
+  bool icons_ = false;
+  double icon_scale_ = IconOptions{}.scale;
   std::vector<std::string> methods_;
   bool json_ = false;
 };

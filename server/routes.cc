@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <charconv>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -306,6 +307,40 @@ Response Routes::Thumbnail(MeshId id, const Request& r) {
   }
   Result<MeshInfo> info = db_->Get(id);
   if (!info.ok()) return Error(info.status());
+  // view=icon: the most distinctive region (shapedb/applications.h) instead of the whole mesh;
+  // heatmap=1 colours either by distinction. These depend on distinction, which every write
+  // to a maintained database may change, so they are rendered afresh, never cached.
+  const std::string* view = Param(r, "view");
+  if (view != nullptr && *view != "icon" && *view != "whole") {
+    return Error(Status::InvalidArgument("parameter view: must be icon or whole"));
+  }
+  const std::string* heat = Param(r, "heatmap");
+  const bool heatmap = heat != nullptr && *heat == "1";
+  if ((view != nullptr && *view == "icon") || heatmap) {
+    IconOptions icon;
+    icon.size = size;
+    // The icon's scale: `scale`, else the default (0.25) where the database has it, else the
+    // database's scale nearest to it, so that the page shows icons on any database.
+    const std::vector<double>& scales = db_->descriptor_config().scales;
+    if (const std::string* s = Param(r, "scale")) {
+      const Status st = ParseDouble("scale", *s, &icon.scale);
+      if (!st.ok()) return Error(st);
+    } else if (!scales.empty() && std::find(scales.begin(), scales.end(), icon.scale) == scales.end()) {
+      const double wanted = icon.scale;
+      icon.scale = *std::min_element(scales.begin(), scales.end(), [&](double a, double b) {
+        return std::abs(a - wanted) < std::abs(b - wanted);
+      });
+    }
+    icon.heatmap = heatmap;
+    icon.whole = view == nullptr || *view == "whole";
+    Result<std::string> png =
+        TempBytes([&](const std::string& path) { return WriteIcon(*db_, id, path, icon); }, ".png");
+    if (!png.ok()) return Error(png.status());
+    Response out;
+    out.content_type = "image/png";
+    out.body = std::move(*png);
+    return out;
+  }
   const std::string key =
       std::to_string(id) + "/" + std::to_string(size) + "/" + std::to_string(info->inserted_unix_ms);
   {

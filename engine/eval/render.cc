@@ -50,7 +50,8 @@ ViewFrame FrameOf(const View& view) {
   ViewFrame f;
   f.w = view.direction.normalized();
   Eigen::Vector3d up = view.up;
-  if (up.cross(f.w).squaredNorm() < 1e-12) up = std::abs(f.w.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitZ();
+  if (up.cross(f.w).squaredNorm() < 1e-12)
+    up = std::abs(f.w.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitZ();
   f.u = up.cross(f.w).normalized();
   f.v = f.w.cross(f.u);
   return f;

@@ -18,8 +18,8 @@ namespace shapedb::engine {
 // of half-side half_extent around center (world units) in the plane normal to direction.
 struct View {
   Eigen::Vector3d direction = Eigen::Vector3d(1.0, 0.8, 1.3).normalized();  // toward the camera
-  Eigen::Vector3d up = Eigen::Vector3d::UnitY();  // projected to the image's up (any other
-                                                  // vector when parallel to direction)
+  Eigen::Vector3d up = Eigen::Vector3d::UnitY();                            // projected to the image's up (any other
+                                                                            // vector when parallel to direction)
   Eigen::Vector3d center = Eigen::Vector3d::Zero();
   double half_extent = 1;
 };

@@ -8,9 +8,9 @@
 // area-weighted quadrics, same priorities), which the tests use as the oracle.
 #pragma once
 
+#include <OpenMesh/Core/Geometry/QuadricT.hh>
 #include <OpenMesh/Core/Utils/vector_cast.hh>
 #include <OpenMesh/Core/Utils/vector_traits.hh>
-#include <OpenMesh/Core/Geometry/QuadricT.hh>
 #include <OpenMesh/Tools/Decimater/ModBaseT.hh>
 
 #include <algorithm>
@@ -75,11 +75,10 @@ class ModDistinctionQuadricT : public OpenMesh::Decimater::ModBaseT<MeshT> {
                                      const typename MeshT::Point& p) {
     const MeshT& m = Base::mesh();
     const OpenMesh::Vec3d x = OpenMesh::vector_cast<OpenMesh::Vec3d>(p);
-    return m.property(weight_, v0) * m.property(quadrics_, v0)(x) + m.property(weight_, v1) * m.property(quadrics_, v1)(x);
+    return m.property(weight_, v0) * m.property(quadrics_, v0)(x) +
+           m.property(weight_, v1) * m.property(quadrics_, v1)(x);
   }
-  [[nodiscard]] const Quadric& quadric(typename MeshT::VertexHandle v) {
-    return Base::mesh().property(quadrics_, v);
-  }
+  [[nodiscard]] const Quadric& quadric(typename MeshT::VertexHandle v) { return Base::mesh().property(quadrics_, v); }
 
  private:
   OpenMesh::VPropHandleT<Quadric> quadrics_;

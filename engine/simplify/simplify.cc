@@ -5,8 +5,8 @@
 #include <OpenMesh/Tools/Decimater/ModQuadricT.hh>
 
 #include <algorithm>
-#include <functional>
 #include <cmath>
+#include <functional>
 #include <numeric>
 #include <string>
 
@@ -31,14 +31,14 @@ Status CheckParams(const Mesh& mesh, const SimplifyParams& p) {
                                    " faces is too few: at least 4 are needed");
   }
   if (p.target_faces >= faces) {
-    return Status::InvalidArgument("a target of " + std::to_string(p.target_faces) +
-                                   " faces is not below the mesh's " + std::to_string(faces));
+    return Status::InvalidArgument("a target of " + std::to_string(p.target_faces) + " faces is not below the mesh's " +
+                                   std::to_string(faces));
   }
   if (p.weighting == QuadricWeighting::kDistinction) {
     if (p.vertex_weights.size() != static_cast<std::size_t>(mesh.V.rows())) {
-      return Status::InvalidArgument("distinction weighting needs one weight per vertex: " +
-                                     std::to_string(p.vertex_weights.size()) + " weights for " +
-                                     std::to_string(mesh.V.rows()) + " vertices");
+      return Status::InvalidArgument(
+          "distinction weighting needs one weight per vertex: " + std::to_string(p.vertex_weights.size()) +
+          " weights for " + std::to_string(mesh.V.rows()) + " vertices");
     }
     for (std::size_t i = 0; i < p.vertex_weights.size(); ++i) {
       if (!(p.vertex_weights[i] > 0) || !std::isfinite(p.vertex_weights[i])) {
@@ -238,8 +238,8 @@ Result<SimplifiedMesh> SimplifyByQuadrics(const Mesh& mesh, const SimplifyParams
         om, params.target_faces, seams, &out.stats.relaxed_flip_guard, &out.stats.unlocked_seams,
         [](OpenMesh::Decimater::ModQuadricT<HalfEdgeMesh>& m) { m.unset_max_err(); });
   }
-  const auto [components, faces] = DropComponents(om, weight, build.source_vertex,
-                                                  static_cast<std::size_t>(mesh.V.rows()), params.target_faces);
+  const auto [components, faces] =
+      DropComponents(om, weight, build.source_vertex, static_cast<std::size_t>(mesh.V.rows()), params.target_faces);
   out.stats.dropped_components = components;
   out.stats.dropped_faces = faces;
   std::vector<int> source;

@@ -20,6 +20,11 @@ function showError(error) {
 }
 function clearError() { $('error').hidden = true; }
 
+// Whole-object thumbnails, or with the icons box ticked the most distinctive region.
+function thumbnailUrl(id) {
+  return $('icons').checked ? `/api/meshes/${id}/thumbnail?view=icon` : `/api/meshes/${id}/thumbnail`;
+}
+
 function card(mesh, extra, expectedClass) {
   const div = document.createElement('div');
   div.className = 'card';
@@ -29,7 +34,9 @@ function card(mesh, extra, expectedClass) {
   const img = document.createElement('img');
   img.loading = 'lazy';
   img.alt = mesh.name;
-  img.src = `/api/meshes/${mesh.id}/thumbnail`;
+  img.src = thumbnailUrl(mesh.id);
+  // A mesh without distinction yet has no icon: fall back to its whole view.
+  img.onerror = () => { if (!img.src.endsWith('/thumbnail')) img.src = `/api/meshes/${mesh.id}/thumbnail`; };
   const name = document.createElement('div');
   name.className = 'name';
   name.textContent = mesh.name;
@@ -162,6 +169,9 @@ async function init() {
     e.preventDefault();
     drop.classList.remove('over');
     if (e.dataTransfer.files.length) queryUpload(e.dataTransfer.files[0]);
+  });
+  $('icons').addEventListener('change', () => {
+    for (const card of document.querySelectorAll('.card')) card.querySelector('img').src = thumbnailUrl(card.dataset.id);
   });
   $('file').addEventListener('change', (e) => { if (e.target.files.length) queryUpload(e.target.files[0]); });
   $('close-viewer').onclick = () => { $('viewer').hidden = true; };

@@ -9,6 +9,7 @@
 
 #include <gtest/gtest.h>
 
+#include "engine/eval/image.h"
 #include "tests/test_util.h"
 
 namespace shapedb {
@@ -228,6 +229,74 @@ TEST_F(CliTest, EvalWritesTablesMatricesPlotsImagesAndPages) {
   r = Cli("--db db eval --cla models/procedural.cla --method nonsense");
   EXPECT_EQ(r.rc, 1);
   EXPECT_NE(r.err.find("unknown method 'nonsense'"), std::string::npos) << r.err;
+}
+
+TEST_F(CliTest, SimplifyAndIcon) {
+  ASSERT_TRUE(WriteProceduralSet(dir_.File("models"), {.seed = 8, .models_per_class = 3}).ok());
+  ASSERT_EQ(Cli("--db db init --points 16 --scale 0.25 --scale 1").rc, 0);
+  ASSERT_EQ(Cli("--db db import models/procedural.cla models").rc, 0);
+  ASSERT_EQ(Cli("--db db build").rc, 0);
+  const Mesh m1 = ReadMeshFile(dir_.File("models/db/0/m1/m1.off")).value().mesh;
+  const auto faces = static_cast<int>(m1.F.rows());
+  ASSERT_GT(faces, 40);
+  // A stored mesh, by ratio and by face count, weighted by its distinction.
+  CliRun r = Cli("--db db simplify m1 half.off --ratio 0.5");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_NE(r.out.find("weighted by distinction"), std::string::npos) << r.out;
+  EXPECT_LE(ReadMeshFile(dir_.File("half.off")).value().mesh.F.rows(), faces / 2);
+  r = Cli("--db db simplify m1 small.ply --faces 20 --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_LE(j["faces"].get<int>(), 20);
+  EXPECT_EQ(j["target_faces"], 20);
+  EXPECT_EQ(j["weighting"], "distinction");
+  EXPECT_EQ(j["predicted"], false);
+  EXPECT_EQ(ReadMeshFile(dir_.File("small.ply")).value().mesh.F.rows(), j["faces"].get<int>());
+  // A file: predicted distinction, or without weighting and without any database.
+  ASSERT_OK(WriteMeshFile(dir_.File("new.off"), GenerateShape("lamp", 77).value()));
+  r = Cli("--db db simplify new.off new-small.obj --ratio 0.3 --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["predicted"], true);
+  r = Cli("--db nowhere simplify new.off plain.stl --ratio 0.3 --weighting none");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_NE(r.out.find("plain quadrics"), std::string::npos) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(dir_.File("nowhere")));
+  // Usage errors exit 2, failures 1, and nothing is written.
+  EXPECT_EQ(Cli("--db db simplify m1 x.off").rc, 2) << "neither --faces nor --ratio";
+  EXPECT_EQ(Cli("--db db simplify m1 x.off --faces 2").rc, 2);
+  EXPECT_EQ(Cli("--db db simplify m1 x.off --faces 10 --ratio 0.5").rc, 2);
+  EXPECT_EQ(Cli("--db db simplify m1 x.off --ratio 1.5").rc, 2);
+  EXPECT_EQ(Cli("--db db simplify m1 x.off --faces 10 --weighting bogus").rc, 2);
+  r = Cli("--db db simplify m1 x.off --faces " + std::to_string(faces + 5));
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_NE(r.err.find("not below the mesh's"), std::string::npos) << r.err;
+  r = Cli("--db db simplify nosuch x.off --faces 10");
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_NE(r.err.find("neither a mesh file nor a stored mesh"), std::string::npos) << r.err;
+  r = Cli("--db db simplify m1 x.off --faces 10 --scale 0.5");
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_NE(r.err.find("the database's scales are 0.25, 1"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir_.File("x.off")));
+
+  // Icons: the region, with a heat map, the whole mesh, a file.
+  r = Cli("--db db icon m1 icon.png --size 64 --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["region"]["center"].size(), 3u);
+  EXPECT_GT(j["visible_fraction"].get<double>(), 0.0);
+  const engine::RgbImage icon = engine::ReadPng(dir_.File("icon.png")).value();
+  EXPECT_EQ(icon.width, 64);
+  EXPECT_EQ(Cli("--db db icon m1 heat.png --heatmap").rc, 0);
+  EXPECT_EQ(Cli("--db db icon m1 whole.png --whole").rc, 0);
+  EXPECT_EQ(Cli("--db db icon new.off file.png").rc, 0);
+  EXPECT_EQ(engine::ReadPng(dir_.File("heat.png")).value().width, 256);
+  EXPECT_EQ(Cli("--db db icon m1 bad.png --size 4").rc, 2);
+  EXPECT_EQ(Cli("--db db icon m1 bad.png --scale 0.5").rc, 1);
+  // Best-match pages with icons.
+  r = Cli("--db db eval --cla models/procedural.cla --method pds --html pages --icons");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_TRUE(std::filesystem::exists(dir_.File("pages/thumbs/1.png")));
+  EXPECT_EQ(engine::ReadPng(dir_.File("pages/thumbs/1.png")).value().width, 128);
 }
 
 TEST_F(CliTest, QueryAndClassify) {

@@ -148,6 +148,17 @@ TEST_F(ServerTest, StatusListingAndRecords) {
   EXPECT_EQ(png->status, 200);
   EXPECT_EQ(png->get_header_value("Content-Type"), "image/png");
   EXPECT_EQ(png->body.compare(1, 3, "PNG"), 0);
+  // Icons of the most distinctive region (at the database's scale nearest 0.25), with or
+  // without the heat map, and the whole view in heat-map colours.
+  for (const char* q : {"?view=icon", "?view=icon&heatmap=1&size=32", "?heatmap=1", "?view=icon&scale=1"}) {
+    httplib::Result icon = client_->Get(std::string("/api/meshes/m3/thumbnail") + q);
+    ASSERT_TRUE(icon);
+    EXPECT_EQ(icon->status, 200) << q << ": " << icon->body;
+    EXPECT_EQ(icon->body.compare(1, 3, "PNG"), 0) << q;
+    EXPECT_NE(icon->body, png->body) << q;
+  }
+  ExpectError(client_->Get("/api/meshes/m3/thumbnail?view=side"), 400, "InvalidArgument");
+  ExpectError(client_->Get("/api/meshes/m3/thumbnail?view=icon&scale=0.3"), 400, "InvalidArgument");
   json desc = Json(client_->Get("/api/meshes/m3/descriptors"));
   EXPECT_EQ(desc["points"], 16);
   EXPECT_EQ(desc["scales"].size(), 3u);

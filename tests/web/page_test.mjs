@@ -97,6 +97,11 @@ try {
   await page.waitForFunction((n) => document.querySelector('#results-title').textContent.includes(n), { timeout: 60000 }, second);
   await page.click('#classes li button');
   await page.waitForSelector('#browse .card', { timeout: 30000 });
+  // The icons box: every card shows its most distinctive region, and the icons load.
+  await page.click('#icons');
+  await page.waitForFunction(() => [...document.querySelectorAll('.card img')].every(
+    (i) => i.src.includes('view=icon') && i.complete && i.naturalWidth > 0), { timeout: 60000 });
+  await page.screenshot({ path: path.join(work, 'icons.png'), fullPage: true });
   if (errors.length) fail('page errors: ' + errors.join('; '));
   console.log(`PASS: ${url}, first result ${first}, screenshot ${path.join(work, 'page.png')}`);
 } catch (e) {

@@ -70,18 +70,18 @@ struct SimplifyResult {
                                               const SimplifyOptions& options = {});
 
 struct IconOptions {
-  int size = 256;       // pixels on a side, 16 to 4096
-  bool heatmap = false; // colour the surface by distinction (red distinctive, blue not)
-  bool whole = false;   // the whole mesh from the thumbnail's fixed view instead of the region
-  double scale = 0.25;  // the scale whose most distinctive region is shown
+  int size = 256;        // pixels on a side, 16 to 4096
+  bool heatmap = false;  // colour the surface by distinction (red distinctive, blue not)
+  bool whole = false;    // the whole mesh from the thumbnail's fixed view instead of the region
+  double scale = 0.25;   // the scale whose most distinctive region is shown
 };
 
 struct IconReport {
-  Eigen::Vector3d region_center = Eigen::Vector3d::Zero();  // the most distinctive point
-  double region_radius = 0;                                 // scale x R: what the image spans
-  Eigen::Vector3d view_direction = Eigen::Vector3d::Zero(); // from the region toward the camera
-  double visible_fraction = 0;  // of the region's vertices, seen from the chosen direction
-  bool predicted = false;       // the region was chosen by predicted distinction
+  Eigen::Vector3d region_center = Eigen::Vector3d::Zero();   // the most distinctive point
+  double region_radius = 0;                                  // scale x R: what the image spans
+  Eigen::Vector3d view_direction = Eigen::Vector3d::Zero();  // from the region toward the camera
+  double visible_fraction = 0;                               // of the region's vertices, seen from the chosen direction
+  bool predicted = false;                                    // the region was chosen by predicted distinction
 };
 
 // Writes a PNG icon of a stored mesh: an orthographic view whose square covers exactly the

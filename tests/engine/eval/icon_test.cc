@@ -14,7 +14,8 @@ Mesh Spheres(bool blocker) {
   MeshAssembler a;
   a.AddEllipsoid(Eigen::Vector3d::Zero(), Eigen::Vector3d(1, 1, 1), Eigen::Matrix3d::Identity(), 30, 40);
   // A smaller sphere right in front of the region at (1, 0, 0), along its normal.
-  if (blocker) a.AddEllipsoid(Eigen::Vector3d(2.2, 0, 0), Eigen::Vector3d(0.5, 0.5, 0.5), Eigen::Matrix3d::Identity(), 20, 30);
+  if (blocker)
+    a.AddEllipsoid(Eigen::Vector3d(2.2, 0, 0), Eigen::Vector3d(0.5, 0.5, 0.5), Eigen::Matrix3d::Identity(), 20, 30);
   return a.Build();
 }
 

@@ -88,8 +88,16 @@ TEST(WeldTest, MergesEqualPositionsAndDropsDegenerateAndRepeatedFaces) {
 
 TEST(HalfEdgeMeshTest, EveryFaceOfANonManifoldSoupGetsIn) {
   // Three faces on the edge 0-1 (a fin) and two fans that meet only at vertex 5 (a bow tie).
-  const Mesh m = Soup({{0, 0, 0}, {1, 0, 0}, {0.5, 1, 0}, {0.5, -1, 0}, {0.5, 0, 1}, {3, 0, 0}, {4, 1, 0},
-                       {4, -1, 0}, {2, 1, 0}, {2, -1, 0}},
+  const Mesh m = Soup({{0, 0, 0},
+                       {1, 0, 0},
+                       {0.5, 1, 0},
+                       {0.5, -1, 0},
+                       {0.5, 0, 1},
+                       {3, 0, 0},
+                       {4, 1, 0},
+                       {4, -1, 0},
+                       {2, 1, 0},
+                       {2, -1, 0}},
                       {{0, 1, 2}, {1, 0, 3}, {0, 1, 4}, {5, 6, 7}, {5, 8, 9}});
   EXPECT_EQ(CountEdges(m).nonmanifold, 1u);
   const HalfEdgeBuild b = ToHalfEdgeMesh(m);
@@ -110,8 +118,8 @@ TEST(HalfEdgeMeshTest, EveryFaceOfANonManifoldSoupGetsIn) {
 }
 
 TEST(DistinctionQuadricTest, CollapseErrorIsTheWeightedSumOfTheTwoQuadrics) {
-  const Mesh tet = Soup({{0, 0, 0}, {1.2, 0.1, 0}, {0.2, 0.9, 0.1}, {0.3, 0.2, 1.1}},
-                        {{0, 2, 1}, {0, 1, 3}, {1, 2, 3}, {0, 3, 2}});
+  const Mesh tet =
+      Soup({{0, 0, 0}, {1.2, 0.1, 0}, {0.2, 0.9, 0.1}, {0.3, 0.2, 1.1}}, {{0, 2, 1}, {0, 1, 3}, {1, 2, 3}, {0, 3, 2}});
   HalfEdgeBuild b = ToHalfEdgeMesh(tet);
   HalfEdgeMesh& om = b.mesh;
   ASSERT_EQ(om.n_faces(), 4u);
@@ -155,7 +163,8 @@ TEST(DistinctionQuadricTest, CollapseErrorIsTheWeightedSumOfTheTwoQuadrics) {
   OpenMesh::Decimater::CollapseInfoT<HalfEdgeMesh> ci(om, heh);
   const int s0 = b.source_vertex[ci.v0.idx()], s1 = b.source_vertex[ci.v1.idx()];
   decimater.module(h).postprocess_collapse(ci);
-  EXPECT_EQ(om.property(w, ci.v1), std::max(weight[static_cast<std::size_t>(s0)], weight[static_cast<std::size_t>(s1)]));
+  EXPECT_EQ(om.property(w, ci.v1),
+            std::max(weight[static_cast<std::size_t>(s0)], weight[static_cast<std::size_t>(s1)]));
   const Eigen::Vector3d x(0.3, -0.2, 0.7);
   EXPECT_NEAR(decimater.module(h).quadric(ci.v1)(OpenMesh::Vec3d(x.x(), x.y(), x.z())),
               error(quadric(s0) + quadric(s1), x), 1e-12);
@@ -192,8 +201,8 @@ TEST(SimplifyTest, DistinctionWeightingKeepsMoreOfTheDistinctiveRegion) {
   };
   const SimplifiedMesh plain = SimplifyByQuadrics(m, {.target_faces = target}).value();
   const SimplifiedMesh weighted = SimplifyByQuadrics(m, {.target_faces = target,
-                                                   .weighting = QuadricWeighting::kDistinction,
-                                                   .vertex_weights = DistinctionWeights(distinction)})
+                                                         .weighting = QuadricWeighting::kDistinction,
+                                                         .vertex_weights = DistinctionWeights(distinction)})
                                       .value();
   EXPECT_LE(static_cast<std::size_t>(plain.mesh.F.rows()), target);
   EXPECT_LE(static_cast<std::size_t>(weighted.mesh.F.rows()), target);
@@ -268,8 +277,8 @@ TEST(SimplifyTest, IsDeterministic) {
   const Mesh m = BumpySphere();
   std::vector<double> d(static_cast<std::size_t>(m.V.rows()));
   for (std::size_t i = 0; i < d.size(); ++i) d[i] = std::abs(m.V(static_cast<Eigen::Index>(i), 0));
-  const SimplifyParams p{.target_faces = 300, .weighting = QuadricWeighting::kDistinction,
-                         .vertex_weights = DistinctionWeights(d)};
+  const SimplifyParams p{
+      .target_faces = 300, .weighting = QuadricWeighting::kDistinction, .vertex_weights = DistinctionWeights(d)};
   const SimplifiedMesh a = SimplifyByQuadrics(m, p).value();
   const SimplifiedMesh b = SimplifyByQuadrics(m, p).value();
   EXPECT_EQ(a.mesh.V, b.mesh.V);
