@@ -8,10 +8,11 @@
 // area-weighted quadrics, same priorities), which the tests use as the oracle.
 #pragma once
 
-// clang-format off: QuadricT.hh needs vector_traits declared before it.
-#include <OpenMesh/Core/Geometry/QuadricT.hh>
+// QuadricT.hh needs vector_traits declared before it.
+// clang-format off
 #include <OpenMesh/Core/Utils/vector_cast.hh>
 #include <OpenMesh/Core/Utils/vector_traits.hh>
+#include <OpenMesh/Core/Geometry/QuadricT.hh>
 #include <OpenMesh/Tools/Decimater/ModBaseT.hh>
 // clang-format on
 
