@@ -24,7 +24,9 @@ if(TARGET flann::flann_cpp)
     shapedb_bench(bench_simplify simplify_bench.cc)
     target_link_libraries(bench_simplify PRIVATE bench_surface_distance meshoptimizer::meshoptimizer TBB::tbb)
     if(SHAPEDB_BUILD_TESTS)
-      find_package(GTest REQUIRED CONFIG)  # imported targets are per directory
+      # Imported targets and GoogleTest's discovery script are per directory.
+      find_package(GTest REQUIRED CONFIG)
+      include(GoogleTest)
       shapedb_test(bench_tests ${CMAKE_SOURCE_DIR}/tests/bench/surface_distance_test.cc)
       target_link_libraries(bench_tests PRIVATE bench_surface_distance)
     endif()
