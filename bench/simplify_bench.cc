@@ -5,7 +5,7 @@
 // units of the mesh radius R, measured separately over the distinctive region (vertices in the
 // top 35% of distinction at the scale) and the rest.
 //
-//   build/bench/bench_simplify --db .data/psb.db [--every K] [--budgets 0.02,0.05,0.1]
+//   build/bench/bench_simplify --db .data/psb.db [--every K | --ids 5,97] [--budgets 0.02,0.05,0.1]
 //       [--scale 0.25] [--csv FILE] [--export DIR --cla FILE] [--figure PNG --figure-ids 5,9,12]
 //
 // --export writes every simplified mesh as DIR/<method>-<budget>/db/<id/100>/m<id>/m<id>.off
@@ -116,7 +116,7 @@ std::string ModelId(const std::string& name) {
 int main(int argc, char** argv) {
   std::string path, csv, export_dir, cla, figure;
   std::vector<double> budgets = {0.02, 0.05, 0.10};
-  std::vector<double> figure_ids;
+  std::vector<double> figure_ids, ids;
   double scale = 0.25;
   int every = 1;
   for (int i = 1; i + 1 < argc; i += 2) {
@@ -130,6 +130,7 @@ int main(int argc, char** argv) {
     else if (a == "--cla") cla = argv[i + 1];
     else if (a == "--figure") figure = argv[i + 1];
     else if (a == "--figure-ids") figure_ids = ParseList(argv[i + 1]);
+    else if (a == "--ids") ids = ParseList(argv[i + 1]);
     else {
       std::fprintf(stderr, "unknown option %s\n", a.c_str());
       return 2;
@@ -151,7 +152,11 @@ int main(int argc, char** argv) {
   const Database& db = **opened;
   std::vector<MeshInfo> meshes = db.List().value();
   std::vector<MeshInfo> chosen;
-  for (std::size_t i = 0; i < meshes.size(); i += static_cast<std::size_t>(every)) chosen.push_back(meshes[i]);
+  for (std::size_t i = 0; i < meshes.size(); i += static_cast<std::size_t>(every)) {
+    if (ids.empty() || std::find(ids.begin(), ids.end(), static_cast<double>(meshes[i].id)) != ids.end()) {
+      chosen.push_back(meshes[i]);
+    }
+  }
   if (!export_dir.empty()) {
     for (int m = 0; m < kMethodCount; ++m) {
       for (double b : budgets) {
