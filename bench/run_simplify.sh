@@ -60,7 +60,7 @@ score() {  # database -> "NN 1-Tier 2-Tier E DCG s/query"
     db="$OUT/dbs/$name.db"
     rm -rf "$db"
     mkdir -p "$OUT/dbs"
-    $SHAPEDB --db "$db" init
+    $SHAPEDB --db "$db" init > /dev/null
     $SHAPEDB --db "$db" import "$dir/$(basename "$CLA")" "$dir" > /dev/null
     $SHAPEDB --db "$db" build > /dev/null
     echo "| $name | $(score "$db") |"
