@@ -26,6 +26,7 @@ Status Checker::CheckIdCounter(MeshId next_id, CheckReport* report) const {
 
 Status Checker::CheckDistinction(CheckReport* report) const {
   std::vector<std::string>& problems = report->problems;
+  report->deep = true;
   const auto snap = store_->GetSnapshot();
   SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DistinctionState> state, store_->ReadDistinctionState(snap.get()));
   if (!state || !state->complete) return Status::OK();
@@ -38,6 +39,7 @@ Status Checker::CheckDistinction(CheckReport* report) const {
     return Status::OK();
   }
   SHAPEDB_ASSIGN_OR_RETURN(ComputedDistinction c, ComputeDistinction(*store_, snap.get(), *config_, *state, &**models));
+  report->deep_recomputed = true;
   if (c.dist.empty()) c.meshes.clear();  // fewer than two classified meshes: nothing to compare
   // Every classified mesh's descriptors have a list at every scale (maintained mode only).
   std::size_t want_lists = 0;
@@ -64,6 +66,7 @@ Status Checker::CheckDistinction(CheckReport* report) const {
           {storage::ScaleRecord::kFeatures, storage::EncodeFeatures(c.features[k][i]), "feature selection"},
       };
       for (const auto& r : records) {
+        ++report->deep_records;
         SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> got,
                                  store_->ReadScaleRecordBytes(snap.get(), r.kind, scale, id));
         if (!got) {
@@ -82,6 +85,7 @@ Status Checker::CheckDistinction(CheckReport* report) const {
       for (std::uint32_t p = 0; p < static_cast<std::uint32_t>(config_->options.points); ++p) {
         if (scratch.ListLength({id, p}) == 0) continue;  // unclassified: no list
         const std::string what = "R-list of point " + std::to_string(p) + where;
+        ++report->deep_records;
         Result<std::optional<storage::RListRecord>> got =
             store_->ReadRList(snap.get(), scale, id, static_cast<std::uint32_t>(p));
         if (!got.ok() && !got.status().IsCorruption()) return got.status();

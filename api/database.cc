@@ -296,6 +296,50 @@ Result<std::vector<StorageItem>> DatabaseImpl::MeshStorage(MeshId id) const {
   return store_->MeshStorage(snap.get(), info, config_.options.scales.size());
 }
 
+Status DatabaseImpl::Backup(const std::string& dir) const {
+  SHAPEDB_RETURN_IF_ERROR(Writable());
+  if (dir.empty()) return Status::InvalidArgument("backup: no directory given");
+  // Under the writer lock, so the copy is of one committed write, never of a build's middle
+  // step between two batches that belong together (readers are not blocked).
+  std::lock_guard<std::mutex> lock(write_mu_);
+  return store_->Checkpoint(dir);
+}
+
+Status DatabaseImpl::Compact() {
+  SHAPEDB_RETURN_IF_ERROR(Writable());
+  std::lock_guard<std::mutex> lock(write_mu_);
+  return store_->CompactAll();
+}
+
+Result<std::vector<std::string>> ClassSubtree(const std::vector<ClassInfo>& classes, std::string_view root) {
+  std::vector<std::string> out;
+  for (const ClassInfo& c : classes) {
+    if (c.name == root) out.push_back(c.name);
+  }
+  if (out.empty()) return Status::NotFound("no class named '" + std::string(root) + "'");
+  // Parents may come after their children in a hand-made hierarchy: repeat until no class
+  // joins, each pass adding the children of classes already in.
+  std::vector<char> in(classes.size(), 0);
+  for (std::size_t i = 0; i < classes.size(); ++i) in[i] = classes[i].name == root;
+  for (bool grew = true; grew;) {
+    grew = false;
+    for (std::size_t i = 0; i < classes.size(); ++i) {
+      if (in[i] || classes[i].parent.empty()) continue;
+      for (std::size_t j = 0; j < classes.size(); ++j) {
+        if (in[j] && classes[j].name == classes[i].parent) {
+          in[i] = 1;
+          grew = true;
+          break;
+        }
+      }
+    }
+  }
+  for (std::size_t i = 0; i < classes.size(); ++i) {
+    if (in[i] && classes[i].name != root) out.push_back(classes[i].name);
+  }
+  return out;
+}
+
 Status DatabaseImpl::Check(CheckReport* report) const { return RunChecks(/*deep=*/false, report); }
 
 Status DatabaseImpl::CheckDeep(CheckReport* report) const { return RunChecks(/*deep=*/true, report); }

@@ -54,6 +54,7 @@ class DatabaseImpl final : public Database {
   Result<ClassificationReport> ImportClassification(const Classification& cla, const WriteOptions& options) override;
   Result<ImportReport> ImportCollection(const std::string& cla_path, const std::string& model_dir,
                                         const ImportOptions& options) override;  // database_import.cc
+  Result<ImportReport> ImportFolder(const std::string& folder, const ImportOptions& options) override;
   Result<BuildReport> Build(const BuildOptions& options) override;
 
   // Reads (database.cc).
@@ -78,6 +79,8 @@ class DatabaseImpl final : public Database {
   const std::string& path() const override { return path_; }
   bool read_only() const override { return options_.read_only; }
   Status Refresh() override;
+  Status Backup(const std::string& dir) const override;
+  Status Compact() override;
 
   // Queries and evaluation (database_query.cc, database_eval.cc).
   Result<QueryResult> Query(const Mesh& mesh, const QueryOptions& options) const override;
@@ -128,6 +131,13 @@ class DatabaseImpl final : public Database {
   [[nodiscard]] Status Writable() const;
   // Check (and with `deep`, CheckDeep): the checker's steps, the id counter's under the lock.
   Status RunChecks(bool deep, CheckReport* report) const;
+  // A file to import: `key` names it in failures (a model id or a path).
+  struct ImportJob {
+    std::string key, name, class_name, path;
+  };
+  // Reads and prepares the jobs in parallel and commits them in groups of atomic batches, the
+  // work ImportCollection and ImportFolder share; counts into report.
+  Status RunImport(const std::vector<ImportJob>& jobs, const ImportOptions& options, ImportReport* report);
   // Adds the classes of a .cla to the stored hierarchy (ImportCollection's first step).
   Status MergeClasses(const Classification& cla);
   // Adds to batch a top-level class record for class_name if it does not exist yet (nor in
@@ -137,9 +147,13 @@ class DatabaseImpl final : public Database {
   // The index of scale among the database's scales; InvalidArgument listing them otherwise.
   Result<std::size_t> ScaleIndex(double scale) const;
 
+  // The targets QueryOptions' filters admit, by position in sets.meshes (empty: no filter).
+  Result<std::vector<char>> TargetFilter(const storage::Store::Snapshot& snap, const FeatureSets& sets,
+                                         const QueryOptions& options) const;
   // The search shared by Query and QueryById: the query's features per scale (all its points)
-  // and their predicted distinction, against every mesh with distinction but `exclude`.
-  Result<QueryResult> Search(const FeatureSets& sets,
+  // and their predicted distinction, against every mesh with distinction but `exclude` that
+  // `admitted` (empty: all) admits.
+  Result<QueryResult> Search(const FeatureSets& sets, const std::vector<char>& admitted,
                              const std::vector<std::shared_ptr<const engine::PdsFeatures>>& query,
                              const std::vector<std::vector<double>>& predicted, int exclude,
                              const engine::PdsSettings& settings) const;
@@ -161,5 +175,9 @@ class DatabaseImpl final : public Database {
 // Names are unique keys and appear in .cla files, so they must be non-empty and free of
 // whitespace and control characters.
 [[nodiscard]] Status ValidateName(std::string_view name, const char* what);
+
+// The absolute, normalized form of a file path, as meshes record their source (the path as
+// given when the system cannot tell).
+[[nodiscard]] std::string AbsoluteSourcePath(const std::string& path);
 
 }  // namespace shapedb

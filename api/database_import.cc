@@ -1,7 +1,10 @@
 // Bulk import of a classified collection: models are located and parsed in parallel, then
 // committed in groups, each group one atomic batch.
+#include <algorithm>
+#include <cctype>
 #include <charconv>
 #include <filesystem>
+#include <map>
 #include <optional>
 
 #include <tbb/global_control.h>
@@ -9,11 +12,15 @@
 #include <tbb/task_arena.h>
 
 #include "api/database_impl.h"
+#include "engine/mesh/readers.h"
 
 namespace shapedb {
 namespace {
 
 namespace fs = std::filesystem;
+
+// Whether the readers know path's format from its extension (the rule ReadMeshFile applies).
+bool IsMeshFileName(const std::string& path) { return engine::FormatFromExtension(path) != MeshFormat::kUnknown; }
 
 // Where the benchmark layout and simpler flat layouts put model `id`.
 std::optional<std::string> LocateModel(const fs::path& dir, const std::string& id) {
@@ -51,10 +58,7 @@ Result<ImportReport> DatabaseImpl::ImportCollection(const std::string& cla_path,
   // Merge the .cla's hierarchy into the stored one first, so every mesh's class exists.
   SHAPEDB_RETURN_IF_ERROR(MergeClasses(cla));
 
-  struct Job {
-    std::string model, class_name, path;
-  };
-  std::vector<Job> jobs;
+  std::vector<ImportJob> jobs;
   ImportReport report;
   for (const ClassNode& c : cla.classes) {
     for (const std::string& model : c.models) {
@@ -71,10 +75,60 @@ Result<ImportReport> DatabaseImpl::ImportCollection(const std::string& cla_path,
         report.failures.emplace_back(model, "no file for model " + model + " under " + model_dir);
         continue;
       }
-      jobs.push_back(Job{model, c.name, *path});
+      jobs.push_back(ImportJob{model, fs::path(*path).stem().string(), c.name, *path});
     }
   }
+  SHAPEDB_RETURN_IF_ERROR(RunImport(jobs, options, &report));
+  return report;
+}
 
+Result<ImportReport> DatabaseImpl::ImportFolder(const std::string& folder, const ImportOptions& options) {
+  SHAPEDB_RETURN_IF_ERROR(Writable());
+  std::error_code ec;
+  if (!fs::is_directory(folder, ec)) return Status::NotFound(folder + ": no such directory");
+  const fs::path root = fs::absolute(folder, ec);
+  if (ec) return Status::IOError(folder + ": " + ec.message());
+  // Every file the readers know, in path order (so names and ids do not depend on the order
+  // the file system lists them in).
+  std::vector<fs::path> files;
+  fs::recursive_directory_iterator it(root, fs::directory_options::skip_permission_denied, ec), end;
+  if (ec) return Status::IOError(folder + ": " + ec.message());
+  for (; it != end; it.increment(ec)) {
+    if (ec) return Status::IOError(folder + ": listing: " + ec.message());
+    std::error_code file_ec;
+    if (it->is_regular_file(file_ec) && IsMeshFileName(it->path().string())) files.push_back(it->path());
+  }
+  std::sort(files.begin(), files.end());
+  std::map<std::string, int> stems;
+  for (const fs::path& f : files) ++stems[f.stem().string()];
+  const auto clean = [](std::string name) {
+    for (char& c : name) {
+      if (std::isspace(static_cast<unsigned char>(c)) || std::iscntrl(static_cast<unsigned char>(c))) c = '_';
+    }
+    return name;
+  };
+  std::vector<ImportJob> jobs;
+  ImportReport report;
+  for (const fs::path& f : files) {
+    const fs::path relative = f.lexically_relative(root);
+    std::string name = f.stem().string();
+    if (stems[name] > 1) name = (relative.parent_path() / f.stem()).generic_string();
+    name = clean(std::move(name));
+    if (options.skip_existing) {
+      SHAPEDB_ASSIGN_OR_RETURN(std::optional<MeshId> existing, store_->LookupName(nullptr, name));
+      if (existing) {
+        ++report.skipped_existing;
+        continue;
+      }
+    }
+    jobs.push_back(ImportJob{relative.generic_string(), std::move(name), "", f.string()});
+  }
+  SHAPEDB_RETURN_IF_ERROR(RunImport(jobs, options, &report));
+  return report;
+}
+
+Status DatabaseImpl::RunImport(const std::vector<ImportJob>& jobs, const ImportOptions& options,
+                               ImportReport* report) {
   const std::uint64_t total = jobs.size();
   if (options.progress && !options.progress(0, total)) return Status::Cancelled("import cancelled");
   tbb::task_arena arena(options.threads > 0 ? options.threads : tbb::task_arena::automatic);
@@ -84,16 +138,16 @@ Result<ImportReport> DatabaseImpl::ImportCollection(const std::string& cla_path,
     std::vector<std::optional<Result<PreparedMesh>>> prepared(end - start);
     arena.execute([&] {
       tbb::parallel_for(start, end, [&](std::size_t i) {
-        const Job& job = jobs[i];
+        const ImportJob& job = jobs[i];
         Result<ImportedMesh> imported = ReadMeshFile(job.path, options_.read);
         if (!imported.ok()) {
           prepared[i - start] = imported.status();
           return;
         }
         InsertOptions o;
-        o.name = fs::path(job.path).stem().string();
+        o.name = job.name;
         o.class_name = job.class_name;
-        o.source_path = job.path;
+        o.source_path = AbsoluteSourcePath(job.path);
         prepared[i - start] = Prepare(std::move(imported->mesh), imported->info.dropped_degenerate, &imported->info, o);
       });
     });
@@ -103,21 +157,21 @@ Result<ImportReport> DatabaseImpl::ImportCollection(const std::string& cla_path,
       if (r.ok())
         ready.push_back(std::move(r).value());
       else
-        report.failures.emplace_back(jobs[i].model, r.status().ToString());
+        report->failures.emplace_back(jobs[i].key, r.status().ToString());
     }
     if (!ready.empty()) {
       const std::size_t n = ready.size();
       Result<std::vector<MeshId>> ids = CommitMeshes(std::move(ready), false);
       if (!ids.ok()) return ids.status();
-      report.inserted += n;
+      report->inserted += n;
     }
     if (options.progress && !options.progress(end, total)) {
       return Status::Cancelled("import cancelled after " + std::to_string(end) + " of " + std::to_string(total) +
-                               " models (every committed model is complete; rerun to continue)");
+                               " files (every committed mesh is complete; rerun to continue)");
     }
   }
   if (options.sync) SHAPEDB_RETURN_IF_ERROR(store_->SyncWal());
-  return report;
+  return Status::OK();
 }
 
 }  // namespace shapedb

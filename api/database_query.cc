@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <set>
 
 #include "api/database_impl.h"
 #include "engine/common/parallel.h"
@@ -12,7 +13,29 @@
 
 namespace shapedb {
 
-Result<QueryResult> DatabaseImpl::Search(const FeatureSets& sets,
+Result<std::vector<char>> DatabaseImpl::TargetFilter(const storage::Store::Snapshot& snap, const FeatureSets& sets,
+                                                     const QueryOptions& options) const {
+  std::vector<char> admitted;
+  if (options.within_class.empty() && options.within_ids.empty()) return admitted;
+  admitted.assign(sets.meshes.size(), 1);
+  if (!options.within_class.empty()) {
+    std::vector<ClassInfo> classes;
+    SHAPEDB_RETURN_IF_ERROR(store_->ForEachClass(&snap, [&](const storage::ClassRecord& c) {
+      classes.push_back(ClassInfo{c.name, c.parent, 0});
+      return Status::OK();
+    }));
+    SHAPEDB_ASSIGN_OR_RETURN(const std::vector<std::string> subtree, ClassSubtree(classes, options.within_class));
+    const std::set<std::string, std::less<>> names(subtree.begin(), subtree.end());
+    for (std::size_t i = 0; i < sets.meshes.size(); ++i) admitted[i] = names.count(sets.meshes[i].class_name) > 0;
+  }
+  if (!options.within_ids.empty()) {
+    const std::set<MeshId> ids(options.within_ids.begin(), options.within_ids.end());
+    for (std::size_t i = 0; i < sets.meshes.size(); ++i) admitted[i] = admitted[i] && ids.count(sets.meshes[i].id) > 0;
+  }
+  return admitted;
+}
+
+Result<QueryResult> DatabaseImpl::Search(const FeatureSets& sets, const std::vector<char>& admitted,
                                          const std::vector<std::shared_ptr<const engine::PdsFeatures>>& query,
                                          const std::vector<std::vector<double>>& predicted, int exclude,
                                          const engine::PdsSettings& settings) const {
@@ -21,7 +44,7 @@ Result<QueryResult> DatabaseImpl::Search(const FeatureSets& sets,
   // Eligible targets: every mesh with features at every requested scale but the query.
   std::vector<std::size_t> eligible;
   for (std::size_t i = 0; i < sets.meshes.size(); ++i) {
-    bool ok = static_cast<int>(i) != exclude;
+    bool ok = static_cast<int>(i) != exclude && (admitted.empty() || admitted[i]);
     for (std::size_t k : scales) ok = ok && sets.full[k][i] != nullptr;
     if (ok) eligible.push_back(i);
   }
@@ -86,7 +109,8 @@ Result<QueryResult> DatabaseImpl::QueryById(MeshId id, const QueryOptions& optio
       return Status::FailedPrecondition("mesh " + std::to_string(id) + " has no distinction yet: run build");
     predicted[k] = sets->predicted[k][static_cast<std::size_t>(pos)];
   }
-  return Search(*sets, query, predicted, pos, settings);
+  SHAPEDB_ASSIGN_OR_RETURN(const std::vector<char> admitted, TargetFilter(*snap, *sets, options));
+  return Search(*sets, admitted, query, predicted, pos, settings);
 }
 
 Result<QueryResult> DatabaseImpl::Query(const Mesh& mesh, const QueryOptions& options) const {
@@ -99,6 +123,8 @@ Result<QueryResult> DatabaseImpl::Query(const Mesh& mesh, const QueryOptions& op
   SHAPEDB_ASSIGN_OR_RETURN(std::shared_ptr<const FeatureSets> sets, features_.At(*snap));
   const std::shared_ptr<const PcaSet> bases = pca_.Get();
   if (!bases->state.complete) return Status::FailedPrecondition("queries need compressed descriptors: run build first");
+  // Before describing the query: an unknown class fails at once.
+  SHAPEDB_ASSIGN_OR_RETURN(const std::vector<char> admitted, TargetFilter(*snap, *sets, options));
   DescriptorOptions describe = config_.options;
   describe.sd = false;
   describe.hsd = sets->descriptor == DescriptorType::kHsd;
@@ -138,7 +164,7 @@ Result<QueryResult> DatabaseImpl::Query(const Mesh& mesh, const QueryOptions& op
     return Status::OK();
   }));
   const double describe_seconds = time.Seconds();
-  SHAPEDB_ASSIGN_OR_RETURN(QueryResult r, Search(*sets, query, predicted, -1, settings));
+  SHAPEDB_ASSIGN_OR_RETURN(QueryResult r, Search(*sets, admitted, query, predicted, -1, settings));
   r.describe_seconds = describe_seconds;
   return r;
 }
@@ -150,13 +176,24 @@ Result<QueryResult> DatabaseImpl::QueryFile(const std::string& path, const Query
 
 Result<ClassifyResult> DatabaseImpl::Classify(const Mesh& mesh, const QueryOptions& options) const {
   SHAPEDB_ASSIGN_OR_RETURN(QueryResult q, Query(mesh, options));
+  return ClassifyMatches(std::move(q));
+}
+
+Result<ClassifyResult> ClassifyMatches(QueryResult q) {
   ClassifyResult out;
-  std::map<std::string, double> votes;
+  // In order of first appearance, so that the stable sort breaks ties by the better match.
+  std::vector<std::pair<std::string, double>> votes;
   double total = 0;
   for (std::size_t r = 0; r < q.matches.size(); ++r) {
-    if (q.matches[r].class_name.empty()) continue;
+    const std::string& name = q.matches[r].class_name;
+    if (name.empty()) continue;
     const double w = 1.0 / static_cast<double>(r + 1);
-    votes[q.matches[r].class_name] += w;
+    auto it = std::find_if(votes.begin(), votes.end(), [&](const auto& v) { return v.first == name; });
+    if (it == votes.end()) {
+      votes.emplace_back(name, w);
+    } else {
+      it->second += w;
+    }
     total += w;
   }
   if (votes.empty()) return Status::FailedPrecondition("no classified mesh matched the query");

@@ -111,12 +111,19 @@ Result<MeshId> DatabaseImpl::Insert(const Mesh& mesh, const InsertOptions& optio
   return ids.front();
 }
 
+std::string AbsoluteSourcePath(const std::string& path) {
+  std::error_code ec;
+  const std::filesystem::path absolute = std::filesystem::absolute(path, ec);
+  return ec ? path : absolute.lexically_normal().string();
+}
+
 Result<MeshId> DatabaseImpl::InsertFile(const std::string& path, const InsertOptions& options) {
   SHAPEDB_RETURN_IF_ERROR(Writable());
   SHAPEDB_ASSIGN_OR_RETURN(ImportedMesh imported, ReadMeshFile(path, options_.read));
   InsertOptions o = options;
   if (o.name.empty()) o.name = std::filesystem::path(path).stem().string();
-  if (o.source_path.empty()) o.source_path = path;
+  // Absolute, so the record names the file wherever the database is used from.
+  if (o.source_path.empty()) o.source_path = AbsoluteSourcePath(path);
   SHAPEDB_RETURN_IF_ERROR(ValidateName(o.name, "mesh name").WithContext(path));
   SHAPEDB_ASSIGN_OR_RETURN(PreparedMesh p,
                            Prepare(std::move(imported.mesh), imported.info.dropped_degenerate, &imported.info, o));

@@ -12,6 +12,15 @@
 #include "engine/distinction/selection.h"
 
 namespace shapedb {
+
+std::vector<std::string> DistinctionMetricNames() {
+  // engine::ParseMetric is the one definition of the names; this lists them in its order.
+  std::vector<std::string> names;
+  for (int m = 0; m < engine::kDistinctionMetricCount; ++m) {
+    names.emplace_back(engine::MetricName(static_cast<engine::DistinctionMetric>(m)));
+  }
+  return names;
+}
 namespace {
 
 // R of a maintained database when none is asked for: with 128 neighbours, distinction gives

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <charconv>
+#include <cmath>
+#include <filesystem>
 
 namespace shapedb::frontend {
 namespace {
@@ -111,7 +113,78 @@ nlohmann::json CheckJson(const Status& status, const CheckReport& report) {
           {"meshes", report.meshes},
           {"classes", report.classes},
           {"records", report.records},
-          {"problems", report.problems}};
+          {"problems", report.problems},
+          {"deep", report.deep},
+          {"deep_recomputed", report.deep_recomputed},
+          {"deep_records", report.deep_records}};
+}
+
+nlohmann::json ImportReportJson(const ImportReport& r, const char* key) {
+  nlohmann::json failures = nlohmann::json::array();
+  for (const auto& [what, error] : r.failures) failures.push_back({{key, what}, {"error", error}});
+  return {{"inserted", r.inserted}, {"skipped_existing", r.skipped_existing}, {"failures", failures}};
+}
+
+nlohmann::json MeshDistinctionJson(const MeshDistinction& d) {
+  const auto mean = [](const std::vector<float>& v) -> nlohmann::json {
+    double sum = 0;
+    std::size_t n = 0;
+    for (float x : v) {
+      if (std::isfinite(x)) {
+        sum += x;
+        ++n;
+      }
+    }
+    return n == 0 ? nlohmann::json(nullptr) : nlohmann::json(sum / static_cast<double>(n));
+  };
+  nlohmann::json scales = nlohmann::json::array();
+  for (const ScaleDistinction& s : d.scales) {
+    scales.push_back({{"scale", s.scale},
+                      {"mean_distinction", mean(s.scores)},
+                      {"mean_predicted", mean(s.predicted)},
+                      {"selected", s.selected},
+                      {"selected_by_prediction", s.selected_by_prediction}});
+  }
+  return {{"generation", d.generation}, {"scales", scales}};
+}
+
+Result<nlohmann::json> DatabaseInfoJson(const Database& db) {
+  SHAPEDB_ASSIGN_OR_RETURN(const std::vector<MeshInfo> meshes, db.List());
+  SHAPEDB_ASSIGN_OR_RETURN(const std::vector<ClassInfo> classes, db.Classes());
+  SHAPEDB_ASSIGN_OR_RETURN(const PcaInfo pca, db.GetPcaInfo());
+  SHAPEDB_ASSIGN_OR_RETURN(const DistinctionInfo distinction, db.GetDistinctionInfo());
+  const DescriptorOptions& d = db.descriptor_config();
+  std::uint64_t classified = 0;
+  for (const MeshInfo& m : meshes) classified += m.class_name.empty() ? 0 : 1;
+  std::uint64_t disk = 0;
+  std::error_code ec;
+  for (const auto& e : std::filesystem::recursive_directory_iterator(db.path(), ec)) {
+    std::error_code size_ec;
+    if (e.is_regular_file(size_ec)) {
+      const std::uintmax_t n = e.file_size(size_ec);
+      if (!size_ec) disk += n;
+    }
+  }
+  nlohmann::json types = nlohmann::json::array();
+  if (d.sd) types.push_back("sd");
+  if (d.hsd) types.push_back("hsd");
+  if (d.fsd) types.push_back("fsd");
+  return nlohmann::json{
+      {"version", Version()},
+      {"path", db.path()},
+      {"read_only", db.read_only()},
+      {"meshes", meshes.size()},
+      {"classified", classified},
+      {"classes", classes.size()},
+      {"descriptors",
+       {{"points", d.points},
+        {"scales", d.scales},
+        {"seed", d.seed},
+        {"frame", DescriptorFrameName(d.frame)},
+        {"types", types}}},
+      {"pca", {{"generation", pca.generation}, {"complete", pca.complete}, {"bases", pca.bases.size()}}},
+      {"distinction", DistinctionInfoJson(distinction)},
+      {"disk_bytes", disk}};
 }
 
 nlohmann::json ErrorJson(const Status& status) {

@@ -26,6 +26,17 @@ namespace shapedb::frontend {
 [[nodiscard]] nlohmann::json ClassesJson(const std::vector<ClassInfo>& classes);
 [[nodiscard]] nlohmann::json DistinctionInfoJson(const DistinctionInfo& info);
 [[nodiscard]] nlohmann::json CheckJson(const Status& status, const CheckReport& report);
+// {"inserted", "skipped_existing", "failures": [{"file" or "model", "error"}]}; `key` names
+// what a failure's first member is ("model" for ImportCollection, "file" for ImportFolder).
+[[nodiscard]] nlohmann::json ImportReportJson(const ImportReport& report, const char* key);
+// Per scale: the mean stored (or predicted) distinction over the mesh's points and its
+// selected features, {"generation", "scales": [{"scale", "mean_distinction", "mean_predicted",
+// "selected", "selected_by_prediction"}]}.
+[[nodiscard]] nlohmann::json MeshDistinctionJson(const MeshDistinction& distinction);
+// The state of a database: version, path, counts of meshes, classified meshes and classes,
+// the descriptor configuration, PCA and distinction state, bytes on disk (what shapedb info
+// and the server's /api/status print).
+[[nodiscard]] Result<nlohmann::json> DatabaseInfoJson(const Database& db);
 // {"error": {"code": "<Status code name>", "message": "..."}}: every error the front ends report
 // as JSON has this shape.
 [[nodiscard]] nlohmann::json ErrorJson(const Status& status);

@@ -130,6 +130,20 @@ Status ParseQueryOptions(const Request& r, QueryOptions* o) {
       }
       known = true;
     }
+    if (name == "within_class") {
+      o->within_class = value;
+      known = true;
+    }
+    if (name == "within_ids") {  // comma-separated
+      o->within_ids.clear();
+      std::stringstream in(value);
+      for (std::string item; std::getline(in, item, ',');) {
+        std::uint64_t v = 0;
+        SHAPEDB_RETURN_IF_ERROR(ParseU64(name, item, &v));
+        o->within_ids.push_back(v);
+      }
+      known = true;
+    }
     if (!known) return Status::InvalidArgument("unknown query parameter '" + name + "'");
   }
   if (o->top < 1 || o->top > 10000) return Status::InvalidArgument("parameter top: must be 1 to 10000");
@@ -434,30 +448,14 @@ Response Routes::Api(const Request& r, const std::string& rest) {
 }
 
 Response Routes::StatusRoute() {
-  Result<std::vector<MeshInfo>> meshes = db_->List();
-  if (!meshes.ok()) return Error(meshes.status());
-  Result<std::vector<ClassInfo>> classes = db_->Classes();
-  if (!classes.ok()) return Error(classes.status());
-  Result<PcaInfo> pca = db_->GetPcaInfo();
-  if (!pca.ok()) return Error(pca.status());
-  Result<DistinctionInfo> distinction = db_->GetDistinctionInfo();
-  if (!distinction.ok()) return Error(distinction.status());
-  const DescriptorOptions& d = db_->descriptor_config();
-  std::uint64_t classified = 0;
-  for (const MeshInfo& m : *meshes) classified += m.class_name.empty() ? 0 : 1;
-  return JsonResponse(
-      {{"version", Version()},
-       {"read_only", db_->read_only() || options_.read_only},
-       {"writes", !(db_->read_only() || options_.read_only) && !options_.token.empty()},
-       {"meshes", meshes->size()},
-       {"classified", classified},
-       {"classes", classes->size()},
-       {"descriptors",
-        {{"points", d.points}, {"scales", d.scales}, {"seed", d.seed}, {"frame", DescriptorFrameName(d.frame)}}},
-       {"pca", {{"generation", pca->generation}, {"complete", pca->complete}}},
-       {"distinction", frontend::DistinctionInfoJson(*distinction)},
-       {"limits",
-        {{"max_upload_bytes", options_.max_upload_bytes}, {"max_upload_elements", options_.max_upload_elements}}}});
+  Result<nlohmann::json> info = frontend::DatabaseInfoJson(*db_);
+  if (!info.ok()) return Error(info.status());
+  nlohmann::json j = std::move(info).value();
+  j.erase("path");  // the server's folders are none of its clients' business
+  j["read_only"] = db_->read_only() || options_.read_only;
+  j["writes"] = !(db_->read_only() || options_.read_only) && !options_.token.empty();
+  j["limits"] = {{"max_upload_bytes", options_.max_upload_bytes}, {"max_upload_elements", options_.max_upload_elements}};
+  return JsonResponse(j);
 }
 
 Response Routes::QueryRoute(const Request& r, bool classify) {

@@ -8,9 +8,11 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <thread>
 
 #include <rocksdb/db.h>
+#include <rocksdb/utilities/checkpoint.h>
 #include <rocksdb/options.h>
 #include <rocksdb/perf_level.h>
 #include <rocksdb/slice.h>
@@ -150,6 +152,18 @@ void Store::Batch::DeleteDescriptor(DescriptorKind kind, std::uint8_t scale, Mes
   Delete(Family::kDescriptors, DescriptorKey(kind, scale, id));
 }
 
+namespace {
+
+// The names RocksDB gives the files of a database directory.
+bool IsRocksDbFileName(const std::string& name) {
+  const auto ends = [&](std::string_view suffix) { return std::string_view(name).ends_with(suffix); };
+  const auto starts = [&](std::string_view prefix) { return std::string_view(name).starts_with(prefix); };
+  return name == "LOCK" || name == "IDENTITY" || name == "CURRENT" || starts("LOG") || starts("MANIFEST-") ||
+         starts("OPTIONS-") || ends(".log") || ends(".sst") || ends(".dbtmp") || ends(".blob");
+}
+
+}  // namespace
+
 Result<std::unique_ptr<Store>> Store::Open(const std::string& path, const StoreOptions& options) {
   namespace fs = std::filesystem;
   std::error_code ec;
@@ -161,6 +175,17 @@ Result<std::unique_ptr<Store>> Store::Open(const std::string& path, const StoreO
     return Status::AlreadyExists(path + ": a database already exists here");
   }
   if (!existed) {
+    // Never mix a new database into a folder of the user's own files; what an interrupted
+    // creation leaves (RocksDB's files only) is no reason to refuse.
+    if (fs::is_directory(path, ec)) {
+      for (const fs::directory_entry& e : fs::directory_iterator(path, ec)) {
+        const std::string name = e.path().filename().string();
+        if (!IsRocksDbFileName(name)) {
+          return Status::InvalidArgument(path + ": the directory is not empty and holds no shapedb database (found '" +
+                                         name + "'); give a new or empty directory");
+        }
+      }
+    }
     fs::create_directories(path, ec);
     if (ec) return Status::IOError(path + ": cannot create directory: " + ec.message());
   }
@@ -533,6 +558,30 @@ Status Store::SyncWal() {
   Status s = FromRocks(db_->SyncWAL(), path_);
   if (!s.ok()) write_error_ = FailedWrite(s);
   return s;
+}
+
+Status Store::Checkpoint(const std::string& dir) const {
+  if (read_only_) return Status::NotSupported(path_ + ": a read-only database cannot be backed up; its writer can");
+  std::error_code ec;
+  if (std::filesystem::exists(dir, ec)) return Status::AlreadyExists(dir + ": already exists");
+  rocksdb::Checkpoint* raw = nullptr;
+  SHAPEDB_RETURN_IF_ERROR(FromRocks(rocksdb::Checkpoint::Create(db_.get(), &raw), path_ + ": checkpoint"));
+  const std::unique_ptr<rocksdb::Checkpoint> checkpoint(raw);
+  // No flush: the live write-ahead log is copied instead, which keeps the families consistent
+  // with each other (recovery replays it) without forcing a flush of every memtable.
+  return FromRocks(checkpoint->CreateCheckpoint(dir, std::numeric_limits<std::uint64_t>::max()),
+                   dir + ": writing the checkpoint");
+}
+
+Status Store::CompactAll() {
+  if (read_only_) return Status::NotSupported(path_ + ": a read-only database cannot be compacted");
+  rocksdb::CompactRangeOptions options;
+  options.bottommost_level_compaction = rocksdb::BottommostLevelCompaction::kForceOptimized;
+  for (rocksdb::ColumnFamilyHandle* handle : handles_) {
+    SHAPEDB_RETURN_IF_ERROR(
+        FromRocks(db_->CompactRange(options, handle, nullptr, nullptr), path_ + ": compacting " + handle->GetName()));
+  }
+  return Status::OK();
 }
 
 Status Store::FailedWrite(const Status& cause) const {

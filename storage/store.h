@@ -249,6 +249,13 @@ class Store {
   // Waits until everything written so far is on stable storage.
   [[nodiscard]] Status SyncWal();
 
+  // Writes a RocksDB checkpoint of every family into the new directory dir: the live files,
+  // hard-linked where possible, and the write-ahead log they need, so that opening the copy
+  // recovers exactly the state of the last write before the call. The writer only.
+  [[nodiscard]] Status Checkpoint(const std::string& dir) const;
+  // Compacts every family fully (bottommost level included). The writer only.
+  [[nodiscard]] Status CompactAll();
+
   // Decodes every record and cross-checks the families (store_check.cc).
   [[nodiscard]] Status Check(CheckReport* report) const;
 

@@ -24,6 +24,12 @@ struct ClassInfo {
   std::uint64_t member_count = 0;  // meshes whose leaf class this is
 };
 
+// The names of class `root` and of every class below it in `classes` (a hierarchy as
+// Database::Classes returns it), root first, then in the order of `classes`; NotFound when
+// no class is called root.
+[[nodiscard]] Result<std::vector<std::string>> ClassSubtree(const std::vector<ClassInfo>& classes,
+                                                            std::string_view root);
+
 // What ImportClassification did.
 struct ClassificationReport {
   std::uint64_t classified = 0;             // meshes that now have a class
@@ -35,7 +41,8 @@ struct ClassificationReport {
 struct ImportReport {
   std::uint64_t inserted = 0;
   std::uint64_t skipped_existing = 0;
-  // (model id, error) for every model that could not be found or read; nothing of it is stored.
+  // (model id, error) for every model that could not be found or read, or for ImportFolder
+  // (file path, error); nothing of it is stored.
   std::vector<std::pair<std::string, std::string>> failures;
 };
 
@@ -177,6 +184,12 @@ struct ClassifyResult {
   QueryResult query;
 };
 
+// The class that the best matches of a query vote for: each classified match among
+// result.matches votes for its class with weight 1/rank, and the class with the largest share
+// wins (ties: the class of the better match first). The rule Database::Classify applies;
+// FailedPrecondition when no match is classified.
+[[nodiscard]] Result<ClassifyResult> ClassifyMatches(QueryResult result);
+
 class Database {
  public:
   // Opens (or, per options, creates) the database in directory `path`, opening every column
@@ -220,6 +233,15 @@ class Database {
   // .cla's classes; each mesh is wholly stored or not at all.
   [[nodiscard]] virtual Result<ImportReport> ImportCollection(const std::string& cla_path, const std::string& model_dir,
                                                               const ImportOptions& options = {}) = 0;
+
+  // Inserts, unclassified, every mesh file under `folder` and its subfolders whose extension
+  // ReadMeshFile knows (files of other types are passed over), in path order; each mesh is
+  // wholly stored or not at all. A mesh is named after its file's stem, or, when another file
+  // under folder has the same stem, after its path relative to folder without the extension
+  // ("chairs/c1"); whitespace in names becomes '_'. With options.skip_existing, files whose
+  // name is already stored are skipped, so an interrupted import can be rerun.
+  [[nodiscard]] virtual Result<ImportReport> ImportFolder(const std::string& folder,
+                                                          const ImportOptions& options = {}) = 0;
 
   // Everything stored about a mesh's descriptors, read from one snapshot.
   [[nodiscard]] virtual Result<StoredDescriptors> GetDescriptors(MeshId id) const = 0;
@@ -272,7 +294,8 @@ class Database {
                                                       const QueryOptions& options = {}) const = 0;
   // Queries with a stored mesh's own features (it is excluded from its results).
   [[nodiscard]] virtual Result<QueryResult> QueryById(MeshId id, const QueryOptions& options = {}) const = 0;
-  // Predicts the class of a mesh from its best matches: rank-weighted votes of the top ones.
+  // Predicts the class of a mesh from its best matches: rank-weighted votes of the top ones
+  // (ClassifyMatches of its Query; for a stored mesh, ClassifyMatches of its QueryById).
   [[nodiscard]] virtual Result<ClassifyResult> Classify(const Mesh& mesh, const QueryOptions& options = {}) const = 0;
   // The bytes (keys and values) stored for a mesh, by kind of record.
   [[nodiscard]] virtual Result<std::vector<StorageItem>> MeshStorage(MeshId id) const = 0;
@@ -284,6 +307,15 @@ class Database {
   // every record that differs: for a maintained database its R-lists, scores, RTD prefixes
   // and selections must equal the from-scratch ones exactly. Slow (a full distinction).
   [[nodiscard]] virtual Status CheckDeep(CheckReport* report = nullptr) const = 0;
+
+  // Writes a consistent copy of the database, as of one committed state, into the new
+  // directory `dir` (a RocksDB checkpoint: files are hard-linked where dir is on the same file
+  // system, copied otherwise), while readers go on; the copy opens as an ordinary database.
+  // AlreadyExists if dir exists; NotSupported on a read-only database (its writer backs up).
+  [[nodiscard]] virtual Status Backup(const std::string& dir) const = 0;
+  // Compacts every column family down to its last level, reclaiming the space of removed and
+  // overwritten records; readers go on meanwhile, writers wait. NotSupported when read-only.
+  [[nodiscard]] virtual Status Compact() = 0;
 
   // The directory this database lives in.
   [[nodiscard]] virtual const std::string& path() const = 0;

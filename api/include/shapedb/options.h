@@ -4,9 +4,11 @@
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <vector>
 
 #include "shapedb/descriptors.h"
 #include "shapedb/mesh.h"
+#include "shapedb/types.h"
 
 namespace shapedb {
 
@@ -81,6 +83,9 @@ enum class BuildMode : std::uint8_t {
   // inserted since wait for the next build to become query targets.
   kExact = 2,
 };
+
+// The names BuildOptions::distinction_metric accepts, in the order above.
+[[nodiscard]] std::vector<std::string> DistinctionMetricNames();
 
 // A rebuild of the derived state of the database: the PCA bases and every mesh's compressed
 // descriptors, then distinction, RTDs, likelihood models and selected features.
@@ -170,6 +175,12 @@ struct QueryOptions {
   int candidate_neighbors = 32;
   // Index groups each query feature looks into (0: all, the exact nearest features).
   int candidate_probes = 8;
+  // Filters on the targets, applied before the candidate stage (so the top is the top among
+  // them). within_class: only meshes of this class or of a class below it (empty, the default:
+  // every mesh, classified or not); NotFound for an unknown class. within_ids: only these
+  // meshes (empty, the default: no restriction); ids not stored match nothing.
+  std::string within_class;
+  std::vector<MeshId> within_ids;
 };
 
 }  // namespace shapedb

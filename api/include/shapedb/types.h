@@ -39,6 +39,12 @@ struct CheckReport {
   std::uint64_t classes = 0;
   std::uint64_t records = 0;          // records decoded, over all column families
   std::vector<std::string> problems;  // empty when the store is consistent
+  // CheckDeep only: whether distinction was recomputed (it is not while it is stale: there is
+  // nothing current to compare), and how many stored distinction, RTD, selection and R-list
+  // records were compared with the recomputation.
+  bool deep = false;
+  bool deep_recomputed = false;
+  std::uint64_t deep_records = 0;
 };
 
 }  // namespace shapedb
