@@ -59,7 +59,7 @@ class SimplifyCommand : public Command {
                   "an unclassified mesh); none: plain quadrics (default distinction)")
         ->transform(CLI::CheckedTransformer(kWeightings, CLI::ignore_case));
     c->add_option("--scale", options_.scale, "The scale of the distinction that weights (default 0.25)");
-    c->add_flag("--json", json_, "Print JSON");
+    AddJsonFlag(c, "Print JSON");
     return c;
   }
   int Run(const Context& ctx) override {
@@ -83,7 +83,7 @@ class SimplifyCommand : public Command {
     if (Status s = WriteMeshFile(out_, r->mesh); !s.ok()) return Fail(s);
     const SimplifyReport& p = r->report;
     const bool weighted = options_.weighting == SimplifyWeighting::kDistinction;
-    if (json_) {
+    if (JsonMode()) {
       nlohmann::json j = {
           {"input_faces", p.input_faces},
           {"target_faces", p.target_faces},
@@ -127,7 +127,6 @@ class SimplifyCommand : public Command {
  private:
   std::string mesh_, out_;
   SimplifyOptions options_;
-  bool json_ = false;
 };
 
 class IconCommand : public Command {
@@ -141,7 +140,7 @@ class IconCommand : public Command {
     c->add_flag("--whole", options_.whole,
                 "The whole mesh (the thumbnail's view) instead of its most distinctive region");
     c->add_option("--scale", options_.scale, "The scale whose most distinctive region is shown (default 0.25)");
-    c->add_flag("--json", json_, "Print JSON");
+    AddJsonFlag(c, "Print JSON");
     return c;
   }
   int Run(const Context& ctx) override {
@@ -153,7 +152,7 @@ class IconCommand : public Command {
     const Status s = named->stored ? WriteIcon(**db, named->id, out_, options_, &report)
                                    : WriteIcon(**db, named->mesh, out_, options_, &report);
     if (!s.ok()) return Fail(s);
-    if (json_) {
+    if (JsonMode()) {
       nlohmann::json j = {{"file", out_}, {"size", options_.size}, {"whole", options_.whole}};
       if (!options_.whole) {
         const auto vec = [](const Eigen::Vector3d& v) { return nlohmann::json::array({v.x(), v.y(), v.z()}); };
@@ -180,7 +179,6 @@ class IconCommand : public Command {
  private:
   std::string mesh_, out_;
   IconOptions options_;
-  bool json_ = false;
 };
 
 }  // namespace

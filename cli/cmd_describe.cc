@@ -29,7 +29,7 @@ class DescribeCommand : public Command {
  public:
   CLI::App* Register(CLI::App& app) override {
     CLI::App* c = app.add_subcommand("describe", "Compute the descriptors of a mesh file (nothing is stored)");
-    c->add_option("file", file_, "Mesh file")->required()->check(CLI::ExistingFile);
+    c->add_option("file", file_, "Mesh file")->required();
     c->add_option("--points", points_, "Sample points (16 to 4096)")->check(CLI::Range(16, 4096));
     c->add_option("--scale", scales_, "Region radius as a multiple of R (repeatable; default 0.25 0.5 1 2)");
     c->add_option("--type", types_, "sd, hsd, fsd, ghsd, d2 or shells (repeatable; default sd hsd fsd)")
@@ -37,7 +37,7 @@ class DescribeCommand : public Command {
     c->add_option("--seed", seed_, "Sampling seed (combined with the geometry)");
     c->add_option("--frame", frame_, "Axes of the spherical grids: principal-axes (default) or grid (the file's own)")
         ->check(CLI::IsMember({"principal-axes", "grid"}));
-    c->add_flag("--json", json_, "Print points and uncompressed descriptors as JSON");
+    AddJsonFlag(c, "Print JSON: a summary, or with --type the points and the full uncompressed descriptors of those types");
     return c;
   }
 
@@ -62,7 +62,31 @@ class DescribeCommand : public Command {
         global ? DescribeGlobal(mesh->mesh, {.seed = seed_}) : Result<GlobalDescriptors>(GlobalDescriptors{});
     if (!g.ok()) return Fail(g.status());
 
-    if (json_) {
+    // Without --type, a summary: the full descriptors of a 128-point mesh are tens of MB.
+    if (JsonMode() && types_.empty()) {
+      nlohmann::json descriptors = nlohmann::json::object();
+      for (DescriptorType t : {DescriptorType::kSd, DescriptorType::kHsd, DescriptorType::kFsd}) {
+        if (!types.contains(DescriptorTypeName(t))) continue;
+        nlohmann::json per_scale = nlohmann::json::object();
+        for (std::size_t k = 0; k < d->scales.size(); ++k) {
+          const DescriptorMatrix& m = d->Get(t, k);
+          per_scale[ScaleName(d->scales[k])] = {{"rows", m.rows()}, {"dim", m.cols()},
+                                                {"mean_norm", m.rowwise().norm().mean()}};
+        }
+        descriptors[DescriptorTypeName(t)] = per_scale;
+      }
+      PrintJson({{"file", file_},
+                 {"vertices", mesh->mesh.V.rows()},
+                 {"triangles", mesh->mesh.F.rows()},
+                 {"points", d->positions.rows()},
+                 {"radius", d->radius},
+                 {"mean_distance", d->mean_distance},
+                 {"descriptors", descriptors},
+                 {"seconds", d->timing.total},
+                 {"note", "a summary; --type sd|hsd|fsd|ghsd|d2|shells prints those descriptors in full"}});
+      return 0;
+    }
+    if (JsonMode()) {
       nlohmann::json points = nlohmann::json::array();
       for (Eigen::Index i = 0; i < d->positions.rows(); ++i) {
         points.push_back({{"position", {d->positions(i, 0), d->positions(i, 1), d->positions(i, 2)}},
@@ -119,7 +143,6 @@ class DescribeCommand : public Command {
   std::vector<std::string> types_;
   std::uint64_t seed_ = 0;
   std::string frame_ = "principal-axes";
-  bool json_ = false;
 };
 
 class BuildCommand : public Command {
@@ -131,13 +154,13 @@ class BuildCommand : public Command {
         "RTDs, likelihood models and selected features (resumable)");
     c->add_flag("--refit", refit_,
                 "Fit new PCA bases (otherwise the stored ones are kept, or an interrupted fit resumed)");
-    c->add_option("--metric", metric_, "Distinction metric: dcg, nn, nn3, top10, tier1, tier2, e, dcg-x1 ... dcg-x16");
+    c->add_option("--metric", metric_, "Distinction metric")->check(CLI::IsMember(DistinctionMetricNames()));
     c->add_option("--max-features", max_features_, "Selected features per mesh and scale (0: as the spacing allows)")
-        ->check(CLI::NonNegativeNumber);
+        ->check(AtLeast(0));
     c->add_option("--truncation", truncation_,
                   "Score only the first R meshes of each retrieval list (default: the database's R when its mode is "
                   "kept, 128 when maintained, the full lists when exact)")
-        ->check(CLI::NonNegativeNumber);
+        ->check(AtLeast(0));
     CLI::Option* maintained =
         c->add_flag("--maintained", maintained_,
                     "Keep R-truncated distinction exact through every later insert, remove and reclassification, "
@@ -148,7 +171,7 @@ class BuildCommand : public Command {
     c->add_option("--descriptor", descriptor_,
                   "Descriptors distinction and priority-driven search use: hsd (default) or fsd")
         ->check(CLI::IsMember({"hsd", "fsd"}));
-    c->add_flag("--json", json_, "Print the report as JSON");
+    AddJsonFlag(c, "Print the report as JSON");
     return c;
   }
   int Run(const Context& ctx) override {
@@ -171,7 +194,7 @@ class BuildCommand : public Command {
     if (!r.ok()) return Fail(r.status());
     Result<PcaInfo> info = (*db)->GetPcaInfo();
     if (!info.ok()) return Fail(info.status());
-    if (json_) {
+    if (JsonMode()) {
       nlohmann::json bases = nlohmann::json::array();
       for (const PcaBasisInfo& b : info->bases) {
         bases.push_back({{"type", DescriptorTypeName(b.type)},
@@ -224,7 +247,6 @@ class BuildCommand : public Command {
 
  private:
   bool refit_ = false;
-  bool json_ = false;
   std::string metric_ = "dcg";
   int truncation_ = 0;
   bool maintained_ = false;

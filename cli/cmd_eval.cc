@@ -40,9 +40,9 @@ class EvalCommand : public Command {
     CLI::App* c = app.add_subcommand("eval", "Leave-one-out evaluation of matching methods on a classified collection");
     c->add_option("--cla", cla_, "Classification (.cla) of the evaluated models, in matrix order")
         ->required()
-        ->check(CLI::ExistingFile);
+        ;
     c->add_option("--models", models_, "Import the models from this folder first (skipping those already stored)")
-        ->check(CLI::ExistingDirectory);
+        ;
     c->add_option("--method", methods_,
                   "Matching method, repeatable (default ghsd): ghsd, d2, shells; local-l2, local-l2-distinct, "
                   "local-l2-random, local-l2-likely, at @SCALE (default 1.0); pds (priority-driven search) with any of "
@@ -62,7 +62,7 @@ class EvalCommand : public Command {
                 "On the best-match pages, show each model's most distinctive region (an icon) instead of the whole "
                 "model");
     c->add_option("--icon-scale", icon_scale_, "The scale of the icons' regions (default 0.25)");
-    c->add_flag("--json", json_, "Print the table as JSON");
+    AddJsonFlag(c, "Print the table as JSON");
     return c;
   }
 
@@ -196,7 +196,7 @@ class EvalCommand : public Command {
         return Fail(s);
     }
 
-    if (json_) {
+    if (JsonMode()) {
       nlohmann::json out = nlohmann::json::array();
       for (const Row& r : rows) {
         const auto& s = r.result.micro;
@@ -232,7 +232,6 @@ class EvalCommand : public Command {
   bool icons_ = false;
   double icon_scale_ = IconOptions{}.scale;
   std::vector<std::string> methods_;
-  bool json_ = false;
 };
 
 }  // namespace

@@ -1,109 +1,276 @@
-// shapedb query and shapedb classify.
+// shapedb query and shapedb classify: one query or many (files, stored meshes, a list file),
+// printed as a table, as JSON (one document; JSON Lines for many), or as an HTML results page.
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <optional>
 
 #include "cli/commands.h"
 
 namespace shapedb::cli {
 namespace {
 
+namespace fs = std::filesystem;
+
 void AddQueryOptions(CLI::App* c, QueryOptions* o) {
-  c->add_option("--top", o->top, "Best matches to return")->check(CLI::PositiveNumber);
+  c->add_option("--top", o->top, "Best matches to return")->check(AtLeast(1));
   c->add_option("--k", o->k, "Feature correspondences per match")->check(CLI::Range(1, 16));
   c->add_option("--scales", o->scales, "Scales to match at (default: all of the database's)");
   c->add_flag("--fast", o->fast, "Match only the query's most distinctive features (predicted distinction)");
-  c->add_option("--fast-features", o->fast_features, "Query features per scale in fast mode")
-      ->check(CLI::PositiveNumber);
+  c->add_option("--fast-features", o->fast_features, "Query features per scale in fast mode")->check(AtLeast(1));
   c->add_flag("--exhaustive", o->exhaustive,
               "Search every target to the end instead of the candidates an index proposes");
-  c->add_option("--candidates", o->candidates,
-                "Targets the candidate stage proposes (default " + std::to_string(QueryOptions{}.candidates) + ")")
-      ->check(CLI::PositiveNumber);
+  c->add_option("--candidates", o->candidates, "Targets the candidate stage proposes")->check(AtLeast(1));
+  c->add_option("--within-class", o->within_class, "Only targets of this class or of a class below it");
+  c->add_option("--within-ids", o->within_ids, "Only these targets (ids, comma-separated or repeated)")
+      ->delimiter(',');
+}
+
+// What is queried: a mesh file or a stored mesh.
+struct QueryInput {
+  std::string file;  // empty for a stored mesh
+  std::string id;    // id or name of a stored mesh
+  [[nodiscard]] std::string Label() const { return file.empty() ? "id " + id : file; }
+};
+
+// One answered query: the input, its mesh when it came from a file, and the result.
+struct Answer {
+  QueryInput input;
+  std::optional<MeshId> stored;
+  std::optional<Mesh> mesh;
+  Result<QueryResult> result = Status::Internal("not run");
+};
+
+Answer RunOne(const Database& db, const QueryInput& in, const QueryOptions& options) {
+  Answer a{in, {}, {}, Status::Internal("not run")};
+  if (!in.file.empty()) {
+    Result<ImportedMesh> m = ReadMeshFile(in.file);
+    if (!m.ok()) {
+      a.result = m.status();
+      return a;
+    }
+    a.result = db.Query(m->mesh, options);
+    a.mesh = std::move(m->mesh);
+    return a;
+  }
+  Result<MeshId> id = ResolveMesh(db, in.id);
+  if (!id.ok()) {
+    a.result = id.status();
+    return a;
+  }
+  a.stored = *id;
+  a.result = db.QueryById(*id, options);
+  return a;
+}
+
+// The inputs of the command line: files, then --id values, then the lines of --list (a mesh
+// file per line, or "id:<id or name>"; blank lines and lines starting with # are skipped).
+Result<std::vector<QueryInput>> CollectInputs(const std::vector<std::string>& files, const std::vector<std::string>& ids,
+                                              const std::string& list) {
+  std::vector<QueryInput> out;
+  for (const std::string& f : files) out.push_back({f, ""});
+  for (const std::string& i : ids) out.push_back({"", i});
+  if (!list.empty()) {
+    std::ifstream in(list);
+    if (!in) return Status::NotFound(list + ": cannot open the list file");
+    for (std::string line; std::getline(in, line);) {
+      while (!line.empty() && (line.back() == '\r' || line.back() == ' ' || line.back() == '\t')) line.pop_back();
+      const std::size_t start = line.find_first_not_of(" \t");
+      if (start == std::string::npos || line[start] == '#') continue;
+      line = line.substr(start);
+      if (line.rfind("id:", 0) == 0) {
+        out.push_back({"", line.substr(3)});
+      } else {
+        out.push_back({line, ""});
+      }
+    }
+  }
+  return out;
+}
+
+void PrintTable(const QueryResult& r) {
+  if (r.stale) std::fprintf(stderr, "shapedb: note: distinction is stale (meshes changed since the last build)\n");
+  std::printf("%4s %8s  %-16s %-20s %8s %8s %14s\n", "rank", "id", "name", "class", "matched", "complete", "cost");
+  for (std::size_t i = 0; i < r.matches.size(); ++i) {
+    const QueryMatch& m = r.matches[i];
+    std::printf("%4zu %8llu  %-16s %-20s %8d %8d %14.4f\n", i + 1, static_cast<unsigned long long>(m.id),
+                m.name.c_str(), m.class_name.empty() ? "-" : m.class_name.c_str(), m.matched, m.complete_scales,
+                m.cost);
+  }
+  std::printf("%llu targets, %llu candidates, %llu searched in %.3f s (describing the query %.3f s)\n",
+              static_cast<unsigned long long>(r.targets), static_cast<unsigned long long>(r.candidates),
+              static_cast<unsigned long long>(r.searched), r.seconds, r.describe_seconds);
+}
+
+std::string HtmlEscape(std::string_view text) {
+  std::string out;
+  for (char c : text) {
+    switch (c) {
+      case '&': out += "&amp;"; break;
+      case '<': out += "&lt;"; break;
+      case '>': out += "&gt;"; break;
+      case '"': out += "&quot;"; break;
+      case '\'': out += "&#39;"; break;
+      default: out += c;
+    }
+  }
+  return out;
+}
+
+// A file: URL of an absolute path, percent-encoding what a URL may not hold.
+std::string FileUrl(const std::string& path) {
+  std::string out = "file://";
+  for (unsigned char c : fs::absolute(path).string()) {
+    if (std::isalnum(c) || c == '/' || c == '.' || c == '-' || c == '_' || c == '~') {
+      out += static_cast<char>(c);
+    } else {
+      char buf[4];
+      std::snprintf(buf, sizeof buf, "%%%02X", c);
+      out += buf;
+    }
+  }
+  return out;
+}
+
+// Writes dir/index.html and the thumbnails it shows (dir/q<N>.png for each query, dir/m<id>.png
+// for each result): per query its image, its predicted class, and the results with their cost,
+// each linked to the file it came from. Thumbnails are the whole-object view.
+Status WriteHtml(const Database& db, const std::vector<Answer>& answers, const std::string& dir) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) return Status::IOError(dir + ": cannot create: " + ec.message());
+  IconOptions icon;
+  icon.whole = true;
+  icon.size = 160;
+  std::string html =
+      "<!doctype html>\n<html><head><meta charset=\"utf-8\"><title>shapedb query results</title>\n<style>"
+      "body{font-family:sans-serif;margin:1.5em}table{border-collapse:collapse}td,th{padding:4px 8px;"
+      "border-bottom:1px solid #ddd;text-align:left;vertical-align:middle}img{width:96px;height:96px;"
+      "background:#fafafa}.same{background:#e6f4e6}.err{color:#b00}.legend{background:#f4f4f4;padding:.6em 1em;"
+      "max-width:60em}</style></head><body>\n<h1>shapedb query results</h1>\n"
+      "<div class=\"legend\"><b>Legend.</b> Results are ranked by the number of feature correspondences matched "
+      "(<i>matched</i>, k at each scale of a complete match), then by <i>cost</i>, the summed cost of the best match at "
+      "each scale (lower is better: values below about 1 are close geometric matches, large values come from the "
+      "rank term of weak ones). <i>Predicted class</i>: the rank-weighted vote of the results. Rows in green have "
+      "the predicted class. Each picture links to the file the mesh came from.</div>\n";
+  int q = 0;
+  for (const Answer& a : answers) {
+    ++q;
+    html += "<h2>" + HtmlEscape(a.input.Label()) + "</h2>\n";
+    if (!a.result.ok()) {
+      html += "<p class=\"err\">" + HtmlEscape(a.result.status().ToString()) + "</p>\n";
+      continue;
+    }
+    const std::string qpng = "q" + std::to_string(q) + ".png";
+    const Status drawn = a.mesh ? WriteIcon(db, *a.mesh, dir + "/" + qpng, icon)
+                                : WriteIcon(db, *a.stored, dir + "/" + qpng, icon);
+    if (!drawn.ok()) return drawn;
+    const std::string qlink = a.input.file.empty() ? "" : FileUrl(a.input.file);
+    html += "<p>" + (qlink.empty() ? "" : "<a href=\"" + HtmlEscape(qlink) + "\">") + "<img src=\"" + qpng +
+            "\" alt=\"query\">" + (qlink.empty() ? "" : "</a>");
+    Result<ClassifyResult> predicted = ClassifyMatches(*a.result);
+    const std::string cls = predicted.ok() ? predicted->class_name : "";
+    html += predicted.ok() ? "<br>Predicted class: <b>" + HtmlEscape(cls) + "</b> (" +
+                                 std::to_string(static_cast<int>(predicted->score * 100 + 0.5)) + "% of the votes)"
+                           : "<br>Predicted class: none (no classified match)";
+    html += "</p>\n<table><tr><th>rank</th><th></th><th>id</th><th>name</th><th>class</th><th>matched</th>"
+            "<th>cost</th></tr>\n";
+    for (std::size_t r = 0; r < a.result->matches.size(); ++r) {
+      const QueryMatch& m = a.result->matches[r];
+      const std::string png = "m" + std::to_string(m.id) + ".png";
+      if (!fs::exists(dir + "/" + png, ec)) SHAPEDB_RETURN_IF_ERROR(WriteIcon(db, m.id, dir + "/" + png, icon));
+      Result<MeshInfo> info = db.Get(m.id);
+      const std::string link = info.ok() && !info->source_path.empty() ? FileUrl(info->source_path) : "";
+      char cost[64];
+      std::snprintf(cost, sizeof cost, "%.4g", m.cost);
+      html += std::string("<tr") + (!cls.empty() && m.class_name == cls ? " class=\"same\"" : "") + "><td>" +
+              std::to_string(r + 1) + "</td><td>" + (link.empty() ? "" : "<a href=\"" + HtmlEscape(link) + "\">") +
+              "<img src=\"" + png + "\" alt=\"" + HtmlEscape(m.name) + "\">" + (link.empty() ? "" : "</a>") +
+              "</td><td>" + std::to_string(m.id) + "</td><td>" + HtmlEscape(m.name) + "</td><td>" +
+              HtmlEscape(m.class_name.empty() ? "-" : m.class_name) + "</td><td>" + std::to_string(m.matched) +
+              "</td><td>" + cost + "</td></tr>\n";
+    }
+    html += "</table>\n";
+  }
+  html += "</body></html>\n";
+  std::ofstream out(dir + "/index.html", std::ios::binary);
+  out << html;
+  out.close();
+  if (!out) return Status::IOError(dir + "/index.html: cannot write");
+  return Status::OK();
 }
 
 class QueryCommand : public Command {
  public:
+  explicit QueryCommand(bool classify) : classify_(classify) {}
   CLI::App* Register(CLI::App& app) override {
-    CLI::App* c = app.add_subcommand("query", "Find the stored meshes most like a mesh file or a stored mesh");
-    c->add_option("file", file_, "Mesh file (OFF, OBJ, PLY, STL)");
-    c->add_option("--id", id_, "Query with a stored mesh (id or name) instead of a file");
+    CLI::App* c =
+        classify_ ? app.add_subcommand("classify", "Predict the class of mesh files or stored meshes from their best matches")
+                  : app.add_subcommand("query", "Find the stored meshes most like mesh files or stored meshes");
+    c->add_option("files", files_, "Mesh files");
+    c->add_option("--id", ids_, "Query with a stored mesh (id or name; repeatable) instead of a file");
+    c->add_option("--list", list_, "A file naming one query per line: a mesh file, or id:<id or name>");
     AddQueryOptions(c, &options_);
-    c->add_flag("--json", json_, "Print JSON");
+    if (!classify_) c->add_option("--html", html_, "Also write a results page (index.html and images) into this folder");
+    AddJsonFlag(c, "Print JSON (one document per query: JSON Lines when there are several)");
     return c;
   }
   int Run(const Context& ctx) override {
-    if (file_.empty() == id_.empty()) {
-      std::fprintf(stderr, "shapedb: give a mesh file or --id, not both\n");
-      return 2;
-    }
+    if (files_.empty() && ids_.empty() && list_.empty()) return UsageError("give a mesh file, --id or --list");
     Result<std::unique_ptr<Database>> db = OpenReader(ctx);
     if (!db.ok()) return Fail(db.status());
-    Result<QueryResult> r = Status::Internal("unset");
-    if (!id_.empty()) {
-      Result<MeshId> id = ResolveMesh(**db, id_);
-      if (!id.ok()) return Fail(id.status());
-      r = (*db)->QueryById(*id, options_);
-    } else {
-      r = (*db)->QueryFile(file_, options_);
+    Result<std::vector<QueryInput>> inputs = CollectInputs(files_, ids_, list_);
+    if (!inputs.ok()) return Fail(inputs.status());
+    if (inputs->empty()) return Fail(Status::InvalidArgument(list_ + ": names no query"));
+    const bool many = inputs->size() > 1;
+    std::vector<Answer> answers;
+    int rc = kExitOk;
+    for (const QueryInput& in : *inputs) {
+      Answer a = RunOne(**db, in, options_);
+      Result<ClassifyResult> classified = Status::Internal("not classified");
+      if (classify_ && a.result.ok()) classified = ClassifyMatches(*a.result);
+      const Status failed = !a.result.ok() ? a.result.status() : classify_ ? classified.status() : Status::OK();
+      if (!failed.ok()) rc = kExitFailure;
+      if (JsonMode()) {
+        nlohmann::json j = !failed.ok()         ? frontend::ErrorJson(failed)
+                           : classify_          ? frontend::ClassifyJson(*classified)
+                                                : frontend::QueryJson(*a.result);
+        if (many) {
+          j["query"] = in.Label();
+          std::printf("%s\n", frontend::Dump(j, -1).c_str());
+        } else {
+          PrintJson(j);
+        }
+      } else {
+        if (many) std::printf("%s== %s\n", answers.empty() ? "" : "\n", in.Label().c_str());
+        if (!failed.ok()) {
+          (void)Fail(failed.WithContext(in.Label()));
+        } else if (classify_) {
+          std::printf("%s: %s (score %.2f)\n", in.Label().c_str(), classified->class_name.c_str(), classified->score);
+          for (const ClassVote& v : classified->classes) std::printf("  %-24s %.3f\n", v.class_name.c_str(), v.score);
+        } else {
+          PrintTable(*a.result);
+        }
+      }
+      answers.push_back(std::move(a));
     }
-    if (!r.ok()) return Fail(r.status());
-    if (json_) {
-      PrintJson(frontend::QueryJson(*r));
-      return 0;
+    if (!html_.empty()) {
+      if (Status s = WriteHtml(**db, answers, html_); !s.ok()) return Fail(s);
+      if (!JsonMode()) std::printf("wrote the results page %s/index.html\n", html_.c_str());
     }
-    if (r->stale) std::fprintf(stderr, "shapedb: note: distinction is stale (meshes changed since the last build)\n");
-    std::printf("%4s %8s  %-16s %-20s %8s %8s %14s\n", "rank", "id", "name", "class", "matched", "complete", "cost");
-    for (std::size_t i = 0; i < r->matches.size(); ++i) {
-      const QueryMatch& m = r->matches[i];
-      std::printf("%4zu %8llu  %-16s %-20s %8d %8d %14.4f\n", i + 1, static_cast<unsigned long long>(m.id),
-                  m.name.c_str(), m.class_name.empty() ? "-" : m.class_name.c_str(), m.matched, m.complete_scales,
-                  m.cost);
-    }
-    std::printf("%llu targets, %llu candidates, %llu searched in %.3f s (describing the query %.3f s)\n",
-                static_cast<unsigned long long>(r->targets), static_cast<unsigned long long>(r->candidates),
-                static_cast<unsigned long long>(r->searched), r->seconds, r->describe_seconds);
-    return 0;
+    return rc;
   }
 
  private:
-  std::string file_, id_;
+  bool classify_;
+  std::vector<std::string> files_, ids_;
+  std::string list_, html_;
   QueryOptions options_;
-  bool json_ = false;
-};
-
-class ClassifyCommand : public Command {
- public:
-  CLI::App* Register(CLI::App& app) override {
-    CLI::App* c = app.add_subcommand("classify", "Predict the class of a mesh file from its best matches");
-    c->add_option("file", file_, "Mesh file")->required();
-    AddQueryOptions(c, &options_);
-    c->add_flag("--json", json_, "Print JSON");
-    return c;
-  }
-  int Run(const Context& ctx) override {
-    Result<std::unique_ptr<Database>> db = OpenReader(ctx);
-    if (!db.ok()) return Fail(db.status());
-    Result<ImportedMesh> mesh = ReadMeshFile(file_);
-    if (!mesh.ok()) return Fail(mesh.status());
-    Result<ClassifyResult> r = (*db)->Classify(mesh->mesh, options_);
-    if (!r.ok()) return Fail(r.status());
-    if (json_) {
-      PrintJson(frontend::ClassifyJson(*r));
-      return 0;
-    }
-    std::printf("%s: %s (score %.2f)\n", file_.c_str(), r->class_name.c_str(), r->score);
-    for (const ClassVote& v : r->classes) std::printf("  %-24s %.3f\n", v.class_name.c_str(), v.score);
-    return 0;
-  }
-
- private:
-  std::string file_;
-  QueryOptions options_;
-  bool json_ = false;
 };
 
 }  // namespace
 
-std::unique_ptr<Command> MakeQueryCommand() { return std::make_unique<QueryCommand>(); }
-std::unique_ptr<Command> MakeClassifyCommand() { return std::make_unique<ClassifyCommand>(); }
+std::unique_ptr<Command> MakeQueryCommand() { return std::make_unique<QueryCommand>(false); }
+std::unique_ptr<Command> MakeClassifyCommand() { return std::make_unique<QueryCommand>(true); }
 
 }  // namespace shapedb::cli

@@ -39,19 +39,24 @@ class ServeCommand : public Command {
     c->add_flag("--read-only", options_.read_only,
                 "Open as a reader beside another process's writer; every write route answers 403");
     c->add_option("--token-file", token_file_,
-                  "File whose first line is the bearer token writes must present (without it, writes get 403)")
-        ->check(CLI::ExistingFile);
+                  "File whose first line is the bearer token writes must present (without it, writes get 403)");
     c->add_option("--max-upload-mb", max_upload_mb_, "Largest upload in MiB (default 64)")->check(CLI::Range(1, 4096));
     c->add_option("--max-upload-elements", options_.max_upload_elements,
                   "Largest vertex or face count an uploaded mesh may declare (default 4000000)")
-        ->check(CLI::PositiveNumber);
+        ->check(CLI::Range(std::uint64_t{1}, std::uint64_t{1} << 40));
     c->add_option("--threads", options_.threads, "Threads answering requests (default 8)")->check(CLI::Range(1, 256));
-    c->add_option("--web-root", web_root_, "Folder of the web page (default: the one built or installed with shapedb)")
-        ->check(CLI::ExistingDirectory);
+    c->add_option("--web-root", web_root_, "Folder of the web page (default: the one built or installed with shapedb)");
     return c;
   }
 
   int Run(const Context& ctx) override {
+    std::error_code ec;
+    if (!token_file_.empty() && !std::filesystem::is_regular_file(token_file_, ec)) {
+      return Fail(Status::NotFound(token_file_ + ": no such file"));
+    }
+    if (!web_root_.empty() && !std::filesystem::is_directory(web_root_, ec)) {
+      return Fail(Status::NotFound(web_root_ + ": no such directory"));
+    }
     if (!token_file_.empty()) {
       std::ifstream in(token_file_);
       std::getline(in, options_.token);

@@ -40,8 +40,24 @@ class Command {
 [[nodiscard]] std::unique_ptr<Command> MakeSimplifyCommand();
 [[nodiscard]] std::unique_ptr<Command> MakeIconCommand();
 
-// Prints "shapedb: error: <status>" to stderr and returns exit code 1.
+// Exit codes, the same for every command.
+inline constexpr int kExitOk = 0;
+inline constexpr int kExitFailure = 1;  // the operation failed: a missing or bad file, an unknown id
+inline constexpr int kExitUsage = 2;    // the command line is wrong: an unknown flag, a bad flag value
+
+// Whether the command runs with --json: results, and errors too, are then printed as JSON on
+// stdout (errors as frontend::ErrorJson, the server's shape).
+[[nodiscard]] bool& JsonMode();
+// Adds --json (bound to JsonMode) to a subcommand, described by `what`.
+void AddJsonFlag(CLI::App* c, const std::string& what = "Print JSON");
+// Reports a failed operation: "shapedb: error: <status>" on stderr, or its JSON error on
+// stdout under --json; returns kExitFailure.
 int Fail(const Status& status);
+// Reports a usage error found after parsing (a combination of arguments that cannot work), the
+// same way, as InvalidArgument; returns kExitUsage.
+int UsageError(const std::string& message);
+// A validator for integer options: at least `min`, with a message that says so.
+[[nodiscard]] CLI::Validator AtLeast(int min);
 // Opens the database of --db, which must already exist, as its writer (waiting up to --wait
 // for another process's writer to finish).
 [[nodiscard]] Result<std::unique_ptr<Database>> OpenExisting(const Context& ctx);

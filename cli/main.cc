@@ -7,6 +7,8 @@
 #include <exception>
 #include <iostream>
 #include <new>
+#include <string>
+#include <string_view>
 
 #include "cli/commands.h"
 
@@ -14,6 +16,8 @@ int main(int argc, char** argv) {
   using namespace shapedb::cli;
   CLI::App app{"shapedb: an embedded database for 3D shape retrieval by shape distinction", "shapedb"};
   app.set_version_flag("--version", shapedb::Version());
+  // Every option's help shows its default (subcommands inherit this).
+  app.option_defaults()->always_capture_default();
   app.require_subcommand(1);
   // Options of the main command (--db) may also come after the subcommand.
   app.fallthrough();
@@ -25,7 +29,7 @@ int main(int argc, char** argv) {
   app.add_option("--wait", ctx.wait_seconds,
                  "Seconds a writing command waits for another process writing the same database (default 60); "
                  "reading commands never wait")
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::Range(0.0, 86400.0));
 
   std::vector<std::unique_ptr<Command>> commands = MakeCommands();
   Command* chosen = nullptr;
@@ -42,18 +46,22 @@ int main(int argc, char** argv) {
   } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
+    // Usage errors are JSON too when --json was asked for (it may not have been parsed yet).
+    for (int i = 1; i < argc; ++i) {
+      if (std::string_view(argv[i]) == "--json") JsonMode() = true;
+    }
+    if (JsonMode()) return UsageError(e.what());
     (void)app.exit(e);
-    return 2;
+    return kExitUsage;
   }
-  if (chosen == nullptr) return 2;
+  if (chosen == nullptr) return kExitUsage;
   // The library reports every failure as a Status; an exception here is a defect (or memory
   // exhaustion), and still ends with a message and exit code 1 instead of an abort.
   try {
     return chosen->Run(ctx);
   } catch (const std::bad_alloc&) {
-    std::fprintf(stderr, "shapedb: error: out of memory\n");
+    return Fail(shapedb::Status::Internal("out of memory"));
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "shapedb: error: internal error: %s\n", e.what());
+    return Fail(shapedb::Status::Internal(std::string("internal error: ") + e.what()));
   }
-  return 1;
 }

@@ -69,6 +69,7 @@ shapedb_test(api_tests
   api/database_candidates_test.cc
   api/database_processes_test.cc
   api/applications_test.cc
+  api/database_operations_test.cc
   tsan_environment.cc)
 # The other processes of the many-processes tests.
 add_executable(process_child api/process_child.cc)
@@ -76,6 +77,19 @@ target_include_directories(process_child PRIVATE ${CMAKE_SOURCE_DIR})
 target_link_libraries(process_child PRIVATE shapedb)
 target_compile_definitions(api_tests PRIVATE SHAPEDB_PROCESS_CHILD_PATH="$<TARGET_FILE:process_child>")
 add_dependencies(api_tests process_child)
+# Under ThreadSanitizer, the tests of readers beside a writer on their own (tests/run_reliability.sh
+# tsan): compiling only these keeps the instrumented build short. Not registered with ctest:
+# api_tests runs the same tests in the normal suite.
+if(SHAPEDB_SANITIZE STREQUAL "thread")
+  add_executable(concurrency_tests api/database_concurrency_test.cc api/database_query_test.cc
+                 api/database_processes_test.cc tsan_environment.cc)
+  target_include_directories(concurrency_tests PRIVATE ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
+  target_compile_definitions(concurrency_tests PRIVATE ${SHAPEDB_TEST_DEFINES}
+                             SHAPEDB_PROCESS_CHILD_PATH="$<TARGET_FILE:process_child>")
+  target_link_libraries(concurrency_tests PRIVATE shapedb GTest::gtest_main GTest::gmock ${SHAPEDB_ROCKSDB}
+                        CapnProto::capnp TBB::tbb)
+  add_dependencies(concurrency_tests process_child)
+endif()
 
 shapedb_test(index_tests index/nearest_index_test.cc index/rlist_maintainer_test.cc index/candidate_index_test.cc)
 

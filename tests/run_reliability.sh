@@ -19,12 +19,12 @@ want() { [ "$WHAT" = all ] || [ "$WHAT" = "$1" ]; }
 
 if want tsan; then
   cmake -S . -B build-tsan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSHAPEDB_SANITIZE=thread -DSHAPEDB_BUILD_BENCH=OFF >/dev/null
-  cmake --build build-tsan -j"$JOBS" --target api_tests
+  cmake --build build-tsan -j"$JOBS" --target concurrency_tests
   start=$(date +%s)
   # TBB's scheduler is not instrumented; the tests pin it to one thread under TSan (see
   # tests/tsan_environment.cc), so every reported race is between our own threads.
   TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 report_signal_unsafe=0 suppressions=$PWD/tests/tsan.supp" \
-    build-tsan/tests/api_tests --gtest_filter='*Concurrency*:*WhileAWriterWorks*' --gtest_repeat="${TSAN_REPEAT:-3}"
+    build-tsan/tests/concurrency_tests --gtest_filter='*Concurrency*:*WhileAWriterWorks*' --gtest_repeat="${TSAN_REPEAT:-3}"
   echo "[tsan] concurrency tests x${TSAN_REPEAT:-3}: $(( $(date +%s) - start )) s, 0 reports (a report fails the run)"
 fi
 

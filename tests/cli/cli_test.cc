@@ -3,6 +3,8 @@
 
 #include <chrono>
 #include <filesystem>
+#include <set>
+#include <sstream>
 #include <thread>
 
 #include <nlohmann/json.hpp>
@@ -42,7 +44,10 @@ TEST_F(CliTest, InitInsertListShowRemove) {
   CliRun r = Cli("--db db init");
   ASSERT_EQ(r.rc, 0) << r.err;
   EXPECT_EQ(Cli("--db db init").rc, 1) << "a second init must fail";
-  r = Cli("insert m1231.off cone.ply --class thing --db db");  // --db after the subcommand
+  r = Cli("insert m1231.off cone.ply --class thing --db db");
+  EXPECT_EQ(r.rc, 1) << "an unknown class needs --create-class";
+  EXPECT_NE(r.err.find("--create-class"), std::string::npos) << r.err;
+  r = Cli("insert m1231.off cone.ply --class thing --create-class --db db");  // --db after the subcommand
   ASSERT_EQ(r.rc, 0) << r.err;
   EXPECT_NE(r.out.find("inserted m1231 as id 1"), std::string::npos) << r.out;
   r = Cli("list --json", "SHAPEDB_DB=db");  // database from the environment
@@ -124,7 +129,7 @@ TEST_F(CliTest, ImportClassesAndDemo) {
 
 TEST_F(CliTest, DescribeAndBuild) {
   ASSERT_OK(WriteMeshFile(dir_.File("chair.off"), GenerateShape("chair", 2).value()));
-  CliRun r = Cli("describe chair.off --points 16 --scale 0.5 --scale 2 --json");
+  CliRun r = Cli("describe chair.off --points 16 --scale 0.5 --scale 2 --type sd --type hsd --type fsd --json");
   ASSERT_EQ(r.rc, 0) << r.err;
   nlohmann::json j = nlohmann::json::parse(r.out);
   ASSERT_EQ(j["points"].size(), 16u);
@@ -317,8 +322,10 @@ TEST_F(CliTest, QueryAndClassify) {
   j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["targets"], 23);
   for (const auto& m : j["matches"]) EXPECT_NE(m["name"], "m2");
-  EXPECT_EQ(Cli("--db db query").rc, 2);
-  EXPECT_EQ(Cli("--db db query a.off --id 1").rc, 2);
+  r = Cli("--db db query");
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.err.find("give a mesh file, --id or --list"), std::string::npos) << r.err;
+  EXPECT_EQ(Cli("--db db query a.off --id 1").rc, 1) << "two queries, the first of a missing file";
   ASSERT_OK(WriteMeshFile(dir_.File("new.off"), GenerateShape("airplane", 4242).value()));
   r = Cli("--db db classify new.off --json");
   ASSERT_EQ(r.rc, 0) << r.err;
@@ -334,7 +341,9 @@ TEST_F(CliTest, QueryAndClassify) {
   EXPECT_GT(j[0]["dcg"].get<double>(), 0.5);
   r = Cli("--db db eval --cla models/procedural.cla --method pds-fast0 --json");
   EXPECT_NE(r.rc, 0);
-  EXPECT_NE(r.err.find("pds-fast0"), std::string::npos) << r.err;
+  // Under --json the error is JSON on stdout.
+  EXPECT_NE(nlohmann::json::parse(r.out)["error"]["message"].get<std::string>().find("pds-fast0"), std::string::npos)
+      << r.out;
   // Regression: a number beyond int in a method name aborted the CLI (an uncaught
   // std::out_of_range from std::stoi); it is a clear error now, exit code 1.
   for (const char* method : {"pds-f99999999999", "pds-fast99999999999", "pds-maxrank1e999", "local-l2@1e999"}) {
@@ -344,6 +353,236 @@ TEST_F(CliTest, QueryAndClassify) {
     EXPECT_NE(r.err.find("out of range"), std::string::npos) << r.err;
     EXPECT_EQ(r.err.find("terminate"), std::string::npos) << r.err;
   }
+}
+
+// Issue 19: the same exit code for the same kind of error in every command: 1 when the
+// operation fails (a missing file, an unknown id), 2 when the command line is wrong (an
+// unknown flag, a bad flag value).
+TEST_F(CliTest, EveryCommandExitsOneOnFailureAndTwoOnBadUsage) {
+  ASSERT_EQ(Cli("--db db init --points 16 --scale 1").rc, 0);
+  ASSERT_OK(WriteMeshFile(dir_.File("a.off"), testing::UnitCube()));
+  ASSERT_EQ(Cli("--db db insert a.off").rc, 0);
+  const std::vector<std::string> missing_file = {
+      "insert nofile.off", "import no.cla nodir", "import-folder nodir", "describe nofile.off",
+      "query nofile.off", "classify nofile.off", "simplify nofile.off out.off --faces 10",
+      "icon nofile.off out.png", "eval --cla no.cla", "serve --token-file nofile --port 0",
+      "export 1 nodir/sub/out.off", "query --list nofile.txt", "backup db"};
+  for (const std::string& args : missing_file) {
+    const CliRun r = Cli("--db db " + args);
+    EXPECT_EQ(r.rc, 1) << args << ": " << r.err;
+    EXPECT_NE(r.err.find("shapedb: error:"), std::string::npos) << args << ": " << r.err;
+  }
+  const std::vector<std::string> bad_id = {"remove 999",           "set-class 999 x", "show 999",
+                                           "export 999 out.off",   "query --id 999",  "classify --id nosuch",
+                                           "simplify 999 o.off --faces 9", "icon 999 o.png"};
+  for (const std::string& args : bad_id) {
+    const CliRun r = Cli("--db db " + args);
+    EXPECT_EQ(r.rc, 1) << args << ": " << r.err;
+    EXPECT_NE(r.err.find("NotFound"), std::string::npos) << args << ": " << r.err;
+  }
+  EXPECT_EQ(Cli("--db nowhere info").rc, 1);
+  const std::vector<std::string> commands = {"init",  "insert a.off", "import a b", "import-folder d", "remove 1",
+                                             "set-class 1 x", "list", "show 1", "classes", "check", "export 1 o.off",
+                                             "info",  "backup b", "compact", "describe a.off", "build", "eval",
+                                             "query a.off", "classify a.off", "simplify a.off o.off", "icon a.off o.png",
+                                             "serve", "demo"};
+  for (const std::string& args : commands) {
+    const CliRun r = Cli("--db db " + args + " --bogus-flag");
+    EXPECT_EQ(r.rc, 2) << args << ": " << r.err;
+  }
+  // Bad values of flags.
+  for (const char* args : {"query a.off --top 0", "query a.off --top abc", "build --metric bogus",
+                                  "build --descriptor bogus", "query a.off --k 17", "--wait -1 list",
+                                  "export 1 heat.off --heatmap", "insert a.off b.off --name x"}) {
+    const CliRun r = Cli("--db db " + std::string(args));
+    EXPECT_EQ(r.rc, 2) << args << ": " << r.err;
+    EXPECT_EQ(r.err.find("179769313486"), std::string::npos) << args << ": " << r.err;
+  }
+  CliRun r = Cli("--db db query a.off --top 0");
+  EXPECT_NE(r.err.find("must be at least 1"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir_.File("heat.off")));
+  // Under --json the error is JSON on stdout, usage errors too.
+  for (const std::string args : {"show 999 --json", "query nofile.off --json", "list --bogus --json",
+                                  "query --json", "insert nofile.off --json"}) {
+    r = Cli("--db db " + args);
+    const nlohmann::json j = nlohmann::json::parse(r.out, nullptr, false);
+    ASSERT_FALSE(j.is_discarded()) << args << ": " << r.out;
+    if (args.starts_with("insert")) {
+      ASSERT_EQ(j["failures"].size(), 1u) << r.out;
+      EXPECT_EQ(j["failures"][0]["error"]["code"], "NotFound") << r.out;
+    } else {
+      EXPECT_TRUE(j["error"]["code"].is_string()) << args << ": " << r.out;
+      EXPECT_TRUE(j["error"]["message"].is_string()) << args << ": " << r.out;
+    }
+  }
+  EXPECT_EQ(nlohmann::json::parse(Cli("--db db show 999 --json").out)["error"]["code"], "NotFound");
+  EXPECT_EQ(nlohmann::json::parse(Cli("--db db list --bogus --json").out)["error"]["code"], "InvalidArgument");
+}
+
+TEST_F(CliTest, WritesRefuseWhatAUserDidNotMean) {
+  // init never mixes a database into a folder of other files.
+  std::filesystem::create_directories(dir_.File("mine"));
+  testing::WriteFile(dir_.File("mine/notes.txt"), "mine");
+  CliRun r = Cli("--db mine init");
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_NE(r.err.find("not empty"), std::string::npos) << r.err;
+  EXPECT_EQ(std::distance(std::filesystem::directory_iterator(dir_.File("mine")), {}), 1);
+  std::filesystem::create_directories(dir_.File("empty"));
+  EXPECT_EQ(Cli("--db empty init").rc, 0) << "an empty folder is fine";
+
+  ASSERT_TRUE(WriteProceduralSet(dir_.File("models"), {.seed = 3, .models_per_class = 1}).ok());
+  r = Cli("--db db init --points 16 --scale 1 --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["descriptors"]["points"], 16);
+  ASSERT_EQ(Cli("--db db import models/procedural.cla models").rc, 0);
+  ASSERT_OK(WriteMeshFile(dir_.File("c.off"), testing::UnitCube()));
+  EXPECT_EQ(Cli("--db db insert c.off --class nosuchclass").rc, 1);
+  r = Cli("--db db insert c.off --class chair --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  nlohmann::json j = nlohmann::json::parse(r.out);
+  ASSERT_EQ(j["inserted"].size(), 1u);
+  EXPECT_EQ(j["inserted"][0]["name"], "c");
+  EXPECT_EQ(j["inserted"][0]["class"], "chair");
+  const int id = j["inserted"][0]["id"].get<int>();
+  // The source is recorded absolute.
+  j = nlohmann::json::parse(Cli("--db db show c --json").out);
+  EXPECT_EQ(j["source_path"], std::filesystem::canonical(dir_.File("c.off")).string());
+  EXPECT_TRUE(j["distinction"].is_null()) << "no build yet";
+  // set-class: an unknown class needs --create-class; "" unclassifies and creates no class.
+  EXPECT_EQ(Cli("--db db set-class c nosuch").rc, 1);
+  r = Cli("--db db set-class c \"\" --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_TRUE(nlohmann::json::parse(r.out)["class"].is_null()) << r.out;
+  for (const auto& c : nlohmann::json::parse(Cli("--db db classes --json").out)) EXPECT_NE(c["name"], "");
+  r = Cli("--db db set-class c newclass --create-class --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["class"], "newclass");
+  // list --class takes a subtree, and an unknown class is an error.
+  r = Cli("--db db list --class furniture --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  std::set<std::string> classes;
+  for (const auto& m : nlohmann::json::parse(r.out)) classes.insert(m["class"].get<std::string>());
+  EXPECT_TRUE(classes.contains("chair") && classes.contains("table") && classes.contains("lamp")) << r.out;
+  EXPECT_FALSE(classes.contains("airplane")) << r.out;
+  r = Cli("--db db list --class nosuch");
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_NE(r.err.find("nosuch"), std::string::npos) << r.err;
+  r = Cli("--db db remove " + std::to_string(id) + " --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["removed"]["name"], "c");
+}
+
+TEST_F(CliTest, InfoShowCheckDescribeBackupCompactAndManyQueries) {
+  ASSERT_TRUE(WriteProceduralSet(dir_.File("models"), {.seed = 5, .models_per_class = 2}).ok());
+  ASSERT_EQ(Cli("--db db init --points 16 --scale 0.5 --scale 1").rc, 0);
+  ASSERT_EQ(Cli("--db db import models/procedural.cla models").rc, 0);
+  // import-folder: unclassified meshes named by file.
+  std::filesystem::create_directories(dir_.File("loose/sub"));
+  ASSERT_OK(WriteMeshFile(dir_.File("loose/sub/first.obj"), GenerateShape("mug", 91).value()));
+  ASSERT_OK(WriteMeshFile(dir_.File("loose/second.stl"), GenerateShape("chair", 92).value()));
+  CliRun r = Cli("--db db import-folder loose --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["inserted"], 2);
+  ASSERT_EQ(Cli("--db db build").rc, 0);
+
+  r = Cli("--db db info --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["meshes"], 18);
+  EXPECT_EQ(j["classified"], 16);
+  EXPECT_TRUE(j["distinction"]["maintained"].get<bool>());
+  EXPECT_GT(j["disk_bytes"].get<double>(), 0);
+  r = Cli("--db db info");
+  EXPECT_NE(r.out.find("meshes       18 (16 classified"), std::string::npos) << r.out;
+
+  // show holds distinction and the selected features.
+  j = nlohmann::json::parse(Cli("--db db show m1 --json").out);
+  ASSERT_EQ(j["distinction"]["scales"].size(), 2u) << j.dump();
+  EXPECT_FALSE(j["distinction"]["scales"][0]["selected"].empty());
+  EXPECT_TRUE(j["distinction"]["scales"][0]["mean_distinction"].is_number());
+  r = Cli("--db db show m1");
+  EXPECT_NE(r.out.find("selected features"), std::string::npos) << r.out;
+
+  // check --deep says what it compared.
+  j = nlohmann::json::parse(Cli("--db db check --deep --json").out);
+  EXPECT_TRUE(j["ok"].get<bool>());
+  EXPECT_TRUE(j["deep"].get<bool>());
+  EXPECT_TRUE(j["deep_recomputed"].get<bool>());
+  EXPECT_GT(j["deep_records"].get<int>(), 0);
+  EXPECT_FALSE(nlohmann::json::parse(Cli("--db db check --json").out)["deep"].get<bool>());
+
+  // describe: a summary by default, the full descriptors with --type.
+  r = Cli("describe models/db/0/m1/m1.off --points 16 --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_LT(r.out.size(), 10000u);
+  j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["points"], 16);
+  EXPECT_EQ(j["descriptors"]["hsd"]["1.0"]["dim"], 512);
+  r = Cli("describe models/db/0/m1/m1.off --points 16 --type sd --json");
+  EXPECT_EQ(nlohmann::json::parse(r.out)["descriptors"]["sd"]["1.0"].size(), 16u);
+
+  // Help shows defaults.
+  r = Cli("query --help");
+  EXPECT_NE(r.out.find("--top INT:INT>=1=10"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("--within-class"), std::string::npos) << r.out;
+
+  // Many queries: JSON Lines, one per query, errors in their place.
+  testing::WriteFile(dir_.File("queries.txt"), "# a list\nmodels/db/0/m2/m2.off\nid:m3\n\nnofile.off\n");
+  r = Cli("--db db query models/db/0/m1/m1.off --list queries.txt --top 2 --json");
+  EXPECT_EQ(r.rc, 1) << "one of them failed";
+  std::vector<nlohmann::json> lines;
+  std::stringstream in(r.out);
+  for (std::string line; std::getline(in, line);) lines.push_back(nlohmann::json::parse(line));
+  ASSERT_EQ(lines.size(), 4u) << r.out;
+  EXPECT_EQ(lines[0]["query"], "models/db/0/m1/m1.off");
+  EXPECT_EQ(lines[0]["matches"][0]["name"], "m1");
+  EXPECT_EQ(lines[1]["matches"][0]["name"], "m2");
+  EXPECT_EQ(lines[2]["query"], "id m3");
+  for (const auto& m : lines[2]["matches"]) EXPECT_NE(m["name"], "m3");
+  EXPECT_EQ(lines[3]["error"]["code"], "NotFound");
+  // Filters.
+  r = Cli("--db db query --id m1 --top 50 --within-class furniture --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  j = nlohmann::json::parse(r.out);
+  ASSERT_FALSE(j["matches"].empty());
+  for (const auto& m : j["matches"]) {
+    EXPECT_TRUE(m["class"] == "chair" || m["class"] == "table" || m["class"] == "lamp") << m.dump();
+  }
+  r = Cli("--db db query --id m1 --within-ids 2,3 --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["matches"].size(), 2u);
+  // classify by id and the results page.
+  r = Cli("--db db classify --id m1 --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_TRUE(nlohmann::json::parse(r.out)["class"].is_string());
+  r = Cli("--db db query models/db/0/m1/m1.off --id m2 --top 3 --html page");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  const std::string html = testing::ReadFile(dir_.File("page/index.html"));
+  EXPECT_NE(html.find("Legend"), std::string::npos);
+  EXPECT_NE(html.find("Predicted class"), std::string::npos);
+  EXPECT_NE(html.find("file://"), std::string::npos);
+  EXPECT_TRUE(std::filesystem::exists(dir_.File("page/q1.png")));
+  EXPECT_TRUE(std::filesystem::exists(dir_.File("page/q2.png")));
+
+  // backup and compact.
+  r = Cli("--db db backup copy --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(Cli("--db db backup copy").rc, 1) << "the copy exists";
+  j = nlohmann::json::parse(Cli("--db copy info --json").out);
+  EXPECT_EQ(j["meshes"], 18);
+  EXPECT_EQ(Cli("--db copy check --deep").rc, 0);
+  EXPECT_EQ(Cli("--db db remove m1").rc, 0);
+  r = Cli("--db db compact --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_GT(nlohmann::json::parse(r.out)["disk_bytes_after"].get<double>(), 0);
+  EXPECT_EQ(Cli("--db db check").rc, 0);
+  // export: a heat map at a scale the database lacks names the ones it has.
+  r = Cli("--db db export m2 heat.ply --heatmap --scale 0.3");
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_NE(r.err.find("its scales: 0.5, 1"), std::string::npos) << r.err;
+  r = Cli("--db db export m2 heat.ply --heatmap --scale 0.5 --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["file"], "heat.ply");
 }
 
 // Reading commands open beside a writer in another process; writing ones wait for it (--wait)
