@@ -183,6 +183,15 @@ TEST_F(ServerTest, QueriesByIdAndByUpload) {
           .size(),
       2u);
   ExpectError(client_->Get("/api/query?id=m3&top=0"), 400, "InvalidArgument");
+  // The target filters of QueryOptions.
+  const std::string cls = ProceduralClasses()[1];
+  for (const auto& m : Json(client_->Get("/api/query?id=m3&top=20&within_class=" + cls))["matches"]) {
+    EXPECT_EQ(m["class"], cls);
+  }
+  const json within = Json(client_->Get("/api/query?id=m3&top=20&within_ids=1,2"));
+  ASSERT_EQ(within["matches"].size(), 2u) << within.dump();
+  ExpectError(client_->Get("/api/query?id=m3&within_class=nosuch"), 404, "NotFound");
+  ExpectError(client_->Get("/api/query?id=m3&within_ids=1,x"), 400, "InvalidArgument");
   httplib::Result bad = client_->Get("/api/query?id=m3&top=abc");
   ExpectError(bad, 400, "InvalidArgument");
   EXPECT_NE(bad->body.find("top"), std::string::npos);
