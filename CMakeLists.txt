@@ -59,6 +59,7 @@ find_package(nlohmann_json REQUIRED CONFIG)
 find_package(Threads REQUIRED)
 find_package(PNG REQUIRED)
 find_package(OpenMesh REQUIRED CONFIG)  # half-edge meshes and the Decimater (engine/simplify)
+find_package(assimp CONFIG REQUIRED)    # glTF, 3MF, COLLADA and FBX import (engine/mesh/read_assimp.cc)
 
 # Warnings for our own targets only (generated Cap'n Proto code is not ours to fix).
 set(SHAPEDB_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wconversion -Wno-sign-conversion
@@ -91,7 +92,8 @@ else()
 endif()
 target_link_libraries(shapedb
   PUBLIC Eigen3::Eigen
-  PRIVATE ${SHAPEDB_ROCKSDB} CapnProto::capnp TBB::tbb Threads::Threads PNG::PNG OpenMeshTools OpenMeshCore)
+  PRIVATE ${SHAPEDB_ROCKSDB} CapnProto::capnp TBB::tbb Threads::Threads PNG::PNG OpenMeshTools OpenMeshCore
+          assimp::assimp)
 
 target_compile_definitions(shapedb PRIVATE SHAPEDB_VERSION_STRING="${PROJECT_VERSION}")
 # Cap'n Proto code is generated here (custom commands must live in the target's directory)

@@ -3,6 +3,7 @@ target_sources(shapedb PRIVATE
   mesh/mesh_reader.cc
   mesh/mesh_stats.cc
   mesh/mesh_writer.cc
+  mesh/read_assimp.cc
   mesh/read_obj.cc
   mesh/read_off.cc
   mesh/read_ply.cc

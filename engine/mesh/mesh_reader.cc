@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "engine/mesh/read_assimp.h"
 #include "engine/mesh/readers.h"
 
 namespace shapedb {
@@ -18,6 +19,11 @@ const char* MeshFormatName(MeshFormat format) {
     case MeshFormat::kPlyBinary: return "ply-binary";
     case MeshFormat::kStlAscii: return "stl-ascii";
     case MeshFormat::kStlBinary: return "stl-binary";
+    case MeshFormat::kGltf: return "gltf";
+    case MeshFormat::kGlb: return "glb";
+    case MeshFormat::k3mf: return "3mf";
+    case MeshFormat::kCollada: return "dae";
+    case MeshFormat::kFbx: return "fbx";
     case MeshFormat::kUnknown: break;
   }
   return "unknown";
@@ -33,6 +39,11 @@ MeshFormat FormatFromExtension(std::string_view path) {
   if (ext == ".obj") return MeshFormat::kObj;
   if (ext == ".ply") return MeshFormat::kPlyBinary;
   if (ext == ".stl") return MeshFormat::kStlBinary;
+  if (ext == ".gltf") return MeshFormat::kGltf;
+  if (ext == ".glb") return MeshFormat::kGlb;
+  if (ext == ".3mf") return MeshFormat::k3mf;
+  if (ext == ".dae") return MeshFormat::kCollada;
+  if (ext == ".fbx") return MeshFormat::kFbx;
   return MeshFormat::kUnknown;
 }
 
@@ -55,14 +66,28 @@ MeshFormat SniffFormat(std::string_view bytes) {
       head.starts_with("mtllib")) {
     return MeshFormat::kObj;
   }
+  // Only unmistakable magic numbers, tried after the formats above so that nothing they
+  // recognized changes: a GLB header (magic, version 2, the file's own length) and binary FBX.
+  if (bytes.size() >= 12 && bytes.starts_with("glTF")) {
+    std::uint32_t version = 0, length = 0;
+    std::memcpy(&version, bytes.data() + 4, 4);
+    std::memcpy(&length, bytes.data() + 8, 4);
+    if (version == 2 && length == bytes.size()) return MeshFormat::kGlb;
+  }
+  if (bytes.starts_with(std::string_view("Kaydara FBX Binary  \0", 21))) return MeshFormat::kFbx;
   return MeshFormat::kUnknown;
 }
 
 }  // namespace engine
 
-Result<ImportedMesh> ParseMesh(std::string_view bytes, std::string_view source, MeshFormat format,
-                               const ReadMeshOptions& options) {
-  if (format == MeshFormat::kUnknown) format = engine::SniffFormat(bytes);
+namespace {
+
+// For "unknown mesh format" messages.
+constexpr const char* kFormatList = "OFF, OBJ, PLY, STL, glTF (.gltf, .glb), 3MF, COLLADA (.dae) or FBX";
+constexpr const char* kExtensionList = ".off, .obj, .ply, .stl, .gltf, .glb, .3mf, .dae or .fbx";
+
+Result<ImportedMesh> Parse(std::string_view bytes, std::string_view source, MeshFormat format,
+                           const ReadMeshOptions& options, const std::string* file) {
   switch (format) {
     case MeshFormat::kOff: return engine::ReadOff(bytes, source, options);
     case MeshFormat::kObj: return engine::ReadObj(bytes, source, options);
@@ -70,9 +95,31 @@ Result<ImportedMesh> ParseMesh(std::string_view bytes, std::string_view source, 
     case MeshFormat::kPlyBinary: return engine::ReadPly(bytes, source, options);
     case MeshFormat::kStlAscii:
     case MeshFormat::kStlBinary: return engine::ReadStl(bytes, source, options);
+    case MeshFormat::kGltf:
+    case MeshFormat::kGlb:
+    case MeshFormat::k3mf:
+    case MeshFormat::kCollada:
+    case MeshFormat::kFbx: return engine::ReadAssimp(bytes, source, format, options, file);
     case MeshFormat::kUnknown: break;
   }
-  return Status::InvalidArgument(std::string(source) + ": unknown mesh format (expected OFF, OBJ, PLY or STL)");
+  return Status::InvalidArgument(std::string(source) + ": unknown mesh format (expected " + kFormatList + ")");
+}
+
+}  // namespace
+
+Result<ImportedMesh> ParseMesh(std::string_view bytes, std::string_view source, MeshFormat format,
+                               const ReadMeshOptions& options) {
+  if (format == MeshFormat::kUnknown) {
+    format = engine::SniffFormat(bytes);
+    // Sniffing serves untrusted bytes (the server's .ply and .stl uploads, the fuzzers): it
+    // must not hand them to Assimp, which is not hardened against malformed input.
+    if (engine::IsAssimpFormat(format)) {
+      return Status::InvalidArgument(std::string(source) + ": the content looks like " + MeshFormatName(format) +
+                                     ", which is read only when the format is named (ReadMeshOptions::format or "
+                                     "ParseMesh's format), not from sniffed content");
+    }
+  }
+  return Parse(bytes, source, format, options, /*file=*/nullptr);
 }
 
 Result<ImportedMesh> ReadMeshFile(const std::string& path, const ReadMeshOptions& options) {
@@ -103,11 +150,13 @@ Result<ImportedMesh> ReadMeshFile(const std::string& path, const ReadMeshOptions
   if (format == MeshFormat::kUnknown) {
     format = engine::SniffFormat(bytes);
     if (format == MeshFormat::kUnknown) {
-      return Status::InvalidArgument(path + ": unknown mesh format (extension '" + ext +
-                                     "'; expected .off, .obj, .ply or .stl)");
+      return Status::InvalidArgument(path + ": unknown mesh format (extension '" + ext + "'; expected " +
+                                     kExtensionList + ")");
     }
   }
-  return ParseMesh(bytes, path, format, options);
+  // A local file may read its sibling files (ReadMeshOptions::read_sibling_files), and the
+  // caller chose it, so a sniffed Assimp format is read here, unlike in ParseMesh.
+  return Parse(bytes, path, format, options, &path);
 }
 
 }  // namespace shapedb

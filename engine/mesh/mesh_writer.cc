@@ -198,6 +198,13 @@ Status WriteMeshFile(const std::string& path, const Mesh& mesh, MeshFormat forma
     case MeshFormat::kPlyBinary: bytes = PlyText(mesh, true); break;
     case MeshFormat::kStlAscii: bytes = StlText(mesh, false); break;
     case MeshFormat::kStlBinary: bytes = StlText(mesh, true); break;
+    case MeshFormat::kGltf:
+    case MeshFormat::kGlb:
+    case MeshFormat::k3mf:
+    case MeshFormat::kCollada:
+    case MeshFormat::kFbx:
+      return Status::InvalidArgument(path + ": " + MeshFormatName(format) +
+                                     " is read only: meshes are written as .off, .obj, .ply or .stl");
     case MeshFormat::kUnknown:
       return Status::InvalidArgument(path +
                                      ": cannot tell the mesh format from the extension (use .off, .obj, .ply or .stl)");

@@ -2,12 +2,10 @@
 // and binary (80-byte header, facet count, 50 bytes per facet). STL repeats every corner, so
 // corners with bit-identical coordinates are welded into one vertex.
 #include <algorithm>
-#include <array>
 #include <bit>
 #include <cctype>
 #include <cmath>
 #include <cstring>
-#include <unordered_map>
 #include <vector>
 
 #include "engine/mesh/mesh_builder.h"
@@ -16,32 +14,6 @@
 
 namespace shapedb::engine {
 namespace {
-
-// Welds corners by exact position (with -0 treated as +0).
-class VertexWelder {
- public:
-  explicit VertexWelder(MeshBuilder* builder) : builder_(builder) {}
-  std::int32_t Add(double x, double y, double z) {
-    const Key key{Bits(x), Bits(y), Bits(z)};
-    const auto [it, inserted] = index_.try_emplace(key, static_cast<std::int32_t>(builder_->vertex_count()));
-    if (inserted) builder_->AddVertex(x, y, z);
-    return it->second;
-  }
-
- private:
-  using Key = std::array<std::uint64_t, 3>;
-  struct KeyHash {
-    std::size_t operator()(const Key& k) const {
-      std::uint64_t h = k[0] * 0x9E3779B97F4A7C15ull;
-      h ^= k[1] + 0x632BE59BD9B4E019ull + (h << 6) + (h >> 2);
-      h ^= k[2] + 0x85EBCA77C2B2AE63ull + (h << 6) + (h >> 2);
-      return static_cast<std::size_t>(h);
-    }
-  };
-  static std::uint64_t Bits(double v) { return std::bit_cast<std::uint64_t>(v == 0.0 ? 0.0 : v); }
-  MeshBuilder* builder_;
-  std::unordered_map<Key, std::int32_t, KeyHash> index_;
-};
 
 // Binary STL is little-endian whatever the host.
 std::uint32_t LoadLE32(const char* p) {

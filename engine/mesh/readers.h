@@ -25,7 +25,9 @@ namespace shapedb::engine {
 // The format implied by a file name's extension, or kUnknown; PLY and STL map to their
 // binary variant, which their readers refine from the content.
 [[nodiscard]] MeshFormat FormatFromExtension(std::string_view path);
-// The format recognized from the first bytes of a file, or kUnknown.
+// The format recognized from the first bytes of a file, or kUnknown. Of the Assimp formats
+// only GLB (its header) and binary FBX (its magic) are recognized; ParseMesh refuses to read
+// those by sniffing, ReadMeshFile reads them.
 [[nodiscard]] MeshFormat SniffFormat(std::string_view bytes);
 
 // Writes mesh as binary PLY with one RGB colour per vertex (#V colours).

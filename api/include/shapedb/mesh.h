@@ -21,7 +21,9 @@ struct Mesh {
   Triangles F;  // #F by 3 matrix of vertex indices into V
 };
 
-// The mesh file formats shapedb reads and writes.
+// The mesh file formats shapedb reads and writes. OFF, OBJ, PLY and STL have shapedb's own
+// readers and writers; the formats after them are read only, through Assimp, and meant for
+// trusted files (docs/formats.md).
 enum class MeshFormat : unsigned char {
   kUnknown = 0,
   kOff,        // Geometry Center OFF, ASCII
@@ -30,9 +32,15 @@ enum class MeshFormat : unsigned char {
   kPlyBinary,  // Stanford PLY, binary (little- or big-endian on read; little-endian on write)
   kStlAscii,   // STL, ASCII
   kStlBinary,  // STL, binary
+  kGltf,       // glTF 2.0, JSON (.gltf); read only, through Assimp
+  kGlb,        // glTF 2.0, binary container (.glb); read only, through Assimp
+  k3mf,        // 3D Manufacturing Format (.3mf, a zip package); read only, through Assimp
+  kCollada,    // COLLADA (.dae); read only, through Assimp
+  kFbx,        // Autodesk FBX, binary or ASCII (.fbx); read only, through Assimp
 };
 
-// A short lowercase name of format: "off", "obj", "ply-ascii", ...
+// A short lowercase name of format: "off", "obj", "ply-ascii", ..., "gltf", "glb", "3mf",
+// "dae", "fbx".
 [[nodiscard]] const char* MeshFormatName(MeshFormat format);
 
 // What an import did to the file's polygons on the way to a triangle mesh.
@@ -49,26 +57,47 @@ struct ImportedMesh {
   ImportInfo info;
 };
 
-// Limits that keep a hostile or broken file from exhausting memory.
+// Limits that keep a hostile or broken file from exhausting memory, and what a model may open.
 struct ReadMeshOptions {
-  // Files larger than this are refused before they are read.
+  // Files larger than this are refused before they are read; for the Assimp formats this
+  // holds for every file the model opens too (a .gltf's .bin buffers).
   std::uint64_t max_file_bytes = std::uint64_t{4} << 30;
-  // Header counts above this are refused before anything is allocated.
+  // Header counts above this are refused before anything is allocated. For the Assimp
+  // formats: the vertices, and the triangles, of all mesh instances of the scene together,
+  // counted before the merged mesh is built (Assimp has parsed the file by then).
   std::uint64_t max_elements = std::uint64_t{1} << 28;
   // The format to read as; kUnknown picks it from the extension, then from the content.
   MeshFormat format = MeshFormat::kUnknown;
+  // Whether a model that ReadMeshFile reads in an Assimp format (glTF, 3MF, COLLADA, FBX) may
+  // open the other files it names (a .gltf's external .bin buffers) when they lie in the
+  // model's own folder or below it. On by default: a .gltf with its .bin next to it is the
+  // usual layout, and ReadMeshFile is meant for local, trusted files. Off, every file but
+  // the model itself is refused. Files outside the model's folder (a path with ".." that
+  // leaves it, an absolute path elsewhere, a symbolic link out of it) are always refused, and
+  // ParseMesh never opens any file: an in-memory image is untrusted input.
+  bool read_sibling_files = true;
 };
 
-// Reads an OFF, OBJ, PLY or STL file into a triangle mesh: polygons are fan-triangulated,
-// degenerate triangles dropped and counted; any defect is an InvalidArgument naming file and line.
+// Reads a mesh file into one triangle mesh. OFF, OBJ, PLY and STL go through shapedb's own
+// readers: polygons are fan-triangulated, degenerate triangles dropped and counted; any defect
+// is an InvalidArgument naming file and line. glTF (.gltf, .glb), 3MF, COLLADA (.dae) and
+// FBX go through Assimp, for trusted files only (docs/formats.md): every mesh instance of the
+// scene is placed by its node's accumulated transform and all are merged, polygons
+// triangulated, points and lines dropped, degenerate triangles dropped and counted; Assimp's
+// errors and refused external files are InvalidArguments naming the file.
 [[nodiscard]] Result<ImportedMesh> ReadMeshFile(const std::string& path, const ReadMeshOptions& options = {});
 
-// Parses an in-memory file image exactly as ReadMeshFile would; `source` names it in errors.
+// Parses an in-memory file image as ReadMeshFile would; `source` names it in errors. The
+// image is untrusted: an Assimp-format model that names any other file is refused, whatever
+// options.read_sibling_files says. With kUnknown the format is sniffed from the content, and
+// content that looks like an Assimp format is refused: those are read only when the caller
+// names the format, so that untrusted bytes never reach Assimp by sniffing.
 [[nodiscard]] Result<ImportedMesh> ParseMesh(std::string_view bytes, std::string_view source, MeshFormat format,
                                              const ReadMeshOptions& options = {});
 
 // Writes mesh to path in format (kUnknown picks it from the extension: .off .obj .ply .stl,
 // PLY and STL binary); coordinates are written with full double precision in ASCII formats.
+// The Assimp formats are not written (InvalidArgument).
 [[nodiscard]] Status WriteMeshFile(const std::string& path, const Mesh& mesh, MeshFormat format = MeshFormat::kUnknown);
 
 // Checks that mesh is usable (finite coordinates, indices in range, positive area) and drops
