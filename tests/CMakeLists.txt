@@ -25,6 +25,7 @@ shapedb_test(engine_tests
   engine/mesh/mesh_io_test.cc
   engine/mesh/mesh_errors_test.cc
   engine/mesh/mesh_stats_test.cc
+  engine/mesh/assimp_reader_test.cc
   engine/classification/classification_test.cc
   engine/generator/procedural_test.cc
   engine/psb_mini_test.cc
@@ -43,7 +44,8 @@ shapedb_test(engine_tests
   engine/pds/pds_test.cc
   engine/pds/ranking_test.cc
   engine/common/common_test.cc)
-target_link_libraries(engine_tests PRIVATE OpenMeshTools OpenMeshCore)
+# Assimp's exporters write some of the scenes the Assimp reader tests read.
+target_link_libraries(engine_tests PRIVATE OpenMeshTools OpenMeshCore assimp::assimp)
 # They compute the bit-defined PDS descriptor distance as the engine does (engine/CMakeLists.txt).
 set_source_files_properties(engine/pds/descriptor_distance_test.cc engine/pds/pds_test.cc engine/pds/ranking_test.cc PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 
@@ -121,7 +123,8 @@ endif()
 # libFuzzer harnesses (clang only: configure with CC=clang CXX=clang++ -DSHAPEDB_FUZZ=ON, which
 # also instruments the library; see tests/fuzz/run_fuzzers.sh).
 if(SHAPEDB_FUZZ)
-  foreach(target mesh cla records)
+  # assimp_fuzzer is run only by the long form of tests/run_reliability.sh (see there).
+  foreach(target mesh cla records assimp)
     add_executable(${target}_fuzzer fuzz/${target}_fuzzer.cc fuzz/fuzz_targets.cc)
     target_include_directories(${target}_fuzzer PRIVATE ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
     target_compile_options(${target}_fuzzer PRIVATE -fsanitize=fuzzer)

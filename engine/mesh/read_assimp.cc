@@ -293,6 +293,9 @@ std::string CleanMessage(std::string message, const std::string& main_name, std:
   return message.empty() ? "unknown error" : message;
 }
 
+// A name from the file, for a message.
+std::string Name(const aiString& name) { return name.length == 0 ? std::string() : CleanMessage(name.C_Str(), "", ""); }
+
 Eigen::Matrix4d ToEigen(const aiMatrix4x4& m) {
   Eigen::Matrix4d out;
   for (unsigned r = 0; r < 4; ++r) {
@@ -319,7 +322,7 @@ Status ForEachInstance(const aiScene& scene, std::string_view source, Visit&& vi
     for (unsigned k = 0; k < node->mNumMeshes; ++k) {
       const unsigned index = node->mMeshes[k];
       if (index >= scene.mNumMeshes || scene.mMeshes[index] == nullptr) {
-        return Status::InvalidArgument(std::string(source) + ": node '" + node->mName.C_Str() + "' names mesh " +
+        return Status::InvalidArgument(std::string(source) + ": node '" + Name(node->mName) + "' names mesh " +
                                        std::to_string(index) + " of " + std::to_string(scene.mNumMeshes));
       }
       SHAPEDB_RETURN_IF_ERROR(visit(index, transform));
@@ -352,7 +355,7 @@ Result<ImportedMesh> BuildMesh(const aiScene& scene, const std::vector<std::uint
   SHAPEDB_RETURN_IF_ERROR(ForEachInstance(scene, source, [&](unsigned index, const Eigen::Matrix4d&) -> Status {
     vertices += scene.mMeshes[index]->mNumVertices;
     triangles += triangles_of[index];
-    polygon_total += polygons[index];
+    polygon_total += index < polygons.size() ? polygons[index] : 0;
     if (vertices > limit || triangles > limit) {
       return Status::InvalidArgument(src + ": the scene's mesh instances have more than " + std::to_string(limit) +
                                      (vertices > limit ? " vertices" : " triangles") +
@@ -370,16 +373,18 @@ Result<ImportedMesh> BuildMesh(const aiScene& scene, const std::vector<std::uint
   std::vector<std::int32_t> welded;
   SHAPEDB_RETURN_IF_ERROR(ForEachInstance(scene, source, [&](unsigned index, const Eigen::Matrix4d& t) -> Status {
     const aiMesh& mesh = *scene.mMeshes[index];
+    // Assimp's validation has checked these; a null array would still be no geometry.
+    if (mesh.mVertices == nullptr || mesh.mFaces == nullptr) return Status::OK();
     // Only corners of triangles become vertices: points and lines leave nothing behind.
     welded.assign(mesh.mNumVertices, -1);
     for (unsigned f = 0; f < mesh.mNumFaces; ++f) {
       const aiFace& face = mesh.mFaces[f];
-      if (face.mNumIndices != 3) continue;
+      if (face.mNumIndices != 3 || face.mIndices == nullptr) continue;
       std::int32_t tri[3];
       for (int c = 0; c < 3; ++c) {
         const unsigned v = face.mIndices[c];
         if (v >= mesh.mNumVertices) {
-          return Status::InvalidArgument(src + ": face " + std::to_string(f) + " of mesh '" + mesh.mName.C_Str() +
+          return Status::InvalidArgument(src + ": face " + std::to_string(f) + " of mesh '" + Name(mesh.mName) +
                                          "' names vertex " + std::to_string(v) + " of " +
                                          std::to_string(mesh.mNumVertices));
         }
@@ -390,7 +395,7 @@ Result<ImportedMesh> BuildMesh(const aiScene& scene, const std::vector<std::uint
           // An affine node transform has w = 1; a projective one is divided out.
           const Eigen::Vector3d xyz = q.w() == 1.0 ? Eigen::Vector3d(q.head<3>()) : Eigen::Vector3d(q.head<3>() / q.w());
           if (!xyz.allFinite()) {
-            return Status::InvalidArgument(src + ": vertex " + std::to_string(v) + " of mesh '" + mesh.mName.C_Str() +
+            return Status::InvalidArgument(src + ": vertex " + std::to_string(v) + " of mesh '" + Name(mesh.mName) +
                                            "' is not finite (after its node's transform)");
           }
           welded[v] = welder.Add(xyz.x(), xyz.y(), xyz.z());
