@@ -24,7 +24,7 @@ class QueryCommand : public Command {
  public:
   CLI::App* Register(CLI::App& app) override {
     CLI::App* c = app.add_subcommand("query", "Find the stored meshes most like a mesh file or a stored mesh");
-    c->add_option("file", file_, "Mesh file (OFF, OBJ, PLY, STL)");
+    c->add_option("file", file_, "Mesh file (OFF, OBJ, PLY, STL; glTF, 3MF, COLLADA, FBX: docs/formats.md)");
     c->add_option("--id", id_, "Query with a stored mesh (id or name) instead of a file");
     AddQueryOptions(c, &options_);
     c->add_flag("--json", json_, "Print JSON");

@@ -68,7 +68,8 @@ class InitCommand : public Command {
 class InsertCommand : public Command {
  public:
   CLI::App* Register(CLI::App& app) override {
-    CLI::App* c = app.add_subcommand("insert", "Insert mesh files (OFF, OBJ, PLY, STL)");
+    CLI::App* c = app.add_subcommand(
+        "insert", "Insert mesh files (OFF, OBJ, PLY, STL; glTF, 3MF, COLLADA, FBX: docs/formats.md)");
     c->add_option("files", files_, "Mesh files")->required()->check(CLI::ExistingFile);
     c->add_option("--class", class_, "Leaf class of the meshes");
     c->add_option("--name", name_, "Name of the mesh (one file only; default: file name without extension)");
