@@ -2,11 +2,20 @@
 # The reliability checks beyond the normal test run (issue 7), each printing its figures:
 #   tsan   - the concurrency tests (readers during a writer) under ThreadSanitizer
 #   fuzz   - every libFuzzer harness (clang, ASan + UBSan) for FUZZ_SECONDS each, seeded
-#            from tests/fuzz/corpus; new crashes are written to build-fuzz/crashes
+#            from tests/fuzz/corpus; new crashes are written to build-fuzz/crashes. The Assimp
+#            harness (assimp_fuzzer: glTF, GLB, 3MF, COLLADA, FBX) runs only in the long form,
+#            FUZZ_SECONDS >= 300, or with FUZZ_ASSIMP=1 (FUZZ_ASSIMP=0 keeps it off). Debian's
+#            Assimp is not built for fuzzing and crashes on some malformed FBX, COLLADA and 3MF
+#            files, so that harness runs in libFuzzer's fork mode, goes on past crashes, and
+#            only reports them (build-fuzz/crashes/assimp-*, to be read: a crash whose stack is
+#            in shapedb's read_assimp.cc is ours); FUZZ_ASSIMP_STRICT=1 makes them fail the run.
+#            The short CI run never reaches Assimp: the mesh harness reads only shapedb's own
+#            formats (ParseMesh does not dispatch sniffed content to Assimp).
 #   kill   - the SIGKILL test with KILLS kills
 #   faults - the fault-injection scenarios with FAULT_ROUNDS rounds per kind
 # Short forms run in CI (.ci/run); the long forms are the same with bigger numbers:
 #   KILLS=500 FAULT_ROUNDS=60 FUZZ_SECONDS=600 bash tests/run_reliability.sh all
+# (which includes the Assimp harness).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 WHAT=${1:-all}
@@ -14,6 +23,10 @@ FUZZ_SECONDS=${FUZZ_SECONDS:-60}
 KILLS=${KILLS:-100}
 FAULT_ROUNDS=${FAULT_ROUNDS:-10}
 JOBS=${JOBS:-2}
+if [ -z "${FUZZ_ASSIMP:-}" ]; then
+  FUZZ_ASSIMP=0
+  [ "$FUZZ_SECONDS" -ge 300 ] && FUZZ_ASSIMP=1
+fi
 
 want() { [ "$WHAT" = all ] || [ "$WHAT" = "$1" ]; }
 
@@ -35,7 +48,9 @@ if want fuzz; then
   fi
   CC=clang CXX=clang++ cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSHAPEDB_FUZZ=ON \
     -DSHAPEDB_BUILD_BENCH=OFF -DSHAPEDB_BUILD_TESTS=ON >/dev/null
-  cmake --build build-fuzz -j"$JOBS" --target mesh_fuzzer cla_fuzzer records_fuzzer server_fuzzer
+  fuzzers="mesh_fuzzer cla_fuzzer records_fuzzer server_fuzzer"
+  [ "$FUZZ_ASSIMP" = 1 ] && fuzzers="$fuzzers assimp_fuzzer"
+  cmake --build build-fuzz -j"$JOBS" --target $fuzzers
   rm -rf build-fuzz/crashes && mkdir -p build-fuzz/crashes
   for target in mesh cla records server; do
     work=build-fuzz/corpus-$target
@@ -57,6 +72,22 @@ if want fuzz; then
       exit 1
     fi
   done
+  if [ "$FUZZ_ASSIMP" = 1 ]; then
+    work=build-fuzz/corpus-assimp
+    mkdir -p "$work"
+    UBSAN_OPTIONS=halt_on_error=1 ASAN_OPTIONS=detect_leaks=1 \
+      build-fuzz/tests/assimp_fuzzer "$work" tests/fuzz/corpus/assimp -max_total_time="$FUZZ_SECONDS" \
+      -fork=1 -ignore_crashes=1 -ignore_timeouts=1 -ignore_ooms=1 \
+      -rss_limit_mb=2048 -max_len=65536 -artifact_prefix=build-fuzz/crashes/assimp- 2>&1 \
+      | grep -E "INFO: fuzzed for|crashes:|ERROR|SUMMARY|Done" || true
+    found=$(ls build-fuzz/crashes/assimp-crash-* build-fuzz/crashes/assimp-leak-* build-fuzz/crashes/assimp-timeout-* \
+            build-fuzz/crashes/assimp-oom-* 2>/dev/null | wc -l)
+    if [ "$found" -gt 0 ]; then
+      echo "[fuzz] assimp: $found failing inputs in build-fuzz/crashes/assimp-* (Debian's Assimp is expected to" \
+           "crash on some; replay one with build-fuzz/tests/assimp_fuzzer FILE to see whose stack it is)" >&2
+      [ "${FUZZ_ASSIMP_STRICT:-0}" = 1 ] && exit 1
+    fi
+  fi
 fi
 
 if want kill; then

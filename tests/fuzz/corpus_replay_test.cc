@@ -31,6 +31,8 @@ std::size_t Replay(const std::string& target, void (*entry)(const std::uint8_t*,
 }
 
 TEST(FuzzCorpusTest, MeshReaders) { EXPECT_GE(Replay("mesh", fuzz::MeshReaders), 6u); }
+// The Assimp seeds are valid files; inputs on which Debian's Assimp crashes are not kept here.
+TEST(FuzzCorpusTest, AssimpReaders) { EXPECT_GE(Replay("assimp", fuzz::AssimpReaders), 5u); }
 TEST(FuzzCorpusTest, Classification) { EXPECT_GE(Replay("cla", fuzz::Classification), 1u); }
 TEST(FuzzCorpusTest, RecordDecoders) { EXPECT_GE(Replay("records", fuzz::RecordDecoders), 8u); }
 TEST(FuzzCorpusTest, ServerRoutes) { EXPECT_GE(Replay("server", fuzz::ServerRoutes), 9u); }

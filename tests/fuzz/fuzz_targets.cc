@@ -20,6 +20,26 @@ void Require(bool condition) {
   if (!condition) std::abort();
 }
 
+// What every mesh a reader returns must satisfy.
+void RequireUsable(const Mesh& mesh) {
+  Require(mesh.V.rows() > 0 && mesh.F.rows() > 0);
+  for (Eigen::Index i = 0; i < mesh.F.size(); ++i) Require(mesh.F.data()[i] >= 0 && mesh.F.data()[i] < mesh.V.rows());
+  Require(mesh.V.allFinite());
+  Require(ComputeMeshStats(mesh).ok());
+}
+
+bool OwnFormat(MeshFormat f) {
+  switch (f) {
+    case MeshFormat::kOff:
+    case MeshFormat::kObj:
+    case MeshFormat::kPlyAscii:
+    case MeshFormat::kPlyBinary:
+    case MeshFormat::kStlAscii:
+    case MeshFormat::kStlBinary: return true;
+    default: return false;
+  }
+}
+
 }  // namespace
 
 void MeshReaders(const std::uint8_t* data, std::size_t size) {
@@ -29,12 +49,24 @@ void MeshReaders(const std::uint8_t* data, std::size_t size) {
        {MeshFormat::kUnknown, MeshFormat::kOff, MeshFormat::kObj, MeshFormat::kPlyBinary, MeshFormat::kStlBinary}) {
     Result<ImportedMesh> m = ParseMesh(View(data, size), "fuzz", f, o);
     if (!m.ok()) continue;
-    const Mesh& mesh = m->mesh;
-    Require(mesh.V.rows() > 0 && mesh.F.rows() > 0);
-    for (Eigen::Index i = 0; i < mesh.F.size(); ++i) Require(mesh.F.data()[i] >= 0 && mesh.F.data()[i] < mesh.V.rows());
-    Require(mesh.V.allFinite());
-    Require(ComputeMeshStats(mesh).ok());
+    // Sniffing (kUnknown) must never have dispatched to Assimp (see fuzz_targets.h).
+    Require(OwnFormat(m->info.format));
+    RequireUsable(m->mesh);
   }
+}
+
+void AssimpReaders(const std::uint8_t* data, std::size_t size) {
+  if (size == 0) return;
+  static constexpr MeshFormat kFormats[] = {MeshFormat::kGltf, MeshFormat::kGlb, MeshFormat::k3mf,
+                                            MeshFormat::kCollada, MeshFormat::kFbx};
+  const MeshFormat format = kFormats[data[0] % 5];
+  ReadMeshOptions o;
+  o.max_elements = 1 << 16;
+  o.max_file_bytes = 1 << 20;
+  Result<ImportedMesh> m = ParseMesh(View(data + 1, size - 1), "fuzz", format, o);
+  if (!m.ok()) return;
+  Require(m->info.format == format);
+  RequireUsable(m->mesh);
 }
 
 void Classification(const std::uint8_t* data, std::size_t size) {

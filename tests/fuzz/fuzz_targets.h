@@ -8,8 +8,14 @@
 
 namespace shapedb::fuzz {
 
-// Every mesh reader (OFF, OBJ, PLY, STL and sniffing) on the bytes, with small element limits.
+// Every mesh reader of shapedb's own (OFF, OBJ, PLY, STL and sniffing) on the bytes, with
+// small element limits. Never Assimp: ParseMesh refuses content sniffed as an Assimp format.
 void MeshReaders(const std::uint8_t* data, std::size_t size);
+// The Assimp readers through ParseMesh (so no file is ever opened): the first byte picks the
+// format (glTF, GLB, 3MF, COLLADA, FBX, by its value modulo 5), the rest is the file. Fuzzed
+// only by the long form of tests/run_reliability.sh: Debian's Assimp is not built for
+// fuzzing and crashes on some malformed files.
+void AssimpReaders(const std::uint8_t* data, std::size_t size);
 // The .cla parser, and a round trip of whatever parses.
 void Classification(const std::uint8_t* data, std::size_t size);
 // Every Cap'n Proto record decoder of the store.
