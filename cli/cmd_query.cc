@@ -207,7 +207,7 @@ class QueryCommand : public Command {
     CLI::App* c =
         classify_ ? app.add_subcommand("classify", "Predict the class of mesh files or stored meshes from their best matches")
                   : app.add_subcommand("query", "Find the stored meshes most like mesh files or stored meshes");
-    c->add_option("files", files_, "Mesh files");
+    c->add_option("files", files_, "Mesh files (OFF, OBJ, PLY, STL; glTF, GLB, 3MF, COLLADA, FBX: docs/formats.md)");
     c->add_option("--id", ids_, "Query with a stored mesh (id or name; repeatable) instead of a file");
     c->add_option("--list", list_, "A file naming one query per line: a mesh file, or id:<id or name>");
     AddQueryOptions(c, &options_);

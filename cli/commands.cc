@@ -141,7 +141,8 @@ void WarnIfNotSearchable(const Database& db, nlohmann::json* json) {
 class InsertCommand : public Command {
  public:
   CLI::App* Register(CLI::App& app) override {
-    CLI::App* c = app.add_subcommand("insert", "Insert mesh files (see 'shapedb formats' in the README)");
+    CLI::App* c = app.add_subcommand(
+        "insert", "Insert mesh files (OFF, OBJ, PLY, STL; glTF, GLB, 3MF, COLLADA, FBX: docs/formats.md)");
     c->add_option("files", files_, "Mesh files")->required();
     c->add_option("--class", class_, "Leaf class of the meshes (an existing class unless --create-class)");
     c->add_flag("--create-class", create_class_, "Create the class at the top level if it does not exist");
