@@ -13,6 +13,7 @@ endif()
 option(BUILD_SHARED_LIBS "Build libshapedb as a shared library" ON)
 option(SHAPEDB_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(SHAPEDB_BUILD_BENCH "Build the benchmarks under bench/" ON)
+option(SHAPEDB_BUILD_PYTHON "Build the Python bindings under python/ (skipped without pybind11)" ON)
 option(SHAPEDB_FUZZ "Build the libFuzzer harnesses (clang; instruments everything for coverage, ASan and UBSan)" OFF)
 # Compile everything for the build machine's CPU. Off by default: Eigen matrices cross the
 # public API and Eigen allocates them differently under AVX/AVX-512, so a consumer must then
@@ -154,6 +155,11 @@ add_custom_target(shapedb_web ALL ${SHAPEDB_WEB_COMMANDS} COMMENT "Copying the w
 add_dependencies(shapedb_cli shapedb_web)
 target_compile_definitions(shapedb_cli PRIVATE SHAPEDB_BUILD_WEB_DIR="${SHAPEDB_WEB_DIR}"
                            SHAPEDB_INSTALL_WEB_DIR="${CMAKE_INSTALL_FULL_DATADIR}/shapedb/web")
+
+# ---- Python bindings (python/README.md) -------------------------------------
+if(SHAPEDB_BUILD_PYTHON)
+  add_subdirectory(python)
+endif()
 
 # ---- tests and benchmarks -------------------------------------------------
 if(SHAPEDB_BUILD_TESTS)

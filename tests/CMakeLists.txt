@@ -134,3 +134,38 @@ if(SHAPEDB_FUZZ)
   target_link_options(server_fuzzer PRIVATE -fsanitize=fuzzer)
   target_link_libraries(server_fuzzer PRIVATE shapedb shapedb_server)
 endif()
+
+# The Python bindings (python/): their pytest suite, the example examples/python/tour.py and
+# an install into a scratch prefix, each run by the interpreter the module was built for.
+# Skipped (with a message) where the module, pytest or matplotlib is missing.
+if(TARGET shapedb_python)
+  set(SHAPEDB_PYTHON_TEST_ENV "PYTHONPATH=${CMAKE_BINARY_DIR}/python" "PYTHONDONTWRITEBYTECODE=1")
+  execute_process(COMMAND ${SHAPEDB_PYTHON_INTERPRETER} -c "import numpy, pytest"
+                  RESULT_VARIABLE SHAPEDB_HAVE_PYTEST OUTPUT_QUIET ERROR_QUIET)
+  if(SHAPEDB_HAVE_PYTEST EQUAL 0)
+    add_test(NAME python_bindings
+      COMMAND ${SHAPEDB_PYTHON_INTERPRETER} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python
+      WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
+    set_tests_properties(python_bindings PROPERTIES ENVIRONMENT "${SHAPEDB_PYTHON_TEST_ENV}" TIMEOUT 300)
+  else()
+    message(STATUS "Python bindings: ${SHAPEDB_PYTHON_INTERPRETER} lacks numpy or pytest; the python_bindings test is off")
+  endif()
+  execute_process(COMMAND ${SHAPEDB_PYTHON_INTERPRETER} -c "import numpy, matplotlib"
+                  RESULT_VARIABLE SHAPEDB_HAVE_MATPLOTLIB OUTPUT_QUIET ERROR_QUIET)
+  if(SHAPEDB_HAVE_MATPLOTLIB EQUAL 0)
+    add_test(NAME python_tour
+      COMMAND ${CMAKE_COMMAND} -DPYTHON=${SHAPEDB_PYTHON_INTERPRETER}
+              -DSCRIPT=${CMAKE_SOURCE_DIR}/examples/python/tour.py -DOUT=${CMAKE_BINARY_DIR}/python-tour
+              -P ${CMAKE_CURRENT_SOURCE_DIR}/python/run_tour.cmake)
+    set_tests_properties(python_tour PROPERTIES ENVIRONMENT "${SHAPEDB_PYTHON_TEST_ENV}" TIMEOUT 300)
+  else()
+    message(STATUS "Python bindings: ${SHAPEDB_PYTHON_INTERPRETER} lacks numpy or matplotlib; the python_tour test is off")
+  endif()
+  if(NOT SHAPEDB_SANITIZE)
+    add_test(NAME python_install
+      COMMAND ${CMAKE_COMMAND} -DPYTHON=${SHAPEDB_PYTHON_INTERPRETER} -DBINARY_DIR=${CMAKE_BINARY_DIR}
+              -DWORK_DIR=${CMAKE_BINARY_DIR}/python-install-test -DPYTHON_DIR=${SHAPEDB_PYTHON_INSTALL_DIR}
+              -P ${CMAKE_CURRENT_SOURCE_DIR}/python/run_install_test.cmake)
+    set_tests_properties(python_install PROPERTIES TIMEOUT 300)
+  endif()
+endif()

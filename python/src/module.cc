@@ -1,0 +1,518 @@
+// shapedb._shapedb: the compiled half of the Python package shapedb. The package's Python
+// half (python/shapedb/*.py) converts arguments, dispatches on what a caller passes and wraps
+// the dicts returned here in record classes; the functions here call the C++ API with the
+// GIL released and turn every non-OK Status into the exception class of its code.
+#include <algorithm>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "convert.h"
+
+namespace shapedb::python {
+namespace {
+
+MeshFormat ParseFormat(const std::string& name) {
+  if (name.empty()) return MeshFormat::kUnknown;
+  for (MeshFormat f : {MeshFormat::kOff, MeshFormat::kObj, MeshFormat::kPlyAscii, MeshFormat::kPlyBinary,
+                       MeshFormat::kStlAscii, MeshFormat::kStlBinary}) {
+    if (name == MeshFormatName(f)) return f;
+  }
+  Raise(Status::InvalidArgument("unknown mesh format '" + name +
+                                "' (off, obj, ply-ascii, ply-binary, stl-ascii or stl-binary)"));
+}
+
+BuildMode ParseBuildMode(const std::string& name) {
+  if (name == "keep") return BuildMode::kKeep;
+  if (name == "maintained") return BuildMode::kMaintained;
+  if (name == "exact") return BuildMode::kExact;
+  Raise(Status::InvalidArgument("build mode must be 'keep', 'maintained' or 'exact', not '" + name + "'"));
+}
+
+py::dict ImportInfoDict(const ImportInfo& info) {
+  py::dict d;
+  d["format"] = MeshFormatName(info.format);
+  d["polygons"] = info.polygons;
+  d["triangles"] = info.triangles;
+  d["dropped_degenerate"] = info.dropped_degenerate;
+  return d;
+}
+
+// The rank-weighted vote of Database::Classify over an existing query result, for a stored
+// mesh's query (QueryById leaves the mesh itself out, which Classify of its geometry cannot).
+Result<ClassifyResult> VoteOn(QueryResult q) {
+  std::map<std::string, double> votes;
+  double total = 0;
+  for (std::size_t r = 0; r < q.matches.size(); ++r) {
+    if (q.matches[r].class_name.empty()) continue;
+    const double w = 1.0 / static_cast<double>(r + 1);
+    votes[q.matches[r].class_name] += w;
+    total += w;
+  }
+  if (votes.empty()) return Status::FailedPrecondition("no classified mesh matched the query");
+  ClassifyResult out;
+  for (const auto& [name, v] : votes) out.classes.push_back(ClassVote{name, v / total});
+  std::stable_sort(out.classes.begin(), out.classes.end(),
+                   [](const ClassVote& a, const ClassVote& b) { return a.score > b.score; });
+  out.class_name = out.classes.front().class_name;
+  out.score = out.classes.front().score;
+  out.query = std::move(q);
+  return out;
+}
+
+// A database handle. close() drops it; a call running in another thread keeps its own
+// reference, so the database closes when the last running call returns.
+class PyDatabase {
+ public:
+  PyDatabase(std::shared_ptr<Database> db, std::string path) : db_(std::move(db)), path_(std::move(path)) {}
+
+  static std::unique_ptr<PyDatabase> Open(const std::string& path, const py::dict& kwargs) {
+    const Options options = ParseOpenOptions(kwargs);
+    Result<std::unique_ptr<Database>> db = WithoutGil([&] { return Database::Open(path, options); });
+    return std::make_unique<PyDatabase>(std::shared_ptr<Database>(Value(std::move(db))), path);
+  }
+
+  void Close() {
+    std::shared_ptr<Database> db = std::move(db_);
+    db_.reset();
+    // Closing flushes and joins RocksDB's threads.
+    WithoutGil([&] {
+      db.reset();
+      return 0;
+    });
+  }
+  [[nodiscard]] bool closed() const { return db_ == nullptr; }
+  [[nodiscard]] const std::string& path() const { return path_; }
+  [[nodiscard]] bool read_only() const { return Db()->read_only(); }
+
+  MeshId Insert(const VertexArray& V, const FaceArray& F, const std::string& name, const std::string& cls,
+                const std::string& source_path, bool sync) {
+    auto db = Db();
+    const Mesh mesh = ToMesh(V, F);
+    InsertOptions o;
+    o.name = name;
+    o.class_name = cls;
+    o.source_path = source_path;
+    o.write.sync = sync;
+    return Value(WithoutGil([&] { return db->Insert(mesh, o); }));
+  }
+
+  MeshId InsertFile(const std::string& path, const std::string& name, const std::string& cls, bool sync) {
+    auto db = Db();
+    InsertOptions o;
+    o.name = name;
+    o.class_name = cls;
+    o.write.sync = sync;
+    return Value(WithoutGil([&] { return db->InsertFile(path, o); }));
+  }
+
+  py::dict ImportCollection(const std::string& cla, const std::string& folder, int threads, py::object progress,
+                            bool skip_existing, bool sync) {
+    auto db = Db();
+    PyProgress p(std::move(progress));
+    ImportOptions o;
+    o.progress = p.Callback();
+    o.threads = threads;
+    o.skip_existing = skip_existing;
+    o.sync = sync;
+    Result<ImportReport> r = WithoutGil([&] { return db->ImportCollection(cla, folder, o); });
+    p.RethrowIfFailed();
+    return ImportDict(Value(std::move(r)));
+  }
+
+  py::dict ImportClassification(const std::string& cla_path, bool sync) {
+    auto db = Db();
+    WriteOptions w;
+    w.sync = sync;
+    Result<ClassificationReport> r = WithoutGil([&]() -> Result<ClassificationReport> {
+      SHAPEDB_ASSIGN_OR_RETURN(const Classification cla, ReadClassificationFile(cla_path));
+      return db->ImportClassification(cla, w);
+    });
+    const ClassificationReport rep = Value(std::move(r));
+    py::dict d;
+    d["classified"] = rep.classified;
+    d["unclassified"] = rep.unclassified;
+    d["missing_models"] = py::cast(rep.missing_models);
+    return d;
+  }
+
+  void Remove(MeshId id, bool sync) {
+    auto db = Db();
+    WriteOptions w;
+    w.sync = sync;
+    Check(WithoutGil([&] { return db->Remove(id, w); }));
+  }
+
+  void SetClass(MeshId id, const std::string& cls, bool sync) {
+    auto db = Db();
+    WriteOptions w;
+    w.sync = sync;
+    Check(WithoutGil([&] { return db->SetClass(id, cls, w); }));
+  }
+
+  py::dict Get(MeshId id) { return MeshInfoDict(Value(Db()->Get(id))); }
+
+  py::tuple GetGeometry(MeshId id) {
+    auto db = Db();
+    return MeshTuple(Value(WithoutGil([&] { return db->GetGeometry(id); })));
+  }
+
+  MeshId Find(const std::string& name) { return Value(Db()->FindByName(name)); }
+
+  py::list List() {
+    auto db = Db();
+    const std::vector<MeshInfo> all = Value(WithoutGil([&] { return db->List(); }));
+    py::list out;
+    for (const MeshInfo& m : all) out.append(MeshInfoDict(m));
+    return out;
+  }
+
+  py::list Classes() {
+    py::list out;
+    for (const ClassInfo& c : Value(Db()->Classes())) {
+      py::dict d;
+      d["name"] = c.name;
+      d["parent"] = c.parent.empty() ? py::object(py::none()) : py::object(py::str(c.parent));
+      d["member_count"] = c.member_count;
+      out.append(d);
+    }
+    return out;
+  }
+
+  py::list GetClassification() { return ClassificationList(Value(Db()->GetClassification())); }
+
+  py::dict Build(const py::dict& kwargs, py::object progress) {
+    auto db = Db();
+    BuildOptions o;
+    Kwargs k(kwargs, "build options");
+    std::string mode = "keep", descriptor = "hsd";
+    k.Get("mode", &mode);
+    k.Get("descriptor", &descriptor);
+    k.Get("refit", &o.refit);
+    k.Get("max_fit_rows", &o.max_fit_rows);
+    k.Get("max_fsd_fit_rows", &o.max_fsd_fit_rows);
+    k.Get("metric", &o.distinction_metric);
+    k.Get("truncation", &o.truncation);
+    k.Get("min_length", &o.min_length);
+    k.Get("max_features", &o.max_features);
+    k.Finish();
+    o.mode = ParseBuildMode(mode);
+    o.descriptor = ParseDescriptorType(descriptor);
+    if (o.descriptor == DescriptorType::kSd)
+      Raise(Status::InvalidArgument("build descriptor must be 'hsd' or 'fsd', not 'sd'"));
+    PyProgress p(std::move(progress));
+    o.progress = p.Callback();
+    Result<BuildReport> r = WithoutGil([&] { return db->Build(o); });
+    p.RethrowIfFailed();
+    return BuildDict(Value(std::move(r)));
+  }
+
+  py::dict QueryMesh(const VertexArray& V, const FaceArray& F, const py::dict& kwargs) {
+    auto db = Db();
+    bool pairs = false;
+    const QueryOptions o = ParseQueryOptions(kwargs, &pairs);
+    const Mesh mesh = ToMesh(V, F);
+    return QueryDict(Value(WithoutGil([&] { return db->Query(mesh, o); })), pairs);
+  }
+
+  py::dict QueryFile(const std::string& path, const py::dict& kwargs) {
+    auto db = Db();
+    bool pairs = false;
+    const QueryOptions o = ParseQueryOptions(kwargs, &pairs);
+    return QueryDict(Value(WithoutGil([&] { return db->QueryFile(path, o); })), pairs);
+  }
+
+  py::dict QueryId(MeshId id, const py::dict& kwargs) {
+    auto db = Db();
+    bool pairs = false;
+    const QueryOptions o = ParseQueryOptions(kwargs, &pairs);
+    return QueryDict(Value(WithoutGil([&] { return db->QueryById(id, o); })), pairs);
+  }
+
+  py::dict ClassifyMesh(const VertexArray& V, const FaceArray& F, const py::dict& kwargs) {
+    auto db = Db();
+    bool pairs = false;
+    const QueryOptions o = ParseQueryOptions(kwargs, &pairs);
+    const Mesh mesh = ToMesh(V, F);
+    return ClassifyDict(Value(WithoutGil([&] { return db->Classify(mesh, o); })), pairs);
+  }
+
+  py::dict ClassifyFile(const std::string& path, const py::dict& kwargs) {
+    auto db = Db();
+    bool pairs = false;
+    const QueryOptions o = ParseQueryOptions(kwargs, &pairs);
+    Result<ClassifyResult> r = WithoutGil([&]() -> Result<ClassifyResult> {
+      SHAPEDB_ASSIGN_OR_RETURN(const ImportedMesh m, ReadMeshFile(path, ReadMeshOptions{}));
+      return db->Classify(m.mesh, o);
+    });
+    return ClassifyDict(Value(std::move(r)), pairs);
+  }
+
+  py::dict ClassifyId(MeshId id, const py::dict& kwargs) {
+    auto db = Db();
+    bool pairs = false;
+    const QueryOptions o = ParseQueryOptions(kwargs, &pairs);
+    Result<ClassifyResult> r = WithoutGil([&]() -> Result<ClassifyResult> {
+      SHAPEDB_ASSIGN_OR_RETURN(QueryResult q, db->QueryById(id, o));
+      return VoteOn(std::move(q));
+    });
+    return ClassifyDict(Value(std::move(r)), pairs);
+  }
+
+  py::dict Describe(const VertexArray& V, const FaceArray& F, const py::dict& kwargs) {
+    auto db = Db();
+    const DescriptorOptions o = ParseDescriptorOptions(kwargs, db->descriptor_config());
+    Mesh mesh = ToMesh(V, F);
+    Result<ShapeDescription> d = WithoutGil([&]() -> Result<ShapeDescription> {
+      SHAPEDB_RETURN_IF_ERROR(ValidateMesh(mesh, "mesh").status());
+      return shapedb::Describe(mesh, o);
+    });
+    return DescriptionDict(Value(std::move(d)));
+  }
+
+  py::dict Descriptors(MeshId id) {
+    auto db = Db();
+    return StoredDescriptorsDict(Value(WithoutGil([&] { return db->GetDescriptors(id); })));
+  }
+
+  py::dict Distinction(MeshId id) {
+    auto db = Db();
+    return MeshDistinctionDict(Value(WithoutGil([&] { return db->GetDistinction(id); })));
+  }
+
+  py::dict SurfaceDistinctionOf(MeshId id, double scale) {
+    auto db = Db();
+    return SurfaceDistinctionDict(Value(WithoutGil([&] { return db->GetSurfaceDistinction(id, scale); })));
+  }
+
+  py::dict PredictSurfaceDistinction(const VertexArray& V, const FaceArray& F, double scale) {
+    auto db = Db();
+    const Mesh mesh = ToMesh(V, F);
+    return SurfaceDistinctionDict(Value(WithoutGil([&] { return db->PredictSurfaceDistinction(mesh, scale); })));
+  }
+
+  py::array DistanceMatrix(const std::vector<MeshId>& ids, const std::string& method) {
+    auto db = Db();
+    const std::vector<float> m = Value(WithoutGil([&] { return db->DistanceMatrix(ids, method); }));
+    const auto n = static_cast<py::ssize_t>(ids.size());
+    py::array_t<float> out({n, n});
+    std::copy(m.begin(), m.end(), out.mutable_data());
+    return std::move(out);
+  }
+
+  void Export(MeshId id, const std::string& path, const std::string& format) {
+    auto db = Db();
+    const MeshFormat f = ParseFormat(format);
+    Check(WithoutGil([&]() -> Status {
+      SHAPEDB_ASSIGN_OR_RETURN(const Mesh mesh, db->GetGeometry(id));
+      return WriteMeshFile(path, mesh, f);
+    }));
+  }
+
+  void ExportHeatmap(MeshId id, const std::string& path, double scale) {
+    auto db = Db();
+    const std::vector<double>& scales = db->descriptor_config().scales;
+    const auto it = std::find(scales.begin(), scales.end(), scale);
+    if (it == scales.end()) {
+      std::string have;
+      for (double s : scales) have += (have.empty() ? "" : ", ") + py::str(py::float_(s)).cast<std::string>();
+      Raise(Status::InvalidArgument("the database has no scale " + py::str(py::float_(scale)).cast<std::string>() +
+                                    " (its scales: " + have + ")"));
+    }
+    const auto index = static_cast<std::size_t>(it - scales.begin());
+    Check(WithoutGil([&] { return db->ExportHeatmap(id, index, path); }));
+  }
+
+  py::dict CheckStore(bool deep) {
+    auto db = Db();
+    CheckReport report;
+    const Status s = WithoutGil([&] { return deep ? db->CheckDeep(&report) : db->Check(&report); });
+    py::dict d = CheckDict(report);
+    if (!s.ok()) {
+      py::dict extra;
+      extra["problems"] = d["problems"];
+      extra["report"] = d;
+      Raise(s, extra);
+    }
+    return d;
+  }
+
+  py::dict Info() {
+    auto db = Db();
+    py::dict d;
+    d["path"] = db->path();
+    d["read_only"] = db->read_only();
+    d["descriptors"] = DescriptorConfigDict(db->descriptor_config());
+    d["pca"] = PcaInfoDict(Value(db->GetPcaInfo()));
+    d["distinction"] = DistinctionInfoDict(Value(db->GetDistinctionInfo()));
+    return d;
+  }
+
+  py::dict Storage(MeshId id) {
+    py::dict d;
+    for (const StorageItem& item : Value(Db()->MeshStorage(id))) d[py::str(item.what)] = item.bytes;
+    return d;
+  }
+
+  void Refresh() {
+    auto db = Db();
+    Check(WithoutGil([&] { return db->Refresh(); }));
+  }
+
+ private:
+  [[nodiscard]] std::shared_ptr<Database> Db() const {
+    if (db_ == nullptr) Raise(Status::FailedPrecondition("the database " + path_ + " is closed"));
+    return db_;
+  }
+
+  std::shared_ptr<Database> db_;
+  std::string path_;
+};
+
+}  // namespace
+}  // namespace shapedb::python
+
+PYBIND11_MODULE(_shapedb, m) {
+  using namespace shapedb;          // NOLINT(google-build-using-namespace)
+  using namespace shapedb::python;  // NOLINT(google-build-using-namespace)
+  m.doc() =
+      "The compiled half of the shapedb package: use `import shapedb`, whose functions convert "
+      "their arguments and call these.";
+
+  m.def("_set_error_classes", &SetErrorClasses, py::arg("classes"),
+        "Registers the exception classes, a dict from Status code name to class.");
+  m.def("version", [] { return std::string(Version()); }, "The C++ library's version, 'major.minor.patch'.");
+  m.attr("__version__") = SHAPEDB_PROJECT_VERSION;
+
+  m.def(
+      "read_mesh",
+      [](const std::string& path, std::uint64_t max_file_bytes, std::uint64_t max_elements, const std::string& format) {
+        ReadMeshOptions o;
+        o.max_file_bytes = max_file_bytes;
+        o.max_elements = max_elements;
+        o.format = ParseFormat(format);
+        ImportedMesh mesh = Value(WithoutGil([&] { return ReadMeshFile(path, o); }));
+        py::tuple vf = MeshTuple(mesh.mesh);
+        return py::make_tuple(vf[0], vf[1], ImportInfoDict(mesh.info));
+      },
+      py::arg("path"), py::arg("max_file_bytes"), py::arg("max_elements"), py::arg("format"),
+      "(V, F, info) of a mesh file.");
+  m.def(
+      "write_mesh",
+      [](const std::string& path, const VertexArray& V, const FaceArray& F, const std::string& format) {
+        const Mesh mesh = ToMesh(V, F);
+        const MeshFormat f = ParseFormat(format);
+        Check(WithoutGil([&] { return WriteMeshFile(path, mesh, f); }));
+      },
+      py::arg("path"), py::arg("vertices"), py::arg("faces"), py::arg("format"), "Writes a mesh file.");
+  m.def(
+      "validate_mesh",
+      [](const VertexArray& V, const FaceArray& F) {
+        Mesh mesh = ToMesh(V, F);
+        const std::uint64_t dropped = Value(ValidateMesh(mesh, "mesh"));
+        py::tuple vf = MeshTuple(mesh);
+        return py::make_tuple(vf[0], vf[1], dropped);
+      },
+      py::arg("vertices"), py::arg("faces"), "(V, F, dropped): the mesh without its degenerate triangles.");
+  m.def(
+      "generate_procedural_set",
+      [](const std::string& dir, int models_per_class, std::uint64_t seed, int classes, bool random_pose,
+         std::int64_t first_id) {
+        ProceduralOptions o;
+        o.models_per_class = models_per_class;
+        o.seed = seed;
+        o.classes = classes;
+        o.random_pose = random_pose;
+        o.first_id = first_id;
+        if (models_per_class < 1) Raise(Status::InvalidArgument("models_per_class must be at least 1"));
+        if (classes < 1 || classes > ProceduralClassCount())
+          Raise(Status::InvalidArgument("classes must be 1 to " + std::to_string(ProceduralClassCount())));
+        return ClassificationList(Value(WithoutGil([&] { return WriteProceduralSet(dir, o); })));
+      },
+      py::arg("dir"), py::arg("models_per_class"), py::arg("seed"), py::arg("classes"), py::arg("random_pose"),
+      py::arg("first_id"), "Writes a procedural set; returns its classification.");
+  m.def(
+      "generate_shape",
+      [](const std::string& cls, std::uint64_t seed, bool random_pose) {
+        return MeshTuple(Value(WithoutGil([&] { return GenerateShape(cls, seed, random_pose); })));
+      },
+      py::arg("cls"), py::arg("seed"), py::arg("random_pose"), "(V, F) of one procedural shape.");
+  m.def("procedural_classes", &ProceduralClasses, py::arg("count"), "The first count procedural leaf classes.");
+  m.def("procedural_class_count", &ProceduralClassCount, "How many procedural leaf classes there are.");
+  m.def(
+      "describe",
+      [](const VertexArray& V, const FaceArray& F, const py::dict& kwargs) {
+        const DescriptorOptions o = ParseDescriptorOptions(kwargs, DescriptorOptions{});
+        Mesh mesh = ToMesh(V, F);
+        Result<ShapeDescription> d = WithoutGil([&]() -> Result<ShapeDescription> {
+          SHAPEDB_RETURN_IF_ERROR(ValidateMesh(mesh, "mesh").status());
+          return shapedb::Describe(mesh, o);
+        });
+        return DescriptionDict(Value(std::move(d)));
+      },
+      py::arg("vertices"), py::arg("faces"), py::arg("options"), "Local descriptors of a mesh.");
+  m.def(
+      "describe_global",
+      [](const VertexArray& V, const FaceArray& F, std::uint64_t seed, int surface_samples, int d2_pairs) {
+        GlobalDescriptorOptions o;
+        o.seed = seed;
+        o.surface_samples = surface_samples;
+        o.d2_pairs = d2_pairs;
+        Mesh mesh = ToMesh(V, F);
+        Result<GlobalDescriptors> g = WithoutGil([&]() -> Result<GlobalDescriptors> {
+          SHAPEDB_RETURN_IF_ERROR(ValidateMesh(mesh, "mesh").status());
+          return DescribeGlobal(mesh, o);
+        });
+        const GlobalDescriptors d = Value(std::move(g));
+        py::dict out;
+        out["ghsd"] = ToVector(d.ghsd);
+        out["d2"] = ToVector(d.d2);
+        out["shells"] = ToVector(d.shells);
+        out["seconds"] = d.seconds;
+        return out;
+      },
+      py::arg("vertices"), py::arg("faces"), py::arg("seed"), py::arg("surface_samples"), py::arg("d2_pairs"),
+      "Global descriptors of a mesh.");
+
+  py::class_<PyDatabase>(m, "_Database", "A database handle; use shapedb.Database.")
+      .def_static("open", &PyDatabase::Open, py::arg("path"), py::arg("options"))
+      .def("close", &PyDatabase::Close)
+      .def_property_readonly("closed", &PyDatabase::closed)
+      .def_property_readonly("path", &PyDatabase::path)
+      .def_property_readonly("read_only", &PyDatabase::read_only)
+      .def("insert", &PyDatabase::Insert, py::arg("vertices"), py::arg("faces"), py::arg("name"), py::arg("cls"),
+           py::arg("source_path"), py::arg("sync"))
+      .def("insert_file", &PyDatabase::InsertFile, py::arg("path"), py::arg("name"), py::arg("cls"), py::arg("sync"))
+      .def("import_collection", &PyDatabase::ImportCollection, py::arg("cla"), py::arg("folder"), py::arg("threads"),
+           py::arg("progress"), py::arg("skip_existing"), py::arg("sync"))
+      .def("import_classification", &PyDatabase::ImportClassification, py::arg("cla"), py::arg("sync"))
+      .def("remove", &PyDatabase::Remove, py::arg("id"), py::arg("sync"))
+      .def("set_class", &PyDatabase::SetClass, py::arg("id"), py::arg("cls"), py::arg("sync"))
+      .def("get", &PyDatabase::Get, py::arg("id"))
+      .def("get_geometry", &PyDatabase::GetGeometry, py::arg("id"))
+      .def("find", &PyDatabase::Find, py::arg("name"))
+      .def("list", &PyDatabase::List)
+      .def("classes", &PyDatabase::Classes)
+      .def("classification", &PyDatabase::GetClassification)
+      .def("build", &PyDatabase::Build, py::arg("options"), py::arg("progress"))
+      .def("query_mesh", &PyDatabase::QueryMesh, py::arg("vertices"), py::arg("faces"), py::arg("options"))
+      .def("query_file", &PyDatabase::QueryFile, py::arg("path"), py::arg("options"))
+      .def("query_id", &PyDatabase::QueryId, py::arg("id"), py::arg("options"))
+      .def("classify_mesh", &PyDatabase::ClassifyMesh, py::arg("vertices"), py::arg("faces"), py::arg("options"))
+      .def("classify_file", &PyDatabase::ClassifyFile, py::arg("path"), py::arg("options"))
+      .def("classify_id", &PyDatabase::ClassifyId, py::arg("id"), py::arg("options"))
+      .def("describe", &PyDatabase::Describe, py::arg("vertices"), py::arg("faces"), py::arg("options"))
+      .def("descriptors", &PyDatabase::Descriptors, py::arg("id"))
+      .def("distinction", &PyDatabase::Distinction, py::arg("id"))
+      .def("surface_distinction", &PyDatabase::SurfaceDistinctionOf, py::arg("id"), py::arg("scale"))
+      .def("predict_surface_distinction", &PyDatabase::PredictSurfaceDistinction, py::arg("vertices"),
+           py::arg("faces"), py::arg("scale"))
+      .def("distance_matrix", &PyDatabase::DistanceMatrix, py::arg("ids"), py::arg("method"))
+      .def("export", &PyDatabase::Export, py::arg("id"), py::arg("path"), py::arg("format"))
+      .def("export_heatmap", &PyDatabase::ExportHeatmap, py::arg("id"), py::arg("path"), py::arg("scale"))
+      .def("check", &PyDatabase::CheckStore, py::arg("deep"))
+      .def("info", &PyDatabase::Info)
+      .def("storage", &PyDatabase::Storage, py::arg("id"))
+      .def("refresh", &PyDatabase::Refresh);
+}

@@ -1,0 +1,176 @@
+"""Build, query, classify, describe and export on the session's built database."""
+
+import os
+
+import numpy as np
+import pytest
+
+import shapedb
+from conftest import FAST, MODELS_PER_CLASS, cube, model_file
+from test_mesh import FakeTrimesh
+
+
+def leaf_of(proc_set, model):
+    return next(c.name for c in proc_set.classification if model in c.models)
+
+
+def test_build_report(built, proc_set):
+    _, report = built
+    assert isinstance(report, shapedb.BuildReport)
+    assert report.pca_generation >= 1 and report.distinction_generation >= 1
+    assert report.classified_meshes == proc_set.model_count and report.maintained
+
+
+def test_query_by_mesh_path_and_id(reader, proc_set):
+    model = proc_set.classification[-1].models[0]
+    path = model_file(proc_set, model)
+    stored = reader.find("m" + model)
+    cls = leaf_of(proc_set, model)
+
+    by_path = reader.query(path, top=5)
+    assert isinstance(by_path, shapedb.QueryResult) and isinstance(by_path, list)
+    assert 1 <= len(by_path) <= 5
+    m = by_path[0]
+    assert isinstance(m, shapedb.Match)
+    assert (m.id, m.name, m.cls) == (stored, "m" + model, cls)  # the file is the stored mesh
+    assert m.matched > 0 and m.pairs is None
+    assert by_path.targets == proc_set.model_count and not by_path.stale
+    assert by_path.searched <= by_path.candidates <= by_path.targets
+    assert by_path.seconds >= 0 and by_path.describe_seconds > 0
+    costs = [x.cost for x in by_path]
+    assert by_path.matches == list(by_path) and by_path.to_dict()["matches"][0]["id"] == stored
+
+    V, F = shapedb.read_mesh(path)
+    by_mesh = reader.query((V, F), top=5)
+    assert [x.id for x in by_mesh] == [x.id for x in by_path]
+    assert [x.cost for x in by_mesh] == pytest.approx(costs)
+    by_object = reader.query(FakeTrimesh(V, F), top=5)
+    assert [x.id for x in by_object] == [x.id for x in by_path]
+
+    by_id = reader.query(stored, top=5, pairs=True, exhaustive=True)
+    assert stored not in [x.id for x in by_id]  # a stored mesh is left out of its results
+    assert by_id.describe_seconds == 0
+    assert by_id[0].pairs and isinstance(by_id[0].pairs[0], shapedb.MatchedPair)
+    assert by_id[0].pairs[0].query_position.shape == (3,)
+    assert by_id[0].cls == cls
+    assert reader.query(np.int64(stored), top=2)[0].id == by_id[0].id
+
+    fast = reader.query(path, top=3, fast=True, fast_features=4, scales=[1.0])
+    assert 1 <= len(fast) <= 3
+    with pytest.raises(TypeError, match="no_such_option"):
+        reader.query(path, no_such_option=1)
+    with pytest.raises(shapedb.InvalidArgumentError):
+        reader.query(path, top=0)
+
+
+def test_query_errors(reader, tmp_path):
+    with pytest.raises(shapedb.NotFoundError) as e:
+        reader.query(10 ** 9)
+    assert e.value.code == "NotFound"
+    bad = tmp_path / "bad.off"
+    bad.write_text("not a mesh")
+    with pytest.raises(shapedb.InvalidArgumentError):
+        reader.query(bad)
+    with pytest.raises(shapedb.InvalidArgumentError, match="#F by 3"):
+        reader.query((cube()[0], [0, 1, 2]))
+    with pytest.raises(TypeError):
+        reader.query(1.5)
+    with pytest.raises(TypeError):
+        reader.query(True)
+
+
+def test_query_before_build_fails(empty_db):
+    empty_db.insert(*cube(), name="cube", cls="box")
+    with pytest.raises(shapedb.FailedPreconditionError) as e:
+        empty_db.query(cube())
+    assert e.value.code == "FailedPrecondition"
+
+
+def test_classify(reader, proc_set):
+    model = proc_set.classification[-1].models[1]
+    path = model_file(proc_set, model)
+    cls = leaf_of(proc_set, model)
+    by_path = reader.classify(path, top=MODELS_PER_CLASS)
+    assert isinstance(by_path, shapedb.ClassifyResult)
+    assert by_path.cls == cls and 0 < by_path.score <= 1
+    assert by_path.votes[0] == (by_path.cls, by_path.score)
+    assert sum(s for _, s in by_path.votes) == pytest.approx(1.0)
+    assert len(by_path.matches) >= 1
+    by_mesh = reader.classify(shapedb.read_mesh(path), top=MODELS_PER_CLASS)
+    assert by_mesh.cls == by_path.cls
+    by_id = reader.classify(reader.find("m" + model), top=MODELS_PER_CLASS)
+    assert reader.find("m" + model) not in [m.id for m in by_id.matches]
+    assert by_id.cls in {c.name for c in proc_set.classification}
+
+
+def test_describe_with_the_database_configuration(reader):
+    V, F = shapedb.generate_shape("chair", seed=11)
+    d = reader.describe(V, F)
+    assert d["points"].shape == (FAST["points"], 3) and d["points"].dtype == np.float64
+    np.testing.assert_array_equal(d["scales"], FAST["scales"])
+    assert d["hsd"].shape == (3, FAST["points"], 512) and d["hsd"].dtype == np.float32
+    assert d["sd"].shape == (3, FAST["points"], 32)
+    assert d["fsd"].shape == (3, FAST["points"], 4352)
+    # The same configuration gives the same descriptors as the module-level function.
+    d2 = shapedb.describe((V, F), points=FAST["points"], scales=FAST["scales"], types=["hsd"])
+    np.testing.assert_array_equal(d["hsd"], d2["hsd"])
+    stored = reader.descriptors(reader.list()[0].id)
+    assert stored["points"].shape == (FAST["points"], 3) and stored["hsd"].shape == (3, FAST["points"], 512)
+    assert stored["compressed"]["hsd"][0].shape[0] == FAST["points"]
+
+
+def test_export_and_heatmap(reader, tmp_path):
+    first = reader.list()[0]
+    out = tmp_path / "mesh.ply"
+    reader.export(first.id, out)
+    V, F = shapedb.read_mesh(out)
+    V0, F0 = reader.get_geometry(first.id)
+    np.testing.assert_array_equal(V, V0)
+    np.testing.assert_array_equal(F, F0)
+    reader.export(first.id, tmp_path / "mesh.txt", format="obj")
+    assert shapedb.read_mesh(tmp_path / "mesh.txt", format="obj")[1].shape == F0.shape
+
+    heat = tmp_path / "heat.ply"
+    reader.export_heatmap(first.id, heat, scale=1.0)
+    assert os.path.getsize(heat) > 100
+    assert shapedb.read_mesh(heat)[0].shape == V0.shape
+    with pytest.raises(shapedb.InvalidArgumentError, match="0.5"):
+        reader.export_heatmap(first.id, tmp_path / "h2.ply", scale=0.25)  # not a scale of the database
+    with pytest.raises(shapedb.NotFoundError):
+        reader.export(10 ** 9, tmp_path / "none.off")
+
+    sd = reader.surface_distinction(first.id, scale=1.0)
+    assert sd["vertex_scores"].shape == (len(V0),) and sd["points"].shape == (FAST["points"], 3)
+    predicted = reader.surface_distinction((V0, F0), scale=1.0)
+    assert predicted["predicted"] and predicted["vertex_scores"].shape == (len(V0),)
+    dist = reader.distinction(first.id)
+    assert len(dist["scales"]) == 3
+
+
+def test_info_check_and_distance_matrix(reader, proc_set):
+    info = reader.info()
+    assert info["pca"]["complete"] and info["distinction"]["generation"] >= 1
+    assert info["distinction"]["maintained"] and info["read_only"]
+    rep = reader.check()
+    assert rep.meshes == proc_set.model_count and rep.problems == []
+    ids = [m.id for m in reader.list()[:4]]
+    d = reader.distance_matrix(ids, "d2")
+    assert d.shape == (4, 4) and d.dtype == np.float32
+    assert np.allclose(np.diag(d), 0)
+
+
+def test_build_modes_and_progress_cancel(tmp_path, proc_set):
+    with shapedb.Database.open(tmp_path / "db", **FAST) as db:
+        db.import_collection(proc_set.cla, proc_set.folder)
+        with pytest.raises(shapedb.CancelledError):
+            db.build(mode="exact", progress=lambda done, total: False)
+        seen = []
+        rep = db.build(mode="exact", progress=lambda done, total: seen.append(total))
+        assert not rep.maintained and seen
+        with pytest.raises(shapedb.InvalidArgumentError):
+            db.build(mode="sometimes")
+        with pytest.raises(shapedb.InvalidArgumentError):
+            db.build(metric="no-such-metric")
+        # A write after an exact build makes its distinction stale.
+        db.set_class(db.list()[0].id, None)
+        assert db.query(db.list()[1].id, top=2).stale
