@@ -23,7 +23,8 @@ message(STATUS "Python bindings: for ${Python_EXECUTABLE} (Python ${Python_VERSI
 
 set(SHAPEDB_PYTHON_PACKAGE_DIR ${CMAKE_BINARY_DIR}/python/shapedb)
 
-pybind11_add_module(shapedb_python MODULE src/module.cc src/convert.cc)
+# NO_EXTRAS: no LTO (a slow serial link, for nothing measurable: the work is in libshapedb).
+pybind11_add_module(shapedb_python MODULE NO_EXTRAS src/module.cc src/convert.cc)
 set_target_properties(shapedb_python PROPERTIES
   OUTPUT_NAME _shapedb
   LIBRARY_OUTPUT_DIRECTORY ${SHAPEDB_PYTHON_PACKAGE_DIR})

@@ -95,7 +95,7 @@ py::array StackDescriptors(const std::vector<DescriptorMatrix>& per_scale) {
     std::memcpy(dst, m.data(), sizeof(float) * static_cast<std::size_t>(m.size()));
     dst += m.size();
   }
-  return std::move(out);
+  return out;
 }
 
 // ---- options from dicts ------------------------------------------------------
@@ -188,6 +188,11 @@ QueryOptions ParseQueryOptions(const py::dict& kwargs, bool* pairs) {
 // ---- results as dicts ----------------------------------------------------------
 
 namespace {
+
+// Types not computed come as one empty matrix per scale, or none.
+bool Computed(const std::vector<DescriptorMatrix>& per_scale) {
+  return !per_scale.empty() && per_scale.front().size() > 0;
+}
 
 py::object ClassOrNone(const std::string& name) {
   return name.empty() ? py::object(py::none()) : py::object(py::str(name));
@@ -357,9 +362,9 @@ py::dict DescriptionDict(const ShapeDescription& s) {
   d["mean_distance"] = s.mean_distance;
   d["center"] = ToVector(s.center);
   d["scales"] = ToVector(s.scales);
-  if (!s.sd.empty()) d["sd"] = StackDescriptors(s.sd);
-  if (!s.hsd.empty()) d["hsd"] = StackDescriptors(s.hsd);
-  if (!s.fsd.empty()) d["fsd"] = StackDescriptors(s.fsd);
+  if (Computed(s.sd)) d["sd"] = StackDescriptors(s.sd);
+  if (Computed(s.hsd)) d["hsd"] = StackDescriptors(s.hsd);
+  if (Computed(s.fsd)) d["fsd"] = StackDescriptors(s.fsd);
   py::dict t;
   t["normalize"] = s.timing.normalize;
   t["rasterize"] = s.timing.rasterize;
@@ -379,11 +384,11 @@ py::dict StoredDescriptorsDict(const StoredDescriptors& s) {
   d["radius"] = s.radius;
   d["mean_distance"] = s.mean_distance;
   d["scales"] = ToVector(s.scales);
-  if (!s.sd.empty()) d["sd"] = StackDescriptors(s.sd);
-  if (!s.hsd.empty()) d["hsd"] = StackDescriptors(s.hsd);
+  if (Computed(s.sd)) d["sd"] = StackDescriptors(s.sd);
+  if (Computed(s.hsd)) d["hsd"] = StackDescriptors(s.hsd);
   py::dict compressed;
   for (int t = 0; t < kDescriptorTypeCount; ++t) {
-    if (s.compressed[t].empty()) continue;
+    if (!Computed(s.compressed[t])) continue;
     py::list per_scale;  // k may differ between scales, so no stacking
     for (const DescriptorMatrix& m : s.compressed[t]) per_scale.append(ToArray(m));
     compressed[DescriptorTypeName(static_cast<DescriptorType>(t))] = per_scale;

@@ -91,7 +91,7 @@ py::array ToArray(const Eigen::DenseBase<Derived>& m) {
   auto view = out.template mutable_unchecked<2>();
   for (Eigen::Index i = 0; i < m.rows(); ++i)
     for (Eigen::Index j = 0; j < m.cols(); ++j) view(i, j) = m(i, j);
-  return std::move(out);
+  return out;
 }
 
 // A copy of a vector as a 1-D numpy array.
@@ -101,7 +101,7 @@ py::array ToVector(const Eigen::DenseBase<Derived>& v) {
   py::array_t<Scalar> out(static_cast<py::ssize_t>(v.size()));
   auto view = out.template mutable_unchecked<1>();
   for (Eigen::Index i = 0; i < v.size(); ++i) view(i) = v(i);
-  return std::move(out);
+  return out;
 }
 
 template <typename T>
@@ -109,7 +109,7 @@ py::array ToVector(const std::vector<T>& v) {
   py::array_t<T> out(static_cast<py::ssize_t>(v.size()));
   auto view = out.template mutable_unchecked<1>();
   for (std::size_t i = 0; i < v.size(); ++i) view(static_cast<py::ssize_t>(i)) = v[i];
-  return std::move(out);
+  return out;
 }
 
 // Descriptor matrices of one type, one per scale and all #P by dim, as one #scales by #P

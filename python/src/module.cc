@@ -298,7 +298,7 @@ class PyDatabase {
     const auto n = static_cast<py::ssize_t>(ids.size());
     py::array_t<float> out({n, n});
     std::copy(m.begin(), m.end(), out.mutable_data());
-    return std::move(out);
+    return out;
   }
 
   void Export(MeshId id, const std::string& path, const std::string& format) {

@@ -1,11 +1,15 @@
-"""Fixtures of the Python bindings' tests: a small procedural collection and a database built
-on it once per session, with few sample points and no 0.25 scale (as tests/test_util.h's
-FastOptions) so that describing and building stay fast.
+"""Fixtures of the Python bindings' tests: a small procedural collection, imported once per
+session (tests copy that database instead of importing again) and built once, with few
+sample points and only the two coarse scales, whose grids are the smallest (as
+tests/test_util.h's FastOptions), and PCA bases of the 4352-dimensional FSDs fitted on few
+rows, so that describing and building stay fast.
 
 Run with the build tree's package: PYTHONPATH=<build>/python /usr/bin/python3 -m pytest tests/python
 """
 
 import os
+import shutil
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -13,7 +17,9 @@ import pytest
 import shapedb
 
 #: Database.open options that keep descriptor work small.
-FAST = {"points": 16, "scales": [0.5, 1.0, 2.0]}
+FAST = {"points": 16, "scales": [1.0, 2.0]}
+#: Database.build options that keep the PCA fit small.
+BUILD_FAST = {"max_fsd_fit_rows": 64}
 MODELS_PER_CLASS = 3
 CLASSES = 8
 
@@ -27,13 +33,39 @@ def proc_set(tmp_path_factory):
 
 
 @pytest.fixture(scope="session")
-def built(tmp_path_factory, proc_set):
-    """(path, report): a database of proc_set, imported and built (maintained), then closed.
-    Tests open it read_only, or as the writer when they leave it as they found it."""
-    path = str(tmp_path_factory.mktemp("built") / "db")
+def template(tmp_path_factory, proc_set):
+    """proc_set imported into a database (then closed), with the import's report and the
+    (done, total) of every progress call: path, report, calls."""
+    path = str(tmp_path_factory.mktemp("template") / "db")
+    calls = []
     with shapedb.Database.open(path, **FAST) as db:
-        db.import_collection(proc_set.cla, proc_set.folder)
-        report = db.build()
+        report = db.import_collection(
+            proc_set.cla, proc_set.folder, threads=2, progress=lambda done, total: calls.append((done, total))
+        )
+    return SimpleNamespace(path=path, report=report, calls=calls)
+
+
+def copy_of(template, where):
+    """A copy of the template database's directory at where (a closed database is just files)."""
+    shutil.copytree(template.path, str(where))
+    return str(where)
+
+
+@pytest.fixture
+def imported(tmp_path, template):
+    """A writable copy of the template: proc_set imported, not built."""
+    db = shapedb.Database.open(copy_of(template, tmp_path / "imported"))
+    yield db
+    db.close()
+
+
+@pytest.fixture(scope="session")
+def built(tmp_path_factory, template):
+    """(path, report): a copy of the template, built (maintained by the first build), closed.
+    Tests open it read_only."""
+    path = copy_of(template, tmp_path_factory.mktemp("built") / "db")
+    with shapedb.Database.open(path) as db:
+        report = db.build(**BUILD_FAST)
     return path, report
 
 

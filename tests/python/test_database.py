@@ -83,37 +83,45 @@ def test_insert_file_and_errors(empty_db, proc_set, tmp_path):
     assert len(db.list()) == 1  # nothing of the failed inserts was stored
 
 
-def test_import_collection_with_progress_and_cancel(tmp_path, proc_set):
-    calls = []
-    with shapedb.Database.open(tmp_path / "a", **FAST) as db:
-        rep = db.import_collection(proc_set.cla, proc_set.folder, threads=2,
-                                   progress=lambda done, total: calls.append((done, total)))
-        assert isinstance(rep, shapedb.ImportReport)
-        assert rep.inserted == proc_set.model_count and rep.failures == []
-        assert calls and calls[-1][1] == proc_set.model_count
-        again = db.import_collection(proc_set.cla, proc_set.folder)
-        assert again.inserted == 0 and again.skipped_existing == proc_set.model_count
-        assert [c.name for c in db.classification()] == [c.name for c in proc_set.classification]
+def test_import_collection_with_progress_and_cancel(tmp_path, proc_set, template, imported):
+    rep = template.report  # the session's import, with threads=2 and a progress callback
+    assert isinstance(rep, shapedb.ImportReport)
+    assert rep.inserted == proc_set.model_count and rep.skipped_existing == 0 and rep.failures == []
+    assert template.calls[0] == (0, proc_set.model_count) and template.calls[-1][0] == proc_set.model_count
+    db = imported
+    assert len(db.list()) == proc_set.model_count
+    assert [c.name for c in db.classification()] == [c.name for c in proc_set.classification]
+    again = db.import_collection(proc_set.cla, proc_set.folder)
+    assert again.inserted == 0 and again.skipped_existing == proc_set.model_count
 
     with shapedb.Database.open(tmp_path / "b", **FAST) as db:
-        with pytest.raises(shapedb.CancelledError) as e:
-            db.import_collection(proc_set.cla, proc_set.folder, progress=lambda done, total: done == 0)
-        assert e.value.code == "Cancelled"
-        assert 0 < len(db.list()) < proc_set.model_count  # whole meshes committed
-        db.check()
+        # False cancels; so does any falsy value but None.
+        for stop in (False, 0):
+            with pytest.raises(shapedb.CancelledError) as e:
+                db.import_collection(proc_set.cla, proc_set.folder, progress=lambda done, total: stop)
+            assert e.value.code == "Cancelled" and "cancel" in e.value.message
+        assert db.list() == []
 
-    # An exception raised by the callback cancels too, and is what the call raises.
-    class Stop(Exception):
-        pass
+        # An exception raised by the callback cancels too, and is what the call raises.
+        class Stop(Exception):
+            pass
 
-    def boom(done, total):
-        raise Stop("from the callback")
+        def boom(done, total):
+            raise Stop("from the callback")
 
-    with shapedb.Database.open(tmp_path / "c", **FAST) as db:
         with pytest.raises(Stop, match="from the callback"):
             db.import_collection(proc_set.cla, proc_set.folder, progress=boom)
         with pytest.raises(TypeError, match="callable"):
             db.import_collection(proc_set.cla, proc_set.folder, progress=3)
+        assert db.list() == []
+        db.check()
+
+    # A missing model is a failure of the report, not an exception.
+    missing = tmp_path / "missing.cla"
+    missing.write_text("PSB 1\n1 1\n\nghosts 0 1\n999\n")
+    with shapedb.Database.open(tmp_path / "c", **FAST) as db:
+        r = db.import_collection(missing, proc_set.folder)
+        assert r.inserted == 0 and r.failures and r.failures[0][0] == "999"
 
 
 def test_context_manager_and_closed_database(tmp_path):

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import shapedb
-from conftest import FAST, MODELS_PER_CLASS, cube, model_file
+from conftest import BUILD_FAST, FAST, MODELS_PER_CLASS, cube, model_file
 from test_mesh import FakeTrimesh
 
 
@@ -108,14 +108,15 @@ def test_describe_with_the_database_configuration(reader):
     d = reader.describe(V, F)
     assert d["points"].shape == (FAST["points"], 3) and d["points"].dtype == np.float64
     np.testing.assert_array_equal(d["scales"], FAST["scales"])
-    assert d["hsd"].shape == (3, FAST["points"], 512) and d["hsd"].dtype == np.float32
-    assert d["sd"].shape == (3, FAST["points"], 32)
-    assert d["fsd"].shape == (3, FAST["points"], 4352)
+    n = len(FAST["scales"])
+    assert d["hsd"].shape == (n, FAST["points"], 512) and d["hsd"].dtype == np.float32
+    assert d["sd"].shape == (n, FAST["points"], 32)
+    assert d["fsd"].shape == (n, FAST["points"], 4352)
     # The same configuration gives the same descriptors as the module-level function.
     d2 = shapedb.describe((V, F), points=FAST["points"], scales=FAST["scales"], types=["hsd"])
     np.testing.assert_array_equal(d["hsd"], d2["hsd"])
     stored = reader.descriptors(reader.list()[0].id)
-    assert stored["points"].shape == (FAST["points"], 3) and stored["hsd"].shape == (3, FAST["points"], 512)
+    assert stored["points"].shape == (FAST["points"], 3) and stored["hsd"].shape == (n, FAST["points"], 512)
     assert stored["compressed"]["hsd"][0].shape[0] == FAST["points"]
 
 
@@ -134,7 +135,7 @@ def test_export_and_heatmap(reader, tmp_path):
     reader.export_heatmap(first.id, heat, scale=1.0)
     assert os.path.getsize(heat) > 100
     assert shapedb.read_mesh(heat)[0].shape == V0.shape
-    with pytest.raises(shapedb.InvalidArgumentError, match="0.5"):
+    with pytest.raises(shapedb.InvalidArgumentError, match="2.0"):
         reader.export_heatmap(first.id, tmp_path / "h2.ply", scale=0.25)  # not a scale of the database
     with pytest.raises(shapedb.NotFoundError):
         reader.export(10 ** 9, tmp_path / "none.off")
@@ -144,7 +145,7 @@ def test_export_and_heatmap(reader, tmp_path):
     predicted = reader.surface_distinction((V0, F0), scale=1.0)
     assert predicted["predicted"] and predicted["vertex_scores"].shape == (len(V0),)
     dist = reader.distinction(first.id)
-    assert len(dist["scales"]) == 3
+    assert len(dist["scales"]) == len(FAST["scales"])
 
 
 def test_info_check_and_distance_matrix(reader, proc_set):
@@ -159,18 +160,22 @@ def test_info_check_and_distance_matrix(reader, proc_set):
     assert np.allclose(np.diag(d), 0)
 
 
-def test_build_modes_and_progress_cancel(tmp_path, proc_set):
-    with shapedb.Database.open(tmp_path / "db", **FAST) as db:
-        db.import_collection(proc_set.cla, proc_set.folder)
-        with pytest.raises(shapedb.CancelledError):
-            db.build(mode="exact", progress=lambda done, total: False)
-        seen = []
-        rep = db.build(mode="exact", progress=lambda done, total: seen.append(total))
-        assert not rep.maintained and seen
-        with pytest.raises(shapedb.InvalidArgumentError):
-            db.build(mode="sometimes")
-        with pytest.raises(shapedb.InvalidArgumentError):
-            db.build(metric="no-such-metric")
-        # A write after an exact build makes its distinction stale.
-        db.set_class(db.list()[0].id, None)
-        assert db.query(db.list()[1].id, top=2).stale
+def test_build_modes_and_progress_cancel(imported):
+    db = imported
+    with pytest.raises(shapedb.CancelledError):
+        db.build(mode="exact", progress=lambda done, total: False, **BUILD_FAST)
+    with pytest.raises(shapedb.InvalidArgumentError):
+        db.build(mode="sometimes")
+    with pytest.raises(shapedb.InvalidArgumentError):
+        db.build(descriptor="sd")
+    with pytest.raises(TypeError):
+        db.build(no_such_option=1)
+    seen = []
+    rep = db.build(mode="exact", progress=lambda done, total: seen.append(total), **BUILD_FAST)
+    assert not rep.maintained and seen
+    assert not db.info()["distinction"]["maintained"]
+    # A write after an exact build makes its distinction stale.
+    first, second = db.list()[:2]
+    assert not db.query(second.id, top=2).stale
+    db.set_class(first.id, None)
+    assert db.query(second.id, top=2).stale
