@@ -32,7 +32,13 @@ def parse_args():
     p.add_argument("--models", help="the collection's model folder (with --cla)")
     p.add_argument("--query", help="mesh file to query with (default: a new procedural shape)")
     p.add_argument("--models-per-class", type=int, default=3, help="size of the generated collection (default 3)")
+    # Small descriptors keep the tour quick; the library's defaults are 128 points at the scales
+    # 0.25 0.5 1 2, and PCA bases of FSDs fitted on up to 8192 rows.
     p.add_argument("--points", type=int, default=32, help="sample points per mesh of a new database (default 32)")
+    p.add_argument("--scales", type=float, nargs="+", default=[1.0, 2.0],
+                   help="region radii of a new database, as multiples of the mesh radius (default 1 2)")
+    p.add_argument("--fsd-fit-rows", type=int, default=128,
+                   help="descriptors the FSD bases are fitted on (default 128)")
     p.add_argument("--top", type=int, default=5, help="matches to show (default 5)")
     args = p.parse_args()
     if (args.cla is None) != (args.models is None):
@@ -54,7 +60,19 @@ def progress_printer(label):
     return progress
 
 
-def render_grid(cells, path, columns=3):
+class Lap:
+    """Seconds since the previous call (or since it was made)."""
+
+    def __init__(self):
+        self.last = time.perf_counter()
+
+    def __call__(self):
+        now = time.perf_counter()
+        seconds, self.last = now - self.last, now
+        return seconds
+
+
+def render_grid(cells, path, caption, columns=3):
     """Saves a grid of meshes: cells is a list of (V, F, title, vertex_scores or None)."""
     import matplotlib
 
@@ -71,15 +89,16 @@ def render_grid(cells, path, columns=3):
         center = (V.max(axis=0) + V.min(axis=0)) / 2
         radius = np.max(np.linalg.norm(V - center, axis=1)) or 1.0
         W = (V - center) / radius
-        if scores is not None and np.all(np.isfinite(scores)) and np.ptp(scores) > 0:
-            s = (scores - scores.min()) / np.ptp(scores)
-            colors = cmap(s[F].mean(axis=1))  # red distinctive, blue not
+        if scores is not None and np.all(np.isfinite(scores)):
+            # Distinction is a retrieval score in [0, 1]: red distinctive, blue not.
+            colors = cmap(np.clip(scores[F].mean(axis=1), 0, 1))
         else:
-            # Plain grey, shaded by how much each triangle faces the viewer's light.
-            n = np.cross(W[F[:, 1]] - W[F[:, 0]], W[F[:, 2]] - W[F[:, 0]])
-            n /= np.linalg.norm(n, axis=1, keepdims=True) + 1e-12
-            shade = 0.35 + 0.6 * np.abs(n @ np.array([0.4, -0.5, 0.77]))
-            colors = np.column_stack([shade, shade, shade * 1.05, np.ones_like(shade)]).clip(0, 1)
+            colors = np.tile([0.8, 0.8, 0.84, 1.0], (len(F), 1))
+        # Shade each triangle by how much it faces a light (two-sided: soups have no inside).
+        n = np.cross(W[F[:, 1]] - W[F[:, 0]], W[F[:, 2]] - W[F[:, 0]])
+        n /= np.linalg.norm(n, axis=1, keepdims=True) + 1e-12
+        shade = 0.45 + 0.55 * np.abs(n @ np.array([0.4, -0.5, 0.77]))
+        colors[:, :3] *= shade[:, None]
         ax.add_collection3d(Poly3DCollection(W[F], facecolors=colors, edgecolors="none"))
         for setter in (ax.set_xlim, ax.set_ylim, ax.set_zlim):
             setter(-0.8, 0.8)
@@ -87,6 +106,7 @@ def render_grid(cells, path, columns=3):
         ax.view_init(elev=20, azim=-60)
         ax.set_axis_off()
         ax.set_title(title, fontsize=9)
+    fig.suptitle(caption, fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=80)
     plt.close(fig)
@@ -97,6 +117,7 @@ def main():
     out = args.out or tempfile.mkdtemp(prefix="shapedb-tour-")
     os.makedirs(out, exist_ok=True)
     t0 = time.perf_counter()
+    lap = Lap()
     print("shapedb", shapedb.__version__, "- writing into", out)
 
     # 1. A classified collection: the one given, or a procedural one in the benchmark layout.
@@ -105,8 +126,8 @@ def main():
     else:
         s = shapedb.generate_procedural_set(os.path.join(out, "set"), models_per_class=args.models_per_class, seed=3)
         cla, models = s.cla, s.folder
-        print("generated %d procedural models of %d classes in %s" % (
-            s.model_count, sum(1 for c in s.classification if c.models), s.folder))
+        print("generated %d procedural models of %d classes in %s (%.1f s)" % (
+            s.model_count, sum(1 for c in s.classification if c.models), s.folder, lap()))
 
     # 2. A plain folder of a few meshes, no classification: written with write_mesh.
     plain = os.path.join(out, "plain")
@@ -121,22 +142,28 @@ def main():
         query = os.path.join(out, "query.off")
         shapedb.write_mesh(query, *shapedb.generate_shape("airplane", seed=4242))
 
-    with shapedb.Database.open(os.path.join(out, "db"), points=args.points, scales=[0.5, 1.0, 2.0]) as db:
+    with shapedb.Database.open(os.path.join(out, "db"), points=args.points, scales=args.scales) as db:
         report = db.import_collection(cla, models, progress=progress_printer("importing"))
-        print("imported %d meshes (%d already there, %d failed)" % (
-            report.inserted, report.skipped_existing, len(report.failures)))
+        print("imported %d meshes (%d already there, %d failed) in %.1f s" % (
+            report.inserted, report.skipped_existing, len(report.failures), lap()))
         if hasattr(db, "import_folder"):
             folder_report = db.import_folder(plain)
             print("imported %d unclassified meshes from %s" % (folder_report.inserted, plain))
         else:  # TODO(issue 19): drop once Database.import_folder is bound
             for f in sorted(os.listdir(plain)):
-                db.insert_file(os.path.join(plain, f))
+                try:
+                    db.insert_file(os.path.join(plain, f))
+                except shapedb.AlreadyExistsError:
+                    pass  # from an earlier run into the same folder
             print("inserted the unclassified meshes of %s one by one" % plain)
 
-        build = db.build(progress=progress_printer("building"))
-        print("built: PCA generation %d, distinction generation %d over %d classified meshes (%s)" % (
-            build.pca_generation, build.distinction_generation, build.classified_meshes,
-            "maintained" if build.maintained else "exact"))
+        lap()
+        build = db.build(progress=progress_printer("building"), max_fsd_fit_rows=args.fsd_fit_rows)
+        print("built in %.1f s (PCA fit %.1f s, compression %.1f s): PCA generation %d, distinction "
+              "generation %d over %d classified meshes (%s)" % (
+                  lap(), build.fit_seconds, build.compress_seconds, build.pca_generation,
+                  build.distinction_generation, build.classified_meshes,
+                  "maintained" if build.maintained else "exact"))
 
         # 3. Query with the file, then classify it.
         result = db.query(query, top=args.top)
@@ -150,21 +177,24 @@ def main():
 
         # 4. The heat map of the best match: red where it is distinctive.
         heatmap = os.path.join(out, "heatmap.ply")
+        scale = 1.0 if 1.0 in args.scales else args.scales[0]
         if result:
-            db.export_heatmap(result[0].id, heatmap, scale=1.0)
+            db.export_heatmap(result[0].id, heatmap, scale=scale)
             print("wrote the distinction heat map of %s to %s" % (result[0].name, heatmap))
 
         # 5. A grid: the query coloured by its predicted distinction, then the matches by theirs.
         V, F = shapedb.read_mesh(query)
         cells = [(V, F, "query %s\nclassified %s (%.2f)" % (os.path.basename(query), guess.cls, guess.score),
-                  db.surface_distinction((V, F), scale=1.0)["vertex_scores"])]
+                  db.surface_distinction((V, F), scale=scale)["vertex_scores"])]
         for rank, m in enumerate(result, 1):
             MV, MF = db.get_geometry(m.id)
-            scores = db.surface_distinction(m.id, scale=1.0)["vertex_scores"]
+            scores = db.surface_distinction(m.id, scale=scale)["vertex_scores"]
             cells.append((MV, MF, "#%d %s\n%s, cost %.3g" % (rank, m.name, m.cls or "unclassified", m.cost), scores))
         png = os.path.join(out, "query_results.png")
-        render_grid(cells, png)
-        print("wrote", png)
+        lap()
+        render_grid(cells, png, "colour: distinction at scale %g (red distinctive, blue not; the query's "
+                    "predicted)" % scale)
+        print("wrote %s (%.1f s)" % (png, lap()))
         print("database check:", db.check())
     print("done in %.1f s" % (time.perf_counter() - t0))
     return 0

@@ -56,6 +56,12 @@ from ._records import (
 
 _shapedb._set_error_classes(_BY_CODE)
 
+# Tracebacks and reprs name the public module, not the private one a class is defined in.
+for _cls in (Error, *_BY_CODE.values(), Database, BuildReport, CheckReport, ClassificationReport, ClassifyResult,
+             ClassInfo, ClassNode, ImportReport, Match, MatchedPair, MeshRecord, QueryResult):
+    _cls.__module__ = __name__
+del _cls
+
 #: The package's version, "major.minor.patch" (that of the C++ library it is built with).
 __version__ = _shapedb.version()
 
