@@ -146,16 +146,10 @@ def main():
         report = db.import_collection(cla, models, progress=progress_printer("importing"))
         print("imported %d meshes (%d already there, %d failed) in %.1f s" % (
             report.inserted, report.skipped_existing, len(report.failures), lap()))
-        if hasattr(db, "import_folder"):
-            folder_report = db.import_folder(plain)
-            print("imported %d unclassified meshes from %s" % (folder_report.inserted, plain))
-        else:  # TODO(issue 19): drop once Database.import_folder is bound
-            for f in sorted(os.listdir(plain)):
-                try:
-                    db.insert_file(os.path.join(plain, f))
-                except shapedb.AlreadyExistsError:
-                    pass  # from an earlier run into the same folder
-            print("inserted the unclassified meshes of %s one by one" % plain)
+        folder_report = db.import_folder(plain)
+        print("imported %d unclassified meshes from %s (%d already there): %s" % (
+            folder_report.inserted, plain, folder_report.skipped_existing,
+            ", ".join(m.name for m in db.list() if m.cls is None)))
 
         lap()
         build = db.build(progress=progress_printer("building"), max_fsd_fit_rows=args.fsd_fit_rows)
@@ -174,6 +168,11 @@ def main():
         guess = db.classify(query, top=args.top)
         print("classified as %s (score %.2f); votes: %s" % (
             guess.cls, guess.score, ", ".join("%s %.2f" % v for v in guess.votes)))
+
+        # Filters: the best matches within the predicted class (and the classes below it).
+        within = db.query(query, top=3, within_class=guess.cls)
+        print("best within %s (%s): %s" % (guess.cls, ", ".join(db.class_subtree(guess.cls)),
+                                           ", ".join("%s %.3g" % (m.name, m.cost) for m in within)))
 
         # 4. The heat map of the best match: red where it is distinctive.
         heatmap = os.path.join(out, "heatmap.ply")
@@ -196,6 +195,9 @@ def main():
                     "predicted)" % scale)
         print("wrote %s (%.1f s)" % (png, lap()))
         print("database check:", db.check())
+        backup = os.path.join(out, "backup-%d" % int(time.time()))
+        db.backup(backup)
+        print("backed up into", backup)
     print("done in %.1f s" % (time.perf_counter() - t0))
     return 0
 

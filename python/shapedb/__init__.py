@@ -78,6 +78,7 @@ __all__ = [
     "generate_procedural_set",
     "generate_shape",
     "procedural_classes",
+    "distinction_metrics",
     "ProceduralSet",
     "Error",
     "NotFoundError",
@@ -268,3 +269,8 @@ def procedural_classes(count=8):
 
 
 procedural_classes.total = _shapedb.procedural_class_count()
+
+
+def distinction_metrics():
+    """The metrics Database.build(metric=...) accepts: "dcg", "nn", "nn3", ..."""
+    return _shapedb.distinction_metrics()

@@ -247,6 +247,30 @@ class Database:
             self._h.import_collection(os.fspath(cla), os.fspath(folder), int(threads), progress, skip_existing, sync)
         )
 
+    def import_folder(self, folder, threads=0, progress=None, *, skip_existing=True, sync=True):
+        """Inserts, unclassified, every mesh file under folder and its subfolders whose
+        extension the reader knows (.off .obj .ply .stl; other files are passed over), in path
+        order; each mesh is wholly stored or not at all.
+
+        A mesh is named after its file's stem or, when another file under folder has the same
+        stem, after its path relative to folder without the extension ("chairs/c1");
+        whitespace in names becomes "_".
+
+        Args:
+            folder: the folder to walk.
+            threads: parser threads (0: every core).
+            progress: called as progress(done, total) after each committed group of meshes;
+                returning False cancels (CancelledError, after committing whole meshes).
+            skip_existing: skip files whose name is already stored, so an interrupted import
+                can be rerun.
+            sync: sync the last write to stable storage.
+
+        Returns:
+            an ImportReport (inserted, skipped_existing, failures as (file path, error)).
+        """
+        self._check_progress(progress)
+        return ImportReport._from(self._h.import_folder(os.fspath(folder), int(threads), progress, skip_existing, sync))
+
     def import_classification(self, cla, *, sync=False):
         """Replaces the stored classification with a .cla file's (model X names the stored mesh
         called X or mX; stored meshes it does not name become unclassified).
@@ -295,6 +319,11 @@ class Database:
         """The stored classification as a list of ClassNode (name, parent, model ids), as a
         .cla file holds it."""
         return [ClassNode._from(d) for d in self._h.classification()]
+
+    def class_subtree(self, root):
+        """The names of class root and of every class below it, root first (the classes
+        that query(within_class=root) searches); NotFoundError for an unknown class."""
+        return self._h.class_subtree(_str_or_empty(root, "root"))
 
     def info(self):
         """The database's state as a dict: path, read_only, descriptors (the configuration it
@@ -519,6 +548,18 @@ class Database:
             if isinstance(getattr(e, "report", None), dict):
                 e.report = CheckReport._from(e.report)
             raise
+
+    def backup(self, dir):  # noqa: A002
+        """Writes a consistent copy of the database, as of one committed state, into the new
+        directory dir (a RocksDB checkpoint: hard links on the same file system, copies
+        otherwise) while readers go on; the copy opens as an ordinary database.
+        AlreadyExistsError if dir exists; NotSupportedError on a read-only database."""
+        self._h.backup(os.fspath(dir))
+
+    def compact(self):
+        """Compacts the store, reclaiming the space of removed and overwritten records
+        (readers go on, writers wait); NotSupportedError on a read-only database."""
+        self._h.compact()
 
     def refresh(self):
         """A read-only database catches up with its writer's commits; on the writer, nothing

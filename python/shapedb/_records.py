@@ -313,10 +313,21 @@ class ClassificationReport(_Record):
 
 @dataclass(frozen=True)
 class CheckReport(_Record):
-    """What ``Database.check`` verified: meshes, classes, records decoded, and problems
-    (empty when the store is consistent; a problem raises CorruptionError instead)."""
+    """What ``Database.check`` verified.
+
+    Attributes:
+        meshes, classes: what the store holds.
+        records: records decoded, over all column families.
+        problems: empty when the store is consistent (a problem raises CorruptionError).
+        deep: whether it was a deep check; deep_recomputed: whether distinction was
+            recomputed (not while it is stale: nothing current to compare); deep_records:
+            distinction, RTD, selection and R-list records compared with the recomputation.
+    """
 
     meshes: int
     classes: int
     records: int
     problems: List[str]
+    deep: bool = False
+    deep_recomputed: bool = False
+    deep_records: int = 0

@@ -57,6 +57,16 @@ bool PyProgress::Call(std::uint64_t done, std::uint64_t total) {
   } catch (py::error_already_set& e) {
     error_.emplace(std::move(e));
     return false;
+  } catch (const std::exception& e) {
+    // Nothing may unwind into the library's worker threads: a C++ failure on the way to or
+    // from Python (a cast, an allocation) becomes a Python RuntimeError raised after the call.
+    PyErr_SetString(PyExc_RuntimeError, (std::string("progress callback: ") + e.what()).c_str());
+    error_.emplace();
+    return false;
+  } catch (...) {
+    PyErr_SetString(PyExc_RuntimeError, "progress callback: unknown C++ exception");
+    error_.emplace();
+    return false;
   }
 }
 
@@ -178,6 +188,8 @@ QueryOptions ParseQueryOptions(const py::dict& kwargs, bool* pairs) {
   k.Get("candidates", &o.candidates);
   k.Get("candidate_neighbors", &o.candidate_neighbors);
   k.Get("candidate_probes", &o.candidate_probes);
+  k.Get("within_class", &o.within_class);
+  k.Get("within_ids", &o.within_ids);
   *pairs = false;
   k.Get("pairs", pairs);
   k.Finish();
@@ -304,6 +316,9 @@ py::dict CheckDict(const CheckReport& r) {
   d["classes"] = r.classes;
   d["records"] = r.records;
   d["problems"] = py::cast(r.problems);
+  d["deep"] = r.deep;
+  d["deep_recomputed"] = r.deep_recomputed;
+  d["deep_records"] = r.deep_records;
   return d;
 }
 

@@ -3,7 +3,6 @@
 // the dicts returned here in record classes; the functions here call the C++ API with the
 // GIL released and turn every non-OK Status into the exception class of its code.
 #include <algorithm>
-#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -37,28 +36,6 @@ py::dict ImportInfoDict(const ImportInfo& info) {
   d["triangles"] = info.triangles;
   d["dropped_degenerate"] = info.dropped_degenerate;
   return d;
-}
-
-// The rank-weighted vote of Database::Classify over an existing query result, for a stored
-// mesh's query (QueryById leaves the mesh itself out, which Classify of its geometry cannot).
-Result<ClassifyResult> VoteOn(QueryResult q) {
-  std::map<std::string, double> votes;
-  double total = 0;
-  for (std::size_t r = 0; r < q.matches.size(); ++r) {
-    if (q.matches[r].class_name.empty()) continue;
-    const double w = 1.0 / static_cast<double>(r + 1);
-    votes[q.matches[r].class_name] += w;
-    total += w;
-  }
-  if (votes.empty()) return Status::FailedPrecondition("no classified mesh matched the query");
-  ClassifyResult out;
-  for (const auto& [name, v] : votes) out.classes.push_back(ClassVote{name, v / total});
-  std::stable_sort(out.classes.begin(), out.classes.end(),
-                   [](const ClassVote& a, const ClassVote& b) { return a.score > b.score; });
-  out.class_name = out.classes.front().class_name;
-  out.score = out.classes.front().score;
-  out.query = std::move(q);
-  return out;
 }
 
 // A database handle. close() drops it; a call running in another thread keeps its own
@@ -121,6 +98,19 @@ class PyDatabase {
     return ImportDict(Value(std::move(r)));
   }
 
+  py::dict ImportFolder(const std::string& folder, int threads, py::object progress, bool skip_existing, bool sync) {
+    auto db = Db();
+    PyProgress p(std::move(progress));
+    ImportOptions o;
+    o.progress = p.Callback();
+    o.threads = threads;
+    o.skip_existing = skip_existing;
+    o.sync = sync;
+    Result<ImportReport> r = WithoutGil([&] { return db->ImportFolder(folder, o); });
+    p.RethrowIfFailed();
+    return ImportDict(Value(std::move(r)));
+  }
+
   py::dict ImportClassification(const std::string& cla_path, bool sync) {
     auto db = Db();
     WriteOptions w;
@@ -178,6 +168,10 @@ class PyDatabase {
       out.append(d);
     }
     return out;
+  }
+
+  std::vector<std::string> ClassSubtreeOf(const std::string& root) {
+    return Value(ClassSubtree(Value(Db()->Classes()), root));
   }
 
   py::list GetClassification() { return ClassificationList(Value(Db()->GetClassification())); }
@@ -255,7 +249,7 @@ class PyDatabase {
     const QueryOptions o = ParseQueryOptions(kwargs, &pairs);
     Result<ClassifyResult> r = WithoutGil([&]() -> Result<ClassifyResult> {
       SHAPEDB_ASSIGN_OR_RETURN(QueryResult q, db->QueryById(id, o));
-      return VoteOn(std::move(q));
+      return ClassifyMatches(std::move(q));
     });
     return ClassifyDict(Value(std::move(r)), pairs);
   }
@@ -355,6 +349,16 @@ class PyDatabase {
     return d;
   }
 
+  void Backup(const std::string& dir) {
+    auto db = Db();
+    Check(WithoutGil([&] { return db->Backup(dir); }));
+  }
+
+  void Compact() {
+    auto db = Db();
+    Check(WithoutGil([&] { return db->Compact(); }));
+  }
+
   void Refresh() {
     auto db = Db();
     Check(WithoutGil([&] { return db->Refresh(); }));
@@ -439,6 +443,7 @@ PYBIND11_MODULE(_shapedb, m) {
       },
       py::arg("cls"), py::arg("seed"), py::arg("random_pose"), "(V, F) of one procedural shape.");
   m.def("procedural_classes", &ProceduralClasses, py::arg("count"), "The first count procedural leaf classes.");
+  m.def("distinction_metrics", &DistinctionMetricNames, "The metrics Database.build accepts.");
   m.def("procedural_class_count", &ProceduralClassCount, "How many procedural leaf classes there are.");
   m.def(
       "describe",
@@ -486,6 +491,8 @@ PYBIND11_MODULE(_shapedb, m) {
       .def("insert_file", &PyDatabase::InsertFile, py::arg("path"), py::arg("name"), py::arg("cls"), py::arg("sync"))
       .def("import_collection", &PyDatabase::ImportCollection, py::arg("cla"), py::arg("folder"), py::arg("threads"),
            py::arg("progress"), py::arg("skip_existing"), py::arg("sync"))
+      .def("import_folder", &PyDatabase::ImportFolder, py::arg("folder"), py::arg("threads"), py::arg("progress"),
+           py::arg("skip_existing"), py::arg("sync"))
       .def("import_classification", &PyDatabase::ImportClassification, py::arg("cla"), py::arg("sync"))
       .def("remove", &PyDatabase::Remove, py::arg("id"), py::arg("sync"))
       .def("set_class", &PyDatabase::SetClass, py::arg("id"), py::arg("cls"), py::arg("sync"))
@@ -495,6 +502,7 @@ PYBIND11_MODULE(_shapedb, m) {
       .def("list", &PyDatabase::List)
       .def("classes", &PyDatabase::Classes)
       .def("classification", &PyDatabase::GetClassification)
+      .def("class_subtree", &PyDatabase::ClassSubtreeOf, py::arg("root"))
       .def("build", &PyDatabase::Build, py::arg("options"), py::arg("progress"))
       .def("query_mesh", &PyDatabase::QueryMesh, py::arg("vertices"), py::arg("faces"), py::arg("options"))
       .def("query_file", &PyDatabase::QueryFile, py::arg("path"), py::arg("options"))
@@ -514,5 +522,7 @@ PYBIND11_MODULE(_shapedb, m) {
       .def("check", &PyDatabase::CheckStore, py::arg("deep"))
       .def("info", &PyDatabase::Info)
       .def("storage", &PyDatabase::Storage, py::arg("id"))
+      .def("backup", &PyDatabase::Backup, py::arg("dir"))
+      .def("compact", &PyDatabase::Compact)
       .def("refresh", &PyDatabase::Refresh);
 }

@@ -191,3 +191,50 @@ def test_check_and_info(empty_db):
     assert info["pca"]["generation"] == 0 and info["distinction"]["generation"] == 0
     assert info["read_only"] is False
     assert sum(empty_db.storage(empty_db.find("cube")).values()) > 0
+
+
+def test_import_folder(empty_db, tmp_path):
+    folder = tmp_path / "plain"
+    (folder / "sub").mkdir(parents=True)
+    shapedb.write_mesh(folder / "chair.ply", *shapedb.generate_shape("chair", seed=1))
+    shapedb.write_mesh(folder / "mug.obj", *shapedb.generate_shape("mug", seed=2))
+    shapedb.write_mesh(folder / "sub" / "mug.off", *shapedb.generate_shape("mug", seed=3))
+    (folder / "notes.txt").write_text("not a mesh")
+    (folder / "sub" / "broken.off").write_text("OFF\n3 1 0\n0 0 0\n")
+    calls = []
+    db = empty_db
+    rep = db.import_folder(folder, threads=1, progress=lambda done, total: calls.append((done, total)))
+    assert isinstance(rep, shapedb.ImportReport)
+    assert rep.inserted == 3 and len(rep.failures) == 1 and "broken" in rep.failures[0][0]
+    assert calls and calls[-1][0] == calls[-1][1]
+    records = db.list()
+    # Two files share the stem "mug": both are named by their relative paths.
+    assert sorted(m.name for m in records) == ["chair", "mug", "sub/mug"]
+    assert all(m.cls is None for m in records)
+    again = db.import_folder(folder)
+    assert again.inserted == 0 and again.skipped_existing == 3
+    with pytest.raises(shapedb.CancelledError):
+        db.import_folder(folder, skip_existing=False, progress=lambda done, total: False)
+    assert len(db.list()) == 3
+    with pytest.raises(shapedb.Error):
+        db.import_folder(tmp_path / "no-such-folder")
+
+
+def test_backup_and_compact(imported, tmp_path, proc_set):
+    db = imported
+    db.remove(db.list()[0].id)
+    db.compact()
+    target = tmp_path / "backup"
+    db.backup(target)
+    with pytest.raises(shapedb.AlreadyExistsError) as e:
+        db.backup(target)
+    assert e.value.code == "AlreadyExists"
+    db.insert(*cube(), name="after-backup")
+    with shapedb.Database.open(target, create=False) as copy:
+        assert len(copy.list()) == proc_set.model_count - 1  # as of the backup
+        assert copy.check().meshes == proc_set.model_count - 1
+    with shapedb.Database.open(db.path, read_only=True) as ro:
+        with pytest.raises(shapedb.NotSupportedError):
+            ro.backup(tmp_path / "backup2")
+        with pytest.raises(shapedb.NotSupportedError):
+            ro.compact()

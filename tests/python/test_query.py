@@ -179,3 +179,43 @@ def test_build_modes_and_progress_cancel(imported):
     assert not db.query(second.id, top=2).stale
     db.set_class(first.id, None)
     assert db.query(second.id, top=2).stale
+
+
+def test_query_filters(reader, proc_set):
+    path = model_file(proc_set, proc_set.classification[-1].models[0])
+    leaf = next(c for c in proc_set.classification if c.models and c.parent)
+    parent = leaf.parent
+    subtree = reader.class_subtree(parent)
+    assert subtree[0] == parent and leaf.name in subtree
+
+    only_leaf = reader.query(path, top=10, within_class=leaf.name)
+    assert only_leaf and all(m.cls == leaf.name for m in only_leaf)
+    assert len(only_leaf) <= len(leaf.models)
+    under_parent = reader.query(path, top=10, within_class=parent)
+    assert under_parent and all(m.cls in subtree for m in under_parent)
+
+    ids = [reader.find("m" + m) for m in leaf.models[:2]]
+    some = reader.query(path, top=10, within_ids=ids)
+    assert some and {m.id for m in some} <= set(ids)
+    both = reader.query(path, top=10, within_class=leaf.name, within_ids=ids[:1])
+    assert [m.id for m in both] == ids[:1]
+    assert list(reader.query(path, within_ids=[10 ** 9])) == []  # ids not stored match nothing
+    by_id = reader.query(ids[0], within_ids=ids)
+    assert [m.id for m in by_id] == ids[1:]  # the query itself stays out
+
+    guess = reader.classify(path, within_class=leaf.name)
+    assert guess.cls == leaf.name and guess.score == 1.0
+    with pytest.raises(shapedb.NotFoundError):
+        reader.query(path, within_class="no-such-class")
+    with pytest.raises(shapedb.NotFoundError):
+        reader.class_subtree("no-such-class")
+    with pytest.raises(TypeError):
+        reader.query(path, within_ids=["m1"])
+    with pytest.raises(TypeError):
+        reader.query(path, within_class=3)
+
+
+def test_deep_check(reader):
+    rep = reader.check(deep=True)
+    assert rep.deep and rep.deep_recomputed and rep.deep_records > 0 and rep.problems == []
+    assert "dcg" in shapedb.distinction_metrics()
