@@ -3,7 +3,7 @@
 import os
 
 from . import _shapedb
-from ._errors import FailedPreconditionError
+from ._errors import FailedPreconditionError, InvalidArgumentError, NotFoundError
 from ._mesh import as_arrays, is_id, is_path
 from ._records import (
     BuildReport,
@@ -45,9 +45,7 @@ def _check_id(mesh_id, what="id"):
     if not is_id(mesh_id):
         hint = "; use find(name) for a mesh's name" if isinstance(mesh_id, str) else ""
         raise TypeError("%s must be a mesh id (int), not %s%s" % (what, type(mesh_id).__name__, hint))
-    if mesh_id < 0:
-        from ._errors import NotFoundError
-
+    if not 0 <= mesh_id < 1 << 64:  # ids are unsigned 64-bit: no such mesh can exist
         raise NotFoundError("no mesh with id %d" % mesh_id, code="NotFound")
     return int(mesh_id)
 
@@ -66,7 +64,16 @@ def _query_options(top, k, fast, exhaustive, within_class, within_ids, pairs, op
     if within_class is not None:
         o["within_class"] = _str_or_empty(within_class, "within_class")
     if within_ids is not None:
-        o["within_ids"] = [_check_id(i, "within_ids item") for i in within_ids]
+        if isinstance(within_ids, (str, bytes)) or not hasattr(within_ids, "__iter__"):
+            raise TypeError("within_ids must be an iterable of mesh ids, not %s" % type(within_ids).__name__)
+        ids = []
+        for i in within_ids:
+            if not is_id(i):
+                raise TypeError("within_ids holds %r, not a mesh id (int)" % (i,))
+            if not 0 <= i < 1 << 64:
+                raise InvalidArgumentError("within_ids holds %d, not a possible mesh id" % i, code="InvalidArgument")
+            ids.append(int(i))
+        o["within_ids"] = ids
     return o
 
 

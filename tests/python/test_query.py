@@ -77,6 +77,10 @@ def test_query_errors(reader, tmp_path):
         reader.query(1.5)
     with pytest.raises(TypeError):
         reader.query(True)
+    with pytest.raises(shapedb.NotFoundError):
+        reader.get(2 ** 70)  # beyond any id
+    with pytest.raises(shapedb.InvalidArgumentError):
+        reader.query(cube(), within_ids=[-1])
 
 
 def test_query_before_build_fails(empty_db):
