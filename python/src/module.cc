@@ -386,7 +386,8 @@ PYBIND11_MODULE(_shapedb, m) {
 
   m.def("_set_error_classes", &SetErrorClasses, py::arg("classes"),
         "Registers the exception classes, a dict from Status code name to class.");
-  m.def("version", [] { return std::string(Version()); }, "The C++ library's version, 'major.minor.patch'.");
+  m.def(
+      "version", [] { return std::string(Version()); }, "The C++ library's version, 'major.minor.patch'.");
   m.attr("__version__") = SHAPEDB_PROJECT_VERSION;
 
   m.def(
@@ -481,48 +482,59 @@ PYBIND11_MODULE(_shapedb, m) {
       "Global descriptors of a mesh.");
 
   py::class_<PyDatabase>(m, "_Database", "A database handle; use shapedb.Database.")
-      .def_static("open", &PyDatabase::Open, py::arg("path"), py::arg("options"))
-      .def("close", &PyDatabase::Close)
-      .def_property_readonly("closed", &PyDatabase::closed)
-      .def_property_readonly("path", &PyDatabase::path)
-      .def_property_readonly("read_only", &PyDatabase::read_only)
+      .def_static("open", &PyDatabase::Open, py::arg("path"), py::arg("options"), "See shapedb.Database.open.")
+      .def("close", &PyDatabase::Close, "See shapedb.Database.close.")
+      .def_property_readonly("closed", &PyDatabase::closed, "See shapedb.Database.closed.")
+      .def_property_readonly("path", &PyDatabase::path, "See shapedb.Database.path.")
+      .def_property_readonly("read_only", &PyDatabase::read_only, "See shapedb.Database.read_only.")
       .def("insert", &PyDatabase::Insert, py::arg("vertices"), py::arg("faces"), py::arg("name"), py::arg("cls"),
-           py::arg("source_path"), py::arg("sync"))
-      .def("insert_file", &PyDatabase::InsertFile, py::arg("path"), py::arg("name"), py::arg("cls"), py::arg("sync"))
+           py::arg("source_path"), py::arg("sync"), "See shapedb.Database.insert.")
+      .def("insert_file", &PyDatabase::InsertFile, py::arg("path"), py::arg("name"), py::arg("cls"), py::arg("sync"),
+           "See shapedb.Database.insert_file.")
       .def("import_collection", &PyDatabase::ImportCollection, py::arg("cla"), py::arg("folder"), py::arg("threads"),
-           py::arg("progress"), py::arg("skip_existing"), py::arg("sync"))
+           py::arg("progress"), py::arg("skip_existing"), py::arg("sync"), "See shapedb.Database.import_collection.")
       .def("import_folder", &PyDatabase::ImportFolder, py::arg("folder"), py::arg("threads"), py::arg("progress"),
-           py::arg("skip_existing"), py::arg("sync"))
-      .def("import_classification", &PyDatabase::ImportClassification, py::arg("cla"), py::arg("sync"))
-      .def("remove", &PyDatabase::Remove, py::arg("id"), py::arg("sync"))
-      .def("set_class", &PyDatabase::SetClass, py::arg("id"), py::arg("cls"), py::arg("sync"))
-      .def("get", &PyDatabase::Get, py::arg("id"))
-      .def("get_geometry", &PyDatabase::GetGeometry, py::arg("id"))
-      .def("find", &PyDatabase::Find, py::arg("name"))
-      .def("list", &PyDatabase::List)
-      .def("classes", &PyDatabase::Classes)
-      .def("classification", &PyDatabase::GetClassification)
-      .def("class_subtree", &PyDatabase::ClassSubtreeOf, py::arg("root"))
-      .def("build", &PyDatabase::Build, py::arg("options"), py::arg("progress"))
-      .def("query_mesh", &PyDatabase::QueryMesh, py::arg("vertices"), py::arg("faces"), py::arg("options"))
-      .def("query_file", &PyDatabase::QueryFile, py::arg("path"), py::arg("options"))
-      .def("query_id", &PyDatabase::QueryId, py::arg("id"), py::arg("options"))
-      .def("classify_mesh", &PyDatabase::ClassifyMesh, py::arg("vertices"), py::arg("faces"), py::arg("options"))
-      .def("classify_file", &PyDatabase::ClassifyFile, py::arg("path"), py::arg("options"))
-      .def("classify_id", &PyDatabase::ClassifyId, py::arg("id"), py::arg("options"))
-      .def("describe", &PyDatabase::Describe, py::arg("vertices"), py::arg("faces"), py::arg("options"))
-      .def("descriptors", &PyDatabase::Descriptors, py::arg("id"))
-      .def("distinction", &PyDatabase::Distinction, py::arg("id"))
-      .def("surface_distinction", &PyDatabase::SurfaceDistinctionOf, py::arg("id"), py::arg("scale"))
-      .def("predict_surface_distinction", &PyDatabase::PredictSurfaceDistinction, py::arg("vertices"),
-           py::arg("faces"), py::arg("scale"))
-      .def("distance_matrix", &PyDatabase::DistanceMatrix, py::arg("ids"), py::arg("method"))
-      .def("export", &PyDatabase::Export, py::arg("id"), py::arg("path"), py::arg("format"))
-      .def("export_heatmap", &PyDatabase::ExportHeatmap, py::arg("id"), py::arg("path"), py::arg("scale"))
-      .def("check", &PyDatabase::CheckStore, py::arg("deep"))
-      .def("info", &PyDatabase::Info)
-      .def("storage", &PyDatabase::Storage, py::arg("id"))
-      .def("backup", &PyDatabase::Backup, py::arg("dir"))
-      .def("compact", &PyDatabase::Compact)
+           py::arg("skip_existing"), py::arg("sync"), "See shapedb.Database.import_folder.")
+      .def("import_classification", &PyDatabase::ImportClassification, py::arg("cla"), py::arg("sync"),
+           "See shapedb.Database.import_classification.")
+      .def("remove", &PyDatabase::Remove, py::arg("id"), py::arg("sync"), "See shapedb.Database.remove.")
+      .def("set_class", &PyDatabase::SetClass, py::arg("id"), py::arg("cls"), py::arg("sync"),
+           "See shapedb.Database.set_class.")
+      .def("get", &PyDatabase::Get, py::arg("id"), "See shapedb.Database.get.")
+      .def("get_geometry", &PyDatabase::GetGeometry, py::arg("id"), "See shapedb.Database.get_geometry.")
+      .def("find", &PyDatabase::Find, py::arg("name"), "See shapedb.Database.find.")
+      .def("list", &PyDatabase::List, "See shapedb.Database.list.")
+      .def("classes", &PyDatabase::Classes, "See shapedb.Database.classes.")
+      .def("classification", &PyDatabase::GetClassification, "See shapedb.Database.classification.")
+      .def("class_subtree", &PyDatabase::ClassSubtreeOf, py::arg("root"), "See shapedb.Database.class_subtree.")
+      .def("build", &PyDatabase::Build, py::arg("options"), py::arg("progress"), "See shapedb.Database.build.")
+      .def("query_mesh", &PyDatabase::QueryMesh, py::arg("vertices"), py::arg("faces"), py::arg("options"),
+           "See shapedb.Database.query.")
+      .def("query_file", &PyDatabase::QueryFile, py::arg("path"), py::arg("options"), "See shapedb.Database.query.")
+      .def("query_id", &PyDatabase::QueryId, py::arg("id"), py::arg("options"), "See shapedb.Database.query.")
+      .def("classify_mesh", &PyDatabase::ClassifyMesh, py::arg("vertices"), py::arg("faces"), py::arg("options"),
+           "See shapedb.Database.classify.")
+      .def("classify_file", &PyDatabase::ClassifyFile, py::arg("path"), py::arg("options"),
+           "See shapedb.Database.classify.")
+      .def("classify_id", &PyDatabase::ClassifyId, py::arg("id"), py::arg("options"), "See shapedb.Database.classify.")
+      .def("describe", &PyDatabase::Describe, py::arg("vertices"), py::arg("faces"), py::arg("options"),
+           "See shapedb.Database.describe.")
+      .def("descriptors", &PyDatabase::Descriptors, py::arg("id"), "See shapedb.Database.descriptors.")
+      .def("distinction", &PyDatabase::Distinction, py::arg("id"), "See shapedb.Database.distinction.")
+      .def("surface_distinction", &PyDatabase::SurfaceDistinctionOf, py::arg("id"), py::arg("scale"),
+           "See shapedb.Database.surface_distinction.")
+      .def("predict_surface_distinction", &PyDatabase::PredictSurfaceDistinction, py::arg("vertices"), py::arg("faces"),
+           py::arg("scale"), "See shapedb.Database.surface_distinction.")
+      .def("distance_matrix", &PyDatabase::DistanceMatrix, py::arg("ids"), py::arg("method"),
+           "See shapedb.Database.distance_matrix.")
+      .def("export", &PyDatabase::Export, py::arg("id"), py::arg("path"), py::arg("format"),
+           "See shapedb.Database.export.")
+      .def("export_heatmap", &PyDatabase::ExportHeatmap, py::arg("id"), py::arg("path"), py::arg("scale"),
+           "See shapedb.Database.export_heatmap.")
+      .def("check", &PyDatabase::CheckStore, py::arg("deep"), "See shapedb.Database.check.")
+      .def("info", &PyDatabase::Info, "See shapedb.Database.info.")
+      .def("storage", &PyDatabase::Storage, py::arg("id"), "See shapedb.Database.storage.")
+      .def("backup", &PyDatabase::Backup, py::arg("dir"), "See shapedb.Database.backup.")
+      .def("compact", &PyDatabase::Compact, "See shapedb.Database.compact.")
       .def("refresh", &PyDatabase::Refresh);
 }
