@@ -114,8 +114,9 @@ def read_mesh(path, *, format=None, with_info=False, max_file_bytes=4 << 30, max
 
     Args:
         path: the file (str or os.PathLike).
-        format: read as "off", "obj", "ply-ascii", "ply-binary", "stl-ascii" or "stl-binary"
-            instead of picking it from the extension, then the content.
+        format: read as "off", "obj", "ply-ascii", "ply-binary", "stl-ascii", "stl-binary" (or
+            any other name the library gives a format it reads) instead of picking it from
+            the extension, then the content.
         with_info: also return a dict of what the reader did (format, polygons, triangles,
             dropped_degenerate).
         max_file_bytes, max_elements: limits that refuse hostile files before reading them.

@@ -12,14 +12,19 @@
 namespace shapedb::python {
 namespace {
 
+// The format MeshFormatName calls name; empty is kUnknown (from the extension, then the
+// content). Walks the enum's values, so formats the library adds are accepted here too.
 MeshFormat ParseFormat(const std::string& name) {
   if (name.empty()) return MeshFormat::kUnknown;
-  for (MeshFormat f : {MeshFormat::kOff, MeshFormat::kObj, MeshFormat::kPlyAscii, MeshFormat::kPlyBinary,
-                       MeshFormat::kStlAscii, MeshFormat::kStlBinary}) {
-    if (name == MeshFormatName(f)) return f;
+  std::string known;
+  for (int v = 1; v < 256; ++v) {
+    const auto f = static_cast<MeshFormat>(v);
+    const std::string n = MeshFormatName(f);
+    if (n == "unknown") break;
+    if (n == name) return f;
+    known += (known.empty() ? "" : ", ") + n;
   }
-  Raise(Status::InvalidArgument("unknown mesh format '" + name +
-                                "' (off, obj, ply-ascii, ply-binary, stl-ascii or stl-binary)"));
+  Raise(Status::InvalidArgument("unknown mesh format '" + name + "' (known: " + known + ")"));
 }
 
 BuildMode ParseBuildMode(const std::string& name) {
