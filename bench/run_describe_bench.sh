@@ -2,7 +2,7 @@
 # Unpacks the PSB training set into .data/psb (git-ignored) if needed and runs the descriptor bench.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-PSB=../shared/data/psb
+PSB=${SHAPEDB_PSB:-../shared/data/psb}  # the benchmark data folder
 if [ ! -d .data/psb/db ]; then
   mkdir -p .data/psb
   zstd -dc "$PSB/train-db.tar.zst" | tar -x -C .data/psb

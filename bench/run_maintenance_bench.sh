@@ -13,7 +13,7 @@ SAMPLE=${2:-10}
 HELD=${3:-10}
 SRC=.data/psb.db
 DB=.data/psb-maintained.db
-CLA=../shared/data/psb/cla/train.cla
+CLA=${SHAPEDB_PSB:-../shared/data/psb}/cla/train.cla  # $SHAPEDB_PSB: the benchmark data folder
 [ -d "$SRC" ] || { echo "build the PSB database first: bash bench/run_psb_eval.sh" >&2; exit 1; }
 [ -x build/bench/bench_db_maintenance ] || bash scripts/build.sh
 rm -rf "$DB"

@@ -8,7 +8,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 DB=${1:-.data/psb.db}
-CLA=../shared/data/psb/cla/train.cla
+CLA=${SHAPEDB_PSB:-../shared/data/psb}/cla/train.cla  # $SHAPEDB_PSB: the benchmark data folder
 [ -d "$DB" ] || { echo "build the PSB database first: bash bench/run_psb_eval.sh" >&2; exit 1; }
 [ -x build/shapedb ] || bash scripts/build.sh
 OUT=$(mktemp -d)

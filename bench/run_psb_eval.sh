@@ -4,7 +4,7 @@
 # selected target features, then the distinction correlation table (§4.2.3).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-PSB=../shared/data/psb
+PSB=${SHAPEDB_PSB:-../shared/data/psb}  # the benchmark data folder
 if [ ! -d .data/psb/db ]; then
   mkdir -p .data/psb
   zstd -dc "$PSB/train-db.tar.zst" | tar -x -C .data/psb

@@ -2,10 +2,17 @@ find_package(GTest REQUIRED CONFIG)
 find_package(OpenMesh REQUIRED CONFIG)
 include(GoogleTest)
 
-# Where the tests find the benchmark's data; tests that need it skip when it is absent.
-get_filename_component(SHAPEDB_SHARED_DIR "${CMAKE_SOURCE_DIR}/../shared" ABSOLUTE)
+# The benchmark data folder, the one place outside the repository the tests read: $SHAPEDB_PSB
+# at configure time (relative to the repository root), default ../shared/data/psb. Tests that
+# need it skip when it is absent.
+if(DEFINED ENV{SHAPEDB_PSB} AND NOT "$ENV{SHAPEDB_PSB}" STREQUAL "")
+  set(SHAPEDB_PSB_DEFAULT "$ENV{SHAPEDB_PSB}")
+else()
+  set(SHAPEDB_PSB_DEFAULT "../shared/data/psb")
+endif()
+get_filename_component(SHAPEDB_PSB_DIR "${SHAPEDB_PSB_DEFAULT}" ABSOLUTE BASE_DIR "${CMAKE_SOURCE_DIR}")
 set(SHAPEDB_TEST_DEFINES
-  SHAPEDB_SHARED_DIR="${SHAPEDB_SHARED_DIR}"
+  SHAPEDB_PSB_DIR="${SHAPEDB_PSB_DIR}"
   SHAPEDB_CLI_PATH="$<TARGET_FILE:shapedb_cli>"
   SHAPEDB_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 

@@ -73,15 +73,16 @@ inline Options FastOptions() {
   return o;
 }
 
-// Where ../shared/data lives, or empty when it is absent (tests then skip).
-inline std::string SharedDataDir() {
-  const std::string dir = std::string(SHAPEDB_SHARED_DIR) + "/data/psb";
+// The benchmark data folder ($SHAPEDB_PSB when configured, default ../shared/data/psb), or
+// empty when it is absent (tests then skip).
+inline std::string PsbDataDir() {
+  const std::string dir = SHAPEDB_PSB_DIR;
   return std::filesystem::is_directory(dir) ? dir : std::string();
 }
 
-#define SHAPEDB_SKIP_WITHOUT_PSB(dir)                          \
-  const std::string dir = ::shapedb::testing::SharedDataDir(); \
-  if (dir.empty()) GTEST_SKIP() << "../shared/data/psb is absent: skipping a test on the PSB data"
+#define SHAPEDB_SKIP_WITHOUT_PSB(dir)                       \
+  const std::string dir = ::shapedb::testing::PsbDataDir(); \
+  if (dir.empty()) GTEST_SKIP() << SHAPEDB_PSB_DIR " is absent ($SHAPEDB_PSB): skipping a test on the PSB data"
 
 #define ASSERT_OK(expr)                      \
   do {                                       \

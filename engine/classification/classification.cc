@@ -1,4 +1,4 @@
-// The .cla format of the Princeton Shape Benchmark (see ../shared/data/psb/README.md).
+// The .cla format of the Princeton Shape Benchmark (see $SHAPEDB_PSB/README.md).
 #include <algorithm>
 #include <cerrno>
 #include <cstring>

@@ -1,5 +1,5 @@
 // The Princeton Shape Benchmark's scoring of a distance matrix, exactly as defined in
-// ../shared/data/psb/README.md: every model of a class with more than 2 members (and not
+// $SHAPEDB_PSB/README.md: every model of a class with more than 2 members (and not
 // named "-1") is a query; the other N - 1 models are ranked by distance, ties broken by
 // lower index; C is the query's class size, so C - 1 models are relevant.
 #pragma once

@@ -1,5 +1,5 @@
 // The Princeton Shape Benchmark's evaluation tools (§9.6): scores of a distance matrix exactly
-// as ../shared/data/psb/README.md defines them, .matrix files, precision-recall curves, tier
+// as $SHAPEDB_PSB/README.md defines them, .matrix files, precision-recall curves, tier
 // and distance images, thumbnails and best-match pages.
 #pragma once
 
