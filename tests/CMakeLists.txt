@@ -114,8 +114,15 @@ shapedb_test(cli_tests cli/cli_test.cc)
 add_dependencies(cli_tests shapedb_cli process_child)
 target_compile_definitions(cli_tests PRIVATE SHAPEDB_PROCESS_CHILD_PATH="$<TARGET_FILE:process_child>")
 
-# Installs the package into a scratch prefix and builds a consumer against it. Skipped in
-# sanitizer builds, whose library needs the sanitizer runtime linked into every program.
+# docs/cli.md is generated from the help (scripts/cli_reference.sh); this fails with a diff when
+# the help has changed and the reference was not regenerated.
+add_test(NAME cli_reference_up_to_date
+  COMMAND bash ${CMAKE_SOURCE_DIR}/scripts/cli_reference.sh --check $<TARGET_FILE_DIR:shapedb_cli>)
+set_tests_properties(cli_reference_up_to_date PROPERTIES TIMEOUT 60)
+
+# Installs the package into a scratch prefix and builds a consumer and examples/cpp against it,
+# running both. Skipped in sanitizer builds, whose library needs the sanitizer runtime linked
+# into every program.
 if(NOT SHAPEDB_SANITIZE)
 add_test(NAME install_consumer
   COMMAND ${CMAKE_COMMAND}

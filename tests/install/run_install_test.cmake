@@ -1,5 +1,6 @@
 # Installs shapedb into a scratch prefix, then builds and runs a tiny consumer against it,
-# once through find_package(shapedb) and once through pkg-config.
+# once through find_package(shapedb) and once through pkg-config, and the C++ tour of
+# examples/cpp (find_package) on a small collection.
 file(REMOVE_RECURSE "${WORK_DIR}")
 set(PREFIX "${WORK_DIR}/prefix")
 
@@ -35,4 +36,15 @@ separate_arguments(flags UNIX_COMMAND "${flags}")
 run(c++ -std=c++20 "${SOURCE_DIR}/tests/install/consumer/consumer.cc" ${flags}
     "-Wl,-rpath,${PREFIX}/lib" -o "${WORK_DIR}/consumer-pc")
 run("${WORK_DIR}/consumer-pc" "${WORK_DIR}/db-pc")
+
+# 3. The C++ tour of examples/cpp, as a user builds it; --quick keeps it to seconds.
+run(${CMAKE_COMMAND} -S "${SOURCE_DIR}/examples/cpp" -B "${WORK_DIR}/tour-build"
+    "-DCMAKE_PREFIX_PATH=${PREFIX}" -DCMAKE_BUILD_TYPE=Release)
+run(${CMAKE_COMMAND} --build "${WORK_DIR}/tour-build")
+execute_process(COMMAND "${WORK_DIR}/tour-build/tour" --quick "${WORK_DIR}/tour"
+                RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+message(STATUS "examples/cpp tour:\n${out}")
+if(NOT rc EQUAL 0 OR NOT EXISTS "${WORK_DIR}/tour/heatmap.ply" OR NOT out MATCHES "7\\. wrote the distinction")
+  message(FATAL_ERROR "examples/cpp tour failed (${rc}):\n${out}\n${err}")
+endif()
 message(STATUS "install test passed")
