@@ -64,8 +64,8 @@ int main(int argc, char** argv) {
   // 2. Open (create) the database. The descriptor configuration is fixed when it is created.
   shapedb::Options options;
   if (quick) {
-    options.descriptors.points = 16;                  // default 128 sample points per mesh
-    options.descriptors.scales = {0.5, 1.0, 2.0};     // default also 0.25, the costliest
+    options.descriptors.points = 16;          // default 128 sample points per mesh
+    options.descriptors.scales = {1.0, 2.0};  // default 0.25, 0.5, 1, 2: the small scales cost most
   }
   shapedb::Result<std::unique_ptr<shapedb::Database>> opened = shapedb::Database::Open(db_path, options);
   if (!opened.ok()) return Fail("opening the database", opened.status());
