@@ -4,7 +4,8 @@
 //   tour [--quick] DIR
 //
 // Everything is written under DIR: models/ (a procedural collection of 8 classes, generated so
-// that the tour needs no data), db/ (the database), query.off and heatmap.ply. --quick makes a
+// that the tour needs no data: mesh files and a classification file), db/ (the database),
+// query.off and heatmap.ply. --quick makes a
 // small collection with few sample points, so the whole tour takes seconds (the install test
 // runs it so); without it the tour uses the default descriptors, as an application would.
 #include <cstdio>
@@ -19,12 +20,6 @@ namespace {
 int Fail(const char* step, const shapedb::Status& status) {
   std::fprintf(stderr, "tour: %s: %s\n", step, status.ToString().c_str());
   return 1;
-}
-
-// Imports the folder's meshes with their classes. The folder holds a classification file
-// (procedural.cla, the Princeton Shape Benchmark's .cla format) naming each model's class.
-shapedb::Result<shapedb::ImportReport> ImportShapes(shapedb::Database& db, const std::string& folder) {
-  return db.ImportCollection(folder + "/procedural.cla", folder);
 }
 
 }  // namespace
@@ -73,11 +68,19 @@ int main(int argc, char** argv) {
   std::printf("2. opened %s (%d points x %zu scales per mesh)\n", db.path().c_str(), db.descriptor_config().points,
               db.descriptor_config().scales.size());
 
-  // 3. Import: every mesh is read, checked, described and stored with its class.
-  shapedb::Result<shapedb::ImportReport> imported = ImportShapes(db, models);
+  // 3. Import every mesh file under the folder: each is read, checked, described and stored,
+  //    named after its file (m1.off -> m1). Then give them their classes from the folder's
+  //    classification file (procedural.cla, the Princeton Shape Benchmark's .cla format, whose
+  //    model 1 names the mesh m1). ImportCollection(cla, folder) does both in one call.
+  shapedb::Result<shapedb::ImportReport> imported = db.ImportFolder(models);
   if (!imported.ok()) return Fail("importing", imported.status());
   std::printf("3. imported %llu meshes (%zu failed)\n", static_cast<unsigned long long>(imported->inserted),
               imported->failures.size());
+  shapedb::Result<shapedb::Classification> cla = shapedb::ReadClassificationFile(models + "/procedural.cla");
+  if (!cla.ok()) return Fail("reading the classification", cla.status());
+  shapedb::Result<shapedb::ClassificationReport> classified = db.ImportClassification(*cla);
+  if (!classified.ok()) return Fail("classifying the meshes", classified.status());
+  std::printf("   gave %llu of them their classes\n", static_cast<unsigned long long>(classified->classified));
 
   // 4. Build: PCA bases, compressed descriptors and the distinction of every feature. Queries
   //    need a build; afterwards every insert keeps the database up to date by itself.
