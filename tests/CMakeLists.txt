@@ -2,10 +2,17 @@ find_package(GTest REQUIRED CONFIG)
 find_package(OpenMesh REQUIRED CONFIG)
 include(GoogleTest)
 
-# Where the tests find the benchmark's data; tests that need it skip when it is absent.
-get_filename_component(SHAPEDB_SHARED_DIR "${CMAKE_SOURCE_DIR}/../shared" ABSOLUTE)
+# The benchmark data folder, the one place outside the repository the tests read: $SHAPEDB_PSB
+# at configure time (relative to the repository root), default ../shared/data/psb. Tests that
+# need it skip when it is absent.
+if(DEFINED ENV{SHAPEDB_PSB} AND NOT "$ENV{SHAPEDB_PSB}" STREQUAL "")
+  set(SHAPEDB_PSB_DEFAULT "$ENV{SHAPEDB_PSB}")
+else()
+  set(SHAPEDB_PSB_DEFAULT "../shared/data/psb")
+endif()
+get_filename_component(SHAPEDB_PSB_DIR "${SHAPEDB_PSB_DEFAULT}" ABSOLUTE BASE_DIR "${CMAKE_SOURCE_DIR}")
 set(SHAPEDB_TEST_DEFINES
-  SHAPEDB_SHARED_DIR="${SHAPEDB_SHARED_DIR}"
+  SHAPEDB_PSB_DIR="${SHAPEDB_PSB_DIR}"
   SHAPEDB_CLI_PATH="$<TARGET_FILE:shapedb_cli>"
   SHAPEDB_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
@@ -123,8 +130,15 @@ shapedb_test(cli_tests cli/cli_test.cc)
 add_dependencies(cli_tests shapedb_cli process_child)
 target_compile_definitions(cli_tests PRIVATE SHAPEDB_PROCESS_CHILD_PATH="$<TARGET_FILE:process_child>")
 
-# Installs the package into a scratch prefix and builds a consumer against it. Skipped in
-# sanitizer builds, whose library needs the sanitizer runtime linked into every program.
+# docs/cli.md is generated from the help (scripts/cli_reference.sh); this fails with a diff when
+# the help has changed and the reference was not regenerated.
+add_test(NAME cli_reference_up_to_date
+  COMMAND bash ${CMAKE_SOURCE_DIR}/scripts/cli_reference.sh --check $<TARGET_FILE_DIR:shapedb_cli>)
+set_tests_properties(cli_reference_up_to_date PROPERTIES TIMEOUT 60)
+
+# Installs the package into a scratch prefix and builds a consumer and examples/cpp against it,
+# running both. Skipped in sanitizer builds, whose library needs the sanitizer runtime linked
+# into every program.
 if(NOT SHAPEDB_SANITIZE)
 add_test(NAME install_consumer
   COMMAND ${CMAKE_COMMAND}
