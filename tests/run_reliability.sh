@@ -5,10 +5,11 @@
 #            from tests/fuzz/corpus; new crashes are written to build-fuzz/crashes. The Assimp
 #            harness (assimp_fuzzer: glTF, GLB, 3MF, COLLADA, FBX) runs only in the long form,
 #            FUZZ_SECONDS >= 300, or with FUZZ_ASSIMP=1 (FUZZ_ASSIMP=0 keeps it off). Debian's
-#            Assimp is not built for fuzzing and crashes on some malformed FBX, COLLADA and 3MF
-#            files, so that harness runs in libFuzzer's fork mode, goes on past crashes, and
-#            only reports them (build-fuzz/crashes/assimp-*, to be read: a crash whose stack is
-#            in shapedb's read_assimp.cc is ours); FUZZ_ASSIMP_STRICT=1 makes them fail the run.
+#            Assimp is not built for fuzzing: within a minute it crashes on some malformed GLB
+#            and 3MF files and leaks on many inputs, so that harness runs in libFuzzer's fork
+#            mode, goes on past crashes, and only reports them (build-fuzz/crashes/assimp-*,
+#            to be read: a crash or leak whose stack is in shapedb's read_assimp.cc is ours,
+#            one inside libassimp is not); FUZZ_ASSIMP_STRICT=1 makes them fail the run.
 #            The short CI run never reaches Assimp: the mesh harness reads only shapedb's own
 #            formats (ParseMesh does not dispatch sniffed content to Assimp).
 #   kill   - the SIGKILL test with KILLS kills
