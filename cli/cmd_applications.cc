@@ -57,7 +57,9 @@ class SimplifyCommand : public Command {
     c->add_option("--weighting", options_.weighting,
                   "distinction: each vertex's quadric scaled by its distinction (stored, or predicted for a file or "
                   "an unclassified mesh); none: plain quadrics (default distinction)")
-        ->transform(CLI::CheckedTransformer(kWeightings, CLI::ignore_case));
+        ->transform(CLI::CheckedTransformer(kWeightings, CLI::ignore_case).description(""))
+        ->type_name("distinction|none")  // the help would print the enum's values as raw bytes
+        ->default_str("distinction");
     c->add_option("--scale", options_.scale, "The scale of the distinction that weights (default 0.25)");
     AddJsonFlag(c, "Print JSON");
     return c;
