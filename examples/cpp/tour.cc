@@ -87,8 +87,7 @@ int main(int argc, char** argv) {
   shapedb::Result<shapedb::BuildReport> built = db.Build();
   if (!built.ok()) return Fail("building", built.status());
   std::printf("4. built: %llu classified meshes, distinction %s, %.2f s\n",
-              static_cast<unsigned long long>(built->classified_meshes),
-              built->maintained ? "maintained" : "exact",
+              static_cast<unsigned long long>(built->classified_meshes), built->maintained ? "maintained" : "exact",
               built->fit_seconds + built->compress_seconds + built->distinction_seconds + built->model_seconds +
                   built->write_seconds);
 
