@@ -13,6 +13,7 @@ endif()
 option(BUILD_SHARED_LIBS "Build libshapedb as a shared library" ON)
 option(SHAPEDB_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(SHAPEDB_BUILD_BENCH "Build the benchmarks under bench/" ON)
+option(SHAPEDB_BUILD_PYTHON "Build the Python bindings under python/ (skipped without pybind11)" ON)
 option(SHAPEDB_FUZZ "Build the libFuzzer harnesses (clang; instruments everything for coverage, ASan and UBSan)" OFF)
 # Compile everything for the build machine's CPU. Off by default: Eigen matrices cross the
 # public API and Eigen allocates them differently under AVX/AVX-512, so a consumer must then
@@ -59,6 +60,7 @@ find_package(nlohmann_json REQUIRED CONFIG)
 find_package(Threads REQUIRED)
 find_package(PNG REQUIRED)
 find_package(OpenMesh REQUIRED CONFIG)  # half-edge meshes and the Decimater (engine/simplify)
+find_package(assimp CONFIG REQUIRED)    # glTF, 3MF, COLLADA and FBX import (engine/mesh/read_assimp.cc)
 
 # Warnings for our own targets only (generated Cap'n Proto code is not ours to fix).
 set(SHAPEDB_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wconversion -Wno-sign-conversion
@@ -91,7 +93,8 @@ else()
 endif()
 target_link_libraries(shapedb
   PUBLIC Eigen3::Eigen
-  PRIVATE ${SHAPEDB_ROCKSDB} CapnProto::capnp TBB::tbb Threads::Threads PNG::PNG OpenMeshTools OpenMeshCore)
+  PRIVATE ${SHAPEDB_ROCKSDB} CapnProto::capnp TBB::tbb Threads::Threads PNG::PNG OpenMeshTools OpenMeshCore
+          assimp::assimp)
 
 target_compile_definitions(shapedb PRIVATE SHAPEDB_VERSION_STRING="${PROJECT_VERSION}")
 # Cap'n Proto code is generated here (custom commands must live in the target's directory)
@@ -154,6 +157,11 @@ add_custom_target(shapedb_web ALL ${SHAPEDB_WEB_COMMANDS} COMMENT "Copying the w
 add_dependencies(shapedb_cli shapedb_web)
 target_compile_definitions(shapedb_cli PRIVATE SHAPEDB_BUILD_WEB_DIR="${SHAPEDB_WEB_DIR}"
                            SHAPEDB_INSTALL_WEB_DIR="${CMAKE_INSTALL_FULL_DATADIR}/shapedb/web")
+
+# ---- Python bindings (python/README.md) -------------------------------------
+if(SHAPEDB_BUILD_PYTHON)
+  add_subdirectory(python)
+endif()
 
 # ---- tests and benchmarks -------------------------------------------------
 if(SHAPEDB_BUILD_TESTS)

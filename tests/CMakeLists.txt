@@ -32,6 +32,7 @@ shapedb_test(engine_tests
   engine/mesh/mesh_io_test.cc
   engine/mesh/mesh_errors_test.cc
   engine/mesh/mesh_stats_test.cc
+  engine/mesh/assimp_reader_test.cc
   engine/classification/classification_test.cc
   engine/generator/procedural_test.cc
   engine/psb_mini_test.cc
@@ -50,7 +51,8 @@ shapedb_test(engine_tests
   engine/pds/pds_test.cc
   engine/pds/ranking_test.cc
   engine/common/common_test.cc)
-target_link_libraries(engine_tests PRIVATE OpenMeshTools OpenMeshCore)
+# Assimp's exporters write some of the scenes the Assimp reader tests read.
+target_link_libraries(engine_tests PRIVATE OpenMeshTools OpenMeshCore assimp::assimp)
 # They compute the bit-defined PDS descriptor distance as the engine does (engine/CMakeLists.txt).
 set_source_files_properties(engine/pds/descriptor_distance_test.cc engine/pds/pds_test.cc engine/pds/ranking_test.cc PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 
@@ -149,7 +151,8 @@ endif()
 # libFuzzer harnesses (clang only: configure with CC=clang CXX=clang++ -DSHAPEDB_FUZZ=ON, which
 # also instruments the library; see tests/fuzz/run_fuzzers.sh).
 if(SHAPEDB_FUZZ)
-  foreach(target mesh cla records)
+  # assimp_fuzzer is run only by the long form of tests/run_reliability.sh (see there).
+  foreach(target mesh cla records assimp)
     add_executable(${target}_fuzzer fuzz/${target}_fuzzer.cc fuzz/fuzz_targets.cc)
     target_include_directories(${target}_fuzzer PRIVATE ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
     target_compile_options(${target}_fuzzer PRIVATE -fsanitize=fuzzer)
@@ -161,4 +164,39 @@ if(SHAPEDB_FUZZ)
   target_compile_options(server_fuzzer PRIVATE -fsanitize=fuzzer)
   target_link_options(server_fuzzer PRIVATE -fsanitize=fuzzer)
   target_link_libraries(server_fuzzer PRIVATE shapedb shapedb_server)
+endif()
+
+# The Python bindings (python/): their pytest suite, the example examples/python/tour.py and
+# an install into a scratch prefix, each run by the interpreter the module was built for.
+# Skipped (with a message) where the module, pytest or matplotlib is missing.
+if(TARGET shapedb_python)
+  set(SHAPEDB_PYTHON_TEST_ENV "PYTHONPATH=${CMAKE_BINARY_DIR}/python" "PYTHONDONTWRITEBYTECODE=1")
+  execute_process(COMMAND ${SHAPEDB_PYTHON_INTERPRETER} -c "import numpy, pytest"
+                  RESULT_VARIABLE SHAPEDB_HAVE_PYTEST OUTPUT_QUIET ERROR_QUIET)
+  if(SHAPEDB_HAVE_PYTEST EQUAL 0)
+    add_test(NAME python_bindings
+      COMMAND ${SHAPEDB_PYTHON_INTERPRETER} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python
+      WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
+    set_tests_properties(python_bindings PROPERTIES ENVIRONMENT "${SHAPEDB_PYTHON_TEST_ENV}" TIMEOUT 300)
+  else()
+    message(STATUS "Python bindings: ${SHAPEDB_PYTHON_INTERPRETER} lacks numpy or pytest; the python_bindings test is off")
+  endif()
+  execute_process(COMMAND ${SHAPEDB_PYTHON_INTERPRETER} -c "import numpy, matplotlib"
+                  RESULT_VARIABLE SHAPEDB_HAVE_MATPLOTLIB OUTPUT_QUIET ERROR_QUIET)
+  if(SHAPEDB_HAVE_MATPLOTLIB EQUAL 0)
+    add_test(NAME python_tour
+      COMMAND ${CMAKE_COMMAND} -DPYTHON=${SHAPEDB_PYTHON_INTERPRETER}
+              -DSCRIPT=${CMAKE_SOURCE_DIR}/examples/python/tour.py -DOUT=${CMAKE_BINARY_DIR}/python-tour
+              -P ${CMAKE_CURRENT_SOURCE_DIR}/python/run_tour.cmake)
+    set_tests_properties(python_tour PROPERTIES ENVIRONMENT "${SHAPEDB_PYTHON_TEST_ENV}" TIMEOUT 300)
+  else()
+    message(STATUS "Python bindings: ${SHAPEDB_PYTHON_INTERPRETER} lacks numpy or matplotlib; the python_tour test is off")
+  endif()
+  if(NOT SHAPEDB_SANITIZE)
+    add_test(NAME python_install
+      COMMAND ${CMAKE_COMMAND} -DPYTHON=${SHAPEDB_PYTHON_INTERPRETER} -DBINARY_DIR=${CMAKE_BINARY_DIR}
+              -DWORK_DIR=${CMAKE_BINARY_DIR}/python-install-test -DPYTHON_DIR=${SHAPEDB_PYTHON_INSTALL_DIR}
+              -P ${CMAKE_CURRENT_SOURCE_DIR}/python/run_install_test.cmake)
+    set_tests_properties(python_install PROPERTIES TIMEOUT 300)
+  endif()
 endif()
