@@ -117,8 +117,10 @@ class DemoCommand : public Command {
                 meshes->front().name.c_str(), static_cast<double>(bytes) / 1024.0);
     Result<DistinctionInfo> dinfo = (*db)->GetDistinctionInfo();
     if (!dinfo.ok()) return Fail(dinfo.status());
-    std::printf("   distinction of %llu classified meshes (%s, exact) in %.1f s\n",
-                static_cast<unsigned long long>(dinfo->classified_meshes), dinfo->metric.c_str(), dinfo->seconds);
+    std::printf("   distinction of %llu classified meshes (%s, %s) in %.1f s\n",
+                static_cast<unsigned long long>(dinfo->classified_meshes), dinfo->metric.c_str(),
+                dinfo->maintained ? ("maintained, R = " + std::to_string(dinfo->truncation)).c_str() : "exact",
+                dinfo->seconds);
 
     // A new shape, never stored: query the database with it and classify it.
     const std::vector<std::string> kinds = ProceduralClasses();
