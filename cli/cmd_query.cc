@@ -1,7 +1,6 @@
 // shapedb query and shapedb classify: one query or many (files, stored meshes, a list file),
 // printed as a table, as JSON (one document; JSON Lines for many), or as an HTML results page.
 #include <cstdio>
-#include <filesystem>
 #include <fstream>
 #include <optional>
 
@@ -9,8 +8,6 @@
 
 namespace shapedb::cli {
 namespace {
-
-namespace fs = std::filesystem;
 
 void AddQueryOptions(CLI::App* c, QueryOptions* o) {
   c->add_option("--top", o->top, "Best matches to return")->check(AtLeast(1));
@@ -102,102 +99,24 @@ void PrintTable(const QueryResult& r) {
               static_cast<unsigned long long>(r.searched), r.seconds, r.describe_seconds);
 }
 
-std::string HtmlEscape(std::string_view text) {
-  std::string out;
-  for (char c : text) {
-    switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      case '\'': out += "&#39;"; break;
-      default: out += c;
-    }
-  }
-  return out;
-}
-
-// A file: URL of an absolute path, percent-encoding what a URL may not hold.
-std::string FileUrl(const std::string& path) {
-  std::string out = "file://";
-  for (unsigned char c : fs::absolute(path).string()) {
-    if (std::isalnum(c) || c == '/' || c == '.' || c == '-' || c == '_' || c == '~') {
-      out += static_cast<char>(c);
-    } else {
-      char buf[4];
-      std::snprintf(buf, sizeof buf, "%%%02X", c);
-      out += buf;
-    }
-  }
-  return out;
-}
-
-// Writes dir/index.html and the thumbnails it shows (dir/q<N>.png for each query, dir/m<id>.png
-// for each result): per query its image, its predicted class, and the results with their cost,
-// each linked to the file it came from. Thumbnails are the whole-object view.
+// The results page of --html (WriteQueryPages): each query with its picture, linked to its file.
 Status WriteHtml(const Database& db, const std::vector<Answer>& answers, const std::string& dir) {
-  std::error_code ec;
-  fs::create_directories(dir, ec);
-  if (ec) return Status::IOError(dir + ": cannot create: " + ec.message());
-  IconOptions icon;
-  icon.whole = true;
-  icon.size = 160;
-  std::string html =
-      "<!doctype html>\n<html><head><meta charset=\"utf-8\"><title>shapedb query results</title>\n<style>"
-      "body{font-family:sans-serif;margin:1.5em}table{border-collapse:collapse}td,th{padding:4px 8px;"
-      "border-bottom:1px solid #ddd;text-align:left;vertical-align:middle}img{width:96px;height:96px;"
-      "background:#fafafa}.same{background:#e6f4e6}.err{color:#b00}.legend{background:#f4f4f4;padding:.6em 1em;"
-      "max-width:60em}</style></head><body>\n<h1>shapedb query results</h1>\n"
-      "<div class=\"legend\"><b>Legend.</b> Results are ranked by the number of feature correspondences matched "
-      "(<i>matched</i>, k at each scale of a complete match), then by <i>cost</i>, the summed cost of the best match at "
-      "each scale (lower is better: values below about 1 are close geometric matches, large values come from the "
-      "rank term of weak ones). <i>Predicted class</i>: the rank-weighted vote of the results. Rows in green have "
-      "the predicted class. Each picture links to the file the mesh came from.</div>\n";
-  int q = 0;
+  std::vector<QueryPageEntry> entries;
   for (const Answer& a : answers) {
-    ++q;
-    html += "<h2>" + HtmlEscape(a.input.Label()) + "</h2>\n";
-    if (!a.result.ok()) {
-      html += "<p class=\"err\">" + HtmlEscape(a.result.status().ToString()) + "</p>\n";
-      continue;
+    QueryPageEntry e;
+    e.title = a.input.Label();
+    e.result = a.result;
+    if (a.mesh) {
+      e.query = *a.mesh;
+      e.query_file = a.input.file;
+    } else if (a.stored && a.result.ok()) {
+      SHAPEDB_ASSIGN_OR_RETURN(e.query, db.GetGeometry(*a.stored));
+      SHAPEDB_ASSIGN_OR_RETURN(const MeshInfo info, db.Get(*a.stored));
+      e.query_file = info.source_path;
     }
-    const std::string qpng = "q" + std::to_string(q) + ".png";
-    const Status drawn = a.mesh ? WriteIcon(db, *a.mesh, dir + "/" + qpng, icon)
-                                : WriteIcon(db, *a.stored, dir + "/" + qpng, icon);
-    if (!drawn.ok()) return drawn;
-    const std::string qlink = a.input.file.empty() ? "" : FileUrl(a.input.file);
-    html += "<p>" + (qlink.empty() ? "" : "<a href=\"" + HtmlEscape(qlink) + "\">") + "<img src=\"" + qpng +
-            "\" alt=\"query\">" + (qlink.empty() ? "" : "</a>");
-    Result<ClassifyResult> predicted = ClassifyMatches(*a.result);
-    const std::string cls = predicted.ok() ? predicted->class_name : "";
-    html += predicted.ok() ? "<br>Predicted class: <b>" + HtmlEscape(cls) + "</b> (" +
-                                 std::to_string(static_cast<int>(predicted->score * 100 + 0.5)) + "% of the votes)"
-                           : "<br>Predicted class: none (no classified match)";
-    html += "</p>\n<table><tr><th>rank</th><th></th><th>id</th><th>name</th><th>class</th><th>matched</th>"
-            "<th>cost</th></tr>\n";
-    for (std::size_t r = 0; r < a.result->matches.size(); ++r) {
-      const QueryMatch& m = a.result->matches[r];
-      const std::string png = "m" + std::to_string(m.id) + ".png";
-      if (!fs::exists(dir + "/" + png, ec)) SHAPEDB_RETURN_IF_ERROR(WriteIcon(db, m.id, dir + "/" + png, icon));
-      Result<MeshInfo> info = db.Get(m.id);
-      const std::string link = info.ok() && !info->source_path.empty() ? FileUrl(info->source_path) : "";
-      char cost[64];
-      std::snprintf(cost, sizeof cost, "%.4g", m.cost);
-      html += std::string("<tr") + (!cls.empty() && m.class_name == cls ? " class=\"same\"" : "") + "><td>" +
-              std::to_string(r + 1) + "</td><td>" + (link.empty() ? "" : "<a href=\"" + HtmlEscape(link) + "\">") +
-              "<img src=\"" + png + "\" alt=\"" + HtmlEscape(m.name) + "\">" + (link.empty() ? "" : "</a>") +
-              "</td><td>" + std::to_string(m.id) + "</td><td>" + HtmlEscape(m.name) + "</td><td>" +
-              HtmlEscape(m.class_name.empty() ? "-" : m.class_name) + "</td><td>" + std::to_string(m.matched) +
-              "</td><td>" + cost + "</td></tr>\n";
-    }
-    html += "</table>\n";
+    entries.push_back(std::move(e));
   }
-  html += "</body></html>\n";
-  std::ofstream out(dir + "/index.html", std::ios::binary);
-  out << html;
-  out.close();
-  if (!out) return Status::IOError(dir + "/index.html: cannot write");
-  return Status::OK();
+  return WriteQueryPages(dir, "shapedb query results", entries, db);
 }
 
 class QueryCommand : public Command {

@@ -683,13 +683,9 @@ class CompactCommand : public Command {
   int Run(const Context& ctx) override {
     Result<std::unique_ptr<Database>> db = OpenExisting(ctx);
     if (!db.ok()) return Fail(db.status());
-    const auto disk = [&]() -> std::uint64_t {
-      Result<nlohmann::json> info = frontend::DatabaseInfoJson(**db);
-      return info.ok() ? (*info)["disk_bytes"].get<std::uint64_t>() : 0;
-    };
-    const std::uint64_t before = disk();
+    const std::uint64_t before = frontend::DirectoryBytes(ctx.db);
     if (Status s = (*db)->Compact(); !s.ok()) return Fail(s);
-    const std::uint64_t after = disk();
+    const std::uint64_t after = frontend::DirectoryBytes(ctx.db);
     if (JsonMode()) {
       PrintJson({{"disk_bytes_before", before}, {"disk_bytes_after", after}});
     } else {

@@ -148,6 +148,19 @@ nlohmann::json MeshDistinctionJson(const MeshDistinction& d) {
   return {{"generation", d.generation}, {"scales", scales}};
 }
 
+std::uint64_t DirectoryBytes(const std::string& path) {
+  std::uint64_t bytes = 0;
+  std::error_code ec;
+  for (const auto& e : std::filesystem::recursive_directory_iterator(path, ec)) {
+    std::error_code size_ec;
+    if (e.is_regular_file(size_ec)) {
+      const std::uintmax_t n = e.file_size(size_ec);
+      if (!size_ec) bytes += n;
+    }
+  }
+  return bytes;
+}
+
 Result<nlohmann::json> DatabaseInfoJson(const Database& db) {
   SHAPEDB_ASSIGN_OR_RETURN(const std::vector<MeshInfo> meshes, db.List());
   SHAPEDB_ASSIGN_OR_RETURN(const std::vector<ClassInfo> classes, db.Classes());
@@ -156,15 +169,6 @@ Result<nlohmann::json> DatabaseInfoJson(const Database& db) {
   const DescriptorOptions& d = db.descriptor_config();
   std::uint64_t classified = 0;
   for (const MeshInfo& m : meshes) classified += m.class_name.empty() ? 0 : 1;
-  std::uint64_t disk = 0;
-  std::error_code ec;
-  for (const auto& e : std::filesystem::recursive_directory_iterator(db.path(), ec)) {
-    std::error_code size_ec;
-    if (e.is_regular_file(size_ec)) {
-      const std::uintmax_t n = e.file_size(size_ec);
-      if (!size_ec) disk += n;
-    }
-  }
   nlohmann::json types = nlohmann::json::array();
   if (d.sd) types.push_back("sd");
   if (d.hsd) types.push_back("hsd");
@@ -184,7 +188,7 @@ Result<nlohmann::json> DatabaseInfoJson(const Database& db) {
         {"types", types}}},
       {"pca", {{"generation", pca.generation}, {"complete", pca.complete}, {"bases", pca.bases.size()}}},
       {"distinction", DistinctionInfoJson(distinction)},
-      {"disk_bytes", disk}};
+      {"disk_bytes", DirectoryBytes(db.path())}};
 }
 
 nlohmann::json ErrorJson(const Status& status) {

@@ -33,6 +33,8 @@ namespace shapedb::frontend {
 // selected features, {"generation", "scales": [{"scale", "mean_distinction", "mean_predicted",
 // "selected", "selected_by_prediction"}]}.
 [[nodiscard]] nlohmann::json MeshDistinctionJson(const MeshDistinction& distinction);
+// Bytes of the regular files under path (a database directory), 0 where none can be read.
+[[nodiscard]] std::uint64_t DirectoryBytes(const std::string& path);
 // The state of a database: version, path, counts of meshes, classified meshes and classes,
 // the descriptor configuration, PCA and distinction state, bytes on disk (what shapedb info
 // and the server's /api/status print).

@@ -559,10 +559,11 @@ TEST_F(CliTest, InfoShowCheckDescribeBackupCompactAndManyQueries) {
   ASSERT_EQ(r.rc, 0) << r.err;
   const std::string html = testing::ReadFile(dir_.File("page/index.html"));
   EXPECT_NE(html.find("Legend"), std::string::npos);
-  EXPECT_NE(html.find("Predicted class"), std::string::npos);
-  EXPECT_NE(html.find("file://"), std::string::npos);
-  EXPECT_TRUE(std::filesystem::exists(dir_.File("page/q1.png")));
-  EXPECT_TRUE(std::filesystem::exists(dir_.File("page/q2.png")));
+  EXPECT_NE(html.find("predicted class: <b>"), std::string::npos) << html;
+  EXPECT_NE(html.find("<h2>id m2</h2>"), std::string::npos) << html;
+  EXPECT_NE(html.find("href=\"file://"), std::string::npos) << html;
+  EXPECT_TRUE(std::filesystem::exists(dir_.File("page/thumbs/query1.png")));
+  EXPECT_TRUE(std::filesystem::exists(dir_.File("page/thumbs/query2.png")));
 
   // backup and compact.
   r = Cli("--db db backup copy --json");

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "shapedb/classification.h"
+#include "shapedb/database.h"
 #include "shapedb/mesh.h"
 #include "shapedb/status.h"
 
@@ -79,12 +80,24 @@ struct PrCurve {
                                          const std::vector<float>& matrix, const Classification& cla,
                                          const std::vector<std::string>& thumbnails, int top = 16);
 
-class Database;
-struct QueryResult;
+// One query of a results page (WriteQueryPages).
+struct QueryPageEntry {
+  std::string title;       // what was queried, e.g. its file name or "id 12"
+  Mesh query;              // its geometry, for its thumbnail
+  std::string query_file;  // the file it came from, which its picture links to ("": no link)
+  Result<QueryResult> result = Status::Internal("no query was run");  // the answer, or why none
+  // Matches of this class are framed blue and the others red; empty: the predicted class
+  // (ClassifyMatches of the result) is the reference.
+  std::string expected_class;
+};
 
-// dir/index.html (and dir/thumbs/*.png): the query's thumbnail framed green and its matches in
-// rank order with cost, framed blue when of `expected_class` and red otherwise (grey when no
-// class is expected).
+// dir/index.html and dir/thumbs/*.png (query<N>.png per entry, <id>.png per matched mesh): a
+// legend, then per entry the query's thumbnail framed green, its predicted class, and its
+// matches in rank order with matched correspondences and cost, each picture linked to the file
+// its mesh came from (a file: URL); an entry without a result shows its error.
+[[nodiscard]] Status WriteQueryPages(const std::string& dir, const std::string& title,
+                                     const std::vector<QueryPageEntry>& entries, const Database& db);
+// The page of one query (WriteQueryPages with one entry, the query's title as the page's).
 [[nodiscard]] Status WriteQueryPage(const std::string& dir, const Mesh& query, const std::string& title,
                                     const QueryResult& result, const Database& db,
                                     const std::string& expected_class = "");
