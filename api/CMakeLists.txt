@@ -2,6 +2,7 @@ target_sources(shapedb PRIVATE
   applications.cc
   checker.cc
   database.cc
+  database_cross_validation.cc
   database_eval.cc
   database_import.cc
   database_query.cc

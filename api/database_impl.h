@@ -88,6 +88,9 @@ class DatabaseImpl final : public Database {
   Result<QueryResult> QueryById(MeshId id, const QueryOptions& options) const override;
   Result<ClassifyResult> Classify(const Mesh& mesh, const QueryOptions& options) const override;
   Result<std::vector<float>> DistanceMatrix(const std::vector<MeshId>& meshes, std::string_view method) const override;
+  Result<CrossValidationResult> CrossValidate(const std::vector<MeshId>& meshes, const std::vector<std::string>& classes,
+                                              const std::vector<std::string>& methods,
+                                              const CrossValidationOptions& options) const override;
 
   // What the last insert, remove or reclassification cost, for benches.
   [[nodiscard]] WriteStats TEST_last_write() const;

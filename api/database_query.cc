@@ -150,13 +150,7 @@ Result<QueryResult> DatabaseImpl::Query(const Mesh& mesh, const QueryOptions& op
     // The query's own retrieval lists, against every classified mesh.
     const engine::DescriptorSet& set = sets->classified[k];
     if (set.mesh_count() == 0) return Status::FailedPrecondition("the database has no classified mesh to rank against");
-    const engine::RowMatrixXf dist = engine::MinDistanceToMeshes(set, f->descriptors, false);
-    std::vector<float> sorted(static_cast<std::size_t>(dist.cols()));
-    for (Eigen::Index p = 0; p < dist.rows(); ++p) {
-      for (Eigen::Index m = 0; m < dist.cols(); ++m) sorted[static_cast<std::size_t>(m)] = dist(p, m);
-      std::sort(sorted.begin(), sorted.end());
-      f->rtd.push_back(engine::RankToDifference::FromSorted(sorted.data(), static_cast<int>(sorted.size())));
-    }
+    f->rtd = QueryRankToDifference(set, f->descriptors);
     f->Finish();
     const Eigen::VectorXd like = sets->likelihood[k].gaussian.LogLikelihood(f->descriptors);
     for (Eigen::Index p = 0; p < like.size(); ++p) predicted[k].push_back(sets->likelihood[k].Predict(like[p]));

@@ -77,12 +77,17 @@ void FitPredictor(const std::vector<double>& likelihood, const std::vector<doubl
 Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, const storage::Store::Snapshot* snap,
                                                const storage::DescriptorConfig& config,
                                                const storage::DistinctionState& state,
-                                               const std::vector<storage::LikelihoodModel>* fixed_models) {
+                                               const std::vector<storage::LikelihoodModel>* fixed_models,
+                                               const ClassOverride* classes) {
   SHAPEDB_ASSIGN_OR_RETURN(const engine::DistinctionMetric metric, engine::ParseMetric(state.metric));
   ComputedDistinction out;
   out.state = state;
   SHAPEDB_RETURN_IF_ERROR(store.ForEachMesh(snap, [&](const MeshInfo& m) {
     out.meshes.push_back(m);
+    if (classes != nullptr) {
+      const auto it = classes->find(m.id);
+      out.meshes.back().class_name = it == classes->end() ? std::string() : it->second;
+    }
     return Status::OK();
   }));
   const std::vector<MeshInfo>& meshes = out.meshes;
@@ -182,10 +187,19 @@ Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, cons
     if (fixed_models != nullptr) {
       model = (*fixed_models)[k];
     } else {
-      // The Gaussian of all descriptors at this scale (evenly subsampled when there are many).
-      const Eigen::Index stride = std::max<Eigen::Index>(1, (rows + kMaxGaussianRows - 1) / kMaxGaussianRows);
-      engine::RowMatrixXf fit_rows((rows + stride - 1) / stride, set.features.cols());
-      for (Eigen::Index r = 0, o = 0; r < rows; r += stride, ++o) fit_rows.row(o) = set.features.row(r);
+      // The Gaussian of all descriptors at this scale (evenly subsampled when there are many);
+      // under overridden classes, of the classified meshes' only.
+      std::vector<Eigen::Index> pool;
+      for (std::size_t i = 0; i < meshes.size(); ++i) {
+        if (classes != nullptr && class_of_mesh[i] < 0) continue;
+        for (int p = 0; p < points; ++p) pool.push_back(static_cast<Eigen::Index>(i) * points + p);
+      }
+      const auto pooled = static_cast<Eigen::Index>(pool.size());
+      const Eigen::Index stride = std::max<Eigen::Index>(1, (pooled + kMaxGaussianRows - 1) / kMaxGaussianRows);
+      engine::RowMatrixXf fit_rows((pooled + stride - 1) / stride, set.features.cols());
+      for (Eigen::Index r = 0, o = 0; r < pooled; r += stride, ++o) {
+        fit_rows.row(o) = set.features.row(pool[static_cast<std::size_t>(r)]);
+      }
       model.generation = state.generation;
       SHAPEDB_ASSIGN_OR_RETURN(model.gaussian, engine::FitGaussian(fit_rows));
     }
@@ -249,9 +263,9 @@ Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, cons
   return out;
 }
 
-Status BuildDistinction(storage::Store* store, const storage::DescriptorConfig& config, std::uint64_t pca_generation,
-                        const BuildOptions& options, BuildReport* report,
-                        std::unique_ptr<MaintainedState>* maintained) {
+Result<storage::DistinctionState> DistinctionStateFor(const BuildOptions& options, const storage::DescriptorConfig& config,
+                                                      const std::optional<storage::DistinctionState>& old_state,
+                                                      std::uint64_t pca_generation) {
   SHAPEDB_ASSIGN_OR_RETURN(const engine::DistinctionMetric metric, engine::ParseMetric(options.distinction_metric));
   if (options.truncation < 0) {
     return Status::InvalidArgument("truncation must be 0 (exact) or a positive number of meshes");
@@ -264,7 +278,6 @@ Status BuildDistinction(storage::Store* store, const storage::DescriptorConfig& 
   if (options.descriptor == DescriptorType::kFsd && !config.options.fsd) {
     return Status::FailedPrecondition("this database does not describe FSDs (created with fsd = false)");
   }
-  SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DistinctionState> old_state, store->ReadDistinctionState(nullptr));
   storage::DistinctionState state;
   state.generation = (old_state ? old_state->generation : 0) + 1;
   state.metric = engine::MetricName(metric);
@@ -283,6 +296,15 @@ Status BuildDistinction(storage::Store* store, const storage::DescriptorConfig& 
   state.max_features = static_cast<std::uint32_t>(options.max_features);
   state.descriptor_type = static_cast<std::uint8_t>(options.descriptor);
   state.pca_generation = pca_generation;
+  return state;
+}
+
+Status BuildDistinction(storage::Store* store, const storage::DescriptorConfig& config, std::uint64_t pca_generation,
+                        const BuildOptions& options, BuildReport* report,
+                        std::unique_ptr<MaintainedState>* maintained) {
+  SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DistinctionState> old_state, store->ReadDistinctionState(nullptr));
+  SHAPEDB_ASSIGN_OR_RETURN(storage::DistinctionState state,
+                           DistinctionStateFor(options, config, old_state, pca_generation));
   SHAPEDB_ASSIGN_OR_RETURN(ComputedDistinction c, ComputeDistinction(*store, nullptr, config, state, nullptr));
   report->classified_meshes = c.state.classified_meshes;
   if (c.state.classified_meshes < 2) return Status::OK();

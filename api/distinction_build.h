@@ -5,6 +5,9 @@
 #pragma once
 
 #include <memory>
+#include <optional>
+#include <string>
+#include <unordered_map>
 #include <vector>
 
 #include "api/maintained_distinction.h"
@@ -28,15 +31,31 @@ struct ComputedDistinction {
   double distinction_seconds = 0, model_seconds = 0;
 };
 
+// The classes distinction is computed under when not the stored ones (cross-validation, or an
+// evaluation against another classification): per mesh id its class; a mesh it does not name
+// is unclassified. Under such classes the likelihood Gaussians are fitted on the classified
+// meshes' descriptors only, so that an unclassified (held-out) mesh takes no part in anything
+// but its own predictions.
+using ClassOverride = std::unordered_map<MeshId, std::string>;
+
 // Every distinction record from the snapshot's compressed descriptors (of state's type), with
 // the state's metric, truncation, mode and selection parameters. `models` (per scale) are used
 // as they are when given, otherwise fitted. With fewer than two classified meshes nothing is
-// computed (state.classified_meshes says how many there are).
+// computed (state.classified_meshes says how many there are). With `classes`, the meshes' class
+// names in the result are those classes.
 [[nodiscard]] Result<ComputedDistinction> ComputeDistinction(const storage::Store& store,
                                                              const storage::Store::Snapshot* snap,
                                                              const storage::DescriptorConfig& config,
                                                              const storage::DistinctionState& state,
-                                                             const std::vector<storage::LikelihoodModel>* models);
+                                                             const std::vector<storage::LikelihoodModel>* models,
+                                                             const ClassOverride* classes = nullptr);
+
+// The distinction state a build with `options` makes after `old_state` (the stored one, if
+// any): the next generation, the metric, the mode and R (BuildMode::kKeep: the old state's),
+// the selection parameters and the descriptor. InvalidArgument for options out of range.
+[[nodiscard]] Result<storage::DistinctionState> DistinctionStateFor(
+    const BuildOptions& options, const storage::DescriptorConfig& config,
+    const std::optional<storage::DistinctionState>& old_state, std::uint64_t pca_generation);
 
 // Build's second half: a new distinction generation on PCA generation `pca_generation`,
 // computed and written (models and an incomplete state first, then the meshes in groups, then

@@ -8,7 +8,7 @@ namespace shapedb {
 namespace {
 
 constexpr const char* kPdsSuffixes =
-    "-nodistinct, -l2, -scale1, -fast[<N>], -f<N>, -maxrank<R>, -exhaustive, -c<N>, -cn<N>, -cp<N>";
+    "-nodistinct, -l2, -scale1, -fast[<N>], -f<N>, -k<N>, -maxrank<R>, -exhaustive, -c<N>, -cn<N>, -cp<N>";
 
 Status Unknown(std::string_view name) {
   return Status::InvalidArgument("unknown method '" + std::string(name) +
@@ -97,6 +97,10 @@ Result<QueryOptions> ParsePds(std::string_view name) {
       const std::size_t end = rest.find('-');
       SHAPEDB_ASSIGN_OR_RETURN(o.max_rank, Number(rest.substr(0, end), name, "-maxrank"));
       rest.remove_prefix(end == std::string_view::npos ? rest.size() : end);
+    } else if (rest.size() > 2 && rest.substr(0, 2) == "-k" && rest[2] >= '0' && rest[2] <= '9') {
+      rest.remove_prefix(2);
+      SHAPEDB_ASSIGN_OR_RETURN(o.k, LeadingInt(rest, 1, 16, name, "-k", &used));
+      rest.remove_prefix(used);
     } else if (rest.size() > 2 && rest.substr(0, 2) == "-f" && rest[2] >= '0' && rest[2] <= '9') {
       rest.remove_prefix(2);
       SHAPEDB_ASSIGN_OR_RETURN(o.max_target_features, LeadingInt(rest, 0, kMaxFeatures, name, "-f", &used));

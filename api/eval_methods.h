@@ -4,10 +4,10 @@
 //
 //   ghsd | d2 | shells                         global descriptors, L2
 //   local-l2[-distinct|-random|-likely][@S]    §7.2.3 at scale S (default 1.0)
-//   pds{-nodistinct|-l2|-scale1|-fast[N]|-f<N>|-maxrank<R>|-exhaustive|-c<N>|-cn<N>|-cp<N>}
+//   pds{-nodistinct|-l2|-scale1|-fast[N]|-f<N>|-k<N>|-maxrank<R>|-exhaustive|-c<N>|-cn<N>|-cp<N>}
 //                                              priority-driven search and its ablations: the
 //                                              QueryOptions distinct, use_rank, scales = {1},
-//                                              fast (+ fast_features), max_target_features,
+//                                              fast (+ fast_features), max_target_features, k,
 //                                              max_rank, exhaustive, candidates,
 //                                              candidate_neighbors, candidate_probes; suffixes
 //                                              in any order

@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <numeric>
+#include <optional>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -22,20 +24,28 @@ struct MeshScaleFeatures {
   double min_length = 0;
 };
 
-Result<MeshScaleFeatures> LoadMeshScale(const storage::Store& store, const storage::Store::Snapshot& snap,
-                                        const MeshInfo& m, const storage::SampleRecord& samples, double chord,
-                                        std::uint8_t scale, storage::DescriptorKind kind, int classified_meshes) {
+// A mesh's distinction records at one scale, as stored (or as a build would store them).
+struct ScaleRecords {
+  std::optional<storage::RtdRecord> rtd;
+  std::optional<storage::FeatureRecord> features;
+  std::optional<storage::DistinctionRecord> dist;
+};
+
+// Where Assemble takes each mesh's records: (position in the meshes, scale) -> its records.
+using RecordSource = std::function<Result<ScaleRecords>(std::size_t, std::uint8_t)>;
+
+MeshScaleFeatures MakeMeshScale(const MeshInfo& m, const storage::SampleRecord& samples, double chord,
+                                storage::DescriptorBlock desc, ScaleRecords rec, int classified_meshes) {
   MeshScaleFeatures out;
-  SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::RtdRecord> r, store.ReadRtd(&snap, scale, m.id));
-  SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::FeatureRecord> f, store.ReadFeatures(&snap, scale, m.id));
-  SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DistinctionRecord> d, store.ReadDistinction(&snap, scale, m.id));
-  SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock desc, store.ReadDescriptor(&snap, kind, scale, m.id));
-  if (!r || !f || !d) return out;  // inserted after the last build
-  for (std::size_t p = 0; p < d->scores.size(); ++p) {
-    out.priority.push_back(std::isnan(d->scores[p]) ? d->predicted[p] : d->scores[p]);
-    out.predicted.push_back(d->predicted[p]);
+  if (!rec.rtd || !rec.features || !rec.dist) return out;  // inserted after the last build
+  const storage::RtdRecord& r = *rec.rtd;
+  const storage::FeatureRecord& f = *rec.features;
+  const storage::DistinctionRecord& d = *rec.dist;
+  for (std::size_t p = 0; p < d.scores.size(); ++p) {
+    out.priority.push_back(std::isnan(d.scores[p]) ? d.predicted[p] : d.scores[p]);
+    out.predicted.push_back(d.predicted[p]);
   }
-  out.min_length = f->min_length;
+  out.min_length = f.min_length;
   engine::PdsFeatures all;
   all.positions = samples.positions;
   all.normals = samples.normals;
@@ -43,13 +53,13 @@ Result<MeshScaleFeatures> LoadMeshScale(const storage::Store& store, const stora
   all.ravg = samples.mean_distance;
   all.mean_chord = chord;
   all.center = m.stats.center;
-  const std::size_t cols = r->ranks.size();
-  if (r->distances.size() == cols * static_cast<std::size_t>(all.positions.rows())) {
+  const std::size_t cols = r.ranks.size();
+  if (r.distances.size() == cols * static_cast<std::size_t>(all.positions.rows())) {
     // A classified mesh's lists rank the other classified meshes; a stored mapping that ends
     // before them is a maintained prefix, and its tail is extrapolated.
     for (Eigen::Index p = 0; p < all.positions.rows(); ++p) {
-      const float* row = r->distances.data() + static_cast<std::size_t>(p) * cols;
-      all.rtd.emplace_back(r->ranks, std::vector<float>(row, row + cols),
+      const float* row = r.distances.data() + static_cast<std::size_t>(p) * cols;
+      all.rtd.emplace_back(r.ranks, std::vector<float>(row, row + cols),
                            m.class_name.empty() ? 0 : classified_meshes - 1);
     }
   } else {
@@ -57,53 +67,27 @@ Result<MeshScaleFeatures> LoadMeshScale(const storage::Store& store, const stora
     // costs only through the query's mapping, so give it a neutral one (its query's RTD
     // then carries C_rank alone).
     all.rtd.assign(static_cast<std::size_t>(all.positions.rows()),
-                   engine::RankToDifference(r->ranks, std::vector<float>(cols, 0.0f)));
+                   engine::RankToDifference(r.ranks, std::vector<float>(cols, 0.0f)));
   }
   all.Finish();
-  out.selected = std::make_shared<engine::PdsFeatures>(engine::SubsetFeatures(all, f->indices));
+  out.selected = std::make_shared<engine::PdsFeatures>(engine::SubsetFeatures(all, f.indices));
   out.full = std::make_shared<engine::PdsFeatures>(std::move(all));
   return out;
 }
 
-}  // namespace
-
-int FeatureSets::Find(MeshId id) const {
-  const auto it =
-      std::lower_bound(meshes.begin(), meshes.end(), id, [](const MeshInfo& m, MeshId v) { return m.id < v; });
-  return it != meshes.end() && it->id == id ? static_cast<int>(it - meshes.begin()) : -1;
-}
-
-FeatureIndex::FeatureIndex(const storage::Store* store, const storage::DescriptorConfig* config)
-    : store_(store), config_(config) {}
-
-Result<std::shared_ptr<const FeatureSets>> FeatureIndex::At(const storage::Store::Snapshot& snap) const {
-  {
-    std::lock_guard<std::mutex> lock(mu_);
-    if (cache_ && cache_->sequence == snap.sequence()) return cache_;
-  }
-  SHAPEDB_ASSIGN_OR_RETURN(std::shared_ptr<const FeatureSets> sets, Load(snap));
-  std::lock_guard<std::mutex> lock(mu_);
-  if (!cache_ || cache_->sequence < sets->sequence) cache_ = sets;
-  return sets;
-}
-
-Result<std::shared_ptr<const FeatureSets>> FeatureIndex::Load(const storage::Store::Snapshot& snap) const {
-  SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DistinctionState> state, store_->ReadDistinctionState(&snap));
-  if (!state || state->generation == 0) {
-    return Status::FailedPrecondition("priority-driven search needs distinction: run build first");
-  }
+// The feature sets of `meshes` (in id order) on `snap`: samples and descriptors from the store,
+// distinction records from `records`, then the classified sets and the candidate indexes.
+Result<std::shared_ptr<FeatureSets>> Assemble(const storage::Store& store, const storage::Store::Snapshot& snap,
+                                              const storage::DescriptorConfig& config, DescriptorType descriptor,
+                                              std::vector<MeshInfo> meshes, const RecordSource& records,
+                                              std::vector<storage::LikelihoodModel> models) {
   auto sets = std::make_shared<FeatureSets>();
-  sets->complete = state->complete;
-  sets->descriptor = static_cast<DescriptorType>(state->descriptor_type);
-  sets->generation = state->generation;
+  sets->descriptor = descriptor;
   sets->sequence = snap.sequence();
-  const storage::DescriptorKind kind = storage::PcaKind(sets->descriptor);
-  const std::size_t scales = config_->options.scales.size();
-  sets->scales = config_->options.scales;
-  SHAPEDB_RETURN_IF_ERROR(store_->ForEachMesh(&snap, [&](const MeshInfo& m) {
-    sets->meshes.push_back(m);
-    return Status::OK();
-  }));
+  const storage::DescriptorKind kind = storage::PcaKind(descriptor);
+  const std::size_t scales = config.options.scales.size();
+  sets->scales = config.options.scales;
+  sets->meshes = std::move(meshes);
   const std::size_t n = sets->meshes.size();
   sets->full.assign(scales, std::vector<std::shared_ptr<const engine::PdsFeatures>>(n));
   sets->selected.assign(scales, std::vector<std::shared_ptr<const engine::PdsFeatures>>(n));
@@ -114,12 +98,13 @@ Result<std::shared_ptr<const FeatureSets>> FeatureIndex::Load(const storage::Sto
       std::count_if(sets->meshes.begin(), sets->meshes.end(), [](const MeshInfo& m) { return !m.class_name.empty(); }));
   SHAPEDB_RETURN_IF_ERROR(engine::ParallelForStatus(0, n, [&](std::size_t i) -> Status {
     const MeshInfo& m = sets->meshes[i];
-    SHAPEDB_ASSIGN_OR_RETURN(const storage::SampleRecord samples, store_->ReadSamples(&snap, m.id));
+    SHAPEDB_ASSIGN_OR_RETURN(const storage::SampleRecord samples, store.ReadSamples(&snap, m.id));
     const double chord = engine::MeanChordLength(samples.positions);
     for (std::size_t k = 0; k < scales; ++k) {
-      SHAPEDB_ASSIGN_OR_RETURN(
-          MeshScaleFeatures f,
-          LoadMeshScale(*store_, snap, m, samples, chord, static_cast<std::uint8_t>(k), kind, classified_meshes));
+      const auto scale = static_cast<std::uint8_t>(k);
+      SHAPEDB_ASSIGN_OR_RETURN(ScaleRecords rec, records(i, scale));
+      SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock desc, store.ReadDescriptor(&snap, kind, scale, m.id));
+      MeshScaleFeatures f = MakeMeshScale(m, samples, chord, std::move(desc), std::move(rec), classified_meshes);
       if (!f.full) continue;
       sets->full[k][i] = std::move(f.full);
       sets->selected[k][i] = std::move(f.selected);
@@ -129,10 +114,7 @@ Result<std::shared_ptr<const FeatureSets>> FeatureIndex::Load(const storage::Sto
     }
     return Status::OK();
   }));
-  SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::vector<storage::LikelihoodModel>> models,
-                           store_->ReadLikelihoodModels(&snap, scales));
-  if (!models) return Status::FailedPrecondition("the likelihood models are missing: run build");
-  sets->likelihood = std::move(*models);
+  sets->likelihood = std::move(models);
   sets->classified.resize(scales);
   for (std::size_t k = 0; k < scales; ++k) {
     engine::DescriptorSet& set = sets->classified[k];
@@ -173,7 +155,92 @@ Result<std::shared_ptr<const FeatureSets>> FeatureIndex::Load(const storage::Sto
     }
     sets->candidates[k] = std::make_unique<index::CandidateIndex>(std::move(rows), n);
   });
+  return sets;
+}
+
+}  // namespace
+
+int FeatureSets::Find(MeshId id) const {
+  const auto it =
+      std::lower_bound(meshes.begin(), meshes.end(), id, [](const MeshInfo& m, MeshId v) { return m.id < v; });
+  return it != meshes.end() && it->id == id ? static_cast<int>(it - meshes.begin()) : -1;
+}
+
+FeatureIndex::FeatureIndex(const storage::Store* store, const storage::DescriptorConfig* config)
+    : store_(store), config_(config) {}
+
+Result<std::shared_ptr<const FeatureSets>> FeatureIndex::At(const storage::Store::Snapshot& snap) const {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (cache_ && cache_->sequence == snap.sequence()) return cache_;
+  }
+  SHAPEDB_ASSIGN_OR_RETURN(std::shared_ptr<const FeatureSets> sets, Load(snap));
+  std::lock_guard<std::mutex> lock(mu_);
+  if (!cache_ || cache_->sequence < sets->sequence) cache_ = sets;
+  return sets;
+}
+
+Result<std::shared_ptr<const FeatureSets>> FeatureIndex::Load(const storage::Store::Snapshot& snap) const {
+  SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DistinctionState> state, store_->ReadDistinctionState(&snap));
+  if (!state || state->generation == 0) {
+    return Status::FailedPrecondition("priority-driven search needs distinction: run build first");
+  }
+  std::vector<MeshInfo> meshes;
+  SHAPEDB_RETURN_IF_ERROR(store_->ForEachMesh(&snap, [&](const MeshInfo& m) {
+    meshes.push_back(m);
+    return Status::OK();
+  }));
+  const std::size_t scales = config_->options.scales.size();
+  SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::vector<storage::LikelihoodModel>> models,
+                           store_->ReadLikelihoodModels(&snap, scales));
+  if (!models) return Status::FailedPrecondition("the likelihood models are missing: run build");
+  const RecordSource stored = [&](std::size_t i, std::uint8_t scale) -> Result<ScaleRecords> {
+    ScaleRecords r;
+    const MeshId id = meshes[i].id;
+    SHAPEDB_ASSIGN_OR_RETURN(r.rtd, store_->ReadRtd(&snap, scale, id));
+    SHAPEDB_ASSIGN_OR_RETURN(r.features, store_->ReadFeatures(&snap, scale, id));
+    SHAPEDB_ASSIGN_OR_RETURN(r.dist, store_->ReadDistinction(&snap, scale, id));
+    return r;
+  };
+  // Assemble takes a copy of the meshes; `stored` reads this one.
+  SHAPEDB_ASSIGN_OR_RETURN(std::shared_ptr<FeatureSets> sets,
+                           Assemble(*store_, snap, *config_, static_cast<DescriptorType>(state->descriptor_type),
+                                    meshes, stored, std::move(*models)));
+  sets->complete = state->complete;
+  sets->generation = state->generation;
   return std::shared_ptr<const FeatureSets>(std::move(sets));
+}
+
+Result<std::shared_ptr<FeatureSets>> FeatureSetsOf(const storage::Store& store, const storage::Store::Snapshot& snap,
+                                                   const storage::DescriptorConfig& config,
+                                                   const ComputedDistinction& c) {
+  const RecordSource computed = [&](std::size_t i, std::uint8_t scale) -> Result<ScaleRecords> {
+    ScaleRecords r;
+    if (c.dist.empty()) return r;  // fewer than two classified meshes: nothing was computed
+    r.rtd = c.rtds[scale][i];
+    r.features = c.features[scale][i];
+    r.dist = c.dist[scale][i];
+    return r;
+  };
+  SHAPEDB_ASSIGN_OR_RETURN(
+      std::shared_ptr<FeatureSets> sets,
+      Assemble(store, snap, config, static_cast<DescriptorType>(c.state.descriptor_type), c.meshes, computed, c.models));
+  sets->complete = true;
+  sets->generation = c.state.generation;
+  return sets;
+}
+
+std::vector<engine::RankToDifference> QueryRankToDifference(const engine::DescriptorSet& classified,
+                                                            const engine::RowMatrixXf& descriptors) {
+  const engine::RowMatrixXf dist = engine::MinDistanceToMeshes(classified, descriptors, false);
+  std::vector<engine::RankToDifference> out;
+  std::vector<float> sorted(static_cast<std::size_t>(dist.cols()));
+  for (Eigen::Index p = 0; p < dist.rows(); ++p) {
+    for (Eigen::Index m = 0; m < dist.cols(); ++m) sorted[static_cast<std::size_t>(m)] = dist(p, m);
+    std::sort(sorted.begin(), sorted.end());
+    out.push_back(engine::RankToDifference::FromSorted(sorted.data(), static_cast<int>(sorted.size())));
+  }
+  return out;
 }
 
 TargetFeatures::TargetFeatures(const FeatureSets& sets, std::vector<std::size_t> targets,
@@ -228,6 +295,52 @@ std::vector<std::size_t> SearchedTargets(const FeatureSets& sets, const std::vec
   return std::vector<std::size_t>(chosen.begin(), chosen.end());
 }
 
+std::vector<std::size_t> RankTargets(const FeatureSets& sets, const TargetFeatures& targets,
+                                     const std::vector<const engine::PdsFeatures*>& query,
+                                     const std::vector<const std::vector<double>*>& predicted, int query_position,
+                                     const engine::PdsSettings& settings) {
+  const std::vector<std::size_t>& all = targets.targets();
+  const std::size_t n = all.size();
+  std::vector<std::size_t> eligible;
+  for (std::size_t t : all) {
+    if (static_cast<int>(t) != query_position) eligible.push_back(t);
+  }
+  std::sort(eligible.begin(), eligible.end());
+  std::vector<std::size_t> index_of(sets.meshes.size(), n);  // position -> index in targets()
+  for (std::size_t i = 0; i < n; ++i) index_of[all[i]] = i;
+  std::vector<double> votes;
+  const std::vector<std::size_t> searched = SearchedTargets(sets, eligible, query, targets.scales(), settings, &votes);
+  // The searched targets by their index in targets(), in that order (ties go as Query's).
+  std::vector<std::size_t> which;
+  for (std::size_t t : searched) which.push_back(index_of[t]);
+  std::sort(which.begin(), which.end());
+  std::vector<engine::ScaleSearch> search(targets.scales().size());
+  for (std::size_t s = 0; s < search.size(); ++s) {
+    search[s].query = query[s];
+    search[s].query_priority = predicted[s];
+    for (std::size_t i : which) search[s].targets.push_back(targets.AtScale(s)[i]);
+  }
+  const engine::RankedTargets ranked = engine::SearchAndRank(search, settings);
+  std::vector<std::size_t> out;
+  out.reserve(eligible.size());
+  std::vector<char> placed(n, 0);
+  for (std::size_t r : ranked.order) {
+    out.push_back(which[r]);
+    placed[which[r]] = 1;
+  }
+  // The targets that were no candidates follow, most votes first, then in order.
+  std::vector<std::size_t> rest;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!placed[i] && static_cast<int>(all[i]) != query_position) rest.push_back(i);
+  }
+  std::stable_sort(rest.begin(), rest.end(), [&](std::size_t a, std::size_t b) {
+    const double va = votes.empty() ? 0 : votes[all[a]], vb = votes.empty() ? 0 : votes[all[b]];
+    return va > vb;
+  });
+  out.insert(out.end(), rest.begin(), rest.end());
+  return out;
+}
+
 Result<std::vector<float>> PdsDistanceMatrix(const FeatureSets& sets, const std::vector<MeshId>& meshes,
                                              const engine::PdsSettings& settings) {
   SHAPEDB_RETURN_IF_ERROR(engine::ValidateSettings(settings));
@@ -250,47 +363,17 @@ Result<std::vector<float>> PdsDistanceMatrix(const FeatureSets& sets, const std:
   std::vector<float> out(n * n, 0.0f);
   // Targets (reselected with another cap when the settings ask for one) once for every row.
   const TargetFeatures targets(sets, pos, scales, settings);
-  std::vector<std::size_t> index_of(sets.meshes.size(), 0);  // position -> index in `meshes`
-  for (std::size_t i = 0; i < n; ++i) index_of[pos[i]] = i;
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1), [&](const tbb::blocked_range<std::size_t>& range) {
     for (std::size_t qi = range.begin(); qi != range.end(); ++qi) {
       std::vector<const engine::PdsFeatures*> query(scales.size());
-      for (std::size_t s = 0; s < scales.size(); ++s) query[s] = sets.full[scales[s]][pos[qi]].get();
-      std::vector<std::size_t> eligible;
-      for (std::size_t i = 0; i < n; ++i) {
-        if (i != qi) eligible.push_back(pos[i]);
-      }
-      std::sort(eligible.begin(), eligible.end());
-      std::vector<double> votes;
-      const std::vector<std::size_t> searched = SearchedTargets(sets, eligible, query, scales, settings, &votes);
-      // The searched targets by their index in `meshes`, in that order (ties go as Query's).
-      std::vector<std::size_t> which;
-      for (std::size_t t : searched) which.push_back(index_of[t]);
-      std::sort(which.begin(), which.end());
-      std::vector<engine::ScaleSearch> search(scales.size());
+      std::vector<const std::vector<double>*> predicted(scales.size());
       for (std::size_t s = 0; s < scales.size(); ++s) {
-        search[s].query = query[s];
-        search[s].query_priority = &sets.predicted[scales[s]][pos[qi]];
-        for (std::size_t i : which) search[s].targets.push_back(targets.AtScale(s)[i]);
+        query[s] = sets.full[scales[s]][pos[qi]].get();
+        predicted[s] = &sets.predicted[scales[s]][pos[qi]];
       }
-      const engine::RankedTargets ranked = engine::SearchAndRank(search, settings);
-      std::size_t rank = 0;
-      std::vector<char> placed(n, 0);
-      placed[qi] = 1;
-      for (std::size_t r : ranked.order) {
-        out[qi * n + which[r]] = static_cast<float>(++rank);
-        placed[which[r]] = 1;
-      }
-      // The meshes that were no candidates follow, most votes first, then in order.
-      std::vector<std::size_t> rest;
-      for (std::size_t i = 0; i < n; ++i) {
-        if (!placed[i]) rest.push_back(i);
-      }
-      std::stable_sort(rest.begin(), rest.end(), [&](std::size_t a, std::size_t b) {
-        const double va = votes.empty() ? 0 : votes[pos[a]], vb = votes.empty() ? 0 : votes[pos[b]];
-        return va > vb;
-      });
-      for (std::size_t i : rest) out[qi * n + i] = static_cast<float>(++rank);
+      const std::vector<std::size_t> order =
+          RankTargets(sets, targets, query, predicted, static_cast<int>(pos[qi]), settings);
+      for (std::size_t r = 0; r < order.size(); ++r) out[qi * n + order[r]] = static_cast<float>(r + 1);
       out[qi * n + qi] = 0.0f;
     }
   });

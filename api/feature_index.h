@@ -14,6 +14,7 @@
 #include <mutex>
 #include <vector>
 
+#include "api/distinction_build.h"
 #include "engine/distinction/batch_distinction.h"
 #include "engine/pds/features.h"
 #include "engine/pds/settings.h"
@@ -106,6 +107,30 @@ class TargetFeatures {
                                                        const std::vector<std::size_t>& scales,
                                                        const engine::PdsSettings& settings,
                                                        std::vector<double>* votes = nullptr);
+
+// The order Database::Query ranks targets.targets() in (all but `query_position`, when that is
+// one of them) for a query with features `query` and predicted distinction `predicted` at
+// targets.scales(): the candidates the index proposes, in the order engine::SearchAndRank gives
+// them, then the targets that were no candidates, most votes first, then in order. Indices
+// into targets.targets().
+[[nodiscard]] std::vector<std::size_t> RankTargets(const FeatureSets& sets, const TargetFeatures& targets,
+                                                   const std::vector<const engine::PdsFeatures*>& query,
+                                                   const std::vector<const std::vector<double>*>& predicted,
+                                                   int query_position, const engine::PdsSettings& settings);
+
+// The feature sets of distinction computed in memory on `snap` (ComputeDistinction), as Load
+// would read them had it been written, with its meshes' classes: what cross-validation and an
+// evaluation under another classification search.
+[[nodiscard]] Result<std::shared_ptr<FeatureSets>> FeatureSetsOf(const storage::Store& store,
+                                                                 const storage::Store::Snapshot& snap,
+                                                                 const storage::DescriptorConfig& config,
+                                                                 const ComputedDistinction& computed);
+
+// A query's own retrieval lists against every classified mesh of `classified`, one
+// rank-to-difference mapping per row of `descriptors`: what a query from a file (or a held-out
+// mesh) brings to the rank cost.
+[[nodiscard]] std::vector<engine::RankToDifference> QueryRankToDifference(const engine::DescriptorSet& classified,
+                                                                          const engine::RowMatrixXf& descriptors);
 
 // Leave-one-out PDS among meshes: row q holds each other mesh's position (1 = best) in the list
 // that Database::Query would rank for q among `meshes` (the same candidates and the same

@@ -154,23 +154,7 @@ class BuildCommand : public Command {
         "RTDs, likelihood models and selected features (resumable)");
     c->add_flag("--refit", refit_,
                 "Fit new PCA bases (otherwise the stored ones are kept, or an interrupted fit resumed)");
-    c->add_option("--metric", metric_, "Distinction metric")->check(CLI::IsMember(DistinctionMetricNames()));
-    c->add_option("--max-features", max_features_, "Selected features per mesh and scale (0: as the spacing allows)")
-        ->check(AtLeast(0));
-    c->add_option("--truncation", truncation_,
-                  "Score only the first R meshes of each retrieval list (default: the database's R when its mode is "
-                  "kept, 128 when maintained, the full lists when exact)")
-        ->check(AtLeast(0));
-    CLI::Option* maintained =
-        c->add_flag("--maintained", maintained_,
-                    "Keep R-truncated distinction exact through every later insert, remove and reclassification, "
-                    "so every mesh is a query target from its insert on (the mode of a first build)");
-    c->add_flag("--exact", exact_,
-                "Exact batch distinction over full lists; later writes mark it stale until the next build")
-        ->excludes(maintained);
-    c->add_option("--descriptor", descriptor_,
-                  "Descriptors distinction and priority-driven search use: hsd (default) or fsd")
-        ->check(CLI::IsMember({"hsd", "fsd"}));
+    distinction_.Register(c);
     AddJsonFlag(c, "Print the report as JSON");
     return c;
   }
@@ -178,13 +162,8 @@ class BuildCommand : public Command {
     Result<std::unique_ptr<Database>> db = OpenExisting(ctx);
     if (!db.ok()) return Fail(db.status());
     ProgressBar bar("compressing");
-    BuildOptions o;
+    BuildOptions o = distinction_.Get();
     o.refit = refit_;
-    o.distinction_metric = metric_;
-    o.truncation = truncation_;
-    o.mode = maintained_ ? BuildMode::kMaintained : exact_ ? BuildMode::kExact : BuildMode::kKeep;
-    o.max_features = max_features_;
-    o.descriptor = descriptor_ == "fsd" ? DescriptorType::kFsd : DescriptorType::kHsd;
     o.progress = [&](std::uint64_t done, std::uint64_t total) {
       bar.Update(done, total);
       return true;
@@ -217,7 +196,7 @@ class BuildCommand : public Command {
                  {"write_seconds", r->write_seconds},
                  {"maintained", r->maintained},
                  {"truncation", r->truncation},
-                 {"descriptor", descriptor_}});
+                 {"descriptor", distinction_.descriptor}});
       return 0;
     }
     std::printf("PCA generation %llu%s: fitted in %.1f s, %llu meshes compressed in %.1f s\n",
@@ -228,7 +207,7 @@ class BuildCommand : public Command {
           "distinction generation %llu (%s on %s, %s%s) of %llu classified meshes: lists and scores %.1f s, "
           "likelihood, "
           "prediction and selection %.1f s, written in %.1f s\n",
-          static_cast<unsigned long long>(r->distinction_generation), metric_.c_str(), descriptor_.c_str(),
+          static_cast<unsigned long long>(r->distinction_generation), o.distinction_metric.c_str(), distinction_.descriptor.c_str(),
           r->truncation > 0 ? ("first " + std::to_string(r->truncation) + " meshes").c_str() : "exact",
           r->maintained ? ", maintained" : "", static_cast<unsigned long long>(r->classified_meshes),
           r->distinction_seconds, r->model_seconds, r->write_seconds);
@@ -247,12 +226,7 @@ class BuildCommand : public Command {
 
  private:
   bool refit_ = false;
-  std::string metric_ = "dcg";
-  int truncation_ = 0;
-  bool maintained_ = false;
-  bool exact_ = false;
-  int max_features_ = 15;
-  std::string descriptor_ = "hsd";
+  DistinctionFlags distinction_;
 };
 
 }  // namespace

@@ -1,6 +1,8 @@
 // shapedb eval: leave-one-out retrieval tables, matrices, plots, images and best-match pages
 // for one or more matching methods, scored exactly as the Princeton Shape Benchmark does.
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -49,7 +51,8 @@ class EvalCommand : public Command {
                   "-nodistinct (all target points), -l2 (L2 instead of the rank cost), -scale1 (scale 1.0 only), "
                   "-fast[N] (N query features, default " +
                       std::to_string(QueryOptions{}.fast_features) +
-                      "), -f<N> (targets reselected with at most N features), -maxrank<R> (rank threshold, default " +
+                      "), -f<N> (targets reselected with at most N features), -k<N> (correspondences of a complete match), "
+                      "-maxrank<R> (rank threshold, default " +
                       std::to_string(static_cast<int>(QueryOptions{}.max_rank)) +
                       "), e.g. pds-fast64 or pds-l2-scale1");
     c->add_option("--matrix", matrix_, "Write each method's distance matrix (.matrix)");
@@ -62,6 +65,21 @@ class EvalCommand : public Command {
                 "On the best-match pages, show each model's most distinctive region (an icon) instead of the whole "
                 "model");
     c->add_option("--icon-scale", icon_scale_, "The scale of the icons' regions (default 0.25)");
+    c->add_option("--folds", folds_,
+                  "Class-stratified K-fold cross-validation: each fold's models are queries against the other folds', "
+                  "with distinction, RTDs and likelihood models computed from those alone (pds and global methods)")
+        ->check(AtLeast(2));
+    c->add_option("--seed", seed_, "Seed of the folds' shuffle")->capture_default_str();
+    c->add_option("--fold-csv", fold_csv_, "Write every method's per-fold scores as CSV");
+    // The distinction a cross-validation, a classification other than the stored one, or any of
+    // these flags computes in memory (the store is not changed).
+    distinction_.Register(c);
+    for (const char* flag : {"--metric", "--max-features", "--min-length", "--truncation", "--maintained", "--exact",
+                             "--descriptor"}) {
+      distinction_flags_.push_back(c->get_option(flag));
+      distinction_flags_.back()->group("Distinction, computed in memory for --folds, for a --cla other than the "
+                                       "stored classification, or when one of these is given");
+    }
     AddJsonFlag(c, "Print the table as JSON");
     return c;
   }
@@ -95,12 +113,18 @@ class EvalCommand : public Command {
     }
     Result<Classification> stored = db.GetClassification();
     if (!stored.ok()) return Fail(stored.status());
-    if (FormatClassification(*stored) != FormatClassification(*cla)) {
-      Result<ClassificationReport> r = db.ImportClassification(*cla);
-      if (!r.ok()) return Fail(r.status());
-      if (!r->missing_models.empty())
-        return Fail(Status::NotFound("model " + r->missing_models[0] + " of " + cla_ + " is not stored"));
+    // Under another classification than the stored one, distinction is computed for it in
+    // memory (the database keeps its own).
+    const bool foreign = FormatClassification(*stored) != FormatClassification(*cla);
+    const bool recompute = folds_ > 0 || foreign ||
+                           std::any_of(distinction_flags_.begin(), distinction_flags_.end(),
+                                       [](const CLI::Option* flag) { return flag->count() > 0; });
+    if (folds_ > 0 && (!matrix_.empty() || !plot_.empty() || !pr_csv_.empty() || !tier_.empty() ||
+                       !distance_.empty() || !html_.empty())) {
+      return UsageError("--folds gives ranked lists of held-out queries, not matrices: --matrix, --plot, --pr-csv, "
+                        "--tier-image, --distance-image and --html need leave-one-out");
     }
+    if (!fold_csv_.empty() && folds_ == 0) return UsageError("--fold-csv needs --folds");
     std::vector<MeshId> ids;
     for (const std::string& model : cla->ModelOrder()) {
       Result<MeshId> id = db.FindByName(model);
@@ -132,17 +156,91 @@ class EvalCommand : public Command {
       std::string method;
       BenchmarkResult result;
       double seconds = 0;
-      std::vector<float> matrix;
+      std::vector<float> matrix;        // leave-one-out only
+      std::vector<BenchmarkResult> folds;  // cross-validation: each fold's queries
     };
     std::vector<Row> rows;
-    for (const std::string& method : methods_) {
-      const auto start = std::chrono::steady_clock::now();
-      Result<std::vector<float>> m = db.DistanceMatrix(ids, method);
-      if (!m.ok()) return Fail(m.status());
-      const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-      Result<BenchmarkResult> r = EvaluateDistanceMatrix(*m, *cla);
+    double distinction_seconds = 0;
+    if (recompute) {
+      std::vector<std::string> classes;
+      const auto class_of = cla->ClassOfModel();
+      for (const std::string& model : cla->ModelOrder()) classes.push_back(cla->classes[class_of.at(model)].name);
+      CrossValidationOptions cv;
+      cv.build = distinction_.Get();
+      if (folds_ > 0) {
+        Result<std::vector<int>> f = StratifiedFolds(*cla, folds_, seed_);
+        if (!f.ok()) return Fail(f.status());
+        cv.fold_of = std::move(f).value();
+      }
+      ProgressBar bar(folds_ > 0 ? "folds" : "distinction");
+      cv.progress = [&](std::uint64_t d, std::uint64_t t) {
+        bar.Update(d, t);
+        return true;
+      };
+      Result<CrossValidationResult> r = db.CrossValidate(ids, classes, methods_, cv);
+      bar.Finish();
       if (!r.ok()) return Fail(r.status());
-      rows.push_back(Row{method, std::move(r).value(), seconds, std::move(m).value()});
+      distinction_seconds = r->distinction_seconds;
+      for (std::size_t m = 0; m < methods_.size(); ++m) {
+        Row row{methods_[m], {}, r->seconds[m], {}, {}};
+        Result<BenchmarkResult> pooled = EvaluateRankings(r->ranked[m], *cla);
+        if (!pooled.ok()) return Fail(pooled.status());
+        row.result = std::move(pooled).value();
+        for (int f = 0; f < folds_; ++f) {
+          std::vector<std::vector<int>> mine(ids.size());
+          for (std::size_t q = 0; q < ids.size(); ++q) {
+            if (cv.fold_of[q] == f) mine[q] = r->ranked[m][q];
+          }
+          Result<BenchmarkResult> one = EvaluateRankings(mine, *cla);
+          if (!one.ok()) return Fail(one.status());
+          row.folds.push_back(std::move(one).value());
+        }
+        if (folds_ == 0) {
+          // Every other model is ranked: the positions are a leave-one-out matrix.
+          const std::size_t n = ids.size();
+          row.matrix.assign(n * n, 0.0f);
+          for (std::size_t q = 0; q < n; ++q) {
+            const std::vector<int>& list = r->ranked[m][q];
+            for (std::size_t i = 0; i < list.size(); ++i) {
+              row.matrix[q * n + static_cast<std::size_t>(list[i])] = static_cast<float>(i + 1);
+            }
+          }
+        }
+        rows.push_back(std::move(row));
+      }
+    } else {
+      for (const std::string& method : methods_) {
+        const auto start = std::chrono::steady_clock::now();
+        Result<std::vector<float>> m = db.DistanceMatrix(ids, method);
+        if (!m.ok()) return Fail(m.status());
+        const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        Result<BenchmarkResult> r = EvaluateDistanceMatrix(*m, *cla);
+        if (!r.ok()) return Fail(r.status());
+        rows.push_back(Row{method, std::move(r).value(), seconds, std::move(m).value(), {}});
+      }
+    }
+    // Spread over the folds: the sample standard deviation of each fold's micro DCG.
+    const auto fold_sd = [](const Row& r) {
+      if (r.folds.size() < 2) return 0.0;
+      double mean = 0, sq = 0;
+      for (const BenchmarkResult& f : r.folds) mean += f.micro.dcg;
+      mean /= static_cast<double>(r.folds.size());
+      for (const BenchmarkResult& f : r.folds) sq += (f.micro.dcg - mean) * (f.micro.dcg - mean);
+      return std::sqrt(sq / static_cast<double>(r.folds.size() - 1));
+    };
+    if (!fold_csv_.empty()) {
+      std::string csv = "method,fold,queries,nn,first_tier,second_tier,e_measure,dcg,macro_dcg\n";
+      char line[512];
+      for (const Row& r : rows) {
+        for (std::size_t f = 0; f < r.folds.size(); ++f) {
+          const RetrievalScores& s = r.folds[f].micro;
+          std::snprintf(line, sizeof line, "%s,%zu,%zu,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f\n", r.method.c_str(), f,
+                        r.folds[f].per_model.size(), s.nearest_neighbor, s.first_tier, s.second_tier, s.e_measure,
+                        s.dcg, r.folds[f].macro.dcg);
+          csv += line;
+        }
+      }
+      if (Status s = WriteTextFile(fold_csv_, csv); !s.ok()) return Fail(s);
     }
     double mean_dcg = 0;
     for (const Row& r : rows) mean_dcg += r.result.micro.dcg;
@@ -200,35 +298,78 @@ class EvalCommand : public Command {
       nlohmann::json out = nlohmann::json::array();
       for (const Row& r : rows) {
         const auto& s = r.result.micro;
-        out.push_back({{"method", r.method},
-                       {"nn", s.nearest_neighbor},
-                       {"first_tier", s.first_tier},
-                       {"second_tier", s.second_tier},
-                       {"e_measure", s.e_measure},
-                       {"dcg", s.dcg},
-                       {"macro_dcg", r.result.macro.dcg},
-                       {"normalized_dcg", s.dcg / mean_dcg - 1},
-                       {"queries", r.result.per_model.size()},
-                       {"seconds", r.seconds}});
+        nlohmann::json row = {{"method", r.method},
+                              {"nn", s.nearest_neighbor},
+                              {"first_tier", s.first_tier},
+                              {"second_tier", s.second_tier},
+                              {"e_measure", s.e_measure},
+                              {"dcg", s.dcg},
+                              {"macro_dcg", r.result.macro.dcg},
+                              {"normalized_dcg", s.dcg / mean_dcg - 1},
+                              {"queries", r.result.per_model.size()},
+                              {"seconds", r.seconds},
+                              {"distinction", recompute ? (folds_ > 0 ? "per fold" : "recomputed") : "stored"}};
+        if (folds_ > 0) {
+          nlohmann::json folds = nlohmann::json::array();
+          for (const BenchmarkResult& f : r.folds) {
+            folds.push_back({{"queries", f.per_model.size()},
+                             {"nn", f.micro.nearest_neighbor},
+                             {"first_tier", f.micro.first_tier},
+                             {"second_tier", f.micro.second_tier},
+                             {"e_measure", f.micro.e_measure},
+                             {"dcg", f.micro.dcg},
+                             {"macro_dcg", f.macro.dcg}});
+          }
+          row["folds"] = std::move(folds);
+          row["dcg_fold_sd"] = fold_sd(r);
+        }
+        out.push_back(std::move(row));
       }
       PrintJson(out);
       return 0;
     }
-    std::printf("%zu models, %zu queries (leave-one-out; micro-averaged %%)\n", ids.size(),
-                rows.front().result.per_model.size());
-    std::printf("%-22s %6s %7s %7s %6s %6s %8s %9s %8s\n", "method", "NN", "1-Tier", "2-Tier", "E", "DCG", "macroDCG",
-                "normDCG", "seconds");
+    if (folds_ > 0) {
+      std::printf("%zu models, %zu queries (%d-fold cross-validation, class-stratified, seed %llu: each fold's "
+                  "queries against the other folds, distinction from those alone; micro-averaged %%; distinction "
+                  "%.1f s)\n",
+                  ids.size(), rows.front().result.per_model.size(), folds_, static_cast<unsigned long long>(seed_),
+                  distinction_seconds);
+    } else {
+      std::printf("%zu models, %zu queries (leave-one-out%s; micro-averaged %%)\n", ids.size(),
+                  rows.front().result.per_model.size(),
+                  recompute ? (", distinction computed for " + fs::path(cla_).filename().string()).c_str() : "");
+    }
+    std::printf("%-22s %6s %7s %7s %6s %6s %8s %9s %8s%s\n", "method", "NN", "1-Tier", "2-Tier", "E", "DCG", "macroDCG",
+                "normDCG", "seconds", folds_ > 0 ? "  DCG sd" : "");
     for (const Row& r : rows) {
       const auto& s = r.result.micro;
-      std::printf("%-22s %6.1f %7.1f %7.1f %6.1f %6.1f %8.1f %+9.3f %8.1f\n", r.method.c_str(),
-                  100 * s.nearest_neighbor, 100 * s.first_tier, 100 * s.second_tier, 100 * s.e_measure, 100 * s.dcg,
-                  100 * r.result.macro.dcg, s.dcg / mean_dcg - 1, r.seconds);
+      std::printf("%-22s %6.1f %7.1f %7.1f %6.1f %6.1f %8.1f %+9.3f %8.1f", r.method.c_str(), 100 * s.nearest_neighbor,
+                  100 * s.first_tier, 100 * s.second_tier, 100 * s.e_measure, 100 * s.dcg, 100 * r.result.macro.dcg,
+                  s.dcg / mean_dcg - 1, r.seconds);
+      if (folds_ > 0) std::printf("  %6.2f", 100 * fold_sd(r));
+      std::printf("\n");
+    }
+    if (folds_ > 0) {
+      std::printf("\nper fold: DCG (NN)\n%-22s", "method");
+      for (int f = 0; f < folds_; ++f) std::printf("   fold %-6d", f);
+      std::printf("\n");
+      for (const Row& r : rows) {
+        std::printf("%-22s", r.method.c_str());
+        for (const BenchmarkResult& f : r.folds) {
+          std::printf("  %5.1f (%4.1f)", 100 * f.micro.dcg, 100 * f.micro.nearest_neighbor);
+        }
+        std::printf("\n");
+      }
     }
     return 0;
   }
 
  private:
-  std::string cla_, models_, matrix_, plot_, pr_csv_, tier_, distance_, html_;
+  std::string cla_, models_, matrix_, plot_, pr_csv_, tier_, distance_, html_, fold_csv_;
+  int folds_ = 0;
+  std::uint64_t seed_ = 0;
+  DistinctionFlags distinction_;
+  std::vector<CLI::Option*> distinction_flags_;
   bool icons_ = false;
   double icon_scale_ = IconOptions{}.scale;
   std::vector<std::string> methods_;

@@ -38,6 +38,39 @@ int UsageError(const std::string& message) {
   return kExitUsage;
 }
 
+void DistinctionFlags::Register(CLI::App* c) {
+  c->add_option("--metric", options.distinction_metric, "Distinction metric")
+      ->check(CLI::IsMember(DistinctionMetricNames()))
+      ->capture_default_str();
+  c->add_option("--max-features", options.max_features, "Selected features per mesh and scale (0: as the spacing allows)")
+      ->check(AtLeast(0))
+      ->capture_default_str();
+  c->add_option("--min-length", options.min_length,
+                "Spacing of the selected features, as a multiple of the mesh's mean distance to its centre")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  c->add_option("--truncation", options.truncation,
+                "Score only the first R meshes of each retrieval list (default: the database's R when its mode is "
+                "kept, 128 when maintained, the full lists when exact)")
+      ->check(AtLeast(0));
+  CLI::Option* m = c->add_flag("--maintained", maintained,
+                               "Keep R-truncated distinction exact through every later insert, remove and "
+                               "reclassification, so every mesh is a query target from its insert on (the mode of a "
+                               "first build)");
+  c->add_flag("--exact", exact, "Exact batch distinction over full lists; later writes mark it stale until the next build")
+      ->excludes(m);
+  c->add_option("--descriptor", descriptor, "Descriptors distinction and priority-driven search use: hsd or fsd")
+      ->check(CLI::IsMember({"hsd", "fsd"}))
+      ->capture_default_str();
+}
+
+BuildOptions DistinctionFlags::Get() const {
+  BuildOptions o = options;
+  o.mode = maintained ? BuildMode::kMaintained : exact ? BuildMode::kExact : BuildMode::kKeep;
+  o.descriptor = descriptor == "fsd" ? DescriptorType::kFsd : DescriptorType::kHsd;
+  return o;
+}
+
 CLI::Validator AtLeast(int min) {
   return CLI::Validator(
       [min](std::string& text) -> std::string {

@@ -58,6 +58,18 @@ int Fail(const Status& status);
 int UsageError(const std::string& message);
 // A validator for integer options: at least `min`, with a message that says so.
 [[nodiscard]] CLI::Validator AtLeast(int min);
+// The options of a distinction computation (build, and eval's cross-validation): --metric,
+// --max-features, --min-length, --truncation, --maintained / --exact and --descriptor, each
+// defaulting to BuildOptions'.
+struct DistinctionFlags {
+  BuildOptions options;
+  bool maintained = false, exact = false;
+  std::string descriptor = DescriptorTypeName(BuildOptions{}.descriptor);
+
+  void Register(CLI::App* c);
+  // The options, mode and descriptor resolved from the flags.
+  [[nodiscard]] BuildOptions Get() const;
+};
 // Opens the database of --db, which must already exist, as its writer (waiting up to --wait
 // for another process's writer to finish).
 [[nodiscard]] Result<std::unique_ptr<Database>> OpenExisting(const Context& ctx);

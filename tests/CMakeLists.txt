@@ -76,6 +76,7 @@ shapedb_test(api_tests
   api/maintained_distinction_test.cc
   api/database_live_test.cc
   api/database_candidates_test.cc
+  api/database_cross_validation_test.cc
   api/database_processes_test.cc
   api/applications_test.cc
   api/database_operations_test.cc

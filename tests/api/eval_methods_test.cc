@@ -71,6 +71,10 @@ TEST(EvalMethodsTest, PdsSuffixesSetTheQueryOptionsTheyName) {
   EXPECT_EQ(m.pds.candidate_neighbors, 16);
   EXPECT_EQ(m.pds.candidate_probes, 0);
   EXPECT_EQ(Parse("pds-cp3").pds.candidates, defaults.candidates);
+  m = Parse("pds-k2-maxrank64");
+  EXPECT_EQ(m.pds.k, 2);
+  EXPECT_EQ(m.pds.max_rank, 64);
+  EXPECT_EQ(Parse("pds").pds.k, defaults.k);
 }
 
 TEST(EvalMethodsTest, BadNamesAreInvalidArgumentNamingTheMethod) {
@@ -83,6 +87,9 @@ TEST(EvalMethodsTest, BadNamesAreInvalidArgumentNamingTheMethod) {
                            "pds-maxrank1e999",
                            "pds-bogus",
                            "pds-c0",
+                           "pds-k0",
+                           "pds-k17",
+                           "pds-k",
                            "pds-cn0",
                            "pds-c",
                            "pds-cx",

@@ -9,6 +9,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include <fstream>
+
 #include <gtest/gtest.h>
 
 #include "engine/eval/image.h"
@@ -339,6 +341,44 @@ TEST_F(CliTest, QueryAndClassify) {
   j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j.size(), 4u);
   EXPECT_GT(j[0]["dcg"].get<double>(), 0.5);
+  // Issue 20: cross-validation, and a classification other than the stored one.
+  r = Cli("--db db eval --cla models/procedural.cla --folds 3 --method pds --method ghsd --fold-csv folds.csv --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  j = nlohmann::json::parse(r.out);
+  ASSERT_EQ(j.size(), 2u);
+  EXPECT_EQ(j[0]["distinction"], "per fold");
+  EXPECT_EQ(j[0]["queries"], 24);
+  ASSERT_EQ(j[0]["folds"].size(), 3u);
+  EXPECT_EQ(j[0]["folds"][0]["queries"], 8);
+  EXPECT_GT(j[0]["dcg"].get<double>(), 0.3);
+  EXPECT_NE(testing::ReadFile(dir_.File("folds.csv")).find("pds,2,8,"), std::string::npos);
+  r = Cli("--db db eval --cla models/procedural.cla --folds 3 --method pds");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_NE(r.out.find("3-fold cross-validation"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("per fold"), std::string::npos) << r.out;
+  EXPECT_EQ(Cli("--db db eval --cla models/procedural.cla --folds 3 --method pds --matrix m.matrix").rc, 2);
+  EXPECT_EQ(Cli("--db db eval --cla models/procedural.cla --fold-csv f.csv --method pds").rc, 2);
+  EXPECT_EQ(Cli("--db db eval --cla models/procedural.cla --folds 1 --method pds").rc, 2);
+  EXPECT_EQ(Cli("--db db eval --cla models/procedural.cla --folds 3 --method local-l2").rc, 1);
+  {
+    // Two coarse classes of four procedural classes each; the database keeps its own.
+    const Classification fine = ReadClassificationFile(dir_.File("models/procedural.cla")).value();
+    Classification coarse;
+    coarse.classes = {{"g0", "", {}}, {"g1", "", {}}};
+    for (std::size_t c = 0; c < fine.classes.size(); ++c) {
+      for (const std::string& m : fine.classes[c].models) coarse.classes[c % 2].models.push_back(m);
+    }
+    std::ofstream(dir_.File("coarse.cla")) << FormatClassification(coarse);
+    r = Cli("--db db eval --cla coarse.cla --method pds --plot coarse.svg --json");
+    ASSERT_EQ(r.rc, 0) << r.err;
+    j = nlohmann::json::parse(r.out);
+    EXPECT_EQ(j[0]["distinction"], "recomputed");
+    EXPECT_EQ(j[0]["queries"], 24);
+    EXPECT_TRUE(std::filesystem::exists(dir_.File("coarse.svg")));
+    r = Cli("--db db classes --json");
+    ASSERT_EQ(r.rc, 0) << r.err;
+    EXPECT_EQ(r.out.find("g0"), std::string::npos) << r.out;
+  }
   r = Cli("--db db eval --cla models/procedural.cla --method pds-fast0 --json");
   EXPECT_NE(r.rc, 0);
   // Under --json the error is JSON on stdout.

@@ -158,6 +158,17 @@ struct QueryMatch {
   std::vector<MatchedPair> pairs;
 };
 
+// What Database::CrossValidate returns.
+struct CrossValidationResult {
+  std::vector<std::string> methods;
+  // Per method and evaluated mesh: the meshes it was ranked against (indices into the meshes
+  // evaluated), best first; what EvaluateRankings scores.
+  std::vector<std::vector<std::vector<int>>> ranked;
+  std::vector<double> seconds;      // per method: the time its lists took, all folds
+  double distinction_seconds = 0;   // all folds' distinction, RTDs and models
+  int folds = 0;                    // 0: nothing held out
+};
+
 struct QueryResult {
   std::vector<QueryMatch> matches;  // most correspondences matched first, then lowest cost,
                                     // then lowest id
@@ -277,14 +288,27 @@ class Database {
   // the query (row-major, #meshes^2): "ghsd", "d2", "shells" (global descriptors, L2), or
   // "local-l2" (each query descriptor's nearest target descriptor, summed, §7.2.3) with targets
   // reduced by "-distinct", "-random" or "-likely" selections, at "@<scale>" (default 1.0);
-  // or "pds" and its variants (suffixes -nodistinct, -l2, -scale1, -fast[<N>], -f<N>,
+  // or "pds" and its variants (suffixes -nodistinct, -l2, -scale1, -fast[<N>], -f<N>, -k<N>,
   // -maxrank<R>, -exhaustive, -c<N>, -cn<N>, -cp<N>: the QueryOptions distinct, use_rank,
-  // scales, fast and fast_features, max_target_features, max_rank, exhaustive, candidates,
+  // scales, fast and fast_features, max_target_features, k, max_rank, exhaustive, candidates,
   // candidate_neighbors, candidate_probes), whose row i holds each other mesh's position (1 = best)
   // in the list that Query would rank for meshes[i] among `meshes`. An unknown method, or a
   // number out of range in one, is InvalidArgument naming it.
   [[nodiscard]] virtual Result<std::vector<float>> DistanceMatrix(const std::vector<MeshId>& meshes,
                                                                   std::string_view method) const = 0;
+  // Held-out evaluation of matching methods (all but local-l2): for each of `meshes` (stored,
+  // no repeats) with its class in `classes` ("" for none), the ranked list the method gives it
+  // against the meshes of the other folds (options.fold_of), or against all others when
+  // nothing is held out, with every fold's distinction, RTDs, selections and likelihood models
+  // computed in memory from that fold's training meshes under `classes`; the store is not
+  // changed. A held-out query is ranked as a query from a file would be: its lists and RTDs
+  // measured against the training meshes, its distinction predicted. Global descriptors have
+  // nothing to train: their lists are the leave-one-out order restricted to the training
+  // meshes. FailedPrecondition before the PCA bases are built.
+  [[nodiscard]] virtual Result<CrossValidationResult> CrossValidate(const std::vector<MeshId>& meshes,
+                                                                    const std::vector<std::string>& classes,
+                                                                    const std::vector<std::string>& methods,
+                                                                    const CrossValidationOptions& options) const = 0;
   // The best matches of a mesh (validated and described like an insert, not stored) by
   // priority-driven search against every stored mesh with distinction; the whole query sees
   // one committed state of the database. FailedPrecondition before the first build.

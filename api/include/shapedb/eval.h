@@ -3,6 +3,7 @@
 // and distance images, thumbnails and best-match pages.
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -45,6 +46,21 @@ struct BenchmarkResult {
 // a query; the others are ranked by distance, query excluded, ties by lower index.
 [[nodiscard]] Result<BenchmarkResult> EvaluateDistanceMatrix(const std::vector<float>& matrix,
                                                              const Classification& cla);
+
+// Scores ranked lists: ranked[q] holds the indices (in cla.ModelOrder() order) of the models
+// query q was ranked against, best first; an empty list means q is not a query. Relevance is
+// membership of q's class, C is 1 + the members of q's class among its list, and a query counts
+// when its class has more than 2 models in the whole classification (not named "-1") and at
+// least one of them is in its list. EvaluateDistanceMatrix is this with every other model in
+// each list; cross-validation gives each held-out query the training folds' models.
+[[nodiscard]] Result<BenchmarkResult> EvaluateRankings(const std::vector<std::vector<int>>& ranked,
+                                                       const Classification& cla);
+
+// A class-stratified split into `folds` folds (2 or more): per model (in cla.ModelOrder()
+// order) its fold. Each class's models are shuffled with `seed` and dealt to the folds in turn,
+// each class starting where the last one stopped, so that every fold holds every class with at
+// least `folds` models and the folds' sizes differ by at most one.
+[[nodiscard]] Result<std::vector<int>> StratifiedFolds(const Classification& cla, int folds, std::uint64_t seed);
 
 // N x N raw float32, native byte order, row-major.
 [[nodiscard]] Status WriteDistanceMatrix(const std::string& path, const std::vector<float>& matrix);

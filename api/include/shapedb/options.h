@@ -119,6 +119,22 @@ struct BuildOptions {
   DescriptorType descriptor = DescriptorType::kHsd;
 };
 
+// Database::CrossValidate: held-out evaluation of matching methods, with distinction, RTDs and
+// likelihood models computed without the meshes scored.
+struct CrossValidationOptions {
+  // Per evaluated mesh (in the order given), its fold, 0 to #folds - 1 (StratifiedFolds makes
+  // them): each fold's meshes are queries against the other folds' meshes, with distinction
+  // computed on those alone. Empty (the default): nothing is held out, and every mesh is a
+  // leave-one-out query against the others, with distinction computed under the classes given
+  // (an evaluation against another classification than the stored one).
+  std::vector<int> fold_of;
+  // The distinction each fold computes: these build options' metric, mode and R (kKeep: the
+  // database's), selection spacing and cap, and descriptor.
+  BuildOptions build;
+  // Progress and cancellation, over the folds done.
+  ProgressCallback progress;
+};
+
 // How a query is matched (priority-driven search, SPEC 2, §5.1). The defaults are the base
 // configuration of §5.2 except where a measurement on the PSB training set said otherwise
 // (max_rank); the evaluation's method names (Database::DistanceMatrix, "pds-...") set these

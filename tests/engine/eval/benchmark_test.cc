@@ -1,5 +1,6 @@
 #include "engine/eval/benchmark.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include <gtest/gtest.h>
@@ -110,6 +111,81 @@ TEST(EvaluateDistanceMatrixTest, BadMatricesAreRefused) {
   EXPECT_TRUE(EvaluateDistanceMatrix(m, cla).status().IsInvalidArgument());
   m[5] = std::nanf("");
   EXPECT_TRUE(EvaluateDistanceMatrix(m, cla).status().IsInvalidArgument());
+}
+
+// EvaluateRankings is the one scorer: with every other model in each list it is the matrix's
+// score, and with a subset it counts C from the list (1 + the members of the query's class in it).
+TEST(EvaluateRankingsTest, FullListsScoreAsTheMatrix) {
+  const Classification cla = ThreeClasses();
+  const int n = 12;
+  Rng rng(7);
+  std::vector<float> m(static_cast<std::size_t>(n * n));
+  for (float& v : m) v = static_cast<float>(rng.Uniform());
+  std::vector<std::vector<int>> ranked(n);
+  for (int q = 0; q < n; ++q) ranked[static_cast<std::size_t>(q)] = RankByDistance(m.data() + q * n, n, q);
+  const BenchmarkResult a = EvaluateDistanceMatrix(m, cla).value(), b = EvaluateRankings(ranked, cla).value();
+  ASSERT_EQ(a.per_model.size(), b.per_model.size());
+  for (std::size_t i = 0; i < a.per_model.size(); ++i) EXPECT_EQ(a.per_model[i].scores.dcg, b.per_model[i].scores.dcg);
+  EXPECT_EQ(a.micro.dcg, b.micro.dcg);
+  EXPECT_EQ(a.macro.nearest_neighbor, b.macro.nearest_neighbor);
+}
+
+TEST(EvaluateRankingsTest, HeldOutListsCountTheirOwnClassMembers) {
+  const Classification cla = ThreeClasses();
+  std::vector<std::vector<int>> ranked(12);
+  // Model "4" (index 3, class b of 4) against 5 targets holding 2 of its class, at ranks 2 and 4.
+  ranked[3] = {0, 4, 1, 5, 9};
+  const BenchmarkResult r = EvaluateRankings(ranked, cla).value();
+  ASSERT_EQ(r.per_model.size(), 1u);
+  const RetrievalScores want = ScoreRankedList({0, 1, 0, 1, 0}, 3);  // C = 1 + 2 members
+  EXPECT_EQ(r.per_model[0].scores.dcg, want.dcg);
+  EXPECT_EQ(r.per_model[0].scores.first_tier, want.first_tier);
+  // A list without a member of the query's class is no query; nor is one of a 2-member class.
+  ranked[3] = {0, 1, 2};
+  ranked[7] = {0, 8};
+  EXPECT_TRUE(EvaluateRankings(ranked, cla).status().IsInvalidArgument());
+  // Repeats, the query itself and indices out of range are refused.
+  for (const std::vector<int>& bad : std::vector<std::vector<int>>{{4, 4}, {3, 4}, {12}, {-1}}) {
+    ranked[3] = bad;
+    EXPECT_TRUE(EvaluateRankings(ranked, cla).status().IsInvalidArgument());
+  }
+  EXPECT_TRUE(EvaluateRankings(std::vector<std::vector<int>>(3), cla).status().IsInvalidArgument());
+}
+
+TEST(StratifiedFoldsTest, EveryClassSpreadAndFoldsBalanced) {
+  Classification cla;
+  Rng sizes(3);
+  int total = 0;
+  for (int c = 0; c < 40; ++c) {
+    ClassNode node{"c" + std::to_string(c), "", {}};
+    const auto size = static_cast<int>(sizes.UniformInt(1, 23));
+    for (int k = 0; k < size; ++k) node.models.push_back(std::to_string(total++));
+    cla.classes.push_back(node);
+  }
+  for (int folds : {2, 5, 7}) {
+    const std::vector<int> f = StratifiedFolds(cla, folds, 11).value();
+    ASSERT_EQ(f.size(), static_cast<std::size_t>(total));
+    std::vector<int> size(static_cast<std::size_t>(folds), 0);
+    std::size_t at = 0;
+    for (const ClassNode& c : cla.classes) {
+      std::vector<int> in_class(static_cast<std::size_t>(folds), 0);
+      for (std::size_t k = 0; k < c.models.size(); ++k, ++at) {
+        ASSERT_GE(f[at], 0);
+        ASSERT_LT(f[at], folds);
+        ++in_class[static_cast<std::size_t>(f[at])];
+        ++size[static_cast<std::size_t>(f[at])];
+      }
+      // Within a class the folds' shares differ by at most one.
+      EXPECT_LE(*std::max_element(in_class.begin(), in_class.end()) -
+                    *std::min_element(in_class.begin(), in_class.end()),
+                1)
+          << c.name;
+    }
+    EXPECT_LE(*std::max_element(size.begin(), size.end()) - *std::min_element(size.begin(), size.end()), 1);
+    EXPECT_EQ(StratifiedFolds(cla, folds, 11).value(), f);  // deterministic
+  }
+  EXPECT_NE(StratifiedFolds(cla, 5, 11).value(), StratifiedFolds(cla, 5, 12).value());
+  EXPECT_TRUE(StratifiedFolds(cla, 1, 0).status().IsInvalidArgument());
 }
 
 }  // namespace

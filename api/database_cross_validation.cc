@@ -1,0 +1,166 @@
+// Database::CrossValidate: held-out evaluation. Each fold's distinction is computed in memory
+// (ComputeDistinction under the fold's training classes, likelihood Gaussians fitted on the
+// training meshes alone), its feature sets assembled as the query path would read them
+// (FeatureSetsOf), its held-out meshes given the lists and RTDs a query from a file would have,
+// and every method's lists ranked by the query path's own ranking (RankTargets).
+#include <algorithm>
+#include <set>
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include "api/database_impl.h"
+#include "api/distinction_build.h"
+#include "api/eval_methods.h"
+#include "engine/common/stopwatch.h"
+#include "engine/eval/benchmark.h"
+#include "engine/pds/ranking.h"
+
+namespace shapedb {
+namespace {
+
+// A held-out mesh as a query from a file would be: its own retrieval lists measured against
+// the fold's classified (training) meshes, instead of the neutral mapping an unclassified
+// stored mesh carries.
+std::shared_ptr<const engine::PdsFeatures> AsNewQuery(const engine::PdsFeatures& stored,
+                                                      const engine::DescriptorSet& classified) {
+  auto f = std::make_shared<engine::PdsFeatures>(stored);
+  f->rtd = QueryRankToDifference(classified, f->descriptors);
+  f->Finish();
+  return f;
+}
+
+}  // namespace
+
+Result<CrossValidationResult> DatabaseImpl::CrossValidate(const std::vector<MeshId>& meshes,
+                                                          const std::vector<std::string>& classes,
+                                                          const std::vector<std::string>& methods,
+                                                          const CrossValidationOptions& options) const {
+  const std::size_t n = meshes.size();
+  if (classes.size() != n) {
+    return Status::InvalidArgument("cross-validation: " + std::to_string(classes.size()) + " classes for " +
+                                   std::to_string(n) + " meshes");
+  }
+  if (std::set<MeshId>(meshes.begin(), meshes.end()).size() != n) {
+    return Status::InvalidArgument("cross-validation: a mesh is named twice");
+  }
+  const bool held_out = !options.fold_of.empty();
+  int folds = 0;
+  if (held_out) {
+    if (options.fold_of.size() != n) {
+      return Status::InvalidArgument("cross-validation: " + std::to_string(options.fold_of.size()) +
+                                     " folds given for " + std::to_string(n) + " meshes");
+    }
+    for (int f : options.fold_of) {
+      if (f < 0) return Status::InvalidArgument("cross-validation: a fold number is negative");
+      folds = std::max(folds, f + 1);
+    }
+    if (folds < 2) return Status::InvalidArgument("cross-validation needs at least 2 folds");
+  }
+  std::vector<MatchingMethod> parsed;
+  for (const std::string& name : methods) {
+    SHAPEDB_ASSIGN_OR_RETURN(MatchingMethod m, ParseMatchingMethod(name));
+    if (m.kind == MatchingMethod::Kind::kLocalL2) {
+      return Status::InvalidArgument("method '" + name + "': cross-validation takes pds and global methods");
+    }
+    if (m.kind == MatchingMethod::Kind::kPds) SHAPEDB_RETURN_IF_ERROR(engine::ValidateSettings(engine::SettingsOf(m.pds)));
+    parsed.push_back(std::move(m));
+  }
+  const std::shared_ptr<const PcaSet> bases = pca_.Get();
+  if (!bases->state.complete) return Status::FailedPrecondition("cross-validation needs compressed descriptors: run build");
+  const auto snap = store_->GetSnapshot();
+  for (MeshId id : meshes) SHAPEDB_RETURN_IF_ERROR(store_->ReadMesh(snap.get(), id).status());
+  SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DistinctionState> old_state, store_->ReadDistinctionState(snap.get()));
+  SHAPEDB_ASSIGN_OR_RETURN(const storage::DistinctionState state,
+                           DistinctionStateFor(options.build, config_, old_state, bases->state.generation));
+
+  CrossValidationResult out;
+  out.methods = methods;
+  out.folds = folds;
+  out.ranked.assign(methods.size(), std::vector<std::vector<int>>(n));
+  out.seconds.assign(methods.size(), 0.0);
+  const auto fold = [&](std::size_t i) { return held_out ? options.fold_of[i] : -1; };
+
+  // Global descriptors train nothing: the leave-one-out order, restricted to the training meshes.
+  for (std::size_t mi = 0; mi < parsed.size(); ++mi) {
+    if (parsed[mi].kind != MatchingMethod::Kind::kGlobal) continue;
+    const engine::Stopwatch time;
+    SHAPEDB_ASSIGN_OR_RETURN(const std::vector<float> matrix, DistanceMatrix(meshes, methods[mi]));
+    for (std::size_t q = 0; q < n; ++q) {
+      for (int t : engine::RankByDistance(matrix.data() + q * n, static_cast<int>(n), static_cast<int>(q))) {
+        if (!held_out || fold(static_cast<std::size_t>(t)) != fold(q)) out.ranked[mi][q].push_back(t);
+      }
+    }
+    out.seconds[mi] += time.Seconds();
+  }
+  const bool any_pds = std::any_of(parsed.begin(), parsed.end(),
+                                   [](const MatchingMethod& m) { return m.kind == MatchingMethod::Kind::kPds; });
+  if (!any_pds) return out;
+
+  for (int f = held_out ? 0 : -1; f < (held_out ? folds : 0); ++f) {
+    // The fold's training classes; its own meshes (and any mesh not evaluated) unclassified.
+    ClassOverride training;
+    std::vector<std::size_t> queries, targets;  // indices into meshes
+    for (std::size_t i = 0; i < n; ++i) {
+      const bool query = !held_out || fold(i) == f;
+      if (query) queries.push_back(i);
+      if (!held_out || fold(i) != f) {
+        targets.push_back(i);
+        if (!classes[i].empty()) training.emplace(meshes[i], classes[i]);
+      }
+    }
+    if (queries.empty()) continue;
+    engine::Stopwatch time;
+    SHAPEDB_ASSIGN_OR_RETURN(ComputedDistinction c,
+                             ComputeDistinction(*store_, snap.get(), config_, state, nullptr, &training));
+    if (c.state.classified_meshes < 2) {
+      return Status::FailedPrecondition("cross-validation: fold " + std::to_string(f) +
+                                        " leaves fewer than two classified meshes to train on");
+    }
+    SHAPEDB_ASSIGN_OR_RETURN(std::shared_ptr<FeatureSets> sets, FeatureSetsOf(*store_, *snap, config_, c));
+    c = ComputedDistinction{};  // the lists and records are in `sets` now
+    std::vector<std::size_t> pos(n, 0);
+    for (std::size_t i = 0; i < n; ++i) pos[i] = static_cast<std::size_t>(sets->Find(meshes[i]));
+    if (held_out) {
+      for (std::size_t q : queries) {
+        for (std::size_t k = 0; k < sets->scales.size(); ++k) {
+          sets->full[k][pos[q]] = AsNewQuery(*sets->full[k][pos[q]], sets->classified[k]);
+        }
+      }
+    }
+    out.distinction_seconds += time.Restart();
+
+    std::vector<std::size_t> target_pos;
+    for (std::size_t t : targets) target_pos.push_back(pos[t]);
+    for (std::size_t mi = 0; mi < parsed.size(); ++mi) {
+      if (parsed[mi].kind != MatchingMethod::Kind::kPds) continue;
+      const engine::PdsSettings settings = engine::SettingsOf(parsed[mi].pds);
+      SHAPEDB_ASSIGN_OR_RETURN(const std::vector<std::size_t> scales, engine::ScalesToSearch(sets->scales, settings));
+      const TargetFeatures features(*sets, target_pos, scales, settings);
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, queries.size(), 1),
+                        [&](const tbb::blocked_range<std::size_t>& range) {
+                          for (std::size_t r = range.begin(); r != range.end(); ++r) {
+                            const std::size_t q = queries[r];
+                            std::vector<const engine::PdsFeatures*> query(scales.size());
+                            std::vector<const std::vector<double>*> predicted(scales.size());
+                            for (std::size_t s = 0; s < scales.size(); ++s) {
+                              query[s] = sets->full[scales[s]][pos[q]].get();
+                              predicted[s] = &sets->predicted[scales[s]][pos[q]];
+                            }
+                            const std::vector<std::size_t> order =
+                                RankTargets(*sets, features, query, predicted, static_cast<int>(pos[q]), settings);
+                            std::vector<int>& list = out.ranked[mi][q];
+                            for (std::size_t t : order) list.push_back(static_cast<int>(targets[t]));
+                          }
+                        });
+      out.seconds[mi] += time.Restart();
+    }
+    if (options.progress && !options.progress(static_cast<std::uint64_t>(held_out ? f + 1 : 1),
+                                              static_cast<std::uint64_t>(held_out ? folds : 1))) {
+      return Status::Cancelled("cross-validation cancelled");
+    }
+  }
+  return out;
+}
+
+}  // namespace shapedb

@@ -1,0 +1,214 @@
+// Database::CrossValidate (issue 20): with nothing held out and the stored classes it is the
+// leave-one-out evaluation of the stored distinction, list for list (the oracle); held out, a
+// query is ranked against exactly the other folds; and the held-out meshes' labels and presence
+// never reach the distinction they are scored with. The label test is shown to catch a leak by
+// planting one: evaluated without held-out folds (every label in the distinction), the same
+// relabelling changes the lists.
+#include <algorithm>
+#include <set>
+
+#include <gtest/gtest.h>
+
+#include "tests/test_util.h"
+
+namespace shapedb {
+namespace {
+
+constexpr int kClasses = 4, kPerClass = 6;
+
+struct Collection {
+  std::unique_ptr<Database> db;
+  std::vector<MeshId> ids;
+  std::vector<std::string> classes;
+};
+
+// 24 classified procedural meshes of 4 classes, built with the default build.
+Collection MakeCollection(const std::string& path) {
+  Collection c;
+  c.db = Database::Open(path, testing::FastOptions()).value();
+  const std::vector<std::string> names = ProceduralClasses(kClasses);
+  for (int i = 0; i < kClasses * kPerClass; ++i) {
+    const std::string& cls = names[static_cast<std::size_t>(i) % names.size()];
+    c.ids.push_back(c.db->Insert(GenerateShape(cls, 40 + static_cast<std::uint64_t>(i)).value(),
+                                 {.name = "m" + std::to_string(i), .class_name = cls})
+                        .value());
+    c.classes.push_back(cls);
+  }
+  EXPECT_TRUE(c.db->Build().ok());
+  return c;
+}
+
+// Fold i % 3: every class has two meshes in each fold.
+std::vector<int> ThreeFolds(std::size_t n) {
+  std::vector<int> f;
+  for (std::size_t i = 0; i < n; ++i) f.push_back(static_cast<int>((i / kClasses) % 3));
+  return f;
+}
+
+const std::vector<std::string> kMethods = {"pds", "pds-exhaustive", "pds-maxrank64-f4", "ghsd"};
+
+// One collection for every test (CrossValidate only reads): describing it is most of the time.
+class DatabaseCrossValidationTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new testing::TempDir;
+    collection_ = new Collection(MakeCollection(dir_->File("db")));
+  }
+  static void TearDownTestSuite() {
+    delete collection_;
+    delete dir_;
+  }
+  static const Collection& C() { return *collection_; }
+
+ private:
+  static testing::TempDir* dir_;
+  static Collection* collection_;
+};
+testing::TempDir* DatabaseCrossValidationTest::dir_ = nullptr;
+Collection* DatabaseCrossValidationTest::collection_ = nullptr;
+
+TEST_F(DatabaseCrossValidationTest, NothingHeldOutUnderTheStoredClassesIsTheStoredLeaveOneOut) {
+  const Collection& c = C();
+  const CrossValidationResult r = c.db->CrossValidate(c.ids, c.classes, kMethods, {}).value();
+  EXPECT_EQ(r.folds, 0);
+  const std::size_t n = c.ids.size();
+  for (std::size_t m = 0; m < kMethods.size(); ++m) {
+    const std::vector<float> matrix = c.db->DistanceMatrix(c.ids, kMethods[m]).value();
+    for (std::size_t q = 0; q < n; ++q) {
+      std::vector<int> want;
+      for (std::size_t t = 0; t < n; ++t) {
+        if (t != q) want.push_back(static_cast<int>(t));
+      }
+      std::stable_sort(want.begin(), want.end(), [&](int a, int b) {
+        return matrix[q * n + static_cast<std::size_t>(a)] < matrix[q * n + static_cast<std::size_t>(b)];
+      });
+      EXPECT_EQ(r.ranked[m][q], want) << kMethods[m] << " query " << q;
+    }
+  }
+}
+
+TEST_F(DatabaseCrossValidationTest, HeldOutQueriesRankExactlyTheOtherFolds) {
+  const Collection& c = C();
+  CrossValidationOptions o;
+  o.fold_of = ThreeFolds(c.ids.size());
+  std::vector<std::uint64_t> progress;
+  o.progress = [&](std::uint64_t done, std::uint64_t total) {
+    progress.push_back(done * 100 + total);
+    return true;
+  };
+  const CrossValidationResult r = c.db->CrossValidate(c.ids, c.classes, kMethods, o).value();
+  EXPECT_EQ(r.folds, 3);
+  EXPECT_EQ(progress, (std::vector<std::uint64_t>{103, 203, 303}));
+  for (std::size_t m = 0; m < kMethods.size(); ++m) {
+    for (std::size_t q = 0; q < c.ids.size(); ++q) {
+      std::set<int> want;
+      for (std::size_t t = 0; t < c.ids.size(); ++t) {
+        if (o.fold_of[t] != o.fold_of[q]) want.insert(static_cast<int>(t));
+      }
+      const std::vector<int>& list = r.ranked[m][q];
+      EXPECT_EQ(list.size(), want.size());
+      EXPECT_EQ(std::set<int>(list.begin(), list.end()), want) << kMethods[m] << " query " << q;
+    }
+  }
+  // The store is unchanged: the stored leave-one-out is what it was.
+  EXPECT_TRUE(c.db->GetDistinctionInfo().value().complete);
+  // A cancelled run says so.
+  o.progress = [](std::uint64_t, std::uint64_t) { return false; };
+  EXPECT_TRUE(c.db->CrossValidate(c.ids, c.classes, {"pds"}, o).status().IsCancelled());
+}
+
+// The lists of fold 0's queries, by mesh id, for every method.
+std::vector<std::vector<std::vector<MeshId>>> FoldLists(const CrossValidationResult& r, const std::vector<MeshId>& ids,
+                                                        const std::vector<int>& fold_of, int fold) {
+  std::vector<std::vector<std::vector<MeshId>>> out(r.ranked.size());
+  for (std::size_t m = 0; m < r.ranked.size(); ++m) {
+    for (std::size_t q = 0; q < ids.size(); ++q) {
+      if (!fold_of.empty() && fold_of[q] != fold) continue;
+      std::vector<MeshId> list;
+      for (int t : r.ranked[m][q]) list.push_back(ids[static_cast<std::size_t>(t)]);
+      out[m].push_back(list);
+    }
+  }
+  return out;
+}
+
+TEST_F(DatabaseCrossValidationTest, HeldOutLabelsNeverReachTheDistinctionAPlantedLeakIsCaught) {
+  const Collection& c = C();
+  const std::vector<int> folds = ThreeFolds(c.ids.size());
+  // Every fold-0 mesh relabelled, each to a class of its own.
+  std::vector<std::string> relabelled = c.classes;
+  for (std::size_t i = 0; i < c.ids.size(); ++i) {
+    if (folds[i] == 0) relabelled[i] = "x" + std::to_string(i);
+  }
+  CrossValidationOptions held;
+  held.fold_of = folds;
+  const std::vector<std::string> methods = {"pds", "pds-exhaustive"};
+  const auto before = FoldLists(c.db->CrossValidate(c.ids, c.classes, methods, held).value(), c.ids, folds, 0);
+  const auto after = FoldLists(c.db->CrossValidate(c.ids, relabelled, methods, held).value(), c.ids, folds, 0);
+  EXPECT_EQ(before, after) << "a held-out label changed its fold's lists: it reached the distinction";
+
+  // The planted leak: the same comparison with the fold's labels in the distinction (nothing
+  // held out) sees the relabelling, so the check above can fail.
+  const CrossValidationOptions leak;
+  const auto leaky_before = FoldLists(c.db->CrossValidate(c.ids, c.classes, methods, leak).value(), c.ids, {}, 0);
+  const auto leaky_after = FoldLists(c.db->CrossValidate(c.ids, relabelled, methods, leak).value(), c.ids, {}, 0);
+  EXPECT_NE(leaky_before, leaky_after);
+}
+
+TEST_F(DatabaseCrossValidationTest, HeldOutGeometryNeverReachesTheDistinction) {
+  // A held-out mesh takes no part in its fold's lists, scores or likelihood models: with one of
+  // fold 0's meshes left out of the evaluation altogether, the other fold-0 queries' lists are
+  // the same.
+  const Collection& c = C();
+  const std::vector<int> folds = ThreeFolds(c.ids.size());
+  CrossValidationOptions all;
+  all.fold_of = folds;
+  const CrossValidationResult full = c.db->CrossValidate(c.ids, c.classes, {"pds-exhaustive"}, all).value();
+  const std::size_t dropped = 0;  // in fold 0
+  ASSERT_EQ(folds[dropped], 0);
+  std::vector<MeshId> ids;
+  std::vector<std::string> classes;
+  CrossValidationOptions fewer;
+  for (std::size_t i = 0; i < c.ids.size(); ++i) {
+    if (i == dropped) continue;
+    ids.push_back(c.ids[i]);
+    classes.push_back(c.classes[i]);
+    fewer.fold_of.push_back(folds[i]);
+  }
+  const CrossValidationResult part = c.db->CrossValidate(ids, classes, {"pds-exhaustive"}, fewer).value();
+  std::vector<std::vector<MeshId>> a, b;
+  for (std::size_t q = 0; q < c.ids.size(); ++q) {
+    if (folds[q] != 0 || q == dropped) continue;
+    std::vector<MeshId> list;
+    for (int t : full.ranked[0][q]) list.push_back(c.ids[static_cast<std::size_t>(t)]);
+    a.push_back(list);
+  }
+  for (std::size_t q = 0; q < ids.size(); ++q) {
+    if (fewer.fold_of[q] != 0) continue;
+    std::vector<MeshId> list;
+    for (int t : part.ranked[0][q]) list.push_back(ids[static_cast<std::size_t>(t)]);
+    b.push_back(list);
+  }
+  EXPECT_EQ(a, b);
+}
+
+TEST_F(DatabaseCrossValidationTest, BadRequestsAreRefusedClearly) {
+  const Collection& c = C();
+  CrossValidationOptions o;
+  o.fold_of = ThreeFolds(c.ids.size());
+  EXPECT_TRUE(c.db->CrossValidate(c.ids, c.classes, {"local-l2"}, o).status().IsInvalidArgument());
+  EXPECT_TRUE(c.db->CrossValidate(c.ids, c.classes, {"bogus"}, o).status().IsInvalidArgument());
+  EXPECT_TRUE(c.db->CrossValidate(c.ids, {"a"}, {"pds"}, o).status().IsInvalidArgument());
+  std::vector<MeshId> twice = c.ids;
+  twice.back() = twice.front();
+  EXPECT_TRUE(c.db->CrossValidate(twice, c.classes, {"pds"}, o).status().IsInvalidArgument());
+  CrossValidationOptions one;
+  one.fold_of.assign(c.ids.size(), 0);
+  EXPECT_TRUE(c.db->CrossValidate(c.ids, c.classes, {"pds"}, one).status().IsInvalidArgument());
+  std::vector<MeshId> unknown = c.ids;
+  unknown.back() = 99999;
+  EXPECT_TRUE(c.db->CrossValidate(unknown, c.classes, {"pds"}, o).status().IsNotFound());
+}
+
+}  // namespace
+}  // namespace shapedb
