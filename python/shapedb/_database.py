@@ -366,8 +366,8 @@ class Database:
         refit=False,
         metric="dcg",
         truncation=0,
-        max_features=15,
-        min_length=0.3,
+        max_features=None,
+        min_length=None,
         max_fit_rows=None,
         max_fsd_fit_rows=None,
     ):
@@ -385,8 +385,9 @@ class Database:
             refit: fit new PCA bases even when an interrupted build could be resumed.
             metric: distinction metric: dcg, nn, nn3, top10, tier1, tier2, e, dcg-x1 ... dcg-x16.
             truncation: R, score only the first R meshes of each list (0: the mode's own).
-            max_features: selected features per mesh and scale (0: as the spacing allows).
-            min_length: feature spacing as a multiple of the mesh's RAVG.
+            max_features: selected features per mesh and scale (0: as the spacing allows;
+                None: the library's default, 10).
+            min_length: feature spacing as a multiple of the mesh's RAVG (None: 0.3).
             max_fit_rows, max_fsd_fit_rows: descriptors the PCA bases are fitted on.
 
         Returns:

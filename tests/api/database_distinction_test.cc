@@ -84,7 +84,7 @@ TEST_F(DatabaseDistinctionTest, BuildComputesExactDistinctionForEveryClassifiedD
       }
       EXPECT_EQ(s.selected_by_prediction, meshes[i].class_name.empty());
       ASSERT_FALSE(s.selected.empty());
-      EXPECT_LE(s.selected.size(), 15u);  // the default max_features
+      EXPECT_LE(s.selected.size(), static_cast<std::size_t>(BuildOptions{}.max_features));
       const StoredDescriptors sd = db_->GetDescriptors(meshes[i].id).value();
       for (std::size_t a = 0; a < s.selected.size(); ++a) {
         for (std::size_t b = a + 1; b < s.selected.size(); ++b) {

@@ -110,9 +110,10 @@ struct BuildOptions {
   // Feature spacing for selection, as a multiple of the mesh's RAVG (§5.1.2: 0.3).
   double min_length = 0.3;
   // At most this many features per mesh and scale (0: as many as the spacing allows, ~45 of
-  // 128 on the PSB training set). Default 15: the best priority-driven search of the caps
-  // measured when it was chosen (docs/benchmarks.md, "Selection cap").
-  int max_features = 15;
+  // 128 on the PSB training set). Default 10: chosen by 5-fold cross-validation on the PSB
+  // training half, 68.2 DCG against 67.7 with 15, as good or better in every fold
+  // (docs/benchmarks.md, "Cross-validation").
+  int max_features = 10;
   // Descriptors that distinction, RTDs and priority-driven search use: kHsd (the base
   // configuration) or kFsd (the dissertation's best, ~10x the dimensions and time; needs
   // databases that describe FSDs, the default).
@@ -164,11 +165,12 @@ struct QueryOptions {
   // again from its stored scores with this cap (0: as many as the spacing allows), to compare
   // caps without a rebuild.
   int max_target_features = -1;
-  // Threshold on C_rank, the sum of both features' rank positions (0: none). Default 256: a
-  // rank sum of 256 already costs 0.01 x 256^4 ~ 4e7, far beyond any match that competes for
-  // a list's front, and without a threshold searches enumerate hopeless correspondences
-  // (docs/benchmarks.md, "Rank threshold").
-  double max_rank = 256;
+  // Threshold on C_rank, the sum of both features' rank positions (0: none). Default 64:
+  // chosen by 5-fold cross-validation on the PSB training half, 67.7 DCG against 66.2 at the
+  // former 256, better in every fold, and queries ~2.8x faster; without a threshold searches
+  // enumerate hopeless correspondences (docs/benchmarks.md, "Rank threshold",
+  // "Cross-validation").
+  double max_rank = 64;
   // Weight and exponent of the rank cost. Defaults 0.01 and 4 (§5.2): the rank term then
   // dominates the geometric terms, whose thresholds cap them at 0.25.
   double alpha_rank = 0.01;
