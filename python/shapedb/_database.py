@@ -386,7 +386,7 @@ class Database:
             metric: distinction metric: dcg, nn, nn3, top10, tier1, tier2, e, dcg-x1 ... dcg-x16.
             truncation: R, score only the first R meshes of each list (0: the mode's own).
             max_features: selected features per mesh and scale (0: as the spacing allows;
-                None: the library's default, 10).
+                None: the library's default, 15).
             min_length: feature spacing as a multiple of the mesh's RAVG (None: 0.3).
             max_fit_rows, max_fsd_fit_rows: descriptors the PCA bases are fitted on.
 

@@ -110,10 +110,11 @@ struct BuildOptions {
   // Feature spacing for selection, as a multiple of the mesh's RAVG (§5.1.2: 0.3).
   double min_length = 0.3;
   // At most this many features per mesh and scale (0: as many as the spacing allows, ~45 of
-  // 128 on the PSB training set). Default 10: chosen by 5-fold cross-validation on the PSB
-  // training half, 68.2 DCG against 67.7 with 15, as good or better in every fold
-  // (docs/benchmarks.md, "Cross-validation").
-  int max_features = 10;
+  // 128 on the PSB training set). Default 15: the best priority-driven search of the caps
+  // measured when it was chosen (docs/benchmarks.md, "Selection cap"); 10 scored 0.5 DCG more
+  // in 5-fold cross-validation but lost best matches on small collections of 16 points
+  // ("Cross-validation").
+  int max_features = 15;
   // Descriptors that distinction, RTDs and priority-driven search use: kHsd (the base
   // configuration) or kFsd (the dissertation's best, ~10x the dimensions and time; needs
   // databases that describe FSDs, the default).
