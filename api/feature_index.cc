@@ -31,8 +31,9 @@ struct ScaleRecords {
   std::optional<storage::DistinctionRecord> dist;
 };
 
-// Where Assemble takes each mesh's records: (position in the meshes, scale) -> its records.
-using RecordSource = std::function<Result<ScaleRecords>(std::size_t, std::uint8_t)>;
+// Where Assemble takes each mesh's records: (position in the meshes, the mesh, scale) -> its
+// records.
+using RecordSource = std::function<Result<ScaleRecords>(std::size_t, const MeshInfo&, std::uint8_t)>;
 
 MeshScaleFeatures MakeMeshScale(const MeshInfo& m, const storage::SampleRecord& samples, double chord,
                                 storage::DescriptorBlock desc, ScaleRecords rec, int classified_meshes) {
@@ -102,7 +103,7 @@ Result<std::shared_ptr<FeatureSets>> Assemble(const storage::Store& store, const
     const double chord = engine::MeanChordLength(samples.positions);
     for (std::size_t k = 0; k < scales; ++k) {
       const auto scale = static_cast<std::uint8_t>(k);
-      SHAPEDB_ASSIGN_OR_RETURN(ScaleRecords rec, records(i, scale));
+      SHAPEDB_ASSIGN_OR_RETURN(ScaleRecords rec, records(i, m, scale));
       SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock desc, store.ReadDescriptor(&snap, kind, scale, m.id));
       MeshScaleFeatures f = MakeMeshScale(m, samples, chord, std::move(desc), std::move(rec), classified_meshes);
       if (!f.full) continue;
@@ -194,18 +195,16 @@ Result<std::shared_ptr<const FeatureSets>> FeatureIndex::Load(const storage::Sto
   SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::vector<storage::LikelihoodModel>> models,
                            store_->ReadLikelihoodModels(&snap, scales));
   if (!models) return Status::FailedPrecondition("the likelihood models are missing: run build");
-  const RecordSource stored = [&](std::size_t i, std::uint8_t scale) -> Result<ScaleRecords> {
+  const RecordSource stored = [&](std::size_t, const MeshInfo& m, std::uint8_t scale) -> Result<ScaleRecords> {
     ScaleRecords r;
-    const MeshId id = meshes[i].id;
-    SHAPEDB_ASSIGN_OR_RETURN(r.rtd, store_->ReadRtd(&snap, scale, id));
-    SHAPEDB_ASSIGN_OR_RETURN(r.features, store_->ReadFeatures(&snap, scale, id));
-    SHAPEDB_ASSIGN_OR_RETURN(r.dist, store_->ReadDistinction(&snap, scale, id));
+    SHAPEDB_ASSIGN_OR_RETURN(r.rtd, store_->ReadRtd(&snap, scale, m.id));
+    SHAPEDB_ASSIGN_OR_RETURN(r.features, store_->ReadFeatures(&snap, scale, m.id));
+    SHAPEDB_ASSIGN_OR_RETURN(r.dist, store_->ReadDistinction(&snap, scale, m.id));
     return r;
   };
-  // Assemble takes a copy of the meshes; `stored` reads this one.
   SHAPEDB_ASSIGN_OR_RETURN(std::shared_ptr<FeatureSets> sets,
                            Assemble(*store_, snap, *config_, static_cast<DescriptorType>(state->descriptor_type),
-                                    meshes, stored, std::move(*models)));
+                                    std::move(meshes), stored, std::move(*models)));
   sets->complete = state->complete;
   sets->generation = state->generation;
   return std::shared_ptr<const FeatureSets>(std::move(sets));
@@ -214,7 +213,7 @@ Result<std::shared_ptr<const FeatureSets>> FeatureIndex::Load(const storage::Sto
 Result<std::shared_ptr<FeatureSets>> FeatureSetsOf(const storage::Store& store, const storage::Store::Snapshot& snap,
                                                    const storage::DescriptorConfig& config,
                                                    const ComputedDistinction& c) {
-  const RecordSource computed = [&](std::size_t i, std::uint8_t scale) -> Result<ScaleRecords> {
+  const RecordSource computed = [&](std::size_t i, const MeshInfo&, std::uint8_t scale) -> Result<ScaleRecords> {
     ScaleRecords r;
     if (c.dist.empty()) return r;  // fewer than two classified meshes: nothing was computed
     r.rtd = c.rtds[scale][i];

@@ -73,13 +73,8 @@ class EvalCommand : public Command {
     c->add_option("--fold-csv", fold_csv_, "Write every method's per-fold scores as CSV");
     // The distinction a cross-validation, a classification other than the stored one, or any of
     // these flags computes in memory (the store is not changed).
-    distinction_.Register(c);
-    for (const char* flag : {"--metric", "--max-features", "--min-length", "--truncation", "--maintained", "--exact",
-                             "--descriptor"}) {
-      distinction_flags_.push_back(c->get_option(flag));
-      distinction_flags_.back()->group("Distinction, computed in memory for --folds, for a --cla other than the "
-                                       "stored classification, or when one of these is given");
-    }
+    distinction_.Register(c, "Distinction, computed in memory for --folds, for a --cla other than the stored "
+                             "classification, or when one of these is given");
     AddJsonFlag(c, "Print the table as JSON");
     return c;
   }
@@ -116,9 +111,7 @@ class EvalCommand : public Command {
     // Under another classification than the stored one, distinction is computed for it in
     // memory (the database keeps its own).
     const bool foreign = FormatClassification(*stored) != FormatClassification(*cla);
-    const bool recompute = folds_ > 0 || foreign ||
-                           std::any_of(distinction_flags_.begin(), distinction_flags_.end(),
-                                       [](const CLI::Option* flag) { return flag->count() > 0; });
+    const bool recompute = folds_ > 0 || foreign || distinction_.Given();
     if (folds_ > 0 && (!matrix_.empty() || !plot_.empty() || !pr_csv_.empty() || !tier_.empty() ||
                        !distance_.empty() || !html_.empty())) {
       return UsageError("--folds gives ranked lists of held-out queries, not matrices: --matrix, --plot, --pr-csv, "
@@ -369,7 +362,6 @@ class EvalCommand : public Command {
   int folds_ = 0;
   std::uint64_t seed_ = 0;
   DistinctionFlags distinction_;
-  std::vector<CLI::Option*> distinction_flags_;
   bool icons_ = false;
   double icon_scale_ = IconOptions{}.scale;
   std::vector<std::string> methods_;

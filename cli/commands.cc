@@ -38,30 +38,41 @@ int UsageError(const std::string& message) {
   return kExitUsage;
 }
 
-void DistinctionFlags::Register(CLI::App* c) {
-  c->add_option("--metric", options.distinction_metric, "Distinction metric")
+void DistinctionFlags::Register(CLI::App* c, const std::string& group) {
+  registered_.clear();
+  registered_.push_back(c->add_option("--metric", options.distinction_metric, "Distinction metric")
       ->check(CLI::IsMember(DistinctionMetricNames()))
-      ->capture_default_str();
-  c->add_option("--max-features", options.max_features, "Selected features per mesh and scale (0: as the spacing allows)")
+      ->capture_default_str());
+  registered_.push_back(c->add_option("--max-features", options.max_features, "Selected features per mesh and scale (0: as the spacing allows)")
       ->check(AtLeast(0))
-      ->capture_default_str();
-  c->add_option("--min-length", options.min_length,
+      ->capture_default_str());
+  registered_.push_back(c->add_option("--min-length", options.min_length,
                 "Spacing of the selected features, as a multiple of the mesh's mean distance to its centre")
       ->check(CLI::NonNegativeNumber)
-      ->capture_default_str();
-  c->add_option("--truncation", options.truncation,
+      ->capture_default_str());
+  registered_.push_back(c->add_option("--truncation", options.truncation,
                 "Score only the first R meshes of each retrieval list (default: the database's R when its mode is "
                 "kept, 128 when maintained, the full lists when exact)")
-      ->check(AtLeast(0));
+                             ->check(AtLeast(0)));
   CLI::Option* m = c->add_flag("--maintained", maintained,
                                "Keep R-truncated distinction exact through every later insert, remove and "
                                "reclassification, so every mesh is a query target from its insert on (the mode of a "
                                "first build)");
-  c->add_flag("--exact", exact, "Exact batch distinction over full lists; later writes mark it stale until the next build")
-      ->excludes(m);
-  c->add_option("--descriptor", descriptor, "Descriptors distinction and priority-driven search use: hsd or fsd")
-      ->check(CLI::IsMember({"hsd", "fsd"}))
-      ->capture_default_str();
+  registered_.push_back(m);
+  registered_.push_back(
+      c->add_flag("--exact", exact, "Exact batch distinction over full lists; later writes mark it stale until the next build")
+          ->excludes(m));
+  registered_.push_back(
+      c->add_option("--descriptor", descriptor, "Descriptors distinction and priority-driven search use: hsd or fsd")
+          ->check(CLI::IsMember({"hsd", "fsd"}))
+          ->capture_default_str());
+  if (!group.empty()) {
+    for (CLI::Option* o : registered_) o->group(group);
+  }
+}
+
+bool DistinctionFlags::Given() const {
+  return std::any_of(registered_.begin(), registered_.end(), [](const CLI::Option* o) { return o->count() > 0; });
 }
 
 BuildOptions DistinctionFlags::Get() const {

@@ -66,9 +66,15 @@ struct DistinctionFlags {
   bool maintained = false, exact = false;
   std::string descriptor = DescriptorTypeName(BuildOptions{}.descriptor);
 
-  void Register(CLI::App* c);
+  // Adds the flags to c, in option group `group` when one is named.
+  void Register(CLI::App* c, const std::string& group = "");
   // The options, mode and descriptor resolved from the flags.
   [[nodiscard]] BuildOptions Get() const;
+  // Whether any of the flags was given on the command line.
+  [[nodiscard]] bool Given() const;
+
+ private:
+  std::vector<CLI::Option*> registered_;
 };
 // Opens the database of --db, which must already exist, as its writer (waiting up to --wait
 // for another process's writer to finish).

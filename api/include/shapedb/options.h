@@ -168,7 +168,7 @@ struct QueryOptions {
   int max_target_features = -1;
   // Threshold on C_rank, the sum of both features' rank positions (0: none). Default 64:
   // chosen by 5-fold cross-validation on the PSB training half, 67.7 DCG against 66.2 at the
-  // former 256, better in every fold, and queries ~2.8x faster; without a threshold searches
+  // former 256, better in every fold, and queries by id ~1.6x faster; without a threshold searches
   // enumerate hopeless correspondences (docs/benchmarks.md, "Rank threshold",
   // "Cross-validation").
   double max_rank = 64;
