@@ -8,7 +8,8 @@ namespace shapedb {
 namespace {
 
 constexpr const char* kPdsSuffixes =
-    "-nodistinct, -l2, -scale1, -fast[<N>], -f<N>, -k<N>, -maxrank<R>, -exhaustive, -c<N>, -cn<N>, -cp<N>";
+    "-nodistinct, -l2, -scale1, -fast[<N>], -f<N>, -k<N>, -maxrank<R>, -alpha<A>, -gamma<G>, -dw<B>, -exhaustive, "
+    "-c<N>, -cn<N>, -cp<N>";
 
 Status Unknown(std::string_view name) {
   return Status::InvalidArgument("unknown method '" + std::string(name) +
@@ -55,6 +56,30 @@ Result<double> Number(std::string_view text, std::string_view method, const char
 // The most features any setting may name: far above the sample points a database may have.
 constexpr int kMaxFeatures = 1 << 16;
 
+// The suffixes that set a decimal field of QueryOptions, and the field's upper bound.
+struct DecimalSuffix {
+  const char* suffix;
+  double QueryOptions::*field;
+  double max;
+};
+constexpr double kUnbounded = std::numeric_limits<double>::max();
+constexpr DecimalSuffix kDecimalSuffixes[] = {{"-maxrank", &QueryOptions::max_rank, kUnbounded},
+                                              {"-alpha", &QueryOptions::alpha_rank, kUnbounded},
+                                              {"-gamma", &QueryOptions::gamma_rank, kUnbounded},
+                                              {"-dw", &QueryOptions::distinction_weight, 1}};
+
+// The decimal suffix `rest` starts with, removed from it; null when it starts with none.
+const DecimalSuffix* TakeDecimalSuffix(std::string_view& rest) {
+  for (const DecimalSuffix& d : kDecimalSuffixes) {
+    const std::string_view suffix(d.suffix);
+    if (rest.substr(0, suffix.size()) == suffix) {
+      rest.remove_prefix(suffix.size());
+      return &d;
+    }
+  }
+  return nullptr;
+}
+
 Result<QueryOptions> ParsePds(std::string_view name) {
   QueryOptions o;
   std::string_view rest = name.substr(3);
@@ -92,10 +117,16 @@ Result<QueryOptions> ParsePds(std::string_view name) {
         SHAPEDB_ASSIGN_OR_RETURN(o.fast_features, LeadingInt(rest, 1, kMaxFeatures, name, "-fast", &used));
         rest.remove_prefix(used);
       }
-    } else if (take("-maxrank")) {
-      // The number runs to the next suffix.
+    } else if (const DecimalSuffix* decimal = TakeDecimalSuffix(rest)) {
+      // A decimal number, which runs to the next suffix.
       const std::size_t end = rest.find('-');
-      SHAPEDB_ASSIGN_OR_RETURN(o.max_rank, Number(rest.substr(0, end), name, "-maxrank"));
+      double& field = o.*(decimal->field);
+      SHAPEDB_ASSIGN_OR_RETURN(field, Number(rest.substr(0, end), name, decimal->suffix));
+      if (field > decimal->max) {
+        return Status::InvalidArgument("method '" + std::string(name) + "': " + decimal->suffix + " '" +
+                                       std::string(rest.substr(0, end)) + "' is out of range (at most " +
+                                       std::to_string(static_cast<int>(decimal->max)) + ")");
+      }
       rest.remove_prefix(end == std::string_view::npos ? rest.size() : end);
     } else if (rest.size() > 2 && rest.substr(0, 2) == "-k" && rest[2] >= '0' && rest[2] <= '9') {
       rest.remove_prefix(2);

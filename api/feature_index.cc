@@ -54,6 +54,7 @@ MeshScaleFeatures MakeMeshScale(const MeshInfo& m, const storage::SampleRecord& 
   all.ravg = samples.mean_distance;
   all.mean_chord = chord;
   all.center = m.stats.center;
+  all.distinction = out.priority;
   const std::size_t cols = r.ranks.size();
   if (r.distances.size() == cols * static_cast<std::size_t>(all.positions.rows())) {
     // A classified mesh's lists rank the other classified meshes; a stored mapping that ends

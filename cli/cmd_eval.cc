@@ -54,7 +54,8 @@ class EvalCommand : public Command {
                       "), -f<N> (targets reselected with at most N features), -k<N> (correspondences of a complete match), "
                       "-maxrank<R> (rank threshold, default " +
                       std::to_string(static_cast<int>(QueryOptions{}.max_rank)) +
-                      "), e.g. pds-fast64 or pds-l2-scale1");
+                      "), -alpha<A> and -gamma<G> (rank cost weight and exponent), -dw<B> (distinction weight of "
+                      "target correspondences, 0 to 1), e.g. pds-fast64 or pds-l2-scale1");
     c->add_option("--matrix", matrix_, "Write each method's distance matrix (.matrix)");
     c->add_option("--plot", plot_, "Write the precision-recall curves as an SVG plot");
     c->add_option("--pr-csv", pr_csv_, "Write the precision-recall curves as CSV");

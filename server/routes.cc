@@ -90,6 +90,7 @@ Status ParseQueryOptions(const Request& r, QueryOptions* o) {
       {"max_rank", &QueryOptions::max_rank},
       {"alpha_rank", &QueryOptions::alpha_rank},
       {"gamma_rank", &QueryOptions::gamma_rank},
+      {"distinction_weight", &QueryOptions::distinction_weight},
       {"max_radius", &QueryOptions::max_radius},
       {"max_normal", &QueryOptions::max_normal},
       {"max_length", &QueryOptions::max_length},

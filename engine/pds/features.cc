@@ -41,6 +41,7 @@ PdsFeatures SubsetFeatures(const PdsFeatures& all, const std::vector<int>& rows)
     out.normals.row(i) = all.normals.row(r);
     out.descriptors.row(i) = all.descriptors.row(r);
     if (!all.rtd.empty()) out.rtd.push_back(all.rtd[static_cast<std::size_t>(r)]);
+    if (!all.distinction.empty()) out.distinction.push_back(all.distinction[static_cast<std::size_t>(r)]);
     out.source_index.push_back(all.source_index.empty() ? r : all.source_index[static_cast<std::size_t>(r)]);
   }
   out.ravg = all.ravg;

@@ -18,6 +18,9 @@ struct PdsFeatures {
   std::vector<RankToDifference> rtd;  // #F mappings (may be empty when rank costs are off)
   std::vector<int> source_index;      // #F: index of each feature among the object's sample points
                                       // (Finish() numbers them 0.. when left empty)
+  std::vector<double> distinction;    // #F distinction scores in [0, 1] (predicted where the object
+                                      // is unclassified), or empty: what the distinction weight of a
+                                      // target's correspondence costs reads (PdsSettings)
   double ravg = 1;                    // mean distance of the object's sample points to its centre
   double mean_chord = 1;              // mean distance between pairs of its sample points
   Eigen::Vector3d center = Eigen::Vector3d::Zero();

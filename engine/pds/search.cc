@@ -64,7 +64,13 @@ double CorrespondenceCost(const PdsFeatures& q, int qi, const PdsFeatures& t, in
   } else {
     shape = p.alpha_l2 * Power(distance, p.gamma_l2);
   }
-  return shape + p.alpha_radius * Power(c_radius, p.gamma_radius) + p.alpha_normal * Power(c_normal, p.gamma_normal);
+  const double cost =
+      shape + p.alpha_radius * Power(c_radius, p.gamma_radius) + p.alpha_normal * Power(c_normal, p.gamma_normal);
+  if (p.distinction_weight <= 0 || t.distinction.empty()) return cost;
+  // Scores are DCG values in [0, 1]; the clamp keeps the factor in [1 - beta, 1], so costs stay
+  // non-negative and the search's lower bounds hold.
+  const double d = std::clamp(t.distinction[static_cast<std::size_t>(ti)], 0.0, 1.0);
+  return cost * (1 - p.distinction_weight * (std::isnan(d) ? 0.0 : d));
 }
 
 double ChordCost(const PdsFeatures& q, const PdsFeatures& t, const Correspondence& a, const Correspondence& b,

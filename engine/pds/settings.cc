@@ -30,6 +30,7 @@ Status ValidateSettings(const PdsSettings& s) {
   } fields[] = {{"max_rank", s.max_rank},
                 {"alpha_rank", s.alpha_rank},
                 {"gamma_rank", s.gamma_rank},
+                {"distinction_weight", s.distinction_weight},
                 {"max_radius", s.max_radius},
                 {"max_normal", s.max_normal},
                 {"max_length", s.max_length},
@@ -51,6 +52,10 @@ Status ValidateSettings(const PdsSettings& s) {
     if (std::isnan(f.value) || f.value < 0) {
       return Status::InvalidArgument(std::string("query ") + f.name + " must be a non-negative number");
     }
+  }
+  if (s.distinction_weight > 1) {
+    // Above 1 a distinctive target feature's factor 1 - beta x D would turn negative.
+    return Status::InvalidArgument("query distinction_weight must be in [0, 1]");
   }
   if (s.max_queue < 1) return Status::InvalidArgument("max_queue must be at least 1");
   return Status::OK();

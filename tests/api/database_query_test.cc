@@ -92,6 +92,38 @@ TEST_F(DatabaseQueryTest, QueryByIdRanksByCorrespondencesThenCostAsTheMatrixDoes
   }
 }
 
+// QueryOptions::distinction_weight multiplies each correspondence's cost by 1 - beta x the
+// target feature's stored score: a pair found both with and without the weight costs exactly
+// that factor more without it, and no target's best match costs more with it.
+TEST_F(DatabaseQueryTest, DistinctionWeightScalesPairCostsByTheTargetsStoredScores) {
+  auto db = Copy("w");
+  QueryOptions plain;
+  plain.top = 15;
+  plain.exhaustive = true;
+  QueryOptions weighted = plain;
+  weighted.distinction_weight = 0.4;
+  const QueryResult a = db->QueryById(2, plain).value();
+  const QueryResult b = db->QueryById(2, weighted).value();
+  ASSERT_EQ(a.matches.size(), b.matches.size());
+  int same_pairs = 0;
+  for (const QueryMatch& w : b.matches) {
+    const auto u = std::find_if(a.matches.begin(), a.matches.end(), [&](const QueryMatch& m) { return m.id == w.id; });
+    ASSERT_NE(u, a.matches.end());
+    if (u->matched == w.matched) EXPECT_LE(w.cost, u->cost + 1e-9) << "target " << w.id;
+    for (const MatchedPair& pw : w.pairs) {
+      const double score = db->GetSurfaceDistinction(w.id, pw.scale).value().point_scores[static_cast<std::size_t>(
+          pw.target_point)];
+      for (const MatchedPair& pu : u->pairs) {
+        if (pu.scale != pw.scale || pu.query_point != pw.query_point || pu.target_point != pw.target_point) continue;
+        EXPECT_NEAR(pw.cost, pu.cost * (1 - 0.4 * std::clamp(static_cast<double>(score), 0.0, 1.0)),
+                    1e-9 * (1 + pu.cost));
+        ++same_pairs;
+      }
+    }
+  }
+  EXPECT_GE(same_pairs, 10);  // enough shared pairs for the check to mean something
+}
+
 TEST_F(DatabaseQueryTest, AStoredMeshsGeometryFindsItselfFirstAndClassifiesRight) {
   auto db = Copy("b");
   const Mesh geometry = db->GetGeometry(6).value();

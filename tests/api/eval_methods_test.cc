@@ -75,6 +75,17 @@ TEST(EvalMethodsTest, PdsSuffixesSetTheQueryOptionsTheyName) {
   EXPECT_EQ(m.pds.k, 2);
   EXPECT_EQ(m.pds.max_rank, 64);
   EXPECT_EQ(Parse("pds").pds.k, defaults.k);
+  // The rank cost's weight and exponent, and the distinction weight.
+  m = Parse("pds-alpha0.001-gamma2-dw0.5");
+  EXPECT_EQ(m.pds.alpha_rank, 0.001);
+  EXPECT_EQ(m.pds.gamma_rank, 2);
+  EXPECT_EQ(m.pds.distinction_weight, 0.5);
+  EXPECT_EQ(m.pds.max_rank, defaults.max_rank);
+  m = Parse("pds-dw1-k2");
+  EXPECT_EQ(m.pds.distinction_weight, 1);
+  EXPECT_EQ(m.pds.k, 2);
+  EXPECT_EQ(Parse("pds").pds.distinction_weight, defaults.distinction_weight);
+  EXPECT_EQ(defaults.distinction_weight, 0);
 }
 
 TEST(EvalMethodsTest, BadNamesAreInvalidArgumentNamingTheMethod) {
@@ -85,6 +96,10 @@ TEST(EvalMethodsTest, BadNamesAreInvalidArgumentNamingTheMethod) {
                            "pds-maxrank",
                            "pds-maxrankx",
                            "pds-maxrank1e999",
+                           "pds-dw1.5",
+                           "pds-dw",
+                           "pds-gammax",
+                           "pds-alpha-k2",
                            "pds-bogus",
                            "pds-c0",
                            "pds-k0",

@@ -176,6 +176,11 @@ struct QueryOptions {
   // dominates the geometric terms, whose thresholds cap them at 0.25.
   double alpha_rank = 0.01;
   double gamma_rank = 4;
+  // Distinction weight beta in [0, 1] (the future work of ch. 9): each correspondence's cost
+  // (shape, radius and normal terms; not the chords) is multiplied by 1 - beta x D, where D is
+  // the target feature's stored distinction score (predicted for an unclassified target), so
+  // that matches on a target's distinctive regions cost less. Default 0 (off).
+  double distinction_weight = 0;
   // Thresholds of the geometric terms (§5.1.3-5.1.4): radius ratio, radial normal, chord
   // length and chord orientation differences. Defaults 0.25 (§5.2).
   double max_radius = 0.25, max_normal = 0.25, max_length = 0.25, max_orientation = 0.25;

@@ -65,6 +65,50 @@ TEST(PdsCostTest, HandComputedCorrespondenceAndChordCosts) {
   EXPECT_LT(ChordCost(q, t, {0, 0, 0}, {1, 1, 0}, p), 0);  // features closer than min_length
 }
 
+TEST(PdsCostTest, DistinctionWeightScalesATargetCorrespondenceByOneMinusBetaTimesItsScore) {
+  PdsFeatures q, t;
+  q.positions.resize(2, 3);
+  q.positions << 1, 0, 0, 0, 2, 0;
+  q.normals.resize(2, 3);
+  q.normals << 1, 0, 0, 0, 0, 1;
+  t = q;
+  t.positions << 1.1, 0, 0, 0, 2, 0;
+  t.normals << 0.8, 0.6, 0, 0, 0, 1;
+  q.Finish();
+  t.Finish();
+  PdsSettings p;
+  p.use_rank = false;
+  p.max_rank = 0;
+  p.max_radius = p.max_normal = 1;
+  // Unweighted: L2 0.15 + C_radius^2 0.01 + C_normal^2 0.04 = 0.2.
+  EXPECT_NEAR(CorrespondenceCost(q, 0, t, 0, 0.15, p), 0.2, 1e-12);
+  p.distinction_weight = 0.5;
+  EXPECT_NEAR(CorrespondenceCost(q, 0, t, 0, 0.15, p), 0.2, 1e-12);  // a target without scores
+  t.distinction = {0.6, 0.2};
+  EXPECT_NEAR(CorrespondenceCost(q, 0, t, 0, 0.15, p), 0.2 * (1 - 0.5 * 0.6), 1e-12);
+  q.distinction = {0.0, 0.0};  // the query's scores take no part
+  EXPECT_NEAR(CorrespondenceCost(q, 0, t, 0, 0.15, p), 0.14, 1e-12);
+  p.distinction_weight = 1;
+  t.distinction = {1.7, 0.2};  // scores are clamped to [0, 1]: the cost reaches 0, never below
+  EXPECT_NEAR(CorrespondenceCost(q, 0, t, 0, 0.15, p), 0.0, 1e-12);
+  t.distinction = {std::numeric_limits<double>::quiet_NaN(), 0.2};  // no score: unweighted
+  EXPECT_NEAR(CorrespondenceCost(q, 0, t, 0, 0.15, p), 0.2, 1e-12);
+  // The chord terms are not weighted.
+  p.min_length = 0;
+  p.max_length = p.max_orientation = 2;
+  const double chord = ChordCost(q, t, {0, 0, 0}, {1, 1, 0}, p);
+  p.distinction_weight = 0;
+  EXPECT_EQ(ChordCost(q, t, {0, 0, 0}, {1, 1, 0}, p), chord);
+  // A rejected pair stays rejected.
+  p.distinction_weight = 0.5;
+  p.max_radius = 0.05;
+  EXPECT_LT(CorrespondenceCost(q, 0, t, 0, 0.15, p), 0);
+  // Subsets carry the scores.
+  t.distinction = {0.6, 0.2};
+  EXPECT_EQ(SubsetFeatures(t, {1}).distinction, std::vector<double>{0.2});
+  EXPECT_TRUE(SubsetFeatures(PdsFeatures(q), {}).distinction.empty());
+}
+
 // PlausibleCorrespondences rejects pairs beyond either feature's rank reach before computing
 // ranks; its answer equals CorrespondenceCost applied to every pair, for whole-list RTDs and
 // for prefixes with an extrapolated tail, at thresholds that reject many or few pairs.
@@ -155,6 +199,14 @@ TEST(PdsOptimalityTest, EqualsExhaustiveSearchOnRandomInstances) {
     const PdsFeatures query = RandomObject(rng, 6, 4);
     std::vector<PdsFeatures> objects;
     for (int t = 0; t < 5; ++t) objects.push_back(RandomObject(rng, 5, 4));
+    if (trial % 2 == 1) {
+      // Distinction-weighted costs keep the search optimal.
+      p.distinction_weight = 0.8;
+      for (PdsFeatures& o : objects) {
+        o.distinction.resize(static_cast<std::size_t>(o.size()));
+        for (double& d : o.distinction) d = rng.Uniform(0, 1);
+      }
+    }
     std::vector<const PdsFeatures*> targets;
     for (const PdsFeatures& o : objects) targets.push_back(&o);
     const std::vector<TargetMatch> all = PriorityDrivenSearch(query, targets, p, static_cast<int>(targets.size()));

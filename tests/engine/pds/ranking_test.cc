@@ -275,6 +275,8 @@ TEST(PdsSettingsTest, ValidateSettingsNamesTheFieldOutOfRange) {
       {[](PdsSettings& s) { s.max_rank = -1; }, "max_rank"},
       {[](PdsSettings& s) { s.max_radius = std::nan(""); }, "max_radius"},
       {[](PdsSettings& s) { s.min_length = -0.1; }, "min_length"},
+      {[](PdsSettings& s) { s.distinction_weight = -0.1; }, "distinction_weight"},
+      {[](PdsSettings& s) { s.distinction_weight = 1.01; }, "distinction_weight"},
   };
   for (const auto& c : cases) {
     PdsSettings s;
