@@ -8,8 +8,8 @@ namespace shapedb {
 namespace {
 
 constexpr const char* kPdsSuffixes =
-    "-nodistinct, -l2, -scale1, -fast[<N>], -f<N>, -k<N>, -maxrank<R>, -alpha<A>, -gamma<G>, -dw<B>, -exhaustive, "
-    "-c<N>, -cn<N>, -cp<N>";
+    "-nodistinct, -l2, -scale1, -fast[<N>], -f<N>, -k<N>, -maxrank<R>, -alpha<A>, -gamma<G>, -dw<B>, -miss<P>, "
+    "-radius<T>, -normal<T>, -length<T>, -orient<T>, -spacing<S>, -exhaustive, -c<N>, -cn<N>, -cp<N>";
 
 Status Unknown(std::string_view name) {
   return Status::InvalidArgument("unknown method '" + std::string(name) +
@@ -63,10 +63,12 @@ struct DecimalSuffix {
   double max;
 };
 constexpr double kUnbounded = std::numeric_limits<double>::max();
-constexpr DecimalSuffix kDecimalSuffixes[] = {{"-maxrank", &QueryOptions::max_rank, kUnbounded},
-                                              {"-alpha", &QueryOptions::alpha_rank, kUnbounded},
-                                              {"-gamma", &QueryOptions::gamma_rank, kUnbounded},
-                                              {"-dw", &QueryOptions::distinction_weight, 1}};
+constexpr DecimalSuffix kDecimalSuffixes[] = {
+    {"-maxrank", &QueryOptions::max_rank, kUnbounded},       {"-alpha", &QueryOptions::alpha_rank, kUnbounded},
+    {"-gamma", &QueryOptions::gamma_rank, kUnbounded},       {"-dw", &QueryOptions::distinction_weight, 1},
+    {"-miss", &QueryOptions::missing_cost, kUnbounded},      {"-radius", &QueryOptions::max_radius, kUnbounded},
+    {"-normal", &QueryOptions::max_normal, kUnbounded},      {"-length", &QueryOptions::max_length, kUnbounded},
+    {"-orient", &QueryOptions::max_orientation, kUnbounded}, {"-spacing", &QueryOptions::min_length, kUnbounded}};
 
 // The decimal suffix `rest` starts with, removed from it; null when it starts with none.
 const DecimalSuffix* TakeDecimalSuffix(std::string_view& rest) {

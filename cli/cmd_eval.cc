@@ -40,22 +40,23 @@ class EvalCommand : public Command {
  public:
   CLI::App* Register(CLI::App& app) override {
     CLI::App* c = app.add_subcommand("eval", "Leave-one-out evaluation of matching methods on a classified collection");
-    c->add_option("--cla", cla_, "Classification (.cla) of the evaluated models, in matrix order")
-        ->required()
-        ;
-    c->add_option("--models", models_, "Import the models from this folder first (skipping those already stored)")
-        ;
-    c->add_option("--method", methods_,
-                  "Matching method, repeatable (default ghsd): ghsd, d2, shells; local-l2, local-l2-distinct, "
-                  "local-l2-random, local-l2-likely, at @SCALE (default 1.0); pds (priority-driven search) with any of "
-                  "-nodistinct (all target points), -l2 (L2 instead of the rank cost), -scale1 (scale 1.0 only), "
-                  "-fast[N] (N query features, default " +
-                      std::to_string(QueryOptions{}.fast_features) +
-                      "), -f<N> (targets reselected with at most N features), -k<N> (correspondences of a complete match), "
-                      "-maxrank<R> (rank threshold, default " +
-                      std::to_string(static_cast<int>(QueryOptions{}.max_rank)) +
-                      "), -alpha<A> and -gamma<G> (rank cost weight and exponent), -dw<B> (distinction weight of "
-                      "target correspondences, 0 to 1), e.g. pds-fast64 or pds-l2-scale1");
+    c->add_option("--cla", cla_, "Classification (.cla) of the evaluated models, in matrix order")->required();
+    c->add_option("--models", models_, "Import the models from this folder first (skipping those already stored)");
+    c->add_option(
+        "--method", methods_,
+        "Matching method, repeatable (default ghsd): ghsd, d2, shells; local-l2, local-l2-distinct, "
+        "local-l2-random, local-l2-likely, at @SCALE (default 1.0); pds (priority-driven search) with any of "
+        "-nodistinct (all target points), -l2 (L2 instead of the rank cost), -scale1 (scale 1.0 only), "
+        "-fast[N] (N query features, default " +
+            std::to_string(QueryOptions{}.fast_features) +
+            "), -f<N> (targets reselected with at most N features), -k<N> (correspondences of a complete match), "
+            "-maxrank<R> (rank threshold, default " +
+            std::to_string(static_cast<int>(QueryOptions{}.max_rank)) +
+            "), -alpha<A> and -gamma<G> (rank cost weight and exponent), -dw<B> (distinction weight of "
+            "target correspondences, 0 to 1), -miss<P> (cost of a missing correspondence; ranks by cost alone), "
+            "-radius<T> -normal<T> -length<T> -orient<T> (the geometric "
+            "thresholds), -spacing<S> (least distance of a match's features, x RAVG), e.g. pds-fast64 or "
+            "pds-l2-scale1");
     c->add_option("--matrix", matrix_, "Write each method's distance matrix (.matrix)");
     c->add_option("--plot", plot_, "Write the precision-recall curves as an SVG plot");
     c->add_option("--pr-csv", pr_csv_, "Write the precision-recall curves as CSV");
@@ -74,8 +75,9 @@ class EvalCommand : public Command {
     c->add_option("--fold-csv", fold_csv_, "Write every method's per-fold scores as CSV");
     // The distinction a cross-validation, a classification other than the stored one, or any of
     // these flags computes in memory (the store is not changed).
-    distinction_.Register(c, "Distinction, computed in memory for --folds, for a --cla other than the stored "
-                             "classification, or when one of these is given");
+    distinction_.Register(c,
+                          "Distinction, computed in memory for --folds, for a --cla other than the stored "
+                          "classification, or when one of these is given");
     AddJsonFlag(c, "Print the table as JSON");
     return c;
   }
@@ -113,10 +115,11 @@ class EvalCommand : public Command {
     // memory (the database keeps its own).
     const bool foreign = FormatClassification(*stored) != FormatClassification(*cla);
     const bool recompute = folds_ > 0 || foreign || distinction_.Given();
-    if (folds_ > 0 && (!matrix_.empty() || !plot_.empty() || !pr_csv_.empty() || !tier_.empty() ||
-                       !distance_.empty() || !html_.empty())) {
-      return UsageError("--folds gives ranked lists of held-out queries, not matrices: --matrix, --plot, --pr-csv, "
-                        "--tier-image, --distance-image and --html need leave-one-out");
+    if (folds_ > 0 && (!matrix_.empty() || !plot_.empty() || !pr_csv_.empty() || !tier_.empty() || !distance_.empty() ||
+                       !html_.empty())) {
+      return UsageError(
+          "--folds gives ranked lists of held-out queries, not matrices: --matrix, --plot, --pr-csv, "
+          "--tier-image, --distance-image and --html need leave-one-out");
     }
     if (!fold_csv_.empty() && folds_ == 0) return UsageError("--fold-csv needs --folds");
     std::vector<MeshId> ids;
@@ -150,7 +153,7 @@ class EvalCommand : public Command {
       std::string method;
       BenchmarkResult result;
       double seconds = 0;
-      std::vector<float> matrix;        // leave-one-out only
+      std::vector<float> matrix;           // leave-one-out only
       std::vector<BenchmarkResult> folds;  // cross-validation: each fold's queries
     };
     std::vector<Row> rows;
@@ -278,8 +281,8 @@ class EvalCommand : public Command {
         if (!mesh.ok()) return Fail(mesh.status());
         const std::string rel = "thumbs/" + order[i] + ".png";
         const std::string path = (fs::path(html_) / rel).string();
-        if (Status s = icons_ ? WriteIcon(db, ids[i], path, {.size = 128, .scale = icon_scale_})
-                              : WriteThumbnail(path, *mesh);
+        if (Status s =
+                icons_ ? WriteIcon(db, ids[i], path, {.size = 128, .scale = icon_scale_}) : WriteThumbnail(path, *mesh);
             !s.ok())
           return Fail(s);
         thumbs.push_back(rel);
@@ -323,11 +326,12 @@ class EvalCommand : public Command {
       return 0;
     }
     if (folds_ > 0) {
-      std::printf("%zu models, %zu queries (%d-fold cross-validation, class-stratified, seed %llu: each fold's "
-                  "queries against the other folds, distinction from those alone; micro-averaged %%; distinction "
-                  "%.1f s)\n",
-                  ids.size(), rows.front().result.per_model.size(), folds_, static_cast<unsigned long long>(seed_),
-                  distinction_seconds);
+      std::printf(
+          "%zu models, %zu queries (%d-fold cross-validation, class-stratified, seed %llu: each fold's "
+          "queries against the other folds, distinction from those alone; micro-averaged %%; distinction "
+          "%.1f s)\n",
+          ids.size(), rows.front().result.per_model.size(), folds_, static_cast<unsigned long long>(seed_),
+          distinction_seconds);
     } else {
       std::printf("%zu models, %zu queries (leave-one-out%s; micro-averaged %%)\n", ids.size(),
                   rows.front().result.per_model.size(),

@@ -91,6 +91,7 @@ Status ParseQueryOptions(const Request& r, QueryOptions* o) {
       {"alpha_rank", &QueryOptions::alpha_rank},
       {"gamma_rank", &QueryOptions::gamma_rank},
       {"distinction_weight", &QueryOptions::distinction_weight},
+      {"missing_cost", &QueryOptions::missing_cost},
       {"max_radius", &QueryOptions::max_radius},
       {"max_normal", &QueryOptions::max_normal},
       {"max_length", &QueryOptions::max_length},

@@ -18,16 +18,21 @@ void AddToTally(const TargetMatch& match, TargetTally* tally) {
   tally->cost += match.cost;
 }
 
-bool RanksBefore(const TargetTally& a, const TargetTally& b) {
+double PenalizedCost(const TargetTally& tally, double missing_cost) {
+  return tally.cost - missing_cost * tally.matched;
+}
+
+bool RanksBefore(const TargetTally& a, const TargetTally& b, double missing_cost) {
+  if (missing_cost > 0) return PenalizedCost(a, missing_cost) < PenalizedCost(b, missing_cost);
   if (a.matched != b.matched) return a.matched > b.matched;
   return a.cost < b.cost;
 }
 
-std::vector<std::size_t> RankTargets(const std::vector<TargetTally>& tallies) {
+std::vector<std::size_t> RankTargets(const std::vector<TargetTally>& tallies, double missing_cost) {
   std::vector<std::size_t> order(tallies.size());
   std::iota(order.begin(), order.end(), std::size_t{0});
   std::stable_sort(order.begin(), order.end(),
-                   [&](std::size_t a, std::size_t b) { return RanksBefore(tallies[a], tallies[b]); });
+                   [&](std::size_t a, std::size_t b) { return RanksBefore(tallies[a], tallies[b], missing_cost); });
   return order;
 }
 
@@ -68,7 +73,7 @@ RankedTargets SearchAndRank(const std::vector<ScaleSearch>& scales, const PdsSet
     for (std::size_t i = 0; i < searched.size(); ++i) AddToTally(out.matches[s][searched[i]], &ranked[i]);
   }
   for (std::size_t i = 0; i < searched.size(); ++i) out.tallies[searched[i]] = ranked[i];
-  for (std::size_t i : RankTargets(ranked)) out.order.push_back(searched[i]);
+  for (std::size_t i : RankTargets(ranked, settings.missing_cost)) out.order.push_back(searched[i]);
   return out;
 }
 
@@ -102,20 +107,26 @@ RankedTargets SearchTop(const std::vector<ScaleSearch>& scales, const PdsSetting
         const MatchBound b = BoundMatch(*query[s], *scales[s].targets[t], settings, reach[s]);
         bound[t].size += b.size;
         bound[t].cost += b.cost;
+        bound[t].penalized += b.penalized;
       }
     }
   });
+  const double miss = settings.missing_cost;
   std::vector<std::size_t> order(n);
   std::iota(order.begin(), order.end(), std::size_t{0});
   std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
-    if (bound[a].size != bound[b].size) return bound[a].size > bound[b].size;
-    if (bound[a].cost != bound[b].cost) return bound[a].cost < bound[b].cost;
+    if (miss > 0) {
+      if (bound[a].penalized != bound[b].penalized) return bound[a].penalized < bound[b].penalized;
+    } else {
+      if (bound[a].size != bound[b].size) return bound[a].size > bound[b].size;
+      if (bound[a].cost != bound[b].cost) return bound[a].cost < bound[b].cost;
+    }
     return a < b;
   });
   // The targets found so far, ranked as RankTargets ranks them (ties by position).
   const auto before = [&](std::size_t a, std::size_t b) {
-    if (RanksBefore(out.tallies[a], out.tallies[b])) return true;
-    if (RanksBefore(out.tallies[b], out.tallies[a])) return false;
+    if (RanksBefore(out.tallies[a], out.tallies[b], miss)) return true;
+    if (RanksBefore(out.tallies[b], out.tallies[a], miss)) return false;
     return a < b;
   };
   std::vector<std::size_t> best;
@@ -125,10 +136,15 @@ RankedTargets SearchTop(const std::vector<ScaleSearch>& scales, const PdsSetting
     if (best.size() >= top) {
       // A target beats the top-th only with more correspondences, or as many (then each scale
       // holds its bound, so its cost is at least the cost bound) at a lower or equal cost.
+      // With a missing cost, it beats it only with a penalized cost at most the top-th's, and
+      // its bound is a least penalized cost.
       const TargetTally& last = out.tallies[best[top - 1]];
       // (The slack covers sums of the same terms in another order.)
-      if (bound[t].size < last.matched ||
-          (bound[t].size == last.matched && bound[t].cost > last.cost + 1e-9 * (1 + std::abs(last.cost)))) {
+      if (miss > 0) {
+        const double score = PenalizedCost(last, miss);
+        if (bound[t].penalized > score + 1e-9 * (1 + std::abs(score))) break;
+      } else if (bound[t].size < last.matched ||
+                 (bound[t].size == last.matched && bound[t].cost > last.cost + 1e-9 * (1 + std::abs(last.cost)))) {
         break;
       }
     }

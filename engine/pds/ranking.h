@@ -27,12 +27,19 @@ struct TargetTally {
 // Adds one scale's best match of the target to its tally.
 void AddToTally(const TargetMatch& match, TargetTally* tally);
 
-// True when a ranks strictly before b: more correspondences matched, then lower summed cost.
-// Targets for which neither holds tie, and callers break ties by their own order.
-[[nodiscard]] bool RanksBefore(const TargetTally& a, const TargetTally& b);
+// The summed cost less missing_cost for each correspondence matched: what targets rank by
+// when a missing correspondence costs missing_cost (QueryOptions::missing_cost). It orders
+// targets as the summed cost plus missing_cost for each correspondence missing from k per
+// scale does, without needing k or the number of scales.
+[[nodiscard]] double PenalizedCost(const TargetTally& tally, double missing_cost);
 
-// Positions 0.. of `tallies` in ranked order, ties by position.
-[[nodiscard]] std::vector<std::size_t> RankTargets(const std::vector<TargetTally>& tallies);
+// True when a ranks strictly before b. With missing_cost 0: more correspondences matched, then
+// lower summed cost; with missing_cost > 0: lower PenalizedCost. Targets for which neither
+// holds tie, and callers break ties by their own order.
+[[nodiscard]] bool RanksBefore(const TargetTally& a, const TargetTally& b, double missing_cost);
+
+// Positions 0.. of `tallies` in ranked order (RanksBefore), ties by position.
+[[nodiscard]] std::vector<std::size_t> RankTargets(const std::vector<TargetTally>& tallies, double missing_cost);
 
 // One scale of a ranked search: the query's features there and each target's.
 struct ScaleSearch {
@@ -70,7 +77,8 @@ inline constexpr std::size_t kNoExclusion = static_cast<std::size_t>(-1);
 
 // The first `top` targets of SearchAndRank's list (ties included), found by searching only as
 // many targets as needed: every target's match is bounded first (BoundMatch: the most
-// correspondences it can hold, and for that many a least cost), then targets are searched one
+// correspondences it can hold, and for that many a least cost; with a missing cost, a least
+// penalized cost), then targets are searched one
 // by one in the order of their bounds until no bound can beat the top-th target found. The
 // returned tallies and matches are those of the targets searched; `searched` (if given)
 // receives how many there were.

@@ -231,7 +231,10 @@ MatchBound BoundMatch(const PdsFeatures& query, const PdsFeatures& target, const
   MatchBound b;
   b.size = std::min(params.k, static_cast<int>(costs.size()));
   std::partial_sort(costs.begin(), costs.begin() + b.size, costs.end());
-  for (int i = 0; i < b.size; ++i) b.cost += costs[static_cast<std::size_t>(i)];
+  for (int i = 0; i < b.size; ++i) {
+    b.cost += costs[static_cast<std::size_t>(i)];
+    b.penalized += std::min(costs[static_cast<std::size_t>(i)] - params.missing_cost, 0.0);
+  }
   return b;
 }
 

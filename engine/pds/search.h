@@ -64,10 +64,14 @@ struct PdsStats {
 // alone (no search): `size`, the most correspondences any match can hold, min(k, the query
 // features with at least one plausible correspondence; a match pairs distinct query
 // features); and `cost`, the sum of the `size` cheapest of those features' cheapest
-// correspondences, a lower bound on the cost of any match of that size (chords cost >= 0).
+// correspondences, a lower bound on the cost of any match of that size (chords cost >= 0);
+// and `penalized`, a lower bound on cost - params.missing_cost x size over matches of every
+// size up to `size` (0 when missing_cost is 0): a match of m correspondences costs at least the
+// m cheapest, so the least is the sum of min(c - missing_cost, 0) over the `size` cheapest c.
 struct MatchBound {
   int size = 0;
   double cost = 0;
+  double penalized = 0;
 };
 // `query_reach` is RankReach(query, params).
 [[nodiscard]] MatchBound BoundMatch(const PdsFeatures& query, const PdsFeatures& target, const PdsSettings& params,

@@ -31,6 +31,7 @@ Status ValidateSettings(const PdsSettings& s) {
                 {"alpha_rank", s.alpha_rank},
                 {"gamma_rank", s.gamma_rank},
                 {"distinction_weight", s.distinction_weight},
+                {"missing_cost", s.missing_cost},
                 {"max_radius", s.max_radius},
                 {"max_normal", s.max_normal},
                 {"max_length", s.max_length},

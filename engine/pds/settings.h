@@ -32,7 +32,7 @@ struct PdsSettings : QueryOptions {
 
 // InvalidArgument naming the first field out of its range (top and k at least 1, k at most
 // 16, fast_features at least 1 in fast mode, max_target_features at least -1, thresholds and
-// weights neither negative nor NaN, distinction_weight at most 1).
+// weights and missing_cost neither negative nor NaN, distinction_weight at most 1).
 [[nodiscard]] Status ValidateSettings(const PdsSettings& settings);
 
 }  // namespace shapedb::engine

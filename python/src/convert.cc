@@ -180,6 +180,7 @@ QueryOptions ParseQueryOptions(const py::dict& kwargs, bool* pairs) {
   k.Get("alpha_rank", &o.alpha_rank);
   k.Get("gamma_rank", &o.gamma_rank);
   k.Get("distinction_weight", &o.distinction_weight);
+  k.Get("missing_cost", &o.missing_cost);
   k.Get("max_radius", &o.max_radius);
   k.Get("max_normal", &o.max_normal);
   k.Get("max_length", &o.max_length);

@@ -2,6 +2,8 @@
 // and snapshot isolation while a writer changes the database.
 #include <algorithm>
 #include <atomic>
+#include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <functional>
 #include <set>
@@ -92,6 +94,54 @@ TEST_F(DatabaseQueryTest, QueryByIdRanksByCorrespondencesThenCostAsTheMatrixDoes
   }
 }
 
+// QueryOptions::missing_cost: targets rank by summed cost less the price of each
+// correspondence matched, in a query by id (candidate stage and exhaustive) and in the
+// evaluation's matrix alike, and at a price near the costs the order differs from the
+// matched-first one.
+TEST_F(DatabaseQueryTest, AMissingCostRanksByCostLessItsPriceForEachCorrespondenceInQueryAndMatrix) {
+  auto db = Copy("miss");
+  QueryOptions o;
+  o.top = 15;
+  const QueryResult plain = db->QueryById(1, o).value();
+  ASSERT_EQ(plain.matches.size(), 15u);
+  // A price of the order of one correspondence's cost: the median of cost per correspondence.
+  std::vector<double> per;
+  for (const QueryMatch& m : plain.matches) {
+    if (m.matched > 0) per.push_back(m.cost / m.matched);
+  }
+  ASSERT_FALSE(per.empty());
+  std::nth_element(per.begin(), per.begin() + per.size() / 2, per.end());
+  char text[64];
+  std::snprintf(text, sizeof text, "%.3g", per[per.size() / 2]);
+  o.missing_cost = std::strtod(text, nullptr);
+  ASSERT_GT(o.missing_cost, 0);
+  const QueryResult r = db->QueryById(1, o).value();
+  QueryOptions exhaustive = o;
+  exhaustive.exhaustive = true;
+  const QueryResult all = db->QueryById(1, exhaustive).value();
+  ASSERT_EQ(r.matches.size(), 15u);
+  ASSERT_EQ(all.matches.size(), 15u);
+  bool reordered = false;
+  for (std::size_t i = 0; i < r.matches.size(); ++i) {
+    EXPECT_EQ(r.matches[i].id, all.matches[i].id) << "match " << i;
+    reordered = reordered || r.matches[i].id != plain.matches[i].id;
+    if (i > 0) {
+      const QueryMatch& a = r.matches[i - 1];
+      const QueryMatch& b = r.matches[i];
+      EXPECT_LE(a.cost - o.missing_cost * a.matched, b.cost - o.missing_cost * b.matched + 1e-9) << "match " << i;
+    }
+  }
+  EXPECT_TRUE(reordered) << "a price of " << o.missing_cost << " left the matched-first order";
+  std::vector<MeshId> ids;
+  for (const MeshInfo& m : db->List().value()) ids.push_back(m.id);
+  const std::vector<float> matrix = db->DistanceMatrix(ids, std::string("pds-miss") + text).value();
+  const std::size_t row = static_cast<std::size_t>(std::find(ids.begin(), ids.end(), MeshId{1}) - ids.begin());
+  for (std::size_t i = 0; i < r.matches.size(); ++i) {
+    const std::size_t col = static_cast<std::size_t>(std::find(ids.begin(), ids.end(), r.matches[i].id) - ids.begin());
+    EXPECT_EQ(matrix[row * ids.size() + col], static_cast<float>(i + 1)) << "match " << i;
+  }
+}
+
 // QueryOptions::distinction_weight multiplies each correspondence's cost by 1 - beta x the
 // target feature's stored score: a pair found both with and without the weight costs exactly
 // that factor more without it, and no target's best match costs more with it.
@@ -111,8 +161,8 @@ TEST_F(DatabaseQueryTest, DistinctionWeightScalesPairCostsByTheTargetsStoredScor
     ASSERT_NE(u, a.matches.end());
     if (u->matched == w.matched) EXPECT_LE(w.cost, u->cost + 1e-9) << "target " << w.id;
     for (const MatchedPair& pw : w.pairs) {
-      const double score = db->GetSurfaceDistinction(w.id, pw.scale).value().point_scores[static_cast<std::size_t>(
-          pw.target_point)];
+      const double score =
+          db->GetSurfaceDistinction(w.id, pw.scale).value().point_scores[static_cast<std::size_t>(pw.target_point)];
       for (const MatchedPair& pu : u->pairs) {
         if (pu.scale != pw.scale || pu.query_point != pw.query_point || pu.target_point != pw.target_point) continue;
         EXPECT_NEAR(pw.cost, pu.cost * (1 - 0.4 * std::clamp(static_cast<double>(score), 0.0, 1.0)),

@@ -86,6 +86,17 @@ TEST(EvalMethodsTest, PdsSuffixesSetTheQueryOptionsTheyName) {
   EXPECT_EQ(m.pds.k, 2);
   EXPECT_EQ(Parse("pds").pds.distinction_weight, defaults.distinction_weight);
   EXPECT_EQ(defaults.distinction_weight, 0);
+  m = Parse("pds-radius0.3-normal0.2-length0.35-orient0.5-spacing0.25-l2");
+  EXPECT_EQ(m.pds.max_radius, 0.3);
+  EXPECT_EQ(m.pds.max_normal, 0.2);
+  EXPECT_EQ(m.pds.max_length, 0.35);
+  EXPECT_EQ(m.pds.max_orientation, 0.5);
+  EXPECT_EQ(m.pds.min_length, 0.25);
+  EXPECT_FALSE(m.pds.use_rank);
+  m = Parse("pds-gamma1-miss0.7");
+  EXPECT_EQ(m.pds.missing_cost, 0.7);
+  EXPECT_EQ(m.pds.gamma_rank, 1);
+  EXPECT_EQ(Parse("pds").pds.missing_cost, defaults.missing_cost);
 }
 
 TEST(EvalMethodsTest, BadNamesAreInvalidArgumentNamingTheMethod) {

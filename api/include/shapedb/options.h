@@ -181,6 +181,12 @@ struct QueryOptions {
   // the target feature's stored distinction score (predicted for an unclassified target), so
   // that matches on a target's distinctive regions cost less. Default 0 (off).
   double distinction_weight = 0;
+  // What a target pays for each correspondence its matches lack (k per scale, less the size of
+  // its best match there): > 0 ranks targets by summed cost plus this per missing
+  // correspondence, so a cheap partial match may rank before a costly deeper one; 0 (the
+  // default) ranks by correspondences matched first, then cost (SPEC 2), as if a missing one
+  // cost infinitely much. Each target's match at a scale is its deepest either way.
+  double missing_cost = 0;
   // Thresholds of the geometric terms (§5.1.3-5.1.4): radius ratio, radial normal, chord
   // length and chord orientation differences. Defaults 0.25 (§5.2).
   double max_radius = 0.25, max_normal = 0.25, max_length = 0.25, max_orientation = 0.25;

@@ -27,11 +27,32 @@ TargetTally Tally(int matched, double cost) {
 TEST(RankingTest, CorrespondencesMatchedComeBeforeCost) {
   // A complete match, however costly, before any partial one; a deeper partial before a
   // shallower one; equal depth by cost.
-  EXPECT_TRUE(RanksBefore(Tally(3, 1e8), Tally(2, 0.1)));
-  EXPECT_TRUE(RanksBefore(Tally(2, 50), Tally(1, 0.1)));
-  EXPECT_TRUE(RanksBefore(Tally(2, 0.5), Tally(2, 0.6)));
-  EXPECT_FALSE(RanksBefore(Tally(2, 0.5), Tally(2, 0.5)));
-  EXPECT_FALSE(RanksBefore(Tally(1, 0.1), Tally(2, 50)));
+  EXPECT_TRUE(RanksBefore(Tally(3, 1e8), Tally(2, 0.1), 0));
+  EXPECT_TRUE(RanksBefore(Tally(2, 50), Tally(1, 0.1), 0));
+  EXPECT_TRUE(RanksBefore(Tally(2, 0.5), Tally(2, 0.6), 0));
+  EXPECT_FALSE(RanksBefore(Tally(2, 0.5), Tally(2, 0.5), 0));
+  EXPECT_FALSE(RanksBefore(Tally(1, 0.1), Tally(2, 50), 0));
+}
+
+TEST(RankingTest, AMissingCostRanksByCostPlusItsPriceForEachCorrespondenceMissing) {
+  // With a missing correspondence priced at 1, a complete 3-match costing 2.5 (2.5 + 0 missing)
+  // ranks after a 2-match costing 1 (1 + 1 x 1 missing), before one costing 1.6 (2.6), and ties
+  // with one costing 1.5.
+  EXPECT_DOUBLE_EQ(PenalizedCost(Tally(3, 2.5), 1), -0.5);
+  EXPECT_TRUE(RanksBefore(Tally(2, 1.0), Tally(3, 2.5), 1));
+  EXPECT_FALSE(RanksBefore(Tally(3, 2.5), Tally(2, 1.0), 1));
+  EXPECT_TRUE(RanksBefore(Tally(3, 2.5), Tally(2, 1.6), 1));
+  EXPECT_FALSE(RanksBefore(Tally(3, 2.5), Tally(2, 1.5), 1));
+  EXPECT_FALSE(RanksBefore(Tally(2, 1.5), Tally(3, 2.5), 1));
+  // Nothing found (0, 0) ranks after a 1-match cheaper than the price, before a dearer one.
+  EXPECT_TRUE(RanksBefore(Tally(1, 0.4), Tally(0, 0), 1));
+  EXPECT_TRUE(RanksBefore(Tally(0, 0), Tally(1, 1.4), 1));
+  // A price above every cost difference is the matched-first order.
+  const std::vector<TargetTally> t = {Tally(1, 0.2), Tally(3, 9), Tally(2, 0.5), Tally(3, 4), Tally(0, 0)};
+  EXPECT_EQ(RankTargets(t, 1e6), RankTargets(t, 0));
+  EXPECT_EQ(RankTargets(t, 0), (std::vector<std::size_t>{3, 1, 2, 0, 4}));
+  // At 1 the penalized costs are -0.8, 6, -1.5, 1, 0.
+  EXPECT_EQ(RankTargets(t, 1), (std::vector<std::size_t>{2, 0, 4, 3, 1}));
 }
 
 // Regression: a target with no plausible correspondence at a scale adds nothing to its cost.
@@ -56,13 +77,13 @@ TEST(RankingTest, NothingFoundRanksAfterAPartialMatch) {
   EXPECT_EQ(a.complete, 1);
   EXPECT_EQ(a.matched, 3);
   EXPECT_EQ(b.matched, 4);
-  EXPECT_TRUE(RanksBefore(b, a));
-  EXPECT_EQ(RankTargets({a, b}), (std::vector<std::size_t>{1, 0}));
+  EXPECT_TRUE(RanksBefore(b, a, 0));
+  EXPECT_EQ(RankTargets({a, b}, 0), (std::vector<std::size_t>{1, 0}));
 }
 
 TEST(RankingTest, TiesKeepTheirOrder) {
   const std::vector<TargetTally> t = {Tally(1, 5), Tally(3, 9), Tally(1, 5), Tally(3, 9), Tally(0, 0)};
-  EXPECT_EQ(RankTargets(t), (std::vector<std::size_t>{1, 3, 0, 2, 4}));
+  EXPECT_EQ(RankTargets(t, 0), (std::vector<std::size_t>{1, 3, 0, 2, 4}));
 }
 
 // The ranking relies on each incomplete target's best match being its deepest plausible
@@ -164,7 +185,7 @@ TEST(SearchAndRankTest, EqualsPerScaleSearchesTalliedAndRanked) {
         EXPECT_EQ(got.matches[s][i].size, m[i].size);
       }
     }
-    EXPECT_EQ(got.order, RankTargets(want)) << "seed " << seed;
+    EXPECT_EQ(got.order, RankTargets(want, x.settings.missing_cost)) << "seed " << seed;
     for (std::size_t i = 0; i < want.size(); ++i) {
       EXPECT_EQ(got.tallies[i].matched, want[i].matched);
       EXPECT_EQ(got.tallies[i].cost, want[i].cost);
@@ -237,8 +258,9 @@ TEST(SearchAndRankTest, ScalesToSearchPicksTheRequestedOnesOrAll) {
 TEST(PdsSettingsTest, SettingsOfCarriesEveryQueryOptionAndTheBaseWeights) {
   // Every number a query sets, each given a value no default has.
   double QueryOptions::*const reals[] = {
-      &QueryOptions::max_rank,   &QueryOptions::alpha_rank, &QueryOptions::gamma_rank,      &QueryOptions::max_radius,
-      &QueryOptions::max_normal, &QueryOptions::max_length, &QueryOptions::max_orientation, &QueryOptions::min_length};
+      &QueryOptions::max_rank,        &QueryOptions::alpha_rank, &QueryOptions::gamma_rank,
+      &QueryOptions::max_radius,      &QueryOptions::max_normal, &QueryOptions::max_length,
+      &QueryOptions::max_orientation, &QueryOptions::min_length, &QueryOptions::missing_cost};
   int QueryOptions::*const ints[] = {&QueryOptions::top, &QueryOptions::k, &QueryOptions::fast_features,
                                      &QueryOptions::max_target_features};
   bool QueryOptions::*const flags[] = {&QueryOptions::fast, &QueryOptions::use_rank, &QueryOptions::distinct};
@@ -277,6 +299,8 @@ TEST(PdsSettingsTest, ValidateSettingsNamesTheFieldOutOfRange) {
       {[](PdsSettings& s) { s.min_length = -0.1; }, "min_length"},
       {[](PdsSettings& s) { s.distinction_weight = -0.1; }, "distinction_weight"},
       {[](PdsSettings& s) { s.distinction_weight = 1.01; }, "distinction_weight"},
+      {[](PdsSettings& s) { s.missing_cost = -0.5; }, "missing_cost"},
+      {[](PdsSettings& s) { s.missing_cost = std::nan(""); }, "missing_cost"},
   };
   for (const auto& c : cases) {
     PdsSettings s;
@@ -290,45 +314,57 @@ TEST(PdsSettingsTest, ValidateSettingsNamesTheFieldOutOfRange) {
   EXPECT_TRUE(ValidateSettings(s).ok());
 }
 
-
 // SearchTop searches targets in the order of their bounds and stops early, yet its top is
 // exactly SearchAndRank's, ties included, and never more targets are searched than exist.
+// With a missing cost too (then bounded by BoundMatch's penalized cost), at prices that make
+// cheap partial matches overtake deeper ones.
 TEST(SearchAndRankTest, SearchTopIsTheTopOfTheFullRanking) {
   std::size_t searched_for_one = 0;
+  int reordered = 0;  // searches whose order a missing cost changed
   for (std::uint64_t seed = 1; seed <= 8; ++seed) {
-    TwoScales x = RandomTwoScales(seed, 12);
-    x.settings.fast = seed % 2 == 0;
-    x.settings.fast_features = 6;
-    const RankedTargets all = SearchAndRank(x.Search(), x.settings);
-    for (std::size_t top : {std::size_t{1}, std::size_t{3}, std::size_t{12}, std::size_t{20}}) {
-      std::size_t searched = 0;
-      const RankedTargets got = SearchTop(x.Search(), x.settings, top, &searched);
-      const std::size_t n = std::min<std::size_t>(top, 12);
-      ASSERT_EQ(got.order.size(), n) << "seed " << seed << " top " << top;
-      EXPECT_LE(searched, 12u);
-      if (top == 1) searched_for_one += searched;
-      for (std::size_t r = 0; r < n; ++r) {
-        const std::size_t t = all.order[r];
-        EXPECT_EQ(got.order[r], t) << "seed " << seed << " top " << top << " rank " << r;
-        EXPECT_EQ(got.tallies[t].matched, all.tallies[t].matched);
-        EXPECT_EQ(got.tallies[t].cost, all.tallies[t].cost);
-        for (std::size_t s = 0; s < 2; ++s) {
-          ASSERT_EQ(got.matches[s][t].pairs.size(), all.matches[s][t].pairs.size());
-          for (std::size_t p = 0; p < got.matches[s][t].pairs.size(); ++p) {
-            EXPECT_EQ(got.matches[s][t].pairs[p].query, all.matches[s][t].pairs[p].query);
-            EXPECT_EQ(got.matches[s][t].pairs[p].target, all.matches[s][t].pairs[p].target);
+    for (double missing_cost : {0.0, 0.02, 0.2, 2.0}) {
+      TwoScales x = RandomTwoScales(seed, 12);
+      x.settings.fast = seed % 2 == 0;
+      x.settings.fast_features = 6;
+      x.settings.missing_cost = missing_cost;
+      const RankedTargets all = SearchAndRank(x.Search(), x.settings);
+      if (missing_cost > 0) {
+        PdsSettings matched_first = x.settings;
+        matched_first.missing_cost = 0;
+        reordered += SearchAndRank(x.Search(), matched_first).order != all.order ? 1 : 0;
+      }
+      for (std::size_t top : {std::size_t{1}, std::size_t{3}, std::size_t{12}, std::size_t{20}}) {
+        std::size_t searched = 0;
+        const RankedTargets got = SearchTop(x.Search(), x.settings, top, &searched);
+        const std::size_t n = std::min<std::size_t>(top, 12);
+        ASSERT_EQ(got.order.size(), n) << "seed " << seed << " top " << top;
+        EXPECT_LE(searched, 12u);
+        if (top == 1 && missing_cost == 0) searched_for_one += searched;
+        for (std::size_t r = 0; r < n; ++r) {
+          const std::size_t t = all.order[r];
+          EXPECT_EQ(got.order[r], t) << "seed " << seed << " top " << top << " rank " << r;
+          EXPECT_EQ(got.tallies[t].matched, all.tallies[t].matched);
+          EXPECT_EQ(got.tallies[t].cost, all.tallies[t].cost);
+          for (std::size_t s = 0; s < 2; ++s) {
+            ASSERT_EQ(got.matches[s][t].pairs.size(), all.matches[s][t].pairs.size());
+            for (std::size_t p = 0; p < got.matches[s][t].pairs.size(); ++p) {
+              EXPECT_EQ(got.matches[s][t].pairs[p].query, all.matches[s][t].pairs[p].query);
+              EXPECT_EQ(got.matches[s][t].pairs[p].target, all.matches[s][t].pairs[p].target);
+            }
           }
         }
       }
     }
   }
   EXPECT_LT(searched_for_one, 8u * 12u) << "the bounds never stopped a search early";
+  EXPECT_GT(reordered, 4) << "the missing costs never changed an order";
 }
 
 // The bounds hold: no target's best match has more correspondences than BoundMatch allows, nor,
 // holding that many, less cost.
 TEST(SearchAndRankTest, BoundMatchBoundsEveryTargetsBestMatch) {
   int tight = 0;
+  int penalized_negative = 0;
   for (std::uint64_t seed = 1; seed <= 6; ++seed) {
     const TwoScales x = RandomTwoScales(seed, 10);
     for (std::size_t s = 0; s < 2; ++s) {
@@ -337,6 +373,14 @@ TEST(SearchAndRankTest, BoundMatchBoundsEveryTargetsBestMatch) {
         const MatchBound b = BoundMatch(x.query[s], t, x.settings, reach);
         const TargetMatch m = ExhaustiveBestMatch(x.query[s], t, x.settings);
         EXPECT_LE(m.size, b.size);
+        EXPECT_EQ(b.penalized, 0);  // no missing cost
+        for (double missing_cost : {0.01, 0.1, 1.0}) {
+          PdsSettings priced = x.settings;
+          priced.missing_cost = missing_cost;
+          const double least = BoundMatch(x.query[s], t, priced, reach).penalized;
+          EXPECT_GE(m.cost - missing_cost * m.size, least - 1e-9 * (1 + std::abs(least)));
+          penalized_negative += least < 0 ? 1 : 0;
+        }
         if (m.size == b.size && b.size > 0) {
           EXPECT_GE(m.cost, b.cost - 1e-9 * (1 + b.cost));
           ++tight;
@@ -345,6 +389,7 @@ TEST(SearchAndRankTest, BoundMatchBoundsEveryTargetsBestMatch) {
     }
   }
   EXPECT_GT(tight, 20);
+  EXPECT_GT(penalized_negative, 20);
 }
 
 }  // namespace
