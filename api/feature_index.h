@@ -135,8 +135,8 @@ class TargetFeatures {
 // Leave-one-out PDS among meshes: row q holds each other mesh's position (1 = best) in the list
 // that Database::Query would rank for q among `meshes` (the same candidates and the same
 // search, engine::SearchAndRank; the meshes that were no candidates follow, most votes first);
-// the diagonal is 0. Positions rather than costs: the order is lexicographic (correspondences
-// matched, then cost), which float costs of 1e8 would not keep.
+// the diagonal is 0. Positions rather than costs: the order may be lexicographic
+// (correspondences matched, then cost, with missing_cost 0), which float costs would not keep.
 [[nodiscard]] Result<std::vector<float>> PdsDistanceMatrix(const FeatureSets& sets, const std::vector<MeshId>& meshes,
                                                            const engine::PdsSettings& settings);
 

@@ -3,11 +3,13 @@
 //
 // Most targets have no complete match (on the PSB training set, nearly all of them at most
 // scales: docs/benchmarks.md, "Ranking"). The order of those targets is most of the list,
-// so it must not depend on partial costs of different sizes, which are incomparable (a
+// so it must not depend on partial costs of different sizes as they stand (a
 // two-correspondence partial costs more than a one-correspondence one, and "nothing found"
-// would cost 0). A target therefore ranks first by the feature correspondences its best
-// matches hold over all scales (k for each complete scale, the size of the deepest partial
-// match otherwise), and only then by their summed cost.
+// would cost 0). Each target's tally holds the feature correspondences its best matches hold
+// over all scales (k for each complete scale, the size of the deepest partial match
+// otherwise) and their summed cost. Targets rank by that cost plus QueryOptions::missing_cost
+// for each correspondence missing (the default), or with missing_cost 0 by correspondences
+// first and only then by cost (SPEC 2's order generalised to partial matches).
 #pragma once
 
 #include <cstddef>

@@ -182,7 +182,8 @@ TEST_F(DatabaseMaintenanceTest, RtdPrefixesRankDistancesBeyondR) {
   constexpr int r = 2;
   ASSERT_TRUE(db_->Build(Maintained(r)).ok());
   QueryOptions o;
-  o.max_rank = 0;  // no threshold: see the costs the rank term gives
+  o.max_rank = 0;    // no threshold: see the costs the rank term gives
+  o.gamma_rank = 4;  // steep enough that saturated ranks stand out from the geometric terms
   Result<QueryResult> q = db_->QueryById(db_->FindByName("m0").value(), o);
   ASSERT_TRUE(q.ok()) << q.status().ToString();
   double worst = 0;

@@ -49,10 +49,12 @@ class DatabaseQueryTest : public ::testing::Test {
 };
 testing::TempDir* DatabaseQueryTest::dir_ = nullptr;
 
+// With missing_cost 0: correspondences matched first, then cost.
 TEST_F(DatabaseQueryTest, QueryByIdRanksByCorrespondencesThenCostAsTheMatrixDoes) {
   auto db = Copy("a");
   QueryOptions o;
   o.top = 15;
+  o.missing_cost = 0;
   const QueryResult r = db->QueryById(1, o).value();
   EXPECT_FALSE(r.stale);
   EXPECT_EQ(r.targets, 15u);
@@ -73,7 +75,7 @@ TEST_F(DatabaseQueryTest, QueryByIdRanksByCorrespondencesThenCostAsTheMatrixDoes
   // order beyond the complete matches is most of what the benchmark scores).
   std::vector<MeshId> ids;
   for (const MeshInfo& m : db->List().value()) ids.push_back(m.id);
-  const std::vector<float> matrix = db->DistanceMatrix(ids, "pds").value();
+  const std::vector<float> matrix = db->DistanceMatrix(ids, "pds-miss0").value();
   const std::size_t row = static_cast<std::size_t>(std::find(ids.begin(), ids.end(), MeshId{1}) - ids.begin());
   for (std::size_t i = 0; i < r.matches.size(); ++i) {
     const std::size_t col = static_cast<std::size_t>(std::find(ids.begin(), ids.end(), r.matches[i].id) - ids.begin());
@@ -102,6 +104,7 @@ TEST_F(DatabaseQueryTest, AMissingCostRanksByCostLessItsPriceForEachCorresponden
   auto db = Copy("miss");
   QueryOptions o;
   o.top = 15;
+  o.missing_cost = 0;
   const QueryResult plain = db->QueryById(1, o).value();
   ASSERT_EQ(plain.matches.size(), 15u);
   // A price of the order of one correspondence's cost: the median of cost per correspondence.
@@ -139,6 +142,21 @@ TEST_F(DatabaseQueryTest, AMissingCostRanksByCostLessItsPriceForEachCorresponden
   for (std::size_t i = 0; i < r.matches.size(); ++i) {
     const std::size_t col = static_cast<std::size_t>(std::find(ids.begin(), ids.end(), r.matches[i].id) - ids.begin());
     EXPECT_EQ(matrix[row * ids.size() + col], static_cast<float>(i + 1)) << "match " << i;
+  }
+  // The default price, in the query and in the evaluation's "pds".
+  QueryOptions defaults;
+  defaults.top = 15;
+  const QueryResult d = db->QueryById(1, defaults).value();
+  const std::vector<float> pds = db->DistanceMatrix(ids, "pds").value();
+  ASSERT_EQ(d.matches.size(), 15u);
+  for (std::size_t i = 0; i < d.matches.size(); ++i) {
+    const std::size_t col = static_cast<std::size_t>(std::find(ids.begin(), ids.end(), d.matches[i].id) - ids.begin());
+    EXPECT_EQ(pds[row * ids.size() + col], static_cast<float>(i + 1)) << "default match " << i;
+    if (i > 0) {
+      const QueryMatch& a = d.matches[i - 1];
+      const QueryMatch& b = d.matches[i];
+      EXPECT_LE(a.cost - defaults.missing_cost * a.matched, b.cost - defaults.missing_cost * b.matched + 1e-9);
+    }
   }
 }
 

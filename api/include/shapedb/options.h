@@ -172,10 +172,13 @@ struct QueryOptions {
   // enumerate hopeless correspondences (docs/benchmarks.md, "Rank threshold",
   // "Cross-validation").
   double max_rank = 64;
-  // Weight and exponent of the rank cost. Defaults 0.01 and 4 (§5.2): the rank term then
-  // dominates the geometric terms, whose thresholds cap them at 0.25.
+  // Weight and exponent of the rank cost. Defaults 0.01 and 1: a rank sum r costs 0.01 r, at
+  // most 0.64 below max_rank, against the geometric terms' 0.0625 each. §5.2's exponent 4 made
+  // the cost of one bad pair outweigh any number of good ones; with missing_cost (below), 1
+  // scored 68.4 DCG in 5-fold cross-validation against 67.7 for 4 (+2.5 NN, better in all five
+  // folds; docs/benchmarks.md, "Cost terms and the price of a missing correspondence").
   double alpha_rank = 0.01;
-  double gamma_rank = 4;
+  double gamma_rank = 1;
   // Distinction weight beta in [0, 1] (the future work of ch. 9): each correspondence's cost
   // (shape, radius and normal terms; not the chords) is multiplied by 1 - beta x D, where D is
   // the target feature's stored distinction score (predicted for an unclassified target), so
@@ -183,10 +186,13 @@ struct QueryOptions {
   double distinction_weight = 0;
   // What a target pays for each correspondence its matches lack (k per scale, less the size of
   // its best match there): > 0 ranks targets by summed cost plus this per missing
-  // correspondence, so a cheap partial match may rank before a costly deeper one; 0 (the
-  // default) ranks by correspondences matched first, then cost (SPEC 2), as if a missing one
-  // cost infinitely much. Each target's match at a scale is its deepest either way.
-  double missing_cost = 0;
+  // correspondence, so a cheap partial match may rank before a costly deeper one; 0 ranks by
+  // correspondences matched first, then cost, as if a missing one cost infinitely much. Each
+  // target's match at a scale is its deepest either way. Default 0.7, about the costliest
+  // correspondence max_rank admits (0.01 x 64 = 0.64; the best price sat there at every
+  // exponent and threshold tried, so scale it with them): chosen by 5-fold cross-validation
+  // (docs/benchmarks.md, "Cost terms and the price of a missing correspondence").
+  double missing_cost = 0.7;
   // Thresholds of the geometric terms (§5.1.3-5.1.4): radius ratio, radial normal, chord
   // length and chord orientation differences. Defaults 0.25 (§5.2).
   double max_radius = 0.25, max_normal = 0.25, max_length = 0.25, max_orientation = 0.25;

@@ -47,8 +47,12 @@ TEST(PdsCostTest, HandComputedCorrespondenceAndChordCosts) {
   p.max_length = p.max_orientation = 2;
   p.min_length = 0;
   // C_radius = |1 - 1.1| = 0.1; C_normal = |1 - 0.8| = 0.2; D = 0.15 -> ranks 1.5 + 1.5 = 3.
+  // The default rank cost is linear (gamma_rank 1); §5.2's is the fourth power.
+  EXPECT_NEAR(CorrespondenceCost(q, 0, t, 0, 0.15, p), 0.01 * 3.0 + 0.1 * 0.1 + 0.2 * 0.2,
+              1e-6);  // RTD distances are float
+  p.gamma_rank = 4;
   const double c = CorrespondenceCost(q, 0, t, 0, 0.15, p);
-  EXPECT_NEAR(c, 0.01 * std::pow(3.0, 4) + 0.1 * 0.1 + 0.2 * 0.2, 1e-6);  // RTD distances are float
+  EXPECT_NEAR(c, 0.01 * std::pow(3.0, 4) + 0.1 * 0.1 + 0.2 * 0.2, 1e-6);
   p.max_radius = 0.05;
   EXPECT_LT(CorrespondenceCost(q, 0, t, 0, 0.15, p), 0);  // the radius threshold rejects it
   p.max_radius = 1;

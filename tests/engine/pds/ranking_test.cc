@@ -373,7 +373,9 @@ TEST(SearchAndRankTest, BoundMatchBoundsEveryTargetsBestMatch) {
         const MatchBound b = BoundMatch(x.query[s], t, x.settings, reach);
         const TargetMatch m = ExhaustiveBestMatch(x.query[s], t, x.settings);
         EXPECT_LE(m.size, b.size);
-        EXPECT_EQ(b.penalized, 0);  // no missing cost
+        PdsSettings unpriced = x.settings;
+        unpriced.missing_cost = 0;
+        EXPECT_EQ(BoundMatch(x.query[s], t, unpriced, reach).penalized, 0);
         for (double missing_cost : {0.01, 0.1, 1.0}) {
           PdsSettings priced = x.settings;
           priced.missing_cost = missing_cost;
