@@ -32,8 +32,10 @@ while [ $# -gt 0 ]; do
 done
 OUT=${OUT:-.data/cv-$DESCRIPTOR}
 if [ ${#METHODS[@]} -eq 0 ]; then
-  METHODS=(pds pds-maxrank32 pds-maxrank64 pds-maxrank96 pds-maxrank128 pds-f10 pds-f20 pds-maxrank64-f10
-           pds-k2 pds-k4 pds-fast64 pds-exhaustive ghsd)
+  # The defaults, the cost before cross-validation chose gamma 1 and a price (gamma4-miss0), and
+  # each tuned default moved on its own (docs/benchmarks.md, "Cost terms ...").
+  METHODS=(pds pds-gamma4-miss0 pds-miss0 pds-miss0.5 pds-miss1 pds-maxrank48-miss0.48 pds-maxrank96-miss0.96
+           pds-f10 pds-f20 pds-k2 pds-k4 pds-fast64 pds-exhaustive ghsd)
 fi
 [ -d "$DB" ] || { echo "build the PSB database first: bash bench/run_psb_eval.sh" >&2; exit 1; }
 [ -x build/shapedb ] || bash scripts/build.sh
