@@ -182,7 +182,8 @@ struct QueryOptions {
   // Distinction weight beta in [0, 1] (the future work of ch. 9): each correspondence's cost
   // (shape, radius and normal terms; not the chords) is multiplied by 1 - beta x D, where D is
   // the target feature's stored distinction score (predicted for an unclassified target), so
-  // that matches on a target's distinctive regions cost less. Default 0 (off).
+  // that matches on a target's distinctive regions cost less. Default 0 (off): no gain measured
+  // (leave-one-out 70.7 DCG at 0, 0.5 and 1 with the old cost; 68.4 held out at 0 and 0.5).
   double distinction_weight = 0;
   // What a target pays for each correspondence its matches lack (k per scale, less the size of
   // its best match there): > 0 ranks targets by summed cost plus this per missing
