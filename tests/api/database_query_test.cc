@@ -49,6 +49,28 @@ class DatabaseQueryTest : public ::testing::Test {
 };
 testing::TempDir* DatabaseQueryTest::dir_ = nullptr;
 
+// The evaluation's matrix under `method` places the query's matches, in the query's order, at
+// positions 1, 2, ... of the query's row (the whole top, not only the complete matches).
+void ExpectMatrixRanksLikeQuery(Database& db, MeshId query, const std::string& method, const QueryResult& r) {
+  std::vector<MeshId> ids;
+  for (const MeshInfo& m : db.List().value()) ids.push_back(m.id);
+  const std::vector<float> matrix = db.DistanceMatrix(ids, method).value();
+  const std::size_t row = static_cast<std::size_t>(std::find(ids.begin(), ids.end(), query) - ids.begin());
+  for (std::size_t i = 0; i < r.matches.size(); ++i) {
+    const std::size_t col = static_cast<std::size_t>(std::find(ids.begin(), ids.end(), r.matches[i].id) - ids.begin());
+    EXPECT_EQ(matrix[row * ids.size() + col], static_cast<float>(i + 1)) << method << " match " << i;
+  }
+}
+
+// Consecutive matches of r in order of summed cost plus missing_cost per missing correspondence.
+void ExpectOrderedByPricedCost(const QueryResult& r, double missing_cost) {
+  for (std::size_t i = 1; i < r.matches.size(); ++i) {
+    const QueryMatch& a = r.matches[i - 1];
+    const QueryMatch& b = r.matches[i];
+    EXPECT_LE(a.cost - missing_cost * a.matched, b.cost - missing_cost * b.matched + 1e-9) << "match " << i;
+  }
+}
+
 // With missing_cost 0: correspondences matched first, then cost.
 TEST_F(DatabaseQueryTest, QueryByIdRanksByCorrespondencesThenCostAsTheMatrixDoes) {
   auto db = Copy("a");
@@ -73,14 +95,7 @@ TEST_F(DatabaseQueryTest, QueryByIdRanksByCorrespondencesThenCostAsTheMatrixDoes
   }
   // The leave-one-out matrix ranks the others exactly as the query does (the whole list: the
   // order beyond the complete matches is most of what the benchmark scores).
-  std::vector<MeshId> ids;
-  for (const MeshInfo& m : db->List().value()) ids.push_back(m.id);
-  const std::vector<float> matrix = db->DistanceMatrix(ids, "pds-miss0").value();
-  const std::size_t row = static_cast<std::size_t>(std::find(ids.begin(), ids.end(), MeshId{1}) - ids.begin());
-  for (std::size_t i = 0; i < r.matches.size(); ++i) {
-    const std::size_t col = static_cast<std::size_t>(std::find(ids.begin(), ids.end(), r.matches[i].id) - ids.begin());
-    EXPECT_EQ(matrix[row * ids.size() + col], static_cast<float>(i + 1)) << "match " << i;
-  }
+  ExpectMatrixRanksLikeQuery(*db, 1, "pds-miss0", r);
   // Pairs name real sample points of both meshes.
   const StoredDescriptors q = db->GetDescriptors(1).value();
   for (const MatchedPair& p : r.matches.front().pairs) {
@@ -128,36 +143,17 @@ TEST_F(DatabaseQueryTest, AMissingCostRanksByCostLessItsPriceForEachCorresponden
   for (std::size_t i = 0; i < r.matches.size(); ++i) {
     EXPECT_EQ(r.matches[i].id, all.matches[i].id) << "match " << i;
     reordered = reordered || r.matches[i].id != plain.matches[i].id;
-    if (i > 0) {
-      const QueryMatch& a = r.matches[i - 1];
-      const QueryMatch& b = r.matches[i];
-      EXPECT_LE(a.cost - o.missing_cost * a.matched, b.cost - o.missing_cost * b.matched + 1e-9) << "match " << i;
-    }
   }
+  ExpectOrderedByPricedCost(r, o.missing_cost);
   EXPECT_TRUE(reordered) << "a price of " << o.missing_cost << " left the matched-first order";
-  std::vector<MeshId> ids;
-  for (const MeshInfo& m : db->List().value()) ids.push_back(m.id);
-  const std::vector<float> matrix = db->DistanceMatrix(ids, std::string("pds-miss") + text).value();
-  const std::size_t row = static_cast<std::size_t>(std::find(ids.begin(), ids.end(), MeshId{1}) - ids.begin());
-  for (std::size_t i = 0; i < r.matches.size(); ++i) {
-    const std::size_t col = static_cast<std::size_t>(std::find(ids.begin(), ids.end(), r.matches[i].id) - ids.begin());
-    EXPECT_EQ(matrix[row * ids.size() + col], static_cast<float>(i + 1)) << "match " << i;
-  }
+  ExpectMatrixRanksLikeQuery(*db, 1, std::string("pds-miss") + text, r);
   // The default price, in the query and in the evaluation's "pds".
   QueryOptions defaults;
   defaults.top = 15;
   const QueryResult d = db->QueryById(1, defaults).value();
-  const std::vector<float> pds = db->DistanceMatrix(ids, "pds").value();
   ASSERT_EQ(d.matches.size(), 15u);
-  for (std::size_t i = 0; i < d.matches.size(); ++i) {
-    const std::size_t col = static_cast<std::size_t>(std::find(ids.begin(), ids.end(), d.matches[i].id) - ids.begin());
-    EXPECT_EQ(pds[row * ids.size() + col], static_cast<float>(i + 1)) << "default match " << i;
-    if (i > 0) {
-      const QueryMatch& a = d.matches[i - 1];
-      const QueryMatch& b = d.matches[i];
-      EXPECT_LE(a.cost - defaults.missing_cost * a.matched, b.cost - defaults.missing_cost * b.matched + 1e-9);
-    }
-  }
+  ExpectOrderedByPricedCost(d, defaults.missing_cost);
+  ExpectMatrixRanksLikeQuery(*db, 1, "pds", d);
 }
 
 // QueryOptions::distinction_weight multiplies each correspondence's cost by 1 - beta x the
@@ -177,7 +173,9 @@ TEST_F(DatabaseQueryTest, DistinctionWeightScalesPairCostsByTheTargetsStoredScor
   for (const QueryMatch& w : b.matches) {
     const auto u = std::find_if(a.matches.begin(), a.matches.end(), [&](const QueryMatch& m) { return m.id == w.id; });
     ASSERT_NE(u, a.matches.end());
-    if (u->matched == w.matched) EXPECT_LE(w.cost, u->cost + 1e-9) << "target " << w.id;
+    if (u->matched == w.matched) {
+      EXPECT_LE(w.cost, u->cost + 1e-9) << "target " << w.id;
+    }
     for (const MatchedPair& pw : w.pairs) {
       const double score =
           db->GetSurfaceDistinction(w.id, pw.scale).value().point_scores[static_cast<std::size_t>(pw.target_point)];
