@@ -130,6 +130,18 @@ target_link_libraries(shapedb_cli PRIVATE shapedb shapedb_frontend shapedb_serve
                       nlohmann_json::nlohmann_json)
 add_subdirectory(cli)
 
+# shapedb-mpi: sharded databases under MPI (Debian: libopenmpi-dev, openmpi-bin); skipped
+# without MPI, as are its tests.
+option(SHAPEDB_BUILD_MPI "Build shapedb-mpi under mpi/ (skipped without MPI)" ON)
+if(SHAPEDB_BUILD_MPI)
+  find_package(MPI COMPONENTS CXX)
+  if(MPI_CXX_FOUND)
+    add_subdirectory(mpi)
+  else()
+    message(STATUS "MPI not found: shapedb-mpi and its tests are not built")
+  endif()
+endif()
+
 # The web page of shapedb serve, with three.js from npm (package.json; `npm ci`) bundled next
 # to it at build time: the page loads nothing from other sites.
 set(SHAPEDB_WEB_DIR ${CMAKE_BINARY_DIR}/web)

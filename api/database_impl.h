@@ -17,6 +17,7 @@
 #include <functional>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -34,6 +35,9 @@ class Env;
 namespace shapedb {
 
 class DatabaseTestPeer;
+namespace mpi {
+class ShardPeer;
+}  // namespace mpi
 
 class DatabaseImpl final : public Database {
  public:
@@ -56,6 +60,16 @@ class DatabaseImpl final : public Database {
                                         const ImportOptions& options) override;  // database_import.cc
   Result<ImportReport> ImportFolder(const std::string& folder, const ImportOptions& options) override;
   Result<BuildReport> Build(const BuildOptions& options) override;
+  // One shard's part of a sharded import (mpi/): the models of the .cla, in order, get ids
+  // first_id, first_id + 1, ... (a model without a file leaves its id unused), and only those
+  // whose id the shard owns (id % shards == shard) are imported here; every class is merged.
+  struct ShardSlice {
+    MeshId first_id = 0;
+    std::uint32_t shard = 0;
+    std::uint32_t shards = 1;
+  };
+  Result<ImportReport> ImportCollectionSlice(const std::string& cla_path, const std::string& model_dir,
+                                             const ImportOptions& options, const ShardSlice& slice);
 
   // Reads (database.cc).
   Result<MeshInfo> Get(MeshId id) const override;
@@ -99,6 +113,7 @@ class DatabaseImpl final : public Database {
 
  private:
   friend class DatabaseTestPeer;  // tests/api/database_test_peer.h
+  friend class mpi::ShardPeer;     // mpi/shard_peer.h: the sharded build's access to the store
 
   // The two halves of every insert. Prepare validates, measures, describes and compresses a
   // mesh outside the writer lock (the expensive part); CommitMeshes commits prepared meshes in
@@ -137,7 +152,11 @@ class DatabaseImpl final : public Database {
   // A file to import: `key` names it in failures (a model id or a path).
   struct ImportJob {
     std::string key, name, class_name, path;
+    std::optional<MeshId> id;  // a sharded import's id for it; nullopt: the next free one
   };
+  // ImportCollection, or with a slice one shard's part of it.
+  Result<ImportReport> ImportCollectionPart(const std::string& cla_path, const std::string& model_dir,
+                                            const ImportOptions& options, const ShardSlice* slice);
   // Reads and prepares the jobs in parallel and commits them in groups of atomic batches, the
   // work ImportCollection and ImportFolder share; counts into report.
   Status RunImport(const std::vector<ImportJob>& jobs, const ImportOptions& options, ImportReport* report);

@@ -50,6 +50,20 @@ std::optional<std::string> LocateModel(const fs::path& dir, const std::string& i
 
 Result<ImportReport> DatabaseImpl::ImportCollection(const std::string& cla_path, const std::string& model_dir,
                                                     const ImportOptions& options) {
+  return ImportCollectionPart(cla_path, model_dir, options, nullptr);
+}
+
+Result<ImportReport> DatabaseImpl::ImportCollectionSlice(const std::string& cla_path, const std::string& model_dir,
+                                                         const ImportOptions& options, const ShardSlice& slice) {
+  if (slice.shards == 0 || slice.shard >= slice.shards) return Status::InvalidArgument("shard out of range");
+  if (options.skip_existing) {
+    return Status::InvalidArgument("a sharded import cannot skip existing meshes (names are checked per shard)");
+  }
+  return ImportCollectionPart(cla_path, model_dir, options, &slice);
+}
+
+Result<ImportReport> DatabaseImpl::ImportCollectionPart(const std::string& cla_path, const std::string& model_dir,
+                                                        const ImportOptions& options, const ShardSlice* slice) {
   SHAPEDB_RETURN_IF_ERROR(Writable());
   SHAPEDB_ASSIGN_OR_RETURN(Classification cla, ReadClassificationFile(cla_path));
   std::error_code ec;
@@ -60,8 +74,14 @@ Result<ImportReport> DatabaseImpl::ImportCollection(const std::string& cla_path,
 
   std::vector<ImportJob> jobs;
   ImportReport report;
+  std::uint64_t position = 0;  // of the model in the .cla: a slice's id for it
   for (const ClassNode& c : cla.classes) {
     for (const std::string& model : c.models) {
+      std::optional<MeshId> id;
+      if (slice != nullptr) {
+        id = slice->first_id + position++;
+        if (*id % slice->shards != slice->shard) continue;  // another shard's
+      }
       if (options.skip_existing) {
         SHAPEDB_ASSIGN_OR_RETURN(std::optional<MeshId> a, store_->LookupName(nullptr, "m" + model));
         SHAPEDB_ASSIGN_OR_RETURN(std::optional<MeshId> b, store_->LookupName(nullptr, model));
@@ -75,7 +95,7 @@ Result<ImportReport> DatabaseImpl::ImportCollection(const std::string& cla_path,
         report.failures.emplace_back(model, "no file for model " + model + " under " + model_dir);
         continue;
       }
-      jobs.push_back(ImportJob{model, fs::path(*path).stem().string(), c.name, *path});
+      jobs.push_back(ImportJob{model, fs::path(*path).stem().string(), c.name, *path, id});
     }
   }
   SHAPEDB_RETURN_IF_ERROR(RunImport(jobs, options, &report));
@@ -121,7 +141,7 @@ Result<ImportReport> DatabaseImpl::ImportFolder(const std::string& folder, const
         continue;
       }
     }
-    jobs.push_back(ImportJob{relative.generic_string(), std::move(name), "", f.string()});
+    jobs.push_back(ImportJob{relative.generic_string(), std::move(name), "", f.string(), std::nullopt});
   }
   SHAPEDB_RETURN_IF_ERROR(RunImport(jobs, options, &report));
   return report;
@@ -149,6 +169,7 @@ Status DatabaseImpl::RunImport(const std::vector<ImportJob>& jobs, const ImportO
         o.class_name = job.class_name;
         o.source_path = AbsoluteSourcePath(job.path);
         prepared[i - start] = Prepare(std::move(imported->mesh), imported->info.dropped_degenerate, &imported->info, o);
+        if (prepared[i - start]->ok()) (*prepared[i - start])->assigned_id = job.id;
       });
     });
     std::vector<PreparedMesh> ready;

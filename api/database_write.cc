@@ -165,7 +165,14 @@ Result<std::vector<MeshId>> DatabaseImpl::CommitMeshes(std::vector<PreparedMesh>
         const std::int64_t now = engine::NowUnixMs();
         const std::shared_ptr<const PcaSet> bases = pca_.Get();
         for (PreparedMesh& p : meshes) {
-          const MeshId id = next++;
+          MeshId id = next;
+          if (p.assigned_id) {
+            id = *p.assigned_id;
+            const Result<MeshInfo> existing = store_->ReadMesh(nullptr, id);
+            if (existing.ok()) return Status::AlreadyExists("mesh id " + std::to_string(id) + " is taken");
+            if (!existing.status().IsNotFound()) return existing.status();
+          }
+          next = std::max(next, id + 1);
           if (p.info.name.empty()) p.info.name = "mesh" + std::to_string(id);
           SHAPEDB_ASSIGN_OR_RETURN(std::optional<MeshId> taken, store_->LookupName(nullptr, p.info.name));
           if (taken || std::find(names_in_batch.begin(), names_in_batch.end(), p.info.name) != names_in_batch.end()) {

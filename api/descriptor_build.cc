@@ -24,7 +24,22 @@ DescriptorMatrix Row(const Eigen::VectorXf& v) { return v.transpose(); }
 // The smaller SD and HSD coordinates stay float32.
 bool StoredAsHalf(DescriptorType t) { return t == DescriptorType::kFsd; }
 
-// Evenly spread meshes to fit a basis on: all of them when their rows fit the budget.
+// A new generation of bases fitted on the stored meshes `ids`, written with an incomplete
+// state (inserts store no compressed descriptors until the build completes).
+Result<std::shared_ptr<PcaSet>> FitBases(storage::Store* store, const storage::DescriptorConfig& config,
+                                         const PcaSet& current, const std::vector<MeshId>& ids,
+                                         const BuildOptions& options) {
+  const int points = config.options.points;
+  const std::vector<MeshId> hsd_meshes = PickFitMeshes(ids, points, options.max_fit_rows);
+  const std::vector<MeshId> fsd_meshes = PickFitMeshes(ids, points, options.max_fsd_fit_rows);
+  SHAPEDB_ASSIGN_OR_RETURN(const FitRows rows, ReadFitRows(*store, config, hsd_meshes, fsd_meshes));
+  SHAPEDB_ASSIGN_OR_RETURN(std::shared_ptr<PcaSet> next, FitBasesOnRows(config, current.state.generation + 1, rows));
+  SHAPEDB_RETURN_IF_ERROR(WriteBases(store, *next));
+  return next;
+}
+
+}  // namespace
+
 std::vector<MeshId> PickFitMeshes(const std::vector<MeshId>& ids, int points, int max_rows) {
   const std::size_t want =
       std::min(ids.size(), std::max<std::size_t>(2, static_cast<std::size_t>((max_rows + points - 1) / points)));
@@ -33,20 +48,17 @@ std::vector<MeshId> PickFitMeshes(const std::vector<MeshId>& ids, int points, in
   return chosen;
 }
 
-// A new generation of bases fitted on the stored meshes `ids`, written with an incomplete
-// state (inserts store no compressed descriptors until the build completes).
-Result<std::shared_ptr<PcaSet>> FitBases(storage::Store* store, const storage::DescriptorConfig& config,
-                                         const PcaSet& current, const std::vector<MeshId>& ids,
-                                         const BuildOptions& options) {
+Result<FitRows> ReadFitRows(const storage::Store& store, const storage::DescriptorConfig& config,
+                            const std::vector<MeshId>& hsd_meshes, const std::vector<MeshId>& fsd_meshes) {
   const std::size_t scales = config.options.scales.size();
   const int points = config.options.points;
-  auto next = std::make_shared<PcaSet>();
-  next->state.generation = current.state.generation + 1;
-  next->state.complete = false;
-  next->state.started_unix_ms = engine::NowUnixMs();
-  const std::vector<MeshId> hsd_meshes = PickFitMeshes(ids, points, options.max_fit_rows);
-  const std::vector<MeshId> fsd_meshes = PickFitMeshes(ids, points, options.max_fsd_fit_rows);
-  std::vector<DescriptorMatrix> hsd_rows(scales), fsd_rows(scales);
+  FitRows out;
+  out.hsd_meshes = hsd_meshes.size();
+  out.fsd_meshes = fsd_meshes.size();
+  std::vector<DescriptorMatrix>& hsd_rows = out.hsd;
+  std::vector<DescriptorMatrix>& fsd_rows = out.fsd;
+  hsd_rows.resize(scales);
+  fsd_rows.resize(scales);
   for (std::size_t k = 0; k < scales; ++k) {
     hsd_rows[k].resize(static_cast<Eigen::Index>(hsd_meshes.size()) * points, engine::kHsdDim);
   }
@@ -54,7 +66,7 @@ Result<std::shared_ptr<PcaSet>> FitBases(storage::Store* store, const storage::D
     for (std::size_t k = 0; k < scales; ++k) {
       SHAPEDB_ASSIGN_OR_RETURN(
           storage::DescriptorBlock b,
-          store->ReadDescriptor(nullptr, DescriptorKind::kRawHsd, static_cast<std::uint8_t>(k), hsd_meshes[i]));
+          store.ReadDescriptor(nullptr, DescriptorKind::kRawHsd, static_cast<std::uint8_t>(k), hsd_meshes[i]));
       hsd_rows[k].middleRows(static_cast<Eigen::Index>(i) * points, points) = b.values;
     }
   }
@@ -66,14 +78,26 @@ Result<std::shared_ptr<PcaSet>> FitBases(storage::Store* store, const storage::D
   fsd_only.sd = fsd_only.hsd = false;
   fsd_only.fsd = true;
   SHAPEDB_RETURN_IF_ERROR(engine::ParallelForStatus(0, fsd_meshes.size(), [&](std::size_t i) -> Status {
-    SHAPEDB_ASSIGN_OR_RETURN(const Mesh mesh, store->ReadGeometry(nullptr, fsd_meshes[i]));
+    SHAPEDB_ASSIGN_OR_RETURN(const Mesh mesh, store.ReadGeometry(nullptr, fsd_meshes[i]));
     SHAPEDB_ASSIGN_OR_RETURN(const ShapeDescription d, Describe(mesh, fsd_only));
     for (std::size_t k = 0; k < scales; ++k) {
       fsd_rows[k].middleRows(static_cast<Eigen::Index>(i) * points, points) = d.fsd[k];
     }
     return Status::OK();
   }));
-  storage::Store::Batch batch;
+  return out;
+}
+
+Result<std::shared_ptr<PcaSet>> FitBasesOnRows(const storage::DescriptorConfig& config, std::uint64_t generation,
+                                               const FitRows& rows) {
+  const std::size_t scales = config.options.scales.size();
+  if (rows.hsd.size() != scales || rows.fsd.size() != scales) return Status::Internal("fit rows for every scale");
+  auto next = std::make_shared<PcaSet>();
+  next->state.generation = generation;
+  next->state.complete = false;
+  next->state.started_unix_ms = engine::NowUnixMs();
+  const std::vector<DescriptorMatrix>& hsd_rows = rows.hsd;
+  const std::vector<DescriptorMatrix>& fsd_rows = rows.fsd;
   for (std::size_t k = 0; k < scales; ++k) {
     const DescriptorMatrix sd_rows = SdOfHsd(hsd_rows[k]);
     for (DescriptorType t : kTypes) {
@@ -91,17 +115,19 @@ Result<std::shared_ptr<PcaSet>> FitBases(storage::Store* store, const storage::D
       rec.scale_index = static_cast<std::uint8_t>(k);
       rec.model = std::move(model);
       rec.fitted_rows = static_cast<std::uint64_t>(data.rows());
-      rec.fitted_meshes = (t == DescriptorType::kFsd ? fsd_meshes : hsd_meshes).size();
-      batch.PutPca(rec);
+      rec.fitted_meshes = t == DescriptorType::kFsd ? rows.fsd_meshes : rows.hsd_meshes;
       next->bases.emplace(std::make_pair(static_cast<int>(t), static_cast<int>(k)), std::move(rec));
     }
   }
-  batch.PutPcaState(next->state);
-  SHAPEDB_RETURN_IF_ERROR(store->Write(batch, true));
   return next;
 }
 
-}  // namespace
+Status WriteBases(storage::Store* store, const PcaSet& bases) {
+  storage::Store::Batch batch;
+  for (const auto& [key, rec] : bases.bases) batch.PutPca(rec);
+  batch.PutPcaState(bases.state);
+  return store->Write(batch, true);
+}
 
 DescriptorMatrix SdOfHsd(const DescriptorMatrix& hsd) {
   DescriptorMatrix sd(hsd.rows(), engine::kSdDim);
@@ -249,8 +275,18 @@ Status BuildPca(storage::Store* store, const storage::DescriptorConfig& config, 
   report->fit_seconds = fit_time.Seconds();
   report->pca_generation = next->state.generation;
 
-  // Compress every mesh not yet compressed with this generation, a few meshes per batch.
   const engine::Stopwatch compress_time;
+  SHAPEDB_RETURN_IF_ERROR(CompressMeshes(store, config, *next, ids, options, report));
+  SHAPEDB_RETURN_IF_ERROR(CompleteBases(store, pca, next));
+  report->compress_seconds = compress_time.Seconds();
+  return Status::OK();
+}
+
+Status CompressMeshes(storage::Store* store, const storage::DescriptorConfig& config, const PcaSet& bases,
+                      const std::vector<MeshId>& ids, const BuildOptions& options, BuildReport* report) {
+  // Compress every mesh not yet compressed with this generation, a few meshes per batch.
+  const std::size_t scales = config.options.scales.size();
+  const PcaSet* next = &bases;
   const std::uint64_t generation = next->state.generation;
   std::vector<MeshId> todo;
   for (MeshId id : ids) {
@@ -301,6 +337,10 @@ Status BuildPca(storage::Store* store, const storage::DescriptorConfig& config, 
                                " meshes; run it again to resume");
     }
   }
+  return Status::OK();
+}
+
+Status CompleteBases(storage::Store* store, CurrentPca* pca, const std::shared_ptr<const PcaSet>& next) {
   if (!next->state.complete) {
     auto finished = std::make_shared<PcaSet>(*next);
     finished->state.complete = true;
@@ -310,7 +350,6 @@ Status BuildPca(storage::Store* store, const storage::DescriptorConfig& config, 
     SHAPEDB_RETURN_IF_ERROR(store->Write(last, true));
     pca->Publish(std::move(finished));
   }
-  report->compress_seconds = compress_time.Seconds();
   return Status::OK();
 }
 

@@ -28,4 +28,31 @@ void DeleteDescriptorRecords(storage::Store::Batch* batch, MeshId id, const stor
 [[nodiscard]] Status BuildPca(storage::Store* store, const storage::DescriptorConfig& config, CurrentPca* pca,
                               const BuildOptions& options, BuildReport* report);
 
+// The pieces of BuildPca, which a sharded build (mpi/) runs on every shard with bases fitted
+// once on rows gathered from all of them:
+// Evenly spread meshes (of `ids`, in id order) to fit a basis on: all of them when their rows
+// fit max_rows.
+[[nodiscard]] std::vector<MeshId> PickFitMeshes(const std::vector<MeshId>& ids, int points, int max_rows);
+// The rows a generation of bases is fitted on, per scale index: #meshes * #P by 512 raw HSDs
+// as stored and #meshes * #P by 435 FSDs described again from the geometry (FSDs are never
+// stored raw), mesh by mesh in the order given.
+struct FitRows {
+  std::vector<DescriptorMatrix> hsd, fsd;
+  std::size_t hsd_meshes = 0, fsd_meshes = 0;
+};
+[[nodiscard]] Result<FitRows> ReadFitRows(const storage::Store& store, const storage::DescriptorConfig& config,
+                                          const std::vector<MeshId>& hsd_meshes, const std::vector<MeshId>& fsd_meshes);
+// Bases of every type and scale fitted on rows, as generation `generation` (incomplete).
+[[nodiscard]] Result<std::shared_ptr<PcaSet>> FitBasesOnRows(const storage::DescriptorConfig& config,
+                                                             std::uint64_t generation, const FitRows& rows);
+// Writes bases and their (incomplete) state in one synced batch.
+[[nodiscard]] Status WriteBases(storage::Store* store, const PcaSet& bases);
+// Compresses with `bases` every mesh of `ids` not yet compressed with their generation, a few
+// meshes per atomic write (options.progress sees the count of `ids` done).
+[[nodiscard]] Status CompressMeshes(storage::Store* store, const storage::DescriptorConfig& config,
+                                    const PcaSet& bases, const std::vector<MeshId>& ids, const BuildOptions& options,
+                                    BuildReport* report);
+// Marks the bases complete (written, then published to `pca`) unless they are.
+[[nodiscard]] Status CompleteBases(storage::Store* store, CurrentPca* pca, const std::shared_ptr<const PcaSet>& next);
+
 }  // namespace shapedb

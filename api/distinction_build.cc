@@ -29,10 +29,14 @@ constexpr std::uint32_t kDefaultMaintainedR = 128;
 
 constexpr int kPredictionBins = 20;
 constexpr double kTailQuantile = 0.05;
-constexpr Eigen::Index kMaxGaussianRows = 65536;
+constexpr std::size_t kMaxGaussianRows = 65536;
 
-// The histogram of mean distinction per likelihood bin (§7.1.2): regular bins from the 5%
-// quantile of likelihood to its maximum, and one bin for the long low tail below.
+}  // namespace
+
+std::size_t GaussianFitStride(std::size_t pooled) {
+  return std::max<std::size_t>(1, (pooled + kMaxGaussianRows - 1) / kMaxGaussianRows);
+}
+
 void FitPredictor(const std::vector<double>& likelihood, const std::vector<double>& score,
                   storage::LikelihoodModel* m) {
   std::vector<double> sorted = likelihood;
@@ -71,8 +75,6 @@ void FitPredictor(const std::vector<double>& likelihood, const std::vector<doubl
     }
   }
 }
-
-}  // namespace
 
 Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, const storage::Store::Snapshot* snap,
                                                const storage::DescriptorConfig& config,
@@ -195,7 +197,7 @@ Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, cons
         for (int p = 0; p < points; ++p) pool.push_back(static_cast<Eigen::Index>(i) * points + p);
       }
       const auto pooled = static_cast<Eigen::Index>(pool.size());
-      const Eigen::Index stride = std::max<Eigen::Index>(1, (pooled + kMaxGaussianRows - 1) / kMaxGaussianRows);
+      const auto stride = static_cast<Eigen::Index>(GaussianFitStride(pool.size()));
       engine::RowMatrixXf fit_rows((pooled + stride - 1) / stride, set.features.cols());
       for (Eigen::Index r = 0, o = 0; r < pooled; r += stride, ++o) {
         fit_rows.row(o) = set.features.row(pool[static_cast<std::size_t>(r)]);
@@ -308,12 +310,29 @@ Status BuildDistinction(storage::Store* store, const storage::DescriptorConfig& 
   SHAPEDB_ASSIGN_OR_RETURN(ComputedDistinction c, ComputeDistinction(*store, nullptr, config, state, nullptr));
   report->classified_meshes = c.state.classified_meshes;
   if (c.state.classified_meshes < 2) return Status::OK();
-  state = c.state;
   report->distinction_seconds = c.distinction_seconds;
   report->model_seconds = c.model_seconds;
+  std::vector<const index::RListView*> lists;
+  if (c.maintained) {
+    for (const auto& m : c.maintained->scales) lists.push_back(m.get());
+  }
+  SHAPEDB_RETURN_IF_ERROR(WriteDistinction(store, config, &c, lists, options, report));
+  if (c.maintained) {
+    c.maintained->state = c.state;
+    if (maintained != nullptr) *maintained = std::move(c.maintained);
+  }
+  return Status::OK();
+}
+
+Status WriteDistinction(storage::Store* store, const storage::DescriptorConfig& config, ComputedDistinction* computed,
+                        const std::vector<const index::RListView*>& lists, const BuildOptions& options,
+                        BuildReport* report) {
+  const ComputedDistinction& c = *computed;
+  storage::DistinctionState state = c.state;
   state.seconds = c.distinction_seconds;
   const std::size_t scales = config.options.scales.size();
   const std::vector<MeshInfo>& meshes = c.meshes;
+  if (state.maintained && lists.size() != scales) return Status::Internal("maintained lists missing for a scale");
 
   // Write: the models and an incomplete state (and, leaving a maintained mode or starting it
   // again, no stale R-lists), the meshes in groups, then the complete state.
@@ -337,8 +356,8 @@ Status BuildDistinction(storage::Store* store, const storage::DescriptorConfig& 
         if (!state.maintained) continue;
         for (std::uint32_t p = 0; p < static_cast<std::uint32_t>(config.options.points); ++p) {
           const index::Label l{meshes[i].id, p};
-          if (c.maintained->scales[k]->ListLength(l) == 0) continue;  // unclassified: no list
-          batch.PutRList(scale, meshes[i].id, p, MaintainedList(*c.maintained->scales[k], l, state.generation));
+          if (lists[k]->ListLength(l) == 0) continue;  // unclassified: no list
+          batch.PutRList(scale, meshes[i].id, p, MaintainedList(*lists[k], l, state.generation));
         }
       }
     }
@@ -356,10 +375,7 @@ Status BuildDistinction(storage::Store* store, const storage::DescriptorConfig& 
   report->distinction_generation = state.generation;
   report->maintained = state.maintained;
   report->truncation = static_cast<int>(state.truncation);
-  if (c.maintained) {
-    c.maintained->state = state;
-    if (maintained != nullptr) *maintained = std::move(c.maintained);
-  }
+  computed->state = state;
   return Status::OK();
 }
 

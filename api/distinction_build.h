@@ -50,6 +50,15 @@ using ClassOverride = std::unordered_map<MeshId, std::string>;
                                                              const std::vector<storage::LikelihoodModel>* models,
                                                              const ClassOverride* classes = nullptr);
 
+// The Gaussian of a scale is fitted on every stride-th of the `pooled` descriptor rows (all
+// meshes', mesh by mesh in id order, point by point), so that at most 65,536 are used.
+[[nodiscard]] std::size_t GaussianFitStride(std::size_t pooled);
+// A scale's predictor of distinction from likelihood (§7.1.2), from the likelihood and score
+// of every classified descriptor (in row order): bins from the 5% quantile of likelihood to
+// its maximum, one bin for the long low tail below, each predicting its mean score.
+void FitPredictor(const std::vector<double>& likelihood, const std::vector<double>& score,
+                  storage::LikelihoodModel* model);
+
 // The distinction state a build with `options` makes after `old_state` (the stored one, if
 // any): the next generation, the metric, the mode and R (BuildMode::kKeep: the old state's),
 // the selection parameters and the descriptor. InvalidArgument for options out of range.
@@ -64,5 +73,14 @@ using ClassOverride = std::unordered_map<MeshId, std::string>;
 [[nodiscard]] Status BuildDistinction(storage::Store* store, const storage::DescriptorConfig& config,
                                       std::uint64_t pca_generation, const BuildOptions& options, BuildReport* report,
                                       std::unique_ptr<MaintainedState>* maintained);
+
+// BuildDistinction's write, of what `computed` holds (a sharded build's: one shard's meshes):
+// the models and an incomplete state first (and no R-lists of an earlier build), then the
+// meshes' records in groups (with each descriptor's R-list from lists[scale] when maintained),
+// then the complete state, so that an interrupted build leaves distinction stale, never
+// mixed. computed->state becomes the state written.
+[[nodiscard]] Status WriteDistinction(storage::Store* store, const storage::DescriptorConfig& config,
+                                      ComputedDistinction* computed, const std::vector<const index::RListView*>& lists,
+                                      const BuildOptions& options, BuildReport* report);
 
 }  // namespace shapedb

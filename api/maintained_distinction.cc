@@ -31,14 +31,14 @@ void Predict(const storage::LikelihoodModel& model, const std::vector<float>& ro
 }
 
 // Every list of a state has the same length: min(R, classified meshes - 1).
-int ListLength(const index::RListMaintainer& m, const MaintainedState::MeshCache& c,
+int ListLength(const index::RListView& m, const MaintainedState::MeshCache& c,
                const storage::DistinctionState& state) {
   const std::size_t others = m.mesh_count() - (c.classified ? 1 : 0);
   return static_cast<int>(std::min<std::size_t>(others, static_cast<std::size_t>(state.truncation)));
 }
 
 // The RTD row of one descriptor: its list's distance at each rank.
-void RtdRow(const index::RListMaintainer& m, index::Label label, const std::vector<int>& ranks, float* row) {
+void RtdRow(const index::RListView& m, index::Label label, const std::vector<int>& ranks, float* row) {
   for (std::size_t j = 0; j < ranks.size(); ++j) {
     row[j] = static_cast<float>(m.ListDistance(label, static_cast<std::size_t>(ranks[j] - 1)));
   }
@@ -46,7 +46,7 @@ void RtdRow(const index::RListMaintainer& m, index::Label label, const std::vect
 
 }  // namespace
 
-storage::RListRecord MaintainedList(const index::RListMaintainer& m, index::Label label, std::uint64_t generation) {
+storage::RListRecord MaintainedList(const index::RListView& m, index::Label label, std::uint64_t generation) {
   storage::RListRecord r;
   r.generation = generation;
   // Spare entries included: without them, the first removals after a reopen would search
@@ -56,7 +56,7 @@ storage::RListRecord MaintainedList(const index::RListMaintainer& m, index::Labe
   return r;
 }
 
-MeshScaleRecords MaintainedMeshRecords(const index::RListMaintainer& m, MeshId id, const MaintainedState::MeshCache& c,
+MeshScaleRecords MaintainedMeshRecords(const index::RListView& m, MeshId id, const MaintainedState::MeshCache& c,
                                        std::size_t scale, const storage::DistinctionState& state, int points,
                                        bool with_rtd) {
   MeshScaleRecords out;

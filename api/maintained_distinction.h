@@ -85,12 +85,12 @@ struct MeshScaleRecords {
   int list_length = 0;  // of every list of the state: min(R, classified meshes - 1)
   int rtd_length = 0;   // the last rank of the RTD record
 };
-[[nodiscard]] MeshScaleRecords MaintainedMeshRecords(const index::RListMaintainer& m, MeshId id,
+[[nodiscard]] MeshScaleRecords MaintainedMeshRecords(const index::RListView& m, MeshId id,
                                                      const MaintainedState::MeshCache& c, std::size_t scale,
                                                      const storage::DistinctionState& state, int points,
                                                      bool with_rtd = true);
 // A descriptor's stored list: its whole maintained list (R to R + R/2 entries).
-[[nodiscard]] storage::RListRecord MaintainedList(const index::RListMaintainer& m, index::Label label,
+[[nodiscard]] storage::RListRecord MaintainedList(const index::RListView& m, index::Label label,
                                                   std::uint64_t generation);
 
 class MaintainedDistinction {

@@ -142,6 +142,26 @@ std::vector<std::vector<MeshNeighbor>> ExactMeshListsOf(const std::vector<float>
   return lists;
 }
 
+std::vector<std::vector<MeshNeighbor>> ExactMeshListsOfRows(const std::vector<float>& queries,
+                                                            const std::vector<std::uint64_t>& exclude_of_row,
+                                                            const std::vector<MeshRows>& meshes, int dimension,
+                                                            std::size_t limit) {
+  const auto count = static_cast<Eigen::Index>(queries.size() / static_cast<std::size_t>(dimension));
+  std::vector<std::vector<MeshNeighbor>> lists(static_cast<std::size_t>(count));
+  if (meshes.empty() || count == 0 || exclude_of_row.size() != static_cast<std::size_t>(count)) return lists;
+  const Targets t = Gather(meshes, dimension);
+  const RowMatrix q = Eigen::Map<const RowMatrix>(queries.data(), count, dimension);
+  const Eigen::VectorXf qn = q.rowwise().squaredNorm();
+  const Eigen::Index blocks = (count + kQueryBlock - 1) / kQueryBlock;
+  tbb::parallel_for(Eigen::Index{0}, blocks, [&](Eigen::Index b) {
+    const Eigen::Index q0 = b * kQueryBlock, q1 = std::min(count, q0 + kQueryBlock);
+    ListsOfBlock(
+        t, meshes, q, qn, q0, q1, [&](Eigen::Index r) { return exclude_of_row[static_cast<std::size_t>(r)]; }, limit,
+        dimension, [&](std::size_t row, std::vector<MeshNeighbor>& list) { lists[row] = std::move(list); });
+  });
+  return lists;
+}
+
 CrossLists ExactCrossLists(const std::vector<float>& rows, std::uint64_t mesh, const std::vector<MeshRows>& meshes,
                            int dimension, std::size_t limit, const std::vector<double>* cutoffs) {
   const int d = dimension;

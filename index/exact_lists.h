@@ -38,6 +38,12 @@ void ExactMeshListsInto(const std::vector<MeshRows>& meshes, int dimension, std:
                                                                       const std::vector<MeshRows>& meshes,
                                                                       int dimension, std::size_t limit);
 
+// The same with one excluded mesh per query row (`exclude_of_row`, one per row): what a
+// sharded build asks of each block of other shards' meshes, for all of its own rows at once.
+[[nodiscard]] std::vector<std::vector<MeshNeighbor>> ExactMeshListsOfRows(
+    const std::vector<float>& queries, const std::vector<std::uint64_t>& exclude_of_row,
+    const std::vector<MeshRows>& meshes, int dimension, std::size_t limit);
+
 // What an insert needs, from one product between the new mesh's rows and every existing mesh
 // (half the work of two ExactMeshListsOf calls, and parallel over the existing meshes):
 // each existing row's distance to the new mesh, and each new row's list of existing meshes.

@@ -33,7 +33,7 @@ void RListChanges::Append(RListChanges&& other) {
 
 RListMaintainer::RListMaintainer(int dimension, RListOptions options)
     : d_(dimension), options_(options), tree_(NewCoverTree(dimension)) {
-  if (options_.spare < 0) options_.spare = options_.r / 2;
+  options_.spare = static_cast<int>(RListCapacity(options_)) - options_.r;
 }
 
 const RListMaintainer::MeshEntry* RListMaintainer::Find(std::uint64_t mesh) const {

@@ -17,6 +17,7 @@
 #include <memory>
 #include <optional>
 #include <set>
+#include <utility>
 #include <vector>
 
 #include "engine/distinction/metrics.h"
@@ -61,7 +62,31 @@ struct RListChanges {
   void Append(RListChanges&& other);
 };
 
-class RListMaintainer {
+// The entries a list holds: R plus the spare ones (R / 2 when options.spare < 0).
+[[nodiscard]] inline std::size_t RListCapacity(const RListOptions& options) {
+  return static_cast<std::size_t>(options.r + (options.spare < 0 ? options.r / 2 : options.spare));
+}
+
+// What a descriptor's distinction records are made from (api/maintained_distinction.h): its
+// list of other classified meshes, the list's distances and the descriptor's score. The
+// maintainer is one; a sharded build's lists of one shard (mpi/), computed against every shard,
+// are the other, so that both make their records with one function.
+class RListView {
+ public:
+  // A list entry as a store keeps it: the mesh and which of its descriptors is the nearest.
+  using StoredEntry = std::pair<std::uint64_t, std::uint32_t>;
+  virtual ~RListView() = default;
+  // The classified meshes the lists run over (all of them, on every shard).
+  [[nodiscard]] virtual std::size_t mesh_count() const = 0;
+  // A descriptor's list length (0 when it has none), the distance of entry i (< length), its
+  // entries and its score (NaN when it has no list).
+  [[nodiscard]] virtual std::size_t ListLength(Label label) const = 0;
+  [[nodiscard]] virtual double ListDistance(Label label, std::size_t i) const = 0;
+  [[nodiscard]] virtual std::vector<StoredEntry> StoredList(Label label) const = 0;
+  [[nodiscard]] virtual double Score(Label label) const = 0;
+};
+
+class RListMaintainer final : public RListView {
  public:
   RListMaintainer(int dimension, RListOptions options);
 
@@ -77,8 +102,6 @@ class RListMaintainer {
     int class_id = 0;
     std::vector<float> descriptors;
   };
-  // A stored list entry: the mesh and which of its descriptors is the nearest.
-  using StoredEntry = std::pair<std::uint64_t, std::uint32_t>;
 
   // Replaces the whole state by the given meshes, every list computed from scratch (exact,
   // by ExactMeshLists). Requires an empty maintainer.
@@ -101,13 +124,13 @@ class RListMaintainer {
   // was ordered by), so materializing a whole list costs L distances.
   [[nodiscard]] std::vector<MeshNeighbor> List(Label label) const;
   // The same entries without distances, as a store keeps them.
-  [[nodiscard]] std::vector<StoredEntry> StoredList(Label label) const;
+  [[nodiscard]] std::vector<StoredEntry> StoredList(Label label) const override;
   // Its length (0 when not indexed), and the distance of entry i (< length).
-  [[nodiscard]] std::size_t ListLength(Label label) const;
-  [[nodiscard]] double ListDistance(Label label, std::size_t i) const;
-  [[nodiscard]] double Score(Label label) const;
+  [[nodiscard]] std::size_t ListLength(Label label) const override;
+  [[nodiscard]] double ListDistance(Label label, std::size_t i) const override;
+  [[nodiscard]] double Score(Label label) const override;
   [[nodiscard]] std::size_t descriptor_count() const { return descriptor_count_; }
-  [[nodiscard]] std::size_t mesh_count() const { return meshes_.size(); }
+  [[nodiscard]] std::size_t mesh_count() const override { return meshes_.size(); }
   [[nodiscard]] const RListOptions& options() const { return options_; }
   // Bytes the state holds, by part (for the memory table of maintained distinction).
   struct Memory {

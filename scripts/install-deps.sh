@@ -13,7 +13,8 @@ $SUDO apt-get install -y --no-install-recommends \
   libcli11-dev nlohmann-json3-dev libfftw3-dev libtbb-dev \
   libspdlog-dev libfmt-dev libpng-dev \
   libcpp-httplib-dev chromium libmeshoptimizer-dev \
-  libassimp-dev pybind11-dev python3-dev python3-numpy python3-pytest python3-matplotlib
+  libassimp-dev pybind11-dev python3-dev python3-numpy python3-pytest python3-matplotlib \
+  libopenmpi-dev openmpi-bin
 # The web page's three.js and its browser test's puppeteer-core, from package.json (Node 20
 # brings its own npm; without npm the page works without its 3D viewer and the browser test
 # is skipped).

@@ -256,8 +256,11 @@ class Store {
   // Compacts every family fully (bottommost level included). The writer only.
   [[nodiscard]] Status CompactAll();
 
-  // Decodes every record and cross-checks the families (store_check.cc).
-  [[nodiscard]] Status Check(CheckReport* report) const;
+  // Decodes every record and cross-checks the families (store_check.cc). With `elsewhere`, a
+  // shard's check (mpi/): R-list entries may name the meshes it says are stored on other
+  // shards, which the sharded check verifies there.
+  [[nodiscard]] Status Check(CheckReport* report) const { return Check(report, nullptr); }
+  [[nodiscard]] Status Check(CheckReport* report, const std::function<bool(MeshId)>& elsewhere) const;
 
   [[nodiscard]] const std::string& path() const { return path_; }
 
@@ -267,6 +270,7 @@ class Store {
                                                           std::string_view key) const;
   // The distinction, rtd and features families (store_check_distinction.cc).
   [[nodiscard]] Status CheckDistinctionFamilies(const Snapshot* snap, const std::vector<MeshId>& meshes,
+                                                const std::function<bool(MeshId)>& elsewhere,
                                                 const std::function<void(std::string)>& problem,
                                                 CheckReport* report) const;
   // The samples, descriptors and models families (store_check_descriptors.cc).

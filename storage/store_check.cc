@@ -29,7 +29,7 @@ std::string Printable(std::string_view key) {
 
 }  // namespace
 
-Status Store::Check(CheckReport* report) const {
+Status Store::Check(CheckReport* report, const std::function<bool(MeshId)>& elsewhere) const {
   CheckReport local;
   CheckReport& r = report ? *report : local;
   r = CheckReport{};
@@ -172,7 +172,7 @@ Status Store::Check(CheckReport* report) const {
   SHAPEDB_RETURN_IF_ERROR(CheckDescriptorFamilies(
       snap.get(), ids, [&](std::string p) { (void)problem(std::move(p)); }, &r));
   SHAPEDB_RETURN_IF_ERROR(CheckDistinctionFamilies(
-      snap.get(), ids, [&](std::string p) { (void)problem(std::move(p)); }, &r));
+      snap.get(), ids, elsewhere, [&](std::string p) { (void)problem(std::move(p)); }, &r));
 
   if (r.problems.empty()) return Status::OK();
   return Status::Corruption(std::to_string(r.problems.size()) + " problem(s) found, first: " + r.problems.front());

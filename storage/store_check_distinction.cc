@@ -11,8 +11,10 @@
 namespace shapedb::storage {
 
 Status Store::CheckDistinctionFamilies(const Snapshot* snap, const std::vector<MeshId>& meshes,
+                                       const std::function<bool(MeshId)>& elsewhere,
                                        const std::function<void(std::string)>& problem, CheckReport* report) const {
   const auto exists = [&](MeshId id) { return std::binary_search(meshes.begin(), meshes.end(), id); };
+  const auto listable = [&](MeshId id) { return exists(id) || (elsewhere && elsewhere(id)); };
   SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> raw_config, GetRaw(snap, Family::kModels, kDescriptorConfigKey));
   if (!raw_config) return Status::OK();  // reported by the descriptor check
   Result<DescriptorConfig> config = DecodeDescriptorConfig(*raw_config);
@@ -126,7 +128,7 @@ Status Store::CheckDistinctionFamilies(const Snapshot* snap, const std::vector<M
     // build or a change that made distinction stale they may name removed meshes, and the
     // next build replaces them.
     for (const auto& [mesh, p] : r->list) {
-      if (mesh == id || p >= points || (state.complete && !exists(mesh))) {
+      if (mesh == id || p >= points || (state.complete && !listable(mesh))) {
         problem(where + ": entry (mesh " + std::to_string(mesh) + ", point " + std::to_string(p) +
                 ") names no other stored descriptor");
         break;

@@ -1,0 +1,159 @@
+// shapedb-mpi: the sharded database under MPI (issue 22). Every rank runs the same command on
+// its own shard; rank 0 prints. Exit codes: 0 ok, 1 failure (on every rank), 2 usage.
+//   mpirun -np P build/shapedb-mpi --shards DIR init
+//   mpirun -np P build/shapedb-mpi --shards DIR import CLA MODEL_DIR
+//   mpirun -np P build/shapedb-mpi --shards DIR build [--refit]
+//   mpirun -np P build/shapedb-mpi --shards DIR check
+//   mpirun -np P build/shapedb-mpi --shards DIR info
+#include <CLI/CLI.hpp>
+#include <mpi.h>
+
+#include <cstdio>
+#include <exception>
+#include <iostream>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "mpi/sharded_build.h"
+#include "mpi/sharded_database.h"
+#include "mpi/shards.h"
+
+namespace {
+
+using namespace shapedb;
+using namespace shapedb::mpi;
+using nlohmann::json;
+
+struct Args {
+  std::string dir;
+  bool json = false;
+  std::string cla, model_dir;
+  bool refit = false;
+};
+
+// Prints on rank 0: the JSON object, or its text form (one "key: value" per line).
+void Print(const Comm& comm, const Args& args, const json& j) {
+  if (comm.rank() != 0) return;
+  if (args.json) {
+    std::cout << j.dump() << "\n";
+    return;
+  }
+  for (const auto& [k, v] : j.items()) std::cout << k << ": " << (v.is_string() ? v.get<std::string>() : v.dump()) << "\n";
+}
+
+int Fail(const Comm& comm, const Args& args, const Status& s) {
+  if (comm.rank() == 0) {
+    if (args.json) {
+      std::cout << json{{"error", s.ToString()}}.dump() << "\n";
+    } else {
+      std::cerr << "shapedb-mpi: " << s.ToString() << "\n";
+    }
+  }
+  return 1;
+}
+
+int Run(const Comm& comm, const Args& args, const std::string& command) {
+  const Options options;
+  if (command == "init") {
+    const Status s = ShardedInit(comm, args.dir, options);
+    if (!s.ok()) return Fail(comm, args, s);
+    Print(comm, args, json{{"shards", comm.size()}, {"dir", args.dir}});
+    return 0;
+  }
+  Result<OpenShard> shard = OpenShardOf(comm, args.dir, options);
+  if (!shard.ok()) return Fail(comm, args, shard.status());
+  if (command == "import") {
+    ShardedImportReport r;
+    const Status s = ShardedImport(comm, args.dir, &*shard, args.cla, args.model_dir, &r);
+    if (!s.ok()) return Fail(comm, args, s);
+    json failures = json::array();
+    for (const auto& [key, why] : r.failures) failures.push_back({{"model", key}, {"error", why}});
+    Print(comm, args,
+          json{{"inserted", r.inserted}, {"first_id", r.first_id}, {"next_id", r.next_id}, {"failures", failures}});
+    return 0;
+  }
+  if (command == "build") {
+    BuildOptions o;
+    o.refit = args.refit;
+    ShardedBuildReport r;
+    Status s = ShardedBuild(comm, shard->impl, o, &r);
+    if (s.ok()) s = MarkBuilt(comm, args.dir, &*shard);
+    if (!s.ok()) return Fail(comm, args, s);
+    // Bytes each rank sent, for the scaling bench.
+    const std::uint64_t sent_total = comm.Sum(r.bytes_sent);
+    Print(comm, args,
+          json{{"meshes", r.meshes},
+               {"classified_meshes", r.build.classified_meshes},
+               {"pca_generation", r.build.pca_generation},
+               {"distinction_generation", r.build.distinction_generation},
+               {"truncation", r.build.truncation},
+               {"rank0_seconds", {{"pca", r.pca_seconds}, {"ring", r.ring_seconds}, {"models", r.model_seconds},
+                                  {"write", r.write_seconds}}},
+               {"bytes_sent", {{"rank0", r.bytes_sent}, {"all_ranks", sent_total}}}});
+    return 0;
+  }
+  if (command == "check") {
+    ShardedCheckReport r;
+    const Status s = ShardedCheck(comm, &*shard, &r);
+    if (!s.ok()) return Fail(comm, args, s);
+    json problems = r.problems;
+    for (std::size_t i = 0; i < r.shards.size(); ++i) {
+      for (const std::string& p : r.shards[i].problems) problems.push_back("shard " + std::to_string(i) + ": " + p);
+    }
+    Print(comm, args, json{{"meshes", r.meshes}, {"shards", r.shards.size()}, {"ok", problems.empty()},
+                           {"problems", problems}});
+    return problems.empty() ? 0 : 1;
+  }
+  if (command == "info") {
+    Result<std::vector<MeshInfo>> meshes = shard->db->List();
+    const Status s = comm.Agree(meshes.status());
+    if (!s.ok()) return Fail(comm, args, s);
+    const std::uint64_t total = comm.Sum(meshes->size());
+    Print(comm, args,
+          json{{"shards", shard->manifest.shards}, {"rule", shard->manifest.rule}, {"next_id", shard->manifest.next_id},
+               {"generation", shard->manifest.generation}, {"built", shard->manifest.built}, {"meshes", total}});
+    return 0;
+  }
+  return Fail(comm, args, Status::InvalidArgument("unknown command " + command));
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  MpiSession session(&argc, &argv);
+  const Comm comm;
+  CLI::App app{"shapedb-mpi: a sharded shapedb database, one shard per MPI rank", "shapedb-mpi"};
+  app.require_subcommand(1);
+  app.fallthrough();
+  Args args;
+  app.add_option("--shards", args.dir, "Folder of the sharded database (its manifest and one shard per rank)")
+      ->required();
+  app.add_flag("--json", args.json, "Print JSON");
+  std::string command;
+  app.add_subcommand("init", "Create an empty sharded database with one shard per rank")
+      ->callback([&] { command = "init"; });
+  CLI::App* import = app.add_subcommand("import", "Import a classified collection, each mesh into its id's shard");
+  import->add_option("cla", args.cla, ".cla file")->required();
+  import->add_option("model_dir", args.model_dir, "Folder of the models")->required();
+  import->callback([&] { command = "import"; });
+  CLI::App* build = app.add_subcommand("build", "Fit PCA and compute maintained distinction across every shard");
+  build->add_flag("--refit", args.refit, "Fit new PCA bases even when complete ones exist");
+  build->callback([&] { command = "build"; });
+  app.add_subcommand("check", "Check every shard and that they agree")->callback([&] { command = "check"; });
+  app.add_subcommand("info", "The manifest and the number of meshes")->callback([&] { command = "info"; });
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    if (comm.rank() == 0) return app.exit(e) == 0 ? 0 : 2;
+    return e.get_exit_code() == 0 ? 0 : 2;
+  }
+  try {
+    return Run(comm, args, command);
+  } catch (const std::exception& e) {
+    // A defect or memory exhaustion: a message, and the other ranks are not left waiting.
+    std::fprintf(stderr, "shapedb-mpi: rank %d: internal error: %s\n", comm.rank(), e.what());
+    MPI_Abort(MPI_COMM_WORLD, 1);
+    return 1;
+  }
+}

@@ -1,0 +1,258 @@
+// The sharded database against one database of the same meshes (issue 22): shapedb-mpi under
+// mpirun with 2 and 3 ranks imports and builds, and the union of the shards must equal the
+// single database record for record: every mesh's records (its own, descriptors, lists, scores,
+// RTDs, selections, R-lists) on exactly the shard its id maps to and bit for bit equal, every
+// replicated record (classes, PCA bases, likelihood models, distinction state) equal on every
+// shard; only timestamps, timings and the id counter may differ.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <map>
+#include <string>
+
+#include "mpi/shards.h"
+#include "shapedb/generator.h"
+#include "storage/codec.h"
+#include "storage/descriptor_codec.h"
+#include "storage/distinction_codec.h"
+#include "tests/store_dump.h"
+#include "tests/test_util.h"
+
+namespace shapedb {
+namespace {
+
+using testing::DumpStore;
+using testing::StoreDump;
+using testing::TempDir;
+
+// Runs shapedb-mpi on `ranks` ranks; returns its exit status and puts its output in *out.
+int RunMpi(int ranks, const std::string& args, std::string* out = nullptr) {
+  const std::string log = std::filesystem::temp_directory_path() /
+                          ("shapedb-mpi-test-" + std::to_string(::getpid()) + ".log");
+  const std::string cmd = std::string("OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1 ") +
+                          SHAPEDB_MPIEXEC + " --oversubscribe -np " + std::to_string(ranks) + " " +
+                          SHAPEDB_MPI_CLI_PATH + " " + args + " > " + log + " 2>&1";
+  const int status = std::system(cmd.c_str());
+  std::string text = testing::ReadFile(log);
+  std::filesystem::remove(log);
+  if (out != nullptr) *out = text;
+  if (status != 0) std::cerr << cmd << "\n" << text;
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+// The families whose records belong to one mesh (on its shard alone), and those every shard
+// holds alike.
+bool PerMesh(const std::string& family) {
+  return family != "meta" && family != "classes" && family != "models";
+}
+
+// A record with what may differ between two builds of the same meshes (timestamps, timings,
+// the id counter, a shard's own creation) cleared.
+std::string Normalized(const std::string& family, const std::string& key, const std::string& value) {
+  if (family == "meta") {
+    Result<storage::DatabaseMeta> m = storage::DecodeMeta(value);
+    if (!m.ok()) return value;
+    m->next_mesh_id = 0;
+    m->created_unix_ms = 0;
+    return storage::EncodeMeta(*m);
+  }
+  if (family == "meshes") {
+    Result<MeshInfo> m = storage::DecodeMesh(value);
+    if (!m.ok()) return value;
+    m->inserted_unix_ms = 0;
+    return storage::EncodeMesh(*m);
+  }
+  if (family == "models" && key == storage::kPcaStateKey) {
+    Result<storage::PcaState> s = storage::DecodePcaState(value);
+    if (!s.ok()) return value;
+    s->started_unix_ms = s->completed_unix_ms = 0;
+    return storage::EncodePcaState(*s);
+  }
+  if (family == "models" && key == storage::kDistinctionStateKey) {
+    Result<storage::DistinctionState> s = storage::DecodeDistinctionState(value);
+    if (!s.ok()) return value;
+    s->built_unix_ms = 0;
+    s->seconds = 0;
+    return storage::EncodeDistinctionState(*s);
+  }
+  return value;
+}
+
+// Every difference between the single database and the shards, as readable lines (at most a
+// few per family).
+std::vector<std::string> Differences(const StoreDump& single, const std::vector<StoreDump>& shards) {
+  std::vector<std::string> out;
+  for (const auto& [family, records] : single) {
+    int reported = 0;
+    const auto problem = [&](const std::string& what) {
+      if (reported++ < 5) out.push_back(family + ": " + what);
+    };
+    if (PerMesh(family)) {
+      std::map<std::string, std::pair<std::string, std::size_t>> united;  // key -> value, shard
+      for (std::size_t s = 0; s < shards.size(); ++s) {
+        for (const auto& [k, v] : shards[s].at(family)) {
+          if (!united.emplace(k, std::make_pair(v, s)).second) problem("a key is on two shards");
+        }
+      }
+      for (const auto& [k, v] : records) {
+        const auto it = united.find(k);
+        if (it == united.end()) {
+          problem("a record of the single database is on no shard");
+        } else if (Normalized(family, k, it->second.first) != Normalized(family, k, v)) {
+          problem("a record on shard " + std::to_string(it->second.second) + " differs");
+        }
+      }
+      if (united.size() != records.size()) {
+        problem(std::to_string(united.size()) + " records on the shards, " + std::to_string(records.size()) +
+                " in the single database");
+      }
+      continue;
+    }
+    for (std::size_t s = 0; s < shards.size(); ++s) {
+      const auto& theirs = shards[s].at(family);
+      if (theirs.size() != records.size()) problem("shard " + std::to_string(s) + " holds another number of records");
+      for (const auto& [k, v] : records) {
+        const auto it = theirs.find(k);
+        if (it == theirs.end()) {
+          problem("shard " + std::to_string(s) + " lacks a record");
+        } else if (Normalized(family, k, it->second) != Normalized(family, k, v)) {
+          problem("shard " + std::to_string(s) + " differs at key " + k);
+        }
+      }
+    }
+  }
+  return out;
+}
+
+struct Collection {
+  std::string cla, models;
+};
+
+// The same meshes into one database (built by the library) and into a sharded one of `ranks`
+// shards (by shapedb-mpi); then the comparison.
+void ExpectShardsEqualSingle(const Collection& c, int ranks, std::size_t expected_meshes) {
+  TempDir tmp;
+  const std::string single = tmp.File("single.db"), sharded = tmp.File("sharded");
+  {
+    Result<std::unique_ptr<Database>> db = Database::Open(single);
+    ASSERT_TRUE(db.ok()) << db.status().ToString();
+    Result<ImportReport> imported = (*db)->ImportCollection(c.cla, c.models, ImportOptions());
+    ASSERT_TRUE(imported.ok()) << imported.status().ToString();
+    ASSERT_EQ(imported->inserted, expected_meshes);
+    ASSERT_TRUE(imported->failures.empty());
+    Result<BuildReport> built = (*db)->Build(BuildOptions());
+    ASSERT_TRUE(built.ok()) << built.status().ToString();
+  }
+  ASSERT_EQ(RunMpi(ranks, "--shards " + sharded + " init"), 0);
+  std::string out;
+  ASSERT_EQ(RunMpi(ranks, "--shards " + sharded + " --json import " + c.cla + " " + c.models, &out), 0);
+  EXPECT_NE(out.find("\"inserted\":" + std::to_string(expected_meshes)), std::string::npos) << out;
+  ASSERT_EQ(RunMpi(ranks, "--shards " + sharded + " --json build", &out), 0);
+  EXPECT_NE(out.find("\"meshes\":" + std::to_string(expected_meshes)), std::string::npos) << out;
+  EXPECT_EQ(RunMpi(ranks, "--shards " + sharded + " --json check", &out), 0) << out.substr(0, 2000);
+  EXPECT_NE(out.find("\"ok\":true"), std::string::npos) << out.substr(0, 2000);
+
+  const StoreDump one = DumpStore(single);
+  std::vector<StoreDump> shards;
+  for (int r = 0; r < ranks; ++r) shards.push_back(DumpStore(mpi::ShardPath(sharded, static_cast<std::uint32_t>(r))));
+  // Not vacuous: the single database holds lists, and every shard holds some of them.
+  ASSERT_FALSE(one.at("reverse").empty());
+  ASSERT_FALSE(one.at("distinction").empty());
+  for (const StoreDump& s : shards) EXPECT_FALSE(s.at("reverse").empty());
+  const std::vector<std::string> diff = Differences(one, shards);
+  EXPECT_TRUE(diff.empty()) << ::testing::PrintToString(diff);
+}
+
+Collection Procedural(const TempDir& tmp, int per_class) {
+  ProceduralOptions o;
+  o.models_per_class = per_class;
+  const std::string dir = tmp.File("models");
+  Result<Classification> cla = WriteProceduralSet(dir, o);
+  EXPECT_TRUE(cla.ok()) << cla.status().ToString();
+  return {dir + "/procedural.cla", dir};
+}
+
+std::size_t ModelCount(const std::string& cla_path) {
+  Result<Classification> cla = ReadClassificationFile(cla_path);
+  std::size_t n = 0;
+  if (cla.ok()) {
+    for (const ClassNode& c : cla->classes) n += c.models.size();
+  }
+  return n;
+}
+
+TEST(ShardedBuildTest, TwoShardsEqualOneDatabaseOnAProceduralSet) {
+  TempDir data;
+  const Collection c = Procedural(data, 3);
+  ExpectShardsEqualSingle(c, 2, ModelCount(c.cla));
+}
+
+TEST(ShardedBuildTest, ThreeShardsEqualOneDatabaseOnAProceduralSet) {
+  TempDir data;
+  const Collection c = Procedural(data, 3);
+  ExpectShardsEqualSingle(c, 3, ModelCount(c.cla));
+}
+
+TEST(ShardedBuildTest, TwoShardsEqualOneDatabaseOnTheMiniPsbSet) {
+  const std::string mini = std::string(SHAPEDB_PSB_DIR) + "/mini";
+  if (!std::filesystem::exists(mini + "/mini.cla")) GTEST_SKIP() << "no PSB mini set at " << mini;
+  ExpectShardsEqualSingle({mini + "/mini.cla", mini}, 2, 72);
+}
+
+TEST(ShardedBuildTest, ARunWithAnotherNumberOfRanksIsRefusedAndChangesNothing) {
+  TempDir tmp;
+  const Collection c = Procedural(tmp, 1);
+  const std::string sharded = tmp.File("sharded");
+  ASSERT_EQ(RunMpi(2, "--shards " + sharded + " init"), 0);
+  const StoreDump before = DumpStore(mpi::ShardPath(sharded, 0));
+  std::string out;
+  EXPECT_EQ(RunMpi(3, "--shards " + sharded + " import " + c.cla + " " + c.models, &out), 1);
+  EXPECT_NE(out.find("mpirun -np 2"), std::string::npos) << out;
+  EXPECT_EQ(DumpStore(mpi::ShardPath(sharded, 0)), before);
+  EXPECT_FALSE(std::filesystem::exists(mpi::ShardPath(sharded, 2)));
+  // init refuses a folder that holds a sharded database.
+  EXPECT_EQ(RunMpi(2, "--shards " + sharded + " init", &out), 1);
+  EXPECT_NE(out.find("already holds"), std::string::npos) << out;
+}
+
+TEST(ShardedBuildTest, ImportIntoABuiltShardedDatabaseIsRefused) {
+  TempDir tmp;
+  const Collection c = Procedural(tmp, 2);
+  const std::string sharded = tmp.File("sharded");
+  ASSERT_EQ(RunMpi(2, "--shards " + sharded + " init"), 0);
+  ASSERT_EQ(RunMpi(2, "--shards " + sharded + " import " + c.cla + " " + c.models), 0);
+  ASSERT_EQ(RunMpi(2, "--shards " + sharded + " build"), 0);
+  const StoreDump before = DumpStore(mpi::ShardPath(sharded, 1));
+  std::string out;
+  EXPECT_EQ(RunMpi(2, "--shards " + sharded + " import " + c.cla + " " + c.models, &out), 1);
+  EXPECT_NE(out.find("built"), std::string::npos) << out;
+  EXPECT_EQ(DumpStore(mpi::ShardPath(sharded, 1)), before);
+}
+
+TEST(ShardedBuildTest, CheckFindsAMeshOnTheWrongShard) {
+  TempDir tmp;
+  const Collection c = Procedural(tmp, 1);
+  const std::string sharded = tmp.File("sharded");
+  ASSERT_EQ(RunMpi(2, "--shards " + sharded + " init"), 0);
+  ASSERT_EQ(RunMpi(2, "--shards " + sharded + " import " + c.cla + " " + c.models), 0);
+  // A mesh inserted into shard 0 behind the manifest's back gets the shard's next id, which is
+  // odd (shard 0 holds even ids only after its last, even one).
+  {
+    Result<std::unique_ptr<Database>> shard0 = Database::Open(mpi::ShardPath(sharded, 0));
+    ASSERT_TRUE(shard0.ok());
+    Result<std::vector<MeshInfo>> meshes = (*shard0)->List();
+    ASSERT_TRUE(meshes.ok() && !meshes->empty());
+    Result<Mesh> g = (*shard0)->GetGeometry(meshes->front().id);
+    ASSERT_TRUE(g.ok());
+    InsertOptions o;
+    o.name = "stray";
+    ASSERT_TRUE((*shard0)->Insert(*g, o).ok());
+  }
+  std::string out;
+  EXPECT_EQ(RunMpi(2, "--shards " + sharded + " --json check", &out), 1);
+  EXPECT_NE(out.find("maps to shard 1"), std::string::npos) << out;
+}
+
+}  // namespace
+}  // namespace shapedb
