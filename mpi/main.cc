@@ -17,6 +17,7 @@
 
 #include "mpi/sharded_build.h"
 #include "mpi/sharded_database.h"
+#include "mpi/sharded_query.h"
 #include "mpi/shards.h"
 
 namespace {
@@ -30,6 +31,8 @@ struct Args {
   bool json = false;
   std::string cla, model_dir;
   bool refit = false;
+  std::vector<MeshId> ids;
+  int top = QueryOptions().top;
 };
 
 // Prints on rank 0: the JSON object, or its text form (one "key: value" per line).
@@ -105,6 +108,37 @@ int Run(const Comm& comm, const Args& args, const std::string& command) {
                            {"problems", problems}});
     return problems.empty() ? 0 : 1;
   }
+  if (command == "query") {
+    QueryOptions o;
+    o.top = args.top;
+    json all = json::array();
+    for (MeshId id : args.ids) {
+      ShardedQueryResult r;
+      const Status s = ShardedQueryById(comm, *shard->impl, shard->manifest.shards, id, o, &r);
+      if (!s.ok()) return Fail(comm, args, s);
+      json matches = json::array();
+      for (const QueryMatch& m : r.result.matches) {
+        matches.push_back({{"id", m.id}, {"name", m.name}, {"class", m.class_name}, {"cost", m.cost},
+                           {"matched", m.matched}, {"complete_scales", m.complete_scales}});
+      }
+      all.push_back({{"query", id}, {"targets", r.result.targets}, {"searched", r.result.searched},
+                     {"stale", r.result.stale}, {"matches", matches}});
+    }
+    if (comm.rank() == 0) {
+      if (args.json) {
+        std::cout << all.dump() << "\n";
+      } else {
+        for (const json& q : all) {
+          std::cout << "query " << q["query"] << " (" << q["targets"] << " targets):\n";
+          for (const json& m : q["matches"]) {
+            std::cout << "  " << m["id"] << " " << m["name"].get<std::string>() << " "
+                      << m["class"].get<std::string>() << " cost " << m["cost"] << " matched " << m["matched"] << "\n";
+          }
+        }
+      }
+    }
+    return 0;
+  }
   if (command == "info") {
     Result<std::vector<MeshInfo>> meshes = shard->db->List();
     const Status s = comm.Agree(meshes.status());
@@ -140,6 +174,11 @@ int main(int argc, char** argv) {
   CLI::App* build = app.add_subcommand("build", "Fit PCA and compute maintained distinction across every shard");
   build->add_flag("--refit", args.refit, "Fit new PCA bases even when complete ones exist");
   build->callback([&] { command = "build"; });
+  CLI::App* query = app.add_subcommand(
+      "query", "Find the stored meshes most like stored meshes, over every shard (exhaustive search)");
+  query->add_option("--id", args.ids, "Stored mesh id to query with (repeatable)")->required();
+  query->add_option("-n,--top", args.top, "Matches to return")->check(CLI::Range(1, 100000));
+  query->callback([&] { command = "query"; });
   app.add_subcommand("check", "Check every shard and that they agree")->callback([&] { command = "check"; });
   app.add_subcommand("info", "The manifest and the number of meshes")->callback([&] { command = "info"; });
   try {

@@ -15,6 +15,18 @@ class ShardPeer {
   static const storage::DescriptorConfig& config(const DatabaseImpl& db) { return db.config_; }
   static CurrentPca* pca(DatabaseImpl& db) { return &db.pca_; }
   static std::mutex& writer(DatabaseImpl& db) { return db.write_mu_; }
+  // The feature sets of the shard's latest state (what its queries search).
+  static Result<std::shared_ptr<const FeatureSets>> Features(const DatabaseImpl& db) {
+    const auto snap = db.store_->GetSnapshot();
+    return db.features_.At(*snap);
+  }
+  // The shard's own part of a query: its targets searched with the query's features.
+  static Result<QueryResult> Search(const DatabaseImpl& db, const FeatureSets& sets,
+                                    const std::vector<std::shared_ptr<const engine::PdsFeatures>>& query,
+                                    const std::vector<std::vector<double>>& predicted, int exclude,
+                                    const engine::PdsSettings& settings) {
+    return db.Search(sets, {}, query, predicted, exclude, settings);
+  }
   // A build replaces what the in-memory maintained state describes (requires the writer lock).
   static void DropMaintained(DatabaseImpl& db) { db.maintained_.Drop(); }
 };

@@ -43,6 +43,9 @@ class RankToDifference {
   [[nodiscard]] bool empty() const { return distances_.empty(); }
   // The exponent of the extrapolated tail (0: the mapping is the whole list).
   [[nodiscard]] double tail_exponent() const { return tail_exponent_; }
+  // The `others` it was made with when it is a prefix of a longer list, else 0: with ranks()
+  // and distances(), what makes the same mapping again.
+  [[nodiscard]] int others() const { return static_cast<int>(tail_limit_); }
 
  private:
   std::vector<int> ranks_;

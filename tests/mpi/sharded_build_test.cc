@@ -11,6 +11,8 @@
 #include <map>
 #include <string>
 
+#include <nlohmann/json.hpp>
+
 #include "mpi/shards.h"
 #include "shapedb/generator.h"
 #include "storage/codec.h"
@@ -152,6 +154,35 @@ void ExpectShardsEqualSingle(const Collection& c, int ranks, std::size_t expecte
   EXPECT_NE(out.find("\"meshes\":" + std::to_string(expected_meshes)), std::string::npos) << out;
   EXPECT_EQ(RunMpi(ranks, "--shards " + sharded + " --json check", &out), 0) << out.substr(0, 2000);
   EXPECT_NE(out.find("\"ok\":true"), std::string::npos) << out.substr(0, 2000);
+
+  // Sharded queries by id equal the single database's (exhaustive search), for every mesh.
+  {
+    Result<std::unique_ptr<Database>> db = Database::Open(single);
+    ASSERT_TRUE(db.ok());
+    Result<std::vector<MeshInfo>> meshes = (*db)->List();
+    ASSERT_TRUE(meshes.ok());
+    std::string ids;
+    for (const MeshInfo& m : *meshes) ids += " --id " + std::to_string(m.id);
+    ASSERT_EQ(RunMpi(ranks, "--shards " + sharded + " --json query -n 12" + ids, &out), 0);
+    const nlohmann::json all = nlohmann::json::parse(out.substr(0, out.find('\n')), nullptr, false);
+    ASSERT_TRUE(all.is_array()) << out.substr(0, 2000);
+    ASSERT_EQ(all.size(), meshes->size());
+    QueryOptions o;
+    o.exhaustive = true;
+    o.top = 12;
+    for (std::size_t q = 0; q < meshes->size(); ++q) {
+      Result<QueryResult> want = (*db)->QueryById((*meshes)[q].id, o);
+      ASSERT_TRUE(want.ok()) << want.status().ToString();
+      const nlohmann::json& got = all[q]["matches"];
+      ASSERT_EQ(got.size(), want->matches.size()) << "query " << (*meshes)[q].id;
+      EXPECT_EQ(all[q]["targets"].get<std::uint64_t>(), want->targets);
+      for (std::size_t i = 0; i < want->matches.size(); ++i) {
+        EXPECT_EQ(got[i]["id"].get<MeshId>(), want->matches[i].id) << "query " << (*meshes)[q].id << " rank " << i;
+        EXPECT_EQ(got[i]["cost"].get<double>(), want->matches[i].cost) << "query " << (*meshes)[q].id;
+        EXPECT_EQ(got[i]["matched"].get<int>(), want->matches[i].matched);
+      }
+    }
+  }
 
   const StoreDump one = DumpStore(single);
   std::vector<StoreDump> shards;

@@ -1,0 +1,219 @@
+#include "mpi/sharded_query.h"
+
+#include <algorithm>
+
+#include "api/feature_index.h"
+#include "engine/pds/ranking.h"
+#include "mpi/shard_peer.h"
+
+namespace shapedb::mpi {
+namespace {
+
+template <typename Matrix>
+void PutMatrix(ByteWriter* w, const Matrix& m) {
+  w->Put<std::uint64_t>(static_cast<std::uint64_t>(m.rows()));
+  w->Put<std::uint64_t>(static_cast<std::uint64_t>(m.cols()));
+  using T = typename Matrix::Scalar;
+  std::vector<T> v(static_cast<std::size_t>(m.size()));
+  Eigen::Map<Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(v.data(), m.rows(), m.cols()) = m;
+  w->PutVector(v);
+}
+
+template <typename Matrix>
+Status GetMatrix(ByteReader* r, Matrix* m) {
+  std::uint64_t rows = 0, cols = 0;
+  using T = typename Matrix::Scalar;
+  std::vector<T> v;
+  SHAPEDB_RETURN_IF_ERROR(r->Get(&rows));
+  SHAPEDB_RETURN_IF_ERROR(r->Get(&cols));
+  SHAPEDB_RETURN_IF_ERROR(r->GetVector(&v));
+  if (v.size() != rows * cols) return Status::Corruption("a matrix from another rank is malformed");
+  *m = Eigen::Map<const Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+      v.data(), static_cast<Eigen::Index>(rows), static_cast<Eigen::Index>(cols));
+  return Status::OK();
+}
+
+// A query's features at one scale, exactly: Finish() derives the rest again on the other side.
+void PutFeatures(ByteWriter* w, const engine::PdsFeatures& f) {
+  PutMatrix(w, f.positions);
+  PutMatrix(w, f.normals);
+  PutMatrix(w, f.descriptors);
+  w->Put<std::uint64_t>(f.rtd.size());
+  for (const engine::RankToDifference& r : f.rtd) {
+    w->PutVector(r.ranks());
+    w->PutVector(r.distances());
+    w->Put<int>(r.others());
+  }
+  w->PutVector(f.source_index);
+  w->PutVector(f.distinction);
+  w->Put(f.ravg);
+  w->Put(f.mean_chord);
+  w->Put(f.center.x());
+  w->Put(f.center.y());
+  w->Put(f.center.z());
+}
+
+Status GetFeatures(ByteReader* r, engine::PdsFeatures* f) {
+  SHAPEDB_RETURN_IF_ERROR(GetMatrix(r, &f->positions));
+  SHAPEDB_RETURN_IF_ERROR(GetMatrix(r, &f->normals));
+  SHAPEDB_RETURN_IF_ERROR(GetMatrix(r, &f->descriptors));
+  std::uint64_t n = 0;
+  SHAPEDB_RETURN_IF_ERROR(r->Get(&n));
+  for (std::uint64_t i = 0; i < n; ++i) {
+    std::vector<int> ranks;
+    std::vector<float> distances;
+    int others = 0;
+    SHAPEDB_RETURN_IF_ERROR(r->GetVector(&ranks));
+    SHAPEDB_RETURN_IF_ERROR(r->GetVector(&distances));
+    SHAPEDB_RETURN_IF_ERROR(r->Get(&others));
+    f->rtd.emplace_back(std::move(ranks), std::move(distances), others);
+  }
+  SHAPEDB_RETURN_IF_ERROR(r->GetVector(&f->source_index));
+  SHAPEDB_RETURN_IF_ERROR(r->GetVector(&f->distinction));
+  SHAPEDB_RETURN_IF_ERROR(r->Get(&f->ravg));
+  SHAPEDB_RETURN_IF_ERROR(r->Get(&f->mean_chord));
+  for (int i = 0; i < 3; ++i) SHAPEDB_RETURN_IF_ERROR(r->Get(&f->center[i]));
+  f->Finish();
+  return Status::OK();
+}
+
+void PutMatch(ByteWriter* w, const QueryMatch& m) {
+  w->Put(m.id);
+  w->PutString(m.name);
+  w->PutString(m.class_name);
+  w->Put(m.cost);
+  w->Put(m.matched);
+  w->Put(m.complete_scales);
+  w->Put<std::uint64_t>(m.pairs.size());
+  for (const MatchedPair& p : m.pairs) {
+    w->Put(p.scale);
+    w->Put(p.query_point);
+    w->Put(p.target_point);
+    for (int i = 0; i < 3; ++i) w->Put(p.query_position[i]);
+    for (int i = 0; i < 3; ++i) w->Put(p.target_position[i]);
+    w->Put(p.cost);
+  }
+}
+
+Status GetMatch(ByteReader* r, QueryMatch* m) {
+  SHAPEDB_RETURN_IF_ERROR(r->Get(&m->id));
+  SHAPEDB_RETURN_IF_ERROR(r->GetString(&m->name));
+  SHAPEDB_RETURN_IF_ERROR(r->GetString(&m->class_name));
+  SHAPEDB_RETURN_IF_ERROR(r->Get(&m->cost));
+  SHAPEDB_RETURN_IF_ERROR(r->Get(&m->matched));
+  SHAPEDB_RETURN_IF_ERROR(r->Get(&m->complete_scales));
+  std::uint64_t n = 0;
+  SHAPEDB_RETURN_IF_ERROR(r->Get(&n));
+  m->pairs.resize(n);
+  for (MatchedPair& p : m->pairs) {
+    SHAPEDB_RETURN_IF_ERROR(r->Get(&p.scale));
+    SHAPEDB_RETURN_IF_ERROR(r->Get(&p.query_point));
+    SHAPEDB_RETURN_IF_ERROR(r->Get(&p.target_point));
+    for (int i = 0; i < 3; ++i) SHAPEDB_RETURN_IF_ERROR(r->Get(&p.query_position[i]));
+    for (int i = 0; i < 3; ++i) SHAPEDB_RETURN_IF_ERROR(r->Get(&p.target_position[i]));
+    SHAPEDB_RETURN_IF_ERROR(r->Get(&p.cost));
+  }
+  return Status::OK();
+}
+
+}  // namespace
+
+Status ShardedQueryById(const Comm& comm, const DatabaseImpl& shard, std::uint32_t shards, MeshId id,
+                        const QueryOptions& options, ShardedQueryResult* out) {
+  *out = ShardedQueryResult();
+  out->query = id;
+  QueryOptions o = options;
+  o.exhaustive = true;  // the candidate stage is not sharded yet (see the header)
+  const engine::PdsSettings settings = engine::SettingsOf(o);
+  SHAPEDB_RETURN_IF_ERROR(engine::ValidateSettings(settings));
+  Result<std::shared_ptr<const FeatureSets>> sets = ShardPeer::Features(shard);
+  SHAPEDB_RETURN_IF_ERROR(comm.Agree(sets.status()));
+  const int owner = static_cast<int>(OwnerOf(id, shards));
+  // The owner's features of the query mesh, for every rank.
+  int position = -1;
+  Result<std::string> sent = std::string();
+  if (comm.rank() == owner) {
+    position = (*sets)->Find(id);
+    sent = [&]() -> Result<std::string> {
+      if (position < 0) return Status::NotFound("no mesh with id " + std::to_string(id));
+      ByteWriter w;
+      w.Put<std::uint64_t>((*sets)->scales.size());
+      for (std::size_t k = 0; k < (*sets)->scales.size(); ++k) {
+        const auto& f = (*sets)->full[k][static_cast<std::size_t>(position)];
+        if (!f) return Status::FailedPrecondition("mesh " + std::to_string(id) + " has no distinction yet: run build");
+        PutFeatures(&w, *f);
+        w.PutVector((*sets)->predicted[k][static_cast<std::size_t>(position)]);
+      }
+      return w.Take();
+    }();
+  }
+  SHAPEDB_RETURN_IF_ERROR(comm.Agree(sent.status()));
+  const std::string bytes = comm.Broadcast(*sent, owner);
+  std::vector<std::shared_ptr<const engine::PdsFeatures>> query;
+  std::vector<std::vector<double>> predicted;
+  Status got = [&]() -> Status {
+    ByteReader r(bytes);
+    std::uint64_t scales = 0;
+    SHAPEDB_RETURN_IF_ERROR(r.Get(&scales));
+    if (scales != (*sets)->scales.size()) return Status::Corruption("the shards describe at different scales");
+    for (std::uint64_t k = 0; k < scales; ++k) {
+      auto f = std::make_shared<engine::PdsFeatures>();
+      SHAPEDB_RETURN_IF_ERROR(GetFeatures(&r, f.get()));
+      query.push_back(std::move(f));
+      predicted.emplace_back();
+      SHAPEDB_RETURN_IF_ERROR(r.GetVector(&predicted.back()));
+    }
+    return Status::OK();
+  }();
+  SHAPEDB_RETURN_IF_ERROR(comm.Agree(got));
+  // Each shard's best `top`; the merged best `top` are among them.
+  Result<QueryResult> mine = ShardPeer::Search(shard, **sets, query, predicted, position, settings);
+  SHAPEDB_RETURN_IF_ERROR(comm.Agree(mine.status()));
+  ByteWriter w;
+  w.Put<std::uint64_t>(mine->targets);
+  w.Put<std::uint64_t>(mine->searched);
+  w.Put<std::uint8_t>(mine->stale ? 1 : 0);
+  w.Put<std::uint64_t>(mine->matches.size());
+  for (const QueryMatch& m : mine->matches) PutMatch(&w, m);
+  const std::vector<std::string> parts = comm.Gather(w.Take(), 0);
+  if (comm.rank() != 0) return comm.Agree(Status::OK());
+  QueryResult& merged = out->result;
+  Status decoded = Status::OK();
+  for (const std::string& part : parts) {
+    ByteReader r(part);
+    std::uint64_t targets = 0, searched = 0, n = 0;
+    std::uint8_t stale = 0;
+    decoded = r.Get(&targets);
+    if (decoded.ok()) decoded = r.Get(&searched);
+    if (decoded.ok()) decoded = r.Get(&stale);
+    if (decoded.ok()) decoded = r.Get(&n);
+    for (std::uint64_t i = 0; i < n && decoded.ok(); ++i) {
+      merged.matches.emplace_back();
+      decoded = GetMatch(&r, &merged.matches.back());
+    }
+    if (!decoded.ok()) break;
+    merged.targets += targets;
+    merged.searched += searched;
+    merged.candidates += targets;
+    merged.stale = merged.stale || stale != 0;
+  }
+  const auto tally = [](const QueryMatch& m) {
+    engine::TargetTally t;
+    t.matched = m.matched;
+    t.complete = m.complete_scales;
+    t.cost = m.cost;
+    return t;
+  };
+  std::stable_sort(merged.matches.begin(), merged.matches.end(), [&](const QueryMatch& a, const QueryMatch& b) {
+    const engine::TargetTally ta = tally(a), tb = tally(b);
+    if (engine::RanksBefore(ta, tb, settings.missing_cost)) return true;
+    if (engine::RanksBefore(tb, ta, settings.missing_cost)) return false;
+    return a.id < b.id;
+  });
+  if (merged.matches.size() > static_cast<std::size_t>(settings.top)) {
+    merged.matches.resize(static_cast<std::size_t>(settings.top));
+  }
+  return comm.Agree(decoded);
+}
+
+}  // namespace shapedb::mpi
