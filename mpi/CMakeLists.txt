@@ -8,4 +8,4 @@ target_link_libraries(shapedb_mpi PUBLIC shapedb MPI::MPI_CXX nlohmann_json::nlo
 add_executable(shapedb_mpi_cli main.cc)
 set_target_properties(shapedb_mpi_cli PROPERTIES OUTPUT_NAME shapedb-mpi RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 target_compile_options(shapedb_mpi_cli PRIVATE ${SHAPEDB_WARNINGS})
-target_link_libraries(shapedb_mpi_cli PRIVATE shapedb_mpi CLI11::CLI11)
+target_link_libraries(shapedb_mpi_cli PRIVATE shapedb_mpi shapedb_frontend CLI11::CLI11)

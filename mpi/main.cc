@@ -15,6 +15,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "frontend/json.h"
 #include "mpi/sharded_build.h"
 #include "mpi/sharded_database.h"
 #include "mpi/sharded_query.h"
@@ -48,7 +49,7 @@ void Print(const Comm& comm, const Args& args, const json& j) {
 int Fail(const Comm& comm, const Args& args, const Status& s) {
   if (comm.rank() == 0) {
     if (args.json) {
-      std::cout << json{{"error", s.ToString()}}.dump() << "\n";
+      std::cout << frontend::ErrorJson(s).dump() << "\n";
     } else {
       std::cerr << "shapedb-mpi: " << s.ToString() << "\n";
     }
