@@ -121,6 +121,14 @@ class DatabaseImpl final : public Database {
   Result<PreparedMesh> Prepare(Mesh mesh, std::uint64_t dropped, const ImportInfo* import,
                                const InsertOptions& options) const;
   Result<std::vector<MeshId>> CommitMeshes(std::vector<PreparedMesh> meshes, bool sync);
+  // The records of an insert and of a remove, staged into batch without distinction (what
+  // CommitMeshes and Remove write besides what maintenance adds, and what a sharded write
+  // commits with its own lists): StageMeshes assigns ids from *next (or each mesh's
+  // assigned_id), moving *next past them, and writes the id counter; StageRemove returns the
+  // removed mesh's record. Require write_mu_.
+  Status StageMeshes(std::vector<PreparedMesh>* meshes, storage::Store::Batch* batch, MeshId* next,
+                     std::vector<MeshId>* ids);
+  Result<MeshInfo> StageRemove(MeshId id, storage::Store::Batch* batch);
 
   // What a write does to the meshes distinction is computed on.
   struct MeshChange {

@@ -160,40 +160,9 @@ Result<std::vector<MeshId>> DatabaseImpl::CommitMeshes(std::vector<PreparedMesh>
   SHAPEDB_RETURN_IF_ERROR(Write(
       sync,
       [&](storage::Store::Batch* batch, MeshChange* change) -> Status {
-        std::vector<std::string> names_in_batch, created_classes;
+        ids.clear();
         next = next_id_;
-        const std::int64_t now = engine::NowUnixMs();
-        const std::shared_ptr<const PcaSet> bases = pca_.Get();
-        for (PreparedMesh& p : meshes) {
-          MeshId id = next;
-          if (p.assigned_id) {
-            id = *p.assigned_id;
-            const Result<MeshInfo> existing = store_->ReadMesh(nullptr, id);
-            if (existing.ok()) return Status::AlreadyExists("mesh id " + std::to_string(id) + " is taken");
-            if (!existing.status().IsNotFound()) return existing.status();
-          }
-          next = std::max(next, id + 1);
-          if (p.info.name.empty()) p.info.name = "mesh" + std::to_string(id);
-          SHAPEDB_ASSIGN_OR_RETURN(std::optional<MeshId> taken, store_->LookupName(nullptr, p.info.name));
-          if (taken || std::find(names_in_batch.begin(), names_in_batch.end(), p.info.name) != names_in_batch.end()) {
-            return Status::AlreadyExists("a mesh named '" + p.info.name + "' already exists" +
-                                         (taken ? " (id " + std::to_string(*taken) + ")" : ""));
-          }
-          names_in_batch.push_back(p.info.name);
-          SHAPEDB_RETURN_IF_ERROR(EnsureClass(batch, p.info.class_name, &created_classes));
-          p.info.id = id;
-          p.info.inserted_unix_ms = now;
-          batch->PutMesh(p.info);
-          batch->PutGeometry(id, p.mesh);
-          batch->PutName(p.info.name, id);
-          if (!p.info.class_name.empty()) batch->PutMember(p.info.class_name, id);
-          SHAPEDB_RETURN_IF_ERROR(Compress(&p, bases.get()));  // only when the bases changed since Prepare
-          AddDescriptorRecords(batch, id, p, bases.get());
-          ids.push_back(id);
-        }
-        SHAPEDB_ASSIGN_OR_RETURN(storage::DatabaseMeta meta, store_->ReadMeta(nullptr));
-        meta.next_mesh_id = next;
-        batch->PutMeta(meta);
+        SHAPEDB_RETURN_IF_ERROR(StageMeshes(&meshes, batch, &next, &ids));
         change->kind = MeshChange::Kind::kInsert;
         change->inserted = &meshes;
         return Status::OK();
@@ -202,23 +171,68 @@ Result<std::vector<MeshId>> DatabaseImpl::CommitMeshes(std::vector<PreparedMesh>
   return ids;
 }
 
+Status DatabaseImpl::StageMeshes(std::vector<PreparedMesh>* prepared, storage::Store::Batch* batch, MeshId* next_id,
+                           std::vector<MeshId>* ids) {
+  std::vector<PreparedMesh>& meshes = *prepared;
+  MeshId& next = *next_id;
+  std::vector<std::string> names_in_batch, created_classes;
+  const std::int64_t now = engine::NowUnixMs();
+  const std::shared_ptr<const PcaSet> bases = pca_.Get();
+  for (PreparedMesh& p : meshes) {
+    MeshId id = next;
+    if (p.assigned_id) {
+      id = *p.assigned_id;
+      const Result<MeshInfo> existing = store_->ReadMesh(nullptr, id);
+      if (existing.ok()) return Status::AlreadyExists("mesh id " + std::to_string(id) + " is taken");
+      if (!existing.status().IsNotFound()) return existing.status();
+    }
+    next = std::max(next, id + 1);
+    if (p.info.name.empty()) p.info.name = "mesh" + std::to_string(id);
+    SHAPEDB_ASSIGN_OR_RETURN(std::optional<MeshId> taken, store_->LookupName(nullptr, p.info.name));
+    if (taken || std::find(names_in_batch.begin(), names_in_batch.end(), p.info.name) != names_in_batch.end()) {
+      return Status::AlreadyExists("a mesh named '" + p.info.name + "' already exists" +
+                                   (taken ? " (id " + std::to_string(*taken) + ")" : ""));
+    }
+    names_in_batch.push_back(p.info.name);
+    SHAPEDB_RETURN_IF_ERROR(EnsureClass(batch, p.info.class_name, &created_classes));
+    p.info.id = id;
+    p.info.inserted_unix_ms = now;
+    batch->PutMesh(p.info);
+    batch->PutGeometry(id, p.mesh);
+    batch->PutName(p.info.name, id);
+    if (!p.info.class_name.empty()) batch->PutMember(p.info.class_name, id);
+    SHAPEDB_RETURN_IF_ERROR(Compress(&p, bases.get()));  // only when the bases changed since Prepare
+    AddDescriptorRecords(batch, id, p, bases.get());
+    ids->push_back(id);
+  }
+  SHAPEDB_ASSIGN_OR_RETURN(storage::DatabaseMeta meta, store_->ReadMeta(nullptr));
+  meta.next_mesh_id = next;
+  batch->PutMeta(meta);
+  return Status::OK();
+}
+
 Status DatabaseImpl::Remove(MeshId id, const WriteOptions& options) {
   return Write(options.sync, [&](storage::Store::Batch* batch, MeshChange* change) -> Status {
-    SHAPEDB_ASSIGN_OR_RETURN(MeshInfo info, store_->ReadMesh(nullptr, id));
-    batch->DeleteMesh(id);
-    batch->DeleteGeometry(id);
-    batch->DeleteName(info.name);
-    if (!info.class_name.empty()) batch->DeleteMember(info.class_name, id);
-    DeleteDescriptorRecords(batch, id, config_);
-    // Its distinction records and maintained lists too, also when distinction is stale and
-    // nothing else is updated.
-    for (std::size_t k = 0; k < config_.options.scales.size(); ++k) {
-      batch->DeleteScaleRecords(static_cast<std::uint8_t>(k), id, config_.options.points);
-    }
+    SHAPEDB_ASSIGN_OR_RETURN(MeshInfo info, StageRemove(id, batch));
     change->kind = MeshChange::Kind::kRemove;
     change->mesh = std::move(info);
     return Status::OK();
   });
+}
+
+Result<MeshInfo> DatabaseImpl::StageRemove(MeshId id, storage::Store::Batch* batch) {
+  SHAPEDB_ASSIGN_OR_RETURN(MeshInfo info, store_->ReadMesh(nullptr, id));
+  batch->DeleteMesh(id);
+  batch->DeleteGeometry(id);
+  batch->DeleteName(info.name);
+  if (!info.class_name.empty()) batch->DeleteMember(info.class_name, id);
+  DeleteDescriptorRecords(batch, id, config_);
+  // Its distinction records and maintained lists too, also when distinction is stale and
+  // nothing else is updated.
+  for (std::size_t k = 0; k < config_.options.scales.size(); ++k) {
+    batch->DeleteScaleRecords(static_cast<std::uint8_t>(k), id, config_.options.points);
+  }
+  return info;
 }
 
 Status DatabaseImpl::SetClass(MeshId id, std::string_view class_name, const WriteOptions& options) {

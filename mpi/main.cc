@@ -18,6 +18,7 @@
 #include "frontend/json.h"
 #include "mpi/sharded_build.h"
 #include "mpi/sharded_database.h"
+#include "mpi/sharded_maintenance.h"
 #include "mpi/sharded_query.h"
 #include "mpi/shards.h"
 
@@ -33,6 +34,8 @@ struct Args {
   std::string cla, model_dir;
   bool refit = false;
   std::vector<MeshId> ids;
+  std::string file, class_name, name;
+  MeshId remove_id = 0;
   int top = QueryOptions().top;
 };
 
@@ -109,6 +112,17 @@ int Run(const Comm& comm, const Args& args, const std::string& command) {
                            {"problems", problems}});
     return problems.empty() ? 0 : 1;
   }
+  if (command == "insert" || command == "remove") {
+    ShardedWriteReport r;
+    const Status s = command == "insert"
+                         ? ShardedInsert(comm, args.dir, &*shard, args.file, args.class_name, args.name, &r)
+                         : ShardedRemove(comm, args.dir, &*shard, args.remove_id, &r);
+    if (!s.ok()) return Fail(comm, args, s);
+    Print(comm, args,
+          json{{command == "insert" ? "inserted" : "removed", r.id}, {"lists_changed", r.lists_changed},
+               {"records_written", r.records_written}, {"load_seconds", r.load_seconds}, {"seconds", r.seconds}});
+    return 0;
+  }
   if (command == "query") {
     QueryOptions o;
     o.top = args.top;
@@ -175,6 +189,14 @@ int main(int argc, char** argv) {
   CLI::App* build = app.add_subcommand("build", "Fit PCA and compute maintained distinction across every shard");
   build->add_flag("--refit", args.refit, "Fit new PCA bases even when complete ones exist");
   build->callback([&] { command = "build"; });
+  CLI::App* insert = app.add_subcommand("insert", "Insert a mesh file into its id's shard, maintaining every shard's lists");
+  insert->add_option("file", args.file, "Mesh file")->required();
+  insert->add_option("--class", args.class_name, "Its class (an existing one; none: unclassified)");
+  insert->add_option("--name", args.name, "Its name (default: the file's stem)");
+  insert->callback([&] { command = "insert"; });
+  CLI::App* remove = app.add_subcommand("remove", "Remove a mesh, maintaining every shard's lists");
+  remove->add_option("id", args.remove_id, "Mesh id")->required();
+  remove->callback([&] { command = "remove"; });
   CLI::App* query = app.add_subcommand(
       "query", "Find the stored meshes most like stored meshes, over every shard (exhaustive search)");
   query->add_option("--id", args.ids, "Stored mesh id to query with (repeatable)")->required();

@@ -27,6 +27,23 @@ class ShardPeer {
                                     const engine::PdsSettings& settings) {
     return db.Search(sets, {}, query, predicted, exclude, settings);
   }
+  // How the shard reads mesh files.
+  static const ReadMeshOptions& read_options(const DatabaseImpl& db) { return db.options_.read; }
+  // An insert's first half (validate, describe, compress), outside any lock.
+  static Result<PreparedMesh> Prepare(const DatabaseImpl& db, ImportedMesh imported, const InsertOptions& options) {
+    return db.Prepare(std::move(imported.mesh), imported.info.dropped_degenerate, &imported.info, options);
+  }
+  // The records of an insert or a remove, without distinction (requires the writer lock).
+  static Status StageMeshes(DatabaseImpl& db, std::vector<PreparedMesh>* meshes, storage::Store::Batch* batch,
+                            MeshId* next, std::vector<MeshId>* ids) {
+    return db.StageMeshes(meshes, batch, next, ids);
+  }
+  static Result<MeshInfo> StageRemove(DatabaseImpl& db, MeshId id, storage::Store::Batch* batch) {
+    return db.StageRemove(id, batch);
+  }
+  // The id counter of the open shard, after a sharded insert committed (requires the lock).
+  static MeshId next_id(const DatabaseImpl& db) { return db.next_id_; }
+  static void set_next_id(DatabaseImpl& db, MeshId next) { db.next_id_ = next; }
   // A build replaces what the in-memory maintained state describes (requires the writer lock).
   static void DropMaintained(DatabaseImpl& db) { db.maintained_.Drop(); }
 };

@@ -10,6 +10,7 @@
 #include "engine/common/stopwatch.h"
 #include "engine/distinction/metrics.h"
 #include "index/exact_lists.h"
+#include "mpi/shard_lists.h"
 #include "mpi/shard_peer.h"
 #include "storage/descriptor_codec.h"
 
@@ -18,66 +19,6 @@ namespace {
 
 using index::Label;
 using index::MeshNeighbor;
-
-// One shard's lists at one scale, computed against every shard: what its records are made of.
-class ShardLists final : public index::RListView {
- public:
-  explicit ShardLists(std::size_t classified_meshes) : classified_(classified_meshes) {}
-  void Set(Label label, std::vector<MeshNeighbor> list, double score) {
-    lists_[label] = Entry{std::move(list), score};
-  }
-  [[nodiscard]] std::size_t mesh_count() const override { return classified_; }
-  [[nodiscard]] std::size_t ListLength(Label label) const override {
-    const auto it = lists_.find(label);
-    return it == lists_.end() ? 0 : it->second.list.size();
-  }
-  [[nodiscard]] double ListDistance(Label label, std::size_t i) const override {
-    return lists_.at(label).list.at(i).distance;
-  }
-  [[nodiscard]] std::vector<StoredEntry> StoredList(Label label) const override {
-    std::vector<StoredEntry> out;
-    const auto it = lists_.find(label);
-    if (it == lists_.end()) return out;
-    for (const MeshNeighbor& n : it->second.list) out.emplace_back(n.mesh, n.point);
-    return out;
-  }
-  [[nodiscard]] double Score(Label label) const override {
-    const auto it = lists_.find(label);
-    return it == lists_.end() ? std::nan("") : it->second.score;
-  }
-
- private:
-  struct Entry {
-    std::vector<MeshNeighbor> list;
-    double score = 0;
-  };
-  std::size_t classified_;
-  std::map<Label, Entry> lists_;
-};
-
-// A block of meshes as it travels round the ring: ids and their #P by d rows, mesh by mesh.
-std::string PackBlock(const std::vector<MeshId>& ids, const std::vector<float>& rows) {
-  ByteWriter w;
-  w.PutVector(ids);
-  w.PutVector(rows);
-  return w.Take();
-}
-
-Status UnpackBlock(const std::string& bytes, std::vector<MeshId>* ids, std::vector<std::vector<float>>* rows) {
-  ByteReader r(bytes);
-  std::vector<float> flat;
-  SHAPEDB_RETURN_IF_ERROR(r.GetVector(ids));
-  SHAPEDB_RETURN_IF_ERROR(r.GetVector(&flat));
-  rows->clear();
-  if (ids->empty()) return Status::OK();
-  if (flat.size() % ids->size() != 0) return Status::Corruption("a descriptor block from another rank is malformed");
-  const std::size_t per = flat.size() / ids->size();
-  for (std::size_t i = 0; i < ids->size(); ++i) {
-    rows->emplace_back(flat.begin() + static_cast<std::ptrdiff_t>(i * per),
-                       flat.begin() + static_cast<std::ptrdiff_t>((i + 1) * per));
-  }
-  return Status::OK();
-}
 
 // A status and bytes that rank 0 computed, for every rank.
 Result<std::string> BroadcastResult(const Comm& comm, const Result<std::string>& at_root) {
@@ -394,18 +335,13 @@ Status ShardedDistinction(const Comm& comm, DatabaseImpl* shard, const std::vect
   SHAPEDB_ASSIGN_OR_RETURN(const engine::DistinctionMetric metric, engine::ParseMetric(state.metric));
 
   // Classes as one database numbers them: in order of first use over the meshes in id order.
-  std::map<std::string, int> class_index;
-  std::map<int, int> class_size;
-  std::map<MeshId, int> class_of;
+  GlobalClasses classes;
   std::map<MeshId, std::size_t> position;  // of each mesh among all meshes, in id order
   for (const auto& [id, name] : all) {
     position[id] = position.size();
-    if (name.empty()) continue;
-    const int c = class_index.emplace(name, static_cast<int>(class_index.size())).first->second;
-    class_of[id] = c;
-    ++class_size[c];
+    if (!name.empty()) classes.Add(id, name);
   }
-  state.classified_meshes = class_of.size();
+  state.classified_meshes = classes.classified();
   report->build.classified_meshes = state.classified_meshes;
   if (state.classified_meshes < 2) return Status::OK();  // as one database: nothing to measure
 
@@ -422,7 +358,7 @@ Status ShardedDistinction(const Comm& comm, DatabaseImpl* shard, const std::vect
     }
     caches[i].positions = std::move(s->positions);
     caches[i].mean_distance = s->mean_distance;
-    caches[i].classified = class_of.contains(own[i].id);
+    caches[i].classified = classes.class_of.contains(own[i].id);
     caches[i].likelihood.resize(scales);
     caches[i].predicted.resize(scales);
   }
@@ -504,18 +440,10 @@ Status ShardedDistinction(const Comm& comm, DatabaseImpl* shard, const std::vect
       }
       if (step + 1 < comm.size()) block = comm.RingShift(block);
     }
-    auto view = std::make_unique<ShardLists>(state.classified_meshes);
-    std::vector<int> ranks;
+    auto view = std::make_unique<ShardLists>(&classes, ro.r, metric);
     for (std::size_t row = 0; row < lists.size(); ++row) {
-      const MeshId id = exclude_of_row[row];
-      const int own_class = class_of.at(id);
-      ranks.clear();
-      const std::size_t n = std::min(lists[row].size(), static_cast<std::size_t>(ro.r));
-      for (std::size_t i = 0; i < n; ++i) {
-        if (class_of.at(lists[row][i].mesh) == own_class) ranks.push_back(static_cast<int>(i) + 1);
-      }
-      const double score = engine::ScoreRanks(metric, ranks, class_size.at(own_class), ro.r);
-      view->Set({id, static_cast<std::uint32_t>(row % static_cast<std::size_t>(points))}, std::move(lists[row]), score);
+      view->Set({exclude_of_row[row], static_cast<std::uint32_t>(row % static_cast<std::size_t>(points))},
+                std::move(lists[row]));
     }
     report->ring_seconds += ring_time.Seconds();
     c.distinction_seconds += ring_time.Seconds();

@@ -5,6 +5,7 @@
 #include <functional>
 
 #include "mpi/shard_peer.h"
+#include "mpi/sharded_commit.h"
 #include "storage/descriptor_codec.h"
 #include "storage/distinction_codec.h"
 #include "storage/keys.h"
@@ -53,6 +54,20 @@ Result<OpenShard> OpenShardOf(const Comm& comm, const std::string& dir, const Op
   out.db = std::move(*db);
   out.impl = dynamic_cast<DatabaseImpl*>(out.db.get());
   SHAPEDB_RETURN_IF_ERROR(comm.Agree(out.impl == nullptr ? Status::Internal("a shard is not a DatabaseImpl") : Status::OK()));
+  // A sharded write a killed rank left half done: finished or dropped as the manifest says,
+  // before anything reads the shard.
+  bool applied = false;
+  SHAPEDB_RETURN_IF_ERROR(comm.Agree(RecoverShard(&out, &applied)));
+  Status reopened = Status::OK();
+  if (applied) {
+    out.impl = nullptr;
+    out.db.reset();
+    Result<std::unique_ptr<Database>> again = Database::Open(ShardPath(dir, static_cast<std::uint32_t>(comm.rank())), o);
+    reopened = again.status();
+    if (again.ok()) out.db = std::move(*again);
+  }
+  SHAPEDB_RETURN_IF_ERROR(comm.Agree(reopened));
+  out.impl = dynamic_cast<DatabaseImpl*>(out.db.get());
   return out;
 }
 

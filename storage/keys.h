@@ -34,6 +34,9 @@ static_assert(sizeof(kFamilyNames) / sizeof(kFamilyNames[0]) == static_cast<int>
 [[nodiscard]] inline const char* FamilyName(Family f) { return kFamilyNames[static_cast<int>(f)]; }
 
 inline constexpr std::string_view kMetaKey = "db";
+// A shard's prepared change of a sharded write (mpi/): the encoded batch it commits once the
+// coordinator's manifest says the change committed, or drops otherwise.
+inline constexpr std::string_view kPendingKey = "pending";
 
 inline void AppendBigEndian64(std::string* out, std::uint64_t v) {
   for (int shift = 56; shift >= 0; shift -= 8) out->push_back(static_cast<char>((v >> shift) & 0xff));

@@ -124,6 +124,70 @@ void Store::Batch::Append(Batch&& other) {
 }
 bool Store::Batch::empty() const { return ops_.empty(); }
 
+namespace {
+void AppendU64(std::string* out, std::uint64_t v) { AppendBigEndian64(out, v); }
+bool ReadU64(std::string_view* in, std::uint64_t* v) {
+  if (in->size() < 8) return false;
+  *v = ReadBigEndian64(*in);
+  in->remove_prefix(8);
+  return true;
+}
+bool ReadBytes(std::string_view* in, std::string* out) {
+  std::uint64_t n = 0;
+  if (!ReadU64(in, &n) || in->size() < n) return false;
+  *out = std::string(in->substr(0, n));
+  in->remove_prefix(n);
+  return true;
+}
+}  // namespace
+
+std::string Store::Batch::Encode() const {
+  std::string out = "shapedb-batch-1";
+  AppendU64(&out, ops_.size());
+  for (const Op& op : ops_) {
+    AppendU64(&out, static_cast<std::uint64_t>(op.family));
+    out.push_back(!op.value ? 'd' : op.merge ? 'm' : 'p');
+    AppendU64(&out, op.key.size());
+    out += op.key;
+    if (op.value) {
+      AppendU64(&out, op.value->size());
+      out += *op.value;
+    }
+  }
+  return out;
+}
+
+Result<Store::Batch> Store::Batch::Decode(std::string_view in) {
+  constexpr std::string_view kMagic = "shapedb-batch-1";
+  const Status bad = Status::Corruption("not an encoded batch");
+  if (in.substr(0, kMagic.size()) != kMagic) return bad;
+  in.remove_prefix(kMagic.size());
+  std::uint64_t n = 0;
+  if (!ReadU64(&in, &n)) return bad;
+  Batch b;
+  for (std::uint64_t i = 0; i < n; ++i) {
+    std::uint64_t family = 0;
+    std::string key, value;
+    if (!ReadU64(&in, &family) || family >= static_cast<std::uint64_t>(Family::kCount) || in.empty()) return bad;
+    const char kind = in.front();
+    in.remove_prefix(1);
+    if (!ReadBytes(&in, &key)) return bad;
+    const auto f = static_cast<Family>(family);
+    if (kind == 'd') {
+      b.Delete(f, key);
+      continue;
+    }
+    if ((kind != 'p' && kind != 'm') || !ReadBytes(&in, &value)) return bad;
+    if (kind == 'p') {
+      b.Put(f, key, value);
+    } else {
+      b.Merge(f, key, value);
+    }
+  }
+  if (!in.empty()) return bad;
+  return b;
+}
+
 void Store::Batch::PutMeta(const DatabaseMeta& meta) { Put(Family::kMeta, kMetaKey, EncodeMeta(meta)); }
 void Store::Batch::PutMesh(const MeshInfo& info) { Put(Family::kMeshes, MeshKey(info.id), EncodeMesh(info)); }
 void Store::Batch::DeleteMesh(MeshId id) { Delete(Family::kMeshes, MeshKey(id)); }

@@ -133,6 +133,11 @@ class Store {
     // Moves every change of other to the end of this batch.
     void Append(Batch&& other);
 
+    // The batch as bytes and back (a sharded write keeps its prepared batch in the store as
+    // such until it commits); Decode fails with Corruption on bytes Encode did not make.
+    [[nodiscard]] std::string Encode() const;
+    [[nodiscard]] static Result<Batch> Decode(std::string_view bytes);
+
     [[nodiscard]] std::size_t size_bytes() const;
     [[nodiscard]] bool empty() const;
 

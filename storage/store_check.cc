@@ -52,7 +52,8 @@ Status Store::Check(CheckReport* report, const std::function<bool(MeshId)>& else
     }
   }
   Status io = ForEachRaw(snap.get(), Family::kMeta, [&](std::string_view key, std::string_view) {
-    if (key != kMetaKey) return problem("meta: unexpected key '" + Printable(key) + "'");
+    // A sharded write's prepared batch waits there until the shard recovers (mpi/).
+    if (key != kMetaKey && key != kPendingKey) return problem("meta: unexpected key '" + Printable(key) + "'");
     return Status::OK();
   });
 

@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <map>
+#include <random>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -283,6 +284,139 @@ TEST(ShardedBuildTest, CheckFindsAMeshOnTheWrongShard) {
   std::string out;
   EXPECT_EQ(RunMpi(2, "--shards " + sharded + " --json check", &out), 1);
   EXPECT_NE(out.find("maps to shard 1"), std::string::npos) << out;
+}
+
+// Inserts and removes through the sharded path leave the shards equal to one database that
+// took the same writes through its own maintained path (which its tests hold equal to a
+// rebuild), record for record; a rank killed right after preparing or right after the commit
+// point leaves, after recovery, none or all of the write.
+class ShardedMaintenanceTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const Collection c = Procedural(data_, 2);
+    ProceduralOptions o;
+    o.models_per_class = 1;
+    o.seed = 7;
+    o.first_id = 1000;
+    extra_ = data_.File("extra");
+    Result<Classification> cla = WriteProceduralSet(extra_, o);
+    ASSERT_TRUE(cla.ok()) << cla.status().ToString();
+    for (const ClassNode& n : cla->classes) {
+      for (const std::string& m : n.models) {
+        files_.push_back(extra_ + "/db/" + std::to_string(std::stoll(m) / 100) + "/m" + m + "/m" + m + ".off");
+      }
+    }
+    single_ = tmp_.File("single.db");
+    sharded_ = tmp_.File("sharded");
+    Result<std::unique_ptr<Database>> db = Database::Open(single_);
+    ASSERT_TRUE(db.ok());
+    ASSERT_TRUE((*db)->ImportCollection(c.cla, c.models, ImportOptions()).ok());
+    ASSERT_TRUE((*db)->Build(BuildOptions()).ok());
+    Result<std::vector<ClassInfo>> classes = (*db)->Classes();
+    ASSERT_TRUE(classes.ok());
+    for (const ClassInfo& ci : *classes) classes_.push_back(ci.name);
+    ASSERT_EQ(RunMpi(2, "--shards " + sharded_ + " init"), 0);
+    ASSERT_EQ(RunMpi(2, "--shards " + sharded_ + " import " + c.cla + " " + c.models), 0);
+    ASSERT_EQ(RunMpi(2, "--shards " + sharded_ + " build"), 0);
+  }
+
+  void ExpectEqual(const std::string& when) {
+    std::string out;
+    EXPECT_EQ(RunMpi(2, "--shards " + sharded_ + " --json check", &out), 0) << when << ": " << out.substr(0, 2000);
+    std::vector<StoreDump> shards;
+    for (int r = 0; r < 2; ++r) shards.push_back(DumpStore(mpi::ShardPath(sharded_, static_cast<std::uint32_t>(r))));
+    const std::vector<std::string> diff = Differences(DumpStore(single_), shards);
+    EXPECT_TRUE(diff.empty()) << when << ": " << ::testing::PrintToString(diff);
+  }
+
+  // The same insert on both sides (the single database first); the mesh's id.
+  MeshId InsertBoth(const std::string& file, const std::string& class_name) {
+    MeshId id = 0;
+    {
+      Result<std::unique_ptr<Database>> db = Database::Open(single_);
+      EXPECT_TRUE(db.ok());
+      InsertOptions o;
+      o.class_name = class_name;
+      Result<MeshId> got = (*db)->InsertFile(file, o);
+      EXPECT_TRUE(got.ok()) << got.status().ToString();
+      id = got.ok() ? *got : 0;
+    }
+    std::string out;
+    EXPECT_EQ(RunMpi(2, "--shards " + sharded_ + " --json insert " + file +
+                            (class_name.empty() ? std::string() : " --class " + class_name), &out), 0)
+        << out;
+    EXPECT_NE(out.find("\"inserted\":" + std::to_string(id)), std::string::npos) << out;
+    return id;
+  }
+
+  void RemoveBoth(MeshId id) {
+    {
+      Result<std::unique_ptr<Database>> db = Database::Open(single_);
+      ASSERT_TRUE(db.ok());
+      ASSERT_TRUE((*db)->Remove(id, WriteOptions()).ok());
+    }
+    std::string out;
+    EXPECT_EQ(RunMpi(2, "--shards " + sharded_ + " --json remove " + std::to_string(id), &out), 0) << out;
+  }
+
+  TempDir data_, tmp_;
+  std::string extra_, single_, sharded_;
+  std::vector<std::string> files_, classes_;
+};
+
+TEST_F(ShardedMaintenanceTest, RandomInsertsAndRemovesKeepTheShardsEqualToOneDatabase) {
+  std::mt19937 rng(20261220);
+  std::vector<MeshId> ids;
+  {
+    Result<std::unique_ptr<Database>> db = Database::Open(single_);
+    ASSERT_TRUE(db.ok());
+    Result<std::vector<MeshInfo>> meshes = (*db)->List();
+    ASSERT_TRUE(meshes.ok());
+    for (const MeshInfo& m : *meshes) ids.push_back(m.id);
+  }
+  std::size_t next_file = 0;
+  for (int step = 0; step < 6; ++step) {
+    const bool insert = step % 2 == 0 && next_file < files_.size();
+    if (insert) {
+      // Classified mostly; one unclassified.
+      const std::string cls = step == 4 ? std::string() : classes_[rng() % classes_.size()];
+      ids.push_back(InsertBoth(files_[next_file++], cls));
+    } else {
+      const std::size_t pick = rng() % ids.size();
+      RemoveBoth(ids[pick]);
+      ids.erase(ids.begin() + static_cast<std::ptrdiff_t>(pick));
+    }
+    ExpectEqual("after step " + std::to_string(step));
+    if (HasFailure()) return;
+  }
+}
+
+TEST_F(ShardedMaintenanceTest, ARankKilledDuringAnInsertLeavesAllOrNothingOnEveryShard) {
+  // Killed after preparing, before the commit point: after recovery, nothing of it.
+  for (const char* rank : {"0", "1"}) {
+    std::string out;
+    ::setenv("SHAPEDB_MPI_KILL_AT", "prepared", 1);
+    ::setenv("SHAPEDB_MPI_KILL_RANK", rank, 1);
+    EXPECT_NE(RunMpi(2, "--shards " + sharded_ + " insert " + files_[0] + " --class " + classes_[0], &out), 0);
+    ::unsetenv("SHAPEDB_MPI_KILL_AT");
+    ExpectEqual(std::string("killed after preparing, rank ") + rank);
+  }
+  // Killed after the commit point: after recovery, all of it (the single database takes the
+  // same insert).
+  {
+    Result<std::unique_ptr<Database>> db = Database::Open(single_);
+    ASSERT_TRUE(db.ok());
+    InsertOptions o;
+    o.class_name = classes_[0];
+    ASSERT_TRUE((*db)->InsertFile(files_[0], o).ok());
+  }
+  ::setenv("SHAPEDB_MPI_KILL_AT", "committed", 1);
+  ::setenv("SHAPEDB_MPI_KILL_RANK", "1", 1);
+  std::string out;
+  EXPECT_NE(RunMpi(2, "--shards " + sharded_ + " insert " + files_[0] + " --class " + classes_[0], &out), 0);
+  ::unsetenv("SHAPEDB_MPI_KILL_AT");
+  ::unsetenv("SHAPEDB_MPI_KILL_RANK");
+  ExpectEqual("killed after the commit point");
 }
 
 }  // namespace

@@ -1,0 +1,507 @@
+#include "mpi/sharded_maintenance.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <limits>
+#include <set>
+
+#include "api/maintained_distinction.h"
+#include "engine/common/stopwatch.h"
+#include "index/exact_lists.h"
+#include "mpi/shard_lists.h"
+#include "mpi/shard_peer.h"
+#include "mpi/sharded_commit.h"
+#include "storage/distinction_codec.h"
+
+namespace shapedb::mpi {
+namespace {
+
+using index::Label;
+using index::MeshNeighbor;
+
+// One scale of the loaded state: this shard's lists and its classified meshes' descriptors.
+struct ScaleState {
+  std::unique_ptr<ShardLists> lists;
+  std::map<MeshId, std::vector<float>> rows;  // #P by dim, row-major
+  int dim = 0;
+};
+
+// What a sharded write works on, loaded at its start.
+struct State {
+  storage::DistinctionState state;
+  std::vector<storage::LikelihoodModel> models;
+  engine::DistinctionMetric metric = engine::DistinctionMetric::kDcg;
+  int r = 0;
+  std::size_t capacity = 0;
+  int points = 0;
+  storage::DescriptorKind kind = storage::DescriptorKind::kPcaHsd;
+  GlobalClasses classes;
+  std::vector<ScaleState> scales;
+  std::map<MeshId, MaintainedState::MeshCache> caches;  // this shard's meshes
+  std::set<std::string> class_names;                    // the hierarchy's classes
+};
+
+// The nearest descriptor of a mesh (#P by d rows) to x, the lower point on ties.
+MeshNeighbor Nearest(const float* x, MeshId mesh, const std::vector<float>& rows, int d) {
+  MeshNeighbor best{std::numeric_limits<double>::infinity(), mesh, 0};
+  const std::size_t n = rows.size() / static_cast<std::size_t>(d);
+  for (std::size_t p = 0; p < n; ++p) {
+    const double dist = index::Distance(x, &rows[p * static_cast<std::size_t>(d)], d);
+    if (dist < best.distance) best = {dist, mesh, static_cast<std::uint32_t>(p)};
+  }
+  return best;
+}
+
+// Each row of `queries` (with its excluded mesh) gets its `capacity` nearest meshes over every
+// shard's classified meshes, the blocks passing round the ring once. Collective.
+Result<std::vector<std::vector<MeshNeighbor>>> ListsOverAllShards(const Comm& comm, const ScaleState& scale,
+                                                                  const std::vector<float>& queries,
+                                                                  const std::vector<MeshId>& exclude,
+                                                                  std::size_t capacity) {
+  std::vector<MeshId> ids;
+  std::vector<float> flat;
+  for (const auto& [id, rows] : scale.rows) {
+    ids.push_back(id);
+    flat.insert(flat.end(), rows.begin(), rows.end());
+  }
+  std::string block = PackBlock(ids, flat);
+  std::vector<std::vector<MeshNeighbor>> lists(exclude.size());
+  for (int step = 0; step < comm.size(); ++step) {
+    std::vector<MeshId> block_ids;
+    std::vector<std::vector<float>> block_rows;
+    SHAPEDB_RETURN_IF_ERROR(comm.Agree(UnpackBlock(block, &block_ids, &block_rows)));
+    std::vector<index::MeshRows> meshes;
+    for (std::size_t i = 0; i < block_ids.size(); ++i) meshes.push_back({block_ids[i], &block_rows[i]});
+    const std::vector<std::vector<MeshNeighbor>> found =
+        index::ExactMeshListsOfRows(queries, exclude, meshes, scale.dim, capacity);
+    for (std::size_t row = 0; row < lists.size(); ++row) {
+      std::vector<MeshNeighbor>& l = lists[row];
+      const auto middle = static_cast<std::ptrdiff_t>(l.size());
+      l.insert(l.end(), found[row].begin(), found[row].end());
+      std::inplace_merge(l.begin(), l.begin() + middle, l.end());
+      if (l.size() > capacity) l.resize(capacity);
+    }
+    if (step + 1 < comm.size()) block = comm.RingShift(block);
+  }
+  return lists;
+}
+
+// Loads the state of a maintained sharded database (requires the shard's writer lock).
+Status LoadState(const Comm& comm, DatabaseImpl* shard, State* st) {
+  storage::Store* store = ShardPeer::store(*shard);
+  const storage::DescriptorConfig& config = ShardPeer::config(*shard);
+  const std::size_t scales = config.options.scales.size();
+  st->points = config.options.points;
+  Status s = [&]() -> Status {
+    SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DistinctionState> state, store->ReadDistinctionState(nullptr));
+    if (!state || !state->maintained || !state->complete) {
+      return Status::FailedPrecondition("the shards hold no complete maintained distinction: run build first");
+    }
+    st->state = *state;
+    SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::vector<storage::LikelihoodModel>> models,
+                             store->ReadLikelihoodModels(nullptr, scales));
+    if (!models) return Status::Corruption("a likelihood model is missing");
+    st->models = std::move(*models);
+    SHAPEDB_ASSIGN_OR_RETURN(st->metric, engine::ParseMetric(st->state.metric));
+    st->r = static_cast<int>(st->state.truncation);
+    index::RListOptions ro;
+    ro.r = st->r;
+    st->capacity = index::RListCapacity(ro);
+    st->kind = storage::PcaKind(static_cast<DescriptorType>(st->state.descriptor_type));
+    SHAPEDB_RETURN_IF_ERROR(store->ForEachClass(nullptr, [&](const storage::ClassRecord& c) {
+      st->class_names.insert(c.name);
+      return Status::OK();
+    }));
+    return store->ForEachMesh(nullptr, [&](const MeshInfo& m) {
+      MaintainedState::MeshCache& c = st->caches[m.id];
+      SHAPEDB_ASSIGN_OR_RETURN(storage::SampleRecord samples, store->ReadSamples(nullptr, m.id));
+      c.positions = std::move(samples.positions);
+      c.mean_distance = samples.mean_distance;
+      c.classified = !m.class_name.empty();
+      for (std::size_t k = 0; k < scales; ++k) {
+        SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DistinctionRecord> d,
+                                 store->ReadDistinction(nullptr, static_cast<std::uint8_t>(k), m.id));
+        if (!d) return Status::Corruption("the distinction of mesh " + std::to_string(m.id) + " is missing");
+        c.likelihood.push_back(std::move(d->likelihood));
+        c.predicted.push_back(std::move(d->predicted));
+      }
+      return Status::OK();
+    });
+  }();
+  SHAPEDB_RETURN_IF_ERROR(comm.Agree(s));
+  // Every shard's classified meshes, in id order.
+  {
+    ByteWriter w;
+    std::vector<MeshId> ids;
+    w.Put<std::uint64_t>(st->caches.size());
+    for (const auto& [id, c] : st->caches) {
+      Result<MeshInfo> m = store->ReadMesh(nullptr, id);
+      w.Put<MeshId>(id);
+      w.PutString(m.ok() ? m->class_name : std::string());
+    }
+    std::vector<std::pair<MeshId, std::string>> all;
+    for (const std::string& part : comm.AllGather(w.Take())) {
+      ByteReader r(part);
+      std::uint64_t n = 0;
+      SHAPEDB_RETURN_IF_ERROR(r.Get(&n));
+      for (std::uint64_t i = 0; i < n; ++i) {
+        MeshId id = 0;
+        std::string name;
+        SHAPEDB_RETURN_IF_ERROR(r.Get(&id));
+        SHAPEDB_RETURN_IF_ERROR(r.GetString(&name));
+        all.emplace_back(id, std::move(name));
+      }
+    }
+    std::sort(all.begin(), all.end());
+    for (const auto& [id, name] : all) {
+      if (!name.empty()) st->classes.Add(id, name);
+    }
+  }
+  st->scales.resize(scales);
+  for (std::size_t k = 0; k < scales; ++k) {
+    ScaleState& sc = st->scales[k];
+    sc.lists = std::make_unique<ShardLists>(&st->classes, st->r, st->metric);
+    const auto scale = static_cast<std::uint8_t>(k);
+    s = [&]() -> Status {
+      for (const auto& [id, c] : st->caches) {
+        if (!c.classified) continue;
+        SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock b, store->ReadDescriptor(nullptr, st->kind, scale, id));
+        sc.dim = static_cast<int>(b.values.cols());
+        sc.rows[id] = std::vector<float>(b.values.data(), b.values.data() + b.values.size());
+      }
+      return store->ForEachRList(nullptr, scale, [&](MeshId id, std::uint32_t p, storage::RListRecord&& r) {
+        if (!sc.rows.contains(id) || p >= static_cast<std::uint32_t>(st->points)) return Status::OK();
+        std::vector<MeshNeighbor> list;
+        for (const auto& [mesh, point] : r.list) list.push_back({std::nan(""), mesh, point});
+        sc.lists->Set({id, p}, std::move(list));
+        return Status::OK();
+      });
+    }();
+    SHAPEDB_RETURN_IF_ERROR(comm.Agree(s));
+    {
+      ByteWriter w;
+      w.Put<int>(sc.dim);
+      for (const std::string& part : comm.AllGather(w.Take())) {
+        ByteReader r(part);
+        int d = 0;
+        SHAPEDB_RETURN_IF_ERROR(r.Get(&d));
+        sc.dim = std::max(sc.dim, d);
+      }
+    }
+    // The lists' distances, measured again as every shard's block passes (as a database
+    // measures them again when it loads its lists).
+    std::vector<MeshId> ids;
+    std::vector<float> flat;
+    for (const auto& [id, rows] : sc.rows) {
+      ids.push_back(id);
+      flat.insert(flat.end(), rows.begin(), rows.end());
+    }
+    std::string block = PackBlock(ids, flat);
+    for (int step = 0; step < comm.size(); ++step) {
+      std::vector<MeshId> block_ids;
+      std::vector<std::vector<float>> block_rows;
+      SHAPEDB_RETURN_IF_ERROR(comm.Agree(UnpackBlock(block, &block_ids, &block_rows)));
+      std::map<MeshId, const std::vector<float>*> in_block;
+      for (std::size_t i = 0; i < block_ids.size(); ++i) in_block[block_ids[i]] = &block_rows[i];
+      for (auto& [label, list] : sc.lists->lists()) {
+        const float* x = &sc.rows.at(label.mesh)[static_cast<std::size_t>(label.point) * static_cast<std::size_t>(sc.dim)];
+        for (MeshNeighbor& e : list) {
+          const auto it = in_block.find(e.mesh);
+          if (it == in_block.end()) continue;
+          const std::size_t at = static_cast<std::size_t>(e.point) * static_cast<std::size_t>(sc.dim);
+          if (at + static_cast<std::size_t>(sc.dim) > it->second->size()) continue;  // reported below
+          e.distance = index::Distance(x, &(*it->second)[at], sc.dim);
+        }
+      }
+      if (step + 1 < comm.size()) block = comm.RingShift(block);
+    }
+    Status measured = Status::OK();
+    for (const auto& [label, list] : sc.lists->lists()) {
+      for (const MeshNeighbor& e : list) {
+        if (std::isnan(e.distance)) {
+          measured = Status::Corruption("the R-list of mesh " + std::to_string(label.mesh) + " point " +
+                                        std::to_string(label.point) + " names descriptor (" + std::to_string(e.mesh) +
+                                        ", " + std::to_string(e.point) + ") that no shard holds");
+        }
+      }
+    }
+    SHAPEDB_RETURN_IF_ERROR(comm.Agree(measured));
+  }
+  return Status::OK();
+}
+
+// Adds to batch the records of this shard's touched meshes that differ from the stored ones,
+// and the changed lists whole.
+Status PutRecords(const State& st, storage::Store* store, const std::vector<std::set<MeshId>>& touched,
+                  const std::vector<std::set<Label>>& changed, storage::Store::Batch* batch,
+                  ShardedWriteReport* report) {
+  static constexpr storage::ScaleRecord kRecords[] = {storage::ScaleRecord::kDistinction, storage::ScaleRecord::kRtd,
+                                                      storage::ScaleRecord::kFeatures};
+  for (std::size_t k = 0; k < st.scales.size(); ++k) {
+    const auto scale = static_cast<std::uint8_t>(k);
+    for (MeshId id : touched[k]) {
+      const auto c = st.caches.find(id);
+      if (c == st.caches.end()) continue;  // removed
+      const MeshScaleRecords r = MaintainedMeshRecords(*st.scales[k].lists, id, c->second, k, st.state, st.points);
+      const std::string values[] = {storage::EncodeDistinction(r.dist), storage::EncodeRtd(r.rtd),
+                                    storage::EncodeFeatures(r.features)};
+      for (std::size_t j = 0; j < 3; ++j) {
+        SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> old, store->ReadScaleRecordBytes(nullptr, kRecords[j], scale, id));
+        if (old && *old == values[j]) continue;
+        batch->PutScaleRecordBytes(kRecords[j], scale, id, values[j]);
+        ++report->records_written;
+      }
+    }
+    for (const Label& l : changed[k]) {
+      if (!st.caches.contains(l.mesh)) continue;
+      batch->PutRList(scale, l.mesh, l.point, MaintainedList(*st.scales[k].lists, l, st.state.generation));
+      ++report->lists_changed;
+    }
+  }
+  return Status::OK();
+}
+
+}  // namespace
+
+Status ShardedInsert(const Comm& comm, const std::string& dir, OpenShard* shard, const std::string& path,
+                     const std::string& class_name, const std::string& name, ShardedWriteReport* report) {
+  const engine::Stopwatch time;
+  *report = ShardedWriteReport();
+  if (!shard->manifest.built) {
+    return Status::FailedPrecondition("the sharded database is not built: import the collection, then build");
+  }
+  DatabaseImpl* db = shard->impl;
+  std::lock_guard<std::mutex> lock(ShardPeer::writer(*db));
+  State st;
+  SHAPEDB_RETURN_IF_ERROR(LoadState(comm, db, &st));
+  report->load_seconds = time.Seconds();
+  if (!class_name.empty() && !st.class_names.contains(class_name)) {
+    return Status::NotFound("no class '" + class_name + "' (a sharded insert takes an existing class)");
+  }
+  const MeshId id = shard->manifest.next_id;
+  report->id = id;
+  const int owner = static_cast<int>(OwnerOf(id, shard->manifest.shards));
+  const std::size_t scales = st.scales.size();
+  // The owner prepares the mesh; every rank gets its compressed descriptors.
+  std::vector<PreparedMesh> prepared;
+  Result<std::string> sent = std::string();
+  if (comm.rank() == owner) {
+    sent = [&]() -> Result<std::string> {
+      SHAPEDB_ASSIGN_OR_RETURN(ImportedMesh imported, ReadMeshFile(path, ShardPeer::read_options(*db)));
+      InsertOptions o;
+      o.name = name.empty() ? std::filesystem::path(path).stem().string() : name;
+      o.class_name = class_name;
+      o.source_path = AbsoluteSourcePath(path);
+      SHAPEDB_RETURN_IF_ERROR(ValidateName(o.name, "mesh name").WithContext(path));
+      SHAPEDB_ASSIGN_OR_RETURN(PreparedMesh p,
+                               ShardPeer::Prepare(*db, std::move(imported), o));
+      p.assigned_id = id;
+      ByteWriter w;
+      for (std::size_t k = 0; k < scales; ++k) {
+        const auto found = p.compressed.find({static_cast<int>(st.state.descriptor_type), static_cast<int>(k)});
+        if (found == p.compressed.end()) return Status::FailedPrecondition("the shards' PCA bases are not complete");
+        w.PutVector(std::vector<float>(found->second.data(), found->second.data() + found->second.size()));
+      }
+      prepared.push_back(std::move(p));
+      return w.Take();
+    }();
+  }
+  SHAPEDB_RETURN_IF_ERROR(comm.Agree(sent.status()));
+  const std::string bytes = comm.Broadcast(*sent, owner);
+  std::vector<std::vector<float>> rows(scales);
+  {
+    ByteReader r(bytes);
+    Status got = Status::OK();
+    for (std::size_t k = 0; k < scales && got.ok(); ++k) got = r.GetVector(&rows[k]);
+    SHAPEDB_RETURN_IF_ERROR(comm.Agree(got));
+  }
+  const bool classified = !class_name.empty();
+  std::vector<std::set<MeshId>> touched(scales);
+  std::vector<std::set<Label>> changed(scales);
+  if (classified) {
+    for (std::size_t k = 0; k < scales; ++k) {
+      ScaleState& sc = st.scales[k];
+      const int d = sc.dim;
+      // The lists the new mesh enters, at its place.
+      for (auto& [label, list] : sc.lists->lists()) {
+        const float* x = &sc.rows.at(label.mesh)[static_cast<std::size_t>(label.point) * static_cast<std::size_t>(d)];
+        const MeshNeighbor e = Nearest(x, id, rows[k], d);
+        const bool enters = static_cast<int>(list.size()) < st.r ||
+                            std::pair{e.distance, e.mesh} < std::pair{list.back().distance, list.back().mesh};
+        if (!enters) continue;
+        list.insert(std::upper_bound(list.begin(), list.end(), e), e);
+        if (list.size() > st.capacity) list.resize(st.capacity);
+        changed[k].insert(label);
+        touched[k].insert(label.mesh);
+      }
+      // Its own lists, over the meshes of every shard (before it joins them).
+      const std::size_t own_rows = rows[k].size() / static_cast<std::size_t>(d);
+      std::vector<MeshId> exclude(own_rows, id);
+      std::vector<std::vector<MeshNeighbor>> found;
+      {
+        std::vector<index::MeshRows> meshes;
+        for (const auto& [mid, r] : sc.rows) meshes.push_back({mid, &r});
+        found = index::ExactMeshListsOfRows(rows[k], exclude, meshes, d, st.capacity);
+      }
+      ByteWriter w;
+      for (const auto& l : found) {
+        w.Put<std::uint64_t>(l.size());
+        for (const MeshNeighbor& n : l) {
+          w.Put(n.distance);
+          w.Put(n.mesh);
+          w.Put(n.point);
+        }
+      }
+      const std::vector<std::string> parts = comm.Gather(w.Take(), owner);
+      Status merged = Status::OK();
+      if (comm.rank() == owner) {
+        std::vector<std::vector<MeshNeighbor>> lists(own_rows);
+        for (const std::string& part : parts) {
+          ByteReader r(part);
+          for (std::size_t row = 0; row < own_rows && merged.ok(); ++row) {
+            std::uint64_t n = 0;
+            merged = r.Get(&n);
+            for (std::uint64_t i = 0; i < n && merged.ok(); ++i) {
+              MeshNeighbor e;
+              merged = r.Get(&e.distance);
+              if (merged.ok()) merged = r.Get(&e.mesh);
+              if (merged.ok()) merged = r.Get(&e.point);
+              lists[row].push_back(e);
+            }
+          }
+        }
+        for (std::size_t row = 0; row < own_rows; ++row) {
+          std::sort(lists[row].begin(), lists[row].end());
+          if (lists[row].size() > st.capacity) lists[row].resize(st.capacity);
+          const Label l{id, static_cast<std::uint32_t>(row)};
+          sc.lists->Set(l, std::move(lists[row]));
+          changed[k].insert(l);
+        }
+        sc.rows[id] = rows[k];
+      }
+      SHAPEDB_RETURN_IF_ERROR(comm.Agree(merged));
+    }
+    st.classes.Add(id, class_name);
+    // Its class grew: every descriptor of the class is scored again.
+    const int c = st.classes.class_of.at(id);
+    for (std::size_t k = 0; k < scales; ++k) {
+      for (const auto& [mid, cls] : st.classes.class_of) {
+        if (cls == c && st.caches.contains(mid)) touched[k].insert(mid);
+      }
+    }
+  }
+  storage::Store::Batch batch;
+  if (comm.rank() == owner) {
+    MaintainedState::MeshCache& c = st.caches[id];
+    const PreparedMesh& p = prepared.front();
+    c.positions = p.description.positions;
+    c.mean_distance = p.description.mean_distance;
+    c.classified = classified;
+    for (std::size_t k = 0; k < scales; ++k) {
+      const int d = st.scales[k].dim > 0 ? st.scales[k].dim : static_cast<int>(rows[k].size() / st.points);
+      const auto n = static_cast<Eigen::Index>(rows[k].size() / static_cast<std::size_t>(d));
+      const Eigen::VectorXd like = st.models[k].gaussian.LogLikelihood(
+          Eigen::Map<const engine::RowMatrixXf>(rows[k].data(), n, d));
+      c.likelihood.emplace_back();
+      c.predicted.emplace_back();
+      for (Eigen::Index i = 0; i < n; ++i) {
+        c.likelihood.back().push_back(static_cast<float>(like[i]));
+        c.predicted.back().push_back(static_cast<float>(st.models[k].Predict(like[i])));
+      }
+      touched[k].insert(id);
+    }
+  }
+  Status staged = Status::OK();
+  MeshId next = ShardPeer::next_id(*db);
+  if (comm.rank() == owner) {
+    std::vector<MeshId> ids;
+    staged = ShardPeer::StageMeshes(*db, &prepared, &batch, &next, &ids);
+  }
+  if (staged.ok()) staged = PutRecords(st, ShardPeer::store(*db), touched, changed, &batch, report);
+  SHAPEDB_RETURN_IF_ERROR(comm.Agree(staged));
+  report->lists_changed = comm.Sum(report->lists_changed);
+  report->records_written = comm.Sum(report->records_written);
+  ShardManifest m = shard->manifest;
+  m.next_id = id + 1;
+  SHAPEDB_RETURN_IF_ERROR(CommitSharded(comm, dir, shard, batch, m));
+  if (comm.rank() == owner) ShardPeer::set_next_id(*db, next);
+  report->seconds = time.Seconds();
+  return Status::OK();
+}
+
+Status ShardedRemove(const Comm& comm, const std::string& dir, OpenShard* shard, MeshId id,
+                     ShardedWriteReport* report) {
+  const engine::Stopwatch time;
+  *report = ShardedWriteReport();
+  report->id = id;
+  if (!shard->manifest.built) {
+    return Status::FailedPrecondition("the sharded database is not built: import the collection, then build");
+  }
+  DatabaseImpl* db = shard->impl;
+  std::lock_guard<std::mutex> lock(ShardPeer::writer(*db));
+  State st;
+  SHAPEDB_RETURN_IF_ERROR(LoadState(comm, db, &st));
+  report->load_seconds = time.Seconds();
+  const int owner = static_cast<int>(OwnerOf(id, shard->manifest.shards));
+  storage::Store::Batch batch;
+  Result<std::string> sent = std::string();
+  if (comm.rank() == owner) {
+    Result<MeshInfo> info = ShardPeer::StageRemove(*db, id, &batch);
+    sent = info.ok() ? Result<std::string>(info->class_name) : Result<std::string>(info.status());
+  }
+  SHAPEDB_RETURN_IF_ERROR(comm.Agree(sent.status()));
+  const std::string class_name = comm.Broadcast(*sent, owner);
+  const std::size_t scales = st.scales.size();
+  std::vector<std::set<MeshId>> touched(scales);
+  std::vector<std::set<Label>> changed(scales);
+  st.caches.erase(id);
+  if (!class_name.empty()) {
+    const int c = st.classes.class_of.at(id);
+    st.classes.Remove(id);
+    const std::size_t others = st.classes.classified() - 1;  // for a list: every mesh but its own
+    for (std::size_t k = 0; k < scales; ++k) {
+      ScaleState& sc = st.scales[k];
+      sc.lists->EraseMesh(id);
+      sc.rows.erase(id);
+      std::vector<Label> again;
+      for (auto& [label, list] : sc.lists->lists()) {
+        const auto it = std::find_if(list.begin(), list.end(), [&](const MeshNeighbor& e) { return e.mesh == id; });
+        if (it == list.end()) continue;
+        list.erase(it);
+        changed[k].insert(label);
+        touched[k].insert(label.mesh);
+        // The spare entries are used up: search again, over every shard.
+        if (static_cast<int>(list.size()) < st.r && list.size() < others) again.push_back(label);
+      }
+      if (comm.Sum(again.size()) == 0) continue;
+      std::vector<float> queries;
+      std::vector<MeshId> exclude;
+      for (const Label& l : again) {
+        const std::vector<float>& r = sc.rows.at(l.mesh);
+        const std::size_t at = static_cast<std::size_t>(l.point) * static_cast<std::size_t>(sc.dim);
+        queries.insert(queries.end(), r.begin() + static_cast<std::ptrdiff_t>(at),
+                       r.begin() + static_cast<std::ptrdiff_t>(at + static_cast<std::size_t>(sc.dim)));
+        exclude.push_back(l.mesh);
+      }
+      SHAPEDB_ASSIGN_OR_RETURN(std::vector<std::vector<MeshNeighbor>> lists,
+                               ListsOverAllShards(comm, sc, queries, exclude, st.capacity));
+      for (std::size_t i = 0; i < again.size(); ++i) sc.lists->Set(again[i], std::move(lists[i]));
+    }
+    // Its class shrank: every descriptor still in it is scored again.
+    for (std::size_t k = 0; k < scales; ++k) {
+      for (const auto& [mid, cls] : st.classes.class_of) {
+        if (cls == c && st.caches.contains(mid)) touched[k].insert(mid);
+      }
+    }
+  }
+  Status staged = PutRecords(st, ShardPeer::store(*db), touched, changed, &batch, report);
+  SHAPEDB_RETURN_IF_ERROR(comm.Agree(staged));
+  report->lists_changed = comm.Sum(report->lists_changed);
+  report->records_written = comm.Sum(report->records_written);
+  SHAPEDB_RETURN_IF_ERROR(CommitSharded(comm, dir, shard, batch, shard->manifest));
+  report->seconds = time.Seconds();
+  return Status::OK();
+}
+
+}  // namespace shapedb::mpi

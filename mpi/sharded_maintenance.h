@@ -1,0 +1,36 @@
+// Sharded inserts and removes (issue 22, item 4) on a built sharded database: the change is
+// routed to the shard that owns the mesh's id and updates the lists of every shard it changes,
+// as one database's maintained distinction would (index::RListMaintainer's rules: a new mesh
+// enters a list it beats the threshold of, at its place; a removal shortens the lists that
+// held the mesh and searches again, over every shard, those left shorter than R), then every
+// shard commits its part in one coordinated commit (sharded_commit.h).
+//
+// Each rank holds its shard's lists in memory with exact distances for the command's duration:
+// loaded from the stored R-lists, their distances measured while every shard's classified
+// descriptors pass round the ring once.
+#pragma once
+
+#include <string>
+
+#include "mpi/sharded_database.h"
+
+namespace shapedb::mpi {
+
+struct ShardedWriteReport {
+  MeshId id = 0;
+  std::uint64_t lists_changed = 0;    // over all shards (whole lists rewritten)
+  std::uint64_t records_written = 0;  // distinction, RTD and feature records, over all shards
+  double load_seconds = 0;            // rank 0: loading the lists
+  double seconds = 0;                 // rank 0: the whole write
+};
+
+// Inserts a mesh file (with a class, or none: "") under the manifest's next id, into the shard
+// that id maps to. FailedPrecondition unless the sharded database is built (maintained).
+[[nodiscard]] Status ShardedInsert(const Comm& comm, const std::string& dir, OpenShard* shard,
+                                   const std::string& path, const std::string& class_name, const std::string& name,
+                                   ShardedWriteReport* report);
+// Removes a mesh from the shard that owns it; NotFound when it is on none.
+[[nodiscard]] Status ShardedRemove(const Comm& comm, const std::string& dir, OpenShard* shard, MeshId id,
+                                   ShardedWriteReport* report);
+
+}  // namespace shapedb::mpi
