@@ -43,10 +43,23 @@ Status Checker::CheckDistinction(CheckReport* report) const {
   if (c.dist.empty()) c.meshes.clear();  // fewer than two classified meshes: nothing to compare
   // Every classified mesh's descriptors have a list at every scale (maintained mode only).
   std::size_t want_lists = 0;
+  std::vector<const index::RListView*> lists;
   if (c.maintained) {
-    for (const auto& m : c.maintained->scales) want_lists += m->descriptor_count();
+    for (const auto& m : c.maintained->scales) {
+      want_lists += m->descriptor_count();
+      lists.push_back(m.get());
+    }
   }
-  SHAPEDB_ASSIGN_OR_RETURN(const std::uint64_t stored_lists, store_->CountRLists(snap.get()));
+  return CompareDistinction(*store_, snap.get(), *config_, *state, c, lists, want_lists, report);
+}
+
+Status CompareDistinction(const storage::Store& store, const storage::Store::Snapshot* snap,
+                          const storage::DescriptorConfig& config, const storage::DistinctionState& stored_state,
+                          const ComputedDistinction& c, const std::vector<const index::RListView*>& lists,
+                          std::size_t want_lists, CheckReport* report) {
+  std::vector<std::string>& problems = report->problems;
+  const std::size_t scales = config.options.scales.size();
+  SHAPEDB_ASSIGN_OR_RETURN(const std::uint64_t stored_lists, store.CountRLists(snap));
   if (want_lists != stored_lists) {
     problems.push_back("deep: " + std::to_string(stored_lists) + " R-lists stored, " + std::to_string(want_lists) +
                        " expected");
@@ -68,35 +81,36 @@ Status Checker::CheckDistinction(CheckReport* report) const {
       for (const auto& r : records) {
         ++report->deep_records;
         SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> got,
-                                 store_->ReadScaleRecordBytes(snap.get(), r.kind, scale, id));
+                                 store.ReadScaleRecordBytes(snap, r.kind, scale, id));
         if (!got) {
           problems.push_back("deep: " + std::string(r.what) + where + " is missing");
         } else if (*got != r.want) {
           problems.push_back("deep: " + std::string(r.what) + where + " differs from a computation from scratch");
         }
       }
-      if (!state->maintained) continue;
+      if (!stored_state.maintained) continue;
       // A stored list holds the exact first L meshes for some min(R, n) <= L <= R + spare
       // (spare entries spare most removals a search): it must be a prefix of the
       // from-scratch list, which holds R + spare.
       const std::size_t others = static_cast<std::size_t>(c.state.classified_meshes) - 1;
-      const std::size_t at_least = std::min<std::size_t>(state->truncation, others);
-      const index::RListMaintainer& scratch = *c.maintained->scales[k];
-      for (std::uint32_t p = 0; p < static_cast<std::uint32_t>(config_->options.points); ++p) {
+      const std::size_t at_least = std::min<std::size_t>(stored_state.truncation, others);
+      if (k >= lists.size()) return Status::Internal("the lists of a maintained scale are missing");
+      const index::RListView& scratch = *lists[k];
+      for (std::uint32_t p = 0; p < static_cast<std::uint32_t>(config.options.points); ++p) {
         if (scratch.ListLength({id, p}) == 0) continue;  // unclassified: no list
         const std::string what = "R-list of point " + std::to_string(p) + where;
         ++report->deep_records;
         Result<std::optional<storage::RListRecord>> got =
-            store_->ReadRList(snap.get(), scale, id, static_cast<std::uint32_t>(p));
+            store.ReadRList(snap, scale, id, static_cast<std::uint32_t>(p));
         if (!got.ok() && !got.status().IsCorruption()) return got.status();
         if (got.ok() && !got->has_value()) {
           problems.push_back("deep: " + what + " is missing");
           continue;
         }
-        const std::vector<index::RListMaintainer::StoredEntry> want = scratch.StoredList({id, p});
+        const std::vector<index::RListView::StoredEntry> want = scratch.StoredList({id, p});
         if (!got.ok() || (*got)->list.size() < at_least || (*got)->list.size() > want.size() ||
             !std::equal((*got)->list.begin(), (*got)->list.end(), want.begin()) ||
-            (*got)->generation != state->generation) {
+            (*got)->generation != stored_state.generation) {
           problems.push_back("deep: " + what + " differs from a computation from scratch");
         }
       }

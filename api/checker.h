@@ -8,6 +8,10 @@
 // counter and the one given.
 #pragma once
 
+#include <vector>
+
+#include "api/distinction_build.h"
+#include "index/rlist_maintainer.h"
 #include "shapedb/types.h"
 #include "storage/store.h"
 
@@ -35,5 +39,17 @@ class Checker {
   const storage::Store* store_;
   const storage::DescriptorConfig* config_;
 };
+
+// The deep check's comparison, of the stored records with `computed` (distinction recomputed
+// from scratch with the stored models, of the meshes it holds): every distinction, RTD and
+// feature record equal; when maintained, every R-list a prefix (at least min(R, n - 1) long) of
+// lists[scale]'s from-scratch list, of the state's generation, and `want_lists` R-lists stored.
+// A sharded check (mpi/) runs it on each shard with that shard's part of a computation over
+// all of them. Problems go to report.
+[[nodiscard]] Status CompareDistinction(const storage::Store& store, const storage::Store::Snapshot* snap,
+                                        const storage::DescriptorConfig& config,
+                                        const storage::DistinctionState& stored_state, const ComputedDistinction& computed,
+                                        const std::vector<const index::RListView*>& lists, std::size_t want_lists,
+                                        CheckReport* report);
 
 }  // namespace shapedb

@@ -33,6 +33,7 @@ struct Args {
   bool json = false;
   std::string cla, model_dir;
   bool refit = false;
+  bool deep = false;
   std::vector<MeshId> ids;
   std::string file, class_name, name;
   MeshId remove_id = 0;
@@ -102,14 +103,14 @@ int Run(const Comm& comm, const Args& args, const std::string& command) {
   }
   if (command == "check") {
     ShardedCheckReport r;
-    const Status s = ShardedCheck(comm, &*shard, &r);
+    const Status s = ShardedCheck(comm, &*shard, args.deep, &r);
     if (!s.ok()) return Fail(comm, args, s);
     json problems = r.problems;
     for (std::size_t i = 0; i < r.shards.size(); ++i) {
       for (const std::string& p : r.shards[i].problems) problems.push_back("shard " + std::to_string(i) + ": " + p);
     }
     Print(comm, args, json{{"meshes", r.meshes}, {"shards", r.shards.size()}, {"ok", problems.empty()},
-                           {"problems", problems}});
+                           {"deep_recomputed", r.deep_recomputed}, {"problems", problems}});
     return problems.empty() ? 0 : 1;
   }
   if (command == "insert" || command == "remove") {
@@ -202,7 +203,9 @@ int main(int argc, char** argv) {
   query->add_option("--id", args.ids, "Stored mesh id to query with (repeatable)")->required();
   query->add_option("-n,--top", args.top, "Matches to return")->check(CLI::Range(1, 100000));
   query->callback([&] { command = "query"; });
-  app.add_subcommand("check", "Check every shard and that they agree")->callback([&] { command = "check"; });
+  CLI::App* check = app.add_subcommand("check", "Check every shard and that they agree");
+  check->add_flag("--deep", args.deep, "Also recompute distinction across the ranks and compare every record");
+  check->callback([&] { command = "check"; });
   app.add_subcommand("info", "The manifest and the number of meshes")->callback([&] { command = "info"; });
   try {
     app.parse(argc, argv);

@@ -12,6 +12,7 @@ namespace shapedb::mpi {
 class ShardPeer {
  public:
   static storage::Store* store(DatabaseImpl& db) { return db.store_.get(); }
+  static const storage::Store* const_store(const DatabaseImpl& db) { return db.store_.get(); }
   static const storage::DescriptorConfig& config(const DatabaseImpl& db) { return db.config_; }
   static CurrentPca* pca(DatabaseImpl& db) { return &db.pca_; }
   static std::mutex& writer(DatabaseImpl& db) { return db.write_mu_; }

@@ -332,17 +332,44 @@ Status ShardedDistinction(const Comm& comm, DatabaseImpl* shard, const std::vect
     return Status::NotSupported(
         "a sharded build computes maintained (R-truncated) distinction only; build with the maintained mode");
   }
+  ShardedComputed computed;
+  SHAPEDB_RETURN_IF_ERROR(ComputeShardedDistinction(comm, *shard, own, all, state, nullptr, &computed));
+  report->build.classified_meshes = computed.c.state.classified_meshes;
+  if (computed.c.state.classified_meshes < 2) return Status::OK();  // as one database: nothing to write
+  report->ring_seconds = computed.ring_seconds;
+  report->model_seconds = computed.model_seconds;
+  const engine::Stopwatch write_time;
+  std::vector<const index::RListView*> lists;
+  for (const auto& v : computed.views) lists.push_back(v.get());
+  SHAPEDB_RETURN_IF_ERROR(comm.Agree(
+      WriteDistinction(ShardPeer::store(*shard), ShardPeer::config(*shard), &computed.c, lists, options, &report->build)));
+  report->write_seconds = write_time.Seconds();
+  return Status::OK();
+}
+
+}  // namespace
+
+Status ComputeShardedDistinction(const Comm& comm, const DatabaseImpl& shard, const std::vector<MeshInfo>& own,
+                                 const std::vector<std::pair<MeshId, std::string>>& all,
+                                 const storage::DistinctionState& state_in,
+                                 const std::vector<storage::LikelihoodModel>* fixed_models, ShardedComputed* out) {
+  const storage::Store* store = ShardPeer::const_store(shard);
+  const storage::DescriptorConfig& config = ShardPeer::config(shard);
+  storage::DistinctionState state = state_in;
   SHAPEDB_ASSIGN_OR_RETURN(const engine::DistinctionMetric metric, engine::ParseMetric(state.metric));
+  out->classes = std::make_unique<GlobalClasses>();
+  GlobalClasses& classes = *out->classes;
+  ComputedDistinction& c = out->c;
+  std::vector<std::unique_ptr<ShardLists>>& views = out->views;
 
   // Classes as one database numbers them: in order of first use over the meshes in id order.
-  GlobalClasses classes;
   std::map<MeshId, std::size_t> position;  // of each mesh among all meshes, in id order
   for (const auto& [id, name] : all) {
     position[id] = position.size();
     if (!name.empty()) classes.Add(id, name);
   }
   state.classified_meshes = classes.classified();
-  report->build.classified_meshes = state.classified_meshes;
+  c.state = state;
   if (state.classified_meshes < 2) return Status::OK();  // as one database: nothing to measure
 
   const std::size_t scales = config.options.scales.size();
@@ -364,8 +391,6 @@ Status ShardedDistinction(const Comm& comm, DatabaseImpl* shard, const std::vect
   }
   SHAPEDB_RETURN_IF_ERROR(comm.Agree(read));
 
-  ComputedDistinction c;
-  c.state = state;
   c.meshes = own;
   c.models.resize(scales);
   c.dist.assign(scales, std::vector<storage::DistinctionRecord>(own.size()));
@@ -375,7 +400,6 @@ Status ShardedDistinction(const Comm& comm, DatabaseImpl* shard, const std::vect
   ro.r = static_cast<int>(state.truncation);
   ro.metric = metric;
   const std::size_t capacity = index::RListCapacity(ro);
-  std::vector<std::unique_ptr<ShardLists>> views;
   std::vector<std::size_t> own_position;
   for (const MeshInfo& m : own) own_position.push_back(position.at(m.id));
 
@@ -445,17 +469,21 @@ Status ShardedDistinction(const Comm& comm, DatabaseImpl* shard, const std::vect
       view->Set({exclude_of_row[row], static_cast<std::uint32_t>(row % static_cast<std::size_t>(points))},
                 std::move(lists[row]));
     }
-    report->ring_seconds += ring_time.Seconds();
+    out->ring_seconds += ring_time.Seconds();
     c.distinction_seconds += ring_time.Seconds();
 
     // The likelihood model and each descriptor's likelihood and predicted distinction.
     const engine::Stopwatch model_time;
     storage::LikelihoodModel& model = c.models[k];
-    model.generation = state.generation;
-    Result<engine::GaussianModel> g =
-        ShardedGaussian(comm, own_rows, own_position, all.size() * static_cast<std::size_t>(points), points);
-    SHAPEDB_RETURN_IF_ERROR(comm.Agree(g.status()));
-    model.gaussian = std::move(*g);
+    if (fixed_models != nullptr) {
+      model = (*fixed_models)[k];
+    } else {
+      model.generation = state.generation;
+      Result<engine::GaussianModel> g =
+          ShardedGaussian(comm, own_rows, own_position, all.size() * static_cast<std::size_t>(points), points);
+      SHAPEDB_RETURN_IF_ERROR(comm.Agree(g.status()));
+      model.gaussian = std::move(*g);
+    }
     const Eigen::VectorXd like = own.empty() ? Eigen::VectorXd() : model.gaussian.LogLikelihood(own_rows);
     std::vector<std::uint64_t> train_position;
     std::vector<double> train_like, train_score;
@@ -468,7 +496,9 @@ Status ShardedDistinction(const Comm& comm, DatabaseImpl* shard, const std::vect
         train_score.push_back(static_cast<double>(static_cast<float>(view->Score({own[i].id, static_cast<std::uint32_t>(p)}))));
       }
     }
-    SHAPEDB_RETURN_IF_ERROR(comm.Agree(ShardedPredictor(comm, train_position, train_like, train_score, &model)));
+    if (fixed_models == nullptr) {
+      SHAPEDB_RETURN_IF_ERROR(comm.Agree(ShardedPredictor(comm, train_position, train_like, train_score, &model)));
+    }
     for (std::size_t i = 0; i < own.size(); ++i) {
       for (int p = 0; p < points; ++p) {
         const double l = like[static_cast<Eigen::Index>(i) * points + p];
@@ -480,33 +510,20 @@ Status ShardedDistinction(const Comm& comm, DatabaseImpl* shard, const std::vect
       c.rtds[k][i] = std::move(r.rtd);
       c.features[k][i] = std::move(r.features);
     }
-    report->model_seconds += model_time.Seconds();
+    out->model_seconds += model_time.Seconds();
     views.push_back(std::move(view));
   }
-
-  const engine::Stopwatch write_time;
-  std::vector<const index::RListView*> lists;
-  for (const auto& v : views) lists.push_back(v.get());
-  SHAPEDB_RETURN_IF_ERROR(comm.Agree(WriteDistinction(store, config, &c, lists, options, &report->build)));
-  report->write_seconds = write_time.Seconds();
   return Status::OK();
 }
 
-}  // namespace
-
-Status ShardedBuild(const Comm& comm, DatabaseImpl* shard, const BuildOptions& options, ShardedBuildReport* report) {
-  *report = ShardedBuildReport();
-  const std::uint64_t sent_before = comm.bytes_sent();
-  if (options.max_fit_rows < 16 || options.max_fsd_fit_rows < 16) {
-    return Status::InvalidArgument("build needs at least 16 rows to fit each basis");
-  }
-  SHAPEDB_RETURN_IF_ERROR(comm.Agree(shard->read_only() ? Status::NotSupported("the shard is read-only") : Status::OK()));
-  std::lock_guard<std::mutex> lock(ShardPeer::writer(*shard));
-  ShardPeer::DropMaintained(*shard);
-  storage::Store* store = ShardPeer::store(*shard);
-
+Status GatherMeshes(const Comm& comm, const DatabaseImpl& shard, std::vector<MeshInfo>* own_out,
+                    std::vector<std::pair<MeshId, std::string>>* all_out) {
+  const storage::Store* store = ShardPeer::const_store(shard);
+  std::vector<MeshInfo>& own = *own_out;
+  std::vector<std::pair<MeshId, std::string>>& all = *all_out;
+  own.clear();
+  all.clear();
   // Every rank's meshes (ids and classes), and that each lives on the shard its id maps to.
-  std::vector<MeshInfo> own;
   Status listed = store->ForEachMesh(nullptr, [&](const MeshInfo& m) {
     if (OwnerOf(m.id, static_cast<std::uint32_t>(comm.size())) != static_cast<std::uint32_t>(comm.rank())) {
       return Status::Corruption("mesh " + std::to_string(m.id) + " is on shard " + std::to_string(comm.rank()) +
@@ -518,13 +535,12 @@ Status ShardedBuild(const Comm& comm, DatabaseImpl* shard, const BuildOptions& o
   });
   SHAPEDB_RETURN_IF_ERROR(comm.Agree(listed));
   ByteWriter w;
-  w.PutString(storage::EncodeDescriptorConfig(ShardPeer::config(*shard)));
+  w.PutString(storage::EncodeDescriptorConfig(ShardPeer::config(shard)));
   w.Put<std::uint64_t>(own.size());
   for (const MeshInfo& m : own) {
     w.Put<MeshId>(m.id);
     w.PutString(m.class_name);
   }
-  std::vector<std::pair<MeshId, std::string>> all;
   std::string config0;
   const std::vector<std::string> parts = comm.AllGather(w.Take());
   for (std::size_t r = 0; r < parts.size(); ++r) {
@@ -546,6 +562,22 @@ Status ShardedBuild(const Comm& comm, DatabaseImpl* shard, const BuildOptions& o
     }
   }
   std::sort(all.begin(), all.end());
+  return Status::OK();
+}
+
+Status ShardedBuild(const Comm& comm, DatabaseImpl* shard, const BuildOptions& options, ShardedBuildReport* report) {
+  *report = ShardedBuildReport();
+  const std::uint64_t sent_before = comm.bytes_sent();
+  if (options.max_fit_rows < 16 || options.max_fsd_fit_rows < 16) {
+    return Status::InvalidArgument("build needs at least 16 rows to fit each basis");
+  }
+  SHAPEDB_RETURN_IF_ERROR(comm.Agree(shard->read_only() ? Status::NotSupported("the shard is read-only") : Status::OK()));
+  std::lock_guard<std::mutex> lock(ShardPeer::writer(*shard));
+  ShardPeer::DropMaintained(*shard);
+
+  std::vector<MeshInfo> own;
+  std::vector<std::pair<MeshId, std::string>> all;
+  SHAPEDB_RETURN_IF_ERROR(GatherMeshes(comm, *shard, &own, &all));
   report->meshes = all.size();
   report->own_meshes = own.size();
   if (all.size() < 2) {

@@ -16,7 +16,14 @@
 
 #include <cstdint>
 
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
 #include "api/database_impl.h"
+#include "api/distinction_build.h"
+#include "mpi/shard_lists.h"
 #include "mpi/shards.h"
 
 namespace shapedb::mpi {
@@ -31,6 +38,27 @@ struct ShardedBuildReport {
   double write_seconds = 0;
   std::uint64_t bytes_sent = 0;     // by this rank during the build
 };
+
+// Every rank's meshes: this shard's (checked to live on the shard their ids map to) and every
+// shard's ids and classes, in id order (that all shards describe alike is checked too).
+[[nodiscard]] Status GatherMeshes(const Comm& comm, const DatabaseImpl& shard, std::vector<MeshInfo>* own,
+                                  std::vector<std::pair<MeshId, std::string>>* all);
+
+// This shard's part of a distinction computation over every shard, under `state` (maintained):
+// its meshes' records and lists, with `fixed_models` (per scale) as they are, or fitted across
+// the ranks when null. What the build writes and the deep check compares with.
+struct ShardedComputed {
+  ComputedDistinction c;                      // this shard's meshes; c.state.classified_meshes over all
+  std::unique_ptr<GlobalClasses> classes;     // what the views score with
+  std::vector<std::unique_ptr<ShardLists>> views;  // per scale
+  double ring_seconds = 0, model_seconds = 0;
+};
+[[nodiscard]] Status ComputeShardedDistinction(const Comm& comm, const DatabaseImpl& shard,
+                                               const std::vector<MeshInfo>& own,
+                                               const std::vector<std::pair<MeshId, std::string>>& all,
+                                               const storage::DistinctionState& state,
+                                               const std::vector<storage::LikelihoodModel>* fixed_models,
+                                               ShardedComputed* out);
 
 // Runs on every rank at once, each with its own shard (opened writable) of a sharded database of
 // comm.size() shards. A failure on any rank is the failure of every rank.

@@ -5,7 +5,9 @@
 #include <functional>
 
 #include "mpi/shard_peer.h"
+#include "mpi/sharded_build.h"
 #include "mpi/sharded_commit.h"
+#include "api/checker.h"
 #include "storage/descriptor_codec.h"
 #include "storage/distinction_codec.h"
 #include "storage/keys.h"
@@ -155,7 +157,44 @@ Result<std::string> ReplicatedRecords(const storage::Store& store) {
 
 }  // namespace
 
-Status ShardedCheck(const Comm& comm, OpenShard* shard, ShardedCheckReport* report) {
+namespace {
+
+// The deep half of ShardedCheck on this rank: its problems go to `own`.
+Status DeepCheck(const Comm& comm, OpenShard* shard, CheckReport* own, bool* recomputed) {
+  const DatabaseImpl& db = *shard->impl;
+  const storage::Store& store = *ShardPeer::const_store(db);
+  const storage::DescriptorConfig& config = ShardPeer::config(db);
+  std::vector<MeshInfo> meshes;
+  std::vector<std::pair<MeshId, std::string>> all;
+  SHAPEDB_RETURN_IF_ERROR(GatherMeshes(comm, db, &meshes, &all));
+  Result<std::optional<storage::DistinctionState>> state = store.ReadDistinctionState(nullptr);
+  SHAPEDB_RETURN_IF_ERROR(comm.Agree(state.status()));
+  // Nothing current to compare while distinction is stale (on any shard).
+  const bool current = state->has_value() && (*state)->complete && (*state)->maintained;
+  *recomputed = comm.Sum(current ? 1 : 0) == static_cast<std::uint64_t>(comm.size());
+  if (!*recomputed) return Status::OK();
+  Result<std::optional<std::vector<storage::LikelihoodModel>>> models =
+      store.ReadLikelihoodModels(nullptr, config.options.scales.size());
+  Status loaded = models.status();
+  if (loaded.ok() && !models->has_value()) loaded = Status::Corruption("a likelihood model is missing");
+  SHAPEDB_RETURN_IF_ERROR(comm.Agree(loaded));
+  ShardedComputed computed;
+  SHAPEDB_RETURN_IF_ERROR(ComputeShardedDistinction(comm, db, meshes, all, **state, &**models, &computed));
+  if (computed.c.dist.empty()) computed.c.meshes.clear();  // fewer than two classified meshes
+  std::vector<const index::RListView*> lists;
+  std::size_t want_lists = 0;
+  for (const auto& v : computed.views) {
+    lists.push_back(v.get());
+    want_lists += v->lists().size();
+  }
+  own->deep = true;
+  own->deep_recomputed = true;
+  return comm.Agree(CompareDistinction(store, nullptr, config, **state, computed.c, lists, want_lists, own));
+}
+
+}  // namespace
+
+Status ShardedCheck(const Comm& comm, OpenShard* shard, bool deep, ShardedCheckReport* report) {
   std::vector<std::string> problems;
   std::uint64_t meshes = 0;
   const storage::Store& store = *ShardPeer::store(*shard->impl);
@@ -197,6 +236,7 @@ Status ShardedCheck(const Comm& comm, OpenShard* shard, ShardedCheckReport* repo
   Result<std::string> replicated = ReplicatedRecords(store);
   const Status local = !checked.ok() && !checked.IsCorruption() ? checked : replicated.status();
   SHAPEDB_RETURN_IF_ERROR(comm.Agree(local));
+  if (deep) SHAPEDB_RETURN_IF_ERROR(DeepCheck(comm, shard, &own, &report->deep_recomputed));
   report->meshes = comm.Sum(meshes);
   ByteWriter w;
   w.Put<std::uint64_t>(own.problems.size());

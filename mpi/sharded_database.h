@@ -42,13 +42,16 @@ struct ShardedImportReport {
 [[nodiscard]] Status MarkBuilt(const Comm& comm, const std::string& dir, OpenShard* shard);
 
 struct ShardedCheckReport {
-  std::vector<CheckReport> shards;  // on rank 0: each shard's own check
+  std::vector<CheckReport> shards;  // on rank 0: each shard's own check (and its deep comparison)
+  bool deep_recomputed = false;     // distinction was recomputed across the ranks and compared
   std::uint64_t meshes = 0;         // over all shards
   std::vector<std::string> problems;  // on rank 0: problems across shards
 };
 // Each shard's Check, that every mesh lives on the shard its id maps to, that no id reaches the
 // manifest's next_id, and that every shard holds the same classes, PCA bases, likelihood
-// models and distinction state.
-[[nodiscard]] Status ShardedCheck(const Comm& comm, OpenShard* shard, ShardedCheckReport* report);
+// models and distinction state. With `deep`, distinction is then recomputed from scratch across
+// the ranks (with the stored likelihood models, as one database's deep check does) and every
+// shard's records and R-lists compared with its part (CompareDistinction).
+[[nodiscard]] Status ShardedCheck(const Comm& comm, OpenShard* shard, bool deep, ShardedCheckReport* report);
 
 }  // namespace shapedb::mpi

@@ -153,7 +153,8 @@ void ExpectShardsEqualSingle(const Collection& c, int ranks, std::size_t expecte
   EXPECT_NE(out.find("\"inserted\":" + std::to_string(expected_meshes)), std::string::npos) << out;
   ASSERT_EQ(RunMpi(ranks, "--shards " + sharded + " --json build", &out), 0);
   EXPECT_NE(out.find("\"meshes\":" + std::to_string(expected_meshes)), std::string::npos) << out;
-  EXPECT_EQ(RunMpi(ranks, "--shards " + sharded + " --json check", &out), 0) << out.substr(0, 2000);
+  EXPECT_EQ(RunMpi(ranks, "--shards " + sharded + " --json check --deep", &out), 0) << out.substr(0, 2000);
+  EXPECT_NE(out.find("\"deep_recomputed\":true"), std::string::npos) << out.substr(0, 2000);
   EXPECT_NE(out.find("\"ok\":true"), std::string::npos) << out.substr(0, 2000);
 
   // Sharded queries by id equal the single database's (exhaustive search), for every mesh.
@@ -322,7 +323,7 @@ class ShardedMaintenanceTest : public ::testing::Test {
 
   void ExpectEqual(const std::string& when) {
     std::string out;
-    EXPECT_EQ(RunMpi(2, "--shards " + sharded_ + " --json check", &out), 0) << when << ": " << out.substr(0, 2000);
+    EXPECT_EQ(RunMpi(2, "--shards " + sharded_ + " --json check --deep", &out), 0) << when << ": " << out.substr(0, 2000);
     std::vector<StoreDump> shards;
     for (int r = 0; r < 2; ++r) shards.push_back(DumpStore(mpi::ShardPath(sharded_, static_cast<std::uint32_t>(r))));
     const std::vector<std::string> diff = Differences(DumpStore(single_), shards);
@@ -389,6 +390,32 @@ TEST_F(ShardedMaintenanceTest, RandomInsertsAndRemovesKeepTheShardsEqualToOneDat
     ExpectEqual("after step " + std::to_string(step));
     if (HasFailure()) return;
   }
+}
+
+TEST_F(ShardedMaintenanceTest, TheDeepCheckFindsAListOutOfOrderThatThePlainCheckCannot) {
+  {
+    storage::StoreOptions o;
+    o.create_if_missing = false;
+    Result<std::unique_ptr<storage::Store>> store = storage::Store::Open(mpi::ShardPath(sharded_, 1), o);
+    ASSERT_TRUE(store.ok()) << store.status().ToString();
+    bool damaged = false;
+    ASSERT_TRUE((*store)
+                    ->ForEachRList(nullptr, 0,
+                                   [&](MeshId id, std::uint32_t p, storage::RListRecord&& r) {
+                                     if (damaged || r.list.size() < 2) return Status::OK();
+                                     std::swap(r.list[0], r.list[1]);
+                                     storage::Store::Batch b;
+                                     b.PutRList(0, id, p, r);
+                                     damaged = true;
+                                     return (*store)->Write(b, true);
+                                   })
+                    .ok());
+    ASSERT_TRUE(damaged);
+  }
+  std::string out;
+  EXPECT_EQ(RunMpi(2, "--shards " + sharded_ + " --json check", &out), 0) << out.substr(0, 2000);
+  EXPECT_EQ(RunMpi(2, "--shards " + sharded_ + " --json check --deep", &out), 1) << out.substr(0, 2000);
+  EXPECT_NE(out.find("shard 1: deep: R-list of point"), std::string::npos) << out.substr(0, 2000);
 }
 
 TEST_F(ShardedMaintenanceTest, ARankKilledDuringAnInsertLeavesAllOrNothingOnEveryShard) {
