@@ -183,6 +183,13 @@ class DatabaseImpl final : public Database {
   // The search shared by Query and QueryById: the query's features per scale (all its points)
   // and their predicted distinction, against every mesh with distinction but `exclude` that
   // `admitted` (empty: all) admits.
+  // A query mesh's features at every scale (all its points, compressed as a stored mesh's
+  // would be) and their predicted distinction; their RTDs (the query's own retrieval lists
+  // against every classified mesh) are left to the caller, who calls Finish after setting them:
+  // Query measures them against this database, a sharded query against every shard.
+  Status DescribeQuery(const Mesh& mesh, const FeatureSets& sets, const PcaSet& bases,
+                       std::vector<std::shared_ptr<engine::PdsFeatures>>* features,
+                       std::vector<std::vector<double>>* predicted) const;
   Result<QueryResult> Search(const FeatureSets& sets, const std::vector<char>& admitted,
                              const std::vector<std::shared_ptr<const engine::PdsFeatures>>& query,
                              const std::vector<std::vector<double>>& predicted, int exclude,

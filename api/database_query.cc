@@ -125,42 +125,54 @@ Result<QueryResult> DatabaseImpl::Query(const Mesh& mesh, const QueryOptions& op
   if (!bases->state.complete) return Status::FailedPrecondition("queries need compressed descriptors: run build first");
   // Before describing the query: an unknown class fails at once.
   SHAPEDB_ASSIGN_OR_RETURN(const std::vector<char> admitted, TargetFilter(*snap, *sets, options));
+  std::vector<std::shared_ptr<engine::PdsFeatures>> features;
+  std::vector<std::vector<double>> predicted;
+  SHAPEDB_RETURN_IF_ERROR(DescribeQuery(copy, *sets, *bases, &features, &predicted));
+  // The query's own retrieval lists, against every classified mesh (most of a query from a
+  // file): the scales are independent.
+  SHAPEDB_RETURN_IF_ERROR(engine::ParallelForStatus(0, sets->scales.size(), [&](std::size_t k) -> Status {
+    const engine::DescriptorSet& set = sets->classified[k];
+    if (set.mesh_count() == 0) return Status::FailedPrecondition("the database has no classified mesh to rank against");
+    features[k]->rtd = QueryRankToDifference(set, features[k]->descriptors);
+    features[k]->Finish();
+    return Status::OK();
+  }));
+  const std::vector<std::shared_ptr<const engine::PdsFeatures>> query(features.begin(), features.end());
+  const double describe_seconds = time.Seconds();
+  SHAPEDB_ASSIGN_OR_RETURN(QueryResult r, Search(*sets, admitted, query, predicted, -1, settings));
+  r.describe_seconds = describe_seconds;
+  return r;
+}
+
+Status DatabaseImpl::DescribeQuery(const Mesh& mesh, const FeatureSets& sets, const PcaSet& bases,
+                                   std::vector<std::shared_ptr<engine::PdsFeatures>>* features,
+                                   std::vector<std::vector<double>>* predicted) const {
   DescriptorOptions describe = config_.options;
   describe.sd = false;
-  describe.hsd = sets->descriptor == DescriptorType::kHsd;
-  describe.fsd = sets->descriptor == DescriptorType::kFsd;
-  SHAPEDB_ASSIGN_OR_RETURN(const ShapeDescription d, Describe(copy, describe));
-  SHAPEDB_ASSIGN_OR_RETURN(const MeshStats stats, ComputeMeshStats(copy));
+  describe.hsd = sets.descriptor == DescriptorType::kHsd;
+  describe.fsd = sets.descriptor == DescriptorType::kFsd;
+  SHAPEDB_ASSIGN_OR_RETURN(const ShapeDescription d, Describe(mesh, describe));
+  SHAPEDB_ASSIGN_OR_RETURN(const MeshStats stats, ComputeMeshStats(mesh));
   const double chord = engine::MeanChordLength(d.positions);
-  std::vector<std::shared_ptr<const engine::PdsFeatures>> query(sets->scales.size());
-  std::vector<std::vector<double>> predicted(sets->scales.size());
-  // The scales are independent: compress and rank the query's descriptors at each in parallel
-  // (the retrieval lists against every classified descriptor are most of a query from a file).
-  SHAPEDB_RETURN_IF_ERROR(engine::ParallelForStatus(0, sets->scales.size(), [&](std::size_t k) -> Status {
-    const storage::PcaRecord* basis = bases->Find(sets->descriptor, k);
+  features->assign(sets.scales.size(), nullptr);
+  predicted->assign(sets.scales.size(), {});
+  // The scales are independent: compress at each in parallel.
+  return engine::ParallelForStatus(0, sets.scales.size(), [&](std::size_t k) -> Status {
+    const storage::PcaRecord* basis = bases.Find(sets.descriptor, k);
     if (basis == nullptr) return Status::FailedPrecondition("the PCA basis of a scale is missing: run build");
     auto f = std::make_shared<engine::PdsFeatures>();
     f->positions = d.positions;
     f->normals = d.normals;
     // As a stored mesh's would be.
-    SHAPEDB_ASSIGN_OR_RETURN(f->descriptors, StoredCompression(*basis, sets->descriptor, d, k));
+    SHAPEDB_ASSIGN_OR_RETURN(f->descriptors, StoredCompression(*basis, sets.descriptor, d, k));
     f->ravg = d.mean_distance;
     f->mean_chord = chord;
     f->center = stats.center;
-    // The query's own retrieval lists, against every classified mesh.
-    const engine::DescriptorSet& set = sets->classified[k];
-    if (set.mesh_count() == 0) return Status::FailedPrecondition("the database has no classified mesh to rank against");
-    f->rtd = QueryRankToDifference(set, f->descriptors);
-    f->Finish();
-    const Eigen::VectorXd like = sets->likelihood[k].gaussian.LogLikelihood(f->descriptors);
-    for (Eigen::Index p = 0; p < like.size(); ++p) predicted[k].push_back(sets->likelihood[k].Predict(like[p]));
-    query[k] = std::move(f);
+    const Eigen::VectorXd like = sets.likelihood[k].gaussian.LogLikelihood(f->descriptors);
+    for (Eigen::Index p = 0; p < like.size(); ++p) (*predicted)[k].push_back(sets.likelihood[k].Predict(like[p]));
+    (*features)[k] = std::move(f);
     return Status::OK();
-  }));
-  const double describe_seconds = time.Seconds();
-  SHAPEDB_ASSIGN_OR_RETURN(QueryResult r, Search(*sets, admitted, query, predicted, -1, settings));
-  r.describe_seconds = describe_seconds;
-  return r;
+  });
 }
 
 Result<QueryResult> DatabaseImpl::QueryFile(const std::string& path, const QueryOptions& options) const {

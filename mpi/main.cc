@@ -35,6 +35,7 @@ struct Args {
   bool refit = false;
   bool deep = false;
   std::vector<MeshId> ids;
+  std::vector<std::string> files;
   std::string file, class_name, name;
   MeshId remove_id = 0;
   int top = QueryOptions().top;
@@ -128,16 +129,20 @@ int Run(const Comm& comm, const Args& args, const std::string& command) {
     QueryOptions o;
     o.top = args.top;
     json all = json::array();
-    for (MeshId id : args.ids) {
+    const std::size_t queries = args.files.size() + args.ids.size();
+    for (std::size_t q = 0; q < queries; ++q) {
       ShardedQueryResult r;
-      const Status s = ShardedQueryById(comm, *shard->impl, shard->manifest.shards, id, o, &r);
+      const bool by_file = q < args.files.size();
+      const Status s = by_file ? ShardedQueryFile(comm, *shard->impl, args.files[q], o, &r)
+                               : ShardedQueryById(comm, *shard->impl, shard->manifest.shards,
+                                                  args.ids[q - args.files.size()], o, &r);
       if (!s.ok()) return Fail(comm, args, s);
       json matches = json::array();
       for (const QueryMatch& m : r.result.matches) {
         matches.push_back({{"id", m.id}, {"name", m.name}, {"class", m.class_name}, {"cost", m.cost},
                            {"matched", m.matched}, {"complete_scales", m.complete_scales}});
       }
-      all.push_back({{"query", id}, {"targets", r.result.targets}, {"searched", r.result.searched},
+      all.push_back({{"query", by_file ? json(args.files[q]) : json(r.query)}, {"targets", r.result.targets}, {"searched", r.result.searched},
                      {"stale", r.result.stale}, {"matches", matches}});
     }
     if (comm.rank() == 0) {
@@ -200,7 +205,8 @@ int main(int argc, char** argv) {
   remove->callback([&] { command = "remove"; });
   CLI::App* query = app.add_subcommand(
       "query", "Find the stored meshes most like stored meshes, over every shard (exhaustive search)");
-  query->add_option("--id", args.ids, "Stored mesh id to query with (repeatable)")->required();
+  query->add_option("files", args.files, "Mesh files to query with");
+  query->add_option("--id", args.ids, "Stored mesh id to query with (repeatable)");
   query->add_option("-n,--top", args.top, "Matches to return")->check(CLI::Range(1, 100000));
   query->callback([&] { command = "query"; });
   CLI::App* check = app.add_subcommand("check", "Check every shard and that they agree");
@@ -209,6 +215,9 @@ int main(int argc, char** argv) {
   app.add_subcommand("info", "The manifest and the number of meshes")->callback([&] { command = "info"; });
   try {
     app.parse(argc, argv);
+    if (command == "query" && args.files.empty() && args.ids.empty()) {
+      throw CLI::ValidationError("query", "give mesh files, --id IDs, or both");
+    }
   } catch (const CLI::ParseError& e) {
     if (comm.rank() == 0) return app.exit(e) == 0 ? 0 : 2;
     return e.get_exit_code() == 0 ? 0 : 2;

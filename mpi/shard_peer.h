@@ -15,11 +15,18 @@ class ShardPeer {
   static const storage::Store* const_store(const DatabaseImpl& db) { return db.store_.get(); }
   static const storage::DescriptorConfig& config(const DatabaseImpl& db) { return db.config_; }
   static CurrentPca* pca(DatabaseImpl& db) { return &db.pca_; }
+  static std::shared_ptr<const PcaSet> bases(const DatabaseImpl& db) { return db.pca_.Get(); }
   static std::mutex& writer(DatabaseImpl& db) { return db.write_mu_; }
   // The feature sets of the shard's latest state (what its queries search).
   static Result<std::shared_ptr<const FeatureSets>> Features(const DatabaseImpl& db) {
     const auto snap = db.store_->GetSnapshot();
     return db.features_.At(*snap);
+  }
+  // A query mesh's features and predicted distinction, without RTDs.
+  static Status DescribeQuery(const DatabaseImpl& db, const Mesh& mesh, const FeatureSets& sets, const PcaSet& bases,
+                              std::vector<std::shared_ptr<engine::PdsFeatures>>* features,
+                              std::vector<std::vector<double>>* predicted) {
+    return db.DescribeQuery(mesh, sets, bases, features, predicted);
   }
   // The shard's own part of a query: its targets searched with the query's features.
   static Result<QueryResult> Search(const DatabaseImpl& db, const FeatureSets& sets,

@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "api/feature_index.h"
+#include "engine/distinction/batch_distinction.h"
 #include "engine/pds/ranking.h"
 #include "mpi/shard_peer.h"
 
@@ -116,6 +117,11 @@ Status GetMatch(ByteReader* r, QueryMatch* m) {
   return Status::OK();
 }
 
+// Every rank searches its targets with the query's features (`bytes`: per scale PutFeatures and
+// the predicted distinction), excluding its own target `position` (-1: none); rank 0 merges.
+Status SearchAllShards(const Comm& comm, const DatabaseImpl& shard, const FeatureSets& sets, const std::string& bytes,
+                       int position, const engine::PdsSettings& settings, ShardedQueryResult* out);
+
 }  // namespace
 
 Status ShardedQueryById(const Comm& comm, const DatabaseImpl& shard, std::uint32_t shards, MeshId id,
@@ -148,14 +154,99 @@ Status ShardedQueryById(const Comm& comm, const DatabaseImpl& shard, std::uint32
     }();
   }
   SHAPEDB_RETURN_IF_ERROR(comm.Agree(sent.status()));
-  const std::string bytes = comm.Broadcast(*sent, owner);
+  return SearchAllShards(comm, shard, **sets, comm.Broadcast(*sent, owner), position, settings, out);
+}
+
+Status ShardedQueryFile(const Comm& comm, const DatabaseImpl& shard, const std::string& path,
+                        const QueryOptions& options, ShardedQueryResult* out) {
+  *out = ShardedQueryResult();
+  QueryOptions o = options;
+  o.exhaustive = true;  // the candidate stage is not sharded yet (see the header)
+  const engine::PdsSettings settings = engine::SettingsOf(o);
+  SHAPEDB_RETURN_IF_ERROR(engine::ValidateSettings(settings));
+  Result<std::shared_ptr<const FeatureSets>> sets = ShardPeer::Features(shard);
+  SHAPEDB_RETURN_IF_ERROR(comm.Agree(sets.status()));
+  const std::shared_ptr<const PcaSet> bases = ShardPeer::bases(shard);
+  const std::size_t scales = (*sets)->scales.size();
+  // Rank 0 describes the query; every rank measures its descriptors against its classified
+  // meshes; rank 0 makes each descriptor's RTD of all those distances, as one database would of
+  // its own.
+  std::vector<std::shared_ptr<engine::PdsFeatures>> features;
+  std::vector<std::vector<double>> predicted;
+  Result<std::string> described = std::string();
+  if (comm.rank() == 0) {
+    described = [&]() -> Result<std::string> {
+      if (!bases->state.complete) return Status::FailedPrecondition("queries need compressed descriptors: run build");
+      SHAPEDB_ASSIGN_OR_RETURN(ImportedMesh m, ReadMeshFile(path, ShardPeer::read_options(shard)));
+      SHAPEDB_RETURN_IF_ERROR(ValidateMesh(m.mesh, "query mesh").status());
+      SHAPEDB_RETURN_IF_ERROR(ShardPeer::DescribeQuery(shard, m.mesh, **sets, *bases, &features, &predicted));
+      ByteWriter w;
+      for (std::size_t k = 0; k < scales; ++k) PutMatrix(&w, features[k]->descriptors);
+      return w.Take();
+    }();
+  }
+  SHAPEDB_RETURN_IF_ERROR(comm.Agree(described.status()));
+  const std::string descriptors = comm.Broadcast(*described, 0);
+  ByteWriter distances;
+  Status measured = [&]() -> Status {
+    ByteReader r(descriptors);
+    for (std::size_t k = 0; k < scales; ++k) {
+      engine::RowMatrixXf q;
+      SHAPEDB_RETURN_IF_ERROR(GetMatrix(&r, &q));
+      const engine::DescriptorSet& set = (*sets)->classified[k];
+      const engine::RowMatrixXf d =
+          set.mesh_count() == 0 ? engine::RowMatrixXf(q.rows(), 0) : engine::MinDistanceToMeshes(set, q, false);
+      PutMatrix(&distances, d);
+    }
+    return Status::OK();
+  }();
+  SHAPEDB_RETURN_IF_ERROR(comm.Agree(measured));
+  const std::vector<std::string> parts = comm.Gather(distances.Take(), 0);
+  Result<std::string> query = std::string();
+  if (comm.rank() == 0) {
+    query = [&]() -> Result<std::string> {
+      std::vector<ByteReader> readers;
+      for (const std::string& part : parts) readers.emplace_back(part);
+      ByteWriter w;
+      w.Put<std::uint64_t>(scales);
+      for (std::size_t k = 0; k < scales; ++k) {
+        std::vector<engine::RowMatrixXf> d(parts.size());
+        Eigen::Index columns = 0;
+        for (std::size_t r = 0; r < parts.size(); ++r) {
+          SHAPEDB_RETURN_IF_ERROR(GetMatrix(&readers[r], &d[r]));
+          columns += d[r].cols();
+        }
+        if (columns == 0) return Status::FailedPrecondition("the database has no classified mesh to rank against");
+        engine::PdsFeatures& f = *features[k];
+        std::vector<float> sorted;
+        for (Eigen::Index p = 0; p < f.descriptors.rows(); ++p) {
+          sorted.clear();
+          for (const engine::RowMatrixXf& m : d) sorted.insert(sorted.end(), m.row(p).data(), m.row(p).data() + m.cols());
+          std::sort(sorted.begin(), sorted.end());
+          f.rtd.push_back(engine::RankToDifference::FromSorted(sorted.data(), static_cast<int>(sorted.size())));
+        }
+        f.Finish();
+        PutFeatures(&w, f);
+        w.PutVector(predicted[k]);
+      }
+      return w.Take();
+    }();
+  }
+  SHAPEDB_RETURN_IF_ERROR(comm.Agree(query.status()));
+  return SearchAllShards(comm, shard, **sets, comm.Broadcast(*query, 0), -1, settings, out);
+}
+
+namespace {
+
+Status SearchAllShards(const Comm& comm, const DatabaseImpl& shard, const FeatureSets& sets, const std::string& bytes,
+                       int position, const engine::PdsSettings& settings, ShardedQueryResult* out) {
   std::vector<std::shared_ptr<const engine::PdsFeatures>> query;
   std::vector<std::vector<double>> predicted;
   Status got = [&]() -> Status {
     ByteReader r(bytes);
     std::uint64_t scales = 0;
     SHAPEDB_RETURN_IF_ERROR(r.Get(&scales));
-    if (scales != (*sets)->scales.size()) return Status::Corruption("the shards describe at different scales");
+    if (scales != sets.scales.size()) return Status::Corruption("the shards describe at different scales");
     for (std::uint64_t k = 0; k < scales; ++k) {
       auto f = std::make_shared<engine::PdsFeatures>();
       SHAPEDB_RETURN_IF_ERROR(GetFeatures(&r, f.get()));
@@ -167,7 +258,7 @@ Status ShardedQueryById(const Comm& comm, const DatabaseImpl& shard, std::uint32
   }();
   SHAPEDB_RETURN_IF_ERROR(comm.Agree(got));
   // Each shard's best `top`; the merged best `top` are among them.
-  Result<QueryResult> mine = ShardPeer::Search(shard, **sets, query, predicted, position, settings);
+  Result<QueryResult> mine = ShardPeer::Search(shard, sets, query, predicted, position, settings);
   SHAPEDB_RETURN_IF_ERROR(comm.Agree(mine.status()));
   ByteWriter w;
   w.Put<std::uint64_t>(mine->targets);
@@ -215,5 +306,7 @@ Status ShardedQueryById(const Comm& comm, const DatabaseImpl& shard, std::uint32
   }
   return comm.Agree(decoded);
 }
+
+}  // namespace
 
 }  // namespace shapedb::mpi

@@ -186,6 +186,31 @@ void ExpectShardsEqualSingle(const Collection& c, int ranks, std::size_t expecte
     }
   }
 
+  // A query from a file equals the single database's too (its RTDs measured over every shard).
+  {
+    ProceduralOptions po;
+    po.models_per_class = 1;
+    po.seed = 9;
+    po.first_id = 5000;
+    ASSERT_TRUE(WriteProceduralSet(tmp.File("query"), po).ok());
+    const std::string file = tmp.File("query") + "/db/50/m5000/m5000.off";
+    Result<std::unique_ptr<Database>> db = Database::Open(single);
+    ASSERT_TRUE(db.ok());
+    QueryOptions o;
+    o.exhaustive = true;
+    o.top = 12;
+    Result<QueryResult> want = (*db)->QueryFile(file, o);
+    ASSERT_TRUE(want.ok()) << want.status().ToString();
+    ASSERT_EQ(RunMpi(ranks, "--shards " + sharded + " --json query -n 12 " + file, &out), 0);
+    const nlohmann::json got = nlohmann::json::parse(out.substr(0, out.find('\n')), nullptr, false);
+    ASSERT_TRUE(got.is_array() && got.size() == 1) << out.substr(0, 2000);
+    ASSERT_EQ(got[0]["matches"].size(), want->matches.size());
+    for (std::size_t i = 0; i < want->matches.size(); ++i) {
+      EXPECT_EQ(got[0]["matches"][i]["id"].get<MeshId>(), want->matches[i].id) << "rank " << i;
+      EXPECT_EQ(got[0]["matches"][i]["cost"].get<double>(), want->matches[i].cost) << "rank " << i;
+    }
+  }
+
   const StoreDump one = DumpStore(single);
   std::vector<StoreDump> shards;
   for (int r = 0; r < ranks; ++r) shards.push_back(DumpStore(mpi::ShardPath(sharded, static_cast<std::uint32_t>(r))));
