@@ -20,6 +20,7 @@
 #include "mpi/sharded_database.h"
 #include "mpi/sharded_maintenance.h"
 #include "mpi/sharded_query.h"
+#include "mpi/sharded_server.h"
 #include "mpi/shards.h"
 
 namespace {
@@ -38,6 +39,7 @@ struct Args {
   std::vector<std::string> files;
   std::string file, class_name, name;
   MeshId remove_id = 0;
+  ShardedServerOptions serve;
   int top = QueryOptions().top;
 };
 
@@ -137,13 +139,7 @@ int Run(const Comm& comm, const Args& args, const std::string& command) {
                                : ShardedQueryById(comm, *shard->impl, shard->manifest.shards,
                                                   args.ids[q - args.files.size()], o, &r);
       if (!s.ok()) return Fail(comm, args, s);
-      json matches = json::array();
-      for (const QueryMatch& m : r.result.matches) {
-        matches.push_back({{"id", m.id}, {"name", m.name}, {"class", m.class_name}, {"cost", m.cost},
-                           {"matched", m.matched}, {"complete_scales", m.complete_scales}});
-      }
-      all.push_back({{"query", by_file ? json(args.files[q]) : json(r.query)}, {"targets", r.result.targets}, {"searched", r.result.searched},
-                     {"stale", r.result.stale}, {"matches", matches}});
+      all.push_back(ShardedQueryJson(by_file ? json(args.files[q]) : json(r.query), r.result));
     }
     if (comm.rank() == 0) {
       if (args.json) {
@@ -158,6 +154,11 @@ int Run(const Comm& comm, const Args& args, const std::string& command) {
         }
       }
     }
+    return 0;
+  }
+  if (command == "serve") {
+    const Status s = ServeSharded(comm, &*shard, args.serve);
+    if (!s.ok()) return Fail(comm, args, s);
     return 0;
   }
   if (command == "info") {
@@ -209,6 +210,12 @@ int main(int argc, char** argv) {
   query->add_option("--id", args.ids, "Stored mesh id to query with (repeatable)");
   query->add_option("-n,--top", args.top, "Matches to return")->check(CLI::Range(1, 100000));
   query->callback([&] { command = "query"; });
+  CLI::App* serve = app.add_subcommand("serve", "HTTP/JSON queries over the sharded database, served by rank 0");
+  serve->add_option("--host", args.serve.host, "Address to listen on (loopback by default)");
+  serve->add_option("--port", args.serve.port, "Port (0: any free one, printed)")->check(CLI::Range(0, 65535));
+  serve->add_option("--token", args.serve.token, "Token that POST /api/shutdown needs (none: shutdown refused)");
+  serve->add_option("--threads", args.serve.threads, "HTTP worker threads")->check(CLI::Range(1, 64));
+  serve->callback([&] { command = "serve"; });
   CLI::App* check = app.add_subcommand("check", "Check every shard and that they agree");
   check->add_flag("--deep", args.deep, "Also recompute distinction across the ranks and compare every record");
   check->callback([&] { command = "check"; });

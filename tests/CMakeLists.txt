@@ -206,7 +206,7 @@ endif()
 # or 3 ranks (--oversubscribe on small machines); built with shapedb-mpi only.
 if(TARGET shapedb_mpi_cli)
   shapedb_test(mpi_tests mpi/sharded_build_test.cc)
-  target_link_libraries(mpi_tests PRIVATE shapedb_mpi nlohmann_json::nlohmann_json)
+  target_link_libraries(mpi_tests PRIVATE shapedb_mpi nlohmann_json::nlohmann_json PkgConfig::HTTPLIB)
   target_compile_definitions(mpi_tests PRIVATE SHAPEDB_MPIEXEC="${MPIEXEC_EXECUTABLE}"
                              SHAPEDB_MPI_CLI_PATH="$<TARGET_FILE:shapedb_mpi_cli>")
   add_dependencies(mpi_tests shapedb_mpi_cli)

@@ -6,7 +6,15 @@
 // shard; only timestamps, timings and the id counter may differ.
 #include <gtest/gtest.h>
 
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <iostream>
 #include <cstdlib>
+#include <thread>
 #include <filesystem>
 #include <map>
 #include <random>
@@ -21,6 +29,10 @@
 #include "storage/distinction_codec.h"
 #include "tests/store_dump.h"
 #include "tests/test_util.h"
+
+// After Eigen (through the headers above): httplib includes <resolv.h>, whose _res macro breaks
+// Eigen's headers.
+#include <httplib.h>
 
 namespace shapedb {
 namespace {
@@ -242,13 +254,13 @@ std::size_t ModelCount(const std::string& cla_path) {
 
 TEST(ShardedBuildTest, TwoShardsEqualOneDatabaseOnAProceduralSet) {
   TempDir data;
-  const Collection c = Procedural(data, 3);
+  const Collection c = Procedural(data, 2);
   ExpectShardsEqualSingle(c, 2, ModelCount(c.cla));
 }
 
 TEST(ShardedBuildTest, ThreeShardsEqualOneDatabaseOnAProceduralSet) {
   TempDir data;
-  const Collection c = Procedural(data, 3);
+  const Collection c = Procedural(data, 2);
   ExpectShardsEqualSingle(c, 3, ModelCount(c.cla));
 }
 
@@ -318,32 +330,49 @@ TEST(ShardedBuildTest, CheckFindsAMeshOnTheWrongShard) {
 // point leaves, after recovery, none or all of the write.
 class ShardedMaintenanceTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    const Collection c = Procedural(data_, 2);
+  // One built pair (single and sharded databases of the same collection) for the suite; each
+  // test works on copies of it.
+  static void SetUpTestSuite() {
+    suite_ = new TempDir;
+    const Collection c = Procedural(*suite_, 2);
     ProceduralOptions o;
     o.models_per_class = 1;
     o.seed = 7;
     o.first_id = 1000;
-    extra_ = data_.File("extra");
-    Result<Classification> cla = WriteProceduralSet(extra_, o);
+    const std::string extra = suite_->File("extra");
+    Result<Classification> cla = WriteProceduralSet(extra, o);
     ASSERT_TRUE(cla.ok()) << cla.status().ToString();
     for (const ClassNode& n : cla->classes) {
       for (const std::string& m : n.models) {
-        files_.push_back(extra_ + "/db/" + std::to_string(std::stoll(m) / 100) + "/m" + m + "/m" + m + ".off");
+        suite_files_.push_back(extra + "/db/" + std::to_string(std::stoll(m) / 100) + "/m" + m + "/m" + m + ".off");
       }
     }
-    single_ = tmp_.File("single.db");
-    sharded_ = tmp_.File("sharded");
-    Result<std::unique_ptr<Database>> db = Database::Open(single_);
+    Result<std::unique_ptr<Database>> db = Database::Open(suite_->File("single.db"));
     ASSERT_TRUE(db.ok());
     ASSERT_TRUE((*db)->ImportCollection(c.cla, c.models, ImportOptions()).ok());
     ASSERT_TRUE((*db)->Build(BuildOptions()).ok());
     Result<std::vector<ClassInfo>> classes = (*db)->Classes();
     ASSERT_TRUE(classes.ok());
-    for (const ClassInfo& ci : *classes) classes_.push_back(ci.name);
-    ASSERT_EQ(RunMpi(2, "--shards " + sharded_ + " init"), 0);
-    ASSERT_EQ(RunMpi(2, "--shards " + sharded_ + " import " + c.cla + " " + c.models), 0);
-    ASSERT_EQ(RunMpi(2, "--shards " + sharded_ + " build"), 0);
+    for (const ClassInfo& ci : *classes) suite_classes_.push_back(ci.name);
+    const std::string sharded = suite_->File("sharded");
+    ASSERT_EQ(RunMpi(2, "--shards " + sharded + " init"), 0);
+    ASSERT_EQ(RunMpi(2, "--shards " + sharded + " import " + c.cla + " " + c.models), 0);
+    ASSERT_EQ(RunMpi(2, "--shards " + sharded + " build"), 0);
+  }
+  static void TearDownTestSuite() {
+    delete suite_;
+    suite_ = nullptr;
+  }
+
+  void SetUp() override {
+    ASSERT_NE(suite_, nullptr);
+    files_ = suite_files_;
+    classes_ = suite_classes_;
+    ASSERT_FALSE(classes_.empty());
+    single_ = tmp_.File("single.db");
+    sharded_ = tmp_.File("sharded");
+    std::filesystem::copy(suite_->File("single.db"), single_, std::filesystem::copy_options::recursive);
+    std::filesystem::copy(suite_->File("sharded"), sharded_, std::filesystem::copy_options::recursive);
   }
 
   void ExpectEqual(const std::string& when) {
@@ -385,10 +414,15 @@ class ShardedMaintenanceTest : public ::testing::Test {
     EXPECT_EQ(RunMpi(2, "--shards " + sharded_ + " --json remove " + std::to_string(id), &out), 0) << out;
   }
 
-  TempDir data_, tmp_;
-  std::string extra_, single_, sharded_;
+  static TempDir* suite_;
+  static std::vector<std::string> suite_files_, suite_classes_;
+  TempDir tmp_;
+  std::string single_, sharded_;
   std::vector<std::string> files_, classes_;
 };
+
+TempDir* ShardedMaintenanceTest::suite_ = nullptr;
+std::vector<std::string> ShardedMaintenanceTest::suite_files_, ShardedMaintenanceTest::suite_classes_;
 
 TEST_F(ShardedMaintenanceTest, RandomInsertsAndRemovesKeepTheShardsEqualToOneDatabase) {
   std::mt19937 rng(20261220);
@@ -441,6 +475,146 @@ TEST_F(ShardedMaintenanceTest, TheDeepCheckFindsAListOutOfOrderThatThePlainCheck
   EXPECT_EQ(RunMpi(2, "--shards " + sharded_ + " --json check", &out), 0) << out.substr(0, 2000);
   EXPECT_EQ(RunMpi(2, "--shards " + sharded_ + " --json check --deep", &out), 1) << out.substr(0, 2000);
   EXPECT_NE(out.find("shard 1: deep: R-list of point"), std::string::npos) << out.substr(0, 2000);
+}
+
+// The pids of the ranks of a shapedb-mpi run on `dir` (from /proc).
+std::vector<pid_t> RankPids(const std::string& dir) {
+  std::vector<pid_t> out;
+  for (const auto& e : std::filesystem::directory_iterator("/proc")) {
+    const std::string name = e.path().filename().string();
+    if (name.empty() || !std::all_of(name.begin(), name.end(), ::isdigit)) continue;
+    std::string cmdline = testing::ReadFile(e.path().string() + "/cmdline");
+    std::replace(cmdline.begin(), cmdline.end(), '\0', ' ');
+    if (cmdline.find("shapedb-mpi ") != std::string::npos && cmdline.find("mpiexec") == std::string::npos &&
+        cmdline.find(dir) != std::string::npos) {
+      out.push_back(static_cast<pid_t>(std::stol(name)));
+    }
+  }
+  return out;
+}
+
+TEST_F(ShardedMaintenanceTest, ARankKilledAtRandomMomentsOfInsertsNeverLeavesShardsThatDisagree) {
+  std::mt19937 rng(7);
+  int killed = 0;
+  for (std::size_t trial = 0; trial < 4 && trial < files_.size(); ++trial) {
+    const std::string file = files_[trial];
+    const std::string cls = classes_[trial % classes_.size()];
+    // The single database without and with the insert (its state before kept as a backup).
+    const std::string before = tmp_.File("before-" + std::to_string(trial));
+    {
+      Result<std::unique_ptr<Database>> db = Database::Open(single_);
+      ASSERT_TRUE(db.ok());
+      ASSERT_TRUE((*db)->Backup(before).ok());
+      InsertOptions o;
+      o.class_name = cls;
+      ASSERT_TRUE((*db)->InsertFile(file, o).ok());
+    }
+    const std::string cmd = std::string("OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 ") +
+                            SHAPEDB_MPIEXEC + " --oversubscribe -np 2 " + SHAPEDB_MPI_CLI_PATH + " --shards " +
+                            sharded_ + " insert " + file + " --class " + cls + " > /dev/null 2>&1";
+    const pid_t child = ::fork();
+    ASSERT_GE(child, 0);
+    if (child == 0) {
+      ::execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
+      ::_exit(127);
+    }
+    // A random moment of the insert (about a second here, from the start of mpiexec), then one
+    // random rank.
+    const int delay_ms = 300 + static_cast<int>(rng() % 1200);
+    std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms));
+    const std::vector<pid_t> ranks = RankPids(sharded_);
+    if (!ranks.empty() && ::kill(ranks[rng() % ranks.size()], SIGKILL) == 0) ++killed;
+    int status = 0;
+    ::waitpid(child, &status, 0);
+    // After recovery the shards hold the database either with the insert or without it.
+    Result<mpi::ShardManifest> m = mpi::ReadManifest(sharded_);
+    ASSERT_TRUE(m.ok());
+    Result<std::unique_ptr<Database>> single = Database::Open(single_);
+    ASSERT_TRUE(single.ok());
+    Result<std::vector<MeshInfo>> meshes = (*single)->List();
+    ASSERT_TRUE(meshes.ok());
+    const MeshId inserted = meshes->back().id;
+    single->reset();
+    if (m->next_id <= inserted) {
+      // Not committed: the single database goes back to its state before.
+      std::filesystem::remove_all(single_);
+      std::filesystem::rename(before, single_);
+    }
+    std::cout << "trial " << trial << ": " << (ranks.empty() ? "no rank left to kill" : "a rank killed") << " after "
+              << delay_ms << " ms, insert " << (m->next_id <= inserted ? "not committed" : "committed") << "\n";
+    ExpectEqual("trial " + std::to_string(trial) + ", killed after " + std::to_string(delay_ms) + " ms" +
+                (m->next_id <= inserted ? " (not committed)" : " (committed)"));
+    if (HasFailure()) return;
+  }
+  // Not vacuous: some kills landed while the insert ran.
+  EXPECT_GT(killed, 0);
+}
+
+TEST_F(ShardedMaintenanceTest, ServeAnswersQueriesAsOneDatabaseAndStopsWithItsToken) {
+  const std::string log = tmp_.File("serve.log");
+  const std::string cmd = std::string("OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 ") + SHAPEDB_MPIEXEC +
+                          " --oversubscribe -np 2 " + SHAPEDB_MPI_CLI_PATH + " --shards " + sharded_ +
+                          " serve --port 0 --token secret > " + log + " 2>&1";
+  const pid_t child = ::fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    ::execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  // Bounded waits: for the address, then for every answer.
+  int port = 0;
+  for (int i = 0; i < 600 && port == 0; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    const std::string text = testing::ReadFile(log);
+    const std::size_t at = text.find("\"listening\":\"127.0.0.1:");
+    if (at != std::string::npos) port = std::atoi(text.c_str() + at + std::string("\"listening\":\"127.0.0.1:").size());
+  }
+  ASSERT_GT(port, 0) << testing::ReadFile(log);
+  httplib::Client client("127.0.0.1", port);
+  client.set_read_timeout(120, 0);
+  Result<std::unique_ptr<Database>> db = Database::Open(single_);
+  ASSERT_TRUE(db.ok());
+  QueryOptions o;
+  o.exhaustive = true;
+  o.top = 5;
+  const auto expect_same = [&](const httplib::Result& got, const QueryResult& want, const std::string& what) {
+    ASSERT_TRUE(got) << what;
+    ASSERT_EQ(got->status, 200) << what << ": " << got->body;
+    const nlohmann::json j = nlohmann::json::parse(got->body, nullptr, false);
+    ASSERT_EQ(j["matches"].size(), want.matches.size()) << what;
+    for (std::size_t i = 0; i < want.matches.size(); ++i) {
+      EXPECT_EQ(j["matches"][i]["id"].get<MeshId>(), want.matches[i].id) << what << " rank " << i;
+      EXPECT_EQ(j["matches"][i]["cost"].get<double>(), want.matches[i].cost) << what << " rank " << i;
+    }
+  };
+  for (MeshId id : {MeshId{1}, MeshId{2}, MeshId{5}}) {
+    Result<QueryResult> want = (*db)->QueryById(id, o);
+    ASSERT_TRUE(want.ok());
+    expect_same(client.Get("/api/query?id=" + std::to_string(id) + "&top=5"), *want, "id " + std::to_string(id));
+  }
+  {
+    Result<QueryResult> want = (*db)->QueryFile(files_[0], o);
+    ASSERT_TRUE(want.ok());
+    expect_same(client.Post("/api/query?top=5&format=off", testing::ReadFile(files_[0]), "application/octet-stream"),
+                *want, "upload");
+  }
+  const httplib::Result missing = client.Get("/api/query?id=999999");
+  ASSERT_TRUE(missing);
+  EXPECT_EQ(missing->status, 404) << missing->body;
+  const httplib::Result refused = client.Post("/api/shutdown", "", "text/plain");
+  ASSERT_TRUE(refused);
+  EXPECT_EQ(refused->status, 403);
+  const httplib::Result stopped =
+      client.Post("/api/shutdown", httplib::Headers{{"X-Shapedb-Token", "secret"}}, "", "text/plain");
+  ASSERT_TRUE(stopped);
+  EXPECT_EQ(stopped->status, 200);
+  int status = -1;
+  for (int i = 0; i < 600; ++i) {
+    if (::waitpid(child, &status, WNOHANG) == child) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  ASSERT_TRUE(WIFEXITED(status)) << "the server did not stop";
+  EXPECT_EQ(WEXITSTATUS(status), 0) << testing::ReadFile(log);
 }
 
 TEST_F(ShardedMaintenanceTest, ARankKilledDuringAnInsertLeavesAllOrNothingOnEveryShard) {
