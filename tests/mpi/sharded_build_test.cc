@@ -286,20 +286,6 @@ TEST(ShardedBuildTest, ARunWithAnotherNumberOfRanksIsRefusedAndChangesNothing) {
   EXPECT_NE(out.find("already holds"), std::string::npos) << out;
 }
 
-TEST(ShardedBuildTest, ImportIntoABuiltShardedDatabaseIsRefused) {
-  TempDir tmp;
-  const Collection c = Procedural(tmp, 2);
-  const std::string sharded = tmp.File("sharded");
-  ASSERT_EQ(RunMpi(2, "--shards " + sharded + " init"), 0);
-  ASSERT_EQ(RunMpi(2, "--shards " + sharded + " import " + c.cla + " " + c.models), 0);
-  ASSERT_EQ(RunMpi(2, "--shards " + sharded + " build"), 0);
-  const StoreDump before = DumpStore(mpi::ShardPath(sharded, 1));
-  std::string out;
-  EXPECT_EQ(RunMpi(2, "--shards " + sharded + " import " + c.cla + " " + c.models, &out), 1);
-  EXPECT_NE(out.find("built"), std::string::npos) << out;
-  EXPECT_EQ(DumpStore(mpi::ShardPath(sharded, 1)), before);
-}
-
 TEST(ShardedBuildTest, CheckFindsAMeshOnTheWrongShard) {
   TempDir tmp;
   const Collection c = Procedural(tmp, 1);
@@ -340,6 +326,7 @@ class ShardedMaintenanceTest : public ::testing::Test {
     o.seed = 7;
     o.first_id = 1000;
     const std::string extra = suite_->File("extra");
+    suite_extra_ = extra;
     Result<Classification> cla = WriteProceduralSet(extra, o);
     ASSERT_TRUE(cla.ok()) << cla.status().ToString();
     for (const ClassNode& n : cla->classes) {
@@ -367,6 +354,8 @@ class ShardedMaintenanceTest : public ::testing::Test {
   void SetUp() override {
     ASSERT_NE(suite_, nullptr);
     files_ = suite_files_;
+    extra_dir_ = suite_extra_;
+    extra_cla_ = suite_extra_ + "/procedural.cla";
     classes_ = suite_classes_;
     ASSERT_FALSE(classes_.empty());
     single_ = tmp_.File("single.db");
@@ -416,13 +405,15 @@ class ShardedMaintenanceTest : public ::testing::Test {
 
   static TempDir* suite_;
   static std::vector<std::string> suite_files_, suite_classes_;
+  static std::string suite_extra_;
   TempDir tmp_;
-  std::string single_, sharded_;
+  std::string single_, sharded_, extra_dir_, extra_cla_;
   std::vector<std::string> files_, classes_;
 };
 
 TempDir* ShardedMaintenanceTest::suite_ = nullptr;
 std::vector<std::string> ShardedMaintenanceTest::suite_files_, ShardedMaintenanceTest::suite_classes_;
+std::string ShardedMaintenanceTest::suite_extra_;
 
 TEST_F(ShardedMaintenanceTest, RandomInsertsAndRemovesKeepTheShardsEqualToOneDatabase) {
   std::mt19937 rng(20261220);
@@ -449,6 +440,14 @@ TEST_F(ShardedMaintenanceTest, RandomInsertsAndRemovesKeepTheShardsEqualToOneDat
     ExpectEqual("after step " + std::to_string(step));
     if (HasFailure()) return;
   }
+}
+
+TEST_F(ShardedMaintenanceTest, ImportIntoABuiltShardedDatabaseIsRefused) {
+  const StoreDump before = DumpStore(mpi::ShardPath(sharded_, 1));
+  std::string out;
+  EXPECT_EQ(RunMpi(2, "--shards " + sharded_ + " import " + extra_cla_ + " " + extra_dir_, &out), 1);
+  EXPECT_NE(out.find("built"), std::string::npos) << out;
+  EXPECT_EQ(DumpStore(mpi::ShardPath(sharded_, 1)), before);
 }
 
 TEST_F(ShardedMaintenanceTest, TheDeepCheckFindsAListOutOfOrderThatThePlainCheckCannot) {
