@@ -11,6 +11,7 @@
 #include "index/exact_lists.h"
 #include "mpi/shard_lists.h"
 #include "mpi/shard_peer.h"
+#include "mpi/sharded_build.h"
 #include "mpi/sharded_commit.h"
 #include "storage/distinction_codec.h"
 
@@ -132,28 +133,9 @@ Status LoadState(const Comm& comm, DatabaseImpl* shard, State* st) {
   SHAPEDB_RETURN_IF_ERROR(comm.Agree(s));
   // Every shard's classified meshes, in id order.
   {
-    ByteWriter w;
-    std::vector<MeshId> ids;
-    w.Put<std::uint64_t>(st->caches.size());
-    for (const auto& [id, c] : st->caches) {
-      Result<MeshInfo> m = store->ReadMesh(nullptr, id);
-      w.Put<MeshId>(id);
-      w.PutString(m.ok() ? m->class_name : std::string());
-    }
+    std::vector<MeshInfo> own;
     std::vector<std::pair<MeshId, std::string>> all;
-    for (const std::string& part : comm.AllGather(w.Take())) {
-      ByteReader r(part);
-      std::uint64_t n = 0;
-      SHAPEDB_RETURN_IF_ERROR(r.Get(&n));
-      for (std::uint64_t i = 0; i < n; ++i) {
-        MeshId id = 0;
-        std::string name;
-        SHAPEDB_RETURN_IF_ERROR(r.Get(&id));
-        SHAPEDB_RETURN_IF_ERROR(r.GetString(&name));
-        all.emplace_back(id, std::move(name));
-      }
-    }
-    std::sort(all.begin(), all.end());
+    SHAPEDB_RETURN_IF_ERROR(GatherMeshes(comm, *shard, &own, &all));
     for (const auto& [id, name] : all) {
       if (!name.empty()) st->classes.Add(id, name);
     }
