@@ -252,6 +252,45 @@ std::size_t ModelCount(const std::string& cla_path) {
   return n;
 }
 
+TEST(ShardManifestTest, RoundTripsAndRefusesWhatItDoesNotKnow) {
+  TempDir tmp;
+  const std::string dir = tmp.path().string();
+  EXPECT_TRUE(mpi::ReadManifest(dir).status().IsNotFound());
+  mpi::ShardManifest m;
+  m.shards = 3;
+  m.next_id = 42;
+  m.generation = 7;
+  m.built = true;
+  ASSERT_TRUE(mpi::WriteManifest(dir, m).ok());
+  Result<mpi::ShardManifest> back = mpi::ReadManifest(dir);
+  ASSERT_TRUE(back.ok()) << back.status().ToString();
+  EXPECT_EQ(back->shards, 3u);
+  EXPECT_EQ(back->next_id, 42u);
+  EXPECT_EQ(back->generation, 7u);
+  EXPECT_TRUE(back->built);
+  EXPECT_EQ(mpi::OwnerOf(42, 3), 0u);
+  EXPECT_EQ(mpi::OwnerOf(43, 3), 1u);
+  const std::string good = testing::ReadFile(mpi::ManifestPath(dir));
+  const auto refused = [&](std::string text, const std::string& why) {
+    testing::WriteFile(mpi::ManifestPath(dir), text);
+    const Status s = mpi::ReadManifest(dir).status();
+    EXPECT_TRUE(s.IsCorruption()) << why << ": " << s.ToString();
+  };
+  const auto replaced = [&](const std::string& from, const std::string& to) {
+    std::string t = good;
+    const std::size_t at = t.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    if (at != std::string::npos) t.replace(at, from.size(), to);
+    return t;
+  };
+  refused("{", "not JSON");
+  refused(replaced("\"version\": 1", "\"version\": 2"), "a newer version");
+  refused(replaced("id-mod-shards", "by-name"), "an unknown rule");
+  refused(replaced("shapedb-shards", "something-else"), "another format");
+  refused(replaced("\"shards\": 3", "\"shards\": 0"), "no shards");
+  refused(replaced("\"next_id\": 42", "\"next_id\": \"x\""), "a field of the wrong type");
+}
+
 TEST(ShardedBuildTest, TwoShardsEqualOneDatabaseOnAProceduralSet) {
   TempDir data;
   const Collection c = Procedural(data, 2);

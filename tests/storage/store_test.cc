@@ -1,5 +1,7 @@
 #include "storage/store.h"
 
+#include <map>
+
 #include <capnp/message.h>
 #include <capnp/serialize.h>
 #include <rocksdb/db.h>
@@ -382,6 +384,73 @@ TEST(StoreTest, DeleteClassificationDropsEveryClassAndMembershipOnly) {
                }).ok());
   EXPECT_EQ(members, 0);
   EXPECT_TRUE(s->ReadMesh(nullptr, 1).ok());
+}
+
+}  // namespace
+}  // namespace shapedb::storage
+
+namespace shapedb::storage {
+namespace {
+
+// A sharded write keeps its prepared batch as bytes (mpi/sharded_commit.h): decoding must give
+// back the same changes, merges included, and refuse bytes Encode did not make.
+TEST(StoreBatchTest, AnEncodedBatchDecodesToTheSameChanges) {
+  TempDir dir;
+  StoreOptions o;
+  const auto open = [&](const std::string& name) {
+    Result<std::unique_ptr<Store>> s = Store::Open(dir.File(name), o);
+    EXPECT_TRUE(s.ok()) << s.status().ToString();
+    return std::move(s).value();
+  };
+  std::unique_ptr<Store> direct = open("direct"), decoded = open("decoded");
+  RListRecord list;
+  list.generation = 3;
+  list.list = {{7, 1}, {9, 2}, {11, 0}};
+  RListEdit edit;
+  edit.generation = 3;
+  edit.position = 1;
+  edit.erase = 1;
+  edit.inserted = {{13, 4}};
+  edit.length = 3;
+  for (Store* s : {direct.get(), decoded.get()}) {
+    Store::Batch setup;
+    setup.PutMesh(Info(5, "gone"));
+    setup.PutRList(0, 1, 0, list);
+    ASSERT_TRUE(s->Write(setup, true).ok());
+  }
+  Store::Batch batch;
+  batch.PutMesh(Info(1, "one"));
+  batch.PutName("one", 1);
+  batch.DeleteMesh(5);
+  batch.MergeRListEdit(0, 1, 0, EncodeRListEdit(edit));
+  batch.Put(Family::kMeta, kPendingKey, std::string("\0binary\xff", 8));
+  const std::string bytes = batch.Encode();
+  Result<Store::Batch> back = Store::Batch::Decode(bytes);
+  ASSERT_TRUE(back.ok()) << back.status().ToString();
+  EXPECT_EQ(back->Encode(), bytes);
+  EXPECT_EQ(back->size_bytes(), batch.size_bytes());
+  ASSERT_TRUE(direct->Write(batch, true).ok());
+  ASSERT_TRUE(decoded->Write(*back, true).ok());
+  for (int f = 0; f < static_cast<int>(Family::kCount); ++f) {
+    std::map<std::string, std::string> a, b;
+    for (auto [store, out] : {std::pair{direct.get(), &a}, std::pair{decoded.get(), &b}}) {
+      ASSERT_TRUE(store
+                      ->ForEachRaw(nullptr, static_cast<Family>(f),
+                                   [&](std::string_view k, std::string_view v) {
+                                     if (k != kMetaKey) out->emplace(std::string(k), std::string(v));
+                                     return Status::OK();
+                                   })
+                      .ok());
+    }
+    EXPECT_EQ(a, b) << kFamilyNames[f];
+  }
+  Result<std::optional<RListRecord>> merged = decoded->ReadRList(nullptr, 0, 1, 0);
+  ASSERT_TRUE(merged.ok() && merged->has_value());
+  EXPECT_EQ((*merged)->list, (std::vector<std::pair<std::uint64_t, std::uint32_t>>{{7, 1}, {13, 4}, {11, 0}}));
+  for (const std::string& bad : {std::string(), std::string("shapedb-batch-1"), bytes.substr(0, bytes.size() - 1),
+                                 bytes + "x", std::string("not a batch at all")}) {
+    EXPECT_TRUE(Store::Batch::Decode(bad).status().IsCorruption()) << bad.size();
+  }
 }
 
 }  // namespace
