@@ -556,9 +556,10 @@ TEST_F(ShardedMaintenanceTest, ARankKilledAtRandomMomentsOfInsertsNeverLeavesSha
       ::execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
       ::_exit(127);
     }
-    // A random moment of the insert (about a second here, from the start of mpiexec), then one
-    // random rank.
-    const int delay_ms = 300 + static_cast<int>(rng() % 1200);
+    // Once the ranks run (bounded wait), a random moment of the insert (one to a few seconds here),
+    // then one random rank.
+    for (int i = 0; i < 300 && RankPids(sharded_).empty(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    const int delay_ms = static_cast<int>(rng() % 2500);
     std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms));
     const std::vector<pid_t> ranks = RankPids(sharded_);
     if (!ranks.empty() && ::kill(ranks[rng() % ranks.size()], SIGKILL) == 0) ++killed;
