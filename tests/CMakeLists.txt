@@ -203,11 +203,18 @@ if(TARGET shapedb_python)
 endif()
 
 # shapedb-mpi against one database (issue 22): each test runs shapedb-mpi under mpirun with 2
-# or 3 ranks (--oversubscribe on small machines); built with shapedb-mpi only.
+# or 3 ranks (--oversubscribe on small machines); built with shapedb-mpi only. The maintenance
+# tests share one built pair of databases per process, so they run as one ctest test.
 if(TARGET shapedb_mpi_cli)
-  shapedb_test(mpi_tests mpi/sharded_build_test.cc)
-  target_link_libraries(mpi_tests PRIVATE shapedb_mpi nlohmann_json::nlohmann_json PkgConfig::HTTPLIB)
-  target_compile_definitions(mpi_tests PRIVATE SHAPEDB_MPIEXEC="${MPIEXEC_EXECUTABLE}"
+  add_executable(mpi_tests mpi/sharded_build_test.cc)
+  target_compile_options(mpi_tests PRIVATE ${SHAPEDB_WARNINGS} "$<$<CXX_COMPILER_ID:GNU>:-Wno-restrict;-Wno-maybe-uninitialized>")
+  target_include_directories(mpi_tests PRIVATE ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
+  target_compile_definitions(mpi_tests PRIVATE ${SHAPEDB_TEST_DEFINES} SHAPEDB_MPIEXEC="${MPIEXEC_EXECUTABLE}"
                              SHAPEDB_MPI_CLI_PATH="$<TARGET_FILE:shapedb_mpi_cli>")
+  target_link_libraries(mpi_tests PRIVATE shapedb_mpi shapedb GTest::gtest_main GTest::gmock ${SHAPEDB_ROCKSDB}
+                        CapnProto::capnp TBB::tbb nlohmann_json::nlohmann_json PkgConfig::HTTPLIB)
   add_dependencies(mpi_tests shapedb_mpi_cli)
+  gtest_discover_tests(mpi_tests TEST_FILTER "-ShardedMaintenanceTest.*" DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  add_test(NAME mpi_maintenance_tests COMMAND mpi_tests --gtest_filter=ShardedMaintenanceTest.*)
+  set_tests_properties(mpi_maintenance_tests PROPERTIES TIMEOUT 1200)
 endif()
