@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "index/exact_lists.h"
 #include "mpi/shards.h"
 
 namespace shapedb::mpi {
@@ -72,6 +73,32 @@ Status UnpackBlock(const std::string& bytes, std::vector<MeshId>* ids, std::vect
                        flat.begin() + static_cast<std::ptrdiff_t>((i + 1) * per));
   }
   return Status::OK();
+}
+
+Result<std::vector<std::vector<index::MeshNeighbor>>> ListsOverAllShards(
+    const Comm& comm, const std::vector<MeshId>& ids, const std::vector<float>& rows, const std::vector<float>& queries,
+    const std::vector<MeshId>& exclude, int dim, std::size_t capacity) {
+  std::string block = PackBlock(ids, rows);
+  std::vector<std::vector<index::MeshNeighbor>> lists(exclude.size());
+  for (int step = 0; step < comm.size(); ++step) {
+    std::vector<MeshId> block_ids;
+    std::vector<std::vector<float>> block_rows;
+    SHAPEDB_RETURN_IF_ERROR(comm.Agree(UnpackBlock(block, &block_ids, &block_rows)));
+    std::vector<index::MeshRows> meshes;
+    for (std::size_t i = 0; i < block_ids.size(); ++i) meshes.push_back({block_ids[i], &block_rows[i]});
+    const std::vector<std::vector<index::MeshNeighbor>> found =
+        index::ExactMeshListsOfRows(queries, exclude, meshes, dim, capacity);
+    // Lists of distinct meshes, each sorted: the merge of two is the list over both.
+    for (std::size_t row = 0; row < lists.size(); ++row) {
+      std::vector<index::MeshNeighbor>& l = lists[row];
+      const auto middle = static_cast<std::ptrdiff_t>(l.size());
+      l.insert(l.end(), found[row].begin(), found[row].end());
+      std::inplace_merge(l.begin(), l.begin() + middle, l.end());
+      if (l.size() > capacity) l.resize(capacity);
+    }
+    if (step + 1 < comm.size()) block = comm.RingShift(block);
+  }
+  return lists;
 }
 
 }  // namespace shapedb::mpi

@@ -64,4 +64,13 @@ class ShardLists final : public index::RListView {
 [[nodiscard]] Status UnpackBlock(const std::string& bytes, std::vector<MeshId>* ids,
                                  std::vector<std::vector<float>>* rows);
 
+class Comm;
+// Each query row's `capacity` nearest classified meshes (other than its excluded mesh) over
+// every shard, with the lists of one database (exact distances and ties): every rank's block
+// (`ids` and their #P by dim rows, mesh by mesh) passes round the ring of ranks once and its
+// nearest meshes are merged in. Collective: every rank calls it, with its own block.
+[[nodiscard]] Result<std::vector<std::vector<index::MeshNeighbor>>> ListsOverAllShards(
+    const Comm& comm, const std::vector<MeshId>& ids, const std::vector<float>& rows, const std::vector<float>& queries,
+    const std::vector<MeshId>& exclude, int dim, std::size_t capacity);
+
 }  // namespace shapedb::mpi

@@ -444,26 +444,9 @@ Status ComputeShardedDistinction(const Comm& comm, const DatabaseImpl& shard, co
 
     // The ring: each shard's classified block visits every rank once.
     const engine::Stopwatch ring_time;
-    std::vector<std::vector<MeshNeighbor>> lists(exclude_of_row.size());
-    std::string block = PackBlock(block_ids, block_rows);
-    for (int step = 0; step < comm.size(); ++step) {
-      std::vector<MeshId> ids;
-      std::vector<std::vector<float>> rows;
-      Status unpacked = UnpackBlock(block, &ids, &rows);
-      SHAPEDB_RETURN_IF_ERROR(comm.Agree(unpacked));
-      std::vector<index::MeshRows> meshes;
-      for (std::size_t i = 0; i < ids.size(); ++i) meshes.push_back({ids[i], &rows[i]});
-      std::vector<std::vector<MeshNeighbor>> found =
-          index::ExactMeshListsOfRows(block_rows, exclude_of_row, meshes, dimension, capacity);
-      for (std::size_t row = 0; row < lists.size(); ++row) {
-        std::vector<MeshNeighbor>& l = lists[row];
-        const auto middle = static_cast<std::ptrdiff_t>(l.size());
-        l.insert(l.end(), found[row].begin(), found[row].end());
-        std::inplace_merge(l.begin(), l.begin() + middle, l.end());
-        if (l.size() > capacity) l.resize(capacity);
-      }
-      if (step + 1 < comm.size()) block = comm.RingShift(block);
-    }
+    SHAPEDB_ASSIGN_OR_RETURN(std::vector<std::vector<MeshNeighbor>> lists,
+                             ListsOverAllShards(comm, block_ids, block_rows, block_rows, exclude_of_row, dimension,
+                                                capacity));
     auto view = std::make_unique<ShardLists>(&classes, ro.r, metric);
     for (std::size_t row = 0; row < lists.size(); ++row) {
       view->Set({exclude_of_row[row], static_cast<std::uint32_t>(row % static_cast<std::size_t>(points))},

@@ -54,8 +54,7 @@ MeshNeighbor Nearest(const float* x, MeshId mesh, const std::vector<float>& rows
   return best;
 }
 
-// Each row of `queries` (with its excluded mesh) gets its `capacity` nearest meshes over every
-// shard's classified meshes, the blocks passing round the ring once. Collective.
+// ListsOverAllShards with this rank's block of one scale.
 Result<std::vector<std::vector<MeshNeighbor>>> ListsOverAllShards(const Comm& comm, const ScaleState& scale,
                                                                   const std::vector<float>& queries,
                                                                   const std::vector<MeshId>& exclude,
@@ -66,26 +65,7 @@ Result<std::vector<std::vector<MeshNeighbor>>> ListsOverAllShards(const Comm& co
     ids.push_back(id);
     flat.insert(flat.end(), rows.begin(), rows.end());
   }
-  std::string block = PackBlock(ids, flat);
-  std::vector<std::vector<MeshNeighbor>> lists(exclude.size());
-  for (int step = 0; step < comm.size(); ++step) {
-    std::vector<MeshId> block_ids;
-    std::vector<std::vector<float>> block_rows;
-    SHAPEDB_RETURN_IF_ERROR(comm.Agree(UnpackBlock(block, &block_ids, &block_rows)));
-    std::vector<index::MeshRows> meshes;
-    for (std::size_t i = 0; i < block_ids.size(); ++i) meshes.push_back({block_ids[i], &block_rows[i]});
-    const std::vector<std::vector<MeshNeighbor>> found =
-        index::ExactMeshListsOfRows(queries, exclude, meshes, scale.dim, capacity);
-    for (std::size_t row = 0; row < lists.size(); ++row) {
-      std::vector<MeshNeighbor>& l = lists[row];
-      const auto middle = static_cast<std::ptrdiff_t>(l.size());
-      l.insert(l.end(), found[row].begin(), found[row].end());
-      std::inplace_merge(l.begin(), l.begin() + middle, l.end());
-      if (l.size() > capacity) l.resize(capacity);
-    }
-    if (step + 1 < comm.size()) block = comm.RingShift(block);
-  }
-  return lists;
+  return mpi::ListsOverAllShards(comm, ids, flat, queries, exclude, scale.dim, capacity);
 }
 
 // Loads the state of a maintained sharded database (requires the shard's writer lock).
