@@ -117,6 +117,16 @@ Status GetMatch(ByteReader* r, QueryMatch* m) {
   return Status::OK();
 }
 
+// The settings of a sharded query: the options', searching every target (the candidate stage
+// is not sharded yet, see the header).
+Result<engine::PdsSettings> ExhaustiveSettings(const QueryOptions& options) {
+  QueryOptions o = options;
+  o.exhaustive = true;
+  const engine::PdsSettings settings = engine::SettingsOf(o);
+  SHAPEDB_RETURN_IF_ERROR(engine::ValidateSettings(settings));
+  return settings;
+}
+
 // Every rank searches its targets with the query's features (`bytes`: per scale PutFeatures and
 // the predicted distinction), excluding its own target `position` (-1: none); rank 0 merges.
 Status SearchAllShards(const Comm& comm, const DatabaseImpl& shard, const FeatureSets& sets, const std::string& bytes,
@@ -128,10 +138,7 @@ Status ShardedQueryById(const Comm& comm, const DatabaseImpl& shard, std::uint32
                         const QueryOptions& options, ShardedQueryResult* out) {
   *out = ShardedQueryResult();
   out->query = id;
-  QueryOptions o = options;
-  o.exhaustive = true;  // the candidate stage is not sharded yet (see the header)
-  const engine::PdsSettings settings = engine::SettingsOf(o);
-  SHAPEDB_RETURN_IF_ERROR(engine::ValidateSettings(settings));
+  SHAPEDB_ASSIGN_OR_RETURN(const engine::PdsSettings settings, ExhaustiveSettings(options));
   Result<std::shared_ptr<const FeatureSets>> sets = ShardPeer::Features(shard);
   SHAPEDB_RETURN_IF_ERROR(comm.Agree(sets.status()));
   const int owner = static_cast<int>(OwnerOf(id, shards));
@@ -160,10 +167,7 @@ Status ShardedQueryById(const Comm& comm, const DatabaseImpl& shard, std::uint32
 Status ShardedQueryFile(const Comm& comm, const DatabaseImpl& shard, const std::string& path,
                         const QueryOptions& options, ShardedQueryResult* out) {
   *out = ShardedQueryResult();
-  QueryOptions o = options;
-  o.exhaustive = true;  // the candidate stage is not sharded yet (see the header)
-  const engine::PdsSettings settings = engine::SettingsOf(o);
-  SHAPEDB_RETURN_IF_ERROR(engine::ValidateSettings(settings));
+  SHAPEDB_ASSIGN_OR_RETURN(const engine::PdsSettings settings, ExhaustiveSettings(options));
   Result<std::shared_ptr<const FeatureSets>> sets = ShardPeer::Features(shard);
   SHAPEDB_RETURN_IF_ERROR(comm.Agree(sets.status()));
   const std::shared_ptr<const PcaSet> bases = ShardPeer::bases(shard);
