@@ -111,7 +111,7 @@ add_subdirectory(index)
 
 # ---- front ends: shared JSON, the server, the command line -----------------
 # What the command line and the server print (JSON of the API's values), defined once.
-add_library(shapedb_frontend STATIC frontend/json.cc)
+add_library(shapedb_frontend STATIC frontend/json.cc frontend/params.cc)
 target_compile_options(shapedb_frontend PRIVATE ${SHAPEDB_WARNINGS})
 target_include_directories(shapedb_frontend PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(shapedb_frontend PUBLIC shapedb nlohmann_json::nlohmann_json)

@@ -180,9 +180,6 @@ class DatabaseImpl final : public Database {
   // The targets QueryOptions' filters admit, by position in sets.meshes (empty: no filter).
   Result<std::vector<char>> TargetFilter(const storage::Store::Snapshot& snap, const FeatureSets& sets,
                                          const QueryOptions& options) const;
-  // The search shared by Query and QueryById: the query's features per scale (all its points)
-  // and their predicted distinction, against every mesh with distinction but `exclude` that
-  // `admitted` (empty: all) admits.
   // A query mesh's features at every scale (all its points, compressed as a stored mesh's
   // would be) and their predicted distinction; their RTDs (the query's own retrieval lists
   // against every classified mesh) are left to the caller, who calls Finish after setting them:
@@ -190,10 +187,22 @@ class DatabaseImpl final : public Database {
   Status DescribeQuery(const Mesh& mesh, const FeatureSets& sets, const PcaSet& bases,
                        std::vector<std::shared_ptr<engine::PdsFeatures>>* features,
                        std::vector<std::vector<double>>* predicted) const;
+  // The search shared by Query and QueryById: the query's features per scale (all its points)
+  // and their predicted distinction, against every mesh with distinction but `exclude` that
+  // `admitted` (empty: all) admits.
   Result<QueryResult> Search(const FeatureSets& sets, const std::vector<char>& admitted,
                              const std::vector<std::shared_ptr<const engine::PdsFeatures>>& query,
                              const std::vector<std::vector<double>>& predicted, int exclude,
                              const engine::PdsSettings& settings) const;
+  // Search's two halves: the targets it may search (positions in sets.meshes, ascending), and
+  // the search of given ones (the candidates, or all eligible), whose best settings.top it
+  // returns (targets and candidates: their number).
+  Result<std::vector<std::size_t>> EligibleTargets(const FeatureSets& sets, const std::vector<char>& admitted,
+                                                   int exclude, const engine::PdsSettings& settings) const;
+  Result<QueryResult> SearchAmong(const FeatureSets& sets, const std::vector<std::size_t>& targets,
+                                  const std::vector<std::shared_ptr<const engine::PdsFeatures>>& query,
+                                  const std::vector<std::vector<double>>& predicted,
+                                  const engine::PdsSettings& settings) const;
 
   const std::string path_;
   const Options options_;

@@ -35,33 +35,58 @@ Result<std::vector<char>> DatabaseImpl::TargetFilter(const storage::Store::Snaps
   return admitted;
 }
 
-Result<QueryResult> DatabaseImpl::Search(const FeatureSets& sets, const std::vector<char>& admitted,
-                                         const std::vector<std::shared_ptr<const engine::PdsFeatures>>& query,
-                                         const std::vector<std::vector<double>>& predicted, int exclude,
-                                         const engine::PdsSettings& settings) const {
-  const engine::Stopwatch time;
+Result<std::vector<std::size_t>> DatabaseImpl::EligibleTargets(const FeatureSets& sets,
+                                                                const std::vector<char>& admitted, int exclude,
+                                                                const engine::PdsSettings& settings) const {
   SHAPEDB_ASSIGN_OR_RETURN(std::vector<std::size_t> scales, engine::ScalesToSearch(sets.scales, settings));
-  // Eligible targets: every mesh with features at every requested scale but the query.
+  // Every mesh with features at every requested scale but the query.
   std::vector<std::size_t> eligible;
   for (std::size_t i = 0; i < sets.meshes.size(); ++i) {
     bool ok = static_cast<int>(i) != exclude && (admitted.empty() || admitted[i]);
     for (std::size_t k : scales) ok = ok && sets.full[k][i] != nullptr;
     if (ok) eligible.push_back(i);
   }
-  QueryResult result;
-  result.stale = !sets.complete;
-  result.targets = eligible.size();
-  if (eligible.empty()) return result;
+  return eligible;
+}
+
+Result<QueryResult> DatabaseImpl::Search(const FeatureSets& sets, const std::vector<char>& admitted,
+                                         const std::vector<std::shared_ptr<const engine::PdsFeatures>>& query,
+                                         const std::vector<std::vector<double>>& predicted, int exclude,
+                                         const engine::PdsSettings& settings) const {
+  const engine::Stopwatch time;
+  SHAPEDB_ASSIGN_OR_RETURN(std::vector<std::size_t> scales, engine::ScalesToSearch(sets.scales, settings));
+  SHAPEDB_ASSIGN_OR_RETURN(const std::vector<std::size_t> eligible, EligibleTargets(sets, admitted, exclude, settings));
+  if (eligible.empty()) {
+    QueryResult empty;
+    empty.stale = !sets.complete;
+    return empty;
+  }
   std::vector<const engine::PdsFeatures*> query_at(scales.size());
   for (std::size_t s = 0; s < scales.size(); ++s) query_at[s] = query[scales[s]].get();
   // The candidates, or every eligible target when exhaustive (then the top is exactly the
   // one the evaluation's full ranking gives).
   const std::vector<std::size_t> targets = SearchedTargets(sets, eligible, query_at, scales, settings);
+  SHAPEDB_ASSIGN_OR_RETURN(QueryResult result, SearchAmong(sets, targets, query, predicted, settings));
+  result.targets = eligible.size();
+  result.seconds = time.Seconds();
+  return result;
+}
+
+Result<QueryResult> DatabaseImpl::SearchAmong(const FeatureSets& sets, const std::vector<std::size_t>& targets,
+                                              const std::vector<std::shared_ptr<const engine::PdsFeatures>>& query,
+                                              const std::vector<std::vector<double>>& predicted,
+                                              const engine::PdsSettings& settings) const {
+  const engine::Stopwatch time;
+  SHAPEDB_ASSIGN_OR_RETURN(std::vector<std::size_t> scales, engine::ScalesToSearch(sets.scales, settings));
+  QueryResult result;
+  result.stale = !sets.complete;
+  result.targets = targets.size();
   result.candidates = targets.size();
+  if (targets.empty()) return result;
   const TargetFeatures target_features(sets, targets, scales, settings);
   std::vector<engine::ScaleSearch> search(scales.size());
   for (std::size_t s = 0; s < scales.size(); ++s) {
-    search[s].query = query_at[s];
+    search[s].query = query[scales[s]].get();
     search[s].query_priority = &predicted[scales[s]];
     search[s].targets = target_features.AtScale(s);
   }

@@ -137,30 +137,53 @@ Result<std::shared_ptr<FeatureSets>> Assemble(const storage::Store& store, const
   // The candidate indexes over the selected features, one per scale (independent: in parallel).
   sets->candidates.resize(scales);
   tbb::parallel_for(std::size_t{0}, scales, [&](std::size_t k) {
-    index::CandidateRows rows;
-    Eigen::Index total = 0, dim = 0;
-    for (std::size_t i = 0; i < n; ++i) {
-      if (!sets->selected[k][i]) continue;
-      total += sets->selected[k][i]->descriptors.rows();
-      dim = sets->selected[k][i]->descriptors.cols();
-    }
-    rows.rows.resize(total, dim);
-    Eigen::Index at = 0;
-    for (std::size_t i = 0; i < n; ++i) {
-      if (!sets->selected[k][i]) continue;
-      const engine::RowMatrixXf& d = sets->selected[k][i]->descriptors;
-      rows.rows.middleRows(at, d.rows()) = d;
-      at += d.rows();
-      rows.owner.insert(rows.owner.end(), static_cast<std::size_t>(d.rows()), static_cast<std::uint32_t>(i));
-      for (double v : sets->selected[k][i]->radius_ratio) rows.radius_ratio.push_back(static_cast<float>(v));
-      for (double v : sets->selected[k][i]->radial_normal) rows.radial_normal.push_back(static_cast<float>(v));
-    }
-    sets->candidates[k] = std::make_unique<index::CandidateIndex>(std::move(rows), n);
+    sets->candidates[k] = std::make_unique<index::CandidateIndex>(CandidateRowsAt(*sets, k), n);
   });
   return sets;
 }
 
 }  // namespace
+
+index::CandidateRows CandidateRowsAt(const FeatureSets& sets, std::size_t k) {
+  index::CandidateRows rows;
+  const std::size_t n = sets.meshes.size();
+  Eigen::Index total = 0, dim = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!sets.selected[k][i]) continue;
+    total += sets.selected[k][i]->descriptors.rows();
+    dim = sets.selected[k][i]->descriptors.cols();
+  }
+  rows.rows.resize(total, dim);
+  Eigen::Index at = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!sets.selected[k][i]) continue;
+    const engine::RowMatrixXf& d = sets.selected[k][i]->descriptors;
+    rows.rows.middleRows(at, d.rows()) = d;
+    at += d.rows();
+    rows.owner.insert(rows.owner.end(), static_cast<std::size_t>(d.rows()), static_cast<std::uint32_t>(i));
+    for (double v : sets.selected[k][i]->radius_ratio) rows.radius_ratio.push_back(static_cast<float>(v));
+    for (double v : sets.selected[k][i]->radial_normal) rows.radial_normal.push_back(static_cast<float>(v));
+  }
+  return rows;
+}
+
+std::vector<index::CandidateQuery> CandidateQueries(const std::vector<const engine::PdsFeatures*>& query,
+                                                    const engine::PdsSettings& settings) {
+  std::vector<index::CandidateQuery> queries;
+  for (const engine::PdsFeatures* f : query) {
+    index::CandidateQuery q;
+    q.rows = &f->descriptors;
+    // Votes only from stored features that pass the correspondence's first two tests: the
+    // neighbours' places go to features that can correspond (what raised the candidates'
+    // recall most; docs/benchmarks.md, "Candidate stage").
+    q.radius_ratio = &f->radius_ratio;
+    q.radial_normal = &f->radial_normal;
+    q.max_radius = settings.max_radius;
+    q.max_normal = settings.max_normal;
+    queries.push_back(q);
+  }
+  return queries;
+}
 
 int FeatureSets::Find(MeshId id) const {
   const auto it =
@@ -275,20 +298,8 @@ std::vector<std::size_t> SearchedTargets(const FeatureSets& sets, const std::vec
   std::vector<char> allowed(sets.meshes.size(), 0);
   for (std::size_t t : eligible) allowed[t] = 1;
   std::vector<const index::CandidateIndex*> indexes;
-  std::vector<index::CandidateQuery> queries;
-  for (std::size_t s = 0; s < scales.size(); ++s) {
-    indexes.push_back(sets.candidates[scales[s]].get());
-    index::CandidateQuery q;
-    q.rows = &query[s]->descriptors;
-    // Votes only from stored features that pass the correspondence's first two tests: the
-    // neighbours' places go to features that can correspond (what raised the candidates'
-    // recall most; docs/benchmarks.md, "Candidate stage").
-    q.radius_ratio = &query[s]->radius_ratio;
-    q.radial_normal = &query[s]->radial_normal;
-    q.max_radius = settings.max_radius;
-    q.max_normal = settings.max_normal;
-    queries.push_back(q);
-  }
+  for (std::size_t k : scales) indexes.push_back(sets.candidates[k].get());
+  const std::vector<index::CandidateQuery> queries = CandidateQueries(query, settings);
   const std::vector<std::uint32_t> chosen = index::ProposeCandidates(
       indexes, queries, sets.meshes.size(), settings.candidate_neighbors, settings.candidate_probes,
       static_cast<std::size_t>(settings.candidates), &allowed, votes);

@@ -97,6 +97,15 @@ class TargetFeatures {
   std::vector<std::unique_ptr<engine::PdsFeatures>> reselected_;   // what those point to when made here
 };
 
+// The candidate index's rows at scale k: every mesh's selected features, in position order
+// (owners are positions in sets.meshes), with their geometric terms.
+[[nodiscard]] index::CandidateRows CandidateRowsAt(const FeatureSets& sets, std::size_t k);
+
+// A query's features (one per scale searched) as the candidate index compares them, with the
+// settings' geometric thresholds: the queries' rows are referenced, not copied.
+[[nodiscard]] std::vector<index::CandidateQuery> CandidateQueries(const std::vector<const engine::PdsFeatures*>& query,
+                                                                  const engine::PdsSettings& settings);
+
 // The targets priority-driven search runs on for a query: unless settings.exhaustive or there
 // are no more eligible targets than settings.candidates, the candidates the index proposes
 // among the `eligible` ones (positions in sets.meshes, ascending) for the query's features at

@@ -2,3 +2,7 @@ target_sources(shapedb PRIVATE
   brute_force_index.cc
   cover_tree.cc)
 target_sources(shapedb PRIVATE rlist_maintainer.cc exact_lists.cc candidate_index.cc)
+
+# The candidate index's distances are fixed sums whatever the layout (index/candidate_index.h):
+# no fused multiply-adds, whatever -march a build uses.
+set_source_files_properties(candidate_index.cc TARGET_DIRECTORY shapedb PROPERTIES COMPILE_OPTIONS -ffp-contract=off)

@@ -9,6 +9,11 @@
 // nearest features (the brute-force twin the tests compare with); probing a few makes a
 // query's cost grow with the square root of the collection.
 //
+// Every distance from a row (to a centroid or a query feature) is computed by one fixed
+// sequence of operations whatever else the index holds, so that indexes over parts of the rows
+// that share one set of centroids give, merged, exactly what one index over all the rows gives:
+// a sharded database's ranks each index their own shard (mpi/sharded_candidates.h).
+//
 // Thread safety: immutable once built; Propose may run concurrently.
 #pragma once
 
@@ -40,11 +45,40 @@ struct CandidateQuery {
   double max_normal = std::numeric_limits<double>::infinity();
 };
 
+using CandidateMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+// The number of groups of an index over `rows` rows: about sqrt(rows), at least 1 (0 for none).
+[[nodiscard]] std::size_t CandidateGroups(std::size_t rows);
+
+// Which of `rows` rows (by their position) the k-means is fitted on: every row up to
+// kCentroidSamplePerGroup per group, else that many evenly spaced ones, so that fitting costs
+// O(sqrt(rows)) per row at any size (a few hundred rows per centroid is all a k-means needs).
+inline constexpr std::size_t kCentroidSamplePerGroup = 256;
+[[nodiscard]] std::vector<std::size_t> CentroidSample(std::size_t rows);
+
+// The `groups` centroids (#groups by d) of a deterministic k-means of the sample's rows: 8
+// Lloyd steps from evenly spaced rows; an empty group keeps its centroid.
+[[nodiscard]] CandidateMatrix FitCentroids(const CandidateMatrix& sample, std::size_t groups);
+
+// One target a query feature votes for: the distance of the target's nearest row (less the
+// query's own squared norm, the same for every row) and the target's position.
+struct ScoredTarget {
+  float distance = 0;
+  std::uint32_t target = 0;
+  friend bool operator<(const ScoredTarget& a, const ScoredTarget& b) {
+    return a.distance != b.distance ? a.distance < b.distance : a.target < b.target;
+  }
+  friend bool operator==(const ScoredTarget& a, const ScoredTarget& b) = default;
+};
+
 class CandidateIndex {
  public:
-  // Groups the rows (none are copied again) around ~sqrt(#rows) centroids of a deterministic
-  // k-means (8 Lloyd steps from evenly spaced rows). `targets` is the number of targets.
+  // Groups the rows (none are copied again) around the CandidateGroups(#rows) centroids
+  // FitCentroids fits on their CentroidSample. `targets` is the number of targets.
   CandidateIndex(CandidateRows rows, std::size_t targets);
+  // Groups the rows around the given centroids (#groups by the rows' d; a row goes to its
+  // nearest, the lower one on ties): what a shard does with the centroids of all shards' rows.
+  CandidateIndex(CandidateRows rows, std::size_t targets, CandidateMatrix centroids);
 
   // For each query row (#Q by d, the index's dimension), the `neighbors` nearest distinct
   // targets among those `allowed` (null: all) by the distance of their nearest row, probing
@@ -53,16 +87,29 @@ class CandidateIndex {
   [[nodiscard]] std::vector<std::vector<std::uint32_t>> NearestTargets(const CandidateQuery& query, int neighbors,
                                                                        int probes,
                                                                        const std::vector<char>* allowed) const;
+  // The same with each target's distance (nearest first, ties by lower position): lists of
+  // indexes over parts of the rows with the same centroids merge, by ScoredTarget's order,
+  // into exactly this index's list over all of them.
+  [[nodiscard]] std::vector<std::vector<ScoredTarget>> NearestScoredTargets(const CandidateQuery& query,
+                                                                            int neighbors, int probes,
+                                                                            const std::vector<char>* allowed) const;
 
-  [[nodiscard]] int dimension() const { return static_cast<int>(rows_.rows.cols()); }
+  [[nodiscard]] int dimension() const { return static_cast<int>(dimension_); }
   [[nodiscard]] std::size_t groups() const { return first_.size() - 1; }
+  [[nodiscard]] const CandidateMatrix& centroids() const { return centroids_; }
   [[nodiscard]] std::size_t MemoryUse() const;
 
  private:
-  CandidateRows rows_;  // reordered so that each group's rows are contiguous
+  // Rows reordered so that each group's are contiguous; `rows_.rows` itself is left empty:
+  // group g's rows are stored transposed in `columns_` (d by its size, from first_[g] * d), the
+  // layout in which each distance is one fixed sum (see the top of this file).
+  CandidateRows rows_;
+  std::vector<float> columns_;
+  Eigen::Index dimension_ = 0;
   std::size_t targets_;
-  Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> centroids_;
-  Eigen::VectorXf centroid_norms_, row_norms_;
+  CandidateMatrix centroids_;
+  std::vector<float> centroid_columns_;  // centroids_ transposed (d by #groups)
+  std::vector<float> centroid_norms_, row_norms_;
   std::vector<std::size_t> first_;  // group g holds rows [first_[g], first_[g + 1])
 };
 
@@ -75,5 +122,11 @@ class CandidateIndex {
                                                            std::size_t targets, int neighbors, int probes,
                                                            std::size_t limit, const std::vector<char>* allowed,
                                                            std::vector<double>* votes = nullptr);
+
+// ProposeCandidates' vote over lists already found: `nearest` per scale and query row, each
+// list nearest first (what NearestTargets gives, or the merge of shards' scored lists).
+[[nodiscard]] std::vector<std::uint32_t> VoteForCandidates(
+    const std::vector<std::vector<std::vector<std::uint32_t>>>& nearest, std::size_t targets, std::size_t limit,
+    std::vector<double>* votes = nullptr);
 
 }  // namespace shapedb::index

@@ -40,7 +40,7 @@ struct Args {
   std::string file, class_name, name;
   MeshId remove_id = 0;
   ShardedServerOptions serve;
-  int top = QueryOptions().top;
+  QueryOptions query;  // what `query` takes of it: top, exhaustive, candidates
 };
 
 // Prints on rank 0: the JSON object, or its text form (one "key: value" per line).
@@ -119,7 +119,7 @@ int Run(const Comm& comm, const Args& args, const std::string& command) {
   if (command == "insert" || command == "remove") {
     ShardedWriteReport r;
     const Status s = command == "insert"
-                         ? ShardedInsert(comm, args.dir, &*shard, args.file, args.class_name, args.name, &r)
+                         ? ShardedInsert(comm, args.dir, &*shard, {args.file, args.class_name, args.name, ""}, &r)
                          : ShardedRemove(comm, args.dir, &*shard, args.remove_id, &r);
     if (!s.ok()) return Fail(comm, args, s);
     Print(comm, args,
@@ -128,16 +128,16 @@ int Run(const Comm& comm, const Args& args, const std::string& command) {
     return 0;
   }
   if (command == "query") {
-    QueryOptions o;
-    o.top = args.top;
+    const QueryOptions& o = args.query;
+    ShardCandidateIndex candidates;  // built by the first query that needs it, kept for the others
     json all = json::array();
     const std::size_t queries = args.files.size() + args.ids.size();
     for (std::size_t q = 0; q < queries; ++q) {
       ShardedQueryResult r;
       const bool by_file = q < args.files.size();
-      const Status s = by_file ? ShardedQueryFile(comm, *shard->impl, args.files[q], o, &r)
+      const Status s = by_file ? ShardedQueryFile(comm, *shard->impl, args.files[q], o, &candidates, &r)
                                : ShardedQueryById(comm, *shard->impl, shard->manifest.shards,
-                                                  args.ids[q - args.files.size()], o, &r);
+                                                  args.ids[q - args.files.size()], o, &candidates, &r);
       if (!s.ok()) return Fail(comm, args, s);
       all.push_back(ShardedQueryJson(by_file ? json(args.files[q]) : json(r.query), r.result));
     }
@@ -157,7 +157,7 @@ int Run(const Comm& comm, const Args& args, const std::string& command) {
     return 0;
   }
   if (command == "serve") {
-    const Status s = ServeSharded(comm, &*shard, args.serve);
+    const Status s = ServeSharded(comm, args.dir, &*shard, args.serve);
     if (!s.ok()) return Fail(comm, args, s);
     return 0;
   }
@@ -205,15 +205,21 @@ int main(int argc, char** argv) {
   remove->add_option("id", args.remove_id, "Mesh id")->required();
   remove->callback([&] { command = "remove"; });
   CLI::App* query = app.add_subcommand(
-      "query", "Find the stored meshes most like stored meshes, over every shard (exhaustive search)");
+      "query", "Find the stored meshes most like mesh files or stored meshes, over every shard");
   query->add_option("files", args.files, "Mesh files to query with");
   query->add_option("--id", args.ids, "Stored mesh id to query with (repeatable)");
-  query->add_option("-n,--top", args.top, "Matches to return")->check(CLI::Range(1, 100000));
+  query->add_option("-n,--top", args.query.top, "Matches to return")->check(CLI::Range(1, 100000));
+  query->add_flag("--exhaustive", args.query.exhaustive,
+                  "Search every target to the end instead of the candidates an index proposes");
+  query->add_option("--candidates", args.query.candidates, "Targets the candidate stage proposes")
+      ->check(CLI::Range(1, 1 << 30));
   query->callback([&] { command = "query"; });
   CLI::App* serve = app.add_subcommand("serve", "HTTP/JSON queries over the sharded database, served by rank 0");
   serve->add_option("--host", args.serve.host, "Address to listen on (loopback by default)");
   serve->add_option("--port", args.serve.port, "Port (0: any free one, printed)")->check(CLI::Range(0, 65535));
-  serve->add_option("--token", args.serve.token, "Token that POST /api/shutdown needs (none: shutdown refused)");
+  serve->add_option("--token", args.serve.token,
+                    "Token that writes (POST /api/meshes, DELETE /api/meshes/ID) and POST /api/shutdown need "
+                    "(none: refused)");
   serve->add_option("--threads", args.serve.threads, "HTTP worker threads")->check(CLI::Range(1, 64));
   serve->callback([&] { command = "serve"; });
   CLI::App* check = app.add_subcommand("check", "Check every shard and that they agree");

@@ -28,12 +28,18 @@ class ShardPeer {
                               std::vector<std::vector<double>>* predicted) {
     return db.DescribeQuery(mesh, sets, bases, features, predicted);
   }
-  // The shard's own part of a query: its targets searched with the query's features.
-  static Result<QueryResult> Search(const DatabaseImpl& db, const FeatureSets& sets,
-                                    const std::vector<std::shared_ptr<const engine::PdsFeatures>>& query,
-                                    const std::vector<std::vector<double>>& predicted, int exclude,
-                                    const engine::PdsSettings& settings) {
-    return db.Search(sets, {}, query, predicted, exclude, settings);
+  // The shard's own part of a query: the targets it may search (all but `exclude`), and those it
+  // searches (its candidates) searched with the query's features.
+  static Result<std::vector<std::size_t>> EligibleTargets(const DatabaseImpl& db, const FeatureSets& sets,
+                                                          int exclude, const engine::PdsSettings& settings) {
+    return db.EligibleTargets(sets, {}, exclude, settings);
+  }
+  static Result<QueryResult> SearchAmong(const DatabaseImpl& db, const FeatureSets& sets,
+                                         const std::vector<std::size_t>& targets,
+                                         const std::vector<std::shared_ptr<const engine::PdsFeatures>>& query,
+                                         const std::vector<std::vector<double>>& predicted,
+                                         const engine::PdsSettings& settings) {
+    return db.SearchAmong(sets, targets, query, predicted, settings);
   }
   // How the shard reads mesh files.
   static const ReadMeshOptions& read_options(const DatabaseImpl& db) { return db.options_.read; }

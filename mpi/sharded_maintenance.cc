@@ -1,10 +1,15 @@
 #include "mpi/sharded_maintenance.h"
 
+#include <unistd.h>
+
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <limits>
 #include <set>
+#include <sstream>
 
 #include "api/maintained_distinction.h"
 #include "engine/common/stopwatch.h"
@@ -17,6 +22,35 @@
 
 namespace shapedb::mpi {
 namespace {
+
+Result<std::string> ReadWholeFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return Status::IOError("cannot open " + path);
+  std::ostringstream s;
+  s << in.rdbuf();
+  if (in.bad()) return Status::IOError("cannot read " + path);
+  return s.str();
+}
+
+// A mesh from a file's bytes, as ReadMeshFile reads the file `path` names (its format by its
+// extension): written to a temporary file of this rank's, read, removed.
+Result<ImportedMesh> ReadMeshBytes(const std::string& bytes, const std::string& path, const ReadMeshOptions& options) {
+  static std::atomic<std::uint64_t> count{0};
+  const std::string temp = (std::filesystem::temp_directory_path() /
+                            ("shapedb-mpi-insert-" + std::to_string(::getpid()) + "-" + std::to_string(count++) +
+                             std::filesystem::path(path).extension().string()))
+                               .string();
+  {
+    std::ofstream out(temp, std::ios::binary);
+    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+    if (!out) return Status::IOError("cannot write " + temp);
+  }
+  Result<ImportedMesh> mesh = ReadMeshFile(temp, options);
+  std::error_code ec;
+  std::filesystem::remove(temp, ec);
+  if (!mesh.ok()) return mesh.status().WithContext(path);
+  return mesh;
+}
 
 using index::Label;
 using index::MeshNeighbor;
@@ -226,9 +260,11 @@ Status PutRecords(const State& st, storage::Store* store, const std::vector<std:
 
 }  // namespace
 
-Status ShardedInsert(const Comm& comm, const std::string& dir, OpenShard* shard, const std::string& path,
-                     const std::string& class_name, const std::string& name, ShardedWriteReport* report) {
+Status ShardedInsert(const Comm& comm, const std::string& dir, OpenShard* shard, const ShardedInsertInput& input,
+                     ShardedWriteReport* report) {
   const engine::Stopwatch time;
+  const std::string& path = input.path;
+  const std::string& class_name = input.class_name;
   *report = ShardedWriteReport();
   if (!shard->manifest.built) {
     return Status::FailedPrecondition("the sharded database is not built: import the collection, then build");
@@ -245,16 +281,21 @@ Status ShardedInsert(const Comm& comm, const std::string& dir, OpenShard* shard,
   report->id = id;
   const int owner = static_cast<int>(OwnerOf(id, shard->manifest.shards));
   const std::size_t scales = st.scales.size();
-  // The owner prepares the mesh; every rank gets its compressed descriptors.
+  // Rank 0 reads the file; the owner prepares the mesh; every rank gets its compressed
+  // descriptors.
+  Result<std::string> file = std::string();
+  if (comm.rank() == 0) file = ReadWholeFile(path);
+  SHAPEDB_RETURN_IF_ERROR(comm.Agree(file.status()));
+  const std::string file_bytes = comm.Broadcast(*file, 0);
   std::vector<PreparedMesh> prepared;
   Result<std::string> sent = std::string();
   if (comm.rank() == owner) {
     sent = [&]() -> Result<std::string> {
-      SHAPEDB_ASSIGN_OR_RETURN(ImportedMesh imported, ReadMeshFile(path, ShardPeer::read_options(*db)));
+      SHAPEDB_ASSIGN_OR_RETURN(ImportedMesh imported, ReadMeshBytes(file_bytes, path, ShardPeer::read_options(*db)));
       InsertOptions o;
-      o.name = name.empty() ? std::filesystem::path(path).stem().string() : name;
+      o.name = input.name.empty() ? std::filesystem::path(path).stem().string() : input.name;
       o.class_name = class_name;
-      o.source_path = AbsoluteSourcePath(path);
+      o.source_path = input.source_path.empty() ? AbsoluteSourcePath(path) : input.source_path;
       SHAPEDB_RETURN_IF_ERROR(ValidateName(o.name, "mesh name").WithContext(path));
       SHAPEDB_ASSIGN_OR_RETURN(PreparedMesh p,
                                ShardPeer::Prepare(*db, std::move(imported), o));

@@ -24,11 +24,19 @@ struct ShardedWriteReport {
   double seconds = 0;                 // rank 0: the whole write
 };
 
-// Inserts a mesh file (with a class, or none: "") under the manifest's next id, into the shard
-// that id maps to. FailedPrecondition unless the sharded database is built (maintained).
+// What a sharded insert takes.
+struct ShardedInsertInput {
+  std::string path;         // the mesh file, read by rank 0 only (its bytes go to the owner
+                            // shard's rank: the ranks need not share a file system)
+  std::string class_name;   // an existing class, or "" (unclassified)
+  std::string name;         // "": the file's stem
+  std::string source_path;  // what the mesh records as its source; "": the file's absolute path
+};
+
+// Inserts a mesh file under the manifest's next id, into the shard that id maps to.
+// FailedPrecondition unless the sharded database is built (maintained).
 [[nodiscard]] Status ShardedInsert(const Comm& comm, const std::string& dir, OpenShard* shard,
-                                   const std::string& path, const std::string& class_name, const std::string& name,
-                                   ShardedWriteReport* report);
+                                   const ShardedInsertInput& input, ShardedWriteReport* report);
 // Removes a mesh from the shard that owns it; NotFound when it is on none.
 [[nodiscard]] Status ShardedRemove(const Comm& comm, const std::string& dir, OpenShard* shard, MeshId id,
                                    ShardedWriteReport* report);

@@ -4,35 +4,12 @@
 
 #include "api/feature_index.h"
 #include "engine/distinction/batch_distinction.h"
+#include "engine/common/stopwatch.h"
 #include "engine/pds/ranking.h"
 #include "mpi/shard_peer.h"
 
 namespace shapedb::mpi {
 namespace {
-
-template <typename Matrix>
-void PutMatrix(ByteWriter* w, const Matrix& m) {
-  w->Put<std::uint64_t>(static_cast<std::uint64_t>(m.rows()));
-  w->Put<std::uint64_t>(static_cast<std::uint64_t>(m.cols()));
-  using T = typename Matrix::Scalar;
-  std::vector<T> v(static_cast<std::size_t>(m.size()));
-  Eigen::Map<Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(v.data(), m.rows(), m.cols()) = m;
-  w->PutVector(v);
-}
-
-template <typename Matrix>
-Status GetMatrix(ByteReader* r, Matrix* m) {
-  std::uint64_t rows = 0, cols = 0;
-  using T = typename Matrix::Scalar;
-  std::vector<T> v;
-  SHAPEDB_RETURN_IF_ERROR(r->Get(&rows));
-  SHAPEDB_RETURN_IF_ERROR(r->Get(&cols));
-  SHAPEDB_RETURN_IF_ERROR(r->GetVector(&v));
-  if (v.size() != rows * cols) return Status::Corruption("a matrix from another rank is malformed");
-  *m = Eigen::Map<const Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
-      v.data(), static_cast<Eigen::Index>(rows), static_cast<Eigen::Index>(cols));
-  return Status::OK();
-}
 
 // A query's features at one scale, exactly: Finish() derives the rest again on the other side.
 void PutFeatures(ByteWriter* w, const engine::PdsFeatures& f) {
@@ -117,28 +94,30 @@ Status GetMatch(ByteReader* r, QueryMatch* m) {
   return Status::OK();
 }
 
-// The settings of a sharded query: the options', searching every target (the candidate stage
-// is not sharded yet, see the header).
-Result<engine::PdsSettings> ExhaustiveSettings(const QueryOptions& options) {
-  QueryOptions o = options;
-  o.exhaustive = true;
-  const engine::PdsSettings settings = engine::SettingsOf(o);
+// The settings of a sharded query: the options' (the target filters are not sharded).
+Result<engine::PdsSettings> ShardedSettings(const QueryOptions& options) {
+  if (!options.within_class.empty() || !options.within_ids.empty()) {
+    return Status::InvalidArgument("a sharded query does not take within_class or within_ids");
+  }
+  const engine::PdsSettings settings = engine::SettingsOf(options);
   SHAPEDB_RETURN_IF_ERROR(engine::ValidateSettings(settings));
   return settings;
 }
 
-// Every rank searches its targets with the query's features (`bytes`: per scale PutFeatures and
-// the predicted distinction), excluding its own target `position` (-1: none); rank 0 merges.
-Status SearchAllShards(const Comm& comm, const DatabaseImpl& shard, const FeatureSets& sets, const std::string& bytes,
-                       int position, const engine::PdsSettings& settings, ShardedQueryResult* out);
+// Every rank searches its candidates (or, exhaustive, all its targets) with the query's
+// features (`bytes`: per scale PutFeatures and the predicted distinction), excluding its own
+// target `position` (-1: none); rank 0 merges.
+Status SearchAllShards(const Comm& comm, const DatabaseImpl& shard, const std::shared_ptr<const FeatureSets>& sets,
+                       const std::string& bytes, int position, const engine::PdsSettings& settings,
+                       ShardCandidateIndex* candidates, ShardedQueryResult* out);
 
 }  // namespace
 
 Status ShardedQueryById(const Comm& comm, const DatabaseImpl& shard, std::uint32_t shards, MeshId id,
-                        const QueryOptions& options, ShardedQueryResult* out) {
+                        const QueryOptions& options, ShardCandidateIndex* candidates, ShardedQueryResult* out) {
   *out = ShardedQueryResult();
   out->query = id;
-  SHAPEDB_ASSIGN_OR_RETURN(const engine::PdsSettings settings, ExhaustiveSettings(options));
+  SHAPEDB_ASSIGN_OR_RETURN(const engine::PdsSettings settings, ShardedSettings(options));
   Result<std::shared_ptr<const FeatureSets>> sets = ShardPeer::Features(shard);
   SHAPEDB_RETURN_IF_ERROR(comm.Agree(sets.status()));
   const int owner = static_cast<int>(OwnerOf(id, shards));
@@ -161,13 +140,13 @@ Status ShardedQueryById(const Comm& comm, const DatabaseImpl& shard, std::uint32
     }();
   }
   SHAPEDB_RETURN_IF_ERROR(comm.Agree(sent.status()));
-  return SearchAllShards(comm, shard, **sets, comm.Broadcast(*sent, owner), position, settings, out);
+  return SearchAllShards(comm, shard, *sets, comm.Broadcast(*sent, owner), position, settings, candidates, out);
 }
 
 Status ShardedQueryFile(const Comm& comm, const DatabaseImpl& shard, const std::string& path,
-                        const QueryOptions& options, ShardedQueryResult* out) {
+                        const QueryOptions& options, ShardCandidateIndex* candidates, ShardedQueryResult* out) {
   *out = ShardedQueryResult();
-  SHAPEDB_ASSIGN_OR_RETURN(const engine::PdsSettings settings, ExhaustiveSettings(options));
+  SHAPEDB_ASSIGN_OR_RETURN(const engine::PdsSettings settings, ShardedSettings(options));
   Result<std::shared_ptr<const FeatureSets>> sets = ShardPeer::Features(shard);
   SHAPEDB_RETURN_IF_ERROR(comm.Agree(sets.status()));
   const std::shared_ptr<const PcaSet> bases = ShardPeer::bases(shard);
@@ -237,13 +216,16 @@ Status ShardedQueryFile(const Comm& comm, const DatabaseImpl& shard, const std::
     }();
   }
   SHAPEDB_RETURN_IF_ERROR(comm.Agree(query.status()));
-  return SearchAllShards(comm, shard, **sets, comm.Broadcast(*query, 0), -1, settings, out);
+  return SearchAllShards(comm, shard, *sets, comm.Broadcast(*query, 0), -1, settings, candidates, out);
 }
 
 namespace {
 
-Status SearchAllShards(const Comm& comm, const DatabaseImpl& shard, const FeatureSets& sets, const std::string& bytes,
-                       int position, const engine::PdsSettings& settings, ShardedQueryResult* out) {
+Status SearchAllShards(const Comm& comm, const DatabaseImpl& shard, const std::shared_ptr<const FeatureSets>& shared,
+                       const std::string& bytes, int position, const engine::PdsSettings& settings,
+                       ShardCandidateIndex* candidates, ShardedQueryResult* out) {
+  const engine::Stopwatch time;
+  const FeatureSets& sets = *shared;
   std::vector<std::shared_ptr<const engine::PdsFeatures>> query;
   std::vector<std::vector<double>> predicted;
   Status got = [&]() -> Status {
@@ -261,11 +243,21 @@ Status SearchAllShards(const Comm& comm, const DatabaseImpl& shard, const Featur
     return Status::OK();
   }();
   SHAPEDB_RETURN_IF_ERROR(comm.Agree(got));
+  // The targets each shard searches: its candidates, as one database would choose them.
+  Result<std::vector<std::size_t>> eligible = ShardPeer::EligibleTargets(shard, sets, position, settings);
+  SHAPEDB_RETURN_IF_ERROR(comm.Agree(eligible.status()));
+  const Result<std::vector<std::size_t>> scales = engine::ScalesToSearch(sets.scales, settings);
+  SHAPEDB_RETURN_IF_ERROR(comm.Agree(scales.status()));
+  std::vector<const engine::PdsFeatures*> query_at;
+  for (std::size_t k : *scales) query_at.push_back(query[k].get());
+  std::vector<std::size_t> targets;
+  std::uint64_t chosen = 0, eligible_total = 0;
+  SHAPEDB_RETURN_IF_ERROR(ShardedSearchedTargets(comm, shared, *eligible, query_at, *scales, settings, candidates,
+                                                 &targets, &chosen, &eligible_total));
   // Each shard's best `top`; the merged best `top` are among them.
-  Result<QueryResult> mine = ShardPeer::Search(shard, sets, query, predicted, position, settings);
+  Result<QueryResult> mine = ShardPeer::SearchAmong(shard, sets, targets, query, predicted, settings);
   SHAPEDB_RETURN_IF_ERROR(comm.Agree(mine.status()));
   ByteWriter w;
-  w.Put<std::uint64_t>(mine->targets);
   w.Put<std::uint64_t>(mine->searched);
   w.Put<std::uint8_t>(mine->stale ? 1 : 0);
   w.Put<std::uint64_t>(mine->matches.size());
@@ -276,10 +268,9 @@ Status SearchAllShards(const Comm& comm, const DatabaseImpl& shard, const Featur
   Status decoded = Status::OK();
   for (const std::string& part : parts) {
     ByteReader r(part);
-    std::uint64_t targets = 0, searched = 0, n = 0;
+    std::uint64_t searched = 0, n = 0;
     std::uint8_t stale = 0;
-    decoded = r.Get(&targets);
-    if (decoded.ok()) decoded = r.Get(&searched);
+    decoded = r.Get(&searched);
     if (decoded.ok()) decoded = r.Get(&stale);
     if (decoded.ok()) decoded = r.Get(&n);
     for (std::uint64_t i = 0; i < n && decoded.ok(); ++i) {
@@ -287,9 +278,7 @@ Status SearchAllShards(const Comm& comm, const DatabaseImpl& shard, const Featur
       decoded = GetMatch(&r, &merged.matches.back());
     }
     if (!decoded.ok()) break;
-    merged.targets += targets;
     merged.searched += searched;
-    merged.candidates += targets;
     merged.stale = merged.stale || stale != 0;
   }
   const auto tally = [](const QueryMatch& m) {
@@ -308,6 +297,9 @@ Status SearchAllShards(const Comm& comm, const DatabaseImpl& shard, const Featur
   if (merged.matches.size() > static_cast<std::size_t>(settings.top)) {
     merged.matches.resize(static_cast<std::size_t>(settings.top));
   }
+  merged.targets = eligible_total;
+  merged.candidates = chosen;
+  merged.seconds = time.Seconds();
   return comm.Agree(decoded);
 }
 

@@ -19,6 +19,8 @@
 #include <unistd.h>
 
 #include "frontend/json.h"
+#include "frontend/params.h"
+#include "mpi/sharded_maintenance.h"
 #include "mpi/sharded_query.h"
 
 namespace shapedb::mpi {
@@ -28,11 +30,13 @@ using nlohmann::json;
 
 // A request for the ranks, from an HTTP worker to rank 0's main thread.
 struct Job {
-  enum Kind : std::uint8_t { kInfo = 1, kQueryId = 2, kQueryFile = 3, kStop = 4 };
+  enum Kind : std::uint8_t { kInfo = 1, kQueryId = 2, kQueryFile = 3, kStop = 4, kInsert = 5, kRemove = 6 };
   Kind kind = kInfo;
   MeshId id = 0;
-  int top = 10;
-  std::string path;  // kQueryFile: the uploaded mesh, written by rank 0
+  // The query string, parsed on every rank by the single server's rule (ParseQueryParams).
+  std::vector<std::pair<std::string, std::string>> params;
+  std::string path;  // kQueryFile, kInsert: the uploaded mesh, written by rank 0 (read there only)
+  std::string class_name, name, source;  // kInsert
   std::promise<std::pair<int, json>> answer;
 };
 
@@ -81,11 +85,19 @@ int HttpStatusOf(const Status& s) {
 }
 
 // One request on every rank (rank 0's job, broadcast): the answer on rank 0.
-std::pair<int, json> RunJob(const Comm& comm, OpenShard* shard, Job::Kind kind, MeshId id, int top,
-                            const std::string& path) {
-  QueryOptions o;
-  o.top = top;
-  if (kind == Job::kInfo) {
+std::pair<int, json> RunJob(const Comm& comm, const std::string& dir, OpenShard* shard, const Job& job,
+                            ShardCandidateIndex* candidates) {
+  if (job.kind == Job::kInsert || job.kind == Job::kRemove) {
+    ShardedWriteReport r;
+    const Status s = job.kind == Job::kInsert
+                         ? ShardedInsert(comm, dir, shard, {job.path, job.class_name, job.name, job.source}, &r)
+                         : ShardedRemove(comm, dir, shard, job.id, &r);
+    if (!s.ok()) return {HttpStatusOf(s), frontend::ErrorJson(s)};
+    return {job.kind == Job::kInsert ? 201 : 200,
+            json{{job.kind == Job::kInsert ? "inserted" : "removed", r.id}, {"lists_changed", r.lists_changed},
+                 {"records_written", r.records_written}, {"seconds", r.seconds}}};
+  }
+  if (job.kind == Job::kInfo) {
     Result<std::vector<MeshInfo>> meshes = shard->db->List();
     const Status s = comm.Agree(meshes.status());
     if (!s.ok()) return {HttpStatusOf(s), frontend::ErrorJson(s)};
@@ -94,11 +106,52 @@ std::pair<int, json> RunJob(const Comm& comm, OpenShard* shard, Job::Kind kind, 
                       {"next_id", shard->manifest.next_id}, {"generation", shard->manifest.generation},
                       {"built", shard->manifest.built}, {"meshes", total}}};
   }
+  // Every rank parses the same parameters the same way: all refuse, or none.
+  QueryOptions o;
+  const std::multimap<std::string, std::string> params(job.params.begin(), job.params.end());
+  const Status parsed = frontend::ParseQueryParams(params, {"id", "format"}, &o);
+  if (!parsed.ok()) return {HttpStatusOf(parsed), frontend::ErrorJson(parsed)};
   ShardedQueryResult r;
-  const Status s = kind == Job::kQueryId ? ShardedQueryById(comm, *shard->impl, shard->manifest.shards, id, o, &r)
-                                         : ShardedQueryFile(comm, *shard->impl, path, o, &r);
+  const Status s = job.kind == Job::kQueryId
+                       ? ShardedQueryById(comm, *shard->impl, shard->manifest.shards, job.id, o, candidates, &r)
+                       : ShardedQueryFile(comm, *shard->impl, job.path, o, candidates, &r);
   if (!s.ok()) return {HttpStatusOf(s), frontend::ErrorJson(s)};
-  return {200, ShardedQueryJson(kind == Job::kQueryId ? json(id) : json("upload"), r.result)};
+  return {200, ShardedQueryJson(job.kind == Job::kQueryId ? json(job.id) : json("upload"), r.result)};
+}
+
+std::string EncodeJob(const Job& job) {
+  ByteWriter w;
+  w.Put<std::uint8_t>(job.kind);
+  w.Put<MeshId>(job.id);
+  w.PutString(job.class_name);
+  w.PutString(job.name);
+  w.PutString(job.source);
+  w.Put<std::uint64_t>(job.params.size());
+  for (const auto& [k, v] : job.params) {
+    w.PutString(k);
+    w.PutString(v);
+  }
+  return w.Take();
+}
+
+Status DecodeJob(const std::string& bytes, Job* job) {
+  ByteReader r(bytes);
+  std::uint8_t kind = 0;
+  std::uint64_t n = 0;
+  SHAPEDB_RETURN_IF_ERROR(r.Get(&kind));
+  SHAPEDB_RETURN_IF_ERROR(r.Get(&job->id));
+  SHAPEDB_RETURN_IF_ERROR(r.GetString(&job->class_name));
+  SHAPEDB_RETURN_IF_ERROR(r.GetString(&job->name));
+  SHAPEDB_RETURN_IF_ERROR(r.GetString(&job->source));
+  SHAPEDB_RETURN_IF_ERROR(r.Get(&n));
+  job->kind = static_cast<Job::Kind>(kind);
+  for (std::uint64_t i = 0; i < n; ++i) {
+    std::string k, v;
+    SHAPEDB_RETURN_IF_ERROR(r.GetString(&k));
+    SHAPEDB_RETURN_IF_ERROR(r.GetString(&v));
+    job->params.emplace_back(std::move(k), std::move(v));
+  }
+  return Status::OK();
 }
 
 }  // namespace
@@ -109,22 +162,20 @@ nlohmann::json ShardedQueryJson(const nlohmann::json& query, const QueryResult& 
     matches.push_back({{"id", m.id}, {"name", m.name}, {"class", m.class_name}, {"cost", m.cost},
                        {"matched", m.matched}, {"complete_scales", m.complete_scales}});
   }
-  return {{"query", query}, {"targets", result.targets}, {"searched", result.searched}, {"stale", result.stale},
+  return {{"query", query},        {"targets", result.targets}, {"candidates", result.candidates},
+          {"searched", result.searched}, {"stale", result.stale},     {"seconds", result.seconds},
           {"matches", matches}};
 }
 
-Status ServeSharded(const Comm& comm, OpenShard* shard, const ShardedServerOptions& options) {
+Status ServeSharded(const Comm& comm, const std::string& dir, OpenShard* shard, const ShardedServerOptions& options) {
+  ShardCandidateIndex candidates;  // built by the first query that needs it
   if (comm.rank() != 0) {
     // Every request rank 0 broadcasts, until the stop.
     for (;;) {
-      const std::string bytes = comm.Broadcast(std::string(), 0);
-      ByteReader r(bytes);
-      std::uint8_t kind = 0;
-      MeshId id = 0;
-      int top = 10;
-      if (!r.Get(&kind).ok() || !r.Get(&id).ok() || !r.Get(&top).ok()) return Status::Internal("a malformed request");
-      if (kind == Job::kStop) return Status::OK();
-      (void)RunJob(comm, shard, static_cast<Job::Kind>(kind), id, top, std::string());
+      Job job;
+      if (!DecodeJob(comm.Broadcast(std::string(), 0), &job).ok()) return Status::Internal("a malformed request");
+      if (job.kind == Job::kStop) return Status::OK();
+      (void)RunJob(comm, dir, shard, job, &candidates);
     }
   }
   JobQueue queue;
@@ -134,9 +185,8 @@ Status ServeSharded(const Comm& comm, OpenShard* shard, const ShardedServerOptio
     res.status = a.first;
     res.set_content(a.second.dump(), "application/json");
   };
-  const auto top_of = [](const httplib::Request& req) {
-    const int top = req.has_param("top") ? std::atoi(req.get_param_value("top").c_str()) : 10;
-    return std::clamp(top, 1, 100000);
+  const auto params_of = [](const httplib::Request& req) {
+    return std::vector<std::pair<std::string, std::string>>(req.params.begin(), req.params.end());
   };
   http.Get("/api/health", [&](const httplib::Request&, httplib::Response& res) {
     answer(res, {200, json{{"ok", true}, {"shards", shard->manifest.shards}}});
@@ -157,7 +207,7 @@ Status ServeSharded(const Comm& comm, OpenShard* shard, const ShardedServerOptio
     auto job = std::make_unique<Job>();
     job->kind = Job::kQueryId;
     job->id = id;
-    job->top = top_of(req);
+    job->params = params_of(req);
     answer(res, queue.Push(std::move(job)).get());
   });
   std::atomic<std::uint64_t> uploads{0};
@@ -178,16 +228,77 @@ Status ServeSharded(const Comm& comm, OpenShard* shard, const ShardedServerOptio
     auto job = std::make_unique<Job>();
     job->kind = Job::kQueryFile;
     job->path = path;
-    job->top = top_of(req);
+    job->params = params_of(req);
     answer(res, queue.Push(std::move(job)).get());
     std::error_code ec;
     std::filesystem::remove(path, ec);
   });
-  http.Post("/api/shutdown", [&](const httplib::Request& req, httplib::Response& res) {
-    if (options.token.empty() || req.get_header_value("X-Shapedb-Token") != options.token) {
-      answer(res, {403, frontend::ErrorJson(Status::FailedPrecondition("shutdown needs the server's token"))});
+  // Writes and shutdown: the token, as `shapedb serve` takes it or in X-Shapedb-Token.
+  const auto authorized = [&](const httplib::Request& req) {
+    return !options.token.empty() && (frontend::BearerTokenMatches(req.get_header_value("Authorization"), options.token) ||
+                                      frontend::SameToken(req.get_header_value("X-Shapedb-Token"), options.token));
+  };
+  const auto refuse = [&](httplib::Response& res, const std::string& what) {
+    answer(res, {403, frontend::ErrorJson(Status::FailedPrecondition(
+                          what + " needs the server's token (header 'Authorization: Bearer <token>')"))});
+  };
+  http.Post("/api/meshes", [&](const httplib::Request& req, httplib::Response& res) {
+    if (!authorized(req)) return refuse(res, "a write");
+    // The mesh: multipart field "mesh" (its file name gives the format and the default name), or
+    // the body with ?format=.
+    std::string content, filename;
+    if (req.is_multipart_form_data()) {
+      if (!req.has_file("mesh")) {
+        answer(res, {400, frontend::ErrorJson(Status::InvalidArgument("give the mesh file in the field 'mesh'"))});
+        return;
+      }
+      const httplib::MultipartFormData f = req.get_file_value("mesh");
+      content = f.content;
+      filename = std::filesystem::path(f.filename).filename().string();
+    } else {
+      const std::string format = req.has_param("format") ? req.get_param_value("format") : "off";
+      content = req.body;
+      filename = "upload." + format;
+    }
+    const std::string ext = std::filesystem::path(filename).extension().string();
+    if (ext != ".off" && ext != ".obj" && ext != ".ply" && ext != ".stl") {
+      answer(res, {400, frontend::ErrorJson(Status::InvalidArgument("the mesh must be off, obj, ply or stl"))});
       return;
     }
+    const std::string path = (std::filesystem::temp_directory_path() /
+                              ("shapedb-mpi-upload-" + std::to_string(::getpid()) + "-" +
+                               std::to_string(uploads++) + ext))
+                                 .string();
+    {
+      std::ofstream out(path, std::ios::binary);
+      out.write(content.data(), static_cast<std::streamsize>(content.size()));
+    }
+    auto job = std::make_unique<Job>();
+    job->kind = Job::kInsert;
+    job->path = path;
+    job->class_name = req.has_param("class") ? req.get_param_value("class") : std::string();
+    job->name = req.has_param("name") ? req.get_param_value("name") : std::filesystem::path(filename).stem().string();
+    job->source = "upload:" + filename;
+    answer(res, queue.Push(std::move(job)).get());
+    std::error_code ec;
+    std::filesystem::remove(path, ec);
+  });
+  http.Delete(R"(/api/meshes/(\d+))", [&](const httplib::Request& req, httplib::Response& res) {
+    if (!authorized(req)) return refuse(res, "a write");
+    MeshId id = 0;
+    const std::string text = req.matches[1];
+    const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), id);
+    if (ec != std::errc() || end != text.data() + text.size()) {
+      answer(res, {400, frontend::ErrorJson(Status::InvalidArgument("no mesh id " + text))});
+      return;
+    }
+    auto job = std::make_unique<Job>();
+    job->kind = Job::kRemove;
+    job->id = id;
+    answer(res, queue.Push(std::move(job)).get());
+  });
+  http.Post("/api/shutdown", [&](const httplib::Request& req, httplib::Response& res) {
+    if (!authorized(req)) return refuse(res, "shutdown");
     auto job = std::make_unique<Job>();
     job->kind = Job::kStop;
     answer(res, queue.Push(std::move(job)).get());
@@ -200,28 +311,22 @@ Status ServeSharded(const Comm& comm, OpenShard* shard, const ShardedServerOptio
   }
   // Every rank learns whether rank 0 listens (the others are waiting for its first request).
   if (port < 0) {
-    ByteWriter stop;
-    stop.Put<std::uint8_t>(Job::kStop);
-    stop.Put<MeshId>(0);
-    stop.Put<int>(0);
-    (void)comm.Broadcast(stop.Take(), 0);
+    Job stop;
+    stop.kind = Job::kStop;
+    (void)comm.Broadcast(EncodeJob(stop), 0);
     return Status::IOError("cannot listen on " + options.host + ":" + std::to_string(options.port));
   }
   std::cout << json{{"listening", options.host + ":" + std::to_string(port)}}.dump() << std::endl;
   std::thread listener([&] { http.listen_after_bind(); });
   for (;;) {
     std::unique_ptr<Job> job = queue.Pop();
-    ByteWriter w;
-    w.Put<std::uint8_t>(job->kind);
-    w.Put<MeshId>(job->id);
-    w.Put<int>(job->top);
-    (void)comm.Broadcast(w.Take(), 0);
+    (void)comm.Broadcast(EncodeJob(*job), 0);
     if (job->kind == Job::kStop) {
       queue.Close();
       job->answer.set_value({200, json{{"stopping", true}}});
       break;
     }
-    job->answer.set_value(RunJob(comm, shard, job->kind, job->id, job->top, job->path));
+    job->answer.set_value(RunJob(comm, dir, shard, *job, &candidates));
   }
   // Let the shutdown answer go out, then stop listening.
   std::this_thread::sleep_for(std::chrono::milliseconds(100));

@@ -7,7 +7,15 @@
 //   GET  /api/query?id=ID[&top=N]        a sharded query by stored id
 //   POST /api/query[?top=N]              a sharded query with the mesh file in the body
 //                                        (?format=off|obj|ply|stl, default off)
-//   POST /api/shutdown                   stops every rank (header X-Shapedb-Token: the token)
+//   POST /api/meshes[?class=C&name=N]    inserts a mesh (multipart field "mesh", as `shapedb
+//                                        serve` takes it, or the file as the body with
+//                                        ?format=off|obj|ply|stl): 201 {"inserted": ID, ...}
+//   DELETE /api/meshes/ID                removes a mesh: {"removed": ID, ...}
+//   POST /api/shutdown                   stops every rank
+// Queries take `shapedb serve`'s query parameters (top, exhaustive, candidates, k, ...). Writes
+// and shutdown need the token: header "Authorization: Bearer TOKEN" (as `shapedb serve`) or
+// "X-Shapedb-Token: TOKEN". A write is the sharded insert or remove (mpi/sharded_maintenance.h),
+// committed on every shard before the answer; later queries see it.
 #pragma once
 
 #include <string>
@@ -21,7 +29,7 @@ namespace shapedb::mpi {
 struct ShardedServerOptions {
   std::string host = "127.0.0.1";  // loopback unless asked
   int port = 8080;                 // 0: any free port (printed)
-  std::string token;               // what /api/shutdown needs; empty: shutdown refused
+  std::string token;               // what writes and /api/shutdown need; empty: refused
   int threads = 4;                 // HTTP worker threads on rank 0
 };
 
@@ -29,8 +37,10 @@ struct ShardedServerOptions {
 // server answers).
 [[nodiscard]] nlohmann::json ShardedQueryJson(const nlohmann::json& query, const QueryResult& result);
 
-// Serves until /api/shutdown (every rank returns then). Prints {"listening": "HOST:PORT"} on
-// rank 0's stdout once it listens.
-[[nodiscard]] Status ServeSharded(const Comm& comm, OpenShard* shard, const ShardedServerOptions& options);
+// Serves the sharded database in folder `dir` (this rank's shard open in `shard`) until
+// /api/shutdown (every rank returns then). Prints {"listening": "HOST:PORT"} on rank 0's
+// stdout once it listens.
+[[nodiscard]] Status ServeSharded(const Comm& comm, const std::string& dir, OpenShard* shard,
+                                  const ShardedServerOptions& options);
 
 }  // namespace shapedb::mpi

@@ -22,6 +22,8 @@
 #include <type_traits>
 #include <vector>
 
+#include <Eigen/Core>
+
 #include "shapedb/status.h"
 #include "shapedb/types.h"
 
@@ -152,5 +154,30 @@ class ByteReader {
   const std::string& bytes_;
   std::size_t at_ = 0;
 };
+
+// A dense matrix (its shape, then its values row by row) into bytes and back.
+template <typename Matrix>
+void PutMatrix(ByteWriter* w, const Matrix& m) {
+  w->Put<std::uint64_t>(static_cast<std::uint64_t>(m.rows()));
+  w->Put<std::uint64_t>(static_cast<std::uint64_t>(m.cols()));
+  using T = typename Matrix::Scalar;
+  std::vector<T> v(static_cast<std::size_t>(m.size()));
+  Eigen::Map<Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(v.data(), m.rows(), m.cols()) = m;
+  w->PutVector(v);
+}
+
+template <typename Matrix>
+Status GetMatrix(ByteReader* r, Matrix* m) {
+  std::uint64_t rows = 0, cols = 0;
+  using T = typename Matrix::Scalar;
+  std::vector<T> v;
+  SHAPEDB_RETURN_IF_ERROR(r->Get(&rows));
+  SHAPEDB_RETURN_IF_ERROR(r->Get(&cols));
+  SHAPEDB_RETURN_IF_ERROR(r->GetVector(&v));
+  if (v.size() != rows * cols) return Status::Corruption("a matrix from another rank is malformed");
+  *m = Eigen::Map<const Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+      v.data(), static_cast<Eigen::Index>(rows), static_cast<Eigen::Index>(cols));
+  return Status::OK();
+}
 
 }  // namespace shapedb::mpi

@@ -159,6 +159,88 @@ TEST(CandidateIndexTest, VotesPickTheMostWeightedTargetsInTargetOrder) {
   }
 }
 
+// Indexes over parts of the rows with the centroids of the whole (what the shards of a sharded
+// database hold) give, merged, exactly the whole index's scored lists: the same targets and
+// the same float distances, whatever rows each part holds.
+TEST(CandidateIndexTest, PartsWithTheWholeIndexsCentroidsMergeIntoTheWholeIndexsLists) {
+  for (std::uint64_t seed : {4u, 5u}) {
+    const Instance x = Make(seed, 70, 6, 9, 25);
+    const CandidateIndex whole(x.rows, x.targets);
+    ASSERT_GT(whole.groups(), 10u);
+    // Three parts, by owner modulo 3 (a part's owners keep the whole's positions).
+    std::vector<CandidateIndex> parts;
+    for (std::uint32_t part = 0; part < 3; ++part) {
+      CandidateRows rows;
+      std::vector<Eigen::Index> mine;
+      for (Eigen::Index r = 0; r < x.rows.rows.rows(); ++r) {
+        if (x.rows.owner[static_cast<std::size_t>(r)] % 3 == part) mine.push_back(r);
+      }
+      rows.rows.resize(static_cast<Eigen::Index>(mine.size()), x.rows.rows.cols());
+      for (std::size_t i = 0; i < mine.size(); ++i) {
+        rows.rows.row(static_cast<Eigen::Index>(i)) = x.rows.rows.row(mine[i]);
+        rows.owner.push_back(x.rows.owner[static_cast<std::size_t>(mine[i])]);
+        rows.radius_ratio.push_back(x.rows.radius_ratio[static_cast<std::size_t>(mine[i])]);
+        rows.radial_normal.push_back(x.rows.radial_normal[static_cast<std::size_t>(mine[i])]);
+      }
+      parts.emplace_back(std::move(rows), x.targets, whole.centroids());
+      EXPECT_EQ(parts.back().groups(), whole.groups());
+    }
+    CandidateQuery q;
+    q.rows = &x.queries;
+    q.radius_ratio = &x.query_radius;
+    q.radial_normal = &x.query_normal;
+    q.max_radius = 0.4;
+    q.max_normal = 0.5;
+    std::vector<char> allowed(x.targets, 1);
+    allowed[3] = allowed[40] = 0;
+    for (int probes : {1, 3, 0}) {
+      const int k = 7;
+      const auto want = whole.NearestScoredTargets(q, k, probes, &allowed);
+      std::vector<std::vector<std::vector<ScoredTarget>>> got;
+      for (const CandidateIndex& part : parts) got.push_back(part.NearestScoredTargets(q, k, probes, &allowed));
+      std::size_t nonempty = 0;
+      for (std::size_t i = 0; i < want.size(); ++i) {
+        std::vector<ScoredTarget> merged;
+        for (const auto& g : got) merged.insert(merged.end(), g[i].begin(), g[i].end());
+        std::sort(merged.begin(), merged.end());
+        merged.resize(std::min<std::size_t>(merged.size(), k));
+        EXPECT_EQ(merged, want[i]) << "probes " << probes << " query " << i;
+        nonempty += !want[i].empty();
+      }
+      EXPECT_GT(nonempty, want.size() / 2) << "not vacuous";
+    }
+  }
+}
+
+TEST(CandidateIndexTest, TheCentroidSampleIsEveryRowUpToItsCapThenEvenlySpaced) {
+  EXPECT_TRUE(CentroidSample(0).empty());
+  EXPECT_EQ(CandidateGroups(0), 0u);
+  EXPECT_EQ(CandidateGroups(1), 1u);
+  EXPECT_EQ(CandidateGroups(10000), 100u);
+  const std::vector<std::size_t> small = CentroidSample(5000);
+  ASSERT_EQ(small.size(), 5000u);
+  for (std::size_t i = 0; i < small.size(); ++i) ASSERT_EQ(small[i], i);
+  const std::size_t n = 4'000'000;  // 2,000 groups: a sample of 512,000 rows
+  const std::vector<std::size_t> big = CentroidSample(n);
+  ASSERT_EQ(big.size(), kCentroidSamplePerGroup * CandidateGroups(n));
+  EXPECT_EQ(big.front(), 0u);
+  EXPECT_LT(big.back(), n);
+  EXPECT_GE(big.back(), n - n / big.size() - 1);
+  EXPECT_TRUE(std::adjacent_find(big.begin(), big.end(), std::greater_equal<>()) == big.end()) << "increasing";
+}
+
+TEST(CandidateIndexTest, VotingOnFoundListsIsProposing) {
+  const Instance x = Make(12, 50, 3, 6, 10);
+  const CandidateIndex a(x.rows, x.targets);
+  CandidateQuery q;
+  q.rows = &x.queries;
+  std::vector<double> proposed_votes, voted_votes;
+  const auto proposed = ProposeCandidates({&a, &a}, {q, q}, x.targets, 5, 2, 9, nullptr, &proposed_votes);
+  const auto lists = a.NearestTargets(q, 5, 2, nullptr);
+  EXPECT_EQ(VoteForCandidates({lists, lists}, x.targets, 9, &voted_votes), proposed);
+  EXPECT_EQ(voted_votes, proposed_votes);
+}
+
 TEST(CandidateIndexTest, AnEmptyIndexProposesNothing) {
   const CandidateIndex empty(CandidateRows{}, 3);
   RowMatrix queries = RowMatrix::Zero(2, 0);

@@ -169,58 +169,60 @@ void ExpectShardsEqualSingle(const Collection& c, int ranks, std::size_t expecte
   EXPECT_NE(out.find("\"deep_recomputed\":true"), std::string::npos) << out.substr(0, 2000);
   EXPECT_NE(out.find("\"ok\":true"), std::string::npos) << out.substr(0, 2000);
 
-  // Sharded queries by id equal the single database's (exhaustive search), for every mesh.
-  {
+  // Sharded queries by id equal the single database's, for every mesh: exhaustive, and with the
+  // candidate stage choosing a fifth of the targets (its index probes 8 of its groups).
+  const auto compare = [&](const std::string& flags, const QueryOptions& o, const nlohmann::json& got,
+                           const QueryResult& want, const std::string& what) {
+    ASSERT_EQ(got["matches"].size(), want.matches.size()) << flags << " " << what;
+    EXPECT_EQ(got["targets"].get<std::uint64_t>(), want.targets) << flags << " " << what;
+    EXPECT_EQ(got["candidates"].get<std::uint64_t>(), want.candidates) << flags << " " << what;
+    if (!o.exhaustive) {
+      EXPECT_LT(want.candidates, want.targets) << "the candidate stage ran";
+    }
+    for (std::size_t i = 0; i < want.matches.size(); ++i) {
+      EXPECT_EQ(got["matches"][i]["id"].get<MeshId>(), want.matches[i].id) << flags << " " << what << " rank " << i;
+      EXPECT_EQ(got["matches"][i]["cost"].get<double>(), want.matches[i].cost) << flags << " " << what << " rank " << i;
+      EXPECT_EQ(got["matches"][i]["matched"].get<int>(), want.matches[i].matched) << flags << " " << what;
+    }
+  };
+  const int candidates = std::max<int>(2, static_cast<int>(expected_meshes / 5));
+  for (const bool exhaustive : {true, false}) {
+    QueryOptions o;
+    o.exhaustive = exhaustive;
+    o.top = 12;
+    if (!exhaustive) o.candidates = candidates;
+    const std::string flags = exhaustive ? " --exhaustive" : " --candidates " + std::to_string(candidates);
     Result<std::unique_ptr<Database>> db = Database::Open(single);
     ASSERT_TRUE(db.ok());
     Result<std::vector<MeshInfo>> meshes = (*db)->List();
     ASSERT_TRUE(meshes.ok());
     std::string ids;
     for (const MeshInfo& m : *meshes) ids += " --id " + std::to_string(m.id);
-    ASSERT_EQ(RunMpi(ranks, "--shards " + sharded + " --json query -n 12" + ids, &out), 0);
+    ASSERT_EQ(RunMpi(ranks, "--shards " + sharded + " --json query -n 12" + flags + ids, &out), 0);
     const nlohmann::json all = nlohmann::json::parse(out.substr(0, out.find('\n')), nullptr, false);
     ASSERT_TRUE(all.is_array()) << out.substr(0, 2000);
     ASSERT_EQ(all.size(), meshes->size());
-    QueryOptions o;
-    o.exhaustive = true;
-    o.top = 12;
     for (std::size_t q = 0; q < meshes->size(); ++q) {
       Result<QueryResult> want = (*db)->QueryById((*meshes)[q].id, o);
       ASSERT_TRUE(want.ok()) << want.status().ToString();
-      const nlohmann::json& got = all[q]["matches"];
-      ASSERT_EQ(got.size(), want->matches.size()) << "query " << (*meshes)[q].id;
-      EXPECT_EQ(all[q]["targets"].get<std::uint64_t>(), want->targets);
-      for (std::size_t i = 0; i < want->matches.size(); ++i) {
-        EXPECT_EQ(got[i]["id"].get<MeshId>(), want->matches[i].id) << "query " << (*meshes)[q].id << " rank " << i;
-        EXPECT_EQ(got[i]["cost"].get<double>(), want->matches[i].cost) << "query " << (*meshes)[q].id;
-        EXPECT_EQ(got[i]["matched"].get<int>(), want->matches[i].matched);
-      }
+      compare(flags, o, all[q], *want, "query " + std::to_string((*meshes)[q].id));
     }
-  }
 
-  // A query from a file equals the single database's too (its RTDs measured over every shard).
-  {
+    // A query from a file equals the single database's too (its RTDs measured over every shard).
     ProceduralOptions po;
     po.models_per_class = 1;
     po.seed = 9;
     po.first_id = 5000;
-    ASSERT_TRUE(WriteProceduralSet(tmp.File("query"), po).ok());
+    if (!std::filesystem::exists(tmp.File("query"))) {
+      ASSERT_TRUE(WriteProceduralSet(tmp.File("query"), po).ok());
+    }
     const std::string file = tmp.File("query") + "/db/50/m5000/m5000.off";
-    Result<std::unique_ptr<Database>> db = Database::Open(single);
-    ASSERT_TRUE(db.ok());
-    QueryOptions o;
-    o.exhaustive = true;
-    o.top = 12;
     Result<QueryResult> want = (*db)->QueryFile(file, o);
     ASSERT_TRUE(want.ok()) << want.status().ToString();
-    ASSERT_EQ(RunMpi(ranks, "--shards " + sharded + " --json query -n 12 " + file, &out), 0);
+    ASSERT_EQ(RunMpi(ranks, "--shards " + sharded + " --json query -n 12" + flags + " " + file, &out), 0);
     const nlohmann::json got = nlohmann::json::parse(out.substr(0, out.find('\n')), nullptr, false);
     ASSERT_TRUE(got.is_array() && got.size() == 1) << out.substr(0, 2000);
-    ASSERT_EQ(got[0]["matches"].size(), want->matches.size());
-    for (std::size_t i = 0; i < want->matches.size(); ++i) {
-      EXPECT_EQ(got[0]["matches"][i]["id"].get<MeshId>(), want->matches[i].id) << "rank " << i;
-      EXPECT_EQ(got[0]["matches"][i]["cost"].get<double>(), want->matches[i].cost) << "rank " << i;
-    }
+    compare(flags, o, got[0], *want, file);
   }
 
   const StoreDump one = DumpStore(single);
@@ -589,7 +591,7 @@ TEST_F(ShardedMaintenanceTest, ARankKilledAtRandomMomentsOfInsertsNeverLeavesSha
   EXPECT_GT(killed, 0);
 }
 
-TEST_F(ShardedMaintenanceTest, ServeAnswersQueriesAsOneDatabaseAndStopsWithItsToken) {
+TEST_F(ShardedMaintenanceTest, ServeAnswersQueriesAndTakesWritesAsOneDatabaseAndStopsWithItsToken) {
   const std::string log = tmp_.File("serve.log");
   const std::string cmd = std::string("OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 ") + SHAPEDB_MPIEXEC +
                           " --oversubscribe -np 2 " + SHAPEDB_MPI_CLI_PATH + " --shards " + sharded_ +
@@ -613,36 +615,84 @@ TEST_F(ShardedMaintenanceTest, ServeAnswersQueriesAsOneDatabaseAndStopsWithItsTo
   client.set_read_timeout(120, 0);
   Result<std::unique_ptr<Database>> db = Database::Open(single_);
   ASSERT_TRUE(db.ok());
-  QueryOptions o;
-  o.exhaustive = true;
-  o.top = 5;
+  // Exhaustive, then with the candidate stage (its query string parsed as `shapedb serve`
+  // parses it, on every rank).
   const auto expect_same = [&](const httplib::Result& got, const QueryResult& want, const std::string& what) {
     ASSERT_TRUE(got) << what;
     ASSERT_EQ(got->status, 200) << what << ": " << got->body;
     const nlohmann::json j = nlohmann::json::parse(got->body, nullptr, false);
     ASSERT_EQ(j["matches"].size(), want.matches.size()) << what;
+    EXPECT_EQ(j["candidates"].get<std::uint64_t>(), want.candidates) << what;
     for (std::size_t i = 0; i < want.matches.size(); ++i) {
       EXPECT_EQ(j["matches"][i]["id"].get<MeshId>(), want.matches[i].id) << what << " rank " << i;
       EXPECT_EQ(j["matches"][i]["cost"].get<double>(), want.matches[i].cost) << what << " rank " << i;
     }
   };
-  for (MeshId id : {MeshId{1}, MeshId{2}, MeshId{5}}) {
-    Result<QueryResult> want = (*db)->QueryById(id, o);
-    ASSERT_TRUE(want.ok());
-    expect_same(client.Get("/api/query?id=" + std::to_string(id) + "&top=5"), *want, "id " + std::to_string(id));
-  }
-  {
+  for (const bool exhaustive : {true, false}) {
+    QueryOptions o;
+    o.exhaustive = exhaustive;
+    o.top = 5;
+    o.candidates = exhaustive ? o.candidates : 4;
+    const std::string params = exhaustive ? "&top=5&exhaustive=1" : "&top=5&candidates=4";
+    for (MeshId id : {MeshId{1}, MeshId{2}, MeshId{5}}) {
+      Result<QueryResult> want = (*db)->QueryById(id, o);
+      ASSERT_TRUE(want.ok());
+      if (!exhaustive) {
+        EXPECT_EQ(want->candidates, 4u);
+      }
+      expect_same(client.Get("/api/query?id=" + std::to_string(id) + params), *want,
+                  "id " + std::to_string(id) + params);
+    }
     Result<QueryResult> want = (*db)->QueryFile(files_[0], o);
     ASSERT_TRUE(want.ok());
-    expect_same(client.Post("/api/query?top=5&format=off", testing::ReadFile(files_[0]), "application/octet-stream"),
-                *want, "upload");
+    expect_same(client.Post("/api/query?format=off" + params, testing::ReadFile(files_[0]), "application/octet-stream"),
+                *want, "upload" + params);
   }
+  const httplib::Result unknown = client.Get("/api/query?id=1&no_such_option=3");
+  ASSERT_TRUE(unknown);
+  EXPECT_EQ(unknown->status, 400) << unknown->body;
   const httplib::Result missing = client.Get("/api/query?id=999999");
   ASSERT_TRUE(missing);
   EXPECT_EQ(missing->status, 404) << missing->body;
   const httplib::Result refused = client.Post("/api/shutdown", "", "text/plain");
   ASSERT_TRUE(refused);
   EXPECT_EQ(refused->status, 403);
+  // Writes: refused without the token (nothing changes), then an insert (multipart, as
+  // `shapedb serve` takes it) and a remove, each as the single database takes them; queries
+  // after them (the candidate index built again) still equal the single database's.
+  const httplib::MultipartFormDataItems upload{{"mesh", testing::ReadFile(files_[0]), "chair.off", ""}};
+  const httplib::Result anonymous = client.Post("/api/meshes?class=" + classes_[0], upload);
+  ASSERT_TRUE(anonymous);
+  EXPECT_EQ(anonymous->status, 403) << anonymous->body;
+  const httplib::Headers bearer{{"Authorization", "Bearer secret"}};
+  InsertOptions io;
+  io.class_name = classes_[0];
+  io.name = "chair";
+  io.source_path = "upload:chair.off";  // what both servers record for an upload
+  Result<MeshId> inserted = (*db)->InsertFile(files_[0], io);
+  ASSERT_TRUE(inserted.ok()) << inserted.status().ToString();
+  const httplib::Result added = client.Post("/api/meshes?class=" + classes_[0], bearer, upload);
+  ASSERT_TRUE(added);
+  ASSERT_EQ(added->status, 201) << added->body;
+  EXPECT_EQ(nlohmann::json::parse(added->body)["inserted"].get<MeshId>(), *inserted) << added->body;
+  ASSERT_TRUE((*db)->Remove(3, WriteOptions()).ok());
+  const httplib::Result removed = client.Delete("/api/meshes/3", bearer);
+  ASSERT_TRUE(removed);
+  EXPECT_EQ(removed->status, 200) << removed->body;
+  const httplib::Result gone = client.Delete("/api/meshes/3", bearer);
+  ASSERT_TRUE(gone);
+  EXPECT_EQ(gone->status, 404) << gone->body;
+  {
+    QueryOptions o;
+    o.top = 5;
+    o.candidates = 4;
+    for (MeshId id : {MeshId{1}, *inserted}) {
+      Result<QueryResult> want = (*db)->QueryById(id, o);
+      ASSERT_TRUE(want.ok());
+      expect_same(client.Get("/api/query?id=" + std::to_string(id) + "&top=5&candidates=4"), *want,
+                  "after the writes, id " + std::to_string(id));
+    }
+  }
   const httplib::Result stopped =
       client.Post("/api/shutdown", httplib::Headers{{"X-Shapedb-Token", "secret"}}, "", "text/plain");
   ASSERT_TRUE(stopped);
@@ -654,6 +704,8 @@ TEST_F(ShardedMaintenanceTest, ServeAnswersQueriesAsOneDatabaseAndStopsWithItsTo
   }
   ASSERT_TRUE(WIFEXITED(status)) << "the server did not stop";
   EXPECT_EQ(WEXITSTATUS(status), 0) << testing::ReadFile(log);
+  db->reset();
+  ExpectEqual("after an insert and a remove through serve");
 }
 
 TEST_F(ShardedMaintenanceTest, ARankKilledDuringAnInsertLeavesAllOrNothingOnEveryShard) {
