@@ -17,6 +17,7 @@
 #include <functional>
 #include <memory>
 #include <mutex>
+#include <filesystem>
 #include <optional>
 #include <string>
 #include <vector>
@@ -170,6 +171,10 @@ class DatabaseImpl final : public Database {
   Status RunImport(const std::vector<ImportJob>& jobs, const ImportOptions& options, ImportReport* report);
   // Adds the classes of a .cla to the stored hierarchy (ImportCollection's first step).
   Status MergeClasses(const Classification& cla);
+  // SetClass's records: the mesh's record and memberships (and its class, when new) into
+  // `batch`; the mesh as it was (nothing staged when it is in `cls` already). Requires
+  // write_mu_.
+  Result<MeshInfo> StageSetClass(MeshId id, const std::string& cls, storage::Store::Batch* batch);
   // Adds to batch a top-level class record for class_name if it does not exist yet (nor in
   // `created`, the classes this batch creates already). Requires write_mu_.
   Status EnsureClass(storage::Store::Batch* batch, const std::string& class_name, std::vector<std::string>* created);
@@ -221,6 +226,10 @@ class DatabaseImpl final : public Database {
 // Names are unique keys and appear in .cla files, so they must be non-empty and free of
 // whitespace and control characters.
 [[nodiscard]] Status ValidateName(std::string_view name, const char* what);
+
+// Where the benchmark layout (DIR/db/N/mID/mID.off) and simpler flat layouts put the file of a
+// .cla's model `id` under `dir`; nullopt when none is there.
+[[nodiscard]] std::optional<std::string> LocateModel(const std::filesystem::path& dir, const std::string& id);
 
 // The absolute, normalized form of a file path, as meshes record their source (the path as
 // given when the system cannot tell).

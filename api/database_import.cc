@@ -22,7 +22,8 @@ namespace fs = std::filesystem;
 // Whether the readers know path's format from its extension (the rule ReadMeshFile applies).
 bool IsMeshFileName(const std::string& path) { return engine::FormatFromExtension(path) != MeshFormat::kUnknown; }
 
-// Where the benchmark layout and simpler flat layouts put model `id`.
+}  // namespace
+
 std::optional<std::string> LocateModel(const fs::path& dir, const std::string& id) {
   std::vector<fs::path> candidates;
   const bool numeric = !id.empty() && std::all_of(id.begin(), id.end(), [](char c) { return c >= '0' && c <= '9'; });
@@ -45,8 +46,6 @@ std::optional<std::string> LocateModel(const fs::path& dir, const std::string& i
   }
   return std::nullopt;
 }
-
-}  // namespace
 
 Result<ImportReport> DatabaseImpl::ImportCollection(const std::string& cla_path, const std::string& model_dir,
                                                     const ImportOptions& options) {

@@ -239,20 +239,26 @@ Status DatabaseImpl::SetClass(MeshId id, std::string_view class_name, const Writ
   const std::string cls(class_name);
   if (!cls.empty()) SHAPEDB_RETURN_IF_ERROR(ValidateName(cls, "class name"));
   return Write(options.sync, [&](storage::Store::Batch* batch, MeshChange* change) -> Status {
-    SHAPEDB_ASSIGN_OR_RETURN(MeshInfo info, store_->ReadMesh(nullptr, id));
+    SHAPEDB_ASSIGN_OR_RETURN(MeshInfo info, StageSetClass(id, cls, batch));
     if (info.class_name == cls) return Status::OK();  // nothing changes: an empty batch
-    std::vector<std::string> created;
-    SHAPEDB_RETURN_IF_ERROR(EnsureClass(batch, cls, &created));
-    if (!info.class_name.empty()) batch->DeleteMember(info.class_name, id);
-    if (!cls.empty()) batch->PutMember(cls, id);
-    MeshInfo updated = info;
-    updated.class_name = cls;
-    batch->PutMesh(updated);
     change->kind = MeshChange::Kind::kSetClass;
     change->mesh = std::move(info);
     change->class_name = cls;
     return Status::OK();
   });
+}
+
+Result<MeshInfo> DatabaseImpl::StageSetClass(MeshId id, const std::string& cls, storage::Store::Batch* batch) {
+  SHAPEDB_ASSIGN_OR_RETURN(MeshInfo info, store_->ReadMesh(nullptr, id));
+  if (info.class_name == cls) return info;
+  std::vector<std::string> created;
+  SHAPEDB_RETURN_IF_ERROR(EnsureClass(batch, cls, &created));
+  if (!info.class_name.empty()) batch->DeleteMember(info.class_name, id);
+  if (!cls.empty()) batch->PutMember(cls, id);
+  MeshInfo updated = info;
+  updated.class_name = cls;
+  batch->PutMesh(updated);
+  return info;
 }
 
 Result<ClassificationReport> DatabaseImpl::ImportClassification(const Classification& cla,

@@ -3,7 +3,12 @@
 //   mpirun -np P build/shapedb-mpi --shards DIR init
 //   mpirun -np P build/shapedb-mpi --shards DIR import CLA MODEL_DIR
 //   mpirun -np P build/shapedb-mpi --shards DIR build [--refit]
-//   mpirun -np P build/shapedb-mpi --shards DIR check
+//   mpirun -np P build/shapedb-mpi --shards DIR insert FILE [--class C] [--name N]
+//   mpirun -np P build/shapedb-mpi --shards DIR remove ID
+//   mpirun -np P build/shapedb-mpi --shards DIR set-class ID CLASS
+//   mpirun -np P build/shapedb-mpi --shards DIR query [FILE...] [--id ID...] [-n N] [--exhaustive] [--candidates C]
+//   mpirun -np P build/shapedb-mpi --shards DIR serve [--host H] [--port P] [--token T]
+//   mpirun -np P build/shapedb-mpi --shards DIR check [--deep]
 //   mpirun -np P build/shapedb-mpi --shards DIR info
 #include <CLI/CLI.hpp>
 #include <mpi.h>
@@ -38,7 +43,7 @@ struct Args {
   std::vector<MeshId> ids;
   std::vector<std::string> files;
   std::string file, class_name, name;
-  MeshId remove_id = 0;
+  MeshId mesh_id = 0;
   ShardedServerOptions serve;
   QueryOptions query;  // what `query` takes of it: top, exhaustive, candidates
 };
@@ -116,14 +121,16 @@ int Run(const Comm& comm, const Args& args, const std::string& command) {
                            {"deep_recomputed", r.deep_recomputed}, {"problems", problems}});
     return problems.empty() ? 0 : 1;
   }
-  if (command == "insert" || command == "remove") {
+  if (command == "insert" || command == "remove" || command == "set-class") {
     ShardedWriteReport r;
-    const Status s = command == "insert"
-                         ? ShardedInsert(comm, args.dir, &*shard, {args.file, args.class_name, args.name, ""}, &r)
-                         : ShardedRemove(comm, args.dir, &*shard, args.remove_id, &r);
+    const Status s =
+        command == "insert"   ? ShardedInsert(comm, args.dir, &*shard, {args.file, args.class_name, args.name, ""}, &r)
+        : command == "remove" ? ShardedRemove(comm, args.dir, &*shard, args.mesh_id, &r)
+                              : ShardedSetClass(comm, args.dir, &*shard, args.mesh_id, args.class_name, &r);
     if (!s.ok()) return Fail(comm, args, s);
+    const char* done = command == "insert" ? "inserted" : command == "remove" ? "removed" : "set_class";
     Print(comm, args,
-          json{{command == "insert" ? "inserted" : "removed", r.id}, {"lists_changed", r.lists_changed},
+          json{{done, r.id}, {"lists_changed", r.lists_changed},
                {"records_written", r.records_written}, {"load_seconds", r.load_seconds}, {"seconds", r.seconds}});
     return 0;
   }
@@ -202,8 +209,13 @@ int main(int argc, char** argv) {
   insert->add_option("--name", args.name, "Its name (default: the file's stem)");
   insert->callback([&] { command = "insert"; });
   CLI::App* remove = app.add_subcommand("remove", "Remove a mesh, maintaining every shard's lists");
-  remove->add_option("id", args.remove_id, "Mesh id")->required();
+  remove->add_option("id", args.mesh_id, "Mesh id")->required();
   remove->callback([&] { command = "remove"; });
+  CLI::App* set_class =
+      app.add_subcommand("set-class", "Move a mesh into an existing class (\"\": unclassified), maintaining every shard's lists");
+  set_class->add_option("id", args.mesh_id, "Mesh id")->required();
+  set_class->add_option("class", args.class_name, "Its class (\"\": none)")->required();
+  set_class->callback([&] { command = "set-class"; });
   CLI::App* query = app.add_subcommand(
       "query", "Find the stored meshes most like mesh files or stored meshes, over every shard");
   query->add_option("files", args.files, "Mesh files to query with");

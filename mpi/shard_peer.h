@@ -55,6 +55,10 @@ class ShardPeer {
   static Result<MeshInfo> StageRemove(DatabaseImpl& db, MeshId id, storage::Store::Batch* batch) {
     return db.StageRemove(id, batch);
   }
+  static Result<MeshInfo> StageSetClass(DatabaseImpl& db, MeshId id, const std::string& cls,
+                                        storage::Store::Batch* batch) {
+    return db.StageSetClass(id, cls, batch);
+  }
   // The id counter of the open shard, after a sharded insert committed (requires the lock).
   static MeshId next_id(const DatabaseImpl& db) { return db.next_id_; }
   static void set_next_id(DatabaseImpl& db, MeshId next) { db.next_id_ = next; }

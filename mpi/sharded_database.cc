@@ -3,9 +3,11 @@
 #include <algorithm>
 #include <filesystem>
 #include <functional>
+#include <set>
 
 #include "mpi/shard_peer.h"
 #include "mpi/sharded_build.h"
+#include "mpi/sharded_maintenance.h"
 #include "mpi/sharded_commit.h"
 #include "api/checker.h"
 #include "storage/descriptor_codec.h"
@@ -73,15 +75,49 @@ Result<OpenShard> OpenShardOf(const Comm& comm, const std::string& dir, const Op
   return out;
 }
 
+namespace {
+
+// A built sharded database imports by maintained inserts (ShardedInsertMany), in groups of 16
+// meshes as one database commits its imports. Only the classes it has: a new class would have
+// to join the hierarchy of every shard and the lists' class sizes, which sharded inserts do
+// not do.
+Status ImportIntoBuilt(const Comm& comm, const std::string& dir, OpenShard* shard, const Classification& cla,
+                       const std::string& model_dir, ShardedImportReport* report) {
+  Result<std::vector<ClassInfo>> classes = shard->db->Classes();
+  SHAPEDB_RETURN_IF_ERROR(comm.Agree(classes.status()));
+  std::set<std::string> known;
+  for (const ClassInfo& c : *classes) known.insert(c.name);
+  for (const ClassNode& c : cla.classes) {
+    if (!known.contains(c.name)) {
+      return Status::FailedPrecondition("class '" + c.name +
+                                        "' is new: a built sharded database imports into the classes it has "
+                                        "(import new classes before the build)");
+    }
+  }
+  std::vector<std::pair<std::string, ShardedInsertInput>> inputs;
+  std::vector<std::pair<std::string, std::string>> missing;
+  for (const ClassNode& c : cla.classes) {
+    for (const std::string& model : c.models) {
+      const std::optional<std::string> path = LocateModel(model_dir, model);
+      if (!path) {
+        missing.emplace_back(model, "no file for model " + model + " under " + model_dir);
+        continue;
+      }
+      inputs.push_back({model, ShardedInsertInput{*path, c.name, std::filesystem::path(*path).stem().string(), ""}});
+    }
+  }
+  SHAPEDB_RETURN_IF_ERROR(ShardedInsertMany(comm, dir, shard, inputs, 16, report));
+  report->failures.insert(report->failures.begin(), missing.begin(), missing.end());
+  return Status::OK();
+}
+
+}  // namespace
+
 Status ShardedImport(const Comm& comm, const std::string& dir, OpenShard* shard, const std::string& cla_path,
                      const std::string& model_dir, ShardedImportReport* report) {
-  if (shard->manifest.built) {
-    return Status::FailedPrecondition(
-        "this sharded database is built: importing into built shards is not sharded yet (each shard would maintain "
-        "its lists against itself alone); import before the build");
-  }
   Result<Classification> cla = ReadClassificationFile(cla_path);
   SHAPEDB_RETURN_IF_ERROR(comm.Agree(cla.status()));
+  if (shard->manifest.built) return ImportIntoBuilt(comm, dir, shard, *cla, model_dir, report);
   std::uint64_t models = 0;
   for (const ClassNode& c : cla->classes) models += c.models.size();
   DatabaseImpl::ShardSlice slice;

@@ -32,8 +32,10 @@ struct ShardedImportReport {
 };
 // Imports a classified collection as `shapedb import` does into one database: the .cla's
 // models in order get consecutive ids from the manifest's next_id, each imported by the shard
-// its id maps to; every shard merges the whole hierarchy. Refused (FailedPrecondition) once
-// the sharded database is built: inserting into built shards is not sharded yet.
+// its id maps to; every shard merges the whole hierarchy. Into a built sharded database, the
+// models are inserted with their lists maintained on every shard, as one maintained database
+// imports (ShardedInsertMany; ids consecutive over the models imported), into existing
+// classes only (FailedPrecondition naming a new one).
 [[nodiscard]] Status ShardedImport(const Comm& comm, const std::string& dir, OpenShard* shard,
                                    const std::string& cla_path, const std::string& model_dir,
                                    ShardedImportReport* report);

@@ -37,6 +37,19 @@ struct ShardedInsertInput {
 // FailedPrecondition unless the sharded database is built (maintained).
 [[nodiscard]] Status ShardedInsert(const Comm& comm, const std::string& dir, OpenShard* shard,
                                    const ShardedInsertInput& input, ShardedWriteReport* report);
+// Inserts meshes one after another as ShardedInsert inserts each (the lists loaded once),
+// committing every `group` of them on every shard at once (an interrupted run leaves whole
+// groups). `inputs` pairs each with the key a failure is reported under: a file that cannot be
+// read or prepared, or a class that does not exist, is a failure and the others go on (their
+// ids stay consecutive). What a sharded import into a built database does.
+[[nodiscard]] Status ShardedInsertMany(const Comm& comm, const std::string& dir, OpenShard* shard,
+                                       const std::vector<std::pair<std::string, ShardedInsertInput>>& inputs,
+                                       std::size_t group, ShardedImportReport* report);
+// Moves a mesh into an existing class (or "": unclassified), as one maintained database's
+// SetClass does: out of every shard's lists under its old class, into them under the new one;
+// nothing when it is in that class already. NotFound for an unknown mesh or class.
+[[nodiscard]] Status ShardedSetClass(const Comm& comm, const std::string& dir, OpenShard* shard, MeshId id,
+                                     const std::string& class_name, ShardedWriteReport* report);
 // Removes a mesh from the shard that owns it; NotFound when it is on none.
 [[nodiscard]] Status ShardedRemove(const Comm& comm, const std::string& dir, OpenShard* shard, MeshId id,
                                    ShardedWriteReport* report);

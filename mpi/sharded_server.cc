@@ -30,13 +30,13 @@ using nlohmann::json;
 
 // A request for the ranks, from an HTTP worker to rank 0's main thread.
 struct Job {
-  enum Kind : std::uint8_t { kInfo = 1, kQueryId = 2, kQueryFile = 3, kStop = 4, kInsert = 5, kRemove = 6 };
+  enum Kind : std::uint8_t { kInfo = 1, kQueryId = 2, kQueryFile = 3, kStop = 4, kInsert = 5, kRemove = 6, kSetClass = 7 };
   Kind kind = kInfo;
   MeshId id = 0;
   // The query string, parsed on every rank by the single server's rule (ParseQueryParams).
   std::vector<std::pair<std::string, std::string>> params;
   std::string path;  // kQueryFile, kInsert: the uploaded mesh, written by rank 0 (read there only)
-  std::string class_name, name, source;  // kInsert
+  std::string class_name, name, source;  // kInsert (class_name: kSetClass too)
   std::promise<std::pair<int, json>> answer;
 };
 
@@ -87,15 +87,18 @@ int HttpStatusOf(const Status& s) {
 // One request on every rank (rank 0's job, broadcast): the answer on rank 0.
 std::pair<int, json> RunJob(const Comm& comm, const std::string& dir, OpenShard* shard, const Job& job,
                             ShardCandidateIndex* candidates) {
-  if (job.kind == Job::kInsert || job.kind == Job::kRemove) {
+  if (job.kind == Job::kInsert || job.kind == Job::kRemove || job.kind == Job::kSetClass) {
     ShardedWriteReport r;
     const Status s = job.kind == Job::kInsert
                          ? ShardedInsert(comm, dir, shard, {job.path, job.class_name, job.name, job.source}, &r)
-                         : ShardedRemove(comm, dir, shard, job.id, &r);
+                     : job.kind == Job::kRemove ? ShardedRemove(comm, dir, shard, job.id, &r)
+                                                : ShardedSetClass(comm, dir, shard, job.id, job.class_name, &r);
     if (!s.ok()) return {HttpStatusOf(s), frontend::ErrorJson(s)};
-    return {job.kind == Job::kInsert ? 201 : 200,
-            json{{job.kind == Job::kInsert ? "inserted" : "removed", r.id}, {"lists_changed", r.lists_changed},
-                 {"records_written", r.records_written}, {"seconds", r.seconds}}};
+    const char* done = job.kind == Job::kInsert ? "inserted" : job.kind == Job::kRemove ? "removed" : "set_class";
+    return {job.kind == Job::kInsert ? 201 : 200, json{{done, r.id},
+                                                       {"lists_changed", r.lists_changed},
+                                                       {"records_written", r.records_written},
+                                                       {"seconds", r.seconds}}};
   }
   if (job.kind == Job::kInfo) {
     Result<std::vector<MeshInfo>> meshes = shard->db->List();
@@ -297,6 +300,24 @@ Status ServeSharded(const Comm& comm, const std::string& dir, OpenShard* shard, 
     job->id = id;
     answer(res, queue.Push(std::move(job)).get());
   });
+  const auto set_class = [&](const httplib::Request& req, httplib::Response& res) {
+    if (!authorized(req)) return refuse(res, "a write");
+    MeshId id = 0;
+    const std::string text = req.matches[1];
+    const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), id);
+    if (ec != std::errc() || end != text.data() + text.size() || !req.has_param("class")) {
+      answer(res, {400, frontend::ErrorJson(Status::InvalidArgument("give a mesh id and the field 'class' (empty to "
+                                                                    "unclassify)"))});
+      return;
+    }
+    auto job = std::make_unique<Job>();
+    job->kind = Job::kSetClass;
+    job->id = id;
+    job->class_name = req.get_param_value("class");
+    answer(res, queue.Push(std::move(job)).get());
+  };
+  http.Put(R"(/api/meshes/(\d+)/class)", set_class);
+  http.Post(R"(/api/meshes/(\d+)/class)", set_class);
   http.Post("/api/shutdown", [&](const httplib::Request& req, httplib::Response& res) {
     if (!authorized(req)) return refuse(res, "shutdown");
     auto job = std::make_unique<Job>();

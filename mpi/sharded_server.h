@@ -11,6 +11,7 @@
 //                                        serve` takes it, or the file as the body with
 //                                        ?format=off|obj|ply|stl): 201 {"inserted": ID, ...}
 //   DELETE /api/meshes/ID                removes a mesh: {"removed": ID, ...}
+//   PUT /api/meshes/ID/class?class=C     moves it into an existing class ("": none)
 //   POST /api/shutdown                   stops every rank
 // Queries take `shapedb serve`'s query parameters (top, exhaustive, candidates, k, ...). Writes
 // and shutdown need the token: header "Authorization: Bearer TOKEN" (as `shapedb serve`) or

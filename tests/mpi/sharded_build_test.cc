@@ -483,12 +483,71 @@ TEST_F(ShardedMaintenanceTest, RandomInsertsAndRemovesKeepTheShardsEqualToOneDat
   }
 }
 
-TEST_F(ShardedMaintenanceTest, ImportIntoABuiltShardedDatabaseIsRefused) {
+// Class changes through the sharded path (into another class, out of every class, back into
+// one) keep every shard equal to one database that made the same changes; a change into the
+// class a mesh has already changes nothing, an unknown class is refused.
+TEST_F(ShardedMaintenanceTest, ClassChangesKeepTheShardsEqualToOneDatabase) {
+  ASSERT_GE(classes_.size(), 2u);
+  const auto set_both = [&](MeshId id, const std::string& cls) {
+    {
+      Result<std::unique_ptr<Database>> db = Database::Open(single_);
+      ASSERT_TRUE(db.ok());
+      ASSERT_TRUE((*db)->SetClass(id, cls, WriteOptions()).ok());
+    }
+    std::string out;
+    EXPECT_EQ(RunMpi(2, "--shards " + sharded_ + " --json set-class " + std::to_string(id) + " '" + cls + "'", &out), 0)
+        << out;
+    EXPECT_NE(out.find("\"set_class\":" + std::to_string(id)), std::string::npos) << out;
+  };
+  std::string first_class;
+  {
+    Result<std::unique_ptr<Database>> db = Database::Open(single_);
+    ASSERT_TRUE(db.ok());
+    Result<MeshInfo> m = (*db)->Get(2);
+    ASSERT_TRUE(m.ok());
+    first_class = m->class_name;
+    ASSERT_FALSE(first_class.empty());
+  }
+  const std::string other = classes_[0] == first_class ? classes_[1] : classes_[0];
+  set_both(2, other);
+  ExpectEqual("mesh 2 moved into " + other);
+  set_both(3, "");
+  ExpectEqual("mesh 3 unclassified");
+  set_both(3, first_class);
+  ExpectEqual("mesh 3 classified again");
+  std::string out;
+  EXPECT_EQ(RunMpi(2, "--shards " + sharded_ + " --json set-class 3 " + first_class, &out), 0) << out;
+  EXPECT_NE(out.find("\"lists_changed\":0"), std::string::npos) << out;
+  EXPECT_EQ(RunMpi(2, "--shards " + sharded_ + " --json set-class 3 no_such_class", &out), 1) << out;
+  EXPECT_NE(out.find("no_such_class"), std::string::npos) << out;
+  ExpectEqual("after the refusals");
+}
+
+// Importing into built shards maintains every shard's lists as one maintained database's import
+// maintains its own; a .cla with a class the shards do not have is refused, nothing changed.
+TEST_F(ShardedMaintenanceTest, ImportIntoABuiltShardedDatabaseEqualsOneDatabasesImport) {
+  const std::string fresh = tmp_.File("new-class.cla");
+  testing::WriteFile(fresh, "PSB 1\n1 1\n\nbrand_new 0 1\n1000\n");
   const StoreDump before = DumpStore(mpi::ShardPath(sharded_, 1));
   std::string out;
-  EXPECT_EQ(RunMpi(2, "--shards " + sharded_ + " import " + extra_cla_ + " " + extra_dir_, &out), 1);
-  EXPECT_NE(out.find("built"), std::string::npos) << out;
+  EXPECT_EQ(RunMpi(2, "--shards " + sharded_ + " --json import " + fresh + " " + extra_dir_, &out), 1);
+  EXPECT_NE(out.find("brand_new"), std::string::npos) << out;
   EXPECT_EQ(DumpStore(mpi::ShardPath(sharded_, 1)), before);
+
+  Result<ImportReport> want = Status::Internal("not run");
+  {
+    Result<std::unique_ptr<Database>> db = Database::Open(single_);
+    ASSERT_TRUE(db.ok());
+    want = (*db)->ImportCollection(extra_cla_, extra_dir_, ImportOptions());
+    ASSERT_TRUE(want.ok()) << want.status().ToString();
+    ASSERT_GT(want->inserted, 3u);
+  }
+  ASSERT_EQ(RunMpi(2, "--shards " + sharded_ + " --json import " + extra_cla_ + " " + extra_dir_, &out), 0) << out;
+  const nlohmann::json got = nlohmann::json::parse(out.substr(0, out.find('\n')), nullptr, false);
+  ASSERT_TRUE(got.is_object()) << out;
+  EXPECT_EQ(got["inserted"].get<std::uint64_t>(), want->inserted) << out;
+  EXPECT_TRUE(got["failures"].empty()) << out;
+  ExpectEqual("after importing into the built databases");
 }
 
 TEST_F(ShardedMaintenanceTest, TheDeepCheckFindsAListOutOfOrderThatThePlainCheckCannot) {
@@ -682,6 +741,10 @@ TEST_F(ShardedMaintenanceTest, ServeAnswersQueriesAndTakesWritesAsOneDatabaseAnd
   const httplib::Result gone = client.Delete("/api/meshes/3", bearer);
   ASSERT_TRUE(gone);
   EXPECT_EQ(gone->status, 404) << gone->body;
+  ASSERT_TRUE((*db)->SetClass(2, classes_.back(), WriteOptions()).ok());
+  const httplib::Result moved = client.Put("/api/meshes/2/class?class=" + classes_.back(), bearer, "", "text/plain");
+  ASSERT_TRUE(moved);
+  EXPECT_EQ(moved->status, 200) << moved->body;
   {
     QueryOptions o;
     o.top = 5;
@@ -705,7 +768,7 @@ TEST_F(ShardedMaintenanceTest, ServeAnswersQueriesAndTakesWritesAsOneDatabaseAnd
   ASSERT_TRUE(WIFEXITED(status)) << "the server did not stop";
   EXPECT_EQ(WEXITSTATUS(status), 0) << testing::ReadFile(log);
   db->reset();
-  ExpectEqual("after an insert and a remove through serve");
+  ExpectEqual("after an insert, a remove and a class change through serve");
 }
 
 TEST_F(ShardedMaintenanceTest, ARankKilledDuringAnInsertLeavesAllOrNothingOnEveryShard) {
