@@ -14,10 +14,10 @@
 // snapshots and never wait for it.
 #pragma once
 
+#include <filesystem>
 #include <functional>
 #include <memory>
 #include <mutex>
-#include <filesystem>
 #include <optional>
 #include <string>
 #include <vector>
@@ -226,6 +226,10 @@ class DatabaseImpl final : public Database {
 // Names are unique keys and appear in .cla files, so they must be non-empty and free of
 // whitespace and control characters.
 [[nodiscard]] Status ValidateName(std::string_view name, const char* what);
+
+// How many meshes an import commits in one atomic batch (a sharded import into built shards
+// too): an interrupted import leaves whole groups.
+inline constexpr std::size_t kImportGroupSize = 16;
 
 // Where the benchmark layout (DIR/db/N/mID/mID.off) and simpler flat layouts put the file of a
 // .cla's model `id` under `dir`; nullopt when none is there.

@@ -151,9 +151,8 @@ Status DatabaseImpl::RunImport(const std::vector<ImportJob>& jobs, const ImportO
   const std::uint64_t total = jobs.size();
   if (options.progress && !options.progress(0, total)) return Status::Cancelled("import cancelled");
   tbb::task_arena arena(options.threads > 0 ? options.threads : tbb::task_arena::automatic);
-  constexpr std::size_t kGroup = 16;
-  for (std::size_t start = 0; start < jobs.size(); start += kGroup) {
-    const std::size_t end = std::min(jobs.size(), start + kGroup);
+  for (std::size_t start = 0; start < jobs.size(); start += kImportGroupSize) {
+    const std::size_t end = std::min(jobs.size(), start + kImportGroupSize);
     std::vector<std::optional<Result<PreparedMesh>>> prepared(end - start);
     arena.execute([&] {
       tbb::parallel_for(start, end, [&](std::size_t i) {

@@ -67,7 +67,7 @@ std::size_t CandidateGroups(std::size_t rows) {
 std::vector<std::size_t> CentroidSample(std::size_t rows) {
   const std::size_t m = std::min(rows, kCentroidSamplePerGroup * CandidateGroups(rows));
   std::vector<std::size_t> out(m);
-  for (std::size_t i = 0; i < m; ++i) out[i] = m == rows ? i : i * rows / m;
+  for (std::size_t i = 0; i < m; ++i) out[i] = i * rows / m;  // every row when m == rows
   return out;
 }
 
@@ -105,10 +105,10 @@ RowMatrix CentroidsOf(const CandidateRows& rows) {
 
 }  // namespace
 
-CandidateIndex::CandidateIndex(CandidateRows rows, std::size_t targets)
+CandidateIndex::CandidateIndex(const CandidateRows& rows, std::size_t targets)
     : CandidateIndex(rows, targets, CentroidsOf(rows)) {}
 
-CandidateIndex::CandidateIndex(CandidateRows rows, std::size_t targets, CandidateMatrix centroids)
+CandidateIndex::CandidateIndex(const CandidateRows& rows, std::size_t targets, CandidateMatrix centroids)
     : dimension_(rows.rows.cols()), targets_(targets), centroids_(std::move(centroids)) {
   const Eigen::Index n = rows.rows.rows(), d = dimension_;
   if (centroids_.cols() != d) centroids_.resize(0, d);  // a caller's mistake: no groups
@@ -142,14 +142,14 @@ CandidateIndex::CandidateIndex(CandidateRows rows, std::size_t targets, Candidat
   std::partial_sum(first_.begin(), first_.end(), first_.begin());
   std::vector<std::size_t> at(first_.begin(), first_.end() - 1);
   const std::size_t rows_kept = group.size();
-  rows_.owner.resize(rows_kept);
+  owner_.resize(rows_kept);
   columns_.resize(rows_kept * static_cast<std::size_t>(d));
   row_norms_.resize(rows_kept);
   const bool geometric = rows.radius_ratio.size() == static_cast<std::size_t>(n) &&
                          rows.radial_normal.size() == static_cast<std::size_t>(n);
   if (geometric) {
-    rows_.radius_ratio.resize(rows_kept);
-    rows_.radial_normal.resize(rows_kept);
+    radius_ratio_.resize(rows_kept);
+    radial_normal_.resize(rows_kept);
   }
   for (std::size_t r = 0; r < rows_kept; ++r) {
     const std::uint32_t g = group[r];
@@ -158,20 +158,20 @@ CandidateIndex::CandidateIndex(CandidateRows rows, std::size_t targets, Candidat
     const float* row = rows.rows.row(static_cast<Eigen::Index>(r)).data();
     for (Eigen::Index k = 0; k < d; ++k) columns_[offset + static_cast<std::size_t>(k) * size + (to - first_[g])] = row[k];
     row_norms_[to] = SquaredNormInOrder(row, d);
-    rows_.owner[to] = rows.owner[r];
+    owner_[to] = rows.owner[r];
     if (geometric) {
-      rows_.radius_ratio[to] = rows.radius_ratio[r];
-      rows_.radial_normal[to] = rows.radial_normal[r];
+      radius_ratio_[to] = rows.radius_ratio[r];
+      radial_normal_[to] = rows.radial_normal[r];
     }
   }
 }
 
 std::size_t CandidateIndex::MemoryUse() const {
   return (columns_.capacity() + static_cast<std::size_t>(centroids_.size()) + centroid_columns_.capacity() +
-          centroid_norms_.capacity() + row_norms_.capacity() + rows_.radius_ratio.capacity() +
-          rows_.radial_normal.capacity()) *
+          centroid_norms_.capacity() + row_norms_.capacity() + radius_ratio_.capacity() +
+          radial_normal_.capacity()) *
              sizeof(float) +
-         rows_.owner.capacity() * sizeof(std::uint32_t) + first_.capacity() * sizeof(std::size_t);
+         owner_.capacity() * sizeof(std::uint32_t) + first_.capacity() * sizeof(std::size_t);
 }
 
 std::vector<std::vector<std::uint32_t>> CandidateIndex::NearestTargets(const CandidateQuery& query, int neighbors,
@@ -190,7 +190,7 @@ std::vector<std::vector<ScoredTarget>> CandidateIndex::NearestScoredTargets(cons
                                                                             const std::vector<char>* allowed) const {
   const RowMatrix& queries = *query.rows;
   const bool geometric = query.radius_ratio != nullptr && query.radial_normal != nullptr &&
-                         !rows_.radius_ratio.empty() && !rows_.radial_normal.empty();
+                         !radius_ratio_.empty() && !radial_normal_.empty();
   const auto groups = static_cast<Eigen::Index>(this->groups());
   const Eigen::Index nq = queries.rows(), d = dimension_;
   std::vector<std::vector<ScoredTarget>> out(static_cast<std::size_t>(nq));
@@ -226,10 +226,10 @@ std::vector<std::vector<ScoredTarget>> CandidateIndex::NearestScoredTargets(cons
       float* b = &best[static_cast<std::size_t>(q) * targets_];
       for (std::size_t r = 0; r < r1 - r0; ++r) {
         const std::size_t row = r0 + r;
-        const std::uint32_t t = rows_.owner[row];
+        const std::uint32_t t = owner_[row];
         if (allowed != nullptr && !(*allowed)[t]) continue;
-        if (geometric && (std::abs(qr - rows_.radius_ratio[row]) > query.max_radius ||
-                          std::abs(qn - rows_.radial_normal[row]) > query.max_normal)) {
+        if (geometric && (std::abs(qr - radius_ratio_[row]) > query.max_radius ||
+                          std::abs(qn - radial_normal_[row]) > query.max_normal)) {
           continue;
         }
         const float v = row_norms_[row] - 2.0f * products[r];

@@ -73,12 +73,12 @@ struct ScoredTarget {
 
 class CandidateIndex {
  public:
-  // Groups the rows (none are copied again) around the CandidateGroups(#rows) centroids
+  // Groups the rows (copied, transposed per group) around the CandidateGroups(#rows) centroids
   // FitCentroids fits on their CentroidSample. `targets` is the number of targets.
-  CandidateIndex(CandidateRows rows, std::size_t targets);
+  CandidateIndex(const CandidateRows& rows, std::size_t targets);
   // Groups the rows around the given centroids (#groups by the rows' d; a row goes to its
   // nearest, the lower one on ties): what a shard does with the centroids of all shards' rows.
-  CandidateIndex(CandidateRows rows, std::size_t targets, CandidateMatrix centroids);
+  CandidateIndex(const CandidateRows& rows, std::size_t targets, CandidateMatrix centroids);
 
   // For each query row (#Q by d, the index's dimension), the `neighbors` nearest distinct
   // targets among those `allowed` (null: all) by the distance of their nearest row, probing
@@ -100,11 +100,12 @@ class CandidateIndex {
   [[nodiscard]] std::size_t MemoryUse() const;
 
  private:
-  // Rows reordered so that each group's are contiguous; `rows_.rows` itself is left empty:
-  // group g's rows are stored transposed in `columns_` (d by its size, from first_[g] * d), the
-  // layout in which each distance is one fixed sum (see the top of this file).
-  CandidateRows rows_;
+  // The rows reordered so that each group's are contiguous: group g's rows stored transposed
+  // in `columns_` (d by its size, from first_[g] * d), the layout in which each distance is one
+  // fixed sum (see the top of this file), with their owners and geometric terms.
   std::vector<float> columns_;
+  std::vector<std::uint32_t> owner_;
+  std::vector<float> radius_ratio_, radial_normal_;  // empty: no geometric tests
   Eigen::Index dimension_ = 0;
   std::size_t targets_;
   CandidateMatrix centroids_;

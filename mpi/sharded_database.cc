@@ -77,10 +77,10 @@ Result<OpenShard> OpenShardOf(const Comm& comm, const std::string& dir, const Op
 
 namespace {
 
-// A built sharded database imports by maintained inserts (ShardedInsertMany), in groups of 16
-// meshes as one database commits its imports. Only the classes it has: a new class would have
-// to join the hierarchy of every shard and the lists' class sizes, which sharded inserts do
-// not do.
+// A built sharded database imports by maintained inserts (ShardedInsertMany), in groups of
+// kImportGroupSize meshes as one database commits its imports. Only the classes it has: a new
+// class would have to join the hierarchy of every shard and the lists' class sizes, which
+// sharded inserts do not do.
 Status ImportIntoBuilt(const Comm& comm, const std::string& dir, OpenShard* shard, const Classification& cla,
                        const std::string& model_dir, ShardedImportReport* report) {
   Result<std::vector<ClassInfo>> classes = shard->db->Classes();
@@ -106,7 +106,7 @@ Status ImportIntoBuilt(const Comm& comm, const std::string& dir, OpenShard* shar
       inputs.push_back({model, ShardedInsertInput{*path, c.name, std::filesystem::path(*path).stem().string(), ""}});
     }
   }
-  SHAPEDB_RETURN_IF_ERROR(ShardedInsertMany(comm, dir, shard, inputs, 16, report));
+  SHAPEDB_RETURN_IF_ERROR(ShardedInsertMany(comm, dir, shard, inputs, kImportGroupSize, report));
   report->failures.insert(report->failures.begin(), missing.begin(), missing.end());
   return Status::OK();
 }

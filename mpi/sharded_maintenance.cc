@@ -1,16 +1,11 @@
 #include "mpi/sharded_maintenance.h"
 
-#include <unistd.h>
-
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <limits>
 #include <mutex>
 #include <set>
-#include <sstream>
 
 #include "api/maintained_distinction.h"
 #include "engine/common/stopwatch.h"
@@ -24,31 +19,12 @@
 namespace shapedb::mpi {
 namespace {
 
-Result<std::string> ReadWholeFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return Status::IOError("cannot open " + path);
-  std::ostringstream s;
-  s << in.rdbuf();
-  if (in.bad()) return Status::IOError("cannot read " + path);
-  return s.str();
-}
-
 // A mesh from a file's bytes, as ReadMeshFile reads the file `path` names (its format by its
-// extension): written to a temporary file of this rank's, read, removed.
+// extension): read from a temporary file of this rank's.
 Result<ImportedMesh> ReadMeshBytes(const std::string& bytes, const std::string& path, const ReadMeshOptions& options) {
-  static std::atomic<std::uint64_t> count{0};
-  const std::string temp = (std::filesystem::temp_directory_path() /
-                            ("shapedb-mpi-insert-" + std::to_string(::getpid()) + "-" + std::to_string(count++) +
-                             std::filesystem::path(path).extension().string()))
-                               .string();
-  {
-    std::ofstream out(temp, std::ios::binary);
-    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-    if (!out) return Status::IOError("cannot write " + temp);
-  }
-  Result<ImportedMesh> mesh = ReadMeshFile(temp, options);
-  std::error_code ec;
-  std::filesystem::remove(temp, ec);
+  const ScopedTempFile temp(bytes, std::filesystem::path(path).extension().string());
+  SHAPEDB_RETURN_IF_ERROR(temp.status());
+  Result<ImportedMesh> mesh = ReadMeshFile(temp.path(), options);
   if (!mesh.ok()) return mesh.status().WithContext(path);
   return mesh;
 }
@@ -283,6 +259,7 @@ class LoadedWrite {
 // What the meshes inserted since the last commit changed (per scale: the meshes whose records
 // to write again, the lists changed) and this rank's prepared meshes.
 struct Changes {
+  explicit Changes(std::size_t scales) : touched(scales), changed(scales) {}
   std::vector<std::set<MeshId>> touched;
   std::vector<std::set<Label>> changed;
   std::vector<PreparedMesh> prepared;
@@ -526,9 +503,7 @@ Status CommitInserted(const Comm& comm, const std::string& dir, OpenShard* shard
   SHAPEDB_RETURN_IF_ERROR(CommitSharded(comm, dir, shard, batch, m));
   if (!changes->prepared.empty()) ShardPeer::set_next_id(*db, next);
   const std::size_t scales = st.scales.size();
-  *changes = Changes();
-  changes->touched.resize(scales);
-  changes->changed.resize(scales);
+  *changes = Changes(scales);
   return Status::OK();
 }
 
@@ -545,9 +520,7 @@ Status ShardedInsert(const Comm& comm, const std::string& dir, OpenShard* shard,
   report->load_seconds = time.Seconds();
   const MeshId id = shard->manifest.next_id;
   report->id = id;
-  Changes changes;
-  changes.touched.resize(st.scales.size());
-  changes.changed.resize(st.scales.size());
+  Changes changes(st.scales.size());
   Status skipped = Status::OK();
   SHAPEDB_RETURN_IF_ERROR(InsertIntoState(comm, db, &st, id, input, shard->manifest.shards, &changes, &skipped));
   SHAPEDB_RETURN_IF_ERROR(skipped);
@@ -568,9 +541,7 @@ Status ShardedInsertMany(const Comm& comm, const std::string& dir, OpenShard* sh
   LoadedWrite write;
   SHAPEDB_RETURN_IF_ERROR(write.Start(comm, shard));
   State& st = write.state;
-  Changes changes;
-  changes.touched.resize(st.scales.size());
-  changes.changed.resize(st.scales.size());
+  Changes changes(st.scales.size());
   ShardedWriteReport written;
   MeshId next = shard->manifest.next_id;
   std::size_t pending = 0;
@@ -613,16 +584,10 @@ Status ShardedRemove(const Comm& comm, const std::string& dir, OpenShard* shard,
   SHAPEDB_RETURN_IF_ERROR(comm.Agree(sent.status()));
   const std::string class_name = comm.Broadcast(*sent, owner);
   const std::size_t scales = st.scales.size();
-  std::vector<std::set<MeshId>> touched(scales);
-  std::vector<std::set<Label>> changed(scales);
+  Changes changes(scales);
   st.caches.erase(id);
-  if (!class_name.empty()) {
-    Changes changes{std::move(touched), std::move(changed), {}};
-    SHAPEDB_RETURN_IF_ERROR(RemoveFromLists(comm, &st, id, &changes));
-    touched = std::move(changes.touched);
-    changed = std::move(changes.changed);
-  }
-  Status staged = PutRecords(st, ShardPeer::store(*db), touched, changed, &batch, report);
+  if (!class_name.empty()) SHAPEDB_RETURN_IF_ERROR(RemoveFromLists(comm, &st, id, &changes));
+  Status staged = PutRecords(st, ShardPeer::store(*db), changes.touched, changes.changed, &batch, report);
   SHAPEDB_RETURN_IF_ERROR(comm.Agree(staged));
   report->lists_changed = comm.Sum(report->lists_changed);
   report->records_written = comm.Sum(report->records_written);
@@ -683,9 +648,7 @@ Status ShardedSetClass(const Comm& comm, const std::string& dir, OpenShard* shar
   }
   // As one database's maintainer does it: out of the lists under the old class, into them
   // under the new one.
-  Changes changes;
-  changes.touched.resize(scales);
-  changes.changed.resize(scales);
+  Changes changes(scales);
   if (!old_class.empty()) SHAPEDB_RETURN_IF_ERROR(RemoveFromLists(comm, &st, id, &changes));
   if (!class_name.empty()) SHAPEDB_RETURN_IF_ERROR(AddToLists(comm, &st, id, owner, class_name, rows, &changes));
   if (comm.rank() == owner) {

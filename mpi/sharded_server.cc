@@ -4,19 +4,15 @@
 #include <httplib.h>
 
 #include <algorithm>
-#include <atomic>
 #include <charconv>
 #include <condition_variable>
 #include <cstdio>
 #include <deque>
 #include <filesystem>
-#include <fstream>
 #include <future>
 #include <iostream>
 #include <mutex>
 #include <thread>
-
-#include <unistd.h>
 
 #include "frontend/json.h"
 #include "frontend/params.h"
@@ -213,28 +209,19 @@ Status ServeSharded(const Comm& comm, const std::string& dir, OpenShard* shard, 
     job->params = params_of(req);
     answer(res, queue.Push(std::move(job)).get());
   });
-  std::atomic<std::uint64_t> uploads{0};
   http.Post("/api/query", [&](const httplib::Request& req, httplib::Response& res) {
     const std::string format = req.has_param("format") ? req.get_param_value("format") : "off";
     if (format != "off" && format != "obj" && format != "ply" && format != "stl") {
       answer(res, {400, frontend::ErrorJson(Status::InvalidArgument("format must be off, obj, ply or stl"))});
       return;
     }
-    const std::string path = (std::filesystem::temp_directory_path() /
-                              ("shapedb-mpi-upload-" + std::to_string(::getpid()) + "-" +
-                               std::to_string(uploads++) + "." + format))
-                                 .string();
-    {
-      std::ofstream out(path, std::ios::binary);
-      out.write(req.body.data(), static_cast<std::streamsize>(req.body.size()));
-    }
+    const ScopedTempFile upload(req.body, "." + format);
+    if (!upload.status().ok()) return answer(res, {500, frontend::ErrorJson(upload.status())});
     auto job = std::make_unique<Job>();
     job->kind = Job::kQueryFile;
-    job->path = path;
+    job->path = upload.path();
     job->params = params_of(req);
     answer(res, queue.Push(std::move(job)).get());
-    std::error_code ec;
-    std::filesystem::remove(path, ec);
   });
   // Writes and shutdown: the token, as `shapedb serve` takes it or in X-Shapedb-Token.
   const auto authorized = [&](const httplib::Request& req) {
@@ -268,23 +255,15 @@ Status ServeSharded(const Comm& comm, const std::string& dir, OpenShard* shard, 
       answer(res, {400, frontend::ErrorJson(Status::InvalidArgument("the mesh must be off, obj, ply or stl"))});
       return;
     }
-    const std::string path = (std::filesystem::temp_directory_path() /
-                              ("shapedb-mpi-upload-" + std::to_string(::getpid()) + "-" +
-                               std::to_string(uploads++) + ext))
-                                 .string();
-    {
-      std::ofstream out(path, std::ios::binary);
-      out.write(content.data(), static_cast<std::streamsize>(content.size()));
-    }
+    const ScopedTempFile upload(content, ext);
+    if (!upload.status().ok()) return answer(res, {500, frontend::ErrorJson(upload.status())});
     auto job = std::make_unique<Job>();
     job->kind = Job::kInsert;
-    job->path = path;
+    job->path = upload.path();
     job->class_name = req.has_param("class") ? req.get_param_value("class") : std::string();
     job->name = req.has_param("name") ? req.get_param_value("name") : std::filesystem::path(filename).stem().string();
     job->source = "upload:" + filename;
     answer(res, queue.Push(std::move(job)).get());
-    std::error_code ec;
-    std::filesystem::remove(path, ec);
   });
   http.Delete(R"(/api/meshes/(\d+))", [&](const httplib::Request& req, httplib::Response& res) {
     if (!authorized(req)) return refuse(res, "a write");

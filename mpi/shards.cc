@@ -2,10 +2,12 @@
 
 #include <mpi.h>
 
+#include <atomic>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <sstream>
 
 #include <unistd.h>
 
@@ -62,6 +64,30 @@ Result<ShardManifest> ReadManifest(const std::string& dir) {
   m.generation = generation->get<std::uint64_t>();
   m.built = built->get<bool>();
   return m;
+}
+
+Result<std::string> ReadWholeFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return Status::IOError("cannot open " + path);
+  std::ostringstream s;
+  s << in.rdbuf();
+  if (in.bad()) return Status::IOError("cannot read " + path);
+  return s.str();
+}
+
+ScopedTempFile::ScopedTempFile(const std::string& bytes, const std::string& extension) {
+  static std::atomic<std::uint64_t> count{0};
+  path_ = (std::filesystem::temp_directory_path() /
+           ("shapedb-mpi-" + std::to_string(::getpid()) + "-" + std::to_string(count++) + extension))
+              .string();
+  std::ofstream out(path_, std::ios::binary);
+  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  if (!out) status_ = Status::IOError("cannot write " + path_);
+}
+
+ScopedTempFile::~ScopedTempFile() {
+  std::error_code ec;
+  std::filesystem::remove(path_, ec);
 }
 
 Status WriteManifest(const std::string& dir, const ShardManifest& m) {

@@ -155,6 +155,26 @@ class ByteReader {
   std::size_t at_ = 0;
 };
 
+// A file's whole content; IOError when it cannot be read. (A file one rank reads travels to
+// the others as bytes: the ranks need not share a file system.)
+[[nodiscard]] Result<std::string> ReadWholeFile(const std::string& path);
+
+// Bytes in a temporary file of this process's, named with `extension` (".off", ...) so that the
+// mesh readers know its format; removed with the object.
+class ScopedTempFile {
+ public:
+  ScopedTempFile(const std::string& bytes, const std::string& extension);
+  ~ScopedTempFile();
+  ScopedTempFile(const ScopedTempFile&) = delete;
+  ScopedTempFile& operator=(const ScopedTempFile&) = delete;
+  [[nodiscard]] const Status& status() const { return status_; }  // IOError when it could not be written
+  [[nodiscard]] const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+  Status status_;
+};
+
 // A dense matrix (its shape, then its values row by row) into bytes and back.
 template <typename Matrix>
 void PutMatrix(ByteWriter* w, const Matrix& m) {

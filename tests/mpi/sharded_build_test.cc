@@ -741,10 +741,15 @@ TEST_F(ShardedMaintenanceTest, ServeAnswersQueriesAndTakesWritesAsOneDatabaseAnd
   const httplib::Result gone = client.Delete("/api/meshes/3", bearer);
   ASSERT_TRUE(gone);
   EXPECT_EQ(gone->status, 404) << gone->body;
-  ASSERT_TRUE((*db)->SetClass(2, classes_.back(), WriteOptions()).ok());
-  const httplib::Result moved = client.Put("/api/meshes/2/class?class=" + classes_.back(), bearer, "", "text/plain");
+  Result<MeshInfo> two = (*db)->Get(2);
+  ASSERT_TRUE(two.ok());
+  const std::string into = two->class_name == classes_.back() ? classes_.front() : classes_.back();
+  ASSERT_NE(into, two->class_name);
+  ASSERT_TRUE((*db)->SetClass(2, into, WriteOptions()).ok());
+  const httplib::Result moved = client.Put("/api/meshes/2/class?class=" + into, bearer, "", "text/plain");
   ASSERT_TRUE(moved);
   EXPECT_EQ(moved->status, 200) << moved->body;
+  EXPECT_NE(nlohmann::json::parse(moved->body, nullptr, false)["lists_changed"].get<std::uint64_t>(), 0u) << moved->body;
   {
     QueryOptions o;
     o.top = 5;
