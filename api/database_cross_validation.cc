@@ -1,8 +1,9 @@
 // Database::CrossValidate: held-out evaluation. Each fold's distinction is computed in memory
 // (ComputeDistinction under the fold's training classes, likelihood Gaussians fitted on the
 // training meshes alone), its feature sets assembled as the query path would read them
-// (FeatureSetsOf), its held-out meshes given the lists and RTDs a query from a file would have,
-// and every method's lists ranked by the query path's own ranking (RankTargets).
+// (FeatureSetsOf), once for each descriptor the methods search, its held-out meshes given the
+// lists and RTDs a query from a file would have, and every method's lists ranked by the query
+// path's own ranking (RankTargets; RankTargetsOver for a method over HSD and FSD together).
 #include <algorithm>
 #include <set>
 
@@ -71,8 +72,29 @@ Result<CrossValidationResult> DatabaseImpl::CrossValidate(const std::vector<Mesh
   const auto snap = store_->GetSnapshot();
   for (MeshId id : meshes) SHAPEDB_RETURN_IF_ERROR(store_->ReadMesh(snap.get(), id).status());
   SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DistinctionState> old_state, store_->ReadDistinctionState(snap.get()));
-  SHAPEDB_ASSIGN_OR_RETURN(const storage::DistinctionState state,
-                           DistinctionStateFor(options.build, config_, old_state, bases->state.generation));
+  // The descriptors the pds methods search (each method's own, or the evaluation's), and the
+  // distinction state each is computed under: the same options but the descriptor.
+  const auto descriptors_of = [&](const MatchingMethod& m) {
+    return m.descriptors.empty() ? std::vector<DescriptorType>{options.build.descriptor} : m.descriptors;
+  };
+  std::vector<DescriptorType> needed;
+  for (const MatchingMethod& m : parsed) {
+    if (m.kind != MatchingMethod::Kind::kPds) continue;
+    for (DescriptorType d : descriptors_of(m)) {
+      if (std::find(needed.begin(), needed.end(), d) == needed.end()) needed.push_back(d);
+    }
+  }
+  std::vector<storage::DistinctionState> states;
+  for (DescriptorType d : needed) {
+    BuildOptions b = options.build;
+    b.descriptor = d;
+    SHAPEDB_ASSIGN_OR_RETURN(storage::DistinctionState state,
+                             DistinctionStateFor(b, config_, old_state, bases->state.generation));
+    states.push_back(std::move(state));
+  }
+  const auto slot = [&](DescriptorType d) {
+    return static_cast<std::size_t>(std::find(needed.begin(), needed.end(), d) - needed.begin());
+  };
 
   CrossValidationResult out;
   out.methods = methods;
@@ -111,20 +133,31 @@ Result<CrossValidationResult> DatabaseImpl::CrossValidate(const std::vector<Mesh
     }
     if (queries.empty()) continue;
     engine::Stopwatch time;
-    SHAPEDB_ASSIGN_OR_RETURN(ComputedDistinction c,
-                             ComputeDistinction(*store_, snap.get(), config_, state, nullptr, &training));
-    if (c.state.classified_meshes < 2) {
-      return Status::FailedPrecondition("cross-validation: fold " + std::to_string(f) +
-                                        " leaves fewer than two classified meshes to train on");
+    // Each descriptor's distinction of the fold, as feature sets of the same meshes.
+    std::vector<std::shared_ptr<FeatureSets>> sets;
+    for (const storage::DistinctionState& state : states) {
+      SHAPEDB_ASSIGN_OR_RETURN(ComputedDistinction c,
+                               ComputeDistinction(*store_, snap.get(), config_, state, nullptr, &training));
+      if (c.state.classified_meshes < 2) {
+        return Status::FailedPrecondition("cross-validation: fold " + std::to_string(f) +
+                                          " leaves fewer than two classified meshes to train on");
+      }
+      SHAPEDB_ASSIGN_OR_RETURN(std::shared_ptr<FeatureSets> one, FeatureSetsOf(*store_, *snap, config_, c));
+      if (!sets.empty() && (one->meshes.size() != sets.front()->meshes.size() ||
+                            !std::equal(one->meshes.begin(), one->meshes.end(), sets.front()->meshes.begin(),
+                                        [](const MeshInfo& a, const MeshInfo& b) { return a.id == b.id; }))) {
+        return Status::Internal("cross-validation: the descriptors' feature sets hold different meshes");
+      }
+      sets.push_back(std::move(one));
     }
-    SHAPEDB_ASSIGN_OR_RETURN(std::shared_ptr<FeatureSets> sets, FeatureSetsOf(*store_, *snap, config_, c));
-    c = ComputedDistinction{};  // the lists and records are in `sets` now
     std::vector<std::size_t> pos(n, 0);
-    for (std::size_t i = 0; i < n; ++i) pos[i] = static_cast<std::size_t>(sets->Find(meshes[i]));
+    for (std::size_t i = 0; i < n; ++i) pos[i] = static_cast<std::size_t>(sets.front()->Find(meshes[i]));
     if (held_out) {
-      for (std::size_t q : queries) {
-        for (std::size_t k = 0; k < sets->scales.size(); ++k) {
-          sets->full[k][pos[q]] = AsNewQuery(*sets->full[k][pos[q]], sets->classified[k]);
+      for (const std::shared_ptr<FeatureSets>& one : sets) {
+        for (std::size_t q : queries) {
+          for (std::size_t k = 0; k < one->scales.size(); ++k) {
+            one->full[k][pos[q]] = AsNewQuery(*one->full[k][pos[q]], one->classified[k]);
+          }
         }
       }
     }
@@ -135,20 +168,32 @@ Result<CrossValidationResult> DatabaseImpl::CrossValidate(const std::vector<Mesh
     for (std::size_t mi = 0; mi < parsed.size(); ++mi) {
       if (parsed[mi].kind != MatchingMethod::Kind::kPds) continue;
       const engine::PdsSettings settings = engine::SettingsOf(parsed[mi].pds);
-      SHAPEDB_ASSIGN_OR_RETURN(const std::vector<std::size_t> scales, engine::ScalesToSearch(sets->scales, settings));
-      const TargetFeatures features(*sets, target_pos, scales, settings);
+      // Per descriptor searched: its sets, scales and the targets' features there.
+      std::vector<const FeatureSets*> method_sets;
+      std::vector<std::vector<std::size_t>> scales;
+      std::vector<std::unique_ptr<TargetFeatures>> features;
+      for (DescriptorType d : descriptors_of(parsed[mi])) {
+        const FeatureSets& one = *sets[slot(d)];
+        SHAPEDB_ASSIGN_OR_RETURN(std::vector<std::size_t> sc, engine::ScalesToSearch(one.scales, settings));
+        features.push_back(std::make_unique<TargetFeatures>(one, target_pos, sc, settings));
+        method_sets.push_back(&one);
+        scales.push_back(std::move(sc));
+      }
       tbb::parallel_for(tbb::blocked_range<std::size_t>(0, queries.size(), 1),
                         [&](const tbb::blocked_range<std::size_t>& range) {
                           for (std::size_t r = range.begin(); r != range.end(); ++r) {
                             const std::size_t q = queries[r];
-                            std::vector<const engine::PdsFeatures*> query(scales.size());
-                            std::vector<const std::vector<double>*> predicted(scales.size());
-                            for (std::size_t s = 0; s < scales.size(); ++s) {
-                              query[s] = sets->full[scales[s]][pos[q]].get();
-                              predicted[s] = &sets->predicted[scales[s]][pos[q]];
+                            std::vector<DescriptorSearch> search(method_sets.size());
+                            for (std::size_t d = 0; d < search.size(); ++d) {
+                              search[d].sets = method_sets[d];
+                              search[d].targets = features[d].get();
+                              for (std::size_t k : scales[d]) {
+                                search[d].query.push_back(method_sets[d]->full[k][pos[q]].get());
+                                search[d].predicted.push_back(&method_sets[d]->predicted[k][pos[q]]);
+                              }
                             }
                             const std::vector<std::size_t> order =
-                                RankTargets(*sets, features, query, predicted, static_cast<int>(pos[q]), settings);
+                                RankTargetsOver(search, static_cast<int>(pos[q]), settings);
                             std::vector<int>& list = out.ranked[mi][q];
                             for (std::size_t t : order) list.push_back(static_cast<int>(targets[t]));
                           }

@@ -22,6 +22,11 @@ Result<std::vector<float>> DatabaseImpl::DistanceMatrix(const std::vector<MeshId
   if (m.kind == MatchingMethod::Kind::kPds) {
     SHAPEDB_ASSIGN_OR_RETURN(std::shared_ptr<const FeatureSets> sets, features_.At(*snap));
     if (!sets->complete) return Status::FailedPrecondition("distinction is stale: run build before evaluating pds");
+    if (!m.descriptors.empty() && (m.descriptors.size() != 1 || m.descriptors.front() != sets->descriptor)) {
+      return Status::FailedPrecondition("method '" + std::string(method) +
+                                        "' searches descriptors the stored distinction was not computed on: evaluate "
+                                        "it with distinction computed in memory (CrossValidate; eval --maintained)");
+    }
     return PdsDistanceMatrix(*sets, meshes, engine::SettingsOf(m.pds));
   }
   const std::size_t n = meshes.size();

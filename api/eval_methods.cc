@@ -9,7 +9,8 @@ namespace {
 
 constexpr const char* kPdsSuffixes =
     "-nodistinct, -l2, -scale1, -fast[<N>], -f<N>, -k<N>, -maxrank<R>, -alpha<A>, -gamma<G>, -dw<B>, -miss<P>, "
-    "-radius<T>, -normal<T>, -length<T>, -orient<T>, -spacing<S>, -exhaustive, -c<N>, -cn<N>, -cp<N>";
+    "-radius<T>, -normal<T>, -length<T>, -orient<T>, -spacing<S>, -exhaustive, -c<N>, -cn<N>, -cp<N>, -hsd, -fsd, "
+    "-both";
 
 Status Unknown(std::string_view name) {
   return Status::InvalidArgument("unknown method '" + std::string(name) +
@@ -82,8 +83,16 @@ const DecimalSuffix* TakeDecimalSuffix(std::string_view& rest) {
   return nullptr;
 }
 
-Result<QueryOptions> ParsePds(std::string_view name) {
-  QueryOptions o;
+// The pds method `name`'s query options and descriptors into *m.
+Status ParsePds(std::string_view name, MatchingMethod* m) {
+  QueryOptions& o = m->pds;
+  const auto set_descriptors = [&](std::vector<DescriptorType> d) {
+    if (!m->descriptors.empty()) {
+      return Status::InvalidArgument("method '" + std::string(name) + "': name its descriptors once (-hsd, -fsd or -both)");
+    }
+    m->descriptors = std::move(d);
+    return Status::OK();
+  };
   std::string_view rest = name.substr(3);
   const auto take = [&](std::string_view prefix) {
     if (rest.substr(0, prefix.size()) != prefix) return false;
@@ -94,6 +103,12 @@ Result<QueryOptions> ParsePds(std::string_view name) {
     std::size_t used = 0;
     if (take("-nodistinct")) {
       o.distinct = false;
+    } else if (take("-hsd")) {
+      SHAPEDB_RETURN_IF_ERROR(set_descriptors({DescriptorType::kHsd}));
+    } else if (take("-fsd")) {
+      SHAPEDB_RETURN_IF_ERROR(set_descriptors({DescriptorType::kFsd}));
+    } else if (take("-both")) {
+      SHAPEDB_RETURN_IF_ERROR(set_descriptors({DescriptorType::kHsd, DescriptorType::kFsd}));
     } else if (take("-l2")) {
       o.use_rank = false;
     } else if (take("-scale1")) {
@@ -144,7 +159,7 @@ Result<QueryOptions> ParsePds(std::string_view name) {
                                      std::string(rest.substr(0, next)) + "' (pds takes " + kPdsSuffixes + ")");
     }
   }
-  return o;
+  return Status::OK();
 }
 
 }  // namespace
@@ -153,7 +168,7 @@ Result<MatchingMethod> ParseMatchingMethod(std::string_view name) {
   MatchingMethod m;
   if (name.substr(0, 3) == "pds") {
     m.kind = MatchingMethod::Kind::kPds;
-    SHAPEDB_ASSIGN_OR_RETURN(m.pds, ParsePds(name));
+    SHAPEDB_RETURN_IF_ERROR(ParsePds(name, &m));
     return m;
   }
   std::string_view base = name;

@@ -4,17 +4,21 @@
 //
 //   ghsd | d2 | shells                         global descriptors, L2
 //   local-l2[-distinct|-random|-likely][@S]    §7.2.3 at scale S (default 1.0)
-//   pds{-nodistinct|-l2|-scale1|-fast[N]|-f<N>|-k<N>|-maxrank<R>|-exhaustive|-c<N>|-cn<N>|-cp<N>}
-//                                              priority-driven search and its ablations: the
+//   pds{-nodistinct|-l2|-scale1|-fast[N]|-f<N>|-k<N>|-maxrank<R>|-exhaustive|-c<N>|-cn<N>|-cp<N>|
+//       -hsd|-fsd|-both|...}                   priority-driven search and its ablations: the
 //                                              QueryOptions distinct, use_rank, scales = {1},
 //                                              fast (+ fast_features), max_target_features, k,
 //                                              max_rank, exhaustive, candidates,
-//                                              candidate_neighbors, candidate_probes; suffixes
+//                                              candidate_neighbors, candidate_probes (and the
+//                                              decimal ones, kDecimalSuffixes); -hsd / -fsd /
+//                                              -both: the descriptors searched (both: HSD's
+//                                              and FSD's tallies summed per target); suffixes
 //                                              in any order
 #pragma once
 
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "shapedb/options.h"
 #include "shapedb/status.h"
@@ -28,6 +32,9 @@ struct MatchingMethod {
   std::string targets = "all";  // kLocalL2: "all", "distinct", "random" or "likely"
   double scale = 1.0;           // kLocalL2: the scale matched at
   QueryOptions pds;             // kPds: the query options the name sets (the rest default)
+  // kPds: the descriptors searched, each with its own distinction, their tallies summed per
+  // target (RankTargetsOver); empty: the one the evaluation's distinction was computed on.
+  std::vector<DescriptorType> descriptors;
 };
 
 [[nodiscard]] Result<MatchingMethod> ParseMatchingMethod(std::string_view name);

@@ -306,50 +306,94 @@ std::vector<std::size_t> SearchedTargets(const FeatureSets& sets, const std::vec
   return std::vector<std::size_t>(chosen.begin(), chosen.end());
 }
 
-std::vector<std::size_t> RankTargets(const FeatureSets& sets, const TargetFeatures& targets,
-                                     const std::vector<const engine::PdsFeatures*>& query,
-                                     const std::vector<const std::vector<double>*>& predicted, int query_position,
-                                     const engine::PdsSettings& settings) {
+TargetSearch CandidateTargets(const FeatureSets& sets, const TargetFeatures& targets,
+                              const std::vector<const engine::PdsFeatures*>& query, int query_position,
+                              const engine::PdsSettings& settings) {
   const std::vector<std::size_t>& all = targets.targets();
-  const std::size_t n = all.size();
   std::vector<std::size_t> eligible;
   for (std::size_t t : all) {
     if (static_cast<int>(t) != query_position) eligible.push_back(t);
   }
   std::sort(eligible.begin(), eligible.end());
-  std::vector<std::size_t> index_of(sets.meshes.size(), n);  // position -> index in targets()
-  for (std::size_t i = 0; i < n; ++i) index_of[all[i]] = i;
-  std::vector<double> votes;
-  const std::vector<std::size_t> searched = SearchedTargets(sets, eligible, query, targets.scales(), settings, &votes);
-  // The searched targets by their index in targets(), in that order (ties go as Query's).
-  std::vector<std::size_t> which;
-  for (std::size_t t : searched) which.push_back(index_of[t]);
-  std::sort(which.begin(), which.end());
+  std::vector<std::size_t> index_of(sets.meshes.size(), all.size());  // position -> index in targets()
+  for (std::size_t i = 0; i < all.size(); ++i) index_of[all[i]] = i;
+  TargetSearch out;
+  for (std::size_t t : SearchedTargets(sets, eligible, query, targets.scales(), settings, &out.votes)) {
+    out.searched.push_back(index_of[t]);
+  }
+  std::sort(out.searched.begin(), out.searched.end());
+  return out;
+}
+
+std::vector<engine::TargetTally> TallyTargets(const TargetFeatures& targets,
+                                              const std::vector<const engine::PdsFeatures*>& query,
+                                              const std::vector<const std::vector<double>*>& predicted,
+                                              const std::vector<std::size_t>& searched,
+                                              const engine::PdsSettings& settings) {
   std::vector<engine::ScaleSearch> search(targets.scales().size());
   for (std::size_t s = 0; s < search.size(); ++s) {
     search[s].query = query[s];
     search[s].query_priority = predicted[s];
-    for (std::size_t i : which) search[s].targets.push_back(targets.AtScale(s)[i]);
+    for (std::size_t i : searched) search[s].targets.push_back(targets.AtScale(s)[i]);
   }
-  const engine::RankedTargets ranked = engine::SearchAndRank(search, settings);
+  return engine::SearchAndRank(search, settings).tallies;
+}
+
+std::vector<std::size_t> OrderTargets(const TargetFeatures& targets, const TargetSearch& search,
+                                      const std::vector<engine::TargetTally>& tallies, int query_position,
+                                      double missing_cost) {
+  const std::vector<std::size_t>& all = targets.targets();
+  const std::size_t n = all.size();
   std::vector<std::size_t> out;
-  out.reserve(eligible.size());
+  out.reserve(n);
   std::vector<char> placed(n, 0);
-  for (std::size_t r : ranked.order) {
-    out.push_back(which[r]);
-    placed[which[r]] = 1;
+  for (std::size_t r : engine::RankTargets(tallies, missing_cost)) {
+    out.push_back(search.searched[r]);
+    placed[search.searched[r]] = 1;
   }
   // The targets that were no candidates follow, most votes first, then in order.
   std::vector<std::size_t> rest;
   for (std::size_t i = 0; i < n; ++i) {
     if (!placed[i] && static_cast<int>(all[i]) != query_position) rest.push_back(i);
   }
-  std::stable_sort(rest.begin(), rest.end(), [&](std::size_t a, std::size_t b) {
-    const double va = votes.empty() ? 0 : votes[all[a]], vb = votes.empty() ? 0 : votes[all[b]];
-    return va > vb;
-  });
+  const auto vote = [&](std::size_t i) { return search.votes.empty() ? 0.0 : search.votes[all[i]]; };
+  std::stable_sort(rest.begin(), rest.end(), [&](std::size_t a, std::size_t b) { return vote(a) > vote(b); });
   out.insert(out.end(), rest.begin(), rest.end());
   return out;
+}
+
+std::vector<std::size_t> RankTargets(const FeatureSets& sets, const TargetFeatures& targets,
+                                     const std::vector<const engine::PdsFeatures*>& query,
+                                     const std::vector<const std::vector<double>*>& predicted, int query_position,
+                                     const engine::PdsSettings& settings) {
+  const TargetSearch search = CandidateTargets(sets, targets, query, query_position, settings);
+  const std::vector<engine::TargetTally> tallies = TallyTargets(targets, query, predicted, search.searched, settings);
+  return OrderTargets(targets, search, tallies, query_position, settings.missing_cost);
+}
+
+std::vector<std::size_t> RankTargetsOver(const std::vector<DescriptorSearch>& descriptors, int query_position,
+                                         const engine::PdsSettings& settings) {
+  if (descriptors.size() == 1) {
+    const DescriptorSearch& d = descriptors.front();
+    return RankTargets(*d.sets, *d.targets, d.query, d.predicted, query_position, settings);
+  }
+  // Every descriptor's candidates are searched with every descriptor, so that each searched
+  // target's tally holds all of them; the votes add up.
+  TargetSearch search;
+  for (const DescriptorSearch& d : descriptors) {
+    TargetSearch one = CandidateTargets(*d.sets, *d.targets, d.query, query_position, settings);
+    search.searched.insert(search.searched.end(), one.searched.begin(), one.searched.end());
+    if (search.votes.size() < one.votes.size()) search.votes.resize(one.votes.size(), 0.0);
+    for (std::size_t i = 0; i < one.votes.size(); ++i) search.votes[i] += one.votes[i];
+  }
+  std::sort(search.searched.begin(), search.searched.end());
+  search.searched.erase(std::unique(search.searched.begin(), search.searched.end()), search.searched.end());
+  std::vector<engine::TargetTally> tallies(search.searched.size());
+  for (const DescriptorSearch& d : descriptors) {
+    const std::vector<engine::TargetTally> one = TallyTargets(*d.targets, d.query, d.predicted, search.searched, settings);
+    for (std::size_t i = 0; i < tallies.size(); ++i) AddTallies(one[i], &tallies[i]);
+  }
+  return OrderTargets(*descriptors.front().targets, search, tallies, query_position, settings.missing_cost);
 }
 
 Result<std::vector<float>> PdsDistanceMatrix(const FeatureSets& sets, const std::vector<MeshId>& meshes,

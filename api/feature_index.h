@@ -17,6 +17,7 @@
 #include "api/distinction_build.h"
 #include "engine/distinction/batch_distinction.h"
 #include "engine/pds/features.h"
+#include "engine/pds/ranking.h"
 #include "engine/pds/settings.h"
 #include "index/candidate_index.h"
 #include "shapedb/types.h"
@@ -117,15 +118,60 @@ class TargetFeatures {
                                                        const engine::PdsSettings& settings,
                                                        std::vector<double>* votes = nullptr);
 
+// The targets a query searches, as indices into targets.targets() (ascending): the candidates
+// SearchedTargets proposes among every target but `query_position` (or all of them); and every
+// position's vote (empty when no candidate stage ran).
+struct TargetSearch {
+  std::vector<std::size_t> searched;
+  std::vector<double> votes;
+};
+[[nodiscard]] TargetSearch CandidateTargets(const FeatureSets& sets, const TargetFeatures& targets,
+                                            const std::vector<const engine::PdsFeatures*>& query, int query_position,
+                                            const engine::PdsSettings& settings);
+
+// Per entry of `searched` (indices into targets.targets()), that target's tally over
+// targets.scales(): engine::SearchAndRank of the query (features `query`, predicted distinction
+// `predicted`, one per scale searched) against those targets.
+[[nodiscard]] std::vector<engine::TargetTally> TallyTargets(const TargetFeatures& targets,
+                                                            const std::vector<const engine::PdsFeatures*>& query,
+                                                            const std::vector<const std::vector<double>*>& predicted,
+                                                            const std::vector<std::size_t>& searched,
+                                                            const engine::PdsSettings& settings);
+
+// The ranked list: the searched targets by their tallies (engine::RankTargets under
+// missing_cost), then the targets that were not searched, most votes first, then in order;
+// `query_position` left out. Indices into targets.targets().
+[[nodiscard]] std::vector<std::size_t> OrderTargets(const TargetFeatures& targets, const TargetSearch& search,
+                                                    const std::vector<engine::TargetTally>& tallies,
+                                                    int query_position, double missing_cost);
+
 // The order Database::Query ranks targets.targets() in (all but `query_position`, when that is
 // one of them) for a query with features `query` and predicted distinction `predicted` at
-// targets.scales(): the candidates the index proposes, in the order engine::SearchAndRank gives
-// them, then the targets that were no candidates, most votes first, then in order. Indices
-// into targets.targets().
+// targets.scales(): CandidateTargets, TallyTargets, OrderTargets. Indices into
+// targets.targets().
 [[nodiscard]] std::vector<std::size_t> RankTargets(const FeatureSets& sets, const TargetFeatures& targets,
                                                    const std::vector<const engine::PdsFeatures*>& query,
                                                    const std::vector<const std::vector<double>*>& predicted,
                                                    int query_position, const engine::PdsSettings& settings);
+
+// One descriptor's part of a query ranked over several descriptors (RankTargetsOver): its
+// feature sets, the targets' features from them, and the query's features and predicted
+// distinction there, one per scale searched.
+struct DescriptorSearch {
+  const FeatureSets* sets = nullptr;
+  const TargetFeatures* targets = nullptr;
+  std::vector<const engine::PdsFeatures*> query;
+  std::vector<const std::vector<double>*> predicted;
+};
+
+// A query ranked over several descriptors' feature sets of the same meshes (the same positions
+// and targets in each; issue 20's combination of HSD and FSD per target): the union of each
+// descriptor's candidates is searched with every descriptor, a target's tallies are summed over
+// the descriptors (correspondences and costs: each rank cost is calibrated by its own RTDs, so
+// their sums compare), and the targets ordered by the sums (OrderTargets; the votes summed).
+// With one descriptor: RankTargets.
+[[nodiscard]] std::vector<std::size_t> RankTargetsOver(const std::vector<DescriptorSearch>& descriptors,
+                                                       int query_position, const engine::PdsSettings& settings);
 
 // The feature sets of distinction computed in memory on `snap` (ComputeDistinction), as Load
 // would read them had it been written, with its meshes' classes: what cross-validation and an

@@ -55,8 +55,10 @@ class EvalCommand : public Command {
             "), -alpha<A> and -gamma<G> (rank cost weight and exponent), -dw<B> (distinction weight of "
             "target correspondences, 0 to 1), -miss<P> (cost of a missing correspondence; ranks by cost alone), "
             "-radius<T> -normal<T> -length<T> -orient<T> (the geometric "
-            "thresholds), -spacing<S> (least distance of a match's features, x RAVG), e.g. pds-fast64 or "
-            "pds-l2-scale1");
+            "thresholds), -spacing<S> (least distance of a match's features, x RAVG), -hsd, -fsd or -both (the "
+            "descriptors searched, each with distinction computed in memory; both: HSD's and FSD's tallies summed "
+            "per target; with leave-one-out pass --maintained or --exact), e.g. pds-fast64, pds-l2-scale1 or "
+            "pds-both");
     c->add_option("--matrix", matrix_, "Write each method's distance matrix (.matrix)");
     c->add_option("--plot", plot_, "Write the precision-recall curves as an SVG plot");
     c->add_option("--pr-csv", pr_csv_, "Write the precision-recall curves as CSV");

@@ -18,6 +18,12 @@ void AddToTally(const TargetMatch& match, TargetTally* tally) {
   tally->cost += match.cost;
 }
 
+void AddTallies(const TargetTally& other, TargetTally* sum) {
+  sum->matched += other.matched;
+  sum->complete += other.complete;
+  sum->cost += other.cost;
+}
+
 double PenalizedCost(const TargetTally& tally, double missing_cost) {
   return tally.cost - missing_cost * tally.matched;
 }

@@ -29,6 +29,10 @@ struct TargetTally {
 // Adds one scale's best match of the target to its tally.
 void AddToTally(const TargetMatch& match, TargetTally* tally);
 
+// Adds another tally of the same target (another descriptor's, over the same scales) to *sum:
+// its correspondences, complete scales and cost.
+void AddTallies(const TargetTally& other, TargetTally* sum);
+
 // The summed cost less missing_cost for each correspondence matched: what targets rank by
 // when a missing correspondence costs missing_cost (QueryOptions::missing_cost). It orders
 // targets as the summed cost plus missing_cost for each correspondence missing from k per

@@ -19,8 +19,9 @@ struct BuiltStore {
 };
 
 // 12 procedural meshes of 4 classes (the last one unclassified), built exact or maintained
-// (R = 4), with the fast test options; `path` must not exist yet.
-inline BuiltStore MakeBuiltStore(const std::string& path, bool maintained) {
+// (R = 4) on HSD or FSD, with the fast test options; `path` must not exist yet.
+inline BuiltStore MakeBuiltStore(const std::string& path, bool maintained,
+                                 DescriptorType descriptor = DescriptorType::kHsd) {
   {
     std::unique_ptr<Database> db = Database::Open(path, FastOptions()).value();
     for (int i = 0; i < 12; ++i) {
@@ -33,6 +34,7 @@ inline BuiltStore MakeBuiltStore(const std::string& path, bool maintained) {
     BuildOptions b;
     b.mode = maintained ? BuildMode::kMaintained : BuildMode::kExact;
     b.truncation = maintained ? 4 : 0;
+    b.descriptor = descriptor;
     const Status s = db->Build(b).status();
     EXPECT_TRUE(s.ok()) << s.ToString();
   }

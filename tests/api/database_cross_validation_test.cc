@@ -192,6 +192,44 @@ TEST_F(DatabaseCrossValidationTest, HeldOutGeometryNeverReachesTheDistinction) {
   EXPECT_EQ(a, b);
 }
 
+// A method names its descriptors: -hsd is the evaluation's HSD, -fsd the evaluation's FSD
+// (distinction computed on FSD), list for list; -both ranks exactly the other folds too, and
+// differs from either alone on some query (their tallies add up).
+TEST_F(DatabaseCrossValidationTest, MethodsNameTheirDescriptorsAndBothCombinesThem) {
+  const Collection& c = C();
+  for (const bool held_out : {false, true}) {
+    CrossValidationOptions o;
+    if (held_out) o.fold_of = ThreeFolds(c.ids.size());
+    const CrossValidationResult hsd = c.db->CrossValidate(c.ids, c.classes, {"pds"}, o).value();
+    CrossValidationOptions of = o;
+    of.build.descriptor = DescriptorType::kFsd;
+    const CrossValidationResult fsd = c.db->CrossValidate(c.ids, c.classes, {"pds"}, of).value();
+    const CrossValidationResult named =
+        c.db->CrossValidate(c.ids, c.classes, {"pds-fsd", "pds-hsd", "pds-both", "pds-both-exhaustive"}, o).value();
+    EXPECT_EQ(named.ranked[0], fsd.ranked[0]);
+    EXPECT_EQ(named.ranked[1], hsd.ranked[0]);
+    EXPECT_NE(fsd.ranked[0], hsd.ranked[0]) << "the descriptors rank differently";
+    bool differs = false;
+    for (std::size_t q = 0; q < c.ids.size(); ++q) {
+      for (std::size_t m : {2u, 3u}) {
+        const std::vector<int>& list = named.ranked[m][q];
+        std::set<int> want;
+        for (std::size_t t = 0; t < c.ids.size(); ++t) {
+          if (t != q && (!held_out || o.fold_of[t] != o.fold_of[q])) want.insert(static_cast<int>(t));
+        }
+        EXPECT_EQ(list.size(), want.size());
+        EXPECT_EQ(std::set<int>(list.begin(), list.end()), want) << "query " << q;
+      }
+      differs = differs || (named.ranked[2][q] != hsd.ranked[0][q] && named.ranked[2][q] != fsd.ranked[0][q]);
+    }
+    EXPECT_TRUE(differs) << "the combination is neither descriptor alone";
+  }
+  // The stored distinction is HSD's alone: a matrix over FSD or both needs it computed in memory.
+  EXPECT_TRUE(c.db->DistanceMatrix(c.ids, "pds-hsd").ok());
+  EXPECT_TRUE(c.db->DistanceMatrix(c.ids, "pds-fsd").status().IsFailedPrecondition());
+  EXPECT_TRUE(c.db->DistanceMatrix(c.ids, "pds-both").status().IsFailedPrecondition());
+}
+
 TEST_F(DatabaseCrossValidationTest, BadRequestsAreRefusedClearly) {
   const Collection& c = C();
   CrossValidationOptions o;

@@ -50,6 +50,16 @@ TEST(EvalMethodsTest, PdsSuffixesSetTheQueryOptionsTheyName) {
   EXPECT_FALSE(m.pds.use_rank);
   EXPECT_EQ(m.pds.scales, std::vector<double>{1.0});
 
+  EXPECT_TRUE(m.descriptors.empty()) << "the evaluation's descriptor";
+  EXPECT_EQ(Parse("pds-hsd").descriptors, std::vector<DescriptorType>{DescriptorType::kHsd});
+  m = Parse("pds-fsd-f10");
+  EXPECT_EQ(m.descriptors, std::vector<DescriptorType>{DescriptorType::kFsd});
+  EXPECT_EQ(m.pds.max_target_features, 10) << "-fsd is not -f<N>";
+  m = Parse("pds-gamma1-both-miss0.5");
+  EXPECT_EQ(m.descriptors, (std::vector<DescriptorType>{DescriptorType::kHsd, DescriptorType::kFsd}));
+  EXPECT_EQ(m.pds.gamma_rank, 1.0);
+  EXPECT_EQ(m.pds.missing_cost, 0.5);
+
   m = Parse("pds-fast");
   EXPECT_TRUE(m.pds.fast);
   EXPECT_EQ(m.pds.fast_features, defaults.fast_features);  // the one default, not a literal
@@ -123,6 +133,9 @@ TEST(EvalMethodsTest, BadNamesAreInvalidArgumentNamingTheMethod) {
                            "pds-l2-",
                            "pdsx",
                            "pds-fastx",
+                           "pds-hsd-fsd",
+                           "pds-both-both",
+                           "pds-fsdx",
                            "local-l2@",
                            "local-l2@abc",
                            "local-l2@-1",

@@ -2,7 +2,9 @@
 // loads from a snapshot, when it serves its cache, and the target sets it gives a search.
 #include "api/feature_index.h"
 
+#include <algorithm>
 #include <cmath>
+#include <tuple>
 
 #include <gtest/gtest.h>
 
@@ -117,6 +119,82 @@ TEST_F(FeatureIndexTest, TargetsReselectedWithTheBuildsCapAreTheStoredSelection)
       EXPECT_LE(c.At(k, t).size(), 2);
       ASSERT_GE(c.At(k, t).size(), 1);
       EXPECT_EQ(c.At(k, t).source_index.front(), sets->selected[k][t]->source_index.front());
+    }
+  }
+}
+
+// A query ranked over HSD and FSD together (issue 20's combination per target) against the
+// oracle: each descriptor's exhaustive SearchAndRank over the same targets, its tallies summed
+// by hand, ranked by the one ranking rule. With the candidate stage, the searched targets are
+// the union of each descriptor's candidates, tallied with both, and the others follow by their
+// summed votes. With one descriptor it is RankTargets.
+TEST_F(FeatureIndexTest, RankingOverTwoDescriptorsSumsTheirTalliesPerTarget) {
+  Build();
+  const testing::BuiltStore fsd = testing::MakeBuiltStore(dir_.File("fsd"), false, DescriptorType::kFsd);
+  const FeatureIndex fsd_index(fsd.store.get(), &fsd.config);
+  const std::shared_ptr<const FeatureSets> h = index_->At(*b_.store->GetSnapshot()).value();
+  const std::shared_ptr<const FeatureSets> f = fsd_index.At(*fsd.store->GetSnapshot()).value();
+  EXPECT_EQ(h->descriptor, DescriptorType::kHsd);
+  EXPECT_EQ(f->descriptor, DescriptorType::kFsd);
+  ASSERT_EQ(h->meshes.size(), f->meshes.size());
+  std::vector<std::size_t> targets(h->meshes.size()), scales(h->scales.size());
+  for (std::size_t i = 0; i < targets.size(); ++i) targets[i] = i;
+  for (std::size_t k = 0; k < scales.size(); ++k) scales[k] = k;
+  for (const bool exhaustive : {true, false}) {
+    engine::PdsSettings settings;
+    settings.exhaustive = exhaustive;
+    settings.candidates = 3;  // of 11: the stage chooses
+    settings.candidate_neighbors = 2;
+    const TargetFeatures th(*h, targets, scales, settings), tf(*f, targets, scales, settings);
+    for (int q = 0; q < static_cast<int>(targets.size()); ++q) {
+      std::vector<DescriptorSearch> both(2);
+      both[0] = {h.get(), &th, {}, {}};
+      both[1] = {f.get(), &tf, {}, {}};
+      for (DescriptorSearch& d : both) {
+        for (std::size_t k : scales) {
+          d.query.push_back(d.sets->full[k][static_cast<std::size_t>(q)].get());
+          d.predicted.push_back(&d.sets->predicted[k][static_cast<std::size_t>(q)]);
+        }
+      }
+      // The oracle's searched targets, tallies and votes.
+      std::vector<std::size_t> searched;
+      std::vector<double> votes(targets.size(), 0.0);
+      for (const DescriptorSearch& d : both) {
+        const TargetSearch one = CandidateTargets(*d.sets, *d.targets, d.query, q, settings);
+        searched.insert(searched.end(), one.searched.begin(), one.searched.end());
+        for (std::size_t i = 0; i < one.votes.size(); ++i) votes[i] += one.votes[i];
+      }
+      std::sort(searched.begin(), searched.end());
+      searched.erase(std::unique(searched.begin(), searched.end()), searched.end());
+      if (exhaustive) EXPECT_EQ(searched.size(), targets.size() - 1);
+      std::vector<engine::TargetTally> sum(searched.size());
+      for (const DescriptorSearch& d : both) {
+        std::vector<engine::ScaleSearch> search(scales.size());
+        for (std::size_t s = 0; s < scales.size(); ++s) {
+          search[s].query = d.query[s];
+          search[s].query_priority = d.predicted[s];
+          for (std::size_t t : searched) search[s].targets.push_back(d.targets->AtScale(s)[t]);
+        }
+        const engine::RankedTargets one = engine::SearchAndRank(search, settings);
+        for (std::size_t i = 0; i < searched.size(); ++i) {
+          sum[i].matched += one.tallies[i].matched;
+          sum[i].complete += one.tallies[i].complete;
+          sum[i].cost += one.tallies[i].cost;
+        }
+      }
+      std::vector<std::size_t> want;
+      for (std::size_t r : engine::RankTargets(sum, settings.missing_cost)) want.push_back(searched[r]);
+      std::vector<std::tuple<double, std::size_t>> rest;
+      for (std::size_t t = 0; t < targets.size(); ++t) {
+        if (static_cast<int>(t) != q && !std::binary_search(searched.begin(), searched.end(), t)) {
+          rest.emplace_back(-votes[t], t);
+        }
+      }
+      std::sort(rest.begin(), rest.end());
+      for (const auto& [vote, t] : rest) want.push_back(t);
+      EXPECT_EQ(RankTargetsOver(both, q, settings), want) << "query " << q << (exhaustive ? " exhaustive" : "");
+      // One descriptor alone is RankTargets.
+      EXPECT_EQ(RankTargetsOver({both[1]}, q, settings), RankTargets(*f, tf, both[1].query, both[1].predicted, q, settings));
     }
   }
 }

@@ -24,6 +24,19 @@ TargetTally Tally(int matched, double cost) {
   return t;
 }
 
+TEST(RankingTest, TalliesOfTwoDescriptorsAddUp) {
+  TargetTally sum = Tally(4, 1.25);
+  sum.complete = 1;
+  TargetTally other = Tally(5, 0.5);
+  other.complete = 2;
+  AddTallies(other, &sum);
+  EXPECT_EQ(sum.matched, 9);
+  EXPECT_EQ(sum.complete, 3);
+  EXPECT_EQ(sum.cost, 1.75);
+  // Ranked by the summed tally: 1.75 - 0.7 x 9 = -4.55 before 0.25 - 0.7 x 6 = -3.95.
+  EXPECT_TRUE(RanksBefore(sum, Tally(6, 0.25), 0.7));
+}
+
 TEST(RankingTest, CorrespondencesMatchedComeBeforeCost) {
   // A complete match, however costly, before any partial one; a deeper partial before a
   // shallower one; equal depth by cost.
