@@ -74,8 +74,9 @@ Result<CrossValidationResult> DatabaseImpl::CrossValidate(const std::vector<Mesh
   SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DistinctionState> old_state, store_->ReadDistinctionState(snap.get()));
   // The descriptors the pds methods search (each method's own, or the evaluation's), and the
   // distinction state each is computed under: the same options but the descriptor.
+  const DescriptorType evaluated = BuildDescriptor(options.build, config_, old_state);
   const auto descriptors_of = [&](const MatchingMethod& m) {
-    return m.descriptors.empty() ? std::vector<DescriptorType>{options.build.descriptor} : m.descriptors;
+    return m.descriptors.empty() ? std::vector<DescriptorType>{evaluated} : m.descriptors;
   };
   std::vector<DescriptorType> needed;
   for (const MatchingMethod& m : parsed) {

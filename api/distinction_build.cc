@@ -265,6 +265,13 @@ Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, cons
   return out;
 }
 
+DescriptorType BuildDescriptor(const BuildOptions& options, const storage::DescriptorConfig& config,
+                               const std::optional<storage::DistinctionState>& old_state) {
+  if (options.descriptor) return *options.descriptor;
+  if (old_state) return static_cast<DescriptorType>(old_state->descriptor_type);
+  return config.options.fsd ? kDefaultDescriptor : DescriptorType::kHsd;
+}
+
 Result<storage::DistinctionState> DistinctionStateFor(const BuildOptions& options, const storage::DescriptorConfig& config,
                                                       const std::optional<storage::DistinctionState>& old_state,
                                                       std::uint64_t pca_generation) {
@@ -274,10 +281,11 @@ Result<storage::DistinctionState> DistinctionStateFor(const BuildOptions& option
   }
   if (!(options.min_length >= 0)) return Status::InvalidArgument("min_length must be non-negative");
   if (options.max_features < 0) return Status::InvalidArgument("max_features must be 0 (no limit) or positive");
-  if (options.descriptor != DescriptorType::kHsd && options.descriptor != DescriptorType::kFsd) {
+  const DescriptorType descriptor = BuildDescriptor(options, config, old_state);
+  if (descriptor != DescriptorType::kHsd && descriptor != DescriptorType::kFsd) {
     return Status::InvalidArgument("distinction is computed on HSD or FSD descriptors");
   }
-  if (options.descriptor == DescriptorType::kFsd && !config.options.fsd) {
+  if (descriptor == DescriptorType::kFsd && !config.options.fsd) {
     return Status::FailedPrecondition("this database does not describe FSDs (created with fsd = false)");
   }
   storage::DistinctionState state;
@@ -296,7 +304,7 @@ Result<storage::DistinctionState> DistinctionStateFor(const BuildOptions& option
   }
   state.min_length = options.min_length;
   state.max_features = static_cast<std::uint32_t>(options.max_features);
-  state.descriptor_type = static_cast<std::uint8_t>(options.descriptor);
+  state.descriptor_type = static_cast<std::uint8_t>(descriptor);
   state.pca_generation = pca_generation;
   return state;
 }
@@ -375,6 +383,7 @@ Status WriteDistinction(storage::Store* store, const storage::DescriptorConfig& 
   report->distinction_generation = state.generation;
   report->maintained = state.maintained;
   report->truncation = static_cast<int>(state.truncation);
+  report->descriptor = static_cast<DescriptorType>(state.descriptor_type);
   computed->state = state;
   return Status::OK();
 }

@@ -59,6 +59,12 @@ using ClassOverride = std::unordered_map<MeshId, std::string>;
 void FitPredictor(const std::vector<double>& likelihood, const std::vector<double>& score,
                   storage::LikelihoodModel* model);
 
+// The descriptor a build with `options` computes distinction on after `old_state` (the stored
+// one, if any): options.descriptor when given, else the old state's, else kDefaultDescriptor
+// when the database describes FSDs, else HSD.
+[[nodiscard]] DescriptorType BuildDescriptor(const BuildOptions& options, const storage::DescriptorConfig& config,
+                                             const std::optional<storage::DistinctionState>& old_state);
+
 // The distinction state a build with `options` makes after `old_state` (the stored one, if
 // any): the next generation, the metric, the mode and R (BuildMode::kKeep: the old state's),
 // the selection parameters and the descriptor. InvalidArgument for options out of range.

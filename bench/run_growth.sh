@@ -51,7 +51,7 @@ for N in $SIZES; do
   fi
   # The first build also fits the PCA bases and compresses every mesh; the builds timed after it
   # compute distinction alone (the bases are kept).
-  /usr/bin/time -f "%e %M" -o "$OUT/first-$N.time" build/shapedb --db "$DB" build --exact --json > "$OUT/first-$N.json"
+  /usr/bin/time -f "%e %M" -o "$OUT/first-$N.time" build/shapedb --db "$DB" build --exact --descriptor hsd --json > "$OUT/first-$N.json"
   /usr/bin/time -f "%e %M" -o "$OUT/exact-$N.time" build/shapedb --db "$DB" build --exact --json > "$OUT/exact-$N.json"
   /usr/bin/time -f "%e %M" -o "$OUT/maintained-$N.time" \
     build/shapedb --db "$DB" build --maintained --json > "$OUT/maintained-$N.json"

@@ -196,7 +196,7 @@ class BuildCommand : public Command {
                  {"write_seconds", r->write_seconds},
                  {"maintained", r->maintained},
                  {"truncation", r->truncation},
-                 {"descriptor", distinction_.descriptor}});
+                 {"descriptor", DescriptorTypeName(r->descriptor)}});
       return 0;
     }
     std::printf("PCA generation %llu%s: fitted in %.1f s, %llu meshes compressed in %.1f s\n",
@@ -207,7 +207,7 @@ class BuildCommand : public Command {
           "distinction generation %llu (%s on %s, %s%s) of %llu classified meshes: lists and scores %.1f s, "
           "likelihood, "
           "prediction and selection %.1f s, written in %.1f s\n",
-          static_cast<unsigned long long>(r->distinction_generation), o.distinction_metric.c_str(), distinction_.descriptor.c_str(),
+          static_cast<unsigned long long>(r->distinction_generation), o.distinction_metric.c_str(), DescriptorTypeName(r->descriptor),
           r->truncation > 0 ? ("first " + std::to_string(r->truncation) + " meshes").c_str() : "exact",
           r->maintained ? ", maintained" : "", static_cast<unsigned long long>(r->classified_meshes),
           r->distinction_seconds, r->model_seconds, r->write_seconds);

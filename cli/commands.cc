@@ -63,9 +63,11 @@ void DistinctionFlags::Register(CLI::App* c, const std::string& group) {
       c->add_flag("--exact", exact, "Exact batch distinction over full lists; later writes mark it stale until the next build")
           ->excludes(m));
   registered_.push_back(
-      c->add_option("--descriptor", descriptor, "Descriptors distinction and priority-driven search use: hsd or fsd")
-          ->check(CLI::IsMember({"hsd", "fsd"}))
-          ->capture_default_str());
+      c->add_option("--descriptor", descriptor,
+                    std::string("Descriptors distinction and priority-driven search use: hsd or fsd (default: the "
+                                "database's own; a first build takes ") +
+                        DescriptorTypeName(kDefaultDescriptor) + " when the database describes FSDs, else hsd)")
+          ->check(CLI::IsMember({"hsd", "fsd"})));
   if (!group.empty()) {
     for (CLI::Option* o : registered_) o->group(group);
   }
@@ -78,7 +80,7 @@ bool DistinctionFlags::Given() const {
 BuildOptions DistinctionFlags::Get() const {
   BuildOptions o = options;
   o.mode = maintained ? BuildMode::kMaintained : exact ? BuildMode::kExact : BuildMode::kKeep;
-  o.descriptor = descriptor == "fsd" ? DescriptorType::kFsd : DescriptorType::kHsd;
+  if (!descriptor.empty()) o.descriptor = descriptor == "fsd" ? DescriptorType::kFsd : DescriptorType::kHsd;
   return o;
 }
 

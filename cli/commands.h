@@ -64,7 +64,7 @@ int UsageError(const std::string& message);
 struct DistinctionFlags {
   BuildOptions options;
   bool maintained = false, exact = false;
-  std::string descriptor = DescriptorTypeName(BuildOptions{}.descriptor);
+  std::string descriptor;  // empty: the database's own (BuildOptions::descriptor)
 
   // Adds the flags to c, in option group `group` when one is named.
   void Register(CLI::App* c, const std::string& group = "");

@@ -2,7 +2,7 @@
 // its own shard; rank 0 prints. Exit codes: 0 ok, 1 failure (on every rank), 2 usage.
 //   mpirun -np P build/shapedb-mpi --shards DIR init
 //   mpirun -np P build/shapedb-mpi --shards DIR import CLA MODEL_DIR
-//   mpirun -np P build/shapedb-mpi --shards DIR build [--refit]
+//   mpirun -np P build/shapedb-mpi --shards DIR build [--refit] [--descriptor hsd|fsd]
 //   mpirun -np P build/shapedb-mpi --shards DIR insert FILE [--class C] [--name N]
 //   mpirun -np P build/shapedb-mpi --shards DIR remove ID
 //   mpirun -np P build/shapedb-mpi --shards DIR set-class ID CLASS
@@ -39,6 +39,7 @@ struct Args {
   bool json = false;
   std::string cla, model_dir;
   bool refit = false;
+  std::string descriptor;  // build: empty, the database's own (BuildOptions::descriptor)
   bool deep = false;
   std::vector<MeshId> ids;
   std::vector<std::string> files;
@@ -92,6 +93,7 @@ int Run(const Comm& comm, const Args& args, const std::string& command) {
   if (command == "build") {
     BuildOptions o;
     o.refit = args.refit;
+    if (!args.descriptor.empty()) o.descriptor = args.descriptor == "fsd" ? DescriptorType::kFsd : DescriptorType::kHsd;
     ShardedBuildReport r;
     Status s = ShardedBuild(comm, shard->impl, o, &r);
     if (s.ok()) s = MarkBuilt(comm, args.dir, &*shard);
@@ -202,6 +204,11 @@ int main(int argc, char** argv) {
   import->callback([&] { command = "import"; });
   CLI::App* build = app.add_subcommand("build", "Fit PCA and compute maintained distinction across every shard");
   build->add_flag("--refit", args.refit, "Fit new PCA bases even when complete ones exist");
+  build->add_option("--descriptor", args.descriptor,
+                    std::string("Descriptors distinction and search use: hsd or fsd (default: the database's own; a "
+                                "first build takes ") +
+                        DescriptorTypeName(kDefaultDescriptor) + " when described, else hsd)")
+      ->check(CLI::IsMember({"hsd", "fsd"}));
   build->callback([&] { command = "build"; });
   CLI::App* insert = app.add_subcommand("insert", "Insert a mesh file into its id's shard, maintaining every shard's lists");
   insert->add_option("file", args.file, "Mesh file")->required();

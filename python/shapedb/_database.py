@@ -360,7 +360,7 @@ class Database:
     def build(
         self,
         mode="keep",
-        descriptor="hsd",
+        descriptor="keep",
         progress=None,
         *,
         refit=False,
@@ -379,7 +379,9 @@ class Database:
                 "maintained" (R-truncated distinction kept exact by every later write, so
                 every insert is a query target at once) or "exact" (full lists; later
                 writes make it stale until the next build).
-            descriptor: "hsd" (default) or "fsd", what distinction and search use.
+            descriptor: "keep" (the database's own; a first build takes "fsd" when the
+                database describes FSDs, else "hsd"), "hsd" or "fsd": what distinction and
+                search use.
             progress: called as progress(done, total) over the meshes compressed, then those
                 written; returning False cancels (CancelledError).
             refit: fit new PCA bases even when an interrupted build could be resumed.

@@ -278,6 +278,7 @@ class BuildReport(_Record):
     classified_meshes: int
     maintained: bool
     truncation: int
+    descriptor: str
     distinction_seconds: float
     model_seconds: float
     write_seconds: float

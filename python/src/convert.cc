@@ -296,6 +296,7 @@ py::dict BuildDict(const BuildReport& r) {
   d["classified_meshes"] = r.classified_meshes;
   d["maintained"] = r.maintained;
   d["truncation"] = r.truncation;
+  d["descriptor"] = DescriptorTypeName(r.descriptor);
   d["distinction_seconds"] = r.distinction_seconds;
   d["model_seconds"] = r.model_seconds;
   d["write_seconds"] = r.write_seconds;

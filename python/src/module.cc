@@ -185,7 +185,8 @@ class PyDatabase {
     auto db = Db();
     BuildOptions o;
     Kwargs k(kwargs, "build options");
-    std::string mode = "keep", descriptor = "hsd";
+    // descriptor "keep" (the default): the database's own, as mode "keep" (BuildOptions::descriptor).
+    std::string mode = "keep", descriptor = "keep";
     k.Get("mode", &mode);
     k.Get("descriptor", &descriptor);
     k.Get("refit", &o.refit);
@@ -197,7 +198,7 @@ class PyDatabase {
     k.Get("max_features", &o.max_features);
     k.Finish();
     o.mode = ParseBuildMode(mode);
-    o.descriptor = ParseDescriptorType(descriptor);
+    if (descriptor != "keep") o.descriptor = ParseDescriptorType(descriptor);
     if (o.descriptor == DescriptorType::kSd)
       Raise(Status::InvalidArgument("build descriptor must be 'hsd' or 'fsd', not 'sd'"));
     PyProgress p(std::move(progress));

@@ -192,15 +192,17 @@ TEST_F(DatabaseCrossValidationTest, HeldOutGeometryNeverReachesTheDistinction) {
   EXPECT_EQ(a, b);
 }
 
-// A method names its descriptors: -hsd is the evaluation's HSD, -fsd the evaluation's FSD
-// (distinction computed on FSD), list for list; -both ranks exactly the other folds too, and
+// A method names its descriptors: -hsd is the evaluation on HSD, -fsd the evaluation on FSD
+// (distinction computed on each), list for list; -both ranks exactly the other folds too, and
 // differs from either alone on some query (their tallies add up).
 TEST_F(DatabaseCrossValidationTest, MethodsNameTheirDescriptorsAndBothCombinesThem) {
   const Collection& c = C();
   for (const bool held_out : {false, true}) {
     CrossValidationOptions o;
     if (held_out) o.fold_of = ThreeFolds(c.ids.size());
-    const CrossValidationResult hsd = c.db->CrossValidate(c.ids, c.classes, {"pds"}, o).value();
+    CrossValidationOptions oh = o;
+    oh.build.descriptor = DescriptorType::kHsd;
+    const CrossValidationResult hsd = c.db->CrossValidate(c.ids, c.classes, {"pds"}, oh).value();
     CrossValidationOptions of = o;
     of.build.descriptor = DescriptorType::kFsd;
     const CrossValidationResult fsd = c.db->CrossValidate(c.ids, c.classes, {"pds"}, of).value();
@@ -224,9 +226,13 @@ TEST_F(DatabaseCrossValidationTest, MethodsNameTheirDescriptorsAndBothCombinesTh
     }
     EXPECT_TRUE(differs) << "the combination is neither descriptor alone";
   }
-  // The stored distinction is HSD's alone: a matrix over FSD or both needs it computed in memory.
-  EXPECT_TRUE(c.db->DistanceMatrix(c.ids, "pds-hsd").ok());
-  EXPECT_TRUE(c.db->DistanceMatrix(c.ids, "pds-fsd").status().IsFailedPrecondition());
+  // The stored distinction is one descriptor's (the first build's default): a matrix over the
+  // other or both needs distinction computed in memory.
+  const DescriptorType stored = c.db->GetDistinctionInfo().value().descriptor;
+  EXPECT_EQ(stored, kDefaultDescriptor);
+  const bool fsd_stored = stored == DescriptorType::kFsd;
+  EXPECT_TRUE(c.db->DistanceMatrix(c.ids, fsd_stored ? "pds-fsd" : "pds-hsd").ok());
+  EXPECT_TRUE(c.db->DistanceMatrix(c.ids, fsd_stored ? "pds-hsd" : "pds-fsd").status().IsFailedPrecondition());
   EXPECT_TRUE(c.db->DistanceMatrix(c.ids, "pds-both").status().IsFailedPrecondition());
 }
 

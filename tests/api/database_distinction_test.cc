@@ -27,9 +27,11 @@ class DatabaseDistinctionTest : public ::testing::Test {
 };
 
 // These tests are about exact batch distinction: their builds ask for it.
+// Exact distinction on HSD: the independent computations below read the stored compressed HSDs.
 BuildOptions Exact() {
   BuildOptions o;
   o.mode = BuildMode::kExact;
+  o.descriptor = DescriptorType::kHsd;
   return o;
 }
 

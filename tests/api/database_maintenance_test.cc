@@ -228,10 +228,38 @@ TEST_F(DatabaseMaintenanceTest, FsdDistinctionExactAndMaintained) {
   Reopen();
   ASSERT_TRUE(db_->Remove(db_->FindByName("m12").value()).ok());
   ASSERT_NO_FATAL_FAILURE(ExpectExact("after a reopen and a removal"));
-  // Back to HSD.
+  // A rebuild keeps the database's descriptor, as it keeps its mode; back to HSD when asked.
   ASSERT_TRUE(db_->Build().ok());
+  EXPECT_EQ(db_->GetDistinctionInfo().value().descriptor, DescriptorType::kFsd);
+  BuildOptions hsd;
+  hsd.descriptor = DescriptorType::kHsd;
+  const BuildReport report = db_->Build(hsd).value();
+  EXPECT_EQ(report.descriptor, DescriptorType::kHsd);
   EXPECT_EQ(db_->GetDistinctionInfo().value().descriptor, DescriptorType::kHsd);
   EXPECT_TRUE(db_->CheckDeep().ok());
+  ASSERT_TRUE(db_->Build().ok());
+  EXPECT_EQ(db_->GetDistinctionInfo().value().descriptor, DescriptorType::kHsd) << "kept";
+}
+
+// A first build without a descriptor takes kDefaultDescriptor when the database describes FSDs,
+// HSD when it does not (and FSD is then refused).
+TEST_F(DatabaseMaintenanceTest, AFirstBuildTakesTheDefaultDescriptorWhereItIsDescribed) {
+  const BuildReport first = db_->Build().value();
+  EXPECT_EQ(first.descriptor, kDefaultDescriptor);
+  EXPECT_EQ(db_->GetDistinctionInfo().value().descriptor, kDefaultDescriptor);
+
+  testing::TempDir other;
+  Options no_fsd = testing::FastOptions();
+  no_fsd.descriptors.fsd = false;
+  std::unique_ptr<Database> db = Database::Open(other.File("db"), no_fsd).value();
+  for (int i = 0; i < 8; ++i) {
+    ASSERT_TRUE(db->Insert(Shape(i), {.name = "m" + std::to_string(i), .class_name = Class(i)}).ok());
+  }
+  BuildOptions fsd;
+  fsd.descriptor = DescriptorType::kFsd;
+  EXPECT_TRUE(db->Build(fsd).status().IsFailedPrecondition());
+  EXPECT_EQ(db->Build().value().descriptor, DescriptorType::kHsd);
+  EXPECT_EQ(db->GetDistinctionInfo().value().descriptor, DescriptorType::kHsd);
 }
 
 }  // namespace

@@ -166,7 +166,9 @@ TEST_F(FeatureIndexTest, RankingOverTwoDescriptorsSumsTheirTalliesPerTarget) {
       }
       std::sort(searched.begin(), searched.end());
       searched.erase(std::unique(searched.begin(), searched.end()), searched.end());
-      if (exhaustive) EXPECT_EQ(searched.size(), targets.size() - 1);
+      if (exhaustive) {
+        EXPECT_EQ(searched.size(), targets.size() - 1);
+      }
       std::vector<engine::TargetTally> sum(searched.size());
       for (const DescriptorSearch& d : both) {
         std::vector<engine::ScaleSearch> search(scales.size());

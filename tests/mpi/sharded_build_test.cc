@@ -144,9 +144,21 @@ struct Collection {
   std::string cla, models;
 };
 
+// The build options of both sides of a comparison, and shapedb-mpi build's flag for them.
+// The tests build on HSD unless they say otherwise: its distinction takes about a quarter of
+// FSD's (the default's) time, and the sharded path is the same for both (the state's type
+// names the compressed descriptors); TwoShardsEqualOneDatabaseOnFsd covers FSD.
+BuildOptions BuildOn(DescriptorType d) {
+  BuildOptions o;
+  o.descriptor = d;
+  return o;
+}
+std::string BuildFlag(DescriptorType d) { return std::string(" build --descriptor ") + DescriptorTypeName(d); }
+
 // The same meshes into one database (built by the library) and into a sharded one of `ranks`
-// shards (by shapedb-mpi); then the comparison.
-void ExpectShardsEqualSingle(const Collection& c, int ranks, std::size_t expected_meshes) {
+// shards (by shapedb-mpi), distinction on `descriptor`; then the comparison.
+void ExpectShardsEqualSingle(const Collection& c, int ranks, std::size_t expected_meshes,
+                             DescriptorType descriptor = DescriptorType::kHsd) {
   TempDir tmp;
   const std::string single = tmp.File("single.db"), sharded = tmp.File("sharded");
   {
@@ -156,14 +168,15 @@ void ExpectShardsEqualSingle(const Collection& c, int ranks, std::size_t expecte
     ASSERT_TRUE(imported.ok()) << imported.status().ToString();
     ASSERT_EQ(imported->inserted, expected_meshes);
     ASSERT_TRUE(imported->failures.empty());
-    Result<BuildReport> built = (*db)->Build(BuildOptions());
+    Result<BuildReport> built = (*db)->Build(BuildOn(descriptor));
     ASSERT_TRUE(built.ok()) << built.status().ToString();
+    ASSERT_EQ(built->descriptor, descriptor);
   }
   ASSERT_EQ(RunMpi(ranks, "--shards " + sharded + " init"), 0);
   std::string out;
   ASSERT_EQ(RunMpi(ranks, "--shards " + sharded + " --json import " + c.cla + " " + c.models, &out), 0);
   EXPECT_NE(out.find("\"inserted\":" + std::to_string(expected_meshes)), std::string::npos) << out;
-  ASSERT_EQ(RunMpi(ranks, "--shards " + sharded + " --json build", &out), 0);
+  ASSERT_EQ(RunMpi(ranks, "--shards " + sharded + " --json" + BuildFlag(descriptor), &out), 0);
   EXPECT_NE(out.find("\"meshes\":" + std::to_string(expected_meshes)), std::string::npos) << out;
   EXPECT_EQ(RunMpi(ranks, "--shards " + sharded + " --json check --deep", &out), 0) << out.substr(0, 2000);
   EXPECT_NE(out.find("\"deep_recomputed\":true"), std::string::npos) << out.substr(0, 2000);
@@ -299,6 +312,12 @@ TEST(ShardedBuildTest, TwoShardsEqualOneDatabaseOnAProceduralSet) {
   ExpectShardsEqualSingle(c, 2, ModelCount(c.cla));
 }
 
+TEST(ShardedBuildTest, TwoShardsEqualOneDatabaseOnFsd) {
+  TempDir data;
+  const Collection c = Procedural(data, 1);
+  ExpectShardsEqualSingle(c, 2, ModelCount(c.cla), DescriptorType::kFsd);
+}
+
 TEST(ShardedBuildTest, ThreeShardsEqualOneDatabaseOnAProceduralSet) {
   TempDir data;
   const Collection c = Procedural(data, 2);
@@ -378,14 +397,14 @@ class ShardedMaintenanceTest : public ::testing::Test {
     Result<std::unique_ptr<Database>> db = Database::Open(suite_->File("single.db"));
     ASSERT_TRUE(db.ok());
     ASSERT_TRUE((*db)->ImportCollection(c.cla, c.models, ImportOptions()).ok());
-    ASSERT_TRUE((*db)->Build(BuildOptions()).ok());
+    ASSERT_TRUE((*db)->Build(BuildOn(DescriptorType::kHsd)).ok());
     Result<std::vector<ClassInfo>> classes = (*db)->Classes();
     ASSERT_TRUE(classes.ok());
     for (const ClassInfo& ci : *classes) suite_classes_.push_back(ci.name);
     const std::string sharded = suite_->File("sharded");
     ASSERT_EQ(RunMpi(2, "--shards " + sharded + " init"), 0);
     ASSERT_EQ(RunMpi(2, "--shards " + sharded + " import " + c.cla + " " + c.models), 0);
-    ASSERT_EQ(RunMpi(2, "--shards " + sharded + " build"), 0);
+    ASSERT_EQ(RunMpi(2, "--shards " + sharded + BuildFlag(DescriptorType::kHsd)), 0);
   }
   static void TearDownTestSuite() {
     delete suite_;

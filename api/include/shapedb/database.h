@@ -90,6 +90,7 @@ struct BuildReport {
   std::uint64_t classified_meshes = 0;
   bool maintained = false;         // the mode the build left the database in
   int truncation = 0;              // R of the lists it scored (0: full lists)
+  DescriptorType descriptor = DescriptorType::kHsd;  // what its distinction was computed on
   double distinction_seconds = 0;  // retrieval lists, scores and RTDs of every descriptor
   double model_seconds = 0;        // likelihood models, predictions and selections
   double write_seconds = 0;
