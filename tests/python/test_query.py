@@ -178,6 +178,10 @@ def test_build_modes_and_progress_cancel(imported):
     rep = db.build(mode="exact", progress=lambda done, total: seen.append(total), **BUILD_FAST)
     assert not rep.maintained and seen
     assert not db.info()["distinction"]["maintained"]
+    # The descriptor is kept as the mode is (the first build took the default, FSD), or changed.
+    assert rep.descriptor == "fsd" and db.info()["distinction"]["descriptor"] == "fsd"
+    assert db.build(mode="exact", descriptor="hsd", **BUILD_FAST).descriptor == "hsd"
+    assert db.build(mode="exact", **BUILD_FAST).descriptor == "hsd"
     # A write after an exact build makes its distinction stale.
     first, second = db.list()[:2]
     assert not db.query(second.id, top=2).stale
