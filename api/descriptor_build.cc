@@ -88,6 +88,11 @@ Result<FitRows> ReadFitRows(const storage::Store& store, const storage::Descript
   return out;
 }
 
+int CompressedDimension(DescriptorType type) {
+  const DescriptorType sized_as = type == DescriptorType::kFsd ? DescriptorType::kHsd : type;
+  return engine::DefaultPcaComponents(DescriptorDimension(sized_as));
+}
+
 Result<std::shared_ptr<PcaSet>> FitBasesOnRows(const storage::DescriptorConfig& config, std::uint64_t generation,
                                                const FitRows& rows) {
   const std::size_t scales = config.options.scales.size();
@@ -105,7 +110,7 @@ Result<std::shared_ptr<PcaSet>> FitBasesOnRows(const storage::DescriptorConfig& 
                                      : t == DescriptorType::kHsd ? hsd_rows[k]
                                                                  : fsd_rows[k];
       engine::PcaOptions po;
-      po.components = engine::DefaultPcaComponents(DescriptorDimension(t));
+      po.components = CompressedDimension(t);
       po.components = std::min<int>(po.components, static_cast<int>(data.rows()));
       po.seed = next->state.generation * 31 + k * 3 + static_cast<std::uint64_t>(t);
       SHAPEDB_ASSIGN_OR_RETURN(engine::PcaModel model, engine::FitPca(data, po));

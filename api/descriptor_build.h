@@ -34,7 +34,7 @@ void DeleteDescriptorRecords(storage::Store::Batch* batch, MeshId id, const stor
 // fit max_rows.
 [[nodiscard]] std::vector<MeshId> PickFitMeshes(const std::vector<MeshId>& ids, int points, int max_rows);
 // The rows a generation of bases is fitted on, per scale index: #meshes * #P by 512 raw HSDs
-// as stored and #meshes * #P by 435 FSDs described again from the geometry (FSDs are never
+// as stored and #meshes * #P by 4352 FSDs described again from the geometry (FSDs are never
 // stored raw), mesh by mesh in the order given.
 struct FitRows {
   std::vector<DescriptorMatrix> hsd, fsd;
@@ -42,6 +42,12 @@ struct FitRows {
 };
 [[nodiscard]] Result<FitRows> ReadFitRows(const storage::Store& store, const storage::DescriptorConfig& config,
                                           const std::vector<MeshId>& hsd_meshes, const std::vector<MeshId>& fsd_meshes);
+// The coordinates a type's descriptors are compressed to: ~10% of the dimensions for SD and
+// HSD (3 and 51, engine::DefaultPcaComponents), and for FSD as many as for HSD: FSD's leading
+// 51 principal coordinates retrieve as well as its 435 (~10%) did on the PSB training half
+// (leave-one-out DCG 75.4 and 75.4, NN 78.9 and 79.1: docs/benchmarks.md, "Descriptors") at
+// HSD's distinction time, memory and search cost. Bases fitted before keep their 435.
+[[nodiscard]] int CompressedDimension(DescriptorType type);
 // Bases of every type and scale fitted on rows, as generation `generation` (incomplete).
 [[nodiscard]] Result<std::shared_ptr<PcaSet>> FitBasesOnRows(const storage::DescriptorConfig& config,
                                                              std::uint64_t generation, const FitRows& rows);

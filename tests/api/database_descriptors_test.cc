@@ -70,9 +70,8 @@ TEST(DatabaseDescriptorsTest, BuildFitsBasesAndCompressesEveryMesh) {
   EXPECT_TRUE(info.complete);
   ASSERT_EQ(info.bases.size(), 9u);
   for (const PcaBasisInfo& b : info.bases) {
-    const int want = b.type == DescriptorType::kSd    ? 3
-                     : b.type == DescriptorType::kHsd ? 51
-                                                      : 160;  // FSD: capped by 10 x 16 rows
+    // SD and HSD ~10% of their dimensions; FSD as many as HSD (CompressedDimension).
+    const int want = b.type == DescriptorType::kSd ? 3 : 51;
     EXPECT_EQ(b.output_dim, want) << DescriptorTypeName(b.type);
     EXPECT_GT(b.explained_variance, 0.5);
     EXPECT_LE(b.explained_variance, 1.0 + 1e-4);
