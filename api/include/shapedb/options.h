@@ -117,16 +117,17 @@ struct BuildOptions {
   // ("Cross-validation").
   int max_features = 15;
   // Descriptors that distinction, RTDs and priority-driven search use: kHsd (the base
-  // configuration) or kFsd (the dissertation's best, ~8.5x the numbers per region; needs a
-  // database that describes FSDs, the default). Empty (the default): the database's own, as
+  // configuration) or kFsd (the dissertation's best; needs a database that describes FSDs, the
+  // default). Empty (the default): the database's own, as
   // the mode is kept; a first build takes kDefaultDescriptor when the database describes FSDs,
   // else kHsd.
   std::optional<DescriptorType> descriptor;
 };
 
 // The descriptor of a first build (BuildOptions::descriptor empty) in a database that describes
-// FSDs. FSD: +4 DCG held out in 5-fold cross-validation on the PSB training half (docs/benchmarks.md,
-// "Descriptors"), at ~4.6x the distinction time and ~3x the memory of HSD.
+// FSDs. FSD, compressed to HSD's 51 coordinates (CompressedDimension): leave-one-out DCG 75.4
+// against HSD's 71.7 on the PSB training half, held out (2 folds) 69.5 against 65.5, at HSD's
+// cost but for describing a query file (docs/benchmarks.md, "Descriptors").
 inline constexpr DescriptorType kDefaultDescriptor = DescriptorType::kFsd;
 
 // Database::CrossValidate: held-out evaluation of matching methods, with distinction, RTDs and
