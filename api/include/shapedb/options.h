@@ -126,7 +126,7 @@ struct BuildOptions {
 
 // The descriptor of a first build (BuildOptions::descriptor empty) in a database that describes
 // FSDs. FSD, compressed to HSD's 51 coordinates (CompressedDimension): leave-one-out DCG 75.4
-// against HSD's 71.7 on the PSB training half, held out (2 folds) 69.5 against 65.5, at HSD's
+// against HSD's 71.7 on the PSB training half, held out (5 folds) 72.5 against 68.4, at HSD's
 // cost but for describing a query file (docs/benchmarks.md, "Descriptors").
 inline constexpr DescriptorType kDefaultDescriptor = DescriptorType::kFsd;
 
