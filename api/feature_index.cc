@@ -373,10 +373,6 @@ std::vector<std::size_t> RankTargets(const FeatureSets& sets, const TargetFeatur
 
 std::vector<std::size_t> RankTargetsOver(const std::vector<DescriptorSearch>& descriptors, int query_position,
                                          const engine::PdsSettings& settings) {
-  if (descriptors.size() == 1) {
-    const DescriptorSearch& d = descriptors.front();
-    return RankTargets(*d.sets, *d.targets, d.query, d.predicted, query_position, settings);
-  }
   // Every descriptor's candidates are searched with every descriptor, so that each searched
   // target's tally holds all of them; the votes add up.
   TargetSearch search;

@@ -169,7 +169,7 @@ struct DescriptorSearch {
 // descriptor's candidates is searched with every descriptor, a target's tallies are summed over
 // the descriptors (correspondences and costs: each rank cost is calibrated by its own RTDs, so
 // their sums compare), and the targets ordered by the sums (OrderTargets; the votes summed).
-// With one descriptor: RankTargets.
+// With one descriptor this is RankTargets' list.
 [[nodiscard]] std::vector<std::size_t> RankTargetsOver(const std::vector<DescriptorSearch>& descriptors,
                                                        int query_position, const engine::PdsSettings& settings);
 

@@ -10,6 +10,7 @@
 #include <iostream>
 
 #include "cli/progress.h"
+#include "frontend/params.h"
 
 namespace shapedb::cli {
 
@@ -63,11 +64,8 @@ void DistinctionFlags::Register(CLI::App* c, const std::string& group) {
       c->add_flag("--exact", exact, "Exact batch distinction over full lists; later writes mark it stale until the next build")
           ->excludes(m));
   registered_.push_back(
-      c->add_option("--descriptor", descriptor,
-                    std::string("Descriptors distinction and priority-driven search use: hsd or fsd (default: the "
-                                "database's own; a first build takes ") +
-                        DescriptorTypeName(kDefaultDescriptor) + " when the database describes FSDs, else hsd)")
-          ->check(CLI::IsMember({"hsd", "fsd"})));
+      c->add_option("--descriptor", descriptor, frontend::BuildDescriptorHelp())
+          ->check(CLI::IsMember(frontend::kBuildDescriptorNames)));
   if (!group.empty()) {
     for (CLI::Option* o : registered_) o->group(group);
   }
@@ -80,7 +78,7 @@ bool DistinctionFlags::Given() const {
 BuildOptions DistinctionFlags::Get() const {
   BuildOptions o = options;
   o.mode = maintained ? BuildMode::kMaintained : exact ? BuildMode::kExact : BuildMode::kKeep;
-  if (!descriptor.empty()) o.descriptor = descriptor == "fsd" ? DescriptorType::kFsd : DescriptorType::kHsd;
+  o.descriptor = frontend::BuildDescriptorOf(descriptor);
   return o;
 }
 

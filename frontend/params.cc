@@ -136,4 +136,16 @@ bool BearerTokenMatches(const std::string& authorization, const std::string& tok
          SameToken(authorization.substr(prefix.size()), token);
 }
 
+std::optional<DescriptorType> BuildDescriptorOf(const std::string& name) {
+  if (name.empty()) return std::nullopt;
+  return name == "fsd" ? DescriptorType::kFsd : DescriptorType::kHsd;
+}
+
+std::string BuildDescriptorHelp() {
+  return std::string(
+             "Descriptors distinction and priority-driven search use: hsd or fsd (default: the database's own; a "
+             "first build takes ") +
+         DescriptorTypeName(kDefaultDescriptor) + " when the database describes FSDs, else hsd)";
+}
+
 }  // namespace shapedb::frontend

@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <map>
+#include <optional>
 #include <set>
 #include <string>
 
@@ -25,6 +26,13 @@ namespace shapedb::frontend {
 // be 1 to 10000.
 [[nodiscard]] Status ParseQueryParams(const std::multimap<std::string, std::string>& params,
                                       const std::set<std::string>& others, QueryOptions* o);
+
+// A build's --descriptor value as the command lines take it: "hsd" or "fsd" (checked against
+// kBuildDescriptorNames by the caller's parser), or empty for the database's own
+// (BuildOptions::descriptor); and that option's help text.
+inline const std::set<std::string> kBuildDescriptorNames = {"hsd", "fsd"};
+[[nodiscard]] std::optional<DescriptorType> BuildDescriptorOf(const std::string& name);
+[[nodiscard]] std::string BuildDescriptorHelp();
 
 // Whether two tokens are equal, compared in fixed time (so that the time a refusal takes tells
 // nothing about the token).

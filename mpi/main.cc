@@ -21,6 +21,7 @@
 #include <nlohmann/json.hpp>
 
 #include "frontend/json.h"
+#include "frontend/params.h"
 #include "mpi/sharded_build.h"
 #include "mpi/sharded_database.h"
 #include "mpi/sharded_maintenance.h"
@@ -93,7 +94,7 @@ int Run(const Comm& comm, const Args& args, const std::string& command) {
   if (command == "build") {
     BuildOptions o;
     o.refit = args.refit;
-    if (!args.descriptor.empty()) o.descriptor = args.descriptor == "fsd" ? DescriptorType::kFsd : DescriptorType::kHsd;
+    o.descriptor = frontend::BuildDescriptorOf(args.descriptor);
     ShardedBuildReport r;
     Status s = ShardedBuild(comm, shard->impl, o, &r);
     if (s.ok()) s = MarkBuilt(comm, args.dir, &*shard);
@@ -204,11 +205,8 @@ int main(int argc, char** argv) {
   import->callback([&] { command = "import"; });
   CLI::App* build = app.add_subcommand("build", "Fit PCA and compute maintained distinction across every shard");
   build->add_flag("--refit", args.refit, "Fit new PCA bases even when complete ones exist");
-  build->add_option("--descriptor", args.descriptor,
-                    std::string("Descriptors distinction and search use: hsd or fsd (default: the database's own; a "
-                                "first build takes ") +
-                        DescriptorTypeName(kDefaultDescriptor) + " when described, else hsd)")
-      ->check(CLI::IsMember({"hsd", "fsd"}));
+  build->add_option("--descriptor", args.descriptor, frontend::BuildDescriptorHelp())
+      ->check(CLI::IsMember(frontend::kBuildDescriptorNames));
   build->callback([&] { command = "build"; });
   CLI::App* insert = app.add_subcommand("insert", "Insert a mesh file into its id's shard, maintaining every shard's lists");
   insert->add_option("file", args.file, "Mesh file")->required();

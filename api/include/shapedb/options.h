@@ -118,9 +118,8 @@ struct BuildOptions {
   int max_features = 15;
   // Descriptors that distinction, RTDs and priority-driven search use: kHsd (the base
   // configuration) or kFsd (the dissertation's best; needs a database that describes FSDs, the
-  // default). Empty (the default): the database's own, as
-  // the mode is kept; a first build takes kDefaultDescriptor when the database describes FSDs,
-  // else kHsd.
+  // default). Empty (the default): the database's own, kept as the mode is; a first build takes
+  // kDefaultDescriptor when the database describes FSDs, else kHsd.
   std::optional<DescriptorType> descriptor;
 };
 
