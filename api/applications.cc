@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numeric>
+#include <vector>
 
 #include "engine/distinction/vertex_distinction.h"
 #include "engine/eval/icon.h"
@@ -96,6 +98,9 @@ Result<SimplifyResult> Simplify(const Database& db, const Mesh& mesh, const Simp
 
 namespace {
 
+// Sample points an icon tries, best first, for a region it can show (RenderIcon).
+constexpr std::size_t kIconRegionTries = 16;
+
 Status RenderIcon(const Mesh& mesh, const SurfaceDistinction* d, const std::string& png_path,
                   const IconOptions& options, IconReport* report) {
   std::vector<std::array<std::uint8_t, 3>> colors;
@@ -103,15 +108,35 @@ Status RenderIcon(const Mesh& mesh, const SurfaceDistinction* d, const std::stri
   const auto* colored = options.heatmap ? &colors : nullptr;
   if (options.whole)
     return engine::WritePng(png_path, engine::RenderView(mesh, engine::FitView(mesh), options.size, colored));
-  const auto best = std::max_element(d->point_scores.begin(), d->point_scores.end());
-  if (best == d->point_scores.end()) return Status::FailedPrecondition("the mesh has no sample points");
+  if (d->point_scores.empty()) return Status::FailedPrecondition("the mesh has no sample points");
+  // The most distinctive region that can be seen: the sample points by score, best first (ties
+  // by index), the first whose camera sees any of the region (at most kIconRegionTries tried;
+  // the best one when none of them is seen). A region can be hidden from every direction, e.g.
+  // inside a part of a soup, and its icon would show only what covers it.
+  std::vector<Eigen::Index> by_score(d->point_scores.size());
+  std::iota(by_score.begin(), by_score.end(), Eigen::Index{0});
+  std::stable_sort(by_score.begin(), by_score.end(), [&](Eigen::Index a, Eigen::Index b) {
+    return d->point_scores[static_cast<std::size_t>(a)] > d->point_scores[static_cast<std::size_t>(b)];
+  });
   engine::SurfaceRegion region;
-  region.center = d->points.row(best - d->point_scores.begin()).transpose();
-  region.radius = d->scale * d->radius;
-  const engine::IconCamera camera = engine::ChooseIconCamera(mesh, region, options.size);
+  engine::IconCamera camera;
+  int rank = 0;
+  for (std::size_t r = 0; r < std::min(by_score.size(), kIconRegionTries); ++r) {
+    engine::SurfaceRegion candidate;
+    candidate.center = d->points.row(by_score[r]).transpose();
+    candidate.radius = d->scale * d->radius;
+    const engine::IconCamera c = engine::ChooseIconCamera(mesh, candidate, options.size);
+    if (r == 0 || c.visible_fraction > 0) {
+      region = candidate;
+      camera = c;
+      rank = static_cast<int>(r);
+    }
+    if (c.visible_fraction > 0) break;
+  }
   if (report != nullptr) {
     report->region_center = region.center;
     report->region_radius = region.radius;
+    report->region_rank = rank;
     report->view_direction = camera.view.direction;
     report->visible_fraction = camera.visible_fraction;
     report->predicted = d->predicted;

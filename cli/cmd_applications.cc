@@ -158,7 +158,8 @@ class IconCommand : public Command {
       nlohmann::json j = {{"file", out_}, {"size", options_.size}, {"whole", options_.whole}};
       if (!options_.whole) {
         const auto vec = [](const Eigen::Vector3d& v) { return nlohmann::json::array({v.x(), v.y(), v.z()}); };
-        j["region"] = {{"center", vec(report.region_center)}, {"radius", report.region_radius}};
+        j["region"] = {
+            {"center", vec(report.region_center)}, {"radius", report.region_radius}, {"rank", report.region_rank}};
         j["view_direction"] = vec(report.view_direction);
         j["visible_fraction"] = report.visible_fraction;
         j["predicted"] = report.predicted;
@@ -171,9 +172,14 @@ class IconCommand : public Command {
       std::printf("wrote the whole-object icon of %s to %s\n", mesh_.c_str(), out_.c_str());
     } else {
       std::printf(
-          "wrote the icon of %s to %s: the region of radius %.4g around (%.4g, %.4g, %.4g), %.0f%% of it in view%s\n",
+          "wrote the icon of %s to %s: the region of radius %.4g around (%.4g, %.4g, %.4g), %.0f%% of it in "
+          "view%s%s\n",
           mesh_.c_str(), out_.c_str(), report.region_radius, report.region_center.x(), report.region_center.y(),
-          report.region_center.z(), 100 * report.visible_fraction, report.predicted ? " (predicted distinction)" : "");
+          report.region_center.z(), 100 * report.visible_fraction, report.predicted ? " (predicted distinction)" : "",
+          report.region_rank > 0 ? (" (region " + std::to_string(report.region_rank + 1) +
+                                    " by distinction: those before it are hidden from every view)")
+                                       .c_str()
+                                 : "");
     }
     return 0;
   }

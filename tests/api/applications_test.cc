@@ -130,6 +130,7 @@ TEST_F(ApplicationsTest, IconsShowTheMostDistinctiveRegion) {
   const SurfaceDistinction d = db_->GetSurfaceDistinction(3, 0.5).value();
   const auto best = std::max_element(d.point_scores.begin(), d.point_scores.end()) - d.point_scores.begin();
   EXPECT_EQ(report.region_center, d.points.row(best).transpose());
+  EXPECT_EQ(report.region_rank, 0);  // the best region is in view
   EXPECT_DOUBLE_EQ(report.region_radius, 0.5 * d.radius);
   EXPECT_GT(report.visible_fraction, 0.0);
   EXPECT_NEAR(report.view_direction.norm(), 1.0, 1e-9);

@@ -242,9 +242,10 @@ TEST_F(CliTest, SimplifyAndIcon) {
   ASSERT_TRUE(WriteProceduralSet(dir_.File("models"), {.seed = 8, .models_per_class = 3}).ok());
   ASSERT_EQ(Cli("--db db init --points 16 --scale 0.25 --scale 1").rc, 0);
   ASSERT_EQ(Cli("--db db import models/procedural.cla models").rc, 0);
-  // HSD: on this 16-point database m1's most distinctive region under FSD is seen from none of
-  // the icon's candidate views (visible fraction 0), which the icon checks below would not show.
-  ASSERT_EQ(Cli("--db db build --descriptor hsd").rc, 0);
+  // The default descriptor (FSD): on this 16-point database m1's most distinctive region is
+  // seen from none of the icon's candidate views, so the icon shows the next one (a regression
+  // test: the icon once showed the hidden region, with 0 % of it in view).
+  ASSERT_EQ(Cli("--db db build").rc, 0);
   const Mesh m1 = ReadMeshFile(dir_.File("models/db/0/m1/m1.off")).value().mesh;
   const auto faces = static_cast<int>(m1.F.rows());
   ASSERT_GT(faces, 40);
@@ -293,6 +294,8 @@ TEST_F(CliTest, SimplifyAndIcon) {
   j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["region"]["center"].size(), 3u);
   EXPECT_GT(j["visible_fraction"].get<double>(), 0.0);
+  EXPECT_GE(j["region"]["rank"].get<int>(), 1)
+      << "m1's most distinctive region is in view: the test no longer covers a hidden one";
   const engine::RgbImage icon = engine::ReadPng(dir_.File("icon.png")).value();
   EXPECT_EQ(icon.width, 64);
   EXPECT_EQ(Cli("--db db icon m1 heat.png --heatmap").rc, 0);

@@ -77,15 +77,17 @@ struct IconOptions {
 };
 
 struct IconReport {
-  Eigen::Vector3d region_center = Eigen::Vector3d::Zero();   // the most distinctive point
+  Eigen::Vector3d region_center = Eigen::Vector3d::Zero();   // the most distinctive point that can be seen
   double region_radius = 0;                                  // scale x R: what the image spans
+  int region_rank = 0;  // its place by distinction (0: the most distinctive; more when those before are hidden)
   Eigen::Vector3d view_direction = Eigen::Vector3d::Zero();  // from the region toward the camera
   double visible_fraction = 0;                               // of the region's vertices, seen from the chosen direction
   bool predicted = false;                                    // the region was chosen by predicted distinction
 };
 
 // Writes a PNG icon of a stored mesh: an orthographic view whose square covers exactly the
-// sphere of its most distinctive region at options.scale, from the direction that shows most of
+// sphere of its most distinctive region at options.scale that can be seen (the next by
+// distinction where one is hidden from every candidate view), from the direction that shows most of
 // the region (nearest its outward normal among near-equals; engine/eval/icon.h states the
 // heuristic), lit; or with options.whole the whole-object thumbnail.
 [[nodiscard]] Status WriteIcon(const Database& db, MeshId id, const std::string& png_path,
