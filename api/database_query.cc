@@ -89,6 +89,7 @@ Result<QueryResult> DatabaseImpl::SearchAmong(const FeatureSets& sets, const std
     search[s].query = query[scales[s]].get();
     search[s].query_priority = &predicted[scales[s]];
     search[s].targets = target_features.AtScale(s);
+    search[s].weight = engine::ScaleWeight(settings, scales[s]);
   }
   // Only the best `top` are needed: targets are searched in the order of their bounds, until
   // none can beat the top-th.

@@ -10,7 +10,7 @@ namespace {
 constexpr const char* kPdsSuffixes =
     "-nodistinct, -l2, -scale1, -fast[<N>], -f<N>, -k<N>, -maxrank<R>, -alpha<A>, -gamma<G>, -dw<B>, -miss<P>, "
     "-radius<T>, -normal<T>, -length<T>, -orient<T>, -spacing<S>, -exhaustive, -c<N>, -cn<N>, -cp<N>, -hsd, -fsd, "
-    "-both";
+    "-both, -sw<W>:<W>:...";
 
 Status Unknown(std::string_view name) {
   return Status::InvalidArgument("unknown method '" + std::string(name) +
@@ -115,6 +115,19 @@ Status ParsePds(std::string_view name, MatchingMethod* m) {
       o.scales = {1.0};
     } else if (take("-exhaustive")) {
       o.exhaustive = true;
+    } else if (take("-sw")) {
+      // -sw<W>:<W>:...: one weight per scale of the database, colon-separated, running to the
+      // next suffix.
+      const std::size_t end = rest.find('-');
+      const std::string_view list = rest.substr(0, end);
+      o.scale_weights.clear();
+      for (std::size_t from = 0; from <= list.size();) {
+        const std::size_t colon = std::min(list.find(':', from), list.size());
+        SHAPEDB_ASSIGN_OR_RETURN(const double w, Number(list.substr(from, colon - from), name, "-sw"));
+        o.scale_weights.push_back(w);
+        from = colon + 1;
+      }
+      rest.remove_prefix(end == std::string_view::npos ? rest.size() : end);
     } else if (rest.size() > 3 && (rest.substr(0, 3) == "-cn" || rest.substr(0, 3) == "-cp") && rest[3] >= '0' &&
                rest[3] <= '9') {
       const bool neighbors = rest[2] == 'n';

@@ -334,6 +334,7 @@ std::vector<engine::TargetTally> TallyTargets(const TargetFeatures& targets,
   for (std::size_t s = 0; s < search.size(); ++s) {
     search[s].query = query[s];
     search[s].query_priority = predicted[s];
+    search[s].weight = engine::ScaleWeight(settings, targets.scales()[s]);
     for (std::size_t i : searched) search[s].targets.push_back(targets.AtScale(s)[i]);
   }
   return engine::SearchAndRank(search, settings).tallies;

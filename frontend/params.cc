@@ -88,13 +88,14 @@ Status ParseQueryParams(const std::multimap<std::string, std::string>& params, c
         known = true;
       }
     }
-    if (name == "scales") {  // comma-separated
-      o->scales.clear();
+    if (name == "scales" || name == "scale_weights") {  // comma-separated
+      std::vector<double>& list = name == "scales" ? o->scales : o->scale_weights;
+      list.clear();
       std::stringstream in(value);
       for (std::string item; std::getline(in, item, ',');) {
         double v = 0;
         SHAPEDB_RETURN_IF_ERROR(ParseDouble(name, item, &v));
-        o->scales.push_back(v);
+        list.push_back(v);
       }
       known = true;
     }

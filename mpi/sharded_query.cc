@@ -94,10 +94,15 @@ Status GetMatch(ByteReader* r, QueryMatch* m) {
   return Status::OK();
 }
 
-// The settings of a sharded query: the options' (the target filters are not sharded).
+// The settings of a sharded query: the options' (the target filters are not sharded, and nor
+// are scale weights: rank 0 merges the shards' best by their matches' counts and costs, and a
+// weighted tally's credit does not travel with them).
 Result<engine::PdsSettings> ShardedSettings(const QueryOptions& options) {
   if (!options.within_class.empty() || !options.within_ids.empty()) {
     return Status::InvalidArgument("a sharded query does not take within_class or within_ids");
+  }
+  if (!options.scale_weights.empty()) {
+    return Status::InvalidArgument("a sharded query does not take scale_weights");
   }
   const engine::PdsSettings settings = engine::SettingsOf(options);
   SHAPEDB_RETURN_IF_ERROR(engine::ValidateSettings(settings));
@@ -286,6 +291,7 @@ Status SearchAllShards(const Comm& comm, const DatabaseImpl& shard, const std::s
     t.matched = m.matched;
     t.complete = m.complete_scales;
     t.cost = m.cost;
+    t.credit = m.matched;  // every scale weighs 1 (ShardedSettings)
     return t;
   };
   std::stable_sort(merged.matches.begin(), merged.matches.end(), [&](const QueryMatch& a, const QueryMatch& b) {

@@ -12,25 +12,25 @@
 
 namespace shapedb::engine {
 
-void AddToTally(const TargetMatch& match, TargetTally* tally) {
+void AddToTally(const TargetMatch& match, TargetTally* tally, double weight) {
   tally->matched += match.size;
   tally->complete += match.complete ? 1 : 0;
-  tally->cost += match.cost;
+  tally->cost += weight * match.cost;
+  tally->credit += weight * match.size;
 }
 
 void AddTallies(const TargetTally& other, TargetTally* sum) {
   sum->matched += other.matched;
   sum->complete += other.complete;
   sum->cost += other.cost;
+  sum->credit += other.credit;
 }
 
-double PenalizedCost(const TargetTally& tally, double missing_cost) {
-  return tally.cost - missing_cost * tally.matched;
-}
+double PenalizedCost(const TargetTally& tally, double missing_cost) { return tally.cost - missing_cost * tally.credit; }
 
 bool RanksBefore(const TargetTally& a, const TargetTally& b, double missing_cost) {
   if (missing_cost > 0) return PenalizedCost(a, missing_cost) < PenalizedCost(b, missing_cost);
-  if (a.matched != b.matched) return a.matched > b.matched;
+  if (a.credit != b.credit) return a.credit > b.credit;
   return a.cost < b.cost;
 }
 
@@ -76,7 +76,9 @@ RankedTargets SearchAndRank(const std::vector<ScaleSearch>& scales, const PdsSet
   // Summed in the order of the scales, so that costs do not depend on scheduling.
   std::vector<TargetTally> ranked(searched.size());
   for (std::size_t s = 0; s < scales.size(); ++s) {
-    for (std::size_t i = 0; i < searched.size(); ++i) AddToTally(out.matches[s][searched[i]], &ranked[i]);
+    for (std::size_t i = 0; i < searched.size(); ++i) {
+      AddToTally(out.matches[s][searched[i]], &ranked[i], scales[s].weight);
+    }
   }
   for (std::size_t i = 0; i < searched.size(); ++i) out.tallies[searched[i]] = ranked[i];
   for (std::size_t i : RankTargets(ranked, settings.missing_cost)) out.order.push_back(searched[i]);
@@ -105,15 +107,20 @@ RankedTargets SearchTop(const std::vector<ScaleSearch>& scales, const PdsSetting
     }
     reach[s] = RankReach(*query[s], settings);
   }
-  // Every target's bounds, summed over the scales in their order.
-  std::vector<MatchBound> bound(n);
+  // Every target's bounds, each scale's x its weight, summed over the scales in their order:
+  // the most (weighted) correspondences, their least cost, and the least penalized cost.
+  struct TallyBound {
+    double credit = 0, cost = 0, penalized = 0;
+  };
+  std::vector<TallyBound> bound(n);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4), [&](const tbb::blocked_range<std::size_t>& range) {
     for (std::size_t t = range.begin(); t != range.end(); ++t) {
       for (std::size_t s = 0; s < scales.size(); ++s) {
         const MatchBound b = BoundMatch(*query[s], *scales[s].targets[t], settings, reach[s]);
-        bound[t].size += b.size;
-        bound[t].cost += b.cost;
-        bound[t].penalized += b.penalized;
+        const double w = scales[s].weight;
+        bound[t].credit += w * b.size;
+        bound[t].cost += w * b.cost;
+        bound[t].penalized += w * b.penalized;
       }
     }
   });
@@ -124,7 +131,7 @@ RankedTargets SearchTop(const std::vector<ScaleSearch>& scales, const PdsSetting
     if (miss > 0) {
       if (bound[a].penalized != bound[b].penalized) return bound[a].penalized < bound[b].penalized;
     } else {
-      if (bound[a].size != bound[b].size) return bound[a].size > bound[b].size;
+      if (bound[a].credit != bound[b].credit) return bound[a].credit > bound[b].credit;
       if (bound[a].cost != bound[b].cost) return bound[a].cost < bound[b].cost;
     }
     return a < b;
@@ -141,7 +148,8 @@ RankedTargets SearchTop(const std::vector<ScaleSearch>& scales, const PdsSetting
     if (top == 0) break;
     if (best.size() >= top) {
       // A target beats the top-th only with more correspondences, or as many (then each scale
-      // holds its bound, so its cost is at least the cost bound) at a lower or equal cost.
+      // of weight > 0 holds its bound, so its cost is at least the cost bound) at a lower or
+      // equal cost (correspondences and costs weighted by their scales' weights, all >= 0).
       // With a missing cost, it beats it only with a penalized cost at most the top-th's, and
       // its bound is a least penalized cost.
       const TargetTally& last = out.tallies[best[top - 1]];
@@ -149,8 +157,8 @@ RankedTargets SearchTop(const std::vector<ScaleSearch>& scales, const PdsSetting
       if (miss > 0) {
         const double score = PenalizedCost(last, miss);
         if (bound[t].penalized > score + 1e-9 * (1 + std::abs(score))) break;
-      } else if (bound[t].size < last.matched ||
-                 (bound[t].size == last.matched && bound[t].cost > last.cost + 1e-9 * (1 + std::abs(last.cost)))) {
+      } else if (bound[t].credit < last.credit ||
+                 (bound[t].credit == last.credit && bound[t].cost > last.cost + 1e-9 * (1 + std::abs(last.cost)))) {
         break;
       }
     }
@@ -161,7 +169,7 @@ RankedTargets SearchTop(const std::vector<ScaleSearch>& scales, const PdsSetting
       }
       out.matches[s][t] = std::move(found[0]);
     });
-    for (std::size_t s = 0; s < scales.size(); ++s) AddToTally(out.matches[s][t], &out.tallies[t]);
+    for (std::size_t s = 0; s < scales.size(); ++s) AddToTally(out.matches[s][t], &out.tallies[t], scales[s].weight);
     ++count;
     best.insert(std::upper_bound(best.begin(), best.end(), t, before), t);
     if (best.size() > top) best.pop_back();
@@ -172,6 +180,11 @@ RankedTargets SearchTop(const std::vector<ScaleSearch>& scales, const PdsSetting
 }
 
 Result<std::vector<std::size_t>> ScalesToSearch(const std::vector<double>& scales, const PdsSettings& settings) {
+  if (!settings.scale_weights.empty() && settings.scale_weights.size() != scales.size()) {
+    return Status::InvalidArgument("query scale_weights: " + std::to_string(settings.scale_weights.size()) +
+                                   " weights given for the database's " + std::to_string(scales.size()) +
+                                   " scales (one per scale, in their order)");
+  }
   std::vector<std::size_t> out;
   for (std::size_t k = 0; k < scales.size(); ++k) {
     if (settings.scales.empty() ||
@@ -185,6 +198,10 @@ Result<std::vector<std::size_t>> ScalesToSearch(const std::vector<double>& scale
     return Status::InvalidArgument("none of the requested scales is one of the database's (" + have.str() + ")");
   }
   return out;
+}
+
+double ScaleWeight(const PdsSettings& settings, std::size_t scale) {
+  return settings.scale_weights.empty() ? 1.0 : settings.scale_weights[scale];
 }
 
 }  // namespace shapedb::engine

@@ -23,25 +23,29 @@ namespace shapedb::engine {
 struct TargetTally {
   int matched = 0;   // correspondences of the best match at each scale, summed over scales
   int complete = 0;  // scales with a complete k-feature match
-  double cost = 0;   // costs of those matches, summed over scales
+  double cost = 0;   // costs of those matches, each x its scale's weight, summed over scales
+  // Correspondences, each x its scale's weight, summed over scales: what the ranking counts
+  // (equal to `matched` when every weight is 1, QueryOptions::scale_weights).
+  double credit = 0;
 };
 
-// Adds one scale's best match of the target to its tally.
-void AddToTally(const TargetMatch& match, TargetTally* tally);
+// Adds one scale's best match of the target to its tally, its cost and correspondences
+// weighted by the scale's weight (QueryOptions::scale_weights).
+void AddToTally(const TargetMatch& match, TargetTally* tally, double weight = 1);
 
 // Adds another tally of the same target (another descriptor's, over the same scales) to *sum:
 // its correspondences, complete scales and cost.
 void AddTallies(const TargetTally& other, TargetTally* sum);
 
-// The summed cost less missing_cost for each correspondence matched: what targets rank by
-// when a missing correspondence costs missing_cost (QueryOptions::missing_cost). It orders
-// targets as the summed cost plus missing_cost for each correspondence missing from k per
-// scale does, without needing k or the number of scales.
+// The summed cost less missing_cost for each (weighted) correspondence matched: what targets
+// rank by when a missing correspondence costs missing_cost (QueryOptions::missing_cost). It
+// orders targets as the summed cost plus missing_cost for each correspondence missing from k
+// per scale (each x its scale's weight) does, without needing k or the number of scales.
 [[nodiscard]] double PenalizedCost(const TargetTally& tally, double missing_cost);
 
-// True when a ranks strictly before b. With missing_cost 0: more correspondences matched, then
-// lower summed cost; with missing_cost > 0: lower PenalizedCost. Targets for which neither
-// holds tie, and callers break ties by their own order.
+// True when a ranks strictly before b. With missing_cost 0: more (weighted) correspondences
+// matched, then lower summed cost; with missing_cost > 0: lower PenalizedCost. Targets for
+// which neither holds tie, and callers break ties by their own order.
 [[nodiscard]] bool RanksBefore(const TargetTally& a, const TargetTally& b, double missing_cost);
 
 // Positions 0.. of `tallies` in ranked order (RanksBefore), ties by position.
@@ -56,6 +60,8 @@ struct ScaleSearch {
   const std::vector<double>* query_priority = nullptr;
   // Per target, the features it brings; the same targets, in the same order, at every scale.
   std::vector<const PdsFeatures*> targets;
+  // The scale's weight in the targets' tallies (ScaleWeight).
+  double weight = 1;
 };
 
 // A query's ranked list of targets.
@@ -92,8 +98,13 @@ inline constexpr std::size_t kNoExclusion = static_cast<std::size_t>(-1);
                                       std::size_t top, std::size_t* searched = nullptr);
 
 // The indices of the scales among `scales` (a database's) that settings.scales asks for (all
-// of them when it is empty); InvalidArgument when it asks for none of them.
+// of them when it is empty); InvalidArgument when it asks for none of them, or when
+// settings.scale_weights is neither empty nor one weight per scale of `scales`.
 [[nodiscard]] Result<std::vector<std::size_t>> ScalesToSearch(const std::vector<double>& scales,
                                                               const PdsSettings& settings);
+
+// The weight of the database's scale `scale` (an index into its scales) in settings: its entry
+// of settings.scale_weights, 1 when there are none.
+[[nodiscard]] double ScaleWeight(const PdsSettings& settings, std::size_t scale);
 
 }  // namespace shapedb::engine

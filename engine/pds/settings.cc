@@ -54,6 +54,11 @@ Status ValidateSettings(const PdsSettings& s) {
       return Status::InvalidArgument(std::string("query ") + f.name + " must be a non-negative number");
     }
   }
+  for (double w : s.scale_weights) {
+    if (!std::isfinite(w) || w < 0) {
+      return Status::InvalidArgument("query scale_weights must be finite non-negative numbers");
+    }
+  }
   if (s.distinction_weight > 1) {
     // Above 1 a distinctive target feature's factor 1 - beta x D would turn negative.
     return Status::InvalidArgument("query distinction_weight must be in [0, 1]");

@@ -35,7 +35,7 @@ _QUERY_ARGS = """top: best matches to return (default 10).
             within_ids: only these stored meshes (an iterable of ids).
             pairs: also return each match's feature correspondences (Match.pairs).
             **options: the other fields of the C++ QueryOptions, by name: scales (list of
-                float), fast_features, use_rank, distinct, max_target_features, max_rank,
+                float), scale_weights (list of float, one per scale of the database), fast_features, use_rank, distinct, max_target_features, max_rank,
                 alpha_rank, gamma_rank, distinction_weight, missing_cost, max_radius,
                 max_normal, max_length, max_orientation, min_length, candidates,
                 candidate_neighbors, candidate_probes. None keeps a default; an unknown name is a TypeError."""

@@ -171,6 +171,7 @@ QueryOptions ParseQueryOptions(const py::dict& kwargs, bool* pairs) {
   k.Get("top", &o.top);
   k.Get("k", &o.k);
   k.Get("scales", &o.scales);
+  k.Get("scale_weights", &o.scale_weights);
   k.Get("fast", &o.fast);
   k.Get("fast_features", &o.fast_features);
   k.Get("use_rank", &o.use_rank);

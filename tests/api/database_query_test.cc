@@ -156,6 +156,59 @@ TEST_F(DatabaseQueryTest, AMissingCostRanksByCostLessItsPriceForEachCorresponden
   ExpectMatrixRanksLikeQuery(*db, 1, "pds", d);
 }
 
+// QueryOptions::scale_weights: weights of 1 are the plain sum; weight 0 on every scale but one
+// ranks (and costs) as searching that scale alone; other weights reorder, alike in the query
+// (candidate stage and exhaustive) and in the evaluation's matrix ("pds-sw..."); a list of the
+// wrong length is refused by name.
+TEST_F(DatabaseQueryTest, ScaleWeightsWeighEachScalesCostsInQueryAndMatrix) {
+  auto db = Copy("sw");
+  QueryOptions o;
+  o.top = 15;
+  const QueryResult plain = db->QueryById(3, o).value();
+  ASSERT_EQ(plain.matches.size(), 15u);
+  QueryOptions ones = o;
+  ones.scale_weights = {1, 1, 1};  // the test database's scales 0.5, 1, 2
+  const QueryResult same = db->QueryById(3, ones).value();
+  ASSERT_EQ(same.matches.size(), 15u);
+  for (std::size_t i = 0; i < 15; ++i) {
+    EXPECT_EQ(same.matches[i].id, plain.matches[i].id);
+    EXPECT_EQ(same.matches[i].cost, plain.matches[i].cost);
+  }
+  QueryOptions middle = o;
+  middle.scale_weights = {0, 1, 0};
+  QueryOptions alone = o;
+  alone.scales = {1.0};
+  const QueryResult a = db->QueryById(3, middle).value();
+  const QueryResult b = db->QueryById(3, alone).value();
+  ASSERT_EQ(a.matches.size(), 15u);
+  ASSERT_EQ(b.matches.size(), 15u);
+  for (std::size_t i = 0; i < 15; ++i) {
+    EXPECT_EQ(a.matches[i].id, b.matches[i].id) << "match " << i;
+    EXPECT_EQ(a.matches[i].cost, b.matches[i].cost) << "match " << i;
+  }
+  QueryOptions weighted = o;
+  weighted.scale_weights = {2, 0.5, 1};
+  const QueryResult w = db->QueryById(3, weighted).value();
+  QueryOptions weighted_all = weighted;
+  weighted_all.exhaustive = true;
+  const QueryResult wall = db->QueryById(3, weighted_all).value();
+  ASSERT_EQ(w.matches.size(), 15u);
+  ASSERT_EQ(wall.matches.size(), 15u);
+  bool reordered = false;
+  for (std::size_t i = 0; i < 15; ++i) {
+    EXPECT_EQ(w.matches[i].id, wall.matches[i].id) << "match " << i;
+    reordered = reordered || w.matches[i].id != plain.matches[i].id;
+  }
+  EXPECT_TRUE(reordered) << "weights 2, 0.5, 1 left the order as it was";
+  ExpectMatrixRanksLikeQuery(*db, 3, "pds-sw2:0.5:1", w);
+  QueryOptions wrong = o;
+  wrong.scale_weights = {1, 1, 1, 1};
+  const Result<QueryResult> refused = db->QueryById(3, wrong);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_TRUE(refused.status().IsInvalidArgument());
+  EXPECT_NE(refused.status().message().find("scale_weights"), std::string::npos) << refused.status().ToString();
+}
+
 // QueryOptions::distinction_weight multiplies each correspondence's cost by 1 - beta x the
 // target feature's stored score: a pair found both with and without the weight costs exactly
 // that factor more without it, and no target's best match costs more with it.

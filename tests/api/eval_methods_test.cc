@@ -107,6 +107,12 @@ TEST(EvalMethodsTest, PdsSuffixesSetTheQueryOptionsTheyName) {
   EXPECT_EQ(m.pds.missing_cost, 0.7);
   EXPECT_EQ(m.pds.gamma_rank, 1);
   EXPECT_EQ(Parse("pds").pds.missing_cost, defaults.missing_cost);
+  // -sw: one weight per scale, colon-separated, to the next suffix.
+  m = Parse("pds-sw0.5:1:1:2-fsd");
+  EXPECT_EQ(m.pds.scale_weights, (std::vector<double>{0.5, 1, 1, 2}));
+  EXPECT_EQ(m.descriptors, (std::vector<DescriptorType>{DescriptorType::kFsd}));
+  EXPECT_EQ(Parse("pds-sw0").pds.scale_weights, (std::vector<double>{0}));
+  EXPECT_TRUE(Parse("pds").pds.scale_weights.empty());
 }
 
 TEST(EvalMethodsTest, BadNamesAreInvalidArgumentNamingTheMethod) {
@@ -136,6 +142,11 @@ TEST(EvalMethodsTest, BadNamesAreInvalidArgumentNamingTheMethod) {
                            "pds-hsd-fsd",
                            "pds-both-both",
                            "pds-fsdx",
+                           "pds-sw",
+                           "pds-sw1:",
+                           "pds-sw1::2",
+                           "pds-sw1:x",
+                           "pds-sw:1",
                            "local-l2@",
                            "local-l2@abc",
                            "local-l2@-1",

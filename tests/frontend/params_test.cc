@@ -13,13 +13,14 @@ TEST(ParamsTest, QueryParametersSetTheirOptionsAndOthersAreSkipped) {
   const std::multimap<std::string, std::string> params{
       {"id", "17"},          {"top", "7"},           {"exhaustive", "1"},     {"candidates", "12"},
       {"max_rank", "32.5"},  {"scales", "0.5,1"},    {"within_ids", "3,4"},   {"fast", ""},
-      {"format", "off"}};
+      {"scale_weights", "1,0.5,0,2"}, {"format", "off"}};
   ASSERT_TRUE(ParseQueryParams(params, {"id", "format"}, &o).ok());
   EXPECT_EQ(o.top, 7);
   EXPECT_TRUE(o.exhaustive);
   EXPECT_EQ(o.candidates, 12);
   EXPECT_EQ(o.max_rank, 32.5);
   EXPECT_EQ(o.scales, (std::vector<double>{0.5, 1.0}));
+  EXPECT_EQ(o.scale_weights, (std::vector<double>{1, 0.5, 0, 2}));
   EXPECT_EQ(o.within_ids, (std::vector<MeshId>{3, 4}));
   EXPECT_TRUE(o.fast);
 }
@@ -36,6 +37,7 @@ TEST(ParamsTest, UnknownNamesAndBadValuesAreRefusedByName) {
   EXPECT_TRUE(ParseQueryParams({{"exhaustive", "maybe"}}, {}, &o).IsInvalidArgument());
   EXPECT_TRUE(ParseQueryParams({{"max_rank", "nan"}}, {}, &o).IsInvalidArgument());
   EXPECT_TRUE(ParseQueryParams({{"within_ids", "1,-2"}}, {}, &o).IsInvalidArgument());
+  EXPECT_TRUE(ParseQueryParams({{"scale_weights", "1,x"}}, {}, &o).IsInvalidArgument());
 }
 
 TEST(ParamsTest, OnlyTheServersBearerTokenMatches) {

@@ -729,6 +729,12 @@ TEST_F(ShardedMaintenanceTest, ServeAnswersQueriesAndTakesWritesAsOneDatabaseAnd
   const httplib::Result unknown = client.Get("/api/query?id=1&no_such_option=3");
   ASSERT_TRUE(unknown);
   EXPECT_EQ(unknown->status, 400) << unknown->body;
+  // Scale weights are refused by a sharded query (its merge compares unweighted tallies), by
+  // name, and the server answers on.
+  const httplib::Result weighted = client.Get("/api/query?id=1&scale_weights=1,1,1");
+  ASSERT_TRUE(weighted);
+  EXPECT_EQ(weighted->status, 400) << weighted->body;
+  EXPECT_NE(weighted->body.find("scale_weights"), std::string::npos) << weighted->body;
   const httplib::Result missing = client.Get("/api/query?id=999999");
   ASSERT_TRUE(missing);
   EXPECT_EQ(missing->status, 404) << missing->body;

@@ -157,6 +157,13 @@ struct QueryOptions {
   // Scales to match at, their costs summed per target; empty (the default): every scale of
   // the database. Scales the database does not have are ignored, but one must match.
   std::vector<double> scales;
+  // Weights of the scales in a target's tally, one per scale of the database in its order
+  // (ascending: 0.25, 0.5, 1, 2 by default), each >= 0: a scale's match adds weight x its cost
+  // and weight x its correspondences (so with missing_cost, weight x the price of each one
+  // missing; weight 0 is the scale left out). Empty (the default): 1 each, §5.2's plain sum.
+  // The weights searched on the PSB training half did not gain held out (docs/benchmarks.md,
+  // "Scale weights"). Not supported by sharded queries (shapedb-mpi).
+  std::vector<double> scale_weights;
   // Match only the query's fast_features most distinctive features per scale by predicted
   // distinction (§7), spaced min_length x its RAVG, instead of all its sample points.
   // Default off.

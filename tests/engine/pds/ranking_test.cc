@@ -20,8 +20,45 @@ using testing::RandomObject;
 TargetTally Tally(int matched, double cost) {
   TargetTally t;
   t.matched = matched;
+  t.credit = matched;
   t.cost = cost;
   return t;
+}
+
+// A scale's weight multiplies its match's cost and correspondences in the tally (not the
+// correspondence and complete-scale counts a match reports), and the ranking counts the
+// weighted correspondences.
+TEST(RankingTest, AScalesWeightMultipliesItsCostAndCorrespondences) {
+  TargetMatch two;  // a partial match of 2 correspondences costing 0.5
+  two.size = 2;
+  two.cost = 0.5;
+  TargetMatch three;  // a complete match of 3 costing 0.25
+  three.size = 3;
+  three.complete = true;
+  three.cost = 0.25;
+  TargetTally t;
+  AddToTally(two, &t, 2.0);
+  AddToTally(three, &t, 0.5);
+  EXPECT_EQ(t.matched, 5);
+  EXPECT_EQ(t.complete, 1);
+  EXPECT_DOUBLE_EQ(t.cost, 2.0 * 0.5 + 0.5 * 0.25);
+  EXPECT_DOUBLE_EQ(t.credit, 2.0 * 2 + 0.5 * 3);
+  // With a price of 0.7: 1.125 - 0.7 x 5.5 = -2.725, against an unweighted tally of the same
+  // matches, 0.75 - 0.7 x 5 = -2.75.
+  EXPECT_DOUBLE_EQ(PenalizedCost(t, 0.7), 1.125 - 0.7 * 5.5);
+  TargetTally plain;
+  AddToTally(two, &plain);
+  AddToTally(three, &plain);
+  EXPECT_DOUBLE_EQ(plain.credit, 5);
+  EXPECT_TRUE(RanksBefore(plain, t, 0.7));
+  // Matched first, the weighted count decides: 5.5 before 5 although 5 costs less.
+  EXPECT_TRUE(RanksBefore(t, plain, 0));
+  // Weight 0: the scale adds nothing to the cost or the credit.
+  TargetTally none;
+  AddToTally(two, &none, 0.0);
+  EXPECT_EQ(none.cost, 0);
+  EXPECT_EQ(none.credit, 0);
+  EXPECT_EQ(none.matched, 2);
 }
 
 TEST(RankingTest, TalliesOfTwoDescriptorsAddUp) {
@@ -253,6 +290,63 @@ TEST(SearchAndRankTest, FastModeSearchesTheQuerysTopFeaturesAndReportsFullIndice
   EXPECT_GT(pairs, 0);
 }
 
+// Scale weights: the tallies are the per-scale matches weighted and summed, ranked by
+// RankTargets; a weight of 0 ranks as searching without the scale does; weights of 1 are no
+// weights.
+TEST(SearchAndRankTest, ScaleWeightsWeighEachScalesMatchesInTheTally) {
+  int changed = 0;  // weightings that changed an order
+  for (std::uint64_t seed = 1; seed <= 6; ++seed) {
+    for (double missing_cost : {0.0, 0.2}) {
+      TwoScales x = RandomTwoScales(seed, 10);
+      x.settings.missing_cost = missing_cost;
+      const RankedTargets plain = SearchAndRank(x.Search(), x.settings);
+      std::vector<ScaleSearch> ones = x.Search();
+      for (ScaleSearch& s : ones) s.weight = 1;
+      EXPECT_EQ(SearchAndRank(ones, x.settings).order, plain.order);
+      std::vector<ScaleSearch> weighted = x.Search();
+      weighted[0].weight = 3.0;
+      weighted[1].weight = 0.25;
+      const RankedTargets got = SearchAndRank(weighted, x.settings);
+      std::vector<TargetTally> want(10);
+      for (std::size_t s = 0; s < 2; ++s) {
+        for (std::size_t t = 0; t < 10; ++t) AddToTally(plain.matches[s][t], &want[t], weighted[s].weight);
+      }
+      for (std::size_t t = 0; t < 10; ++t) {
+        EXPECT_DOUBLE_EQ(got.tallies[t].cost, 3.0 * plain.matches[0][t].cost + 0.25 * plain.matches[1][t].cost);
+        EXPECT_DOUBLE_EQ(got.tallies[t].credit, 3.0 * plain.matches[0][t].size + 0.25 * plain.matches[1][t].size);
+        EXPECT_EQ(got.tallies[t].matched, plain.tallies[t].matched);
+      }
+      EXPECT_EQ(got.order, RankTargets(want, missing_cost));
+      changed += got.order != plain.order ? 1 : 0;
+      // Weight 0 on the second scale: the first scale's ranking alone.
+      std::vector<ScaleSearch> first_only = x.Search();
+      first_only[1].weight = 0;
+      std::vector<ScaleSearch> one_scale = x.Search();
+      one_scale.pop_back();
+      EXPECT_EQ(SearchAndRank(first_only, x.settings).order, SearchAndRank(one_scale, x.settings).order)
+          << "seed " << seed;
+    }
+  }
+  EXPECT_GT(changed, 2) << "the weights never changed an order";
+}
+
+TEST(SearchAndRankTest, ScaleWeightsAreOnePerScaleOfTheDatabase) {
+  PdsSettings s;
+  const std::vector<double> db = {0.25, 0.5, 1.0, 2.0};
+  s.scale_weights = {1, 2, 0};
+  const Result<std::vector<std::size_t>> short_list = ScalesToSearch(db, s);
+  ASSERT_FALSE(short_list.ok());
+  EXPECT_TRUE(short_list.status().IsInvalidArgument());
+  EXPECT_NE(short_list.status().message().find("scale_weights"), std::string::npos);
+  s.scale_weights = {1, 2, 0, 0.5};
+  s.scales = {0.5, 2.0};
+  EXPECT_EQ(ScalesToSearch(db, s).value(), (std::vector<std::size_t>{1, 3}));
+  EXPECT_EQ(ScaleWeight(s, 1), 2);
+  EXPECT_EQ(ScaleWeight(s, 3), 0.5);
+  s.scale_weights.clear();
+  EXPECT_EQ(ScaleWeight(s, 3), 1);
+}
+
 TEST(SearchAndRankTest, ScalesToSearchPicksTheRequestedOnesOrAll) {
   PdsSettings s;
   const std::vector<double> db = {0.25, 0.5, 1.0, 2.0};
@@ -314,6 +408,15 @@ TEST(PdsSettingsTest, ValidateSettingsNamesTheFieldOutOfRange) {
       {[](PdsSettings& s) { s.distinction_weight = 1.01; }, "distinction_weight"},
       {[](PdsSettings& s) { s.missing_cost = -0.5; }, "missing_cost"},
       {[](PdsSettings& s) { s.missing_cost = std::nan(""); }, "missing_cost"},
+      {[](PdsSettings& s) {
+         s.scale_weights = {1, -0.5};
+       },
+       "scale_weights"},
+      {[](PdsSettings& s) {
+         s.scale_weights = {std::nan(""), 1};
+       },
+       "scale_weights"},
+      {[](PdsSettings& s) { s.scale_weights = {std::numeric_limits<double>::infinity()}; }, "scale_weights"},
   };
   for (const auto& c : cases) {
     PdsSettings s;
@@ -340,15 +443,22 @@ TEST(SearchAndRankTest, SearchTopIsTheTopOfTheFullRanking) {
       x.settings.fast = seed % 2 == 0;
       x.settings.fast_features = 6;
       x.settings.missing_cost = missing_cost;
-      const RankedTargets all = SearchAndRank(x.Search(), x.settings);
+      // Every third seed weighs its scales (the bounds weighted as the tallies are).
+      const auto search = [&] {
+        std::vector<ScaleSearch> out = x.Search();
+        if (seed % 3 == 0) out[0].weight = 2.5, out[1].weight = 0.5;
+        if (seed % 3 == 1 && seed > 1) out[0].weight = 0;
+        return out;
+      };
+      const RankedTargets all = SearchAndRank(search(), x.settings);
       if (missing_cost > 0) {
         PdsSettings matched_first = x.settings;
         matched_first.missing_cost = 0;
-        reordered += SearchAndRank(x.Search(), matched_first).order != all.order ? 1 : 0;
+        reordered += SearchAndRank(search(), matched_first).order != all.order ? 1 : 0;
       }
       for (std::size_t top : {std::size_t{1}, std::size_t{3}, std::size_t{12}, std::size_t{20}}) {
         std::size_t searched = 0;
-        const RankedTargets got = SearchTop(x.Search(), x.settings, top, &searched);
+        const RankedTargets got = SearchTop(search(), x.settings, top, &searched);
         const std::size_t n = std::min<std::size_t>(top, 12);
         ASSERT_EQ(got.order.size(), n) << "seed " << seed << " top " << top;
         EXPECT_LE(searched, 12u);
