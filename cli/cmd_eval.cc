@@ -57,10 +57,12 @@ class EvalCommand : public Command {
             "-radius<T> -normal<T> -length<T> -orient<T> (the geometric "
             "thresholds), -spacing<S> (least distance of a match's features, x RAVG), -hsd, -fsd or -both (the "
             "descriptors searched, each with distinction computed in memory; both: HSD's and FSD's tallies summed "
-            "per target; with leave-one-out pass --maintained or --exact), e.g. pds-fast64, pds-l2-scale1 or "
-            "pds-both");
+            "per target; with leave-one-out pass --maintained or --exact), -sw<W>:<W>:... (one weight per scale "
+            "of the database, in its order), e.g. pds-fast64, pds-l2-scale1, pds-both or pds-sw0.5:1:1:1");
     c->add_option("--matrix", matrix_, "Write each method's distance matrix (.matrix)");
     c->add_option("--plot", plot_, "Write the precision-recall curves as an SVG plot");
+    c->add_option("--plot-method", plot_methods_,
+                  "Plot only this method's curve (repeatable; default: every method's); the CSV keeps them all");
     c->add_option("--pr-csv", pr_csv_, "Write the precision-recall curves as CSV");
     c->add_option("--tier-image", tier_, "Write each method's tier image (PNG)");
     c->add_option("--distance-image", distance_, "Write each method's distance image (PNG)");
@@ -124,6 +126,12 @@ class EvalCommand : public Command {
           "--tier-image, --distance-image and --html need leave-one-out");
     }
     if (!fold_csv_.empty() && folds_ == 0) return UsageError("--fold-csv needs --folds");
+    if (!plot_methods_.empty() && plot_.empty()) return UsageError("--plot-method needs --plot");
+    for (const std::string& m : plot_methods_) {
+      if (std::find(methods_.begin(), methods_.end(), m) == methods_.end()) {
+        return UsageError("--plot-method " + m + " is not one of the --method given");
+      }
+    }
     std::vector<MeshId> ids;
     for (const std::string& model : cla->ModelOrder()) {
       Result<MeshId> id = db.FindByName(model);
@@ -265,8 +273,15 @@ class EvalCommand : public Command {
       }
     }
     if (!plot_.empty()) {
+      std::vector<PrCurve> plotted;
+      for (const PrCurve& c : curves) {
+        if (plot_methods_.empty() ||
+            std::find(plot_methods_.begin(), plot_methods_.end(), c.label) != plot_methods_.end()) {
+          plotted.push_back(c);
+        }
+      }
       if (Status s =
-              WriteTextFile(plot_, PrCurvesSvg(curves, "Precision-recall, " + fs::path(cla_).filename().string()));
+              WriteTextFile(plot_, PrCurvesSvg(plotted, "Precision-recall, " + fs::path(cla_).filename().string()));
           !s.ok())
         return Fail(s);
     }
@@ -366,6 +381,7 @@ class EvalCommand : public Command {
 
  private:
   std::string cla_, models_, matrix_, plot_, pr_csv_, tier_, distance_, html_, fold_csv_;
+  std::vector<std::string> plot_methods_;
   int folds_ = 0;
   std::uint64_t seed_ = 0;
   DistinctionFlags distinction_;
