@@ -57,6 +57,14 @@ def test_query_by_mesh_path_and_id(reader, proc_set):
 
     fast = reader.query(path, top=3, fast=True, fast_features=4, scales=[1.0])
     assert 1 <= len(fast) <= 3
+    # scale_weights: one per scale of the database; weights of 1 are none, 0 leaves a scale out.
+    ones = reader.query(stored, top=5, scale_weights=[1.0] * len(FAST["scales"]))
+    assert [(x.id, x.cost) for x in ones] == [(x.id, x.cost) for x in reader.query(stored, top=5)]
+    only = [1.0 if s == 1.0 else 0.0 for s in FAST["scales"]]
+    assert [x.id for x in reader.query(stored, top=5, scale_weights=only)] == [
+        x.id for x in reader.query(stored, top=5, scales=[1.0])]
+    with pytest.raises(shapedb.InvalidArgumentError, match="scale_weights"):
+        reader.query(stored, scale_weights=[1.0])
     with pytest.raises(TypeError, match="no_such_option"):
         reader.query(path, no_such_option=1)
     with pytest.raises(shapedb.InvalidArgumentError):
