@@ -61,8 +61,10 @@ Result<CrossValidationResult> DatabaseImpl::CrossValidate(const std::vector<Mesh
   std::vector<MatchingMethod> parsed;
   for (const std::string& name : methods) {
     SHAPEDB_ASSIGN_OR_RETURN(MatchingMethod m, ParseMatchingMethod(name));
-    if (m.kind == MatchingMethod::Kind::kLocalL2) {
-      return Status::InvalidArgument("method '" + name + "': cross-validation takes pds and global methods");
+    if (m.kind == MatchingMethod::Kind::kLocalL2 && m.targets != "all") {
+      // Its target features are the stored selection's (distinct, likely, or as many random).
+      return Status::InvalidArgument("method '" + name +
+                                     "': cross-validation takes pds, global and local-l2 (all targets) methods");
     }
     if (m.kind == MatchingMethod::Kind::kPds) SHAPEDB_RETURN_IF_ERROR(engine::ValidateSettings(engine::SettingsOf(m.pds)));
     parsed.push_back(std::move(m));
@@ -104,9 +106,10 @@ Result<CrossValidationResult> DatabaseImpl::CrossValidate(const std::vector<Mesh
   out.seconds.assign(methods.size(), 0.0);
   const auto fold = [&](std::size_t i) { return held_out ? options.fold_of[i] : -1; };
 
-  // Global descriptors train nothing: the leave-one-out order, restricted to the training meshes.
+  // Global descriptors and local-l2 over all target points train nothing: the leave-one-out
+  // order, restricted to the training meshes.
   for (std::size_t mi = 0; mi < parsed.size(); ++mi) {
-    if (parsed[mi].kind != MatchingMethod::Kind::kGlobal) continue;
+    if (parsed[mi].kind == MatchingMethod::Kind::kPds) continue;
     const engine::Stopwatch time;
     SHAPEDB_ASSIGN_OR_RETURN(const std::vector<float> matrix, DistanceMatrix(meshes, methods[mi]));
     for (std::size_t q = 0; q < n; ++q) {

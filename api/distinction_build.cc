@@ -317,6 +317,8 @@ Status BuildDistinction(storage::Store* store, const storage::DescriptorConfig& 
                            DistinctionStateFor(options, config, old_state, pca_generation));
   SHAPEDB_ASSIGN_OR_RETURN(ComputedDistinction c, ComputeDistinction(*store, nullptr, config, state, nullptr));
   report->classified_meshes = c.state.classified_meshes;
+  // What the distinction is (or, with too few classified meshes, would be) computed on.
+  report->descriptor = static_cast<DescriptorType>(state.descriptor_type);
   if (c.state.classified_meshes < 2) return Status::OK();
   report->distinction_seconds = c.distinction_seconds;
   report->model_seconds = c.model_seconds;

@@ -45,7 +45,7 @@ std::vector<int> ThreeFolds(std::size_t n) {
   return f;
 }
 
-const std::vector<std::string> kMethods = {"pds", "pds-exhaustive", "pds-maxrank64-f4", "ghsd"};
+const std::vector<std::string> kMethods = {"pds", "pds-exhaustive", "pds-maxrank64-f4", "ghsd", "local-l2@1"};
 
 // One collection for every test (CrossValidate only reads): describing it is most of the time.
 class DatabaseCrossValidationTest : public ::testing::Test {
@@ -240,7 +240,8 @@ TEST_F(DatabaseCrossValidationTest, BadRequestsAreRefusedClearly) {
   const Collection& c = C();
   CrossValidationOptions o;
   o.fold_of = ThreeFolds(c.ids.size());
-  EXPECT_TRUE(c.db->CrossValidate(c.ids, c.classes, {"local-l2"}, o).status().IsInvalidArgument());
+  EXPECT_TRUE(c.db->CrossValidate(c.ids, c.classes, {"local-l2-distinct"}, o).status().IsInvalidArgument());
+  EXPECT_TRUE(c.db->CrossValidate(c.ids, c.classes, {"local-l2-random"}, o).status().IsInvalidArgument());
   EXPECT_TRUE(c.db->CrossValidate(c.ids, c.classes, {"bogus"}, o).status().IsInvalidArgument());
   EXPECT_TRUE(c.db->CrossValidate(c.ids, {"a"}, {"pds"}, o).status().IsInvalidArgument());
   std::vector<MeshId> twice = c.ids;

@@ -244,6 +244,21 @@ TEST_F(DatabaseMaintenanceTest, FsdDistinctionExactAndMaintained) {
 // A first build without a descriptor takes kDefaultDescriptor when the database describes FSDs,
 // HSD when it does not (and FSD is then refused).
 TEST_F(DatabaseMaintenanceTest, AFirstBuildTakesTheDefaultDescriptorWhereItIsDescribed) {
+  {
+    // With one classified mesh nothing is computed, and the report names the descriptor a
+    // build would take (it said HSD whatever the database described).
+    testing::TempDir one;
+    std::unique_ptr<Database> db = Database::Open(one.File("db"), testing::FastOptions()).value();
+    ASSERT_TRUE(db->Insert(Shape(0), {.name = "m0", .class_name = Class(0)}).ok());
+    ASSERT_TRUE(db->Insert(Shape(1), {.name = "m1"}).ok());
+    ASSERT_TRUE(db->Insert(Shape(2), {.name = "m2"}).ok());
+    const Result<BuildReport> built = db->Build();
+    ASSERT_TRUE(built.ok()) << built.status().ToString();
+    const BuildReport& r = *built;
+    EXPECT_EQ(r.distinction_generation, 0u);
+    EXPECT_EQ(r.classified_meshes, 1u);
+    EXPECT_EQ(r.descriptor, kDefaultDescriptor);
+  }
   const BuildReport first = db_->Build().value();
   EXPECT_EQ(first.descriptor, kDefaultDescriptor);
   EXPECT_EQ(db_->GetDistinctionInfo().value().descriptor, kDefaultDescriptor);

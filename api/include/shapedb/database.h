@@ -90,7 +90,9 @@ struct BuildReport {
   std::uint64_t classified_meshes = 0;
   bool maintained = false;         // the mode the build left the database in
   int truncation = 0;              // R of the lists it scored (0: full lists)
-  DescriptorType descriptor = DescriptorType::kHsd;  // what its distinction was computed on
+  // What its distinction was computed on; with fewer than 2 classified meshes (none computed),
+  // what it would have been.
+  DescriptorType descriptor = DescriptorType::kHsd;
   double distinction_seconds = 0;  // retrieval lists, scores and RTDs of every descriptor
   double model_seconds = 0;        // likelihood models, predictions and selections
   double write_seconds = 0;
