@@ -13,6 +13,9 @@ void AddQueryOptions(CLI::App* c, QueryOptions* o) {
   c->add_option("--top", o->top, "Best matches to return")->check(AtLeast(1));
   c->add_option("--k", o->k, "Feature correspondences per match")->check(CLI::Range(1, 16));
   c->add_option("--scales", o->scales, "Scales to match at (default: all of the database's)");
+  c->add_option("--scale-weights", o->scale_weights,
+                "Weight of each of the database's scales in a target's cost, in their order (default: 1 each)")
+      ->delimiter(',');
   c->add_flag("--fast", o->fast, "Match only the query's most distinctive features (predicted distinction)");
   c->add_option("--fast-features", o->fast_features, "Query features per scale in fast mode")->check(AtLeast(1));
   c->add_flag("--exhaustive", o->exhaustive,

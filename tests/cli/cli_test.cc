@@ -324,6 +324,13 @@ TEST_F(CliTest, QueryAndClassify) {
   EXPECT_EQ(j["matches"][0]["name"], "m1");  // a stored mesh's own file finds itself first
   EXPECT_EQ(j["targets"], 24);
   EXPECT_FALSE(j["matches"][0]["pairs"].empty());
+  // Scale weights: one per scale of the database (this one has 0.5 and 1), else refused by name.
+  r = Cli("--db db query --id m2 --top 4 --scale-weights 1,0.5 --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["matches"].size(), 4u);
+  r = Cli("--db db query --id m2 --scale-weights 1");
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_NE(r.err.find("scale_weights"), std::string::npos) << r.err;
   r = Cli("--db db query --id m2 --top 4 --fast --json");
   ASSERT_EQ(r.rc, 0) << r.err;
   j = nlohmann::json::parse(r.out);
@@ -364,7 +371,16 @@ TEST_F(CliTest, QueryAndClassify) {
   EXPECT_EQ(Cli("--db db eval --cla models/procedural.cla --folds 3 --method pds --matrix m.matrix").rc, 2);
   EXPECT_EQ(Cli("--db db eval --cla models/procedural.cla --fold-csv f.csv --method pds").rc, 2);
   EXPECT_EQ(Cli("--db db eval --cla models/procedural.cla --folds 1 --method pds").rc, 2);
-  EXPECT_EQ(Cli("--db db eval --cla models/procedural.cla --folds 3 --method local-l2").rc, 1);
+  EXPECT_EQ(Cli("--db db eval --cla models/procedural.cla --folds 3 --method local-l2-distinct").rc, 1);
+  // --plot-method names curves of the methods evaluated, and needs --plot.
+  EXPECT_EQ(Cli("--db db eval --cla models/procedural.cla --method pds --plot-method pds").rc, 2);
+  EXPECT_EQ(Cli("--db db eval --cla models/procedural.cla --method pds --plot p.svg --plot-method ghsd").rc, 2);
+  ASSERT_EQ(Cli("--db db eval --cla models/procedural.cla --method pds --method ghsd --plot p.svg --plot-method ghsd")
+                .rc,
+            0);
+  const std::string plot = testing::ReadFile(dir_.File("p.svg"));
+  EXPECT_NE(plot.find(">ghsd<"), std::string::npos);
+  EXPECT_EQ(plot.find(">pds<"), std::string::npos) << "a curve not asked for";
   {
     // Two coarse classes of four procedural classes each; the database keeps its own.
     const Classification fine = ReadClassificationFile(dir_.File("models/procedural.cla")).value();

@@ -124,8 +124,8 @@ struct BuildOptions {
 };
 
 // The descriptor of a first build (BuildOptions::descriptor empty) in a database that describes
-// FSDs. FSD, compressed to HSD's 51 coordinates (CompressedDimension): leave-one-out DCG 75.4
-// against HSD's 71.7 on the PSB training half, held out (5 folds) 72.5 against 68.4, at HSD's
+// FSDs. FSD, compressed to HSD's 51 coordinates (CompressedDimension): leave-one-out DCG 75.3
+// against HSD's 71.7 on the PSB training half, held out (5 folds) 72.3 against 68.4, at HSD's
 // cost but for describing a query file (docs/benchmarks.md, "Descriptors").
 inline constexpr DescriptorType kDefaultDescriptor = DescriptorType::kFsd;
 
@@ -161,16 +161,20 @@ struct QueryOptions {
   // (ascending: 0.25, 0.5, 1, 2 by default), each >= 0: a scale's match adds weight x its cost
   // and weight x its correspondences (so with missing_cost, weight x the price of each one
   // missing; weight 0 is the scale left out). Empty (the default): 1 each, §5.2's plain sum.
-  // The weights searched on the PSB training half did not gain held out (docs/benchmarks.md,
-  // "Scale weights"). Not supported by sharded queries (shapedb-mpi).
+  // No weights by default: of those searched by 5-fold cross-validation on the PSB training
+  // half (FSD), leaving out scale 1 or halving scale 2 gained 0.3 DCG (72.6 against 72.3), inside
+  // the folds' spread, and a list of weights is a database's own (docs/benchmarks.md, "Scale
+  // weights and the fast-mode count"). Not supported by sharded queries (shapedb-mpi).
   std::vector<double> scale_weights;
   // Match only the query's fast_features most distinctive features per scale by predicted
   // distinction (§7), spaced min_length x its RAVG, instead of all its sample points.
   // Default off.
   bool fast = false;
-  // Query features per scale in fast mode, at least 1. Default 16: a few times faster than
-  // all 128 for a small loss (docs/benchmarks.md, "Fast mode").
-  int fast_features = 16;
+  // Query features per scale in fast mode, at least 1. Default 64: chosen by 5-fold
+  // cross-validation on the PSB training half, 71.2 DCG against 69.3 at 16 and 70.6 at 32 (FSD;
+  // HSD 67.4 against 66.7 at 32), 96 no better, all 128 72.3 at twice the ranking time
+  // (docs/benchmarks.md, "Fast mode").
+  int fast_features = 64;
   // The shape term of a correspondence: the rank cost alpha_rank x C_rank^gamma_rank (true,
   // the default, §5.1.2), or the L2 descriptor distance (false: the ablation of Table 5.2).
   bool use_rank = true;
