@@ -182,6 +182,7 @@ TEST_F(FeatureIndexTest, RankingOverTwoDescriptorsSumsTheirTalliesPerTarget) {
           sum[i].matched += one.tallies[i].matched;
           sum[i].complete += one.tallies[i].complete;
           sum[i].cost += one.tallies[i].cost;
+          sum[i].credit += one.tallies[i].credit;
         }
       }
       std::vector<std::size_t> want;
