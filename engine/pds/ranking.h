@@ -34,7 +34,7 @@ struct TargetTally {
 void AddToTally(const TargetMatch& match, TargetTally* tally, double weight = 1);
 
 // Adds another tally of the same target (another descriptor's, over the same scales) to *sum:
-// its correspondences, complete scales and cost.
+// its correspondences, complete scales, cost and credit.
 void AddTallies(const TargetTally& other, TargetTally* sum);
 
 // The summed cost less missing_cost for each (weighted) correspondence matched: what targets
