@@ -3,7 +3,8 @@
 // training meshes alone), its feature sets assembled as the query path would read them
 // (FeatureSetsOf), once for each descriptor the methods search, its held-out meshes given the
 // lists and RTDs a query from a file would have, and every method's lists ranked by the query
-// path's own ranking (RankTargets; RankTargetsOver for a method over HSD and FSD together).
+// path's own ranking (RankTargets; RankTargetsOver for a method over HSD and FSD together;
+// CombineFeatureSets for descriptors combined per correspondence).
 #include <algorithm>
 #include <set>
 
@@ -92,7 +93,7 @@ Result<CrossValidationResult> DatabaseImpl::CrossValidate(const std::vector<Mesh
     BuildOptions b = options.build;
     b.descriptor = d;
     SHAPEDB_ASSIGN_OR_RETURN(storage::DistinctionState state,
-                             DistinctionStateFor(b, config_, old_state, bases->state.generation));
+                             DistinctionStateFor(b, config_, old_state, bases->state.generation, /*in_memory=*/true));
     states.push_back(std::move(state));
   }
   const auto slot = [&](DescriptorType d) {
@@ -165,6 +166,19 @@ Result<CrossValidationResult> DatabaseImpl::CrossValidate(const std::vector<Mesh
         }
       }
     }
+    // The descriptors combined per correspondence, once per list the methods name.
+    std::vector<std::pair<std::vector<DescriptorType>, std::shared_ptr<FeatureSets>>> combined;
+    for (const MatchingMethod& m : parsed) {
+      if (m.kind != MatchingMethod::Kind::kPds || !m.per_correspondence) continue;
+      if (std::any_of(combined.begin(), combined.end(), [&](const auto& c) { return c.first == m.descriptors; })) {
+        continue;
+      }
+      std::vector<const FeatureSets*> more;
+      for (std::size_t d = 1; d < m.descriptors.size(); ++d) more.push_back(sets[slot(m.descriptors[d])].get());
+      SHAPEDB_ASSIGN_OR_RETURN(std::shared_ptr<FeatureSets> c,
+                               CombineFeatureSets(*sets[slot(m.descriptors.front())], more));
+      combined.emplace_back(m.descriptors, std::move(c));
+    }
     out.distinction_seconds += time.Restart();
 
     std::vector<std::size_t> target_pos;
@@ -176,8 +190,17 @@ Result<CrossValidationResult> DatabaseImpl::CrossValidate(const std::vector<Mesh
       std::vector<const FeatureSets*> method_sets;
       std::vector<std::vector<std::size_t>> scales;
       std::vector<std::unique_ptr<TargetFeatures>> features;
-      for (DescriptorType d : descriptors_of(parsed[mi])) {
-        const FeatureSets& one = *sets[slot(d)];
+      // The sets searched: each descriptor's, or one made of them combined per correspondence.
+      std::vector<const FeatureSets*> searched;
+      if (parsed[mi].per_correspondence) {
+        for (const auto& c : combined) {
+          if (c.first == parsed[mi].descriptors) searched.push_back(c.second.get());
+        }
+      } else {
+        for (DescriptorType d : descriptors_of(parsed[mi])) searched.push_back(sets[slot(d)].get());
+      }
+      for (const FeatureSets* searched_sets : searched) {
+        const FeatureSets& one = *searched_sets;
         SHAPEDB_ASSIGN_OR_RETURN(std::vector<std::size_t> sc, engine::ScalesToSearch(one.scales, settings));
         features.push_back(std::make_unique<TargetFeatures>(one, target_pos, sc, settings));
         method_sets.push_back(&one);

@@ -274,7 +274,7 @@ DescriptorType BuildDescriptor(const BuildOptions& options, const storage::Descr
 
 Result<storage::DistinctionState> DistinctionStateFor(const BuildOptions& options, const storage::DescriptorConfig& config,
                                                       const std::optional<storage::DistinctionState>& old_state,
-                                                      std::uint64_t pca_generation) {
+                                                      std::uint64_t pca_generation, bool in_memory) {
   SHAPEDB_ASSIGN_OR_RETURN(const engine::DistinctionMetric metric, engine::ParseMetric(options.distinction_metric));
   if (options.truncation < 0) {
     return Status::InvalidArgument("truncation must be 0 (exact) or a positive number of meshes");
@@ -282,7 +282,8 @@ Result<storage::DistinctionState> DistinctionStateFor(const BuildOptions& option
   if (!(options.min_length >= 0)) return Status::InvalidArgument("min_length must be non-negative");
   if (options.max_features < 0) return Status::InvalidArgument("max_features must be 0 (no limit) or positive");
   const DescriptorType descriptor = BuildDescriptor(options, config, old_state);
-  if (descriptor != DescriptorType::kHsd && descriptor != DescriptorType::kFsd) {
+  if (descriptor != DescriptorType::kHsd && descriptor != DescriptorType::kFsd &&
+      !(in_memory && descriptor == DescriptorType::kSd)) {
     return Status::InvalidArgument("distinction is computed on HSD or FSD descriptors");
   }
   if (descriptor == DescriptorType::kFsd && !config.options.fsd) {

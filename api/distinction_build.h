@@ -67,10 +67,12 @@ void FitPredictor(const std::vector<double>& likelihood, const std::vector<doubl
 
 // The distinction state a build with `options` makes after `old_state` (the stored one, if
 // any): the next generation, the metric, the mode and R (BuildMode::kKeep: the old state's),
-// the selection parameters and the descriptor. InvalidArgument for options out of range.
+// the selection parameters and the descriptor. InvalidArgument for options out of range, and
+// for SD unless `in_memory` (a build stores distinction on HSD or FSD; an evaluation may compute
+// SD's in memory, to combine its ranks with the others' per correspondence).
 [[nodiscard]] Result<storage::DistinctionState> DistinctionStateFor(
     const BuildOptions& options, const storage::DescriptorConfig& config,
-    const std::optional<storage::DistinctionState>& old_state, std::uint64_t pca_generation);
+    const std::optional<storage::DistinctionState>& old_state, std::uint64_t pca_generation, bool in_memory = false);
 
 // Build's second half: a new distinction generation on PCA generation `pca_generation`,
 // computed and written (models and an incomplete state first, then the meshes in groups, then

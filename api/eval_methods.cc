@@ -10,7 +10,7 @@ namespace {
 constexpr const char* kPdsSuffixes =
     "-nodistinct, -l2, -scale1, -fast[<N>], -f<N>, -k<N>, -maxrank<R>, -alpha<A>, -gamma<G>, -dw<B>, -miss<P>, "
     "-radius<T>, -normal<T>, -length<T>, -orient<T>, -spacing<S>, -exhaustive, -c<N>, -cn<N>, -cp<N>, -hsd, -fsd, "
-    "-both, -sw<W>:<W>:...";
+    "-both, -joint, -joint-sd, -sw<W>:<W>:...";
 
 Status Unknown(std::string_view name) {
   return Status::InvalidArgument("unknown method '" + std::string(name) +
@@ -88,7 +88,8 @@ Status ParsePds(std::string_view name, MatchingMethod* m) {
   QueryOptions& o = m->pds;
   const auto set_descriptors = [&](std::vector<DescriptorType> d) {
     if (!m->descriptors.empty()) {
-      return Status::InvalidArgument("method '" + std::string(name) + "': name its descriptors once (-hsd, -fsd or -both)");
+      return Status::InvalidArgument("method '" + std::string(name) +
+                                     "': name its descriptors once (-hsd, -fsd, -both, -joint or -joint-sd)");
     }
     m->descriptors = std::move(d);
     return Status::OK();
@@ -109,6 +110,12 @@ Status ParsePds(std::string_view name, MatchingMethod* m) {
       SHAPEDB_RETURN_IF_ERROR(set_descriptors({DescriptorType::kFsd}));
     } else if (take("-both")) {
       SHAPEDB_RETURN_IF_ERROR(set_descriptors({DescriptorType::kHsd, DescriptorType::kFsd}));
+    } else if (take("-joint-sd")) {
+      SHAPEDB_RETURN_IF_ERROR(set_descriptors({DescriptorType::kFsd, DescriptorType::kHsd, DescriptorType::kSd}));
+      m->per_correspondence = true;
+    } else if (take("-joint")) {
+      SHAPEDB_RETURN_IF_ERROR(set_descriptors({DescriptorType::kFsd, DescriptorType::kHsd}));
+      m->per_correspondence = true;
     } else if (take("-l2")) {
       o.use_rank = false;
     } else if (take("-scale1")) {

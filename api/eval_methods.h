@@ -5,14 +5,16 @@
 //   ghsd | d2 | shells                         global descriptors, L2
 //   local-l2[-distinct|-random|-likely][@S]    §7.2.3 at scale S (default 1.0)
 //   pds{-nodistinct|-l2|-scale1|-fast[N]|-f<N>|-k<N>|-maxrank<R>|-exhaustive|-c<N>|-cn<N>|-cp<N>|
-//       -hsd|-fsd|-both|...}                   priority-driven search and its ablations: the
+//       -hsd|-fsd|-both|-joint|-joint-sd|...}  priority-driven search and its ablations: the
 //                                              QueryOptions distinct, use_rank, scales = {1},
 //                                              fast (+ fast_features), max_target_features, k,
 //                                              max_rank, exhaustive, candidates,
 //                                              candidate_neighbors, candidate_probes (and the
 //                                              decimal ones, kDecimalSuffixes); -hsd / -fsd /
 //                                              -both: the descriptors searched (both: HSD's
-//                                              and FSD's tallies summed per target); suffixes
+//                                              and FSD's tallies summed per target); -joint
+//                                              (-joint-sd): FSD's search with HSD's (and SD's)
+//                                              ranks combined per correspondence; suffixes
 //                                              in any order
 #pragma once
 
@@ -35,6 +37,10 @@ struct MatchingMethod {
   // kPds: the descriptors searched, each with its own distinction, their tallies summed per
   // target (RankTargetsOver); empty: the one the evaluation's distinction was computed on.
   std::vector<DescriptorType> descriptors;
+  // kPds: the descriptors combined per correspondence instead (CombineFeatureSets): the first
+  // one's selections, candidates and search, each correspondence's C_rank the mean of every
+  // descriptor's rank sum (engine::PdsFeatures::combined).
+  bool per_correspondence = false;
 };
 
 [[nodiscard]] Result<MatchingMethod> ParseMatchingMethod(std::string_view name);

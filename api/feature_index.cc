@@ -253,6 +253,70 @@ Result<std::shared_ptr<FeatureSets>> FeatureSetsOf(const storage::Store& store, 
   return sets;
 }
 
+Result<std::shared_ptr<FeatureSets>> CombineFeatureSets(const FeatureSets& first,
+                                                        const std::vector<const FeatureSets*>& more) {
+  const std::size_t scales = first.scales.size(), n = first.meshes.size();
+  for (const FeatureSets* m : more) {
+    if (m->scales != first.scales || m->meshes.size() != n ||
+        !std::equal(m->meshes.begin(), m->meshes.end(), first.meshes.begin(),
+                    [](const MeshInfo& a, const MeshInfo& b) { return a.id == b.id; })) {
+      return Status::Internal("combined descriptors: the feature sets hold different meshes or scales");
+    }
+  }
+  auto out = std::make_shared<FeatureSets>();
+  out->generation = first.generation;
+  out->descriptor = first.descriptor;
+  out->complete = first.complete;
+  out->scales = first.scales;
+  out->meshes = first.meshes;
+  out->priority = first.priority;
+  out->predicted = first.predicted;
+  out->min_length = first.min_length;
+  out->likelihood = first.likelihood;
+  out->classified = first.classified;
+  out->sequence = first.sequence;
+  out->full.assign(scales, std::vector<std::shared_ptr<const engine::PdsFeatures>>(n));
+  out->selected.assign(scales, std::vector<std::shared_ptr<const engine::PdsFeatures>>(n));
+  for (std::size_t k = 0; k < scales; ++k) {
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!first.full[k][i]) continue;
+      std::vector<engine::CombinedDescriptor> combined;
+      for (const FeatureSets* m : more) {
+        const engine::PdsFeatures* other = m->full[k][i].get();
+        if (!other || other->size() != first.full[k][i]->size() ||
+            other->rtd.size() != static_cast<std::size_t>(other->size())) {
+          return Status::Internal("combined descriptors: mesh " + std::to_string(first.meshes[i].id) +
+                                  " has other sample points or no mappings in another descriptor's sets");
+        }
+        combined.push_back(engine::CombinedDescriptor{other->descriptors, other->rtd});
+      }
+      // The target's selection as first made it (its own mappings), with the other descriptors'
+      // rows of the same sample points.
+      auto selected = std::make_shared<engine::PdsFeatures>(*first.selected[k][i]);
+      selected->combined.resize(combined.size());
+      for (std::size_t c = 0; c < combined.size(); ++c) {
+        const engine::CombinedDescriptor& all = combined[c];
+        engine::CombinedDescriptor& sub = selected->combined[c];
+        sub.descriptors.resize(selected->size(), all.descriptors.cols());
+        for (int r = 0; r < selected->size(); ++r) {
+          const int source = selected->source_index[static_cast<std::size_t>(r)];
+          sub.descriptors.row(r) = all.descriptors.row(source);
+          sub.rtd.push_back(all.rtd[static_cast<std::size_t>(source)]);
+        }
+      }
+      auto full = std::make_shared<engine::PdsFeatures>(*first.full[k][i]);
+      full->combined = std::move(combined);
+      out->full[k][i] = std::move(full);
+      out->selected[k][i] = std::move(selected);
+    }
+  }
+  out->candidates.resize(scales);
+  tbb::parallel_for(std::size_t{0}, scales, [&](std::size_t k) {
+    out->candidates[k] = std::make_unique<index::CandidateIndex>(CandidateRowsAt(*out, k), n);
+  });
+  return out;
+}
+
 std::vector<engine::RankToDifference> QueryRankToDifference(const engine::DescriptorSet& classified,
                                                             const engine::RowMatrixXf& descriptors) {
   const engine::RowMatrixXf dist = engine::MinDistanceToMeshes(classified, descriptors, false);

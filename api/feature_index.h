@@ -173,6 +173,15 @@ struct DescriptorSearch {
 [[nodiscard]] std::vector<std::size_t> RankTargetsOver(const std::vector<DescriptorSearch>& descriptors,
                                                        int query_position, const engine::PdsSettings& settings);
 
+// The feature sets `first` with the features of `more` (other descriptors' feature sets of the
+// same meshes and scales) combined per correspondence: each of first's features, as a query and
+// as a target, also carries the descriptor rows and mappings of `more` at the same sample point
+// (engine::PdsFeatures::combined, in the order of `more`), so a correspondence's C_rank is the
+// mean of every descriptor's rank sum; selections, priorities, likelihood models and candidate
+// indexes stay first's. Internal when the sets hold different meshes, scales or sample points.
+[[nodiscard]] Result<std::shared_ptr<FeatureSets>> CombineFeatureSets(const FeatureSets& first,
+                                                                      const std::vector<const FeatureSets*>& more);
+
 // The feature sets of distinction computed in memory on `snap` (ComputeDistinction), as Load
 // would read them had it been written, with its meshes' classes: what cross-validation and an
 // evaluation under another classification search.

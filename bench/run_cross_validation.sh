@@ -5,9 +5,10 @@
 # benchmark's coarser classifications with distinction computed for each. The database is
 # only read.
 #   bash bench/run_cross_validation.sh [--db DB] [--folds K] [--seed S] [--descriptor hsd|fsd]
-#        [--out DIR] [--coarse 0|1] [--method M ...]
+#        [--out DIR] [--coarse 0|1] [--min-length S] [--method M ...]
 # Defaults: .data/psb.db (bash bench/run_psb_eval.sh builds it), 5 folds, seed 0, hsd,
-# out .data/cv-<descriptor>, coarse 1, and the methods below.
+# out .data/cv-<descriptor>, coarse 1, the selection spacing of BuildOptions (0.3 x RAVG;
+# --min-length S selects each fold's target features S x RAVG apart instead), and the methods below.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PSB=${SHAPEDB_PSB:-../shared/data/psb}  # $SHAPEDB_PSB: the benchmark data folder
@@ -17,6 +18,7 @@ SEED=0
 DESCRIPTOR=hsd
 OUT=
 COARSE=1
+MIN_LENGTH=()
 METHODS=()
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -26,6 +28,7 @@ while [ $# -gt 0 ]; do
     --descriptor) DESCRIPTOR=$2; shift 2 ;;
     --out) OUT=$2; shift 2 ;;
     --coarse) COARSE=$2; shift 2 ;;
+    --min-length) MIN_LENGTH=(--min-length "$2"); shift 2 ;;
     --method) METHODS+=("$2"); shift 2 ;;
     *) echo "unknown argument $1" >&2; exit 2 ;;
   esac
@@ -45,7 +48,7 @@ for m in "${METHODS[@]}"; do ARGS+=(--method "$m"); done
 
 echo "== $FOLDS-fold cross-validation, $DESCRIPTOR, seed $SEED ($DB)"
 /usr/bin/time -v build/shapedb --db "$DB" eval --cla "$PSB/cla/train.cla" --folds "$FOLDS" --seed "$SEED" \
-  --descriptor "$DESCRIPTOR" "${ARGS[@]}" --fold-csv "$OUT/folds.csv" --json > "$OUT/cv.json" 2> "$OUT/cv.time"
+  --descriptor "$DESCRIPTOR" "${MIN_LENGTH[@]}" "${ARGS[@]}" --fold-csv "$OUT/folds.csv" --json > "$OUT/cv.json" 2> "$OUT/cv.time"
 grep -E "Elapsed|Maximum resident" "$OUT/cv.time"
 
 if [ "$COARSE" = 1 ]; then

@@ -39,7 +39,8 @@ struct PdsStats {
 };
 
 // The cost of one pairwise correspondence, or a negative value when a threshold rejects it
-// (cheapest terms are tested first). `distance` is the L2 distance of the descriptors.
+// (cheapest terms are tested first). `distance` is the L2 distance of the descriptors (the
+// first ones; combined descriptors' distances are computed here, PdsFeatures::combined).
 [[nodiscard]] double CorrespondenceCost(const PdsFeatures& q, int qi, const PdsFeatures& t, int ti, double distance,
                                         const PdsSettings& p);
 
@@ -53,7 +54,8 @@ struct PdsStats {
 [[nodiscard]] std::vector<Correspondence> PlausibleCorrespondences(const PdsFeatures& query, const PdsFeatures& target,
                                                                    const PdsSettings& params);
 // Each feature's rank reach under params.max_rank (RankToDifference::ReachWithin; +infinity
-// without a threshold or RTDs), and the same search given the query's (one per query feature),
+// without a threshold or RTDs; with c combined descriptors the reach of (c + 1) x max_rank,
+// beyond which no mean of rank sums can pass), and the same search given the query's (one per query feature),
 // computed once per query.
 [[nodiscard]] std::vector<double> RankReach(const PdsFeatures& features, const PdsSettings& params);
 [[nodiscard]] std::vector<Correspondence> PlausibleCorrespondences(const PdsFeatures& query, const PdsFeatures& target,

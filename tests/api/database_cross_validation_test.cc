@@ -236,6 +236,41 @@ TEST_F(DatabaseCrossValidationTest, MethodsNameTheirDescriptorsAndBothCombinesTh
   EXPECT_TRUE(c.db->DistanceMatrix(c.ids, "pds-both").status().IsFailedPrecondition());
 }
 
+// Descriptors combined per correspondence (-joint: FSD's search, HSD's ranks averaged in;
+// -joint-sd: SD's too, its distinction computed in memory only): every list ranks exactly the
+// other folds, and the combination is not FSD alone; a stored matrix refuses it.
+TEST_F(DatabaseCrossValidationTest, JointMethodsCombineDescriptorsPerCorrespondence) {
+  const Collection& c = C();
+  for (const bool held_out : {false, true}) {
+    CrossValidationOptions o;
+    if (held_out) o.fold_of = ThreeFolds(c.ids.size());
+    const CrossValidationResult r =
+        c.db->CrossValidate(c.ids, c.classes, {"pds-fsd", "pds-joint", "pds-joint-exhaustive", "pds-joint-sd"}, o)
+            .value();
+    bool differs = false;
+    for (std::size_t q = 0; q < c.ids.size(); ++q) {
+      std::set<int> want;
+      for (std::size_t t = 0; t < c.ids.size(); ++t) {
+        if (t != q && (!held_out || o.fold_of[t] != o.fold_of[q])) want.insert(static_cast<int>(t));
+      }
+      for (std::size_t m = 1; m < 4; ++m) {
+        const std::vector<int>& list = r.ranked[m][q];
+        EXPECT_EQ(list.size(), want.size());
+        EXPECT_EQ(std::set<int>(list.begin(), list.end()), want) << "query " << q << " method " << m;
+      }
+      differs = differs || r.ranked[1][q] != r.ranked[0][q] || r.ranked[3][q] != r.ranked[1][q];
+    }
+    EXPECT_TRUE(differs) << "the combinations rank differently from FSD alone";
+  }
+  EXPECT_TRUE(c.db->DistanceMatrix(c.ids, "pds-joint").status().IsFailedPrecondition());
+  // An evaluation computes distinction on SD in memory, for its own method too.
+  CrossValidationOptions sd;
+  sd.build.descriptor = DescriptorType::kSd;
+  const Result<CrossValidationResult> on_sd = c.db->CrossValidate(c.ids, c.classes, {"pds"}, sd);
+  ASSERT_TRUE(on_sd.ok()) << on_sd.status().ToString();
+  EXPECT_EQ(on_sd->ranked[0][0].size(), c.ids.size() - 1);
+}
+
 TEST_F(DatabaseCrossValidationTest, BadRequestsAreRefusedClearly) {
   const Collection& c = C();
   CrossValidationOptions o;

@@ -59,6 +59,16 @@ TEST(EvalMethodsTest, PdsSuffixesSetTheQueryOptionsTheyName) {
   EXPECT_EQ(m.descriptors, (std::vector<DescriptorType>{DescriptorType::kHsd, DescriptorType::kFsd}));
   EXPECT_EQ(m.pds.gamma_rank, 1.0);
   EXPECT_EQ(m.pds.missing_cost, 0.5);
+  EXPECT_FALSE(m.per_correspondence) << "-both sums per target";
+  m = Parse("pds-joint-k2");
+  EXPECT_EQ(m.descriptors, (std::vector<DescriptorType>{DescriptorType::kFsd, DescriptorType::kHsd}));
+  EXPECT_TRUE(m.per_correspondence);
+  EXPECT_EQ(m.pds.k, 2);
+  m = Parse("pds-miss0-joint-sd");
+  EXPECT_EQ(m.descriptors,
+            (std::vector<DescriptorType>{DescriptorType::kFsd, DescriptorType::kHsd, DescriptorType::kSd}));
+  EXPECT_TRUE(m.per_correspondence);
+  EXPECT_EQ(m.pds.missing_cost, 0.0);
 
   m = Parse("pds-fast");
   EXPECT_TRUE(m.pds.fast);
@@ -141,6 +151,9 @@ TEST(EvalMethodsTest, BadNamesAreInvalidArgumentNamingTheMethod) {
                            "pds-fastx",
                            "pds-hsd-fsd",
                            "pds-both-both",
+                           "pds-joint-both",
+                           "pds-fsd-joint",
+                           "pds-joint-sdx",
                            "pds-fsdx",
                            "pds-sw",
                            "pds-sw1:",

@@ -202,5 +202,70 @@ TEST_F(FeatureIndexTest, RankingOverTwoDescriptorsSumsTheirTalliesPerTarget) {
   }
 }
 
+// CombineFeatureSets: every feature carries the other sets' rows and mappings of its own sample
+// point (a target's selection stays the first sets'); combined with themselves, the sets rank
+// every query exactly as alone (a mean of two equal rank sums is that sum, to the bit); and
+// combined with another descriptor's they rank differently somewhere.
+TEST_F(FeatureIndexTest, DescriptorsCombinedPerCorrespondenceCarryTheSameSamplePoints) {
+  Build();
+  const testing::BuiltStore fsd = testing::MakeBuiltStore(dir_.File("fsd"), false, DescriptorType::kFsd);
+  const FeatureIndex fsd_index(fsd.store.get(), &fsd.config);
+  const std::shared_ptr<const FeatureSets> h = index_->At(*b_.store->GetSnapshot()).value();
+  const std::shared_ptr<const FeatureSets> f = fsd_index.At(*fsd.store->GetSnapshot()).value();
+  const std::shared_ptr<FeatureSets> fh = CombineFeatureSets(*f, {h.get()}).value();
+  const std::shared_ptr<FeatureSets> ff = CombineFeatureSets(*f, {f.get()}).value();
+  ASSERT_EQ(fh->meshes.size(), f->meshes.size());
+  EXPECT_EQ(fh->descriptor, DescriptorType::kFsd);
+  for (std::size_t k = 0; k < f->scales.size(); ++k) {
+    for (std::size_t i = 0; i < f->meshes.size(); ++i) {
+      const engine::PdsFeatures& full = *fh->full[k][i];
+      const engine::PdsFeatures& sel = *fh->selected[k][i];
+      ASSERT_EQ(full.combined.size(), 1u);
+      EXPECT_EQ(full.descriptors, f->full[k][i]->descriptors);
+      EXPECT_EQ(full.combined[0].descriptors, h->full[k][i]->descriptors);
+      EXPECT_EQ(sel.source_index, f->selected[k][i]->source_index) << "the first sets' selection";
+      ASSERT_EQ(sel.combined.size(), 1u);
+      ASSERT_EQ(sel.combined[0].rtd.size(), static_cast<std::size_t>(sel.size()));
+      for (int r = 0; r < sel.size(); ++r) {
+        const int source = sel.source_index[static_cast<std::size_t>(r)];
+        EXPECT_EQ(sel.combined[0].descriptors.row(r), h->full[k][i]->descriptors.row(source));
+        EXPECT_EQ(sel.combined[0].rtd[static_cast<std::size_t>(r)].Rank(0.3),
+                  h->full[k][i]->rtd[static_cast<std::size_t>(source)].Rank(0.3));
+      }
+    }
+  }
+  std::vector<std::size_t> targets(f->meshes.size()), scales(f->scales.size());
+  for (std::size_t i = 0; i < targets.size(); ++i) targets[i] = i;
+  for (std::size_t k = 0; k < scales.size(); ++k) scales[k] = k;
+  bool differs = false;
+  for (const bool exhaustive : {true, false}) {
+    engine::PdsSettings settings;
+    settings.exhaustive = exhaustive;
+    settings.candidates = 3;  // of 11: the stage chooses
+    settings.candidate_neighbors = 2;
+    const TargetFeatures tf(*f, targets, scales, settings), tff(*ff, targets, scales, settings),
+        tfh(*fh, targets, scales, settings);
+    for (int q = 0; q < static_cast<int>(targets.size()); ++q) {
+      const auto rank = [&](const FeatureSets& sets, const TargetFeatures& t) {
+        std::vector<const engine::PdsFeatures*> query;
+        std::vector<const std::vector<double>*> predicted;
+        for (std::size_t k : scales) {
+          query.push_back(sets.full[k][static_cast<std::size_t>(q)].get());
+          predicted.push_back(&sets.predicted[k][static_cast<std::size_t>(q)]);
+        }
+        return RankTargets(sets, t, query, predicted, q, settings);
+      };
+      const std::vector<std::size_t> alone = rank(*f, tf);
+      EXPECT_EQ(rank(*ff, tff), alone) << "query " << q;
+      differs = differs || rank(*fh, tfh) != alone;
+    }
+  }
+  EXPECT_TRUE(differs) << "HSD's ranks change some list";
+  // Sets of other meshes are refused.
+  FeatureSets fewer;
+  fewer.scales = f->scales;
+  EXPECT_FALSE(CombineFeatureSets(*f, {&fewer}).ok());
+}
+
 }  // namespace
 }  // namespace shapedb

@@ -172,6 +172,126 @@ TEST(PdsCostTest, PlausibleCorrespondencesEqualEveryPairThroughTheCost) {
   }
 }
 
+// A combined descriptor: C_rank is the mean of both descriptors' rank sums, each ranked by its
+// own mappings, and max_rank thresholds the mean.
+TEST(PdsCostTest, CombinedDescriptorsAverageTheirRankSumsPerCorrespondence) {
+  PdsFeatures q, t;
+  q.positions.resize(1, 3);
+  q.positions << 1, 0, 0;
+  q.normals.resize(1, 3);
+  q.normals << 1, 0, 0;
+  q.descriptors.resize(1, 2);
+  q.descriptors << 0, 0;
+  t = q;
+  t.positions << 1.1, 0, 0;
+  t.descriptors << 0.15f, 0;  // first distance 0.15 (passed in), as in the hand-computed case
+  const std::vector<float> first = {0.1f, 0.2f, 0.4f}, second = {1.0f, 2.0f, 3.0f, 4.0f};
+  q.rtd = {RankToDifference::FromSorted(first.data(), 3)};
+  t.rtd = q.rtd;
+  CombinedDescriptor qc, tc;
+  qc.descriptors.resize(1, 3);
+  qc.descriptors << 0, 0, 0;
+  tc.descriptors.resize(1, 3);
+  tc.descriptors << 3, 4, 0;  // second distance 5: beyond every entry, rank 4 on each side
+  qc.rtd = {RankToDifference::FromSorted(second.data(), 4)};
+  tc.rtd = qc.rtd;
+  q.combined = {qc};
+  t.combined = {tc};
+  q.Finish();
+  t.Finish();
+  PdsSettings p;
+  p.max_radius = p.max_normal = 1;
+  // First rank sum 1.5 + 1.5 = 3, second 4 + 4 = 8: C_rank (3 + 8) / 2 = 5.5; C_radius 0.1.
+  const double geometry = 0.1 * 0.1;
+  EXPECT_NEAR(CorrespondenceCost(q, 0, t, 0, 0.15, p), 0.01 * 5.5 + geometry, 1e-6);
+  p.gamma_rank = 2;
+  EXPECT_NEAR(CorrespondenceCost(q, 0, t, 0, 0.15, p), 0.01 * 5.5 * 5.5 + geometry, 1e-5);
+  p.gamma_rank = 1;
+  p.max_rank = 5;  // the mean 5.5 fails a threshold the first sum (3) alone would pass
+  EXPECT_LT(CorrespondenceCost(q, 0, t, 0, 0.15, p), 0);
+  p.max_rank = 6;
+  EXPECT_GE(CorrespondenceCost(q, 0, t, 0, 0.15, p), 0);
+  // Only the first descriptor on one side: its rank sum alone.
+  PdsFeatures plain = t;
+  plain.combined.clear();
+  p.max_rank = 64;
+  EXPECT_NEAR(CorrespondenceCost(q, 0, plain, 0, 0.15, p), 0.01 * 3 + geometry, 1e-6);
+  // The L2 ablation's shape term is the first descriptor's distance.
+  p.use_rank = false;
+  EXPECT_NEAR(CorrespondenceCost(q, 0, t, 0, 0.15, p), 0.15 + geometry, 1e-12);
+  // Subsets carry the combined rows.
+  const PdsFeatures sub = SubsetFeatures(t, {0});
+  ASSERT_EQ(sub.combined.size(), 1u);
+  EXPECT_EQ(sub.combined[0].descriptors(0, 0), 3.0f);
+  EXPECT_EQ(sub.combined[0].rtd.size(), 1u);
+}
+
+// With combined descriptors, the plausible correspondences still equal every pair through the
+// cost (the first descriptor's reach widens to (c + 1) x max_rank, and prunes nothing the mean
+// admits); a descriptor combined with a copy of itself changes nothing, to the bit, nor does the
+// search's optimum.
+TEST(PdsCostTest, CombinedDescriptorsKeepPlausibleCorrespondencesExact) {
+  Rng rng(29);
+  bool beyond_first_threshold = false;
+  for (int round = 0; round < 24; ++round) {
+    const int dim = round < 12 ? 7 : 51;
+    PdsFeatures q = RandomObject(rng, 18, dim), t = RandomObject(rng, 14, dim);
+    PdsSettings p = Loose();
+    p.max_rank = std::vector<double>{3, 8, 20, 64}[static_cast<std::size_t>(round % 4)];
+    PdsFeatures qs = q, ts = t;  // combined with themselves
+    qs.combined = {CombinedDescriptor{q.descriptors, q.rtd}};
+    ts.combined = {CombinedDescriptor{t.descriptors, t.rtd}};
+    const std::vector<Correspondence> plain = PlausibleCorrespondences(q, t, p);
+    const std::vector<Correspondence> self = PlausibleCorrespondences(qs, ts, p);
+    ASSERT_EQ(self.size(), plain.size()) << "round " << round;
+    for (std::size_t k = 0; k < plain.size(); ++k) {
+      EXPECT_EQ(self[k].query, plain[k].query);
+      EXPECT_EQ(self[k].target, plain[k].target);
+      EXPECT_EQ(self[k].cost, plain[k].cost);
+    }
+    const TargetMatch a = ExhaustiveBestMatch(q, t, p), b = PriorityDrivenSearch(qs, {&ts}, p, 1)[0];
+    EXPECT_EQ(a.size, b.size);
+    EXPECT_NEAR(a.cost, b.cost, 1e-9);
+    // One or two other descriptors (random, of another dimension; near each other, so that
+    // their low ranks admit pairs the first descriptor's ranks alone would not): every pair
+    // through the cost.
+    PdsFeatures qc = q, tc = t;
+    for (int c = 0; c < 1 + round % 2; ++c) {
+      const PdsFeatures qo = RandomObject(rng, q.size(), 5), to = RandomObject(rng, t.size(), 5);
+      qc.combined.push_back(CombinedDescriptor{qo.descriptors * 0.1f, qo.rtd});
+      tc.combined.push_back(CombinedDescriptor{to.descriptors * 0.1f, to.rtd});
+    }
+    std::vector<Correspondence> want;
+    for (int i = 0; i < qc.size(); ++i) {
+      for (int j = 0; j < tc.size(); ++j) {
+        const double distance = DescriptorDistance(qc.descriptors.row(i).data(), tc.descriptors.row(j).data(), dim);
+        const double cost = CorrespondenceCost(qc, i, tc, j, distance, p);
+        if (cost >= 0) want.push_back({i, j, cost});
+      }
+    }
+    std::sort(want.begin(), want.end(), [](const Correspondence& x, const Correspondence& y) {
+      if (x.cost != y.cost) return x.cost < y.cost;
+      return x.query != y.query ? x.query < y.query : x.target < y.target;
+    });
+    const std::vector<Correspondence> got = PlausibleCorrespondences(qc, tc, p);
+    ASSERT_EQ(got.size(), want.size()) << "round " << round;
+    for (std::size_t k = 0; k < want.size(); ++k) {
+      EXPECT_EQ(got[k].query, want[k].query);
+      EXPECT_EQ(got[k].target, want[k].target);
+      EXPECT_EQ(got[k].cost, want[k].cost);
+    }
+    // Some plausible pairs have a feature whose own rank under the first descriptor is above
+    // max_rank (the mean admits what the first descriptor's threshold alone rejects), so the
+    // oracle covers pairs the first descriptor's plain reach could have pruned.
+    for (const Correspondence& c : got) {
+      const double distance =
+          DescriptorDistance(q.descriptors.row(c.query).data(), t.descriptors.row(c.target).data(), dim);
+      if (q.rtd[static_cast<std::size_t>(c.query)].Rank(distance) > p.max_rank) beyond_first_threshold = true;
+    }
+  }
+  EXPECT_TRUE(beyond_first_threshold);
+}
+
 // ReachWithin bounds where Rank passes a threshold: everything beyond ranks higher.
 TEST(PdsCostTest, RankReachBoundsTheRankThreshold) {
   Rng rng(3);
