@@ -166,18 +166,26 @@ Result<CrossValidationResult> DatabaseImpl::CrossValidate(const std::vector<Mesh
         }
       }
     }
-    // The descriptors combined per correspondence, once per list the methods name.
-    std::vector<std::pair<std::vector<DescriptorType>, std::shared_ptr<FeatureSets>>> combined;
-    for (const MatchingMethod& m : parsed) {
-      if (m.kind != MatchingMethod::Kind::kPds || !m.per_correspondence) continue;
-      if (std::any_of(combined.begin(), combined.end(), [&](const auto& c) { return c.first == m.descriptors; })) {
-        continue;
+    // The descriptors combined per correspondence, once per list and weight the methods name.
+    struct Combined {
+      std::vector<DescriptorType> descriptors;
+      double weight = 1;
+      std::shared_ptr<FeatureSets> sets;
+    };
+    std::vector<Combined> combined;
+    const auto combined_for = [&](const MatchingMethod& m) -> const Combined* {
+      for (const Combined& c : combined) {
+        if (c.descriptors == m.descriptors && c.weight == m.joint_weight) return &c;
       }
+      return nullptr;
+    };
+    for (const MatchingMethod& m : parsed) {
+      if (m.kind != MatchingMethod::Kind::kPds || !m.per_correspondence || combined_for(m)) continue;
       std::vector<const FeatureSets*> more;
       for (std::size_t d = 1; d < m.descriptors.size(); ++d) more.push_back(sets[slot(m.descriptors[d])].get());
       SHAPEDB_ASSIGN_OR_RETURN(std::shared_ptr<FeatureSets> c,
-                               CombineFeatureSets(*sets[slot(m.descriptors.front())], more));
-      combined.emplace_back(m.descriptors, std::move(c));
+                               CombineFeatureSets(*sets[slot(m.descriptors.front())], more, m.joint_weight));
+      combined.push_back(Combined{m.descriptors, m.joint_weight, std::move(c)});
     }
     out.distinction_seconds += time.Restart();
 
@@ -193,9 +201,7 @@ Result<CrossValidationResult> DatabaseImpl::CrossValidate(const std::vector<Mesh
       // The sets searched: each descriptor's, or one made of them combined per correspondence.
       std::vector<const FeatureSets*> searched;
       if (parsed[mi].per_correspondence) {
-        for (const auto& c : combined) {
-          if (c.first == parsed[mi].descriptors) searched.push_back(c.second.get());
-        }
+        searched.push_back(combined_for(parsed[mi])->sets.get());
       } else {
         for (DescriptorType d : descriptors_of(parsed[mi])) searched.push_back(sets[slot(d)].get());
       }

@@ -10,7 +10,7 @@ namespace {
 constexpr const char* kPdsSuffixes =
     "-nodistinct, -l2, -scale1, -fast[<N>], -f<N>, -k<N>, -maxrank<R>, -alpha<A>, -gamma<G>, -dw<B>, -miss<P>, "
     "-radius<T>, -normal<T>, -length<T>, -orient<T>, -spacing<S>, -exhaustive, -c<N>, -cn<N>, -cp<N>, -hsd, -fsd, "
-    "-both, -joint, -joint-sd, -sw<W>:<W>:...";
+    "-both, -joint[<W>], -joint-sd, -sw<W>:<W>:...";
 
 Status Unknown(std::string_view name) {
   return Status::InvalidArgument("unknown method '" + std::string(name) +
@@ -114,8 +114,18 @@ Status ParsePds(std::string_view name, MatchingMethod* m) {
       SHAPEDB_RETURN_IF_ERROR(set_descriptors({DescriptorType::kFsd, DescriptorType::kHsd, DescriptorType::kSd}));
       m->per_correspondence = true;
     } else if (take("-joint")) {
+      // -joint<W>: HSD's rank sums weighted W (> 0) against FSD's 1; the number runs to the next
+      // suffix.
       SHAPEDB_RETURN_IF_ERROR(set_descriptors({DescriptorType::kFsd, DescriptorType::kHsd}));
       m->per_correspondence = true;
+      if (!rest.empty() && rest[0] != '-') {
+        const std::size_t end = rest.find('-');
+        SHAPEDB_ASSIGN_OR_RETURN(m->joint_weight, Number(rest.substr(0, end), name, "-joint"));
+        if (m->joint_weight == 0) {
+          return Status::InvalidArgument("method '" + std::string(name) + "': -joint's weight must be above 0");
+        }
+        rest.remove_prefix(end == std::string_view::npos ? rest.size() : end);
+      }
     } else if (take("-l2")) {
       o.use_rank = false;
     } else if (take("-scale1")) {

@@ -12,9 +12,10 @@
 //                                              candidate_neighbors, candidate_probes (and the
 //                                              decimal ones, kDecimalSuffixes); -hsd / -fsd /
 //                                              -both: the descriptors searched (both: HSD's
-//                                              and FSD's tallies summed per target); -joint
+//                                              and FSD's tallies summed per target); -joint[W]
 //                                              (-joint-sd): FSD's search with HSD's (and SD's)
-//                                              ranks combined per correspondence; suffixes
+//                                              ranks combined per correspondence (HSD's weighted
+//                                              W against FSD's 1, default 1); suffixes
 //                                              in any order
 #pragma once
 
@@ -39,8 +40,10 @@ struct MatchingMethod {
   std::vector<DescriptorType> descriptors;
   // kPds: the descriptors combined per correspondence instead (CombineFeatureSets): the first
   // one's selections, candidates and search, each correspondence's C_rank the mean of every
-  // descriptor's rank sum (engine::PdsFeatures::combined).
+  // descriptor's rank sum, the others' weighted joint_weight against the first's 1
+  // (engine::PdsFeatures::combined; -joint<W>).
   bool per_correspondence = false;
+  double joint_weight = 1;
 };
 
 [[nodiscard]] Result<MatchingMethod> ParseMatchingMethod(std::string_view name);

@@ -254,7 +254,10 @@ Result<std::shared_ptr<FeatureSets>> FeatureSetsOf(const storage::Store& store, 
 }
 
 Result<std::shared_ptr<FeatureSets>> CombineFeatureSets(const FeatureSets& first,
-                                                        const std::vector<const FeatureSets*>& more) {
+                                                        const std::vector<const FeatureSets*>& more, double weight) {
+  if (!(weight > 0) || !std::isfinite(weight)) {
+    return Status::InvalidArgument("combined descriptors: a weight must be a positive number");
+  }
   const std::size_t scales = first.scales.size(), n = first.meshes.size();
   for (const FeatureSets* m : more) {
     if (m->scales != first.scales || m->meshes.size() != n ||
@@ -288,7 +291,7 @@ Result<std::shared_ptr<FeatureSets>> CombineFeatureSets(const FeatureSets& first
           return Status::Internal("combined descriptors: mesh " + std::to_string(first.meshes[i].id) +
                                   " has other sample points or no mappings in another descriptor's sets");
         }
-        combined.push_back(engine::CombinedDescriptor{other->descriptors, other->rtd});
+        combined.push_back(engine::CombinedDescriptor{other->descriptors, other->rtd, weight});
       }
       // The target's selection as first made it (its own mappings), with the other descriptors'
       // rows of the same sample points.
@@ -297,6 +300,7 @@ Result<std::shared_ptr<FeatureSets>> CombineFeatureSets(const FeatureSets& first
       for (std::size_t c = 0; c < combined.size(); ++c) {
         const engine::CombinedDescriptor& all = combined[c];
         engine::CombinedDescriptor& sub = selected->combined[c];
+        sub.weight = all.weight;
         sub.descriptors.resize(selected->size(), all.descriptors.cols());
         for (int r = 0; r < selected->size(); ++r) {
           const int source = selected->source_index[static_cast<std::size_t>(r)];

@@ -176,11 +176,13 @@ struct DescriptorSearch {
 // The feature sets `first` with the features of `more` (other descriptors' feature sets of the
 // same meshes and scales) combined per correspondence: each of first's features, as a query and
 // as a target, also carries the descriptor rows and mappings of `more` at the same sample point
-// (engine::PdsFeatures::combined, in the order of `more`), so a correspondence's C_rank is the
-// mean of every descriptor's rank sum; selections, priorities, likelihood models and candidate
-// indexes stay first's. Internal when the sets hold different meshes, scales or sample points.
+// (engine::PdsFeatures::combined, in the order of `more`, each rank sum weighted `weight`
+// against first's 1), so a correspondence's C_rank is the weighted mean of every descriptor's
+// rank sum; selections, priorities, likelihood models and candidate indexes stay first's.
+// Internal when the sets hold different meshes, scales or sample points.
 [[nodiscard]] Result<std::shared_ptr<FeatureSets>> CombineFeatureSets(const FeatureSets& first,
-                                                                      const std::vector<const FeatureSets*>& more);
+                                                                      const std::vector<const FeatureSets*>& more,
+                                                                      double weight = 1);
 
 // The feature sets of distinction computed in memory on `snap` (ComputeDistinction), as Load
 // would read them had it been written, with its meshes' classes: what cross-validation and an

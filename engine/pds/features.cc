@@ -38,6 +38,7 @@ PdsFeatures SubsetFeatures(const PdsFeatures& all, const std::vector<int>& rows)
   out.combined.resize(all.combined.size());
   for (std::size_t c = 0; c < all.combined.size(); ++c) {
     out.combined[c].descriptors.resize(n, all.combined[c].descriptors.cols());
+    out.combined[c].weight = all.combined[c].weight;
   }
   for (Eigen::Index i = 0; i < n; ++i) {
     const int r = rows[static_cast<std::size_t>(i)];

@@ -16,6 +16,7 @@ namespace shapedb::engine {
 struct CombinedDescriptor {
   RowMatrixXf descriptors;            // #F by its d (PCA coordinates)
   std::vector<RankToDifference> rtd;  // #F mappings, from that descriptor's own retrieval lists
+  double weight = 1;                  // of its rank sum in the mean (the first descriptor's is 1), > 0
 };
 
 struct PdsFeatures {
@@ -29,8 +30,8 @@ struct PdsFeatures {
                                       // is unclassified), or empty: what the distinction weight of a
                                       // target's correspondence costs reads (PdsSettings)
   // More descriptors of the same features, or none (the default). When query and target carry
-  // as many, a correspondence's C_rank is the mean of every descriptor's rank sum (the first
-  // descriptor's and each of these, each ranked by its own mappings, so the sums compare), and
+  // as many, a correspondence's C_rank is the weighted mean of every descriptor's rank sum (the
+  // first descriptor's and each of these, each ranked by its own mappings, so the sums compare), and
   // max_rank thresholds that mean: issue 20's descriptors combined per correspondence. The
   // L2 ablation's shape term, candidates and selections stay the first descriptor's.
   std::vector<CombinedDescriptor> combined;

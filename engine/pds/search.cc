@@ -44,26 +44,31 @@ struct Entry {
 
 // C_rank of a correspondence whose first descriptor's rank sum is `first`: that sum, or, when
 // query and target carry as many combined descriptors (of the same dimensions), the mean of
-// every descriptor's rank sum.
+// every descriptor's rank sum weighted by the query's weights (the first's weight is 1).
 double CombinedRankSum(const PdsFeatures& q, int qi, const PdsFeatures& t, int ti, double first) {
   const std::size_t n = q.combined.size();
   if (n == 0 || t.combined.size() != n) return first;
-  double sum = first;
+  double sum = first, weights = 1;
   for (std::size_t c = 0; c < n; ++c) {
     const CombinedDescriptor& a = q.combined[c];
     const CombinedDescriptor& b = t.combined[c];
     const double distance = DescriptorDistance(a.descriptors.row(qi).data(), b.descriptors.row(ti).data(),
                                                static_cast<int>(a.descriptors.cols()));
-    sum += a.rtd[static_cast<std::size_t>(qi)].Rank(distance) + b.rtd[static_cast<std::size_t>(ti)].Rank(distance);
+    sum += a.weight *
+           (a.rtd[static_cast<std::size_t>(qi)].Rank(distance) + b.rtd[static_cast<std::size_t>(ti)].Rank(distance));
+    weights += a.weight;
   }
-  return sum / static_cast<double>(n + 1);
+  return sum / weights;
 }
 
 // The most one feature's own rank under its first descriptor may be in a plausible
-// correspondence: max_rank, or with c combined descriptors (c + 1) x max_rank, since the mean
-// of c + 1 non-negative rank sums is at most max_rank only if the first is at most that.
+// correspondence: max_rank, or with combined descriptors of weights w_c (1 + sum w_c) x
+// max_rank, since their weighted mean of non-negative rank sums is at most max_rank only if the
+// first is at most that. The query's weights weigh the mean, so they bound both sides' ranks.
 double FirstRankLimit(const PdsFeatures& f, const PdsSettings& p) {
-  return p.max_rank * static_cast<double>(1 + f.combined.size());
+  double weights = 1;
+  for (const CombinedDescriptor& c : f.combined) weights += c.weight;
+  return p.max_rank * weights;
 }
 
 }  // namespace
@@ -181,7 +186,7 @@ void AppendPlausible(const QueryTerms& q, const PdsFeatures& target, const PdsSe
   constexpr double kInf = std::numeric_limits<double>::infinity();
   const bool rank_threshold = params.max_rank > 0 && !query.rtd.empty() && !target.rtd.empty();
   const double max_radius = params.max_radius, max_normal = params.max_normal;
-  const double t_rank_limit = FirstRankLimit(target, params);
+  const double t_rank_limit = FirstRankLimit(query, params);  // the query's weights weigh the mean
   const auto try_pair = [&](int i, int j, double t_normal, double t_reach) {
     if (std::abs(query.radial_normal[static_cast<std::size_t>(i)] - t_normal) > max_normal) return;
     const double q_reach = rank_threshold ? (*q.reach)[static_cast<std::size_t>(i)] : kInf;

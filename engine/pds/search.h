@@ -54,8 +54,8 @@ struct PdsStats {
 [[nodiscard]] std::vector<Correspondence> PlausibleCorrespondences(const PdsFeatures& query, const PdsFeatures& target,
                                                                    const PdsSettings& params);
 // Each feature's rank reach under params.max_rank (RankToDifference::ReachWithin; +infinity
-// without a threshold or RTDs; with c combined descriptors the reach of (c + 1) x max_rank,
-// beyond which no mean of rank sums can pass), and the same search given the query's (one per query feature),
+// without a threshold or RTDs; with combined descriptors of weights w_c the reach of
+// (1 + sum w_c) x max_rank, beyond which no weighted mean of rank sums can pass), and the same search given the query's (one per query feature),
 // computed once per query.
 [[nodiscard]] std::vector<double> RankReach(const PdsFeatures& features, const PdsSettings& params);
 [[nodiscard]] std::vector<Correspondence> PlausibleCorrespondences(const PdsFeatures& query, const PdsFeatures& target,

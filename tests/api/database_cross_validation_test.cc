@@ -245,22 +245,25 @@ TEST_F(DatabaseCrossValidationTest, JointMethodsCombineDescriptorsPerCorresponde
     CrossValidationOptions o;
     if (held_out) o.fold_of = ThreeFolds(c.ids.size());
     const CrossValidationResult r =
-        c.db->CrossValidate(c.ids, c.classes, {"pds-fsd", "pds-joint", "pds-joint-exhaustive", "pds-joint-sd"}, o)
+        c.db->CrossValidate(c.ids, c.classes,
+                            {"pds-fsd", "pds-joint", "pds-joint-exhaustive", "pds-joint-sd", "pds-joint0.25"}, o)
             .value();
-    bool differs = false;
+    bool differs[5] = {};
     for (std::size_t q = 0; q < c.ids.size(); ++q) {
       std::set<int> want;
       for (std::size_t t = 0; t < c.ids.size(); ++t) {
         if (t != q && (!held_out || o.fold_of[t] != o.fold_of[q])) want.insert(static_cast<int>(t));
       }
-      for (std::size_t m = 1; m < 4; ++m) {
+      for (std::size_t m = 1; m < 5; ++m) {
         const std::vector<int>& list = r.ranked[m][q];
         EXPECT_EQ(list.size(), want.size());
         EXPECT_EQ(std::set<int>(list.begin(), list.end()), want) << "query " << q << " method " << m;
       }
-      differs = differs || r.ranked[1][q] != r.ranked[0][q] || r.ranked[3][q] != r.ranked[1][q];
+      for (std::size_t m : {1u, 3u, 4u}) differs[m] = differs[m] || r.ranked[m][q] != r.ranked[m == 1 ? 0 : 1][q];
     }
-    EXPECT_TRUE(differs) << "the combinations rank differently from FSD alone";
+    EXPECT_TRUE(differs[1]) << "FSD and HSD combined rank differently from FSD alone";
+    EXPECT_TRUE(differs[3]) << "SD's ranks change some list";
+    EXPECT_TRUE(differs[4]) << "HSD's weight changes some list";
   }
   EXPECT_TRUE(c.db->DistanceMatrix(c.ids, "pds-joint").status().IsFailedPrecondition());
   // An evaluation computes distinction on SD in memory, for its own method too.

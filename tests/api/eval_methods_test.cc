@@ -64,6 +64,11 @@ TEST(EvalMethodsTest, PdsSuffixesSetTheQueryOptionsTheyName) {
   EXPECT_EQ(m.descriptors, (std::vector<DescriptorType>{DescriptorType::kFsd, DescriptorType::kHsd}));
   EXPECT_TRUE(m.per_correspondence);
   EXPECT_EQ(m.pds.k, 2);
+  EXPECT_EQ(m.joint_weight, 1.0);
+  m = Parse("pds-joint0.25-k4");
+  EXPECT_TRUE(m.per_correspondence);
+  EXPECT_EQ(m.joint_weight, 0.25);
+  EXPECT_EQ(m.pds.k, 4);
   m = Parse("pds-miss0-joint-sd");
   EXPECT_EQ(m.descriptors,
             (std::vector<DescriptorType>{DescriptorType::kFsd, DescriptorType::kHsd, DescriptorType::kSd}));
@@ -154,6 +159,9 @@ TEST(EvalMethodsTest, BadNamesAreInvalidArgumentNamingTheMethod) {
                            "pds-joint-both",
                            "pds-fsd-joint",
                            "pds-joint-sdx",
+                           "pds-joint0",
+                           "pds-joint0.5x",
+                           "pds-jointx",
                            "pds-fsdx",
                            "pds-sw",
                            "pds-sw1:",

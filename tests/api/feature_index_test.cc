@@ -261,10 +261,15 @@ TEST_F(FeatureIndexTest, DescriptorsCombinedPerCorrespondenceCarryTheSameSampleP
     }
   }
   EXPECT_TRUE(differs) << "HSD's ranks change some list";
-  // Sets of other meshes are refused.
+  // A weight reaches every feature; sets of other meshes and weights not above 0 are refused.
+  const std::shared_ptr<FeatureSets> weighted = CombineFeatureSets(*f, {h.get()}, 0.25).value();
+  EXPECT_EQ(weighted->full[0][0]->combined[0].weight, 0.25);
+  EXPECT_EQ(weighted->selected[0][0]->combined[0].weight, 0.25);
   FeatureSets fewer;
   fewer.scales = f->scales;
   EXPECT_FALSE(CombineFeatureSets(*f, {&fewer}).ok());
+  EXPECT_FALSE(CombineFeatureSets(*f, {h.get()}, 0).ok());
+  EXPECT_FALSE(CombineFeatureSets(*f, {h.get()}, -1).ok());
 }
 
 }  // namespace

@@ -211,6 +211,11 @@ TEST(PdsCostTest, CombinedDescriptorsAverageTheirRankSumsPerCorrespondence) {
   EXPECT_LT(CorrespondenceCost(q, 0, t, 0, 0.15, p), 0);
   p.max_rank = 6;
   EXPECT_GE(CorrespondenceCost(q, 0, t, 0, 0.15, p), 0);
+  // Weighted (the query's weight weighs the mean): (3 + 0.5 x 8) / 1.5.
+  q.combined[0].weight = 0.5;
+  p.max_rank = 64;
+  EXPECT_NEAR(CorrespondenceCost(q, 0, t, 0, 0.15, p), 0.01 * 7.0 / 1.5 + geometry, 1e-6);
+  q.combined[0].weight = 1;
   // Only the first descriptor on one side: its rank sum alone.
   PdsFeatures plain = t;
   plain.combined.clear();
@@ -258,8 +263,10 @@ TEST(PdsCostTest, CombinedDescriptorsKeepPlausibleCorrespondencesExact) {
     PdsFeatures qc = q, tc = t;
     for (int c = 0; c < 1 + round % 2; ++c) {
       const PdsFeatures qo = RandomObject(rng, q.size(), 5), to = RandomObject(rng, t.size(), 5);
-      qc.combined.push_back(CombinedDescriptor{qo.descriptors * 0.1f, qo.rtd});
-      tc.combined.push_back(CombinedDescriptor{to.descriptors * 0.1f, to.rtd});
+      // Weights 1, and in every third round unequal ones (the query's weigh the mean).
+      const double weight = round % 3 == 0 ? (c == 0 ? 0.3 : 2.5) : 1.0;
+      qc.combined.push_back(CombinedDescriptor{qo.descriptors * 0.1f, qo.rtd, weight});
+      tc.combined.push_back(CombinedDescriptor{to.descriptors * 0.1f, to.rtd, weight});
     }
     std::vector<Correspondence> want;
     for (int i = 0; i < qc.size(); ++i) {
