@@ -110,7 +110,8 @@ struct BuildOptions {
   int truncation = 0;
   // Feature spacing for selection, as a multiple of the mesh's RAVG (§5.1.2: 0.3): 5-fold
   // cross-validation on FSD gave 72.6 DCG / 71.9 NN at 0.2 and 71.9 / 73.7 at 0.45 against
-  // 72.3 / 73.5, none better in both (docs/benchmarks.md, "k and the spacings").
+  // 72.3 / 73.5, none better in both (docs/benchmarks.md, "k, the spacings and the geometric
+  // thresholds").
   double min_length = 0.3;
   // At most this many features per mesh and scale (0: as many as the spacing allows, ~45 of
   // 128 on the PSB training set). Default 15: the best priority-driven search of the caps
@@ -157,7 +158,7 @@ struct QueryOptions {
   // Feature correspondences of a complete match, 1 to 16. Default 3 (§5.2): 5-fold
   // cross-validation on the PSB training half found no better, 72.3 DCG against 72.2 at k 2 and
   // 72.3 at k 4 (FSD; HSD under the old cost 66.2 against 65.2 and 66.6; docs/benchmarks.md,
-  // "k and the spacings").
+  // "k, the spacings and the geometric thresholds").
   int k = 3;
   // Scales to match at, their costs summed per target; empty (the default): every scale of
   // the database. Scales the database does not have are ignored, but one must match.
@@ -219,11 +220,15 @@ struct QueryOptions {
   // (docs/benchmarks.md, "Cost terms and the price of a missing correspondence").
   double missing_cost = 0.7;
   // Thresholds of the geometric terms (§5.1.3-5.1.4): radius ratio, radial normal, chord
-  // length and chord orientation differences. Defaults 0.25 (§5.2).
+  // length and chord orientation differences. Defaults 0.25 (§5.2): in 5-fold cross-validation
+  // (FSD) 0.15 and 0.35 each moved DCG by at most 0.5 against 72.3, inside the folds' spread, the
+  // best (radius 0.35, +0.2) losing NN (docs/benchmarks.md, "k, the spacings and the geometric
+  // thresholds").
   double max_radius = 0.25, max_normal = 0.25, max_length = 0.25, max_orientation = 0.25;
   // Features of one match at least this x the object's RAVG apart, and the spacing of fast
   // mode's query features. Default 0.3 (§5.2): 0.2 and 0.4 scored the same 72.3 DCG in 5-fold
-  // cross-validation (FSD; docs/benchmarks.md, "k and the spacings").
+  // cross-validation (FSD; docs/benchmarks.md, "k, the spacings and the geometric
+  // thresholds").
   double min_length = 0.3;
 
   // Search every target to the end (true), or first take candidates from an index over the
