@@ -266,20 +266,8 @@ Result<std::shared_ptr<FeatureSets>> CombineFeatureSets(const FeatureSets& first
       return Status::Internal("combined descriptors: the feature sets hold different meshes or scales");
     }
   }
-  auto out = std::make_shared<FeatureSets>();
-  out->generation = first.generation;
-  out->descriptor = first.descriptor;
-  out->complete = first.complete;
-  out->scales = first.scales;
-  out->meshes = first.meshes;
-  out->priority = first.priority;
-  out->predicted = first.predicted;
-  out->min_length = first.min_length;
-  out->likelihood = first.likelihood;
-  out->classified = first.classified;
-  out->sequence = first.sequence;
-  out->full.assign(scales, std::vector<std::shared_ptr<const engine::PdsFeatures>>(n));
-  out->selected.assign(scales, std::vector<std::shared_ptr<const engine::PdsFeatures>>(n));
+  // first's sets, models and candidate indexes (shared), their features replaced below.
+  auto out = std::make_shared<FeatureSets>(first);
   for (std::size_t k = 0; k < scales; ++k) {
     for (std::size_t i = 0; i < n; ++i) {
       if (!first.full[k][i]) continue;
@@ -314,10 +302,6 @@ Result<std::shared_ptr<FeatureSets>> CombineFeatureSets(const FeatureSets& first
       out->selected[k][i] = std::move(selected);
     }
   }
-  out->candidates.resize(scales);
-  tbb::parallel_for(std::size_t{0}, scales, [&](std::size_t k) {
-    out->candidates[k] = std::make_unique<index::CandidateIndex>(CandidateRowsAt(*out, k), n);
-  });
   return out;
 }
 

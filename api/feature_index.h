@@ -46,8 +46,8 @@ struct FeatureSets {
   std::vector<storage::LikelihoodModel> likelihood;
   std::vector<engine::DescriptorSet> classified;
   // Per scale, the candidate index over every mesh's selected features (owners are positions
-  // in `meshes`).
-  std::vector<std::unique_ptr<index::CandidateIndex>> candidates;
+  // in `meshes`); shared by sets that keep these selections (CombineFeatureSets).
+  std::vector<std::shared_ptr<const index::CandidateIndex>> candidates;
   std::uint64_t sequence = 0;  // of the snapshot it was read from
 
   // The position of a mesh in `meshes`, or -1.

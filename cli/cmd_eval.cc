@@ -58,8 +58,8 @@ class EvalCommand : public Command {
             "thresholds), -spacing<S> (least distance of a match's features, x RAVG), -hsd, -fsd, -both, -joint[W] or "
             "-joint-sd (the descriptors searched, each with distinction computed in memory; both: HSD's and FSD's "
             "tallies summed per target; joint: FSD's search, each correspondence's rank the mean of FSD's and HSD's "
-            "(and SD's) rank sums, HSD's weighted W, default 1; with leave-one-out pass --maintained or --exact), -sw<W>:<W>:... (one weight per scale "
-            "of the database, in its order), e.g. pds-fast64, pds-l2-scale1, pds-both or pds-sw0.5:1:1:1");
+            "(and SD's) rank sums, HSD's weighted W, default 1; with leave-one-out pass --maintained or --exact), "
+            "-sw<W>:<W>:... (one weight per scale of the database, in its order), e.g. pds-fast64, pds-l2-scale1, pds-both or pds-sw0.5:1:1:1");
     c->add_option("--matrix", matrix_, "Write each method's distance matrix (.matrix)");
     c->add_option("--plot", plot_, "Write the precision-recall curves as an SVG plot");
     c->add_option("--plot-method", plot_methods_,

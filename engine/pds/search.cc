@@ -126,9 +126,9 @@ double ChordCost(const PdsFeatures& q, const PdsFeatures& t, const Correspondenc
 std::vector<double> RankReach(const PdsFeatures& features, const PdsSettings& params) {
   std::vector<double> reach(static_cast<std::size_t>(features.size()), std::numeric_limits<double>::infinity());
   if (params.max_rank <= 0 || features.rtd.empty()) return reach;
+  const double limit = FirstRankLimit(features, params);
   for (int i = 0; i < features.size(); ++i)
-    reach[static_cast<std::size_t>(i)] =
-        features.rtd[static_cast<std::size_t>(i)].ReachWithin(FirstRankLimit(features, params));
+    reach[static_cast<std::size_t>(i)] = features.rtd[static_cast<std::size_t>(i)].ReachWithin(limit);
   return reach;
 }
 

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <tuple>
+#include <utility>
 
 #include <gtest/gtest.h>
 
@@ -19,6 +20,13 @@ class FeatureIndexTest : public ::testing::Test {
   void Build(bool maintained = false) {
     b_ = testing::MakeBuiltStore(dir_.File("db"), maintained);
     index_ = std::make_unique<FeatureIndex>(b_.store.get(), &b_.config);
+  }
+  // Build()'s store's feature sets (HSD) and those of a store of the same meshes built on FSD.
+  std::pair<std::shared_ptr<const FeatureSets>, std::shared_ptr<const FeatureSets>> BuildHsdAndFsd() {
+    Build();
+    const testing::BuiltStore fsd = testing::MakeBuiltStore(dir_.File("fsd"), false, DescriptorType::kFsd);
+    const FeatureIndex fsd_index(fsd.store.get(), &fsd.config);
+    return {index_->At(*b_.store->GetSnapshot()).value(), fsd_index.At(*fsd.store->GetSnapshot()).value()};
   }
   testing::TempDir dir_;
   testing::BuiltStore b_;
@@ -129,11 +137,7 @@ TEST_F(FeatureIndexTest, TargetsReselectedWithTheBuildsCapAreTheStoredSelection)
 // the union of each descriptor's candidates, tallied with both, and the others follow by their
 // summed votes. With one descriptor it is RankTargets.
 TEST_F(FeatureIndexTest, RankingOverTwoDescriptorsSumsTheirTalliesPerTarget) {
-  Build();
-  const testing::BuiltStore fsd = testing::MakeBuiltStore(dir_.File("fsd"), false, DescriptorType::kFsd);
-  const FeatureIndex fsd_index(fsd.store.get(), &fsd.config);
-  const std::shared_ptr<const FeatureSets> h = index_->At(*b_.store->GetSnapshot()).value();
-  const std::shared_ptr<const FeatureSets> f = fsd_index.At(*fsd.store->GetSnapshot()).value();
+  const auto [h, f] = BuildHsdAndFsd();
   EXPECT_EQ(h->descriptor, DescriptorType::kHsd);
   EXPECT_EQ(f->descriptor, DescriptorType::kFsd);
   ASSERT_EQ(h->meshes.size(), f->meshes.size());
@@ -207,11 +211,7 @@ TEST_F(FeatureIndexTest, RankingOverTwoDescriptorsSumsTheirTalliesPerTarget) {
 // every query exactly as alone (a mean of two equal rank sums is that sum, to the bit); and
 // combined with another descriptor's they rank differently somewhere.
 TEST_F(FeatureIndexTest, DescriptorsCombinedPerCorrespondenceCarryTheSameSamplePoints) {
-  Build();
-  const testing::BuiltStore fsd = testing::MakeBuiltStore(dir_.File("fsd"), false, DescriptorType::kFsd);
-  const FeatureIndex fsd_index(fsd.store.get(), &fsd.config);
-  const std::shared_ptr<const FeatureSets> h = index_->At(*b_.store->GetSnapshot()).value();
-  const std::shared_ptr<const FeatureSets> f = fsd_index.At(*fsd.store->GetSnapshot()).value();
+  const auto [h, f] = BuildHsdAndFsd();
   const std::shared_ptr<FeatureSets> fh = CombineFeatureSets(*f, {h.get()}).value();
   const std::shared_ptr<FeatureSets> ff = CombineFeatureSets(*f, {f.get()}).value();
   ASSERT_EQ(fh->meshes.size(), f->meshes.size());

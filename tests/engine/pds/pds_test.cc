@@ -26,6 +26,36 @@ PdsSettings Loose() {
   return p;
 }
 
+// The oracle of PlausibleCorrespondences: every pair through CorrespondenceCost, at the
+// distances the search uses, sorted as the search sorts (cost, then indices).
+std::vector<Correspondence> EveryPairThroughTheCost(const PdsFeatures& q, const PdsFeatures& t, const PdsSettings& p) {
+  std::vector<Correspondence> want;
+  for (int i = 0; i < q.size(); ++i) {
+    for (int j = 0; j < t.size(); ++j) {
+      const double distance = DescriptorDistance(q.descriptors.row(i).data(), t.descriptors.row(j).data(),
+                                                 static_cast<int>(q.descriptors.cols()));
+      const double cost = CorrespondenceCost(q, i, t, j, distance, p);
+      if (cost >= 0) want.push_back({i, j, cost});
+    }
+  }
+  std::sort(want.begin(), want.end(), [](const Correspondence& a, const Correspondence& b) {
+    if (a.cost != b.cost) return a.cost < b.cost;
+    return a.query != b.query ? a.query < b.query : a.target < b.target;
+  });
+  return want;
+}
+
+// The same correspondences in the same order, costs to the bit.
+void ExpectSameCorrespondences(const std::vector<Correspondence>& got, const std::vector<Correspondence>& want,
+                               int round) {
+  ASSERT_EQ(got.size(), want.size()) << "round " << round;
+  for (std::size_t k = 0; k < want.size(); ++k) {
+    EXPECT_EQ(got[k].query, want[k].query) << "round " << round;
+    EXPECT_EQ(got[k].target, want[k].target) << "round " << round;
+    EXPECT_EQ(got[k].cost, want[k].cost) << "round " << round;
+  }
+}
+
 TEST(PdsCostTest, HandComputedCorrespondenceAndChordCosts) {
   PdsFeatures q, t;
   q.positions.resize(2, 3);
@@ -145,27 +175,8 @@ TEST(PdsCostTest, PlausibleCorrespondencesEqualEveryPairThroughTheCost) {
     PdsSettings p = Loose();
     p.max_rank = std::vector<double>{3, 8, 20, 64, 256, 0}[static_cast<std::size_t>(round % 6)];
     p.use_rank = round % 3 != 2;
-    // The oracle: every pair through CorrespondenceCost, at the distances the search uses.
-    std::vector<Correspondence> want;
-    for (int i = 0; i < q.size(); ++i) {
-      for (int j = 0; j < t.size(); ++j) {
-        const double distance = DescriptorDistance(q.descriptors.row(i).data(), t.descriptors.row(j).data(),
-                                                   static_cast<int>(q.descriptors.cols()));
-        const double cost = CorrespondenceCost(q, i, t, j, distance, p);
-        if (cost >= 0) want.push_back({i, j, cost});
-      }
-    }
-    std::sort(want.begin(), want.end(), [](const Correspondence& a, const Correspondence& b) {
-      if (a.cost != b.cost) return a.cost < b.cost;
-      return a.query != b.query ? a.query < b.query : a.target < b.target;
-    });
     const std::vector<Correspondence> got = PlausibleCorrespondences(q, t, p);
-    ASSERT_EQ(got.size(), want.size()) << "round " << round;
-    for (std::size_t k = 0; k < want.size(); ++k) {
-      EXPECT_EQ(got[k].query, want[k].query);
-      EXPECT_EQ(got[k].target, want[k].target);
-      EXPECT_EQ(got[k].cost, want[k].cost);
-    }
+    ExpectSameCorrespondences(got, EveryPairThroughTheCost(q, t, p), round);
     if (p.max_rank == 8) {
       EXPECT_LT(got.size(), static_cast<std::size_t>(q.size() * t.size()));
     }
@@ -232,8 +243,8 @@ TEST(PdsCostTest, CombinedDescriptorsAverageTheirRankSumsPerCorrespondence) {
 }
 
 // With combined descriptors, the plausible correspondences still equal every pair through the
-// cost (the first descriptor's reach widens to (c + 1) x max_rank, and prunes nothing the mean
-// admits); a descriptor combined with a copy of itself changes nothing, to the bit, nor does the
+// cost (the first descriptor's reach widens to (1 + the weights' sum) x max_rank, and prunes
+// nothing the mean admits); a descriptor combined with a copy of itself changes nothing, to the bit, nor does the
 // search's optimum.
 TEST(PdsCostTest, CombinedDescriptorsKeepPlausibleCorrespondencesExact) {
   Rng rng(29);
@@ -246,14 +257,7 @@ TEST(PdsCostTest, CombinedDescriptorsKeepPlausibleCorrespondencesExact) {
     PdsFeatures qs = q, ts = t;  // combined with themselves
     qs.combined = {CombinedDescriptor{q.descriptors, q.rtd}};
     ts.combined = {CombinedDescriptor{t.descriptors, t.rtd}};
-    const std::vector<Correspondence> plain = PlausibleCorrespondences(q, t, p);
-    const std::vector<Correspondence> self = PlausibleCorrespondences(qs, ts, p);
-    ASSERT_EQ(self.size(), plain.size()) << "round " << round;
-    for (std::size_t k = 0; k < plain.size(); ++k) {
-      EXPECT_EQ(self[k].query, plain[k].query);
-      EXPECT_EQ(self[k].target, plain[k].target);
-      EXPECT_EQ(self[k].cost, plain[k].cost);
-    }
+    ExpectSameCorrespondences(PlausibleCorrespondences(qs, ts, p), PlausibleCorrespondences(q, t, p), round);
     const TargetMatch a = ExhaustiveBestMatch(q, t, p), b = PriorityDrivenSearch(qs, {&ts}, p, 1)[0];
     EXPECT_EQ(a.size, b.size);
     EXPECT_NEAR(a.cost, b.cost, 1e-9);
@@ -268,25 +272,8 @@ TEST(PdsCostTest, CombinedDescriptorsKeepPlausibleCorrespondencesExact) {
       qc.combined.push_back(CombinedDescriptor{qo.descriptors * 0.1f, qo.rtd, weight});
       tc.combined.push_back(CombinedDescriptor{to.descriptors * 0.1f, to.rtd, weight});
     }
-    std::vector<Correspondence> want;
-    for (int i = 0; i < qc.size(); ++i) {
-      for (int j = 0; j < tc.size(); ++j) {
-        const double distance = DescriptorDistance(qc.descriptors.row(i).data(), tc.descriptors.row(j).data(), dim);
-        const double cost = CorrespondenceCost(qc, i, tc, j, distance, p);
-        if (cost >= 0) want.push_back({i, j, cost});
-      }
-    }
-    std::sort(want.begin(), want.end(), [](const Correspondence& x, const Correspondence& y) {
-      if (x.cost != y.cost) return x.cost < y.cost;
-      return x.query != y.query ? x.query < y.query : x.target < y.target;
-    });
     const std::vector<Correspondence> got = PlausibleCorrespondences(qc, tc, p);
-    ASSERT_EQ(got.size(), want.size()) << "round " << round;
-    for (std::size_t k = 0; k < want.size(); ++k) {
-      EXPECT_EQ(got[k].query, want[k].query);
-      EXPECT_EQ(got[k].target, want[k].target);
-      EXPECT_EQ(got[k].cost, want[k].cost);
-    }
+    ExpectSameCorrespondences(got, EveryPairThroughTheCost(qc, tc, p), round);
     // Some plausible pairs have a feature whose own rank under the first descriptor is above
     // max_rank (the mean admits what the first descriptor's threshold alone rejects), so the
     // oracle covers pairs the first descriptor's plain reach could have pruned.
