@@ -1,5 +1,6 @@
 target_sources(shapedb PRIVATE
   applications.cc
+  fields.cc
   checker.cc
   database.cc
   database_cross_validation.cc

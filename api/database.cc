@@ -2,17 +2,18 @@
 // distinction state, heat maps, storage sizes and the checks.
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
+#include <set>
 
 #include "api/database_impl.h"
 #include "api/descriptor_build.h"
+#include "api/distinction_build.h"
 #include "engine/distinction/vertex_distinction.h"
 #include "engine/mesh/readers.h"
+#include "shapedb/fields.h"
 
 namespace shapedb {
-namespace {
-
-// "m1231" -> "1231"; other names are their own model id.
-std::string ModelIdOfName(const std::string& name) {
+std::string ModelOfMeshName(const std::string& name) {
   if (name.size() > 1 && name[0] == 'm' &&
       std::all_of(name.begin() + 1, name.end(), [](char c) { return c >= '0' && c <= '9'; })) {
     return name.substr(1);
@@ -20,7 +21,42 @@ std::string ModelIdOfName(const std::string& name) {
   return name;
 }
 
-}  // namespace
+std::vector<std::string> MeshNamesOfModel(const std::string& model) { return {model, "m" + model}; }
+
+// ---- the Database methods every implementation shares: made of the virtual ones ----
+
+Result<MeshId> Database::InsertFile(const std::string& path, const InsertOptions& options) {
+  SHAPEDB_ASSIGN_OR_RETURN(ImportedMesh imported, ReadMeshFile(path, read_options()));
+  InsertOptions o = options;
+  if (o.name.empty()) o.name = std::filesystem::path(path).stem().string();
+  // Absolute, so the record names the file wherever the database is used from.
+  if (o.source_path.empty()) o.source_path = AbsoluteSourcePath(path);
+  SHAPEDB_RETURN_IF_ERROR(ValidateName(o.name, "mesh name").WithContext(path));
+  Result<MeshId> id = Insert(imported.mesh, o);
+  if (!id.ok() && id.status().IsInvalidArgument()) return id.status().WithContext(path);
+  return id;
+}
+
+Result<QueryResult> Database::QueryFile(const std::string& path, const QueryOptions& options) const {
+  SHAPEDB_ASSIGN_OR_RETURN(ImportedMesh m, ReadMeshFile(path, read_options()));
+  return Query(m.mesh, options);
+}
+
+Result<ClassifyResult> Database::Classify(const Mesh& mesh, const QueryOptions& options) const {
+  SHAPEDB_ASSIGN_OR_RETURN(QueryResult q, Query(mesh, options));
+  return ClassifyMatches(std::move(q));
+}
+
+Result<ClassifyResult> Database::ClassifyById(MeshId id, const QueryOptions& options) const {
+  SHAPEDB_ASSIGN_OR_RETURN(QueryResult q, QueryById(id, options));
+  return ClassifyMatches(std::move(q));
+}
+
+Status Database::ExportHeatmap(MeshId id, double scale, const std::string& path) const {
+  SHAPEDB_ASSIGN_OR_RETURN(const SurfaceDistinction d, GetSurfaceDistinction(id, scale));
+  SHAPEDB_ASSIGN_OR_RETURN(const Mesh mesh, GetGeometry(id));
+  return engine::WriteColoredPly(path, mesh, engine::HeatColors(d.vertex_scores));
+}
 
 Status ValidateName(std::string_view name, const char* what) {
   if (name.empty()) return Status::InvalidArgument(std::string(what) + " is empty");
@@ -116,14 +152,32 @@ Result<MeshId> DatabaseImpl::FindByName(std::string_view name) const {
   return *id;
 }
 
-Result<std::vector<MeshInfo>> DatabaseImpl::List() const {
+Result<std::vector<MeshInfo>> DatabaseImpl::List(const ListOptions& options) const {
+  SHAPEDB_RETURN_IF_ERROR(fields::Validate(options));
   const auto snap = store_->GetSnapshot();
+  std::set<std::string, std::less<>> classes;
+  if (!options.class_name.empty()) {
+    SHAPEDB_ASSIGN_OR_RETURN(const std::vector<std::string> subtree, ClassSubtreeAt(*snap, options.class_name));
+    classes.insert(subtree.begin(), subtree.end());
+  }
   std::vector<MeshInfo> out;
   SHAPEDB_RETURN_IF_ERROR(store_->ForEachMesh(snap.get(), [&](const MeshInfo& m) {
+    if (m.id <= options.after || (options.limit && out.size() >= *options.limit)) return Status::OK();
+    if (!classes.empty() && !classes.contains(m.class_name)) return Status::OK();
     out.push_back(m);
     return Status::OK();
   }));
   return out;
+}
+
+Result<std::vector<std::string>> DatabaseImpl::ClassSubtreeAt(const storage::Store::Snapshot& snap,
+                                                              std::string_view root) const {
+  std::vector<ClassInfo> classes;
+  SHAPEDB_RETURN_IF_ERROR(store_->ForEachClass(&snap, [&](const storage::ClassRecord& c) {
+    classes.push_back(ClassInfo{c.name, c.parent, 0});
+    return Status::OK();
+  }));
+  return ClassSubtree(classes, root);
 }
 
 Result<std::vector<ClassInfo>> DatabaseImpl::Classes() const {
@@ -151,7 +205,7 @@ Result<Classification> DatabaseImpl::GetClassification() const {
     ClassNode node{c.name, c.parent, {}};
     SHAPEDB_RETURN_IF_ERROR(store_->ForEachMember(snap.get(), c.name, [&](MeshId id) {
       SHAPEDB_ASSIGN_OR_RETURN(MeshInfo m, store_->ReadMesh(snap.get(), id));
-      node.models.push_back(ModelIdOfName(m.name));
+      node.models.push_back(ModelOfMeshName(m.name));
       return Status::OK();
     }));
     ordered.emplace_back(c.order, std::move(node));
@@ -267,6 +321,8 @@ Result<MeshDistinction> DatabaseImpl::GetDistinction(MeshId id) const {
 Result<DistinctionInfo> DatabaseImpl::GetDistinctionInfo() const {
   DistinctionInfo info;
   SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DistinctionState> s, store_->ReadDistinctionState(nullptr));
+  // Never built: what a first build would compute distinction on.
+  info.descriptor = BuildDescriptor(BuildOptions{}, config_, s);
   if (!s) return info;
   info.generation = s->generation;
   info.complete = s->complete;
@@ -278,16 +334,6 @@ Result<DistinctionInfo> DatabaseImpl::GetDistinctionInfo() const {
   info.descriptor = static_cast<DescriptorType>(s->descriptor_type);
   info.load_seconds = maintained_.load_seconds();
   return info;
-}
-
-Status DatabaseImpl::ExportHeatmap(MeshId id, std::size_t scale, const std::string& path) const {
-  if (scale >= config_.options.scales.size()) {
-    return Status::InvalidArgument("scale index " + std::to_string(scale) + " beyond the database's " +
-                                   std::to_string(config_.options.scales.size()) + " scales");
-  }
-  SHAPEDB_ASSIGN_OR_RETURN(const Mesh mesh, GetGeometry(id));
-  SHAPEDB_ASSIGN_OR_RETURN(const SurfaceDistinction d, GetSurfaceDistinction(id, config_.options.scales[scale]));
-  return engine::WriteColoredPly(path, mesh, engine::HeatColors(d.vertex_scores));
 }
 
 Result<std::vector<StorageItem>> DatabaseImpl::MeshStorage(MeshId id) const {

@@ -3,8 +3,7 @@
 // training meshes alone), its feature sets assembled as the query path would read them
 // (FeatureSetsOf), once for each descriptor the methods search, its held-out meshes given the
 // lists and RTDs a query from a file would have, and every method's lists ranked by the query
-// path's own ranking (RankTargets; RankTargetsOver for a method over HSD and FSD together;
-// CombineFeatureSets for descriptors combined per correspondence).
+// path's own ranking (RankTargets).
 #include <algorithm>
 #include <set>
 
@@ -78,22 +77,18 @@ Result<CrossValidationResult> DatabaseImpl::CrossValidate(const std::vector<Mesh
   // The descriptors the pds methods search (each method's own, or the evaluation's), and the
   // distinction state each is computed under: the same options but the descriptor.
   const DescriptorType evaluated = BuildDescriptor(options.build, config_, old_state);
-  const auto descriptors_of = [&](const MatchingMethod& m) {
-    return m.descriptors.empty() ? std::vector<DescriptorType>{evaluated} : m.descriptors;
-  };
+  const auto descriptor_of = [&](const MatchingMethod& m) { return m.descriptor.value_or(evaluated); };
   std::vector<DescriptorType> needed;
   for (const MatchingMethod& m : parsed) {
     if (m.kind != MatchingMethod::Kind::kPds) continue;
-    for (DescriptorType d : descriptors_of(m)) {
-      if (std::find(needed.begin(), needed.end(), d) == needed.end()) needed.push_back(d);
-    }
+    if (std::find(needed.begin(), needed.end(), descriptor_of(m)) == needed.end()) needed.push_back(descriptor_of(m));
   }
   std::vector<storage::DistinctionState> states;
   for (DescriptorType d : needed) {
     BuildOptions b = options.build;
     b.descriptor = d;
     SHAPEDB_ASSIGN_OR_RETURN(storage::DistinctionState state,
-                             DistinctionStateFor(b, config_, old_state, bases->state.generation, /*in_memory=*/true));
+                             DistinctionStateFor(b, config_, old_state, bases->state.generation));
     states.push_back(std::move(state));
   }
   const auto slot = [&](DescriptorType d) {
@@ -166,27 +161,6 @@ Result<CrossValidationResult> DatabaseImpl::CrossValidate(const std::vector<Mesh
         }
       }
     }
-    // The descriptors combined per correspondence, once per list and weight the methods name.
-    struct Combined {
-      std::vector<DescriptorType> descriptors;
-      double weight = 1;
-      std::shared_ptr<FeatureSets> sets;
-    };
-    std::vector<Combined> combined;
-    const auto combined_for = [&](const MatchingMethod& m) -> const Combined* {
-      for (const Combined& c : combined) {
-        if (c.descriptors == m.descriptors && c.weight == m.joint_weight) return &c;
-      }
-      return nullptr;
-    };
-    for (const MatchingMethod& m : parsed) {
-      if (m.kind != MatchingMethod::Kind::kPds || !m.per_correspondence || combined_for(m)) continue;
-      std::vector<const FeatureSets*> more;
-      for (std::size_t d = 1; d < m.descriptors.size(); ++d) more.push_back(sets[slot(m.descriptors[d])].get());
-      SHAPEDB_ASSIGN_OR_RETURN(std::shared_ptr<FeatureSets> c,
-                               CombineFeatureSets(*sets[slot(m.descriptors.front())], more, m.joint_weight));
-      combined.push_back(Combined{m.descriptors, m.joint_weight, std::move(c)});
-    }
     out.distinction_seconds += time.Restart();
 
     std::vector<std::size_t> target_pos;
@@ -194,39 +168,21 @@ Result<CrossValidationResult> DatabaseImpl::CrossValidate(const std::vector<Mesh
     for (std::size_t mi = 0; mi < parsed.size(); ++mi) {
       if (parsed[mi].kind != MatchingMethod::Kind::kPds) continue;
       const engine::PdsSettings settings = engine::SettingsOf(parsed[mi].pds);
-      // Per descriptor searched: its sets, scales and the targets' features there.
-      std::vector<const FeatureSets*> method_sets;
-      std::vector<std::vector<std::size_t>> scales;
-      std::vector<std::unique_ptr<TargetFeatures>> features;
-      // The sets searched: each descriptor's, or one made of them combined per correspondence.
-      std::vector<const FeatureSets*> searched;
-      if (parsed[mi].per_correspondence) {
-        searched.push_back(combined_for(parsed[mi])->sets.get());
-      } else {
-        for (DescriptorType d : descriptors_of(parsed[mi])) searched.push_back(sets[slot(d)].get());
-      }
-      for (const FeatureSets* searched_sets : searched) {
-        const FeatureSets& one = *searched_sets;
-        SHAPEDB_ASSIGN_OR_RETURN(std::vector<std::size_t> sc, engine::ScalesToSearch(one.scales, settings));
-        features.push_back(std::make_unique<TargetFeatures>(one, target_pos, sc, settings));
-        method_sets.push_back(&one);
-        scales.push_back(std::move(sc));
-      }
+      const FeatureSets& one = *sets[slot(descriptor_of(parsed[mi]))];
+      SHAPEDB_ASSIGN_OR_RETURN(const std::vector<std::size_t> scales, engine::ScalesToSearch(one.scales, settings));
+      const TargetFeatures features(one, target_pos, scales, settings);
       tbb::parallel_for(tbb::blocked_range<std::size_t>(0, queries.size(), 1),
                         [&](const tbb::blocked_range<std::size_t>& range) {
                           for (std::size_t r = range.begin(); r != range.end(); ++r) {
                             const std::size_t q = queries[r];
-                            std::vector<DescriptorSearch> search(method_sets.size());
-                            for (std::size_t d = 0; d < search.size(); ++d) {
-                              search[d].sets = method_sets[d];
-                              search[d].targets = features[d].get();
-                              for (std::size_t k : scales[d]) {
-                                search[d].query.push_back(method_sets[d]->full[k][pos[q]].get());
-                                search[d].predicted.push_back(&method_sets[d]->predicted[k][pos[q]]);
-                              }
+                            std::vector<const engine::PdsFeatures*> query;
+                            std::vector<const std::vector<double>*> predicted;
+                            for (std::size_t k : scales) {
+                              query.push_back(one.full[k][pos[q]].get());
+                              predicted.push_back(&one.predicted[k][pos[q]]);
                             }
                             const std::vector<std::size_t> order =
-                                RankTargetsOver(search, static_cast<int>(pos[q]), settings);
+                                RankTargets(one, features, query, predicted, static_cast<int>(pos[q]), settings);
                             std::vector<int>& list = out.ranked[mi][q];
                             for (std::size_t t : order) list.push_back(static_cast<int>(targets[t]));
                           }

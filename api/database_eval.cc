@@ -1,4 +1,4 @@
-// Database::DistanceMatrix: the leave-one-out matrices of every matching method, on one
+// DistanceMatrix (shapedb/eval.h): the leave-one-out matrices of every matching method, on one
 // snapshot. Global descriptors and local L2 matching (§7.2.3, targets reduced to selections
 // of their features) need no search; priority-driven search and its ablations run the query
 // path's own ranking (PdsDistanceMatrix, feature_index.h).
@@ -14,6 +14,33 @@
 #include "engine/distinction/selection.h"
 
 namespace shapedb {
+namespace {
+
+// The one database an evaluation runs on.
+Result<const DatabaseImpl*> OneDatabase(const Database& db) {
+  const auto* impl = dynamic_cast<const DatabaseImpl*>(&db);
+  if (impl == nullptr) {
+    return Status::NotSupported("evaluation runs on one database, not on a sharded one: evaluate one database of "
+                                "the same meshes");
+  }
+  return impl;
+}
+
+}  // namespace
+
+Result<std::vector<float>> DistanceMatrix(const Database& db, const std::vector<MeshId>& meshes,
+                                          std::string_view method) {
+  SHAPEDB_ASSIGN_OR_RETURN(const DatabaseImpl* impl, OneDatabase(db));
+  return impl->DistanceMatrix(meshes, method);
+}
+
+Result<CrossValidationResult> CrossValidate(const Database& db, const std::vector<MeshId>& meshes,
+                                            const std::vector<std::string>& classes,
+                                            const std::vector<std::string>& methods,
+                                            const CrossValidationOptions& options) {
+  SHAPEDB_ASSIGN_OR_RETURN(const DatabaseImpl* impl, OneDatabase(db));
+  return impl->CrossValidate(meshes, classes, methods, options);
+}
 
 Result<std::vector<float>> DatabaseImpl::DistanceMatrix(const std::vector<MeshId>& meshes,
                                                         std::string_view method) const {
@@ -22,7 +49,7 @@ Result<std::vector<float>> DatabaseImpl::DistanceMatrix(const std::vector<MeshId
   if (m.kind == MatchingMethod::Kind::kPds) {
     SHAPEDB_ASSIGN_OR_RETURN(std::shared_ptr<const FeatureSets> sets, features_.At(*snap));
     if (!sets->complete) return Status::FailedPrecondition("distinction is stale: run build before evaluating pds");
-    if (!m.descriptors.empty() && (m.descriptors.size() != 1 || m.descriptors.front() != sets->descriptor)) {
+    if (m.descriptor && *m.descriptor != sets->descriptor) {
       return Status::FailedPrecondition("method '" + std::string(method) +
                                         "' searches descriptors the stored distinction was not computed on: evaluate "
                                         "it with distinction computed in memory (CrossValidate; eval --maintained)");

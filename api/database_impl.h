@@ -27,6 +27,7 @@
 #include "api/maintained_distinction.h"
 #include "api/prepared_mesh.h"
 #include "shapedb/database.h"
+#include "shapedb/eval.h"
 #include "storage/store.h"
 
 namespace rocksdb {
@@ -53,40 +54,28 @@ class DatabaseImpl final : public Database {
 
   // Writes (database_write.cc).
   Result<MeshId> Insert(const Mesh& mesh, const InsertOptions& options) override;
-  Result<MeshId> InsertFile(const std::string& path, const InsertOptions& options) override;
   Status Remove(MeshId id, const WriteOptions& options) override;
-  Status SetClass(MeshId id, std::string_view class_name, const WriteOptions& options) override;
+  Status SetClass(MeshId id, std::string_view class_name, const SetClassOptions& options) override;
   Result<ClassificationReport> ImportClassification(const Classification& cla, const WriteOptions& options) override;
   Result<ImportReport> ImportCollection(const std::string& cla_path, const std::string& model_dir,
                                         const ImportOptions& options) override;  // database_import.cc
   Result<ImportReport> ImportFolder(const std::string& folder, const ImportOptions& options) override;
   Result<BuildReport> Build(const BuildOptions& options) override;
-  // One shard's part of a sharded import (mpi/): the models of the .cla, in order, get ids
-  // first_id, first_id + 1, ... (a model without a file leaves its id unused), and only those
-  // whose id the shard owns (id % shards == shard) are imported here; every class is merged.
-  struct ShardSlice {
-    MeshId first_id = 0;
-    std::uint32_t shard = 0;
-    std::uint32_t shards = 1;
-  };
-  Result<ImportReport> ImportCollectionSlice(const std::string& cla_path, const std::string& model_dir,
-                                             const ImportOptions& options, const ShardSlice& slice);
 
   // Reads (database.cc).
   Result<MeshInfo> Get(MeshId id) const override;
   Result<Mesh> GetGeometry(MeshId id) const override;
   Result<MeshId> FindByName(std::string_view name) const override;
-  Result<std::vector<MeshInfo>> List() const override;
+  Result<std::vector<MeshInfo>> List(const ListOptions& options) const override;
   Result<std::vector<ClassInfo>> Classes() const override;
   Result<Classification> GetClassification() const override;
   Result<StoredDescriptors> GetDescriptors(MeshId id) const override;
   const DescriptorOptions& descriptor_config() const override { return config_.options; }
+  const ReadMeshOptions& read_options() const override { return options_.read; }
   Result<PcaInfo> GetPcaInfo() const override;
   Result<MeshDistinction> GetDistinction(MeshId id) const override;
   Result<DistinctionInfo> GetDistinctionInfo() const override;
-  Status ExportHeatmap(MeshId id, std::size_t scale, const std::string& path) const override;
   // (surface_distinction.cc)
-  Result<SurfaceDistinction> GetSurfaceDistinction(MeshId id, double scale) const override;
   Result<SurfaceDistinction> PredictSurfaceDistinction(const Mesh& mesh, double scale) const override;
   Result<std::vector<StorageItem>> MeshStorage(MeshId id) const override;
   Status Check(CheckReport* report) const override;
@@ -97,15 +86,16 @@ class DatabaseImpl final : public Database {
   Status Backup(const std::string& dir) const override;
   Status Compact() override;
 
-  // Queries and evaluation (database_query.cc, database_eval.cc).
+  // Queries (database_query.cc).
   Result<QueryResult> Query(const Mesh& mesh, const QueryOptions& options) const override;
-  Result<QueryResult> QueryFile(const std::string& path, const QueryOptions& options) const override;
   Result<QueryResult> QueryById(MeshId id, const QueryOptions& options) const override;
-  Result<ClassifyResult> Classify(const Mesh& mesh, const QueryOptions& options) const override;
-  Result<std::vector<float>> DistanceMatrix(const std::vector<MeshId>& meshes, std::string_view method) const override;
+
+  // Evaluation (database_eval.cc, database_cross_validation.cc): what shapedb/eval.h's
+  // DistanceMatrix and CrossValidate run on one database.
+  Result<std::vector<float>> DistanceMatrix(const std::vector<MeshId>& meshes, std::string_view method) const;
   Result<CrossValidationResult> CrossValidate(const std::vector<MeshId>& meshes, const std::vector<std::string>& classes,
                                               const std::vector<std::string>& methods,
-                                              const CrossValidationOptions& options) const override;
+                                              const CrossValidationOptions& options) const;
 
   // What the last insert, remove or reclassification cost, for benches.
   [[nodiscard]] WriteStats TEST_last_write() const;
@@ -161,11 +151,7 @@ class DatabaseImpl final : public Database {
   // A file to import: `key` names it in failures (a model id or a path).
   struct ImportJob {
     std::string key, name, class_name, path;
-    std::optional<MeshId> id;  // a sharded import's id for it; nullopt: the next free one
   };
-  // ImportCollection, or with a slice one shard's part of it.
-  Result<ImportReport> ImportCollectionPart(const std::string& cla_path, const std::string& model_dir,
-                                            const ImportOptions& options, const ShardSlice* slice);
   // Reads and prepares the jobs in parallel and commits them in groups of atomic batches, the
   // work ImportCollection and ImportFolder share; counts into report.
   Status RunImport(const std::vector<ImportJob>& jobs, const ImportOptions& options, ImportReport* report);
@@ -174,11 +160,16 @@ class DatabaseImpl final : public Database {
   // SetClass's records: the mesh's record and memberships (and its class, when new) into
   // `batch`; the mesh as it was (nothing staged when it is in `cls` already). Requires
   // write_mu_.
-  Result<MeshInfo> StageSetClass(MeshId id, const std::string& cls, storage::Store::Batch* batch);
+  Result<MeshInfo> StageSetClass(MeshId id, const std::string& cls, bool create_class, storage::Store::Batch* batch);
   // Adds to batch a top-level class record for class_name if it does not exist yet (nor in
-  // `created`, the classes this batch creates already). Requires write_mu_.
-  Status EnsureClass(storage::Store::Batch* batch, const std::string& class_name, std::vector<std::string>* created);
+  // `created`, the classes this batch creates already) and `create` allows it; NotFound for an
+  // unknown class otherwise (the one rule of classes a write names). Requires write_mu_.
+  Status EnsureClass(storage::Store::Batch* batch, const std::string& class_name, bool create,
+                     std::vector<std::string>* created);
   Result<std::uint32_t> NextClassOrder() const;
+  // The names of class `root` and every class below it in the classes of `snap`; NotFound for
+  // an unknown class.
+  Result<std::vector<std::string>> ClassSubtreeAt(const storage::Store::Snapshot& snap, std::string_view root) const;
   // The index of scale among the database's scales; InvalidArgument listing them otherwise.
   Result<std::size_t> ScaleIndex(double scale) const;
 
@@ -222,6 +213,12 @@ class DatabaseImpl final : public Database {
   MaintainedDistinction maintained_;  // guarded by write_mu_ (but its load_seconds)
   WriteStats last_write_;             // guarded by write_mu_
 };
+
+// The index of `scale` among a database's scales; InvalidArgument listing them otherwise.
+[[nodiscard]] Result<std::size_t> ScaleIndexOf(const std::vector<double>& scales, double scale);
+
+// NotFound for a class a write names that does not exist (and may not be created).
+[[nodiscard]] Status UnknownClass(const std::string& class_name);
 
 // Names are unique keys and appear in .cla files, so they must be non-empty and free of
 // whitespace and control characters.

@@ -13,6 +13,7 @@
 
 #include "api/database_impl.h"
 #include "engine/mesh/readers.h"
+#include "shapedb/fields.h"
 
 namespace shapedb {
 namespace {
@@ -49,21 +50,8 @@ std::optional<std::string> LocateModel(const fs::path& dir, const std::string& i
 
 Result<ImportReport> DatabaseImpl::ImportCollection(const std::string& cla_path, const std::string& model_dir,
                                                     const ImportOptions& options) {
-  return ImportCollectionPart(cla_path, model_dir, options, nullptr);
-}
-
-Result<ImportReport> DatabaseImpl::ImportCollectionSlice(const std::string& cla_path, const std::string& model_dir,
-                                                         const ImportOptions& options, const ShardSlice& slice) {
-  if (slice.shards == 0 || slice.shard >= slice.shards) return Status::InvalidArgument("shard out of range");
-  if (options.skip_existing) {
-    return Status::InvalidArgument("a sharded import cannot skip existing meshes (names are checked per shard)");
-  }
-  return ImportCollectionPart(cla_path, model_dir, options, &slice);
-}
-
-Result<ImportReport> DatabaseImpl::ImportCollectionPart(const std::string& cla_path, const std::string& model_dir,
-                                                        const ImportOptions& options, const ShardSlice* slice) {
   SHAPEDB_RETURN_IF_ERROR(Writable());
+  SHAPEDB_RETURN_IF_ERROR(fields::Validate(options));
   SHAPEDB_ASSIGN_OR_RETURN(Classification cla, ReadClassificationFile(cla_path));
   std::error_code ec;
   if (!fs::is_directory(model_dir, ec)) return Status::NotFound(model_dir + ": no such directory");
@@ -73,28 +61,25 @@ Result<ImportReport> DatabaseImpl::ImportCollectionPart(const std::string& cla_p
 
   std::vector<ImportJob> jobs;
   ImportReport report;
-  std::uint64_t position = 0;  // of the model in the .cla: a slice's id for it
   for (const ClassNode& c : cla.classes) {
     for (const std::string& model : c.models) {
-      std::optional<MeshId> id;
-      if (slice != nullptr) {
-        id = slice->first_id + position++;
-        if (*id % slice->shards != slice->shard) continue;  // another shard's
-      }
       if (options.skip_existing) {
-        SHAPEDB_ASSIGN_OR_RETURN(std::optional<MeshId> a, store_->LookupName(nullptr, "m" + model));
-        SHAPEDB_ASSIGN_OR_RETURN(std::optional<MeshId> b, store_->LookupName(nullptr, model));
-        if (a || b) {
+        bool stored = false;
+        for (const std::string& name : MeshNamesOfModel(model)) {
+          SHAPEDB_ASSIGN_OR_RETURN(std::optional<MeshId> id, store_->LookupName(nullptr, name));
+          stored = stored || id.has_value();
+        }
+        if (stored) {
           ++report.skipped_existing;
           continue;
         }
       }
       std::optional<std::string> path = LocateModel(model_dir, model);
       if (!path) {
-        report.failures.emplace_back(model, "no file for model " + model + " under " + model_dir);
+        report.failures.push_back({model, Status::NotFound("no file for model " + model + " under " + model_dir)});
         continue;
       }
-      jobs.push_back(ImportJob{model, fs::path(*path).stem().string(), c.name, *path, id});
+      jobs.push_back(ImportJob{model, fs::path(*path).stem().string(), c.name, *path});
     }
   }
   SHAPEDB_RETURN_IF_ERROR(RunImport(jobs, options, &report));
@@ -103,6 +88,7 @@ Result<ImportReport> DatabaseImpl::ImportCollectionPart(const std::string& cla_p
 
 Result<ImportReport> DatabaseImpl::ImportFolder(const std::string& folder, const ImportOptions& options) {
   SHAPEDB_RETURN_IF_ERROR(Writable());
+  SHAPEDB_RETURN_IF_ERROR(fields::Validate(options));
   std::error_code ec;
   if (!fs::is_directory(folder, ec)) return Status::NotFound(folder + ": no such directory");
   const fs::path root = fs::absolute(folder, ec);
@@ -140,7 +126,7 @@ Result<ImportReport> DatabaseImpl::ImportFolder(const std::string& folder, const
         continue;
       }
     }
-    jobs.push_back(ImportJob{relative.generic_string(), std::move(name), "", f.string(), std::nullopt});
+    jobs.push_back(ImportJob{relative.generic_string(), std::move(name), "", f.string()});
   }
   SHAPEDB_RETURN_IF_ERROR(RunImport(jobs, options, &report));
   return report;
@@ -167,7 +153,6 @@ Status DatabaseImpl::RunImport(const std::vector<ImportJob>& jobs, const ImportO
         o.class_name = job.class_name;
         o.source_path = AbsoluteSourcePath(job.path);
         prepared[i - start] = Prepare(std::move(imported->mesh), imported->info.dropped_degenerate, &imported->info, o);
-        if (prepared[i - start]->ok()) (*prepared[i - start])->assigned_id = job.id;
       });
     });
     std::vector<PreparedMesh> ready;
@@ -176,7 +161,7 @@ Status DatabaseImpl::RunImport(const std::vector<ImportJob>& jobs, const ImportO
       if (r.ok())
         ready.push_back(std::move(r).value());
       else
-        report->failures.emplace_back(jobs[i].key, r.status().ToString());
+        report->failures.push_back({jobs[i].key, r.status()});
     }
     if (!ready.empty()) {
       const std::size_t n = ready.size();

@@ -19,16 +19,15 @@ Result<std::vector<char>> DatabaseImpl::TargetFilter(const storage::Store::Snaps
   if (options.within_class.empty() && options.within_ids.empty()) return admitted;
   admitted.assign(sets.meshes.size(), 1);
   if (!options.within_class.empty()) {
-    std::vector<ClassInfo> classes;
-    SHAPEDB_RETURN_IF_ERROR(store_->ForEachClass(&snap, [&](const storage::ClassRecord& c) {
-      classes.push_back(ClassInfo{c.name, c.parent, 0});
-      return Status::OK();
-    }));
-    SHAPEDB_ASSIGN_OR_RETURN(const std::vector<std::string> subtree, ClassSubtree(classes, options.within_class));
+    SHAPEDB_ASSIGN_OR_RETURN(const std::vector<std::string> subtree, ClassSubtreeAt(snap, options.within_class));
     const std::set<std::string, std::less<>> names(subtree.begin(), subtree.end());
     for (std::size_t i = 0; i < sets.meshes.size(); ++i) admitted[i] = names.count(sets.meshes[i].class_name) > 0;
   }
   if (!options.within_ids.empty()) {
+    // Every id names a stored mesh: an id that names none is a mistake, not an empty filter.
+    for (MeshId id : options.within_ids) {
+      if (sets.Find(id) < 0) return Status::NotFound("within_ids: no mesh with id " + std::to_string(id));
+    }
     const std::set<MeshId> ids(options.within_ids.begin(), options.within_ids.end());
     for (std::size_t i = 0; i < sets.meshes.size(); ++i) admitted[i] = admitted[i] && ids.count(sets.meshes[i].id) > 0;
   }
@@ -98,11 +97,19 @@ Result<QueryResult> DatabaseImpl::SearchAmong(const FeatureSets& sets, const std
       engine::SearchTop(search, settings, static_cast<std::size_t>(settings.top), &searched);
   result.searched = searched;
   const std::size_t top = std::min<std::size_t>(static_cast<std::size_t>(settings.top), ranked.order.size());
+  double full_credit = 0;  // what a target whose every scale matched completely holds
+  for (std::size_t k : scales) full_credit += settings.k * engine::ScaleWeight(settings, k);
   for (std::size_t r = 0; r < top; ++r) {
     const std::size_t t = ranked.order[r];
     const MeshInfo& m = sets.meshes[targets[t]];
     const engine::TargetTally& tally = ranked.tallies[t];
-    QueryMatch match{m.id, m.name, m.class_name, tally.cost, tally.matched, tally.complete, {}};
+    QueryMatch match{m.id,       m.name,        m.class_name,   static_cast<int>(r + 1),
+                     engine::RankingScore(tally, settings.missing_cost, full_credit),
+                     tally.cost, tally.matched, tally.complete, {}};
+    if (!settings.pairs) {
+      result.matches.push_back(std::move(match));
+      continue;
+    }
     for (std::size_t s = 0; s < scales.size(); ++s) {
       const engine::PdsFeatures& q = *search[s].query;
       const engine::PdsFeatures& f = target_features.At(s, t);
@@ -194,21 +201,10 @@ Status DatabaseImpl::DescribeQuery(const Mesh& mesh, const FeatureSets& sets, co
     f->ravg = d.mean_distance;
     f->mean_chord = chord;
     f->center = stats.center;
-    const Eigen::VectorXd like = sets.likelihood[k].gaussian.LogLikelihood(f->descriptors);
-    for (Eigen::Index p = 0; p < like.size(); ++p) (*predicted)[k].push_back(sets.likelihood[k].Predict(like[p]));
+    (*predicted)[k] = Predict(sets.likelihood[k], f->descriptors).predicted;
     (*features)[k] = std::move(f);
     return Status::OK();
   });
-}
-
-Result<QueryResult> DatabaseImpl::QueryFile(const std::string& path, const QueryOptions& options) const {
-  SHAPEDB_ASSIGN_OR_RETURN(ImportedMesh m, ReadMeshFile(path, options_.read));
-  return Query(m.mesh, options);
-}
-
-Result<ClassifyResult> DatabaseImpl::Classify(const Mesh& mesh, const QueryOptions& options) const {
-  SHAPEDB_ASSIGN_OR_RETURN(QueryResult q, Query(mesh, options));
-  return ClassifyMatches(std::move(q));
 }
 
 Result<ClassifyResult> ClassifyMatches(QueryResult q) {

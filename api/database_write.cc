@@ -10,6 +10,7 @@
 #include "api/descriptor_build.h"
 #include "api/distinction_build.h"
 #include "engine/common/stopwatch.h"
+#include "shapedb/fields.h"
 
 namespace shapedb {
 
@@ -87,6 +88,7 @@ Result<PreparedMesh> DatabaseImpl::Prepare(Mesh mesh, std::uint64_t dropped, con
   p.info.triangle_count = static_cast<std::uint64_t>(mesh.F.rows());
   p.info.dropped_degenerate = dropped;
   p.info.source_format = import ? MeshFormatName(import->format) : "memory";
+  p.create_class = options.create_class;
   DescriptorOptions describe = config_.options;
   describe.sd = describe.hsd = describe.fsd = true;
   SHAPEDB_ASSIGN_OR_RETURN(p.description, Describe(mesh, describe));
@@ -101,6 +103,14 @@ Result<PreparedMesh> DatabaseImpl::Prepare(Mesh mesh, std::uint64_t dropped, con
 
 Result<MeshId> DatabaseImpl::Insert(const Mesh& mesh, const InsertOptions& options) {
   SHAPEDB_RETURN_IF_ERROR(Writable());
+  SHAPEDB_RETURN_IF_ERROR(fields::Validate(options));
+  // An unknown class fails before the mesh is described (the commit checks again, under the
+  // writer lock).
+  if (!options.class_name.empty() && !options.create_class) {
+    SHAPEDB_RETURN_IF_ERROR(ValidateName(options.class_name, "class name"));
+    SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::ClassRecord> known, store_->ReadClass(nullptr, options.class_name));
+    if (!known) return UnknownClass(options.class_name);
+  }
   Mesh copy = mesh;
   SHAPEDB_ASSIGN_OR_RETURN(const std::uint64_t dropped,
                            ValidateMesh(copy, options.name.empty() ? "mesh" : options.name));
@@ -117,22 +127,6 @@ std::string AbsoluteSourcePath(const std::string& path) {
   return ec ? path : absolute.lexically_normal().string();
 }
 
-Result<MeshId> DatabaseImpl::InsertFile(const std::string& path, const InsertOptions& options) {
-  SHAPEDB_RETURN_IF_ERROR(Writable());
-  SHAPEDB_ASSIGN_OR_RETURN(ImportedMesh imported, ReadMeshFile(path, options_.read));
-  InsertOptions o = options;
-  if (o.name.empty()) o.name = std::filesystem::path(path).stem().string();
-  // Absolute, so the record names the file wherever the database is used from.
-  if (o.source_path.empty()) o.source_path = AbsoluteSourcePath(path);
-  SHAPEDB_RETURN_IF_ERROR(ValidateName(o.name, "mesh name").WithContext(path));
-  SHAPEDB_ASSIGN_OR_RETURN(PreparedMesh p,
-                           Prepare(std::move(imported.mesh), imported.info.dropped_degenerate, &imported.info, o));
-  std::vector<PreparedMesh> one;
-  one.push_back(std::move(p));
-  SHAPEDB_ASSIGN_OR_RETURN(std::vector<MeshId> ids, CommitMeshes(std::move(one), o.write.sync));
-  return ids.front();
-}
-
 Result<std::uint32_t> DatabaseImpl::NextClassOrder() const {
   std::uint32_t next = 0;
   SHAPEDB_RETURN_IF_ERROR(store_->ForEachClass(nullptr, [&](const storage::ClassRecord& c) {
@@ -142,12 +136,17 @@ Result<std::uint32_t> DatabaseImpl::NextClassOrder() const {
   return next;
 }
 
-Status DatabaseImpl::EnsureClass(storage::Store::Batch* batch, const std::string& class_name,
+Status UnknownClass(const std::string& class_name) {
+  return Status::NotFound("no class '" + class_name + "' (create it explicitly: create_class)");
+}
+
+Status DatabaseImpl::EnsureClass(storage::Store::Batch* batch, const std::string& class_name, bool create,
                                  std::vector<std::string>* created) {
   if (class_name.empty()) return Status::OK();
   if (std::find(created->begin(), created->end(), class_name) != created->end()) return Status::OK();
   SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::ClassRecord> existing, store_->ReadClass(nullptr, class_name));
   if (existing) return Status::OK();
+  if (!create) return UnknownClass(class_name);
   SHAPEDB_ASSIGN_OR_RETURN(std::uint32_t order, NextClassOrder());
   batch->PutClass(storage::ClassRecord{class_name, "", order + static_cast<std::uint32_t>(created->size())});
   created->push_back(class_name);
@@ -179,14 +178,7 @@ Status DatabaseImpl::StageMeshes(std::vector<PreparedMesh>* prepared, storage::S
   const std::int64_t now = engine::NowUnixMs();
   const std::shared_ptr<const PcaSet> bases = pca_.Get();
   for (PreparedMesh& p : meshes) {
-    MeshId id = next;
-    if (p.assigned_id) {
-      id = *p.assigned_id;
-      const Result<MeshInfo> existing = store_->ReadMesh(nullptr, id);
-      if (existing.ok()) return Status::AlreadyExists("mesh id " + std::to_string(id) + " is taken");
-      if (!existing.status().IsNotFound()) return existing.status();
-    }
-    next = std::max(next, id + 1);
+    const MeshId id = next++;
     if (p.info.name.empty()) p.info.name = "mesh" + std::to_string(id);
     SHAPEDB_ASSIGN_OR_RETURN(std::optional<MeshId> taken, store_->LookupName(nullptr, p.info.name));
     if (taken || std::find(names_in_batch.begin(), names_in_batch.end(), p.info.name) != names_in_batch.end()) {
@@ -194,7 +186,7 @@ Status DatabaseImpl::StageMeshes(std::vector<PreparedMesh>* prepared, storage::S
                                    (taken ? " (id " + std::to_string(*taken) + ")" : ""));
     }
     names_in_batch.push_back(p.info.name);
-    SHAPEDB_RETURN_IF_ERROR(EnsureClass(batch, p.info.class_name, &created_classes));
+    SHAPEDB_RETURN_IF_ERROR(EnsureClass(batch, p.info.class_name, p.create_class, &created_classes));
     p.info.id = id;
     p.info.inserted_unix_ms = now;
     batch->PutMesh(p.info);
@@ -235,11 +227,11 @@ Result<MeshInfo> DatabaseImpl::StageRemove(MeshId id, storage::Store::Batch* bat
   return info;
 }
 
-Status DatabaseImpl::SetClass(MeshId id, std::string_view class_name, const WriteOptions& options) {
+Status DatabaseImpl::SetClass(MeshId id, std::string_view class_name, const SetClassOptions& options) {
   const std::string cls(class_name);
   if (!cls.empty()) SHAPEDB_RETURN_IF_ERROR(ValidateName(cls, "class name"));
-  return Write(options.sync, [&](storage::Store::Batch* batch, MeshChange* change) -> Status {
-    SHAPEDB_ASSIGN_OR_RETURN(MeshInfo info, StageSetClass(id, cls, batch));
+  return Write(options.write.sync, [&](storage::Store::Batch* batch, MeshChange* change) -> Status {
+    SHAPEDB_ASSIGN_OR_RETURN(MeshInfo info, StageSetClass(id, cls, options.create_class, batch));
     if (info.class_name == cls) return Status::OK();  // nothing changes: an empty batch
     change->kind = MeshChange::Kind::kSetClass;
     change->mesh = std::move(info);
@@ -248,11 +240,12 @@ Status DatabaseImpl::SetClass(MeshId id, std::string_view class_name, const Writ
   });
 }
 
-Result<MeshInfo> DatabaseImpl::StageSetClass(MeshId id, const std::string& cls, storage::Store::Batch* batch) {
+Result<MeshInfo> DatabaseImpl::StageSetClass(MeshId id, const std::string& cls, bool create_class,
+                                             storage::Store::Batch* batch) {
   SHAPEDB_ASSIGN_OR_RETURN(MeshInfo info, store_->ReadMesh(nullptr, id));
   if (info.class_name == cls) return info;
   std::vector<std::string> created;
-  SHAPEDB_RETURN_IF_ERROR(EnsureClass(batch, cls, &created));
+  SHAPEDB_RETURN_IF_ERROR(EnsureClass(batch, cls, create_class, &created));
   if (!info.class_name.empty()) batch->DeleteMember(info.class_name, id);
   if (!cls.empty()) batch->PutMember(cls, id);
   MeshInfo updated = info;
@@ -276,9 +269,10 @@ Result<ClassificationReport> DatabaseImpl::ImportClassification(const Classifica
     std::unordered_map<MeshId, std::string> new_class;
     for (const ClassNode& c : cla.classes) {
       for (const std::string& model : c.models) {
-        SHAPEDB_ASSIGN_OR_RETURN(std::optional<MeshId> id, store_->LookupName(nullptr, model));
-        if (!id) {
-          SHAPEDB_ASSIGN_OR_RETURN(id, store_->LookupName(nullptr, "m" + model));
+        std::optional<MeshId> id;
+        for (const std::string& name : MeshNamesOfModel(model)) {
+          if (id) break;
+          SHAPEDB_ASSIGN_OR_RETURN(id, store_->LookupName(nullptr, name));
         }
         if (!id) {
           report.missing_models.push_back(model);
@@ -323,9 +317,7 @@ Status DatabaseImpl::MergeClasses(const Classification& cla) {
 
 Result<BuildReport> DatabaseImpl::Build(const BuildOptions& options) {
   SHAPEDB_RETURN_IF_ERROR(Writable());
-  if (options.max_fit_rows < 16 || options.max_fsd_fit_rows < 16) {
-    return Status::InvalidArgument("build needs at least 16 rows to fit each basis");
-  }
+  SHAPEDB_RETURN_IF_ERROR(fields::Validate(options));
   std::lock_guard<std::mutex> lock(write_mu_);
   // A build may replace the descriptors the maintained lists were built on, and replaces the
   // lists themselves.

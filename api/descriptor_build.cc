@@ -7,6 +7,7 @@
 #include "engine/common/stopwatch.h"
 #include "engine/descriptors/pca.h"
 #include "engine/descriptors/region_descriptors.h"
+#include "shapedb/fields.h"
 
 namespace shapedb {
 namespace {
@@ -217,18 +218,27 @@ Status LoadDescriptorState(storage::Store* store, const Options& options, storag
   // One snapshot, so that a reader never pairs a PCA state with bases of another build.
   const auto snap = store->GetSnapshot();
   SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DescriptorConfig> stored, store->ReadDescriptorConfig(snap.get()));
+  const DescriptorOptions asked = options.descriptors.value_or(DescriptorOptions{});
   if (stored) {
     *config = std::move(*stored);
+    // Options a database fixes at creation are never silently replaced by others.
+    if (options.descriptors) {
+      if (const std::optional<std::string_view> field = fields::FirstDifference(config->options, asked)) {
+        return Status::InvalidArgument("the database was created with other descriptor options (" +
+                                       std::string(*field) +
+                                       " differs): open it without descriptor options to use its own");
+      }
+    }
   } else if (store->read_only()) {
     // A database whose first writer has not written its configuration yet: the reader
     // describes with the options it was given and writes nothing.
-    SHAPEDB_RETURN_IF_ERROR(ValidateDescriptorOptions(options.descriptors));
-    config->options = options.descriptors;
+    SHAPEDB_RETURN_IF_ERROR(ValidateDescriptorOptions(asked));
+    config->options = asked;
   } else {
     SHAPEDB_ASSIGN_OR_RETURN(const bool has_meshes, store->HasMeshes(nullptr));
     if (has_meshes) return Status::Corruption("the database holds meshes but no descriptor configuration");
-    SHAPEDB_RETURN_IF_ERROR(ValidateDescriptorOptions(options.descriptors));
-    config->options = options.descriptors;
+    SHAPEDB_RETURN_IF_ERROR(ValidateDescriptorOptions(asked));
+    config->options = asked;
     storage::Store::Batch b;
     b.PutDescriptorConfig(*config);
     SHAPEDB_RETURN_IF_ERROR(store->Write(b, true));

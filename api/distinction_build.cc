@@ -10,6 +10,7 @@
 #include "engine/distinction/batch_distinction.h"
 #include "engine/distinction/metrics.h"
 #include "engine/distinction/selection.h"
+#include "shapedb/fields.h"
 
 namespace shapedb {
 
@@ -23,15 +24,19 @@ std::vector<std::string> DistinctionMetricNames() {
 }
 namespace {
 
-// R of a maintained database when none is asked for: with 128 neighbours, distinction gives
-// retrieval results similar to the full lists' (dissertation Table 6.2).
-constexpr std::uint32_t kDefaultMaintainedR = 128;
-
 constexpr int kPredictionBins = 20;
 constexpr double kTailQuantile = 0.05;
 constexpr std::size_t kMaxGaussianRows = 65536;
 
 }  // namespace
+
+Prediction Predict(const storage::LikelihoodModel& model, const engine::RowMatrixXf& rows) {
+  Prediction out;
+  out.likelihood = model.gaussian.LogLikelihood(rows);
+  out.predicted.reserve(static_cast<std::size_t>(out.likelihood.size()));
+  for (Eigen::Index r = 0; r < out.likelihood.size(); ++r) out.predicted.push_back(model.Predict(out.likelihood[r]));
+  return out;
+}
 
 std::size_t GaussianFitStride(std::size_t pooled) {
   return std::max<std::size_t>(1, (pooled + kMaxGaussianRows - 1) / kMaxGaussianRows);
@@ -205,7 +210,8 @@ Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, cons
       model.generation = state.generation;
       SHAPEDB_ASSIGN_OR_RETURN(model.gaussian, engine::FitGaussian(fit_rows));
     }
-    const Eigen::VectorXd like = model.gaussian.LogLikelihood(set.features);
+    const Prediction prediction = Predict(model, set.features);
+    const Eigen::VectorXd& like = prediction.likelihood;
     if (fixed_models == nullptr) {
       std::vector<double> train_like, train_score;
       for (Eigen::Index r = 0; r < rows; ++r) {
@@ -225,7 +231,7 @@ Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, cons
         const std::size_t row = i * static_cast<std::size_t>(points) + static_cast<std::size_t>(p);
         d.scores.push_back(score[row]);
         d.likelihood.push_back(static_cast<float>(like[static_cast<Eigen::Index>(row)]));
-        d.predicted.push_back(static_cast<float>(model.Predict(like[static_cast<Eigen::Index>(row)])));
+        d.predicted.push_back(static_cast<float>(prediction.predicted[row]));
         priority[static_cast<std::size_t>(p)] = labelled ? score[row] : d.predicted.back();
       }
       if (maintained) {
@@ -274,16 +280,11 @@ DescriptorType BuildDescriptor(const BuildOptions& options, const storage::Descr
 
 Result<storage::DistinctionState> DistinctionStateFor(const BuildOptions& options, const storage::DescriptorConfig& config,
                                                       const std::optional<storage::DistinctionState>& old_state,
-                                                      std::uint64_t pca_generation, bool in_memory) {
+                                                      std::uint64_t pca_generation) {
   SHAPEDB_ASSIGN_OR_RETURN(const engine::DistinctionMetric metric, engine::ParseMetric(options.distinction_metric));
-  if (options.truncation < 0) {
-    return Status::InvalidArgument("truncation must be 0 (exact) or a positive number of meshes");
-  }
-  if (!(options.min_length >= 0)) return Status::InvalidArgument("min_length must be non-negative");
-  if (options.max_features < 0) return Status::InvalidArgument("max_features must be 0 (no limit) or positive");
+  SHAPEDB_RETURN_IF_ERROR(fields::Validate(options));
   const DescriptorType descriptor = BuildDescriptor(options, config, old_state);
-  if (descriptor != DescriptorType::kHsd && descriptor != DescriptorType::kFsd &&
-      !(in_memory && descriptor == DescriptorType::kSd)) {
+  if (descriptor != DescriptorType::kHsd && descriptor != DescriptorType::kFsd) {
     return Status::InvalidArgument("distinction is computed on HSD or FSD descriptors");
   }
   if (descriptor == DescriptorType::kFsd && !config.options.fsd) {
@@ -301,7 +302,7 @@ Result<storage::DistinctionState> DistinctionStateFor(const BuildOptions& option
   } else if (keep) {
     state.truncation = old_state->truncation;
   } else {
-    state.truncation = state.maintained ? kDefaultMaintainedR : 0;
+    state.truncation = state.maintained ? static_cast<std::uint32_t>(kDefaultMaintainedR) : 0;
   }
   state.min_length = options.min_length;
   state.max_features = static_cast<std::uint32_t>(options.max_features);

@@ -50,6 +50,15 @@ using ClassOverride = std::unordered_map<MeshId, std::string>;
                                                              const std::vector<storage::LikelihoodModel>* models,
                                                              const ClassOverride* classes = nullptr);
 
+// What a scale's likelihood model says of descriptors (§7): each row's log-likelihood and the
+// distinction predicted from it. The one definition of prediction: stored meshes keep both
+// rounded to float, a query's features use them as they are.
+struct Prediction {
+  Eigen::VectorXd likelihood;
+  std::vector<double> predicted;
+};
+[[nodiscard]] Prediction Predict(const storage::LikelihoodModel& model, const engine::RowMatrixXf& rows);
+
 // The Gaussian of a scale is fitted on every stride-th of the `pooled` descriptor rows (all
 // meshes', mesh by mesh in id order, point by point), so that at most 65,536 are used.
 [[nodiscard]] std::size_t GaussianFitStride(std::size_t pooled);
@@ -68,11 +77,10 @@ void FitPredictor(const std::vector<double>& likelihood, const std::vector<doubl
 // The distinction state a build with `options` makes after `old_state` (the stored one, if
 // any): the next generation, the metric, the mode and R (BuildMode::kKeep: the old state's),
 // the selection parameters and the descriptor. InvalidArgument for options out of range, and
-// for SD unless `in_memory` (a build stores distinction on HSD or FSD; an evaluation may compute
-// SD's in memory, to combine its ranks with the others' per correspondence).
+// for SD (distinction is computed on HSD or FSD).
 [[nodiscard]] Result<storage::DistinctionState> DistinctionStateFor(
     const BuildOptions& options, const storage::DescriptorConfig& config,
-    const std::optional<storage::DistinctionState>& old_state, std::uint64_t pca_generation, bool in_memory = false);
+    const std::optional<storage::DistinctionState>& old_state, std::uint64_t pca_generation);
 
 // Build's second half: a new distinction generation on PCA generation `pca_generation`,
 // computed and written (models and an incomplete state first, then the meshes in groups, then

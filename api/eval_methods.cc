@@ -4,13 +4,15 @@
 #include <cmath>
 #include <limits>
 
+#include "shapedb/fields.h"
+
 namespace shapedb {
 namespace {
 
 constexpr const char* kPdsSuffixes =
     "-nodistinct, -l2, -scale1, -fast[<N>], -f<N>, -k<N>, -maxrank<R>, -alpha<A>, -gamma<G>, -dw<B>, -miss<P>, "
     "-radius<T>, -normal<T>, -length<T>, -orient<T>, -spacing<S>, -exhaustive, -c<N>, -cn<N>, -cp<N>, -hsd, -fsd, "
-    "-both, -joint[<W>], -joint-sd, -sw<W>:<W>:...";
+    "-sw<W>:<W>:...";
 
 Status Unknown(std::string_view name) {
   return Status::InvalidArgument("unknown method '" + std::string(name) +
@@ -19,10 +21,10 @@ Status Unknown(std::string_view name) {
                                  kPdsSuffixes + ")");
 }
 
-// The digits at the front of text as an int in [lo, hi]; `used` gets how many characters
-// they took (0 when text does not start with a digit).
-Result<int> LeadingInt(std::string_view text, int lo, int hi, std::string_view method, const char* what,
-                       std::size_t* used) {
+// The digits at the front of text as an int (its field's bounds are checked once the whole name
+// is read); `used` gets how many characters they took (0 when text does not start with a digit).
+Result<int> LeadingInt(std::string_view text, std::string_view method, const char* what, std::size_t* used) {
+  constexpr long long lo = 0, hi = std::numeric_limits<int>::max();
   std::size_t digits = 0;
   while (digits < text.size() && text[digits] >= '0' && text[digits] <= '9') ++digits;
   *used = digits;
@@ -54,22 +56,17 @@ Result<double> Number(std::string_view text, std::string_view method, const char
   return value;
 }
 
-// The most features any setting may name: far above the sample points a database may have.
-constexpr int kMaxFeatures = 1 << 16;
-
-// The suffixes that set a decimal field of QueryOptions, and the field's upper bound.
+// The suffixes that set a decimal field of QueryOptions.
 struct DecimalSuffix {
   const char* suffix;
   double QueryOptions::*field;
-  double max;
 };
-constexpr double kUnbounded = std::numeric_limits<double>::max();
 constexpr DecimalSuffix kDecimalSuffixes[] = {
-    {"-maxrank", &QueryOptions::max_rank, kUnbounded},       {"-alpha", &QueryOptions::alpha_rank, kUnbounded},
-    {"-gamma", &QueryOptions::gamma_rank, kUnbounded},       {"-dw", &QueryOptions::distinction_weight, 1},
-    {"-miss", &QueryOptions::missing_cost, kUnbounded},      {"-radius", &QueryOptions::max_radius, kUnbounded},
-    {"-normal", &QueryOptions::max_normal, kUnbounded},      {"-length", &QueryOptions::max_length, kUnbounded},
-    {"-orient", &QueryOptions::max_orientation, kUnbounded}, {"-spacing", &QueryOptions::min_length, kUnbounded}};
+    {"-maxrank", &QueryOptions::max_rank},       {"-alpha", &QueryOptions::alpha_rank},
+    {"-gamma", &QueryOptions::gamma_rank},       {"-dw", &QueryOptions::distinction_weight},
+    {"-miss", &QueryOptions::missing_cost},      {"-radius", &QueryOptions::max_radius},
+    {"-normal", &QueryOptions::max_normal},      {"-length", &QueryOptions::max_length},
+    {"-orient", &QueryOptions::max_orientation}, {"-spacing", &QueryOptions::min_length}};
 
 // The decimal suffix `rest` starts with, removed from it; null when it starts with none.
 const DecimalSuffix* TakeDecimalSuffix(std::string_view& rest) {
@@ -83,15 +80,14 @@ const DecimalSuffix* TakeDecimalSuffix(std::string_view& rest) {
   return nullptr;
 }
 
-// The pds method `name`'s query options and descriptors into *m.
+// The pds method `name`'s query options and descriptor into *m.
 Status ParsePds(std::string_view name, MatchingMethod* m) {
   QueryOptions& o = m->pds;
-  const auto set_descriptors = [&](std::vector<DescriptorType> d) {
-    if (!m->descriptors.empty()) {
-      return Status::InvalidArgument("method '" + std::string(name) +
-                                     "': name its descriptors once (-hsd, -fsd, -both, -joint or -joint-sd)");
+  const auto set_descriptor = [&](DescriptorType d) {
+    if (m->descriptor) {
+      return Status::InvalidArgument("method '" + std::string(name) + "': name its descriptor once (-hsd or -fsd)");
     }
-    m->descriptors = std::move(d);
+    m->descriptor = d;
     return Status::OK();
   };
   std::string_view rest = name.substr(3);
@@ -105,27 +101,9 @@ Status ParsePds(std::string_view name, MatchingMethod* m) {
     if (take("-nodistinct")) {
       o.distinct = false;
     } else if (take("-hsd")) {
-      SHAPEDB_RETURN_IF_ERROR(set_descriptors({DescriptorType::kHsd}));
+      SHAPEDB_RETURN_IF_ERROR(set_descriptor(DescriptorType::kHsd));
     } else if (take("-fsd")) {
-      SHAPEDB_RETURN_IF_ERROR(set_descriptors({DescriptorType::kFsd}));
-    } else if (take("-both")) {
-      SHAPEDB_RETURN_IF_ERROR(set_descriptors({DescriptorType::kHsd, DescriptorType::kFsd}));
-    } else if (take("-joint-sd")) {
-      SHAPEDB_RETURN_IF_ERROR(set_descriptors({DescriptorType::kFsd, DescriptorType::kHsd, DescriptorType::kSd}));
-      m->per_correspondence = true;
-    } else if (take("-joint")) {
-      // -joint<W>: HSD's rank sums weighted W (> 0) against FSD's 1; the number runs to the next
-      // suffix.
-      SHAPEDB_RETURN_IF_ERROR(set_descriptors({DescriptorType::kFsd, DescriptorType::kHsd}));
-      m->per_correspondence = true;
-      if (!rest.empty() && rest[0] != '-') {
-        const std::size_t end = rest.find('-');
-        SHAPEDB_ASSIGN_OR_RETURN(m->joint_weight, Number(rest.substr(0, end), name, "-joint"));
-        if (m->joint_weight == 0) {
-          return Status::InvalidArgument("method '" + std::string(name) + "': -joint's weight must be above 0");
-        }
-        rest.remove_prefix(end == std::string_view::npos ? rest.size() : end);
-      }
+      SHAPEDB_RETURN_IF_ERROR(set_descriptor(DescriptorType::kFsd));
     } else if (take("-l2")) {
       o.use_rank = false;
     } else if (take("-scale1")) {
@@ -150,18 +128,18 @@ Status ParsePds(std::string_view name, MatchingMethod* m) {
       const bool neighbors = rest[2] == 'n';
       rest.remove_prefix(3);
       SHAPEDB_ASSIGN_OR_RETURN(
-          const int v, LeadingInt(rest, neighbors ? 1 : 0, kMaxFeatures, name, neighbors ? "-cn" : "-cp", &used));
+          const int v, LeadingInt(rest, name, neighbors ? "-cn" : "-cp", &used));
       (neighbors ? o.candidate_neighbors : o.candidate_probes) = v;
       rest.remove_prefix(used);
     } else if (rest.size() > 2 && rest.substr(0, 2) == "-c" && rest[2] >= '0' && rest[2] <= '9') {
       rest.remove_prefix(2);
-      SHAPEDB_ASSIGN_OR_RETURN(o.candidates, LeadingInt(rest, 1, std::numeric_limits<int>::max(), name, "-c", &used));
+      SHAPEDB_ASSIGN_OR_RETURN(o.candidates, LeadingInt(rest, name, "-c", &used));
       rest.remove_prefix(used);
     } else if (take("-fast")) {
       // -fast: the default number of query features per scale; -fast<N>: N of them.
       o.fast = true;
       if (!rest.empty() && rest[0] >= '0' && rest[0] <= '9') {
-        SHAPEDB_ASSIGN_OR_RETURN(o.fast_features, LeadingInt(rest, 1, kMaxFeatures, name, "-fast", &used));
+        SHAPEDB_ASSIGN_OR_RETURN(o.fast_features, LeadingInt(rest, name, "-fast", &used));
         rest.remove_prefix(used);
       }
     } else if (const DecimalSuffix* decimal = TakeDecimalSuffix(rest)) {
@@ -169,19 +147,14 @@ Status ParsePds(std::string_view name, MatchingMethod* m) {
       const std::size_t end = rest.find('-');
       double& field = o.*(decimal->field);
       SHAPEDB_ASSIGN_OR_RETURN(field, Number(rest.substr(0, end), name, decimal->suffix));
-      if (field > decimal->max) {
-        return Status::InvalidArgument("method '" + std::string(name) + "': " + decimal->suffix + " '" +
-                                       std::string(rest.substr(0, end)) + "' is out of range (at most " +
-                                       std::to_string(static_cast<int>(decimal->max)) + ")");
-      }
       rest.remove_prefix(end == std::string_view::npos ? rest.size() : end);
     } else if (rest.size() > 2 && rest.substr(0, 2) == "-k" && rest[2] >= '0' && rest[2] <= '9') {
       rest.remove_prefix(2);
-      SHAPEDB_ASSIGN_OR_RETURN(o.k, LeadingInt(rest, 1, 16, name, "-k", &used));
+      SHAPEDB_ASSIGN_OR_RETURN(o.k, LeadingInt(rest, name, "-k", &used));
       rest.remove_prefix(used);
     } else if (rest.size() > 2 && rest.substr(0, 2) == "-f" && rest[2] >= '0' && rest[2] <= '9') {
       rest.remove_prefix(2);
-      SHAPEDB_ASSIGN_OR_RETURN(o.max_target_features, LeadingInt(rest, 0, kMaxFeatures, name, "-f", &used));
+      SHAPEDB_ASSIGN_OR_RETURN(o.max_target_features, LeadingInt(rest, name, "-f", &used));
       rest.remove_prefix(used);
     } else {
       const std::size_t next = rest.find('-', 1);
@@ -199,6 +172,8 @@ Result<MatchingMethod> ParseMatchingMethod(std::string_view name) {
   if (name.substr(0, 3) == "pds") {
     m.kind = MatchingMethod::Kind::kPds;
     SHAPEDB_RETURN_IF_ERROR(ParsePds(name, &m));
+    // The numbers within their fields' bounds: the one definition of them.
+    SHAPEDB_RETURN_IF_ERROR(fields::Validate(m.pds).WithContext("method '" + std::string(name) + "'"));
     return m;
   }
   std::string_view base = name;

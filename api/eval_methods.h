@@ -5,23 +5,20 @@
 //   ghsd | d2 | shells                         global descriptors, L2
 //   local-l2[-distinct|-random|-likely][@S]    §7.2.3 at scale S (default 1.0)
 //   pds{-nodistinct|-l2|-scale1|-fast[N]|-f<N>|-k<N>|-maxrank<R>|-exhaustive|-c<N>|-cn<N>|-cp<N>|
-//       -hsd|-fsd|-both|-joint|-joint-sd|...}  priority-driven search and its ablations: the
+//       -hsd|-fsd|...}                         priority-driven search and its ablations: the
 //                                              QueryOptions distinct, use_rank, scales = {1},
 //                                              fast (+ fast_features), max_target_features, k,
 //                                              max_rank, exhaustive, candidates,
 //                                              candidate_neighbors, candidate_probes (and the
-//                                              decimal ones, kDecimalSuffixes); -hsd / -fsd /
-//                                              -both: the descriptors searched (both: HSD's
-//                                              and FSD's tallies summed per target); -joint[W]
-//                                              (-joint-sd): FSD's search with HSD's (and SD's)
-//                                              ranks combined per correspondence (HSD's weighted
-//                                              W against FSD's 1, default 1); suffixes
-//                                              in any order
+//                                              decimal ones, kDecimalSuffixes), each within the
+//                                              bounds of its field (shapedb/fields.h); -hsd /
+//                                              -fsd: the descriptor searched; suffixes in any
+//                                              order
 #pragma once
 
+#include <optional>
 #include <string>
 #include <string_view>
-#include <vector>
 
 #include "shapedb/options.h"
 #include "shapedb/status.h"
@@ -35,15 +32,9 @@ struct MatchingMethod {
   std::string targets = "all";  // kLocalL2: "all", "distinct", "random" or "likely"
   double scale = 1.0;           // kLocalL2: the scale matched at
   QueryOptions pds;             // kPds: the query options the name sets (the rest default)
-  // kPds: the descriptors searched, each with its own distinction, their tallies summed per
-  // target (RankTargetsOver); empty: the one the evaluation's distinction was computed on.
-  std::vector<DescriptorType> descriptors;
-  // kPds: the descriptors combined per correspondence instead (CombineFeatureSets): the first
-  // one's selections, candidates and search, each correspondence's C_rank the mean of every
-  // descriptor's rank sum, the others' weighted joint_weight against the first's 1
-  // (engine::PdsFeatures::combined; -joint<W>).
-  bool per_correspondence = false;
-  double joint_weight = 1;
+  // kPds: the descriptor searched, with its own distinction; empty: the one the evaluation's
+  // distinction was computed on.
+  std::optional<DescriptorType> descriptor;
 };
 
 [[nodiscard]] Result<MatchingMethod> ParseMatchingMethod(std::string_view name);

@@ -253,58 +253,6 @@ Result<std::shared_ptr<FeatureSets>> FeatureSetsOf(const storage::Store& store, 
   return sets;
 }
 
-Result<std::shared_ptr<FeatureSets>> CombineFeatureSets(const FeatureSets& first,
-                                                        const std::vector<const FeatureSets*>& more, double weight) {
-  if (!(weight > 0) || !std::isfinite(weight)) {
-    return Status::InvalidArgument("combined descriptors: a weight must be a positive number");
-  }
-  const std::size_t scales = first.scales.size(), n = first.meshes.size();
-  for (const FeatureSets* m : more) {
-    if (m->scales != first.scales || m->meshes.size() != n ||
-        !std::equal(m->meshes.begin(), m->meshes.end(), first.meshes.begin(),
-                    [](const MeshInfo& a, const MeshInfo& b) { return a.id == b.id; })) {
-      return Status::Internal("combined descriptors: the feature sets hold different meshes or scales");
-    }
-  }
-  // first's sets, models and candidate indexes (shared), their features replaced below.
-  auto out = std::make_shared<FeatureSets>(first);
-  for (std::size_t k = 0; k < scales; ++k) {
-    for (std::size_t i = 0; i < n; ++i) {
-      if (!first.full[k][i]) continue;
-      std::vector<engine::CombinedDescriptor> combined;
-      for (const FeatureSets* m : more) {
-        const engine::PdsFeatures* other = m->full[k][i].get();
-        if (!other || other->size() != first.full[k][i]->size() ||
-            other->rtd.size() != static_cast<std::size_t>(other->size())) {
-          return Status::Internal("combined descriptors: mesh " + std::to_string(first.meshes[i].id) +
-                                  " has other sample points or no mappings in another descriptor's sets");
-        }
-        combined.push_back(engine::CombinedDescriptor{other->descriptors, other->rtd, weight});
-      }
-      // The target's selection as first made it (its own mappings), with the other descriptors'
-      // rows of the same sample points.
-      auto selected = std::make_shared<engine::PdsFeatures>(*first.selected[k][i]);
-      selected->combined.resize(combined.size());
-      for (std::size_t c = 0; c < combined.size(); ++c) {
-        const engine::CombinedDescriptor& all = combined[c];
-        engine::CombinedDescriptor& sub = selected->combined[c];
-        sub.weight = all.weight;
-        sub.descriptors.resize(selected->size(), all.descriptors.cols());
-        for (int r = 0; r < selected->size(); ++r) {
-          const int source = selected->source_index[static_cast<std::size_t>(r)];
-          sub.descriptors.row(r) = all.descriptors.row(source);
-          sub.rtd.push_back(all.rtd[static_cast<std::size_t>(source)]);
-        }
-      }
-      auto full = std::make_shared<engine::PdsFeatures>(*first.full[k][i]);
-      full->combined = std::move(combined);
-      out->full[k][i] = std::move(full);
-      out->selected[k][i] = std::move(selected);
-    }
-  }
-  return out;
-}
-
 std::vector<engine::RankToDifference> QueryRankToDifference(const engine::DescriptorSet& classified,
                                                             const engine::RowMatrixXf& descriptors) {
   const engine::RowMatrixXf dist = engine::MinDistanceToMeshes(classified, descriptors, false);
@@ -422,27 +370,6 @@ std::vector<std::size_t> RankTargets(const FeatureSets& sets, const TargetFeatur
   const TargetSearch search = CandidateTargets(sets, targets, query, query_position, settings);
   const std::vector<engine::TargetTally> tallies = TallyTargets(targets, query, predicted, search.searched, settings);
   return OrderTargets(targets, search, tallies, query_position, settings.missing_cost);
-}
-
-std::vector<std::size_t> RankTargetsOver(const std::vector<DescriptorSearch>& descriptors, int query_position,
-                                         const engine::PdsSettings& settings) {
-  // Every descriptor's candidates are searched with every descriptor, so that each searched
-  // target's tally holds all of them; the votes add up.
-  TargetSearch search;
-  for (const DescriptorSearch& d : descriptors) {
-    TargetSearch one = CandidateTargets(*d.sets, *d.targets, d.query, query_position, settings);
-    search.searched.insert(search.searched.end(), one.searched.begin(), one.searched.end());
-    if (search.votes.size() < one.votes.size()) search.votes.resize(one.votes.size(), 0.0);
-    for (std::size_t i = 0; i < one.votes.size(); ++i) search.votes[i] += one.votes[i];
-  }
-  std::sort(search.searched.begin(), search.searched.end());
-  search.searched.erase(std::unique(search.searched.begin(), search.searched.end()), search.searched.end());
-  std::vector<engine::TargetTally> tallies(search.searched.size());
-  for (const DescriptorSearch& d : descriptors) {
-    const std::vector<engine::TargetTally> one = TallyTargets(*d.targets, d.query, d.predicted, search.searched, settings);
-    for (std::size_t i = 0; i < tallies.size(); ++i) AddTallies(one[i], &tallies[i]);
-  }
-  return OrderTargets(*descriptors.front().targets, search, tallies, query_position, settings.missing_cost);
 }
 
 Result<std::vector<float>> PdsDistanceMatrix(const FeatureSets& sets, const std::vector<MeshId>& meshes,

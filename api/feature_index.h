@@ -46,7 +46,7 @@ struct FeatureSets {
   std::vector<storage::LikelihoodModel> likelihood;
   std::vector<engine::DescriptorSet> classified;
   // Per scale, the candidate index over every mesh's selected features (owners are positions
-  // in `meshes`); shared by sets that keep these selections (CombineFeatureSets).
+  // in `meshes`).
   std::vector<std::shared_ptr<const index::CandidateIndex>> candidates;
   std::uint64_t sequence = 0;  // of the snapshot it was read from
 
@@ -153,36 +153,6 @@ struct TargetSearch {
                                                    const std::vector<const engine::PdsFeatures*>& query,
                                                    const std::vector<const std::vector<double>*>& predicted,
                                                    int query_position, const engine::PdsSettings& settings);
-
-// One descriptor's part of a query ranked over several descriptors (RankTargetsOver): its
-// feature sets, the targets' features from them, and the query's features and predicted
-// distinction there, one per scale searched.
-struct DescriptorSearch {
-  const FeatureSets* sets = nullptr;
-  const TargetFeatures* targets = nullptr;
-  std::vector<const engine::PdsFeatures*> query;
-  std::vector<const std::vector<double>*> predicted;
-};
-
-// A query ranked over several descriptors' feature sets of the same meshes (the same positions
-// and targets in each; issue 20's combination of HSD and FSD per target): the union of each
-// descriptor's candidates is searched with every descriptor, a target's tallies are summed over
-// the descriptors (correspondences and costs: each rank cost is calibrated by its own RTDs, so
-// their sums compare), and the targets ordered by the sums (OrderTargets; the votes summed).
-// With one descriptor this is RankTargets' list.
-[[nodiscard]] std::vector<std::size_t> RankTargetsOver(const std::vector<DescriptorSearch>& descriptors,
-                                                       int query_position, const engine::PdsSettings& settings);
-
-// The feature sets `first` with the features of `more` (other descriptors' feature sets of the
-// same meshes and scales) combined per correspondence: each of first's features, as a query and
-// as a target, also carries the descriptor rows and mappings of `more` at the same sample point
-// (engine::PdsFeatures::combined, in the order of `more`, each rank sum weighted `weight`
-// against first's 1), so a correspondence's C_rank is the weighted mean of every descriptor's
-// rank sum; selections, priorities, likelihood models and candidate indexes stay first's.
-// Internal when the sets hold different meshes, scales or sample points.
-[[nodiscard]] Result<std::shared_ptr<FeatureSets>> CombineFeatureSets(const FeatureSets& first,
-                                                                      const std::vector<const FeatureSets*>& more,
-                                                                      double weight = 1);
 
 // The feature sets of distinction computed in memory on `snap` (ComputeDistinction), as Load
 // would read them had it been written, with its meshes' classes: what cross-validation and an

@@ -5,6 +5,7 @@
 #include <limits>
 #include <set>
 
+#include "api/distinction_build.h"
 #include "engine/common/parallel.h"
 #include "engine/common/stopwatch.h"
 #include "engine/distinction/rtd.h"
@@ -16,17 +17,16 @@ namespace {
 // A row-major matrix as the flat #P by d rows the maintainers take.
 std::vector<float> Rows(const DescriptorMatrix& m) { return std::vector<float>(m.data(), m.data() + m.size()); }
 
-// Likelihood and predicted distinction of each row under a scale's stored model.
-void Predict(const storage::LikelihoodModel& model, const std::vector<float>& rows, int dim,
-             std::vector<float>* likelihood, std::vector<float>* predicted) {
+// Likelihood and predicted distinction of each row under a scale's stored model, as stored.
+void PredictStored(const storage::LikelihoodModel& model, const std::vector<float>& rows, int dim,
+                   std::vector<float>* likelihood, std::vector<float>* predicted) {
   const Eigen::Index n = static_cast<Eigen::Index>(rows.size()) / dim;
-  const engine::RowMatrixXf x = Eigen::Map<const engine::RowMatrixXf>(rows.data(), n, dim);
-  const Eigen::VectorXd like = model.gaussian.LogLikelihood(x);
+  const Prediction p = Predict(model, Eigen::Map<const engine::RowMatrixXf>(rows.data(), n, dim));
   likelihood->clear();
   predicted->clear();
   for (Eigen::Index r = 0; r < n; ++r) {
-    likelihood->push_back(static_cast<float>(like[r]));
-    predicted->push_back(static_cast<float>(model.Predict(like[r])));
+    likelihood->push_back(static_cast<float>(p.likelihood[r]));
+    predicted->push_back(static_cast<float>(p.predicted[static_cast<std::size_t>(r)]));
   }
 }
 
@@ -390,7 +390,7 @@ Status MaintainedDistinction::Insert(const std::vector<PreparedMesh>& meshes, co
       }
       const DescriptorMatrix& compressed = found->second;
       rows[k] = Rows(compressed);
-      Predict(ms->models[k], rows[k], static_cast<int>(compressed.cols()), &c.likelihood[k], &c.predicted[k]);
+      PredictStored(ms->models[k], rows[k], static_cast<int>(compressed.cols()), &c.likelihood[k], &c.predicted[k]);
       touched[k].meshes.insert(p.info.id);
     }
     if (!c.classified) continue;

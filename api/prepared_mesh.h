@@ -58,8 +58,8 @@ struct PreparedMesh {
   // while preparing, outside the writer lock; recomputed at commit if the bases changed.
   std::map<std::pair<int, int>, DescriptorMatrix> compressed;
   std::optional<std::uint64_t> compressed_generation;  // nullopt: not compressed
-  // The id a sharded import's coordinator gave the mesh (mpi/); nullopt: the next free id.
-  std::optional<MeshId> assigned_id;
+  // The insert may create info.class_name (InsertOptions::create_class).
+  bool create_class = false;
 };
 
 // The l = 0 column of every shell of an HSD matrix (#P by 512): the SD (#P by 32).

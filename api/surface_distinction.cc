@@ -24,8 +24,7 @@ std::string ScaleList(const std::vector<double>& scales) {
 
 }  // namespace
 
-Result<std::size_t> DatabaseImpl::ScaleIndex(double scale) const {
-  const std::vector<double>& scales = config_.options.scales;
+Result<std::size_t> ScaleIndexOf(const std::vector<double>& scales, double scale) {
   for (std::size_t k = 0; k < scales.size(); ++k) {
     if (scales[k] == scale) return k;
   }
@@ -34,8 +33,10 @@ Result<std::size_t> DatabaseImpl::ScaleIndex(double scale) const {
   return Status::InvalidArgument("no scale " + std::string(buf) + ": the database's scales are " + ScaleList(scales));
 }
 
-Result<SurfaceDistinction> DatabaseImpl::GetSurfaceDistinction(MeshId id, double scale) const {
-  SHAPEDB_ASSIGN_OR_RETURN(const std::size_t k, ScaleIndex(scale));
+Result<std::size_t> DatabaseImpl::ScaleIndex(double scale) const { return ScaleIndexOf(config_.options.scales, scale); }
+
+Result<SurfaceDistinction> Database::GetSurfaceDistinction(MeshId id, double scale) const {
+  SHAPEDB_ASSIGN_OR_RETURN(const std::size_t k, ScaleIndexOf(descriptor_config().scales, scale));
   SHAPEDB_ASSIGN_OR_RETURN(Mesh mesh, GetGeometry(id));
   SHAPEDB_ASSIGN_OR_RETURN(MeshDistinction d, GetDistinction(id));
   SHAPEDB_ASSIGN_OR_RETURN(StoredDescriptors s, GetDescriptors(id));
@@ -76,15 +77,13 @@ Result<SurfaceDistinction> DatabaseImpl::PredictSurfaceDistinction(const Mesh& m
   describe.fsd = sets->descriptor == DescriptorType::kFsd;
   SHAPEDB_ASSIGN_OR_RETURN(const ShapeDescription d, Describe(copy, describe));
   SHAPEDB_ASSIGN_OR_RETURN(const DescriptorMatrix compressed, StoredCompression(*basis, sets->descriptor, d, 0));
-  const Eigen::VectorXd like = sets->likelihood[k].gaussian.LogLikelihood(compressed);
+  const Prediction prediction = Predict(sets->likelihood[k], compressed);
   SurfaceDistinction out;
   out.scale = scale;
   out.radius = d.radius;
   out.points = d.positions;
   out.predicted = true;
-  for (Eigen::Index p = 0; p < like.size(); ++p) {
-    out.point_scores.push_back(static_cast<float>(sets->likelihood[k].Predict(like[p])));
-  }
+  for (double p : prediction.predicted) out.point_scores.push_back(static_cast<float>(p));
   out.vertex_scores = engine::VertexDistinction(copy, out.points, out.point_scores, kVertexSigma * out.radius);
   return out;
 }

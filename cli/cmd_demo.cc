@@ -4,6 +4,7 @@
 #include <fstream>
 
 #include "cli/commands.h"
+#include "cli/flags.h"
 #include "cli/progress.h"
 
 namespace shapedb::cli {
@@ -21,7 +22,8 @@ class DemoCommand : public Command {
     c->add_option("--out", out_, "Demo folder (models/ and db/ inside; recreated on every run)");
     c->add_option("--per-class", per_class_, "Models per class")->check(CLI::Range(1, 1000));
     c->add_option("--seed", seed_, "Random seed");
-    c->add_option("--points", points_, "Sample points per mesh")->check(CLI::Range(16, 4096));
+    // How the demo's meshes are described (its --seed is the generator's).
+    AddFlags(c, &descriptors_, {"seed"});
     return c;
   }
 
@@ -53,7 +55,7 @@ class DemoCommand : public Command {
     const std::string db_path = (out / "db").string();
     Options o;
     o.error_if_exists = true;
-    o.descriptors.points = points_;
+    o.descriptors = descriptors_;
     Result<std::unique_ptr<Database>> db = Database::Open(db_path, o);
     if (!db.ok()) return Fail(db.status());
     std::printf("2. importing them into a fresh database in %s\n", db_path.c_str());
@@ -67,7 +69,7 @@ class DemoCommand : public Command {
     bar.Finish();
     if (!report.ok()) return Fail(report.status());
     if (!report->failures.empty())
-      return Fail(Status::Internal("procedural models failed to import: " + report->failures[0].second));
+      return Fail(report->failures[0].error.WithContext("procedural model " + report->failures[0].source));
 
     std::printf("3. stored classification:\n");
     Result<std::vector<ClassInfo>> classes = (*db)->Classes();
@@ -165,7 +167,7 @@ class DemoCommand : public Command {
   std::string out_ = "shapedb-demo";
   int per_class_ = 8;
   std::uint64_t seed_ = 42;
-  int points_ = 128;
+  DescriptorOptions descriptors_;
 };
 
 }  // namespace

@@ -3,6 +3,7 @@
 #include <set>
 
 #include "cli/commands.h"
+#include "cli/flags.h"
 #include "cli/progress.h"
 
 namespace shapedb::cli {
@@ -30,13 +31,10 @@ class DescribeCommand : public Command {
   CLI::App* Register(CLI::App& app) override {
     CLI::App* c = app.add_subcommand("describe", "Compute the descriptors of a mesh file (nothing is stored)");
     c->add_option("file", file_, "Mesh file")->required();
-    c->add_option("--points", points_, "Sample points (16 to 4096)")->check(CLI::Range(16, 4096));
-    c->add_option("--scale", scales_, "Region radius as a multiple of R (repeatable; default 0.25 0.5 1 2)");
+    // The types are --type, which names the global descriptors too.
+    AddFlags(c, &options_, {"sd", "hsd", "fsd"});
     c->add_option("--type", types_, "sd, hsd, fsd, ghsd, d2 or shells (repeatable; default sd hsd fsd)")
         ->check(CLI::IsMember({"sd", "hsd", "fsd", "ghsd", "d2", "shells"}));
-    c->add_option("--seed", seed_, "Sampling seed (combined with the geometry)");
-    c->add_option("--frame", frame_, "Axes of the spherical grids: principal-axes (default) or grid (the file's own)")
-        ->check(CLI::IsMember({"principal-axes", "grid"}));
     AddJsonFlag(c, "Print JSON: a summary, or with --type the points and the full uncompressed descriptors of those types");
     return c;
   }
@@ -46,11 +44,7 @@ class DescribeCommand : public Command {
     if (!mesh.ok()) return Fail(mesh.status());
     std::set<std::string> types(types_.begin(), types_.end());
     if (types.empty()) types = {"sd", "hsd", "fsd"};
-    DescriptorOptions o;
-    o.points = points_;
-    o.seed = seed_;
-    o.frame = *ParseDescriptorFrame(frame_);  // CLI11 checked the name
-    if (!scales_.empty()) o.scales = scales_;
+    DescriptorOptions o = options_;
     o.sd = types.contains("sd");
     o.hsd = types.contains("hsd");
     o.fsd = types.contains("fsd");
@@ -59,7 +53,7 @@ class DescribeCommand : public Command {
     Result<ShapeDescription> d = local ? Describe(mesh->mesh, o) : Result<ShapeDescription>(ShapeDescription{});
     if (!d.ok()) return Fail(d.status());
     Result<GlobalDescriptors> g =
-        global ? DescribeGlobal(mesh->mesh, {.seed = seed_}) : Result<GlobalDescriptors>(GlobalDescriptors{});
+        global ? DescribeGlobal(mesh->mesh, {.seed = o.seed}) : Result<GlobalDescriptors>(GlobalDescriptors{});
     if (!g.ok()) return Fail(g.status());
 
     // Without --type, a summary: the full descriptors of a 128-point mesh are tens of MB.
@@ -138,11 +132,8 @@ class DescribeCommand : public Command {
 
  private:
   std::string file_;
-  int points_ = 128;
-  std::vector<double> scales_;
+  DescriptorOptions options_;
   std::vector<std::string> types_;
-  std::uint64_t seed_ = 0;
-  std::string frame_ = "principal-axes";
 };
 
 class BuildCommand : public Command {
@@ -152,9 +143,7 @@ class BuildCommand : public Command {
         "build",
         "Fit the PCA bases (kept unless --refit) and compress every mesh's descriptors, then compute distinction, "
         "RTDs, likelihood models and selected features (resumable)");
-    c->add_flag("--refit", refit_,
-                "Fit new PCA bases (otherwise the stored ones are kept, or an interrupted fit resumed)");
-    distinction_.Register(c);
+    AddFlags(c, &options_);
     AddJsonFlag(c, "Print the report as JSON");
     return c;
   }
@@ -162,8 +151,7 @@ class BuildCommand : public Command {
     Result<std::unique_ptr<Database>> db = OpenExisting(ctx);
     if (!db.ok()) return Fail(db.status());
     ProgressBar bar("compressing");
-    BuildOptions o = distinction_.Get();
-    o.refit = refit_;
+    BuildOptions o = options_;
     o.progress = [&](std::uint64_t done, std::uint64_t total) {
       bar.Update(done, total);
       return true;
@@ -174,29 +162,9 @@ class BuildCommand : public Command {
     Result<PcaInfo> info = (*db)->GetPcaInfo();
     if (!info.ok()) return Fail(info.status());
     if (JsonMode()) {
-      nlohmann::json bases = nlohmann::json::array();
-      for (const PcaBasisInfo& b : info->bases) {
-        bases.push_back({{"type", DescriptorTypeName(b.type)},
-                         {"scale", b.scale},
-                         {"input_dim", b.input_dim},
-                         {"output_dim", b.output_dim},
-                         {"explained_variance", b.explained_variance},
-                         {"fitted_rows", b.fitted_rows}});
-      }
-      PrintJson({{"pca_generation", r->pca_generation},
-                 {"resumed", r->resumed},
-                 {"meshes_compressed", r->meshes_compressed},
-                 {"fit_seconds", r->fit_seconds},
-                 {"compress_seconds", r->compress_seconds},
-                 {"bases", bases},
-                 {"distinction_generation", r->distinction_generation},
-                 {"classified_meshes", r->classified_meshes},
-                 {"distinction_seconds", r->distinction_seconds},
-                 {"model_seconds", r->model_seconds},
-                 {"write_seconds", r->write_seconds},
-                 {"maintained", r->maintained},
-                 {"truncation", r->truncation},
-                 {"descriptor", DescriptorTypeName(r->descriptor)}});
+      nlohmann::json j = frontend::ToJson(*r);
+      j["pca"] = frontend::ToJson(*info);
+      PrintJson(j);
       return 0;
     }
     std::printf("PCA generation %llu%s: fitted in %.1f s, %llu meshes compressed in %.1f s\n",
@@ -225,8 +193,7 @@ class BuildCommand : public Command {
   }
 
  private:
-  bool refit_ = false;
-  DistinctionFlags distinction_;
+  BuildOptions options_;
 };
 
 }  // namespace

@@ -8,6 +8,7 @@
 #include <fstream>
 
 #include "cli/commands.h"
+#include "cli/flags.h"
 #include "cli/progress.h"
 
 namespace shapedb::cli {
@@ -55,11 +56,10 @@ class EvalCommand : public Command {
             "), -alpha<A> and -gamma<G> (rank cost weight and exponent), -dw<B> (distinction weight of "
             "target correspondences, 0 to 1), -miss<P> (cost of a missing correspondence; ranks by cost alone), "
             "-radius<T> -normal<T> -length<T> -orient<T> (the geometric "
-            "thresholds), -spacing<S> (least distance of a match's features, x RAVG), -hsd, -fsd, -both, -joint[W] or "
-            "-joint-sd (the descriptors searched, each with distinction computed in memory; both: HSD's and FSD's "
-            "tallies summed per target; joint: FSD's search, each correspondence's rank the mean of FSD's and HSD's "
-            "(and SD's) rank sums, HSD's weighted W, default 1; with leave-one-out pass --maintained or --exact), "
-            "-sw<W>:<W>:... (one weight per scale of the database, in its order), e.g. pds-fast64, pds-l2-scale1, pds-both or pds-sw0.5:1:1:1");
+            "thresholds), -spacing<S> (least distance of a match's features, x RAVG), -hsd or -fsd (the descriptor "
+            "searched, its distinction computed in memory; with leave-one-out pass --mode), "
+            "-sw<W>:<W>:... (one weight per scale of the database, in its order), e.g. pds-fast64, pds-l2-scale1, "
+            "pds-hsd or pds-sw0.5:1:1:1");
     c->add_option("--matrix", matrix_, "Write each method's distance matrix (.matrix)");
     c->add_option("--plot", plot_, "Write the precision-recall curves as an SVG plot");
     c->add_option("--plot-method", plot_methods_,
@@ -80,9 +80,9 @@ class EvalCommand : public Command {
     c->add_option("--fold-csv", fold_csv_, "Write every method's per-fold scores as CSV");
     // The distinction a cross-validation, a classification other than the stored one, or any of
     // these flags computes in memory (the store is not changed).
-    distinction_.Register(c,
-                          "Distinction, computed in memory for --folds, for a --cla other than the stored "
-                          "classification, or when one of these is given");
+    distinction_ = AddFlags(c, &build_, {"refit", "max_fit_rows", "max_fsd_fit_rows"},
+                            "Distinction, computed in memory for --folds, for a --cla other than the stored "
+                            "classification, or when one of these is given");
     AddJsonFlag(c, "Print the table as JSON");
     return c;
   }
@@ -111,15 +111,14 @@ class EvalCommand : public Command {
       Result<ImportReport> r = db.ImportCollection(cla_, models_, io);
       bar.Finish();
       if (!r.ok()) return Fail(r.status());
-      if (!r->failures.empty())
-        return Fail(Status::InvalidArgument("model " + r->failures[0].first + ": " + r->failures[0].second));
+      if (!r->failures.empty()) return Fail(r->failures[0].error.WithContext("model " + r->failures[0].source));
     }
     Result<Classification> stored = db.GetClassification();
     if (!stored.ok()) return Fail(stored.status());
     // Under another classification than the stored one, distinction is computed for it in
     // memory (the database keeps its own).
     const bool foreign = FormatClassification(*stored) != FormatClassification(*cla);
-    const bool recompute = folds_ > 0 || foreign || distinction_.Given();
+    const bool recompute = folds_ > 0 || foreign || AnyGiven(distinction_);
     if (folds_ > 0 && (!matrix_.empty() || !plot_.empty() || !pr_csv_.empty() || !tier_.empty() || !distance_.empty() ||
                        !html_.empty())) {
       return UsageError(
@@ -174,7 +173,7 @@ class EvalCommand : public Command {
       const auto class_of = cla->ClassOfModel();
       for (const std::string& model : cla->ModelOrder()) classes.push_back(cla->classes[class_of.at(model)].name);
       CrossValidationOptions cv;
-      cv.build = distinction_.Get();
+      cv.build = build_;
       if (folds_ > 0) {
         Result<std::vector<int>> f = StratifiedFolds(*cla, folds_, seed_);
         if (!f.ok()) return Fail(f.status());
@@ -185,7 +184,7 @@ class EvalCommand : public Command {
         bar.Update(d, t);
         return true;
       };
-      Result<CrossValidationResult> r = db.CrossValidate(ids, classes, methods_, cv);
+      Result<CrossValidationResult> r = CrossValidate(db, ids, classes, methods_, cv);
       bar.Finish();
       if (!r.ok()) return Fail(r.status());
       distinction_seconds = r->distinction_seconds;
@@ -219,7 +218,7 @@ class EvalCommand : public Command {
     } else {
       for (const std::string& method : methods_) {
         const auto start = std::chrono::steady_clock::now();
-        Result<std::vector<float>> m = db.DistanceMatrix(ids, method);
+        Result<std::vector<float>> m = DistanceMatrix(db, ids, method);
         if (!m.ok()) return Fail(m.status());
         const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
         Result<BenchmarkResult> r = EvaluateDistanceMatrix(*m, *cla);
@@ -385,7 +384,8 @@ class EvalCommand : public Command {
   std::vector<std::string> plot_methods_;
   int folds_ = 0;
   std::uint64_t seed_ = 0;
-  DistinctionFlags distinction_;
+  BuildOptions build_;
+  std::vector<std::pair<std::string, CLI::Option*>> distinction_;
   bool icons_ = false;
   double icon_scale_ = IconOptions{}.scale;
   std::vector<std::string> methods_;

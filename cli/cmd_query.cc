@@ -5,26 +5,10 @@
 #include <optional>
 
 #include "cli/commands.h"
+#include "cli/flags.h"
 
 namespace shapedb::cli {
 namespace {
-
-void AddQueryOptions(CLI::App* c, QueryOptions* o) {
-  c->add_option("--top", o->top, "Best matches to return")->check(AtLeast(1));
-  c->add_option("--k", o->k, "Feature correspondences per match")->check(CLI::Range(1, 16));
-  c->add_option("--scales", o->scales, "Scales to match at (default: all of the database's)");
-  c->add_option("--scale-weights", o->scale_weights,
-                "Weight of each of the database's scales in a target's cost, in their order (default: 1 each)")
-      ->delimiter(',');
-  c->add_flag("--fast", o->fast, "Match only the query's most distinctive features (predicted distinction)");
-  c->add_option("--fast-features", o->fast_features, "Query features per scale in fast mode")->check(AtLeast(1));
-  c->add_flag("--exhaustive", o->exhaustive,
-              "Search every target to the end instead of the candidates an index proposes");
-  c->add_option("--candidates", o->candidates, "Targets the candidate stage proposes")->check(AtLeast(1));
-  c->add_option("--within-class", o->within_class, "Only targets of this class or of a class below it");
-  c->add_option("--within-ids", o->within_ids, "Only these targets (ids, comma-separated or repeated)")
-      ->delimiter(',');
-}
 
 // What is queried: a mesh file or a stored mesh.
 struct QueryInput {
@@ -44,7 +28,7 @@ struct Answer {
 Answer RunOne(const Database& db, const QueryInput& in, const QueryOptions& options) {
   Answer a{in, {}, {}, Status::Internal("not run")};
   if (!in.file.empty()) {
-    Result<ImportedMesh> m = ReadMeshFile(in.file);
+    Result<ImportedMesh> m = ReadMeshFile(in.file, db.read_options());
     if (!m.ok()) {
       a.result = m.status();
       return a;
@@ -90,12 +74,13 @@ Result<std::vector<QueryInput>> CollectInputs(const std::vector<std::string>& fi
 
 void PrintTable(const QueryResult& r) {
   if (r.stale) std::fprintf(stderr, "shapedb: note: distinction is stale (meshes changed since the last build)\n");
-  std::printf("%4s %8s  %-16s %-20s %8s %8s %14s\n", "rank", "id", "name", "class", "matched", "complete", "cost");
-  for (std::size_t i = 0; i < r.matches.size(); ++i) {
-    const QueryMatch& m = r.matches[i];
-    std::printf("%4zu %8llu  %-16s %-20s %8d %8d %14.4f\n", i + 1, static_cast<unsigned long long>(m.id),
-                m.name.c_str(), m.class_name.empty() ? "-" : m.class_name.c_str(), m.matched, m.complete_scales,
-                m.cost);
+  // Ordered by score: the cost plus missing_cost for each correspondence missing.
+  std::printf("%4s %8s  %-16s %-20s %10s %10s %8s %8s\n", "rank", "id", "name", "class", "score", "cost", "matched",
+              "complete");
+  for (const QueryMatch& m : r.matches) {
+    std::printf("%4d %8llu  %-16s %-20s %10.4f %10.4f %8d %8d\n", m.rank, static_cast<unsigned long long>(m.id),
+                m.name.c_str(), m.class_name.empty() ? "-" : m.class_name.c_str(), m.score, m.cost, m.matched,
+                m.complete_scales);
   }
   std::printf("%llu targets, %llu candidates, %llu searched in %.3f s (describing the query %.3f s)\n",
               static_cast<unsigned long long>(r.targets), static_cast<unsigned long long>(r.candidates),
@@ -132,7 +117,7 @@ class QueryCommand : public Command {
     c->add_option("files", files_, "Mesh files (OFF, OBJ, PLY, STL; glTF, GLB, 3MF, COLLADA, FBX: docs/formats.md)");
     c->add_option("--id", ids_, "Query with a stored mesh (id or name; repeatable) instead of a file");
     c->add_option("--list", list_, "A file naming one query per line: a mesh file, or id:<id or name>");
-    AddQueryOptions(c, &options_);
+    AddFlags(c, &options_);
     if (!classify_) c->add_option("--html", html_, "Also write a results page (index.html and images) into this folder");
     AddJsonFlag(c, "Print JSON (one document per query: JSON Lines when there are several)");
     return c;
@@ -149,16 +134,17 @@ class QueryCommand : public Command {
     int rc = kExitOk;
     for (const QueryInput& in : *inputs) {
       Answer a = RunOne(**db, in, options_);
+      // A stored mesh's query leaves it out, so it does not vote for itself (ClassifyById).
       Result<ClassifyResult> classified = Status::Internal("not classified");
       if (classify_ && a.result.ok()) classified = ClassifyMatches(*a.result);
       const Status failed = !a.result.ok() ? a.result.status() : classify_ ? classified.status() : Status::OK();
       if (!failed.ok()) rc = kExitFailure;
       if (JsonMode()) {
         nlohmann::json j = !failed.ok()         ? frontend::ErrorJson(failed)
-                           : classify_          ? frontend::ClassifyJson(*classified)
-                                                : frontend::QueryJson(*a.result);
+                           : classify_          ? frontend::ToJson(*classified)
+                                                : frontend::ToJson(*a.result);
         if (many) {
-          j["query"] = in.Label();
+          j["input"] = in.Label();
           std::printf("%s\n", frontend::Dump(j, -1).c_str());
         } else {
           PrintJson(j);

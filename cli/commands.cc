@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <iostream>
 
+#include "cli/flags.h"
 #include "cli/progress.h"
 #include "frontend/params.h"
 
@@ -39,49 +40,6 @@ int UsageError(const std::string& message) {
   return kExitUsage;
 }
 
-void DistinctionFlags::Register(CLI::App* c, const std::string& group) {
-  registered_.clear();
-  registered_.push_back(c->add_option("--metric", options.distinction_metric, "Distinction metric")
-      ->check(CLI::IsMember(DistinctionMetricNames()))
-      ->capture_default_str());
-  registered_.push_back(c->add_option("--max-features", options.max_features, "Selected features per mesh and scale (0: as the spacing allows)")
-      ->check(AtLeast(0))
-      ->capture_default_str());
-  registered_.push_back(c->add_option("--min-length", options.min_length,
-                "Spacing of the selected features, as a multiple of the mesh's mean distance to its centre")
-      ->check(CLI::NonNegativeNumber)
-      ->capture_default_str());
-  registered_.push_back(c->add_option("--truncation", options.truncation,
-                "Score only the first R meshes of each retrieval list (default: the database's R when its mode is "
-                "kept, 128 when maintained, the full lists when exact)")
-                             ->check(AtLeast(0)));
-  CLI::Option* m = c->add_flag("--maintained", maintained,
-                               "Keep R-truncated distinction exact through every later insert, remove and "
-                               "reclassification, so every mesh is a query target from its insert on (the mode of a "
-                               "first build)");
-  registered_.push_back(m);
-  registered_.push_back(
-      c->add_flag("--exact", exact, "Exact batch distinction over full lists; later writes mark it stale until the next build")
-          ->excludes(m));
-  registered_.push_back(
-      c->add_option("--descriptor", descriptor, frontend::BuildDescriptorHelp())
-          ->check(CLI::IsMember(frontend::kBuildDescriptorNames)));
-  if (!group.empty()) {
-    for (CLI::Option* o : registered_) o->group(group);
-  }
-}
-
-bool DistinctionFlags::Given() const {
-  return std::any_of(registered_.begin(), registered_.end(), [](const CLI::Option* o) { return o->count() > 0; });
-}
-
-BuildOptions DistinctionFlags::Get() const {
-  BuildOptions o = options;
-  o.mode = maintained ? BuildMode::kMaintained : exact ? BuildMode::kExact : BuildMode::kKeep;
-  o.descriptor = frontend::BuildDescriptorOf(descriptor);
-  return o;
-}
-
 CLI::Validator AtLeast(int min) {
   return CLI::Validator(
       [min](std::string& text) -> std::string {
@@ -93,21 +51,6 @@ CLI::Validator AtLeast(int min) {
       },
       "INT>=" + std::to_string(min));
 }
-
-namespace {
-
-// The classes a write may put a mesh in: existing ones, or (with --create-class) a new one.
-Status CheckClassExists(const Database& db, const std::string& class_name, bool create) {
-  if (class_name.empty() || create) return Status::OK();
-  SHAPEDB_ASSIGN_OR_RETURN(const std::vector<ClassInfo> classes, db.Classes());
-  for (const ClassInfo& c : classes) {
-    if (c.name == class_name) return Status::OK();
-  }
-  return Status::NotFound("no class '" + class_name +
-                          "' (see 'shapedb classes'; --create-class creates it at the top level)");
-}
-
-}  // namespace
 
 Result<std::unique_ptr<Database>> OpenExisting(const Context& ctx) {
   Options o;
@@ -132,21 +75,14 @@ class InitCommand : public Command {
  public:
   CLI::App* Register(CLI::App& app) override {
     CLI::App* c = app.add_subcommand("init", "Create an empty database (in a new or empty directory)");
-    c->add_option("--points", points_, "Sample points per mesh (16 to 4096)")->check(CLI::Range(16, 4096));
-    c->add_option("--scale", scales_, "Region radius as a multiple of R (repeatable; default 0.25 0.5 1 2)");
-    c->add_option("--seed", seed_, "Sampling seed");
-    c->add_option("--frame", frame_, "Axes of the spherical grids: principal-axes or grid (the file's own)")
-        ->check(CLI::IsMember({"principal-axes", "grid"}));
+    AddFlags(c, &descriptors_);
     AddJsonFlag(c);
     return c;
   }
   int Run(const Context& ctx) override {
     Options o;
     o.error_if_exists = true;
-    o.descriptors.points = points_;
-    o.descriptors.seed = seed_;
-    if (!scales_.empty()) o.descriptors.scales = scales_;
-    o.descriptors.frame = *ParseDescriptorFrame(frame_);  // CLI11 checked the name
+    o.descriptors = descriptors_;
     Result<std::unique_ptr<Database>> db = Database::Open(ctx.db, o);
     if (!db.ok()) return Fail(db.status());
     if (JsonMode()) {
@@ -154,16 +90,13 @@ class InitCommand : public Command {
       if (!info.ok()) return Fail(info.status());
       PrintJson(*info);
     } else {
-      std::printf("created an empty database in %s (%d points per mesh)\n", ctx.db.c_str(), points_);
+      std::printf("created an empty database in %s (%d points per mesh)\n", ctx.db.c_str(), descriptors_.points);
     }
     return kExitOk;
   }
 
  private:
-  int points_ = 128;
-  std::vector<double> scales_;
-  std::uint64_t seed_ = 0;
-  std::string frame_ = "principal-axes";
+  DescriptorOptions descriptors_;
 };
 
 // The warning of a write that leaves meshes out of queries until a build.
@@ -188,29 +121,25 @@ class InsertCommand : public Command {
     CLI::App* c = app.add_subcommand(
         "insert", "Insert mesh files (OFF, OBJ, PLY, STL; glTF, GLB, 3MF, COLLADA, FBX: docs/formats.md)");
     c->add_option("files", files_, "Mesh files")->required();
-    c->add_option("--class", class_, "Leaf class of the meshes (an existing class unless --create-class)");
-    c->add_flag("--create-class", create_class_, "Create the class at the top level if it does not exist");
-    c->add_option("--name", name_, "Name of the mesh (one file only; default: file name without extension)");
+    AddFlags(c, &options_, {"source_path"});
     AddJsonFlag(c, "Print {\"inserted\": [...], \"failures\": [...]} as JSON");
     return c;
   }
   int Run(const Context& ctx) override {
-    if (!name_.empty() && files_.size() != 1) return UsageError("--name needs exactly one file");
+    if (!options_.name.empty() && files_.size() != 1) return UsageError("--name needs exactly one file");
     Result<std::unique_ptr<Database>> db = OpenExisting(ctx);
     if (!db.ok()) return Fail(db.status());
-    if (Status s = CheckClassExists(**db, class_, create_class_); !s.ok()) return Fail(s);
     nlohmann::json inserted = nlohmann::json::array(), failures = nlohmann::json::array();
     int rc = kExitOk;
     for (std::size_t i = 0; i < files_.size(); ++i) {
-      InsertOptions o;
-      o.class_name = class_;
-      o.name = name_;
-      o.write.sync = i + 1 == files_.size();
+      InsertOptions o = options_;
+      // The last write syncs, so that everything the command reports is on stable storage.
+      o.write.sync = o.write.sync || i + 1 == files_.size();
       Result<MeshId> id = (*db)->InsertFile(files_[i], o);
       if (!id.ok()) {
         rc = kExitFailure;
         if (JsonMode()) {
-          failures.push_back({{"file", files_[i]}, {"error", frontend::ErrorJson(id.status())["error"]}});
+          failures.push_back(frontend::ToJson(ImportFailure{files_[i], id.status()}));
         } else {
           (void)Fail(id.status());
         }
@@ -219,11 +148,8 @@ class InsertCommand : public Command {
       Result<MeshInfo> info = (*db)->Get(*id);
       if (!info.ok()) return Fail(info.status());
       if (JsonMode()) {
-        nlohmann::json j = frontend::MeshSummaryJson(*info);
+        nlohmann::json j = frontend::ToJson(*info);
         j["file"] = files_[i];
-        j["vertices"] = info->vertex_count;
-        j["triangles"] = info->triangle_count;
-        j["dropped_degenerate"] = info->dropped_degenerate;
         inserted.push_back(j);
         continue;
       }
@@ -248,26 +174,26 @@ class InsertCommand : public Command {
 
  private:
   std::vector<std::string> files_;
-  std::string class_, name_;
-  bool create_class_ = false;
+  InsertOptions options_;
 };
 
 // Shared by import and import-folder: a progress bar (not under --json), the report printed.
-int PrintImport(const Result<ImportReport>& r, const char* key, const char* what) {
+int PrintImport(const Result<ImportReport>& r, const char* what) {
   if (!r.ok()) return Fail(r.status());
   if (JsonMode()) {
-    PrintJson(frontend::ImportReportJson(*r, key));
+    PrintJson(frontend::ToJson(*r));
   } else {
-    for (const auto& [item, error] : r->failures) std::fprintf(stderr, "shapedb: %s %s: %s\n", key, item.c_str(), error.c_str());
+    for (const ImportFailure& f : r->failures) {
+      std::fprintf(stderr, "shapedb: %s: %s\n", f.source.c_str(), f.error.ToString().c_str());
+    }
     std::printf("imported %llu %s (%llu already present, %zu failed)\n", static_cast<unsigned long long>(r->inserted),
                 what, static_cast<unsigned long long>(r->skipped_existing), r->failures.size());
   }
   return r->failures.empty() ? kExitOk : kExitFailure;
 }
 
-ImportOptions ImportOptionsWithBar(int threads, ProgressBar* bar) {
-  ImportOptions o;
-  o.threads = threads;
+// The options with a progress bar that `bar` draws (none under --json).
+ImportOptions WithBar(ImportOptions o, ProgressBar* bar) {
   if (!JsonMode()) {
     o.progress = [bar](std::uint64_t done, std::uint64_t total) {
       bar->Update(done, total);
@@ -283,7 +209,7 @@ class ImportCommand : public Command {
     CLI::App* c = app.add_subcommand("import", "Import a classified collection: a .cla file and its model folder");
     c->add_option("cla", cla_, "Classification (.cla)")->required();
     c->add_option("model_dir", dir_, "Folder of models (db/<id/100>/m<id>/m<id>.off or m<id>.off)")->required();
-    c->add_option("--threads", threads_, "Parser threads (0: all cores)")->check(CLI::Range(0, 1024));
+    AddFlags(c, &options_);
     AddJsonFlag(c, "Print the report as JSON");
     return c;
   }
@@ -291,14 +217,14 @@ class ImportCommand : public Command {
     Result<std::unique_ptr<Database>> db = OpenExisting(ctx);
     if (!db.ok()) return Fail(db.status());
     ProgressBar bar("importing");
-    Result<ImportReport> r = (*db)->ImportCollection(cla_, dir_, ImportOptionsWithBar(threads_, &bar));
+    Result<ImportReport> r = (*db)->ImportCollection(cla_, dir_, WithBar(options_, &bar));
     bar.Finish();
-    return PrintImport(r, "model", "models");
+    return PrintImport(r, "models");
   }
 
  private:
   std::string cla_, dir_;
-  int threads_ = 0;
+  ImportOptions options_;
 };
 
 class ImportFolderCommand : public Command {
@@ -307,7 +233,7 @@ class ImportFolderCommand : public Command {
     CLI::App* c = app.add_subcommand(
         "import-folder", "Insert every mesh file under a folder and its subfolders, unclassified (named by file)");
     c->add_option("folder", dir_, "Folder of mesh files")->required();
-    c->add_option("--threads", threads_, "Parser threads (0: all cores)")->check(CLI::Range(0, 1024));
+    AddFlags(c, &options_);
     AddJsonFlag(c, "Print the report as JSON");
     return c;
   }
@@ -315,14 +241,14 @@ class ImportFolderCommand : public Command {
     Result<std::unique_ptr<Database>> db = OpenExisting(ctx);
     if (!db.ok()) return Fail(db.status());
     ProgressBar bar("importing");
-    Result<ImportReport> r = (*db)->ImportFolder(dir_, ImportOptionsWithBar(threads_, &bar));
+    Result<ImportReport> r = (*db)->ImportFolder(dir_, WithBar(options_, &bar));
     bar.Finish();
-    return PrintImport(r, "file", "files");
+    return PrintImport(r, "files");
   }
 
  private:
   std::string dir_;
-  int threads_ = 0;
+  ImportOptions options_;
 };
 
 class RemoveCommand : public Command {
@@ -362,7 +288,7 @@ class SetClassCommand : public Command {
     c->add_option("id", id_, "Mesh id or name")->required();
     c->add_option("class", class_, "New leaf class (an existing class unless --create-class; \"\" unclassifies)")
         ->required();
-    c->add_flag("--create-class", create_class_, "Create the class at the top level if it does not exist");
+    AddFlags(c, &options_);
     AddJsonFlag(c);
     return c;
   }
@@ -371,10 +297,9 @@ class SetClassCommand : public Command {
     if (!db.ok()) return Fail(db.status());
     Result<MeshId> id = ResolveMesh(**db, id_);
     if (!id.ok()) return Fail(id.status());
-    if (Status s = CheckClassExists(**db, class_, create_class_); !s.ok()) return Fail(s);
-    WriteOptions w;
-    w.sync = true;
-    if (Status s = (*db)->SetClass(*id, class_, w); !s.ok()) return Fail(s);
+    SetClassOptions o = options_;
+    o.write.sync = true;
+    if (Status s = (*db)->SetClass(*id, class_, o); !s.ok()) return Fail(s);
     Result<MeshInfo> info = (*db)->Get(*id);
     if (!info.ok()) return Fail(info.status());
     if (JsonMode()) {
@@ -389,48 +314,37 @@ class SetClassCommand : public Command {
 
  private:
   std::string id_, class_;
-  bool create_class_ = false;
+  SetClassOptions options_;
 };
 
 class ListCommand : public Command {
  public:
   CLI::App* Register(CLI::App& app) override {
     CLI::App* c = app.add_subcommand("list", "List the stored meshes");
-    c->add_option("--class", class_, "Only meshes of this class or of any class below it");
+    AddFlags(c, &options_);
     AddJsonFlag(c, "Print a JSON array");
     return c;
   }
   int Run(const Context& ctx) override {
     Result<std::unique_ptr<Database>> db = OpenReader(ctx);
     if (!db.ok()) return Fail(db.status());
-    std::vector<std::string> wanted;
-    if (!class_.empty()) {
-      Result<std::vector<ClassInfo>> classes = (*db)->Classes();
-      if (!classes.ok()) return Fail(classes.status());
-      Result<std::vector<std::string>> subtree = ClassSubtree(*classes, class_);
-      if (!subtree.ok()) return Fail(subtree.status());
-      wanted = std::move(subtree).value();
+    Result<std::vector<MeshInfo>> meshes = (*db)->List(options_);
+    if (!meshes.ok()) return Fail(meshes.status());
+    if (JsonMode()) {
+      PrintJson(frontend::ToJson(*meshes));
+      return kExitOk;
     }
-    Result<std::vector<MeshInfo>> all = (*db)->List();
-    if (!all.ok()) return Fail(all.status());
-    nlohmann::json out = nlohmann::json::array();
-    if (!JsonMode()) std::printf("%8s  %-24s %-24s %10s %10s\n", "id", "name", "class", "vertices", "triangles");
-    for (const MeshInfo& m : *all) {
-      if (!class_.empty() && std::find(wanted.begin(), wanted.end(), m.class_name) == wanted.end()) continue;
-      if (JsonMode()) {
-        out.push_back(frontend::MeshJson(m));
-      } else {
-        std::printf("%8llu  %-24s %-24s %10llu %10llu\n", static_cast<unsigned long long>(m.id), m.name.c_str(),
-                    m.class_name.empty() ? "-" : m.class_name.c_str(), static_cast<unsigned long long>(m.vertex_count),
-                    static_cast<unsigned long long>(m.triangle_count));
-      }
+    std::printf("%8s  %-24s %-24s %10s %10s\n", "id", "name", "class", "vertices", "triangles");
+    for (const MeshInfo& m : *meshes) {
+      std::printf("%8llu  %-24s %-24s %10llu %10llu\n", static_cast<unsigned long long>(m.id), m.name.c_str(),
+                  m.class_name.empty() ? "-" : m.class_name.c_str(), static_cast<unsigned long long>(m.vertex_count),
+                  static_cast<unsigned long long>(m.triangle_count));
     }
-    if (JsonMode()) PrintJson(out);
     return kExitOk;
   }
 
  private:
-  std::string class_;
+  ListOptions options_;
 };
 
 class ShowCommand : public Command {
@@ -457,8 +371,8 @@ class ShowCommand : public Command {
     std::uint64_t total = 0;
     for (const StorageItem& item : *storage) total += item.bytes;
     if (JsonMode()) {
-      nlohmann::json j = frontend::MeshJson(*m);
-      j["distinction"] = distinction.ok() ? frontend::MeshDistinctionJson(*distinction) : nlohmann::json(nullptr);
+      nlohmann::json j = frontend::ToJson(*m);
+      j["distinction"] = distinction.ok() ? frontend::MeshDistinctionSummaryJson(*distinction) : nlohmann::json(nullptr);
       nlohmann::json st = nlohmann::json::object();
       for (const StorageItem& item : *storage) st[item.what] = item.bytes;
       st["total"] = total;
@@ -485,7 +399,7 @@ class ShowCommand : public Command {
     if (!distinction.ok()) {
       std::printf("distinction  none yet (run build)\n");
     } else {
-      const nlohmann::json d = frontend::MeshDistinctionJson(*distinction);
+      const nlohmann::json d = frontend::MeshDistinctionSummaryJson(*distinction);
       for (const nlohmann::json& sc : d["scales"]) {
         const auto number = [](const nlohmann::json& v) { return v.is_null() ? std::string("-") : std::to_string(v.get<double>()); };
         std::string selected;
@@ -531,7 +445,7 @@ class ClassesCommand : public Command {
       if (!written) return Fail(Status::IOError(cla_out_ + ": cannot write"));
     }
     if (JsonMode()) {
-      PrintJson(frontend::ClassesJson(*classes));
+      PrintJson(frontend::ToJson(*classes));
       return kExitOk;
     }
     std::printf("%-28s %-20s %8s\n", "class", "parent", "members");
@@ -607,16 +521,7 @@ class ExportCommand : public Command {
     Result<MeshId> id = ResolveMesh(**db, id_);
     if (!id.ok()) return Fail(id.status());
     if (heatmap_) {
-      const std::vector<double>& scales = (*db)->descriptor_config().scales;
-      const auto it = std::find(scales.begin(), scales.end(), scale_);
-      if (it == scales.end()) {
-        std::string names;
-        for (double s : scales) names += (names.empty() ? "" : ", ") + frontend::Dump(s);
-        return Fail(Status::InvalidArgument("the database has no scale " + frontend::Dump(scale_) + " (its scales: " +
-                                            names + ")"));
-      }
-      if (Status s = (*db)->ExportHeatmap(*id, static_cast<std::size_t>(it - scales.begin()), file_); !s.ok())
-        return Fail(s);
+      if (Status s = (*db)->ExportHeatmap(*id, scale_, file_); !s.ok()) return Fail(s);
     } else {
       Result<Mesh> mesh = (*db)->GetGeometry(*id);
       if (!mesh.ok()) return Fail(mesh.status());
@@ -663,7 +568,9 @@ class InfoCommand : public Command {
     const nlohmann::json& dist = j["distinction"];
     std::string scales, types;
     for (const auto& s : d["scales"]) scales += (scales.empty() ? "" : " ") + frontend::Dump(s);
-    for (const auto& t : d["types"]) types += (types.empty() ? "" : " ") + t.get<std::string>();
+    for (const char* t : {"sd", "hsd", "fsd"}) {
+      if (d[t].get<bool>()) types += (types.empty() ? "" : " ") + std::string(t);
+    }
     std::printf("database     %s (shapedb %s)\n", j["path"].get<std::string>().c_str(),
                 j["version"].get<std::string>().c_str());
     std::printf("meshes       %llu (%llu classified, %llu classes)\n", j["meshes"].get<unsigned long long>(),

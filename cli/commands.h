@@ -58,24 +58,6 @@ int Fail(const Status& status);
 int UsageError(const std::string& message);
 // A validator for integer options: at least `min`, with a message that says so.
 [[nodiscard]] CLI::Validator AtLeast(int min);
-// The options of a distinction computation (build, and eval's cross-validation): --metric,
-// --max-features, --min-length, --truncation, --maintained / --exact and --descriptor, each
-// defaulting to BuildOptions'.
-struct DistinctionFlags {
-  BuildOptions options;
-  bool maintained = false, exact = false;
-  std::string descriptor;  // empty: the database's own (BuildOptions::descriptor)
-
-  // Adds the flags to c, in option group `group` when one is named.
-  void Register(CLI::App* c, const std::string& group = "");
-  // The options, mode and descriptor resolved from the flags.
-  [[nodiscard]] BuildOptions Get() const;
-  // Whether any of the flags was given on the command line.
-  [[nodiscard]] bool Given() const;
-
- private:
-  std::vector<CLI::Option*> registered_;
-};
 // Opens the database of --db, which must already exist, as its writer (waiting up to --wait
 // for another process's writer to finish).
 [[nodiscard]] Result<std::unique_ptr<Database>> OpenExisting(const Context& ctx);

@@ -1,38 +1,154 @@
-// Request parameters and tokens as the front ends that take them as text (the HTTP servers) parse them:
-// one definition of each value's syntax and of the query options' names, so that `shapedb
-// serve` and `shapedb-mpi serve` take the same query strings.
+// Option structs as words, for the front ends that take them as text (the server's request
+// parameters; the command line's flags take the same values, cli/flags.h): one syntax for
+// every value type and the fields' own names and bounds (shapedb/fields.h), so that every
+// front end takes every option the same way. And the server's tokens.
+//
+// Syntax: a bool is true, false, 1, 0 or nothing (true); a number as C++ reads it (finite); an
+// enum its name; a list comma-separated; an optional value the value (absent: empty).
 #pragma once
 
+#include <charconv>
+#include <cmath>
 #include <cstdint>
 #include <map>
-#include <optional>
 #include <set>
+#include <sstream>
 #include <string>
+#include <type_traits>
+#include <vector>
 
+#include "shapedb/fields.h"
 #include "shapedb/shapedb.h"
 
 namespace shapedb::frontend {
 
-// One value named `name` (for the error): InvalidArgument unless the whole text is one.
-[[nodiscard]] Status ParseInt(const std::string& name, const std::string& text, int* out);
-[[nodiscard]] Status ParseU64(const std::string& name, const std::string& text, std::uint64_t* out);
-// A finite number.
-[[nodiscard]] Status ParseDouble(const std::string& name, const std::string& text, double* out);
-// true, 1 or nothing; false or 0.
-[[nodiscard]] Status ParseBool(const std::string& name, const std::string& text, bool* out);
+// The value `text` names, for the parameter or flag `name` (in the error).
+template <class T>
+[[nodiscard]] Status ParseText(std::string_view name, const std::string& text, T* out);
+// The text ParseText reads back as `value`.
+template <class T>
+[[nodiscard]] std::string FormatText(const T& value);
 
-// Every QueryOptions field, by its own name (scales and within_ids comma-separated); a name in
-// `others` belongs to the request and is skipped, any other name is InvalidArgument. top must
-// be 1 to 10000.
-[[nodiscard]] Status ParseQueryParams(const std::multimap<std::string, std::string>& params,
-                                      const std::set<std::string>& others, QueryOptions* o);
+namespace params_internal {
 
-// A build's --descriptor value as the command lines take it: "hsd" or "fsd" (checked against
-// kBuildDescriptorNames by the caller's parser), or empty for the database's own
-// (BuildOptions::descriptor); and that option's help text.
-inline const std::set<std::string> kBuildDescriptorNames = {"hsd", "fsd"};
-[[nodiscard]] std::optional<DescriptorType> BuildDescriptorOf(const std::string& name);
-[[nodiscard]] std::string BuildDescriptorHelp();
+[[nodiscard]] Status Bad(std::string_view name, const std::string& text, const std::string& expected);
+
+}  // namespace params_internal
+
+template <class T>
+Status ParseText(std::string_view name, const std::string& text, T* out) {
+  using fields::internal::IsOptional;
+  using fields::internal::IsVector;
+  if constexpr (std::is_same_v<T, bool>) {
+    if (text == "true" || text == "1" || text.empty()) {
+      *out = true;
+    } else if (text == "false" || text == "0") {
+      *out = false;
+    } else {
+      return params_internal::Bad(name, text, "true, false, 1 or 0");
+    }
+  } else if constexpr (std::is_integral_v<T>) {
+    const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), *out);
+    if (ec != std::errc() || end != text.data() + text.size()) {
+      return params_internal::Bad(name, text,
+                                  std::is_unsigned_v<T> ? "a non-negative integer in range" : "an integer in range");
+    }
+  } else if constexpr (std::is_floating_point_v<T>) {
+    // from_chars takes "inf" and "nan": a parameter is a finite number.
+    const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), *out);
+    if (ec != std::errc() || end != text.data() + text.size() || !std::isfinite(*out)) {
+      return params_internal::Bad(name, text, "a finite number");
+    }
+  } else if constexpr (fields::NamedEnum<T>) {
+    const std::optional<T> e = fields::ParseEnum<T>(text);
+    if (!e) return params_internal::Bad(name, text, fields::JoinNames(fields::NamesOf<T>()));
+    *out = *e;
+  } else if constexpr (std::is_same_v<T, std::string>) {
+    *out = text;
+  } else if constexpr (IsOptional<T>::value) {
+    typename T::value_type v{};
+    SHAPEDB_RETURN_IF_ERROR(ParseText(name, text, &v));
+    *out = std::move(v);
+  } else if constexpr (IsVector<T>::value) {
+    out->clear();
+    if (text.empty()) return Status::OK();
+    std::stringstream in(text);
+    for (std::string item; std::getline(in, item, ',');) {
+      typename T::value_type v{};
+      SHAPEDB_RETURN_IF_ERROR(ParseText(name, item, &v));
+      out->push_back(std::move(v));
+    }
+  } else {
+    static_assert(sizeof(T) == 0, "no text form for this type");
+  }
+  return Status::OK();
+}
+
+template <class T>
+std::string FormatText(const T& value) {
+  using fields::internal::IsOptional;
+  using fields::internal::IsVector;
+  if constexpr (std::is_same_v<T, bool>) {
+    return value ? "true" : "false";
+  } else if constexpr (std::is_integral_v<T>) {
+    return std::to_string(value);
+  } else if constexpr (std::is_floating_point_v<T>) {
+    return fields::NumberText(static_cast<double>(value));
+  } else if constexpr (fields::NamedEnum<T>) {
+    return std::string(fields::NameOf(value));
+  } else if constexpr (std::is_same_v<T, std::string>) {
+    return value;
+  } else if constexpr (IsOptional<T>::value) {
+    return value ? FormatText(*value) : std::string();
+  } else if constexpr (IsVector<T>::value) {
+    std::string out;
+    for (std::size_t i = 0; i < value.size(); ++i) out += (i ? "," : "") + FormatText(value[i]);
+    return out;
+  } else {
+    static_assert(sizeof(T) == 0, "no text form for this type");
+  }
+}
+
+// Whether a field is a request parameter (every field of an option struct but those a program
+// or the server sets).
+[[nodiscard]] constexpr bool IsParameter(unsigned presentation) {
+  return (presentation & (fields::kProgramOnly | fields::kNoParameter)) == 0;
+}
+
+// Every parameter of S (its leaf fields, fields::ForEachLeaf) by its own name from `params`; a
+// name in `others` belongs to the request and is skipped, any other name is InvalidArgument;
+// then every bound is checked (fields::Validate).
+template <fields::Described S>
+[[nodiscard]] Status ParseParams(const std::multimap<std::string, std::string>& params,
+                                 const std::set<std::string>& others, S* out) {
+  for (const auto& [name, value] : params) {
+    if (others.count(name) > 0) continue;
+    bool known = false;
+    Status st;
+    fields::ForEachLeaf(out, [&](const auto& f, const auto& get, unsigned presentation) {
+      if (known || f.name != name || !IsParameter(presentation)) return;
+      known = true;
+      st = ParseText(name, value, &get());
+    });
+    SHAPEDB_RETURN_IF_ERROR(st);
+    if (!known) {
+      return Status::InvalidArgument("unknown parameter '" + name + "' (" +
+                                     std::string(fields::Description<S>::kWhat) + "s and the request's own)");
+    }
+  }
+  return fields::Validate(*out);
+}
+
+// The parameters ParseParams takes for S, in order.
+template <fields::Described S>
+[[nodiscard]] std::vector<std::string> ParamNames() {
+  S s{};
+  std::vector<std::string> out;
+  fields::ForEachLeaf(&s, [&](const auto& f, const auto&, unsigned presentation) {
+    if (IsParameter(presentation)) out.emplace_back(f.name);
+  });
+  return out;
+}
 
 // Whether two tokens are equal, compared in fixed time (so that the time a refusal takes tells
 // nothing about the token).

@@ -22,11 +22,12 @@
 
 #include "engine/distinction/metrics.h"
 #include "index/nearest_index.h"
+#include "shapedb/options.h"
 
 namespace shapedb::index {
 
 struct RListOptions {
-  int r = 128;     // meshes per list
+  int r = kDefaultMaintainedR;  // meshes per list
   int spare = -1;  // extra entries kept beyond R, so that most removals only shorten
                    // a list instead of searching again; < 0: R / 2
   engine::DistinctionMetric metric = engine::DistinctionMetric::kDcg;

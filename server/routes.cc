@@ -42,10 +42,8 @@ const std::string* Param(const Request& r, const std::string& name) {
   return it == r.params.end() ? nullptr : &it->second;
 }
 
-using frontend::ParseBool;
-using frontend::ParseDouble;
-using frontend::ParseInt;
-using frontend::ParseU64;
+using frontend::ParseText;
+using frontend::ToJson;
 
 
 std::string Lower(std::string s) {
@@ -199,7 +197,7 @@ Response Routes::Static(const Request& r) const {
 Response Routes::Thumbnail(MeshId id, const Request& r) {
   int size = 128;
   if (const std::string* s = Param(r, "size")) {
-    const Status st = ParseInt("size", *s, &size);
+    const Status st = ParseText("size", *s, &size);
     if (!st.ok()) return Error(st);
     if (size < 16 || size > 1024) return Error(Status::InvalidArgument("parameter size: must be 16 to 1024"));
   }
@@ -221,7 +219,7 @@ Response Routes::Thumbnail(MeshId id, const Request& r) {
     // database's scale nearest to it, so that the page shows icons on any database.
     const std::vector<double>& scales = db_->descriptor_config().scales;
     if (const std::string* s = Param(r, "scale")) {
-      const Status st = ParseDouble("scale", *s, &icon.scale);
+      const Status st = ParseText("scale", *s, &icon.scale);
       if (!st.ok()) return Error(st);
     } else if (!scales.empty() && std::find(scales.begin(), scales.end(), icon.scale) == scales.end()) {
       const double wanted = icon.scale;
@@ -283,7 +281,7 @@ Response Routes::Api(const Request& r, const std::string& rest) {
   if (what == "classes" && parts.size() == 1 && get) {
     Result<std::vector<ClassInfo>> classes = db_->Classes();
     if (!classes.ok()) return Error(classes.status());
-    return JsonResponse(frontend::ClassesJson(*classes));
+    return JsonResponse(ToJson(*classes));
   }
 
   if ((what == "query" || what == "classify") && parts.size() == 1 && (get || r.method == "POST")) {
@@ -304,7 +302,7 @@ Response Routes::Api(const Request& r, const std::string& rest) {
     if (get) {
       Result<MeshInfo> info = db_->Get(*id);
       if (!info.ok()) return Error(info.status());
-      return JsonResponse(frontend::MeshJson(*info));
+      return JsonResponse(ToJson(*info));
     }
     if (r.method == "DELETE") {
       const Status auth = Authorize(r);
@@ -344,7 +342,7 @@ Response Routes::StatusRoute() {
 
 Response Routes::QueryRoute(const Request& r, bool classify) {
   QueryOptions o;
-  const Status parsed = frontend::ParseQueryParams(r.params, {"id"}, &o);
+  const Status parsed = frontend::ParseParams(r.params, {"id"}, &o);
   if (!parsed.ok()) return Error(parsed);
   const std::string* id_text = Param(r, "id");
   if (id_text != nullptr) {
@@ -352,19 +350,18 @@ Response Routes::QueryRoute(const Request& r, bool classify) {
     if (!id.ok()) return Error(id.status());
     Result<MeshInfo> info = db_->Get(*id);
     if (!info.ok()) return Error(info.status());
-    Result<QueryResult> q = db_->QueryById(*id, o);
-    if (!q.ok()) return Error(q.status());
-    json j = frontend::QueryJson(*q);
-    j["query"] = frontend::MeshSummaryJson(*info);
+    json j;
     if (classify) {
-      // Votes of the best matches, the same rule as Classify's, on the stored mesh's query.
-      Result<Mesh> mesh = db_->GetGeometry(*id);
-      if (!mesh.ok()) return Error(mesh.status());
-      Result<ClassifyResult> c = db_->Classify(*mesh, o);
+      // The stored mesh's own query (it does not vote for itself), as shapedb classify --id.
+      Result<ClassifyResult> c = db_->ClassifyById(*id, o);
       if (!c.ok()) return Error(c.status());
-      j = frontend::ClassifyJson(*c);
-      j["query"] = frontend::MeshSummaryJson(*info);
+      j = ToJson(*c);
+    } else {
+      Result<QueryResult> q = db_->QueryById(*id, o);
+      if (!q.ok()) return Error(q.status());
+      j = ToJson(*q);
     }
+    j["input"] = frontend::MeshSummaryJson(*info);
     return JsonResponse(j);
   }
   if (r.method != "POST") {
@@ -372,32 +369,24 @@ Response Routes::QueryRoute(const Request& r, bool classify) {
   }
   Result<ImportedMesh> mesh = ReadUpload(r);
   if (!mesh.ok()) return Error(mesh.status());
+  // An uploaded query gets its predicted class on both routes (the page shows it).
   Result<ClassifyResult> c = db_->Classify(mesh->mesh, o);
   if (!c.ok()) return Error(c.status());
-  json j = frontend::ClassifyJson(*c);
-  j["query"] = {{"vertices", mesh->mesh.V.rows()}, {"triangles", mesh->mesh.F.rows()}};
+  json j = ToJson(*c);
+  j["input"] = {{"vertices", mesh->mesh.V.rows()}, {"triangles", mesh->mesh.F.rows()}};
   return JsonResponse(j);
 }
 
 Response Routes::ListMeshes(const Request& r) {
-  std::uint64_t limit = 0, after = 0;
-  if (const std::string* s = Param(r, "limit")) {
-    const Status st = ParseU64("limit", *s, &limit);
-    if (!st.ok()) return Error(st);
-  }
-  if (const std::string* s = Param(r, "after")) {
-    const Status st = ParseU64("after", *s, &after);
-    if (!st.ok()) return Error(st);
-  }
-  const std::string* cls = Param(r, "class");
-  Result<std::vector<MeshInfo>> all = db_->List();
-  if (!all.ok()) return Error(all.status());
+  // ListOptions by their own names: class (its subtree; an unknown one NotFound), after, limit
+  // (at least 1).
+  ListOptions o;
+  const Status parsed = frontend::ParseParams(r.params, {}, &o);
+  if (!parsed.ok()) return Error(parsed);
+  Result<std::vector<MeshInfo>> meshes = db_->List(o);
+  if (!meshes.ok()) return Error(meshes.status());
   json out = json::array();
-  for (const MeshInfo& m : *all) {
-    if (m.id <= after || (cls != nullptr && m.class_name != *cls)) continue;
-    if (limit != 0 && out.size() >= limit) break;
-    out.push_back(frontend::MeshSummaryJson(m));
-  }
+  for (const MeshInfo& m : *meshes) out.push_back(frontend::MeshSummaryJson(m));
   return JsonResponse(out);
 }
 
@@ -407,16 +396,17 @@ Response Routes::InsertMesh(const Request& r) {
   Result<ImportedMesh> mesh = ReadUpload(r);
   if (!mesh.ok()) return Error(mesh.status());
   InsertOptions o;
-  if (const std::string* n = Param(r, "name")) o.name = *n;
-  if (const std::string* c = Param(r, "class")) o.class_name = *c;
-  if (o.name.empty()) o.name = std::filesystem::path(r.uploads.find("mesh")->second.filename).stem().string();
-  o.source_path = "upload:" + std::filesystem::path(r.uploads.find("mesh")->second.filename).filename().string();
+  const Status parsed = frontend::ParseParams(r.params, {}, &o);
+  if (!parsed.ok()) return Error(parsed);
+  const std::string& filename = r.uploads.find("mesh")->second.filename;
+  if (o.name.empty()) o.name = std::filesystem::path(filename).stem().string();
+  o.source_path = "upload:" + std::filesystem::path(filename).filename().string();
   o.write.sync = true;
   Result<MeshId> id = db_->Insert(mesh->mesh, o);
   if (!id.ok()) return Error(id.status());
   Result<MeshInfo> info = db_->Get(*id);
   if (!info.ok()) return Error(info.status());
-  return JsonResponse(frontend::MeshJson(*info), 201);
+  return JsonResponse(ToJson(*info), 201);
 }
 
 Response Routes::SetMeshClass(MeshId id, const Request& r) {
@@ -424,13 +414,15 @@ Response Routes::SetMeshClass(MeshId id, const Request& r) {
   if (!auth.ok()) return Error(auth);
   const std::string* cls = Param(r, "class");
   if (cls == nullptr) return Error(Status::InvalidArgument("give the field 'class' (empty to unclassify)"));
-  WriteOptions w;
-  w.sync = true;
-  const Status s = db_->SetClass(id, *cls, w);
+  SetClassOptions o;
+  const Status parsed = frontend::ParseParams(r.params, {"class"}, &o);
+  if (!parsed.ok()) return Error(parsed);
+  o.write.sync = true;
+  const Status s = db_->SetClass(id, *cls, o);
   if (!s.ok()) return Error(s);
   Result<MeshInfo> info = db_->Get(id);
   if (!info.ok()) return Error(info.status());
-  return JsonResponse(frontend::MeshJson(*info));
+  return JsonResponse(ToJson(*info));
 }
 
 Response Routes::Geometry(MeshId id, const Request& r) {
@@ -454,22 +446,13 @@ Response Routes::Geometry(MeshId id, const Request& r) {
 
 Response Routes::Heatmap(MeshId id, const Request& r) {
   const std::vector<double>& scales = db_->descriptor_config().scales;
-  std::size_t index = std::find(scales.begin(), scales.end(), 1.0) - scales.begin();
-  if (index == scales.size()) index = 0;
+  double scale = std::find(scales.begin(), scales.end(), 1.0) != scales.end() || scales.empty() ? 1.0 : scales[0];
   if (const std::string* s = Param(r, "scale")) {
-    double scale = 0;
-    const Status st = ParseDouble("scale", *s, &scale);
+    const Status st = ParseText("scale", *s, &scale);
     if (!st.ok()) return Error(st);
-    index = std::find(scales.begin(), scales.end(), scale) - scales.begin();
-    if (index == scales.size()) {
-      std::string valid;
-      for (double v : scales) valid += (valid.empty() ? "" : ", ") + frontend::Dump(json(v), -1);
-      return Error(
-          Status::InvalidArgument("parameter scale: the database has no scale " + *s + " (scales: " + valid + ")"));
-    }
   }
   Result<std::string> bytes =
-      TempBytes([&](const std::string& path) { return db_->ExportHeatmap(id, index, path); }, ".ply");
+      TempBytes([&](const std::string& path) { return db_->ExportHeatmap(id, scale, path); }, ".ply");
   if (!bytes.ok()) return Error(bytes.status());
   Response out;
   out.content_type = "application/octet-stream";
@@ -480,10 +463,11 @@ Response Routes::Heatmap(MeshId id, const Request& r) {
 Response Routes::Descriptors(MeshId id) {
   Result<StoredDescriptors> d = db_->GetDescriptors(id);
   if (!d.ok()) return Error(d.status());
+  // What is stored, by shape: the numbers themselves are tens of megabytes.
   json compressed = json::object();
   for (int t = 0; t < kDescriptorTypeCount; ++t) {
     json dims = json::array();
-    for (const DescriptorMatrix& m : d->compressed[t]) dims.push_back(m.cols());
+    for (const DescriptorMatrix& m : d->compressed[static_cast<std::size_t>(t)]) dims.push_back(m.cols());
     compressed[DescriptorTypeName(static_cast<DescriptorType>(t))] = dims;
   }
   json hsd = json::array();
@@ -504,21 +488,9 @@ Response Routes::Distinction(MeshId id) {
   if (!d.ok()) return Error(d.status());
   Result<StoredDescriptors> desc = db_->GetDescriptors(id);
   if (!desc.ok()) return Error(desc.status());
-  json points = json::array();
-  for (Eigen::Index p = 0; p < desc->positions.rows(); ++p) {
-    points.push_back({desc->positions(p, 0), desc->positions(p, 1), desc->positions(p, 2)});
-  }
-  json scales = json::array();
-  for (const ScaleDistinction& s : d->scales) {
-    json scores = json::array();
-    for (float v : s.scores) scores.push_back(std::isfinite(v) ? json(v) : json(nullptr));
-    scales.push_back({{"scale", s.scale},
-                      {"scores", scores},
-                      {"predicted", s.predicted},
-                      {"selected", s.selected},
-                      {"selected_by_prediction", s.selected_by_prediction}});
-  }
-  return JsonResponse({{"generation", d->generation}, {"points", points}, {"scales", scales}});
+  json j = ToJson(*d);
+  j["points"] = ToJson(desc->positions);
+  return JsonResponse(j);
 }
 
 }  // namespace shapedb::server

@@ -7,26 +7,17 @@
 #include "engine/descriptors/region_descriptors.h"
 #include "engine/descriptors/sampling.h"
 #include "shapedb/descriptors.h"
+#include "shapedb/fields.h"
 
 namespace shapedb {
 
-const char* DescriptorTypeName(DescriptorType type) {
-  switch (type) {
-    case DescriptorType::kSd: return "sd";
-    case DescriptorType::kHsd: return "hsd";
-    case DescriptorType::kFsd: return "fsd";
-  }
-  return "?";
-}
+// The names are fields.h's tables (literals, so their data are terminated strings).
+const char* DescriptorTypeName(DescriptorType type) { return fields::NameOf(type).data(); }
 
-const char* DescriptorFrameName(DescriptorFrame frame) {
-  return frame == DescriptorFrame::kPrincipalAxes ? "principal-axes" : "grid";
-}
+const char* DescriptorFrameName(DescriptorFrame frame) { return fields::NameOf(frame).data(); }
 
 std::optional<DescriptorFrame> ParseDescriptorFrame(std::string_view name) {
-  if (name == "grid") return DescriptorFrame::kGrid;
-  if (name == "principal-axes") return DescriptorFrame::kPrincipalAxes;
-  return std::nullopt;
+  return fields::ParseEnum<DescriptorFrame>(name);
 }
 
 int DescriptorDimension(DescriptorType type) {

@@ -8,26 +8,12 @@
 
 #include "engine/mesh/read_assimp.h"
 #include "engine/mesh/readers.h"
+#include "shapedb/fields.h"
 
 namespace shapedb {
 
-const char* MeshFormatName(MeshFormat format) {
-  switch (format) {
-    case MeshFormat::kOff: return "off";
-    case MeshFormat::kObj: return "obj";
-    case MeshFormat::kPlyAscii: return "ply-ascii";
-    case MeshFormat::kPlyBinary: return "ply-binary";
-    case MeshFormat::kStlAscii: return "stl-ascii";
-    case MeshFormat::kStlBinary: return "stl-binary";
-    case MeshFormat::kGltf: return "gltf";
-    case MeshFormat::kGlb: return "glb";
-    case MeshFormat::k3mf: return "3mf";
-    case MeshFormat::kCollada: return "dae";
-    case MeshFormat::kFbx: return "fbx";
-    case MeshFormat::kUnknown: break;
-  }
-  return "unknown";
-}
+// The names are fields.h's table (literals, so their data are terminated strings).
+const char* MeshFormatName(MeshFormat format) { return fields::NameOf(format).data(); }
 
 namespace engine {
 

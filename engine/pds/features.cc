@@ -35,21 +35,12 @@ PdsFeatures SubsetFeatures(const PdsFeatures& all, const std::vector<int>& rows)
   out.positions.resize(n, 3);
   out.normals.resize(n, 3);
   out.descriptors.resize(n, all.descriptors.cols());
-  out.combined.resize(all.combined.size());
-  for (std::size_t c = 0; c < all.combined.size(); ++c) {
-    out.combined[c].descriptors.resize(n, all.combined[c].descriptors.cols());
-    out.combined[c].weight = all.combined[c].weight;
-  }
   for (Eigen::Index i = 0; i < n; ++i) {
     const int r = rows[static_cast<std::size_t>(i)];
     out.positions.row(i) = all.positions.row(r);
     out.normals.row(i) = all.normals.row(r);
     out.descriptors.row(i) = all.descriptors.row(r);
     if (!all.rtd.empty()) out.rtd.push_back(all.rtd[static_cast<std::size_t>(r)]);
-    for (std::size_t c = 0; c < all.combined.size(); ++c) {
-      out.combined[c].descriptors.row(i) = all.combined[c].descriptors.row(r);
-      out.combined[c].rtd.push_back(all.combined[c].rtd[static_cast<std::size_t>(r)]);
-    }
     if (!all.distinction.empty()) out.distinction.push_back(all.distinction[static_cast<std::size_t>(r)]);
     out.source_index.push_back(all.source_index.empty() ? r : all.source_index[static_cast<std::size_t>(r)]);
   }

@@ -19,11 +19,8 @@ void AddToTally(const TargetMatch& match, TargetTally* tally, double weight) {
   tally->credit += weight * match.size;
 }
 
-void AddTallies(const TargetTally& other, TargetTally* sum) {
-  sum->matched += other.matched;
-  sum->complete += other.complete;
-  sum->cost += other.cost;
-  sum->credit += other.credit;
+double RankingScore(const TargetTally& tally, double missing_cost, double full_credit) {
+  return tally.cost + missing_cost * (full_credit - tally.credit);
 }
 
 double PenalizedCost(const TargetTally& tally, double missing_cost) { return tally.cost - missing_cost * tally.credit; }

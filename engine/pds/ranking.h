@@ -33,15 +33,17 @@ struct TargetTally {
 // weighted by the scale's weight (QueryOptions::scale_weights).
 void AddToTally(const TargetMatch& match, TargetTally* tally, double weight = 1);
 
-// Adds another tally of the same target (another descriptor's, over the same scales) to *sum:
-// its correspondences, complete scales, cost and credit.
-void AddTallies(const TargetTally& other, TargetTally* sum);
-
 // The summed cost less missing_cost for each (weighted) correspondence matched: what targets
 // rank by when a missing correspondence costs missing_cost (QueryOptions::missing_cost). It
 // orders targets as the summed cost plus missing_cost for each correspondence missing from k
 // per scale (each x its scale's weight) does, without needing k or the number of scales.
 [[nodiscard]] double PenalizedCost(const TargetTally& tally, double missing_cost);
+
+// The number a target's place is ordered by, as results report it (QueryMatch::score): its cost
+// plus missing_cost for each (weighted) correspondence missing from `full_credit` (k x the sum
+// of the weights of the scales searched), so that PenalizedCost orders the same. With
+// missing_cost 0 the order is by credit first and the score is the cost.
+[[nodiscard]] double RankingScore(const TargetTally& tally, double missing_cost, double full_credit);
 
 // True when a ranks strictly before b. With missing_cost 0: more (weighted) correspondences
 // matched, then lower summed cost; with missing_cost > 0: lower PenalizedCost. Targets for

@@ -42,35 +42,6 @@ struct Entry {
   }
 };
 
-// C_rank of a correspondence whose first descriptor's rank sum is `first`: that sum, or, when
-// query and target carry as many combined descriptors (of the same dimensions), the mean of
-// every descriptor's rank sum weighted by the query's weights (the first's weight is 1).
-double CombinedRankSum(const PdsFeatures& q, int qi, const PdsFeatures& t, int ti, double first) {
-  const std::size_t n = q.combined.size();
-  if (n == 0 || t.combined.size() != n) return first;
-  double sum = first, weights = 1;
-  for (std::size_t c = 0; c < n; ++c) {
-    const CombinedDescriptor& a = q.combined[c];
-    const CombinedDescriptor& b = t.combined[c];
-    const double distance = DescriptorDistance(a.descriptors.row(qi).data(), b.descriptors.row(ti).data(),
-                                               static_cast<int>(a.descriptors.cols()));
-    sum += a.weight *
-           (a.rtd[static_cast<std::size_t>(qi)].Rank(distance) + b.rtd[static_cast<std::size_t>(ti)].Rank(distance));
-    weights += a.weight;
-  }
-  return sum / weights;
-}
-
-// The most one feature's own rank under its first descriptor may be in a plausible
-// correspondence: max_rank, or with combined descriptors of weights w_c (1 + sum w_c) x
-// max_rank, since their weighted mean of non-negative rank sums is at most max_rank only if the
-// first is at most that. The query's weights weigh the mean, so they bound both sides' ranks.
-double FirstRankLimit(const PdsFeatures& f, const PdsSettings& p) {
-  double weights = 1;
-  for (const CombinedDescriptor& c : f.combined) weights += c.weight;
-  return p.max_rank * weights;
-}
-
 }  // namespace
 
 double CorrespondenceCost(const PdsFeatures& q, int qi, const PdsFeatures& t, int ti, double distance,
@@ -86,9 +57,8 @@ double CorrespondenceCost(const PdsFeatures& q, int qi, const PdsFeatures& t, in
   if (p.use_rank || (p.max_rank > 0 && have_rtd)) {
     // The rank threshold is a plausibility test for L2 costs too, so that the ablation only
     // changes the cost, not which pairs are considered.
-    const double c_rank = CombinedRankSum(
-        q, qi, t, ti,
-        q.rtd[static_cast<std::size_t>(qi)].Rank(distance) + t.rtd[static_cast<std::size_t>(ti)].Rank(distance));
+    const double c_rank =
+        q.rtd[static_cast<std::size_t>(qi)].Rank(distance) + t.rtd[static_cast<std::size_t>(ti)].Rank(distance);
     if (p.max_rank > 0 && c_rank > p.max_rank) return -1;
     shape = p.use_rank ? p.alpha_rank * Power(c_rank, p.gamma_rank) : p.alpha_l2 * Power(distance, p.gamma_l2);
   } else {
@@ -126,9 +96,8 @@ double ChordCost(const PdsFeatures& q, const PdsFeatures& t, const Correspondenc
 std::vector<double> RankReach(const PdsFeatures& features, const PdsSettings& params) {
   std::vector<double> reach(static_cast<std::size_t>(features.size()), std::numeric_limits<double>::infinity());
   if (params.max_rank <= 0 || features.rtd.empty()) return reach;
-  const double limit = FirstRankLimit(features, params);
   for (int i = 0; i < features.size(); ++i)
-    reach[static_cast<std::size_t>(i)] = features.rtd[static_cast<std::size_t>(i)].ReachWithin(limit);
+    reach[static_cast<std::size_t>(i)] = features.rtd[static_cast<std::size_t>(i)].ReachWithin(params.max_rank);
   return reach;
 }
 
@@ -186,7 +155,6 @@ void AppendPlausible(const QueryTerms& q, const PdsFeatures& target, const PdsSe
   constexpr double kInf = std::numeric_limits<double>::infinity();
   const bool rank_threshold = params.max_rank > 0 && !query.rtd.empty() && !target.rtd.empty();
   const double max_radius = params.max_radius, max_normal = params.max_normal;
-  const double t_rank_limit = FirstRankLimit(query, params);  // the query's weights weigh the mean
   const auto try_pair = [&](int i, int j, double t_normal, double t_reach) {
     if (std::abs(query.radial_normal[static_cast<std::size_t>(i)] - t_normal) > max_normal) return;
     const double q_reach = rank_threshold ? (*q.reach)[static_cast<std::size_t>(i)] : kInf;
@@ -204,7 +172,7 @@ void AppendPlausible(const QueryTerms& q, const PdsFeatures& target, const PdsSe
   for (int j = 0; j < nt; ++j) {
     const double t_radius = target.radius_ratio[static_cast<std::size_t>(j)];
     const double t_normal = target.radial_normal[static_cast<std::size_t>(j)];
-    const double t_reach = rank_threshold ? target.rtd[static_cast<std::size_t>(j)].ReachWithin(t_rank_limit) : kInf;
+    const double t_reach = rank_threshold ? target.rtd[static_cast<std::size_t>(j)].ReachWithin(params.max_rank) : kInf;
     if (!std::isfinite(t_radius) || std::isnan(max_radius)) {
       for (int i = 0; i < query.size(); ++i) {
         if (!(std::abs(query.radius_ratio[static_cast<std::size_t>(i)] - t_radius) > max_radius))

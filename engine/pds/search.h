@@ -39,8 +39,7 @@ struct PdsStats {
 };
 
 // The cost of one pairwise correspondence, or a negative value when a threshold rejects it
-// (cheapest terms are tested first). `distance` is the L2 distance of the descriptors (the
-// first ones; combined descriptors' distances are computed here, PdsFeatures::combined).
+// (cheapest terms are tested first). `distance` is the L2 distance of the descriptors.
 [[nodiscard]] double CorrespondenceCost(const PdsFeatures& q, int qi, const PdsFeatures& t, int ti, double distance,
                                         const PdsSettings& p);
 
@@ -54,9 +53,8 @@ struct PdsStats {
 [[nodiscard]] std::vector<Correspondence> PlausibleCorrespondences(const PdsFeatures& query, const PdsFeatures& target,
                                                                    const PdsSettings& params);
 // Each feature's rank reach under params.max_rank (RankToDifference::ReachWithin; +infinity
-// without a threshold or RTDs; with combined descriptors of weights w_c the reach of
-// (1 + sum w_c) x max_rank, beyond which no weighted mean of rank sums can pass), and the same search given the query's (one per query feature),
-// computed once per query.
+// without a threshold or RTDs), and the same search given the query's (one per query
+// feature), computed once per query.
 [[nodiscard]] std::vector<double> RankReach(const PdsFeatures& features, const PdsSettings& params);
 [[nodiscard]] std::vector<Correspondence> PlausibleCorrespondences(const PdsFeatures& query, const PdsFeatures& target,
                                                                    const PdsSettings& params,

@@ -30,9 +30,8 @@ struct PdsSettings : QueryOptions {
 // The settings of a query: its options, and the fixed weights.
 [[nodiscard]] PdsSettings SettingsOf(const QueryOptions& options);
 
-// InvalidArgument naming the first field out of its range (top and k at least 1, k at most
-// 16, fast_features at least 1 in fast mode, max_target_features at least -1, thresholds and
-// weights and missing_cost neither negative nor NaN, distinction_weight at most 1).
+// InvalidArgument naming the first field out of its range: QueryOptions' fields by their
+// bounds in shapedb/fields.h, the fixed weights finite and non-negative.
 [[nodiscard]] Status ValidateSettings(const PdsSettings& settings);
 
 }  // namespace shapedb::engine

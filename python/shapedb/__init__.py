@@ -10,7 +10,7 @@ Open a database, fill it with meshes, build its distinction, then query::
         db.build()
         result = db.query("/tmp/set/db/0/m1/m1.off", top=5)
         for m in result:
-            print(m.id, m.name, m.cls, m.cost)
+            print(m.rank, m.id, m.name, m.class_, m.score)
 
 Meshes go in as (V, F) pairs of array-likes (V a #V by 3 array of vertex positions, F a
 #F by 3 array of vertex indices), as trimesh or Open3D meshes, or as file paths (OFF, OBJ,
@@ -40,25 +40,18 @@ from ._errors import (
 )
 from ._errors import BY_CODE as _BY_CODE
 from ._mesh import as_arrays
-from ._records import (
-    BuildReport,
-    CheckReport,
-    ClassificationReport,
-    ClassifyResult,
-    ClassInfo,
-    ClassNode,
-    ImportReport,
-    Match,
-    MatchedPair,
-    MeshRecord,
-    QueryResult,
-)
+from ._records import *  # noqa: F401,F403 - the record classes
+from ._records import RECORDS as _RECORDS
+from ._records import ClassNode, GlobalDescriptors, ImportInfo, ShapeDescription
+
+#: The old names of two records.
+MeshRecord = _RECORDS["MeshInfo"]
+Match = _RECORDS["QueryMatch"]
 
 _shapedb._set_error_classes(_BY_CODE)
 
 # Tracebacks and reprs name the public module, not the private one a class is defined in.
-for _cls in (Error, *_BY_CODE.values(), Database, BuildReport, CheckReport, ClassificationReport, ClassifyResult,
-             ClassInfo, ClassNode, ImportReport, Match, MatchedPair, MeshRecord, QueryResult):
+for _cls in (Error, *_BY_CODE.values(), Database, *_RECORDS.values()):
     _cls.__module__ = __name__
 del _cls
 
@@ -90,22 +83,14 @@ __all__ = [
     "NotSupportedError",
     "InternalError",
     "MeshRecord",
-    "ClassInfo",
-    "ClassNode",
     "Match",
-    "MatchedPair",
-    "QueryResult",
-    "ClassifyResult",
-    "BuildReport",
-    "ImportReport",
-    "ClassificationReport",
-    "CheckReport",
+    *sorted(n for n in _RECORDS if not n.endswith("Options")),
 ]
 
 _FORMATS = ("off", "obj", "ply-ascii", "ply-binary", "stl-ascii", "stl-binary")
 
 
-def read_mesh(path, *, format=None, with_info=False, max_file_bytes=4 << 30, max_elements=1 << 28):
+def read_mesh(path, *, with_info=False, **options):
     """Reads an OFF, OBJ, PLY or STL file into a triangle mesh.
 
     Polygons are fan-triangulated and degenerate triangles dropped; any defect raises
@@ -114,19 +99,19 @@ def read_mesh(path, *, format=None, with_info=False, max_file_bytes=4 << 30, max
 
     Args:
         path: the file (str or os.PathLike).
-        format: read as "off", "obj", "ply-ascii", "ply-binary", "stl-ascii", "stl-binary" (or
-            any other name the library gives a format it reads) instead of picking it from
-            the extension, then the content.
-        with_info: also return a dict of what the reader did (format, polygons, triangles,
-            dropped_degenerate).
-        max_file_bytes, max_elements: limits that refuse hostile files before reading them.
+        with_info: also return an ImportInfo of what the reader did (format, polygons,
+            triangles, dropped_degenerate).
+        **options: the fields of the C++ ReadMeshOptions: max_file_bytes, max_elements (limits
+            that refuse hostile files before reading them), format ("off", "obj", "ply-ascii",
+            ...: read as that instead of picking it from the extension, then the content),
+            read_sibling_files.
 
     Returns:
         (V, F): a #V by 3 float64 array of vertex positions and a #F by 3 int32 array of
         vertex indices; (V, F, info) with with_info.
     """
-    V, F, info = _shapedb.read_mesh(_os.fspath(path), int(max_file_bytes), int(max_elements), format or "")
-    return (V, F, info) if with_info else (V, F)
+    V, F, info = _shapedb.read_mesh(_os.fspath(path), options)
+    return (V, F, ImportInfo._from(info)) if with_info else (V, F)
 
 
 def write_mesh(path, vertices, faces=None, *, format=None):
@@ -155,63 +140,44 @@ def validate_mesh(vertices, faces=None):
     return _shapedb.validate_mesh(V, F)
 
 
-def describe(
-    vertices,
-    faces=None,
-    *,
-    points=128,
-    scales=(0.25, 0.5, 1.0, 2.0),
-    seed=0,
-    sigma_voxels=None,
-    frame="principal-axes",
-    types=("sd", "hsd", "fsd"),
-):
+def describe(vertices, faces=None, *, types=("sd", "hsd", "fsd"), **options):
     """Samples a mesh and computes its local descriptors at every scale (nothing is stored).
 
     Args:
         vertices: #V by 3 array of vertex positions; or, with faces omitted, a whole mesh
             (a (V, F) pair, a trimesh or Open3D mesh).
         faces: #F by 3 array of vertex indices.
-        points: sample points (region centres), 16 to 4096.
-        scales: region radii as multiples of the mesh radius R.
-        seed: sampling seed, combined with a hash of the geometry.
-        sigma_voxels: GEDT width in voxels (default sqrt(8)).
-        frame: "principal-axes" or "grid" (the mesh's own axes).
         types: which of "sd", "hsd", "fsd" to compute.
+        **options: the other fields of the C++ DescriptorOptions: points, scales, seed,
+            sigma_voxels, frame.
 
     Returns:
-        a dict: points (#P by 3 float64 sample points), normals (#P by 3 float64 unit normals),
-        radius (R), mean_distance (RAVG), center (3 float64), scales (#S float64), and per
-        type computed "sd" (#S by #P by 32 float32), "hsd" (#S by #P by 512 float32),
-        "fsd" (#S by #P by 4352 float32), descriptor [k] being scale scales[k]; timing (a
-        dict of seconds per stage).
+        a ShapeDescription: positions (#P by 3 float64 sample points), normals (#P by 3
+        float64 unit normals), radius (R), mean_distance (RAVG), center (3 float64), scales
+        (#S float64), per type computed sd (#S by #P by 32 float32), hsd (#S by #P by 512),
+        fsd (#S by #P by 4352), descriptor [k] being scale scales[k], and timing.
     """
     types = set(types)
     unknown = types - {"sd", "hsd", "fsd"}
     if unknown:
         raise InvalidArgumentError("unknown descriptor types %s" % sorted(unknown), code="InvalidArgument")
     V, F = as_arrays(vertices, faces)
-    options = {
-        "points": points,
-        "scales": [float(s) for s in scales],
-        "seed": seed,
-        "sigma_voxels": sigma_voxels,
-        "frame": frame,
-        "sd": "sd" in types,
-        "hsd": "hsd" in types,
-        "fsd": "fsd" in types,
-    }
-    return _shapedb.describe(V, F, options)
+    options = dict(options, sd="sd" in types, hsd="hsd" in types, fsd="fsd" in types)
+    return ShapeDescription._from(_shapedb.describe(V, F, options))
 
 
-def describe_global(vertices, faces=None, *, seed=0, surface_samples=32768, d2_pairs=1 << 20):
+def describe_global(vertices, faces=None, **options):
     """Global descriptors of a mesh, each of unit L2 norm (baselines of the dissertation).
 
+    Args:
+        **options: the fields of the C++ GlobalDescriptorOptions: seed, surface_samples,
+            d2_pairs, sigma_voxels.
+
     Returns:
-        a dict: ghsd (512 float32), d2 (64 float32), shells (64 float32), seconds.
+        a GlobalDescriptors: ghsd (512 float32), d2 (64 float32), shells (64 float32), seconds.
     """
     V, F = as_arrays(vertices, faces)
-    return _shapedb.describe_global(V, F, int(seed), int(surface_samples), int(d2_pairs))
+    return GlobalDescriptors._from(_shapedb.describe_global(V, F, options))
 
 
 @_dataclass(frozen=True)
@@ -254,7 +220,7 @@ def generate_procedural_set(dir, models_per_class=8, seed=42, classes=8, *, rand
     cla = _shapedb.generate_procedural_set(
         folder, int(models_per_class), int(seed), int(classes), bool(random_pose), int(first_id)
     )
-    return ProceduralSet(folder, _os.path.join(folder, "procedural.cla"), [ClassNode._from(c) for c in cla])
+    return ProceduralSet(folder, _os.path.join(folder, "procedural.cla"), [ClassNode._from(c) for c in cla["classes"]])
 
 
 def generate_shape(cls, seed=0, random_pose=True):

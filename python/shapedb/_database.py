@@ -13,8 +13,12 @@ from ._records import (
     ClassInfo,
     ClassNode,
     ImportReport,
-    MeshRecord,
+    MeshDistinction,
+    MeshInfo,
     QueryResult,
+    StoredDescriptors,
+    SurfaceDistinction,
+    ShapeDescription,
 )
 
 _MESH_ARG = """mesh: what to match, one of
@@ -26,19 +30,16 @@ _MESH_ARG = """mesh: what to match, one of
                 - an int: a stored mesh's id, whose own features are used (it is left out of
                   its results). A stored mesh's name: pass db.find(name)."""
 
-_QUERY_ARGS = """top: best matches to return (default 10).
-            k: feature correspondences of a complete match, 1 to 16 (default 3).
-            fast: match only the query's most distinctive features by predicted distinction.
-            exhaustive: search every target to the end instead of the candidates an index
-                proposes (same order, slower).
-            within_class: only meshes of this class or of a class below it.
-            within_ids: only these stored meshes (an iterable of ids).
-            pairs: also return each match's feature correspondences (Match.pairs).
-            **options: the other fields of the C++ QueryOptions, by name: scales (list of
-                float), scale_weights (list of float, one per scale of the database), fast_features, use_rank, distinct, max_target_features, max_rank,
-                alpha_rank, gamma_rank, distinction_weight, missing_cost, max_radius,
-                max_normal, max_length, max_orientation, min_length, candidates,
-                candidate_neighbors, candidate_probes. None keeps a default; an unknown name is a TypeError."""
+
+def _options_doc(struct, skip=()):
+    """The keyword arguments of an option struct, from its C++ description."""
+    lines = []
+    for f in _shapedb.descriptions()[struct]:
+        if f["record"] is not None:  # nested options are flat: their own fields follow
+            lines.append(_options_doc(f["record"], skip))
+        elif f["python"] not in skip:
+            lines.append("            %s: %s." % (f["python"], f["help"]))
+    return "\n".join(l for l in lines if l)
 
 
 def _check_id(mesh_id, what="id"):
@@ -58,22 +59,16 @@ def _str_or_empty(x, what):
     return x
 
 
-def _query_options(top, k, fast, exhaustive, within_class, within_ids, pairs, options):
+def _query_options(options):
     o = dict(options)
-    o.update(top=top, k=k, fast=fast, exhaustive=exhaustive, pairs=pairs)
-    if within_class is not None:
-        o["within_class"] = _str_or_empty(within_class, "within_class")
-    if within_ids is not None:
-        if isinstance(within_ids, (str, bytes)) or not hasattr(within_ids, "__iter__"):
-            raise TypeError("within_ids must be an iterable of mesh ids, not %s" % type(within_ids).__name__)
-        ids = []
-        for i in within_ids:
+    ids = o.get("within_ids")
+    if ids is not None:
+        if isinstance(ids, (str, bytes)) or not hasattr(ids, "__iter__"):
+            raise TypeError("within_ids must be an iterable of mesh ids, not %s" % type(ids).__name__)
+        for i in ids:
             if not is_id(i):
                 raise TypeError("within_ids holds %r, not a mesh id (int)" % (i,))
-            if not 0 <= i < 1 << 64:
-                raise InvalidArgumentError("within_ids holds %d, not a possible mesh id" % i, code="InvalidArgument")
-            ids.append(int(i))
-        o["within_ids"] = ids
+        o["within_ids"] = [int(i) for i in ids]
     return o
 
 
@@ -86,7 +81,7 @@ class Database:
             db.import_collection("set/procedural.cla", "set")
             db.build()
             for m in db.query("chair.off", top=5):
-                print(m.name, m.cls, m.cost)
+                print(m.name, m.class_, m.score)
 
     Every method raises a :class:`shapedb.Error` subclass for a failure of the C++ library
     (NotFoundError for an unknown id, InvalidArgumentError for a bad mesh or option, ...), and
@@ -104,60 +99,22 @@ class Database:
     # ---- opening and closing ---------------------------------------------------
 
     @classmethod
-    def open(
-        cls,
-        path,
-        read_only=False,
-        create=True,
-        lock_wait_seconds=0.0,
-        *,
-        error_if_exists=False,
-        points=None,
-        scales=None,
-        seed=None,
-        sigma_voxels=None,
-        frame=None,
-        max_file_bytes=None,
-        max_elements=None,
-    ):
+    def open(cls, path, **options):
         """Opens (or creates) the database in directory path.
 
         Args:
             path: the database directory (str or os.PathLike).
-            read_only: open as a reader beside the database's one writer, which may be another
-                process: nothing can be written (writes raise NotSupportedError), and reads
-                see the state at open, then the newest at each refresh(). Needs an existing
-                database.
-            create: create the database if it does not exist (else NotFoundError).
-            lock_wait_seconds: how long to wait for another process holding the database
-                before FailedPreconditionError (default 0: fail at once).
-            error_if_exists: raise AlreadyExistsError if a database is already there.
-            points: sample points per mesh, 16 to 4096 (default 128). Used when the database is
-                created, like scales, seed, sigma_voxels and frame; an existing database keeps
-                the configuration it was created with.
-            scales: region radii as multiples of the mesh radius, each in (0, 8] (default
-                [0.25, 0.5, 1.0, 2.0]).
-            seed: sampling seed (combined with a hash of the geometry; default 0).
-            sigma_voxels: Gaussian width of the GEDT in voxels (default sqrt(8)).
-            frame: axes of the spherical grids, "principal-axes" (default) or "grid".
-            max_file_bytes, max_elements: limits on every mesh file read through the database.
+            **options: the fields of the C++ Options, flat (Options.read's and
+                Options.descriptors' too), by name:
+{options}
+
+        The descriptor options (points, scales, ...) are those of a new database; an existing
+        database keeps the configuration it was created with, and opening it with other
+        values is InvalidArgumentError.
 
         Returns:
             the open Database.
         """
-        options = {
-            "read_only": bool(read_only),
-            "create": bool(create),
-            "lock_wait_seconds": float(lock_wait_seconds),
-            "error_if_exists": bool(error_if_exists),
-            "points": points,
-            "scales": None if scales is None else [float(s) for s in scales],
-            "seed": seed,
-            "sigma_voxels": sigma_voxels,
-            "frame": frame,
-            "max_file_bytes": max_file_bytes,
-            "max_elements": max_elements,
-        }
         return cls(_shapedb._Database.open(os.fspath(path), options))
 
     def close(self):
@@ -196,42 +153,38 @@ class Database:
 
     # ---- writes ----------------------------------------------------------------
 
-    def insert(self, vertices, faces=None, name=None, cls=None, *, source_path=None, sync=False):
+    def insert(self, vertices, faces=None, **options):
         """Validates a mesh (dropping degenerate triangles), describes it and stores it.
 
         Args:
             vertices: #V by 3 array of vertex positions (float64 after conversion); or, with
                 faces omitted, a whole mesh: a (V, F) pair or a trimesh / Open3D mesh.
             faces: #F by 3 array of 0-based vertex indices (int32 after conversion).
-            name: unique name without whitespace (default "mesh<id>").
-            cls: leaf class (None: unclassified); an unknown class is created at top level.
-            source_path: recorded as the mesh's source.
-            sync: wait until the write is on stable storage.
+            **options: the fields of the C++ InsertOptions:
+{insert}
 
         Returns:
             the new mesh's id (int).
         """
         V, F = as_arrays(vertices, faces)
-        return self._h.insert(
-            V, F, _str_or_empty(name, "name"), _str_or_empty(cls, "cls"), _str_or_empty(source_path, "source_path"), sync
-        )
+        return self._h.insert(V, F, options)
 
-    def insert_file(self, path, name=None, cls=None, *, sync=False):
-        """Reads a mesh file (OFF, OBJ, PLY, STL) and inserts it.
+    def insert_file(self, path, **options):
+        """Reads a mesh file (OFF, OBJ, PLY, STL; the Assimp formats) and inserts it; the name
+        defaults to the file's stem.
 
         Args:
             path: the file (str or os.PathLike).
-            name: unique name (default: the file name without its extension).
-            cls: leaf class (None: unclassified).
-            sync: wait until the write is on stable storage.
+            **options: as insert's.
 
         Returns:
             the new mesh's id.
         """
-        return self._h.insert_file(os.fspath(path), _str_or_empty(name, "name"), _str_or_empty(cls, "cls"), sync)
+        return self._h.insert_file(os.fspath(path), options)
 
-    def import_collection(self, cla, folder, threads=0, progress=None, *, skip_existing=True, sync=True):
-        """Inserts every model of a .cla classification from folder, with its class.
+    def import_collection(self, cla, folder, progress=None, **options):
+        """Inserts every model of a .cla classification from folder, with its class (the
+        .cla's classes are created).
 
         Models are found in the benchmark layout folder/db/<id/100>/m<id>/m<id>.off, or as
         m<id>.off directly inside folder; each is wholly stored or not at all.
@@ -239,25 +192,21 @@ class Database:
         Args:
             cla: the .cla file.
             folder: the model folder.
-            threads: parser threads (0: every core).
             progress: called as progress(done, total) after each committed group of meshes;
                 returning False cancels (CancelledError, after committing whole meshes).
-            skip_existing: skip models whose name is stored, so an interrupted import can be
-                rerun.
-            sync: sync the last write to stable storage.
+            **options: the fields of the C++ ImportOptions:
+{import_}
 
         Returns:
             an ImportReport (inserted, skipped_existing, failures).
         """
         self._check_progress(progress)
-        return ImportReport._from(
-            self._h.import_collection(os.fspath(cla), os.fspath(folder), int(threads), progress, skip_existing, sync)
-        )
+        return ImportReport._from(self._h.import_collection(os.fspath(cla), os.fspath(folder), progress, options))
 
-    def import_folder(self, folder, threads=0, progress=None, *, skip_existing=True, sync=True):
+    def import_folder(self, folder, progress=None, **options):
         """Inserts, unclassified, every mesh file under folder and its subfolders whose
-        extension the reader knows (.off .obj .ply .stl; other files are passed over), in path
-        order; each mesh is wholly stored or not at all.
+        extension the reader knows (other files are passed over), in path order; each mesh is
+        wholly stored or not at all.
 
         A mesh is named after its file's stem or, when another file under folder has the same
         stem, after its path relative to folder without the extension ("chairs/c1");
@@ -265,43 +214,44 @@ class Database:
 
         Args:
             folder: the folder to walk.
-            threads: parser threads (0: every core).
-            progress: called as progress(done, total) after each committed group of meshes;
-                returning False cancels (CancelledError, after committing whole meshes).
-            skip_existing: skip files whose name is already stored, so an interrupted import
-                can be rerun.
-            sync: sync the last write to stable storage.
+            progress: as import_collection's.
+            **options: as import_collection's.
 
         Returns:
-            an ImportReport (inserted, skipped_existing, failures as (file path, error)).
+            an ImportReport (inserted, skipped_existing, failures: ImportFailure of source and error).
         """
         self._check_progress(progress)
-        return ImportReport._from(self._h.import_folder(os.fspath(folder), int(threads), progress, skip_existing, sync))
+        return ImportReport._from(self._h.import_folder(os.fspath(folder), progress, options))
 
-    def import_classification(self, cla, *, sync=False):
+    def import_classification(self, cla, **options):
         """Replaces the stored classification with a .cla file's (model X names the stored mesh
         called X or mX; stored meshes it does not name become unclassified).
+
+        Args:
+            cla: the .cla file.
+            **options: sync.
 
         Returns:
             a ClassificationReport (classified, unclassified, missing_models).
         """
-        return ClassificationReport._from(self._h.import_classification(os.fspath(cla), sync))
+        return ClassificationReport._from(self._h.import_classification(os.fspath(cla), options))
 
-    def remove(self, id, *, sync=False):  # noqa: A002 - the API's own word
-        """Removes a mesh and everything stored for it; NotFoundError if absent."""
-        self._h.remove(_check_id(id), sync)
+    def remove(self, id, **options):  # noqa: A002 - the API's own word
+        """Removes a mesh and everything stored for it; NotFoundError if absent. Options: sync."""
+        self._h.remove(_check_id(id), options)
 
-    def set_class(self, id, cls, *, sync=False):  # noqa: A002
-        """Changes a mesh's leaf class (None or "" unclassifies it); an unknown class is
-        created at top level. NotFoundError if the mesh is absent."""
-        self._h.set_class(_check_id(id), _str_or_empty(cls, "cls"), sync)
+    def set_class(self, id, class_, **options):  # noqa: A002
+        """Changes a mesh's leaf class (None or "" unclassifies it). An unknown class is
+        NotFoundError unless create_class=True creates it at top level. NotFoundError if the
+        mesh is absent. Options: create_class, sync."""
+        self._h.set_class(_check_id(id), _str_or_empty(class_, "class_"), options)
 
     # ---- reads -----------------------------------------------------------------
 
     def get(self, id):  # noqa: A002
-        """The stored record of a mesh (a MeshRecord: id, name, cls, counts, statistics);
+        """The stored record of a mesh (a MeshInfo: id, name, class_, counts, stats);
         NotFoundError if absent."""
-        return MeshRecord._from(self._h.get(_check_id(id)))
+        return MeshInfo._from(self._h.get(_check_id(id)))
 
     def get_geometry(self, id):  # noqa: A002
         """The stored geometry of a mesh as (V, F): a #V by 3 float64 array of vertex
@@ -314,9 +264,14 @@ class Database:
             raise TypeError("name must be a str, not %s" % type(name).__name__)
         return self._h.find(name)
 
-    def list(self):
-        """Every stored mesh's MeshRecord, in id order, from one snapshot."""
-        return [MeshRecord._from(d) for d in self._h.list()]
+    def list(self, **options):
+        """The stored meshes' MeshInfo, in id order, from one snapshot.
+
+        Args:
+            **options: the fields of the C++ ListOptions:
+{list_}
+        """
+        return [MeshInfo._from(d) for d in self._h.list(options)]
 
     def classes(self):
         """The stored classes (ClassInfo: name, parent, member_count), parents first."""
@@ -325,7 +280,7 @@ class Database:
     def classification(self):
         """The stored classification as a list of ClassNode (name, parent, model ids), as a
         .cla file holds it."""
-        return [ClassNode._from(d) for d in self._h.classification()]
+        return [ClassNode._from(d) for d in self._h.classification()["classes"]]
 
     def class_subtree(self, root):
         """The names of class root and of every class below it, root first (the classes
@@ -344,84 +299,36 @@ class Database:
         return self._h.storage(_check_id(id))
 
     def descriptors(self, id):  # noqa: A002
-        """Everything stored about a mesh's descriptors, as a dict of numpy arrays: points and
-        normals (#P by 3 float64), radius, mean_distance, scales (#S float64), sd and hsd
-        (#S by #P by 32 and by 512 float32), compressed (per type a list of #P by k arrays
-        per scale, after a build), pca_generation, ghsd, d2, shells (1-D float32)."""
-        return self._h.descriptors(_check_id(id))
+        """Everything stored about a mesh's descriptors, a StoredDescriptors of numpy arrays:
+        positions and normals (#P by 3 float64), radius, mean_distance, scales (#S float64),
+        hsd and sd (#S by #P by 512 and by 32 float32), compressed (per type sd, hsd, fsd:
+        its #P by k arrays per scale, after a build), pca_generation, ghsd, d2, shells."""
+        return StoredDescriptors._from(self._h.descriptors(_check_id(id)))
 
     def distinction(self, id):  # noqa: A002
-        """A mesh's stored distinction, per scale: scores, likelihood, predicted, selected
-        features, RTDs (dicts of numpy arrays); NotFoundError until a build computed it."""
-        return self._h.distinction(_check_id(id))
+        """A mesh's stored distinction (a MeshDistinction: per scale its scores, likelihood,
+        predicted, selected features and RTDs); NotFoundError until a build computed it."""
+        return MeshDistinction._from(self._h.distinction(_check_id(id)))
 
     # ---- derived state ---------------------------------------------------------
 
-    def build(
-        self,
-        mode="keep",
-        descriptor="keep",
-        progress=None,
-        *,
-        refit=False,
-        metric="dcg",
-        truncation=0,
-        max_features=None,
-        min_length=None,
-        max_fit_rows=None,
-        max_fsd_fit_rows=None,
-    ):
+    def build(self, progress=None, **options):
         """Rebuilds the derived state: PCA bases and compressed descriptors, then distinction,
         RTDs, likelihood models and selected features. Resumable; readers are not blocked.
 
         Args:
-            mode: "keep" (the database's mode; a first build makes it maintained),
-                "maintained" (R-truncated distinction kept exact by every later write, so
-                every insert is a query target at once) or "exact" (full lists; later
-                writes make it stale until the next build).
-            descriptor: "keep" (the database's own; a first build takes "fsd" when the
-                database describes FSDs, else "hsd"), "hsd" or "fsd": what distinction and
-                search use.
             progress: called as progress(done, total) over the meshes compressed, then those
                 written; returning False cancels (CancelledError).
-            refit: fit new PCA bases even when an interrupted build could be resumed.
-            metric: distinction metric: dcg, nn, nn3, top10, tier1, tier2, e, dcg-x1 ... dcg-x16.
-            truncation: R, score only the first R meshes of each list (0: the mode's own).
-            max_features: selected features per mesh and scale (0: as the spacing allows;
-                None: the library's default, 15).
-            min_length: feature spacing as a multiple of the mesh's RAVG (None: 0.3).
-            max_fit_rows, max_fsd_fit_rows: descriptors the PCA bases are fitted on.
+            **options: the fields of the C++ BuildOptions:
+{build}
 
         Returns:
             a BuildReport.
         """
         self._check_progress(progress)
-        options = {
-            "mode": mode,
-            "descriptor": descriptor,
-            "refit": refit,
-            "metric": metric,
-            "truncation": truncation,
-            "max_features": max_features,
-            "min_length": min_length,
-            "max_fit_rows": max_fit_rows,
-            "max_fsd_fit_rows": max_fsd_fit_rows,
-        }
         return BuildReport._from(self._h.build(options, progress))
 
-    def query(
-        self,
-        mesh,
-        top=10,
-        k=3,
-        fast=False,
-        exhaustive=False,
-        within_class=None,
-        within_ids=None,
-        *,
-        pairs=False,
-        **options
-    ):
+    def query(self, mesh, **options):
         """The stored meshes most like a mesh, by priority-driven search.
 
         The query is validated and described like an insert, not stored; the whole query sees
@@ -429,14 +336,15 @@ class Database:
 
         Args:
             {mesh}
-            {query}
+            **options: the fields of the C++ QueryOptions:
+{query}
 
         Returns:
-            a QueryResult: the list of Match (id, name, cls, cost, matched, complete_scales,
-            pairs), best first, with the fields stale, targets, candidates, searched,
-            seconds and describe_seconds.
+            a QueryResult: matches (QueryMatch: id, name, class_, rank, score, cost, matched,
+            complete_scales, pairs), best first, with stale, targets, candidates, searched,
+            seconds and describe_seconds; iterating it iterates its matches.
         """
-        o = _query_options(top, k, fast, exhaustive, within_class, within_ids, pairs, options)
+        o = _query_options(options)
         kind, a, b = self._query_target(mesh)
         if kind == "id":
             return QueryResult._from(self._h.query_id(a, o))
@@ -444,31 +352,20 @@ class Database:
             return QueryResult._from(self._h.query_file(a, o))
         return QueryResult._from(self._h.query_mesh(a, b, o))
 
-    def classify(
-        self,
-        mesh,
-        top=10,
-        k=3,
-        fast=False,
-        exhaustive=False,
-        within_class=None,
-        within_ids=None,
-        *,
-        pairs=False,
-        **options
-    ):
-        """Predicts the class of a mesh from the rank-weighted votes of its best matches.
+    def classify(self, mesh, **options):
+        """Predicts the class of a mesh from the rank-weighted votes of its best matches (a
+        stored mesh's own query leaves it out, so it does not vote for itself).
 
         Args:
             {mesh}
-            {query}
+            **options: as query's.
 
         Returns:
-            a ClassifyResult: cls, score (its share of the votes), votes ((class, share)
-            best first) and matches (the QueryResult voted on). FailedPreconditionError when
-            no classified mesh matched.
+            a ClassifyResult: class_, score (its share of the votes), classes (ClassVote of
+            class_ and score, best first) and query (the QueryResult voted on).
+            FailedPreconditionError when no classified mesh matched.
         """
-        o = _query_options(top, k, fast, exhaustive, within_class, within_ids, pairs, options)
+        o = _query_options(options)
         kind, a, b = self._query_target(mesh)
         if kind == "id":
             return ClassifyResult._from(self._h.classify_id(a, o))
@@ -488,7 +385,7 @@ class Database:
                 the database's configuration.
         """
         V, F = as_arrays(vertices, faces)
-        return self._h.describe(V, F, options)
+        return ShapeDescription._from(self._h.describe(V, F, options))
 
     def surface_distinction(self, mesh, scale=1.0):
         """Distinction over the surface of a mesh at one of the database's scales.
@@ -499,21 +396,21 @@ class Database:
             scale: one of the database's scales.
 
         Returns:
-            a dict: scale, radius, points (#P by 3 float64), point_scores (#P float32),
-            vertex_scores (#V float64: the point scores' Gaussian-weighted mean at each
-            vertex) and predicted (bool).
+            a SurfaceDistinction: scale, radius, points (#P by 3 float64), point_scores (#P
+            float32), predicted (bool) and vertex_scores (#V float64: the point scores'
+            Gaussian-weighted mean at each vertex).
         """
         if is_id(mesh):
-            return self._h.surface_distinction(_check_id(mesh), float(scale))
+            return SurfaceDistinction._from(self._h.surface_distinction(_check_id(mesh), float(scale)))
         if is_path(mesh):
             V, F = read_mesh_arrays(mesh)
         else:
             V, F = as_arrays(mesh)
-        return self._h.predict_surface_distinction(V, F, float(scale))
+        return SurfaceDistinction._from(self._h.predict_surface_distinction(V, F, float(scale)))
 
     def distance_matrix(self, ids, method="pds"):
         """Distances between every pair of the meshes ids under a matching method ("ghsd",
-        "d2", "shells", "local-l2...", "pds..."; see Database::DistanceMatrix), as a
+        "d2", "shells", "local-l2...", "pds..."; see DistanceMatrix in shapedb/eval.h), as a
         #ids by #ids float32 array whose row i is ids[i] as the query."""
         return self._h.distance_matrix([_check_id(i) for i in ids], method)
 
@@ -594,10 +491,21 @@ class Database:
 
 
 def read_mesh_arrays(path):
-    V, F, _ = _shapedb.read_mesh(os.fspath(path), 4 << 30, 1 << 28, "")
+    V, F, _ = _shapedb.read_mesh(os.fspath(path), {})
     return V, F
 
 
-for _f in (Database.query, Database.classify):
-    _f.__doc__ = _f.__doc__.format(mesh=_MESH_ARG, query=_QUERY_ARGS)
-del _f
+_DOCS = {
+    "mesh": _MESH_ARG,
+    "options": _options_doc("Options"),
+    "insert": _options_doc("InsertOptions"),
+    "import_": _options_doc("ImportOptions"),
+    "list_": _options_doc("ListOptions"),
+    "build": _options_doc("BuildOptions"),
+    "query": _options_doc("QueryOptions"),
+}
+for _name in ("open", "insert", "import_collection", "list", "build", "query", "classify"):
+    _f = vars(Database)[_name]
+    _f = getattr(_f, "__func__", _f)  # open is a classmethod
+    _f.__doc__ = _f.__doc__.format(**_DOCS)
+del _name, _f

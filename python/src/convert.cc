@@ -108,7 +108,19 @@ py::array StackDescriptors(const std::vector<DescriptorMatrix>& per_scale) {
   return out;
 }
 
-// ---- options from dicts ------------------------------------------------------
+// ---- records and options ------------------------------------------------------
+
+std::string PythonName(std::string_view field) {
+  static const char* const kKeywords[] = {"False",  "None",   "True",    "and",      "as",       "assert", "async",
+                                          "await",  "break",  "class",   "continue", "def",      "del",    "elif",
+                                          "else",   "except", "finally", "for",      "from",     "global", "if",
+                                          "import", "in",     "is",      "lambda",   "nonlocal", "not",    "or",
+                                          "pass",   "raise",  "return",  "try",      "while",    "with",   "yield"};
+  for (const char* k : kKeywords) {
+    if (field == k) return std::string(field) + "_";
+  }
+  return std::string(field);
+}
 
 void Kwargs::Finish() const {
   for (auto item : d_) {
@@ -118,348 +130,61 @@ void Kwargs::Finish() const {
   }
 }
 
-DescriptorOptions ParseDescriptorOptions(const py::dict& kwargs, DescriptorOptions o) {
-  Kwargs k(kwargs, "descriptor options");
-  k.Get("points", &o.points);
-  k.Get("scales", &o.scales);
-  k.Get("seed", &o.seed);
-  k.Get("sigma_voxels", &o.sigma_voxels);
-  std::string frame;
-  k.Get("frame", &frame);
-  if (!frame.empty()) {
-    const std::optional<DescriptorFrame> f = ParseDescriptorFrame(frame);
-    if (!f) Raise(Status::InvalidArgument("frame must be 'principal-axes' or 'grid', not '" + frame + "'"));
-    o.frame = *f;
-  }
-  k.Get("sd", &o.sd);
-  k.Get("hsd", &o.hsd);
-  k.Get("fsd", &o.fsd);
-  k.Finish();
-  Check(ValidateDescriptorOptions(o));
-  return o;
+namespace convert_internal {
+
+void TypeError(const std::string& what, const std::string& key, const char* expected, const py::handle& got) {
+  throw py::type_error(what + ": " + key + " must be " + expected + ", not " +
+                       py::str(py::type::handle_of(got).attr("__name__")).cast<std::string>());
 }
 
-Options ParseOpenOptions(const py::dict& kwargs) {
-  Options o;
-  py::dict descriptors;
-  Kwargs k(kwargs, "Database.open");
-  k.Get("create", &o.create_if_missing);
-  k.Get("error_if_exists", &o.error_if_exists);
-  k.Get("read_only", &o.read_only);
-  k.Get("lock_wait_seconds", &o.lock_wait_seconds);
-  k.Get("max_file_bytes", &o.read.max_file_bytes);
-  k.Get("max_elements", &o.read.max_elements);
-  for (const char* key : {"points", "scales", "seed", "sigma_voxels", "frame"}) {
-    py::object v = k.Raw(key);
-    if (!v.is_none()) descriptors[key] = v;
-  }
-  k.Finish();
-  o.descriptors = ParseDescriptorOptions(descriptors, o.descriptors);
-  return o;
-}
-
-DescriptorType ParseDescriptorType(const std::string& name) {
-  if (name == "sd") return DescriptorType::kSd;
-  if (name == "hsd") return DescriptorType::kHsd;
-  if (name == "fsd") return DescriptorType::kFsd;
-  Raise(Status::InvalidArgument("descriptor type must be 'sd', 'hsd' or 'fsd', not '" + name + "'"));
-}
-
-QueryOptions ParseQueryOptions(const py::dict& kwargs, bool* pairs) {
-  QueryOptions o;
-  Kwargs k(kwargs, "query options");
-  k.Get("top", &o.top);
-  k.Get("k", &o.k);
-  k.Get("scales", &o.scales);
-  k.Get("scale_weights", &o.scale_weights);
-  k.Get("fast", &o.fast);
-  k.Get("fast_features", &o.fast_features);
-  k.Get("use_rank", &o.use_rank);
-  k.Get("distinct", &o.distinct);
-  k.Get("max_target_features", &o.max_target_features);
-  k.Get("max_rank", &o.max_rank);
-  k.Get("alpha_rank", &o.alpha_rank);
-  k.Get("gamma_rank", &o.gamma_rank);
-  k.Get("distinction_weight", &o.distinction_weight);
-  k.Get("missing_cost", &o.missing_cost);
-  k.Get("max_radius", &o.max_radius);
-  k.Get("max_normal", &o.max_normal);
-  k.Get("max_length", &o.max_length);
-  k.Get("max_orientation", &o.max_orientation);
-  k.Get("min_length", &o.min_length);
-  k.Get("exhaustive", &o.exhaustive);
-  k.Get("candidates", &o.candidates);
-  k.Get("candidate_neighbors", &o.candidate_neighbors);
-  k.Get("candidate_probes", &o.candidate_probes);
-  k.Get("within_class", &o.within_class);
-  k.Get("within_ids", &o.within_ids);
-  *pairs = false;
-  k.Get("pairs", pairs);
-  k.Finish();
-  if (o.top < 1) Raise(Status::InvalidArgument("top must be at least 1, not " + std::to_string(o.top)));
-  return o;
-}
-
-// ---- results as dicts ----------------------------------------------------------
+}  // namespace convert_internal
 
 namespace {
 
-// Types not computed come as one empty matrix per scale, or none.
-bool Computed(const std::vector<DescriptorMatrix>& per_scale) {
-  return !per_scale.empty() && per_scale.front().size() > 0;
-}
+template <class T>
+struct Held {
+  using type = void;
+};
+template <fields::Described T>
+struct Held<T> {
+  using type = T;
+};
+template <fields::Described T>
+struct Held<std::vector<T>> {
+  using type = T;
+};
+template <fields::Described T>
+struct Held<std::optional<T>> {
+  using type = T;
+};
 
-py::object ClassOrNone(const std::string& name) {
-  return name.empty() ? py::object(py::none()) : py::object(py::str(name));
+template <fields::Described S>
+void Describe(py::dict* out) {
+  py::list fields_of;
+  fields::Description<S>::Fields([&](const auto& f) {
+    if (f.Has(fields::kProgramOnly)) return;
+    using M = typename std::decay_t<decltype(f)>::Member;
+    using H = typename Held<M>::type;
+    py::dict d;
+    d["name"] = std::string(f.name);
+    d["python"] = PythonName(f.name);
+    d["help"] = std::string(f.help);
+    if constexpr (std::is_void_v<H>) {
+      d["record"] = py::none();
+    } else {
+      d["record"] = std::string(fields::Description<H>::kName);
+    }
+    d["list"] = fields::internal::IsVector<M>::value;
+    fields_of.append(d);
+  });
+  (*out)[py::str(std::string(fields::Description<S>::kName))] = fields_of;
 }
 
 }  // namespace
 
-py::dict MeshInfoDict(const MeshInfo& m) {
-  py::dict d;
-  d["id"] = m.id;
-  d["name"] = m.name;
-  d["cls"] = ClassOrNone(m.class_name);
-  d["source_path"] = m.source_path;
-  d["source_format"] = m.source_format;
-  d["vertex_count"] = m.vertex_count;
-  d["triangle_count"] = m.triangle_count;
-  d["dropped_degenerate"] = m.dropped_degenerate;
-  d["area"] = m.stats.area;
-  d["center"] = ToVector(m.stats.center);
-  d["radius"] = m.stats.radius;
-  d["axes"] = ToArray(m.stats.axes);
-  d["axis_variances"] = ToVector(m.stats.axis_variances);
-  d["bbox_min"] = ToVector(m.stats.bbox_min);
-  d["bbox_max"] = ToVector(m.stats.bbox_max);
-  d["inserted_unix_ms"] = m.inserted_unix_ms;
-  return d;
-}
-
-py::dict QueryDict(const QueryResult& r, bool pairs) {
-  py::list matches;
-  for (const QueryMatch& m : r.matches) {
-    py::dict d;
-    d["id"] = m.id;
-    d["name"] = m.name;
-    d["cls"] = ClassOrNone(m.class_name);
-    d["cost"] = m.cost;
-    d["matched"] = m.matched;
-    d["complete_scales"] = m.complete_scales;
-    if (pairs) {
-      py::list ps;
-      for (const MatchedPair& p : m.pairs) {
-        py::dict pd;
-        pd["scale"] = p.scale;
-        pd["query_point"] = p.query_point;
-        pd["target_point"] = p.target_point;
-        pd["query_position"] = ToVector(p.query_position);
-        pd["target_position"] = ToVector(p.target_position);
-        pd["cost"] = p.cost;
-        ps.append(pd);
-      }
-      d["pairs"] = ps;
-    } else {
-      d["pairs"] = py::none();
-    }
-    matches.append(d);
-  }
-  py::dict d;
-  d["matches"] = matches;
-  d["stale"] = r.stale;
-  d["targets"] = r.targets;
-  d["candidates"] = r.candidates;
-  d["searched"] = r.searched;
-  d["seconds"] = r.seconds;
-  d["describe_seconds"] = r.describe_seconds;
-  return d;
-}
-
-py::dict ClassifyDict(const ClassifyResult& r, bool pairs) {
-  py::list votes;
-  for (const ClassVote& v : r.classes) votes.append(py::make_tuple(v.class_name, v.score));
-  py::dict d;
-  d["cls"] = r.class_name;
-  d["score"] = r.score;
-  d["votes"] = votes;
-  d["query"] = QueryDict(r.query, pairs);
-  return d;
-}
-
-py::dict BuildDict(const BuildReport& r) {
-  py::dict d;
-  d["pca_generation"] = r.pca_generation;
-  d["resumed"] = r.resumed;
-  d["meshes_compressed"] = r.meshes_compressed;
-  d["fit_seconds"] = r.fit_seconds;
-  d["compress_seconds"] = r.compress_seconds;
-  d["distinction_generation"] = r.distinction_generation;
-  d["classified_meshes"] = r.classified_meshes;
-  d["maintained"] = r.maintained;
-  d["truncation"] = r.truncation;
-  d["descriptor"] = DescriptorTypeName(r.descriptor);
-  d["distinction_seconds"] = r.distinction_seconds;
-  d["model_seconds"] = r.model_seconds;
-  d["write_seconds"] = r.write_seconds;
-  return d;
-}
-
-py::dict ImportDict(const ImportReport& r) {
-  py::list failures;
-  for (const auto& [model, error] : r.failures) failures.append(py::make_tuple(model, error));
-  py::dict d;
-  d["inserted"] = r.inserted;
-  d["skipped_existing"] = r.skipped_existing;
-  d["failures"] = failures;
-  return d;
-}
-
-py::dict CheckDict(const CheckReport& r) {
-  py::dict d;
-  d["meshes"] = r.meshes;
-  d["classes"] = r.classes;
-  d["records"] = r.records;
-  d["problems"] = py::cast(r.problems);
-  d["deep"] = r.deep;
-  d["deep_recomputed"] = r.deep_recomputed;
-  d["deep_records"] = r.deep_records;
-  return d;
-}
-
-py::dict DescriptorConfigDict(const DescriptorOptions& o) {
-  py::dict d;
-  d["points"] = o.points;
-  d["scales"] = py::cast(o.scales);
-  d["seed"] = o.seed;
-  d["sigma_voxels"] = o.sigma_voxels;
-  d["frame"] = DescriptorFrameName(o.frame);
-  d["sd"] = o.sd;
-  d["hsd"] = o.hsd;
-  d["fsd"] = o.fsd;
-  return d;
-}
-
-py::dict PcaInfoDict(const PcaInfo& info) {
-  py::list bases;
-  for (const PcaBasisInfo& b : info.bases) {
-    py::dict bd;
-    bd["type"] = DescriptorTypeName(b.type);
-    bd["scale"] = b.scale;
-    bd["input_dim"] = b.input_dim;
-    bd["output_dim"] = b.output_dim;
-    bd["explained_variance"] = b.explained_variance;
-    bd["fitted_rows"] = b.fitted_rows;
-    bd["fitted_meshes"] = b.fitted_meshes;
-    bases.append(bd);
-  }
-  py::dict d;
-  d["generation"] = info.generation;
-  d["complete"] = info.complete;
-  d["bases"] = bases;
-  return d;
-}
-
-py::dict DistinctionInfoDict(const DistinctionInfo& i) {
-  py::dict d;
-  d["generation"] = i.generation;
-  d["complete"] = i.complete;
-  d["metric"] = i.metric;
-  d["truncation"] = i.truncation;
-  d["classified_meshes"] = i.classified_meshes;
-  d["seconds"] = i.seconds;
-  d["descriptor"] = DescriptorTypeName(i.descriptor);
-  d["maintained"] = i.maintained;
-  d["load_seconds"] = i.load_seconds;
-  return d;
-}
-
-py::dict DescriptionDict(const ShapeDescription& s) {
-  py::dict d;
-  d["points"] = ToArray(s.positions);
-  d["normals"] = ToArray(s.normals);
-  d["radius"] = s.radius;
-  d["mean_distance"] = s.mean_distance;
-  d["center"] = ToVector(s.center);
-  d["scales"] = ToVector(s.scales);
-  if (Computed(s.sd)) d["sd"] = StackDescriptors(s.sd);
-  if (Computed(s.hsd)) d["hsd"] = StackDescriptors(s.hsd);
-  if (Computed(s.fsd)) d["fsd"] = StackDescriptors(s.fsd);
-  py::dict t;
-  t["normalize"] = s.timing.normalize;
-  t["rasterize"] = s.timing.rasterize;
-  t["edt"] = s.timing.edt;
-  t["gaussian"] = s.timing.gaussian;
-  t["sampling"] = s.timing.sampling;
-  t["transform"] = s.timing.transform;
-  t["total"] = s.timing.total;
-  d["timing"] = t;
-  return d;
-}
-
-py::dict StoredDescriptorsDict(const StoredDescriptors& s) {
-  py::dict d;
-  d["points"] = ToArray(s.positions);
-  d["normals"] = ToArray(s.normals);
-  d["radius"] = s.radius;
-  d["mean_distance"] = s.mean_distance;
-  d["scales"] = ToVector(s.scales);
-  if (Computed(s.sd)) d["sd"] = StackDescriptors(s.sd);
-  if (Computed(s.hsd)) d["hsd"] = StackDescriptors(s.hsd);
-  py::dict compressed;
-  for (int t = 0; t < kDescriptorTypeCount; ++t) {
-    if (!Computed(s.compressed[t])) continue;
-    py::list per_scale;  // k may differ between scales, so no stacking
-    for (const DescriptorMatrix& m : s.compressed[t]) per_scale.append(ToArray(m));
-    compressed[DescriptorTypeName(static_cast<DescriptorType>(t))] = per_scale;
-  }
-  d["compressed"] = compressed;
-  d["pca_generation"] = s.pca_generation;
-  d["ghsd"] = ToVector(s.ghsd);
-  d["d2"] = ToVector(s.d2);
-  d["shells"] = ToVector(s.shells);
-  return d;
-}
-
-py::dict SurfaceDistinctionDict(const SurfaceDistinction& s) {
-  py::dict d;
-  d["scale"] = s.scale;
-  d["radius"] = s.radius;
-  d["points"] = ToArray(s.points);
-  d["point_scores"] = ToVector(s.point_scores);
-  d["predicted"] = s.predicted;
-  d["vertex_scores"] = ToVector(s.vertex_scores);
-  return d;
-}
-
-py::dict MeshDistinctionDict(const MeshDistinction& m) {
-  py::list scales;
-  for (const ScaleDistinction& s : m.scales) {
-    py::dict d;
-    d["scale"] = s.scale;
-    d["scores"] = ToVector(s.scores);
-    d["likelihood"] = ToVector(s.likelihood);
-    d["predicted"] = ToVector(s.predicted);
-    d["selected"] = ToVector(s.selected);
-    d["selected_by_prediction"] = s.selected_by_prediction;
-    d["rtd_ranks"] = ToVector(s.rtd_ranks);
-    d["rtd"] = ToArray(s.rtd);
-    scales.append(d);
-  }
-  py::dict d;
-  d["generation"] = m.generation;
-  d["scales"] = scales;
-  return d;
-}
-
-py::list ClassificationList(const Classification& cla) {
-  py::list out;
-  for (const ClassNode& c : cla.classes) {
-    py::dict d;
-    d["name"] = c.name;
-    d["parent"] = ClassOrNone(c.parent);
-    d["models"] = py::cast(c.models);
-    out.append(d);
-  }
+py::dict Descriptions() {
+  py::dict out;
+  fields::ForEachDescribed([&]<class S>(std::type_identity<S>) { Describe<S>(&out); });
   return out;
 }
 

@@ -12,45 +12,16 @@
 namespace shapedb::python {
 namespace {
 
-// The format MeshFormatName calls name; empty is kUnknown (from the extension, then the
-// content). Walks the enum's values, so formats the library adds are accepted here too.
-MeshFormat ParseFormat(const std::string& name) {
-  if (name.empty()) return MeshFormat::kUnknown;
-  std::string known;
-  for (int v = 1; v < 256; ++v) {
-    const auto f = static_cast<MeshFormat>(v);
-    const std::string n = MeshFormatName(f);
-    if (n == "unknown") break;
-    if (n == name) return f;
-    known += (known.empty() ? "" : ", ") + n;
-  }
-  Raise(Status::InvalidArgument("unknown mesh format '" + name + "' (known: " + known + ")"));
-}
-
-BuildMode ParseBuildMode(const std::string& name) {
-  if (name == "keep") return BuildMode::kKeep;
-  if (name == "maintained") return BuildMode::kMaintained;
-  if (name == "exact") return BuildMode::kExact;
-  Raise(Status::InvalidArgument("build mode must be 'keep', 'maintained' or 'exact', not '" + name + "'"));
-}
-
-py::dict ImportInfoDict(const ImportInfo& info) {
-  py::dict d;
-  d["format"] = MeshFormatName(info.format);
-  d["polygons"] = info.polygons;
-  d["triangles"] = info.triangles;
-  d["dropped_degenerate"] = info.dropped_degenerate;
-  return d;
-}
-
 // A database handle. close() drops it; a call running in another thread keeps its own
-// reference, so the database closes when the last running call returns.
+// reference, so the database closes when the last running call returns. Every option
+// argument is a dict of keyword arguments, read by the option struct's description
+// (FromKwargs); every record returned is a dict keyed by its description (ToPy).
 class PyDatabase {
  public:
   PyDatabase(std::shared_ptr<Database> db, std::string path) : db_(std::move(db)), path_(std::move(path)) {}
 
   static std::unique_ptr<PyDatabase> Open(const std::string& path, const py::dict& kwargs) {
-    const Options options = ParseOpenOptions(kwargs);
+    const Options options = FromKwargs<Options>(kwargs, "Database.open");
     Result<std::unique_ptr<Database>> db = WithoutGil([&] { return Database::Open(path, options); });
     return std::make_unique<PyDatabase>(std::shared_ptr<Database>(Value(std::move(db))), path);
   }
@@ -68,85 +39,63 @@ class PyDatabase {
   [[nodiscard]] const std::string& path() const { return path_; }
   [[nodiscard]] bool read_only() const { return Db()->read_only(); }
 
-  MeshId Insert(const VertexArray& V, const FaceArray& F, const std::string& name, const std::string& cls,
-                const std::string& source_path, bool sync) {
+  MeshId Insert(const VertexArray& V, const FaceArray& F, const py::dict& kwargs) {
     auto db = Db();
     const Mesh mesh = ToMesh(V, F);
-    InsertOptions o;
-    o.name = name;
-    o.class_name = cls;
-    o.source_path = source_path;
-    o.write.sync = sync;
+    const InsertOptions o = FromKwargs<InsertOptions>(kwargs, "insert");
     return Value(WithoutGil([&] { return db->Insert(mesh, o); }));
   }
 
-  MeshId InsertFile(const std::string& path, const std::string& name, const std::string& cls, bool sync) {
+  MeshId InsertFile(const std::string& path, const py::dict& kwargs) {
     auto db = Db();
-    InsertOptions o;
-    o.name = name;
-    o.class_name = cls;
-    o.write.sync = sync;
+    const InsertOptions o = FromKwargs<InsertOptions>(kwargs, "insert_file");
     return Value(WithoutGil([&] { return db->InsertFile(path, o); }));
   }
 
-  py::dict ImportCollection(const std::string& cla, const std::string& folder, int threads, py::object progress,
-                            bool skip_existing, bool sync) {
+  py::object ImportCollection(const std::string& cla, const std::string& folder, py::object progress,
+                              const py::dict& kwargs) {
     auto db = Db();
     PyProgress p(std::move(progress));
-    ImportOptions o;
+    ImportOptions o = FromKwargs<ImportOptions>(kwargs, "import_collection");
     o.progress = p.Callback();
-    o.threads = threads;
-    o.skip_existing = skip_existing;
-    o.sync = sync;
     Result<ImportReport> r = WithoutGil([&] { return db->ImportCollection(cla, folder, o); });
     p.RethrowIfFailed();
-    return ImportDict(Value(std::move(r)));
+    return ToPy(Value(std::move(r)));
   }
 
-  py::dict ImportFolder(const std::string& folder, int threads, py::object progress, bool skip_existing, bool sync) {
+  py::object ImportFolder(const std::string& folder, py::object progress, const py::dict& kwargs) {
     auto db = Db();
     PyProgress p(std::move(progress));
-    ImportOptions o;
+    ImportOptions o = FromKwargs<ImportOptions>(kwargs, "import_folder");
     o.progress = p.Callback();
-    o.threads = threads;
-    o.skip_existing = skip_existing;
-    o.sync = sync;
     Result<ImportReport> r = WithoutGil([&] { return db->ImportFolder(folder, o); });
     p.RethrowIfFailed();
-    return ImportDict(Value(std::move(r)));
+    return ToPy(Value(std::move(r)));
   }
 
-  py::dict ImportClassification(const std::string& cla_path, bool sync) {
+  py::object ImportClassification(const std::string& cla_path, const py::dict& kwargs) {
     auto db = Db();
-    WriteOptions w;
-    w.sync = sync;
+    const WriteOptions w = FromKwargs<WriteOptions>(kwargs, "import_classification");
     Result<ClassificationReport> r = WithoutGil([&]() -> Result<ClassificationReport> {
       SHAPEDB_ASSIGN_OR_RETURN(const Classification cla, ReadClassificationFile(cla_path));
       return db->ImportClassification(cla, w);
     });
-    const ClassificationReport rep = Value(std::move(r));
-    py::dict d;
-    d["classified"] = rep.classified;
-    d["unclassified"] = rep.unclassified;
-    d["missing_models"] = py::cast(rep.missing_models);
-    return d;
+    return ToPy(Value(std::move(r)));
   }
 
-  void Remove(MeshId id, bool sync) {
+  void Remove(MeshId id, const py::dict& kwargs) {
     auto db = Db();
-    WriteOptions w;
-    w.sync = sync;
+    const WriteOptions w = FromKwargs<WriteOptions>(kwargs, "remove");
     Check(WithoutGil([&] { return db->Remove(id, w); }));
   }
 
-  void SetClass(MeshId id, const std::string& cls, bool sync) {
+  void SetClass(MeshId id, const std::string& cls, const py::dict& kwargs) {
     auto db = Db();
-    WriteOptions w;
-    w.sync = sync;
-    Check(WithoutGil([&] { return db->SetClass(id, cls, w); }));
+    const SetClassOptions o = FromKwargs<SetClassOptions>(kwargs, "set_class");
+    Check(WithoutGil([&] { return db->SetClass(id, cls, o); }));
   }
 
-  py::dict Get(MeshId id) { return MeshInfoDict(Value(Db()->Get(id))); }
+  py::object Get(MeshId id) { return ToPy(Value(Db()->Get(id))); }
 
   py::tuple GetGeometry(MeshId id) {
     auto db = Db();
@@ -155,146 +104,111 @@ class PyDatabase {
 
   MeshId Find(const std::string& name) { return Value(Db()->FindByName(name)); }
 
-  py::list List() {
+  py::object List(const py::dict& kwargs) {
     auto db = Db();
-    const std::vector<MeshInfo> all = Value(WithoutGil([&] { return db->List(); }));
-    py::list out;
-    for (const MeshInfo& m : all) out.append(MeshInfoDict(m));
-    return out;
+    const ListOptions o = FromKwargs<ListOptions>(kwargs, "list");
+    return ToPy(Value(WithoutGil([&] { return db->List(o); })));
   }
 
-  py::list Classes() {
-    py::list out;
-    for (const ClassInfo& c : Value(Db()->Classes())) {
-      py::dict d;
-      d["name"] = c.name;
-      d["parent"] = c.parent.empty() ? py::object(py::none()) : py::object(py::str(c.parent));
-      d["member_count"] = c.member_count;
-      out.append(d);
-    }
-    return out;
-  }
+  py::object Classes() { return ToPy(Value(Db()->Classes())); }
 
   std::vector<std::string> ClassSubtreeOf(const std::string& root) {
     return Value(ClassSubtree(Value(Db()->Classes()), root));
   }
 
-  py::list GetClassification() { return ClassificationList(Value(Db()->GetClassification())); }
+  py::object GetClassification() { return ToPy(Value(Db()->GetClassification())); }
 
-  py::dict Build(const py::dict& kwargs, py::object progress) {
+  py::object Build(const py::dict& kwargs, py::object progress) {
     auto db = Db();
-    BuildOptions o;
-    Kwargs k(kwargs, "build options");
-    // descriptor "keep" (the default): the database's own, as mode "keep" (BuildOptions::descriptor).
-    std::string mode = "keep", descriptor = "keep";
-    k.Get("mode", &mode);
-    k.Get("descriptor", &descriptor);
-    k.Get("refit", &o.refit);
-    k.Get("max_fit_rows", &o.max_fit_rows);
-    k.Get("max_fsd_fit_rows", &o.max_fsd_fit_rows);
-    k.Get("metric", &o.distinction_metric);
-    k.Get("truncation", &o.truncation);
-    k.Get("min_length", &o.min_length);
-    k.Get("max_features", &o.max_features);
-    k.Finish();
-    o.mode = ParseBuildMode(mode);
-    if (descriptor != "keep") o.descriptor = ParseDescriptorType(descriptor);
-    if (o.descriptor == DescriptorType::kSd)
-      Raise(Status::InvalidArgument("build descriptor must be 'hsd' or 'fsd', not 'sd'"));
+    BuildOptions o = FromKwargs<BuildOptions>(kwargs, "build");
     PyProgress p(std::move(progress));
     o.progress = p.Callback();
     Result<BuildReport> r = WithoutGil([&] { return db->Build(o); });
     p.RethrowIfFailed();
-    return BuildDict(Value(std::move(r)));
+    return ToPy(Value(std::move(r)));
   }
 
-  py::dict QueryMesh(const VertexArray& V, const FaceArray& F, const py::dict& kwargs) {
+  py::object QueryMesh(const VertexArray& V, const FaceArray& F, const py::dict& kwargs) {
     auto db = Db();
-    bool pairs = false;
-    const QueryOptions o = ParseQueryOptions(kwargs, &pairs);
+    const QueryOptions o = FromKwargs<QueryOptions>(kwargs, "query");
     const Mesh mesh = ToMesh(V, F);
-    return QueryDict(Value(WithoutGil([&] { return db->Query(mesh, o); })), pairs);
+    return ToPy(Value(WithoutGil([&] { return db->Query(mesh, o); })));
   }
 
-  py::dict QueryFile(const std::string& path, const py::dict& kwargs) {
+  py::object QueryFile(const std::string& path, const py::dict& kwargs) {
     auto db = Db();
-    bool pairs = false;
-    const QueryOptions o = ParseQueryOptions(kwargs, &pairs);
-    return QueryDict(Value(WithoutGil([&] { return db->QueryFile(path, o); })), pairs);
+    const QueryOptions o = FromKwargs<QueryOptions>(kwargs, "query");
+    return ToPy(Value(WithoutGil([&] { return db->QueryFile(path, o); })));
   }
 
-  py::dict QueryId(MeshId id, const py::dict& kwargs) {
+  py::object QueryId(MeshId id, const py::dict& kwargs) {
     auto db = Db();
-    bool pairs = false;
-    const QueryOptions o = ParseQueryOptions(kwargs, &pairs);
-    return QueryDict(Value(WithoutGil([&] { return db->QueryById(id, o); })), pairs);
+    const QueryOptions o = FromKwargs<QueryOptions>(kwargs, "query");
+    return ToPy(Value(WithoutGil([&] { return db->QueryById(id, o); })));
   }
 
-  py::dict ClassifyMesh(const VertexArray& V, const FaceArray& F, const py::dict& kwargs) {
+  py::object ClassifyMesh(const VertexArray& V, const FaceArray& F, const py::dict& kwargs) {
     auto db = Db();
-    bool pairs = false;
-    const QueryOptions o = ParseQueryOptions(kwargs, &pairs);
+    const QueryOptions o = FromKwargs<QueryOptions>(kwargs, "classify");
     const Mesh mesh = ToMesh(V, F);
-    return ClassifyDict(Value(WithoutGil([&] { return db->Classify(mesh, o); })), pairs);
+    return ToPy(Value(WithoutGil([&] { return db->Classify(mesh, o); })));
   }
 
-  py::dict ClassifyFile(const std::string& path, const py::dict& kwargs) {
+  py::object ClassifyFile(const std::string& path, const py::dict& kwargs) {
     auto db = Db();
-    bool pairs = false;
-    const QueryOptions o = ParseQueryOptions(kwargs, &pairs);
+    const QueryOptions o = FromKwargs<QueryOptions>(kwargs, "classify");
     Result<ClassifyResult> r = WithoutGil([&]() -> Result<ClassifyResult> {
-      SHAPEDB_ASSIGN_OR_RETURN(const ImportedMesh m, ReadMeshFile(path, ReadMeshOptions{}));
+      SHAPEDB_ASSIGN_OR_RETURN(const ImportedMesh m, ReadMeshFile(path, db->read_options()));
       return db->Classify(m.mesh, o);
     });
-    return ClassifyDict(Value(std::move(r)), pairs);
+    return ToPy(Value(std::move(r)));
   }
 
-  py::dict ClassifyId(MeshId id, const py::dict& kwargs) {
+  py::object ClassifyId(MeshId id, const py::dict& kwargs) {
     auto db = Db();
-    bool pairs = false;
-    const QueryOptions o = ParseQueryOptions(kwargs, &pairs);
-    Result<ClassifyResult> r = WithoutGil([&]() -> Result<ClassifyResult> {
-      SHAPEDB_ASSIGN_OR_RETURN(QueryResult q, db->QueryById(id, o));
-      return ClassifyMatches(std::move(q));
-    });
-    return ClassifyDict(Value(std::move(r)), pairs);
+    const QueryOptions o = FromKwargs<QueryOptions>(kwargs, "classify");
+    return ToPy(Value(WithoutGil([&] { return db->ClassifyById(id, o); })));
   }
 
-  py::dict Describe(const VertexArray& V, const FaceArray& F, const py::dict& kwargs) {
+  py::object Describe(const VertexArray& V, const FaceArray& F, const py::dict& kwargs) {
     auto db = Db();
-    const DescriptorOptions o = ParseDescriptorOptions(kwargs, db->descriptor_config());
+    // The database's configuration, with what the keywords change.
+    DescriptorOptions o = db->descriptor_config();
+    Kwargs kw(kwargs, "describe");
+    FromKwargs(&kw, &o);
+    kw.Finish();
     Mesh mesh = ToMesh(V, F);
     Result<ShapeDescription> d = WithoutGil([&]() -> Result<ShapeDescription> {
       SHAPEDB_RETURN_IF_ERROR(ValidateMesh(mesh, "mesh").status());
       return shapedb::Describe(mesh, o);
     });
-    return DescriptionDict(Value(std::move(d)));
+    return ToPy(Value(std::move(d)));
   }
 
-  py::dict Descriptors(MeshId id) {
+  py::object Descriptors(MeshId id) {
     auto db = Db();
-    return StoredDescriptorsDict(Value(WithoutGil([&] { return db->GetDescriptors(id); })));
+    return ToPy(Value(WithoutGil([&] { return db->GetDescriptors(id); })));
   }
 
-  py::dict Distinction(MeshId id) {
+  py::object Distinction(MeshId id) {
     auto db = Db();
-    return MeshDistinctionDict(Value(WithoutGil([&] { return db->GetDistinction(id); })));
+    return ToPy(Value(WithoutGil([&] { return db->GetDistinction(id); })));
   }
 
-  py::dict SurfaceDistinctionOf(MeshId id, double scale) {
+  py::object SurfaceDistinctionOf(MeshId id, double scale) {
     auto db = Db();
-    return SurfaceDistinctionDict(Value(WithoutGil([&] { return db->GetSurfaceDistinction(id, scale); })));
+    return ToPy(Value(WithoutGil([&] { return db->GetSurfaceDistinction(id, scale); })));
   }
 
-  py::dict PredictSurfaceDistinction(const VertexArray& V, const FaceArray& F, double scale) {
+  py::object PredictSurfaceDistinction(const VertexArray& V, const FaceArray& F, double scale) {
     auto db = Db();
     const Mesh mesh = ToMesh(V, F);
-    return SurfaceDistinctionDict(Value(WithoutGil([&] { return db->PredictSurfaceDistinction(mesh, scale); })));
+    return ToPy(Value(WithoutGil([&] { return db->PredictSurfaceDistinction(mesh, scale); })));
   }
 
-  py::array DistanceMatrix(const std::vector<MeshId>& ids, const std::string& method) {
+  py::array DistanceMatrixOf(const std::vector<MeshId>& ids, const std::string& method) {
     auto db = Db();
-    const std::vector<float> m = Value(WithoutGil([&] { return db->DistanceMatrix(ids, method); }));
+    const std::vector<float> m = Value(WithoutGil([&] { return DistanceMatrix(*db, ids, method); }));
     const auto n = static_cast<py::ssize_t>(ids.size());
     py::array_t<float> out({n, n});
     std::copy(m.begin(), m.end(), out.mutable_data());
@@ -312,23 +226,14 @@ class PyDatabase {
 
   void ExportHeatmap(MeshId id, const std::string& path, double scale) {
     auto db = Db();
-    const std::vector<double>& scales = db->descriptor_config().scales;
-    const auto it = std::find(scales.begin(), scales.end(), scale);
-    if (it == scales.end()) {
-      std::string have;
-      for (double s : scales) have += (have.empty() ? "" : ", ") + py::str(py::float_(s)).cast<std::string>();
-      Raise(Status::InvalidArgument("the database has no scale " + py::str(py::float_(scale)).cast<std::string>() +
-                                    " (its scales: " + have + ")"));
-    }
-    const auto index = static_cast<std::size_t>(it - scales.begin());
-    Check(WithoutGil([&] { return db->ExportHeatmap(id, index, path); }));
+    Check(WithoutGil([&] { return db->ExportHeatmap(id, scale, path); }));
   }
 
-  py::dict CheckStore(bool deep) {
+  py::object CheckStore(bool deep) {
     auto db = Db();
     CheckReport report;
     const Status s = WithoutGil([&] { return deep ? db->CheckDeep(&report) : db->Check(&report); });
-    py::dict d = CheckDict(report);
+    py::object d = ToPy(report);
     if (!s.ok()) {
       py::dict extra;
       extra["problems"] = d["problems"];
@@ -343,9 +248,9 @@ class PyDatabase {
     py::dict d;
     d["path"] = db->path();
     d["read_only"] = db->read_only();
-    d["descriptors"] = DescriptorConfigDict(db->descriptor_config());
-    d["pca"] = PcaInfoDict(Value(db->GetPcaInfo()));
-    d["distinction"] = DistinctionInfoDict(Value(db->GetDistinctionInfo()));
+    d["descriptors"] = ToPy(db->descriptor_config());
+    d["pca"] = ToPy(Value(db->GetPcaInfo()));
+    d["distinction"] = ToPy(Value(db->GetDistinctionInfo()));
     return d;
   }
 
@@ -371,6 +276,17 @@ class PyDatabase {
   }
 
  private:
+  // The format named `name` (empty: kUnknown, from the extension then the content).
+  static MeshFormat ParseFormat(const std::string& name) {
+    if (name.empty()) return MeshFormat::kUnknown;
+    const std::optional<MeshFormat> f = fields::ParseEnum<MeshFormat>(name);
+    if (!f) {
+      Raise(Status::InvalidArgument("unknown mesh format '" + name + "' (known: " +
+                                    fields::JoinNames(fields::NamesOf<MeshFormat>()) + ")"));
+    }
+    return *f;
+  }
+
   [[nodiscard]] std::shared_ptr<Database> Db() const {
     if (db_ == nullptr) Raise(Status::FailedPrecondition("the database " + path_ + " is closed"));
     return db_;
@@ -396,24 +312,26 @@ PYBIND11_MODULE(_shapedb, m) {
       "version", [] { return std::string(Version()); }, "The C++ library's version, 'major.minor.patch'.");
   m.attr("__version__") = SHAPEDB_PROJECT_VERSION;
 
+  m.def("descriptions", &Descriptions, "Every record and option struct's fields, from the C++ descriptions.");
   m.def(
       "read_mesh",
-      [](const std::string& path, std::uint64_t max_file_bytes, std::uint64_t max_elements, const std::string& format) {
-        ReadMeshOptions o;
-        o.max_file_bytes = max_file_bytes;
-        o.max_elements = max_elements;
-        o.format = ParseFormat(format);
+      [](const std::string& path, const py::dict& kwargs) {
+        const ReadMeshOptions o = FromKwargs<ReadMeshOptions>(kwargs, "read_mesh");
         ImportedMesh mesh = Value(WithoutGil([&] { return ReadMeshFile(path, o); }));
         py::tuple vf = MeshTuple(mesh.mesh);
-        return py::make_tuple(vf[0], vf[1], ImportInfoDict(mesh.info));
+        return py::make_tuple(vf[0], vf[1], ToPy(mesh.info));
       },
-      py::arg("path"), py::arg("max_file_bytes"), py::arg("max_elements"), py::arg("format"),
-      "(V, F, info) of a mesh file.");
+      py::arg("path"), py::arg("options"), "(V, F, info) of a mesh file.");
   m.def(
       "write_mesh",
       [](const std::string& path, const VertexArray& V, const FaceArray& F, const std::string& format) {
         const Mesh mesh = ToMesh(V, F);
-        const MeshFormat f = ParseFormat(format);
+        MeshFormat f = MeshFormat::kUnknown;
+        if (!format.empty()) {
+          const std::optional<MeshFormat> parsed = fields::ParseEnum<MeshFormat>(format);
+          if (!parsed) Raise(Status::InvalidArgument("unknown mesh format '" + format + "'"));
+          f = *parsed;
+        }
         Check(WithoutGil([&] { return WriteMeshFile(path, mesh, f); }));
       },
       py::arg("path"), py::arg("vertices"), py::arg("faces"), py::arg("format"), "Writes a mesh file.");
@@ -439,7 +357,7 @@ PYBIND11_MODULE(_shapedb, m) {
         if (models_per_class < 1) Raise(Status::InvalidArgument("models_per_class must be at least 1"));
         if (classes < 1 || classes > ProceduralClassCount())
           Raise(Status::InvalidArgument("classes must be 1 to " + std::to_string(ProceduralClassCount())));
-        return ClassificationList(Value(WithoutGil([&] { return WriteProceduralSet(dir, o); })));
+        return ToPy(Value(WithoutGil([&] { return WriteProceduralSet(dir, o); })));
       },
       py::arg("dir"), py::arg("models_per_class"), py::arg("seed"), py::arg("classes"), py::arg("random_pose"),
       py::arg("first_id"), "Writes a procedural set; returns its classification.");
@@ -455,37 +373,27 @@ PYBIND11_MODULE(_shapedb, m) {
   m.def(
       "describe",
       [](const VertexArray& V, const FaceArray& F, const py::dict& kwargs) {
-        const DescriptorOptions o = ParseDescriptorOptions(kwargs, DescriptorOptions{});
+        const DescriptorOptions o = FromKwargs<DescriptorOptions>(kwargs, "describe");
         Mesh mesh = ToMesh(V, F);
         Result<ShapeDescription> d = WithoutGil([&]() -> Result<ShapeDescription> {
           SHAPEDB_RETURN_IF_ERROR(ValidateMesh(mesh, "mesh").status());
           return shapedb::Describe(mesh, o);
         });
-        return DescriptionDict(Value(std::move(d)));
+        return ToPy(Value(std::move(d)));
       },
       py::arg("vertices"), py::arg("faces"), py::arg("options"), "Local descriptors of a mesh.");
   m.def(
       "describe_global",
-      [](const VertexArray& V, const FaceArray& F, std::uint64_t seed, int surface_samples, int d2_pairs) {
-        GlobalDescriptorOptions o;
-        o.seed = seed;
-        o.surface_samples = surface_samples;
-        o.d2_pairs = d2_pairs;
+      [](const VertexArray& V, const FaceArray& F, const py::dict& kwargs) {
+        const GlobalDescriptorOptions o = FromKwargs<GlobalDescriptorOptions>(kwargs, "describe_global");
         Mesh mesh = ToMesh(V, F);
         Result<GlobalDescriptors> g = WithoutGil([&]() -> Result<GlobalDescriptors> {
           SHAPEDB_RETURN_IF_ERROR(ValidateMesh(mesh, "mesh").status());
           return DescribeGlobal(mesh, o);
         });
-        const GlobalDescriptors d = Value(std::move(g));
-        py::dict out;
-        out["ghsd"] = ToVector(d.ghsd);
-        out["d2"] = ToVector(d.d2);
-        out["shells"] = ToVector(d.shells);
-        out["seconds"] = d.seconds;
-        return out;
+        return ToPy(Value(std::move(g)));
       },
-      py::arg("vertices"), py::arg("faces"), py::arg("seed"), py::arg("surface_samples"), py::arg("d2_pairs"),
-      "Global descriptors of a mesh.");
+      py::arg("vertices"), py::arg("faces"), py::arg("options"), "Global descriptors of a mesh.");
 
   py::class_<PyDatabase>(m, "_Database", "A database handle; use shapedb.Database.")
       .def_static("open", &PyDatabase::Open, py::arg("path"), py::arg("options"), "See shapedb.Database.open.")
@@ -493,23 +401,23 @@ PYBIND11_MODULE(_shapedb, m) {
       .def_property_readonly("closed", &PyDatabase::closed, "See shapedb.Database.closed.")
       .def_property_readonly("path", &PyDatabase::path, "See shapedb.Database.path.")
       .def_property_readonly("read_only", &PyDatabase::read_only, "See shapedb.Database.read_only.")
-      .def("insert", &PyDatabase::Insert, py::arg("vertices"), py::arg("faces"), py::arg("name"), py::arg("cls"),
-           py::arg("source_path"), py::arg("sync"), "See shapedb.Database.insert.")
-      .def("insert_file", &PyDatabase::InsertFile, py::arg("path"), py::arg("name"), py::arg("cls"), py::arg("sync"),
+      .def("insert", &PyDatabase::Insert, py::arg("vertices"), py::arg("faces"), py::arg("options"),
+           "See shapedb.Database.insert.")
+      .def("insert_file", &PyDatabase::InsertFile, py::arg("path"), py::arg("options"),
            "See shapedb.Database.insert_file.")
-      .def("import_collection", &PyDatabase::ImportCollection, py::arg("cla"), py::arg("folder"), py::arg("threads"),
-           py::arg("progress"), py::arg("skip_existing"), py::arg("sync"), "See shapedb.Database.import_collection.")
-      .def("import_folder", &PyDatabase::ImportFolder, py::arg("folder"), py::arg("threads"), py::arg("progress"),
-           py::arg("skip_existing"), py::arg("sync"), "See shapedb.Database.import_folder.")
-      .def("import_classification", &PyDatabase::ImportClassification, py::arg("cla"), py::arg("sync"),
+      .def("import_collection", &PyDatabase::ImportCollection, py::arg("cla"), py::arg("folder"), py::arg("progress"),
+           py::arg("options"), "See shapedb.Database.import_collection.")
+      .def("import_folder", &PyDatabase::ImportFolder, py::arg("folder"), py::arg("progress"), py::arg("options"),
+           "See shapedb.Database.import_folder.")
+      .def("import_classification", &PyDatabase::ImportClassification, py::arg("cla"), py::arg("options"),
            "See shapedb.Database.import_classification.")
-      .def("remove", &PyDatabase::Remove, py::arg("id"), py::arg("sync"), "See shapedb.Database.remove.")
-      .def("set_class", &PyDatabase::SetClass, py::arg("id"), py::arg("cls"), py::arg("sync"),
+      .def("remove", &PyDatabase::Remove, py::arg("id"), py::arg("options"), "See shapedb.Database.remove.")
+      .def("set_class", &PyDatabase::SetClass, py::arg("id"), py::arg("cls"), py::arg("options"),
            "See shapedb.Database.set_class.")
       .def("get", &PyDatabase::Get, py::arg("id"), "See shapedb.Database.get.")
       .def("get_geometry", &PyDatabase::GetGeometry, py::arg("id"), "See shapedb.Database.get_geometry.")
       .def("find", &PyDatabase::Find, py::arg("name"), "See shapedb.Database.find.")
-      .def("list", &PyDatabase::List, "See shapedb.Database.list.")
+      .def("list", &PyDatabase::List, py::arg("options"), "See shapedb.Database.list.")
       .def("classes", &PyDatabase::Classes, "See shapedb.Database.classes.")
       .def("classification", &PyDatabase::GetClassification, "See shapedb.Database.classification.")
       .def("class_subtree", &PyDatabase::ClassSubtreeOf, py::arg("root"), "See shapedb.Database.class_subtree.")
@@ -531,7 +439,7 @@ PYBIND11_MODULE(_shapedb, m) {
            "See shapedb.Database.surface_distinction.")
       .def("predict_surface_distinction", &PyDatabase::PredictSurfaceDistinction, py::arg("vertices"), py::arg("faces"),
            py::arg("scale"), "See shapedb.Database.surface_distinction.")
-      .def("distance_matrix", &PyDatabase::DistanceMatrix, py::arg("ids"), py::arg("method"),
+      .def("distance_matrix", &PyDatabase::DistanceMatrixOf, py::arg("ids"), py::arg("method"),
            "See shapedb.Database.distance_matrix.")
       .def("export", &PyDatabase::Export, py::arg("id"), py::arg("path"), py::arg("format"),
            "See shapedb.Database.export.")

@@ -1,6 +1,7 @@
 // shapedb::Database: a persistent, classified collection of meshes in one directory.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -37,13 +38,17 @@ struct ClassificationReport {
   std::vector<std::string> missing_models;  // model ids of the .cla with no stored mesh
 };
 
-// What ImportCollection did.
+// A model or file an import could not store, and why; nothing of it is stored.
+struct ImportFailure {
+  std::string source;  // the .cla's model id (ImportCollection) or the file's path (ImportFolder)
+  Status error;
+};
+
+// What ImportCollection and ImportFolder did.
 struct ImportReport {
   std::uint64_t inserted = 0;
   std::uint64_t skipped_existing = 0;
-  // (model id, error) for every model that could not be found or read, or for ImportFolder
-  // (file path, error); nothing of it is stored.
-  std::vector<std::pair<std::string, std::string>> failures;
+  std::vector<ImportFailure> failures;  // in the order of the import
 };
 
 // The descriptors stored for a mesh.
@@ -57,9 +62,11 @@ struct StoredDescriptors {
   std::vector<DescriptorMatrix> sd;   // per scale, #P by 32: the l = 0 columns of hsd
   // Per type (index DescriptorType) and scale, #P by k PCA coordinates; empty until a build
   // has completed.
-  std::vector<DescriptorMatrix> compressed[kDescriptorTypeCount];
+  std::array<std::vector<DescriptorMatrix>, kDescriptorTypeCount> compressed;
   std::uint64_t pca_generation = 0;  // the basis that compressed them; 0 when none
-  Eigen::VectorXf ghsd, d2, shells;  // global descriptors
+  Eigen::VectorXf ghsd;    // global descriptors: GHSD,
+  Eigen::VectorXf d2;      // D2
+  Eigen::VectorXf shells;  // and Shells
 };
 
 // One fitted PCA basis.
@@ -150,31 +157,26 @@ struct MatchedPair {
   double cost = 0;  // of the correspondence alone
 };
 
+// One target of a query's results. Results are ordered by `score`, lowest first (ties by
+// id): the cost plus QueryOptions::missing_cost for each correspondence the target's matches
+// lack (k at every scale searched, each weighed by its scale weight, less `matched`). With
+// missing_cost 0 a missing correspondence costs infinitely much: results are then ordered by
+// `matched` (most first), then by cost, and `score` equals `cost`.
 struct QueryMatch {
   MeshId id = 0;
   std::string name;
   std::string class_name;
+  int rank = 0;             // its place in the results, 1 for the best
+  double score = 0;         // what the results are ordered by (above)
   double cost = 0;          // of the best match at each scale searched, summed
   int matched = 0;          // feature correspondences of those matches, summed (k
                             // at each complete scale, fewer where only part matched)
   int complete_scales = 0;  // scales at which a complete k-feature match was found
-  std::vector<MatchedPair> pairs;
-};
-
-// What Database::CrossValidate returns.
-struct CrossValidationResult {
-  std::vector<std::string> methods;
-  // Per method and evaluated mesh: the meshes it was ranked against (indices into the meshes
-  // evaluated), best first; what EvaluateRankings scores.
-  std::vector<std::vector<std::vector<int>>> ranked;
-  std::vector<double> seconds;      // per method: the time its lists took, all folds
-  double distinction_seconds = 0;   // all folds' distinction, RTDs and models
-  int folds = 0;                    // 0: nothing held out
+  std::vector<MatchedPair> pairs;  // only with QueryOptions::pairs
 };
 
 struct QueryResult {
-  std::vector<QueryMatch> matches;  // most correspondences matched first, then lowest cost,
-                                    // then lowest id
+  std::vector<QueryMatch> matches;  // the best QueryOptions::top, best first (QueryMatch)
   bool stale = false;               // distinction is older than the last change (run build)
   std::uint64_t targets = 0;        // meshes that could match (every one with distinction)
   std::uint64_t candidates = 0;     // of those, the ones the candidate stage proposed (all of
@@ -207,47 +209,39 @@ struct ClassifyResult {
 class Database {
  public:
   // Opens (or, per options, creates) the database in directory `path`, opening every column
-  // family together.
+  // family together. A sharded database (a folder with a manifest, shapedb-mpi) opens only in
+  // a program that serves shards (shapedb-mpi under mpirun); elsewhere it is NotSupported.
   [[nodiscard]] static Result<std::unique_ptr<Database>> Open(const std::string& path, const Options& options = {});
 
   virtual ~Database() = default;
   Database(const Database&) = delete;
   Database& operator=(const Database&) = delete;
 
-  // Validates mesh (dropping degenerate triangles), computes its statistics and stores it
-  // in one atomic write; on any failure nothing is stored.
+  // ---- writes: each is one atomic write; on any failure nothing is stored ----
+
+  // Validates mesh (dropping degenerate triangles), computes its statistics, describes it and
+  // stores it. options.class_name must name an existing class unless options.create_class.
   [[nodiscard]] virtual Result<MeshId> Insert(const Mesh& mesh, const InsertOptions& options) = 0;
-  // Reads a mesh file (ReadMeshFile) and inserts it; the name defaults to the file's stem.
-  [[nodiscard]] virtual Result<MeshId> InsertFile(const std::string& path, const InsertOptions& options = {}) = 0;
-  // Removes a mesh and everything stored for it in one atomic write; NotFound if absent.
+  // Reads a mesh file (ReadMeshFile with read_options(): bad files are refused with its
+  // errors) and inserts it; the name defaults to the file's stem, the source to its absolute
+  // path.
+  [[nodiscard]] Result<MeshId> InsertFile(const std::string& path, const InsertOptions& options = {});
+  // Removes a mesh and everything stored for it; NotFound if absent.
   [[nodiscard]] virtual Status Remove(MeshId id, const WriteOptions& options = {}) = 0;
-  // Changes a mesh's class (empty to unclassify), creating an unknown class at top level.
-  [[nodiscard]] virtual Status SetClass(MeshId id, std::string_view class_name, const WriteOptions& options = {}) = 0;
-
-  // The stored record of a mesh; NotFound if absent.
-  [[nodiscard]] virtual Result<MeshInfo> Get(MeshId id) const = 0;
-  // The stored geometry of a mesh; NotFound if absent.
-  [[nodiscard]] virtual Result<Mesh> GetGeometry(MeshId id) const = 0;
-  // The id of the mesh with this name; NotFound if none.
-  [[nodiscard]] virtual Result<MeshId> FindByName(std::string_view name) const = 0;
-  // Every stored mesh in id order, read from one snapshot.
-  [[nodiscard]] virtual Result<std::vector<MeshInfo>> List() const = 0;
-  // The stored classes in classification order, with member counts from one snapshot.
-  [[nodiscard]] virtual Result<std::vector<ClassInfo>> Classes() const = 0;
-  // The stored classification as a .cla structure; model ids are mesh names with a leading
-  // "m" removed when the rest is a number (so "m1231" is model 1231, as in the benchmark).
-  [[nodiscard]] virtual Result<Classification> GetClassification() const = 0;
-
-  // Replaces the stored classification with cla in one atomic write. A model id X names the
-  // stored mesh called X or mX; stored meshes it does not name become unclassified.
+  // Changes a mesh's class (empty unclassifies it). An unknown class is NotFound unless
+  // options.create_class, which creates it at top level.
+  [[nodiscard]] virtual Status SetClass(MeshId id, std::string_view class_name,
+                                        const SetClassOptions& options = {}) = 0;
+  // Replaces the stored classification with cla. A model id X names the stored mesh called X
+  // or mX (MeshNamesOfModel); stored meshes it does not name become unclassified.
   [[nodiscard]] virtual Result<ClassificationReport> ImportClassification(const Classification& cla,
                                                                           const WriteOptions& options = {}) = 0;
   // Inserts every model of a .cla from model_dir (the benchmark layout
   // db/<id/100>/m<id>/m<id>.off, or m<id>.off directly inside) with its class, and adds the
-  // .cla's classes; each mesh is wholly stored or not at all.
+  // .cla's classes (importing a classification creates its classes); each mesh is wholly
+  // stored or not at all, and ids are given in the .cla's order.
   [[nodiscard]] virtual Result<ImportReport> ImportCollection(const std::string& cla_path, const std::string& model_dir,
                                                               const ImportOptions& options = {}) = 0;
-
   // Inserts, unclassified, every mesh file under `folder` and its subfolders whose extension
   // ReadMeshFile knows (files of other types are passed over), in path order; each mesh is
   // wholly stored or not at all. A mesh is named after its file's stem, or, when another file
@@ -256,13 +250,6 @@ class Database {
   // name is already stored are skipped, so an interrupted import can be rerun.
   [[nodiscard]] virtual Result<ImportReport> ImportFolder(const std::string& folder,
                                                           const ImportOptions& options = {}) = 0;
-
-  // Everything stored about a mesh's descriptors, read from one snapshot.
-  [[nodiscard]] virtual Result<StoredDescriptors> GetDescriptors(MeshId id) const = 0;
-  // The descriptor configuration this database was created with.
-  [[nodiscard]] virtual const DescriptorOptions& descriptor_config() const = 0;
-  // The state of the PCA bases.
-  [[nodiscard]] virtual Result<PcaInfo> GetPcaInfo() const = 0;
   // Rebuilds the derived state: fits PCA bases per scale and type on the stored meshes and
   // compresses every mesh's descriptors with them (the bases stay until options.refit), then
   // computes distinction on the chosen descriptor type: every descriptor's retrieval list and
@@ -272,60 +259,66 @@ class Database {
   // an interrupted build continues where it stopped unless options.refit; holds the writer
   // lock throughout (readers are not blocked).
   [[nodiscard]] virtual Result<BuildReport> Build(const BuildOptions& options = {}) = 0;
+
+  // ---- reads: each from one committed state ----
+
+  // The stored record of a mesh; NotFound if absent.
+  [[nodiscard]] virtual Result<MeshInfo> Get(MeshId id) const = 0;
+  // The stored geometry of a mesh; NotFound if absent.
+  [[nodiscard]] virtual Result<Mesh> GetGeometry(MeshId id) const = 0;
+  // The id of the mesh with this name; NotFound if none.
+  [[nodiscard]] virtual Result<MeshId> FindByName(std::string_view name) const = 0;
+  // The stored meshes options admit, in id order (ListOptions: a class's subtree, ids after
+  // one, at most a number); NotFound for an unknown class.
+  [[nodiscard]] virtual Result<std::vector<MeshInfo>> List(const ListOptions& options = {}) const = 0;
+  // The stored classes in classification order, with member counts.
+  [[nodiscard]] virtual Result<std::vector<ClassInfo>> Classes() const = 0;
+  // The stored classification as a .cla structure; model ids are mesh names with a leading
+  // "m" removed when the rest is a number (so "m1231" is model 1231, as in the benchmark).
+  [[nodiscard]] virtual Result<Classification> GetClassification() const = 0;
+  // Everything stored about a mesh's descriptors.
+  [[nodiscard]] virtual Result<StoredDescriptors> GetDescriptors(MeshId id) const = 0;
+  // The descriptor configuration this database was created with.
+  [[nodiscard]] virtual const DescriptorOptions& descriptor_config() const = 0;
+  // The limits mesh files are read with (Options::read).
+  [[nodiscard]] virtual const ReadMeshOptions& read_options() const = 0;
+  // The state of the PCA bases.
+  [[nodiscard]] virtual Result<PcaInfo> GetPcaInfo() const = 0;
   // The distinction, likelihood, predictions, RTDs and selections of a mesh; NotFound until a
   // build has computed them.
   [[nodiscard]] virtual Result<MeshDistinction> GetDistinction(MeshId id) const = 0;
   // The state of the last distinction build.
   [[nodiscard]] virtual Result<DistinctionInfo> GetDistinctionInfo() const = 0;
-  // Writes a binary PLY of the mesh with per-vertex colours of its distinction at scale index
-  // `scale` (predicted distinction for an unclassified mesh): red distinctive, blue not.
-  [[nodiscard]] virtual Status ExportHeatmap(MeshId id, std::size_t scale, const std::string& path) const = 0;
   // The distinction of a stored mesh at `scale` (one of descriptor_config().scales) on its
   // sample points and its vertices: NotFound until a build has computed it; InvalidArgument
   // for another scale, naming the database's.
-  [[nodiscard]] virtual Result<SurfaceDistinction> GetSurfaceDistinction(MeshId id, double scale) const = 0;
+  [[nodiscard]] Result<SurfaceDistinction> GetSurfaceDistinction(MeshId id, double scale) const;
   // The same for a mesh that is not stored: validated and described as a query is, its
   // distinction predicted from the likelihood models (§7). FailedPrecondition before a build.
   [[nodiscard]] virtual Result<SurfaceDistinction> PredictSurfaceDistinction(const Mesh& mesh, double scale) const = 0;
-  // Distances between every pair of meshes under a matching method, row i being meshes[i] as
-  // the query (row-major, #meshes^2): "ghsd", "d2", "shells" (global descriptors, L2), or
-  // "local-l2" (each query descriptor's nearest target descriptor, summed, §7.2.3) with targets
-  // reduced by "-distinct", "-random" or "-likely" selections, at "@<scale>" (default 1.0);
-  // or "pds" and its variants (suffixes -nodistinct, -l2, -scale1, -fast[<N>], -f<N>, -k<N>,
-  // -maxrank<R>, -exhaustive, -c<N>, -cn<N>, -cp<N>: the QueryOptions distinct, use_rank,
-  // scales, fast and fast_features, max_target_features, k, max_rank, exhaustive, candidates,
-  // candidate_neighbors, candidate_probes), whose row i holds each other mesh's position (1 = best)
-  // in the list that Query would rank for meshes[i] among `meshes`. An unknown method, or a
-  // number out of range in one, is InvalidArgument naming it.
-  [[nodiscard]] virtual Result<std::vector<float>> DistanceMatrix(const std::vector<MeshId>& meshes,
-                                                                  std::string_view method) const = 0;
-  // Held-out evaluation of matching methods (all but local-l2): for each of `meshes` (stored,
-  // no repeats) with its class in `classes` ("" for none), the ranked list the method gives it
-  // against the meshes of the other folds (options.fold_of), or against all others when
-  // nothing is held out, with every fold's distinction, RTDs, selections and likelihood models
-  // computed in memory from that fold's training meshes under `classes`; the store is not
-  // changed. A held-out query is ranked as a query from a file would be: its lists and RTDs
-  // measured against the training meshes, its distinction predicted. Global descriptors have
-  // nothing to train: their lists are the leave-one-out order restricted to the training
-  // meshes. FailedPrecondition before the PCA bases are built.
-  [[nodiscard]] virtual Result<CrossValidationResult> CrossValidate(const std::vector<MeshId>& meshes,
-                                                                    const std::vector<std::string>& classes,
-                                                                    const std::vector<std::string>& methods,
-                                                                    const CrossValidationOptions& options) const = 0;
+  // Writes a binary PLY of the mesh with per-vertex colours of its distinction at `scale` (one
+  // of descriptor_config().scales; predicted distinction for an unclassified mesh): red
+  // distinctive, blue not.
+  [[nodiscard]] Status ExportHeatmap(MeshId id, double scale, const std::string& path) const;
+  // The bytes (keys and values) stored for a mesh, by kind of record.
+  [[nodiscard]] virtual Result<std::vector<StorageItem>> MeshStorage(MeshId id) const = 0;
+
+  // ---- queries ----
+
   // The best matches of a mesh (validated and described like an insert, not stored) by
   // priority-driven search against every stored mesh with distinction; the whole query sees
   // one committed state of the database. FailedPrecondition before the first build.
   [[nodiscard]] virtual Result<QueryResult> Query(const Mesh& mesh, const QueryOptions& options = {}) const = 0;
-  // Reads a mesh file (ReadMeshFile: bad files are refused with its errors) and queries it.
-  [[nodiscard]] virtual Result<QueryResult> QueryFile(const std::string& path,
-                                                      const QueryOptions& options = {}) const = 0;
+  // Reads a mesh file (ReadMeshFile with read_options()) and queries it.
+  [[nodiscard]] Result<QueryResult> QueryFile(const std::string& path, const QueryOptions& options = {}) const;
   // Queries with a stored mesh's own features (it is excluded from its results).
   [[nodiscard]] virtual Result<QueryResult> QueryById(MeshId id, const QueryOptions& options = {}) const = 0;
-  // Predicts the class of a mesh from its best matches: rank-weighted votes of the top ones
-  // (ClassifyMatches of its Query; for a stored mesh, ClassifyMatches of its QueryById).
-  [[nodiscard]] virtual Result<ClassifyResult> Classify(const Mesh& mesh, const QueryOptions& options = {}) const = 0;
-  // The bytes (keys and values) stored for a mesh, by kind of record.
-  [[nodiscard]] virtual Result<std::vector<StorageItem>> MeshStorage(MeshId id) const = 0;
+  // Predicts the class of a mesh from its best matches: ClassifyMatches of its Query.
+  [[nodiscard]] Result<ClassifyResult> Classify(const Mesh& mesh, const QueryOptions& options = {}) const;
+  // The same for a stored mesh: ClassifyMatches of its QueryById (it does not vote for itself).
+  [[nodiscard]] Result<ClassifyResult> ClassifyById(MeshId id, const QueryOptions& options = {}) const;
+
+  // ---- checks and maintenance ----
 
   // Verifies that every record decodes and that no record is orphaned or missing across
   // column families; Corruption (with report->problems filled) if anything is wrong.
@@ -334,7 +327,6 @@ class Database {
   // every record that differs: for a maintained database its R-lists, scores, RTD prefixes
   // and selections must equal the from-scratch ones exactly. Slow (a full distinction).
   [[nodiscard]] virtual Status CheckDeep(CheckReport* report = nullptr) const = 0;
-
   // Writes a consistent copy of the database, as of one committed state, into the new
   // directory `dir` (a RocksDB checkpoint: files are hard-linked where dir is on the same file
   // system, copied otherwise), while readers go on; the copy opens as an ordinary database.
@@ -356,5 +348,12 @@ class Database {
  protected:
   Database() = default;
 };
+
+// The names a .cla's model id may have in a database: X itself, then mX (the benchmark's
+// model 1231 is stored as m1231). ImportClassification and ImportCollection look models up so.
+[[nodiscard]] std::vector<std::string> MeshNamesOfModel(const std::string& model);
+// The model id a mesh name stands for in a .cla: the name without a leading "m" when the rest
+// is a number, else the name (GetClassification).
+[[nodiscard]] std::string ModelOfMeshName(const std::string& name);
 
 }  // namespace shapedb

@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "shapedb/classification.h"
@@ -61,6 +62,61 @@ struct BenchmarkResult {
 // each class starting where the last one stopped, so that every fold holds every class with at
 // least `folds` models and the folds' sizes differ by at most one.
 [[nodiscard]] Result<std::vector<int>> StratifiedFolds(const Classification& cla, int folds, std::uint64_t seed);
+
+// Distances between every pair of meshes of a database under a matching method, row i being
+// meshes[i] as the query (row-major, #meshes^2): "ghsd", "d2", "shells" (global descriptors,
+// L2), or "local-l2" (each query descriptor's nearest target descriptor, summed, §7.2.3) with
+// targets reduced by "-distinct", "-random" or "-likely" selections, at "@<scale>" (default
+// 1.0); or "pds" and its variants (suffixes -nodistinct, -l2, -scale1, -fast[<N>], -f<N>, -k<N>,
+// -maxrank<R>, -exhaustive, -c<N>, -cn<N>, -cp<N>, ...: the QueryOptions distinct, use_rank,
+// scales, fast and fast_features, max_target_features, k, max_rank, exhaustive, candidates,
+// candidate_neighbors, candidate_probes), whose row i holds each other mesh's position (1 =
+// best) in the list that Query ranks for meshes[i] among `meshes`. An unknown method, or a
+// number out of range in one, is InvalidArgument naming it. Runs on one database (a sharded one
+// is NotSupported: evaluate one database of the same meshes).
+[[nodiscard]] Result<std::vector<float>> DistanceMatrix(const Database& db, const std::vector<MeshId>& meshes,
+                                                        std::string_view method);
+
+// CrossValidate: held-out evaluation of matching methods, with distinction, RTDs and likelihood
+// models computed without the meshes scored.
+struct CrossValidationOptions {
+  // Per evaluated mesh (in the order given), its fold, 0 to #folds - 1 (StratifiedFolds makes
+  // them): each fold's meshes are queries against the other folds' meshes, with distinction
+  // computed on those alone. Empty (the default): nothing is held out, and every mesh is a
+  // leave-one-out query against the others, with distinction computed under the classes given
+  // (an evaluation against another classification than the stored one).
+  std::vector<int> fold_of;
+  // The distinction each fold computes: these build options' metric, mode and R (kKeep: the
+  // database's), selection spacing and cap, and descriptor.
+  BuildOptions build;
+  // Progress and cancellation, over the folds done.
+  ProgressCallback progress;
+};
+
+// What CrossValidate returns.
+struct CrossValidationResult {
+  std::vector<std::string> methods;
+  // Per method and evaluated mesh: the meshes it was ranked against (indices into the meshes
+  // evaluated), best first; what EvaluateRankings scores.
+  std::vector<std::vector<std::vector<int>>> ranked;
+  std::vector<double> seconds;      // per method: the time its lists took, all folds
+  double distinction_seconds = 0;   // all folds' distinction, RTDs and models
+  int folds = 0;                    // 0: nothing held out
+};
+
+// Held-out evaluation of matching methods (all but local-l2 with reduced targets): for each of
+// `meshes` (stored, no repeats) with its class in `classes` ("" for none), the ranked list the
+// method gives it against the meshes of the other folds (options.fold_of), or against all
+// others when nothing is held out, with every fold's distinction, RTDs, selections and
+// likelihood models computed in memory from that fold's training meshes under `classes`; the
+// store is not changed. A held-out query is ranked as a query from a file would be: its lists
+// and RTDs measured against the training meshes, its distinction predicted. Global descriptors
+// have nothing to train: their lists are the leave-one-out order restricted to the training
+// meshes. FailedPrecondition before the PCA bases are built; runs on one database.
+[[nodiscard]] Result<CrossValidationResult> CrossValidate(const Database& db, const std::vector<MeshId>& meshes,
+                                                          const std::vector<std::string>& classes,
+                                                          const std::vector<std::string>& methods,
+                                                          const CrossValidationOptions& options);
 
 // N x N raw float32, native byte order, row-major.
 [[nodiscard]] Status WriteDistanceMatrix(const std::string& path, const std::vector<float>& matrix);

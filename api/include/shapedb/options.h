@@ -35,9 +35,12 @@ struct Options {
   double lock_wait_seconds = 0;
   // Limits applied to every mesh file read through the database.
   ReadMeshOptions read;
-  // How meshes are described (points, scales, seed, GEDT sigma); used when the database is
-  // created and stored in it; an existing database keeps the configuration it was created with.
-  DescriptorOptions descriptors;
+  // How meshes are described (points, scales, seed, GEDT sigma, frame, types): fixed when the
+  // database is created and stored in it. Empty (the default): DescriptorOptions' defaults for
+  // a new database, the stored configuration for an existing one. Given for an existing
+  // database, it must equal the stored configuration: a database described otherwise is
+  // InvalidArgument naming the first field that differs, never silently opened.
+  std::optional<DescriptorOptions> descriptors;
 };
 
 // How a single write is made durable.
@@ -52,11 +55,33 @@ struct InsertOptions {
   // Unique name; empty means the file name without its extension (InsertFile), or
   // "mesh<id>" for an in-memory mesh. Names contain no whitespace.
   std::string name;
-  // Leaf class; empty leaves the mesh unclassified. An unknown class is created at top level.
+  // Leaf class; empty leaves the mesh unclassified. It must exist unless create_class.
   std::string class_name;
+  // Create class_name at top level when there is no such class (otherwise an unknown class is
+  // NotFound: a typo must not become a class). Default false.
+  bool create_class = false;
   // Recorded as the mesh's source; InsertFile sets it to the file path when empty.
   std::string source_path;
   WriteOptions write;
+};
+
+// How a mesh's class is changed (Database::SetClass).
+struct SetClassOptions {
+  // Create the class at top level when there is no such class (otherwise NotFound). Default
+  // false.
+  bool create_class = false;
+  WriteOptions write;
+};
+
+// Which stored meshes Database::List returns, in id order.
+struct ListOptions {
+  // Only meshes of this class or of a class below it; empty (the default): every mesh,
+  // classified or not. An unknown class is NotFound.
+  std::string class_name;
+  // Only meshes with a larger id (paging: the last id of the previous page). Default 0.
+  MeshId after = 0;
+  // At most this many meshes, at least 1; empty (the default): all of them.
+  std::optional<std::uint64_t> limit;
 };
 
 // Bulk import of a classified collection (a .cla file and a folder of models).
@@ -70,6 +95,11 @@ struct ImportOptions {
   // Sync the last write (and so everything before it) to stable storage.
   bool sync = true;
 };
+
+// R, the meshes a maintained database's retrieval lists keep (BuildOptions::truncation): with 128
+// neighbours distinction gives retrieval results similar to the full lists' (dissertation Table
+// 6.2).
+inline constexpr int kDefaultMaintainedR = 128;
 
 // How a database's distinction follows the writes after a build (SPEC 3).
 enum class BuildMode : std::uint8_t {
@@ -132,22 +162,6 @@ struct BuildOptions {
 // cost but for describing a query file (docs/benchmarks.md, "Descriptors").
 inline constexpr DescriptorType kDefaultDescriptor = DescriptorType::kFsd;
 
-// Database::CrossValidate: held-out evaluation of matching methods, with distinction, RTDs and
-// likelihood models computed without the meshes scored.
-struct CrossValidationOptions {
-  // Per evaluated mesh (in the order given), its fold, 0 to #folds - 1 (StratifiedFolds makes
-  // them): each fold's meshes are queries against the other folds' meshes, with distinction
-  // computed on those alone. Empty (the default): nothing is held out, and every mesh is a
-  // leave-one-out query against the others, with distinction computed under the classes given
-  // (an evaluation against another classification than the stored one).
-  std::vector<int> fold_of;
-  // The distinction each fold computes: these build options' metric, mode and R (kKeep: the
-  // database's), selection spacing and cap, and descriptor.
-  BuildOptions build;
-  // Progress and cancellation, over the folds done.
-  ProgressCallback progress;
-};
-
 // How a query is matched (priority-driven search, SPEC 2, §5.1). The defaults are the base
 // configuration of §5.2 except where a measurement on the PSB training set said otherwise
 // (max_rank); the evaluation's method names (Database::DistanceMatrix, "pds-...") set these
@@ -170,7 +184,7 @@ struct QueryOptions {
   // No weights by default: of those searched by 5-fold cross-validation on the PSB training
   // half (FSD), leaving out scale 1 or halving scale 2 gained 0.3 DCG (72.6 against 72.3), inside
   // the folds' spread, and a list of weights is a database's own (docs/benchmarks.md, "Scale
-  // weights and the fast-mode count"). Not supported by sharded queries (shapedb-mpi).
+  // weights and the fast-mode count").
   std::vector<double> scale_weights;
   // Match only the query's fast_features most distinctive features per scale by predicted
   // distinction (§7), spaced min_length x its RAVG, instead of all its sample points.
@@ -245,9 +259,12 @@ struct QueryOptions {
   // Filters on the targets, applied before the candidate stage (so the top is the top among
   // them). within_class: only meshes of this class or of a class below it (empty, the default:
   // every mesh, classified or not); NotFound for an unknown class. within_ids: only these
-  // meshes (empty, the default: no restriction); ids not stored match nothing.
+  // meshes (empty, the default: no restriction); an id that is not stored is NotFound.
   std::string within_class;
   std::vector<MeshId> within_ids;
+  // Fill each match's matched feature pairs (QueryMatch::pairs), the positions the web page
+  // draws. Default false: a result without them is a few hundred bytes a match, not kilobytes.
+  bool pairs = false;
 };
 
 }  // namespace shapedb
