@@ -25,18 +25,6 @@ std::vector<std::string> MeshNamesOfModel(const std::string& model) { return {mo
 
 // ---- the Database methods every implementation shares: made of the virtual ones ----
 
-Result<MeshId> Database::InsertFile(const std::string& path, const InsertOptions& options) {
-  SHAPEDB_ASSIGN_OR_RETURN(ImportedMesh imported, ReadMeshFile(path, read_options()));
-  InsertOptions o = options;
-  if (o.name.empty()) o.name = std::filesystem::path(path).stem().string();
-  // Absolute, so the record names the file wherever the database is used from.
-  if (o.source_path.empty()) o.source_path = AbsoluteSourcePath(path);
-  SHAPEDB_RETURN_IF_ERROR(ValidateName(o.name, "mesh name").WithContext(path));
-  Result<MeshId> id = Insert(imported.mesh, o);
-  if (!id.ok() && id.status().IsInvalidArgument()) return id.status().WithContext(path);
-  return id;
-}
-
 Result<QueryResult> Database::QueryFile(const std::string& path, const QueryOptions& options) const {
   SHAPEDB_ASSIGN_OR_RETURN(ImportedMesh m, ReadMeshFile(path, read_options()));
   return Query(m.mesh, options);

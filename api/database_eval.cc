@@ -52,7 +52,7 @@ Result<std::vector<float>> DatabaseImpl::DistanceMatrix(const std::vector<MeshId
     if (m.descriptor && *m.descriptor != sets->descriptor) {
       return Status::FailedPrecondition("method '" + std::string(method) +
                                         "' searches descriptors the stored distinction was not computed on: evaluate "
-                                        "it with distinction computed in memory (CrossValidate; eval --maintained)");
+                                        "it with distinction computed in memory (CrossValidate; eval --mode maintained)");
     }
     return PdsDistanceMatrix(*sets, meshes, engine::SettingsOf(m.pds));
   }

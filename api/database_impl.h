@@ -54,6 +54,7 @@ class DatabaseImpl final : public Database {
 
   // Writes (database_write.cc).
   Result<MeshId> Insert(const Mesh& mesh, const InsertOptions& options) override;
+  Result<MeshId> InsertFile(const std::string& path, const InsertOptions& options) override;
   Status Remove(MeshId id, const WriteOptions& options) override;
   Status SetClass(MeshId id, std::string_view class_name, const SetClassOptions& options) override;
   Result<ClassificationReport> ImportClassification(const Classification& cla, const WriteOptions& options) override;

@@ -127,6 +127,28 @@ std::string AbsoluteSourcePath(const std::string& path) {
   return ec ? path : absolute.lexically_normal().string();
 }
 
+Result<MeshId> DatabaseImpl::InsertFile(const std::string& path, const InsertOptions& options) {
+  SHAPEDB_RETURN_IF_ERROR(Writable());
+  SHAPEDB_RETURN_IF_ERROR(fields::Validate(options));
+  SHAPEDB_ASSIGN_OR_RETURN(ImportedMesh imported, ReadMeshFile(path, options_.read));
+  InsertOptions o = options;
+  if (o.name.empty()) o.name = std::filesystem::path(path).stem().string();
+  // Absolute, so the record names the file wherever the database is used from.
+  if (o.source_path.empty()) o.source_path = AbsoluteSourcePath(path);
+  SHAPEDB_RETURN_IF_ERROR(ValidateName(o.name, "mesh name").WithContext(path));
+  if (!o.class_name.empty() && !o.create_class) {
+    SHAPEDB_RETURN_IF_ERROR(ValidateName(o.class_name, "class name"));
+    SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::ClassRecord> known, store_->ReadClass(nullptr, o.class_name));
+    if (!known) return UnknownClass(o.class_name);
+  }
+  SHAPEDB_ASSIGN_OR_RETURN(PreparedMesh p,
+                           Prepare(std::move(imported.mesh), imported.info.dropped_degenerate, &imported.info, o));
+  std::vector<PreparedMesh> one;
+  one.push_back(std::move(p));
+  SHAPEDB_ASSIGN_OR_RETURN(std::vector<MeshId> ids, CommitMeshes(std::move(one), o.write.sync));
+  return ids.front();
+}
+
 Result<std::uint32_t> DatabaseImpl::NextClassOrder() const {
   std::uint32_t next = 0;
   SHAPEDB_RETURN_IF_ERROR(store_->ForEachClass(nullptr, [&](const storage::ClassRecord& c) {

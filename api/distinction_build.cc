@@ -31,8 +31,12 @@ constexpr std::size_t kMaxGaussianRows = 65536;
 }  // namespace
 
 Prediction Predict(const storage::LikelihoodModel& model, const engine::RowMatrixXf& rows) {
+  return Predict(model, model.gaussian.LogLikelihood(rows));
+}
+
+Prediction Predict(const storage::LikelihoodModel& model, Eigen::VectorXd likelihood) {
   Prediction out;
-  out.likelihood = model.gaussian.LogLikelihood(rows);
+  out.likelihood = std::move(likelihood);
   out.predicted.reserve(static_cast<std::size_t>(out.likelihood.size()));
   for (Eigen::Index r = 0; r < out.likelihood.size(); ++r) out.predicted.push_back(model.Predict(out.likelihood[r]));
   return out;
@@ -210,8 +214,7 @@ Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, cons
       model.generation = state.generation;
       SHAPEDB_ASSIGN_OR_RETURN(model.gaussian, engine::FitGaussian(fit_rows));
     }
-    const Prediction prediction = Predict(model, set.features);
-    const Eigen::VectorXd& like = prediction.likelihood;
+    Eigen::VectorXd like = model.gaussian.LogLikelihood(set.features);
     if (fixed_models == nullptr) {
       std::vector<double> train_like, train_score;
       for (Eigen::Index r = 0; r < rows; ++r) {
@@ -222,6 +225,7 @@ Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, cons
       }
       FitPredictor(train_like, train_score, &model);
     }
+    const Prediction prediction = Predict(model, std::move(like));
     tbb::parallel_for(std::size_t{0}, meshes.size(), [&](std::size_t i) {
       storage::DistinctionRecord& d = out.dist[k][i];
       d.generation = state.generation;
@@ -230,7 +234,7 @@ Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, cons
       for (int p = 0; p < points; ++p) {
         const std::size_t row = i * static_cast<std::size_t>(points) + static_cast<std::size_t>(p);
         d.scores.push_back(score[row]);
-        d.likelihood.push_back(static_cast<float>(like[static_cast<Eigen::Index>(row)]));
+        d.likelihood.push_back(static_cast<float>(prediction.likelihood[static_cast<Eigen::Index>(row)]));
         d.predicted.push_back(static_cast<float>(prediction.predicted[row]));
         priority[static_cast<std::size_t>(p)] = labelled ? score[row] : d.predicted.back();
       }

@@ -58,6 +58,8 @@ struct Prediction {
   std::vector<double> predicted;
 };
 [[nodiscard]] Prediction Predict(const storage::LikelihoodModel& model, const engine::RowMatrixXf& rows);
+// The same from log-likelihoods already computed (a build fits its predictor on them first).
+[[nodiscard]] Prediction Predict(const storage::LikelihoodModel& model, Eigen::VectorXd likelihood);
 
 // The Gaussian of a scale is fitted on every stride-th of the `pooled` descriptor rows (all
 // meshes', mesh by mesh in id order, point by point), so that at most 65,536 are used.

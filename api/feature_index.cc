@@ -348,7 +348,7 @@ std::vector<std::size_t> OrderTargets(const TargetFeatures& targets, const Targe
   std::vector<std::size_t> out;
   out.reserve(n);
   std::vector<char> placed(n, 0);
-  for (std::size_t r : engine::RankTargets(tallies, missing_cost)) {
+  for (std::size_t r : engine::OrderByTally(tallies, missing_cost)) {
     out.push_back(search.searched[r]);
     placed[search.searched[r]] = 1;
   }

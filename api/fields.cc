@@ -6,6 +6,7 @@
 // compile here, naming the struct.
 #include "shapedb/fields.h"
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 
@@ -23,6 +24,11 @@ std::string JoinNames(const std::vector<std::string>& names) {
 
 std::string NumberText(double v) {
   char buf[40];
+  // Whole numbers as integers (10000, not 1e+04).
+  if (std::isfinite(v) && v == std::trunc(v) && std::abs(v) < 1e15) {
+    std::snprintf(buf, sizeof buf, "%.0f", v);
+    return buf;
+  }
   for (int precision = 1; precision <= 17; ++precision) {
     std::snprintf(buf, sizeof buf, "%.*g", precision, v);
     if (std::strtod(buf, nullptr) == v) break;

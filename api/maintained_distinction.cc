@@ -21,7 +21,7 @@ std::vector<float> Rows(const DescriptorMatrix& m) { return std::vector<float>(m
 void PredictStored(const storage::LikelihoodModel& model, const std::vector<float>& rows, int dim,
                    std::vector<float>* likelihood, std::vector<float>* predicted) {
   const Eigen::Index n = static_cast<Eigen::Index>(rows.size()) / dim;
-  const Prediction p = Predict(model, Eigen::Map<const engine::RowMatrixXf>(rows.data(), n, dim));
+  const Prediction p = Predict(model, engine::RowMatrixXf(Eigen::Map<const engine::RowMatrixXf>(rows.data(), n, dim)));
   likelihood->clear();
   predicted->clear();
   for (Eigen::Index r = 0; r < n; ++r) {

@@ -1,5 +1,5 @@
 // Maintained distinction end to end (SPEC 3, dissertation Figure 6.3) on a database built with
-// `shapedb build --maintained [--truncation R]`: 50 held-back classified meshes are removed,
+// `shapedb build --mode maintained [--truncation R]`: 50 held-back classified meshes are removed,
 // then each is inserted back into the others and removed again through the Database API.
 // Prints the rebuild of the in-memory cover trees and lists at the first write after opening,
 // and per insert and per remove the median and p90 time under the writer lock (maintenance of
@@ -48,7 +48,7 @@ int main(int argc, char** argv) {
   auto* impl = dynamic_cast<shapedb::DatabaseImpl*>(db);
   const shapedb::DistinctionInfo info = db->GetDistinctionInfo().value();
   if (!info.maintained || !info.complete) {
-    std::fprintf(stderr, "%s is not maintained (run: shapedb --db %s build --maintained)\n", path.c_str(),
+    std::fprintf(stderr, "%s is not maintained (run: shapedb --db %s build --mode maintained)\n", path.c_str(),
                  path.c_str());
     return 1;
   }

@@ -117,7 +117,7 @@ int main(int argc, char** argv) {
     cv.fold_of = std::move(f).value();
   }
   const auto start = shapedb::bench::Clock::now();
-  auto r = (*db)->CrossValidate(ids, classes, {method, "ghsd"}, cv);
+  auto r = shapedb::CrossValidate(**db, ids, classes, {method, "ghsd"}, cv);
   if (!r.ok()) return Fail(r.status());
   std::printf("%s: %zu meshes, %s, method %s, %.0f s\n", path.c_str(), ids.size(),
               folds > 0 ? (std::to_string(folds) + "-fold cross-validation, seed " + std::to_string(seed)).c_str()

@@ -66,7 +66,8 @@ int main(int argc, char** argv) {
     shapedb::ImportReport report;
     {
       shapedb::Options options;
-      options.descriptors.points = points;
+      options.descriptors.emplace();
+      options.descriptors->points = points;
       shapedb::Result<std::unique_ptr<shapedb::Database>> db = shapedb::Database::Open(scratch, options);
       if (!db.ok()) {
         std::fprintf(stderr, "%s\n", db.status().ToString().c_str());
@@ -109,8 +110,8 @@ int main(int argc, char** argv) {
     const double s = import_seconds;
     inserted = report.inserted;
     failures = report.failures.size();
-    for (const auto& [model, error] : report.failures)
-      std::fprintf(stderr, "failed: %s: %s\n", model.c_str(), error.c_str());
+    for (const shapedb::ImportFailure& f : report.failures)
+      std::fprintf(stderr, "failed: %s: %s\n", f.source.c_str(), f.error.ToString().c_str());
     seconds.push_back(s);
     per_second.push_back(static_cast<double>(report.inserted) / s);
     mb_per_mesh.push_back(static_cast<double>(DirectoryBytes(scratch)) / 1e6 /

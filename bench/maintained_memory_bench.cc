@@ -2,7 +2,7 @@
 // and where the bytes of the in-memory state go, per structure and per mesh.
 //
 //   --mode build   builds maintained distinction (R = --r, default the database's or 128) on
-//                  the database: the peak of `shapedb build --maintained`
+//                  the database: the peak of `shapedb build --mode maintained`
 //   --mode insert  opens the maintained database and inserts one mesh (a copy of a stored
 //                  classified mesh under a new name, which is removed again afterwards): the
 //                  peak of a process that opened it and made one insert
@@ -79,7 +79,7 @@ int main(int argc, char** argv) {
   } else {
     const shapedb::DistinctionInfo info = db.GetDistinctionInfo().value();
     if (!info.maintained || !info.complete) {
-      std::fprintf(stderr, "%s is not maintained (run shapedb build --maintained)\n", path.c_str());
+      std::fprintf(stderr, "%s is not maintained (run shapedb build --mode maintained)\n", path.c_str());
       return 1;
     }
     shapedb::MeshInfo source;
@@ -90,7 +90,7 @@ int main(int argc, char** argv) {
       }
     }
     const std::string name = "bench-memory-" + source.name;
-    const auto id = db.Insert(db.GetGeometry(source.id).value(), {.name = name, .class_name = source.class_name});
+    const auto id = db.Insert(db.GetGeometry(source.id).value(), {.name = name, .class_name = source.class_name, .create_class = true});
     if (!id.ok()) return Fail(id.status());
     const shapedb::WriteStats w = impl.TEST_last_write();
     std::printf("open + one insert: %.1f s (of which the write %.2f s, state loaded in %.1f s), peak RSS %.0f MB\n",

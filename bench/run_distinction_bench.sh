@@ -11,7 +11,7 @@ DB=.data/psb.db
 [ -d "$DB" ] || { echo "build the PSB database first: bash bench/run_psb_eval.sh" >&2; exit 1; }
 [ -x build/shapedb ] || bash scripts/build.sh
 for i in $(seq "$RUNS"); do
-  /usr/bin/time -f "%e" -o /tmp/shapedb_build_wall build/shapedb --db "$DB" build --exact --json > /tmp/shapedb_build_$i.json
+  /usr/bin/time -f "%e" -o /tmp/shapedb_build_wall build/shapedb --db "$DB" build --mode exact --json > /tmp/shapedb_build_$i.json
   python3 - "$i" /tmp/shapedb_build_$i.json "$(cat /tmp/shapedb_build_wall)" <<'PY'
 import json, sys
 r = json.load(open(sys.argv[2]))

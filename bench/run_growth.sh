@@ -51,10 +51,10 @@ for N in $SIZES; do
   fi
   # The first build also fits the PCA bases and compresses every mesh; the builds timed after it
   # compute distinction alone (the bases are kept).
-  /usr/bin/time -f "%e %M" -o "$OUT/first-$N.time" build/shapedb --db "$DB" build --exact --descriptor hsd --json > "$OUT/first-$N.json"
-  /usr/bin/time -f "%e %M" -o "$OUT/exact-$N.time" build/shapedb --db "$DB" build --exact --json > "$OUT/exact-$N.json"
+  /usr/bin/time -f "%e %M" -o "$OUT/first-$N.time" build/shapedb --db "$DB" build --mode exact --descriptor hsd --json > "$OUT/first-$N.json"
+  /usr/bin/time -f "%e %M" -o "$OUT/exact-$N.time" build/shapedb --db "$DB" build --mode exact --json > "$OUT/exact-$N.json"
   /usr/bin/time -f "%e %M" -o "$OUT/maintained-$N.time" \
-    build/shapedb --db "$DB" build --maintained --json > "$OUT/maintained-$N.json"
+    build/shapedb --db "$DB" build --mode maintained --json > "$OUT/maintained-$N.json"
   du -sb "$DB" | cut -f1 > "$OUT/bytes-$N.txt"
   # The builds leave RocksDB compactions that the next process to open the database runs beside
   # its queries (at N = 2048 they doubled the candidates' median): a first pass lets them finish,

@@ -18,7 +18,7 @@ CLA=${SHAPEDB_PSB:-../shared/data/psb}/cla/train.cla  # $SHAPEDB_PSB: the benchm
 [ -x build/bench/bench_db_maintenance ] || bash scripts/build.sh
 rm -rf "$DB"
 cp -r "$SRC" "$DB"
-/usr/bin/time -f "maintained build wall %e s, max RSS %M kB" build/shapedb --db "$DB" build --maintained --truncation "$R"
+/usr/bin/time -f "maintained build wall %e s, max RSS %M kB" build/shapedb --db "$DB" build --mode maintained --truncation "$R"
 build/bench/bench_db_maintenance --db "$DB" --held "$HELD"
 /usr/bin/time -f "check --deep wall %e s" build/shapedb --db "$DB" check --deep
 build/bench/bench_strict_loo --db "$DB" --cla "$CLA" --sample "$SAMPLE"

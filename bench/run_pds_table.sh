@@ -12,12 +12,12 @@ CLA=${SHAPEDB_PSB:-../shared/data/psb}/cla/train.cla  # $SHAPEDB_PSB: the benchm
 [ -d "$DB" ] || { echo "build the PSB database first: bash bench/run_psb_eval.sh" >&2; exit 1; }
 [ -x build/shapedb ] || bash scripts/build.sh
 OUT=$(mktemp -d)
-build/shapedb --db "$DB" build --exact --descriptor hsd --json > "$OUT/build_hsd.json"
+build/shapedb --db "$DB" build --mode exact --descriptor hsd --json > "$OUT/build_hsd.json"
 build/shapedb --db "$DB" eval --cla "$CLA" --method pds --method pds-nodistinct --method pds-l2 --method pds-scale1 \
   --method pds-fast --method pds-fast64 --method ghsd --json > "$OUT/eval_hsd.json"
-build/shapedb --db "$DB" build --exact --descriptor fsd --json > "$OUT/build_fsd.json"
+build/shapedb --db "$DB" build --mode exact --descriptor fsd --json > "$OUT/build_fsd.json"
 build/shapedb --db "$DB" eval --cla "$CLA" --method pds --json > "$OUT/eval_fsd.json"
-build/shapedb --db "$DB" build --exact --descriptor hsd --json > /dev/null
+build/shapedb --db "$DB" build --mode exact --descriptor hsd --json > /dev/null
 python3 - "$OUT" <<'PY'
 import json, sys
 out = sys.argv[1]

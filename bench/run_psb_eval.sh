@@ -15,7 +15,7 @@ if [ ! -d "$DB" ]; then
   build/shapedb --db "$DB" init
   build/shapedb --db "$DB" import "$PSB/cla/train.cla" .data/psb
 fi
-time build/shapedb --db "$DB" build --exact --descriptor hsd  # the figures of docs/benchmarks.md are HSD's
+time build/shapedb --db "$DB" build --mode exact --descriptor hsd  # the figures of docs/benchmarks.md are HSD's
 build/shapedb --db "$DB" eval --cla "$PSB/cla/train.cla" \
   --method ghsd --method d2 --method shells \
   --method local-l2 --method local-l2-distinct --method local-l2-random --method local-l2-likely "$@"

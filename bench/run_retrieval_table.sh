@@ -43,7 +43,7 @@ for row in "${ROWS[@]}"; do
   ARGS+=(--method "$method")
   [ "${row:0:1}" = "*" ] && ARGS+=(--plot-method "$method")
 done
-/usr/bin/time -v build/shapedb --db "$DB" eval --cla "$CLA" --maintained "${ARGS[@]}" --plot "$PLOT" \
+/usr/bin/time -v build/shapedb --db "$DB" eval --cla "$CLA" --mode maintained "${ARGS[@]}" --plot "$PLOT" \
   --json > "$OUT/eval.json" 2> "$OUT/eval.time" || { tail -n 5 "$OUT/eval.time" >&2; exit 1; }
 grep -E "Elapsed|Maximum resident" "$OUT/eval.time"
 /usr/bin/python3 - "$OUT" "${ROWS[@]}" <<'PY'

@@ -3,7 +3,7 @@
 # maintained form of distinction (scores over the first R meshes of each retrieval list, RTD
 # prefixes up to rank R: what a live database keeps), for R = 16, 32, 64, 128, next to exact
 # distinction, in one run. Each R rebuilds the distinction of .data/psb.db (build
-# --maintained); the last (exact) build leaves the database as it was.
+# --mode maintained); the last (exact) build leaves the database as it was.
 #   bash bench/run_truncation_table.sh [R ...]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -14,7 +14,7 @@ CLA=${SHAPEDB_PSB:-../shared/data/psb}/cla/train.cla  # $SHAPEDB_PSB: the benchm
 RS=${*:-16 32 64 128}
 OUT=$(mktemp -d)
 for R in $RS 0; do
-  if [ "$R" = 0 ]; then MODE="--exact"; else MODE="--maintained"; fi
+  if [ "$R" = 0 ]; then MODE="--mode exact"; else MODE="--mode maintained"; fi
   build/shapedb --db "$DB" build $MODE --truncation "$R" --json > "$OUT/build_$R.json"
   build/shapedb --db "$DB" eval --cla "$CLA" --method pds --json > "$OUT/eval_$R.json"
 done

@@ -48,7 +48,7 @@ int main(int argc, char** argv) {
   if (!cla.ok()) return Fail(cla.status());
   const shapedb::DistinctionInfo info = (*db)->GetDistinctionInfo().value();
   if (!info.complete) {
-    std::fprintf(stderr, "distinction is not complete (run shapedb build --maintained)\n");
+    std::fprintf(stderr, "distinction is not complete (run shapedb build --mode maintained)\n");
     return 1;
   }
   const std::vector<std::string> models = cla->ModelOrder();

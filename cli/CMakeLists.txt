@@ -1,7 +1,6 @@
 target_sources(shapedb_cli PRIVATE
   main.cc
   commands.cc
-  flags.cc
   cmd_applications.cc
   cmd_demo.cc
   cmd_describe.cc

@@ -106,8 +106,8 @@ void WarnIfNotSearchable(const Database& db, nlohmann::json* json) {
   const char* warning =
       state->generation == 0
           ? "the database has no distinction yet: meshes become query targets at its first build"
-          : "distinction is exact (built with --exact): inserted meshes are no query targets until the next build "
-            "(build --maintained makes every insert searchable at once)";
+          : "distinction is exact (built with --mode exact): inserted meshes are no query targets until the next build "
+            "(build --mode maintained makes every insert searchable at once)";
   if (json) {
     (*json)["warning"] = warning;
   } else {

@@ -19,7 +19,11 @@
 namespace shapedb::cli {
 
 // The flag of a field name: "max_rank" -> "--max-rank".
-[[nodiscard]] std::string FlagOf(std::string_view field);
+[[nodiscard]] inline std::string FlagOf(std::string_view field) {
+  std::string flag = "--" + std::string(field);
+  for (std::size_t i = 2; i < flag.size(); ++i) flag[i] = flag[i] == '_' ? '-' : flag[i];
+  return flag;
+}
 
 namespace flags_internal {
 
@@ -126,6 +130,11 @@ std::vector<std::pair<std::string, CLI::Option*>> AddFlags(CLI::App* app, S* opt
 }
 
 // Whether any of the flags was given on the command line.
-[[nodiscard]] bool AnyGiven(const std::vector<std::pair<std::string, CLI::Option*>>& flags);
+[[nodiscard]] inline bool AnyGiven(const std::vector<std::pair<std::string, CLI::Option*>>& flags) {
+  for (const auto& f : flags) {
+    if (f.second->count() > 0) return true;
+  }
+  return false;
+}
 
 }  // namespace shapedb::cli

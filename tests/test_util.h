@@ -68,8 +68,9 @@ inline Mesh UnitCube() {
 // times the next one's) keep descriptor work small.
 inline Options FastOptions() {
   Options o;
-  o.descriptors.points = 16;
-  o.descriptors.scales = {0.5, 1.0, 2.0};
+  o.descriptors.emplace();
+  o.descriptors->points = 16;
+  o.descriptors->scales = {0.5, 1.0, 2.0};
   return o;
 }
 

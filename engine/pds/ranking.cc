@@ -31,7 +31,7 @@ bool RanksBefore(const TargetTally& a, const TargetTally& b, double missing_cost
   return a.cost < b.cost;
 }
 
-std::vector<std::size_t> RankTargets(const std::vector<TargetTally>& tallies, double missing_cost) {
+std::vector<std::size_t> OrderByTally(const std::vector<TargetTally>& tallies, double missing_cost) {
   std::vector<std::size_t> order(tallies.size());
   std::iota(order.begin(), order.end(), std::size_t{0});
   std::stable_sort(order.begin(), order.end(),
@@ -78,7 +78,7 @@ RankedTargets SearchAndRank(const std::vector<ScaleSearch>& scales, const PdsSet
     }
   }
   for (std::size_t i = 0; i < searched.size(); ++i) out.tallies[searched[i]] = ranked[i];
-  for (std::size_t i : RankTargets(ranked, settings.missing_cost)) out.order.push_back(searched[i]);
+  for (std::size_t i : OrderByTally(ranked, settings.missing_cost)) out.order.push_back(searched[i]);
   return out;
 }
 
@@ -133,7 +133,7 @@ RankedTargets SearchTop(const std::vector<ScaleSearch>& scales, const PdsSetting
     }
     return a < b;
   });
-  // The targets found so far, ranked as RankTargets ranks them (ties by position).
+  // The targets found so far, ranked as OrderByTally ranks them (ties by position).
   const auto before = [&](std::size_t a, std::size_t b) {
     if (RanksBefore(out.tallies[a], out.tallies[b], miss)) return true;
     if (RanksBefore(out.tallies[b], out.tallies[a], miss)) return false;

@@ -51,7 +51,7 @@ void AddToTally(const TargetMatch& match, TargetTally* tally, double weight = 1)
 [[nodiscard]] bool RanksBefore(const TargetTally& a, const TargetTally& b, double missing_cost);
 
 // Positions 0.. of `tallies` in ranked order (RanksBefore), ties by position.
-[[nodiscard]] std::vector<std::size_t> RankTargets(const std::vector<TargetTally>& tallies, double missing_cost);
+[[nodiscard]] std::vector<std::size_t> OrderByTally(const std::vector<TargetTally>& tallies, double missing_cost);
 
 // One scale of a ranked search: the query's features there and each target's.
 struct ScaleSearch {
@@ -82,7 +82,7 @@ inline constexpr std::size_t kNoExclusion = static_cast<std::size_t>(-1);
 // The one ranking path of Database::Query and of the evaluation's matrices: priority-driven
 // search of the query against every target at each scale (in parallel over the scales), each
 // search run to the end so that every target's place is exact; per target the best matches
-// tallied over the scales in their order; the targets ranked (RankTargets). In fast mode only
+// tallied over the scales in their order; the targets ranked (OrderByTally). In fast mode only
 // the query's settings.fast_features features of highest predicted distinction, at least
 // settings.min_length x its RAVG apart, are searched. Target `exclude` (the query itself, when
 // it is one of the targets) is neither searched nor ranked.

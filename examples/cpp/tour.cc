@@ -59,8 +59,9 @@ int main(int argc, char** argv) {
   // 2. Open (create) the database. The descriptor configuration is fixed when it is created.
   shapedb::Options options;
   if (quick) {
-    options.descriptors.points = 16;          // default 128 sample points per mesh
-    options.descriptors.scales = {1.0, 2.0};  // default 0.25, 0.5, 1, 2: the small scales cost most
+    options.descriptors.emplace();
+    options.descriptors->points = 16;          // default 128 sample points per mesh
+    options.descriptors->scales = {1.0, 2.0};  // default 0.25, 0.5, 1, 2: the small scales cost most
   }
   shapedb::Result<std::unique_ptr<shapedb::Database>> opened = shapedb::Database::Open(db_path, options);
   if (!opened.ok()) return Fail("opening the database", opened.status());
@@ -119,7 +120,7 @@ int main(int argc, char** argv) {
   //    colours, red where the surface is most distinctive for its class, blue where least.
   const shapedb::QueryMatch& best = found->matches.front();
   const std::string heatmap = dir + "/heatmap.ply";
-  if (shapedb::Status s = db.ExportHeatmap(best.id, 0, heatmap); !s.ok()) return Fail("exporting the heat map", s);
+  if (shapedb::Status s = db.ExportHeatmap(best.id, db.descriptor_config().scales.front(), heatmap); !s.ok()) return Fail("exporting the heat map", s);
   std::printf("7. wrote the distinction of %s at scale %.2g to %s\n", best.name.c_str(),
               db.descriptor_config().scales.front(), heatmap.c_str());
   return 0;

@@ -149,7 +149,7 @@ def main():
         folder_report = db.import_folder(plain)
         print("imported %d unclassified meshes from %s (%d already there): %s" % (
             folder_report.inserted, plain, folder_report.skipped_existing,
-            ", ".join(m.name for m in db.list() if m.cls is None)))
+            ", ".join(m.name for m in db.list() if m.class_ is None)))
 
         lap()
         build = db.build(progress=progress_printer("building"), max_fsd_fit_rows=args.fsd_fit_rows)
@@ -163,15 +163,16 @@ def main():
         result = db.query(query, top=args.top)
         print("query %s: %d targets, %d searched in %.3f s" % (
             os.path.basename(query), result.targets, result.searched, result.seconds))
-        for rank, m in enumerate(result, 1):
-            print("  %d. %-20s %-12s cost %10.4f  matched %d" % (rank, m.name, m.cls or "-", m.cost, m.matched))
+        for m in result:
+            print("  %d. %-20s %-12s score %8.4f  cost %8.4f  matched %d" % (
+                m.rank, m.name, m.class_ or "-", m.score, m.cost, m.matched))
         guess = db.classify(query, top=args.top)
         print("classified as %s (score %.2f); votes: %s" % (
-            guess.cls, guess.score, ", ".join("%s %.2f" % v for v in guess.votes)))
+            guess.class_, guess.score, ", ".join("%s %.2f" % (v.class_, v.score) for v in guess.classes)))
 
         # Filters: the best matches within the predicted class (and the classes below it).
-        within = db.query(query, top=3, within_class=guess.cls)
-        print("best within %s (%s): %s" % (guess.cls, ", ".join(db.class_subtree(guess.cls)),
+        within = db.query(query, top=3, within_class=guess.class_)
+        print("best within %s (%s): %s" % (guess.class_, ", ".join(db.class_subtree(guess.class_)),
                                            ", ".join("%s %.3g" % (m.name, m.cost) for m in within)))
 
         # 4. The heat map of the best match: red where it is distinctive.
@@ -183,12 +184,12 @@ def main():
 
         # 5. A grid: the query coloured by its predicted distinction, then the matches by theirs.
         V, F = shapedb.read_mesh(query)
-        cells = [(V, F, "query %s\nclassified %s (%.2f)" % (os.path.basename(query), guess.cls, guess.score),
-                  db.surface_distinction((V, F), scale=scale)["vertex_scores"])]
+        cells = [(V, F, "query %s\nclassified %s (%.2f)" % (os.path.basename(query), guess.class_, guess.score),
+                  db.surface_distinction((V, F), scale=scale).vertex_scores)]
         for rank, m in enumerate(result, 1):
             MV, MF = db.get_geometry(m.id)
-            scores = db.surface_distinction(m.id, scale=scale)["vertex_scores"]
-            cells.append((MV, MF, "#%d %s\n%s, cost %.3g" % (rank, m.name, m.cls or "unclassified", m.cost), scores))
+            scores = db.surface_distinction(m.id, scale=scale).vertex_scores
+            cells.append((MV, MF, "#%d %s\n%s, cost %.3g" % (rank, m.name, m.class_ or "unclassified", m.cost), scores))
         png = os.path.join(out, "query_results.png")
         lap()
         render_grid(cells, png, "colour: distinction at scale %g (red distinctive, blue not; the query's "

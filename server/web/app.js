@@ -59,8 +59,10 @@ function card(mesh, extra, expectedClass) {
 function showResults(result, title, expectedClass) {
   const grid = $('results');
   grid.replaceChildren();
-  result.matches.forEach((m, i) => {
-    const c = card(m, `#${i + 1} cost ${m.cost.toPrecision(4)} · ${m.matched} matched`, expectedClass);
+  // Ranked by score: the cost plus the price of each correspondence missing.
+  result.matches.forEach((m) => {
+    const c = card(m, `#${m.rank} score ${m.score.toPrecision(4)} · cost ${m.cost.toPrecision(4)} · ` +
+      `${m.matched} matched`, expectedClass);
     const view = document.createElement('button');
     view.textContent = 'view';
     view.className = 'view-match';
@@ -81,12 +83,14 @@ async function queryUpload(file) {
   $('query-info').hidden = false;
   $('query-info').textContent = `Searching with ${file.name}…`;
   try {
-    const r = await api('/api/query?top=12', { method: 'POST', body: form });
+    // The matched feature pairs too: the viewer draws them.
+    const r = await api('/api/query?top=12&pairs=1', { method: 'POST', body: form });
     const votes = r.classes.slice(0, 3).map((v) => `${v.class} ${(100 * v.score).toFixed(0)}%`).join(', ');
+    const q = r.query;
     $('query-info').textContent =
-      `Query: ${file.name} (${r.query.vertices} vertices) — predicted class ${r.class} (${votes}); ` +
-      `${r.targets} targets, ${r.searched} searched in ${(1000 * r.seconds).toFixed(0)} ms`;
-    showResults(r, `Best matches for ${file.name}`, r.class);
+      `Query: ${file.name} (${r.input.vertices} vertices) — predicted class ${r.class} (${votes}); ` +
+      `${q.targets} targets, ${q.searched} searched in ${(1000 * q.seconds).toFixed(0)} ms`;
+    showResults(q, `Best matches for ${file.name}`, r.class);
   } catch (e) {
     $('query-info').hidden = true;
     showError(e);
@@ -97,11 +101,11 @@ async function queryStored(id, name) {
   clearError();
   lastQuery = { kind: 'stored', id, name };
   try {
-    const r = await api(`/api/query?top=12&id=${encodeURIComponent(id)}`);
+    const r = await api(`/api/query?top=12&pairs=1&id=${encodeURIComponent(id)}`);
     $('query-info').hidden = false;
-    $('query-info').textContent = `Query: ${r.query.name} (${r.query.class ?? 'unclassified'}); ` +
+    $('query-info').textContent = `Query: ${r.input.name} (${r.input.class ?? 'unclassified'}); ` +
       `${r.targets} targets, ${r.searched} searched in ${(1000 * r.seconds).toFixed(0)} ms`;
-    showResults(r, `Most similar to ${r.query.name}`, r.query.class);
+    showResults(r, `Most similar to ${r.input.name}`, r.input.class);
   } catch (e) {
     showError(e);
   }
@@ -140,6 +144,8 @@ async function openViewer(match) {
     await viewer.showUpload($('view-query'), lastQuery.file.name, lastQuery.bytes, queryPoints);
   }
   await viewer.showStored($('view-target'), match.id, targetPoints);
+  // How many matched features the viewer marks (the query asked for the pairs).
+  $('viewer').dataset.features = String(queryPoints.length);
   $('viewer').dataset.ready = 'true';
   $('viewer').scrollIntoView();
 }
@@ -151,10 +157,10 @@ async function init() {
       (s.distinction.generation ? (s.distinction.maintained ? 'maintained' : 'exact') : 'not built') +
       (s.read_only ? ' · read-only' : '');
     const classes = await api('/api/classes');
-    $('classes').replaceChildren(...classes.filter((c) => c.members > 0).map((c) => {
+    $('classes').replaceChildren(...classes.filter((c) => c.member_count > 0).map((c) => {
       const li = document.createElement('li');
       const b = document.createElement('button');
-      b.textContent = `${c.name} (${c.members})`;
+      b.textContent = `${c.name} (${c.member_count})`;
       b.onclick = () => browse(c.name);
       li.append(b);
       return li;

@@ -20,7 +20,7 @@ class ApplicationsTest : public ::testing::Test {
     for (int i = 0; i < 9; ++i) {
       const std::string& cls = kClasses[static_cast<std::size_t>(i) % 4];
       ASSERT_OK(db_->Insert(GenerateShape(cls, static_cast<std::uint64_t>(i)).value(),
-                            {.name = "m" + std::to_string(i), .class_name = i == 8 ? "" : cls})
+                            {.name = "m" + std::to_string(i), .class_name = i == 8 ? "" : cls, .create_class = true})
                     .status());
     }
     // Before the build: nothing to weight with.

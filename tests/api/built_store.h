@@ -27,7 +27,7 @@ inline BuiltStore MakeBuiltStore(const std::string& path, bool maintained,
     for (int i = 0; i < 12; ++i) {
       const std::string cls = ProceduralClasses()[static_cast<std::size_t>(i) % 4];
       const Status s = db->Insert(GenerateShape(cls, static_cast<std::uint64_t>(i)).value(),
-                                  {.name = "m" + std::to_string(i), .class_name = i == 11 ? "" : cls})
+                                  {.name = "m" + std::to_string(i), .class_name = i == 11 ? "" : cls, .create_class = true})
                            .status();
       EXPECT_TRUE(s.ok()) << s.ToString();
     }

@@ -20,7 +20,7 @@ class CheckDamageTest : public ::testing::Test {
     auto db = Database::Open(path_, testing::FastOptions()).value();
     for (int i = 0; i < 4; ++i) {
       ASSERT_TRUE(db->Insert(GenerateShape("car", static_cast<std::uint64_t>(i)).value(),
-                             {.name = "m" + std::to_string(i), .class_name = i < 2 ? "car" : "truck"})
+                             {.name = "m" + std::to_string(i), .class_name = i < 2 ? "car" : "truck", .create_class = true})
                       .ok());
     }
     ASSERT_OK(db->Check());

@@ -16,7 +16,7 @@ std::unique_ptr<Database> Collection(const std::string& path, std::uint64_t seed
   for (int i = 0; i < per_class * 6; ++i) {
     const std::string& cls = classes[static_cast<std::size_t>(i) % classes.size()];
     EXPECT_TRUE(db->Insert(GenerateShape(cls, seed * 1000 + static_cast<std::uint64_t>(i)).value(),
-                           {.name = "m" + std::to_string(i), .class_name = cls})
+                           {.name = "m" + std::to_string(i), .class_name = cls, .create_class = true})
                     .ok());
   }
   EXPECT_TRUE(db->Build().ok());
@@ -44,6 +44,7 @@ TEST(DatabaseCandidatesTest, CandidatesForEveryTargetAreTheExhaustiveSearch) {
   QueryOptions exhaustive, all;
   exhaustive.exhaustive = true;
   exhaustive.top = all.top = 24;
+  exhaustive.pairs = all.pairs = true;
   all.candidates = 24;  // the targets of a query by id: 23
   std::vector<MeshId> ids;
   for (const MeshInfo& m : db->List().value()) {
@@ -54,12 +55,12 @@ TEST(DatabaseCandidatesTest, CandidatesForEveryTargetAreTheExhaustiveSearch) {
     EXPECT_LE(a.searched, 23u);
     ExpectSameResult(a, b);
   }
-  EXPECT_EQ(db->DistanceMatrix(ids, "pds-exhaustive").value(), db->DistanceMatrix(ids, "pds-c24").value());
+  EXPECT_EQ(DistanceMatrix(*db, ids, "pds-exhaustive").value(), DistanceMatrix(*db, ids, "pds-c24").value());
   // Fewer candidates search fewer targets, and the matrix still ranks every other mesh once.
   QueryOptions few;
   few.candidates = 5;
   EXPECT_LE(db->QueryById(ids.front(), few).value().candidates, 5u);
-  const std::vector<float> m = db->DistanceMatrix(ids, "pds-c5").value();
+  const std::vector<float> m = DistanceMatrix(*db, ids, "pds-c5").value();
   for (std::size_t q = 0; q < ids.size(); ++q) {
     std::vector<float> row(m.begin() + static_cast<std::ptrdiff_t>(q * ids.size()),
                            m.begin() + static_cast<std::ptrdiff_t>((q + 1) * ids.size()));
@@ -102,7 +103,7 @@ TEST(DatabaseCandidatesTest, AnInsertedMeshsOwnFileFindsItFirstAmongFewCandidate
   for (const char* cls : {"chair", "lamp", "mug"}) {
     const std::string file = dir.File(std::string(cls) + ".off");
     ASSERT_OK(WriteMeshFile(file, GenerateShape(cls, 4242).value()));
-    const MeshId id = db->InsertFile(file, {.class_name = cls}).value();
+    const MeshId id = db->InsertFile(file, {.class_name = cls, .create_class = true}).value();
     const QueryResult r = db->QueryFile(file, few).value();
     EXPECT_LE(r.candidates, 4u);
     ASSERT_FALSE(r.matches.empty());

@@ -60,14 +60,14 @@ TEST(DatabaseConcurrencyTest, ReadersSeeConsistentSnapshotsWhileAWriterWorks) {
   for (int i = 0; i < 64; ++i) {
     const MeshId id =
         db->Insert(meshes[static_cast<std::size_t>(i)],
-                   {.name = "m" + std::to_string(i), .class_name = classes[static_cast<std::size_t>(i) % 8]})
+                   {.name = "m" + std::to_string(i), .class_name = classes[static_cast<std::size_t>(i) % 8], .create_class = true})
             .value();
     live.push_back(id);
     if (i % 3 == 2) {
       ASSERT_OK(db->Remove(live.front()));
       live.erase(live.begin());
     }
-    if (i % 5 == 4) ASSERT_OK(db->SetClass(live.back(), "other"));
+    if (i % 5 == 4) ASSERT_OK(db->SetClass(live.back(), "other", {.create_class = true}));
   }
   done = true;
   for (auto& t : readers) t.join();

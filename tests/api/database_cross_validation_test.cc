@@ -30,7 +30,7 @@ Collection MakeCollection(const std::string& path) {
   for (int i = 0; i < kClasses * kPerClass; ++i) {
     const std::string& cls = names[static_cast<std::size_t>(i) % names.size()];
     c.ids.push_back(c.db->Insert(GenerateShape(cls, 40 + static_cast<std::uint64_t>(i)).value(),
-                                 {.name = "m" + std::to_string(i), .class_name = cls})
+                                 {.name = "m" + std::to_string(i), .class_name = cls, .create_class = true})
                         .value());
     c.classes.push_back(cls);
   }
@@ -69,11 +69,11 @@ Collection* DatabaseCrossValidationTest::collection_ = nullptr;
 
 TEST_F(DatabaseCrossValidationTest, NothingHeldOutUnderTheStoredClassesIsTheStoredLeaveOneOut) {
   const Collection& c = C();
-  const CrossValidationResult r = c.db->CrossValidate(c.ids, c.classes, kMethods, {}).value();
+  const CrossValidationResult r = CrossValidate(*c.db, c.ids, c.classes, kMethods, {}).value();
   EXPECT_EQ(r.folds, 0);
   const std::size_t n = c.ids.size();
   for (std::size_t m = 0; m < kMethods.size(); ++m) {
-    const std::vector<float> matrix = c.db->DistanceMatrix(c.ids, kMethods[m]).value();
+    const std::vector<float> matrix = DistanceMatrix(*c.db, c.ids, kMethods[m]).value();
     for (std::size_t q = 0; q < n; ++q) {
       std::vector<int> want;
       for (std::size_t t = 0; t < n; ++t) {
@@ -96,7 +96,7 @@ TEST_F(DatabaseCrossValidationTest, HeldOutQueriesRankExactlyTheOtherFolds) {
     progress.push_back(done * 100 + total);
     return true;
   };
-  const CrossValidationResult r = c.db->CrossValidate(c.ids, c.classes, kMethods, o).value();
+  const CrossValidationResult r = CrossValidate(*c.db, c.ids, c.classes, kMethods, o).value();
   EXPECT_EQ(r.folds, 3);
   EXPECT_EQ(progress, (std::vector<std::uint64_t>{103, 203, 303}));
   for (std::size_t m = 0; m < kMethods.size(); ++m) {
@@ -114,7 +114,7 @@ TEST_F(DatabaseCrossValidationTest, HeldOutQueriesRankExactlyTheOtherFolds) {
   EXPECT_TRUE(c.db->GetDistinctionInfo().value().complete);
   // A cancelled run says so.
   o.progress = [](std::uint64_t, std::uint64_t) { return false; };
-  EXPECT_TRUE(c.db->CrossValidate(c.ids, c.classes, {"pds"}, o).status().IsCancelled());
+  EXPECT_TRUE(CrossValidate(*c.db, c.ids, c.classes, {"pds"}, o).status().IsCancelled());
 }
 
 // The lists of fold 0's queries, by mesh id, for every method.
@@ -143,15 +143,15 @@ TEST_F(DatabaseCrossValidationTest, HeldOutLabelsNeverReachTheDistinctionAPlante
   CrossValidationOptions held;
   held.fold_of = folds;
   const std::vector<std::string> methods = {"pds", "pds-exhaustive"};
-  const auto before = FoldLists(c.db->CrossValidate(c.ids, c.classes, methods, held).value(), c.ids, folds, 0);
-  const auto after = FoldLists(c.db->CrossValidate(c.ids, relabelled, methods, held).value(), c.ids, folds, 0);
+  const auto before = FoldLists(CrossValidate(*c.db, c.ids, c.classes, methods, held).value(), c.ids, folds, 0);
+  const auto after = FoldLists(CrossValidate(*c.db, c.ids, relabelled, methods, held).value(), c.ids, folds, 0);
   EXPECT_EQ(before, after) << "a held-out label changed its fold's lists: it reached the distinction";
 
   // The planted leak: the same comparison with the fold's labels in the distinction (nothing
   // held out) sees the relabelling, so the check above can fail.
   const CrossValidationOptions leak;
-  const auto leaky_before = FoldLists(c.db->CrossValidate(c.ids, c.classes, methods, leak).value(), c.ids, {}, 0);
-  const auto leaky_after = FoldLists(c.db->CrossValidate(c.ids, relabelled, methods, leak).value(), c.ids, {}, 0);
+  const auto leaky_before = FoldLists(CrossValidate(*c.db, c.ids, c.classes, methods, leak).value(), c.ids, {}, 0);
+  const auto leaky_after = FoldLists(CrossValidate(*c.db, c.ids, relabelled, methods, leak).value(), c.ids, {}, 0);
   EXPECT_NE(leaky_before, leaky_after);
 }
 
@@ -163,7 +163,7 @@ TEST_F(DatabaseCrossValidationTest, HeldOutGeometryNeverReachesTheDistinction) {
   const std::vector<int> folds = ThreeFolds(c.ids.size());
   CrossValidationOptions all;
   all.fold_of = folds;
-  const CrossValidationResult full = c.db->CrossValidate(c.ids, c.classes, {"pds-exhaustive"}, all).value();
+  const CrossValidationResult full = CrossValidate(*c.db, c.ids, c.classes, {"pds-exhaustive"}, all).value();
   const std::size_t dropped = 0;  // in fold 0
   ASSERT_EQ(folds[dropped], 0);
   std::vector<MeshId> ids;
@@ -175,7 +175,7 @@ TEST_F(DatabaseCrossValidationTest, HeldOutGeometryNeverReachesTheDistinction) {
     classes.push_back(c.classes[i]);
     fewer.fold_of.push_back(folds[i]);
   }
-  const CrossValidationResult part = c.db->CrossValidate(ids, classes, {"pds-exhaustive"}, fewer).value();
+  const CrossValidationResult part = CrossValidate(*c.db, ids, classes, {"pds-exhaustive"}, fewer).value();
   std::vector<std::vector<MeshId>> a, b;
   for (std::size_t q = 0; q < c.ids.size(); ++q) {
     if (folds[q] != 0 || q == dropped) continue;
@@ -192,105 +192,65 @@ TEST_F(DatabaseCrossValidationTest, HeldOutGeometryNeverReachesTheDistinction) {
   EXPECT_EQ(a, b);
 }
 
-// A method names its descriptors: -hsd is the evaluation on HSD, -fsd the evaluation on FSD
-// (distinction computed on each), list for list; -both ranks exactly the other folds too, and
-// differs from either alone on some query (their tallies add up).
-TEST_F(DatabaseCrossValidationTest, MethodsNameTheirDescriptorsAndBothCombinesThem) {
+// A method names its descriptor: -hsd is the evaluation on HSD, -fsd the evaluation on FSD
+// (distinction computed on each), list for list; each ranks exactly the other folds.
+TEST_F(DatabaseCrossValidationTest, MethodsNameTheirDescriptor) {
   const Collection& c = C();
   for (const bool held_out : {false, true}) {
     CrossValidationOptions o;
     if (held_out) o.fold_of = ThreeFolds(c.ids.size());
     CrossValidationOptions oh = o;
     oh.build.descriptor = DescriptorType::kHsd;
-    const CrossValidationResult hsd = c.db->CrossValidate(c.ids, c.classes, {"pds"}, oh).value();
+    const CrossValidationResult hsd = CrossValidate(*c.db, c.ids, c.classes, {"pds"}, oh).value();
     CrossValidationOptions of = o;
     of.build.descriptor = DescriptorType::kFsd;
-    const CrossValidationResult fsd = c.db->CrossValidate(c.ids, c.classes, {"pds"}, of).value();
-    const CrossValidationResult named =
-        c.db->CrossValidate(c.ids, c.classes, {"pds-fsd", "pds-hsd", "pds-both", "pds-both-exhaustive"}, o).value();
+    const CrossValidationResult fsd = CrossValidate(*c.db, c.ids, c.classes, {"pds"}, of).value();
+    const CrossValidationResult named = CrossValidate(*c.db, c.ids, c.classes, {"pds-fsd", "pds-hsd"}, o).value();
     EXPECT_EQ(named.ranked[0], fsd.ranked[0]);
     EXPECT_EQ(named.ranked[1], hsd.ranked[0]);
     EXPECT_NE(fsd.ranked[0], hsd.ranked[0]) << "the descriptors rank differently";
-    bool differs = false;
-    for (std::size_t q = 0; q < c.ids.size(); ++q) {
-      for (std::size_t m : {2u, 3u}) {
-        const std::vector<int>& list = named.ranked[m][q];
-        std::set<int> want;
-        for (std::size_t t = 0; t < c.ids.size(); ++t) {
-          if (t != q && (!held_out || o.fold_of[t] != o.fold_of[q])) want.insert(static_cast<int>(t));
-        }
-        EXPECT_EQ(list.size(), want.size());
-        EXPECT_EQ(std::set<int>(list.begin(), list.end()), want) << "query " << q;
-      }
-      differs = differs || (named.ranked[2][q] != hsd.ranked[0][q] && named.ranked[2][q] != fsd.ranked[0][q]);
-    }
-    EXPECT_TRUE(differs) << "the combination is neither descriptor alone";
-  }
-  // The stored distinction is one descriptor's (the first build's default): a matrix over the
-  // other or both needs distinction computed in memory.
-  const DescriptorType stored = c.db->GetDistinctionInfo().value().descriptor;
-  EXPECT_EQ(stored, kDefaultDescriptor);
-  const bool fsd_stored = stored == DescriptorType::kFsd;
-  EXPECT_TRUE(c.db->DistanceMatrix(c.ids, fsd_stored ? "pds-fsd" : "pds-hsd").ok());
-  EXPECT_TRUE(c.db->DistanceMatrix(c.ids, fsd_stored ? "pds-hsd" : "pds-fsd").status().IsFailedPrecondition());
-  EXPECT_TRUE(c.db->DistanceMatrix(c.ids, "pds-both").status().IsFailedPrecondition());
-}
-
-// Descriptors combined per correspondence (-joint: FSD's search, HSD's ranks averaged in;
-// -joint-sd: SD's too, its distinction computed in memory only): every list ranks exactly the
-// other folds, and the combination is not FSD alone; a stored matrix refuses it.
-TEST_F(DatabaseCrossValidationTest, JointMethodsCombineDescriptorsPerCorrespondence) {
-  const Collection& c = C();
-  for (const bool held_out : {false, true}) {
-    CrossValidationOptions o;
-    if (held_out) o.fold_of = ThreeFolds(c.ids.size());
-    const CrossValidationResult r =
-        c.db->CrossValidate(c.ids, c.classes,
-                            {"pds-fsd", "pds-joint", "pds-joint-exhaustive", "pds-joint-sd", "pds-joint0.25"}, o)
-            .value();
-    bool differs[5] = {};
     for (std::size_t q = 0; q < c.ids.size(); ++q) {
       std::set<int> want;
       for (std::size_t t = 0; t < c.ids.size(); ++t) {
         if (t != q && (!held_out || o.fold_of[t] != o.fold_of[q])) want.insert(static_cast<int>(t));
       }
-      for (std::size_t m = 1; m < 5; ++m) {
-        const std::vector<int>& list = r.ranked[m][q];
+      for (std::size_t m : {0u, 1u}) {
+        const std::vector<int>& list = named.ranked[m][q];
         EXPECT_EQ(list.size(), want.size());
-        EXPECT_EQ(std::set<int>(list.begin(), list.end()), want) << "query " << q << " method " << m;
+        EXPECT_EQ(std::set<int>(list.begin(), list.end()), want) << "query " << q;
       }
-      for (std::size_t m : {1u, 3u, 4u}) differs[m] = differs[m] || r.ranked[m][q] != r.ranked[m == 1 ? 0 : 1][q];
     }
-    EXPECT_TRUE(differs[1]) << "FSD and HSD combined rank differently from FSD alone";
-    EXPECT_TRUE(differs[3]) << "SD's ranks change some list";
-    EXPECT_TRUE(differs[4]) << "HSD's weight changes some list";
   }
-  EXPECT_TRUE(c.db->DistanceMatrix(c.ids, "pds-joint").status().IsFailedPrecondition());
-  // An evaluation computes distinction on SD in memory, for its own method too.
+  // The stored distinction is one descriptor's (the first build's default): a matrix over the
+  // other needs distinction computed in memory.
+  const DescriptorType stored = c.db->GetDistinctionInfo().value().descriptor;
+  EXPECT_EQ(stored, kDefaultDescriptor);
+  const bool fsd_stored = stored == DescriptorType::kFsd;
+  EXPECT_TRUE(DistanceMatrix(*c.db, c.ids, fsd_stored ? "pds-fsd" : "pds-hsd").ok());
+  EXPECT_TRUE(DistanceMatrix(*c.db, c.ids, fsd_stored ? "pds-hsd" : "pds-fsd").status().IsFailedPrecondition());
+  // Distinction is computed on HSD or FSD, in an evaluation too.
   CrossValidationOptions sd;
   sd.build.descriptor = DescriptorType::kSd;
-  const Result<CrossValidationResult> on_sd = c.db->CrossValidate(c.ids, c.classes, {"pds"}, sd);
-  ASSERT_TRUE(on_sd.ok()) << on_sd.status().ToString();
-  EXPECT_EQ(on_sd->ranked[0][0].size(), c.ids.size() - 1);
+  EXPECT_TRUE(CrossValidate(*c.db, c.ids, c.classes, {"pds"}, sd).status().IsInvalidArgument());
 }
 
 TEST_F(DatabaseCrossValidationTest, BadRequestsAreRefusedClearly) {
   const Collection& c = C();
   CrossValidationOptions o;
   o.fold_of = ThreeFolds(c.ids.size());
-  EXPECT_TRUE(c.db->CrossValidate(c.ids, c.classes, {"local-l2-distinct"}, o).status().IsInvalidArgument());
-  EXPECT_TRUE(c.db->CrossValidate(c.ids, c.classes, {"local-l2-random"}, o).status().IsInvalidArgument());
-  EXPECT_TRUE(c.db->CrossValidate(c.ids, c.classes, {"bogus"}, o).status().IsInvalidArgument());
-  EXPECT_TRUE(c.db->CrossValidate(c.ids, {"a"}, {"pds"}, o).status().IsInvalidArgument());
+  EXPECT_TRUE(CrossValidate(*c.db, c.ids, c.classes, {"local-l2-distinct"}, o).status().IsInvalidArgument());
+  EXPECT_TRUE(CrossValidate(*c.db, c.ids, c.classes, {"local-l2-random"}, o).status().IsInvalidArgument());
+  EXPECT_TRUE(CrossValidate(*c.db, c.ids, c.classes, {"bogus"}, o).status().IsInvalidArgument());
+  EXPECT_TRUE(CrossValidate(*c.db, c.ids, {"a"}, {"pds"}, o).status().IsInvalidArgument());
   std::vector<MeshId> twice = c.ids;
   twice.back() = twice.front();
-  EXPECT_TRUE(c.db->CrossValidate(twice, c.classes, {"pds"}, o).status().IsInvalidArgument());
+  EXPECT_TRUE(CrossValidate(*c.db, twice, c.classes, {"pds"}, o).status().IsInvalidArgument());
   CrossValidationOptions one;
   one.fold_of.assign(c.ids.size(), 0);
-  EXPECT_TRUE(c.db->CrossValidate(c.ids, c.classes, {"pds"}, one).status().IsInvalidArgument());
+  EXPECT_TRUE(CrossValidate(*c.db, c.ids, c.classes, {"pds"}, one).status().IsInvalidArgument());
   std::vector<MeshId> unknown = c.ids;
   unknown.back() = 99999;
-  EXPECT_TRUE(c.db->CrossValidate(unknown, c.classes, {"pds"}, o).status().IsNotFound());
+  EXPECT_TRUE(CrossValidate(*c.db, unknown, c.classes, {"pds"}, o).status().IsNotFound());
 }
 
 }  // namespace

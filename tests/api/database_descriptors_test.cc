@@ -20,7 +20,7 @@ void InsertSome(Database& db, int n, int first = 0) {
   for (int i = first; i < first + n; ++i) {
     const std::string cls = classes[static_cast<std::size_t>(i) % classes.size()];
     ASSERT_TRUE(db.Insert(GenerateShape(cls, static_cast<std::uint64_t>(i)).value(),
-                          {.name = "m" + std::to_string(i), .class_name = cls})
+                          {.name = "m" + std::to_string(i), .class_name = cls, .create_class = true})
                     .ok());
   }
 }
@@ -134,7 +134,7 @@ TEST(DatabaseDescriptorsTest, AMeshPreparedBeforeARefitIsCompressedWithTheNewBas
   ASSERT_NE(impl, nullptr);
   const std::string cls = ProceduralClasses().front();
   Result<PreparedMesh> p =
-      DatabaseTestPeer::Prepare(*impl, GenerateShape(cls, 77).value(), {.name = "late", .class_name = cls});
+      DatabaseTestPeer::Prepare(*impl, GenerateShape(cls, 77).value(), {.name = "late", .class_name = cls, .create_class = true});
   ASSERT_TRUE(p.ok()) << p.status().ToString();
   EXPECT_EQ(p->compressed_generation, std::optional<std::uint64_t>(1));
   EXPECT_FALSE(p->compressed.empty());
@@ -216,13 +216,21 @@ TEST(DatabaseDescriptorsTest, TheConfigurationIsFixedAtCreation) {
   const std::string path = dir.File("db");
   { auto db = OpenDb(path); }
   Options other;
-  other.descriptors.points = 64;
-  other.descriptors.scales = {1.0};
-  auto db = Database::Open(path, other).value();
+  other.descriptors.emplace();
+  other.descriptors->points = 64;
+  other.descriptors->scales = {1.0};
+  // Other descriptor options for an existing database are refused, never silently replaced.
+  const Status refused = Database::Open(path, other).status();
+  EXPECT_TRUE(refused.IsInvalidArgument()) << refused.ToString();
+  EXPECT_NE(refused.message().find("points"), std::string::npos) << refused.ToString();
+  // Its own (or none) open it.
+  EXPECT_EQ(Database::Open(path, testing::FastOptions()).value()->descriptor_config().points, 16);
+  auto db = Database::Open(path).value();
   EXPECT_EQ(db->descriptor_config().points, 16);
   EXPECT_EQ(db->descriptor_config().scales.size(), 3u);
   Options bad;
-  bad.descriptors.points = 3;
+  bad.descriptors.emplace();
+  bad.descriptors->points = 3;
   EXPECT_TRUE(Database::Open(dir.File("new"), bad).status().IsInvalidArgument());
 }
 

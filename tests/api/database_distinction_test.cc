@@ -18,7 +18,7 @@ class DatabaseDistinctionTest : public ::testing::Test {
     for (int i = 0; i < 16; ++i) {
       const std::string cls = classes[static_cast<std::size_t>(i) % 4];
       ASSERT_TRUE(db_->Insert(GenerateShape(cls, static_cast<std::uint64_t>(i)).value(),
-                              {.name = "m" + std::to_string(i), .class_name = i == 15 ? "" : cls})
+                              {.name = "m" + std::to_string(i), .class_name = i == 15 ? "" : cls, .create_class = true})
                       .ok());
     }
   }
@@ -101,7 +101,7 @@ TEST_F(DatabaseDistinctionTest, BuildComputesExactDistinctionForEveryClassifiedD
 
 TEST_F(DatabaseDistinctionTest, ChangesMakeItStaleAndARebuildRefreshesIt) {
   ASSERT_TRUE(db_->Build(Exact()).ok());
-  ASSERT_OK(db_->SetClass(1, "table"));
+  ASSERT_OK(db_->SetClass(1, "table", {.create_class = true}));
   EXPECT_FALSE(db_->GetDistinctionInfo().value().complete);
   EXPECT_OK(db_->Check());
   ASSERT_TRUE(db_->Build(Exact()).ok());
@@ -110,7 +110,7 @@ TEST_F(DatabaseDistinctionTest, ChangesMakeItStaleAndARebuildRefreshesIt) {
   ASSERT_OK(db_->Remove(2));
   EXPECT_FALSE(db_->GetDistinctionInfo().value().complete);
   EXPECT_TRUE(db_->GetDistinction(2).status().IsNotFound());
-  const MeshId fresh = db_->Insert(GenerateShape("mug", 99).value(), {.name = "late", .class_name = "mug"}).value();
+  const MeshId fresh = db_->Insert(GenerateShape("mug", 99).value(), {.name = "late", .class_name = "mug", .create_class = true}).value();
   EXPECT_TRUE(db_->GetDistinction(fresh).status().IsNotFound());
   EXPECT_OK(db_->Check());
   ASSERT_TRUE(db_->Build(Exact()).ok());
@@ -136,13 +136,13 @@ TEST_F(DatabaseDistinctionTest, TruncatedScoresNeverExceedExactOnes) {
 TEST_F(DatabaseDistinctionTest, HeatmapExportsAColouredPly) {
   ASSERT_TRUE(db_->Build().ok());
   const std::string path = dir_.File("heat.ply");
-  ASSERT_OK(db_->ExportHeatmap(5, 1, path));
+  ASSERT_OK(db_->ExportHeatmap(5, 1.0, path));
   Result<ImportedMesh> back = ReadMeshFile(path);
   ASSERT_TRUE(back.ok()) << back.status().ToString();
   EXPECT_EQ(back->mesh.V.rows(), db_->GetGeometry(5).value().V.rows());
   EXPECT_NE(testing::ReadFile(path).find("property uchar red"), std::string::npos);
-  EXPECT_TRUE(db_->ExportHeatmap(5, 7, path).IsInvalidArgument());
-  ASSERT_OK(db_->ExportHeatmap(16, 0, dir_.File("unlabelled.ply")));  // predicted distinction
+  EXPECT_TRUE(db_->ExportHeatmap(5, 0.7, path).IsInvalidArgument());  // not a scale of the database
+  ASSERT_OK(db_->ExportHeatmap(16, 0.5, dir_.File("unlabelled.ply")));  // predicted distinction
 }
 
 }  // namespace

@@ -19,7 +19,7 @@ class DatabaseLiveTest : public ::testing::Test {
   static std::string Class(int i) { return ProceduralClasses()[static_cast<std::size_t>(i) % 4]; }
   Result<MeshId> Insert(int i, bool classified) {
     return db_->Insert(GenerateShape(Class(i), static_cast<std::uint64_t>(i)).value(),
-                       {.name = "m" + std::to_string(i), .class_name = classified ? Class(i) : ""});
+                       {.name = "m" + std::to_string(i), .class_name = classified ? Class(i) : "", .create_class = true});
   }
   static BuildOptions Mode(BuildMode mode, int truncation = 0) {
     BuildOptions o;
@@ -70,7 +70,7 @@ TEST_F(DatabaseLiveTest, AnInsertIsATargetAndQueryableInItsOwnWrite) {
     const Mesh mesh = GenerateShape("airplane", classified ? 5150 : 5151).value();
     const std::string file = dir_.File(classified ? "new.off" : "new-unclassified.off");
     ASSERT_OK(WriteMeshFile(file, mesh));
-    const MeshId id = db_->InsertFile(file, {.class_name = classified ? "airplane" : ""}).value();
+    const MeshId id = db_->InsertFile(file, {.class_name = classified ? "airplane" : "", .create_class = true}).value();
     EXPECT_TRUE(db_->GetDistinctionInfo().value().complete);
     const MeshDistinction d = db_->GetDistinction(id).value();
     EXPECT_EQ(d.scales.front().selected_by_prediction, !classified);
@@ -104,7 +104,7 @@ TEST_F(DatabaseLiveTest, DefaultMaintenanceStaysExactThroughRandomWritesAndReope
     } else if (u < 0.85) {
       const MeshInfo& m =
           meshes[static_cast<std::size_t>(rng.UniformInt(0, static_cast<std::int64_t>(meshes.size()) - 1))];
-      ASSERT_OK(db_->SetClass(m.id, m.class_name.empty() ? Class(step) : ""));
+      ASSERT_OK(db_->SetClass(m.id, m.class_name.empty() ? Class(step) : "", {.create_class = true}));
     } else {
       db_.reset();
       db_ = Database::Open(path(), testing::FastOptions()).value();

@@ -51,7 +51,7 @@ class DatabaseMaintenanceTest : public ::testing::Test {
   void SetUp() override {
     db_ = Database::Open(path(), testing::FastOptions()).value();
     for (int i = 0; i < 12; ++i) {
-      ASSERT_TRUE(db_->Insert(Shape(i), {.name = "m" + std::to_string(i), .class_name = i == 11 ? "" : Class(i)}).ok());
+      ASSERT_TRUE(db_->Insert(Shape(i), {.name = "m" + std::to_string(i), .class_name = i == 11 ? "" : Class(i), .create_class = true}).ok());
     }
   }
   std::string path() const { return dir_.File("db"); }
@@ -95,7 +95,7 @@ TEST_F(DatabaseMaintenanceTest, RandomInsertsRemovesReclassificationsAndReopensS
     if (u < 0.35 || meshes.size() < 6) {
       const int i = next_shape++;
       const std::string cls = rng.Uniform() < 0.2 ? "" : Class(i);
-      ASSERT_TRUE(db_->Insert(Shape(i), {.name = "m" + std::to_string(i), .class_name = cls}).ok());
+      ASSERT_TRUE(db_->Insert(Shape(i), {.name = "m" + std::to_string(i), .class_name = cls, .create_class = true}).ok());
       what = "insert of m" + std::to_string(i) + (cls.empty() ? " (unclassified)" : "");
     } else if (u < 0.6) {
       const MeshInfo& m =
@@ -107,7 +107,7 @@ TEST_F(DatabaseMaintenanceTest, RandomInsertsRemovesReclassificationsAndReopensS
           meshes[static_cast<std::size_t>(rng.UniformInt(0, static_cast<std::int64_t>(meshes.size()) - 1))];
       const double v = rng.Uniform();
       const std::string cls = v < 0.25 ? "" : Class(static_cast<int>(rng.UniformInt(0, 3)));
-      ASSERT_TRUE(db_->SetClass(m.id, cls).ok());
+      ASSERT_TRUE(db_->SetClass(m.id, cls, {.create_class = true}).ok());
       what = "set-class of " + m.name + " to '" + cls + "'";
     } else {
       Reopen();
@@ -124,7 +124,7 @@ TEST_F(DatabaseMaintenanceTest, RandomInsertsRemovesReclassificationsAndReopensS
 
 TEST_F(DatabaseMaintenanceTest, QueriesWorkAndExactBuildLeavesMaintenance) {
   ASSERT_TRUE(db_->Build(Maintained(8)).ok());
-  ASSERT_TRUE(db_->Insert(Shape(12), {.name = "m12", .class_name = Class(12)}).ok());
+  ASSERT_TRUE(db_->Insert(Shape(12), {.name = "m12", .class_name = Class(12), .create_class = true}).ok());
   Result<QueryResult> q = db_->QueryById(db_->FindByName("m12").value(), {});
   ASSERT_TRUE(q.ok()) << q.status().ToString();
   EXPECT_FALSE(q->matches.empty());
@@ -134,9 +134,11 @@ TEST_F(DatabaseMaintenanceTest, QueriesWorkAndExactBuildLeavesMaintenance) {
   exact.mode = BuildMode::kExact;
   ASSERT_TRUE(db_->Build(exact).ok());
   EXPECT_FALSE(db_->GetDistinctionInfo().value().maintained);
-  EXPECT_TRUE(db_->CheckDeep().ok());
+  CheckReport deep_report;
+  const Status deep = db_->CheckDeep(&deep_report);
+  EXPECT_TRUE(deep.ok()) << deep.ToString();
   // Back in exact mode an insert makes distinction stale again.
-  ASSERT_TRUE(db_->Insert(Shape(13), {.name = "m13", .class_name = Class(13)}).ok());
+  ASSERT_TRUE(db_->Insert(Shape(13), {.name = "m13", .class_name = Class(13), .create_class = true}).ok());
   EXPECT_FALSE(db_->GetDistinctionInfo().value().complete);
   EXPECT_TRUE(db_->CheckDeep().ok());
 }
@@ -184,6 +186,7 @@ TEST_F(DatabaseMaintenanceTest, RtdPrefixesRankDistancesBeyondR) {
   QueryOptions o;
   o.max_rank = 0;    // no threshold: see the costs the rank term gives
   o.gamma_rank = 4;  // steep enough that saturated ranks stand out from the geometric terms
+  o.pairs = true;
   Result<QueryResult> q = db_->QueryById(db_->FindByName("m0").value(), o);
   ASSERT_TRUE(q.ok()) << q.status().ToString();
   double worst = 0;
@@ -221,9 +224,9 @@ TEST_F(DatabaseMaintenanceTest, FsdDistinctionExactAndMaintained) {
   ASSERT_TRUE(db_->Build(maintained).ok());
   ASSERT_NO_FATAL_FAILURE(ExpectExact("after the FSD maintained build"));
   EXPECT_EQ(db_->GetDistinctionInfo().value().descriptor, DescriptorType::kFsd);
-  ASSERT_TRUE(db_->Insert(Shape(12), {.name = "m12", .class_name = Class(12)}).ok());
+  ASSERT_TRUE(db_->Insert(Shape(12), {.name = "m12", .class_name = Class(12), .create_class = true}).ok());
   ASSERT_NO_FATAL_FAILURE(ExpectExact("after an insert"));
-  ASSERT_TRUE(db_->SetClass(db_->FindByName("m3").value(), Class(5)).ok());
+  ASSERT_TRUE(db_->SetClass(db_->FindByName("m3").value(), Class(5), {.create_class = true}).ok());
   ASSERT_NO_FATAL_FAILURE(ExpectExact("after a reclassification"));
   Reopen();
   ASSERT_TRUE(db_->Remove(db_->FindByName("m12").value()).ok());
@@ -249,7 +252,7 @@ TEST_F(DatabaseMaintenanceTest, AFirstBuildTakesTheDefaultDescriptorWhereItIsDes
     // build would take (it said HSD whatever the database described).
     testing::TempDir one;
     std::unique_ptr<Database> db = Database::Open(one.File("db"), testing::FastOptions()).value();
-    ASSERT_TRUE(db->Insert(Shape(0), {.name = "m0", .class_name = Class(0)}).ok());
+    ASSERT_TRUE(db->Insert(Shape(0), {.name = "m0", .class_name = Class(0), .create_class = true}).ok());
     ASSERT_TRUE(db->Insert(Shape(1), {.name = "m1"}).ok());
     ASSERT_TRUE(db->Insert(Shape(2), {.name = "m2"}).ok());
     const Result<BuildReport> built = db->Build();
@@ -265,10 +268,11 @@ TEST_F(DatabaseMaintenanceTest, AFirstBuildTakesTheDefaultDescriptorWhereItIsDes
 
   testing::TempDir other;
   Options no_fsd = testing::FastOptions();
-  no_fsd.descriptors.fsd = false;
+  no_fsd.descriptors.emplace();
+  no_fsd.descriptors->fsd = false;
   std::unique_ptr<Database> db = Database::Open(other.File("db"), no_fsd).value();
   for (int i = 0; i < 8; ++i) {
-    ASSERT_TRUE(db->Insert(Shape(i), {.name = "m" + std::to_string(i), .class_name = Class(i)}).ok());
+    ASSERT_TRUE(db->Insert(Shape(i), {.name = "m" + std::to_string(i), .class_name = Class(i), .create_class = true}).ok());
   }
   BuildOptions fsd;
   fsd.descriptor = DescriptorType::kFsd;

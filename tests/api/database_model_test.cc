@@ -36,7 +36,7 @@ TEST_P(DatabaseModelTest, MatchesAnInMemoryModelAfterEveryStep) {
       for (const auto& [id, m] : model) taken |= m.name == name;
       const std::string cls = labels[static_cast<std::size_t>(rng.UniformInt(0, 3))];
       Mesh mesh = GenerateShape(classes[static_cast<std::size_t>(rng.UniformInt(0, 7))], rng.NextU64()).value();
-      Result<MeshId> id = db->Insert(mesh, {.name = name, .class_name = cls});
+      Result<MeshId> id = db->Insert(mesh, {.name = name, .class_name = cls, .create_class = true});
       if (taken) {
         ASSERT_TRUE(id.status().IsAlreadyExists()) << id.status().ToString();
       } else {
@@ -58,7 +58,7 @@ TEST_P(DatabaseModelTest, MatchesAnInMemoryModelAfterEveryStep) {
       auto it = model.begin();
       std::advance(it, rng.UniformInt(0, static_cast<std::int64_t>(model.size()) - 1));
       const std::string cls = labels[static_cast<std::size_t>(rng.UniformInt(0, 3))];
-      ASSERT_OK(db->SetClass(it->first, cls));
+      ASSERT_OK(db->SetClass(it->first, cls, {.create_class = true}));
       it->second.class_name = cls;
     } else {  // reopen
       db.reset();

@@ -61,8 +61,8 @@ TEST(ImportFolderTest, InsertsEveryMeshFileRecursivelyUnclassifiedAndNamesThemUn
   EXPECT_EQ(r->inserted, 4u);
   EXPECT_EQ(r->skipped_existing, 0u);
   ASSERT_EQ(r->failures.size(), 1u);
-  EXPECT_EQ(r->failures[0].first, "broken.off");
-  EXPECT_NE(r->failures[0].second.find("broken.off"), std::string::npos);
+  EXPECT_EQ(r->failures[0].source, "broken.off");
+  EXPECT_NE(r->failures[0].error.message().find("broken.off"), std::string::npos);
   EXPECT_EQ(last_done, 5u);  // the .txt is no job; the broken file is
 
   std::set<std::string> names;
@@ -110,7 +110,7 @@ TEST(BackupTest, CopiesOneCommittedStateThatOpensAsADatabase) {
   auto db = Database::Open(dir.File("db"), testing::FastOptions()).value();
   for (int i = 0; i < 6; ++i) {
     ASSERT_TRUE(db->Insert(GenerateShape(ProceduralClasses()[i % 3], i).value(),
-                           {.name = "m" + std::to_string(i), .class_name = ProceduralClasses()[i % 3]})
+                           {.name = "m" + std::to_string(i), .class_name = ProceduralClasses()[i % 3], .create_class = true})
                     .ok());
   }
   ASSERT_TRUE(db->Build().ok());
@@ -212,12 +212,18 @@ TEST_F(QueryFilterTest, AClassFilterGivesTheFullRankingRestrictedToTheSubtree) {
 TEST_F(QueryFilterTest, AnIdFilterAndBothTogether) {
   const QueryResult all = db_->QueryById(2, All()).value();
   QueryOptions o = All();
-  o.within_ids = {3, 4, 5, 6, 7, 2, 999};  // the query itself and an unknown id match nothing
+  o.within_ids = {3, 4, 5, 6, 7, 2};  // the query itself matches nothing
   std::vector<MeshId> expected;
   for (MeshId id : Ids(all)) {
     if (id >= 3 && id <= 7) expected.push_back(id);
   }
   EXPECT_EQ(Ids(db_->QueryById(2, o).value()), expected);
+  // An id that names no stored mesh is a mistake, not an empty filter.
+  QueryOptions unknown = o;
+  unknown.within_ids.push_back(999);
+  const Status s = db_->QueryById(2, unknown).status();
+  EXPECT_TRUE(s.IsNotFound()) << s.ToString();
+  EXPECT_NE(s.message().find("999"), std::string::npos) << s.ToString();
   o.within_class = "mug";  // mugs are ids 4, 8, 12, 16
   EXPECT_EQ(Ids(db_->QueryById(2, o).value()), (std::vector<MeshId>{4}));
 }

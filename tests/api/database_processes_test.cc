@@ -64,7 +64,7 @@ void InsertSome(Database* db, int n, int first = 0) {
   for (int i = first; i < first + n; ++i) {
     const std::string& cls = shapes[static_cast<std::size_t>(i) % 4];
     ASSERT_TRUE(db->Insert(GenerateShape(cls, static_cast<std::uint64_t>(i)).value(),
-                           {.name = "m" + std::to_string(i), .class_name = cls})
+                           {.name = "m" + std::to_string(i), .class_name = cls, .create_class = true})
                     .ok());
   }
 }

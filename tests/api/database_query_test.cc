@@ -26,7 +26,7 @@ class DatabaseQueryTest : public ::testing::Test {
     for (int i = 0; i < 16; ++i) {
       const std::string& cls = kClasses[static_cast<std::size_t>(i) % 4];
       ASSERT_TRUE(db->Insert(GenerateShape(cls, static_cast<std::uint64_t>(i)).value(),
-                             {.name = "m" + std::to_string(i), .class_name = cls})
+                             {.name = "m" + std::to_string(i), .class_name = cls, .create_class = true})
                       .ok());
     }
     // Exact: the concurrency test watches distinction go stale under the writer.
@@ -54,7 +54,7 @@ testing::TempDir* DatabaseQueryTest::dir_ = nullptr;
 void ExpectMatrixRanksLikeQuery(Database& db, MeshId query, const std::string& method, const QueryResult& r) {
   std::vector<MeshId> ids;
   for (const MeshInfo& m : db.List().value()) ids.push_back(m.id);
-  const std::vector<float> matrix = db.DistanceMatrix(ids, method).value();
+  const std::vector<float> matrix = DistanceMatrix(db, ids, method).value();
   const std::size_t row = static_cast<std::size_t>(std::find(ids.begin(), ids.end(), query) - ids.begin());
   for (std::size_t i = 0; i < r.matches.size(); ++i) {
     const std::size_t col = static_cast<std::size_t>(std::find(ids.begin(), ids.end(), r.matches[i].id) - ids.begin());
@@ -77,6 +77,7 @@ TEST_F(DatabaseQueryTest, QueryByIdRanksByCorrespondencesThenCostAsTheMatrixDoes
   QueryOptions o;
   o.top = 15;
   o.missing_cost = 0;
+  o.pairs = true;
   const QueryResult r = db->QueryById(1, o).value();
   EXPECT_FALSE(r.stale);
   EXPECT_EQ(r.targets, 15u);
@@ -217,6 +218,7 @@ TEST_F(DatabaseQueryTest, DistinctionWeightScalesPairCostsByTheTargetsStoredScor
   QueryOptions plain;
   plain.top = 15;
   plain.exhaustive = true;
+  plain.pairs = true;
   QueryOptions weighted = plain;
   weighted.distinction_weight = 0.4;
   const QueryResult a = db->QueryById(2, plain).value();
@@ -262,6 +264,7 @@ TEST_F(DatabaseQueryTest, AStoredMeshsGeometryFindsItselfFirstAndClassifiesRight
   QueryOptions fast;
   fast.fast = true;
   fast.fast_features = 4;
+  fast.pairs = true;
   const QueryResult f = db->QueryById(2, fast).value();
   for (const QueryMatch& m : f.matches) {
     for (const MatchedPair& p : m.pairs) EXPECT_GE(p.query_point, 0);
@@ -306,7 +309,7 @@ void ExpectQueriesSeeCommittedStates(const std::function<std::unique_ptr<Databas
       ASSERT_OK(db.Remove(static_cast<MeshId>(2 + step)));  // a built mesh leaves the targets
     } else {
       ASSERT_TRUE(db.Insert(GenerateShape("lamp", static_cast<std::uint64_t>(step)).value(),
-                            {.name = "new" + std::to_string(step), .class_name = maintained ? "lamp" : std::string()})
+                            {.name = "new" + std::to_string(step), .class_name = maintained ? "lamp" : std::string(), .create_class = true})
                       .ok());
     }
   };

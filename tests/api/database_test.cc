@@ -22,7 +22,7 @@ TEST(DatabaseTest, InsertGetAndGeometryRoundTrip) {
   TempDir dir;
   auto db = OpenDb(dir.File("db"));
   const Mesh chair = GenerateShape("chair", 1).value();
-  Result<MeshId> id = db->Insert(chair, {.name = "chair1", .class_name = "chair"});
+  Result<MeshId> id = db->Insert(chair, {.name = "chair1", .class_name = "chair", .create_class = true});
   ASSERT_TRUE(id.ok()) << id.status().ToString();
   EXPECT_EQ(*id, 1u);
   Result<MeshInfo> info = db->Get(*id);
@@ -70,7 +70,7 @@ TEST(DatabaseTest, FailedInsertsLeaveTheDatabaseExactlyAsItWas) {
   const std::string path = dir.File("db");
   {
     auto db = OpenDb(path);
-    ASSERT_TRUE(db->Insert(UnitCube(), {.name = "taken", .class_name = "box"}).ok());
+    ASSERT_TRUE(db->Insert(UnitCube(), {.name = "taken", .class_name = "box", .create_class = true}).ok());
   }
   const auto before = DumpStore(path);
   const std::string bad = dir.File("bad.off");
@@ -85,7 +85,7 @@ TEST(DatabaseTest, FailedInsertsLeaveTheDatabaseExactlyAsItWas) {
     EXPECT_TRUE(db->Insert(nan_mesh, {.name = "nan"}).status().IsInvalidArgument());
     EXPECT_TRUE(db->Insert(Mesh{}, {.name = "empty"}).status().IsInvalidArgument());
     EXPECT_TRUE(db->Insert(UnitCube(), {.name = "has space"}).status().IsInvalidArgument());
-    EXPECT_TRUE(db->Insert(UnitCube(), {.name = "ok", .class_name = "bad class"}).status().IsInvalidArgument());
+    EXPECT_TRUE(db->Insert(UnitCube(), {.name = "ok", .class_name = "bad class", .create_class = true}).status().IsInvalidArgument());
     EXPECT_TRUE(db->Remove(42).IsNotFound());
     EXPECT_TRUE(db->SetClass(42, "x").IsNotFound());
   }
@@ -98,8 +98,8 @@ TEST(DatabaseTest, RemoveDeletesEverythingAndIdsAreNeverReused) {
   MeshId first = 0;
   {
     auto db = OpenDb(path);
-    first = db->Insert(UnitCube(), {.name = "a", .class_name = "box"}).value();
-    const MeshId second = db->Insert(UnitCube(), {.name = "b", .class_name = "box"}).value();
+    first = db->Insert(UnitCube(), {.name = "a", .class_name = "box", .create_class = true}).value();
+    const MeshId second = db->Insert(UnitCube(), {.name = "b", .class_name = "box", .create_class = true}).value();
     ASSERT_OK(db->Remove(second));
     EXPECT_TRUE(db->Get(second).status().IsNotFound());
     EXPECT_TRUE(db->GetGeometry(second).status().IsNotFound());
@@ -123,7 +123,7 @@ TEST(DatabaseTest, EverythingPersistsAcrossReopen) {
     auto db = OpenDb(path);
     for (int i = 0; i < 5; ++i) {
       ASSERT_TRUE(db->Insert(GenerateShape("mug", static_cast<std::uint64_t>(i)).value(),
-                             {.name = "mug" + std::to_string(i), .class_name = "mug", .write = {.sync = true}})
+                             {.name = "mug" + std::to_string(i), .class_name = "mug", .create_class = true, .write = {.sync = true}})
                       .ok());
     }
     before = db->List().value();
@@ -143,8 +143,8 @@ TEST(DatabaseTest, EverythingPersistsAcrossReopen) {
 TEST(DatabaseTest, SetClassMovesTheMembershipAndCreatesUnknownClasses) {
   TempDir dir;
   auto db = OpenDb(dir.File("db"));
-  const MeshId id = db->Insert(UnitCube(), {.name = "m1", .class_name = "box"}).value();
-  ASSERT_OK(db->SetClass(id, "cube"));
+  const MeshId id = db->Insert(UnitCube(), {.name = "m1", .class_name = "box", .create_class = true}).value();
+  ASSERT_OK(db->SetClass(id, "cube", {.create_class = true}));
   EXPECT_EQ(db->Get(id).value().class_name, "cube");
   std::vector<ClassInfo> classes = db->Classes().value();
   ASSERT_EQ(classes.size(), 2u);
@@ -160,9 +160,9 @@ TEST(DatabaseTest, SetClassMovesTheMembershipAndCreatesUnknownClasses) {
 TEST(DatabaseTest, ImportClassificationReplacesTheHierarchyAndMatchesBenchmarkIds) {
   TempDir dir;
   auto db = OpenDb(dir.File("db"));
-  const MeshId a = db->Insert(UnitCube(), {.name = "m12", .class_name = "old"}).value();
+  const MeshId a = db->Insert(UnitCube(), {.name = "m12", .class_name = "old", .create_class = true}).value();
   const MeshId b = db->Insert(UnitCube(), {.name = "plain"}).value();
-  const MeshId c = db->Insert(UnitCube(), {.name = "m99", .class_name = "old"}).value();
+  const MeshId c = db->Insert(UnitCube(), {.name = "m99", .class_name = "old", .create_class = true}).value();
   const Classification cla =
       ParseClassification("PSB 1\n3 3\nfurniture 0 0\nchair furniture 2\n12\nplain\ntable furniture 1\n5\n", "t.cla")
           .value();
@@ -225,9 +225,9 @@ TEST(DatabaseTest, ImportCollectionReportsMissingAndBrokenModelsAndCancels) {
   Result<ImportReport> r = db->ImportCollection(models + "/procedural.cla", models, {});
   ASSERT_TRUE(r.ok());
   ASSERT_EQ(r->failures.size(), 2u);
-  EXPECT_EQ(r->failures[0].first, "1");
-  EXPECT_EQ(r->failures[1].first, "2");
-  EXPECT_NE(r->failures[1].second.find("m2.off"), std::string::npos) << r->failures[1].second;
+  EXPECT_EQ(r->failures[0].source, "1");
+  EXPECT_EQ(r->failures[1].source, "2");
+  EXPECT_NE(r->failures[1].error.message().find("m2.off"), std::string::npos) << r->failures[1].error.message();
   EXPECT_EQ(r->inserted, cla.model_count() - 2);
 
   auto db2 = OpenDb(dir.File("db2"));

@@ -50,30 +50,15 @@ TEST(EvalMethodsTest, PdsSuffixesSetTheQueryOptionsTheyName) {
   EXPECT_FALSE(m.pds.use_rank);
   EXPECT_EQ(m.pds.scales, std::vector<double>{1.0});
 
-  EXPECT_TRUE(m.descriptors.empty()) << "the evaluation's descriptor";
-  EXPECT_EQ(Parse("pds-hsd").descriptors, std::vector<DescriptorType>{DescriptorType::kHsd});
+  EXPECT_FALSE(m.descriptor.has_value()) << "the evaluation's descriptor";
+  EXPECT_EQ(Parse("pds-hsd").descriptor, DescriptorType::kHsd);
   m = Parse("pds-fsd-f10");
-  EXPECT_EQ(m.descriptors, std::vector<DescriptorType>{DescriptorType::kFsd});
+  EXPECT_EQ(m.descriptor, DescriptorType::kFsd);
   EXPECT_EQ(m.pds.max_target_features, 10) << "-fsd is not -f<N>";
-  m = Parse("pds-gamma1-both-miss0.5");
-  EXPECT_EQ(m.descriptors, (std::vector<DescriptorType>{DescriptorType::kHsd, DescriptorType::kFsd}));
+  m = Parse("pds-gamma1-hsd-miss0.5");
+  EXPECT_EQ(m.descriptor, DescriptorType::kHsd);
   EXPECT_EQ(m.pds.gamma_rank, 1.0);
   EXPECT_EQ(m.pds.missing_cost, 0.5);
-  EXPECT_FALSE(m.per_correspondence) << "-both sums per target";
-  m = Parse("pds-joint-k2");
-  EXPECT_EQ(m.descriptors, (std::vector<DescriptorType>{DescriptorType::kFsd, DescriptorType::kHsd}));
-  EXPECT_TRUE(m.per_correspondence);
-  EXPECT_EQ(m.pds.k, 2);
-  EXPECT_EQ(m.joint_weight, 1.0);
-  m = Parse("pds-joint0.25-k4");
-  EXPECT_TRUE(m.per_correspondence);
-  EXPECT_EQ(m.joint_weight, 0.25);
-  EXPECT_EQ(m.pds.k, 4);
-  m = Parse("pds-miss0-joint-sd");
-  EXPECT_EQ(m.descriptors,
-            (std::vector<DescriptorType>{DescriptorType::kFsd, DescriptorType::kHsd, DescriptorType::kSd}));
-  EXPECT_TRUE(m.per_correspondence);
-  EXPECT_EQ(m.pds.missing_cost, 0.0);
 
   m = Parse("pds-fast");
   EXPECT_TRUE(m.pds.fast);
@@ -125,7 +110,7 @@ TEST(EvalMethodsTest, PdsSuffixesSetTheQueryOptionsTheyName) {
   // -sw: one weight per scale, colon-separated, to the next suffix.
   m = Parse("pds-sw0.5:1:1:2-fsd");
   EXPECT_EQ(m.pds.scale_weights, (std::vector<double>{0.5, 1, 1, 2}));
-  EXPECT_EQ(m.descriptors, (std::vector<DescriptorType>{DescriptorType::kFsd}));
+  EXPECT_EQ(m.descriptor, DescriptorType::kFsd);
   EXPECT_EQ(Parse("pds-sw0").pds.scale_weights, (std::vector<double>{0}));
   EXPECT_TRUE(Parse("pds").pds.scale_weights.empty());
 }

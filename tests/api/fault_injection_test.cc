@@ -135,6 +135,7 @@ class Scenario {
         InsertOptions io;
         io.name = op.name;
         io.class_name = op.cls;
+        io.create_class = true;
         io.write = w;
         const auto shapes = ProceduralClasses();
         auto mesh = GenerateShape(shapes[static_cast<std::size_t>(counter_ % shapes.size())], counter_);
@@ -149,7 +150,7 @@ class Scenario {
       case Op::kClass: {
         Result<MeshId> id = db_->FindByName(op.name);
         if (!id.ok()) return id.status();
-        return db_->SetClass(*id, op.cls, w);
+        return db_->SetClass(*id, op.cls, {.create_class = true, .write = w});
       }
       case Op::kBuild: return db_->Build(MaintainedBuild(rng_.Uniform() < 0.7)).status();
       case Op::kReopen: break;

@@ -131,145 +131,55 @@ TEST_F(FeatureIndexTest, TargetsReselectedWithTheBuildsCapAreTheStoredSelection)
   }
 }
 
-// A query ranked over HSD and FSD together (issue 20's combination per target) against the
-// oracle: each descriptor's exhaustive SearchAndRank over the same targets, its tallies summed
-// by hand, ranked by the one ranking rule. With the candidate stage, the searched targets are
-// the union of each descriptor's candidates, tallied with both, and the others follow by their
-// summed votes. With one descriptor it is RankTargets.
-TEST_F(FeatureIndexTest, RankingOverTwoDescriptorsSumsTheirTalliesPerTarget) {
+// RankTargets, the one ranking of a query's targets, against its oracle: the exhaustive
+// SearchAndRank of the candidates the stage proposes (all targets but the query when
+// exhaustive), ranked by the one ranking rule, then the others by their votes, most first.
+TEST_F(FeatureIndexTest, RankTargetsSearchesTheCandidatesAndOrdersTheRestByVotes) {
   const auto [h, f] = BuildHsdAndFsd();
-  EXPECT_EQ(h->descriptor, DescriptorType::kHsd);
-  EXPECT_EQ(f->descriptor, DescriptorType::kFsd);
-  ASSERT_EQ(h->meshes.size(), f->meshes.size());
-  std::vector<std::size_t> targets(h->meshes.size()), scales(h->scales.size());
-  for (std::size_t i = 0; i < targets.size(); ++i) targets[i] = i;
-  for (std::size_t k = 0; k < scales.size(); ++k) scales[k] = k;
-  for (const bool exhaustive : {true, false}) {
-    engine::PdsSettings settings;
-    settings.exhaustive = exhaustive;
-    settings.candidates = 3;  // of 11: the stage chooses
-    settings.candidate_neighbors = 2;
-    const TargetFeatures th(*h, targets, scales, settings), tf(*f, targets, scales, settings);
-    for (int q = 0; q < static_cast<int>(targets.size()); ++q) {
-      std::vector<DescriptorSearch> both(2);
-      both[0] = {h.get(), &th, {}, {}};
-      both[1] = {f.get(), &tf, {}, {}};
-      for (DescriptorSearch& d : both) {
-        for (std::size_t k : scales) {
-          d.query.push_back(d.sets->full[k][static_cast<std::size_t>(q)].get());
-          d.predicted.push_back(&d.sets->predicted[k][static_cast<std::size_t>(q)]);
-        }
-      }
-      // The oracle's searched targets, tallies and votes.
-      std::vector<std::size_t> searched;
-      std::vector<double> votes(targets.size(), 0.0);
-      for (const DescriptorSearch& d : both) {
-        const TargetSearch one = CandidateTargets(*d.sets, *d.targets, d.query, q, settings);
-        searched.insert(searched.end(), one.searched.begin(), one.searched.end());
-        for (std::size_t i = 0; i < one.votes.size(); ++i) votes[i] += one.votes[i];
-      }
-      std::sort(searched.begin(), searched.end());
-      searched.erase(std::unique(searched.begin(), searched.end()), searched.end());
-      if (exhaustive) {
-        EXPECT_EQ(searched.size(), targets.size() - 1);
-      }
-      std::vector<engine::TargetTally> sum(searched.size());
-      for (const DescriptorSearch& d : both) {
-        std::vector<engine::ScaleSearch> search(scales.size());
-        for (std::size_t s = 0; s < scales.size(); ++s) {
-          search[s].query = d.query[s];
-          search[s].query_priority = d.predicted[s];
-          for (std::size_t t : searched) search[s].targets.push_back(d.targets->AtScale(s)[t]);
-        }
-        const engine::RankedTargets one = engine::SearchAndRank(search, settings);
-        for (std::size_t i = 0; i < searched.size(); ++i) {
-          sum[i].matched += one.tallies[i].matched;
-          sum[i].complete += one.tallies[i].complete;
-          sum[i].cost += one.tallies[i].cost;
-          sum[i].credit += one.tallies[i].credit;
-        }
-      }
-      std::vector<std::size_t> want;
-      for (std::size_t r : engine::RankTargets(sum, settings.missing_cost)) want.push_back(searched[r]);
-      std::vector<std::tuple<double, std::size_t>> rest;
-      for (std::size_t t = 0; t < targets.size(); ++t) {
-        if (static_cast<int>(t) != q && !std::binary_search(searched.begin(), searched.end(), t)) {
-          rest.emplace_back(-votes[t], t);
-        }
-      }
-      std::sort(rest.begin(), rest.end());
-      for (const auto& [vote, t] : rest) want.push_back(t);
-      EXPECT_EQ(RankTargetsOver(both, q, settings), want) << "query " << q << (exhaustive ? " exhaustive" : "");
-      // One descriptor alone is RankTargets.
-      EXPECT_EQ(RankTargetsOver({both[1]}, q, settings), RankTargets(*f, tf, both[1].query, both[1].predicted, q, settings));
-    }
-  }
-}
-
-// CombineFeatureSets: every feature carries the other sets' rows and mappings of its own sample
-// point (a target's selection stays the first sets'); combined with themselves, the sets rank
-// every query exactly as alone (a mean of two equal rank sums is that sum, to the bit); and
-// combined with another descriptor's they rank differently somewhere.
-TEST_F(FeatureIndexTest, DescriptorsCombinedPerCorrespondenceCarryTheSameSamplePoints) {
-  const auto [h, f] = BuildHsdAndFsd();
-  const std::shared_ptr<FeatureSets> fh = CombineFeatureSets(*f, {h.get()}).value();
-  const std::shared_ptr<FeatureSets> ff = CombineFeatureSets(*f, {f.get()}).value();
-  ASSERT_EQ(fh->meshes.size(), f->meshes.size());
-  EXPECT_EQ(fh->descriptor, DescriptorType::kFsd);
-  for (std::size_t k = 0; k < f->scales.size(); ++k) {
-    for (std::size_t i = 0; i < f->meshes.size(); ++i) {
-      const engine::PdsFeatures& full = *fh->full[k][i];
-      const engine::PdsFeatures& sel = *fh->selected[k][i];
-      ASSERT_EQ(full.combined.size(), 1u);
-      EXPECT_EQ(full.descriptors, f->full[k][i]->descriptors);
-      EXPECT_EQ(full.combined[0].descriptors, h->full[k][i]->descriptors);
-      EXPECT_EQ(sel.source_index, f->selected[k][i]->source_index) << "the first sets' selection";
-      ASSERT_EQ(sel.combined.size(), 1u);
-      ASSERT_EQ(sel.combined[0].rtd.size(), static_cast<std::size_t>(sel.size()));
-      for (int r = 0; r < sel.size(); ++r) {
-        const int source = sel.source_index[static_cast<std::size_t>(r)];
-        EXPECT_EQ(sel.combined[0].descriptors.row(r), h->full[k][i]->descriptors.row(source));
-        EXPECT_EQ(sel.combined[0].rtd[static_cast<std::size_t>(r)].Rank(0.3),
-                  h->full[k][i]->rtd[static_cast<std::size_t>(source)].Rank(0.3));
-      }
-    }
-  }
-  std::vector<std::size_t> targets(f->meshes.size()), scales(f->scales.size());
-  for (std::size_t i = 0; i < targets.size(); ++i) targets[i] = i;
-  for (std::size_t k = 0; k < scales.size(); ++k) scales[k] = k;
-  bool differs = false;
-  for (const bool exhaustive : {true, false}) {
-    engine::PdsSettings settings;
-    settings.exhaustive = exhaustive;
-    settings.candidates = 3;  // of 11: the stage chooses
-    settings.candidate_neighbors = 2;
-    const TargetFeatures tf(*f, targets, scales, settings), tff(*ff, targets, scales, settings),
-        tfh(*fh, targets, scales, settings);
-    for (int q = 0; q < static_cast<int>(targets.size()); ++q) {
-      const auto rank = [&](const FeatureSets& sets, const TargetFeatures& t) {
+  for (const FeatureSets* sets : {h.get(), f.get()}) {
+    std::vector<std::size_t> targets(sets->meshes.size()), scales(sets->scales.size());
+    for (std::size_t i = 0; i < targets.size(); ++i) targets[i] = i;
+    for (std::size_t k = 0; k < scales.size(); ++k) scales[k] = k;
+    for (const bool exhaustive : {true, false}) {
+      engine::PdsSettings settings;
+      settings.exhaustive = exhaustive;
+      settings.candidates = 3;  // of 11: the stage chooses
+      settings.candidate_neighbors = 2;
+      const TargetFeatures tf(*sets, targets, scales, settings);
+      for (int q = 0; q < static_cast<int>(targets.size()); ++q) {
         std::vector<const engine::PdsFeatures*> query;
         std::vector<const std::vector<double>*> predicted;
         for (std::size_t k : scales) {
-          query.push_back(sets.full[k][static_cast<std::size_t>(q)].get());
-          predicted.push_back(&sets.predicted[k][static_cast<std::size_t>(q)]);
+          query.push_back(sets->full[k][static_cast<std::size_t>(q)].get());
+          predicted.push_back(&sets->predicted[k][static_cast<std::size_t>(q)]);
         }
-        return RankTargets(sets, t, query, predicted, q, settings);
-      };
-      const std::vector<std::size_t> alone = rank(*f, tf);
-      EXPECT_EQ(rank(*ff, tff), alone) << "query " << q;
-      differs = differs || rank(*fh, tfh) != alone;
+        const TargetSearch candidates = CandidateTargets(*sets, tf, query, q, settings);
+        if (exhaustive) EXPECT_EQ(candidates.searched.size(), targets.size() - 1);
+        std::vector<engine::ScaleSearch> search(scales.size());
+        for (std::size_t s = 0; s < scales.size(); ++s) {
+          search[s].query = query[s];
+          search[s].query_priority = predicted[s];
+          for (std::size_t t : candidates.searched) search[s].targets.push_back(tf.AtScale(s)[t]);
+        }
+        const engine::RankedTargets ranked = engine::SearchAndRank(search, settings);
+        std::vector<std::size_t> want;
+        for (std::size_t r : engine::OrderByTally(ranked.tallies, settings.missing_cost)) {
+          want.push_back(candidates.searched[r]);
+        }
+        std::vector<std::tuple<double, std::size_t>> rest;
+        for (std::size_t t = 0; t < targets.size(); ++t) {
+          if (static_cast<int>(t) != q &&
+              !std::binary_search(candidates.searched.begin(), candidates.searched.end(), t)) {
+            rest.emplace_back(candidates.votes.empty() ? 0.0 : -candidates.votes[t], t);
+          }
+        }
+        std::sort(rest.begin(), rest.end());
+        for (const auto& [vote, t] : rest) want.push_back(t);
+        EXPECT_EQ(RankTargets(*sets, tf, query, predicted, q, settings), want)
+            << "query " << q << (exhaustive ? " exhaustive" : "");
+      }
     }
   }
-  EXPECT_TRUE(differs) << "HSD's ranks change some list";
-  // A weight reaches every feature; sets of other meshes and weights not above 0 are refused.
-  const std::shared_ptr<FeatureSets> weighted = CombineFeatureSets(*f, {h.get()}, 0.25).value();
-  EXPECT_EQ(weighted->full[0][0]->combined[0].weight, 0.25);
-  EXPECT_EQ(weighted->selected[0][0]->combined[0].weight, 0.25);
-  FeatureSets fewer;
-  fewer.scales = f->scales;
-  EXPECT_FALSE(CombineFeatureSets(*f, {&fewer}).ok());
-  EXPECT_FALSE(CombineFeatureSets(*f, {h.get()}, 0).ok());
-  EXPECT_FALSE(CombineFeatureSets(*f, {h.get()}, -1).ok());
 }
 
 }  // namespace

@@ -40,13 +40,14 @@ void Log(FILE* log, const std::string& line) {
 
 shapedb::Options SmallOptions() {
   shapedb::Options o;
-  o.descriptors.points = 16;
-  o.descriptors.scales = {0.5, 1.0, 2.0};
+  o.descriptors.emplace();
+  o.descriptors->points = 16;
+  o.descriptors->scales = {0.5, 1.0, 2.0};
   return o;
 }
 
 int Hold(const std::string& db_path, const std::string& ready, double seconds) {
-  shapedb::Options o = SmallOptions();
+  shapedb::Options o;  // an existing database, whatever it describes with
   o.lock_wait_seconds = 60;
   auto db = shapedb::Database::Open(db_path, o);
   if (!db.ok()) {
@@ -83,6 +84,7 @@ int Write(const std::string& db_path, FILE* log, std::uint64_t seed, int ops) {
       shapedb::InsertOptions io;
       io.name = "w" + std::to_string(i);
       if (rng.Uniform() < 0.8) io.class_name = shapes[shape];
+      io.create_class = true;
       if (!mesh.ok() || !(*db)->Insert(*mesh, io).ok()) return 6;
     } else {
       const shapedb::MeshInfo& victim =

@@ -48,7 +48,7 @@ TEST_F(CliTest, InitInsertListShowRemove) {
   EXPECT_EQ(Cli("--db db init").rc, 1) << "a second init must fail";
   r = Cli("insert m1231.off cone.ply --class thing --db db");
   EXPECT_EQ(r.rc, 1) << "an unknown class needs --create-class";
-  EXPECT_NE(r.err.find("--create-class"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("create_class"), std::string::npos) << r.err;
   r = Cli("insert m1231.off cone.ply --class thing --create-class --db db");  // --db after the subcommand
   ASSERT_EQ(r.rc, 0) << r.err;
   EXPECT_NE(r.out.find("inserted m1231 as id 1"), std::string::npos) << r.out;
@@ -65,8 +65,8 @@ TEST_F(CliTest, InitInsertListShowRemove) {
   r = Cli("--db db show m1231 --json");
   ASSERT_EQ(r.rc, 0) << r.err;
   const nlohmann::json show = nlohmann::json::parse(r.out);
-  EXPECT_DOUBLE_EQ(show["area"].get<double>(), 6.0);
-  EXPECT_EQ(show["triangles"], 12);
+  EXPECT_DOUBLE_EQ(show["stats"]["area"].get<double>(), 6.0);
+  EXPECT_EQ(show["triangle_count"], 12);
   r = Cli("--db db show 1");
   EXPECT_NE(r.out.find("name         m1231"), std::string::npos) << r.out;
   EXPECT_EQ(Cli("--db db export m1231 out.obj").rc, 0);
@@ -110,7 +110,7 @@ TEST_F(CliTest, ImportClassesAndDemo) {
   ASSERT_EQ(r.rc, 0) << r.err;
   const nlohmann::json classes = nlohmann::json::parse(r.out);
   bool found_chair = false;
-  for (const auto& c : classes) found_chair |= c["name"] == "chair" && c["parent"] == "furniture" && c["members"] == 2;
+  for (const auto& c : classes) found_chair |= c["name"] == "chair" && c["parent"] == "furniture" && c["member_count"] == 2;
   EXPECT_TRUE(found_chair) << r.out;
   EXPECT_EQ(testing::ReadFile(dir_.File("back.cla")), testing::ReadFile(dir_.File("models/procedural.cla")));
   r = Cli("--db db set-class m1 table");
@@ -131,7 +131,7 @@ TEST_F(CliTest, ImportClassesAndDemo) {
 
 TEST_F(CliTest, DescribeAndBuild) {
   ASSERT_OK(WriteMeshFile(dir_.File("chair.off"), GenerateShape("chair", 2).value()));
-  CliRun r = Cli("describe chair.off --points 16 --scale 0.5 --scale 2 --type sd --type hsd --type fsd --json");
+  CliRun r = Cli("describe chair.off --points 16 --scales 0.5,2 --type sd --type hsd --type fsd --json");
   ASSERT_EQ(r.rc, 0) << r.err;
   nlohmann::json j = nlohmann::json::parse(r.out);
   ASSERT_EQ(j["points"].size(), 16u);
@@ -159,7 +159,7 @@ TEST_F(CliTest, DescribeAndBuild) {
   EXPECT_EQ(r.rc, 0);
   EXPECT_NE(r.out.find("hsd    1.0       512"), std::string::npos) << r.out;
 
-  ASSERT_EQ(Cli("--db db init --points 16 --scale 1").rc, 0);
+  ASSERT_EQ(Cli("--db db init --points 16 --scales 1").rc, 0);
   ASSERT_TRUE(WriteProceduralSet(dir_.File("models"), {.seed = 4, .models_per_class = 1}).ok());
   ASSERT_EQ(Cli("--db db import models/procedural.cla models").rc, 0);
   EXPECT_EQ(Cli("--db db build --json").rc, 0);
@@ -174,7 +174,7 @@ TEST_F(CliTest, DescribeAndBuild) {
   ASSERT_EQ(r.rc, 0) << r.err;
   j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["pca_generation"], 2);
-  EXPECT_EQ(j["bases"].size(), 3u);
+  EXPECT_EQ(j["pca"]["bases"].size(), 3u);
   EXPECT_TRUE(j["maintained"].get<bool>()) << "a plain build keeps the mode";
   // An insert into a maintained database is searchable at once: no warning. Into an exact
   // one it waits for the next build, and insert says so.
@@ -182,8 +182,8 @@ TEST_F(CliTest, DescribeAndBuild) {
   r = Cli("--db db insert extra.off --class mug");
   ASSERT_EQ(r.rc, 0) << r.err;
   EXPECT_EQ(r.err.find("warning"), std::string::npos) << r.err;
-  EXPECT_EQ(Cli("--db db build --exact --maintained").rc, 2) << "one mode or the other";
-  r = Cli("--db db build --exact --json");
+  EXPECT_EQ(Cli("--db db build --mode exact --mode maintained").rc, 2) << "one mode or the other";
+  r = Cli("--db db build --mode exact --json");
   ASSERT_EQ(r.rc, 0) << r.err;
   EXPECT_FALSE(nlohmann::json::parse(r.out)["maintained"].get<bool>());
   ASSERT_OK(WriteMeshFile(dir_.File("extra2.off"), GenerateShape("mug", 32).value()));
@@ -200,7 +200,7 @@ TEST_F(CliTest, DescribeAndBuild) {
 
 TEST_F(CliTest, EvalWritesTablesMatricesPlotsImagesAndPages) {
   ASSERT_TRUE(WriteProceduralSet(dir_.File("models"), {.seed = 6, .models_per_class = 3}).ok());
-  ASSERT_EQ(Cli("--db db init --points 16 --scale 0.5 --scale 1").rc, 0);
+  ASSERT_EQ(Cli("--db db init --points 16 --scales 0.5,1").rc, 0);
   std::filesystem::create_directories(dir_.File("out"));
   CliRun r =
       Cli("--db db eval --cla models/procedural.cla --models models --method ghsd --method d2 --method shells "
@@ -240,7 +240,7 @@ TEST_F(CliTest, EvalWritesTablesMatricesPlotsImagesAndPages) {
 
 TEST_F(CliTest, SimplifyAndIcon) {
   ASSERT_TRUE(WriteProceduralSet(dir_.File("models"), {.seed = 8, .models_per_class = 3}).ok());
-  ASSERT_EQ(Cli("--db db init --points 16 --scale 0.25 --scale 1").rc, 0);
+  ASSERT_EQ(Cli("--db db init --points 16 --scales 0.25,1").rc, 0);
   ASSERT_EQ(Cli("--db db import models/procedural.cla models").rc, 0);
   // The default descriptor (FSD): on this 16-point database m1's most distinctive region is
   // seen from none of the icon's candidate views, so the icon shows the next one (a regression
@@ -313,7 +313,7 @@ TEST_F(CliTest, SimplifyAndIcon) {
 
 TEST_F(CliTest, QueryAndClassify) {
   ASSERT_TRUE(WriteProceduralSet(dir_.File("models"), {.seed = 8, .models_per_class = 3}).ok());
-  ASSERT_EQ(Cli("--db db init --points 16 --scale 0.5 --scale 1").rc, 0);
+  ASSERT_EQ(Cli("--db db init --points 16 --scales 0.5,1").rc, 0);
   ASSERT_EQ(Cli("--db db import models/procedural.cla models").rc, 0);
   EXPECT_EQ(Cli("--db db query models/db/0/m1/m1.off").rc, 1) << "no build yet";
   ASSERT_EQ(Cli("--db db build").rc, 0);
@@ -323,7 +323,13 @@ TEST_F(CliTest, QueryAndClassify) {
   ASSERT_EQ(j["matches"].size(), 3u);
   EXPECT_EQ(j["matches"][0]["name"], "m1");  // a stored mesh's own file finds itself first
   EXPECT_EQ(j["targets"], 24);
-  EXPECT_FALSE(j["matches"][0]["pairs"].empty());
+  // Every match has its rank and the score it is ordered by; its pairs only when asked for.
+  EXPECT_EQ(j["matches"][0]["rank"], 1);
+  EXPECT_LE(j["matches"][0]["score"].get<double>(), j["matches"][1]["score"].get<double>());
+  EXPECT_FALSE(j["matches"][0].contains("pairs"));
+  r = Cli("--db db query models/db/0/m1/m1.off --top 3 --pairs --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_FALSE(nlohmann::json::parse(r.out)["matches"][0]["pairs"].empty());
   // Scale weights: one per scale of the database (this one has 0.5 and 1), else refused by name.
   r = Cli("--db db query --id m2 --top 4 --scale-weights 1,0.5 --json");
   ASSERT_EQ(r.rc, 0) << r.err;
@@ -420,7 +426,7 @@ TEST_F(CliTest, QueryAndClassify) {
 // operation fails (a missing file, an unknown id), 2 when the command line is wrong (an
 // unknown flag, a bad flag value).
 TEST_F(CliTest, EveryCommandExitsOneOnFailureAndTwoOnBadUsage) {
-  ASSERT_EQ(Cli("--db db init --points 16 --scale 1").rc, 0);
+  ASSERT_EQ(Cli("--db db init --points 16 --scales 1").rc, 0);
   ASSERT_OK(WriteMeshFile(dir_.File("a.off"), testing::UnitCube()));
   ASSERT_EQ(Cli("--db db insert a.off").rc, 0);
   const std::vector<std::string> missing_file = {
@@ -452,7 +458,7 @@ TEST_F(CliTest, EveryCommandExitsOneOnFailureAndTwoOnBadUsage) {
     EXPECT_EQ(r.rc, 2) << args << ": " << r.err;
   }
   // Bad values of flags.
-  for (const char* args : {"query a.off --top 0", "query a.off --top abc", "build --metric bogus",
+  for (const char* args : {"query a.off --top 0", "query a.off --top abc", "build --distinction-metric bogus",
                                   "build --descriptor bogus", "query a.off --k 17", "--wait -1 list",
                                   "export 1 heat.off --heatmap", "insert a.off b.off --name x"}) {
     const CliRun r = Cli("--db db " + std::string(args));
@@ -460,7 +466,7 @@ TEST_F(CliTest, EveryCommandExitsOneOnFailureAndTwoOnBadUsage) {
     EXPECT_EQ(r.err.find("179769313486"), std::string::npos) << args << ": " << r.err;
   }
   CliRun r = Cli("--db db query a.off --top 0");
-  EXPECT_NE(r.err.find("must be at least 1"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("must be 1 to 10000"), std::string::npos) << r.err;
   EXPECT_FALSE(std::filesystem::exists(dir_.File("heat.off")));
   // Under --json the error is JSON on stdout, usage errors too.
   for (const std::string args : {"show 999 --json", "query nofile.off --json", "list --bogus --json",
@@ -492,7 +498,7 @@ TEST_F(CliTest, WritesRefuseWhatAUserDidNotMean) {
   EXPECT_EQ(Cli("--db empty init").rc, 0) << "an empty folder is fine";
 
   ASSERT_TRUE(WriteProceduralSet(dir_.File("models"), {.seed = 3, .models_per_class = 1}).ok());
-  r = Cli("--db db init --points 16 --scale 1 --json");
+  r = Cli("--db db init --points 16 --scales 1 --json");
   ASSERT_EQ(r.rc, 0) << r.err;
   EXPECT_EQ(nlohmann::json::parse(r.out)["descriptors"]["points"], 16);
   ASSERT_EQ(Cli("--db db import models/procedural.cla models").rc, 0);
@@ -535,7 +541,7 @@ TEST_F(CliTest, WritesRefuseWhatAUserDidNotMean) {
 
 TEST_F(CliTest, InfoShowCheckDescribeBackupCompactAndManyQueries) {
   ASSERT_TRUE(WriteProceduralSet(dir_.File("models"), {.seed = 5, .models_per_class = 2}).ok());
-  ASSERT_EQ(Cli("--db db init --points 16 --scale 0.5 --scale 1").rc, 0);
+  ASSERT_EQ(Cli("--db db init --points 16 --scales 0.5,1").rc, 0);
   ASSERT_EQ(Cli("--db db import models/procedural.cla models").rc, 0);
   // import-folder: unclassified meshes named by file.
   std::filesystem::create_directories(dir_.File("loose/sub"));
@@ -584,7 +590,7 @@ TEST_F(CliTest, InfoShowCheckDescribeBackupCompactAndManyQueries) {
 
   // Help shows defaults.
   r = Cli("query --help");
-  EXPECT_NE(r.out.find("--top INT:INT>=1=10"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("--top INT=10"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("--within-class"), std::string::npos) << r.out;
 
   // Many queries: JSON Lines, one per query, errors in their place.
@@ -595,10 +601,10 @@ TEST_F(CliTest, InfoShowCheckDescribeBackupCompactAndManyQueries) {
   std::stringstream in(r.out);
   for (std::string line; std::getline(in, line);) lines.push_back(nlohmann::json::parse(line));
   ASSERT_EQ(lines.size(), 4u) << r.out;
-  EXPECT_EQ(lines[0]["query"], "models/db/0/m1/m1.off");
+  EXPECT_EQ(lines[0]["input"], "models/db/0/m1/m1.off");
   EXPECT_EQ(lines[0]["matches"][0]["name"], "m1");
   EXPECT_EQ(lines[1]["matches"][0]["name"], "m2");
-  EXPECT_EQ(lines[2]["query"], "id m3");
+  EXPECT_EQ(lines[2]["input"], "id m3");
   for (const auto& m : lines[2]["matches"]) EXPECT_NE(m["name"], "m3");
   EXPECT_EQ(lines[3]["error"]["code"], "NotFound");
   // Filters.
@@ -641,7 +647,7 @@ TEST_F(CliTest, InfoShowCheckDescribeBackupCompactAndManyQueries) {
   // export: a heat map at a scale the database lacks names the ones it has.
   r = Cli("--db db export m2 heat.ply --heatmap --scale 0.3");
   EXPECT_EQ(r.rc, 1);
-  EXPECT_NE(r.err.find("its scales: 0.5, 1"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("scales are 0.5, 1"), std::string::npos) << r.err;
   r = Cli("--db db export m2 heat.ply --heatmap --scale 0.5 --json");
   ASSERT_EQ(r.rc, 0) << r.err;
   EXPECT_EQ(nlohmann::json::parse(r.out)["file"], "heat.ply");

@@ -31,8 +31,9 @@ int main(int argc, char** argv) {
   const std::uint64_t seed = std::strtoull(argv[3], nullptr, 10);
   const int ops = std::atoi(argv[4]);
   shapedb::Options o;
-  o.descriptors.points = 16;
-  o.descriptors.scales = {0.5, 1.0, 2.0};
+  o.descriptors.emplace();
+  o.descriptors->points = 16;
+  o.descriptors->scales = {0.5, 1.0, 2.0};
   auto db = shapedb::Database::Open(db_path, o);
   if (!db.ok()) {
     std::fprintf(stderr, "%s\n", db.status().ToString().c_str());
@@ -53,6 +54,7 @@ int main(int argc, char** argv) {
       shapedb::InsertOptions io;
       io.name = name;
       io.class_name = cls;
+      io.create_class = true;
       io.write.sync = rng.Uniform() < 0.5;
       if (!(*db)->Insert(*mesh, io).ok()) return 6;
     } else if (r < 0.75) {
@@ -65,7 +67,7 @@ int main(int argc, char** argv) {
           (*listed)[static_cast<std::size_t>(rng.UniformInt(0, static_cast<std::int64_t>(listed->size()) - 1))];
       const std::string cls = classes[rng.UniformInt(0, 2)];
       Log(log, "P class " + m.name + " " + cls);
-      if (!(*db)->SetClass(m.id, cls).ok()) return 8;
+      if (!(*db)->SetClass(m.id, cls, {.create_class = true}).ok()) return 8;
     } else {
       // Most builds switch to maintained distinction (R = 4), so that later inserts,
       // removes and reclassifications carry incremental maintenance in their writes.

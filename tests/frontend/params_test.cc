@@ -14,7 +14,7 @@ TEST(ParamsTest, QueryParametersSetTheirOptionsAndOthersAreSkipped) {
       {"id", "17"},          {"top", "7"},           {"exhaustive", "1"},     {"candidates", "12"},
       {"max_rank", "32.5"},  {"scales", "0.5,1"},    {"within_ids", "3,4"},   {"fast", ""},
       {"scale_weights", "1,0.5,0,2"}, {"format", "off"}};
-  ASSERT_TRUE(ParseQueryParams(params, {"id", "format"}, &o).ok());
+  ASSERT_TRUE(ParseParams(params, {"id", "format"}, &o).ok());
   EXPECT_EQ(o.top, 7);
   EXPECT_TRUE(o.exhaustive);
   EXPECT_EQ(o.candidates, 12);
@@ -27,17 +27,17 @@ TEST(ParamsTest, QueryParametersSetTheirOptionsAndOthersAreSkipped) {
 
 TEST(ParamsTest, UnknownNamesAndBadValuesAreRefusedByName) {
   QueryOptions o;
-  Status s = ParseQueryParams({{"format", "off"}}, {"id"}, &o);
+  Status s = ParseParams({{"format", "off"}}, {"id"}, &o);
   EXPECT_TRUE(s.IsInvalidArgument());
   EXPECT_NE(s.ToString().find("format"), std::string::npos) << s.ToString();
-  s = ParseQueryParams({{"top", "ten"}}, {}, &o);
+  s = ParseParams({{"top", "ten"}}, {}, &o);
   EXPECT_TRUE(s.IsInvalidArgument());
   EXPECT_NE(s.ToString().find("top"), std::string::npos) << s.ToString();
-  EXPECT_TRUE(ParseQueryParams({{"top", "0"}}, {}, &o).IsInvalidArgument());
-  EXPECT_TRUE(ParseQueryParams({{"exhaustive", "maybe"}}, {}, &o).IsInvalidArgument());
-  EXPECT_TRUE(ParseQueryParams({{"max_rank", "nan"}}, {}, &o).IsInvalidArgument());
-  EXPECT_TRUE(ParseQueryParams({{"within_ids", "1,-2"}}, {}, &o).IsInvalidArgument());
-  EXPECT_TRUE(ParseQueryParams({{"scale_weights", "1,x"}}, {}, &o).IsInvalidArgument());
+  EXPECT_TRUE(ParseParams({{"top", "0"}}, {}, &o).IsInvalidArgument());
+  EXPECT_TRUE(ParseParams({{"exhaustive", "maybe"}}, {}, &o).IsInvalidArgument());
+  EXPECT_TRUE(ParseParams({{"max_rank", "nan"}}, {}, &o).IsInvalidArgument());
+  EXPECT_TRUE(ParseParams({{"within_ids", "1,-2"}}, {}, &o).IsInvalidArgument());
+  EXPECT_TRUE(ParseParams({{"scale_weights", "1,x"}}, {}, &o).IsInvalidArgument());
 }
 
 TEST(ParamsTest, OnlyTheServersBearerTokenMatches) {

@@ -27,15 +27,16 @@ struct FuzzServer {
     Options o;
     // One coarse scale: describing an uploaded query (a GEDT grid per scale) is the costly
     // step, and under the sanitizers it decides how many requests a second are fuzzed.
-    o.descriptors.points = 16;
-    o.descriptors.scales = {2.0};
-    o.descriptors.fsd = false;
+    o.descriptors.emplace();
+    o.descriptors->points = 16;
+    o.descriptors->scales = {2.0};
+    o.descriptors->fsd = false;
     db = Database::Open(dir, o).value();
     const std::vector<std::string> shapes = ProceduralClasses();
     for (int i = 0; i < 4; ++i) {
       const std::string& cls = shapes[static_cast<std::size_t>(i) % 2];
       (void)db->Insert(GenerateShape(cls, static_cast<std::uint64_t>(i)).value(),
-                       {.name = "m" + std::to_string(i), .class_name = cls});
+                       {.name = "m" + std::to_string(i), .class_name = cls, .create_class = true});
     }
     (void)db->Build();
     server::ServerOptions so;

@@ -11,19 +11,20 @@ from test_mesh import FakeOpen3d, FakeTrimesh
 def test_insert_get_list_remove_set_class(empty_db):
     db = empty_db
     V, F = shapedb.generate_shape("chair", seed=1)
-    a = db.insert(V, F, name="chair1", cls="chair")
-    b = db.insert(FakeTrimesh(*shapedb.generate_shape("airplane", seed=2)), name="plane1", cls="airplane")
+    a = db.insert(V, F, name="chair1", class_="chair", create_class=True)
+    b = db.insert(FakeTrimesh(*shapedb.generate_shape("airplane", seed=2)), name="plane1", class_="airplane", create_class=True)
     c = db.insert(FakeOpen3d(*cube()))  # unnamed, unclassified
     assert isinstance(a, int) and a < b < c
 
     r = db.get(a)
-    assert isinstance(r, shapedb.MeshRecord)
-    assert (r.id, r.name, r.cls, r.class_name) == (a, "chair1", "chair", "chair")
+    assert isinstance(r, shapedb.MeshInfo) and shapedb.MeshRecord is shapedb.MeshInfo
+    assert (r.id, r.name, r.class_) == (a, "chair1", "chair")
+    assert r.to_dict()["class"] == "chair"  # the field's own name, as the JSON has it
     assert r.vertex_count == len(V) and r.source_format == "memory"
-    assert r.center.shape == (3,) and r.axes.shape == (3, 3) and r.radius > 0 and r.area > 0
-    assert np.all(r.bbox_min <= r.bbox_max)
+    assert r.stats.center.shape == (3,) and r.stats.axes.shape == (3, 3) and r.stats.radius > 0 and r.stats.area > 0
+    assert np.all(r.stats.bbox_min <= r.stats.bbox_max)
     rc = db.get(c)
-    assert rc.cls is None and rc.name == "mesh%d" % c and rc.triangle_count == 12
+    assert rc.class_ is None and rc.name == "mesh%d" % c and rc.triangle_count == 12
     assert "chair1" in repr(r) and r.to_dict()["name"] == "chair1"
 
     V2, F2 = db.get_geometry(a)
@@ -34,10 +35,12 @@ def test_insert_get_list_remove_set_class(empty_db):
     names = {x.name: x for x in db.classes()}
     assert names["chair"].member_count == 1 and names["airplane"].member_count == 1
 
-    db.set_class(c, "box")
-    assert db.get(c).cls == "box"
+    with pytest.raises(shapedb.NotFoundError, match="create_class"):
+        db.set_class(c, "box")  # an unknown class is created only explicitly
+    db.set_class(c, "box", create_class=True)
+    assert db.get(c).class_ == "box"
     db.set_class(c, None)
-    assert db.get(c).cls is None
+    assert db.get(c).class_ is None
 
     db.remove(b)
     assert [m.id for m in db.list()] == [a, c]
@@ -59,9 +62,9 @@ def test_insert_get_list_remove_set_class(empty_db):
 def test_insert_file_and_errors(empty_db, proc_set, tmp_path):
     db = empty_db
     path = model_file(proc_set, proc_set.classification[-1].models[0])
-    i = db.insert_file(path, cls="thing")
+    i = db.insert_file(path, class_="thing", create_class=True)
     r = db.get(i)
-    assert r.source_path == path and r.source_format == "off" and r.cls == "thing"
+    assert r.source_path == path and r.source_format == "off" and r.class_ == "thing"
     assert r.name == "m" + proc_set.classification[-1].models[0]
 
     bad = tmp_path / "bad.off"
@@ -121,7 +124,7 @@ def test_import_collection_with_progress_and_cancel(tmp_path, proc_set, template
     missing.write_text("PSB 1\n1 1\n\nghosts 0 1\n999\n")
     with shapedb.Database.open(tmp_path / "c", **FAST) as db:
         r = db.import_collection(missing, proc_set.folder)
-        assert r.inserted == 0 and r.failures and r.failures[0][0] == "999"
+        assert r.inserted == 0 and r.failures and r.failures[0].source == "999"
 
 
 def test_context_manager_and_closed_database(tmp_path):
@@ -149,7 +152,7 @@ def test_context_manager_and_closed_database(tmp_path):
 def test_open_modes(tmp_path):
     path = tmp_path / "db"
     with pytest.raises(shapedb.NotFoundError):
-        shapedb.Database.open(path, create=False)
+        shapedb.Database.open(path, create_if_missing=False)
     with pytest.raises(shapedb.NotFoundError):
         shapedb.Database.open(path, read_only=True)
     with shapedb.Database.open(path, points=24, scales=[1.0], seed=5, frame="grid") as db:
@@ -205,12 +208,12 @@ def test_import_folder(empty_db, tmp_path):
     db = empty_db
     rep = db.import_folder(folder, threads=1, progress=lambda done, total: calls.append((done, total)))
     assert isinstance(rep, shapedb.ImportReport)
-    assert rep.inserted == 3 and len(rep.failures) == 1 and "broken" in rep.failures[0][0]
+    assert rep.inserted == 3 and len(rep.failures) == 1 and "broken" in rep.failures[0].source
     assert calls and calls[-1][0] == calls[-1][1]
     records = db.list()
     # Two files share the stem "mug": both are named by their relative paths.
     assert sorted(m.name for m in records) == ["chair", "mug", "sub/mug"]
-    assert all(m.cls is None for m in records)
+    assert all(m.class_ is None for m in records)
     again = db.import_folder(folder)
     assert again.inserted == 0 and again.skipped_existing == 3
     with pytest.raises(shapedb.CancelledError):
@@ -230,7 +233,7 @@ def test_backup_and_compact(imported, tmp_path, proc_set):
         db.backup(target)
     assert e.value.code == "AlreadyExists"
     db.insert(*cube(), name="after-backup")
-    with shapedb.Database.open(target, create=False) as copy:
+    with shapedb.Database.open(target, create_if_missing=False) as copy:
         assert len(copy.list()) == proc_set.model_count - 1  # as of the backup
         assert copy.check().meshes == proc_set.model_count - 1
     with shapedb.Database.open(db.path, read_only=True) as ro:

@@ -46,16 +46,16 @@ def test_write_and_read_back_every_format(tmp_path):
         path = tmp_path / ("cube" + ext)
         shapedb.write_mesh(path, V, F)
         V2, F2, info = shapedb.read_mesh(path, with_info=True)
-        assert info["format"] == fmt
+        assert info.format == fmt
         assert V2.dtype == np.float64 and F2.dtype == np.int32
         assert F2.shape == (12, 3)
-        assert info["triangles"] == 12
+        assert info.triangles == 12
         if ext != ".stl":  # STL has no shared vertices
             np.testing.assert_array_equal(V2, V)
             np.testing.assert_array_equal(F2, F)
     # An explicit format, a PathLike, and a mesh object in one argument.
     shapedb.write_mesh(str(tmp_path / "ascii.ply"), FakeTrimesh(V, F), format="ply-ascii")
-    assert shapedb.read_mesh(pathlib.Path(tmp_path / "ascii.ply"), with_info=True)[2]["format"] == "ply-ascii"
+    assert shapedb.read_mesh(pathlib.Path(tmp_path / "ascii.ply"), with_info=True)[2].format == "ply-ascii"
 
 
 def test_array_likes_are_converted():
@@ -131,19 +131,20 @@ def test_generator(tmp_path):
 def test_describe_shapes_and_dtypes():
     V, F = shapedb.generate_shape("mug", seed=1)
     d = shapedb.describe(V, F, points=16, scales=[0.5, 1.0], types=("sd", "hsd"))
-    assert d["points"].shape == (16, 3) and d["points"].dtype == np.float64
-    assert d["normals"].shape == (16, 3)
-    np.testing.assert_allclose(np.linalg.norm(d["normals"], axis=1), 1.0, rtol=1e-6)
-    np.testing.assert_array_equal(d["scales"], [0.5, 1.0])
-    assert d["sd"].shape == (2, 16, 32) and d["sd"].dtype == np.float32
-    assert d["hsd"].shape == (2, 16, 512) and d["hsd"].dtype == np.float32
-    assert "fsd" not in d
-    assert d["radius"] > 0 and d["mean_distance"] > 0 and d["timing"]["total"] >= 0
+    assert isinstance(d, shapedb.ShapeDescription)
+    assert d.positions.shape == (16, 3) and d.positions.dtype == np.float64
+    assert d.normals.shape == (16, 3)
+    np.testing.assert_allclose(np.linalg.norm(d.normals, axis=1), 1.0, rtol=1e-6)
+    np.testing.assert_array_equal(d.scales, [0.5, 1.0])
+    assert d.sd.shape == (2, 16, 32) and d.sd.dtype == np.float32
+    assert d.hsd.shape == (2, 16, 512) and d.hsd.dtype == np.float32
+    assert all(a.size == 0 for a in d.fsd)  # not computed: empty at every scale
+    assert d.radius > 0 and d.mean_distance > 0 and d.timing.total >= 0
     with pytest.raises(shapedb.InvalidArgumentError):
         shapedb.describe(V, F, points=3)
     g = shapedb.describe_global((V, F), surface_samples=2048, d2_pairs=4096)
-    assert g["ghsd"].shape == (512,) and g["d2"].shape == (64,) and g["shells"].shape == (64,)
-    np.testing.assert_allclose(np.linalg.norm(g["d2"]), 1.0, rtol=1e-4)
+    assert g.ghsd.shape == (512,) and g.d2.shape == (64,) and g.shells.shape == (64,)
+    np.testing.assert_allclose(np.linalg.norm(g.d2), 1.0, rtol=1e-4)
 
 
 def test_exception_hierarchy():

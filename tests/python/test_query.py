@@ -28,17 +28,21 @@ def test_query_by_mesh_path_and_id(reader, proc_set):
     cls = leaf_of(proc_set, model)
 
     by_path = reader.query(path, top=5)
-    assert isinstance(by_path, shapedb.QueryResult) and isinstance(by_path, list)
+    assert isinstance(by_path, shapedb.QueryResult)
     assert 1 <= len(by_path) <= 5
     m = by_path[0]
-    assert isinstance(m, shapedb.Match)
-    assert (m.id, m.name, m.cls) == (stored, "m" + model, cls)  # the file is the stored mesh
-    assert m.matched > 0 and m.pairs is None
+    assert isinstance(m, shapedb.QueryMatch) and shapedb.Match is shapedb.QueryMatch
+    assert (m.id, m.name, m.class_) == (stored, "m" + model, cls)  # the file is the stored mesh
+    assert m.matched > 0 and m.pairs == []  # pairs only when asked for
+    # Ranked by score (the cost plus the price of what is missing), with the rank given.
+    assert [x.rank for x in by_path] == list(range(1, len(by_path) + 1))
+    assert [x.score for x in by_path] == sorted(x.score for x in by_path)
     assert by_path.targets == proc_set.model_count and not by_path.stale
     assert by_path.searched <= by_path.candidates <= by_path.targets
     assert by_path.seconds >= 0 and by_path.describe_seconds > 0
     costs = [x.cost for x in by_path]
     assert by_path.matches == list(by_path) and by_path.to_dict()["matches"][0]["id"] == stored
+    assert by_path.to_dict()["matches"][0]["class"] == cls
 
     V, F = shapedb.read_mesh(path)
     by_mesh = reader.query((V, F), top=5)
@@ -52,7 +56,7 @@ def test_query_by_mesh_path_and_id(reader, proc_set):
     assert by_id.describe_seconds == 0
     assert by_id[0].pairs and isinstance(by_id[0].pairs[0], shapedb.MatchedPair)
     assert by_id[0].pairs[0].query_position.shape == (3,)
-    assert by_id[0].cls == cls
+    assert by_id[0].class_ == cls
     assert reader.query(np.int64(stored), top=2)[0].id == by_id[0].id
 
     fast = reader.query(path, top=3, fast=True, fast_features=4, scales=[1.0])
@@ -92,7 +96,7 @@ def test_query_errors(reader, tmp_path):
 
 
 def test_query_before_build_fails(empty_db):
-    empty_db.insert(*cube(), name="cube", cls="box")
+    empty_db.insert(*cube(), name="cube", class_="box", create_class=True)
     with pytest.raises(shapedb.FailedPreconditionError) as e:
         empty_db.query(cube())
     assert e.value.code == "FailedPrecondition"
@@ -104,32 +108,34 @@ def test_classify(reader, proc_set):
     cls = leaf_of(proc_set, model)
     by_path = reader.classify(path, top=MODELS_PER_CLASS)
     assert isinstance(by_path, shapedb.ClassifyResult)
-    assert by_path.cls == cls and 0 < by_path.score <= 1
-    assert by_path.votes[0] == (by_path.cls, by_path.score)
-    assert sum(s for _, s in by_path.votes) == pytest.approx(1.0)
-    assert len(by_path.matches) >= 1
+    assert by_path.class_ == cls and 0 < by_path.score <= 1
+    assert by_path.classes[0].to_dict() == {"class": by_path.class_, "score": by_path.score}
+    assert sum(v.score for v in by_path.classes) == pytest.approx(1.0)
+    assert len(by_path.query.matches) >= 1
     by_mesh = reader.classify(shapedb.read_mesh(path), top=MODELS_PER_CLASS)
-    assert by_mesh.cls == by_path.cls
+    assert by_mesh.class_ == by_path.class_
     by_id = reader.classify(reader.find("m" + model), top=MODELS_PER_CLASS)
-    assert reader.find("m" + model) not in [m.id for m in by_id.matches]
-    assert by_id.cls in {c.name for c in proc_set.classification}
+    assert reader.find("m" + model) not in [m.id for m in by_id.query.matches]
+    assert by_id.class_ in {c.name for c in proc_set.classification}
 
 
 def test_describe_with_the_database_configuration(reader):
     V, F = shapedb.generate_shape("chair", seed=11)
     d = reader.describe(V, F)
-    assert d["points"].shape == (FAST["points"], 3) and d["points"].dtype == np.float64
-    np.testing.assert_array_equal(d["scales"], FAST["scales"])
+    assert d.positions.shape == (FAST["points"], 3) and d.positions.dtype == np.float64
+    np.testing.assert_array_equal(d.scales, FAST["scales"])
     n = len(FAST["scales"])
-    assert d["hsd"].shape == (n, FAST["points"], 512) and d["hsd"].dtype == np.float32
-    assert d["sd"].shape == (n, FAST["points"], 32)
-    assert d["fsd"].shape == (n, FAST["points"], 4352)
+    assert d.hsd.shape == (n, FAST["points"], 512) and d.hsd.dtype == np.float32
+    assert d.sd.shape == (n, FAST["points"], 32)
+    assert d.fsd.shape == (n, FAST["points"], 4352)
     # The same configuration gives the same descriptors as the module-level function.
     d2 = shapedb.describe((V, F), points=FAST["points"], scales=FAST["scales"], types=["hsd"])
-    np.testing.assert_array_equal(d["hsd"], d2["hsd"])
+    np.testing.assert_array_equal(d.hsd, d2.hsd)
     stored = reader.descriptors(reader.list()[0].id)
-    assert stored["points"].shape == (FAST["points"], 3) and stored["hsd"].shape == (n, FAST["points"], 512)
-    assert stored["compressed"]["hsd"][0].shape[0] == FAST["points"]
+    assert isinstance(stored, shapedb.StoredDescriptors)
+    assert stored.positions.shape == (FAST["points"], 3) and stored.hsd.shape == (n, FAST["points"], 512)
+    hsd = 1  # compressed is per type: sd, hsd, fsd
+    assert stored.compressed[hsd][0].shape[0] == FAST["points"]
 
 
 def test_export_and_heatmap(reader, tmp_path):
@@ -147,17 +153,17 @@ def test_export_and_heatmap(reader, tmp_path):
     reader.export_heatmap(first.id, heat, scale=1.0)
     assert os.path.getsize(heat) > 100
     assert shapedb.read_mesh(heat)[0].shape == V0.shape
-    with pytest.raises(shapedb.InvalidArgumentError, match="2.0"):
+    with pytest.raises(shapedb.InvalidArgumentError, match="scales are 1, 2"):
         reader.export_heatmap(first.id, tmp_path / "h2.ply", scale=0.25)  # not a scale of the database
     with pytest.raises(shapedb.NotFoundError):
         reader.export(10 ** 9, tmp_path / "none.off")
 
     sd = reader.surface_distinction(first.id, scale=1.0)
-    assert sd["vertex_scores"].shape == (len(V0),) and sd["points"].shape == (FAST["points"], 3)
+    assert sd.vertex_scores.shape == (len(V0),) and sd.points.shape == (FAST["points"], 3)
     predicted = reader.surface_distinction((V0, F0), scale=1.0)
-    assert predicted["predicted"] and predicted["vertex_scores"].shape == (len(V0),)
+    assert predicted.predicted and predicted.vertex_scores.shape == (len(V0),)
     dist = reader.distinction(first.id)
-    assert len(dist["scales"]) == len(FAST["scales"])
+    assert len(dist.scales) == len(FAST["scales"]) and isinstance(dist.scales[0], shapedb.ScaleDistinction)
 
 
 def test_info_check_and_distance_matrix(reader, proc_set):
@@ -205,22 +211,23 @@ def test_query_filters(reader, proc_set):
     assert subtree[0] == parent and leaf.name in subtree
 
     only_leaf = reader.query(path, top=10, within_class=leaf.name)
-    assert only_leaf and all(m.cls == leaf.name for m in only_leaf)
+    assert only_leaf and all(m.class_ == leaf.name for m in only_leaf)
     assert len(only_leaf) <= len(leaf.models)
     under_parent = reader.query(path, top=10, within_class=parent)
-    assert under_parent and all(m.cls in subtree for m in under_parent)
+    assert under_parent and all(m.class_ in subtree for m in under_parent)
 
     ids = [reader.find("m" + m) for m in leaf.models[:2]]
     some = reader.query(path, top=10, within_ids=ids)
     assert some and {m.id for m in some} <= set(ids)
     both = reader.query(path, top=10, within_class=leaf.name, within_ids=ids[:1])
     assert [m.id for m in both] == ids[:1]
-    assert list(reader.query(path, within_ids=[10 ** 9])) == []  # ids not stored match nothing
+    with pytest.raises(shapedb.NotFoundError, match="1000000000"):  # an id not stored is a mistake
+        reader.query(path, within_ids=[10 ** 9])
     by_id = reader.query(ids[0], within_ids=ids)
     assert [m.id for m in by_id] == ids[1:]  # the query itself stays out
 
     guess = reader.classify(path, within_class=leaf.name)
-    assert guess.cls == leaf.name and guess.score == 1.0
+    assert guess.class_ == leaf.name and guess.score == 1.0
     with pytest.raises(shapedb.NotFoundError):
         reader.query(path, within_class="no-such-class")
     with pytest.raises(shapedb.NotFoundError):

@@ -32,7 +32,7 @@ class ServerTest : public ::testing::Test {
     for (int i = 0; i < 12; ++i) {
       const std::string& cls = shapes[static_cast<std::size_t>(i) % 4];
       ASSERT_TRUE(db->Insert(GenerateShape(cls, static_cast<std::uint64_t>(i)).value(),
-                             {.name = "m" + std::to_string(i), .class_name = cls})
+                             {.name = "m" + std::to_string(i), .class_name = cls, .create_class = true})
                       .ok());
     }
     ASSERT_TRUE(db->Build().ok());
@@ -111,13 +111,23 @@ TEST_F(ServerTest, StatusListingAndRecords) {
   ASSERT_EQ(next.size(), 5u);
   EXPECT_EQ(next[0]["id"], all[5]["id"]);
   EXPECT_EQ(Json(client_->Get(("/api/meshes?after=" + std::to_string(next[4]["id"].get<int>())).c_str())).size(), 2u);
+  // limit is at least 1 (0 would mean nothing or everything: a 400 says which it is not).
+  ExpectError(client_->Get("/api/meshes?limit=0"), 400, "InvalidArgument");
+  // A class filter takes the class's subtree, as the command line does; an unknown class is
+  // NotFound, not an empty list.
+  const std::string leaf = all[0]["class"];
+  const json of_class = Json(client_->Get(("/api/meshes?class=" + leaf).c_str()));
+  EXPECT_EQ(of_class.size(), 3u);
+  for (const json& m : of_class) EXPECT_EQ(m["class"], leaf);
+  ExpectError(client_->Get("/api/meshes?class=nosuch"), 404, "NotFound");
 
   const int id = all[3]["id"];
   json by_id = Json(client_->Get(("/api/meshes/" + std::to_string(id)).c_str()));
   json by_name = Json(client_->Get("/api/meshes/m3"));
   EXPECT_EQ(by_id, by_name);
   EXPECT_EQ(by_id["name"], "m3");
-  EXPECT_GT(by_id["triangles"].get<int>(), 0);
+  EXPECT_GT(by_id["triangle_count"].get<int>(), 0);
+  EXPECT_GT(by_id["stats"]["area"].get<double>(), 0);
   ExpectError(client_->Get("/api/meshes/nosuch"), 404, "NotFound");
   ExpectError(client_->Get("/api/meshes/99999"), 404, "NotFound");
   ExpectError(client_->Get("/api/nosuch"), 404, "NotFound");
@@ -125,7 +135,7 @@ TEST_F(ServerTest, StatusListingAndRecords) {
 
   json classes = Json(client_->Get("/api/classes"));
   ASSERT_EQ(classes.size(), 4u);
-  EXPECT_EQ(classes[0]["members"], 3);
+  EXPECT_EQ(classes[0]["member_count"], 3);
 
   // Geometry, heat map, thumbnail, descriptors and distinction of a stored mesh.
   httplib::Result off = client_->Get("/api/meshes/m3/geometry");
@@ -133,7 +143,7 @@ TEST_F(ServerTest, StatusListingAndRecords) {
   EXPECT_EQ(off->status, 200);
   Result<ImportedMesh> parsed = ParseMesh(off->body, "download", MeshFormat::kOff);
   ASSERT_TRUE(parsed.ok()) << parsed.status().ToString();
-  EXPECT_EQ(parsed->mesh.F.rows(), by_id["triangles"].get<int>());
+  EXPECT_EQ(parsed->mesh.F.rows(), by_id["triangle_count"].get<int>());
   EXPECT_NE(off->get_header_value("Content-Disposition").find("m3.off"), std::string::npos);
   ExpectError(client_->Get("/api/meshes/m3/geometry?format=gltf"), 400, "InvalidArgument");
   httplib::Result heat = client_->Get("/api/meshes/m3/heatmap?scale=0.5");
@@ -142,7 +152,7 @@ TEST_F(ServerTest, StatusListingAndRecords) {
   EXPECT_EQ(heat->body.compare(0, 4, "ply\n"), 0);
   httplib::Result bad_scale = client_->Get("/api/meshes/m3/heatmap?scale=0.3");
   ExpectError(bad_scale, 400, "InvalidArgument");
-  EXPECT_NE(bad_scale->body.find("scales: 0.5, 1.0, 2.0"), std::string::npos) << bad_scale->body;
+  EXPECT_NE(bad_scale->body.find("scales are 0.5, 1, 2"), std::string::npos) << bad_scale->body;
   httplib::Result png = client_->Get("/api/meshes/m3/thumbnail?size=64");
   ASSERT_TRUE(png);
   EXPECT_EQ(png->status, 200);
@@ -172,11 +182,21 @@ TEST_F(ServerTest, QueriesByIdAndByUpload) {
   StartServer();
   json q = Json(client_->Get("/api/query?id=m3&top=4"));
   ASSERT_EQ(q["matches"].size(), 4u) << q.dump();
-  EXPECT_EQ(q["query"]["name"], "m3");
+  EXPECT_EQ(q["input"]["name"], "m3");
+  int rank = 0;
+  double score = -1;
   for (const json& m : q["matches"]) {
     EXPECT_NE(m["name"], "m3");
     EXPECT_TRUE(m.contains("cost") && m.contains("matched") && m.contains("class"));
+    // Every match carries its rank and the score the results are ordered by; pairs only when
+    // asked for.
+    EXPECT_EQ(m["rank"], ++rank);
+    EXPECT_GE(m["score"].get<double>(), score);
+    score = m["score"];
+    EXPECT_FALSE(m.contains("pairs"));
   }
+  const json with_pairs = Json(client_->Get("/api/query?id=m3&top=2&pairs=1"));
+  EXPECT_FALSE(with_pairs["matches"][0]["pairs"].empty()) << with_pairs.dump();
   // Every QueryOptions field is a parameter; bad values are 400 with the parameter named.
   EXPECT_EQ(
       Json(client_->Get("/api/query?id=m3&top=2&k=2&exhaustive=true&fast=1&fast_features=8&scales=0.5,1"))["matches"]
@@ -192,6 +212,9 @@ TEST_F(ServerTest, QueriesByIdAndByUpload) {
   ASSERT_EQ(within["matches"].size(), 2u) << within.dump();
   ExpectError(client_->Get("/api/query?id=m3&within_class=nosuch"), 404, "NotFound");
   ExpectError(client_->Get("/api/query?id=m3&within_ids=1,x"), 400, "InvalidArgument");
+  ExpectError(client_->Get("/api/query?id=m3&within_ids=1,99999"), 404, "NotFound");
+  // Bounds are the options' own: alpha_rank is at most 1000 (not 1e308, whose costs overflow).
+  ExpectError(client_->Get("/api/query?id=m3&alpha_rank=1e308"), 400, "InvalidArgument");
   httplib::Result bad = client_->Get("/api/query?id=m3&top=abc");
   ExpectError(bad, 400, "InvalidArgument");
   EXPECT_NE(bad->body.find("top"), std::string::npos);
@@ -202,12 +225,19 @@ TEST_F(ServerTest, QueriesByIdAndByUpload) {
   // An uploaded copy of a stored mesh finds it first, and its class is predicted.
   const std::string file = testing::ReadFile(dir_->File("m3.off"));
   json up = Json(Upload("/api/query?top=3", "copy.off", file));
-  ASSERT_EQ(up["matches"].size(), 3u) << up.dump();
-  EXPECT_EQ(up["matches"][0]["name"], "m3");
+  ASSERT_EQ(up["query"]["matches"].size(), 3u) << up.dump();
+  EXPECT_EQ(up["query"]["matches"][0]["name"], "m3");
   EXPECT_EQ(up["class"], ProceduralClasses()[3]);
   EXPECT_FALSE(up["classes"].empty());
+  EXPECT_EQ(up["input"]["vertices"], ParseMesh(file, "m3.off", MeshFormat::kOff).value().mesh.V.rows());
+  // Classifying a stored mesh leaves it out of its own votes, as shapedb classify --id does.
   json c = Json(client_->Get("/api/classify?id=m3"));
   EXPECT_TRUE(c.contains("class")) << c.dump();
+  EXPECT_EQ(c["input"]["name"], "m3");
+  for (const json& m : c["query"]["matches"]) EXPECT_NE(m["name"], "m3");
+  const ClassifyResult direct = db_->ClassifyById(db_->FindByName("m3").value()).value();
+  EXPECT_EQ(c["class"], direct.class_name);
+  EXPECT_DOUBLE_EQ(c["score"].get<double>(), direct.score);
 }
 
 TEST_F(ServerTest, WritesNeedTheTokenAndChangeTheDatabase) {
@@ -218,7 +248,12 @@ TEST_F(ServerTest, WritesNeedTheTokenAndChangeTheDatabase) {
   ExpectError(client_->Delete("/api/meshes/m3"), 403, "NotSupported");
   EXPECT_EQ(Json(client_->Get("/api/status"))["meshes"], 12);
 
-  httplib::Result added = Upload("/api/meshes", "new.off", file, Auth(), {{"class", "fresh", "", ""}});
+  // An unknown class is NotFound unless the request creates it explicitly, and nothing is
+  // stored.
+  ExpectError(Upload("/api/meshes", "new.off", file, Auth(), {{"class", "fresh", "", ""}}), 404, "NotFound");
+  EXPECT_EQ(Json(client_->Get("/api/status"))["meshes"], 12);
+  httplib::Result added =
+      Upload("/api/meshes", "new.off", file, Auth(), {{"class", "fresh", "", ""}, {"create_class", "1", "", ""}});
   ASSERT_TRUE(added);
   ASSERT_EQ(added->status, 201) << added->body;
   json rec = json::parse(added->body);
@@ -231,8 +266,11 @@ TEST_F(ServerTest, WritesNeedTheTokenAndChangeTheDatabase) {
   // A second upload under the same name is refused and changes nothing.
   ExpectError(Upload("/api/meshes", "new.off", file, Auth()), 409, "AlreadyExists");
   // Set the class, remove, and the record is gone.
-  httplib::Result put =
+  httplib::Result unknown =
       client_->Put("/api/meshes/new/class", Auth(), "class=other", "application/x-www-form-urlencoded");
+  ExpectError(unknown, 404, "NotFound");
+  httplib::Result put = client_->Put("/api/meshes/new/class", Auth(), "class=other&create_class=true",
+                                     "application/x-www-form-urlencoded");
   ASSERT_TRUE(put);
   EXPECT_EQ(put->status, 200) << put->body;
   EXPECT_EQ(json::parse(put->body)["class"], "other");
@@ -290,7 +328,7 @@ TEST_F(ServerTest, AReadOnlyServerFollowsTheWriter) {
   const std::string file = testing::ReadFile(dir_->File("m3.off"));
   Result<ImportedMesh> mesh = ParseMesh(file, "m3.off", MeshFormat::kOff);
   ASSERT_TRUE(mesh.ok());
-  ASSERT_TRUE(writer->Insert(mesh->mesh, {.name = "late", .class_name = ProceduralClasses()[3]}).ok());
+  ASSERT_TRUE(writer->Insert(mesh->mesh, {.name = "late", .class_name = ProceduralClasses()[3], .create_class = true}).ok());
   json rec = Json(client_->Get("/api/meshes/late"));
   EXPECT_EQ(rec["name"], "late");
   json q = Json(client_->Get("/api/query?id=late&top=1"));

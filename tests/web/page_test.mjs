@@ -88,6 +88,9 @@ try {
   await page.waitForSelector('#viewer[data-ready="true"]', { timeout: 60000 });
   const canvases = await page.$$eval('#viewer canvas', (l) => l.length);
   if (canvases !== 2) fail(`${canvases} viewer canvases`);
+  // The matched features show: the page asks for the pairs (pairs=1) and marks each.
+  const features = await page.$eval('#viewer', (e) => Number(e.dataset.features));
+  if (!(features > 0)) fail(`the viewer marks ${features} matched features`);
   await new Promise((r) => setTimeout(r, 500));
   await page.screenshot({ path: path.join(work, 'page.png'), fullPage: true });
 

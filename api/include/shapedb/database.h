@@ -224,8 +224,9 @@ class Database {
   [[nodiscard]] virtual Result<MeshId> Insert(const Mesh& mesh, const InsertOptions& options) = 0;
   // Reads a mesh file (ReadMeshFile with read_options(): bad files are refused with its
   // errors) and inserts it; the name defaults to the file's stem, the source to its absolute
-  // path.
-  [[nodiscard]] Result<MeshId> InsertFile(const std::string& path, const InsertOptions& options = {});
+  // path, and the record keeps the file's format and the degenerate triangles its reader
+  // dropped.
+  [[nodiscard]] virtual Result<MeshId> InsertFile(const std::string& path, const InsertOptions& options = {}) = 0;
   // Removes a mesh and everything stored for it; NotFound if absent.
   [[nodiscard]] virtual Status Remove(MeshId id, const WriteOptions& options = {}) = 0;
   // Changes a mesh's class (empty unclassifies it). An unknown class is NotFound unless

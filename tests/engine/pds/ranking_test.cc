@@ -61,17 +61,18 @@ TEST(RankingTest, AScalesWeightMultipliesItsCostAndCorrespondences) {
   EXPECT_EQ(none.matched, 2);
 }
 
-TEST(RankingTest, TalliesOfTwoDescriptorsAddUp) {
-  TargetTally sum = Tally(4, 1.25);
-  sum.complete = 1;
-  TargetTally other = Tally(5, 0.5);
-  other.complete = 2;
-  AddTallies(other, &sum);
-  EXPECT_EQ(sum.matched, 9);
-  EXPECT_EQ(sum.complete, 3);
-  EXPECT_EQ(sum.cost, 1.75);
-  // Ranked by the summed tally: 1.75 - 0.7 x 9 = -4.55 before 0.25 - 0.7 x 6 = -3.95.
-  EXPECT_TRUE(RanksBefore(sum, Tally(6, 0.25), 0.7));
+// The score results report is the cost plus the price of each correspondence missing from k at
+// every scale, so it orders targets as the penalized cost does; with no price it is the cost.
+TEST(RankingTest, TheReportedScoreIsTheCostPlusThePriceOfWhatIsMissing) {
+  const TargetTally a = Tally(9, 1.75), b = Tally(6, 0.25);
+  // k = 3 at 4 scales: 12 correspondences in all; a lacks 3, b lacks 6.
+  EXPECT_DOUBLE_EQ(RankingScore(a, 0.7, 12), 1.75 + 0.7 * 3);
+  EXPECT_DOUBLE_EQ(RankingScore(b, 0.7, 12), 0.25 + 0.7 * 6);
+  EXPECT_TRUE(RanksBefore(a, b, 0.7));
+  EXPECT_LT(RankingScore(a, 0.7, 12), RankingScore(b, 0.7, 12));
+  EXPECT_NEAR(RankingScore(a, 0.7, 12) - RankingScore(b, 0.7, 12), PenalizedCost(a, 0.7) - PenalizedCost(b, 0.7),
+              1e-12);
+  EXPECT_EQ(RankingScore(b, 0, 12), 0.25);
 }
 
 TEST(RankingTest, CorrespondencesMatchedComeBeforeCost) {
@@ -99,10 +100,10 @@ TEST(RankingTest, AMissingCostRanksByCostPlusItsPriceForEachCorrespondenceMissin
   EXPECT_TRUE(RanksBefore(Tally(0, 0), Tally(1, 1.4), 1));
   // A price above every cost difference is the matched-first order.
   const std::vector<TargetTally> t = {Tally(1, 0.2), Tally(3, 9), Tally(2, 0.5), Tally(3, 4), Tally(0, 0)};
-  EXPECT_EQ(RankTargets(t, 1e6), RankTargets(t, 0));
-  EXPECT_EQ(RankTargets(t, 0), (std::vector<std::size_t>{3, 1, 2, 0, 4}));
+  EXPECT_EQ(OrderByTally(t, 1e6), OrderByTally(t, 0));
+  EXPECT_EQ(OrderByTally(t, 0), (std::vector<std::size_t>{3, 1, 2, 0, 4}));
   // At 1 the penalized costs are -0.8, 6, -1.5, 1, 0.
-  EXPECT_EQ(RankTargets(t, 1), (std::vector<std::size_t>{2, 0, 4, 3, 1}));
+  EXPECT_EQ(OrderByTally(t, 1), (std::vector<std::size_t>{2, 0, 4, 3, 1}));
 }
 
 // Regression: a target with no plausible correspondence at a scale adds nothing to its cost.
@@ -128,12 +129,12 @@ TEST(RankingTest, NothingFoundRanksAfterAPartialMatch) {
   EXPECT_EQ(a.matched, 3);
   EXPECT_EQ(b.matched, 4);
   EXPECT_TRUE(RanksBefore(b, a, 0));
-  EXPECT_EQ(RankTargets({a, b}, 0), (std::vector<std::size_t>{1, 0}));
+  EXPECT_EQ(OrderByTally({a, b}, 0), (std::vector<std::size_t>{1, 0}));
 }
 
 TEST(RankingTest, TiesKeepTheirOrder) {
   const std::vector<TargetTally> t = {Tally(1, 5), Tally(3, 9), Tally(1, 5), Tally(3, 9), Tally(0, 0)};
-  EXPECT_EQ(RankTargets(t, 0), (std::vector<std::size_t>{1, 3, 0, 2, 4}));
+  EXPECT_EQ(OrderByTally(t, 0), (std::vector<std::size_t>{1, 3, 0, 2, 4}));
 }
 
 // The ranking relies on each incomplete target's best match being its deepest plausible
@@ -235,7 +236,7 @@ TEST(SearchAndRankTest, EqualsPerScaleSearchesTalliedAndRanked) {
         EXPECT_EQ(got.matches[s][i].size, m[i].size);
       }
     }
-    EXPECT_EQ(got.order, RankTargets(want, x.settings.missing_cost)) << "seed " << seed;
+    EXPECT_EQ(got.order, OrderByTally(want, x.settings.missing_cost)) << "seed " << seed;
     for (std::size_t i = 0; i < want.size(); ++i) {
       EXPECT_EQ(got.tallies[i].matched, want[i].matched);
       EXPECT_EQ(got.tallies[i].cost, want[i].cost);
@@ -316,7 +317,7 @@ TEST(SearchAndRankTest, ScaleWeightsWeighEachScalesMatchesInTheTally) {
         EXPECT_DOUBLE_EQ(got.tallies[t].credit, 3.0 * plain.matches[0][t].size + 0.25 * plain.matches[1][t].size);
         EXPECT_EQ(got.tallies[t].matched, plain.tallies[t].matched);
       }
-      EXPECT_EQ(got.order, RankTargets(want, missing_cost));
+      EXPECT_EQ(got.order, OrderByTally(want, missing_cost));
       changed += got.order != plain.order ? 1 : 0;
       // Weight 0 on the second scale: the first scale's ranking alone.
       std::vector<ScaleSearch> first_only = x.Search();

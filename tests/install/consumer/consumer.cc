@@ -12,7 +12,7 @@ int main(int argc, char** argv) {
   }
   shapedb::Result<shapedb::Mesh> mug = shapedb::GenerateShape("mug", 1);
   if (!mug.ok()) return 1;
-  shapedb::Result<shapedb::MeshId> id = (*db)->Insert(*mug, {.name = "mug1", .class_name = "mug"});
+  shapedb::Result<shapedb::MeshId> id = (*db)->Insert(*mug, {.name = "mug1", .class_name = "mug", .create_class = true});
   if (!id.ok()) {
     std::fprintf(stderr, "%s\n", id.status().ToString().c_str());
     return 1;
