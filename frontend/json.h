@@ -82,6 +82,8 @@ nlohmann::json Write(const T& v) {
   } else if constexpr (fields::Described<T>) {
     nlohmann::json j = nlohmann::json::object();
     fields::Description<T>::Fields([&](const auto& f) {
+      using M = typename std::decay_t<decltype(f)>::Member;
+      if constexpr (!fields::internal::IsCallback<M>::value) {
       if (f.Has(fields::kProgramOnly)) return;
       const auto& value = v.*f.member;
       if (f.Has(fields::kOmittedWhenEmpty) && IsEmpty(value)) return;
@@ -90,6 +92,7 @@ nlohmann::json Write(const T& v) {
         return;
       }
       j[std::string(f.name)] = Write(value);
+      }
     });
     return j;
   } else {
@@ -217,11 +220,14 @@ Status Read(const nlohmann::json& j, const std::string& where, T* out) {
     Status st;
     std::size_t known = 0;
     fields::Description<T>::Fields([&](const auto& f) {
-      if (!st.ok() || f.Has(fields::kProgramOnly)) return;
-      const auto it = j.find(std::string(f.name));
-      if (it == j.end()) return;  // absent: the default
-      ++known;
-      st = Read(*it, where.empty() ? std::string(f.name) : where + "." + std::string(f.name), &(out->*f.member));
+      using M = typename std::decay_t<decltype(f)>::Member;
+      if constexpr (!fields::internal::IsCallback<M>::value) {
+        if (!st.ok() || f.Has(fields::kProgramOnly)) return;
+        const auto it = j.find(std::string(f.name));
+        if (it == j.end()) return;  // absent: the default
+        ++known;
+        st = Read(*it, where.empty() ? std::string(f.name) : where + "." + std::string(f.name), &(out->*f.member));
+      }
     });
     SHAPEDB_RETURN_IF_ERROR(st);
     if (known != j.size()) {

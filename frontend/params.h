@@ -126,9 +126,12 @@ template <fields::Described S>
     bool known = false;
     Status st;
     fields::ForEachLeaf(out, [&](const auto& f, const auto& get, unsigned presentation) {
-      if (known || f.name != name || !IsParameter(presentation)) return;
-      known = true;
-      st = ParseText(name, value, &get());
+      using M = typename std::decay_t<decltype(f)>::Member;
+      if constexpr (!fields::internal::IsCallback<M>::value) {
+        if (known || f.name != name || !IsParameter(presentation)) return;
+        known = true;
+        st = ParseText(name, value, &get());
+      }
     });
     SHAPEDB_RETURN_IF_ERROR(st);
     if (!known) {

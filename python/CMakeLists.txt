@@ -30,6 +30,8 @@ set_target_properties(shapedb_python PROPERTIES
   LIBRARY_OUTPUT_DIRECTORY ${SHAPEDB_PYTHON_PACKAGE_DIR})
 target_compile_options(shapedb_python PRIVATE ${SHAPEDB_WARNINGS})
 target_link_libraries(shapedb_python PRIVATE shapedb)
+# The front ends' shared headers (frontend/: the contract's samples).
+target_include_directories(shapedb_python PRIVATE ${CMAKE_SOURCE_DIR})
 target_compile_definitions(shapedb_python PRIVATE SHAPEDB_PROJECT_VERSION="${PROJECT_VERSION}")
 
 # The pure-Python part, copied next to the extension at build time.

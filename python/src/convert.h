@@ -298,15 +298,17 @@ py::object ToPy(const T& v) {
   } else if constexpr (fields::Described<T>) {
     py::dict d;
     fields::Description<T>::Fields([&](const auto& f) {
-      if (f.Has(fields::kProgramOnly)) return;
-      const auto& value = v.*f.member;
-      if constexpr (std::is_same_v<std::decay_t<decltype(value)>, std::string>) {
-        if (f.Has(fields::kNullWhenEmpty) && value.empty()) {
-          d[py::str(std::string(f.name))] = py::none();
-          return;
+      using M = typename std::decay_t<decltype(f)>::Member;
+      if constexpr (!fields::internal::IsCallback<M>::value) {
+        const auto& value = v.*f.member;
+        if constexpr (std::is_same_v<M, std::string>) {
+          if (f.Has(fields::kNullWhenEmpty) && value.empty()) {
+            d[py::str(std::string(f.name))] = py::none();
+            return;
+          }
         }
+        d[py::str(std::string(f.name))] = ToPy(value);
       }
-      d[py::str(std::string(f.name))] = ToPy(value);
     });
     return d;
   } else {

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "convert.h"
+#include "frontend/samples.h"
 
 namespace shapedb::python {
 namespace {
@@ -313,6 +314,31 @@ PYBIND11_MODULE(_shapedb, m) {
   m.attr("__version__") = SHAPEDB_PROJECT_VERSION;
 
   m.def("descriptions", &Descriptions, "Every record and option struct's fields, from the C++ descriptions.");
+  // The contract's round trip (tests/python/test_contract.py): a struct with every field set
+  // to other than its default, as this module returns it; and an option struct read from
+  // keyword arguments, returned the same way.
+  m.def(
+      "_contract_sample",
+      [](const std::string& name) {
+        py::object out = py::none();
+        fields::ForEachDescribed([&]<class S>(std::type_identity<S>) {
+          if (fields::Description<S>::kName == name) out = ToPy(frontend::NonDefaultOf<S>());
+        });
+        if (out.is_none()) Raise(Status::NotFound("no struct " + name));
+        return out;
+      },
+      py::arg("name"));
+  m.def(
+      "_contract_echo",
+      [](const std::string& name, const py::dict& kwargs) {
+        py::object out = py::none();
+        fields::ForEachOptions([&]<class S>(std::type_identity<S>) {
+          if (fields::Description<S>::kName == name) out = ToPy(FromKwargs<S>(kwargs, name));
+        });
+        if (out.is_none()) Raise(Status::NotFound("no struct " + name));
+        return out;
+      },
+      py::arg("name"), py::arg("options"));
   m.def(
       "read_mesh",
       [](const std::string& path, const py::dict& kwargs) {

@@ -21,6 +21,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <optional>
 #include <string>
@@ -176,6 +177,11 @@ template <class T>
 struct IsOptional : std::false_type {};
 template <class T>
 struct IsOptional<std::optional<T>> : std::true_type {};
+// A callback (kProgramOnly): what no front end presents.
+template <class T>
+struct IsCallback : std::false_type {};
+template <class R, class... A>
+struct IsCallback<std::function<R(A...)>> : std::true_type {};
 
 }  // namespace internal
 
@@ -843,20 +849,33 @@ struct Description<IconReport> {
 
 // ---- every described struct ---------------------------------------------------------------
 
-// Calls fn(std::type_identity<S>{}) for every struct with a description, options first, then
-// records: what a front end that lists the descriptions (Python's records, the server's
-// OpenAPI document) walks.
+// Calls fn(std::type_identity<S>{}) for every option struct with a description (what goes in as
+// flags, request parameters and keyword arguments).
 template <class Fn>
-constexpr void ForEachDescribed(Fn&& fn) {
+constexpr void ForEachOptions(Fn&& fn) {
   const auto each = [&]<class... S>() { (fn(std::type_identity<S>{}), ...); };
   each.template operator()<WriteOptions, InsertOptions, SetClassOptions, ListOptions, ImportOptions, BuildOptions,
                            QueryOptions, ReadMeshOptions, DescriptorOptions, Options, GlobalDescriptorOptions,
-                           SimplifyOptions, IconOptions, Mesh, MeshStats, MeshInfo, StorageItem, CheckReport,
-                           ClassInfo, ClassNode, Classification, ClassificationReport, ImportFailure, ImportReport,
-                           StoredDescriptors, PcaBasisInfo, PcaInfo, BuildReport, ScaleDistinction, MeshDistinction,
-                           SurfaceDistinction, DistinctionInfo, MatchedPair, QueryMatch, QueryResult, ClassVote,
-                           ClassifyResult, ImportInfo, DescribeTiming, ShapeDescription, GlobalDescriptors,
-                           SimplifyReport, SimplifyResult, IconReport>();
+                           SimplifyOptions, IconOptions>();
+}
+
+// Calls fn(std::type_identity<S>{}) for every record struct with a description (what comes out).
+template <class Fn>
+constexpr void ForEachRecord(Fn&& fn) {
+  const auto each = [&]<class... S>() { (fn(std::type_identity<S>{}), ...); };
+  each.template operator()<Mesh, MeshStats, MeshInfo, StorageItem, CheckReport, ClassInfo, ClassNode, Classification,
+                           ClassificationReport, ImportFailure, ImportReport, StoredDescriptors, PcaBasisInfo, PcaInfo,
+                           BuildReport, ScaleDistinction, MeshDistinction, SurfaceDistinction, DistinctionInfo,
+                           MatchedPair, QueryMatch, QueryResult, ClassVote, ClassifyResult, ImportInfo, DescribeTiming,
+                           ShapeDescription, GlobalDescriptors, SimplifyReport, SimplifyResult, IconReport>();
+}
+
+// Every struct with a description, options first, then records: what a front end that lists
+// the descriptions (Python's records, the server's OpenAPI document) walks.
+template <class Fn>
+constexpr void ForEachDescribed(Fn&& fn) {
+  ForEachOptions(fn);
+  ForEachRecord(fn);
 }
 
 // How many structs have a description.
