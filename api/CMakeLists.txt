@@ -14,6 +14,10 @@ target_sources(shapedb PRIVATE
   eval_methods.cc
   feature_index.cc
   maintained_distinction.cc
+  shard_candidates.cc
+  shard_exchange.cc
+  shards.cc
+  wire.cc
   status.cc
   surface_distinction.cc
 )

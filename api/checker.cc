@@ -24,26 +24,33 @@ Status Checker::CheckIdCounter(MeshId next_id, CheckReport* report) const {
   return Status::OK();
 }
 
-Status Checker::CheckDistinction(CheckReport* report) const {
+Status Checker::CheckDistinction(CheckReport* report, Shards& shards) const {
   std::vector<std::string>& problems = report->problems;
   report->deep = true;
   const auto snap = store_->GetSnapshot();
-  SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DistinctionState> state, store_->ReadDistinctionState(snap.get()));
-  if (!state || !state->complete) return Status::OK();
+  Result<std::optional<storage::DistinctionState>> read = store_->ReadDistinctionState(snap.get());
+  SHAPEDB_RETURN_IF_ERROR(shards.Agree(read.status()));
+  const std::optional<storage::DistinctionState>& state = *read;
+  // Nothing current to compare while distinction is stale (on any shard).
+  const bool current = state && state->complete;
+  if (shards.Sum(current ? 1 : 0) != shards.count()) return Status::OK();
   const std::size_t scales = config_->options.scales.size();
   Result<std::optional<std::vector<storage::LikelihoodModel>>> models =
       store_->ReadLikelihoodModels(snap.get(), scales);
-  if (!models.ok() && !models.status().IsCorruption()) return models.status();
-  if (!models.ok() || !models->has_value()) {
+  SHAPEDB_RETURN_IF_ERROR(
+      shards.Agree(!models.ok() && !models.status().IsCorruption() ? models.status() : Status::OK()));
+  const bool usable = models.ok() && models->has_value();
+  if (shards.Sum(usable ? 1 : 0) != shards.count()) {
     problems.push_back("deep: likelihood models are missing or damaged; distinction cannot be recomputed");
     return Status::OK();
   }
-  SHAPEDB_ASSIGN_OR_RETURN(ComputedDistinction c, ComputeDistinction(*store_, snap.get(), *config_, *state, &**models));
+  SHAPEDB_ASSIGN_OR_RETURN(ComputedDistinction c,
+                           ComputeDistinction(*store_, snap.get(), *config_, *state, &**models, nullptr, &shards));
   report->deep_recomputed = true;
   if (c.dist.empty()) c.meshes.clear();  // fewer than two classified meshes: nothing to compare
   // Every classified mesh's descriptors have a list at every scale (maintained mode only).
   std::size_t want_lists = 0;
-  std::vector<const index::RListView*> lists;
+  std::vector<const index::RListMaintainer*> lists;
   if (c.maintained) {
     for (const auto& m : c.maintained->scales) {
       want_lists += m->descriptor_count();
@@ -55,7 +62,7 @@ Status Checker::CheckDistinction(CheckReport* report) const {
 
 Status CompareDistinction(const storage::Store& store, const storage::Store::Snapshot* snap,
                           const storage::DescriptorConfig& config, const storage::DistinctionState& stored_state,
-                          const ComputedDistinction& c, const std::vector<const index::RListView*>& lists,
+                          const ComputedDistinction& c, const std::vector<const index::RListMaintainer*>& lists,
                           std::size_t want_lists, CheckReport* report) {
   std::vector<std::string>& problems = report->problems;
   const std::size_t scales = config.options.scales.size();
@@ -95,7 +102,7 @@ Status CompareDistinction(const storage::Store& store, const storage::Store::Sna
       const std::size_t others = static_cast<std::size_t>(c.state.classified_meshes) - 1;
       const std::size_t at_least = std::min<std::size_t>(stored_state.truncation, others);
       if (k >= lists.size()) return Status::Internal("the lists of a maintained scale are missing");
-      const index::RListView& scratch = *lists[k];
+      const index::RListMaintainer& scratch = *lists[k];
       for (std::uint32_t p = 0; p < static_cast<std::uint32_t>(config.options.points); ++p) {
         if (scratch.ListLength({id, p}) == 0) continue;  // unclassified: no list
         const std::string what = "R-list of point " + std::to_string(p) + where;
@@ -107,7 +114,7 @@ Status CompareDistinction(const storage::Store& store, const storage::Store::Sna
           problems.push_back("deep: " + what + " is missing");
           continue;
         }
-        const std::vector<index::RListView::StoredEntry> want = scratch.StoredList({id, p});
+        const std::vector<index::StoredEntry> want = scratch.StoredList({id, p});
         if (!got.ok() || (*got)->list.size() < at_least || (*got)->list.size() > want.size() ||
             !std::equal((*got)->list.begin(), (*got)->list.end(), want.begin()) ||
             (*got)->generation != stored_state.generation) {

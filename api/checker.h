@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "api/distinction_build.h"
+#include "api/shards.h"
 #include "index/rlist_maintainer.h"
 #include "shapedb/types.h"
 #include "storage/store.h"
@@ -29,8 +30,9 @@ class Checker {
   // reuse an id. Requires the writer lock.
   [[nodiscard]] Status CheckIdCounter(MeshId next_id, CheckReport* report) const;
   // When distinction is complete: every distinction, RTD and feature record, and in a
-  // maintained database every R-list, equals a computation from scratch on one snapshot.
-  [[nodiscard]] Status CheckDistinction(CheckReport* report) const;
+  // maintained database every R-list, equals a computation from scratch on one snapshot. On
+  // shards (a collective), each shard's records with its part of a computation over all.
+  [[nodiscard]] Status CheckDistinction(CheckReport* report, Shards& shards) const;
 
   // OK when report holds no problem, else Corruption counting them and naming the first.
   [[nodiscard]] static Status Verdict(const CheckReport& report);
@@ -44,12 +46,12 @@ class Checker {
 // from scratch with the stored models, of the meshes it holds): every distinction, RTD and
 // feature record equal; when maintained, every R-list a prefix (at least min(R, n - 1) long) of
 // lists[scale]'s from-scratch list, of the state's generation, and `want_lists` R-lists stored.
-// A sharded check (mpi/) runs it on each shard with that shard's part of a computation over
-// all of them. Problems go to report.
+// On shards, each shard runs it with its part of a computation over all of them. Problems go
+// to report.
 [[nodiscard]] Status CompareDistinction(const storage::Store& store, const storage::Store::Snapshot* snap,
                                         const storage::DescriptorConfig& config,
                                         const storage::DistinctionState& stored_state, const ComputedDistinction& computed,
-                                        const std::vector<const index::RListView*>& lists, std::size_t want_lists,
+                                        const std::vector<const index::RListMaintainer*>& lists, std::size_t want_lists,
                                         CheckReport* report);
 
 }  // namespace shapedb

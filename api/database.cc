@@ -6,6 +6,8 @@
 #include <set>
 
 #include "api/database_impl.h"
+#include "api/shards.h"
+#include "api/wire.h"
 #include "api/descriptor_build.h"
 #include "api/distinction_build.h"
 #include "engine/distinction/vertex_distinction.h"
@@ -60,11 +62,37 @@ Status ValidateName(std::string_view name, const char* what) {
 }
 
 Result<std::unique_ptr<Database>> Database::Open(const std::string& path, const Options& options) {
+  if (IsShardedDatabase(path)) return OpenSharded(path, options);
   return DatabaseImpl::TEST_OpenOn(path, options, nullptr);
 }
 
 Result<std::unique_ptr<Database>> DatabaseImpl::TEST_OpenOn(const std::string& path, const Options& options,
                                                             std::shared_ptr<rocksdb::Env> env) {
+  SHAPEDB_ASSIGN_OR_RETURN(std::unique_ptr<DatabaseImpl> db, OpenOn(path, options, std::move(env), LocalShards()));
+  return std::unique_ptr<Database>(std::move(db));
+}
+
+namespace {
+
+// A shard's write left pending by a failure, finished or dropped as the last commit says
+// (api/shards.h): applied with its generation when that commit reached it, else dropped.
+Status RecoverPending(storage::Store* store, const Shards::Committed& committed) {
+  SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::Store::Pending> pending, store->ReadPending(nullptr));
+  if (!pending) return Status::OK();
+  storage::Store::Batch apply;
+  if (pending->generation <= committed.generation) {
+    apply = std::move(pending->batch);
+    apply.PutAppliedGeneration(pending->generation);
+  }
+  apply.DeletePending();
+  return store->Write(apply, /*sync=*/true);
+}
+
+}  // namespace
+
+Result<std::unique_ptr<DatabaseImpl>> DatabaseImpl::OpenOn(const std::string& path, const Options& options,
+                                                           std::shared_ptr<rocksdb::Env> env,
+                                                           std::shared_ptr<Shards> shards) {
   storage::StoreOptions so;
   so.create_if_missing = options.create_if_missing;
   so.error_if_exists = options.error_if_exists;
@@ -72,25 +100,45 @@ Result<std::unique_ptr<Database>> DatabaseImpl::TEST_OpenOn(const std::string& p
   so.lock_wait_seconds = options.lock_wait_seconds;
   so.env = std::move(env);
   SHAPEDB_ASSIGN_OR_RETURN(std::unique_ptr<storage::Store> store, storage::Store::Open(path, so));
+  SHAPEDB_ASSIGN_OR_RETURN(const Shards::Committed committed, shards->LastCommit());
+  if (!shards->single() && !options.read_only) SHAPEDB_RETURN_IF_ERROR(RecoverPending(store.get(), committed));
   SHAPEDB_ASSIGN_OR_RETURN(storage::DatabaseMeta meta, store->ReadMeta(nullptr));
   storage::DescriptorConfig config;
   std::shared_ptr<const PcaSet> pca;
   SHAPEDB_RETURN_IF_ERROR(LoadDescriptorState(store.get(), options, &config, &pca).WithContext(path));
-  return std::unique_ptr<Database>(
-      new DatabaseImpl(path, options, std::move(store), meta.next_mesh_id, std::move(config), std::move(pca)));
+  return std::make_unique<DatabaseImpl>(path, options, std::move(store),
+                                        std::max(meta.next_mesh_id, committed.next_id), std::move(config),
+                                        std::move(pca), std::move(shards));
 }
 
+Result<std::unique_ptr<Database>> OpenShard(const std::string& path, const Options& options,
+                                            std::shared_ptr<Shards> shards) {
+  Result<std::unique_ptr<DatabaseImpl>> db = DatabaseImpl::OpenOn(path, options, nullptr, shards);
+  SHAPEDB_RETURN_IF_ERROR(shards->Agree(db.status().WithContext("shard " + std::to_string(shards->index()))));
+  return std::unique_ptr<Database>(std::move(*db));
+}
+
+Result<std::uint64_t> AppliedGeneration(const Database& db) {
+  const auto* impl = dynamic_cast<const DatabaseImpl*>(&db);
+  if (impl == nullptr) return Status::InvalidArgument("not a shard of this library's databases");
+  return impl->applied_generation();
+}
+
+Result<std::uint64_t> DatabaseImpl::applied_generation() const { return store_->ReadAppliedGeneration(nullptr); }
+
 DatabaseImpl::DatabaseImpl(std::string path, Options options, std::unique_ptr<storage::Store> store, MeshId next_id,
-                           storage::DescriptorConfig config, std::shared_ptr<const PcaSet> pca)
+                           storage::DescriptorConfig config, std::shared_ptr<const PcaSet> pca,
+                           std::shared_ptr<Shards> shards)
     : path_(std::move(path)),
       options_(std::move(options)),
+      shards_(std::move(shards)),
       store_(std::move(store)),
       config_(std::move(config)),
       pca_(std::move(pca)),
       features_(store_.get(), &config_),
       checker_(store_.get(), &config_),
       next_id_(next_id),
-      maintained_(store_.get(), &config_) {}
+      maintained_(store_.get(), &config_, shards_) {}
 
 DatabaseImpl::~DatabaseImpl() = default;
 
@@ -381,13 +429,108 @@ Status DatabaseImpl::CheckDeep(CheckReport* report) const { return RunChecks(/*d
 Status DatabaseImpl::RunChecks(bool deep, CheckReport* report) const {
   CheckReport local;
   CheckReport& r = report ? *report : local;
+  if (!shards_->single()) return RunShardChecks(deep, &r);
   SHAPEDB_RETURN_IF_ERROR(checker_.CheckStore(&r));
   {
     std::lock_guard<std::mutex> lock(write_mu_);
     SHAPEDB_RETURN_IF_ERROR(checker_.CheckIdCounter(next_id_, &r));
   }
-  if (deep) SHAPEDB_RETURN_IF_ERROR(checker_.CheckDistinction(&r));
+  if (deep) SHAPEDB_RETURN_IF_ERROR(checker_.CheckDistinction(&r, *shards_));
   return Checker::Verdict(r);
+}
+
+Status DatabaseImpl::RunShardChecks(bool deep, CheckReport* report) const {
+  const std::string shard = "shard " + std::to_string(shards_->index());
+  // Every mesh here is one whose id maps here, below the id counter.
+  std::vector<std::string> problems;
+  std::vector<MeshId> own;
+  MeshId next = 0;
+  {
+    std::lock_guard<std::mutex> lock(write_mu_);
+    next = next_id_;
+  }
+  SHAPEDB_RETURN_IF_ERROR(shards_->Agree(store_->ForEachMesh(nullptr, [&](const MeshInfo& m) {
+    own.push_back(m.id);
+    if (!shards_->Owns(m.id)) {
+      problems.push_back("mesh " + std::to_string(m.id) + " is on " + shard + ", its id maps to shard " +
+                         std::to_string(shards_->OwnerOf(m.id)));
+    }
+    if (m.id >= next) {
+      problems.push_back("mesh " + std::to_string(m.id) + " on " + shard + " is at or past the id counter " +
+                         std::to_string(next));
+    }
+    return Status::OK();
+  })));
+  // The other shards' meshes, which this shard's R-lists may name.
+  std::vector<MeshId> elsewhere;
+  {
+    ByteWriter w;
+    w.PutVector(own);
+    SHAPEDB_RETURN_IF_ERROR(ForEachPart(shards_->AllGather(w.Take()), [&](std::size_t s, ByteReader& in) -> Status {
+      std::vector<MeshId> ids;
+      SHAPEDB_RETURN_IF_ERROR(in.GetVector(&ids));
+      if (s != shards_->index()) elsewhere.insert(elsewhere.end(), ids.begin(), ids.end());
+      return Status::OK();
+    }));
+    std::sort(elsewhere.begin(), elsewhere.end());
+  }
+  CheckReport mine;
+  const Status checked = store_->Check(&mine, [&](MeshId id) {
+    return std::binary_search(elsewhere.begin(), elsewhere.end(), id);
+  });
+  Result<std::string> replicated = store_->ReplicatedDigest(nullptr);
+  Status io = !checked.ok() && !checked.IsCorruption() ? checked : replicated.status();
+  if (io.ok()) {
+    std::lock_guard<std::mutex> lock(write_mu_);
+    io = checker_.CheckIdCounter(next_id_, &mine);
+  }
+  SHAPEDB_RETURN_IF_ERROR(shards_->Agree(io));
+  if (deep) SHAPEDB_RETURN_IF_ERROR(checker_.CheckDistinction(&mine, *shards_));
+  // Shard 0 gathers every shard's report, and compares what they hold alike.
+  ByteWriter w;
+  w.Put(mine.meshes);
+  w.Put(mine.records);
+  w.Put(mine.deep_records);
+  w.Put<std::uint8_t>(mine.deep_recomputed ? 1 : 0);
+  mine.problems.insert(mine.problems.end(), problems.begin(), problems.end());
+  w.Put<std::uint64_t>(mine.problems.size());
+  for (const std::string& p : mine.problems) w.PutString(p);
+  w.PutString(*replicated);
+  const std::vector<std::string> parts = shards_->Gather(w.Take(), 0);
+  *report = CheckReport();
+  report->classes = mine.classes;  // every shard holds every class
+  report->deep = deep;
+  if (shards_->index() != 0) return Checker::Verdict(mine);
+  std::string first;
+  bool recomputed = deep;
+  SHAPEDB_RETURN_IF_ERROR(ForEachPart(parts, [&](std::size_t s, ByteReader& in) -> Status {
+    std::uint64_t meshes = 0, records = 0, deep_records = 0, n = 0;
+    std::uint8_t was = 0;
+    SHAPEDB_RETURN_IF_ERROR(in.Get(&meshes));
+    SHAPEDB_RETURN_IF_ERROR(in.Get(&records));
+    SHAPEDB_RETURN_IF_ERROR(in.Get(&deep_records));
+    SHAPEDB_RETURN_IF_ERROR(in.Get(&was));
+    SHAPEDB_RETURN_IF_ERROR(in.Get(&n));
+    report->meshes += meshes;
+    report->records += records;
+    report->deep_records += deep_records;
+    recomputed = recomputed && was != 0;
+    for (std::uint64_t i = 0; i < n; ++i) {
+      std::string p;
+      SHAPEDB_RETURN_IF_ERROR(in.GetString(&p));
+      report->problems.push_back("shard " + std::to_string(s) + ": " + p);
+    }
+    std::string digest;
+    SHAPEDB_RETURN_IF_ERROR(in.GetString(&digest));
+    if (s == 0) first = std::move(digest);
+    if (s != 0 && digest != first) {
+      report->problems.push_back("shard " + std::to_string(s) +
+                                 " holds other classes, PCA bases, likelihood models or distinction state than shard 0");
+    }
+    return Status::OK();
+  }));
+  report->deep_recomputed = recomputed;
+  return Checker::Verdict(*report);
 }
 
 }  // namespace shapedb

@@ -12,6 +12,13 @@
 //
 // Locking: one writer at a time (write_mu_, held by every mutation and by Build); readers use
 // snapshots and never wait for it.
+//
+// Shards (api/shards.h): a DatabaseImpl is one shard of a database; with LocalShards the whole
+// of it. Every write, build, query and check runs the same code on every shard at once and asks
+// the shards for what only all of them know; each shard holds the meshes its ids map to (their
+// records, descriptors and lists) and a copy of what every shard needs alike (classes, bases,
+// likelihood models, distinction state, the id counter). Reads of one mesh's records answer
+// from the shard that holds it (NotFound elsewhere): a sharded Database routes them there.
 #pragma once
 
 #include <filesystem>
@@ -26,6 +33,8 @@
 #include "api/feature_index.h"
 #include "api/maintained_distinction.h"
 #include "api/prepared_mesh.h"
+#include "api/shard_candidates.h"
+#include "api/shards.h"
 #include "shapedb/database.h"
 #include "shapedb/eval.h"
 #include "storage/store.h"
@@ -37,9 +46,6 @@ class Env;
 namespace shapedb {
 
 class DatabaseTestPeer;
-namespace mpi {
-class ShardPeer;
-}  // namespace mpi
 
 class DatabaseImpl final : public Database {
  public:
@@ -47,9 +53,16 @@ class DatabaseImpl final : public Database {
   // fault-injection tests open databases on a failing file system through it.
   [[nodiscard]] static Result<std::unique_ptr<Database>> TEST_OpenOn(const std::string& path, const Options& options,
                                                                      std::shared_ptr<rocksdb::Env> env);
+  // Opens one shard of a database whose shards talk through `shards` (OpenShard).
+  [[nodiscard]] static Result<std::unique_ptr<DatabaseImpl>> OpenOn(const std::string& path, const Options& options,
+                                                                    std::shared_ptr<rocksdb::Env> env,
+                                                                    std::shared_ptr<Shards> shards);
 
   DatabaseImpl(std::string path, Options options, std::unique_ptr<storage::Store> store, MeshId next_id,
-               storage::DescriptorConfig config, std::shared_ptr<const PcaSet> pca);
+               storage::DescriptorConfig config, std::shared_ptr<const PcaSet> pca, std::shared_ptr<Shards> shards);
+
+  // The generation of the last sharded commit this shard applied (AppliedGeneration).
+  [[nodiscard]] Result<std::uint64_t> applied_generation() const;
   ~DatabaseImpl() override;
 
   // Writes (database_write.cc).
@@ -105,7 +118,6 @@ class DatabaseImpl final : public Database {
 
  private:
   friend class DatabaseTestPeer;  // tests/api/database_test_peer.h
-  friend class mpi::ShardPeer;     // mpi/shard_peer.h: the sharded build's access to the store
 
   // The two halves of every insert. Prepare validates, measures, describes and compresses a
   // mesh outside the writer lock (the expensive part); CommitMeshes commits prepared meshes in
@@ -114,10 +126,10 @@ class DatabaseImpl final : public Database {
                                const InsertOptions& options) const;
   Result<std::vector<MeshId>> CommitMeshes(std::vector<PreparedMesh> meshes, bool sync);
   // The records of an insert and of a remove, staged into batch without distinction (what
-  // CommitMeshes and Remove write besides what maintenance adds, and what a sharded write
-  // commits with its own lists): StageMeshes assigns ids from *next (or each mesh's
-  // assigned_id), moving *next past them, and writes the id counter; StageRemove returns the
-  // removed mesh's record. Require write_mu_.
+  // CommitMeshes and Remove write besides what maintenance adds): StageMeshes assigns ids from
+  // *next, moving *next past them, checks names over every shard, stages the meshes this shard
+  // holds and writes the id counter; StageRemove returns the removed mesh's record (on every
+  // shard). Require write_mu_.
   Status StageMeshes(std::vector<PreparedMesh>* meshes, storage::Store::Batch* batch, MeshId* next,
                      std::vector<MeshId>* ids);
   Result<MeshInfo> StageRemove(MeshId id, storage::Store::Batch* batch);
@@ -147,8 +159,27 @@ class DatabaseImpl final : public Database {
                const std::function<void()>& committed = nullptr);
   // NotSupported on a read-only database (every mutation asks first, before any work).
   [[nodiscard]] Status Writable() const;
+  // Commits a write's batch on every shard (one atomic store write when there is one).
+  Status CommitBatch(const storage::Store::Batch& batch, bool sync);
+  // NotFound for an insert's class that does not exist and may not be created.
+  [[nodiscard]] Status CheckClassToInsert(const InsertOptions& options) const;
+  // Whether the next insert's id maps to this shard (always, with one).
+  [[nodiscard]] bool HoldsNextInsert() const;
+  // ---- exchanges between shards (collectives; local with one shard) ----
+  // The id stored under each name on any shard, or nullopt.
+  [[nodiscard]] Result<std::vector<std::optional<MeshId>>> LookupNames(const std::vector<std::string>& names) const;
+  // A mesh's record, from its shard, on every shard.
+  [[nodiscard]] Result<MeshInfo> RecordEverywhere(MeshId id) const;
+  // Per entry, whether any shard's is set.
+  [[nodiscard]] Result<std::vector<char>> AnyShard(const std::vector<char>& mine) const;
+  // The outcomes of preparing meshes first, first + 1, ..., each from the shard its id maps to.
+  [[nodiscard]] Result<std::vector<Status>> OutcomesEverywhere(MeshId first, const std::vector<Status>& mine) const;
   // Check (and with `deep`, CheckDeep): the checker's steps, the id counter's under the lock.
   Status RunChecks(bool deep, CheckReport* report) const;
+  // The same on shards (a collective): each shard's checks, that every mesh is on the shard its
+  // id maps to, and that every shard holds the same replicated records; the report, every
+  // shard's problems prefixed by its number, on shard 0.
+  Status RunShardChecks(bool deep, CheckReport* report) const;
   // A file to import: `key` names it in failures (a model id or a path).
   struct ImportJob {
     std::string key, name, class_name, path;
@@ -184,31 +215,57 @@ class DatabaseImpl final : public Database {
   Status DescribeQuery(const Mesh& mesh, const FeatureSets& sets, const PcaSet& bases,
                        std::vector<std::shared_ptr<engine::PdsFeatures>>* features,
                        std::vector<std::vector<double>>* predicted) const;
+  // The feature sets a query searches: this shard's (on shards, with every shard's classified
+  // count, which the stored RTDs are prefixes of).
+  Result<std::shared_ptr<const FeatureSets>> SearchSets(const storage::Store::Snapshot& snap) const;
   // The search shared by Query and QueryById: the query's features per scale (all its points)
   // and their predicted distinction, against every mesh with distinction but `exclude` that
-  // `admitted` (empty: all) admits.
-  Result<QueryResult> Search(const FeatureSets& sets, const std::vector<char>& admitted,
+  // `admitted` (empty: all) admits; on shards, every shard's (the result on shard 0).
+  Result<QueryResult> Search(const std::shared_ptr<const FeatureSets>& sets, const std::vector<char>& admitted,
                              const std::vector<std::shared_ptr<const engine::PdsFeatures>>& query,
                              const std::vector<std::vector<double>>& predicted, int exclude,
                              const engine::PdsSettings& settings) const;
   // Search's two halves: the targets it may search (positions in sets.meshes, ascending), and
   // the search of given ones (the candidates, or all eligible), whose best settings.top it
-  // returns (targets and candidates: their number).
+  // returns (targets and candidates: their number; `tallies`, if given, receives theirs).
   Result<std::vector<std::size_t>> EligibleTargets(const FeatureSets& sets, const std::vector<char>& admitted,
                                                    int exclude, const engine::PdsSettings& settings) const;
   Result<QueryResult> SearchAmong(const FeatureSets& sets, const std::vector<std::size_t>& targets,
                                   const std::vector<std::shared_ptr<const engine::PdsFeatures>>& query,
                                   const std::vector<std::vector<double>>& predicted,
-                                  const engine::PdsSettings& settings) const;
+                                  const engine::PdsSettings& settings,
+                                  std::vector<engine::TargetTally>* tallies = nullptr) const;
+  // ---- a query over several shards (collectives) ----
+  // Search on shards: the candidates chosen over every shard, each shard's best, merged on
+  // shard 0 in the one order of targets (engine::OrderedBefore).
+  Result<QueryResult> SearchShards(const std::shared_ptr<const FeatureSets>& sets,
+                                   const std::vector<std::size_t>& eligible,
+                                   const std::vector<std::shared_ptr<const engine::PdsFeatures>>& query,
+                                   const std::vector<const engine::PdsFeatures*>& query_at,
+                                   const std::vector<std::size_t>& scales,
+                                   const std::vector<std::vector<double>>& predicted,
+                                   const engine::PdsSettings& settings) const;
+  // root's query features and predicted distinction, on every shard.
+  Status ShareQuery(std::uint32_t root, std::vector<std::shared_ptr<const engine::PdsFeatures>>* query,
+                    std::vector<std::vector<double>>* predicted) const;
+  // The RTDs of the features shard 0 described, over every shard's classified meshes (set on
+  // shard 0's features, which it then finishes).
+  Status QueryRtdsEverywhere(const FeatureSets& sets,
+                             const std::vector<std::shared_ptr<engine::PdsFeatures>>& features) const;
 
   const std::string path_;
   const Options options_;
+  const std::shared_ptr<Shards> shards_;  // this shard among the database's
   const std::unique_ptr<storage::Store> store_;
   const storage::DescriptorConfig config_;
   CurrentPca pca_;  // on a reader, published again by each Refresh
   FeatureIndex features_;
   Checker checker_;
   mutable std::mutex write_mu_;
+  // The candidate index over every shard's features (on shards; queries build it for the sets
+  // they search).
+  mutable std::mutex candidates_mu_;
+  mutable ShardCandidateIndex shard_candidates_;  // guarded by candidates_mu_
   std::mutex refresh_mu_;             // one Refresh at a time, so that PCA is published in order
   MeshId next_id_;                    // guarded by write_mu_
   MaintainedDistinction maintained_;  // guarded by write_mu_ (but its load_seconds)
@@ -217,6 +274,9 @@ class DatabaseImpl final : public Database {
 
 // The index of `scale` among a database's scales; InvalidArgument listing them otherwise.
 [[nodiscard]] Result<std::size_t> ScaleIndexOf(const std::vector<double>& scales, double scale);
+
+// A mesh another shard holds, as this one knows it for an insert: by name and class alone.
+[[nodiscard]] PreparedMesh HeldElsewhere(const InsertOptions& options);
 
 // NotFound for a class a write names that does not exist (and may not be created).
 [[nodiscard]] Status UnknownClass(const std::string& class_name);

@@ -12,6 +12,7 @@
 #include <tbb/task_arena.h>
 
 #include "api/database_impl.h"
+#include "api/wire.h"
 #include "engine/mesh/readers.h"
 #include "shapedb/fields.h"
 
@@ -52,23 +53,35 @@ Result<ImportReport> DatabaseImpl::ImportCollection(const std::string& cla_path,
                                                     const ImportOptions& options) {
   SHAPEDB_RETURN_IF_ERROR(Writable());
   SHAPEDB_RETURN_IF_ERROR(fields::Validate(options));
-  SHAPEDB_ASSIGN_OR_RETURN(Classification cla, ReadClassificationFile(cla_path));
+  // Every shard reads the same files (they share the file system): one that cannot is every
+  // shard's failure.
+  Result<Classification> read = ReadClassificationFile(cla_path);
   std::error_code ec;
-  if (!fs::is_directory(model_dir, ec)) return Status::NotFound(model_dir + ": no such directory");
+  if (read.ok() && !fs::is_directory(model_dir, ec)) read = Status::NotFound(model_dir + ": no such directory");
+  SHAPEDB_RETURN_IF_ERROR(shards_->Agree(read.status()));
+  const Classification cla = std::move(read).value();
 
   // Merge the .cla's hierarchy into the stored one first, so every mesh's class exists.
   SHAPEDB_RETURN_IF_ERROR(MergeClasses(cla));
 
   std::vector<ImportJob> jobs;
   ImportReport report;
+  // Which models are stored already (on any shard), when asked to skip them.
+  std::vector<std::string> names;
+  if (options.skip_existing) {
+    for (const ClassNode& c : cla.classes) {
+      for (const std::string& model : c.models) {
+        for (const std::string& name : MeshNamesOfModel(model)) names.push_back(name);
+      }
+    }
+  }
+  SHAPEDB_ASSIGN_OR_RETURN(const std::vector<std::optional<MeshId>> stored_names, LookupNames(names));
+  std::size_t next_name = 0;
   for (const ClassNode& c : cla.classes) {
     for (const std::string& model : c.models) {
       if (options.skip_existing) {
         bool stored = false;
-        for (const std::string& name : MeshNamesOfModel(model)) {
-          SHAPEDB_ASSIGN_OR_RETURN(std::optional<MeshId> id, store_->LookupName(nullptr, name));
-          stored = stored || id.has_value();
-        }
+        for (std::size_t n = 0; n < MeshNamesOfModel(model).size(); ++n) stored = stored || stored_names[next_name++];
         if (stored) {
           ++report.skipped_existing;
           continue;
@@ -89,20 +102,25 @@ Result<ImportReport> DatabaseImpl::ImportCollection(const std::string& cla_path,
 Result<ImportReport> DatabaseImpl::ImportFolder(const std::string& folder, const ImportOptions& options) {
   SHAPEDB_RETURN_IF_ERROR(Writable());
   SHAPEDB_RETURN_IF_ERROR(fields::Validate(options));
-  std::error_code ec;
-  if (!fs::is_directory(folder, ec)) return Status::NotFound(folder + ": no such directory");
-  const fs::path root = fs::absolute(folder, ec);
-  if (ec) return Status::IOError(folder + ": " + ec.message());
-  // Every file the readers know, in path order (so names and ids do not depend on the order
-  // the file system lists them in).
+  // Every shard lists the same folder (they share the file system).
   std::vector<fs::path> files;
-  fs::recursive_directory_iterator it(root, fs::directory_options::skip_permission_denied, ec), end;
-  if (ec) return Status::IOError(folder + ": " + ec.message());
-  for (; it != end; it.increment(ec)) {
-    if (ec) return Status::IOError(folder + ": listing: " + ec.message());
-    std::error_code file_ec;
-    if (it->is_regular_file(file_ec) && IsMeshFileName(it->path().string())) files.push_back(it->path());
-  }
+  fs::path root;
+  SHAPEDB_RETURN_IF_ERROR(shards_->Agree([&]() -> Status {
+    std::error_code ec;
+    if (!fs::is_directory(folder, ec)) return Status::NotFound(folder + ": no such directory");
+    root = fs::absolute(folder, ec);
+    if (ec) return Status::IOError(folder + ": " + ec.message());
+    // Every file the readers know, in path order (so names and ids do not depend on the order
+    // the file system lists them in).
+    fs::recursive_directory_iterator it(root, fs::directory_options::skip_permission_denied, ec), end;
+    if (ec) return Status::IOError(folder + ": " + ec.message());
+    for (; it != end; it.increment(ec)) {
+      if (ec) return Status::IOError(folder + ": listing: " + ec.message());
+      std::error_code file_ec;
+      if (it->is_regular_file(file_ec) && IsMeshFileName(it->path().string())) files.push_back(it->path());
+    }
+    return Status::OK();
+  }()));
   std::sort(files.begin(), files.end());
   std::map<std::string, int> stems;
   for (const fs::path& f : files) ++stems[f.stem().string()];
@@ -112,21 +130,26 @@ Result<ImportReport> DatabaseImpl::ImportFolder(const std::string& folder, const
     }
     return name;
   };
-  std::vector<ImportJob> jobs;
-  ImportReport report;
+  std::vector<ImportJob> candidates;
   for (const fs::path& f : files) {
     const fs::path relative = f.lexically_relative(root);
     std::string name = f.stem().string();
     if (stems[name] > 1) name = (relative.parent_path() / f.stem()).generic_string();
-    name = clean(std::move(name));
-    if (options.skip_existing) {
-      SHAPEDB_ASSIGN_OR_RETURN(std::optional<MeshId> existing, store_->LookupName(nullptr, name));
-      if (existing) {
-        ++report.skipped_existing;
-        continue;
-      }
+    candidates.push_back(ImportJob{relative.generic_string(), clean(std::move(name)), "", f.string()});
+  }
+  std::vector<std::string> names;
+  if (options.skip_existing) {
+    for (const ImportJob& job : candidates) names.push_back(job.name);
+  }
+  SHAPEDB_ASSIGN_OR_RETURN(const std::vector<std::optional<MeshId>> existing, LookupNames(names));
+  std::vector<ImportJob> jobs;
+  ImportReport report;
+  for (std::size_t i = 0; i < candidates.size(); ++i) {
+    if (options.skip_existing && existing[i]) {
+      ++report.skipped_existing;
+      continue;
     }
-    jobs.push_back(ImportJob{relative.generic_string(), std::move(name), "", f.string()});
+    jobs.push_back(std::move(candidates[i]));
   }
   SHAPEDB_RETURN_IF_ERROR(RunImport(jobs, options, &report));
   return report;
@@ -135,47 +158,97 @@ Result<ImportReport> DatabaseImpl::ImportFolder(const std::string& folder, const
 Status DatabaseImpl::RunImport(const std::vector<ImportJob>& jobs, const ImportOptions& options,
                                ImportReport* report) {
   const std::uint64_t total = jobs.size();
-  if (options.progress && !options.progress(0, total)) return Status::Cancelled("import cancelled");
+  const auto progress = [&](std::uint64_t done) {
+    return !options.progress || options.progress(done, total);
+  };
+  // Cancelled on one shard (where a program watches) is cancelled on every shard.
+  if (!shards_->Agree(progress(0) ? Status::OK() : Status::Cancelled("import cancelled")).ok()) {
+    return Status::Cancelled("import cancelled");
+  }
   tbb::task_arena arena(options.threads > 0 ? options.threads : tbb::task_arena::automatic);
+  const auto prepare = [&](const ImportJob& job) -> Result<PreparedMesh> {
+    SHAPEDB_ASSIGN_OR_RETURN(ImportedMesh imported, ReadMeshFile(job.path, options_.read));
+    InsertOptions o;
+    o.name = job.name;
+    o.class_name = job.class_name;
+    o.source_path = AbsoluteSourcePath(job.path);
+    return Prepare(std::move(imported.mesh), imported.info.dropped_degenerate, &imported.info, o);
+  };
   for (std::size_t start = 0; start < jobs.size(); start += kImportGroupSize) {
     const std::size_t end = std::min(jobs.size(), start + kImportGroupSize);
+    // Each shard prepares the files whose ids map to it were every one of them to succeed
+    // (all of them with one shard); the ids are fixed once every shard knows which failed.
+    MeshId next = 0;
+    {
+      std::lock_guard<std::mutex> lock(write_mu_);
+      next = next_id_;
+    }
     std::vector<std::optional<Result<PreparedMesh>>> prepared(end - start);
     arena.execute([&] {
       tbb::parallel_for(start, end, [&](std::size_t i) {
-        const ImportJob& job = jobs[i];
-        Result<ImportedMesh> imported = ReadMeshFile(job.path, options_.read);
-        if (!imported.ok()) {
-          prepared[i - start] = imported.status();
-          return;
-        }
-        InsertOptions o;
-        o.name = job.name;
-        o.class_name = job.class_name;
-        o.source_path = AbsoluteSourcePath(job.path);
-        prepared[i - start] = Prepare(std::move(imported->mesh), imported->info.dropped_degenerate, &imported->info, o);
+        if (shards_->Owns(next + (i - start))) prepared[i - start] = prepare(jobs[i]);
       });
     });
-    std::vector<PreparedMesh> ready;
+    // Every job's outcome, from the shard that prepared it.
+    std::vector<Status> outcome(end - start);
     for (std::size_t i = start; i < end; ++i) {
-      Result<PreparedMesh>& r = *prepared[i - start];
-      if (r.ok())
-        ready.push_back(std::move(r).value());
-      else
-        report->failures.push_back({jobs[i].key, r.status()});
+      if (prepared[i - start]) outcome[i - start] = prepared[i - start]->status();
     }
+    SHAPEDB_ASSIGN_OR_RETURN(outcome, OutcomesEverywhere(next, outcome));
+    std::vector<PreparedMesh> ready;
+    Status again = Status::OK();
+    MeshId id = next;
+    for (std::size_t i = start; i < end; ++i) {
+      if (!outcome[i - start].ok()) {
+        report->failures.push_back({jobs[i].key, outcome[i - start]});
+        continue;
+      }
+      InsertOptions o;
+      o.name = jobs[i].name;
+      o.class_name = jobs[i].class_name;
+      if (!shards_->Owns(id++)) {
+        ready.push_back(HeldElsewhere(o));
+        continue;
+      }
+      std::optional<Result<PreparedMesh>>& p = prepared[i - start];
+      // An earlier failure moved this file's id to this shard: prepared here now.
+      if (!p) p = prepare(jobs[i]);
+      if (!p->ok()) {
+        again = p->status().WithContext(jobs[i].key);
+        break;
+      }
+      ready.push_back(std::move(*p).value());
+    }
+    SHAPEDB_RETURN_IF_ERROR(shards_->Agree(again));
     if (!ready.empty()) {
       const std::size_t n = ready.size();
       Result<std::vector<MeshId>> ids = CommitMeshes(std::move(ready), false);
       if (!ids.ok()) return ids.status();
       report->inserted += n;
     }
-    if (options.progress && !options.progress(end, total)) {
+    if (!shards_->Agree(progress(end) ? Status::OK() : Status::Cancelled("cancelled")).ok()) {
       return Status::Cancelled("import cancelled after " + std::to_string(end) + " of " + std::to_string(total) +
                                " files (every committed mesh is complete; rerun to continue)");
     }
   }
-  if (options.sync) SHAPEDB_RETURN_IF_ERROR(store_->SyncWal());
+  if (options.sync) SHAPEDB_RETURN_IF_ERROR(shards_->Agree(store_->SyncWal()));
   return Status::OK();
+}
+
+Result<std::vector<Status>> DatabaseImpl::OutcomesEverywhere(MeshId first, const std::vector<Status>& mine) const {
+  if (shards_->single()) return mine;
+  ByteWriter w;
+  for (std::size_t i = 0; i < mine.size(); ++i) {
+    if (shards_->Owns(first + i)) PutStatus(&w, mine[i]);
+  }
+  std::vector<Status> all(mine.size());
+  SHAPEDB_RETURN_IF_ERROR(ForEachPart(shards_->AllGather(w.Take()), [&](std::size_t s, ByteReader& r) -> Status {
+    for (std::size_t i = 0; i < all.size(); ++i) {
+      if (shards_->OwnerOf(first + i) == s) SHAPEDB_RETURN_IF_ERROR(GetStatus(&r, &all[i]));
+    }
+    return Status::OK();
+  }));
+  return all;
 }
 
 }  // namespace shapedb

@@ -9,10 +9,17 @@
 #include "api/database_impl.h"
 #include "api/descriptor_build.h"
 #include "api/distinction_build.h"
+#include "api/shard_exchange.h"
+#include "api/wire.h"
+#include "storage/codec.h"
 #include "engine/common/stopwatch.h"
 #include "shapedb/fields.h"
 
 namespace shapedb {
+
+Status DatabaseImpl::CommitBatch(const storage::Store::Batch& batch, bool sync) {
+  return CommitEverywhere(*shards_, store_.get(), batch, sync);
+}
 
 Status DatabaseImpl::Write(bool sync, const std::function<Status(storage::Store::Batch*, MeshChange*)>& stage,
                            const std::function<void()>& committed) {
@@ -23,8 +30,10 @@ Status DatabaseImpl::Write(bool sync, const std::function<Status(storage::Store:
   storage::Store::Batch batch;
   MeshChange change;
   bool maintained_touched = false;
+  // Every step's failure is every shard's (Agree) before the next step, whose exchanges every
+  // shard must reach.
   const auto run = [&]() -> Status {
-    SHAPEDB_RETURN_IF_ERROR(stage(&batch, &change));
+    SHAPEDB_RETURN_IF_ERROR(shards_->Agree(stage(&batch, &change)));
     if (change.kind == MeshChange::Kind::kNone) return Status::OK();
     bool live = false;
     if (change.kind == MeshChange::Kind::kReclassification) {
@@ -60,10 +69,10 @@ Status DatabaseImpl::Write(bool sync, const std::function<Status(storage::Store:
     }
     return Status::OK();
   };
-  Status s = run();
-  if (s.ok() && !batch.empty()) {
+  Status s = shards_->Agree(run());
+  if (s.ok()) {
     const engine::Stopwatch commit;
-    s = store_->Write(batch, sync);
+    s = CommitBatch(batch, sync);
     last_write_.commit_seconds = commit.Seconds();
     last_write_.batch_bytes = batch.size_bytes();
   }
@@ -101,22 +110,46 @@ Result<PreparedMesh> DatabaseImpl::Prepare(Mesh mesh, std::uint64_t dropped, con
   return p;
 }
 
+Status DatabaseImpl::CheckClassToInsert(const InsertOptions& options) const {
+  if (options.class_name.empty() || options.create_class) return Status::OK();
+  SHAPEDB_RETURN_IF_ERROR(ValidateName(options.class_name, "class name"));
+  SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::ClassRecord> known, store_->ReadClass(nullptr, options.class_name));
+  return known ? Status::OK() : UnknownClass(options.class_name);
+}
+
+bool DatabaseImpl::HoldsNextInsert() const {
+  std::lock_guard<std::mutex> lock(write_mu_);
+  return shards_->Owns(next_id_);
+}
+
+PreparedMesh HeldElsewhere(const InsertOptions& options) {
+  PreparedMesh p;
+  p.held = false;
+  p.info.name = options.name;
+  p.info.class_name = options.class_name;
+  p.create_class = options.create_class;
+  return p;
+}
+
 Result<MeshId> DatabaseImpl::Insert(const Mesh& mesh, const InsertOptions& options) {
   SHAPEDB_RETURN_IF_ERROR(Writable());
   SHAPEDB_RETURN_IF_ERROR(fields::Validate(options));
   // An unknown class fails before the mesh is described (the commit checks again, under the
   // writer lock).
-  if (!options.class_name.empty() && !options.create_class) {
-    SHAPEDB_RETURN_IF_ERROR(ValidateName(options.class_name, "class name"));
-    SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::ClassRecord> known, store_->ReadClass(nullptr, options.class_name));
-    if (!known) return UnknownClass(options.class_name);
+  SHAPEDB_RETURN_IF_ERROR(CheckClassToInsert(options));
+  // The shard the new id maps to describes it; the others know it by name and class.
+  Result<PreparedMesh> p = HeldElsewhere(options);
+  if (HoldsNextInsert()) {
+    p = [&]() -> Result<PreparedMesh> {
+      Mesh copy = mesh;
+      SHAPEDB_ASSIGN_OR_RETURN(const std::uint64_t dropped,
+                               ValidateMesh(copy, options.name.empty() ? "mesh" : options.name));
+      return Prepare(std::move(copy), dropped, nullptr, options);
+    }();
   }
-  Mesh copy = mesh;
-  SHAPEDB_ASSIGN_OR_RETURN(const std::uint64_t dropped,
-                           ValidateMesh(copy, options.name.empty() ? "mesh" : options.name));
-  SHAPEDB_ASSIGN_OR_RETURN(PreparedMesh p, Prepare(std::move(copy), dropped, nullptr, options));
+  SHAPEDB_RETURN_IF_ERROR(shards_->Agree(p.status()));
   std::vector<PreparedMesh> one;
-  one.push_back(std::move(p));
+  one.push_back(std::move(p).value());
   SHAPEDB_ASSIGN_OR_RETURN(std::vector<MeshId> ids, CommitMeshes(std::move(one), options.write.sync));
   return ids.front();
 }
@@ -130,21 +163,21 @@ std::string AbsoluteSourcePath(const std::string& path) {
 Result<MeshId> DatabaseImpl::InsertFile(const std::string& path, const InsertOptions& options) {
   SHAPEDB_RETURN_IF_ERROR(Writable());
   SHAPEDB_RETURN_IF_ERROR(fields::Validate(options));
-  SHAPEDB_ASSIGN_OR_RETURN(ImportedMesh imported, ReadMeshFile(path, options_.read));
   InsertOptions o = options;
   if (o.name.empty()) o.name = std::filesystem::path(path).stem().string();
   // Absolute, so the record names the file wherever the database is used from.
   if (o.source_path.empty()) o.source_path = AbsoluteSourcePath(path);
+  // The shard the new id maps to reads and describes the file.
+  Result<PreparedMesh> p = HeldElsewhere(o);
+  const bool held = HoldsNextInsert();
+  Result<ImportedMesh> imported = held ? ReadMeshFile(path, options_.read) : Result<ImportedMesh>(ImportedMesh{});
+  SHAPEDB_RETURN_IF_ERROR(shards_->Agree(imported.status()));
   SHAPEDB_RETURN_IF_ERROR(ValidateName(o.name, "mesh name").WithContext(path));
-  if (!o.class_name.empty() && !o.create_class) {
-    SHAPEDB_RETURN_IF_ERROR(ValidateName(o.class_name, "class name"));
-    SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::ClassRecord> known, store_->ReadClass(nullptr, o.class_name));
-    if (!known) return UnknownClass(o.class_name);
-  }
-  SHAPEDB_ASSIGN_OR_RETURN(PreparedMesh p,
-                           Prepare(std::move(imported.mesh), imported.info.dropped_degenerate, &imported.info, o));
+  SHAPEDB_RETURN_IF_ERROR(CheckClassToInsert(o));
+  if (held) p = Prepare(std::move(imported->mesh), imported->info.dropped_degenerate, &imported->info, o);
+  SHAPEDB_RETURN_IF_ERROR(shards_->Agree(p.status()));
   std::vector<PreparedMesh> one;
-  one.push_back(std::move(p));
+  one.push_back(std::move(p).value());
   SHAPEDB_ASSIGN_OR_RETURN(std::vector<MeshId> ids, CommitMeshes(std::move(one), o.write.sync));
   return ids.front();
 }
@@ -192,37 +225,100 @@ Result<std::vector<MeshId>> DatabaseImpl::CommitMeshes(std::vector<PreparedMesh>
   return ids;
 }
 
+Result<std::vector<std::optional<MeshId>>> DatabaseImpl::LookupNames(const std::vector<std::string>& names) const {
+  std::vector<std::optional<MeshId>> found(names.size());
+  Status looked = Status::OK();
+  for (std::size_t i = 0; i < names.size() && looked.ok(); ++i) {
+    Result<std::optional<MeshId>> id = store_->LookupName(nullptr, names[i]);
+    if (id.ok()) found[i] = *id;
+    looked = id.status();
+  }
+  if (shards_->single()) {
+    SHAPEDB_RETURN_IF_ERROR(looked);
+    return found;
+  }
+  // A name is on the shard of the mesh it names, if any.
+  ByteWriter w;
+  PutStatus(&w, looked);
+  for (const std::optional<MeshId>& id : found) w.Put<MeshId>(id.value_or(0));
+  std::vector<std::optional<MeshId>> everywhere(names.size());
+  Status agreed = Status::OK();
+  SHAPEDB_RETURN_IF_ERROR(ForEachPart(shards_->AllGather(w.Take()), [&](std::size_t, ByteReader& r) -> Status {
+    Status theirs;
+    SHAPEDB_RETURN_IF_ERROR(GetStatus(&r, &theirs));
+    if (agreed.ok()) agreed = theirs;
+    for (std::optional<MeshId>& id : everywhere) {
+      MeshId v = 0;
+      SHAPEDB_RETURN_IF_ERROR(r.Get(&v));
+      if (v != 0) id = v;
+    }
+    return Status::OK();
+  }));
+  SHAPEDB_RETURN_IF_ERROR(agreed);
+  return everywhere;
+}
+
+Result<std::vector<char>> DatabaseImpl::AnyShard(const std::vector<char>& mine) const {
+  if (shards_->single()) return mine;
+  ByteWriter w;
+  w.PutVector(mine);
+  std::vector<char> any(mine.size(), 0);
+  SHAPEDB_RETURN_IF_ERROR(ForEachPart(shards_->AllGather(w.Take()), [&](std::size_t, ByteReader& r) -> Status {
+    std::vector<char> theirs;
+    SHAPEDB_RETURN_IF_ERROR(r.GetVector(&theirs));
+    if (theirs.size() != any.size()) return Status::Corruption("the shards answered for other names");
+    for (std::size_t i = 0; i < any.size(); ++i) any[i] = static_cast<char>(any[i] | theirs[i]);
+    return Status::OK();
+  }));
+  return any;
+}
+
 Status DatabaseImpl::StageMeshes(std::vector<PreparedMesh>* prepared, storage::Store::Batch* batch, MeshId* next_id,
-                           std::vector<MeshId>* ids) {
+                                 std::vector<MeshId>* ids) {
   std::vector<PreparedMesh>& meshes = *prepared;
   MeshId& next = *next_id;
-  std::vector<std::string> names_in_batch, created_classes;
+  std::vector<std::string> names;
+  for (PreparedMesh& p : meshes) {
+    p.info.id = next++;
+    if (p.info.name.empty()) p.info.name = "mesh" + std::to_string(p.info.id);
+    names.push_back(p.info.name);
+  }
+  // Names are unique over every shard.
+  SHAPEDB_ASSIGN_OR_RETURN(const std::vector<std::optional<MeshId>> taken, LookupNames(names));
+  std::vector<std::string> created_classes;
   const std::int64_t now = engine::NowUnixMs();
   const std::shared_ptr<const PcaSet> bases = pca_.Get();
-  for (PreparedMesh& p : meshes) {
-    const MeshId id = next++;
-    if (p.info.name.empty()) p.info.name = "mesh" + std::to_string(id);
-    SHAPEDB_ASSIGN_OR_RETURN(std::optional<MeshId> taken, store_->LookupName(nullptr, p.info.name));
-    if (taken || std::find(names_in_batch.begin(), names_in_batch.end(), p.info.name) != names_in_batch.end()) {
+  for (std::size_t i = 0; i < meshes.size(); ++i) {
+    PreparedMesh& p = meshes[i];
+    const MeshId id = p.info.id;
+    if (taken[i] || std::find(names.begin(), names.begin() + static_cast<std::ptrdiff_t>(i), p.info.name) !=
+                        names.begin() + static_cast<std::ptrdiff_t>(i)) {
       return Status::AlreadyExists("a mesh named '" + p.info.name + "' already exists" +
-                                   (taken ? " (id " + std::to_string(*taken) + ")" : ""));
+                                   (taken[i] ? " (id " + std::to_string(*taken[i]) + ")" : ""));
     }
-    names_in_batch.push_back(p.info.name);
+    // Classes are on every shard alike.
     SHAPEDB_RETURN_IF_ERROR(EnsureClass(batch, p.info.class_name, p.create_class, &created_classes));
-    p.info.id = id;
     p.info.inserted_unix_ms = now;
+    ids->push_back(id);
+    if (!p.held) continue;
     batch->PutMesh(p.info);
     batch->PutGeometry(id, p.mesh);
     batch->PutName(p.info.name, id);
     if (!p.info.class_name.empty()) batch->PutMember(p.info.class_name, id);
     SHAPEDB_RETURN_IF_ERROR(Compress(&p, bases.get()));  // only when the bases changed since Prepare
     AddDescriptorRecords(batch, id, p, bases.get());
-    ids->push_back(id);
   }
   SHAPEDB_ASSIGN_OR_RETURN(storage::DatabaseMeta meta, store_->ReadMeta(nullptr));
   meta.next_mesh_id = next;
   batch->PutMeta(meta);
   return Status::OK();
+}
+
+Result<MeshInfo> DatabaseImpl::RecordEverywhere(MeshId id) const {
+  const Result<MeshInfo> local = shards_->Owns(id) ? store_->ReadMesh(nullptr, id) : Result<MeshInfo>(MeshInfo{});
+  return ShareResult(
+      *shards_, shards_->OwnerOf(id), local, [](const MeshInfo& m) { return storage::EncodeMesh(m); },
+      [](const std::string& bytes) { return storage::DecodeMesh(bytes); });
 }
 
 Status DatabaseImpl::Remove(MeshId id, const WriteOptions& options) {
@@ -235,7 +331,8 @@ Status DatabaseImpl::Remove(MeshId id, const WriteOptions& options) {
 }
 
 Result<MeshInfo> DatabaseImpl::StageRemove(MeshId id, storage::Store::Batch* batch) {
-  SHAPEDB_ASSIGN_OR_RETURN(MeshInfo info, store_->ReadMesh(nullptr, id));
+  SHAPEDB_ASSIGN_OR_RETURN(MeshInfo info, RecordEverywhere(id));
+  if (!shards_->Owns(id)) return info;
   batch->DeleteMesh(id);
   batch->DeleteGeometry(id);
   batch->DeleteName(info.name);
@@ -264,10 +361,11 @@ Status DatabaseImpl::SetClass(MeshId id, std::string_view class_name, const SetC
 
 Result<MeshInfo> DatabaseImpl::StageSetClass(MeshId id, const std::string& cls, bool create_class,
                                              storage::Store::Batch* batch) {
-  SHAPEDB_ASSIGN_OR_RETURN(MeshInfo info, store_->ReadMesh(nullptr, id));
+  SHAPEDB_ASSIGN_OR_RETURN(MeshInfo info, RecordEverywhere(id));
   if (info.class_name == cls) return info;
   std::vector<std::string> created;
   SHAPEDB_RETURN_IF_ERROR(EnsureClass(batch, cls, create_class, &created));
+  if (!shards_->Owns(id)) return info;
   if (!info.class_name.empty()) batch->DeleteMember(info.class_name, id);
   if (!cls.empty()) batch->PutMember(cls, id);
   MeshInfo updated = info;
@@ -289,6 +387,9 @@ Result<ClassificationReport> DatabaseImpl::ImportClassification(const Classifica
       batch->PutClass(storage::ClassRecord{cla.classes[i].name, cla.classes[i].parent, static_cast<std::uint32_t>(i)});
     }
     std::unordered_map<MeshId, std::string> new_class;
+    // A model's mesh is on one shard: it is missing when no shard has it.
+    std::vector<std::string> models;
+    std::vector<char> found;
     for (const ClassNode& c : cla.classes) {
       for (const std::string& model : c.models) {
         std::optional<MeshId> id;
@@ -296,12 +397,14 @@ Result<ClassificationReport> DatabaseImpl::ImportClassification(const Classifica
           if (id) break;
           SHAPEDB_ASSIGN_OR_RETURN(id, store_->LookupName(nullptr, name));
         }
-        if (!id) {
-          report.missing_models.push_back(model);
-          continue;
-        }
-        new_class[*id] = c.name;
+        models.push_back(model);
+        found.push_back(id ? 1 : 0);
+        if (id) new_class[*id] = c.name;
       }
+    }
+    SHAPEDB_ASSIGN_OR_RETURN(found, AnyShard(found));
+    for (std::size_t i = 0; i < models.size(); ++i) {
+      if (!found[i]) report.missing_models.push_back(models[i]);
     }
     SHAPEDB_RETURN_IF_ERROR(store_->ForEachMesh(nullptr, [&](const MeshInfo& m) {
       const auto it = new_class.find(m.id);
@@ -322,6 +425,8 @@ Result<ClassificationReport> DatabaseImpl::ImportClassification(const Classifica
     change->kind = MeshChange::Kind::kReclassification;
     return Status::OK();
   }));
+  report.classified = shards_->Sum(report.classified);
+  report.unclassified = shards_->Sum(report.unclassified);
   return report;
 }
 
@@ -345,10 +450,10 @@ Result<BuildReport> DatabaseImpl::Build(const BuildOptions& options) {
   // lists themselves.
   maintained_.Drop();
   BuildReport report;
-  SHAPEDB_RETURN_IF_ERROR(BuildPca(store_.get(), config_, &pca_, options, &report));
+  SHAPEDB_RETURN_IF_ERROR(BuildPca(store_.get(), config_, &pca_, options, &report, *shards_));
   std::unique_ptr<MaintainedState> state;
   SHAPEDB_RETURN_IF_ERROR(
-      BuildDistinction(store_.get(), config_, pca_.Get()->state.generation, options, &report, &state));
+      BuildDistinction(store_.get(), config_, pca_.Get()->state.generation, options, &report, &state, *shards_));
   maintained_.Adopt(std::move(state));
   return report;
 }

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 
+#include "api/wire.h"
 #include "engine/common/parallel.h"
 #include "engine/common/stopwatch.h"
 #include "engine/descriptors/pca.h"
@@ -25,17 +26,121 @@ DescriptorMatrix Row(const Eigen::VectorXf& v) { return v.transpose(); }
 // The smaller SD and HSD coordinates stay float32.
 bool StoredAsHalf(DescriptorType t) { return t == DescriptorType::kFsd; }
 
-// A new generation of bases fitted on the stored meshes `ids`, written with an incomplete
-// state (inserts store no compressed descriptors until the build completes).
+// The positions in `chosen` of the meshes this shard holds, and those meshes.
+std::pair<std::vector<std::uint64_t>, std::vector<MeshId>> HeldAmong(const Shards& shards,
+                                                                   const std::vector<MeshId>& chosen) {
+  std::pair<std::vector<std::uint64_t>, std::vector<MeshId>> out;
+  for (std::size_t i = 0; i < chosen.size(); ++i) {
+    if (!shards.Owns(chosen[i])) continue;
+    out.first.push_back(i);
+    out.second.push_back(chosen[i]);
+  }
+  return out;
+}
+
+// Root's fit rows from every shard's part (per type: positions in the chosen meshes, then per
+// scale their rows), in the order of the chosen meshes.
+Result<FitRows> AssembleFitRows(const std::vector<std::string>& parts, std::size_t scales, int points,
+                                std::size_t hsd_meshes, std::size_t fsd_meshes) {
+  FitRows out;
+  out.hsd_meshes = hsd_meshes;
+  out.fsd_meshes = fsd_meshes;
+  out.hsd.resize(scales);
+  out.fsd.resize(scales);
+  for (std::size_t k = 0; k < scales; ++k) {
+    out.hsd[k].resize(static_cast<Eigen::Index>(hsd_meshes) * points, engine::kHsdDim);
+    out.fsd[k].resize(static_cast<Eigen::Index>(fsd_meshes) * points, engine::kFsdDim);
+  }
+  SHAPEDB_RETURN_IF_ERROR(ForEachPart(parts, [&](std::size_t, ByteReader& r) -> Status {
+    for (std::vector<DescriptorMatrix>* rows : {&out.hsd, &out.fsd}) {
+      std::vector<std::uint64_t> at;
+      SHAPEDB_RETURN_IF_ERROR(r.GetVector(&at));
+      for (std::size_t k = 0; k < scales; ++k) {
+        DescriptorMatrix part;
+        SHAPEDB_RETURN_IF_ERROR(GetMatrix(&r, &part));
+        DescriptorMatrix& whole = (*rows)[k];
+        if (part.rows() != static_cast<Eigen::Index>(at.size()) * points || part.cols() != whole.cols()) {
+          return Status::Corruption("a shard's fit rows have the wrong shape");
+        }
+        for (std::size_t i = 0; i < at.size(); ++i) {
+          if (static_cast<Eigen::Index>(at[i] + 1) * points > whole.rows()) return Status::Corruption("a shard's fit rows are misplaced");
+          whole.middleRows(static_cast<Eigen::Index>(at[i]) * points, points) =
+              part.middleRows(static_cast<Eigen::Index>(i) * points, points);
+        }
+      }
+    }
+    return Status::OK();
+  }));
+  return out;
+}
+
+std::string EncodeBases(const PcaSet& set) {
+  ByteWriter w;
+  w.PutString(storage::EncodePcaState(set.state));
+  w.Put<std::uint64_t>(set.bases.size());
+  for (const auto& [key, rec] : set.bases) w.PutString(storage::EncodePca(rec));
+  return w.Take();
+}
+
+Result<std::shared_ptr<PcaSet>> DecodeBases(const std::string& bytes) {
+  ByteReader r(bytes);
+  auto set = std::make_shared<PcaSet>();
+  std::string part;
+  SHAPEDB_RETURN_IF_ERROR(r.GetString(&part));
+  SHAPEDB_ASSIGN_OR_RETURN(set->state, storage::DecodePcaState(part));
+  std::uint64_t n = 0;
+  SHAPEDB_RETURN_IF_ERROR(r.Get(&n));
+  for (std::uint64_t i = 0; i < n; ++i) {
+    SHAPEDB_RETURN_IF_ERROR(r.GetString(&part));
+    SHAPEDB_ASSIGN_OR_RETURN(storage::PcaRecord rec, storage::DecodePca(part));
+    const std::pair<int, int> key{static_cast<int>(rec.type), static_cast<int>(rec.scale_index)};
+    set->bases.emplace(key, std::move(rec));
+  }
+  return set;
+}
+
+// A new generation of bases fitted on the stored meshes `ids` (every shard's, in id order),
+// written with an incomplete state (inserts store no compressed descriptors until the build
+// completes). On shards, each reads the rows of the meshes it holds, shard 0 fits the bases on
+// all of them in one database's order, and every shard writes them.
 Result<std::shared_ptr<PcaSet>> FitBases(storage::Store* store, const storage::DescriptorConfig& config,
                                          const PcaSet& current, const std::vector<MeshId>& ids,
-                                         const BuildOptions& options) {
+                                         const BuildOptions& options, Shards& shards) {
   const int points = config.options.points;
   const std::vector<MeshId> hsd_meshes = PickFitMeshes(ids, points, options.max_fit_rows);
   const std::vector<MeshId> fsd_meshes = PickFitMeshes(ids, points, options.max_fsd_fit_rows);
-  SHAPEDB_ASSIGN_OR_RETURN(const FitRows rows, ReadFitRows(*store, config, hsd_meshes, fsd_meshes));
-  SHAPEDB_ASSIGN_OR_RETURN(std::shared_ptr<PcaSet> next, FitBasesOnRows(config, current.state.generation + 1, rows));
-  SHAPEDB_RETURN_IF_ERROR(WriteBases(store, *next));
+  std::shared_ptr<PcaSet> next;
+  if (shards.single()) {
+    SHAPEDB_ASSIGN_OR_RETURN(const FitRows rows, ReadFitRows(*store, config, hsd_meshes, fsd_meshes));
+    SHAPEDB_ASSIGN_OR_RETURN(next, FitBasesOnRows(config, current.state.generation + 1, rows));
+  } else {
+    const auto [hsd_at, hsd_held] = HeldAmong(shards, hsd_meshes);
+    const auto [fsd_at, fsd_held] = HeldAmong(shards, fsd_meshes);
+    Result<FitRows> mine = ReadFitRows(*store, config, hsd_held, fsd_held);
+    SHAPEDB_RETURN_IF_ERROR(shards.Agree(mine.status()));
+    ByteWriter w;
+    w.PutVector(hsd_at);
+    for (const DescriptorMatrix& m : mine->hsd) PutMatrix(&w, m);
+    w.PutVector(fsd_at);
+    for (const DescriptorMatrix& m : mine->fsd) PutMatrix(&w, m);
+    *mine = FitRows();  // the rows travel; this shard's copy is not needed again
+    const std::vector<std::string> parts = shards.Gather(w.Take(), 0);
+    Result<std::string> fitted = std::string();
+    if (shards.index() == 0) {
+      fitted = [&]() -> Result<std::string> {
+        SHAPEDB_ASSIGN_OR_RETURN(const FitRows rows, AssembleFitRows(parts, config.options.scales.size(), points,
+                                                                    hsd_meshes.size(), fsd_meshes.size()));
+        SHAPEDB_ASSIGN_OR_RETURN(std::shared_ptr<PcaSet> set,
+                                 FitBasesOnRows(config, current.state.generation + 1, rows));
+        return EncodeBases(*set);
+      }();
+    }
+    SHAPEDB_RETURN_IF_ERROR(shards.Agree(fitted.status()));
+    Result<std::shared_ptr<PcaSet>> decoded = DecodeBases(shards.Broadcast(*fitted, 0));
+    SHAPEDB_RETURN_IF_ERROR(shards.Agree(decoded.status()));
+    next = std::move(*decoded);
+  }
+  SHAPEDB_RETURN_IF_ERROR(shards.Agree(WriteBases(store, *next)));
   return next;
 }
 
@@ -260,15 +365,29 @@ Status LoadDescriptorState(storage::Store* store, const Options& options, storag
 }
 
 Status BuildPca(storage::Store* store, const storage::DescriptorConfig& config, CurrentPca* pca,
-                const BuildOptions& options, BuildReport* report) {
+                const BuildOptions& options, BuildReport* report, Shards& shards) {
   const engine::Stopwatch fit_time;
   std::vector<MeshId> ids;
-  SHAPEDB_RETURN_IF_ERROR(store->ForEachMesh(nullptr, [&](const MeshInfo& m) {
+  SHAPEDB_RETURN_IF_ERROR(shards.Agree(store->ForEachMesh(nullptr, [&](const MeshInfo& m) {
     ids.push_back(m.id);
     return Status::OK();
-  }));
-  if (ids.size() < 2) {
-    return Status::FailedPrecondition("build needs at least 2 meshes, the database has " + std::to_string(ids.size()));
+  })));
+  // Every shard's meshes, in id order: what the bases are fitted on.
+  std::vector<MeshId> all = ids;
+  if (!shards.single()) {
+    ByteWriter w;
+    w.PutVector(ids);
+    all.clear();
+    SHAPEDB_RETURN_IF_ERROR(shards.Agree(ForEachPart(shards.AllGather(w.Take()), [&](std::size_t, ByteReader& r) {
+      std::vector<MeshId> theirs;
+      SHAPEDB_RETURN_IF_ERROR(r.GetVector(&theirs));
+      all.insert(all.end(), theirs.begin(), theirs.end());
+      return Status::OK();
+    })));
+    std::sort(all.begin(), all.end());
+  }
+  if (all.size() < 2) {
+    return Status::FailedPrecondition("build needs at least 2 meshes, the database has " + std::to_string(all.size()));
   }
   const std::size_t scales = config.options.scales.size();
   const std::shared_ptr<const PcaSet> current = pca->Get();
@@ -284,15 +403,26 @@ Status BuildPca(storage::Store* store, const storage::DescriptorConfig& config, 
     next = current;
     report->resumed = true;
   } else {
-    SHAPEDB_ASSIGN_OR_RETURN(next, FitBases(store, config, *current, ids, options));
+    SHAPEDB_ASSIGN_OR_RETURN(next, FitBases(store, config, *current, all, options, shards));
     pca->Publish(next);  // incomplete: inserts store no compressed descriptors until the build ends
   }
   report->fit_seconds = fit_time.Seconds();
   report->pca_generation = next->state.generation;
 
   const engine::Stopwatch compress_time;
-  SHAPEDB_RETURN_IF_ERROR(CompressMeshes(store, config, *next, ids, options, report));
-  SHAPEDB_RETURN_IF_ERROR(CompleteBases(store, pca, next));
+  // Each shard compresses its own meshes (a cancellation on one stops every one after it).
+  SHAPEDB_RETURN_IF_ERROR(shards.Agree(CompressMeshes(store, config, *next, ids, options, report)));
+  report->meshes_compressed = shards.Sum(report->meshes_compressed);
+  // The bases' state is every shard's alike, its time shard 0's.
+  std::int64_t now = engine::NowUnixMs();
+  if (!shards.single()) {
+    ByteWriter w;
+    w.Put(now);
+    const std::string bytes = shards.Broadcast(w.Take(), 0);
+    ByteReader r(bytes);
+    SHAPEDB_RETURN_IF_ERROR(shards.Agree(r.Get(&now)));
+  }
+  SHAPEDB_RETURN_IF_ERROR(shards.Agree(CompleteBases(store, pca, next, now)));
   report->compress_seconds = compress_time.Seconds();
   return Status::OK();
 }
@@ -355,11 +485,12 @@ Status CompressMeshes(storage::Store* store, const storage::DescriptorConfig& co
   return Status::OK();
 }
 
-Status CompleteBases(storage::Store* store, CurrentPca* pca, const std::shared_ptr<const PcaSet>& next) {
+Status CompleteBases(storage::Store* store, CurrentPca* pca, const std::shared_ptr<const PcaSet>& next,
+                     std::int64_t completed_unix_ms) {
   if (!next->state.complete) {
     auto finished = std::make_shared<PcaSet>(*next);
     finished->state.complete = true;
-    finished->state.completed_unix_ms = engine::NowUnixMs();
+    finished->state.completed_unix_ms = completed_unix_ms;
     storage::Store::Batch last;
     last.PutPcaState(finished->state);
     SHAPEDB_RETURN_IF_ERROR(store->Write(last, true));

@@ -6,6 +6,7 @@
 #include <memory>
 
 #include "api/prepared_mesh.h"
+#include "api/shards.h"
 #include "shapedb/database.h"
 #include "storage/store.h"
 
@@ -25,11 +26,12 @@ void DeleteDescriptorRecords(storage::Store::Batch* batch, MeshId id, const stor
 // Fits PCA bases per scale and type (or resumes an interrupted build, or keeps complete bases
 // unless options.refit) and compresses every mesh not yet compressed with them, a few meshes
 // per atomic write; publishes the bases to `pca` as they are written. Requires the writer lock.
+// On shards (a collective): bases fitted once on every shard's rows, each shard compressing its
+// own meshes.
 [[nodiscard]] Status BuildPca(storage::Store* store, const storage::DescriptorConfig& config, CurrentPca* pca,
-                              const BuildOptions& options, BuildReport* report);
+                              const BuildOptions& options, BuildReport* report, Shards& shards);
 
-// The pieces of BuildPca, which a sharded build (mpi/) runs on every shard with bases fitted
-// once on rows gathered from all of them:
+// The pieces of BuildPca:
 // Evenly spread meshes (of `ids`, in id order) to fit a basis on: all of them when their rows
 // fit max_rows.
 [[nodiscard]] std::vector<MeshId> PickFitMeshes(const std::vector<MeshId>& ids, int points, int max_rows);
@@ -58,7 +60,9 @@ struct FitRows {
 [[nodiscard]] Status CompressMeshes(storage::Store* store, const storage::DescriptorConfig& config,
                                     const PcaSet& bases, const std::vector<MeshId>& ids, const BuildOptions& options,
                                     BuildReport* report);
-// Marks the bases complete (written, then published to `pca`) unless they are.
-[[nodiscard]] Status CompleteBases(storage::Store* store, CurrentPca* pca, const std::shared_ptr<const PcaSet>& next);
+// Marks the bases complete at `completed_unix_ms` (written, then published to `pca`) unless
+// they are.
+[[nodiscard]] Status CompleteBases(storage::Store* store, CurrentPca* pca, const std::shared_ptr<const PcaSet>& next,
+                                   std::int64_t completed_unix_ms);
 
 }  // namespace shapedb

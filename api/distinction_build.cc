@@ -2,10 +2,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <map>
+#include <tuple>
 
 #include <tbb/parallel_for.h>
 
+#include "api/shard_exchange.h"
+#include "api/wire.h"
 #include "engine/common/stopwatch.h"
 #include "engine/distinction/batch_distinction.h"
 #include "engine/distinction/metrics.h"
@@ -85,42 +89,103 @@ void FitPredictor(const std::vector<double>& likelihood, const std::vector<doubl
   }
 }
 
+namespace {
+
+// A likelihood model exactly as fitted (its factor too, bit for bit), for the shards that did
+// not fit it.
+void PutModel(ByteWriter* w, const storage::LikelihoodModel& m) {
+  w->Put(m.generation);
+  PutMatrix(w, m.gaussian.mean);
+  PutMatrix(w, m.gaussian.covariance);
+  PutMatrix(w, m.gaussian.inverse_chol);
+  w->PutVector(m.bin_edges);
+  w->PutVector(m.bin_means);
+  w->PutVector(m.bin_counts);
+}
+
+Status GetModel(ByteReader* r, storage::LikelihoodModel* m) {
+  SHAPEDB_RETURN_IF_ERROR(r->Get(&m->generation));
+  SHAPEDB_RETURN_IF_ERROR(GetMatrix(r, &m->gaussian.mean));
+  SHAPEDB_RETURN_IF_ERROR(GetMatrix(r, &m->gaussian.covariance));
+  SHAPEDB_RETURN_IF_ERROR(GetMatrix(r, &m->gaussian.inverse_chol));
+  SHAPEDB_RETURN_IF_ERROR(r->GetVector(&m->bin_edges));
+  SHAPEDB_RETURN_IF_ERROR(r->GetVector(&m->bin_means));
+  return r->GetVector(&m->bin_counts);
+}
+
+// Shard 0's model, made by `fit` from every shard's part (`mine`), on every shard.
+Status FitOnRoot(Shards& shards, const std::string& mine,
+                 const std::function<Status(const std::vector<std::string>&, storage::LikelihoodModel*)>& fit,
+                 storage::LikelihoodModel* model) {
+  const std::vector<std::string> parts = shards.Gather(mine, 0);
+  Status fitted = Status::OK();
+  ByteWriter w;
+  if (shards.index() == 0) {
+    fitted = fit(parts, model);
+    if (fitted.ok()) PutModel(&w, *model);
+  }
+  SHAPEDB_RETURN_IF_ERROR(shards.Agree(fitted));
+  const std::string bytes = shards.Broadcast(w.Take(), 0);
+  if (shards.index() == 0) return shards.Agree(Status::OK());
+  ByteReader r(bytes);
+  return shards.Agree(GetModel(&r, model));
+}
+
+}  // namespace
+
 Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, const storage::Store::Snapshot* snap,
                                                const storage::DescriptorConfig& config,
                                                const storage::DistinctionState& state,
                                                const std::vector<storage::LikelihoodModel>* fixed_models,
-                                               const ClassOverride* classes) {
+                                               const ClassOverride* classes, Shards* shards_in) {
+  Shards& shards = shards_in != nullptr ? *shards_in : *LocalShards();
   SHAPEDB_ASSIGN_OR_RETURN(const engine::DistinctionMetric metric, engine::ParseMetric(state.metric));
+  if (!shards.single() && !state.maintained) {
+    return Status::NotSupported(
+        "exact distinction (full lists) needs every mesh in one process: a sharded database maintains distinction");
+  }
   ComputedDistinction out;
   out.state = state;
-  SHAPEDB_RETURN_IF_ERROR(store.ForEachMesh(snap, [&](const MeshInfo& m) {
+  SHAPEDB_RETURN_IF_ERROR(shards.Agree(store.ForEachMesh(snap, [&](const MeshInfo& m) {
     out.meshes.push_back(m);
     if (classes != nullptr) {
       const auto it = classes->find(m.id);
       out.meshes.back().class_name = it == classes->end() ? std::string() : it->second;
     }
     return Status::OK();
-  }));
+  })));
   const std::vector<MeshInfo>& meshes = out.meshes;
+  // Every shard's meshes (mesh, class; empty: unclassified), in id order: classes are numbered
+  // by their first mesh, and rows pooled, in that order on every shard alike.
+  std::vector<std::pair<MeshId, std::string>> everywhere;
+  for (const MeshInfo& m : meshes) everywhere.emplace_back(m.id, m.class_name);
+  SHAPEDB_ASSIGN_OR_RETURN(everywhere, AllClassified(shards, everywhere));
   std::map<std::string, int> class_index;
-  std::vector<int> class_of_mesh;
-  for (const MeshInfo& m : meshes) {
-    if (m.class_name.empty()) {
-      class_of_mesh.push_back(-1);
-      continue;
-    }
-    const auto [it, inserted] = class_index.emplace(m.class_name, static_cast<int>(class_index.size()));
-    class_of_mesh.push_back(it->second);
+  std::vector<std::pair<std::uint64_t, int>> remote;  // other shards' classified meshes
+  std::map<MeshId, std::size_t> global;                // every mesh's position among all
+  for (const auto& [id, cls] : everywhere) {
+    global.emplace(id, global.size());
+    if (cls.empty()) continue;
+    const auto [it, inserted] = class_index.emplace(cls, static_cast<int>(class_index.size()));
+    if (!shards.Owns(id)) remote.emplace_back(id, it->second);
   }
-  out.state.classified_meshes = static_cast<std::uint64_t>(
-      std::count_if(class_of_mesh.begin(), class_of_mesh.end(), [](int c) { return c >= 0; }));
+  std::vector<int> class_of_mesh;
+  for (const MeshInfo& m : meshes) class_of_mesh.push_back(m.class_name.empty() ? -1 : class_index.at(m.class_name));
+  out.state.classified_meshes = static_cast<std::uint64_t>(std::count_if(
+      everywhere.begin(), everywhere.end(), [](const auto& m) { return !m.second.empty(); }));
   if (out.state.classified_meshes < 2) return out;  // nothing to measure distinction against
 
   std::vector<storage::SampleRecord> samples;
+  Status read = Status::OK();
   for (const MeshInfo& m : meshes) {
-    SHAPEDB_ASSIGN_OR_RETURN(storage::SampleRecord s, store.ReadSamples(snap, m.id));
-    samples.push_back(std::move(s));
+    Result<storage::SampleRecord> s = store.ReadSamples(snap, m.id);
+    if (!s.ok()) {
+      read = s.status();
+      break;
+    }
+    samples.push_back(std::move(*s));
   }
+  SHAPEDB_RETURN_IF_ERROR(shards.Agree(read));
   const std::size_t scales = config.options.scales.size();
   const int points = config.options.points;
   const bool maintained = state.maintained;
@@ -149,15 +214,39 @@ Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, cons
     set.features.resize(static_cast<Eigen::Index>(meshes.size()) * points, 0);
     set.class_of_mesh = class_of_mesh;
     set.first_row.push_back(0);
-    for (std::size_t i = 0; i < meshes.size(); ++i) {
-      SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock b, store.ReadDescriptor(snap, kind, scale, meshes[i].id));
-      if (set.features.cols() == 0) set.features.resize(set.features.rows(), b.values.cols());
-      if (b.values.rows() != points || b.values.cols() != set.features.cols()) {
-        return Status::Corruption(std::string("compressed ") + storage::KindName(kind) + " of mesh " +
-                                  std::to_string(meshes[i].id) + " has the wrong shape");
+    // Every shard has descriptors of one width: that of the scale's basis.
+    Eigen::Index width = 0;
+    read = Status::OK();
+    for (std::size_t i = 0; i < meshes.size() && read.ok(); ++i) {
+      Result<storage::DescriptorBlock> b = store.ReadDescriptor(snap, kind, scale, meshes[i].id);
+      if (!b.ok()) {
+        read = b.status();
+        break;
       }
-      set.features.middleRows(static_cast<Eigen::Index>(i) * points, points) = b.values;
+      if (width == 0) {
+        width = b->values.cols();
+        set.features.resize(set.features.rows(), width);
+      }
+      if (b->values.rows() != points || b->values.cols() != width) {
+        read = Status::Corruption(std::string("compressed ") + storage::KindName(kind) + " of mesh " +
+                                  std::to_string(meshes[i].id) + " has the wrong shape");
+        break;
+      }
+      set.features.middleRows(static_cast<Eigen::Index>(i) * points, points) = b->values;
       set.first_row.push_back(static_cast<int>((i + 1) * static_cast<std::size_t>(points)));
+    }
+    SHAPEDB_RETURN_IF_ERROR(shards.Agree(read));
+    if (!shards.single()) {
+      std::uint64_t widest = 0;
+      ByteWriter w;
+      w.Put<std::uint64_t>(static_cast<std::uint64_t>(width));
+      SHAPEDB_RETURN_IF_ERROR(ForEachPart(shards.AllGather(w.Take()), [&](std::size_t, ByteReader& r) {
+        std::uint64_t theirs = 0;
+        SHAPEDB_RETURN_IF_ERROR(r.Get(&theirs));
+        widest = std::max(widest, theirs);
+        return Status::OK();
+      }));
+      if (width == 0) set.features.resize(set.features.rows(), static_cast<Eigen::Index>(widest));
     }
     engine::Stopwatch t;
     const Eigen::Index rows = set.features.rows();
@@ -168,15 +257,28 @@ Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, cons
       index::RListOptions ro;
       ro.r = static_cast<int>(state.truncation);
       ro.metric = metric;
+      ro.distributed = !shards.single();
       auto m = std::make_unique<index::RListMaintainer>(static_cast<int>(set.features.cols()), ro);
       std::vector<index::RListMaintainer::BulkMesh> bulk;
+      std::vector<MeshId> held;
+      std::vector<std::vector<std::vector<float>>> held_rows(1);
       for (std::size_t i = 0; i < meshes.size(); ++i) {
         if (class_of_mesh[i] < 0) continue;
         const float* first = set.features.row(static_cast<Eigen::Index>(i) * points).data();
         bulk.push_back({meshes[i].id, class_of_mesh[i],
                         std::vector<float>(first, first + static_cast<std::ptrdiff_t>(points) * set.features.cols())});
+        if (!shards.single()) {
+          held.push_back(meshes[i].id);
+          held_rows[0].push_back(bulk.back().descriptors);
+        }
       }
-      SHAPEDB_RETURN_IF_ERROR(m->BuildAll(std::move(bulk)));
+      SHAPEDB_RETURN_IF_ERROR(shards.Agree(m->BuildHeld(std::move(bulk), remote)));
+      // Every other shard's classified meshes, a shard's at a time: each list takes the
+      // nearest of them in.
+      SHAPEDB_RETURN_IF_ERROR(ForEachRemoteBlock(shards, held, held_rows, [&](std::size_t, const auto& ids, const auto& r) {
+        return m->MergeBlock(ids, r);
+      }));
+      m->FinishBuild();
       for (std::size_t i = 0; i < meshes.size(); ++i) {
         if (class_of_mesh[i] < 0) continue;
         for (int p = 0; p < points; ++p) {
@@ -194,36 +296,123 @@ Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, cons
     }
     out.distinction_seconds += t.Restart();
 
+    // A row's place among every shard's rows: its mesh's position among all, then its point.
+    const auto global_row = [&](std::size_t i, int p) {
+      return global.at(meshes[i].id) * static_cast<std::size_t>(points) + static_cast<std::size_t>(p);
+    };
     storage::LikelihoodModel& model = out.models[k];
     if (fixed_models != nullptr) {
       model = (*fixed_models)[k];
     } else {
       // The Gaussian of all descriptors at this scale (evenly subsampled when there are many);
-      // under overridden classes, of the classified meshes' only.
-      std::vector<Eigen::Index> pool;
-      for (std::size_t i = 0; i < meshes.size(); ++i) {
-        if (classes != nullptr && class_of_mesh[i] < 0) continue;
-        for (int p = 0; p < points; ++p) pool.push_back(static_cast<Eigen::Index>(i) * points + p);
-      }
-      const auto pooled = static_cast<Eigen::Index>(pool.size());
-      const auto stride = static_cast<Eigen::Index>(GaussianFitStride(pool.size()));
-      engine::RowMatrixXf fit_rows((pooled + stride - 1) / stride, set.features.cols());
-      for (Eigen::Index r = 0, o = 0; r < pooled; r += stride, ++o) {
-        fit_rows.row(o) = set.features.row(pool[static_cast<std::size_t>(r)]);
+      // under overridden classes, of the classified meshes' only. The pool runs over every
+      // shard's meshes in id order; each shard sends the rows of its own that it takes.
+      std::size_t pooled = 0;
+      for (const auto& [id, cls] : everywhere) pooled += (classes != nullptr && cls.empty()) ? 0 : points;
+      const std::size_t stride = GaussianFitStride(pooled);
+      std::vector<std::uint64_t> taken_at;  // positions among the fit rows
+      std::vector<Eigen::Index> taken;      // rows of set.features
+      std::size_t at = 0;                   // the pool's position of the next mesh's first row
+      std::size_t i = 0;                    // this shard's meshes, met in id order
+      for (const auto& [id, cls] : everywhere) {
+        if (classes != nullptr && cls.empty()) continue;
+        const bool here = i < meshes.size() && meshes[i].id == id;
+        for (int p = 0; p < points; ++p, ++at) {
+          if (here && at % stride == 0) {
+            taken_at.push_back(at / stride);
+            taken.push_back(static_cast<Eigen::Index>(i) * points + p);
+          }
+        }
+        if (here) ++i;
       }
       model.generation = state.generation;
-      SHAPEDB_ASSIGN_OR_RETURN(model.gaussian, engine::FitGaussian(fit_rows));
+      const Eigen::Index fit_count = static_cast<Eigen::Index>((pooled + stride - 1) / stride);
+      if (shards.single()) {
+        engine::RowMatrixXf fit_rows(fit_count, set.features.cols());
+        for (std::size_t r = 0; r < taken.size(); ++r) {
+          fit_rows.row(static_cast<Eigen::Index>(taken_at[r])) = set.features.row(taken[r]);
+        }
+        SHAPEDB_ASSIGN_OR_RETURN(model.gaussian, engine::FitGaussian(fit_rows));
+      } else {
+        engine::RowMatrixXf mine(static_cast<Eigen::Index>(taken.size()), set.features.cols());
+        for (std::size_t r = 0; r < taken.size(); ++r) mine.row(static_cast<Eigen::Index>(r)) = set.features.row(taken[r]);
+        ByteWriter w;
+        w.PutVector(taken_at);
+        PutMatrix(&w, mine);
+        SHAPEDB_RETURN_IF_ERROR(FitOnRoot(
+            shards, w.Take(),
+            [&](const std::vector<std::string>& parts, storage::LikelihoodModel* fitted) -> Status {
+              engine::RowMatrixXf fit_rows(fit_count, set.features.cols());
+              SHAPEDB_RETURN_IF_ERROR(ForEachPart(parts, [&](std::size_t, ByteReader& r) -> Status {
+                std::vector<std::uint64_t> where;
+                engine::RowMatrixXf part;
+                SHAPEDB_RETURN_IF_ERROR(r.GetVector(&where));
+                SHAPEDB_RETURN_IF_ERROR(GetMatrix(&r, &part));
+                if (part.rows() != static_cast<Eigen::Index>(where.size()) || part.cols() != fit_rows.cols()) {
+                  return Status::Corruption("a shard's fit rows have the wrong shape");
+                }
+                for (std::size_t r2 = 0; r2 < where.size(); ++r2) {
+                  if (static_cast<Eigen::Index>(where[r2]) >= fit_count) return Status::Corruption("a shard's fit row is misplaced");
+                  fit_rows.row(static_cast<Eigen::Index>(where[r2])) = part.row(static_cast<Eigen::Index>(r2));
+                }
+                return Status::OK();
+              }));
+              SHAPEDB_ASSIGN_OR_RETURN(fitted->gaussian, engine::FitGaussian(fit_rows));
+              return Status::OK();
+            },
+            &model));
+      }
     }
     Eigen::VectorXd like = model.gaussian.LogLikelihood(set.features);
     if (fixed_models == nullptr) {
+      // The predictor, from every classified row's likelihood and score in one database's row
+      // order.
       std::vector<double> train_like, train_score;
-      for (Eigen::Index r = 0; r < rows; ++r) {
-        const float sc = score[static_cast<std::size_t>(r)];
-        if (std::isnan(sc)) continue;
-        train_like.push_back(like[r]);
-        train_score.push_back(sc);
+      std::vector<std::uint64_t> train_at;
+      for (std::size_t i = 0; i < meshes.size(); ++i) {
+        for (int p = 0; p < points; ++p) {
+          const std::size_t r = i * static_cast<std::size_t>(points) + static_cast<std::size_t>(p);
+          const float sc = score[r];
+          if (std::isnan(sc)) continue;
+          train_like.push_back(like[static_cast<Eigen::Index>(r)]);
+          train_score.push_back(sc);
+          train_at.push_back(global_row(i, p));
+        }
       }
-      FitPredictor(train_like, train_score, &model);
+      if (shards.single()) {
+        FitPredictor(train_like, train_score, &model);
+      } else {
+        ByteWriter w;
+        w.PutVector(train_at);
+        w.PutVector(train_like);
+        w.PutVector(train_score);
+        SHAPEDB_RETURN_IF_ERROR(FitOnRoot(
+            shards, w.Take(),
+            [&](const std::vector<std::string>& parts, storage::LikelihoodModel* fitted) -> Status {
+              std::vector<std::tuple<std::uint64_t, double, double>> all;
+              SHAPEDB_RETURN_IF_ERROR(ForEachPart(parts, [&](std::size_t, ByteReader& r) -> Status {
+                std::vector<std::uint64_t> where;
+                std::vector<double> l, sc;
+                SHAPEDB_RETURN_IF_ERROR(r.GetVector(&where));
+                SHAPEDB_RETURN_IF_ERROR(r.GetVector(&l));
+                SHAPEDB_RETURN_IF_ERROR(r.GetVector(&sc));
+                if (l.size() != where.size() || sc.size() != where.size()) {
+                  return Status::Corruption("a shard's predictor rows are malformed");
+                }
+                for (std::size_t j = 0; j < where.size(); ++j) all.emplace_back(where[j], l[j], sc[j]);
+                return Status::OK();
+              }));
+              std::sort(all.begin(), all.end());
+              std::vector<double> l, sc;
+              for (const auto& [where, li, si] : all) {
+                l.push_back(li);
+                sc.push_back(si);
+              }
+              FitPredictor(l, sc, fitted);
+              return Status::OK();
+            },
+            &model));
+      }
     }
     const Prediction prediction = Predict(model, std::move(like));
     tbb::parallel_for(std::size_t{0}, meshes.size(), [&](std::size_t i) {
@@ -316,23 +505,24 @@ Result<storage::DistinctionState> DistinctionStateFor(const BuildOptions& option
 }
 
 Status BuildDistinction(storage::Store* store, const storage::DescriptorConfig& config, std::uint64_t pca_generation,
-                        const BuildOptions& options, BuildReport* report,
-                        std::unique_ptr<MaintainedState>* maintained) {
+                        const BuildOptions& options, BuildReport* report, std::unique_ptr<MaintainedState>* maintained,
+                        Shards& shards) {
   SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DistinctionState> old_state, store->ReadDistinctionState(nullptr));
   SHAPEDB_ASSIGN_OR_RETURN(storage::DistinctionState state,
                            DistinctionStateFor(options, config, old_state, pca_generation));
-  SHAPEDB_ASSIGN_OR_RETURN(ComputedDistinction c, ComputeDistinction(*store, nullptr, config, state, nullptr));
+  SHAPEDB_ASSIGN_OR_RETURN(ComputedDistinction c,
+                           ComputeDistinction(*store, nullptr, config, state, nullptr, nullptr, &shards));
   report->classified_meshes = c.state.classified_meshes;
   // What the distinction is (or, with too few classified meshes, would be) computed on.
   report->descriptor = static_cast<DescriptorType>(state.descriptor_type);
   if (c.state.classified_meshes < 2) return Status::OK();
   report->distinction_seconds = c.distinction_seconds;
   report->model_seconds = c.model_seconds;
-  std::vector<const index::RListView*> lists;
+  std::vector<const index::RListMaintainer*> lists;
   if (c.maintained) {
     for (const auto& m : c.maintained->scales) lists.push_back(m.get());
   }
-  SHAPEDB_RETURN_IF_ERROR(WriteDistinction(store, config, &c, lists, options, report));
+  SHAPEDB_RETURN_IF_ERROR(WriteDistinction(store, config, &c, lists, options, report, shards));
   if (c.maintained) {
     c.maintained->state = c.state;
     if (maintained != nullptr) *maintained = std::move(c.maintained);
@@ -341,8 +531,8 @@ Status BuildDistinction(storage::Store* store, const storage::DescriptorConfig& 
 }
 
 Status WriteDistinction(storage::Store* store, const storage::DescriptorConfig& config, ComputedDistinction* computed,
-                        const std::vector<const index::RListView*>& lists, const BuildOptions& options,
-                        BuildReport* report) {
+                        const std::vector<const index::RListMaintainer*>& lists, const BuildOptions& options,
+                        BuildReport* report, Shards& shards) {
   const ComputedDistinction& c = *computed;
   storage::DistinctionState state = c.state;
   state.seconds = c.distinction_seconds;
@@ -357,9 +547,12 @@ Status WriteDistinction(storage::Store* store, const storage::DescriptorConfig& 
     storage::Store::Batch batch;
     for (std::size_t k = 0; k < scales; ++k) batch.PutLikelihood(static_cast<std::uint8_t>(k), c.models[k]);
     batch.PutDistinctionState(state);
-    SHAPEDB_RETURN_IF_ERROR(store->DeleteEveryRList(&batch));
-    SHAPEDB_RETURN_IF_ERROR(store->Write(batch, false));
+    Status staged = store->DeleteEveryRList(&batch);
+    if (staged.ok()) staged = store->Write(batch, false);
+    SHAPEDB_RETURN_IF_ERROR(shards.Agree(staged));
   }
+  // Each shard writes its own meshes (a cancellation on one stops every one after its part).
+  SHAPEDB_RETURN_IF_ERROR(shards.Agree([&]() -> Status {
   constexpr std::size_t kGroup = 64;
   for (std::size_t g = 0; g < meshes.size(); g += kGroup) {
     storage::Store::Batch batch;
@@ -382,11 +575,24 @@ Status WriteDistinction(storage::Store* store, const storage::DescriptorConfig& 
       return Status::Cancelled("build cancelled while writing distinction; run it again to finish");
     }
   }
+  return Status::OK();
+  }()));
+  // The complete state: on every shard or on none.
   state.complete = true;
   state.built_unix_ms = engine::NowUnixMs();
+  if (!shards.single()) {
+    // The state is every shard's alike, its time and timing shard 0's.
+    ByteWriter w;
+    w.Put(state.built_unix_ms);
+    w.Put(state.seconds);
+    const std::string bytes = shards.Broadcast(w.Take(), 0);
+    ByteReader r(bytes);
+    SHAPEDB_RETURN_IF_ERROR(shards.Agree(r.Get(&state.built_unix_ms)));
+    SHAPEDB_RETURN_IF_ERROR(shards.Agree(r.Get(&state.seconds)));
+  }
   storage::Store::Batch last;
   last.PutDistinctionState(state);
-  SHAPEDB_RETURN_IF_ERROR(store->Write(last, true));
+  SHAPEDB_RETURN_IF_ERROR(CommitEverywhere(shards, store, last, true));
   report->write_seconds = write_time.Seconds();
   report->distinction_generation = state.generation;
   report->maintained = state.maintained;

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "api/maintained_distinction.h"
+#include "api/shards.h"
 #include "shapedb/database.h"
 #include "storage/store.h"
 
@@ -42,13 +43,16 @@ using ClassOverride = std::unordered_map<MeshId, std::string>;
 // the state's metric, truncation, mode and selection parameters. `models` (per scale) are used
 // as they are when given, otherwise fitted. With fewer than two classified meshes nothing is
 // computed (state.classified_meshes says how many there are). With `classes`, the meshes' class
-// names in the result are those classes.
+// names in the result are those classes. On shards (`shards` given, a collective) each computes
+// the records of its own meshes, with lists, class sizes and models over every shard's, exactly
+// as one database of all of them would; only maintained distinction (NotSupported otherwise).
 [[nodiscard]] Result<ComputedDistinction> ComputeDistinction(const storage::Store& store,
                                                              const storage::Store::Snapshot* snap,
                                                              const storage::DescriptorConfig& config,
                                                              const storage::DistinctionState& state,
                                                              const std::vector<storage::LikelihoodModel>* models,
-                                                             const ClassOverride* classes = nullptr);
+                                                             const ClassOverride* classes = nullptr,
+                                                             Shards* shards = nullptr);
 
 // What a scale's likelihood model says of descriptors (§7): each row's log-likelihood and the
 // distinction predicted from it. The one definition of prediction: stored meshes keep both
@@ -88,17 +92,18 @@ void FitPredictor(const std::vector<double>& likelihood, const std::vector<doubl
 // computed and written (models and an incomplete state first, then the meshes in groups, then
 // the complete state, so that an interrupted build leaves distinction stale, never mixed).
 // `maintained` receives the in-memory state of a maintained build. Requires the writer lock.
+// A collective on shards.
 [[nodiscard]] Status BuildDistinction(storage::Store* store, const storage::DescriptorConfig& config,
                                       std::uint64_t pca_generation, const BuildOptions& options, BuildReport* report,
-                                      std::unique_ptr<MaintainedState>* maintained);
+                                      std::unique_ptr<MaintainedState>* maintained, Shards& shards);
 
-// BuildDistinction's write, of what `computed` holds (a sharded build's: one shard's meshes):
+// BuildDistinction's write, of what `computed` holds (on shards, this shard's meshes):
 // the models and an incomplete state first (and no R-lists of an earlier build), then the
 // meshes' records in groups (with each descriptor's R-list from lists[scale] when maintained),
 // then the complete state, so that an interrupted build leaves distinction stale, never
 // mixed. computed->state becomes the state written.
 [[nodiscard]] Status WriteDistinction(storage::Store* store, const storage::DescriptorConfig& config,
-                                      ComputedDistinction* computed, const std::vector<const index::RListView*>& lists,
-                                      const BuildOptions& options, BuildReport* report);
+                                      ComputedDistinction* computed, const std::vector<const index::RListMaintainer*>& lists,
+                                      const BuildOptions& options, BuildReport* report, Shards& shards);
 
 }  // namespace shapedb

@@ -79,10 +79,12 @@ MeshScaleFeatures MakeMeshScale(const MeshInfo& m, const storage::SampleRecord& 
 
 // The feature sets of `meshes` (in id order) on `snap`: samples and descriptors from the store,
 // distinction records from `records`, then the classified sets and the candidate indexes.
+// `classified_total` is the number of classified meshes every shard holds (< 0: these meshes'
+// count, one shard's).
 Result<std::shared_ptr<FeatureSets>> Assemble(const storage::Store& store, const storage::Store::Snapshot& snap,
                                               const storage::DescriptorConfig& config, DescriptorType descriptor,
                                               std::vector<MeshInfo> meshes, const RecordSource& records,
-                                              std::vector<storage::LikelihoodModel> models) {
+                                              std::vector<storage::LikelihoodModel> models, int classified_total = -1) {
   auto sets = std::make_shared<FeatureSets>();
   sets->descriptor = descriptor;
   sets->sequence = snap.sequence();
@@ -96,8 +98,10 @@ Result<std::shared_ptr<FeatureSets>> Assemble(const storage::Store& store, const
   sets->priority.assign(scales, std::vector<std::vector<double>>(n));
   sets->predicted.assign(scales, std::vector<std::vector<double>>(n));
   sets->min_length.assign(scales, std::vector<double>(n, 0.0));
-  const auto classified_meshes = static_cast<int>(
+  sets->classified_here = static_cast<int>(
       std::count_if(sets->meshes.begin(), sets->meshes.end(), [](const MeshInfo& m) { return !m.class_name.empty(); }));
+  sets->classified_meshes = classified_total < 0 ? sets->classified_here : classified_total;
+  const int classified_meshes = sets->classified_meshes;
   SHAPEDB_RETURN_IF_ERROR(engine::ParallelForStatus(0, n, [&](std::size_t i) -> Status {
     const MeshInfo& m = sets->meshes[i];
     SHAPEDB_ASSIGN_OR_RETURN(const storage::SampleRecord samples, store.ReadSamples(&snap, m.id));
@@ -194,18 +198,36 @@ int FeatureSets::Find(MeshId id) const {
 FeatureIndex::FeatureIndex(const storage::Store* store, const storage::DescriptorConfig* config)
     : store_(store), config_(config) {}
 
-Result<std::shared_ptr<const FeatureSets>> FeatureIndex::At(const storage::Store::Snapshot& snap) const {
+Result<std::shared_ptr<const FeatureSets>> FeatureIndex::At(const storage::Store::Snapshot& snap,
+                                                            int classified_total) const {
   {
     std::lock_guard<std::mutex> lock(mu_);
-    if (cache_ && cache_->sequence == snap.sequence()) return cache_;
+    if (cache_ && cache_->sequence == snap.sequence() &&
+        (classified_total < 0 || cache_->classified_meshes == classified_total)) {
+      return cache_;
+    }
   }
-  SHAPEDB_ASSIGN_OR_RETURN(std::shared_ptr<const FeatureSets> sets, Load(snap));
+  SHAPEDB_ASSIGN_OR_RETURN(std::shared_ptr<const FeatureSets> sets, Load(snap, classified_total));
   std::lock_guard<std::mutex> lock(mu_);
-  if (!cache_ || cache_->sequence < sets->sequence) cache_ = sets;
+  if (!cache_ || cache_->sequence <= sets->sequence) cache_ = sets;
   return sets;
 }
 
-Result<std::shared_ptr<const FeatureSets>> FeatureIndex::Load(const storage::Store::Snapshot& snap) const {
+Result<int> FeatureIndex::ClassifiedHere(const storage::Store::Snapshot& snap) const {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (cache_ && cache_->sequence == snap.sequence()) return cache_->classified_here;
+  }
+  int n = 0;
+  SHAPEDB_RETURN_IF_ERROR(store_->ForEachMesh(&snap, [&](const MeshInfo& m) {
+    n += m.class_name.empty() ? 0 : 1;
+    return Status::OK();
+  }));
+  return n;
+}
+
+Result<std::shared_ptr<const FeatureSets>> FeatureIndex::Load(const storage::Store::Snapshot& snap,
+                                                              int classified_total) const {
   SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DistinctionState> state, store_->ReadDistinctionState(&snap));
   if (!state || state->generation == 0) {
     return Status::FailedPrecondition("priority-driven search needs distinction: run build first");
@@ -228,7 +250,7 @@ Result<std::shared_ptr<const FeatureSets>> FeatureIndex::Load(const storage::Sto
   };
   SHAPEDB_ASSIGN_OR_RETURN(std::shared_ptr<FeatureSets> sets,
                            Assemble(*store_, snap, *config_, static_cast<DescriptorType>(state->descriptor_type),
-                                    std::move(meshes), stored, std::move(*models)));
+                                    std::move(meshes), stored, std::move(*models), classified_total));
   sets->complete = state->complete;
   sets->generation = state->generation;
   return std::shared_ptr<const FeatureSets>(std::move(sets));

@@ -49,6 +49,10 @@ struct FeatureSets {
   // in `meshes`).
   std::vector<std::shared_ptr<const index::CandidateIndex>> candidates;
   std::uint64_t sequence = 0;  // of the snapshot it was read from
+  // Classified meshes among `meshes`, and among every shard's (what the RTDs of targets are
+  // prefixes of): equal with one shard.
+  int classified_here = 0;
+  int classified_meshes = 0;
 
   // The position of a mesh in `meshes`, or -1.
   [[nodiscard]] int Find(MeshId id) const;
@@ -63,11 +67,16 @@ class FeatureIndex {
 
   // The feature sets of the state `snap` shows: the cached ones when nothing changed since they
   // were read, else loaded (and cached when newer than the cache). FailedPrecondition before
-  // the first distinction build.
-  [[nodiscard]] Result<std::shared_ptr<const FeatureSets>> At(const storage::Store::Snapshot& snap) const;
+  // the first distinction build. `classified_total`: the classified meshes of every shard
+  // (< 0: of this one, the whole database).
+  [[nodiscard]] Result<std::shared_ptr<const FeatureSets>> At(const storage::Store::Snapshot& snap,
+                                                              int classified_total = -1) const;
+  // The classified meshes `snap` holds (from the cached sets when they are of it).
+  [[nodiscard]] Result<int> ClassifiedHere(const storage::Store::Snapshot& snap) const;
 
   // The feature sets of `snap`, read from the store (what At does on a miss).
-  [[nodiscard]] Result<std::shared_ptr<const FeatureSets>> Load(const storage::Store::Snapshot& snap) const;
+  [[nodiscard]] Result<std::shared_ptr<const FeatureSets>> Load(const storage::Store::Snapshot& snap,
+                                                                int classified_total = -1) const;
 
  private:
   const storage::Store* store_;

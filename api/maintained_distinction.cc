@@ -6,6 +6,8 @@
 #include <set>
 
 #include "api/distinction_build.h"
+#include "api/shard_exchange.h"
+#include "api/wire.h"
 #include "engine/common/parallel.h"
 #include "engine/common/stopwatch.h"
 #include "engine/distinction/rtd.h"
@@ -31,14 +33,14 @@ void PredictStored(const storage::LikelihoodModel& model, const std::vector<floa
 }
 
 // Every list of a state has the same length: min(R, classified meshes - 1).
-int ListLength(const index::RListView& m, const MaintainedState::MeshCache& c,
+int ListLength(const index::RListMaintainer& m, const MaintainedState::MeshCache& c,
                const storage::DistinctionState& state) {
   const std::size_t others = m.mesh_count() - (c.classified ? 1 : 0);
   return static_cast<int>(std::min<std::size_t>(others, static_cast<std::size_t>(state.truncation)));
 }
 
 // The RTD row of one descriptor: its list's distance at each rank.
-void RtdRow(const index::RListView& m, index::Label label, const std::vector<int>& ranks, float* row) {
+void RtdRow(const index::RListMaintainer& m, index::Label label, const std::vector<int>& ranks, float* row) {
   for (std::size_t j = 0; j < ranks.size(); ++j) {
     row[j] = static_cast<float>(m.ListDistance(label, static_cast<std::size_t>(ranks[j] - 1)));
   }
@@ -46,7 +48,7 @@ void RtdRow(const index::RListView& m, index::Label label, const std::vector<int
 
 }  // namespace
 
-storage::RListRecord MaintainedList(const index::RListView& m, index::Label label, std::uint64_t generation) {
+storage::RListRecord MaintainedList(const index::RListMaintainer& m, index::Label label, std::uint64_t generation) {
   storage::RListRecord r;
   r.generation = generation;
   // Spare entries included: without them, the first removals after a reopen would search
@@ -56,7 +58,7 @@ storage::RListRecord MaintainedList(const index::RListView& m, index::Label labe
   return r;
 }
 
-MeshScaleRecords MaintainedMeshRecords(const index::RListView& m, MeshId id, const MaintainedState::MeshCache& c,
+MeshScaleRecords MaintainedMeshRecords(const index::RListMaintainer& m, MeshId id, const MaintainedState::MeshCache& c,
                                        std::size_t scale, const storage::DistinctionState& state, int points,
                                        bool with_rtd) {
   MeshScaleRecords out;
@@ -85,20 +87,22 @@ MeshScaleRecords MaintainedMeshRecords(const index::RListView& m, MeshId id, con
   return out;
 }
 
-MaintainedDistinction::MaintainedDistinction(const storage::Store* store, const storage::DescriptorConfig* config)
-    : store_(store), config_(config) {}
+MaintainedDistinction::MaintainedDistinction(const storage::Store* store, const storage::DescriptorConfig* config,
+                                             std::shared_ptr<Shards> shards)
+    : store_(store), config_(config), shards_(std::move(shards)) {}
 
 Result<bool> MaintainedDistinction::Ready(const PcaSet& bases) {
   if (state_) return true;
+  // Every shard holds the same state and bases: they all answer alike.
   SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DistinctionState> state, store_->ReadDistinctionState(nullptr));
   if (!state || !state->maintained || !state->complete) return false;
   // Compressed descriptors of another PCA generation are not what the lists were built on.
   if (!bases.state.complete || bases.state.generation != state->pca_generation) return false;
-  SHAPEDB_RETURN_IF_ERROR(Load());
+  SHAPEDB_RETURN_IF_ERROR(shards_->Agree(Load(bases)));
   return true;
 }
 
-Status MaintainedDistinction::Load() {
+Status MaintainedDistinction::Load(const PcaSet& bases) {
   const engine::Stopwatch time;
   const auto snap = store_->GetSnapshot();
   SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DistinctionState> state, store_->ReadDistinctionState(snap.get()));
@@ -122,7 +126,6 @@ Status MaintainedDistinction::Load() {
     c.positions = std::move(s.positions);
     c.mean_distance = s.mean_distance;
     c.classified = !m.class_name.empty();
-    if (c.classified) ms->ClassId(m.class_name);
     for (std::size_t k = 0; k < scales; ++k) {
       SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DistinctionRecord> d,
                                store_->ReadDistinction(snap.get(), static_cast<std::uint8_t>(k), m.id));
@@ -132,32 +135,47 @@ Status MaintainedDistinction::Load() {
     }
   }
   SHAPEDB_ASSIGN_OR_RETURN(const engine::DistinctionMetric metric, engine::ParseMetric(state->metric));
-  // Bulk meshes in id order, as LoadAll expects the lists; the same at every scale.
-  std::vector<std::pair<MeshId, int>> classified;  // mesh, class id
-  std::set<MeshId> classified_ids;
+  // Every shard's classified meshes, in id order: class ids are numbered in that order on
+  // every shard alike, and the other shards' meshes are known by their class.
+  std::vector<std::pair<MeshId, std::string>> everywhere;  // mesh, class
   for (const MeshInfo& m : meshes) {
-    if (m.class_name.empty()) continue;
-    classified_ids.insert(m.id);
-    classified.emplace_back(m.id, ms->ClassId(m.class_name));
+    if (!m.class_name.empty()) everywhere.emplace_back(m.id, m.class_name);
+  }
+  if (!shards_->single()) {
+    SHAPEDB_ASSIGN_OR_RETURN(everywhere, AllClassified(*shards_, everywhere));
+  }
+  std::vector<std::pair<MeshId, int>> classified, remote;  // mesh, class id: held here, elsewhere
+  std::set<MeshId> classified_ids;
+  for (const auto& [id, cls] : everywhere) {
+    const int class_id = ms->ClassId(cls);
+    if (!shards_->Owns(id)) {
+      remote.emplace_back(id, class_id);
+      continue;
+    }
+    classified_ids.insert(id);
+    classified.emplace_back(id, class_id);
   }
   // The scales are independent (their own descriptors, lists and cover tree): loaded in
   // parallel.
   std::vector<std::unique_ptr<index::RListMaintainer>> loaded(scales);
-  SHAPEDB_RETURN_IF_ERROR(engine::ParallelForStatus(0, scales, [&](std::size_t k) -> Status {
+  std::vector<std::vector<std::vector<float>>> held(scales);  // per scale, the rows of `classified`
+  SHAPEDB_RETURN_IF_ERROR(shards_->Agree(engine::ParallelForStatus(0, scales, [&](std::size_t k) -> Status {
     const auto scale = static_cast<std::uint8_t>(k);
+    const storage::PcaRecord* basis = bases.Find(ms->descriptor(), k);
+    if (basis == nullptr) return Status::Corruption("maintained distinction has no PCA basis at a scale");
     std::vector<index::RListMaintainer::BulkMesh> bulk;
-    int dim = 0;
     for (const auto& [id, class_id] : classified) {
       SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock b, store_->ReadDescriptor(snap.get(), ms->kind(), scale, id));
-      dim = static_cast<int>(b.values.cols());
       bulk.push_back({id, class_id, Rows(b.values)});
+      if (!shards_->single()) held[k].push_back(bulk.back().descriptors);
     }
     index::RListOptions ro;
     ro.r = static_cast<int>(state->truncation);
     ro.metric = metric;
-    auto m = std::make_unique<index::RListMaintainer>(std::max(dim, 1), ro);
+    ro.distributed = !shards_->single();
+    auto m = std::make_unique<index::RListMaintainer>(basis->model.output_dim(), ro);
     const std::string where = "scale index " + std::to_string(k);
-    SHAPEDB_RETURN_IF_ERROR(m->BeginLoad(std::move(bulk)).WithContext(where));
+    SHAPEDB_RETURN_IF_ERROR(m->BeginLoadHeld(std::move(bulk), remote).WithContext(where));
     // The scale's lists by one scan in key order (mesh, then point), each handed over as it is
     // read: point reads would each fold the list's pending edits separately, and holding a
     // whole scale's lists at once would double the state's memory.
@@ -167,10 +185,19 @@ Status MaintainedDistinction::Load() {
             return Status::OK();  // not loaded
           return m->LoadList({id, p}, r.list).WithContext(where);
         }));
-    SHAPEDB_RETURN_IF_ERROR(m->FinishLoad().WithContext(where));
     loaded[k] = std::move(m);
     return Status::OK();
+  })));
+  // On shards, the entries naming other shards' meshes get their distances as those meshes'
+  // descriptors come round the ring, one shard's at a time.
+  std::vector<MeshId> held_ids;
+  for (const auto& [id, class_id] : classified) held_ids.push_back(id);
+  SHAPEDB_RETURN_IF_ERROR(ForEachRemoteBlock(*shards_, held_ids, held, [&](std::size_t k, const auto& ids, const auto& rows) {
+    return loaded[k]->MeasureBlock(ids, rows);
   }));
+  SHAPEDB_RETURN_IF_ERROR(shards_->Agree(engine::ParallelForStatus(0, scales, [&](std::size_t k) -> Status {
+    return loaded[k]->FinishLoad().WithContext("scale index " + std::to_string(k));
+  })));
   for (auto& m : loaded) ms->scales.push_back(std::move(m));
   state_ = std::move(ms);
   load_seconds_ = time.Seconds();
@@ -368,99 +395,218 @@ Status MaintainedDistinction::PutRecords(std::size_t scale, const index::RListCh
   return Status::OK();
 }
 
+Status MaintainedDistinction::AddToLists(MeshId id, int class_id, std::vector<std::vector<float>> rows,
+                                         std::vector<index::RListChanges>* changes, WriteStats* stats) {
+  MaintainedState* ms = state_.get();
+  const std::size_t scales = ms->scales.size();
+  const std::uint32_t owner = shards_->OwnerOf(id);
+  const bool held = shards_->Owns(id);
+  const engine::Stopwatch time;
+  if (!shards_->single()) {
+    // Every shard looks for the lists the new mesh enters among its own.
+    ByteWriter w;
+    if (held) {
+      for (const std::vector<float>& r : rows) w.PutVector(r);
+    }
+    const std::string bytes = shards_->Broadcast(w.Take(), owner);
+    Status got = Status::OK();
+    if (!held) {
+      ByteReader r(bytes);
+      rows.assign(scales, {});
+      for (std::size_t k = 0; k < scales && got.ok(); ++k) got = r.GetVector(&rows[k]);
+    }
+    SHAPEDB_RETURN_IF_ERROR(shards_->Agree(got));
+  }
+  if (rows.size() != scales) return Status::Internal("a mesh's rows at every scale");
+  // The scales are independent: maintain them in parallel.
+  std::vector<index::RListMaintainer::InsertPlan> plans(scales);
+  SHAPEDB_RETURN_IF_ERROR(shards_->Agree(engine::ParallelForStatus(0, scales, [&](std::size_t k) -> Status {
+    SHAPEDB_ASSIGN_OR_RETURN(plans[k], ms->scales[k]->PlanInsert(id, rows[k]));
+    return Status::OK();
+  })));
+  // The new mesh's own lists: its nearest meshes over every shard (each mesh is on one shard
+  // only, so the nearest of the union are the nearest of each shard's nearest).
+  std::vector<std::vector<std::vector<index::MeshNeighbor>>> lists(scales);
+  if (shards_->single()) {
+    for (std::size_t k = 0; k < scales; ++k) lists[k] = std::move(plans[k].nearest_here);
+  } else {
+    ByteWriter w;
+    for (std::size_t k = 0; k < scales; ++k) {
+      w.Put<std::uint64_t>(plans[k].nearest_here.size());
+      for (const auto& list : plans[k].nearest_here) w.PutVector(list);
+    }
+    const std::vector<std::string> parts = shards_->Gather(w.Take(), owner);
+    Status merged = Status::OK();
+    if (held) {
+      for (std::size_t k = 0; k < scales; ++k) lists[k].resize(plans[k].nearest_here.size());
+      merged = ForEachPart(parts, [&](std::size_t, ByteReader& r) -> Status {
+        for (std::size_t k = 0; k < scales; ++k) {
+          std::uint64_t n = 0;
+          SHAPEDB_RETURN_IF_ERROR(r.Get(&n));
+          if (n != lists[k].size()) return Status::Corruption("a shard answered for another mesh");
+          std::vector<index::MeshNeighbor> part;
+          for (auto& list : lists[k]) {
+            SHAPEDB_RETURN_IF_ERROR(r.GetVector(&part));
+            list.insert(list.end(), part.begin(), part.end());
+          }
+        }
+        return Status::OK();
+      });
+      for (std::size_t k = 0; k < scales && merged.ok(); ++k) {
+        for (auto& list : lists[k]) {
+          std::sort(list.begin(), list.end());
+          list.resize(std::min(list.size(), ms->scales[k]->capacity()));
+        }
+      }
+    }
+    SHAPEDB_RETURN_IF_ERROR(shards_->Agree(merged));
+  }
+  const Status applied = engine::ParallelForStatus(0, scales, [&](std::size_t k) {
+    return ms->scales[k]->ApplyInsert(plans[k], id, class_id, held ? &rows[k] : nullptr, lists[k], &(*changes)[k]);
+  });
+  stats->maintain_seconds += time.Seconds();
+  return shards_->Agree(applied);
+}
+
+Status MaintainedDistinction::RemoveFromLists(MeshId id, std::vector<index::RListChanges>* changes,
+                                              WriteStats* stats) {
+  MaintainedState* ms = state_.get();
+  const std::size_t scales = ms->scales.size();
+  const engine::Stopwatch time;
+  const int class_id = ms->scales.empty() ? -1 : ms->scales[0]->ClassOf(id);
+  std::vector<std::vector<index::Label>> again(scales);
+  SHAPEDB_RETURN_IF_ERROR(shards_->Agree(engine::ParallelForStatus(0, scales, [&](std::size_t k) -> Status {
+    SHAPEDB_ASSIGN_OR_RETURN(again[k], ms->scales[k]->BeginRemove(id, &(*changes)[k]));
+    return Status::OK();
+  })));
+  // The lists the removal left short, searched again over every shard.
+  std::vector<std::vector<std::vector<index::MeshNeighbor>>> lists(scales);
+  if (shards_->single()) {
+    SHAPEDB_RETURN_IF_ERROR(engine::ParallelForStatus(0, scales, [&](std::size_t k) {
+      const index::RListMaintainer& m = *ms->scales[k];
+      for (const index::Label& x : again[k]) lists[k].push_back(m.NearestHere(m.Descriptor(x), m.capacity(), x.mesh));
+      return Status::OK();
+    }));
+  } else {
+    SHAPEDB_ASSIGN_OR_RETURN(lists, SearchAgainEverywhere(*shards_, ms->scales, again));
+  }
+  const Status finished = engine::ParallelForStatus(0, scales, [&](std::size_t k) {
+    return ms->scales[k]->FinishRemove(again[k], lists[k], class_id, &(*changes)[k]);
+  });
+  stats->maintain_seconds += time.Seconds();
+  return shards_->Agree(finished);
+}
+
 Status MaintainedDistinction::Insert(const std::vector<PreparedMesh>& meshes, const PcaSet& bases,
                                      storage::Store::Batch* batch, WriteStats* stats) {
   MaintainedState* ms = state_.get();
   const std::size_t scales = config_->options.scales.size();
   std::vector<index::RListChanges> touched(scales);
   for (const PreparedMesh& p : meshes) {
-    MaintainedState::MeshCache& c = ms->meshes[p.info.id];
-    c.positions = p.description.positions;
-    c.mean_distance = p.description.mean_distance;
-    c.classified = !p.info.class_name.empty();
-    c.likelihood.resize(scales);
-    c.predicted.resize(scales);
-    const int class_id = c.classified ? ms->ClassId(p.info.class_name) : -1;
+    const bool classified = !p.info.class_name.empty();
+    const int class_id = classified ? ms->ClassId(p.info.class_name) : -1;
     std::vector<std::vector<float>> rows(scales);
-    for (std::size_t k = 0; k < scales; ++k) {
-      // Exactly the compressed descriptors AddDescriptorRecords stores.
-      const auto found = p.compressed.find({static_cast<int>(ms->descriptor()), static_cast<int>(k)});
-      if (p.compressed_generation != bases.state.generation || found == p.compressed.end()) {
-        return Status::FailedPrecondition("maintained distinction needs complete PCA bases");
+    Status described = Status::OK();
+    if (p.held) {
+      MaintainedState::MeshCache& c = ms->meshes[p.info.id];
+      c.positions = p.description.positions;
+      c.mean_distance = p.description.mean_distance;
+      c.classified = classified;
+      c.likelihood.resize(scales);
+      c.predicted.resize(scales);
+      for (std::size_t k = 0; k < scales && described.ok(); ++k) {
+        // Exactly the compressed descriptors AddDescriptorRecords stores.
+        const auto found = p.compressed.find({static_cast<int>(ms->descriptor()), static_cast<int>(k)});
+        if (p.compressed_generation != bases.state.generation || found == p.compressed.end()) {
+          described = Status::FailedPrecondition("maintained distinction needs complete PCA bases");
+          break;
+        }
+        const DescriptorMatrix& compressed = found->second;
+        rows[k] = Rows(compressed);
+        PredictStored(ms->models[k], rows[k], static_cast<int>(compressed.cols()), &c.likelihood[k], &c.predicted[k]);
+        touched[k].meshes.insert(p.info.id);
       }
-      const DescriptorMatrix& compressed = found->second;
-      rows[k] = Rows(compressed);
-      PredictStored(ms->models[k], rows[k], static_cast<int>(compressed.cols()), &c.likelihood[k], &c.predicted[k]);
-      touched[k].meshes.insert(p.info.id);
     }
-    if (!c.classified) continue;
-    // The scales are independent: maintain them in parallel.
+    SHAPEDB_RETURN_IF_ERROR(shards_->Agree(described));
+    if (!classified) continue;
     std::vector<index::RListChanges> changes(scales);
-    const engine::Stopwatch time;
-    const Status s = engine::ParallelForStatus(
-        0, scales, [&](std::size_t k) { return ms->scales[k]->Insert(p.info.id, class_id, rows[k], &changes[k]); });
-    stats->maintain_seconds += time.Seconds();
-    SHAPEDB_RETURN_IF_ERROR(s);
+    SHAPEDB_RETURN_IF_ERROR(AddToLists(p.info.id, class_id, std::move(rows), &changes, stats));
     for (std::size_t k = 0; k < scales; ++k) touched[k].Append(std::move(changes[k]));
   }
   const engine::Stopwatch time;
-  for (std::size_t k = 0; k < scales; ++k) SHAPEDB_RETURN_IF_ERROR(PutRecords(k, touched[k], batch, stats));
+  Status written = Status::OK();
+  for (std::size_t k = 0; k < scales && written.ok(); ++k) written = PutRecords(k, touched[k], batch, stats);
   stats->records_seconds += time.Seconds();
-  return Status::OK();
+  return shards_->Agree(written);
 }
 
 Status MaintainedDistinction::Remove(const MeshInfo& info, storage::Store::Batch* batch, WriteStats* stats) {
   MaintainedState* ms = state_.get();
   const std::size_t scales = config_->options.scales.size();
-  const auto found = ms->meshes.find(info.id);
-  if (found == ms->meshes.end()) {
-    return Status::Internal("mesh " + std::to_string(info.id) + " is not in the maintained state");
+  Status known = Status::OK();
+  if (shards_->Owns(info.id)) {
+    const auto found = ms->meshes.find(info.id);
+    if (found == ms->meshes.end()) {
+      known = Status::Internal("mesh " + std::to_string(info.id) + " is not in the maintained state");
+    } else {
+      ms->meshes.erase(found);  // its own records, lists included, are deleted by the caller
+    }
   }
-  const bool classified = found->second.classified;
-  ms->meshes.erase(found);  // its own records, lists included, are deleted by the caller
-  if (!classified) return Status::OK();
+  SHAPEDB_RETURN_IF_ERROR(shards_->Agree(known));
+  if (info.class_name.empty()) return Status::OK();
   std::vector<index::RListChanges> changes(scales);
-  engine::Stopwatch time;
-  const Status s =
-      engine::ParallelForStatus(0, scales, [&](std::size_t k) { return ms->scales[k]->Remove(info.id, &changes[k]); });
-  stats->maintain_seconds += time.Restart();
-  SHAPEDB_RETURN_IF_ERROR(s);
-  for (std::size_t k = 0; k < scales; ++k) SHAPEDB_RETURN_IF_ERROR(PutRecords(k, changes[k], batch, stats));
+  SHAPEDB_RETURN_IF_ERROR(RemoveFromLists(info.id, &changes, stats));
+  const engine::Stopwatch time;
+  Status written = Status::OK();
+  for (std::size_t k = 0; k < scales && written.ok(); ++k) written = PutRecords(k, changes[k], batch, stats);
   stats->records_seconds += time.Seconds();
-  return Status::OK();
+  return shards_->Agree(written);
 }
 
 Status MaintainedDistinction::SetClass(const MeshInfo& info, const std::string& class_name,
                                        storage::Store::Batch* batch, WriteStats* stats) {
   MaintainedState* ms = state_.get();
   const std::size_t scales = config_->options.scales.size();
-  const auto found = ms->meshes.find(info.id);
-  if (found == ms->meshes.end()) {
-    return Status::Internal("mesh " + std::to_string(info.id) + " is not in the maintained state");
-  }
-  MaintainedState::MeshCache& c = found->second;
-  const bool was = c.classified;
-  c.classified = !class_name.empty();
-  for (std::size_t k = 0; k < scales; ++k) {
-    index::RListChanges touched;
-    touched.meshes.insert(info.id);
-    if (was) {
-      index::RListChanges removed;
-      SHAPEDB_RETURN_IF_ERROR(ms->scales[k]->Remove(info.id, &removed));
-      touched.Append(std::move(removed));
+  const bool held = shards_->Owns(info.id);
+  const bool was = !info.class_name.empty(), now = !class_name.empty();
+  std::vector<std::vector<float>> rows(scales);
+  Status read = Status::OK();
+  if (held) {
+    const auto found = ms->meshes.find(info.id);
+    if (found == ms->meshes.end()) {
+      read = Status::Internal("mesh " + std::to_string(info.id) + " is not in the maintained state");
+    } else {
+      found->second.classified = now;
     }
-    if (c.classified) {
-      index::RListChanges added;
-      SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock b,
-                               store_->ReadDescriptor(nullptr, ms->kind(), static_cast<std::uint8_t>(k), info.id));
-      SHAPEDB_RETURN_IF_ERROR(ms->scales[k]->Insert(info.id, ms->ClassId(class_name), Rows(b.values), &added));
-      touched.Append(std::move(added));
+    for (std::size_t k = 0; k < scales && read.ok() && now; ++k) {
+      Result<storage::DescriptorBlock> b =
+          store_->ReadDescriptor(nullptr, ms->kind(), static_cast<std::uint8_t>(k), info.id);
+      if (!b.ok()) read = b.status();
+      if (b.ok()) rows[k] = Rows(b->values);
     }
-    // The mesh gone from the lists of others still names them as dependents only
-    // through `removed`; meshes that disappeared from the maintainer are skipped.
-    SHAPEDB_RETURN_IF_ERROR(PutRecords(k, touched, batch, stats));
   }
-  return Status::OK();
+  SHAPEDB_RETURN_IF_ERROR(shards_->Agree(read));
+  std::vector<index::RListChanges> touched(scales);
+  if (held) {
+    for (auto& t : touched) t.meshes.insert(info.id);
+  }
+  if (was) {
+    std::vector<index::RListChanges> removed(scales);
+    SHAPEDB_RETURN_IF_ERROR(RemoveFromLists(info.id, &removed, stats));
+    for (std::size_t k = 0; k < scales; ++k) touched[k].Append(std::move(removed[k]));
+  }
+  if (now) {
+    std::vector<index::RListChanges> added(scales);
+    SHAPEDB_RETURN_IF_ERROR(AddToLists(info.id, ms->ClassId(class_name), std::move(rows), &added, stats));
+    for (std::size_t k = 0; k < scales; ++k) touched[k].Append(std::move(added[k]));
+  }
+  // The mesh gone from the lists of others still names them as dependents only through
+  // `removed`; meshes that disappeared from the maintainer are skipped.
+  const engine::Stopwatch time;
+  Status written = Status::OK();
+  for (std::size_t k = 0; k < scales && written.ok(); ++k) written = PutRecords(k, touched[k], batch, stats);
+  stats->records_seconds += time.Seconds();
+  return shards_->Agree(written);
 }
 
 }  // namespace shapedb

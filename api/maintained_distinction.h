@@ -8,6 +8,11 @@
 // and dropped whenever a write that touched it fails (it then describes a state that was never
 // committed) or when a build replaces what it was built on.
 //
+// On one shard of several (api/shards.h) the state holds the lists of that shard's meshes
+// only, over every shard's classified meshes: each write's steps exchange what the lists need
+// (the new mesh's rows, the nearest meshes of each shard, the lists searched again), and a
+// load takes the other shards' descriptors round the ring. Every method is then a collective.
+//
 // Locking: MaintainedDistinction is the writer's. Every method but load_seconds() requires the
 // database's writer lock; load_seconds() may be called from any thread.
 #pragma once
@@ -22,6 +27,7 @@
 #include <vector>
 
 #include "api/prepared_mesh.h"
+#include "api/shards.h"
 #include "index/rlist_maintainer.h"
 #include "shapedb/types.h"
 #include "storage/store.h"
@@ -63,7 +69,7 @@ struct MaintainedState {
     std::vector<std::vector<float>> rtd_rows;
     std::vector<int> rtd_length;
   };
-  std::map<MeshId, MeshCache> meshes;
+  std::map<MeshId, MeshCache> meshes;  // the meshes this shard holds
 
   // The id of a class, numbered in order of first use.
   int ClassId(const std::string& name) {
@@ -85,18 +91,19 @@ struct MeshScaleRecords {
   int list_length = 0;  // of every list of the state: min(R, classified meshes - 1)
   int rtd_length = 0;   // the last rank of the RTD record
 };
-[[nodiscard]] MeshScaleRecords MaintainedMeshRecords(const index::RListView& m, MeshId id,
+[[nodiscard]] MeshScaleRecords MaintainedMeshRecords(const index::RListMaintainer& m, MeshId id,
                                                      const MaintainedState::MeshCache& c, std::size_t scale,
                                                      const storage::DistinctionState& state, int points,
                                                      bool with_rtd = true);
 // A descriptor's stored list: its whole maintained list (R to R + R/2 entries).
-[[nodiscard]] storage::RListRecord MaintainedList(const index::RListView& m, index::Label label,
+[[nodiscard]] storage::RListRecord MaintainedList(const index::RListMaintainer& m, index::Label label,
                                                   std::uint64_t generation);
 
 class MaintainedDistinction {
  public:
   // store and config must outlive this object.
-  MaintainedDistinction(const storage::Store* store, const storage::DescriptorConfig* config);
+  MaintainedDistinction(const storage::Store* store, const storage::DescriptorConfig* config,
+                        std::shared_ptr<Shards> shards);
   MaintainedDistinction(const MaintainedDistinction&) = delete;
   MaintainedDistinction& operator=(const MaintainedDistinction&) = delete;
 
@@ -107,6 +114,7 @@ class MaintainedDistinction {
 
   // Each updates the in-memory state for one change and adds every record the change alters to
   // batch (after the change's own records: an insert's meshes have their ids). Require Ready.
+  // On shards: `meshes` are every shard's (described where held), `info` the mesh's record.
   // On failure the caller must Drop (DatabaseImpl's write helper does, in one place).
   [[nodiscard]] Status Insert(const std::vector<PreparedMesh>& meshes, const PcaSet& bases,
                               storage::Store::Batch* batch, WriteStats* stats);
@@ -140,7 +148,12 @@ class MaintainedDistinction {
   [[nodiscard]] Memory MemoryUse() const;
 
  private:
-  [[nodiscard]] Status Load();
+  [[nodiscard]] Status Load(const PcaSet& bases);
+  // A classified mesh into the lists of every scale (`rows` per scale: its compressed
+  // descriptors, given where it is held), and out of them.
+  [[nodiscard]] Status AddToLists(MeshId id, int class_id, std::vector<std::vector<float>> rows,
+                                  std::vector<index::RListChanges>* changes, WriteStats* stats);
+  [[nodiscard]] Status RemoveFromLists(MeshId id, std::vector<index::RListChanges>* changes, WriteStats* stats);
   // Adds to batch the records at one scale of changes.meshes (those still present) that differ
   // from the stored ones, and the changed R-lists: whole when replaced, else as edits.
   [[nodiscard]] Status PutRecords(std::size_t scale, const index::RListChanges& changes, storage::Store::Batch* batch,
@@ -148,6 +161,7 @@ class MaintainedDistinction {
 
   const storage::Store* store_;
   const storage::DescriptorConfig* config_;
+  const std::shared_ptr<Shards> shards_;
   std::unique_ptr<MaintainedState> state_;
   std::atomic<double> load_seconds_{0};
 };

@@ -58,6 +58,9 @@ struct PreparedMesh {
   // while preparing, outside the writer lock; recomputed at commit if the bases changed.
   std::map<std::pair<int, int>, DescriptorMatrix> compressed;
   std::optional<std::uint64_t> compressed_generation;  // nullopt: not compressed
+  // Whether this shard holds the mesh (its id maps here) and so described it; a mesh of
+  // another shard is known here by its record's name and class alone (api/shards.h).
+  bool held = true;
   // The insert may create info.class_name (InsertOptions::create_class).
   bool create_class = false;
 };

@@ -63,25 +63,39 @@ class Shards {
   [[nodiscard]] virtual std::string Broadcast(const std::string& bytes, std::uint32_t root) = 0;
   // Every shard's bytes, by shard, on every shard.
   [[nodiscard]] virtual std::vector<std::string> AllGather(const std::string& bytes) = 0;
+  // Every shard's bytes, by shard, on root (empty elsewhere): what only one shard combines.
+  [[nodiscard]] virtual std::vector<std::string> Gather(const std::string& bytes, std::uint32_t root) = 0;
   // One step round the ring: sends bytes to shard index + 1 and returns what index - 1 sent.
   [[nodiscard]] virtual std::string RingShift(const std::string& bytes) = 0;
   // Makes one write durable on every shard or on none (each shard passing its own part, the
   // empty batch included): the commit point of every write of a database.
   [[nodiscard]] virtual Status Commit(ShardWrite& write, bool sync) = 0;
 
+  // A count summed over the shards, on every shard (made of AllGather).
+  [[nodiscard]] std::uint64_t Sum(std::uint64_t value);
+
   // ---- at open (not collective) ----
 
-  // The generation of the last commit every shard will hold (a pending write of a later one is
-  // dropped, of this one applied); 0 with one shard, where no write is ever pending.
-  [[nodiscard]] virtual Result<std::uint64_t> CommittedGeneration() const = 0;
+  // What the last commit left: its generation, which every shard will hold (a pending write of
+  // a later one is dropped, of this one applied), and the least id the next insert may take
+  // (a database sharded by an earlier version kept its id counter there). Both 0 with one
+  // shard, where no write is ever pending.
+  struct Committed {
+    std::uint64_t generation = 0;
+    MeshId next_id = 0;
+  };
+  [[nodiscard]] virtual Result<Committed> LastCommit() const = 0;
 };
 
-// One shard that is the whole database.
+// One shard that is the whole database: every exchange the identity, every commit one atomic
+// store write.
 [[nodiscard]] std::shared_ptr<Shards> LocalShards();
 
 // Opens one shard (a database directory) of a database whose shards talk through `shards`:
 // what a sharded database opens on each rank. A write a failure left pending is finished or
-// dropped as shards->CommittedGeneration() says before anything reads the store.
+// dropped as shards->LastCommit() says before anything reads the store. Collective when
+// shards agree on nothing else yet: every shard opens its own, and each checks that every other
+// opened (a failure on one is every shard's).
 [[nodiscard]] Result<std::unique_ptr<Database>> OpenShard(const std::string& path, const Options& options,
                                                           std::shared_ptr<Shards> shards);
 
@@ -95,6 +109,9 @@ class Shards {
 // database is opened; an empty function clears it.
 using ShardedOpener = std::function<Result<std::unique_ptr<Database>>(const std::string& path, const Options& options)>;
 void SetShardedOpener(ShardedOpener opener);
+// What Database::Open does with a sharded database's folder: the opener's database, or
+// NotSupported without one.
+[[nodiscard]] Result<std::unique_ptr<Database>> OpenSharded(const std::string& path, const Options& options);
 // Whether `path` holds a sharded database (its manifest).
 [[nodiscard]] bool IsShardedDatabase(const std::string& path);
 // The manifest's file name in a sharded database's folder.

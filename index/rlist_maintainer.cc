@@ -18,6 +18,22 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 // A slot keeps a point in 16 bits.
 constexpr std::size_t kMaxRows = 65536;
 
+// The first `limit` of two sorted lists, merged (each mesh appears in one of them only).
+std::vector<MeshNeighbor> MergeSorted(const std::vector<MeshNeighbor>& a, const std::vector<MeshNeighbor>& b,
+                                      std::size_t limit) {
+  std::vector<MeshNeighbor> out;
+  out.reserve(std::min(limit, a.size() + b.size()));
+  std::size_t i = 0, j = 0;
+  while (out.size() < limit && (i < a.size() || j < b.size())) {
+    if (j == b.size() || (i < a.size() && a[i] < b[j])) {
+      out.push_back(a[i++]);
+    } else {
+      out.push_back(b[j++]);
+    }
+  }
+  return out;
+}
+
 }  // namespace
 
 void RListChanges::Append(RListChanges&& other) {
@@ -41,27 +57,54 @@ const RListMaintainer::MeshEntry* RListMaintainer::Find(std::uint64_t mesh) cons
   return it == meshes_.end() ? nullptr : &it->second;
 }
 
+int RListMaintainer::ClassOf(std::uint64_t mesh) const {
+  const MeshEntry* m = Find(mesh);
+  return m == nullptr ? -1 : m->class_id;
+}
+
 RListMaintainer::Slot RListMaintainer::MakeSlot(std::uint32_t mesh, std::uint32_t point, double distance) {
   const Eigen::half h(static_cast<float>(distance));
   return {mesh, static_cast<std::uint16_t>(point), Eigen::numext::bit_cast<std::uint16_t>(h)};
 }
 
-bool RListMaintainer::SortsBefore(const MeshNeighbor& e, const float* x, Slot s) const {
+double RListMaintainer::EntryDistance(const MeshEntry& m, std::size_t p, std::size_t i) const {
+  if (options_.distributed) return m.distances[p * capacity() + i];
+  const Slot s = ListOf(m, p)[i];
+  return Distance(Row(m, p), Row(*by_ordinal_[s.mesh], s.point), d_);
+}
+
+MeshNeighbor RListMaintainer::EntryOf(const MeshEntry& m, std::size_t p, std::size_t i) const {
+  const Slot s = ListOf(m, p)[i];
+  return {EntryDistance(m, p, i), by_ordinal_[s.mesh]->id, s.point};
+}
+
+void RListMaintainer::PutEntry(MeshEntry* m, std::size_t p, std::size_t i, const MeshNeighbor& e,
+                               std::uint32_t ordinal) {
+  ListOf(*m, p)[i] = MakeSlot(ordinal, e.point, e.distance);
+  if (options_.distributed) m->distances[p * capacity() + i] = e.distance;
+}
+
+void RListMaintainer::MoveEntries(MeshEntry* m, std::size_t p, std::size_t from, std::size_t to, std::size_t count) {
+  Slot* list = ListOf(*m, p);
+  std::memmove(list + to, list + from, count * sizeof(Slot));
+  if (options_.distributed) {
+    double* d = &m->distances[p * capacity()];
+    std::memmove(d + to, d + from, count * sizeof(double));
+  }
+}
+
+bool RListMaintainer::SortsBefore(const MeshNeighbor& e, const MeshEntry& m, std::size_t p, std::size_t i) const {
   // Rounding to float16 moves a normal value by at most 2^-11 of itself (2^-10 leaves room for
   // the float rounding before it); below float16's smallest normal, or at +inf, the hint says
   // nothing.
   constexpr double kRelative = 0x1p-10, kSmallestNormal = 0x1p-14;
+  const Slot s = ListOf(m, p)[i];
   const auto h = static_cast<double>(static_cast<float>(Eigen::numext::bit_cast<Eigen::half>(s.hint)));
   if (std::isfinite(h) && h >= kSmallestNormal) {
     if (h * (1 - kRelative) > e.distance) return true;
     if (h * (1 + kRelative) < e.distance) return false;
   }
-  return e < EntryOf(x, s);
-}
-
-MeshNeighbor RListMaintainer::EntryOf(const float* x, Slot s) const {
-  const MeshEntry& m = *by_ordinal_[s.mesh];
-  return {Distance(x, Row(m, s.point), d_), m.id, s.point};
+  return e < EntryOf(m, p, i);
 }
 
 std::pair<double, std::uint64_t> RListMaintainer::Threshold(const MeshEntry& m, std::size_t p) const {
@@ -93,17 +136,15 @@ double RListMaintainer::ComputeScore(const MeshEntry& m, std::size_t p) const {
 }
 
 void RListMaintainer::SetList(MeshEntry* m, std::size_t p, const std::vector<MeshNeighbor>& list) {
-  Slot* slots = ListOf(*m, p);
   const std::size_t n = std::min(list.size(), capacity());
-  for (std::size_t i = 0; i < n; ++i)
-    slots[i] = MakeSlot(meshes_.at(list[i].mesh).ordinal, list[i].point, list[i].distance);
+  for (std::size_t i = 0; i < n; ++i) PutEntry(m, p, i, list[i], meshes_.at(list[i].mesh).ordinal);
   m->length[p] = static_cast<std::uint32_t>(n);
   ListChanged(m, p);
 }
 
 double RListMaintainer::LimitOf(const MeshEntry& m, std::size_t p) const {
   const std::uint32_t n = m.length[p];
-  return static_cast<int>(n) < options_.r ? kInf : EntryOf(Row(m, p), ListOf(m, p)[n - 1]).distance;
+  return static_cast<int>(n) < options_.r ? kInf : EntryDistance(m, p, n - 1);
 }
 
 void RListMaintainer::ListChanged(MeshEntry* m, std::size_t p) {
@@ -126,7 +167,10 @@ void RListMaintainer::Rescore(int class_id, RListChanges* changes) {
   // Its owner still has a list to write.
   std::optional<std::uint64_t> last;
   for (const Label& l : changes->lists) {
-    if (l.mesh != last && meshes_.contains(l.mesh)) changes->meshes.insert(l.mesh);
+    if (l.mesh != last) {
+      const MeshEntry* m = Find(l.mesh);
+      if (m != nullptr && m->held) changes->meshes.insert(l.mesh);
+    }
     last = l.mesh;
   }
   struct Todo {
@@ -161,14 +205,16 @@ void RListMaintainer::Rescore(int class_id, RListChanges* changes) {
                     });
 }
 
-RListMaintainer::MeshEntry& RListMaintainer::AddEntry(std::uint64_t mesh, int class_id,
-                                                      std::vector<float> descriptors) {
+RListMaintainer::MeshEntry& RListMaintainer::AddEntry(std::uint64_t mesh, int class_id, std::vector<float> descriptors,
+                                                      bool held) {
   const std::size_t rows = descriptors.size() / static_cast<std::size_t>(d_);
   MeshEntry& m = meshes_[mesh];
   m.id = mesh;
   m.class_id = class_id;
+  m.held = held;
   m.descriptors = std::move(descriptors);
   m.slots.assign(rows * capacity(), Slot{});
+  if (options_.distributed) m.distances.assign(rows * capacity(), kInf);
   m.length.assign(rows, 0);
   m.scores.assign(rows, std::nan(""));
   m.limits.assign(rows, kInf);
@@ -185,10 +231,30 @@ RListMaintainer::MeshEntry& RListMaintainer::AddEntry(std::uint64_t mesh, int cl
   return m;
 }
 
-Status RListMaintainer::Insert(std::uint64_t mesh, int class_id, const std::vector<float>& descriptors,
-                               RListChanges* changes) {
+std::vector<MeshRows> RListMaintainer::HeldRows() const {
+  std::vector<MeshRows> out;
+  out.reserve(meshes_.size());
+  for (const auto& [id, m] : meshes_) {
+    if (m.held) out.push_back({id, &m.descriptors});
+  }
+  return out;
+}
+
+Status RListMaintainer::AddRemotes(const std::vector<std::pair<std::uint64_t, int>>& remote) {
+  if (!remote.empty() && !options_.distributed) {
+    return Status::Internal("only a distributed maintainer knows meshes of other shards");
+  }
+  for (const auto& [mesh, class_id] : remote) {
+    if (class_id < 0) return Status::InvalidArgument("only classified meshes take part in distinction");
+    if (meshes_.contains(mesh)) return Status::InvalidArgument("mesh " + std::to_string(mesh) + " is given twice");
+    AddEntry(mesh, class_id, {}, /*held=*/false);
+  }
+  return Status::OK();
+}
+
+Result<RListMaintainer::InsertPlan> RListMaintainer::PlanInsert(std::uint64_t mesh,
+                                                                const std::vector<float>& descriptors) const {
   if (meshes_.contains(mesh)) return Status::AlreadyExists("mesh " + std::to_string(mesh) + " is already indexed");
-  if (class_id < 0) return Status::InvalidArgument("only classified meshes take part in distinction");
   if (descriptors.empty() || descriptors.size() % static_cast<std::size_t>(d_) != 0) {
     return Status::InvalidArgument("descriptors must be a non-empty #P by " + std::to_string(d_) + " matrix");
   }
@@ -198,8 +264,6 @@ Status RListMaintainer::Insert(std::uint64_t mesh, int class_id, const std::vect
   if (by_ordinal_.size() >= std::numeric_limits<std::uint32_t>::max() && free_ordinals_.empty()) {
     return Status::InvalidArgument("a maintainer holds at most 2^32 - 1 meshes");
   }
-  RListChanges local;
-  RListChanges& out = changes ? *changes : local;
   const std::size_t rows = descriptors.size() / static_cast<std::size_t>(d_);
   if (rows > kMaxRows) return Status::InvalidArgument("a mesh may have at most 65536 descriptors");
   const std::size_t limit = capacity();
@@ -208,22 +272,14 @@ Status RListMaintainer::Insert(std::uint64_t mesh, int class_id, const std::vect
   // they are found), each with its distance to the new mesh; it enters if that beats the
   // list's threshold. With the scan, one product also gives the new mesh's own lists: a tree
   // search per descriptor costs nearly as much as a scan here (high intrinsic dimension).
-  struct Candidate {
-    MeshEntry* entry;
-    std::uint32_t point;
-    MeshNeighbor nearest;  // the new mesh's nearest descriptor to it
-  };
-  std::vector<Candidate> candidates;
-  std::vector<std::vector<MeshNeighbor>> own;
-  std::vector<MeshRows> existing;
-  existing.reserve(meshes_.size());
-  std::vector<double> cutoffs;  // every existing descriptor's limit, in (mesh, point) order
-  cutoffs.reserve(descriptor_count_);
-  for (const auto& [id, m] : meshes_) {
-    existing.push_back({id, &m.descriptors});
-    cutoffs.insert(cutoffs.end(), m.limits.begin(), m.limits.end());
-  }
+  InsertPlan plan;
+  const std::vector<MeshRows> existing = HeldRows();
   if (options_.scan_candidates) {
+    std::vector<double> cutoffs;  // every held descriptor's limit, in (mesh, point) order
+    cutoffs.reserve(descriptor_count_);
+    for (const auto& [id, m] : meshes_) {
+      if (m.held) cutoffs.insert(cutoffs.end(), m.limits.begin(), m.limits.end());
+    }
     CrossLists cross = ExactCrossLists(descriptors, mesh, existing, d_, limit, &cutoffs);
     if (cross.to_new.size() != descriptor_count_) {
       return Status::Internal("R-lists and indexed descriptors differ in number");
@@ -231,14 +287,15 @@ Status RListMaintainer::Insert(std::uint64_t mesh, int class_id, const std::vect
     // to_new runs over the existing descriptors in (mesh, point) order; only those within
     // their limit can take the new mesh.
     std::size_t i = 0;
-    for (auto& [id, m] : meshes_) {
+    for (const auto& [id, m] : meshes_) {
+      if (!m.held) continue;
       for (std::size_t p = 0; p < Rows(m); ++p, ++i) {
         if (cross.to_new[i].distance <= m.limits[p]) {
-          candidates.push_back({&m, static_cast<std::uint32_t>(p), cross.to_new[i]});
+          plan.enters.push_back({id, static_cast<std::uint32_t>(p), cross.to_new[i]});
         }
       }
     }
-    own = std::move(cross.own);
+    plan.nearest_here = std::move(cross.own);
   } else {
     std::set<Label> reached;
     for (std::size_t j = 0; j < rows; ++j) {
@@ -247,34 +304,45 @@ Status RListMaintainer::Insert(std::uint64_t mesh, int class_id, const std::vect
       }
     }
     for (const Label& x : reached) {
-      MeshEntry& m = meshes_.at(x.mesh);
-      const float* v = Row(m, x.point);
+      const float* v = Row(meshes_.at(x.mesh), x.point);
       MeshNeighbor best{kInf, mesh, 0};
       for (std::size_t p = 0; p < rows; ++p) {
         const double dist = Distance(v, &descriptors[p * static_cast<std::size_t>(d_)], d_);
         if (dist < best.distance) best = {dist, mesh, static_cast<std::uint32_t>(p)};
       }
-      candidates.push_back({&m, x.point, best});
+      plan.enters.push_back({x.mesh, x.point, best});
     }
-    own = ExactMeshListsOf(descriptors, mesh, existing, d_, limit);
+    plan.nearest_here = ExactMeshListsOf(descriptors, mesh, existing, d_, limit);
   }
+  return plan;
+}
+
+Status RListMaintainer::ApplyInsert(const InsertPlan& plan, std::uint64_t mesh, int class_id,
+                                    const std::vector<float>* rows_in, const std::vector<std::vector<MeshNeighbor>>& own,
+                                    RListChanges* changes) {
+  if (class_id < 0) return Status::InvalidArgument("only classified meshes take part in distinction");
+  if (meshes_.contains(mesh)) return Status::AlreadyExists("mesh " + std::to_string(mesh) + " is already indexed");
+  if (rows_in == nullptr && !options_.distributed) {
+    return Status::Internal("a maintainer of one shard holds every mesh it knows");
+  }
+  RListChanges local;
+  RListChanges& out = changes ? *changes : local;
+  const std::size_t limit = capacity();
 
   // The new mesh's ordinal is taken now, so that its entries can be written into the lists;
   // its own lists come after.
-  MeshEntry& added = AddEntry(mesh, class_id, descriptors);
-  for (const Candidate& c : candidates) {
-    MeshEntry& m = *c.entry;
+  MeshEntry& added = AddEntry(mesh, class_id, rows_in ? *rows_in : std::vector<float>(), rows_in != nullptr);
+  for (const InsertPlan::Entry& c : plan.enters) {
+    MeshEntry& m = meshes_.at(c.mesh);
     const std::size_t p = c.point;
     const MeshNeighbor& e = c.nearest;
     if (!(std::pair{e.distance, e.mesh} < Threshold(m, p))) continue;
     // The first entry the new one sorts before, by (distance, mesh, point), with distances
     // measured again where the bisection looks.
-    Slot* list = ListOf(m, p);
-    const float* x = Row(m, p);
     std::size_t lo = 0, hi = m.length[p];
     while (lo < hi) {
       const std::size_t mid = lo + (hi - lo) / 2;
-      if (SortsBefore(e, x, list[mid])) {
+      if (SortsBefore(e, m, p, mid)) {
         hi = mid;
       } else {
         lo = mid + 1;
@@ -284,35 +352,45 @@ Status RListMaintainer::Insert(std::uint64_t mesh, int class_id, const std::vect
     if (position < static_cast<std::uint32_t>(options_.r)) out.prefixes.insert({m.id, c.point});
     // In place, within the list's fixed run of slots (the last one falls off when full).
     const std::size_t n = m.length[p];
-    const std::size_t moved = std::min(n, limit - 1) - position;
-    std::memmove(list + position + 1, list + position, moved * sizeof(Slot));
-    list[position] = MakeSlot(added.ordinal, e.point, e.distance);
+    MoveEntries(&m, p, position, position + 1, std::min(n, limit - 1) - position);
+    PutEntry(&m, p, position, e, added.ordinal);
     m.length[p] = static_cast<std::uint32_t>(std::min(n + 1, limit));
     ListChanged(&m, p);
     const Label x_label{m.id, c.point};
     out.lists.insert(x_label);
     out.splices.push_back({x_label, position, 0, e, m.length[p]});
   }
-  // The new descriptors become searchable, then get their own lists (which exclude them).
-  for (std::size_t j = 0; j < rows; ++j) {
-    SHAPEDB_RETURN_IF_ERROR(tree_->Insert({mesh, static_cast<std::uint32_t>(j)}, Row(added, j)));
-  }
-  for (std::size_t j = 0; j < rows; ++j) {
-    const Label l{mesh, static_cast<std::uint32_t>(j)};
-    SetList(&added, j, own[j]);
-    out.lists.insert(l);
-    out.prefixes.insert(l);
-    out.replaced.insert(l);
+  if (rows_in != nullptr) {
+    // The new descriptors become searchable, then get their own lists (which exclude them).
+    const std::size_t rows = Rows(added);
+    if (own.size() != rows) return Status::Internal("a new mesh's lists and rows differ in number");
+    for (std::size_t j = 0; j < rows; ++j) {
+      SHAPEDB_RETURN_IF_ERROR(tree_->Insert({mesh, static_cast<std::uint32_t>(j)}, Row(added, j)));
+    }
+    for (std::size_t j = 0; j < rows; ++j) {
+      const Label l{mesh, static_cast<std::uint32_t>(j)};
+      SetList(&added, j, own[j]);
+      out.lists.insert(l);
+      out.prefixes.insert(l);
+      out.replaced.insert(l);
+    }
   }
   Rescore(class_id, &out);
   return Status::OK();
 }
 
-Status RListMaintainer::Remove(std::uint64_t mesh, RListChanges* changes) {
+Status RListMaintainer::Insert(std::uint64_t mesh, int class_id, const std::vector<float>& descriptors,
+                               RListChanges* changes) {
+  if (class_id < 0) return Status::InvalidArgument("only classified meshes take part in distinction");
+  SHAPEDB_ASSIGN_OR_RETURN(InsertPlan plan, PlanInsert(mesh, descriptors));
+  // One shard: the nearest meshes here are the lists.
+  return ApplyInsert(plan, mesh, class_id, &descriptors, plan.nearest_here, changes);
+}
+
+Result<std::vector<Label>> RListMaintainer::BeginRemove(std::uint64_t mesh, RListChanges* changes) {
   const auto found = meshes_.find(mesh);
   if (found == meshes_.end()) return Status::NotFound("mesh " + std::to_string(mesh) + " is not indexed");
-  RListChanges local;
-  RListChanges& out = changes ? *changes : local;
+  RListChanges& out = *changes;
   const int class_id = found->second.class_id;
   const std::uint32_t ordinal = found->second.ordinal;
   const std::size_t rows = Rows(found->second);
@@ -331,7 +409,9 @@ Status RListMaintainer::Remove(std::uint64_t mesh, RListChanges* changes) {
   };
   std::vector<MeshEntry*> entries;
   entries.reserve(meshes_.size());
-  for (auto& [id, m] : meshes_) entries.push_back(&m);
+  for (auto& [id, m] : meshes_) {
+    if (m.held) entries.push_back(&m);
+  }
   std::vector<std::vector<Dependent>> per_mesh(entries.size());
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, entries.size(), 8),
                     [&](const tbb::blocked_range<std::size_t>& range) {
@@ -347,22 +427,20 @@ Status RListMaintainer::Remove(std::uint64_t mesh, RListChanges* changes) {
                         }
                       }
                     });
-  const std::size_t limit = capacity();
   const std::size_t others = meshes_.size() - 1;  // for a dependent: every mesh but its own
+  std::vector<Label> search_again;
   for (const std::vector<Dependent>& dependents : per_mesh) {
     for (const Dependent& dep : dependents) {
       MeshEntry& owner = *dep.entry;
       const std::size_t p = dep.point;
       const Label x{owner.id, dep.point};
       if (dep.position < static_cast<std::uint32_t>(options_.r)) out.prefixes.insert(x);
-      Slot* list = ListOf(owner, p);
-      std::memmove(list + dep.position, list + dep.position + 1, (owner.length[p] - dep.position - 1) * sizeof(Slot));
+      MoveEntries(&owner, p, dep.position + 1, dep.position, owner.length[p] - dep.position - 1);
       --owner.length[p];
       out.splices.push_back({x, dep.position, 1, std::nullopt, owner.length[p]});
       if (static_cast<int>(owner.length[p]) < options_.r && owner.length[p] < others) {
-        // The spare entries are used up: search again.
-        SetList(&owner, p, tree_->NearestMeshes(Row(owner, p), limit, x.mesh, nullptr));
-        out.replaced.insert(x);
+        // The spare entries are used up: search again (FinishRemove).
+        search_again.push_back(x);
       } else {
         ListChanged(&owner, p);
       }
@@ -371,9 +449,50 @@ Status RListMaintainer::Remove(std::uint64_t mesh, RListChanges* changes) {
   }
   // The ordinal is free once no list names it.
   free_ordinals_.push_back(ordinal);
+  out.meshes.insert(mesh);  // the callers' records of it (deleted, or rewritten without lists)
+  return search_again;
+}
+
+const float* RListMaintainer::Descriptor(Label label) const {
+  const MeshEntry* m = Find(label.mesh);
+  return m == nullptr || label.point >= Rows(*m) ? nullptr : Row(*m, label.point);
+}
+
+std::vector<MeshNeighbor> RListMaintainer::NearestHere(const float* q, std::size_t limit,
+                                                       std::uint64_t exclude) const {
+  return tree_->NearestMeshes(q, limit, exclude, nullptr);
+}
+
+Status RListMaintainer::FinishRemove(const std::vector<Label>& searched,
+                                     const std::vector<std::vector<MeshNeighbor>>& lists, int class_id,
+                                     RListChanges* changes) {
+  if (searched.size() != lists.size()) return Status::Internal("lists searched again and their labels differ");
+  RListChanges& out = *changes;
+  for (std::size_t i = 0; i < searched.size(); ++i) {
+    const auto found = meshes_.find(searched[i].mesh);
+    if (found == meshes_.end() || searched[i].point >= Rows(found->second)) {
+      return Status::Internal("a list searched again is not held here");
+    }
+    SetList(&found->second, searched[i].point, lists[i]);
+    out.replaced.insert(searched[i]);
+  }
+  // The mesh's own records were removed by BeginRemove's caller; it is no mesh of the lists.
+  out.meshes.clear();
   // The class that shrank is rescored whole; every changed list in any case.
   Rescore(class_size_.contains(class_id) ? class_id : -1, &out);
   return Status::OK();
+}
+
+Status RListMaintainer::Remove(std::uint64_t mesh, RListChanges* changes) {
+  RListChanges local;
+  RListChanges& out = changes ? *changes : local;
+  const int class_id = ClassOf(mesh);
+  SHAPEDB_ASSIGN_OR_RETURN(const std::vector<Label> again, BeginRemove(mesh, &out));
+  // One shard: the nearest meshes here are the lists.
+  std::vector<std::vector<MeshNeighbor>> lists;
+  lists.reserve(again.size());
+  for (const Label& x : again) lists.push_back(NearestHere(Descriptor(x), capacity(), x.mesh));
+  return FinishRemove(again, lists, class_id, &out);
 }
 
 Status RListMaintainer::IndexAll(std::vector<BulkMesh> meshes) {
@@ -403,6 +522,12 @@ Status RListMaintainer::IndexAll(std::vector<BulkMesh> meshes) {
 }
 
 Status RListMaintainer::BuildAll(std::vector<BulkMesh> meshes) {
+  SHAPEDB_RETURN_IF_ERROR(BuildHeld(std::move(meshes), {}));
+  FinishLists();
+  return Status::OK();
+}
+
+Status RListMaintainer::BuildHeld(std::vector<BulkMesh> meshes, const std::vector<std::pair<std::uint64_t, int>>& remote) {
   SHAPEDB_RETURN_IF_ERROR(IndexAll(std::move(meshes)));
   std::vector<MeshRows> rows;
   std::vector<std::pair<MeshEntry*, std::uint32_t>> list_of_row;  // the lists come mesh by mesh, point by point
@@ -415,20 +540,90 @@ Status RListMaintainer::BuildAll(std::vector<BulkMesh> meshes) {
   // row writes only its own list), so that the lists of a scale are never held twice.
   ExactMeshListsInto(rows, d_, capacity(), [&](std::size_t row, const std::vector<MeshNeighbor>& list) {
     auto [m, p] = list_of_row[row];
-    Slot* slots = ListOf(*m, p);
-    for (std::size_t i = 0; i < list.size(); ++i) {
-      slots[i] = MakeSlot(meshes_.at(list[i].mesh).ordinal, list[i].point, list[i].distance);
-    }
+    for (std::size_t i = 0; i < list.size(); ++i) PutEntry(m, p, i, list[i], meshes_.at(list[i].mesh).ordinal);
     m->length[p] = static_cast<std::uint32_t>(list.size());
   });
-  FinishLists();
+  // The other shards' meshes, by class; their descriptors come in MergeBlock.
+  return AddRemotes(remote);
+}
+
+Status RListMaintainer::MergeBlock(const std::vector<std::uint64_t>& ids, const std::vector<std::vector<float>>& rows) {
+  if (ids.size() != rows.size()) return Status::Internal("a block's ids and rows differ in number");
+  if (ids.empty()) return Status::OK();
+  std::vector<MeshRows> block;
+  for (std::size_t i = 0; i < ids.size(); ++i) {
+    const MeshEntry* m = Find(ids[i]);
+    if (m == nullptr || m->held) return Status::Corruption("mesh " + std::to_string(ids[i]) + " of another shard is unknown here");
+    block.push_back({ids[i], &rows[i]});
+  }
+  std::vector<float> queries;
+  std::vector<std::uint64_t> exclude;
+  std::vector<std::pair<MeshEntry*, std::uint32_t>> list_of_row;
+  queries.reserve(descriptor_count_ * static_cast<std::size_t>(d_));
+  for (auto& [id, m] : meshes_) {
+    if (!m.held) continue;
+    queries.insert(queries.end(), m.descriptors.begin(), m.descriptors.end());
+    for (std::size_t p = 0; p < Rows(m); ++p) {
+      exclude.push_back(id);
+      list_of_row.emplace_back(&m, static_cast<std::uint32_t>(p));
+    }
+  }
+  if (list_of_row.empty()) return Status::OK();
+  const std::vector<std::vector<MeshNeighbor>> nearest = ExactMeshListsOfRows(queries, exclude, block, d_, capacity());
+  tbb::parallel_for(std::size_t{0}, list_of_row.size(), [&](std::size_t r) {
+    auto [m, p] = list_of_row[r];
+    const std::vector<MeshNeighbor> merged = MergeSorted(List({m->id, p}), nearest[r], capacity());
+    for (std::size_t i = 0; i < merged.size(); ++i) PutEntry(m, p, i, merged[i], meshes_.at(merged[i].mesh).ordinal);
+    m->length[p] = static_cast<std::uint32_t>(merged.size());
+  });
   return Status::OK();
+}
+
+Status RListMaintainer::MeasureBlock(const std::vector<std::uint64_t>& ids,
+                                     const std::vector<std::vector<float>>& rows) {
+  if (ids.size() != rows.size()) return Status::Internal("a block's ids and rows differ in number");
+  std::map<std::uint32_t, const std::vector<float>*> by_ordinal;  // the block's meshes, by ordinal here
+  for (std::size_t i = 0; i < ids.size(); ++i) {
+    const MeshEntry* m = Find(ids[i]);
+    if (m == nullptr || m->held) return Status::Corruption("mesh " + std::to_string(ids[i]) + " of another shard is unknown here");
+    by_ordinal.emplace(m->ordinal, &rows[i]);
+  }
+  if (by_ordinal.empty()) return Status::OK();
+  std::vector<MeshEntry*> entries;
+  for (auto& [id, m] : meshes_) {
+    if (m.held) entries.push_back(&m);
+  }
+  Status bad;
+  std::mutex bad_mu;
+  tbb::parallel_for(std::size_t{0}, entries.size(), [&](std::size_t e) {
+    MeshEntry& m = *entries[e];
+    for (std::size_t p = 0; p < Rows(m); ++p) {
+      const Slot* list = ListOf(m, p);
+      for (std::uint32_t i = 0; i < m.length[p]; ++i) {
+        const auto it = by_ordinal.find(list[i].mesh);
+        if (it == by_ordinal.end()) continue;
+        const std::size_t at = static_cast<std::size_t>(list[i].point) * static_cast<std::size_t>(d_);
+        if (at + static_cast<std::size_t>(d_) > it->second->size()) {
+          std::lock_guard<std::mutex> lock(bad_mu);
+          bad = Status::Corruption("R-list of mesh " + std::to_string(m.id) + " point " + std::to_string(p) +
+                                   " names a descriptor its mesh does not have");
+          continue;
+        }
+        const double d = Distance(Row(m, p), it->second->data() + at, d_);
+        m.distances[p * capacity() + i] = d;
+        ListOf(m, p)[i].hint = MakeSlot(0, 0, d).hint;
+      }
+    }
+  });
+  return bad;
 }
 
 void RListMaintainer::FinishLists() {
   std::vector<MeshEntry*> entries;
   entries.reserve(meshes_.size());
-  for (auto& [id, m] : meshes_) entries.push_back(&m);
+  for (auto& [id, m] : meshes_) {
+    if (m.held) entries.push_back(&m);
+  }
   // Limits and scores read only lists and classes, each task writing its own mesh's.
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, entries.size(), 4),
                     [&](const tbb::blocked_range<std::size_t>& range) {
@@ -449,8 +644,12 @@ void RListMaintainer::FinishLists() {
   }
 }
 
-Status RListMaintainer::BeginLoad(std::vector<BulkMesh> meshes) {
+Status RListMaintainer::BeginLoad(std::vector<BulkMesh> meshes) { return BeginLoadHeld(std::move(meshes), {}); }
+
+Status RListMaintainer::BeginLoadHeld(std::vector<BulkMesh> meshes,
+                                      const std::vector<std::pair<std::uint64_t, int>>& remote) {
   SHAPEDB_RETURN_IF_ERROR(IndexAll(std::move(meshes)));
+  SHAPEDB_RETURN_IF_ERROR(AddRemotes(remote));
   for (auto& [id, m] : meshes_) m.loaded.assign(Rows(m), 0);
   loading_ = true;
   return Status::OK();
@@ -482,19 +681,28 @@ Status RListMaintainer::LoadList(Label label, const std::vector<StoredEntry>& st
     return Status::Corruption(where() + " names mesh " + std::to_string(*twice) + " twice");
   }
   const float* x = Row(m, label.point);
-  Slot* slots = ListOf(m, label.point);
   MeshNeighbor previous{};
+  bool measured_all = true;
   for (std::size_t i = 0; i < stored.size(); ++i) {
     const auto [mesh, point] = stored[i];
     const MeshEntry* other = Find(mesh);
-    if (other == nullptr || mesh == label.mesh || point >= Rows(*other)) {
+    // Every mesh has as many descriptors as this one (the database's points); another shard's
+    // are measured when its block comes (MeasureBlock).
+    const bool known = other != nullptr && mesh != label.mesh &&
+                       point < (other->held ? Rows(*other) : Rows(m));
+    if (!known) {
       return Status::Corruption(where() + " names mesh " + std::to_string(mesh) + " point " + std::to_string(point) +
                                 ", which it cannot hold");
     }
+    if (!other->held) {
+      PutEntry(&m, label.point, i, {std::nan(""), mesh, point}, other->ordinal);
+      measured_all = false;
+      continue;
+    }
     const MeshNeighbor e{Distance(x, Row(*other, point), d_), mesh, point};
-    if (i > 0 && !(previous < e)) return Status::Corruption(where() + " is out of order");
+    if (measured_all && i > 0 && !(previous < e)) return Status::Corruption(where() + " is out of order");
     previous = e;
-    slots[i] = MakeSlot(other->ordinal, point, e.distance);
+    PutEntry(&m, label.point, i, e, other->ordinal);
   }
   m.length[label.point] = static_cast<std::uint32_t>(stored.size());
   m.loaded[label.point] = 1;
@@ -505,9 +713,15 @@ Status RListMaintainer::FinishLoad() {
   if (!loading_) return Status::FailedPrecondition("FinishLoad outside a load");
   for (auto& [id, m] : meshes_) {
     for (std::size_t p = 0; p < Rows(m); ++p) {
-      if (!m.loaded[p]) {
-        return Status::Corruption("R-list of mesh " + std::to_string(id) + " point " + std::to_string(p) +
-                                  " is missing");
+      const std::string where = "R-list of mesh " + std::to_string(id) + " point " + std::to_string(p);
+      if (!m.loaded[p]) return Status::Corruption(where + " is missing");
+      if (!options_.distributed) continue;
+      // Distributed: every distance is known now, and the list must be in order.
+      for (std::uint32_t i = 0; i < m.length[p]; ++i) {
+        if (std::isnan(m.distances[p * capacity() + i])) {
+          return Status::Corruption(where + " names a descriptor of a mesh no shard holds");
+        }
+        if (i > 0 && !(EntryOf(m, p, i - 1) < EntryOf(m, p, i))) return Status::Corruption(where + " is out of order");
       }
     }
     m.loaded.clear();
@@ -538,14 +752,12 @@ std::vector<MeshNeighbor> RListMaintainer::List(Label label) const {
   std::vector<MeshNeighbor> out;
   const MeshEntry* m = Find(label.mesh);
   if (m == nullptr || label.point >= Rows(*m)) return out;
-  const Slot* list = ListOf(*m, label.point);
-  const float* x = Row(*m, label.point);
   out.reserve(m->length[label.point]);
-  for (std::uint32_t i = 0; i < m->length[label.point]; ++i) out.push_back(EntryOf(x, list[i]));
+  for (std::uint32_t i = 0; i < m->length[label.point]; ++i) out.push_back(EntryOf(*m, label.point, i));
   return out;
 }
 
-std::vector<RListMaintainer::StoredEntry> RListMaintainer::StoredList(Label label) const {
+std::vector<StoredEntry> RListMaintainer::StoredList(Label label) const {
   std::vector<StoredEntry> out;
   const MeshEntry* m = Find(label.mesh);
   if (m == nullptr || label.point >= Rows(*m)) return out;
@@ -562,8 +774,7 @@ std::size_t RListMaintainer::ListLength(Label label) const {
 }
 
 double RListMaintainer::ListDistance(Label label, std::size_t i) const {
-  const MeshEntry& m = *Find(label.mesh);
-  return EntryOf(Row(m, label.point), ListOf(m, label.point)[i]).distance;
+  return EntryDistance(*Find(label.mesh), label.point, i);
 }
 
 double RListMaintainer::Score(Label label) const {
@@ -578,6 +789,7 @@ RListMaintainer::Memory RListMaintainer::MemoryUse() const {
     out.descriptors += m.descriptors.capacity() * sizeof(float);
     out.per_list +=
         m.length.capacity() * sizeof(std::uint32_t) + (m.scores.capacity() + m.limits.capacity()) * sizeof(double);
+    out.distances += m.distances.capacity() * sizeof(double);
   }
   out.tree = tree_->MemoryUse();
   return out;

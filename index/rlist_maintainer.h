@@ -10,6 +10,17 @@
 // rescores those whose first R entries changed and every descriptor whose class changed size;
 // the result always equals a computation from scratch on the same descriptors
 // (RListMaintainer::FromScratch, the oracle).
+//
+// One shard of several (RListOptions::distributed): the maintainer holds the lists and the
+// descriptors of its own shard's meshes, and knows every other classified mesh by its class
+// only (AddRemote: the class sizes that scores divide by are every shard's). A list may then
+// name a mesh whose descriptors are elsewhere, so every entry keeps its exact distance (8 more
+// bytes), and what needs every shard's descriptors comes in steps around an exchange the
+// caller makes (api/maintained_distinction.cc): an insert is planned here (the lists it enters
+// here, its nearest meshes here), its own lists merged over every shard and applied; a
+// remove leaves lists short here, which every shard searches again (NearestHere); a build and
+// a load take the other shards' descriptors block by block (MergeBlock, MeasureBlock). With one
+// shard the same steps run in place, and the lists are those of one database, to the bit.
 #pragma once
 
 #include <cstdint>
@@ -21,6 +32,7 @@
 #include <vector>
 
 #include "engine/distinction/metrics.h"
+#include "index/exact_lists.h"
 #include "index/nearest_index.h"
 #include "shapedb/options.h"
 
@@ -36,6 +48,9 @@ struct RListOptions {
   // descriptors much faster); false, the cover tree's reverse-range search with each list's
   // threshold as its weight (our exact form of §6.2.4's N neighbours and index of Rdist).
   bool scan_candidates = true;
+  // Lists may name meshes held by other shards (see the top of this file). Default false: one
+  // database, whose lists' distances are measured again from its own descriptors.
+  bool distributed = false;
 };
 
 // What an insert or remove changed, for the caller to write and to measure.
@@ -68,27 +83,13 @@ struct RListChanges {
   return static_cast<std::size_t>(options.r + (options.spare < 0 ? options.r / 2 : options.spare));
 }
 
-// What a descriptor's distinction records are made from (api/maintained_distinction.h): its
-// list of other classified meshes, the list's distances and the descriptor's score. The
-// maintainer is one; a sharded build's lists of one shard (mpi/), computed against every shard,
-// are the other, so that both make their records with one function.
-class RListView {
- public:
-  // A list entry as a store keeps it: the mesh and which of its descriptors is the nearest.
-  using StoredEntry = std::pair<std::uint64_t, std::uint32_t>;
-  virtual ~RListView() = default;
-  // The classified meshes the lists run over (all of them, on every shard).
-  [[nodiscard]] virtual std::size_t mesh_count() const = 0;
-  // A descriptor's list length (0 when it has none), the distance of entry i (< length), its
-  // entries and its score (NaN when it has no list).
-  [[nodiscard]] virtual std::size_t ListLength(Label label) const = 0;
-  [[nodiscard]] virtual double ListDistance(Label label, std::size_t i) const = 0;
-  [[nodiscard]] virtual std::vector<StoredEntry> StoredList(Label label) const = 0;
-  [[nodiscard]] virtual double Score(Label label) const = 0;
-};
+// A list entry as a store keeps it: the mesh and which of its descriptors is the nearest.
+using StoredEntry = std::pair<std::uint64_t, std::uint32_t>;
 
-class RListMaintainer final : public RListView {
+class RListMaintainer final {
  public:
+  using StoredEntry = index::StoredEntry;
+
   RListMaintainer(int dimension, RListOptions options);
 
   // Adds a classified mesh: its #P by dimension descriptors (row-major floats) and class.
@@ -96,6 +97,44 @@ class RListMaintainer final : public RListView {
                               RListChanges* changes);
   // Removes a mesh added before.
   [[nodiscard]] Status Remove(std::uint64_t mesh, RListChanges* changes);
+
+  // ---- the steps of Insert and Remove, for lists over several shards (distributed) ----
+
+  // What inserting a mesh (its #P by dimension rows) means here: the lists of this shard it
+  // enters (at which distance), and its own nearest meshes among this shard's (min(R + spare,
+  // held meshes) per row), which the caller merges with every other shard's into its lists.
+  struct InsertPlan {
+    struct Entry {
+      std::uint64_t mesh = 0;
+      std::uint32_t point = 0;
+      MeshNeighbor nearest;  // the new mesh's nearest descriptor to it
+    };
+    std::vector<Entry> enters;
+    std::vector<std::vector<MeshNeighbor>> nearest_here;  // per new row
+  };
+  [[nodiscard]] Result<InsertPlan> PlanInsert(std::uint64_t mesh, const std::vector<float>& descriptors) const;
+  // Carries a plan out: the mesh is counted in its class and enters the lists the plan found;
+  // held here (rows non-null: its descriptors, and `lists`, one per row, its lists over every
+  // shard) or elsewhere (rows null: its class only). Rescores as Insert does.
+  [[nodiscard]] Status ApplyInsert(const InsertPlan& plan, std::uint64_t mesh, int class_id,
+                                   const std::vector<float>* rows, const std::vector<std::vector<MeshNeighbor>>& lists,
+                                   RListChanges* changes);
+  // Takes a mesh (held here or elsewhere) out of its class and of every list here; the lists it
+  // leaves shorter than R (while other meshes remain) are returned, to be searched again over
+  // every shard and given to FinishRemove.
+  [[nodiscard]] Result<std::vector<Label>> BeginRemove(std::uint64_t mesh, RListChanges* changes);
+  // The `limit` nearest meshes held here to q, other than `exclude` (a shard's part of a search
+  // over every shard).
+  [[nodiscard]] std::vector<MeshNeighbor> NearestHere(const float* q, std::size_t limit, std::uint64_t exclude) const;
+  // The descriptor of a list held here (what a search again looks for).
+  [[nodiscard]] const float* Descriptor(Label label) const;
+  // The lists BeginRemove returned, each with its new contents (per label, nearest first), and
+  // the rescoring of the class the mesh left (its class id) and of every list that changed.
+  [[nodiscard]] Status FinishRemove(const std::vector<Label>& searched,
+                                    const std::vector<std::vector<MeshNeighbor>>& lists, int class_id,
+                                    RListChanges* changes);
+  // The class of a mesh known here (held or not); -1 when unknown.
+  [[nodiscard]] int ClassOf(std::uint64_t mesh) const;
 
   // One mesh of a bulk load: id, class (>= 0) and #P by dimension descriptors, row-major.
   struct BulkMesh {
@@ -105,8 +144,18 @@ class RListMaintainer final : public RListView {
   };
 
   // Replaces the whole state by the given meshes, every list computed from scratch (exact,
-  // by ExactMeshLists). Requires an empty maintainer.
+  // by ExactMeshLists). Requires an empty maintainer. Distributed: the meshes held here, and
+  // `remote` (mesh, class id) every classified mesh of the other shards, whose descriptors
+  // MergeBlock then brings block by block; FinishLists ends the build.
   [[nodiscard]] Status BuildAll(std::vector<BulkMesh> meshes);
+  [[nodiscard]] Status BuildHeld(std::vector<BulkMesh> meshes, const std::vector<std::pair<std::uint64_t, int>>& remote);
+  // Another shard's classified meshes (ids and their #P by dimension rows, mesh by mesh): every
+  // list here takes the nearest of them in (a build), or every entry naming one of them gets its
+  // distance (a load).
+  [[nodiscard]] Status MergeBlock(const std::vector<std::uint64_t>& ids, const std::vector<std::vector<float>>& rows);
+  [[nodiscard]] Status MeasureBlock(const std::vector<std::uint64_t>& ids, const std::vector<std::vector<float>>& rows);
+  // After the last block of a build: every limit and score.
+  void FinishBuild() { FinishLists(); }
   // A load from stored lists, in three steps so that the lists need not all be in memory at
   // once: BeginLoad indexes the meshes (requires an empty maintainer); LoadList takes each
   // descriptor's stored list (its exact first L entries, min(R, meshes - 1) <= L <= R + spare,
@@ -114,6 +163,10 @@ class RListMaintainer final : public RListView {
   // Distances are measured again, so the state equals the one that was stored; a malformed
   // list is Corruption naming the descriptor.
   [[nodiscard]] Status BeginLoad(std::vector<BulkMesh> meshes);
+  // Distributed: the meshes held here, and the other shards' classified meshes by class, whose
+  // distances MeasureBlock brings before FinishLoad.
+  [[nodiscard]] Status BeginLoadHeld(std::vector<BulkMesh> meshes,
+                                     const std::vector<std::pair<std::uint64_t, int>>& remote);
   [[nodiscard]] Status LoadList(Label label, const std::vector<StoredEntry>& list);
   [[nodiscard]] Status FinishLoad();
   // The three steps with the lists of every descriptor, mesh by mesh and point by point.
@@ -125,20 +178,27 @@ class RListMaintainer final : public RListView {
   // was ordered by), so materializing a whole list costs L distances.
   [[nodiscard]] std::vector<MeshNeighbor> List(Label label) const;
   // The same entries without distances, as a store keeps them.
-  [[nodiscard]] std::vector<StoredEntry> StoredList(Label label) const override;
+  [[nodiscard]] std::vector<StoredEntry> StoredList(Label label) const;
   // Its length (0 when not indexed), and the distance of entry i (< length).
-  [[nodiscard]] std::size_t ListLength(Label label) const override;
-  [[nodiscard]] double ListDistance(Label label, std::size_t i) const override;
-  [[nodiscard]] double Score(Label label) const override;
+  [[nodiscard]] std::size_t ListLength(Label label) const;
+  [[nodiscard]] double ListDistance(Label label, std::size_t i) const;
+  // Its score (NaN when it has no list).
+  [[nodiscard]] double Score(Label label) const;
+  // Descriptors held here (those with lists).
   [[nodiscard]] std::size_t descriptor_count() const { return descriptor_count_; }
-  [[nodiscard]] std::size_t mesh_count() const override { return meshes_.size(); }
+  // The classified meshes the lists run over (every shard's).
+  [[nodiscard]] std::size_t mesh_count() const { return meshes_.size(); }
   [[nodiscard]] const RListOptions& options() const { return options_; }
+  [[nodiscard]] int dimension() const { return d_; }
+  // R + spare: the entries a list holds at most.
+  [[nodiscard]] std::size_t capacity() const { return static_cast<std::size_t>(options_.r + options_.spare); }
   // Bytes the state holds, by part (for the memory table of maintained distinction).
   struct Memory {
     std::size_t lists = 0;        // list entries (8 bytes each, R + spare slots per descriptor)
     std::size_t descriptors = 0;  // the maintainer's copy of the descriptors
     std::size_t per_list = 0;     // lengths, scores and limits
     std::size_t tree = 0;         // the cover tree (its nodes and its copy of the descriptors)
+    std::size_t distances = 0;    // distributed: every entry's distance
   };
   [[nodiscard]] Memory MemoryUse() const;
 
@@ -163,9 +223,6 @@ class RListMaintainer final : public RListView {
     std::uint16_t hint = 0;  // float16 bits of the distance (+inf beyond its range)
   };
   [[nodiscard]] static Slot MakeSlot(std::uint32_t mesh, std::uint32_t point, double distance);
-  // Whether e sorts before the entry of slot s in descriptor x's list, by (distance, mesh,
-  // point): on the hint when it decides, else by the distance measured again.
-  [[nodiscard]] bool SortsBefore(const MeshNeighbor& e, const float* x, Slot s) const;
   // A mesh with its descriptors' lists and scores, by point: lists live beside their mesh,
   // each in a fixed run of R + spare slots of one array.
   struct MeshEntry {
@@ -179,18 +236,29 @@ class RListMaintainer final : public RListView {
     std::vector<double> limits;         // #P: Threshold(list).distance, what an insert reads
                                         // for every descriptor before its list
     std::vector<char> loaded;           // #P during a load: whether LoadList gave the list
+    bool held = true;                   // its descriptors and lists are here (distributed: false
+                                        // for another shard's mesh, known by its class)
+    std::vector<double> distances;      // distributed: #P by capacity, each entry's distance
   };
   [[nodiscard]] std::size_t Rows(const MeshEntry& m) const {
     return m.descriptors.size() / static_cast<std::size_t>(d_);
   }
-  [[nodiscard]] std::size_t capacity() const { return static_cast<std::size_t>(options_.r + options_.spare); }
   [[nodiscard]] const float* Row(const MeshEntry& m, std::size_t p) const {
     return &m.descriptors[p * static_cast<std::size_t>(d_)];
   }
   [[nodiscard]] Slot* ListOf(MeshEntry& m, std::size_t p) const { return &m.slots[p * capacity()]; }
   [[nodiscard]] const Slot* ListOf(const MeshEntry& m, std::size_t p) const { return &m.slots[p * capacity()]; }
-  // The entry a slot names, as a MeshNeighbor of descriptor x (its distance measured).
-  [[nodiscard]] MeshNeighbor EntryOf(const float* x, Slot s) const;
+  // Whether e sorts before entry i of list p of m, by (distance, mesh, point): on the hint when
+  // it decides, else by the entry's distance.
+  [[nodiscard]] bool SortsBefore(const MeshNeighbor& e, const MeshEntry& m, std::size_t p, std::size_t i) const;
+  // Entry i of list p of m, as a MeshNeighbor: its distance measured again (one shard) or kept
+  // (distributed).
+  [[nodiscard]] MeshNeighbor EntryOf(const MeshEntry& m, std::size_t p, std::size_t i) const;
+  [[nodiscard]] double EntryDistance(const MeshEntry& m, std::size_t p, std::size_t i) const;
+  // Entry i of list p of m set to e (slot and, distributed, distance).
+  void PutEntry(MeshEntry* m, std::size_t p, std::size_t i, const MeshNeighbor& e, std::uint32_t ordinal);
+  // Moves entries [from, from + count) of list p of m to start at `to` (within its run).
+  void MoveEntries(MeshEntry* m, std::size_t p, std::size_t from, std::size_t to, std::size_t count);
   // The list's threshold: (distance, mesh) of its last entry, or +inf while it is short.
   [[nodiscard]] std::pair<double, std::uint64_t> Threshold(const MeshEntry& m, std::size_t p) const;
   // Replaces a list by `list` (sorted, at most capacity entries).
@@ -211,7 +279,11 @@ class RListMaintainer final : public RListView {
   // Indexes bulk meshes (the first step of BuildAll and of a load).
   Status IndexAll(std::vector<BulkMesh> meshes);
   // Adds a mesh's entry (an ordinal, its class) without lists; it must not be indexed.
-  MeshEntry& AddEntry(std::uint64_t mesh, int class_id, std::vector<float> descriptors);
+  MeshEntry& AddEntry(std::uint64_t mesh, int class_id, std::vector<float> descriptors, bool held = true);
+  // The entries of the meshes held here, in id order, as an exact list computation takes them.
+  [[nodiscard]] std::vector<MeshRows> HeldRows() const;
+  // Adds the other shards' meshes by class (a distributed build or load).
+  Status AddRemotes(const std::vector<std::pair<std::uint64_t, int>>& remote);
   [[nodiscard]] const MeshEntry* Find(std::uint64_t mesh) const;
 
   int d_;

@@ -37,6 +37,9 @@ inline constexpr std::string_view kMetaKey = "db";
 // A shard's prepared change of a sharded write (mpi/): the encoded batch it commits once the
 // coordinator's manifest says the change committed, or drops otherwise.
 inline constexpr std::string_view kPendingKey = "pending";
+// The generation of the last sharded commit a shard applied (8 bytes, big-endian): what a
+// reader of every shard compares, so that it never pairs one shard's state with another's.
+inline constexpr std::string_view kAppliedKey = "applied";
 
 inline void AppendBigEndian64(std::string* out, std::uint64_t v) {
   for (int shift = 56; shift >= 0; shift -= 8) out->push_back(static_cast<char>((v >> shift) & 0xff));

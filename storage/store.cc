@@ -189,6 +189,21 @@ Result<Store::Batch> Store::Batch::Decode(std::string_view in) {
 }
 
 void Store::Batch::PutMeta(const DatabaseMeta& meta) { Put(Family::kMeta, kMetaKey, EncodeMeta(meta)); }
+
+void Store::Batch::PutPending(std::uint64_t generation, const Batch& pending) {
+  std::string value;
+  AppendBigEndian64(&value, generation);
+  value += pending.Encode();
+  Put(Family::kMeta, kPendingKey, value);
+}
+
+void Store::Batch::DeletePending() { Delete(Family::kMeta, kPendingKey); }
+
+void Store::Batch::PutAppliedGeneration(std::uint64_t generation) {
+  std::string value;
+  AppendBigEndian64(&value, generation);
+  Put(Family::kMeta, kAppliedKey, value);
+}
 void Store::Batch::PutMesh(const MeshInfo& info) { Put(Family::kMeshes, MeshKey(info.id), EncodeMesh(info)); }
 void Store::Batch::DeleteMesh(MeshId id) { Delete(Family::kMeshes, MeshKey(id)); }
 void Store::Batch::PutGeometry(MeshId id, const Mesh& mesh) {
@@ -457,6 +472,23 @@ Result<DatabaseMeta> Store::ReadMeta(const Snapshot* snap) const {
   SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> raw, GetRaw(snap, Family::kMeta, kMetaKey));
   if (!raw) return Status::Corruption(path_ + ": the meta record is missing");
   return DecodeMeta(*raw);
+}
+
+Result<std::optional<Store::Pending>> Store::ReadPending(const Snapshot* snap) const {
+  SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> raw, GetRaw(snap, Family::kMeta, kPendingKey));
+  if (!raw) return std::optional<Pending>();
+  if (raw->size() < 8) return Status::Corruption(path_ + ": the shard's pending write is malformed");
+  Pending p;
+  p.generation = ReadBigEndian64(*raw);
+  SHAPEDB_ASSIGN_OR_RETURN(p.batch, Batch::Decode(std::string_view(*raw).substr(8)));
+  return std::optional<Pending>(std::move(p));
+}
+
+Result<std::uint64_t> Store::ReadAppliedGeneration(const Snapshot* snap) const {
+  SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> raw, GetRaw(snap, Family::kMeta, kAppliedKey));
+  if (!raw) return std::uint64_t{0};
+  if (raw->size() != 8) return Status::Corruption(path_ + ": the shard's applied generation is malformed");
+  return ReadBigEndian64(*raw);
 }
 
 Result<MeshInfo> Store::ReadMesh(const Snapshot* snap, MeshId id) const {

@@ -124,6 +124,12 @@ class Store {
     void MergeRListEdit(std::uint8_t scale, MeshId id, std::uint32_t point, std::string_view encoded_edit);
     void DeleteRList(std::uint8_t scale, MeshId id, std::uint32_t point);
 
+    // A shard's part of a sharded write (api/shards.h), kept durable but not applied, under the
+    // commit generation it will have; and the generation of the last one a shard applied.
+    void PutPending(std::uint64_t generation, const Batch& pending);
+    void DeletePending();
+    void PutAppliedGeneration(std::uint64_t generation);
+
     // Raw access, for the store itself and for tests that damage records.
     void Put(Family family, std::string_view key, std::string_view value);
     void Delete(Family family, std::string_view key);
@@ -168,6 +174,14 @@ class Store {
 
   // Reads at `snap`, or at the latest state when snap is null.
   [[nodiscard]] Result<DatabaseMeta> ReadMeta(const Snapshot* snap) const;
+  // A shard's pending write (PutPending): its generation and batch, or nullopt.
+  struct Pending {
+    std::uint64_t generation = 0;
+    Batch batch;
+  };
+  [[nodiscard]] Result<std::optional<Pending>> ReadPending(const Snapshot* snap) const;
+  // The generation of the last sharded write the store applied (0: none).
+  [[nodiscard]] Result<std::uint64_t> ReadAppliedGeneration(const Snapshot* snap) const;
   [[nodiscard]] Result<MeshInfo> ReadMesh(const Snapshot* snap, MeshId id) const;
   [[nodiscard]] Result<Mesh> ReadGeometry(const Snapshot* snap, MeshId id) const;
   // The id stored under a name, or nullopt.
@@ -262,10 +276,14 @@ class Store {
   [[nodiscard]] Status CompactAll();
 
   // Decodes every record and cross-checks the families (store_check.cc). With `elsewhere`, a
-  // shard's check (mpi/): R-list entries may name the meshes it says are stored on other
-  // shards, which the sharded check verifies there.
+  // shard's check (api/shards.h): R-list entries may name the meshes it says are stored on
+  // other shards, which the check verifies there.
   [[nodiscard]] Status Check(CheckReport* report) const { return Check(report, nullptr); }
   [[nodiscard]] Status Check(CheckReport* report, const std::function<bool(MeshId)>& elsewhere) const;
+  // What every shard of a database holds alike, as bytes that are equal exactly when it is: the
+  // classes and the models family (PCA bases and state, likelihood models, distinction state,
+  // descriptor configuration), in key order, with their times and timings left out.
+  [[nodiscard]] Result<std::string> ReplicatedDigest(const Snapshot* snap) const;
 
   [[nodiscard]] const std::string& path() const { return path_; }
 

@@ -52,8 +52,11 @@ Status Store::Check(CheckReport* report, const std::function<bool(MeshId)>& else
     }
   }
   Status io = ForEachRaw(snap.get(), Family::kMeta, [&](std::string_view key, std::string_view) {
-    // A sharded write's prepared batch waits there until the shard recovers (mpi/).
-    if (key != kMetaKey && key != kPendingKey) return problem("meta: unexpected key '" + Printable(key) + "'");
+    // A shard's prepared write waits there until it commits or the shard recovers, beside the
+    // generation of the last one it applied (api/shards.h).
+    if (key != kMetaKey && key != kPendingKey && key != kAppliedKey) {
+      return problem("meta: unexpected key '" + Printable(key) + "'");
+    }
     return Status::OK();
   });
 
@@ -177,6 +180,33 @@ Status Store::Check(CheckReport* report, const std::function<bool(MeshId)>& else
 
   if (r.problems.empty()) return Status::OK();
   return Status::Corruption(std::to_string(r.problems.size()) + " problem(s) found, first: " + r.problems.front());
+}
+
+Result<std::string> Store::ReplicatedDigest(const Snapshot* snap) const {
+  std::string out;
+  const auto add = [&](std::string_view k, std::string_view v) {
+    out += std::to_string(k.size()) + ":" + std::string(k) + std::to_string(v.size()) + ":" + std::string(v);
+  };
+  SHAPEDB_RETURN_IF_ERROR(ForEachRaw(snap, Family::kClasses, [&](std::string_view k, std::string_view v) {
+    add(k, v);
+    return Status::OK();
+  }));
+  SHAPEDB_RETURN_IF_ERROR(ForEachRaw(snap, Family::kModels, [&](std::string_view k, std::string_view v) {
+    if (k == kPcaStateKey) {
+      SHAPEDB_ASSIGN_OR_RETURN(PcaState s, DecodePcaState(v));
+      s.started_unix_ms = s.completed_unix_ms = 0;
+      add(k, EncodePcaState(s));
+    } else if (k == kDistinctionStateKey) {
+      SHAPEDB_ASSIGN_OR_RETURN(DistinctionState s, DecodeDistinctionState(v));
+      s.built_unix_ms = 0;
+      s.seconds = 0;
+      add(k, EncodeDistinctionState(s));
+    } else {
+      add(k, v);
+    }
+    return Status::OK();
+  }));
+  return out;
 }
 
 }  // namespace shapedb::storage

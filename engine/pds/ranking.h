@@ -13,6 +13,7 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 #include <vector>
 
 #include "engine/pds/search.h"
@@ -47,10 +48,20 @@ void AddToTally(const TargetMatch& match, TargetTally* tally, double weight = 1)
 
 // True when a ranks strictly before b. With missing_cost 0: more (weighted) correspondences
 // matched, then lower summed cost; with missing_cost > 0: lower PenalizedCost. Targets for
-// which neither holds tie, and callers break ties by their own order.
+// which neither holds tie (OrderedBefore breaks the tie).
 [[nodiscard]] bool RanksBefore(const TargetTally& a, const TargetTally& b, double missing_cost);
 
-// Positions 0.. of `tallies` in ranked order (RanksBefore), ties by position.
+// The one order of targets, that of every ranking (a query's top, the evaluation's full lists,
+// the merge of the shards' tops): RanksBefore, and ties by a key that follows the targets' id
+// order (their position among a database's meshes, or their id).
+[[nodiscard]] inline bool OrderedBefore(const TargetTally& a, std::uint64_t a_key, const TargetTally& b,
+                                        std::uint64_t b_key, double missing_cost) {
+  if (RanksBefore(a, b, missing_cost)) return true;
+  if (RanksBefore(b, a, missing_cost)) return false;
+  return a_key < b_key;
+}
+
+// Positions 0.. of `tallies` in ranked order (OrderedBefore, keyed by position).
 [[nodiscard]] std::vector<std::size_t> OrderByTally(const std::vector<TargetTally>& tallies, double missing_cost);
 
 // One scale of a ranked search: the query's features there and each target's.

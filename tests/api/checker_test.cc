@@ -30,7 +30,7 @@ TEST(CheckerTest, AConsistentStorePassesEveryCheck) {
     CheckReport r;
     ASSERT_TRUE(checker.CheckStore(&r).ok());
     ASSERT_TRUE(checker.CheckIdCounter(b.store->ReadMeta(nullptr).value().next_mesh_id, &r).ok());
-    ASSERT_TRUE(checker.CheckDistinction(&r).ok());
+    ASSERT_TRUE(checker.CheckDistinction(&r, *LocalShards()).ok());
     EXPECT_TRUE(r.problems.empty()) << r.problems.front();
     EXPECT_EQ(r.meshes, 12u);
     EXPECT_GT(r.records, 12u);
@@ -66,7 +66,7 @@ TEST(CheckerTest, OnlyTheDeepCheckFindsADistinctionRecordThatDiffersFromScratch)
     CheckReport r;
     ASSERT_TRUE(checker.CheckStore(&r).ok());
     EXPECT_TRUE(r.problems.empty()) << r.problems.front();
-    ASSERT_TRUE(checker.CheckDistinction(&r).ok());
+    ASSERT_TRUE(checker.CheckDistinction(&r, *LocalShards()).ok());
     ASSERT_EQ(r.problems.size(), 1u);
     EXPECT_EQ(r.problems.front(), "deep: distinction of mesh " + std::to_string(id) +
                                       " at scale index 1 differs from a computation from scratch");
@@ -83,7 +83,7 @@ TEST(CheckerTest, TheDeepCheckFindsAMissingRList) {
   ASSERT_TRUE(b.store->Write(batch, false).ok());
   const Checker checker(b.store.get(), &b.config);
   CheckReport r;
-  ASSERT_TRUE(checker.CheckDistinction(&r).ok());
+  ASSERT_TRUE(checker.CheckDistinction(&r, *LocalShards()).ok());
   ASSERT_EQ(r.problems.size(), 2u);
   EXPECT_NE(r.problems[0].find("R-lists stored"), std::string::npos) << r.problems[0];
   EXPECT_EQ(r.problems[1], "deep: R-list of point 5 of mesh " + std::to_string(id) + " at scale index 0 is missing");

@@ -42,7 +42,7 @@ void ExpectSame(const std::vector<index::RListMaintainer::Snapshot>& a,
 TEST(MaintainedDistinctionTest, NotLiveOnAnExactDatabase) {
   testing::TempDir dir;
   testing::BuiltStore b = testing::MakeBuiltStore(dir.File("db"), /*maintained=*/false);
-  MaintainedDistinction m(b.store.get(), &b.config);
+  MaintainedDistinction m(b.store.get(), &b.config, LocalShards());
   EXPECT_FALSE(m.Ready(*StoredBases(*b.store, b.config)).value());
   EXPECT_EQ(m.state(), nullptr);
   EXPECT_EQ(m.load_seconds(), 0.0);
@@ -51,7 +51,7 @@ TEST(MaintainedDistinctionTest, NotLiveOnAnExactDatabase) {
 TEST(MaintainedDistinctionTest, NotLiveOnOtherBasesThanTheListsWereBuiltOn) {
   testing::TempDir dir;
   testing::BuiltStore b = testing::MakeBuiltStore(dir.File("db"), /*maintained=*/true);
-  MaintainedDistinction m(b.store.get(), &b.config);
+  MaintainedDistinction m(b.store.get(), &b.config, LocalShards());
   auto other = std::make_shared<PcaSet>(*StoredBases(*b.store, b.config));
   other->state.generation += 1;
   EXPECT_FALSE(m.Ready(*other).value());
@@ -64,7 +64,7 @@ TEST(MaintainedDistinctionTest, NotLiveOnOtherBasesThanTheListsWereBuiltOn) {
 TEST(MaintainedDistinctionTest, LoadsTheStoredListsAndDropForgetsWhatWasNotCommitted) {
   testing::TempDir dir;
   testing::BuiltStore b = testing::MakeBuiltStore(dir.File("db"), /*maintained=*/true);
-  MaintainedDistinction m(b.store.get(), &b.config);
+  MaintainedDistinction m(b.store.get(), &b.config, LocalShards());
   const std::shared_ptr<const PcaSet> bases = StoredBases(*b.store, b.config);
   ASSERT_TRUE(m.Ready(*bases).value());
   ASSERT_NE(m.state(), nullptr);

@@ -45,6 +45,8 @@ class [[nodiscard]] Status {
   static Status FailedPrecondition(std::string_view msg) { return Status(Code::kFailedPrecondition, msg); }
   static Status NotSupported(std::string_view msg) { return Status(Code::kNotSupported, msg); }
   static Status Internal(std::string_view msg) { return Status(Code::kInternal, msg); }
+  // A status of any code (OK for kOk), as a message from another process carries it.
+  static Status FromCode(Code code, std::string_view msg) { return code == Code::kOk ? Status() : Status(code, msg); }
 
   // True exactly when the operation succeeded.
   [[nodiscard]] bool ok() const noexcept { return state_ == nullptr; }
