@@ -126,8 +126,7 @@ target_link_libraries(shapedb_server PUBLIC shapedb_frontend PRIVATE PkgConfig::
 add_executable(shapedb_cli)
 set_target_properties(shapedb_cli PROPERTIES OUTPUT_NAME shapedb)
 target_compile_options(shapedb_cli PRIVATE ${SHAPEDB_WARNINGS})
-target_link_libraries(shapedb_cli PRIVATE shapedb shapedb_frontend shapedb_server CLI11::CLI11
-                      nlohmann_json::nlohmann_json)
+set(SHAPEDB_WEB_DIR ${CMAKE_BINARY_DIR}/web)
 add_subdirectory(cli)
 
 # shapedb-mpi: sharded databases under MPI (Debian: libopenmpi-dev, openmpi-bin); skipped
@@ -144,7 +143,6 @@ endif()
 
 # The web page of shapedb serve, with three.js from npm (package.json; `npm ci`) bundled next
 # to it at build time: the page loads nothing from other sites.
-set(SHAPEDB_WEB_DIR ${CMAKE_BINARY_DIR}/web)
 set(SHAPEDB_THREE_DIR ${CMAKE_SOURCE_DIR}/node_modules/three)
 file(GLOB SHAPEDB_WEB_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/server/web/*)
 set(SHAPEDB_WEB_COMMANDS
@@ -167,8 +165,6 @@ else()
 endif()
 add_custom_target(shapedb_web ALL ${SHAPEDB_WEB_COMMANDS} COMMENT "Copying the web page")
 add_dependencies(shapedb_cli shapedb_web)
-target_compile_definitions(shapedb_cli PRIVATE SHAPEDB_BUILD_WEB_DIR="${SHAPEDB_WEB_DIR}"
-                           SHAPEDB_INSTALL_WEB_DIR="${CMAKE_INSTALL_FULL_DATADIR}/shapedb/web")
 
 # ---- Python bindings (python/README.md) -------------------------------------
 if(SHAPEDB_BUILD_PYTHON)

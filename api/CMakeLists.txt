@@ -16,8 +16,8 @@ target_sources(shapedb PRIVATE
   maintained_distinction.cc
   shard_candidates.cc
   shard_exchange.cc
+  shard_features.cc
   shards.cc
-  wire.cc
   status.cc
   surface_distinction.cc
 )

@@ -62,7 +62,9 @@ Status ValidateName(std::string_view name, const char* what) {
 }
 
 Result<std::unique_ptr<Database>> Database::Open(const std::string& path, const Options& options) {
-  if (IsShardedDatabase(path)) return OpenSharded(path, options);
+  // A program that serves sharded databases opens every path as one.
+  if (const ShardedOpener opener = CurrentShardedOpener()) return opener(path, options);
+  if (IsShardedDatabase(path)) return ShardedDatabaseNeedsOpener(path);
   return DatabaseImpl::TEST_OpenOn(path, options, nullptr);
 }
 

@@ -8,7 +8,7 @@
 
 #include "api/database_impl.h"
 #include "api/shard_candidates.h"
-#include "api/wire.h"
+#include "api/shard_exchange.h"
 #include "engine/distinction/batch_distinction.h"
 #include "engine/common/parallel.h"
 #include "engine/common/stopwatch.h"

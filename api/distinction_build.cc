@@ -98,6 +98,7 @@ void PutModel(ByteWriter* w, const storage::LikelihoodModel& m) {
   PutMatrix(w, m.gaussian.mean);
   PutMatrix(w, m.gaussian.covariance);
   PutMatrix(w, m.gaussian.inverse_chol);
+  w->Put(m.gaussian.regularization);
   w->PutVector(m.bin_edges);
   w->PutVector(m.bin_means);
   w->PutVector(m.bin_counts);
@@ -108,6 +109,7 @@ Status GetModel(ByteReader* r, storage::LikelihoodModel* m) {
   SHAPEDB_RETURN_IF_ERROR(GetMatrix(r, &m->gaussian.mean));
   SHAPEDB_RETURN_IF_ERROR(GetMatrix(r, &m->gaussian.covariance));
   SHAPEDB_RETURN_IF_ERROR(GetMatrix(r, &m->gaussian.inverse_chol));
+  SHAPEDB_RETURN_IF_ERROR(r->Get(&m->gaussian.regularization));
   SHAPEDB_RETURN_IF_ERROR(r->GetVector(&m->bin_edges));
   SHAPEDB_RETURN_IF_ERROR(r->GetVector(&m->bin_means));
   return r->GetVector(&m->bin_counts);

@@ -10,11 +10,17 @@
 #include <vector>
 
 #include "api/shards.h"
+#include "api/wire.h"
+#include "engine/pds/features.h"
 #include "index/rlist_maintainer.h"
 #include "shapedb/types.h"
 #include "storage/store.h"
 
 namespace shapedb {
+
+// A query's features at one scale, exactly (GetFeatures derives the rest again by Finish).
+void PutFeatures(ByteWriter* w, const engine::PdsFeatures& f);
+[[nodiscard]] Status GetFeatures(ByteReader* r, engine::PdsFeatures* f);
 
 // Commits a write, each shard passing its own part of it (one atomic store write with one
 // shard; nothing when every part is empty): the commit point of every write of a database.
@@ -43,8 +49,6 @@ using TakeBlock = std::function<Status(std::size_t scale, const std::vector<Mesh
     const std::vector<std::vector<index::Label>>& again);
 
 }  // namespace shapedb
-
-#include "api/wire.h"
 
 namespace shapedb {
 

@@ -62,17 +62,13 @@ bool IsShardedDatabase(const std::string& path) {
   return std::filesystem::is_regular_file(std::filesystem::path(path) / kShardManifestName, ec);
 }
 
-Result<std::unique_ptr<Database>> OpenSharded(const std::string& path, const Options& options) {
-  ShardedOpener opener;
-  {
-    std::lock_guard<std::mutex> lock(OpenerMutex());
-    opener = Opener();
-  }
-  if (!opener) {
-    return Status::NotSupported(path +
-                                " is a sharded database: open it with shapedb-mpi under mpirun, one rank per shard");
-  }
-  return opener(path, options);
+ShardedOpener CurrentShardedOpener() {
+  std::lock_guard<std::mutex> lock(OpenerMutex());
+  return Opener();
+}
+
+Status ShardedDatabaseNeedsOpener(const std::string& path) {
+  return Status::NotSupported(path + " is a sharded database: open it with shapedb-mpi under mpirun, one rank per shard");
 }
 
 }  // namespace shapedb

@@ -109,9 +109,9 @@ class Shards {
 // database is opened; an empty function clears it.
 using ShardedOpener = std::function<Result<std::unique_ptr<Database>>(const std::string& path, const Options& options)>;
 void SetShardedOpener(ShardedOpener opener);
-// What Database::Open does with a sharded database's folder: the opener's database, or
-// NotSupported without one.
-[[nodiscard]] Result<std::unique_ptr<Database>> OpenSharded(const std::string& path, const Options& options);
+// The opener set (empty: none), and the NotSupported of a sharded folder without one.
+[[nodiscard]] ShardedOpener CurrentShardedOpener();
+[[nodiscard]] Status ShardedDatabaseNeedsOpener(const std::string& path);
 // Whether `path` holds a sharded database (its manifest).
 [[nodiscard]] bool IsShardedDatabase(const std::string& path);
 // The manifest's file name in a sharded database's folder.

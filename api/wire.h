@@ -1,7 +1,7 @@
-// What the shards of a database exchange through the seam (api/shards.h), as bytes: plain
-// values, vectors, strings and dense matrices in the machine's byte order (every shard runs the
-// same build), and the pieces of a query that travel between shards. A reader checks every
-// length against what is left, so that a malformed message is Corruption, never a crash.
+// The bytes the shards of a database exchange through the seam (api/shards.h): plain values,
+// vectors, strings, statuses and dense matrices in the machine's byte order (every shard runs
+// the same build). A reader checks every length against what is left, so that a malformed
+// message is Corruption, never a crash. Part of the seam: mpi/ frames its messages with it.
 #pragma once
 
 #include <cstdint>
@@ -12,7 +12,6 @@
 
 #include <Eigen/Core>
 
-#include "engine/pds/features.h"
 #include "shapedb/status.h"
 
 namespace shapedb {
@@ -116,10 +115,6 @@ inline void PutStatus(ByteWriter* w, const Status& s) {
   *out = Status::FromCode(static_cast<Status::Code>(code), message);
   return Status::OK();
 }
-
-// A query's features at one scale, exactly (GetFeatures derives the rest again by Finish).
-void PutFeatures(ByteWriter* w, const engine::PdsFeatures& f);
-[[nodiscard]] Status GetFeatures(ByteReader* r, engine::PdsFeatures* f);
 
 // Every shard's part of a message decoded in shard order: read(shard, reader) per part, each
 // of which must be read to its end.

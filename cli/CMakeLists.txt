@@ -1,4 +1,5 @@
-target_sources(shapedb_cli PRIVATE
+# The command line's commands, one library: the shapedb program and shapedb-mpi (mpi/) link it.
+add_library(shapedb_cli_lib STATIC
   main.cc
   commands.cc
   cmd_applications.cc
@@ -8,4 +9,11 @@ target_sources(shapedb_cli PRIVATE
   cmd_query.cc
   cmd_serve.cc
 )
-target_include_directories(shapedb_cli PRIVATE ${CMAKE_SOURCE_DIR})
+target_compile_options(shapedb_cli_lib PRIVATE ${SHAPEDB_WARNINGS})
+target_include_directories(shapedb_cli_lib PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(shapedb_cli_lib PUBLIC shapedb shapedb_frontend shapedb_server CLI11::CLI11
+                      nlohmann_json::nlohmann_json)
+target_compile_definitions(shapedb_cli_lib PRIVATE SHAPEDB_BUILD_WEB_DIR="${SHAPEDB_WEB_DIR}"
+                           SHAPEDB_INSTALL_WEB_DIR="${CMAKE_INSTALL_FULL_DATADIR}/shapedb/web")
+target_sources(shapedb_cli PRIVATE shapedb_main.cc)
+target_link_libraries(shapedb_cli PRIVATE shapedb_cli_lib)

@@ -1,5 +1,5 @@
 // The shapedb command line: parses arguments, calls the library, prints. Exit codes: 0 ok,
-// 1 failure, 2 usage.
+// 1 failure, 2 usage. shapedb and shapedb-mpi (mpi/main.cc) both run it.
 #include <CLI/CLI.hpp>
 
 #include <cstdio>
@@ -11,9 +11,11 @@
 #include <string_view>
 
 #include "cli/commands.h"
+#include "cli/main.h"
 
-int main(int argc, char** argv) {
-  using namespace shapedb::cli;
+namespace shapedb::cli {
+
+int Main(int argc, char** argv) {
   CLI::App app{"shapedb: an embedded database for 3D shape retrieval by shape distinction", "shapedb"};
   app.set_version_flag("--version", shapedb::Version());
   // Every option's help shows its default (subcommands inherit this).
@@ -65,3 +67,5 @@ int main(int argc, char** argv) {
     return Fail(shapedb::Status::Internal(std::string("internal error: ") + e.what()));
   }
 }
+
+}  // namespace shapedb::cli

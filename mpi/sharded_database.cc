@@ -2,313 +2,477 @@
 
 #include <algorithm>
 #include <filesystem>
-#include <functional>
-#include <set>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <type_traits>
 
-#include "mpi/shard_peer.h"
-#include "mpi/sharded_build.h"
-#include "mpi/sharded_maintenance.h"
-#include "mpi/sharded_commit.h"
-#include "api/checker.h"
-#include "storage/descriptor_codec.h"
-#include "storage/distinction_codec.h"
-#include "storage/keys.h"
+#include "mpi/message.h"
+#include "shapedb/database.h"
 
 namespace shapedb::mpi {
+namespace {
+
 namespace fs = std::filesystem;
 
-Status ShardedInit(const Comm& comm, const std::string& dir, const Options& options) {
-  Status made = Status::OK();
-  if (comm.rank() == 0) {
+// What rank 0 asks every rank to do.
+enum class Op : std::uint8_t {
+  kOpen,
+  kClose,
+  kExit,
+  kInsert,
+  kInsertFile,
+  kRemove,
+  kSetClass,
+  kImportClassification,
+  kImportCollection,
+  kImportFolder,
+  kBuild,
+  kGet,
+  kGetGeometry,
+  kFindByName,
+  kList,
+  kClasses,
+  kGetDescriptors,
+  kGetDistinction,
+  kMeshStorage,
+  kQuery,
+  kQueryById,
+  kCheck,
+  kCheckDeep,
+  kBackup,
+  kCompact,
+  kRefresh,
+};
+
+// One call at a time over the ranks, whichever database and thread makes it.
+std::mutex& CallMutex() {
+  static std::mutex mu;
+  return mu;
+}
+
+// Opens this rank's shard of the sharded database in `dir` (every rank at once), without the
+// reader's check that every shard shows the same commit.
+Result<std::unique_ptr<Database>> OpenShardOnRank(const Comm& comm, const std::string& dir, const Options& options) {
+  Result<ShardManifest> manifest = ReadManifest(dir);
+  bool create = false;
+  Status checked = Status::OK();
+  if (manifest.status().IsNotFound()) {
     std::error_code ec;
-    if (fs::exists(ManifestPath(dir), ec)) {
-      made = Status::AlreadyExists(dir + " already holds a sharded database");
+    if (fs::exists(dir, ec) && !fs::is_empty(dir, ec)) {
+      checked = Status::InvalidArgument(dir + ": not a sharded database (no manifest.json), and not empty");
+    } else if (!options.create_if_missing || options.read_only) {
+      checked = Status::NotFound(dir + ": no sharded database here (its manifest.json is missing)");
     } else {
-      fs::create_directories(dir, ec);
-      if (ec) made = Status::IOError(dir + ": " + ec.message());
+      create = true;
+      manifest = ShardManifest{};
+      manifest->shards = static_cast<std::uint32_t>(comm.size());
+    }
+  } else if (!manifest.ok()) {
+    checked = manifest.status();
+  } else if (options.error_if_exists) {
+    checked = Status::AlreadyExists(dir + ": a sharded database is already there");
+  } else if (manifest->shards != static_cast<std::uint32_t>(comm.size())) {
+    checked = Status::InvalidArgument(dir + " has " + std::to_string(manifest->shards) + " shards: run it with mpirun -np " +
+                                      std::to_string(manifest->shards) + " (this run has " +
+                                      std::to_string(comm.size()) + " ranks)");
+  }
+  SHAPEDB_RETURN_IF_ERROR(comm.Agree(checked));
+  if (create) {
+    std::error_code ec;
+    fs::create_directories(dir, ec);
+    SHAPEDB_RETURN_IF_ERROR(comm.Agree(ec ? Status::IOError(dir + ": " + ec.message()) : Status::OK()));
+  }
+  auto shards = std::make_shared<MpiShards>(comm, dir, *manifest);
+  SHAPEDB_ASSIGN_OR_RETURN(std::unique_ptr<Database> db,
+                           OpenShard(ShardPath(dir, static_cast<std::uint32_t>(comm.rank())), options, shards));
+  // The manifest last: a folder without one holds no database yet.
+  if (create) SHAPEDB_RETURN_IF_ERROR(comm.Agree(comm.rank() == 0 ? WriteManifest(dir, *manifest) : Status::OK()));
+  return db;
+}
+
+// After a reader's open or refresh: every shard shows the state of the same commit (a reader
+// that caught a write between its shards' commits would pair one shard's state with another's
+// older one).
+Status SameCommitEverywhere(const Comm& comm, const Database& db) {
+  const Result<std::uint64_t> applied = AppliedGeneration(db);
+  SHAPEDB_RETURN_IF_ERROR(comm.Agree(applied.status()));
+  const std::vector<std::string> all = comm.AllGather(Pack(*applied));
+  for (const std::string& theirs : all) {
+    if (theirs != all.front()) {
+      return Status::FailedPrecondition(
+          "the shards hold different commits (a write is being committed): refresh or open again");
     }
   }
-  SHAPEDB_RETURN_IF_ERROR(comm.Agree(made));
-  Options o = options;
-  o.create_if_missing = true;
-  o.error_if_exists = true;
-  Result<std::unique_ptr<Database>> db = Database::Open(ShardPath(dir, static_cast<std::uint32_t>(comm.rank())), o);
-  SHAPEDB_RETURN_IF_ERROR(comm.Agree(db.status()));
+  return Status::OK();
+}
+
+// Opens this rank's shard (every rank at once). A reader that finds the shards at different
+// commits, when no writer holds them (a write that a failure left half applied), opens them
+// once as their writer, which finishes or drops the write, then reads.
+Result<std::unique_ptr<Database>> OpenOnRank(const Comm& comm, const std::string& dir, const Options& options) {
+  Result<std::unique_ptr<Database>> db = OpenShardOnRank(comm, dir, options);
+  if (!db.ok() || !options.read_only) return db;
+  const Status same = SameCommitEverywhere(comm, **db);
+  if (same.ok()) return db;
   db->reset();
-  ShardManifest m;
-  m.shards = static_cast<std::uint32_t>(comm.size());
-  return comm.Agree(comm.rank() == 0 ? WriteManifest(dir, m) : Status::OK());
+  Options writer = options;
+  writer.read_only = false;
+  writer.create_if_missing = false;
+  writer.lock_wait_seconds = 0;
+  Result<std::unique_ptr<Database>> recovered = OpenShardOnRank(comm, dir, writer);
+  if (!recovered.ok()) return same;  // a writer is at work: its commit will be whole
+  recovered->reset();
+  SHAPEDB_ASSIGN_OR_RETURN(std::unique_ptr<Database> again, OpenShardOnRank(comm, dir, options));
+  SHAPEDB_RETURN_IF_ERROR(SameCommitEverywhere(comm, *again));
+  return again;
 }
 
-Result<OpenShard> OpenShardOf(const Comm& comm, const std::string& dir, const Options& options) {
-  OpenShard out;
-  Result<ShardManifest> m = ReadManifest(dir);
-  Status s = m.status();
-  if (s.ok() && m->shards != static_cast<std::uint32_t>(comm.size())) {
-    s = Status::InvalidArgument(dir + " has " + std::to_string(m->shards) + " shards: run it with mpirun -np " +
-                                std::to_string(m->shards) + " (this run has " + std::to_string(comm.size()) +
-                                " ranks)");
-  }
-  SHAPEDB_RETURN_IF_ERROR(comm.Agree(s));
-  out.manifest = *m;
-  Options o = options;
-  o.create_if_missing = false;
-  Result<std::unique_ptr<Database>> db = Database::Open(ShardPath(dir, static_cast<std::uint32_t>(comm.rank())), o);
-  SHAPEDB_RETURN_IF_ERROR(comm.Agree(db.status()));
-  out.db = std::move(*db);
-  out.impl = dynamic_cast<DatabaseImpl*>(out.db.get());
-  SHAPEDB_RETURN_IF_ERROR(comm.Agree(out.impl == nullptr ? Status::Internal("a shard is not a DatabaseImpl") : Status::OK()));
-  // A sharded write a killed rank left half done: finished or dropped as the manifest says,
-  // before anything reads the shard.
-  bool applied = false;
-  SHAPEDB_RETURN_IF_ERROR(comm.Agree(RecoverShard(&out, &applied)));
-  Status reopened = Status::OK();
-  if (applied) {
-    out.impl = nullptr;
-    out.db.reset();
-    Result<std::unique_ptr<Database>> again = Database::Open(ShardPath(dir, static_cast<std::uint32_t>(comm.rank())), o);
-    reopened = again.status();
-    if (again.ok()) out.db = std::move(*again);
-  }
-  SHAPEDB_RETURN_IF_ERROR(comm.Agree(reopened));
-  out.impl = dynamic_cast<DatabaseImpl*>(out.db.get());
-  return out;
-}
-
-namespace {
-
-// A built sharded database imports by maintained inserts (ShardedInsertMany), in groups of
-// kImportGroupSize meshes as one database commits its imports. Only the classes it has: a new
-// class would have to join the hierarchy of every shard and the lists' class sizes, which
-// sharded inserts do not do.
-Status ImportIntoBuilt(const Comm& comm, const std::string& dir, OpenShard* shard, const Classification& cla,
-                       const std::string& model_dir, ShardedImportReport* report) {
-  Result<std::vector<ClassInfo>> classes = shard->db->Classes();
-  SHAPEDB_RETURN_IF_ERROR(comm.Agree(classes.status()));
-  std::set<std::string> known;
-  for (const ClassInfo& c : *classes) known.insert(c.name);
-  for (const ClassNode& c : cla.classes) {
-    if (!known.contains(c.name)) {
-      return Status::FailedPrecondition("class '" + c.name +
-                                        "' is new: a built sharded database imports into the classes it has "
-                                        "(import new classes before the build)");
+// Runs one call on this rank's shard: the same function on every rank. Returns the result as a
+// message (for Check: its status and report). `progress` is the caller's callback (rank 0's;
+// callbacks do not travel).
+std::string Execute(const Comm& comm, Database& db, const std::string& dir, Op op, const std::string& args,
+                    const ProgressCallback& progress = nullptr) {
+  const auto unpacked = [](const Status& s) { return PackStatus(s); };
+  switch (op) {
+    case Op::kInsert: {
+      Mesh mesh;
+      InsertOptions o;
+      if (Status s = Unpack(args, &mesh, &o); !s.ok()) return unpacked(s);
+      return PackResult(db.Insert(mesh, o));
     }
+    case Op::kInsertFile: {
+      std::string path;
+      InsertOptions o;
+      if (Status s = Unpack(args, &path, &o); !s.ok()) return unpacked(s);
+      return PackResult(db.InsertFile(path, o));
+    }
+    case Op::kRemove: {
+      MeshId id = 0;
+      WriteOptions o;
+      if (Status s = Unpack(args, &id, &o); !s.ok()) return unpacked(s);
+      return PackStatus(db.Remove(id, o));
+    }
+    case Op::kSetClass: {
+      MeshId id = 0;
+      std::string cls;
+      SetClassOptions o;
+      if (Status s = Unpack(args, &id, &cls, &o); !s.ok()) return unpacked(s);
+      return PackStatus(db.SetClass(id, cls, o));
+    }
+    case Op::kImportClassification: {
+      Classification cla;
+      WriteOptions o;
+      if (Status s = Unpack(args, &cla, &o); !s.ok()) return unpacked(s);
+      return PackResult(db.ImportClassification(cla, o));
+    }
+    case Op::kImportCollection: {
+      std::string cla, models;
+      ImportOptions o;
+      if (Status s = Unpack(args, &cla, &models, &o); !s.ok()) return unpacked(s);
+      o.progress = progress;
+      return PackResult(db.ImportCollection(cla, models, o));
+    }
+    case Op::kImportFolder: {
+      std::string folder;
+      ImportOptions o;
+      if (Status s = Unpack(args, &folder, &o); !s.ok()) return unpacked(s);
+      o.progress = progress;
+      return PackResult(db.ImportFolder(folder, o));
+    }
+    case Op::kBuild: {
+      BuildOptions o;
+      if (Status s = Unpack(args, &o); !s.ok()) return unpacked(s);
+      o.progress = progress;
+      return PackResult(db.Build(o));
+    }
+    case Op::kGet:
+    case Op::kGetGeometry:
+    case Op::kGetDescriptors:
+    case Op::kGetDistinction:
+    case Op::kMeshStorage: {
+      MeshId id = 0;
+      if (Status s = Unpack(args, &id); !s.ok()) return unpacked(s);
+      if (op == Op::kGet) return PackResult(db.Get(id));
+      if (op == Op::kGetGeometry) return PackResult(db.GetGeometry(id));
+      if (op == Op::kGetDescriptors) return PackResult(db.GetDescriptors(id));
+      if (op == Op::kGetDistinction) return PackResult(db.GetDistinction(id));
+      return PackResult(db.MeshStorage(id));
+    }
+    case Op::kFindByName: {
+      std::string name;
+      if (Status s = Unpack(args, &name); !s.ok()) return unpacked(s);
+      return PackResult(db.FindByName(name));
+    }
+    case Op::kList: {
+      ListOptions o;
+      if (Status s = Unpack(args, &o); !s.ok()) return unpacked(s);
+      return PackResult(db.List(o));
+    }
+    case Op::kClasses: return PackResult(db.Classes());
+    case Op::kQuery: {
+      Mesh mesh;
+      QueryOptions o;
+      if (Status s = Unpack(args, &mesh, &o); !s.ok()) return unpacked(s);
+      return PackResult(db.Query(mesh, o));
+    }
+    case Op::kQueryById: {
+      MeshId id = 0;
+      QueryOptions o;
+      if (Status s = Unpack(args, &id, &o); !s.ok()) return unpacked(s);
+      return PackResult(db.QueryById(id, o));
+    }
+    case Op::kCheck:
+    case Op::kCheckDeep: {
+      CheckReport report;
+      const Status s = op == Op::kCheck ? db.Check(&report) : db.CheckDeep(&report);
+      return Pack(s, report);
+    }
+    case Op::kBackup: {
+      std::string to;
+      if (Status s = Unpack(args, &to); !s.ok()) return unpacked(s);
+      // Each shard into its own folder of the copy, then the manifest: the copy is a sharded
+      // database of the same shards at the same commit.
+      std::error_code ec;
+      fs::create_directories(to, ec);
+      Status s = comm.Agree(ec ? Status::IOError(to + ": " + ec.message()) : Status::OK());
+      if (s.ok()) s = comm.Agree(db.Backup(ShardPath(to, static_cast<std::uint32_t>(comm.rank()))));
+      if (s.ok()) {
+        Result<ShardManifest> m = ReadManifest(dir);
+        s = comm.Agree(comm.rank() != 0 ? Status::OK() : m.ok() ? WriteManifest(to, *m) : m.status());
+      }
+      return PackStatus(s);
+    }
+    case Op::kCompact: return PackStatus(comm.Agree(db.Compact()));
+    case Op::kRefresh: {
+      Status s = comm.Agree(db.Refresh());
+      if (s.ok()) s = SameCommitEverywhere(comm, db);
+      return PackStatus(s);
+    }
+    case Op::kOpen:
+    case Op::kClose:
+    case Op::kExit: break;
   }
-  std::vector<std::pair<std::string, ShardedInsertInput>> inputs;
-  std::vector<std::pair<std::string, std::string>> missing;
-  for (const ClassNode& c : cla.classes) {
-    for (const std::string& model : c.models) {
-      const std::optional<std::string> path = LocateModel(model_dir, model);
-      if (!path) {
-        missing.emplace_back(model, "no file for model " + model + " under " + model_dir);
+  return PackStatus(Status::Internal("a call of no known kind"));
+}
+
+class ShardedDatabase final : public Database {
+ public:
+  ShardedDatabase(const Comm& comm, std::uint64_t handle, std::string dir, std::unique_ptr<Database> shard)
+      : comm_(comm), handle_(handle), dir_(std::move(dir)), shard_(std::move(shard)) {}
+  ~ShardedDatabase() override { (void)Run(Op::kClose, std::string()); }
+
+  Result<MeshId> Insert(const Mesh& mesh, const InsertOptions& options) override {
+    return First<MeshId>(Op::kInsert, Pack(mesh, options));
+  }
+  Result<MeshId> InsertFile(const std::string& path, const InsertOptions& options) override {
+    return First<MeshId>(Op::kInsertFile, Pack(path, options));
+  }
+  Status Remove(MeshId id, const WriteOptions& options) override {
+    return UnpackStatus(Run(Op::kRemove, Pack(id, options)).front());
+  }
+  Status SetClass(MeshId id, std::string_view class_name, const SetClassOptions& options) override {
+    return UnpackStatus(Run(Op::kSetClass, Pack(id, std::string(class_name), options)).front());
+  }
+  Result<ClassificationReport> ImportClassification(const Classification& cla, const WriteOptions& options) override {
+    return First<ClassificationReport>(Op::kImportClassification, Pack(cla, options));
+  }
+  Result<ImportReport> ImportCollection(const std::string& cla_path, const std::string& model_dir,
+                                        const ImportOptions& options) override {
+    return WithProgress<ImportReport>(Op::kImportCollection, Pack(cla_path, model_dir, options), options.progress);
+  }
+  Result<ImportReport> ImportFolder(const std::string& folder, const ImportOptions& options) override {
+    return WithProgress<ImportReport>(Op::kImportFolder, Pack(folder, options), options.progress);
+  }
+  Result<BuildReport> Build(const BuildOptions& options) override {
+    return WithProgress<BuildReport>(Op::kBuild, Pack(options), options.progress);
+  }
+
+  // One mesh's records: from the shard that holds it.
+  Result<MeshInfo> Get(MeshId id) const override { return OfOwner<MeshInfo>(Op::kGet, id); }
+  Result<Mesh> GetGeometry(MeshId id) const override { return OfOwner<Mesh>(Op::kGetGeometry, id); }
+  Result<StoredDescriptors> GetDescriptors(MeshId id) const override {
+    return OfOwner<StoredDescriptors>(Op::kGetDescriptors, id);
+  }
+  Result<MeshDistinction> GetDistinction(MeshId id) const override {
+    return OfOwner<MeshDistinction>(Op::kGetDistinction, id);
+  }
+  Result<std::vector<StorageItem>> MeshStorage(MeshId id) const override {
+    return OfOwner<std::vector<StorageItem>>(Op::kMeshStorage, id);
+  }
+  // A name is on the shard of its mesh.
+  Result<MeshId> FindByName(std::string_view name) const override {
+    const std::vector<std::string> parts = Run(Op::kFindByName, Pack(std::string(name)));
+    for (const std::string& part : parts) {
+      Result<MeshId> id = UnpackResult<MeshId>(part);
+      if (id.ok() || !id.status().IsNotFound()) return id;
+    }
+    return UnpackResult<MeshId>(parts.front());
+  }
+  // Every shard's first `limit` meshes after `after`: the first `limit` of all are among them.
+  Result<std::vector<MeshInfo>> List(const ListOptions& options) const override {
+    std::vector<MeshInfo> all;
+    for (const std::string& part : Run(Op::kList, Pack(options))) {
+      SHAPEDB_ASSIGN_OR_RETURN(std::vector<MeshInfo> some, UnpackResult<std::vector<MeshInfo>>(part));
+      all.insert(all.end(), std::make_move_iterator(some.begin()), std::make_move_iterator(some.end()));
+    }
+    std::sort(all.begin(), all.end(), [](const MeshInfo& a, const MeshInfo& b) { return a.id < b.id; });
+    if (options.limit && all.size() > *options.limit) all.resize(*options.limit);
+    return all;
+  }
+  // Every shard holds every class and counts its own members.
+  Result<std::vector<ClassInfo>> Classes() const override {
+    std::vector<ClassInfo> sum;
+    for (const std::string& part : Run(Op::kClasses, std::string())) {
+      SHAPEDB_ASSIGN_OR_RETURN(std::vector<ClassInfo> some, UnpackResult<std::vector<ClassInfo>>(part));
+      if (sum.empty()) {
+        sum = std::move(some);
         continue;
       }
-      inputs.push_back({model, ShardedInsertInput{*path, c.name, std::filesystem::path(*path).stem().string(), ""}});
+      if (some.size() != sum.size()) return Status::Corruption("the shards hold different classes");
+      for (std::size_t i = 0; i < sum.size(); ++i) sum[i].member_count += some[i].member_count;
     }
+    return sum;
   }
-  SHAPEDB_RETURN_IF_ERROR(ShardedInsertMany(comm, dir, shard, inputs, kImportGroupSize, report));
-  report->failures.insert(report->failures.begin(), missing.begin(), missing.end());
-  return Status::OK();
+  // The hierarchy (every shard's alike) with each class's models in id order over all shards.
+  Result<Classification> GetClassification() const override {
+    Result<Classification> cla = Local([&] { return shard_->GetClassification(); });
+    SHAPEDB_RETURN_IF_ERROR(cla.status());
+    SHAPEDB_ASSIGN_OR_RETURN(const std::vector<MeshInfo> meshes, List(ListOptions{}));
+    std::map<std::string, std::size_t> at;
+    for (std::size_t i = 0; i < cla->classes.size(); ++i) {
+      cla->classes[i].models.clear();
+      at.emplace(cla->classes[i].name, i);
+    }
+    for (const MeshInfo& m : meshes) {
+      const auto it = at.find(m.class_name);
+      if (it != at.end()) cla->classes[it->second].models.push_back(ModelOfMeshName(m.name));
+    }
+    return cla;
+  }
+  // What every shard holds alike: rank 0's.
+  const DescriptorOptions& descriptor_config() const override { return shard_->descriptor_config(); }
+  const ReadMeshOptions& read_options() const override { return shard_->read_options(); }
+  Result<PcaInfo> GetPcaInfo() const override {
+    return Local([&] { return shard_->GetPcaInfo(); });
+  }
+  Result<DistinctionInfo> GetDistinctionInfo() const override {
+    return Local([&] { return shard_->GetDistinctionInfo(); });
+  }
+  Result<SurfaceDistinction> PredictSurfaceDistinction(const Mesh& mesh, double scale) const override {
+    return Local([&] { return shard_->PredictSurfaceDistinction(mesh, scale); });
+  }
+
+  Result<QueryResult> Query(const Mesh& mesh, const QueryOptions& options) const override {
+    return First<QueryResult>(Op::kQuery, Pack(mesh, options));
+  }
+  Result<QueryResult> QueryById(MeshId id, const QueryOptions& options) const override {
+    return First<QueryResult>(Op::kQueryById, Pack(id, options));
+  }
+  Status Check(CheckReport* report) const override { return Checked(Op::kCheck, report); }
+  Status CheckDeep(CheckReport* report) const override { return Checked(Op::kCheckDeep, report); }
+  const std::string& path() const override { return dir_; }
+  bool read_only() const override { return shard_->read_only(); }
+  Status Refresh() override { return UnpackStatus(Run(Op::kRefresh, std::string()).front()); }
+  Status Backup(const std::string& dir) const override { return UnpackStatus(Run(Op::kBackup, Pack(dir)).front()); }
+  Status Compact() override { return UnpackStatus(Run(Op::kCompact, std::string()).front()); }
+
+ private:
+  // Broadcasts the call, runs it here, and returns every rank's result (by rank).
+  std::vector<std::string> Run(Op op, const std::string& args, const ProgressCallback& progress = nullptr) const {
+    std::lock_guard<std::mutex> lock(CallMutex());
+    (void)comm_.Broadcast(Pack(static_cast<std::uint8_t>(op), handle_, args), 0);
+    const std::string mine = op == Op::kClose ? std::string() : Execute(comm_, *shard_, dir_, op, args, progress);
+    return comm_.Gather(mine, 0);
+  }
+  template <class T>
+  Result<T> First(Op op, const std::string& args, const ProgressCallback& progress = nullptr) const {
+    return UnpackResult<T>(Run(op, args, progress).front());
+  }
+  template <class T>
+  Result<T> OfOwner(Op op, MeshId id) const {
+    const std::vector<std::string> parts = Run(op, Pack(id));
+    return UnpackResult<T>(parts[static_cast<std::size_t>(id % parts.size())]);
+  }
+  // The caller's progress callback runs on rank 0 (it sees rank 0's shard's part; a
+  // cancellation there stops every rank).
+  template <class T>
+  Result<T> WithProgress(Op op, const std::string& args, const ProgressCallback& progress) const {
+    return First<T>(op, args, progress);
+  }
+  template <class Fn>
+  std::invoke_result_t<Fn> Local(Fn&& fn) const {
+    std::lock_guard<std::mutex> lock(CallMutex());
+    return fn();
+  }
+  Status Checked(Op op, CheckReport* report) const {
+    Status s;
+    CheckReport r;
+    const Status unpacked = Unpack(Run(op, std::string()).front(), &s, &r);
+    if (!unpacked.ok()) return unpacked;
+    if (report != nullptr) *report = std::move(r);
+    return s;
+  }
+
+  const Comm& comm_;
+  const std::uint64_t handle_;
+  const std::string dir_;
+  std::unique_ptr<Database> shard_;
+};
+
+std::uint64_t NextHandle() {
+  static std::uint64_t next = 1;
+  return next++;
 }
 
 }  // namespace
 
-Status ShardedImport(const Comm& comm, const std::string& dir, OpenShard* shard, const std::string& cla_path,
-                     const std::string& model_dir, ShardedImportReport* report) {
-  Result<Classification> cla = ReadClassificationFile(cla_path);
-  SHAPEDB_RETURN_IF_ERROR(comm.Agree(cla.status()));
-  if (shard->manifest.built) return ImportIntoBuilt(comm, dir, shard, *cla, model_dir, report);
-  std::uint64_t models = 0;
-  for (const ClassNode& c : cla->classes) models += c.models.size();
-  DatabaseImpl::ShardSlice slice;
-  slice.first_id = shard->manifest.next_id;
-  slice.shard = static_cast<std::uint32_t>(comm.rank());
-  slice.shards = static_cast<std::uint32_t>(comm.size());
-  ImportOptions io;
-  io.skip_existing = false;  // names are unique per shard only; the .cla's ids decide
-  Result<ImportReport> imported = shard->impl->ImportCollectionSlice(cla_path, model_dir, io, slice);
-  SHAPEDB_RETURN_IF_ERROR(comm.Agree(imported.status()));
-  report->inserted = comm.Sum(imported->inserted);
-  report->first_id = slice.first_id;
-  report->next_id = slice.first_id + models;
-  ByteWriter w;
-  w.Put<std::uint64_t>(imported->failures.size());
-  for (const auto& [key, why] : imported->failures) {
-    w.PutString(key);
-    w.PutString(why);
-  }
-  for (const std::string& part : comm.Gather(w.Take(), 0)) {
-    ByteReader r(part);
-    std::uint64_t n = 0;
-    SHAPEDB_RETURN_IF_ERROR(r.Get(&n));
-    for (std::uint64_t i = 0; i < n; ++i) {
-      std::string key, why;
-      SHAPEDB_RETURN_IF_ERROR(r.GetString(&key));
-      SHAPEDB_RETURN_IF_ERROR(r.GetString(&why));
-      report->failures.emplace_back(std::move(key), std::move(why));
-    }
-  }
-  shard->manifest.next_id = report->next_id;
-  ++shard->manifest.generation;
-  return comm.Agree(comm.rank() == 0 ? WriteManifest(dir, shard->manifest) : Status::OK());
-}
-
-Status MarkBuilt(const Comm& comm, const std::string& dir, OpenShard* shard) {
-  shard->manifest.built = true;
-  ++shard->manifest.generation;
-  return comm.Agree(comm.rank() == 0 ? WriteManifest(dir, shard->manifest) : Status::OK());
-}
-
-namespace {
-
-// What every shard must hold alike: the classes and the models family (PCA bases and state,
-// likelihood models, distinction state, descriptor configuration), timestamps and timings
-// left out. Raw bytes, in key order.
-Result<std::string> ReplicatedRecords(const storage::Store& store) {
-  std::string out;
-  const auto add = [&](std::string_view k, std::string_view v) {
-    out += std::to_string(k.size()) + ":" + std::string(k) + std::to_string(v.size()) + ":" + std::string(v);
+ShardedOpener ShardedOpenerOn(const Comm& comm) {
+  return [&comm](const std::string& path, const Options& options) -> Result<std::unique_ptr<Database>> {
+    std::unique_lock<std::mutex> lock(CallMutex());
+    const std::uint64_t handle = NextHandle();
+    (void)comm.Broadcast(Pack(static_cast<std::uint8_t>(Op::kOpen), handle, Pack(path, options)), 0);
+    Result<std::unique_ptr<Database>> shard = OpenOnRank(comm, path, options);
+    (void)comm.Gather(std::string(), 0);
+    lock.unlock();
+    // Opening agrees over the ranks: on failure, no rank holds a shard.
+    SHAPEDB_RETURN_IF_ERROR(shard.status());
+    return std::unique_ptr<Database>(new ShardedDatabase(comm, handle, path, std::move(*shard)));
   };
-  SHAPEDB_RETURN_IF_ERROR(store.ForEachRaw(nullptr, storage::Family::kClasses, [&](std::string_view k, std::string_view v) {
-    add(k, v);
-    return Status::OK();
-  }));
-  SHAPEDB_RETURN_IF_ERROR(store.ForEachRaw(nullptr, storage::Family::kModels, [&](std::string_view k, std::string_view v) {
-    if (k == storage::kPcaStateKey) {
-      SHAPEDB_ASSIGN_OR_RETURN(storage::PcaState s, storage::DecodePcaState(v));
-      s.started_unix_ms = s.completed_unix_ms = 0;
-      add(k, storage::EncodePcaState(s));
-    } else if (k == storage::kDistinctionStateKey) {
-      SHAPEDB_ASSIGN_OR_RETURN(storage::DistinctionState s, storage::DecodeDistinctionState(v));
-      s.built_unix_ms = 0;
-      s.seconds = 0;
-      add(k, storage::EncodeDistinctionState(s));
+}
+
+int RunFollower(const Comm& comm) {
+  std::map<std::uint64_t, std::pair<std::string, std::unique_ptr<Database>>> open;
+  for (;;) {
+    const std::string call = comm.Broadcast(std::string(), 0);
+    std::uint8_t op_byte = 0;
+    std::uint64_t handle = 0;
+    std::string args;
+    if (!Unpack(call, &op_byte, &handle, &args).ok()) return 1;  // rank 0 sent garbage: give up
+    const auto op = static_cast<Op>(op_byte);
+    if (op == Op::kExit) return 0;
+    std::string result;
+    if (op == Op::kOpen) {
+      std::string path;
+      Options options;
+      Status s = Unpack(args, &path, &options);
+      Result<std::unique_ptr<Database>> shard =
+          s.ok() ? OpenOnRank(comm, path, options) : Result<std::unique_ptr<Database>>(s);
+      if (shard.ok()) open[handle] = {path, std::move(*shard)};
+    } else if (op == Op::kClose) {
+      open.erase(handle);
     } else {
-      add(k, v);
+      const auto it = open.find(handle);
+      if (it == open.end()) return 1;  // a call on a database this rank never opened
+      result = Execute(comm, *it->second.second, it->second.first, op, args);
     }
-    return Status::OK();
-  }));
-  return out;
+    (void)comm.Gather(result, 0);
+  }
 }
 
-}  // namespace
-
-namespace {
-
-// The deep half of ShardedCheck on this rank: its problems go to `own`.
-Status DeepCheck(const Comm& comm, OpenShard* shard, CheckReport* own, bool* recomputed) {
-  const DatabaseImpl& db = *shard->impl;
-  const storage::Store& store = *ShardPeer::const_store(db);
-  const storage::DescriptorConfig& config = ShardPeer::config(db);
-  std::vector<MeshInfo> meshes;
-  std::vector<std::pair<MeshId, std::string>> all;
-  SHAPEDB_RETURN_IF_ERROR(GatherMeshes(comm, db, &meshes, &all));
-  Result<std::optional<storage::DistinctionState>> state = store.ReadDistinctionState(nullptr);
-  SHAPEDB_RETURN_IF_ERROR(comm.Agree(state.status()));
-  // Nothing current to compare while distinction is stale (on any shard).
-  const bool current = state->has_value() && (*state)->complete && (*state)->maintained;
-  *recomputed = comm.Sum(current ? 1 : 0) == static_cast<std::uint64_t>(comm.size());
-  if (!*recomputed) return Status::OK();
-  Result<std::optional<std::vector<storage::LikelihoodModel>>> models =
-      store.ReadLikelihoodModels(nullptr, config.options.scales.size());
-  Status loaded = models.status();
-  if (loaded.ok() && !models->has_value()) loaded = Status::Corruption("a likelihood model is missing");
-  SHAPEDB_RETURN_IF_ERROR(comm.Agree(loaded));
-  ShardedComputed computed;
-  SHAPEDB_RETURN_IF_ERROR(ComputeShardedDistinction(comm, db, meshes, all, **state, &**models, &computed));
-  if (computed.c.dist.empty()) computed.c.meshes.clear();  // fewer than two classified meshes
-  std::vector<const index::RListView*> lists;
-  std::size_t want_lists = 0;
-  for (const auto& v : computed.views) {
-    lists.push_back(v.get());
-    want_lists += v->lists().size();
-  }
-  own->deep = true;
-  own->deep_recomputed = true;
-  return comm.Agree(CompareDistinction(store, nullptr, config, **state, computed.c, lists, want_lists, own));
-}
-
-}  // namespace
-
-Status ShardedCheck(const Comm& comm, OpenShard* shard, bool deep, ShardedCheckReport* report) {
-  std::vector<std::string> problems;
-  std::uint64_t meshes = 0;
-  const storage::Store& store = *ShardPeer::store(*shard->impl);
-  std::vector<MeshId> own_ids;
-  Status listed = store.ForEachMesh(nullptr, [&](const MeshInfo& m) {
-    own_ids.push_back(m.id);
-    ++meshes;
-    const std::uint32_t owner = OwnerOf(m.id, shard->manifest.shards);
-    if (owner != static_cast<std::uint32_t>(comm.rank())) {
-      problems.push_back("mesh " + std::to_string(m.id) + " is on shard " + std::to_string(comm.rank()) +
-                         ", its id maps to shard " + std::to_string(owner));
-    }
-    if (m.id >= shard->manifest.next_id) {
-      problems.push_back("mesh " + std::to_string(m.id) + " on shard " + std::to_string(comm.rank()) +
-                         " is at or past the manifest's next id " + std::to_string(shard->manifest.next_id));
-    }
-    return Status::OK();
-  });
-  SHAPEDB_RETURN_IF_ERROR(comm.Agree(listed));
-  // Every shard's meshes: a shard's R-lists name the meshes of all of them.
-  std::vector<MeshId> elsewhere;
-  {
-    ByteWriter w;
-    w.PutVector(own_ids);
-    const std::vector<std::string> parts = comm.AllGather(w.Take());
-    for (std::size_t r = 0; r < parts.size(); ++r) {
-      if (r == static_cast<std::size_t>(comm.rank())) continue;
-      std::vector<MeshId> ids;
-      ByteReader in(parts[r]);
-      SHAPEDB_RETURN_IF_ERROR(in.GetVector(&ids));
-      elsewhere.insert(elsewhere.end(), ids.begin(), ids.end());
-    }
-    std::sort(elsewhere.begin(), elsewhere.end());
-  }
-  CheckReport own;
-  const Status checked = store.Check(&own, [&](MeshId id) {
-    return std::binary_search(elsewhere.begin(), elsewhere.end(), id);
-  });
-  Result<std::string> replicated = ReplicatedRecords(store);
-  const Status local = !checked.ok() && !checked.IsCorruption() ? checked : replicated.status();
-  SHAPEDB_RETURN_IF_ERROR(comm.Agree(local));
-  if (deep) SHAPEDB_RETURN_IF_ERROR(DeepCheck(comm, shard, &own, &report->deep_recomputed));
-  report->meshes = comm.Sum(meshes);
-  ByteWriter w;
-  w.Put<std::uint64_t>(own.problems.size());
-  for (const std::string& p : own.problems) w.PutString(p);
-  w.Put<std::uint64_t>(own.meshes);
-  w.Put<std::uint64_t>(problems.size());
-  for (const std::string& p : problems) w.PutString(p);
-  w.Put<std::uint64_t>(std::hash<std::string>()(*replicated));
-  const std::vector<std::string> parts = comm.Gather(w.Take(), 0);
-  std::uint64_t first_hash = 0;
-  for (std::size_t r = 0; r < parts.size(); ++r) {
-    ByteReader in(parts[r]);
-    CheckReport c;
-    std::uint64_t n = 0, hash = 0;
-    SHAPEDB_RETURN_IF_ERROR(in.Get(&n));
-    for (std::uint64_t i = 0; i < n; ++i) {
-      std::string p;
-      SHAPEDB_RETURN_IF_ERROR(in.GetString(&p));
-      c.problems.push_back(std::move(p));
-    }
-    SHAPEDB_RETURN_IF_ERROR(in.Get(&c.meshes));
-    SHAPEDB_RETURN_IF_ERROR(in.Get(&n));
-    for (std::uint64_t i = 0; i < n; ++i) {
-      std::string p;
-      SHAPEDB_RETURN_IF_ERROR(in.GetString(&p));
-      report->problems.push_back(std::move(p));
-    }
-    SHAPEDB_RETURN_IF_ERROR(in.Get(&hash));
-    if (r == 0) first_hash = hash;
-    if (hash != first_hash) {
-      report->problems.push_back("shard " + std::to_string(r) +
-                                 " holds other classes, PCA bases, likelihood models or distinction state than shard 0");
-    }
-    report->shards.push_back(std::move(c));
-  }
-  return Status::OK();
+void StopFollowers(const Comm& comm) {
+  std::lock_guard<std::mutex> lock(CallMutex());
+  (void)comm.Broadcast(Pack(static_cast<std::uint8_t>(Op::kExit), std::uint64_t{0}, std::string()), 0);
 }
 
 }  // namespace shapedb::mpi

@@ -202,19 +202,28 @@ if(TARGET shapedb_python)
   endif()
 endif()
 
-# shapedb-mpi against one database (issue 22): each test runs shapedb-mpi under mpirun with 2
-# or 3 ranks (--oversubscribe on small machines); built with shapedb-mpi only. The maintenance
-# tests share one built pair of databases per process, so they run as one ctest test.
+# Sharded databases against one database (issue 35), built with shapedb-mpi only.
+# mpi_shard_tests runs under mpirun (rank 0 runs the tests through the public Database
+# interface, the other ranks serve its calls) on 1, 2 and 3 ranks: one suite whose every test
+# must hold whatever the number of shards. mpi_cli_tests drives shapedb-mpi as a user would.
 if(TARGET shapedb_mpi_cli)
-  add_executable(mpi_tests mpi/sharded_build_test.cc)
-  target_compile_options(mpi_tests PRIVATE ${SHAPEDB_WARNINGS} "$<$<CXX_COMPILER_ID:GNU>:-Wno-restrict;-Wno-maybe-uninitialized>")
-  target_include_directories(mpi_tests PRIVATE ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
-  target_compile_definitions(mpi_tests PRIVATE ${SHAPEDB_TEST_DEFINES} SHAPEDB_MPIEXEC="${MPIEXEC_EXECUTABLE}"
-                             SHAPEDB_MPI_CLI_PATH="$<TARGET_FILE:shapedb_mpi_cli>")
-  target_link_libraries(mpi_tests PRIVATE shapedb_mpi shapedb GTest::gtest_main GTest::gmock ${SHAPEDB_ROCKSDB}
-                        CapnProto::capnp TBB::tbb nlohmann_json::nlohmann_json PkgConfig::HTTPLIB)
-  add_dependencies(mpi_tests shapedb_mpi_cli)
-  gtest_discover_tests(mpi_tests TEST_FILTER "-ShardedMaintenanceTest.*" DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
-  add_test(NAME mpi_maintenance_tests COMMAND mpi_tests --gtest_filter=ShardedMaintenanceTest.*)
-  set_tests_properties(mpi_maintenance_tests PROPERTIES TIMEOUT 1200)
+  add_executable(mpi_shard_tests mpi/sharded_test.cc)
+  add_executable(mpi_cli_tests mpi/sharded_cli_test.cc)
+  foreach(t mpi_shard_tests mpi_cli_tests)
+    target_compile_options(${t} PRIVATE ${SHAPEDB_WARNINGS} "$<$<CXX_COMPILER_ID:GNU>:-Wno-restrict;-Wno-maybe-uninitialized>")
+    target_include_directories(${t} PRIVATE ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
+    target_compile_definitions(${t} PRIVATE ${SHAPEDB_TEST_DEFINES} SHAPEDB_MPIEXEC="${MPIEXEC_EXECUTABLE}"
+                               SHAPEDB_MPI_CLI_PATH="$<TARGET_FILE:shapedb_mpi_cli>")
+    target_link_libraries(${t} PRIVATE shapedb_mpi shapedb GTest::gtest GTest::gmock ${SHAPEDB_ROCKSDB}
+                          CapnProto::capnp TBB::tbb nlohmann_json::nlohmann_json)
+  endforeach()
+  target_link_libraries(mpi_cli_tests PRIVATE GTest::gtest_main PkgConfig::HTTPLIB)
+  add_dependencies(mpi_cli_tests shapedb_mpi_cli shapedb_cli)
+  foreach(ranks 1 2 3)
+    add_test(NAME mpi_shards_${ranks}
+             COMMAND ${CMAKE_COMMAND} -E env OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
+                     ${MPIEXEC_EXECUTABLE} --oversubscribe -np ${ranks} $<TARGET_FILE:mpi_shard_tests>)
+    set_tests_properties(mpi_shards_${ranks} PROPERTIES TIMEOUT 900)
+  endforeach()
+  gtest_discover_tests(mpi_cli_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endif()

@@ -1,8 +1,10 @@
-#include "mpi/shards.h"
+#include "mpi/comm.h"
 
 #include <mpi.h>
+#include <signal.h>
 
-#include <atomic>
+#include <cstdlib>
+#include <cstring>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -13,10 +15,12 @@
 
 #include <nlohmann/json.hpp>
 
+#include "api/wire.h"
+
 namespace shapedb::mpi {
 namespace fs = std::filesystem;
 
-std::string ManifestPath(const std::string& dir) { return (fs::path(dir) / "manifest.json").string(); }
+std::string ManifestPath(const std::string& dir) { return (fs::path(dir) / kShardManifestName).string(); }
 
 std::string ShardPath(const std::string& dir, std::uint32_t shard) {
   char name[32];
@@ -66,30 +70,6 @@ Result<ShardManifest> ReadManifest(const std::string& dir) {
   return m;
 }
 
-Result<std::string> ReadWholeFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return Status::IOError("cannot open " + path);
-  std::ostringstream s;
-  s << in.rdbuf();
-  if (in.bad()) return Status::IOError("cannot read " + path);
-  return s.str();
-}
-
-ScopedTempFile::ScopedTempFile(const std::string& bytes, const std::string& extension) {
-  static std::atomic<std::uint64_t> count{0};
-  path_ = (std::filesystem::temp_directory_path() /
-           ("shapedb-mpi-" + std::to_string(::getpid()) + "-" + std::to_string(count++) + extension))
-              .string();
-  std::ofstream out(path_, std::ios::binary);
-  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-  if (!out) status_ = Status::IOError("cannot write " + path_);
-}
-
-ScopedTempFile::~ScopedTempFile() {
-  std::error_code ec;
-  std::filesystem::remove(path_, ec);
-}
-
 Status WriteManifest(const std::string& dir, const ShardManifest& m) {
   const nlohmann::json j = {{"format", kManifestFormat}, {"version", m.version},       {"shards", m.shards},
                             {"rule", m.rule},            {"next_id", m.next_id},       {"generation", m.generation},
@@ -126,32 +106,6 @@ int CountOrAbort(std::size_t n) {
   return *c;
 }
 
-Status FromCode(int code, const std::string& message) {
-  using C = Status::Code;
-  switch (static_cast<C>(code)) {
-    case C::kOk:
-      return Status::OK();
-    case C::kNotFound:
-      return Status::NotFound(message);
-    case C::kCorruption:
-      return Status::Corruption(message);
-    case C::kInvalidArgument:
-      return Status::InvalidArgument(message);
-    case C::kIOError:
-      return Status::IOError(message);
-    case C::kAlreadyExists:
-      return Status::AlreadyExists(message);
-    case C::kCancelled:
-      return Status::Cancelled(message);
-    case C::kFailedPrecondition:
-      return Status::FailedPrecondition(message);
-    case C::kNotSupported:
-      return Status::NotSupported(message);
-    default:
-      return Status::Internal(message);
-  }
-}
-
 }  // namespace
 
 Comm::Comm() {
@@ -166,16 +120,15 @@ Status Comm::Agree(const Status& local) const {
   MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, MPI_COMM_WORLD);
   if (first == size_) return Status::OK();
   ByteWriter w;
-  if (rank_ == first) {
-    w.Put<int>(static_cast<int>(local.code()));
-    w.PutString(local.message());
-  }
+  if (rank_ == first) PutStatus(&w, local);
   const std::string bytes = Broadcast(w.Take(), first);
   ByteReader r(bytes);
-  int code = 0;
-  std::string message;
-  if (!r.Get(&code).ok() || !r.GetString(&message).ok()) return Status::Internal("rank " + std::to_string(first) + " failed");
-  return FromCode(code, "rank " + std::to_string(first) + ": " + message);
+  Status theirs;
+  if (!GetStatus(&r, &theirs).ok() || theirs.ok()) return Status::Internal("rank " + std::to_string(first) + " failed");
+  // A status that already names its rank (agreed before) keeps its message.
+  const std::string prefix = "rank " + std::to_string(first) + ": ";
+  if (theirs.message().rfind("rank ", 0) == 0) return theirs;
+  return Status::FromCode(theirs.code(), prefix + theirs.message());
 }
 
 std::string Comm::Broadcast(const std::string& bytes, int root) const {
@@ -245,20 +198,54 @@ std::string Comm::RingShift(const std::string& bytes) const {
   return out;
 }
 
-std::uint64_t Comm::Sum(std::uint64_t value) const {
-  std::uint64_t total = 0;
-  MPI_Allreduce(&value, &total, 1, MPI_UINT64_T, MPI_SUM, MPI_COMM_WORLD);
-  return total;
-}
-
-void Comm::Barrier() const { MPI_Barrier(MPI_COMM_WORLD); }
-
 MpiSession::MpiSession(int* argc, char*** argv) {
   int provided = 0;
-  // Funneled: only the main thread calls MPI; TBB's workers compute between the calls.
-  MPI_Init_thread(argc, argv, MPI_THREAD_FUNNELED, &provided);
+  // Serialized: one thread at a time calls MPI (a sharded server's request threads take turns;
+  // TBB's workers compute between the calls and never call it).
+  MPI_Init_thread(argc, argv, MPI_THREAD_SERIALIZED, &provided);
 }
 
 MpiSession::~MpiSession() { MPI_Finalize(); }
+
+namespace {
+
+// The test hook of MpiShards::Commit.
+void MaybeDie(const Comm& comm, const char* step) {
+  const char* at = std::getenv("SHAPEDB_MPI_KILL_AT");
+  if (at == nullptr || std::strcmp(at, step) != 0) return;
+  const char* rank = std::getenv("SHAPEDB_MPI_KILL_RANK");
+  if (comm.rank() == (rank != nullptr ? std::atoi(rank) : 0)) ::kill(::getpid(), SIGKILL);
+}
+
+}  // namespace
+
+MpiShards::MpiShards(const Comm& comm, std::string dir, ShardManifest manifest)
+    : comm_(comm), dir_(std::move(dir)), manifest_(std::move(manifest)) {}
+
+std::string MpiShards::Broadcast(const std::string& bytes, std::uint32_t root) {
+  return comm_.Broadcast(bytes, static_cast<int>(root));
+}
+
+std::vector<std::string> MpiShards::Gather(const std::string& bytes, std::uint32_t root) {
+  return comm_.Gather(bytes, static_cast<int>(root));
+}
+
+Status MpiShards::Commit(ShardWrite& write, bool sync) {
+  if (count() == 1) return write.Direct(sync);
+  ShardManifest next = manifest_;
+  ++next.generation;
+  const Status prepared = write.Prepare(next.generation);
+  MaybeDie(comm_, "prepared");  // this rank prepared, the others may not know yet
+  SHAPEDB_RETURN_IF_ERROR(comm_.Agree(prepared));
+  SHAPEDB_RETURN_IF_ERROR(comm_.Agree(comm_.rank() == 0 ? WriteManifest(dir_, next) : Status::OK()));
+  manifest_ = next;
+  MaybeDie(comm_, "committed");
+  // Committed: from here a failure is repaired by recovery, never rolled back.
+  return comm_.Agree(write.Apply(next.generation));
+}
+
+Result<Shards::Committed> MpiShards::LastCommit() const {
+  return Committed{manifest_.generation, manifest_.next_id};
+}
 
 }  // namespace shapedb::mpi

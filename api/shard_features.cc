@@ -1,4 +1,4 @@
-#include "api/wire.h"
+#include "api/shard_exchange.h"
 
 namespace shapedb {
 
