@@ -175,7 +175,7 @@ TEST(ShardedCliTest, TakesShapedbsCommandsFlagsAndJson) {
   const std::string one = "--db " + tmp.File("one.db"), sharded = "--db " + tmp.File("sharded");
   const std::string extra_file = c.models + "/db/0/m3/m3.off";
   const std::vector<std::string> commands = {
-      "init --json",
+      "init --json --points 64 --scales 0.5,1,2",
       "import --json " + c.cla + " " + c.models,
       "build --json --descriptor hsd",
       "list --json",
@@ -266,10 +266,10 @@ class ShardedWriteTest : public ::testing::Test {
         classes_.push_back(n.name);
       }
     }
-    ASSERT_EQ(RunOne("--db " + one_ + " init"), 0);
+    ASSERT_EQ(RunOne("--db " + one_ + " init --points 64 --scales 0.5,1,2"), 0);
     ASSERT_EQ(RunOne("--db " + one_ + " import " + c.cla + " " + c.models), 0);
     ASSERT_EQ(RunOne("--db " + one_ + " build --descriptor hsd"), 0);
-    ASSERT_EQ(RunMpi(2, "--db " + sharded_ + " init"), 0);
+    ASSERT_EQ(RunMpi(2, "--db " + sharded_ + " init --points 64 --scales 0.5,1,2"), 0);
     ASSERT_EQ(RunMpi(2, "--db " + sharded_ + " import " + c.cla + " " + c.models), 0);
     ASSERT_EQ(RunMpi(2, "--db " + sharded_ + " build --descriptor hsd"), 0);
   }

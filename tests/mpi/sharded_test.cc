@@ -84,11 +84,20 @@ class ShardedTest : public ::testing::Test {
     delete tmp_;
   }
   static std::string Cla() { return tmp_->File("models") + "/procedural.cla"; }
+  // Half the points and three scales: the same paths at a third of the work.
+  static Options Small() {
+    Options o;
+    DescriptorOptions d;
+    d.points = 64;
+    d.scales = {0.5, 1.0, 2.0};
+    o.descriptors = d;
+    return o;
+  }
   static void OpenBoth() {
-    Result<std::unique_ptr<Database>> one = DatabaseImpl::TEST_OpenOn(one_path_, Options(), nullptr);
+    Result<std::unique_ptr<Database>> one = DatabaseImpl::TEST_OpenOn(one_path_, Small(), nullptr);
     ASSERT_TRUE(one.ok()) << one.status().ToString();
     one_ = one->release();
-    Result<std::unique_ptr<Database>> sharded = Database::Open(sharded_path_);  // the sharded opener
+    Result<std::unique_ptr<Database>> sharded = Database::Open(sharded_path_, Small());  // the sharded opener
     ASSERT_TRUE(sharded.ok()) << sharded.status().ToString();
     sharded_ = sharded->release();
   }
