@@ -68,12 +68,39 @@ set(SHAPEDB_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wconv
   $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)  # GCC 12: false positives inside Eigen's AVX-512 code
 
 # ---- the library ----------------------------------------------------------
+# Four layers, each an object library compiled once and linked into libshapedb, whose link
+# dependencies are the only arrows allowed between them (tests/layering_test.py checks the
+# includes follow them):
+#   shapedb_engine   pure computation                     -> nothing
+#   shapedb_storage  RocksDB, Cap'n Proto schemas, codecs  -> engine
+#   shapedb_index    in-memory indexes                     -> engine
+#   shapedb_api      the Database facade, the shard seam   -> engine, storage, index
+# The rocksdb shared library: Debian's static archive is not built for linking into a .so.
+if(TARGET RocksDB::rocksdb-shared AND BUILD_SHARED_LIBS)
+  set(SHAPEDB_ROCKSDB RocksDB::rocksdb-shared)
+else()
+  set(SHAPEDB_ROCKSDB RocksDB::rocksdb)
+endif()
+foreach(layer engine storage index api)
+  add_library(shapedb_${layer} OBJECT)
+  target_compile_options(shapedb_${layer} PRIVATE ${SHAPEDB_WARNINGS})
+  target_include_directories(shapedb_${layer}
+    PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/api/include>
+    PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/generated)
+  target_link_libraries(shapedb_${layer} PUBLIC Eigen3::Eigen)
+endforeach()
+target_link_libraries(shapedb_engine PRIVATE TBB::tbb Threads::Threads PNG::PNG OpenMeshTools OpenMeshCore assimp::assimp)
+target_link_libraries(shapedb_storage PUBLIC shapedb_engine PRIVATE ${SHAPEDB_ROCKSDB} CapnProto::capnp)
+target_link_libraries(shapedb_index PUBLIC shapedb_engine PRIVATE TBB::tbb)
+target_link_libraries(shapedb_api PUBLIC shapedb_engine shapedb_storage shapedb_index
+                      PRIVATE ${SHAPEDB_ROCKSDB} CapnProto::capnp TBB::tbb Threads::Threads)
+target_compile_definitions(shapedb_api PRIVATE SHAPEDB_VERSION_STRING="${PROJECT_VERSION}")
+
 add_library(shapedb)
 add_library(shapedb::shapedb ALIAS shapedb)
 set_target_properties(shapedb PROPERTIES
   VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
   OUTPUT_NAME shapedb)
-target_compile_options(shapedb PRIVATE ${SHAPEDB_WARNINGS})
 # Catch missing symbols when the library is linked, not when a consumer is.
 if(BUILD_SHARED_LIBS AND NOT SHAPEDB_SANITIZE AND NOT SHAPEDB_FUZZ)
   target_link_options(shapedb PRIVATE -Wl,--no-undefined)
@@ -81,29 +108,19 @@ endif()
 target_include_directories(shapedb
   PUBLIC
     $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/api/include>
-    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
-  PRIVATE
-    ${CMAKE_CURRENT_SOURCE_DIR}
-    ${CMAKE_CURRENT_BINARY_DIR}/generated)
-# The rocksdb shared library: Debian's static archive is not built for linking into a .so.
-if(TARGET RocksDB::rocksdb-shared AND BUILD_SHARED_LIBS)
-  set(SHAPEDB_ROCKSDB RocksDB::rocksdb-shared)
-else()
-  set(SHAPEDB_ROCKSDB RocksDB::rocksdb)
-endif()
+    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(shapedb
   PUBLIC Eigen3::Eigen
-  PRIVATE ${SHAPEDB_ROCKSDB} CapnProto::capnp TBB::tbb Threads::Threads PNG::PNG OpenMeshTools OpenMeshCore
+  PRIVATE shapedb_engine shapedb_storage shapedb_index shapedb_api
+          ${SHAPEDB_ROCKSDB} CapnProto::capnp TBB::tbb Threads::Threads PNG::PNG OpenMeshTools OpenMeshCore
           assimp::assimp)
-
-target_compile_definitions(shapedb PRIVATE SHAPEDB_VERSION_STRING="${PROJECT_VERSION}")
 # Cap'n Proto code is generated here (custom commands must live in the target's directory)
 # into the build tree, where only storage/ includes it.
 set(CAPNPC_SRC_PREFIX ${CMAKE_CURRENT_SOURCE_DIR}/storage/schema)
 set(CAPNPC_OUTPUT_DIR ${CMAKE_CURRENT_BINARY_DIR}/generated/storage/schema)
 file(MAKE_DIRECTORY ${CAPNPC_OUTPUT_DIR})
 capnp_generate_cpp(SHAPEDB_CAPNP_SRCS SHAPEDB_CAPNP_HDRS storage/schema/records.capnp)
-target_sources(shapedb PRIVATE ${SHAPEDB_CAPNP_SRCS})
+target_sources(shapedb_storage PRIVATE ${SHAPEDB_CAPNP_SRCS})
 add_subdirectory(api)
 add_subdirectory(engine)
 add_subdirectory(storage)

@@ -1,4 +1,4 @@
-target_sources(shapedb PRIVATE
+target_sources(shapedb_api PRIVATE
   applications.cc
   fields.cc
   checker.cc

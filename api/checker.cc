@@ -87,8 +87,7 @@ Status CompareDistinction(const storage::Store& store, const storage::Store::Sna
       };
       for (const auto& r : records) {
         ++report->deep_records;
-        SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> got,
-                                 store.ReadScaleRecordBytes(snap, r.kind, scale, id));
+        SHAPEDB_ASSIGN_OR_RETURN(std::optional<std::string> got, store.ReadScaleRecordBytes(snap, r.kind, scale, id));
         if (!got) {
           problems.push_back("deep: " + std::string(r.what) + where + " is missing");
         } else if (*got != r.want) {

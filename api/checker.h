@@ -50,7 +50,8 @@ class Checker {
 // to report.
 [[nodiscard]] Status CompareDistinction(const storage::Store& store, const storage::Store::Snapshot* snap,
                                         const storage::DescriptorConfig& config,
-                                        const storage::DistinctionState& stored_state, const ComputedDistinction& computed,
+                                        const storage::DistinctionState& stored_state,
+                                        const ComputedDistinction& computed,
                                         const std::vector<const index::RListMaintainer*>& lists, std::size_t want_lists,
                                         CheckReport* report);
 

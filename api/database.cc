@@ -6,10 +6,10 @@
 #include <set>
 
 #include "api/database_impl.h"
-#include "api/shards.h"
-#include "api/wire.h"
 #include "api/descriptor_build.h"
 #include "api/distinction_build.h"
+#include "api/shards.h"
+#include "api/wire.h"
 #include "engine/distinction/vertex_distinction.h"
 #include "engine/mesh/readers.h"
 #include "shapedb/fields.h"
@@ -108,9 +108,8 @@ Result<std::unique_ptr<DatabaseImpl>> DatabaseImpl::OpenOn(const std::string& pa
   storage::DescriptorConfig config;
   std::shared_ptr<const PcaSet> pca;
   SHAPEDB_RETURN_IF_ERROR(LoadDescriptorState(store.get(), options, &config, &pca).WithContext(path));
-  return std::make_unique<DatabaseImpl>(path, options, std::move(store),
-                                        std::max(meta.next_mesh_id, committed.next_id), std::move(config),
-                                        std::move(pca), std::move(shards));
+  return std::make_unique<DatabaseImpl>(path, options, std::move(store), std::max(meta.next_mesh_id, committed.next_id),
+                                        std::move(config), std::move(pca), std::move(shards));
 }
 
 Result<std::unique_ptr<Database>> OpenShard(const std::string& path, const Options& options,
@@ -477,9 +476,8 @@ Status DatabaseImpl::RunShardChecks(bool deep, CheckReport* report) const {
     std::sort(elsewhere.begin(), elsewhere.end());
   }
   CheckReport mine;
-  const Status checked = store_->Check(&mine, [&](MeshId id) {
-    return std::binary_search(elsewhere.begin(), elsewhere.end(), id);
-  });
+  const Status checked =
+      store_->Check(&mine, [&](MeshId id) { return std::binary_search(elsewhere.begin(), elsewhere.end(), id); });
   Result<std::string> replicated = store_->ReplicatedDigest(nullptr);
   Status io = !checked.ok() && !checked.IsCorruption() ? checked : replicated.status();
   if (io.ok()) {
@@ -526,8 +524,9 @@ Status DatabaseImpl::RunShardChecks(bool deep, CheckReport* report) const {
     SHAPEDB_RETURN_IF_ERROR(in.GetString(&digest));
     if (s == 0) first = std::move(digest);
     if (s != 0 && digest != first) {
-      report->problems.push_back("shard " + std::to_string(s) +
-                                 " holds other classes, PCA bases, likelihood models or distinction state than shard 0");
+      report->problems.push_back(
+          "shard " + std::to_string(s) +
+          " holds other classes, PCA bases, likelihood models or distinction state than shard 0");
     }
     return Status::OK();
   }));

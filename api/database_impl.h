@@ -107,7 +107,8 @@ class DatabaseImpl final : public Database {
   // Evaluation (database_eval.cc, database_cross_validation.cc): what shapedb/eval.h's
   // DistanceMatrix and CrossValidate run on one database.
   Result<std::vector<float>> DistanceMatrix(const std::vector<MeshId>& meshes, std::string_view method) const;
-  Result<CrossValidationResult> CrossValidate(const std::vector<MeshId>& meshes, const std::vector<std::string>& classes,
+  Result<CrossValidationResult> CrossValidate(const std::vector<MeshId>& meshes,
+                                              const std::vector<std::string>& classes,
                                               const std::vector<std::string>& methods,
                                               const CrossValidationOptions& options) const;
 
@@ -266,10 +267,10 @@ class DatabaseImpl final : public Database {
   // they search).
   mutable std::mutex candidates_mu_;
   mutable ShardCandidateIndex shard_candidates_;  // guarded by candidates_mu_
-  std::mutex refresh_mu_;             // one Refresh at a time, so that PCA is published in order
-  MeshId next_id_;                    // guarded by write_mu_
-  MaintainedDistinction maintained_;  // guarded by write_mu_ (but its load_seconds)
-  WriteStats last_write_;             // guarded by write_mu_
+  std::mutex refresh_mu_;                         // one Refresh at a time, so that PCA is published in order
+  MeshId next_id_;                                // guarded by write_mu_
+  MaintainedDistinction maintained_;              // guarded by write_mu_ (but its load_seconds)
+  WriteStats last_write_;                         // guarded by write_mu_
 };
 
 // The index of `scale` among a database's scales; InvalidArgument listing them otherwise.

@@ -155,12 +155,9 @@ Result<ImportReport> DatabaseImpl::ImportFolder(const std::string& folder, const
   return report;
 }
 
-Status DatabaseImpl::RunImport(const std::vector<ImportJob>& jobs, const ImportOptions& options,
-                               ImportReport* report) {
+Status DatabaseImpl::RunImport(const std::vector<ImportJob>& jobs, const ImportOptions& options, ImportReport* report) {
   const std::uint64_t total = jobs.size();
-  const auto progress = [&](std::uint64_t done) {
-    return !options.progress || options.progress(done, total);
-  };
+  const auto progress = [&](std::uint64_t done) { return !options.progress || options.progress(done, total); };
   // Cancelled on one shard (where a program watches) is cancelled on every shard.
   if (!shards_->Agree(progress(0) ? Status::OK() : Status::Cancelled("import cancelled")).ok()) {
     return Status::Cancelled("import cancelled");

@@ -9,9 +9,9 @@
 #include "api/database_impl.h"
 #include "api/shard_candidates.h"
 #include "api/shard_exchange.h"
-#include "engine/distinction/batch_distinction.h"
 #include "engine/common/parallel.h"
 #include "engine/common/stopwatch.h"
+#include "engine/distinction/batch_distinction.h"
 #include "engine/pds/ranking.h"
 
 namespace shapedb {
@@ -45,8 +45,8 @@ Result<std::vector<char>> DatabaseImpl::TargetFilter(const storage::Store::Snaps
 }
 
 Result<std::vector<std::size_t>> DatabaseImpl::EligibleTargets(const FeatureSets& sets,
-                                                                const std::vector<char>& admitted, int exclude,
-                                                                const engine::PdsSettings& settings) const {
+                                                               const std::vector<char>& admitted, int exclude,
+                                                               const engine::PdsSettings& settings) const {
   SHAPEDB_ASSIGN_OR_RETURN(std::vector<std::size_t> scales, engine::ScalesToSearch(sets.scales, settings));
   // Every mesh with features at every requested scale but the query.
   std::vector<std::size_t> eligible;
@@ -225,9 +225,15 @@ Result<QueryResult> DatabaseImpl::SearchAmong(const FeatureSets& sets, const std
     const std::size_t t = ranked.order[r];
     const MeshInfo& m = sets.meshes[targets[t]];
     const engine::TargetTally& tally = ranked.tallies[t];
-    QueryMatch match{m.id,       m.name,        m.class_name,   static_cast<int>(r + 1),
+    QueryMatch match{m.id,
+                     m.name,
+                     m.class_name,
+                     static_cast<int>(r + 1),
                      engine::RankingScore(tally, settings.missing_cost, full_credit),
-                     tally.cost, tally.matched, tally.complete, {}};
+                     tally.cost,
+                     tally.matched,
+                     tally.complete,
+                     {}};
     if (tallies != nullptr) tallies->push_back(tally);
     if (!settings.pairs) {
       result.matches.push_back(std::move(match));
@@ -277,7 +283,8 @@ Result<QueryResult> DatabaseImpl::QueryById(MeshId id, const QueryOptions& optio
     if (pos < 0) return Status::NotFound("no mesh with id " + std::to_string(id));
     for (std::size_t k = 0; k < scales; ++k) {
       query[k] = sets->full[k][static_cast<std::size_t>(pos)];
-      if (!query[k]) return Status::FailedPrecondition("mesh " + std::to_string(id) + " has no distinction yet: run build");
+      if (!query[k])
+        return Status::FailedPrecondition("mesh " + std::to_string(id) + " has no distinction yet: run build");
       predicted[k] = sets->predicted[k][static_cast<std::size_t>(pos)];
     }
     return Status::OK();
@@ -328,8 +335,8 @@ Status DatabaseImpl::QueryRtdsEverywhere(const FeatureSets& sets,
       engine::RowMatrixXf q;
       SHAPEDB_RETURN_IF_ERROR(GetMatrix(&r, &q));
       const engine::DescriptorSet& set = sets.classified[k];
-      PutMatrix(&distances, set.mesh_count() == 0 ? engine::RowMatrixXf(q.rows(), 0)
-                                                  : engine::MinDistanceToMeshes(set, q, false));
+      PutMatrix(&distances,
+                set.mesh_count() == 0 ? engine::RowMatrixXf(q.rows(), 0) : engine::MinDistanceToMeshes(set, q, false));
     }
     return Status::OK();
   }()));
@@ -381,7 +388,8 @@ Result<QueryResult> DatabaseImpl::Query(const Mesh& mesh, const QueryOptions& op
     // file): the scales are independent.
     SHAPEDB_RETURN_IF_ERROR(engine::ParallelForStatus(0, scales, [&](std::size_t k) -> Status {
       const engine::DescriptorSet& set = sets->classified[k];
-      if (set.mesh_count() == 0) return Status::FailedPrecondition("the database has no classified mesh to rank against");
+      if (set.mesh_count() == 0)
+        return Status::FailedPrecondition("the database has no classified mesh to rank against");
       features[k]->rtd = QueryRankToDifference(set, features[k]->descriptors);
       features[k]->Finish();
       return Status::OK();

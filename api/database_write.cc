@@ -11,9 +11,9 @@
 #include "api/distinction_build.h"
 #include "api/shard_exchange.h"
 #include "api/wire.h"
-#include "storage/codec.h"
 #include "engine/common/stopwatch.h"
 #include "shapedb/fields.h"
+#include "storage/codec.h"
 
 namespace shapedb {
 

@@ -28,7 +28,7 @@ bool StoredAsHalf(DescriptorType t) { return t == DescriptorType::kFsd; }
 
 // The positions in `chosen` of the meshes this shard holds, and those meshes.
 std::pair<std::vector<std::uint64_t>, std::vector<MeshId>> HeldAmong(const Shards& shards,
-                                                                   const std::vector<MeshId>& chosen) {
+                                                                     const std::vector<MeshId>& chosen) {
   std::pair<std::vector<std::uint64_t>, std::vector<MeshId>> out;
   for (std::size_t i = 0; i < chosen.size(); ++i) {
     if (!shards.Owns(chosen[i])) continue;
@@ -63,7 +63,8 @@ Result<FitRows> AssembleFitRows(const std::vector<std::string>& parts, std::size
           return Status::Corruption("a shard's fit rows have the wrong shape");
         }
         for (std::size_t i = 0; i < at.size(); ++i) {
-          if (static_cast<Eigen::Index>(at[i] + 1) * points > whole.rows()) return Status::Corruption("a shard's fit rows are misplaced");
+          if (static_cast<Eigen::Index>(at[i] + 1) * points > whole.rows())
+            return Status::Corruption("a shard's fit rows are misplaced");
           whole.middleRows(static_cast<Eigen::Index>(at[i]) * points, points) =
               part.middleRows(static_cast<Eigen::Index>(i) * points, points);
         }
@@ -129,7 +130,7 @@ Result<std::shared_ptr<PcaSet>> FitBases(storage::Store* store, const storage::D
     if (shards.index() == 0) {
       fitted = [&]() -> Result<std::string> {
         SHAPEDB_ASSIGN_OR_RETURN(const FitRows rows, AssembleFitRows(parts, config.options.scales.size(), points,
-                                                                    hsd_meshes.size(), fsd_meshes.size()));
+                                                                     hsd_meshes.size(), fsd_meshes.size()));
         SHAPEDB_ASSIGN_OR_RETURN(std::shared_ptr<PcaSet> set,
                                  FitBasesOnRows(config, current.state.generation + 1, rows));
         return EncodeBases(*set);

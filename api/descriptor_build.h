@@ -57,9 +57,8 @@ struct FitRows {
 [[nodiscard]] Status WriteBases(storage::Store* store, const PcaSet& bases);
 // Compresses with `bases` every mesh of `ids` not yet compressed with their generation, a few
 // meshes per atomic write (options.progress sees the count of `ids` done).
-[[nodiscard]] Status CompressMeshes(storage::Store* store, const storage::DescriptorConfig& config,
-                                    const PcaSet& bases, const std::vector<MeshId>& ids, const BuildOptions& options,
-                                    BuildReport* report);
+[[nodiscard]] Status CompressMeshes(storage::Store* store, const storage::DescriptorConfig& config, const PcaSet& bases,
+                                    const std::vector<MeshId>& ids, const BuildOptions& options, BuildReport* report);
 // Marks the bases complete at `completed_unix_ms` (written, then published to `pca`) unless
 // they are.
 [[nodiscard]] Status CompleteBases(storage::Store* store, CurrentPca* pca, const std::shared_ptr<const PcaSet>& next,

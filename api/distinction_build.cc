@@ -164,7 +164,7 @@ Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, cons
   SHAPEDB_ASSIGN_OR_RETURN(everywhere, AllClassified(shards, everywhere));
   std::map<std::string, int> class_index;
   std::vector<std::pair<std::uint64_t, int>> remote;  // other shards' classified meshes
-  std::map<MeshId, std::size_t> global;                // every mesh's position among all
+  std::map<MeshId, std::size_t> global;               // every mesh's position among all
   for (const auto& [id, cls] : everywhere) {
     global.emplace(id, global.size());
     if (cls.empty()) continue;
@@ -173,8 +173,8 @@ Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, cons
   }
   std::vector<int> class_of_mesh;
   for (const MeshInfo& m : meshes) class_of_mesh.push_back(m.class_name.empty() ? -1 : class_index.at(m.class_name));
-  out.state.classified_meshes = static_cast<std::uint64_t>(std::count_if(
-      everywhere.begin(), everywhere.end(), [](const auto& m) { return !m.second.empty(); }));
+  out.state.classified_meshes = static_cast<std::uint64_t>(
+      std::count_if(everywhere.begin(), everywhere.end(), [](const auto& m) { return !m.second.empty(); }));
   if (out.state.classified_meshes < 2) return out;  // nothing to measure distinction against
 
   std::vector<storage::SampleRecord> samples;
@@ -277,9 +277,8 @@ Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, cons
       SHAPEDB_RETURN_IF_ERROR(shards.Agree(m->BuildHeld(std::move(bulk), remote)));
       // Every other shard's classified meshes, a shard's at a time: each list takes the
       // nearest of them in.
-      SHAPEDB_RETURN_IF_ERROR(ForEachRemoteBlock(shards, held, held_rows, [&](std::size_t, const auto& ids, const auto& r) {
-        return m->MergeBlock(ids, r);
-      }));
+      SHAPEDB_RETURN_IF_ERROR(ForEachRemoteBlock(
+          shards, held, held_rows, [&](std::size_t, const auto& ids, const auto& r) { return m->MergeBlock(ids, r); }));
       m->FinishBuild();
       for (std::size_t i = 0; i < meshes.size(); ++i) {
         if (class_of_mesh[i] < 0) continue;
@@ -337,7 +336,8 @@ Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, cons
         SHAPEDB_ASSIGN_OR_RETURN(model.gaussian, engine::FitGaussian(fit_rows));
       } else {
         engine::RowMatrixXf mine(static_cast<Eigen::Index>(taken.size()), set.features.cols());
-        for (std::size_t r = 0; r < taken.size(); ++r) mine.row(static_cast<Eigen::Index>(r)) = set.features.row(taken[r]);
+        for (std::size_t r = 0; r < taken.size(); ++r)
+          mine.row(static_cast<Eigen::Index>(r)) = set.features.row(taken[r]);
         ByteWriter w;
         w.PutVector(taken_at);
         PutMatrix(&w, mine);
@@ -354,7 +354,8 @@ Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, cons
                   return Status::Corruption("a shard's fit rows have the wrong shape");
                 }
                 for (std::size_t r2 = 0; r2 < where.size(); ++r2) {
-                  if (static_cast<Eigen::Index>(where[r2]) >= fit_count) return Status::Corruption("a shard's fit row is misplaced");
+                  if (static_cast<Eigen::Index>(where[r2]) >= fit_count)
+                    return Status::Corruption("a shard's fit row is misplaced");
                   fit_rows.row(static_cast<Eigen::Index>(where[r2])) = part.row(static_cast<Eigen::Index>(r2));
                 }
                 return Status::OK();
@@ -473,7 +474,8 @@ DescriptorType BuildDescriptor(const BuildOptions& options, const storage::Descr
   return config.options.fsd ? kDefaultDescriptor : DescriptorType::kHsd;
 }
 
-Result<storage::DistinctionState> DistinctionStateFor(const BuildOptions& options, const storage::DescriptorConfig& config,
+Result<storage::DistinctionState> DistinctionStateFor(const BuildOptions& options,
+                                                      const storage::DescriptorConfig& config,
                                                       const std::optional<storage::DistinctionState>& old_state,
                                                       std::uint64_t pca_generation) {
   SHAPEDB_ASSIGN_OR_RETURN(const engine::DistinctionMetric metric, engine::ParseMetric(options.distinction_metric));
@@ -555,29 +557,29 @@ Status WriteDistinction(storage::Store* store, const storage::DescriptorConfig& 
   }
   // Each shard writes its own meshes (a cancellation on one stops every one after its part).
   SHAPEDB_RETURN_IF_ERROR(shards.Agree([&]() -> Status {
-  constexpr std::size_t kGroup = 64;
-  for (std::size_t g = 0; g < meshes.size(); g += kGroup) {
-    storage::Store::Batch batch;
-    for (std::size_t i = g; i < std::min(meshes.size(), g + kGroup); ++i) {
-      for (std::size_t k = 0; k < scales; ++k) {
-        const auto scale = static_cast<std::uint8_t>(k);
-        batch.PutDistinction(scale, meshes[i].id, c.dist[k][i]);
-        batch.PutRtd(scale, meshes[i].id, c.rtds[k][i]);
-        batch.PutFeatures(scale, meshes[i].id, c.features[k][i]);
-        if (!state.maintained) continue;
-        for (std::uint32_t p = 0; p < static_cast<std::uint32_t>(config.options.points); ++p) {
-          const index::Label l{meshes[i].id, p};
-          if (lists[k]->ListLength(l) == 0) continue;  // unclassified: no list
-          batch.PutRList(scale, meshes[i].id, p, MaintainedList(*lists[k], l, state.generation));
+    constexpr std::size_t kGroup = 64;
+    for (std::size_t g = 0; g < meshes.size(); g += kGroup) {
+      storage::Store::Batch batch;
+      for (std::size_t i = g; i < std::min(meshes.size(), g + kGroup); ++i) {
+        for (std::size_t k = 0; k < scales; ++k) {
+          const auto scale = static_cast<std::uint8_t>(k);
+          batch.PutDistinction(scale, meshes[i].id, c.dist[k][i]);
+          batch.PutRtd(scale, meshes[i].id, c.rtds[k][i]);
+          batch.PutFeatures(scale, meshes[i].id, c.features[k][i]);
+          if (!state.maintained) continue;
+          for (std::uint32_t p = 0; p < static_cast<std::uint32_t>(config.options.points); ++p) {
+            const index::Label l{meshes[i].id, p};
+            if (lists[k]->ListLength(l) == 0) continue;  // unclassified: no list
+            batch.PutRList(scale, meshes[i].id, p, MaintainedList(*lists[k], l, state.generation));
+          }
         }
       }
+      SHAPEDB_RETURN_IF_ERROR(store->Write(batch, false));
+      if (options.progress && !options.progress(std::min(meshes.size(), g + kGroup), meshes.size())) {
+        return Status::Cancelled("build cancelled while writing distinction; run it again to finish");
+      }
     }
-    SHAPEDB_RETURN_IF_ERROR(store->Write(batch, false));
-    if (options.progress && !options.progress(std::min(meshes.size(), g + kGroup), meshes.size())) {
-      return Status::Cancelled("build cancelled while writing distinction; run it again to finish");
-    }
-  }
-  return Status::OK();
+    return Status::OK();
   }()));
   // The complete state: on every shard or on none.
   state.complete = true;

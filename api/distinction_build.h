@@ -46,13 +46,10 @@ using ClassOverride = std::unordered_map<MeshId, std::string>;
 // names in the result are those classes. On shards (`shards` given, a collective) each computes
 // the records of its own meshes, with lists, class sizes and models over every shard's, exactly
 // as one database of all of them would; only maintained distinction (NotSupported otherwise).
-[[nodiscard]] Result<ComputedDistinction> ComputeDistinction(const storage::Store& store,
-                                                             const storage::Store::Snapshot* snap,
-                                                             const storage::DescriptorConfig& config,
-                                                             const storage::DistinctionState& state,
-                                                             const std::vector<storage::LikelihoodModel>* models,
-                                                             const ClassOverride* classes = nullptr,
-                                                             Shards* shards = nullptr);
+[[nodiscard]] Result<ComputedDistinction> ComputeDistinction(
+    const storage::Store& store, const storage::Store::Snapshot* snap, const storage::DescriptorConfig& config,
+    const storage::DistinctionState& state, const std::vector<storage::LikelihoodModel>* models,
+    const ClassOverride* classes = nullptr, Shards* shards = nullptr);
 
 // What a scale's likelihood model says of descriptors (§7): each row's log-likelihood and the
 // distinction predicted from it. The one definition of prediction: stored meshes keep both
@@ -103,7 +100,8 @@ void FitPredictor(const std::vector<double>& likelihood, const std::vector<doubl
 // then the complete state, so that an interrupted build leaves distinction stale, never
 // mixed. computed->state becomes the state written.
 [[nodiscard]] Status WriteDistinction(storage::Store* store, const storage::DescriptorConfig& config,
-                                      ComputedDistinction* computed, const std::vector<const index::RListMaintainer*>& lists,
+                                      ComputedDistinction* computed,
+                                      const std::vector<const index::RListMaintainer*>& lists,
                                       const BuildOptions& options, BuildReport* report, Shards& shards);
 
 }  // namespace shapedb

@@ -267,9 +267,9 @@ Result<std::shared_ptr<FeatureSets>> FeatureSetsOf(const storage::Store& store, 
     r.dist = c.dist[scale][i];
     return r;
   };
-  SHAPEDB_ASSIGN_OR_RETURN(
-      std::shared_ptr<FeatureSets> sets,
-      Assemble(store, snap, config, static_cast<DescriptorType>(c.state.descriptor_type), c.meshes, computed, c.models));
+  SHAPEDB_ASSIGN_OR_RETURN(std::shared_ptr<FeatureSets> sets,
+                           Assemble(store, snap, config, static_cast<DescriptorType>(c.state.descriptor_type), c.meshes,
+                                    computed, c.models));
   sets->complete = true;
   sets->generation = c.state.generation;
   return sets;

@@ -147,17 +147,18 @@ struct TargetSearch {
                                                             const std::vector<std::size_t>& searched,
                                                             const engine::PdsSettings& settings);
 
-// The ranked list: the searched targets by their tallies (engine::RankTargets under
-// missing_cost), then the targets that were not searched, most votes first, then in order;
-// `query_position` left out. Indices into targets.targets().
+// The ranked list: the searched targets by their tallies (engine::OrderByTally, the one order
+// of targets, under missing_cost), then the targets that were not searched, most votes first,
+// then in order; `query_position` left out. Indices into targets.targets().
 [[nodiscard]] std::vector<std::size_t> OrderTargets(const TargetFeatures& targets, const TargetSearch& search,
-                                                    const std::vector<engine::TargetTally>& tallies,
-                                                    int query_position, double missing_cost);
+                                                    const std::vector<engine::TargetTally>& tallies, int query_position,
+                                                    double missing_cost);
 
-// The order Database::Query ranks targets.targets() in (all but `query_position`, when that is
-// one of them) for a query with features `query` and predicted distinction `predicted` at
-// targets.scales(): CandidateTargets, TallyTargets, OrderTargets. Indices into
-// targets.targets().
+// The evaluation's full ranking of targets.targets() (all but `query_position`, when that is one
+// of them) for a query with features `query` and predicted distinction `predicted` at
+// targets.scales(): CandidateTargets, TallyTargets, OrderTargets. Database::Query takes only the
+// top of the same candidates (engine::SearchTop), in the same order: its first `top` are this
+// list's (tests hold them equal). Indices into targets.targets().
 [[nodiscard]] std::vector<std::size_t> RankTargets(const FeatureSets& sets, const TargetFeatures& targets,
                                                    const std::vector<const engine::PdsFeatures*>& query,
                                                    const std::vector<const std::vector<double>*>& predicted,

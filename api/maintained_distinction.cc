@@ -192,9 +192,9 @@ Status MaintainedDistinction::Load(const PcaSet& bases) {
   // descriptors come round the ring, one shard's at a time.
   std::vector<MeshId> held_ids;
   for (const auto& [id, class_id] : classified) held_ids.push_back(id);
-  SHAPEDB_RETURN_IF_ERROR(ForEachRemoteBlock(*shards_, held_ids, held, [&](std::size_t k, const auto& ids, const auto& rows) {
-    return loaded[k]->MeasureBlock(ids, rows);
-  }));
+  SHAPEDB_RETURN_IF_ERROR(ForEachRemoteBlock(
+      *shards_, held_ids, held,
+      [&](std::size_t k, const auto& ids, const auto& rows) { return loaded[k]->MeasureBlock(ids, rows); }));
   SHAPEDB_RETURN_IF_ERROR(shards_->Agree(engine::ParallelForStatus(0, scales, [&](std::size_t k) -> Status {
     return loaded[k]->FinishLoad().WithContext("scale index " + std::to_string(k));
   })));
@@ -468,8 +468,7 @@ Status MaintainedDistinction::AddToLists(MeshId id, int class_id, std::vector<st
   return shards_->Agree(applied);
 }
 
-Status MaintainedDistinction::RemoveFromLists(MeshId id, std::vector<index::RListChanges>* changes,
-                                              WriteStats* stats) {
+Status MaintainedDistinction::RemoveFromLists(MeshId id, std::vector<index::RListChanges>* changes, WriteStats* stats) {
   MaintainedState* ms = state_.get();
   const std::size_t scales = ms->scales.size();
   const engine::Stopwatch time;

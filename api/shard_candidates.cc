@@ -58,7 +58,8 @@ Result<std::string> FitCentroidsOfParts(const std::vector<std::string>& parts, s
     index::CandidateMatrix rows;
     SHAPEDB_RETURN_IF_ERROR(r.GetVector(&which));
     SHAPEDB_RETURN_IF_ERROR(GetMatrix(&r, &rows));
-    if (static_cast<Eigen::Index>(which.size()) != rows.rows()) return Status::Corruption("a shard's sample is malformed");
+    if (static_cast<Eigen::Index>(which.size()) != rows.rows())
+      return Status::Corruption("a shard's sample is malformed");
     if (which.empty()) continue;
     if (sample.size() == 0) sample.resize(static_cast<Eigen::Index>(sample_size), rows.cols());
     if (rows.cols() != sample.cols()) return Status::Corruption("the shards' features have different dimensions");
@@ -92,13 +93,14 @@ Status BuildShardCandidates(Shards& shards, std::shared_ptr<const FeatureSets> s
   }
   std::sort(order.begin(), order.end());
   for (std::size_t i = 1; i < order.size() && decoded.ok(); ++i) {
-    if (order[i].first == order[i - 1].first) decoded = Status::Corruption("mesh " + std::to_string(order[i].first) + " is on two shards");
+    if (order[i].first == order[i - 1].first)
+      decoded = Status::Corruption("mesh " + std::to_string(order[i].first) + " is on two shards");
   }
   SHAPEDB_RETURN_IF_ERROR(shards.Agree(decoded));
   for (const auto& [id, shard] : order) out->ids.push_back(id);
   for (const MeshInfo& m : sets->meshes) {
-    out->global_of.push_back(static_cast<std::uint32_t>(
-        std::lower_bound(out->ids.begin(), out->ids.end(), m.id) - out->ids.begin()));
+    out->global_of.push_back(
+        static_cast<std::uint32_t>(std::lower_bound(out->ids.begin(), out->ids.end(), m.id) - out->ids.begin()));
   }
   std::vector<std::size_t> at(rows_of.size(), 0);  // per shard, its next mesh in id order
   std::vector<std::size_t> shard_index(order.size());
@@ -191,7 +193,8 @@ Status ShardedSearchedTargets(Shards& shards, const std::shared_ptr<const Featur
         for (ByteReader& r : readers) {
           std::uint64_t n = 0;
           SHAPEDB_RETURN_IF_ERROR(r.Get(&n));
-          if (n != static_cast<std::uint64_t>(query[s]->descriptors.rows())) return Status::Corruption("a shard answered for another query");
+          if (n != static_cast<std::uint64_t>(query[s]->descriptors.rows()))
+            return Status::Corruption("a shard answered for another query");
           rows = n;
         }
         lists[s].resize(rows);

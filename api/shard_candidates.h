@@ -44,9 +44,8 @@ struct ShardCandidateIndex {
 [[nodiscard]] Status ShardedSearchedTargets(Shards& shards, const std::shared_ptr<const FeatureSets>& sets,
                                             const std::vector<std::size_t>& eligible,
                                             const std::vector<const engine::PdsFeatures*>& query,
-                                            const std::vector<std::size_t>& scales,
-                                            const engine::PdsSettings& settings, ShardCandidateIndex* cache,
-                                            std::vector<std::size_t>* searched, std::uint64_t* chosen,
-                                            std::uint64_t* eligible_total);
+                                            const std::vector<std::size_t>& scales, const engine::PdsSettings& settings,
+                                            ShardCandidateIndex* cache, std::vector<std::size_t>* searched,
+                                            std::uint64_t* chosen, std::uint64_t* eligible_total);
 
 }  // namespace shapedb

@@ -68,7 +68,8 @@ ShardedOpener CurrentShardedOpener() {
 }
 
 Status ShardedDatabaseNeedsOpener(const std::string& path) {
-  return Status::NotSupported(path + " is a sharded database: open it with shapedb-mpi under mpirun, one rank per shard");
+  return Status::NotSupported(path +
+                              " is a sharded database: open it with shapedb-mpi under mpirun, one rank per shard");
 }
 
 }  // namespace shapedb

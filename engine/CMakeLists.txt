@@ -1,4 +1,4 @@
-target_sources(shapedb PRIVATE
+target_sources(shapedb_engine PRIVATE
   mesh/mesh_builder.cc
   mesh/mesh_reader.cc
   mesh/mesh_stats.cc
@@ -45,4 +45,4 @@ target_sources(shapedb PRIVATE
 
 # The PDS descriptor distance is defined to the bit (engine/pds/descriptor_distance.h): no
 # fused multiply-adds, whatever -march a build uses.
-set_source_files_properties(pds/descriptor_distance.cc pds/search.cc TARGET_DIRECTORY shapedb PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+set_source_files_properties(pds/descriptor_distance.cc pds/search.cc TARGET_DIRECTORY shapedb_engine PROPERTIES COMPILE_OPTIONS -ffp-contract=off)

@@ -19,19 +19,7 @@ Status StatusOf(const std::string& code, const std::string& message) {
   using C = Status::Code;
   for (C c : {C::kOk, C::kNotFound, C::kCorruption, C::kInvalidArgument, C::kIOError, C::kAlreadyExists, C::kCancelled,
               C::kFailedPrecondition, C::kNotSupported, C::kInternal}) {
-    if (code != Status::CodeName(c)) continue;
-    switch (c) {
-      case C::kOk: return Status::OK();
-      case C::kNotFound: return Status::NotFound(message);
-      case C::kCorruption: return Status::Corruption(message);
-      case C::kInvalidArgument: return Status::InvalidArgument(message);
-      case C::kIOError: return Status::IOError(message);
-      case C::kAlreadyExists: return Status::AlreadyExists(message);
-      case C::kCancelled: return Status::Cancelled(message);
-      case C::kFailedPrecondition: return Status::FailedPrecondition(message);
-      case C::kNotSupported: return Status::NotSupported(message);
-      case C::kInternal: return Status::Internal(message);
-    }
+    if (code == Status::CodeName(c)) return Status::FromCode(c, message);
   }
   return Status::Internal(code + ": " + message);
 }

@@ -27,12 +27,8 @@ namespace shapedb::frontend {
 
 namespace json_internal {
 
-template <class T>
-struct IsStdArray : std::false_type {};
-template <class T, std::size_t N>
-struct IsStdArray<std::array<T, N>> : std::true_type {};
-template <class T>
-concept EigenDense = std::is_base_of_v<Eigen::EigenBase<T>, T>;
+using fields::internal::EigenDense;
+using fields::internal::IsStdArray;
 
 template <class T>
 nlohmann::json Write(const T& v);

@@ -19,12 +19,8 @@ template <fields::Described S>
 
 namespace samples_internal {
 
-template <class T>
-struct IsStdArray : std::false_type {};
-template <class T, std::size_t N>
-struct IsStdArray<std::array<T, N>> : std::true_type {};
-template <class T>
-concept EigenDense = std::is_base_of_v<Eigen::EigenBase<T>, T>;
+using fields::internal::EigenDense;
+using fields::internal::IsStdArray;
 
 // A number within [min, max] other than `avoid`.
 inline double NumberIn(double min, double max, double avoid) {
@@ -106,7 +102,7 @@ T Sample(const F& f, const T& def, int salt) {
     const Eigen::Index rows = T::RowsAtCompileTime == Eigen::Dynamic ? 2 : T::RowsAtCompileTime;
     const Eigen::Index cols = T::ColsAtCompileTime == Eigen::Dynamic ? 3 : T::ColsAtCompileTime;
     m.resize(rows, cols);
-    for (Eigen::Index k = 0; k < m.size(); ++k) m.data()[k] = static_cast<typename T::Scalar>(0.5 * k + salt + 1);
+    for (Eigen::Index k = 0; k < m.size(); ++k) m.data()[k] = static_cast<typename T::Scalar>(0.5 * static_cast<double>(k) + salt + 1);
     return m;
   } else if constexpr (fields::Described<T>) {
     return NonDefaultOf<T>(salt);

@@ -318,8 +318,8 @@ Result<RListMaintainer::InsertPlan> RListMaintainer::PlanInsert(std::uint64_t me
 }
 
 Status RListMaintainer::ApplyInsert(const InsertPlan& plan, std::uint64_t mesh, int class_id,
-                                    const std::vector<float>* rows_in, const std::vector<std::vector<MeshNeighbor>>& own,
-                                    RListChanges* changes) {
+                                    const std::vector<float>* rows_in,
+                                    const std::vector<std::vector<MeshNeighbor>>& own, RListChanges* changes) {
   if (class_id < 0) return Status::InvalidArgument("only classified meshes take part in distinction");
   if (meshes_.contains(mesh)) return Status::AlreadyExists("mesh " + std::to_string(mesh) + " is already indexed");
   if (rows_in == nullptr && !options_.distributed) {
@@ -458,8 +458,7 @@ const float* RListMaintainer::Descriptor(Label label) const {
   return m == nullptr || label.point >= Rows(*m) ? nullptr : Row(*m, label.point);
 }
 
-std::vector<MeshNeighbor> RListMaintainer::NearestHere(const float* q, std::size_t limit,
-                                                       std::uint64_t exclude) const {
+std::vector<MeshNeighbor> RListMaintainer::NearestHere(const float* q, std::size_t limit, std::uint64_t exclude) const {
   return tree_->NearestMeshes(q, limit, exclude, nullptr);
 }
 
@@ -527,7 +526,8 @@ Status RListMaintainer::BuildAll(std::vector<BulkMesh> meshes) {
   return Status::OK();
 }
 
-Status RListMaintainer::BuildHeld(std::vector<BulkMesh> meshes, const std::vector<std::pair<std::uint64_t, int>>& remote) {
+Status RListMaintainer::BuildHeld(std::vector<BulkMesh> meshes,
+                                  const std::vector<std::pair<std::uint64_t, int>>& remote) {
   SHAPEDB_RETURN_IF_ERROR(IndexAll(std::move(meshes)));
   std::vector<MeshRows> rows;
   std::vector<std::pair<MeshEntry*, std::uint32_t>> list_of_row;  // the lists come mesh by mesh, point by point
@@ -553,7 +553,8 @@ Status RListMaintainer::MergeBlock(const std::vector<std::uint64_t>& ids, const 
   std::vector<MeshRows> block;
   for (std::size_t i = 0; i < ids.size(); ++i) {
     const MeshEntry* m = Find(ids[i]);
-    if (m == nullptr || m->held) return Status::Corruption("mesh " + std::to_string(ids[i]) + " of another shard is unknown here");
+    if (m == nullptr || m->held)
+      return Status::Corruption("mesh " + std::to_string(ids[i]) + " of another shard is unknown here");
     block.push_back({ids[i], &rows[i]});
   }
   std::vector<float> queries;
@@ -585,7 +586,8 @@ Status RListMaintainer::MeasureBlock(const std::vector<std::uint64_t>& ids,
   std::map<std::uint32_t, const std::vector<float>*> by_ordinal;  // the block's meshes, by ordinal here
   for (std::size_t i = 0; i < ids.size(); ++i) {
     const MeshEntry* m = Find(ids[i]);
-    if (m == nullptr || m->held) return Status::Corruption("mesh " + std::to_string(ids[i]) + " of another shard is unknown here");
+    if (m == nullptr || m->held)
+      return Status::Corruption("mesh " + std::to_string(ids[i]) + " of another shard is unknown here");
     by_ordinal.emplace(m->ordinal, &rows[i]);
   }
   if (by_ordinal.empty()) return Status::OK();
@@ -688,8 +690,7 @@ Status RListMaintainer::LoadList(Label label, const std::vector<StoredEntry>& st
     const MeshEntry* other = Find(mesh);
     // Every mesh has as many descriptors as this one (the database's points); another shard's
     // are measured when its block comes (MeasureBlock).
-    const bool known = other != nullptr && mesh != label.mesh &&
-                       point < (other->held ? Rows(*other) : Rows(m));
+    const bool known = other != nullptr && mesh != label.mesh && point < (other->held ? Rows(*other) : Rows(m));
     if (!known) {
       return Status::Corruption(where() + " names mesh " + std::to_string(mesh) + " point " + std::to_string(point) +
                                 ", which it cannot hold");

@@ -40,8 +40,8 @@ namespace shapedb::index {
 
 struct RListOptions {
   int r = kDefaultMaintainedR;  // meshes per list
-  int spare = -1;  // extra entries kept beyond R, so that most removals only shorten
-                   // a list instead of searching again; < 0: R / 2
+  int spare = -1;               // extra entries kept beyond R, so that most removals only shorten
+                                // a list instead of searching again; < 0: R / 2
   engine::DistinctionMetric metric = engine::DistinctionMetric::kDcg;
   // How an insert finds the lists the new mesh enters: true, every existing descriptor's
   // distance to the new mesh by one blocked matrix product (exact, and on the PSB's 51-d
@@ -148,7 +148,8 @@ class RListMaintainer final {
   // `remote` (mesh, class id) every classified mesh of the other shards, whose descriptors
   // MergeBlock then brings block by block; FinishLists ends the build.
   [[nodiscard]] Status BuildAll(std::vector<BulkMesh> meshes);
-  [[nodiscard]] Status BuildHeld(std::vector<BulkMesh> meshes, const std::vector<std::pair<std::uint64_t, int>>& remote);
+  [[nodiscard]] Status BuildHeld(std::vector<BulkMesh> meshes,
+                                 const std::vector<std::pair<std::uint64_t, int>>& remote);
   // Another shard's classified meshes (ids and their #P by dimension rows, mesh by mesh): every
   // list here takes the nearest of them in (a build), or every entry naming one of them gets its
   // distance (a load).

@@ -3,9 +3,9 @@
 #include <mpi.h>
 #include <signal.h>
 
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -71,15 +71,15 @@ Result<ShardManifest> ReadManifest(const std::string& dir) {
 }
 
 Status WriteManifest(const std::string& dir, const ShardManifest& m) {
-  const nlohmann::json j = {{"format", kManifestFormat}, {"version", m.version},       {"shards", m.shards},
-                            {"rule", m.rule},            {"next_id", m.next_id},       {"generation", m.generation},
-                            {"built", m.built}};
+  const nlohmann::json j = {
+      {"format", kManifestFormat}, {"version", m.version},       {"shards", m.shards}, {"rule", m.rule},
+      {"next_id", m.next_id},      {"generation", m.generation}, {"built", m.built}};
   const std::string path = ManifestPath(dir), tmp = path + ".tmp";
   const std::string text = j.dump(2) + "\n";
   std::FILE* f = std::fopen(tmp.c_str(), "wb");
   if (f == nullptr) return Status::IOError(tmp + ": cannot write");
-  const bool written = std::fwrite(text.data(), 1, text.size(), f) == text.size() && std::fflush(f) == 0 &&
-                       fsync(fileno(f)) == 0;
+  const bool written =
+      std::fwrite(text.data(), 1, text.size(), f) == text.size() && std::fflush(f) == 0 && fsync(fileno(f)) == 0;
   if (std::fclose(f) != 0 || !written) return Status::IOError(tmp + ": write failed");
   std::error_code ec;
   fs::rename(tmp, path, ec);
@@ -244,8 +244,6 @@ Status MpiShards::Commit(ShardWrite& write, bool sync) {
   return comm_.Agree(write.Apply(next.generation));
 }
 
-Result<Shards::Committed> MpiShards::LastCommit() const {
-  return Committed{manifest_.generation, manifest_.next_id};
-}
+Result<Shards::Committed> MpiShards::LastCommit() const { return Committed{manifest_.generation, manifest_.next_id}; }
 
 }  // namespace shapedb::mpi

@@ -18,15 +18,6 @@
 
 namespace shapedb::mpi {
 
-namespace internal {
-template <class T>
-struct IsStdArray : std::false_type {};
-template <class T, std::size_t N>
-struct IsStdArray<std::array<T, N>> : std::true_type {};
-template <class T>
-concept EigenDense = std::is_base_of_v<Eigen::EigenBase<T>, T>;
-}  // namespace internal
-
 template <class T>
 void Write(ByteWriter* w, const T& v) {
   using fields::internal::IsOptional;
@@ -40,10 +31,10 @@ void Write(ByteWriter* w, const T& v) {
   } else if constexpr (IsOptional<T>::value) {
     w->Put<std::uint8_t>(v ? 1 : 0);
     if (v) Write(w, *v);
-  } else if constexpr (IsVector<T>::value || internal::IsStdArray<T>::value) {
+  } else if constexpr (IsVector<T>::value || fields::internal::IsStdArray<T>::value) {
     w->Put<std::uint64_t>(v.size());
     for (const auto& x : v) Write(w, x);
-  } else if constexpr (internal::EigenDense<T>) {
+  } else if constexpr (fields::internal::EigenDense<T>) {
     PutMatrix(w, v);
   } else if constexpr (fields::Described<T>) {
     fields::Description<T>::Fields([&](const auto& f) {
@@ -84,13 +75,13 @@ template <class T>
       SHAPEDB_RETURN_IF_ERROR(Read(r, &v->back()));
     }
     return Status::OK();
-  } else if constexpr (internal::IsStdArray<T>::value) {
+  } else if constexpr (fields::internal::IsStdArray<T>::value) {
     std::uint64_t n = 0;
     SHAPEDB_RETURN_IF_ERROR(r->Get(&n));
     if (n != v->size()) return Status::Corruption("a message's array has another length");
     for (auto& x : *v) SHAPEDB_RETURN_IF_ERROR(Read(r, &x));
     return Status::OK();
-  } else if constexpr (internal::EigenDense<T>) {
+  } else if constexpr (fields::internal::EigenDense<T>) {
     Eigen::Matrix<typename T::Scalar, Eigen::Dynamic, Eigen::Dynamic> m;
     SHAPEDB_RETURN_IF_ERROR(GetMatrix(r, &m));
     if ((T::RowsAtCompileTime != Eigen::Dynamic && m.rows() != T::RowsAtCompileTime) ||

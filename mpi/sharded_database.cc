@@ -73,9 +73,9 @@ Result<std::unique_ptr<Database>> OpenShardOnRank(const Comm& comm, const std::s
   } else if (options.error_if_exists) {
     checked = Status::AlreadyExists(dir + ": a sharded database is already there");
   } else if (manifest->shards != static_cast<std::uint32_t>(comm.size())) {
-    checked = Status::InvalidArgument(dir + " has " + std::to_string(manifest->shards) + " shards: run it with mpirun -np " +
-                                      std::to_string(manifest->shards) + " (this run has " +
-                                      std::to_string(comm.size()) + " ranks)");
+    checked = Status::InvalidArgument(dir + " has " + std::to_string(manifest->shards) +
+                                      " shards: run it with mpirun -np " + std::to_string(manifest->shards) +
+                                      " (this run has " + std::to_string(comm.size()) + " ranks)");
   }
   SHAPEDB_RETURN_IF_ERROR(comm.Agree(checked));
   if (create) {

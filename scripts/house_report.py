@@ -17,7 +17,7 @@ import sys
 from collections import defaultdict
 
 ROOT = os.path.abspath(sys.argv[1] if len(sys.argv) > 1 else os.path.join(os.path.dirname(__file__), ".."))
-FOLDERS = ["api", "cli", "engine", "index", "storage", "frontend", "server", "tests", "bench"]
+FOLDERS = ["api", "cli", "engine", "index", "storage", "frontend", "server", "mpi", "python", "tests", "bench"]
 PUBLIC = "api/include/shapedb"
 FACADE = PUBLIC + "/database.h"
 

@@ -1,4 +1,4 @@
-target_sources(shapedb PRIVATE
+target_sources(shapedb_storage PRIVATE
   codec.cc
   descriptor_codec.cc
   distinction_codec.cc

@@ -137,6 +137,12 @@ add_test(NAME cli_reference_up_to_date
   COMMAND bash ${CMAKE_SOURCE_DIR}/scripts/cli_reference.sh --check $<TARGET_FILE_DIR:shapedb_cli>)
 set_tests_properties(cli_reference_up_to_date PROPERTIES TIMEOUT 60)
 
+# Which folder may include which (engine/ below storage/ and index/, those below api/, the front
+# ends on the public headers only, mpi/ on those and the shard seam): tests/layering_test.py.
+find_program(SHAPEDB_PYTHON3 NAMES python3 REQUIRED)
+add_test(NAME layering COMMAND ${SHAPEDB_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/layering_test.py)
+set_tests_properties(layering PROPERTIES TIMEOUT 60)
+
 # Installs the package into a scratch prefix and builds a consumer and examples/cpp against it,
 # running both. Skipped in sanitizer builds, whose library needs the sanitizer runtime linked
 # into every program.

@@ -34,9 +34,8 @@ bool RanksBefore(const TargetTally& a, const TargetTally& b, double missing_cost
 std::vector<std::size_t> OrderByTally(const std::vector<TargetTally>& tallies, double missing_cost) {
   std::vector<std::size_t> order(tallies.size());
   std::iota(order.begin(), order.end(), std::size_t{0});
-  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
-    return OrderedBefore(tallies[a], a, tallies[b], b, missing_cost);
-  });
+  std::sort(order.begin(), order.end(),
+            [&](std::size_t a, std::size_t b) { return OrderedBefore(tallies[a], a, tallies[b], b, missing_cost); });
   return order;
 }
 
@@ -135,7 +134,9 @@ RankedTargets SearchTop(const std::vector<ScaleSearch>& scales, const PdsSetting
     return a < b;
   });
   // The targets found so far, ranked as OrderByTally ranks them (ties by position).
-  const auto before = [&](std::size_t a, std::size_t b) { return OrderedBefore(out.tallies[a], a, out.tallies[b], b, miss); };
+  const auto before = [&](std::size_t a, std::size_t b) {
+    return OrderedBefore(out.tallies[a], a, out.tallies[b], b, miss);
+  };
   std::vector<std::size_t> best;
   std::size_t count = 0;
   for (std::size_t t : order) {

@@ -176,12 +176,8 @@ template <fields::Described S>
 
 namespace convert_internal {
 
-template <class T>
-struct IsStdArray : std::false_type {};
-template <class T, std::size_t N>
-struct IsStdArray<std::array<T, N>> : std::true_type {};
-template <class T>
-concept EigenDense = std::is_base_of_v<Eigen::EigenBase<T>, T>;
+using fields::internal::EigenDense;
+using fields::internal::IsStdArray;
 
 [[noreturn]] void TypeError(const std::string& what, const std::string& key, const char* expected,
                             const py::handle& got);

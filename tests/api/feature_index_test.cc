@@ -154,7 +154,9 @@ TEST_F(FeatureIndexTest, RankTargetsSearchesTheCandidatesAndOrdersTheRestByVotes
           predicted.push_back(&sets->predicted[k][static_cast<std::size_t>(q)]);
         }
         const TargetSearch candidates = CandidateTargets(*sets, tf, query, q, settings);
-        if (exhaustive) EXPECT_EQ(candidates.searched.size(), targets.size() - 1);
+        if (exhaustive) {
+          EXPECT_EQ(candidates.searched.size(), targets.size() - 1);
+        }
         std::vector<engine::ScaleSearch> search(scales.size());
         for (std::size_t s = 0; s < scales.size(); ++s) {
           search[s].query = query[s];

@@ -110,7 +110,8 @@ class MaintainedWriteTest : public ::testing::Test {
     ASSERT_NE(state(), nullptr);
   }
   Status Insert(const std::string& name, std::uint64_t seed) {
-    return db_->Insert(GenerateShape(cls_, seed).value(), {.name = name, .class_name = cls_, .create_class = true}).status();
+    return db_->Insert(GenerateShape(cls_, seed).value(), {.name = name, .class_name = cls_, .create_class = true})
+        .status();
   }
   DatabaseImpl& impl() { return dynamic_cast<DatabaseImpl&>(*db_); }
   const MaintainedState* state() { return DatabaseTestPeer::Maintained(impl()); }

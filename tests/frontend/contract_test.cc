@@ -25,7 +25,9 @@ void ExpectJsonRoundTrip() {
   const nlohmann::json j = ToJson(sample);
   // Every field is there, under its own name.
   fields::Description<S>::Fields([&](const auto& f) {
-    if (!f.Has(fields::kProgramOnly)) EXPECT_TRUE(j.contains(std::string(f.name))) << fields::Description<S>::kName << "." << f.name;
+    if (!f.Has(fields::kProgramOnly)) {
+      EXPECT_TRUE(j.contains(std::string(f.name))) << fields::Description<S>::kName << "." << f.name;
+    }
   });
   S back{};
   const Status read = FromJson(nlohmann::json::parse(Dump(j, -1)), &back);

@@ -44,8 +44,8 @@ std::string MpiCommand(int ranks, const std::string& args) {
 
 // Runs `command`; returns its exit status and puts its output (stdout and stderr) in *out.
 int RunShell(const std::string& command, std::string* out) {
-  const std::string log = std::filesystem::temp_directory_path() /
-                          ("shapedb-mpi-test-" + std::to_string(::getpid()) + ".log");
+  const std::string log =
+      std::filesystem::temp_directory_path() / ("shapedb-mpi-test-" + std::to_string(::getpid()) + ".log");
   const int status = std::system((command + " > " + log + " 2>&1").c_str());
   std::string text = testing::ReadFile(log);
   std::filesystem::remove(log);
@@ -89,8 +89,7 @@ nlohmann::json Comparable(const std::string& out) {
       for (auto it = v.begin(); it != v.end();) {
         const std::string& k = it.key();
         if (k.find("seconds") != std::string::npos || k.find("unix_ms") != std::string::npos || k == "path" ||
-            k == "disk_bytes" || k == "searched" || k == "bytes" || k == "storage" || k == "records" ||
-            k == "input") {
+            k == "disk_bytes" || k == "searched" || k == "bytes" || k == "storage" || k == "records" || k == "input") {
           it = v.erase(it);
         } else {
           strip(*it);
@@ -262,7 +261,8 @@ class ShardedWriteTest : public ::testing::Test {
     ASSERT_TRUE(cla.ok());
     for (const ClassNode& n : cla->classes) {
       for (const std::string& m : n.models) {
-        files_.push_back(tmp_.File("extra") + "/db/" + std::to_string(std::stoll(m) / 100) + "/m" + m + "/m" + m + ".off");
+        files_.push_back(tmp_.File("extra") + "/db/" + std::to_string(std::stoll(m) / 100) + "/m" + m + "/m" + m +
+                         ".off");
         classes_.push_back(n.name);
       }
     }
@@ -336,7 +336,8 @@ TEST_F(ShardedWriteTest, ARankKilledAtRandomMomentsOfInsertsNeverLeavesShardsTha
       ::_exit(127);
     }
     // Once the ranks run (bounded wait), a random moment of the insert, then one random rank.
-    for (int i = 0; i < 300 && RankPids(sharded_).empty(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    for (int i = 0; i < 300 && RankPids(sharded_).empty(); ++i)
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
     const int delay_ms = static_cast<int>(rng() % 700);
     std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms));
     const std::vector<pid_t> ranks = RankPids(sharded_);
@@ -348,7 +349,9 @@ TEST_F(ShardedWriteTest, ARankKilledAtRandomMomentsOfInsertsNeverLeavesShardsTha
     Result<mpi::ShardManifest> after = mpi::ReadManifest(sharded_);
     ASSERT_TRUE(after.ok());
     const bool committed = after->generation > before->generation;
-    if (committed) ASSERT_EQ(RunOne("--db " + one_ + insert), 0);
+    if (committed) {
+      ASSERT_EQ(RunOne("--db " + one_ + insert), 0);
+    }
     std::cout << "trial " << trial << ": killed after " << delay_ms << " ms, "
               << (committed ? "committed" : "not committed") << "\n";
     ExpectEqual("trial " + std::to_string(trial) + (committed ? " (committed)" : " (not committed)"));

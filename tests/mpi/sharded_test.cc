@@ -26,10 +26,10 @@
 namespace shapedb {
 namespace {
 
-using testing::DumpStore;
-using testing::StoreDump;
 using frontend::SameValue;
 using testing::Differences;
+using testing::DumpStore;
+using testing::StoreDump;
 using testing::TempDir;
 
 int g_ranks = 1;
@@ -203,8 +203,8 @@ TEST_F(ShardedTest, ReadsEqualOneDatabase) {
   EXPECT_EQ(one_->FindByName("nosuch").status().code(), sharded_->FindByName("nosuch").status().code());
   EXPECT_TRUE(sharded_->Get(999).status().IsNotFound());
   // Lists: all, a class subtree, pages.
-  for (const ListOptions& o : {ListOptions{}, ListOptions{"furniture", 0, std::nullopt}, ListOptions{"", 3, 5},
-                               ListOptions{"chair", 0, 1}}) {
+  for (const ListOptions& o :
+       {ListOptions{}, ListOptions{"furniture", 0, std::nullopt}, ListOptions{"", 3, 5}, ListOptions{"chair", 0, 1}}) {
     Result<std::vector<MeshInfo>> la = one_->List(o), lb = sharded_->List(o);
     ASSERT_TRUE(la.ok() && lb.ok()) << o.class_name;
     ASSERT_EQ(la->size(), lb->size()) << o.class_name << " after " << o.after;
@@ -400,8 +400,9 @@ TEST_F(ShardedTest, WritesKeepTheShardsEqualToOneDatabase) {
     auto a = write(*one_);
     auto b = write(*sharded_);
     ASSERT_EQ(a.ok(), b.ok()) << what << ": " << a.status().ToString() << " / " << b.status().ToString();
-    if (!a.ok()) EXPECT_EQ(a.status().code(), b.status().code()) << what << ": " << b.status().ToString();
-    return;
+    if (!a.ok()) {
+      EXPECT_EQ(a.status().code(), b.status().code()) << what << ": " << b.status().ToString();
+    }
   };
   // Inserts of a mesh and of a file, classified and not.
   Result<Mesh> chair = GenerateShape("chair", 21);
@@ -428,16 +429,20 @@ TEST_F(ShardedTest, WritesKeepTheShardsEqualToOneDatabase) {
   both([&](Database& db) { return Result<int>(db.Remove(ids[6], WriteOptions())); }, "remove");
   both([&](Database& db) { return Result<int>(db.Remove(999, WriteOptions())); }, "remove a missing mesh");
   // Imports into the built database: a classified collection and an unclassified folder.
-  both([&](Database& db) {
-    ImportOptions o;
-    o.skip_existing = true;
-    return db.ImportCollection(tmp_->File("extra") + "/procedural.cla", tmp_->File("extra"), o);
-  }, "import into a built database");
-  both([&](Database& db) {
-    ImportOptions o;
-    o.skip_existing = true;
-    return db.ImportFolder(tmp_->File("extra") + "/db/10", o);
-  }, "import a folder");
+  both(
+      [&](Database& db) {
+        ImportOptions o;
+        o.skip_existing = true;
+        return db.ImportCollection(tmp_->File("extra") + "/procedural.cla", tmp_->File("extra"), o);
+      },
+      "import into a built database");
+  both(
+      [&](Database& db) {
+        ImportOptions o;
+        o.skip_existing = true;
+        return db.ImportFolder(tmp_->File("extra") + "/db/10", o);
+      },
+      "import a folder");
   ExpectBothDeepChecksPass();
   ExpectSameStores();
   for (MeshId id : Ids()) {

@@ -182,6 +182,13 @@ template <class T>
 struct IsCallback : std::false_type {};
 template <class R, class... A>
 struct IsCallback<std::function<R(A...)>> : std::true_type {};
+template <class T>
+struct IsStdArray : std::false_type {};
+template <class T, std::size_t N>
+struct IsStdArray<std::array<T, N>> : std::true_type {};
+// An Eigen vector or matrix (positions, descriptors, geometry).
+template <class T>
+concept EigenDense = std::is_base_of_v<Eigen::EigenBase<T>, T>;
 
 }  // namespace internal
 
