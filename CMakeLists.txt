@@ -83,6 +83,8 @@ else()
 endif()
 foreach(layer engine storage index api)
   add_library(shapedb_${layer} OBJECT)
+  # Only the public API and the shard seam leave libshapedb (shapedb/export.h).
+  set_target_properties(shapedb_${layer} PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
   target_compile_options(shapedb_${layer} PRIVATE ${SHAPEDB_WARNINGS})
   target_include_directories(shapedb_${layer}
     PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/api/include>
@@ -114,6 +116,20 @@ target_link_libraries(shapedb
   PRIVATE shapedb_engine shapedb_storage shapedb_index shapedb_api
           ${SHAPEDB_ROCKSDB} CapnProto::capnp TBB::tbb Threads::Threads PNG::PNG OpenMeshTools OpenMeshCore
           assimp::assimp)
+# The same objects as one static archive, internals visible: what the tests and benches link
+# (they test the layers beneath the API), appended last to their link lines so that the static
+# front ends before it resolve against it.
+add_library(shapedb_internal STATIC)
+target_include_directories(shapedb_internal INTERFACE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/generated)
+target_link_libraries(shapedb_internal
+  PUBLIC shapedb_engine shapedb_storage shapedb_index shapedb_api Eigen3::Eigen
+         ${SHAPEDB_ROCKSDB} CapnProto::capnp TBB::tbb Threads::Threads PNG::PNG OpenMeshTools OpenMeshCore
+         assimp::assimp)
+# The public headers alone, for the static front ends: the program that links them chooses the
+# library (libshapedb, or shapedb_internal in tests).
+add_library(shapedb_headers INTERFACE)
+target_include_directories(shapedb_headers INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/api/include)
+target_link_libraries(shapedb_headers INTERFACE Eigen3::Eigen)
 # Cap'n Proto code is generated here (custom commands must live in the target's directory)
 # into the build tree, where only storage/ includes it.
 set(CAPNPC_SRC_PREFIX ${CMAKE_CURRENT_SOURCE_DIR}/storage/schema)
@@ -131,7 +147,7 @@ add_subdirectory(index)
 add_library(shapedb_frontend STATIC frontend/json.cc frontend/params.cc)
 target_compile_options(shapedb_frontend PRIVATE ${SHAPEDB_WARNINGS})
 target_include_directories(shapedb_frontend PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(shapedb_frontend PUBLIC shapedb nlohmann_json::nlohmann_json)
+target_link_libraries(shapedb_frontend PUBLIC shapedb_headers nlohmann_json::nlohmann_json)
 
 # shapedb serve: routes over the public API behind cpp-httplib (Debian builds it as a library).
 find_package(PkgConfig REQUIRED)
@@ -145,6 +161,7 @@ set_target_properties(shapedb_cli PROPERTIES OUTPUT_NAME shapedb)
 target_compile_options(shapedb_cli PRIVATE ${SHAPEDB_WARNINGS})
 set(SHAPEDB_WEB_DIR ${CMAKE_BINARY_DIR}/web)
 add_subdirectory(cli)
+target_link_libraries(shapedb_cli PRIVATE shapedb)
 
 # shapedb-mpi: sharded databases under MPI (Debian: libopenmpi-dev, openmpi-bin); skipped
 # without MPI, as are its tests.
@@ -196,6 +213,12 @@ endif()
 if(SHAPEDB_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
+# The tests and benches link the layers beneath the API (shapedb_internal), last on their link
+# lines, so that the static front ends before it resolve against it.
+get_property(SHAPEDB_INTERNAL_USERS GLOBAL PROPERTY SHAPEDB_INTERNAL_USERS)
+foreach(user IN LISTS SHAPEDB_INTERNAL_USERS)
+  target_link_libraries(${user} PRIVATE shapedb_internal)
+endforeach()
 
 # ---- installation: headers, library, CMake package and pkg-config ----------
 include(CMakePackageConfigHelpers)

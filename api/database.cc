@@ -105,11 +105,19 @@ Result<std::unique_ptr<DatabaseImpl>> DatabaseImpl::OpenOn(const std::string& pa
   SHAPEDB_ASSIGN_OR_RETURN(const Shards::Committed committed, shards->LastCommit());
   if (!shards->single() && !options.read_only) SHAPEDB_RETURN_IF_ERROR(RecoverPending(store.get(), committed));
   SHAPEDB_ASSIGN_OR_RETURN(storage::DatabaseMeta meta, store->ReadMeta(nullptr));
+  if (!options.read_only && committed.next_id > meta.next_mesh_id) {
+    // A database sharded by round 2 kept its id counter in the manifest, and its shards' own
+    // counters behind it: the writer brings the shard's up to it once.
+    meta.next_mesh_id = committed.next_id;
+    storage::Store::Batch migrate;
+    migrate.PutMeta(meta);
+    SHAPEDB_RETURN_IF_ERROR(store->Write(migrate, /*sync=*/true));
+  }
   storage::DescriptorConfig config;
   std::shared_ptr<const PcaSet> pca;
   SHAPEDB_RETURN_IF_ERROR(LoadDescriptorState(store.get(), options, &config, &pca).WithContext(path));
-  return std::make_unique<DatabaseImpl>(path, options, std::move(store), std::max(meta.next_mesh_id, committed.next_id),
-                                        std::move(config), std::move(pca), std::move(shards));
+  return std::make_unique<DatabaseImpl>(path, options, std::move(store), meta.next_mesh_id, std::move(config),
+                                        std::move(pca), std::move(shards));
 }
 
 Result<std::unique_ptr<Database>> OpenShard(const std::string& path, const Options& options,

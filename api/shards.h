@@ -25,8 +25,10 @@
 #include <vector>
 
 #include "shapedb/database.h"
+#include "shapedb/export.h"
 #include "shapedb/status.h"
 
+SHAPEDB_API_BEGIN
 namespace shapedb {
 
 // One write's part on one shard, which the shard's store makes durable in the steps a commit
@@ -118,3 +120,4 @@ void SetShardedOpener(ShardedOpener opener);
 inline constexpr const char* kShardManifestName = "manifest.json";
 
 }  // namespace shapedb
+SHAPEDB_API_END

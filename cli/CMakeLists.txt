@@ -11,7 +11,7 @@ add_library(shapedb_cli_lib STATIC
 )
 target_compile_options(shapedb_cli_lib PRIVATE ${SHAPEDB_WARNINGS})
 target_include_directories(shapedb_cli_lib PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(shapedb_cli_lib PUBLIC shapedb shapedb_frontend shapedb_server CLI11::CLI11
+target_link_libraries(shapedb_cli_lib PUBLIC shapedb_headers shapedb_frontend shapedb_server CLI11::CLI11
                       nlohmann_json::nlohmann_json)
 target_compile_definitions(shapedb_cli_lib PRIVATE SHAPEDB_BUILD_WEB_DIR="${SHAPEDB_WEB_DIR}"
                            SHAPEDB_INSTALL_WEB_DIR="${CMAKE_INSTALL_FULL_DATADIR}/shapedb/web")

@@ -227,7 +227,8 @@ Status Read(const nlohmann::json& j, const std::string& where, T* out) {
     });
     SHAPEDB_RETURN_IF_ERROR(st);
     if (known != j.size()) {
-      for (const auto& [key, value] : j.items()) {
+      for (const auto& item : j.items()) {
+        const std::string key = item.key();
         bool named = false;
         fields::Description<T>::Fields([&](const auto& f) { named = named || f.name == key; });
         if (!named) {

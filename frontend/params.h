@@ -121,7 +121,10 @@ std::string FormatText(const T& value) {
 template <fields::Described S>
 [[nodiscard]] Status ParseParams(const std::multimap<std::string, std::string>& params,
                                  const std::set<std::string>& others, S* out) {
-  for (const auto& [name, value] : params) {
+  for (const auto& param : params) {
+    // Named, not bound: a lambda may not capture a structured binding before C++20 (clang 14).
+    const std::string& name = param.first;
+    const std::string& value = param.second;
     if (others.count(name) > 0) continue;
     bool known = false;
     Status st;

@@ -22,8 +22,8 @@ function(shapedb_test name)
   target_compile_options(${name} PRIVATE ${SHAPEDB_WARNINGS} "$<$<CXX_COMPILER_ID:GNU>:-Wno-restrict;-Wno-maybe-uninitialized>")
   target_include_directories(${name} PRIVATE ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
   target_compile_definitions(${name} PRIVATE ${SHAPEDB_TEST_DEFINES})
-  target_link_libraries(${name} PRIVATE shapedb GTest::gtest_main GTest::gmock ${SHAPEDB_ROCKSDB}
-                        CapnProto::capnp TBB::tbb)
+  target_link_libraries(${name} PRIVATE GTest::gtest_main GTest::gmock ${SHAPEDB_ROCKSDB} CapnProto::capnp TBB::tbb)
+  set_property(GLOBAL APPEND PROPERTY SHAPEDB_INTERNAL_USERS ${name})
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endfunction()
 
@@ -84,7 +84,7 @@ shapedb_test(api_tests
 # The other processes of the many-processes tests.
 add_executable(process_child api/process_child.cc)
 target_include_directories(process_child PRIVATE ${CMAKE_SOURCE_DIR})
-target_link_libraries(process_child PRIVATE shapedb)
+set_property(GLOBAL APPEND PROPERTY SHAPEDB_INTERNAL_USERS process_child)
 target_compile_definitions(api_tests PRIVATE SHAPEDB_PROCESS_CHILD_PATH="$<TARGET_FILE:process_child>")
 add_dependencies(api_tests process_child)
 # Under ThreadSanitizer, the tests of readers beside a writer on their own (tests/run_reliability.sh
@@ -96,7 +96,8 @@ if(SHAPEDB_SANITIZE STREQUAL "thread")
   target_include_directories(concurrency_tests PRIVATE ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
   target_compile_definitions(concurrency_tests PRIVATE ${SHAPEDB_TEST_DEFINES}
                              SHAPEDB_PROCESS_CHILD_PATH="$<TARGET_FILE:process_child>")
-  target_link_libraries(concurrency_tests PRIVATE shapedb GTest::gtest_main GTest::gmock ${SHAPEDB_ROCKSDB}
+  set_property(GLOBAL APPEND PROPERTY SHAPEDB_INTERNAL_USERS concurrency_tests)
+  target_link_libraries(concurrency_tests PRIVATE GTest::gtest_main GTest::gmock ${SHAPEDB_ROCKSDB}
                         CapnProto::capnp TBB::tbb)
   add_dependencies(concurrency_tests process_child)
 endif()
@@ -107,7 +108,7 @@ shapedb_test(fault_injection_tests api/fault_injection_test.cc storage/fault_fs.
 
 add_executable(crash_child crash/crash_child.cc)
 target_include_directories(crash_child PRIVATE ${CMAKE_SOURCE_DIR})
-target_link_libraries(crash_child PRIVATE shapedb)
+set_property(GLOBAL APPEND PROPERTY SHAPEDB_INTERNAL_USERS crash_child)
 shapedb_test(crash_tests crash/kill_test.cc)
 target_compile_definitions(crash_tests PRIVATE SHAPEDB_CRASH_CHILD_PATH="$<TARGET_FILE:crash_child>")
 add_dependencies(crash_tests crash_child)
@@ -164,13 +165,15 @@ if(SHAPEDB_FUZZ)
     target_include_directories(${target}_fuzzer PRIVATE ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
     target_compile_options(${target}_fuzzer PRIVATE -fsanitize=fuzzer)
     target_link_options(${target}_fuzzer PRIVATE -fsanitize=fuzzer)
-    target_link_libraries(${target}_fuzzer PRIVATE shapedb CapnProto::capnp)
+    target_link_libraries(${target}_fuzzer PRIVATE CapnProto::capnp)
+    set_property(GLOBAL APPEND PROPERTY SHAPEDB_INTERNAL_USERS ${target}_fuzzer)
   endforeach()
   add_executable(server_fuzzer fuzz/server_fuzzer.cc fuzz/server_fuzz_target.cc)
   target_include_directories(server_fuzzer PRIVATE ${CMAKE_SOURCE_DIR})
   target_compile_options(server_fuzzer PRIVATE -fsanitize=fuzzer)
   target_link_options(server_fuzzer PRIVATE -fsanitize=fuzzer)
-  target_link_libraries(server_fuzzer PRIVATE shapedb shapedb_server)
+  target_link_libraries(server_fuzzer PRIVATE shapedb_server)
+  set_property(GLOBAL APPEND PROPERTY SHAPEDB_INTERNAL_USERS server_fuzzer)
 endif()
 
 # The Python bindings (python/): their pytest suite, the example examples/python/tour.py and
@@ -220,8 +223,9 @@ if(TARGET shapedb_mpi_cli)
     target_include_directories(${t} PRIVATE ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
     target_compile_definitions(${t} PRIVATE ${SHAPEDB_TEST_DEFINES} SHAPEDB_MPIEXEC="${MPIEXEC_EXECUTABLE}"
                                SHAPEDB_MPI_CLI_PATH="$<TARGET_FILE:shapedb_mpi_cli>")
-    target_link_libraries(${t} PRIVATE shapedb_mpi shapedb GTest::gtest GTest::gmock ${SHAPEDB_ROCKSDB}
-                          CapnProto::capnp TBB::tbb nlohmann_json::nlohmann_json)
+    target_link_libraries(${t} PRIVATE shapedb_mpi GTest::gtest GTest::gmock ${SHAPEDB_ROCKSDB} CapnProto::capnp
+                          TBB::tbb nlohmann_json::nlohmann_json)
+    set_property(GLOBAL APPEND PROPERTY SHAPEDB_INTERNAL_USERS ${t})
   endforeach()
   target_link_libraries(mpi_cli_tests PRIVATE GTest::gtest_main PkgConfig::HTTPLIB)
   add_dependencies(mpi_cli_tests shapedb_mpi_cli shapedb_cli)

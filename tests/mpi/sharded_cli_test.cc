@@ -201,6 +201,27 @@ TEST(ShardedCliTest, TakesShapedbsCommandsFlagsAndJson) {
   }
 }
 
+// A database sharded by round 2 kept its id counter in the manifest, its shards' own counters
+// behind it: opened by a writer it is brought up to date once, and the next insert takes the
+// manifest's id, as round 2's would have.
+TEST(ShardedCliTest, ARoundTwoDatabaseIsMigratedOnItsFirstWrite) {
+  TempDir tmp;
+  const Collection c = Procedural(tmp, 1);
+  const std::string sharded = tmp.File("sharded");
+  ASSERT_EQ(RunMpi(2, "--db " + sharded + " init --points 64 --scales 0.5,1,2"), 0);
+  ASSERT_EQ(RunMpi(2, "--db " + sharded + " import " + c.cla + " " + c.models), 0);
+  Result<mpi::ShardManifest> m = mpi::ReadManifest(sharded);
+  ASSERT_TRUE(m.ok());
+  ASSERT_LT(m->next_id, 20u);
+  m->next_id = 20;  // round 2: ids of models without a file stayed unused
+  ASSERT_TRUE(mpi::WriteManifest(sharded, *m).ok());
+  std::string out;
+  EXPECT_EQ(RunMpi(2, "--db " + sharded + " insert --json " + c.models + "/db/0/m3/m3.off --name again", &out), 0)
+      << out;
+  EXPECT_NE(out.find("\"id\": 20,"), std::string::npos) << out;
+  EXPECT_EQ(RunMpi(2, "--db " + sharded + " check --json", &out), 0) << out;
+}
+
 TEST(ShardedCliTest, ARunWithAnotherNumberOfRanksIsRefusedAndChangesNothing) {
   TempDir tmp;
   const Collection c = Procedural(tmp, 1);

@@ -9,9 +9,11 @@
 #include <Eigen/Core>
 
 #include "shapedb/database.h"
+#include "shapedb/export.h"
 #include "shapedb/mesh.h"
 #include "shapedb/status.h"
 
+SHAPEDB_API_BEGIN
 namespace shapedb {
 
 enum class SimplifyWeighting : unsigned char {
@@ -77,8 +79,8 @@ struct IconOptions {
 };
 
 struct IconReport {
-  Eigen::Vector3d region_center = Eigen::Vector3d::Zero();   // the most distinctive point that can be seen
-  double region_radius = 0;                                  // scale x R: what the image spans
+  Eigen::Vector3d region_center = Eigen::Vector3d::Zero();  // the most distinctive point that can be seen
+  double region_radius = 0;                                 // scale x R: what the image spans
   int region_rank = 0;  // its place by distinction (0: the most distinctive; more when those before are hidden)
   Eigen::Vector3d view_direction = Eigen::Vector3d::Zero();  // from the region toward the camera
   double visible_fraction = 0;                               // of the region's vertices, seen from the chosen direction
@@ -97,3 +99,4 @@ struct IconReport {
                                const IconOptions& options = {}, IconReport* report = nullptr);
 
 }  // namespace shapedb
+SHAPEDB_API_END

@@ -7,8 +7,10 @@
 #include <unordered_map>
 #include <vector>
 
+#include "shapedb/export.h"
 #include "shapedb/status.h"
 
+SHAPEDB_API_BEGIN
 namespace shapedb {
 
 // One class of a classification; a class with no models is an inner node of the hierarchy.
@@ -45,3 +47,4 @@ struct Classification {
 [[nodiscard]] Status ValidateClassification(const Classification& cla);
 
 }  // namespace shapedb
+SHAPEDB_API_END

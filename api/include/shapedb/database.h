@@ -11,11 +11,13 @@
 
 #include "shapedb/classification.h"
 #include "shapedb/descriptors.h"
+#include "shapedb/export.h"
 #include "shapedb/mesh.h"
 #include "shapedb/options.h"
 #include "shapedb/status.h"
 #include "shapedb/types.h"
 
+SHAPEDB_API_BEGIN
 namespace shapedb {
 
 // A class of the stored classification.
@@ -64,9 +66,9 @@ struct StoredDescriptors {
   // has completed.
   std::array<std::vector<DescriptorMatrix>, kDescriptorTypeCount> compressed;
   std::uint64_t pca_generation = 0;  // the basis that compressed them; 0 when none
-  Eigen::VectorXf ghsd;    // global descriptors: GHSD,
-  Eigen::VectorXf d2;      // D2
-  Eigen::VectorXf shells;  // and Shells
+  Eigen::VectorXf ghsd;              // global descriptors: GHSD,
+  Eigen::VectorXf d2;                // D2
+  Eigen::VectorXf shells;            // and Shells
 };
 
 // One fitted PCA basis.
@@ -95,8 +97,8 @@ struct BuildReport {
   double compress_seconds = 0;
   std::uint64_t distinction_generation = 0;
   std::uint64_t classified_meshes = 0;
-  bool maintained = false;         // the mode the build left the database in
-  int truncation = 0;              // R of the lists it scored (0: full lists)
+  bool maintained = false;  // the mode the build left the database in
+  int truncation = 0;       // R of the lists it scored (0: full lists)
   // What its distinction was computed on; with fewer than 2 classified meshes (none computed),
   // what it would have been.
   DescriptorType descriptor = DescriptorType::kHsd;
@@ -166,12 +168,12 @@ struct QueryMatch {
   MeshId id = 0;
   std::string name;
   std::string class_name;
-  int rank = 0;             // its place in the results, 1 for the best
-  double score = 0;         // what the results are ordered by (above)
-  double cost = 0;          // of the best match at each scale searched, summed
-  int matched = 0;          // feature correspondences of those matches, summed (k
-                            // at each complete scale, fewer where only part matched)
-  int complete_scales = 0;  // scales at which a complete k-feature match was found
+  int rank = 0;                    // its place in the results, 1 for the best
+  double score = 0;                // what the results are ordered by (above)
+  double cost = 0;                 // of the best match at each scale searched, summed
+  int matched = 0;                 // feature correspondences of those matches, summed (k
+                                   // at each complete scale, fewer where only part matched)
+  int complete_scales = 0;         // scales at which a complete k-feature match was found
   std::vector<MatchedPair> pairs;  // only with QueryOptions::pairs
 };
 
@@ -358,3 +360,4 @@ class Database {
 [[nodiscard]] std::string ModelOfMeshName(const std::string& name);
 
 }  // namespace shapedb
+SHAPEDB_API_END

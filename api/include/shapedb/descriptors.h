@@ -9,9 +9,11 @@
 
 #include <Eigen/Core>
 
+#include "shapedb/export.h"
 #include "shapedb/mesh.h"
 #include "shapedb/status.h"
 
+SHAPEDB_API_BEGIN
 namespace shapedb {
 
 // Local descriptor types (SPEC 1.4): per region and shell, SD keeps the degree-0 amplitude
@@ -119,3 +121,4 @@ struct GlobalDescriptorOptions {
 [[nodiscard]] Result<GlobalDescriptors> DescribeGlobal(const Mesh& mesh, const GlobalDescriptorOptions& options = {});
 
 }  // namespace shapedb
+SHAPEDB_API_END

@@ -10,9 +10,11 @@
 
 #include "shapedb/classification.h"
 #include "shapedb/database.h"
+#include "shapedb/export.h"
 #include "shapedb/mesh.h"
 #include "shapedb/status.h"
 
+SHAPEDB_API_BEGIN
 namespace shapedb {
 
 struct RetrievalScores {
@@ -99,9 +101,9 @@ struct CrossValidationResult {
   // Per method and evaluated mesh: the meshes it was ranked against (indices into the meshes
   // evaluated), best first; what EvaluateRankings scores.
   std::vector<std::vector<std::vector<int>>> ranked;
-  std::vector<double> seconds;      // per method: the time its lists took, all folds
-  double distinction_seconds = 0;   // all folds' distinction, RTDs and models
-  int folds = 0;                    // 0: nothing held out
+  std::vector<double> seconds;     // per method: the time its lists took, all folds
+  double distinction_seconds = 0;  // all folds' distinction, RTDs and models
+  int folds = 0;                   // 0: nothing held out
 };
 
 // Held-out evaluation of matching methods (all but local-l2 with reduced targets): for each of
@@ -175,3 +177,4 @@ struct QueryPageEntry {
                                     const std::string& expected_class = "");
 
 }  // namespace shapedb
+SHAPEDB_API_END

@@ -32,7 +32,9 @@
 
 #include "shapedb/applications.h"
 #include "shapedb/database.h"
+#include "shapedb/export.h"
 
+SHAPEDB_API_BEGIN
 namespace shapedb::fields {
 
 inline constexpr double kUnbounded = std::numeric_limits<double>::infinity();
@@ -101,7 +103,9 @@ template <class E>
 struct EnumNames;
 
 template <class E>
-concept NamedEnum = std::is_enum_v<E> && requires { EnumNames<E>::kNames; };
+concept NamedEnum = std::is_enum_v<E> && requires {
+  EnumNames<E>::kNames;
+};
 
 template <NamedEnum E>
 [[nodiscard]] constexpr std::string_view NameOf(E value) {
@@ -200,7 +204,9 @@ template <class S>
 struct Description;
 
 template <class T>
-concept Described = requires { Description<T>::kName; };
+concept Described = requires {
+  Description<T>::kName;
+};
 
 // The number of fields a description lists.
 template <Described S>
@@ -306,8 +312,7 @@ struct Description<QueryOptions> {
     v(F("k", &QueryOptions::k, "Feature correspondences of a complete match", 1, 16));
     v(F("scales", &QueryOptions::scales, "Scales to match at (default: all of the database's)", 0, kFinite));
     v(F("scale_weights", &QueryOptions::scale_weights,
-        "Weight of each of the database's scales in a target's tally, in their order (default: 1 each)", 0,
-        kFinite));
+        "Weight of each of the database's scales in a target's tally, in their order (default: 1 each)", 0, kFinite));
     v(F("fast", &QueryOptions::fast, "Match only the query's most distinctive features (predicted distinction)"));
     v(F("fast_features", &QueryOptions::fast_features, "Query features per scale in fast mode", 1, 65536));
     v(F("use_rank", &QueryOptions::use_rank, "Rank cost of a correspondence (false: its L2 descriptor distance)"));
@@ -330,8 +335,7 @@ struct Description<QueryOptions> {
         "Least distance of a match's features, x the object's RAVG (and fast mode's spacing)", 0, kUnbounded));
     v(F("exhaustive", &QueryOptions::exhaustive, "Search every target instead of the candidates an index proposes"));
     v(F("candidates", &QueryOptions::candidates, "Targets the candidate stage proposes", 1, 1 << 30));
-    v(F("candidate_neighbors", &QueryOptions::candidate_neighbors, "Targets each query feature votes for", 1,
-        1 << 20));
+    v(F("candidate_neighbors", &QueryOptions::candidate_neighbors, "Targets each query feature votes for", 1, 1 << 20));
     v(F("candidate_probes", &QueryOptions::candidate_probes, "Index groups each query feature looks into (0: all)", 0,
         1 << 20));
     v(F("within_class", &QueryOptions::within_class, "Only targets of this class or of a class below it"));
@@ -457,7 +461,8 @@ struct Description<MeshInfo> {
     v(F("id", &MeshInfo::id, "Id (increasing with every insert, never reused)"));
     v(F("name", &MeshInfo::name, "Unique name"));
     v(F("source_path", &MeshInfo::source_path, "The file it came from (empty for an in-memory mesh)"));
-    v(F("class", &MeshInfo::class_name, "Leaf class (null when unclassified)", -kUnbounded, kUnbounded, kNullWhenEmpty));
+    v(F("class", &MeshInfo::class_name, "Leaf class (null when unclassified)", -kUnbounded, kUnbounded,
+        kNullWhenEmpty));
     v(F("stats", &MeshInfo::stats, "Normalization statistics"));
     v(F("vertex_count", &MeshInfo::vertex_count, "Vertices after validation"));
     v(F("triangle_count", &MeshInfo::triangle_count, "Triangles after validation"));
@@ -700,9 +705,11 @@ struct Description<QueryMatch> {
   static constexpr void Fields(V&& v) {
     v(F("id", &QueryMatch::id, "Id of the target"));
     v(F("name", &QueryMatch::name, "Name of the target"));
-    v(F("class", &QueryMatch::class_name, "Class of the target (null when unclassified)", -kUnbounded, kUnbounded, kNullWhenEmpty));
+    v(F("class", &QueryMatch::class_name, "Class of the target (null when unclassified)", -kUnbounded, kUnbounded,
+        kNullWhenEmpty));
     v(F("rank", &QueryMatch::rank, "Place in the results, 1 for the best"));
-    v(F("score", &QueryMatch::score, "What the results are ordered by: cost plus missing_cost per missing correspondence"));
+    v(F("score", &QueryMatch::score,
+        "What the results are ordered by: cost plus missing_cost per missing correspondence"));
     v(F("cost", &QueryMatch::cost, "Summed cost of the best match at each scale"));
     v(F("matched", &QueryMatch::matched, "Feature correspondences of those matches"));
     v(F("complete_scales", &QueryMatch::complete_scales, "Scales with a complete match"));
@@ -861,9 +868,9 @@ struct Description<IconReport> {
 template <class Fn>
 constexpr void ForEachOptions(Fn&& fn) {
   const auto each = [&]<class... S>() { (fn(std::type_identity<S>{}), ...); };
-  each.template operator()<WriteOptions, InsertOptions, SetClassOptions, ListOptions, ImportOptions, BuildOptions,
-                           QueryOptions, ReadMeshOptions, DescriptorOptions, Options, GlobalDescriptorOptions,
-                           SimplifyOptions, IconOptions>();
+  each.template
+  operator()<WriteOptions, InsertOptions, SetClassOptions, ListOptions, ImportOptions, BuildOptions, QueryOptions,
+             ReadMeshOptions, DescriptorOptions, Options, GlobalDescriptorOptions, SimplifyOptions, IconOptions>();
 }
 
 // Calls fn(std::type_identity<S>{}) for every record struct with a description (what comes out).
@@ -1030,3 +1037,4 @@ Status CheckValue(std::string_view what, const F& f, const M& value) {
 }  // namespace internal
 
 }  // namespace shapedb::fields
+SHAPEDB_API_END

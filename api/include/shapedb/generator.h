@@ -9,8 +9,10 @@
 #include <vector>
 
 #include "shapedb/classification.h"
+#include "shapedb/export.h"
 #include "shapedb/mesh.h"
 
+SHAPEDB_API_BEGIN
 namespace shapedb {
 
 struct ProceduralOptions {
@@ -52,3 +54,4 @@ struct ProceduralSet {
 [[nodiscard]] Result<Classification> WriteProceduralSet(const std::string& dir, const ProceduralOptions& options = {});
 
 }  // namespace shapedb
+SHAPEDB_API_END

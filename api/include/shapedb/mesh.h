@@ -6,8 +6,10 @@
 
 #include <Eigen/Core>
 
+#include "shapedb/export.h"
 #include "shapedb/status.h"
 
+SHAPEDB_API_BEGIN
 namespace shapedb {
 
 // #V by 3 matrix of vertex positions, one row per vertex.
@@ -121,3 +123,4 @@ struct MeshStats {
 [[nodiscard]] Result<MeshStats> ComputeMeshStats(const Mesh& mesh);
 
 }  // namespace shapedb
+SHAPEDB_API_END

@@ -8,9 +8,11 @@
 #include <vector>
 
 #include "shapedb/descriptors.h"
+#include "shapedb/export.h"
 #include "shapedb/mesh.h"
 #include "shapedb/types.h"
 
+SHAPEDB_API_BEGIN
 namespace shapedb {
 
 // Called with (done, total) as bulk work advances; returning false cancels the work, and the
@@ -268,3 +270,4 @@ struct QueryOptions {
 };
 
 }  // namespace shapedb
+SHAPEDB_API_END

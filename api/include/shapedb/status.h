@@ -9,6 +9,9 @@
 #include <utility>
 #include <variant>
 
+#include "shapedb/export.h"
+
+SHAPEDB_API_BEGIN
 namespace shapedb {
 
 // A value-type outcome of an operation: OK, or a code with a message.
@@ -119,6 +122,7 @@ class [[nodiscard]] Result {
 };
 
 }  // namespace shapedb
+SHAPEDB_API_END
 
 #define SHAPEDB_CONCAT_INNER_(a, b) a##b
 #define SHAPEDB_CONCAT_(a, b) SHAPEDB_CONCAT_INNER_(a, b)

@@ -6,8 +6,10 @@
 #include <string>
 #include <vector>
 
+#include "shapedb/export.h"
 #include "shapedb/mesh.h"
 
+SHAPEDB_API_BEGIN
 namespace shapedb {
 
 // Identifies a stored mesh; ids increase with every insert and are never reused.
@@ -48,3 +50,4 @@ struct CheckReport {
 };
 
 }  // namespace shapedb
+SHAPEDB_API_END
