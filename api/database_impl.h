@@ -70,10 +70,11 @@ class DatabaseImpl final : public Database {
   Result<MeshId> InsertFile(const std::string& path, const InsertOptions& options) override;
   Status Remove(MeshId id, const WriteOptions& options) override;
   Status SetClass(MeshId id, std::string_view class_name, const SetClassOptions& options) override;
-  Result<ClassificationReport> ImportClassification(const Classification& cla, const WriteOptions& options) override;
+  Result<ClassificationReport> ImportClassification(const Classification& cla,
+                                                    const ImportClassificationOptions& options) override;
   Result<ImportReport> ImportCollection(const std::string& cla_path, const std::string& model_dir,
                                         const ImportOptions& options) override;  // database_import.cc
-  Result<ImportReport> ImportFolder(const std::string& folder, const ImportOptions& options) override;
+  Result<ImportReport> ImportFolder(const std::string& folder, const ImportFolderOptions& options) override;
   Result<BuildReport> Build(const BuildOptions& options) override;
 
   // Reads (database.cc).
@@ -188,8 +189,14 @@ class DatabaseImpl final : public Database {
   // Reads and prepares the jobs in parallel and commits them in groups of atomic batches, the
   // work ImportCollection and ImportFolder share; counts into report.
   Status RunImport(const std::vector<ImportJob>& jobs, const ImportOptions& options, ImportReport* report);
-  // Adds the classes of a .cla to the stored hierarchy (ImportCollection's first step).
+  // Adds the classes of a .cla to the stored hierarchy (ImportCollection's and ImportFolder's
+  // first step), as StageMergedClasses.
   Status MergeClasses(const Classification& cla);
+  // The one rule of merging a hierarchy into the stored one: into batch, the classes of cla not
+  // stored yet (appended to `created`); InvalidArgument listing the classes stored under
+  // another parent. Requires write_mu_.
+  Status StageMergedClasses(const Classification& cla, storage::Store::Batch* batch,
+                            std::vector<std::string>* created) const;
   // SetClass's records: the mesh's record and memberships (and its class, when new) into
   // `batch`; the mesh as it was (nothing staged when it is in `cls` already). Requires
   // write_mu_.

@@ -99,9 +99,50 @@ Result<ImportReport> DatabaseImpl::ImportCollection(const std::string& cla_path,
   return report;
 }
 
-Result<ImportReport> DatabaseImpl::ImportFolder(const std::string& folder, const ImportOptions& options) {
+namespace {
+
+// Whitespace and control characters in a name taken from a path become '_' (names have none).
+std::string CleanName(std::string name) {
+  for (char& c : name) {
+    if (std::isspace(static_cast<unsigned char>(c)) || std::iscntrl(static_cast<unsigned char>(c))) c = '_';
+  }
+  return name;
+}
+
+// The classes the folders of `relative` paths (files under an imported folder) name: each
+// folder a class, below the folder that holds it; parents first. InvalidArgument when two
+// folders of one name sit under different parents.
+Result<Classification> FolderClasses(const std::vector<fs::path>& relative) {
+  Classification cla;
+  std::map<std::string, std::string> parent_of;  // class -> parent, as first seen
+  std::map<std::string, std::string> first_folder;
+  for (const fs::path& file : relative) {
+    std::string parent, folder;
+    for (const fs::path& part : file.parent_path()) {
+      const std::string name = CleanName(part.string());
+      if (!folder.empty()) folder += '/';
+      folder += part.string();
+      const auto [it, added] = parent_of.emplace(name, parent);
+      if (added) {
+        cla.classes.push_back(ClassNode{name, parent, {}});
+        first_folder[name] = folder;
+      } else if (it->second != parent) {
+        return Status::InvalidArgument("folders " + first_folder[name] + " and " + folder + " both name class '" +
+                                       name + "' under different parents; nothing was imported");
+      }
+      parent = name;
+    }
+  }
+  SHAPEDB_RETURN_IF_ERROR(ValidateClassification(cla));
+  return cla;
+}
+
+}  // namespace
+
+Result<ImportReport> DatabaseImpl::ImportFolder(const std::string& folder, const ImportFolderOptions& folder_options) {
   SHAPEDB_RETURN_IF_ERROR(Writable());
-  SHAPEDB_RETURN_IF_ERROR(fields::Validate(options));
+  SHAPEDB_RETURN_IF_ERROR(fields::Validate(folder_options));
+  const ImportOptions& options = folder_options.import;
   // Every shard lists the same folder (they share the file system).
   std::vector<fs::path> files;
   fs::path root;
@@ -124,18 +165,23 @@ Result<ImportReport> DatabaseImpl::ImportFolder(const std::string& folder, const
   std::sort(files.begin(), files.end());
   std::map<std::string, int> stems;
   for (const fs::path& f : files) ++stems[f.stem().string()];
-  const auto clean = [](std::string name) {
-    for (char& c : name) {
-      if (std::isspace(static_cast<unsigned char>(c)) || std::iscntrl(static_cast<unsigned char>(c))) c = '_';
-    }
-    return name;
-  };
+  std::vector<fs::path> relative;
+  for (const fs::path& f : files) relative.push_back(f.lexically_relative(root));
+  if (folder_options.classes_from_folders) {
+    // The folders' classes exist before any of their meshes is stored (naming them so is
+    // creating them explicitly); a clash fails the import before anything is stored.
+    SHAPEDB_ASSIGN_OR_RETURN(const Classification classes, FolderClasses(relative));
+    SHAPEDB_RETURN_IF_ERROR(MergeClasses(classes));
+  }
   std::vector<ImportJob> candidates;
-  for (const fs::path& f : files) {
-    const fs::path relative = f.lexically_relative(root);
+  for (std::size_t i = 0; i < files.size(); ++i) {
+    const fs::path& f = files[i];
     std::string name = f.stem().string();
-    if (stems[name] > 1) name = (relative.parent_path() / f.stem()).generic_string();
-    candidates.push_back(ImportJob{relative.generic_string(), clean(std::move(name)), "", f.string()});
+    if (stems[name] > 1) name = (relative[i].parent_path() / f.stem()).generic_string();
+    const std::string class_name = folder_options.classes_from_folders && relative[i].has_parent_path()
+                                       ? CleanName(relative[i].parent_path().filename().string())
+                                       : std::string();
+    candidates.push_back(ImportJob{relative[i].generic_string(), CleanName(std::move(name)), class_name, f.string()});
   }
   std::vector<std::string> names;
   if (options.skip_existing) {

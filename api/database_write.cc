@@ -3,6 +3,7 @@
 // state when a write that updated it fails; and Build, which holds the writer lock through its
 // resumable steps.
 #include <algorithm>
+#include <charconv>
 #include <filesystem>
 #include <unordered_map>
 
@@ -374,71 +375,161 @@ Result<MeshInfo> DatabaseImpl::StageSetClass(MeshId id, const std::string& cls, 
   return info;
 }
 
+namespace {
+
+// The first `shown` of items, comma-separated, and how many more there are.
+std::string Listed(const std::vector<std::string>& items, std::size_t shown = 10) {
+  std::string out;
+  for (std::size_t i = 0; i < items.size() && i < shown; ++i) {
+    if (i > 0) out += ", ";
+    out += items[i];
+  }
+  if (items.size() > shown) out += " and " + std::to_string(items.size() - shown) + " more";
+  return out;
+}
+
+std::string ParentText(const std::string& parent) { return parent.empty() ? "top level" : "'" + parent + "'"; }
+
+}  // namespace
+
+Status DatabaseImpl::StageMergedClasses(const Classification& cla, storage::Store::Batch* batch,
+                                        std::vector<std::string>* created) const {
+  SHAPEDB_ASSIGN_OR_RETURN(std::uint32_t order, NextClassOrder());
+  std::vector<std::string> clashes;
+  for (const ClassNode& c : cla.classes) {
+    SHAPEDB_ASSIGN_OR_RETURN(const std::optional<storage::ClassRecord> existing, store_->ReadClass(nullptr, c.name));
+    if (!existing) {
+      batch->PutClass(storage::ClassRecord{c.name, c.parent, order++});
+      created->push_back(c.name);
+    } else if (existing->parent != c.parent) {
+      clashes.push_back("'" + c.name + "' (stored at " + ParentText(existing->parent) + ", given at " +
+                        ParentText(c.parent) + ")");
+    }
+  }
+  if (clashes.empty()) return Status::OK();
+  return Status::InvalidArgument("classes under another parent than the stored one: " + Listed(clashes) +
+                                 "; replacing the stored classification moves them, nothing was changed");
+}
+
 Result<ClassificationReport> DatabaseImpl::ImportClassification(const Classification& cla,
-                                                                const WriteOptions& options) {
+                                                                const ImportClassificationOptions& options) {
   SHAPEDB_RETURN_IF_ERROR(Writable());
   SHAPEDB_RETURN_IF_ERROR(ValidateClassification(cla));
   ClassificationReport report;
-  SHAPEDB_RETURN_IF_ERROR(Write(options.sync, [&](storage::Store::Batch* batch, MeshChange* change) -> Status {
+  SHAPEDB_RETURN_IF_ERROR(Write(options.write.sync, [&](storage::Store::Batch* batch, MeshChange* change) -> Status {
     report = {};
-    // Drop the old hierarchy and memberships wholesale; the batch rewrites them.
-    SHAPEDB_RETURN_IF_ERROR(store_->DeleteClassification(batch));
-    for (std::size_t i = 0; i < cla.classes.size(); ++i) {
-      batch->PutClass(storage::ClassRecord{cla.classes[i].name, cla.classes[i].parent, static_cast<std::uint32_t>(i)});
-    }
-    std::unordered_map<MeshId, std::string> new_class;
-    // A model's mesh is on one shard: it is missing when no shard has it.
-    std::vector<std::string> models;
-    std::vector<char> found;
+    // Every model and its class, in file order.
+    std::vector<const std::string*> models, class_of_model;
     for (const ClassNode& c : cla.classes) {
       for (const std::string& model : c.models) {
-        std::optional<MeshId> id;
-        for (const std::string& name : MeshNamesOfModel(model)) {
-          if (id) break;
-          SHAPEDB_ASSIGN_OR_RETURN(id, store_->LookupName(nullptr, name));
-        }
-        models.push_back(model);
-        found.push_back(id ? 1 : 0);
-        if (id) new_class[*id] = c.name;
+        models.push_back(&model);
+        class_of_model.push_back(&c.name);
       }
+    }
+    // The ways a model may name a mesh, in order of precedence: its names (MeshNamesOfModel),
+    // then its id. A mesh is on one shard, so each shard looks up its own and the first way
+    // any shard found decides, alike on every shard.
+    const std::size_t ways = MeshNamesOfModel("").size() + 1;
+    std::vector<std::optional<MeshId>> here(models.size() * ways);
+    std::vector<char> found(here.size(), 0);
+    for (std::size_t i = 0; i < models.size(); ++i) {
+      const std::string& model = *models[i];
+      const std::vector<std::string> names = MeshNamesOfModel(model);
+      for (std::size_t k = 0; k < names.size(); ++k) {
+        SHAPEDB_ASSIGN_OR_RETURN(here[i * ways + k], store_->LookupName(nullptr, names[k]));
+      }
+      MeshId id = 0;
+      const auto [end, ec] = std::from_chars(model.data(), model.data() + model.size(), id);
+      if (ec == std::errc() && end == model.data() + model.size() && shards_->Owns(id)) {
+        Result<MeshInfo> stored = store_->ReadMesh(nullptr, id);
+        if (stored.ok()) {
+          here[i * ways + ways - 1] = id;
+        } else if (!stored.status().IsNotFound()) {
+          return stored.status();
+        }
+      }
+      for (std::size_t k = 0; k < ways; ++k) found[i * ways + k] = here[i * ways + k] ? 1 : 0;
     }
     SHAPEDB_ASSIGN_OR_RETURN(found, AnyShard(found));
+    std::vector<std::string> missing;
+    std::unordered_map<MeshId, std::size_t> model_of_mesh;  // the meshes held here that models name
+    std::vector<char> named_twice(models.size(), 0);
     for (std::size_t i = 0; i < models.size(); ++i) {
-      if (!found[i]) report.missing_models.push_back(models[i]);
+      std::size_t k = 0;
+      while (k < ways && !found[i * ways + k]) ++k;
+      if (k == ways) {
+        missing.push_back(*models[i]);
+        continue;
+      }
+      const std::optional<MeshId> id = here[i * ways + k];
+      if (!id) continue;  // on another shard
+      if (!model_of_mesh.emplace(*id, i).second) named_twice[i] = 1;
+    }
+    if (!missing.empty()) {
+      return Status::NotFound(std::to_string(missing.size()) + " of the classification's models name no stored mesh " +
+                              "(by name X or mX, or by id): " + Listed(missing) + "; nothing was changed");
+    }
+    SHAPEDB_ASSIGN_OR_RETURN(named_twice, AnyShard(named_twice));
+    std::vector<std::string> twice;
+    for (std::size_t i = 0; i < models.size(); ++i) {
+      if (named_twice[i]) twice.push_back(*models[i]);
+    }
+    if (!twice.empty()) {
+      return Status::InvalidArgument("models that name a mesh an earlier model names too: " + Listed(twice) +
+                                     "; nothing was changed");
+    }
+    // The hierarchy: the classification's alone, or merged into the stored one.
+    if (options.replace) {
+      for (const ClassNode& c : cla.classes) {
+        SHAPEDB_ASSIGN_OR_RETURN(const std::optional<storage::ClassRecord> existing,
+                                 store_->ReadClass(nullptr, c.name));
+        if (!existing) report.created_classes.push_back(c.name);
+      }
+      // Drop the old hierarchy and memberships wholesale; the batch rewrites them.
+      SHAPEDB_RETURN_IF_ERROR(store_->DeleteClassification(batch));
+      for (std::size_t i = 0; i < cla.classes.size(); ++i) {
+        batch->PutClass(
+            storage::ClassRecord{cla.classes[i].name, cla.classes[i].parent, static_cast<std::uint32_t>(i)});
+      }
+    } else {
+      SHAPEDB_RETURN_IF_ERROR(StageMergedClasses(cla, batch, &report.created_classes));
     }
     SHAPEDB_RETURN_IF_ERROR(store_->ForEachMesh(nullptr, [&](const MeshInfo& m) {
-      const auto it = new_class.find(m.id);
-      const std::string cls = it == new_class.end() ? std::string() : it->second;
-      if (cls.empty()) {
-        ++report.unclassified;
-      } else {
-        ++report.classified;
-        batch->PutMember(cls, m.id);
+      const auto it = model_of_mesh.find(m.id);
+      const std::string cls = it != model_of_mesh.end() ? *class_of_model[it->second]
+                              : options.replace         ? std::string()
+                                                        : m.class_name;
+      ++(cls.empty() ? report.unclassified : report.classified);
+      if (options.replace) {
+        if (!cls.empty()) batch->PutMember(cls, m.id);  // every membership was dropped
+      } else if (cls != m.class_name) {
+        if (!m.class_name.empty()) batch->DeleteMember(m.class_name, m.id);
+        batch->PutMember(cls, m.id);  // merging names a class for every mesh it changes
       }
       if (cls != m.class_name) {
+        ++report.reclassified;
         MeshInfo updated = m;
         updated.class_name = cls;
         batch->PutMesh(updated);
       }
       return Status::OK();
     }));
-    change->kind = MeshChange::Kind::kReclassification;
+    // Only a change of meshes' classes touches distinction; new classes alone do not.
+    if (options.replace || shards_->Sum(report.reclassified) > 0) {
+      change->kind = MeshChange::Kind::kReclassification;
+    }
     return Status::OK();
   }));
   report.classified = shards_->Sum(report.classified);
   report.unclassified = shards_->Sum(report.unclassified);
+  report.reclassified = shards_->Sum(report.reclassified);
   return report;
 }
 
 Status DatabaseImpl::MergeClasses(const Classification& cla) {
   return Write(/*sync=*/false, [&](storage::Store::Batch* batch, MeshChange*) -> Status {
-    SHAPEDB_ASSIGN_OR_RETURN(std::uint32_t order, NextClassOrder());
-    for (const ClassNode& c : cla.classes) {
-      SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::ClassRecord> existing, store_->ReadClass(nullptr, c.name));
-      if (existing && existing->parent == c.parent) continue;
-      batch->PutClass(storage::ClassRecord{c.name, c.parent, existing ? existing->order : order++});
-    }
-    return Status::OK();  // classes alone: distinction is untouched
+    std::vector<std::string> created;
+    return StageMergedClasses(cla, batch, &created);  // classes alone: distinction is untouched
   });
 }
 

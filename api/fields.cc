@@ -79,6 +79,8 @@ SHAPEDB_COVERED(InsertOptions, 5)
 SHAPEDB_COVERED(SetClassOptions, 2)
 SHAPEDB_COVERED(ListOptions, 3)
 SHAPEDB_COVERED(ImportOptions, 4)
+SHAPEDB_COVERED(ImportFolderOptions, 2)
+SHAPEDB_COVERED(ImportClassificationOptions, 2)
 SHAPEDB_COVERED(BuildOptions, 10)
 SHAPEDB_COVERED(QueryOptions, 26)
 SHAPEDB_COVERED(ReadMeshOptions, 4)
@@ -95,7 +97,7 @@ SHAPEDB_COVERED(CheckReport, 7)
 SHAPEDB_COVERED(ClassInfo, 3)
 SHAPEDB_COVERED(ClassNode, 3)
 SHAPEDB_COVERED(Classification, 1)
-SHAPEDB_COVERED(ClassificationReport, 3)
+SHAPEDB_COVERED(ClassificationReport, 4)
 SHAPEDB_COVERED(ImportFailure, 2)
 SHAPEDB_COVERED(ImportReport, 3)
 SHAPEDB_COVERED(StoredDescriptors, 12)
@@ -120,7 +122,7 @@ SHAPEDB_COVERED(SimplifyResult, 3)
 SHAPEDB_COVERED(IconReport, 6)
 
 // Every struct ForEachDescribed walks is checked above.
-static_assert(fields::DescribedCount() == 44, "a described struct is missing from the checks above");
+static_assert(fields::DescribedCount() == 46, "a described struct is missing from the checks above");
 
 }  // namespace
 }  // namespace shapedb

@@ -54,21 +54,16 @@ if [[ $STEPS == *1* ]]; then
   done
 fi
 
-if [[ $STEPS == *2* ]]; then
-  echo "== 2. bench_query_latency"
+# Runs one bench binary of both builds, each on a fresh copy of the database.
+bench_both() {
+  echo "== $1. $2"
   for i in 0 1; do
     db=$(fresh_copy "${labels[$i]}")
-    run "${builds[$i]}" bench/bench_query_latency --db "$db" 2>&1 | sed "s/^/   ${labels[$i]}: /"
+    run "${builds[$i]}" "bench/$2" --db "$db" 2>&1 | sed "s/^/   ${labels[$i]}: /"
   done
-fi
-
-if [[ $STEPS == *3* ]]; then
-  echo "== 3. bench_db_maintenance"
-  for i in 0 1; do
-    db=$(fresh_copy "${labels[$i]}")
-    run "${builds[$i]}" bench/bench_db_maintenance --db "$db" 2>&1 | sed "s/^/   ${labels[$i]}: /"
-  done
-fi
+}
+if [[ $STEPS == *2* ]]; then bench_both 2 bench_query_latency; fi
+if [[ $STEPS == *3* ]]; then bench_both 3 bench_db_maintenance; fi
 
 if [[ $STEPS == *4* ]]; then
   echo "== 4. sharded queries, P = 2 (the PSB mini set, HSD)"

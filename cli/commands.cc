@@ -230,8 +230,9 @@ class ImportCommand : public Command {
 class ImportFolderCommand : public Command {
  public:
   CLI::App* Register(CLI::App& app) override {
-    CLI::App* c = app.add_subcommand(
-        "import-folder", "Insert every mesh file under a folder and its subfolders, unclassified (named by file)");
+    CLI::App* c = app.add_subcommand("import-folder",
+                                     "Insert every mesh file under a folder and its subfolders (named by file), "
+                                     "unclassified or classed by their folders");
     c->add_option("folder", dir_, "Folder of mesh files")->required();
     AddFlags(c, &options_);
     AddJsonFlag(c, "Print the report as JSON");
@@ -241,14 +242,53 @@ class ImportFolderCommand : public Command {
     Result<std::unique_ptr<Database>> db = OpenExisting(ctx);
     if (!db.ok()) return Fail(db.status());
     ProgressBar bar("importing");
-    Result<ImportReport> r = (*db)->ImportFolder(dir_, WithBar(options_, &bar));
+    ImportFolderOptions o = options_;
+    o.import = WithBar(o.import, &bar);
+    Result<ImportReport> r = (*db)->ImportFolder(dir_, o);
     bar.Finish();
     return PrintImport(r, "files");
   }
 
  private:
   std::string dir_;
-  ImportOptions options_;
+  ImportFolderOptions options_;
+};
+
+class ImportClassificationCommand : public Command {
+ public:
+  CLI::App* Register(CLI::App& app) override {
+    CLI::App* c = app.add_subcommand(
+        "import-classification",
+        "Classify stored meshes from a .cla file (models named by mesh name or id), merged into the stored classes");
+    c->add_option("cla", cla_, "Classification (.cla): model X names the mesh called X or mX, or with id X")
+        ->required();
+    AddFlags(c, &options_);
+    AddJsonFlag(c, "Print the report as JSON");
+    return c;
+  }
+  int Run(const Context& ctx) override {
+    Result<std::unique_ptr<Database>> db = OpenExisting(ctx);
+    if (!db.ok()) return Fail(db.status());
+    Result<Classification> cla = ReadClassificationFile(cla_);
+    if (!cla.ok()) return Fail(cla.status());
+    ImportClassificationOptions o = options_;
+    o.write.sync = true;
+    Result<ClassificationReport> r = (*db)->ImportClassification(*cla, o);
+    if (!r.ok()) return Fail(r.status());
+    if (JsonMode()) {
+      PrintJson(frontend::ToJson(*r));
+      return kExitOk;
+    }
+    std::printf("%llu meshes classified, %llu unclassified; %llu changed class; %zu classes created\n",
+                static_cast<unsigned long long>(r->classified), static_cast<unsigned long long>(r->unclassified),
+                static_cast<unsigned long long>(r->reclassified), r->created_classes.size());
+    if (r->reclassified > 0) std::printf("distinction is stale until the next build\n");
+    return kExitOk;
+  }
+
+ private:
+  std::string cla_;
+  ImportClassificationOptions options_;
 };
 
 class RemoveCommand : public Command {
@@ -655,6 +695,7 @@ std::vector<std::unique_ptr<Command>> MakeCommands() {
   c.push_back(std::make_unique<InsertCommand>());
   c.push_back(std::make_unique<ImportCommand>());
   c.push_back(std::make_unique<ImportFolderCommand>());
+  c.push_back(std::make_unique<ImportClassificationCommand>());
   c.push_back(std::make_unique<RemoveCommand>());
   c.push_back(std::make_unique<SetClassCommand>());
   c.push_back(std::make_unique<ListCommand>());

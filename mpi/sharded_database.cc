@@ -162,7 +162,7 @@ std::string Execute(const Comm& comm, Database& db, const std::string& dir, Op o
     }
     case Op::kImportClassification: {
       Classification cla;
-      WriteOptions o;
+      ImportClassificationOptions o;
       if (Status s = Unpack(args, &cla, &o); !s.ok()) return unpacked(s);
       return PackResult(db.ImportClassification(cla, o));
     }
@@ -175,9 +175,9 @@ std::string Execute(const Comm& comm, Database& db, const std::string& dir, Op o
     }
     case Op::kImportFolder: {
       std::string folder;
-      ImportOptions o;
+      ImportFolderOptions o;
       if (Status s = Unpack(args, &folder, &o); !s.ok()) return unpacked(s);
-      o.progress = progress;
+      o.import.progress = progress;
       return PackResult(db.ImportFolder(folder, o));
     }
     case Op::kBuild: {
@@ -274,15 +274,16 @@ class ShardedDatabase final : public Database {
   Status SetClass(MeshId id, std::string_view class_name, const SetClassOptions& options) override {
     return UnpackStatus(Run(Op::kSetClass, Pack(id, std::string(class_name), options)).front());
   }
-  Result<ClassificationReport> ImportClassification(const Classification& cla, const WriteOptions& options) override {
+  Result<ClassificationReport> ImportClassification(const Classification& cla,
+                                                    const ImportClassificationOptions& options) override {
     return First<ClassificationReport>(Op::kImportClassification, Pack(cla, options));
   }
   Result<ImportReport> ImportCollection(const std::string& cla_path, const std::string& model_dir,
                                         const ImportOptions& options) override {
     return WithProgress<ImportReport>(Op::kImportCollection, Pack(cla_path, model_dir, options), options.progress);
   }
-  Result<ImportReport> ImportFolder(const std::string& folder, const ImportOptions& options) override {
-    return WithProgress<ImportReport>(Op::kImportFolder, Pack(folder, options), options.progress);
+  Result<ImportReport> ImportFolder(const std::string& folder, const ImportFolderOptions& options) override {
+    return WithProgress<ImportReport>(Op::kImportFolder, Pack(folder, options), options.import.progress);
   }
   Result<BuildReport> Build(const BuildOptions& options) override {
     return WithProgress<BuildReport>(Op::kBuild, Pack(options), options.progress);

@@ -284,6 +284,10 @@ Response Routes::Api(const Request& r, const std::string& rest) {
     return JsonResponse(ToJson(*classes));
   }
 
+  if (what == "classification" && parts.size() == 1 && (get || r.method == "POST")) {
+    return get ? GetClassification() : ImportClassification(r);
+  }
+
   if ((what == "query" || what == "classify") && parts.size() == 1 && (get || r.method == "POST")) {
     return QueryRoute(r, what == "classify");
   }
@@ -407,6 +411,32 @@ Response Routes::InsertMesh(const Request& r) {
   Result<MeshInfo> info = db_->Get(*id);
   if (!info.ok()) return Error(info.status());
   return JsonResponse(ToJson(*info), 201);
+}
+
+Response Routes::GetClassification() {
+  Result<Classification> cla = db_->GetClassification();
+  if (!cla.ok()) return Error(cla.status());
+  Response out;
+  out.content_type = "text/plain; charset=utf-8";
+  out.body = FormatClassification(*cla);
+  out.download_name = "classification.cla";
+  return out;
+}
+
+Response Routes::ImportClassification(const Request& r) {
+  const Status auth = Authorize(r);
+  if (!auth.ok()) return Error(auth);
+  const auto upload = r.uploads.find("cla");
+  if (upload == r.uploads.end()) return Error(Status::InvalidArgument("give the .cla as the multipart file field 'cla'"));
+  ImportClassificationOptions o;
+  const Status parsed = frontend::ParseParams(r.params, {}, &o);
+  if (!parsed.ok()) return Error(parsed);
+  Result<Classification> cla = ParseClassification(upload->second.content, upload->second.filename);
+  if (!cla.ok()) return Error(cla.status());
+  o.write.sync = true;
+  Result<ClassificationReport> report = db_->ImportClassification(*cla, o);
+  if (!report.ok()) return Error(report.status());
+  return JsonResponse(ToJson(*report));
 }
 
 Response Routes::SetMeshClass(MeshId id, const Request& r) {

@@ -108,6 +108,8 @@ class Routes {
   Response ListMeshes(const Request& request);
   Response InsertMesh(const Request& request);
   Response SetMeshClass(MeshId id, const Request& request);
+  Response GetClassification();
+  Response ImportClassification(const Request& request);
   Response Geometry(MeshId id, const Request& request);
   Response Heatmap(MeshId id, const Request& request);
   Response Thumbnail(MeshId id, const Request& request);

@@ -204,18 +204,22 @@ class Database:
         return ImportReport._from(self._h.import_collection(os.fspath(cla), os.fspath(folder), progress, options))
 
     def import_folder(self, folder, progress=None, **options):
-        """Inserts, unclassified, every mesh file under folder and its subfolders whose
-        extension the reader knows (other files are passed over), in path order; each mesh is
-        wholly stored or not at all.
+        """Inserts every mesh file under folder and its subfolders whose extension the reader
+        knows (other files are passed over), in path order, unclassified or with its folder's
+        class (classes_from_folders=True); each mesh is wholly stored or not at all.
 
         A mesh is named after its file's stem or, when another file under folder has the same
         stem, after its path relative to folder without the extension ("chairs/c1");
-        whitespace in names becomes "_".
+        whitespace in names becomes "_". With classes_from_folders=True each file's class is
+        its folder's name and the folders above it are that class's ancestors (files directly
+        in folder stay unclassified); the classes are created, and folders that clash with each
+        other or with a stored class under another parent fail the import before anything is
+        stored (InvalidArgumentError).
 
         Args:
             folder: the folder to walk.
             progress: as import_collection's.
-            **options: as import_collection's.
+            **options: as import_collection's, and classes_from_folders.
 
         Returns:
             an ImportReport (inserted, skipped_existing, failures: ImportFailure of source and error).
@@ -224,15 +228,18 @@ class Database:
         return ImportReport._from(self._h.import_folder(os.fspath(folder), progress, options))
 
     def import_classification(self, cla, **options):
-        """Replaces the stored classification with a .cla file's (model X names the stored mesh
-        called X or mX; stored meshes it does not name become unclassified).
+        """Classifies stored meshes from a .cla file, merged into the stored classification
+        (replace=True replaces it: meshes it does not name become unclassified). Model X names
+        the stored mesh called X, else mX, else the mesh with id X. All or nothing: a model
+        naming no stored mesh (NotFoundError), two models naming one mesh or, when merging, a
+        class stored under another parent (InvalidArgumentError) change nothing.
 
         Args:
             cla: the .cla file.
-            **options: sync.
+            **options: replace, sync.
 
         Returns:
-            a ClassificationReport (classified, unclassified, missing_models).
+            a ClassificationReport (classified, unclassified, reclassified, created_classes).
         """
         return ClassificationReport._from(self._h.import_classification(os.fspath(cla), options))
 

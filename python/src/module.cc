@@ -67,8 +67,8 @@ class PyDatabase {
   py::object ImportFolder(const std::string& folder, py::object progress, const py::dict& kwargs) {
     auto db = Db();
     PyProgress p(std::move(progress));
-    ImportOptions o = FromKwargs<ImportOptions>(kwargs, "import_folder");
-    o.progress = p.Callback();
+    ImportFolderOptions o = FromKwargs<ImportFolderOptions>(kwargs, "import_folder");
+    o.import.progress = p.Callback();
     Result<ImportReport> r = WithoutGil([&] { return db->ImportFolder(folder, o); });
     p.RethrowIfFailed();
     return ToPy(Value(std::move(r)));
@@ -76,7 +76,7 @@ class PyDatabase {
 
   py::object ImportClassification(const std::string& cla_path, const py::dict& kwargs) {
     auto db = Db();
-    const WriteOptions w = FromKwargs<WriteOptions>(kwargs, "import_classification");
+    const ImportClassificationOptions w = FromKwargs<ImportClassificationOptions>(kwargs, "import_classification");
     Result<ClassificationReport> r = WithoutGil([&]() -> Result<ClassificationReport> {
       SHAPEDB_ASSIGN_OR_RETURN(const Classification cla, ReadClassificationFile(cla_path));
       return db->ImportClassification(cla, w);

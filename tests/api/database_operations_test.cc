@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <set>
 
 #include <gtest/gtest.h>
@@ -51,8 +52,8 @@ TEST(ImportFolderTest, InsertsEveryMeshFileRecursivelyUnclassifiedAndNamesThemUn
   auto db = Database::Open(dir.File("db"), testing::FastOptions()).value();
 
   std::uint64_t last_done = 0;
-  ImportOptions options;
-  options.progress = [&](std::uint64_t done, std::uint64_t) {
+  ImportFolderOptions options;
+  options.import.progress = [&](std::uint64_t done, std::uint64_t) {
     last_done = done;
     return true;
   };
@@ -92,8 +93,8 @@ TEST(ImportFolderTest, CancellingKeepsOnlyWholeMeshes) {
     ASSERT_OK(WriteMeshAt(dir.path() / ("in/s" + std::to_string(i) + ".off"), GenerateShape("mug", i).value()));
   }
   auto db = Database::Open(dir.File("db"), testing::FastOptions()).value();
-  ImportOptions options;
-  options.progress = [](std::uint64_t done, std::uint64_t) { return done == 0; };
+  ImportFolderOptions options;
+  options.import.progress = [](std::uint64_t done, std::uint64_t) { return done == 0; };
   EXPECT_TRUE(db->ImportFolder(dir.File("in"), options).status().IsCancelled());
   const std::size_t stored = db->List()->size();
   EXPECT_GT(stored, 0u);
@@ -103,6 +104,43 @@ TEST(ImportFolderTest, CancellingKeepsOnlyWholeMeshes) {
   ASSERT_TRUE(rest.ok());
   EXPECT_EQ(rest->inserted + rest->skipped_existing, 20u);
   EXPECT_EQ(db->List()->size(), 20u);
+}
+
+TEST(ImportFolderTest, ClassesFromFoldersMakeAHierarchyOfTheFolders) {
+  testing::TempDir dir;
+  const fs::path folder = dir.path() / "parts";
+  ASSERT_OK(WriteMeshAt(folder / "vehicle" / "car" / "c1.off", GenerateShape("car", 1).value()));
+  ASSERT_OK(WriteMeshAt(folder / "vehicle" / "car" / "c2.off", GenerateShape("car", 2).value()));
+  ASSERT_OK(WriteMeshAt(folder / "vehicle" / "v.off", GenerateShape("airplane", 1).value()));
+  ASSERT_OK(WriteMeshAt(folder / "Chess set" / "king.off", GenerateShape("mug", 1).value()));
+  ASSERT_OK(WriteMeshAt(folder / "loose.off", GenerateShape("table", 1).value()));
+  auto db = Database::Open(dir.File("db"), testing::FastOptions()).value();
+  ImportFolderOptions o;
+  o.classes_from_folders = true;
+  const Result<ImportReport> r = db->ImportFolder(folder.string(), o);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  EXPECT_EQ(r->inserted, 5u);
+  std::map<std::string, std::string> class_of;
+  for (const MeshInfo& m : db->List().value()) class_of[m.name] = m.class_name;
+  EXPECT_EQ(class_of, (std::map<std::string, std::string>{
+                          {"c1", "car"}, {"c2", "car"}, {"v", "vehicle"}, {"king", "Chess_set"}, {"loose", ""}}));
+  std::map<std::string, std::string> parent_of;
+  for (const ClassInfo& c : db->Classes().value()) parent_of[c.name] = c.parent;
+  EXPECT_EQ(parent_of, (std::map<std::string, std::string>{{"Chess_set", ""}, {"car", "vehicle"}, {"vehicle", ""}}));
+  EXPECT_OK(db->Check());
+  // Folders that clash, with each other or with a stored class, store nothing.
+  const fs::path clash = dir.path() / "clash";
+  ASSERT_OK(WriteMeshAt(clash / "a" / "car" / "x.off", GenerateShape("car", 3).value()));
+  Status s = db->ImportFolder(clash.string(), o).status();
+  EXPECT_TRUE(s.IsInvalidArgument()) << s.ToString();
+  EXPECT_NE(s.message().find("'car'"), std::string::npos) << s.ToString();
+  ASSERT_OK(WriteMeshAt(clash / "b" / "car" / "y.off", GenerateShape("car", 4).value()));
+  fs::remove_all(clash / "a");
+  ASSERT_OK(WriteMeshAt(clash / "c" / "car" / "z.off", GenerateShape("car", 5).value()));
+  s = db->ImportFolder(clash.string(), o).status();
+  EXPECT_TRUE(s.IsInvalidArgument()) << s.ToString();
+  EXPECT_EQ(db->List()->size(), 5u);
+  EXPECT_EQ(db->Classes()->size(), 3u);
 }
 
 TEST(BackupTest, CopiesOneCommittedStateThatOpensAsADatabase) {

@@ -164,13 +164,14 @@ TEST(DatabaseTest, ImportClassificationReplacesTheHierarchyAndMatchesBenchmarkId
   const MeshId b = db->Insert(UnitCube(), {.name = "plain"}).value();
   const MeshId c = db->Insert(UnitCube(), {.name = "m99", .class_name = "old", .create_class = true}).value();
   const Classification cla =
-      ParseClassification("PSB 1\n3 3\nfurniture 0 0\nchair furniture 2\n12\nplain\ntable furniture 1\n5\n", "t.cla")
+      ParseClassification("PSB 1\n3 2\nfurniture 0 0\nchair furniture 2\n12\nplain\ntable furniture 0\n", "t.cla")
           .value();
-  Result<ClassificationReport> r = db->ImportClassification(cla);
+  Result<ClassificationReport> r = db->ImportClassification(cla, {.replace = true});
   ASSERT_TRUE(r.ok()) << r.status().ToString();
   EXPECT_EQ(r->classified, 2u);
   EXPECT_EQ(r->unclassified, 1u);
-  EXPECT_EQ(r->missing_models, std::vector<std::string>{"5"});
+  EXPECT_EQ(r->reclassified, 3u);
+  EXPECT_EQ(r->created_classes, (std::vector<std::string>{"furniture", "chair", "table"}));
   EXPECT_EQ(db->Get(a).value().class_name, "chair");
   EXPECT_EQ(db->Get(b).value().class_name, "chair");
   EXPECT_EQ(db->Get(c).value().class_name, "");
@@ -186,6 +187,80 @@ TEST(DatabaseTest, ImportClassificationReplacesTheHierarchyAndMatchesBenchmarkId
   Classification invalid = cla;
   invalid.classes[1].parent = "nowhere";
   EXPECT_TRUE(db->ImportClassification(invalid).status().IsInvalidArgument());
+}
+
+TEST(DatabaseTest, ImportClassificationMergesLabelsThatArriveInParts) {
+  TempDir dir;
+  auto db = OpenDb(dir.File("db"));
+  const MeshId a = db->Insert(UnitCube(), {.name = "m1", .class_name = "box", .create_class = true}).value();
+  const MeshId b = db->Insert(UnitCube(), {.name = "D00016"}).value();
+  const MeshId c = db->Insert(UnitCube(), {.name = "other"}).value();
+  // Model "D00016" by its name, "3" (mesh "other" has id 3) by its id; mesh m1 keeps its class.
+  ASSERT_EQ(c, 3u);
+  const Classification part =
+      ParseClassification("PSB 1\n2 2\nbox 0 1\nD00016\nseat 0 1\n3\n", "part.cla").value();
+  Result<ClassificationReport> r = db->ImportClassification(part);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  EXPECT_EQ(r->classified, 3u);
+  EXPECT_EQ(r->unclassified, 0u);
+  EXPECT_EQ(r->reclassified, 2u);
+  EXPECT_EQ(r->created_classes, std::vector<std::string>{"seat"});
+  EXPECT_EQ(db->Get(a).value().class_name, "box");
+  EXPECT_EQ(db->Get(b).value().class_name, "box");
+  EXPECT_EQ(db->Get(c).value().class_name, "seat");
+  EXPECT_OK(db->Check());
+  // The same again changes nothing.
+  r = db->ImportClassification(part);
+  ASSERT_TRUE(r.ok());
+  EXPECT_EQ(r->reclassified, 0u);
+  EXPECT_TRUE(r->created_classes.empty());
+  // GetClassification and ImportClassification round-trip: unclassified by a replace, then
+  // classified again by the stored classification, everything is as it was.
+  const Classification whole = db->GetClassification().value();
+  const std::vector<MeshInfo> before = db->List().value();
+  ASSERT_OK(db->ImportClassification(Classification{}, {.replace = true}).status());
+  EXPECT_TRUE(db->Classes().value().empty());
+  ASSERT_OK(db->ImportClassification(whole).status());
+  const std::vector<MeshInfo> after = db->List().value();
+  ASSERT_EQ(after.size(), before.size());
+  for (std::size_t i = 0; i < after.size(); ++i) EXPECT_EQ(after[i].class_name, before[i].class_name);
+  EXPECT_EQ(FormatClassification(db->GetClassification().value()), FormatClassification(whole));
+  EXPECT_OK(db->Check());
+}
+
+TEST(DatabaseTest, ImportClassificationChangesNothingOnAnyFailure) {
+  TempDir dir;
+  const std::string path = dir.File("db");
+  {
+    auto db = OpenDb(path);
+    ASSERT_TRUE(db->Insert(UnitCube(), {.name = "m1", .class_name = "box", .create_class = true}).ok());
+    ASSERT_TRUE(db->Insert(UnitCube(), {.name = "plain"}).ok());
+  }
+  const auto before = DumpStore(path);
+  {
+    auto db = OpenDb(path);
+    // A model that names no mesh: the error lists it, and the others are not applied either.
+    Status s = db->ImportClassification(
+                     ParseClassification("PSB 1\n1 3\nseat 0 3\nplain\nnosuch\n77\n", "t.cla").value())
+                   .status();
+    EXPECT_TRUE(s.IsNotFound()) << s.ToString();
+    EXPECT_NE(s.message().find("nosuch, 77"), std::string::npos) << s.ToString();
+    s = db->ImportClassification(ParseClassification("PSB 1\n1 1\nseat 0 1\nnosuch\n", "t.cla").value(),
+                                 {.replace = true})
+            .status();
+    EXPECT_TRUE(s.IsNotFound()) << s.ToString();
+    // Two models naming one mesh ("1" is m1 by name).
+    s = db->ImportClassification(ParseClassification("PSB 1\n1 2\nseat 0 2\nm1\n1\n", "t.cla").value())
+            .status();
+    EXPECT_TRUE(s.IsInvalidArgument()) << s.ToString();
+    // A stored class under another parent, when merging.
+    s = db->ImportClassification(
+              ParseClassification("PSB 1\n2 1\nthings 0 0\nbox things 1\nplain\n", "t.cla").value())
+            .status();
+    EXPECT_TRUE(s.IsInvalidArgument()) << s.ToString();
+    EXPECT_NE(s.message().find("'box'"), std::string::npos) << s.ToString();
+  }
+  EXPECT_EQ(DumpStore(path), before);
 }
 
 TEST(DatabaseTest, ImportCollectionStoresEveryModelWithItsClassAndIsResumable) {

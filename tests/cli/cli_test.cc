@@ -430,7 +430,8 @@ TEST_F(CliTest, EveryCommandExitsOneOnFailureAndTwoOnBadUsage) {
   ASSERT_OK(WriteMeshFile(dir_.File("a.off"), testing::UnitCube()));
   ASSERT_EQ(Cli("--db db insert a.off").rc, 0);
   const std::vector<std::string> missing_file = {
-      "insert nofile.off", "import no.cla nodir", "import-folder nodir", "describe nofile.off",
+      "insert nofile.off", "import no.cla nodir", "import-folder nodir", "import-classification no.cla",
+      "describe nofile.off",
       "query nofile.off", "classify nofile.off", "simplify nofile.off out.off --faces 10",
       "icon nofile.off out.png", "eval --cla no.cla", "serve --token-file nofile --port 0",
       "export 1 nodir/sub/out.off", "query --list nofile.txt", "backup db"};
@@ -448,7 +449,8 @@ TEST_F(CliTest, EveryCommandExitsOneOnFailureAndTwoOnBadUsage) {
     EXPECT_NE(r.err.find("NotFound"), std::string::npos) << args << ": " << r.err;
   }
   EXPECT_EQ(Cli("--db nowhere info").rc, 1);
-  const std::vector<std::string> commands = {"init",  "insert a.off", "import a b", "import-folder d", "remove 1",
+  const std::vector<std::string> commands = {"init",  "insert a.off", "import a b", "import-folder d",
+                                             "import-classification c.cla", "remove 1",
                                              "set-class 1 x", "list", "show 1", "classes", "check", "export 1 o.off",
                                              "info",  "backup b", "compact", "describe a.off", "build", "eval",
                                              "query a.off", "classify a.off", "simplify a.off o.off", "icon a.off o.png",
@@ -537,6 +539,41 @@ TEST_F(CliTest, WritesRefuseWhatAUserDidNotMean) {
   r = Cli("--db db remove " + std::to_string(id) + " --json");
   ASSERT_EQ(r.rc, 0) << r.err;
   EXPECT_EQ(nlohmann::json::parse(r.out)["removed"]["name"], "c");
+}
+
+// Issue 36: labels in the workflow. A folder of class folders imports classified; its classes
+// written as a .cla classify the same meshes again after they lost their labels; a .cla naming
+// a missing mesh changes nothing.
+TEST_F(CliTest, ClassesFromFoldersAndImportClassificationRoundTrip) {
+  ASSERT_EQ(Cli("--db db init --points 16 --scales 1").rc, 0);
+  std::filesystem::create_directories(dir_.File("real/Bicycle"));
+  std::filesystem::create_directories(dir_.File("real/Chess"));
+  ASSERT_OK(WriteMeshFile(dir_.File("real/Bicycle/D00016.obj"), GenerateShape("car", 1).value()));
+  ASSERT_OK(WriteMeshFile(dir_.File("real/Bicycle/D00017.obj"), GenerateShape("car", 2).value()));
+  ASSERT_OK(WriteMeshFile(dir_.File("real/Chess/D00040.obj"), GenerateShape("mug", 3).value()));
+  CliRun r = Cli("--db db import-folder real --classes-from-folders --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["inserted"], 3);
+  r = Cli("--db db classes --cla real.cla --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out).size(), 2u) << r.out;
+  const std::string listed = Cli("--db db list --json").out;
+  // Unclassified by replacing with an empty classification, classified again from the .cla.
+  testing::WriteFile(dir_.File("empty.cla"), "PSB 1\n0 0\n");
+  r = Cli("--db db import-classification empty.cla --replace --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["unclassified"], 3) << r.out;
+  r = Cli("--db db import-classification real.cla");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_NE(r.out.find("3 meshes classified"), std::string::npos) << r.out;
+  EXPECT_EQ(Cli("--db db list --json").out, listed);
+  // One missing model: nothing changes, and the error names it.
+  testing::WriteFile(dir_.File("part.cla"), "PSB 1\n1 2\nChess 0 2\nD00016\nD99999\n");
+  r = Cli("--db db import-classification part.cla");
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_NE(r.err.find("D99999"), std::string::npos) << r.err;
+  EXPECT_EQ(Cli("--db db list --json").out, listed);
+  EXPECT_EQ(Cli("--db db check --deep").rc, 0);
 }
 
 TEST_F(CliTest, InfoShowCheckDescribeBackupCompactAndManyQueries) {

@@ -438,8 +438,9 @@ TEST_F(ShardedTest, WritesKeepTheShardsEqualToOneDatabase) {
       "import into a built database");
   both(
       [&](Database& db) {
-        ImportOptions o;
-        o.skip_existing = true;
+        ImportFolderOptions o;
+        o.import.skip_existing = true;
+        o.classes_from_folders = true;
         return db.ImportFolder(tmp_->File("extra") + "/db/10", o);
       },
       "import a folder");
@@ -452,11 +453,21 @@ TEST_F(ShardedTest, WritesKeepTheShardsEqualToOneDatabase) {
   // A whole classification: distinction goes stale alike, and a build makes it current again.
   Result<Classification> cla = one_->GetClassification();
   ASSERT_TRUE(cla.ok());
-  cla->classes.back().models.clear();
-  Result<ClassificationReport> ra = one_->ImportClassification(*cla, WriteOptions());
-  Result<ClassificationReport> rb = sharded_->ImportClassification(*cla, WriteOptions());
-  ASSERT_TRUE(ra.ok() && rb.ok()) << rb.status().ToString();
-  EXPECT_TRUE(SameValue(*ra, *rb));
+  // Merged (the same classes: nothing changes), then replacing (one class loses its meshes): the same reports and stores.
+  for (bool replace : {false, true}) {
+    if (replace) cla->classes.back().models.clear();
+    Result<ClassificationReport> ra = one_->ImportClassification(*cla, {.replace = replace});
+    Result<ClassificationReport> rb = sharded_->ImportClassification(*cla, {.replace = replace});
+    ASSERT_TRUE(ra.ok() && rb.ok()) << rb.status().ToString();
+    EXPECT_TRUE(SameValue(*ra, *rb));
+    ExpectSameStores();
+  }
+  // A model naming no mesh fails alike, changing nothing.
+  cla->classes.front().models.push_back("nosuch");
+  EXPECT_TRUE(one_->ImportClassification(*cla, {.replace = true}).status().IsNotFound());
+  const Status missing = sharded_->ImportClassification(*cla, {.replace = true}).status();
+  EXPECT_TRUE(missing.IsNotFound()) << missing.ToString();
+  ExpectSameStores();
   EXPECT_TRUE(sharded_->QueryById(Ids()[0], QueryOptions())->stale);
   BuildOptions b;
   b.descriptor = DescriptorType::kHsd;

@@ -223,6 +223,36 @@ def test_import_folder(empty_db, tmp_path):
         db.import_folder(tmp_path / "no-such-folder")
 
 
+def test_classes_from_folders_and_import_classification(empty_db, tmp_path):
+    db = empty_db
+    folder = tmp_path / "real"
+    (folder / "Bicycle").mkdir(parents=True)
+    (folder / "Chess").mkdir()
+    shapedb.write_mesh(folder / "Bicycle" / "b1.obj", *shapedb.generate_shape("car", seed=1))
+    shapedb.write_mesh(folder / "Chess" / "c1.obj", *shapedb.generate_shape("mug", seed=2))
+    rep = db.import_folder(folder, classes_from_folders=True)
+    assert rep.inserted == 2
+    assert {m.name: m.class_ for m in db.list()} == {"b1": "Bicycle", "c1": "Chess"}
+    # A part of the labels merges; a model naming no mesh changes nothing.
+    part = tmp_path / "part.cla"
+    part.write_text("PSB 1\n2 1\nChess 0 0\nknight Chess 1\nc1\n")
+    report = db.import_classification(part)
+    assert isinstance(report, shapedb.ClassificationReport)
+    assert report.reclassified == 1 and report.created_classes == ["knight"]
+    assert db.get(db.find("b1")).class_ == "Bicycle" and db.get(db.find("c1")).class_ == "knight"
+    bad = tmp_path / "bad.cla"
+    bad.write_text("PSB 1\n1 2\nChess 0 2\nb1\nnosuch\n")
+    with pytest.raises(shapedb.NotFoundError):
+        db.import_classification(bad)
+    assert db.get(db.find("b1")).class_ == "Bicycle"
+    # Replacing: the meshes the file does not name become unclassified.
+    report = db.import_classification(part, replace=True)
+    assert report.classified == 1 and report.unclassified == 1
+    assert db.get(db.find("b1")).class_ is None
+    with pytest.raises(TypeError):
+        db.import_classification(part, bogus=True)
+
+
 def test_backup_and_compact(imported, tmp_path, proc_set):
     db = imported
     db.remove(db.list()[0].id)

@@ -282,6 +282,40 @@ TEST_F(ServerTest, WritesNeedTheTokenAndChangeTheDatabase) {
   EXPECT_OK(db_->CheckDeep());
 }
 
+TEST_F(ServerTest, ClassificationRoundTripsAndMergesWithTheToken) {
+  StartServer();
+  httplib::Result got = client_->Get("/api/classification");
+  ASSERT_TRUE(got);
+  ASSERT_EQ(got->status, 200) << got->body;
+  const std::string cla = got->body;
+  EXPECT_EQ(cla.rfind("PSB 1\n", 0), 0u) << cla;
+  const auto post = [&](const std::string& text, const httplib::Headers& headers,
+                        httplib::MultipartFormDataItems extra = {}) {
+    extra.push_back({"cla", text, "part.cla", "text/plain"});
+    return client_->Post("/api/classification", headers, extra);
+  };
+  ExpectError(post(cla, {}), 403, "NotSupported");
+  // One missing model: NotFound, nothing changed; an unknown option: 400.
+  ExpectError(post("PSB 1\n1 2\nfresh 0 2\nm3\nnosuch\n", Auth()), 404, "NotFound");
+  ExpectError(post(cla, Auth(), {{"bogus", "1", "", ""}}), 400, "InvalidArgument");
+  EXPECT_EQ(client_->Get("/api/classification")->body, cla);
+  // A part merges: one mesh moves to a new class, the rest keep theirs.
+  httplib::Result merged = post("PSB 1\n1 1\nfresh 0 1\nm3\n", Auth());
+  ASSERT_TRUE(merged);
+  ASSERT_EQ(merged->status, 200) << merged->body;
+  json report = json::parse(merged->body);
+  EXPECT_EQ(report["reclassified"], 1);
+  EXPECT_EQ(report["created_classes"], json::array({"fresh"}));
+  EXPECT_EQ(report["classified"], 12);
+  EXPECT_EQ(Json(client_->Get("/api/meshes/m3"))["class"], "fresh");
+  // The whole classification replaces it again.
+  httplib::Result replaced = post(cla, Auth(), {{"replace", "true", "", ""}});
+  ASSERT_TRUE(replaced);
+  ASSERT_EQ(replaced->status, 200) << replaced->body;
+  EXPECT_EQ(client_->Get("/api/classification")->body, cla);
+  EXPECT_OK(db_->Check());
+}
+
 TEST_F(ServerTest, BadInputIsRefusedAndTheServerKeepsServing) {
   server::ServerOptions o;
   o.max_upload_bytes = 4096;

@@ -35,9 +35,10 @@ struct ClassInfo {
 
 // What ImportClassification did.
 struct ClassificationReport {
-  std::uint64_t classified = 0;             // meshes that now have a class
-  std::uint64_t unclassified = 0;           // stored meshes the classification does not name
-  std::vector<std::string> missing_models;  // model ids of the .cla with no stored mesh
+  std::uint64_t classified = 0;              // stored meshes that now have a class
+  std::uint64_t unclassified = 0;            // stored meshes that now have none
+  std::uint64_t reclassified = 0;            // meshes whose class the import changed
+  std::vector<std::string> created_classes;  // classes the import added, in the classification's order
 };
 
 // A model or file an import could not store, and why; nothing of it is stored.
@@ -235,24 +236,31 @@ class Database {
   // options.create_class, which creates it at top level.
   [[nodiscard]] virtual Status SetClass(MeshId id, std::string_view class_name,
                                         const SetClassOptions& options = {}) = 0;
-  // Replaces the stored classification with cla. A model id X names the stored mesh called X
-  // or mX (MeshNamesOfModel); stored meshes it does not name become unclassified.
-  [[nodiscard]] virtual Result<ClassificationReport> ImportClassification(const Classification& cla,
-                                                                          const WriteOptions& options = {}) = 0;
+  // Applies a classification to the stored meshes, merged into the stored one (the default)
+  // or replacing it (options.replace). A model X of cla names the stored mesh called X, else
+  // the one called mX (MeshNamesOfModel), else, when X is a decimal number, the mesh with id X.
+  // All or nothing: a model that names no stored mesh, two models naming one mesh, or (when
+  // merging) a class whose stored parent differs from cla's fails the whole import, the error
+  // listing them, and nothing changes.
+  [[nodiscard]] virtual Result<ClassificationReport> ImportClassification(
+      const Classification& cla, const ImportClassificationOptions& options = {}) = 0;
   // Inserts every model of a .cla from model_dir (the benchmark layout
   // db/<id/100>/m<id>/m<id>.off, or m<id>.off directly inside) with its class, and adds the
   // .cla's classes (importing a classification creates its classes); each mesh is wholly
   // stored or not at all, and ids are given in the .cla's order.
   [[nodiscard]] virtual Result<ImportReport> ImportCollection(const std::string& cla_path, const std::string& model_dir,
                                                               const ImportOptions& options = {}) = 0;
-  // Inserts, unclassified, every mesh file under `folder` and its subfolders whose extension
-  // ReadMeshFile knows (files of other types are passed over), in path order; each mesh is
-  // wholly stored or not at all. A mesh is named after its file's stem, or, when another file
-  // under folder has the same stem, after its path relative to folder without the extension
-  // ("chairs/c1"); whitespace in names becomes '_'. With options.skip_existing, files whose
-  // name is already stored are skipped, so an interrupted import can be rerun.
+  // Inserts every mesh file under `folder` and its subfolders whose extension ReadMeshFile
+  // knows (files of other types are passed over), in path order, unclassified or with its
+  // folder's class (options.classes_from_folders); each mesh is wholly stored or not at all.
+  // A mesh is named after its file's stem, or, when another file under folder has the same
+  // stem, after its path relative to folder without the extension ("chairs/c1"); whitespace in
+  // names and folder classes becomes '_'. With options.import.skip_existing, files whose name
+  // is already stored are skipped, so an interrupted import can be rerun. Folder classes that
+  // clash (two folders of one name under different parents, or a stored class under another
+  // parent) fail the import before anything is stored.
   [[nodiscard]] virtual Result<ImportReport> ImportFolder(const std::string& folder,
-                                                          const ImportOptions& options = {}) = 0;
+                                                          const ImportFolderOptions& options = {}) = 0;
   // Rebuilds the derived state: fits PCA bases per scale and type on the stored meshes and
   // compresses every mesh's descriptors with them (the bases stay until options.refit), then
   // computes distinction on the chosen descriptor type: every descriptor's retrieval list and

@@ -276,6 +276,28 @@ struct Description<ImportOptions> {
 };
 
 template <>
+struct Description<ImportFolderOptions> {
+  static constexpr std::string_view kName = "ImportFolderOptions", kWhat = "import-folder option";
+  template <class V>
+  static constexpr void Fields(V&& v) {
+    v(F("import", &ImportFolderOptions::import, "How files are imported"));
+    v(F("classes_from_folders", &ImportFolderOptions::classes_from_folders,
+        "Each file's class is its folder's name, the folders above it its ancestors"));
+  }
+};
+
+template <>
+struct Description<ImportClassificationOptions> {
+  static constexpr std::string_view kName = "ImportClassificationOptions", kWhat = "import-classification option";
+  template <class V>
+  static constexpr void Fields(V&& v) {
+    v(F("replace", &ImportClassificationOptions::replace,
+        "Replace the stored classification (meshes it does not name become unclassified) instead of merging"));
+    v(F("write", &ImportClassificationOptions::write, "Durability"));
+  }
+};
+
+template <>
 struct Description<BuildOptions> {
   static constexpr std::string_view kName = "BuildOptions", kWhat = "build option";
   template <class V>
@@ -533,9 +555,10 @@ struct Description<ClassificationReport> {
   static constexpr std::string_view kName = "ClassificationReport", kWhat = "classification report field";
   template <class V>
   static constexpr void Fields(V&& v) {
-    v(F("classified", &ClassificationReport::classified, "Meshes that now have a class"));
-    v(F("unclassified", &ClassificationReport::unclassified, "Stored meshes the classification does not name"));
-    v(F("missing_models", &ClassificationReport::missing_models, "Model ids of the .cla with no stored mesh"));
+    v(F("classified", &ClassificationReport::classified, "Stored meshes that now have a class"));
+    v(F("unclassified", &ClassificationReport::unclassified, "Stored meshes that now have none"));
+    v(F("reclassified", &ClassificationReport::reclassified, "Meshes whose class the import changed"));
+    v(F("created_classes", &ClassificationReport::created_classes, "Classes the import added, in its order"));
   }
 };
 
@@ -869,7 +892,8 @@ template <class Fn>
 constexpr void ForEachOptions(Fn&& fn) {
   const auto each = [&]<class... S>() { (fn(std::type_identity<S>{}), ...); };
   each.template
-  operator()<WriteOptions, InsertOptions, SetClassOptions, ListOptions, ImportOptions, BuildOptions, QueryOptions,
+  operator()<WriteOptions, InsertOptions, SetClassOptions, ListOptions, ImportOptions, ImportFolderOptions,
+             ImportClassificationOptions, BuildOptions, QueryOptions,
              ReadMeshOptions, DescriptorOptions, Options, GlobalDescriptorOptions, SimplifyOptions, IconOptions>();
 }
 

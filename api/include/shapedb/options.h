@@ -98,6 +98,28 @@ struct ImportOptions {
   bool sync = true;
 };
 
+// Bulk import of a folder of mesh files (Database::ImportFolder).
+struct ImportFolderOptions {
+  ImportOptions import;
+  // Each file's class is the name of the folder that holds it, and the folders above it are
+  // that class's ancestors ("vehicle/car/a.obj": class car, below vehicle); files directly in
+  // the imported folder stay unclassified. Naming the classes so counts as creating them
+  // explicitly: the ones not stored yet are created, a stored one must have the same parent.
+  // Default false: every file is inserted unclassified.
+  bool classes_from_folders = false;
+};
+
+// How Database::ImportClassification applies a classification.
+struct ImportClassificationOptions {
+  // Replace the stored classification: the hierarchy becomes the classification's, and every
+  // stored mesh it does not name becomes unclassified. Default false, merge: labels arrive in
+  // parts, so the classification's classes are added to the stored ones (a class stored
+  // already must have the same parent), the meshes it names take its classes, and every
+  // other mesh keeps its own.
+  bool replace = false;
+  WriteOptions write;
+};
+
 // R, the meshes a maintained database's retrieval lists keep (BuildOptions::truncation): with 128
 // neighbours distinction gives retrieval results similar to the full lists' (dissertation Table
 // 6.2).
