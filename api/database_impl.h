@@ -256,6 +256,11 @@ class DatabaseImpl final : public Database {
   // root's query features and predicted distinction, on every shard.
   Status ShareQuery(std::uint32_t root, std::vector<std::shared_ptr<const engine::PdsFeatures>>* query,
                     std::vector<std::vector<double>>* predicted) const;
+  // A query's RTDs, its features' retrieval lists against every classified mesh, set on the
+  // features (on shards, shard 0's: QueryRtdsEverywhere), which are then finished; the query
+  // from a file's, and a query by id's of an unclassified mesh.
+  Status MeasureQueryRtds(const FeatureSets& sets,
+                          const std::vector<std::shared_ptr<engine::PdsFeatures>>& features) const;
   // The RTDs of the features shard 0 described, over every shard's classified meshes (set on
   // shard 0's features, which it then finishes).
   Status QueryRtdsEverywhere(const FeatureSets& sets,

@@ -292,6 +292,16 @@ Result<QueryResult> DatabaseImpl::QueryById(MeshId id, const QueryOptions& optio
   SHAPEDB_RETURN_IF_ERROR(shards_->Agree(found));
   if (!shards_->single()) SHAPEDB_RETURN_IF_ERROR(ShareQuery(shards_->OwnerOf(id), &query, &predicted));
   SHAPEDB_ASSIGN_OR_RETURN(const std::vector<char> admitted, TargetFilter(*snap, *sets, options));
+  if (!query.empty() && query.front()->rtd.empty()) {
+    // An unclassified mesh has no retrieval lists of its own: its RTDs are measured against the
+    // classified meshes, as those of the same mesh queried from its file are, so that both
+    // queries rank alike (every shard holds the features now, and knows this alike).
+    std::vector<std::shared_ptr<engine::PdsFeatures>> measured(scales);
+    for (std::size_t k = 0; k < scales; ++k) measured[k] = std::make_shared<engine::PdsFeatures>(*query[k]);
+    SHAPEDB_RETURN_IF_ERROR(MeasureQueryRtds(*sets, measured));
+    query.assign(measured.begin(), measured.end());
+    if (!shards_->single()) SHAPEDB_RETURN_IF_ERROR(ShareQuery(0, &query, &predicted));  // measured on shard 0
+  }
   return Search(sets, admitted, query, predicted, pos, settings);
 }
 
@@ -315,6 +325,20 @@ Status DatabaseImpl::ShareQuery(std::uint32_t root, std::vector<std::shared_ptr<
     (*query)[k] = std::move(f);
   }
   return shards_->Agree(got);
+}
+
+Status DatabaseImpl::MeasureQueryRtds(const FeatureSets& sets,
+                                      const std::vector<std::shared_ptr<engine::PdsFeatures>>& features) const {
+  if (!shards_->single()) return QueryRtdsEverywhere(sets, features);
+  // The query's own retrieval lists, against every classified mesh (most of a query from a
+  // file): the scales are independent.
+  return engine::ParallelForStatus(0, sets.scales.size(), [&](std::size_t k) -> Status {
+    const engine::DescriptorSet& set = sets.classified[k];
+    if (set.mesh_count() == 0) return Status::FailedPrecondition("the database has no classified mesh to rank against");
+    features[k]->rtd = QueryRankToDifference(set, features[k]->descriptors);
+    features[k]->Finish();
+    return Status::OK();
+  });
 }
 
 Status DatabaseImpl::QueryRtdsEverywhere(const FeatureSets& sets,
@@ -382,25 +406,10 @@ Result<QueryResult> DatabaseImpl::Query(const Mesh& mesh, const QueryOptions& op
   const std::size_t scales = sets->scales.size();
   std::vector<std::shared_ptr<engine::PdsFeatures>> features(scales);
   std::vector<std::vector<double>> predicted(scales);
-  if (shards_->single()) {
-    SHAPEDB_RETURN_IF_ERROR(DescribeQuery(copy, *sets, *bases, &features, &predicted));
-    // The query's own retrieval lists, against every classified mesh (most of a query from a
-    // file): the scales are independent.
-    SHAPEDB_RETURN_IF_ERROR(engine::ParallelForStatus(0, scales, [&](std::size_t k) -> Status {
-      const engine::DescriptorSet& set = sets->classified[k];
-      if (set.mesh_count() == 0)
-        return Status::FailedPrecondition("the database has no classified mesh to rank against");
-      features[k]->rtd = QueryRankToDifference(set, features[k]->descriptors);
-      features[k]->Finish();
-      return Status::OK();
-    }));
-  } else {
-    // Shard 0 describes the query, its RTDs run over every shard's classified meshes, and every
-    // shard searches its targets with the result.
-    SHAPEDB_RETURN_IF_ERROR(shards_->Agree(
-        shards_->index() == 0 ? DescribeQuery(copy, *sets, *bases, &features, &predicted) : Status::OK()));
-    SHAPEDB_RETURN_IF_ERROR(QueryRtdsEverywhere(*sets, features));
-  }
+  // Shard 0 describes the query (with one shard, the database itself).
+  SHAPEDB_RETURN_IF_ERROR(shards_->Agree(
+      shards_->index() == 0 ? DescribeQuery(copy, *sets, *bases, &features, &predicted) : Status::OK()));
+  SHAPEDB_RETURN_IF_ERROR(MeasureQueryRtds(*sets, features));
   std::vector<std::shared_ptr<const engine::PdsFeatures>> query(features.begin(), features.end());
   if (!shards_->single()) SHAPEDB_RETURN_IF_ERROR(ShareQuery(0, &query, &predicted));
   const double describe_seconds = time.Seconds();

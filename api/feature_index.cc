@@ -64,13 +64,12 @@ MeshScaleFeatures MakeMeshScale(const MeshInfo& m, const storage::SampleRecord& 
       all.rtd.emplace_back(r.ranks, std::vector<float>(row, row + cols),
                            m.class_name.empty() ? 0 : classified_meshes - 1);
     }
-  } else {
-    // An unclassified mesh has no retrieval lists of its own: it can be a target of rank
-    // costs only through the query's mapping, so give it a neutral one (its query's RTD
-    // then carries C_rank alone).
-    all.rtd.assign(static_cast<std::size_t>(all.positions.rows()),
-                   engine::RankToDifference(r.ranks, std::vector<float>(cols, 0.0f)));
   }
+  // An unclassified mesh has no retrieval lists of its own, so no mapping: as a target, its side
+  // of C_rank is the query's (engine::CorrespondenceCost); as a query by id, its RTDs are
+  // measured against the classified meshes as a query from a file's are (QueryById). (Round 2
+  // gave it an all-zero mapping, which maps every distance to the last rank: such targets lost
+  // every pair to the rank threshold, and a query by id ranked them by id alone.)
   all.Finish();
   out.selected = std::make_shared<engine::PdsFeatures>(engine::SubsetFeatures(all, f.indices));
   out.full = std::make_shared<engine::PdsFeatures>(std::move(all));

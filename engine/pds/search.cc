@@ -53,12 +53,18 @@ double CorrespondenceCost(const PdsFeatures& q, int qi, const PdsFeatures& t, in
       std::abs(q.radial_normal[static_cast<std::size_t>(qi)] - t.radial_normal[static_cast<std::size_t>(ti)]);
   if (c_normal > p.max_normal) return -1;
   double shape = 0;
-  const bool have_rtd = !q.rtd.empty() && !t.rtd.empty();
-  if (p.use_rank || (p.max_rank > 0 && have_rtd)) {
+  // A mesh with no retrieval lists of its own (an unclassified one) has no mapping: its side of
+  // C_rank is the other side's, the rank the other feature's list gives the same distance. So
+  // such a mesh is neither favoured nor penalized against classified ones, and the rank
+  // threshold still holds each side's rank within it.
+  const RankToDifference* q_map = q.rtd.empty() ? nullptr : &q.rtd[static_cast<std::size_t>(qi)];
+  const RankToDifference* t_map = t.rtd.empty() ? nullptr : &t.rtd[static_cast<std::size_t>(ti)];
+  if ((q_map != nullptr || t_map != nullptr) && (p.use_rank || p.max_rank > 0)) {
     // The rank threshold is a plausibility test for L2 costs too, so that the ablation only
     // changes the cost, not which pairs are considered.
-    const double c_rank =
-        q.rtd[static_cast<std::size_t>(qi)].Rank(distance) + t.rtd[static_cast<std::size_t>(ti)].Rank(distance);
+    const double q_rank = q_map != nullptr ? q_map->Rank(distance) : t_map->Rank(distance);
+    const double t_rank = t_map != nullptr ? t_map->Rank(distance) : q_rank;
+    const double c_rank = q_rank + t_rank;
     if (p.max_rank > 0 && c_rank > p.max_rank) return -1;
     shape = p.use_rank ? p.alpha_rank * Power(c_rank, p.gamma_rank) : p.alpha_l2 * Power(distance, p.gamma_l2);
   } else {
@@ -153,11 +159,14 @@ void AppendPlausible(const QueryTerms& q, const PdsFeatures& target, const PdsSe
   const auto d = static_cast<int>(query.descriptors.cols());
   if (query.size() == 0 || nt == 0 || target.descriptors.cols() != d) return;
   constexpr double kInf = std::numeric_limits<double>::infinity();
-  const bool rank_threshold = params.max_rank > 0 && !query.rtd.empty() && !target.rtd.empty();
+  // Each side's reach is a necessary test wherever C_rank includes that side's rank (both
+  // sides, or one side twice when the other has no mapping: see CorrespondenceCost).
+  const bool q_threshold = params.max_rank > 0 && !query.rtd.empty();
+  const bool t_threshold = params.max_rank > 0 && !target.rtd.empty();
   const double max_radius = params.max_radius, max_normal = params.max_normal;
   const auto try_pair = [&](int i, int j, double t_normal, double t_reach) {
     if (std::abs(query.radial_normal[static_cast<std::size_t>(i)] - t_normal) > max_normal) return;
-    const double q_reach = rank_threshold ? (*q.reach)[static_cast<std::size_t>(i)] : kInf;
+    const double q_reach = q_threshold ? (*q.reach)[static_cast<std::size_t>(i)] : kInf;
     const double nearer = std::min(q_reach, t_reach);
     // Stop only where the distance is certainly beyond: a margin far above sqrt's rounding.
     const double limit = nearer * nearer * (1 + 1e-12);
@@ -165,14 +174,14 @@ void AppendPlausible(const QueryTerms& q, const PdsFeatures& target, const PdsSe
     if (!SquaredDistanceWithin(query.descriptors.row(i).data(), target.descriptors.row(j).data(), d, limit, &squared))
       return;
     const double distance = std::sqrt(static_cast<double>(squared));
-    if (rank_threshold && (distance > q_reach || distance > t_reach)) return;
+    if (distance > q_reach || distance > t_reach) return;
     const double cost = CorrespondenceCost(query, i, target, j, distance, params);
     if (cost >= 0) out.push_back(Correspondence{i, j, cost});
   };
   for (int j = 0; j < nt; ++j) {
     const double t_radius = target.radius_ratio[static_cast<std::size_t>(j)];
     const double t_normal = target.radial_normal[static_cast<std::size_t>(j)];
-    const double t_reach = rank_threshold ? target.rtd[static_cast<std::size_t>(j)].ReachWithin(params.max_rank) : kInf;
+    const double t_reach = t_threshold ? target.rtd[static_cast<std::size_t>(j)].ReachWithin(params.max_rank) : kInf;
     if (!std::isfinite(t_radius) || std::isnan(max_radius)) {
       for (int i = 0; i < query.size(); ++i) {
         if (!(std::abs(query.radius_ratio[static_cast<std::size_t>(i)] - t_radius) > max_radius))

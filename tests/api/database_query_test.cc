@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <functional>
+#include <map>
 #include <set>
 #include <thread>
 
@@ -269,6 +270,74 @@ TEST_F(DatabaseQueryTest, AStoredMeshsGeometryFindsItselfFirstAndClassifiesRight
   for (const QueryMatch& m : f.matches) {
     for (const MatchedPair& p : m.pairs) EXPECT_GE(p.query_point, 0);
   }
+}
+
+// Issue 36 item 2, a regression test: meshes inserted unclassified into a labeled, maintained
+// database (slightly scaled copies of classified ones) are found alike by id and by their files,
+// and are targets like the classified ones. Round 2 gave them an all-zero RTD, which maps every
+// distance to the last rank: a query by id then ranked other unclassified meshes first whatever
+// their shape, and a query by file passed them over.
+TEST(UnclassifiedQueryTest, ByIdAndByFileAgreeAndUnclassifiedTargetsAreNotFavoured) {
+  testing::TempDir dir;
+  auto db = Database::Open(dir.File("db"), testing::FastOptions()).value();
+  std::vector<MeshId> originals;
+  for (int i = 0; i < 24; ++i) {
+    const std::string& cls = kClasses[static_cast<std::size_t>(i) % 4];
+    originals.push_back(db->Insert(GenerateShape(cls, static_cast<std::uint64_t>(i)).value(),
+                                   {.name = "m" + std::to_string(i), .class_name = cls, .create_class = true})
+                            .value());
+  }
+  ASSERT_TRUE(db->Build().ok());
+  // Two copies per class, inserted unclassified after the build (live targets at once).
+  std::map<MeshId, MeshId> original_of;
+  std::map<MeshId, Mesh> geometry;
+  for (int i = 0; i < 8; ++i) {
+    Mesh m = db->GetGeometry(originals[static_cast<std::size_t>(i)]).value();
+    m.V *= 1.05;
+    const MeshId id = db->Insert(m, {.name = "u" + std::to_string(i)}).value();
+    original_of[id] = originals[static_cast<std::size_t>(i)];
+    geometry[id] = std::move(m);
+  }
+  QueryOptions o;
+  o.top = 11;
+  double unclassified_in_tops = 0;
+  int copy_ranks_behind = 0, pairs_seen = 0;
+  for (const auto& [id, original] : original_of) {
+    const QueryResult by_id = db->QueryById(id, o).value();
+    const QueryResult by_file = db->Query(geometry[id], o).value();
+    std::vector<MeshId> ids, files;
+    for (const QueryMatch& m : by_id.matches) ids.push_back(m.id);
+    for (const QueryMatch& m : by_file.matches) {
+      if (m.id != id) files.push_back(m.id);  // by file, the stored copy itself is a target
+    }
+    ids.resize(10);
+    files.resize(10);
+    const int agree = static_cast<int>(
+        std::count_if(ids.begin(), ids.end(), [&](MeshId m) { return std::find(files.begin(), files.end(), m) != files.end(); }));
+    EXPECT_GE(agree, 9) << "mesh " << id;
+    // The original, the same shape, is among the best either way.
+    EXPECT_NE(std::find(ids.begin(), ids.begin() + 3, original), ids.begin() + 3) << "mesh " << id;
+    EXPECT_NE(std::find(files.begin(), files.begin() + 3, original), files.begin() + 3) << "mesh " << id;
+    unclassified_in_tops += static_cast<double>(std::count_if(
+                                files.begin(), files.end(), [&](MeshId m) { return original_of.contains(m); })) /
+                            10.0;
+    // Where another copy and its original both are in the top, the copy is not systematically
+    // behind (an unclassified target is scored as a classified one would be).
+    for (const auto& [copy, its_original] : original_of) {
+      const auto c = std::find(files.begin(), files.end(), copy), p = std::find(files.begin(), files.end(), its_original);
+      if (copy == id || c == files.end() || p == files.end()) continue;
+      ++pairs_seen;
+      if (c > p) ++copy_ranks_behind;
+    }
+  }
+  // Unclassified meshes are 7 of the 31 other targets of each query.
+  const double share_of_targets = 7.0 / 31.0;
+  EXPECT_LE(unclassified_in_tops / static_cast<double>(original_of.size()), share_of_targets);
+  EXPECT_GT(pairs_seen, 0);
+  std::printf("unclassified share of the tops %.3f (of the targets %.3f); a copy behind its original in %d of %d\n",
+              unclassified_in_tops / static_cast<double>(original_of.size()), share_of_targets, copy_ranks_behind,
+              pairs_seen);
+  EXPECT_OK(db->CheckDeep());
 }
 
 TEST_F(DatabaseQueryTest, BadQueriesAreRefusedClearly) {

@@ -99,6 +99,34 @@ TEST(PdsCostTest, HandComputedCorrespondenceAndChordCosts) {
   EXPECT_LT(ChordCost(q, t, {0, 0, 0}, {1, 1, 0}, p), 0);  // features closer than min_length
 }
 
+// A mesh without retrieval lists of its own (an unclassified one) has no mapping: its side of
+// C_rank is the other side's rank, whichever side it is; with neither, the shape term is L2.
+TEST(PdsCostTest, AMeshWithoutAMappingTakesTheOtherSidesRank) {
+  PdsFeatures q, t;
+  q.positions.resize(1, 3);
+  q.positions << 1, 0, 0;
+  q.normals.resize(1, 3);
+  q.normals << 1, 0, 0;
+  t = q;
+  t.positions << 1.1, 0, 0;
+  t.normals << 0.8, 0.6, 0;
+  std::vector<float> d = {0.1f, 0.2f, 0.4f};
+  q.rtd = {RankToDifference::FromSorted(d.data(), 3)};
+  q.Finish();
+  t.Finish();
+  PdsSettings p;
+  p.max_radius = p.max_normal = 1;
+  // D = 0.15 is rank 1.5 in the query's list: C_rank = 1.5 + 1.5.
+  const double expected = 0.01 * 3.0 + 0.1 * 0.1 + 0.2 * 0.2;
+  EXPECT_NEAR(CorrespondenceCost(q, 0, t, 0, 0.15, p), expected, 1e-6);
+  EXPECT_NEAR(CorrespondenceCost(t, 0, q, 0, 0.15, p), expected, 1e-6);
+  p.max_rank = 2.9;  // the threshold holds the doubled rank
+  EXPECT_LT(CorrespondenceCost(q, 0, t, 0, 0.15, p), 0);
+  EXPECT_LT(CorrespondenceCost(t, 0, q, 0, 0.15, p), 0);
+  q.rtd.clear();
+  EXPECT_NEAR(CorrespondenceCost(q, 0, t, 0, 0.15, p), p.alpha_l2 * std::pow(0.15, p.gamma_l2) + 0.01 + 0.04, 1e-12);
+}
+
 TEST(PdsCostTest, DistinctionWeightScalesATargetCorrespondenceByOneMinusBetaTimesItsScore) {
   PdsFeatures q, t;
   q.positions.resize(2, 3);
@@ -172,6 +200,9 @@ TEST(PdsCostTest, PlausibleCorrespondencesEqualEveryPairThroughTheCost) {
         }
       }
     }
+    // Unclassified meshes have no mapping: the target's side or the query's.
+    if (round % 10 == 4) t.rtd.clear();
+    if (round % 10 == 9) q.rtd.clear();
     PdsSettings p = Loose();
     p.max_rank = std::vector<double>{3, 8, 20, 64, 256, 0}[static_cast<std::size_t>(round % 6)];
     p.use_rank = round % 3 != 2;
