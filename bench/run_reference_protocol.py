@@ -1,0 +1,137 @@
+#!/usr/bin/python3
+"""A labeled reference set serving unlabeled inserts (issue 36, item 2), on the PSB training half.
+
+In every class of train.cla, the models at even positions stay labeled (the reference set) and
+the others lose their labels (import-classification --replace of the reference alone, then a
+build: distinction and its predictor come from the reference). Each unlabeled mesh is then
+queried among the unlabeled ones (--within-ids), by id and by its file, and scored by its
+nearest neighbour's true class; the baseline is the all-labeled database queried the same way.
+Queries whose class has no other unlabeled member are left out of every row. Each build given
+runs the same queries on its own copy of the databases, so that binaries before and after a
+change compare on one machine in one run.
+
+  /usr/bin/python3 bench/run_reference_protocol.py --db .data/psb-base.db --models .data/psb \\
+      --cla ../shared/data/psb/cla/train.cla --work /tmp/refproto BUILD [BUILD...]
+
+--db is a built, all-labeled database of the training half (bench/psb_setup or `shapedb import`
+of train.cla, then `build`); the first BUILD prepares the databases (it needs
+import-classification).
+"""
+import argparse
+import json
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+
+
+def parse_cla(path):
+    """[(class, parent, [models])] in file order."""
+    tokens = open(path).read().split("\n")
+    lines = [t.strip() for t in tokens]
+    i = 2
+    classes = []
+    while i < len(lines):
+        if not lines[i]:
+            i += 1
+            continue
+        name, parent, n = lines[i].split()
+        n = int(n)
+        classes.append((name, "" if parent == "0" else parent, lines[i + 1:i + 1 + n]))
+        i += 1 + n
+    return classes
+
+
+def write_cla(path, classes):
+    total = sum(len(m) for _, _, m in classes)
+    with open(path, "w") as f:
+        f.write("PSB 1\n%d %d\n" % (len(classes), total))
+        for name, parent, models in classes:
+            f.write("\n%s %s %d\n" % (name, parent or "0", len(models)))
+            for m in models:
+                f.write(m + "\n")
+
+
+def run(build, args, **kw):
+    env = dict(os.environ, LD_LIBRARY_PATH=build)
+    return subprocess.run([os.path.join(build, "shapedb")] + args, env=env, check=True, text=True,
+                          capture_output=True, **kw).stdout
+
+
+def model_file(models_dir, model):
+    return os.path.join(models_dir, "db", str(int(model) // 100), "m" + model, "m" + model + ".off")
+
+
+def score(build, db, lines, within, truth, own_id):
+    """NN accuracy and the median search seconds of one query list."""
+    listing = db + ".queries.txt"
+    with open(listing, "w") as f:
+        f.write("\n".join(q for q, _ in lines) + "\n")
+    out = run(build, ["--db", db, "query", "--list", listing, "--within-ids", ",".join(map(str, within)),
+                      "--top", "2", "--json"])
+    hits, seconds, n = 0, [], 0
+    for (query, model), line in zip(lines, out.splitlines()):
+        r = json.loads(line)
+        matches = [m for m in r["matches"] if m["id"] != own_id[model]]
+        n += 1
+        seconds.append(r["seconds"] + r.get("describe_seconds", 0.0))
+        # Scored by the true class of the match (an unlabeled match has no stored class).
+        if matches and truth[matches[0]["name"][1:]] == truth[model]:
+            hits += 1
+    return 100.0 * hits / n, statistics.median(seconds), n
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--db", required=True)
+    ap.add_argument("--models", required=True)
+    ap.add_argument("--cla", required=True)
+    ap.add_argument("--work", required=True)
+    ap.add_argument("builds", nargs="+")
+    a = ap.parse_args()
+    os.makedirs(a.work, exist_ok=True)
+    classes = parse_cla(a.cla)
+    truth, reference, unlabeled = {}, [], []
+    for name, parent, models in classes:
+        reference.append((name, parent, models[0::2]))
+        for m in models:
+            truth[m] = name
+        unlabeled += models[1::2]
+    by_class = {}
+    for m in unlabeled:
+        by_class.setdefault(truth[m], []).append(m)
+    queries = [m for m in unlabeled if len(by_class[truth[m]]) >= 2]
+    print("reference %d labeled meshes; %d unlabeled; %d queries (%d left out: no other unlabeled "
+          "member of their class)" % (sum(len(m) for _, _, m in reference), len(unlabeled), len(queries),
+                                      len(unlabeled) - len(queries)))
+    ref_cla = os.path.join(a.work, "reference.cla")
+    write_cla(ref_cla, reference)
+    labeled_db = os.path.join(a.work, "labeled.db")
+    ref_db = os.path.join(a.work, "reference.db")
+    for path in (labeled_db, ref_db):
+        shutil.rmtree(path, ignore_errors=True)
+        shutil.copytree(a.db, path)
+    first = a.builds[0]
+    run(first, ["--db", ref_db, "import-classification", ref_cla, "--replace"])
+    run(first, ["--db", ref_db, "build"])
+    own_id = {m["name"][1:]: m["id"] for m in json.loads(run(first, ["--db", ref_db, "list", "--json"]))}
+    within = sorted(own_id[m] for m in unlabeled)
+    by_id = [("id:m" + m, m) for m in queries]
+    by_file = [(model_file(a.models, m), m) for m in queries]
+    print("%-40s %-22s %8s %12s" % ("build", "setting", "NN %", "median s"))
+    for build in a.builds:
+        for label, db, lines in (("all labeled, by id", labeled_db, by_id),
+                                 ("reference + unlabeled, by id", ref_db, by_id),
+                                 ("reference + unlabeled, by file", ref_db, by_file)):
+            copy = db + ".copy"
+            shutil.rmtree(copy, ignore_errors=True)
+            shutil.copytree(db, copy)
+            nn, med, n = score(build, copy, lines, within, truth, own_id)
+            print("%-40s %-30s %6.1f %12.4f  (%d queries)" % (build, label, nn, med, n))
+            sys.stdout.flush()
+            shutil.rmtree(copy, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    main()
