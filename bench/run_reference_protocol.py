@@ -82,16 +82,72 @@ def score(build, db, lines, within, truth, own_id):
     return 100.0 * hits / n, statistics.median(seconds), n
 
 
+def partly_labeled(a, classes, truth):
+    """Issue 36 item 3: NN among all meshes (by id) with a fraction of each class labeled."""
+    import random
+    models = [m for _, _, ms in classes for m in ms]
+    build = a.builds[0]
+    base = os.path.join(a.work, "partly.db")
+    print("%-9s %-6s %8s %8s %10s" % ("labeled", "seed", "labels", "NN %", "median s"))
+    rows = {}
+    for f in a.fractions:
+        if f <= 0:
+            # A build without labels computes no distinction, and queries would search the stale
+            # distinction of the labels just removed: there is nothing to measure yet.
+            print("%-9s %-6s %8d %8s %10s  (no labels: no distinction to search yet)" % ("0 %", "-", 0, "-", "-"))
+            continue
+        for seed in (range(1, a.seeds + 1) if f < 1 else [0]):
+            rng = random.Random(seed)
+            kept = []
+            for name, parent, ms in classes:
+                n = int(f * len(ms) + 0.5)
+                if f * len(ms) >= 0.5:
+                    n = max(n, 1)
+                kept.append((name, parent, sorted(rng.sample(ms, n), key=ms.index) if n < len(ms) else ms))
+            labels = sum(len(k) for _, _, k in kept)
+            shutil.rmtree(base, ignore_errors=True)
+            shutil.copytree(a.db, base)
+            if f < 1:
+                cla = os.path.join(a.work, "partly.cla")
+                write_cla(cla, kept)
+                run(build, ["--db", base, "import-classification", cla, "--replace"])
+                try:
+                    run(build, ["--db", base, "build"])
+                except subprocess.CalledProcessError as e:
+                    print("%-9s %-6d %8d %8s %10s  (%s)" % ("%g %%" % (100 * f), seed, labels, "-", "-",
+                                                           e.stderr.strip().splitlines()[-1][:60]))
+                    continue
+            own_id = {m["name"][1:]: m["id"] for m in json.loads(run(build, ["--db", base, "list", "--json"]))}
+            lines = [("id:m" + m, m) for m in models]
+            nn, med, n = score(build, base, lines, sorted(own_id.values()), truth, own_id)
+            rows.setdefault(f, []).append(nn)
+            print("%-9s %-6d %8d %8.1f %10.4f" % ("%g %%" % (100 * f), seed, labels, nn, med))
+            sys.stdout.flush()
+    for f, nns in rows.items():
+        spread = (max(nns) - min(nns)) / 2 if len(nns) > 1 else 0.0
+        print("labeled %g %%: NN %.1f +- %.1f (half the range over %d seeds)" %
+              (100 * f, statistics.mean(nns), spread, len(nns)))
+    shutil.rmtree(base, ignore_errors=True)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--db", required=True)
     ap.add_argument("--models", required=True)
     ap.add_argument("--cla", required=True)
     ap.add_argument("--work", required=True)
+    ap.add_argument("--fractions", type=float, nargs="*",
+                    help="instead: issue 36 item 3, NN among all meshes with these fractions of each class "
+                         "labeled (round(f * size), at least one where f * size >= 0.5, at random), first BUILD only")
+    ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("builds", nargs="+")
     a = ap.parse_args()
     os.makedirs(a.work, exist_ok=True)
     classes = parse_cla(a.cla)
+    if a.fractions:
+        truth = {m: name for name, _, ms in classes for m in ms}
+        partly_labeled(a, classes, truth)
+        return
     truth, reference, unlabeled = {}, [], []
     for name, parent, models in classes:
         reference.append((name, parent, models[0::2]))
