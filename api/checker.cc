@@ -98,7 +98,7 @@ Status CompareDistinction(const storage::Store& store, const storage::Store::Sna
       // A stored list holds the exact first L meshes for some min(R, n) <= L <= R + spare
       // (spare entries spare most removals a search): it must be a prefix of the
       // from-scratch list, which holds R + spare.
-      const std::size_t others = static_cast<std::size_t>(c.state.classified_meshes) - 1;
+      const std::size_t others = static_cast<std::size_t>(c.population) - 1;
       const std::size_t at_least = std::min<std::size_t>(stored_state.truncation, others);
       if (k >= lists.size()) return Status::Internal("the lists of a maintained scale are missing");
       const index::RListMaintainer& scratch = *lists[k];

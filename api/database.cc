@@ -374,6 +374,8 @@ Result<DistinctionInfo> DatabaseImpl::GetDistinctionInfo() const {
   info.metric = s->metric;
   info.truncation = static_cast<int>(s->truncation);
   info.classified_meshes = s->classified_meshes;
+  info.unsupervised = s->unsupervised();
+  info.pseudo_classes = static_cast<std::uint64_t>(s->pseudo_classes.rows());
   info.seconds = s->seconds;
   info.maintained = s->maintained;
   info.descriptor = static_cast<DescriptorType>(s->descriptor_type);

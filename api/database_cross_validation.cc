@@ -46,6 +46,10 @@ Result<CrossValidationResult> DatabaseImpl::CrossValidate(const std::vector<Mesh
     return Status::InvalidArgument("cross-validation: a mesh is named twice");
   }
   const bool held_out = !options.fold_of.empty();
+  if (held_out && options.hide_labels) {
+    return Status::InvalidArgument(
+        "cross-validation: hidden labels are evaluated leave-one-out (no folds): nothing is trained on labels");
+  }
   int folds = 0;
   if (held_out) {
     if (options.fold_of.size() != n) {
@@ -128,7 +132,7 @@ Result<CrossValidationResult> DatabaseImpl::CrossValidate(const std::vector<Mesh
       if (query) queries.push_back(i);
       if (!held_out || fold(i) != f) {
         targets.push_back(i);
-        if (!classes[i].empty()) training.emplace(meshes[i], classes[i]);
+        if (!classes[i].empty() && !options.hide_labels) training.emplace(meshes[i], classes[i]);
       }
     }
     if (queries.empty()) continue;
@@ -138,7 +142,7 @@ Result<CrossValidationResult> DatabaseImpl::CrossValidate(const std::vector<Mesh
     for (const storage::DistinctionState& state : states) {
       SHAPEDB_ASSIGN_OR_RETURN(ComputedDistinction c,
                                ComputeDistinction(*store_, snap.get(), config_, state, nullptr, &training));
-      if (c.state.classified_meshes < 2) {
+      if (!c.computed() || (held_out && c.state.unsupervised())) {
         return Status::FailedPrecondition("cross-validation: fold " + std::to_string(f) +
                                           " leaves fewer than two classified meshes to train on");
       }
@@ -168,7 +172,11 @@ Result<CrossValidationResult> DatabaseImpl::CrossValidate(const std::vector<Mesh
     for (std::size_t mi = 0; mi < parsed.size(); ++mi) {
       if (parsed[mi].kind != MatchingMethod::Kind::kPds) continue;
       const engine::PdsSettings settings = engine::SettingsOf(parsed[mi].pds);
-      const FeatureSets& one = *sets[slot(descriptor_of(parsed[mi]))];
+      std::shared_ptr<const FeatureSets> reselected;
+      if (!parsed[mi].selection.empty()) {
+        reselected = Reselected(*sets[slot(descriptor_of(parsed[mi]))], SelectionOf(parsed[mi]));
+      }
+      const FeatureSets& one = reselected ? *reselected : *sets[slot(descriptor_of(parsed[mi]))];
       SHAPEDB_ASSIGN_OR_RETURN(const std::vector<std::size_t> scales, engine::ScalesToSearch(one.scales, settings));
       const TargetFeatures features(one, target_pos, scales, settings);
       tbb::parallel_for(tbb::blocked_range<std::size_t>(0, queries.size(), 1),

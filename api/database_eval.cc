@@ -54,6 +54,9 @@ Result<std::vector<float>> DatabaseImpl::DistanceMatrix(const std::vector<MeshId
                                         "' searches descriptors the stored distinction was not computed on: evaluate "
                                         "it with distinction computed in memory (CrossValidate; eval --mode maintained)");
     }
+    if (!m.selection.empty()) {
+      return PdsDistanceMatrix(*Reselected(*sets, SelectionOf(m)), meshes, engine::SettingsOf(m.pds));
+    }
     return PdsDistanceMatrix(*sets, meshes, engine::SettingsOf(m.pds));
   }
   const std::size_t n = meshes.size();
@@ -119,7 +122,7 @@ Result<std::vector<float>> DatabaseImpl::DistanceMatrix(const std::vector<MeshId
         SHAPEDB_ASSIGN_OR_RETURN(storage::SampleRecord s, store_->ReadSamples(snap.get(), meshes[i]));
         std::vector<double> priority;
         if (m.targets == "random") {
-          priority = engine::RandomPriorities(points, engine::DeriveSeed(0x52414e44ull, meshes[i] * 16 + scale));
+          priority = RandomPriorityOf(meshes[i], scale, points);
         } else {
           for (float l : d->likelihood) priority.push_back(-static_cast<double>(l));
         }

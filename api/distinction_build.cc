@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <functional>
 #include <map>
 #include <tuple>
@@ -13,6 +14,7 @@
 #include "engine/common/stopwatch.h"
 #include "engine/distinction/batch_distinction.h"
 #include "engine/distinction/metrics.h"
+#include "engine/distinction/pseudo_classes.h"
 #include "engine/distinction/selection.h"
 #include "shapedb/fields.h"
 
@@ -133,7 +135,93 @@ Status FitOnRoot(Shards& shards, const std::string& mine,
   return shards.Agree(GetModel(&r, model));
 }
 
+// The pseudo-classes of an unsupervised build (engine/distinction/pseudo_classes.h), fitted
+// on every shard's meshes' GHSDs in one database's order on shard 0, the centroids sent to
+// every shard.
+Result<engine::RowMatrixXf> FitPseudoClassesEverywhere(const storage::Store& store,
+                                                      const storage::Store::Snapshot* snap,
+                                                      const std::vector<MeshInfo>& meshes,
+                                                      const std::map<MeshId, std::size_t>& global, Shards& shards) {
+  engine::RowMatrixXf mine;
+  Status read = Status::OK();
+  for (std::size_t i = 0; i < meshes.size() && read.ok(); ++i) {
+    Result<storage::DescriptorBlock> b = store.ReadDescriptor(snap, storage::DescriptorKind::kGhsd, 0, meshes[i].id);
+    if (!b.ok()) {
+      read = b.status();
+    } else if (b->values.rows() != 1 || (mine.rows() > 0 && b->values.cols() != mine.cols())) {
+      read = Status::Corruption("the GHSD of mesh " + std::to_string(meshes[i].id) + " has the wrong shape");
+    } else {
+      if (mine.rows() == 0) mine.resize(static_cast<Eigen::Index>(meshes.size()), b->values.cols());
+      mine.row(static_cast<Eigen::Index>(i)) = b->values.row(0);
+    }
+  }
+  SHAPEDB_RETURN_IF_ERROR(shards.Agree(read));
+  engine::PseudoClassOptions options;
+  if (const char* e = std::getenv("SHAPEDB_EXP_PER_CLASS")) options.meshes_per_class = std::atof(e);
+  if (shards.single()) return engine::FitPseudoClasses(mine, options);
+  ByteWriter w;
+  std::vector<std::uint64_t> where;
+  for (const MeshInfo& m : meshes) where.push_back(global.at(m.id));
+  w.PutVector(where);
+  PutMatrix(&w, mine);
+  const std::vector<std::string> parts = shards.Gather(w.Take(), 0);
+  Status fitted = Status::OK();
+  engine::RowMatrixXf centroids;
+  ByteWriter out;
+  if (shards.index() == 0) {
+    engine::RowMatrixXf all;
+    fitted = ForEachPart(parts, [&](std::size_t, ByteReader& r) -> Status {
+      std::vector<std::uint64_t> at;
+      engine::RowMatrixXf part;
+      SHAPEDB_RETURN_IF_ERROR(r.GetVector(&at));
+      SHAPEDB_RETURN_IF_ERROR(GetMatrix(&r, &part));
+      if (part.rows() != static_cast<Eigen::Index>(at.size())) return Status::Corruption("a shard's GHSD rows are malformed");
+      if (part.rows() == 0) return Status::OK();
+      if (all.rows() == 0) all.resize(static_cast<Eigen::Index>(global.size()), part.cols());
+      if (part.cols() != all.cols()) return Status::Corruption("a shard's GHSD rows have another width");
+      for (std::size_t j = 0; j < at.size(); ++j) {
+        if (at[j] >= global.size()) return Status::Corruption("a shard's GHSD row is misplaced");
+        all.row(static_cast<Eigen::Index>(at[j])) = part.row(static_cast<Eigen::Index>(j));
+      }
+      return Status::OK();
+    });
+    if (fitted.ok()) {
+      centroids = engine::FitPseudoClasses(all, options);
+      PutMatrix(&out, centroids);
+    }
+  }
+  SHAPEDB_RETURN_IF_ERROR(shards.Agree(fitted));
+  const std::string bytes = shards.Broadcast(out.Take(), 0);
+  Status got = Status::OK();
+  if (shards.index() != 0) {
+    ByteReader r(bytes);
+    got = GetMatrix(&r, &centroids);
+  }
+  SHAPEDB_RETURN_IF_ERROR(shards.Agree(got));
+  return centroids;
+}
+
 }  // namespace
+
+std::string PseudoClassName(int index) { return "~pseudo-class " + std::to_string(index); }
+
+std::string DistinctionClassOf(const storage::DistinctionState& state, const MeshInfo& mesh, const float* ghsd,
+                               Eigen::Index columns) {
+  if (!state.unsupervised()) return mesh.class_name;
+  const int c = engine::NearestPseudoClass(state.pseudo_classes, ghsd, columns);
+  return c < 0 ? std::string() : PseudoClassName(c);
+}
+
+Result<std::string> DistinctionClassOf(const storage::Store& store, const storage::Store::Snapshot* snap,
+                                       const storage::DistinctionState& state, const MeshInfo& mesh) {
+  if (!state.unsupervised()) return mesh.class_name;
+  SHAPEDB_ASSIGN_OR_RETURN(const storage::DescriptorBlock b,
+                           store.ReadDescriptor(snap, storage::DescriptorKind::kGhsd, 0, mesh.id));
+  if (b.values.rows() != 1 || b.values.cols() != state.pseudo_classes.cols()) {
+    return Status::Corruption("the GHSD of mesh " + std::to_string(mesh.id) + " does not fit the pseudo-classes");
+  }
+  return DistinctionClassOf(state, mesh, b.values.row(0).data(), b.values.cols());
+}
 
 Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, const storage::Store::Snapshot* snap,
                                                const storage::DescriptorConfig& config,
@@ -156,26 +244,50 @@ Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, cons
     }
     return Status::OK();
   })));
-  const std::vector<MeshInfo>& meshes = out.meshes;
+  std::vector<MeshInfo>& meshes = out.meshes;
   // Every shard's meshes (mesh, class; empty: unclassified), in id order: classes are numbered
   // by their first mesh, and rows pooled, in that order on every shard alike.
   std::vector<std::pair<MeshId, std::string>> everywhere;
-  for (const MeshInfo& m : meshes) everywhere.emplace_back(m.id, m.class_name);
-  SHAPEDB_ASSIGN_OR_RETURN(everywhere, AllClassified(shards, everywhere));
   std::map<std::string, int> class_index;
   std::vector<std::pair<std::uint64_t, int>> remote;  // other shards' classified meshes
   std::map<MeshId, std::size_t> global;               // every mesh's position among all
-  for (const auto& [id, cls] : everywhere) {
-    global.emplace(id, global.size());
-    if (cls.empty()) continue;
-    const auto [it, inserted] = class_index.emplace(cls, static_cast<int>(class_index.size()));
-    if (!shards.Owns(id)) remote.emplace_back(id, it->second);
-  }
   std::vector<int> class_of_mesh;
-  for (const MeshInfo& m : meshes) class_of_mesh.push_back(m.class_name.empty() ? -1 : class_index.at(m.class_name));
+  const auto index_classes = [&]() -> Status {
+    everywhere.clear();
+    for (const MeshInfo& m : meshes) everywhere.emplace_back(m.id, m.class_name);
+    SHAPEDB_ASSIGN_OR_RETURN(everywhere, AllClassified(shards, everywhere));
+    class_index.clear();
+    remote.clear();
+    global.clear();
+    for (const auto& [id, cls] : everywhere) {
+      global.emplace(id, global.size());
+      if (cls.empty()) continue;
+      const auto [it, inserted] = class_index.emplace(cls, static_cast<int>(class_index.size()));
+      if (!shards.Owns(id)) remote.emplace_back(id, it->second);
+    }
+    class_of_mesh.clear();
+    for (const MeshInfo& m : meshes) class_of_mesh.push_back(m.class_name.empty() ? -1 : class_index.at(m.class_name));
+    return Status::OK();
+  };
+  SHAPEDB_RETURN_IF_ERROR(index_classes());
   out.state.classified_meshes = static_cast<std::uint64_t>(
       std::count_if(everywhere.begin(), everywhere.end(), [](const auto& m) { return !m.second.empty(); }));
-  if (out.state.classified_meshes < 2) return out;  // nothing to measure distinction against
+  // A build (models to fit) is unsupervised when fewer than two meshes are classified: with
+  // nothing to measure a list against, distinction is measured against pseudo-classes of the
+  // meshes' global shape, over every mesh. A recomputation of a stored state (the deep check:
+  // models given) keeps that state's mode and pseudo-classes, whatever labels changed since.
+  if (fixed_models == nullptr && out.state.classified_meshes < 2 && everywhere.size() >= 2) {
+    SHAPEDB_ASSIGN_OR_RETURN(out.state.pseudo_classes, FitPseudoClassesEverywhere(store, snap, meshes, global, shards));
+  }
+  if (out.state.unsupervised()) {
+    for (MeshInfo& m : meshes) {
+      SHAPEDB_ASSIGN_OR_RETURN(m.class_name, DistinctionClassOf(store, snap, out.state, m));
+    }
+    SHAPEDB_RETURN_IF_ERROR(index_classes());
+  }
+  out.population = static_cast<std::uint64_t>(
+      std::count_if(everywhere.begin(), everywhere.end(), [](const auto& m) { return !m.second.empty(); }));
+  if (out.population < 2) return out;  // nothing to measure distinction against
 
   std::vector<storage::SampleRecord> samples;
   Status read = Status::OK();
@@ -517,9 +629,11 @@ Status BuildDistinction(storage::Store* store, const storage::DescriptorConfig& 
   SHAPEDB_ASSIGN_OR_RETURN(ComputedDistinction c,
                            ComputeDistinction(*store, nullptr, config, state, nullptr, nullptr, &shards));
   report->classified_meshes = c.state.classified_meshes;
-  // What the distinction is (or, with too few classified meshes, would be) computed on.
+  // What the distinction is (or, with fewer than two meshes, would be) computed on.
   report->descriptor = static_cast<DescriptorType>(state.descriptor_type);
-  if (c.state.classified_meshes < 2) return Status::OK();
+  report->unsupervised = c.state.unsupervised();
+  report->pseudo_classes = static_cast<std::uint64_t>(c.state.pseudo_classes.rows());
+  if (!c.computed()) return Status::OK();
   report->distinction_seconds = c.distinction_seconds;
   report->model_seconds = c.model_seconds;
   std::vector<const index::RListMaintainer*> lists;

@@ -20,7 +20,10 @@ namespace shapedb {
 // Everything a distinction build computes from one snapshot, before it is written.
 struct ComputedDistinction {
   storage::DistinctionState state;
-  std::vector<MeshInfo> meshes;                  // in id order
+  std::vector<MeshInfo> meshes;                  // in id order, with their distinction classes
+  // The meshes (of every shard) with a distinction class: the classified ones, or when
+  // unsupervised every one; each of them has lists over the others.
+  std::uint64_t population = 0;
   std::vector<storage::LikelihoodModel> models;  // per scale
   // Per scale and mesh.
   std::vector<std::vector<storage::DistinctionRecord>> dist;
@@ -30,6 +33,9 @@ struct ComputedDistinction {
   // the R-lists to store; null in exact mode.
   std::unique_ptr<MaintainedState> maintained;
   double distinction_seconds = 0, model_seconds = 0;
+
+  // Whether there was anything to compute (two meshes or more).
+  [[nodiscard]] bool computed() const { return !dist.empty(); }
 };
 
 // The classes distinction is computed under when not the stored ones (cross-validation, or an
@@ -41,15 +47,27 @@ using ClassOverride = std::unordered_map<MeshId, std::string>;
 
 // Every distinction record from the snapshot's compressed descriptors (of state's type), with
 // the state's metric, truncation, mode and selection parameters. `models` (per scale) are used
-// as they are when given, otherwise fitted. With fewer than two classified meshes nothing is
-// computed (state.classified_meshes says how many there are). With `classes`, the meshes' class
-// names in the result are those classes. On shards (`shards` given, a collective) each computes
+// as they are when given, otherwise fitted. With fewer than two classified meshes, distinction
+// is unsupervised: measured against pseudo-classes of the meshes' GHSDs (the result's
+// state.pseudo_classes), every mesh in the lists; with fewer than two meshes nothing is
+// computed (computed() is false; state.classified_meshes says how many are classified). With
+// `classes`, the meshes' class names in the result are those classes; the result's class names
+// are the distinction classes (the pseudo-classes when unsupervised). On shards (`shards` given, a collective) each computes
 // the records of its own meshes, with lists, class sizes and models over every shard's, exactly
 // as one database of all of them would; only maintained distinction (NotSupported otherwise).
 [[nodiscard]] Result<ComputedDistinction> ComputeDistinction(
     const storage::Store& store, const storage::Store::Snapshot* snap, const storage::DescriptorConfig& config,
     const storage::DistinctionState& state, const std::vector<storage::LikelihoodModel>* models,
     const ClassOverride* classes = nullptr, Shards* shards = nullptr);
+
+// The class a mesh's distinction is measured against under `state`: its own class (empty:
+// none), or in an unsupervised state the pseudo-class nearest its GHSD (`ghsd`, `columns`
+// wide; read from the store by the second form). The one rule for builds, maintenance, the
+// feature index and the deep check.
+[[nodiscard]] std::string DistinctionClassOf(const storage::DistinctionState& state, const MeshInfo& mesh,
+                                             const float* ghsd, Eigen::Index columns);
+[[nodiscard]] Result<std::string> DistinctionClassOf(const storage::Store& store, const storage::Store::Snapshot* snap,
+                                                     const storage::DistinctionState& state, const MeshInfo& mesh);
 
 // What a scale's likelihood model says of descriptors (§7): each row's log-likelihood and the
 // distinction predicted from it. The one definition of prediction: stored meshes keep both

@@ -10,7 +10,7 @@ namespace shapedb {
 namespace {
 
 constexpr const char* kPdsSuffixes =
-    "-nodistinct, -l2, -scale1, -fast[<N>], -f<N>, -k<N>, -maxrank<R>, -alpha<A>, -gamma<G>, -dw<B>, -miss<P>, "
+    "-random, -unlikely, -midlikely, -predicted, -nodistinct, -l2, -scale1, -fast[<N>], -f<N>, -k<N>, -maxrank<R>, -alpha<A>, -gamma<G>, -dw<B>, -miss<P>, "
     "-radius<T>, -normal<T>, -length<T>, -orient<T>, -spacing<S>, -exhaustive, -c<N>, -cn<N>, -cp<N>, -hsd, -fsd, "
     "-sw<W>:<W>:...";
 
@@ -80,6 +80,18 @@ const DecimalSuffix* TakeDecimalSuffix(std::string_view& rest) {
   return nullptr;
 }
 
+// The selection suffix `rest` starts with (its name), removed from it; null when none.
+const char* TakeSelection(std::string_view& rest) {
+  for (const char* selection : {"random", "unlikely", "midlikely", "predicted"}) {
+    const std::string suffix = std::string("-") + selection;
+    if (rest.substr(0, suffix.size()) == suffix) {
+      rest.remove_prefix(suffix.size());
+      return selection;
+    }
+  }
+  return nullptr;
+}
+
 // The pds method `name`'s query options and descriptor into *m.
 Status ParsePds(std::string_view name, MatchingMethod* m) {
   QueryOptions& o = m->pds;
@@ -100,6 +112,12 @@ Status ParsePds(std::string_view name, MatchingMethod* m) {
     std::size_t used = 0;
     if (take("-nodistinct")) {
       o.distinct = false;
+    } else if (const char* selection = TakeSelection(rest)) {
+      if (!m->selection.empty()) {
+        return Status::InvalidArgument("method '" + std::string(name) +
+                                       "': name one selection (-random, -unlikely, -midlikely or -predicted)");
+      }
+      m->selection = selection;
     } else if (take("-hsd")) {
       SHAPEDB_RETURN_IF_ERROR(set_descriptor(DescriptorType::kHsd));
     } else if (take("-fsd")) {
@@ -166,6 +184,13 @@ Status ParsePds(std::string_view name, MatchingMethod* m) {
 }
 
 }  // namespace
+
+TargetSelection SelectionOf(const MatchingMethod& m) {
+  if (m.selection == "unlikely") return TargetSelection::kUnlikely;
+  if (m.selection == "midlikely") return TargetSelection::kMidLikely;
+  if (m.selection == "predicted") return TargetSelection::kPredicted;
+  return TargetSelection::kRandom;
+}
 
 Result<MatchingMethod> ParseMatchingMethod(std::string_view name) {
   MatchingMethod m;

@@ -4,7 +4,7 @@
 //
 //   ghsd | d2 | shells                         global descriptors, L2
 //   local-l2[-distinct|-random|-likely][@S]    §7.2.3 at scale S (default 1.0)
-//   pds{-nodistinct|-l2|-scale1|-fast[N]|-f<N>|-k<N>|-maxrank<R>|-exhaustive|-c<N>|-cn<N>|-cp<N>|
+//   pds{-random|-unlikely|-midlikely|-predicted|-nodistinct|-l2|-scale1|-fast[N]|-f<N>|-k<N>|-maxrank<R>|-exhaustive|-c<N>|-cn<N>|-cp<N>|
 //       -hsd|-fsd|...}                         priority-driven search and its ablations: the
 //                                              QueryOptions distinct, use_rank, scales = {1},
 //                                              fast (+ fast_features), max_target_features, k,
@@ -20,6 +20,7 @@
 #include <string>
 #include <string_view>
 
+#include "api/feature_index.h"
 #include "shapedb/options.h"
 #include "shapedb/status.h"
 
@@ -32,11 +33,18 @@ struct MatchingMethod {
   std::string targets = "all";  // kLocalL2: "all", "distinct", "random" or "likely"
   double scale = 1.0;           // kLocalL2: the scale matched at
   QueryOptions pds;             // kPds: the query options the name sets (the rest default)
+  // kPds, "-random", "-unlikely", "-midlikely" or "-predicted": every mesh's target features
+  // (and a query's priorities) another selection of as many features as its distinctive one,
+  // spaced the same (Reselected, feature_index.h); empty: the stored selection.
+  std::string selection;
   // kPds: the descriptor searched, with its own distinction; empty: the one the evaluation's
   // distinction was computed on.
   std::optional<DescriptorType> descriptor;
 };
 
 [[nodiscard]] Result<MatchingMethod> ParseMatchingMethod(std::string_view name);
+
+// The reselection a pds method names (its `selection` not empty).
+[[nodiscard]] TargetSelection SelectionOf(const MatchingMethod& m);
 
 }  // namespace shapedb

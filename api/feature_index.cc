@@ -10,6 +10,7 @@
 #include <tbb/parallel_for.h>
 
 #include "engine/common/parallel.h"
+#include "engine/common/random.h"
 #include "engine/distinction/selection.h"
 #include "engine/pds/ranking.h"
 #include "engine/pds/search.h"
@@ -35,8 +36,9 @@ struct ScaleRecords {
 // records.
 using RecordSource = std::function<Result<ScaleRecords>(std::size_t, const MeshInfo&, std::uint8_t)>;
 
-MeshScaleFeatures MakeMeshScale(const MeshInfo& m, const storage::SampleRecord& samples, double chord,
-                                storage::DescriptorBlock desc, ScaleRecords rec, int classified_meshes) {
+MeshScaleFeatures MakeMeshScale(const storage::SampleRecord& samples, const Eigen::Vector3d& center, double chord,
+                                storage::DescriptorBlock desc, ScaleRecords rec, bool in_population,
+                                int population) {
   MeshScaleFeatures out;
   if (!rec.rtd || !rec.features || !rec.dist) return out;  // inserted after the last build
   const storage::RtdRecord& r = *rec.rtd;
@@ -53,16 +55,17 @@ MeshScaleFeatures MakeMeshScale(const MeshInfo& m, const storage::SampleRecord& 
   all.descriptors = std::move(desc.values);
   all.ravg = samples.mean_distance;
   all.mean_chord = chord;
-  all.center = m.stats.center;
+  all.center = center;
   all.distinction = out.priority;
   const std::size_t cols = r.ranks.size();
   if (r.distances.size() == cols * static_cast<std::size_t>(all.positions.rows())) {
-    // A classified mesh's lists rank the other classified meshes; a stored mapping that ends
-    // before them is a maintained prefix, and its tail is extrapolated.
+    // A mesh's lists rank the other meshes of the population (the classified ones, or every
+    // one when unsupervised); a stored mapping that ends before them is a maintained prefix,
+    // and its tail is extrapolated.
     for (Eigen::Index p = 0; p < all.positions.rows(); ++p) {
       const float* row = r.distances.data() + static_cast<std::size_t>(p) * cols;
       all.rtd.emplace_back(r.ranks, std::vector<float>(row, row + cols),
-                           m.class_name.empty() ? 0 : classified_meshes - 1);
+                           in_population ? population - 1 : 0);
     }
   }
   // An unclassified mesh has no retrieval lists of its own, so no mapping: as a target, its side
@@ -78,12 +81,14 @@ MeshScaleFeatures MakeMeshScale(const MeshInfo& m, const storage::SampleRecord& 
 
 // The feature sets of `meshes` (in id order) on `snap`: samples and descriptors from the store,
 // distinction records from `records`, then the classified sets and the candidate indexes.
-// `classified_total` is the number of classified meshes every shard holds (< 0: these meshes'
-// count, one shard's).
+// `unsupervised`: every mesh is of the population distinction is measured over (otherwise
+// the classified ones are); `classified_total` is the population every shard holds (< 0: these
+// meshes', one shard's).
 Result<std::shared_ptr<FeatureSets>> Assemble(const storage::Store& store, const storage::Store::Snapshot& snap,
                                               const storage::DescriptorConfig& config, DescriptorType descriptor,
                                               std::vector<MeshInfo> meshes, const RecordSource& records,
-                                              std::vector<storage::LikelihoodModel> models, int classified_total = -1) {
+                                              std::vector<storage::LikelihoodModel> models, bool unsupervised,
+                                              int classified_total = -1) {
   auto sets = std::make_shared<FeatureSets>();
   sets->descriptor = descriptor;
   sets->sequence = snap.sequence();
@@ -97,8 +102,9 @@ Result<std::shared_ptr<FeatureSets>> Assemble(const storage::Store& store, const
   sets->priority.assign(scales, std::vector<std::vector<double>>(n));
   sets->predicted.assign(scales, std::vector<std::vector<double>>(n));
   sets->min_length.assign(scales, std::vector<double>(n, 0.0));
-  sets->classified_here = static_cast<int>(
-      std::count_if(sets->meshes.begin(), sets->meshes.end(), [](const MeshInfo& m) { return !m.class_name.empty(); }));
+  const auto in_population = [&](const MeshInfo& m) { return unsupervised || !m.class_name.empty(); };
+  sets->classified_here =
+      static_cast<int>(std::count_if(sets->meshes.begin(), sets->meshes.end(), in_population));
   sets->classified_meshes = classified_total < 0 ? sets->classified_here : classified_total;
   const int classified_meshes = sets->classified_meshes;
   SHAPEDB_RETURN_IF_ERROR(engine::ParallelForStatus(0, n, [&](std::size_t i) -> Status {
@@ -109,7 +115,8 @@ Result<std::shared_ptr<FeatureSets>> Assemble(const storage::Store& store, const
       const auto scale = static_cast<std::uint8_t>(k);
       SHAPEDB_ASSIGN_OR_RETURN(ScaleRecords rec, records(i, m, scale));
       SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock desc, store.ReadDescriptor(&snap, kind, scale, m.id));
-      MeshScaleFeatures f = MakeMeshScale(m, samples, chord, std::move(desc), std::move(rec), classified_meshes);
+      MeshScaleFeatures f = MakeMeshScale(samples, m.stats.center, chord, std::move(desc), std::move(rec),
+                                          in_population(m), classified_meshes);
       if (!f.full) continue;
       sets->full[k][i] = std::move(f.full);
       sets->selected[k][i] = std::move(f.selected);
@@ -126,10 +133,10 @@ Result<std::shared_ptr<FeatureSets>> Assemble(const storage::Store& store, const
     set.first_row.push_back(0);
     Eigen::Index rows = 0;
     for (std::size_t i = 0; i < n; ++i) {
-      if (sets->full[k][i] && !sets->meshes[i].class_name.empty()) rows += sets->full[k][i]->descriptors.rows();
+      if (sets->full[k][i] && in_population(sets->meshes[i])) rows += sets->full[k][i]->descriptors.rows();
     }
     for (std::size_t i = 0; i < n; ++i) {
-      if (!sets->full[k][i] || sets->meshes[i].class_name.empty()) continue;
+      if (!sets->full[k][i] || !in_population(sets->meshes[i])) continue;
       const engine::RowMatrixXf& d = sets->full[k][i]->descriptors;
       if (set.features.size() == 0) set.features.resize(rows, d.cols());
       set.features.middleRows(set.first_row.back(), d.rows()) = d;
@@ -217,9 +224,12 @@ Result<int> FeatureIndex::ClassifiedHere(const storage::Store::Snapshot& snap) c
     std::lock_guard<std::mutex> lock(mu_);
     if (cache_ && cache_->sequence == snap.sequence()) return cache_->classified_here;
   }
+  // The population distinction is measured over: every mesh when unsupervised.
+  SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DistinctionState> state, store_->ReadDistinctionState(&snap));
+  const bool everyone = state && state->unsupervised();
   int n = 0;
   SHAPEDB_RETURN_IF_ERROR(store_->ForEachMesh(&snap, [&](const MeshInfo& m) {
-    n += m.class_name.empty() ? 0 : 1;
+    n += everyone || !m.class_name.empty() ? 1 : 0;
     return Status::OK();
   }));
   return n;
@@ -249,7 +259,8 @@ Result<std::shared_ptr<const FeatureSets>> FeatureIndex::Load(const storage::Sto
   };
   SHAPEDB_ASSIGN_OR_RETURN(std::shared_ptr<FeatureSets> sets,
                            Assemble(*store_, snap, *config_, static_cast<DescriptorType>(state->descriptor_type),
-                                    std::move(meshes), stored, std::move(*models), classified_total));
+                                    std::move(meshes), stored, std::move(*models), state->unsupervised(),
+                                    classified_total));
   sets->complete = state->complete;
   sets->generation = state->generation;
   return std::shared_ptr<const FeatureSets>(std::move(sets));
@@ -268,10 +279,49 @@ Result<std::shared_ptr<FeatureSets>> FeatureSetsOf(const storage::Store& store, 
   };
   SHAPEDB_ASSIGN_OR_RETURN(std::shared_ptr<FeatureSets> sets,
                            Assemble(store, snap, config, static_cast<DescriptorType>(c.state.descriptor_type), c.meshes,
-                                    computed, c.models));
+                                    computed, c.models, c.state.unsupervised()));
   sets->complete = true;
   sets->generation = c.state.generation;
   return sets;
+}
+
+std::vector<double> RandomPriorityOf(MeshId mesh, std::size_t scale, int points) {
+  return engine::RandomPriorities(points, engine::DeriveSeed(0x52414e44ull, mesh * 16 + scale));
+}
+
+std::shared_ptr<FeatureSets> Reselected(const FeatureSets& sets, TargetSelection selection) {
+  auto out = std::make_shared<FeatureSets>(sets);
+  for (std::size_t k = 0; k < sets.scales.size(); ++k) {
+    tbb::parallel_for(std::size_t{0}, sets.meshes.size(), [&](std::size_t i) {
+      if (!sets.full[k][i] || !sets.selected[k][i]) return;
+      const engine::PdsFeatures& all = *sets.full[k][i];
+      std::vector<double> priority;
+      if (selection == TargetSelection::kRandom) {
+        priority = RandomPriorityOf(sets.meshes[i].id, k, static_cast<int>(all.positions.rows()));
+      } else if (selection == TargetSelection::kPredicted) {
+        priority = sets.predicted[k][i];
+      } else {
+        // §7's likelihood-based selections: the least likely descriptors first, or those
+        // nearest the mesh's median likelihood (the dissertation's best-retrieving band).
+        const Eigen::VectorXd l = sets.likelihood[k].gaussian.LogLikelihood(all.descriptors);
+        std::vector<double> sorted(l.data(), l.data() + l.size());
+        std::sort(sorted.begin(), sorted.end());
+        const double median = sorted.empty() ? 0.0 : sorted[sorted.size() / 2];
+        for (Eigen::Index p = 0; p < l.size(); ++p) {
+          priority.push_back(selection == TargetSelection::kUnlikely ? -l[p] : -std::abs(l[p] - median));
+        }
+      }
+      const std::vector<int> rows = engine::SelectSpread(all.positions, priority, sets.min_length[k][i],
+                                                         static_cast<int>(sets.selected[k][i]->positions.rows()));
+      out->selected[k][i] = std::make_shared<engine::PdsFeatures>(engine::SubsetFeatures(all, rows));
+      out->priority[k][i] = priority;
+      out->predicted[k][i] = std::move(priority);
+    });
+  }
+  tbb::parallel_for(std::size_t{0}, sets.scales.size(), [&](std::size_t k) {
+    out->candidates[k] = std::make_unique<index::CandidateIndex>(CandidateRowsAt(*out, k), sets.meshes.size());
+  });
+  return out;
 }
 
 std::vector<engine::RankToDifference> QueryRankToDifference(const engine::DescriptorSet& classified,

@@ -41,16 +41,17 @@ struct FeatureSets {
   std::vector<std::vector<std::vector<double>>> priority;
   std::vector<std::vector<std::vector<double>>> predicted;
   std::vector<std::vector<double>> min_length;
-  // Per scale: the likelihood model (predicts a new query's distinction), and every classified
-  // mesh's full descriptors, the lists a new query's RTDs are measured against.
+  // Per scale: the likelihood model (predicts a new query's distinction), and the full
+  // descriptors of every mesh of the population distinction is measured over (the classified
+  // meshes; every mesh when unsupervised), the lists a new query's RTDs are measured against.
   std::vector<storage::LikelihoodModel> likelihood;
   std::vector<engine::DescriptorSet> classified;
   // Per scale, the candidate index over every mesh's selected features (owners are positions
   // in `meshes`).
   std::vector<std::shared_ptr<const index::CandidateIndex>> candidates;
   std::uint64_t sequence = 0;  // of the snapshot it was read from
-  // Classified meshes among `meshes`, and among every shard's (what the RTDs of targets are
-  // prefixes of): equal with one shard.
+  // Meshes of that population among `meshes`, and among every shard's (what the RTDs of targets
+  // are prefixes of): equal with one shard.
   int classified_here = 0;
   int classified_meshes = 0;
 
@@ -71,7 +72,8 @@ class FeatureIndex {
   // (< 0: of this one, the whole database).
   [[nodiscard]] Result<std::shared_ptr<const FeatureSets>> At(const storage::Store::Snapshot& snap,
                                                               int classified_total = -1) const;
-  // The classified meshes `snap` holds (from the cached sets when they are of it).
+  // The meshes of the population `snap` holds: the classified ones, or when unsupervised every
+  // one (from the cached sets when they are of it).
   [[nodiscard]] Result<int> ClassifiedHere(const storage::Store::Snapshot& snap) const;
 
   // The feature sets of `snap`, read from the store (what At does on a miss).
@@ -171,6 +173,21 @@ struct TargetSearch {
                                                                  const storage::Store::Snapshot& snap,
                                                                  const storage::DescriptorConfig& config,
                                                                  const ComputedDistinction& computed);
+
+// The random priorities of a mesh's `points` descriptors at a scale: the one rule of the random
+// selections the evaluation compares distinction with (local-l2-random, pds-random).
+[[nodiscard]] std::vector<double> RandomPriorityOf(MeshId mesh, std::size_t scale, int points);
+
+// Selections the evaluation compares distinction's with: random priorities (RandomPriorityOf);
+// by likelihood under the scale's Gaussian (§7): the least likely descriptors first, or those
+// nearest the mesh's median likelihood; or every mesh by its predicted distinction (§7.2.3,
+// what an unclassified mesh selects by).
+enum class TargetSelection { kRandom, kUnlikely, kMidLikely, kPredicted };
+
+// The same feature sets with every mesh's selected features replaced by a selection of as many
+// features, spaced as its own, by `selection`, and its priorities (those a reselection and a
+// fast query rank by) that selection's: pds-random, pds-unlikely, pds-midlikely, pds-predicted.
+[[nodiscard]] std::shared_ptr<FeatureSets> Reselected(const FeatureSets& sets, TargetSelection selection);
 
 // A query's own retrieval lists against every classified mesh of `classified`, one
 // rank-to-difference mapping per row of `descriptors`: what a query from a file (or a held-out

@@ -115,12 +115,13 @@ Status MaintainedDistinction::Load(const PcaSet& bases) {
                            store_->ReadLikelihoodModels(snap.get(), scales));
   if (!models) return Status::Corruption("maintained distinction is missing a likelihood model");
   ms->models = std::move(*models);
-  std::vector<MeshInfo> meshes;
+  std::vector<MeshInfo> meshes;  // with their distinction classes (the pseudo-classes when unsupervised)
   SHAPEDB_RETURN_IF_ERROR(store_->ForEachMesh(snap.get(), [&](const MeshInfo& m) {
     meshes.push_back(m);
     return Status::OK();
   }));
-  for (const MeshInfo& m : meshes) {
+  for (MeshInfo& m : meshes) {
+    SHAPEDB_ASSIGN_OR_RETURN(m.class_name, DistinctionClassOf(*store_, snap.get(), *state, m));
     MaintainedState::MeshCache& c = ms->meshes[m.id];
     SHAPEDB_ASSIGN_OR_RETURN(storage::SampleRecord s, store_->ReadSamples(snap.get(), m.id));
     c.positions = std::move(s.positions);
@@ -502,8 +503,17 @@ Status MaintainedDistinction::Insert(const std::vector<PreparedMesh>& meshes, co
   const std::size_t scales = config_->options.scales.size();
   std::vector<index::RListChanges> touched(scales);
   for (const PreparedMesh& p : meshes) {
-    const bool classified = !p.info.class_name.empty();
-    const int class_id = classified ? ms->ClassId(p.info.class_name) : -1;
+    // Its distinction class: its own, or when unsupervised the pseudo-class of its GHSD, which
+    // the shard that described it tells the others.
+    std::string distinction_class = p.info.class_name;
+    if (ms->state.unsupervised()) {
+      if (p.held) {
+        distinction_class = DistinctionClassOf(ms->state, p.info, p.global.ghsd.data(), p.global.ghsd.size());
+      }
+      if (!shards_->single()) distinction_class = shards_->Broadcast(distinction_class, shards_->OwnerOf(p.info.id));
+    }
+    const bool classified = !distinction_class.empty();
+    const int class_id = classified ? ms->ClassId(distinction_class) : -1;
     std::vector<std::vector<float>> rows(scales);
     Status described = Status::OK();
     if (p.held) {
@@ -552,7 +562,7 @@ Status MaintainedDistinction::Remove(const MeshInfo& info, storage::Store::Batch
     }
   }
   SHAPEDB_RETURN_IF_ERROR(shards_->Agree(known));
-  if (info.class_name.empty()) return Status::OK();
+  if (info.class_name.empty() && !ms->state.unsupervised()) return Status::OK();  // in no list
   std::vector<index::RListChanges> changes(scales);
   SHAPEDB_RETURN_IF_ERROR(RemoveFromLists(info.id, &changes, stats));
   const engine::Stopwatch time;
@@ -565,6 +575,9 @@ Status MaintainedDistinction::Remove(const MeshInfo& info, storage::Store::Batch
 Status MaintainedDistinction::SetClass(const MeshInfo& info, const std::string& class_name,
                                        storage::Store::Batch* batch, WriteStats* stats) {
   MaintainedState* ms = state_.get();
+  // Unsupervised distinction is measured against pseudo-classes of shape, which a label does
+  // not change: the labels count from the next build on (DistinctionInfo::unsupervised).
+  if (ms->state.unsupervised()) return Status::OK();
   const std::size_t scales = config_->options.scales.size();
   const bool held = shards_->Owns(info.id);
   const bool was = !info.class_name.empty(), now = !class_name.empty();

@@ -170,7 +170,19 @@ class BuildCommand : public Command {
     std::printf("PCA generation %llu%s: fitted in %.1f s, %llu meshes compressed in %.1f s\n",
                 static_cast<unsigned long long>(r->pca_generation), r->resumed ? " (resumed)" : "", r->fit_seconds,
                 static_cast<unsigned long long>(r->meshes_compressed), r->compress_seconds);
-    if (r->distinction_generation > 0) {
+    if (r->distinction_generation > 0 && r->unsupervised) {
+      std::printf(
+          "distinction generation %llu (%s on %s, %s%s) without labels (%llu classified meshes): measured against %llu "
+          "pseudo-classes of global shape; lists and scores %.1f s, likelihood, prediction and selection %.1f s, "
+          "written in %.1f s. Classify meshes (set-class, import-classification) and build again to measure it "
+          "against their classes\n",
+          static_cast<unsigned long long>(r->distinction_generation), o.distinction_metric.c_str(),
+          DescriptorTypeName(r->descriptor),
+          r->truncation > 0 ? ("first " + std::to_string(r->truncation) + " meshes").c_str() : "exact",
+          r->maintained ? ", maintained" : "", static_cast<unsigned long long>(r->classified_meshes),
+          static_cast<unsigned long long>(r->pseudo_classes), r->distinction_seconds, r->model_seconds,
+          r->write_seconds);
+    } else if (r->distinction_generation > 0) {
       std::printf(
           "distinction generation %llu (%s on %s, %s%s) of %llu classified meshes: lists and scores %.1f s, "
           "likelihood, "
@@ -180,8 +192,7 @@ class BuildCommand : public Command {
           r->maintained ? ", maintained" : "", static_cast<unsigned long long>(r->classified_meshes),
           r->distinction_seconds, r->model_seconds, r->write_seconds);
     } else {
-      std::printf("no distinction: the database has %llu classified meshes (2 are needed)\n",
-                  static_cast<unsigned long long>(r->classified_meshes));
+      std::printf("no distinction: it needs two meshes or more\n");
     }
     std::printf("%-5s %-6s %6s -> %-5s %10s %8s\n", "type", "scale", "dim", "kept", "explained", "rows");
     for (const PcaBasisInfo& b : info->bases) {

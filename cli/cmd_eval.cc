@@ -47,6 +47,8 @@ class EvalCommand : public Command {
         "--method", methods_,
         "Matching method, repeatable (default ghsd): ghsd, d2, shells; local-l2, local-l2-distinct, "
         "local-l2-random, local-l2-likely, at @SCALE (default 1.0); pds (priority-driven search) with any of "
+        "-random, -unlikely, -midlikely or -predicted (each target's features another selection of as many: "
+        "random, least likely first, nearest its median likelihood, by predicted distinction), "
         "-nodistinct (all target points), -l2 (L2 instead of the rank cost), -scale1 (scale 1.0 only), "
         "-fast[N] (N query features, default " +
             std::to_string(QueryOptions{}.fast_features) +
@@ -78,6 +80,9 @@ class EvalCommand : public Command {
         ->check(AtLeast(2));
     c->add_option("--seed", seed_, "Seed of the folds' shuffle")->capture_default_str();
     c->add_option("--fold-csv", fold_csv_, "Write every method's per-fold scores as CSV");
+    c->add_flag("--hide-labels", hide_labels_,
+                "Leave-one-out with every label hidden from distinction: it is measured against pseudo-classes of "
+                "global shape, as a database without labels builds it; the classification only scores");
     // The distinction a cross-validation, a classification other than the stored one, or any of
     // these flags computes in memory (the store is not changed).
     distinction_ = AddFlags(c, &build_, {"refit", "max_fit_rows", "max_fsd_fit_rows"},
@@ -118,7 +123,8 @@ class EvalCommand : public Command {
     // Under another classification than the stored one, distinction is computed for it in
     // memory (the database keeps its own).
     const bool foreign = FormatClassification(*stored) != FormatClassification(*cla);
-    const bool recompute = folds_ > 0 || foreign || AnyGiven(distinction_);
+    const bool recompute = folds_ > 0 || foreign || hide_labels_ || AnyGiven(distinction_);
+    if (hide_labels_ && folds_ > 0) return UsageError("--hide-labels is leave-one-out: drop --folds");
     if (folds_ > 0 && (!matrix_.empty() || !plot_.empty() || !pr_csv_.empty() || !tier_.empty() || !distance_.empty() ||
                        !html_.empty())) {
       return UsageError(
@@ -174,6 +180,7 @@ class EvalCommand : public Command {
       for (const std::string& model : cla->ModelOrder()) classes.push_back(cla->classes[class_of.at(model)].name);
       CrossValidationOptions cv;
       cv.build = build_;
+      cv.hide_labels = hide_labels_;
       if (folds_ > 0) {
         Result<std::vector<int>> f = StratifiedFolds(*cla, folds_, seed_);
         if (!f.ok()) return Fail(f.status());
@@ -322,7 +329,9 @@ class EvalCommand : public Command {
                               {"normalized_dcg", s.dcg / mean_dcg - 1},
                               {"queries", r.result.per_model.size()},
                               {"seconds", r.seconds},
-                              {"distinction", recompute ? (folds_ > 0 ? "per fold" : "recomputed") : "stored"}};
+                              {"distinction", hide_labels_ ? "labels hidden"
+                                             : recompute ? (folds_ > 0 ? "per fold" : "recomputed")
+                                                         : "stored"}};
         if (folds_ > 0) {
           nlohmann::json folds = nlohmann::json::array();
           for (const BenchmarkResult& f : r.folds) {
@@ -352,7 +361,9 @@ class EvalCommand : public Command {
     } else {
       std::printf("%zu models, %zu queries (leave-one-out%s; micro-averaged %%)\n", ids.size(),
                   rows.front().result.per_model.size(),
-                  recompute ? (", distinction computed for " + fs::path(cla_).filename().string()).c_str() : "");
+                  hide_labels_ ? ", distinction computed with every label hidden"
+                  : recompute  ? (", distinction computed for " + fs::path(cla_).filename().string()).c_str()
+                               : "");
     }
     std::printf("%-22s %6s %7s %7s %6s %6s %8s %9s %8s%s\n", "method", "NN", "1-Tier", "2-Tier", "E", "DCG", "macroDCG",
                 "normDCG", "seconds", folds_ > 0 ? "  DCG sd" : "");
@@ -387,6 +398,7 @@ class EvalCommand : public Command {
   BuildOptions build_;
   std::vector<std::pair<std::string, CLI::Option*>> distinction_;
   bool icons_ = false;
+  bool hide_labels_ = false;
   double icon_scale_ = IconOptions{}.scale;
   std::vector<std::string> methods_;
 };

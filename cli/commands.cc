@@ -633,6 +633,21 @@ class InfoCommand : public Command {
                   r == 0 ? "full lists" : ("R = " + std::to_string(r)).c_str(),
                   dist["complete"].get<bool>() ? "current" : "stale (run build)",
                   dist["metric"].get<std::string>().c_str(), dist["classified_meshes"].get<unsigned long long>());
+      // Which labels the distinction was measured against.
+      const auto classified_now = j["classified"].get<unsigned long long>();
+      if (dist["unsupervised"].get<bool>()) {
+        std::printf("labels       none at the build: unsupervised, against %llu pseudo-classes of global shape%s\n",
+                    dist["pseudo_classes"].get<unsigned long long>(),
+                    classified_now >= 2 ? " (meshes are classified now: build to use their classes)" : "");
+      } else {
+        const auto classified_then = dist["classified_meshes"].get<unsigned long long>();
+        std::printf("labels       %s: against the classes of %llu meshes%s\n",
+                    classified_then < j["meshes"].get<unsigned long long>() ? "partly labeled" : "labeled",
+                    classified_then,
+                    classified_then < j["meshes"].get<unsigned long long>()
+                        ? ", the others' distinction predicted from likelihood"
+                        : "");
+      }
     }
     std::printf("disk         %.1f MB\n", static_cast<double>(j["disk_bytes"].get<std::uint64_t>()) / (1024.0 * 1024.0));
     return kExitOk;

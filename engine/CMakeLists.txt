@@ -20,6 +20,7 @@ target_sources(shapedb_engine PRIVATE
   distinction/batch_distinction.cc
   distinction/likelihood.cc
   distinction/metrics.cc
+  distinction/pseudo_classes.cc
   distinction/rtd.cc
   distinction/selection.cc
   distinction/vertex_distinction.cc

@@ -325,6 +325,8 @@ std::string EncodeDistinctionState(const DistinctionState& s) {
   b.setMaintained(s.maintained);
   b.setMinLength(s.min_length);
   b.setMaxFeatures(s.max_features);
+  b.setPseudoClasses(Bytes(s.pseudo_classes.data(), static_cast<std::size_t>(s.pseudo_classes.size())));
+  b.setPseudoClassColumns(static_cast<std::uint32_t>(s.pseudo_classes.cols()));
   return ToBytes(message);
 }
 
@@ -344,6 +346,16 @@ Result<DistinctionState> DecodeDistinctionState(std::string_view bytes) {
         s.maintained = in.getMaintained();
         s.min_length = in.getMinLength();
         s.max_features = in.getMaxFeatures();
+        const std::size_t cols = in.getPseudoClassColumns(), size = in.getPseudoClasses().size();
+        if (size > 0) {
+          if (cols == 0 || size % (cols * sizeof(float)) != 0) {
+            return Status::Corruption("distinction state's pseudo-class centroids are malformed");
+          }
+          s.pseudo_classes.resize(static_cast<Eigen::Index>(size / (cols * sizeof(float))),
+                                  static_cast<Eigen::Index>(cols));
+          if (!CopyBytes(in.getPseudoClasses(), s.pseudo_classes.data(), static_cast<std::size_t>(s.pseudo_classes.size())))
+            return Status::Corruption("distinction state's pseudo-class centroids are malformed");
+        }
         if (s.maintained && s.truncation == 0)
           return Status::Corruption("distinction state is maintained without a truncation R");
         if (s.descriptor_type != 1 && s.descriptor_type != 2) {

@@ -66,6 +66,12 @@ struct DistinctionState {
   bool maintained = false;  // R-lists stored and maintained (truncation = R)
   double min_length = 0.3;  // selection spacing, x RAVG (what maintenance reselects with)
   std::uint32_t max_features = 15;
+  // Built without labels (fewer than two classified meshes): every mesh's distinction class is
+  // the nearest of these #k by GHSD-width centroids, and every mesh has lists and RTDs of its
+  // own. Empty: distinction is measured against the meshes' own classes.
+  engine::RowMatrixXf pseudo_classes;
+
+  [[nodiscard]] bool unsupervised() const { return pseudo_classes.rows() > 0; }
 };
 
 // The maintained list of one descriptor: (mesh, nearest point) of its exact first L meshes,

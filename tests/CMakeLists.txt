@@ -47,6 +47,7 @@ shapedb_test(engine_tests
   engine/eval/icon_test.cc
   engine/simplify/simplify_test.cc
   engine/distinction/distinction_test.cc
+  engine/distinction/pseudo_classes_test.cc
   engine/pds/descriptor_distance_test.cc
   engine/pds/pds_test.cc
   engine/pds/ranking_test.cc
@@ -80,6 +81,7 @@ shapedb_test(api_tests
   api/database_processes_test.cc
   api/applications_test.cc
   api/database_operations_test.cc
+  api/unsupervised_distinction_test.cc
   tsan_environment.cc)
 # The other processes of the many-processes tests.
 add_executable(process_child api/process_child.cc)

@@ -298,7 +298,9 @@ class Database:
         """The database's state as a dict: path, read_only, descriptors (the configuration it
         was created with: points, scales, seed, sigma_voxels, frame), pca (generation,
         complete, bases) and distinction (generation, complete, metric, truncation,
-        classified_meshes, descriptor, maintained, seconds)."""
+        classified_meshes, unsupervised and pseudo_classes - built with fewer than two
+        classified meshes, distinction is measured against pseudo-classes of global shape -
+        descriptor, maintained, seconds)."""
         return self._h.info()
 
     def storage(self, id):  # noqa: A002

@@ -188,6 +188,11 @@ struct DistinctionState {
                                 # exact by every insert, remove and reclassification
   minLength @11 :Float64;       # feature spacing of the selections, x RAVG
   maxFeatures @12 :UInt32;      # feature cap of the selections (0: none)
+  pseudoClasses @13 :Data;      # float32, #k x pseudoClassColumns, row-major: built with fewer than
+                                # two classified meshes, every mesh's distinction class is the
+                                # nearest of these GHSD centroids (engine/distinction/pseudo_classes.h);
+                                # empty: distinction is measured against the meshes' own classes
+  pseudoClassColumns @14 :UInt32;
 }
 
 # Column family "reverse", key = scale index (1 byte), mesh id (8), point (2, big-endian): the

@@ -576,6 +576,42 @@ TEST_F(CliTest, ClassesFromFoldersAndImportClassificationRoundTrip) {
   EXPECT_EQ(Cli("--db db check --deep").rc, 0);
 }
 
+// Issue 36, the new user's loop: a folder imported without labels builds (unsupervised, and says
+// what labels would add), `info` says which labels the distinction used, and the meshes are
+// searched by id and by file at once.
+TEST_F(CliTest, AnUnlabeledFolderBuildsAndIsSearched) {
+  ASSERT_EQ(Cli("--db db init --points 16 --scales 1").rc, 0);
+  std::filesystem::create_directories(dir_.File("real"));
+  for (int i = 0; i < 6; ++i) {
+    ASSERT_OK(WriteMeshFile(dir_.File("real/D0000" + std::to_string(i) + ".obj"),
+                            GenerateShape(i % 2 == 0 ? "car" : "mug", static_cast<std::uint64_t>(i)).value()));
+  }
+  ASSERT_EQ(Cli("--db db import-folder real").rc, 0);
+  CliRun r = Cli("--db db build");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_NE(r.out.find("without labels"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("build again"), std::string::npos) << r.out;
+  r = Cli("--db db info");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_NE(r.out.find("unsupervised"), std::string::npos) << r.out;
+  r = Cli("--db db query --id D00002 --top 3 --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["matches"].size(), 3u) << r.out;
+  r = Cli("--db db query real/D00002.obj --top 1 --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["matches"][0]["name"], "D00002") << r.out;
+  // Labels later: info says the next build uses them.
+  ASSERT_EQ(Cli("--db db set-class D00000 car --create-class").rc, 0);
+  ASSERT_EQ(Cli("--db db set-class D00002 car").rc, 0);
+  r = Cli("--db db info");
+  EXPECT_NE(r.out.find("build to use their classes"), std::string::npos) << r.out;
+  EXPECT_EQ(Cli("--db db check --deep").rc, 0);
+  r = Cli("--db db build");
+  EXPECT_NE(r.out.find("of 2 classified meshes"), std::string::npos) << r.out;
+  r = Cli("--db db info");
+  EXPECT_NE(r.out.find("partly labeled"), std::string::npos) << r.out;
+}
+
 TEST_F(CliTest, InfoShowCheckDescribeBackupCompactAndManyQueries) {
   ASSERT_TRUE(WriteProceduralSet(dir_.File("models"), {.seed = 5, .models_per_class = 2}).ok());
   ASSERT_EQ(Cli("--db db init --points 16 --scales 0.5,1").rc, 0);

@@ -482,6 +482,34 @@ TEST_F(ShardedTest, WritesKeepTheShardsEqualToOneDatabase) {
   }
   ExpectBothDeepChecksPass();
   ExpectSameStores();
+
+  // Every label removed (issue 36): both build unsupervised distinction (pseudo-classes fitted
+  // on shard 0 over every shard's GHSDs), and stay equal through an insert (its pseudo-class
+  // from the shard that described it), a label (which unsupervised distinction does not use)
+  // and a remove.
+  Classification none;
+  ASSERT_TRUE(one_->ImportClassification(none, {.replace = true}).ok());
+  ASSERT_TRUE(sharded_->ImportClassification(none, {.replace = true}).ok());
+  Result<BuildReport> ua = one_->Build(b);
+  Result<BuildReport> ub = sharded_->Build(b);
+  ASSERT_TRUE(ua.ok() && ub.ok()) << ub.status().ToString();
+  EXPECT_TRUE(ua->unsupervised);
+  EXPECT_TRUE(ub->unsupervised);
+  EXPECT_EQ(ua->pseudo_classes, ub->pseudo_classes);
+  ExpectSameStores();
+  Result<Mesh> mug = GenerateShape("mug", 33);
+  ASSERT_TRUE(mug.ok());
+  both([&](Database& db) { return db.Insert(*mug, InsertOptions()); }, "insert without labels");
+  ids = Ids();
+  both([&](Database& db) { return Result<int>(db.SetClass(ids[1], "mug", {.create_class = true})); }, "a label");
+  both([&](Database& db) { return Result<int>(db.Remove(ids[2], WriteOptions())); }, "remove without labels");
+  ExpectBothDeepChecksPass();
+  ExpectSameStores();
+  for (MeshId id : Ids()) {
+    ExpectSameQuery(one_->QueryById(id, QueryOptions()), sharded_->QueryById(id, QueryOptions()),
+                    "unsupervised, mesh " + std::to_string(id));
+  }
+  ExpectSameQuery(one_->Query(*mug, QueryOptions()), sharded_->Query(*mug, QueryOptions()), "unsupervised, a file");
 }
 
 }  // namespace

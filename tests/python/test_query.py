@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import shapedb
-from conftest import BUILD_FAST, FAST, MODELS_PER_CLASS, cube, model_file
+from conftest import BUILD_FAST, CLASSES, FAST, MODELS_PER_CLASS, cube, model_file
 from test_mesh import FakeTrimesh
 
 
@@ -242,3 +242,22 @@ def test_deep_check(reader):
     rep = reader.check(deep=True)
     assert rep.deep and rep.deep_recomputed and rep.deep_records > 0 and rep.problems == []
     assert "dcg" in shapedb.distinction_metrics()
+
+
+def test_an_unlabeled_folder_builds_and_is_searched(empty_db, proc_set):
+    """Issue 36: a folder imported without labels builds unsupervised distinction (pseudo-
+    classes of global shape) and answers queries by id and by file through the default path."""
+    db = empty_db
+    rep = db.import_folder(os.path.join(proc_set.folder, "db"))
+    assert rep.inserted == MODELS_PER_CLASS * CLASSES
+    built = db.build(**BUILD_FAST)
+    assert built.unsupervised and built.pseudo_classes >= 2 and built.classified_meshes == 0
+    info = db.info()["distinction"]
+    assert info["unsupervised"] and info["pseudo_classes"] == built.pseudo_classes
+    stored = db.list()
+    by_id = db.query(stored[0].id, top=5)
+    assert len(by_id.matches) == 5
+    by_file = db.query(model_file(proc_set, stored[0].name.lstrip("m")), top=5)
+    assert by_file.matches[0].id == stored[0].id  # its own stored copy first
+    rep = db.check(deep=True)
+    assert rep.deep_recomputed and rep.problems == []

@@ -98,6 +98,11 @@ struct BuildReport {
   double compress_seconds = 0;
   std::uint64_t distinction_generation = 0;
   std::uint64_t classified_meshes = 0;
+  // Fewer than two meshes were classified: distinction was measured against pseudo-classes, groups
+  // of meshes alike in global shape (GHSD k-means), over every mesh; classifying meshes and
+  // building again measures it against their classes instead.
+  bool unsupervised = false;
+  std::uint64_t pseudo_classes = 0;  // the groups (0: labeled)
   bool maintained = false;  // the mode the build left the database in
   int truncation = 0;       // R of the lists it scored (0: full lists)
   // What its distinction was computed on; with fewer than 2 classified meshes (none computed),
@@ -142,6 +147,11 @@ struct DistinctionInfo {
   std::string metric;            // "dcg", ...
   int truncation = 0;            // 0: exact over full retrieval lists
   std::uint64_t classified_meshes = 0;
+  // Built with fewer than two classified meshes: distinction is measured against pseudo-classes
+  // of global shape (BuildReport::unsupervised), every mesh has lists of its own, and classes
+  // set since are used from the next build on.
+  bool unsupervised = false;
+  std::uint64_t pseudo_classes = 0;                  // the groups (0: labeled)
   double seconds = 0;                                // time of the last distinction computation
   DescriptorType descriptor = DescriptorType::kHsd;  // what distinction and PDS are computed on
   bool maintained = false;                           // R-truncated lists (R = truncation) kept exact by every

@@ -69,7 +69,9 @@ struct BenchmarkResult {
 // meshes[i] as the query (row-major, #meshes^2): "ghsd", "d2", "shells" (global descriptors,
 // L2), or "local-l2" (each query descriptor's nearest target descriptor, summed, §7.2.3) with
 // targets reduced by "-distinct", "-random" or "-likely" selections, at "@<scale>" (default
-// 1.0); or "pds" and its variants (suffixes -nodistinct, -l2, -scale1, -fast[<N>], -f<N>, -k<N>,
+// 1.0); or "pds" and its variants (suffixes -random, -unlikely, -midlikely, -predicted: every
+// target's features another selection of as many, the baselines of distinction; -nodistinct,
+// -l2, -scale1, -fast[<N>], -f<N>, -k<N>,
 // -maxrank<R>, -exhaustive, -c<N>, -cn<N>, -cp<N>, ...: the QueryOptions distinct, use_rank,
 // scales, fast and fast_features, max_target_features, k, max_rank, exhaustive, candidates,
 // candidate_neighbors, candidate_probes), whose row i holds each other mesh's position (1 =
@@ -91,6 +93,10 @@ struct CrossValidationOptions {
   // The distinction each fold computes: these build options' metric, mode and R (kKeep: the
   // database's), selection spacing and cap, and descriptor.
   BuildOptions build;
+  // Every label hidden from distinction (leave-one-out only): distinction is unsupervised, as a
+  // database without classified meshes builds it (BuildReport::unsupervised), and `classes`
+  // only score the lists. Held-out folds would have nothing to train on but the same shapes.
+  bool hide_labels = false;
   // Progress and cancellation, over the folds done.
   ProgressCallback progress;
 };

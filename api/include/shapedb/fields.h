@@ -641,6 +641,9 @@ struct Description<BuildReport> {
     v(F("compress_seconds", &BuildReport::compress_seconds, "Seconds compressing"));
     v(F("distinction_generation", &BuildReport::distinction_generation, "Distinction generation (0: none)"));
     v(F("classified_meshes", &BuildReport::classified_meshes, "Classified meshes"));
+    v(F("unsupervised", &BuildReport::unsupervised,
+        "Measured against pseudo-classes of global shape (fewer than 2 classified meshes)"));
+    v(F("pseudo_classes", &BuildReport::pseudo_classes, "Pseudo-classes (0: labeled)"));
     v(F("maintained", &BuildReport::maintained, "The mode the build left: maintained (true) or exact"));
     v(F("truncation", &BuildReport::truncation, "R of the lists scored (0: full lists)"));
     v(F("descriptor", &BuildReport::descriptor, "What distinction was (or would have been) computed on"));
@@ -700,6 +703,9 @@ struct Description<DistinctionInfo> {
     v(F("metric", &DistinctionInfo::metric, "Retrieval metric"));
     v(F("truncation", &DistinctionInfo::truncation, "R (0: full lists)"));
     v(F("classified_meshes", &DistinctionInfo::classified_meshes, "Classified meshes at the last build"));
+    v(F("unsupervised", &DistinctionInfo::unsupervised,
+        "Measured against pseudo-classes of global shape (built with fewer than 2 classified meshes)"));
+    v(F("pseudo_classes", &DistinctionInfo::pseudo_classes, "Pseudo-classes (0: labeled)"));
     v(F("seconds", &DistinctionInfo::seconds, "Seconds of the last distinction computation"));
     v(F("descriptor", &DistinctionInfo::descriptor, "Descriptor distinction and search use (or a first build would)"));
     v(F("maintained", &DistinctionInfo::maintained, "Kept current by every write"));
