@@ -248,8 +248,8 @@ TEST_F(DatabaseMaintenanceTest, FsdDistinctionExactAndMaintained) {
 // HSD when it does not (and FSD is then refused).
 TEST_F(DatabaseMaintenanceTest, AFirstBuildTakesTheDefaultDescriptorWhereItIsDescribed) {
   {
-    // With one classified mesh nothing is computed, and the report names the descriptor a
-    // build would take (it said HSD whatever the database described).
+    // With one classified mesh distinction is unsupervised, on the descriptor a first build
+    // takes (the report said HSD whatever the database described).
     testing::TempDir one;
     std::unique_ptr<Database> db = Database::Open(one.File("db"), testing::FastOptions()).value();
     ASSERT_TRUE(db->Insert(Shape(0), {.name = "m0", .class_name = Class(0), .create_class = true}).ok());
@@ -258,7 +258,8 @@ TEST_F(DatabaseMaintenanceTest, AFirstBuildTakesTheDefaultDescriptorWhereItIsDes
     const Result<BuildReport> built = db->Build();
     ASSERT_TRUE(built.ok()) << built.status().ToString();
     const BuildReport& r = *built;
-    EXPECT_EQ(r.distinction_generation, 0u);
+    EXPECT_EQ(r.distinction_generation, 1u);
+    EXPECT_TRUE(r.unsupervised);
     EXPECT_EQ(r.classified_meshes, 1u);
     EXPECT_EQ(r.descriptor, kDefaultDescriptor);
   }

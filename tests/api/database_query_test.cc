@@ -356,14 +356,15 @@ TEST_F(DatabaseQueryTest, BadQueriesAreRefusedClearly) {
   o = QueryOptions{};
   o.scales = {7.0};
   EXPECT_TRUE(db->QueryById(1, o).status().IsInvalidArgument());
-  // An empty database, and one without classes, refuse rather than crash.
+  // An empty database refuses rather than crash; one without classes builds unsupervised
+  // distinction and answers (issue 36; it refused before).
   auto empty = Database::Open(local_.File("empty"), testing::FastOptions()).value();
   EXPECT_EQ(empty->Query(testing::UnitCube()).status().code(), Status::Code::kFailedPrecondition);
   auto unlabelled = Database::Open(local_.File("unlabelled"), testing::FastOptions()).value();
   for (int i = 0; i < 3; ++i)
     ASSERT_TRUE(unlabelled->Insert(GenerateShape("mug", static_cast<std::uint64_t>(i)).value(), {}).ok());
-  ASSERT_TRUE(unlabelled->Build().ok());
-  EXPECT_EQ(unlabelled->Query(testing::UnitCube()).status().code(), Status::Code::kFailedPrecondition);
+  EXPECT_TRUE(unlabelled->Build().value().unsupervised);
+  EXPECT_EQ(unlabelled->Query(testing::UnitCube()).value().matches.size(), 3u);
 }
 
 // Readers running while a writer removes and inserts see, every one of them, the answer of
