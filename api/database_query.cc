@@ -442,7 +442,7 @@ Status DatabaseImpl::DescribeQuery(const Mesh& mesh, const FeatureSets& sets, co
     f->ravg = d.mean_distance;
     f->mean_chord = chord;
     f->center = stats.center;
-    (*predicted)[k] = Predict(sets.likelihood[k], f->descriptors).predicted;
+    (*predicted)[k] = QuerySelectionPriorities(sets.unsupervised, Predict(sets.likelihood[k], f->descriptors));
     (*features)[k] = std::move(f);
     return Status::OK();
   });

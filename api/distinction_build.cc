@@ -48,6 +48,21 @@ Prediction Predict(const storage::LikelihoodModel& model, Eigen::VectorXd likeli
   return out;
 }
 
+double SelectionPriority(bool unsupervised, float score, double likelihood, double predicted) {
+  if (unsupervised) return -likelihood;
+  return std::isnan(score) ? predicted : static_cast<double>(score);
+}
+
+std::vector<double> QuerySelectionPriorities(bool unsupervised, const Prediction& prediction) {
+  std::vector<double> out;
+  out.reserve(prediction.predicted.size());
+  for (std::size_t r = 0; r < prediction.predicted.size(); ++r) {
+    out.push_back(SelectionPriority(unsupervised, std::nanf(""), prediction.likelihood[static_cast<Eigen::Index>(r)],
+                                    prediction.predicted[r]));
+  }
+  return out;
+}
+
 std::size_t GaussianFitStride(std::size_t pooled) {
   return std::max<std::size_t>(1, (pooled + kMaxGaussianRows - 1) / kMaxGaussianRows);
 }
@@ -540,14 +555,15 @@ Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, cons
         d.scores.push_back(score[row]);
         d.likelihood.push_back(static_cast<float>(prediction.likelihood[static_cast<Eigen::Index>(row)]));
         d.predicted.push_back(static_cast<float>(prediction.predicted[row]));
-        priority[static_cast<std::size_t>(p)] = labelled ? score[row] : d.predicted.back();
+        priority[static_cast<std::size_t>(p)] = SelectionPriority(out.state.unsupervised(), labelled ? score[row] : NAN,
+                                                                  d.likelihood.back(), d.predicted.back());
       }
       if (maintained) {
         // Records come from the one function incremental maintenance uses too.
         MaintainedState::MeshCache& c = ms->meshes.at(meshes[i].id);
         c.likelihood[k] = d.likelihood;
         c.predicted[k] = d.predicted;
-        MeshScaleRecords r = MaintainedMeshRecords(*ms->scales[k], meshes[i].id, c, k, state, points);
+        MeshScaleRecords r = MaintainedMeshRecords(*ms->scales[k], meshes[i].id, c, k, out.state, points);
         out.dist[k][i] = std::move(r.dist);
         out.rtds[k][i] = std::move(r.rtd);
         out.features[k][i] = std::move(r.features);

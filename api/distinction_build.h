@@ -80,6 +80,17 @@ struct Prediction {
 // The same from log-likelihoods already computed (a build fits its predictor on them first).
 [[nodiscard]] Prediction Predict(const storage::LikelihoodModel& model, Eigen::VectorXd likelihood);
 
+// The priority a descriptor is selected by (§5.1.2; a fast query's features are ranked by the
+// same): its distinction where it was measured against labels (`score`, NaN where not),
+// otherwise its predicted distinction; in an unsupervised state its negated log-likelihood,
+// the least likely first (§7's likelihood-based selection). Why not the pseudo-classes'
+// distinction: on the PSB training half with every label hidden it retrieved 1.0 DCG worse
+// than a random selection of as many features, the least likely ones as well as random
+// (bench/run_no_label_table.py).
+[[nodiscard]] double SelectionPriority(bool unsupervised, float score, double likelihood, double predicted);
+// The same for each descriptor of a query (every score NaN).
+[[nodiscard]] std::vector<double> QuerySelectionPriorities(bool unsupervised, const Prediction& prediction);
+
 // The Gaussian of a scale is fitted on every stride-th of the `pooled` descriptor rows (all
 // meshes', mesh by mesh in id order, point by point), so that at most 65,536 are used.
 [[nodiscard]] std::size_t GaussianFitStride(std::size_t pooled);

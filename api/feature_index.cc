@@ -37,16 +37,17 @@ struct ScaleRecords {
 using RecordSource = std::function<Result<ScaleRecords>(std::size_t, const MeshInfo&, std::uint8_t)>;
 
 MeshScaleFeatures MakeMeshScale(const storage::SampleRecord& samples, const Eigen::Vector3d& center, double chord,
-                                storage::DescriptorBlock desc, ScaleRecords rec, bool in_population,
-                                int population) {
+                                storage::DescriptorBlock desc, ScaleRecords rec, bool unsupervised,
+                                bool in_population, int population) {
   MeshScaleFeatures out;
   if (!rec.rtd || !rec.features || !rec.dist) return out;  // inserted after the last build
   const storage::RtdRecord& r = *rec.rtd;
   const storage::FeatureRecord& f = *rec.features;
   const storage::DistinctionRecord& d = *rec.dist;
   for (std::size_t p = 0; p < d.scores.size(); ++p) {
-    out.priority.push_back(std::isnan(d.scores[p]) ? d.predicted[p] : d.scores[p]);
-    out.predicted.push_back(d.predicted[p]);
+    out.priority.push_back(SelectionPriority(unsupervised, d.scores[p], d.likelihood[p], d.predicted[p]));
+    // What a fast query by id ranks its features by: as a query from a file would.
+    out.predicted.push_back(SelectionPriority(unsupervised, NAN, d.likelihood[p], d.predicted[p]));
   }
   out.min_length = f.min_length;
   engine::PdsFeatures all;
@@ -106,6 +107,7 @@ Result<std::shared_ptr<FeatureSets>> Assemble(const storage::Store& store, const
   sets->classified_here =
       static_cast<int>(std::count_if(sets->meshes.begin(), sets->meshes.end(), in_population));
   sets->classified_meshes = classified_total < 0 ? sets->classified_here : classified_total;
+  sets->unsupervised = unsupervised;
   const int classified_meshes = sets->classified_meshes;
   SHAPEDB_RETURN_IF_ERROR(engine::ParallelForStatus(0, n, [&](std::size_t i) -> Status {
     const MeshInfo& m = sets->meshes[i];
@@ -116,7 +118,7 @@ Result<std::shared_ptr<FeatureSets>> Assemble(const storage::Store& store, const
       SHAPEDB_ASSIGN_OR_RETURN(ScaleRecords rec, records(i, m, scale));
       SHAPEDB_ASSIGN_OR_RETURN(storage::DescriptorBlock desc, store.ReadDescriptor(&snap, kind, scale, m.id));
       MeshScaleFeatures f = MakeMeshScale(samples, m.stats.center, chord, std::move(desc), std::move(rec),
-                                          in_population(m), classified_meshes);
+                                          unsupervised, in_population(m), classified_meshes);
       if (!f.full) continue;
       sets->full[k][i] = std::move(f.full);
       sets->selected[k][i] = std::move(f.selected);

@@ -54,6 +54,9 @@ struct FeatureSets {
   // are prefixes of): equal with one shard.
   int classified_here = 0;
   int classified_meshes = 0;
+  // Distinction was built without labels: every mesh is of the population, and features are
+  // selected (a fast query's ranked) by SelectionPriority's unsupervised rule.
+  bool unsupervised = false;
 
   // The position of a mesh in `meshes`, or -1.
   [[nodiscard]] int Find(MeshId id) const;
