@@ -30,8 +30,9 @@ struct PseudoClassOptions {
 [[nodiscard]] int PseudoClassCount(std::size_t n, const PseudoClassOptions& options);
 
 // #k by #columns centroids of the rows (one global descriptor per mesh), k from
-// PseudoClassCount; fewer rows than 2 give no centroids. Every centroid is the mean of the
-// rows nearest it (a group a step empties keeps its last centroid).
+// PseudoClassCount (at most one per row); fewer rows than 2 give no centroids. Once the steps
+// converge, every centroid is the mean of the rows nearest it (a group a step empties keeps
+// its last centroid); after `iterations` steps they are where the last step left them.
 [[nodiscard]] RowMatrixXf FitPseudoClasses(const RowMatrixXf& rows, const PseudoClassOptions& options);
 
 // The index of the centroid nearest `row` (squared L2; ties: the lower index); -1 when there
