@@ -91,12 +91,8 @@ def partly_labeled(a, classes, truth):
     print("%-9s %-6s %8s %8s %10s" % ("labeled", "seed", "labels", "NN %", "median s"))
     rows = {}
     for f in a.fractions:
-        if f <= 0:
-            # A build without labels computes no distinction, and queries would search the stale
-            # distinction of the labels just removed: there is nothing to measure yet.
-            print("%-9s %-6s %8d %8s %10s  (no labels: no distinction to search yet)" % ("0 %", "-", 0, "-", "-"))
-            continue
-        for seed in (range(1, a.seeds + 1) if f < 1 else [0]):
+        # No labels (a build is then unsupervised) and every label leave nothing to draw.
+        for seed in (range(1, a.seeds + 1) if 0 < f < 1 else [0]):
             rng = random.Random(seed)
             kept = []
             for name, parent, ms in classes:
