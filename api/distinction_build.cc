@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdlib>
 #include <functional>
 #include <map>
 #include <tuple>
@@ -171,8 +170,7 @@ Result<engine::RowMatrixXf> FitPseudoClassesEverywhere(const storage::Store& sto
     }
   }
   SHAPEDB_RETURN_IF_ERROR(shards.Agree(read));
-  engine::PseudoClassOptions options;
-  if (const char* e = std::getenv("SHAPEDB_EXP_PER_CLASS")) options.meshes_per_class = std::atof(e);
+  const engine::PseudoClassOptions options;
   if (shards.single()) return engine::FitPseudoClasses(mine, options);
   ByteWriter w;
   std::vector<std::uint64_t> where;
