@@ -33,6 +33,30 @@ std::shared_ptr<const engine::PdsFeatures> AsNewQuery(const engine::PdsFeatures&
 
 }  // namespace
 
+namespace {
+constexpr std::pair<FoldProtocol, const char*> kFoldProtocols[] = {
+    {FoldProtocol::kHeldOut, "held-out"},
+    {FoldProtocol::kUnlabeledFold, "unlabeled-fold"},
+    {FoldProtocol::kLabeledFold, "labeled-fold"},
+};
+}  // namespace
+
+const char* FoldProtocolName(FoldProtocol protocol) {
+  for (const auto& [p, name] : kFoldProtocols) {
+    if (p == protocol) return name;
+  }
+  return "?";
+}
+
+Result<FoldProtocol> ParseFoldProtocol(std::string_view name) {
+  std::string known;
+  for (const auto& [p, n] : kFoldProtocols) {
+    if (name == n) return p;
+    known += std::string(known.empty() ? "" : ", ") + n;
+  }
+  return Status::InvalidArgument("unknown fold protocol '" + std::string(name) + "' (" + known + ")");
+}
+
 Result<CrossValidationResult> DatabaseImpl::CrossValidate(const std::vector<MeshId>& meshes,
                                                           const std::vector<std::string>& classes,
                                                           const std::vector<std::string>& methods,
@@ -45,13 +69,21 @@ Result<CrossValidationResult> DatabaseImpl::CrossValidate(const std::vector<Mesh
   if (std::set<MeshId>(meshes.begin(), meshes.end()).size() != n) {
     return Status::InvalidArgument("cross-validation: a mesh is named twice");
   }
-  const bool held_out = !options.fold_of.empty();
-  if (held_out && options.hide_labels) {
+  // With folds: whether each fold is held out (new queries against the others), or queried
+  // among itself, in the database unlabeled (kUnlabeledFold) or labeled (kLabeledFold).
+  const bool folded = !options.fold_of.empty();
+  const bool held_out = folded && options.protocol == FoldProtocol::kHeldOut;
+  const bool among_fold = folded && !held_out;
+  if (!folded && options.protocol != FoldProtocol::kHeldOut) {
+    return Status::InvalidArgument("cross-validation: a fold protocol needs folds");
+  }
+  if (options.hide_labels && (held_out || options.protocol == FoldProtocol::kUnlabeledFold)) {
     return Status::InvalidArgument(
-        "cross-validation: hidden labels are evaluated leave-one-out (no folds): nothing is trained on labels");
+        "cross-validation: hidden labels are evaluated leave-one-out or with every fold labeled alike "
+        "(folds queried among themselves): held out, nothing would be trained on labels");
   }
   int folds = 0;
-  if (held_out) {
+  if (folded) {
     if (options.fold_of.size() != n) {
       return Status::InvalidArgument("cross-validation: " + std::to_string(options.fold_of.size()) +
                                      " folds given for " + std::to_string(n) + " meshes");
@@ -104,7 +136,12 @@ Result<CrossValidationResult> DatabaseImpl::CrossValidate(const std::vector<Mesh
   out.folds = folds;
   out.ranked.assign(methods.size(), std::vector<std::vector<int>>(n));
   out.seconds.assign(methods.size(), 0.0);
-  const auto fold = [&](std::size_t i) { return held_out ? options.fold_of[i] : -1; };
+  const auto fold = [&](std::size_t i) { return folded ? options.fold_of[i] : -1; };
+  // Whether mesh t is a target of query q (not q itself): another fold's when held out, its
+  // own fold's when queried among it, any other mesh leave-one-out.
+  const auto is_target = [&](std::size_t q, std::size_t t) {
+    return t != q && (held_out ? fold(t) != fold(q) : !among_fold || fold(t) == fold(q));
+  };
 
   // Global descriptors and local-l2 over all target points train nothing: the leave-one-out
   // order, restricted to the training meshes.
@@ -114,7 +151,7 @@ Result<CrossValidationResult> DatabaseImpl::CrossValidate(const std::vector<Mesh
     SHAPEDB_ASSIGN_OR_RETURN(const std::vector<float> matrix, DistanceMatrix(meshes, methods[mi]));
     for (std::size_t q = 0; q < n; ++q) {
       for (int t : engine::RankByDistance(matrix.data() + q * n, static_cast<int>(n), static_cast<int>(q))) {
-        if (!held_out || fold(static_cast<std::size_t>(t)) != fold(q)) out.ranked[mi][q].push_back(t);
+        if (is_target(q, static_cast<std::size_t>(t))) out.ranked[mi][q].push_back(t);
       }
     }
     out.seconds[mi] += time.Seconds();
@@ -123,23 +160,28 @@ Result<CrossValidationResult> DatabaseImpl::CrossValidate(const std::vector<Mesh
                                    [](const MatchingMethod& m) { return m.kind == MatchingMethod::Kind::kPds; });
   if (!any_pds) return out;
 
-  for (int f = held_out ? 0 : -1; f < (held_out ? folds : 0); ++f) {
-    // The fold's training classes; its own meshes (and any mesh not evaluated) unclassified.
+  for (int f = folded ? 0 : -1; f < (folded ? folds : 0); ++f) {
+    // The fold's training classes: the other folds' (its own meshes, and any mesh not
+    // evaluated, unclassified), or with kLabeledFold every mesh's.
     ClassOverride training;
     std::vector<std::size_t> queries, targets;  // indices into meshes
     for (std::size_t i = 0; i < n; ++i) {
-      const bool query = !held_out || fold(i) == f;
+      const bool query = !folded || fold(i) == f;
       if (query) queries.push_back(i);
-      if (!held_out || fold(i) != f) {
-        targets.push_back(i);
-        if (!classes[i].empty() && !options.hide_labels) training.emplace(meshes[i], classes[i]);
-      }
+      if (held_out ? fold(i) != f : !among_fold || fold(i) == f) targets.push_back(i);
+      const bool labeled = !folded || fold(i) != f || options.protocol == FoldProtocol::kLabeledFold;
+      if (labeled && !classes[i].empty() && !options.hide_labels) training.emplace(meshes[i], classes[i]);
     }
     if (queries.empty()) continue;
     engine::Stopwatch time;
     // Each descriptor's distinction of the fold, as feature sets of the same meshes.
     std::vector<std::shared_ptr<FeatureSets>> sets;
-    for (const storage::DistinctionState& state : states) {
+    for (storage::DistinctionState state : states) {
+      // A held-out mesh is a new query (AsNewQuery): it takes no part in the training meshes'
+      // lists, so the fold's lists run over its training meshes only (as do those of a mesh
+      // the evaluation's classification leaves out, leave-one-out). A fold queried among itself
+      // is in the database: every mesh is in the lists, as a database lists them.
+      state.lists_unclassified = among_fold;
       SHAPEDB_ASSIGN_OR_RETURN(ComputedDistinction c,
                                ComputeDistinction(*store_, snap.get(), config_, state, nullptr, &training));
       if (!c.computed() || (held_out && c.state.unsupervised())) {
@@ -192,13 +234,15 @@ Result<CrossValidationResult> DatabaseImpl::CrossValidate(const std::vector<Mesh
                             const std::vector<std::size_t> order =
                                 RankTargets(one, features, query, predicted, static_cast<int>(pos[q]), settings);
                             std::vector<int>& list = out.ranked[mi][q];
-                            for (std::size_t t : order) list.push_back(static_cast<int>(targets[t]));
+                            for (std::size_t t : order) {
+                              if (is_target(q, targets[t])) list.push_back(static_cast<int>(targets[t]));
+                            }
                           }
                         });
       out.seconds[mi] += time.Restart();
     }
-    if (options.progress && !options.progress(static_cast<std::uint64_t>(held_out ? f + 1 : 1),
-                                              static_cast<std::uint64_t>(held_out ? folds : 1))) {
+    if (options.progress && !options.progress(static_cast<std::uint64_t>(folded ? f + 1 : 1),
+                                              static_cast<std::uint64_t>(folded ? folds : 1))) {
       return Status::Cancelled("cross-validation cancelled");
     }
   }

@@ -218,6 +218,10 @@ Result<engine::RowMatrixXf> FitPseudoClassesEverywhere(const storage::Store& sto
 
 std::string PseudoClassName(int index) { return "~pseudo-class " + std::to_string(index); }
 
+bool InLists(const storage::DistinctionState& state, const std::string& distinction_class) {
+  return !distinction_class.empty() || state.lists_every_mesh();
+}
+
 std::string DistinctionClassOf(const storage::DistinctionState& state, const MeshInfo& mesh, const float* ghsd,
                                Eigen::Index columns) {
   if (!state.unsupervised()) return mesh.class_name;
@@ -274,9 +278,10 @@ Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, cons
     global.clear();
     for (const auto& [id, cls] : everywhere) {
       global.emplace(id, global.size());
-      if (cls.empty()) continue;
-      const auto [it, inserted] = class_index.emplace(cls, static_cast<int>(class_index.size()));
-      if (!shards.Owns(id)) remote.emplace_back(id, it->second);
+      if (!InLists(out.state, cls)) continue;
+      const int class_id =
+          cls.empty() ? -1 : class_index.emplace(cls, static_cast<int>(class_index.size())).first->second;
+      if (!shards.Owns(id)) remote.emplace_back(id, class_id);
     }
     class_of_mesh.clear();
     for (const MeshInfo& m : meshes) class_of_mesh.push_back(m.class_name.empty() ? -1 : class_index.at(m.class_name));
@@ -298,9 +303,10 @@ Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, cons
     }
     SHAPEDB_RETURN_IF_ERROR(index_classes());
   }
-  out.population = static_cast<std::uint64_t>(
-      std::count_if(everywhere.begin(), everywhere.end(), [](const auto& m) { return !m.second.empty(); }));
+  out.population = static_cast<std::uint64_t>(std::count_if(
+      everywhere.begin(), everywhere.end(), [&](const auto& m) { return InLists(out.state, m.second); }));
   if (out.population < 2) return out;  // nothing to measure distinction against
+  const auto listed = [&](std::size_t i) { return class_of_mesh[i] >= 0 || out.state.lists_every_mesh(); };
 
   std::vector<storage::SampleRecord> samples;
   Status read = Status::OK();
@@ -326,6 +332,7 @@ Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, cons
       c.positions = samples[i].positions;
       c.mean_distance = samples[i].mean_distance;
       c.classified = class_of_mesh[i] >= 0;
+      c.listed = listed(i);
       c.likelihood.resize(scales);
       c.predicted.resize(scales);
     }
@@ -340,6 +347,7 @@ Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, cons
     engine::DescriptorSet set;
     set.features.resize(static_cast<Eigen::Index>(meshes.size()) * points, 0);
     set.class_of_mesh = class_of_mesh;
+    set.unclassified_listed = out.state.lists_every_mesh();
     set.first_row.push_back(0);
     // Every shard has descriptors of one width: that of the scale's basis.
     Eigen::Index width = 0;
@@ -390,7 +398,7 @@ Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, cons
       std::vector<MeshId> held;
       std::vector<std::vector<std::vector<float>>> held_rows(1);
       for (std::size_t i = 0; i < meshes.size(); ++i) {
-        if (class_of_mesh[i] < 0) continue;
+        if (!listed(i)) continue;
         const float* first = set.features.row(static_cast<Eigen::Index>(i) * points).data();
         bulk.push_back({meshes[i].id, class_of_mesh[i],
                         std::vector<float>(first, first + static_cast<std::ptrdiff_t>(points) * set.features.cols())});
@@ -431,17 +439,19 @@ Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, cons
       model = (*fixed_models)[k];
     } else {
       // The Gaussian of all descriptors at this scale (evenly subsampled when there are many);
-      // under overridden classes, of the classified meshes' only. The pool runs over every
+      // under overridden classes, of the meshes in the lists only (a held-out mesh takes no
+      // part; an unclassified one in the lists is of the database). The pool runs over every
       // shard's meshes in id order; each shard sends the rows of its own that it takes.
+      const auto pooled_out = [&](const std::string& cls) { return classes != nullptr && !InLists(out.state, cls); };
       std::size_t pooled = 0;
-      for (const auto& [id, cls] : everywhere) pooled += (classes != nullptr && cls.empty()) ? 0 : points;
+      for (const auto& [id, cls] : everywhere) pooled += pooled_out(cls) ? 0 : points;
       const std::size_t stride = GaussianFitStride(pooled);
       std::vector<std::uint64_t> taken_at;  // positions among the fit rows
       std::vector<Eigen::Index> taken;      // rows of set.features
       std::size_t at = 0;                   // the pool's position of the next mesh's first row
       std::size_t i = 0;                    // this shard's meshes, met in id order
       for (const auto& [id, cls] : everywhere) {
-        if (classes != nullptr && cls.empty()) continue;
+        if (pooled_out(cls)) continue;
         const bool here = i < meshes.size() && meshes[i].id == id;
         for (int p = 0; p < points; ++p, ++at) {
           if (here && at % stride == 0) {
@@ -570,7 +580,7 @@ Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, cons
       storage::RtdRecord& r = out.rtds[k][i];
       r.generation = state.generation;
       r.ranks = bd.rtd_ranks;
-      if (labelled) {
+      if (listed(i)) {
         for (int p = 0; p < points; ++p) {
           const auto& row = bd.rtd[i * static_cast<std::size_t>(points) + static_cast<std::size_t>(p)];
           r.distances.insert(r.distances.end(), row.begin(), row.end());
@@ -631,6 +641,10 @@ Result<storage::DistinctionState> DistinctionStateFor(const BuildOptions& option
   state.max_features = static_cast<std::uint32_t>(options.max_features);
   state.descriptor_type = static_cast<std::uint8_t>(descriptor);
   state.pca_generation = pca_generation;
+  // Unclassified meshes are in the lists too: with few labels, a partly labeled collection
+  // was searched worse than with none (docs/benchmarks.md, "Partly labeled collections") while
+  // its unclassified meshes had no lists and no RTDs of their own.
+  state.lists_unclassified = true;
   return state;
 }
 

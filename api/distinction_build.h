@@ -21,8 +21,7 @@ namespace shapedb {
 struct ComputedDistinction {
   storage::DistinctionState state;
   std::vector<MeshInfo> meshes;                  // in id order, with their distinction classes
-  // The meshes (of every shard) with a distinction class: the classified ones, or when
-  // unsupervised every one; each of them has lists over the others.
+  // The meshes (of every shard) in the lists (InLists): each of them has lists over the others.
   std::uint64_t population = 0;
   std::vector<storage::LikelihoodModel> models;  // per scale
   // Per scale and mesh.
@@ -40,9 +39,9 @@ struct ComputedDistinction {
 
 // The classes distinction is computed under when not the stored ones (cross-validation, or an
 // evaluation against another classification): per mesh id its class; a mesh it does not name
-// is unclassified. Under such classes the likelihood Gaussians are fitted on the classified
-// meshes' descriptors only, so that an unclassified (held-out) mesh takes no part in anything
-// but its own predictions.
+// is unclassified. Under such classes the likelihood Gaussians are fitted on the descriptors of
+// the meshes in the lists only (InLists), so that where the state lists classified meshes only,
+// an unclassified (held-out) mesh takes no part in anything but its own predictions.
 using ClassOverride = std::unordered_map<MeshId, std::string>;
 
 // Every distinction record from the snapshot's compressed descriptors (of state's type), with
@@ -68,6 +67,12 @@ using ClassOverride = std::unordered_map<MeshId, std::string>;
                                              const float* ghsd, Eigen::Index columns);
 [[nodiscard]] Result<std::string> DistinctionClassOf(const storage::Store& store, const storage::Store::Snapshot* snap,
                                                      const storage::DistinctionState& state, const MeshInfo& mesh);
+
+// Whether a mesh whose distinction class is `distinction_class` (empty: none) has lists and
+// an RTD and is ranked in the lists of `state`: a classified mesh always, an unclassified one
+// when the state lists every mesh (storage::DistinctionState::lists_every_mesh). The one rule
+// of who is in the lists, for builds, maintenance, the feature index and the deep check.
+[[nodiscard]] bool InLists(const storage::DistinctionState& state, const std::string& distinction_class);
 
 // What a scale's likelihood model says of descriptors (§7): each row's log-likelihood and the
 // distinction predicted from it. The one definition of prediction: stored meshes keep both

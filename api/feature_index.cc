@@ -60,8 +60,8 @@ MeshScaleFeatures MakeMeshScale(const storage::SampleRecord& samples, const Eige
   all.distinction = out.priority;
   const std::size_t cols = r.ranks.size();
   if (r.distances.size() == cols * static_cast<std::size_t>(all.positions.rows())) {
-    // A mesh's lists rank the other meshes of the population (the classified ones, or every
-    // one when unsupervised); a stored mapping that ends before them is a maintained prefix,
+    // A mesh's lists rank the other meshes of the population (InLists: every mesh, or in a
+    // state stored before issue 36 the classified ones); a stored mapping that ends before them is a maintained prefix,
     // and its tail is extrapolated.
     for (Eigen::Index p = 0; p < all.positions.rows(); ++p) {
       const float* row = r.distances.data() + static_cast<std::size_t>(p) * cols;
@@ -69,9 +69,10 @@ MeshScaleFeatures MakeMeshScale(const storage::SampleRecord& samples, const Eige
                            in_population ? population - 1 : 0);
     }
   }
-  // An unclassified mesh has no retrieval lists of its own, so no mapping: as a target, its side
-  // of C_rank is the query's (engine::CorrespondenceCost); as a query by id, its RTDs are
-  // measured against the classified meshes as a query from a file's are (QueryById). (Round 2
+  // A mesh not in the lists (unclassified, in a state that lists classified meshes only) has
+  // no mapping: as a target, its side of C_rank is the query's (engine::CorrespondenceCost); as
+  // a query by id, its RTDs are measured against the population as a query from a file's are
+  // (QueryById). (Round 2
   // gave it an all-zero mapping, which maps every distance to the last rank: such targets lost
   // every pair to the rank threshold, and a query by id ranked them by id alone.)
   all.Finish();
@@ -82,14 +83,15 @@ MeshScaleFeatures MakeMeshScale(const storage::SampleRecord& samples, const Eige
 
 // The feature sets of `meshes` (in id order) on `snap`: samples and descriptors from the store,
 // distinction records from `records`, then the classified sets and the candidate indexes.
-// `unsupervised`: every mesh is of the population distinction is measured over (otherwise
-// the classified ones are); `classified_total` is the population every shard holds (< 0: these
+// `state` says who is of the population distinction is measured over (InLists) and how
+// features are selected; `classified_total` is the population every shard holds (< 0: these
 // meshes', one shard's).
 Result<std::shared_ptr<FeatureSets>> Assemble(const storage::Store& store, const storage::Store::Snapshot& snap,
                                               const storage::DescriptorConfig& config, DescriptorType descriptor,
                                               std::vector<MeshInfo> meshes, const RecordSource& records,
-                                              std::vector<storage::LikelihoodModel> models, bool unsupervised,
-                                              int classified_total = -1) {
+                                              std::vector<storage::LikelihoodModel> models,
+                                              const storage::DistinctionState& state, int classified_total = -1) {
+  const bool unsupervised = state.unsupervised();
   auto sets = std::make_shared<FeatureSets>();
   sets->descriptor = descriptor;
   sets->sequence = snap.sequence();
@@ -103,7 +105,7 @@ Result<std::shared_ptr<FeatureSets>> Assemble(const storage::Store& store, const
   sets->priority.assign(scales, std::vector<std::vector<double>>(n));
   sets->predicted.assign(scales, std::vector<std::vector<double>>(n));
   sets->min_length.assign(scales, std::vector<double>(n, 0.0));
-  const auto in_population = [&](const MeshInfo& m) { return unsupervised || !m.class_name.empty(); };
+  const auto in_population = [&](const MeshInfo& m) { return InLists(state, m.class_name); };
   sets->classified_here =
       static_cast<int>(std::count_if(sets->meshes.begin(), sets->meshes.end(), in_population));
   sets->classified_meshes = classified_total < 0 ? sets->classified_here : classified_total;
@@ -226,12 +228,11 @@ Result<int> FeatureIndex::ClassifiedHere(const storage::Store::Snapshot& snap) c
     std::lock_guard<std::mutex> lock(mu_);
     if (cache_ && cache_->sequence == snap.sequence()) return cache_->classified_here;
   }
-  // The population distinction is measured over: every mesh when unsupervised.
+  // The population distinction is measured over (InLists).
   SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DistinctionState> state, store_->ReadDistinctionState(&snap));
-  const bool everyone = state && state->unsupervised();
   int n = 0;
   SHAPEDB_RETURN_IF_ERROR(store_->ForEachMesh(&snap, [&](const MeshInfo& m) {
-    n += everyone || !m.class_name.empty() ? 1 : 0;
+    n += state && InLists(*state, m.class_name) ? 1 : 0;
     return Status::OK();
   }));
   return n;
@@ -261,8 +262,7 @@ Result<std::shared_ptr<const FeatureSets>> FeatureIndex::Load(const storage::Sto
   };
   SHAPEDB_ASSIGN_OR_RETURN(std::shared_ptr<FeatureSets> sets,
                            Assemble(*store_, snap, *config_, static_cast<DescriptorType>(state->descriptor_type),
-                                    std::move(meshes), stored, std::move(*models), state->unsupervised(),
-                                    classified_total));
+                                    std::move(meshes), stored, std::move(*models), *state, classified_total));
   sets->complete = state->complete;
   sets->generation = state->generation;
   return std::shared_ptr<const FeatureSets>(std::move(sets));
@@ -281,7 +281,7 @@ Result<std::shared_ptr<FeatureSets>> FeatureSetsOf(const storage::Store& store, 
   };
   SHAPEDB_ASSIGN_OR_RETURN(std::shared_ptr<FeatureSets> sets,
                            Assemble(store, snap, config, static_cast<DescriptorType>(c.state.descriptor_type), c.meshes,
-                                    computed, c.models, c.state.unsupervised()));
+                                    computed, c.models, c.state));
   sets->complete = true;
   sets->generation = c.state.generation;
   return sets;

@@ -42,8 +42,9 @@ struct FeatureSets {
   std::vector<std::vector<std::vector<double>>> predicted;
   std::vector<std::vector<double>> min_length;
   // Per scale: the likelihood model (predicts a new query's distinction), and the full
-  // descriptors of every mesh of the population distinction is measured over (the classified
-  // meshes; every mesh when unsupervised), the lists a new query's RTDs are measured against.
+  // descriptors of every mesh of the population distinction is measured over (InLists: every
+  // mesh; the classified ones in a state stored before issue 36), the lists a new query's RTDs
+  // are measured against.
   std::vector<storage::LikelihoodModel> likelihood;
   std::vector<engine::DescriptorSet> classified;
   // Per scale, the candidate index over every mesh's selected features (owners are positions
@@ -75,8 +76,8 @@ class FeatureIndex {
   // (< 0: of this one, the whole database).
   [[nodiscard]] Result<std::shared_ptr<const FeatureSets>> At(const storage::Store::Snapshot& snap,
                                                               int classified_total = -1) const;
-  // The meshes of the population `snap` holds: the classified ones, or when unsupervised every
-  // one (from the cached sets when they are of it).
+  // The meshes of the population `snap` holds (InLists; from the cached sets when they are of
+  // it).
   [[nodiscard]] Result<int> ClassifiedHere(const storage::Store::Snapshot& snap) const;
 
   // The feature sets of `snap`, read from the store (what At does on a miss).

@@ -32,10 +32,10 @@ void PredictStored(const storage::LikelihoodModel& model, const std::vector<floa
   }
 }
 
-// Every list of a state has the same length: min(R, classified meshes - 1).
+// Every list of a state has the same length: min(R, listed meshes - 1).
 int ListLength(const index::RListMaintainer& m, const MaintainedState::MeshCache& c,
                const storage::DistinctionState& state) {
-  const std::size_t others = m.mesh_count() - (c.classified ? 1 : 0);
+  const std::size_t others = m.mesh_count() - (c.listed ? 1 : 0);
   return static_cast<int>(std::min<std::size_t>(others, static_cast<std::size_t>(state.truncation)));
 }
 
@@ -66,11 +66,11 @@ MeshScaleRecords MaintainedMeshRecords(const index::RListMaintainer& m, MeshId i
   out.dist.likelihood = c.likelihood[scale];
   out.dist.predicted = c.predicted[scale];
   out.list_length = ListLength(m, c, state);
-  // An unclassified mesh has no lists; its ranks are fixed so that its records never depend
-  // on how many classified meshes there are.
-  out.rtd_length = c.classified ? std::max(1, out.list_length) : 1;
+  // A mesh not in the lists has none; its ranks are fixed so that its records never depend
+  // on how many meshes are.
+  out.rtd_length = c.listed ? std::max(1, out.list_length) : 1;
   if (with_rtd) out.rtd.ranks = engine::RtdRanks(out.rtd_length);
-  const bool rows = with_rtd && c.classified && out.list_length > 0;
+  const bool rows = with_rtd && c.listed && out.list_length > 0;
   if (rows) out.rtd.distances.resize(static_cast<std::size_t>(points) * out.rtd.ranks.size());
   std::vector<double> priority(static_cast<std::size_t>(points));
   for (int p = 0; p < points; ++p) {
@@ -129,6 +129,7 @@ Status MaintainedDistinction::Load(const PcaSet& bases) {
     c.positions = std::move(s.positions);
     c.mean_distance = s.mean_distance;
     c.classified = !m.class_name.empty();
+    c.listed = InLists(*state, m.class_name);
     for (std::size_t k = 0; k < scales; ++k) {
       SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DistinctionRecord> d,
                                store_->ReadDistinction(snap.get(), static_cast<std::uint8_t>(k), m.id));
@@ -138,11 +139,11 @@ Status MaintainedDistinction::Load(const PcaSet& bases) {
     }
   }
   SHAPEDB_ASSIGN_OR_RETURN(const engine::DistinctionMetric metric, engine::ParseMetric(state->metric));
-  // Every shard's classified meshes, in id order: class ids are numbered in that order on
-  // every shard alike, and the other shards' meshes are known by their class.
+  // Every shard's listed meshes, in id order: class ids are numbered in that order on every
+  // shard alike, and the other shards' meshes are known by their class (empty: none).
   std::vector<std::pair<MeshId, std::string>> everywhere;  // mesh, class
   for (const MeshInfo& m : meshes) {
-    if (!m.class_name.empty()) everywhere.emplace_back(m.id, m.class_name);
+    if (InLists(*state, m.class_name)) everywhere.emplace_back(m.id, m.class_name);
   }
   if (!shards_->single()) {
     SHAPEDB_ASSIGN_OR_RETURN(everywhere, AllClassified(*shards_, everywhere));
@@ -150,7 +151,7 @@ Status MaintainedDistinction::Load(const PcaSet& bases) {
   std::vector<std::pair<MeshId, int>> classified, remote;  // mesh, class id: held here, elsewhere
   std::set<MeshId> classified_ids;
   for (const auto& [id, cls] : everywhere) {
-    const int class_id = ms->ClassId(cls);
+    const int class_id = cls.empty() ? -1 : ms->ClassId(cls);
     if (!shards_->Owns(id)) {
       remote.emplace_back(id, class_id);
       continue;
@@ -310,7 +311,7 @@ Status MaintainedDistinction::PutRecords(std::size_t scale, const index::RListCh
     std::vector<float>& rows = c.rtd_rows[scale];
     const std::size_t width = r.rtd.ranks.size();
     const auto refresh = [&](std::uint32_t p) { RtdRow(m, {id, p}, r.rtd.ranks, &rows[p * width]); };
-    if (c.classified && r.list_length > 0) {
+    if (c.listed && r.list_length > 0) {
       if (cached[1] && c.rtd_length[scale] == r.rtd_length && rows.size() == static_cast<std::size_t>(points) * width) {
         for (auto it = changes.prefixes.lower_bound(index::Label{id, 0});
              it != changes.prefixes.end() && it->mesh == id; ++it) {
@@ -349,7 +350,7 @@ Status MaintainedDistinction::PutRecords(std::size_t scale, const index::RListCh
       SHAPEDB_RETURN_IF_ERROR(changed(kRecords[j], id, values[j], &cached[j], &e.records[j]));
     for (int p = 0; p < points; ++p) {
       const index::Label l{id, static_cast<std::uint32_t>(p)};
-      if (!c.classified) {
+      if (!c.listed) {
         e.lists.push_back({l.point, std::string(), Encoded::List::kDelete});
         continue;
       }
@@ -515,6 +516,7 @@ Status MaintainedDistinction::Insert(const std::vector<PreparedMesh>& meshes, co
       if (!shards_->single()) distinction_class = shards_->Broadcast(distinction_class, shards_->OwnerOf(p.info.id));
     }
     const bool classified = !distinction_class.empty();
+    const bool listed = InLists(ms->state, distinction_class);
     const int class_id = classified ? ms->ClassId(distinction_class) : -1;
     std::vector<std::vector<float>> rows(scales);
     Status described = Status::OK();
@@ -523,6 +525,7 @@ Status MaintainedDistinction::Insert(const std::vector<PreparedMesh>& meshes, co
       c.positions = p.description.positions;
       c.mean_distance = p.description.mean_distance;
       c.classified = classified;
+      c.listed = listed;
       c.likelihood.resize(scales);
       c.predicted.resize(scales);
       for (std::size_t k = 0; k < scales && described.ok(); ++k) {
@@ -539,7 +542,7 @@ Status MaintainedDistinction::Insert(const std::vector<PreparedMesh>& meshes, co
       }
     }
     SHAPEDB_RETURN_IF_ERROR(shards_->Agree(described));
-    if (!classified) continue;
+    if (!listed) continue;
     std::vector<index::RListChanges> changes(scales);
     SHAPEDB_RETURN_IF_ERROR(AddToLists(p.info.id, class_id, std::move(rows), &changes, stats));
     for (std::size_t k = 0; k < scales; ++k) touched[k].Append(std::move(changes[k]));
@@ -564,7 +567,7 @@ Status MaintainedDistinction::Remove(const MeshInfo& info, storage::Store::Batch
     }
   }
   SHAPEDB_RETURN_IF_ERROR(shards_->Agree(known));
-  if (info.class_name.empty() && !ms->state.unsupervised()) return Status::OK();  // in no list
+  if (!InLists(ms->state, info.class_name)) return Status::OK();  // in no list
   std::vector<index::RListChanges> changes(scales);
   SHAPEDB_RETURN_IF_ERROR(RemoveFromLists(info.id, &changes, stats));
   const engine::Stopwatch time;
@@ -582,7 +585,9 @@ Status MaintainedDistinction::SetClass(const MeshInfo& info, const std::string& 
   if (ms->state.unsupervised()) return Status::OK();
   const std::size_t scales = config_->options.scales.size();
   const bool held = shards_->Owns(info.id);
-  const bool was = !info.class_name.empty(), now = !class_name.empty();
+  // In a state that lists every mesh, a mesh stays in the lists whatever its class: it leaves
+  // them and comes back, so that every list it is in rescores (as a hit, a miss, or neither).
+  const bool was = InLists(ms->state, info.class_name), now = InLists(ms->state, class_name);
   std::vector<std::vector<float>> rows(scales);
   Status read = Status::OK();
   if (held) {
@@ -590,7 +595,8 @@ Status MaintainedDistinction::SetClass(const MeshInfo& info, const std::string& 
     if (found == ms->meshes.end()) {
       read = Status::Internal("mesh " + std::to_string(info.id) + " is not in the maintained state");
     } else {
-      found->second.classified = now;
+      found->second.classified = !class_name.empty();
+      found->second.listed = now;
     }
     for (std::size_t k = 0; k < scales && read.ok() && now; ++k) {
       Result<storage::DescriptorBlock> b =
@@ -611,7 +617,8 @@ Status MaintainedDistinction::SetClass(const MeshInfo& info, const std::string& 
   }
   if (now) {
     std::vector<index::RListChanges> added(scales);
-    SHAPEDB_RETURN_IF_ERROR(AddToLists(info.id, ms->ClassId(class_name), std::move(rows), &added, stats));
+    SHAPEDB_RETURN_IF_ERROR(AddToLists(info.id, class_name.empty() ? -1 : ms->ClassId(class_name), std::move(rows),
+                                       &added, stats));
     for (std::size_t k = 0; k < scales; ++k) touched[k].Append(std::move(added[k]));
   }
   // The mesh gone from the lists of others still names them as dependents only through

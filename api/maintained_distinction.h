@@ -1,5 +1,5 @@
 // Maintained distinction (SPEC 3, dissertation chapter 6): a database built with
-// BuildOptions::maintained keeps every classified descriptor's R-list in the store and, in
+// BuildOptions::maintained keeps the R-list of every descriptor in the lists (InLists) in the store and, in
 // memory, in one RListMaintainer per scale; every insert, remove and reclassification updates
 // the lists, scores, RTD prefixes and feature selections it changes, and adds every changed
 // record to the same atomic batch as the change itself.
@@ -9,7 +9,7 @@
 // committed) or when a build replaces what it was built on.
 //
 // On one shard of several (api/shards.h) the state holds the lists of that shard's meshes
-// only, over every shard's classified meshes: each write's steps exchange what the lists need
+// only, over every shard's listed meshes: each write's steps exchange what the lists need
 // (the new mesh's rows, the nearest meshes of each shard, the lists searched again), and a
 // load takes the other shards' descriptors round the ring. Every method is then a collective.
 //
@@ -45,7 +45,7 @@ struct WriteStats {
   std::uint64_t batch_bytes = 0;
 };
 
-// The in-memory state: per scale the R-list maintainer over the classified meshes' compressed
+// The in-memory state: per scale the R-list maintainer over the listed meshes' compressed
 // descriptors (of the distinction state's type), and per mesh what reselecting its features
 // and rewriting its records need.
 struct MaintainedState {
@@ -57,7 +57,8 @@ struct MaintainedState {
     PointMatrix positions;
     double mean_distance = 0;
     std::vector<std::vector<float>> likelihood, predicted;  // per scale
-    bool classified = false;
+    bool classified = false;  // has a distinction class: its descriptors are scored
+    bool listed = false;      // in the lists, with lists and an RTD of its own (InLists)
     // Per scale, the stored encodings of the distinction, RTD and feature records once a
     // write has read or written them: later writes compare against these instead of reading
     // thousands of records back (nullopt: not known, read the store).
@@ -80,7 +81,7 @@ struct MaintainedState {
 };
 
 // The records of one mesh at one scale in maintained mode: scores and RTD prefix from the
-// maintainer's lists (NaN scores and no RTD rows when unclassified), features selected by the
+// maintainer's lists (NaN scores when unclassified, no RTD rows when not listed), features selected by the
 // scores (or by predicted distinction). Without with_rtd the RTD record is left empty and
 // rtd_length says what it would be made with. A batch build in maintained mode makes its
 // records with this function too, so both agree to the bit.
@@ -88,7 +89,7 @@ struct MeshScaleRecords {
   storage::DistinctionRecord dist;
   storage::RtdRecord rtd;
   storage::FeatureRecord features;
-  int list_length = 0;  // of every list of the state: min(R, classified meshes - 1)
+  int list_length = 0;  // of every list of the state: min(R, listed meshes - 1)
   int rtd_length = 0;   // the last rank of the RTD record
 };
 [[nodiscard]] MeshScaleRecords MaintainedMeshRecords(const index::RListMaintainer& m, MeshId id,
@@ -149,7 +150,7 @@ class MaintainedDistinction {
 
  private:
   [[nodiscard]] Status Load(const PcaSet& bases);
-  // A classified mesh into the lists of every scale (`rows` per scale: its compressed
+  // A listed mesh (class_id -1: unclassified) into the lists of every scale (`rows` per scale: its compressed
   // descriptors, given where it is held), and out of them.
   [[nodiscard]] Status AddToLists(MeshId id, int class_id, std::vector<std::vector<float>> rows,
                                   std::vector<index::RListChanges>* changes, WriteStats* stats);

@@ -81,8 +81,15 @@ class EvalCommand : public Command {
     c->add_option("--seed", seed_, "Seed of the folds' shuffle")->capture_default_str();
     c->add_option("--fold-csv", fold_csv_, "Write every method's per-fold scores as CSV");
     c->add_flag("--hide-labels", hide_labels_,
-                "Leave-one-out with every label hidden from distinction: it is measured against pseudo-classes of "
-                "global shape, as a database without labels builds it; the classification only scores");
+                "Every label hidden from distinction (leave-one-out, or --protocol labeled-fold): it is measured "
+                "against pseudo-classes of global shape, as a database without labels builds it; the classification "
+                "only scores");
+    c->add_option("--protocol", protocol_,
+                  "With --folds, what each fold is: held-out (new queries against the other folds), unlabeled-fold "
+                  "(in the database unlabeled beside the other folds' labels, its meshes queried by id among "
+                  "themselves: a labeled reference set serving unlabeled inserts), labeled-fold (the same queries "
+                  "among their fold with every mesh labeled: unlabeled-fold's baseline)")
+        ->capture_default_str();
     // The distinction a cross-validation, a classification other than the stored one, or any of
     // these flags computes in memory (the store is not changed).
     distinction_ = AddFlags(c, &build_, {"refit", "max_fit_rows", "max_fsd_fit_rows"},
@@ -124,7 +131,12 @@ class EvalCommand : public Command {
     // memory (the database keeps its own).
     const bool foreign = FormatClassification(*stored) != FormatClassification(*cla);
     const bool recompute = folds_ > 0 || foreign || hide_labels_ || AnyGiven(distinction_);
-    if (hide_labels_ && folds_ > 0) return UsageError("--hide-labels is leave-one-out: drop --folds");
+    Result<FoldProtocol> protocol = ParseFoldProtocol(protocol_);
+    if (!protocol.ok()) return UsageError(protocol.status().message());
+    if (*protocol != FoldProtocol::kHeldOut && folds_ == 0) return UsageError("--protocol needs --folds");
+    if (hide_labels_ && folds_ > 0 && *protocol != FoldProtocol::kLabeledFold) {
+      return UsageError("--hide-labels is leave-one-out or --protocol labeled-fold");
+    }
     if (folds_ > 0 && (!matrix_.empty() || !plot_.empty() || !pr_csv_.empty() || !tier_.empty() || !distance_.empty() ||
                        !html_.empty())) {
       return UsageError(
@@ -181,6 +193,7 @@ class EvalCommand : public Command {
       CrossValidationOptions cv;
       cv.build = build_;
       cv.hide_labels = hide_labels_;
+      cv.protocol = *protocol;
       if (folds_ > 0) {
         Result<std::vector<int>> f = StratifiedFolds(*cla, folds_, seed_);
         if (!f.ok()) return Fail(f.status());
@@ -332,6 +345,7 @@ class EvalCommand : public Command {
                               {"distinction", hide_labels_ ? "labels hidden"
                                              : recompute ? (folds_ > 0 ? "per fold" : "recomputed")
                                                          : "stored"}};
+        if (folds_ > 0) row["protocol"] = protocol_;
         if (folds_ > 0) {
           nlohmann::json folds = nlohmann::json::array();
           for (const BenchmarkResult& f : r.folds) {
@@ -352,11 +366,16 @@ class EvalCommand : public Command {
       return 0;
     }
     if (folds_ > 0) {
+      const char* what = *protocol == FoldProtocol::kHeldOut
+                             ? "each fold's queries against the other folds, distinction from those alone"
+                         : *protocol == FoldProtocol::kUnlabeledFold
+                             ? "each fold unlabeled beside the others' labels, queried by id among itself"
+                         : hide_labels_ ? "each fold queried by id among itself, every label hidden"
+                                        : "each fold queried by id among itself, every mesh labeled";
       std::printf(
-          "%zu models, %zu queries (%d-fold cross-validation, class-stratified, seed %llu: each fold's "
-          "queries against the other folds, distinction from those alone; micro-averaged %%; distinction "
-          "%.1f s)\n",
-          ids.size(), rows.front().result.per_model.size(), folds_, static_cast<unsigned long long>(seed_),
+          "%zu models, %zu queries (%d-fold cross-validation, class-stratified, seed %llu: %s; micro-averaged %%; "
+          "distinction %.1f s)\n",
+          ids.size(), rows.front().result.per_model.size(), folds_, static_cast<unsigned long long>(seed_), what,
           distinction_seconds);
     } else {
       std::printf("%zu models, %zu queries (leave-one-out%s; micro-averaged %%)\n", ids.size(),
@@ -399,6 +418,7 @@ class EvalCommand : public Command {
   std::vector<std::pair<std::string, CLI::Option*>> distinction_;
   bool icons_ = false;
   bool hide_labels_ = false;
+  std::string protocol_ = FoldProtocolName(FoldProtocol::kHeldOut);
   double icon_scale_ = IconOptions{}.scale;
   std::vector<std::string> methods_;
 };

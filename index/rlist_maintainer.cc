@@ -34,6 +34,12 @@ std::vector<MeshNeighbor> MergeSorted(const std::vector<MeshNeighbor>& a, const 
   return out;
 }
 
+// A class id is >= 0, or -1 for an unclassified mesh in the lists.
+Status CheckClass(int class_id) {
+  return class_id >= -1 ? Status::OK()
+                        : Status::InvalidArgument("a class id is >= 0, or -1 for an unclassified mesh");
+}
+
 }  // namespace
 
 void RListChanges::Append(RListChanges&& other) {
@@ -127,11 +133,10 @@ double RListMaintainer::ComputeScore(const MeshEntry& m, std::size_t p) const {
   // Reused per thread: tens of thousands of scores per write, each would grow its own.
   thread_local std::vector<int> ranks;
   ranks.clear();
+  if (m.class_id < 0) return std::nan("");  // unclassified: in the lists, not scored
   const Slot* list = ListOf(m, p);
   const std::size_t n = std::min<std::size_t>(m.length[p], static_cast<std::size_t>(options_.r));
-  for (std::size_t i = 0; i < n; ++i) {
-    if (by_ordinal_[list[i].mesh]->class_id == m.class_id) ranks.push_back(static_cast<int>(i) + 1);
-  }
+  engine::RelevantRanks(n, m.class_id, [&](std::size_t i) { return by_ordinal_[list[i].mesh]->class_id; }, &ranks);
   return engine::ScoreRanks(options_.metric, ranks, class_size_.at(m.class_id), options_.r);
 }
 
@@ -158,7 +163,7 @@ void RListMaintainer::ListChanged(MeshEntry* m, std::size_t p) {
 
 void RListMaintainer::Rescore(int class_id, RListChanges* changes) {
   for (const auto& [id, m] : meshes_) {
-    if (m.class_id != class_id) continue;
+    if (class_id < 0 || m.class_id != class_id) continue;  // unclassified meshes have no scores
     for (std::size_t p = 0; p < Rows(m); ++p) changes->scores.insert({id, static_cast<std::uint32_t>(p)});
   }
   // A score reads a list's first R entries only: a list that changed beyond them (in its
@@ -227,7 +232,7 @@ RListMaintainer::MeshEntry& RListMaintainer::AddEntry(std::uint64_t mesh, int cl
     by_ordinal_[m.ordinal] = &m;
   }
   descriptor_count_ += rows;
-  ++class_size_[class_id];
+  if (class_id >= 0) ++class_size_[class_id];
   return m;
 }
 
@@ -245,7 +250,7 @@ Status RListMaintainer::AddRemotes(const std::vector<std::pair<std::uint64_t, in
     return Status::Internal("only a distributed maintainer knows meshes of other shards");
   }
   for (const auto& [mesh, class_id] : remote) {
-    if (class_id < 0) return Status::InvalidArgument("only classified meshes take part in distinction");
+    SHAPEDB_RETURN_IF_ERROR(CheckClass(class_id));
     if (meshes_.contains(mesh)) return Status::InvalidArgument("mesh " + std::to_string(mesh) + " is given twice");
     AddEntry(mesh, class_id, {}, /*held=*/false);
   }
@@ -320,7 +325,7 @@ Result<RListMaintainer::InsertPlan> RListMaintainer::PlanInsert(std::uint64_t me
 Status RListMaintainer::ApplyInsert(const InsertPlan& plan, std::uint64_t mesh, int class_id,
                                     const std::vector<float>* rows_in,
                                     const std::vector<std::vector<MeshNeighbor>>& own, RListChanges* changes) {
-  if (class_id < 0) return Status::InvalidArgument("only classified meshes take part in distinction");
+  SHAPEDB_RETURN_IF_ERROR(CheckClass(class_id));
   if (meshes_.contains(mesh)) return Status::AlreadyExists("mesh " + std::to_string(mesh) + " is already indexed");
   if (rows_in == nullptr && !options_.distributed) {
     return Status::Internal("a maintainer of one shard holds every mesh it knows");
@@ -381,7 +386,7 @@ Status RListMaintainer::ApplyInsert(const InsertPlan& plan, std::uint64_t mesh, 
 
 Status RListMaintainer::Insert(std::uint64_t mesh, int class_id, const std::vector<float>& descriptors,
                                RListChanges* changes) {
-  if (class_id < 0) return Status::InvalidArgument("only classified meshes take part in distinction");
+  SHAPEDB_RETURN_IF_ERROR(CheckClass(class_id));
   SHAPEDB_ASSIGN_OR_RETURN(InsertPlan plan, PlanInsert(mesh, descriptors));
   // One shard: the nearest meshes here are the lists.
   return ApplyInsert(plan, mesh, class_id, &descriptors, plan.nearest_here, changes);
@@ -398,7 +403,7 @@ Result<std::vector<Label>> RListMaintainer::BeginRemove(std::uint64_t mesh, RLis
   descriptor_count_ -= rows;
   meshes_.erase(found);
   by_ordinal_[ordinal] = nullptr;
-  if (--class_size_[class_id] == 0) class_size_.erase(class_id);
+  if (class_id >= 0 && --class_size_[class_id] == 0) class_size_.erase(class_id);
   // The lists that hold the mesh, by one pass over all lists: an inverted index mesh ->
   // dependents cost more memory than the lists themselves (22 million set nodes per scale at
   // R = 128 on the PSB training set) to save a pass of a few tens of milliseconds.
@@ -497,7 +502,7 @@ Status RListMaintainer::Remove(std::uint64_t mesh, RListChanges* changes) {
 Status RListMaintainer::IndexAll(std::vector<BulkMesh> meshes) {
   if (!meshes_.empty()) return Status::FailedPrecondition("a bulk load needs an empty maintainer");
   for (BulkMesh& m : meshes) {
-    if (m.class_id < 0) return Status::InvalidArgument("only classified meshes take part in distinction");
+    SHAPEDB_RETURN_IF_ERROR(CheckClass(m.class_id));
     if (m.descriptors.empty() || m.descriptors.size() % static_cast<std::size_t>(d_) != 0) {
       return Status::InvalidArgument("descriptors of mesh " + std::to_string(m.mesh) + " must be a non-empty #P by " +
                                      std::to_string(d_) + " matrix");
@@ -823,10 +828,10 @@ RListMaintainer::Snapshot RListMaintainer::FromScratch() const {
       if (all.size() > static_cast<std::size_t>(options_.r)) all.resize(static_cast<std::size_t>(options_.r));
       // The score of the list as the maintainer computes it: by the classes of its first R.
       std::vector<int> ranks;
-      for (std::size_t i = 0; i < all.size(); ++i) {
-        if (meshes_.at(all[i].mesh).class_id == m.class_id) ranks.push_back(static_cast<int>(i) + 1);
-      }
-      s.scores[l] = engine::ScoreRanks(options_.metric, ranks, class_size_.at(m.class_id), options_.r);
+      engine::RelevantRanks(all.size(), m.class_id, [&](std::size_t i) { return meshes_.at(all[i].mesh).class_id; },
+                            &ranks);
+      s.scores[l] = m.class_id < 0 ? std::nan("")
+                                   : engine::ScoreRanks(options_.metric, ranks, class_size_.at(m.class_id), options_.r);
       s.lists[l] = std::move(all);
     }
   }

@@ -1,12 +1,14 @@
 // Exact maintenance of R-truncated distinction at one scale (dissertation §6.2, SPEC 3):
-// every descriptor of a classified mesh keeps its R-list, the R nearest other classified
-// meshes with the distance of their nearest descriptor, sorted by (distance, mesh), and its
-// truncated distinction score (the metric over the first R, normalized by the full ideal).
+// every descriptor of a mesh it holds keeps its R-list, the R nearest other meshes with the
+// distance of their nearest descriptor, sorted by (distance, mesh), and its truncated
+// distinction score (the metric over the first R, normalized by the full ideal). A mesh of
+// class -1 (unclassified, in a state that lists every mesh) has lists but no scores, and in
+// other lists is neither a hit nor a miss (engine::RelevantRanks).
 // Internally a list holds the exact first L meshes for some R <= L <= R + spare (or all of
 // them when fewer exist); a removal that leaves fewer than R searches the cover tree again.
 // Memory: 8 bytes per list entry (R + spare slots per descriptor), plus the descriptors and
 // the cover tree; linear in the number of meshes.
-// Inserting or removing a classified mesh updates exactly the lists it enters or leaves, and
+// Inserting or removing a mesh updates exactly the lists it enters or leaves, and
 // rescores those whose first R entries changed and every descriptor whose class changed size;
 // the result always equals a computation from scratch on the same descriptors
 // (RListMaintainer::FromScratch, the oracle).
@@ -92,7 +94,7 @@ class RListMaintainer final {
 
   RListMaintainer(int dimension, RListOptions options);
 
-  // Adds a classified mesh: its #P by dimension descriptors (row-major floats) and class.
+  // Adds a mesh: its #P by dimension descriptors (row-major floats) and class (-1: none).
   [[nodiscard]] Status Insert(std::uint64_t mesh, int class_id, const std::vector<float>& descriptors,
                               RListChanges* changes);
   // Removes a mesh added before.
@@ -136,7 +138,7 @@ class RListMaintainer final {
   // The class of a mesh known here (held or not); -1 when unknown.
   [[nodiscard]] int ClassOf(std::uint64_t mesh) const;
 
-  // One mesh of a bulk load: id, class (>= 0) and #P by dimension descriptors, row-major.
+  // One mesh of a bulk load: id, class (-1: unclassified) and #P by dimension descriptors, row-major.
   struct BulkMesh {
     std::uint64_t mesh = 0;
     int class_id = 0;
@@ -145,12 +147,12 @@ class RListMaintainer final {
 
   // Replaces the whole state by the given meshes, every list computed from scratch (exact,
   // by ExactMeshLists). Requires an empty maintainer. Distributed: the meshes held here, and
-  // `remote` (mesh, class id) every classified mesh of the other shards, whose descriptors
+  // `remote` (mesh, class id) every listed mesh of the other shards, whose descriptors
   // MergeBlock then brings block by block; FinishLists ends the build.
   [[nodiscard]] Status BuildAll(std::vector<BulkMesh> meshes);
   [[nodiscard]] Status BuildHeld(std::vector<BulkMesh> meshes,
                                  const std::vector<std::pair<std::uint64_t, int>>& remote);
-  // Another shard's classified meshes (ids and their #P by dimension rows, mesh by mesh): every
+  // Another shard's listed meshes (ids and their #P by dimension rows, mesh by mesh): every
   // list here takes the nearest of them in (a build), or every entry naming one of them gets its
   // distance (a load).
   [[nodiscard]] Status MergeBlock(const std::vector<std::uint64_t>& ids, const std::vector<std::vector<float>>& rows);
@@ -164,7 +166,7 @@ class RListMaintainer final {
   // Distances are measured again, so the state equals the one that was stored; a malformed
   // list is Corruption naming the descriptor.
   [[nodiscard]] Status BeginLoad(std::vector<BulkMesh> meshes);
-  // Distributed: the meshes held here, and the other shards' classified meshes by class, whose
+  // Distributed: the meshes held here, and the other shards' listed meshes by class, whose
   // distances MeasureBlock brings before FinishLoad.
   [[nodiscard]] Status BeginLoadHeld(std::vector<BulkMesh> meshes,
                                      const std::vector<std::pair<std::uint64_t, int>>& remote);
@@ -187,7 +189,7 @@ class RListMaintainer final {
   [[nodiscard]] double Score(Label label) const;
   // Descriptors held here (those with lists).
   [[nodiscard]] std::size_t descriptor_count() const { return descriptor_count_; }
-  // The classified meshes the lists run over (every shard's).
+  // The meshes the lists run over (every shard's).
   [[nodiscard]] std::size_t mesh_count() const { return meshes_.size(); }
   [[nodiscard]] const RListOptions& options() const { return options_; }
   [[nodiscard]] int dimension() const { return d_; }

@@ -327,6 +327,7 @@ std::string EncodeDistinctionState(const DistinctionState& s) {
   b.setMaxFeatures(s.max_features);
   b.setPseudoClasses(Bytes(s.pseudo_classes.data(), static_cast<std::size_t>(s.pseudo_classes.size())));
   b.setPseudoClassColumns(static_cast<std::uint32_t>(s.pseudo_classes.cols()));
+  b.setListsUnclassified(s.lists_unclassified);
   return ToBytes(message);
 }
 
@@ -346,6 +347,7 @@ Result<DistinctionState> DecodeDistinctionState(std::string_view bytes) {
         s.maintained = in.getMaintained();
         s.min_length = in.getMinLength();
         s.max_features = in.getMaxFeatures();
+        s.lists_unclassified = in.getListsUnclassified();
         const std::size_t cols = in.getPseudoClassColumns(), size = in.getPseudoClasses().size();
         if (size > 0) {
           if (cols == 0 || size % (cols * sizeof(float)) != 0) {

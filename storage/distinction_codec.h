@@ -70,8 +70,15 @@ struct DistinctionState {
   // the nearest of these #k by GHSD-width centroids, and every mesh has lists and RTDs of its
   // own. Empty: distinction is measured against the meshes' own classes.
   engine::RowMatrixXf pseudo_classes;
+  // Every mesh is in the lists, the unclassified ones too: they have lists and RTDs of their
+  // own and are ranked in every list, but only classified descriptors are scored, each by the
+  // classified meshes of its list (an unclassified mesh is neither a hit nor a miss). What every
+  // build since issue 36 makes; a state stored before it (false) lists the classified meshes only.
+  bool lists_unclassified = false;
 
   [[nodiscard]] bool unsupervised() const { return pseudo_classes.rows() > 0; }
+  // Whether a mesh without a distinction class is in the lists.
+  [[nodiscard]] bool lists_every_mesh() const { return lists_unclassified || unsupervised(); }
 };
 
 // The maintained list of one descriptor: (mesh, nearest point) of its exact first L meshes,

@@ -82,6 +82,7 @@ shapedb_test(api_tests
   api/applications_test.cc
   api/database_operations_test.cc
   api/unsupervised_distinction_test.cc
+  api/partly_labeled_test.cc
   tsan_environment.cc)
 # The other processes of the many-processes tests.
 add_executable(process_child api/process_child.cc)

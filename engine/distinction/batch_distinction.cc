@@ -62,8 +62,11 @@ Result<BatchDistinction> ComputeBatchDistinction(const DescriptorSet& set, const
     ++class_size[static_cast<std::size_t>(c)];
   }
   if (classified < 2) return Status::FailedPrecondition("distinction needs at least 2 classified meshes");
+  const auto listed = [&](int m) {
+    return set.unclassified_listed || set.class_of_mesh[static_cast<std::size_t>(m)] >= 0;
+  };
   BatchDistinction out;
-  out.other_meshes = classified - 1;
+  out.other_meshes = (set.unclassified_listed ? meshes : classified) - 1;
   out.rtd_ranks = RtdRanks(out.other_meshes);
   const Eigen::Index rows = set.features.rows();
   out.score.assign(static_cast<std::size_t>(rows), std::numeric_limits<float>::quiet_NaN());
@@ -75,31 +78,35 @@ Result<BatchDistinction> ComputeBatchDistinction(const DescriptorSet& set, const
   const Eigen::Index block = std::max(1, options.query_block);
   tbb::parallel_for(Eigen::Index{0}, (rows + block - 1) / block, [&](Eigen::Index b) {
     const Eigen::Index q0 = b * block, q1 = std::min(rows, q0 + block);
-    const RowMatrixXf dist = MinDistanceToMeshes(set, set.features.middleRows(q0, q1 - q0), true, options.target_block);
+    const RowMatrixXf dist = MinDistanceToMeshes(set, set.features.middleRows(q0, q1 - q0), !set.unclassified_listed,
+                                                 options.target_block);
     std::vector<std::pair<float, int>> list;
-    list.reserve(static_cast<std::size_t>(classified));
+    list.reserve(static_cast<std::size_t>(out.other_meshes) + 1);
     std::vector<float> sorted;
     std::vector<int> relevant;
     for (Eigen::Index r = q0; r < q1; ++r) {
       const int own = mesh_of_row[static_cast<std::size_t>(r)];
       const int cls = set.class_of_mesh[static_cast<std::size_t>(own)];
-      if (cls < 0) continue;
+      if (!listed(own)) continue;
       list.clear();
       for (int m = 0; m < meshes; ++m) {
-        if (m == own || set.class_of_mesh[static_cast<std::size_t>(m)] < 0) continue;
+        if (m == own || !listed(m)) continue;
         list.emplace_back(dist(r - q0, m), m);
       }
       // Ascending distance, ties by lower mesh index (pairs compare exactly that way).
       std::sort(list.begin(), list.end());
-      relevant.clear();
       sorted.resize(list.size());
-      for (std::size_t i = 0; i < list.size(); ++i) {
-        sorted[i] = list[i].first;
-        if (set.class_of_mesh[static_cast<std::size_t>(list[i].second)] == cls)
-          relevant.push_back(static_cast<int>(i) + 1);
+      for (std::size_t i = 0; i < list.size(); ++i) sorted[i] = list[i].first;
+      if (cls >= 0) {
+        const std::size_t scored = options.truncation > 0
+                                       ? std::min(list.size(), static_cast<std::size_t>(options.truncation))
+                                       : list.size();
+        RelevantRanks(
+            scored, cls, [&](std::size_t i) { return set.class_of_mesh[static_cast<std::size_t>(list[i].second)]; },
+            &relevant);
+        out.score[static_cast<std::size_t>(r)] = static_cast<float>(
+            ScoreRanks(options.metric, relevant, class_size[static_cast<std::size_t>(cls)], options.truncation));
       }
-      out.score[static_cast<std::size_t>(r)] = static_cast<float>(
-          ScoreRanks(options.metric, relevant, class_size[static_cast<std::size_t>(cls)], options.truncation));
       out.rtd[static_cast<std::size_t>(r)] =
           RankToDifference::FromSorted(sorted.data(), static_cast<int>(sorted.size())).distances();
     }

@@ -21,6 +21,9 @@ struct DescriptorSet {
   RowMatrixXf features;            // #descriptors by d
   std::vector<int> first_row;      // #meshes + 1 offsets
   std::vector<int> class_of_mesh;  // class index per mesh; -1 when unclassified
+  // Unclassified meshes are in the lists too: ranked in every list (neither hits nor misses,
+  // engine::RelevantRanks) and with lists and RTDs of their own, but no scores.
+  bool unclassified_listed = false;
   [[nodiscard]] int mesh_count() const { return static_cast<int>(first_row.size()) - 1; }
 };
 
@@ -35,14 +38,15 @@ struct BatchDistinction {
   // Per descriptor row: the score, or NaN for rows of unclassified meshes.
   std::vector<float> score;
   // Per descriptor row, the RTD distances at ranks RtdRanks(other meshes); empty rows for
-  // unclassified meshes.
+  // meshes not in the lists.
   std::vector<std::vector<float>> rtd;
   std::vector<int> rtd_ranks;
-  int other_meshes = 0;  // n: classified meshes minus one
+  int other_meshes = 0;  // n: meshes in the lists minus one
 };
 
-// Computes distinction for every row of a classified mesh. The lists hold only classified
-// meshes other than the descriptor's own; ties go to the lower mesh index. Needs at least two
+// Computes distinction for every row of a mesh in the lists. The lists hold the classified
+// meshes (every mesh with unclassified_listed) other than the descriptor's own; ties go to the
+// lower mesh index; with a truncation R a score reads the first R entries. Needs at least two
 // classified meshes.
 [[nodiscard]] Result<BatchDistinction> ComputeBatchDistinction(const DescriptorSet& set,
                                                                const BatchDistinctionOptions& options);

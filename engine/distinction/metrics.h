@@ -4,6 +4,7 @@
 // normalized by its full ideal value, so truncated scores approach the full ones from below.
 #pragma once
 
+#include <cstddef>
 #include <string_view>
 #include <vector>
 
@@ -36,6 +37,23 @@ inline constexpr int kDistinctionMetricCount = 12;
 // <= truncation count (0: no truncation); normalization always uses the full ideal.
 [[nodiscard]] double ScoreRanks(DistinctionMetric metric, const std::vector<int>& relevant_ranks, int class_size,
                                 int truncation = 0);
+
+// The 1-based ranks at which a list of `n` entries, entry i of class class_at(i), holds
+// meshes of class `own`, as ScoreRanks takes them. Entries of no class (< 0: unclassified
+// meshes ranked in the lists) are neither hits nor misses: ranks count the classified entries
+// only, so a list scores as the same list without them would. The one rule of every list's
+// score (exact, maintained and their oracles).
+template <class ClassAt>
+void RelevantRanks(std::size_t n, int own, const ClassAt& class_at, std::vector<int>* ranks) {
+  ranks->clear();
+  int rank = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const int c = class_at(i);
+    if (c < 0) continue;
+    ++rank;
+    if (c == own) ranks->push_back(rank);
+  }
+}
 
 // Gain weight of rank i (1-based) for the DCG family; 0 for the others.
 [[nodiscard]] double DcgWeight(DistinctionMetric metric, int rank);

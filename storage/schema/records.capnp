@@ -193,6 +193,10 @@ struct DistinctionState {
                                 # nearest of these GHSD centroids (engine/distinction/pseudo_classes.h);
                                 # empty: distinction is measured against the meshes' own classes
   pseudoClassColumns @14 :UInt32;
+  listsUnclassified @15 :Bool;  # every mesh has lists and an RTD, the unclassified ones too (ranked
+                                # in the lists, not scored; a classified descriptor's score ranks
+                                # the classified meshes of its list); false (states built before
+                                # it): only classified meshes are in the lists
 }
 
 # Column family "reverse", key = scale index (1 byte), mesh id (8), point (2, big-endian): the

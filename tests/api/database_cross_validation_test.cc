@@ -9,6 +9,7 @@
 
 #include <gtest/gtest.h>
 
+#include "shapedb/eval.h"
 #include "tests/test_util.h"
 
 namespace shapedb {
@@ -232,6 +233,81 @@ TEST_F(DatabaseCrossValidationTest, MethodsNameTheirDescriptor) {
   CrossValidationOptions sd;
   sd.build.descriptor = DescriptorType::kSd;
   EXPECT_TRUE(CrossValidate(*c.db, c.ids, c.classes, {"pds"}, sd).status().IsInvalidArgument());
+}
+
+// The lists of fold 0's queries by a matrix of the stored search (pds-exhaustive ranks each
+// target on its own, so a subset of targets ranks as the whole does), restricted to fold 0.
+std::vector<std::vector<MeshId>> WithinFoldFromMatrix(const Database& db, const std::vector<MeshId>& ids,
+                                                      const std::vector<int>& folds) {
+  const std::size_t n = ids.size();
+  const std::vector<float> matrix = DistanceMatrix(db, ids, "pds-exhaustive").value();
+  std::vector<std::vector<MeshId>> out;
+  for (std::size_t q = 0; q < n; ++q) {
+    if (folds[q] != 0) continue;
+    std::vector<std::size_t> want;
+    for (std::size_t t = 0; t < n; ++t) {
+      if (t != q && folds[t] == 0) want.push_back(t);
+    }
+    std::stable_sort(want.begin(), want.end(),
+                     [&](std::size_t a, std::size_t b) { return matrix[q * n + a] < matrix[q * n + b]; });
+    out.emplace_back();
+    for (std::size_t t : want) out.back().push_back(ids[t]);
+  }
+  return out;
+}
+
+// Issue 36 item 5(b): a fold queried among itself ranks exactly as a database holding it does,
+// queried by id within the fold: unlabeled beside the other folds' labels (the oracle: a copy
+// of the collection with fold 0 unclassified, built), or with every label (the stored build).
+TEST_F(DatabaseCrossValidationTest, FoldsQueriedAmongThemselvesRankAsTheDatabaseHoldingThem) {
+  const Collection& c = C();
+  const std::vector<int> folds = ThreeFolds(c.ids.size());
+  CrossValidationOptions o;
+  o.fold_of = folds;
+  o.protocol = FoldProtocol::kLabeledFold;
+  const CrossValidationResult labeled = CrossValidate(*c.db, c.ids, c.classes, {"pds-exhaustive"}, o).value();
+  EXPECT_EQ(FoldLists(labeled, c.ids, folds, 0)[0], WithinFoldFromMatrix(*c.db, c.ids, folds));
+
+  o.protocol = FoldProtocol::kUnlabeledFold;
+  const CrossValidationResult unlabeled =
+      CrossValidate(*c.db, c.ids, c.classes, {"pds-exhaustive", "ghsd"}, o).value();
+  testing::TempDir dir;
+  const Collection copy = MakeCollection(dir.File("copy"));
+  for (std::size_t i = 0; i < copy.ids.size(); ++i) {
+    if (folds[i] == 0) ASSERT_OK(copy.db->SetClass(copy.ids[i], "", {}));
+  }
+  ASSERT_TRUE(copy.db->Build().ok());
+  EXPECT_EQ(FoldLists(unlabeled, c.ids, folds, 0)[0], WithinFoldFromMatrix(*copy.db, copy.ids, folds));
+  EXPECT_NE(FoldLists(unlabeled, c.ids, folds, 0)[0], FoldLists(labeled, c.ids, folds, 0)[0])
+      << "the fold's labels changed nothing: the oracle could not tell the protocols apart";
+  // Every query ranks exactly its own fold's other meshes, global methods too.
+  for (std::size_t m = 0; m < 2; ++m) {
+    for (std::size_t q = 0; q < c.ids.size(); ++q) {
+      std::set<int> want;
+      for (std::size_t t = 0; t < c.ids.size(); ++t) {
+        if (t != q && folds[t] == folds[q]) want.insert(static_cast<int>(t));
+      }
+      const std::vector<int>& list = unlabeled.ranked[m][q];
+      EXPECT_EQ(std::set<int>(list.begin(), list.end()), want) << "method " << m << " query " << q;
+      EXPECT_EQ(list.size(), want.size());
+    }
+  }
+  // With every label hidden the fold protocol is the unsupervised database's.
+  o.protocol = FoldProtocol::kLabeledFold;
+  o.hide_labels = true;
+  EXPECT_TRUE(CrossValidate(*c.db, c.ids, c.classes, {"pds"}, o).ok());
+  o.protocol = FoldProtocol::kUnlabeledFold;
+  EXPECT_TRUE(CrossValidate(*c.db, c.ids, c.classes, {"pds"}, o).status().IsInvalidArgument());
+  o.protocol = FoldProtocol::kHeldOut;
+  EXPECT_TRUE(CrossValidate(*c.db, c.ids, c.classes, {"pds"}, o).status().IsInvalidArgument());
+  // A protocol needs folds; the names round-trip.
+  CrossValidationOptions loo;
+  loo.protocol = FoldProtocol::kUnlabeledFold;
+  EXPECT_TRUE(CrossValidate(*c.db, c.ids, c.classes, {"pds"}, loo).status().IsInvalidArgument());
+  for (FoldProtocol p : {FoldProtocol::kHeldOut, FoldProtocol::kUnlabeledFold, FoldProtocol::kLabeledFold}) {
+    EXPECT_EQ(ParseFoldProtocol(FoldProtocolName(p)).value(), p);
+  }
+  EXPECT_TRUE(ParseFoldProtocol("bogus").status().IsInvalidArgument());
 }
 
 TEST_F(DatabaseCrossValidationTest, BadRequestsAreRefusedClearly) {

@@ -60,6 +60,8 @@ TEST_F(DatabaseDistinctionTest, BuildComputesExactDistinctionForEveryClassifiedD
       set.class_of_mesh.push_back(
           m.class_name.empty() ? -1 : cls.emplace(m.class_name, static_cast<int>(cls.size())).first->second);
     }
+    // Every mesh is in the lists, the unclassified one too (unscored).
+    set.unclassified_listed = true;
     const engine::BatchDistinction expected = engine::ComputeBatchDistinction(set, {}).value();
     for (std::size_t i = 0; i < meshes.size(); ++i) {
       const MeshDistinction d = db_->GetDistinction(meshes[i].id).value();
@@ -77,8 +79,8 @@ TEST_F(DatabaseDistinctionTest, BuildComputesExactDistinctionForEveryClassifiedD
         EXPECT_GE(s.predicted[static_cast<std::size_t>(p)], 0.0f);
         EXPECT_LE(s.predicted[static_cast<std::size_t>(p)], 1.0f);
       }
-      EXPECT_EQ(s.rtd_ranks, (std::vector<int>{1, 2, 4, 8, 14}));
-      if (!meshes[i].class_name.empty()) {
+      EXPECT_EQ(s.rtd_ranks, (std::vector<int>{1, 2, 4, 8, 15}));  // over the 15 other meshes
+      {
         ASSERT_EQ(s.rtd.rows(), 16);
         for (int p = 0; p < 16; ++p) {
           for (Eigen::Index c = 1; c < s.rtd.cols(); ++c) EXPECT_GE(s.rtd(p, c), s.rtd(p, c - 1));

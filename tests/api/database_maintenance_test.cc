@@ -195,7 +195,7 @@ TEST_F(DatabaseMaintenanceTest, RtdPrefixesRankDistancesBeyondR) {
   }
   const double saturated = 0.01 * std::pow(2.0 * r, 4) + 2 * 0.25 * 0.25;
   EXPECT_GT(worst, saturated);
-  const double whole = 0.01 * std::pow(2.0 * 10, 4) + 2 * 0.25 * 0.25;  // 11 classified meshes
+  const double whole = 0.01 * std::pow(2.0 * 11, 4) + 2 * 0.25 * 0.25;  // 12 meshes in the lists
   EXPECT_LE(worst, whole);
 }
 

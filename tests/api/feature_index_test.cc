@@ -45,7 +45,7 @@ TEST_F(FeatureIndexTest, LoadsEveryMeshsFeaturesFromOneSnapshot) {
   EXPECT_EQ(sets->scales, b.config.options.scales);
   for (std::size_t i = 1; i < sets->meshes.size(); ++i) EXPECT_LT(sets->meshes[i - 1].id, sets->meshes[i].id);
   for (std::size_t k = 0; k < sets->scales.size(); ++k) {
-    std::size_t classified_rows = 0;
+    std::size_t listed_rows = 0;
     for (std::size_t i = 0; i < sets->meshes.size(); ++i) {
       const MeshInfo& m = sets->meshes[i];
       ASSERT_NE(sets->full[k][i], nullptr);
@@ -62,11 +62,12 @@ TEST_F(FeatureIndexTest, LoadsEveryMeshsFeaturesFromOneSnapshot) {
         EXPECT_EQ(sets->priority[k][i][p], m.class_name.empty() ? d.predicted[p] : d.scores[p]);
         EXPECT_EQ(m.class_name.empty(), std::isnan(d.scores[p]));
       }
-      if (!m.class_name.empty()) classified_rows += static_cast<std::size_t>(b.config.options.points);
+      listed_rows += static_cast<std::size_t>(b.config.options.points);
     }
-    // A new query's retrieval lists are measured against the classified meshes only.
-    EXPECT_EQ(static_cast<std::size_t>(sets->classified[k].features.rows()), classified_rows);
-    EXPECT_EQ(sets->classified[k].mesh_count(), 11);
+    // A new query's retrieval lists are measured against every mesh, the unclassified one too
+    // (it is in the lists).
+    EXPECT_EQ(static_cast<std::size_t>(sets->classified[k].features.rows()), listed_rows);
+    EXPECT_EQ(sets->classified[k].mesh_count(), 12);
   }
   EXPECT_EQ(sets->Find(999), -1);
 }

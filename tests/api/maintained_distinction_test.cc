@@ -5,6 +5,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+
 #include "tests/api/built_store.h"
 #include "tests/api/database_test_peer.h"
 
@@ -35,7 +38,13 @@ void ExpectSame(const std::vector<index::RListMaintainer::Snapshot>& a,
   ASSERT_EQ(a.size(), b.size());
   for (std::size_t k = 0; k < a.size(); ++k) {
     EXPECT_TRUE(a[k].lists == b[k].lists) << "scale " << k;
-    EXPECT_TRUE(a[k].scores == b[k].scores) << "scale " << k;
+    // An unclassified mesh's descriptors are listed with NaN scores: equal when both are NaN.
+    EXPECT_TRUE(std::equal(a[k].scores.begin(), a[k].scores.end(), b[k].scores.begin(), b[k].scores.end(),
+                           [](const auto& x, const auto& y) {
+                             return x.first == y.first &&
+                                    (x.second == y.second || (std::isnan(x.second) && std::isnan(y.second)));
+                           }))
+        << "scale " << k;
   }
 }
 
@@ -71,7 +80,8 @@ TEST(MaintainedDistinctionTest, LoadsTheStoredListsAndDropForgetsWhatWasNotCommi
   EXPECT_GT(m.load_seconds(), 0.0);
   EXPECT_EQ(m.state()->meshes.size(), 12u);
   ASSERT_EQ(m.state()->scales.size(), b.config.options.scales.size());
-  for (const auto& s : m.state()->scales) EXPECT_EQ(s->mesh_count(), 11u);  // the classified ones
+  // Every mesh is in the lists, the unclassified one too.
+  for (const auto& s : m.state()->scales) EXPECT_EQ(s->mesh_count(), 12u);
   const auto loaded = Export(*m.state());
   // A removal staged into a batch that is never written...
   std::vector<MeshInfo> meshes;

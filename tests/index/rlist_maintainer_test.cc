@@ -48,7 +48,12 @@ void ExpectEqualsFromScratch(const RListMaintainer& m, const std::string& where)
   for (const auto& [label, list] : want.lists) {
     ASSERT_TRUE(got.lists.contains(label)) << where;
     ASSERT_EQ(got.lists.at(label), list) << where << ": R-list of mesh " << label.mesh << " point " << label.point;
-    ASSERT_EQ(got.scores.at(label), want.scores.at(label))
+    const double got_score = got.scores.at(label), want_score = want.scores.at(label);
+    if (std::isnan(want_score)) {
+      ASSERT_TRUE(std::isnan(got_score)) << where << ": an unclassified mesh's descriptor has no score";
+      continue;
+    }
+    ASSERT_EQ(got_score, want_score)
         << where << ": score of mesh " << label.mesh << " point " << label.point;
   }
 }
@@ -95,6 +100,7 @@ void ExpectSplicesReproduce(const std::map<Label, std::vector<MeshNeighbor>>& be
 struct Case {
   int r, spare;
   bool scan = true;  // candidates by a full product (true) or the tree's reverse range (false)
+  bool unclassified = false;  // every third mesh is in the lists unclassified (class -1)
 };
 
 class RListMaintainerTest : public ::testing::TestWithParam<Case> {};
@@ -102,7 +108,10 @@ class RListMaintainerTest : public ::testing::TestWithParam<Case> {};
 TEST_P(RListMaintainerTest, EqualsFromScratchAfterEveryInsertAndRemove) {
   const Case c = GetParam();
   const int d = 6;
-  const std::vector<MeshData> meshes = MakeMeshes(static_cast<std::uint64_t>(c.r * 7 + c.spare), 40, 6, d, 4);
+  std::vector<MeshData> meshes = MakeMeshes(static_cast<std::uint64_t>(c.r * 7 + c.spare), 40, 6, d, 4);
+  if (c.unclassified) {
+    for (std::size_t i = 0; i < meshes.size(); i += 3) meshes[i].class_id = -1;
+  }
   RListOptions o;
   o.r = c.r;
   o.spare = c.spare;
@@ -145,11 +154,12 @@ TEST_P(RListMaintainerTest, EqualsFromScratchAfterEveryInsertAndRemove) {
 INSTANTIATE_TEST_SUITE_P(Sizes, RListMaintainerTest,
                          ::testing::Values(Case{1, 0}, Case{4, 0}, Case{4, 2}, Case{8, -1}, Case{16, 8}, Case{64, 0},
                                            Case{1, 0, false}, Case{4, 2, false}, Case{8, -1, false},
-                                           Case{64, 0, false}),
+                                           Case{64, 0, false}, Case{4, 2, true, true}, Case{8, -1, false, true},
+                                           Case{64, 0, true, true}),
                          [](const ::testing::TestParamInfo<Case>& p) {
                            return "R" + std::to_string(p.param.r) + "S" +
                                   std::to_string(p.param.spare < 0 ? 99 : p.param.spare) +
-                                  (p.param.scan ? "Scan" : "Tree");
+                                  (p.param.scan ? "Scan" : "Tree") + (p.param.unclassified ? "Unclassified" : "");
                          });
 
 std::vector<RListMaintainer::BulkMesh> Bulk(const std::vector<MeshData>& meshes, std::size_t count) {
@@ -386,7 +396,7 @@ TEST(RListMaintainer, HugeMeshIdsScoreAsSmallOnes) {
 
 TEST(RListMaintainer, RefusesBadInput) {
   RListMaintainer m(3, {});
-  EXPECT_TRUE(m.Insert(1, -1, {1, 2, 3}, nullptr).IsInvalidArgument());
+  EXPECT_TRUE(m.Insert(1, -2, {1, 2, 3}, nullptr).IsInvalidArgument());  // a class, or -1 for none
   EXPECT_TRUE(m.Insert(1, 0, {1, 2}, nullptr).IsInvalidArgument());
   EXPECT_TRUE(m.Insert(1, 0, {1, 2, std::nanf("")}, nullptr).IsInvalidArgument());
   ASSERT_OK(m.Insert(1, 0, {1, 2, 3}, nullptr));

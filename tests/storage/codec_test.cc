@@ -203,12 +203,16 @@ TEST(CodecTest, RListRecordAndMaintainedStateRoundTrip) {
   s.truncation = 32;
   s.min_length = 0.25;
   s.max_features = 9;
+  EXPECT_FALSE(s.lists_every_mesh());  // a state stored before issue 36 lists classified meshes only
+  s.lists_unclassified = true;
   const Result<storage::DistinctionState> sb = storage::DecodeDistinctionState(storage::EncodeDistinctionState(s));
   ASSERT_TRUE(sb.ok());
   EXPECT_TRUE(sb->maintained);
   EXPECT_EQ(sb->truncation, 32u);
   EXPECT_EQ(sb->min_length, 0.25);
   EXPECT_EQ(sb->max_features, 9u);
+  EXPECT_TRUE(sb->lists_unclassified);
+  EXPECT_TRUE(sb->lists_every_mesh());
   s.truncation = 0;  // maintained lists need an R
   EXPECT_TRUE(storage::DecodeDistinctionState(storage::EncodeDistinctionState(s)).status().IsCorruption());
 }

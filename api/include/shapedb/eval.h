@@ -83,6 +83,25 @@ struct BenchmarkResult {
 
 // CrossValidate: held-out evaluation of matching methods, with distinction, RTDs and likelihood
 // models computed without the meshes scored.
+// What each fold of a cross-validation is (CrossValidationOptions::protocol).
+enum class FoldProtocol : unsigned char {
+  // Each fold's meshes are new queries (as from their files) against the other folds' meshes,
+  // with distinction computed on those alone.
+  kHeldOut = 0,
+  // A labeled reference set serving unlabeled inserts: each fold in turn is in the database
+  // unlabeled beside the other folds' labeled meshes (in the lists, ranked, not scored, as a
+  // database holds meshes inserted unclassified), and its meshes are queried by id among
+  // themselves. A query whose class has no other member in its fold is left out.
+  kUnlabeledFold,
+  // kUnlabeledFold's baseline: the same queries among the same targets (their own fold) with
+  // every mesh labeled, so that both rank the same targets.
+  kLabeledFold,
+};
+
+// "held-out", "unlabeled-fold", "labeled-fold": the names front ends take and print.
+[[nodiscard]] const char* FoldProtocolName(FoldProtocol protocol);
+[[nodiscard]] Result<FoldProtocol> ParseFoldProtocol(std::string_view name);
+
 struct CrossValidationOptions {
   // Per evaluated mesh (in the order given), its fold, 0 to #folds - 1 (StratifiedFolds makes
   // them): each fold's meshes are queries against the other folds' meshes, with distinction
@@ -93,10 +112,15 @@ struct CrossValidationOptions {
   // The distinction each fold computes: these build options' metric, mode and R (kKeep: the
   // database's), selection spacing and cap, and descriptor.
   BuildOptions build;
-  // Every label hidden from distinction (leave-one-out only): distinction is unsupervised, as a
-  // database without classified meshes builds it (BuildReport::unsupervised), and `classes`
-  // only score the lists. Held-out folds would have nothing to train on but the same shapes.
+  // Every label hidden from distinction (leave-one-out, or folds queried among themselves):
+  // distinction is unsupervised, as a database without classified meshes builds it
+  // (BuildReport::unsupervised), and `classes` only score the lists. Held-out folds would have
+  // nothing to train on but the same shapes.
   bool hide_labels = false;
+  // What each fold is (with fold_of): held out (the default), or queried among itself,
+  // unlabeled beside the other folds' labels or with every label. With kLabeledFold and
+  // hide_labels, no mesh is labeled: the same queries with every label hidden.
+  FoldProtocol protocol = FoldProtocol::kHeldOut;
   // Progress and cancellation, over the folds done.
   ProgressCallback progress;
 };
@@ -114,7 +138,8 @@ struct CrossValidationResult {
 
 // Held-out evaluation of matching methods (all but local-l2 with reduced targets): for each of
 // `meshes` (stored, no repeats) with its class in `classes` ("" for none), the ranked list the
-// method gives it against the meshes of the other folds (options.fold_of), or against all
+// method gives it against the meshes of the other folds (options.fold_of), or of its own fold
+// (options.protocol kUnlabeledFold, kLabeledFold: queried by id), or against all
 // others when nothing is held out, with every fold's distinction, RTDs, selections and
 // likelihood models computed in memory from that fold's training meshes under `classes`; the
 // store is not changed. A held-out query is ranked as a query from a file would be: its lists

@@ -216,6 +216,82 @@ TEST(BatchDistinctionTest, ScoresMatchABruteForceRetrievalList) {
   }
 }
 
+TEST(MetricsTest, UnclassifiedEntriesAreNeitherHitsNorMisses) {
+  // Classes of a list's entries, -1 unclassified: the ranks are those of the same list with the
+  // unclassified entries taken out.
+  const std::vector<int> classes = {-1, 2, -1, -1, 1, 2, -1, 2};
+  std::vector<int> ranks;
+  RelevantRanks(classes.size(), 2, [&](std::size_t i) { return classes[i]; }, &ranks);
+  EXPECT_EQ(ranks, (std::vector<int>{1, 3, 4}));
+  RelevantRanks(5, 2, [&](std::size_t i) { return classes[i]; }, &ranks);  // the first five entries
+  EXPECT_EQ(ranks, (std::vector<int>{1}));
+  RelevantRanks(classes.size(), 1, [&](std::size_t i) { return classes[i]; }, &ranks);
+  EXPECT_EQ(ranks, (std::vector<int>{2}));
+}
+
+TEST(BatchDistinctionTest, ListedUnclassifiedMeshesHaveListsAndLeaveScoresAsTheyWere) {
+  DescriptorSet s = RandomSet(16, 4, 6, 3, 5);
+  for (int m : {1, 6, 7, 12}) s.class_of_mesh[static_cast<std::size_t>(m)] = -1;
+  const BatchDistinction apart = ComputeBatchDistinction(s, {.query_block = 7}).value();
+  s.unclassified_listed = true;
+  const BatchDistinction listed = ComputeBatchDistinction(s, {.query_block = 7}).value();
+  EXPECT_EQ(apart.other_meshes, 11);
+  EXPECT_EQ(listed.other_meshes, 15);  // every mesh but the descriptor's own
+  for (Eigen::Index r = 0; r < s.features.rows(); ++r) {
+    const int own = static_cast<int>(r / 4);
+    const auto row = static_cast<std::size_t>(r);
+    // Every row has an RTD over all the other meshes: its list's distances at the ranks.
+    std::vector<float> all;
+    for (int m = 0; m < 16; ++m) {
+      if (m == own) continue;
+      float best = INFINITY;
+      for (int k = s.first_row[m]; k < s.first_row[m + 1]; ++k)
+        best = std::min(best, (s.features.row(r) - s.features.row(k)).norm());
+      all.push_back(best);
+    }
+    std::sort(all.begin(), all.end());
+    ASSERT_EQ(listed.rtd[row].size(), listed.rtd_ranks.size());
+    for (std::size_t k = 0; k < listed.rtd_ranks.size(); ++k) {
+      EXPECT_NEAR(listed.rtd[row][k], all[static_cast<std::size_t>(listed.rtd_ranks[k] - 1)], 1e-4);
+    }
+    if (s.class_of_mesh[static_cast<std::size_t>(own)] < 0) {
+      EXPECT_TRUE(std::isnan(listed.score[row]));
+      EXPECT_TRUE(apart.rtd[row].empty());
+      continue;
+    }
+    // Unclassified meshes in the full lists change no classified descriptor's score.
+    EXPECT_EQ(listed.score[row], apart.score[row]) << "row " << r;
+  }
+  // With a truncation, a score reads the first R entries of the whole list.
+  const BatchDistinction truncated = ComputeBatchDistinction(s, {.truncation = 3}).value();
+  for (Eigen::Index r = 0; r < s.features.rows(); ++r) {
+    const int own = static_cast<int>(r / 4);
+    const int cls = s.class_of_mesh[static_cast<std::size_t>(own)];
+    if (cls < 0) continue;
+    std::vector<std::pair<float, int>> list;
+    for (int m = 0; m < 16; ++m) {
+      if (m == own) continue;
+      float best = INFINITY;
+      for (int k = s.first_row[m]; k < s.first_row[m + 1]; ++k)
+        best = std::min(best, (s.features.row(r) - s.features.row(k)).norm());
+      list.emplace_back(best, m);
+    }
+    std::sort(list.begin(), list.end());
+    std::vector<int> ranks;
+    int rank = 0;
+    for (std::size_t i = 0; i < 3; ++i) {
+      const int c = s.class_of_mesh[static_cast<std::size_t>(list[i].second)];
+      if (c < 0) continue;
+      ++rank;
+      if (c == cls) ranks.push_back(rank);
+    }
+    int size = 0;
+    for (int c : s.class_of_mesh) size += c == cls ? 1 : 0;
+    EXPECT_NEAR(truncated.score[static_cast<std::size_t>(r)], ScoreRanks(DistinctionMetric::kDcg, ranks, size, 3),
+                1e-6);
+  }
+}
+
 TEST(BatchDistinctionTest, SeparatedClassesAreFullyDistinctive) {
   // Two tight clusters far apart: every descriptor's list holds its own class first.
   DescriptorSet s = RandomSet(10, 3, 4, 2, 3);
