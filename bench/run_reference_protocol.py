@@ -19,6 +19,7 @@ import-classification).
 """
 import argparse
 import json
+import math
 import os
 import shutil
 import statistics
@@ -63,14 +64,27 @@ def model_file(models_dir, model):
     return os.path.join(models_dir, "db", str(int(model) // 100), "m" + model, "m" + model + ".off")
 
 
-def score(build, db, lines, within, truth, own_id):
-    """NN accuracy and the median search seconds of one query list."""
+def dcg(ranked_relevance, relevant):
+    """The benchmark's DCG of one ranked list (psb/README.md): G_1 + sum_{i>=2} G_i / log2(i), over
+    the ideal 1 + sum_{j=2}^{C-1} 1 / log2(j), where `relevant` = C - 1 targets are relevant."""
+    if relevant == 0:
+        return None
+    got = sum(g / (math.log2(i) if i > 1 else 1.0) for i, g in enumerate(ranked_relevance, 1))
+    ideal = 1.0 + sum(1.0 / math.log2(j) for j in range(2, relevant + 1))
+    return got / ideal
+
+
+def score(build, db, lines, within, truth, own_id, with_dcg=False):
+    """NN accuracy, the median search seconds and (with_dcg: every target ranked) the mean DCG of
+    one query list, over the queries with a relevant target."""
     listing = db + ".queries.txt"
     with open(listing, "w") as f:
         f.write("\n".join(q for q, _ in lines) + "\n")
+    top = len(within) if with_dcg else 2
     out = run(build, ["--db", db, "query", "--list", listing, "--within-ids", ",".join(map(str, within)),
-                      "--top", "2", "--json"])
-    hits, seconds, n = 0, [], 0
+                      "--top", str(top), "--json"])
+    name_of = {i: m for m, i in own_id.items()}
+    hits, seconds, n, dcgs = 0, [], 0, []
     for (query, model), line in zip(lines, out.splitlines()):
         r = json.loads(line)
         matches = [m for m in r["matches"] if m["id"] != own_id[model]]
@@ -79,16 +93,23 @@ def score(build, db, lines, within, truth, own_id):
         # Scored by the true class of the match (an unlabeled match has no stored class).
         if matches and truth[matches[0]["name"][1:]] == truth[model]:
             hits += 1
-    return 100.0 * hits / n, statistics.median(seconds), n
+        if with_dcg:
+            relevant = sum(1 for i in within if i != own_id[model] and truth[name_of[i]] == truth[model])
+            d = dcg([1 if truth[m["name"][1:]] == truth[model] else 0 for m in matches], relevant)
+            # As the benchmark scores: a query's class has more than 2 members.
+            if d is not None and sum(1 for t in truth.values() if t == truth[model]) > 2:
+                dcgs.append(d)
+    return 100.0 * hits / n, statistics.median(seconds), n, (100.0 * statistics.mean(dcgs) if dcgs else None)
 
 
 def partly_labeled(a, classes, truth):
-    """Issue 36 item 3: NN among all meshes (by id) with a fraction of each class labeled."""
+    """Issue 36 item 3: NN and DCG among all meshes (by id) with a fraction of each class labeled."""
     import random
     models = [m for _, _, ms in classes for m in ms]
     build = a.builds[0]
     base = os.path.join(a.work, "partly.db")
-    print("%-9s %-6s %8s %8s %10s" % ("labeled", "seed", "labels", "NN %", "median s"))
+    print("%-9s %-6s %8s %8s %8s %10s" % ("labeled", "seed", "labels", "NN %", "DCG %", "median s"))
+    print("(every target ranked: --top = all meshes, so seconds are those of a full ranking)")
     rows = {}
     for f in a.fractions:
         # No labels (a build is then unsupervised) and every label leave nothing to draw.
@@ -110,19 +131,20 @@ def partly_labeled(a, classes, truth):
                 try:
                     run(build, ["--db", base, "build"])
                 except subprocess.CalledProcessError as e:
-                    print("%-9s %-6d %8d %8s %10s  (%s)" % ("%g %%" % (100 * f), seed, labels, "-", "-",
+                    print("%-9s %-6d %8d %8s %8s %10s  (%s)" % ("%g %%" % (100 * f), seed, labels, "-", "-", "-",
                                                            e.stderr.strip().splitlines()[-1][:60]))
                     continue
             own_id = {m["name"][1:]: m["id"] for m in json.loads(run(build, ["--db", base, "list", "--json"]))}
             lines = [("id:m" + m, m) for m in models]
-            nn, med, n = score(build, base, lines, sorted(own_id.values()), truth, own_id)
-            rows.setdefault(f, []).append(nn)
-            print("%-9s %-6d %8d %8.1f %10.4f" % ("%g %%" % (100 * f), seed, labels, nn, med))
+            nn, med, n, d = score(build, base, lines, sorted(own_id.values()), truth, own_id, with_dcg=True)
+            rows.setdefault(f, []).append((nn, d))
+            print("%-9s %-6d %8d %8.1f %8.1f %10.4f" % ("%g %%" % (100 * f), seed, labels, nn, d, med))
             sys.stdout.flush()
-    for f, nns in rows.items():
-        spread = (max(nns) - min(nns)) / 2 if len(nns) > 1 else 0.0
-        print("labeled %g %%: NN %.1f +- %.1f (half the range over %d seeds)" %
-              (100 * f, statistics.mean(nns), spread, len(nns)))
+    for f, got in rows.items():
+        nns, dcgs = [g[0] for g in got], [g[1] for g in got]
+        half = lambda v: (max(v) - min(v)) / 2 if len(v) > 1 else 0.0
+        print("labeled %g %%: NN %.1f +- %.1f, DCG %.1f +- %.1f (half the range over %d seeds)" %
+              (100 * f, statistics.mean(nns), half(nns), statistics.mean(dcgs), half(dcgs), len(nns)))
     shutil.rmtree(base, ignore_errors=True)
 
 
@@ -179,7 +201,7 @@ def main():
             copy = db + ".copy"
             shutil.rmtree(copy, ignore_errors=True)
             shutil.copytree(db, copy)
-            nn, med, n = score(build, copy, lines, within, truth, own_id)
+            nn, med, n, _ = score(build, copy, lines, within, truth, own_id)
             print("%-40s %-30s %6.1f %12.4f  (%d queries)" % (build, label, nn, med, n))
             sys.stdout.flush()
             shutil.rmtree(copy, ignore_errors=True)
