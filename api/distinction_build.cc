@@ -47,17 +47,20 @@ Prediction Predict(const storage::LikelihoodModel& model, Eigen::VectorXd likeli
   return out;
 }
 
-double SelectionPriority(bool unsupervised, float score, double likelihood, double predicted) {
-  if (unsupervised) return -likelihood;
-  return std::isnan(score) ? predicted : static_cast<double>(score);
+double SelectionPriority(bool unsupervised, float score, double likelihood) {
+  if (!unsupervised && !std::isnan(score)) return static_cast<double>(score);
+  return -likelihood;
+}
+
+double QueryPriority(bool unsupervised, double likelihood, double predicted) {
+  return unsupervised ? -likelihood : predicted;
 }
 
 std::vector<double> QuerySelectionPriorities(bool unsupervised, const Prediction& prediction) {
   std::vector<double> out;
   out.reserve(prediction.predicted.size());
   for (std::size_t r = 0; r < prediction.predicted.size(); ++r) {
-    out.push_back(SelectionPriority(unsupervised, std::nanf(""), prediction.likelihood[static_cast<Eigen::Index>(r)],
-                                    prediction.predicted[r]));
+    out.push_back(QueryPriority(unsupervised, prediction.likelihood[static_cast<Eigen::Index>(r)], prediction.predicted[r]));
   }
   return out;
 }
@@ -563,8 +566,8 @@ Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, cons
         d.scores.push_back(score[row]);
         d.likelihood.push_back(static_cast<float>(prediction.likelihood[static_cast<Eigen::Index>(row)]));
         d.predicted.push_back(static_cast<float>(prediction.predicted[row]));
-        priority[static_cast<std::size_t>(p)] = SelectionPriority(out.state.unsupervised(), labelled ? score[row] : NAN,
-                                                                  d.likelihood.back(), d.predicted.back());
+        priority[static_cast<std::size_t>(p)] =
+            SelectionPriority(out.state.unsupervised(), labelled ? score[row] : NAN, d.likelihood.back());
       }
       if (maintained) {
         // Records come from the one function incremental maintenance uses too.

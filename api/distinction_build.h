@@ -85,15 +85,19 @@ struct Prediction {
 // The same from log-likelihoods already computed (a build fits its predictor on them first).
 [[nodiscard]] Prediction Predict(const storage::LikelihoodModel& model, Eigen::VectorXd likelihood);
 
-// The priority a descriptor is selected by (§5.1.2; a fast query's features are ranked by the
-// same): its distinction where it was measured against labels (`score`, NaN where not),
-// otherwise its predicted distinction; in an unsupervised state its negated log-likelihood,
-// the least likely first (§7's likelihood-based selection). Why not the pseudo-classes'
-// distinction: on the PSB training half with every label hidden it retrieved 1.0 DCG worse
-// than a random selection of as many features, the least likely ones as well as random
-// (bench/run_no_label_table.py).
-[[nodiscard]] double SelectionPriority(bool unsupervised, float score, double likelihood, double predicted);
-// The same for each descriptor of a query (every score NaN).
+// The priority a stored mesh's descriptor is selected by (§5.1.2): its distinction where it
+// was measured against labels (`score`, NaN where not), otherwise - an unclassified mesh, or
+// any mesh of an unsupervised state - its negated log-likelihood, the least likely first (§7's
+// likelihood-based selection). Why not the distinction predicted from likelihood, nor the
+// pseudo-classes' distinction: on the PSB training half, an unlabeled fold beside four labeled
+// ones (eval --folds 5 --protocol unlabeled-fold) retrieved DCG 60.2 selecting by prediction,
+// 60.5 least likely first and 60.9 at random; with every label hidden the pseudo-classes'
+// distinction retrieved 1.0 DCG worse than random (bench/run_no_label_table.py).
+[[nodiscard]] double SelectionPriority(bool unsupervised, float score, double likelihood);
+// The priority a query's descriptor (no score) is ranked by in a fast query: its predicted
+// distinction, or in an unsupervised state its negated log-likelihood.
+[[nodiscard]] double QueryPriority(bool unsupervised, double likelihood, double predicted);
+// QueryPriority of each descriptor of a query.
 [[nodiscard]] std::vector<double> QuerySelectionPriorities(bool unsupervised, const Prediction& prediction);
 
 // The Gaussian of a scale is fitted on every stride-th of the `pooled` descriptor rows (all

@@ -45,9 +45,9 @@ MeshScaleFeatures MakeMeshScale(const storage::SampleRecord& samples, const Eige
   const storage::FeatureRecord& f = *rec.features;
   const storage::DistinctionRecord& d = *rec.dist;
   for (std::size_t p = 0; p < d.scores.size(); ++p) {
-    out.priority.push_back(SelectionPriority(unsupervised, d.scores[p], d.likelihood[p], d.predicted[p]));
+    out.priority.push_back(SelectionPriority(unsupervised, d.scores[p], d.likelihood[p]));
     // What a fast query by id ranks its features by: as a query from a file would.
-    out.predicted.push_back(SelectionPriority(unsupervised, NAN, d.likelihood[p], d.predicted[p]));
+    out.predicted.push_back(QueryPriority(unsupervised, d.likelihood[p], d.predicted[p]));
   }
   out.min_length = f.min_length;
   engine::PdsFeatures all;

@@ -78,8 +78,7 @@ MeshScaleRecords MaintainedMeshRecords(const index::RListMaintainer& m, MeshId i
     const float score = c.classified ? static_cast<float>(m.Score(l)) : std::nanf("");
     out.dist.scores.push_back(score);
     priority[static_cast<std::size_t>(p)] =
-        SelectionPriority(state.unsupervised(), score, c.likelihood[scale][static_cast<std::size_t>(p)],
-                          c.predicted[scale][static_cast<std::size_t>(p)]);
+        SelectionPriority(state.unsupervised(), score, c.likelihood[scale][static_cast<std::size_t>(p)]);
     if (rows) RtdRow(m, l, out.rtd.ranks, &out.rtd.distances[static_cast<std::size_t>(p) * out.rtd.ranks.size()]);
   }
   out.features.min_length = state.min_length * c.mean_distance;

@@ -82,7 +82,7 @@ struct MaintainedState {
 
 // The records of one mesh at one scale in maintained mode: scores and RTD prefix from the
 // maintainer's lists (NaN scores when unclassified, no RTD rows when not listed), features selected by the
-// scores (or by predicted distinction). Without with_rtd the RTD record is left empty and
+// scores (or least likely first where unscored, SelectionPriority). Without with_rtd the RTD record is left empty and
 // rtd_length says what it would be made with. A batch build in maintained mode makes its
 // records with this function too, so both agree to the bit.
 struct MeshScaleRecords {

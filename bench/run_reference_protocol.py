@@ -82,7 +82,7 @@ def score(build, db, lines, within, truth, own_id, with_dcg=False):
         f.write("\n".join(q for q, _ in lines) + "\n")
     top = len(within) if with_dcg else 2
     out = run(build, ["--db", db, "query", "--list", listing, "--within-ids", ",".join(map(str, within)),
-                      "--top", str(top), "--json"])
+                      "--top", str(top), "--json"] + (["--exhaustive"] if with_dcg else []))
     name_of = {i: m for m, i in own_id.items()}
     hits, seconds, n, dcgs = 0, [], 0, []
     for (query, model), line in zip(lines, out.splitlines()):
@@ -109,7 +109,9 @@ def partly_labeled(a, classes, truth):
     build = a.builds[0]
     base = os.path.join(a.work, "partly.db")
     print("%-9s %-6s %8s %8s %8s %10s" % ("labeled", "seed", "labels", "NN %", "DCG %", "median s"))
-    print("(every target ranked: --top = all meshes, so seconds are those of a full ranking)")
+    if a.dcg:
+        print("(--dcg: every target ranked by an exhaustive search, --top = all meshes: seconds are those of "
+              "a full ranking)")
     rows = {}
     for f in a.fractions:
         # No labels (a build is then unsupervised) and every label leave nothing to draw.
@@ -136,9 +138,10 @@ def partly_labeled(a, classes, truth):
                     continue
             own_id = {m["name"][1:]: m["id"] for m in json.loads(run(build, ["--db", base, "list", "--json"]))}
             lines = [("id:m" + m, m) for m in models]
-            nn, med, n, d = score(build, base, lines, sorted(own_id.values()), truth, own_id, with_dcg=True)
-            rows.setdefault(f, []).append((nn, d))
-            print("%-9s %-6d %8d %8.1f %8.1f %10.4f" % ("%g %%" % (100 * f), seed, labels, nn, d, med))
+            nn, med, n, d = score(build, base, lines, sorted(own_id.values()), truth, own_id, with_dcg=a.dcg)
+            rows.setdefault(f, []).append((nn, d if d is not None else float("nan")))
+            print("%-9s %-6d %8d %8.1f %8.1f %10.4f" % ("%g %%" % (100 * f), seed, labels, nn,
+                                                       d if d is not None else float("nan"), med))
             sys.stdout.flush()
     for f, got in rows.items():
         nns, dcgs = [g[0] for g in got], [g[1] for g in got]
@@ -158,6 +161,9 @@ def main():
                     help="instead: issue 36 item 3, NN among all meshes with these fractions of each class "
                          "labeled (round(f * size), at least one where f * size >= 0.5, at random), first BUILD only")
     ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--dcg", action="store_true",
+                    help="with --fractions, also the benchmark's DCG: every target ranked by an exhaustive search "
+                         "(on the all-labeled database 75.0 against eval's leave-one-out 75.3; NN the same 78.7)")
     ap.add_argument("builds", nargs="+")
     a = ap.parse_args()
     os.makedirs(a.work, exist_ok=True)

@@ -55,11 +55,13 @@ TEST_F(FeatureIndexTest, LoadsEveryMeshsFeaturesFromOneSnapshot) {
       const storage::FeatureRecord f =
           b.store->ReadFeatures(snap.get(), static_cast<std::uint8_t>(k), m.id).value().value();
       EXPECT_EQ(sets->selected[k][i]->source_index, f.indices);
-      // Unclassified meshes are prioritised by predicted distinction.
+      // Unclassified meshes are prioritised by likelihood, the least likely first; a fast query
+      // by id ranks by predicted distinction, as from a file.
       const storage::DistinctionRecord d =
           b.store->ReadDistinction(snap.get(), static_cast<std::uint8_t>(k), m.id).value().value();
       for (std::size_t p = 0; p < d.scores.size(); ++p) {
-        EXPECT_EQ(sets->priority[k][i][p], m.class_name.empty() ? d.predicted[p] : d.scores[p]);
+        EXPECT_EQ(sets->priority[k][i][p], m.class_name.empty() ? -static_cast<double>(d.likelihood[p]) : d.scores[p]);
+        EXPECT_EQ(sets->predicted[k][i][p], d.predicted[p]);
         EXPECT_EQ(m.class_name.empty(), std::isnan(d.scores[p]));
       }
       listed_rows += static_cast<std::size_t>(b.config.options.points);

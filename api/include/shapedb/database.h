@@ -120,7 +120,7 @@ struct ScaleDistinction {
   std::vector<float> likelihood;        // log-likelihood under the scale's Gaussian
   std::vector<float> predicted;         // distinction predicted from likelihood (§7)
   std::vector<int> selected;            // the mesh's selected features, in order of choice
-  bool selected_by_prediction = false;  // unclassified meshes select by predicted distinction
+  bool selected_by_prediction = false;  // selected without a measured distinction (unclassified: least likely first)
   std::vector<int> rtd_ranks;           // 1, 2, 4, ..., n
   DescriptorMatrix rtd;                 // #P by ranks: distance at each rank of each descriptor's list
 };

@@ -663,7 +663,7 @@ struct Description<ScaleDistinction> {
     v(F("likelihood", &ScaleDistinction::likelihood, "Log-likelihood under the scale's Gaussian"));
     v(F("predicted", &ScaleDistinction::predicted, "Distinction predicted from likelihood"));
     v(F("selected", &ScaleDistinction::selected, "Selected features, in order of choice"));
-    v(F("selected_by_prediction", &ScaleDistinction::selected_by_prediction, "Selected by predicted distinction"));
+    v(F("selected_by_prediction", &ScaleDistinction::selected_by_prediction, "Selected without a measured distinction (least likely first)"));
     v(F("rtd_ranks", &ScaleDistinction::rtd_ranks, "Ranks of the RTD: 1, 2, 4, ..."));
     v(F("rtd", &ScaleDistinction::rtd, "#P by ranks: distance at each rank of each descriptor's list"));
   }
