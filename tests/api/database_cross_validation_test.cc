@@ -270,7 +270,7 @@ TEST_F(DatabaseCrossValidationTest, FoldsQueriedAmongThemselvesRankAsTheDatabase
 
   o.protocol = FoldProtocol::kUnlabeledFold;
   const CrossValidationResult unlabeled =
-      CrossValidate(*c.db, c.ids, c.classes, {"pds-exhaustive", "ghsd"}, o).value();
+      CrossValidate(*c.db, c.ids, c.classes, {"pds-exhaustive", "ghsd", "pds"}, o).value();
   testing::TempDir dir;
   const Collection copy = MakeCollection(dir.File("copy"));
   for (std::size_t i = 0; i < copy.ids.size(); ++i) {
@@ -281,7 +281,7 @@ TEST_F(DatabaseCrossValidationTest, FoldsQueriedAmongThemselvesRankAsTheDatabase
   EXPECT_NE(FoldLists(unlabeled, c.ids, folds, 0)[0], FoldLists(labeled, c.ids, folds, 0)[0])
       << "the fold's labels changed nothing: the oracle could not tell the protocols apart";
   // Every query ranks exactly its own fold's other meshes, global methods too.
-  for (std::size_t m = 0; m < 2; ++m) {
+  for (std::size_t m = 0; m < 3; ++m) {
     for (std::size_t q = 0; q < c.ids.size(); ++q) {
       std::set<int> want;
       for (std::size_t t = 0; t < c.ids.size(); ++t) {

@@ -375,17 +375,18 @@ TEST_F(CliTest, QueryAndClassify) {
   EXPECT_NE(r.out.find("3-fold cross-validation"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("per fold"), std::string::npos) << r.out;
   // Issue 36 item 5(b): folds queried among themselves, unlabeled beside the others' labels, or
-  // every mesh labeled (the baseline), or with every label hidden.
+  // every mesh labeled (the baseline), or with every label hidden. Three models a class in two
+  // folds: a query counts where its class has another member in its fold (two of each three).
   for (const char* protocol : {"unlabeled-fold", "labeled-fold"}) {
-    r = Cli(std::string("--db db eval --cla models/procedural.cla --folds 3 --method pds --json --protocol ") +
+    r = Cli(std::string("--db db eval --cla models/procedural.cla --folds 2 --method pds --json --protocol ") +
             protocol);
-    ASSERT_EQ(r.rc, 0) << r.err;
+    ASSERT_EQ(r.rc, 0) << r.err << r.out;
     j = nlohmann::json::parse(r.out);
     EXPECT_EQ(j[0]["protocol"], protocol);
-    EXPECT_EQ(j[0]["queries"], 24);
+    EXPECT_EQ(j[0]["queries"], 16);
     EXPECT_GT(j[0]["dcg"].get<double>(), 0.3);
   }
-  r = Cli("--db db eval --cla models/procedural.cla --folds 3 --method pds --protocol labeled-fold --hide-labels");
+  r = Cli("--db db eval --cla models/procedural.cla --folds 2 --method pds --protocol labeled-fold --hide-labels");
   ASSERT_EQ(r.rc, 0) << r.err;
   EXPECT_NE(r.out.find("every label hidden"), std::string::npos) << r.out;
   EXPECT_EQ(Cli("--db db eval --cla models/procedural.cla --method pds --protocol unlabeled-fold").rc, 2);
