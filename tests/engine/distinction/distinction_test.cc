@@ -173,6 +173,21 @@ TEST(BatchDistinctionTest, MatrixProductDistancesEqualANaiveLoop) {
   }
 }
 
+// Row r's retrieval list by brute force: (distance to each mesh's nearest row, mesh) of every
+// mesh but `own` and `skip`, ascending.
+std::vector<std::pair<float, int>> BruteForceList(const DescriptorSet& s, Eigen::Index r, int own, int skip = -1) {
+  std::vector<std::pair<float, int>> list;
+  for (int m = 0; m < s.mesh_count(); ++m) {
+    if (m == own || m == skip) continue;
+    float best = INFINITY;
+    for (int k = s.first_row[m]; k < s.first_row[m + 1]; ++k)
+      best = std::min(best, (s.features.row(r) - s.features.row(k)).norm());
+    list.emplace_back(best, m);
+  }
+  std::sort(list.begin(), list.end());
+  return list;
+}
+
 TEST(BatchDistinctionTest, ScoresMatchABruteForceRetrievalList) {
   DescriptorSet s = RandomSet(14, 4, 6, 4, 2);
   s.class_of_mesh[3] = -1;  // unclassified: no score, not in anyone's list
@@ -187,15 +202,7 @@ TEST(BatchDistinctionTest, ScoresMatchABruteForceRetrievalList) {
       EXPECT_TRUE(std::isnan(b.score[static_cast<std::size_t>(r)]));
       continue;
     }
-    std::vector<std::pair<float, int>> list;
-    for (int m = 0; m < 14; ++m) {
-      if (m == own || m == 3) continue;
-      float best = INFINITY;
-      for (int k = s.first_row[m]; k < s.first_row[m + 1]; ++k)
-        best = std::min(best, (s.features.row(r) - s.features.row(k)).norm());
-      list.emplace_back(best, m);
-    }
-    std::sort(list.begin(), list.end());
+    const std::vector<std::pair<float, int>> list = BruteForceList(s, r, own, 3);
     std::vector<int> ranks;
     for (std::size_t i = 0; i < list.size(); ++i) {
       if (s.class_of_mesh[static_cast<std::size_t>(list[i].second)] == s.class_of_mesh[static_cast<std::size_t>(own)])
@@ -241,18 +248,10 @@ TEST(BatchDistinctionTest, ListedUnclassifiedMeshesHaveListsAndLeaveScoresAsThey
     const int own = static_cast<int>(r / 4);
     const auto row = static_cast<std::size_t>(r);
     // Every row has an RTD over all the other meshes: its list's distances at the ranks.
-    std::vector<float> all;
-    for (int m = 0; m < 16; ++m) {
-      if (m == own) continue;
-      float best = INFINITY;
-      for (int k = s.first_row[m]; k < s.first_row[m + 1]; ++k)
-        best = std::min(best, (s.features.row(r) - s.features.row(k)).norm());
-      all.push_back(best);
-    }
-    std::sort(all.begin(), all.end());
+    const std::vector<std::pair<float, int>> all = BruteForceList(s, r, own);
     ASSERT_EQ(listed.rtd[row].size(), listed.rtd_ranks.size());
     for (std::size_t k = 0; k < listed.rtd_ranks.size(); ++k) {
-      EXPECT_NEAR(listed.rtd[row][k], all[static_cast<std::size_t>(listed.rtd_ranks[k] - 1)], 1e-4);
+      EXPECT_NEAR(listed.rtd[row][k], all[static_cast<std::size_t>(listed.rtd_ranks[k] - 1)].first, 1e-4);
     }
     if (s.class_of_mesh[static_cast<std::size_t>(own)] < 0) {
       EXPECT_TRUE(std::isnan(listed.score[row]));
@@ -268,15 +267,7 @@ TEST(BatchDistinctionTest, ListedUnclassifiedMeshesHaveListsAndLeaveScoresAsThey
     const int own = static_cast<int>(r / 4);
     const int cls = s.class_of_mesh[static_cast<std::size_t>(own)];
     if (cls < 0) continue;
-    std::vector<std::pair<float, int>> list;
-    for (int m = 0; m < 16; ++m) {
-      if (m == own) continue;
-      float best = INFINITY;
-      for (int k = s.first_row[m]; k < s.first_row[m + 1]; ++k)
-        best = std::min(best, (s.features.row(r) - s.features.row(k)).norm());
-      list.emplace_back(best, m);
-    }
-    std::sort(list.begin(), list.end());
+    const std::vector<std::pair<float, int>> list = BruteForceList(s, r, own);
     std::vector<int> ranks;
     int rank = 0;
     for (std::size_t i = 0; i < 3; ++i) {
