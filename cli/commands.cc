@@ -645,7 +645,7 @@ class InfoCommand : public Command {
                     classified_then < j["meshes"].get<unsigned long long>() ? "partly labeled" : "labeled",
                     classified_then,
                     classified_then < j["meshes"].get<unsigned long long>()
-                        ? ", the others' distinction predicted from likelihood"
+                        ? ", the others in the lists unscored, selecting their least likely features"
                         : "");
       }
     }
