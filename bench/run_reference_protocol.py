@@ -146,8 +146,9 @@ def partly_labeled(a, classes, truth):
     for f, got in rows.items():
         nns, dcgs = [g[0] for g in got], [g[1] for g in got]
         half = lambda v: (max(v) - min(v)) / 2 if len(v) > 1 else 0.0
-        print("labeled %g %%: NN %.1f +- %.1f, DCG %.1f +- %.1f (half the range over %d seeds)" %
-              (100 * f, statistics.mean(nns), half(nns), statistics.mean(dcgs), half(dcgs), len(nns)))
+        dcg_part = ", DCG %.1f +- %.1f" % (statistics.mean(dcgs), half(dcgs)) if a.dcg else ""
+        print("labeled %g %%: NN %.1f +- %.1f%s (half the range over %d seeds)" %
+              (100 * f, statistics.mean(nns), half(nns), dcg_part, len(nns)))
     shutil.rmtree(base, ignore_errors=True)
 
 
