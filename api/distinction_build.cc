@@ -309,7 +309,7 @@ Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, cons
   out.population = static_cast<std::uint64_t>(std::count_if(
       everywhere.begin(), everywhere.end(), [&](const auto& m) { return InLists(out.state, m.second); }));
   if (out.population < 2) return out;  // nothing to measure distinction against
-  const auto listed = [&](std::size_t i) { return class_of_mesh[i] >= 0 || out.state.lists_every_mesh(); };
+  const auto listed = [&](std::size_t i) { return InLists(out.state, meshes[i].class_name); };
 
   std::vector<storage::SampleRecord> samples;
   Status read = Status::OK();

@@ -91,7 +91,7 @@ struct Prediction {
 // likelihood-based selection). Why not the distinction predicted from likelihood, nor the
 // pseudo-classes' distinction: on the PSB training half, an unlabeled fold beside four labeled
 // ones (eval --folds 5 --protocol unlabeled-fold) retrieved DCG 60.2 selecting by prediction,
-// 60.5 least likely first and 60.9 at random; with every label hidden the pseudo-classes'
+// 60.6 least likely first (the default since) and 60.9 at random; with every label hidden the pseudo-classes'
 // distinction retrieved 1.0 DCG worse than random (bench/run_no_label_table.py).
 [[nodiscard]] double SelectionPriority(bool unsupervised, float score, double likelihood);
 // The priority a query's descriptor (no score) is ranked by in a fast query: its predicted

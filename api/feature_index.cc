@@ -61,8 +61,8 @@ MeshScaleFeatures MakeMeshScale(const storage::SampleRecord& samples, const Eige
   const std::size_t cols = r.ranks.size();
   if (r.distances.size() == cols * static_cast<std::size_t>(all.positions.rows())) {
     // A mesh's lists rank the other meshes of the population (InLists: every mesh, or in a
-    // state stored before issue 36 the classified ones); a stored mapping that ends before them is a maintained prefix,
-    // and its tail is extrapolated.
+    // state stored before issue 36 the classified ones); a stored mapping that ends before
+    // them is a maintained prefix, and its tail is extrapolated.
     for (Eigen::Index p = 0; p < all.positions.rows(); ++p) {
       const float* row = r.distances.data() + static_cast<std::size_t>(p) * cols;
       all.rtd.emplace_back(r.ranks, std::vector<float>(row, row + cols),
