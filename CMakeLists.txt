@@ -220,8 +220,17 @@ foreach(user IN LISTS SHAPEDB_INTERNAL_USERS)
   target_link_libraries(${user} PRIVATE shapedb_internal)
 endforeach()
 
-# ---- installation: headers, library, CMake package and pkg-config ----------
+# ---- installation: headers, library, programs, CMake package and pkg-config --
 include(CMakePackageConfigHelpers)
+# The installed programs find libshapedb relative to themselves, wherever the prefix is
+# (`cmake --install --prefix P` moves both); the build tree's keep their build RPATH.
+file(RELATIVE_PATH SHAPEDB_BIN_TO_LIB "${CMAKE_INSTALL_FULL_BINDIR}" "${CMAKE_INSTALL_FULL_LIBDIR}")
+set(SHAPEDB_PROGRAM_INSTALL_RPATH "$ORIGIN/${SHAPEDB_BIN_TO_LIB}")
+set_target_properties(shapedb_cli PROPERTIES INSTALL_RPATH "${SHAPEDB_PROGRAM_INSTALL_RPATH}")
+if(TARGET shapedb_mpi_cli)
+  set_target_properties(shapedb_mpi_cli PROPERTIES INSTALL_RPATH "${SHAPEDB_PROGRAM_INSTALL_RPATH}")
+  install(TARGETS shapedb_mpi_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+endif()
 install(TARGETS shapedb shapedb_cli EXPORT shapedbTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}

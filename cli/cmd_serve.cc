@@ -14,17 +14,26 @@
 namespace shapedb::cli {
 namespace {
 
-// The web page next to the program: the build tree's copy, else the installed one.
+// The web page of this program: the installed one beside an installed program (found from the
+// program's own path, so that a prefix chosen at install time works), the build tree's copy,
+// else the one under the prefix configured at build time.
 std::string DefaultWebRoot() {
-#ifdef SHAPEDB_BUILD_WEB_DIR
-  if (std::filesystem::is_regular_file(std::filesystem::path(SHAPEDB_BUILD_WEB_DIR) / "index.html")) {
-    return SHAPEDB_BUILD_WEB_DIR;
+  std::error_code ec;
+  const auto has_page = [&ec](const std::filesystem::path& dir) {
+    return std::filesystem::is_regular_file(dir / "index.html", ec);
+  };
+#ifdef SHAPEDB_WEB_DIR_FROM_BIN
+  const std::filesystem::path program = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (!ec && !program.empty()) {
+    const std::filesystem::path beside = (program.parent_path() / SHAPEDB_WEB_DIR_FROM_BIN).lexically_normal();
+    if (has_page(beside)) return beside.string();
   }
 #endif
+#ifdef SHAPEDB_BUILD_WEB_DIR
+  if (has_page(SHAPEDB_BUILD_WEB_DIR)) return SHAPEDB_BUILD_WEB_DIR;
+#endif
 #ifdef SHAPEDB_INSTALL_WEB_DIR
-  if (std::filesystem::is_regular_file(std::filesystem::path(SHAPEDB_INSTALL_WEB_DIR) / "index.html")) {
-    return SHAPEDB_INSTALL_WEB_DIR;
-  }
+  if (has_page(SHAPEDB_INSTALL_WEB_DIR)) return SHAPEDB_INSTALL_WEB_DIR;
 #endif
   return "";
 }
@@ -89,6 +98,9 @@ class ServeCommand : public Command {
                 http.port(), options_.read_only ? "read-only" : "the database's writer",
                 options_.read_only || !options_.token.empty() ? "" : ", writes off without --token-file");
     std::fflush(stdout);
+    std::printf("web page: %s\n", options_.web_root.empty() ? "none (no --web-root and none installed)"
+                                                            : options_.web_root.c_str());
+    std::fflush(stdout);
     std::thread stopper([&http, stop_signals] {
       int sig = 0;
       sigwait(&stop_signals, &sig);
@@ -97,6 +109,8 @@ class ServeCommand : public Command {
     const Status served = http.Run();
     ::kill(::getpid(), SIGTERM);  // wakes the stopper if the server ended by itself
     stopper.join();
+    std::printf("stopped serving %s\n", ctx.db.c_str());
+    std::fflush(stdout);
     if (!served.ok()) return Fail(served);
     return 0;
   }

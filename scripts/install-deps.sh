@@ -1,25 +1,32 @@
 #!/usr/bin/env bash
-# Installs every Debian 12 package shapedb needs to build, test and benchmark.
+# Installs the Debian 12 packages shapedb's build, tests and benchmarks use, and no others;
+# then the npm packages of package.json.
 set -euo pipefail
 SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
 export DEBIAN_FRONTEND=noninteractive
+# Each line names what uses it:
+#   toolchain; zstd and tar unpack the benchmark data (bench/, tests/cli)
+#   storage (RocksDB, Cap'n Proto), engine (Eigen, OpenMesh, meshoptimizer, Assimp, libpng),
+#   index (TBB)
+#   the front ends (CLI11, nlohmann-json, cpp-httplib) and the Python module (pybind11, numpy)
+#   tests (GoogleTest/GoogleMock, pytest, matplotlib for the Python tour, Chromium for the
+#   page's browser test), the sharded database (Open MPI), bench_index's FLANN side-by-side
+PACKAGES=(
+  build-essential cmake pkg-config zstd tar
+  librocksdb-dev libcapnp-dev capnproto
+  libeigen3-dev libopenmesh-dev libmeshoptimizer-dev libassimp-dev libpng-dev libtbb-dev
+  libcli11-dev nlohmann-json3-dev libcpp-httplib-dev pybind11-dev python3-dev python3-numpy
+  libgtest-dev libgmock-dev python3-pytest python3-matplotlib chromium
+  libopenmpi-dev openmpi-bin libflann-dev
+)
+# Node's npm fetches three.js (the page's 3D viewer) and puppeteer-core (its browser test);
+# Debian's nodejs and npm where no Node is installed (a Node from elsewhere brings its own npm).
+if ! command -v npm > /dev/null; then PACKAGES+=(nodejs npm); fi
 $SUDO apt-get update
-$SUDO apt-get install -y --no-install-recommends \
-  build-essential cmake pkg-config zstd tar \
-  librocksdb-dev libeigen3-dev libflann-dev liblz4-dev \
-  libcapnp-dev capnproto libopenmesh-dev \
-  libgtest-dev libgmock-dev libbenchmark-dev \
-  libcli11-dev nlohmann-json3-dev libfftw3-dev libtbb-dev \
-  libspdlog-dev libfmt-dev libpng-dev \
-  libcpp-httplib-dev chromium libmeshoptimizer-dev \
-  libassimp-dev pybind11-dev python3-dev python3-numpy python3-pytest python3-matplotlib \
-  libopenmpi-dev openmpi-bin
-# The web page's three.js and its browser test's puppeteer-core, from package.json (Node 20
-# brings its own npm; without npm the page works without its 3D viewer and the browser test
-# is skipped).
+$SUDO apt-get install -y --no-install-recommends "${PACKAGES[@]}"
 if command -v npm > /dev/null; then
   (cd "$(dirname "$0")/.." && npm ci --no-audit --no-fund)
 else
-  echo "install-deps: npm not found: skipping three.js and puppeteer-core" >&2
+  echo "install-deps: npm is still missing: skipping three.js and puppeteer-core" >&2
 fi

@@ -154,7 +154,7 @@ if(NOT SHAPEDB_SANITIZE)
 add_test(NAME install_consumer
   COMMAND ${CMAKE_COMMAND}
     -DSOURCE_DIR=${CMAKE_SOURCE_DIR} -DBINARY_DIR=${CMAKE_BINARY_DIR}
-    -DWORK_DIR=${CMAKE_BINARY_DIR}/install-test
+    -DWORK_DIR=${CMAKE_BINARY_DIR}/install-test -DMPIEXEC=${MPIEXEC_EXECUTABLE}
     -P ${CMAKE_CURRENT_SOURCE_DIR}/install/run_install_test.cmake)
 set_tests_properties(install_consumer PROPERTIES TIMEOUT 600)
 endif()

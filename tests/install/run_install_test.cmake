@@ -1,6 +1,7 @@
 # Installs shapedb into a scratch prefix, then builds and runs a tiny consumer against it,
 # once through find_package(shapedb) and once through pkg-config, and the C++ tour of
-# examples/cpp (find_package) on a small collection.
+# examples/cpp (find_package) on a small collection; then the installed programs themselves
+# (tests/install/installed_programs.sh).
 file(REMOVE_RECURSE "${WORK_DIR}")
 set(PREFIX "${WORK_DIR}/prefix")
 
@@ -13,7 +14,7 @@ endfunction()
 
 run(${CMAKE_COMMAND} --install "${BINARY_DIR}" --prefix "${PREFIX}")
 foreach(f include/shapedb/database.h include/shapedb/status.h lib/cmake/shapedb/shapedbConfig.cmake
-          lib/pkgconfig/shapedb.pc bin/shapedb)
+          lib/pkgconfig/shapedb.pc bin/shapedb share/shapedb/web/index.html)
   if(NOT EXISTS "${PREFIX}/${f}")
     message(FATAL_ERROR "install is missing ${f}")
   endif()
@@ -46,5 +47,13 @@ execute_process(COMMAND "${WORK_DIR}/tour-build/tour" --quick "${WORK_DIR}/tour"
 message(STATUS "examples/cpp tour:\n${out}")
 if(NOT rc EQUAL 0 OR NOT EXISTS "${WORK_DIR}/tour/heatmap.ply" OR NOT out MATCHES "7\\. wrote the distinction")
   message(FATAL_ERROR "examples/cpp tour failed (${rc}):\n${out}\n${err}")
+endif()
+# 4. The installed programs, from the prefix, with nothing of the build tree on their paths.
+execute_process(COMMAND bash "${SOURCE_DIR}/tests/install/installed_programs.sh" "${PREFIX}"
+                        "${WORK_DIR}/programs" "${MPIEXEC}"
+                RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+message(STATUS "installed programs:\n${out}")
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "the installed programs failed (${rc}):\n${out}\n${err}")
 endif()
 message(STATUS "install test passed")
