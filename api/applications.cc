@@ -14,6 +14,16 @@
 #include "engine/simplify/simplify.h"
 
 namespace shapedb {
+
+double DefaultDisplayScale(const std::vector<double>& scales) {
+  double best = 0;
+  for (const double s : scales) {
+    const double d = std::abs(s - kDefaultDisplayScale), b = std::abs(best - kDefaultDisplayScale);
+    if (best == 0 || d < b || (d == b && s < best)) best = s;
+  }
+  return best;
+}
+
 namespace {
 
 Result<std::size_t> TargetFaces(std::size_t faces, const SimplifyOptions& o) {

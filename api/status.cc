@@ -42,7 +42,10 @@ std::string Status::ToString() const {
 
 Status Status::WithContext(std::string_view prefix) const {
   if (ok()) return Status();
-  return Status(state_->code, std::string(prefix) + ": " + state_->message);
+  std::string message = std::string(prefix) + ": ";
+  if (std::string_view(state_->message).starts_with(message)) return *this;
+  message += state_->message;
+  return Status(state_->code, std::move(message));
 }
 
 const char* Version() { return SHAPEDB_VERSION_STRING; }

@@ -2,6 +2,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <map>
+#include <optional>
 
 #include "cli/commands.h"
 
@@ -60,7 +61,7 @@ class SimplifyCommand : public Command {
         ->transform(CLI::CheckedTransformer(kWeightings, CLI::ignore_case).description(""))
         ->type_name("distinction|none")  // the help would print the enum's values as raw bytes
         ->default_str("distinction");
-    c->add_option("--scale", options_.scale, "The scale of the distinction that weights (default 0.25)");
+    c->add_option("--scale", scale_, kScaleHelp);
     AddJsonFlag(c, "Print JSON");
     return c;
   }
@@ -75,6 +76,7 @@ class SimplifyCommand : public Command {
       Result<std::unique_ptr<Database>> opened = OpenReader(ctx);
       if (!opened.ok()) return Fail(opened.status());
       db = std::move(*opened);
+      options_.scale = scale_.value_or(DefaultDisplayScale(db->descriptor_config().scales));
     }
     Result<NamedMesh> named = NameMesh(db.get(), mesh_);
     if (!named.ok()) return Fail(named.status());
@@ -128,6 +130,7 @@ class SimplifyCommand : public Command {
 
  private:
   std::string mesh_, out_;
+  std::optional<double> scale_;
   SimplifyOptions options_;
 };
 
@@ -141,13 +144,14 @@ class IconCommand : public Command {
     c->add_flag("--heatmap", options_.heatmap, "Colour the surface by distinction (red distinctive, blue not)");
     c->add_flag("--whole", options_.whole,
                 "The whole mesh (the thumbnail's view) instead of its most distinctive region");
-    c->add_option("--scale", options_.scale, "The scale whose most distinctive region is shown (default 0.25)");
+    c->add_option("--scale", scale_, kScaleHelp);
     AddJsonFlag(c, "Print JSON");
     return c;
   }
   int Run(const Context& ctx) override {
     Result<std::unique_ptr<Database>> db = OpenReader(ctx);
     if (!db.ok()) return Fail(db.status());
+    options_.scale = scale_.value_or(DefaultDisplayScale((*db)->descriptor_config().scales));
     Result<NamedMesh> named = NameMesh(db->get(), mesh_);
     if (!named.ok()) return Fail(named.status());
     IconReport report;
@@ -186,6 +190,7 @@ class IconCommand : public Command {
 
  private:
   std::string mesh_, out_;
+  std::optional<double> scale_;
   IconOptions options_;
 };
 

@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <cstdio>
 #include <iostream>
+#include <optional>
 
 #include "cli/flags.h"
 #include "cli/progress.h"
@@ -548,7 +549,7 @@ class ExportCommand : public Command {
     c->add_flag("--heatmap", heatmap_,
                 "Write a binary PLY coloured by distinction per vertex (red distinctive, blue not); the file must "
                 "end in .ply");
-    c->add_option("--scale", scale_, "Scale of the heat map, one of the database's");
+    c->add_option("--scale", scale_, kScaleHelp);
     AddJsonFlag(c);
     return c;
   }
@@ -560,8 +561,9 @@ class ExportCommand : public Command {
     if (!db.ok()) return Fail(db.status());
     Result<MeshId> id = ResolveMesh(**db, id_);
     if (!id.ok()) return Fail(id.status());
+    const double scale = scale_.value_or(DefaultDisplayScale((*db)->descriptor_config().scales));
     if (heatmap_) {
-      if (Status s = (*db)->ExportHeatmap(*id, scale_, file_); !s.ok()) return Fail(s);
+      if (Status s = (*db)->ExportHeatmap(*id, scale, file_); !s.ok()) return Fail(s);
     } else {
       Result<Mesh> mesh = (*db)->GetGeometry(*id);
       if (!mesh.ok()) return Fail(mesh.status());
@@ -569,11 +571,11 @@ class ExportCommand : public Command {
     }
     if (JsonMode()) {
       nlohmann::json j = {{"id", *id}, {"file", file_}, {"heatmap", heatmap_}};
-      if (heatmap_) j["scale"] = scale_;
+      if (heatmap_) j["scale"] = scale;
       PrintJson(j);
     } else if (heatmap_) {
       std::printf("wrote the distinction heat map of mesh %llu at scale %g to %s\n",
-                  static_cast<unsigned long long>(*id), scale_, file_.c_str());
+                  static_cast<unsigned long long>(*id), scale, file_.c_str());
     } else {
       std::printf("wrote mesh %llu to %s\n", static_cast<unsigned long long>(*id), file_.c_str());
     }
@@ -583,7 +585,7 @@ class ExportCommand : public Command {
  private:
   std::string id_, file_;
   bool heatmap_ = false;
-  double scale_ = 1.0;
+  std::optional<double> scale_;
 };
 
 class InfoCommand : public Command {

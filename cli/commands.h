@@ -56,6 +56,10 @@ int Fail(const Status& status);
 // Reports a usage error found after parsing (a combination of arguments that cannot work), the
 // same way, as InvalidArgument; returns kExitUsage.
 int UsageError(const std::string& message);
+// The help of --scale for simplify, icon and export --heatmap, whose default is one rule
+// (shapedb::DefaultDisplayScale).
+inline constexpr const char* kScaleHelp =
+    "The scale of the distinction used, one of the database's (default 0.25, else the database's scale nearest it)";
 // A validator for integer options: at least `min`, with a message that says so.
 [[nodiscard]] CLI::Validator AtLeast(int min);
 // Opens the database of --db, which must already exist, as its writer (waiting up to --wait

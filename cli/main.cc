@@ -14,6 +14,24 @@
 #include "cli/main.h"
 
 namespace shapedb::cli {
+namespace {
+
+// No command, or a word that names none: says which, then the usage (the list of commands).
+int NoCommand(const CLI::App& app) {
+  std::string unknown;
+  for (const std::string& word : app.remaining()) {
+    if (!word.empty() && word[0] != '-') {
+      unknown = word;
+      break;
+    }
+  }
+  const std::string message = unknown.empty() ? "no command given" : "unknown command '" + unknown + "'";
+  if (JsonMode()) return UsageError(message + " (shapedb --help lists the commands)");
+  std::fprintf(stderr, "shapedb: error: %s\n\n%s", message.c_str(), app.help().c_str());
+  return kExitUsage;
+}
+
+}  // namespace
 
 int Main(int argc, char** argv) {
   CLI::App app{"shapedb: an embedded database for 3D shape retrieval by shape distinction", "shapedb"};
@@ -33,11 +51,20 @@ int Main(int argc, char** argv) {
                  "reading commands never wait")
       ->check(CLI::Range(0.0, 86400.0));
 
+  // --json before the command as well as after it (the command's own flag, which describes its
+  // document): the commands that print JSON take it either way.
+  app.add_flag("--json", JsonMode(),
+               "Print results and errors as JSON (also accepted after the command; serve and demo print none)");
+
   std::vector<std::unique_ptr<Command>> commands = MakeCommands();
   Command* chosen = nullptr;
+  CLI::App* chosen_app = nullptr;
   for (auto& c : commands) {
     CLI::App* sub = c->Register(app);
-    sub->callback([&chosen, cmd = c.get()] { chosen = cmd; });
+    sub->callback([&chosen, &chosen_app, cmd = c.get(), sub] {
+      chosen = cmd;
+      chosen_app = sub;
+    });
   }
   try {
     app.parse(argc, argv);
@@ -52,11 +79,15 @@ int Main(int argc, char** argv) {
     for (int i = 1; i < argc; ++i) {
       if (std::string_view(argv[i]) == "--json") JsonMode() = true;
     }
+    if (app.get_subcommands().empty()) return NoCommand(app);
     if (JsonMode()) return UsageError(e.what());
     (void)app.exit(e);
     return kExitUsage;
   }
-  if (chosen == nullptr) return kExitUsage;
+  if (chosen == nullptr) return NoCommand(app);
+  if (JsonMode() && chosen_app->get_option_no_throw("--json") == nullptr) {
+    return UsageError(chosen_app->get_name() + " prints no JSON: run it without --json");
+  }
   // The library reports every failure as a Status; an exception here is a defect (or memory
   // exhaustion), and still ends with a message and exit code 1 instead of an abort.
   try {

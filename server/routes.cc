@@ -215,17 +215,12 @@ Response Routes::Thumbnail(MeshId id, const Request& r) {
   if ((view != nullptr && *view == "icon") || heatmap) {
     IconOptions icon;
     icon.size = size;
-    // The icon's scale: `scale`, else the default (0.25) where the database has it, else the
-    // database's scale nearest to it, so that the page shows icons on any database.
-    const std::vector<double>& scales = db_->descriptor_config().scales;
+    // The icon's scale: `scale`, else the default of every front end, so that the page shows
+    // icons on any database.
+    icon.scale = DefaultDisplayScale(db_->descriptor_config().scales);
     if (const std::string* s = Param(r, "scale")) {
       const Status st = ParseText("scale", *s, &icon.scale);
       if (!st.ok()) return Error(st);
-    } else if (!scales.empty() && std::find(scales.begin(), scales.end(), icon.scale) == scales.end()) {
-      const double wanted = icon.scale;
-      icon.scale = *std::min_element(scales.begin(), scales.end(), [&](double a, double b) {
-        return std::abs(a - wanted) < std::abs(b - wanted);
-      });
     }
     icon.heatmap = heatmap;
     icon.whole = view == nullptr || *view == "whole";
@@ -475,8 +470,7 @@ Response Routes::Geometry(MeshId id, const Request& r) {
 }
 
 Response Routes::Heatmap(MeshId id, const Request& r) {
-  const std::vector<double>& scales = db_->descriptor_config().scales;
-  double scale = std::find(scales.begin(), scales.end(), 1.0) != scales.end() || scales.empty() ? 1.0 : scales[0];
+  double scale = DefaultDisplayScale(db_->descriptor_config().scales);
   if (const std::string* s = Param(r, "scale")) {
     const Status st = ParseText("scale", *s, &scale);
     if (!st.ok()) return Error(st);

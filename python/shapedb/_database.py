@@ -51,6 +51,11 @@ def _check_id(mesh_id, what="id"):
     return int(mesh_id)
 
 
+def _scale(scale):
+    """A scale argument as the module takes it: None (the front ends' default) or a float."""
+    return None if scale is None else float(scale)
+
+
 def _str_or_empty(x, what):
     if x is None:
         return ""
@@ -396,13 +401,14 @@ class Database:
         V, F = as_arrays(vertices, faces)
         return ShapeDescription._from(self._h.describe(V, F, options))
 
-    def surface_distinction(self, mesh, scale=1.0):
+    def surface_distinction(self, mesh, scale=None):
         """Distinction over the surface of a mesh at one of the database's scales.
 
         Args:
             mesh: a stored mesh's id (its stored distinction), or a mesh or file (its
                 distinction predicted from the likelihood models).
-            scale: one of the database's scales.
+            scale: one of the database's scales; None: 0.25, else the database's scale
+                nearest it (the default of every front end, shapedb::DefaultDisplayScale).
 
         Returns:
             a SurfaceDistinction: scale, radius, points (#P by 3 float64), point_scores (#P
@@ -410,12 +416,12 @@ class Database:
             Gaussian-weighted mean at each vertex).
         """
         if is_id(mesh):
-            return SurfaceDistinction._from(self._h.surface_distinction(_check_id(mesh), float(scale)))
+            return SurfaceDistinction._from(self._h.surface_distinction(_check_id(mesh), _scale(scale)))
         if is_path(mesh):
             V, F = read_mesh_arrays(mesh)
         else:
             V, F = as_arrays(mesh)
-        return SurfaceDistinction._from(self._h.predict_surface_distinction(V, F, float(scale)))
+        return SurfaceDistinction._from(self._h.predict_surface_distinction(V, F, _scale(scale)))
 
     def distance_matrix(self, ids, method="pds"):
         """Distances between every pair of the meshes ids under a matching method ("ghsd",
@@ -436,11 +442,11 @@ class Database:
         """
         self._h.export(_check_id(id), os.fspath(path), format or "")
 
-    def export_heatmap(self, id, path, scale=1.0):  # noqa: A002
+    def export_heatmap(self, id, path, scale=None):  # noqa: A002
         """Writes a binary PLY of a stored mesh with per-vertex colours of its distinction at
-        scale (one of the database's scales): red distinctive, blue not. NotFoundError until
-        a build has computed distinction."""
-        self._h.export_heatmap(_check_id(id), os.fspath(path), float(scale))
+        scale (one of the database's scales; None: as surface_distinction's): red distinctive,
+        blue not. NotFoundError until a build has computed distinction."""
+        self._h.export_heatmap(_check_id(id), os.fspath(path), _scale(scale))
 
     # ---- maintenance ---------------------------------------------------------
 

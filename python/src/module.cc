@@ -4,6 +4,7 @@
 // GIL released and turn every non-OK Status into the exception class of its code.
 #include <algorithm>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -196,15 +197,20 @@ class PyDatabase {
     return ToPy(Value(WithoutGil([&] { return db->GetDistinction(id); })));
   }
 
-  py::object SurfaceDistinctionOf(MeshId id, double scale) {
-    auto db = Db();
-    return ToPy(Value(WithoutGil([&] { return db->GetSurfaceDistinction(id, scale); })));
+  // The scale a caller names, else the default of every front end (shapedb::DefaultDisplayScale).
+  static double ScaleOr(const Database& db, std::optional<double> scale) {
+    return scale.value_or(DefaultDisplayScale(db.descriptor_config().scales));
   }
 
-  py::object PredictSurfaceDistinction(const VertexArray& V, const FaceArray& F, double scale) {
+  py::object SurfaceDistinctionOf(MeshId id, std::optional<double> scale) {
+    auto db = Db();
+    return ToPy(Value(WithoutGil([&] { return db->GetSurfaceDistinction(id, ScaleOr(*db, scale)); })));
+  }
+
+  py::object PredictSurfaceDistinction(const VertexArray& V, const FaceArray& F, std::optional<double> scale) {
     auto db = Db();
     const Mesh mesh = ToMesh(V, F);
-    return ToPy(Value(WithoutGil([&] { return db->PredictSurfaceDistinction(mesh, scale); })));
+    return ToPy(Value(WithoutGil([&] { return db->PredictSurfaceDistinction(mesh, ScaleOr(*db, scale)); })));
   }
 
   py::array DistanceMatrixOf(const std::vector<MeshId>& ids, const std::string& method) {
@@ -225,9 +231,9 @@ class PyDatabase {
     }));
   }
 
-  void ExportHeatmap(MeshId id, const std::string& path, double scale) {
+  void ExportHeatmap(MeshId id, const std::string& path, std::optional<double> scale) {
     auto db = Db();
-    Check(WithoutGil([&] { return db->ExportHeatmap(id, scale, path); }));
+    Check(WithoutGil([&] { return db->ExportHeatmap(id, ScaleOr(*db, scale), path); }));
   }
 
   py::object CheckStore(bool deep) {

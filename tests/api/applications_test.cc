@@ -42,6 +42,17 @@ class ApplicationsTest : public ::testing::Test {
 testing::TempDir* ApplicationsTest::dir_ = nullptr;
 Database* ApplicationsTest::db_ = nullptr;
 
+// The front ends' one default scale: 0.25 where the database has it, else its nearest scale
+// (the smaller of two equally near).
+TEST(DefaultDisplayScaleTest, IsTheDatabasesScaleNearestAQuarter) {
+  EXPECT_EQ(DefaultDisplayScale({0.25, 0.5, 1, 2}), 0.25);
+  EXPECT_EQ(DefaultDisplayScale({2, 1, 0.5}), 0.5);
+  EXPECT_EQ(DefaultDisplayScale({1, 2}), 1.0);
+  EXPECT_EQ(DefaultDisplayScale({0.125, 0.375}), 0.125);
+  EXPECT_EQ(DefaultDisplayScale({0.375, 0.125}), 0.125);
+  EXPECT_EQ(DefaultDisplayScale({}), 0.0);
+}
+
 TEST_F(ApplicationsTest, SurfaceDistinctionMapsTheStoredScoresOntoEveryVertex) {
   const Mesh mesh = db_->GetGeometry(1).value();
   const SurfaceDistinction d = db_->GetSurfaceDistinction(1, 0.5).value();

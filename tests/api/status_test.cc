@@ -21,6 +21,11 @@ TEST(StatusTest, OkIsCheapAndErrorsCarryCodeAndMessage) {
   EXPECT_EQ(copy.ToString(), nf.ToString());
   EXPECT_EQ(nf.WithContext("db").ToString(), "NotFound: db: mesh 7");
   EXPECT_TRUE(Status::OK().WithContext("x").ok());
+  // Regression: `query /nonexistent.off` printed "/nonexistent.off: /nonexistent.off: no such
+  // file"; a context the message already starts with is not repeated.
+  const Status missing = Status::NotFound("/a.off: no such file");
+  EXPECT_EQ(missing.WithContext("/a.off").ToString(), "NotFound: /a.off: no such file");
+  EXPECT_EQ(missing.WithContext("/a").ToString(), "NotFound: /a: /a.off: no such file");
 }
 
 Result<std::vector<int>> Numbers() { return std::vector<int>{1, 2, 3}; }

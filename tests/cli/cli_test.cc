@@ -83,8 +83,25 @@ TEST_F(CliTest, InitInsertListShowRemove) {
 }
 
 TEST_F(CliTest, ExitCodesSeparateUsageErrorsFromFailures) {
-  EXPECT_EQ(Cli("").rc, 2);
-  EXPECT_EQ(Cli("frobnicate").rc, 2);
+  // No command prints the usage; an unknown one is named (both once said only "A subcommand
+  // is required").
+  CliRun usage = Cli("");
+  EXPECT_EQ(usage.rc, 2);
+  EXPECT_NE(usage.err.find("no command given"), std::string::npos) << usage.err;
+  EXPECT_NE(usage.err.find("Subcommands:"), std::string::npos) << usage.err;
+  usage = Cli("--db db frobnicate");
+  EXPECT_EQ(usage.rc, 2);
+  EXPECT_NE(usage.err.find("unknown command 'frobnicate'"), std::string::npos) << usage.err;
+  EXPECT_NE(usage.err.find("Subcommands:"), std::string::npos) << usage.err;
+  usage = Cli("frobnicate --json");
+  EXPECT_EQ(usage.rc, 2);
+  EXPECT_NE(usage.out.find("unknown command 'frobnicate'"), std::string::npos) << usage.out;
+  // --json before the command, as --db may be; a command that prints no JSON refuses it.
+  EXPECT_EQ(Cli("--json --db nowhere info").rc, 1);
+  EXPECT_NE(Cli("--json --db nowhere info").out.find("\"error\""), std::string::npos);
+  usage = Cli("--json --db nowhere serve");
+  EXPECT_EQ(usage.rc, 2);
+  EXPECT_NE(usage.out.find("serve prints no JSON"), std::string::npos) << usage.out;
   EXPECT_EQ(Cli("--db db insert").rc, 2);
   EXPECT_EQ(Cli("--db db show").rc, 2);
   EXPECT_EQ(Cli("--help").rc, 0);
@@ -98,6 +115,11 @@ TEST_F(CliTest, ExitCodesSeparateUsageErrorsFromFailures) {
   r = Cli("--db db insert bad.off");
   EXPECT_EQ(r.rc, 1);
   EXPECT_NE(r.err.find("bad.off:6: vertex index 2 of face 0 is 9"), std::string::npos) << r.err;
+  // A missing query file is named once (it was "x.off: x.off: no such file").
+  r = Cli("--db db query nosuch.off");
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_NE(r.err.find("nosuch.off: no such file"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("nosuch.off: nosuch.off"), std::string::npos) << r.err;
 }
 
 TEST_F(CliTest, ImportClassesAndDemo) {
@@ -304,6 +326,10 @@ TEST_F(CliTest, SimplifyAndIcon) {
   EXPECT_EQ(engine::ReadPng(dir_.File("heat.png")).value().width, 256);
   EXPECT_EQ(Cli("--db db icon m1 bad.png --size 4").rc, 2);
   EXPECT_EQ(Cli("--db db icon m1 bad.png --scale 0.5").rc, 1);
+  // One default scale (0.25 where the database has it) for icon, simplify and export --heatmap.
+  EXPECT_EQ(nlohmann::json::parse(Cli("--db db icon m1 default.png --json").out)["scale"], 0.25);
+  EXPECT_EQ(nlohmann::json::parse(Cli("--db db simplify m1 default.off --faces 20 --json").out)["scale"], 0.25);
+  EXPECT_EQ(nlohmann::json::parse(Cli("--db db export m1 default.ply --heatmap --json").out)["scale"], 0.25);
   // Best-match pages with icons.
   r = Cli("--db db eval --cla models/procedural.cla --method pds --html pages --icons");
   ASSERT_EQ(r.rc, 0) << r.err;
@@ -745,6 +771,11 @@ TEST_F(CliTest, InfoShowCheckDescribeBackupCompactAndManyQueries) {
   r = Cli("--db db export m2 heat.ply --heatmap --scale 0.5 --json");
   ASSERT_EQ(r.rc, 0) << r.err;
   EXPECT_EQ(nlohmann::json::parse(r.out)["file"], "heat.ply");
+  // Without --scale: the one default of export --heatmap, icon and simplify, 0.25 or the
+  // database's scale nearest it (0.5 here; export once defaulted to 1 and failed without 1).
+  r = Cli("--db db export m2 heat.ply --heatmap --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["scale"], 0.5);
 }
 
 // Reading commands open beside a writer in another process; writing ones wait for it (--wait)

@@ -162,6 +162,11 @@ def test_export_and_heatmap(reader, tmp_path):
     assert sd.vertex_scores.shape == (len(V0),) and sd.points.shape == (FAST["points"], 3)
     predicted = reader.surface_distinction((V0, F0), scale=1.0)
     assert predicted.predicted and predicted.vertex_scores.shape == (len(V0),)
+    # Without a scale: the front ends' one default, 0.25 or the database's scale nearest it
+    # (1 here), as the CLI's export --heatmap, icon and simplify and the server's routes use.
+    assert reader.surface_distinction(first.id).scale == 1.0
+    reader.export_heatmap(first.id, tmp_path / "h3.ply")
+    assert shapedb.read_mesh(tmp_path / "h3.ply")[0].shape == V0.shape
     dist = reader.distinction(first.id)
     assert len(dist.scales) == len(FAST["scales"]) and isinstance(dist.scales[0], shapedb.ScaleDistinction)
 

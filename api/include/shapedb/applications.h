@@ -16,6 +16,15 @@
 SHAPEDB_API_BEGIN
 namespace shapedb {
 
+// The scale at which the applications show distinction when none is asked for (simplification,
+// icons, heat maps, surface distinction): the smallest of the default scales, whose regions are
+// the most local, as the dissertation's figures of chapter 8 show them.
+inline constexpr double kDefaultDisplayScale = 0.25;
+// The scale a front end uses when its user names none: `kDefaultDisplayScale` where the database
+// has it (the default configuration), else the database's scale nearest to it (the smaller of
+// two equally near). `scales` is descriptor_config().scales; 0 when it is empty.
+[[nodiscard]] double DefaultDisplayScale(const std::vector<double>& scales);
+
 enum class SimplifyWeighting : unsigned char {
   kDistinction,  // each vertex's quadric scaled by its distinction (§8.1)
   kNone,         // plain quadric error (Garland and Heckbert)
@@ -27,8 +36,9 @@ struct SimplifyOptions {
   // The target as a share of the mesh's faces, in (0, 1), when `faces` is 0.
   double ratio = 0;
   SimplifyWeighting weighting = SimplifyWeighting::kDistinction;
-  // The scale whose distinction weights the quadrics (one of the database's scales).
-  double scale = 0.25;
+  // The scale whose distinction weights the quadrics (one of the database's scales; front ends
+  // pass DefaultDisplayScale of the database's when their user names none).
+  double scale = kDefaultDisplayScale;
 };
 
 struct SimplifyReport {
@@ -75,7 +85,7 @@ struct IconOptions {
   int size = 256;        // pixels on a side, 16 to 4096
   bool heatmap = false;  // colour the surface by distinction (red distinctive, blue not)
   bool whole = false;    // the whole mesh from the thumbnail's fixed view instead of the region
-  double scale = 0.25;   // the scale whose most distinctive region is shown
+  double scale = kDefaultDisplayScale;  // the scale whose most distinctive region is shown
 };
 
 struct IconReport {

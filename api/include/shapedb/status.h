@@ -70,7 +70,9 @@ class [[nodiscard]] Status {
   [[nodiscard]] bool IsNotSupported() const noexcept { return code() == Code::kNotSupported; }
   [[nodiscard]] bool IsIOError() const noexcept { return code() == Code::kIOError; }
 
-  // Returns a copy whose message is "<prefix>: <message>"; OK stays OK.
+  // Returns a copy whose message is "<prefix>: <message>"; OK stays OK, and a message that
+  // already begins with "<prefix>: " is kept as it is (a file's reader names the file, and the
+  // caller that adds the same name again would print it twice).
   [[nodiscard]] Status WithContext(std::string_view prefix) const;
 
  private:
