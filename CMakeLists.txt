@@ -152,9 +152,14 @@ target_link_libraries(shapedb_frontend PUBLIC shapedb_headers nlohmann_json::nlo
 # shapedb serve: routes over the public API behind cpp-httplib (Debian builds it as a library).
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
-add_library(shapedb_server STATIC server/routes.cc server/http_server.cc)
+# The connection layer is Boost.Beast on Boost.Asio (header-only; Debian libboost-dev): an event
+# loop with per-connection deadlines and body limits, which cpp-httplib's blocking thread per
+# connection has not (server/http_server.h). cpp-httplib stays the tests' and benches' client.
+find_package(Boost 1.74 REQUIRED)
+add_library(shapedb_server STATIC server/routes.cc server/http_request.cc server/http_server.cc)
 target_compile_options(shapedb_server PRIVATE ${SHAPEDB_WARNINGS})
-target_link_libraries(shapedb_server PUBLIC shapedb_frontend PRIVATE PkgConfig::HTTPLIB Threads::Threads)
+target_compile_definitions(shapedb_server PRIVATE BOOST_ASIO_NO_DEPRECATED BOOST_BEAST_USE_STD_STRING_VIEW)
+target_link_libraries(shapedb_server PUBLIC shapedb_frontend PRIVATE Boost::headers Threads::Threads)
 
 add_executable(shapedb_cli)
 set_target_properties(shapedb_cli PROPERTIES OUTPUT_NAME shapedb)

@@ -31,6 +31,7 @@ const char* Status::CodeName(Code code) noexcept {
     case Code::kFailedPrecondition: return "FailedPrecondition";
     case Code::kNotSupported: return "NotSupported";
     case Code::kInternal: return "Internal";
+    case Code::kUnauthenticated: return "Unauthenticated";
   }
   return "Unknown";
 }

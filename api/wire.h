@@ -111,7 +111,9 @@ inline void PutStatus(ByteWriter* w, const Status& s) {
   std::string message;
   SHAPEDB_RETURN_IF_ERROR(r->Get(&code));
   SHAPEDB_RETURN_IF_ERROR(r->GetString(&message));
-  if (code > static_cast<std::uint8_t>(Status::Code::kInternal)) return Status::Corruption("a status of no known code");
+  if (code > static_cast<std::uint8_t>(Status::Code::kUnauthenticated)) {  // the last code
+    return Status::Corruption("a status of no known code");
+  }
   *out = Status::FromCode(static_cast<Status::Code>(code), message);
   return Status::OK();
 }

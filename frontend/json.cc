@@ -18,7 +18,7 @@ Status JsonTypeError(const std::string& where, const char* expected) {
 Status StatusOf(const std::string& code, const std::string& message) {
   using C = Status::Code;
   for (C c : {C::kOk, C::kNotFound, C::kCorruption, C::kInvalidArgument, C::kIOError, C::kAlreadyExists, C::kCancelled,
-              C::kFailedPrecondition, C::kNotSupported, C::kInternal}) {
+              C::kFailedPrecondition, C::kNotSupported, C::kInternal, C::kUnauthenticated}) {
     if (code == Status::CodeName(c)) return Status::FromCode(c, message);
   }
   return Status::Internal(code + ": " + message);

@@ -1,4 +1,9 @@
-// `shapedb serve`: the routes (routes.h) behind cpp-httplib, on a bounded pool of threads.
+// `shapedb serve`'s connection layer: the routes (routes.h) behind Boost.Beast on Boost.Asio.
+// One event loop reads and writes every connection, so idle, slow or many connections hold no
+// request thread; a request, once its header and body are in, runs on a pool of
+// ServerOptions::threads. Every connection is bounded: its count (overall and per client), its
+// header and body deadlines, its header size, its body size whatever the framing (Content-
+// Length, chunked or none), and its keep-alive.
 #pragma once
 
 #include <memory>
@@ -6,10 +11,6 @@
 #include <thread>
 
 #include "server/routes.h"
-
-namespace httplib {
-class Server;
-}  // namespace httplib
 
 namespace shapedb::server {
 
@@ -29,11 +30,14 @@ class HttpServer {
   [[nodiscard]] Status Run();
   // Serves on a thread of its own until Stop or destruction (tests).
   [[nodiscard]] Status Start();
+  // Stops accepting, closes every connection and waits for the requests running; idempotent.
   void Stop();
+
+  class Impl;  // the event loop, its connections and the request threads (http_server.cc)
 
  private:
   Routes routes_;
-  std::unique_ptr<httplib::Server> http_;
+  std::unique_ptr<Impl> impl_;
   int port_ = 0;
   std::thread thread_;
 };

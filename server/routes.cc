@@ -25,9 +25,7 @@ Response JsonResponse(const json& j, int status = 200) {
   return r;
 }
 
-Response Error(const Status& status, int http = 0) {
-  return JsonResponse(frontend::ErrorJson(status), http ? http : HttpStatusOf(status));
-}
+Response Error(const Status& status, int http = 0) { return ErrorResponse(status, http); }
 
 std::string ReadWhole(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
@@ -62,7 +60,50 @@ const char* ContentTypeOf(const std::string& path) {
   return "application/octet-stream";
 }
 
+// "meshes/12/geometry" -> {"meshes", "12", "geometry"}.
+std::vector<std::string> SplitRoute(const std::string& rest) {
+  std::vector<std::string> parts;
+  std::stringstream in(rest);
+  for (std::string p; std::getline(in, p, '/');) parts.push_back(p);
+  return parts;
+}
+
+// The methods the route of an API path (its parts after /api/) answers, "" for no route: the
+// one table that 405's Allow header, OPTIONS and Admit's choice of writes read.
+std::string AllowedMethods(const std::vector<std::string>& parts) {
+  if (parts.empty()) return "";
+  const std::string& what = parts[0];
+  if (parts.size() == 1) {
+    if (what == "status" || what == "classes") return "GET, HEAD";
+    if (what == "classification" || what == "query" || what == "classify" || what == "meshes") return "GET, HEAD, POST";
+    return "";
+  }
+  if (what != "meshes") return "";
+  if (parts.size() == 2) return "GET, HEAD, DELETE";
+  if (parts.size() != 3) return "";
+  const std::string& sub = parts[2];
+  if (sub == "class") return "PUT, POST";
+  if (sub == "geometry" || sub == "heatmap" || sub == "thumbnail" || sub == "descriptors" || sub == "distinction") {
+    return "GET, HEAD";
+  }
+  return "";
+}
+
+bool Allows(const std::string& allowed, const std::string& method) {
+  std::stringstream in(allowed);
+  for (std::string m; std::getline(in, m, ',');) {
+    if (m.erase(0, m.find_first_not_of(' ')) == method) return true;
+  }
+  return false;
+}
+
 }  // namespace
+
+Response ErrorResponse(const Status& status, int http) {
+  Response r = JsonResponse(frontend::ErrorJson(status), http ? http : HttpStatusOf(status));
+  if (status.IsUnauthenticated()) r.headers["WWW-Authenticate"] = "Bearer realm=\"shapedb\"";
+  return r;
+}
 
 int HttpStatusOf(const Status& status) {
   switch (status.code()) {
@@ -76,6 +117,7 @@ int HttpStatusOf(const Status& status) {
     case Status::Code::kCorruption:
     case Status::Code::kIOError:
     case Status::Code::kInternal: return 500;
+    case Status::Code::kUnauthenticated: return 401;
   }
   return 500;
 }
@@ -114,6 +156,16 @@ void Routes::MaybeRefresh() {
   (void)db_->Refresh();  // a failed catch-up keeps the last state; the next request retries
 }
 
+Status Routes::Admit(const Request& head) const {
+  const std::string api = "/api/";
+  if (head.path.rfind(api, 0) != 0 || head.method == "GET" || head.method == "HEAD") return Status::OK();
+  const std::vector<std::string> parts = SplitRoute(head.path.substr(api.size()));
+  // Queries and classifications by upload read; every other route a body may come with writes.
+  if (parts.size() == 1 && (parts[0] == "query" || parts[0] == "classify")) return Status::OK();
+  if (!Allows(AllowedMethods(parts), head.method)) return Status::OK();  // Handle answers 404 or 405
+  return Authorize(head);
+}
+
 Status Routes::Authorize(const Request& r) const {
   if (options_.read_only || db_->read_only()) {
     return Status::NotSupported("this server is read-only (started with --read-only)");
@@ -121,7 +173,7 @@ Status Routes::Authorize(const Request& r) const {
   if (options_.token.empty()) return Status::NotSupported("writes are off: start the server with --token-file");
   auto it = r.headers.find("authorization");
   if (it == r.headers.end() || !frontend::BearerTokenMatches(it->second, options_.token)) {
-    return Status::NotSupported("writes need the header 'Authorization: Bearer <token>' with the server's token");
+    return Status::Unauthenticated("writes need the header 'Authorization: Bearer <token>' with the server's token");
   }
   return Status::OK();
 }
@@ -262,13 +314,23 @@ Response Routes::Thumbnail(MeshId id, const Request& r) {
 
 Response Routes::Api(const Request& r, const std::string& rest) {
   const bool get = r.method == "GET" || r.method == "HEAD";
-  // Split "meshes/12/geometry" into its parts.
-  std::vector<std::string> parts;
-  {
-    std::stringstream in(rest);
-    for (std::string p; std::getline(in, p, '/');) parts.push_back(p);
+  const std::vector<std::string> parts = SplitRoute(rest);
+  const std::string allowed = AllowedMethods(parts);
+  if (allowed.empty()) return Error(Status::NotFound("no route " + r.path), 404);
+  if (r.method == "OPTIONS") {
+    Response out;
+    out.status = 204;
+    out.content_type.clear();
+    out.headers["Allow"] = allowed + ", OPTIONS";
+    return out;
   }
-  if (parts.empty()) return Error(Status::NotFound("no route " + r.path), 404);
+  if (!Allows(allowed, r.method)) {
+    Response out = Error(Status::NotSupported("method " + r.method + " is not allowed on " + r.path + " (allowed: " +
+                                              allowed + ")"),
+                         405);
+    out.headers["Allow"] = allowed + ", OPTIONS";
+    return out;
+  }
   const std::string& what = parts[0];
 
   if (what == "status" && parts.size() == 1 && get) return StatusRoute();

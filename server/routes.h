@@ -56,8 +56,27 @@ struct ServerOptions {
   // Largest vertex or face count an uploaded mesh may declare; larger ones get 413 before
   // anything is allocated for them. Default 4 million.
   std::uint64_t max_upload_elements = 4'000'000;
-  // Threads answering requests (each request runs on one). Default 8.
+  // Threads answering requests (each request runs on one; connections wait on none of them:
+  // one event loop reads and writes every connection). Default 8.
   int threads = 8;
+  // Connections open at once; one more is answered 503 and closed. Default 512.
+  int max_connections = 512;
+  // Connections open at once from one client address; one more is answered 503 and closed.
+  // Default 128: above what the loopback tests and bench_serve open, well below max_connections.
+  int max_connections_per_client = 128;
+  // Seconds a client has to send a request's whole header, counted from the connection's open
+  // or from the previous response (so also the longest idle keep-alive); then the connection is
+  // closed. Default 10.
+  double header_timeout_seconds = 10;
+  // Seconds a client has to send a request's whole body, whatever its size. Default 120.
+  double body_timeout_seconds = 120;
+  // Seconds a response may take to be written to a client that reads slowly. Default 120.
+  double write_timeout_seconds = 120;
+  // Requests one connection may make before the server closes it after the response. Default 100.
+  int max_requests_per_connection = 100;
+  // One line per request on stderr: client, method, path (no query string, no headers, no
+  // body), status, response bytes, milliseconds. Default off (shapedb serve turns it on).
+  bool log_requests = false;
   // A read-only server catches up with the writer's commits before a request when this many
   // seconds passed since it last did. Default 1.
   double refresh_seconds = 1.0;
@@ -83,6 +102,7 @@ struct Response {
   std::string content_type = "application/json";
   std::string body;
   std::string download_name;  // set: sent as an attachment with this file name
+  std::map<std::string, std::string> headers;  // further response headers (Allow, WWW-Authenticate)
 };
 
 class Routes {
@@ -95,6 +115,10 @@ class Routes {
 
   // Answers one request; never throws, and leaves the database as it was on any error.
   [[nodiscard]] Response Handle(const Request& request) noexcept;
+  // What can be refused from a request's head alone (method, path, headers), before a byte of
+  // its body is read: a write without the token, or any write to a read-only server. OK for
+  // the rest, which Handle answers once the body is in.
+  [[nodiscard]] Status Admit(const Request& head) const;
 
   [[nodiscard]] const ServerOptions& options() const { return options_; }
 
@@ -134,7 +158,11 @@ class Routes {
   std::map<std::string, std::string> thumbnails_;  // (id, size, insert time) -> PNG; guarded
 };
 
-// The HTTP status of an error code.
+// The HTTP status of an error code (Unauthenticated 401, NotSupported 403, ...): the one map.
 [[nodiscard]] int HttpStatusOf(const Status& status);
+// The response of every error, from the routes and from the connection layer alike: the JSON
+// {"error": {"code", "message"}} with HttpStatusOf (or `http` when not 0), and for
+// Unauthenticated the WWW-Authenticate header a client needs.
+[[nodiscard]] Response ErrorResponse(const Status& status, int http = 0);
 
 }  // namespace shapedb::server

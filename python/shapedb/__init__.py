@@ -37,6 +37,7 @@ from ._errors import (
     IOError,
     NotFoundError,
     NotSupportedError,
+    UnauthenticatedError,
 )
 from ._errors import BY_CODE as _BY_CODE
 from ._mesh import as_arrays
@@ -81,6 +82,7 @@ __all__ = [
     "CancelledError",
     "FailedPreconditionError",
     "NotSupportedError",
+    "UnauthenticatedError",
     "InternalError",
     "MeshRecord",
     "Match",

@@ -19,6 +19,7 @@ __all__ = [
     "FailedPreconditionError",
     "NotSupportedError",
     "InternalError",
+    "UnauthenticatedError",
 ]
 
 
@@ -115,6 +116,12 @@ class InternalError(Error, RuntimeError):
     status_code = "Internal"
 
 
+class UnauthenticatedError(Error, PermissionError):
+    """A server refused a write for a missing or wrong token."""
+
+    status_code = "Unauthenticated"
+
+
 #: Status code name to exception class; registered with the compiled module.
 BY_CODE = {
     cls.status_code: cls
@@ -128,5 +135,6 @@ BY_CODE = {
         FailedPreconditionError,
         NotSupportedError,
         InternalError,
+        UnauthenticatedError,
     )
 }

@@ -243,9 +243,12 @@ TEST_F(ServerTest, QueriesByIdAndByUpload) {
 TEST_F(ServerTest, WritesNeedTheTokenAndChangeTheDatabase) {
   StartServer();
   const std::string file = testing::ReadFile(dir_->File("m3.off"));
-  ExpectError(Upload("/api/meshes", "new.off", file), 403, "NotSupported");
-  ExpectError(Upload("/api/meshes", "new.off", file, Auth("wrong-token-000000")), 403, "NotSupported");
-  ExpectError(client_->Delete("/api/meshes/m3"), 403, "NotSupported");
+  // A missing or wrong token: 401 with the challenge a client needs.
+  httplib::Result anonymous = Upload("/api/meshes", "new.off", file);
+  ExpectError(anonymous, 401, "Unauthenticated");
+  EXPECT_EQ(anonymous->get_header_value("WWW-Authenticate"), "Bearer realm=\"shapedb\"");
+  ExpectError(Upload("/api/meshes", "new.off", file, Auth("wrong-token-000000")), 401, "Unauthenticated");
+  ExpectError(client_->Delete("/api/meshes/m3"), 401, "Unauthenticated");
   EXPECT_EQ(Json(client_->Get("/api/status"))["meshes"], 12);
 
   // An unknown class is NotFound unless the request creates it explicitly, and nothing is
@@ -294,7 +297,7 @@ TEST_F(ServerTest, ClassificationRoundTripsAndMergesWithTheToken) {
     extra.push_back({"cla", text, "part.cla", "text/plain"});
     return client_->Post("/api/classification", headers, extra);
   };
-  ExpectError(post(cla, {}), 403, "NotSupported");
+  ExpectError(post(cla, {}), 401, "Unauthenticated");
   // One missing model: NotFound, nothing changed; an unknown option: 400.
   ExpectError(post("PSB 1\n1 2\nfresh 0 2\nm3\nnosuch\n", Auth()), 404, "NotFound");
   ExpectError(post(cla, Auth(), {{"bogus", "1", "", ""}}), 400, "InvalidArgument");
@@ -336,7 +339,15 @@ TEST_F(ServerTest, BadInputIsRefusedAndTheServerKeepsServing) {
   // No file system path reaches outside: no web root here, and traversal is a 404 anyway.
   ExpectError(client_->Get("/../../etc/passwd"), 404, "NotFound");
   ExpectError(client_->Get("/api/meshes/..%2F..%2Fetc"), 404, "NotFound");
-  ExpectError(client_->Post("/api/status", "", "text/plain"), 404, "NotFound");
+  // A route's wrong method is 405 with the methods it has; OPTIONS lists them.
+  httplib::Result wrong = client_->Post("/api/status", "", "text/plain");
+  ExpectError(wrong, 405, "NotSupported");
+  EXPECT_EQ(wrong->get_header_value("Allow"), "GET, HEAD, OPTIONS");
+  httplib::Result options = client_->Options("/api/meshes/m3");
+  ASSERT_TRUE(options);
+  EXPECT_EQ(options->status, 204);
+  EXPECT_EQ(options->get_header_value("Allow"), "GET, HEAD, DELETE, OPTIONS");
+  ExpectError(client_->Get("/api/nosuch"), 404, "NotFound");
   // Still serving.
   EXPECT_EQ(Json(client_->Get("/api/status"))["meshes"], 12);
 }

@@ -29,6 +29,7 @@ class [[nodiscard]] Status {
     kFailedPrecondition,  // the database is not in a state that allows the operation
     kNotSupported,        // e.g. a database written by a newer schema version
     kInternal,            // a bug in shapedb
+    kUnauthenticated,     // the caller did not prove who it is (a server's missing or wrong token)
   };
 
   // Constructs an OK status.
@@ -48,6 +49,7 @@ class [[nodiscard]] Status {
   static Status FailedPrecondition(std::string_view msg) { return Status(Code::kFailedPrecondition, msg); }
   static Status NotSupported(std::string_view msg) { return Status(Code::kNotSupported, msg); }
   static Status Internal(std::string_view msg) { return Status(Code::kInternal, msg); }
+  static Status Unauthenticated(std::string_view msg) { return Status(Code::kUnauthenticated, msg); }
   // A status of any code (OK for kOk), as a message from another process carries it.
   static Status FromCode(Code code, std::string_view msg) { return code == Code::kOk ? Status() : Status(code, msg); }
 
@@ -69,6 +71,7 @@ class [[nodiscard]] Status {
   [[nodiscard]] bool IsFailedPrecondition() const noexcept { return code() == Code::kFailedPrecondition; }
   [[nodiscard]] bool IsNotSupported() const noexcept { return code() == Code::kNotSupported; }
   [[nodiscard]] bool IsIOError() const noexcept { return code() == Code::kIOError; }
+  [[nodiscard]] bool IsUnauthenticated() const noexcept { return code() == Code::kUnauthenticated; }
 
   // Returns a copy whose message is "<prefix>: <message>"; OK stays OK, and a message that
   // already begins with "<prefix>: " is kept as it is (a file's reader names the file, and the
