@@ -55,6 +55,16 @@ class ServeCommand : public Command {
         ->check(CLI::Range(std::uint64_t{1}, std::uint64_t{1} << 40));
     c->add_option("--threads", options_.threads, "Threads answering requests (default 8)")->check(CLI::Range(1, 256));
     c->add_option("--web-root", web_root_, "Folder of the web page (default: the one built or installed with shapedb)");
+    c->add_option("--allow-host", options_.allow_hosts,
+                  "A host name requests may name in their Host header besides IP addresses and localhost "
+                  "(repeatable; others get 403, against DNS rebinding)");
+    c->add_option("--max-connections", options_.max_connections, "Connections open at once (default 512)")
+        ->check(CLI::Range(1, 1 << 20));
+    c->add_option("--max-connections-per-client", options_.max_connections_per_client,
+                  "Connections open at once from one address (default 128)")
+        ->check(CLI::Range(1, 1 << 20));
+    c->add_flag("--quiet", quiet_, "No request log (one line per request on stderr: client, method, path, status, "
+                                  "bytes, milliseconds)");
     return c;
   }
 
@@ -79,6 +89,7 @@ class ServeCommand : public Command {
     }
     options_.max_upload_bytes = static_cast<std::uint64_t>(max_upload_mb_) << 20;
     options_.web_root = web_root_.empty() ? DefaultWebRoot() : web_root_;
+    options_.log_requests = !quiet_;
     // SIGINT and SIGTERM are taken by one thread that stops the server, so that the database
     // closes cleanly (blocked before the open: every thread started from here on, RocksDB's and the server's, inherits
     // the blocked mask).
@@ -119,6 +130,7 @@ class ServeCommand : public Command {
   server::ServerOptions options_;
   std::string token_file_, web_root_;
   int max_upload_mb_ = 64;
+  bool quiet_ = false;
 };
 
 }  // namespace

@@ -9,14 +9,17 @@ export DEBIAN_FRONTEND=noninteractive
 #   toolchain; zstd and tar unpack the benchmark data (bench/, tests/cli)
 #   storage (RocksDB, Cap'n Proto), engine (Eigen, OpenMesh, meshoptimizer, Assimp, libpng),
 #   index (TBB)
-#   the front ends (CLI11, nlohmann-json, cpp-httplib) and the Python module (pybind11, numpy)
+#   the front ends (CLI11, nlohmann-json, Boost.Beast for the server) and the Python module
+#   (pybind11, numpy)
 #   tests (GoogleTest/GoogleMock, pytest, matplotlib for the Python tour, Chromium for the
-#   page's browser test), the sharded database (Open MPI), bench_index's FLANN side-by-side
+#   page's browser test, cpp-httplib as the server tests' client), the sharded database
+#   (Open MPI), bench_index's FLANN side-by-side
 PACKAGES=(
   build-essential cmake pkg-config zstd tar
   librocksdb-dev libcapnp-dev capnproto
   libeigen3-dev libopenmesh-dev libmeshoptimizer-dev libassimp-dev libpng-dev libtbb-dev
-  libcli11-dev nlohmann-json3-dev libcpp-httplib-dev pybind11-dev python3-dev python3-numpy
+  libcli11-dev nlohmann-json3-dev libboost-dev pybind11-dev python3-dev python3-numpy
+  libcpp-httplib-dev
   libgtest-dev libgmock-dev python3-pytest python3-matplotlib chromium
   libopenmpi-dev openmpi-bin libflann-dev
 )

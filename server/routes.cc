@@ -1,5 +1,8 @@
 #include "server/routes.h"
 
+#include <arpa/inet.h>
+#include <fcntl.h>
+#include <sys/file.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -122,16 +125,58 @@ int HttpStatusOf(const Status& status) {
   return 500;
 }
 
+namespace {
+
+constexpr const char* kScratchPrefix = "shapedb-serve-";
+constexpr const char* kScratchLock = ".lock";
+
+// Removes the scratch folders of servers that died without removing theirs (SIGKILL, a crash):
+// a live server holds an flock on its folder's lock file, so a folder whose lock can be taken
+// has no server. A folder still without a lock file (made by a server before this rule, or
+// one that is creating it this instant) is removed only when an hour old.
+void RemoveDeadScratchFolders(const std::filesystem::path& tmp) {
+  std::error_code ec;
+  std::filesystem::directory_iterator it(tmp, ec), end;
+  for (; !ec && it != end; it.increment(ec)) {
+    const std::filesystem::path dir = it->path();
+    if (dir.filename().string().rfind(kScratchPrefix, 0) != 0 || !it->is_directory(ec)) continue;
+    const int fd = ::open((dir / kScratchLock).c_str(), O_RDWR | O_CLOEXEC);
+    if (fd < 0) {
+      const auto age = std::filesystem::file_time_type::clock::now() - std::filesystem::last_write_time(dir, ec);
+      if (!ec && age > std::chrono::hours(1)) std::filesystem::remove_all(dir, ec);
+      ec.clear();
+      continue;
+    }
+    if (::flock(fd, LOCK_EX | LOCK_NB) == 0) std::filesystem::remove_all(dir, ec);
+    ::close(fd);
+    ec.clear();
+  }
+}
+
+}  // namespace
+
 Routes::Routes(Database* db, ServerOptions options) : db_(db), options_(std::move(options)) {
   std::error_code ec;
-  std::string dir = (std::filesystem::temp_directory_path(ec) / "shapedb-serve-XXXXXX").string();
-  if (!ec && ::mkdtemp(dir.data()) != nullptr) temp_dir_ = dir;
+  const std::filesystem::path tmp = std::filesystem::temp_directory_path(ec);
+  if (!ec) {
+    RemoveDeadScratchFolders(tmp);
+    std::string dir = (tmp / (std::string(kScratchPrefix) + "XXXXXX")).string();
+    if (::mkdtemp(dir.data()) != nullptr) {
+      scratch_lock_ = ::open((std::filesystem::path(dir) / kScratchLock).c_str(), O_CREAT | O_RDWR | O_CLOEXEC, 0600);
+      if (scratch_lock_ >= 0 && ::flock(scratch_lock_, LOCK_EX | LOCK_NB) == 0) {
+        temp_dir_ = dir;
+      } else {
+        std::filesystem::remove_all(dir, ec);
+      }
+    }
+  }
   last_refresh_ = std::chrono::steady_clock::now();
 }
 
 Routes::~Routes() {
   std::error_code ec;
   if (!temp_dir_.empty()) std::filesystem::remove_all(temp_dir_, ec);
+  if (scratch_lock_ >= 0) ::close(scratch_lock_);
 }
 
 Response Routes::Handle(const Request& request) noexcept {
@@ -157,6 +202,10 @@ void Routes::MaybeRefresh() {
 }
 
 Status Routes::Admit(const Request& head) const {
+  if (auto host = head.headers.find("host"); host != head.headers.end() && !HostAllowed(host->second)) {
+    return Status::NotSupported("Host '" + host->second +
+                                "' does not name this server (start it with --allow-host NAME to serve a name)");
+  }
   const std::string api = "/api/";
   if (head.path.rfind(api, 0) != 0 || head.method == "GET" || head.method == "HEAD") return Status::OK();
   const std::vector<std::string> parts = SplitRoute(head.path.substr(api.size()));
@@ -164,6 +213,21 @@ Status Routes::Admit(const Request& head) const {
   if (parts.size() == 1 && (parts[0] == "query" || parts[0] == "classify")) return Status::OK();
   if (!Allows(AllowedMethods(parts), head.method)) return Status::OK();  // Handle answers 404 or 405
   return Authorize(head);
+}
+
+bool Routes::HostAllowed(const std::string& host) const {
+  std::string name = Lower(host);
+  if (!name.empty() && name.front() == '[') {  // an IPv6 literal, with or without a port
+    const std::size_t close = name.find(']');
+    if (close == std::string::npos) return false;
+    in6_addr v6{};
+    return ::inet_pton(AF_INET6, name.substr(1, close - 1).c_str(), &v6) == 1;
+  }
+  if (const std::size_t colon = name.rfind(':'); colon != std::string::npos) name.resize(colon);
+  in_addr v4{};
+  if (name == "localhost" || ::inet_pton(AF_INET, name.c_str(), &v4) == 1) return true;
+  return std::any_of(options_.allow_hosts.begin(), options_.allow_hosts.end(),
+                     [&name](const std::string& allowed) { return Lower(allowed) == name; });
 }
 
 Status Routes::Authorize(const Request& r) const {

@@ -34,6 +34,7 @@
 #include <memory>
 #include <mutex>
 #include <string>
+#include <vector>
 
 #include "shapedb/shapedb.h"
 
@@ -82,6 +83,10 @@ struct ServerOptions {
   double refresh_seconds = 1.0;
   // Folder of the web page's files, served at / (empty: no page, the API only).
   std::string web_root;
+  // Host names requests may name in their Host header besides IP literals and "localhost"
+  // (any other is refused, 403: a page on another site cannot reach this server through a
+  // name of its own that resolves here, DNS rebinding). Default none.
+  std::vector<std::string> allow_hosts;
 };
 
 struct Request {
@@ -116,8 +121,9 @@ class Routes {
   // Answers one request; never throws, and leaves the database as it was on any error.
   [[nodiscard]] Response Handle(const Request& request) noexcept;
   // What can be refused from a request's head alone (method, path, headers), before a byte of
-  // its body is read: a write without the token, or any write to a read-only server. OK for
-  // the rest, which Handle answers once the body is in.
+  // its body is read: a Host header that names another server (options().allow_hosts), a
+  // write without the token, or any write to a read-only server. OK for the rest, which Handle
+  // answers once the body is in.
   [[nodiscard]] Status Admit(const Request& head) const;
 
   [[nodiscard]] const ServerOptions& options() const { return options_; }
@@ -142,6 +148,8 @@ class Routes {
   // Files of the web page under options_.web_root.
   Response Static(const Request& request) const;
   Status Authorize(const Request& request) const;
+  // Whether a Host header's value names this server: an IP literal, localhost, or allow_hosts.
+  bool HostAllowed(const std::string& host) const;
   void MaybeRefresh();
   Result<ImportedMesh> ReadUpload(const Request& request) const;
   // What `write` writes to a file of the server's scratch folder, read back (the API's
@@ -150,7 +158,11 @@ class Routes {
 
   Database* db_;
   const ServerOptions options_;
-  std::string temp_dir_;  // the server's own scratch folder (heat maps, downloads)
+  // The server's own scratch folder (heat maps, downloads) under the temporary directory,
+  // flock-ed through scratch_lock_ while the server lives, so that another server's cleanup
+  // removes it only once this one is gone.
+  std::string temp_dir_;
+  int scratch_lock_ = -1;
   std::atomic<std::uint64_t> temp_counter_{0};
   std::mutex refresh_mu_;
   std::chrono::steady_clock::time_point last_refresh_;  // guarded by refresh_mu_

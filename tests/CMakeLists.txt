@@ -119,7 +119,8 @@ add_dependencies(crash_tests crash_child)
 shapedb_test(fuzz_corpus_tests fuzz/corpus_replay_test.cc fuzz/fuzz_targets.cc fuzz/server_fuzz_target.cc)
 target_link_libraries(fuzz_corpus_tests PRIVATE shapedb_server)
 
-shapedb_test(server_tests server/server_test.cc frontend/params_test.cc frontend/contract_test.cc)
+shapedb_test(server_tests server/server_test.cc server/http_server_test.cc server/http_request_test.cc
+             frontend/params_test.cc frontend/contract_test.cc)
 target_link_libraries(server_tests PRIVATE shapedb_server PkgConfig::HTTPLIB CLI11::CLI11)
 
 # The web page in headless Chromium (tests/web/page_test.mjs; skipped without node,

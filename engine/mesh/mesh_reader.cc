@@ -104,6 +104,12 @@ Result<ImportedMesh> ParseMesh(std::string_view bytes, std::string_view source, 
                                      ", which is read only when the format is named (ReadMeshOptions::format or "
                                      "ParseMesh's format), not from sniffed content");
     }
+    // Only the formats sniffing recognizes can be meant here (a server upload refused for its
+    // content once listed glTF, 3MF and FBX, which the server does not take).
+    if (format == MeshFormat::kUnknown) {
+      return Status::InvalidArgument(std::string(source) +
+                                     ": unknown mesh format (expected OFF, OBJ, PLY or STL content)");
+    }
   }
   return Parse(bytes, source, format, options, /*file=*/nullptr);
 }

@@ -38,6 +38,10 @@ TEST(ParamsTest, UnknownNamesAndBadValuesAreRefusedByName) {
   EXPECT_TRUE(ParseParams({{"max_rank", "nan"}}, {}, &o).IsInvalidArgument());
   EXPECT_TRUE(ParseParams({{"within_ids", "1,-2"}}, {}, &o).IsInvalidArgument());
   EXPECT_TRUE(ParseParams({{"scale_weights", "1,x"}}, {}, &o).IsInvalidArgument());
+  // Every option's documented range holds on the server's path too (the report's
+  // alpha_rank=1e308 once returned a ranking of null costs).
+  EXPECT_TRUE(ParseParams({{"alpha_rank", "1e308"}}, {}, &o).IsInvalidArgument());
+  EXPECT_TRUE(ParseParams({{"alpha_rank", "-1"}}, {}, &o).IsInvalidArgument());
 }
 
 TEST(ParamsTest, OnlyTheServersBearerTokenMatches) {

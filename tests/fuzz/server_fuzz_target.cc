@@ -6,6 +6,7 @@
 #include <memory>
 #include <string>
 
+#include "server/http_request.h"
 #include "server/routes.h"
 #include "shapedb/shapedb.h"
 #include "tests/fuzz/fuzz_targets.h"
@@ -68,24 +69,19 @@ void ServerRoutes(const std::uint8_t* data, std::size_t size) {
   std::string_view rest(reinterpret_cast<const char*>(data) + 1, size - 1);
   server::Request r;
   r.method = Line(&rest);
-  std::string target = Line(&rest);
-  const std::size_t q = target.find('?');
-  r.path = target.substr(0, q);
-  if (q != std::string::npos) {
-    std::string_view query(target);
-    query.remove_prefix(q + 1);
-    while (!query.empty()) {
-      const std::size_t amp = std::min(query.find('&'), query.size());
-      const std::string_view pair = query.substr(0, amp);
-      const std::size_t eq = pair.find('=');
-      r.params.emplace(std::string(pair.substr(0, eq)),
-                       eq == std::string_view::npos ? std::string() : std::string(pair.substr(eq + 1)));
-      query.remove_prefix(std::min(amp + 1, query.size()));
-    }
-  }
+  // The target and the body decoded as the connection layer decodes them (server/http_request.h).
+  if (!server::ParseTarget(Line(&rest), &r).ok()) return;
   const std::string upload = Line(&rest);
-  if (!upload.empty()) r.uploads.emplace("mesh", server::Request::Upload{upload, std::string(rest)});
+  if (data[0] & 2) {
+    // The rest is a multipart body (its first line the boundary's).
+    r.headers["content-type"] = "multipart/form-data; boundary=" + upload;
+    r.body = std::string(rest);
+    if (!server::ParseBody(&r).ok()) return;
+  } else if (!upload.empty()) {
+    r.uploads.emplace("mesh", server::Request::Upload{upload, std::string(rest)});
+  }
   if (data[0] & 1) r.headers["authorization"] = std::string("Bearer ") + kToken;
+  if (!fuzz.routes->Admit(r).ok()) return;
   const server::Response response = fuzz.routes->Handle(r);
   if (response.status < 100 || response.status > 599) std::abort();
 }

@@ -432,7 +432,7 @@ TEST_F(ShardedWriteTest, ServeAnswersAsOneDatabaseAndKeepsItsStateBetweenWrites)
   const httplib::MultipartFormDataItems upload{{"mesh", testing::ReadFile(files_[0]), "upload.off", ""}};
   const httplib::Result anonymous = client.Post("/api/meshes?class=" + classes_[0], upload);
   ASSERT_TRUE(anonymous);
-  EXPECT_EQ(anonymous->status, 403) << anonymous->body;
+  EXPECT_EQ(anonymous->status, 401) << anonymous->body;
   const httplib::Result added = client.Post("/api/meshes?class=" + classes_[0], bearer, upload);
   ASSERT_TRUE(added);
   ASSERT_EQ(added->status, 201) << added->body;

@@ -1,7 +1,12 @@
 // shapedb serve: the JSON API through a real HTTP client against a server on an ephemeral
 // loopback port, its limits and refusals, a read-only server beside a writer, and a bounded
 // load test.
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <filesystem>
 #include <chrono>
 #include <thread>
 
@@ -335,6 +340,10 @@ TEST_F(ServerTest, BadInputIsRefusedAndTheServerKeepsServing) {
   // Formats that could name other files are not taken.
   ExpectError(Upload("/api/query", "scene.gltf", "{}"), 400, "InvalidArgument");
   ExpectError(Upload("/api/query", "noext", "OFF\n"), 400, "InvalidArgument");
+  // Content of no format: the message names the formats the server takes, not Assimp's.
+  httplib::Result garbage = Upload("/api/query", "junk.ply", "hello");
+  ExpectError(garbage, 400, "InvalidArgument");
+  EXPECT_EQ(garbage->body.find("glTF"), std::string::npos) << garbage->body;
   ExpectError(client_->Post("/api/query", "", "text/plain"), 400, "InvalidArgument");
   // No file system path reaches outside: no web root here, and traversal is a 404 anyway.
   ExpectError(client_->Get("/../../etc/passwd"), 404, "NotFound");
@@ -419,6 +428,32 @@ TEST_F(ServerTest, LoadOfConcurrentQueriesBesideWrites) {
   EXPECT_EQ(failed, 0);
   EXPECT_EQ(writes_failed, 0);
   EXPECT_EQ(Json(client_->Get("/api/status"))["meshes"], 16);
+}
+
+// A server that died (SIGKILL) left its scratch folder behind; the next server removes the
+// folders whose lock no live server holds, never a live one's.
+TEST(ServerScratchTest, AStartingServerRemovesTheFoldersOfDeadServersOnly) {
+  testing::TempDir dir;
+  auto db = Database::Open(dir.File("db"), testing::FastOptions()).value();
+  const std::filesystem::path tmp = std::filesystem::temp_directory_path();
+  const std::string pid = std::to_string(::getpid());
+  const std::filesystem::path dead = tmp / ("shapedb-serve-testdead" + pid);
+  const std::filesystem::path live = tmp / ("shapedb-serve-testlive" + pid);
+  for (const auto& d : {dead, live}) {
+    std::filesystem::create_directories(d);
+    testing::WriteFile((d / ".lock").string(), "");
+    testing::WriteFile((d / "t0.ply").string(), "left behind");
+  }
+  const int held = ::open((live / ".lock").c_str(), O_RDWR);
+  ASSERT_GE(held, 0);
+  ASSERT_EQ(::flock(held, LOCK_EX | LOCK_NB), 0);
+  {
+    server::Routes routes(db.get(), {});
+    EXPECT_FALSE(std::filesystem::exists(dead));
+    EXPECT_TRUE(std::filesystem::exists(live / "t0.ply"));
+  }
+  ::close(held);
+  std::filesystem::remove_all(live);
 }
 
 }  // namespace

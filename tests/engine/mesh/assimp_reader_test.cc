@@ -611,7 +611,9 @@ TEST(AssimpFormatsTest, NamesExtensionsAndWriting) {
   const std::string odd = dir.File("thing.xyz");
   testing::WriteFile(odd, "hello world\n");
   ExpectRefused(ReadMeshFile(odd), odd, {"unknown mesh format", ".gltf, .glb, .3mf, .dae or .fbx"});
-  ExpectRefused(ParseMesh("hello", "upload", MeshFormat::kUnknown), "upload", {"glTF (.gltf, .glb), 3MF"});
+  // Sniffed content can only be one of the sniffed formats: the message names those alone.
+  ExpectRefused(ParseMesh("hello", "upload", MeshFormat::kUnknown), "upload",
+                {"unknown mesh format", "expected OFF, OBJ, PLY or STL content"});
 }
 
 // OFF, OBJ, PLY and STL keep shapedb's own readers: their file:line (or byte) messages show it.
