@@ -35,7 +35,7 @@ target_include_directories(shapedb_python PRIVATE ${CMAKE_SOURCE_DIR})
 target_compile_definitions(shapedb_python PRIVATE SHAPEDB_PROJECT_VERSION="${PROJECT_VERSION}")
 
 # The pure-Python part, copied next to the extension at build time.
-set(SHAPEDB_PYTHON_SOURCES __init__.py _errors.py _mesh.py _records.py _database.py)
+set(SHAPEDB_PYTHON_SOURCES __init__.py _errors.py _mesh.py _records.py _database.py _client.py)
 set(SHAPEDB_PYTHON_COPIES)
 foreach(f ${SHAPEDB_PYTHON_SOURCES})
   add_custom_command(OUTPUT ${SHAPEDB_PYTHON_PACKAGE_DIR}/${f}

@@ -184,7 +184,8 @@ endif()
 # an install into a scratch prefix, each run by the interpreter the module was built for.
 # Skipped (with a message) where the module, pytest or matplotlib is missing.
 if(TARGET shapedb_python)
-  set(SHAPEDB_PYTHON_TEST_ENV "PYTHONPATH=${CMAKE_BINARY_DIR}/python" "PYTHONDONTWRITEBYTECODE=1")
+  set(SHAPEDB_PYTHON_TEST_ENV "PYTHONPATH=${CMAKE_BINARY_DIR}/python" "PYTHONDONTWRITEBYTECODE=1"
+      "SHAPEDB_CLI=$<TARGET_FILE:shapedb_cli>")
   execute_process(COMMAND ${SHAPEDB_PYTHON_INTERPRETER} -c "import numpy, pytest"
                   RESULT_VARIABLE SHAPEDB_HAVE_PYTEST OUTPUT_QUIET ERROR_QUIET)
   if(SHAPEDB_HAVE_PYTEST EQUAL 0)

@@ -25,6 +25,7 @@ from dataclasses import dataclass as _dataclass
 from typing import List as _List
 
 from . import _shapedb
+from ._client import Client
 from ._database import Database
 from ._errors import (
     AlreadyExistsError,
@@ -63,6 +64,7 @@ __version__ = _shapedb.version()
 __all__ = [
     "__version__",
     "Database",
+    "Client",
     "read_mesh",
     "write_mesh",
     "validate_mesh",

@@ -12,10 +12,12 @@ from ._records import (
     ClassifyResult,
     ClassInfo,
     ClassNode,
+    IconReport,
     ImportReport,
     MeshDistinction,
     MeshInfo,
     QueryResult,
+    SimplifyResult,
     StoredDescriptors,
     SurfaceDistinction,
     ShapeDescription,
@@ -447,6 +449,51 @@ class Database:
         scale (one of the database's scales; None: as surface_distinction's): red distinctive,
         blue not. NotFoundError until a build has computed distinction."""
         self._h.export_heatmap(_check_id(id), os.fspath(path), _scale(scale))
+
+    # ---- applications (chapter 8) ------------------------------------------------
+
+    def simplify(self, mesh, **options):
+        """Simplifies a mesh by quadric edge collapse, sparing its distinctive regions (each
+        vertex's quadric weighted by its distinction; the dissertation's section 8.1).
+
+        Args:
+            mesh: a stored mesh's id (its stored distinction), or a mesh file or in-memory mesh
+                (its distinction predicted).
+            **options: the fields of the C++ SimplifyOptions: faces or ratio (one is needed),
+                weighting ("distinction" or "none"), scale (default 0.25, else the database's
+                scale nearest it, as every front end).
+
+        Returns:
+            a SimplifyResult: mesh (a Mesh record: V #V by 3, F #F by 3), vertex_distinction
+            (#V, empty without weighting) and report (a SimplifyReport).
+        """
+        kind, a, b = self._query_target(mesh)
+        if kind == "id":
+            return SimplifyResult._from(self._h.simplify_id(a, options))
+        if kind == "file":
+            a, b = read_mesh_arrays(a)
+        return SimplifyResult._from(self._h.simplify_mesh(a, b, options))
+
+    def icon(self, mesh, path, **options):
+        """Writes a PNG icon of a mesh's most distinctive region (or with whole=True the whole
+        mesh's thumbnail); the dissertation's section 8.2.
+
+        Args:
+            mesh: as simplify's.
+            path: the PNG file to write.
+            **options: the fields of the C++ IconOptions: size, heatmap, whole, scale (default
+                as simplify's).
+
+        Returns:
+            an IconReport: region_center, region_radius, region_rank, view_direction,
+            visible_fraction and predicted.
+        """
+        kind, a, b = self._query_target(mesh)
+        if kind == "id":
+            return IconReport._from(self._h.icon_id(a, os.fspath(path), options))
+        if kind == "file":
+            a, b = read_mesh_arrays(a)
+        return IconReport._from(self._h.icon_mesh(a, b, os.fspath(path), options))
 
     # ---- maintenance ---------------------------------------------------------
 

@@ -231,6 +231,45 @@ class PyDatabase {
     }));
   }
 
+  // Chapter 8's applications (shapedb/applications.h). The scale of distinction is the front
+  // ends' one default unless the caller names one.
+  template <class O>
+  O ApplicationOptions(const Database& db, const py::dict& kwargs, const char* what) {
+    O o = FromKwargs<O>(kwargs, what);
+    if (!kwargs.contains("scale")) o.scale = DefaultDisplayScale(db.descriptor_config().scales);
+    return o;
+  }
+
+  py::object SimplifyStored(MeshId id, const py::dict& kwargs) {
+    auto db = Db();
+    const auto o = ApplicationOptions<SimplifyOptions>(*db, kwargs, "simplify");
+    return ToPy(Value(WithoutGil([&] { return Simplify(*db, id, o); })));
+  }
+
+  py::object SimplifyMeshArrays(const VertexArray& V, const FaceArray& F, const py::dict& kwargs) {
+    auto db = Db();
+    const auto o = ApplicationOptions<SimplifyOptions>(*db, kwargs, "simplify");
+    const Mesh mesh = ToMesh(V, F);
+    return ToPy(Value(WithoutGil([&] { return Simplify(*db, mesh, o); })));
+  }
+
+  py::object IconStored(MeshId id, const std::string& path, const py::dict& kwargs) {
+    auto db = Db();
+    const auto o = ApplicationOptions<IconOptions>(*db, kwargs, "icon");
+    IconReport report;
+    Check(WithoutGil([&] { return WriteIcon(*db, id, path, o, &report); }));
+    return ToPy(report);
+  }
+
+  py::object IconMeshArrays(const VertexArray& V, const FaceArray& F, const std::string& path, const py::dict& kwargs) {
+    auto db = Db();
+    const auto o = ApplicationOptions<IconOptions>(*db, kwargs, "icon");
+    const Mesh mesh = ToMesh(V, F);
+    IconReport report;
+    Check(WithoutGil([&] { return WriteIcon(*db, mesh, path, o, &report); }));
+    return ToPy(report);
+  }
+
   void ExportHeatmap(MeshId id, const std::string& path, std::optional<double> scale) {
     auto db = Db();
     Check(WithoutGil([&] { return db->ExportHeatmap(id, ScaleOr(*db, scale), path); }));
@@ -477,6 +516,14 @@ PYBIND11_MODULE(_shapedb, m) {
            "See shapedb.Database.export.")
       .def("export_heatmap", &PyDatabase::ExportHeatmap, py::arg("id"), py::arg("path"), py::arg("scale"),
            "See shapedb.Database.export_heatmap.")
+      .def("simplify_id", &PyDatabase::SimplifyStored, py::arg("id"), py::arg("options"),
+           "See shapedb.Database.simplify.")
+      .def("simplify_mesh", &PyDatabase::SimplifyMeshArrays, py::arg("vertices"), py::arg("faces"),
+           py::arg("options"), "See shapedb.Database.simplify.")
+      .def("icon_id", &PyDatabase::IconStored, py::arg("id"), py::arg("path"), py::arg("options"),
+           "See shapedb.Database.icon.")
+      .def("icon_mesh", &PyDatabase::IconMeshArrays, py::arg("vertices"), py::arg("faces"), py::arg("path"),
+           py::arg("options"), "See shapedb.Database.icon.")
       .def("check", &PyDatabase::CheckStore, py::arg("deep"), "See shapedb.Database.check.")
       .def("info", &PyDatabase::Info, "See shapedb.Database.info.")
       .def("storage", &PyDatabase::Storage, py::arg("id"), "See shapedb.Database.storage.")

@@ -266,3 +266,30 @@ def test_an_unlabeled_folder_builds_and_is_searched(empty_db, proc_set):
     assert by_file.matches[0].id == stored[0].id  # its own stored copy first
     rep = db.check(deep=True)
     assert rep.deep_recomputed and rep.problems == []
+
+
+def test_simplify_and_icon(reader, proc_set, tmp_path):
+    """Chapter 8 through Python as through the CLI: stored and predicted distinction, one
+    default scale, errors as the C++ library's."""
+    first = reader.list()[0]
+    V0, F0 = reader.get_geometry(first.id)
+    result = reader.simplify(first.id, ratio=0.5)
+    assert isinstance(result, shapedb.SimplifyResult) and isinstance(result.report, shapedb.SimplifyReport)
+    V, F = result.mesh.V, result.mesh.F
+    assert len(F) <= len(F0) // 2 and result.report.output_faces == len(F)
+    assert len(result.vertex_distinction) == len(V) and not result.report.predicted
+    plain = reader.simplify((V0, F0), faces=20, weighting="none")
+    assert len(plain.mesh.F) <= 20 and len(plain.vertex_distinction) == 0
+    predicted = reader.simplify(model_file(proc_set, proc_set.classification[-1].models[0]), ratio=0.5)
+    assert predicted.report.predicted
+    with pytest.raises(shapedb.InvalidArgumentError):
+        reader.simplify(first.id)  # neither faces nor ratio
+    with pytest.raises(shapedb.InvalidArgumentError, match="scales are 1, 2"):
+        reader.simplify(first.id, ratio=0.5, scale=0.25)
+
+    report = reader.icon(first.id, tmp_path / "icon.png", size=64)
+    assert isinstance(report, shapedb.IconReport) and report.region_radius > 0
+    assert (tmp_path / "icon.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert reader.icon((V0, F0), tmp_path / "arrays.png", whole=True, size=32).predicted in (True, False)
+    with pytest.raises(shapedb.InvalidArgumentError):
+        reader.icon(first.id, tmp_path / "bad.png", size=4)
