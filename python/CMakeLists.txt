@@ -63,14 +63,15 @@ set(SHAPEDB_PYTHON_INSTALL_DIR "${SHAPEDB_PYTHON_DEFAULT_INSTALL_DIR}" CACHE STR
     "Where the Python package is installed, relative to CMAKE_INSTALL_PREFIX (or absolute)")
 message(STATUS "Python bindings: install into <prefix>/${SHAPEDB_PYTHON_INSTALL_DIR}")
 
-# The installed module finds libshapedb relative to itself, wherever the prefix is.
+# The installed module finds libshapedb relative to itself, wherever the prefix is: beside it
+# first (the wheel of setup.py puts it there), else in the prefix's library folder.
 if(IS_ABSOLUTE "${SHAPEDB_PYTHON_INSTALL_DIR}")
   set(_shapedb_py_dir "${SHAPEDB_PYTHON_INSTALL_DIR}/shapedb")
 else()
   set(_shapedb_py_dir "${CMAKE_INSTALL_PREFIX}/${SHAPEDB_PYTHON_INSTALL_DIR}/shapedb")
 endif()
 file(RELATIVE_PATH _shapedb_py_to_lib "${_shapedb_py_dir}" "${CMAKE_INSTALL_FULL_LIBDIR}")
-set_target_properties(shapedb_python PROPERTIES INSTALL_RPATH "$ORIGIN/${_shapedb_py_to_lib}")
+set_target_properties(shapedb_python PROPERTIES INSTALL_RPATH "$ORIGIN;$ORIGIN/${_shapedb_py_to_lib}")
 
 install(TARGETS shapedb_python LIBRARY DESTINATION ${SHAPEDB_PYTHON_INSTALL_DIR}/shapedb COMPONENT python)
 list(TRANSFORM SHAPEDB_PYTHON_SOURCES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/shapedb/)

@@ -10,7 +10,7 @@ export DEBIAN_FRONTEND=noninteractive
 #   storage (RocksDB, Cap'n Proto), engine (Eigen, OpenMesh, meshoptimizer, Assimp, libpng),
 #   index (TBB)
 #   the front ends (CLI11, nlohmann-json, Boost.Beast for the server) and the Python module
-#   (pybind11, numpy)
+#   (pybind11, numpy; venv, pip, setuptools, wheel and build for its package, pyproject.toml)
 #   tests (GoogleTest/GoogleMock, pytest, matplotlib for the Python tour, Chromium for the
 #   page's browser test, cpp-httplib as the server tests' client), the sharded database
 #   (Open MPI), bench_index's FLANN side-by-side
@@ -19,7 +19,7 @@ PACKAGES=(
   librocksdb-dev libcapnp-dev capnproto
   libeigen3-dev libopenmesh-dev libmeshoptimizer-dev libassimp-dev libpng-dev libtbb-dev
   libcli11-dev nlohmann-json3-dev libboost-dev pybind11-dev python3-dev python3-numpy
-  libcpp-httplib-dev
+  python3-venv python3-pip python3-setuptools python3-wheel python3-build libcpp-httplib-dev
   libgtest-dev libgmock-dev python3-pytest python3-matplotlib chromium
   libopenmpi-dev openmpi-bin libflann-dev
 )

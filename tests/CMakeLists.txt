@@ -213,6 +213,19 @@ if(TARGET shapedb_python)
               -DWORK_DIR=${CMAKE_BINARY_DIR}/python-install-test -DPYTHON_DIR=${SHAPEDB_PYTHON_INSTALL_DIR}
               -P ${CMAKE_CURRENT_SOURCE_DIR}/python/run_install_test.cmake)
     set_tests_properties(python_install PROPERTIES TIMEOUT 300)
+    # The wheel and `pip install .` (pyproject.toml), from this build tree; where venv or
+    # pip is missing (Debian's python3-venv, python3-pip) the test is off.
+    execute_process(COMMAND ${SHAPEDB_PYTHON_INTERPRETER} -c "import venv, ensurepip, setuptools, wheel"
+                    RESULT_VARIABLE SHAPEDB_HAVE_PIP OUTPUT_QUIET ERROR_QUIET)
+    if(SHAPEDB_HAVE_PIP EQUAL 0 AND BUILD_SHARED_LIBS)
+      add_test(NAME python_wheel
+        COMMAND ${CMAKE_COMMAND} -DPYTHON=${SHAPEDB_PYTHON_INTERPRETER} -DSOURCE_DIR=${CMAKE_SOURCE_DIR}
+                -DBINARY_DIR=${CMAKE_BINARY_DIR} -DWORK_DIR=${CMAKE_BINARY_DIR}/python-wheel-test
+                -P ${CMAKE_CURRENT_SOURCE_DIR}/python/run_wheel_test.cmake)
+      set_tests_properties(python_wheel PROPERTIES TIMEOUT 300 DEPENDS python_install)
+    else()
+      message(STATUS "Python bindings: no venv/pip/setuptools/wheel for ${SHAPEDB_PYTHON_INTERPRETER}, or a static build: the python_wheel test is off")
+    endif()
   endif()
 endif()
 

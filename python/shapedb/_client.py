@@ -12,6 +12,7 @@ descriptions, as everywhere in this package.
 """
 
 import json
+import keyword
 import os
 import urllib.error
 import urllib.parse
@@ -24,6 +25,11 @@ from ._records import ClassifyResult, ClassificationReport, ClassInfo, MeshInfo,
 
 #: The upload formats the server takes (by the file name's extension).
 _UPLOAD_EXTENSIONS = (".off", ".obj", ".ply", ".stl")
+
+
+def _field(name):
+    """A keyword argument's field name: Python's class_ is the field "class" (_records.py)."""
+    return name[:-1] if name.endswith("_") and keyword.iskeyword(name[:-1]) else name
 
 
 def _param(value):
@@ -71,7 +77,7 @@ class Client:
 
     def list(self, **options):
         """The stored meshes as MeshInfo records with id, name and class_ (what the server's
-        listing carries), in id order. **options: ListOptions' fields (class, after, limit)."""
+        listing carries), in id order. **options: ListOptions' fields (class_, after, limit)."""
         return [MeshInfo._from(d) for d in self._call("GET", "/api/meshes", options)]
 
     def get(self, id):  # noqa: A002 - Database's word
@@ -96,8 +102,8 @@ class Client:
     # ---- writes (the token) ----------------------------------------------------
 
     def insert(self, mesh, **options):
-        """Inserts a mesh file or an in-memory mesh (**options: InsertOptions' fields, e.g.
-        name, class_name, create_class); returns the new mesh's MeshInfo."""
+        """Inserts a mesh file or an in-memory mesh (**options: InsertOptions' fields as
+        Database.insert takes them, e.g. name, class_, create_class); returns its MeshInfo."""
         filename, content = self._upload(mesh, options.get("name"))
         return MeshInfo._from(self._call("POST", "/api/meshes", options, files={"mesh": (filename, content)}))
 
@@ -149,7 +155,7 @@ class Client:
     def _call(self, method, path, params=None, form=None, files=None):
         url = self.url + path
         if params:
-            url += "?" + urllib.parse.urlencode({k: _param(v) for k, v in params.items()})
+            url += "?" + urllib.parse.urlencode({_field(k): _param(v) for k, v in params.items()})
         headers = {"Accept": "application/json"}
         body = None
         if files is not None:
@@ -167,7 +173,7 @@ class Client:
             body = b"".join(parts) + ("--%s--\r\n" % boundary).encode()
             headers["Content-Type"] = "multipart/form-data; boundary=" + boundary
         elif form is not None:
-            body = urllib.parse.urlencode({k: _param(v) for k, v in form.items()}).encode()
+            body = urllib.parse.urlencode({_field(k): _param(v) for k, v in form.items()}).encode()
             headers["Content-Type"] = "application/x-www-form-urlencoded"
         if self.token is not None and method not in ("GET", "HEAD"):
             headers["Authorization"] = "Bearer " + self.token

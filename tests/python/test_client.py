@@ -99,7 +99,9 @@ def test_writes_need_the_token_and_change_the_database(served, proc_set):
     assert client.set_class("copy", "fresh", create_class=True).class_ == "fresh"
     # An in-memory mesh uploads as OFF.
     V, F = shapedb.generate_shape(leaves[1].name, 3)
-    assert client.insert((V, F), name="arrays").name == "arrays"
+    arrays = client.insert((V, F), name="arrays", class_=leaves[1].name)
+    assert (arrays.name, arrays.class_) == ("arrays", leaves[1].name)
+    assert [m.name for m in client.list(class_=leaves[1].name)][-1] == "arrays"
     assert client.query("copy", top=1)[0].name == "m" + model
     client.remove("copy")
     client.remove("arrays")
