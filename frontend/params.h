@@ -17,6 +17,8 @@
 #include <type_traits>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "shapedb/fields.h"
 #include "shapedb/shapedb.h"
 
@@ -152,6 +154,70 @@ template <fields::Described S>
   std::vector<std::string> out;
   fields::ForEachLeaf(&s, [&](const auto& f, const auto&, unsigned presentation) {
     if (IsParameter(presentation)) out.emplace_back(f.name);
+  });
+  return out;
+}
+
+// The JSON schema (OpenAPI 3.0) of a parameter's text, by the type ParseText reads.
+template <class T>
+[[nodiscard]] nlohmann::json TextSchema() {
+  using fields::internal::IsOptional;
+  using fields::internal::IsVector;
+  if constexpr (std::is_same_v<T, bool>) {
+    return {{"type", "boolean"}};
+  } else if constexpr (std::is_integral_v<T>) {
+    return {{"type", "integer"}};
+  } else if constexpr (std::is_floating_point_v<T>) {
+    return {{"type", "number"}};
+  } else if constexpr (fields::NamedEnum<T>) {
+    nlohmann::json names = nlohmann::json::array();
+    for (const auto& [value, name] : fields::EnumNames<T>::kNames) names.push_back(std::string(name));
+    return {{"type", "string"}, {"enum", names}};
+  } else if constexpr (std::is_same_v<T, std::string>) {
+    return {{"type", "string"}};
+  } else if constexpr (IsOptional<T>::value) {
+    return TextSchema<typename T::value_type>();
+  } else if constexpr (IsVector<T>::value) {
+    return {{"type", "array"}, {"items", TextSchema<typename T::value_type>()}};
+  } else {
+    static_assert(sizeof(T) == 0, "no schema for this type");
+  }
+}
+
+// The parameters ParseParams takes for S as OpenAPI query parameters: name, the field's help,
+// its type, bounds, choices and default (the struct's own initializer), from the one
+// description (fields.h), so that the published API cannot drift from what the server parses.
+template <fields::Described S>
+[[nodiscard]] nlohmann::json ParamSchemas() {
+  S s{};
+  nlohmann::json out = nlohmann::json::array();
+  fields::ForEachLeaf(&s, [&](const auto& f, const auto& get, unsigned presentation) {
+    using M = typename std::decay_t<decltype(f)>::Member;
+    if constexpr (!fields::internal::IsCallback<M>::value) {
+      if (!IsParameter(presentation)) return;
+      nlohmann::json schema = TextSchema<M>();
+      nlohmann::json& number = schema.contains("items") ? schema["items"] : schema;
+      if (f.min != -fields::kUnbounded && f.min != -fields::kFinite) number["minimum"] = f.min;
+      if (f.max != fields::kUnbounded && f.max != fields::kFinite) number["maximum"] = f.max;
+      if (f.choices != nullptr) number["enum"] = f.choices();
+      const auto& initial = get();
+      if constexpr (std::is_arithmetic_v<M>) {
+        schema["default"] = initial;
+      } else if constexpr (fields::internal::IsVector<M>::value) {
+        if (!initial.empty()) schema["default"] = nlohmann::json::parse("[" + FormatText(initial) + "]", nullptr, false);
+        if (schema["default"].is_discarded()) schema.erase("default");
+      } else {
+        const std::string text = FormatText(initial);
+        if (!text.empty()) schema["default"] = text;
+      }
+      nlohmann::json p = {{"name", std::string(f.name)}, {"in", "query"},
+                          {"description", std::string(f.help)}, {"schema", schema}};
+      if (schema["type"] == "array") {
+        p["style"] = "form";
+        p["explode"] = false;  // a comma-separated list
+      }
+      out.push_back(std::move(p));
+    }
   });
   return out;
 }

@@ -71,33 +71,141 @@ std::vector<std::string> SplitRoute(const std::string& rest) {
   return parts;
 }
 
-// The methods the route of an API path (its parts after /api/) answers, "" for no route: the
-// one table that 405's Allow header, OPTIONS and Admit's choice of writes read.
-std::string AllowedMethods(const std::vector<std::string>& parts) {
-  if (parts.empty()) return "";
-  const std::string& what = parts[0];
-  if (parts.size() == 1) {
-    if (what == "status" || what == "classes") return "GET, HEAD";
-    if (what == "classification" || what == "query" || what == "classify" || what == "meshes") return "GET, HEAD, POST";
-    return "";
-  }
-  if (what != "meshes") return "";
-  if (parts.size() == 2) return "GET, HEAD, DELETE";
-  if (parts.size() != 3) return "";
-  const std::string& sub = parts[2];
-  if (sub == "class") return "PUT, POST";
-  if (sub == "geometry" || sub == "heatmap" || sub == "thumbnail" || sub == "descriptors" || sub == "distinction") {
-    return "GET, HEAD";
-  }
-  return "";
+// A parameter a route takes besides an option struct's (OpenAPI).
+json ExtraParam(const char* name, const char* type, const char* help, bool required = false) {
+  return {{"name", name}, {"in", "query"}, {"required", required}, {"description", help}, {"schema", {{"type", type}}}};
 }
 
-bool Allows(const std::string& allowed, const std::string& method) {
-  std::stringstream in(allowed);
-  for (std::string m; std::getline(in, m, ',');) {
-    if (m.erase(0, m.find_first_not_of(' ')) == method) return true;
+template <class Options>
+json OptionParams() {
+  return frontend::ParamSchemas<Options>();
+}
+json NoParams() { return json::array(); }
+json QueryParams() {
+  json p = frontend::ParamSchemas<QueryOptions>();
+  p.push_back(ExtraParam("id", "string", "The stored mesh to query by: its id or name (GET only)"));
+  return p;
+}
+json SetClassParams() {
+  json p = frontend::ParamSchemas<SetClassOptions>();
+  p.push_back(ExtraParam("class", "string", "The new class, empty to unclassify (or a form field)", true));
+  return p;
+}
+json GeometryParams() {
+  json p = json::array({ExtraParam("format", "string", "off (default), obj, ply or stl")});
+  return p;
+}
+json HeatmapParams() {
+  return json::array({ExtraParam("scale", "number", "A scale of the database's (default 0.25, else the nearest)")});
+}
+json ThumbnailParams() {
+  return json::array({ExtraParam("size", "integer", "Pixels on a side, 16 to 1024 (default 128)"),
+                      ExtraParam("view", "string", "whole (default) or icon (the most distinctive region)"),
+                      ExtraParam("heatmap", "string", "1: coloured by distinction"),
+                      ExtraParam("scale", "number", "The icon's scale (default 0.25, else the nearest)")});
+}
+
+// One route of the API. The table below is its one description: what the dispatch's 404 and
+// 405 (with Allow), OPTIONS, Admit's choice of writes and /api/openapi.json read.
+struct RouteSpec {
+  const char* method;
+  const char* path;  // under /api/; {ref} is a stored mesh's id or name
+  const char* summary;
+  json (*parameters)();
+  const char* body;  // what a request body carries; "" none
+  bool write;        // needs the token
+};
+
+constexpr const char* kMeshUpload = "multipart/form-data: the file field 'mesh' (.off, .obj, .ply or .stl)";
+
+const RouteSpec kRoutes[] = {
+    {"GET", "status", "The database's state: counts, configuration, PCA, distinction, limits", NoParams, "", false},
+    {"GET", "openapi.json", "This description of the API (OpenAPI 3.0)", NoParams, "", false},
+    {"GET", "meshes", "The stored meshes, {id, name, class}, in id order", OptionParams<ListOptions>, "", false},
+    {"POST", "meshes", "Insert a mesh: its MeshInfo (201)", OptionParams<InsertOptions>, kMeshUpload, true},
+    {"GET", "meshes/{ref}", "Everything stored about a mesh (MeshInfo)", NoParams, "", false},
+    {"DELETE", "meshes/{ref}", "Remove a mesh", NoParams, "", true},
+    {"PUT", "meshes/{ref}/class", "Set a mesh's class: its MeshInfo", SetClassParams,
+     "application/x-www-form-urlencoded (optional): class, create_class", true},
+    {"POST", "meshes/{ref}/class", "Set a mesh's class (as PUT)", SetClassParams,
+     "application/x-www-form-urlencoded (optional): class, create_class", true},
+    {"GET", "meshes/{ref}/geometry", "The mesh as a file", GeometryParams, "", false},
+    {"GET", "meshes/{ref}/heatmap", "A binary PLY coloured by distinction", HeatmapParams, "", false},
+    {"GET", "meshes/{ref}/thumbnail", "A PNG of the mesh or of its most distinctive region", ThumbnailParams, "",
+     false},
+    {"GET", "meshes/{ref}/descriptors", "What is stored of its descriptors", NoParams, "", false},
+    {"GET", "meshes/{ref}/distinction", "Its distinction per scale", NoParams, "", false},
+    {"GET", "classes", "The classes, {name, parent, members}", NoParams, "", false},
+    {"GET", "classification", "The classification as a .cla file", NoParams, "", false},
+    {"POST", "classification", "Merge (or with replace, replace) a classification",
+     OptionParams<ImportClassificationOptions>, "multipart/form-data: the file field 'cla'", true},
+    {"GET", "query", "The stored meshes most like a stored one (id)", QueryParams, "", false},
+    {"POST", "query", "The stored meshes most like an uploaded mesh, with its predicted class", QueryParams,
+     kMeshUpload, false},
+    {"GET", "classify", "The predicted class of a stored mesh (id)", QueryParams, "", false},
+    {"POST", "classify", "The predicted class of an uploaded mesh", QueryParams, kMeshUpload, false},
+};
+
+bool Matches(const RouteSpec& route, const std::vector<std::string>& parts) {
+  const std::vector<std::string> pattern = SplitRoute(route.path);
+  if (pattern.size() != parts.size()) return false;
+  for (std::size_t i = 0; i < parts.size(); ++i) {
+    if (pattern[i] == "{ref}" ? parts[i].empty() : pattern[i] != parts[i]) return false;
   }
-  return false;
+  return true;
+}
+
+// The route of a method on an API path (its parts after /api/), or null; HEAD is GET's.
+const RouteSpec* FindRoute(const std::string& method, const std::vector<std::string>& parts) {
+  const std::string m = method == "HEAD" ? "GET" : method;
+  for (const RouteSpec& route : kRoutes) {
+    if (route.method == m && Matches(route, parts)) return &route;
+  }
+  return nullptr;
+}
+
+// The methods the route of an API path answers, "" for no route: 405's Allow header, OPTIONS.
+std::string AllowedMethods(const std::vector<std::string>& parts) {
+  std::string out;
+  for (const RouteSpec& route : kRoutes) {
+    if (!Matches(route, parts)) continue;
+    out += (out.empty() ? "" : ", ") + std::string(route.method);
+    if (std::string_view(route.method) == "GET") out += ", HEAD";
+  }
+  return out;
+}
+
+// The API as an OpenAPI 3.0 document, from kRoutes and the option structs' descriptions.
+json OpenApiDocument() {
+  json paths = json::object();
+  for (const RouteSpec& route : kRoutes) {
+    json op = {{"summary", route.summary}, {"parameters", route.parameters()}};
+    if (std::string_view(route.path).find("{ref}") != std::string_view::npos) {
+      op["parameters"].push_back({{"name", "ref"},
+                                  {"in", "path"},
+                                  {"required", true},
+                                  {"description", "A stored mesh: its id (all digits) or its name"},
+                                  {"schema", {{"type", "string"}}}});
+    }
+    if (*route.body != '\0') {
+      const std::string body = route.body;
+      const std::string type = body.substr(0, body.find(':') == std::string::npos ? body.find(' ') : body.find(':'));
+      op["requestBody"] = {{"description", body}, {"content", {{type.substr(0, type.find(' ')), json::object()}}}};
+    }
+    op["responses"] = {{"200", {{"description", "OK"}}},
+                       {"default", {{"description", "An error: {\"error\": {\"code\", \"message\"}}"}}}};
+    if (route.write) {
+      op["security"] = json::array({{{"bearer", json::array()}}});
+      op["responses"]["401"] = {{"description", "No or a wrong token"}};
+    }
+    std::string lower = route.method;
+    std::transform(lower.begin(), lower.end(), lower.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    paths[std::string("/api/") + route.path][lower] = std::move(op);
+  }
+  return {{"openapi", "3.0.3"},
+          {"info", {{"title", "shapedb serve"}, {"version", Version()}}},
+          {"paths", paths},
+          {"components", {{"securitySchemes", {{"bearer", {{"type", "http"}, {"scheme", "bearer"}}}}}}}};
 }
 
 }  // namespace
@@ -208,10 +316,8 @@ Status Routes::Admit(const Request& head) const {
   }
   const std::string api = "/api/";
   if (head.path.rfind(api, 0) != 0 || head.method == "GET" || head.method == "HEAD") return Status::OK();
-  const std::vector<std::string> parts = SplitRoute(head.path.substr(api.size()));
-  // Queries and classifications by upload read; every other route a body may come with writes.
-  if (parts.size() == 1 && (parts[0] == "query" || parts[0] == "classify")) return Status::OK();
-  if (!Allows(AllowedMethods(parts), head.method)) return Status::OK();  // Handle answers 404 or 405
+  const RouteSpec* route = FindRoute(head.method, SplitRoute(head.path.substr(api.size())));
+  if (route == nullptr || !route->write) return Status::OK();  // a read, or Handle's 404 or 405
   return Authorize(head);
 }
 
@@ -388,7 +494,7 @@ Response Routes::Api(const Request& r, const std::string& rest) {
     out.headers["Allow"] = allowed + ", OPTIONS";
     return out;
   }
-  if (!Allows(allowed, r.method)) {
+  if (FindRoute(r.method, parts) == nullptr) {
     Response out = Error(Status::NotSupported("method " + r.method + " is not allowed on " + r.path + " (allowed: " +
                                               allowed + ")"),
                          405);
@@ -398,6 +504,7 @@ Response Routes::Api(const Request& r, const std::string& rest) {
   const std::string& what = parts[0];
 
   if (what == "status" && parts.size() == 1 && get) return StatusRoute();
+  if (what == "openapi.json" && parts.size() == 1 && get) return JsonResponse(OpenApiDocument());
 
   if (what == "classes" && parts.size() == 1 && get) {
     Result<std::vector<ClassInfo>> classes = db_->Classes();

@@ -2,24 +2,10 @@
 // responses are plain structs, independent of the HTTP library, so that the tests and the
 // fuzzer call the routes directly; http_server.h puts them behind cpp-httplib.
 //
-// Routes (ids or names in {ref}: all digits is an id, as in the command line):
-//   GET    /api/status                          configuration, build and distinction state
-//   GET    /api/meshes?limit=L&after=ID&class=C  [{"id", "name", "class"}], in id order
-//   GET    /api/meshes/{ref}                    everything stored about a mesh
-//   GET    /api/meshes/{ref}/geometry?format=F  the mesh as off (default), obj, ply or stl
-//   GET    /api/meshes/{ref}/heatmap?scale=S    binary PLY coloured by distinction
-//   GET    /api/meshes/{ref}/thumbnail?size=N   PNG from the project's renderer
-//   GET    /api/meshes/{ref}/descriptors        what is stored: points, scales, dimensions
-//   GET    /api/meshes/{ref}/distinction        per scale: scores, predicted, selected
-//   GET    /api/classes                         [{"name", "parent", "members"}]
-//   GET    /api/query?id=REF&top=N&...          query by a stored mesh
-//   POST   /api/query?top=N&...                 query by an uploaded mesh (multipart "mesh"),
-//                                               with its predicted class
-//   GET    /api/classify?id=REF / POST /api/classify   the predicted class
-//   POST   /api/meshes                          insert (multipart "mesh", "name", "class")
-//   DELETE /api/meshes/{ref}                    remove
-//   PUT    /api/meshes/{ref}/class              set the class (form or query field "class";
-//                                               empty unclassifies)
+// The routes are one table, kRoutes in routes.cc: their methods, paths, parameters (the option
+// structs' own fields, shapedb/fields.h) and whether they write. The dispatch's 404 and 405,
+// OPTIONS, Admit and GET /api/openapi.json (an OpenAPI 3.0 document) all read it; the README
+// lists it, checked by a test.
 // Query routes take every QueryOptions field as a parameter of the same name (scales as a
 // comma-separated list, booleans as true/false/1/0). Writes need "Authorization: Bearer
 // TOKEN" and are refused on a read-only server. Errors are {"error": {"code", "message"}}

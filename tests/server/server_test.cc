@@ -8,12 +8,14 @@
 #include <algorithm>
 #include <filesystem>
 #include <chrono>
+#include <set>
 #include <thread>
 
 #include <nlohmann/json.hpp>
 
 #include <gtest/gtest.h>
 
+#include "frontend/params.h"
 #include "server/http_server.h"
 #include "tests/test_util.h"
 
@@ -428,6 +430,42 @@ TEST_F(ServerTest, LoadOfConcurrentQueriesBesideWrites) {
   EXPECT_EQ(failed, 0);
   EXPECT_EQ(writes_failed, 0);
   EXPECT_EQ(Json(client_->Get("/api/status"))["meshes"], 16);
+}
+
+// The published API is the routes the server has, and the README lists each of them.
+TEST_F(ServerTest, TheOpenApiDocumentIsTheRoutesTheServerHas) {
+  StartServer();
+  const json doc = Json(client_->Get("/api/openapi.json"));
+  ASSERT_EQ(doc["openapi"], "3.0.3") << doc.dump();
+  const std::string readme = testing::ReadFile(std::string(SHAPEDB_SOURCE_DIR) + "/README.md");
+  int routes = 0;
+  for (const auto& [path, methods] : doc["paths"].items()) {
+    std::string concrete = path;
+    if (const std::size_t ref = concrete.find("{ref}"); ref != std::string::npos) concrete.replace(ref, 5, "m3");
+    for (const auto& [method, op] : methods.items()) {
+      ++routes;
+      std::string upper = method;
+      for (char& c : upper) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+      EXPECT_NE(readme.find(upper + " " + path), std::string::npos) << "the README does not list " << upper << " " << path;
+      // Without a token and a body: never "no such route" (404 "no route") or 405.
+      ASSERT_TRUE(upper == "GET" || upper == "POST" || upper == "PUT" || upper == "DELETE") << upper;
+      httplib::Result r = upper == "GET"    ? client_->Get(concrete)
+                          : upper == "POST" ? client_->Post(concrete, "", "text/plain")
+                          : upper == "PUT"  ? client_->Put(concrete, "", "text/plain")
+                                            : client_->Delete(concrete);
+      ASSERT_TRUE(r) << upper << " " << concrete;
+      EXPECT_NE(r->status, 405) << upper << " " << concrete << ": " << r->body;
+      EXPECT_EQ(r->body.find("no route"), std::string::npos) << upper << " " << concrete << ": " << r->body;
+      if (op.contains("security")) EXPECT_EQ(r->status, 401) << upper << " " << concrete;
+    }
+  }
+  EXPECT_EQ(routes, 20);
+  // A query's parameters are QueryOptions' own (fields.h) and the stored mesh's id.
+  std::set<std::string> names;
+  for (const json& p : doc["paths"]["/api/query"]["get"]["parameters"]) names.insert(p["name"].get<std::string>());
+  for (const std::string& name : frontend::ParamNames<QueryOptions>()) EXPECT_EQ(names.count(name), 1u) << name;
+  EXPECT_EQ(names.count("id"), 1u);
+  ExpectError(client_->Get("/api/meshes/m3/nosuch"), 404, "NotFound");
 }
 
 // A server that died (SIGKILL) left its scratch folder behind; the next server removes the
