@@ -1,6 +1,6 @@
 // The routes of `shapedb serve`: HTTP/JSON requests mapped onto the public API. Requests and
 // responses are plain structs, independent of the HTTP library, so that the tests and the
-// fuzzer call the routes directly; http_server.h puts them behind cpp-httplib.
+// fuzzer call the routes directly; http_server.h puts them behind Boost.Beast.
 //
 // The routes are one table, kRoutes in routes.cc: their methods, paths, parameters (the option
 // structs' own fields, shapedb/fields.h) and whether they write. The dispatch's 404 and 405,
