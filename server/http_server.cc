@@ -139,6 +139,12 @@ class Session : public std::enable_shared_from_this<Session> {
   const ServerOptions& options() const { return server_->options(); }
 
   void ReadHeader() {
+    // What the log line and the answer read is the next request's, even one refused before
+    // its head is whole.
+    head_ = false;
+    method_.clear();
+    path_.clear();
+    started_ = std::chrono::steady_clock::now();
     parser_.emplace();
     parser_->header_limit(kMaxHeaderBytes);
     parser_->body_limit(server_->max_body());

@@ -333,6 +333,18 @@ TEST_F(HttpServerTest, AnOversizedHeaderIsRefused) {
   const std::string response = Get("/api/status", "X-Padding: " + std::string(64 << 10, 'p') + "\r\n");
   EXPECT_EQ(StatusOf(response), 431) << response.substr(0, 300);
   EXPECT_EQ(StatusOf(Get("/api/status")), 200);
+  // After a HEAD on the same connection, the refusal still carries its body (a regression:
+  // the previous request's HEAD once emptied it).
+  Socket s(server_->port());
+  ASSERT_TRUE(s.Send("HEAD /api/status HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n"));
+  const std::string head = s.Read(10, [](const std::string& t) { return t.find("\r\n\r\n") != std::string::npos; });
+  EXPECT_EQ(StatusOf(head), 200) << head;
+  EXPECT_EQ(head.substr(head.find("\r\n\r\n") + 4), "") << "a HEAD answer has no body";
+  ASSERT_TRUE(s.Send("GET /api/status HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Padding: " + std::string(64 << 10, 'p') +
+                     "\r\n\r\n"));
+  const std::string refused = s.ReadResponse();
+  EXPECT_EQ(StatusOf(refused), 431) << refused.substr(0, 300);
+  EXPECT_NE(refused.find("\"error\""), std::string::npos) << refused.substr(0, 300);
 }
 
 }  // namespace
