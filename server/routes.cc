@@ -144,6 +144,8 @@ const RouteSpec kRoutes[] = {
      kMeshUpload, false},
     {"GET", "classify", "The predicted class of a stored mesh (id)", QueryParams, "", false},
     {"POST", "classify", "The predicted class of an uploaded mesh", QueryParams, kMeshUpload, false},
+    {"POST", "distinction", "The predicted distinction of an uploaded mesh at each vertex (SurfaceDistinction)",
+     HeatmapParams, kMeshUpload, false},
 };
 
 bool Matches(const RouteSpec& route, const std::vector<std::string>& parts) {
@@ -520,6 +522,8 @@ Response Routes::Api(const Request& r, const std::string& rest) {
     return QueryRoute(r, what == "classify");
   }
 
+  if (what == "distinction" && parts.size() == 1 && r.method == "POST") return PredictedDistinction(r);
+
   if (what != "meshes") return Error(Status::NotFound("no route " + r.method + " " + r.path), 404);
 
   if (parts.size() == 1) {
@@ -607,6 +611,19 @@ Response Routes::QueryRoute(const Request& r, bool classify) {
   json j = ToJson(*c);
   j["input"] = {{"vertices", mesh->mesh.V.rows()}, {"triangles", mesh->mesh.F.rows()}};
   return JsonResponse(j);
+}
+
+Response Routes::PredictedDistinction(const Request& r) {
+  double scale = DefaultDisplayScale(db_->descriptor_config().scales);
+  if (const std::string* s = Param(r, "scale")) {
+    const Status st = ParseText("scale", *s, &scale);
+    if (!st.ok()) return Error(st);
+  }
+  Result<ImportedMesh> mesh = ReadUpload(r);
+  if (!mesh.ok()) return Error(mesh.status());
+  Result<SurfaceDistinction> d = db_->PredictSurfaceDistinction(mesh->mesh, scale);
+  if (!d.ok()) return Error(d.status());
+  return JsonResponse(ToJson(*d));
 }
 
 Response Routes::ListMeshes(const Request& r) {

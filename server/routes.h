@@ -131,6 +131,9 @@ class Routes {
   Response Thumbnail(MeshId id, const Request& request);
   Response Descriptors(MeshId id);
   Response Distinction(MeshId id);
+  // POST /api/distinction: an uploaded mesh's predicted distinction per vertex (the page colours
+  // an uploaded query with it).
+  Response PredictedDistinction(const Request& request);
   // Files of the web page under options_.web_root.
   Response Static(const Request& request) const;
   Status Authorize(const Request& request) const;

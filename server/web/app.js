@@ -3,6 +3,9 @@
 // match paired. Talks to the server's JSON API only (/api/...).
 const $ = (id) => document.getElementById(id);
 let lastQuery = null;  // {kind: 'upload', file, text} or {kind: 'stored', id, name}
+let viewerModule = null;  // viewer.js once loaded
+const PAGE = 24;  // thumbnails per page of the collection or of a class
+let browsing = null;  // {cls (null: the whole collection), after: the last id shown}
 
 async function api(path, options) {
   const response = await fetch(path, options);
@@ -74,8 +77,22 @@ function showResults(result, title, expectedClass) {
   $('results-section').hidden = false;
 }
 
+// A new query closes the viewer of the previous one.
+function resetViewer() {
+  $('viewer').hidden = true;
+  delete $('viewer').dataset.ready;
+  delete $('viewer').dataset.features;
+  if (viewerModule) {
+    viewerModule.clear($('view-query'));
+    viewerModule.clear($('view-target'));
+  }
+  $('caption-query').textContent = '';
+  $('caption-target').textContent = '';
+}
+
 async function queryUpload(file) {
   clearError();
+  resetViewer();
   const text = await file.arrayBuffer();
   lastQuery = { kind: 'upload', file, bytes: text };
   const form = new FormData();
@@ -99,6 +116,7 @@ async function queryUpload(file) {
 
 async function queryStored(id, name) {
   clearError();
+  resetViewer();
   lastQuery = { kind: 'stored', id, name };
   try {
     const r = await api(`/api/query?top=12&pairs=1&id=${encodeURIComponent(id)}`);
@@ -111,24 +129,62 @@ async function queryStored(id, name) {
   }
 }
 
-async function browse(cls) {
+// A page of the collection (cls null) or of a class and the classes below it; `more` appends
+// the next page.
+async function browse(cls, more = false) {
   clearError();
   try {
-    const meshes = await api(`/api/meshes?class=${encodeURIComponent(cls)}`);
+    const after = more && browsing ? `&after=${browsing.after}` : '';
+    const filter = cls === null ? '' : `&class=${encodeURIComponent(cls)}`;
+    const meshes = await api(`/api/meshes?limit=${PAGE}${after}${filter}`);
     const grid = $('browse');
-    grid.replaceChildren(...meshes.map((m) => card(m)));
-    $('browse-title').textContent = `Class ${cls} (${meshes.length})`;
+    if (more) grid.append(...meshes.map((m) => card(m)));
+    else grid.replaceChildren(...meshes.map((m) => card(m)));
+    browsing = { cls, after: meshes.length ? meshes[meshes.length - 1].id : (browsing?.after ?? 0) };
+    const shown = grid.children.length;
+    $('browse-title').textContent = cls === null ? `The collection (${shown} shown)` : `Class ${cls} (${shown} shown)`;
+    $('more').hidden = meshes.length < PAGE;
     $('browse-section').hidden = false;
   } catch (e) {
     showError(e);
   }
 }
 
+// The classes as a tree, parents above their children, each with the meshes of its subtree.
+function classTree(classes) {
+  const children = new Map();
+  for (const c of classes) {
+    const key = c.parent ?? '';
+    if (!children.has(key)) children.set(key, []);
+    children.get(key).push(c);
+  }
+  const total = new Map();
+  const count = (c) => {
+    if (!total.has(c.name)) total.set(c.name, c.member_count + (children.get(c.name) ?? []).reduce((n, k) => n + count(k), 0));
+    return total.get(c.name);
+  };
+  const items = [];
+  const walk = (c, depth) => {
+    if (count(c) === 0) return;
+    const li = document.createElement('li');
+    if (depth > 0) li.className = 'child';
+    li.style.paddingLeft = `${depth}em`;
+    const b = document.createElement('button');
+    b.textContent = `${c.name} (${count(c)})`;
+    b.onclick = () => browse(c.name);
+    li.append(b);
+    items.push(li);
+    for (const k of children.get(c.name) ?? []) walk(k, depth + 1);
+  };
+  for (const root of children.get('') ?? []) walk(root, 0);
+  return items;
+}
+
 async function openViewer(match) {
   $('viewer').hidden = false;
   let viewer;
   try {
-    viewer = await import('./viewer.js');
+    viewer = viewerModule = await import('./viewer.js');
   } catch (e) {
     showError(new Error('the 3D viewer needs three.js bundled at build time (npm ci, then build): ' + e.message));
     return;
@@ -140,8 +196,17 @@ async function openViewer(match) {
     $('caption-query').textContent = `${lastQuery.name}: distinction heat map`;
     await viewer.showStored($('view-query'), lastQuery.id, queryPoints);
   } else {
-    $('caption-query').textContent = `${lastQuery.file.name} (uploaded)`;
-    await viewer.showUpload($('view-query'), lastQuery.file.name, lastQuery.bytes, queryPoints);
+    // Coloured by its predicted distinction, as the stored match is by its own.
+    let scores = null;
+    try {
+      const form = new FormData();
+      form.append('mesh', lastQuery.file, lastQuery.file.name);
+      scores = (await api('/api/distinction', { method: 'POST', body: form })).vertex_scores;
+    } catch (e) {
+      showError(e);
+    }
+    $('caption-query').textContent = `${lastQuery.file.name} (uploaded): predicted distinction`;
+    await viewer.showUpload($('view-query'), lastQuery.file.name, lastQuery.bytes, queryPoints, scores);
   }
   await viewer.showStored($('view-target'), match.id, targetPoints);
   // How many matched features the viewer marks (the query asked for the pairs).
@@ -157,17 +222,19 @@ async function init() {
       (s.distinction.generation ? (s.distinction.maintained ? 'maintained' : 'exact') : 'not built') +
       (s.read_only ? ' · read-only' : '');
     const classes = await api('/api/classes');
-    $('classes').replaceChildren(...classes.filter((c) => c.member_count > 0).map((c) => {
-      const li = document.createElement('li');
-      const b = document.createElement('button');
-      b.textContent = `${c.name} (${c.member_count})`;
-      b.onclick = () => browse(c.name);
-      li.append(b);
-      return li;
-    }));
+    $('classes').replaceChildren(...classTree(classes));
+    // The page opens on the collection itself.
+    await browse(null);
   } catch (e) {
     showError(e);
   }
+  $('show-all').onclick = () => browse(null);
+  $('more').onclick = () => browse(browsing ? browsing.cls : null, true);
+  $('by-ref').addEventListener('submit', (e) => {
+    e.preventDefault();
+    const ref = $('ref').value.trim();
+    if (ref) queryStored(ref, ref);
+  });
   const drop = $('drop');
   drop.addEventListener('dragover', (e) => { e.preventDefault(); drop.classList.add('over'); });
   drop.addEventListener('dragleave', () => drop.classList.remove('over'));

@@ -70,13 +70,39 @@ function show(element, geometry, points) {
   views.set(element, { stop: () => { running = false; renderer.dispose(); } });
 }
 
+// Empties a view (a new query resets the viewer).
+export function clear(element) {
+  const old = views.get(element);
+  if (old) old.stop();
+  views.delete(element);
+  element.replaceChildren();
+}
+
+// Red (distinctive) to blue (not), normalized over the mesh: the ramp of the server's heat maps
+// (engine::HeatColor, piecewise linear through blue, cyan, green, yellow and red), here for an
+// uploaded mesh, whose colours the server does not write.
+const STOPS = [[0, 0, 1], [0, 1, 1], [0, 1, 0], [1, 1, 0], [1, 0, 0]];
+function heatColors(scores) {
+  let lo = Infinity, hi = -Infinity;
+  for (const s of scores) { lo = Math.min(lo, s); hi = Math.max(hi, s); }
+  const colors = new Float32Array(3 * scores.length);
+  scores.forEach((s, i) => {
+    const x = 4 * (hi > lo ? (s - lo) / (hi - lo) : 0.5);
+    const k = Math.min(3, Math.floor(x)), f = x - k;
+    for (let c = 0; c < 3; c++) colors[3 * i + c] = STOPS[k][c] + f * (STOPS[k + 1][c] - STOPS[k][c]);
+  });
+  return colors;
+}
+
 export async function showStored(element, id, points) {
   const response = await fetch(`/api/meshes/${id}/heatmap`);
   if (!response.ok) throw new Error(`heat map of mesh ${id}: HTTP ${response.status}`);
   show(element, new PLYLoader().parse(await response.arrayBuffer()), points);
 }
 
-export async function showUpload(element, name, bytes, points) {
+// An uploaded mesh; with `scores` (one per vertex of the file, its predicted distinction) it is
+// coloured as a stored one is, else grey.
+export async function showUpload(element, name, bytes, points, scores) {
   const ext = name.toLowerCase().split('.').pop();
   let geometry;
   if (ext === 'off') geometry = parseOff(new TextDecoder().decode(bytes));
@@ -87,5 +113,9 @@ export async function showUpload(element, name, bytes, points) {
     geometry = group.children[0].geometry;
   }
   geometry.deleteAttribute?.('color');
+  const count = geometry.getAttribute('position').count;
+  if (scores && scores.length === count) {
+    geometry.setAttribute('color', new THREE.BufferAttribute(heatColors(scores), 3));
+  }
   show(element, geometry, points);
 }

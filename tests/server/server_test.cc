@@ -215,6 +215,15 @@ TEST_F(ServerTest, QueriesByIdAndByUpload) {
   for (const auto& m : Json(client_->Get("/api/query?id=m3&top=20&within_class=" + cls))["matches"]) {
     EXPECT_EQ(m["class"], cls);
   }
+  // An uploaded mesh's predicted distinction, one score per vertex (the page colours with it).
+  const std::string m3 = testing::ReadFile(dir_->File("m3.off"));
+  const json predicted = Json(Upload("/api/distinction", "m3.off", m3));
+  ASSERT_TRUE(predicted.contains("vertex_scores")) << predicted.dump().substr(0, 300);
+  EXPECT_EQ(predicted["vertex_scores"].size(),
+            static_cast<std::size_t>(db_->GetGeometry(db_->FindByName("m3").value()).value().V.rows()));
+  EXPECT_EQ(predicted["predicted"], true);
+  EXPECT_EQ(predicted["scale"], 0.5);  // 0.25 is not a scale here: the nearest
+  ExpectError(Upload("/api/distinction?scale=0.3", "m3.off", m3), 400, "InvalidArgument");
   const json within = Json(client_->Get("/api/query?id=m3&top=20&within_ids=1,2"));
   ASSERT_EQ(within["matches"].size(), 2u) << within.dump();
   ExpectError(client_->Get("/api/query?id=m3&within_class=nosuch"), 404, "NotFound");
@@ -459,7 +468,7 @@ TEST_F(ServerTest, TheOpenApiDocumentIsTheRoutesTheServerHas) {
       if (op.contains("security")) EXPECT_EQ(r->status, 401) << upper << " " << concrete;
     }
   }
-  EXPECT_EQ(routes, 20);
+  EXPECT_EQ(routes, 21);
   // A query's parameters are QueryOptions' own (fields.h) and the stored mesh's id.
   std::set<std::string> names;
   for (const json& p : doc["paths"]["/api/query"]["get"]["parameters"]) names.insert(p["name"].get<std::string>());
