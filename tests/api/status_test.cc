@@ -1,5 +1,6 @@
 #include "shapedb/status.h"
 
+#include <stdexcept>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -47,6 +48,19 @@ TEST(ResultTest, RangeForOverATemporaryResultDoesNotDangle) {
   for (int x : Numbers().value()) sum += x;
   EXPECT_EQ(sum, 6);
 }
+
+// A failed result's value() is a programming error; with assertions off (the Release tests) it
+// names the failure instead of the variant's bare "wrong index" (a flaky CI test once said only that).
+#ifdef NDEBUG
+TEST(ResultTest, ValueOfAFailedResultNamesTheFailure) {
+  try {
+    (void)Failing().value();
+    ADD_FAILURE() << "value() of a failed result returned";
+  } catch (const std::logic_error& e) {
+    EXPECT_NE(std::string(e.what()).find("InvalidArgument"), std::string::npos) << e.what();
+  }
+}
+#endif
 
 Status UsesMacros(bool fail, int* out) {
   SHAPEDB_ASSIGN_OR_RETURN(const std::vector<int> v, Numbers());

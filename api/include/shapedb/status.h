@@ -4,6 +4,7 @@
 
 #include <cassert>
 #include <memory>
+#include <stdexcept>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -103,18 +104,20 @@ class [[nodiscard]] Result {
   // OK when a value is present, otherwise the failure.
   [[nodiscard]] Status status() const { return ok() ? Status::OK() : std::get<Status>(v_); }
 
-  // The value; calling these on a failed result is a programming error (asserts).
+  // The value; calling these on a failed result is a programming error: it asserts, and where
+  // assertions are off it throws std::logic_error naming the failure (rather than the variant's
+  // bare "wrong index"), so a test or a crash report says what failed.
   [[nodiscard]] T& value() & {
-    assert(ok());
+    CheckValue();
     return std::get<T>(v_);
   }
   [[nodiscard]] const T& value() const& {
-    assert(ok());
+    CheckValue();
     return std::get<T>(v_);
   }
   // Taken by value from a temporary, so `for (auto& x : db->List().value())` cannot dangle.
   [[nodiscard]] T value() && {
-    assert(ok());
+    CheckValue();
     return std::get<T>(std::move(v_));
   }
   T& operator*() & { return value(); }
@@ -123,6 +126,10 @@ class [[nodiscard]] Result {
   const T* operator->() const { return &value(); }
 
  private:
+  void CheckValue() const {
+    assert(ok());
+    if (!ok()) throw std::logic_error("Result::value() on a failed result: " + std::get<Status>(v_).ToString());
+  }
   std::variant<T, Status> v_;
 };
 
