@@ -337,8 +337,12 @@ Result<PcaInfo> DatabaseImpl::GetPcaInfo() const {
 
 Result<MeshDistinction> DatabaseImpl::GetDistinction(MeshId id) const {
   const auto snap = store_->GetSnapshot();
-  SHAPEDB_RETURN_IF_ERROR(store_->ReadMesh(snap.get(), id).status());
+  SHAPEDB_ASSIGN_OR_RETURN(const MeshInfo mesh, store_->ReadMesh(snap.get(), id));
   MeshDistinction out;
+  SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DistinctionState> state, store_->ReadDistinctionState(snap.get()));
+  if (state) {
+    SHAPEDB_ASSIGN_OR_RETURN(out.distinction_class, DistinctionClassOf(*store_, snap.get(), *state, mesh));
+  }
   for (std::size_t k = 0; k < config_.options.scales.size(); ++k) {
     const auto scale = static_cast<std::uint8_t>(k);
     SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DistinctionRecord> d,
@@ -376,6 +380,7 @@ Result<DistinctionInfo> DatabaseImpl::GetDistinctionInfo() const {
   info.classified_meshes = s->classified_meshes;
   info.unsupervised = s->unsupervised();
   info.pseudo_classes = static_cast<std::uint64_t>(s->pseudo_classes.rows());
+  info.predicted_classes = static_cast<std::uint64_t>(s->predicted_classes.size());
   info.seconds = s->seconds;
   info.maintained = s->maintained;
   info.descriptor = static_cast<DescriptorType>(s->descriptor_type);

@@ -227,14 +227,14 @@ bool InLists(const storage::DistinctionState& state, const std::string& distinct
 
 std::string DistinctionClassOf(const storage::DistinctionState& state, const MeshInfo& mesh, const float* ghsd,
                                Eigen::Index columns) {
-  if (!state.unsupervised()) return mesh.class_name;
+  if (!state.unsupervised()) return mesh.class_name.empty() ? state.PredictedClassOf(mesh.id) : mesh.class_name;
   const int c = engine::NearestPseudoClass(state.pseudo_classes, ghsd, columns);
   return c < 0 ? std::string() : PseudoClassName(c);
 }
 
 Result<std::string> DistinctionClassOf(const storage::Store& store, const storage::Store::Snapshot* snap,
                                        const storage::DistinctionState& state, const MeshInfo& mesh) {
-  if (!state.unsupervised()) return mesh.class_name;
+  if (!state.unsupervised()) return mesh.class_name.empty() ? state.PredictedClassOf(mesh.id) : mesh.class_name;
   SHAPEDB_ASSIGN_OR_RETURN(const storage::DescriptorBlock b,
                            store.ReadDescriptor(snap, storage::DescriptorKind::kGhsd, 0, mesh.id));
   if (b.values.rows() != 1 || b.values.cols() != state.pseudo_classes.cols()) {
@@ -242,6 +242,80 @@ Result<std::string> DistinctionClassOf(const storage::Store& store, const storag
   }
   return DistinctionClassOf(state, mesh, b.values.row(0).data(), b.values.cols());
 }
+
+namespace {
+
+// The class of each unclassified mesh of a labeled build (every shard's, in id order): the
+// class that the labeled meshes among the first R entries of its lists, at every scale and
+// point, weigh most by DCG's gain of their rank among the labeled entries (none when no list
+// holds a labeled mesh). A mesh's lists are its descriptors' nearest meshes, so this is a
+// nearest-neighbour vote of its local features; on the PSB training half (an unlabeled fold
+// beside four labeled ones) it names the true class of about N % of the meshes.
+Result<std::vector<std::pair<std::uint64_t, std::string>>> PredictClasses(const ComputedDistinction& c,
+                                                                          std::size_t points, Shards& shards) {
+  std::vector<std::pair<std::uint64_t, std::string>> mine;
+  if (c.maintained != nullptr && !c.maintained->scales.empty()) {
+    const MaintainedState& ms = *c.maintained;
+    std::vector<const std::string*> name_of(ms.class_ids.size(), nullptr);
+    for (const auto& [name, id] : ms.class_ids) name_of[static_cast<std::size_t>(id)] = &name;
+    const auto r = static_cast<std::size_t>(c.state.truncation);
+    std::vector<std::size_t> unclassified;
+    for (std::size_t i = 0; i < c.meshes.size(); ++i) {
+      if (c.meshes[i].class_name.empty()) unclassified.push_back(i);
+    }
+    std::vector<int> best(unclassified.size(), -1);
+    tbb::parallel_for(std::size_t{0}, unclassified.size(), [&](std::size_t u) {
+      const std::uint64_t id = c.meshes[unclassified[u]].id;
+      std::vector<double> votes(name_of.size(), 0.0);
+      for (const auto& m : ms.scales) {
+        for (std::size_t p = 0; p < points; ++p) {
+          const std::vector<index::StoredEntry> list = m->StoredList({id, static_cast<std::uint32_t>(p)});
+          int rank = 0;
+          for (std::size_t i = 0; i < list.size() && i < r; ++i) {
+            const int cls = m->ClassOf(list[i].first);
+            if (cls < 0) continue;
+            ++rank;
+            votes[static_cast<std::size_t>(cls)] += engine::DcgWeight(engine::DistinctionMetric::kDcg, rank);
+          }
+        }
+      }
+      double top = 0;
+      for (std::size_t k = 0; k < votes.size(); ++k) {
+        if (votes[k] > top) {
+          top = votes[k];
+          best[u] = static_cast<int>(k);
+        }
+      }
+    });
+    for (std::size_t u = 0; u < unclassified.size(); ++u) {
+      if (best[u] >= 0) mine.emplace_back(c.meshes[unclassified[u]].id, *name_of[static_cast<std::size_t>(best[u])]);
+    }
+  }
+  if (shards.single()) return mine;
+  // Every shard's predictions, in id order: the state each shard stores is the same.
+  ByteWriter w;
+  w.Put<std::uint64_t>(mine.size());
+  for (const auto& [id, name] : mine) {
+    w.Put(id);
+    w.PutString(name);
+  }
+  std::vector<std::pair<std::uint64_t, std::string>> all;
+  SHAPEDB_RETURN_IF_ERROR(ForEachPart(shards.AllGather(w.Take()), [&](std::size_t, ByteReader& in) -> Status {
+    std::uint64_t count = 0;
+    SHAPEDB_RETURN_IF_ERROR(in.Get(&count));
+    for (std::uint64_t i = 0; i < count; ++i) {
+      std::pair<std::uint64_t, std::string> e;
+      SHAPEDB_RETURN_IF_ERROR(in.Get(&e.first));
+      SHAPEDB_RETURN_IF_ERROR(in.GetString(&e.second));
+      all.push_back(std::move(e));
+    }
+    return Status::OK();
+  }));
+  std::sort(all.begin(), all.end());
+  return all;
+}
+
+}  // namespace
 
 Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, const storage::Store::Snapshot* snap,
                                                const storage::DescriptorConfig& config,
@@ -300,12 +374,19 @@ Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, cons
   if (fixed_models == nullptr && out.state.classified_meshes < 2 && everywhere.size() >= 2) {
     SHAPEDB_ASSIGN_OR_RETURN(out.state.pseudo_classes, FitPseudoClassesEverywhere(store, snap, meshes, global, shards));
   }
-  if (out.state.unsupervised()) {
+  // Each mesh's distinction class where it is not its own class: the pseudo-class, or the
+  // class the build predicted (a state with predictions: the second step of a build, or the
+  // recomputation of a stored one).
+  if (out.state.unsupervised() || !out.state.predicted_classes.empty()) {
     for (MeshInfo& m : meshes) {
       SHAPEDB_ASSIGN_OR_RETURN(m.class_name, DistinctionClassOf(store, snap, out.state, m));
     }
     SHAPEDB_RETURN_IF_ERROR(index_classes());
   }
+  // Whether a labeled build has unclassified meshes in its lists, whose classes it predicts.
+  const bool predicts = fixed_models == nullptr && state.maintained && !out.state.unsupervised() &&
+                        out.state.predicted_classes.empty() && out.state.lists_every_mesh() &&
+                        std::any_of(everywhere.begin(), everywhere.end(), [](const auto& m) { return m.second.empty(); });
   out.population = static_cast<std::uint64_t>(std::count_if(
       everywhere.begin(), everywhere.end(), [&](const auto& m) { return InLists(out.state, m.second); }));
   if (out.population < 2) return out;  // nothing to measure distinction against
@@ -603,6 +684,22 @@ Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, cons
     ms->state = out.state;
     out.maintained = std::move(ms);
   }
+  if (predicts) {
+    // The unclassified meshes' classes, predicted from the labeled meshes their lists
+    // retrieve; the distinction computed again with each measured against its class (that
+    // state names the predictions, so the second step predicts nothing).
+    using Predictions = std::vector<std::pair<std::uint64_t, std::string>>;
+    SHAPEDB_ASSIGN_OR_RETURN(Predictions predicted, PredictClasses(out, static_cast<std::size_t>(points), shards));
+    if (!predicted.empty()) {
+      storage::DistinctionState again = state;
+      again.predicted_classes = std::move(predicted);
+      SHAPEDB_ASSIGN_OR_RETURN(ComputedDistinction second,
+                               ComputeDistinction(store, snap, config, again, nullptr, classes, &shards));
+      second.distinction_seconds += out.distinction_seconds;
+      second.model_seconds += out.model_seconds;
+      return second;
+    }
+  }
   return out;
 }
 
@@ -664,6 +761,7 @@ Status BuildDistinction(storage::Store* store, const storage::DescriptorConfig& 
   report->descriptor = static_cast<DescriptorType>(state.descriptor_type);
   report->unsupervised = c.state.unsupervised();
   report->pseudo_classes = static_cast<std::uint64_t>(c.state.pseudo_classes.rows());
+  report->predicted_classes = static_cast<std::uint64_t>(c.state.predicted_classes.size());
   if (!c.computed()) return Status::OK();
   report->distinction_seconds = c.distinction_seconds;
   report->model_seconds = c.model_seconds;

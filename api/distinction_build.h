@@ -59,9 +59,10 @@ using ClassOverride = std::unordered_map<MeshId, std::string>;
     const storage::DistinctionState& state, const std::vector<storage::LikelihoodModel>* models,
     const ClassOverride* classes = nullptr, Shards* shards = nullptr);
 
-// The class a mesh's distinction is measured against under `state`: its own class (empty:
-// none), or in an unsupervised state the pseudo-class nearest its GHSD (`ghsd`, `columns`
-// wide; read from the store by the second form). The one rule for builds, maintenance, the
+// The class a mesh's distinction is measured against under `state`: its own class; for an
+// unclassified mesh of a labeled state, the class the build predicted for it (empty: none);
+// in an unsupervised state the pseudo-class nearest its GHSD (`ghsd`, `columns` wide; read
+// from the store by the second form). The one rule for builds, maintenance, the
 // feature index and the deep check.
 [[nodiscard]] std::string DistinctionClassOf(const storage::DistinctionState& state, const MeshInfo& mesh,
                                              const float* ghsd, Eigen::Index columns);

@@ -505,8 +505,9 @@ Status MaintainedDistinction::Insert(const std::vector<PreparedMesh>& meshes, co
   const std::size_t scales = config_->options.scales.size();
   std::vector<index::RListChanges> touched(scales);
   for (const PreparedMesh& p : meshes) {
-    // Its distinction class: its own, or when unsupervised the pseudo-class of its GHSD, which
-    // the shard that described it tells the others.
+    // Its distinction class (DistinctionClassOf): its own, or when unsupervised the pseudo-class
+    // of its GHSD, which the shard that described it tells the others. A new mesh has no
+    // predicted class: a build predicts them.
     std::string distinction_class = p.info.class_name;
     if (ms->state.unsupervised()) {
       if (p.held) {
@@ -586,7 +587,13 @@ Status MaintainedDistinction::SetClass(const MeshInfo& info, const std::string& 
   const bool held = shards_->Owns(info.id);
   // In a state that lists every mesh, a mesh stays in the lists whatever its class: it leaves
   // them and comes back, so that every list it is in rescores (as a hit, a miss, or neither).
-  const bool was = InLists(ms->state, info.class_name), now = InLists(ms->state, class_name);
+  // Its distinction class before and after: an unclassified mesh's is the class the build
+  // predicted for it, if any (DistinctionClassOf), so that the state equals a recomputation.
+  MeshInfo relabeled = info;
+  relabeled.class_name = class_name;
+  const std::string before = DistinctionClassOf(ms->state, info, nullptr, 0);
+  const std::string after = DistinctionClassOf(ms->state, relabeled, nullptr, 0);
+  const bool was = InLists(ms->state, before), now = InLists(ms->state, after);
   std::vector<std::vector<float>> rows(scales);
   Status read = Status::OK();
   if (held) {
@@ -594,7 +601,7 @@ Status MaintainedDistinction::SetClass(const MeshInfo& info, const std::string& 
     if (found == ms->meshes.end()) {
       read = Status::Internal("mesh " + std::to_string(info.id) + " is not in the maintained state");
     } else {
-      found->second.classified = !class_name.empty();
+      found->second.classified = !after.empty();
       found->second.listed = now;
     }
     for (std::size_t k = 0; k < scales && read.ok() && now; ++k) {
@@ -616,7 +623,7 @@ Status MaintainedDistinction::SetClass(const MeshInfo& info, const std::string& 
   }
   if (now) {
     std::vector<index::RListChanges> added(scales);
-    SHAPEDB_RETURN_IF_ERROR(AddToLists(info.id, class_name.empty() ? -1 : ms->ClassId(class_name), std::move(rows),
+    SHAPEDB_RETURN_IF_ERROR(AddToLists(info.id, after.empty() ? -1 : ms->ClassId(after), std::move(rows),
                                        &added, stats));
     for (std::size_t k = 0; k < scales; ++k) touched[k].Append(std::move(added[k]));
   }

@@ -184,12 +184,17 @@ class BuildCommand : public Command {
           r->write_seconds);
     } else if (r->distinction_generation > 0) {
       std::printf(
-          "distinction generation %llu (%s on %s, %s%s) of %llu classified meshes: lists and scores %.1f s, "
+          "distinction generation %llu (%s on %s, %s%s) of %llu classified meshes%s: lists and scores %.1f s, "
           "likelihood, "
           "prediction and selection %.1f s, written in %.1f s\n",
           static_cast<unsigned long long>(r->distinction_generation), o.distinction_metric.c_str(), DescriptorTypeName(r->descriptor),
           r->truncation > 0 ? ("first " + std::to_string(r->truncation) + " meshes").c_str() : "exact",
           r->maintained ? ", maintained" : "", static_cast<unsigned long long>(r->classified_meshes),
+          r->predicted_classes > 0
+              ? (" and " + std::to_string(r->predicted_classes) +
+                 " unclassified ones measured against the class their lists predict")
+                    .c_str()
+              : "",
           r->distinction_seconds, r->model_seconds, r->write_seconds);
     } else {
       std::printf("no distinction: it needs two meshes or more\n");

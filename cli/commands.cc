@@ -441,6 +441,14 @@ class ShowCommand : public Command {
       std::printf("distinction  none yet (run build)\n");
     } else {
       const nlohmann::json d = frontend::MeshDistinctionSummaryJson(*distinction);
+      // Where it differs from the mesh's class: predicted at the build, or a pseudo-class.
+      if (distinction->distinction_class != m->class_name) {
+        std::printf("measured as  %s\n", distinction->distinction_class.empty()
+                                              ? "- (not scored: its features selected least likely first)"
+                                              : (distinction->distinction_class +
+                                                 (m->class_name.empty() ? " (predicted at the build)" : ""))
+                                                    .c_str());
+      }
       for (const nlohmann::json& sc : d["scales"]) {
         const auto number = [](const nlohmann::json& v) { return v.is_null() ? std::string("-") : std::to_string(v.get<double>()); };
         std::string selected;
@@ -643,12 +651,18 @@ class InfoCommand : public Command {
                     classified_now >= 2 ? " (meshes are classified now: build to use their classes)" : "");
       } else {
         const auto classified_then = dist["classified_meshes"].get<unsigned long long>();
-        std::printf("labels       %s: against the classes of %llu meshes%s\n",
-                    classified_then < j["meshes"].get<unsigned long long>() ? "partly labeled" : "labeled",
-                    classified_then,
-                    classified_then < j["meshes"].get<unsigned long long>()
-                        ? ", the others in the lists unscored, selecting their least likely features"
-                        : "");
+        const auto predicted = dist["predicted_classes"].get<unsigned long long>();
+        const bool partly = classified_then < j["meshes"].get<unsigned long long>();
+        const std::string others =
+            predicted > 0 ? ", " + std::to_string(predicted) +
+                                " unclassified ones against the class their lists predicted at the build" +
+                                (classified_then + predicted < j["meshes"].get<unsigned long long>()
+                                     ? ", the rest selecting their least likely features"
+                                     : "")
+            : partly ? ", the others in the lists unscored, selecting their least likely features"
+                     : "";
+        std::printf("labels       %s: against the classes of %llu meshes%s\n", partly ? "partly labeled" : "labeled",
+                    classified_then, others.c_str());
       }
     }
     std::printf("disk         %.1f MB\n", static_cast<double>(j["disk_bytes"].get<std::uint64_t>()) / (1024.0 * 1024.0));

@@ -60,7 +60,7 @@ nlohmann::json MeshDistinctionSummaryJson(const MeshDistinction& d) {
                       {"selected", s.selected},
                       {"selected_by_prediction", s.selected_by_prediction}});
   }
-  return {{"generation", d.generation}, {"scales", scales}};
+  return {{"generation", d.generation}, {"scales", scales}, {"distinction_class", d.distinction_class}};
 }
 
 nlohmann::json CheckJson(const Status& status, const CheckReport& report) {

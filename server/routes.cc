@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -272,8 +273,14 @@ Routes::Routes(Database* db, ServerOptions options) : db_(db), options_(std::mov
     RemoveDeadScratchFolders(tmp);
     std::string dir = (tmp / (std::string(kScratchPrefix) + "XXXXXX")).string();
     if (::mkdtemp(dir.data()) != nullptr) {
-      scratch_lock_ = ::open((std::filesystem::path(dir) / kScratchLock).c_str(), O_CREAT | O_RDWR | O_CLOEXEC, 0600);
-      if (scratch_lock_ >= 0 && ::flock(scratch_lock_, LOCK_EX | LOCK_NB) == 0) {
+      // Locked under another name, then renamed into place (the lock stays with the open file):
+      // another server starting this instant never sees the lock file unlocked, so it cannot
+      // take this folder for a dead server's.
+      const std::filesystem::path lock = std::filesystem::path(dir) / kScratchLock;
+      const std::filesystem::path unplaced = lock.string() + ".new";
+      scratch_lock_ = ::open(unplaced.c_str(), O_CREAT | O_RDWR | O_CLOEXEC, 0600);
+      if (scratch_lock_ >= 0 && ::flock(scratch_lock_, LOCK_EX | LOCK_NB) == 0 &&
+          ::rename(unplaced.c_str(), lock.c_str()) == 0) {
         temp_dir_ = dir;
       } else {
         std::filesystem::remove_all(dir, ec);

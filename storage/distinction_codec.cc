@@ -309,6 +309,13 @@ Status ApplyRListEdit(const RListEdit& edit, RListRecord* list) {
   return Status::OK();
 }
 
+const std::string& DistinctionState::PredictedClassOf(std::uint64_t mesh) const {
+  static const std::string kNone;
+  const auto it = std::lower_bound(predicted_classes.begin(), predicted_classes.end(), mesh,
+                                   [](const auto& entry, std::uint64_t id) { return entry.first < id; });
+  return it != predicted_classes.end() && it->first == mesh ? it->second : kNone;
+}
+
 std::string EncodeDistinctionState(const DistinctionState& s) {
   capnp::MallocMessageBuilder message;
   auto b = message.initRoot<sc::DistinctionState>();
@@ -328,6 +335,12 @@ std::string EncodeDistinctionState(const DistinctionState& s) {
   b.setPseudoClasses(Bytes(s.pseudo_classes.data(), static_cast<std::size_t>(s.pseudo_classes.size())));
   b.setPseudoClassColumns(static_cast<std::uint32_t>(s.pseudo_classes.cols()));
   b.setListsUnclassified(s.lists_unclassified);
+  auto meshes = b.initPredictedMeshes(static_cast<unsigned>(s.predicted_classes.size()));
+  auto classes = b.initPredictedClasses(static_cast<unsigned>(s.predicted_classes.size()));
+  for (std::size_t i = 0; i < s.predicted_classes.size(); ++i) {
+    meshes.set(static_cast<unsigned>(i), s.predicted_classes[i].first);
+    classes.set(static_cast<unsigned>(i), Text(s.predicted_classes[i].second));
+  }
   return ToBytes(message);
 }
 
@@ -357,6 +370,20 @@ Result<DistinctionState> DecodeDistinctionState(std::string_view bytes) {
                                   static_cast<Eigen::Index>(cols));
           if (!CopyBytes(in.getPseudoClasses(), s.pseudo_classes.data(), static_cast<std::size_t>(s.pseudo_classes.size())))
             return Status::Corruption("distinction state's pseudo-class centroids are malformed");
+        }
+        const auto meshes = in.getPredictedMeshes();
+        const auto classes = in.getPredictedClasses();
+        if (meshes.size() != classes.size()) {
+          return Status::Corruption("distinction state's predicted classes are malformed");
+        }
+        for (unsigned i = 0; i < meshes.size(); ++i) {
+          if ((i > 0 && meshes[i] <= meshes[i - 1]) || classes[i].size() == 0) {
+            return Status::Corruption("distinction state's predicted classes are malformed");
+          }
+          s.predicted_classes.emplace_back(meshes[i], Str(classes[i]));
+        }
+        if (!s.predicted_classes.empty() && s.pseudo_classes.rows() > 0) {
+          return Status::Corruption("distinction state predicts classes without labels");
         }
         if (s.maintained && s.truncation == 0)
           return Status::Corruption("distinction state is maintained without a truncation R");

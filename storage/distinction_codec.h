@@ -75,7 +75,13 @@ struct DistinctionState {
   // classified meshes of its list (an unclassified mesh is neither a hit nor a miss). What every
   // build since issue 36 makes; a state stored before it (false) lists the classified meshes only.
   bool lists_unclassified = false;
+  // Labeled states: the unclassified meshes (ascending ids) whose distinction a build measured
+  // against a class predicted from the labeled meshes their lists retrieve, and that class. A
+  // mesh classified since, or inserted since, is not predicted again before the next build.
+  std::vector<std::pair<std::uint64_t, std::string>> predicted_classes;
 
+  // The class predicted for an unclassified mesh at the build, empty when none.
+  [[nodiscard]] const std::string& PredictedClassOf(std::uint64_t mesh) const;
   [[nodiscard]] bool unsupervised() const { return pseudo_classes.rows() > 0; }
   // Whether a mesh without a distinction class is in the lists.
   [[nodiscard]] bool lists_every_mesh() const { return lists_unclassified || unsupervised(); }

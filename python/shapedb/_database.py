@@ -306,8 +306,10 @@ class Database:
         was created with: points, scales, seed, sigma_voxels, frame), pca (generation,
         complete, bases) and distinction (generation, complete, metric, truncation,
         classified_meshes, unsupervised and pseudo_classes - built with fewer than two
-        classified meshes, distinction is measured against pseudo-classes of global shape -
-        descriptor, maintained, seconds)."""
+        classified meshes, distinction is measured against pseudo-classes of global shape -,
+        predicted_classes - unclassified meshes beside labels measured against the class the
+        build predicted from the labeled meshes their lists retrieve -, descriptor,
+        maintained, seconds)."""
         return self._h.info()
 
     def storage(self, id):  # noqa: A002
@@ -323,7 +325,9 @@ class Database:
 
     def distinction(self, id):  # noqa: A002
         """A mesh's stored distinction (a MeshDistinction: per scale its scores, likelihood,
-        predicted, selected features and RTDs); NotFoundError until a build computed it."""
+        predicted, selected features and RTDs, and distinction_class, the class it is measured
+        against: its own, predicted at the build, or a pseudo-class; empty when unscored);
+        NotFoundError until a build computed it."""
         return MeshDistinction._from(self._h.distinction(_check_id(id)))
 
     # ---- derived state ---------------------------------------------------------

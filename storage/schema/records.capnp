@@ -197,6 +197,10 @@ struct DistinctionState {
                                 # in the lists, not scored; a classified descriptor's score ranks
                                 # the classified meshes of its list); false (states built before
                                 # it): only classified meshes are in the lists
+  predictedMeshes @16 :List(UInt64);  # ascending ids of unclassified meshes whose distinction is
+                                      # measured against a class predicted at the build from the
+                                      # labeled meshes their lists retrieve (one class each, in
+  predictedClasses @17 :List(Text);   # predictedClasses); empty in an unsupervised state
 }
 
 # Column family "reverse", key = scale index (1 byte), mesh id (8), point (2, big-endian): the

@@ -278,7 +278,30 @@ TEST_F(DatabaseCrossValidationTest, FoldsQueriedAmongThemselvesRankAsTheDatabase
   }
   ASSERT_TRUE(copy.db->Build().ok());
   EXPECT_EQ(FoldLists(unlabeled, c.ids, folds, 0)[0], WithinFoldFromMatrix(*copy.db, copy.ids, folds));
-  EXPECT_NE(FoldLists(unlabeled, c.ids, folds, 0)[0], FoldLists(labeled, c.ids, folds, 0)[0])
+  // The unlabeled fold is measured against the classes the build predicted for its meshes:
+  // where every prediction is the true class, the fold ranks as when labeled, and where one is
+  // not, differently.
+  bool predicted_right = true;
+  for (std::size_t i = 0; i < copy.ids.size(); ++i) {
+    if (folds[i] != 0) continue;
+    const std::string predicted = copy.db->GetDistinction(copy.ids[i]).value().distinction_class;
+    EXPECT_FALSE(predicted.empty()) << "mesh " << i;
+    predicted_right = predicted_right && predicted == copy.classes[i];
+  }
+  if (predicted_right) {
+    EXPECT_EQ(FoldLists(unlabeled, c.ids, folds, 0)[0], FoldLists(labeled, c.ids, folds, 0)[0]);
+  } else {
+    EXPECT_NE(FoldLists(unlabeled, c.ids, folds, 0)[0], FoldLists(labeled, c.ids, folds, 0)[0]);
+  }
+  // Exact mode predicts nothing: there the fold's labels are what tells the protocols apart.
+  CrossValidationOptions exact = o;
+  exact.build.mode = BuildMode::kExact;
+  exact.protocol = FoldProtocol::kLabeledFold;
+  const CrossValidationResult exact_labeled = CrossValidate(*c.db, c.ids, c.classes, {"pds-exhaustive"}, exact).value();
+  exact.protocol = FoldProtocol::kUnlabeledFold;
+  const CrossValidationResult exact_unlabeled =
+      CrossValidate(*c.db, c.ids, c.classes, {"pds-exhaustive"}, exact).value();
+  EXPECT_NE(FoldLists(exact_unlabeled, c.ids, folds, 0)[0], FoldLists(exact_labeled, c.ids, folds, 0)[0])
       << "the fold's labels changed nothing: the oracle could not tell the protocols apart";
   // Every query ranks exactly its own fold's other meshes, global methods too.
   for (std::size_t m = 0; m < 3; ++m) {

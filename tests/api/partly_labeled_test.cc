@@ -58,7 +58,9 @@ TEST(PartlyLabeledTest, UnclassifiedMeshesHaveListsOfTheirOwnAndMaintenanceStays
     const BuildReport report = db->Build().value();
     EXPECT_FALSE(report.unsupervised);
     EXPECT_EQ(report.classified_meshes, 16u);
-    for (std::size_t i = 0; i < ids.size(); ++i) ExpectListed(*db, ids[i], i % 3 != 0, "after the build");
+    // Every mesh scored: the unclassified ones against the class the build predicted for them.
+    EXPECT_EQ(report.predicted_classes, 8u);
+    for (std::size_t i = 0; i < ids.size(); ++i) ExpectListed(*db, ids[i], true, "after the build");
     ExpectDeepCheckPasses(*db, "after the build");
   }
   // Reopened: the maintained state loads the unclassified meshes' lists too.
@@ -95,6 +97,64 @@ TEST(PartlyLabeledTest, UnclassifiedMeshesHaveListsOfTheirOwnAndMaintenanceStays
   // A rebuild gives what maintenance kept (the deep check compares the two record by record).
   ASSERT_TRUE(db->Build().ok());
   ExpectDeepCheckPasses(*db, "after a rebuild");
+}
+
+// Issue 36 item 2: a labeled build predicts each unclassified mesh's class from the labeled
+// meshes its lists retrieve and measures its distinction against it. The predictions are stored
+// with the state (a reopened database and the deep check's recomputation use them), a label set
+// later replaces one (and taken away gives it back), and a mesh inserted after the build has
+// none before the next build.
+TEST(PartlyLabeledTest, ABuildPredictsTheClassesOfUnclassifiedMeshesFromTheirLists) {
+  testing::TempDir dir;
+  std::vector<MeshId> ids;
+  {
+    auto db = Database::Open(dir.File("db"), testing::FastOptions()).value();
+    ids = InsertPartlyLabeled(*db);
+    const BuildReport report = db->Build().value();
+    EXPECT_EQ(report.classified_meshes, 16u);
+    EXPECT_EQ(report.predicted_classes, 8u);
+    EXPECT_EQ(db->GetDistinctionInfo().value().predicted_classes, 8u);
+    int right = 0;
+    for (std::size_t i = 0; i < ids.size(); ++i) {
+      const std::string& family = kFamilies[i % kFamilies.size()];
+      const std::string measured = db->GetDistinction(ids[i]).value().distinction_class;
+      if (i % 3 != 0) {
+        EXPECT_EQ(measured, family);
+      } else {
+        EXPECT_FALSE(measured.empty());
+        right += measured == family ? 1 : 0;
+      }
+    }
+    EXPECT_GE(right, 7) << "the procedural families are told apart by their lists";
+    ExpectDeepCheckPasses(*db, "after the build");
+  }
+  auto db = Database::Open(dir.File("db"), testing::FastOptions()).value();
+  EXPECT_EQ(db->GetDistinctionInfo().value().predicted_classes, 8u);
+  ExpectDeepCheckPasses(*db, "reopened");
+  const std::string predicted = db->GetDistinction(ids[0]).value().distinction_class;
+  ASSERT_OK(db->SetClass(ids[0], predicted == "mug" ? "chair" : "mug", {}));
+  EXPECT_NE(db->GetDistinction(ids[0]).value().distinction_class, predicted);
+  ExpectDeepCheckPasses(*db, "a predicted mesh labeled");
+  ASSERT_OK(db->SetClass(ids[0], "", {}));
+  EXPECT_EQ(db->GetDistinction(ids[0]).value().distinction_class, predicted);
+  ExpectListed(*db, ids[0], true, "its label taken away");
+  ExpectDeepCheckPasses(*db, "its label taken away");
+  const MeshId loose = db->Insert(GenerateShape("table", 77).value(), {.name = "loose"}).value();
+  EXPECT_EQ(db->GetDistinction(loose).value().distinction_class, "");
+  ExpectListed(*db, loose, false, "inserted after the build");
+  ExpectDeepCheckPasses(*db, "an unclassified insert");
+  ASSERT_OK(db->Remove(ids[3]));
+  ExpectDeepCheckPasses(*db, "a predicted mesh removed");
+  // The next build predicts every unclassified mesh again: the seven left and the new one.
+  EXPECT_EQ(db->Build().value().predicted_classes, 8u);
+  EXPECT_FALSE(db->GetDistinction(loose).value().distinction_class.empty());
+  ExpectDeepCheckPasses(*db, "rebuilt");
+  // Exact mode predicts nothing.
+  BuildOptions exact;
+  exact.mode = BuildMode::kExact;
+  EXPECT_EQ(db->Build(exact).value().predicted_classes, 0u);
+  EXPECT_EQ(db->GetDistinction(loose).value().distinction_class, "");
+  ExpectDeepCheckPasses(*db, "exact");
 }
 
 TEST(PartlyLabeledTest, ExactModeListsUnclassifiedMeshesToo) {

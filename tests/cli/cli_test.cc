@@ -654,9 +654,18 @@ TEST_F(CliTest, AnUnlabeledFolderBuildsAndIsSearched) {
   EXPECT_NE(r.out.find("build to use their classes"), std::string::npos) << r.out;
   EXPECT_EQ(Cli("--db db check --deep").rc, 0);
   r = Cli("--db db build");
-  EXPECT_NE(r.out.find("of 2 classified meshes"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("of 2 classified meshes and 4 unclassified ones measured against the class their lists predict"),
+            std::string::npos)
+      << r.out;
   r = Cli("--db db info");
   EXPECT_NE(r.out.find("partly labeled"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("4 unclassified ones against the class their lists predicted"), std::string::npos) << r.out;
+  // The one class there is: every unclassified mesh is measured as a car until it is labeled.
+  r = Cli("--db db show D00001");
+  EXPECT_NE(r.out.find("measured as  car (predicted at the build)"), std::string::npos) << r.out;
+  r = Cli("--db db show D00001 --json");
+  EXPECT_EQ(nlohmann::json::parse(r.out)["distinction"]["distinction_class"], "car") << r.out;
+  EXPECT_EQ(Cli("--db db check --deep").rc, 0);
 }
 
 TEST_F(CliTest, InfoShowCheckDescribeBackupCompactAndManyQueries) {

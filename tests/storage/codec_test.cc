@@ -217,6 +217,29 @@ TEST(CodecTest, RListRecordAndMaintainedStateRoundTrip) {
   EXPECT_TRUE(storage::DecodeDistinctionState(storage::EncodeDistinctionState(s)).status().IsCorruption());
 }
 
+// The classes a build predicted for unclassified meshes round-trip and are found by mesh; a
+// list out of order, an empty class or predictions beside pseudo-classes are Corruption.
+TEST(CodecTest, PredictedClassesRoundTripAndAreValidated) {
+  storage::DistinctionState s;
+  s.lists_unclassified = true;
+  s.predicted_classes = {{3, "chair"}, {7, "mug"}, {12, "chair"}};
+  const Result<storage::DistinctionState> back = storage::DecodeDistinctionState(storage::EncodeDistinctionState(s));
+  ASSERT_TRUE(back.ok()) << back.status().ToString();
+  EXPECT_EQ(back->predicted_classes, s.predicted_classes);
+  EXPECT_EQ(back->PredictedClassOf(7), "mug");
+  EXPECT_EQ(back->PredictedClassOf(12), "chair");
+  EXPECT_EQ(back->PredictedClassOf(4), "");
+  EXPECT_EQ(back->PredictedClassOf(99), "");
+  storage::DistinctionState bad = s;
+  bad.predicted_classes = {{7, "mug"}, {3, "chair"}};
+  EXPECT_TRUE(storage::DecodeDistinctionState(storage::EncodeDistinctionState(bad)).status().IsCorruption());
+  bad.predicted_classes = {{3, ""}};
+  EXPECT_TRUE(storage::DecodeDistinctionState(storage::EncodeDistinctionState(bad)).status().IsCorruption());
+  bad = s;
+  bad.pseudo_classes = engine::RowMatrixXf::Zero(2, 3);
+  EXPECT_TRUE(storage::DecodeDistinctionState(storage::EncodeDistinctionState(bad)).status().IsCorruption());
+}
+
 TEST(CodecTest, RListEntriesOfDifferentLengthsAreCorruption) {
   capnp::MallocMessageBuilder message;
   auto b = message.initRoot<schema::RListRecord>();

@@ -103,6 +103,9 @@ struct BuildReport {
   // building again measures it against their classes instead.
   bool unsupervised = false;
   std::uint64_t pseudo_classes = 0;  // the groups (0: labeled)
+  // Labeled, with unclassified meshes: how many of those had their distinction measured against
+  // a class predicted from the labeled meshes their lists retrieve (maintained mode).
+  std::uint64_t predicted_classes = 0;
   bool maintained = false;  // the mode the build left the database in
   int truncation = 0;       // R of the lists it scored (0: full lists)
   // What its distinction was computed on; with fewer than 2 classified meshes (none computed),
@@ -128,6 +131,11 @@ struct ScaleDistinction {
 struct MeshDistinction {
   std::uint64_t generation = 0;
   std::vector<ScaleDistinction> scales;
+  // The class its distinction is measured against: its own; for an unclassified mesh of a
+  // labeled database the class the last build predicted from the labeled meshes its lists
+  // retrieve (BuildReport::predicted_classes); in an unsupervised one its pseudo-class; empty
+  // where none (its descriptors are not scored).
+  std::string distinction_class;
 };
 
 // Distinction over the surface of one mesh at one of the database's scales (§4.1.4).
@@ -152,6 +160,8 @@ struct DistinctionInfo {
   // set since are used from the next build on.
   bool unsupervised = false;
   std::uint64_t pseudo_classes = 0;                  // the groups (0: labeled)
+  std::uint64_t predicted_classes = 0;               // unclassified meshes measured against a
+                                                     // class the last build predicted for them
   double seconds = 0;                                // time of the last distinction computation
   DescriptorType descriptor = DescriptorType::kHsd;  // what distinction and PDS are computed on
   bool maintained = false;                           // R-truncated lists (R = truncation) kept exact by every

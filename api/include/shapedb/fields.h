@@ -644,6 +644,8 @@ struct Description<BuildReport> {
     v(F("unsupervised", &BuildReport::unsupervised,
         "Measured against pseudo-classes of global shape (fewer than 2 classified meshes)"));
     v(F("pseudo_classes", &BuildReport::pseudo_classes, "Pseudo-classes (0: labeled)"));
+    v(F("predicted_classes", &BuildReport::predicted_classes,
+        "Unclassified meshes measured against a class predicted from the labeled meshes their lists retrieve"));
     v(F("maintained", &BuildReport::maintained, "The mode the build left: maintained (true) or exact"));
     v(F("truncation", &BuildReport::truncation, "R of the lists scored (0: full lists)"));
     v(F("descriptor", &BuildReport::descriptor, "What distinction was (or would have been) computed on"));
@@ -676,6 +678,8 @@ struct Description<MeshDistinction> {
   static constexpr void Fields(V&& v) {
     v(F("generation", &MeshDistinction::generation, "Distinction generation"));
     v(F("scales", &MeshDistinction::scales, "Per scale"));
+    v(F("distinction_class", &MeshDistinction::distinction_class,
+        "The class its distinction is measured against: its own, predicted at the build, or a pseudo-class"));
   }
 };
 
@@ -706,6 +710,8 @@ struct Description<DistinctionInfo> {
     v(F("unsupervised", &DistinctionInfo::unsupervised,
         "Measured against pseudo-classes of global shape (built with fewer than 2 classified meshes)"));
     v(F("pseudo_classes", &DistinctionInfo::pseudo_classes, "Pseudo-classes (0: labeled)"));
+    v(F("predicted_classes", &DistinctionInfo::predicted_classes,
+        "Unclassified meshes measured against a class the last build predicted for them"));
     v(F("seconds", &DistinctionInfo::seconds, "Seconds of the last distinction computation"));
     v(F("descriptor", &DistinctionInfo::descriptor, "Descriptor distinction and search use (or a first build would)"));
     v(F("maintained", &DistinctionInfo::maintained, "Kept current by every write"));
