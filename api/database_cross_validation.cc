@@ -183,7 +183,8 @@ Result<CrossValidationResult> DatabaseImpl::CrossValidate(const std::vector<Mesh
       // is in the database: every mesh is in the lists, as a database lists them.
       state.lists_unclassified = among_fold;
       SHAPEDB_ASSIGN_OR_RETURN(ComputedDistinction c,
-                               ComputeDistinction(*store_, snap.get(), config_, state, nullptr, &training));
+                               ComputeBuildDistinction(*store_, snap.get(), config_, state,
+                                                       options.build.predict_classes, &training));
       if (!c.computed() || (held_out && c.state.unsupervised())) {
         return Status::FailedPrecondition("cross-validation: fold " + std::to_string(f) +
                                           " leaves fewer than two classified meshes to train on");

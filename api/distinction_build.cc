@@ -249,8 +249,12 @@ namespace {
 // class that the labeled meshes among the first R entries of its lists, at every scale and
 // point, weigh most by DCG's gain of their rank among the labeled entries (none when no list
 // holds a labeled mesh). A mesh's lists are its descriptors' nearest meshes, so this is a
-// nearest-neighbour vote of its local features; on the PSB training half (an unlabeled fold
-// beside four labeled ones) it names the true class of about N % of the meshes.
+// nearest-neighbour vote of its local features, which every shard can cast from the lists it
+// holds. On the PSB training half (an unlabeled fold beside four labeled ones, eval --folds 5
+// --protocol unlabeled-fold) distinction against these predictions retrieved DCG 62.2 against
+// 60.6 least likely first (NN 49.4 against 50.6); predicting by each mesh's best labeled match
+// of a priority-driven search instead (72 % of the classes right) gave 64.8 in an experiment,
+// which a build on shards cannot rank yet (docs/benchmarks.md, "Three settings").
 Result<std::vector<std::pair<std::uint64_t, std::string>>> PredictClasses(const ComputedDistinction& c,
                                                                           std::size_t points, Shards& shards) {
   std::vector<std::pair<std::uint64_t, std::string>> mine;
@@ -383,10 +387,6 @@ Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, cons
     }
     SHAPEDB_RETURN_IF_ERROR(index_classes());
   }
-  // Whether a labeled build has unclassified meshes in its lists, whose classes it predicts.
-  const bool predicts = fixed_models == nullptr && state.maintained && !out.state.unsupervised() &&
-                        out.state.predicted_classes.empty() && out.state.lists_every_mesh() &&
-                        std::any_of(everywhere.begin(), everywhere.end(), [](const auto& m) { return m.second.empty(); });
   out.population = static_cast<std::uint64_t>(std::count_if(
       everywhere.begin(), everywhere.end(), [&](const auto& m) { return InLists(out.state, m.second); }));
   if (out.population < 2) return out;  // nothing to measure distinction against
@@ -684,23 +684,35 @@ Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, cons
     ms->state = out.state;
     out.maintained = std::move(ms);
   }
-  if (predicts) {
-    // The unclassified meshes' classes, predicted from the labeled meshes their lists
-    // retrieve; the distinction computed again with each measured against its class (that
-    // state names the predictions, so the second step predicts nothing).
-    using Predictions = std::vector<std::pair<std::uint64_t, std::string>>;
-    SHAPEDB_ASSIGN_OR_RETURN(Predictions predicted, PredictClasses(out, static_cast<std::size_t>(points), shards));
-    if (!predicted.empty()) {
-      storage::DistinctionState again = state;
-      again.predicted_classes = std::move(predicted);
-      SHAPEDB_ASSIGN_OR_RETURN(ComputedDistinction second,
-                               ComputeDistinction(store, snap, config, again, nullptr, classes, &shards));
-      second.distinction_seconds += out.distinction_seconds;
-      second.model_seconds += out.model_seconds;
-      return second;
-    }
-  }
   return out;
+}
+
+Result<ComputedDistinction> ComputeBuildDistinction(const storage::Store& store, const storage::Store::Snapshot* snap,
+                                                    const storage::DescriptorConfig& config,
+                                                    const storage::DistinctionState& state, bool predict_classes,
+                                                    const ClassOverride* classes, Shards* shards_in) {
+  Shards& shards = shards_in != nullptr ? *shards_in : *LocalShards();
+  SHAPEDB_ASSIGN_OR_RETURN(ComputedDistinction first,
+                           ComputeDistinction(store, snap, config, state, nullptr, classes, &shards));
+  // Every condition is the same on every shard (the state, and whether anything was computed),
+  // so that all of them take part in the exchange of PredictClasses or none does.
+  if (!predict_classes || !first.computed() || !first.state.maintained || first.state.unsupervised() ||
+      !first.state.lists_every_mesh()) {
+    return first;
+  }
+  using Predictions = std::vector<std::pair<std::uint64_t, std::string>>;
+  SHAPEDB_ASSIGN_OR_RETURN(Predictions predicted,
+                           PredictClasses(first, static_cast<std::size_t>(config.options.points), shards));
+  if (predicted.empty()) return first;
+  // The distinction again, each predicted mesh measured against its class (that state names the
+  // predictions, which ComputeDistinction reads through DistinctionClassOf).
+  storage::DistinctionState again = state;
+  again.predicted_classes = std::move(predicted);
+  SHAPEDB_ASSIGN_OR_RETURN(ComputedDistinction second,
+                           ComputeDistinction(store, snap, config, again, nullptr, classes, &shards));
+  second.distinction_seconds += first.distinction_seconds;
+  second.model_seconds += first.model_seconds;
+  return second;
 }
 
 DescriptorType BuildDescriptor(const BuildOptions& options, const storage::DescriptorConfig& config,
@@ -754,8 +766,9 @@ Status BuildDistinction(storage::Store* store, const storage::DescriptorConfig& 
   SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DistinctionState> old_state, store->ReadDistinctionState(nullptr));
   SHAPEDB_ASSIGN_OR_RETURN(storage::DistinctionState state,
                            DistinctionStateFor(options, config, old_state, pca_generation));
-  SHAPEDB_ASSIGN_OR_RETURN(ComputedDistinction c,
-                           ComputeDistinction(*store, nullptr, config, state, nullptr, nullptr, &shards));
+  SHAPEDB_ASSIGN_OR_RETURN(
+      ComputedDistinction c,
+      ComputeBuildDistinction(*store, nullptr, config, state, options.predict_classes, nullptr, &shards));
   report->classified_meshes = c.state.classified_meshes;
   // What the distinction is (or, with fewer than two meshes, would be) computed on.
   report->descriptor = static_cast<DescriptorType>(state.descriptor_type);

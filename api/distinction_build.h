@@ -59,6 +59,16 @@ using ClassOverride = std::unordered_map<MeshId, std::string>;
     const storage::DistinctionState& state, const std::vector<storage::LikelihoodModel>* models,
     const ClassOverride* classes = nullptr, Shards* shards = nullptr);
 
+// What a build computes (BuildDistinction, and cross-validation's folds): ComputeDistinction,
+// and where `predict_classes`, the state is maintained and labeled and lists unclassified
+// meshes, a class predicted for each unclassified mesh from the labeled meshes its lists
+// retrieve (PredictClasses in the .cc), the distinction computed again with each of them
+// measured against its class, and the predictions in the result's state. A collective on shards.
+[[nodiscard]] Result<ComputedDistinction> ComputeBuildDistinction(
+    const storage::Store& store, const storage::Store::Snapshot* snap, const storage::DescriptorConfig& config,
+    const storage::DistinctionState& state, bool predict_classes, const ClassOverride* classes = nullptr,
+    Shards* shards = nullptr);
+
 // The class a mesh's distinction is measured against under `state`: its own class; for an
 // unclassified mesh of a labeled state, the class the build predicted for it (empty: none);
 // in an unsupervised state the pseudo-class nearest its GHSD (`ghsd`, `columns` wide; read

@@ -29,7 +29,11 @@ class ApplicationsTest : public ::testing::Test {
     EXPECT_NE(s.message().find("run build"), std::string::npos) << s.ToString();
     EXPECT_TRUE(WriteIcon(*db_, 1, dir_->File("early.png"), {.scale = 0.5}).IsFailedPrecondition());
     EXPECT_OK(WriteIcon(*db_, 1, dir_->File("whole.png"), {.whole = true}));
-    ASSERT_OK(db_->Build().status());
+    // Without predicted classes, the unclassified mesh 9 is unscored: the applications then use
+    // its predicted distinction (with a prediction it would be scored as a classified mesh).
+    BuildOptions build;
+    build.predict_classes = false;
+    ASSERT_OK(db_->Build(build).status());
   }
   static void TearDownTestSuite() {
     delete db_;

@@ -69,10 +69,14 @@ class DatabaseMaintenanceTest : public ::testing::Test {
     EXPECT_TRUE(info.complete) << where;
     EXPECT_TRUE(info.maintained) << where;
   }
+  // Without predicted classes: maintenance predicts none (a build does), so only then does a
+  // new build equal the maintained state when unclassified meshes were inserted
+  // (PartlyLabeledTest covers maintenance under predictions, by the deep check).
   BuildOptions Maintained(int r) {
     BuildOptions o;
     o.mode = BuildMode::kMaintained;
     o.truncation = r;
+    o.predict_classes = false;
     return o;
   }
   testing::TempDir dir_;

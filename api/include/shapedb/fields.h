@@ -322,6 +322,8 @@ struct Description<BuildOptions> {
     v(F("descriptor", &BuildOptions::descriptor,
         "Descriptors distinction and search use, hsd or fsd (default: the database's own; a first build takes fsd "
         "where FSDs are described)"));
+    v(F("predict_classes", &BuildOptions::predict_classes,
+        "Predict a class for each unclassified mesh beside labels from its lists, and measure its distinction against it"));
   }
 };
 

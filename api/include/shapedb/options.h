@@ -178,6 +178,12 @@ struct BuildOptions {
   // default). Empty (the default): the database's own, kept as the mode is; a first build takes
   // kDefaultDescriptor when the database describes FSDs, else kHsd.
   std::optional<DescriptorType> descriptor;
+  // A maintained build with two or more classified meshes and unclassified ones beside them
+  // predicts each unclassified mesh's class from the labeled meshes its lists retrieve and
+  // measures its distinction against it (docs/design.md, "Predicted classes"); until the next
+  // build, meshes inserted unclassified select their features least likely first. false: no
+  // predictions, every unclassified mesh selects least likely first.
+  bool predict_classes = true;
 };
 
 // The descriptor of a first build (BuildOptions::descriptor empty) in a database that describes
