@@ -708,10 +708,12 @@ Result<ComputedDistinction> ComputeBuildDistinction(const storage::Store& store,
   // predictions, which ComputeDistinction reads through DistinctionClassOf).
   storage::DistinctionState again = state;
   again.predicted_classes = std::move(predicted);
+  const double distinction_seconds = first.distinction_seconds, model_seconds = first.model_seconds;
+  first = ComputedDistinction();  // its lists and records freed: the build's peak stays one state's
   SHAPEDB_ASSIGN_OR_RETURN(ComputedDistinction second,
                            ComputeDistinction(store, snap, config, again, nullptr, classes, &shards));
-  second.distinction_seconds += first.distinction_seconds;
-  second.model_seconds += first.model_seconds;
+  second.distinction_seconds += distinction_seconds;
+  second.model_seconds += model_seconds;
   return second;
 }
 
