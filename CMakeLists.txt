@@ -61,6 +61,8 @@ find_package(Threads REQUIRED)
 find_package(PNG REQUIRED)
 find_package(OpenMesh REQUIRED CONFIG)  # half-edge meshes and the Decimater (engine/simplify)
 find_package(assimp CONFIG REQUIRED)    # glTF, 3MF, COLLADA and FBX import (engine/mesh/read_assimp.cc)
+# hnswlib (header-only, no CMake config): the HNSW graph of approximate lists (index/approximate_lists.h).
+find_path(HNSWLIB_INCLUDE_DIR hnswlib/hnswlib.h REQUIRED)
 
 # Warnings for our own targets only (generated Cap'n Proto code is not ours to fix).
 set(SHAPEDB_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wconversion -Wno-sign-conversion
@@ -94,6 +96,7 @@ endforeach()
 target_link_libraries(shapedb_engine PRIVATE TBB::tbb Threads::Threads PNG::PNG OpenMeshTools OpenMeshCore assimp::assimp)
 target_link_libraries(shapedb_storage PUBLIC shapedb_engine PRIVATE ${SHAPEDB_ROCKSDB} CapnProto::capnp)
 target_link_libraries(shapedb_index PUBLIC shapedb_engine PRIVATE TBB::tbb)
+target_include_directories(shapedb_index SYSTEM PRIVATE ${HNSWLIB_INCLUDE_DIR})
 target_link_libraries(shapedb_api PUBLIC shapedb_engine shapedb_storage shapedb_index
                       PRIVATE ${SHAPEDB_ROCKSDB} CapnProto::capnp TBB::tbb Threads::Threads)
 target_compile_definitions(shapedb_api PRIVATE SHAPEDB_VERSION_STRING="${PROJECT_VERSION}")

@@ -24,7 +24,46 @@ Status Checker::CheckIdCounter(MeshId next_id, CheckReport* report) const {
   return Status::OK();
 }
 
-Status Checker::CheckDistinction(CheckReport* report, Shards& shards) const {
+namespace {
+
+// A sample of each scale's approximate lists (loaded from the store) against exact lists: every
+// `stride`-th descriptor in mesh and point order, kDeepListSample per scale at most.
+void SampleApproximateLists(const ComputedDistinction& c, double min_list_recall, CheckReport* report) {
+  double recall = 0;
+  std::uint64_t sampled = 0;
+  for (std::size_t k = 0; k < c.maintained->scales.size(); ++k) {
+    const index::RListMaintainer& lists = *c.maintained->scales[k];
+    std::vector<index::Label> labels;
+    for (const MeshInfo& m : c.meshes) {
+      for (std::uint32_t p = 0;; ++p) {
+        if (lists.ListLength({m.id, p}) == 0) break;
+        labels.push_back({m.id, p});
+      }
+    }
+    const std::size_t stride = std::max<std::size_t>(1, (labels.size() + Checker::kDeepListSample - 1) / Checker::kDeepListSample);
+    for (std::size_t i = 0; i < labels.size(); i += stride) {
+      const index::RListMaintainer::ListAudit audit = lists.AuditList(labels[i]);
+      recall += audit.recall;
+      ++sampled;
+      if (!audit.nearest_points) {
+        report->problems.push_back("deep: R-list of point " + std::to_string(labels[i].point) + " of mesh " +
+                                   std::to_string(labels[i].mesh) + " at scale index " + std::to_string(k) +
+                                   " names a descriptor that is not its mesh's nearest");
+      }
+    }
+  }
+  report->lists_sampled = sampled;
+  report->list_recall = sampled > 0 ? recall / static_cast<double>(sampled) : 1.0;
+  if (report->list_recall < min_list_recall) {
+    report->problems.push_back("deep: approximate lists' recall@R " + std::to_string(report->list_recall) +
+                               " over a sample of " + std::to_string(sampled) + " is below " +
+                               std::to_string(min_list_recall));
+  }
+}
+
+}  // namespace
+
+Status Checker::CheckDistinction(CheckReport* report, Shards& shards, double min_list_recall) const {
   std::vector<std::string>& problems = report->problems;
   report->deep = true;
   const auto snap = store_->GetSnapshot();
@@ -44,9 +83,17 @@ Status Checker::CheckDistinction(CheckReport* report, Shards& shards) const {
     problems.push_back("deep: likelihood models are missing or damaged; distinction cannot be recomputed");
     return Status::OK();
   }
-  SHAPEDB_ASSIGN_OR_RETURN(ComputedDistinction c,
-                           ComputeDistinction(*store_, snap.get(), *config_, *state, &**models, nullptr, &shards));
+  const bool approximate = state->approximate_lists();
+  Result<ComputedDistinction> computed =
+      ComputeDistinction(*store_, snap.get(), *config_, *state, &**models, nullptr, &shards, approximate);
+  if (approximate && computed.status().IsCorruption()) {
+    problems.push_back("deep: the stored approximate lists cannot be loaded: " + computed.status().message());
+    return Status::OK();
+  }
+  SHAPEDB_RETURN_IF_ERROR(computed.status());
+  ComputedDistinction& c = *computed;
   report->deep_recomputed = true;
+  if (approximate && c.maintained) SampleApproximateLists(c, min_list_recall, report);
   if (c.dist.empty()) c.meshes.clear();  // fewer than two classified meshes: nothing to compare
   // Every classified mesh's descriptors have a list at every scale (maintained mode only).
   std::size_t want_lists = 0;

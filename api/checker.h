@@ -32,7 +32,15 @@ class Checker {
   // When distinction is complete: every distinction, RTD and feature record, and in a
   // maintained database every R-list, equals a computation from scratch on one snapshot. On
   // shards (a collective), each shard's records with its part of a computation over all.
-  [[nodiscard]] Status CheckDistinction(CheckReport* report, Shards& shards) const;
+  // Approximate lists, which no computation reproduces: every other record is recomputed from
+  // the stored lists (loaded as a reopen loads them: a list out of order is a problem), and a
+  // sample of the lists (kDeepListSample per scale) is compared with exact ones: each entry
+  // must name its mesh's nearest descriptor, and their mean recall@R must be at least
+  // min_list_recall.
+  [[nodiscard]] Status CheckDistinction(CheckReport* report, Shards& shards, double min_list_recall = 0.9) const;
+
+  // Approximate lists compared with exact ones per scale by the deep check.
+  static constexpr std::size_t kDeepListSample = 256;
 
   // OK when report holds no problem, else Corruption counting them and naming the first.
   [[nodiscard]] static Status Verdict(const CheckReport& report);

@@ -383,6 +383,7 @@ Result<DistinctionInfo> DatabaseImpl::GetDistinctionInfo() const {
   info.predicted_classes = static_cast<std::uint64_t>(s->predicted_classes.size());
   info.seconds = s->seconds;
   info.maintained = s->maintained;
+  info.approximate_lists = s->approximate_lists();
   info.descriptor = static_cast<DescriptorType>(s->descriptor_type);
   info.load_seconds = maintained_.load_seconds();
   return info;
@@ -451,7 +452,7 @@ Status DatabaseImpl::RunChecks(bool deep, CheckReport* report) const {
     std::lock_guard<std::mutex> lock(write_mu_);
     SHAPEDB_RETURN_IF_ERROR(checker_.CheckIdCounter(next_id_, &r));
   }
-  if (deep) SHAPEDB_RETURN_IF_ERROR(checker_.CheckDistinction(&r, *shards_));
+  if (deep) SHAPEDB_RETURN_IF_ERROR(checker_.CheckDistinction(&r, *shards_, options_.min_list_recall));
   return Checker::Verdict(r);
 }
 
@@ -500,7 +501,7 @@ Status DatabaseImpl::RunShardChecks(bool deep, CheckReport* report) const {
     io = checker_.CheckIdCounter(next_id_, &mine);
   }
   SHAPEDB_RETURN_IF_ERROR(shards_->Agree(io));
-  if (deep) SHAPEDB_RETURN_IF_ERROR(checker_.CheckDistinction(&mine, *shards_));
+  if (deep) SHAPEDB_RETURN_IF_ERROR(checker_.CheckDistinction(&mine, *shards_, options_.min_list_recall));
   // Shard 0 gathers every shard's report, and compares what they hold alike.
   ByteWriter w;
   w.Put(mine.meshes);

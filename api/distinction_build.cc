@@ -4,6 +4,7 @@
 #include <cmath>
 #include <functional>
 #include <map>
+#include <set>
 #include <tuple>
 
 #include <tbb/parallel_for.h>
@@ -325,12 +326,16 @@ Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, cons
                                                const storage::DescriptorConfig& config,
                                                const storage::DistinctionState& state,
                                                const std::vector<storage::LikelihoodModel>* fixed_models,
-                                               const ClassOverride* classes, Shards* shards_in) {
+                                               const ClassOverride* classes, Shards* shards_in,
+                                               bool stored_lists) {
   Shards& shards = shards_in != nullptr ? *shards_in : *LocalShards();
   SHAPEDB_ASSIGN_OR_RETURN(const engine::DistinctionMetric metric, engine::ParseMetric(state.metric));
   if (!shards.single() && !state.maintained) {
     return Status::NotSupported(
         "exact distinction (full lists) needs every mesh in one process: a sharded database maintains distinction");
+  }
+  if (stored_lists && (!shards.single() || !state.maintained)) {
+    return Status::NotSupported("distinction from the stored lists needs a maintained database on one process");
   }
   ComputedDistinction out;
   out.state = state;
@@ -391,6 +396,16 @@ Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, cons
       everywhere.begin(), everywhere.end(), [&](const auto& m) { return InLists(out.state, m.second); }));
   if (out.population < 2) return out;  // nothing to measure distinction against
   const auto listed = [&](std::size_t i) { return InLists(out.state, meshes[i].class_name); };
+  // Approximate lists (index/approximate_lists.h) where a maintained build on one process has
+  // at least approximate_lists_from meshes in its lists; from the stored lists, what the state
+  // says they are.
+  if (!stored_lists) {
+    const bool approximate = state.maintained && shards.single() && out.state.approximate_lists_from > 0 &&
+                             out.population >= out.state.approximate_lists_from;
+    const index::ApproximateListOptions graph;
+    out.state.list_search_breadth = approximate ? static_cast<std::uint32_t>(graph.search_breadth) : 0;
+    out.state.list_search_stride = approximate ? static_cast<std::uint32_t>(graph.search_stride) : 0;
+  }
 
   std::vector<storage::SampleRecord> samples;
   Status read = Status::OK();
@@ -477,6 +492,8 @@ Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, cons
       ro.r = static_cast<int>(state.truncation);
       ro.metric = metric;
       ro.distributed = !shards.single();
+      ro.approximate.search_breadth = static_cast<int>(out.state.list_search_breadth);
+      ro.approximate.search_stride = static_cast<int>(std::max<std::uint32_t>(1, out.state.list_search_stride));
       auto m = std::make_unique<index::RListMaintainer>(static_cast<int>(set.features.cols()), ro);
       std::vector<index::RListMaintainer::BulkMesh> bulk;
       std::vector<MeshId> held;
@@ -491,12 +508,25 @@ Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, cons
           held_rows[0].push_back(bulk.back().descriptors);
         }
       }
-      SHAPEDB_RETURN_IF_ERROR(shards.Agree(m->BuildHeld(std::move(bulk), remote)));
-      // Every other shard's classified meshes, a shard's at a time: each list takes the
-      // nearest of them in.
-      SHAPEDB_RETURN_IF_ERROR(ForEachRemoteBlock(
-          shards, held, held_rows, [&](std::size_t, const auto& ids, const auto& r) { return m->MergeBlock(ids, r); }));
-      m->FinishBuild();
+      if (stored_lists) {
+        // The stored lists as a reopen loads them (distances measured again, order checked).
+        std::set<MeshId> loaded;
+        for (const auto& b : bulk) loaded.insert(b.mesh);
+        SHAPEDB_RETURN_IF_ERROR(m->BeginLoad(std::move(bulk)));
+        SHAPEDB_RETURN_IF_ERROR(
+            store.ForEachRList(snap, scale, [&](MeshId id, std::uint32_t p, storage::RListRecord&& r) -> Status {
+              if (!loaded.contains(id) || p >= static_cast<std::uint32_t>(points)) return Status::OK();
+              return m->LoadList({id, p}, r.list);
+            }));
+        SHAPEDB_RETURN_IF_ERROR(m->FinishLoad());
+      } else {
+        SHAPEDB_RETURN_IF_ERROR(shards.Agree(m->BuildHeld(std::move(bulk), remote)));
+        // Every other shard's classified meshes, a shard's at a time: each list takes the
+        // nearest of them in.
+        SHAPEDB_RETURN_IF_ERROR(ForEachRemoteBlock(
+            shards, held, held_rows, [&](std::size_t, const auto& ids, const auto& r) { return m->MergeBlock(ids, r); }));
+        m->FinishBuild();
+      }
       for (std::size_t i = 0; i < meshes.size(); ++i) {
         if (class_of_mesh[i] < 0) continue;
         for (int p = 0; p < points; ++p) {
@@ -753,6 +783,7 @@ Result<storage::DistinctionState> DistinctionStateFor(const BuildOptions& option
   }
   state.min_length = options.min_length;
   state.max_features = static_cast<std::uint32_t>(options.max_features);
+  state.approximate_lists_from = state.maintained ? static_cast<std::uint64_t>(options.approximate_lists_from) : 0;
   state.descriptor_type = static_cast<std::uint8_t>(descriptor);
   state.pca_generation = pca_generation;
   // Unclassified meshes are in the lists too: with few labels, a partly labeled collection

@@ -54,10 +54,15 @@ using ClassOverride = std::unordered_map<MeshId, std::string>;
 // are the distinction classes (the pseudo-classes when unsupervised). On shards (`shards` given, a collective) each computes
 // the records of its own meshes, with lists, class sizes and models over every shard's, exactly
 // as one database of all of them would; only maintained distinction (NotSupported otherwise).
+// A maintained computation on one process over at least state.approximate_lists_from listed
+// meshes finds its lists' meshes through an HNSW graph (the result's state says so). With
+// `stored_lists` (the deep check of approximate lists, which no computation reproduces) the
+// lists are the snapshot's stored ones, loaded as a reopen loads them (a malformed one is
+// Corruption), and every other record is computed from them.
 [[nodiscard]] Result<ComputedDistinction> ComputeDistinction(
     const storage::Store& store, const storage::Store::Snapshot* snap, const storage::DescriptorConfig& config,
     const storage::DistinctionState& state, const std::vector<storage::LikelihoodModel>* models,
-    const ClassOverride* classes = nullptr, Shards* shards = nullptr);
+    const ClassOverride* classes = nullptr, Shards* shards = nullptr, bool stored_lists = false);
 
 // What a build computes (BuildDistinction, and cross-validation's folds): ComputeDistinction,
 // and where `predict_classes`, the state is maintained and labeled and lists unclassified

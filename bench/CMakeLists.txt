@@ -10,6 +10,15 @@ shapedb_bench(bench_describe describe_bench.cc)
 shapedb_bench(bench_global_baselines global_baselines_bench.cc)
 shapedb_bench(bench_distinction_correlations distinction_correlations.cc)
 
+# The approximate lists' side-by-side needs faiss (comparison only; shapedb itself uses hnswlib).
+find_package(OpenMP QUIET)  # faiss's CMake config names OpenMP::OpenMP_CXX without finding it
+find_package(faiss CONFIG QUIET)
+if(TARGET faiss)
+  shapedb_bench(bench_ann_lists ann_lists_bench.cc)
+  target_include_directories(bench_ann_lists SYSTEM PRIVATE ${HNSWLIB_INCLUDE_DIR})
+  target_link_libraries(bench_ann_lists PRIVATE faiss TBB::tbb)
+endif()
+
 # The index comparison needs FLANN (comparison only; shapedb itself does not link it).
 find_package(flann CONFIG QUIET)
 if(TARGET flann::flann_cpp)

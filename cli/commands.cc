@@ -533,6 +533,10 @@ class CheckCommand : public Command {
       if (report.deep && report.deep_recomputed) {
         std::printf("; distinction recomputed from scratch, %llu records equal",
                     static_cast<unsigned long long>(report.deep_records));
+        if (report.lists_sampled > 0) {
+          std::printf(" (from the stored approximate lists; %llu of them sampled, recall@R %.3f against exact)",
+                      static_cast<unsigned long long>(report.lists_sampled), report.list_recall);
+        }
       } else if (report.deep) {
         std::printf("; distinction not recomputed (none current: run build)");
       }
@@ -640,7 +644,10 @@ class InfoCommand : public Command {
                   frontend::Dump(dist["generation"]).c_str(),
                   dist["maintained"].get<bool>() ? "maintained" : "exact",
                   dist["descriptor"].get<std::string>().c_str(),
-                  r == 0 ? "full lists" : ("R = " + std::to_string(r)).c_str(),
+                  r == 0 ? "full lists"
+                  : dist["approximate_lists"].get<bool>()
+                      ? ("R = " + std::to_string(r) + ", lists approximate (HNSW)").c_str()
+                      : ("R = " + std::to_string(r)).c_str(),
                   dist["complete"].get<bool>() ? "current" : "stale (run build)",
                   dist["metric"].get<std::string>().c_str(), dist["classified_meshes"].get<unsigned long long>());
       // Which labels the distinction was measured against.

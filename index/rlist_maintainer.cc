@@ -542,8 +542,11 @@ Status RListMaintainer::BuildHeld(std::vector<BulkMesh> meshes,
     for (std::size_t p = 0; p < Rows(m); ++p) list_of_row.emplace_back(&m, static_cast<std::uint32_t>(p));
   }
   // Each list goes into its slots as soon as it is computed (from the worker threads; each
-  // row writes only its own list), so that the lists of a scale are never held twice.
-  ExactMeshListsInto(rows, d_, capacity(), [&](std::size_t row, const std::vector<MeshNeighbor>& list) {
+  // row writes only its own list), so that the lists of a scale are never held twice. Exact,
+  // or its meshes proposed by a graph (a sharded build's lists are exact).
+  ApproximateListOptions how = options_.approximate;
+  if (options_.distributed) how.search_breadth = 0;
+  ApproximateMeshListsInto(rows, d_, capacity(), how, [&](std::size_t row, const std::vector<MeshNeighbor>& list) {
     auto [m, p] = list_of_row[row];
     for (std::size_t i = 0; i < list.size(); ++i) PutEntry(m, p, i, list[i], meshes_.at(list[i].mesh).ordinal);
     m->length[p] = static_cast<std::uint32_t>(list.size());
@@ -760,6 +763,30 @@ std::vector<MeshNeighbor> RListMaintainer::List(Label label) const {
   if (m == nullptr || label.point >= Rows(*m)) return out;
   out.reserve(m->length[label.point]);
   for (std::uint32_t i = 0; i < m->length[label.point]; ++i) out.push_back(EntryOf(*m, label.point, i));
+  return out;
+}
+
+RListMaintainer::ListAudit RListMaintainer::AuditList(Label label) const {
+  ListAudit out;
+  const MeshEntry* m = Find(label.mesh);
+  if (m == nullptr || !m->held || label.point >= Rows(*m)) return out;
+  std::vector<MeshRows> held;
+  for (const auto& [id, e] : meshes_) {
+    if (e.held) held.push_back({id, &e.descriptors});
+  }
+  const float* x = Row(*m, label.point);
+  const std::vector<float> q(x, x + d_);
+  const std::vector<MeshNeighbor> exact = ExactMeshListsOf(q, label.mesh, held, d_, capacity())[0];
+  const std::vector<MeshNeighbor> list = List(label);
+  out.recall = ListRecall(exact, list, static_cast<std::size_t>(options_.r));
+  for (const MeshNeighbor& e : list) {
+    const MeshEntry* other = Find(e.mesh);
+    if (other == nullptr || !other->held) continue;
+    for (std::size_t p = 0; p < Rows(*other); ++p) {
+      const MeshNeighbor at{Distance(x, Row(*other, p), d_), e.mesh, static_cast<std::uint32_t>(p)};
+      if (at < e) out.nearest_points = false;
+    }
+  }
   return out;
 }
 

@@ -34,6 +34,7 @@
 #include <vector>
 
 #include "engine/distinction/metrics.h"
+#include "index/approximate_lists.h"
 #include "index/exact_lists.h"
 #include "index/nearest_index.h"
 #include "shapedb/options.h"
@@ -53,6 +54,11 @@ struct RListOptions {
   // Lists may name meshes held by other shards (see the top of this file). Default false: one
   // database, whose lists' distances are measured again from its own descriptors.
   bool distributed = false;
+  // How BuildAll computes the lists: search_breadth 0 (the default), exactly over every mesh;
+  // > 0, their meshes proposed by an HNSW graph (index/approximate_lists.h: membership
+  // approximate, distances exact). Not with `distributed` (a sharded build's lists are exact).
+  // Inserts, removes and loads are the same either way.
+  ApproximateListOptions approximate = {.search_breadth = 0};
 };
 
 // What an insert or remove changed, for the caller to write and to measure.
@@ -180,6 +186,16 @@ class RListMaintainer final {
   // is not indexed. Distances are not kept but measured again (index::Distance, as the list
   // was ordered by), so materializing a whole list costs L distances.
   [[nodiscard]] std::vector<MeshNeighbor> List(Label label) const;
+  // How a descriptor's list compares with its exact list over every mesh held here (one
+  // process; what the deep check samples approximate lists by): the recall of its first
+  // min(R, length) meshes (ListRecall), and whether every entry names its mesh's descriptor
+  // nearest to this one, at the distance an exact list gives that mesh. Costs a scan of every
+  // held descriptor.
+  struct ListAudit {
+    double recall = 1;
+    bool nearest_points = true;
+  };
+  [[nodiscard]] ListAudit AuditList(Label label) const;
   // The same entries without distances, as a store keeps them.
   [[nodiscard]] std::vector<StoredEntry> StoredList(Label label) const;
   // Its length (0 when not indexed), and the distance of entry i (< length).

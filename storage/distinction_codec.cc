@@ -341,6 +341,9 @@ std::string EncodeDistinctionState(const DistinctionState& s) {
     meshes.set(static_cast<unsigned>(i), s.predicted_classes[i].first);
     classes.set(static_cast<unsigned>(i), Text(s.predicted_classes[i].second));
   }
+  b.setApproximateListsFrom(s.approximate_lists_from);
+  b.setListSearchBreadth(s.list_search_breadth);
+  b.setListSearchStride(s.list_search_stride);
   return ToBytes(message);
 }
 
@@ -387,6 +390,11 @@ Result<DistinctionState> DecodeDistinctionState(std::string_view bytes) {
         }
         if (s.maintained && s.truncation == 0)
           return Status::Corruption("distinction state is maintained without a truncation R");
+        s.approximate_lists_from = in.getApproximateListsFrom();
+        s.list_search_breadth = in.getListSearchBreadth();
+        s.list_search_stride = in.getListSearchStride();
+        if (s.list_search_breadth > 0 && (!s.maintained || s.list_search_stride == 0))
+          return Status::Corruption("distinction state's approximate lists are malformed");
         if (s.descriptor_type != 1 && s.descriptor_type != 2) {
           return Status::Corruption("distinction state names descriptor type " + std::to_string(s.descriptor_type) +
                                     " (1 HSD or 2 FSD)");

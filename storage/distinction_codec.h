@@ -79,12 +79,22 @@ struct DistinctionState {
   // against a class predicted from the labeled meshes their lists retrieve, and that class. A
   // mesh classified since, or inserted since, is not predicted again before the next build.
   std::vector<std::pair<std::uint64_t, std::string>> predicted_classes;
+  // Maintained states: a build over at least this many meshes in the lists (and on one shard)
+  // finds each list's meshes through an HNSW graph instead of measuring every mesh; 0: never.
+  // A build parameter, kept like min_length.
+  std::uint64_t approximate_lists_from = 0;
+  // What the build did: list_search_breadth > 0 when its lists are approximate (membership
+  // proposed by the graph with this breadth and stride, distances exact); 0 when every list is
+  // exact. Maintenance keeps lists as they are and enters or repairs them exactly.
+  std::uint32_t list_search_breadth = 0;
+  std::uint32_t list_search_stride = 0;
 
   // The class predicted for an unclassified mesh at the build, empty when none.
   [[nodiscard]] const std::string& PredictedClassOf(std::uint64_t mesh) const;
   [[nodiscard]] bool unsupervised() const { return pseudo_classes.rows() > 0; }
   // Whether a mesh without a distinction class is in the lists.
   [[nodiscard]] bool lists_every_mesh() const { return lists_unclassified || unsupervised(); }
+  [[nodiscard]] bool approximate_lists() const { return list_search_breadth > 0; }
 };
 
 // The maintained list of one descriptor: (mesh, nearest point) of its exact first L meshes,

@@ -72,6 +72,7 @@ shapedb_test(api_tests
   api/database_maintenance_test.cc
   api/check_damage_test.cc
   api/checker_test.cc
+  api/database_approximate_lists_test.cc
   api/eval_methods_test.cc
   api/feature_index_test.cc
   api/maintained_distinction_test.cc
@@ -105,7 +106,8 @@ if(SHAPEDB_SANITIZE STREQUAL "thread")
   add_dependencies(concurrency_tests process_child)
 endif()
 
-shapedb_test(index_tests index/nearest_index_test.cc index/rlist_maintainer_test.cc index/candidate_index_test.cc)
+shapedb_test(index_tests index/nearest_index_test.cc index/rlist_maintainer_test.cc index/candidate_index_test.cc
+  index/approximate_lists_test.cc)
 
 shapedb_test(fault_injection_tests api/fault_injection_test.cc storage/fault_fs.cc)
 

@@ -201,6 +201,10 @@ struct DistinctionState {
                                       # measured against a class predicted at the build from the
                                       # labeled meshes their lists retrieve (one class each, in
   predictedClasses @17 :List(Text);   # predictedClasses); empty in an unsupervised state
+  approximateListsFrom @18 :UInt64;   # the build's size from which lists are approximate (0: never)
+  listSearchBreadth @19 :UInt32;      # > 0: the build's lists were approximate, their meshes proposed
+  listSearchStride @20 :UInt32;       # by an HNSW graph (index/approximate_lists.h) with this
+                                      # search breadth and stride; 0: every list is exact
 }
 
 # Column family "reverse", key = scale index (1 byte), mesh id (8), point (2, big-endian): the

@@ -20,8 +20,9 @@ struct BuiltStore {
 
 // 12 procedural meshes of 4 classes (the last one unclassified), built exact or maintained
 // (R = 4) on HSD or FSD, with the fast test options; `path` must not exist yet.
+// approximate_lists_from > 0: BuildOptions' (2: a maintained build's lists approximate).
 inline BuiltStore MakeBuiltStore(const std::string& path, bool maintained,
-                                 DescriptorType descriptor = DescriptorType::kHsd) {
+                                 DescriptorType descriptor = DescriptorType::kHsd, int approximate_lists_from = 0) {
   {
     std::unique_ptr<Database> db = Database::Open(path, FastOptions()).value();
     for (int i = 0; i < 12; ++i) {
@@ -35,6 +36,7 @@ inline BuiltStore MakeBuiltStore(const std::string& path, bool maintained,
     b.mode = maintained ? BuildMode::kMaintained : BuildMode::kExact;
     b.truncation = maintained ? 4 : 0;
     b.descriptor = descriptor;
+    if (approximate_lists_from > 0) b.approximate_lists_from = approximate_lists_from;
     const Status s = db->Build(b).status();
     EXPECT_TRUE(s.ok()) << s.ToString();
   }

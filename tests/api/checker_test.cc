@@ -89,5 +89,47 @@ TEST(CheckerTest, TheDeepCheckFindsAMissingRList) {
   EXPECT_EQ(r.problems[1], "deep: R-list of point 5 of mesh " + std::to_string(id) + " at scale index 0 is missing");
 }
 
+// Approximate lists are not recomputed but loaded, and a sample is compared with exact lists:
+// a sound database passes (on 12 meshes the graph proposes every mesh, so recall is 1), an
+// entry at a descriptor other than its mesh's nearest is found, and so is a list out of order.
+TEST(CheckerTest, TheDeepCheckSamplesApproximateListsAndFindsACorruptedOne) {
+  testing::TempDir dir;
+  testing::BuiltStore b =
+      testing::MakeBuiltStore(dir.File("db"), /*maintained=*/true, DescriptorType::kHsd, /*approximate_lists_from=*/2);
+  ASSERT_TRUE(b.store->ReadDistinctionState(nullptr).value().value().approximate_lists());
+  const Checker checker(b.store.get(), &b.config);
+  {
+    CheckReport r;
+    ASSERT_TRUE(checker.CheckDistinction(&r, *LocalShards()).ok());
+    EXPECT_TRUE(r.problems.empty()) << r.problems.front();
+    EXPECT_TRUE(r.deep_recomputed);
+    EXPECT_GT(r.lists_sampled, 0u);
+    EXPECT_EQ(r.list_recall, 1.0);
+  }
+  const MeshId id = FirstClassified(*b.store);
+  const storage::RListRecord good = b.store->ReadRList(nullptr, 0, id, 0).value().value();
+  ASSERT_GE(good.list.size(), 2u);
+  // Every list is sampled (fewer than kDeepListSample per scale here), so the corrupted one is.
+  storage::RListRecord moved = good;
+  moved.list.back().second = (moved.list.back().second + 1) % static_cast<std::uint32_t>(b.config.options.points);
+  storage::RListRecord swapped = good;
+  std::swap(swapped.list[0], swapped.list[1]);
+  for (const auto& [bad, want] : {std::pair{moved, std::string("is not its mesh's nearest")},
+                                  std::pair{swapped, std::string("out of order")}}) {
+    storage::Store::Batch batch;
+    batch.PutRList(0, id, 0, bad);
+    ASSERT_TRUE(b.store->Write(batch, false).ok());
+    CheckReport r;
+    ASSERT_TRUE(checker.CheckDistinction(&r, *LocalShards()).ok());
+    ASSERT_FALSE(r.problems.empty()) << want;
+    bool named = false;
+    for (const std::string& p : r.problems) named = named || p.find(want) != std::string::npos;
+    EXPECT_TRUE(named) << want << ": " << r.problems.front();
+    storage::Store::Batch restore;
+    restore.PutRList(0, id, 0, good);
+    ASSERT_TRUE(b.store->Write(restore, false).ok());
+  }
+}
+
 }  // namespace
 }  // namespace shapedb

@@ -240,6 +240,33 @@ TEST(CodecTest, PredictedClassesRoundTripAndAreValidated) {
   EXPECT_TRUE(storage::DecodeDistinctionState(storage::EncodeDistinctionState(bad)).status().IsCorruption());
 }
 
+TEST(CodecTest, ApproximateListsRoundTripAndAreValidated) {
+  storage::DistinctionState s;
+  s.maintained = true;
+  s.truncation = 128;
+  s.approximate_lists_from = 4096;
+  s.list_search_breadth = 1024;
+  s.list_search_stride = 8;
+  const Result<storage::DistinctionState> back = storage::DecodeDistinctionState(storage::EncodeDistinctionState(s));
+  ASSERT_TRUE(back.ok()) << back.status().ToString();
+  EXPECT_EQ(back->approximate_lists_from, 4096u);
+  EXPECT_EQ(back->list_search_breadth, 1024u);
+  EXPECT_EQ(back->list_search_stride, 8u);
+  EXPECT_TRUE(back->approximate_lists());
+  // A state stored before approximate lists reads as exact.
+  storage::DistinctionState old;
+  old.maintained = true;
+  old.truncation = 128;
+  EXPECT_FALSE(storage::DecodeDistinctionState(storage::EncodeDistinctionState(old)).value().approximate_lists());
+  storage::DistinctionState bad = s;
+  bad.list_search_stride = 0;
+  EXPECT_TRUE(storage::DecodeDistinctionState(storage::EncodeDistinctionState(bad)).status().IsCorruption());
+  bad = s;
+  bad.maintained = false;
+  bad.truncation = 0;
+  EXPECT_TRUE(storage::DecodeDistinctionState(storage::EncodeDistinctionState(bad)).status().IsCorruption());
+}
+
 TEST(CodecTest, RListEntriesOfDifferentLengthsAreCorruption) {
   capnp::MallocMessageBuilder message;
   auto b = message.initRoot<schema::RListRecord>();

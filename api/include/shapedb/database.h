@@ -166,6 +166,9 @@ struct DistinctionInfo {
   DescriptorType descriptor = DescriptorType::kHsd;  // what distinction and PDS are computed on
   bool maintained = false;                           // R-truncated lists (R = truncation) kept exact by every
                                                      // insert, remove and reclassification (SPEC 3)
+  bool approximate_lists = false;                    // maintained: the last build found its lists' meshes
+                                                     // through an HNSW graph (BuildOptions::approximate_lists_from);
+                                                     // writes since enter and repair lists exactly
   double load_seconds = 0;                           // maintained: time this process took to rebuild the
                                                      // in-memory cover trees and lists from the store (0: not yet)
 };

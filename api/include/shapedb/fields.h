@@ -324,6 +324,10 @@ struct Description<BuildOptions> {
         "where FSDs are described)"));
     v(F("predict_classes", &BuildOptions::predict_classes,
         "Predict a class for each unclassified mesh beside labels from its lists, and measure its distinction against it"));
+    v(F("approximate_lists_from", &BuildOptions::approximate_lists_from,
+        "Meshes in the lists from which a maintained build finds lists through an HNSW graph (approximate "
+        "membership, exact distances; 0: always exact)",
+        0, std::numeric_limits<int>::max()));
   }
 };
 
@@ -411,6 +415,8 @@ struct Description<Options> {
     v(F("read", &Options::read, "Limits of the mesh files read"));
     v(F("descriptors", &Options::descriptors,
         "How meshes are described (a new database's; an existing one must match)"));
+    v(F("min_list_recall", &Options::min_list_recall,
+        "CheckDeep: the mean recall@R below which a sample of approximate lists is a problem", 0, 1));
   }
 };
 
@@ -518,6 +524,8 @@ struct Description<CheckReport> {
     v(F("deep", &CheckReport::deep, "A deep check"));
     v(F("deep_recomputed", &CheckReport::deep_recomputed, "Distinction was recomputed and compared"));
     v(F("deep_records", &CheckReport::deep_records, "Distinction records compared with the recomputation"));
+    v(F("lists_sampled", &CheckReport::lists_sampled, "Approximate lists sampled and compared with exact ones"));
+    v(F("list_recall", &CheckReport::list_recall, "Mean recall@R of the sampled approximate lists"));
   }
 };
 
@@ -717,6 +725,8 @@ struct Description<DistinctionInfo> {
     v(F("seconds", &DistinctionInfo::seconds, "Seconds of the last distinction computation"));
     v(F("descriptor", &DistinctionInfo::descriptor, "Descriptor distinction and search use (or a first build would)"));
     v(F("maintained", &DistinctionInfo::maintained, "Kept current by every write"));
+    v(F("approximate_lists", &DistinctionInfo::approximate_lists,
+        "The last build found its lists' meshes through an HNSW graph (approximate membership, exact distances)"));
     v(F("load_seconds", &DistinctionInfo::load_seconds, "Seconds this process took to load the maintained state"));
   }
 };

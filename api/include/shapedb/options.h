@@ -43,6 +43,11 @@ struct Options {
   // database, it must equal the stored configuration: a database described otherwise is
   // InvalidArgument naming the first field that differs, never silently opened.
   std::optional<DescriptorOptions> descriptors;
+  // CheckDeep of approximate lists (BuildOptions::approximate_lists_from) compares a sample of
+  // them with exact lists: a mean recall@R below this is a problem. Default 0.9, below the
+  // 0.95 the default graph search measured on the PSB training half's descriptors
+  // (docs/benchmarks.md, "Approximate lists"), so that a sound database passes.
+  double min_list_recall = 0.9;
 };
 
 // How a single write is made durable.
@@ -184,6 +189,13 @@ struct BuildOptions {
   // build, meshes inserted unclassified select their features least likely first. false: no
   // predictions, every unclassified mesh selects least likely first.
   bool predict_classes = true;
+  // A maintained build with at least this many meshes in its lists (on one process) finds each
+  // list's meshes through an HNSW graph over the descriptors instead of measuring every mesh:
+  // about n log n work instead of n^2, the lists' distances exact, their membership approximate
+  // (recall@128 0.95 on the PSB training half's descriptors; docs/design.md, "Approximate
+  // lists"). Below it, and on shards, lists are exact. 0: always exact. Default 4096: below it
+  // exact lists cost little (docs/benchmarks.md, "Approximate lists").
+  int approximate_lists_from = 4096;
 };
 
 // The descriptor of a first build (BuildOptions::descriptor empty) in a database that describes

@@ -47,6 +47,12 @@ struct CheckReport {
   bool deep = false;
   bool deep_recomputed = false;
   std::uint64_t deep_records = 0;
+  // CheckDeep of approximate lists (DistinctionInfo::approximate_lists), which no computation
+  // reproduces: the lists sampled and compared with exact ones, and their mean recall@R
+  // (Options::min_list_recall bounds it). 0 lists and recall 1 where the lists are exact and
+  // compared in full.
+  std::uint64_t lists_sampled = 0;
+  double list_recall = 1;
 };
 
 }  // namespace shapedb
