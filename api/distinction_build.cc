@@ -397,9 +397,10 @@ Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, cons
   if (out.population < 2) return out;  // nothing to measure distinction against
   const auto listed = [&](std::size_t i) { return InLists(out.state, meshes[i].class_name); };
   // Approximate lists (index/approximate_lists.h) where a maintained build on one process has
-  // at least approximate_lists_from meshes in its lists; from the stored lists, what the state
-  // says they are.
-  if (!stored_lists) {
+  // at least approximate_lists_from meshes in its lists. Only a build decides: a recomputation
+  // of a stored state (models given: the deep check) keeps what the state says, so that an
+  // exact state grown past the size by inserts is still recomputed exactly.
+  if (!stored_lists && fixed_models == nullptr) {
     const bool approximate = state.maintained && shards.single() && out.state.approximate_lists_from > 0 &&
                              out.population >= out.state.approximate_lists_from;
     const index::ApproximateListOptions graph;

@@ -10,7 +10,7 @@
 //
 //   hnswlib HNSW through the product's index (index/approximate_lists.h; efConstruction 200):
 //   the k = ef nearest descriptors, M and ef swept;
-//   faiss IVF-Flat (nlist = 4 sqrt(n), trained on every descriptor): k = 1024 nearest of every
+//   faiss IVF-Flat (nlist = 4 sqrt(n), trained on 64 descriptors per list): k = 1024 nearest of every
 //   8th point, nprobe swept.
 //
 // --copies C adds C perturbed copies of every mesh (Gaussian noise of --noise times each
@@ -18,7 +18,9 @@
 // measured without describing geometry.
 //
 //   build/bench/bench_ann_lists --db .data/psb-base.db [--scale 1] [--r 128] [--meshes 24]
-//       [--copies 0] [--noise 0.3]   (--meshes 24: how many meshes' lists are sampled)
+//       [--copies 0] [--noise 0.3] [--full 1] [--full-exact-up-to 4000]
+//   (--meshes: how many meshes' lists are sampled; --full 1 also times every list of the scale,
+//   approximate and, up to --full-exact-up-to meshes, exact)
 #include <faiss/IndexFlat.h>
 #include <faiss/IndexIVFFlat.h>
 #include <tbb/parallel_for.h>
@@ -64,6 +66,8 @@ int main(int argc, char** argv) {
   std::size_t r = 128;
   int sample_meshes = 24, copies = 0;
   double noise = 0.3;
+  bool full = false;                      // also every list of the scale, as a build computes them
+  std::size_t full_exact_up_to = 4000;    // meshes up to which the full exact lists are timed too
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i];
     if (a == "--db") path = argv[i + 1];
@@ -72,6 +76,8 @@ int main(int argc, char** argv) {
     if (a == "--meshes") sample_meshes = std::stoi(argv[i + 1]);
     if (a == "--copies") copies = std::stoi(argv[i + 1]);
     if (a == "--noise") noise = std::stod(argv[i + 1]);
+    if (a == "--full") full = std::stoi(argv[i + 1]) != 0;
+    if (a == "--full-exact-up-to") full_exact_up_to = std::stoul(argv[i + 1]);
   }
   shapedb::Options o;
   o.create_if_missing = false;
@@ -204,7 +210,13 @@ int main(int argc, char** argv) {
     faiss::IndexFlatL2 coarse(static_cast<faiss::Index::idx_t>(d));
     faiss::IndexIVFFlat ivf(&coarse, d, nlist);
     t0 = Clock::now();
-    ivf.train(static_cast<faiss::Index::idx_t>(n), c.flat.data());
+    // Trained on at most 64 rows per list, evenly spread (faiss's own advice is 30 to 256).
+    const std::size_t train_rows = std::min(n, 64 * nlist), train_stride = n / train_rows;
+    std::vector<float> train;
+    for (std::size_t i = 0; i < train_rows; ++i)
+      train.insert(train.end(), c.flat.begin() + static_cast<std::ptrdiff_t>(i * train_stride * d),
+                   c.flat.begin() + static_cast<std::ptrdiff_t>((i * train_stride + 1) * d));
+    ivf.train(static_cast<faiss::Index::idx_t>(train_rows), train.data());
     ivf.add(static_cast<faiss::Index::idx_t>(n), c.flat.data());
     const double build_s = Since(t0);
     const double mb = static_cast<double>(n * (d * sizeof(float) + sizeof(faiss::Index::idx_t)) + nlist * d * sizeof(float)) / 1e6;
@@ -237,6 +249,28 @@ int main(int argc, char** argv) {
                 return out;
               });
     }
+  }
+  // Every list of the scale (R + R/2 entries, as a maintained build keeps), the product's way
+  // (graph built, candidates proposed, lists computed exactly against them) and exactly.
+  if (full) {
+    const std::size_t capacity = r + r / 2;
+    std::vector<std::uint32_t> lengths(n);
+    const auto emit = [&](std::size_t row, const std::vector<MeshNeighbor>& list) {
+      lengths[row] = static_cast<std::uint32_t>(list.size());
+    };
+    t0 = Clock::now();
+    shapedb::index::ApproximateMeshListsInto(all, c.d, capacity, shapedb::index::ApproximateListOptions{}, emit);
+    const double approximate_s = Since(t0);
+    double exact_s = -1;
+    if (c.rows.size() <= full_exact_up_to) {
+      t0 = Clock::now();
+      shapedb::index::ExactMeshListsInto(all, c.d, capacity, emit);
+      exact_s = Since(t0);
+    }
+    std::printf("\nevery list of the scale (%zu lists of %zu): approximate (defaults, graph included) %.1f s", n, capacity,
+                approximate_s);
+    if (exact_s >= 0) std::printf(", exact %.1f s (%.2fx)", exact_s, approximate_s / exact_s);
+    std::printf("\n");
   }
   return 0;
 }

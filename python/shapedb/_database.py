@@ -309,7 +309,8 @@ class Database:
         classified meshes, distinction is measured against pseudo-classes of global shape -,
         predicted_classes - unclassified meshes beside labels measured against the class the
         build predicted from the labeled meshes their lists retrieve -, descriptor,
-        maintained, seconds)."""
+        maintained, approximate_lists - the last build found its lists' meshes through an
+        HNSW graph -, seconds)."""
         return self._h.info()
 
     def storage(self, id):  # noqa: A002
@@ -506,7 +507,8 @@ class Database:
 
         Args:
             deep: also recompute distinction from scratch and compare it with the stored
-                one (slow).
+                one (slow); approximate lists are loaded instead, and a sample of them
+                compared with exact lists (the report's lists_sampled and list_recall).
 
         Returns:
             a CheckReport (meshes, classes, records, problems=[]).

@@ -40,6 +40,12 @@ TEST(DatabaseApproximateListsTest, ABuildAboveTheSizeIsApproximateAndMaintenance
     ASSERT_TRUE(db->Build(b).ok());
     EXPECT_FALSE(db->GetDistinctionInfo().value().approximate_lists);
     ExpectDeepCheckPasses(*db, false, "an exact build");
+    // An insert takes the lists past the size: only a build decides, so the state stays exact
+    // and the deep check recomputes it exactly.
+    const MeshId extra = db->Insert(GenerateShape("table", 80).value(), {.name = "extra", .class_name = "table"}).value();
+    EXPECT_FALSE(db->GetDistinctionInfo().value().approximate_lists);
+    ExpectDeepCheckPasses(*db, false, "an exact state grown past the size");
+    ASSERT_OK(db->Remove(extra));
     b.approximate_lists_from = 20;
     ASSERT_TRUE(db->Build(b).ok());
     const DistinctionInfo info = db->GetDistinctionInfo().value();
