@@ -9,7 +9,7 @@
 // (index/approximate_lists.h), so only membership is approximate.
 //
 //   hnswlib HNSW through the product's index (index/approximate_lists.h; efConstruction 200):
-//   the k = ef nearest descriptors, M and ef swept;
+//   the k = ef nearest descriptors of every stride-th point, ef and the stride swept (M 16);
 //   faiss IVF-Flat (nlist = 4 sqrt(n), trained on 64 descriptors per list): k = 1024 nearest of every
 //   8th point, nprobe swept.
 //

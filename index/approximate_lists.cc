@@ -80,6 +80,9 @@ class HnswMeshLists final : public ApproximateMeshListsIndex {
            first_.size() * sizeof(std::size_t);
   }
 
+  // The first row of meshes[mesh] among all rows (mesh by mesh, point by point).
+  std::size_t FirstRow(std::size_t mesh) const { return first_[mesh]; }
+
   const float* RowData(std::size_t row) const {
     const std::uint32_t m = mesh_of_row_[row];
     return meshes_[m].rows->data() + (row - first_[m]) * static_cast<std::size_t>(d_);
@@ -112,11 +115,9 @@ void ApproximateMeshListsInto(const std::vector<MeshRows>& meshes, int dimension
     return;
   }
   const HnswMeshLists lists(meshes, dimension, options);
-  std::vector<std::size_t> first{0};  // per mesh, its first row
-  for (const MeshRows& m : meshes) first.push_back(first.back() + m.rows->size() / static_cast<std::size_t>(dimension));
   tbb::parallel_for(std::size_t{0}, meshes.size(), [&](std::size_t m) {
     const std::vector<std::vector<MeshNeighbor>> of_mesh = lists.ListsOf(m, limit);
-    for (std::size_t p = 0; p < of_mesh.size(); ++p) emit(first[m] + p, of_mesh[p]);
+    for (std::size_t p = 0; p < of_mesh.size(); ++p) emit(lists.FirstRow(m) + p, of_mesh[p]);
   });
 }
 

@@ -32,8 +32,10 @@
 namespace shapedb::index {
 
 struct ApproximateListOptions {
-  // Links per descriptor in the graph (hnswlib's M). 16: the side-by-side of docs/benchmarks.md
-  // ("Approximate lists") measured recall and cost at 12, 16 and 24.
+  // Links per descriptor in the graph (hnswlib's M). 16: on the PSB training half's FSD at
+  // scale 1 (ef 64, every point) M 12, 16 and 24 recalled alike (0.567, 0.568, 0.568) with
+  // graphs of 44, 49 and 60 MB, so M was not swept further (a bench run of 2026-12-25, before
+  // the table of docs/benchmarks.md "Approximate lists", which sweeps ef and the stride).
   int graph_degree = 16;
   // Candidates kept while a descriptor is linked in (hnswlib's efConstruction).
   int construction_breadth = 200;
