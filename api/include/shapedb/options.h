@@ -191,7 +191,8 @@ struct BuildOptions {
   bool predict_classes = true;
   // A maintained build with at least this many meshes in its lists (on one process) finds each
   // list's meshes through an HNSW graph over the descriptors instead of measuring every mesh:
-  // about n log n work instead of n^2, the lists' distances exact, their membership approximate
+  // measured growing as N^1.45 against the exact lists' N^2 up to 9,944 meshes (perturbed
+  // copies of the PSB's descriptors), the lists' distances exact, their membership approximate
   // (recall@128 0.95 on the PSB training half's descriptors; docs/design.md, "Approximate
   // lists"). Below it, and on shards, lists are exact. 0: always exact. Default 4096: below it
   // exact lists cost little (docs/benchmarks.md, "Approximate lists").
