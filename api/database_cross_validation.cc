@@ -5,7 +5,9 @@
 // lists and RTDs a query from a file would have, and every method's lists ranked by the query
 // path's own ranking (RankTargets).
 #include <algorithm>
+#include <map>
 #include <set>
+#include <string>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -20,15 +22,14 @@
 namespace shapedb {
 namespace {
 
-// A held-out mesh as a query from a file would be: its own retrieval lists measured against
-// the fold's classified (training) meshes, instead of the neutral mapping an unclassified
-// stored mesh carries.
-std::shared_ptr<const engine::PdsFeatures> AsNewQuery(const engine::PdsFeatures& stored,
-                                                      const engine::DescriptorSet& classified) {
-  auto f = std::make_shared<engine::PdsFeatures>(stored);
-  f->rtd = QueryRankToDifference(classified, f->descriptors);
-  f->Finish();
-  return f;
+// Which RTDs a method's held-out queries get: methods whose queries measure alike share them.
+// Not sampled, they depend on nothing else; sampled, on the sample and the candidate stage that
+// picks the meshes measured exactly.
+std::string NewQueryRtdKey(const FeatureSets& sets, const engine::PdsSettings& s) {
+  if (!(s.rtd_sample > 0 && sets.classified.front().mesh_count() > s.rtd_sample_from)) return "every mesh";
+  return std::to_string(s.rtd_sample) + "/" + std::to_string(s.candidates) + "/" +
+         std::to_string(s.candidate_neighbors) + "/" + std::to_string(s.candidate_probes) + "/" +
+         std::to_string(s.max_radius) + "/" + std::to_string(s.max_normal);
 }
 
 }  // namespace
@@ -177,7 +178,7 @@ Result<CrossValidationResult> DatabaseImpl::CrossValidate(const std::vector<Mesh
     // Each descriptor's distinction of the fold, as feature sets of the same meshes.
     std::vector<std::shared_ptr<FeatureSets>> sets;
     for (storage::DistinctionState state : states) {
-      // A held-out mesh is a new query (AsNewQuery): it takes no part in the training meshes'
+      // A held-out mesh is a new query (MeasureNewQueryRtds below): it takes no part in the training meshes'
       // lists, so the fold's lists run over its training meshes only (as do those of a mesh
       // the evaluation's classification leaves out, leave-one-out). A fold queried among itself
       // is in the database: every mesh is in the lists, as a database lists them.
@@ -199,13 +200,30 @@ Result<CrossValidationResult> DatabaseImpl::CrossValidate(const std::vector<Mesh
     }
     std::vector<std::size_t> pos(n, 0);
     for (std::size_t i = 0; i < n; ++i) pos[i] = static_cast<std::size_t>(sets.front()->Find(meshes[i]));
+    // A held-out mesh is a new query, as from a file: its own retrieval lists over the fold's
+    // training meshes (MeasureNewQueryRtds, under each method's options), instead of the
+    // mapping the fold's distinction gave it. Per (descriptor, NewQueryRtdKey), per query and
+    // scale.
+    std::map<std::pair<std::size_t, std::string>, std::vector<std::vector<std::shared_ptr<const engine::PdsFeatures>>>>
+        new_queries;
     if (held_out) {
-      for (const std::shared_ptr<FeatureSets>& one : sets) {
-        for (std::size_t q : queries) {
-          for (std::size_t k = 0; k < one->scales.size(); ++k) {
-            one->full[k][pos[q]] = AsNewQuery(*one->full[k][pos[q]], one->classified[k]);
-          }
-        }
+      for (const MatchingMethod& m : parsed) {
+        if (m.kind != MatchingMethod::Kind::kPds) continue;
+        const engine::PdsSettings settings = engine::SettingsOf(m.pds);
+        const std::size_t at = slot(descriptor_of(m));
+        const FeatureSets& one = *sets[at];
+        auto [entry, added] = new_queries.try_emplace({at, NewQueryRtdKey(one, settings)});
+        if (!added) continue;
+        entry->second.resize(n);
+        std::vector<Status> measured(queries.size());
+        tbb::parallel_for(std::size_t{0}, queries.size(), [&](std::size_t r) {
+          const std::size_t q = queries[r];
+          std::vector<std::shared_ptr<engine::PdsFeatures>> f(one.scales.size());
+          for (std::size_t k = 0; k < f.size(); ++k) f[k] = std::make_shared<engine::PdsFeatures>(*one.full[k][pos[q]]);
+          measured[r] = MeasureNewQueryRtds(one, f, settings);
+          entry->second[q].assign(f.begin(), f.end());
+        });
+        for (const Status& st : measured) SHAPEDB_RETURN_IF_ERROR(st);
       }
     }
     out.distinction_seconds += time.Restart();
@@ -220,6 +238,10 @@ Result<CrossValidationResult> DatabaseImpl::CrossValidate(const std::vector<Mesh
         reselected = Reselected(*sets[slot(descriptor_of(parsed[mi]))], SelectionOf(parsed[mi]));
       }
       const FeatureSets& one = reselected ? *reselected : *sets[slot(descriptor_of(parsed[mi]))];
+      const std::vector<std::vector<std::shared_ptr<const engine::PdsFeatures>>>* as_new =
+          held_out ? &new_queries.at({slot(descriptor_of(parsed[mi])),
+                                      NewQueryRtdKey(*sets[slot(descriptor_of(parsed[mi]))], settings)})
+                   : nullptr;
       SHAPEDB_ASSIGN_OR_RETURN(const std::vector<std::size_t> scales, engine::ScalesToSearch(one.scales, settings));
       const TargetFeatures features(one, target_pos, scales, settings);
       tbb::parallel_for(tbb::blocked_range<std::size_t>(0, queries.size(), 1),
@@ -229,7 +251,7 @@ Result<CrossValidationResult> DatabaseImpl::CrossValidate(const std::vector<Mesh
                             std::vector<const engine::PdsFeatures*> query;
                             std::vector<const std::vector<double>*> predicted;
                             for (std::size_t k : scales) {
-                              query.push_back(one.full[k][pos[q]].get());
+                              query.push_back(as_new ? (*as_new)[q][k].get() : one.full[k][pos[q]].get());
                               predicted.push_back(&one.predicted[k][pos[q]]);
                             }
                             const std::vector<std::size_t> order =

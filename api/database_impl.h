@@ -23,6 +23,7 @@
 
 #include <filesystem>
 #include <functional>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -189,6 +190,14 @@ class DatabaseImpl final : public Database {
   // Reads and prepares the jobs in parallel and commits them in groups of atomic batches, the
   // work ImportCollection and ImportFolder share; counts into report.
   Status RunImport(const std::vector<ImportJob>& jobs, const ImportOptions& options, ImportReport* report);
+  // ImportOptions::fit_bases_from: fits and writes the bases on a sample of jobs when the
+  // database is empty and has none (api/descriptor_build.h FitImportBases); `held` receives the
+  // sampled files' prepared meshes, whether the bases were adopted or not.
+  // `describe` prepares the jobs at the positions given (FitImportBases' PrepareFiles).
+  Status FitBasesOnImport(
+      std::size_t jobs, const ImportOptions& options,
+      const std::function<std::vector<Result<PreparedMesh>>(const std::vector<std::size_t>&)>& describe,
+      std::map<std::size_t, Result<PreparedMesh>>* held, ImportReport* report);
   // Adds the classes of a .cla to the stored hierarchy (ImportCollection's and ImportFolder's
   // first step), as StageMergedClasses.
   Status MergeClasses(const Classification& cla);
@@ -256,11 +265,12 @@ class DatabaseImpl final : public Database {
   // root's query features and predicted distinction, on every shard.
   Status ShareQuery(std::uint32_t root, std::vector<std::shared_ptr<const engine::PdsFeatures>>* query,
                     std::vector<std::vector<double>>* predicted) const;
-  // A query's RTDs, its features' retrieval lists against every classified mesh, set on the
-  // features (on shards, shard 0's: QueryRtdsEverywhere), which are then finished; the query
-  // from a file's, and a query by id's of an unclassified mesh.
-  Status MeasureQueryRtds(const FeatureSets& sets,
-                          const std::vector<std::shared_ptr<engine::PdsFeatures>>& features) const;
+  // A query's RTDs, its features' retrieval lists over the population (MeasureNewQueryRtds:
+  // sampled above QueryOptions::rtd_sample_from; on shards every mesh, shard 0's features:
+  // QueryRtdsEverywhere), set on the features, which are then finished; the query from a
+  // file's, and a query by id's of a mesh with no lists of its own.
+  Status MeasureQueryRtds(const FeatureSets& sets, const std::vector<std::shared_ptr<engine::PdsFeatures>>& features,
+                          const engine::PdsSettings& settings) const;
   // The RTDs of the features shard 0 described, over every shard's classified meshes (set on
   // shard 0's features, which it then finishes).
   Status QueryRtdsEverywhere(const FeatureSets& sets,

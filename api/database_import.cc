@@ -12,7 +12,9 @@
 #include <tbb/task_arena.h>
 
 #include "api/database_impl.h"
+#include "api/descriptor_build.h"
 #include "api/wire.h"
+#include "engine/common/stopwatch.h"
 #include "engine/mesh/readers.h"
 #include "shapedb/fields.h"
 
@@ -217,6 +219,19 @@ Status DatabaseImpl::RunImport(const std::vector<ImportJob>& jobs, const ImportO
     o.source_path = AbsoluteSourcePath(job.path);
     return Prepare(std::move(imported.mesh), imported.info.dropped_degenerate, &imported.info, o);
   };
+  // The files an import-fitted basis was fitted on, already described (and compressed).
+  std::map<std::size_t, Result<PreparedMesh>> held;
+  const PrepareFiles describe = [&](const std::vector<std::size_t>& at) {
+    std::vector<std::optional<Result<PreparedMesh>>> done(at.size());
+    arena.execute([&] {
+      tbb::parallel_for<std::size_t>(0, at.size(), [&](std::size_t i) { done[i] = prepare(jobs[at[i]]); });
+    });
+    std::vector<Result<PreparedMesh>> out;
+    out.reserve(at.size());
+    for (std::optional<Result<PreparedMesh>>& d : done) out.push_back(std::move(*d));
+    return out;
+  };
+  SHAPEDB_RETURN_IF_ERROR(FitBasesOnImport(jobs.size(), options, describe, &held, report));
   for (std::size_t start = 0; start < jobs.size(); start += kImportGroupSize) {
     const std::size_t end = std::min(jobs.size(), start + kImportGroupSize);
     // Each shard prepares the files whose ids map to it were every one of them to succeed
@@ -227,9 +242,20 @@ Status DatabaseImpl::RunImport(const std::vector<ImportJob>& jobs, const ImportO
       next = next_id_;
     }
     std::vector<std::optional<Result<PreparedMesh>>> prepared(end - start);
+    const std::shared_ptr<const PcaSet> bases = pca_.Get();
+    for (std::size_t i = start; i < end && !held.empty(); ++i) {
+      const auto h = held.find(i);
+      if (h == held.end()) continue;
+      // A described file is used as it is, unless other bases replaced the ones it was
+      // compressed with (its raw FSDs are gone): then it is described again.
+      const bool current = !h->second.ok() || !bases->state.complete ||
+                           h->second->compressed_generation == bases->state.generation;
+      if (current) prepared[i - start] = std::move(h->second);
+      held.erase(h);
+    }
     arena.execute([&] {
       tbb::parallel_for(start, end, [&](std::size_t i) {
-        if (shards_->Owns(next + (i - start))) prepared[i - start] = prepare(jobs[i]);
+        if (shards_->Owns(next + (i - start)) && !prepared[i - start]) prepared[i - start] = prepare(jobs[i]);
       });
     });
     // Every job's outcome, from the shard that prepared it.
@@ -275,6 +301,34 @@ Status DatabaseImpl::RunImport(const std::vector<ImportJob>& jobs, const ImportO
     }
   }
   if (options.sync) SHAPEDB_RETURN_IF_ERROR(shards_->Agree(store_->SyncWal()));
+  return Status::OK();
+}
+
+Status DatabaseImpl::FitBasesOnImport(std::size_t jobs, const ImportOptions& options, const PrepareFiles& describe,
+                                      std::map<std::size_t, Result<PreparedMesh>>* held, ImportReport* report) {
+  if (options.fit_bases_from <= 0 || jobs < static_cast<std::size_t>(options.fit_bases_from) || !shards_->single()) {
+    return Status::OK();
+  }
+  const std::shared_ptr<const PcaSet> current = pca_.Get();
+  if (current->state.complete) return Status::OK();
+  SHAPEDB_ASSIGN_OR_RETURN(const bool has_meshes, store_->HasMeshes(nullptr));
+  if (has_meshes) return Status::OK();
+  SHAPEDB_ASSIGN_OR_RETURN(ImportBases fitted,
+                           FitImportBases(config_, current->state.generation + 1, jobs, describe));
+  *held = std::move(fitted.prepared);
+  if (!fitted.bases) return Status::OK();
+  // Complete from the start (no stored mesh lacks their compression), written before the first
+  // mesh, under the writer lock: a mesh another thread stored meanwhile leaves the fit to the
+  // build (the held meshes are then described again).
+  std::lock_guard<std::mutex> lock(write_mu_);
+  if (pca_.Get()->state.complete) return Status::OK();
+  SHAPEDB_ASSIGN_OR_RETURN(const bool stored_meanwhile, store_->HasMeshes(nullptr));
+  if (stored_meanwhile) return Status::OK();
+  fitted.bases->state.complete = true;
+  fitted.bases->state.completed_unix_ms = engine::NowUnixMs();
+  SHAPEDB_RETURN_IF_ERROR(WriteBases(store_.get(), *fitted.bases));
+  pca_.Publish(fitted.bases);
+  report->bases_fitted_on = fitted.fitted_on;
   return Status::OK();
 }
 

@@ -298,7 +298,7 @@ Result<QueryResult> DatabaseImpl::QueryById(MeshId id, const QueryOptions& optio
     // queries rank alike (every shard holds the features now, and knows this alike).
     std::vector<std::shared_ptr<engine::PdsFeatures>> measured(scales);
     for (std::size_t k = 0; k < scales; ++k) measured[k] = std::make_shared<engine::PdsFeatures>(*query[k]);
-    SHAPEDB_RETURN_IF_ERROR(MeasureQueryRtds(*sets, measured));
+    SHAPEDB_RETURN_IF_ERROR(MeasureQueryRtds(*sets, measured, settings));
     query.assign(measured.begin(), measured.end());
     if (!shards_->single()) SHAPEDB_RETURN_IF_ERROR(ShareQuery(0, &query, &predicted));  // measured on shard 0
   }
@@ -328,17 +328,13 @@ Status DatabaseImpl::ShareQuery(std::uint32_t root, std::vector<std::shared_ptr<
 }
 
 Status DatabaseImpl::MeasureQueryRtds(const FeatureSets& sets,
-                                      const std::vector<std::shared_ptr<engine::PdsFeatures>>& features) const {
+                                      const std::vector<std::shared_ptr<engine::PdsFeatures>>& features,
+                                      const engine::PdsSettings& settings) const {
+  // Sharded, every shard measures against its own meshes, every one of them (not sampled).
   if (!shards_->single()) return QueryRtdsEverywhere(sets, features);
-  // The query's own retrieval lists, against every classified mesh (most of a query from a
-  // file): the scales are independent.
-  return engine::ParallelForStatus(0, sets.scales.size(), [&](std::size_t k) -> Status {
-    const engine::DescriptorSet& set = sets.classified[k];
-    if (set.mesh_count() == 0) return Status::FailedPrecondition("the database has no classified mesh to rank against");
-    features[k]->rtd = QueryRankToDifference(set, features[k]->descriptors);
-    features[k]->Finish();
-    return Status::OK();
-  });
+  // The query's own retrieval lists over the population (most of a query from a file, where
+  // they are not sampled).
+  return MeasureNewQueryRtds(sets, features, settings);
 }
 
 Status DatabaseImpl::QueryRtdsEverywhere(const FeatureSets& sets,
@@ -409,7 +405,7 @@ Result<QueryResult> DatabaseImpl::Query(const Mesh& mesh, const QueryOptions& op
   // Shard 0 describes the query (with one shard, the database itself).
   SHAPEDB_RETURN_IF_ERROR(shards_->Agree(
       shards_->index() == 0 ? DescribeQuery(copy, *sets, *bases, &features, &predicted) : Status::OK()));
-  SHAPEDB_RETURN_IF_ERROR(MeasureQueryRtds(*sets, features));
+  SHAPEDB_RETURN_IF_ERROR(MeasureQueryRtds(*sets, features, settings));
   std::vector<std::shared_ptr<const engine::PdsFeatures>> query(features.begin(), features.end());
   if (!shards_->single()) SHAPEDB_RETURN_IF_ERROR(ShareQuery(0, &query, &predicted));
   const double describe_seconds = time.Seconds();

@@ -200,6 +200,22 @@ int CompressedDimension(DescriptorType type) {
   return engine::DefaultPcaComponents(DescriptorDimension(sized_as));
 }
 
+Result<storage::PcaRecord> FitBasis(DescriptorType type, std::size_t scale_index, const DescriptorMatrix& data,
+                                    std::uint64_t generation, std::uint64_t fitted_meshes) {
+  engine::PcaOptions po;
+  po.components = std::min<int>(CompressedDimension(type), static_cast<int>(data.rows()));
+  po.seed = generation * 31 + scale_index * 3 + static_cast<std::uint64_t>(type);
+  SHAPEDB_ASSIGN_OR_RETURN(engine::PcaModel model, engine::FitPca(data, po));
+  storage::PcaRecord rec;
+  rec.generation = generation;
+  rec.type = type;
+  rec.scale_index = static_cast<std::uint8_t>(scale_index);
+  rec.model = std::move(model);
+  rec.fitted_rows = static_cast<std::uint64_t>(data.rows());
+  rec.fitted_meshes = fitted_meshes;
+  return rec;
+}
+
 Result<std::shared_ptr<PcaSet>> FitBasesOnRows(const storage::DescriptorConfig& config, std::uint64_t generation,
                                                const FitRows& rows) {
   const std::size_t scales = config.options.scales.size();
@@ -208,30 +224,126 @@ Result<std::shared_ptr<PcaSet>> FitBasesOnRows(const storage::DescriptorConfig& 
   next->state.generation = generation;
   next->state.complete = false;
   next->state.started_unix_ms = engine::NowUnixMs();
-  const std::vector<DescriptorMatrix>& hsd_rows = rows.hsd;
-  const std::vector<DescriptorMatrix>& fsd_rows = rows.fsd;
   for (std::size_t k = 0; k < scales; ++k) {
-    const DescriptorMatrix sd_rows = SdOfHsd(hsd_rows[k]);
+    const DescriptorMatrix sd_rows = SdOfHsd(rows.hsd[k]);
     for (DescriptorType t : kTypes) {
       const DescriptorMatrix& data = t == DescriptorType::kSd    ? sd_rows
-                                     : t == DescriptorType::kHsd ? hsd_rows[k]
-                                                                 : fsd_rows[k];
-      engine::PcaOptions po;
-      po.components = CompressedDimension(t);
-      po.components = std::min<int>(po.components, static_cast<int>(data.rows()));
-      po.seed = next->state.generation * 31 + k * 3 + static_cast<std::uint64_t>(t);
-      SHAPEDB_ASSIGN_OR_RETURN(engine::PcaModel model, engine::FitPca(data, po));
-      storage::PcaRecord rec;
-      rec.generation = next->state.generation;
-      rec.type = t;
-      rec.scale_index = static_cast<std::uint8_t>(k);
-      rec.model = std::move(model);
-      rec.fitted_rows = static_cast<std::uint64_t>(data.rows());
-      rec.fitted_meshes = t == DescriptorType::kFsd ? rows.fsd_meshes : rows.hsd_meshes;
+                                     : t == DescriptorType::kHsd ? rows.hsd[k]
+                                                                 : rows.fsd[k];
+      SHAPEDB_ASSIGN_OR_RETURN(
+          storage::PcaRecord rec,
+          FitBasis(t, k, data, generation, t == DescriptorType::kFsd ? rows.fsd_meshes : rows.hsd_meshes));
       next->bases.emplace(std::make_pair(static_cast<int>(t), static_cast<int>(k)), std::move(rec));
     }
   }
   return next;
+}
+
+namespace {
+
+// p's compressed descriptors of type t at every scale, with set's bases of that type.
+Status CompressType(PreparedMesh* p, const PcaSet& set, DescriptorType t, std::size_t scales) {
+  for (std::size_t k = 0; k < scales; ++k) {
+    const storage::PcaRecord* basis = set.Find(t, k);
+    if (basis == nullptr) return Status::Internal("no basis to compress with");
+    SHAPEDB_ASSIGN_OR_RETURN(DescriptorMatrix c, StoredCompression(*basis, t, p->description, k));
+    p->compressed[{static_cast<int>(t), static_cast<int>(k)}] = std::move(c);
+  }
+  return Status::OK();
+}
+
+}  // namespace
+
+Result<ImportBases> FitImportBases(const storage::DescriptorConfig& config, std::uint64_t generation,
+                                   std::size_t count, const PrepareFiles& prepare) {
+  ImportBases out;
+  const BuildOptions fit;  // the rows a build with default options fits on
+  const int points = config.options.points;
+  const std::size_t scales = config.options.scales.size();
+  std::vector<MeshId> positions(count);
+  for (std::size_t i = 0; i < count; ++i) positions[i] = i;
+  const std::vector<MeshId> fsd_at = PickFitMeshes(positions, points, fit.max_fsd_fit_rows);
+  const std::vector<MeshId> hsd_at = PickFitMeshes(positions, points, fit.max_fit_rows);
+  const auto describe = [&](const std::vector<MeshId>& at) {
+    std::vector<std::size_t> todo;
+    for (MeshId a : at) {
+      if (out.prepared.find(a) == out.prepared.end()) todo.push_back(a);
+    }
+    std::vector<Result<PreparedMesh>> done = prepare(todo);
+    for (std::size_t i = 0; i < todo.size(); ++i) out.prepared.emplace(todo[i], std::move(done[i]));
+  };
+  const auto described = [&](const std::vector<MeshId>& at) {
+    std::vector<PreparedMesh*> ok;
+    for (MeshId a : at) {
+      const auto it = out.prepared.find(a);
+      if (it != out.prepared.end() && it->second.ok()) ok.push_back(&*it->second);
+    }
+    return ok;
+  };
+  // The FSD bases first, on their fewer meshes: a raw FSD (4352 values a region and scale, ~9
+  // MB a mesh at the default 128 points and 4 scales) is held only for the FSD fit, and every
+  // other sampled mesh's FSD is compressed as soon as it is described and then dropped.
+  describe(fsd_at);
+  const std::vector<PreparedMesh*> fsd_meshes = described(fsd_at);
+  if (fsd_meshes.size() < 2) return out;
+  auto set = std::make_shared<PcaSet>();
+  set->state.generation = generation;
+  set->state.started_unix_ms = engine::NowUnixMs();
+  for (std::size_t k = 0; k < scales; ++k) {
+    DescriptorMatrix rows(static_cast<Eigen::Index>(fsd_meshes.size()) * points, engine::kFsdDim);
+    for (std::size_t i = 0; i < fsd_meshes.size(); ++i) {
+      rows.middleRows(static_cast<Eigen::Index>(i) * points, points) = fsd_meshes[i]->description.fsd[k];
+    }
+    SHAPEDB_ASSIGN_OR_RETURN(storage::PcaRecord rec,
+                             FitBasis(DescriptorType::kFsd, k, rows, generation, fsd_meshes.size()));
+    set->bases.emplace(std::make_pair(static_cast<int>(DescriptorType::kFsd), static_cast<int>(k)), std::move(rec));
+  }
+  const auto compress_fsd = [&](PreparedMesh* p) -> Status {
+    SHAPEDB_RETURN_IF_ERROR(CompressType(p, *set, DescriptorType::kFsd, scales));
+    p->description.fsd.clear();
+    p->description.fsd.shrink_to_fit();
+    return Status::OK();
+  };
+  for (PreparedMesh* p : fsd_meshes) SHAPEDB_RETURN_IF_ERROR(compress_fsd(p));
+  // The SD and HSD bases' other meshes, a few at a time.
+  constexpr std::size_t kGroup = 16;
+  std::vector<MeshId> rest;
+  for (MeshId a : hsd_at) {
+    if (out.prepared.find(a) == out.prepared.end()) rest.push_back(a);
+  }
+  for (std::size_t start = 0; start < rest.size(); start += kGroup) {
+    const std::vector<MeshId> group(rest.begin() + static_cast<std::ptrdiff_t>(start),
+                                    rest.begin() + static_cast<std::ptrdiff_t>(std::min(rest.size(), start + kGroup)));
+    describe(group);
+    for (PreparedMesh* p : described(group)) SHAPEDB_RETURN_IF_ERROR(compress_fsd(p));
+  }
+  const std::vector<PreparedMesh*> hsd_meshes = described(hsd_at);
+  if (hsd_meshes.size() < 2) return out;
+  for (std::size_t k = 0; k < scales; ++k) {
+    // As a build reads them: rounded to float16 as stored.
+    DescriptorMatrix rows(static_cast<Eigen::Index>(hsd_meshes.size()) * points, engine::kHsdDim);
+    for (std::size_t i = 0; i < hsd_meshes.size(); ++i) {
+      rows.middleRows(static_cast<Eigen::Index>(i) * points, points) = RoundToHalf(hsd_meshes[i]->description.hsd[k]);
+    }
+    for (DescriptorType t : {DescriptorType::kSd, DescriptorType::kHsd}) {
+      SHAPEDB_ASSIGN_OR_RETURN(
+          storage::PcaRecord rec,
+          FitBasis(t, k, t == DescriptorType::kSd ? SdOfHsd(rows) : rows, generation, hsd_meshes.size()));
+      set->bases.emplace(std::make_pair(static_cast<int>(t), static_cast<int>(k)), std::move(rec));
+    }
+  }
+  std::size_t fitted_on = 0;
+  for (auto& [at, p] : out.prepared) {
+    if (!p.ok()) continue;
+    ++fitted_on;
+    for (DescriptorType t : {DescriptorType::kSd, DescriptorType::kHsd}) {
+      SHAPEDB_RETURN_IF_ERROR(CompressType(&*p, *set, t, scales));
+    }
+    p->compressed_generation = generation;
+  }
+  out.fitted_on = fitted_on;
+  out.bases = std::move(set);
+  return out;
 }
 
 Status WriteBases(storage::Store* store, const PcaSet& bases) {

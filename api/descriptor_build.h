@@ -3,7 +3,10 @@
 // the PCA bases, then compress every mesh with them).
 #pragma once
 
+#include <functional>
+#include <map>
 #include <memory>
+#include <vector>
 
 #include "api/prepared_mesh.h"
 #include "api/shards.h"
@@ -50,6 +53,11 @@ struct FitRows {
 // (leave-one-out DCG 75.4 and 75.4, NN 78.9 and 79.1: docs/benchmarks.md, "Descriptors") at
 // HSD's distinction time, memory and search cost. Bases fitted before keep their 435.
 [[nodiscard]] int CompressedDimension(DescriptorType type);
+// One basis: type's descriptors at scale index scale_index, fitted on data (#rows by the
+// type's dimension), as generation `generation`.
+[[nodiscard]] Result<storage::PcaRecord> FitBasis(DescriptorType type, std::size_t scale_index,
+                                                  const DescriptorMatrix& data, std::uint64_t generation,
+                                                  std::uint64_t fitted_meshes);
 // Bases of every type and scale fitted on rows, as generation `generation` (incomplete).
 [[nodiscard]] Result<std::shared_ptr<PcaSet>> FitBasesOnRows(const storage::DescriptorConfig& config,
                                                              std::uint64_t generation, const FitRows& rows);
@@ -59,6 +67,24 @@ struct FitRows {
 // meshes per atomic write (options.progress sees the count of `ids` done).
 [[nodiscard]] Status CompressMeshes(storage::Store* store, const storage::DescriptorConfig& config, const PcaSet& bases,
                                     const std::vector<MeshId>& ids, const BuildOptions& options, BuildReport* report);
+// An import's own bases (Database::ImportCollection and ImportFolder into a database with no
+// meshes): fitted as a build with default options fits them (PickFitMeshes over the import's
+// files, in its order, rather than over stored ids: the same meshes when every file imports),
+// on the very descriptions the import then inserts, so that no mesh is described twice.
+// `prepare(positions)` describes the import's files at those positions (of `count`) and
+// returns their prepared meshes or failures, in that order.
+using PrepareFiles = std::function<std::vector<Result<PreparedMesh>>(const std::vector<std::size_t>&)>;
+struct ImportBases {
+  // Generation `generation`, not yet marked complete or written; null when fewer than 2 of
+  // the sampled files could be described.
+  std::shared_ptr<PcaSet> bases;
+  // Every sampled file's prepared mesh (or failure), by position. With bases: compressed with
+  // them, their raw FSDs (which a store never keeps) dropped to bound the memory held.
+  std::map<std::size_t, Result<PreparedMesh>> prepared;
+  std::uint64_t fitted_on = 0;  // meshes the bases were fitted on
+};
+[[nodiscard]] Result<ImportBases> FitImportBases(const storage::DescriptorConfig& config, std::uint64_t generation,
+                                                 std::size_t count, const PrepareFiles& prepare);
 // Marks the bases complete at `completed_unix_ms` (written, then published to `pca`) unless
 // they are.
 [[nodiscard]] Status CompleteBases(storage::Store* store, CurrentPca* pca, const std::shared_ptr<const PcaSet>& next,

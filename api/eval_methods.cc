@@ -11,7 +11,8 @@ namespace {
 
 constexpr const char* kPdsSuffixes =
     "-random, -unlikely, -midlikely, -predicted, -nodistinct, -l2, -scale1, -fast[<N>], -f<N>, -k<N>, -maxrank<R>, -alpha<A>, -gamma<G>, -dw<B>, -miss<P>, "
-    "-radius<T>, -normal<T>, -length<T>, -orient<T>, -spacing<S>, -exhaustive, -c<N>, -cn<N>, -cp<N>, -hsd, -fsd, "
+    "-radius<T>, -normal<T>, -length<T>, -orient<T>, -spacing<S>, -exhaustive, -c<N>, -cn<N>, -cp<N>, -rtd<N>, -hsd, "
+    "-fsd, "
     "-sw<W>:<W>:...";
 
 Status Unknown(std::string_view name) {
@@ -148,6 +149,12 @@ Status ParsePds(std::string_view name, MatchingMethod* m) {
       SHAPEDB_ASSIGN_OR_RETURN(
           const int v, LeadingInt(rest, name, neighbors ? "-cn" : "-cp", &used));
       (neighbors ? o.candidate_neighbors : o.candidate_probes) = v;
+      rest.remove_prefix(used);
+    } else if (rest.size() > 4 && rest.substr(0, 4) == "-rtd" && rest[4] >= '0' && rest[4] <= '9') {
+      // -rtd<N>: a held-out query's RTDs always sampled, N meshes beside its candidates.
+      rest.remove_prefix(4);
+      SHAPEDB_ASSIGN_OR_RETURN(o.rtd_sample, LeadingInt(rest, name, "-rtd", &used));
+      o.rtd_sample_from = 0;
       rest.remove_prefix(used);
     } else if (rest.size() > 2 && rest.substr(0, 2) == "-c" && rest[2] >= '0' && rest[2] <= '9') {
       rest.remove_prefix(2);

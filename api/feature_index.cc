@@ -132,6 +132,7 @@ Result<std::shared_ptr<FeatureSets>> Assemble(const storage::Store& store, const
   }));
   sets->likelihood = std::move(models);
   sets->classified.resize(scales);
+  sets->population_index.assign(scales, std::vector<int>(n, -1));
   for (std::size_t k = 0; k < scales; ++k) {
     engine::DescriptorSet& set = sets->classified[k];
     set.first_row.push_back(0);
@@ -144,6 +145,7 @@ Result<std::shared_ptr<FeatureSets>> Assemble(const storage::Store& store, const
       const engine::RowMatrixXf& d = sets->full[k][i]->descriptors;
       if (set.features.size() == 0) set.features.resize(rows, d.cols());
       set.features.middleRows(set.first_row.back(), d.rows()) = d;
+      sets->population_index[k][i] = set.mesh_count();
       set.first_row.push_back(set.first_row.back() + static_cast<int>(d.rows()));
       set.class_of_mesh.push_back(0);
     }
@@ -337,6 +339,98 @@ std::vector<engine::RankToDifference> QueryRankToDifference(const engine::Descri
     out.push_back(engine::RankToDifference::FromSorted(sorted.data(), static_cast<int>(sorted.size())));
   }
   return out;
+}
+
+std::vector<engine::RankToDifference> SampledQueryRankToDifference(const engine::DescriptorSet& population,
+                                                                  const engine::RowMatrixXf& descriptors,
+                                                                  const std::vector<int>& exact, int sample) {
+  const int n = population.mesh_count();
+  std::vector<char> measured(static_cast<std::size_t>(n), 0);
+  int exact_count = 0;
+  for (int m : exact) {
+    if (m >= 0 && m < n && !measured[static_cast<std::size_t>(m)]) measured[static_cast<std::size_t>(m)] = 1, ++exact_count;
+  }
+  const int others = n - exact_count;
+  if (sample <= 0 || sample >= others) return QueryRankToDifference(population, descriptors);
+  // `sample` of the others, evenly spread in population order (insertion order, so every part
+  // of the collection is represented), each standing for others / sample of them.
+  std::vector<int> rest;
+  rest.reserve(static_cast<std::size_t>(others));
+  for (int m = 0; m < n; ++m) {
+    if (!measured[static_cast<std::size_t>(m)]) rest.push_back(m);
+  }
+  std::vector<int> chosen;  // population indices: the exact ones, then the sampled
+  for (int m = 0; m < n; ++m) {
+    if (measured[static_cast<std::size_t>(m)]) chosen.push_back(m);
+  }
+  for (int i = 0; i < sample; ++i) {
+    chosen.push_back(rest[static_cast<std::size_t>(static_cast<std::int64_t>(i) * others / sample)]);
+  }
+  engine::DescriptorSet subset;
+  Eigen::Index rows = 0;
+  for (int m : chosen) rows += population.first_row[static_cast<std::size_t>(m) + 1] - population.first_row[static_cast<std::size_t>(m)];
+  subset.features.resize(rows, population.features.cols());
+  subset.first_row.push_back(0);
+  for (int m : chosen) {
+    const int r0 = population.first_row[static_cast<std::size_t>(m)];
+    const int count = population.first_row[static_cast<std::size_t>(m) + 1] - r0;
+    subset.features.middleRows(subset.first_row.back(), count) = population.features.middleRows(r0, count);
+    subset.first_row.push_back(subset.first_row.back() + count);
+    subset.class_of_mesh.push_back(0);
+  }
+  const engine::RowMatrixXf dist = engine::MinDistanceToMeshes(subset, descriptors, false);
+  const auto stands_for = static_cast<float>(static_cast<double>(others) / sample);
+  std::vector<engine::RankToDifference> out;
+  std::vector<std::pair<float, float>> row(chosen.size());
+  std::vector<float> sorted(chosen.size()), weights(chosen.size());
+  for (Eigen::Index p = 0; p < dist.rows(); ++p) {
+    for (std::size_t c = 0; c < chosen.size(); ++c) {
+      row[c] = {dist(p, static_cast<Eigen::Index>(c)), c < static_cast<std::size_t>(exact_count) ? 1.f : stands_for};
+    }
+    std::sort(row.begin(), row.end());
+    for (std::size_t c = 0; c < row.size(); ++c) sorted[c] = row[c].first, weights[c] = row[c].second;
+    out.push_back(engine::RankToDifference::FromWeighted(sorted.data(), weights.data(), static_cast<int>(row.size()), n));
+  }
+  return out;
+}
+
+Status MeasureNewQueryRtds(const FeatureSets& sets, const std::vector<std::shared_ptr<engine::PdsFeatures>>& features,
+                           const engine::PdsSettings& settings) {
+  const std::size_t scales = sets.scales.size();
+  if (features.size() != scales) return Status::Internal("a query's features for every scale");
+  for (std::size_t k = 0; k < scales; ++k) {
+    if (sets.classified[k].mesh_count() == 0) {
+      return Status::FailedPrecondition("the database has no classified mesh to rank against");
+    }
+    features[k]->Finish();  // the candidate stage reads its geometric terms
+  }
+  const int population = sets.classified.front().mesh_count();
+  std::vector<int> near;  // population indices (alike at every scale) of the query's candidates
+  const bool sampled = settings.rtd_sample > 0 && population > settings.rtd_sample_from;
+  if (sampled) {
+    std::vector<char> allowed(sets.meshes.size(), 0);
+    for (std::size_t i = 0; i < sets.meshes.size(); ++i) allowed[i] = sets.population_index.front()[i] >= 0;
+    std::vector<const index::CandidateIndex*> indexes;
+    std::vector<const engine::PdsFeatures*> query;
+    for (std::size_t k = 0; k < scales; ++k) {
+      indexes.push_back(sets.candidates[k].get());
+      query.push_back(features[k].get());
+    }
+    for (std::uint32_t t : index::ProposeCandidates(indexes, CandidateQueries(query, settings), sets.meshes.size(),
+                                                   settings.candidate_neighbors, settings.candidate_probes,
+                                                   static_cast<std::size_t>(settings.candidates), &allowed)) {
+      near.push_back(sets.population_index.front()[t]);
+    }
+  }
+  // The scales are independent.
+  return engine::ParallelForStatus(0, scales, [&](std::size_t k) -> Status {
+    if (sets.classified[k].mesh_count() != population) return Status::Internal("the population differs by scale");
+    features[k]->rtd = sampled ? SampledQueryRankToDifference(sets.classified[k], features[k]->descriptors, near,
+                                                              settings.rtd_sample)
+                               : QueryRankToDifference(sets.classified[k], features[k]->descriptors);
+    features[k]->Finish();
+    return Status::OK();
+  });
 }
 
 TargetFeatures::TargetFeatures(const FeatureSets& sets, std::vector<std::size_t> targets,

@@ -47,6 +47,8 @@ struct FeatureSets {
   // are measured against.
   std::vector<storage::LikelihoodModel> likelihood;
   std::vector<engine::DescriptorSet> classified;
+  // Per scale and position in `meshes`: the mesh's index in `classified`, or -1 outside it.
+  std::vector<std::vector<int>> population_index;
   // Per scale, the candidate index over every mesh's selected features (owners are positions
   // in `meshes`).
   std::vector<std::shared_ptr<const index::CandidateIndex>> candidates;
@@ -198,6 +200,22 @@ enum class TargetSelection { kRandom, kUnlikely, kMidLikely, kPredicted };
 // mesh) brings to the rank cost.
 [[nodiscard]] std::vector<engine::RankToDifference> QueryRankToDifference(const engine::DescriptorSet& classified,
                                                                           const engine::RowMatrixXf& descriptors);
+// The same lists as a stratified sample (QueryOptions::rtd_sample): measured exactly against
+// the meshes `exact` of the population (indices into it: the query's candidates) and against
+// `sample` meshes spread evenly over the others, each of those standing for (others / sample)
+// of them (engine::RankToDifference::FromWeighted). Exactly QueryRankToDifference when sample
+// is 0 or exact and sample together reach every mesh.
+[[nodiscard]] std::vector<engine::RankToDifference> SampledQueryRankToDifference(
+    const engine::DescriptorSet& population, const engine::RowMatrixXf& descriptors, const std::vector<int>& exact,
+    int sample);
+// A new query's (a file's, or a held-out mesh's) RTDs at every scale, by the one rule of
+// QueryOptions::rtd_sample_from and rtd_sample: every mesh of the population up to
+// rtd_sample_from, else sampled around the candidates the candidate stage proposes for it
+// among the population. `features` (per scale of sets) gets its rtd and is Finish()ed. One
+// database; FailedPrecondition when the population is empty.
+[[nodiscard]] Status MeasureNewQueryRtds(const FeatureSets& sets,
+                                         const std::vector<std::shared_ptr<engine::PdsFeatures>>& features,
+                                         const engine::PdsSettings& settings);
 
 // Leave-one-out PDS among meshes: row q holds each other mesh's position (1 = best) in the list
 // that Database::Query would rank for q among `meshes` (the same candidates and the same

@@ -66,6 +66,8 @@ namespace {
 #define SHAPEDB_NAMES_24 m1, m2, m3, m4, m5, m6, m7, m8, m9, m10, m11, m12, m13, m14, m15, m16, m17, m18, m19, m20, m21, m22, m23, m24
 #define SHAPEDB_NAMES_25 m1, m2, m3, m4, m5, m6, m7, m8, m9, m10, m11, m12, m13, m14, m15, m16, m17, m18, m19, m20, m21, m22, m23, m24, m25
 #define SHAPEDB_NAMES_26 m1, m2, m3, m4, m5, m6, m7, m8, m9, m10, m11, m12, m13, m14, m15, m16, m17, m18, m19, m20, m21, m22, m23, m24, m25, m26
+#define SHAPEDB_NAMES_27 m1, m2, m3, m4, m5, m6, m7, m8, m9, m10, m11, m12, m13, m14, m15, m16, m17, m18, m19, m20, m21, m22, m23, m24, m25, m26, m27
+#define SHAPEDB_NAMES_28 m1, m2, m3, m4, m5, m6, m7, m8, m9, m10, m11, m12, m13, m14, m15, m16, m17, m18, m19, m20, m21, m22, m23, m24, m25, m26, m27, m28
 
 // A description of S with N fields, and S bound to N names.
 #define SHAPEDB_COVERED(S, N)                                                                        \
@@ -78,11 +80,11 @@ SHAPEDB_COVERED(WriteOptions, 1)
 SHAPEDB_COVERED(InsertOptions, 5)
 SHAPEDB_COVERED(SetClassOptions, 2)
 SHAPEDB_COVERED(ListOptions, 3)
-SHAPEDB_COVERED(ImportOptions, 4)
+SHAPEDB_COVERED(ImportOptions, 5)
 SHAPEDB_COVERED(ImportFolderOptions, 2)
 SHAPEDB_COVERED(ImportClassificationOptions, 2)
 SHAPEDB_COVERED(BuildOptions, 12)
-SHAPEDB_COVERED(QueryOptions, 26)
+SHAPEDB_COVERED(QueryOptions, 28)
 SHAPEDB_COVERED(ReadMeshOptions, 4)
 SHAPEDB_COVERED(DescriptorOptions, 8)
 SHAPEDB_COVERED(Options, 7)
@@ -99,7 +101,7 @@ SHAPEDB_COVERED(ClassNode, 3)
 SHAPEDB_COVERED(Classification, 1)
 SHAPEDB_COVERED(ClassificationReport, 4)
 SHAPEDB_COVERED(ImportFailure, 2)
-SHAPEDB_COVERED(ImportReport, 3)
+SHAPEDB_COVERED(ImportReport, 4)
 SHAPEDB_COVERED(StoredDescriptors, 12)
 SHAPEDB_COVERED(PcaBasisInfo, 7)
 SHAPEDB_COVERED(PcaInfo, 3)

@@ -37,6 +37,7 @@
 #include <vector>
 
 #include "bench/bench_util.h"
+#include "bench/scale_descriptors.h"
 #include "engine/common/random.h"
 #include "index/approximate_lists.h"
 #include "index/exact_lists.h"
@@ -84,53 +85,19 @@ int main(int argc, char** argv) {
   o.read_only = true;
   auto db = shapedb::Database::Open(path, o);
   if (!db.ok()) return shapedb::bench::Fail(db.status());
-  const std::vector<double> scales = (*db)->descriptor_config().scales;
-  const auto k = static_cast<std::size_t>(std::find(scales.begin(), scales.end(), scale) - scales.begin());
-  if (k == scales.size()) {
-    std::fprintf(stderr, "the database has no scale %g\n", scale);
-    return 1;
-  }
-  const auto info = (*db)->GetDistinctionInfo();
-  const shapedb::DescriptorType type = info.ok() ? info->descriptor : shapedb::DescriptorType::kFsd;
-
+  shapedb::Result<shapedb::bench::ScaleDescriptors> loaded = shapedb::bench::LoadScaleDescriptors(**db, scale);
+  if (!loaded.ok()) return shapedb::bench::Fail(loaded.status());
   Collection c;
-  for (const shapedb::MeshInfo& m : (*db)->List().value()) {
-    const shapedb::StoredDescriptors s = (*db)->GetDescriptors(m.id).value();
-    const shapedb::DescriptorMatrix& x = s.compressed[static_cast<int>(type)][k];
-    if (x.size() == 0) {
-      std::fprintf(stderr, "mesh %s has no compressed descriptors (run shapedb build)\n", m.name.c_str());
-      return 1;
-    }
-    c.d = static_cast<int>(x.cols());
-    std::vector<float> rows;
-    for (Eigen::Index p = 0; p < x.rows(); ++p)
-      for (Eigen::Index j = 0; j < x.cols(); ++j) rows.push_back(static_cast<float>(x(p, j)));
-    c.mesh_ids.push_back(m.id);
-    c.rows.push_back(std::move(rows));
-  }
-  // Perturbed copies: new ids above every stored one.
+  c.d = loaded->d;
+  c.mesh_ids = std::move(loaded->mesh_ids);
+  c.rows = std::move(loaded->rows);
   const std::size_t originals = c.rows.size();
-  std::vector<double> sd(static_cast<std::size_t>(c.d), 0.0);
+  shapedb::engine::Rng rng(11);  // the copies' noise, then the sampled meshes
   {
-    std::vector<double> mean(sd.size(), 0.0);
-    std::size_t n = 0;
-    for (const auto& rows : c.rows)
-      for (std::size_t i = 0; i < rows.size(); ++i) mean[i % sd.size()] += rows[i], n += (i % sd.size() == 0);
-    for (auto& v : mean) v /= static_cast<double>(n);
-    for (const auto& rows : c.rows)
-      for (std::size_t i = 0; i < rows.size(); ++i) sd[i % sd.size()] += std::pow(rows[i] - mean[i % sd.size()], 2);
-    for (auto& v : sd) v = std::sqrt(v / static_cast<double>(n));
-  }
-  shapedb::engine::Rng rng(11);
-  std::uint64_t next_id = *std::max_element(c.mesh_ids.begin(), c.mesh_ids.end()) + 1;
-  for (int copy = 0; copy < copies; ++copy) {
-    for (std::size_t m = 0; m < originals; ++m) {
-      std::vector<float> rows = c.rows[m];
-      for (std::size_t i = 0; i < rows.size(); ++i)
-        rows[i] += static_cast<float>(noise * sd[i % sd.size()] * rng.Normal());
-      c.mesh_ids.push_back(next_id++);
-      c.rows.push_back(std::move(rows));
-    }
+    shapedb::bench::ScaleDescriptors copies_of{c.d, c.mesh_ids, c.rows};
+    shapedb::bench::AddPerturbedCopies(&copies_of, copies, noise, &rng);
+    c.mesh_ids = std::move(copies_of.mesh_ids);
+    c.rows = std::move(copies_of.rows);
   }
   std::unordered_map<std::uint64_t, std::size_t> at;
   for (std::size_t m = 0; m < c.rows.size(); ++m) {

@@ -189,6 +189,10 @@ int PrintImport(const Result<ImportReport>& r, const char* what) {
     }
     std::printf("imported %llu %s (%llu already present, %zu failed)\n", static_cast<unsigned long long>(r->inserted),
                 what, static_cast<unsigned long long>(r->skipped_existing), r->failures.size());
+    if (r->bases_fitted_on > 0) {
+      std::printf("PCA bases fitted on %llu of them: every mesh is compressed, the build describes none again\n",
+                  static_cast<unsigned long long>(r->bases_fitted_on));
+    }
   }
   return r->failures.empty() ? kExitOk : kExitFailure;
 }

@@ -21,6 +21,41 @@ RankToDifference RankToDifference::FromSorted(const float* sorted, int n) {
   return out;
 }
 
+RankToDifference RankToDifference::FromWeighted(const float* sorted, const float* weights, int count, int n) {
+  RankToDifference out;
+  out.ranks_ = RtdRanks(n);
+  out.distances_.reserve(out.ranks_.size());
+  std::vector<double> placed(static_cast<std::size_t>(count));
+  double before = 0;
+  for (int i = 0; i < count; ++i) {
+    const double w = weights[i];
+    placed[static_cast<std::size_t>(i)] = before + (w + 1) / 2;
+    before += w;
+  }
+  int j = 0;  // the first placed at or beyond the rank: ranks ascend, so j only moves on
+  for (int r : out.ranks_) {
+    while (j < count && placed[static_cast<std::size_t>(j)] < r) ++j;
+    float d = 0;
+    if (count == 0) {
+      d = 0;
+    } else if (j == count) {
+      d = sorted[count - 1];
+    } else if (placed[static_cast<std::size_t>(j)] == r) {
+      d = sorted[j];  // exactly: with unit weights every rank is one of these
+    } else if (j == 0) {
+      d = static_cast<float>(sorted[0] * (r / placed[0]));
+    } else {
+      const double r0 = placed[static_cast<std::size_t>(j - 1)], r1 = placed[static_cast<std::size_t>(j)];
+      const double t = (r - r0) / (r1 - r0);
+      d = static_cast<float>(sorted[j - 1] + t * (static_cast<double>(sorted[j]) - sorted[j - 1]));
+    }
+    // Rounding must not let the mapping decrease.
+    if (!out.distances_.empty()) d = std::max(d, out.distances_.back());
+    out.distances_.push_back(d);
+  }
+  return out;
+}
+
 namespace {
 
 // Least-squares slope of ln(rank) over ln(distance) through the stored points whose rank is

@@ -20,6 +20,13 @@ class RankToDifference {
   RankToDifference() = default;
   // From the n distances of a retrieval list sorted ascending.
   static RankToDifference FromSorted(const float* sorted, int n);
+  // From a stratified sample of a list of n distances: `count` distances sorted ascending, the
+  // i-th standing for weights[i] of the list's (1 where measured for its own mesh, more for one
+  // drawn to stand for others), the weights summing to about n. Each sampled distance is placed
+  // at its mid-rank (the weight before it, plus (w + 1) / 2), and the distance at each rank of
+  // RtdRanks(n) is interpolated between the placed ones (from 0 below the first, the last one
+  // beyond the last). With every weight 1 it is exactly FromSorted.
+  static RankToDifference FromWeighted(const float* sorted, const float* weights, int count, int n);
   // From stored values: ranks as RtdRanks(L), one non-decreasing distance per rank. When the
   // list ranks `others` > L meshes (a maintained, R-truncated prefix), distances beyond the
   // L-th are extrapolated (see Rank); otherwise the mapping is the whole list.

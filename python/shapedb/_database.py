@@ -205,7 +205,9 @@ class Database:
 {import_}
 
         Returns:
-            an ImportReport (inserted, skipped_existing, failures).
+            an ImportReport (inserted, skipped_existing, failures, bases_fitted_on: the
+            meshes an import into an empty database fitted the PCA bases on, see
+            fit_bases_from; 0 when the next build fits them).
         """
         self._check_progress(progress)
         return ImportReport._from(self._h.import_collection(os.fspath(cla), os.fspath(folder), progress, options))
@@ -229,7 +231,8 @@ class Database:
             **options: as import_collection's, and classes_from_folders.
 
         Returns:
-            an ImportReport (inserted, skipped_existing, failures: ImportFailure of source and error).
+            an ImportReport (inserted, skipped_existing, failures: ImportFailure of source and
+            error, bases_fitted_on: as import_collection's).
         """
         self._check_progress(progress)
         return ImportReport._from(self._h.import_folder(os.fspath(folder), progress, options))

@@ -118,6 +118,19 @@ TEST_F(DatabaseCrossValidationTest, HeldOutQueriesRankExactlyTheOtherFolds) {
   EXPECT_TRUE(CrossValidate(*c.db, c.ids, c.classes, {"pds"}, o).status().IsCancelled());
 }
 
+// A held-out query's RTDs are measured as a query from a file's (MeasureNewQueryRtds): a sample
+// that reaches every training mesh ranks exactly as every mesh does, a small one differently.
+TEST_F(DatabaseCrossValidationTest, HeldOutQueriesSampleTheirRtdsAsAQueryFromAFileDoes) {
+  const Collection& c = C();
+  CrossValidationOptions o;
+  o.fold_of = ThreeFolds(c.ids.size());
+  const CrossValidationResult r =
+      CrossValidate(*c.db, c.ids, c.classes, {"pds-exhaustive", "pds-exhaustive-rtd100000", "pds-exhaustive-rtd1-c2"}, o)
+          .value();
+  EXPECT_EQ(r.ranked[1], r.ranked[0]);
+  EXPECT_NE(r.ranked[2], r.ranked[0]);
+}
+
 // The lists of fold 0's queries, by mesh id, for every method.
 std::vector<std::vector<std::vector<MeshId>>> FoldLists(const CrossValidationResult& r, const std::vector<MeshId>& ids,
                                                         const std::vector<int>& fold_of, int fold) {

@@ -262,6 +262,20 @@ TEST_F(DatabaseQueryTest, AStoredMeshsGeometryFindsItselfFirstAndClassifiesRight
     EXPECT_FALSE(cr.classes.empty());
   }
   EXPECT_GE(right, 3) << "new shapes of 4 procedural classes";
+  // Its RTDs sampled (QueryOptions::rtd_sample): a sample that reaches every mesh is the same
+  // query; one of 2 meshes beside 3 candidates still finds the mesh itself first.
+  QueryOptions sampled;
+  sampled.rtd_sample_from = 0;
+  sampled.rtd_sample = 100000;
+  const QueryResult same = db->Query(geometry, sampled).value();
+  ASSERT_EQ(same.matches.size(), r.matches.size());
+  for (std::size_t i = 0; i < r.matches.size(); ++i) {
+    EXPECT_EQ(same.matches[i].id, r.matches[i].id);
+    EXPECT_EQ(same.matches[i].cost, r.matches[i].cost);
+  }
+  sampled.rtd_sample = 2;
+  sampled.candidates = 3;
+  EXPECT_EQ(db->Query(geometry, sampled).value().matches.front().id, 6u);
   QueryOptions fast;
   fast.fast = true;
   fast.fast_features = 4;

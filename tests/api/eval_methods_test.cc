@@ -60,6 +60,12 @@ TEST(EvalMethodsTest, PdsSuffixesSetTheQueryOptionsTheyName) {
   EXPECT_EQ(m.pds.gamma_rank, 1.0);
   EXPECT_EQ(m.pds.missing_cost, 0.5);
 
+  m = Parse("pds-rtd64-c32");
+  EXPECT_EQ(m.pds.rtd_sample, 64);
+  EXPECT_EQ(m.pds.rtd_sample_from, 0) << "-rtd<N> always samples";
+  EXPECT_EQ(m.pds.candidates, 32);
+  EXPECT_EQ(Parse("pds").pds.rtd_sample_from, defaults.rtd_sample_from);
+
   m = Parse("pds-fast");
   EXPECT_TRUE(m.pds.fast);
   EXPECT_EQ(m.pds.fast_features, defaults.fast_features);  // the one default, not a literal

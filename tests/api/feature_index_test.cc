@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numeric>
+#include <random>
 #include <tuple>
 #include <utility>
 
@@ -185,6 +187,100 @@ TEST_F(FeatureIndexTest, RankTargetsSearchesTheCandidatesAndOrdersTheRestByVotes
       }
     }
   }
+}
+
+}  // namespace
+}  // namespace shapedb
+
+namespace shapedb {
+namespace {
+
+// A population of `meshes` random meshes of `rows` descriptors each.
+engine::DescriptorSet RandomPopulation(int meshes, int rows, int dim, std::uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> g;
+  engine::DescriptorSet set;
+  set.features.resize(static_cast<Eigen::Index>(meshes) * rows, dim);
+  for (Eigen::Index i = 0; i < set.features.size(); ++i) set.features.data()[i] = g(rng);
+  set.first_row.push_back(0);
+  for (int m = 0; m < meshes; ++m) {
+    set.first_row.push_back(set.first_row.back() + rows);
+    set.class_of_mesh.push_back(0);
+  }
+  return set;
+}
+
+TEST(SampledQueryRtdTest, ASampleReachingEveryMeshIsTheExactListAndASmallOneIsCloseToIt) {
+  const engine::DescriptorSet population = RandomPopulation(600, 8, 6, 3);
+  const engine::DescriptorSet queries = RandomPopulation(1, 16, 6, 4);
+  const std::vector<engine::RankToDifference> exact = QueryRankToDifference(population, queries.features);
+  // The oracle: a sample that reaches every mesh, or none, is the exact list.
+  for (const auto& [near, sample] : std::vector<std::pair<std::vector<int>, int>>{{{}, 600}, {{1, 2, 3}, 597}, {{5}, 0}}) {
+    const std::vector<engine::RankToDifference> same =
+        SampledQueryRankToDifference(population, queries.features, near, sample);
+    ASSERT_EQ(same.size(), exact.size());
+    for (std::size_t p = 0; p < exact.size(); ++p) {
+      EXPECT_EQ(same[p].ranks(), exact[p].ranks());
+      EXPECT_EQ(same[p].distances(), exact[p].distances());
+    }
+  }
+  // Each row's 40 nearest meshes measured exactly (what a query's candidates stand for) and 100
+  // of the other 560: the first ranks are exact, the rest within the sample's resolution.
+  const engine::RowMatrixXf dist = engine::MinDistanceToMeshes(population, queries.features, false);
+  for (Eigen::Index p = 0; p < dist.rows(); ++p) {
+    std::vector<int> order(600);
+    std::iota(order.begin(), order.end(), 0);
+    std::sort(order.begin(), order.end(), [&](int a, int b) { return dist(p, a) < dist(p, b); });
+    const std::vector<int> near(order.begin(), order.begin() + 40);
+    const engine::RankToDifference sampled =
+        SampledQueryRankToDifference(population, queries.features.middleRows(p, 1), near, 100).front();
+    const engine::RankToDifference& whole = exact[static_cast<std::size_t>(p)];
+    ASSERT_EQ(sampled.ranks(), whole.ranks());
+    for (std::size_t j = 0; j < whole.ranks().size() && whole.ranks()[j] <= 32; ++j) {
+      EXPECT_EQ(sampled.distances()[j], whole.distances()[j]) << "rank " << whole.ranks()[j];
+    }
+    for (int r : {64, 128, 256, 512}) {
+      const double d = dist(p, order[static_cast<std::size_t>(r - 1)]);
+      EXPECT_NEAR(sampled.Rank(d), whole.Rank(d), 0.25 * r + 12) << "row " << p << " rank " << r;
+    }
+  }
+}
+
+// Through the feature sets: a sampled query's RTDs are the exact ones when the sample reaches
+// every mesh, and rtd_sample_from keeps small populations exact.
+TEST_F(FeatureIndexTest, ANewQuerysRtdsAreSampledOnlyAboveTheSize) {
+  Build();
+  const std::shared_ptr<const FeatureSets> sets = index_->At(*b_.store->GetSnapshot()).value();
+  const auto copy = [&](std::size_t mesh) {
+    std::vector<std::shared_ptr<engine::PdsFeatures>> f;
+    for (std::size_t k = 0; k < sets->scales.size(); ++k) {
+      f.push_back(std::make_shared<engine::PdsFeatures>(*sets->full[k][mesh]));
+      f.back()->rtd.clear();
+    }
+    return f;
+  };
+  const std::vector<std::shared_ptr<engine::PdsFeatures>> exact = copy(0);
+  engine::PdsSettings settings = engine::SettingsOf(QueryOptions{});
+  ASSERT_OK(MeasureNewQueryRtds(*sets, exact, settings));
+  const std::vector<std::shared_ptr<engine::PdsFeatures>> sampled = copy(0);
+  settings.rtd_sample_from = 0;
+  settings.rtd_sample = 3;
+  settings.candidates = 4;
+  ASSERT_OK(MeasureNewQueryRtds(*sets, sampled, settings));
+  const std::vector<std::shared_ptr<engine::PdsFeatures>> everything = copy(0);
+  settings.rtd_sample = 100;
+  ASSERT_OK(MeasureNewQueryRtds(*sets, everything, settings));
+  bool any_differs = false;
+  for (std::size_t k = 0; k < sets->scales.size(); ++k) {
+    ASSERT_EQ(exact[k]->rtd.size(), static_cast<std::size_t>(exact[k]->size()));
+    for (std::size_t p = 0; p < exact[k]->rtd.size(); ++p) {
+      EXPECT_EQ(exact[k]->rtd[p].ranks(), engine::RtdRanks(12));  // every mesh of the population
+      EXPECT_EQ(everything[k]->rtd[p].distances(), exact[k]->rtd[p].distances());
+      EXPECT_EQ(sampled[k]->rtd[p].ranks(), exact[k]->rtd[p].ranks());
+      any_differs = any_differs || sampled[k]->rtd[p].distances() != exact[k]->rtd[p].distances();
+    }
+  }
+  EXPECT_TRUE(any_differs);  // 4 candidates and 3 of the other 8 do not make every list
 }
 
 }  // namespace

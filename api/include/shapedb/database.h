@@ -52,6 +52,9 @@ struct ImportReport {
   std::uint64_t inserted = 0;
   std::uint64_t skipped_existing = 0;
   std::vector<ImportFailure> failures;  // in the order of the import
+  // Meshes of the import the PCA bases were fitted on (ImportOptions::fit_bases_from); 0 when
+  // the import fitted none.
+  std::uint64_t bases_fitted_on = 0;
 };
 
 // The descriptors stored for a mesh.

@@ -272,6 +272,8 @@ struct Description<ImportOptions> {
         "Skip models whose name is already stored, so an interrupted import can be rerun"));
     v(F("threads", &ImportOptions::threads, "Threads that read and describe models (0: every core)", 0, 1024));
     v(F("sync", &ImportOptions::sync, "Sync the last write to stable storage"));
+    v(F("fit_bases_from", &ImportOptions::fit_bases_from,
+        "Files from which an import into an empty database fits the PCA bases itself (0: never)", 0, 1e9));
   }
 };
 
@@ -366,6 +368,11 @@ struct Description<QueryOptions> {
     v(F("candidate_neighbors", &QueryOptions::candidate_neighbors, "Targets each query feature votes for", 1, 1 << 20));
     v(F("candidate_probes", &QueryOptions::candidate_probes, "Index groups each query feature looks into (0: all)", 0,
         1 << 20));
+    v(F("rtd_sample_from", &QueryOptions::rtd_sample_from,
+        "Population above which a new query's RTDs are sampled (its candidates exactly, rtd_sample others)", 0,
+        1 << 30));
+    v(F("rtd_sample", &QueryOptions::rtd_sample,
+        "Meshes spread over the rest that a sampled RTD measures (0: always every mesh)", 0, 1 << 30));
     v(F("within_class", &QueryOptions::within_class, "Only targets of this class or of a class below it"));
     v(F("within_ids", &QueryOptions::within_ids, "Only these targets (ids)"));
     v(F("pairs", &QueryOptions::pairs, "Return each match's matched feature pairs"));
@@ -590,6 +597,7 @@ struct Description<ImportReport> {
     v(F("inserted", &ImportReport::inserted, "Meshes stored"));
     v(F("skipped_existing", &ImportReport::skipped_existing, "Meshes skipped because their name was stored"));
     v(F("failures", &ImportReport::failures, "Models or files not stored, and why"));
+    v(F("bases_fitted_on", &ImportReport::bases_fitted_on, "Meshes of the import the PCA bases were fitted on"));
   }
 };
 

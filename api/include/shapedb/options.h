@@ -101,6 +101,16 @@ struct ImportOptions {
   int threads = 0;
   // Sync the last write (and so everything before it) to stable storage.
   bool sync = true;
+  // An import of at least this many files into a database with no meshes (and no complete
+  // PCA bases) first fits the bases on files spread over the import, as a build with default
+  // options would fit them on the same meshes, then compresses every mesh at its insert: each
+  // mesh is described once, and the build that follows describes none again (a build that
+  // fits its own bases describes FSDs again from the geometry, which a store does not keep
+  // raw). 64 is the meshes a build's FSD fit uses at the default 128 points (8192 rows), so
+  // that a small first import does not fix the bases a larger collection is then compressed
+  // with; below it the first build fits them. 0: never. Sharded databases always leave the
+  // fit to the build.
+  int fit_bases_from = 64;
 };
 
 // Bulk import of a folder of mesh files (Database::ImportFolder).
@@ -299,6 +309,16 @@ struct QueryOptions {
   int candidate_neighbors = 32;
   // Index groups each query feature looks into (0: all, the exact nearest features).
   int candidate_probes = 8;
+  // A new query's (a file's) rank-to-difference mappings are its descriptors' retrieval lists
+  // over the stored population. Up to rtd_sample_from meshes they are measured against every
+  // one; beyond, they are a stratified sample of each list (issue 37: the cost no longer grows
+  // with N): measured exactly against the query's candidates (above: the meshes most like it,
+  // where its first ranks are) and against rtd_sample meshes spread evenly over the others,
+  // each standing for its share of them. 0 in rtd_sample: always every mesh. The defaults keep
+  // every collection the benchmark measures exact (4096 > 904) and cost at 10^5 meshes about
+  // what every mesh costs at 1,100 (docs/benchmarks.md, "A query's RTDs, sampled").
+  int rtd_sample_from = 4096;
+  int rtd_sample = 1024;
   // Filters on the targets, applied before the candidate stage (so the top is the top among
   // them). within_class: only meshes of this class or of a class below it (empty, the default:
   // every mesh, classified or not); NotFound for an unknown class. within_ids: only these

@@ -1,4 +1,6 @@
+#include <algorithm>
 #include <cmath>
+#include <random>
 
 #include <gtest/gtest.h>
 
@@ -110,6 +112,48 @@ TEST(RtdTest, RanksAndMonotoneInterpolation) {
 // A maintained prefix (ranks up to L of a longer list) extrapolates beyond the L-th distance:
 // exactly, when the list follows a power law; continuously and monotonically; capped at the
 // length of the whole list. A whole list keeps its step to n.
+TEST(RtdTest, UnitWeightsGiveExactlyTheSortedList) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> u(0.f, 3.f);
+  for (int n : {1, 2, 3, 7, 64, 100, 1000}) {
+    std::vector<float> sorted(static_cast<std::size_t>(n)), ones(static_cast<std::size_t>(n), 1.f);
+    for (float& d : sorted) d = u(rng);
+    std::sort(sorted.begin(), sorted.end());
+    const RankToDifference exact = RankToDifference::FromSorted(sorted.data(), n);
+    const RankToDifference weighted = RankToDifference::FromWeighted(sorted.data(), ones.data(), n, n);
+    EXPECT_EQ(weighted.ranks(), exact.ranks()) << n;
+    EXPECT_EQ(weighted.distances(), exact.distances()) << n;
+  }
+}
+
+// A stratified sample of a list (its first 32 distances exactly, every 10th of the rest
+// standing for 10) maps distances to ranks close to the whole list's, and stays monotone.
+TEST(RtdTest, AStratifiedSampleApproximatesTheWholeList) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(0.f, 1.f);
+  constexpr int kN = 3232;
+  std::vector<float> sorted(kN);
+  for (float& d : sorted) d = 2.f * std::sqrt(u(rng));  // denser far away, as lists are
+  std::sort(sorted.begin(), sorted.end());
+  std::vector<float> sample, weight;
+  for (int i = 0; i < 32; ++i) sample.push_back(sorted[i]), weight.push_back(1.f);
+  for (int i = 32 + 5; i < kN; i += 10) sample.push_back(sorted[i]), weight.push_back(10.f);
+  const RankToDifference exact = RankToDifference::FromSorted(sorted.data(), kN);
+  const RankToDifference sampled =
+      RankToDifference::FromWeighted(sample.data(), weight.data(), static_cast<int>(sample.size()), kN);
+  ASSERT_EQ(sampled.ranks(), exact.ranks());
+  for (std::size_t j = 0; j < exact.ranks().size(); ++j) {
+    if (exact.ranks()[j] <= 32) {
+      EXPECT_EQ(sampled.distances()[j], exact.distances()[j]) << "rank " << exact.ranks()[j];  // measured exactly
+    }
+    if (j > 0) EXPECT_GE(sampled.distances()[j], sampled.distances()[j - 1]);
+  }
+  for (int r : {40, 100, 300, 1000, 3000}) {
+    const double d = sorted[static_cast<std::size_t>(r - 1)];
+    EXPECT_NEAR(sampled.Rank(d), exact.Rank(d), 0.05 * r + 10) << "rank " << r;
+  }
+}
+
 TEST(RtdTest, PrefixOfALongerListExtrapolatesAPowerLawTail) {
   constexpr int n = 900, m = 12;  // rank i at distance i^(1/m): the tail exponent is m
   std::vector<float> sorted(n);
