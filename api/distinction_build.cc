@@ -566,19 +566,27 @@ Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, cons
       std::size_t at = 0;                   // the pool's position of the next mesh's first row
       std::size_t i = 0;                    // this shard's meshes, met in id order
       for (const auto& [id, cls] : everywhere) {
-        if (pooled_out(cls)) continue;
+        // A mesh held here moves `i` on whether or not it is pooled: a held-out mesh once
+        // stopped it, and every row pooled after it was never taken (the fit then read
+        // uninitialized rows).
         const bool here = i < meshes.size() && meshes[i].id == id;
+        const std::size_t mine = i;
+        if (here) ++i;
+        if (pooled_out(cls)) continue;
         for (int p = 0; p < points; ++p, ++at) {
           if (here && at % stride == 0) {
             taken_at.push_back(at / stride);
-            taken.push_back(static_cast<Eigen::Index>(i) * points + p);
+            taken.push_back(static_cast<Eigen::Index>(mine) * points + p);
           }
         }
-        if (here) ++i;
       }
       model.generation = state.generation;
       const Eigen::Index fit_count = static_cast<Eigen::Index>((pooled + stride - 1) / stride);
       if (shards.single()) {
+        if (static_cast<Eigen::Index>(taken.size()) != fit_count) {
+          return Status::Internal("the likelihood fit took " + std::to_string(taken.size()) + " of its " +
+                                  std::to_string(fit_count) + " rows");
+        }
         engine::RowMatrixXf fit_rows(fit_count, set.features.cols());
         for (std::size_t r = 0; r < taken.size(); ++r) {
           fit_rows.row(static_cast<Eigen::Index>(taken_at[r])) = set.features.row(taken[r]);
@@ -595,6 +603,7 @@ Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, cons
             shards, w.Take(),
             [&](const std::vector<std::string>& parts, storage::LikelihoodModel* fitted) -> Status {
               engine::RowMatrixXf fit_rows(fit_count, set.features.cols());
+              Eigen::Index filled = 0;
               SHAPEDB_RETURN_IF_ERROR(ForEachPart(parts, [&](std::size_t, ByteReader& r) -> Status {
                 std::vector<std::uint64_t> where;
                 engine::RowMatrixXf part;
@@ -608,8 +617,10 @@ Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, cons
                     return Status::Corruption("a shard's fit row is misplaced");
                   fit_rows.row(static_cast<Eigen::Index>(where[r2])) = part.row(static_cast<Eigen::Index>(r2));
                 }
+                filled += part.rows();
                 return Status::OK();
               }));
+              if (filled != fit_count) return Status::Corruption("the shards' likelihood fit rows do not fill it");
               SHAPEDB_ASSIGN_OR_RETURN(fitted->gaussian, engine::FitGaussian(fit_rows));
               return Status::OK();
             },

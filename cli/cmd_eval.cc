@@ -60,7 +60,9 @@ class EvalCommand : public Command {
             "-radius<T> -normal<T> -length<T> -orient<T> (the geometric "
             "thresholds), -spacing<S> (least distance of a match's features, x RAVG), -hsd or -fsd (the descriptor "
             "searched, its distinction computed in memory; with leave-one-out pass --mode), "
-            "-sw<W>:<W>:... (one weight per scale of the database, in its order), e.g. pds-fast64, pds-l2-scale1, "
+            "-sw<W>:<W>:... (one weight per scale of the database, in its order), -exhaustive (every target "
+            "searched), -c<N> -cn<N> -cp<N> (the candidate stage's candidates, neighbours and probes), -rtd<N> (a "
+            "held-out query's RTDs always sampled: its candidates and N other meshes), e.g. pds-fast64, pds-l2-scale1, "
             "pds-hsd or pds-sw0.5:1:1:1");
     c->add_option("--matrix", matrix_, "Write each method's distance matrix (.matrix)");
     c->add_option("--plot", plot_, "Write the precision-recall curves as an SVG plot");

@@ -83,6 +83,7 @@ shapedb_test(api_tests
   api/applications_test.cc
   api/database_operations_test.cc
   api/import_bases_test.cc
+  api/distinction_build_test.cc
   api/unsupervised_distinction_test.cc
   api/partly_labeled_test.cc
   tsan_environment.cc)
