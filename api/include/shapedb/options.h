@@ -315,8 +315,10 @@ struct QueryOptions {
   // with N): measured exactly against the query's candidates (above: the meshes most like it,
   // where its first ranks are) and against rtd_sample meshes spread evenly over the others,
   // each standing for its share of them. 0 in rtd_sample: always every mesh. The defaults keep
-  // every collection the benchmark measures exact (4096 > 904) and cost at 10^5 meshes about
-  // what every mesh costs at 1,100 (docs/benchmarks.md, "A query's RTDs, sampled").
+  // the benchmark's collections exact (4096 > 904); at 100,344 meshes a scale's RTDs then take
+  // 86 ms instead of 7.7 s (every mesh of the 904 takes 56 ms), and 5-fold cross-validation
+  // with as coarse a sample (6 meshes beside the candidates, each standing for ~100) kept DCG
+  // at 72.5 against 72.4 (docs/benchmarks.md, "A query's RTDs, sampled").
   int rtd_sample_from = 4096;
   int rtd_sample = 1024;
   // Filters on the targets, applied before the candidate stage (so the top is the top among
