@@ -319,7 +319,7 @@ Status DatabaseImpl::FitBasesOnImport(std::size_t jobs, const ImportOptions& opt
   if (!fitted.bases) return Status::OK();
   // Complete from the start (no stored mesh lacks their compression), written before the first
   // mesh, under the writer lock: a mesh another thread stored meanwhile leaves the fit to the
-  // build (the held meshes are then described again).
+  // build (the held meshes are then stored uncompressed, as without bases).
   std::lock_guard<std::mutex> lock(write_mu_);
   if (pca_.Get()->state.complete) return Status::OK();
   SHAPEDB_ASSIGN_OR_RETURN(const bool stored_meanwhile, store_->HasMeshes(nullptr));
