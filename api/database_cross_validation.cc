@@ -212,16 +212,18 @@ Result<CrossValidationResult> DatabaseImpl::CrossValidate(const std::vector<Mesh
         const engine::PdsSettings settings = engine::SettingsOf(m.pds);
         const std::size_t at = slot(descriptor_of(m));
         const FeatureSets& one = *sets[at];
-        auto [entry, added] = new_queries.try_emplace({at, NewQueryRtdKey(one, settings)});
-        if (!added) continue;
-        entry->second.resize(n);
+        // Not a structured binding: the lambda below captures it (clang's C++20 refuses).
+        const auto emplaced = new_queries.try_emplace({at, NewQueryRtdKey(one, settings)});
+        if (!emplaced.second) continue;
+        std::vector<std::vector<std::shared_ptr<const engine::PdsFeatures>>>& measured_features = emplaced.first->second;
+        measured_features.resize(n);
         std::vector<Status> measured(queries.size());
         tbb::parallel_for(std::size_t{0}, queries.size(), [&](std::size_t r) {
           const std::size_t q = queries[r];
           std::vector<std::shared_ptr<engine::PdsFeatures>> f(one.scales.size());
           for (std::size_t k = 0; k < f.size(); ++k) f[k] = std::make_shared<engine::PdsFeatures>(*one.full[k][pos[q]]);
           measured[r] = MeasureNewQueryRtds(one, f, settings);
-          entry->second[q].assign(f.begin(), f.end());
+          measured_features[q].assign(f.begin(), f.end());
         });
         for (const Status& st : measured) SHAPEDB_RETURN_IF_ERROR(st);
       }
