@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <map>
 #include <set>
 
 #include "api/database_impl.h"
@@ -10,6 +11,7 @@
 #include "api/distinction_build.h"
 #include "api/shards.h"
 #include "api/wire.h"
+#include "engine/distinction/metrics.h"
 #include "engine/distinction/vertex_distinction.h"
 #include "engine/mesh/readers.h"
 #include "shapedb/fields.h"
@@ -337,12 +339,24 @@ Result<PcaInfo> DatabaseImpl::GetPcaInfo() const {
 
 Result<MeshDistinction> DatabaseImpl::GetDistinction(MeshId id) const {
   const auto snap = store_->GetSnapshot();
+  // Every shard of a sharded database answers (the mesh's owner returns): scores kept as gains
+  // are normalized by their class's size over every shard, counted before anything may fail
+  // on one shard only.
+  Result<std::optional<storage::DistinctionState>> read = store_->ReadDistinctionState(snap.get());
+  SHAPEDB_RETURN_IF_ERROR(shards_->Agree(read.status()));
+  const std::optional<storage::DistinctionState> state = std::move(*read);
+  std::map<std::string, int> class_sizes;
+  engine::DistinctionMetric metric = engine::DistinctionMetric::kDcg;
+  if (state && state->score_gains) {
+    SHAPEDB_ASSIGN_OR_RETURN(class_sizes, DistinctionClassSizes(*store_, snap.get(), *state, *shards_));
+    SHAPEDB_ASSIGN_OR_RETURN(metric, engine::ParseMetric(state->metric));
+  }
   SHAPEDB_ASSIGN_OR_RETURN(const MeshInfo mesh, store_->ReadMesh(snap.get(), id));
   MeshDistinction out;
-  SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DistinctionState> state, store_->ReadDistinctionState(snap.get()));
   if (state) {
     SHAPEDB_ASSIGN_OR_RETURN(out.distinction_class, DistinctionClassOf(*store_, snap.get(), *state, mesh));
   }
+  const auto size = class_sizes.find(out.distinction_class);
   for (std::size_t k = 0; k < config_.options.scales.size(); ++k) {
     const auto scale = static_cast<std::uint8_t>(k);
     SHAPEDB_ASSIGN_OR_RETURN(std::optional<storage::DistinctionRecord> d,
@@ -353,6 +367,13 @@ Result<MeshDistinction> DatabaseImpl::GetDistinction(MeshId id) const {
     ScaleDistinction s;
     s.scale = config_.options.scales[k];
     s.scores = std::move(d->scores);
+    if (state && state->score_gains) {
+      // Kept as gains: each over the ideal of its class's size now (0 for a class of one).
+      const int n = size == class_sizes.end() ? 0 : size->second;
+      for (float& score : s.scores) {
+        if (!std::isnan(score)) score = static_cast<float>(engine::NormalizeGain(metric, score, n));
+      }
+    }
     s.likelihood = std::move(d->likelihood);
     s.predicted = std::move(d->predicted);
     s.selected = std::move(f->indices);

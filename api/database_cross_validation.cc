@@ -26,7 +26,7 @@ namespace {
 // Not sampled, they depend on nothing else; sampled, on the sample and the candidate stage that
 // picks the meshes measured exactly.
 std::string NewQueryRtdKey(const FeatureSets& sets, const engine::PdsSettings& s) {
-  if (!(s.rtd_sample > 0 && sets.classified.front().mesh_count() > s.rtd_sample_from)) return "every mesh";
+  if (!SamplesNewQueryRtds(sets, s)) return "every mesh";
   return std::to_string(s.rtd_sample) + "/" + std::to_string(s.candidates) + "/" +
          std::to_string(s.candidate_neighbors) + "/" + std::to_string(s.candidate_probes) + "/" +
          std::to_string(s.max_radius) + "/" + std::to_string(s.max_normal);

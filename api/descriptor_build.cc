@@ -241,13 +241,19 @@ Result<std::shared_ptr<PcaSet>> FitBasesOnRows(const storage::DescriptorConfig& 
 
 namespace {
 
+// p's descriptors of type t at scale index k, compressed with basis as the store keeps them.
+Status CompressInto(PreparedMesh* p, const storage::PcaRecord& basis, DescriptorType t, std::size_t k) {
+  SHAPEDB_ASSIGN_OR_RETURN(DescriptorMatrix c, StoredCompression(basis, t, p->description, k));
+  p->compressed[{static_cast<int>(t), static_cast<int>(k)}] = std::move(c);
+  return Status::OK();
+}
+
 // p's compressed descriptors of type t at every scale, with set's bases of that type.
 Status CompressType(PreparedMesh* p, const PcaSet& set, DescriptorType t, std::size_t scales) {
   for (std::size_t k = 0; k < scales; ++k) {
     const storage::PcaRecord* basis = set.Find(t, k);
     if (basis == nullptr) return Status::Internal("no basis to compress with");
-    SHAPEDB_ASSIGN_OR_RETURN(DescriptorMatrix c, StoredCompression(*basis, t, p->description, k));
-    p->compressed[{static_cast<int>(t), static_cast<int>(k)}] = std::move(c);
+    SHAPEDB_RETURN_IF_ERROR(CompressInto(p, *basis, t, k));
   }
   return Status::OK();
 }
@@ -390,9 +396,7 @@ Status Compress(PreparedMesh* p, const PcaSet* pca) {
   for (std::size_t k = 0; k < p->description.scales.size(); ++k) {
     for (DescriptorType t : kTypes) {
       const storage::PcaRecord* basis = pca->Find(t, k);
-      if (basis == nullptr) continue;
-      SHAPEDB_ASSIGN_OR_RETURN(DescriptorMatrix c, StoredCompression(*basis, t, p->description, k));
-      p->compressed[{static_cast<int>(t), static_cast<int>(k)}] = std::move(c);
+      if (basis != nullptr) SHAPEDB_RETURN_IF_ERROR(CompressInto(p, *basis, t, k));
     }
   }
   p->compressed_generation = pca->state.generation;

@@ -244,6 +244,39 @@ Result<std::string> DistinctionClassOf(const storage::Store& store, const storag
   return DistinctionClassOf(state, mesh, b.values.row(0).data(), b.values.cols());
 }
 
+Result<std::map<std::string, int>> DistinctionClassSizes(const storage::Store& store,
+                                                         const storage::Store::Snapshot* snap,
+                                                         const storage::DistinctionState& state, Shards& shards) {
+  std::map<std::string, int> sizes;
+  Status counted = store.ForEachMesh(snap, [&](const MeshInfo& m) -> Status {
+    SHAPEDB_ASSIGN_OR_RETURN(const std::string cls, DistinctionClassOf(store, snap, state, m));
+    if (!cls.empty()) ++sizes[cls];
+    return Status::OK();
+  });
+  SHAPEDB_RETURN_IF_ERROR(shards.Agree(counted));
+  if (shards.single()) return sizes;
+  ByteWriter w;
+  w.Put<std::uint64_t>(sizes.size());
+  for (const auto& [cls, n] : sizes) {
+    w.PutString(cls);
+    w.Put<std::int32_t>(n);
+  }
+  std::map<std::string, int> all;
+  SHAPEDB_RETURN_IF_ERROR(ForEachPart(shards.AllGather(w.Take()), [&](std::size_t, ByteReader& r) -> Status {
+    std::uint64_t count = 0;
+    SHAPEDB_RETURN_IF_ERROR(r.Get(&count));
+    for (std::uint64_t i = 0; i < count; ++i) {
+      std::string cls;
+      std::int32_t n = 0;
+      SHAPEDB_RETURN_IF_ERROR(r.GetString(&cls));
+      SHAPEDB_RETURN_IF_ERROR(r.Get(&n));
+      all[cls] += n;
+    }
+    return Status::OK();
+  }));
+  return all;
+}
+
 namespace {
 
 // The class of each unclassified mesh of a labeled build (every shard's, in id order): the
@@ -406,6 +439,9 @@ Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, cons
     const index::ApproximateListOptions graph;
     out.state.list_search_breadth = approximate ? static_cast<std::uint32_t>(graph.search_breadth) : 0;
     out.state.list_search_stride = approximate ? static_cast<std::uint32_t>(graph.search_stride) : 0;
+    // Maintained scores are kept as gains wherever the metric has one, so that a class's size
+    // changing rescores nothing (index::RListOptions::score_gains).
+    out.state.score_gains = state.maintained && engine::ScoreIsGainOverIdeal(metric);
   }
 
   std::vector<storage::SampleRecord> samples;
@@ -495,6 +531,7 @@ Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, cons
       ro.distributed = !shards.single();
       ro.approximate.search_breadth = static_cast<int>(out.state.list_search_breadth);
       ro.approximate.search_stride = static_cast<int>(std::max<std::uint32_t>(1, out.state.list_search_stride));
+      ro.score_gains = out.state.score_gains;
       auto m = std::make_unique<index::RListMaintainer>(static_cast<int>(set.features.cols()), ro);
       std::vector<index::RListMaintainer::BulkMesh> bulk;
       std::vector<MeshId> held;
@@ -528,11 +565,12 @@ Result<ComputedDistinction> ComputeDistinction(const storage::Store& store, cons
             shards, held, held_rows, [&](std::size_t, const auto& ids, const auto& r) { return m->MergeBlock(ids, r); }));
         m->FinishBuild();
       }
+      // The scores themselves (what the predictor learns), whichever way the records keep them.
       for (std::size_t i = 0; i < meshes.size(); ++i) {
         if (class_of_mesh[i] < 0) continue;
         for (int p = 0; p < points; ++p) {
           score[i * static_cast<std::size_t>(points) + static_cast<std::size_t>(p)] =
-              static_cast<float>(m->Score({meshes[i].id, static_cast<std::uint32_t>(p)}));
+              static_cast<float>(m->NormalizedScore({meshes[i].id, static_cast<std::uint32_t>(p)}));
         }
       }
       ms->scales.push_back(std::move(m));

@@ -4,6 +4,7 @@
 // (what Build writes, and what the deep check compares the stored records with).
 #pragma once
 
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
@@ -83,6 +84,15 @@ using ClassOverride = std::unordered_map<MeshId, std::string>;
                                              const float* ghsd, Eigen::Index columns);
 [[nodiscard]] Result<std::string> DistinctionClassOf(const storage::Store& store, const storage::Store::Snapshot* snap,
                                                      const storage::DistinctionState& state, const MeshInfo& mesh);
+
+// How many meshes each distinction class has (DistinctionClassOf; the meshes of no class are not
+// counted), over every shard (a collective: every shard calls it, and a failure on one is every
+// shard's): what a score kept as a gain (storage::DistinctionState::score_gains) is divided by
+// the ideal of when it is read. A scan of the mesh records (and, unsupervised, of their GHSDs).
+[[nodiscard]] Result<std::map<std::string, int>> DistinctionClassSizes(const storage::Store& store,
+                                                                       const storage::Store::Snapshot* snap,
+                                                                       const storage::DistinctionState& state,
+                                                                       Shards& shards);
 
 // Whether a mesh whose distinction class is `distinction_class` (empty: none) has lists and
 // an RTD and is ranked in the lists of `state`: a classified mesh always, an unclassified one

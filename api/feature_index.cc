@@ -132,7 +132,7 @@ Result<std::shared_ptr<FeatureSets>> Assemble(const storage::Store& store, const
   }));
   sets->likelihood = std::move(models);
   sets->classified.resize(scales);
-  sets->population_index.assign(scales, std::vector<int>(n, -1));
+  sets->population_index.assign(n, -1);
   for (std::size_t k = 0; k < scales; ++k) {
     engine::DescriptorSet& set = sets->classified[k];
     set.first_row.push_back(0);
@@ -145,7 +145,7 @@ Result<std::shared_ptr<FeatureSets>> Assemble(const storage::Store& store, const
       const engine::RowMatrixXf& d = sets->full[k][i]->descriptors;
       if (set.features.size() == 0) set.features.resize(rows, d.cols());
       set.features.middleRows(set.first_row.back(), d.rows()) = d;
-      sets->population_index[k][i] = set.mesh_count();
+      if (k == 0) sets->population_index[i] = set.mesh_count();
       set.first_row.push_back(set.first_row.back() + static_cast<int>(d.rows()));
       set.class_of_mesh.push_back(0);
     }
@@ -394,6 +394,11 @@ std::vector<engine::RankToDifference> SampledQueryRankToDifference(const engine:
   return out;
 }
 
+bool SamplesNewQueryRtds(const FeatureSets& sets, const engine::PdsSettings& settings) {
+  return settings.rtd_sample > 0 && !sets.classified.empty() &&
+         sets.classified.front().mesh_count() > settings.rtd_sample_from;
+}
+
 Status MeasureNewQueryRtds(const FeatureSets& sets, const std::vector<std::shared_ptr<engine::PdsFeatures>>& features,
                            const engine::PdsSettings& settings) {
   const std::size_t scales = sets.scales.size();
@@ -406,10 +411,10 @@ Status MeasureNewQueryRtds(const FeatureSets& sets, const std::vector<std::share
   }
   const int population = sets.classified.front().mesh_count();
   std::vector<int> near;  // population indices (alike at every scale) of the query's candidates
-  const bool sampled = settings.rtd_sample > 0 && population > settings.rtd_sample_from;
+  const bool sampled = SamplesNewQueryRtds(sets, settings);
   if (sampled) {
     std::vector<char> allowed(sets.meshes.size(), 0);
-    for (std::size_t i = 0; i < sets.meshes.size(); ++i) allowed[i] = sets.population_index.front()[i] >= 0;
+    for (std::size_t i = 0; i < sets.meshes.size(); ++i) allowed[i] = sets.population_index[i] >= 0;
     std::vector<const index::CandidateIndex*> indexes;
     std::vector<const engine::PdsFeatures*> query;
     for (std::size_t k = 0; k < scales; ++k) {
@@ -419,7 +424,7 @@ Status MeasureNewQueryRtds(const FeatureSets& sets, const std::vector<std::share
     for (std::uint32_t t : index::ProposeCandidates(indexes, CandidateQueries(query, settings), sets.meshes.size(),
                                                    settings.candidate_neighbors, settings.candidate_probes,
                                                    static_cast<std::size_t>(settings.candidates), &allowed)) {
-      near.push_back(sets.population_index.front()[t]);
+      near.push_back(sets.population_index[t]);
     }
   }
   // The scales are independent.

@@ -47,8 +47,9 @@ struct FeatureSets {
   // are measured against.
   std::vector<storage::LikelihoodModel> likelihood;
   std::vector<engine::DescriptorSet> classified;
-  // Per scale and position in `meshes`: the mesh's index in `classified`, or -1 outside it.
-  std::vector<std::vector<int>> population_index;
+  // Per position in `meshes`: the mesh's index in `classified` (alike at every scale, which
+  // MeasureNewQueryRtds checks), or -1 outside it.
+  std::vector<int> population_index;
   // Per scale, the candidate index over every mesh's selected features (owners are positions
   // in `meshes`).
   std::vector<std::shared_ptr<const index::CandidateIndex>> candidates;
@@ -213,6 +214,9 @@ enum class TargetSelection { kRandom, kUnlikely, kMidLikely, kPredicted };
 // rtd_sample_from, else sampled around the candidates the candidate stage proposes for it
 // among the population. `features` (per scale of sets) gets its rtd and is Finish()ed. One
 // database; FailedPrecondition when the population is empty.
+// Whether MeasureNewQueryRtds samples (the population is larger than rtd_sample_from and
+// rtd_sample > 0): the one rule, which what caches a new query's RTDs keys by too.
+[[nodiscard]] bool SamplesNewQueryRtds(const FeatureSets& sets, const engine::PdsSettings& settings);
 [[nodiscard]] Status MeasureNewQueryRtds(const FeatureSets& sets,
                                          const std::vector<std::shared_ptr<engine::PdsFeatures>>& features,
                                          const engine::PdsSettings& settings);

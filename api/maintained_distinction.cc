@@ -176,6 +176,7 @@ Status MaintainedDistinction::Load(const PcaSet& bases) {
     ro.r = static_cast<int>(state->truncation);
     ro.metric = metric;
     ro.distributed = !shards_->single();
+    ro.score_gains = state->score_gains;
     auto m = std::make_unique<index::RListMaintainer>(basis->model.output_dim(), ro);
     const std::string where = "scale index " + std::to_string(k);
     SHAPEDB_RETURN_IF_ERROR(m->BeginLoadHeld(std::move(bulk), remote).WithContext(where));
@@ -486,7 +487,8 @@ Status MaintainedDistinction::RemoveFromLists(MeshId id, std::vector<index::RLis
   if (shards_->single()) {
     SHAPEDB_RETURN_IF_ERROR(engine::ParallelForStatus(0, scales, [&](std::size_t k) {
       const index::RListMaintainer& m = *ms->scales[k];
-      for (const index::Label& x : again[k]) lists[k].push_back(m.NearestHere(m.Descriptor(x), m.capacity(), x.mesh));
+      const index::RListMaintainer::SearchAgain asked = m.SearchAgainOf(again[k]);
+      lists[k] = m.NearestHere(asked.rows, asked.exclude, m.capacity());
       return Status::OK();
     }));
   } else {

@@ -142,12 +142,13 @@ Result<std::vector<std::vector<std::vector<index::MeshNeighbor>>>> SearchAgainEv
   ByteWriter answer;
   for (const Asked& a : asked) {
     for (std::size_t k = 0; k < scales.size(); ++k) {
-      std::vector<std::vector<index::MeshNeighbor>> nearest(a.labels[k].size());
-      (void)engine::ParallelForStatus(0, nearest.size(), [&](std::size_t i) {
-        nearest[i] = scales[k]->NearestHere(a.rows[k][i].data(), scales[k]->capacity(), a.labels[k][i].mesh);
-        return Status::OK();
-      });
-      for (const auto& list : nearest) answer.PutVector(list);
+      std::vector<float> rows;
+      std::vector<std::uint64_t> exclude;
+      for (std::size_t i = 0; i < a.labels[k].size(); ++i) {
+        rows.insert(rows.end(), a.rows[k][i].begin(), a.rows[k][i].end());
+        exclude.push_back(a.labels[k][i].mesh);
+      }
+      for (const auto& list : scales[k]->NearestHere(rows, exclude, scales[k]->capacity())) answer.PutVector(list);
     }
   }
   // This shard's lists: the nearest of every shard's nearest (each mesh is on one shard).

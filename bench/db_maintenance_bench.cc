@@ -8,12 +8,17 @@
 // records it rewrote. The held-back meshes are inserted again at the end (with new ids).
 //
 // With --each 1 every insert and remove is printed too (seconds; in memory, records, store).
+// Then the inserts by the size of the class they enter (its classified meshes with the new
+// one): median seconds and records rewritten per band of sizes; a database classified
+// coarsely (the PSB's coarse1/2/3 classifications) has classes of hundreds.
 //
 //   build/bench/bench_db_maintenance --db DB [--held 50] [--seed 2006] [--each 0|1]
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <map>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "api/database_impl.h"
@@ -89,6 +94,10 @@ int main(int argc, char** argv) {
       static_cast<double>(classified.size() - static_cast<std::size_t>(held)) * static_cast<double>(points * scales);
   std::vector<double> t_ins, t_rem, changed, records, maintain, encode, commit, mbytes, rem_maintain, rem_encode,
       rem_commit;
+  // Classified meshes per class while the held-back ones are out.
+  std::map<std::string, int> class_size;
+  for (std::size_t i = static_cast<std::size_t>(held); i < classified.size(); ++i) ++class_size[classified[i].class_name];
+  std::vector<int> sizes;  // of the class each insert entered, the new mesh included
   for (const Held& h : back) {
     shapedb::InsertOptions io;
     io.name = h.name;
@@ -96,6 +105,7 @@ int main(int argc, char** argv) {
     shapedb::Result<shapedb::MeshId> id = db->Insert(h.mesh, io);
     if (!id.ok()) return Fail(id.status());
     const shapedb::WriteStats w = impl->TEST_last_write();
+    sizes.push_back(class_size[h.cls] + 1);
     t_ins.push_back(w.seconds);
     changed.push_back(100.0 * static_cast<double>(w.lists_changed - points * scales) / others);
     records.push_back(static_cast<double>(w.records_written));
@@ -111,10 +121,11 @@ int main(int argc, char** argv) {
     rem_commit.push_back(r.commit_seconds);
     if (each) {
       std::printf(
-          "  %-12s insert %.3f s (%.3f + %.3f + %.3f), lists changed %.2f%%, %.1f MB; remove %.3f s (%.3f + %.3f + "
-          "%.3f)\n",
-          h.name.c_str(), w.seconds, w.maintain_seconds, w.records_seconds, w.commit_seconds, changed.back(),
-          mbytes.back(), r.seconds, r.maintain_seconds, r.records_seconds, r.commit_seconds);
+          "  %-12s class of %4d: insert %.3f s (%.3f + %.3f + %.3f), lists changed %.2f%%, %.0f records, %.1f MB; "
+          "remove %.3f s (%.3f + %.3f + %.3f)\n",
+          h.name.c_str(), sizes.back(), w.seconds, w.maintain_seconds, w.records_seconds, w.commit_seconds,
+          changed.back(), records.back(), mbytes.back(), r.seconds, r.maintain_seconds, r.records_seconds,
+          r.commit_seconds);
     }
     std::fflush(stdout);
   }
@@ -132,6 +143,20 @@ int main(int argc, char** argv) {
   std::printf(
       "remove parts, median s: lists and scores in memory %.3f, records computed and compared %.3f, store write %.3f\n",
       Quantile(rem_maintain, 0.5), Quantile(rem_encode, 0.5), Quantile(rem_commit, 0.5));
+  std::printf("insert by the size of the class it enters: %-11s %7s %9s %9s %9s\n", "class size", "inserts",
+              "median s", "p90 s", "records");
+  for (const auto& [lo, hi] : std::vector<std::pair<int, int>>{{1, 15}, {16, 63}, {64, 255}, {256, 1 << 30}}) {
+    std::vector<double> t, rec;
+    for (std::size_t i = 0; i < sizes.size(); ++i) {
+      if (sizes[i] < lo || sizes[i] > hi) continue;
+      t.push_back(t_ins[i]);
+      rec.push_back(records[i]);
+    }
+    if (t.empty()) continue;
+    const std::string band = hi > (1 << 29) ? std::to_string(lo) + "+" : std::to_string(lo) + "-" + std::to_string(hi);
+    std::printf("%48s %-11s %7zu %9.3f %9.3f %9.0f\n", "", band.c_str(), t.size(), Quantile(t, 0.5), Quantile(t, 0.9),
+                Quantile(rec, 0.5));
+  }
   for (const Held& h : back) {
     shapedb::InsertOptions io;
     io.name = h.name;

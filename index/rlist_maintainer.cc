@@ -54,8 +54,13 @@ void RListChanges::Append(RListChanges&& other) {
 }
 
 RListMaintainer::RListMaintainer(int dimension, RListOptions options)
-    : d_(dimension), options_(options), tree_(NewCoverTree(dimension)) {
+    : d_(dimension),
+      options_(options),
+      // Only the reverse-range search needs a tree; a scan and its searches again are products.
+      tree_(options.scan_candidates ? nullptr : NewCoverTree(dimension)) {
   options_.spare = static_cast<int>(RListCapacity(options_)) - options_.r;
+  // A metric whose score is no gain over an ideal has nothing else to keep.
+  options_.score_gains = options_.score_gains && engine::ScoreIsGainOverIdeal(options_.metric);
 }
 
 const RListMaintainer::MeshEntry* RListMaintainer::Find(std::uint64_t mesh) const {
@@ -137,7 +142,12 @@ double RListMaintainer::ComputeScore(const MeshEntry& m, std::size_t p) const {
   const Slot* list = ListOf(m, p);
   const std::size_t n = std::min<std::size_t>(m.length[p], static_cast<std::size_t>(options_.r));
   engine::RelevantRanks(n, m.class_id, [&](std::size_t i) { return by_ordinal_[list[i].mesh]->class_id; }, &ranks);
-  return engine::ScoreRanks(options_.metric, ranks, class_size_.at(m.class_id), options_.r);
+  return KeptScore(ranks, m.class_id);
+}
+
+double RListMaintainer::KeptScore(const std::vector<int>& ranks, int class_id) const {
+  if (options_.score_gains) return engine::RankGain(options_.metric, ranks, options_.r);
+  return engine::ScoreRanks(options_.metric, ranks, class_size_.at(class_id), options_.r);
 }
 
 void RListMaintainer::SetList(MeshEntry* m, std::size_t p, const std::vector<MeshNeighbor>& list) {
@@ -162,6 +172,8 @@ void RListMaintainer::ListChanged(MeshEntry* m, std::size_t p) {
 }
 
 void RListMaintainer::Rescore(int class_id, RListChanges* changes) {
+  // A gain does not depend on the class's size: only the changed lists rescore.
+  if (options_.score_gains) class_id = -1;
   for (const auto& [id, m] : meshes_) {
     if (class_id < 0 || m.class_id != class_id) continue;  // unclassified meshes have no scores
     for (std::size_t p = 0; p < Rows(m); ++p) changes->scores.insert({id, static_cast<std::uint32_t>(p)});
@@ -369,7 +381,7 @@ Status RListMaintainer::ApplyInsert(const InsertPlan& plan, std::uint64_t mesh, 
     // The new descriptors become searchable, then get their own lists (which exclude them).
     const std::size_t rows = Rows(added);
     if (own.size() != rows) return Status::Internal("a new mesh's lists and rows differ in number");
-    for (std::size_t j = 0; j < rows; ++j) {
+    for (std::size_t j = 0; j < rows && tree_; ++j) {
       SHAPEDB_RETURN_IF_ERROR(tree_->Insert({mesh, static_cast<std::uint32_t>(j)}, Row(added, j)));
     }
     for (std::size_t j = 0; j < rows; ++j) {
@@ -399,7 +411,9 @@ Result<std::vector<Label>> RListMaintainer::BeginRemove(std::uint64_t mesh, RLis
   const int class_id = found->second.class_id;
   const std::uint32_t ordinal = found->second.ordinal;
   const std::size_t rows = Rows(found->second);
-  for (std::size_t j = 0; j < rows; ++j) SHAPEDB_RETURN_IF_ERROR(tree_->Remove({mesh, static_cast<std::uint32_t>(j)}));
+  for (std::size_t j = 0; j < rows && tree_; ++j) {
+    SHAPEDB_RETURN_IF_ERROR(tree_->Remove({mesh, static_cast<std::uint32_t>(j)}));
+  }
   descriptor_count_ -= rows;
   meshes_.erase(found);
   by_ordinal_[ordinal] = nullptr;
@@ -463,8 +477,29 @@ const float* RListMaintainer::Descriptor(Label label) const {
   return m == nullptr || label.point >= Rows(*m) ? nullptr : Row(*m, label.point);
 }
 
-std::vector<MeshNeighbor> RListMaintainer::NearestHere(const float* q, std::size_t limit, std::uint64_t exclude) const {
-  return tree_->NearestMeshes(q, limit, exclude, nullptr);
+std::vector<std::vector<MeshNeighbor>> RListMaintainer::NearestHere(const std::vector<float>& queries,
+                                                                   const std::vector<std::uint64_t>& exclude,
+                                                                   std::size_t limit) const {
+  if (tree_) {
+    std::vector<std::vector<MeshNeighbor>> out;
+    for (std::size_t i = 0; i < exclude.size(); ++i) {
+      out.push_back(tree_->NearestMeshes(&queries[i * static_cast<std::size_t>(d_)], limit, exclude[i], nullptr));
+    }
+    return out;
+  }
+  // One blocked product over every held descriptor for all of them (the tree's answers, ties
+  // included: ExactMeshLists' contract).
+  return ExactMeshListsOfRows(queries, exclude, HeldRows(), d_, limit);
+}
+
+RListMaintainer::SearchAgain RListMaintainer::SearchAgainOf(const std::vector<Label>& labels) const {
+  SearchAgain out;
+  for (const Label& x : labels) {
+    const float* row = Descriptor(x);
+    out.rows.insert(out.rows.end(), row, row + d_);
+    out.exclude.push_back(x.mesh);
+  }
+  return out;
 }
 
 Status RListMaintainer::FinishRemove(const std::vector<Label>& searched,
@@ -493,10 +528,8 @@ Status RListMaintainer::Remove(std::uint64_t mesh, RListChanges* changes) {
   const int class_id = ClassOf(mesh);
   SHAPEDB_ASSIGN_OR_RETURN(const std::vector<Label> again, BeginRemove(mesh, &out));
   // One shard: the nearest meshes here are the lists.
-  std::vector<std::vector<MeshNeighbor>> lists;
-  lists.reserve(again.size());
-  for (const Label& x : again) lists.push_back(NearestHere(Descriptor(x), capacity(), x.mesh));
-  return FinishRemove(again, lists, class_id, &out);
+  const SearchAgain asked = SearchAgainOf(again);
+  return FinishRemove(again, NearestHere(asked.rows, asked.exclude, capacity()), class_id, &out);
 }
 
 Status RListMaintainer::IndexAll(std::vector<BulkMesh> meshes) {
@@ -516,6 +549,7 @@ Status RListMaintainer::IndexAll(std::vector<BulkMesh> meshes) {
     }
     AddEntry(m.mesh, m.class_id, std::move(m.descriptors));
   }
+  if (!tree_) return Status::OK();
   for (const auto& [id, m] : meshes_) {
     for (std::size_t p = 0; p < Rows(m); ++p) {
       SHAPEDB_RETURN_IF_ERROR(tree_->Insert({id, static_cast<std::uint32_t>(p)}, Row(m, p)));
@@ -815,6 +849,17 @@ double RListMaintainer::Score(Label label) const {
   return m == nullptr || label.point >= Rows(*m) ? std::nan("") : m->scores[label.point];
 }
 
+double RListMaintainer::NormalizedScore(Label label) const {
+  const double kept = Score(label);
+  if (!options_.score_gains || std::isnan(kept)) return kept;
+  return engine::NormalizeGain(options_.metric, kept, ClassSize(Find(label.mesh)->class_id));
+}
+
+int RListMaintainer::ClassSize(int class_id) const {
+  const auto it = class_size_.find(class_id);
+  return it == class_size_.end() ? 0 : it->second;
+}
+
 RListMaintainer::Memory RListMaintainer::MemoryUse() const {
   Memory out;
   for (const auto& [id, m] : meshes_) {
@@ -824,7 +869,7 @@ RListMaintainer::Memory RListMaintainer::MemoryUse() const {
         m.length.capacity() * sizeof(std::uint32_t) + (m.scores.capacity() + m.limits.capacity()) * sizeof(double);
     out.distances += m.distances.capacity() * sizeof(double);
   }
-  out.tree = tree_->MemoryUse();
+  out.tree = tree_ ? tree_->MemoryUse() : 0;
   return out;
 }
 
@@ -857,8 +902,7 @@ RListMaintainer::Snapshot RListMaintainer::FromScratch() const {
       std::vector<int> ranks;
       engine::RelevantRanks(all.size(), m.class_id, [&](std::size_t i) { return meshes_.at(all[i].mesh).class_id; },
                             &ranks);
-      s.scores[l] = m.class_id < 0 ? std::nan("")
-                                   : engine::ScoreRanks(options_.metric, ranks, class_size_.at(m.class_id), options_.r);
+      s.scores[l] = m.class_id < 0 ? std::nan("") : KeptScore(ranks, m.class_id);
       s.lists[l] = std::move(all);
     }
   }

@@ -5,11 +5,14 @@
 // class -1 (unclassified, in a state that lists every mesh) has lists but no scores, and in
 // other lists is neither a hit nor a miss (engine::RelevantRanks).
 // Internally a list holds the exact first L meshes for some R <= L <= R + spare (or all of
-// them when fewer exist); a removal that leaves fewer than R searches the cover tree again.
-// Memory: 8 bytes per list entry (R + spare slots per descriptor), plus the descriptors and
-// the cover tree; linear in the number of meshes.
+// them when fewer exist); a removal that leaves fewer than R searches again (one blocked
+// product over every held descriptor for all the lists it shortened).
+// Memory: 8 bytes per list entry (R + spare slots per descriptor), plus the descriptors (and a
+// cover tree, only where inserts search one: scan_candidates false); linear in the number of
+// meshes.
 // Inserting or removing a mesh updates exactly the lists it enters or leaves, and
-// rescores those whose first R entries changed and every descriptor whose class changed size;
+// rescores those whose first R entries changed (and, unless scores are kept as gains
+// (RListOptions::score_gains), every descriptor whose class changed size);
 // the result always equals a computation from scratch on the same descriptors
 // (RListMaintainer::FromScratch, the oracle).
 //
@@ -50,6 +53,8 @@ struct RListOptions {
   // distance to the new mesh by one blocked matrix product (exact, and on the PSB's 51-d
   // descriptors much faster); false, the cover tree's reverse-range search with each list's
   // threshold as its weight (our exact form of §6.2.4's N neighbours and index of Rdist).
+  // Only false keeps a cover tree (about a quarter of the state's memory, and most of a load's
+  // time); with true, a remove's searches again are blocked products as well.
   bool scan_candidates = true;
   // Lists may name meshes held by other shards (see the top of this file). Default false: one
   // database, whose lists' distances are measured again from its own descriptors.
@@ -59,6 +64,14 @@ struct RListOptions {
   // approximate, distances exact). Not with `distributed` (a sharded build's lists are exact).
   // Inserts, removes and loads are the same either way.
   ApproximateListOptions approximate = {.search_breadth = 0};
+  // Scores are kept as the metric's gain over the first R (engine::RankGain), which does not
+  // depend on the class's size, instead of the gain over the class's ideal: a mesh entering or
+  // leaving a class then rescores only the lists whose first R entries changed, not every
+  // descriptor of the class, and a reader normalizes (NormalizedScore; the database divides by
+  // the ideal of the class's size when it reads). Only for metrics whose score is such a gain
+  // (engine::ScoreIsGainOverIdeal; ignored for the others); default false, the normalized
+  // score kept and the class rescored (a state stored before it).
+  bool score_gains = false;
 };
 
 // What an insert or remove changed, for the caller to write and to measure.
@@ -131,9 +144,18 @@ class RListMaintainer final {
   // leaves shorter than R (while other meshes remain) are returned, to be searched again over
   // every shard and given to FinishRemove.
   [[nodiscard]] Result<std::vector<Label>> BeginRemove(std::uint64_t mesh, RListChanges* changes);
-  // The `limit` nearest meshes held here to q, other than `exclude` (a shard's part of a search
-  // over every shard).
-  [[nodiscard]] std::vector<MeshNeighbor> NearestHere(const float* q, std::size_t limit, std::uint64_t exclude) const;
+  // For each of the #Q by dimension rows `queries`, the `limit` nearest meshes held here other
+  // than its `exclude` (one per row): a search again of shortened lists (all of a remove's at
+  // once), or a shard's part of one over every shard.
+  [[nodiscard]] std::vector<std::vector<MeshNeighbor>> NearestHere(const std::vector<float>& queries,
+                                                                   const std::vector<std::uint64_t>& exclude,
+                                                                   std::size_t limit) const;
+  // What NearestHere asks to search the lists `labels` again: their descriptors and meshes.
+  struct SearchAgain {
+    std::vector<float> rows;
+    std::vector<std::uint64_t> exclude;
+  };
+  [[nodiscard]] SearchAgain SearchAgainOf(const std::vector<Label>& labels) const;
   // The descriptor of a list held here (what a search again looks for).
   [[nodiscard]] const float* Descriptor(Label label) const;
   // The lists BeginRemove returned, each with its new contents (per label, nearest first), and
@@ -201,8 +223,13 @@ class RListMaintainer final {
   // Its length (0 when not indexed), and the distance of entry i (< length).
   [[nodiscard]] std::size_t ListLength(Label label) const;
   [[nodiscard]] double ListDistance(Label label, std::size_t i) const;
-  // Its score (NaN when it has no list).
+  // Its score as kept (NaN when it has no list or its mesh is unclassified): the gain where
+  // options().score_gains, else the normalized score.
   [[nodiscard]] double Score(Label label) const;
+  // Its score normalized by its class's ideal, whichever way it is kept (ScoreRanks' value).
+  [[nodiscard]] double NormalizedScore(Label label) const;
+  // Meshes of a class (every shard's; 0 when none).
+  [[nodiscard]] int ClassSize(int class_id) const;
   // Descriptors held here (those with lists).
   [[nodiscard]] std::size_t descriptor_count() const { return descriptor_count_; }
   // The meshes the lists run over (every shard's).
@@ -216,7 +243,8 @@ class RListMaintainer final {
     std::size_t lists = 0;        // list entries (8 bytes each, R + spare slots per descriptor)
     std::size_t descriptors = 0;  // the maintainer's copy of the descriptors
     std::size_t per_list = 0;     // lengths, scores and limits
-    std::size_t tree = 0;         // the cover tree (its nodes and its copy of the descriptors)
+    std::size_t tree = 0;         // the cover tree (its nodes and its copy of the descriptors;
+                                  // none unless inserts search it: scan_candidates false)
     std::size_t distances = 0;    // distributed: every entry's distance
   };
   [[nodiscard]] Memory MemoryUse() const;
@@ -290,10 +318,13 @@ class RListMaintainer final {
   // After every list was written by a bulk step: every limit, score and tree weight.
   void FinishLists();
   [[nodiscard]] double ComputeScore(const MeshEntry& m, std::size_t p) const;
+  // The score of a list with these relevant ranks, for a mesh of class_id, as it is kept.
+  [[nodiscard]] double KeptScore(const std::vector<int>& ranks, int class_id) const;
   // Distance from a descriptor to a mesh's nearest descriptor, and which one (lower point on ties).
   [[nodiscard]] MeshNeighbor MeshDistance(const float* x, const MeshEntry& mesh) const;
-  // Rescores every descriptor of class_id (none for -1) and every one in changes->prefixes
-  // (lists whose first R entries changed); a change beyond R leaves a score as it was.
+  // Rescores every descriptor of class_id (none for -1, nor where scores are kept as gains,
+  // which the class's size does not change) and every one in changes->prefixes (lists whose
+  // first R entries changed); a change beyond R leaves a score as it was.
   void Rescore(int class_id, RListChanges* changes);
   // Indexes bulk meshes (the first step of BuildAll and of a load).
   Status IndexAll(std::vector<BulkMesh> meshes);
@@ -307,7 +338,7 @@ class RListMaintainer final {
 
   int d_;
   RListOptions options_;
-  std::unique_ptr<NearestIndex> tree_;
+  std::unique_ptr<NearestIndex> tree_;  // null unless !options_.scan_candidates
   std::map<std::uint64_t, MeshEntry> meshes_;  // by id: (mesh, point) order everywhere
   // By ordinal: the entry (map nodes are stable) or null when the ordinal is free. Ordinals
   // are reused: a removed mesh leaves no list that names it.

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "engine/distinction/metrics.h"
 #include "storage/capnp_util.h"
 #include "storage/keys.h"
 
@@ -344,6 +345,7 @@ std::string EncodeDistinctionState(const DistinctionState& s) {
   b.setApproximateListsFrom(s.approximate_lists_from);
   b.setListSearchBreadth(s.list_search_breadth);
   b.setListSearchStride(s.list_search_stride);
+  b.setScoreGains(s.score_gains);
   return ToBytes(message);
 }
 
@@ -395,6 +397,12 @@ Result<DistinctionState> DecodeDistinctionState(std::string_view bytes) {
         s.list_search_stride = in.getListSearchStride();
         if (s.list_search_breadth > 0 && (!s.maintained || s.list_search_stride == 0))
           return Status::Corruption("distinction state's approximate lists are malformed");
+        s.score_gains = in.getScoreGains();
+        if (s.score_gains) {
+          const Result<engine::DistinctionMetric> metric = engine::ParseMetric(s.metric);
+          if (!s.maintained || !metric.ok() || !engine::ScoreIsGainOverIdeal(*metric))
+            return Status::Corruption("distinction state keeps score gains of a metric or mode without them");
+        }
         if (s.descriptor_type != 1 && s.descriptor_type != 2) {
           return Status::Corruption("distinction state names descriptor type " + std::to_string(s.descriptor_type) +
                                     " (1 HSD or 2 FSD)");

@@ -22,7 +22,7 @@ inline constexpr std::string_view kDistinctionStateKey = "distinction/state";
 
 struct DistinctionRecord {
   std::uint64_t generation = 0;
-  std::vector<float> scores;  // NaN for an unclassified mesh
+  std::vector<float> scores;  // NaN for an unclassified mesh; gains where the state's score_gains
   std::vector<float> likelihood;
   std::vector<float> predicted;
 };
@@ -88,6 +88,11 @@ struct DistinctionState {
   // exact. Maintenance keeps lists as they are and enters or repairs them exactly.
   std::uint32_t list_search_breadth = 0;
   std::uint32_t list_search_stride = 0;
+  // Maintained states: the records' scores are the metric's gain (engine::RankGain), which no
+  // class's size changes, so that an insert rescores only the lists it enters; a reader divides
+  // by the ideal of the class's size (engine::NormalizeGain). What every maintained build with
+  // such a metric makes since issue 37; false: the normalized scores (states stored before it).
+  bool score_gains = false;
 
   // The class predicted for an unclassified mesh at the build, empty when none.
   [[nodiscard]] const std::string& PredictedClassOf(std::uint64_t mesh) const;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <vector>
 
 namespace shapedb::engine {
@@ -83,9 +84,82 @@ double DcgWeight(DistinctionMetric metric, int rank) {
   return p > 0 ? std::pow(static_cast<double>(rank), -p) : 0.0;
 }
 
+bool ScoreIsGainOverIdeal(DistinctionMetric metric) {
+  switch (metric) {
+    case DistinctionMetric::kFirstTier:
+    case DistinctionMetric::kSecondTier:
+    case DistinctionMetric::kEMeasure: return false;
+    default: return true;
+  }
+}
+
+double RankGain(DistinctionMetric metric, const std::vector<int>& relevant_ranks, int truncation) {
+  const int limit = truncation > 0 ? truncation : std::numeric_limits<int>::max();
+  switch (metric) {
+    case DistinctionMetric::kNn: return !relevant_ranks.empty() && relevant_ranks.front() == 1 && limit >= 1 ? 1.0 : 0.0;
+    case DistinctionMetric::kNn3: {
+      double got = 0;
+      for (int rank : relevant_ranks) {
+        if (rank <= 3 && rank <= limit) got += 1.0 / rank;
+      }
+      return got;
+    }
+    case DistinctionMetric::kTopTen: {
+      int h = 0;
+      for (int rank : relevant_ranks) {
+        if (rank <= 10 && rank <= limit) ++h;
+      }
+      return static_cast<double>(h);
+    }
+    case DistinctionMetric::kFirstTier:
+    case DistinctionMetric::kSecondTier:
+    case DistinctionMetric::kEMeasure: return std::nan("");  // not a gain over an ideal
+    default: break;
+  }
+  // The DCG family: the sum of weights at relevant ranks.
+  double got = 0;
+  for (int rank : relevant_ranks) {
+    if (rank <= limit) got += DcgWeight(metric, rank);
+  }
+  return got;
+}
+
+double IdealGain(DistinctionMetric metric, int class_size) {
+  const int r = class_size - 1;  // relevant meshes in the database
+  if (r <= 0) return 0.0;
+  switch (metric) {
+    case DistinctionMetric::kNn: return 1.0;
+    case DistinctionMetric::kNn3: {
+      double ideal = 0;
+      for (int i = 1; i <= 3; ++i) {
+        if (i <= r) ideal += 1.0 / i;
+      }
+      return ideal;
+    }
+    case DistinctionMetric::kTopTen: return static_cast<double>(std::min(10, r));
+    case DistinctionMetric::kFirstTier:
+    case DistinctionMetric::kSecondTier:
+    case DistinctionMetric::kEMeasure: return std::nan("");
+    default: break;
+  }
+  // The DCG family: the weights of the first C - 1 ranks.
+  if (metric == DistinctionMetric::kDcg && r <= DcgTable::kSize) return Dcg().ideal[static_cast<std::size_t>(r)];
+  double ideal = 0;
+  for (int j = 1; j <= r; ++j) ideal += DcgWeight(metric, j);
+  return ideal;
+}
+
+double NormalizeGain(DistinctionMetric metric, double gain, int class_size) {
+  const double ideal = IdealGain(metric, class_size);
+  return ideal > 0 ? gain / ideal : 0.0;
+}
+
 double ScoreRanks(DistinctionMetric metric, const std::vector<int>& relevant_ranks, int class_size, int truncation) {
   const int r = class_size - 1;  // relevant meshes in the database
   if (r <= 0) return 0.0;
+  if (ScoreIsGainOverIdeal(metric)) {
+    return NormalizeGain(metric, RankGain(metric, relevant_ranks, truncation), class_size);
+  }
   const int limit = truncation > 0 ? truncation : std::numeric_limits<int>::max();
   const auto hits_within = [&](int n) {
     int h = 0;
@@ -95,40 +169,15 @@ double ScoreRanks(DistinctionMetric metric, const std::vector<int>& relevant_ran
     return h;
   };
   switch (metric) {
-    case DistinctionMetric::kNn:
-      return !relevant_ranks.empty() && relevant_ranks.front() == 1 && limit >= 1 ? 1.0 : 0.0;
-    case DistinctionMetric::kNn3: {
-      double got = 0, ideal = 0;
-      for (int i = 1; i <= 3; ++i) {
-        if (i <= r) ideal += 1.0 / i;
-      }
-      for (int rank : relevant_ranks) {
-        if (rank <= 3 && rank <= limit) got += 1.0 / rank;
-      }
-      return got / ideal;
-    }
-    case DistinctionMetric::kTopTen: return static_cast<double>(hits_within(10)) / std::min(10, r);
     case DistinctionMetric::kFirstTier: return static_cast<double>(hits_within(r)) / r;
     case DistinctionMetric::kSecondTier: return static_cast<double>(hits_within(2 * r)) / r;
-    case DistinctionMetric::kEMeasure: {
+    default: {  // the E-measure
       const int h = hits_within(32);
       if (h == 0) return 0.0;
       const double p = h / 32.0, rec = static_cast<double>(h) / r;
       return 2.0 / (1.0 / p + 1.0 / rec);
     }
-    default: break;
   }
-  // The DCG family: sum of weights at relevant ranks over the ideal (the first C - 1 ranks).
-  double got = 0, ideal = 0;
-  for (int rank : relevant_ranks) {
-    if (rank <= limit) got += DcgWeight(metric, rank);
-  }
-  if (metric == DistinctionMetric::kDcg && r <= DcgTable::kSize) {
-    ideal = Dcg().ideal[static_cast<std::size_t>(r)];
-  } else {
-    for (int j = 1; j <= r; ++j) ideal += DcgWeight(metric, j);
-  }
-  return got / ideal;
 }
 
 }  // namespace shapedb::engine

@@ -55,6 +55,20 @@ void RelevantRanks(std::size_t n, int own, const ClassAt& class_at, std::vector<
   }
 }
 
+// Whether a metric's score is a gain that does not depend on the class's size, divided by an
+// ideal that depends on nothing else (NN, NN3, top 10 and the DCG family; not the tiers, whose
+// cutoff is the class's size, nor the E-measure, whose recall is over it). Such a score can be
+// kept as its gain and normalized when it is read, so that a class changing size changes no
+// kept score: a maintained insert then rescores only the lists it enters (issue 37).
+[[nodiscard]] bool ScoreIsGainOverIdeal(DistinctionMetric metric);
+// For those metrics: the gain of a list (what ScoreRanks divides; relevant ranks and
+// truncation as ScoreRanks takes them), and the ideal of a class of class_size members (0 when
+// it has no other member). ScoreRanks returns exactly NormalizeGain(RankGain(...), ...).
+[[nodiscard]] double RankGain(DistinctionMetric metric, const std::vector<int>& relevant_ranks, int truncation = 0);
+[[nodiscard]] double IdealGain(DistinctionMetric metric, int class_size);
+// gain / IdealGain(metric, class_size), 0 where the ideal is 0 (a class of one).
+[[nodiscard]] double NormalizeGain(DistinctionMetric metric, double gain, int class_size);
+
 // Gain weight of rank i (1-based) for the DCG family; 0 for the others.
 [[nodiscard]] double DcgWeight(DistinctionMetric metric, int rank);
 

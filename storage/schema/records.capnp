@@ -137,7 +137,8 @@ struct PcaState {
 struct DistinctionRecord {
   schemaVersion @0 :UInt16;
   generation @1 :UInt64;        # the distinction build that wrote it
-  scores @2 :Data;              # float32 per descriptor; NaN when the mesh is unclassified
+  scores @2 :Data;              # float32 per descriptor; NaN when the mesh is unclassified; the
+                                # score's gain where the state's scoreGains (normalized when read)
   likelihood @3 :Data;          # float32 log-likelihood per descriptor under the scale's Gaussian
   predicted @4 :Data;           # float32 predicted distinction per descriptor
 }
@@ -205,6 +206,12 @@ struct DistinctionState {
   listSearchBreadth @19 :UInt32;      # > 0: the build's lists were approximate, their meshes proposed
   listSearchStride @20 :UInt32;       # by an HNSW graph (index/approximate_lists.h) with this
                                       # search breadth and stride; 0: every list is exact
+  scoreGains @21 :Bool;               # maintained states: every DistinctionRecord's scores are the
+                                      # metric's gain over the first R (engine::RankGain), which no
+                                      # class's size changes, and a reader divides by the ideal of
+                                      # the class's size (engine::NormalizeGain); false (states
+                                      # stored before it, or a metric with no gain): the scores
+                                      # themselves, every class rescored when its size changes
 }
 
 # Column family "reverse", key = scale index (1 byte), mesh id (8), point (2, big-endian): the

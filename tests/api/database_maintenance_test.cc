@@ -126,6 +126,54 @@ TEST_F(DatabaseMaintenanceTest, RandomInsertsRemovesReclassificationsAndReopensS
   ASSERT_NO_FATAL_FAILURE(ExpectSameDistinction(maintained, AllDistinction(*db_)));
 }
 
+// A maintained state keeps scores as gains (issue 37: a class's growth rescores nothing); read
+// back they are the scores an exact build of the same R computes, through every insert into a
+// class, remove from it and reclassification.
+TEST_F(DatabaseMaintenanceTest, ScoresKeptAsGainsReadAsAnExactBuildsOfTheSameR) {
+  BuildOptions exact = Maintained(4);
+  exact.mode = BuildMode::kExact;
+  const auto expect_exact_scores = [&](const std::string& where) {
+    const auto maintained = AllDistinction(*db_);
+    ASSERT_TRUE(db_->Build(exact).ok());
+    ASSERT_FALSE(db_->GetDistinctionInfo().value().maintained);
+    const auto computed = AllDistinction(*db_);
+    ASSERT_EQ(maintained.size(), computed.size());
+    int scored = 0;
+    for (const auto& [id, scales] : maintained) {
+      for (std::size_t k = 0; k < scales.size(); ++k) {
+        const std::vector<float>&x = scales[k].scores, &y = computed.at(id)[k].scores;
+        ASSERT_EQ(x.size(), y.size());
+        for (std::size_t p = 0; p < x.size(); ++p) {
+          if (std::isnan(y[p])) {
+            EXPECT_TRUE(std::isnan(x[p])) << where << ", mesh " << id;
+            continue;
+          }
+          ++scored;
+          EXPECT_GE(x[p], 0.0f);
+          EXPECT_LE(x[p], 1.0f);
+          EXPECT_NEAR(x[p], y[p], 1e-6) << where << ", mesh " << id << " scale " << k << " point " << p;
+        }
+      }
+    }
+    EXPECT_GT(scored, 0) << where;
+    ASSERT_TRUE(db_->Build(Maintained(4)).ok());
+  };
+  ASSERT_TRUE(db_->Build(Maintained(4)).ok());
+  ASSERT_NO_FATAL_FAILURE(expect_exact_scores("after the build"));
+  // Each write below changes a class's size and so the ideal its members are normalized by.
+  ASSERT_TRUE(db_->Insert(Shape(12), {.name = "m12", .class_name = Class(12), .create_class = true}).ok());
+  ASSERT_TRUE(db_->Insert(Shape(16), {.name = "m16", .class_name = Class(16), .create_class = true}).ok());
+  ASSERT_NO_FATAL_FAILURE(ExpectExact("after two inserts into a class"));
+  const auto inserted = AllDistinction(*db_);
+  ASSERT_NO_FATAL_FAILURE(expect_exact_scores("after two inserts into a class"));
+  // The rebuild in between stores what maintenance had (gains, not normalized scores).
+  ASSERT_NO_FATAL_FAILURE(ExpectSameDistinction(inserted, AllDistinction(*db_)));
+  ASSERT_TRUE(db_->Remove(db_->FindByName("m4").value()).ok());
+  ASSERT_TRUE(db_->SetClass(db_->FindByName("m1").value(), Class(2)).ok());
+  ASSERT_NO_FATAL_FAILURE(ExpectExact("after a remove and a reclassification"));
+  ASSERT_NO_FATAL_FAILURE(expect_exact_scores("after a remove and a reclassification"));
+}
+
 TEST_F(DatabaseMaintenanceTest, QueriesWorkAndExactBuildLeavesMaintenance) {
   ASSERT_TRUE(db_->Build(Maintained(8)).ok());
   ASSERT_TRUE(db_->Insert(Shape(12), {.name = "m12", .class_name = Class(12), .create_class = true}).ok());

@@ -1,10 +1,12 @@
 // The maintained R-lists and scores equal a from-scratch computation after every step of
 // random insert and remove sequences (exact, ties included), for several R and spare sizes.
+#include <cmath>
 #include <map>
 
 #include <gtest/gtest.h>
 
 #include "engine/common/random.h"
+#include "engine/distinction/metrics.h"
 #include "index/exact_lists.h"
 #include "index/rlist_maintainer.h"
 #include "tests/test_util.h"
@@ -101,6 +103,7 @@ struct Case {
   int r, spare;
   bool scan = true;  // candidates by a full product (true) or the tree's reverse range (false)
   bool unclassified = false;  // every third mesh is in the lists unclassified (class -1)
+  bool gains = false;         // scores kept as gains (RListOptions::score_gains)
 };
 
 class RListMaintainerTest : public ::testing::TestWithParam<Case> {};
@@ -116,6 +119,7 @@ TEST_P(RListMaintainerTest, EqualsFromScratchAfterEveryInsertAndRemove) {
   o.r = c.r;
   o.spare = c.spare;
   o.scan_candidates = c.scan;
+  o.score_gains = c.gains;
   RListMaintainer m(d, o);
   engine::Rng rng(99);
   std::vector<std::uint64_t> in, out;
@@ -137,6 +141,10 @@ TEST_P(RListMaintainerTest, EqualsFromScratchAfterEveryInsertAndRemove) {
         const bool changed = !before.lists.contains(label) || before.lists.at(label) != list;
         ASSERT_EQ(changed, changes.prefixes.contains(label)) << "step " << step;
       }
+      // Gains: the class's growth rescores nothing else.
+      if (c.gains) {
+        EXPECT_EQ(changes.scores, changes.prefixes) << "step " << step;
+      }
     } else {
       const auto k = static_cast<std::size_t>(rng.UniformInt(0, static_cast<std::int64_t>(in.size()) - 1));
       const std::uint64_t id = in[k];
@@ -155,12 +163,78 @@ INSTANTIATE_TEST_SUITE_P(Sizes, RListMaintainerTest,
                          ::testing::Values(Case{1, 0}, Case{4, 0}, Case{4, 2}, Case{8, -1}, Case{16, 8}, Case{64, 0},
                                            Case{1, 0, false}, Case{4, 2, false}, Case{8, -1, false},
                                            Case{64, 0, false}, Case{4, 2, true, true}, Case{8, -1, false, true},
-                                           Case{64, 0, true, true}),
+                                           Case{64, 0, true, true}, Case{4, 2, true, false, true},
+                                           Case{8, -1, false, true, true}, Case{64, 0, true, true, true}),
                          [](const ::testing::TestParamInfo<Case>& p) {
                            return "R" + std::to_string(p.param.r) + "S" +
                                   std::to_string(p.param.spare < 0 ? 99 : p.param.spare) +
-                                  (p.param.scan ? "Scan" : "Tree") + (p.param.unclassified ? "Unclassified" : "");
+                                  (p.param.scan ? "Scan" : "Tree") + (p.param.unclassified ? "Unclassified" : "") +
+                                  (p.param.gains ? "Gains" : "");
                          });
+
+// Scores kept as gains read back, normalized, as the scores a maintainer keeping them
+// normalized holds, bit for bit, after every write; and a write rescores only the lists it
+// changed, where the normalized maintainer rescores the whole class it grows or shrinks.
+TEST(RListMaintainer, GainsNormalizeToTheScoresAndRescoreOnlyChangedLists) {
+  const int d = 5;
+  std::vector<MeshData> meshes = MakeMeshes(2026, 60, 5, d, 3);  // three large classes
+  for (std::size_t i = 0; i < meshes.size(); i += 7) meshes[i].class_id = -1;
+  RListOptions o;
+  o.r = 8;
+  RListMaintainer plain(d, o);
+  o.score_gains = true;
+  RListMaintainer gains(d, o);
+  EXPECT_TRUE(gains.options().score_gains);
+  engine::Rng rng(7);
+  std::vector<std::uint64_t> in, out;
+  for (std::size_t i = 0; i < meshes.size(); ++i) out.push_back(i + 1);
+  std::size_t rescored_plain = 0, rescored_gains = 0;
+  std::map<Label, double> kept;
+  for (int step = 0; step < 80; ++step) {
+    const bool insert = !out.empty() && (in.size() < 3 || rng.Uniform() < 0.6);
+    RListChanges a, b;
+    if (insert) {
+      const auto k = static_cast<std::size_t>(rng.UniformInt(0, static_cast<std::int64_t>(out.size()) - 1));
+      const std::uint64_t id = out[k];
+      out.erase(out.begin() + static_cast<std::ptrdiff_t>(k));
+      ASSERT_OK(plain.Insert(id, meshes[id - 1].class_id, meshes[id - 1].descriptors, &a));
+      ASSERT_OK(gains.Insert(id, meshes[id - 1].class_id, meshes[id - 1].descriptors, &b));
+      in.push_back(id);
+    } else {
+      const auto k = static_cast<std::size_t>(rng.UniformInt(0, static_cast<std::int64_t>(in.size()) - 1));
+      const std::uint64_t id = in[k];
+      in.erase(in.begin() + static_cast<std::ptrdiff_t>(k));
+      ASSERT_OK(plain.Remove(id, &a));
+      ASSERT_OK(gains.Remove(id, &b));
+      out.push_back(id);
+    }
+    EXPECT_EQ(a.prefixes, b.prefixes) << "step " << step;
+    // Normalized, a classified write rescores its whole class (5 descriptors a mesh).
+    if (const int cls = meshes[(insert ? in.back() : out.back()) - 1].class_id; cls >= 0) {
+      EXPECT_GE(a.scores.size(), static_cast<std::size_t>(5 * plain.ClassSize(cls))) << "step " << step;
+    }
+    for (const Label& l : b.scores) EXPECT_TRUE(b.prefixes.contains(l)) << "step " << step;
+    rescored_plain += a.scores.size();
+    rescored_gains += b.scores.size();
+    for (const auto& [label, score] : plain.Export().scores) {
+      const double normalized = gains.NormalizedScore(label);
+      if (std::isnan(score)) {
+        EXPECT_TRUE(std::isnan(normalized));
+        continue;
+      }
+      ASSERT_EQ(normalized, score) << "step " << step << " mesh " << label.mesh;
+    }
+    // A kept gain moves only where its list's first R entries did.
+    const std::map<Label, double> now = gains.Export().scores;
+    for (const auto& [label, score] : now) {
+      const auto was = kept.find(label);
+      if (was == kept.end() || b.prefixes.contains(label) || std::isnan(score)) continue;
+      EXPECT_EQ(score, was->second) << "step " << step << " mesh " << label.mesh;
+    }
+    kept = now;
+  }
+  EXPECT_LT(rescored_gains, rescored_plain);
+}
 
 std::vector<RListMaintainer::BulkMesh> Bulk(const std::vector<MeshData>& meshes, std::size_t count) {
   std::vector<RListMaintainer::BulkMesh> out;

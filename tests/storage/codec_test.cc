@@ -267,6 +267,28 @@ TEST(CodecTest, ApproximateListsRoundTripAndAreValidated) {
   EXPECT_TRUE(storage::DecodeDistinctionState(storage::EncodeDistinctionState(bad)).status().IsCorruption());
 }
 
+TEST(CodecTest, ScoreGainsRoundTripAndAreValidated) {
+  storage::DistinctionState s;
+  s.maintained = true;
+  s.truncation = 128;
+  s.score_gains = true;
+  const Result<storage::DistinctionState> back = storage::DecodeDistinctionState(storage::EncodeDistinctionState(s));
+  ASSERT_TRUE(back.ok()) << back.status().ToString();
+  EXPECT_TRUE(back->score_gains);
+  // A state stored before it keeps normalized scores.
+  storage::DistinctionState old = s;
+  old.score_gains = false;
+  EXPECT_FALSE(storage::DecodeDistinctionState(storage::EncodeDistinctionState(old)).value().score_gains);
+  // Gains only where lists are maintained, and of a metric that has one.
+  storage::DistinctionState bad = s;
+  bad.metric = "tier1";
+  EXPECT_TRUE(storage::DecodeDistinctionState(storage::EncodeDistinctionState(bad)).status().IsCorruption());
+  bad = s;
+  bad.maintained = false;
+  bad.truncation = 0;
+  EXPECT_TRUE(storage::DecodeDistinctionState(storage::EncodeDistinctionState(bad)).status().IsCorruption());
+}
+
 TEST(CodecTest, RListEntriesOfDifferentLengthsAreCorruption) {
   capnp::MallocMessageBuilder message;
   auto b = message.initRoot<schema::RListRecord>();

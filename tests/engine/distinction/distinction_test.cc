@@ -87,6 +87,46 @@ TEST(MetricsTest, TruncatedDcgApproachesTheFullValueFromBelow) {
             ScoreRanks(DistinctionMetric::kDcg, ranks, 8, 16) / ScoreRanks(DistinctionMetric::kDcg, ranks, 8));
 }
 
+// A score kept as its gain (a maintained state's, issue 37) reads back as the score: for every
+// metric that is a gain over the class's ideal, ScoreRanks is exactly the gain over the ideal,
+// the ideal is the gain of the ideal list, and the gain does not move with the class's size.
+TEST(MetricsTest, GainMetricsAreTheirGainOverTheClassIdeal) {
+  Rng rng(37);
+  int gain_metrics = 0;
+  for (int mi = 0; mi < kDistinctionMetricCount; ++mi) {
+    const auto m = static_cast<DistinctionMetric>(mi);
+    const bool gain = ScoreIsGainOverIdeal(m);
+    gain_metrics += gain ? 1 : 0;
+    if (!gain) {
+      // Their cutoff or recall is over the class's size: no gain to keep.
+      EXPECT_TRUE(std::isnan(RankGain(m, {1, 2}))) << MetricName(m);
+      continue;
+    }
+    for (int trial = 0; trial < 300; ++trial) {
+      const int n = static_cast<int>(rng.UniformInt(1, 300));
+      const int c = static_cast<int>(rng.UniformInt(1, 5000));
+      const int truncation = trial % 3 == 0 ? 0 : static_cast<int>(rng.UniformInt(1, 200));
+      std::vector<int> ranks;
+      for (int r = 1; r <= n; ++r) {
+        if (rng.Uniform() < 0.3) ranks.push_back(r);
+      }
+      const double g = RankGain(m, ranks, truncation);
+      EXPECT_EQ(ScoreRanks(m, ranks, c, truncation), NormalizeGain(m, g, c)) << MetricName(m) << " class " << c;
+      EXPECT_GE(g, 0.0);
+    }
+    for (int c : {1, 2, 3, 4, 11, 12, 100, 4097, 4200}) {
+      std::vector<int> ideal;
+      for (int r = 1; r < c; ++r) ideal.push_back(r);
+      EXPECT_DOUBLE_EQ(RankGain(m, ideal), IdealGain(m, c)) << MetricName(m) << " class " << c;
+      if (c > 1) EXPECT_DOUBLE_EQ(ScoreRanks(m, ideal, c), 1.0) << MetricName(m);
+    }
+    EXPECT_EQ(IdealGain(m, 1), 0.0);
+    EXPECT_EQ(NormalizeGain(m, 0.0, 1), 0.0);  // a class of one scores 0, as ScoreRanks says
+  }
+  EXPECT_EQ(gain_metrics, kDistinctionMetricCount - 3);  // all but the two tiers and E
+  EXPECT_TRUE(ScoreIsGainOverIdeal(DistinctionMetric::kDcg));  // the default
+}
+
 TEST(RtdTest, RanksAndMonotoneInterpolation) {
   EXPECT_EQ(RtdRanks(1), std::vector<int>{1});
   EXPECT_EQ(RtdRanks(8), (std::vector<int>{1, 2, 4, 8}));
