@@ -1,7 +1,7 @@
 // Maintained distinction end to end (SPEC 3, dissertation Figure 6.3) on a database built with
 // `shapedb build --mode maintained [--truncation R]`: 50 held-back classified meshes are removed,
 // then each is inserted back into the others and removed again through the Database API.
-// Prints the rebuild of the in-memory cover trees and lists at the first write after opening,
+// Prints the rebuild of the in-memory lists at the first write after opening,
 // and per insert and per remove the median and p90 time under the writer lock (maintenance of
 // every scale plus the atomic store write; descriptor computation excluded), the fraction of
 // the database's descriptors whose stored R-list the insert changed, and the distinction
@@ -84,7 +84,7 @@ int main(int argc, char** argv) {
   for (int i = 0; i < held; ++i) {
     if (shapedb::Status s = db->Remove(classified[static_cast<std::size_t>(i)].id); !s.ok()) return Fail(s);
     if (i == 0) {
-      std::printf("first write after open: in-memory cover trees and R-lists rebuilt from the store in %.1f s\n",
+      std::printf("first write after open: in-memory R-lists rebuilt from the store in %.1f s\n",
                   db->GetDistinctionInfo().value().load_seconds);
     } else {
       t_first_removes.push_back(impl->TEST_last_write().seconds);
