@@ -3,6 +3,9 @@
 // differs from a computation from scratch is found only by the deep check.
 #include "api/checker.h"
 
+#include <cmath>
+#include <limits>
+
 #include <gtest/gtest.h>
 
 #include "tests/api/built_store.h"
@@ -58,7 +61,8 @@ TEST(CheckerTest, OnlyTheDeepCheckFindsADistinctionRecordThatDiffersFromScratch)
     testing::BuiltStore b = testing::MakeBuiltStore(dir.File("db"), maintained);
     const MeshId id = FirstClassified(*b.store);
     storage::DistinctionRecord d = b.store->ReadDistinction(nullptr, 1, id).value().value();
-    d.scores[3] = std::nextafter(d.scores[3], 2.0f);
+    // Upward: a maintained state keeps gains (above 1 where a list holds several hits).
+    d.scores[3] = std::nextafter(d.scores[3], std::numeric_limits<float>::infinity());
     storage::Store::Batch batch;
     batch.PutDistinction(1, id, d);
     ASSERT_TRUE(b.store->Write(batch, false).ok());
